@@ -1,0 +1,135 @@
+"""Generate the code of generated/ for chosen models and flavours, skipping what is up to date.
+
+Outputs come in groups of one model and flavour (C double, C float32 and NumPy from the same
+CasADi Functions). A group is regenerated when any of its files records an input digest other than
+the current one (see `banner`); current files are only touched, so that make sees them as newer
+than their prerequisites. Every stale group is rendered in memory before the first file is written,
+and each file is written to a temporary path and renamed, so a failure leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from twip.derivation import MODEL_NAMES, load_model, source_hash
+from twip.derivation.files import write_atomically
+from twip.derivation.symbols import PARAMETERS, STATE_NAMES, TORQUE_NAMES
+from twip.params import PhysicalParams
+
+from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
+from .emit_c import emit_c
+from .emit_python import emit_python
+from .languages import C_DOUBLE, C_FLOAT32, NUMPY, Language
+from .registry import FLAVOURS, build_functions
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_OUT_DIR = PROJECT_ROOT / "generated"
+
+_FLAVOUR_TEXT = {"baked": "parameter values baked in as constants",
+                 "param": "parameters as a run-time input p"}
+
+
+@dataclass(frozen=True)
+class Group:
+    model: str
+    flavour: str
+
+    def c_prefix(self, language: Language) -> str:
+        stem = f"twip_{self.model}" + ("_param" if self.flavour == "param" else "")
+        return stem + ("_f32" if language is C_FLOAT32 else "")
+
+    def files(self) -> dict[str, Language]:
+        """Paths relative to the output folder, and the language of each."""
+        result = {}
+        for language in (C_DOUBLE, C_FLOAT32):
+            prefix = self.c_prefix(language)
+            result[f"{self.model}/{prefix}.h"] = language
+            result[f"{self.model}/{prefix}.c"] = language
+        result[f"{self.model}/{self.flavour}.py"] = NUMPY
+        return result
+
+    def inputs(self, language: Language, params: PhysicalParams) -> Inputs:
+        baked = self.flavour == "baked"
+        return Inputs(
+            model=self.model, flavour=self.flavour, target=language.name,
+            derivation_sha256=source_hash(), codegen_sha256=codegen_hash(),
+            params_name=params.path.name if baked else None,
+            params_sha256=params.sha256 if baked else None,
+        )
+
+
+def all_groups(models=MODEL_NAMES, flavours=FLAVOURS) -> list[Group]:
+    for name in models:
+        if name not in MODEL_NAMES:
+            raise ValueError(f"model '{name}': expected one of {', '.join(MODEL_NAMES)}")
+    for name in flavours:
+        if name not in FLAVOURS:
+            raise ValueError(f"flavour '{name}': expected one of {', '.join(FLAVOURS)}")
+    return [Group(m, f) for m in models for f in flavours]
+
+
+def stale_files(group: Group, params: PhysicalParams, out_dir: Path) -> list[str]:
+    """Files of `group` whose recorded input digest differs from the current one (or are missing)."""
+    return [rel for rel, language in group.files().items()
+            if recorded_digest(out_dir / rel) != group.inputs(language, params).digest()]
+
+
+def render(group: Group, params: PhysicalParams) -> dict[str, str]:
+    """Text of every file of `group`."""
+    model = load_model(group.model)
+    baked = group.flavour == "baked"
+    functions = build_functions(model, group.flavour, params.vector() if baked else None)
+    texts = {}
+    for rel, language in group.files().items():
+        inputs = group.inputs(language, params)
+        if language is NUMPY:
+            constants = {"MODEL": group.model, "FLAVOUR": group.flavour,
+                         "STATE": STATE_NAMES, "INPUTS": TORQUE_NAMES,
+                         "PARAMETERS": tuple(str(s) for s in PARAMETERS)}
+            if baked:
+                constants["PARAMETER_VALUES"] = dict(zip(constants["PARAMETERS"], params.vector()))
+            doc = (f"TWIP model '{group.model}' ({_FLAVOUR_TEXT[group.flavour]}): generated NumPy "
+                   "functions.")
+            texts[rel] = emit_python(functions, python_banner(inputs), doc, constants)
+        else:
+            header, source = emit_c(group.c_prefix(language), functions, language, c_banner(inputs))
+            texts[rel] = header if rel.endswith(".h") else source
+    return texts
+
+
+def generate(params: PhysicalParams, out_dir: Path = DEFAULT_OUT_DIR, models=MODEL_NAMES,
+             flavours=FLAVOURS, report=print) -> list[str]:
+    """Regenerate the stale groups into `out_dir`; returns the paths written.
+
+    Parameters
+    ----------
+    params : PhysicalParams
+        Values for the baked flavour (validated already).
+    out_dir : Path
+    models, flavours : sequence of str
+    report : callable
+        Receives one line per group: regenerated or up to date.
+    """
+    out_dir = Path(out_dir)
+    pending: dict[str, str] = {}
+    for group in all_groups(models, flavours):
+        stale = stale_files(group, params, out_dir)
+        label = f"{group.model}/{group.flavour}"
+        if not stale:
+            for rel in group.files():
+                os.utime(out_dir / rel)
+            report(f"up to date   {label}")
+            continue
+        pending.update(render(group, params))
+        report(f"regenerated  {label} ({len(stale)} stale: {', '.join(sorted(stale))})")
+    written = []
+    for rel, text in pending.items():
+        path = out_dir / rel
+        if not path.exists() or path.read_text(encoding="utf-8") != text:
+            write_atomically(path, text)
+            written.append(rel)
+        else:
+            os.utime(path)
+    return written

@@ -1,0 +1,99 @@
+"""How each target language spells a literal and each CasADi operation.
+
+The float32 table uses float literals (``1.5f``) and the single-precision libm functions
+(``sinf``) throughout, so that the generated float code performs no double arithmetic: CasADi's
+own C generator with ``casadi_real=float`` still calls ``sin()`` and prints double literals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .sympy_to_casadi import CodegenError
+
+# operation -> (arity, template); {fn:NAME} is replaced by the language's spelling of libm NAME.
+_OPERATIONS = {
+    "assign": (1, "{0}"),
+    "add": (2, "{0} + {1}"),
+    "sub": (2, "{0} - {1}"),
+    "mul": (2, "{0} * {1}"),
+    "div": (2, "{0} / {1}"),
+    "neg": (1, "-{0}"),
+    "sq": (1, "{0} * {0}"),
+    "twice": (1, "{0} + {0}"),
+    "inv": (1, "{one} / {0}"),
+    "sqrt": (1, "{fn:sqrt}({0})"),
+    "sin": (1, "{fn:sin}({0})"),
+    "cos": (1, "{fn:cos}({0})"),
+    "tan": (1, "{fn:tan}({0})"),
+    "asin": (1, "{fn:asin}({0})"),
+    "acos": (1, "{fn:acos}({0})"),
+    "atan": (1, "{fn:atan}({0})"),
+    "sinh": (1, "{fn:sinh}({0})"),
+    "cosh": (1, "{fn:cosh}({0})"),
+    "tanh": (1, "{fn:tanh}({0})"),
+    "exp": (1, "{fn:exp}({0})"),
+    "log": (1, "{fn:log}({0})"),
+    "fabs": (1, "{fn:fabs}({0})"),
+    "sign": (1, "{sign}"),
+    "pow": (2, "{fn:pow}({0}, {1})"),
+    "constpow": (2, "{fn:pow}({0}, {1})"),
+    "atan2": (2, "{fn:atan2}({0}, {1})"),
+    "fmin": (2, "{fn:fmin}({0}, {1})"),
+    "fmax": (2, "{fn:fmax}({0}, {1})"),
+}
+
+_NUMPY_NAMES = {"fabs": "np.abs", "pow": "np.power", "asin": "np.arcsin", "acos": "np.arccos",
+                "atan": "np.arctan", "atan2": "np.arctan2", "fmin": "np.fmin", "fmax": "np.fmax"}
+
+
+@dataclass(frozen=True)
+class Language:
+    """Spelling of one target: C double, C float32 or NumPy."""
+
+    name: str
+    real: str               # C type of a scalar ("" for Python)
+    single: bool = False    # float32: float literals and single-precision libm
+    numpy: bool = False
+
+    def literal(self, value: float) -> str:
+        """Shortest decimal that reads back as the constant in this precision.
+
+        For float32 that is the shortest decimal of float32(value), so the literal is exactly the
+        rounded constant (no decimal -> double -> float double rounding).
+        """
+        if not math.isfinite(value):
+            raise CodegenError(f"{self.name}: non-finite constant {value!r}")
+        if self.single:
+            return str(np.float32(value)) + "f"
+        return repr(float(value))
+
+    def function(self, name: str) -> str:
+        if self.numpy:
+            return _NUMPY_NAMES.get(name, f"np.{name}")
+        return name + ("f" if self.single else "")
+
+    def expression(self, operation: str, registers: tuple[str, ...]) -> str:
+        if operation not in _OPERATIONS:
+            raise CodegenError(f"{self.name}: operation '{operation}' is not supported")
+        arity, template = _OPERATIONS[operation]
+        args = registers[:arity]
+        if operation == "sign":
+            a = args[0]
+            return f"np.sign({a})" if self.numpy else (
+                f"({a} < {self.literal(0.0)} ? {self.literal(-1.0)} : "
+                f"({a} > {self.literal(0.0)} ? {self.literal(1.0)} : {a}))"
+            )
+        text = template
+        for libm in ("sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh",
+                     "exp", "log", "fabs", "pow", "atan2", "fmin", "fmax"):
+            text = text.replace("{fn:" + libm + "}", self.function(libm))
+        return text.replace("{one}", self.literal(1.0)).format(*args)
+
+
+C_DOUBLE = Language("C double", "double")
+C_FLOAT32 = Language("C float32", "float", single=True)
+NUMPY = Language("NumPy", "", numpy=True)

@@ -1,0 +1,147 @@
+"""The functions generated for every model, registered before anything is emitted.
+
+A `FunctionSpec` names a function, its inputs (with what each array slot holds) and its outputs as
+SymPy matrices of a `Model`; `build_functions` turns all of them into CasADi Functions of one
+flavour in one pass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from twip.derivation import Model
+from twip.derivation.symbols import PARAMETERS, STATE, STATE_NAMES, TORQUE_NAMES, TORQUES
+
+from .sympy_to_casadi import SympyToCasadi
+
+FLAVOURS = ("baked", "param")
+
+
+@dataclass(frozen=True)
+class Port:
+    """An array argument: its C/Python name, the meaning of each slot, and a short description."""
+
+    name: str
+    slots: tuple[str, ...]
+    description: str
+
+    @property
+    def size(self) -> int:
+        return len(self.slots)
+
+
+def _matrix_slots(name: str, rows: int, cols: int) -> tuple[str, ...]:
+    return tuple(f"{name}[{i}][{j}]" for i in range(rows) for j in range(cols))
+
+
+STATE_PORT = Port("x", STATE_NAMES, "state")
+INPUT_PORT = Port("u", TORQUE_NAMES, "wheel motor torques [N m]")
+PARAMETER_PORT = Port("p", tuple(str(s) for s in PARAMETERS), "physical parameters (Table 1), SI units")
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function.
+
+    Attributes
+    ----------
+    name : str
+        Suffix of the generated symbol (``twip_<model>_<name>``).
+    summary : str
+        One line for the doc comment, with the equation numbers it implements.
+    inputs : tuple of Port
+        Array inputs, without the parameter vector (the ``param`` flavour appends it).
+    outputs : tuple of (Port, str)
+        Each output port and the key of the model expression it evaluates; the key ``"jacobian:
+        xdot/x"`` means the Jacobian of that expression with respect to that input.
+    """
+
+    name: str
+    summary: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[tuple[Port, str], ...]
+
+
+SPECS: tuple[FunctionSpec, ...] = (
+    FunctionSpec(
+        "xdot", "Plant right-hand side xdot = F(x, u): kinematics (32) and dynamics (4)-(6).",
+        (STATE_PORT, INPUT_PORT),
+        ((Port("xdot", tuple(f"d({s})/dt" for s in STATE_NAMES), "state derivative"), "xdot"),),
+    ),
+    FunctionSpec(
+        "fg", "Drift f and input gains g of omega_dot = f1 + g1 tau_omega, v_dot = f2 + g2 tau_v, "
+        "theta_ddot = f3 + g3 tau_v (4)-(6).",
+        (STATE_PORT,),
+        ((Port("f", ("f1", "f2", "f3"), "drift terms"), "f"),
+         (Port("g", ("g1", "g2", "g3"), "input gains"), "g")),
+    ),
+    FunctionSpec(
+        "mass_matrix", "Mass matrix M_bar(z) of eq. (3) in z = [omega, v, theta_dot], row-major.",
+        (STATE_PORT,),
+        ((Port("M_bar", _matrix_slots("M_bar", 3, 3), "mass matrix, row-major 3x3"), "M_bar"),),
+    ),
+    FunctionSpec(
+        "linearization", "Jacobians A = dF/dx and B = dF/du of the plant right-hand side, row-major.",
+        (STATE_PORT, INPUT_PORT),
+        ((Port("A", _matrix_slots("A", 8, 8), "dF/dx, row-major 8x8"), "jacobian:xdot/x"),
+         (Port("B", _matrix_slots("B", 8, 2), "dF/du, row-major 8x2"), "jacobian:xdot/u")),
+    ),
+)
+
+
+@dataclass(frozen=True)
+class BuiltFunction:
+    spec: FunctionSpec
+    inputs: tuple[Port, ...]  # including p for the param flavour
+    function: ca.Function
+
+
+def build_functions(model: Model, flavour: str, parameter_values: list[float] | None) -> list[BuiltFunction]:
+    """CasADi Functions for every spec, sharing one SymPy -> SX conversion.
+
+    Parameters
+    ----------
+    model : Model
+    flavour : {"baked", "param"}
+        ``baked`` substitutes `parameter_values` as constants (folded by CasADi); ``param`` takes
+        the parameter vector as a last run-time input.
+    parameter_values : list of float or None
+        Required for ``baked``, in the order of `PARAMETERS`.
+    """
+    if flavour not in FLAVOURS:
+        raise ValueError(f"flavour '{flavour}': expected one of {', '.join(FLAVOURS)}")
+    if (flavour == "baked") != (parameter_values is not None):
+        raise ValueError("parameter values are required for the baked flavour and only for it")
+    x = ca.SX.sym("x", len(STATE))
+    u = ca.SX.sym("u", len(TORQUES))
+    p = ca.SX.sym("p", len(PARAMETERS))
+    symbols = {STATE_PORT.name: x, INPUT_PORT.name: u, PARAMETER_PORT.name: p}
+    mapping = {**dict(zip(STATE, ca.vertsplit(x))), **dict(zip(TORQUES, ca.vertsplit(u))),
+               **dict(zip(PARAMETERS, ca.vertsplit(p)))}
+    converter = SympyToCasadi(mapping)
+    built = []
+    for spec in SPECS:
+        outputs = []
+        for port, key in spec.outputs:
+            context = f"model '{model.name}', function '{spec.name}', output '{port.name}'"
+            if key.startswith("jacobian:"):
+                of, wrt = key.removeprefix("jacobian:").split("/")
+                of_sx = converter.matrix(model[of], context)
+                jac = ca.jacobian(of_sx, symbols[wrt])
+                value = ca.densify(ca.reshape(jac.T, -1, 1))  # row-major
+            else:
+                value = converter.matrix(model[key], context)
+            if value.numel() != port.size:
+                raise ValueError(f"{context}: {value.numel()} entries, port declares {port.size}")
+            if flavour == "baked":
+                value = ca.substitute(value, p, ca.DM(parameter_values))
+            outputs.append(value)
+        inputs = spec.inputs + ((PARAMETER_PORT,) if flavour == "param" else ())
+        function = ca.Function(
+            spec.name, [symbols[port.name] for port in inputs], outputs,
+            [port.name for port in inputs], [port.name for port, _ in spec.outputs], {"cse": True},
+        )
+        built.append(BuiltFunction(spec, inputs, function))
+    return built

@@ -1,0 +1,95 @@
+"""The TWIP model derived from first principles (Lagrange–d'Alembert with rolling constraints)."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from . import lagrange_dalembert, twip_mechanics
+from .model import Model
+from .state_space import TORQUE_SPLIT, plant_rhs
+from .symbols import CONFIGURATION, TORQUES, delta, l, m, omega, theta, theta_dot, v
+
+# Rates of the wheel-angle coordinates q = [theta_l, theta_r, theta] of eq. (1).
+theta_l_dot, theta_r_dot = sp.symbols("theta_l_dot theta_r_dot", real=True)
+
+# nu = Phi q_dot for the two choices of independent velocities.
+_PHI_Z = sp.Matrix([  # z_dot = [omega, v, theta_dot]
+    [0, 0, 1, 0, 0, 0],
+    [sp.cos(delta), sp.sin(delta), 0, 0, 0, 0],
+    [0, 0, 0, 1, 0, 0],
+])
+_PHI_Q = sp.Matrix([  # q_dot = [theta_l_dot, theta_r_dot, theta_dot]
+    [0, 0, 0, 0, 1, 0],
+    [0, 0, 0, 0, 0, 1],
+    [0, 0, 0, 1, 0, 0],
+])
+
+
+def _reduce(Phi, nu):
+    return lagrange_dalembert.reduce(
+        twip_mechanics.kinetic_energy(),
+        twip_mechanics.potential_energy(),
+        CONFIGURATION,
+        twip_mechanics.CONFIGURATION_RATES,
+        twip_mechanics.rolling_constraints(),
+        Phi,
+        twip_mechanics.generalized_forces(),
+        TORQUES,
+        nu,
+    )
+
+
+def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
+    """f and g of eqs. (4)-(6): z_ddot = f + diag(g) [tau_omega, tau_v, tau_v].
+
+    Raises
+    ------
+    ArithmeticError
+        If tau_omega reaches v or theta, or tau_v reaches omega: the decoupling that eqs. (4)-(6)
+        assume would not hold.
+    """
+    M_inv = reduced.mass_matrix.inv().applyfunc(sp.simplify)
+    f = (-M_inv * (reduced.velocity_terms + reduced.gravity)).applyfunc(sp.factor).applyfunc(sp.simplify)
+    gains = (M_inv * reduced.input_matrix * TORQUE_SPLIT).applyfunc(sp.simplify)
+    for (row, col) in ((0, 1), (1, 0), (2, 0)):
+        if gains[row, col] != 0:
+            raise ArithmeticError(f"input gain [{row}, {col}] = {gains[row, col]} should vanish")
+    g = sp.Matrix([gains[0, 0], gains[1, 1], gains[2, 1]])
+    return f, g
+
+
+def derive() -> Model:
+    """Derive every matrix of the `Model` from the Lagrangian; slow (SymPy), so cached by the caller."""
+    nu_z = (omega, v, theta_dot)
+    nu_q = (theta_l_dot, theta_r_dot, theta_dot)
+    in_z = _reduce(_PHI_Z, nu_z)
+    in_q = _reduce(_PHI_Q, nu_q)
+    f, g = affine_form(in_z)
+    M_bar = in_z.mass_matrix
+    upright = {theta: 0}
+    beta = sp.factor(M_bar[1:, 1:].det())
+    expressions = {
+        # eq. (3) in z = [omega, v, theta_dot]
+        "M_bar": M_bar,
+        "V_bar": lagrange_dalembert.velocity_matrix(in_z.velocity_terms, nu_z),
+        "G_bar": in_z.gravity,
+        "B_bar": in_z.input_matrix,
+        # eq. (1) in q = [theta_l, theta_r, theta]
+        "M": in_q.mass_matrix,
+        "V": lagrange_dalembert.velocity_matrix(in_q.velocity_terms, nu_q),
+        "G": in_q.gravity,
+        "B": in_q.input_matrix,
+        # eq. (2): q_dot = H z_dot
+        "H": (_PHI_Q * in_z.velocity_map).applyfunc(sp.simplify),
+        # the paper's shorthands, read off the derived M_bar
+        "alpha": sp.Matrix([sp.factor(M_bar[0, 0] - m * l**2 * sp.sin(theta) ** 2)]),
+        "P": sp.Matrix([M_bar[2, 2]]),
+        "Q": sp.Matrix([M_bar[1, 1]]),
+        "beta": sp.Matrix([beta]),
+        "f": f,
+        "g": g,
+        "xdot": plant_rhs(f, g),
+    }
+    if sp.simplify(expressions["alpha"][0].subs(upright) - M_bar[0, 0].subs(upright)) != 0:
+        raise ArithmeticError("M_bar[0, 0] is not alpha + m l^2 sin^2(theta)")
+    return Model("derived", expressions)

@@ -1,0 +1,116 @@
+"""Equations of motion of a nonholonomic system by the Lagrange–d'Alembert principle.
+
+For a Lagrangian L(q, q_dot) = T - V, linear velocity constraints A(q) q_dot = 0 and generalised
+forces Q = B_full(q) u, the constrained equations are
+
+    M(q) q_ddot + c(q, q_dot) + G(q) = B_full(q) u + A(q)^T lambda.
+
+The multipliers lambda are eliminated with a velocity map q_dot = S(q) nu whose columns span the
+null space of A (A S = 0): premultiplying by S^T and substituting q_ddot = S nu_dot + S_dot nu gives
+the reduced equations in the independent velocities nu,
+
+    S^T M S nu_dot + S^T (M S_dot nu + c) + S^T G = S^T B_full u.
+
+Writing L directly in nu as if nu were the rates of free coordinates is not this, and drops the
+terms that the constraint forces contribute; this module never does that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+
+@dataclass(frozen=True)
+class ReducedDynamics:
+    """M_bar(q) nu_dot + c_bar(q, nu) + G_bar(q) = B_bar(q) u in the independent velocities nu."""
+
+    mass_matrix: sp.Matrix
+    velocity_terms: sp.Matrix
+    gravity: sp.Matrix
+    input_matrix: sp.Matrix
+    velocity_map: sp.Matrix
+
+
+def euler_lagrange_terms(T: sp.Expr, V: sp.Expr, q, q_dot):
+    """Split d/dt(dL/dq_dot) - dL/dq into M(q) q_ddot + c(q, q_dot) + G(q).
+
+    Returns
+    -------
+    M, c, G : sympy.Matrix
+        Full mass matrix, velocity-dependent terms and gravity terms.
+    """
+    q, q_dot = sp.Matrix(q), sp.Matrix(q_dot)
+    momentum = sp.Matrix([sp.diff(T, qd) for qd in q_dot])
+    M = momentum.jacobian(q_dot)
+    c = momentum.jacobian(q) * q_dot - sp.Matrix([sp.diff(T, qi) for qi in q])
+    G = sp.Matrix([sp.diff(V, qi) for qi in q])
+    return M, c, G
+
+
+def velocity_map(A: sp.Matrix, quasi_velocity_rows: sp.Matrix) -> sp.Matrix:
+    """S(q) with q_dot = S nu for the constraints A q_dot = 0 and the definitions nu = Phi q_dot.
+
+    Stacking [A; Phi] q_dot = [0; nu] and inverting gives S as the last columns of the inverse,
+    so that A S = 0 and Phi S = I hold by construction (checked here).
+    """
+    stacked = A.col_join(quasi_velocity_rows)
+    if stacked.shape[0] != stacked.shape[1]:
+        raise ValueError(
+            f"constraints ({A.shape[0]}) and velocity definitions ({quasi_velocity_rows.shape[0]}) "
+            f"must add up to the number of coordinates ({A.shape[1]})"
+        )
+    inverse = sp.simplify(stacked.inv())
+    S = inverse[:, A.shape[0]:]
+    if sp.simplify(A * S) != sp.zeros(A.shape[0], S.shape[1]):
+        raise ArithmeticError("velocity map does not annihilate the constraints")
+    return S
+
+
+def reduce(T, V, q, q_dot, A, quasi_velocity_rows, generalized_forces, inputs, nu) -> ReducedDynamics:
+    """Reduced nonholonomic equations of motion in the velocities `nu`.
+
+    Parameters
+    ----------
+    T, V : sympy.Expr
+        Kinetic and potential energy in (q, q_dot).
+    q, q_dot : sequence of sympy.Symbol
+        Full configuration and its rates.
+    A : sympy.Matrix
+        Constraint matrix, A(q) q_dot = 0.
+    quasi_velocity_rows : sympy.Matrix
+        Phi(q) defining nu = Phi q_dot.
+    generalized_forces : sympy.Matrix
+        Q(q, u), linear in the inputs.
+    inputs : sequence of sympy.Symbol
+        u.
+    nu : sequence of sympy.Symbol
+        Symbols for the independent velocities.
+    """
+    q, q_dot, nu = sp.Matrix(q), sp.Matrix(q_dot), sp.Matrix(nu)
+    M, c, G = euler_lagrange_terms(T, V, q, q_dot)
+    S = velocity_map(A, quasi_velocity_rows)
+    on_constraint = dict(zip(q_dot, S * nu))
+    S_dot_nu = sum((S.diff(qi) * on_constraint[qd] for qi, qd in zip(q, q_dot)), sp.zeros(*S.shape)) * nu
+    M_bar = (S.T * M * S).applyfunc(sp.trigsimp)
+    c_bar = (S.T * (M.subs(on_constraint) * S_dot_nu + c.subs(on_constraint))).applyfunc(
+        lambda e: sp.trigsimp(sp.expand(e))
+    )
+    G_bar = (S.T * G).applyfunc(sp.trigsimp)
+    B_bar = (S.T * sp.Matrix(generalized_forces).jacobian(sp.Matrix(inputs))).applyfunc(sp.simplify)
+    return ReducedDynamics(M_bar, c_bar, G_bar, B_bar, S)
+
+
+def velocity_matrix(velocity_terms: sp.Matrix, nu) -> sp.Matrix:
+    """V(q, nu) with V nu = c for velocity terms c that are quadratic forms in nu.
+
+    The factorisation of c into V nu is not unique; this takes the symmetric one V = (1/2) dc/dnu,
+    which satisfies V nu = c by Euler's theorem for homogeneous functions of degree two.
+    """
+    nu = sp.Matrix(nu)
+    V = (velocity_terms.jacobian(nu) / 2).applyfunc(sp.simplify)
+    residual = (V * nu - velocity_terms).applyfunc(lambda e: sp.simplify(sp.expand_trig(e)))
+    if residual != sp.zeros(*velocity_terms.shape):
+        raise ArithmeticError("velocity terms are not a quadratic form in nu")
+    return V

@@ -1,0 +1,11 @@
+"""Physical parameters of the TWIP vehicle (Table 1 of the paper), read from a TOML file."""
+
+from .loader import (
+    DEFAULT_PARAMS_PATH,
+    PARAMETER_NAMES,
+    ParamsError,
+    PhysicalParams,
+    load_params,
+)
+
+__all__ = ["DEFAULT_PARAMS_PATH", "PARAMETER_NAMES", "ParamsError", "PhysicalParams", "load_params"]
