@@ -1,0 +1,105 @@
+"""The main job's one-screen summary: is generated/ current, does its C agree with its Python, and
+what does the linearized plant look like at the upright equilibrium.
+
+Every C file of generated/ is compiled on the host with the warnings of `host_c` and evaluated
+once at `SAMPLE_STATE`; the reference is the generated NumPy code (``param`` flavour) with the
+parameter file's values. The upright linearization uses python-control.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import control
+import numpy as np
+
+from twip import load_plant
+from twip.codegen import DEFAULT_OUT_DIR, all_groups, stale_files
+from twip.codegen.languages import C_FLOAT32, NUMPY
+from twip.params import PhysicalParams
+
+from .host_c import build_and_load
+
+#: A moving, turning, tilted state and a small torque pair: every term of xdot is nonzero here.
+SAMPLE_STATE = np.array([0.1, 0.2, 0.3, 0.5, 0.1, 0.4, 0.1, 0.2])
+SAMPLE_TORQUES = np.array([0.01, 0.02])
+#: Upright at rest, no torque: the equilibrium the balance loop holds.
+UPRIGHT_STATE = np.zeros(8)
+UPRIGHT_TORQUES = np.zeros(2)
+
+#: State slots of the inner loop's subsystems (7)-(9): omega, v, theta, theta_dot.
+VELOCITY_SUBSYSTEM = (3, 5, 6, 7)
+
+#: Agreement expected of C with the NumPy code at SAMPLE_STATE, norm-wise relative. Both evaluate
+#: the same instruction list; double differs only by libm rounding (a few ulp over ~100
+#: operations), float32 by its 6e-8 unit roundoff times the same growth.
+C_DOUBLE_TOLERANCE = 1e-12
+C_FLOAT32_TOLERANCE = 1e-5
+
+
+def relative_error(value: np.ndarray, reference: np.ndarray) -> float:
+    """‖value - reference‖ / ‖reference‖ (the absolute error where the reference is zero)."""
+    scale = np.linalg.norm(reference)
+    gap = np.linalg.norm(np.asarray(value, dtype=float) - reference)
+    return float(gap / scale) if scale else float(gap)
+
+
+def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR):
+    """(file, relative error of xdot at SAMPLE_STATE, tolerance) for every generated C file."""
+    rows = []
+    for group in all_groups():
+        reference = load_plant(params.path, group.model).xdot(SAMPLE_STATE, SAMPLE_TORQUES)
+        for rel, language in group.files().items():
+            if language is NUMPY or not rel.endswith(".c"):
+                continue
+            library = build_and_load(out_dir / rel, build_dir)
+            extra = (params.vector(),) if library.with_params else ()
+            (value,) = library.call("xdot", SAMPLE_STATE, SAMPLE_TORQUES, *extra)
+            tolerance = C_FLOAT32_TOLERANCE if language is C_FLOAT32 else C_DOUBLE_TOLERANCE
+            rows.append((rel, relative_error(value, reference), tolerance))
+    return rows
+
+
+def upright_linearization(params: PhysicalParams, model: str) -> control.StateSpace:
+    """xdot = A x + B u about UPRIGHT_STATE, all states measured."""
+    A, B = load_plant(params.path, model).linearization(UPRIGHT_STATE, UPRIGHT_TORQUES)
+    return control.ss(A, B, np.eye(8), np.zeros((8, 2)))
+
+
+def _poles_text(poles: np.ndarray) -> str:
+    nonzero = sorted((p for p in poles if abs(p) > 1e-9), key=lambda p: (p.real, p.imag))
+    zeros = len(poles) - len(nonzero)
+    parts = [f"{p.real:+.4g}" if abs(p.imag) < 1e-12 else f"{p.real:+.4g}{p.imag:+.4g}j" for p in nonzero]
+    return ", ".join(parts + ([f"0 (x{zeros})"] if zeros else []))
+
+
+def main_job_summary(params: PhysicalParams, build_dir: Path,
+                     out_dir: Path = DEFAULT_OUT_DIR) -> tuple[str, bool]:
+    """The summary `make` prints (one screen), and whether every C file agreed within tolerance."""
+    lines = [f"twip: parameters {params.path} (sha256 {params.sha256[:12]}...)", ""]
+    stale = [f"{group.model}/{group.flavour}" for group in all_groups()
+             if stale_files(group, params, out_dir)]
+    lines.append(f"generated/: {'STALE: ' + ', '.join(stale) if stale else 'current for these inputs'}")
+    lines += ["", "generated C (host gcc, -Wall -Wextra -Werror) against generated NumPy, xdot at",
+              f"x = {SAMPLE_STATE.tolist()}, u = {SAMPLE_TORQUES.tolist()}:"]
+    failures = 0
+    for rel, error, tolerance in c_agreement(params, build_dir, out_dir):
+        ok = error <= tolerance
+        failures += not ok
+        lines.append(f"  {'ok  ' if ok else 'FAIL'} {rel:38s} relative error {error:.1e} (<= {tolerance:.0e})")
+    lines += ["", "upright equilibrium (x = 0, u = 0), poles of the linearization (python-control):"]
+    for model in ("derived", "paper"):
+        system = upright_linearization(params, model)
+        rank = np.linalg.matrix_rank(control.ctrb(system.A, system.B))
+        velocity = list(VELOCITY_SUBSYSTEM)
+        sub_rank = np.linalg.matrix_rank(control.ctrb(system.A[np.ix_(velocity, velocity)],
+                                                      system.B[velocity, :]))
+        unstable = max(p.real for p in system.poles())
+        lines.append(f"  {model:8s} {_poles_text(system.poles())}")
+        lines.append(f"  {'':8s} largest real part {unstable:.4g} 1/s; controllability rank {rank}/8, "
+                     f"of (omega, v, theta, theta_dot) {sub_rank}/4")
+    lines += ["  (at rest y, and x against x_v, are reached only by turning, which a linearization",
+              "   does not see; the inner loop's subsystems (7)-(9) are the 4-state block)"]
+    if failures:
+        lines.append(f"\n{failures} generated C file(s) disagree with the NumPy code beyond tolerance")
+    return "\n".join(lines) + "\n", failures == 0
