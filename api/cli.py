@@ -62,12 +62,16 @@ def _summary(args) -> int:
     from twip.verify.summary import main_job_summary
 
     text, agreed = main_job_summary(load_params(args.params), Path(args.build_dir))
+    if not agreed:
+        print(text, end="", file=sys.stderr)
+        return 1
     if args.out:
         from twip.derivation.files import write_atomically
 
         write_atomically(Path(args.out), text)
-    print(text, end="")
-    return 0 if agreed else 1
+    else:
+        print(text, end="")
+    return 0
 
 
 def parser() -> argparse.ArgumentParser:
@@ -98,7 +102,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = with_params(commands.add_parser("summary", help="compile the generated C, compare with Python, summarise"))
     p.add_argument("--build-dir", metavar="DIR", default="build/host")
-    p.add_argument("--out", metavar="PATH", help="also write the summary to this file")
+    p.add_argument("--out", metavar="PATH", help="write the summary to this file instead of printing it "
+                   "(a failing summary is printed on stderr and not written)")
     p.set_defaults(run=_summary)
     return top
 

@@ -19,6 +19,7 @@ from twip.codegen.languages import C_FLOAT32, NUMPY
 from twip.params import PhysicalParams
 
 from .host_c import build_and_load
+from .tolerances import DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
 #: A moving, turning, tilted state and a small torque pair: every term of xdot is nonzero here.
 SAMPLE_STATE = np.array([0.1, 0.2, 0.3, 0.5, 0.1, 0.4, 0.1, 0.2])
@@ -30,22 +31,10 @@ UPRIGHT_TORQUES = np.zeros(2)
 #: State slots of the inner loop's subsystems (7)-(9): omega, v, theta, theta_dot.
 VELOCITY_SUBSYSTEM = (3, 5, 6, 7)
 
-#: Agreement expected of C with the NumPy code at SAMPLE_STATE, norm-wise relative. Both evaluate
-#: the same instruction list; double differs only by libm rounding (a few ulp over ~100
-#: operations), float32 by its 6e-8 unit roundoff times the same growth.
-C_DOUBLE_TOLERANCE = 1e-12
-C_FLOAT32_TOLERANCE = 1e-5
-
-
-def relative_error(value: np.ndarray, reference: np.ndarray) -> float:
-    """‖value - reference‖ / ‖reference‖ (the absolute error where the reference is zero)."""
-    scale = np.linalg.norm(reference)
-    gap = np.linalg.norm(np.asarray(value, dtype=float) - reference)
-    return float(gap / scale) if scale else float(gap)
-
 
 def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR):
-    """(file, relative error of xdot at SAMPLE_STATE, tolerance) for every generated C file."""
+    """(file, relative error of xdot at SAMPLE_STATE, tolerance) for every generated C file;
+    the tolerances are those of `tolerances`."""
     rows = []
     for group in all_groups():
         reference = load_plant(params.path, group.model).xdot(SAMPLE_STATE, SAMPLE_TORQUES)
@@ -55,7 +44,7 @@ def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT
             library = build_and_load(out_dir / rel, build_dir)
             extra = (params.vector(),) if library.with_params else ()
             (value,) = library.call("xdot", SAMPLE_STATE, SAMPLE_TORQUES, *extra)
-            tolerance = C_FLOAT32_TOLERANCE if language is C_FLOAT32 else C_DOUBLE_TOLERANCE
+            tolerance = FLOAT32_RTOL if language is C_FLOAT32 else DOUBLE_RTOL
             rows.append((rel, relative_error(value, reference), tolerance))
     return rows
 
