@@ -1,0 +1,48 @@
+"""Helpers of the tests: seeded random operating points and parameter-file variants."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from twip.params import DEFAULT_PARAMS_PATH
+from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
+
+__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "SEEDS", "random_parameters",
+           "random_point", "relative_error", "write_params"]
+
+#: Seeds of the random states; fixed so that a failure reproduces.
+SEEDS = (0, 1, 2, 3, 4)
+
+
+def random_point(seed: int):
+    """A state over the operating range (tilt up to 0.5 rad, speeds up to 1.5 m/s and 2 rad/s)
+    and wheel torques up to 0.3 N m."""
+    rng = np.random.default_rng(seed)
+    state = np.array([
+        rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(-np.pi, np.pi), rng.uniform(-2, 2),
+        rng.uniform(-3, 3), rng.uniform(-1.5, 1.5), rng.uniform(-0.5, 0.5), rng.uniform(-2, 2),
+    ])
+    torques = rng.uniform(-0.3, 0.3, size=2)
+    return state, torques
+
+
+def random_parameters(seed: int, nominal) -> np.ndarray:
+    """Table 1 values each scaled by a factor in [0.5, 2]: a different vehicle."""
+    rng = np.random.default_rng(1000 + seed)
+    return np.asarray(nominal) * rng.uniform(0.5, 2.0, size=len(nominal))
+
+
+def write_params(path: Path, **changes) -> Path:
+    """A copy of the shipped parameter file with some values replaced (None removes a key)."""
+    lines = []
+    for line in DEFAULT_PARAMS_PATH.read_text().splitlines():
+        key = line.split("=")[0].strip() if "=" in line else None
+        if key in changes:
+            if changes[key] is not None:
+                lines.append(f"{key} = {changes[key]}")
+            continue
+        lines.append(line)
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,50 @@
+"""The `twip` console script: bad input is one line on stderr, exit status 2, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from twip.cli import main
+
+from tests.support import write_params
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "twip", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("command", ["generate", "paper-diff", "summary"])
+def test_bad_parameter_file_exits_2_and_writes_nothing(tmp_path, command):
+    bad = write_params(tmp_path / "bad.toml", m="-2.0")
+    out = tmp_path / "out"
+    extra = {"generate": ["--out", str(out)], "paper-diff": ["--out", str(out / "report.md")],
+             "summary": ["--build-dir", str(out), "--out", str(out / "summary.txt")]}[command]
+    result = _run(command, "--params", str(bad), *extra)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert result.stderr.count("\n") == 1
+    assert result.stderr.startswith(f"twip: error: {bad}: key 'm': expected a positive finite number")
+    assert not out.exists()
+
+
+def test_generate_into_existing_folder_changes_nothing_on_bad_input(tmp_path, generated_copy):
+    before = {p: p.read_bytes() for p in generated_copy.rglob("*") if p.is_file()}
+    bad = write_params(tmp_path / "bad.toml", D=None)
+    assert main(["generate", "--params", str(bad), "--out", str(generated_copy)]) == 2
+    after = {p: p.read_bytes() for p in generated_copy.rglob("*") if p.is_file()}
+    assert after == before
+
+
+def test_unknown_model_is_a_usage_error():
+    result = _run("generate", "--model", "nonsense")
+    assert result.returncode == 2
+    assert "invalid choice: 'nonsense'" in result.stderr
+
+
+def test_check_passes_on_committed_tree():
+    result = _run("check")
+    assert result.returncode == 0, result.stderr
+    assert "every generated file is what the current inputs give" in result.stdout

@@ -1,0 +1,117 @@
+"""The derivation against an independent one (Kane's method), and its internal consistency."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+import sympy.physics.mechanics as me
+
+from twip.derivation import cache, load_model, source_hash
+from twip.derivation.derived_model import affine_form
+from twip.derivation.lagrange_dalembert import ReducedDynamics
+from twip.derivation.symbols import (
+    PARAMETERS, STATE, D, delta, omega, r, tau_l, tau_r, theta, theta_dot, v,
+)
+
+from tests.support import DERIVATION_RTOL, SEEDS, random_parameters, random_point, relative_error
+from tests.kane_twip import kane_model
+
+
+@pytest.fixture(scope="module")
+def kane():
+    return kane_model()
+
+
+@pytest.fixture(scope="module")
+def derived():
+    return load_model("derived")
+
+
+def _plain(kane, expr):
+    """Kane's dynamicsymbols replaced by the derivation's plain symbols."""
+    u_omega, u_v, u_theta = kane.speeds
+    k_delta, k_theta = kane.angles
+    k_tau_l, k_tau_r = kane.torques
+    return expr.subs({u_omega: omega, u_v: v, u_theta: theta_dot, k_delta: delta, k_theta: theta,
+                      k_tau_l: tau_l, k_tau_r: tau_r})
+
+
+def test_mass_matrix_equals_kane_symbolically(kane, derived):
+    residual = (_plain(kane, kane.mass_matrix) - derived["M_bar"]).applyfunc(sp.simplify)
+    assert residual == sp.zeros(3, 3)
+
+
+def test_forcing_equals_kane_symbolically(kane, derived):
+    z = sp.Matrix([omega, v, theta_dot])
+    ours = derived["B_bar"] * sp.Matrix([tau_l, tau_r]) - derived["G_bar"] - derived["V_bar"] * z
+    residual = (_plain(kane, kane.remainder) - ours).applyfunc(lambda e: sp.simplify(sp.expand_trig(e)))
+    assert residual == sp.zeros(3, 1)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_accelerations_equal_kane_numerically(kane, lambdified, params, seed):
+    """z_dot from Kane's equations against xdot of the derivation, at random states of random
+    vehicles (parameters 0.5x..2x Table 1)."""
+    state, torques = random_point(seed)
+    p = random_parameters(seed, params.vector())
+    values = dict(zip(STATE, state)) | dict(zip(PARAMETERS, p)) | {tau_l: torques[0], tau_r: torques[1]}
+    mass = np.array(_plain(kane, kane.mass_matrix).subs(values).evalf(), dtype=float)
+    rest = np.array(_plain(kane, kane.remainder).subs(values).evalf(), dtype=float).ravel()
+    kane_rates = np.linalg.solve(mass, rest)
+    ours = np.asarray(lambdified["derived"]["xdot"](state, torques, p), dtype=float).ravel()
+    assert relative_error(ours[[3, 5, 7]], kane_rates) <= DERIVATION_RTOL
+
+
+def test_velocity_map_is_paper_eq_2(derived):
+    # q_dot = [theta_l_dot, theta_r_dot, theta_dot] = H [omega, v, theta_dot]  (2)
+    H = sp.Matrix([[-D / (2 * r), 1 / r, 0], [D / (2 * r), 1 / r, 0], [0, 0, 1]])
+    assert (derived["H"] - H).applyfunc(sp.simplify) == sp.zeros(3, 3)
+
+
+def test_models_in_q_and_z_are_the_same_dynamics(derived):
+    """With q_dot = H z_dot and H constant: M_bar = H^T M H, B_bar = H^T B, G_bar = H^T G, and
+    the velocity terms map the same way (eq. 1 -> eq. 3)."""
+    H = derived["H"]
+    assert (H.T * derived["M"] * H - derived["M_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 3)
+    assert (H.T * derived["B"] - derived["B_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 2)
+    assert (H.T * derived["G"] - derived["G_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 1)
+    theta_l_dot, theta_r_dot = sp.symbols("theta_l_dot theta_r_dot", real=True)
+    q_dot = H * sp.Matrix([omega, v, theta_dot])
+    in_q = (derived["V"] * sp.Matrix([theta_l_dot, theta_r_dot, theta_dot])).subs(
+        {theta_l_dot: q_dot[0], theta_r_dot: q_dot[1]})
+    residual = (H.T * in_q - derived["V_bar"] * sp.Matrix([omega, v, theta_dot])).applyfunc(sp.simplify)
+    assert residual == sp.zeros(3, 1)
+
+
+def test_beta_is_the_determinant_of_the_balance_block(derived):
+    assert sp.simplify(derived["beta"][0] - (derived["P"][0] * derived["Q"][0]
+                       - (derived["M_bar"][1, 2]) ** 2)) == 0
+
+
+def test_affine_form_refuses_coupled_inputs():
+    """tau_omega reaching v would break the split of eqs. (4)-(6); the derivation must say so."""
+    coupled = ReducedDynamics(sp.eye(3), sp.zeros(3, 1), sp.zeros(3, 1),
+                              sp.Matrix([[-1, 1], [1, 1], [1, 0]]), sp.eye(3))
+    with pytest.raises(ArithmeticError, match="should vanish"):
+        affine_form(coupled)
+
+
+def test_cache_reruns_only_on_source_change(tmp_path, monkeypatch):
+    first = load_model("paper", cache_dir=tmp_path)
+    assert cache.cached_hash("paper", tmp_path) == source_hash()
+
+    def refuse():
+        raise AssertionError("derivation reran although its source did not change")
+    monkeypatch.setitem(cache._BUILDERS, "paper", refuse)
+    again = load_model("paper", cache_dir=tmp_path)
+    assert all(again[k] == first[k] for k in first.expressions)
+    assert cache.ensure_current("paper", tmp_path) is False
+
+    monkeypatch.setattr(cache, "source_hash", lambda: "0" * 64)  # as after an edit of derivation/
+    with pytest.raises(AssertionError, match="reran"):
+        load_model("paper", cache_dir=tmp_path)
+
+
+def test_parameter_values_are_not_a_derivation_input():
+    assert all(path.suffix == ".py" for path in cache.source_files())

@@ -1,0 +1,86 @@
+"""generated/ is committed, current, deterministic, and only what a change makes stale is rewritten."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from twip.codegen import Group, all_groups, generate, render
+from twip.params import load_params
+from twip.verify.staleness import stale_generated_files
+
+from tests.support import write_params
+
+BAKED = {rel for g in all_groups() if g.flavour == "baked" for rel in g.files()}
+PARAM = {rel for g in all_groups() if g.flavour == "param" for rel in g.files()}
+
+
+def test_committed_generated_is_current(params, committed_generated):
+    """The CI staleness test: a fresh generation into a temporary folder equals generated/."""
+    stale = stale_generated_files(params, committed_generated)
+    assert not stale, "stale generated files (run `make generate` and commit): " + ", ".join(stale)
+
+
+@pytest.mark.parametrize("hash_seed", ["0", "4242"])
+def test_generation_is_independent_of_hash_seed(hash_seed):
+    """Byte-identical output whatever the interpreter's string-hash seed (set and dict order)."""
+    env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+    result = subprocess.run([sys.executable, "-m", "twip", "check"], capture_output=True, text=True, env=env)
+    assert result.returncode == 0, result.stderr
+
+
+def test_rendering_twice_gives_the_same_bytes(params):
+    group = Group("derived", "baked")
+    assert render(group, params) == render(group, params)
+
+
+def test_staleness_names_the_stale_file(params, generated_copy):
+    edited = generated_copy / "derived" / "twip_derived_f32.c"
+    edited.write_text(edited.read_text().replace("sinf(", "sin(", 1))
+    (generated_copy / "paper" / "param.py").unlink()
+    assert stale_generated_files(params, generated_copy) == ["derived/twip_derived_f32.c", "paper/param.py"]
+    result = subprocess.run([sys.executable, "-m", "twip", "check", "--out", str(generated_copy)],
+                            capture_output=True, text=True)
+    assert result.returncode == 1
+    assert f"stale: {edited}" in result.stderr
+
+
+def test_changing_m_regenerates_the_baked_files_only(tmp_path, generated_copy):
+    heavier = load_params(write_params(tmp_path / "twip.toml", m=3.0))
+    before = {rel: (generated_copy / rel).read_bytes() for rel in BAKED | PARAM}
+    lines = []
+    written = generate(heavier, generated_copy, report=lines.append)
+    assert set(written) == BAKED
+    assert all((generated_copy / rel).read_bytes() == before[rel] for rel in PARAM)
+    assert all((generated_copy / rel).read_bytes() != before[rel] for rel in BAKED)
+    assert sorted(" ".join(line.split("(")[0].split()) for line in lines) == [
+        "regenerated derived/baked", "regenerated paper/baked",
+        "up to date derived/param", "up to date paper/param"]
+    assert "m = 3.0" not in (generated_copy / "derived" / "baked.py").read_text()  # value, not text
+    assert "'m': 3.0" in (generated_copy / "derived" / "baked.py").read_text()
+    # and then the staleness test passes again, for the new values
+    assert stale_generated_files(heavier, generated_copy) == []
+
+
+def test_second_run_writes_nothing_and_touches_current_files(params, generated_copy):
+    old = 1_000_000_000
+    for path in generated_copy.rglob("*"):
+        os.utime(path, (old, old))
+    lines = []
+    assert generate(params, generated_copy, report=lines.append) == []
+    assert all(line.startswith("up to date") for line in lines) and len(lines) == 4
+    for rel in BAKED | PARAM:
+        assert (generated_copy / rel).stat().st_mtime > old  # newer than its prerequisites for make
+
+
+def test_generated_files_carry_the_banner(committed_generated, params):
+    for rel in BAKED | PARAM:
+        head = "\n".join((committed_generated / rel).read_text().splitlines()[:9])
+        assert "DO NOT EDIT" in head
+        assert "derivation: sha256 " in head and "inputs: " in head
+        assert "sympy 1.14.0" in head and "casadi 3.8.2" in head
+        if rel in BAKED:
+            assert f"sha256 {params.sha256}" in head

@@ -1,0 +1,80 @@
+"""What the paper prints against what the derivation gives: the disagreements are recorded here,
+term by term, so that neither a change of the derivation nor of the printed variant goes unseen."""
+
+from __future__ import annotations
+
+import pytest
+import sympy as sp
+
+from twip.derivation.symbols import D, J_W, M_W, l, m, omega, r, theta, v
+from twip.verify import paper_diff
+
+pytestmark = pytest.mark.slow  # sympy simplify of every printed term: about a minute
+
+#: The printed terms that differ from the derivation (see build/paper-diff.md for the sizes).
+DIFFERING = {
+    "alpha", "M_bar[0][0]", "M_bar[1][1]", "M_bar[1][2]", "M_bar[2][1]", "(V_bar z)[0]",
+    "(V_bar z)[1]", "B_bar[0][0]", "B_bar[0][1]", "B_bar[1][0]", "B_bar[1][1]", "f1", "f2", "f3", "g1",
+}
+
+
+@pytest.fixture(scope="module")
+def rows(params):
+    return {row.term: row for row in paper_diff.compare(params)}
+
+
+def test_differing_terms_are_the_recorded_ones(rows):
+    assert len(rows) == 40
+    assert {term for term, row in rows.items() if not row.agrees} == DIFFERING
+
+
+def test_agreeing_terms_agree_numerically_too(rows):
+    for term, row in rows.items():
+        if row.agrees:
+            assert row.relative_size < 1e-12, term
+
+
+def test_yaw_inertia_counts_each_wheel_at_D_not_D_over_2(rows):
+    """The printed alpha = D^2 (2 M_W + J_W / r^2) + J_delta puts each wheel at distance D from the
+    yaw axis (as if D were the half-track); with D the distance between the wheels (Table 1) the
+    wheel masses contribute 2 M_W (D/2)^2 and the wheel spin J_W D^2 / (2 r^2)."""
+    expected = D**2 * (J_W + 3 * M_W * r**2) / (2 * r**2)
+    assert sp.simplify(rows["alpha"].difference - expected) == 0
+    assert rows["g1"].printed_value / rows["g1"].derived_value == pytest.approx(1.2957, rel=1e-3)
+
+
+def test_f2_f3_miss_the_centrifugal_terms_of_the_rolling_constraint(rows, models):
+    """Writing the Lagrangian in (omega, v, theta_dot) as if they were free coordinates loses the
+    omega^2 terms the constraint forces carry: in f2 -P m l sin(theta) omega^2 / beta, in f3
+    +m^2 l^2 sin(theta) cos(theta) omega^2 / beta."""
+    derived = models["derived"]
+    P, beta = derived["P"][0], derived["beta"][0]
+    s, c = sp.sin(theta), sp.cos(theta)
+    assert sp.simplify(rows["f2"].difference + P * m * l * s * omega**2 / beta) == 0
+    assert sp.simplify(rows["f3"].difference - m**2 * l**2 * s * c * omega**2 / beta) == 0
+
+
+def test_f1_misses_the_coupling_of_speed_and_tilt(rows):
+    """The derived yaw drift has -m l sin(theta) v omega / M_bar[0][0] (the axle's speed v
+    couples with the body's lean); the printed f1 lacks any v, which at the typical state
+    makes it about 9 times too small."""
+    assert v in rows["f1"].derived.free_symbols and v not in rows["f1"].printed.free_symbols
+    assert rows["f1"].printed_value / rows["f1"].derived_value == pytest.approx(0.1075, rel=1e-3)
+
+
+def test_paper_eq_3_is_inconsistent_with_its_eqs_4_to_6(params):
+    verdicts = {term: diff == 0 for term, diff, _, _ in paper_diff.paper_self_consistency(params)}
+    assert verdicts == {"f1": False, "f2": False, "f3": False, "g1": True, "g2": False, "g3": False}
+
+
+def test_row_2_of_eq_3_differs_only_in_its_mass_matrix():
+    row_2 = paper_diff.row_scaling()[2]
+    assert row_2[1] == 1
+    assert row_2[2] == {"M_bar": False, "V_bar z": True, "G_bar": True, "B_bar": True}
+
+
+def test_report_names_every_differing_term(params, rows, tmp_path):
+    text = paper_diff.report(params, list(rows.values()))
+    for term in DIFFERING:
+        assert f"| {term} | " in text and "**differs**" in text.split(f"| {term} | ")[1].split("\n")[0]
+    assert "15 differ" in text and "do not edit" in text
