@@ -1,0 +1,103 @@
+"""Benchmark of regeneration (a report, not a test): what a user waits for after an edit.
+
+Three cases, each the median of several runs, each run the same `twip` commands `make` runs:
+
+- full: derivation from an empty cache, then code generation of every group into an empty folder;
+- parameter-only: after a change of the body mass m, regeneration of the baked groups (the cache
+  and the run-time-parameter groups current);
+- no-op make: `make` in the checkout with everything current.
+
+Targets (issue #2): parameter-only <= 0.2 x full; no-op make under 1 s. Ratios are against the
+full run measured in the same invocation. Nothing here writes to generated/ of the checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS, FLAVOURS = ("derived", "paper"), ("baked", "param")
+
+
+def _timed(commands, env) -> float:
+    start = time.perf_counter()
+    for command in commands:
+        subprocess.run(command, check=True, env=env, cwd=ROOT, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start
+
+
+def _generate(python, params, out, flavours):
+    return [[python, "-m", "twip", "generate", "--params", str(params), "--out", str(out),
+             "--model", model, "--flavour", flavour] for model in MODELS for flavour in flavours]
+
+
+def full_run(python: str, work: Path) -> float:
+    cache, out = work / "cache", work / "generated"
+    shutil.rmtree(cache, ignore_errors=True)
+    shutil.rmtree(out, ignore_errors=True)
+    env = dict(os.environ, TWIP_CACHE_DIR=str(cache))
+    commands = [[python, "-m", "twip", "derive"]] + _generate(python, ROOT / "params/twip.toml", out, FLAVOURS)
+    return _timed(commands, env)
+
+
+def parameter_only_run(python: str, work: Path, mass: float) -> float:
+    """Regenerate after m changed; `work` holds the cache and generated/ of a full run."""
+    params = work / "twip.toml"
+    text = (ROOT / "params/twip.toml").read_text()
+    params.write_text("\n".join(f"m = {mass}" if line.startswith("m ") else line
+                                for line in text.splitlines()) + "\n")
+    env = dict(os.environ, TWIP_CACHE_DIR=str(work / "cache"))
+    return _timed(_generate(python, params, work / "generated", ("baked",)), env)
+
+
+def noop_make_run(make: str, python: str) -> float:
+    return _timed([[make, "--no-print-directory", "-C", str(ROOT), f"PYTHON={python}"]], dict(os.environ))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--python", default=sys.executable)
+    parser.add_argument("--make", default="make")
+    parser.add_argument("--runs", type=int, default=3, help="runs of the full case (others: 2x)")
+    parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench.md")
+    args = parser.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
+        work = Path(tmp)
+        full = [full_run(args.python, work) for _ in range(args.runs)]
+        # alternate the mass so that every run finds the baked groups stale
+        param = [parameter_only_run(args.python, work, 2.5 + (k % 2)) for k in range(2 * args.runs)]
+    noop_make_run(args.make, args.python)  # bring the checkout's build/ up to date first
+    noop = [noop_make_run(args.make, args.python) for _ in range(2 * args.runs)]
+
+    t_full, t_param, t_noop = (statistics.median(s) for s in (full, param, noop))
+    rows = [
+        ("full: derivation (empty cache) + codegen", t_full, len(full), 1.0, "baseline"),
+        ("parameter-only (m changed)", t_param, len(param), t_param / t_full, "<= 0.2 x full"),
+        ("no-op make", t_noop, len(noop), t_noop / t_full, "< 1 s"),
+    ]
+    met = {"<= 0.2 x full": t_param / t_full <= 0.2, "< 1 s": t_noop < 1.0, "baseline": True}
+    lines = ["# Regeneration benchmark", "",
+             f"Python {sys.version.split()[0]}, {os.cpu_count()} CPUs; medians of the runs given.", "",
+             "| case | median [s] | runs | ratio to full | target | met |", "|---|---|---|---|---|---|"]
+    lines += [f"| {name} | {t:.3f} | {n} | {ratio:.4f} | {target} | {'yes' if met[target] else '**no**'} |"
+              for name, t, n, ratio, target in rows]
+    text = "\n".join(lines) + "\n"
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp_out = args.out.with_suffix(".tmp")
+    tmp_out.write_text(text)
+    tmp_out.replace(args.out)
+    print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
