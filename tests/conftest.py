@@ -13,9 +13,17 @@ from twip.derivation import load_model
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.params import DEFAULT_PARAMS_PATH, load_params
 
+from tests.support import TABLE_1, write_params
+
 @pytest.fixture(scope="session")
 def params():
     return load_params(DEFAULT_PARAMS_PATH)
+
+
+@pytest.fixture(scope="session")
+def table_1_params(tmp_path_factory):
+    """The paper's Table 1 values, whatever the shipped file holds now."""
+    return load_params(write_params(tmp_path_factory.mktemp("table1") / "twip.toml", **TABLE_1))
 
 
 @pytest.fixture(scope="session", params=["derived", "paper"])

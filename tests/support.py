@@ -9,8 +9,13 @@ import numpy as np
 from twip.params import DEFAULT_PARAMS_PATH
 from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
-__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "SEEDS", "random_parameters",
+__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "SEEDS", "TABLE_1", "random_parameters",
            "random_point", "relative_error", "write_params"]
+
+#: Table 1 of the paper: the shipped parameter file's values, which a user may change; tests whose
+#: expected numbers come from the paper use a copy with these values (`table_1_params`).
+TABLE_1 = {"g": 9.8, "M_W": 0.03, "m": 2.0, "r": 0.04, "l": 0.1, "J_W": 3.17e-5,
+           "J_theta": 0.003, "J_delta": 0.002, "D": 0.17}
 
 #: Seeds of the random states; fixed so that a failure reproduces.
 SEEDS = (0, 1, 2, 3, 4)

@@ -48,8 +48,9 @@ def test_staleness_names_the_stale_file(params, generated_copy):
     assert f"stale: {edited}" in result.stderr
 
 
-def test_changing_m_regenerates_the_baked_files_only(tmp_path, generated_copy):
-    heavier = load_params(write_params(tmp_path / "twip.toml", m=3.0))
+def test_changing_m_regenerates_the_baked_files_only(params, tmp_path, generated_copy):
+    mass = 1.5 * params.values["m"]
+    heavier = load_params(write_params(tmp_path / "twip.toml", m=mass))
     before = {rel: (generated_copy / rel).read_bytes() for rel in BAKED | PARAM}
     lines = []
     written = generate(heavier, generated_copy, report=lines.append)
@@ -59,8 +60,7 @@ def test_changing_m_regenerates_the_baked_files_only(tmp_path, generated_copy):
     assert sorted(" ".join(line.split("(")[0].split()) for line in lines) == [
         "regenerated derived/baked", "regenerated paper/baked",
         "up to date derived/param", "up to date paper/param"]
-    assert "m = 3.0" not in (generated_copy / "derived" / "baked.py").read_text()  # value, not text
-    assert "'m': 3.0" in (generated_copy / "derived" / "baked.py").read_text()
+    assert f"'m': {mass!r}" in (generated_copy / "derived" / "baked.py").read_text()
     # and then the staleness test passes again, for the new values
     assert stale_generated_files(heavier, generated_copy) == []
 

@@ -19,8 +19,9 @@ DIFFERING = {
 
 
 @pytest.fixture(scope="module")
-def rows(params):
-    return {row.term: row for row in paper_diff.compare(params)}
+def rows(table_1_params):
+    """Sized with Table 1 values: the ratios asserted below are the paper's vehicle's."""
+    return {row.term: row for row in paper_diff.compare(table_1_params)}
 
 
 def test_differing_terms_are_the_recorded_ones(rows):
@@ -62,8 +63,8 @@ def test_f1_misses_the_coupling_of_speed_and_tilt(rows):
     assert rows["f1"].printed_value / rows["f1"].derived_value == pytest.approx(0.1075, rel=1e-3)
 
 
-def test_paper_eq_3_is_inconsistent_with_its_eqs_4_to_6(params):
-    verdicts = {term: diff == 0 for term, diff, _, _ in paper_diff.paper_self_consistency(params)}
+def test_paper_eq_3_is_inconsistent_with_its_eqs_4_to_6(table_1_params):
+    verdicts = {term: diff == 0 for term, diff, _, _ in paper_diff.paper_self_consistency(table_1_params)}
     assert verdicts == {"f1": False, "f2": False, "f3": False, "g1": True, "g2": False, "g3": False}
 
 
@@ -73,8 +74,8 @@ def test_row_2_of_eq_3_differs_only_in_its_mass_matrix():
     assert row_2[2] == {"M_bar": False, "V_bar z": True, "G_bar": True, "B_bar": True}
 
 
-def test_report_names_every_differing_term(params, rows, tmp_path):
-    text = paper_diff.report(params, list(rows.values()))
+def test_report_names_every_differing_term(table_1_params, rows):
+    text = paper_diff.report(table_1_params, list(rows.values()))
     for term in DIFFERING:
         assert f"| {term} | " in text and "**differs**" in text.split(f"| {term} | ")[1].split("\n")[0]
     assert "15 differ" in text and "do not edit" in text

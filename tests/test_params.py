@@ -6,18 +6,18 @@ import pytest
 
 from twip.params import DEFAULT_PARAMS_PATH, PARAMETER_NAMES, ParamsError, load_params
 
-from tests.support import write_params
+from tests.support import TABLE_1, write_params
 
-TABLE_1 = {"g": 9.8, "M_W": 0.03, "m": 2.0, "r": 0.04, "l": 0.1, "J_W": 3.17e-5,
-           "J_theta": 0.003, "J_delta": 0.002, "D": 0.17}
-
-
-def test_shipped_file_holds_table_1():
+def test_shipped_file_is_valid():
     params = load_params()
     assert params.path == DEFAULT_PARAMS_PATH
-    assert params.values == TABLE_1
-    assert params.vector() == [TABLE_1[name] for name in PARAMETER_NAMES]
+    assert list(params.values) == list(PARAMETER_NAMES)
     assert len(params.sha256) == 64
+
+
+def test_values_come_in_the_order_of_the_parameter_vector(table_1_params):
+    assert table_1_params.values == TABLE_1
+    assert table_1_params.vector() == [TABLE_1[name] for name in PARAMETER_NAMES]
 
 
 @pytest.mark.parametrize("changes, key, expected", [

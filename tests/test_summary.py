@@ -21,8 +21,8 @@ def test_summary_of_the_committed_tree(params, tmp_path, committed_generated):
     assert len(text.splitlines()) <= 25  # one screen
 
 
-def test_summary_fails_for_values_the_baked_code_does_not_hold(tmp_path, committed_generated):
-    heavier = load_params(write_params(tmp_path / "twip.toml", m=3.0))
+def test_summary_fails_for_values_the_baked_code_does_not_hold(params, tmp_path, committed_generated):
+    heavier = load_params(write_params(tmp_path / "twip.toml", m=1.5 * params.values["m"]))
     text, agreed = main_job_summary(heavier, tmp_path / "host", committed_generated)
     assert not agreed
     assert "STALE: derived/baked, paper/baked" in text
