@@ -36,7 +36,7 @@ def _macros(prefix: str, functions: list[BuiltFunction]) -> str:
     for port in _ports(functions):
         lines.append(f"/* {port.name}: {port.description} */")
         lines.append(f"#define {_size_macro(prefix, port)} {port.size}")
-        if port.name in ("x", "u", "p"):
+        if all(slot.isidentifier() for slot in port.slots):
             for index, slot in enumerate(port.slots):
                 lines.append(f"#define {_macro_name(prefix, port.name, slot)} {index}")
     return "\n".join(lines)

@@ -15,6 +15,10 @@ from pathlib import Path
 
 from twip.derivation import MODEL_NAMES, load_model, source_hash
 from twip.derivation.files import write_atomically
+from twip.derivation.control_laws import COMBINATIONS
+from twip.derivation.control_symbols import (
+    CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, REFERENCE_NAMES,
+)
 from twip.derivation.symbols import PARAMETERS, STATE_NAMES, TORQUE_NAMES
 from twip.params import PhysicalParams
 
@@ -87,7 +91,10 @@ def render(group: Group, params: PhysicalParams) -> dict[str, str]:
         if language is NUMPY:
             constants = {"MODEL": group.model, "FLAVOUR": group.flavour,
                          "STATE": STATE_NAMES, "INPUTS": TORQUE_NAMES,
-                         "PARAMETERS": tuple(str(s) for s in PARAMETERS)}
+                         "PARAMETERS": tuple(str(s) for s in PARAMETERS),
+                         "REFERENCE": REFERENCE_NAMES, "CONTROLLER_STATE": CONTROLLER_STATE_NAMES,
+                         "GAINS": GAIN_NAMES, "DIAGNOSTICS": DIAGNOSTIC_NAMES,
+                         "CONTROLLERS": {f"control_{name}": laws for name, laws in COMBINATIONS.items()}}
             if baked:
                 constants["PARAMETER_VALUES"] = dict(zip(constants["PARAMETERS"], params.vector()))
             doc = (f"TWIP model '{group.model}' ({_FLAVOUR_TEXT[group.flavour]}): generated NumPy "

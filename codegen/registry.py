@@ -12,6 +12,11 @@ from dataclasses import dataclass
 import casadi as ca
 
 from twip.derivation import Model
+from twip.derivation.control_laws import COMBINATIONS
+from twip.derivation.control_symbols import (
+    CONTROLLER_STATE, CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, GAINS, REFERENCE,
+    REFERENCE_NAMES,
+)
 from twip.derivation.symbols import PARAMETERS, STATE, STATE_NAMES, TORQUE_NAMES, TORQUES
 
 from .sympy_to_casadi import SympyToCasadi
@@ -21,11 +26,13 @@ FLAVOURS = ("baked", "param")
 
 @dataclass(frozen=True)
 class Port:
-    """An array argument: its C/Python name, the meaning of each slot, and a short description."""
+    """An array argument: its C/Python name, the meaning of each slot, and a short description;
+    for an input, the SymPy symbols its slots hold."""
 
     name: str
     slots: tuple[str, ...]
     description: str
+    symbols: tuple = ()
 
     @property
     def size(self) -> int:
@@ -36,9 +43,14 @@ def _matrix_slots(name: str, rows: int, cols: int) -> tuple[str, ...]:
     return tuple(f"{name}[{i}][{j}]" for i in range(rows) for j in range(cols))
 
 
-STATE_PORT = Port("x", STATE_NAMES, "state")
-INPUT_PORT = Port("u", TORQUE_NAMES, "wheel motor torques [N m]")
-PARAMETER_PORT = Port("p", tuple(str(s) for s in PARAMETERS), "physical parameters (Table 1), SI units")
+STATE_PORT = Port("x", STATE_NAMES, "state", STATE)
+INPUT_PORT = Port("u", TORQUE_NAMES, "wheel motor torques [N m]", TORQUES)
+PARAMETER_PORT = Port("p", tuple(str(s) for s in PARAMETERS), "physical parameters (Table 1), SI units",
+                      PARAMETERS)
+REFERENCE_PORT = Port("r", REFERENCE_NAMES, "reference pose and velocities", REFERENCE)
+CONTROLLER_STATE_PORT = Port("c", CONTROLLER_STATE_NAMES, "controller state (zeros before the first step)",
+                             CONTROLLER_STATE)
+GAIN_PORT = Port("k", GAIN_NAMES, "gains and control period (params/control.toml)", GAINS)
 
 
 @dataclass(frozen=True)
@@ -88,6 +100,16 @@ SPECS: tuple[FunctionSpec, ...] = (
         ((Port("A", _matrix_slots("A", 8, 8), "dF/dx, row-major 8x8"), "jacobian:xdot/x"),
          (Port("B", _matrix_slots("B", 8, 2), "dF/du, row-major 8x2"), "jacobian:xdot/u")),
     ),
+) + tuple(
+    FunctionSpec(
+        f"control_{name}", f"Controller step, inner loop {inner}, outer loop {outer} (7)-(37): "
+        "torques, next controller state, diagnostics.",
+        (STATE_PORT, REFERENCE_PORT, CONTROLLER_STATE_PORT, GAIN_PORT),
+        ((Port("u", TORQUE_NAMES, "wheel motor torques [N m]"), f"control_{name}:u"),
+         (Port("c_next", CONTROLLER_STATE_NAMES, "controller state after this step"), f"control_{name}:c_next"),
+         (Port("diag", DIAGNOSTIC_NAMES, "diagnostics of this step"), f"control_{name}:log")),
+    )
+    for name, (inner, outer) in COMBINATIONS.items()
 )
 
 
@@ -114,12 +136,12 @@ def build_functions(model: Model, flavour: str, parameter_values: list[float] | 
         raise ValueError(f"flavour '{flavour}': expected one of {', '.join(FLAVOURS)}")
     if (flavour == "baked") != (parameter_values is not None):
         raise ValueError("parameter values are required for the baked flavour and only for it")
-    x = ca.SX.sym("x", len(STATE))
-    u = ca.SX.sym("u", len(TORQUES))
-    p = ca.SX.sym("p", len(PARAMETERS))
-    symbols = {STATE_PORT.name: x, INPUT_PORT.name: u, PARAMETER_PORT.name: p}
-    mapping = {**dict(zip(STATE, ca.vertsplit(x))), **dict(zip(TORQUES, ca.vertsplit(u))),
-               **dict(zip(PARAMETERS, ca.vertsplit(p)))}
+    ports = {port.name: port for spec in SPECS for port in spec.inputs} | {"p": PARAMETER_PORT}
+    symbols = {name: ca.SX.sym(name, port.size) for name, port in ports.items()}
+    mapping = {}
+    for name, port in ports.items():
+        mapping.update(zip(port.symbols, ca.vertsplit(symbols[name])))
+    p = symbols["p"]
     converter = SympyToCasadi(mapping)
     built = []
     for spec in SPECS:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .control_laws import control_expressions
 from .model import Model
 from .state_space import plant_rhs
 from .symbols import D, J_W, J_delta, J_theta, M_W, g, l, m, omega, r, theta, theta_dot
@@ -53,4 +54,4 @@ def build() -> Model:
         "M_bar": M_bar, "V_bar": V_bar, "G_bar": G_bar, "B_bar": B_bar, "H": H,
         "alpha": sp.Matrix([alpha]), "P": sp.Matrix([P]), "Q": sp.Matrix([Q]),
         "beta": sp.Matrix([beta]), "f": f, "g": gains, "xdot": plant_rhs(f, gains),
-    })
+    } | control_expressions(f, gains))

@@ -18,6 +18,7 @@ from twip.codegen import CodegenError, Group, SPECS
 from twip.codegen.languages import C_DOUBLE, C_FLOAT32
 from twip.codegen.registry import build_functions
 from twip.codegen.sympy_to_casadi import SympyToCasadi
+from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.verify.host_c import DOUBLE_LIBM, build_and_load, undefined_symbols
 
@@ -51,8 +52,22 @@ def casadi_functions(models, params):
             for name in models for flavour in ("baked", "param")}
 
 
-def _inputs(spec_name, state, torques):
-    return (state, torques) if spec_name in ("xdot", "linearization") else (state,)
+def _inputs(spec, state, torques, seed):
+    """Arguments of `spec` (without p): the random state and torques, and for the controllers a
+    random reference, controller state (started, so every difference term is live) and gains."""
+    rng = np.random.default_rng(2000 + seed)
+    values = {"x": state, "u": torques,
+              "r": np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)]),
+              "c": np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE_NAMES) - 1), 1.0),
+              "k": _gains(rng)}
+    return tuple(values[port.name] for port in spec.inputs)
+
+
+def _gains(rng):
+    k = rng.uniform(0.1, 2.0, len(GAIN_NAMES))
+    k[GAIN_NAMES.index("dt")] = 1e-3
+    k[GAIN_NAMES.index("rasmc_model_based")] = rng.integers(0, 2)
+    return k
 
 
 def _parameters(flavour, seed, params):
@@ -71,7 +86,7 @@ def test_c_equals_numpy_and_casadi(variant, seed, libraries, casadi_functions, p
     extra = (p,) if flavour == "param" else ()
     tolerance = FLOAT32_RTOL if language.single else DOUBLE_RTOL
     for spec in SPECS:
-        args = _inputs(spec.name, state, torques) + extra
+        args = _inputs(spec, state, torques, seed) + extra
         c_out = library.call(spec.name, *args)
         py_out = getattr(numpy_code, spec.name)(*args)
         py_out = py_out if isinstance(py_out, tuple) else (py_out,)

@@ -1,0 +1,184 @@
+"""The paper's control laws, derived symbolically from a model's f and g (eqs. (7)-(37)).
+
+Every law is one discrete-time controller step: from the measured state x, the reference r, the
+controller state c and the gains k it gives the wheel torques u = (tau_l, tau_r), the next
+controller state and diagnostics. The controller state is updated by explicit Euler over the
+control period dt (a gain), which is how an MCU runs it. The nominal model is the model the law is
+derived from; the plant may differ (that is the robustness study).
+
+Conventions, written once here because the printed text is not consistent:
+
+- Inner-loop errors follow (11): e_omega = omega - omega_d and e_delta = delta - delta_d with
+  delta_d = integral of omega_d, so that e_delta_dot = e_omega as (11) uses. (The text defines
+  e_delta = delta_r - delta; that sign would flip c_1 e_omega in (11).) Likewise e_xv = x_v - x_vd
+  with x_vd = integral of v_d, and e_xv_dot = e_v where (14) and phi_2 print e_v_dot.
+- S = alpha s_2 + s_3 (15) gives S_dot = ... + alpha (f_2 + g_2 tau_v - v_d_dot); (16) prints
+  -v_d_dot without the factor alpha. Here it has it.
+- 2-RASMC: z_aux_dot = -tau_nom, as (25) and (31) need; (24) prints -tau_com. sigma starts at 0
+  (z_aux(0) = -z(0)); r_hat starts at 0.
+- v_d_dot and omega_d_dot (in phi_1, phi_2) are backward differences of the outer loop's outputs
+  over one period. Backstepping's omega_dot (37) is fed omega_d_dot: it equals omega_dot under the
+  ideal inner loop that the proof of Theorem 5 assumes, and the measured omega cannot be
+  differentiated usefully (the sliding-mode inner loop accelerates it at up to g_1 tau_omega, of
+  order 10^4 rad/s^2, in the first periods; fed that, v_d of (37) jumps by tens of m/s).
+- The outer loop's heading error delta_e = delta_r - delta (33) is wrapped to (-pi, pi].
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .control_symbols import (
+    CONTROLLER_STATE, CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, GAINS, delta_r, omega_r,
+    v_r, x_r, y_r,
+)
+from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
+
+INNER_LAWS = ("pid", "smc", "stw", "rasmc")
+OUTER_LAWS = ("dmlf", "backstepping", "direct")
+
+#: Generated controllers: function name -> (inner law, outer law). The first six are Table 5
+#: (2-SMC in Table 7 is the 2-RASMC inner loop); the last two are the inner-loop study of 4.1.4,
+#: where omega_d = omega_r and v_d = v_r are given directly.
+COMBINATIONS = {
+    "p_d": ("pid", "dmlf"), "p_b": ("pid", "backstepping"),
+    "s_d": ("smc", "dmlf"), "s_b": ("smc", "backstepping"),
+    "2s_d": ("rasmc", "dmlf"), "2s_b": ("rasmc", "backstepping"),
+    "stw_direct": ("stw", "direct"), "rasmc_direct": ("rasmc", "direct"),
+}
+#: The paper's names of Table 5.
+TABLE_5 = {"P-D": "p_d", "P-B": "p_b", "S-D": "s_d", "S-B": "s_b", "2S-D": "2s_d", "2S-B": "2s_b"}
+
+
+def tracking_errors():
+    """x_e, y_e, delta_e of (33), delta_e wrapped to (-pi, pi]."""
+    c, s = sp.cos(delta), sp.sin(delta)
+    heading = sp.atan2(sp.sin(delta_r - delta), sp.cos(delta_r - delta))
+    return c * (x_r - x) + s * (y_r - y), -s * (x_r - x) + c * (y_r - y), heading
+
+
+def dmlf(k, x_e, y_e, delta_e):
+    """The direct-Lyapunov tracking law of ref. [16] (Kanayama et al.)."""
+    v_d = v_r * sp.cos(delta_e) + k["k_x"] * x_e
+    omega_d = omega_r + v_r * (k["k_y"] * y_e + k["k_delta"] * sp.sin(delta_e))
+    return v_d, omega_d
+
+
+def backstepping_omega_d(k, y_e, delta_e):
+    """omega_d of (37)."""
+    return omega_r + 2 * k["lambda_3"] * v_r * y_e * sp.cos(delta_e / 2) + k["lambda_4"] * sp.sin(delta_e / 2)
+
+
+def backstepping_v_d(k, x_e, y_e, delta_e, omega_dot):
+    """v_d of (37); tanh(omega) is of the measured omega, omega_dot as given."""
+    l1, l2 = k["lambda_1"], k["lambda_2"]
+    t = sp.tanh(omega)
+    return (v_r * sp.cos(delta_e) + l1 * t * omega * x_e - l1 * t * (v_r * sp.sin(delta_e) + l2 * y_e)
+            + l2 * x_e - l1 * (1 - t**2) * omega_dot * y_e)
+
+
+def _super_twisting(surface, gain):
+    """-k |s|^(1/2) sign(s) of (12), (17), (23), (31)."""
+    return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
+
+
+def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
+    """One controller step for the model with drift f and gains g of (4)-(6).
+
+    Returns
+    -------
+    dict with "u" (tau_l, tau_r), "c_next" (next controller state, in the order of
+    CONTROLLER_STATE_NAMES) and "log" (DIAGNOSTIC_NAMES).
+    """
+    if inner not in INNER_LAWS or outer not in OUTER_LAWS:
+        raise ValueError(f"law ({inner!r}, {outer!r}): expected inner in {INNER_LAWS}, outer in {OUTER_LAWS}")
+    k = dict(zip(GAIN_NAMES, GAINS))
+    c = dict(zip(CONTROLLER_STATE_NAMES, CONTROLLER_STATE))
+    dt, started = k["dt"], c["started"]
+    f_1, f_2, f_3 = f
+    g_1, g_2, g_3 = g
+
+    def since_start(previous, initial):
+        """The stored value, or `initial` at the first step."""
+        return started * previous + (1 - started) * initial
+
+    def rate(value, previous):
+        """Backward difference over one period; zero at the first step."""
+        return started * (value - previous) / dt
+
+    # Outer loop (33)-(37).
+    x_e, y_e, delta_e = tracking_errors()
+    if outer == "dmlf":
+        v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
+    elif outer == "backstepping":
+        omega_d = backstepping_omega_d(k, y_e, delta_e)
+        v_d = backstepping_v_d(k, x_e, y_e, delta_e, rate(omega_d, c["omega_d_prev"]))
+    else:
+        v_d, omega_d = v_r, omega_r
+    v_d_dot, omega_d_dot = rate(v_d, c["v_d_prev"]), rate(omega_d, c["omega_d_prev"])
+
+    # Inner-loop errors and sliding surfaces.
+    delta_d = since_start(c["delta_d"], delta)
+    x_vd = since_start(c["x_vd"], x_v)
+    e_delta, e_omega = delta - delta_d, omega - omega_d
+    e_xv, e_v = x_v - x_vd, v - v_d
+    s_1 = k["c_1"] * e_delta + e_omega                               # (10)
+    s_2 = k["c_2"] * e_xv + e_v                                      # (13)
+    s_3 = k["c_3"] * theta + theta_dot                               # (13)
+    S = k["alpha_s"] * s_2 + s_3                                     # (15)
+    phi_1 = k["c_1"] * e_omega + f_1 - omega_d_dot                   # (11)
+    phi_2 = (k["alpha_s"] * k["c_2"] * e_v + k["c_3"] * theta_dot    # (16), alpha on v_d_dot
+             + k["alpha_s"] * f_2 + f_3 - k["alpha_s"] * v_d_dot)
+    psi = k["alpha_s"] * g_2 + g_3                                   # (16)
+
+    updates = {"delta_d": delta_d + dt * omega_d, "x_vd": x_vd + dt * v_d, "v_d_prev": v_d,
+               "omega_d_prev": omega_d, "started": sp.Integer(1)}
+    sigma_1 = sigma_2 = sp.Integer(0)
+    if inner == "pid":  # Table 6; tau_v: the balance loop on theta plus the speed loop on e_v
+        e_omega_dot, e_v_dot = rate(e_omega, c["e_omega_prev"]), rate(e_v, c["e_v_prev"])
+        tau_omega = -(k["kp_omega"] * e_omega + k["ki_omega"] * c["i_omega"] + k["kd_omega"] * e_omega_dot)
+        tau_v = (k["kp_theta"] * theta + k["ki_theta"] * c["i_theta"] + k["kd_theta"] * theta_dot
+                 + k["kp_v"] * e_v + k["ki_v"] * c["i_v"] + k["kd_v"] * e_v_dot)
+        updates |= {"i_omega": c["i_omega"] + dt * e_omega, "i_v": c["i_v"] + dt * e_v,
+                    "i_theta": c["i_theta"] + dt * theta, "e_omega_prev": e_omega, "e_v_prev": e_v}
+    elif inner == "smc":  # exponential reaching law on the same surfaces
+        tau_omega = (-phi_1 - k["eps_1"] * sp.sign(s_1) - k["eta_1"] * s_1) / g_1
+        tau_v = (-phi_2 - k["eps_2"] * sp.sign(S) - k["eta_2"] * S) / psi
+    elif inner == "stw":
+        tau_omega = (-phi_1 + _super_twisting(s_1, k["k_1"]) + c["v_1"]) / g_1       # (12)
+        tau_v = (-phi_2 + _super_twisting(S, k["k_3"]) + c["v_2"]) / psi            # (17)
+        updates |= {"v_1": c["v_1"] - dt * k["k_2"] * sp.sign(s_1),                 # (12)
+                    "v_2": c["v_2"] - dt * k["k_4"] * sp.sign(S)}                   # (17)
+    else:  # rasmc, (18)-(31)
+        model_based = k["rasmc_model_based"]
+        loops = []
+        for surface, equivalent, gain, k_int, z_aux, r_hat, v_int, gamma, nominal in (
+                (s_1, -phi_1, k["k_1"], k["k_2"], "z_aux1", "r_hat1", "v_3", k["gamma_1"], g_1),
+                (S, -phi_2, k["k_3"], k["k_4"], "z_aux2", "r_hat2", "v_4", k["gamma_2"], psi)):
+            aux = since_start(c[z_aux], -surface)                     # sigma(0) = 0
+            tau_nom = _super_twisting(surface, gain) + c[v_int]       # (23)
+            sigma = surface + aux                                      # (24)
+            tau_com = -c[r_hat] * sp.sign(sigma)                       # (26)
+            printed = tau_nom + tau_com                                # (21)
+            with_model = (equivalent + tau_nom + tau_com) / nominal    # (12)/(17) + (24)-(27)
+            loops.append((model_based * with_model + (1 - model_based) * printed, sigma))
+            updates |= {v_int: c[v_int] - dt * k_int * sp.sign(surface),  # (23)
+                        z_aux: aux - dt * tau_nom,                          # (25): z_aux_dot = -tau_nom
+                        r_hat: c[r_hat] + dt * sp.Abs(sigma) / gamma}       # (27)
+        (tau_omega, sigma_1), (tau_v, sigma_2) = loops
+
+    c_next = sp.Matrix([updates.get(name, c[name]) for name in CONTROLLER_STATE_NAMES])
+    torques = sp.Matrix([(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2])  # tau_l, tau_r
+    diagnostics = dict(v_d=v_d, omega_d=omega_d, x_e=x_e, y_e=y_e, delta_e=delta_e, e_omega=e_omega,
+                       e_v=e_v, s_1=s_1, S=S, sigma_1=sigma_1, sigma_2=sigma_2, tau_omega=tau_omega,
+                       tau_v=tau_v)
+    return {"u": torques, "c_next": c_next, "log": sp.Matrix([diagnostics[n] for n in DIAGNOSTIC_NAMES])}
+
+
+def control_expressions(f: sp.Matrix, g: sp.Matrix) -> dict[str, sp.Matrix]:
+    """Model expressions ``control_<name>:<part>`` for every combination of `COMBINATIONS`."""
+    out = {}
+    for name, (inner, outer) in COMBINATIONS.items():
+        for part, value in control_law(f, g, inner, outer).items():
+            out[f"control_{name}:{part}"] = value
+    return out
