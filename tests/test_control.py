@@ -1,0 +1,208 @@
+"""The control laws: generated code against the SymPy laws, the stability algebra, the trajectories,
+and closed-loop behaviour (including a deliberately broken law that must fail the same check)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from twip.codegen.registry import build_functions
+from twip.derivation import Model
+from twip.derivation import control_laws
+from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
+from twip.derivation.symbols import PARAMETERS, STATE
+from twip.derivation.trajectories import curve, hexagon_reference, reference, smooth_reference, t
+from twip.params.settings import load_control, load_scenarios
+from twip.verify import lyapunov
+from twip.verify.closed_loop import CBackend, NumpyBackend, Run, gain_vector, simulate
+
+from tests.support import DOUBLE_RTOL, SEEDS, random_point, relative_error
+
+#: A backward difference over the control period is divided by dt = 1e-3, which multiplies the
+#: rounding of its two terms by 1e3: generated code against lambdify agrees to ~1e-13 there.
+CONTROLLER_RTOL = 1e3 * DOUBLE_RTOL
+
+
+def _random_controller_inputs(seed):
+    rng = np.random.default_rng(3000 + seed)
+    state, _ = random_point(seed)
+    r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)])
+    c = np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE) - 1), 1.0)
+    k = rng.uniform(0.1, 2.0, len(GAINS))
+    k[GAIN_NAMES.index("dt")] = 1e-3
+    k[GAIN_NAMES.index("rasmc_model_based")] = seed % 2
+    return state, r, c, k
+
+
+@pytest.fixture(scope="module")
+def sympy_laws(models):
+    args = (sp.Matrix(STATE), sp.Matrix(REFERENCE), sp.Matrix(CONTROLLER_STATE), sp.Matrix(GAINS),
+            sp.Matrix(PARAMETERS))
+    return {(model, name): [sp.lambdify(args, models[model][f"control_{name}:{part}"], "numpy", cse=True)
+                            for part in ("u", "c_next", "log")]
+            for model in models for name in control_laws.COMBINATIONS}
+
+
+@pytest.mark.parametrize("name", list(control_laws.COMBINATIONS))
+@pytest.mark.parametrize("seed", SEEDS)
+def test_generated_controllers_equal_the_sympy_laws(model_name, name, seed, sympy_laws, params):
+    state, r, c, k = _random_controller_inputs(seed)
+    p = np.array(params.vector())
+    generated = NumpyBackend(model_name).controller(f"control_{name}")(state, r, c, k, p)
+    for part, ours, exact in zip(("u", "c_next", "log"), generated, sympy_laws[(model_name, name)]):
+        assert relative_error(ours, np.ravel(exact(state, r, c, k, p))) <= CONTROLLER_RTOL, part
+
+
+def test_first_step_initialises_the_integrators(params):
+    """With c = 0 (started = 0) the inner-loop references start at the measured heading and
+    position and every difference term is zero."""
+    code = NumpyBackend("derived")
+    state, r, _, k = _random_controller_inputs(0)
+    _, c_next, diag = code.controller("control_2s_b")(state, r, np.zeros(len(CONTROLLER_STATE)), k,
+                                                     np.array(params.vector()))
+    names = code.code.CONTROLLER_STATE
+    v_d, omega_d = diag[0], diag[1]
+    dt = k[GAIN_NAMES.index("dt")]
+    assert c_next[names.index("delta_d")] == pytest.approx(state[2] + dt * omega_d, rel=1e-12)
+    assert c_next[names.index("x_vd")] == pytest.approx(state[4] + dt * v_d, rel=1e-12)
+    assert c_next[names.index("started")] == 1.0
+    # sigma starts at zero (z_aux(0) = -z(0)), eq. (24)
+    assert diag[code.code.DIAGNOSTICS.index("sigma_1")] == pytest.approx(0.0, abs=1e-12)
+    assert diag[code.code.DIAGNOSTICS.index("sigma_2")] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_theorem_5_algebra():
+    """V_dot of (38) under (37) is (40) exactly when omega = omega_d (the ideal inner loop)."""
+    residual = lyapunov.backstepping_residual() - lyapunov.backstepping_inner_loop_term()
+    assert sp.simplify(residual) == 0
+
+
+def test_dmlf_lyapunov_rate_is_negative_semidefinite():
+    V_dot, expected = lyapunov.dmlf_lyapunov_rate()
+    assert sp.simplify(V_dot - expected) == 0
+
+
+def test_super_twisting_gain_conditions_of_table_3():
+    """Theorems 1 and 2: Table 3's gains admit disturbance-rate bounds L of about 7 and 11."""
+    assert lyapunov.super_twisting_lipschitz_bound(5, 12) == pytest.approx(math.sqrt(595 / 12))
+    assert lyapunov.super_twisting_lipschitz_bound(10, 15) == pytest.approx(math.sqrt(3800 / 32))
+    assert lyapunov.super_twisting_lipschitz_bound(5, 1) == 0.0
+    assert math.isnan(lyapunov.super_twisting_lipschitz_bound(2, 12))
+
+
+@pytest.mark.parametrize("kind, shape", [("circle", {"radius": 1.0, "v_r": 0.5}),
+                                         ("trifolium", {"rho": 5.0, "w": 0.05})])
+def test_smooth_references_are_the_curve_s_derivatives(kind, shape):
+    """v_r, delta_r, omega_r against central differences of the curve (step 1e-4 s: truncation
+    ~1e-8, rounding ~1e-12, so 1e-6 relative holds with margin)."""
+    ref = smooth_reference(kind, shape)
+    position = sp.lambdify(t, curve(kind, shape), "numpy")
+    h = 1e-4
+    for time in np.linspace(0.3, 60.0, 17):
+        (x0, y0), (x1, y1) = position(time - h), position(time + h)
+        vx, vy = (x1 - x0) / (2 * h), (y1 - y0) / (2 * h)
+        x_r, y_r, delta_r, v_r, omega_r = ref(time)
+        assert (x_r, y_r) == pytest.approx(position(time), rel=1e-12, abs=1e-12)
+        assert v_r == pytest.approx(math.hypot(vx, vy), rel=1e-6)
+        assert math.remainder(delta_r - math.atan2(vy, vx), 2 * math.pi) == pytest.approx(0, abs=1e-6)
+        delta_before, delta_after = ref(time - h)[2], ref(time + h)[2]
+        assert omega_r == pytest.approx(math.remainder(delta_after - delta_before, 2 * math.pi) / (2 * h),
+                                        rel=1e-5, abs=1e-7)
+
+
+def test_hexagon_reference():
+    ref = hexagon_reference(4.0, 0.5)
+    assert ref(0.0)[:2] == pytest.approx([4.0, 0.0])
+    assert ref(8.0)[:2] == pytest.approx([2.0, 4.0 * math.sin(math.pi / 3)])
+    assert ref(48.0)[:2] == pytest.approx([4.0, 0.0])   # one lap
+    assert ref(4.0)[2] == pytest.approx(2 * math.pi / 3) and ref(12.0)[2] == pytest.approx(math.pi)
+    assert ref(30.0)[3:] == pytest.approx([0.5, 0.0])
+
+
+# --- closed loop --------------------------------------------------------------------------------
+
+#: Bounds for 2S-B on the circle, from our own run (derived model, shipped files, 1 kHz, 20 s): the
+#: peak tilt was 0.66 rad (the first swing while the vehicle turns towards the circle) and the
+#: position error over the last 5 s stayed below 1e-4 m (9.9e-5). The bounds leave margin for small
+#: edits of gains or parameters: tilt below 1.0 rad (50 %), final position error below 1e-3 m (10x).
+PEAK_TILT_BOUND = 1.0
+FINAL_POSITION_ERROR_BOUND = 1e-3
+CIRCLE_SECONDS = 20.0
+
+
+def _circle_run(params, gains=None):
+    scenarios, control = load_scenarios(), load_control()
+    circle = scenarios.trajectories["circle"]
+    x0 = np.zeros(8)
+    x0[:3] = circle.start
+    x0[6] = scenarios.initial_theta
+    k = gains if gains is not None else gain_vector(control, GAIN_NAMES)
+    return Run("control_2s_b", reference(circle), x0, CIRCLE_SECONDS, k, np.array(params.vector()))
+
+
+def tracks_the_circle(log) -> tuple[bool, str]:
+    """The closed-loop acceptance check: upright throughout, position error small at the end."""
+    if log.diverged:
+        return False, f"diverged at {log.diverged_at:.3f} s"
+    peak = np.abs(log.column("theta")).max()
+    last = log.time > log.time[-1] - 5.0
+    error = np.hypot(log.column("x_e"), log.column("y_e"))[last].max()
+    ok = bool(peak < PEAK_TILT_BOUND and error < FINAL_POSITION_ERROR_BOUND)
+    return ok, f"peak |theta| {peak:.3g} rad, position error over the last 5 s {error:.3g} m"
+
+
+@pytest.fixture(scope="module")
+def numpy_circle_log(params):
+    return simulate(_circle_run(params), NumpyBackend("derived"))
+
+
+def test_2s_b_tracks_the_circle(numpy_circle_log):
+    ok, why = tracks_the_circle(numpy_circle_log)
+    assert ok, why
+
+
+class _CasadiBackend:
+    """Controllers straight from CasADi Functions of (possibly altered) SymPy laws."""
+
+    def __init__(self, model: Model, plant: NumpyBackend):
+        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
+        self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
+
+    def controller(self, name):
+        function = self._functions[name]
+        return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))
+
+
+def test_a_broken_law_fails_the_same_check(models, params, monkeypatch):
+    """Flip the sign of the super-twisting term, -k |s|^(1/2) sign(s) -> +k |s|^(1/2) sign(s),
+    in both inner loops of 2S-B: the closed-loop check above must reject it."""
+    original = control_laws._super_twisting
+    monkeypatch.setattr(control_laws, "_super_twisting", lambda s, k: -original(s, k))
+    derived = models["derived"]
+    broken = control_laws.control_law(derived["f"], derived["g"], "rasmc", "backstepping")
+    expressions = dict(derived.expressions) | {f"control_2s_b:{part}": value for part, value in
+                                               {"u": broken["u"], "c_next": broken["c_next"],
+                                                "log": broken["log"]}.items()}
+    backend = _CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
+    ok, why = tracks_the_circle(simulate(_circle_run(params), backend))
+    assert not ok, f"the broken law passed: {why}"
+
+
+@pytest.mark.cc
+def test_c_and_numpy_backends_give_the_same_run(params, tmp_path, numpy_circle_log):
+    """Both evaluate the same instruction list in IEEE double; over 20 s of closed loop with
+    sign() switching, trajectories stay within 1e-9 (seen: bit-identical)."""
+    c_log = simulate(_circle_run(params), CBackend("derived", tmp_path))
+    assert relative_error(c_log.state, numpy_circle_log.state) <= 1e-9
+
+
+def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
+    path = numpy_circle_log.save(tmp_path / "runs" / "circle.npz")
+    data = np.load(path)
+    assert list(data["state_names"]) == list(numpy_circle_log.names["state"])
+    assert np.array_equal(data["state"], numpy_circle_log.state)
+    assert math.isnan(float(data["diverged_at"]))
+    assert not list(tmp_path.glob("runs/.*"))  # no temporary left behind
