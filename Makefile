@@ -5,6 +5,7 @@
 #   make generate    regenerate only the generated files whose inputs changed
 #   make test        the test suite (what CI runs)
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
+#   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
 #   make bench       build/bench.md: timings of full, parameter-only and no-op regeneration
 #   make clean       remove build/ (generated/ is committed and stays)
 #
@@ -25,7 +26,7 @@ CODEGEN_SRC := $(wildcard codegen/*.py codegen/templates/*.in)
 MODELS := derived paper
 
 .DELETE_ON_ERROR:
-.PHONY: all generate test paper-diff bench clean distclean
+.PHONY: all generate test paper-diff paper bench clean distclean
 
 all: build/summary.txt
 	@cat build/summary.txt
@@ -70,6 +71,15 @@ paper-diff: build/paper-diff.md
 
 build/paper-diff.md: $(foreach model,$(MODELS),build/derivation/$(model).json) $(PARAMS) verify/paper_diff.py | $(VENV)
 	$(TWIP) paper-diff --params $(PARAMS) --out $@
+
+CONTROL := params/control.toml
+SCENARIOS := params/scenarios.toml
+
+paper: build/paper/report.md
+	@echo "wrote build/paper/ (report.md, table7.csv, table7.md, figures per model)"
+
+build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard verify/*.py verify/data/*.csv) | $(VENV)
+	$(TWIP) paper --params $(PARAMS) --control $(CONTROL) --scenarios $(SCENARIOS) --out build/paper
 
 bench: | $(VENV)
 	$(PYTHON) bench/regeneration.py --make "$(MAKE)" --python "$(abspath $(PYTHON))" --out build/bench.md

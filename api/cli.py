@@ -74,6 +74,18 @@ def _summary(args) -> int:
     return 0
 
 
+def _paper(args) -> int:
+    from twip.params import load_params
+    from twip.params.settings import load_control, load_scenarios
+    from twip.verify.paper_study import run_paper_study
+
+    params, control = load_params(args.params), load_control(args.control)
+    scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
+    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, args.model or MODELS)
+    print(f"wrote {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     commands = top.add_subparsers(dest="command", required=True)
@@ -105,6 +117,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="PATH", help="write the summary to this file instead of printing it "
                    "(a failing summary is printed on stderr and not written)")
     p.set_defaults(run=_summary)
+
+    p = with_params(commands.add_parser("paper", help="simulate the paper's study; Table 7, figures, report"))
+    p.add_argument("--control", metavar="PATH", help="controller gains (default: params/control.toml)")
+    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: params/scenarios.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/paper")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (default, needs gcc) or the generated NumPy code")
+    p.add_argument("--model", action="append", choices=MODELS)
+    p.set_defaults(run=_paper)
     return top
 
 

@@ -1,0 +1,105 @@
+"""The simulations of the paper's study (sections 4.1.4 and 5), defined from the scenario file.
+
+`study_runs` lists every run of one model variant: the inner-loop study (Table 2 cases, Figs.
+5-8) and the six combinations of Table 5 on the three trajectories (Figs. 10-12, A2-A3).
+`run_all` simulates them with a progress line per run and saves each log.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from twip.derivation.control_laws import TABLE_5
+from twip.derivation.trajectories import reference
+from twip.params import PhysicalParams
+from twip.params.settings import ControlSettings, Scenarios
+
+from .closed_loop import Run, RunLog, gain_vector, simulate
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of the study: `key` names it (and its log file), `group` the figure it feeds."""
+
+    key: str
+    group: str
+    label: str
+    run: Run
+
+
+def _constant(values):
+    r = np.array(values, dtype=float)
+    return lambda t: r
+
+
+def _inner_study(names, params, control, scenarios, cases_form):
+    p = np.array(params.vector())
+    x0 = np.zeros(8)
+    x0[6] = scenarios.initial_theta
+    r = _constant([0.0, 0.0, 0.0, scenarios.inner_v_d, scenarios.inner_omega_d])
+    step_time, masses = scenarios.mass_step_time, scenarios.masses_after_step
+
+    def run(controller, sliding, mass=None, form=None):
+        settings = control if form is None else ControlSettings(control.path, control.rate_hz, form, control.gains)
+        return Run(controller, r, x0, scenarios.inner_duration, gain_vector(settings, names, sliding), p,
+                   mass_step=None if mass is None else (step_time, mass), substeps=scenarios.substeps,
+                   torque_limit=scenarios.torque_limit, log_period=scenarios.log_period,
+                   theta_limit=scenarios.theta_limit)
+
+    cases = scenarios.cases
+    out = [StudyRun(f"fig5/{case}", "fig5", case, run("control_rasmc_direct", cases[case], form=cases_form))
+           for case in cases]
+    out += [StudyRun(f"fig6/{case}", "fig6", case,
+                     run("control_rasmc_direct", cases[case], masses["fig6"], form=cases_form))
+            for case in ("case1", "case2") if case in cases]
+    for fig in ("fig7", "fig8"):
+        out.append(StudyRun(f"{fig}/2-SMC", fig, "2-SMC", run("control_stw_direct", None, masses[fig])))
+        out.append(StudyRun(f"{fig}/2-RASMC", fig, "2-RASMC", run("control_rasmc_direct", None, masses[fig])))
+    # 2-RASMC exactly as printed (tau = tau_nom + tau_com, eq. (21)), Table 3 gains, no uncertainty
+    out.append(StudyRun("printed/2-RASMC", "printed", "2-RASMC as printed",
+                        run("control_rasmc_direct", None, form="printed")))
+    return out
+
+
+def _trajectory_runs(names, params, control, scenarios):
+    p = np.array(params.vector())
+    k = gain_vector(control, names)
+    out = []
+    for name, trajectory in scenarios.trajectories.items():
+        x0 = np.zeros(8)
+        x0[0:3] = trajectory.start
+        x0[6] = scenarios.initial_theta
+        ref = reference(trajectory)
+        for combination, function in TABLE_5.items():
+            out.append(StudyRun(f"{name}/{combination}", name, combination, Run(
+                f"control_{function}", ref, x0, trajectory.duration, k, p, substeps=scenarios.substeps,
+                torque_limit=scenarios.torque_limit, log_period=scenarios.log_period,
+                theta_limit=scenarios.theta_limit)))
+    return out
+
+
+def study_runs(names: tuple[str, ...], params: PhysicalParams, control: ControlSettings,
+               scenarios: Scenarios) -> list[StudyRun]:
+    """Every run of the study for one model; `names` are the generated module's GAINS."""
+    return (_inner_study(names, params, control, scenarios, control.rasmc_form)
+            + _trajectory_runs(names, params, control, scenarios))
+
+
+def run_all(runs: list[StudyRun], backend, log_dir: Path, progress=sys.stderr) -> dict[str, RunLog]:
+    """Simulate `runs`, saving each log as ``<log_dir>/<key>.npz``; one progress line per run."""
+    logs = {}
+    for index, study in enumerate(runs, start=1):
+        start = time.perf_counter()
+        log = simulate(study.run, backend)
+        log.save(Path(log_dir) / f"{study.key}.npz")
+        logs[study.key] = log
+        outcome = f"diverged at {log.diverged_at:.3f} s" if log.diverged else "ok"
+        if progress is not None:
+            print(f"[{index:3d}/{len(runs)}] {backend.model:7s} {study.key:24s} {outcome:22s} "
+                  f"{time.perf_counter() - start:5.1f} s", file=progress, flush=True)
+    return logs
