@@ -14,7 +14,7 @@ from twip.derivation import Model
 from twip.derivation import control_laws
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
-from twip.derivation.trajectories import curve, hexagon_reference, reference, smooth_reference, t
+from twip.verify.trajectories import curve, hexagon_reference, reference, smooth_reference, t
 from twip.params.settings import load_control, load_scenarios
 from twip.verify import lyapunov
 from twip.verify.closed_loop import CBackend, NumpyBackend, Run, gain_vector, simulate
