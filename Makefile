@@ -6,7 +6,8 @@
 #   make test        the test suite (what CI runs)
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
-#   make bench       build/bench.md: timings of full, parameter-only and no-op regeneration
+#   make bench       build/bench.md: full, parameter-only and no-op regeneration;
+#                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline
 #   make clean       remove build/ (generated/ is committed and stays)
 #
 # Every recipe calls the `twip` CLI, so all of it can be done without make. PYTHON=... uses an
@@ -83,6 +84,7 @@ build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard
 
 bench: | $(VENV)
 	$(PYTHON) bench/regeneration.py --make "$(MAKE)" --python "$(abspath $(PYTHON))" --out build/bench.md
+	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
 
 clean:
 	rm -rf build

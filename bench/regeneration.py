@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from twip.derivation.files import write_atomically
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS, FLAVOURS = ("derived", "paper"), ("baked", "param")
 
@@ -91,10 +93,7 @@ def main(argv=None) -> int:
     lines += [f"| {name} | {t:.3f} | {n} | {ratio:.4f} | {target} | {'yes' if met[target] else '**no**'} |"
               for name, t, n, ratio, target in rows]
     text = "\n".join(lines) + "\n"
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp_out = args.out.with_suffix(".tmp")
-    tmp_out.write_text(text)
-    tmp_out.replace(args.out)
+    write_atomically(args.out, text)
     print(text, end="")
     return 0
 

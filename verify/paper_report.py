@@ -144,11 +144,11 @@ def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bo
                     all(w == "2S-B" for w in winners.values()),
                     "; ".join(f"{t}: {w}" for t, w in winners.items())))
 
-    for fig, mass in (("fig7", "m step 1"), ("fig8", "m step 2")):
+    for fig in ("fig7", "fig8"):
         smc, rasmc = logs[f"{fig}/2-SMC"], logs[f"{fig}/2-RASMC"]
         numbers = {name: (_rms_after(log, "e_v", step_time), _rms_after(log, "theta", step_time))
                    for name, log in (("2-SMC", smc), ("2-RASMC", rasmc))}
-        out.append((f"2-RASMC is more robust than 2-SMC to the body-mass step ({fig[3:]}: Fig. {fig[3:]})",
+        out.append((f"2-RASMC is more robust than 2-SMC to the body-mass step of Fig. {fig[3:]}",
                     all(numbers["2-RASMC"][i] < numbers["2-SMC"][i] for i in range(2)),
                     "RMS after the step of e_v, theta: " + "; ".join(
                         f"{n} {v[0]:.3g} m/s, {v[1]:.3g} rad" for n, v in numbers.items())))

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from twip.derivation.control_laws import TABLE_5
-from twip.verify.trajectories import reference
+from .trajectories import reference
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
 
