@@ -206,3 +206,15 @@ def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
     assert np.array_equal(data["state"], numpy_circle_log.state)
     assert math.isnan(float(data["diverged_at"]))
     assert not list(tmp_path.glob("runs/.*"))  # no temporary left behind
+
+
+@pytest.mark.cc
+def test_float32_controller_tracks_the_circle_like_double(params, tmp_path, numpy_circle_log):
+    """The MCU's float32 controller code in the loop (plant in double): it passes the same
+    acceptance check, and its tilt stays within 1e-3 rad of the double run. (float32 rounding of
+    the 1 ms backward differences, ~6e-8 / 1e-3 relative, perturbs the sliding-mode switching;
+    seen: 5e-5 rad.)"""
+    log = simulate(_circle_run(params), CBackend("derived", tmp_path, single=True))
+    ok, why = tracks_the_circle(log)
+    assert ok, why
+    assert np.abs(log.column("theta") - numpy_circle_log.column("theta")).max() < 1e-3

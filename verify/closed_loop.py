@@ -67,12 +67,13 @@ class NumpyBackend:
 
 
 class _CFunction:
-    """A generated C function bound to preallocated double buffers."""
+    """A generated C function bound to preallocated buffers of its precision."""
 
-    def __init__(self, function, sizes_in, sizes_out):
-        self._inputs = [np.zeros(n) for n in sizes_in]
-        self._outputs = [np.zeros(n) for n in sizes_out]
-        pointer = ctypes.POINTER(ctypes.c_double)
+    def __init__(self, function, sizes_in, sizes_out, single=False):
+        dtype, real = (np.float32, ctypes.c_float) if single else (np.float64, ctypes.c_double)
+        self._inputs = [np.zeros(n, dtype=dtype) for n in sizes_in]
+        self._outputs = [np.zeros(n, dtype=dtype) for n in sizes_out]
+        pointer = ctypes.POINTER(real)
         self._pointers = [a.ctypes.data_as(pointer) for a in self._inputs + self._outputs]
         function.restype = None
         function.argtypes = [pointer] * len(self._pointers)
@@ -82,29 +83,38 @@ class _CFunction:
         for buffer, value in zip(self._inputs, args):
             buffer[:] = value
         self._function(*self._pointers)
-        copies = tuple(out.copy() for out in self._outputs)
+        copies = tuple(out.astype(np.float64) for out in self._outputs)
         return copies if len(copies) > 1 else copies[0]
 
 
 class CBackend:
-    """The generated double C (``param`` flavour) of one model, compiled on the host."""
+    """The generated C (``param`` flavour) of one model, compiled on the host.
 
-    def __init__(self, model: str, build_dir: Path, generated: Path = DEFAULT_OUT_DIR):
+    The plant is always the double code. The controller is the double code, or with
+    ``single=True`` the float32 code an MCU runs: each call rounds its arguments to float32, and
+    the controller state it returns is float32-exact.
+    """
+
+    def __init__(self, model: str, build_dir: Path, generated: Path = DEFAULT_OUT_DIR, single: bool = False):
         self.model = model
         self.code = importlib.import_module(f"twip.generated.{model}.param")  # slot names only
-        prefix = f"twip_{model}_param"
-        library = compile_shared(Path(generated) / model / f"{prefix}.c", Path(build_dir), single=False)
-        self._dll = ctypes.CDLL(str(library))
-        self._prefix = prefix
-        n = {"x": 8, "u": 2, "p": len(self.code.PARAMETERS), "r": len(self.code.REFERENCE),
-             "c": len(self.code.CONTROLLER_STATE), "k": len(self.code.GAINS), "d": len(self.code.DIAGNOSTICS)}
-        self.xdot = _CFunction(getattr(self._dll, f"{prefix}_xdot"), (n["x"], n["u"], n["p"]), (n["x"],))
-        self._sizes = n
+        self._single = single
+        self._libraries = {}
+        for precision in {False, single}:
+            prefix = f"twip_{model}_param" + ("_f32" if precision else "")
+            library = compile_shared(Path(generated) / model / f"{prefix}.c", Path(build_dir), single=precision)
+            self._libraries[precision] = (ctypes.CDLL(str(library)), prefix)
+        self._sizes = n = {"x": 8, "u": 2, "p": len(self.code.PARAMETERS), "r": len(self.code.REFERENCE),
+                           "c": len(self.code.CONTROLLER_STATE), "k": len(self.code.GAINS),
+                           "d": len(self.code.DIAGNOSTICS)}
+        dll, prefix = self._libraries[False]
+        self.xdot = _CFunction(getattr(dll, f"{prefix}_xdot"), (n["x"], n["u"], n["p"]), (n["x"],))
 
     def controller(self, name: str) -> Callable:
         n = self._sizes
-        return _CFunction(getattr(self._dll, f"{self._prefix}_{name}"),
-                          (n["x"], n["r"], n["c"], n["k"], n["p"]), (n["u"], n["c"], n["d"]))
+        dll, prefix = self._libraries[self._single]
+        return _CFunction(getattr(dll, f"{prefix}_{name}"), (n["x"], n["r"], n["c"], n["k"], n["p"]),
+                          (n["u"], n["c"], n["d"]), self._single)
 
 
 @dataclass
