@@ -11,7 +11,7 @@ from twip.params.settings import DEFAULT_SCENARIOS_PATH, load_control, load_scen
 from twip.verify.paper_report import TABLE_7_COLUMNS
 from twip.verify.paper_study import run_paper_study
 
-pytestmark = pytest.mark.slow  # 62 short simulations and 18 figures
+pytestmark = pytest.mark.slow  # 64 short simulations and 18 figures
 
 SHORT = {"duration = 30.0": "duration = 0.5", "duration = 62.83185307179586": "duration = 0.5",
          "duration = 48.0": "duration = 0.5", "duration = 20.0": "duration = 0.6",

@@ -181,12 +181,13 @@ def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bo
     return out
 
 
-def report(rows, verdicts: dict[str, list], settings_text: str) -> str:
+def report(rows, verdicts: dict[str, list], settings_text: str, notes: dict[str, list[str]]) -> str:
     lines = ["# The paper's study, reproduced", "", settings_text, "",
              "## Which of the paper's conclusions our runs support", ""]
     for model, items in verdicts.items():
         lines += [f"### model `{model}` (plant and controller)", ""]
         lines += [f"- **{'supported' if ok else 'not supported'}**: {claim}. {numbers}." for claim, ok, numbers in items]
+        lines += ["", "Why runs diverge:", ""] + [f"- {note}" for note in notes.get(model, [])]
         lines.append("")
     lines += ["## Table 7", "", table_7_markdown(rows)]
     return "\n".join(lines) + "\n"

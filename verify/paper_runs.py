@@ -69,6 +69,9 @@ def _inner_study(names, params, control, scenarios, cases_form):
 def _trajectory_runs(names, params, control, scenarios):
     p = np.array(params.vector())
     k = gain_vector(control, names)
+    # Table 6 without its two derivative terms on the velocity errors (see the report's notes)
+    k_no_d = k.copy()
+    k_no_d[[names.index("kd_omega"), names.index("kd_v")]] = 0.0
     out = []
     for name, trajectory in scenarios.trajectories.items():
         x0 = np.zeros(8)
@@ -78,6 +81,11 @@ def _trajectory_runs(names, params, control, scenarios):
         for combination, function in TABLE_5.items():
             out.append(StudyRun(f"{name}/{combination}", name, combination, Run(
                 f"control_{function}", ref, x0, trajectory.duration, k, p, substeps=scenarios.substeps,
+                torque_limit=scenarios.torque_limit, log_period=scenarios.log_period,
+                theta_limit=scenarios.theta_limit)))
+        if name == "circle":
+            out.append(StudyRun("pid-without-d/circle", "pid-without-d", "P-D, kd_omega = kd_v = 0", Run(
+                "control_p_d", ref, x0, trajectory.duration, k_no_d, p, substeps=scenarios.substeps,
                 torque_limit=scenarios.torque_limit, log_period=scenarios.log_period,
                 theta_limit=scenarios.theta_limit)))
     return out

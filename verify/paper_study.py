@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from twip.derivation.files import write_atomically
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
@@ -44,22 +46,48 @@ def _settings_text(params, control, scenarios, backend, models, seconds) -> str:
     ])
 
 
+def observations(model: str, control: ControlSettings, params: PhysicalParams, logs) -> list[str]:
+    """Numbers that explain the divergent runs, from the generated model at the upright state and
+    the run of the PID without its derivative terms."""
+    code = NumpyBackend(model).code
+    _, g = code.fg(np.zeros(8), np.array(params.vector()))
+    pid = control.gains["pid"]
+    loop_omega, loop_v = pid["kd_omega"] * g[0], pid["kd_v"] * g[1]
+    return [
+        f"PID (Table 6) as a discrete controller: the derivative terms act on e_omega and e_v, whose "
+        f"next-period change is g tau dt, so each period multiplies the torque by kd g: "
+        f"kd_omega g1 = {loop_omega:.0f} and kd_v g2 = {loop_v:.0f} at upright (model `{model}`). "
+        "With |kd g| > 1 the torque grows geometrically, with either sign of the feedback. The same "
+        f"PID without the two derivative terms on the circle: {_outcome(logs['pid-without-d/circle'])}.",
+        f"2-RASMC as printed drops the model: with g1 = {g[0]:.0f} 1/(kg m^2) at upright, the "
+        f"'uncertainty' (g1 - 1) tau_omega of (18) is {g[0] - 1:.0f} times tau_omega itself.",
+    ]
+
+
+def _outcome(log) -> str:
+    if log.diverged:
+        return f"diverged at {log.diverged_at:.3f} s"
+    error = float(np.hypot(log.column("x_e")[-1], log.column("y_e")[-1]))
+    return f"stays upright (peak |theta| {np.abs(log.column('theta')).max():.3g} rad), final position error {error:.2g} m"
+
+
 def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios: Scenarios, out_dir: Path,
                     backend: str = "c", models=("derived", "paper"), progress=sys.stderr) -> Path:
     """Run the study; returns the path of the report."""
     out_dir = Path(out_dir)
     start = time.perf_counter()
-    all_logs, verdicts = {}, {}
+    all_logs, verdicts, notes = {}, {}, {}
     for model in models:
         engine = make_backend(backend, model, out_dir / "host")
         logs = run_all(study_runs(engine.code.GAINS, params, control, scenarios), engine,
                        out_dir / model / "runs", progress)
         study_figures(logs, out_dir / model, model)
         verdicts[model] = conclusions(logs, scenarios.mass_step_time)
+        notes[model] = observations(model, control, params, logs)
         all_logs[model] = {key: log for key, log in logs.items() if key.split("/")[0] in TRAJECTORIES}
     rows = table_7_rows(all_logs)
     write_atomically(out_dir / "table7.csv", table_7_csv(rows))
     write_atomically(out_dir / "table7.md", table_7_markdown(rows))
     text = _settings_text(params, control, scenarios, backend, models, time.perf_counter() - start)
-    write_atomically(out_dir / "report.md", report(rows, verdicts, text))
+    write_atomically(out_dir / "report.md", report(rows, verdicts, text, notes))
     return out_dir / "report.md"
