@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-import sympy.physics.mechanics as me
 
 from twip.derivation import cache, load_model, source_hash
 from twip.derivation.derived_model import affine_form
