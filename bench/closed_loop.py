@@ -28,19 +28,15 @@ from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.verify.closed_loop import CBackend, NumpyBackend, Run, gain_vector, simulate
-from twip.verify.trajectories import reference
+from twip.verify.paper_runs import trajectory_run
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def circle_run(duration: float) -> Run:
-    params, control, scenarios = load_params(), load_control(), load_scenarios()
-    circle = scenarios.trajectories["circle"]
-    x0 = np.zeros(8)
-    x0[:3] = circle.start
-    x0[6] = scenarios.initial_theta
-    return Run("control_2s_b", reference(circle), x0, duration, gain_vector(control, GAIN_NAMES),
-               np.array(params.vector()))
+    scenarios = load_scenarios()
+    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", gain_vector(load_control(), GAIN_NAMES),
+                          load_params(), scenarios, duration)
 
 
 def baseline(run: Run) -> np.ndarray:

@@ -14,10 +14,11 @@ from twip.derivation import Model
 from twip.derivation import control_laws
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
-from twip.verify.trajectories import curve, hexagon_reference, reference, smooth_reference, t
+from twip.verify.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.params.settings import load_control, load_scenarios
 from twip.verify import lyapunov
-from twip.verify.closed_loop import CBackend, NumpyBackend, Run, gain_vector, simulate
+from twip.verify.closed_loop import CBackend, NumpyBackend, gain_vector, simulate
+from twip.verify.paper_runs import trajectory_run
 
 from tests.support import DOUBLE_RTOL, SEEDS, random_point, relative_error
 
@@ -133,14 +134,10 @@ FINAL_POSITION_ERROR_BOUND = 1e-3
 CIRCLE_SECONDS = 20.0
 
 
-def _circle_run(params, gains=None):
-    scenarios, control = load_scenarios(), load_control()
-    circle = scenarios.trajectories["circle"]
-    x0 = np.zeros(8)
-    x0[:3] = circle.start
-    x0[6] = scenarios.initial_theta
-    k = gains if gains is not None else gain_vector(control, GAIN_NAMES)
-    return Run("control_2s_b", reference(circle), x0, CIRCLE_SECONDS, k, np.array(params.vector()))
+def _circle_run(params):
+    scenarios = load_scenarios()
+    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", gain_vector(load_control(), GAIN_NAMES),
+                          params, scenarios, CIRCLE_SECONDS)
 
 
 def tracks_the_circle(log) -> tuple[bool, str]:
