@@ -6,11 +6,12 @@ from pathlib import Path
 
 import numpy as np
 
+from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH
 from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
 __all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "SEEDS", "TABLE_1", "random_parameters",
-           "random_point", "relative_error", "write_params"]
+           "random_controller_inputs", "random_point", "relative_error", "write_params"]
 
 #: Table 1 of the paper: the shipped parameter file's values, which a user may change; tests whose
 #: expected numbers come from the paper use a copy with these values (`table_1_params`).
@@ -31,6 +32,19 @@ def random_point(seed: int):
     ])
     torques = rng.uniform(-0.3, 0.3, size=2)
     return state, torques
+
+
+def random_controller_inputs(seed: int):
+    """A reference (pose, v_r in 0.1..1 m/s, omega_r up to 1 rad/s), a started controller state
+    (every difference term live), and gains in 0.1..2 with a 1 ms period and the 2-RASMC form
+    alternating with the seed."""
+    rng = np.random.default_rng(3000 + seed)
+    r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)])
+    c = np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE_NAMES) - 1), 1.0)
+    k = rng.uniform(0.1, 2.0, len(GAIN_NAMES))
+    k[GAIN_NAMES.index("dt")] = 1e-3
+    k[GAIN_NAMES.index("rasmc_model_based")] = seed % 2
+    return r, c, k
 
 
 def random_parameters(seed: int, nominal) -> np.ndarray:

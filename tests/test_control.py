@@ -20,7 +20,7 @@ from twip.verify import lyapunov
 from twip.verify.closed_loop import CBackend, NumpyBackend, gain_vector, simulate
 from twip.verify.paper_runs import trajectory_run
 
-from tests.support import DOUBLE_RTOL, SEEDS, random_point, relative_error
+from tests.support import DOUBLE_RTOL, SEEDS, random_controller_inputs, random_point, relative_error
 
 #: A backward difference over the control period is divided by dt = 1e-3, which multiplies the
 #: rounding of its two terms by 1e3: generated code against lambdify agrees to ~1e-13 there.
@@ -28,14 +28,8 @@ CONTROLLER_RTOL = 1e3 * DOUBLE_RTOL
 
 
 def _random_controller_inputs(seed):
-    rng = np.random.default_rng(3000 + seed)
     state, _ = random_point(seed)
-    r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)])
-    c = np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE) - 1), 1.0)
-    k = rng.uniform(0.1, 2.0, len(GAINS))
-    k[GAIN_NAMES.index("dt")] = 1e-3
-    k[GAIN_NAMES.index("rasmc_model_based")] = seed % 2
-    return state, r, c, k
+    return (state, *random_controller_inputs(seed))
 
 
 @pytest.fixture(scope="module")

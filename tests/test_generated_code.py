@@ -18,11 +18,12 @@ from twip.codegen import CodegenError, Group, SPECS
 from twip.codegen.languages import C_DOUBLE, C_FLOAT32
 from twip.codegen.registry import build_functions
 from twip.codegen.sympy_to_casadi import SympyToCasadi
-from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.verify.host_c import DOUBLE_LIBM, build_and_load, undefined_symbols
 
-from tests.support import DOUBLE_RTOL, FLOAT32_RTOL, SEEDS, random_parameters, random_point, relative_error
+from tests.support import (
+    DOUBLE_RTOL, FLOAT32_RTOL, SEEDS, random_controller_inputs, random_parameters, random_point, relative_error,
+)
 
 pytestmark = pytest.mark.cc
 
@@ -53,21 +54,11 @@ def casadi_functions(models, params):
 
 
 def _inputs(spec, state, torques, seed):
-    """Arguments of `spec` (without p): the random state and torques, and for the controllers a
-    random reference, controller state (started, so every difference term is live) and gains."""
-    rng = np.random.default_rng(2000 + seed)
-    values = {"x": state, "u": torques,
-              "r": np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)]),
-              "c": np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE_NAMES) - 1), 1.0),
-              "k": _gains(rng)}
+    """Arguments of `spec` (without p): the random state and torques, and for the controllers
+    `random_controller_inputs`."""
+    r, c, k = random_controller_inputs(seed)
+    values = {"x": state, "u": torques, "r": r, "c": c, "k": k}
     return tuple(values[port.name] for port in spec.inputs)
-
-
-def _gains(rng):
-    k = rng.uniform(0.1, 2.0, len(GAIN_NAMES))
-    k[GAIN_NAMES.index("dt")] = 1e-3
-    k[GAIN_NAMES.index("rasmc_model_based")] = rng.integers(0, 2)
-    return k
 
 
 def _parameters(flavour, seed, params):
