@@ -46,6 +46,18 @@ class PhysicalParams:
         return [self.values[name] for name in PARAMETER_NAMES]
 
 
+def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
+    """The bytes and the parsed table of a TOML file; a `ParamsError` naming the file otherwise."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise ParamsError(f"{path}: cannot read {what}: {exc.strerror}") from None
+    try:
+        return raw, tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+
+
 def load_params(path: str | Path | None = None) -> PhysicalParams:
     """Read and validate a parameter file.
 
@@ -65,14 +77,7 @@ def load_params(path: str | Path | None = None) -> PhysicalParams:
         number, or one that is not finite and positive.
     """
     path = Path(path) if path is not None else DEFAULT_PARAMS_PATH
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ParamsError(f"{path}: cannot read parameter file: {exc.strerror}") from None
-    try:
-        table = tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+    raw, table = read_toml(path, "parameter file")
 
     expected = ", ".join(PARAMETER_NAMES)
     for key in table:

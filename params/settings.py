@@ -7,11 +7,10 @@ what was expected, as for the physical parameters.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .loader import ParamsError
+from .loader import ParamsError, read_toml
 
 DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
 DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
@@ -28,15 +27,6 @@ _CONTROL_SECTIONS = {
     "dmlf": ("k_x", "k_y", "k_delta"),
 }
 _POSITIVE = {"rate_hz", "gamma_1", "gamma_2"}
-
-
-def _read(path: Path) -> dict:
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParamsError(f"{path}: cannot read file: {exc.strerror}") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
 
 
 def _table(path, table, key, expected_keys) -> dict:
@@ -85,7 +75,7 @@ class ControlSettings:
 def load_control(path: str | Path | None = None) -> ControlSettings:
     """Read and validate a controller-gain file (default the shipped ``params/control.toml``)."""
     path = Path(path) if path is not None else DEFAULT_CONTROL_PATH
-    raw = _read(path)
+    _, raw = read_toml(path, "controller-gain file")
     for name in raw:
         if name not in _CONTROL_SECTIONS:
             raise ParamsError(f"{path}: key '{name}': unknown section; expected {', '.join(_CONTROL_SECTIONS)}")
@@ -129,7 +119,7 @@ class Scenarios:
 def load_scenarios(path: str | Path | None = None) -> Scenarios:
     """Read and validate a scenario file (default the shipped ``params/scenarios.toml``)."""
     path = Path(path) if path is not None else DEFAULT_SCENARIOS_PATH
-    raw = _read(path)
+    _, raw = read_toml(path, "scenario file")
     for name in raw:
         if name not in ("simulation", "trajectory", "inner_study"):
             raise ParamsError(f"{path}: key '{name}': unknown section; expected simulation, trajectory, inner_study")
