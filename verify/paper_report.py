@@ -109,7 +109,7 @@ def _rms_after(log: RunLog, column: str, start: float) -> float:
 
 def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bool, str]]:
     """(claim of the paper, supported by our runs, the numbers behind the verdict) for one model."""
-    kpis = {key: run_kpis(logs[f"{t}/{c}"]) for t in TRAJECTORIES for c in COMBINATIONS for key in [(t, c)]}
+    kpis = {(t, c): run_kpis(logs[f"{t}/{c}"]) for t in TRAJECTORIES for c in COMBINATIONS}
     out = []
 
     diverged = {t: [c for c in COMBINATIONS if logs[f"{t}/{c}"].diverged] for t in TRAJECTORIES}
