@@ -2,8 +2,9 @@
 #
 #   make             set up .venv if needed, regenerate what is stale, compile the generated C on the
 #                    host, compare it with the generated Python and print the summary
-#   make generate    regenerate only the generated files whose inputs changed
+#   make generate    regenerate the generated files whose inputs changed (checks every group)
 #   make test        the test suite (what CI runs)
+#   make lint        ruff over the hand-written Python
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
@@ -12,6 +13,10 @@
 #
 # Every recipe calls the `twip` CLI, so all of it can be done without make. PYTHON=... uses an
 # existing interpreter (with the package installed) instead of .venv.
+#
+# There is no .DELETE_ON_ERROR: every twip command writes its outputs to a temporary file and
+# renames it, so a failed step leaves the last good files, and a bad parameter file never costs
+# a committed file.
 
 ifdef PYTHON
 VENV :=
@@ -20,26 +25,35 @@ PYTHON := .venv/bin/python
 VENV := .venv/.installed
 endif
 TWIP := $(PYTHON) -m twip
+# The derivation cache of this checkout, whichever installation of twip runs.
+export TWIP_CACHE_DIR := $(CURDIR)/build/derivation
 
 PARAMS := params/twip.toml
-DERIVATION_SRC := $(wildcard derivation/*.py) params/loader.py
+CONTROL := params/control.toml
+SCENARIOS := params/scenarios.toml
+DERIVATION_SRC := $(wildcard derivation/*.py) params/names.py
 CODEGEN_SRC := $(wildcard codegen/*.py codegen/templates/*.in)
 MODELS := derived paper
 
-.DELETE_ON_ERROR:
-.PHONY: all generate test paper-diff paper bench clean distclean
+.PHONY: all generate test lint paper-diff paper bench clean distclean
 
 all: build/summary.txt
 	@cat build/summary.txt
 
+# PYTHONWARNINGS silences setuptools' notice on every editable install (a UserWarning of the build
+# backend); pip's errors still show.
 $(VENV): pyproject.toml
-	python3 -m venv .venv
-	.venv/bin/python -m pip install --quiet --upgrade pip
-	.venv/bin/python -m pip install --quiet -e '.[test]'
-	touch $@
+	@echo "setting up .venv: twip and its dependencies (sympy, casadi, numpy, scipy, control, matplotlib, pytest)"
+	@start=$$(date +%s); \
+	python3 -m venv .venv && \
+	.venv/bin/python -m pip install --quiet --disable-pip-version-check --upgrade pip && \
+	PYTHONWARNINGS=ignore::UserWarning .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]' && \
+	echo "set up .venv in $$(( $$(date +%s) - start )) s"
+	@touch $@
 
-# The symbolic derivation, cached on disk; reruns only when the derivation's source changes.
-build/derivation/%.json: $(DERIVATION_SRC) | $(VENV)
+# The symbolic derivation, cached on disk in two stages (dynamics, then the control laws); reruns
+# only the stages whose sources changed.
+build/derivation/%-laws.pickle: $(DERIVATION_SRC) | $(VENV)
 	$(TWIP) derive --model $*
 
 # One rule per model and flavour, each making its whole group (C double, C float32, NumPy) at once.
@@ -50,36 +64,37 @@ param_files = generated/$(1)/twip_$(1)_param.h generated/$(1)/twip_$(1)_param.c 
 	generated/$(1)/twip_$(1)_param_f32.h generated/$(1)/twip_$(1)_param_f32.c generated/$(1)/param.py
 
 define model_rules
-$(call baked_files,$(1)) &: build/derivation/$(1).json $(PARAMS) $(CODEGEN_SRC) | $(VENV)
-	$(TWIP) generate --params $(PARAMS) --model $(1) --flavour baked
-$(call param_files,$(1)) &: build/derivation/$(1).json $(CODEGEN_SRC) | $(VENV)
-	$(TWIP) generate --params $(PARAMS) --model $(1) --flavour param
+$(call baked_files,$(1)) &: build/derivation/$(1)-laws.pickle $(PARAMS) $(CODEGEN_SRC) | $(VENV)
+	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour baked
+$(call param_files,$(1)) &: build/derivation/$(1)-laws.pickle $(CODEGEN_SRC) | $(VENV)
+	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour param
 endef
 $(foreach model,$(MODELS),$(eval $(call model_rules,$(model))))
 
 GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param_files,$(model)))
 
-generate: $(GENERATED)
+# Always asks twip: it compares the input digest recorded in every generated file with the current
+# one, so it also repairs files that are newer than their inputs but were made from others.
+generate: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
+	$(TWIP) generate --params $(PARAMS) --out generated
 
-build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py api/*.py) | $(VENV)
-	$(TWIP) summary --params $(PARAMS) --build-dir build/host --out $@
+build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py api/*.py simulation/host_build.py) | $(VENV)
+	$(TWIP) summary --params $(PARAMS) --generated generated --build-dir build/host --out $@
 
 test: | $(VENV)
 	$(PYTHON) -m pytest
 
-paper-diff: build/paper-diff.md
-	@echo "wrote build/paper-diff.md"
+lint: | $(VENV)
+	$(PYTHON) -m ruff check .
 
-build/paper-diff.md: $(foreach model,$(MODELS),build/derivation/$(model).json) $(PARAMS) verify/paper_diff.py | $(VENV)
+paper-diff: build/paper-diff.md
+
+build/paper-diff.md: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) $(PARAMS) verify/paper_diff.py | $(VENV)
 	$(TWIP) paper-diff --params $(PARAMS) --out $@
 
-CONTROL := params/control.toml
-SCENARIOS := params/scenarios.toml
-
 paper: build/paper/report.md
-	@echo "wrote build/paper/ (report.md, table7.csv, table7.md, figures per model)"
 
-build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard verify/*.py verify/data/*.csv) | $(VENV)
+build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard simulation/*.py study/*.py study/*.csv) | $(VENV)
 	$(TWIP) paper --params $(PARAMS) --control $(CONTROL) --scenarios $(SCENARIOS) --out build/paper
 
 bench: | $(VENV)

@@ -1,46 +1,77 @@
 """The `twip` console script: everything make does, without make.
 
-Bad input (an invalid parameter file, an unknown model) prints one line on stderr naming the file,
-key and expected value, exits with status 2, and writes nothing.
+Bad input (an invalid parameter or settings file, an unknown model) prints one line on stderr
+naming the file, key and expected value, exits with status 2, and writes nothing.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
-MODELS = ("derived", "paper")
-FLAVOURS = ("baked", "param")
+from twip.codegen.naming import FLAVOURS
+from twip.derivation.names import MODEL_NAMES
+
+#: Where `twip generate --params OTHER.toml` writes unless --out says otherwise: generated/ holds
+#: the shipped parameter file's values and is committed.
+OTHER_PARAMS_OUT = Path("build") / "generated"
+
+
+def _say(line: str):
+    print(line, flush=True)
 
 
 def _derive(args) -> int:
-    from twip.derivation import ensure_current
+    from twip.derivation import cache
 
-    for model in args.model or MODELS:
-        ran = ensure_current(model)
-        print(f"{'derived  ' if ran else 'up to date'} {model}")
+    for model in dict.fromkeys(args.model or MODEL_NAMES):
+        stale = [stage for stage, current in cache.current_stages(model).items() if not current]
+        if stale:
+            slow = " (the Lagrangian: about 20 s)" if model == "derived" and "dynamics" in stale else ""
+            _say(f"deriving    {model}: {', '.join(stale)}{slow}")
+        start = time.perf_counter()
+        cache.ensure_current(model)
+        _say(f"{'derived    ' if stale else 'up to date  '}{model} ({time.perf_counter() - start:.1f} s)")
     return 0
 
 
-def _generate(args) -> int:
-    from twip.codegen import generate
+def _generate_out(args, params) -> Path:
     from twip.codegen.generate import DEFAULT_OUT_DIR
+    from twip.params import DEFAULT_PARAMS_PATH
+
+    if args.out:
+        return Path(args.out)
+    if params.path.resolve() == DEFAULT_PARAMS_PATH.resolve():
+        return DEFAULT_OUT_DIR
+    out = OTHER_PARAMS_OUT / params.path.stem
+    _say(f"twip: {params.path} is not the shipped parameter file: writing to {out}/ "
+         "(pass --out generated to replace the committed code)")
+    return out
+
+
+def _generate(args) -> int:
     from twip.params import load_params
 
     params = load_params(args.params)  # validate before anything is derived or written
-    generate(params, Path(args.out) if args.out else DEFAULT_OUT_DIR,
-             models=args.model or MODELS, flavours=args.flavour or FLAVOURS)
+    out = _generate_out(args, params)
+    from twip.codegen.generate import generate
+
+    generate(params, out, models=args.model or MODEL_NAMES, flavours=args.flavour or FLAVOURS, report=_say)
     return 0
 
 
 def _check(args) -> int:
     from twip.codegen.generate import DEFAULT_OUT_DIR
     from twip.params import load_params
-    from twip.verify.staleness import stale_generated_files
+    from twip.verify.staleness import baked_value_mismatches, stale_generated_files
 
+    params = load_params(args.params)
     committed = Path(args.out) if args.out else DEFAULT_OUT_DIR
-    stale = stale_generated_files(load_params(args.params), committed)
+    for line in baked_value_mismatches(params, committed):
+        print(line, file=sys.stderr)
+    stale = stale_generated_files(params, committed)
     for rel in stale:
         print(f"stale: {committed / rel}", file=sys.stderr)
     if not stale:
@@ -52,23 +83,27 @@ def _paper_diff(args) -> int:
     from twip.params import load_params
     from twip.verify.paper_diff import write_report
 
-    path = write_report(load_params(args.params), Path(args.out))
-    print(f"wrote {path}")
+    params = load_params(args.params)
+    _say("paper-diff: comparing every printed term with the derivation (symbolic)")
+    path = write_report(params, Path(args.out))
+    _say(f"wrote {path}")
     return 0
 
 
 def _summary(args) -> int:
+    from twip.atomic import write_text
+    from twip.codegen.generate import DEFAULT_OUT_DIR
     from twip.params import load_params
     from twip.verify.summary import main_job_summary
 
-    text, agreed = main_job_summary(load_params(args.params), Path(args.build_dir))
+    params = load_params(args.params)
+    generated = Path(args.generated) if args.generated else DEFAULT_OUT_DIR
+    text, agreed = main_job_summary(params, Path(args.build_dir), generated)
     if not agreed:
         print(text, end="", file=sys.stderr)
         return 1
     if args.out:
-        from twip.derivation.files import write_atomically
-
-        write_atomically(Path(args.out), text)
+        write_text(Path(args.out), text)
     else:
         print(text, end="")
     return 0
@@ -77,54 +112,67 @@ def _summary(args) -> int:
 def _paper(args) -> int:
     from twip.params import load_params
     from twip.params.settings import load_control, load_scenarios
-    from twip.verify.paper_study import run_paper_study
+    from twip.study.paper_study import run_paper_study
 
     params, control = load_params(args.params), load_control(args.control)
     scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
-    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, args.model or MODELS)
-    print(f"wrote {path}")
+    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, args.model or MODEL_NAMES)
+    _say(f"wrote {path}")
     return 0
 
 
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
-    commands = top.add_subparsers(dest="command", required=True)
+    commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    models = ", ".join(MODEL_NAMES)
 
     def with_params(p):
-        p.add_argument("--params", metavar="PATH", help="parameter file (default: the shipped params/twip.toml)")
+        p.add_argument("--params", metavar="PATH",
+                       help="parameter file (default: the shipped params/twip.toml)")
         return p
 
-    p = commands.add_parser("derive", help="run the symbolic derivation unless its cache is current")
-    p.add_argument("--model", action="append", choices=MODELS)
+    def with_models(p):
+        p.add_argument("--model", action="append", choices=MODEL_NAMES,
+                       help=f"model variant; repeat for several, a repeated value counts once (default: {models})")
+        return p
+
+    p = with_models(commands.add_parser("derive", help="run the symbolic derivation unless its cache is current"))
     p.set_defaults(run=_derive)
 
-    p = with_params(commands.add_parser("generate", help="regenerate stale files of generated/"))
-    p.add_argument("--model", action="append", choices=MODELS)
-    p.add_argument("--flavour", action="append", choices=FLAVOURS)
-    p.add_argument("--out", metavar="DIR", help="output folder (default: generated/ of the checkout)")
+    p = with_models(with_params(commands.add_parser(
+        "generate", help="regenerate the stale generated files (C double, C float32, NumPy)")))
+    p.add_argument("--flavour", action="append", choices=FLAVOURS,
+                   help="baked (values compiled in) or param (run-time vector p); repeat for both, a repeated "
+                        f"value counts once (default: {', '.join(FLAVOURS)})")
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default: generated/ for the shipped parameter file, "
+                        f"{OTHER_PARAMS_OUT}/<file stem>/ for any other)")
     p.set_defaults(run=_generate)
 
-    p = with_params(commands.add_parser("check", help="fail if generated/ differs from a fresh generation"))
+    p = with_params(commands.add_parser("check", help="exit 1 if generated/ differs from a fresh generation"))
     p.add_argument("--out", metavar="DIR", help="folder to check (default: generated/)")
     p.set_defaults(run=_check)
 
     p = with_params(commands.add_parser("paper-diff", help="report where the paper's printed model differs"))
-    p.add_argument("--out", metavar="PATH", default="build/paper-diff.md")
+    p.add_argument("--out", metavar="PATH", default="build/paper-diff.md",
+                   help="report file (default: %(default)s)")
     p.set_defaults(run=_paper_diff)
 
     p = with_params(commands.add_parser("summary", help="compile the generated C, compare with Python, summarise"))
-    p.add_argument("--build-dir", metavar="DIR", default="build/host")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--generated", metavar="DIR", help="folder of generated code (default: generated/)")
     p.add_argument("--out", metavar="PATH", help="write the summary to this file instead of printing it "
-                   "(a failing summary is printed on stderr and not written)")
+                   "(a failing summary is printed on stderr and not written; default: print)")
     p.set_defaults(run=_summary)
 
-    p = with_params(commands.add_parser("paper", help="simulate the paper's study; Table 7, figures, report"))
-    p.add_argument("--control", metavar="PATH", help="controller gains (default: params/control.toml)")
-    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: params/scenarios.toml)")
-    p.add_argument("--out", metavar="DIR", default="build/paper")
+    p = with_models(with_params(commands.add_parser(
+        "paper", help="simulate the paper's study; Table 7, figures, report")))
+    p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
+    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/paper", help="output folder (default: %(default)s)")
     p.add_argument("--backend", choices=("c", "numpy"), default="c",
-                   help="run the generated C (default, needs gcc) or the generated NumPy code")
-    p.add_argument("--model", action="append", choices=MODELS)
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
     p.set_defaults(run=_paper)
     return top
 

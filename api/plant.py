@@ -7,11 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from twip.codegen.naming import python_module
+from twip.derivation.names import check_model_name
 from twip.params import PhysicalParams, load_params
-
-#: Model variants with generated code (twip.derivation.MODEL_NAMES; kept here so that importing
-#: twip does not import SymPy).
-MODEL_NAMES = ("derived", "paper")
 
 
 class Plant:
@@ -32,10 +30,10 @@ class Plant:
         Slot order of `xdot`'s arguments.
     """
 
-    def __init__(self, model: str, params: PhysicalParams):
+    def __init__(self, model: str, params: PhysicalParams) -> None:
         self.model = model
         self.params = params
-        self._code = importlib.import_module(f"twip.generated.{model}.param")
+        self._code = importlib.import_module(python_module(model, "param"))
         self.p = np.array(params.vector(), dtype=float)
         self.state_names = self._code.STATE
         self.input_names = self._code.INPUTS
@@ -89,6 +87,4 @@ def load_plant(params: str | Path | None = None, model: str = "derived") -> Plan
     >>> plant.xdot([0, 0, 0, 0, 0, 0, 0.1, 0], [0, 0]).shape
     (8,)
     """
-    if model not in MODEL_NAMES:
-        raise ValueError(f"model '{model}': expected one of {', '.join(MODEL_NAMES)}")
-    return Plant(model, load_params(params))
+    return Plant(check_model_name(model), load_params(params))

@@ -21,22 +21,13 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
+from twip.atomic import write_text
 from twip.derivation import load_model
-from twip.derivation.files import write_atomically
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
-from twip.params import load_params
-from twip.params.settings import load_control, load_scenarios
-from twip.verify.closed_loop import CBackend, NumpyBackend, Run, gain_vector, simulate
-from twip.verify.paper_runs import trajectory_run
+from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def circle_run(duration: float) -> Run:
-    scenarios = load_scenarios()
-    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", gain_vector(load_control(), GAIN_NAMES),
-                          load_params(), scenarios, duration)
 
 
 def baseline(run: Run) -> np.ndarray:
@@ -50,7 +41,7 @@ def baseline(run: Run) -> np.ndarray:
     x, c, p = np.array(run.initial_state), np.zeros(len(CONTROLLER_STATE)), run.nominal_parameters
     for n in range(int(round(run.duration / dt))):
         u, c = (np.ravel(a) for a in law(x, run.reference(n * dt), c, run.gains, p))
-        x = solve_ivp(lambda _, s: np.ravel(plant(s, u, p)), (n * dt, (n + 1) * dt), x,
+        x = solve_ivp(lambda _, s, u=u: np.ravel(plant(s, u, p)), (n * dt, (n + 1) * dt), x,
                       method="RK45", rtol=1e-6).y[:, -1]
     return x
 
@@ -71,7 +62,7 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench-closed-loop.md")
     args = parser.parse_args(argv)
 
-    run = circle_run(args.seconds)
+    run = scenario_run("circle", "2S-B", duration=args.seconds)
     with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
         engines = {"generated C (ctypes)": CBackend("derived", Path(tmp)), "generated NumPy": NumpyBackend("derived")}
         times = {name: _timed(lambda e=engine: simulate(run, e), args.repeats) for name, engine in engines.items()}
@@ -88,7 +79,7 @@ def main(argv=None) -> int:
     lines += [f"| {name} | {t:.2f} | {args.seconds / t:.1f} | {base / t:.1f}x |" for name, t in times.items()]
     lines += ["", f"Whole `twip paper` campaign (both models, C backend): {campaign:.1f} s wall, one run."]
     text = "\n".join(lines) + "\n"
-    write_atomically(args.out, text)
+    write_text(args.out, text)
     print(text, end="")
     return 0
 

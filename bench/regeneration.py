@@ -7,7 +7,7 @@ Three cases, each the median of several runs, each run the same `twip` commands 
   and the run-time-parameter groups current);
 - no-op make: `make` in the checkout with everything current.
 
-Targets (issue #2): parameter-only <= 0.2 x full; no-op make under 1 s. Ratios are against the
+Targets: parameter-only <= 0.2 x full; no-op make under 1 s. Ratios are against the
 full run measured in the same invocation. Nothing here writes to generated/ of the checkout.
 """
 
@@ -23,10 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from twip.derivation.files import write_atomically
+from twip.atomic import write_text
+from twip.codegen.naming import FLAVOURS
+from twip.derivation.names import MODEL_NAMES
 
 ROOT = Path(__file__).resolve().parent.parent
-MODELS, FLAVOURS = ("derived", "paper"), ("baked", "param")
 
 
 def _timed(commands, env) -> float:
@@ -38,7 +39,7 @@ def _timed(commands, env) -> float:
 
 def _generate(python, params, out, flavours):
     return [[python, "-m", "twip", "generate", "--params", str(params), "--out", str(out),
-             "--model", model, "--flavour", flavour] for model in MODELS for flavour in flavours]
+             "--model", model, "--flavour", flavour] for model in MODEL_NAMES for flavour in flavours]
 
 
 def full_run(python: str, work: Path) -> float:
@@ -93,7 +94,7 @@ def main(argv=None) -> int:
     lines += [f"| {name} | {t:.3f} | {n} | {ratio:.4f} | {target} | {'yes' if met[target] else '**no**'} |"
               for name, t, n, ratio, target in rows]
     text = "\n".join(lines) + "\n"
-    write_atomically(args.out, text)
+    write_text(args.out, text)
     print(text, end="")
     return 0
 

@@ -27,7 +27,7 @@ def _function(built: BuiltFunction) -> str:
         doc += [f"    {port.name} : ndarray, shape ({port.size}, ...)", f"        {port.description}"]
     doc.append('    """')
     lines = [f"def {built.spec.name}({', '.join(names)}):", *doc]
-    for index, port in enumerate(built.inputs):
+    for port in built.inputs:
         lines.append(f"    {port.name} = np.asarray({port.name}, dtype=float)")
         lines.append(f"    _check({port.name}, {port.size}, {port.name!r})")
     batch = ", ".join(f"{n}.shape[1:]" for n in names)

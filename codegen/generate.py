@@ -13,20 +13,25 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from twip.derivation import MODEL_NAMES, load_model, source_hash
-from twip.derivation.files import write_atomically
+from twip.atomic import write_text
+from twip.derivation import MODEL_NAMES, dynamics_hash, laws_hash, load_model
 from twip.derivation.control_laws import COMBINATIONS
 from twip.derivation.control_symbols import (
-    CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, REFERENCE_NAMES,
+    CONTROLLER_STATE_NAMES,
+    DIAGNOSTIC_NAMES,
+    GAIN_NAMES,
+    REFERENCE_NAMES,
 )
-from twip.derivation.symbols import PARAMETERS, STATE_NAMES, TORQUE_NAMES
+from twip.derivation.names import STATE_NAMES, TORQUE_NAMES, check_model_name
+from twip.derivation.symbols import PARAMETERS
 from twip.params import PhysicalParams
 
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
 from .emit_c import emit_c
 from .emit_python import emit_python
 from .languages import C_DOUBLE, C_FLOAT32, NUMPY, Language
-from .registry import FLAVOURS, build_functions
+from .naming import FLAVOURS, c_prefix, check_flavour
+from .registry import build_functions
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT_DIR = PROJECT_ROOT / "generated"
@@ -41,8 +46,7 @@ class Group:
     flavour: str
 
     def c_prefix(self, language: Language) -> str:
-        stem = f"twip_{self.model}" + ("_param" if self.flavour == "param" else "")
-        return stem + ("_f32" if language is C_FLOAT32 else "")
+        return c_prefix(self.model, self.flavour, language is C_FLOAT32)
 
     def files(self) -> dict[str, Language]:
         """Paths relative to the output folder, and the language of each."""
@@ -58,19 +62,16 @@ class Group:
         baked = self.flavour == "baked"
         return Inputs(
             model=self.model, flavour=self.flavour, target=language.name,
-            derivation_sha256=source_hash(), codegen_sha256=codegen_hash(),
-            params_name=params.path.name if baked else None,
-            params_sha256=params.sha256 if baked else None,
+            dynamics_sha256=dynamics_hash(self.model), laws_sha256=laws_hash(self.model),
+            codegen_sha256=codegen_hash(),
+            parameter_values=tuple(params.values.items()) if baked else None,
         )
 
 
 def all_groups(models=MODEL_NAMES, flavours=FLAVOURS) -> list[Group]:
-    for name in models:
-        if name not in MODEL_NAMES:
-            raise ValueError(f"model '{name}': expected one of {', '.join(MODEL_NAMES)}")
-    for name in flavours:
-        if name not in FLAVOURS:
-            raise ValueError(f"flavour '{name}': expected one of {', '.join(FLAVOURS)}")
+    """Every group of `models` x `flavours` (each name once, in the order given)."""
+    models = [check_model_name(m) for m in dict.fromkeys(models)]
+    flavours = [check_flavour(f) for f in dict.fromkeys(flavours)]
     return [Group(m, f) for m in models for f in flavours]
 
 
@@ -135,7 +136,7 @@ def generate(params: PhysicalParams, out_dir: Path = DEFAULT_OUT_DIR, models=MOD
     for rel, text in pending.items():
         path = out_dir / rel
         if not path.exists() or path.read_text(encoding="utf-8") != text:
-            write_atomically(path, text)
+            write_text(path, text)
             written.append(rel)
         else:
             os.utime(path)

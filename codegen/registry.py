@@ -14,14 +14,19 @@ import casadi as ca
 from twip.derivation import Model
 from twip.derivation.control_laws import COMBINATIONS
 from twip.derivation.control_symbols import (
-    CONTROLLER_STATE, CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, GAINS, REFERENCE,
+    CONTROLLER_STATE,
+    CONTROLLER_STATE_NAMES,
+    DIAGNOSTIC_NAMES,
+    GAIN_NAMES,
+    GAINS,
+    REFERENCE,
     REFERENCE_NAMES,
 )
-from twip.derivation.symbols import PARAMETERS, STATE, STATE_NAMES, TORQUE_NAMES, TORQUES
+from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
+from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 
+from .naming import check_flavour
 from .sympy_to_casadi import SympyToCasadi
-
-FLAVOURS = ("baked", "param")
 
 
 @dataclass(frozen=True)
@@ -132,8 +137,7 @@ def build_functions(model: Model, flavour: str, parameter_values: list[float] | 
     parameter_values : list of float or None
         Required for ``baked``, in the order of `PARAMETERS`.
     """
-    if flavour not in FLAVOURS:
-        raise ValueError(f"flavour '{flavour}': expected one of {', '.join(FLAVOURS)}")
+    check_flavour(flavour)
     if (flavour == "baked") != (parameter_values is not None):
         raise ValueError("parameter values are required for the baked flavour and only for it")
     ports = {port.name: port for spec in SPECS for port in spec.inputs} | {"p": PARAMETER_PORT}

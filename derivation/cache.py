@@ -1,49 +1,77 @@
-"""The derivation's on-disk artefact, keyed by a hash of the derivation source.
+"""The derivation's artefacts on disk, in two stages, each keyed by a hash of what it reads.
 
-`load_model` returns the cached expressions when the artefact's recorded source hash matches the
-current source, and runs the (slow) SymPy derivation only otherwise. Parameter values are not an
-input of the derivation, so a change of the parameter file never reruns it.
+1. **dynamics**: M, V, G, B, M_bar, ..., f, g and the plant right-hand side of one model variant,
+   from the Lagrangian (slow: about 18 s of SymPy for the derived model) or the printed equations.
+2. **laws**: every controller of `control_laws.COMBINATIONS`, built from that model's f and g.
+
+A stage's hash covers the SymPy version, the names its symbols are made from, and the bytes of the
+modules it runs, and the laws' hash covers the dynamics' hash too. Editing a control law thus
+reruns the laws stage only; a parameter file is the input of neither. `load_model` returns the
+stored expressions when both hashes match and derives what is missing or stale otherwise;
+within one process a loaded model is kept in memory.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import os
+import pickle
 from pathlib import Path
 
 import sympy as sp
 
+from twip.atomic import atomic_path
+from twip.params.names import PARAMETER_NAMES
+
 from . import derived_model, paper_model
-from .files import write_atomically
-from .model import MODEL_NAMES, Model
+from .model import Model
+from .names import STATE_NAMES, TORQUE_NAMES, check_model_name
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _PROJECT_ROOT = _PACKAGE_DIR.parent
-_LOADER = _PROJECT_ROOT / "params" / "loader.py"
+
+#: Modules whose code each model's dynamics run, beside the shared ones.
+_COMMON_SOURCES = ("symbols.py", "model.py", "state_space.py")
+DYNAMICS_SOURCES = {
+    "derived": _COMMON_SOURCES + ("lagrange_dalembert.py", "twip_mechanics.py", "derived_model.py"),
+    "paper": _COMMON_SOURCES + ("paper_model.py",),
+}
+#: Modules of the control laws.
+LAW_SOURCES = ("control_symbols.py", "control_laws.py")
+STAGES = ("dynamics", "laws")
 
 _BUILDERS = {"derived": derived_model.derive, "paper": paper_model.build}
+_MEMORY: dict[tuple[str, str, str, str], Model] = {}
 
 
-def source_files() -> list[Path]:
-    """Files whose content defines the derivation: every module of this package and the
-    parameter loader (it fixes the parameter names and their order)."""
-    files = sorted(_PACKAGE_DIR.glob("*.py"))
-    if _LOADER.exists():
-        files.append(_LOADER)
-    return files
-
-
-def source_hash() -> str:
-    """SHA-256 over the names and bytes of `source_files` and the SymPy version."""
-    digest = hashlib.sha256(f"sympy {sp.__version__}\n".encode())
-    for path in source_files():
-        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+def _digest(*parts: str, files=()) -> str:
+    digest = hashlib.sha256("\n".join(parts).encode())
+    for name in files:
+        digest.update(name.encode() + b"\0" + (_PACKAGE_DIR / name).read_bytes() + b"\0")
     return digest.hexdigest()
 
 
+def dynamics_hash(model: str) -> str:
+    """SHA-256 of what the dynamics stage of `model` reads."""
+    check_model_name(model)
+    return _digest(f"sympy {sp.__version__}", f"model {model}", repr(PARAMETER_NAMES), repr(STATE_NAMES),
+                   repr(TORQUE_NAMES), files=DYNAMICS_SOURCES[model])
+
+
+def laws_hash(model: str) -> str:
+    """SHA-256 of what the laws stage of `model` reads: its dynamics and the law modules."""
+    return _digest(dynamics_hash(model), files=LAW_SOURCES)
+
+
+def source_files(model: str | None = None) -> list[Path]:
+    """The modules of both stages (of one model, or of all)."""
+    models = (model,) if model else tuple(DYNAMICS_SOURCES)
+    names = sorted({n for m in models for n in DYNAMICS_SOURCES[m]} | set(LAW_SOURCES))
+    return [_PACKAGE_DIR / name for name in names]
+
+
 def default_cache_dir() -> Path:
-    """``build/derivation`` of the checkout, else ``$TWIP_CACHE_DIR`` or ``~/.cache/twip``."""
+    """``$TWIP_CACHE_DIR``, else ``build/derivation`` of the checkout, else ``~/.cache/twip``."""
     if "TWIP_CACHE_DIR" in os.environ:
         return Path(os.environ["TWIP_CACHE_DIR"])
     if (_PROJECT_ROOT / "pyproject.toml").exists():
@@ -51,25 +79,57 @@ def default_cache_dir() -> Path:
     return Path.home() / ".cache" / "twip" / "derivation"
 
 
-def artefact_path(model: str, cache_dir: Path | None = None) -> Path:
-    return (cache_dir or default_cache_dir()) / f"{model}.json"
+def artefact_path(model: str, stage: str, cache_dir: Path | None = None) -> Path:
+    """``<cache>/<model>-<stage>.pickle``."""
+    if stage not in STAGES:
+        raise ValueError(f"stage '{stage}': expected one of {', '.join(STAGES)}")
+    return Path(cache_dir or default_cache_dir()) / f"{check_model_name(model)}-{stage}.pickle"
 
 
-def _check_model_name(model: str):
-    if model not in MODEL_NAMES:
-        raise ValueError(f"model '{model}': expected one of {', '.join(MODEL_NAMES)}")
+def _stage_hash(model: str, stage: str) -> str:
+    return dynamics_hash(model) if stage == "dynamics" else laws_hash(model)
 
 
-def cached_hash(model: str, cache_dir: Path | None = None) -> str | None:
-    """Source hash recorded in the artefact, or None when there is none or it is unreadable."""
+def _read(model: str, stage: str, cache_dir: Path | None) -> dict | None:
+    """The stored expressions of a stage when its recorded hash is current, else None."""
     try:
-        return json.loads(artefact_path(model, cache_dir).read_text())["derivation_sha256"]
-    except (OSError, ValueError, KeyError):
+        with open(artefact_path(model, stage, cache_dir), "rb") as stream:
+            stored = pickle.load(stream)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
         return None
+    if not isinstance(stored, dict) or stored.get("hash") != _stage_hash(model, stage):
+        return None
+    return stored["expressions"]
+
+
+def _write(model: str, stage: str, cache_dir: Path | None, expressions: dict):
+    record = {"model": model, "stage": stage, "hash": _stage_hash(model, stage), "expressions": expressions}
+    with atomic_path(artefact_path(model, stage, cache_dir)) as temporary:
+        temporary.write_bytes(pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _laws(dynamics: dict) -> dict:
+    from .control_laws import control_expressions  # imported late: only when the laws are stale
+
+    return control_expressions(dynamics["f"], dynamics["g"])
+
+
+def current_stages(model: str, cache_dir: Path | None = None) -> dict[str, bool]:
+    """Whether each stage's artefact is current."""
+    return {stage: _read(model, stage, cache_dir) is not None for stage in STAGES}
+
+
+def load_dynamics(model: str = "derived", cache_dir: Path | None = None) -> Model:
+    """The dynamics of `model` alone (no control laws), derived and stored unless current."""
+    expressions = _read(model, "dynamics", cache_dir)
+    if expressions is None:
+        expressions = _BUILDERS[model]().expressions
+        _write(model, "dynamics", cache_dir, expressions)
+    return Model(model, expressions)
 
 
 def load_model(model: str = "derived", cache_dir: Path | None = None) -> Model:
-    """The symbolic `Model`, from the cache when it is current, else derived and cached.
+    """The symbolic `Model` with its control laws, from the cache when it is current.
 
     Parameters
     ----------
@@ -77,28 +137,28 @@ def load_model(model: str = "derived", cache_dir: Path | None = None) -> Model:
     cache_dir : Path, optional
         Default `default_cache_dir()`.
     """
-    _check_model_name(model)
-    path = artefact_path(model, cache_dir)
-    current = source_hash()
-    if cached_hash(model, cache_dir) == current:
-        stored = json.loads(path.read_text())["expressions"]
-        return Model(model, {key: sp.sympify(text) for key, text in stored.items()})
-    result = _BUILDERS[model]()
-    write_atomically(path, json.dumps({
-        "model": model,
-        "derivation_sha256": current,
-        "expressions": {key: sp.srepr(value) for key, value in result.expressions.items()},
-    }, indent=1, sort_keys=True) + "\n")
+    key = (check_model_name(model), str(Path(cache_dir or default_cache_dir()).resolve()), dynamics_hash(model),
+           laws_hash(model))
+    if key in _MEMORY:
+        return _MEMORY[key]
+    dynamics = load_dynamics(model, cache_dir).expressions
+    laws = _read(model, "laws", cache_dir)
+    if laws is None:
+        laws = _laws(dynamics)
+        _write(model, "laws", cache_dir, laws)
+    _MEMORY[key] = result = Model(model, dynamics | laws)
     return result
 
 
-def ensure_current(model: str, cache_dir: Path | None = None) -> bool:
-    """Derive `model` into the cache unless it is current; True when it had to derive."""
-    _check_model_name(model)
-    if cached_hash(model, cache_dir) == source_hash():
-        artefact_path(model, cache_dir).touch()  # so make sees it as newer than its sources
-        return False
-    load_model(model, cache_dir)
-    return True
+def ensure_current(model: str, cache_dir: Path | None = None) -> list[str]:
+    """Derive the stale stages of `model` into the cache; returns the stages that were derived.
 
-
+    Current artefacts are touched, so that make sees them as newer than their sources.
+    """
+    stale = [stage for stage, current in current_stages(model, cache_dir).items() if not current]
+    if stale:
+        load_model(model, cache_dir)
+    for stage in STAGES:
+        if stage not in stale:
+            artefact_path(model, stage, cache_dir).touch()
+    return stale

@@ -29,8 +29,16 @@ from __future__ import annotations
 import sympy as sp
 
 from .control_symbols import (
-    CONTROLLER_STATE, CONTROLLER_STATE_NAMES, DIAGNOSTIC_NAMES, GAIN_NAMES, GAINS, delta_r, omega_r,
-    v_r, x_r, y_r,
+    CONTROLLER_STATE,
+    CONTROLLER_STATE_NAMES,
+    DIAGNOSTIC_NAMES,
+    GAIN_NAMES,
+    GAINS,
+    delta_r,
+    omega_r,
+    v_r,
+    x_r,
+    y_r,
 )
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
 
@@ -46,8 +54,6 @@ COMBINATIONS = {
     "2s_d": ("rasmc", "dmlf"), "2s_b": ("rasmc", "backstepping"),
     "stw_direct": ("stw", "direct"), "rasmc_direct": ("rasmc", "direct"),
 }
-#: The paper's names of Table 5.
-TABLE_5 = {"P-D": "p_d", "P-B": "p_b", "S-D": "s_d", "S-B": "s_b", "2S-D": "2s_d", "2S-B": "2s_b"}
 
 
 def tracking_errors():

@@ -5,7 +5,6 @@ from __future__ import annotations
 import sympy as sp
 
 from . import lagrange_dalembert, twip_mechanics
-from .control_laws import control_expressions
 from .model import Model
 from .state_space import TORQUE_SPLIT, plant_rhs
 from .symbols import CONFIGURATION, TORQUES, delta, l, m, omega, theta, theta_dot, v
@@ -93,4 +92,4 @@ def derive() -> Model:
     }
     if sp.simplify(expressions["alpha"][0].subs(upright) - M_bar[0, 0].subs(upright)) != 0:
         raise ArithmeticError("M_bar[0, 0] is not alpha + m l^2 sin^2(theta)")
-    return Model("derived", expressions | control_expressions(f, g))
+    return Model("derived", expressions)

@@ -13,8 +13,6 @@ COMMON_EXPRESSIONS = {
     "f": (3, 1), "g": (3, 1), "xdot": (8, 1),
 }
 
-MODEL_NAMES = ("derived", "paper")
-
 
 @dataclass(frozen=True)
 class Model:

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .control_laws import control_expressions
 from .model import Model
 from .state_space import plant_rhs
-from .symbols import D, J_W, J_delta, J_theta, M_W, g, l, m, omega, r, theta, theta_dot
+from .symbols import J_W, M_W, D, J_delta, J_theta, g, l, m, omega, r, theta, theta_dot
 
 _s, _c, _s2 = sp.sin(theta), sp.cos(theta), sp.sin(2 * theta)
 _delta_dot = omega  # the paper writes delta_dot; omega = delta_dot by (32)
@@ -54,4 +53,4 @@ def build() -> Model:
         "M_bar": M_bar, "V_bar": V_bar, "G_bar": G_bar, "B_bar": B_bar, "H": H,
         "alpha": sp.Matrix([alpha]), "P": sp.Matrix([P]), "Q": sp.Matrix([Q]),
         "beta": sp.Matrix([beta]), "f": f, "g": gains, "xdot": plant_rhs(f, gains),
-    } | control_expressions(f, gains))
+    })

@@ -6,7 +6,9 @@ generation time. The order of `PARAMETERS` is the order of the run-time paramete
 
 import sympy as sp
 
-from twip.params import PARAMETER_NAMES
+from twip.params.names import PARAMETER_NAMES
+
+from .names import STATE_NAMES, TORQUE_NAMES  # noqa: F401  (re-exported beside STATE, TORQUES)
 
 PARAMETERS: tuple[sp.Symbol, ...] = tuple(sp.Symbol(name, positive=True) for name in PARAMETER_NAMES)
 g, M_W, m, r, l, J_W, J_theta, J_delta, D = PARAMETERS
@@ -23,13 +25,11 @@ omega_dot, v_dot, theta_ddot = sp.symbols("omega_dot v_dot theta_ddot", real=Tru
 # Longitudinal displacement x_v (x_v_dot = v).
 x_v = sp.Symbol("x_v", real=True)
 
-#: State of the plant function xdot = F(x, u), in this order.
+#: State of the plant function xdot = F(x, u), in the order of STATE_NAMES.
 STATE = (x, y, delta, omega, x_v, v, theta, theta_dot)
-STATE_NAMES = ("x", "y", "delta", "omega", "x_v", "v", "theta", "theta_dot")
 
 # Inputs: wheel motor torques u = [tau_l, tau_r] (eq. 1), and the paper's combinations
 # tau_omega = tau_r - tau_l, tau_v = tau_r + tau_l (below eq. 6).
 tau_l, tau_r = sp.symbols("tau_l tau_r", real=True)
 TORQUES = (tau_l, tau_r)
-TORQUE_NAMES = ("tau_l", "tau_r")
 tau_omega, tau_v = sp.symbols("tau_omega tau_v", real=True)

@@ -20,8 +20,24 @@ from __future__ import annotations
 import sympy as sp
 
 from .symbols import (
-    CONFIGURATION, D, J_W, J_delta, J_theta, M_W, delta, g, l, m, r, tau_l, tau_r, theta, theta_l,
-    theta_r, x, y,
+    CONFIGURATION,
+    J_W,
+    M_W,
+    D,
+    J_delta,
+    J_theta,
+    delta,
+    g,
+    l,
+    m,
+    r,
+    tau_l,
+    tau_r,
+    theta,
+    theta_l,
+    theta_r,
+    x,
+    y,
 )
 
 #: Rates of the configuration, in the order of `CONFIGURATION`.

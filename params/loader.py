@@ -8,15 +8,16 @@ expected, so that the CLI can print it and exit with status 2 before writing any
 from __future__ import annotations
 
 import hashlib
+import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-DEFAULT_PARAMS_PATH = Path(__file__).with_name("twip.toml")
+from .names import PARAMETER_NAMES
 
-#: Table 1 of the paper, in the order of the run-time parameter vector `p` of the generated code.
-PARAMETER_NAMES: tuple[str, ...] = ("g", "M_W", "m", "r", "l", "J_W", "J_theta", "J_delta", "D")
+DEFAULT_PARAMS_PATH = Path(__file__).with_name("twip.toml")
 
 
 class ParamsError(ValueError):
@@ -34,7 +35,7 @@ class PhysicalParams:
     path : Path
         The file they were read from.
     sha256 : str
-        Hex digest of the file's bytes; generated files record it in their banner.
+        Hex digest of the file's bytes.
     """
 
     values: dict[str, float]
@@ -45,6 +46,32 @@ class PhysicalParams:
         """Values in the order of `PARAMETER_NAMES` (the generated code's `p`)."""
         return [self.values[name] for name in PARAMETER_NAMES]
 
+    @property
+    def values_sha256(self) -> str:
+        """Hex digest of the canonical values (``name = repr(float)`` in `PARAMETER_NAMES` order):
+        what generated code depends on. A comment, the file's name or ``m = 2`` for ``m = 2.0``
+        leave it unchanged."""
+        text = "\n".join(f"{name} = {self.values[name]!r}" for name in PARAMETER_NAMES)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def toml_key(name: str) -> str:
+    """A key as messages write it: bare when TOML allows, else quoted with escapes, so it stays one line.
+
+    Parameters
+    ----------
+    name : str
+        One key of a TOML table.
+
+    Returns
+    -------
+    str
+    """
+    return name if _BARE_KEY.fullmatch(name) else json.dumps(name)
+
 
 def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
     """The bytes and the parsed table of a TOML file; a `ParamsError` naming the file otherwise."""
@@ -54,7 +81,7 @@ def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
         raise ParamsError(f"{path}: cannot read {what}: {exc.strerror}") from None
     try:
         return raw, tomllib.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+    except ValueError as exc:   # a decoding or TOML error, or an integer of more digits than Python converts
         raise ParamsError(f"{path}: not valid TOML: {exc}") from None
 
 
@@ -82,7 +109,7 @@ def load_params(path: str | Path | None = None) -> PhysicalParams:
     expected = ", ".join(PARAMETER_NAMES)
     for key in table:
         if key not in PARAMETER_NAMES:
-            raise ParamsError(f"{path}: key '{key}': unknown parameter; expected only {expected}")
+            raise ParamsError(f"{path}: key '{toml_key(key)}': unknown parameter; expected only {expected}")
     values: dict[str, float] = {}
     for key in PARAMETER_NAMES:
         if key not in table:
@@ -92,7 +119,11 @@ def load_params(path: str | Path | None = None) -> PhysicalParams:
             raise ParamsError(
                 f"{path}: key '{key}': expected a positive number, got {type(value).__name__} {value!r}"
             )
-        if not math.isfinite(value) or value <= 0:
+        try:
+            number = float(value)
+        except OverflowError:   # an integer beyond the float range
+            number = math.inf
+        if not math.isfinite(number) or number <= 0:
             raise ParamsError(f"{path}: key '{key}': expected a positive finite number, got {value!r}")
-        values[key] = float(value)
+        values[key] = number
     return PhysicalParams(values=values, path=path, sha256=hashlib.sha256(raw).hexdigest())

@@ -1,16 +1,26 @@
 """Controller gains (``control.toml``) and closed-loop scenarios (``scenarios.toml``), validated.
 
-Each bad entry is a `ParamsError` with one line naming the file, the key (``section.key``) and
-what was expected, as for the physical parameters.
+Each bad entry is a `ParamsError` with one line, ``<file>: key '<dotted.key>': <expected>, got <value>``,
+as for the physical parameters. Every message is built by `_Table`, which carries the file path and
+the dotted key of the table being read.
+
+`ControlSettings.vector` turns the settings into the generated controller's gain input ``k``
+through `GAIN_SOURCES`, the one map from a gain slot to the file key it comes from.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
+from typing import NamedTuple
 
-from .loader import ParamsError, read_toml
+import numpy as np
+
+from .loader import ParamsError, read_toml, toml_key
 
 DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
 DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
@@ -18,49 +28,185 @@ DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
 RASMC_FORMS = ("printed", "model_based")
 TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"), "hexagon": ("circumradius", "v_r")}
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
+_CONTROLLER_KEYS = ("rate_hz", "rasmc_form")
 _CONTROL_SECTIONS = {
-    "controller": ("rate_hz", "rasmc_form"),
+    "controller": _CONTROLLER_KEYS,
     "sliding": SLIDING_KEYS,
     "smc": ("eps_1", "eta_1", "eps_2", "eta_2"),
     "pid": ("kp_omega", "ki_omega", "kd_omega", "kp_v", "ki_v", "kd_v", "kp_theta", "ki_theta", "kd_theta"),
     "backstepping": ("lambda_1", "lambda_2", "lambda_3", "lambda_4"),
     "dmlf": ("k_x", "k_y", "k_delta"),
 }
-_POSITIVE = {"rate_hz", "gamma_1", "gamma_2"}
+_POSITIVE = {"gamma_1", "gamma_2"}   # gains that must be > 0; every other gain is >= 0
+
+_SCENARIO_SECTIONS = ("simulation", "trajectory", "inner_study")
+_SIMULATION_KEYS = ("substeps", "torque_limit", "log_period", "theta_limit", "initial_theta")
+_MASS_STEP_KEYS = ("mass_after_step_fig6", "mass_after_step_fig7", "mass_after_step_fig8")
+_INNER_STUDY_KEYS = ("v_d", "omega_d", "duration", "mass_step_time", *_MASS_STEP_KEYS, "cases")
+
+_SHOWN_LENGTH = 60   # longest value text in a message; longer ones are cut
 
 
-def _table(path, table, key, expected_keys) -> dict:
-    """table[key] as a dict holding exactly `expected_keys` (plus subtables when given as None)."""
-    value = table.get(key)
-    if not isinstance(value, dict):
-        raise ParamsError(f"{path}: key '{key}': missing; expected a table with {', '.join(expected_keys)}")
-    for name in value:
-        if name not in expected_keys:
-            raise ParamsError(f"{path}: key '{key}.{name}': unknown; expected only {', '.join(expected_keys)}")
-    for name in expected_keys:
-        if name not in value:
-            raise ParamsError(f"{path}: key '{key}.{name}': missing")
-    return value
+def _shown(value) -> str:
+    text = repr(value)
+    return text if len(text) <= _SHOWN_LENGTH else text[:_SHOWN_LENGTH - 3] + "..."
 
 
-def _number(path, key, value, minimum=0.0, strict=False) -> float:
-    bound = f"{'>' if strict else '>='} {minimum:g}"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParamsError(f"{path}: key '{key}': expected a number {bound}, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value) or value < minimum or (strict and value == minimum):
-        raise ParamsError(f"{path}: key '{key}': expected a finite number {bound}, got {value!r}")
-    return float(value)
+def _typed(value) -> str:
+    return f"{type(value).__name__} {_shown(value)}"
 
 
-def _choice(path, key, value, choices) -> str:
-    if value not in choices:
-        raise ParamsError(f"{path}: key '{key}': expected one of {', '.join(choices)}, got {value!r}")
-    return value
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _as_float(value: int | float) -> float:
+    """float(value); an integer too large for a float is infinite."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
+class _Table:
+    """One table of a settings file, read with its file path and dotted key at hand.
+
+    Every reader raises `ParamsError` with one line naming the file and the full dotted key, so
+    that each kind of message is written once, here.
+    """
+
+    def __init__(self, path: Path, values: dict, key: str = ""):
+        self.path = path
+        self.values = values
+        self.key = key
+
+    def dotted(self, name: str) -> str:
+        part = toml_key(name)
+        return f"{self.key}.{part}" if self.key else part
+
+    def error(self, name: str, text: str) -> ParamsError:
+        return ParamsError(f"{self.path}: key '{self.dotted(name)}': {text}")
+
+    def only(self, names: Iterable[str], unknown: str = "unknown") -> _Table:
+        """Self, once no key is outside `names`."""
+        names = tuple(names)
+        for name in self.values:
+            if name not in names:
+                raise self.error(name, f"{unknown}; expected only {', '.join(names)}")
+        return self
+
+    def get(self, name: str, expected: str):
+        if name not in self.values:
+            raise self.error(name, f"missing; expected {expected}")
+        return self.values[name]
+
+    def number(self, name: str, minimum: float | None = 0.0, strict: bool = False) -> float:
+        """A finite number >= `minimum` (> when `strict`; any finite one when `minimum` is None)."""
+        bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+        value = self.get(name, f"a number{bound}")
+        if not _is_number(value):
+            raise self.error(name, f"expected a number{bound}, got {_typed(value)}")
+        number = _as_float(value)
+        if not math.isfinite(number) or (minimum is not None and (number < minimum or (strict and number == minimum))):
+            raise self.error(name, f"expected a finite number{bound}, got {_shown(value)}")
+        return number
+
+    def integer(self, name: str, minimum: int = 1) -> int:
+        value = self.get(name, f"an integer >= {minimum}")
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.error(name, f"expected an integer >= {minimum}, got {_typed(value)}")
+        if value < minimum:
+            raise self.error(name, f"expected an integer >= {minimum}, got {_shown(value)}")
+        return value
+
+    def choice(self, name: str, choices: tuple[str, ...]) -> str:
+        expected = f"one of {', '.join(choices)}"
+        value = self.get(name, expected)
+        if not isinstance(value, str):
+            raise self.error(name, f"expected {expected}, got {_typed(value)}")
+        if value not in choices:
+            raise self.error(name, f"expected {expected}, got {_shown(value)}")
+        return value
+
+    def table(self, name: str, expected_keys: tuple[str, ...] | None = None, what: str | None = None) -> _Table:
+        """The subtable `name`; with `expected_keys`, one with no other key (each key is checked when read)."""
+        if what is None:
+            what = "a table" + (f" with {', '.join(expected_keys)}" if expected_keys else "")
+        value = self.get(name, what)
+        if not isinstance(value, dict):
+            raise self.error(name, f"expected {what}, got {_typed(value)}")
+        table = _Table(self.path, value, self.dotted(name))
+        return table if expected_keys is None else table.only(expected_keys)
+
+    def pose(self, name: str) -> tuple[float, float, float]:
+        expected = "[x, y, delta] of finite numbers"
+        value = self.get(name, expected)
+        if not (isinstance(value, list) and len(value) == 3
+                and all(_is_number(v) and math.isfinite(_as_float(v)) for v in value)):
+            raise self.error(name, f"expected {expected}, got {_typed(value)}")
+        return tuple(float(v) for v in value)
+
+
+class GainSource(NamedTuple):
+    """Where one slot of the gain vector comes from: key `key` of section `section`, through `convert`."""
+
+    section: str
+    key: str
+    convert: Callable[[object], float] = float
+
+
+#: Slots whose name or value differs from their key in the file. Every other key of a gain section
+#: is the slot of the same name; a key named by an alias here has no slot of its own name.
+_GAIN_ALIASES = {
+    "alpha_s": GainSource("sliding", "alpha"),   # the paper's alpha of S = alpha s_2 + s_3 (15)
+    "dt": GainSource("controller", "rate_hz", lambda rate: 1.0 / rate),
+    "rasmc_model_based": GainSource("controller", "rasmc_form", lambda form: float(form == "model_based")),
+}
+
+
+def _gain_sources(sections: Mapping[str, tuple[str, ...]], aliases: Mapping[str, GainSource]
+                  ) -> dict[str, GainSource]:
+    """Slot name -> `GainSource` for every key of `sections`; ValueError when two would share a slot."""
+    for slot, source in aliases.items():
+        if source.key not in sections.get(source.section, ()):
+            raise ValueError(f"gain slot '{slot}': alias of {source.section}.{source.key}, which is not in the schema")
+    aliased = {(source.section, source.key) for source in aliases.values()}
+    sources: dict[str, GainSource] = {}
+    for section, keys in sections.items():
+        for key in keys:
+            if (section, key) in aliased:
+                continue
+            if key in sources:
+                raise ValueError(f"gain slot '{key}': a key of both [{sources[key].section}] and [{section}]; "
+                                 f"give one of them an alias")
+            sources[key] = GainSource(section, key)
+    for slot, source in aliases.items():
+        if slot in sources:
+            raise ValueError(f"gain slot '{slot}': alias of {source.section}.{source.key} and a key of "
+                             f"[{sources[slot].section}]")
+        sources[slot] = source
+    return sources
+
+
+#: Every slot the controller-gain file can fill: slot name -> (section, key, conversion).
+GAIN_SOURCES: Mapping[str, GainSource] = MappingProxyType(_gain_sources(_CONTROL_SECTIONS, _GAIN_ALIASES))
 
 
 @dataclass(frozen=True)
 class ControlSettings:
-    """Gains by section and name, as in the file; `path` for messages and reports."""
+    """Controller settings and gains by section and name, as in the file.
+
+    Attributes
+    ----------
+    path : Path
+        The file they were read from, for messages and reports.
+    rate_hz : float
+        Control rate [Hz].
+    rasmc_form : str
+        One of `RASMC_FORMS`.
+    gains : dict of str to dict of str to float
+        Section (``sliding``, ``smc``, ``pid``, ``backstepping``, ``dmlf``) -> key -> value.
+    """
 
     path: Path
     rate_hz: float
@@ -69,31 +215,106 @@ class ControlSettings:
 
     @property
     def dt(self) -> float:
+        """Control period [s], ``1 / rate_hz``."""
         return 1.0 / self.rate_hz
+
+    def with_form(self, form: str) -> ControlSettings:
+        """A copy with another 2-RASMC form.
+
+        Parameters
+        ----------
+        form : str
+            One of `RASMC_FORMS`.
+
+        Returns
+        -------
+        ControlSettings
+
+        Raises
+        ------
+        ValueError
+            When `form` is not one of `RASMC_FORMS`.
+        """
+        if form not in RASMC_FORMS:
+            raise ValueError(f"rasmc_form {form!r}: expected one of {', '.join(RASMC_FORMS)}")
+        return dataclasses.replace(self, rasmc_form=form)
+
+    def vector(self, names: tuple[str, ...], sliding: dict | None = None) -> np.ndarray:
+        """The controller's gain input ``k``, one value per slot of `names`, through `GAIN_SOURCES`.
+
+        Parameters
+        ----------
+        names : tuple of str
+            Slot names in the order of the generated code's ``GAIN_NAMES``.
+        sliding : dict of str to float, optional
+            Replaces the [sliding] section (a case of Table 2 in ``scenarios.toml``); it must hold
+            exactly `SLIDING_KEYS`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Float values, ``len(names)`` of them.
+
+        Raises
+        ------
+        ValueError
+            When a slot of `names` has no source, or `sliding` does not hold exactly `SLIDING_KEYS`.
+        """
+        sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form}, **self.gains}
+        if sliding is not None:
+            if set(sliding) != set(SLIDING_KEYS):
+                raise ValueError(f"sliding: expected the keys {', '.join(SLIDING_KEYS)}, got {', '.join(sliding)}")
+            sections["sliding"] = sliding
+        values = []
+        for name in names:
+            source = GAIN_SOURCES.get(name)
+            if source is None:
+                raise ValueError(f"gain slot '{name}': no source in the controller-gain file; "
+                                 f"expected one of {', '.join(GAIN_SOURCES)}")
+            section = sections.get(source.section, {})
+            if source.key not in section:
+                raise ValueError(f"gain slot '{name}': these settings hold no {source.section}.{source.key}")
+            values.append(source.convert(section[source.key]))
+        return np.array(values, dtype=float)
 
 
 def load_control(path: str | Path | None = None) -> ControlSettings:
-    """Read and validate a controller-gain file (default the shipped ``params/control.toml``)."""
+    """Read and validate a controller-gain file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; default the shipped ``params/control.toml``.
+
+    Returns
+    -------
+    ControlSettings
+
+    Raises
+    ------
+    ParamsError
+        One line naming the file and the dotted key, on any missing, unknown or invalid entry.
+    """
     path = Path(path) if path is not None else DEFAULT_CONTROL_PATH
     _, raw = read_toml(path, "controller-gain file")
-    for name in raw:
-        if name not in _CONTROL_SECTIONS:
-            raise ParamsError(f"{path}: key '{name}': unknown section; expected {', '.join(_CONTROL_SECTIONS)}")
+    top = _Table(path, raw).only(_CONTROL_SECTIONS, unknown="unknown section")
+    controller = top.table("controller", _CONTROLLER_KEYS)
+    rate = controller.number("rate_hz", strict=True)
+    form = controller.choice("rasmc_form", RASMC_FORMS)
     gains = {}
     for section, keys in _CONTROL_SECTIONS.items():
-        table = _table(path, raw, section, keys)
-        if section == "controller":
-            rate = _number(path, "controller.rate_hz", table["rate_hz"], strict=True)
-            form = _choice(path, "controller.rasmc_form", table["rasmc_form"], RASMC_FORMS)
-            continue
-        gains[section] = {k: _number(path, f"{section}.{k}", table[k], strict=k in _POSITIVE) for k in keys}
+        if section != "controller":
+            table = top.table(section, keys)
+            gains[section] = {key: table.number(key, strict=key in _POSITIVE) for key in keys}
     return ControlSettings(path, rate, form, gains)
 
 
 @dataclass(frozen=True)
 class Trajectory:
+    """One reference trajectory of ``scenarios.toml`` (a table ``trajectory.<name>``)."""
+
     name: str
-    kind: str
+    kind: str                      # one of TRAJECTORY_KINDS
     shape: dict[str, float]        # radius and v_r, rho and w, or circumradius and v_r
     start: tuple[float, float, float]
     duration: float
@@ -101,6 +322,8 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Scenarios:
+    """The validated contents of ``scenarios.toml``; see the file for each key's meaning."""
+
     path: Path
     substeps: int
     torque_limit: float
@@ -116,52 +339,63 @@ class Scenarios:
     cases: dict[str, dict[str, float]]
 
 
+def _trajectory(trajectories: _Table, name: str) -> Trajectory:
+    entry = trajectories.table(name, what="a table with kind, the kind's shape keys, start, duration")
+    kind = entry.choice("kind", tuple(TRAJECTORY_KINDS))
+    shape_keys = TRAJECTORY_KINDS[kind]
+    entry.only(("kind", *shape_keys, "start", "duration"))
+    shape = {key: entry.number(key, strict=True) for key in shape_keys}
+    return Trajectory(name, kind, shape, entry.pose("start"), entry.number("duration", strict=True))
+
+
 def load_scenarios(path: str | Path | None = None) -> Scenarios:
-    """Read and validate a scenario file (default the shipped ``params/scenarios.toml``)."""
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; default the shipped ``params/scenarios.toml``.
+
+    Returns
+    -------
+    Scenarios
+
+    Raises
+    ------
+    ParamsError
+        One line naming the file and the dotted key, on any missing, unknown or invalid entry.
+    """
     path = Path(path) if path is not None else DEFAULT_SCENARIOS_PATH
     _, raw = read_toml(path, "scenario file")
-    for name in raw:
-        if name not in ("simulation", "trajectory", "inner_study"):
-            raise ParamsError(f"{path}: key '{name}': unknown section; expected simulation, trajectory, inner_study")
-    sim = _table(path, raw, "simulation", ("substeps", "torque_limit", "log_period", "theta_limit", "initial_theta"))
-    substeps = sim["substeps"]
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise ParamsError(f"{path}: key 'simulation.substeps': expected an integer >= 1, got {substeps!r}")
-    trajectories = {}
-    table = raw.get("trajectory")
-    if not isinstance(table, dict) or not table:
-        raise ParamsError(f"{path}: key 'trajectory': missing; expected tables trajectory.<name>")
-    for name, entry in table.items():
-        kind = _choice(path, f"trajectory.{name}.kind", entry.get("kind") if isinstance(entry, dict) else None,
-                       tuple(TRAJECTORY_KINDS))
-        shape_keys = TRAJECTORY_KINDS[kind]
-        entry = _table(path, table, name, ("kind", *shape_keys, "start", "duration"))
-        start = entry["start"]
-        if not (isinstance(start, list) and len(start) == 3):
-            raise ParamsError(f"{path}: key 'trajectory.{name}.start': expected [x, y, delta], got {start!r}")
-        trajectories[name] = Trajectory(
-            name, kind, {k: _number(path, f"trajectory.{name}.{k}", entry[k], strict=True) for k in shape_keys},
-            tuple(_number(path, f"trajectory.{name}.start", s, minimum=-math.inf) for s in start),
-            _number(path, f"trajectory.{name}.duration", entry["duration"], strict=True))
-    steps = ("mass_after_step_fig6", "mass_after_step_fig7", "mass_after_step_fig8")
-    inner = _table(path, raw, "inner_study", ("v_d", "omega_d", "duration", "mass_step_time", *steps, "cases"))
+    top = _Table(path, raw).only(_SCENARIO_SECTIONS, unknown="unknown section")
+
+    simulation = top.table("simulation", _SIMULATION_KEYS)
+    substeps = simulation.integer("substeps", minimum=1)
+    torque_limit = simulation.number("torque_limit")
+    log_period = simulation.number("log_period", strict=True)
+    theta_limit = simulation.number("theta_limit", strict=True)
+    initial_theta = simulation.number("initial_theta", minimum=None)
+
+    table = top.table("trajectory", what="tables trajectory.<name>")
+    if not table.values:
+        raise top.error("trajectory", "expected tables trajectory.<name>, got an empty table")
+    trajectories = {name: _trajectory(table, name) for name in table.values}
+
+    inner = top.table("inner_study", _INNER_STUDY_KEYS)
+    v_d = inner.number("v_d", minimum=None)
+    omega_d = inner.number("omega_d", minimum=None)
+    duration = inner.number("duration", strict=True)
+    mass_step_time = inner.number("mass_step_time")
+    masses = {key.removeprefix("mass_after_step_"): inner.number(key, strict=True) for key in _MASS_STEP_KEYS}
+    table = inner.table("cases", what="tables inner_study.cases.<case>")
     cases = {}
-    for case, values in inner["cases"].items():
-        checked = _table(path, inner["cases"], case, SLIDING_KEYS)
-        cases[case] = {k: _number(path, f"inner_study.cases.{case}.{k}", checked[k],
-                                  strict=k in _POSITIVE) for k in SLIDING_KEYS}
+    for case in table.values:
+        sliding = table.table(case, SLIDING_KEYS)
+        cases[case] = {key: sliding.number(key, strict=key in _POSITIVE) for key in SLIDING_KEYS}
+
     return Scenarios(
-        path=path, substeps=substeps,
-        torque_limit=_number(path, "simulation.torque_limit", sim["torque_limit"]),
-        log_period=_number(path, "simulation.log_period", sim["log_period"], strict=True),
-        theta_limit=_number(path, "simulation.theta_limit", sim["theta_limit"], strict=True),
-        initial_theta=_number(path, "simulation.initial_theta", sim["initial_theta"], minimum=-math.inf),
-        trajectories=trajectories,
-        inner_v_d=_number(path, "inner_study.v_d", inner["v_d"], minimum=-math.inf),
-        inner_omega_d=_number(path, "inner_study.omega_d", inner["omega_d"], minimum=-math.inf),
-        inner_duration=_number(path, "inner_study.duration", inner["duration"], strict=True),
-        mass_step_time=_number(path, "inner_study.mass_step_time", inner["mass_step_time"]),
-        masses_after_step={key.removeprefix("mass_after_step_"): _number(path, f"inner_study.{key}", inner[key],
-                                                                          strict=True) for key in steps},
-        cases=cases,
+        path=path, substeps=substeps, torque_limit=torque_limit, log_period=log_period,
+        theta_limit=theta_limit, initial_theta=initial_theta, trajectories=trajectories,
+        inner_v_d=v_d, inner_omega_d=omega_d, inner_duration=duration,
+        mass_step_time=mass_step_time, masses_after_step=masses, cases=cases,
     )

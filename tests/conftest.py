@@ -8,12 +8,12 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from twip.codegen import DEFAULT_OUT_DIR
+from tests.support import TABLE_1, write_params
+from twip.codegen.generate import DEFAULT_OUT_DIR
 from twip.derivation import load_model
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.params import DEFAULT_PARAMS_PATH, load_params
 
-from tests.support import TABLE_1, write_params
 
 @pytest.fixture(scope="session")
 def params():
@@ -49,6 +49,13 @@ def lambdified(models):
 @pytest.fixture(scope="session")
 def committed_generated() -> Path:
     return DEFAULT_OUT_DIR
+
+
+@pytest.fixture(scope="session")
+def host_build(tmp_path_factory) -> Path:
+    """One folder of compiled generated C for the session: `compile_shared` reuses a library
+    compiled from the same bytes, so each file is compiled once."""
+    return tmp_path_factory.mktemp("host")
 
 
 @pytest.fixture

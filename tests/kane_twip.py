@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import sympy as sp
 import sympy.physics.mechanics as me
 
-from twip.derivation.symbols import D, J_W, J_delta, J_theta, M_W, g, l, m, r
+from twip.derivation.symbols import J_W, M_W, D, J_delta, J_theta, g, l, m, r
 
 
 @dataclass(frozen=True)

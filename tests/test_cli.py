@@ -7,9 +7,8 @@ import sys
 
 import pytest
 
-from twip.cli import main
-
 from tests.support import write_params
+from twip.cli import main
 
 
 def _run(*args):
@@ -48,3 +47,25 @@ def test_check_passes_on_committed_tree():
     result = _run("check")
     assert result.returncode == 0, result.stderr
     assert "every generated file is what the current inputs give" in result.stdout
+
+
+def test_another_parameter_file_generates_into_its_own_folder(tmp_path, committed_generated):
+    """Without --out, only the shipped parameter file writes generated/; any other goes to
+    build/generated/<stem>/ of the working directory, and says so."""
+    before = {p: p.stat().st_mtime_ns for p in committed_generated.rglob("*") if p.is_file()}
+    other = write_params(tmp_path / "heavy.toml", m=7.5)
+    result = subprocess.run([sys.executable, "-m", "twip", "generate", "--params", str(other), "--model", "paper",
+                             "--flavour", "baked"], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "writing to build/generated/heavy/" in result.stdout
+    assert "'m': 7.5" in (tmp_path / "build/generated/heavy/paper/baked.py").read_text()
+    assert {p: p.stat().st_mtime_ns for p in committed_generated.rglob("*") if p.is_file()} == before
+
+
+def test_help_gives_every_option_a_default():
+    for command in ("derive", "generate", "check", "paper-diff", "summary", "paper"):
+        text = _run(command, "--help").stdout
+        options = [line.split()[0] for line in text.splitlines() if line.strip().startswith("--")
+                   and not line.strip().startswith("--help")]
+        assert options, command
+        assert text.count("default") >= len(options), (command, text)

@@ -9,18 +9,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from tests.support import DOUBLE_RTOL, SEEDS, random_controller_inputs, random_point, relative_error
 from twip.codegen.registry import build_functions
-from twip.derivation import Model
-from twip.derivation import control_laws
+from twip.derivation import Model, control_laws
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
-from twip.verify.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.params.settings import load_control, load_scenarios
+from twip.simulation import CBackend, NumpyBackend, simulate, trajectory_run
+from twip.simulation.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.verify import lyapunov
-from twip.verify.closed_loop import CBackend, NumpyBackend, gain_vector, simulate
-from twip.verify.paper_runs import trajectory_run
-
-from tests.support import DOUBLE_RTOL, SEEDS, random_controller_inputs, random_point, relative_error
 
 #: A backward difference over the control period is divided by dt = 1e-3, which multiplies the
 #: rounding of its two terms by 1e3: generated code against lambdify agrees to ~1e-13 there.
@@ -130,7 +127,7 @@ CIRCLE_SECONDS = 20.0
 
 def _circle_run(params):
     scenarios = load_scenarios()
-    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", gain_vector(load_control(), GAIN_NAMES),
+    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", load_control().vector(GAIN_NAMES),
                           params, scenarios, CIRCLE_SECONDS)
 
 
@@ -183,10 +180,10 @@ def test_a_broken_law_fails_the_same_check(models, params, monkeypatch):
 
 
 @pytest.mark.cc
-def test_c_and_numpy_backends_give_the_same_run(params, tmp_path, numpy_circle_log):
+def test_c_and_numpy_backends_give_the_same_run(params, host_build, numpy_circle_log):
     """Both evaluate the same instruction list in IEEE double; over 20 s of closed loop with
     sign() switching, trajectories stay within 1e-9 (seen: bit-identical)."""
-    c_log = simulate(_circle_run(params), CBackend("derived", tmp_path))
+    c_log = simulate(_circle_run(params), CBackend("derived", host_build))
     assert relative_error(c_log.state, numpy_circle_log.state) <= 1e-9
 
 
@@ -200,12 +197,12 @@ def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
 
 
 @pytest.mark.cc
-def test_float32_controller_tracks_the_circle_like_double(params, tmp_path, numpy_circle_log):
+def test_float32_controller_tracks_the_circle_like_double(params, host_build, numpy_circle_log):
     """The MCU's float32 controller code in the loop (plant in double): it passes the same
     acceptance check, and its tilt stays within 1e-3 rad of the double run. (float32 rounding of
     the 1 ms backward differences, ~6e-8 / 1e-3 relative, perturbs the sliding-mode switching;
     seen: 5e-5 rad.)"""
-    log = simulate(_circle_run(params), CBackend("derived", tmp_path, single=True))
+    log = simulate(_circle_run(params), CBackend("derived", host_build, single=True))
     ok, why = tracks_the_circle(log)
     assert ok, why
     assert np.abs(log.column("theta") - numpy_circle_log.column("theta")).max() < 1e-3

@@ -6,15 +6,24 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from twip.derivation import cache, load_model, source_hash
+from tests.kane_twip import kane_model
+from tests.support import DERIVATION_RTOL, SEEDS, random_parameters, random_point, relative_error
+from twip.derivation import cache, load_model
 from twip.derivation.derived_model import affine_form
 from twip.derivation.lagrange_dalembert import ReducedDynamics
 from twip.derivation.symbols import (
-    PARAMETERS, STATE, D, delta, omega, r, tau_l, tau_r, theta, theta_dot, v,
+    PARAMETERS,
+    STATE,
+    D,
+    delta,
+    omega,
+    r,
+    tau_l,
+    tau_r,
+    theta,
+    theta_dot,
+    v,
 )
-
-from tests.support import DERIVATION_RTOL, SEEDS, random_parameters, random_point, relative_error
-from tests.kane_twip import kane_model
 
 
 @pytest.fixture(scope="module")
@@ -96,21 +105,48 @@ def test_affine_form_refuses_coupled_inputs():
         affine_form(coupled)
 
 
-def test_cache_reruns_only_on_source_change(tmp_path, monkeypatch):
-    first = load_model("paper", cache_dir=tmp_path)
-    assert cache.cached_hash("paper", tmp_path) == source_hash()
+def _refuse(what):
+    def refuse(*args):
+        raise AssertionError(f"{what} reran although its sources did not change")
+    return refuse
 
-    def refuse():
-        raise AssertionError("derivation reran although its source did not change")
-    monkeypatch.setitem(cache._BUILDERS, "paper", refuse)
+
+def test_cache_reruns_only_the_stale_stage(tmp_path, monkeypatch):
+    first = load_model("paper", cache_dir=tmp_path)
+    assert cache.current_stages("paper", tmp_path) == {"dynamics": True, "laws": True}
+    monkeypatch.setattr(cache, "_MEMORY", {})  # as in a new process: read from disk
+    monkeypatch.setitem(cache._BUILDERS, "paper", _refuse("the dynamics"))
+    monkeypatch.setattr(cache, "_laws", _refuse("the laws stage"))
     again = load_model("paper", cache_dir=tmp_path)
     assert all(again[k] == first[k] for k in first.expressions)
-    assert cache.ensure_current("paper", tmp_path) is False
+    assert cache.ensure_current("paper", tmp_path) == []
 
-    monkeypatch.setattr(cache, "source_hash", lambda: "0" * 64)  # as after an edit of derivation/
-    with pytest.raises(AssertionError, match="reran"):
+    # an edit of a control law makes the laws stage stale, and only it
+    laws = {k: v for k, v in first.expressions.items() if k.startswith("control_")}
+    rebuilt = []
+    monkeypatch.setattr(cache, "laws_hash", lambda model: "0" * 64)
+    monkeypatch.setattr(cache, "_laws", lambda dynamics: rebuilt.append(1) or laws)
+    assert cache.ensure_current("paper", tmp_path) == ["laws"]
+    assert rebuilt == [1]
+
+    # an edit of the dynamics reruns the dynamics
+    monkeypatch.setattr(cache, "dynamics_hash", lambda model: "1" * 64)
+    with pytest.raises(AssertionError, match="the dynamics reran"):
         load_model("paper", cache_dir=tmp_path)
 
 
-def test_parameter_values_are_not_a_derivation_input():
-    assert all(path.suffix == ".py" for path in cache.source_files())
+def test_stage_hashes_cover_what_each_stage_reads():
+    """Neither the parameter loader nor the cache itself nor another model's modules are
+    derivation inputs; the laws' hash follows the dynamics' hash."""
+    names = {path.name for path in cache.source_files("paper")}
+    assert "loader.py" not in names and "cache.py" not in names and "twip_mechanics.py" not in names
+    assert "control_laws.py" in names and "paper_model.py" in names
+    assert cache.dynamics_hash("paper") != cache.dynamics_hash("derived")
+    assert cache.laws_hash("paper") != cache.dynamics_hash("paper")
+
+
+def test_symbols_follow_the_conventions():
+    from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
+    from twip.derivation.symbols import TORQUES
+
+    assert tuple(map(str, STATE)) == STATE_NAMES and tuple(map(str, TORQUES)) == TORQUE_NAMES

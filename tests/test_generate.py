@@ -8,11 +8,10 @@ import sys
 
 import pytest
 
-from twip.codegen import Group, all_groups, generate, render
+from tests.support import write_params
+from twip.codegen.generate import Group, all_groups, generate, render
 from twip.params import load_params
 from twip.verify.staleness import stale_generated_files
-
-from tests.support import write_params
 
 BAKED = {rel for g in all_groups() if g.flavour == "baked" for rel in g.files()}
 PARAM = {rel for g in all_groups() if g.flavour == "param" for rel in g.files()}
@@ -78,9 +77,34 @@ def test_second_run_writes_nothing_and_touches_current_files(params, generated_c
 
 def test_generated_files_carry_the_banner(committed_generated, params):
     for rel in BAKED | PARAM:
-        head = "\n".join((committed_generated / rel).read_text().splitlines()[:9])
+        head = "\n".join((committed_generated / rel).read_text().splitlines()[:10])
         assert "DO NOT EDIT" in head
-        assert "derivation: sha256 " in head and "inputs: " in head
+        assert "dynamics derivation: sha256 " in head and "control laws: sha256 " in head and "inputs: " in head
         assert "sympy 1.14.0" in head and "casadi 3.8.2" in head
         if rel in BAKED:
-            assert f"sha256 {params.sha256}" in head
+            assert "parameter values (baked in): " + ", ".join(
+                f"{name} = {value!r}" for name, value in params.values.items()) in head
+
+
+def test_formatting_of_the_parameter_file_changes_nothing(params, tmp_path, generated_copy):
+    """A comment, another file name and an integer for a whole-number float are the same values:
+    no generated file is rewritten, and none is stale."""
+    text = params.path.read_text().replace("m = 2.0 ", "m = 2 ") if params.values["m"] == 2.0 else \
+        params.path.read_text()
+    restyled = tmp_path / "my_vehicle.toml"
+    restyled.write_text("# my vehicle, same values\n" + text + "\n# the end\n")
+    same = load_params(restyled)
+    assert same.sha256 != params.sha256 and same.values_sha256 == params.values_sha256
+    assert generate(same, generated_copy, report=lambda line: None) == []
+    assert stale_generated_files(same, generated_copy) == []
+
+
+def test_other_values_are_named_with_the_command_that_fixes_them(params, tmp_path, generated_copy):
+    from twip.verify.staleness import baked_value_mismatches
+
+    heavier = load_params(write_params(tmp_path / "heavy.toml", m=1.5 * params.values["m"]))
+    assert baked_value_mismatches(params, generated_copy) == []
+    generate(heavier, generated_copy, models=("derived",), flavours=("baked",), report=lambda line: None)
+    (line,) = baked_value_mismatches(params, generated_copy)
+    assert f"m = {heavier.values['m']!r} there, {params.values['m']!r} in {params.path.name}" in line
+    assert f"run `twip generate --params {params.path} --out {generated_copy}`" in line

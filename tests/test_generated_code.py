@@ -14,16 +14,22 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from twip.codegen import CodegenError, Group, SPECS
+from tests.support import (
+    DOUBLE_RTOL,
+    FLOAT32_RTOL,
+    SEEDS,
+    random_controller_inputs,
+    random_parameters,
+    random_point,
+    relative_error,
+)
+from twip.codegen import SPECS, CodegenError
+from twip.codegen.generate import Group
 from twip.codegen.languages import C_DOUBLE, C_FLOAT32
 from twip.codegen.registry import build_functions
 from twip.codegen.sympy_to_casadi import SympyToCasadi
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.verify.host_c import DOUBLE_LIBM, build_and_load, undefined_symbols
-
-from tests.support import (
-    DOUBLE_RTOL, FLOAT32_RTOL, SEEDS, random_controller_inputs, random_parameters, random_point, relative_error,
-)
 
 pytestmark = pytest.mark.cc
 
@@ -37,8 +43,8 @@ def _variant_id(variant):
 
 
 @pytest.fixture(scope="module")
-def libraries(tmp_path_factory, committed_generated):
-    build = tmp_path_factory.mktemp("host")
+def libraries(host_build, committed_generated):
+    build = host_build
     out = {}
     for model, flavour, language in VARIANTS:
         prefix = Group(model, flavour).c_prefix(language)

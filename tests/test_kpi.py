@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twip.verify.kpi import cfi_pct, overshoot_pct, settling_time
+from twip.simulation.kpi import cfi_pct, overshoot_pct, settling_time
 
 #: Sample period of the synthetic signals; settling times are exact to one sample.
 DT = 1e-3

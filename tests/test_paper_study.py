@@ -8,8 +8,8 @@ import pytest
 
 from twip.params import load_params
 from twip.params.settings import DEFAULT_SCENARIOS_PATH, load_control, load_scenarios
-from twip.verify.paper_report import TABLE_7_COLUMNS
-from twip.verify.paper_study import run_paper_study
+from twip.study.paper_report import TABLE_7_COLUMNS
+from twip.study.paper_study import run_paper_study
 
 pytestmark = pytest.mark.slow  # 64 short simulations and 18 figures
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from tests.support import TABLE_1, write_params
 from twip.params import DEFAULT_PARAMS_PATH, PARAMETER_NAMES, ParamsError, load_params
 
-from tests.support import TABLE_1, write_params
 
 def test_shipped_file_is_valid():
     params = load_params()

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 import twip
-from twip.params import ParamsError
-
 from tests.support import DOUBLE_RTOL, SEEDS, random_point, relative_error, write_params
+from twip.params import ParamsError
 
 
 @pytest.mark.parametrize("seed", SEEDS)

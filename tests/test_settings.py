@@ -7,9 +7,16 @@ import sys
 
 import pytest
 
-from twip.params import ParamsError
+from twip.derivation.control_symbols import GAIN_NAMES
+from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
 from twip.params.settings import (
-    DEFAULT_CONTROL_PATH, DEFAULT_SCENARIOS_PATH, load_control, load_scenarios,
+    DEFAULT_CONTROL_PATH,
+    DEFAULT_SCENARIOS_PATH,
+    GAIN_SOURCES,
+    SLIDING_KEYS,
+    GainSource,
+    load_control,
+    load_scenarios,
 )
 
 
@@ -39,12 +46,14 @@ def _edited(tmp_path, source, old, new):
 
 
 @pytest.mark.parametrize("old, new, expected", [
-    ('kind = "hexagon"', 'kind = "octagon"', "key 'trajectory.hexagon.kind': expected one of circle, trifolium, hexagon"),
+    ('kind = "hexagon"', 'kind = "octagon"',
+     "key 'trajectory.hexagon.kind': expected one of circle, trifolium, hexagon"),
     ("radius = 1.0", 'radius = "one"', "key 'trajectory.circle.radius': expected a number > 0, got str"),
     ("substeps = 1 ", "substeps = 0 ", "key 'simulation.substeps': expected an integer >= 1, got 0"),
     ("duration = 30.0", "duration = -30.0", "key 'trajectory.circle.duration': expected a finite number > 0"),
     ("log_period = 0.01", "log_period = nan", "key 'simulation.log_period': expected a finite number > 0"),
-    ("start = [1.3, -0.3, 2.0943951023931953]", "start = [1.3, -0.3]", "key 'trajectory.circle.start': expected [x, y, delta]"),
+    ("start = [1.3, -0.3, 2.0943951023931953]", "start = [1.3, -0.3]",
+     "key 'trajectory.circle.start': expected [x, y, delta]"),
 ])
 def test_bad_scenario_entries(tmp_path, old, new, expected):
     path = _edited(tmp_path, DEFAULT_SCENARIOS_PATH, old, new)
@@ -55,7 +64,8 @@ def test_bad_scenario_entries(tmp_path, old, new, expected):
 
 
 @pytest.mark.parametrize("old, new, expected", [
-    ('rasmc_form = "model_based"', 'rasmc_form = "adaptive"', "key 'controller.rasmc_form': expected one of printed, model_based"),
+    ('rasmc_form = "model_based"', 'rasmc_form = "adaptive"',
+     "key 'controller.rasmc_form': expected one of printed, model_based"),
     ("gamma_1 = 0.125", "gamma_1 = 0.0", "key 'sliding.gamma_1': expected a finite number > 0, got 0.0"),
     ("k_x = 1.0", "k_x = -1.0", "key 'dmlf.k_x': expected a finite number >= 0"),
     ("lambda_4 = 5.0\n", "", "key 'backstepping.lambda_4': missing"),
@@ -75,3 +85,168 @@ def test_paper_command_exits_2_on_a_bad_scenario_and_writes_nothing(tmp_path):
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "trajectory.circle.kind" in result.stderr
     assert not out.exists()
+
+
+def _line_replaced(tmp_path, source, start, new):
+    """A copy of `source` whose one line starting with `start` is `new`."""
+    lines = source.read_text().splitlines(keepends=True)
+    (index,) = [i for i, line in enumerate(lines) if line.startswith(start)]
+    lines[index] = new + "\n"
+    path = tmp_path / source.name
+    path.write_text("".join(lines))
+    return path
+
+
+def _raises_one_line(load, path) -> str:
+    with pytest.raises(ParamsError) as caught:
+        load(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: key '") and len(message.splitlines()) == 1
+    return message
+
+
+def test_cases_that_is_not_a_table_is_named(tmp_path):
+    text = DEFAULT_SCENARIOS_PATH.read_text()
+    path = tmp_path / "scenarios.toml"
+    path.write_text(text[:text.index("[inner_study.cases]")] + "cases = 5\n")
+    message = _raises_one_line(load_scenarios, path)
+    assert "key 'inner_study.cases': expected tables inner_study.cases.<case>, got int 5" in message
+
+
+def test_missing_shape_key_is_named_by_its_full_dotted_key(tmp_path):
+    message = _raises_one_line(load_scenarios, _edited(tmp_path, DEFAULT_SCENARIOS_PATH, "radius = 1.0\n", ""))
+    assert f"{tmp_path / 'scenarios.toml'}: key 'trajectory.circle.radius': missing; expected a number > 0" == message
+
+
+def test_a_case_that_is_not_a_table_says_a_table_was_expected(tmp_path):
+    path = _line_replaced(tmp_path, DEFAULT_SCENARIOS_PATH, "case3 = ", "case3 = 5")
+    message = _raises_one_line(load_scenarios, path)
+    assert "key 'inner_study.cases.case3': expected a table with c_1, c_2" in message and message.endswith("got int 5")
+
+
+def test_controller_settings_do_not_depend_on_the_gain_section_loop(tmp_path, monkeypatch):
+    """[controller] is read on its own, so a schema whose loop lacks it cannot leave rate or form unset."""
+    from twip.params import settings
+    without = {name: keys for name, keys in settings._CONTROL_SECTIONS.items() if name != "controller"}
+    monkeypatch.setattr(settings, "_CONTROL_SECTIONS", without)
+    text = DEFAULT_CONTROL_PATH.read_text()
+    path = tmp_path / "control.toml"
+    path.write_text(text[text.index("[sliding]"):])
+    message = _raises_one_line(load_control, path)
+    assert "key 'controller': missing; expected a table with rate_hz, rasmc_form" in message
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("[trajectory.circle]", "[trajectory]\nline = 5\n[trajectory.circle]",
+     "key 'trajectory.line': expected a table with kind, the kind's shape keys, start, duration, got int 5"),
+    ("start = [1.3, -0.3, 2.0943951023931953]", 'start = [1.3, "a", 2.0]',
+     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, got list [1.3, 'a', 2.0]"),
+    ("start = [1.3, -0.3, 2.0943951023931953]", "start = [1.3, nan, 2.0]",
+     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers"),
+    ("start = [1.3, -0.3, 2.0943951023931953]", "start = 1.3",
+     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, got float 1.3"),
+    ('kind = "circle"', "kind = 3",
+     "key 'trajectory.circle.kind': expected one of circle, trifolium, hexagon, got int 3"),
+    ("substeps = 1 ", "substeps = 1.0 ", "key 'simulation.substeps': expected an integer >= 1, got float 1.0"),
+    ("substeps = 1 ", "substeps = true ", "key 'simulation.substeps': expected an integer >= 1, got bool True"),
+    ("v_d = 0.5", "v_d = [0.5]", "key 'inner_study.v_d': expected a number, got list [0.5]"),
+    ("[inner_study]", '[inner_study]\n"odd\\nkey" = 1', "key 'inner_study.\"odd\\nkey\"': unknown; expected only v_d"),
+    ("[trajectory.circle]", "[extra]\n[trajectory.circle]", "key 'extra': unknown section; expected only simulation"),
+])
+def test_every_bad_scenario_value_is_one_line_naming_its_key(tmp_path, old, new, expected):
+    message = _raises_one_line(load_scenarios, _edited(tmp_path, DEFAULT_SCENARIOS_PATH, old, new))
+    assert expected in message
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("rate_hz = 1000.0", "rate_hz = 1" + "0" * 400, "key 'controller.rate_hz': expected a finite number > 0, got 1000"),
+    ('rasmc_form = "model_based"', "rasmc_form = 1",
+     "key 'controller.rasmc_form': expected one of printed, model_based, got int 1"),
+    ("[smc]", "[smc]\nk_1 = 1.0", "key 'smc.k_1': unknown; expected only eps_1, eta_1, eps_2, eta_2"),
+])
+def test_every_bad_control_value_is_one_line_naming_its_key(tmp_path, old, new, expected):
+    assert expected in _raises_one_line(load_control, _edited(tmp_path, DEFAULT_CONTROL_PATH, old, new))
+
+
+def test_a_section_that_is_not_a_table_is_named(tmp_path):
+    text = DEFAULT_CONTROL_PATH.read_text()
+    path = tmp_path / "control.toml"
+    path.write_text("sliding = 4\n" + text[:text.index("[sliding]")] + text[text.index("[smc]"):])
+    assert "key 'sliding': expected a table with c_1, c_2" in _raises_one_line(load_control, path)
+
+
+def _slot(k, name):
+    return k[GAIN_NAMES.index(name)]
+
+
+def test_every_slot_of_the_generated_gain_vector_has_a_source():
+    assert set(GAIN_NAMES) <= set(GAIN_SOURCES)
+    k = load_control().vector(GAIN_NAMES)
+    assert k.shape == (len(GAIN_NAMES),) and k.dtype == float
+
+
+def test_gain_vector_slots_by_value():
+    k = load_control().vector(GAIN_NAMES)
+    assert _slot(k, "dt") == pytest.approx(1e-3)                 # 1 / controller.rate_hz
+    assert _slot(k, "alpha_s") == 4.0                            # sliding.alpha
+    assert _slot(k, "rasmc_model_based") == 1.0                  # controller.rasmc_form = "model_based"
+    assert _slot(k, "gamma_2") == pytest.approx(1 / 3)
+    assert [_slot(k, name) for name in ("eta_2", "kd_theta", "lambda_3", "k_delta")] == [10.0, 0.5, 20.0, 4.0]
+
+
+def test_gain_vector_follows_the_order_asked_for():
+    assert list(load_control().vector(("k_x", "dt", "c_2"))) == [1.0, pytest.approx(1e-3), 0.4]
+
+
+def test_printed_form_clears_the_model_based_slot():
+    control = load_control()
+    printed = control.with_form("printed")
+    assert printed.rasmc_form == "printed" and control.rasmc_form == "model_based"
+    assert list(printed.vector(("rasmc_model_based",))) == [0.0]
+    with pytest.raises(ValueError, match="rasmc_form 'adaptive': expected one of printed, model_based"):
+        control.with_form("adaptive")
+
+
+def test_a_case_of_table_2_replaces_the_sliding_section():
+    control = load_control()
+    case5 = load_scenarios().cases["case5"]
+    k = control.vector(GAIN_NAMES, sliding=case5)
+    assert (_slot(k, "c_1"), _slot(k, "alpha_s"), _slot(k, "k_3"), _slot(k, "gamma_1")) == (0.5, 3.0, 3.0, 3.0)
+    assert _slot(k, "eta_1") == 5.0 and _slot(k, "dt") == pytest.approx(1e-3)   # other sections unchanged
+    with pytest.raises(ValueError, match="sliding: expected the keys c_1, c_2"):
+        control.vector(GAIN_NAMES, sliding={key: 1.0 for key in SLIDING_KEYS[1:]})
+
+
+@pytest.mark.parametrize("name", ["nonsense", "alpha", "rate_hz", "rasmc_form"])
+def test_a_slot_without_a_source_is_named(name):
+    """A file key renamed by an alias (alpha, rate_hz, rasmc_form) has no slot of its own name."""
+    with pytest.raises(ValueError, match=f"gain slot '{name}': no source"):
+        load_control().vector(("dt", name))
+
+
+def test_two_sections_with_one_key_need_an_alias():
+    from twip.params.settings import _gain_sources
+    sections = {"smc": ("eta_1", "k_1"), "sliding": ("k_1",)}
+    with pytest.raises(ValueError, match=r"gain slot 'k_1': a key of both \[smc\] and \[sliding\]"):
+        _gain_sources(sections, {})
+    sources = _gain_sources(sections, {"k_1_smc": GainSource("smc", "k_1")})
+    assert sources["k_1"].section == "sliding" and sources["k_1_smc"] == GainSource("smc", "k_1")
+
+
+@pytest.mark.parametrize("line, expected", [
+    ('"odd\\nkey" = 1', "key '\"odd\\nkey\"': unknown parameter"),
+    ("m = 1" + "0" * 400, "key 'm': expected a positive finite number, got 1000"),
+])
+def test_the_parameter_file_gives_one_line_too(tmp_path, line, expected):
+    path = tmp_path / "twip.toml"
+    path.write_text(DEFAULT_PARAMS_PATH.read_text().replace("m = 2.0", line, 1))
+    assert expected in _raises_one_line(load_params, path)
+
+
+@pytest.mark.parametrize("load, source", [(load_params, DEFAULT_PARAMS_PATH), (load_scenarios, DEFAULT_SCENARIOS_PATH)])
+def test_an_integer_of_too_many_digits_is_not_valid_toml(tmp_path, load, source):
+    path = tmp_path / source.name
+    path.write_text(f"too_long = 1{'0' * 5000}\n" + source.read_text())
+    with pytest.raises(ParamsError, match=r"not valid TOML: Exceeds the limit") as caught:
+        load(path)
+    assert str(caught.value).startswith(f"{path}: ") and "\n" not in str(caught.value)

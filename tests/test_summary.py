@@ -5,28 +5,31 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.support import write_params
 from twip.params import load_params
 from twip.verify.summary import main_job_summary, upright_linearization
-
-from tests.support import write_params
 
 pytestmark = pytest.mark.cc
 
 
-def test_summary_of_the_committed_tree(params, tmp_path, committed_generated):
-    text, agreed = main_job_summary(params, tmp_path, committed_generated)
+def test_summary_of_the_committed_tree(params, host_build, committed_generated):
+    text, agreed = main_job_summary(params, host_build, committed_generated)
     assert agreed
     assert "generated/: current for these inputs" in text
     assert text.count("  ok   ") == 8 and "FAIL" not in text
     assert len(text.splitlines()) <= 25  # one screen
 
 
-def test_summary_fails_for_values_the_baked_code_does_not_hold(params, tmp_path, committed_generated):
+def test_summary_fails_for_values_the_baked_code_does_not_hold(params, tmp_path, host_build,
+                                                               committed_generated):
     heavier = load_params(write_params(tmp_path / "twip.toml", m=1.5 * params.values["m"]))
-    text, agreed = main_job_summary(heavier, tmp_path / "host", committed_generated)
+    text, agreed = main_job_summary(heavier, host_build, committed_generated)
     assert not agreed
     assert "STALE: derived/baked, paper/baked" in text
     assert text.count("FAIL") == 4  # the baked double and float32 files of both models
+    assert f"m = {params.values['m']!r} there, {heavier.values['m']!r} in twip.toml" in text
+    assert "run `make generate`" in text
+    assert len(text.splitlines()) <= 30  # still about one screen
 
 
 def test_upright_pole_is_the_inverted_pendulum(params):

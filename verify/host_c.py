@@ -1,13 +1,13 @@
-"""Compile generated C on the host and call it from Python through ctypes.
+"""Call compiled generated C from Python through ctypes, checking every call.
 
-Used by the tests and the main job's summary. Outputs are allocated with a tail of sentinel values
-that must survive each call, which catches writes past the end of an output array.
+Used by the tests and the main job's summary; the simulator has its own fast, unchecked binding
+(`twip.simulation.backends`). Outputs are allocated with a tail of sentinel values that must
+survive each call, which catches writes past the end of an output array.
 """
 
 from __future__ import annotations
 
 import ctypes
-import shutil
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,12 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from twip.codegen import SPECS
+from twip.codegen.naming import parse_c_prefix
 from twip.codegen.registry import PARAMETER_PORT
-
-#: Warnings every generated file must compile cleanly under.
-C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
-#: Added for float32 files: any float -> double promotion or double -> float narrowing is an error.
-C_FLAGS_FLOAT32 = ("-Wdouble-promotion", "-Wfloat-conversion")
+from twip.simulation.host_build import compile_shared
 
 #: Double-precision libm functions that must not appear in a float32 object.
 DOUBLE_LIBM = frozenset({"sin", "cos", "sincos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
@@ -28,30 +25,6 @@ DOUBLE_LIBM = frozenset({"sin", "cos", "sincos", "tan", "asin", "acos", "atan", 
 
 _TAIL = 4
 _SENTINEL = -1.2345e30
-
-
-class CompileError(RuntimeError):
-    """gcc rejected a generated file; the message holds its stderr."""
-
-
-def compiler() -> str:
-    found = shutil.which("gcc") or shutil.which("cc")
-    if not found:
-        raise CompileError("no C compiler (gcc or cc) on PATH")
-    return found
-
-
-def compile_shared(source: Path, out_dir: Path, single: bool) -> Path:
-    """Compile one generated C file into a shared library; raises CompileError with gcc's stderr."""
-    source, out_dir = Path(source).resolve(), Path(out_dir).resolve()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    library = out_dir / f"lib{source.stem}.so"
-    flags = C_FLAGS + (C_FLAGS_FLOAT32 if single else ())
-    command = [compiler(), *flags, "-shared", "-o", str(library), str(source), "-lm"]
-    result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
-    if result.returncode != 0:
-        raise CompileError(f"{source}: {' '.join(command)}\n{result.stderr}")
-    return library
 
 
 def undefined_symbols(library: Path) -> set[str]:
@@ -111,6 +84,6 @@ class HostLibrary:
 
 def build_and_load(source: Path, out_dir: Path) -> HostLibrary:
     """Compile a generated C file of generated/ and load it (precision and flavour from its name)."""
-    single = source.stem.endswith("_f32")
+    _, flavour, single = parse_c_prefix(Path(source).stem)
     library = compile_shared(source, out_dir, single)
-    return HostLibrary(library, source.stem, single, with_params="_param" in source.stem)
+    return HostLibrary(library, Path(source).stem, single, with_params=flavour == "param")

@@ -14,11 +14,13 @@ import control
 import numpy as np
 
 from twip import load_plant
-from twip.codegen import DEFAULT_OUT_DIR, all_groups, stale_files
+from twip.codegen.generate import DEFAULT_OUT_DIR, all_groups, stale_files
 from twip.codegen.languages import C_FLOAT32, NUMPY
+from twip.derivation.names import MODEL_NAMES, STATE_NAMES
 from twip.params import PhysicalParams
 
 from .host_c import build_and_load
+from .staleness import baked_value_mismatches
 from .tolerances import DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
 #: A moving, turning, tilted state and a small torque pair: every term of xdot is nonzero here.
@@ -29,7 +31,7 @@ UPRIGHT_STATE = np.zeros(8)
 UPRIGHT_TORQUES = np.zeros(2)
 
 #: State slots of the inner loop's subsystems (7)-(9): omega, v, theta, theta_dot.
-VELOCITY_SUBSYSTEM = (3, 5, 6, 7)
+VELOCITY_SUBSYSTEM = tuple(STATE_NAMES.index(name) for name in ("omega", "v", "theta", "theta_dot"))
 
 
 def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR):
@@ -64,11 +66,14 @@ def _poles_text(poles: np.ndarray) -> str:
 
 def main_job_summary(params: PhysicalParams, build_dir: Path,
                      out_dir: Path = DEFAULT_OUT_DIR) -> tuple[str, bool]:
-    """The summary `make` prints (one screen), and whether every C file agreed within tolerance."""
-    lines = [f"twip: parameters {params.path} (sha256 {params.sha256[:12]}...)", ""]
+    """The summary `make` prints (one screen), and whether it passed: generated/ is current for
+    these parameter values and every C file agreed with the NumPy code within tolerance."""
+    lines = [f"twip: parameters {params.path} (values sha256 {params.values_sha256[:12]}...)", ""]
     stale = [f"{group.model}/{group.flavour}" for group in all_groups()
              if stale_files(group, params, out_dir)]
+    mismatches = baked_value_mismatches(params, out_dir)
     lines.append(f"generated/: {'STALE: ' + ', '.join(stale) if stale else 'current for these inputs'}")
+    lines += [f"  {line}" for line in mismatches]
     lines += ["", "generated C (host gcc, -Wall -Wextra -Werror) against generated NumPy, xdot at",
               f"x = {SAMPLE_STATE.tolist()}, u = {SAMPLE_TORQUES.tolist()}:"]
     failures = 0
@@ -77,7 +82,7 @@ def main_job_summary(params: PhysicalParams, build_dir: Path,
         failures += not ok
         lines.append(f"  {'ok  ' if ok else 'FAIL'} {rel:38s} relative error {error:.1e} (<= {tolerance:.0e})")
     lines += ["", "upright equilibrium (x = 0, u = 0), poles of the linearization (python-control):"]
-    for model in ("derived", "paper"):
+    for model in MODEL_NAMES:
         system = upright_linearization(params, model)
         rank = np.linalg.matrix_rank(control.ctrb(system.A, system.B))
         velocity = list(VELOCITY_SUBSYSTEM)
@@ -91,4 +96,6 @@ def main_job_summary(params: PhysicalParams, build_dir: Path,
               "   does not see; the inner loop's subsystems (7)-(9) are the 4-state block)"]
     if failures:
         lines.append(f"\n{failures} generated C file(s) disagree with the NumPy code beyond tolerance")
-    return "\n".join(lines) + "\n", failures == 0
+    if stale:
+        lines.append(f"\ngenerated/ is stale for {params.path}: run `make generate` (or `twip generate`)")
+    return "\n".join(lines) + "\n", failures == 0 and not stale

@@ -12,10 +12,10 @@ import numpy as np
 DOUBLE_RTOL = 1e-12
 #: Generated float32 C against double references: float32's unit roundoff is 6e-8; the deepest
 #: outputs (the Jacobians) chain ~300 operations, with ~10x cancellation in beta, so errors stay
-#: within ~1e-6. 1e-5 is what issue #2 asks and holds 10x margin.
+#: within ~1e-6; 1e-5 holds 10x margin.
 FLOAT32_RTOL = 1e-5
 #: Two derivations (Lagrange-d'Alembert and Kane) in double: closed forms of the same dynamics, so
-#: only rounding separates them; 1e-9 as issue #2 asks, loose on purpose since the check is about
+#: only rounding separates them; 1e-9 is loose on purpose, since the check is about
 #: the physics, not the arithmetic.
 DERIVATION_RTOL = 1e-9
 

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from twip.derivation.control_laws import TABLE_5
+from twip.derivation.names import TABLE_5
+from twip.simulation import RunLog
+from twip.simulation.kpi import cfi_pct, overshoot_pct, settling_time
 
-from .closed_loop import RunLog
-from .kpi import cfi_pct, overshoot_pct, settling_time
-
-PAPER_TABLE_7 = Path(__file__).with_name("data") / "table7_paper.csv"
+PAPER_TABLE_7 = Path(__file__).with_name("table7_paper.csv")
 TABLE_7_COLUMNS = ("trajectory", "combination", "signal", "kpi", "paper", "ours", "model")
 SIGNALS = {"theta": "theta", "e_x": "x_e", "e_y": "y_e", "e_delta": "delta_e"}
 TRAJECTORIES = ("circle", "trifolium", "hexagon")
@@ -186,7 +185,8 @@ def report(rows, verdicts: dict[str, list], settings_text: str, notes: dict[str,
              "## Which of the paper's conclusions our runs support", ""]
     for model, items in verdicts.items():
         lines += [f"### model `{model}` (plant and controller)", ""]
-        lines += [f"- **{'supported' if ok else 'not supported'}**: {claim}. {numbers}." for claim, ok, numbers in items]
+        lines += [f"- **{'supported' if ok else 'not supported'}**: {claim}. {numbers}."
+                  for claim, ok, numbers in items]
         lines += ["", "Why runs diverge:", ""] + [f"- {note}" for note in notes.get(model, [])]
         lines.append("")
     lines += ["## Table 7", "", table_7_markdown(rows)]

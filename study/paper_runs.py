@@ -14,12 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from twip.derivation.control_laws import TABLE_5
-from .trajectories import reference
+from twip.derivation.names import TABLE_5, controller_function
 from twip.params import PhysicalParams
-from twip.params.settings import ControlSettings, Scenarios, Trajectory
-
-from .closed_loop import Run, RunLog, gain_vector, simulate
+from twip.params.settings import ControlSettings, Scenarios
+from twip.simulation import Run, RunLog, simulate
+from twip.simulation.scenario import initial_state, simulation_settings, trajectory_run
 
 
 @dataclass(frozen=True)
@@ -32,22 +31,6 @@ class StudyRun:
     run: Run
 
 
-def trajectory_run(trajectory: Trajectory, controller: str, gains: np.ndarray, params: PhysicalParams,
-                   scenarios: Scenarios, duration: float | None = None) -> Run:
-    """A run of `controller` along `trajectory` from its start pose with the scenario's initial
-    tilt and simulation settings (`duration` defaults to the trajectory's)."""
-    x0 = np.zeros(8)
-    x0[0:3] = trajectory.start
-    x0[6] = scenarios.initial_theta
-    return Run(controller, reference(trajectory), x0, trajectory.duration if duration is None else duration,
-               gains, np.array(params.vector()), **_settings(scenarios))
-
-
-def _settings(scenarios: Scenarios) -> dict:
-    return dict(substeps=scenarios.substeps, torque_limit=scenarios.torque_limit,
-                log_period=scenarios.log_period, theta_limit=scenarios.theta_limit)
-
-
 def _constant(values):
     r = np.array(values, dtype=float)
     return lambda t: r
@@ -55,15 +38,14 @@ def _constant(values):
 
 def _inner_study(names, params, control, scenarios, cases_form):
     p = np.array(params.vector())
-    x0 = np.zeros(8)
-    x0[6] = scenarios.initial_theta
+    x0 = initial_state(scenarios)
     r = _constant([0.0, 0.0, 0.0, scenarios.inner_v_d, scenarios.inner_omega_d])
     step_time, masses = scenarios.mass_step_time, scenarios.masses_after_step
 
     def run(controller, sliding, mass=None, form=None):
-        settings = control if form is None else ControlSettings(control.path, control.rate_hz, form, control.gains)
-        return Run(controller, r, x0, scenarios.inner_duration, gain_vector(settings, names, sliding), p,
-                   mass_step=None if mass is None else (step_time, mass), **_settings(scenarios))
+        settings = control if form is None else control.with_form(form)
+        return Run(controller, r, x0, scenarios.inner_duration, settings.vector(names, sliding), p,
+                   mass_step=None if mass is None else (step_time, mass), **simulation_settings(scenarios))
 
     cases = scenarios.cases
     out = [StudyRun(f"fig5/{case}", "fig5", case, run("control_rasmc_direct", cases[case], form=cases_form))
@@ -81,15 +63,15 @@ def _inner_study(names, params, control, scenarios, cases_form):
 
 
 def _trajectory_runs(names, params, control, scenarios):
-    k = gain_vector(control, names)
+    k = control.vector(names)
     # Table 6 without its two derivative terms on the velocity errors (see the report's notes)
     k_no_d = k.copy()
     k_no_d[[names.index("kd_omega"), names.index("kd_v")]] = 0.0
     out = []
     for name, trajectory in scenarios.trajectories.items():
-        for combination, function in TABLE_5.items():
+        for combination in TABLE_5:
             out.append(StudyRun(f"{name}/{combination}", name, combination,
-                                trajectory_run(trajectory, f"control_{function}", k, params, scenarios)))
+                                trajectory_run(trajectory, controller_function(combination), k, params, scenarios)))
         if name == "circle":
             out.append(StudyRun("pid-without-d/circle", "pid-without-d", "P-D, kd_omega = kd_v = 0",
                                 trajectory_run(trajectory, "control_p_d", k_no_d, params, scenarios)))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -11,7 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .closed_loop import RunLog  # noqa: E402
+from twip.atomic import atomic_path  # noqa: E402
+from twip.simulation import RunLog  # noqa: E402
 
 #: Panels of each figure: (panel title, logged column, y label). "path" draws the x-y plane.
 INNER_PANELS = {
@@ -22,7 +21,8 @@ INNER_PANELS = {
              ("(c) tilt angle", "theta", "theta [rad]"), ("(d) tau_v", "tau_v", "[N m]"),
              ("(e) tau_omega", "tau_omega", "[N m]"), ("(f, g) r_hat1", "r_hat1", "r_hat1"),
              ("(h) r_hat2", "r_hat2", "r_hat2")],
-    "fig7": [("(a) tilt angle", "theta", "theta [rad]"), ("(b) v", "v", "v [m/s]"), ("(c) omega", "omega", "omega [rad/s]"),
+    "fig7": [("(a) tilt angle", "theta", "theta [rad]"), ("(b) v", "v", "v [m/s]"),
+             ("(c) omega", "omega", "omega [rad/s]"),
              ("(d) adaptive value r_hat2", "r_hat2", "r_hat2"), ("(e) tau_v", "tau_v", "[N m]"),
              ("(f) tau_omega", "tau_omega", "[N m]")],
 }
@@ -36,12 +36,11 @@ TRAJECTORY_FIGURES = {"circle": "fig10", "trifolium": "fig11", "hexagon": "fig12
 
 
 def _save(figure, path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(handle)
-    figure.savefig(temporary, dpi=90)
-    plt.close(figure)
-    os.replace(temporary, path)
+    try:
+        with atomic_path(path) as temporary:
+            figure.savefig(temporary, dpi=90)
+    finally:
+        plt.close(figure)
 
 
 def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Path:
@@ -90,6 +89,7 @@ def study_figures(logs: dict[str, RunLog], out_dir: Path, model: str) -> list[Pa
                                      TRAJECTORY_PANELS))
         if trajectory != "circle":
             appendix = {"trifolium": "figA2", "hexagon": "figA3"}[trajectory]
-            written.append(panels_figure(out_dir / f"{appendix}.png", f"{appendix}: {trajectory} with PID, model {model}",
+            written.append(panels_figure(out_dir / f"{appendix}.png",
+                                         f"{appendix}: {trajectory} with PID, model {model}",
                                          pid, TRAJECTORY_PANELS))
     return written

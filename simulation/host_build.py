@@ -1,0 +1,67 @@
+"""Compile generated C into a shared library on the host (gcc), with the warnings it must pass.
+
+Used by the C backend of the simulator and by the checks of generated code in `twip.verify`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+from pathlib import Path
+
+#: Warnings every generated file must compile cleanly under.
+C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
+#: Added for float32 files: any float -> double promotion or double -> float narrowing is an error.
+C_FLAGS_FLOAT32 = ("-Wdouble-promotion", "-Wfloat-conversion")
+
+
+class CompileError(RuntimeError):
+    """gcc rejected a generated file; the message holds its stderr."""
+
+
+def compiler() -> str:
+    """The host C compiler: gcc, else cc; CompileError when there is neither."""
+    found = shutil.which("gcc") or shutil.which("cc")
+    if not found:
+        raise CompileError("no C compiler (gcc or cc) on PATH")
+    return found
+
+
+def compile_shared(source: Path, out_dir: Path, single: bool) -> Path:
+    """Compile one generated C file into ``<out_dir>/lib<stem>-<digest>.so``, or reuse it.
+
+    The digest covers the source, its header, the compiler and the flags, so a library in
+    `out_dir` is compiled once per content and reused by every later call (tests, summary, runs).
+
+    Parameters
+    ----------
+    source : Path
+        A generated ``.c`` file (its header beside it).
+    out_dir : Path
+        Folder of the library; created if needed.
+    single : bool
+        float32 code: adds `C_FLAGS_FLOAT32`.
+
+    Raises
+    ------
+    CompileError
+        With the command and gcc's stderr.
+    """
+    source, out_dir = Path(source).resolve(), Path(out_dir).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    flags = C_FLAGS + (C_FLAGS_FLOAT32 if single else ())
+    digest = hashlib.sha256("\0".join((compiler(), *flags)).encode())
+    for path in (source, source.with_suffix(".h")):
+        digest.update(path.read_bytes() if path.exists() else b"")
+    library = out_dir / f"lib{source.stem}-{digest.hexdigest()[:16]}.so"
+    if library.exists():
+        return library
+    temporary = out_dir / f".{library.name}.tmp"
+    command = [compiler(), *flags, "-shared", "-o", str(temporary), str(source), "-lm"]
+    result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
+    if result.returncode != 0:
+        temporary.unlink(missing_ok=True)
+        raise CompileError(f"{source}: {' '.join(command)}\n{result.stderr}")
+    temporary.replace(library)
+    return library
