@@ -29,8 +29,9 @@ TWIP := $(PYTHON) -m twip
 export TWIP_CACHE_DIR := $(CURDIR)/build/derivation
 
 PARAMS := params/twip.toml
-CONTROL := params/control.toml
-SCENARIOS := params/scenarios.toml
+# The study's settings; the environment may name others (the tests shorten the scenarios).
+CONTROL ?= params/control.toml
+SCENARIOS ?= params/scenarios.toml
 DERIVATION_SRC := $(wildcard derivation/*.py) params/names.py
 CODEGEN_SRC := $(wildcard codegen/*.py codegen/templates/*.in)
 MODELS := derived paper
@@ -97,8 +98,9 @@ paper: build/paper/report.md
 build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard simulation/*.py study/*.py study/*.csv) | $(VENV)
 	$(TWIP) paper --params $(PARAMS) --control $(CONTROL) --scenarios $(SCENARIOS) --out build/paper
 
+# `make` by name, not $(MAKE): make runs a recipe line naming $(MAKE) even under `make -n`.
 bench: | $(VENV)
-	$(PYTHON) bench/regeneration.py --make "$(MAKE)" --python "$(abspath $(PYTHON))" --out build/bench.md
+	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
 
 clean:

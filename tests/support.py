@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
 
 from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH
+from twip.params.settings import DEFAULT_SCENARIOS_PATH
 from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
-__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "SEEDS", "TABLE_1", "random_parameters",
-           "random_controller_inputs", "random_point", "relative_error", "write_params"]
+__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "copy_checkout",
+           "random_parameters", "random_controller_inputs", "random_point", "relative_error", "short_scenarios",
+           "write_params"]
+
+ROOT = Path(__file__).resolve().parent.parent
 
 #: Table 1 of the paper: the shipped parameter file's values, which a user may change; tests whose
 #: expected numbers come from the paper use a copy with these values (`table_1_params`).
@@ -64,4 +70,33 @@ def write_params(path: Path, **changes) -> Path:
             continue
         lines.append(line)
     path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def copy_checkout(target: Path, cache_dir: Path) -> Path:
+    """The tracked files of this checkout in `target`, with the derivation cache of `cache_dir`
+    (current, so that make there derives nothing); for running make and the README as a user."""
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True)
+    for rel in filter(None, files.stdout.split("\0")):
+        if (ROOT / rel).is_file():
+            (target / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, target / rel)
+    shutil.copytree(cache_dir, target / "build" / "derivation")
+    return target
+
+
+#: Shortened durations of the shipped scenario file: every run of the study, in a second or less.
+SHORT_SCENARIOS = {"duration = 30.0": "duration = 0.5", "duration = 62.83185307179586": "duration = 0.5",
+                   "duration = 48.0": "duration = 0.5", "duration = 20.0": "duration = 0.6",
+                   "mass_step_time = 10.0": "mass_step_time = 0.3"}
+
+
+def short_scenarios(path: Path) -> Path:
+    """The shipped scenario file with `SHORT_SCENARIOS` applied, written to `path`."""
+    text = DEFAULT_SCENARIOS_PATH.read_text()
+    for old, new in SHORT_SCENARIOS.items():
+        if old not in text:
+            raise ValueError(f"{DEFAULT_SCENARIOS_PATH}: '{old}' not found; update SHORT_SCENARIOS")
+        text = text.replace(old, new)
+    path.write_text(text)
     return path

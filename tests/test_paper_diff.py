@@ -6,10 +6,8 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from twip.derivation.symbols import D, J_W, M_W, l, m, omega, r, theta, v
+from twip.derivation.symbols import J_W, M_W, D, l, m, omega, r, theta, v
 from twip.verify import paper_diff
-
-pytestmark = pytest.mark.slow  # sympy simplify of every printed term: about a minute
 
 #: The printed terms that differ from the derivation (see build/paper-diff.md for the sizes).
 DIFFERING = {
@@ -19,9 +17,19 @@ DIFFERING = {
 
 
 @pytest.fixture(scope="module")
-def rows(table_1_params):
+def rows(table_1_params, models):
     """Sized with Table 1 values: the ratios asserted below are the paper's vehicle's."""
-    return {row.term: row for row in paper_diff.compare(table_1_params)}
+    return {row.term: row for row in paper_diff.compare(table_1_params, models)}
+
+
+@pytest.fixture(scope="module")
+def scaling(models):
+    return paper_diff.row_scaling(models)
+
+
+@pytest.fixture(scope="module")
+def consistency(table_1_params, models):
+    return paper_diff.paper_self_consistency(table_1_params, models)
 
 
 def test_differing_terms_are_the_recorded_ones(rows):
@@ -63,19 +71,48 @@ def test_f1_misses_the_coupling_of_speed_and_tilt(rows):
     assert rows["f1"].printed_value / rows["f1"].derived_value == pytest.approx(0.1075, rel=1e-3)
 
 
-def test_paper_eq_3_is_inconsistent_with_its_eqs_4_to_6(table_1_params):
-    verdicts = {term: diff == 0 for term, diff, _, _ in paper_diff.paper_self_consistency(table_1_params)}
+def test_paper_eq_3_is_inconsistent_with_its_eqs_4_to_6(consistency):
+    verdicts = {term: diff == 0 for term, diff, _, _ in consistency}
     assert verdicts == {"f1": False, "f2": False, "f3": False, "g1": True, "g2": False, "g3": False}
 
 
-def test_row_2_of_eq_3_differs_only_in_its_mass_matrix():
-    row_2 = paper_diff.row_scaling()[2]
+def test_row_2_of_eq_3_differs_only_in_its_mass_matrix(scaling):
+    row_2 = scaling[2]
     assert row_2[1] == 1
     assert row_2[2] == {"M_bar": False, "V_bar z": True, "G_bar": True, "B_bar": True}
 
 
-def test_report_names_every_differing_term(table_1_params, rows):
-    text = paper_diff.report(table_1_params, list(rows.values()))
+def test_report_names_every_differing_term(table_1_params, rows, scaling, consistency):
+    text = paper_diff.report(table_1_params, list(rows.values()), scaling, consistency)
     for term in DIFFERING:
         assert f"| {term} | " in text and "**differs**" in text.split(f"| {term} | ")[1].split("\n")[0]
     assert "15 differ" in text and "do not edit" in text
+
+
+def test_report_is_deterministic(table_1_params, rows, scaling, consistency):
+    results = list(rows.values()), scaling, consistency
+    assert paper_diff.report(table_1_params, *results) == paper_diff.report(table_1_params, *results)
+
+
+def test_a_wrong_printed_term_is_reported_as_differing(table_1_params, rows, scaling, consistency):
+    """A change far below any floating-point tolerance is found; a zero in disguise (the identities
+    the exact comparison relies on) is not."""
+    P = rows["P"].derived
+    s, c = sp.sin(theta), sp.cos(theta)
+
+    def printed_as(printed):
+        return paper_diff.compare_term("P", "below (3)", printed, P, table_1_params)
+
+    assert printed_as(P + l * m * (s**2 + c**2 - 1) + m * (sp.sin(2 * theta) - 2 * s * c)).agrees
+    wrong = printed_as(P * (1 + sp.Rational(1, 10**20) * s**2))
+    assert not wrong.agrees and wrong.relative_size < 1e-18
+    assert sp.simplify(wrong.difference - P * s**2 / 10**20) == 0
+    text = paper_diff.report(table_1_params, [wrong if row.term == "P" else row for row in rows.values()],
+                             scaling, consistency)
+    assert "**differs**" in text.split("| P | ")[1].split("\n")[0] and "16 differ" in text
+
+
+def test_vanishes_refuses_what_it_cannot_decide():
+    for undecided in (0.5 * m - l, sp.sin(theta / 2) - l, sp.exp(l) - 1):
+        with pytest.raises(ValueError):
+            paper_diff.vanishes(undecided)

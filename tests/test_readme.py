@@ -1,0 +1,111 @@
+"""Every example of README.md runs, as written, in a copy of the checkout.
+
+The blocks are read from the README itself (no hand-kept copy): each ```python block runs in a
+fresh interpreter, each line of a ```sh block in bash. Two adjustments, both through the
+environment so that the command text stays the README's: ``PYTHON`` names this interpreter
+(make would otherwise build a .venv in the copy), and ``SCENARIOS`` names a shortened scenario
+file so that ``make paper`` takes seconds. ``make test`` is the command running this test; it
+is checked to be what ``.ci/run`` calls instead of being run again.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from twip.derivation.cache import default_cache_dir
+
+from tests.support import ROOT, copy_checkout, short_scenarios
+
+pytestmark = pytest.mark.cc  # make, and the C backend of `make paper`
+
+README = (ROOT / "README.md").read_text()
+BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README, flags=re.S | re.M)
+#: The suite itself: CI runs it, through .ci/run.
+TEST_COMMAND = "make test"
+
+
+def _blocks(language: str) -> list[str]:
+    return [body for lang, body in BLOCKS if lang == language]
+
+
+def _commands() -> list[str]:
+    lines = (line.split("#")[0].strip() for body in _blocks("sh") for line in body.splitlines())
+    return [line for line in lines if line]
+
+
+@pytest.fixture(scope="module")
+def readme_checkout(tmp_path_factory, models):
+    """A copy of the checkout where every shell command of the README has run, in order."""
+    copy = copy_checkout(tmp_path_factory.mktemp("readme") / "checkout", default_cache_dir())
+    env = dict(os.environ, PYTHON=sys.executable, SCENARIOS=str(short_scenarios(copy / "build" / "short.toml")))
+    results = {}
+    for command in _commands():
+        if command == TEST_COMMAND:
+            continue
+        results[command] = subprocess.run(["bash", "-c", command], cwd=copy, env=env, capture_output=True,
+                                          text=True)
+    return copy, results
+
+
+def test_the_readme_has_examples():
+    assert len(_blocks("python")) >= 3 and TEST_COMMAND in _commands() and "make" in _commands()
+
+
+@pytest.mark.parametrize("command", [c for c in _commands() if c != TEST_COMMAND])
+def test_shell_command_runs(readme_checkout, command):
+    _, results = readme_checkout
+    result = results[command]
+    assert result.returncode == 0, f"{command}:\n{result.stdout[-2000:]}\n{result.stderr[-2000:]}"
+
+
+def test_main_job_prints_the_summary(readme_checkout):
+    _, results = readme_checkout
+    assert "generated/: current for these inputs" in results["make"].stdout
+
+
+def test_the_test_command_is_what_ci_runs():
+    assert re.search(rf"^\s*{TEST_COMMAND}\s*$", (ROOT / ".ci" / "run").read_text(), flags=re.M)
+
+
+@pytest.mark.parametrize("index", range(len(_blocks("python"))))
+def test_python_block_runs(readme_checkout, index):
+    copy, _ = readme_checkout
+    result = subprocess.run([sys.executable, "-c", _blocks("python")[index]], cwd=copy, capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stderr
+
+
+def test_every_make_target_named_exists(readme_checkout):
+    copy, _ = readme_checkout
+    section = README.split("## Make targets")[1].split("\n## ")[0]
+    targets = set(re.findall(r"`make ([a-z-]+)`", section))
+    assert {"generate", "test", "paper", "bench", "clean"} <= targets
+    for target in sorted(targets):
+        result = subprocess.run(["make", "-n", f"PYTHON={sys.executable}", target], cwd=copy,
+                                capture_output=True, text=True)
+        assert result.returncode == 0, (target, result.stderr)
+
+
+def test_every_command_line_option_shown_exists():
+    rows = re.findall(r"^\| `twip ([a-z-]+)([^`]*)` \|", README, flags=re.M)
+    assert {command for command, _ in rows} == {"derive", "generate", "check", "paper-diff", "summary", "paper"}
+    for command, options in rows:
+        text = subprocess.run([sys.executable, "-m", "twip", command, "--help"], capture_output=True,
+                              text=True, check=True).stdout
+        for option in re.findall(r"--[a-z-]+", options):
+            assert option in text, (command, option)
+
+
+def test_the_c_prototype_shown_is_the_generated_one(committed_generated):
+    (block,) = _blocks("c")
+    header = (committed_generated / "derived" / "twip_derived_param.h").read_text()
+    macros = dict(re.findall(r"#define TWIP_DERIVED_PARAM_(\w+) (\d+)", header))
+    sizes = {f"TWIP_DERIVED_PARAM_{name}": value for name, value in macros.items()}
+    declared = re.sub(r"TWIP_DERIVED_PARAM_\w+", lambda m: sizes.get(m.group(0), m.group(0)), " ".join(header.split()))
+    assert " ".join(block.split()) in declared
