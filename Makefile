@@ -82,8 +82,10 @@ generate: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(V
 build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py api/*.py simulation/host_build.py) | $(VENV)
 	$(TWIP) summary --params $(PARAMS) --generated generated --build-dir build/host --out $@
 
-test: | $(VENV)
-	$(PYTHON) -m pytest
+# The derivation runs once before the tests (not once per worker); the tests run on every core, the
+# ones sharing the README's checkout on one worker.
+test: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
+	$(PYTHON) -m pytest -n auto --dist loadgroup
 
 lint: | $(VENV)
 	$(PYTHON) -m ruff check .

@@ -63,11 +63,12 @@ def _generate(args) -> int:
 
 
 def _check(args) -> int:
-    from twip.codegen.generate import DEFAULT_OUT_DIR
     from twip.params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
+    from twip.codegen.generate import DEFAULT_OUT_DIR
     from twip.verify.staleness import baked_value_mismatches, stale_generated_files
 
-    params = load_params(args.params)
     committed = Path(args.out) if args.out else DEFAULT_OUT_DIR
     for line in baked_value_mismatches(params, committed):
         print(line, file=sys.stderr)
@@ -81,9 +82,10 @@ def _check(args) -> int:
 
 def _paper_diff(args) -> int:
     from twip.params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
     from twip.verify.paper_diff import write_report
 
-    params = load_params(args.params)
     _say("paper-diff: comparing every printed term with the derivation (symbolic)")
     path = write_report(params, Path(args.out))
     _say(f"wrote {path}")
@@ -91,12 +93,13 @@ def _paper_diff(args) -> int:
 
 
 def _summary(args) -> int:
+    from twip.params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
     from twip.atomic import write_text
     from twip.codegen.generate import DEFAULT_OUT_DIR
-    from twip.params import load_params
     from twip.verify.summary import main_job_summary
 
-    params = load_params(args.params)
     generated = Path(args.generated) if args.generated else DEFAULT_OUT_DIR
     text, agreed = main_job_summary(params, Path(args.build_dir), generated)
     if not agreed:

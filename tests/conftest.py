@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import sympy as sp
 
-from tests.support import TABLE_1, write_params
+from tests.readme import TEST_COMMAND, commands
+from tests.support import TABLE_1, copy_checkout, short_scenarios, user_environment, write_params
 from twip.codegen.generate import DEFAULT_OUT_DIR
 from twip.derivation import load_model
+from twip.derivation.cache import default_cache_dir
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.params import DEFAULT_PARAMS_PATH, load_params
 
@@ -64,3 +68,27 @@ def generated_copy(tmp_path) -> Path:
     target = tmp_path / "generated"
     shutil.copytree(DEFAULT_OUT_DIR, target, ignore=shutil.ignore_patterns("__pycache__"))
     return target
+
+
+@pytest.fixture(scope="session")
+def readme_checkout(tmp_path_factory, models, host_build):
+    """A copy of the checkout where every shell command of the README has run, in order, and
+    their results by command. ``PYTHON`` names this interpreter and ``SCENARIOS`` a shortened
+    scenario file (see tests/test_readme.py); ``make test`` is this suite and is not run again."""
+    copy = copy_checkout(tmp_path_factory.mktemp("readme") / "checkout", default_cache_dir(), host_build)
+    env = user_environment(PYTHON=sys.executable, SCENARIOS=str(short_scenarios(copy / "build" / "short.toml")))
+    results = {}
+    for command in commands():
+        if command != TEST_COMMAND:
+            results[command] = subprocess.run(["bash", "-c", command], cwd=copy, env=env, capture_output=True,
+                                              text=True)
+    return copy, results
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (`make test`), keep each module on one worker, so that its module-scoped
+    fixtures (lambdified laws, compiled libraries) are built once; modules that share the README's
+    checkout name their group themselves."""
+    for item in items:
+        if not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

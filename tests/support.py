@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -15,7 +16,7 @@ from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, r
 
 __all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "copy_checkout",
            "random_parameters", "random_controller_inputs", "random_point", "relative_error", "short_scenarios",
-           "write_params"]
+           "user_environment", "write_params"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -73,16 +74,32 @@ def write_params(path: Path, **changes) -> Path:
     return path
 
 
-def copy_checkout(target: Path, cache_dir: Path) -> Path:
+def copy_checkout(target: Path, cache_dir: Path, host_build: Path | None = None) -> Path:
     """The tracked files of this checkout in `target`, with the derivation cache of `cache_dir`
-    (current, so that make there derives nothing); for running make and the README as a user."""
+    (current, so that make there derives nothing); for running make and the README as a user.
+
+    With `host_build`, the copy's compiled libraries (``build/host``, ``build/paper/host``) are that
+    folder, shared: a library is compiled once per content.
+    """
     files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True)
     for rel in filter(None, files.stdout.split("\0")):
         if (ROOT / rel).is_file():
             (target / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / rel, target / rel)
     shutil.copytree(cache_dir, target / "build" / "derivation")
+    for build in (target / "build" / "host", target / "build" / "paper" / "host"):
+        if host_build is not None:
+            build.parent.mkdir(parents=True, exist_ok=True)
+            build.symlink_to(host_build, target_is_directory=True)
     return target
+
+
+def user_environment(**changes) -> dict[str, str]:
+    """This process's environment as a user's shell would have it, without the variables of a make
+    that runs the suite (`make test PYTHON=...` would pass its PYTHON on to every make started
+    here), with `changes` applied."""
+    env = {key: value for key, value in os.environ.items() if key not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    return env | changes
 
 
 #: Shortened durations of the shipped scenario file: every run of the study, in a second or less.

@@ -43,12 +43,6 @@ def test_unknown_model_is_a_usage_error():
     assert "invalid choice: 'nonsense'" in result.stderr
 
 
-def test_check_passes_on_committed_tree():
-    result = _run("check")
-    assert result.returncode == 0, result.stderr
-    assert "every generated file is what the current inputs give" in result.stdout
-
-
 def test_another_parameter_file_generates_into_its_own_folder(tmp_path, committed_generated):
     """Without --out, only the shipped parameter file writes generated/; any other goes to
     build/generated/<stem>/ of the working directory, and says so."""

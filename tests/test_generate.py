@@ -25,10 +25,12 @@ def test_committed_generated_is_current(params, committed_generated):
 
 @pytest.mark.parametrize("hash_seed", ["0", "4242"])
 def test_generation_is_independent_of_hash_seed(hash_seed):
-    """Byte-identical output whatever the interpreter's string-hash seed (set and dict order)."""
+    """Byte-identical output whatever the interpreter's string-hash seed (set and dict order):
+    `twip check` passes on the committed tree."""
     env = dict(os.environ, PYTHONHASHSEED=hash_seed)
     result = subprocess.run([sys.executable, "-m", "twip", "check"], capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stderr
+    assert "every generated file is what the current inputs give" in result.stdout
 
 
 def test_rendering_twice_gives_the_same_bytes(params):

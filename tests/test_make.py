@@ -3,38 +3,27 @@ and `make generate` repairs generated/ whatever its timestamps say."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from tests.support import write_params
+from tests.support import copy_checkout, user_environment, write_params
 from twip.derivation.cache import default_cache_dir
 
 pytestmark = pytest.mark.cc  # make and the twip CLI; `make` compiles the generated C
 
-ROOT = Path(__file__).resolve().parent.parent
-
 
 @pytest.fixture
-def checkout(tmp_path, models) -> Path:
-    """The tracked files of this checkout and its current derivation cache (`models` makes sure
-    it is current), so that make in the copy derives nothing."""
-    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True)
-    copy = tmp_path / "checkout"
-    for rel in filter(None, files.stdout.split("\0")):
-        if (ROOT / rel).is_file():
-            (copy / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / rel, copy / rel)
-    shutil.copytree(default_cache_dir(), copy / "build" / "derivation")
-    return copy
+def checkout(tmp_path, models, host_build) -> Path:
+    """A copy of the checkout (`models` makes sure its derivation cache is current)."""
+    return copy_checkout(tmp_path / "checkout", default_cache_dir(), host_build)
 
 
 def _make(checkout: Path, *targets: str) -> subprocess.CompletedProcess:
     return subprocess.run(["make", "--no-print-directory", f"PYTHON={sys.executable}", *targets], cwd=checkout,
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, env=user_environment())
 
 
 def _generated(checkout: Path) -> dict[str, bytes]:
@@ -62,8 +51,8 @@ def test_make_generate_rebakes_files_made_from_another_parameter_file(checkout, 
     `make` then fails naming the values and the fix, and `make generate` restores generated/."""
     before = _generated(checkout)
     other = write_params(tmp_path / "heavy.toml", m=7.5)
-    subprocess.run([sys.executable, "-m", "twip", "generate", "--params", str(other), "--out", "generated"],
-                   cwd=checkout, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "twip", "generate", "--params", str(other), "--out", "generated",
+                    "--model", "paper", "--flavour", "baked"], cwd=checkout, check=True, capture_output=True)
     assert _generated(checkout) != before
     failed = _make(checkout)
     assert failed.returncode != 0

@@ -1,4 +1,4 @@
-"""`twip paper` end to end on shortened scenarios: every output exists and has the agreed shape."""
+"""`make paper` end to end on shortened scenarios: every output exists and has the agreed shape."""
 
 from __future__ import annotations
 
@@ -6,31 +6,19 @@ import csv
 
 import pytest
 
-from twip.params import load_params
-from twip.params.settings import DEFAULT_SCENARIOS_PATH, load_control, load_scenarios
 from twip.study.paper_report import TABLE_7_COLUMNS
-from twip.study.paper_study import run_paper_study
 
-pytestmark = pytest.mark.slow  # 64 short simulations and 18 figures
-
-SHORT = {"duration = 30.0": "duration = 0.5", "duration = 62.83185307179586": "duration = 0.5",
-         "duration = 48.0": "duration = 0.5", "duration = 20.0": "duration = 0.6",
-         "mass_step_time = 10.0": "mass_step_time = 0.3"}
+pytestmark = [pytest.mark.cc,  # the README's `make paper` runs the study on the generated C
+              pytest.mark.xdist_group("readme")]  # one worker builds the README checkout
 
 
 @pytest.fixture(scope="module")
-def study(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("paper")
-    text = DEFAULT_SCENARIOS_PATH.read_text()
-    for old, new in SHORT.items():
-        assert old in text
-        text = text.replace(old, new)
-    scenarios_path = folder / "scenarios.toml"
-    scenarios_path.write_text(text)
-    out = folder / "out"
-    run_paper_study(load_params(), load_control(), load_scenarios(scenarios_path), out, backend="numpy",
-                    progress=None)
-    return out
+def study(readme_checkout):
+    """The outputs of the README's `make paper`, on the shortened scenarios of `readme_checkout`:
+    64 runs of half a second and 18 figures."""
+    copy, results = readme_checkout
+    assert results["make paper"].returncode == 0, results["make paper"].stderr
+    return copy / "build" / "paper"
 
 
 def test_outputs_exist(study):

@@ -10,54 +10,24 @@ is checked to be what ``.ci/run`` calls instead of being run again.
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from twip.derivation.cache import default_cache_dir
+from tests.readme import README, TEST_COMMAND, blocks, commands
+from tests.support import ROOT, user_environment
 
-from tests.support import ROOT, copy_checkout, short_scenarios
-
-pytestmark = pytest.mark.cc  # make, and the C backend of `make paper`
-
-README = (ROOT / "README.md").read_text()
-BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README, flags=re.S | re.M)
-#: The suite itself: CI runs it, through .ci/run.
-TEST_COMMAND = "make test"
-
-
-def _blocks(language: str) -> list[str]:
-    return [body for lang, body in BLOCKS if lang == language]
-
-
-def _commands() -> list[str]:
-    lines = (line.split("#")[0].strip() for body in _blocks("sh") for line in body.splitlines())
-    return [line for line in lines if line]
-
-
-@pytest.fixture(scope="module")
-def readme_checkout(tmp_path_factory, models):
-    """A copy of the checkout where every shell command of the README has run, in order."""
-    copy = copy_checkout(tmp_path_factory.mktemp("readme") / "checkout", default_cache_dir())
-    env = dict(os.environ, PYTHON=sys.executable, SCENARIOS=str(short_scenarios(copy / "build" / "short.toml")))
-    results = {}
-    for command in _commands():
-        if command == TEST_COMMAND:
-            continue
-        results[command] = subprocess.run(["bash", "-c", command], cwd=copy, env=env, capture_output=True,
-                                          text=True)
-    return copy, results
+pytestmark = [pytest.mark.cc,  # make, and the C backend of `make paper`
+              pytest.mark.xdist_group("readme")]  # one worker builds the README checkout
 
 
 def test_the_readme_has_examples():
-    assert len(_blocks("python")) >= 3 and TEST_COMMAND in _commands() and "make" in _commands()
+    assert len(blocks("python")) >= 3 and TEST_COMMAND in commands() and "make" in commands()
 
 
-@pytest.mark.parametrize("command", [c for c in _commands() if c != TEST_COMMAND])
+@pytest.mark.parametrize("command", [c for c in commands() if c != TEST_COMMAND])
 def test_shell_command_runs(readme_checkout, command):
     _, results = readme_checkout
     result = results[command]
@@ -73,10 +43,10 @@ def test_the_test_command_is_what_ci_runs():
     assert re.search(rf"^\s*{TEST_COMMAND}\s*$", (ROOT / ".ci" / "run").read_text(), flags=re.M)
 
 
-@pytest.mark.parametrize("index", range(len(_blocks("python"))))
+@pytest.mark.parametrize("index", range(len(blocks("python"))))
 def test_python_block_runs(readme_checkout, index):
     copy, _ = readme_checkout
-    result = subprocess.run([sys.executable, "-c", _blocks("python")[index]], cwd=copy, capture_output=True,
+    result = subprocess.run([sys.executable, "-c", blocks("python")[index]], cwd=copy, capture_output=True,
                             text=True)
     assert result.returncode == 0, result.stderr
 
@@ -88,7 +58,7 @@ def test_every_make_target_named_exists(readme_checkout):
     assert {"generate", "test", "paper", "bench", "clean"} <= targets
     for target in sorted(targets):
         result = subprocess.run(["make", "-n", f"PYTHON={sys.executable}", target], cwd=copy,
-                                capture_output=True, text=True)
+                                capture_output=True, text=True, env=user_environment())
         assert result.returncode == 0, (target, result.stderr)
 
 
@@ -103,7 +73,7 @@ def test_every_command_line_option_shown_exists():
 
 
 def test_the_c_prototype_shown_is_the_generated_one(committed_generated):
-    (block,) = _blocks("c")
+    (block,) = blocks("c")
     header = (committed_generated / "derived" / "twip_derived_param.h").read_text()
     macros = dict(re.findall(r"#define TWIP_DERIVED_PARAM_(\w+) (\d+)", header))
     sizes = {f"TWIP_DERIVED_PARAM_{name}": value for name, value in macros.items()}
