@@ -65,8 +65,13 @@ def main(argv=None) -> int:
     run = scenario_run("circle", "2S-B", duration=args.seconds)
     with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
         engines = {"generated C (ctypes)": CBackend("derived", Path(tmp)), "generated NumPy": NumpyBackend("derived")}
-        times = {name: _timed(lambda e=engine: simulate(run, e), args.repeats) for name, engine in engines.items()}
+        times = {}
+        for name, engine in engines.items():
+            times[name] = _timed(lambda e=engine: simulate(run, e), args.repeats)
+            print(f"bench: {name}: {times[name]:.2f} s per run", file=sys.stderr, flush=True)
         times["baseline: lambdify + solve_ivp RK45"] = _timed(lambda: baseline(run), 1)
+        print(f"bench: baseline: {times['baseline: lambdify + solve_ivp RK45']:.2f} s; now the whole `twip paper` "
+              "campaign (about 80 s)", file=sys.stderr, flush=True)
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "twip", "paper", "--out", str(Path(tmp) / "paper")], check=True,
                        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -65,6 +65,15 @@ def noop_make_run(make: str, python: str) -> float:
     return _timed([[make, "--no-print-directory", "-C", str(ROOT), f"PYTHON={python}"]], dict(os.environ))
 
 
+def _repeated(what: str, runs: int, run) -> list[float]:
+    """`runs` timings of `run(k)`, with a progress line per run on stderr."""
+    times = []
+    for k in range(runs):
+        times.append(run(k))
+        print(f"bench: {what} {k + 1}/{runs}: {times[-1]:.2f} s", file=sys.stderr, flush=True)
+    return times
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--python", default=sys.executable)
@@ -75,11 +84,12 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
         work = Path(tmp)
-        full = [full_run(args.python, work) for _ in range(args.runs)]
+        full = _repeated("full derivation + codegen", args.runs, lambda k: full_run(args.python, work))
         # alternate the mass so that every run finds the baked groups stale
-        param = [parameter_only_run(args.python, work, 2.5 + (k % 2)) for k in range(2 * args.runs)]
+        param = _repeated("parameter-only regeneration", 2 * args.runs,
+                          lambda k: parameter_only_run(args.python, work, 2.5 + (k % 2)))
     noop_make_run(args.make, args.python)  # bring the checkout's build/ up to date first
-    noop = [noop_make_run(args.make, args.python) for _ in range(2 * args.runs)]
+    noop = _repeated("no-op make", 2 * args.runs, lambda k: noop_make_run(args.make, args.python))
 
     t_full, t_param, t_noop = (statistics.median(s) for s in (full, param, noop))
     rows = [
