@@ -105,6 +105,9 @@ bench: | $(VENV)
 	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
 
+# Each stage beyond the host keeps its rules in its own folder.
+include $(wildcard firmware/firmware.mk verify/verify.mk)
+
 clean:
 	rm -rf build
 
