@@ -88,6 +88,49 @@ def _super_twisting(surface, gain):
     return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
 
 
+def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
+    """tau_omega, tau_v and the state updates of the Table 6 PID in the form the gains select.
+
+    tau_omega = -(kp e_omega + ki int e_omega + kd D_omega) and tau_v = kp_theta theta + ki_theta
+    int theta + kd_theta theta_dot + kp_v e_v + ki_v int e_v + kd_v D_v, where D is the derivative
+    of the velocity error, estimated as
+    - error difference (all form slots 0): (e_k - e_{k-1}) / dt, as printed;
+    - on the measurement (``pid_on_measurement``): (y_k - y_{k-1}) / dt of omega and v, which
+      drops the reference's kick but keeps the loop through the plant;
+    - filtered (``pid_filtered``): Simulink's N s / (s + N) by backward Euler,
+      D_k = (D_{k-1} + N (e_k - e_{k-1})) / (1 + N dt);
+    - implicit (``pid_implicit``): the continuous law with e_dot = f + g tau - ref_dot of (7), (8)
+      solved exactly for tau (the algebraic loop kd e_dot closes through g).
+    The next period's e changes by about g tau dt, so each of the first two multiplies the torque by
+    kd g per period; the filter divides that by 1 + N dt; the implicit form has no such loop.
+    """
+    dt, started = k["dt"], c["started"]
+    f_1, f_2, _ = f
+    g_1, g_2, _ = g
+    w_measured, w_filtered, w_implicit = k["pid_on_measurement"], k["pid_filtered"], k["pid_implicit"]
+
+    def filtered(previous, error, error_prev):
+        return started * (previous + k["n_filter"] * (error - error_prev)) / (1 + k["n_filter"] * dt)
+
+    d_omega = filtered(c["d_omega"], e_omega, c["e_omega_prev"])
+    d_v = filtered(c["d_v"], e_v, c["e_v_prev"])
+    w_difference = 1 - w_measured - w_filtered
+    D_omega = (w_difference * rate(e_omega, c["e_omega_prev"]) + w_measured * rate(omega, c["omega_prev"])
+               + w_filtered * d_omega)
+    D_v = w_difference * rate(e_v, c["e_v_prev"]) + w_measured * rate(v, c["v_prev"]) + w_filtered * d_v
+    p_omega = k["kp_omega"] * e_omega + k["ki_omega"] * c["i_omega"]
+    p_v = (k["kp_theta"] * theta + k["ki_theta"] * c["i_theta"] + k["kd_theta"] * theta_dot
+           + k["kp_v"] * e_v + k["ki_v"] * c["i_v"])
+    explicit = (-(p_omega + k["kd_omega"] * D_omega), p_v + k["kd_v"] * D_v)
+    implicit = (-(p_omega + k["kd_omega"] * (f_1 - omega_d_dot)) / (1 + k["kd_omega"] * g_1),   # (7) in tau
+                (p_v + k["kd_v"] * (f_2 - v_d_dot)) / (1 - k["kd_v"] * g_2))                   # (8) in tau
+    tau_omega, tau_v = ((1 - w_implicit) * e + w_implicit * i for e, i in zip(explicit, implicit))
+    updates = {"i_omega": c["i_omega"] + dt * e_omega, "i_v": c["i_v"] + dt * e_v,
+               "i_theta": c["i_theta"] + dt * theta, "e_omega_prev": e_omega, "e_v_prev": e_v,
+               "omega_prev": omega, "v_prev": v, "d_omega": d_omega, "d_v": d_v}
+    return tau_omega, tau_v, updates
+
+
 def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
     """One controller step for the model with drift f and gains g of (4)-(6).
 
@@ -141,12 +184,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
                "omega_d_prev": omega_d, "started": sp.Integer(1)}
     sigma_1 = sigma_2 = sp.Integer(0)
     if inner == "pid":  # Table 6; tau_v: the balance loop on theta plus the speed loop on e_v
-        e_omega_dot, e_v_dot = rate(e_omega, c["e_omega_prev"]), rate(e_v, c["e_v_prev"])
-        tau_omega = -(k["kp_omega"] * e_omega + k["ki_omega"] * c["i_omega"] + k["kd_omega"] * e_omega_dot)
-        tau_v = (k["kp_theta"] * theta + k["ki_theta"] * c["i_theta"] + k["kd_theta"] * theta_dot
-                 + k["kp_v"] * e_v + k["ki_v"] * c["i_v"] + k["kd_v"] * e_v_dot)
-        updates |= {"i_omega": c["i_omega"] + dt * e_omega, "i_v": c["i_v"] + dt * e_v,
-                    "i_theta": c["i_theta"] + dt * theta, "e_omega_prev": e_omega, "e_v_prev": e_v}
+        tau_omega, tau_v, pid_updates = _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate)
+        updates |= pid_updates
     elif inner == "smc":  # exponential reaching law on the same surfaces
         tau_omega = (-phi_1 - k["eps_1"] * sp.sign(s_1) - k["eta_1"] * s_1) / g_1
         tau_v = (-phi_2 - k["eps_2"] * sp.sign(S) - k["eta_2"] * S) / psi

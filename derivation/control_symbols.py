@@ -30,6 +30,10 @@ CONTROLLER_STATE_NAMES = (
     "i_theta",        # PID integral of theta
     "e_omega_prev",   # PID: previous e_omega, for its backward-difference derivative
     "e_v_prev",       # PID: previous e_v
+    "omega_prev",     # PID, derivative on the measurement: previous omega
+    "v_prev",         # PID, derivative on the measurement: previous v
+    "d_omega",        # PID, filtered derivative of e_omega (Simulink's N form)
+    "d_v",            # PID, filtered derivative of e_v
     "started",        # 0 before the first step (initialises the integrators and differences), then 1
 )
 CONTROLLER_STATE = tuple(sp.Symbol(name, real=True) for name in CONTROLLER_STATE_NAMES)
@@ -45,6 +49,8 @@ GAIN_NAMES = (
     "kp_omega", "ki_omega", "kd_omega",  # PID, Table 6
     "kp_v", "ki_v", "kd_v",
     "kp_theta", "ki_theta", "kd_theta",
+    "n_filter",                         # PID filtered derivative: coefficient N [1/s] of N s / (s + N)
+    "pid_on_measurement", "pid_filtered", "pid_implicit",  # PID form: 1 selects it; all 0: error difference
     "lambda_1", "lambda_2", "lambda_3", "lambda_4",  # backstepping (35)-(37), Table 4
     "k_x", "k_y", "k_delta",            # DMLF (direct Lyapunov tracking law of ref. [16])
 )

@@ -26,14 +26,17 @@ DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
 DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
 
 RASMC_FORMS = ("printed", "model_based")
+#: How the PID estimates the derivative of a velocity error (see derivation/control_laws._pid).
+PID_FORMS = ("error_difference", "on_measurement", "filtered", "implicit")
 TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"), "hexagon": ("circumradius", "v_r")}
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
-_CONTROLLER_KEYS = ("rate_hz", "rasmc_form")
+_CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form")
 _CONTROL_SECTIONS = {
     "controller": _CONTROLLER_KEYS,
     "sliding": SLIDING_KEYS,
     "smc": ("eps_1", "eta_1", "eps_2", "eta_2"),
-    "pid": ("kp_omega", "ki_omega", "kd_omega", "kp_v", "ki_v", "kd_v", "kp_theta", "ki_theta", "kd_theta"),
+    "pid": ("kp_omega", "ki_omega", "kd_omega", "kp_v", "ki_v", "kd_v", "kp_theta", "ki_theta", "kd_theta",
+            "n_filter"),
     "backstepping": ("lambda_1", "lambda_2", "lambda_3", "lambda_4"),
     "dmlf": ("k_x", "k_y", "k_delta"),
 }
@@ -161,6 +164,9 @@ _GAIN_ALIASES = {
     "alpha_s": GainSource("sliding", "alpha"),   # the paper's alpha of S = alpha s_2 + s_3 (15)
     "dt": GainSource("controller", "rate_hz", lambda rate: 1.0 / rate),
     "rasmc_model_based": GainSource("controller", "rasmc_form", lambda form: float(form == "model_based")),
+    "pid_on_measurement": GainSource("controller", "pid_form", lambda form: float(form == "on_measurement")),
+    "pid_filtered": GainSource("controller", "pid_form", lambda form: float(form == "filtered")),
+    "pid_implicit": GainSource("controller", "pid_form", lambda form: float(form == "implicit")),
 }
 
 
@@ -206,12 +212,15 @@ class ControlSettings:
         One of `RASMC_FORMS`.
     gains : dict of str to dict of str to float
         Section (``sliding``, ``smc``, ``pid``, ``backstepping``, ``dmlf``) -> key -> value.
+    pid_form : str
+        One of `PID_FORMS`.
     """
 
     path: Path
     rate_hz: float
     rasmc_form: str
     gains: dict[str, dict[str, float]]
+    pid_form: str = PID_FORMS[0]
 
     @property
     def dt(self) -> float:
@@ -239,6 +248,12 @@ class ControlSettings:
             raise ValueError(f"rasmc_form {form!r}: expected one of {', '.join(RASMC_FORMS)}")
         return dataclasses.replace(self, rasmc_form=form)
 
+    def with_pid_form(self, form: str) -> ControlSettings:
+        """A copy with another PID form (one of `PID_FORMS`; ValueError otherwise)."""
+        if form not in PID_FORMS:
+            raise ValueError(f"pid_form {form!r}: expected one of {', '.join(PID_FORMS)}")
+        return dataclasses.replace(self, pid_form=form)
+
     def vector(self, names: tuple[str, ...], sliding: dict | None = None) -> np.ndarray:
         """The controller's gain input ``k``, one value per slot of `names`, through `GAIN_SOURCES`.
 
@@ -260,7 +275,8 @@ class ControlSettings:
         ValueError
             When a slot of `names` has no source, or `sliding` does not hold exactly `SLIDING_KEYS`.
         """
-        sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form}, **self.gains}
+        sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form,
+                                   "pid_form": self.pid_form}, **self.gains}
         if sliding is not None:
             if set(sliding) != set(SLIDING_KEYS):
                 raise ValueError(f"sliding: expected the keys {', '.join(SLIDING_KEYS)}, got {', '.join(sliding)}")
@@ -301,12 +317,13 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     controller = top.table("controller", _CONTROLLER_KEYS)
     rate = controller.number("rate_hz", strict=True)
     form = controller.choice("rasmc_form", RASMC_FORMS)
+    pid_form = controller.choice("pid_form", PID_FORMS)
     gains = {}
     for section, keys in _CONTROL_SECTIONS.items():
         if section != "controller":
             table = top.table(section, keys)
             gains[section] = {key: table.number(key, strict=key in _POSITIVE) for key in keys}
-    return ControlSettings(path, rate, form, gains)
+    return ControlSettings(path, rate, form, gains, pid_form)
 
 
 @dataclass(frozen=True)

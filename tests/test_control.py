@@ -206,3 +206,65 @@ def test_float32_controller_tracks_the_circle_like_double(params, host_build, nu
     ok, why = tracks_the_circle(log)
     assert ok, why
     assert np.abs(log.column("theta") - numpy_circle_log.column("theta")).max() < 1e-3
+
+
+# --- PID forms ----------------------------------------------------------------------------------
+
+def _pid_step(form, n_filter=2.0, seed=0):
+    """One started P-D step of the derived model with the shipped gains in `form`."""
+    from twip.simulation import NumpyBackend
+
+    backend = NumpyBackend("derived")
+    control = load_control().with_pid_form(form)
+    k = control.vector(backend.code.GAINS)
+    k[backend.code.GAINS.index("n_filter")] = n_filter
+    state, r, c, _ = _random_controller_inputs(seed)
+    p = np.array(load_params_table_1())
+    u, c_next, diag = backend.controller("control_p_d")(state, r, c, k, p)
+    return backend, state, r, c, k, p, u, c_next, diag
+
+
+def load_params_table_1():
+    from tests.support import TABLE_1
+    from twip.params import PARAMETER_NAMES
+
+    return [TABLE_1[name] for name in PARAMETER_NAMES]
+
+
+def test_implicit_pid_solves_its_algebraic_loop():
+    """tau_omega = -(kp e + ki I + kd e_dot) with e_dot = f1 + g1 tau_omega - omega_d_dot of (7),
+    and tau_v likewise with (8): the implicit form's torques satisfy the continuous laws exactly
+    (double rounding through divisions by 1 + kd g ~ 1e2: 1e-9 relative)."""
+    backend, state, r, c, k, p, u, c_next, diag = _pid_step("implicit")
+    code, gain = backend.code, dict(zip(backend.code.GAINS, k))
+    f, g = code.fg(state, p)
+    cs = dict(zip(code.CONTROLLER_STATE, c))
+    d = dict(zip(code.DIAGNOSTICS, diag))
+    omega_d_dot = (d["omega_d"] - cs["omega_d_prev"]) / gain["dt"]
+    v_d_dot = (d["v_d"] - cs["v_d_prev"]) / gain["dt"]
+    tau_omega, tau_v = d["tau_omega"], d["tau_v"]
+    e_omega_dot = f[0] + g[0] * tau_omega - omega_d_dot
+    e_v_dot = f[1] + g[1] * tau_v - v_d_dot
+    theta, theta_dot = state[6], state[7]
+    expected_omega = -(gain["kp_omega"] * d["e_omega"] + gain["ki_omega"] * cs["i_omega"]
+                       + gain["kd_omega"] * e_omega_dot)
+    expected_v = (gain["kp_theta"] * theta + gain["ki_theta"] * cs["i_theta"] + gain["kd_theta"] * theta_dot
+                  + gain["kp_v"] * d["e_v"] + gain["ki_v"] * cs["i_v"] + gain["kd_v"] * e_v_dot)
+    assert tau_omega == pytest.approx(expected_omega, rel=1e-9)
+    assert tau_v == pytest.approx(expected_v, rel=1e-9)
+
+
+def test_filtered_pid_tends_to_the_error_difference_for_a_fast_filter():
+    """With N dt >> 1 the filter D_k = (D_{k-1} + N (e_k - e_{k-1})) / (1 + N dt) is the backward
+    difference up to 1/(N dt) (here 1e-9 relative), and it holds its state in d_omega, d_v."""
+    *_, u_filtered, c_filtered, _ = _pid_step("filtered", n_filter=1e12)
+    *_, u_difference, _, _ = _pid_step("error_difference")
+    assert u_filtered == pytest.approx(u_difference, rel=1e-6)
+    backend = NumpyBackend("derived")
+    assert c_filtered[backend.code.CONTROLLER_STATE.index("d_omega")] != 0.0
+
+
+def test_pid_forms_differ():
+    torques = {form: _pid_step(form)[6] for form in ("error_difference", "on_measurement", "filtered", "implicit")}
+    values = list(torques.values())
+    assert all(np.abs(a - b).max() > 1e-6 for i, a in enumerate(values) for b in values[i + 1:])

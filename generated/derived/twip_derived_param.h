@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 beed1ad5331869df66fc9e3985da34e2c942a754cdbadb67097a7723f5c7292a
- * control laws: sha256 c6ed0568189966227113b2f86c4d19152aac79e3b120e5cb0e6558ef1d7102ec
+ * control laws: sha256 9bc8cfbbf2f22d033a81ca059018ac9b098dc7aa90164e0beef7adde056f4d5f
  * code generator: sha256 edab3d533053b46c12ee581428667470bd618ad666fdfbc6eb150c3150ca900e
- * inputs: c36def54924dfa67050c3e4d955540e277443256052d014bf221db162b839de7
+ * inputs: adc700822d6a349bdf686124ecfcfb2475cbcac9539783938aa0eb6f84675ac1
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H
@@ -66,7 +66,7 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_R_V_R 3
 #define TWIP_DERIVED_PARAM_R_OMEGA_R 4
 /* c: controller state (zeros before the first step) */
-#define TWIP_DERIVED_PARAM_C_LEN 18
+#define TWIP_DERIVED_PARAM_C_LEN 22
 #define TWIP_DERIVED_PARAM_C_DELTA_D 0
 #define TWIP_DERIVED_PARAM_C_X_VD 1
 #define TWIP_DERIVED_PARAM_C_V_D_PREV 2
@@ -84,9 +84,13 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_C_I_THETA 14
 #define TWIP_DERIVED_PARAM_C_E_OMEGA_PREV 15
 #define TWIP_DERIVED_PARAM_C_E_V_PREV 16
-#define TWIP_DERIVED_PARAM_C_STARTED 17
+#define TWIP_DERIVED_PARAM_C_OMEGA_PREV 17
+#define TWIP_DERIVED_PARAM_C_V_PREV 18
+#define TWIP_DERIVED_PARAM_C_D_OMEGA 19
+#define TWIP_DERIVED_PARAM_C_D_V 20
+#define TWIP_DERIVED_PARAM_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_DERIVED_PARAM_K_LEN 32
+#define TWIP_DERIVED_PARAM_K_LEN 36
 #define TWIP_DERIVED_PARAM_K_DT 0
 #define TWIP_DERIVED_PARAM_K_C_1 1
 #define TWIP_DERIVED_PARAM_K_C_2 2
@@ -112,15 +116,19 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_K_KP_THETA 22
 #define TWIP_DERIVED_PARAM_K_KI_THETA 23
 #define TWIP_DERIVED_PARAM_K_KD_THETA 24
-#define TWIP_DERIVED_PARAM_K_LAMBDA_1 25
-#define TWIP_DERIVED_PARAM_K_LAMBDA_2 26
-#define TWIP_DERIVED_PARAM_K_LAMBDA_3 27
-#define TWIP_DERIVED_PARAM_K_LAMBDA_4 28
-#define TWIP_DERIVED_PARAM_K_K_X 29
-#define TWIP_DERIVED_PARAM_K_K_Y 30
-#define TWIP_DERIVED_PARAM_K_K_DELTA 31
+#define TWIP_DERIVED_PARAM_K_N_FILTER 25
+#define TWIP_DERIVED_PARAM_K_PID_ON_MEASUREMENT 26
+#define TWIP_DERIVED_PARAM_K_PID_FILTERED 27
+#define TWIP_DERIVED_PARAM_K_PID_IMPLICIT 28
+#define TWIP_DERIVED_PARAM_K_LAMBDA_1 29
+#define TWIP_DERIVED_PARAM_K_LAMBDA_2 30
+#define TWIP_DERIVED_PARAM_K_LAMBDA_3 31
+#define TWIP_DERIVED_PARAM_K_LAMBDA_4 32
+#define TWIP_DERIVED_PARAM_K_K_X 33
+#define TWIP_DERIVED_PARAM_K_K_Y 34
+#define TWIP_DERIVED_PARAM_K_K_DELTA 35
 /* c_next: controller state after this step */
-#define TWIP_DERIVED_PARAM_C_NEXT_LEN 18
+#define TWIP_DERIVED_PARAM_C_NEXT_LEN 22
 #define TWIP_DERIVED_PARAM_C_NEXT_DELTA_D 0
 #define TWIP_DERIVED_PARAM_C_NEXT_X_VD 1
 #define TWIP_DERIVED_PARAM_C_NEXT_V_D_PREV 2
@@ -138,7 +146,11 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_C_NEXT_I_THETA 14
 #define TWIP_DERIVED_PARAM_C_NEXT_E_OMEGA_PREV 15
 #define TWIP_DERIVED_PARAM_C_NEXT_E_V_PREV 16
-#define TWIP_DERIVED_PARAM_C_NEXT_STARTED 17
+#define TWIP_DERIVED_PARAM_C_NEXT_OMEGA_PREV 17
+#define TWIP_DERIVED_PARAM_C_NEXT_V_PREV 18
+#define TWIP_DERIVED_PARAM_C_NEXT_D_OMEGA 19
+#define TWIP_DERIVED_PARAM_C_NEXT_D_V 20
+#define TWIP_DERIVED_PARAM_C_NEXT_STARTED 21
 /* diag: diagnostics of this step */
 #define TWIP_DERIVED_PARAM_DIAG_LEN 13
 #define TWIP_DERIVED_PARAM_DIAG_V_D 0
@@ -195,8 +207,8 @@ void twip_derived_param_linearization(const double x[TWIP_DERIVED_PARAM_NX], con
  * @brief Controller step, inner loop pid, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -208,8 +220,8 @@ void twip_derived_param_control_p_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -221,8 +233,8 @@ void twip_derived_param_control_p_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -234,8 +246,8 @@ void twip_derived_param_control_s_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -247,8 +259,8 @@ void twip_derived_param_control_s_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop rasmc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -260,8 +272,8 @@ void twip_derived_param_control_2s_d(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @brief Controller step, inner loop rasmc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -273,8 +285,8 @@ void twip_derived_param_control_2s_b(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @brief Controller step, inner loop stw, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -286,8 +298,8 @@ void twip_derived_param_control_stw_direct(const double x[TWIP_DERIVED_PARAM_NX]
  * @brief Controller step, inner loop rasmc, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started

@@ -2,9 +2,9 @@
 # model: paper; flavour: param; target: NumPy
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
-# control laws: sha256 11c7f49acf2edc3c984b44d35db67b5ebedfba441c3b5428cf48a234751680bd
+# control laws: sha256 42cb806975aa1d6fe6da6a9ef12d02f79d3ab8a761349081f65d00f9cfa57dbf
 # code generator: sha256 edab3d533053b46c12ee581428667470bd618ad666fdfbc6eb150c3150ca900e
-# inputs: 9984c829a2b3f3806abae4be8a4c4a3735c5ed8cf913bfec516dcfa39a69152d
+# inputs: 50142929709a6c923414a3a9004d9574eb9f79d235fbb417ee90d716fc69989b
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 
@@ -16,8 +16,8 @@ STATE = ('x', 'y', 'delta', 'omega', 'x_v', 'v', 'theta', 'theta_dot')
 INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r')
-CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'started')
-GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta')
+CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
+GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct')}
 
@@ -710,10 +710,10 @@ def control_p_d(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -721,7 +721,7 @@ def control_p_d(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -731,230 +731,345 @@ def control_p_d(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
-    w1 = c[12]
-    w2 = w0 * w1
-    w3 = k[17]
-    w2 = w2 * w3
-    w4 = c[14]
-    w5 = w0 * w4
+    w1 = 1.0
+    w2 = k[28]
+    w3 = w1 - w2
+    w4 = w0 * w3
+    w5 = c[14]
     w6 = k[23]
-    w5 = w5 * w6
-    w2 = w2 + w5
+    w6 = w5 * w6
     w7 = c[13]
-    w8 = w0 * w7
-    w9 = k[20]
+    w8 = k[20]
+    w8 = w7 * w8
+    w6 = w6 + w8
+    w8 = k[24]
+    w9 = x[7]
     w8 = w8 * w9
-    w2 = w2 + w8
-    w10 = k[24]
-    w11 = w0 * w10
-    w12 = x[7]
-    w11 = w11 * w12
-    w2 = w2 + w11
-    w13 = k[16]
-    w14 = w0 * w13
-    w15 = x[3]
-    w16 = r[4]
-    w17 = w15 - w16
-    w18 = r[3]
-    w19 = k[30]
-    w20 = r[1]
-    w21 = x[1]
+    w6 = w6 + w8
+    w8 = k[21]
+    w10 = k[27]
+    w11 = c[21]
+    w12 = w10 * w11
+    w13 = k[0]
+    w14 = k[25]
+    w15 = w13 * w14
+    w15 = w1 + w15
+    w12 = w12 / w15
+    w16 = c[20]
+    w17 = x[5]
+    w18 = c[16]
+    w18 = w17 - w18
+    w19 = k[33]
+    w20 = r[0]
+    w21 = x[0]
     w20 = w20 - w21
     w21 = x[2]
     w22 = np.cos(w21)
     w23 = w20 * w22
-    w24 = r[0]
-    w25 = x[0]
+    w24 = r[1]
+    w25 = x[1]
     w24 = w24 - w25
     w25 = np.sin(w21)
     w26 = w24 * w25
-    w23 = w23 - w26
+    w23 = w23 + w26
     w19 = w19 * w23
-    w26 = k[31]
+    w18 = w18 - w19
+    w26 = r[3]
     w27 = r[2]
     w27 = w21 - w27
-    w28 = np.sin(w27)
-    w26 = w26 * w28
-    w19 = w19 - w26
-    w19 = w18 * w19
-    w26 = w17 - w19
-    w14 = w14 * w26
-    w2 = w2 + w14
-    w14 = k[22]
-    w29 = w0 * w14
-    w30 = x[6]
-    w29 = w29 * w30
-    w2 = w2 + w29
-    w31 = k[19]
-    w32 = w0 * w31
-    w33 = x[5]
-    w34 = k[29]
+    w28 = np.cos(w27)
+    w29 = w26 * w28
+    w18 = w18 - w29
+    w30 = w14 * w18
+    w16 = w16 + w30
+    w30 = w12 * w16
+    w31 = k[26]
+    w32 = w31 * w11
+    w32 = w32 / w13
+    w33 = c[18]
+    w33 = w17 - w33
+    w33 = w32 * w33
+    w30 = w30 + w33
+    w33 = w11 / w13
+    w10 = w1 - w10
+    w10 = w10 - w31
+    w10 = w33 * w10
+    w18 = w10 * w18
+    w30 = w30 + w18
+    w30 = w8 * w30
+    w30 = w6 + w30
+    w18 = k[22]
+    w31 = x[6]
+    w18 = w18 * w31
+    w30 = w30 + w18
+    w34 = k[19]
+    w35 = w17 - w19
+    w35 = w35 - w29
+    w34 = w34 * w35
+    w30 = w30 + w34
+    w36 = w4 * w30
+    w37 = -0.5
+    w38 = w37 * w3
+    w39 = c[12]
+    w40 = k[17]
+    w40 = w39 * w40
+    w41 = k[18]
+    w42 = c[19]
+    w43 = x[3]
+    w44 = c[15]
+    w44 = w43 - w44
+    w45 = r[4]
+    w44 = w44 - w45
+    w46 = k[34]
     w24 = w24 * w22
     w20 = w20 * w25
-    w24 = w24 + w20
-    w34 = w34 * w24
-    w20 = w33 - w34
-    w27 = np.cos(w27)
-    w18 = w18 * w27
-    w20 = w20 - w18
-    w32 = w32 * w20
-    w2 = w2 + w32
-    w25 = k[18]
-    w22 = w0 * w25
-    w35 = c[17]
-    w22 = w22 * w35
-    w36 = k[0]
-    w22 = w22 / w36
-    w37 = c[15]
-    w15 = w15 - w37
-    w15 = w15 - w16
-    w15 = w15 - w19
-    w22 = w22 * w15
-    w2 = w2 + w22
-    w22 = k[21]
-    w0 = w0 * w22
-    w0 = w0 * w35
-    w0 = w0 / w36
-    w37 = c[16]
-    w37 = w33 - w37
-    w37 = w37 - w34
-    w37 = w37 - w18
-    w0 = w0 * w37
-    w2 = w2 + w0
-    u_out[0] = w2
-    w5 = w5 + w8
-    w5 = w5 + w11
-    w5 = w5 + w29
-    w5 = w5 + w32
-    w32 = -0.5
-    w29 = w32 * w1
-    w29 = w29 * w3
-    w5 = w5 + w29
-    w29 = w32 * w13
-    w29 = w29 * w26
-    w5 = w5 + w29
-    w5 = w5 + w0
-    w32 = w32 * w25
-    w32 = w32 * w35
-    w32 = w32 / w36
-    w32 = w32 * w15
-    w5 = w5 + w32
-    u_out[1] = w5
-    w5 = 1.0
-    w32 = w5 - w35
-    w0 = w21 * w32
-    w29 = c[0]
-    w29 = w29 * w35
-    w11 = w0 + w29
-    w16 = w16 + w19
-    w8 = w36 * w16
-    w11 = w11 + w8
-    c_next_out[0] = w11
-    w11 = w34 + w18
-    w8 = w36 * w11
-    w2 = c[1]
-    w2 = w35 * w2
-    w8 = w8 + w2
-    w38 = x[4]
-    w32 = w38 * w32
-    w8 = w8 + w32
-    c_next_out[1] = w8
-    c_next_out[2] = w11
-    c_next_out[3] = w16
-    w8 = c[4]
-    c_next_out[4] = w8
-    w8 = c[5]
-    c_next_out[5] = w8
-    w8 = c[6]
-    c_next_out[6] = w8
-    w8 = c[7]
-    c_next_out[7] = w8
-    w8 = c[8]
-    c_next_out[8] = w8
-    w8 = c[9]
-    c_next_out[9] = w8
-    w8 = c[10]
-    c_next_out[10] = w8
-    w8 = c[11]
-    c_next_out[11] = w8
-    w8 = w36 * w26
-    w8 = w1 + w8
-    c_next_out[12] = w8
-    w8 = w36 * w20
-    w8 = w7 + w8
-    c_next_out[13] = w8
-    w8 = w36 * w30
-    w8 = w4 + w8
-    c_next_out[14] = w8
-    c_next_out[15] = w26
-    c_next_out[16] = w20
-    c_next_out[17] = w5
-    diag_out[0] = w11
-    diag_out[1] = w16
-    diag_out[2] = w24
-    diag_out[3] = w23
-    w28 = -w28
-    w28 = np.arctan2(w28, w27)
-    diag_out[4] = w28
-    diag_out[5] = w26
-    diag_out[6] = w20
-    w28 = k[1]
+    w24 = w24 - w20
+    w46 = w46 * w24
+    w20 = k[35]
+    w27 = np.sin(w27)
+    w20 = w20 * w27
+    w46 = w46 - w20
+    w26 = w26 * w46
+    w44 = w44 - w26
+    w14 = w14 * w44
+    w42 = w42 + w14
+    w12 = w12 * w42
+    w14 = c[17]
+    w14 = w43 - w14
+    w32 = w32 * w14
+    w12 = w12 + w32
+    w10 = w10 * w44
+    w12 = w12 + w10
+    w12 = w41 * w12
+    w12 = w40 + w12
+    w10 = k[16]
+    w44 = w43 - w45
+    w32 = w44 - w26
+    w10 = w10 * w32
+    w12 = w12 + w10
+    w38 = w38 * w12
+    w38 = w36 - w38
+    w0 = w0 * w2
+    w14 = p[3]
+    w46 = w8 / w14
+    w20 = p[6]
+    w25 = p[2]
+    w22 = p[4]
+    w47 = w22 * w22
+    w48 = w25 * w47
+    w49 = w20 + w48
+    w50 = p[1]
+    w50 = w50 + w50
+    w51 = w25 + w50
+    w52 = p[5]
+    w53 = w52 + w52
+    w54 = w14 * w14
+    w53 = w53 / w54
+    w51 = w51 + w53
+    w53 = w49 * w51
+    w55 = w25 * w25
+    w56 = w47 * w55
+    w57 = np.cos(w31)
+    w58 = w57 * w57
+    w56 = w56 * w58
+    w53 = w53 - w56
+    w46 = w46 / w53
+    w53 = w22 * w25
+    w56 = w53 * w14
+    w56 = w56 * w57
+    w56 = w49 + w56
+    w46 = w46 * w56
+    w46 = w1 - w46
+    w56 = w0 / w46
+    w59 = w9 * w9
+    w53 = w53 * w59
+    w20 = w20 + w20
+    w59 = w25 + w25
+    w59 = w59 * w47
+    w20 = w20 + w59
+    w53 = w53 * w20
+    w20 = np.sin(w31)
+    w53 = w53 * w20
+    w59 = p[0]
+    w59 = w59 * w47
+    w59 = w59 * w55
+    w60 = w31 + w31
+    w60 = np.sin(w60)
+    w59 = w59 * w60
+    w53 = w53 - w59
+    w59 = w43 * w43
+    w22 = w22 * w47
+    w59 = w59 * w22
+    w59 = w59 * w55
+    w59 = w59 * w57
+    w59 = w59 * w60
+    w53 = w53 - w59
+    w49 = w49 + w49
+    w49 = w49 * w51
+    w51 = -2.0
+    w51 = w51 * w47
+    w51 = w51 * w55
+    w51 = w51 * w58
+    w49 = w49 + w51
+    w53 = w53 / w49
+    w49 = c[2]
+    w49 = w19 - w49
+    w49 = w49 + w29
+    w49 = w33 * w49
+    w53 = w53 - w49
+    w8 = w8 * w53
+    w6 = w6 + w8
+    w6 = w6 + w18
+    w6 = w6 + w34
+    w56 = w56 * w6
+    w38 = w38 + w56
+    w37 = w37 * w2
+    w34 = p[8]
+    w18 = w41 * w34
+    w18 = w18 / w14
+    w14 = p[7]
+    w34 = w34 * w34
+    w52 = w52 / w54
+    w50 = w50 + w52
+    w34 = w34 * w50
+    w14 = w14 + w34
+    w20 = w20 * w20
+    w48 = w48 * w20
+    w14 = w14 + w48
+    w18 = w18 / w14
+    w18 = w1 + w18
+    w37 = w37 / w18
+    w48 = c[3]
+    w48 = w45 - w48
+    w48 = w48 + w26
+    w33 = w33 * w48
+    w48 = w43 * w9
+    w48 = w48 * w25
+    w48 = w48 * w47
+    w48 = w48 / w14
+    w48 = w48 * w60
+    w33 = w33 + w48
+    w41 = w41 * w33
+    w41 = w41 - w40
+    w41 = w41 - w10
+    w37 = w37 * w41
+    w38 = w38 + w37
+    u_out[0] = w38
+    w4 = w4 * w12
+    w36 = w36 - w4
+    w0 = w0 / w18
+    w0 = w0 * w41
+    w36 = w36 + w0
+    w36 = w36 + w56
+    u_out[1] = w36
+    w36 = w1 - w11
+    w56 = w21 * w36
+    w0 = c[0]
+    w0 = w0 * w11
+    w4 = w56 + w0
+    w45 = w45 + w26
+    w38 = w13 * w45
+    w4 = w4 + w38
+    c_next_out[0] = w4
+    w4 = w19 + w29
+    w38 = w13 * w4
+    w37 = c[1]
+    w37 = w11 * w37
+    w38 = w38 + w37
+    w10 = x[4]
+    w36 = w10 * w36
+    w38 = w38 + w36
+    c_next_out[1] = w38
+    c_next_out[2] = w4
+    c_next_out[3] = w45
+    w38 = c[4]
+    c_next_out[4] = w38
+    w38 = c[5]
+    c_next_out[5] = w38
+    w38 = c[6]
+    c_next_out[6] = w38
+    w38 = c[7]
+    c_next_out[7] = w38
+    w38 = c[8]
+    c_next_out[8] = w38
+    w38 = c[9]
+    c_next_out[9] = w38
+    w38 = c[10]
+    c_next_out[10] = w38
+    w38 = c[11]
+    c_next_out[11] = w38
+    w38 = w13 * w32
+    w39 = w39 + w38
+    c_next_out[12] = w39
+    w39 = w13 * w35
+    w7 = w7 + w39
+    c_next_out[13] = w7
+    w13 = w13 * w31
+    w5 = w5 + w13
+    c_next_out[14] = w5
+    c_next_out[15] = w32
+    c_next_out[16] = w35
+    c_next_out[17] = w43
+    c_next_out[18] = w17
+    w11 = w11 / w15
+    w42 = w11 * w42
+    c_next_out[19] = w42
+    w11 = w11 * w16
+    c_next_out[20] = w11
+    c_next_out[21] = w1
+    diag_out[0] = w4
+    diag_out[1] = w45
+    diag_out[2] = w23
+    diag_out[3] = w24
+    w27 = -w27
+    w27 = np.arctan2(w27, w28)
+    diag_out[4] = w27
+    diag_out[5] = w32
+    diag_out[6] = w35
+    w35 = k[1]
+    w21 = w21 - w56
     w21 = w21 - w0
-    w21 = w21 - w29
-    w28 = w28 * w21
-    w17 = w17 + w28
+    w35 = w35 * w21
+    w44 = w44 + w35
+    w44 = w44 - w26
+    diag_out[7] = w44
+    w44 = k[4]
+    w26 = k[2]
+    w10 = w10 - w37
+    w10 = w10 - w36
+    w26 = w26 * w10
+    w17 = w17 + w26
     w17 = w17 - w19
-    diag_out[7] = w17
-    w17 = k[4]
-    w19 = k[2]
-    w38 = w38 - w2
-    w38 = w38 - w32
-    w19 = w19 * w38
-    w33 = w33 + w19
-    w33 = w33 - w34
-    w33 = w33 - w18
-    w17 = w17 * w33
-    w17 = w12 + w17
-    w33 = k[3]
-    w33 = w33 * w30
-    w17 = w17 + w33
-    diag_out[8] = w17
-    w17 = 0.0
-    diag_out[9] = w17
-    diag_out[10] = w17
-    w1 = w1 * w3
-    w13 = w13 * w26
-    w1 = w1 + w13
-    w25 = w25 * w35
-    w25 = w25 / w36
-    w25 = w25 * w15
-    w1 = w1 + w25
-    w1 = -w1
-    diag_out[11] = w1
-    w4 = w4 * w6
-    w7 = w7 * w9
-    w4 = w4 + w7
-    w10 = w10 * w12
-    w4 = w4 + w10
-    w14 = w14 * w30
-    w4 = w4 + w14
-    w31 = w31 * w20
-    w4 = w4 + w31
-    w22 = w22 * w35
-    w22 = w22 / w36
-    w22 = w22 * w37
-    w4 = w4 + w22
-    diag_out[12] = w4
+    w17 = w17 - w29
+    w44 = w44 * w17
+    w9 = w9 + w44
+    w44 = k[3]
+    w44 = w44 * w31
+    w9 = w9 + w44
+    diag_out[8] = w9
+    w9 = 0.0
+    diag_out[9] = w9
+    diag_out[10] = w9
+    w18 = w2 / w18
+    w18 = w18 * w41
+    w12 = w3 * w12
+    w18 = w18 - w12
+    diag_out[11] = w18
+    w3 = w3 * w30
+    w2 = w2 / w46
+    w2 = w2 * w6
+    w3 = w3 + w2
+    diag_out[12] = w3
     return u_out, c_next_out, diag_out
 
 
@@ -967,10 +1082,10 @@ def control_p_b(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -978,7 +1093,7 @@ def control_p_b(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -988,276 +1103,390 @@ def control_p_b(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
-    w1 = c[12]
-    w2 = w0 * w1
-    w3 = k[17]
-    w2 = w2 * w3
-    w4 = c[14]
-    w5 = w0 * w4
+    w1 = 1.0
+    w2 = k[28]
+    w3 = w1 - w2
+    w4 = w0 * w3
+    w5 = c[14]
     w6 = k[23]
-    w5 = w5 * w6
-    w2 = w2 + w5
+    w6 = w5 * w6
     w7 = c[13]
-    w8 = w0 * w7
-    w9 = k[20]
+    w8 = k[20]
+    w8 = w7 * w8
+    w6 = w6 + w8
+    w8 = k[24]
+    w9 = x[7]
     w8 = w8 * w9
-    w2 = w2 + w8
-    w10 = k[24]
-    w11 = w0 * w10
-    w12 = x[7]
-    w11 = w11 * w12
-    w2 = w2 + w11
-    w13 = k[16]
-    w14 = w0 * w13
-    w15 = x[3]
-    w16 = r[4]
-    w17 = w15 - w16
-    w18 = k[28]
-    w19 = x[2]
-    w20 = r[2]
-    w20 = w19 - w20
-    w21 = np.sin(w20)
-    w22 = -w21
-    w20 = np.cos(w20)
-    w22 = np.arctan2(w22, w20)
-    w23 = w0 * w22
-    w24 = np.sin(w23)
-    w18 = w18 * w24
-    w24 = w17 - w18
-    w25 = -2.0
-    w26 = k[27]
-    w25 = w25 * w26
-    w27 = r[3]
-    w25 = w25 * w27
-    w28 = r[1]
-    w29 = x[1]
-    w28 = w28 - w29
-    w29 = np.cos(w19)
-    w30 = w28 * w29
-    w31 = r[0]
-    w32 = x[0]
-    w31 = w31 - w32
-    w32 = np.sin(w19)
-    w33 = w31 * w32
-    w30 = w30 - w33
-    w25 = w25 * w30
-    w23 = np.cos(w23)
-    w25 = w25 * w23
-    w24 = w24 + w25
-    w14 = w14 * w24
-    w2 = w2 + w14
-    w14 = k[22]
-    w33 = w0 * w14
-    w34 = x[6]
-    w33 = w33 * w34
-    w2 = w2 + w33
-    w35 = k[19]
-    w36 = w0 * w35
-    w37 = x[5]
-    w38 = k[26]
+    w6 = w6 + w8
+    w8 = k[21]
+    w10 = k[27]
+    w11 = c[21]
+    w12 = w10 * w11
+    w13 = k[0]
+    w14 = k[25]
+    w15 = w13 * w14
+    w15 = w1 + w15
+    w12 = w12 / w15
+    w16 = c[20]
+    w17 = x[5]
+    w18 = c[16]
+    w18 = w17 - w18
+    w19 = k[30]
+    w20 = r[0]
+    w21 = x[0]
+    w20 = w20 - w21
+    w21 = x[2]
+    w22 = np.cos(w21)
+    w23 = w20 * w22
+    w24 = r[1]
+    w25 = x[1]
+    w24 = w24 - w25
+    w25 = np.sin(w21)
+    w26 = w24 * w25
+    w23 = w23 + w26
+    w26 = w19 * w23
+    w18 = w18 - w26
+    w27 = k[29]
+    w24 = w24 * w22
+    w20 = w20 * w25
+    w24 = w24 - w20
+    w19 = w19 * w24
+    w20 = r[3]
+    w25 = r[2]
+    w25 = w21 - w25
+    w22 = np.sin(w25)
+    w28 = w20 * w22
+    w19 = w19 - w28
+    w19 = w27 * w19
+    w28 = x[3]
+    w29 = np.tanh(w28)
+    w19 = w19 * w29
+    w18 = w18 + w19
+    w25 = np.cos(w25)
+    w30 = w20 * w25
+    w18 = w18 - w30
+    w31 = w27 * w28
+    w31 = w31 * w23
     w31 = w31 * w29
-    w28 = w28 * w32
-    w31 = w31 + w28
-    w28 = w38 * w31
-    w32 = w37 - w28
-    w29 = k[25]
-    w38 = w38 * w30
-    w21 = w27 * w21
-    w38 = w38 - w21
-    w38 = w29 * w38
-    w21 = np.tanh(w15)
-    w38 = w38 * w21
-    w32 = w32 + w38
-    w20 = w27 * w20
-    w32 = w32 - w20
-    w39 = w29 * w15
-    w39 = w39 * w31
-    w39 = w39 * w21
-    w32 = w32 - w39
-    w40 = c[17]
-    w29 = w29 * w40
-    w41 = k[0]
-    w29 = w29 / w41
-    w42 = 1.0
-    w21 = w21 * w21
-    w21 = w42 - w21
-    w29 = w29 * w21
-    w29 = w29 * w30
-    w21 = c[3]
-    w21 = w16 - w21
-    w21 = w21 + w18
-    w26 = w26 + w26
-    w26 = w26 * w27
-    w26 = w26 * w30
-    w26 = w26 * w23
-    w21 = w21 + w26
-    w29 = w29 * w21
-    w32 = w32 + w29
-    w36 = w36 * w32
-    w2 = w2 + w36
-    w21 = k[18]
-    w23 = w0 * w21
-    w23 = w23 * w40
-    w23 = w23 / w41
-    w27 = c[15]
-    w15 = w15 - w27
-    w15 = w15 - w16
-    w15 = w15 - w18
-    w15 = w15 + w25
-    w23 = w23 * w15
-    w2 = w2 + w23
-    w23 = k[21]
-    w0 = w0 * w23
-    w0 = w0 * w40
-    w0 = w0 / w41
-    w27 = c[16]
-    w27 = w37 - w27
-    w27 = w27 - w28
-    w27 = w27 + w38
-    w27 = w27 - w20
-    w27 = w27 - w39
-    w27 = w27 + w29
-    w0 = w0 * w27
-    w2 = w2 + w0
-    u_out[0] = w2
-    w5 = w5 + w8
-    w5 = w5 + w11
-    w5 = w5 + w33
-    w5 = w5 + w36
-    w36 = -0.5
-    w33 = w36 * w1
-    w33 = w33 * w3
-    w5 = w5 + w33
-    w33 = w36 * w13
-    w33 = w33 * w24
-    w5 = w5 + w33
-    w5 = w5 + w0
-    w36 = w36 * w21
-    w36 = w36 * w40
-    w36 = w36 / w41
-    w36 = w36 * w15
-    w5 = w5 + w36
-    u_out[1] = w5
-    w5 = w42 - w40
-    w36 = w19 * w5
+    w18 = w18 - w31
+    w27 = w27 * w11
+    w27 = w27 / w13
+    w29 = w29 * w29
+    w29 = w1 - w29
+    w27 = w27 * w29
+    w27 = w27 * w24
+    w29 = r[4]
+    w32 = c[3]
+    w32 = w29 - w32
+    w33 = k[32]
+    w22 = -w22
+    w22 = np.arctan2(w22, w25)
+    w25 = w0 * w22
+    w34 = np.sin(w25)
+    w33 = w33 * w34
+    w32 = w32 + w33
+    w34 = k[31]
+    w35 = w34 + w34
+    w35 = w35 * w20
+    w35 = w35 * w24
+    w25 = np.cos(w25)
+    w35 = w35 * w25
+    w32 = w32 + w35
+    w27 = w27 * w32
+    w18 = w18 + w27
+    w36 = w14 * w18
+    w16 = w16 + w36
+    w36 = w12 * w16
+    w37 = k[26]
+    w38 = w37 * w11
+    w38 = w38 / w13
+    w39 = c[18]
+    w39 = w17 - w39
+    w39 = w38 * w39
+    w36 = w36 + w39
+    w39 = w11 / w13
+    w10 = w1 - w10
+    w10 = w10 - w37
+    w10 = w39 * w10
+    w18 = w10 * w18
+    w36 = w36 + w18
+    w36 = w8 * w36
+    w36 = w6 + w36
+    w18 = k[22]
+    w37 = x[6]
+    w18 = w18 * w37
+    w36 = w36 + w18
+    w40 = k[19]
+    w41 = w17 - w26
+    w41 = w41 + w19
+    w41 = w41 - w30
+    w41 = w41 - w31
+    w41 = w41 + w27
+    w40 = w40 * w41
+    w36 = w36 + w40
+    w42 = w4 * w36
+    w43 = -0.5
+    w44 = w43 * w3
+    w45 = c[12]
+    w46 = k[17]
+    w46 = w45 * w46
+    w47 = k[18]
+    w48 = c[19]
+    w49 = c[15]
+    w49 = w28 - w49
+    w49 = w49 - w29
+    w49 = w49 - w33
+    w50 = -2.0
+    w34 = w50 * w34
+    w34 = w34 * w20
+    w34 = w34 * w24
+    w34 = w34 * w25
+    w49 = w49 + w34
+    w14 = w14 * w49
+    w48 = w48 + w14
+    w12 = w12 * w48
+    w14 = c[17]
+    w14 = w28 - w14
+    w38 = w38 * w14
+    w12 = w12 + w38
+    w10 = w10 * w49
+    w12 = w12 + w10
+    w12 = w47 * w12
+    w12 = w46 + w12
+    w10 = k[16]
+    w49 = w28 - w29
+    w38 = w49 - w33
+    w38 = w38 + w34
+    w10 = w10 * w38
+    w12 = w12 + w10
+    w44 = w44 * w12
+    w44 = w42 - w44
+    w0 = w0 * w2
+    w14 = p[3]
+    w25 = w8 / w14
+    w20 = p[6]
+    w51 = p[2]
+    w52 = p[4]
+    w53 = w52 * w52
+    w54 = w51 * w53
+    w55 = w20 + w54
+    w56 = p[1]
+    w56 = w56 + w56
+    w57 = w51 + w56
+    w58 = p[5]
+    w59 = w58 + w58
+    w60 = w14 * w14
+    w59 = w59 / w60
+    w57 = w57 + w59
+    w59 = w55 * w57
+    w61 = w51 * w51
+    w62 = w53 * w61
+    w63 = np.cos(w37)
+    w64 = w63 * w63
+    w62 = w62 * w64
+    w59 = w59 - w62
+    w25 = w25 / w59
+    w59 = w52 * w51
+    w62 = w59 * w14
+    w62 = w62 * w63
+    w62 = w55 + w62
+    w25 = w25 * w62
+    w25 = w1 - w25
+    w62 = w0 / w25
+    w65 = w9 * w9
+    w59 = w59 * w65
+    w20 = w20 + w20
+    w65 = w51 + w51
+    w65 = w65 * w53
+    w20 = w20 + w65
+    w59 = w59 * w20
+    w20 = np.sin(w37)
+    w59 = w59 * w20
+    w65 = p[0]
+    w65 = w65 * w53
+    w65 = w65 * w61
+    w66 = w37 + w37
+    w66 = np.sin(w66)
+    w65 = w65 * w66
+    w59 = w59 - w65
+    w65 = w28 * w28
+    w52 = w52 * w53
+    w65 = w65 * w52
+    w65 = w65 * w61
+    w65 = w65 * w63
+    w65 = w65 * w66
+    w59 = w59 - w65
+    w55 = w55 + w55
+    w55 = w55 * w57
+    w50 = w50 * w53
+    w50 = w50 * w61
+    w50 = w50 * w64
+    w55 = w55 + w50
+    w59 = w59 / w55
+    w55 = c[2]
+    w55 = w26 - w55
+    w55 = w55 + w30
+    w55 = w55 - w19
+    w55 = w55 + w31
+    w55 = w55 - w27
+    w55 = w39 * w55
+    w59 = w59 - w55
+    w8 = w8 * w59
+    w6 = w6 + w8
+    w6 = w6 + w18
+    w6 = w6 + w40
+    w62 = w62 * w6
+    w44 = w44 + w62
+    w43 = w43 * w2
+    w40 = p[8]
+    w18 = w47 * w40
+    w18 = w18 / w14
+    w14 = p[7]
+    w40 = w40 * w40
+    w58 = w58 / w60
+    w56 = w56 + w58
+    w40 = w40 * w56
+    w14 = w14 + w40
+    w20 = w20 * w20
+    w54 = w54 * w20
+    w14 = w14 + w54
+    w18 = w18 / w14
+    w18 = w1 + w18
+    w43 = w43 / w18
+    w39 = w39 * w32
+    w32 = w28 * w9
+    w32 = w32 * w51
+    w32 = w32 * w53
+    w32 = w32 / w14
+    w32 = w32 * w66
+    w39 = w39 + w32
+    w47 = w47 * w39
+    w47 = w47 - w46
+    w47 = w47 - w10
+    w43 = w43 * w47
+    w44 = w44 + w43
+    u_out[0] = w44
+    w4 = w4 * w12
+    w42 = w42 - w4
+    w0 = w0 / w18
+    w0 = w0 * w47
+    w42 = w42 + w0
+    w42 = w42 + w62
+    u_out[1] = w42
+    w42 = w1 - w11
+    w62 = w21 * w42
     w0 = c[0]
-    w0 = w0 * w40
-    w33 = w36 + w0
-    w16 = w16 + w18
-    w16 = w16 + w26
-    w26 = w41 * w16
-    w33 = w33 + w26
-    c_next_out[0] = w33
-    w33 = w28 + w20
-    w33 = w33 - w38
-    w33 = w33 + w39
-    w33 = w33 - w29
-    w26 = w41 * w33
-    w11 = c[1]
-    w11 = w40 * w11
-    w26 = w26 + w11
-    w8 = x[4]
-    w5 = w8 * w5
-    w26 = w26 + w5
-    c_next_out[1] = w26
-    c_next_out[2] = w33
-    c_next_out[3] = w16
-    w26 = c[4]
-    c_next_out[4] = w26
-    w26 = c[5]
-    c_next_out[5] = w26
-    w26 = c[6]
-    c_next_out[6] = w26
-    w26 = c[7]
-    c_next_out[7] = w26
-    w26 = c[8]
-    c_next_out[8] = w26
-    w26 = c[9]
-    c_next_out[9] = w26
-    w26 = c[10]
-    c_next_out[10] = w26
-    w26 = c[11]
-    c_next_out[11] = w26
-    w26 = w41 * w24
-    w26 = w1 + w26
-    c_next_out[12] = w26
-    w26 = w41 * w32
-    w26 = w7 + w26
-    c_next_out[13] = w26
-    w26 = w41 * w34
-    w26 = w4 + w26
-    c_next_out[14] = w26
-    c_next_out[15] = w24
-    c_next_out[16] = w32
-    c_next_out[17] = w42
-    diag_out[0] = w33
-    diag_out[1] = w16
-    diag_out[2] = w31
-    diag_out[3] = w30
-    diag_out[4] = w22
-    diag_out[5] = w24
-    diag_out[6] = w32
-    w22 = k[1]
-    w19 = w19 - w36
-    w19 = w19 - w0
-    w22 = w22 * w19
-    w17 = w17 + w22
-    w17 = w17 - w18
-    w17 = w17 + w25
-    diag_out[7] = w17
-    w17 = k[4]
-    w25 = k[2]
-    w8 = w8 - w11
-    w8 = w8 - w5
-    w25 = w25 * w8
-    w37 = w37 + w25
-    w37 = w37 - w28
-    w37 = w37 + w38
-    w37 = w37 - w20
-    w37 = w37 - w39
-    w37 = w37 + w29
-    w17 = w17 * w37
-    w17 = w12 + w17
-    w37 = k[3]
-    w37 = w37 * w34
-    w17 = w17 + w37
-    diag_out[8] = w17
-    w17 = 0.0
-    diag_out[9] = w17
-    diag_out[10] = w17
-    w1 = w1 * w3
-    w13 = w13 * w24
-    w1 = w1 + w13
-    w21 = w21 * w40
-    w21 = w21 / w41
-    w21 = w21 * w15
-    w1 = w1 + w21
-    w1 = -w1
-    diag_out[11] = w1
-    w4 = w4 * w6
-    w7 = w7 * w9
-    w4 = w4 + w7
-    w10 = w10 * w12
-    w4 = w4 + w10
-    w14 = w14 * w34
-    w4 = w4 + w14
-    w35 = w35 * w32
+    w0 = w0 * w11
+    w4 = w62 + w0
+    w29 = w29 + w33
+    w29 = w29 + w35
+    w35 = w13 * w29
     w4 = w4 + w35
-    w23 = w23 * w40
-    w23 = w23 / w41
-    w23 = w23 * w27
-    w4 = w4 + w23
-    diag_out[12] = w4
+    c_next_out[0] = w4
+    w4 = w26 + w30
+    w4 = w4 - w19
+    w4 = w4 + w31
+    w4 = w4 - w27
+    w35 = w13 * w4
+    w44 = c[1]
+    w44 = w11 * w44
+    w35 = w35 + w44
+    w43 = x[4]
+    w42 = w43 * w42
+    w35 = w35 + w42
+    c_next_out[1] = w35
+    c_next_out[2] = w4
+    c_next_out[3] = w29
+    w35 = c[4]
+    c_next_out[4] = w35
+    w35 = c[5]
+    c_next_out[5] = w35
+    w35 = c[6]
+    c_next_out[6] = w35
+    w35 = c[7]
+    c_next_out[7] = w35
+    w35 = c[8]
+    c_next_out[8] = w35
+    w35 = c[9]
+    c_next_out[9] = w35
+    w35 = c[10]
+    c_next_out[10] = w35
+    w35 = c[11]
+    c_next_out[11] = w35
+    w35 = w13 * w38
+    w45 = w45 + w35
+    c_next_out[12] = w45
+    w45 = w13 * w41
+    w7 = w7 + w45
+    c_next_out[13] = w7
+    w13 = w13 * w37
+    w5 = w5 + w13
+    c_next_out[14] = w5
+    c_next_out[15] = w38
+    c_next_out[16] = w41
+    c_next_out[17] = w28
+    c_next_out[18] = w17
+    w11 = w11 / w15
+    w48 = w11 * w48
+    c_next_out[19] = w48
+    w11 = w11 * w16
+    c_next_out[20] = w11
+    c_next_out[21] = w1
+    diag_out[0] = w4
+    diag_out[1] = w29
+    diag_out[2] = w23
+    diag_out[3] = w24
+    diag_out[4] = w22
+    diag_out[5] = w38
+    diag_out[6] = w41
+    w41 = k[1]
+    w21 = w21 - w62
+    w21 = w21 - w0
+    w41 = w41 * w21
+    w49 = w49 + w41
+    w49 = w49 - w33
+    w49 = w49 + w34
+    diag_out[7] = w49
+    w49 = k[4]
+    w34 = k[2]
+    w43 = w43 - w44
+    w43 = w43 - w42
+    w34 = w34 * w43
+    w17 = w17 + w34
+    w17 = w17 - w26
+    w17 = w17 + w19
+    w17 = w17 - w30
+    w17 = w17 - w31
+    w17 = w17 + w27
+    w49 = w49 * w17
+    w9 = w9 + w49
+    w49 = k[3]
+    w49 = w49 * w37
+    w9 = w9 + w49
+    diag_out[8] = w9
+    w9 = 0.0
+    diag_out[9] = w9
+    diag_out[10] = w9
+    w18 = w2 / w18
+    w18 = w18 * w47
+    w12 = w3 * w12
+    w18 = w18 - w12
+    diag_out[11] = w18
+    w3 = w3 * w36
+    w2 = w2 / w25
+    w2 = w2 * w6
+    w3 = w3 + w2
+    diag_out[12] = w3
     return u_out, c_next_out, diag_out
 
 
@@ -1270,10 +1499,10 @@ def control_s_d(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1281,7 +1510,7 @@ def control_s_d(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -1291,14 +1520,14 @@ def control_s_d(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = k[4]
@@ -1340,11 +1569,11 @@ def control_s_d(x, r, c, k, p):
     w21 = w21 * w14
     w3 = w3 - w21
     w21 = w0 / w3
-    w14 = c[17]
+    w14 = c[21]
     w22 = w1 * w14
     w23 = k[0]
     w22 = w22 / w23
-    w24 = k[29]
+    w24 = k[33]
     w25 = r[0]
     w26 = x[0]
     w25 = w25 - w26
@@ -1475,12 +1704,12 @@ def control_s_d(x, r, c, k, p):
     w10 = r[4]
     w49 = c[3]
     w49 = w10 - w49
-    w11 = k[30]
+    w11 = k[34]
     w29 = w29 * w27
     w25 = w25 * w30
     w29 = w29 - w25
     w11 = w11 * w29
-    w25 = k[31]
+    w25 = k[35]
     w33 = np.sin(w33)
     w25 = w25 * w33
     w11 = w11 - w25
@@ -1560,7 +1789,15 @@ def control_s_d(x, r, c, k, p):
     c_next_out[15] = w23
     w23 = c[16]
     c_next_out[16] = w23
-    c_next_out[17] = w44
+    w23 = c[17]
+    c_next_out[17] = w23
+    w23 = c[18]
+    c_next_out[18] = w23
+    w23 = c[19]
+    c_next_out[19] = w23
+    w23 = c[20]
+    c_next_out[20] = w23
+    c_next_out[21] = w44
     diag_out[0] = w24
     diag_out[1] = w10
     diag_out[2] = w28
@@ -1593,10 +1830,10 @@ def control_s_b(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1604,7 +1841,7 @@ def control_s_b(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -1614,14 +1851,14 @@ def control_s_b(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = k[4]
@@ -1663,11 +1900,11 @@ def control_s_b(x, r, c, k, p):
     w21 = w21 * w14
     w3 = w3 - w21
     w21 = w0 / w3
-    w14 = c[17]
+    w14 = c[21]
     w22 = w1 * w14
     w23 = k[0]
     w22 = w22 / w23
-    w24 = k[26]
+    w24 = k[30]
     w25 = r[0]
     w26 = x[0]
     w25 = w25 - w26
@@ -1689,7 +1926,7 @@ def control_s_b(x, r, c, k, p):
     w35 = np.cos(w34)
     w36 = w33 * w35
     w32 = w32 + w36
-    w37 = k[25]
+    w37 = k[29]
     w29 = w29 * w27
     w25 = w25 * w30
     w29 = w29 - w25
@@ -1716,14 +1953,14 @@ def control_s_b(x, r, c, k, p):
     w30 = r[4]
     w39 = c[3]
     w39 = w30 - w39
-    w40 = k[28]
+    w40 = k[32]
     w34 = -w34
     w34 = np.arctan2(w34, w35)
     w35 = w0 * w34
     w41 = np.sin(w35)
     w40 = w40 * w41
     w39 = w39 + w40
-    w41 = k[27]
+    w41 = k[31]
     w42 = w41 + w41
     w42 = w42 * w33
     w42 = w42 * w29
@@ -1926,7 +2163,15 @@ def control_s_b(x, r, c, k, p):
     c_next_out[15] = w23
     w23 = c[16]
     c_next_out[16] = w23
-    c_next_out[17] = w38
+    w23 = c[17]
+    c_next_out[17] = w23
+    w23 = c[18]
+    c_next_out[18] = w23
+    w23 = c[19]
+    c_next_out[19] = w23
+    w23 = c[20]
+    c_next_out[20] = w23
+    c_next_out[21] = w38
     diag_out[0] = w31
     diag_out[1] = w30
     diag_out[2] = w28
@@ -1957,10 +2202,10 @@ def control_2s_d(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1968,7 +2213,7 @@ def control_2s_d(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -1978,14 +2223,14 @@ def control_2s_d(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = 1.0
@@ -1999,7 +2244,7 @@ def control_2s_d(x, r, c, k, p):
     w9 = x[5]
     w10 = k[2]
     w11 = x[4]
-    w12 = c[17]
+    w12 = c[21]
     w13 = c[1]
     w13 = w12 * w13
     w14 = w11 - w13
@@ -2008,7 +2253,7 @@ def control_2s_d(x, r, c, k, p):
     w14 = w14 - w11
     w14 = w10 * w14
     w14 = w9 + w14
-    w16 = k[29]
+    w16 = k[33]
     w17 = r[0]
     w18 = x[0]
     w17 = w17 - w18
@@ -2070,12 +2315,12 @@ def control_2s_d(x, r, c, k, p):
     w48 = w12 * w48
     w49 = w47 + w48
     w50 = w42 - w41
-    w51 = k[30]
+    w51 = k[34]
     w21 = w21 * w19
     w17 = w17 * w22
     w21 = w21 - w17
     w51 = w51 * w21
-    w17 = k[31]
+    w17 = k[35]
     w24 = np.sin(w24)
     w17 = w17 * w24
     w51 = w51 - w17
@@ -2310,7 +2555,15 @@ def control_2s_d(x, r, c, k, p):
     c_next_out[15] = w6
     w6 = c[16]
     c_next_out[16] = w6
-    c_next_out[17] = w1
+    w6 = c[17]
+    c_next_out[17] = w6
+    w6 = c[18]
+    c_next_out[18] = w6
+    w6 = c[19]
+    c_next_out[19] = w6
+    w6 = c[20]
+    c_next_out[20] = w6
+    c_next_out[21] = w1
     diag_out[0] = w16
     diag_out[1] = w42
     diag_out[2] = w20
@@ -2348,10 +2601,10 @@ def control_2s_b(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -2359,7 +2612,7 @@ def control_2s_b(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -2369,14 +2622,14 @@ def control_2s_b(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = 1.0
@@ -2390,7 +2643,7 @@ def control_2s_b(x, r, c, k, p):
     w9 = x[5]
     w10 = k[2]
     w11 = x[4]
-    w12 = c[17]
+    w12 = c[21]
     w13 = c[1]
     w13 = w12 * w13
     w14 = w11 - w13
@@ -2399,7 +2652,7 @@ def control_2s_b(x, r, c, k, p):
     w14 = w14 - w11
     w14 = w10 * w14
     w14 = w9 + w14
-    w16 = k[26]
+    w16 = k[30]
     w17 = r[0]
     w18 = x[0]
     w19 = w17 - w18
@@ -2414,7 +2667,7 @@ def control_2s_b(x, r, c, k, p):
     w22 = w22 + w27
     w27 = w16 * w22
     w14 = w14 - w27
-    w28 = k[25]
+    w28 = k[29]
     w25 = w25 * w21
     w19 = w19 * w26
     w25 = w25 - w19
@@ -2447,14 +2700,14 @@ def control_2s_b(x, r, c, k, p):
     w32 = r[4]
     w36 = c[3]
     w36 = w32 - w36
-    w37 = k[28]
+    w37 = k[32]
     w30 = -w30
     w30 = np.arctan2(w30, w29)
     w29 = w0 * w30
     w38 = np.sin(w29)
     w37 = w37 * w38
     w36 = w36 + w37
-    w38 = k[27]
+    w38 = k[31]
     w39 = w38 + w38
     w39 = w39 * w19
     w40 = w39 * w25
@@ -2766,7 +3019,15 @@ def control_2s_b(x, r, c, k, p):
     c_next_out[15] = w6
     w6 = c[16]
     c_next_out[16] = w6
-    c_next_out[17] = w1
+    w6 = c[17]
+    c_next_out[17] = w6
+    w6 = c[18]
+    c_next_out[18] = w6
+    w6 = c[19]
+    c_next_out[19] = w6
+    w6 = c[20]
+    c_next_out[20] = w6
+    c_next_out[21] = w1
     diag_out[0] = w27
     diag_out[1] = w32
     diag_out[2] = w22
@@ -2802,10 +3063,10 @@ def control_stw_direct(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -2813,7 +3074,7 @@ def control_stw_direct(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -2823,14 +3084,14 @@ def control_stw_direct(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = k[4]
@@ -2941,7 +3202,7 @@ def control_stw_direct(x, r, c, k, p):
     w24 = w24 - w9
     w9 = k[7]
     w17 = x[4]
-    w31 = c[17]
+    w31 = c[21]
     w19 = c[1]
     w19 = w31 * w19
     w16 = w17 - w19
@@ -3066,7 +3327,15 @@ def control_stw_direct(x, r, c, k, p):
     c_next_out[15] = w14
     w14 = c[16]
     c_next_out[16] = w14
-    c_next_out[17] = w6
+    w14 = c[17]
+    c_next_out[17] = w14
+    w14 = c[18]
+    c_next_out[18] = w14
+    w14 = c[19]
+    c_next_out[19] = w14
+    w14 = c[20]
+    c_next_out[20] = w14
+    c_next_out[21] = w6
     diag_out[0] = w32
     diag_out[1] = w4
     w4 = r[0]
@@ -3117,10 +3386,10 @@ def control_rasmc_direct(x, r, c, k, p):
         state: x, y, delta, omega, x_v, v, theta, theta_dot
     r : array_like, shape (5, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
-    c : array_like, shape (18, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, started
-    k : array_like, shape (32, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (36, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -3128,7 +3397,7 @@ def control_rasmc_direct(x, r, c, k, p):
     -------
     u : ndarray, shape (2, ...)
         wheel motor torques [N m]
-    c_next : ndarray, shape (18, ...)
+    c_next : ndarray, shape (22, ...)
         controller state after this step
     diag : ndarray, shape (13, ...)
         diagnostics of this step
@@ -3138,14 +3407,14 @@ def control_rasmc_direct(x, r, c, k, p):
     r = np.asarray(r, dtype=float)
     _check(r, 5, 'r')
     c = np.asarray(c, dtype=float)
-    _check(c, 18, 'c')
+    _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 32, 'k')
+    _check(k, 36, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((18,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((13,) + _batch)
     w0 = 0.5
     w1 = 1.0
@@ -3161,7 +3430,7 @@ def control_rasmc_direct(x, r, c, k, p):
     w9 = w9 - w10
     w11 = k[2]
     w12 = x[4]
-    w13 = c[17]
+    w13 = c[21]
     w14 = c[1]
     w14 = w13 * w14
     w15 = w12 - w14
@@ -3432,7 +3701,15 @@ def control_rasmc_direct(x, r, c, k, p):
     c_next_out[15] = w6
     w6 = c[16]
     c_next_out[16] = w6
-    c_next_out[17] = w1
+    w6 = c[17]
+    c_next_out[17] = w6
+    w6 = c[18]
+    c_next_out[18] = w6
+    w6 = c[19]
+    c_next_out[19] = w6
+    w6 = c[20]
+    c_next_out[20] = w6
+    c_next_out[21] = w1
     diag_out[0] = w10
     diag_out[1] = w32
     w32 = r[0]
