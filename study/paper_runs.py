@@ -59,6 +59,11 @@ def _inner_study(names, params, control, scenarios, cases_form):
     # 2-RASMC exactly as printed (tau = tau_nom + tau_com, eq. (21)), Table 3 gains, no uncertainty
     out.append(StudyRun("printed/2-RASMC", "printed", "2-RASMC as printed",
                         run("control_rasmc_direct", None, form="printed")))
+    # ... with the omega loop held at tau_omega = 0 (k_1 = k_2 = 0, and r_hat1 frozen at 0 by a
+    # huge gamma_1): the v loop alone, which isolates the sign of psi = alpha g_2 + g_3
+    v_loop_only = dict(control.gains["sliding"], k_1=0.0, k_2=0.0, gamma_1=1e300)
+    out.append(StudyRun("printed/2-RASMC v loop only", "printed", "2-RASMC as printed, tau_omega = 0",
+                        run("control_rasmc_direct", v_loop_only, form="printed")))
     return out
 
 

@@ -53,6 +53,8 @@ def observations(model: str, control: ControlSettings, params: PhysicalParams, l
     code = NumpyBackend(model).code
     _, g = code.fg(np.zeros(8), np.array(params.vector()))
     pid = control.gains["pid"]
+    alpha = control.gains["sliding"]["alpha"]
+    psi = alpha * g[1] + g[2]
     loop_omega, loop_v = pid["kd_omega"] * g[0], pid["kd_v"] * g[1]
     return [
         f"PID (Table 6) as a discrete controller: the derivative terms act on e_omega and e_v, whose "
@@ -60,8 +62,12 @@ def observations(model: str, control: ControlSettings, params: PhysicalParams, l
         f"kd_omega g1 = {loop_omega:.0f} and kd_v g2 = {loop_v:.0f} at upright (model `{model}`). "
         "With |kd g| > 1 the torque grows geometrically, with either sign of the feedback. The same "
         f"PID without the two derivative terms on the circle: {_outcome(logs['pid-without-d/circle'])}.",
-        f"2-RASMC as printed drops the model: with g1 = {g[0]:.0f} 1/(kg m^2) at upright, the "
-        f"'uncertainty' (g1 - 1) tau_omega of (18) is {g[0] - 1:.0f} times tau_omega itself.",
+        f"2-RASMC as printed (tau = tau_nom + tau_com, no division by g) assumes a positive input gain "
+        f"(20). In the v loop that gain is psi = alpha g2 + g3 = {alpha:g} x {g[1]:.1f} + ({g[2]:.1f}) = "
+        f"{psi:.0f} at upright (model `{model}`): negative until alpha > {-g[2] / g[1]:.2f}, so the printed "
+        f"law pushes S away from 0. With tau_omega held at 0 the v loop alone: "
+        f"{_outcome(logs['printed/2-RASMC v loop only'])}; both loops: {_outcome(logs['printed/2-RASMC'])}. "
+        f"g1 = {g[0]:.0f} > 0 only scales the omega loop.",
     ]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 
 import pytest
 
@@ -51,3 +52,12 @@ def test_report_gives_a_verdict_per_claim_and_model(study):
     verdicts = [line for line in text.splitlines() if line.startswith("- **")]
     assert len(verdicts) == 2 * 9
     assert all("supported**" in line for line in verdicts)
+
+
+def test_report_isolates_why_the_printed_2_rasmc_diverges(study):
+    """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 shows
+    the v loop alone diverging (the shortened run lasts 0.6 s; with Table 1 and Table 3, psi is
+    -482 and the divergence takes 12 ms)."""
+    text = (study / "report.md").read_text()
+    assert re.search(r"psi = alpha g2 \+ g3 = [\d.]+ x [\d.]+ \+ \(-[\d.]+\) = -\d+ at upright", text)
+    assert re.search(r"With tau_omega held at 0 the v loop alone: diverged at 0\.0\d\d s", text)
