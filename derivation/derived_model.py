@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
 import sympy as sp
 
 from . import lagrange_dalembert, twip_mechanics
@@ -58,13 +61,26 @@ def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
     return f, g
 
 
+_NU_Q = (theta_l_dot, theta_r_dot, theta_dot)
+
+
+def _reduce_in_q() -> lagrange_dalembert.ReducedDynamics:
+    """Eq. (1) in q = [theta_l, theta_r, theta]."""
+    return _reduce(_PHI_Q, _NU_Q)
+
+
 def derive() -> Model:
-    """Derive every matrix of the `Model` from the Lagrangian; slow (SymPy), so cached by the caller."""
+    """Derive every matrix of the `Model` from the Lagrangian; slow (SymPy), so cached by the caller.
+
+    The reduction in q (eq. (1), which no generated function uses) runs in a second process while
+    this one reduces in z and derives f and g: two cores halve the wait.
+    """
     nu_z = (omega, v, theta_dot)
-    nu_q = (theta_l_dot, theta_r_dot, theta_dot)
-    in_z = _reduce(_PHI_Z, nu_z)
-    in_q = _reduce(_PHI_Q, nu_q)
-    f, g = affine_form(in_z)
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork")) as pool:
+        reduction_in_q = pool.submit(_reduce_in_q)
+        in_z = _reduce(_PHI_Z, nu_z)
+        f, g = affine_form(in_z)
+        in_q = reduction_in_q.result()
     M_bar = in_z.mass_matrix
     upright = {theta: 0}
     beta = sp.factor(M_bar[1:, 1:].det())
@@ -76,7 +92,7 @@ def derive() -> Model:
         "B_bar": in_z.input_matrix,
         # eq. (1) in q = [theta_l, theta_r, theta]
         "M": in_q.mass_matrix,
-        "V": lagrange_dalembert.velocity_matrix(in_q.velocity_terms, nu_q),
+        "V": lagrange_dalembert.velocity_matrix(in_q.velocity_terms, _NU_Q),
         "G": in_q.gravity,
         "B": in_q.input_matrix,
         # eq. (2): q_dot = H z_dot
