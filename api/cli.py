@@ -124,6 +124,27 @@ def _paper(args) -> int:
     return 0
 
 
+def _verify(args) -> int:
+    from twip.params import load_params
+    from twip.params.settings import load_control, load_scenarios
+
+    params, control = load_params(args.params), load_control(args.control)
+    scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
+    if args.duration is not None and not args.duration > 0:
+        from twip.params import ParamsError
+        raise ParamsError(f"--duration: expected a number > 0, got {args.duration}")
+    from twip.verify.report import verify
+    from twip.verify.runs import VerifyInputs
+
+    checks = verify(VerifyInputs(params, control, scenarios), Path(args.out), args.backend,
+                    Path(args.build_dir), args.duration, say=_say)
+    failed = [c for c in checks if not c.passed]
+    for check in failed:
+        print(f"twip verify: FAIL {check.name}: {check.summary}", file=sys.stderr)
+    _say(f"verify: {len(checks) - len(failed)} of {len(checks)} checks pass; wrote {Path(args.out) / 'report.md'}")
+    return 1 if failed else 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -177,6 +198,19 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=("c", "numpy"), default="c",
                    help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
     p.set_defaults(run=_paper)
+
+    p = with_params(commands.add_parser(
+        "verify", help="check the paper's stability conditions for these files; report, exit 1 on a FAIL"))
+    p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
+    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/verify", help="output folder (default: %(default)s)")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--duration", metavar="SECONDS", type=float,
+                   help="cap every run at this many seconds (default: the scenario file's durations)")
+    p.set_defaults(run=_verify)
     return top
 
 

@@ -92,7 +92,8 @@ class RunLog:
         return Path(path)
 
 
-def _rk4(xdot, x, u, p, h):
+def rk4(xdot, x, u, p, h):
+    """One classical Runge-Kutta step of length h of xdot(x, u, p), u held."""
     k1 = xdot(x, u, p)
     k2 = xdot(x + 0.5 * h * k1, u, p)
     k3 = xdot(x + 0.5 * h * k2, u, p)
@@ -138,7 +139,7 @@ def simulate(run: Run, backend: Backend) -> RunLog:
             for key, value in zip(rows, (t, x, r, u, diag, c)):
                 rows[key].append(np.array(value, dtype=float))
         for _ in range(run.substeps):
-            x = _rk4(backend.xdot, x, u, p_plant, h)
+            x = rk4(backend.xdot, x, u, p_plant, h)
         if not np.all(np.isfinite(x)) or abs(x[theta_index]) > run.theta_limit:
             diverged_at = t + dt
             break

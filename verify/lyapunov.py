@@ -3,7 +3,8 @@ gain conditions of Theorems 1 and 2.
 
 The outer-loop checks differentiate the Lyapunov candidate along the error dynamics (34) with the
 vehicle commanded exactly (v = v_d, omega = omega_d: the ideal inner loop the proofs assume) and
-compare with the printed result; `backstepping_residual` is V_dot - (40) with omega left free, so
+compare with the printed result (the laws are looked up in `control_laws` at call time, so a
+test may substitute a mutated one); `backstepping_residual` is V_dot - (40) with omega left free, so
 that it also shows how an inner-loop error omega - omega_d enters.
 """
 
@@ -13,7 +14,7 @@ import math
 
 import sympy as sp
 
-from twip.derivation.control_laws import backstepping_omega_d, backstepping_v_d, dmlf
+from twip.derivation import control_laws
 from twip.derivation.control_symbols import GAIN_NAMES, GAINS, omega_r, v_r
 from twip.derivation.symbols import omega
 
@@ -36,7 +37,7 @@ def backstepping_residual() -> sp.Expr:
     l1, l2, l3, l4 = (_k[f"lambda_{i}"] for i in range(1, 5))
     x_bar = x_e - l1 * sp.tanh(omega) * y_e                                   # (35)
     V = x_bar**2 / 2 + y_e**2 / 2 + 2 / l3 * (1 - sp.cos(delta_e / 2))        # (38)
-    v_d = backstepping_v_d(_k, x_e, y_e, delta_e, omega_dot)
+    v_d = control_laws.backstepping_v_d(_k, x_e, y_e, delta_e, omega_dot)
     rates = _error_dynamics(v_d, omega)
     V_dot = (sum(sp.diff(V, s) * r for s, r in zip((x_e, y_e, delta_e), rates))
              + sp.diff(V, omega) * omega_dot)
@@ -47,14 +48,14 @@ def backstepping_residual() -> sp.Expr:
 
 def backstepping_inner_loop_term() -> sp.Expr:
     """What `backstepping_residual` must equal: sin(delta_e/2) (omega_d - omega) / lambda_3."""
-    return sp.sin(delta_e / 2) * (backstepping_omega_d(_k, y_e, delta_e) - omega) / _k["lambda_3"]
+    return sp.sin(delta_e / 2) * (control_laws.backstepping_omega_d(_k, y_e, delta_e) - omega) / _k["lambda_3"]
 
 
 def dmlf_lyapunov_rate() -> tuple[sp.Expr, sp.Expr]:
     """(V_dot along (34) under the DMLF law, the expected -k_x x_e^2 - v_r k_delta/k_y sin^2 delta_e)
     for V = (x_e^2 + y_e^2)/2 + (1 - cos delta_e)/k_y."""
     V = (x_e**2 + y_e**2) / 2 + (1 - sp.cos(delta_e)) / _k["k_y"]
-    v_d, omega_d = dmlf(_k, x_e, y_e, delta_e)
+    v_d, omega_d = control_laws.dmlf(_k, x_e, y_e, delta_e)
     rates = _error_dynamics(v_d, omega_d)
     V_dot = sum(sp.diff(V, s) * r for s, r in zip((x_e, y_e, delta_e), rates))
     expected = -_k["k_x"] * x_e**2 - v_r * _k["k_delta"] / _k["k_y"] * sp.sin(delta_e) ** 2

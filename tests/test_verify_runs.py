@@ -1,0 +1,99 @@
+"""`twip verify`'s checks along closed-loop runs (short runs on the generated C): they pass on the
+shipped files, and a law with a flipped sign in v_d of (37) fails Theorem 5's checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twip.codegen.registry import build_functions
+from twip.derivation import Model, control_laws
+from twip.params import load_params
+from twip.params.settings import load_control, load_scenarios
+from twip.simulation import NumpyBackend, simulate
+from twip.verify import adaptive, backstepping, super_twisting
+from twip.verify.runs import VerifyInputs, VerifyRun, build_run, run_specs, simulate_all
+
+#: Long enough for the surfaces to be reached (0.3 s on the shipped gains) and for the mass step
+#: (at half the run) to be crossed; short enough for the suite (10 runs, ~1 s of CPU on the C).
+SECONDS = 1.5
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    return VerifyInputs(load_params(), load_control(), load_scenarios())
+
+
+@pytest.fixture(scope="module")
+def runs(inputs, host_build):
+    return simulate_all(inputs, "c", host_build, SECONDS)
+
+
+def test_every_run_check_passes_on_the_shipped_files(inputs, runs):
+    assert len(runs) == len(run_specs())
+    for check in (super_twisting.runs_check(inputs, runs), adaptive.adaptive_check(inputs, runs),
+                  backstepping.theorem5_runs_check(inputs, runs), backstepping.dmlf_runs_check(inputs, runs)):
+        assert check.passed, f"{check.name}: {check.summary}"
+
+
+def test_review_figures_of_theorem_5_on_the_circle(runs, inputs):
+    """V of (38) rises by 0.037 above its running minimum in the first 0.2 s of 2S-B on the circle,
+    with e_v up to 2 m/s (review: right)."""
+    numbers = backstepping.theorem5_runs_check(inputs, runs).numbers["2S-B/circle"]
+    assert numbers["V_rise"] == pytest.approx(0.0367, abs=5e-4)
+    assert numbers["max_abs_e_v"] == pytest.approx(1.99, abs=0.01)
+
+
+def test_wrong_mass_from_t0_is_beyond_l_and_not_held(runs, inputs):
+    """The plant 50 % heavier than the controller's model from t = 0: the 2-SMC's disturbance rate
+    is far beyond L and its surface S is not held (outside the theorem, so the check still passes);
+    with the nominal mass (before the step) S is reached within 0.35 s."""
+    numbers = super_twisting.runs_check(inputs, runs).numbers
+    assert not numbers["stw/mass-wrong: S"]["within_L"] and numbers["stw/mass-wrong: S"]["reached_at"] is None
+    assert numbers["stw/mass-step: S"]["reached_at"] < 0.35
+
+
+def test_a_surface_not_held_within_l_fails(inputs, runs):
+    """A run within L whose surface is never held contradicts Theorems 1-2: the check names it."""
+    vrun = runs["stw/mass-step"]
+    log = vrun.log
+    names = log.names["diagnostics"]
+    broken, integrators = log.diagnostics.copy(), log.controller_state.copy()
+    broken[:, names.index("s_1")] = 0.5     # held away from zero, with the integrator at 0: d constant
+    integrators[:, log.names["controller_state"].index("v_1")] = 0.0
+    log_copy = type(log)(log.time, log.state, log.reference, log.torques, broken, integrators, log.names)
+    check = super_twisting.runs_check(inputs, {"stw/mass-step": VerifyRun(vrun.spec, vrun.run, log_copy, vrun.nominal)})
+    assert not check.passed and "stw/mass-step s_1" in check.summary
+
+
+class _CasadiBackend:
+    """Controllers straight from CasADi Functions of a (mutated) model, plant from the generated NumPy."""
+
+    def __init__(self, model: Model, plant: NumpyBackend):
+        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
+        self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
+
+    def controller(self, name):
+        function = self._functions[name]
+        return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))
+
+
+def test_a_flipped_sign_in_v_d_fails_theorem_5(models, inputs, monkeypatch):
+    """The omega_dot term of v_d (37) with its sign flipped: the symbolic identity and the check
+    along the circle both fail (the closed-loop acceptance check alone passes it, issue 7)."""
+    original = control_laws.backstepping_v_d
+
+    def flipped(k, x_e, y_e, delta_e, omega_dot):
+        return original(k, x_e, y_e, delta_e, -omega_dot)
+
+    monkeypatch.setattr(control_laws, "backstepping_v_d", flipped)
+    assert not backstepping.theorem5_symbolic_check().passed
+    derived = models["derived"]
+    law = control_laws.control_law(derived["f"], derived["g"], "rasmc", "backstepping")
+    expressions = dict(derived.expressions) | {f"control_2s_b:{part}": law[part] for part in ("u", "c_next", "log")}
+    backend = _CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
+    spec = next(s for s in run_specs() if s.name == "2S-B/circle")
+    run = build_run(spec, inputs, 0.5)
+    log = simulate(run, backend)
+    check = backstepping.theorem5_runs_check(inputs, {spec.name: VerifyRun(spec, run, log, run.nominal_parameters)})
+    assert not check.passed and "not (37)" in check.summary

@@ -1,0 +1,165 @@
+"""Theorem 5 (backstepping) and the DMLF law: the symbolic identities, and V along real runs.
+
+The proofs assume an ideal inner loop (v = v_d, omega = omega_d, and in (39) omega_dot =
+omega_d_dot). Along a run, V_dot of (38) splits exactly into
+    the ideal part, (39) with v_d, omega_d, omega_d_dot   = (40) <= 0 when v_d, omega_d are (37),
+    + x_bar (v_d - v) + sin(delta_e/2) (omega_d - omega) / lambda_3      (the inner-loop error),
+    - lambda_1 (1 - tanh^2 omega) y_e x_bar (omega_dot - omega_d_dot)     (what the substitution leaves out).
+The check evaluates the ideal part from the logged v_d, omega_d and errors and compares it with
+(40): a law that is not (37) (a flipped sign) fails there. By Young's inequality V_dot <= 0 is
+guaranteed where lambda_2 x_bar^2/2 + lambda_1 omega tanh(omega) y_e^2 + lambda_4 sin^2(delta_e/2)
+/ (2 lambda_3) >= e_v^2 / (2 lambda_2) + e_omega^2 / (2 lambda_3 lambda_4) + |left-out term|; the
+report gives how much of each run lies in that region. The left-out term is bounded by
+lambda_1 |y_e x_bar| |omega_dot - omega_d_dot| (1 - tanh^2 <= 1); the report gives the measured
+max |omega_dot - omega_d_dot| (omega_dot a forward difference of the log, omega_d_dot the
+backward difference the controller used). The DMLF law is checked the same way with its V.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from . import lyapunov
+from .outcome import Check
+
+#: The ideal part against (40), both from logged doubles: terms are O(1) (errors below ~2 m,
+#: gains up to 20), rounding ~1e-15; the heading error is wrapped in both. 1e-9 absolute.
+IDENTITY_ATOL = 1e-9
+
+
+def _b_gains(inputs):
+    g = inputs.control.gains["backstepping"]
+    return g["lambda_1"], g["lambda_2"], g["lambda_3"], g["lambda_4"]
+
+
+def theorem5_symbolic_check() -> Check:
+    residual = sp.simplify(lyapunov.backstepping_residual() - lyapunov.backstepping_inner_loop_term())
+    ok = residual == 0
+    return Check("theorem-5-algebra", "Theorem 5: V_dot of (38) under (37) is (40) (symbolic)", ok,
+                 "V_dot - (40) = sin(delta_e/2)(omega_d - omega)/lambda_3 exactly" if ok else
+                 f"residual {sp.sstr(residual)[:120]}",
+                 [f"Residual after simplification: `{sp.sstr(residual)[:400]}`."],
+                 {"residual_is_zero": bool(ok)})
+
+
+def dmlf_symbolic_check() -> Check:
+    V_dot, expected = lyapunov.dmlf_lyapunov_rate()
+    residual = sp.simplify(V_dot - expected)
+    ok = residual == 0
+    return Check("dmlf-algebra", "DMLF: V_dot = -k_x x_e^2 - v_r k_delta / k_y sin^2 delta_e (symbolic)", ok,
+                 "identity holds" if ok else f"residual {sp.sstr(residual)[:120]}",
+                 [f"Residual after simplification: `{sp.sstr(residual)[:400]}`."], {"residual_is_zero": bool(ok)})
+
+
+def _columns(log, *names):
+    return [log.column(n) for n in names]
+
+
+def backstepping_along(log, inputs) -> dict:
+    """The decomposition of V_dot along one 2-B run (arrays over the log's periods but the last)."""
+    l1, l2, l3, l4 = _b_gains(inputs)
+    dt = inputs.control.dt
+    x_e, y_e, d_e, w, v, v_d, w_d, v_r, w_r, e_v, e_w = _columns(
+        log, "x_e", "y_e", "delta_e", "omega", "v", "v_d", "omega_d", "v_r", "omega_r", "e_v", "e_omega")
+    t = np.tanh(w)
+    x_bar = x_e - l1 * t * y_e
+    V = x_bar**2 / 2 + y_e**2 / 2 + 2 / l3 * (1 - np.cos(d_e / 2))
+    w_d_dot = np.concatenate([[0.0], np.diff(w_d) / dt])          # what the controller used
+    w_dot = np.concatenate([np.diff(w) / dt, [np.nan]])
+    ideal = (x_bar * (v_r * np.cos(d_e) - v_d - l1 * (1 - t**2) * w_d_dot * y_e
+                      - l1 * t * (v_r * np.sin(d_e) - x_e * w))
+             - l1 * w * t * y_e**2 + np.sin(d_e / 2) / l3 * (w_r - w_d + 2 * l3 * y_e * v_r * np.cos(d_e / 2)))
+    printed = -l2 * x_bar**2 - l1 * w * t * y_e**2 - l4 / l3 * np.sin(d_e / 2) ** 2
+    inner = x_bar * (v_d - v) + np.sin(d_e / 2) * (w_d - w) / l3
+    left_out = -l1 * (1 - t**2) * y_e * x_bar * (w_dot - w_d_dot)
+    margin = (l2 * x_bar**2 / 2 + l1 * w * t * y_e**2 + l4 * np.sin(d_e / 2) ** 2 / (2 * l3)
+              - e_v**2 / (2 * l2) - e_w**2 / (2 * l3 * l4) - np.abs(left_out))
+    sl = slice(None, -1)
+    return {"time": log.time[sl], "V": V[sl], "V_dot": np.diff(V) / dt, "ideal": ideal[sl], "printed": printed[sl],
+            "inner": inner[sl], "left_out": left_out[sl], "in_region": margin[sl] >= 0,
+            "rate_gap": (w_dot - w_d_dot)[sl], "e_v": e_v, "e_omega": e_w}
+
+
+def _rise(V):
+    rise = V - np.minimum.accumulate(V)
+    return float(rise.max()), int(rise.argmax())
+
+
+def theorem5_runs_check(inputs, runs) -> Check:
+    lines = ["| run | V(0) | largest rise of V above its running minimum (at t) | max \\|e_v\\| | max \\|e_omega\\| "
+             "| max \\|ideal - (40)\\| | time in the V_dot <= 0 region | V_dot > 0 outside it / inside | "
+             "max \\|left-out\\| | max \\|omega_dot - omega_d_dot\\| |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    numbers, problems = {}, []
+    for name, vrun in runs.items():
+        if vrun.spec.controller != "control_2s_b":
+            continue
+        a = backstepping_along(vrun.log, inputs)
+        rise, i = _rise(a["V"])
+        gap = float(np.abs(a["ideal"] - a["printed"]).max())
+        positive = a["V_dot"] > 0
+        inside = int(np.sum(positive & a["in_region"]))
+        outside = int(np.sum(positive & ~a["in_region"]))
+        rate_gap = float(np.nanmax(np.abs(a["rate_gap"])))
+        if gap > IDENTITY_ATOL:
+            problems.append(f"{name}: the logged v_d, omega_d are not (37) (ideal part - (40) up to {gap:.3g})")
+        if np.any(a["ideal"] > IDENTITY_ATOL):
+            problems.append(f"{name}: the ideal part of V_dot is positive (up to {a['ideal'].max():.3g})")
+        lo = np.nan_to_num(a["left_out"])
+        lines.append(f"| {name} | {a['V'][0]:.4g} | {rise:.4g} (t = {a['time'][i]:.3g} s) | "
+                     f"{np.abs(a['e_v']).max():.3g} "
+                     f"| {np.abs(a['e_omega']).max():.3g} | {gap:.2g} | {100 * a['in_region'].mean():.1f} % | "
+                     f"{outside} / {inside} | {np.abs(lo).max():.3g} | "
+                     f"{rate_gap:.3g} |")
+        numbers[name] = {"V0": float(a["V"][0]), "V_rise": rise, "V_rise_at": float(a["time"][i]),
+                         "max_abs_e_v": float(np.abs(a["e_v"]).max()),
+                         "max_abs_e_omega": float(np.abs(a["e_omega"]).max()),
+                         "identity_gap": gap, "share_in_region": float(a["in_region"].mean()),
+                         "V_dot_positive_outside_region": outside, "V_dot_positive_inside_region": inside,
+                         "max_abs_left_out": float(np.abs(lo).max()), "max_abs_omega_dot_gap": rate_gap}
+    lines += ["", "V_dot > 0 inside the region would contradict the decomposition (a finite difference over one "
+              "period may show a few such samples at the region's edge); outside it the inner loop's error "
+              "explains the rise. The region is a sufficient one (Young's inequality)."]
+    lines += [f"- **{p}**" for p in problems]
+    summary = "; ".join(problems) if problems else ", ".join(
+        f"{k}: V rises {v['V_rise']:.3g}, max|e_v| {v['max_abs_e_v']:.3g}" for k, v in numbers.items())
+    return Check("theorem-5-runs", "Theorem 5 along runs: V of (38) with the real inner loop", not problems,
+                 summary, lines, numbers)
+
+
+def dmlf_gain_check(inputs) -> Check:
+    g = inputs.control.gains["dmlf"]
+    bad = [f"{k} = {v:g} (needs > 0)" for k, v in g.items() if not v > 0]
+    return Check("dmlf-gains", "DMLF: the gains V needs (k_x, k_y, k_delta > 0)", not bad,
+                 "; ".join(bad) if bad else ", ".join(f"{k} = {v:g}" for k, v in g.items()),
+                 ["V = (x_e^2 + y_e^2)/2 + (1 - cos delta_e)/k_y needs k_y > 0; V_dot = -k_x x_e^2 - v_r k_delta/k_y "
+                  "sin^2 delta_e is negative semi-definite only for k_x, k_delta >= 0, and LaSalle's argument "
+                  "needs both > 0."] + [f"- **{b}**" for b in bad], dict(g))
+
+
+def dmlf_runs_check(inputs, runs) -> Check:
+    g = inputs.control.gains["dmlf"]
+    lines = ["| run | V(0) | largest rise (at t) | max \\|e_v\\| | max \\|ideal - expected\\| |",
+             "|---|---|---|---|---|"]
+    numbers, problems = {}, []
+    for name, vrun in runs.items():
+        if vrun.spec.controller != "control_2s_d":
+            continue
+        x_e, y_e, d_e, v_d, w_d, v_r, w_r, e_v = _columns(vrun.log, "x_e", "y_e", "delta_e", "v_d", "omega_d", "v_r",
+                                                          "omega_r", "e_v")
+        V = (x_e**2 + y_e**2) / 2 + (1 - np.cos(d_e)) / g["k_y"]
+        ideal = x_e * (v_r * np.cos(d_e) - v_d) + y_e * v_r * np.sin(d_e) + np.sin(d_e) * (w_r - w_d) / g["k_y"]
+        expected = -g["k_x"] * x_e**2 - v_r * g["k_delta"] / g["k_y"] * np.sin(d_e) ** 2
+        gap = float(np.abs(ideal - expected).max())
+        rise, i = _rise(V)
+        if gap > IDENTITY_ATOL:
+            problems.append(f"{name}: logged v_d, omega_d are not the DMLF law (gap {gap:.3g})")
+        lines.append(f"| {name} | {V[0]:.4g} | {rise:.4g} (t = {vrun.log.time[i]:.3g} s) | {np.abs(e_v).max():.3g} | "
+                     f"{gap:.2g} |")
+        numbers[name] = {"V0": float(V[0]), "V_rise": rise, "V_rise_at": float(vrun.log.time[i]),
+                         "max_abs_e_v": float(np.abs(e_v).max()), "identity_gap": gap}
+    lines += [f"- **{p}**" for p in problems]
+    summary = "; ".join(problems) if problems else ", ".join(
+        f"{k}: V rises {v['V_rise']:.3g}" for k, v in numbers.items())
+    return Check("dmlf-runs", "DMLF along runs: V with the real inner loop", not problems, summary, lines, numbers)
