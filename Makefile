@@ -7,8 +7,11 @@
 #   make lint        ruff over the hand-written Python
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
+#   make verify      build/verify/: the paper's stability conditions checked (report.md, report.json)
+#   make firmware    build/firmware/: the Cortex-M4F library, example ELFs, PIL ELFs; size and stack report
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
-#                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline
+#                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline;
+#                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F
 #   make clean       remove build/ (generated/ is committed and stays)
 #
 # Every recipe calls the `twip` CLI, so all of it can be done without make. PYTHON=... uses an
@@ -104,6 +107,7 @@ build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard
 bench: | $(VENV)
 	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
+	make -s firmware && $(PYTHON) bench/firmware.py --out build/bench-firmware.md
 
 # Each stage beyond the host keeps its rules in its own folder.
 include $(wildcard firmware/firmware.mk verify/verify.mk)

@@ -1,0 +1,120 @@
+/**
+ * @file twip_ctrl.h
+ * @brief Controller runtime around the generated float32 control laws, shaped like CMSIS-DSP's
+ *        controller functions (arm_pid_init_f32 / arm_pid_f32): the caller owns the state, no heap,
+ *        no hidden globals.
+ *
+ * The arithmetic is a generated step `twip_<model>_f32_control_<name>` (baked flavour). This wrapper
+ * guards its inputs, saturates its torques and says why with fault flags:
+ * - a non-finite or out-of-range measurement, or a non-finite reference, gives zero torque (motors
+ *   off) and leaves the controller state as it was;
+ * - a non-finite torque or controller state out of the law (never seen; a last line of defence) gives
+ *   zero torque and resets the controller state;
+ * - otherwise each torque is clamped to +-torque_limit (flag TWIP_CTRL_SATURATED).
+ *
+ * The model is chosen at compile time: TWIP_CTRL_MODEL_HEADER names the generated header
+ * ("twip_derived_f32.h") and TWIP_CTRL_MODEL_MACRO its macro prefix (TWIP_DERIVED_F32).
+ */
+#ifndef TWIP_CTRL_H
+#define TWIP_CTRL_H
+
+#include <stdint.h>
+
+#ifndef TWIP_CTRL_MODEL_HEADER
+#define TWIP_CTRL_MODEL_HEADER "twip_derived_f32.h"
+#define TWIP_CTRL_MODEL_MACRO TWIP_DERIVED_F32
+#endif
+#include TWIP_CTRL_MODEL_HEADER
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define TWIP_CTRL_PASTE_(a, b) a##b
+#define TWIP_CTRL_PASTE(a, b) TWIP_CTRL_PASTE_(a, b)
+#define TWIP_CTRL_NX TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _NX)         /**< state (measurement) length */
+#define TWIP_CTRL_NU TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _NU)         /**< torques: tau_l, tau_r */
+#define TWIP_CTRL_NR TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _R_LEN)      /**< reference length */
+#define TWIP_CTRL_NC TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _C_LEN)      /**< controller state length */
+#define TWIP_CTRL_NK TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _K_LEN)      /**< gain vector length */
+#define TWIP_CTRL_ND TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _DIAG_LEN)   /**< diagnostics length */
+#define TWIP_CTRL_X_THETA TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _X_THETA) /**< tilt slot of x */
+
+/** Fault and status flags of a step (twip_ctrl_command_t::faults, twip_ctrl_t::faults). */
+#define TWIP_CTRL_MEASUREMENT_NONFINITE 0x01u /**< a measurement is NaN or Inf: zero torque */
+#define TWIP_CTRL_MEASUREMENT_RANGE     0x02u /**< |x_i| > measurement_limit[i] (e.g. fallen): zero torque */
+#define TWIP_CTRL_REFERENCE_NONFINITE   0x04u /**< a reference is NaN or Inf: zero torque */
+#define TWIP_CTRL_OUTPUT_NONFINITE      0x08u /**< the law gave a non-finite value: zero torque, state reset */
+#define TWIP_CTRL_SATURATED             0x10u /**< a torque was clamped to the limit (status, not a fault) */
+#define TWIP_CTRL_FAULTS 0x0Fu                /**< the flags that turn the motors off */
+
+/** A generated control step: (x, r, c, k) -> (u, c_next, diag). */
+typedef void (*twip_ctrl_law_t)(const float x[TWIP_CTRL_NX], const float r[TWIP_CTRL_NR],
+                                const float c[TWIP_CTRL_NC], const float k[TWIP_CTRL_NK],
+                                float u[TWIP_CTRL_NU], float c_next[TWIP_CTRL_NC], float diag[TWIP_CTRL_ND]);
+
+/** Settings, read once by twip_ctrl_init. */
+typedef struct {
+  twip_ctrl_law_t law;                    /**< e.g. twip_derived_f32_control_2s_b */
+  const float *gains;                     /**< k, TWIP_CTRL_NK values in the generated slot order */
+  float torque_limit;                     /**< |tau_l|, |tau_r| limit [N m], > 0 */
+  float measurement_limit[TWIP_CTRL_NX];  /**< |x_i| beyond this is out of range, > 0 (Inf: no limit) */
+} twip_ctrl_config_t;
+
+/** Controller instance: owned by the caller, set up by twip_ctrl_init. */
+typedef struct {
+  twip_ctrl_law_t law;                    /**< the generated step */
+  float k[TWIP_CTRL_NK];                  /**< gains and control period */
+  float c[TWIP_CTRL_NC];                  /**< controller state (integrators, adaptive gains, ...) */
+  float diag[TWIP_CTRL_ND];               /**< diagnostics of the last step that ran the law */
+  float torque_limit;                     /**< [N m] */
+  float measurement_limit[TWIP_CTRL_NX];  /**< see twip_ctrl_config_t */
+  uint32_t faults;                        /**< flags of the last step */
+  uint32_t fault_count;                   /**< steps that turned the motors off since reset */
+} twip_ctrl_t;
+
+/** Measured state x: x, y, delta, omega, x_v, v, theta, theta_dot (SI units). */
+typedef struct {
+  float x[TWIP_CTRL_NX]; /**< state estimate */
+} twip_ctrl_measurement_t;
+
+/** Reference: x_r, y_r, delta_r, v_r, omega_r. */
+typedef struct {
+  float r[TWIP_CTRL_NR]; /**< reference pose and velocities */
+} twip_ctrl_reference_t;
+
+/** Output of a step. */
+typedef struct {
+  float tau[TWIP_CTRL_NU]; /**< wheel torques tau_l, tau_r [N m], finite, within the limit */
+  uint32_t faults;         /**< TWIP_CTRL_* flags of this step */
+} twip_ctrl_command_t;
+
+/**
+ * @brief Set up a controller and reset it.
+ * @param[out] S      instance to set up
+ * @param[in]  config law, gains and limits (copied; need not outlive the call)
+ * @return 0, or -1 (S untouched) for a null pointer, a non-finite gain or a limit that is not > 0
+ */
+int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config);
+
+/**
+ * @brief Zero the controller state, diagnostics and fault flags (the law's state before its first step).
+ * @param[in,out] S instance
+ */
+void twip_ctrl_reset(twip_ctrl_t *S);
+
+/**
+ * @brief One control period: guard the inputs, run the law, saturate.
+ * @param[in,out] S           instance (its state advances only when the law ran and gave finite values)
+ * @param[in]     measurement measured state
+ * @param[in]     reference   reference of this period
+ * @param[out]    command     torques and flags; always finite
+ */
+void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
+                    const twip_ctrl_reference_t *reference, twip_ctrl_command_t *command);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TWIP_CTRL_H */

@@ -1,0 +1,45 @@
+/* Buffers of the processor-in-the-loop harness (twip.simulation.pil): it writes a step's inputs at
+ * these symbols, calls the step with their addresses and reads the outputs back. The sizes are the
+ * generated header's (TWIP_PIL_HEADER, macro prefix TWIP_PIL_MACRO); TWIP_PIL_REAL is the law's type. */
+#include TWIP_PIL_HEADER
+
+#ifndef TWIP_PIL_REAL
+#define TWIP_PIL_REAL float
+#endif
+#define TWIP_PIL_PASTE_(a, b) a##b
+#define TWIP_PIL_PASTE(a, b) TWIP_PIL_PASTE_(a, b)
+#define TWIP_PIL_LEN(suffix) TWIP_PIL_PASTE(TWIP_PIL_MACRO, suffix)
+
+TWIP_PIL_REAL twip_pil_x[TWIP_PIL_LEN(_NX)];
+TWIP_PIL_REAL twip_pil_r[TWIP_PIL_LEN(_R_LEN)];
+TWIP_PIL_REAL twip_pil_c[TWIP_PIL_LEN(_C_LEN)];
+TWIP_PIL_REAL twip_pil_k[TWIP_PIL_LEN(_K_LEN)];
+TWIP_PIL_REAL twip_pil_u[TWIP_PIL_LEN(_NU)];
+TWIP_PIL_REAL twip_pil_c_next[TWIP_PIL_LEN(_C_NEXT_LEN)];
+TWIP_PIL_REAL twip_pil_diag[TWIP_PIL_LEN(_DIAG_LEN)];
+
+#ifdef TWIP_PIL_RUNTIME
+/* The runtime's arguments, for calls of twip_ctrl_init and twip_ctrl_step. */
+#include "twip_ctrl.h"
+twip_ctrl_config_t twip_pil_config;
+twip_ctrl_t twip_pil_ctrl;
+twip_ctrl_measurement_t twip_pil_measurement;
+twip_ctrl_reference_t twip_pil_reference;
+twip_ctrl_command_t twip_pil_command;
+#define TWIP_PIL_RUNTIME_BUFFERS , &twip_pil_config, &twip_pil_ctrl, &twip_pil_measurement, &twip_pil_reference, \
+                                 &twip_pil_command
+#else
+#define TWIP_PIL_RUNTIME_BUFFERS
+#endif
+
+/* The harness runs Reset_Handler (FPU on, .data, .bss) up to here, then calls the steps itself.
+ * main refers to the buffers so that --gc-sections keeps them. */
+int main(void)
+{
+  static void *volatile buffers[] = {twip_pil_x, twip_pil_r, twip_pil_c, twip_pil_k, twip_pil_u,
+                                     twip_pil_c_next, twip_pil_diag TWIP_PIL_RUNTIME_BUFFERS};
+  (void)buffers[0];
+  for (;;) {
+    __asm volatile("bkpt #0");
+  }
+}

@@ -1,0 +1,105 @@
+/* Controller runtime: see twip_ctrl.h. */
+#include "twip_ctrl.h"
+
+#include <math.h>
+
+static int all_finite(const float *v, int n)
+{
+  int ok = 1;
+  for (int i = 0; i < n; ++i) {
+    ok &= isfinite(v[i]) ? 1 : 0;
+  }
+  return ok;
+}
+
+int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config)
+{
+  if (S == 0 || config == 0 || config->law == 0 || config->gains == 0) {
+    return -1;
+  }
+  if (!all_finite(config->gains, TWIP_CTRL_NK) || !(config->torque_limit > 0.0f) ||
+      !isfinite(config->torque_limit)) {
+    return -1;
+  }
+  for (int i = 0; i < TWIP_CTRL_NX; ++i) {
+    if (!(config->measurement_limit[i] > 0.0f)) { /* also rejects NaN */
+      return -1;
+    }
+  }
+  S->law = config->law;
+  for (int i = 0; i < TWIP_CTRL_NK; ++i) {
+    S->k[i] = config->gains[i];
+  }
+  S->torque_limit = config->torque_limit;
+  for (int i = 0; i < TWIP_CTRL_NX; ++i) {
+    S->measurement_limit[i] = config->measurement_limit[i];
+  }
+  twip_ctrl_reset(S);
+  return 0;
+}
+
+void twip_ctrl_reset(twip_ctrl_t *S)
+{
+  for (int i = 0; i < TWIP_CTRL_NC; ++i) {
+    S->c[i] = 0.0f;
+  }
+  for (int i = 0; i < TWIP_CTRL_ND; ++i) {
+    S->diag[i] = 0.0f;
+  }
+  S->faults = 0u;
+  S->fault_count = 0u;
+}
+
+void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
+                    const twip_ctrl_reference_t *reference, twip_ctrl_command_t *command)
+{
+  uint32_t faults = 0u;
+  float u[TWIP_CTRL_NU] = {0.0f};
+  float c_next[TWIP_CTRL_NC];
+  float diag[TWIP_CTRL_ND];
+
+  if (!all_finite(measurement->x, TWIP_CTRL_NX)) {
+    faults |= TWIP_CTRL_MEASUREMENT_NONFINITE;
+  } else {
+    for (int i = 0; i < TWIP_CTRL_NX; ++i) {
+      if (fabsf(measurement->x[i]) > S->measurement_limit[i]) {
+        faults |= TWIP_CTRL_MEASUREMENT_RANGE;
+      }
+    }
+  }
+  if (!all_finite(reference->r, TWIP_CTRL_NR)) {
+    faults |= TWIP_CTRL_REFERENCE_NONFINITE;
+  }
+  if (faults == 0u) {
+    S->law(measurement->x, reference->r, S->c, S->k, u, c_next, diag);
+    if (all_finite(u, TWIP_CTRL_NU) && all_finite(c_next, TWIP_CTRL_NC)) {
+      for (int i = 0; i < TWIP_CTRL_NC; ++i) {
+        S->c[i] = c_next[i];
+      }
+      for (int i = 0; i < TWIP_CTRL_ND; ++i) {
+        S->diag[i] = diag[i];
+      }
+    } else {
+      faults |= TWIP_CTRL_OUTPUT_NONFINITE;
+      for (int i = 0; i < TWIP_CTRL_NC; ++i) {
+        S->c[i] = 0.0f;
+      }
+    }
+  }
+  for (int i = 0; i < TWIP_CTRL_NU; ++i) {
+    float tau = (faults & TWIP_CTRL_FAULTS) ? 0.0f : u[i];
+    if (tau > S->torque_limit) {
+      tau = S->torque_limit;
+      faults |= TWIP_CTRL_SATURATED;
+    } else if (tau < -S->torque_limit) {
+      tau = -S->torque_limit;
+      faults |= TWIP_CTRL_SATURATED;
+    }
+    command->tau[i] = tau;
+  }
+  if (faults & TWIP_CTRL_FAULTS) {
+    S->fault_count++;
+  }
+  S->faults = faults;
+  command->faults = faults;
+}

@@ -1,0 +1,10 @@
+# The target core: everything that says which CPU the firmware is built for, in one place.
+# Another Cortex-M is one edit of this file (or a copy selected with FW_TARGET=<name>), e.g. an M7
+# with a double-precision FPU: -mcpu=cortex-m7 -mfpu=fpv5-d16 (then the float64 build runs on the FPU).
+TARGET_CROSS := arm-none-eabi-
+TARGET_CPU_FLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+
+
+
+# The core the processor-in-the-loop harness (twip.simulation.pil) emulates.
+TARGET_UNICORN_CPU := CORTEX_M4

@@ -1,0 +1,224 @@
+"""Processor in the loop: the cross-compiled controllers run on an emulated Cortex-M4F (unicorn).
+
+`Target` loads an ELF (pyelftools), runs its own startup code up to ``main`` (which enables the FPU
+through CPACR, copies .data and zeroes .bss), then calls functions by symbol with the AAPCS: the
+first four arguments in r0-r3, the rest on the stack, the return address a stop point. It counts
+the instructions each call executes (per translated block, from the Thumb-2 encoding widths).
+
+`PilBackend` is a `twip.simulation.backends.Backend`: the plant is the host's double code (another
+backend's ``xdot``), the controller the target's. Each step writes x, r, c, k at the ELF's
+``twip_pil_*`` buffers (``firmware/src/pil.c``), calls the generated step and reads u, c_next and
+diag back. The firmware's laws are the ``baked`` flavour: their nominal model is compiled in, so
+the run's nominal parameters must be the baked values.
+
+Build the ELFs with ``make firmware`` (``build/firmware/twip-pil.elf``, float32, and
+``twip-pil-f64.elf``, float64 in software).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from elftools.elf.constants import SH_FLAGS
+from elftools.elf.elffile import ELFFile
+from unicorn import UC_ARCH_ARM, UC_HOOK_BLOCK, UC_MODE_MCLASS, UC_MODE_THUMB, Uc, UcError
+from unicorn import arm_const as arm
+
+from twip.codegen.naming import python_module
+
+from .backends import Backend, NumpyBackend, generated_module
+
+#: Default firmware ELFs of ``make firmware``.
+DEFAULT_ELF = Path(__file__).resolve().parent.parent / "build" / "firmware" / "twip-pil.elf"
+#: The core emulated (firmware/targets/cortex-m4f.mk, TARGET_UNICORN_CPU).
+DEFAULT_CPU = "CORTEX_M4"
+#: CPACR value with CP10 and CP11 in full access: the FPU on.
+_CPACR_FPU = 0xF << 20
+#: Instructions a call may run before the harness calls it a hang.
+MAX_INSTRUCTIONS = 10_000_000
+
+
+class PilError(RuntimeError):
+    """The target faulted, hung, or the ELF lacks what the harness needs."""
+
+
+def _thumb_instructions(code: bytes) -> int:
+    """Instructions in a run of Thumb-2 code: a halfword 0b11101/0b11110/0b11111... starts a 32-bit one."""
+    count, offset = 0, 0
+    while offset + 1 < len(code):
+        first = code[offset + 1] >> 3
+        offset += 4 if first in (0b11101, 0b11110, 0b11111) else 2
+        count += 1
+    return count
+
+
+class Target:
+    """An ELF on an emulated Cortex-M, booted to ``main``.
+
+    Parameters
+    ----------
+    elf : Path
+    cpu : str
+        A unicorn ``UC_CPU_ARM_*`` name, e.g. ``"CORTEX_M4"``.
+    """
+
+    def __init__(self, elf: Path, cpu: str = DEFAULT_CPU):
+        self.elf = Path(elf)
+        self.symbols: dict[str, tuple[int, int]] = {}
+        self._uc = uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
+        uc.ctl_set_cpu_model(getattr(arm, f"UC_CPU_ARM_{cpu}"))
+        with open(self.elf, "rb") as stream:
+            elf_file = ELFFile(stream)
+            regions = set()
+            for section in elf_file.iter_sections():
+                if section["sh_flags"] & SH_FLAGS.SHF_ALLOC and section["sh_size"]:
+                    start, end = section["sh_addr"], section["sh_addr"] + section["sh_size"]
+                    regions |= set(range(start >> 16, ((end - 1) >> 16) + 1))
+            for segment in elf_file.iter_segments():
+                if segment["p_type"] == "PT_LOAD" and segment["p_filesz"]:
+                    start = segment["p_paddr"]
+                    regions |= set(range(start >> 16, ((start + segment["p_filesz"] - 1) >> 16) + 1))
+            for block in sorted(regions):
+                uc.mem_map(block << 16, 1 << 16)
+            uc.mem_map(0xE000E000, 0x1000)  # system control space, as RAM: CPACR writes land here
+            for segment in elf_file.iter_segments():
+                if segment["p_type"] == "PT_LOAD" and segment["p_filesz"]:
+                    uc.mem_write(segment["p_paddr"], segment.data())
+            for symbol in elf_file.get_section_by_name(".symtab").iter_symbols():
+                if symbol.name:
+                    self.symbols[symbol.name] = (symbol["st_value"], symbol["st_size"])
+        self.instructions = 0
+        self.result = 0
+        self._block_sizes: dict[tuple[int, int], int] = {}
+        uc.hook_add(UC_HOOK_BLOCK, self._count)
+        self._stop = self.address("main") & ~1
+        # Boot: SP and the reset vector from the vector table, run the startup code to main.
+        initial_sp, reset = (int.from_bytes(uc.mem_read(a, 4), "little") for a in (0, 4))
+        if reset == 0:
+            vectors = self.address("vectors") if "vectors" in self.symbols else 0
+            initial_sp, reset = (int.from_bytes(uc.mem_read(vectors + a, 4), "little") for a in (0, 4))
+        self._stack_top = initial_sp
+        uc.reg_write(arm.UC_ARM_REG_SP, initial_sp)
+        # The real MCU's CPACR enables the FPU when the startup code writes it; unicorn's lives in a
+        # coprocessor register, so the harness mirrors the write (and checks the code did write it).
+        self._run(reset, self._stop)
+        cpacr = int.from_bytes(uc.mem_read(0xE000ED88, 4), "little")
+        if cpacr & _CPACR_FPU != _CPACR_FPU:
+            raise PilError(f"{self.elf}: the startup code did not enable the FPU (CPACR = {cpacr:#x})")
+        uc.reg_write(arm.UC_ARM_REG_C1_C0_2, uc.reg_read(arm.UC_ARM_REG_C1_C0_2) | _CPACR_FPU)
+        uc.reg_write(arm.UC_ARM_REG_FPEXC, 0x40000000)
+
+    def _count(self, uc, address, size, _):
+        key = (address, size)
+        count = self._block_sizes.get(key)
+        if count is None:
+            count = self._block_sizes[key] = _thumb_instructions(bytes(uc.mem_read(address, size)))
+        self.instructions += count
+
+    def _run(self, start: int, until: int) -> None:
+        try:
+            self._uc.emu_start(start | 1, until, count=MAX_INSTRUCTIONS)
+        except UcError as error:
+            pc = self._uc.reg_read(arm.UC_ARM_REG_PC)
+            raise PilError(f"{self.elf}: {error} at pc {pc:#x}") from error
+        if self._uc.reg_read(arm.UC_ARM_REG_PC) & ~1 != until:
+            raise PilError(f"{self.elf}: no return after {MAX_INSTRUCTIONS} instructions")
+
+    def address(self, name: str) -> int:
+        """The address of a symbol; PilError naming it when the ELF has none."""
+        if name not in self.symbols:
+            raise PilError(f"{self.elf}: no symbol '{name}'")
+        return self.symbols[name][0]
+
+    def write(self, name: str, values: np.ndarray) -> None:
+        """Write an array at a symbol (at most the symbol's size)."""
+        data = np.ascontiguousarray(values).tobytes()
+        address, size = self.symbols[name]
+        if len(data) > size:
+            raise PilError(f"{self.elf}: {len(data)} bytes do not fit in '{name}' ({size} bytes)")
+        self._uc.mem_write(address, data)
+
+    def read(self, name: str, dtype, count: int | None = None) -> np.ndarray:
+        """The array at a symbol (its whole size unless `count` is given)."""
+        address, size = self.symbols[name]
+        itemsize = np.dtype(dtype).itemsize
+        return np.frombuffer(bytes(self._uc.mem_read(address, (count or size // itemsize) * itemsize)), dtype)
+
+    def call(self, name: str, *args: int) -> int:
+        """Call function `name` with integer (pointer) arguments; returns the instructions it ran
+        (its return value, r0, is then in `result`)."""
+        uc = self._uc
+        sp = self._stack_top - 4 * max(0, len(args) - 4)
+        sp &= ~7
+        for i, value in enumerate(args[4:]):
+            uc.mem_write(sp + 4 * i, int(value).to_bytes(4, "little"))
+        for register, value in zip((arm.UC_ARM_REG_R0, arm.UC_ARM_REG_R1, arm.UC_ARM_REG_R2, arm.UC_ARM_REG_R3),
+                                   args[:4]):
+            uc.reg_write(register, value)
+        uc.reg_write(arm.UC_ARM_REG_SP, sp)
+        uc.reg_write(arm.UC_ARM_REG_LR, self._stop | 1)
+        before = self.instructions
+        self._run(self.address(name), self._stop)
+        self.result = uc.reg_read(arm.UC_ARM_REG_R0)
+        return self.instructions - before
+
+
+class PilBackend:
+    """A `Backend` whose controller runs on the emulated target and whose plant is the host's.
+
+    Parameters
+    ----------
+    model : {"derived", "paper"}
+    elf : Path
+        Built by ``make firmware`` (default ``build/firmware/twip-pil.elf``).
+    plant : Backend, optional
+        Whose ``xdot`` integrates the plant (default ``NumpyBackend(model)``; the plant is double).
+    prefix : str, optional
+        Symbol prefix of the laws (default ``twip_<model>_f32_``; ``twip_<model>_`` for the float64 ELF).
+    cpu : str
+        The emulated core.
+
+    Attributes
+    ----------
+    instructions : dict of str to list of int
+        Instructions per step of each controller called, in call order.
+    """
+
+    def __init__(self, model: str, elf: Path = DEFAULT_ELF, plant: Backend | None = None,
+                 prefix: str | None = None, cpu: str = DEFAULT_CPU):
+        self.model = model
+        self.code = generated_module(model)
+        self.xdot = (plant or NumpyBackend(model)).xdot
+        self.target = Target(elf, cpu)
+        self.prefix = f"twip_{model}_f32_" if prefix is None else prefix
+        baked = importlib.import_module(python_module(model, "baked"))
+        self._baked = np.array([baked.PARAMETER_VALUES[name] for name in self.code.PARAMETERS])
+        size, n = self.target.symbols["twip_pil_x"][1], len(self.code.STATE)
+        self.dtype = {4 * n: np.float32, 8 * n: np.float64}.get(size)
+        if self.dtype is None:
+            raise PilError(f"{elf}: twip_pil_x holds {size} bytes, not {n} floats or doubles")
+        self.instructions: dict[str, list[int]] = {}
+
+    def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        target, dtype, code = self.target, self.dtype, self.code
+        function = self.prefix + name
+        target.address(function)
+        counts = self.instructions.setdefault(name, [])
+        inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_k")
+        outputs = (("twip_pil_u", len(code.INPUTS)), ("twip_pil_c_next", len(code.CONTROLLER_STATE)),
+                   ("twip_pil_diag", len(code.DIAGNOSTICS)))
+        addresses = [target.address(symbol) for symbol in inputs + tuple(o for o, _ in outputs)]
+
+        def step(x, r, c, k, p):
+            if not np.allclose(p, self._baked, rtol=1e-12, atol=0.0):
+                raise ValueError(f"the firmware's laws have the baked model {self._baked.tolist()}; "
+                                 f"the run's nominal parameters are {np.asarray(p).tolist()}")
+            for symbol, value in zip(inputs, (x, r, c, k)):
+                target.write(symbol, np.asarray(value, dtype=dtype))
+            counts.append(target.call(function, *addresses))
+            return tuple(target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs)
+
+        return step

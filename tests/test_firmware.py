@@ -1,0 +1,194 @@
+"""The firmware (firmware/, issue 9): it builds warning-free, carries no double precision, boots on
+QEMU's mps2-an386 and gives the torques of the host build of the same code, and its controller
+runtime survives a fuzzer under ASan and UBSan."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.firmware_build import ROOT, build_firmware, make
+from twip.simulation.host_build import compile_shared
+
+pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
+
+#: Fuzzed steps: the issue's 10^6 (about 1 s under the sanitizers).
+FUZZ_STEPS = 1_000_000
+#: Tolerance of QEMU against the host build, as a multiple of the float32 noise floor (the largest
+#: |tau_f32 - tau_f64| of the host on the same inputs). Both builds round in float32, with different
+#: libm (newlib, glibc) and so different last bits; each is within the floor of the double result,
+#: so by the triangle inequality they are within twice the floor of each other.
+NOISE_FLOOR_MULTIPLE = 2.0
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    return build_firmware(tmp_path_factory)
+
+
+def elfcheck(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "firmware" / "elfcheck.py"), *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def test_report_gives_flash_ram_and_bounded_stack_of_every_law(firmware):
+    report = (firmware / "report.txt").read_text()
+    assert re.search(r"twip-example.elf: flash \d+ B, RAM \d+ B", report)
+    for law in ("p_d", "p_b", "s_d", "s_b", "2s_d", "2s_b", "stw_direct", "rasmc_direct"):
+        line = next(line for line in report.splitlines() if f"twip_derived_f32_control_{law}:" in line)
+        assert re.search(r": \d+ B", line) and re.search(r"(sin|cos|atan2|tanh)f", line), line   # reaches libm
+    assert "unbounded" not in report
+
+
+def test_no_double_precision_in_the_firmware(firmware):
+    result = elfcheck("symbols", firmware / "mps2-an386" / "twip-example.elf", firmware / "twip-pil.elf")
+    assert result.returncode == 0, result.stderr
+
+
+def test_a_double_build_is_named(firmware):
+    """The wrong input: the float64 laws on this core pull in soft-double helpers and double libm."""
+    result = make(firmware, f"{firmware}/twip-pil-f64.elf")
+    assert result.returncode == 0, result.stderr
+    result = elfcheck("symbols", firmware / "twip-pil-f64.elf")
+    assert result.returncode == 1
+    assert "__aeabi_dmul" in result.stderr and re.search(r"\bsin\b", result.stderr)
+
+
+def test_a_double_promotion_breaks_the_build(firmware, tmp_path):
+    """The warning flags are errors on the target: one float promoted to double fails."""
+    flags = dict(line.split("=", 1) for line in make(firmware, "firmware-flags").stdout.splitlines())
+    source = tmp_path / "promote.c"
+    source.write_text("float half(float x);\nfloat half(float x) { return x * 0.5; }\n")
+    result = subprocess.run([flags["CC"], *flags["CFLAGS"].split(), "-c", str(source), "-o", str(tmp_path / "p.o")],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode != 0 and "double-promotion" in result.stderr
+
+
+def read_torques(text: str) -> tuple[np.ndarray, np.ndarray]:
+    """(torques (n, 2) float32, faults (n,)) from the example's lines 'period tau_l tau_r faults' (hex)."""
+    rows = [line.split() for line in text.splitlines() if re.fullmatch(r"[0-9a-f]{8}( [0-9a-f]{8}){3}", line)]
+    words = np.array([[int(word, 16) for word in row] for row in rows], dtype=np.uint32)
+    assert (words[:, 0] == np.arange(len(words))).all()
+    return words[:, 1:3].copy().view(np.float32), words[:, 3]
+
+
+def canned_inputs(firmware):
+    """The example's gains, torque limit, measurements and references, read from twip_app_data.c."""
+    text = (firmware / "twip_app_data.c").read_text()
+
+    def numbers(name):
+        body = re.search(rf"{name}\[[^=]*= \{{(.*?)\}};", text, re.S).group(1)
+        words = re.findall(r"-?(?:NAN|INFINITY|[0-9.e+-]+)f?", body)
+        return np.array([float(w.rstrip("f").replace("INFINITY", "inf").replace("NAN", "nan")) for w in words])
+
+    limit = float(re.search(r"twip_app_torque_limit = ([0-9.e+-]+)f", text).group(1))
+    return numbers("twip_app_gains"), limit, numbers("twip_app_measurements").reshape(-1, 8), \
+        numbers("twip_app_references").reshape(-1, 5)
+
+
+def replay(library, single, gains, limit, measurements, references, code):
+    """The runtime's rules (guard, law, saturation) around a host build of the baked law."""
+    import ctypes
+    real, dtype = (ctypes.c_float, np.float32) if single else (ctypes.c_double, np.float64)
+    function = getattr(ctypes.CDLL(str(library)), "twip_derived_f32_control_2s_b" if single else
+                       "twip_derived_control_2s_b")
+    c = np.zeros(len(code.CONTROLLER_STATE), dtype)
+    out = []
+    for x, r in zip(measurements, references):
+        if not (np.isfinite(x).all() and np.isfinite(r).all()) or abs(x[6]) > np.pi / 2:
+            out.append([0.0, 0.0])
+            continue
+        args = [np.asarray(a, dtype) for a in (x, r, c, gains)]
+        u, c_next, diag = np.zeros(2, dtype), np.zeros_like(c), np.zeros(len(code.DIAGNOSTICS), dtype)
+        pointers = [a.ctypes.data_as(ctypes.POINTER(real)) for a in (*args, u, c_next, diag)]
+        function(*pointers)
+        c = c_next
+        out.append(np.clip(u, -limit, limit))
+    return np.array(out, dtype=float)
+
+
+def test_example_boots_on_qemu_and_matches_the_host_build(firmware, tmp_path, host_build):
+    console = tmp_path / "console.txt"
+    qemu = subprocess.run(["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
+                           "-chardev", f"file,id=out,path={console}",
+                           "-semihosting-config", "enable=on,target=native,chardev=out",
+                           "-kernel", str(firmware / "mps2-an386" / "twip-example.elf")],
+                          capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    assert qemu.returncode == 0, qemu.stderr
+    text = console.read_text()
+    assert text.startswith("twip: period") and text.endswith("twip: done\n")
+    host = subprocess.run([str(firmware / "host" / "twip-example")], capture_output=True, text=True, check=True)
+    target_tau, target_faults = read_torques(text)
+    host_tau, host_faults = read_torques(host.stdout)
+    assert len(target_tau) == len(host_tau) == 60
+    np.testing.assert_array_equal(target_faults, host_faults)
+    assert set(target_faults[20:23]) == {1, 2, 4}   # the canned NaN tilt, fallen tilt, infinite reference
+
+    from twip.simulation.backends import generated_module
+    code = generated_module("derived")
+    gains, limit, measurements, references = canned_inputs(firmware)
+    generated = ROOT / "generated" / "derived"
+    f32 = replay(compile_shared(generated / "twip_derived_f32.c", host_build, True), True, gains, limit,
+                 measurements, references, code)
+    f64 = replay(compile_shared(generated / "twip_derived.c", host_build, False), False, gains, limit,
+                 measurements, references, code)
+    np.testing.assert_array_equal(f32.astype(np.float32), host_tau)   # the replay is the host build
+    floor = np.abs(f32 - f64).max()
+    assert 0 < floor < 0.01 * limit
+    difference = np.abs(target_tau.astype(float) - host_tau).max()
+    assert difference <= NOISE_FLOOR_MULTIPLE * floor, (difference, floor)
+
+
+def test_fuzzed_step_never_gives_a_non_finite_torque(firmware):
+    result = subprocess.run([str(firmware / "host" / "twip-fuzz"), str(FUZZ_STEPS)], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    ran, guarded = (int(v) for v in re.search(r"(\d+) through the law, (\d+) stopped", result.stdout).groups())
+    assert ran > FUZZ_STEPS // 2 and guarded > FUZZ_STEPS // 10   # both paths are exercised
+
+
+def test_fuzzer_catches_the_bare_law(firmware):
+    """The wrong input: without the runtime's guard, NaN measurements give NaN torques."""
+    result = subprocess.run([str(firmware / "host" / "twip-fuzz"), "20000", "--raw"], capture_output=True, text=True)
+    assert result.returncode == 1 and "nan" in result.stderr
+
+
+def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
+    """Through twip_ctrl_init and twip_ctrl_step on the emulated core: a finite measurement runs the
+    law; a NaN tilt (the wrong input) gives zero torque and the flag; a bad setting is refused."""
+    from twip.simulation.backends import generated_module
+    from twip.simulation.pil import Target
+    code = generated_module("derived")
+    target = Target(firmware / "twip-pil.elf")
+    gains = np.float32(canned_inputs(firmware)[0])
+    target.write("twip_pil_k", gains)
+    address = target.address
+
+    def init(torque_limit):
+        header = np.array([address("twip_derived_f32_control_2s_b") | 1, address("twip_pil_k")], np.uint32)
+        limits = np.array([torque_limit] + [1e4] * 6 + [np.pi / 2] + [1e4], np.float32)
+        limits[1 + code.STATE.index("theta")] = np.pi / 2
+        target.write("twip_pil_config", np.concatenate([header.view(np.uint8), limits.view(np.uint8)]))
+        target.call("twip_ctrl_init", address("twip_pil_ctrl"), address("twip_pil_config"))
+        return np.int32(np.uint32(target.result))
+
+    def step(x):
+        target.write("twip_pil_measurement", np.float32(x))
+        target.write("twip_pil_reference", np.float32([1.0, 0.0, 1.5, 0.5, 0.5]))
+        target.call("twip_ctrl_step", *(address(f"twip_pil_{n}") for n in ("ctrl", "measurement", "reference",
+                                                                           "command")))
+        command = target.read("twip_pil_command", np.uint32, 3)
+        return command[:2].copy().view(np.float32), int(command[2])
+
+    assert init(0.0) == -1 and init(np.nan) == -1     # the wrong settings
+    assert init(1.0) == 0
+    x = np.zeros(8)
+    x[code.STATE.index("theta")] = 0.1
+    tau, faults = step(x)
+    assert faults & 0x0F == 0 and np.all(tau != 0) and np.all(np.abs(tau) <= 1.0)
+    x[code.STATE.index("theta")] = np.nan
+    tau, faults = step(x)
+    assert faults == 0x01 and np.all(tau == 0)

@@ -1,0 +1,98 @@
+"""Processor in the loop (twip.simulation.pil): the float32 firmware on an emulated Cortex-M4F
+closes the loop on the host's double plant and matches the host float32 build (SIL)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.firmware_build import build_firmware
+from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
+from twip.simulation.pil import PilBackend, PilError
+
+pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
+
+#: Simulated time of the CI run [s]: 300 control periods, through the initial transient.
+DURATION = 0.3
+#: PIL and SIL are two float32 roundings of the same laws (newlib against glibc, constants folded
+#: in double (baked) against computed in float32 (param)). Each differs from the double run by about
+#: the float32 noise floor |SIL32 - SIL64| measured on the same run, so by the triangle inequality
+#: they differ from each other by at most twice that floor, per signal.
+NOISE_FLOOR_MULTIPLE = 2.0
+#: Added to each signal's floor: a signal that float32 leaves untouched (floor 0) may still differ by
+#: a few ulps of its size in float32 (x, y ~ 1 m: ulp 1.2e-7).
+ABSOLUTE_FLOOR = 1e-6
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    return build_firmware(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def runs(firmware, host_build):
+    """2S-B on the circle: the double reference, SIL float32 and PIL, with PIL's instruction counts."""
+    run = scenario_run("circle", "2S-B", duration=DURATION)
+    pil = PilBackend("derived", firmware / "twip-pil.elf")
+    return {"f64": simulate(run, NumpyBackend("derived")),
+            "sil": simulate(run, CBackend("derived", host_build, single=True)),
+            "pil": simulate(run, pil)}, pil.instructions["control_2s_b"], run
+
+
+def disagreement(pil, sil, f64) -> list[str]:
+    """The signals where PIL and SIL differ beyond the tolerance, with the numbers."""
+    failures = []
+    for group in ("torques", "state"):
+        a, b, c = (getattr(log, group) for log in (pil, sil, f64))
+        if a.shape != b.shape:
+            return [f"{group}: {a.shape} rows against {b.shape}"]
+        difference = np.abs(a - b).max(axis=0)
+        tolerance = NOISE_FLOOR_MULTIPLE * np.abs(b - c).max(axis=0) + ABSOLUTE_FLOOR
+        for name, d, t in zip(pil.names[group], difference, tolerance):
+            if not d <= t:
+                failures.append(f"{name}: |PIL - SIL| = {d:.3g} > {t:.3g}")
+    return failures
+
+
+def test_pil_matches_sil_within_the_float32_noise_floor(runs):
+    logs, counts, _ = runs
+    assert not logs["pil"].diverged
+    assert disagreement(logs["pil"], logs["sil"], logs["f64"]) == []
+    # the noise floor is real, and small against the signals: float32 is fit for this loop
+    floor = np.abs(logs["sil"].torques - logs["f64"].torques).max()
+    assert 0 < floor < 0.05 * np.abs(logs["f64"].torques).max()
+    assert len(counts) == round(DURATION * 1000) and min(counts) > 0
+
+
+class _Mutated:
+    """A backend whose torques are off by 0.5 % (the wrong input of the comparison)."""
+
+    def __init__(self, backend):
+        self.model, self.code, self.xdot, self._backend = backend.model, backend.code, backend.xdot, backend
+
+    def controller(self, name):
+        step = self._backend.controller(name)
+
+        def mutated(*args):
+            u, c, d = step(*args)
+            return u * 1.005, c, d
+
+        return mutated
+
+
+def test_a_mutated_torque_breaks_the_agreement(runs, firmware):
+    logs, _, run = runs
+    mutated = simulate(run, _Mutated(PilBackend("derived", firmware / "twip-pil.elf")))
+    assert disagreement(mutated, logs["sil"], logs["f64"]) != []
+
+
+def test_pil_refuses_a_nominal_model_that_is_not_baked(firmware):
+    run = scenario_run("circle", "2S-B", duration=0.002)
+    run.nominal_parameters = run.nominal_parameters * 1.1
+    with pytest.raises(ValueError, match="baked model"):
+        simulate(run, PilBackend("derived", firmware / "twip-pil.elf"))
+
+
+def test_pil_names_a_missing_controller(firmware):
+    with pytest.raises(PilError, match="no symbol 'twip_derived_f32_control_none'"):
+        PilBackend("derived", firmware / "twip-pil.elf").controller("control_none")
