@@ -14,9 +14,9 @@ from twip.params import DEFAULT_PARAMS_PATH
 from twip.params.settings import DEFAULT_SCENARIOS_PATH
 from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
-__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "copy_checkout",
-           "random_parameters", "random_controller_inputs", "random_point", "relative_error", "short_scenarios",
-           "user_environment", "write_params"]
+__all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "CasadiBackend",
+           "copy_checkout", "random_parameters", "random_controller_inputs", "random_point", "relative_error",
+           "short_scenarios", "user_environment", "write_params"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -117,3 +117,19 @@ def short_scenarios(path: Path) -> Path:
         text = text.replace(old, new)
     path.write_text(text)
     return path
+
+
+class CasadiBackend:
+    """A simulator backend whose controllers come straight from CasADi Functions of a (possibly
+    mutated) SymPy `Model`, with the plant of the generated NumPy backend `plant`: how a test runs
+    a broken law in closed loop without regenerating anything."""
+
+    def __init__(self, model, plant):
+        from twip.codegen.registry import build_functions
+
+        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
+        self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
+
+    def controller(self, name):
+        function = self._functions[name]
+        return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))

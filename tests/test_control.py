@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tests.support import DOUBLE_RTOL, SEEDS, random_controller_inputs, random_point, relative_error
-from twip.codegen.registry import build_functions
+from tests.support import DOUBLE_RTOL, SEEDS, CasadiBackend, random_controller_inputs, random_point, relative_error
 from twip.derivation import Model, control_laws
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
@@ -152,18 +151,6 @@ def test_2s_b_tracks_the_circle(numpy_circle_log):
     assert ok, why
 
 
-class _CasadiBackend:
-    """Controllers straight from CasADi Functions of (possibly altered) SymPy laws."""
-
-    def __init__(self, model: Model, plant: NumpyBackend):
-        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
-        self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
-
-    def controller(self, name):
-        function = self._functions[name]
-        return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))
-
-
 def test_a_broken_law_fails_the_same_check(models, params, monkeypatch):
     """Flip the sign of the super-twisting term, -k |s|^(1/2) sign(s) -> +k |s|^(1/2) sign(s),
     in both inner loops of 2S-B: the closed-loop check above must reject it."""
@@ -174,7 +161,7 @@ def test_a_broken_law_fails_the_same_check(models, params, monkeypatch):
     expressions = dict(derived.expressions) | {f"control_2s_b:{part}": value for part, value in
                                                {"u": broken["u"], "c_next": broken["c_next"],
                                                 "log": broken["log"]}.items()}
-    backend = _CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
+    backend = CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
     ok, why = tracks_the_circle(simulate(_circle_run(params), backend))
     assert not ok, f"the broken law passed: {why}"
 

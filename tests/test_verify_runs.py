@@ -3,10 +3,9 @@ shipped files, and a law with a flipped sign in v_d of (37) fails Theorem 5's ch
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from twip.codegen.registry import build_functions
+from tests.support import CasadiBackend
 from twip.derivation import Model, control_laws
 from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
@@ -66,18 +65,6 @@ def test_a_surface_not_held_within_l_fails(inputs, runs):
     assert not check.passed and "stw/mass-step s_1" in check.summary
 
 
-class _CasadiBackend:
-    """Controllers straight from CasADi Functions of a (mutated) model, plant from the generated NumPy."""
-
-    def __init__(self, model: Model, plant: NumpyBackend):
-        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
-        self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
-
-    def controller(self, name):
-        function = self._functions[name]
-        return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))
-
-
 def test_a_flipped_sign_in_v_d_fails_theorem_5(models, inputs, monkeypatch):
     """The omega_dot term of v_d (37) with its sign flipped: the symbolic identity and the check
     along the circle both fail (the closed-loop acceptance check alone passes it, issue 7)."""
@@ -91,7 +78,7 @@ def test_a_flipped_sign_in_v_d_fails_theorem_5(models, inputs, monkeypatch):
     derived = models["derived"]
     law = control_laws.control_law(derived["f"], derived["g"], "rasmc", "backstepping")
     expressions = dict(derived.expressions) | {f"control_2s_b:{part}": law[part] for part in ("u", "c_next", "log")}
-    backend = _CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
+    backend = CasadiBackend(Model("derived", expressions), NumpyBackend("derived"))
     spec = next(s for s in run_specs() if s.name == "2S-B/circle")
     run = build_run(spec, inputs, 0.5)
     log = simulate(run, backend)
