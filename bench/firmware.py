@@ -22,7 +22,9 @@ import numpy as np
 import sympy as sp
 from sympy.codegen.ast import float32, real
 
+from twip.codegen.naming import python_module
 from twip.derivation import load_model
+from twip.derivation.names import TABLE_5, controller_function
 from twip.params import load_params
 from twip.params.settings import load_control
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
@@ -46,8 +48,7 @@ def direct_run(name: str, duration: float) -> Run:
 def controller_run(name: str, duration: float) -> Run:
     if name.endswith("_direct"):
         return direct_run(name, duration)
-    combination = {"control_p_d": "P-D", "control_p_b": "P-B", "control_s_d": "S-D", "control_s_b": "S-B",
-                   "control_2s_d": "2S-D", "control_2s_b": "2S-B"}[name]
+    combination = {controller_function(c): c for c in TABLE_5}[name]
     return scenario_run("circle", combination, duration=duration)
 
 
@@ -55,7 +56,7 @@ def naive_source(names) -> str:
     """float32 C of each controller's outputs u and c_next, one SymPy ``ccode`` expression per
     output, no common subexpressions, the baked parameter values substituted."""
     model, code = load_model(MODEL), generated_module(MODEL)
-    baked = importlib.import_module(f"twip.generated.{MODEL}.baked")
+    baked = importlib.import_module(python_module(MODEL, "baked"))
     slots = {}
     for array, slot_names in (("x", code.STATE), ("r", code.REFERENCE), ("c", code.CONTROLLER_STATE),
                               ("k", code.GAINS)):

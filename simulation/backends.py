@@ -59,6 +59,20 @@ class NumpyBackend:
         return getattr(self.code, name)
 
 
+class MixedBackend:
+    """The plant of one backend with the controllers of another: the paper's printed model as the
+    controller's nominal model, the derived model as the plant. Slot names are the plant's (both
+    models have the same)."""
+
+    def __init__(self, plant, controllers):
+        self.model = f"{controllers.model}-on-{plant.model}"
+        self.code, self.xdot = plant.code, plant.xdot
+        self._controllers = controllers
+
+    def controller(self, name: str) -> Callable:
+        return self._controllers.controller(name)
+
+
 class _CFunction:
     """A generated C function bound to preallocated buffers of its precision."""
 

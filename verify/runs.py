@@ -9,18 +9,19 @@ run is logged at every control period (the checks differentiate the logs).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from twip.derivation.names import controller_function
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
 from twip.simulation import CBackend, NumpyBackend, Run, RunLog, simulate
-from twip.simulation.backends import generated_module
-from twip.simulation.scenario import initial_state, simulation_settings
-from twip.simulation.trajectories import reference as trajectory_reference
+from twip.simulation.backends import MixedBackend, generated_module
+from twip.simulation.scenario import initial_state, simulation_settings, trajectory_run
 
 
 @dataclass(frozen=True)
@@ -69,20 +70,6 @@ class VerifyRun:
         return p
 
 
-class MixedBackend:
-    """The plant of one backend with the controllers of another: the paper's printed model as the
-    controller's nominal model, the derived model as the plant. Slot names are the plant's (both
-    models have the same)."""
-
-    def __init__(self, plant, controllers):
-        self.model = f"{controllers.model}-on-{plant.model}"
-        self.code, self.xdot = plant.code, plant.xdot
-        self._controllers = controllers
-
-    def controller(self, name: str) -> Callable:
-        return self._controllers.controller(name)
-
-
 def backends(kind: str, build_dir: Path | None) -> dict[str, object]:
     """Backend per nominal model (``derived``, ``paper`` on the derived plant)."""
     def make(model):
@@ -106,9 +93,10 @@ def run_specs() -> list[RunSpec]:
         for case, (mass, text) in _MASS_CASES.items():
             specs.append(RunSpec(f"{loop}/{case}", function, "paper" if case == "paper-nominal" else "derived",
                                  None, mass, text))
-    for combination, function in (("2S-B", "control_2s_b"), ("2S-D", "control_2s_d")):
+    for combination in ("2S-B", "2S-D"):
         for trajectory in ("circle", "hexagon"):
-            specs.append(RunSpec(f"{combination}/{trajectory}", function, "derived", trajectory, "nominal",
+            specs.append(RunSpec(f"{combination}/{trajectory}", controller_function(combination), "derived",
+                                 trajectory, "nominal",
                                  f"{combination} along the {trajectory}, shipped models"))
     return specs
 
@@ -129,8 +117,8 @@ def build_run(spec: RunSpec, inputs: VerifyInputs, duration: float | None = None
     else:
         trajectory = scenarios.trajectories[spec.trajectory]
         length = trajectory.duration if duration is None else min(duration, trajectory.duration)
-        ref = trajectory_reference(trajectory)
-        x0 = initial_state(scenarios, trajectory.start)
+        run = trajectory_run(trajectory, spec.controller, gains, params, scenarios, length)
+        return dataclasses.replace(run, log_period=inputs.control.dt)
     mass_step = None
     if spec.plant_mass == "step":
         mass_step = (min(scenarios.mass_step_time, length / 2), scenarios.masses_after_step["fig8"])
