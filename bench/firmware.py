@@ -31,6 +31,7 @@ from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
 from twip.simulation.backends import generated_module
 from twip.simulation.kpi import cfi_pct
 from twip.simulation.pil import PilBackend, Target
+from twip.simulation.scenario import constant_reference
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = "derived"
@@ -41,7 +42,7 @@ def direct_run(name: str, duration: float) -> Run:
     code = generated_module(MODEL)
     x0 = np.zeros(len(code.STATE))
     x0[code.STATE.index("theta")] = 0.1
-    return Run(name, lambda t: np.array([0.0, 0.0, 0.0, 0.5, 0.5]), x0, duration, load_control().vector(code.GAINS),
+    return Run(name, constant_reference(0.5, 0.5), x0, duration, load_control().vector(code.GAINS),
                np.array(load_params().vector()))
 
 
@@ -140,7 +141,7 @@ def comparison(build: Path, duration: float, host: Path) -> list[str]:
                 cfi.append(cfi_pct(log.time[:n], *e))
             lines.append(f"| {trajectory} | {combination} | {d_tau:.2e} | {f_tau:.2e} | {d_pos:.2e} | {f_pos:.2e} | "
                          f"{max(ratios):.2f} | {cfi[0]:.2f} / {cfi[1]:.2f} / {cfi[2]:.2f} | "
-                         f"{' / '.join(str(log.diverged_at) for log in logs)} |")
+                         f"{' / '.join(str(log.failed_at) for log in logs)} |")
     return lines
 
 

@@ -44,6 +44,9 @@ _OPERATIONS = {
     "atan2": (2, "{fn:atan2}({0}, {1})"),
     "fmin": (2, "{fn:fmin}({0}, {1})"),
     "fmax": (2, "{fn:fmax}({0}, {1})"),
+    "lt": (2, ""),             # 1 when {0} < {1}, else 0 (a real, not a C int)
+    "not": (1, ""),            # 1 when {0} == 0, else 0
+    "if_else_zero": (2, ""),   # {1} when {0} != 0 (NaN too), else 0
 }
 
 _NUMPY_NAMES = {"fabs": "np.abs", "pow": "np.power", "asin": "np.arcsin", "acos": "np.arccos",
@@ -87,6 +90,16 @@ class Language:
                 f"({a} < {self.literal(0.0)} ? {self.literal(-1.0)} : "
                 f"({a} > {self.literal(0.0)} ? {self.literal(1.0)} : {a}))"
             )
+        one, zero = self.literal(1.0), self.literal(0.0)
+        if operation == "lt":
+            a, b = args
+            return f"(({a} < {b}) * 1.0)" if self.numpy else f"({a} < {b} ? {one} : {zero})"
+        if operation == "not":
+            a = args[0]
+            return f"(({a} == 0) * 1.0)" if self.numpy else f"({a} == {zero} ? {one} : {zero})"
+        if operation == "if_else_zero":
+            a, b = args
+            return f"np.where({a} != 0, {b}, 0.0)" if self.numpy else f"({a} != {zero} ? {b} : {zero})"
         text = template
         for libm in ("sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh",
                      "exp", "log", "fabs", "pow", "atan2", "fmin", "fmax"):

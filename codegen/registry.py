@@ -22,6 +22,7 @@ from twip.derivation.control_symbols import (
     REFERENCE,
     REFERENCE_NAMES,
 )
+from twip.derivation.dc_motor import MOTOR, MOTOR_NAMES
 from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 
@@ -56,6 +57,8 @@ REFERENCE_PORT = Port("r", REFERENCE_NAMES, "reference pose and velocities", REF
 CONTROLLER_STATE_PORT = Port("c", CONTROLLER_STATE_NAMES, "controller state (zeros before the first step)",
                              CONTROLLER_STATE)
 GAIN_PORT = Port("k", GAIN_NAMES, "gains and control period (params/control.toml)", GAINS)
+MOTOR_PORT = Port("motor", MOTOR_NAMES, "DC gearmotor datasheet values: stall torque [N m], no-load speed [rad/s]",
+                  MOTOR)
 
 
 @dataclass(frozen=True)
@@ -104,6 +107,12 @@ SPECS: tuple[FunctionSpec, ...] = (
         (STATE_PORT, INPUT_PORT),
         ((Port("A", _matrix_slots("A", 8, 8), "dF/dx, row-major 8x8"), "jacobian:xdot/x"),
          (Port("B", _matrix_slots("B", 8, 2), "dF/du, row-major 8x2"), "jacobian:xdot/u")),
+    ),
+    FunctionSpec(
+        "dc_motor", "Torques of voltage-limited DC gearmotors for commanded torques u (twip.derivation.dc_motor).",
+        (STATE_PORT, INPUT_PORT, MOTOR_PORT),
+        ((Port("u_motor", TORQUE_NAMES, "wheel torques the motors give [N m]"), "dc_motor:u"),
+         (Port("duty", ("duty_l", "duty_r"), "V / V_s of each motor, in [-1, 1]"), "dc_motor:duty")),
     ),
 ) + tuple(
     FunctionSpec(

@@ -9,6 +9,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from twip.derivation.saturation import saturate, saturated
+
 
 class CodegenError(ValueError):
     """An expression cannot be generated (unmapped symbol, unsupported function)."""
@@ -73,6 +75,12 @@ class SympyToCasadi:
             if exponent.is_Number:
                 return ca.constpow(base, float(exponent))
             return ca.power(base, self._convert(exponent))
+        if isinstance(expr, saturate):   # exactly +-limit beyond it; NaN stays NaN (fmin/fmax would drop it)
+            value, limit = (self._convert(a) for a in expr.args)
+            return ca.if_else(value > limit, limit, ca.if_else(value < -limit, -limit, value))
+        if isinstance(expr, saturated):
+            value, limit = (self._convert(a) for a in expr.args)
+            return ca.fabs(value) > limit
         if isinstance(expr, sp.atan2):
             return ca.atan2(self._convert(expr.args[0]), self._convert(expr.args[1]))
         for sympy_function, casadi_function in _UNARY.items():

@@ -2,7 +2,8 @@
 
 1. **dynamics**: M, V, G, B, M_bar, ..., f, g and the plant right-hand side of one model variant,
    from the Lagrangian (slow: about 18 s of SymPy for the derived model) or the printed equations.
-2. **laws**: every controller of `control_laws.COMBINATIONS`, built from that model's f and g.
+2. **laws**: every controller of `control_laws.COMBINATIONS`, built from that model's f and g, and
+   the DC-motor model of `dc_motor`.
 
 A stage's hash covers the SymPy version, the names its symbols are made from, and the bytes of the
 modules it runs, and the laws' hash covers the dynamics' hash too. Editing a control law thus
@@ -36,8 +37,8 @@ DYNAMICS_SOURCES = {
     "derived": _COMMON_SOURCES + ("lagrange_dalembert.py", "twip_mechanics.py", "derived_model.py"),
     "paper": _COMMON_SOURCES + ("paper_model.py",),
 }
-#: Modules of the control laws.
-LAW_SOURCES = ("control_symbols.py", "control_laws.py")
+#: Modules of the control laws (and of the motor model the laws' stage carries).
+LAW_SOURCES = ("control_symbols.py", "control_laws.py", "saturation.py", "dc_motor.py")
 STAGES = ("dynamics", "laws")
 
 _BUILDERS = {"derived": derived_model.derive, "paper": paper_model.build}
@@ -110,8 +111,9 @@ def _write(model: str, stage: str, cache_dir: Path | None, expressions: dict):
 
 def _laws(dynamics: dict) -> dict:
     from .control_laws import control_expressions  # imported late: only when the laws are stale
+    from .dc_motor import motor_expressions
 
-    return control_expressions(dynamics["f"], dynamics["g"])
+    return control_expressions(dynamics["f"], dynamics["g"]) | motor_expressions()
 
 
 def current_stages(model: str, cache_dir: Path | None = None) -> dict[str, bool]:

@@ -16,11 +16,22 @@ Conventions, written once here because the printed text is not consistent:
   -v_d_dot without the factor alpha. Here it has it.
 - 2-RASMC: z_aux_dot = -tau_nom, as (25) and (31) need; (24) prints -tau_com. sigma starts at 0
   (z_aux(0) = -z(0)); r_hat starts at 0.
-- v_d_dot and omega_d_dot (in phi_1, phi_2) are backward differences of the outer loop's outputs
-  over one period. Backstepping's omega_dot (37) is fed omega_d_dot: it equals omega_dot under the
-  ideal inner loop that the proof of Theorem 5 assumes, and the measured omega cannot be
-  differentiated usefully (the sliding-mode inner loop accelerates it at up to g_1 tau_omega, of
-  order 10^4 rad/s^2, in the first periods; fed that, v_d of (37) jumps by tens of m/s).
+- v_d_dot and omega_d_dot (in phi_1, phi_2) come, by the gain ``rates_analytic``, either from the
+  chain rule (1): d/dt of the outer law's expression through the measured kinematics (32)
+  x_dot = v cos(delta), y_dot = v sin(delta), delta_dot = omega and the reference's own rates
+  (x_r_dot = v_r cos(delta_r), ..., v_r_dot, omega_r_dot); or as backward differences of the outer
+  loop's outputs over one period (0). Backstepping's omega_dot (37) is fed omega_d_dot: it equals
+  omega_dot under the ideal inner loop that the proof of Theorem 5 assumes, and the measured omega
+  cannot be differentiated usefully (the sliding-mode inner loop accelerates it at up to
+  g_1 tau_omega, of order 10^4 rad/s^2, in the first periods; fed that, v_d of (37) jumps by tens of
+  m/s). For the same reason the chain rule takes omega_dot = omega_d_dot where v_d depends on the
+  measured omega (its tanh(omega) terms), and holds omega_dot itself constant over the period (the
+  second derivative of omega_d is not fed).
+- Actuator limits: each wheel torque is saturated to +-torque_limit. With ``anti_windup`` = 1 every
+  integrator of the laws (super-twisting v_1..v_4, z_aux, r_hat, the PID integrals) is frozen in a
+  period whose torque was limited: clamping, or conditional integration (Astrom and Hagglund,
+  Advanced PID Control, ISA 2006, sec. 3.5). The reference integrals delta_d and x_vd are not
+  frozen: they define the errors, not the controller's memory.
 - The outer loop's heading error delta_e = delta_r - delta (33) is wrapped to (-pi, pi].
 """
 
@@ -36,10 +47,13 @@ from .control_symbols import (
     GAINS,
     delta_r,
     omega_r,
+    omega_r_dot,
     v_r,
+    v_r_dot,
     x_r,
     y_r,
 )
+from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
 
 INNER_LAWS = ("pid", "smc", "stw", "rasmc")
@@ -83,13 +97,34 @@ def backstepping_v_d(k, x_e, y_e, delta_e, omega_dot):
             + l2 * x_e - l1 * (1 - t**2) * omega_dot * y_e)
 
 
+#: Rates of the variables an outer law reads: the measured kinematics (32) and the reference's.
+_KINEMATIC_RATES = {x: v * sp.cos(delta), y: v * sp.sin(delta), delta: omega,
+                    x_r: v_r * sp.cos(delta_r), y_r: v_r * sp.sin(delta_r), delta_r: omega_r,
+                    v_r: v_r_dot, omega_r: omega_r_dot}
+
+
+def time_derivative(expr: sp.Expr, omega_dot: sp.Expr = sp.S.Zero, held=()) -> sp.Expr:
+    """d/dt of an outer-loop expression by the chain rule through `_KINEMATIC_RATES`.
+
+    The measured omega's rate is taken as `omega_dot` and the symbols of `held` as constant over
+    the period (see the module docstring); an expression of anything else (v, a controller state)
+    is refused.
+    """
+    rates = _KINEMATIC_RATES | {omega: omega_dot}
+    unknown = expr.free_symbols - set(rates) - set(GAINS) - set(held)
+    if unknown:
+        raise ValueError(f"no rate for {', '.join(sorted(map(str, unknown)))} in d/dt of an outer law")
+    return sum((sp.diff(expr, symbol) * rate for symbol, rate in rates.items()), sp.S.Zero)
+
+
 def _super_twisting(surface, gain):
     """-k |s|^(1/2) sign(s) of (12), (17), (23), (31)."""
     return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
 
 
 def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
-    """tau_omega, tau_v and the state updates of the Table 6 PID in the form the gains select.
+    """tau_omega, tau_v, the state updates and the integrators (name -> (value, increment)) of the
+    Table 6 PID in the form the gains select.
 
     tau_omega = -(kp e_omega + ki int e_omega + kd D_omega) and tau_v = kp_theta theta + ki_theta
     int theta + kd_theta theta_dot + kp_v e_v + ki_v int e_v + kd_v D_v, where D is the derivative
@@ -125,10 +160,11 @@ def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
     implicit = (-(p_omega + k["kd_omega"] * (f_1 - omega_d_dot)) / (1 + k["kd_omega"] * g_1),   # (7) in tau
                 (p_v + k["kd_v"] * (f_2 - v_d_dot)) / (1 - k["kd_v"] * g_2))                   # (8) in tau
     tau_omega, tau_v = ((1 - w_implicit) * e + w_implicit * i for e, i in zip(explicit, implicit))
-    updates = {"i_omega": c["i_omega"] + dt * e_omega, "i_v": c["i_v"] + dt * e_v,
-               "i_theta": c["i_theta"] + dt * theta, "e_omega_prev": e_omega, "e_v_prev": e_v,
-               "omega_prev": omega, "v_prev": v, "d_omega": d_omega, "d_v": d_v}
-    return tau_omega, tau_v, updates
+    updates = {"e_omega_prev": e_omega, "e_v_prev": e_v, "omega_prev": omega, "v_prev": v,
+               "d_omega": d_omega, "d_v": d_v}
+    integrators = {"i_omega": (c["i_omega"], dt * e_omega), "i_v": (c["i_v"], dt * e_v),
+                   "i_theta": (c["i_theta"], dt * theta)}
+    return tau_omega, tau_v, updates, integrators
 
 
 def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
@@ -156,15 +192,23 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
         return started * (value - previous) / dt
 
     # Outer loop (33)-(37).
+    analytic = k["rates_analytic"]
     x_e, y_e, delta_e = tracking_errors()
+    held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
     if outer == "dmlf":
         v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
+        omega_d_rate = time_derivative(omega_d)
     elif outer == "backstepping":
         omega_d = backstepping_omega_d(k, y_e, delta_e)
-        v_d = backstepping_v_d(k, x_e, y_e, delta_e, rate(omega_d, c["omega_d_prev"]))
+        omega_d_rate = time_derivative(omega_d)
+        v_d = backstepping_v_d(k, x_e, y_e, delta_e, held)
     else:
         v_d, omega_d = v_r, omega_r
-    v_d_dot, omega_d_dot = rate(v_d, c["v_d_prev"]), rate(omega_d, c["omega_d_prev"])
+        omega_d_rate = omega_r_dot
+    omega_d_dot = analytic * omega_d_rate + (1 - analytic) * rate(omega_d, c["omega_d_prev"])
+    v_d_rate = time_derivative(v_d, omega_dot=held, held=(held,))
+    v_d, v_d_rate = v_d.subs(held, omega_d_dot), v_d_rate.subs(held, omega_d_dot)
+    v_d_dot = analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"])
 
     # Inner-loop errors and sliding surfaces.
     delta_d = since_start(c["delta_d"], delta)
@@ -182,9 +226,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
     updates = {"delta_d": delta_d + dt * omega_d, "x_vd": x_vd + dt * v_d, "v_d_prev": v_d,
                "omega_d_prev": omega_d, "started": sp.Integer(1)}
+    integrators = {}   # name -> (value, increment over this period); frozen by the anti-windup
     sigma_1 = sigma_2 = sp.Integer(0)
     if inner == "pid":  # Table 6; tau_v: the balance loop on theta plus the speed loop on e_v
-        tau_omega, tau_v, pid_updates = _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate)
+        tau_omega, tau_v, pid_updates, integrators = _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate)
         updates |= pid_updates
     elif inner == "smc":  # exponential reaching law on the same surfaces
         tau_omega = (-phi_1 - k["eps_1"] * sp.sign(s_1) - k["eta_1"] * s_1) / g_1
@@ -192,10 +237,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
     elif inner == "stw":
         tau_omega = (-phi_1 + _super_twisting(s_1, k["k_1"]) + c["v_1"]) / g_1       # (12)
         tau_v = (-phi_2 + _super_twisting(S, k["k_3"]) + c["v_2"]) / psi            # (17)
-        updates |= {"v_1": c["v_1"] - dt * k["k_2"] * sp.sign(s_1),                 # (12)
-                    "v_2": c["v_2"] - dt * k["k_4"] * sp.sign(S)}                   # (17)
+        integrators = {"v_1": (c["v_1"], -dt * k["k_2"] * sp.sign(s_1)),            # (12)
+                       "v_2": (c["v_2"], -dt * k["k_4"] * sp.sign(S))}              # (17)
     else:  # rasmc, (18)-(31)
-        model_based = k["rasmc_model_based"]
+        model_based, signed = k["rasmc_model_based"], k["rasmc_signed"]
         loops = []
         for surface, equivalent, gain, k_int, z_aux, r_hat, v_int, gamma, nominal in (
                 (s_1, -phi_1, k["k_1"], k["k_2"], "z_aux1", "r_hat1", "v_3", k["gamma_1"], g_1),
@@ -204,19 +249,25 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
             tau_nom = _super_twisting(surface, gain) + c[v_int]       # (23)
             sigma = surface + aux                                      # (24)
             tau_com = -c[r_hat] * sp.sign(sigma)                       # (26)
-            printed = tau_nom + tau_com                                # (21)
+            printed = (tau_nom + tau_com) * (1 + signed * (sp.sign(nominal) - 1))  # (21), sign fixed if signed
             with_model = (equivalent + tau_nom + tau_com) / nominal    # (12)/(17) + (24)-(27)
             loops.append((model_based * with_model + (1 - model_based) * printed, sigma))
-            updates |= {v_int: c[v_int] - dt * k_int * sp.sign(surface),  # (23)
-                        z_aux: aux - dt * tau_nom,                          # (25): z_aux_dot = -tau_nom
-                        r_hat: c[r_hat] + dt * sp.Abs(sigma) / gamma}       # (27)
+            integrators |= {v_int: (c[v_int], -dt * k_int * sp.sign(surface)),  # (23)
+                            z_aux: (aux, -dt * tau_nom),                          # (25): z_aux_dot = -tau_nom
+                            r_hat: (c[r_hat], dt * sp.Abs(sigma) / gamma)}       # (27)
         (tau_omega, sigma_1), (tau_v, sigma_2) = loops
 
+    demand = [(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2]              # tau_l, tau_r
+    limit = k["torque_limit"]
+    torques = sp.Matrix([saturate(tau, limit) for tau in demand])
+    limited = 1 - (1 - saturated(demand[0], limit)) * (1 - saturated(demand[1], limit))   # either wheel
+    running = 1 - k["anti_windup"] * limited                                     # 0: integrators frozen
+    updates |= {name: value + running * increment for name, (value, increment) in integrators.items()}
     c_next = sp.Matrix([updates.get(name, c[name]) for name in CONTROLLER_STATE_NAMES])
-    torques = sp.Matrix([(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2])  # tau_l, tau_r
     diagnostics = dict(v_d=v_d, omega_d=omega_d, x_e=x_e, y_e=y_e, delta_e=delta_e, e_omega=e_omega,
                        e_v=e_v, s_1=s_1, S=S, sigma_1=sigma_1, sigma_2=sigma_2, tau_omega=tau_omega,
-                       tau_v=tau_v)
+                       tau_v=tau_v, saturated=limited, v_d_dot=v_d_dot,
+                       omega_d_dot=omega_d_dot)
     return {"u": torques, "c_next": c_next, "log": sp.Matrix([diagnostics[n] for n in DIAGNOSTIC_NAMES])}
 
 

@@ -6,10 +6,11 @@ The order of each tuple is the slot order of the generated controller's array ar
 
 import sympy as sp
 
-# Reference of the outer loop (33)-(37): pose and velocities of the reference vehicle.
-REFERENCE_NAMES = ("x_r", "y_r", "delta_r", "v_r", "omega_r")
+# Reference of the outer loop (33)-(37): pose, velocities and accelerations of the reference
+# vehicle (v_r_dot and omega_r_dot feed the analytic rates of v_d and omega_d).
+REFERENCE_NAMES = ("x_r", "y_r", "delta_r", "v_r", "omega_r", "v_r_dot", "omega_r_dot")
 REFERENCE = tuple(sp.Symbol(name, real=True) for name in REFERENCE_NAMES)
-x_r, y_r, delta_r, v_r, omega_r = REFERENCE
+x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot = REFERENCE
 
 # Controller state, explicit and updated once per control period (explicit Euler at period dt).
 CONTROLLER_STATE_NAMES = (
@@ -45,6 +46,7 @@ GAIN_NAMES = (
     "k_1", "k_2", "k_3", "k_4",         # super-twisting gains (12), (17), (23), (31)
     "gamma_1", "gamma_2",               # 2-RASMC adaptation (27), (31)
     "rasmc_model_based",                # 0: 2-RASMC as printed (21); 1: model-based equivalent control + (24)-(27)
+    "rasmc_signed",                     # 1 (with rasmc_model_based 0): the printed law times the sign of g_1, psi
     "eps_1", "eta_1", "eps_2", "eta_2",  # SMC exponential reaching law: -eps sign(s) - eta s
     "kp_omega", "ki_omega", "kd_omega",  # PID, Table 6
     "kp_v", "ki_v", "kd_v",
@@ -53,9 +55,14 @@ GAIN_NAMES = (
     "pid_on_measurement", "pid_filtered", "pid_implicit",  # PID form: 1 selects it; all 0: error difference
     "lambda_1", "lambda_2", "lambda_3", "lambda_4",  # backstepping (35)-(37), Table 4
     "k_x", "k_y", "k_delta",            # DMLF (direct Lyapunov tracking law of ref. [16])
+    "rates_analytic",                   # 1: v_d_dot, omega_d_dot by the chain rule; 0: backward differences
+    "torque_limit",                     # |tau_l|, |tau_r| limit [N m] (inf: none)
+    "anti_windup",                      # 1: every integrator frozen while a wheel torque is at the limit
 )
 GAINS = tuple(sp.Symbol(name, real=True) for name in GAIN_NAMES)
 
-# Diagnostics the controller reports each period (logged by the simulator).
+# Diagnostics the controller reports each period (logged by the simulator). tau_omega and tau_v are
+# the laws' demands before the saturation of the wheel torques; saturated is 1 when a wheel torque
+# was limited in this period, else 0; v_d_dot and omega_d_dot are the rates the laws used.
 DIAGNOSTIC_NAMES = ("v_d", "omega_d", "x_e", "y_e", "delta_e", "e_omega", "e_v", "s_1", "S",
-                    "sigma_1", "sigma_2", "tau_omega", "tau_v")
+                    "sigma_1", "sigma_2", "tau_omega", "tau_v", "saturated", "v_d_dot", "omega_d_dot")

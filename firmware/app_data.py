@@ -3,8 +3,8 @@
 The measurements and references are the first periods of a closed loop of the study (the
 generated NumPy code of the plant and the double controller, ``scenario_run``), one row per
 control period, with three rows replaced to exercise the controller's input guard (a NaN tilt, a
-tilt beyond the limit, an infinite reference). The torque limit is a motor's, not the study's: the
-study saturates nothing (``torque_limit = 0`` in ``params/scenarios.toml``).
+tilt beyond the limit, an infinite reference). The torque limit is the study's, ``[actuator]
+torque_limit`` of ``params/control.toml`` (a motor's stall torque).
 
 Usage: ``python firmware/app_data.py --model derived --controller control_2s_b --periods 60 --out F``
 """
@@ -24,8 +24,6 @@ from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, simulate, trajectory_run
 
-#: |tau_l|, |tau_r| limit of the example [N m]: a small geared DC motor's stall torque.
-TORQUE_LIMIT = 1.0
 #: |x_i| beyond which a measurement is out of range: positions and heading (m, rad) are bounded
 #: only by float32's usefulness, the rates by what the vehicle can do, the tilt by the study's
 #: divergence limit (pi/2: fallen).
@@ -51,7 +49,10 @@ def c_rows(rows) -> str:
 
 def app_data(model: str, controller: str, periods: int) -> str:
     code = importlib.import_module(python_module(model, "baked"))
-    gains = load_control().vector(code.GAINS)
+    control = load_control()
+    if not math.isfinite(control.torque_bound):
+        raise ValueError(f"{control.path}: key 'actuator.torque_limit': expected a limit > 0 for the firmware, got 0")
+    gains = control.vector(code.GAINS)
     dt = float(gains[code.GAINS.index("dt")])
     scenarios = load_scenarios()
     run = trajectory_run(scenarios.trajectories["circle"], controller, gains, load_params(), scenarios, periods * dt)
@@ -76,7 +77,7 @@ def app_data(model: str, controller: str, periods: int) -> str:
         "",
         f"const uint32_t twip_app_periods = {periods}u;",
         f"const float twip_app_rate_hz = {c_float(1 / dt)};",
-        f"const float twip_app_torque_limit = {c_float(TORQUE_LIMIT)};",
+        f"const float twip_app_torque_limit = {c_float(control.torque_bound)};",
         "const float twip_app_gains[TWIP_CTRL_NK] = {" + ", ".join(c_float(v) for v in gains) + "};",
         "const float twip_app_measurement_limit[TWIP_CTRL_NX] = {" + ", ".join(c_float(v) for v in limits) + "};",
         f"const float twip_app_measurements[{periods}][TWIP_CTRL_NX] = {{\n{c_rows(x)}\n}};",

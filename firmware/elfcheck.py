@@ -58,7 +58,8 @@ def double_symbols(path: Path) -> list[str]:
     return sorted(found)
 
 
-_FUNCTION = re.compile(r"^[0-9a-f]+ <([^>]+)>:$")
+_FUNCTION = re.compile(r"^([0-9a-f]+) <([^>]+)>:$")
+_TARGET = re.compile(r"([0-9a-f]+) <([^>+]+)>$")
 _INSTRUCTION = re.compile(r"^\s*[0-9a-f]+:\s+(\S+)\s*(.*)$")
 _REGISTERS = re.compile(r"\{([^}]*)\}")
 
@@ -92,11 +93,13 @@ def disassemble(path: Path, objdump: str) -> dict[str, Function]:
     text = subprocess.run([objdump, "-d", "--no-show-raw-insn", str(path)], check=True, capture_output=True,
                           text=True).stdout
     functions: dict[str, Function] = {}
+    starts: dict[int, str] = {}   # address -> the function that starts there
     current = None
     for line in text.splitlines():
         match = _FUNCTION.match(line)
         if match:
-            current = functions.setdefault(match.group(1), Function())
+            starts.setdefault(int(match.group(1), 16), match.group(2))
+            current = functions.setdefault(match.group(2), Function())
             continue
         match = _INSTRUCTION.match(line)
         if current is None or not match:
@@ -112,14 +115,19 @@ def disassemble(path: Path, objdump: str) -> dict[str, Function]:
             current.dynamic = True
         elif base == "str" and re.search(r"\[sp, #-(\d+)\]!", args):
             current.frame += int(re.search(r"\[sp, #-(\d+)\]!", args).group(1))
-        elif base in ("bl", "blx") and "<" in args:
-            current.calls.add(re.search(r"<([^>+]+)>", args).group(1))
+        elif base in ("bl", "blx") and _TARGET.search(args):
+            current.calls.add(_TARGET.search(args).groups())
         elif base in ("blx", "bx") and args and args != "lr":
             current.indirect = True
-        elif base.startswith("b") and re.search(r"<([^>+]+)>$", args):
-            current.calls.add(re.search(r"<([^>+]+)>$", args).group(1))   # tail call to a function start
+        elif base.startswith("b") and _TARGET.search(args):
+            address, _ = _TARGET.search(args).groups()
+            current.calls.add((address, None))   # a tail call if it goes to a function start
     for name, function in functions.items():
-        function.calls.discard(name)
+        # objdump may label a target with another symbol of the same address (e.g. an absolute
+        # linker symbol such as _stack_size): name it by the function that starts there; a branch
+        # elsewhere stays within its function
+        targets = {starts.get(int(address, 16), label) for address, label in function.calls}
+        function.calls = targets - {None, name}
     return functions
 
 

@@ -5,7 +5,13 @@ as for the physical parameters. Every message is built by `_Table`, which carrie
 the dotted key of the table being read.
 
 `ControlSettings.vector` turns the settings into the generated controller's gain input ``k``
-through `GAIN_SOURCES`, the one map from a gain slot to the file key it comes from.
+through `GAIN_SOURCES`, the one map from a gain slot to the file key it comes from. The [controller]
+and [actuator] sections of ``control.toml`` hold settings (numbers and choices); every other section
+holds gains (numbers).
+
+``scenarios.toml`` gives, beside the trajectories and studies, what counts as a failed run ([failure],
+`FailureSettings`), the limits a run is flagged for exceeding ([limits], `LimitSettings`) and the
+motor model of the plant ([plant], `DcMotorSettings`).
 """
 
 from __future__ import annotations
@@ -25,14 +31,28 @@ from .loader import ParamsError, read_toml, toml_key
 DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
 DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
 
-RASMC_FORMS = ("printed", "model_based")
+#: The 2-RASMC as printed (21), (30); the printed law times the sign of its loop's nominal input gain
+#: (g_1 for the omega loop, psi for the v loop); the model-based equivalent control with (24)-(27).
+RASMC_FORMS = ("printed", "printed_signed", "model_based")
 #: How the PID estimates the derivative of a velocity error (see derivation/control_laws._pid).
 PID_FORMS = ("error_difference", "on_measurement", "filtered", "implicit")
-TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"), "hexagon": ("circumradius", "v_r")}
+#: How the inner loop gets v_d_dot and omega_d_dot: by the chain rule from the reference's analytic
+#: rates, or by a backward difference of the outer loop's outputs.
+REFERENCE_RATES = ("analytic", "difference")
+#: Anti-windup of the laws' integrators while a wheel torque is at its limit: frozen, or none.
+ANTI_WINDUP_FORMS = ("conditional", "none")
+#: The plant's motor: the commanded torque itself (within the limit), or a voltage-limited DC motor.
+MOTOR_MODELS = ("torque", "dc")
+TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"),
+                    "hexagon": ("circumradius", "v_r", "corner_radius")}
+_NON_NEGATIVE_SHAPE_KEYS = {"corner_radius"}   # shape keys that may be 0; every other one is > 0
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
-_CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form")
+_CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form", "reference_rates")
+_ACTUATOR_KEYS = ("torque_limit", "anti_windup")
+_SETTING_SECTIONS = ("controller", "actuator")   # sections of settings; every other one holds gains
 _CONTROL_SECTIONS = {
     "controller": _CONTROLLER_KEYS,
+    "actuator": _ACTUATOR_KEYS,
     "sliding": SLIDING_KEYS,
     "smc": ("eps_1", "eta_1", "eps_2", "eta_2"),
     "pid": ("kp_omega", "ki_omega", "kd_omega", "kp_v", "ki_v", "kd_v", "kp_theta", "ki_theta", "kd_theta",
@@ -42,8 +62,12 @@ _CONTROL_SECTIONS = {
 }
 _POSITIVE = {"gamma_1", "gamma_2"}   # gains that must be > 0; every other gain is >= 0
 
-_SCENARIO_SECTIONS = ("simulation", "trajectory", "inner_study")
-_SIMULATION_KEYS = ("substeps", "torque_limit", "log_period", "theta_limit", "initial_theta")
+_SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study")
+_SIMULATION_KEYS = ("substeps", "log_period", "initial_theta")
+_FAILURE_KEYS = ("bumper_height", "bumper_offset", "speed_limit", "saturation_time")
+_LIMITS_KEYS = ("friction_coefficient", "wheel_speed_limit")
+_PLANT_KEYS = ("motor", "dc_motor")
+_DC_MOTOR_KEYS = ("supply_voltage", "stall_torque", "stall_current", "no_load_speed")
 _MASS_STEP_KEYS = ("mass_after_step_fig6", "mass_after_step_fig7", "mass_after_step_fig8")
 _INNER_STUDY_KEYS = ("v_d", "omega_d", "duration", "mass_step_time", *_MASS_STEP_KEYS, "cases")
 
@@ -150,6 +174,21 @@ class _Table:
         return tuple(float(v) for v in value)
 
 
+def torque_bound(torque_limit: float) -> float:
+    """The per-wheel bound |tau_i| <= bound of a ``torque_limit`` setting: the value, or inf for 0 (none).
+
+    Parameters
+    ----------
+    torque_limit : float
+        ``actuator.torque_limit`` [N m], >= 0.
+
+    Returns
+    -------
+    float
+    """
+    return math.inf if torque_limit == 0 else float(torque_limit)
+
+
 class GainSource(NamedTuple):
     """Where one slot of the gain vector comes from: key `key` of section `section`, through `convert`."""
 
@@ -164,6 +203,10 @@ _GAIN_ALIASES = {
     "alpha_s": GainSource("sliding", "alpha"),   # the paper's alpha of S = alpha s_2 + s_3 (15)
     "dt": GainSource("controller", "rate_hz", lambda rate: 1.0 / rate),
     "rasmc_model_based": GainSource("controller", "rasmc_form", lambda form: float(form == "model_based")),
+    "rasmc_signed": GainSource("controller", "rasmc_form", lambda form: float(form == "printed_signed")),
+    "rates_analytic": GainSource("controller", "reference_rates", lambda form: float(form == "analytic")),
+    "torque_limit": GainSource("actuator", "torque_limit", torque_bound),   # 0 (none) -> inf
+    "anti_windup": GainSource("actuator", "anti_windup", lambda form: float(form == "conditional")),
     "pid_on_measurement": GainSource("controller", "pid_form", lambda form: float(form == "on_measurement")),
     "pid_filtered": GainSource("controller", "pid_form", lambda form: float(form == "filtered")),
     "pid_implicit": GainSource("controller", "pid_form", lambda form: float(form == "implicit")),
@@ -198,6 +241,12 @@ def _gain_sources(sections: Mapping[str, tuple[str, ...]], aliases: Mapping[str,
 GAIN_SOURCES: Mapping[str, GainSource] = MappingProxyType(_gain_sources(_CONTROL_SECTIONS, _GAIN_ALIASES))
 
 
+def _check_choice(name: str, value, choices: tuple[str, ...]) -> None:
+    """ValueError naming `name` unless `value` is one of `choices` (for the ``with_`` helpers)."""
+    if value not in choices:
+        raise ValueError(f"{name} {value!r}: expected one of {', '.join(choices)}")
+
+
 @dataclass(frozen=True)
 class ControlSettings:
     """Controller settings and gains by section and name, as in the file.
@@ -214,6 +263,13 @@ class ControlSettings:
         Section (``sliding``, ``smc``, ``pid``, ``backstepping``, ``dmlf``) -> key -> value.
     pid_form : str
         One of `PID_FORMS`.
+    reference_rates : str
+        One of `REFERENCE_RATES`: how the inner loop gets v_d_dot and omega_d_dot.
+    torque_limit : float
+        Per-wheel motor torque limit [N m], >= 0; 0 is none. The default (none) is only for settings
+        built by hand: the shipped file sets a motor's limit.
+    anti_windup : str
+        One of `ANTI_WINDUP_FORMS`: what the laws' integrators do while a wheel torque is at its limit.
     """
 
     path: Path
@@ -221,11 +277,19 @@ class ControlSettings:
     rasmc_form: str
     gains: dict[str, dict[str, float]]
     pid_form: str = PID_FORMS[0]
+    reference_rates: str = REFERENCE_RATES[0]
+    torque_limit: float = 0.0
+    anti_windup: str = ANTI_WINDUP_FORMS[0]
 
     @property
     def dt(self) -> float:
         """Control period [s], ``1 / rate_hz``."""
         return 1.0 / self.rate_hz
+
+    @property
+    def torque_bound(self) -> float:
+        """The per-wheel bound on |tau_l|, |tau_r| [N m]: `torque_limit`, or inf when it is 0."""
+        return torque_bound(self.torque_limit)
 
     def with_form(self, form: str) -> ControlSettings:
         """A copy with another 2-RASMC form.
@@ -244,15 +308,47 @@ class ControlSettings:
         ValueError
             When `form` is not one of `RASMC_FORMS`.
         """
-        if form not in RASMC_FORMS:
-            raise ValueError(f"rasmc_form {form!r}: expected one of {', '.join(RASMC_FORMS)}")
+        _check_choice("rasmc_form", form, RASMC_FORMS)
         return dataclasses.replace(self, rasmc_form=form)
 
     def with_pid_form(self, form: str) -> ControlSettings:
         """A copy with another PID form (one of `PID_FORMS`; ValueError otherwise)."""
-        if form not in PID_FORMS:
-            raise ValueError(f"pid_form {form!r}: expected one of {', '.join(PID_FORMS)}")
+        _check_choice("pid_form", form, PID_FORMS)
         return dataclasses.replace(self, pid_form=form)
+
+    def with_reference_rates(self, form: str) -> ControlSettings:
+        """A copy with another source of v_d_dot, omega_d_dot (one of `REFERENCE_RATES`; ValueError otherwise)."""
+        _check_choice("reference_rates", form, REFERENCE_RATES)
+        return dataclasses.replace(self, reference_rates=form)
+
+    def with_actuator(self, torque_limit: float | None = None, anti_windup: str | None = None) -> ControlSettings:
+        """A copy with another torque limit, anti-windup, or both; None keeps the current one.
+
+        Parameters
+        ----------
+        torque_limit : float, optional
+            Per-wheel limit [N m], a finite number >= 0; 0 is none.
+        anti_windup : str, optional
+            One of `ANTI_WINDUP_FORMS`.
+
+        Returns
+        -------
+        ControlSettings
+
+        Raises
+        ------
+        ValueError
+            When `torque_limit` is not a finite number >= 0 or `anti_windup` not one of `ANTI_WINDUP_FORMS`.
+        """
+        changes = {}
+        if torque_limit is not None:
+            if not (_is_number(torque_limit) and math.isfinite(torque_limit) and torque_limit >= 0):
+                raise ValueError(f"torque_limit {torque_limit!r}: expected a finite number >= 0 (0 = no limit)")
+            changes["torque_limit"] = float(torque_limit)
+        if anti_windup is not None:
+            _check_choice("anti_windup", anti_windup, ANTI_WINDUP_FORMS)
+            changes["anti_windup"] = anti_windup
+        return dataclasses.replace(self, **changes)
 
     def vector(self, names: tuple[str, ...], sliding: dict | None = None) -> np.ndarray:
         """The controller's gain input ``k``, one value per slot of `names`, through `GAIN_SOURCES`.
@@ -276,7 +372,9 @@ class ControlSettings:
             When a slot of `names` has no source, or `sliding` does not hold exactly `SLIDING_KEYS`.
         """
         sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form,
-                                   "pid_form": self.pid_form}, **self.gains}
+                                   "pid_form": self.pid_form, "reference_rates": self.reference_rates},
+                    "actuator": {"torque_limit": self.torque_limit, "anti_windup": self.anti_windup},
+                    **self.gains}
         if sliding is not None:
             if set(sliding) != set(SLIDING_KEYS):
                 raise ValueError(f"sliding: expected the keys {', '.join(SLIDING_KEYS)}, got {', '.join(sliding)}")
@@ -318,12 +416,16 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     rate = controller.number("rate_hz", strict=True)
     form = controller.choice("rasmc_form", RASMC_FORMS)
     pid_form = controller.choice("pid_form", PID_FORMS)
+    reference_rates = controller.choice("reference_rates", REFERENCE_RATES)
+    actuator = top.table("actuator", _ACTUATOR_KEYS)
+    torque_limit = actuator.number("torque_limit")
+    anti_windup = actuator.choice("anti_windup", ANTI_WINDUP_FORMS)
     gains = {}
     for section, keys in _CONTROL_SECTIONS.items():
-        if section != "controller":
+        if section not in _SETTING_SECTIONS:
             table = top.table(section, keys)
             gains[section] = {key: table.number(key, strict=key in _POSITIVE) for key in keys}
-    return ControlSettings(path, rate, form, gains, pid_form)
+    return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup)
 
 
 @dataclass(frozen=True)
@@ -332,21 +434,119 @@ class Trajectory:
 
     name: str
     kind: str                      # one of TRAJECTORY_KINDS
-    shape: dict[str, float]        # radius and v_r, rho and w, or circumradius and v_r
+    shape: dict[str, float]        # radius and v_r; rho and w; or circumradius, v_r and corner_radius
     start: tuple[float, float, float]
     duration: float
 
 
 @dataclass(frozen=True)
+class FailureSettings:
+    """What counts as a failed run ([failure] of ``scenarios.toml``).
+
+    Attributes
+    ----------
+    bumper_height : float
+        Height above the floor of the body's bumper tip when upright [m].
+    bumper_offset : float
+        Horizontal distance of the bumper tip from the axle when upright [m]; the body falls when the
+        bumper touches the floor (`twip.simulation.failure.fall_angle`).
+    speed_limit : float
+        |v| beyond it is a speed runaway [m/s].
+    saturation_time : float
+        A wheel torque held at the limit for longer than this fails the run [s].
+    """
+
+    bumper_height: float
+    bumper_offset: float
+    speed_limit: float
+    saturation_time: float
+
+
+@dataclass(frozen=True)
+class LimitSettings:
+    """Limits a run is flagged for exceeding, without failing ([limits] of ``scenarios.toml``).
+
+    Attributes
+    ----------
+    friction_coefficient : float
+        mu of the wheel-floor contact; a run whose required friction exceeds it is flagged.
+    wheel_speed_limit : float
+        Wheel speed relative to the body (the motor shaft's) beyond which a run is flagged [rad/s].
+    """
+
+    friction_coefficient: float
+    wheel_speed_limit: float
+
+
+@dataclass(frozen=True)
+class DcMotorSettings:
+    """Datasheet values of the DC gearmotor at each wheel ([plant.dc_motor] of ``scenarios.toml``).
+
+    Attributes
+    ----------
+    supply_voltage : float
+        Voltage the datasheet values are given at, the drive's supply [V].
+    stall_torque : float
+        Output-shaft torque at zero speed and full voltage [N m].
+    stall_current : float
+        Current at stall [A].
+    no_load_speed : float
+        Output-shaft speed at full voltage and no load [rad/s].
+    """
+
+    supply_voltage: float
+    stall_torque: float
+    stall_current: float
+    no_load_speed: float
+
+    @property
+    def resistance(self) -> float:
+        """Armature resistance [Ohm], supply_voltage / stall_current."""
+        return self.supply_voltage / self.stall_current
+
+    @property
+    def torque_constant(self) -> float:
+        """Torque per ampere at the output shaft [N m / A], stall_torque / stall_current (gearbox losses in)."""
+        return self.stall_torque / self.stall_current
+
+    @property
+    def back_emf_constant(self) -> float:
+        """Back-EMF per output-shaft speed [V s / rad], supply_voltage / no_load_speed."""
+        return self.supply_voltage / self.no_load_speed
+
+
+@dataclass(frozen=True)
 class Scenarios:
-    """The validated contents of ``scenarios.toml``; see the file for each key's meaning."""
+    """The validated contents of ``scenarios.toml``; see the file for each key's meaning.
+
+    Attributes
+    ----------
+    path : Path
+        The file they were read from.
+    substeps, log_period, initial_theta
+        [simulation]: RK4 steps per control period, logged sample period [s], theta(0) [rad].
+    failure : FailureSettings
+        [failure]: what counts as a failed run.
+    limits : LimitSettings
+        [limits]: what a run is flagged for.
+    motor : str
+        [plant] motor, one of `MOTOR_MODELS`.
+    dc_motor : DcMotorSettings
+        [plant.dc_motor], used when `motor` is ``"dc"``.
+    trajectories : dict of str to Trajectory
+        [trajectory.<name>].
+    inner_v_d, inner_omega_d, inner_duration, mass_step_time, masses_after_step, cases
+        [inner_study]; `masses_after_step` maps a figure (``fig6``...) to the body mass after the step.
+    """
 
     path: Path
     substeps: int
-    torque_limit: float
     log_period: float
-    theta_limit: float
     initial_theta: float
+    failure: FailureSettings
+    limits: LimitSettings
+    motor: str
+    dc_motor: DcMotorSettings
     trajectories: dict[str, Trajectory]
     inner_v_d: float
     inner_omega_d: float
@@ -356,12 +556,39 @@ class Scenarios:
     cases: dict[str, dict[str, float]]
 
 
+def largest_corner_radius(circumradius: float) -> float:
+    """The largest corner radius of a rounded regular hexagon: its inradius, circumradius sqrt(3) / 2.
+
+    An arc of radius rho tangent to two edges that meet at the interior angle 2 pi / 3 touches each
+    at rho tan(pi / 6) = rho / sqrt(3) from the vertex; the two arcs of an edge (of length
+    circumradius) stay on it while 2 rho / sqrt(3) <= circumradius. At equality the edges vanish and
+    the path is the inscribed circle.
+
+    Parameters
+    ----------
+    circumradius : float
+        [m].
+
+    Returns
+    -------
+    float
+        [m].
+    """
+    return circumradius * math.sqrt(3.0) / 2.0
+
+
 def _trajectory(trajectories: _Table, name: str) -> Trajectory:
     entry = trajectories.table(name, what="a table with kind, the kind's shape keys, start, duration")
     kind = entry.choice("kind", tuple(TRAJECTORY_KINDS))
     shape_keys = TRAJECTORY_KINDS[kind]
     entry.only(("kind", *shape_keys, "start", "duration"))
-    shape = {key: entry.number(key, strict=True) for key in shape_keys}
+    shape = {key: entry.number(key, strict=key not in _NON_NEGATIVE_SHAPE_KEYS) for key in shape_keys}
+    if kind == "hexagon":
+        largest = largest_corner_radius(shape["circumradius"])
+        if not shape["corner_radius"] < largest:
+            raise entry.error("corner_radius", f"expected a number < circumradius sqrt(3) / 2 = {largest:g} "
+                                               f"(the arcs' tangent points must stay on the edges), "
+                                               f"got {_shown(entry.values['corner_radius'])}")
     return Trajectory(name, kind, shape, entry.pose("start"), entry.number("duration", strict=True))
 
 
@@ -388,10 +615,23 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
 
     simulation = top.table("simulation", _SIMULATION_KEYS)
     substeps = simulation.integer("substeps", minimum=1)
-    torque_limit = simulation.number("torque_limit")
     log_period = simulation.number("log_period", strict=True)
-    theta_limit = simulation.number("theta_limit", strict=True)
     initial_theta = simulation.number("initial_theta", minimum=None)
+
+    table = top.table("failure", _FAILURE_KEYS)
+    failure = FailureSettings(
+        bumper_height=table.number("bumper_height", strict=True),
+        bumper_offset=table.number("bumper_offset", strict=True),
+        speed_limit=table.number("speed_limit", strict=True),
+        saturation_time=table.number("saturation_time"),
+    )
+    table = top.table("limits", _LIMITS_KEYS)
+    limits = LimitSettings(friction_coefficient=table.number("friction_coefficient", strict=True),
+                           wheel_speed_limit=table.number("wheel_speed_limit", strict=True))
+    plant = top.table("plant", _PLANT_KEYS)
+    motor = plant.choice("motor", MOTOR_MODELS)
+    table = plant.table("dc_motor", _DC_MOTOR_KEYS)
+    dc_motor = DcMotorSettings(**{key: table.number(key, strict=True) for key in _DC_MOTOR_KEYS})
 
     table = top.table("trajectory", what="tables trajectory.<name>")
     if not table.values:
@@ -411,8 +651,8 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
         cases[case] = {key: sliding.number(key, strict=key in _POSITIVE) for key in SLIDING_KEYS}
 
     return Scenarios(
-        path=path, substeps=substeps, torque_limit=torque_limit, log_period=log_period,
-        theta_limit=theta_limit, initial_theta=initial_theta, trajectories=trajectories,
+        path=path, substeps=substeps, log_period=log_period, initial_theta=initial_theta,
+        failure=failure, limits=limits, motor=motor, dc_motor=dc_motor, trajectories=trajectories,
         inner_v_d=v_d, inner_omega_d=omega_d, inner_duration=duration,
         mass_step_time=mass_step_time, masses_after_step=masses, cases=cases,
     )

@@ -41,6 +41,10 @@ class Backend(Protocol):
     def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """The step ``(x, r, c, k, p) -> (u, c_next, diag)`` of the generated function `name`."""
 
+    def dc_motor(self, x: np.ndarray, u: np.ndarray, motor: np.ndarray, p: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The torques DC gearmotors give for commanded torques u, and their duties."""
+
 
 def generated_module(model: str) -> ModuleType:
     """The generated NumPy module of `model` with parameters as a run-time input."""
@@ -54,6 +58,7 @@ class NumpyBackend:
         self.model = model
         self.code = generated_module(model)
         self.xdot = self.code.xdot
+        self.dc_motor = self.code.dc_motor
 
     def controller(self, name: str) -> Callable:
         return getattr(self.code, name)
@@ -66,7 +71,7 @@ class MixedBackend:
 
     def __init__(self, plant, controllers):
         self.model = f"{controllers.model}-on-{plant.model}"
-        self.code, self.xdot = plant.code, plant.xdot
+        self.code, self.xdot, self.dc_motor = plant.code, plant.xdot, plant.dc_motor
         self._controllers = controllers
 
     def controller(self, name: str) -> Callable:
@@ -127,6 +132,8 @@ class CBackend:
                            "d": len(code.DIAGNOSTICS)}
         dll, prefix = self._libraries[False]
         self.xdot = _CFunction(getattr(dll, f"{prefix}_xdot"), (n["x"], n["u"], n["p"]), (n["x"],))
+        self.dc_motor = _CFunction(getattr(dll, f"{prefix}_dc_motor"), (n["x"], n["u"], 2, n["p"]),
+                                   (n["u"], n["u"]))
 
     def controller(self, name: str) -> Callable:
         n = self._sizes

@@ -2,10 +2,12 @@
 
 The controller runs at the period of its gain vector (``dt``, 1/rate of ``params/control.toml``);
 between its updates the plant is integrated with fixed-step RK4 (`Run.substeps` steps per period).
-The plant takes its parameters at run time, so the body mass can step mid-run while the
-controller keeps its nominal parameters (the robustness study). Divergence (|theta| beyond the
-limit, or a non-finite state) stops the run and is recorded with its time. The code that runs is a
-`twip.simulation.backends.Backend`'s.
+The controller saturates its own torques (gain ``torque_limit``); the plant applies them as they
+are, or through voltage-limited DC motors (`Run.motor`). The plant takes its parameters at run
+time, so they can differ from the controller's nominal ones from the start or step mid-run (the
+robustness study). The first failure of `Run.failure` (a fall, a speed runaway, saturation held
+too long, a non-finite state) stops the run and is recorded with its reason and time. The code that
+runs is a `twip.simulation.backends.Backend`'s.
 """
 
 from __future__ import annotations
@@ -20,6 +22,10 @@ import numpy as np
 from twip.atomic import atomic_path
 
 from .backends import Backend
+from .failure import FailureCriteria, failure_reason
+
+#: Failure criteria of a run that names none: only a non-finite state or |theta| > pi/2.
+NO_LIMITS = FailureCriteria(math.pi / 2, math.inf, math.inf)
 
 
 @dataclass
@@ -31,16 +37,23 @@ class Run:
     controller : str
         Generated function name, e.g. ``control_2s_b``.
     reference : callable
-        t -> (x_r, y_r, delta_r, v_r, omega_r).
+        t -> (x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot).
     initial_state : ndarray (8,)
     duration : float
         Simulated time [s].
     gains : ndarray
-        The controller's k.
+        The controller's k (with its torque limit and anti-windup).
     nominal_parameters : ndarray (9,)
         The controller's model parameters (never changed during a run).
+    plant_parameters : ndarray (9,) or None
+        The plant's, when they differ from the nominal ones from t = 0.
     mass_step : (time, mass) or None
         The plant's body mass becomes `mass` after `time`.
+    failure : FailureCriteria
+        When the run has failed (and stops).
+    motor : (stall_torque, no_load_speed) or None
+        DC gearmotors between controller and wheels (`twip.derivation.dc_motor`); None: the wheels
+        get the controller's torques.
     """
 
     controller: str
@@ -51,9 +64,30 @@ class Run:
     nominal_parameters: np.ndarray
     mass_step: tuple[float, float] | None = None
     substeps: int = 1
-    torque_limit: float = 0.0
     log_period: float = 0.01
-    theta_limit: float = math.pi / 2
+    plant_parameters: np.ndarray | None = None
+    failure: FailureCriteria = NO_LIMITS
+    motor: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Saturation:
+    """How a run met its actuator limits (counted every control period).
+
+    Attributes
+    ----------
+    fraction : float
+        Share of the periods in which a wheel torque was at a limit (the controller's torque
+        limit, or a motor's supply voltage).
+    longest : float
+        Longest stretch at a limit without a break [s].
+    episodes : int
+        Number of such stretches.
+    """
+
+    fraction: float = 0.0
+    longest: float = 0.0
+    episodes: int = 0
 
 
 @dataclass
@@ -62,16 +96,18 @@ class RunLog:
 
     time: np.ndarray
     state: np.ndarray          # (n, 8) x, y, delta, omega, x_v, v, theta, theta_dot
-    reference: np.ndarray      # (n, 5) x_r, y_r, delta_r, v_r, omega_r
-    torques: np.ndarray        # (n, 2) tau_l, tau_r applied over the next period
-    diagnostics: np.ndarray    # (n, 13) v_d, omega_d, x_e, y_e, delta_e, e_omega, e_v, s_1, S, ...
-    controller_state: np.ndarray  # (n, 18) after the step: integrators, r_hat1, r_hat2, ...
+    reference: np.ndarray      # (n, 7) x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    torques: np.ndarray        # (n, 2) tau_l, tau_r applied to the wheels over the next period
+    diagnostics: np.ndarray    # (n, 14) v_d, omega_d, x_e, y_e, delta_e, e_omega, e_v, s_1, S, ...
+    controller_state: np.ndarray  # (n, 22) after the step: integrators, r_hat1, r_hat2, ...
     names: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    diverged_at: float | None = None
+    failed_at: float | None = None
+    failure: str | None = None
+    saturation: Saturation = Saturation()
 
     @property
-    def diverged(self) -> bool:
-        return self.diverged_at is not None
+    def failed(self) -> bool:
+        return self.failed_at is not None
 
     def column(self, name: str) -> np.ndarray:
         """A logged signal by name (state, reference, torque, diagnostic or controller state)."""
@@ -82,11 +118,13 @@ class RunLog:
 
     def save(self, path: Path) -> Path:
         """NPZ with arrays time, state, reference, torques, diagnostics, controller_state, the
-        column names of each as ``<array>_names``, and diverged_at (NaN when it did not)."""
+        column names of each as ``<array>_names``, failed_at (NaN when it did not) and failure
+        (the reason, '' when none)."""
         arrays = {group: getattr(self, group) for group in
                   ("time", "state", "reference", "torques", "diagnostics", "controller_state")}
         arrays |= {f"{group}_names": np.array(names) for group, names in self.names.items()}
-        arrays["diverged_at"] = np.array(np.nan if self.diverged_at is None else self.diverged_at)
+        arrays["failed_at"] = np.array(np.nan if self.failed_at is None else self.failed_at)
+        arrays["failure"] = np.array(self.failure or "")
         with atomic_path(path) as temporary:
             np.savez_compressed(temporary, **arrays)
         return Path(path)
@@ -113,10 +151,12 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     Returns
     -------
     RunLog
-        One row per `Run.log_period`; the run stops at divergence.
+        One row per `Run.log_period`; the run stops at its first failure.
     """
     code = backend.code
-    mass_index, theta_index = code.PARAMETERS.index("m"), code.STATE.index("theta")
+    mass_index = code.PARAMETERS.index("m")
+    theta_index, v_index = code.STATE.index("theta"), code.STATE.index("v")
+    saturated_index = code.DIAGNOSTICS.index("saturated")
     control = backend.controller(run.controller)
     dt = float(run.gains[code.GAINS.index("dt")])
     h = dt / run.substeps
@@ -124,26 +164,43 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     every = max(1, int(round(run.log_period / dt)))
     x = np.array(run.initial_state, dtype=float)
     c = np.zeros(len(code.CONTROLLER_STATE))
-    p_plant = np.array(run.nominal_parameters, dtype=float)
+    p_plant = np.array(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
+                       dtype=float)
+    motor = None if run.motor is None else np.array(run.motor, dtype=float)
     rows = {key: [] for key in ("time", "state", "reference", "torques", "diagnostics", "controller_state")}
-    diverged_at = None
+    failed_at = failure = None
+    held = longest = 0.0
+    periods_at_limit = episodes = steps = 0
     for n in range(n_steps):
+        steps += 1
         t = n * dt
         if run.mass_step is not None and t >= run.mass_step[0]:
             p_plant[mass_index] = run.mass_step[1]
         r = run.reference(t)
         u, c, diag = control(x, r, c, run.gains, run.nominal_parameters)
-        if run.torque_limit > 0:
-            u = np.clip(u, -run.torque_limit, run.torque_limit)
+        at_limit = diag[saturated_index] > 0.5
+        if motor is not None:
+            u, duty = backend.dc_motor(x, u, motor, p_plant)
+            at_limit = at_limit or bool(np.any(np.abs(duty) >= 1.0))
+        if at_limit:
+            episodes += held == 0.0
+            held += dt
+            periods_at_limit += 1
+            longest = max(longest, held)
+        else:
+            held = 0.0
         if n % every == 0:
             for key, value in zip(rows, (t, x, r, u, diag, c)):
                 rows[key].append(np.array(value, dtype=float))
         for _ in range(run.substeps):
             x = rk4(backend.xdot, x, u, p_plant, h)
-        if not np.all(np.isfinite(x)) or abs(x[theta_index]) > run.theta_limit:
-            diverged_at = t + dt
+        failure = failure_reason(run.failure, float(x[theta_index]), float(x[v_index]),
+                                 bool(np.all(np.isfinite(x))), held)
+        if failure is not None:
+            failed_at = t + dt
             break
     names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
              "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
+    saturation = Saturation(periods_at_limit / max(1, steps), longest, episodes)
     return RunLog(**{key: np.array(value) for key, value in rows.items()}, names=names,
-                  diverged_at=diverged_at)
+                  failed_at=failed_at, failure=failure, saturation=saturation)

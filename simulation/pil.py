@@ -191,7 +191,8 @@ class PilBackend:
                  prefix: str | None = None, cpu: str = DEFAULT_CPU):
         self.model = model
         self.code = generated_module(model)
-        self.xdot = (plant or NumpyBackend(model)).xdot
+        plant = plant or NumpyBackend(model)
+        self.xdot, self.dc_motor = plant.xdot, plant.dc_motor
         self.target = Target(elf, cpu)
         self.prefix = f"twip_{model}_f32_" if prefix is None else prefix
         baked = importlib.import_module(python_module(model, "baked"))

@@ -17,13 +17,26 @@ from twip.params.settings import Scenarios, Trajectory, load_control, load_scena
 
 from .backends import generated_module
 from .closed_loop import Run
+from .failure import FailureCriteria
 from .trajectories import reference
 
 
-def simulation_settings(scenarios: Scenarios) -> dict:
-    """The keyword arguments of `Run` that come from the [simulation] section."""
-    return dict(substeps=scenarios.substeps, torque_limit=scenarios.torque_limit,
-                log_period=scenarios.log_period, theta_limit=scenarios.theta_limit)
+def simulation_settings(scenarios: Scenarios, params: PhysicalParams) -> dict:
+    """The keyword arguments of `Run` that come from the scenario file: the [simulation] section,
+    the failure criteria of [failure] for the vehicle of `params`, and the [plant]'s motors."""
+    dc = scenarios.dc_motor
+    return dict(substeps=scenarios.substeps, log_period=scenarios.log_period,
+                failure=FailureCriteria.from_scenarios(scenarios, params.values["r"]),
+                motor=(dc.stall_torque, dc.no_load_speed) if scenarios.motor == "dc" else None)
+
+
+def constant_reference(v_d: float, omega_d: float):
+    """The reference of the inner-loop study (4.1.4): constant v_r = v_d and omega_r = omega_d at the
+    origin, so that the "direct" outer law hands them to the inner loop; its rates are zero."""
+    slots = generated_module("derived").REFERENCE
+    r = np.zeros(len(slots))
+    r[slots.index("v_r")], r[slots.index("omega_r")] = v_d, omega_d
+    return lambda t: r
 
 
 def initial_state(scenarios: Scenarios, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -49,13 +62,13 @@ def trajectory_run(trajectory: Trajectory, controller: str, gains: np.ndarray, p
     params : PhysicalParams
         The controller's nominal model, and the plant's.
     scenarios : Scenarios
-        Initial tilt and simulation settings.
+        Initial tilt, simulation settings, failure criteria and motors.
     duration : float, optional
         Default the trajectory's.
     """
     return Run(controller, reference(trajectory), initial_state(scenarios, trajectory.start),
                trajectory.duration if duration is None else duration, gains, np.array(params.vector()),
-               **simulation_settings(scenarios))
+               **simulation_settings(scenarios, params))
 
 
 def scenario_run(trajectory: str = "circle", combination: str = "2S-B", duration: float | None = None,

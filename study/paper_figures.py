@@ -50,7 +50,7 @@ def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Pa
     figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.2 * rows), squeeze=False)
     for axis, (panel, column, ylabel) in zip(axes.flat, panels):
         for label, log in runs.items():
-            name = label + (f" (diverged {log.diverged_at:.2f} s)" if log.diverged else "")
+            name = label + (f" (diverged {log.failed_at:.2f} s)" if log.failed else "")
             if column == "path":
                 axis.plot(log.column("x"), log.column("y"), label=name)
             else:

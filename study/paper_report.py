@@ -34,7 +34,7 @@ def paper_table_7() -> dict[tuple[str, str, str, str], str]:
 def run_kpis(log: RunLog) -> dict[tuple[str, str], float | None | str]:
     """(signal, kpi) -> value; 'diverged' for every entry of a divergent run; None: not settled."""
     keys = [(s, k) for s in SIGNALS for k in ("overshoot_pct", "settling_s")] + [("position", "cfi_pct")]
-    if log.diverged:
+    if log.failed:
         return {key: "diverged" for key in keys}
     out = {}
     for signal, column in SIGNALS.items():
@@ -100,7 +100,7 @@ def _number(value) -> float:
 
 
 def _rms_after(log: RunLog, column: str, start: float) -> float:
-    if log.diverged:
+    if log.failed:
         return math.inf
     values = log.column(column)[log.time > start]
     return float(np.sqrt(np.mean(values**2)))
@@ -111,7 +111,7 @@ def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bo
     kpis = {(t, c): run_kpis(logs[f"{t}/{c}"]) for t in TRAJECTORIES for c in COMBINATIONS}
     out = []
 
-    diverged = {t: [c for c in COMBINATIONS if logs[f"{t}/{c}"].diverged] for t in TRAJECTORIES}
+    diverged = {t: [c for c in COMBINATIONS if logs[f"{t}/{c}"].failed] for t in TRAJECTORIES}
     pid_fails = all(c in diverged[t] for t in ("trifolium", "hexagon") for c in ("P-D", "P-B"))
     pid_circle = [c for c in ("P-D", "P-B") if c in diverged["circle"]]
     out.append(("P-D and P-B diverge on the trifolium and the hexagon but track the circle (5)",
@@ -162,7 +162,7 @@ def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bo
     same = []
     for first, second in (("case1", "case2"), ("case3", "case4"), ("case5", "case6")):
         a, b = logs[f"fig5/{first}"], logs[f"fig5/{second}"]
-        if a.diverged or b.diverged:
+        if a.failed or b.failed:
             same.append((first, second, math.inf))
             continue
         scale = max(np.abs(a.column("e_v")).max(), 1e-12)
@@ -174,8 +174,8 @@ def conclusions(logs: dict[str, RunLog], step_time: float) -> list[tuple[str, bo
 
     printed = logs["printed/2-RASMC"]
     out.append(("2-RASMC as printed (tau = tau_nom + tau_com, no division by g) balances the vehicle (4.1.3)",
-                not printed.diverged,
-                f"diverged at {printed.diverged_at:.3f} s" if printed.diverged else
+                not printed.failed,
+                f"diverged at {printed.failed_at:.3f} s" if printed.failed else
                 f"final |theta| {abs(printed.column('theta')[-1]):.3g} rad"))
     return out
 

@@ -18,7 +18,7 @@ from twip.derivation.names import TABLE_5, controller_function
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
 from twip.simulation import Run, RunLog, simulate
-from twip.simulation.scenario import initial_state, simulation_settings, trajectory_run
+from twip.simulation.scenario import constant_reference, initial_state, simulation_settings, trajectory_run
 
 
 @dataclass(frozen=True)
@@ -31,21 +31,16 @@ class StudyRun:
     run: Run
 
 
-def _constant(values):
-    r = np.array(values, dtype=float)
-    return lambda t: r
-
-
 def _inner_study(names, params, control, scenarios, cases_form):
     p = np.array(params.vector())
     x0 = initial_state(scenarios)
-    r = _constant([0.0, 0.0, 0.0, scenarios.inner_v_d, scenarios.inner_omega_d])
+    r = constant_reference(scenarios.inner_v_d, scenarios.inner_omega_d)
     step_time, masses = scenarios.mass_step_time, scenarios.masses_after_step
 
     def run(controller, sliding, mass=None, form=None):
         settings = control if form is None else control.with_form(form)
         return Run(controller, r, x0, scenarios.inner_duration, settings.vector(names, sliding), p,
-                   mass_step=None if mass is None else (step_time, mass), **simulation_settings(scenarios))
+                   mass_step=None if mass is None else (step_time, mass), **simulation_settings(scenarios, params))
 
     cases = scenarios.cases
     out = [StudyRun(f"fig5/{case}", "fig5", case, run("control_rasmc_direct", cases[case], form=cases_form))
@@ -98,7 +93,7 @@ def run_all(runs: list[StudyRun], backend, log_dir: Path, progress=sys.stderr) -
         log = simulate(study.run, backend)
         log.save(Path(log_dir) / f"{study.key}.npz")
         logs[study.key] = log
-        outcome = f"diverged at {log.diverged_at:.3f} s" if log.diverged else "ok"
+        outcome = f"diverged at {log.failed_at:.3f} s" if log.failed else "ok"
         if progress is not None:
             print(f"[{index:3d}/{len(runs)}] {backend.model:7s} {study.key:24s} {outcome:22s} "
                   f"{time.perf_counter() - start:5.1f} s", file=progress, flush=True)

@@ -37,7 +37,8 @@ def _settings_text(params, control, scenarios, backend, models, seconds) -> str:
         f"`{params.path.name}` (values sha256 {params.values_sha256[:12]}...), `{control.path.name}`, "
         f"`{scenarios.path.name}`.",
         f"Controller at {control.rate_hz:g} Hz with zero-order hold; plant by RK4, {scenarios.substeps} step(s) "
-        f"per period; torque limit {scenarios.torque_limit or 'none'}; generated code run through the "
+        f"per period; torque limit {control.torque_limit or 'none'} N m per wheel, anti-windup {control.anti_windup}; "
+        f"reference rates {control.reference_rates}; generated code run through the "
         f"`{backend}` backend. Campaign wall time {seconds:.1f} s.",
         f"Every 2-RASMC result (2S-D, 2S-B, Figs. 5-8) uses the `{control.rasmc_form}` form "
         "(`controller.rasmc_form`); the run `printed/2-RASMC` is the printed form, eq. (21).",
@@ -72,8 +73,8 @@ def observations(model: str, control: ControlSettings, params: PhysicalParams, l
 
 
 def _outcome(log) -> str:
-    if log.diverged:
-        return f"diverged at {log.diverged_at:.3f} s"
+    if log.failed:
+        return f"diverged at {log.failed_at:.3f} s"
     error = float(np.hypot(log.column("x_e")[-1], log.column("y_e")[-1]))
     peak = np.abs(log.column("theta")).max()
     return f"stays upright (peak |theta| {peak:.3g} rad), final position error {error:.2g} m"

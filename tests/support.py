@@ -42,15 +42,20 @@ def random_point(seed: int):
 
 
 def random_controller_inputs(seed: int):
-    """A reference (pose, v_r in 0.1..1 m/s, omega_r up to 1 rad/s), a started controller state
-    (every difference term live), and gains in 0.1..2 with a 1 ms period and the 2-RASMC form
-    alternating with the seed."""
+    """A reference (pose, v_r in 0.1..1 m/s, omega_r up to 1 rad/s, their rates up to 0.5), a
+    started controller state (every difference term live), and gains in 0.1..2 with a 1 ms period;
+    the 2-RASMC form, the source of the reference rates and the anti-windup alternate with the seed,
+    and the torque limit (0.1..2 N m) binds for some seeds."""
     rng = np.random.default_rng(3000 + seed)
-    r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1)])
+    r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1),
+                        rng.uniform(-0.5, 0.5, 2)])
     c = np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE_NAMES) - 1), 1.0)
     k = rng.uniform(0.1, 2.0, len(GAIN_NAMES))
     k[GAIN_NAMES.index("dt")] = 1e-3
     k[GAIN_NAMES.index("rasmc_model_based")] = seed % 2
+    k[GAIN_NAMES.index("rasmc_signed")] = (seed // 2) % 2
+    k[GAIN_NAMES.index("rates_analytic")] = (seed + 1) % 2
+    k[GAIN_NAMES.index("anti_windup")] = (seed // 2 + 1) % 2
     return r, c, k
 
 
@@ -104,7 +109,7 @@ def user_environment(**changes) -> dict[str, str]:
 
 #: Shortened durations of the shipped scenario file: every run of the study, in a second or less.
 SHORT_SCENARIOS = {"duration = 30.0": "duration = 0.5", "duration = 62.83185307179586": "duration = 0.5",
-                   "duration = 48.0": "duration = 0.5", "duration = 20.0": "duration = 0.6",
+                   "duration = 47.35498207690408": "duration = 0.5", "duration = 20.0": "duration = 0.6",
                    "mass_step_time = 10.0": "mass_step_time = 0.3"}
 
 

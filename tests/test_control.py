@@ -95,7 +95,7 @@ def test_smooth_references_are_the_curve_s_derivatives(kind, shape):
     for time in np.linspace(0.3, 60.0, 17):
         (x0, y0), (x1, y1) = position(time - h), position(time + h)
         vx, vy = (x1 - x0) / (2 * h), (y1 - y0) / (2 * h)
-        x_r, y_r, delta_r, v_r, omega_r = ref(time)
+        x_r, y_r, delta_r, v_r, omega_r = ref(time)[:5]
         assert (x_r, y_r) == pytest.approx(position(time), rel=1e-12, abs=1e-12)
         assert v_r == pytest.approx(math.hypot(vx, vy), rel=1e-6)
         assert math.remainder(delta_r - math.atan2(vy, vx), 2 * math.pi) == pytest.approx(0, abs=1e-6)
@@ -110,7 +110,7 @@ def test_hexagon_reference():
     assert ref(8.0)[:2] == pytest.approx([2.0, 4.0 * math.sin(math.pi / 3)])
     assert ref(48.0)[:2] == pytest.approx([4.0, 0.0])   # one lap
     assert ref(4.0)[2] == pytest.approx(2 * math.pi / 3) and ref(12.0)[2] == pytest.approx(math.pi)
-    assert ref(30.0)[3:] == pytest.approx([0.5, 0.0])
+    assert ref(30.0)[3:5] == pytest.approx([0.5, 0.0])
 
 
 # --- closed loop --------------------------------------------------------------------------------
@@ -132,8 +132,8 @@ def _circle_run(params):
 
 def tracks_the_circle(log) -> tuple[bool, str]:
     """The closed-loop acceptance check: upright throughout, position error small at the end."""
-    if log.diverged:
-        return False, f"diverged at {log.diverged_at:.3f} s"
+    if log.failed:
+        return False, f"diverged at {log.failed_at:.3f} s"
     peak = np.abs(log.column("theta")).max()
     last = log.time > log.time[-1] - 5.0
     error = np.hypot(log.column("x_e"), log.column("y_e"))[last].max()
@@ -179,7 +179,7 @@ def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
     data = np.load(path)
     assert list(data["state_names"]) == list(numpy_circle_log.names["state"])
     assert np.array_equal(data["state"], numpy_circle_log.state)
-    assert math.isnan(float(data["diverged_at"]))
+    assert math.isnan(float(data["failed_at"]))
     assert not list(tmp_path.glob("runs/.*"))  # no temporary left behind
 
 
@@ -198,11 +198,12 @@ def test_float32_controller_tracks_the_circle_like_double(params, host_build, nu
 # --- PID forms ----------------------------------------------------------------------------------
 
 def _pid_step(form, n_filter=2.0, seed=0):
-    """One started P-D step of the derived model with the shipped gains in `form`."""
+    """One started P-D step of the derived model with the shipped gains in `form`, its reference
+    rates by backward differences and no torque limit (the forms' arithmetic is under test)."""
     from twip.simulation import NumpyBackend
 
     backend = NumpyBackend("derived")
-    control = load_control().with_pid_form(form)
+    control = load_control().with_pid_form(form).with_reference_rates("difference").with_actuator(torque_limit=0.0)
     k = control.vector(backend.code.GAINS)
     k[backend.code.GAINS.index("n_filter")] = n_filter
     state, r, c, _ = _random_controller_inputs(seed)

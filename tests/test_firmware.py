@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tests.firmware_build import ROOT, build_firmware, make
+from twip.simulation.backends import generated_module
 from twip.simulation.host_build import compile_shared
 
 pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
@@ -87,7 +88,7 @@ def canned_inputs(firmware):
 
     limit = float(re.search(r"twip_app_torque_limit = ([0-9.e+-]+)f", text).group(1))
     return numbers("twip_app_gains"), limit, numbers("twip_app_measurements").reshape(-1, 8), \
-        numbers("twip_app_references").reshape(-1, 5)
+        numbers("twip_app_references").reshape(-1, len(generated_module("derived").REFERENCE))
 
 
 def replay(library, single, gains, limit, measurements, references, code):
@@ -128,7 +129,6 @@ def test_example_boots_on_qemu_and_matches_the_host_build(firmware, tmp_path, ho
     np.testing.assert_array_equal(target_faults, host_faults)
     assert set(target_faults[20:23]) == {1, 2, 4}   # the canned NaN tilt, fallen tilt, infinite reference
 
-    from twip.simulation.backends import generated_module
     code = generated_module("derived")
     gains, limit, measurements, references = canned_inputs(firmware)
     generated = ROOT / "generated" / "derived"
@@ -177,7 +177,7 @@ def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
 
     def step(x):
         target.write("twip_pil_measurement", np.float32(x))
-        target.write("twip_pil_reference", np.float32([1.0, 0.0, 1.5, 0.5, 0.5]))
+        target.write("twip_pil_reference", np.float32([1.0, 0.0, 1.5, 0.5, 0.5, 0.0, 0.0]))
         target.call("twip_ctrl_step", *(address(f"twip_pil_{n}") for n in ("ctrl", "measurement", "reference",
                                                                            "command")))
         command = target.read("twip_pil_command", np.uint32, 3)

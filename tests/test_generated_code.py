@@ -63,7 +63,8 @@ def _inputs(spec, state, torques, seed):
     """Arguments of `spec` (without p): the random state and torques, and for the controllers
     `random_controller_inputs`."""
     r, c, k = random_controller_inputs(seed)
-    values = {"x": state, "u": torques, "r": r, "c": c, "k": k}
+    motor = np.random.default_rng(4000 + seed).uniform([0.2, 5.0], [2.0, 50.0])   # stall torque, no-load speed
+    values = {"x": state, "u": torques, "r": r, "c": c, "k": k, "motor": motor}
     return tuple(values[port.name] for port in spec.inputs)
 
 

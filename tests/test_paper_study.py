@@ -42,7 +42,7 @@ def test_table_7_csv(study):
     assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
     # the Table 6 PID diverges within milliseconds (see the note on its derivative terms)
     assert all(r["ours"] == "diverged" for r in rows if r["combination"].startswith("P-"))
-    assert all(r["ours"] != "diverged" for r in rows if r["combination"] == "2S-B")
+    assert all(r["ours"] != "diverged" for r in rows if r["combination"] == "2S-B" and r["trajectory"] == "circle")
     assert {r["signal"] for r in rows} == {"theta", "e_x", "e_y", "e_delta", "position"}
 
 

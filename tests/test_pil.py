@@ -56,7 +56,7 @@ def disagreement(pil, sil, f64) -> list[str]:
 
 def test_pil_matches_sil_within_the_float32_noise_floor(runs):
     logs, counts, _ = runs
-    assert not logs["pil"].diverged
+    assert not logs["pil"].failed
     assert disagreement(logs["pil"], logs["sil"], logs["f64"]) == []
     # the noise floor is real, and small against the signals: float32 is fit for this loop
     floor = np.abs(logs["sil"].torques - logs["f64"].torques).max()

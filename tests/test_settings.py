@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 import subprocess
 import sys
 
@@ -14,10 +16,14 @@ from twip.params.settings import (
     DEFAULT_SCENARIOS_PATH,
     GAIN_SOURCES,
     SLIDING_KEYS,
+    FailureSettings,
     GainSource,
+    LimitSettings,
+    largest_corner_radius,
     load_control,
     load_scenarios,
 )
+from twip.simulation.trajectories import hexagon_lap_length
 
 
 def test_shipped_control_file_holds_the_paper_s_tables():
@@ -33,7 +39,10 @@ def test_shipped_scenarios():
     scenarios = load_scenarios()
     assert set(scenarios.trajectories) == {"circle", "trifolium", "hexagon"}
     assert scenarios.trajectories["trifolium"].duration == pytest.approx(3.141592653589793 / 0.05)
-    assert scenarios.trajectories["hexagon"].duration == pytest.approx(6 * 4.0 / 0.5)
+    hexagon = scenarios.trajectories["hexagon"]
+    # one lap of the rounded path; the file's value is the formula's to its printed 16 digits
+    assert hexagon.duration == pytest.approx(hexagon_lap_length(4.0, 0.5) / 0.5, rel=1e-15)
+    assert hexagon.shape == {"circumradius": 4.0, "v_r": 0.5, "corner_radius": 0.5}
     assert set(scenarios.cases) == {f"case{i}" for i in range(1, 7)}
 
 
@@ -65,7 +74,7 @@ def test_bad_scenario_entries(tmp_path, old, new, expected):
 
 @pytest.mark.parametrize("old, new, expected", [
     ('rasmc_form = "model_based"', 'rasmc_form = "adaptive"',
-     "key 'controller.rasmc_form': expected one of printed, model_based"),
+     "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based"),
     ("gamma_1 = 0.125", "gamma_1 = 0.0", "key 'sliding.gamma_1': expected a finite number > 0, got 0.0"),
     ("k_x = 1.0", "k_x = -1.0", "key 'dmlf.k_x': expected a finite number >= 0"),
     ("lambda_4 = 5.0\n", "", "key 'backstepping.lambda_4': missing"),
@@ -161,7 +170,7 @@ def test_every_bad_scenario_value_is_one_line_naming_its_key(tmp_path, old, new,
 @pytest.mark.parametrize("old, new, expected", [
     ("rate_hz = 1000.0", "rate_hz = 1" + "0" * 400, "key 'controller.rate_hz': expected a finite number > 0, got 1000"),
     ('rasmc_form = "model_based"', "rasmc_form = 1",
-     "key 'controller.rasmc_form': expected one of printed, model_based, got int 1"),
+     "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based, got int 1"),
     ("[smc]", "[smc]\nk_1 = 1.0", "key 'smc.k_1': unknown; expected only eps_1, eta_1, eps_2, eta_2"),
 ])
 def test_every_bad_control_value_is_one_line_naming_its_key(tmp_path, old, new, expected):
@@ -203,7 +212,8 @@ def test_printed_form_clears_the_model_based_slot():
     printed = control.with_form("printed")
     assert printed.rasmc_form == "printed" and control.rasmc_form == "model_based"
     assert list(printed.vector(("rasmc_model_based",))) == [0.0]
-    with pytest.raises(ValueError, match="rasmc_form 'adaptive': expected one of printed, model_based"):
+    with pytest.raises(ValueError, match="rasmc_form 'adaptive': expected one of printed, printed_signed, "
+                                         "model_based"):
         control.with_form("adaptive")
 
 
@@ -250,3 +260,135 @@ def test_an_integer_of_too_many_digits_is_not_valid_toml(tmp_path, load, source)
     with pytest.raises(ParamsError, match=r"not valid TOML: Exceeds the limit") as caught:
         load(path)
     assert str(caught.value).startswith(f"{path}: ") and "\n" not in str(caught.value)
+
+
+# --- the limits of a real vehicle: [controller] reference_rates, [actuator], [failure], [limits], [plant] ---
+
+def test_shipped_actuator_and_rates():
+    control = load_control()
+    assert (control.rasmc_form, control.pid_form, control.reference_rates) == \
+        ("model_based", "error_difference", "analytic")
+    assert (control.torque_limit, control.torque_bound, control.anti_windup) == (1.37, 1.37, "conditional")
+
+
+def test_shipped_failure_limits_and_plant():
+    scenarios = load_scenarios()
+    assert scenarios.failure == FailureSettings(bumper_height=0.04, bumper_offset=0.06, speed_limit=3.0,
+                                                saturation_time=1.0)
+    assert scenarios.limits == LimitSettings(friction_coefficient=0.8, wheel_speed_limit=34.56)
+    assert scenarios.motor == "torque"
+    motor = scenarios.dc_motor
+    assert (motor.supply_voltage, motor.stall_torque, motor.stall_current, motor.no_load_speed) == \
+        (12.0, 1.37, 5.5, 34.56)
+    # the datasheet's 330 rpm, rounded to the file's 4 digits
+    assert motor.no_load_speed == pytest.approx(330 * 2 * math.pi / 60, abs=5e-3)
+    # derived constants, exact ratios of the file's values (rel 1e-15: float division only)
+    assert motor.resistance == pytest.approx(12.0 / 5.5, rel=1e-15)
+    assert motor.torque_constant == pytest.approx(1.37 / 5.5, rel=1e-15)
+    assert motor.back_emf_constant == pytest.approx(12.0 / 34.56, rel=1e-15)
+
+
+def test_new_gain_slots_by_value():
+    control = load_control()
+    k = control.vector(GAIN_SOURCES_NEW)
+    assert dict(zip(GAIN_SOURCES_NEW, k)) == {"rasmc_signed": 0.0, "rasmc_model_based": 1.0, "rates_analytic": 1.0,
+                                              "torque_limit": 1.37, "anti_windup": 1.0}
+    signed = control.with_form("printed_signed").with_reference_rates("difference")
+    assert list(signed.vector(GAIN_SOURCES_NEW[:3])) == [1.0, 0.0, 0.0]
+    assert list(control.with_form("printed").vector(("rasmc_signed", "rasmc_model_based"))) == [0.0, 0.0]
+    unlimited = control.with_actuator(torque_limit=0, anti_windup="none")
+    assert (unlimited.torque_limit, unlimited.torque_bound) == (0.0, math.inf)
+    assert list(unlimited.vector(("torque_limit", "anti_windup"))) == [math.inf, 0.0]
+    assert control.with_actuator(anti_windup="none").torque_limit == 1.37   # None keeps the other
+    assert control.with_actuator(torque_limit=2).anti_windup == "conditional"
+
+
+GAIN_SOURCES_NEW = ("rasmc_signed", "rasmc_model_based", "rates_analytic", "torque_limit", "anti_windup")
+
+
+@pytest.mark.parametrize("call, expected", [
+    (lambda c: c.with_reference_rates("numeric"), "reference_rates 'numeric': expected one of analytic, difference"),
+    (lambda c: c.with_actuator(torque_limit=-1.0), "torque_limit -1.0: expected a finite number >= 0"),
+    (lambda c: c.with_actuator(torque_limit=math.inf), "torque_limit inf: expected a finite number >= 0"),
+    (lambda c: c.with_actuator(torque_limit=math.nan), "torque_limit nan: expected a finite number >= 0"),
+    (lambda c: c.with_actuator(torque_limit="1.0"), "torque_limit '1.0': expected a finite number >= 0"),
+    (lambda c: c.with_actuator(torque_limit=True), "torque_limit True: expected a finite number >= 0"),
+    (lambda c: c.with_actuator(anti_windup="back_calculation"),
+     "anti_windup 'back_calculation': expected one of conditional, none"),
+    (lambda c: c.with_pid_form("ideal"), "pid_form 'ideal': expected one of error_difference"),
+])
+def test_copy_helpers_refuse_what_the_file_would(call, expected):
+    with pytest.raises(ValueError, match=re.escape(expected)):
+        call(load_control())
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ('reference_rates = "analytic"', 'reference_rates = "numeric"',
+     "key 'controller.reference_rates': expected one of analytic, difference, got 'numeric'"),
+    ('reference_rates = "analytic"\n', "",
+     "key 'controller.reference_rates': missing; expected one of analytic, difference"),
+    ("torque_limit = 1.37", "torque_limit = -1.37",
+     "key 'actuator.torque_limit': expected a finite number >= 0, got -1.37"),
+    ("torque_limit = 1.37", 'torque_limit = "1.37"', "key 'actuator.torque_limit': expected a number >= 0, got str"),
+    ('anti_windup = "conditional"', 'anti_windup = "back_calculation"',
+     "key 'actuator.anti_windup': expected one of conditional, none, got 'back_calculation'"),
+    ("[actuator]", "[actuator]\nrate_limit = 1.0", "key 'actuator.rate_limit': unknown; expected only torque_limit"),
+    ("[actuator]", "[actuator_old]", "key 'actuator_old': unknown section"),
+    ('rasmc_form = "model_based"', 'rasmc_form = "signed"',
+     "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based, got 'signed'"),
+])
+def test_bad_controller_and_actuator_entries(tmp_path, old, new, expected):
+    assert expected in _raises_one_line(load_control, _edited(tmp_path, DEFAULT_CONTROL_PATH, old, new))
+
+
+def test_a_missing_actuator_section_is_named(tmp_path):
+    text = DEFAULT_CONTROL_PATH.read_text()
+    path = tmp_path / "control.toml"
+    path.write_text(text[:text.index("[actuator]")] + text[text.index("[sliding]"):])
+    assert "key 'actuator': missing; expected a table with torque_limit, anti_windup" in \
+        _raises_one_line(load_control, path)
+
+
+@pytest.mark.parametrize("old, new, expected", [
+    ("bumper_height = 0.04", "bumper_height = 0.0",
+     "key 'failure.bumper_height': expected a finite number > 0, got 0.0"),
+    ("bumper_offset = 0.06", "bumper_offset = -0.1", "key 'failure.bumper_offset': expected a finite number > 0"),
+    ("speed_limit = 3.0", "speed_limit = inf", "key 'failure.speed_limit': expected a finite number > 0, got inf"),
+    ("saturation_time = 1.0", "saturation_time = -1.0", "key 'failure.saturation_time': expected a finite number >= 0"),
+    ("saturation_time = 1.0", 'saturation_time = "1 s"',
+     "key 'failure.saturation_time': expected a number >= 0, got str"),
+    ("speed_limit = 3.0 ", "", "key 'failure.speed_limit': missing; expected a number > 0"),
+    ("friction_coefficient = 0.8", "friction_coefficient = 0.0",
+     "key 'limits.friction_coefficient': expected a finite number > 0, got 0.0"),
+    ("wheel_speed_limit = 34.56", 'wheel_speed_limit = "fast"',
+     "key 'limits.wheel_speed_limit': expected a number > 0, got str 'fast'"),
+    ('motor = "torque"', 'motor = "stepper"', "key 'plant.motor': expected one of torque, dc, got 'stepper'"),
+    ('motor = "torque"', "motor = 1", "key 'plant.motor': expected one of torque, dc, got int 1"),
+    ("stall_current = 5.5", "stall_current = 0", "key 'plant.dc_motor.stall_current': expected a finite number > 0"),
+    ("no_load_speed = 34.56", "no_load_rpm = 330.0", "key 'plant.dc_motor.no_load_rpm': unknown; expected only"),
+    ("[plant.dc_motor]", "[plant.dc]", "key 'plant.dc': unknown; expected only motor, dc_motor"),
+    ("[limits]", "[limits]\ntheta_limit = 1.5",
+     "key 'limits.theta_limit': unknown; expected only friction_coefficient"),
+    ("substeps = 1 ", "torque_limit = 0.0\nsubsteps = 1 ",
+     "key 'simulation.torque_limit': unknown; expected only substeps, log_period, initial_theta"),
+    ("corner_radius = 0.5", "corner_radius = -0.5",
+     "key 'trajectory.hexagon.corner_radius': expected a finite number >= 0, got -0.5"),
+    ("corner_radius = 0.5", "corner_radius = 3.5",
+     "key 'trajectory.hexagon.corner_radius': expected a number < circumradius sqrt(3) / 2 = 3.4641 "
+     "(the arcs' tangent points must stay on the edges), got 3.5"),
+    ("corner_radius = 0.5\n", "", "key 'trajectory.hexagon.corner_radius': missing; expected a number >= 0"),
+    ("radius = 1.0\n", "radius = 1.0\ncorner_radius = 0.1\n", "key 'trajectory.circle.corner_radius': unknown"),
+])
+def test_bad_failure_limit_plant_and_hexagon_entries(tmp_path, old, new, expected):
+    assert expected in _raises_one_line(load_scenarios, _edited(tmp_path, DEFAULT_SCENARIOS_PATH, old, new))
+
+
+def test_corner_radius_just_below_the_inradius_is_valid_and_at_it_is_not(tmp_path):
+    inradius = largest_corner_radius(4.0)
+    below = math.nextafter(inradius, 0.0)
+    path = _edited(tmp_path, DEFAULT_SCENARIOS_PATH, "corner_radius = 0.5", f"corner_radius = {below!r}")
+    assert load_scenarios(path).trajectories["hexagon"].shape["corner_radius"] == below
+    path = _edited(tmp_path, DEFAULT_SCENARIOS_PATH, "corner_radius = 0.5", f"corner_radius = {inradius!r}")
+    assert "key 'trajectory.hexagon.corner_radius': expected a number <" in _raises_one_line(load_scenarios, path)
+    path = _edited(tmp_path, DEFAULT_SCENARIOS_PATH, "corner_radius = 0.5", "corner_radius = 0")
+    assert load_scenarios(path).trajectories["hexagon"].shape["corner_radius"] == 0.0   # the raw hexagon

@@ -47,7 +47,7 @@ def test_linearization_matches_the_exact_jacobian(params):
 def test_controller_iosys_steps_like_the_generated_function(shipped, params):
     code = generated_module("derived")
     system = iosys.controller_iosys("derived", "control_2s_b", shipped.gains(), params.vector())
-    x, r = np.full(8, 0.05), np.array([0.1, 0.0, 0.0, 0.5, 0.5])
+    x, r = np.full(8, 0.05), np.array([0.1, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0])
     c = np.zeros(len(code.CONTROLLER_STATE))
     u, c_next, _ = code.control_2s_b(x, r, c, shipped.gains(), np.array(params.vector()))
     inputs = np.concatenate([x, r])

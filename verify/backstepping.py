@@ -12,7 +12,7 @@ guaranteed where lambda_2 x_bar^2/2 + lambda_1 omega tanh(omega) y_e^2 + lambda_
 report gives how much of each run lies in that region. The left-out term is bounded by
 lambda_1 |y_e x_bar| |omega_dot - omega_d_dot| (1 - tanh^2 <= 1); the report gives the measured
 max |omega_dot - omega_d_dot| (omega_dot a forward difference of the log, omega_d_dot the
-backward difference the controller used). The DMLF law is checked the same way with its V.
+rate the controller used, logged). The DMLF law is checked the same way with its V.
 """
 
 from __future__ import annotations
@@ -60,12 +60,12 @@ def backstepping_along(log, inputs) -> dict:
     """The decomposition of V_dot along one 2-B run (arrays over the log's periods but the last)."""
     l1, l2, l3, l4 = _b_gains(inputs)
     dt = inputs.control.dt
-    x_e, y_e, d_e, w, v, v_d, w_d, v_r, w_r, e_v, e_w = _columns(
-        log, "x_e", "y_e", "delta_e", "omega", "v", "v_d", "omega_d", "v_r", "omega_r", "e_v", "e_omega")
+    x_e, y_e, d_e, w, v, v_d, w_d, v_r, w_r, e_v, e_w, w_d_dot = _columns(
+        log, "x_e", "y_e", "delta_e", "omega", "v", "v_d", "omega_d", "v_r", "omega_r", "e_v", "e_omega",
+        "omega_d_dot")                                              # omega_d_dot: what the controller used
     t = np.tanh(w)
     x_bar = x_e - l1 * t * y_e
     V = x_bar**2 / 2 + y_e**2 / 2 + 2 / l3 * (1 - np.cos(d_e / 2))
-    w_d_dot = np.concatenate([[0.0], np.diff(w_d) / dt])          # what the controller used
     w_dot = np.concatenate([np.diff(w) / dt, [np.nan]])
     ideal = (x_bar * (v_r * np.cos(d_e) - v_d - l1 * (1 - t**2) * w_d_dot * y_e
                       - l1 * t * (v_r * np.sin(d_e) - x_e * w))

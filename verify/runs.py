@@ -21,7 +21,7 @@ from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
 from twip.simulation import CBackend, NumpyBackend, Run, RunLog, simulate
 from twip.simulation.backends import MixedBackend, generated_module
-from twip.simulation.scenario import initial_state, simulation_settings, trajectory_run
+from twip.simulation.scenario import constant_reference, initial_state, simulation_settings, trajectory_run
 
 
 @dataclass(frozen=True)
@@ -109,10 +109,7 @@ def build_run(spec: RunSpec, inputs: VerifyInputs, duration: float | None = None
     nominal = np.array(params.vector())
     if spec.trajectory is None:
         length = scenarios.inner_duration if duration is None else min(duration, scenarios.inner_duration)
-        target = np.array([0.0, 0.0, 0.0, scenarios.inner_v_d, scenarios.inner_omega_d])
-
-        def ref(t, target=target):
-            return target
+        ref = constant_reference(scenarios.inner_v_d, scenarios.inner_omega_d)
         x0 = initial_state(scenarios)
     else:
         trajectory = scenarios.trajectories[spec.trajectory]
@@ -124,7 +121,7 @@ def build_run(spec: RunSpec, inputs: VerifyInputs, duration: float | None = None
         mass_step = (min(scenarios.mass_step_time, length / 2), scenarios.masses_after_step["fig8"])
     elif spec.plant_mass == "wrong":
         mass_step = (0.0, scenarios.masses_after_step["fig7"])
-    settings = simulation_settings(scenarios) | {"log_period": inputs.control.dt}
+    settings = simulation_settings(scenarios, params) | {"log_period": inputs.control.dt}
     return Run(spec.controller, ref, x0, length, gains, nominal, mass_step=mass_step, **settings)
 
 
@@ -140,6 +137,6 @@ def simulate_all(inputs: VerifyInputs, backend: str = "c", build_dir: Path | Non
         log = simulate(run, by_model[spec.nominal_model])
         runs[spec.name] = VerifyRun(spec, run, log, np.array(run.nominal_parameters))
         if report:
-            outcome = f"diverged at {log.diverged_at:.3f} s" if log.diverged else "ran"
+            outcome = f"diverged at {log.failed_at:.3f} s" if log.failed else "ran"
             report(f"verify: run {i}/{len(specs)} {spec.name} ({run.duration:g} s): {outcome}")
     return runs

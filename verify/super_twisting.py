@@ -123,7 +123,7 @@ def runs_check(inputs, runs) -> Check:
             within = bool(rate <= bounds[surface]) if not math.isnan(bounds[surface]) else False
             reached = reaching(log.time, log.column(surface), 0.0, step)
             again = reaching(log.time, log.column(surface), step) if step is not None else None
-            held = reached is not None and (step is None or again is not None) and not log.diverged
+            held = reached is not None and (step is None or again is not None) and not log.failed
             if within and not held:
                 contradictions.append(f"{name} {surface}")
             at_text = "" if at is None else f" at {at:.3g} s"

@@ -3,9 +3,9 @@
  * model: paper; flavour: param; target: C float32
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 42cb806975aa1d6fe6da6a9ef12d02f79d3ab8a761349081f65d00f9cfa57dbf
- * code generator: sha256 edab3d533053b46c12ee581428667470bd618ad666fdfbc6eb150c3150ca900e
- * inputs: 9d929b28199f4b22702c3309b58ffc140e5dec9e96e0834604587bbd12bfcbc9
+ * control laws: sha256 57accc44d48c0783ed05bb36f7149cb7782a2ad55d58d99b75b081ddf59626d9
+ * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
+ * inputs: e0555d3a42ac7564b74b17d5aa1b3babe7612310d8943a29a2a0a52d874c5b77
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H
@@ -58,13 +58,27 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_A_LEN 64
 /* B: dF/du, row-major 8x2 */
 #define TWIP_PAPER_PARAM_F32_B_LEN 16
+/* motor: DC gearmotor datasheet values: stall torque [N m], no-load speed [rad/s] */
+#define TWIP_PAPER_PARAM_F32_MOTOR_LEN 2
+#define TWIP_PAPER_PARAM_F32_MOTOR_STALL_TORQUE 0
+#define TWIP_PAPER_PARAM_F32_MOTOR_NO_LOAD_SPEED 1
+/* u_motor: wheel torques the motors give [N m] */
+#define TWIP_PAPER_PARAM_F32_U_MOTOR_LEN 2
+#define TWIP_PAPER_PARAM_F32_U_MOTOR_TAU_L 0
+#define TWIP_PAPER_PARAM_F32_U_MOTOR_TAU_R 1
+/* duty: V / V_s of each motor, in [-1, 1] */
+#define TWIP_PAPER_PARAM_F32_DUTY_LEN 2
+#define TWIP_PAPER_PARAM_F32_DUTY_DUTY_L 0
+#define TWIP_PAPER_PARAM_F32_DUTY_DUTY_R 1
 /* r: reference pose and velocities */
-#define TWIP_PAPER_PARAM_F32_R_LEN 5
+#define TWIP_PAPER_PARAM_F32_R_LEN 7
 #define TWIP_PAPER_PARAM_F32_R_X_R 0
 #define TWIP_PAPER_PARAM_F32_R_Y_R 1
 #define TWIP_PAPER_PARAM_F32_R_DELTA_R 2
 #define TWIP_PAPER_PARAM_F32_R_V_R 3
 #define TWIP_PAPER_PARAM_F32_R_OMEGA_R 4
+#define TWIP_PAPER_PARAM_F32_R_V_R_DOT 5
+#define TWIP_PAPER_PARAM_F32_R_OMEGA_R_DOT 6
 /* c: controller state (zeros before the first step) */
 #define TWIP_PAPER_PARAM_F32_C_LEN 22
 #define TWIP_PAPER_PARAM_F32_C_DELTA_D 0
@@ -90,7 +104,7 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_C_D_V 20
 #define TWIP_PAPER_PARAM_F32_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_PAPER_PARAM_F32_K_LEN 36
+#define TWIP_PAPER_PARAM_F32_K_LEN 40
 #define TWIP_PAPER_PARAM_F32_K_DT 0
 #define TWIP_PAPER_PARAM_F32_K_C_1 1
 #define TWIP_PAPER_PARAM_F32_K_C_2 2
@@ -103,30 +117,34 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_K_GAMMA_1 9
 #define TWIP_PAPER_PARAM_F32_K_GAMMA_2 10
 #define TWIP_PAPER_PARAM_F32_K_RASMC_MODEL_BASED 11
-#define TWIP_PAPER_PARAM_F32_K_EPS_1 12
-#define TWIP_PAPER_PARAM_F32_K_ETA_1 13
-#define TWIP_PAPER_PARAM_F32_K_EPS_2 14
-#define TWIP_PAPER_PARAM_F32_K_ETA_2 15
-#define TWIP_PAPER_PARAM_F32_K_KP_OMEGA 16
-#define TWIP_PAPER_PARAM_F32_K_KI_OMEGA 17
-#define TWIP_PAPER_PARAM_F32_K_KD_OMEGA 18
-#define TWIP_PAPER_PARAM_F32_K_KP_V 19
-#define TWIP_PAPER_PARAM_F32_K_KI_V 20
-#define TWIP_PAPER_PARAM_F32_K_KD_V 21
-#define TWIP_PAPER_PARAM_F32_K_KP_THETA 22
-#define TWIP_PAPER_PARAM_F32_K_KI_THETA 23
-#define TWIP_PAPER_PARAM_F32_K_KD_THETA 24
-#define TWIP_PAPER_PARAM_F32_K_N_FILTER 25
-#define TWIP_PAPER_PARAM_F32_K_PID_ON_MEASUREMENT 26
-#define TWIP_PAPER_PARAM_F32_K_PID_FILTERED 27
-#define TWIP_PAPER_PARAM_F32_K_PID_IMPLICIT 28
-#define TWIP_PAPER_PARAM_F32_K_LAMBDA_1 29
-#define TWIP_PAPER_PARAM_F32_K_LAMBDA_2 30
-#define TWIP_PAPER_PARAM_F32_K_LAMBDA_3 31
-#define TWIP_PAPER_PARAM_F32_K_LAMBDA_4 32
-#define TWIP_PAPER_PARAM_F32_K_K_X 33
-#define TWIP_PAPER_PARAM_F32_K_K_Y 34
-#define TWIP_PAPER_PARAM_F32_K_K_DELTA 35
+#define TWIP_PAPER_PARAM_F32_K_RASMC_SIGNED 12
+#define TWIP_PAPER_PARAM_F32_K_EPS_1 13
+#define TWIP_PAPER_PARAM_F32_K_ETA_1 14
+#define TWIP_PAPER_PARAM_F32_K_EPS_2 15
+#define TWIP_PAPER_PARAM_F32_K_ETA_2 16
+#define TWIP_PAPER_PARAM_F32_K_KP_OMEGA 17
+#define TWIP_PAPER_PARAM_F32_K_KI_OMEGA 18
+#define TWIP_PAPER_PARAM_F32_K_KD_OMEGA 19
+#define TWIP_PAPER_PARAM_F32_K_KP_V 20
+#define TWIP_PAPER_PARAM_F32_K_KI_V 21
+#define TWIP_PAPER_PARAM_F32_K_KD_V 22
+#define TWIP_PAPER_PARAM_F32_K_KP_THETA 23
+#define TWIP_PAPER_PARAM_F32_K_KI_THETA 24
+#define TWIP_PAPER_PARAM_F32_K_KD_THETA 25
+#define TWIP_PAPER_PARAM_F32_K_N_FILTER 26
+#define TWIP_PAPER_PARAM_F32_K_PID_ON_MEASUREMENT 27
+#define TWIP_PAPER_PARAM_F32_K_PID_FILTERED 28
+#define TWIP_PAPER_PARAM_F32_K_PID_IMPLICIT 29
+#define TWIP_PAPER_PARAM_F32_K_LAMBDA_1 30
+#define TWIP_PAPER_PARAM_F32_K_LAMBDA_2 31
+#define TWIP_PAPER_PARAM_F32_K_LAMBDA_3 32
+#define TWIP_PAPER_PARAM_F32_K_LAMBDA_4 33
+#define TWIP_PAPER_PARAM_F32_K_K_X 34
+#define TWIP_PAPER_PARAM_F32_K_K_Y 35
+#define TWIP_PAPER_PARAM_F32_K_K_DELTA 36
+#define TWIP_PAPER_PARAM_F32_K_RATES_ANALYTIC 37
+#define TWIP_PAPER_PARAM_F32_K_TORQUE_LIMIT 38
+#define TWIP_PAPER_PARAM_F32_K_ANTI_WINDUP 39
 /* c_next: controller state after this step */
 #define TWIP_PAPER_PARAM_F32_C_NEXT_LEN 22
 #define TWIP_PAPER_PARAM_F32_C_NEXT_DELTA_D 0
@@ -152,7 +170,7 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_C_NEXT_D_V 20
 #define TWIP_PAPER_PARAM_F32_C_NEXT_STARTED 21
 /* diag: diagnostics of this step */
-#define TWIP_PAPER_PARAM_F32_DIAG_LEN 13
+#define TWIP_PAPER_PARAM_F32_DIAG_LEN 16
 #define TWIP_PAPER_PARAM_F32_DIAG_V_D 0
 #define TWIP_PAPER_PARAM_F32_DIAG_OMEGA_D 1
 #define TWIP_PAPER_PARAM_F32_DIAG_X_E 2
@@ -166,6 +184,9 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_DIAG_SIGMA_2 10
 #define TWIP_PAPER_PARAM_F32_DIAG_TAU_OMEGA 11
 #define TWIP_PAPER_PARAM_F32_DIAG_TAU_V 12
+#define TWIP_PAPER_PARAM_F32_DIAG_SATURATED 13
+#define TWIP_PAPER_PARAM_F32_DIAG_V_D_DOT 14
+#define TWIP_PAPER_PARAM_F32_DIAG_OMEGA_D_DOT 15
 
 /**
  * @brief Plant right-hand side xdot = F(x, u): kinematics (32) and dynamics (4)-(6).
@@ -204,106 +225,117 @@ void twip_paper_param_f32_mass_matrix(const float x[TWIP_PAPER_PARAM_F32_NX], co
 void twip_paper_param_f32_linearization(const float x[TWIP_PAPER_PARAM_F32_NX], const float u[TWIP_PAPER_PARAM_F32_NU], const float p[TWIP_PAPER_PARAM_F32_NP], float A[TWIP_PAPER_PARAM_F32_A_LEN], float B[TWIP_PAPER_PARAM_F32_B_LEN]);
 
 /**
+ * @brief Torques of voltage-limited DC gearmotors for commanded torques u (twip.derivation.dc_motor).
+ * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
+ * @param[in]  u wheel motor torques [N m]: tau_l, tau_r
+ * @param[in]  motor DC gearmotor datasheet values: stall torque [N m], no-load speed [rad/s]: stall_torque, no_load_speed
+ * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+ * @param[out] u_motor wheel torques the motors give [N m]: tau_l, tau_r
+ * @param[out] duty V / V_s of each motor, in [-1, 1]: duty_l, duty_r
+ */
+void twip_paper_param_f32_dc_motor(const float x[TWIP_PAPER_PARAM_F32_NX], const float u[TWIP_PAPER_PARAM_F32_NU], const float motor[TWIP_PAPER_PARAM_F32_MOTOR_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u_motor[TWIP_PAPER_PARAM_F32_U_MOTOR_LEN], float duty[TWIP_PAPER_PARAM_F32_DUTY_LEN]);
+
+/**
  * @brief Controller step, inner loop pid, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_p_d(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_p_b(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_s_d(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_s_b(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop rasmc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_2s_d(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop rasmc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_2s_b(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop stw, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_stw_direct(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
 /**
  * @brief Controller step, inner loop rasmc, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
- * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... tau_v
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_paper_param_f32_control_rasmc_direct(const float x[TWIP_PAPER_PARAM_F32_NX], const float r[TWIP_PAPER_PARAM_F32_R_LEN], const float c[TWIP_PAPER_PARAM_F32_C_LEN], const float k[TWIP_PAPER_PARAM_F32_K_LEN], const float p[TWIP_PAPER_PARAM_F32_NP], float u[TWIP_PAPER_PARAM_F32_NU], float c_next[TWIP_PAPER_PARAM_F32_C_NEXT_LEN], float diag[TWIP_PAPER_PARAM_F32_DIAG_LEN]);
 
