@@ -145,6 +145,20 @@ def _verify(args) -> int:
     return 1 if failed else 0
 
 
+def _lqr(args) -> int:
+    from twip.params import load_params
+    from twip.params.settings import load_control
+    from twip.verify.lqr import design, toml_section
+
+    params, control = load_params(args.params), load_control(args.control)
+    gains, eigenvalues = design("derived", params.vector(), control.gains["lqr"], control.dt)
+    radius = max(float(abs(z).max()) for z in eigenvalues.values())
+    print(f"# [lqr] gains for {params.path.name} and the weights of {control.path.name} "
+          f"(discrete LQR at {control.rate_hz:g} Hz; closed-loop spectral radius {radius:.6f})")
+    print(toml_section(gains))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -198,6 +212,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=("c", "numpy"), default="c",
                    help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
     p.set_defaults(run=_paper)
+
+    p = with_params(commands.add_parser(
+        "lqr", help="design the LQR baseline's gains for these files; print the [lqr] lines to paste"))
+    p.add_argument("--control", metavar="PATH", help="controller gains and LQR weights (default: the shipped "
+                   "params/control.toml)")
+    p.set_defaults(run=_lqr)
 
     p = with_params(commands.add_parser(
         "verify", help="check the paper's stability conditions for these files; report, exit 1 on a FAIL"))

@@ -56,17 +56,19 @@ from .control_symbols import (
 from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
 
-INNER_LAWS = ("pid", "smc", "stw", "rasmc")
+INNER_LAWS = ("pid", "smc", "stw", "rasmc", "lqr")
 OUTER_LAWS = ("dmlf", "backstepping", "direct")
 
 #: Generated controllers: function name -> (inner law, outer law). The first six are Table 5
-#: (2-SMC in Table 7 is the 2-RASMC inner loop); the last two are the inner-loop study of 4.1.4,
-#: where omega_d = omega_r and v_d = v_r are given directly.
+#: (2-SMC in Table 7 is the 2-RASMC inner loop); then the inner-loop study of 4.1.4, where
+#: omega_d = omega_r and v_d = v_r are given directly; then the LQR baseline (beyond the paper)
+#: with each outer loop.
 COMBINATIONS = {
     "p_d": ("pid", "dmlf"), "p_b": ("pid", "backstepping"),
     "s_d": ("smc", "dmlf"), "s_b": ("smc", "backstepping"),
     "2s_d": ("rasmc", "dmlf"), "2s_b": ("rasmc", "backstepping"),
     "stw_direct": ("stw", "direct"), "rasmc_direct": ("rasmc", "direct"),
+    "l_d": ("lqr", "dmlf"), "l_b": ("lqr", "backstepping"), "lqr_direct": ("lqr", "direct"),
 }
 
 
@@ -239,6 +241,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
         tau_v = (-phi_2 + _super_twisting(S, k["k_3"]) + c["v_2"]) / psi            # (17)
         integrators = {"v_1": (c["v_1"], -dt * k["k_2"] * sp.sign(s_1)),            # (12)
                        "v_2": (c["v_2"], -dt * k["k_4"] * sp.sign(S))}              # (17)
+    elif inner == "lqr":  # the baseline: state feedback about upright rest, K from verify/lqr.py
+        tau_omega = -(k["lqr_k_e_delta"] * e_delta + k["lqr_k_e_omega"] * e_omega)
+        tau_v = -(k["lqr_k_e_xv"] * e_xv + k["lqr_k_e_v"] * e_v + k["lqr_k_theta"] * theta
+                  + k["lqr_k_theta_dot"] * theta_dot)
     else:  # rasmc, (18)-(31)
         model_based, signed = k["rasmc_model_based"], k["rasmc_signed"]
         loops = []

@@ -55,6 +55,8 @@ GAIN_NAMES = (
     "pid_on_measurement", "pid_filtered", "pid_implicit",  # PID form: 1 selects it; all 0: error difference
     "lambda_1", "lambda_2", "lambda_3", "lambda_4",  # backstepping (35)-(37), Table 4
     "k_x", "k_y", "k_delta",            # DMLF (direct Lyapunov tracking law of ref. [16])
+    "lqr_k_e_xv", "lqr_k_e_v", "lqr_k_theta", "lqr_k_theta_dot",  # LQR: tau_v = -K_v (e_xv, e_v, theta, theta_dot)
+    "lqr_k_e_delta", "lqr_k_e_omega",   # LQR baseline: tau_omega = -K_omega (e_delta, e_omega)
     "rates_analytic",                   # 1: v_d_dot, omega_d_dot by the chain rule; 0: backward differences
     "torque_limit",                     # |tau_l|, |tau_r| limit [N m] (inf: none)
     "anti_windup",                      # 1: every integrator frozen while a wheel torque is at the limit

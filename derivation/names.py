@@ -30,8 +30,14 @@ TABLE_5: dict[str, str] = {"P-D": "p_d", "P-B": "p_b", "S-D": "s_d", "S-B": "s_b
                            "2S-B": "2s_b"}
 
 
+#: Beyond the paper: the LQR baseline inner loop (twip.verify.lqr) with each outer loop.
+BASELINES: dict[str, str] = {"L-D": "l_d", "L-B": "l_b"}
+
+
 def controller_function(combination: str) -> str:
-    """The generated function of a Table 5 combination, e.g. ``"2S-B"`` -> ``"control_2s_b"``."""
-    if combination not in TABLE_5:
-        raise ValueError(f"combination '{combination}': expected one of {', '.join(TABLE_5)}")
-    return f"control_{TABLE_5[combination]}"
+    """The generated function of a Table 5 combination or a baseline, e.g. ``"2S-B"`` ->
+    ``"control_2s_b"``."""
+    known = TABLE_5 | BASELINES
+    if combination not in known:
+        raise ValueError(f"combination '{combination}': expected one of {', '.join(known)}")
+    return f"control_{known[combination]}"

@@ -49,6 +49,9 @@ _NON_NEGATIVE_SHAPE_KEYS = {"corner_radius"}   # shape keys that may be 0; every
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
 _CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form", "reference_rates")
 _ACTUATOR_KEYS = ("torque_limit", "anti_windup")
+#: The LQR baseline's weights (Q diagonal, R) and the gains twip.verify.lqr designs from them.
+LQR_WEIGHT_KEYS = ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot", "r_v", "q_e_delta", "q_e_omega", "r_omega")
+LQR_GAIN_KEYS = ("k_e_xv", "k_e_v", "k_theta", "k_theta_dot", "k_e_delta", "k_e_omega")
 _SETTING_SECTIONS = ("controller", "actuator")   # sections of settings; every other one holds gains
 _CONTROL_SECTIONS = {
     "controller": _CONTROLLER_KEYS,
@@ -59,8 +62,10 @@ _CONTROL_SECTIONS = {
             "n_filter"),
     "backstepping": ("lambda_1", "lambda_2", "lambda_3", "lambda_4"),
     "dmlf": ("k_x", "k_y", "k_delta"),
+    "lqr": (*LQR_WEIGHT_KEYS, *LQR_GAIN_KEYS),
 }
-_POSITIVE = {"gamma_1", "gamma_2"}   # gains that must be > 0; every other gain is >= 0
+_POSITIVE = {"gamma_1", "gamma_2", "r_v", "r_omega"}   # gains that must be > 0; others >= 0 ...
+_SIGNED = set(LQR_GAIN_KEYS)                            # ... but these, of either sign
 
 _SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study")
 _SIMULATION_KEYS = ("substeps", "log_period", "initial_theta")
@@ -210,6 +215,7 @@ _GAIN_ALIASES = {
     "pid_on_measurement": GainSource("controller", "pid_form", lambda form: float(form == "on_measurement")),
     "pid_filtered": GainSource("controller", "pid_form", lambda form: float(form == "filtered")),
     "pid_implicit": GainSource("controller", "pid_form", lambda form: float(form == "implicit")),
+    **{f"lqr_{key}": GainSource("lqr", key) for key in LQR_GAIN_KEYS},
 }
 
 
@@ -424,7 +430,8 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     for section, keys in _CONTROL_SECTIONS.items():
         if section not in _SETTING_SECTIONS:
             table = top.table(section, keys)
-            gains[section] = {key: table.number(key, strict=key in _POSITIVE) for key in keys}
+            gains[section] = {key: table.number(key, minimum=None if key in _SIGNED else 0.0, strict=key in _POSITIVE)
+                              for key in keys}
     return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup)
 
 

@@ -132,7 +132,7 @@ class CasadiBackend:
     def __init__(self, model, plant):
         from twip.codegen.registry import build_functions
 
-        self.model, self.code, self.xdot = model.name, plant.code, plant.xdot
+        self.model, self.code, self.xdot, self.dc_motor = model.name, plant.code, plant.xdot, plant.dc_motor
         self._functions = {b.spec.name: b.function for b in build_functions(model, "param", None)}
 
     def controller(self, name):

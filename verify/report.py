@@ -1,8 +1,8 @@
 """`twip verify`: every check, one report (build/verify/report.md, report.json, plots).
 
 The checks, in report order: the model (paper-diff), the linearization with python-control, the
-discrete inner loop, Theorems 1-2, the hierarchical surface, Theorems 3-4, Theorem 5, DMLF. The
-report's head gives the sha256 of the parameter, gain and scenario files (and the parameter
+LQR baseline's design, the discrete inner loop, Theorems 1-2, the hierarchical surface, Theorems
+3-4, Theorem 5, DMLF. The report's head gives the sha256 of the parameter, gain and scenario files (and the parameter
 values' hash, what generated code depends on).
 """
 
@@ -17,7 +17,7 @@ import numpy as np
 
 from twip.atomic import atomic_path, write_text
 
-from . import adaptive, backstepping, hierarchical, inner_loop, iosys, super_twisting
+from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, super_twisting
 from .outcome import Check
 from .runs import VerifyInputs, simulate_all
 
@@ -42,7 +42,8 @@ def model_check(inputs: VerifyInputs) -> Check:
 
 def static_checks(inputs: VerifyInputs) -> list[Check]:
     """Every check that needs no simulation (a second or two)."""
-    return [iosys.linearization_check(inputs.params.vector()), inner_loop.inner_loop_check(inputs),
+    return [iosys.linearization_check(inputs.params.vector()), lqr.lqr_check(inputs.params, inputs.control),
+            inner_loop.inner_loop_check(inputs),
             super_twisting.gain_check(inputs), hierarchical.zero_dynamics_check(inputs),
             hierarchical.psi_check(inputs), backstepping.theorem5_symbolic_check(),
             backstepping.dmlf_gain_check(inputs), backstepping.dmlf_symbolic_check()]
@@ -54,9 +55,9 @@ def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
             backstepping.theorem5_runs_check(inputs, runs), backstepping.dmlf_runs_check(inputs, runs)]
 
 
-_ORDER = ("model", "linearization", "inner-loop-discrete", "super-twisting-gains", "super-twisting-runs",
-          "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov", "theorem-5-algebra",
-          "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs")
+_ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "super-twisting-gains",
+          "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov",
+          "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs")
 
 
 def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:

@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 3c8e40830d4ca8ed172003601a01fc4a01fcd8d8ce1934b7e90c346170bc9ebf
+ * control laws: sha256 5b859924c2a28d45fde5c42d682e0e9c0fb13b0a8e63e00a8635b8b0d8bfeb26
  * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
- * inputs: bdcd1662ecb0f5cce04ba34906d74a543d22e7765686427d71f08dea1f17c9be
+ * inputs: 5e6bed315f1893115db00ac7027d566bd4bbdf04a43665d6b66ffd334327bbb5
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H
@@ -104,7 +104,7 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_C_D_V 20
 #define TWIP_DERIVED_PARAM_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_DERIVED_PARAM_K_LEN 40
+#define TWIP_DERIVED_PARAM_K_LEN 46
 #define TWIP_DERIVED_PARAM_K_DT 0
 #define TWIP_DERIVED_PARAM_K_C_1 1
 #define TWIP_DERIVED_PARAM_K_C_2 2
@@ -142,9 +142,15 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_K_K_X 34
 #define TWIP_DERIVED_PARAM_K_K_Y 35
 #define TWIP_DERIVED_PARAM_K_K_DELTA 36
-#define TWIP_DERIVED_PARAM_K_RATES_ANALYTIC 37
-#define TWIP_DERIVED_PARAM_K_TORQUE_LIMIT 38
-#define TWIP_DERIVED_PARAM_K_ANTI_WINDUP 39
+#define TWIP_DERIVED_PARAM_K_LQR_K_E_XV 37
+#define TWIP_DERIVED_PARAM_K_LQR_K_E_V 38
+#define TWIP_DERIVED_PARAM_K_LQR_K_THETA 39
+#define TWIP_DERIVED_PARAM_K_LQR_K_THETA_DOT 40
+#define TWIP_DERIVED_PARAM_K_LQR_K_E_DELTA 41
+#define TWIP_DERIVED_PARAM_K_LQR_K_E_OMEGA 42
+#define TWIP_DERIVED_PARAM_K_RATES_ANALYTIC 43
+#define TWIP_DERIVED_PARAM_K_TORQUE_LIMIT 44
+#define TWIP_DERIVED_PARAM_K_ANTI_WINDUP 45
 /* c_next: controller state after this step */
 #define TWIP_DERIVED_PARAM_C_NEXT_LEN 22
 #define TWIP_DERIVED_PARAM_C_NEXT_DELTA_D 0
@@ -240,7 +246,7 @@ void twip_derived_param_dc_motor(const double x[TWIP_DERIVED_PARAM_NX], const do
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -253,7 +259,7 @@ void twip_derived_param_control_p_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -266,7 +272,7 @@ void twip_derived_param_control_p_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -279,7 +285,7 @@ void twip_derived_param_control_s_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -292,7 +298,7 @@ void twip_derived_param_control_s_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -305,7 +311,7 @@ void twip_derived_param_control_2s_d(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -318,7 +324,7 @@ void twip_derived_param_control_2s_b(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -331,13 +337,52 @@ void twip_derived_param_control_stw_direct(const double x[TWIP_DERIVED_PARAM_NX]
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
  */
 void twip_derived_param_control_rasmc_direct(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
+
+/**
+ * @brief Controller step, inner loop lqr, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
+ * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+ * @param[out] u wheel motor torques [N m]: tau_l, tau_r
+ * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ */
+void twip_derived_param_control_l_d(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
+
+/**
+ * @brief Controller step, inner loop lqr, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
+ * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+ * @param[out] u wheel motor torques [N m]: tau_l, tau_r
+ * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ */
+void twip_derived_param_control_l_b(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
+
+/**
+ * @brief Controller step, inner loop lqr, outer loop direct (7)-(37): torques, next controller state, diagnostics.
+ * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
+ * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+ * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+ * @param[out] u wheel motor torques [N m]: tau_l, tau_r
+ * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ */
+void twip_derived_param_control_lqr_direct(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
 
 #ifdef __cplusplus
 } /* extern "C" */

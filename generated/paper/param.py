@@ -2,9 +2,9 @@
 # model: paper; flavour: param; target: NumPy
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
-# control laws: sha256 57accc44d48c0783ed05bb36f7149cb7782a2ad55d58d99b75b081ddf59626d9
+# control laws: sha256 28aa6f173bb54e328e89f0a4dbf39292dc7d4cdbd71ff3a5e23ce1f92a0d0909
 # code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
-# inputs: 159de23293878d8fb15a7690d7a1ba2c0d7207e2e2b0d507d9a88ad52ec505c8
+# inputs: fedf080dd6ed7c31403de7fa10bab0393e19a120ec5dcbd20ff5b7aa8c3f5344
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 
@@ -17,9 +17,9 @@ INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r', 'v_r_dot', 'omega_r_dot')
 CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
-GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'rates_analytic', 'torque_limit', 'anti_windup')
+GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'anti_windup')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot')
-CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct')}
+CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
 
 def _check(array, size, name):
     if array.ndim == 0 or array.shape[0] != size:
@@ -804,8 +804,8 @@ def control_p_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -825,14 +825,14 @@ def control_p_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = 0.5
     w2 = 1.0
     w3 = k[29]
@@ -1015,7 +1015,7 @@ def control_p_d(x, r, c, k, p):
     w60 = w60 * w67
     w58 = w58 + w60
     w62 = w62 / w58
-    w58 = k[37]
+    w58 = k[43]
     w60 = w20 * w25
     w67 = w28 * w30
     w60 = w60 - w67
@@ -1176,7 +1176,7 @@ def control_p_d(x, r, c, k, p):
     c_next_out[10] = w11
     w11 = c[11]
     c_next_out[11] = w11
-    w11 = k[39]
+    w11 = k[45]
     w39 = np.abs(w39)
     w39 = ((w0 < w39) * 1.0)
     w39 = w2 - w39
@@ -1269,8 +1269,8 @@ def control_p_b(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1290,14 +1290,14 @@ def control_p_b(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = 0.5
     w2 = 1.0
     w3 = k[29]
@@ -1364,7 +1364,7 @@ def control_p_b(x, r, c, k, p):
     w39 = w37 * w37
     w40 = w2 - w39
     w41 = w28 * w40
-    w42 = k[37]
+    w42 = k[43]
     w43 = r[6]
     w44 = -0.5
     w45 = k[33]
@@ -1743,7 +1743,7 @@ def control_p_b(x, r, c, k, p):
     c_next_out[10] = w5
     w5 = c[11]
     c_next_out[11] = w5
-    w5 = k[39]
+    w5 = k[45]
     w64 = np.abs(w64)
     w64 = ((w0 < w64) * 1.0)
     w64 = w2 - w64
@@ -1838,8 +1838,8 @@ def control_s_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1859,14 +1859,14 @@ def control_s_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = 0.5
     w2 = k[4]
     w3 = p[3]
@@ -1907,7 +1907,7 @@ def control_s_d(x, r, c, k, p):
     w22 = w22 * w15
     w4 = w4 - w22
     w22 = w1 / w4
-    w15 = k[37]
+    w15 = k[43]
     w23 = x[3]
     w24 = k[34]
     w25 = r[1]
@@ -2256,8 +2256,8 @@ def control_s_b(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -2277,14 +2277,14 @@ def control_s_b(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = 0.5
     w2 = k[4]
     w3 = p[3]
@@ -2325,7 +2325,7 @@ def control_s_b(x, r, c, k, p):
     w22 = w22 * w15
     w4 = w4 - w22
     w22 = w1 / w4
-    w15 = k[37]
+    w15 = k[43]
     w23 = x[3]
     w24 = k[31]
     w25 = r[1]
@@ -2774,8 +2774,8 @@ def control_2s_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -2795,14 +2795,14 @@ def control_2s_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = -0.5
     w2 = 1.0
     w3 = k[11]
@@ -2908,7 +2908,7 @@ def control_2s_d(x, r, c, k, p):
     w41 = w41 - w59
     w59 = w38 / w41
     w52 = c[9]
-    w60 = k[37]
+    w60 = k[43]
     w61 = k[34]
     w62 = w61 * w26
     w63 = w22 * w32
@@ -3167,7 +3167,7 @@ def control_2s_d(x, r, c, k, p):
     c_next_out[5] = w68
     w68 = k[6]
     w68 = w65 * w68
-    w73 = k[39]
+    w73 = k[45]
     w37 = np.abs(w37)
     w37 = ((w0 < w37) * 1.0)
     w37 = w2 - w37
@@ -3276,8 +3276,8 @@ def control_2s_b(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -3297,14 +3297,14 @@ def control_2s_b(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = -0.5
     w2 = 1.0
     w3 = k[11]
@@ -3440,7 +3440,7 @@ def control_2s_b(x, r, c, k, p):
     w55 = w55 - w73
     w73 = w35 / w55
     w66 = c[9]
-    w74 = k[37]
+    w74 = k[43]
     w75 = k[31]
     w76 = w75 * w39
     w77 = k[30]
@@ -3788,7 +3788,7 @@ def control_2s_b(x, r, c, k, p):
     c_next_out[5] = w88
     w88 = k[6]
     w88 = w32 * w88
-    w24 = k[39]
+    w24 = k[45]
     w23 = np.abs(w23)
     w23 = ((w0 < w23) * 1.0)
     w23 = w2 - w23
@@ -3899,8 +3899,8 @@ def control_stw_direct(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -3920,14 +3920,14 @@ def control_stw_direct(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = 0.5
     w2 = k[4]
     w3 = p[3]
@@ -3969,7 +3969,7 @@ def control_stw_direct(x, r, c, k, p):
     w4 = w4 - w22
     w22 = w1 / w4
     w15 = c[5]
-    w23 = k[37]
+    w23 = k[43]
     w24 = r[5]
     w24 = w23 * w24
     w25 = c[21]
@@ -4161,7 +4161,7 @@ def control_stw_direct(x, r, c, k, p):
     c_next_out[3] = w12
     w17 = k[6]
     w17 = w26 * w17
-    w18 = k[39]
+    w18 = k[45]
     w22 = np.abs(w22)
     w22 = ((w0 < w22) * 1.0)
     w22 = w28 - w22
@@ -4269,8 +4269,8 @@ def control_rasmc_direct(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (40, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -4290,14 +4290,14 @@ def control_rasmc_direct(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 40, 'k')
+    _check(k, 46, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
     diag_out = np.empty((16,) + _batch)
-    w0 = k[38]
+    w0 = k[44]
     w1 = -0.5
     w2 = 1.0
     w3 = k[11]
@@ -4379,7 +4379,7 @@ def control_rasmc_direct(x, r, c, k, p):
     w29 = w29 - w47
     w47 = w26 / w29
     w40 = c[9]
-    w48 = k[37]
+    w48 = k[43]
     w49 = r[5]
     w49 = w48 * w49
     w50 = k[0]
@@ -4579,7 +4579,7 @@ def control_rasmc_direct(x, r, c, k, p):
     c_next_out[5] = w15
     w15 = k[6]
     w15 = w50 * w15
-    w59 = k[39]
+    w59 = k[45]
     w25 = np.abs(w25)
     w25 = ((w0 < w25) * 1.0)
     w25 = w2 - w25
@@ -4692,4 +4692,993 @@ def control_rasmc_direct(x, r, c, k, p):
     diag_out[14] = w49
     w34 = w34 + w51
     diag_out[15] = w34
+    return u_out, c_next_out, diag_out
+
+
+def control_l_d(x, r, c, k, p):
+    """Controller step, inner loop lqr, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (16, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 46, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((16,) + _batch)
+    w0 = k[44]
+    w1 = 0.5
+    w2 = k[41]
+    w3 = w1 * w2
+    w4 = x[2]
+    w5 = 1.0
+    w6 = c[21]
+    w7 = w5 - w6
+    w8 = w4 * w7
+    w9 = w4 - w8
+    w10 = c[0]
+    w10 = w10 * w6
+    w9 = w9 - w10
+    w3 = w3 * w9
+    w11 = k[42]
+    w1 = w1 * w11
+    w12 = x[3]
+    w13 = r[4]
+    w14 = w12 - w13
+    w15 = r[3]
+    w16 = k[35]
+    w17 = r[1]
+    w18 = x[1]
+    w17 = w17 - w18
+    w18 = np.cos(w4)
+    w19 = w17 * w18
+    w20 = r[0]
+    w21 = x[0]
+    w20 = w20 - w21
+    w21 = np.sin(w4)
+    w22 = w20 * w21
+    w19 = w19 - w22
+    w22 = w16 * w19
+    w23 = k[36]
+    w24 = r[2]
+    w4 = w4 - w24
+    w25 = np.sin(w4)
+    w26 = w23 * w25
+    w22 = w22 - w26
+    w26 = w15 * w22
+    w27 = w14 - w26
+    w1 = w1 * w27
+    w3 = w3 + w1
+    w1 = -0.5
+    w28 = k[38]
+    w29 = w1 * w28
+    w30 = x[5]
+    w31 = k[34]
+    w20 = w20 * w18
+    w17 = w17 * w21
+    w20 = w20 + w17
+    w17 = w31 * w20
+    w32 = w30 - w17
+    w4 = np.cos(w4)
+    w33 = w15 * w4
+    w32 = w32 - w33
+    w29 = w29 * w32
+    w3 = w3 + w29
+    w34 = k[37]
+    w35 = w1 * w34
+    w36 = x[4]
+    w37 = c[1]
+    w37 = w6 * w37
+    w38 = w36 - w37
+    w36 = w36 * w7
+    w38 = w38 - w36
+    w35 = w35 * w38
+    w3 = w3 + w35
+    w7 = k[39]
+    w39 = w1 * w7
+    w40 = x[6]
+    w39 = w39 * w40
+    w3 = w3 + w39
+    w41 = k[40]
+    w42 = w1 * w41
+    w43 = x[7]
+    w42 = w42 * w43
+    w3 = w3 + w42
+    w44 = ((w0 < w3) * 1.0)
+    w45 = np.where(w44 != 0, w0, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w46 = -w0
+    w47 = ((w3 < w46) * 1.0)
+    w48 = np.where(w47 != 0, w46, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w47 = np.where(w47 != 0, w3, 0.0)
+    w48 = w48 + w47
+    w44 = np.where(w44 != 0, w48, 0.0)
+    w45 = w45 + w44
+    u_out[0] = w45
+    w45 = w1 * w2
+    w45 = w45 * w9
+    w1 = w1 * w11
+    w1 = w1 * w27
+    w45 = w45 + w1
+    w45 = w45 + w29
+    w45 = w45 + w35
+    w45 = w45 + w39
+    w45 = w45 + w42
+    w42 = ((w0 < w45) * 1.0)
+    w39 = np.where(w42 != 0, w0, 0.0)
+    w42 = ((w42 == 0) * 1.0)
+    w35 = ((w45 < w46) * 1.0)
+    w46 = np.where(w35 != 0, w46, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w45, 0.0)
+    w46 = w46 + w35
+    w42 = np.where(w42 != 0, w46, 0.0)
+    w39 = w39 + w42
+    u_out[1] = w39
+    w8 = w8 + w10
+    w10 = k[0]
+    w39 = w13 + w26
+    w42 = w10 * w39
+    w8 = w8 + w42
+    c_next_out[0] = w8
+    w8 = w17 + w33
+    w42 = w10 * w8
+    w42 = w42 + w37
+    w42 = w42 + w36
+    c_next_out[1] = w42
+    c_next_out[2] = w8
+    c_next_out[3] = w39
+    w42 = c[4]
+    c_next_out[4] = w42
+    w42 = c[5]
+    c_next_out[5] = w42
+    w42 = c[6]
+    c_next_out[6] = w42
+    w42 = c[7]
+    c_next_out[7] = w42
+    w42 = c[8]
+    c_next_out[8] = w42
+    w42 = c[9]
+    c_next_out[9] = w42
+    w42 = c[10]
+    c_next_out[10] = w42
+    w42 = c[11]
+    c_next_out[11] = w42
+    w42 = c[12]
+    c_next_out[12] = w42
+    w42 = c[13]
+    c_next_out[13] = w42
+    w42 = c[14]
+    c_next_out[14] = w42
+    w42 = c[15]
+    c_next_out[15] = w42
+    w42 = c[16]
+    c_next_out[16] = w42
+    w42 = c[17]
+    c_next_out[17] = w42
+    w42 = c[18]
+    c_next_out[18] = w42
+    w42 = c[19]
+    c_next_out[19] = w42
+    w42 = c[20]
+    c_next_out[20] = w42
+    c_next_out[21] = w5
+    diag_out[0] = w8
+    diag_out[1] = w39
+    diag_out[2] = w20
+    diag_out[3] = w19
+    w39 = -w25
+    w39 = np.arctan2(w39, w4)
+    diag_out[4] = w39
+    diag_out[5] = w27
+    diag_out[6] = w32
+    w39 = k[1]
+    w39 = w39 * w9
+    w14 = w14 + w39
+    w14 = w14 - w26
+    diag_out[7] = w14
+    w14 = k[4]
+    w39 = k[2]
+    w39 = w39 * w38
+    w39 = w30 + w39
+    w39 = w39 - w17
+    w39 = w39 - w33
+    w14 = w14 * w39
+    w14 = w43 + w14
+    w39 = k[3]
+    w39 = w39 * w40
+    w14 = w14 + w39
+    diag_out[8] = w14
+    w14 = 0.0
+    diag_out[9] = w14
+    diag_out[10] = w14
+    w2 = w2 * w9
+    w11 = w11 * w27
+    w2 = w2 + w11
+    w2 = -w2
+    diag_out[11] = w2
+    w28 = w28 * w32
+    w34 = w34 * w38
+    w28 = w28 + w34
+    w7 = w7 * w40
+    w28 = w28 + w7
+    w41 = w41 * w43
+    w28 = w28 + w41
+    w28 = -w28
+    diag_out[12] = w28
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w5 - w3
+    w45 = np.abs(w45)
+    w0 = ((w0 < w45) * 1.0)
+    w0 = w5 - w0
+    w3 = w3 * w0
+    w3 = w5 - w3
+    diag_out[13] = w3
+    w3 = k[43]
+    w19 = w31 * w19
+    w0 = w15 * w25
+    w19 = w19 - w0
+    w19 = w12 * w19
+    w0 = r[5]
+    w45 = w0 * w4
+    w19 = w19 + w45
+    w30 = w31 * w30
+    w45 = w18 * w18
+    w45 = w30 * w45
+    w19 = w19 - w45
+    w45 = w21 * w21
+    w30 = w30 * w45
+    w19 = w19 - w30
+    w31 = w31 * w15
+    w30 = w31 * w18
+    w45 = np.cos(w24)
+    w30 = w30 * w45
+    w19 = w19 + w30
+    w31 = w31 * w21
+    w24 = np.sin(w24)
+    w31 = w31 * w24
+    w19 = w19 + w31
+    w31 = w13 * w15
+    w31 = w31 * w25
+    w19 = w19 + w31
+    w19 = w3 * w19
+    w6 = w6 / w10
+    w5 = w5 - w3
+    w6 = w6 * w5
+    w5 = c[2]
+    w17 = w17 - w5
+    w17 = w17 + w33
+    w17 = w6 * w17
+    w19 = w19 + w17
+    diag_out[14] = w19
+    w19 = r[6]
+    w0 = w0 * w22
+    w19 = w19 + w0
+    w12 = w12 * w15
+    w20 = w16 * w20
+    w0 = w23 * w4
+    w20 = w20 + w0
+    w12 = w12 * w20
+    w19 = w19 - w12
+    w12 = w15 * w15
+    w16 = w16 * w12
+    w18 = w16 * w18
+    w18 = w18 * w24
+    w19 = w19 + w18
+    w16 = w16 * w45
+    w16 = w16 * w21
+    w19 = w19 - w16
+    w23 = w23 * w13
+    w23 = w23 * w15
+    w23 = w23 * w4
+    w19 = w19 + w23
+    w3 = w3 * w19
+    w19 = c[3]
+    w13 = w13 - w19
+    w13 = w13 + w26
+    w6 = w6 * w13
+    w3 = w3 + w6
+    diag_out[15] = w3
+    return u_out, c_next_out, diag_out
+
+
+def control_l_b(x, r, c, k, p):
+    """Controller step, inner loop lqr, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (16, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 46, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((16,) + _batch)
+    w0 = k[44]
+    w1 = 0.5
+    w2 = k[41]
+    w3 = w1 * w2
+    w4 = x[2]
+    w5 = 1.0
+    w6 = c[21]
+    w7 = w5 - w6
+    w8 = w4 * w7
+    w9 = w4 - w8
+    w10 = c[0]
+    w10 = w10 * w6
+    w9 = w9 - w10
+    w3 = w3 * w9
+    w11 = k[42]
+    w12 = w1 * w11
+    w13 = x[3]
+    w14 = r[4]
+    w15 = w13 - w14
+    w16 = k[33]
+    w17 = r[2]
+    w18 = w4 - w17
+    w19 = np.sin(w18)
+    w20 = -w19
+    w18 = np.cos(w18)
+    w20 = np.arctan2(w20, w18)
+    w21 = w1 * w20
+    w22 = np.sin(w21)
+    w23 = w16 * w22
+    w24 = w15 - w23
+    w25 = -2.0
+    w26 = k[32]
+    w27 = w25 * w26
+    w28 = r[3]
+    w29 = w27 * w28
+    w30 = r[1]
+    w31 = x[1]
+    w30 = w30 - w31
+    w31 = np.cos(w4)
+    w32 = w30 * w31
+    w33 = r[0]
+    w34 = x[0]
+    w33 = w33 - w34
+    w4 = np.sin(w4)
+    w34 = w33 * w4
+    w32 = w32 - w34
+    w29 = w29 * w32
+    w21 = np.cos(w21)
+    w34 = w29 * w21
+    w24 = w24 + w34
+    w12 = w12 * w24
+    w3 = w3 + w12
+    w12 = -0.5
+    w35 = k[38]
+    w36 = w12 * w35
+    w37 = x[5]
+    w38 = k[31]
+    w33 = w33 * w31
+    w30 = w30 * w4
+    w33 = w33 + w30
+    w30 = w38 * w33
+    w39 = w37 - w30
+    w40 = k[30]
+    w41 = w38 * w32
+    w42 = w28 * w19
+    w43 = w41 - w42
+    w44 = w40 * w43
+    w45 = np.tanh(w13)
+    w44 = w44 * w45
+    w39 = w39 + w44
+    w46 = w28 * w18
+    w39 = w39 - w46
+    w47 = w45 * w45
+    w48 = w5 - w47
+    w49 = w40 * w48
+    w50 = k[43]
+    w51 = r[6]
+    w52 = w12 * w16
+    w52 = w52 * w21
+    w26 = w26 + w26
+    w53 = w26 * w28
+    w54 = w53 * w33
+    w54 = w54 * w21
+    w52 = w52 - w54
+    w54 = w12 * w29
+    w54 = w54 * w22
+    w52 = w52 + w54
+    w52 = w13 * w52
+    w51 = w51 + w52
+    w16 = w1 * w16
+    w16 = w16 * w21
+    w1 = w1 * w29
+    w1 = w1 * w22
+    w16 = w16 + w1
+    w16 = w14 * w16
+    w51 = w51 + w16
+    w16 = r[5]
+    w1 = w26 * w16
+    w1 = w1 * w32
+    w1 = w1 * w21
+    w51 = w51 + w1
+    w1 = w28 * w28
+    w27 = w27 * w1
+    w22 = np.cos(w17)
+    w27 = w27 * w22
+    w27 = w27 * w21
+    w27 = w27 * w4
+    w51 = w51 + w27
+    w26 = w26 * w1
+    w26 = w26 * w31
+    w26 = w26 * w21
+    w17 = np.sin(w17)
+    w26 = w26 * w17
+    w51 = w51 + w26
+    w51 = w50 * w51
+    w26 = k[0]
+    w1 = w6 / w26
+    w27 = w5 - w50
+    w1 = w1 * w27
+    w27 = c[3]
+    w27 = w14 - w27
+    w27 = w27 + w23
+    w53 = w53 * w32
+    w53 = w53 * w21
+    w27 = w27 + w53
+    w27 = w1 * w27
+    w51 = w51 + w27
+    w27 = w49 * w51
+    w21 = w27 * w32
+    w39 = w39 + w21
+    w29 = w40 * w13
+    w52 = w29 * w33
+    w52 = w52 * w45
+    w39 = w39 - w52
+    w36 = w36 * w39
+    w3 = w3 + w36
+    w54 = k[37]
+    w55 = w12 * w54
+    w56 = x[4]
+    w57 = c[1]
+    w6 = w6 * w57
+    w57 = w56 - w6
+    w56 = w56 * w7
+    w57 = w57 - w56
+    w55 = w55 * w57
+    w3 = w3 + w55
+    w7 = k[39]
+    w58 = w12 * w7
+    w59 = x[6]
+    w58 = w58 * w59
+    w3 = w3 + w58
+    w60 = k[40]
+    w61 = w12 * w60
+    w62 = x[7]
+    w61 = w61 * w62
+    w3 = w3 + w61
+    w63 = ((w0 < w3) * 1.0)
+    w64 = np.where(w63 != 0, w0, 0.0)
+    w63 = ((w63 == 0) * 1.0)
+    w65 = -w0
+    w66 = ((w3 < w65) * 1.0)
+    w67 = np.where(w66 != 0, w65, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w66 = np.where(w66 != 0, w3, 0.0)
+    w67 = w67 + w66
+    w63 = np.where(w63 != 0, w67, 0.0)
+    w64 = w64 + w63
+    u_out[0] = w64
+    w64 = w12 * w2
+    w64 = w64 * w9
+    w12 = w12 * w11
+    w12 = w12 * w24
+    w64 = w64 + w12
+    w64 = w64 + w36
+    w64 = w64 + w55
+    w64 = w64 + w58
+    w64 = w64 + w61
+    w61 = ((w0 < w64) * 1.0)
+    w58 = np.where(w61 != 0, w0, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w55 = ((w64 < w65) * 1.0)
+    w65 = np.where(w55 != 0, w65, 0.0)
+    w55 = ((w55 == 0) * 1.0)
+    w55 = np.where(w55 != 0, w64, 0.0)
+    w65 = w65 + w55
+    w61 = np.where(w61 != 0, w65, 0.0)
+    w58 = w58 + w61
+    u_out[1] = w58
+    w8 = w8 + w10
+    w10 = w14 + w23
+    w10 = w10 + w53
+    w53 = w26 * w10
+    w8 = w8 + w53
+    c_next_out[0] = w8
+    w8 = w30 + w46
+    w53 = w8 - w44
+    w53 = w53 + w52
+    w53 = w53 - w21
+    w26 = w26 * w53
+    w26 = w26 + w6
+    w26 = w26 + w56
+    c_next_out[1] = w26
+    c_next_out[2] = w53
+    c_next_out[3] = w10
+    w26 = c[4]
+    c_next_out[4] = w26
+    w26 = c[5]
+    c_next_out[5] = w26
+    w26 = c[6]
+    c_next_out[6] = w26
+    w26 = c[7]
+    c_next_out[7] = w26
+    w26 = c[8]
+    c_next_out[8] = w26
+    w26 = c[9]
+    c_next_out[9] = w26
+    w26 = c[10]
+    c_next_out[10] = w26
+    w26 = c[11]
+    c_next_out[11] = w26
+    w26 = c[12]
+    c_next_out[12] = w26
+    w26 = c[13]
+    c_next_out[13] = w26
+    w26 = c[14]
+    c_next_out[14] = w26
+    w26 = c[15]
+    c_next_out[15] = w26
+    w26 = c[16]
+    c_next_out[16] = w26
+    w26 = c[17]
+    c_next_out[17] = w26
+    w26 = c[18]
+    c_next_out[18] = w26
+    w26 = c[19]
+    c_next_out[19] = w26
+    w26 = c[20]
+    c_next_out[20] = w26
+    c_next_out[21] = w5
+    diag_out[0] = w53
+    diag_out[1] = w10
+    diag_out[2] = w33
+    diag_out[3] = w32
+    diag_out[4] = w20
+    diag_out[5] = w24
+    diag_out[6] = w39
+    w20 = k[1]
+    w20 = w20 * w9
+    w15 = w15 + w20
+    w15 = w15 - w23
+    w15 = w15 + w34
+    diag_out[7] = w15
+    w15 = k[4]
+    w34 = k[2]
+    w34 = w34 * w57
+    w34 = w37 + w34
+    w34 = w34 - w30
+    w34 = w34 + w44
+    w34 = w34 - w46
+    w34 = w34 + w21
+    w34 = w34 - w52
+    w15 = w15 * w34
+    w15 = w62 + w15
+    w34 = k[3]
+    w34 = w34 * w59
+    w15 = w15 + w34
+    diag_out[8] = w15
+    w15 = 0.0
+    diag_out[9] = w15
+    diag_out[10] = w15
+    w2 = w2 * w9
+    w11 = w11 * w24
+    w2 = w2 + w11
+    w2 = -w2
+    diag_out[11] = w2
+    w35 = w35 * w39
+    w54 = w54 * w57
+    w35 = w35 + w54
+    w7 = w7 * w59
+    w35 = w35 + w7
+    w60 = w60 * w62
+    w35 = w35 + w60
+    w35 = -w35
+    diag_out[12] = w35
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w5 - w3
+    w64 = np.abs(w64)
+    w0 = ((w0 < w64) * 1.0)
+    w0 = w5 - w0
+    w3 = w3 * w0
+    w5 = w5 - w3
+    diag_out[13] = w5
+    w8 = w40 * w8
+    w8 = w8 * w45
+    w41 = w41 + w8
+    w41 = w41 - w42
+    w8 = w29 * w32
+    w8 = w8 * w45
+    w41 = w41 + w8
+    w8 = w27 * w33
+    w41 = w41 + w8
+    w13 = w13 * w41
+    w41 = w40 * w28
+    w41 = w41 * w18
+    w41 = w41 * w45
+    w42 = w42 - w41
+    w14 = w14 * w42
+    w13 = w13 + w14
+    w19 = w40 * w19
+    w19 = w19 * w45
+    w18 = w18 + w19
+    w16 = w16 * w18
+    w13 = w13 + w16
+    w16 = w40 * w33
+    w16 = w16 * w45
+    w49 = w49 * w43
+    w16 = w16 - w49
+    w48 = w29 * w48
+    w48 = w48 * w33
+    w16 = w16 + w48
+    w48 = 2.0
+    w25 = w25 * w47
+    w48 = w48 + w25
+    w48 = w40 * w48
+    w48 = w48 * w51
+    w48 = w48 * w32
+    w48 = w48 * w45
+    w16 = w16 + w48
+    w16 = w51 * w16
+    w13 = w13 + w16
+    w16 = w38 * w31
+    w40 = w40 * w38
+    w48 = w40 * w4
+    w48 = w48 * w45
+    w16 = w16 + w48
+    w48 = w29 * w31
+    w48 = w48 * w45
+    w16 = w16 + w48
+    w48 = w27 * w4
+    w16 = w16 + w48
+    w48 = w37 * w16
+    w48 = w48 * w31
+    w13 = w13 - w48
+    w40 = w40 * w31
+    w40 = w40 * w45
+    w38 = w38 * w4
+    w48 = w40 - w38
+    w27 = w27 * w31
+    w48 = w48 + w27
+    w29 = w29 * w4
+    w29 = w29 * w45
+    w48 = w48 - w29
+    w37 = w37 * w48
+    w37 = w37 * w4
+    w13 = w13 + w37
+    w16 = w28 * w16
+    w16 = w16 * w22
+    w13 = w13 + w16
+    w38 = w38 + w29
+    w38 = w38 - w40
+    w38 = w38 - w27
+    w28 = w28 * w38
+    w28 = w28 * w17
+    w13 = w13 + w28
+    w50 = w50 * w13
+    w13 = c[2]
+    w30 = w30 - w13
+    w30 = w30 + w46
+    w30 = w30 - w44
+    w30 = w30 + w52
+    w30 = w30 - w21
+    w1 = w1 * w30
+    w50 = w50 + w1
+    diag_out[14] = w50
+    diag_out[15] = w51
+    return u_out, c_next_out, diag_out
+
+
+def control_lqr_direct(x, r, c, k, p):
+    """Controller step, inner loop lqr, outer loop direct (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (46, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (16, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 46, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((16,) + _batch)
+    w0 = k[44]
+    w1 = 0.5
+    w2 = k[41]
+    w3 = w1 * w2
+    w4 = x[2]
+    w5 = 1.0
+    w6 = c[21]
+    w7 = w5 - w6
+    w8 = w4 * w7
+    w9 = w4 - w8
+    w10 = c[0]
+    w10 = w10 * w6
+    w9 = w9 - w10
+    w3 = w3 * w9
+    w11 = k[42]
+    w1 = w1 * w11
+    w12 = x[3]
+    w13 = r[4]
+    w12 = w12 - w13
+    w1 = w1 * w12
+    w3 = w3 + w1
+    w1 = -0.5
+    w14 = k[38]
+    w15 = w1 * w14
+    w16 = x[5]
+    w17 = r[3]
+    w16 = w16 - w17
+    w15 = w15 * w16
+    w3 = w3 + w15
+    w18 = k[37]
+    w19 = w1 * w18
+    w20 = x[4]
+    w21 = c[1]
+    w21 = w6 * w21
+    w22 = w20 - w21
+    w20 = w20 * w7
+    w22 = w22 - w20
+    w19 = w19 * w22
+    w3 = w3 + w19
+    w7 = k[39]
+    w23 = w1 * w7
+    w24 = x[6]
+    w23 = w23 * w24
+    w3 = w3 + w23
+    w25 = k[40]
+    w26 = w1 * w25
+    w27 = x[7]
+    w26 = w26 * w27
+    w3 = w3 + w26
+    w28 = ((w0 < w3) * 1.0)
+    w29 = np.where(w28 != 0, w0, 0.0)
+    w28 = ((w28 == 0) * 1.0)
+    w30 = -w0
+    w31 = ((w3 < w30) * 1.0)
+    w32 = np.where(w31 != 0, w30, 0.0)
+    w31 = ((w31 == 0) * 1.0)
+    w31 = np.where(w31 != 0, w3, 0.0)
+    w32 = w32 + w31
+    w28 = np.where(w28 != 0, w32, 0.0)
+    w29 = w29 + w28
+    u_out[0] = w29
+    w29 = w1 * w2
+    w29 = w29 * w9
+    w1 = w1 * w11
+    w1 = w1 * w12
+    w29 = w29 + w1
+    w29 = w29 + w15
+    w29 = w29 + w19
+    w29 = w29 + w23
+    w29 = w29 + w26
+    w26 = ((w0 < w29) * 1.0)
+    w23 = np.where(w26 != 0, w0, 0.0)
+    w26 = ((w26 == 0) * 1.0)
+    w19 = ((w29 < w30) * 1.0)
+    w30 = np.where(w19 != 0, w30, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w29, 0.0)
+    w30 = w30 + w19
+    w26 = np.where(w26 != 0, w30, 0.0)
+    w23 = w23 + w26
+    u_out[1] = w23
+    w8 = w8 + w10
+    w10 = k[0]
+    w23 = w10 * w13
+    w8 = w8 + w23
+    c_next_out[0] = w8
+    w8 = w10 * w17
+    w8 = w8 + w21
+    w8 = w8 + w20
+    c_next_out[1] = w8
+    c_next_out[2] = w17
+    c_next_out[3] = w13
+    w8 = c[4]
+    c_next_out[4] = w8
+    w8 = c[5]
+    c_next_out[5] = w8
+    w8 = c[6]
+    c_next_out[6] = w8
+    w8 = c[7]
+    c_next_out[7] = w8
+    w8 = c[8]
+    c_next_out[8] = w8
+    w8 = c[9]
+    c_next_out[9] = w8
+    w8 = c[10]
+    c_next_out[10] = w8
+    w8 = c[11]
+    c_next_out[11] = w8
+    w8 = c[12]
+    c_next_out[12] = w8
+    w8 = c[13]
+    c_next_out[13] = w8
+    w8 = c[14]
+    c_next_out[14] = w8
+    w8 = c[15]
+    c_next_out[15] = w8
+    w8 = c[16]
+    c_next_out[16] = w8
+    w8 = c[17]
+    c_next_out[17] = w8
+    w8 = c[18]
+    c_next_out[18] = w8
+    w8 = c[19]
+    c_next_out[19] = w8
+    w8 = c[20]
+    c_next_out[20] = w8
+    c_next_out[21] = w5
+    diag_out[0] = w17
+    diag_out[1] = w13
+    w8 = r[0]
+    w20 = x[0]
+    w8 = w8 - w20
+    w20 = np.cos(w4)
+    w21 = w8 * w20
+    w23 = r[1]
+    w26 = x[1]
+    w23 = w23 - w26
+    w26 = np.sin(w4)
+    w30 = w23 * w26
+    w21 = w21 + w30
+    diag_out[2] = w21
+    w23 = w23 * w20
+    w8 = w8 * w26
+    w23 = w23 - w8
+    diag_out[3] = w23
+    w23 = r[2]
+    w4 = w4 - w23
+    w23 = np.sin(w4)
+    w23 = -w23
+    w4 = np.cos(w4)
+    w23 = np.arctan2(w23, w4)
+    diag_out[4] = w23
+    diag_out[5] = w12
+    diag_out[6] = w16
+    w23 = k[1]
+    w23 = w23 * w9
+    w23 = w12 + w23
+    diag_out[7] = w23
+    w23 = k[4]
+    w4 = k[2]
+    w4 = w4 * w22
+    w4 = w16 + w4
+    w23 = w23 * w4
+    w23 = w27 + w23
+    w4 = k[3]
+    w4 = w4 * w24
+    w23 = w23 + w4
+    diag_out[8] = w23
+    w23 = 0.0
+    diag_out[9] = w23
+    diag_out[10] = w23
+    w2 = w2 * w9
+    w11 = w11 * w12
+    w2 = w2 + w11
+    w2 = -w2
+    diag_out[11] = w2
+    w14 = w14 * w16
+    w18 = w18 * w22
+    w14 = w14 + w18
+    w7 = w7 * w24
+    w14 = w14 + w7
+    w25 = w25 * w27
+    w14 = w14 + w25
+    w14 = -w14
+    diag_out[12] = w14
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w5 - w3
+    w29 = np.abs(w29)
+    w0 = ((w0 < w29) * 1.0)
+    w0 = w5 - w0
+    w3 = w3 * w0
+    w3 = w5 - w3
+    diag_out[13] = w3
+    w3 = k[43]
+    w0 = r[5]
+    w0 = w3 * w0
+    w6 = w6 / w10
+    w5 = w5 - w3
+    w6 = w6 * w5
+    w5 = c[2]
+    w17 = w17 - w5
+    w17 = w6 * w17
+    w0 = w0 + w17
+    diag_out[14] = w0
+    w0 = r[6]
+    w0 = w0 * w3
+    w3 = c[3]
+    w13 = w13 - w3
+    w6 = w6 * w13
+    w0 = w0 + w6
+    diag_out[15] = w0
     return u_out, c_next_out, diag_out

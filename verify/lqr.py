@@ -1,0 +1,121 @@
+"""The LQR baseline: a balance and velocity controller designed with python-control.
+
+Beyond the paper, the design a practitioner compares a sliding-mode loop against. At upright rest
+the linearization of the generated plant splits into the forward subsystem (x_v, v, theta,
+theta_dot) driven by tau_v = tau_l + tau_r and the yaw subsystem (delta, omega) driven by
+tau_omega = tau_r - tau_l (no coupling terms: `design` checks it). Each is discretized with a
+zero-order hold at the control period (`control.c2d`) and given the discrete LQR gain of
+`control.dlqr` for the weights of ``[lqr]`` in ``params/control.toml``; the generated laws
+``control_l_d``, ``control_l_b`` and ``control_lqr_direct`` apply
+
+    tau_v = -(k_e_xv e_xv + k_e_v e_v + k_theta theta + k_theta_dot theta_dot),
+    tau_omega = -(k_e_delta e_delta + k_e_omega e_omega),
+
+on the same errors as the sliding modes (e_xv = x_v - x_vd, e_delta = delta - delta_d). The gains
+are numbers of the settings file, like every other gain, so that the MCU gets them without
+python-control; `lqr_check` fails when they are not the design of the current vehicle and
+weights (after a parameter change), and `twip lqr` prints the section to paste.
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from twip.params import PhysicalParams
+from twip.params.settings import LQR_GAIN_KEYS, ControlSettings
+from twip.simulation.backends import generated_module
+
+from .outcome import Check
+
+#: States of each subsystem, with the weight and gain keys of ``[lqr]`` that go with them.
+FORWARD = (("x_v", "q_e_xv", "k_e_xv"), ("v", "q_e_v", "k_e_v"), ("theta", "q_theta", "k_theta"),
+           ("theta_dot", "q_theta_dot", "k_theta_dot"))
+YAW = (("delta", "q_e_delta", "k_e_delta"), ("omega", "q_e_omega", "k_e_omega"))
+#: The file's gains against a fresh design: both come from the same doubles through a Riccati
+#: solver (relative accuracy ~1e-12) and the file prints 17 digits; 1e-6 relative flags any
+#: parameter or weight change that matters and nothing else.
+DESIGN_RTOL = 1e-6
+
+
+def _subsystems(model: str, p):
+    code = generated_module(model)
+    A, B = (np.array(a).reshape(len(code.STATE), -1)
+            for a in code.linearization(np.zeros(len(code.STATE)), np.zeros(len(code.INPUTS)), np.asarray(p, float)))
+    b_v, b_omega = (B[:, 0] + B[:, 1]) / 2, (B[:, 1] - B[:, 0]) / 2   # tau_l = (tau_v - tau_omega) / 2, ...
+    forward = [code.STATE.index(name) for name, *_ in FORWARD]
+    yaw = [code.STATE.index(name) for name, *_ in YAW]
+    coupling = max(np.abs(A[np.ix_(forward, yaw)]).max(), np.abs(A[np.ix_(yaw, forward)]).max(),
+                   np.abs(b_v[yaw]).max(), np.abs(b_omega[forward]).max())
+    if coupling > 1e-12:
+        raise ArithmeticError(f"model '{model}': forward and yaw subsystems couple at upright rest ({coupling:.3g})")
+    return ((A[np.ix_(forward, forward)], b_v[forward][:, None], FORWARD, "r_v"),
+            (A[np.ix_(yaw, yaw)], b_omega[yaw][:, None], YAW, "r_omega"))
+
+
+def design(model: str, p, weights: dict[str, float], dt: float) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """The discrete LQR gains of both subsystems and their closed-loop eigenvalues.
+
+    Parameters
+    ----------
+    model : {"derived", "paper"}
+    p : sequence of float
+        Physical parameters, in the generated order.
+    weights : dict
+        ``q_*`` and ``r_*`` of the ``[lqr]`` section.
+    dt : float
+        Control period [s].
+
+    Returns
+    -------
+    gains : dict
+        ``k_e_xv``, ..., ``k_e_omega`` (the keys of ``[lqr]``).
+    eigenvalues : dict
+        "forward", "yaw" -> eigenvalues of the discrete closed loop A_d - B_d K.
+    """
+    gains, eigenvalues = {}, {}
+    for (A, B, states, r_key), label in zip(_subsystems(model, p), ("forward", "yaw")):
+        discrete = control.c2d(control.ss(A, B, np.eye(len(A)), 0), dt, method="zoh")
+        Q = np.diag([weights[q] for _, q, _ in states])
+        K, _, closed = control.dlqr(discrete.A, discrete.B, Q, [[weights[r_key]]])
+        gains |= {k: float(value) for (_, _, k), value in zip(states, np.ravel(K))}
+        eigenvalues[label] = np.asarray(closed)
+    return gains, eigenvalues
+
+
+def toml_section(gains: dict[str, float]) -> str:
+    """The gain lines of ``[lqr]``, to paste into the settings file."""
+    return "\n".join(f"{key} = {gains[key]!r}" for key in LQR_GAIN_KEYS)
+
+
+def lqr_check(params: PhysicalParams, control_settings: ControlSettings, model: str = "derived") -> Check:
+    """The file's LQR gains are the design for this vehicle and these weights, and the discrete
+    closed loops they give are stable (every |z| < 1) for both models."""
+    lqr = control_settings.gains["lqr"]
+    designed, _ = design(model, params.vector(), lqr, control_settings.dt)
+    gap = max(abs(lqr[k] - v) / max(abs(v), 1e-300) for k, v in designed.items())
+    lines = [f"Discrete LQR (`control.c2d` + `control.dlqr`) at dt = {control_settings.dt:g} s about upright rest "
+             f"of model `{model}`; weights " + ", ".join(f"{k} = {v:g}" for k, v in lqr.items() if k[0] in "qr") + ".",
+             "", "| gain | file | design |", "|---|---|---|"]
+    lines += [f"| {k} | {lqr[k]:.6g} | {v:.6g} |" for k, v in designed.items()]
+    numbers = {"designed": designed, "largest_relative_gap": gap}
+    radii = {}
+    for name in ("derived", "paper"):
+        file_gains = {k: lqr[k] for k in LQR_GAIN_KEYS}
+        for (A, B, states, _), label in zip(_subsystems(name, params.vector()), ("forward", "yaw")):
+            discrete = control.c2d(control.ss(A, B, np.eye(len(A)), 0), control_settings.dt, method="zoh")
+            K = np.array([[file_gains[k] for _, _, k in states]])
+            radii[f"{name} {label}"] = float(np.abs(np.linalg.eigvals(discrete.A - discrete.B @ K)).max())
+    lines += ["", "Spectral radius of the discrete closed loop with the file's gains: "
+              + ", ".join(f"{k} {v:.6f}" for k, v in radii.items()) + "."]
+    numbers["spectral_radius"] = radii
+    stale = gap > DESIGN_RTOL
+    unstable = [k for k, v in radii.items() if not v < 1.0]
+    problems = ([f"the [lqr] gains are not the design for these parameters and weights (relative gap {gap:.2g}); "
+                 "run `twip lqr` and paste its lines"] if stale else []) + [f"{k} unstable" for k in unstable]
+    if stale:
+        lines += ["", "Paste into `[lqr]`:", "", "```toml", toml_section(designed), "```"]
+    summary = "; ".join(problems) if problems else (
+        f"gains are the design (gap {gap:.1e}); spectral radius up to {max(radii.values()):.4f}")
+    return Check("lqr-baseline", "LQR baseline: the gains are the design, the discrete loops stable", not problems,
+                 summary, lines, numbers)
