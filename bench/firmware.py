@@ -24,7 +24,7 @@ from sympy.codegen.ast import float32, real
 
 from twip.codegen.naming import python_module
 from twip.derivation import load_model
-from twip.derivation.names import TABLE_5, controller_function
+from twip.derivation.names import BASELINES, TABLE_5, controller_function
 from twip.params import load_params
 from twip.params.settings import load_control
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
@@ -49,7 +49,7 @@ def direct_run(name: str, duration: float) -> Run:
 def controller_run(name: str, duration: float) -> Run:
     if name.endswith("_direct"):
         return direct_run(name, duration)
-    combination = {controller_function(c): c for c in TABLE_5}[name]
+    combination = {controller_function(c): c for c in TABLE_5 | BASELINES}[name]
     return scenario_run("circle", combination, duration=duration)
 
 

@@ -45,6 +45,7 @@ _OPERATIONS = {
     "fmin": (2, "{fn:fmin}({0}, {1})"),
     "fmax": (2, "{fn:fmax}({0}, {1})"),
     "lt": (2, ""),             # 1 when {0} < {1}, else 0 (a real, not a C int)
+    "le": (2, ""),             # 1 when {0} <= {1}, else 0
     "not": (1, ""),            # 1 when {0} == 0, else 0
     "if_else_zero": (2, ""),   # {1} when {0} != 0 (NaN too), else 0
 }
@@ -91,9 +92,10 @@ class Language:
                 f"({a} > {self.literal(0.0)} ? {self.literal(1.0)} : {a}))"
             )
         one, zero = self.literal(1.0), self.literal(0.0)
-        if operation == "lt":
+        if operation in ("lt", "le"):
             a, b = args
-            return f"(({a} < {b}) * 1.0)" if self.numpy else f"({a} < {b} ? {one} : {zero})"
+            relation = "<" if operation == "lt" else "<="
+            return f"(({a} {relation} {b}) * 1.0)" if self.numpy else f"({a} {relation} {b} ? {one} : {zero})"
         if operation == "not":
             a = args[0]
             return f"(({a} == 0) * 1.0)" if self.numpy else f"({a} == {zero} ? {one} : {zero})"

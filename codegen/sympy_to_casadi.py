@@ -9,6 +9,7 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
+from twip.derivation.angles import half_cos, half_sin
 from twip.derivation.saturation import saturate, saturated
 
 
@@ -78,6 +79,12 @@ class SympyToCasadi:
         if isinstance(expr, saturate):   # exactly +-limit beyond it; NaN stays NaN (fmin/fmax would drop it)
             value, limit = (self._convert(a) for a in expr.args)
             return ca.if_else(value > limit, limit, ca.if_else(value < -limit, -limit, value))
+        if isinstance(expr, (half_cos, half_sin)):   # derivation.angles: h = sqrt((1 + |c|) / 2) >= 0.707
+            s, c = (self._convert(a) for a in expr.args)
+            h = ca.sqrt((1 + ca.fabs(c)) / 2)
+            if isinstance(expr, half_cos):
+                return ca.if_else(c >= 0, h, ca.fabs(s) / (2 * h))
+            return ca.if_else(c >= 0, s / (2 * h), ca.if_else(s < 0, -h, h))
         if isinstance(expr, saturated):
             value, limit = (self._convert(a) for a in expr.args)
             return ca.fabs(value) > limit

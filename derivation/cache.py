@@ -38,7 +38,7 @@ DYNAMICS_SOURCES = {
     "paper": _COMMON_SOURCES + ("paper_model.py",),
 }
 #: Modules of the control laws (and of the motor model the laws' stage carries).
-LAW_SOURCES = ("control_symbols.py", "control_laws.py", "saturation.py", "dc_motor.py")
+LAW_SOURCES = ("control_symbols.py", "control_laws.py", "angles.py", "saturation.py", "dc_motor.py")
 STAGES = ("dynamics", "laws")
 
 _BUILDERS = {"derived": derived_model.derive, "paper": paper_model.build}

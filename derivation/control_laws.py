@@ -14,6 +14,9 @@ Conventions, written once here because the printed text is not consistent:
   with x_vd = integral of v_d, and e_xv_dot = e_v where (14) and phi_2 print e_v_dot.
 - S = alpha s_2 + s_3 (15) gives S_dot = ... + alpha (f_2 + g_2 tau_v - v_d_dot); (16) prints
   -v_d_dot without the factor alpha. Here it has it.
+- (12) prints tau_omega = (-phi_1 - k_1 |s_1|^(1/2) sign(s_1) + v_1_dot) / g_1 with the derivative of
+  v_1 and v_1_dot = -k_2 sign(s_1) + d_1_dot: the super-twisting law adds the integral v_1 itself, as
+  (17) and (23) print, and d_1 is the plant's disturbance, not part of the law.
 - 2-RASMC: z_aux_dot = -tau_nom, as (25) and (31) need; (24) prints -tau_com. sigma starts at 0
   (z_aux(0) = -z(0)); r_hat starts at 0.
 - v_d_dot and omega_d_dot (in phi_1, phi_2) come, by the gain ``rates_analytic``, either from the
@@ -39,6 +42,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .angles import resolve_angles, wrap_angle
 from .control_symbols import (
     CONTROLLER_STATE,
     CONTROLLER_STATE_NAMES,
@@ -75,7 +79,7 @@ COMBINATIONS = {
 def tracking_errors():
     """x_e, y_e, delta_e of (33), delta_e wrapped to (-pi, pi]."""
     c, s = sp.cos(delta), sp.sin(delta)
-    heading = sp.atan2(sp.sin(delta_r - delta), sp.cos(delta_r - delta))
+    heading = wrap_angle(delta_r - delta)   # atan2(sin, cos) of the difference; see angles.py
     return c * (x_r - x) + s * (y_r - y), -s * (x_r - x) + c * (y_r - y), heading
 
 
@@ -274,7 +278,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
                        e_v=e_v, s_1=s_1, S=S, sigma_1=sigma_1, sigma_2=sigma_2, tau_omega=tau_omega,
                        tau_v=tau_v, saturated=limited, v_d_dot=v_d_dot,
                        omega_d_dot=omega_d_dot)
-    return {"u": torques, "c_next": c_next, "log": sp.Matrix([diagnostics[n] for n in DIAGNOSTIC_NAMES])}
+    log = sp.Matrix([diagnostics[n] for n in DIAGNOSTIC_NAMES])
+    return {"u": resolve_angles(torques), "c_next": resolve_angles(c_next), "log": resolve_angles(log)}
 
 
 def control_expressions(f: sp.Matrix, g: sp.Matrix) -> dict[str, sp.Matrix]:

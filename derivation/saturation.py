@@ -20,9 +20,17 @@ class saturate(sp.Function):
     nargs = 2
     _imp_ = staticmethod(lambda u, limit: np.clip(u, -limit, limit))
 
+    def _ccode(self, printer):   # SymPy's own C printer (the naive baseline of bench/firmware.py)
+        u, limit = (printer._print(a) for a in self.args)
+        return f"(({u}) > ({limit}) ? ({limit}) : (({u}) < -({limit}) ? -({limit}) : ({u})))"
+
 
 class saturated(sp.Function):
     """saturated(u, limit) = 1 when |u| > limit, else 0."""
 
     nargs = 2
     _imp_ = staticmethod(lambda u, limit: (np.abs(u) > limit) * 1.0)
+
+    def _ccode(self, printer):
+        u, limit = (printer._print(a) for a in self.args)
+        return f"(({u}) > ({limit}) || ({u}) < -({limit}))"

@@ -21,7 +21,7 @@ FW_PERIODS ?= 60
 FW_BUILD ?= build/firmware
 FW_GENERATED ?= generated
 FW_CONTROLLERS := control_p_d control_p_b control_s_d control_s_b control_2s_d control_2s_b \
-	control_stw_direct control_rasmc_direct
+	control_stw_direct control_rasmc_direct control_l_d control_l_b control_lqr_direct
 FW_QEMU ?= qemu-system-arm
 
 include firmware/targets/$(FW_TARGET).mk

@@ -3,9 +3,9 @@
  * model: derived; flavour: baked; target: C double
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 5b859924c2a28d45fde5c42d682e0e9c0fb13b0a8e63e00a8635b8b0d8bfeb26
- * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
- * inputs: b55c97de1c48d69322961e545c5c6df5e3a57497cbfde581276bf9969bd1637c
+ * control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
+ * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
+ * inputs: b9f5c7b24eebb13744c5ab98a6825c3d79243ec80e8cf68b28652ccbeefc08fa
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_H

@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 5b859924c2a28d45fde5c42d682e0e9c0fb13b0a8e63e00a8635b8b0d8bfeb26
- * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
- * inputs: 5e6bed315f1893115db00ac7027d566bd4bbdf04a43665d6b66ffd334327bbb5
+ * control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
+ * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
+ * inputs: fb3d8b1a79189809b80aab9d399aa458f3c3c4d2bc1b200582ca3f0892f4f61c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H

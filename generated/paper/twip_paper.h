@@ -3,9 +3,9 @@
  * model: paper; flavour: baked; target: C double
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 28aa6f173bb54e328e89f0a4dbf39292dc7d4cdbd71ff3a5e23ce1f92a0d0909
- * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
- * inputs: 43407fa6a2ecaf59a46b6ee9a2707ba6d6f77144392c250096547dbdc4af4e78
+ * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
+ * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
+ * inputs: e86edb13def6b966a90870a43f9c59eabcb5c96d187b830d4b889f797fd8699e
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_H

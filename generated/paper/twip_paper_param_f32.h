@@ -3,9 +3,9 @@
  * model: paper; flavour: param; target: C float32
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 28aa6f173bb54e328e89f0a4dbf39292dc7d4cdbd71ff3a5e23ce1f92a0d0909
- * code generator: sha256 408fa5eb0665148c5a1ef04a3281a412f86a510724314035fda1b387e8bbc0d4
- * inputs: 70a4c9e96329ee7fa07cd59c71fadb472462f9f40dbc61f589b485a430df4a29
+ * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
+ * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
+ * inputs: a900e40adf2488aac6356043c5200bf538579b71ebda23c212a827dc848ef294
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H
