@@ -1,7 +1,8 @@
 """Benchmark of the closed loop (a report, not a test).
 
-- Simulated seconds per wall second of 2S-B on the circle (derived model, shipped files), for the
-  simulator on the generated C and on the generated NumPy code, against a baseline measured in the
+- Simulated seconds per wall second and microseconds per control step of 2S-B on the circle
+  (derived model, shipped files), for the whole run in one C call (double and float32 controller),
+  the per-step simulator on the generated C and on the generated NumPy code, against a baseline measured in the
   same run: scipy `solve_ivp` (RK45, rtol 1e-6) over each control period, on SymPy-lambdified
   plant and control law (the same laws, not generated code), with the same zero-order hold.
 - Wall time of the whole `twip paper` campaign (both models), run once into a temporary folder.
@@ -26,6 +27,7 @@ from twip.derivation import load_model
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
+from twip.simulation.whole_run import WholeRunBackend
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -64,10 +66,14 @@ def main(argv=None) -> int:
 
     run = scenario_run("circle", "2S-B", duration=args.seconds)
     with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
-        engines = {"generated C (ctypes)": CBackend("derived", Path(tmp)), "generated NumPy": NumpyBackend("derived")}
+        per_step_c, per_step_numpy = CBackend("derived", Path(tmp)), NumpyBackend("derived")
+        engines = {"whole run in C (double controller)": WholeRunBackend("derived", Path(tmp)).simulate,
+                   "whole run in C (float32 controller)": WholeRunBackend("derived", Path(tmp), single=True).simulate,
+                   "per-step, generated C (ctypes)": lambda r: simulate(r, per_step_c),
+                   "per-step, generated NumPy": lambda r: simulate(r, per_step_numpy)}
         times = {}
         for name, engine in engines.items():
-            times[name] = _timed(lambda e=engine: simulate(run, e), args.repeats)
+            times[name] = _timed(lambda e=engine: e(run), args.repeats)
             print(f"bench: {name}: {times[name]:.2f} s per run", file=sys.stderr, flush=True)
         times["baseline: lambdify + solve_ivp RK45"] = _timed(lambda: baseline(run), 1)
         print(f"bench: baseline: {times['baseline: lambdify + solve_ivp RK45']:.2f} s; now the whole `twip paper` "
@@ -80,8 +86,11 @@ def main(argv=None) -> int:
     lines = ["# Closed-loop benchmark", "",
              f"2S-B on the circle, derived model, {args.seconds:g} s simulated at "
              f"{1 / run.gains[GAIN_NAMES.index('dt')]:g} Hz; medians of {args.repeats} runs (baseline: 1 run).", "",
-             "| simulator | wall [s] | simulated s per wall s | speed-up over baseline |", "|---|---|---|---|"]
-    lines += [f"| {name} | {t:.2f} | {args.seconds / t:.1f} | {base / t:.1f}x |" for name, t in times.items()]
+             "| simulator | wall [s] | simulated s per wall s | us per control step | speed-up over baseline |",
+             "|---|---|---|---|---|"]
+    steps = args.seconds / run.gains[GAIN_NAMES.index("dt")]
+    lines += [f"| {name} | {t:.3f} | {args.seconds / t:.1f} | {1e6 * t / steps:.2f} | {base / t:.1f}x |"
+              for name, t in times.items()]
     lines += ["", f"Whole `twip paper` campaign (both models, C backend): {campaign:.1f} s wall, one run."]
     text = "\n".join(lines) + "\n"
     write_text(args.out, text)

@@ -126,11 +126,23 @@ def failure_reason(criteria: FailureCriteria, theta: float, v: float, finite: bo
         ``"saturation held > X s"``.
     """
     if not finite:
-        return "non-finite state"
+        return failure_text(criteria, "non-finite")
     if abs(theta) > criteria.fall_angle:
-        return f"fall: |theta| > {math.degrees(criteria.fall_angle):.1f} deg"
+        return failure_text(criteria, "fall")
     if abs(v) > criteria.speed_limit:
-        return f"speed runaway: |v| > {criteria.speed_limit:g} m/s"
+        return failure_text(criteria, "speed")
     if saturated_for > criteria.saturation_time:
-        return f"saturation held > {criteria.saturation_time:g} s"
+        return failure_text(criteria, "saturation")
     return None
+
+
+#: The kinds of failure, in the order `failure_reason` checks them.
+FAILURE_KINDS = ("non-finite", "fall", "speed", "saturation")
+
+
+def failure_text(criteria: FailureCriteria, kind: str) -> str:
+    """The reason `failure_reason` gives for a failure of `kind` (one of `FAILURE_KINDS`)."""
+    return {"non-finite": "non-finite state",
+            "fall": f"fall: |theta| > {math.degrees(criteria.fall_angle):.1f} deg",
+            "speed": f"speed runaway: |v| > {criteria.speed_limit:g} m/s",
+            "saturation": f"saturation held > {criteria.saturation_time:g} s"}[kind]

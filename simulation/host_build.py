@@ -28,11 +28,13 @@ def compiler() -> str:
     return found
 
 
-def compile_shared(source: Path, out_dir: Path, single: bool) -> Path:
-    """Compile one generated C file into ``<out_dir>/lib<stem>-<digest>.so``, or reuse it.
+def compile_shared(source: Path, out_dir: Path, single: bool, defines: tuple[str, ...] = (),
+                   include_dirs: tuple[Path, ...] = (), depends: tuple[Path, ...] = ()) -> Path:
+    """Compile one C file into ``<out_dir>/lib<stem>-<digest>.so``, or reuse it.
 
-    The digest covers the source, its header, the compiler and the flags, so a library in
-    `out_dir` is compiled once per content and reused by every later call (tests, summary, runs).
+    The digest covers the source, its header, the files it `depends` on (e.g. generated files it
+    includes), the compiler and the flags, so a library in `out_dir` is compiled once per content
+    and reused by every later call (tests, summary, runs).
 
     Parameters
     ----------
@@ -42,6 +44,10 @@ def compile_shared(source: Path, out_dir: Path, single: bool) -> Path:
         Folder of the library; created if needed.
     single : bool
         float32 code: adds `C_FLAGS_FLOAT32`.
+    defines, include_dirs : optional
+        ``-D`` definitions (``NAME=value``) and ``-I`` folders.
+    depends : optional
+        Further files whose content the library depends on.
 
     Raises
     ------
@@ -50,9 +56,10 @@ def compile_shared(source: Path, out_dir: Path, single: bool) -> Path:
     """
     source, out_dir = Path(source).resolve(), Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    flags = C_FLAGS + (C_FLAGS_FLOAT32 if single else ())
+    flags = (C_FLAGS + (C_FLAGS_FLOAT32 if single else ()) + tuple(f"-D{d}" for d in defines)
+             + tuple(f"-I{Path(d).resolve()}" for d in include_dirs))
     digest = hashlib.sha256("\0".join((compiler(), *flags)).encode())
-    for path in (source, source.with_suffix(".h")):
+    for path in (source, source.with_suffix(".h"), *map(Path, depends)):
         digest.update(path.read_bytes() if path.exists() else b"")
     library = out_dir / f"lib{source.stem}-{digest.hexdigest()[:16]}.so"
     if library.exists():

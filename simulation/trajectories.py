@@ -71,6 +71,14 @@ def smooth_reference(kind: str, shape: dict[str, float]):
     def reference(time: float) -> np.ndarray:
         return np.array([float(value) for value in evaluate(time)])
 
+    def table(times: np.ndarray) -> np.ndarray:
+        """The reference at every time of `times`, one row each (NumPy's vectorised functions may
+        differ from the scalar call in the last bit)."""
+        times = np.asarray(times, dtype=float)
+        return np.column_stack([np.broadcast_to(np.asarray(value, dtype=float), times.shape)
+                                for value in evaluate(times)])
+
+    reference.table = table
     return reference
 
 
