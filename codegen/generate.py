@@ -82,7 +82,19 @@ def stale_files(group: Group, params: PhysicalParams, out_dir: Path) -> list[str
 
 
 def render(group: Group, params: PhysicalParams) -> dict[str, str]:
-    """Text of every file of `group`."""
+    """Text of every file of `group` (kept for the process: a staleness check after a generation,
+    or two checks, render each group once)."""
+    key = (group.model, group.flavour, params.values_sha256 if group.flavour == "baked" else None,
+           dynamics_hash(group.model), laws_hash(group.model))
+    if key not in _RENDERED:
+        _RENDERED[key] = _render(group, params)
+    return dict(_RENDERED[key])
+
+
+_RENDERED: dict[tuple, dict[str, str]] = {}
+
+
+def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
     model = load_model(group.model)
     baked = group.flavour == "baked"
     functions = build_functions(model, group.flavour, params.vector() if baked else None)

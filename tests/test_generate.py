@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from tests.support import write_params
-from twip.codegen.generate import Group, all_groups, generate, render
+from twip.codegen.generate import Group, _render, all_groups, generate
 from twip.params import load_params
 from twip.verify.staleness import stale_generated_files
 
@@ -23,10 +23,11 @@ def test_committed_generated_is_current(params, committed_generated):
     assert not stale, "stale generated files (run `make generate` and commit): " + ", ".join(stale)
 
 
-@pytest.mark.parametrize("hash_seed", ["0", "4242"])
+@pytest.mark.parametrize("hash_seed", ["4242"])
 def test_generation_is_independent_of_hash_seed(hash_seed):
     """Byte-identical output whatever the interpreter's string-hash seed (set and dict order):
-    `twip check` passes on the committed tree."""
+    `twip check` passes on the committed tree under a fixed seed other than the one generated/ was
+    written with (every other subprocess of the suite, make's included, runs with a random one)."""
     env = dict(os.environ, PYTHONHASHSEED=hash_seed)
     result = subprocess.run([sys.executable, "-m", "twip", "check"], capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stderr
@@ -34,8 +35,9 @@ def test_generation_is_independent_of_hash_seed(hash_seed):
 
 
 def test_rendering_twice_gives_the_same_bytes(params):
+    """Two renderings from scratch (not the process's kept one)."""
     group = Group("derived", "baked")
-    assert render(group, params) == render(group, params)
+    assert _render(group, params) == _render(group, params)
 
 
 def test_staleness_names_the_stale_file(params, generated_copy):

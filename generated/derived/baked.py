@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
-# code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
-# inputs: 75682ad4df683c37b098ff65afd795b0f2dbfa31f29e3f9a74218e5b9edc6fe6
+# code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+# inputs: c5a78ecfcda47e6cdc23a06ec30efad10da0dc9a0e20ec3f06d5457f74440875
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameter values baked in as constants): generated NumPy functions."""
 

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
-# code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
-# inputs: 4120d1ee388ce840f295381cc0a78ede750f7a5249834f6166d2a15e3c9c61f0
+# code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+# inputs: 30e1a6d086c68a1f2bc76c391d5e1dba73eb1da15e7b8b8952411a2bcdeb6f84
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
- * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
- * inputs: b9f5c7b24eebb13744c5ab98a6825c3d79243ec80e8cf68b28652ccbeefc08fa
+ * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+ * inputs: 73141316f4a886c93c8a52391ee6771334d45f9f502806f62b154a8de8608bcf
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
- * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
- * inputs: fb3d8b1a79189809b80aab9d399aa458f3c3c4d2bc1b200582ca3f0892f4f61c
+ * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+ * inputs: 99be67b0647496dfbbe5c0dda2214634f366039071ba62856aabf4b35e730804
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
- * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
- * inputs: e86edb13def6b966a90870a43f9c59eabcb5c96d187b830d4b889f797fd8699e
+ * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+ * inputs: 2b90815ada834bcee9b7139e4c68df7b756c544a3325051c57462568c48d1b49
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
- * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
- * inputs: a6e1e521742f9227c3734873ddbfd2061616c1c2d12f50f958c841280da242ce
+ * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+ * inputs: 77dd75a96ad4566be5aac93dc567784188764632117e9e658ab7881b7289135f
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

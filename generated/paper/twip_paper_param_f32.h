@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
- * code generator: sha256 9c5c796a860791221a5b9de185446a480c67919d5b4c9dd0658f46c6d5edf382
- * inputs: a900e40adf2488aac6356043c5200bf538579b71ebda23c212a827dc848ef294
+ * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
+ * inputs: fcc092a8c7f37a2908eb3030e1cd84ea42e20d75b142ad60ecc0a398fd6f8903
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H
