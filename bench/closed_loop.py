@@ -67,8 +67,8 @@ def main(argv=None) -> int:
     run = scenario_run("circle", "2S-B", duration=args.seconds)
     with tempfile.TemporaryDirectory(prefix="twip-bench-") as tmp:
         per_step_c, per_step_numpy = CBackend("derived", Path(tmp)), NumpyBackend("derived")
-        engines = {"whole run in C (double controller)": WholeRunBackend("derived", Path(tmp)).simulate,
-                   "whole run in C (float32 controller)": WholeRunBackend("derived", Path(tmp), single=True).simulate,
+        engines = {"whole run in C (double controller)": WholeRunBackend("derived", Path(tmp)).whole_run,
+                   "whole run in C (float32 controller)": WholeRunBackend("derived", Path(tmp), single=True).whole_run,
                    "per-step, generated C (ctypes)": lambda r: simulate(r, per_step_c),
                    "per-step, generated NumPy": lambda r: simulate(r, per_step_numpy)}
         times = {}

@@ -104,6 +104,7 @@ class RunLog:
     failed_at: float | None = None
     failure: str | None = None
     saturation: Saturation = Saturation()
+    final_state: np.ndarray | None = None   # at the end of the run (after its last period or at its failure)
 
     @property
     def failed(self) -> bool:
@@ -152,7 +153,14 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     -------
     RunLog
         One row per `Run.log_period`; the run stops at its first failure.
+
+    Notes
+    -----
+    A backend with a ``whole_run`` method (`twip.simulation.whole_run.WholeRunBackend`) runs the
+    same loop in one call of its own.
     """
+    if hasattr(backend, "whole_run"):
+        return backend.whole_run(run)
     code = backend.code
     mass_index = code.PARAMETERS.index("m")
     theta_index, v_index = code.STATE.index("theta"), code.STATE.index("v")
@@ -203,4 +211,4 @@ def simulate(run: Run, backend: Backend) -> RunLog:
              "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
     saturation = Saturation(periods_at_limit / max(1, steps), longest, episodes)
     return RunLog(**{key: np.array(value) for key, value in rows.items()}, names=names,
-                  failed_at=failed_at, failure=failure, saturation=saturation)
+                  failed_at=failed_at, failure=failure, saturation=saturation, final_state=x)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .backends import GENERATED_DIR, generated_module
+from .backends import GENERATED_DIR, CBackend, generated_module
 from .closed_loop import Run, RunLog, Saturation
 from .failure import FAILURE_KINDS, failure_text
 from .host_build import compile_shared
@@ -54,6 +54,9 @@ def _pointer(array: np.ndarray):
 class WholeRunBackend:
     """Runs whole `Run`s in C, with the generated code of one model.
 
+    A `Backend` too (its plant, motors and controllers are `CBackend`'s), so that `simulate(run,
+    backend)` takes it anywhere a backend goes and then calls `whole_run`.
+
     Parameters
     ----------
     model : {"derived", "paper"}
@@ -76,9 +79,14 @@ class WholeRunBackend:
         self._run = self._dll.twip_whole_run
         self._run.restype = ctypes.c_int
         self._prefix = f"twip_{model}_param_f32_" if single else f"twip_{model}_param_"
+        self._per_step = CBackend(model, build_dir, generated, single)
+        self.xdot, self.dc_motor = self._per_step.xdot, self._per_step.dc_motor
 
-    def simulate(self, run: Run) -> RunLog:
-        """`run` in one C call; the log of `twip.simulation.simulate`."""
+    def controller(self, name: str):
+        return self._per_step.controller(name)
+
+    def whole_run(self, run: Run) -> RunLog:
+        """`run` in one C call; the log of the per-step `twip.simulation.simulate`."""
         code = self.code
         dt = float(run.gains[code.GAINS.index("dt")])
         n_steps = int(round(run.duration / dt))
@@ -108,10 +116,11 @@ class WholeRunBackend:
         plant = np.ascontiguousarray(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
                                      dtype=float)
         law = ctypes.cast(getattr(self._dll, self._prefix + run.controller), ctypes.c_void_p)
+        final = np.zeros(len(code.STATE))
         result = _Result()
         status = self._run(ctypes.byref(config), None if self.single else law, law if self.single else None,
                            _pointer(x0), _pointer(table), _pointer(gains), _pointer(nominal), _pointer(plant),
-                           *(_pointer(buffers[key]) for key in buffers), ctypes.byref(result))
+                           *(_pointer(buffers[key]) for key in buffers), _pointer(final), ctypes.byref(result))
         if status != 0:
             raise ValueError(f"whole_run.c refused the run's sizes (status {status})")
         n = result.logged
@@ -121,4 +130,4 @@ class WholeRunBackend:
         saturation = Saturation(result.periods_at_limit / max(1, result.steps), result.longest, result.episodes)
         return RunLog(**{key: value[:n] for key, value in buffers.items()}, names=names,
                       failed_at=None if not result.failure else float(result.failed_at), failure=failure,
-                      saturation=saturation)
+                      saturation=saturation, final_state=final)

@@ -41,6 +41,7 @@ def _assert_same(per_step, whole):
         np.testing.assert_array_equal(getattr(whole, group), getattr(per_step, group), err_msg=group)
     assert (whole.failure, whole.failed_at, whole.saturation) == (per_step.failure, per_step.failed_at,
                                                                   per_step.saturation)
+    np.testing.assert_array_equal(whole.final_state, per_step.final_state)
 
 
 @pytest.mark.parametrize("single", [False, True], ids=["double", "float32"])
@@ -50,7 +51,7 @@ def test_every_scenario_gives_the_per_step_log(backends, single, trajectory, com
     per_step, whole = backends[single]
     run = scenario_run(trajectory, combination, duration=SECONDS)
     run = dataclasses.replace(run, reference=_scalar(run.reference))
-    _assert_same(simulate(run, per_step), whole.simulate(run))
+    _assert_same(simulate(run, per_step), whole.whole_run(run))
 
 
 @pytest.mark.parametrize("case", ["mass step", "wrong plant", "dc motors", "substeps", "torque limit binding"])
@@ -72,7 +73,7 @@ def test_schedules_limits_and_motors_give_the_per_step_log(backends, case):
         gains = run.gains.copy()
         gains[per_step.code.GAINS.index("torque_limit")] = 0.05
         run = dataclasses.replace(run, gains=gains)
-    per_step_log, whole_log = simulate(run, per_step), whole.simulate(run)
+    per_step_log, whole_log = simulate(run, per_step), whole.whole_run(run)
     _assert_same(per_step_log, whole_log)
     if case == "torque limit binding":
         assert whole_log.saturation.fraction > 0.5 and whole_log.failed
@@ -95,5 +96,5 @@ def test_the_shipped_run_with_its_table_stays_within_the_reference_rounding(back
     here), far below any physical quantity of the study."""
     per_step, whole = backends[False]
     run = scenario_run("circle", "2S-B", duration=5.0)
-    a, b = simulate(run, per_step), whole.simulate(run)
+    a, b = simulate(run, per_step), whole.whole_run(run)
     assert np.abs(a.state - b.state).max() < 1e-11 and np.abs(a.torques - b.torques).max() < 1e-11

@@ -2,8 +2,9 @@
 
 The checks, in report order: the model (paper-diff), the linearization with python-control, the
 LQR baseline's design, the discrete inner loop, Theorems 1-2, the hierarchical surface, Theorems
-3-4, Theorem 5, DMLF. The report's head gives the sha256 of the parameter, gain and scenario files (and the parameter
-values' hash, what generated code depends on).
+3-4, Theorem 5, DMLF, and the region of attraction (beyond the paper). The report's head gives the
+sha256 of the parameter, gain and scenario files (and the parameter values' hash, what generated
+code depends on).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from twip.atomic import atomic_path, write_text
 
-from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, super_twisting
+from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, region_of_attraction, super_twisting
 from .outcome import Check
 from .runs import VerifyInputs, simulate_all
 
@@ -57,7 +58,8 @@ def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
 
 _ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "super-twisting-gains",
           "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov",
-          "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs")
+          "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
+          "region-of-attraction")
 
 
 def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:
@@ -118,14 +120,20 @@ def _jsonable(value):
 
 
 def verify(inputs: VerifyInputs, out: Path, backend: str = "c", build_dir: Path | None = None,
-           duration: float | None = None, say: Callable[[str], None] = print) -> list[Check]:
-    """Run every check, write `out`/report.md, report.json and the plots; returns the checks."""
+           duration: float | None = None, say: Callable[[str], None] = print,
+           roa_samples: int = region_of_attraction.SAMPLES) -> list[Check]:
+    """Run every check, write `out`/report.md, report.json and the plots; returns the checks.
+    `roa_samples`: samples per family and controller of the region of attraction (its runs are
+    the generated NumPy code in batches whatever `backend`, and `duration` does not cap them)."""
     out = Path(out)
     say("verify: static checks (model, python-control linearization, discrete inner loop, gains, surfaces)")
     checks = [model_check(inputs)] + static_checks(inputs)
     runs = simulate_all(inputs, backend, build_dir, duration, report=say)
     say("verify: checks along the runs")
     checks += run_checks(inputs, runs)
+    say(f"verify: region of attraction ({roa_samples} samples per family and controller)")
+    checks.append(region_of_attraction.region_check(inputs, out, roa_samples, say=say,
+                                                    build_dir=Path(build_dir or region_of_attraction.BUILD_DIR)))
     by_name = {c.name: c for c in checks}
     checks = [by_name[n] for n in _ORDER if n in by_name]
     hierarchical.plot_map(inputs, out / "hierarchical_map.png")

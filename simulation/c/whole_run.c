@@ -73,11 +73,12 @@ static int failure_of(const twip_run_config_t *cfg, const double x[NX], double h
 }
 
 /* law64 or law32 (the other NULL); r_table: n_steps rows of nr; the log buffers hold
- * ceil(n_steps / log_every) rows: time, x (NX), r (nr), u (NU), diag (nd), c (nc). */
+ * ceil(n_steps / log_every) rows: time, x (NX), r (nr), u (NU), diag (nd), c (nc); x_final gets
+ * the state at the end (after the last period, or at the failure). */
 int twip_whole_run(const twip_run_config_t *cfg, law64_t law64, law32_t law32, const double *x0,
                    const double *r_table, const double *k, const double *p_nominal, const double *p_plant0,
                    double *log_time, double *log_x, double *log_r, double *log_u, double *log_diag,
-                   double *log_c, twip_run_result_t *result)
+                   double *log_c, double *x_final, twip_run_result_t *result)
 {
   double x[NX], p_plant[NP], u[NU], duty[NU], c[MAX_SLOTS] = {0}, c_next[MAX_SLOTS], diag[MAX_SLOTS];
   float x32[NX], r32[MAX_SLOTS], c32[MAX_SLOTS] = {0}, k32[MAX_SLOTS], p32[NP], u32[NU], c32_next[MAX_SLOTS],
@@ -140,5 +141,6 @@ int twip_whole_run(const twip_run_config_t *cfg, law64_t law64, law32_t law32, c
       break;
     }
   }
+  for (int i = 0; i < NX; ++i) x_final[i] = x[i];
   return 0;
 }
