@@ -124,3 +124,21 @@ def test_cli_bad_gain_file_exits_2_with_one_line(tmp_path):
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "sliding.k_1" in result.stderr
     assert not out.exists()
+
+
+def test_a_closed_loop_built_with_python_control_is_the_simulator():
+    """controller_iosys and the RK4 plant joined by control.interconnect, simulated by
+    control.input_output_response, give simulate's states bit for bit (the same generated NumPy
+    code and RK4 in the same order) over 0.3 s of 2S-B on the circle."""
+    import control
+
+    from twip.simulation import NumpyBackend, scenario_run, simulate
+
+    run = dataclasses.replace(scenario_run("circle", "2S-B", duration=0.3), log_period=1e-3)
+    system = iosys.closed_loop_iosys("derived", "control_2s_b", run.gains, run.nominal_parameters)
+    times = np.arange(300) * 1e-3
+    response = control.input_output_response(system, times, np.array([run.reference(t) for t in times]).T,
+                                             np.concatenate([run.initial_state, np.zeros(system.nstates - 8)]))
+    log = simulate(run, NumpyBackend("derived"))
+    np.testing.assert_array_equal(response.outputs.T, log.state)
+    assert system.dt == pytest.approx(1e-3) and system.ninputs == 7

@@ -3,8 +3,10 @@
 `plant_iosys` is the generated ``xdot`` (``param`` flavour) as a continuous
 `control.NonlinearIOSystem`; `controller_iosys` a generated controller step as a discrete one
 (sample time: the control period), so that closed loops can be built with python-control's own
-tools. `linearization_check` compares `control.linearize` (forward differences) with the
-generated exact Jacobian ``linearization`` at upright rest and at the circle's steady turn.
+tools: `closed_loop_iosys` interconnects it (`control.interconnect`, signals joined by name) with
+`discrete_plant_iosys`, the plant over one control period by RK4 as the simulator integrates it.
+`linearization_check` compares `control.linearize` (forward differences) with the generated exact
+Jacobian ``linearization`` at upright rest and at the circle's steady turn.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from scipy.optimize import fsolve
 
 from twip.derivation.names import MODEL_NAMES
 from twip.simulation.backends import generated_module
+from twip.simulation.closed_loop import rk4
 
 from .outcome import Check, fmt
 from .tolerances import relative_error
@@ -55,6 +58,31 @@ def controller_iosys(model: str, function: str, gains, p) -> control.NonlinearIO
     return control.nlsys(update, output, inputs=list(code.STATE) + list(code.REFERENCE),
                          states=list(code.CONTROLLER_STATE), outputs=list(code.INPUTS),
                          dt=float(gains[code.GAINS.index("dt")]), name=f"{model}_{function}")
+
+
+def discrete_plant_iosys(model: str, p, dt: float, substeps: int = 1) -> control.NonlinearIOSystem:
+    """The generated plant over one control period of zero-order hold, by `substeps` RK4 steps
+    (`twip.simulation.closed_loop.rk4`, as `simulate` integrates it); all states as outputs."""
+    code = generated_module(model)
+    p, h = np.array(p, dtype=float), dt / substeps
+
+    def update(t, x, u, params):
+        for _ in range(substeps):
+            x = rk4(code.xdot, x, u, p, h)
+        return x
+
+    return control.nlsys(update, None, inputs=list(code.INPUTS), states=list(code.STATE), outputs=list(code.STATE),
+                         dt=dt, name=f"plant_{model}_discrete")
+
+
+def closed_loop_iosys(model: str, function: str, gains, p, substeps: int = 1) -> control.InterconnectedSystem:
+    """Controller and discrete plant joined by python-control: input the reference, output the
+    plant's state; its state is the plant's then the controller's (zeros before the first step)."""
+    code = generated_module(model)
+    controller = controller_iosys(model, function, gains, p)
+    plant = discrete_plant_iosys(model, p, controller.dt, substeps)
+    return control.interconnect([plant, controller], inplist=list(code.REFERENCE), outlist=list(code.STATE),
+                                inputs=list(code.REFERENCE), outputs=list(code.STATE), name=f"closed_loop_{function}")
 
 
 def steady_turn(model: str, p, speed: float = CIRCLE_SPEED, turn_rate: float = CIRCLE_TURN_RATE):
