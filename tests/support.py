@@ -138,3 +138,20 @@ class CasadiBackend:
     def controller(self, name):
         function = self._functions[name]
         return lambda *args: tuple(np.asarray(out, dtype=float).ravel() for out in function(*args))
+
+
+def control_with(tmp_path: Path, **changes) -> Path:
+    """A copy of params/control.toml with `key = value` lines replaced, as a user edits it (keys are
+    unique per file): a str is written as TOML text (``'"printed"'``), a number by its repr."""
+    import re
+
+    from twip.params.settings import DEFAULT_CONTROL_PATH
+
+    text = DEFAULT_CONTROL_PATH.read_text()
+    for key, value in changes.items():
+        shown = value if isinstance(value, str) else repr(value)
+        text, n = re.subn(rf"^{key} = [^#\n]*", f"{key} = {shown}", text, flags=re.MULTILINE)
+        assert n == 1, key
+    path = tmp_path / "control.toml"
+    path.write_text(text)
+    return path

@@ -7,13 +7,13 @@ module takes a few seconds; `make verify` runs the real counts."""
 from __future__ import annotations
 
 import dataclasses
-import re
 
 import numpy as np
 import pytest
 
+from tests.support import control_with
 from twip.params import load_params
-from twip.params.settings import DEFAULT_CONTROL_PATH, load_control, load_scenarios
+from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, simulate
 from twip.simulation.whole_run import WholeRunBackend
 from twip.verify import region_of_attraction as roa
@@ -57,17 +57,6 @@ def check(build_dir):
 @pytest.fixture(scope="module")
 def shipped(inputs, check):
     return check(inputs)
-
-
-def _control_with(tmp_path, **changes):
-    """A copy of params/control.toml with `key = value` lines replaced, as a user edits it."""
-    text = DEFAULT_CONTROL_PATH.read_text()
-    for key, value in changes.items():
-        text, n = re.subn(rf"^{key} = [^#\n]*", f"{key} = {value!r}", text, flags=re.MULTILINE)
-        assert n == 1, key
-    path = tmp_path / "control.toml"
-    path.write_text(text)
-    return path
 
 
 @pytest.mark.parametrize("controller, family, motor", [
@@ -124,7 +113,7 @@ def test_a_flipped_balance_gain_fails(tmp_path, inputs, check):
     """k_theta of [lqr] with its sign flipped: the tilt is fed back the wrong way, the linearized loop
     is unstable (no certificate) and every sampled run falls."""
     k_theta = inputs.control.gains["lqr"]["k_theta"]
-    bad = VerifyInputs(inputs.params, load_control(_control_with(tmp_path, k_theta=-k_theta)), inputs.scenarios)
+    bad = VerifyInputs(inputs.params, load_control(control_with(tmp_path, k_theta=-k_theta)), inputs.scenarios)
     result = check(bad, durations={"inner": 0.5})
     assert not result.passed
     assert "control_lqr_direct: no certified set (the linearized period map is unstable" in result.summary

@@ -4,29 +4,18 @@ naming itself, on a wrong input written into a copy of the settings file a user 
 from __future__ import annotations
 
 import dataclasses
-import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from tests.support import control_with
 from twip.params import ParamsError, load_params
-from twip.params.settings import DEFAULT_CONTROL_PATH, load_control, load_scenarios
+from twip.params.settings import load_control, load_scenarios
 from twip.simulation.backends import generated_module
 from twip.verify import backstepping, hierarchical, inner_loop, iosys, super_twisting
 from twip.verify.runs import VerifyInputs
-
-
-def _control_with(tmp_path, **changes):
-    """A copy of params/control.toml with `key = value` lines replaced (keys are unique per file)."""
-    text = DEFAULT_CONTROL_PATH.read_text()
-    for key, value in changes.items():
-        text, n = re.subn(rf"^{key} = [^#\n]*", f"{key} = {value}", text, flags=re.MULTILINE)
-        assert n == 1, key
-    path = tmp_path / "control.toml"
-    path.write_text(text)
-    return path
 
 
 def _inputs(control=None):
@@ -100,7 +89,7 @@ def test_shipped_gains_pass(shipped):
     ({"rasmc_form": '"printed"'}, "hierarchical-psi"),  # needs psi > 0; this vehicle's is < 0
 ])
 def test_wrong_settings_fail_naming_the_check(tmp_path, changes, name):
-    inputs = _inputs(_control_with(tmp_path, **changes))
+    inputs = _inputs(control_with(tmp_path, **changes))
     checks = {c.name: c for c in (super_twisting.gain_check(inputs), hierarchical.psi_check(inputs),
                                   hierarchical.zero_dynamics_check(inputs), backstepping.dmlf_gain_check(inputs))}
     assert not checks[name].passed, checks[name].summary
@@ -109,7 +98,7 @@ def test_wrong_settings_fail_naming_the_check(tmp_path, changes, name):
 def test_a_negative_dmlf_gain_is_refused_by_the_file_and_fails_the_check(tmp_path):
     """The gain file refuses negative gains (one line naming the key); built in code, the check fails."""
     with pytest.raises(ParamsError, match=r"key 'dmlf.k_x'"):
-        load_control(_control_with(tmp_path, k_x=-1.0))
+        load_control(control_with(tmp_path, k_x=-1.0))
     control = load_control()
     gains = {**control.gains, "dmlf": {**control.gains["dmlf"], "k_x": -1.0}}
     inputs = VerifyInputs(load_params(), dataclasses.replace(control, gains=gains), load_scenarios())
@@ -117,7 +106,7 @@ def test_a_negative_dmlf_gain_is_refused_by_the_file_and_fails_the_check(tmp_pat
 
 
 def test_cli_bad_gain_file_exits_2_with_one_line(tmp_path):
-    bad = _control_with(tmp_path, k_1='"five"')
+    bad = control_with(tmp_path, k_1='"five"')
     out = tmp_path / "out"
     result = subprocess.run([sys.executable, "-m", "twip", "verify", "--control", str(bad), "--out", str(out)],
                             capture_output=True, text=True)
