@@ -161,6 +161,30 @@ def hexagon_reference(circumradius: float, speed: float, corner_radius: float = 
         return np.array([x_c + corner_radius * math.sin(now), y_c - corner_radius * math.cos(now),
                          now, speed, turn_rate, 0.0, 0.0])
 
+    corners = np.array(vertices)
+    edge_headings = np.array(headings)
+
+    def table(times: np.ndarray) -> np.ndarray:
+        """`reference` at every time of `times`, one row each (the same arithmetic on arrays)."""
+        rest = np.asarray(times, dtype=float) % (6 * corner_time)
+        edge = np.minimum((rest // corner_time).astype(int), 5)
+        along = rest - edge * corner_time
+        (x0, y0), (x1, y1), heading = corners[edge].T, corners[edge + 1].T, edge_headings[edge]
+        straight = along <= edge_time
+        distance = tangent + speed * along
+        turned = np.minimum((along - edge_time) * turn_rate, _TURN)
+        x_c = x1 - tangent * np.cos(heading) - corner_radius * np.sin(heading)
+        y_c = y1 - tangent * np.sin(heading) + corner_radius * np.cos(heading)
+        now = heading + turned
+        out = np.zeros((len(rest), 7))
+        out[:, 0] = np.where(straight, x0 + distance * np.cos(heading), x_c + corner_radius * np.sin(now))
+        out[:, 1] = np.where(straight, y0 + distance * np.sin(heading), y_c - corner_radius * np.cos(now))
+        out[:, 2] = np.where(straight, heading, now)
+        out[:, 3] = speed
+        out[:, 4] = np.where(straight, 0.0, turn_rate)
+        return out
+
+    reference.table = table
     return reference
 
 

@@ -40,7 +40,7 @@ class _Result(ctypes.Structure):
 
 def reference_table(reference, times: np.ndarray) -> np.ndarray:
     """The reference at each time, one row per time: the trajectory's vectorised ``table`` when it
-    has one (the circle and the trifolium), else one call per time."""
+    has one (every trajectory of `twip.simulation.trajectories`), else one call per time."""
     table = getattr(reference, "table", None)
     if table is not None:
         return np.ascontiguousarray(table(times), dtype=float)

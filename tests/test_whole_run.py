@@ -79,15 +79,16 @@ def test_schedules_limits_and_motors_give_the_per_step_log(backends, case):
         assert whole_log.saturation.fraction > 0.5 and whole_log.failed
 
 
-def test_the_vectorised_reference_is_the_scalar_one():
-    """The circle's and trifolium's tables evaluate the same lambdified expressions on arrays: NumPy's
-    vectorised sin/cos may differ from the scalar ones in the last bits (2e-15 relative here)."""
-    for trajectory in ("circle", "trifolium"):
-        reference = scenario_run(trajectory, "2S-B").reference
-        times = np.arange(0, 30, 0.0137)
-        table = reference_table(reference, times)
-        scalar = np.array([reference(t) for t in times])
-        assert np.abs(table - scalar).max() <= 2e-15 * max(1.0, np.abs(scalar).max())
+@pytest.mark.parametrize("trajectory", ["circle", "trifolium", "hexagon"])
+def test_the_vectorised_reference_is_the_scalar_one(trajectory):
+    """Each trajectory's table evaluates the scalar reference's arithmetic on arrays: NumPy's
+    vectorised sin/cos may differ from the scalar ones in the last bits (2e-15 relative; the
+    hexagon's, measured, not at all), over two laps of the hexagon's corners."""
+    reference = scenario_run(trajectory, "2S-B").reference
+    times = np.arange(0, 100, 0.0137)
+    table = reference_table(reference, times)
+    scalar = np.array([reference(t) for t in times])
+    assert np.abs(table - scalar).max() <= 2e-15 * max(1.0, np.abs(scalar).max())
 
 
 def test_the_shipped_run_with_its_table_stays_within_the_reference_rounding(backends):
