@@ -9,9 +9,12 @@
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
 #   make verify      build/verify/: the paper's stability conditions checked (report.md, report.json)
 #   make firmware    build/firmware/: the Cortex-M4F library, example ELFs, PIL ELFs; size and stack report
+#   make campaign    build/campaigns/: the shipped Monte Carlo campaigns (campaigns/examples/*.toml) on a
+#                    dask LocalCluster of this machine's cores; per campaign runs.parquet and report.md
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
 #                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline;
-#                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F
+#                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F;
+#                    build/bench-campaign.md: campaign runs per wall second on 1 and 2 workers
 #   make clean       remove build/ (generated/ is committed and stays)
 #
 # Every recipe calls the `twip` CLI, so all of it can be done without make. PYTHON=... uses an
@@ -39,7 +42,7 @@ DERIVATION_SRC := $(wildcard derivation/*.py) params/names.py
 CODEGEN_SRC := $(wildcard codegen/*.py codegen/templates/*.in)
 MODELS := derived paper
 
-.PHONY: all generate test lint paper-diff paper bench clean distclean
+.PHONY: all generate test lint paper-diff paper campaign bench clean distclean
 
 all: build/summary.txt
 	@cat build/summary.txt
@@ -103,11 +106,18 @@ paper: build/paper/report.md
 build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard simulation/*.py study/*.py study/*.csv) | $(VENV)
 	$(TWIP) paper --params $(PARAMS) --control $(CONTROL) --scenarios $(SCENARIOS) --out build/paper
 
+# Each campaign resumes from its folder's shards: a second `make campaign` runs only the runs whose
+# inputs or code changed, then rewrites the table and the report.
+campaign: $(GENERATED) | $(VENV)
+	$(TWIP) campaign campaigns/examples/spread30.toml --out build/campaigns/spread30
+	$(TWIP) campaign campaigns/examples/mass.toml --out build/campaigns/mass
+
 # `make` by name, not $(MAKE): make runs a recipe line naming $(MAKE) even under `make -n`.
 bench: | $(VENV)
 	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
 	make -s firmware && $(PYTHON) bench/firmware.py --out build/bench-firmware.md
+	$(PYTHON) bench/campaign.py --out build/bench-campaign.md
 
 # Each stage beyond the host keeps its rules in its own folder.
 include $(wildcard firmware/firmware.mk verify/verify.mk)

@@ -17,6 +17,8 @@ from twip.derivation.names import MODEL_NAMES
 #: Where `twip generate --params OTHER.toml` writes unless --out says otherwise: generated/ holds
 #: the shipped parameter file's values and is committed.
 OTHER_PARAMS_OUT = Path("build") / "generated"
+#: Where `twip campaign FILE` writes unless --out says otherwise: build/campaigns/<file stem>/.
+CAMPAIGNS_OUT = Path("build") / "campaigns"
 
 
 def _say(line: str):
@@ -159,6 +161,31 @@ def _lqr(args) -> int:
     return 0
 
 
+def _campaign(args) -> int:
+    from twip.campaigns.spec import load_campaign
+    from twip.params import ParamsError
+
+    campaign = load_campaign(args.file)  # validated, with its settings files, before a cluster starts
+    if args.workers is not None and args.workers < 1:
+        raise ParamsError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise ParamsError(f"--workers: only for the LocalCluster this command starts; the cluster at "
+                          f"--scheduler has its own workers, got --workers {args.workers}")
+    from twip.campaigns import SimulationEngine, run_campaign, write_report
+
+    out = Path(args.out) if args.out else CAMPAIGNS_OUT / Path(args.file).stem
+    result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)), scheduler=args.scheduler,
+                          workers=args.workers, logs=args.logs)
+    wall = (f"This call: {result.executed} runs in {result.seconds:.1f} s wall on {result.workers} workers, "
+            f"{result.resumed} resumed." if result.executed else
+            f"This call: nothing to run, all {result.resumed} runs resumed ({result.seconds:.1f} s).")
+    report = write_report(campaign, result.table, out, result.engine, result.version, wall)
+    ok = sum(not failed for failed in result.table.column("failed").to_pylist())
+    _say(f"campaign {campaign.name}: {ok} of {result.table.num_rows} runs succeeded; {wall[len('This call: '):]} "
+         f"Wrote {result.path} and {report}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -231,6 +258,24 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", metavar="SECONDS", type=float,
                    help="cap every run at this many seconds (default: the scenario file's durations)")
     p.set_defaults(run=_verify)
+
+    p = commands.add_parser("campaign", help="run a Monte Carlo campaign file on dask.distributed; table, report")
+    p.add_argument("file", metavar="FILE", help="campaign file (TOML; see campaigns/examples/)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use the dask.distributed cluster of this scheduler (tcp://host:8786), or 'synchronous' "
+                        "for this process alone (default: a LocalCluster of this machine's cores)")
+    p.add_argument("--workers", metavar="N", type=int,
+                   help="worker processes of the LocalCluster (default: the cores this process may use)")
+    p.add_argument("--out", metavar="DIR", help=f"output folder; its finished runs are not run again "
+                   f"(default: {CAMPAIGNS_OUT}/<file stem>)")
+    p.add_argument("--logs", action="store_true",
+                   help="also keep every run's full log, <out>/logs/<run>.npz (default: the table only)")
+    p.add_argument("--backend", choices=("whole", "c", "numpy"), default="whole",
+                   help="each run in one C call, the per-step loop on the generated C (both need gcc) or on the "
+                        "generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.set_defaults(run=_campaign)
     return top
 
 
