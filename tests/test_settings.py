@@ -267,7 +267,7 @@ def test_an_integer_of_too_many_digits_is_not_valid_toml(tmp_path, load, source)
 def test_shipped_actuator_and_rates():
     control = load_control()
     assert (control.rasmc_form, control.pid_form, control.reference_rates) == \
-        ("model_based", "error_difference", "analytic")
+        ("model_based", "filtered", "analytic")
     assert (control.torque_limit, control.torque_bound, control.anti_windup) == (1.37, 1.37, "conditional")
 
 

@@ -45,15 +45,20 @@ def test_controller_iosys_steps_like_the_generated_function(shipped, params):
     assert system.dt == pytest.approx(1e-3)
 
 
-def test_discrete_inner_loop_flags_the_pid_and_passes_the_sliding_modes(shipped):
+def test_discrete_inner_loop_passes_the_shipped_laws_and_flags_the_printed_pid(shipped, tmp_path):
+    """The shipped (filtered) PID and the sliding modes keep the discrete inner loop inside the unit
+    circle; the PID's derivative as printed (a backward difference of the error) puts a mode at
+    |z| ~ kd_omega g_1 = 234 and fails, naming both PID combinations."""
     check = inner_loop.inner_loop_check(shipped)
-    assert not check.passed and check.name == "inner-loop-discrete"
-    assert "control_p_d" in check.summary and "control_p_b" in check.summary
-    pid = check.numbers["control_p_d"]["spectral_radius"]
-    g_1 = 781.31  # g_1 at upright for Table 1: |z| ~ kd_omega g_1 = 234
-    assert pid == pytest.approx(0.3 * g_1, rel=0.01)
-    for name in ("control_s_b", "control_2s_b", "control_stw_direct", "control_rasmc_direct"):
+    assert check.passed and check.name == "inner-loop-discrete", check.summary
+    for name in ("control_p_d", "control_p_b", "control_s_b", "control_2s_b", "control_stw_direct",
+                 "control_rasmc_direct"):
         assert check.numbers[name]["spectral_radius"] <= 1 + inner_loop.UNIT_CIRCLE_MARGIN, name
+    printed = inner_loop.inner_loop_check(_inputs(control_with(tmp_path, pid_form='"error_difference"')))
+    assert not printed.passed
+    assert "control_p_d" in printed.summary and "control_p_b" in printed.summary
+    g_1 = 781.31  # g_1 at upright for Table 1: |z| ~ kd_omega g_1 = 234
+    assert printed.numbers["control_p_d"]["spectral_radius"] == pytest.approx(0.3 * g_1, rel=0.01)
 
 
 def test_shipped_surfaces_review_figures(shipped):
