@@ -6,6 +6,7 @@ Used by the C backend of the simulator and by the checks of generated code in `t
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -64,7 +65,7 @@ def compile_shared(source: Path, out_dir: Path, single: bool, defines: tuple[str
     library = out_dir / f"lib{source.stem}-{digest.hexdigest()[:16]}.so"
     if library.exists():
         return library
-    temporary = out_dir / f".{library.name}.tmp"
+    temporary = out_dir / f".{library.name}.{os.getpid()}.tmp"   # processes compiling the same file at once
     command = [compiler(), *flags, "-shared", "-o", str(temporary), str(source), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
     if result.returncode != 0:

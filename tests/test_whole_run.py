@@ -99,3 +99,21 @@ def test_the_shipped_run_with_its_table_stays_within_the_reference_rounding(back
     run = scenario_run("circle", "2S-B", duration=5.0)
     a, b = simulate(run, per_step), whole.whole_run(run)
     assert np.abs(a.state - b.state).max() < 1e-11 and np.abs(a.torques - b.torques).max() < 1e-11
+
+
+def _compile_in(folder):
+    from twip.simulation.host_build import compile_shared
+
+    source = folder / "tiny.c"
+    return compile_shared(source, folder / "lib", False).exists()
+
+
+def test_processes_compiling_the_same_file_at_once_all_get_it(tmp_path):
+    """The region of attraction's and the campaigns' worker processes build the same library at the
+    same moment: each writes its own temporary file before the rename (one shared name let a
+    process rename another's file away)."""
+    import multiprocessing
+
+    (tmp_path / "tiny.c").write_text("double twip_tiny(double x) { return 2.0 * x; }\n")
+    with multiprocessing.get_context("fork").Pool(4) as pool:
+        assert pool.map(_compile_in, [tmp_path] * 8) == [True] * 8
