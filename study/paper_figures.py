@@ -1,4 +1,8 @@
-"""Figures 5-8, 10-12 and A2-A3 from the study's logs, in the paper's panel order (headless)."""
+"""Figures 5-8, 10-12 and A2-A3 from the study's logs, in the paper's panel order (headless).
+
+`figure_jobs` lists one model's figures as jobs of the campaign (`campaign.Job`): each starts on a
+worker as soon as the runs it draws have finished, and `render` draws it there.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +15,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from twip.atomic import atomic_path  # noqa: E402
 from twip.simulation import RunLog  # noqa: E402
+from twip.simulation.outcome import failure_kind  # noqa: E402
+
+from .campaign import Job  # noqa: E402
 
 #: Panels of each figure: (panel title, logged column, y label). "path" draws the x-y plane.
 INNER_PANELS = {
@@ -44,13 +51,14 @@ def _save(figure, path: Path):
 
 
 def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Path:
-    """One figure: a grid of `panels`, one line per run (a divergent run up to its divergence)."""
+    """One figure: a grid of `panels`, one line per run (a failed run up to its failure, its legend
+    saying which and when)."""
     columns = 3
     rows = -(-len(panels) // columns)
     figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.2 * rows), squeeze=False)
     for axis, (panel, column, ylabel) in zip(axes.flat, panels):
         for label, log in runs.items():
-            name = label + (f" (diverged {log.failed_at:.2f} s)" if log.failed else "")
+            name = label + (f" ({failure_kind(log.failure)} at {log.failed_at:.3g} s)" if log.failed else "")
             if column == "path":
                 axis.plot(log.column("x"), log.column("y"), label=name)
             else:
@@ -69,27 +77,46 @@ def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Pa
         axis.axis("off")
     axes.flat[0].legend(fontsize=7)
     figure.suptitle(title)
-    figure.tight_layout()
+    # fixed margins: tight_layout would draw the figure once more (a third of the study's figure time)
+    figure.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / (3.2 * rows), top=1 - 0.45 / (3.2 * rows),
+                           wspace=0.28, hspace=0.45)
     _save(figure, Path(path))
     return Path(path)
 
 
-def study_figures(logs: dict[str, RunLog], out_dir: Path, model: str) -> list[Path]:
-    """Every figure of one model's study into `out_dir`."""
-    written = []
-    for fig, panels in INNER_PANELS.items():
-        runs = {key.split("/", 1)[1]: log for key, log in logs.items() if key.startswith(f"{fig}/")}
-        written.append(panels_figure(out_dir / f"{fig}.png", f"{fig}, model {model}", runs, panels))
+def figure_jobs(keys, model: str, out_dir: Path) -> list[Job]:
+    """The figures of one model's study as campaign jobs: each needs the runs it draws (campaign keys
+    ``<model>/<group>/<name>`` among `keys`) and renders (path, title, {label: log}, panels)."""
+    def group(name, keep=lambda label: True):
+        prefix = f"{model}/{name}/"
+        return tuple(key for key in keys if key.startswith(prefix) and "/" not in key[len(prefix):]
+                     and keep(key[len(prefix):]))
+
+    out_dir = Path(out_dir)
+    specs = []
+    def pid(label):
+        return label.startswith("P-")
+
+    def sliding(label):
+        return not pid(label)
+
     for trajectory, fig in TRAJECTORY_FIGURES.items():
-        runs = {key.split("/", 1)[1]: log for key, log in logs.items() if key.startswith(f"{trajectory}/")}
-        sliding = {k: v for k, v in runs.items() if not k.startswith("P-")}
-        pid = {k: v for k, v in runs.items() if k.startswith("P-")}
-        shown = runs if trajectory == "circle" else sliding
-        written.append(panels_figure(out_dir / f"{fig}.png", f"{fig}: {trajectory}, model {model}", shown,
-                                     TRAJECTORY_PANELS))
+        specs.append((out_dir / f"{fig}.png", f"{fig}: {trajectory}, model {model}",
+                      group(trajectory) if trajectory == "circle" else group(trajectory, sliding), TRAJECTORY_PANELS))
         if trajectory != "circle":
             appendix = {"trifolium": "figA2", "hexagon": "figA3"}[trajectory]
-            written.append(panels_figure(out_dir / f"{appendix}.png",
-                                         f"{appendix}: {trajectory} with PID, model {model}",
-                                         pid, TRAJECTORY_PANELS))
-    return written
+            specs.append((out_dir / f"{appendix}.png", f"{appendix}: {trajectory} with PID, model {model}",
+                          group(trajectory, pid), TRAJECTORY_PANELS))
+    for fig, panels in INNER_PANELS.items():
+        specs.append((out_dir / f"{fig}.png", f"{fig}, model {model}", group(fig), panels))
+
+    def make(spec):
+        path, title, needs, panels = spec
+        return lambda results: (path, title, {key.rsplit("/", 1)[-1]: results[key].log for key in needs}, panels)
+
+    return [Job(spec[2], make(spec), render) for spec in specs]
+
+
+def render(task: tuple) -> Path:
+    """Draw one figure: (path, title, {label: log}, panels), as `panels_figure`."""
+    return panels_figure(*task)

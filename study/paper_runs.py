@@ -1,100 +1,130 @@
 """The simulations of the paper's study (sections 4.1.4 and 5), defined from the scenario file.
 
-`study_runs` lists every run of one model variant: the inner-loop study (Table 2 cases, Figs.
-5-8) and the six combinations of Table 5 on the three trajectories (Figs. 10-12, A2-A3).
-`run_all` simulates them with a progress line per run and saves each log.
+`paper_runs` lists the runs of one model variant that the paper describes: the inner-loop study
+(Table 2 cases, Figs. 5-8, and the printed 2-RASMC) and the six combinations of Table 5 on the three
+trajectories (Figs. 10-12, A2-A3). `twin` gives a run's twin, the same run with a change that should
+not matter (the noise floor of every comparison is the spread between a run and its twin).
+
+Keys name a run within its model (``fig5/case1``, ``circle/2S-B``, ``twin/fig7/2-SMC``);
+`study_run` prefixes the model (``derived/circle/2S-B``). The logs of the paper's runs are saved at
+``<model>/runs/<key>.npz`` (the others' outcomes are in the study's runs.csv: saving every log would
+cost a tenth of the campaign).
 """
 
 from __future__ import annotations
 
-import sys
-import time
-from dataclasses import dataclass
-from pathlib import Path
+import dataclasses
 
 import numpy as np
 
 from twip.derivation.names import TABLE_5, controller_function
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
-from twip.simulation import Run, RunLog, simulate
-from twip.simulation.scenario import constant_reference, initial_state, simulation_settings, trajectory_run
+from twip.simulation import Run
+from twip.simulation.scenario import initial_state, simulation_settings
+
+from .campaign import StudyRun, TrajectoryReference, constant_reference
+
+TRAJECTORIES = ("circle", "trifolium", "hexagon")
+COMBINATIONS = tuple(TABLE_5)
 
 
-@dataclass(frozen=True)
-class StudyRun:
-    """One run of the study: `key` names it (and its log file), `group` the figure it feeds."""
-
-    key: str
-    group: str
-    label: str
-    run: Run
+def study_run(model: str, key: str, run: Run, backend: str | None = None, label: str = "",
+              save: bool = False) -> StudyRun:
+    """A run of `model`'s study: campaign key ``<model>/<key>``; with `save` its log goes to
+    ``<model>/runs/<key>.npz``; `backend` defaults to the model itself (its plant and its controllers)."""
+    return StudyRun(f"{model}/{key}", run, backend or model, label or key.rsplit("/", 1)[-1],
+                    f"{model}/runs/{key}" if save else "")
 
 
-def _inner_study(names, params, control, scenarios, cases_form):
-    p = np.array(params.vector())
-    x0 = initial_state(scenarios)
-    r = constant_reference(scenarios.inner_v_d, scenarios.inner_omega_d)
+def model_key(study: StudyRun) -> tuple[str, str]:
+    """(model, key within the model) of a campaign key."""
+    model, key = study.key.split("/", 1)
+    return model, key
+
+
+def trajectory_run(trajectory, controller: str, gains: np.ndarray, params: PhysicalParams,
+                   scenarios: Scenarios, duration: float | None = None) -> Run:
+    """As `twip.simulation.scenario.trajectory_run`, with a picklable reference."""
+    return Run(controller, TrajectoryReference(trajectory), initial_state(scenarios, trajectory.start),
+               trajectory.duration if duration is None else duration, gains, np.array(params.vector()),
+               **simulation_settings(scenarios, params))
+
+
+def inner_run(controller: str, gains: np.ndarray, params: PhysicalParams, scenarios: Scenarios,
+              duration: float | None = None, mass_step=None) -> Run:
+    """A run of the inner-loop study (4.1.4): constant v_d, omega_d from rest at theta(0)."""
+    return Run(controller, constant_reference(scenarios.inner_v_d, scenarios.inner_omega_d),
+               initial_state(scenarios), scenarios.inner_duration if duration is None else duration, gains,
+               np.array(params.vector()), mass_step=mass_step, **simulation_settings(scenarios, params))
+
+
+def v_loop_only(control: ControlSettings) -> dict:
+    """Table 3 with the omega loop held at tau_omega = 0: k_1 = k_2 = 0, and r_hat1 frozen at 0 by a
+    huge gamma_1 (the v loop alone, which isolates the sign of psi = alpha g_2 + g_3)."""
+    return dict(control.gains["sliding"], k_1=0.0, k_2=0.0, gamma_1=1e300)
+
+
+def _inner_study(model, names, params, control, scenarios):
     step_time, masses = scenarios.mass_step_time, scenarios.masses_after_step
 
-    def run(controller, sliding, mass=None, form=None):
+    def run(controller, sliding=None, mass=None, form=None):
         settings = control if form is None else control.with_form(form)
-        return Run(controller, r, x0, scenarios.inner_duration, settings.vector(names, sliding), p,
-                   mass_step=None if mass is None else (step_time, mass), **simulation_settings(scenarios, params))
+        return inner_run(controller, settings.vector(names, sliding), params, scenarios,
+                         mass_step=None if mass is None else (step_time, mass))
 
     cases = scenarios.cases
-    out = [StudyRun(f"fig5/{case}", "fig5", case, run("control_rasmc_direct", cases[case], form=cases_form))
-           for case in cases]
-    out += [StudyRun(f"fig6/{case}", "fig6", case,
-                     run("control_rasmc_direct", cases[case], masses["fig6"], form=cases_form))
+    out = [study_run(model, f"fig5/{case}", run("control_rasmc_direct", cases[case])) for case in cases]
+    out += [study_run(model, f"fig6/{case}", run("control_rasmc_direct", cases[case], masses["fig6"]))
             for case in ("case1", "case2") if case in cases]
     for fig in ("fig7", "fig8"):
-        out.append(StudyRun(f"{fig}/2-SMC", fig, "2-SMC", run("control_stw_direct", None, masses[fig])))
-        out.append(StudyRun(f"{fig}/2-RASMC", fig, "2-RASMC", run("control_rasmc_direct", None, masses[fig])))
+        out.append(study_run(model, f"{fig}/2-SMC", run("control_stw_direct", None, masses[fig])))
+        out.append(study_run(model, f"{fig}/2-RASMC", run("control_rasmc_direct", None, masses[fig])))
+    # the compared runs of Figs. 6-8 without the step: what the step adds is measured against them
+    out.append(study_run(model, "nominal/2-SMC", run("control_stw_direct")))
+    out.append(study_run(model, "nominal/2-RASMC", run("control_rasmc_direct")))
+    out += [study_run(model, f"nominal/{case}", run("control_rasmc_direct", cases[case]))
+            for case in ("case1", "case2") if case in cases]
     # 2-RASMC exactly as printed (tau = tau_nom + tau_com, eq. (21)), Table 3 gains, no uncertainty
-    out.append(StudyRun("printed/2-RASMC", "printed", "2-RASMC as printed",
-                        run("control_rasmc_direct", None, form="printed")))
-    # ... with the omega loop held at tau_omega = 0 (k_1 = k_2 = 0, and r_hat1 frozen at 0 by a
-    # huge gamma_1): the v loop alone, which isolates the sign of psi = alpha g_2 + g_3
-    v_loop_only = dict(control.gains["sliding"], k_1=0.0, k_2=0.0, gamma_1=1e300)
-    out.append(StudyRun("printed/2-RASMC v loop only", "printed", "2-RASMC as printed, tau_omega = 0",
-                        run("control_rasmc_direct", v_loop_only, form="printed")))
+    out.append(study_run(model, "printed/2-RASMC", run("control_rasmc_direct", form="printed"),
+                         label="2-RASMC as printed"))
+    out.append(study_run(model, "printed/2-RASMC v loop only",
+                         run("control_rasmc_direct", v_loop_only(control), form="printed"),
+                         label="2-RASMC as printed, tau_omega = 0"))
     return out
 
 
-def _trajectory_runs(names, params, control, scenarios):
+def _trajectory_runs(model, names, params, control, scenarios):
     k = control.vector(names)
-    # Table 6 without its two derivative terms on the velocity errors (see the report's notes)
-    k_no_d = k.copy()
-    k_no_d[[names.index("kd_omega"), names.index("kd_v")]] = 0.0
-    out = []
-    for name, trajectory in scenarios.trajectories.items():
-        for combination in TABLE_5:
-            out.append(StudyRun(f"{name}/{combination}", name, combination,
-                                trajectory_run(trajectory, controller_function(combination), k, params, scenarios)))
-        if name == "circle":
-            out.append(StudyRun("pid-without-d/circle", "pid-without-d", "P-D, kd_omega = kd_v = 0",
-                                trajectory_run(trajectory, "control_p_d", k_no_d, params, scenarios)))
-    return out
+    return [study_run(model, f"{name}/{combination}",
+                      trajectory_run(trajectory, controller_function(combination), k, params, scenarios))
+            for name, trajectory in scenarios.trajectories.items() for combination in TABLE_5]
 
 
-def study_runs(names: tuple[str, ...], params: PhysicalParams, control: ControlSettings,
+def paper_runs(model: str, names: tuple[str, ...], params: PhysicalParams, control: ControlSettings,
                scenarios: Scenarios) -> list[StudyRun]:
-    """Every run of the study for one model; `names` are the generated module's GAINS."""
-    return (_inner_study(names, params, control, scenarios, control.rasmc_form)
-            + _trajectory_runs(names, params, control, scenarios))
+    """Every run of the paper's study for one model, each saving its log; `names` are the generated
+    module's GAINS."""
+    runs = _inner_study(model, names, params, control, scenarios) + _trajectory_runs(model, names, params, control,
+                                                                                      scenarios)
+    return [dataclasses.replace(study, path=f"{model}/runs/{model_key(study)[1]}") for study in runs]
 
 
-def run_all(runs: list[StudyRun], backend, log_dir: Path, progress=sys.stderr) -> dict[str, RunLog]:
-    """Simulate `runs`, saving each log as ``<log_dir>/<key>.npz``; one progress line per run."""
-    logs = {}
-    for index, study in enumerate(runs, start=1):
-        start = time.perf_counter()
-        log = simulate(study.run, backend)
-        log.save(Path(log_dir) / f"{study.key}.npz")
-        logs[study.key] = log
-        outcome = f"diverged at {log.failed_at:.3f} s" if log.failed else "ok"
-        if progress is not None:
-            print(f"[{index:3d}/{len(runs)}] {backend.model:7s} {study.key:24s} {outcome:22s} "
-                  f"{time.perf_counter() - start:5.1f} s", file=progress, flush=True)
-    return logs
+def twin(study: StudyRun) -> StudyRun:
+    """The run with a change that should not matter, keyed ``<model>/twin/<key>``: a mass step half a
+    control period later (the plant takes it at the next control instant, one period later), else
+    the plant integrated in twice as many RK4 steps."""
+    run = study.run
+    if run.mass_step is not None:
+        dt = float(run.gains[_gain_index("dt")])
+        changed = dataclasses.replace(run, mass_step=(run.mass_step[0] + dt / 2, run.mass_step[1]))
+    else:
+        changed = dataclasses.replace(run, substeps=2 * run.substeps)
+    model, key = model_key(study)
+    return study_run(model, f"twin/{key}", changed, study.backend, study.label)
+
+
+def _gain_index(name: str) -> int:
+    from twip.simulation.backends import generated_module
+
+    return generated_module("derived").GAINS.index(name)

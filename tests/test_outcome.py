@@ -21,6 +21,8 @@ from twip.simulation.traction import contact_forces, required_friction, wheel_sp
 SAME_ARITHMETIC_RTOL = 1e-12
 #: Sample period of the synthetic logs [s]; a settling time is known to one sample.
 LOG_PERIOD = 0.01
+#: |cos(pi / 2)| in double precision (pi / 2 is rounded): what is left of a component turned by it.
+COS_HALF_PI = 1e-16
 #: At rest and upright the floor carries the weight exactly; the normal forces come out of a dozen
 #: products of the parameters: 1e-12 relative.
 WEIGHT_RTOL = 1e-12
@@ -154,11 +156,11 @@ def test_kpis_in_both_frames(backend):
     reference[:, 0] = 0.3 * np.exp(-3.0 * time)    # x_r: an error decaying from 0.3 m at 3 1/s
     outcome = run_outcome(_run(backend, duration=6.0), _log(time, state, reference=reference))
     e_x, e_y = world_position_errors(reference[:, 0], reference[:, 1], state[:, 0], state[:, 1])
-    assert outcome.kpi("e_x_world", "peak_abs") == pytest.approx(0.3)
+    assert outcome.kpi("e_x_world", "peak_abs") == 0.3
     assert outcome.kpi("e_y_world", "peak_abs") == 0.0
-    assert outcome.kpi("e_y", "peak_abs") == pytest.approx(0.3)       # body frame: the offset is to the right
-    assert outcome.kpi("e_x", "peak_abs") == pytest.approx(0.0, abs=1e-12)
-    assert outcome.kpi("e_x_world", "rms") == pytest.approx(float(np.sqrt(np.mean(e_x**2))))
+    assert outcome.kpi("e_y", "peak_abs") == 0.3                      # body frame: the offset is to the right
+    assert outcome.kpi("e_x", "peak_abs") == pytest.approx(0.0, abs=COS_HALF_PI * 0.3)
+    assert outcome.kpi("e_x_world", "rms") == float(np.sqrt(np.mean(e_x * e_x)))
     assert outcome.kpi("e_x_world", "settling_s") == outcome.kpi("e_y", "settling_s")
     # inside the 2 % band (of 0.3 m, the final value ~0) from 0.3 exp(-3 t) = 0.006: t = ln(50) / 3
     assert outcome.kpi("e_x_world", "initial_settling_s") == pytest.approx(math.log(50) / 3, abs=LOG_PERIOD)

@@ -1,63 +1,397 @@
-"""`make paper` end to end on shortened scenarios: every output exists and has the agreed shape."""
+"""The paper study: `make paper` end to end on shortened scenarios, each verdict rule against inputs
+where its claim is false or below the noise floor, and the campaign's independence of its workers."""
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import pickle
 import re
 
+import numpy as np
 import pytest
 
+from tests.support import short_scenarios
+from twip.params import load_params
+from twip.params.settings import load_control, load_scenarios
+from twip.simulation import NumpyBackend, RunLog, simulate
+from twip.simulation.closed_loop import Saturation
+from twip.simulation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
+from twip.simulation.trajectories import reference
+from twip.study import verdicts
+from twip.study.campaign import RunResult, StudyRun, TrajectoryReference, run_campaign
 from twip.study.paper_report import TABLE_7_COLUMNS
+from twip.study.paper_runs import COMBINATIONS, TRAJECTORIES, inner_run, trajectory_run
+from twip.study.paper_study import run_paper_study
+from twip.study.probe_runs import robustness_rules
+from twip.study.verdicts import NO_DIFFERENCE, NOT_SUPPORTED, SUPPORTED
 
-pytestmark = [pytest.mark.cc,  # the README's `make paper` runs the study on the generated C
-              pytest.mark.xdist_group("readme")]  # one worker builds the README checkout
+#: Sample period of the synthetic logs [s]: the resolution of a settling time in the rules.
+LOG_PERIOD = 0.01
+#: Control period of the synthetic outcomes [s]: the resolution of a failure time.
+CONTROL_PERIOD = 1e-3
+STATUSES = (SUPPORTED, NOT_SUPPORTED, NO_DIFFERENCE)
+#: Samples of the synthetic logs: 12 s, past the latest window start of the robustness rules (10 s).
+SAMPLES = 1200
 
+
+# --- the README's `make paper` on shortened scenarios ---------------------------------------------
 
 @pytest.fixture(scope="module")
 def study(readme_checkout):
-    """The outputs of the README's `make paper`, on the shortened scenarios of `readme_checkout`:
-    64 runs of half a second and 18 figures."""
+    """The outputs of the README's `make paper`, on the shortened scenarios of `readme_checkout`
+    (every run half a second or less)."""
     copy, results = readme_checkout
     assert results["make paper"].returncode == 0, results["make paper"].stderr
     return copy / "build" / "paper"
 
 
-def test_outputs_exist(study):
-    for name in ("report.md", "table7.csv", "table7.md"):
-        assert (study / name).stat().st_size > 0
-    for model in ("derived", "paper"):
-        for fig in ("fig5", "fig6", "fig7", "fig8", "fig10", "fig11", "fig12", "figA2", "figA3"):
-            assert (study / model / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert (study / model / "runs" / "circle" / "2S-B.npz").exists()
+@pytest.mark.cc   # the README's `make paper` runs the study on the generated C
+@pytest.mark.xdist_group("readme")   # one worker builds the README checkout
+class TestMakePaper:
+    def test_outputs_exist(self, study):
+        for name in ("report.md", "table7.csv", "table7.md", "runs.csv"):
+            assert (study / name).stat().st_size > 0
+        for model in ("derived", "paper"):
+            for fig in ("fig5", "fig6", "fig7", "fig8", "fig10", "fig11", "fig12", "figA2", "figA3"):
+                assert (study / model / f"{fig}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert (study / model / "runs" / "circle" / "2S-B.npz").exists()
+
+    def test_table_7_csv(self, study):
+        with open(study / "table7.csv", newline="") as stream:
+            reader = csv.DictReader(stream)
+            assert tuple(reader.fieldnames) == TABLE_7_COLUMNS
+            rows = list(reader)
+        assert len(rows) == 2 * 3 * 6 * 9
+        cell = {(r["model"], r["trajectory"], r["combination"], r["signal"], r["kpi"]): r for r in rows}
+        assert cell[("derived", "circle", "2S-B", "theta", "settling_s")]["paper"] == "1.55"
+        assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
+        # a failed run shows its failure's kind and time in every entry, never a bare "diverged"
+        assert not any(r["ours"] == "diverged" for r in rows)
+        failed = [r["ours"] for r in rows if " at " in r["ours"]]
+        assert failed and all(re.fullmatch(r"(fall|speed runaway|saturation held|non-finite state) at [\d.e-]+ s", v)
+                              for v in failed)
+        assert {r["signal"] for r in rows} == {"theta", "e_x", "e_y", "e_delta", "position"}
+
+    def test_report_sections_and_verdicts(self, study):
+        text = (study / "report.md").read_text()
+        for heading in ("## Which of the paper's conclusions our runs support", "### model `derived`",
+                        "### model `paper`", "## The PID of Table 6 in four forms",
+                        "## The printed 2-RASMC and the control rate", "## What the paper's conclusions depend on",
+                        "## KPIs in both frames", "## Table 7", "## Limits per run"):
+            assert heading in text
+        assert re.search(r"^Campaign: \d+ runs on \d+ worker process\(es\), wall time [\d.]+ s\.$", text, re.M)
+        verdict_lines = [line for line in text.splitlines() if line.startswith("- **")]
+        statuses = {re.match(r"- \*\*(.+?)\*\*", line).group(1) for line in verdict_lines}
+        assert statuses <= set(STATUSES)
+        assert len([line for line in verdict_lines if "(4.1.3)" in line]) == 2   # one per model
+        assert "diverged" not in text
+
+    def test_report_isolates_why_the_printed_2_rasmc_fails(self, study):
+        """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 fails
+        on its own (with Table 1 and Table 3: psi = -482, a speed runaway within 13 ms)."""
+        text = (study / "report.md").read_text()
+        assert re.search(r"psi = alpha g2 \+ g3 = [\d.]+ x [\d.]+ \+ \(-[\d.]+\) = -\d+ at upright", text)
+        assert re.search(r"With tau_omega held at 0 the v loop alone: speed runaway at 0\.0\d+ s", text)
+
+    def test_same_outputs_for_one_or_two_workers(self, study, host_build, tmp_path):
+        """The study's outputs but the report's campaign line (runs, workers, wall time) are the
+        same for one worker or two; for the derived model (the one with every probe and alternative),
+        on scenarios of a few control periods, without figures, with the libraries `make paper`
+        compiled."""
+        text = short_scenarios(tmp_path / "short.toml").read_text()
+        micro = re.sub(r"duration = 0\.\d+", "duration = 0.02", text)
+        micro = re.sub(r"mass_step_time = [\d.]+", "mass_step_time = 0.01", micro)
+        scenarios = load_scenarios(write(tmp_path / "micro.toml", micro))
+        outputs = []
+        for workers in (1, 2):
+            out = tmp_path / f"workers{workers}"
+            out.mkdir()
+            (out / "host").symlink_to(host_build, target_is_directory=True)
+            run_paper_study(load_params(), load_control(), scenarios, out, models=("derived",), progress=None,
+                            workers=workers, figures=False)
+            outputs.append({name: (out / name).read_text() for name in ("report.md", "runs.csv", "table7.csv")})
+        campaign = re.compile(r"^Campaign: .*$", re.M)
+        assert campaign.sub("", outputs[0].pop("report.md")) == campaign.sub("", outputs[1].pop("report.md"))
+        assert outputs[0] == outputs[1]
+
+    def test_runs_csv_has_a_row_per_run(self, study):
+        with open(study / "runs.csv", newline="") as stream:
+            rows = list(csv.DictReader(stream))
+        keys = [row["key"] for row in rows]
+        assert len(keys) == len(set(keys)) and "derived/circle/2S-B" in keys
+        assert {"status", "saturation_fraction", "peak_friction", "friction_exceeded", "peak_wheel_speed",
+                "e_x_world.rms", "theta.initial_settling_s"} <= set(rows[0])
 
 
-def test_table_7_csv(study):
-    with open(study / "table7.csv", newline="") as stream:
-        reader = csv.DictReader(stream)
-        assert tuple(reader.fieldnames) == TABLE_7_COLUMNS
-        rows = list(reader)
-    assert len(rows) == 2 * 3 * 6 * 9
-    cell = {(r["model"], r["trajectory"], r["combination"], r["signal"], r["kpi"]): r for r in rows}
-    assert cell[("derived", "circle", "2S-B", "theta", "settling_s")]["paper"] == "1.55"
-    assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
-    # the Table 6 PID diverges within milliseconds (see the note on its derivative terms)
-    assert all(r["ours"] == "diverged" for r in rows if r["combination"].startswith("P-"))
-    assert all(r["ours"] != "diverged" for r in rows if r["combination"] == "2S-B" and r["trajectory"] == "circle")
-    assert {r["signal"] for r in rows} == {"theta", "e_x", "e_y", "e_delta", "position"}
+# --- verdict rules on synthetic results ---------------------------------------------------------
+
+def write(path, text):
+    path.write_text(text)
+    return path
 
 
-def test_report_gives_a_verdict_per_claim_and_model(study):
-    text = (study / "report.md").read_text()
-    assert "### model `derived`" in text and "### model `paper`" in text
-    verdicts = [line for line in text.splitlines() if line.startswith("- **")]
-    assert len(verdicts) == 2 * 9
-    assert all("supported**" in line for line in verdicts)
+def _kpis(**values):
+    out = {(signal, kpi): 1.0 for signal in SIGNALS for kpi in SIGNAL_KPIS}
+    out[("position", "cfi_pct")] = 90.0
+    out.update({tuple(key.split("__")): value for key, value in values.items()})
+    return out
 
 
-def test_report_isolates_why_the_printed_2_rasmc_diverges(study):
-    """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 shows
-    the v loop alone diverging (the shortened run lasts 0.6 s; with Table 1 and Table 3, psi is
-    -482 and the divergence takes 12 ms)."""
-    text = (study / "report.md").read_text()
-    assert re.search(r"psi = alpha g2 \+ g3 = [\d.]+ x [\d.]+ \+ \(-[\d.]+\) = -\d+ at upright", text)
-    assert re.search(r"With tau_omega held at 0 the v loop alone: diverged at 0\.0\d\d s", text)
+def _result(e_v=0.0, theta=0.0, failed_at=None, n=SAMPLES, **kpis):
+    """A RunResult with constant e_v and theta (arrays allowed), n samples, and the given KPIs
+    (``theta__settling_s=2.0``)."""
+    code = NumpyBackend("derived").code
+    time = np.arange(n) * LOG_PERIOD
+    state = np.zeros((n, len(code.STATE)))
+    state[:, code.STATE.index("theta")] = theta
+    diag = np.zeros((n, len(code.DIAGNOSTICS)))
+    diag[:, code.DIAGNOSTICS.index("e_v")] = e_v
+    names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
+             "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
+    failure = None if failed_at is None else "fall: |theta| > 41.8 deg"
+    log = RunLog(time, state, np.zeros((n, len(code.REFERENCE))), np.zeros((n, 2)), diag,
+                 np.zeros((n, len(code.CONTROLLER_STATE))), names, failed_at, failure, Saturation())
+    outcome = Outcome(failure, failed_at, time[-1], 0.0, 0.0, 0, 0.0, 0.0, False, 0.0,
+                      control_period=CONTROL_PERIOD, kpis=_kpis(**kpis))
+    return RunResult(log, outcome, 0.0)
+
+
+def _view(results):
+    return lambda key: results[key]
+
+
+def _table_5(**by_run):
+    """Every Table 5 run on every trajectory tracking with default KPIs, except as given by key."""
+    out = {f"{t}/{c}": _result() for t in TRAJECTORIES for c in COMBINATIONS}
+    out.update(by_run)
+    return out
+
+
+def _judge(rule, results, options=verdicts.DEFAULT_KPIS):
+    return rule.verdict(_view(results), options).status
+
+
+def test_pid_rule():
+    fails = {f"{t}/{c}": _result(failed_at=0.1) for t in ("trifolium", "hexagon") for c in ("P-D", "P-B")}
+    assert _judge(verdicts.PID_RULE, _table_5(**fails)) == SUPPORTED
+    assert _judge(verdicts.PID_RULE, _table_5()) == NOT_SUPPORTED           # the PID tracks everything
+    circle_fails = dict(fails, **{"circle/P-D": _result(failed_at=0.2)})
+    assert _judge(verdicts.PID_RULE, _table_5(**circle_fails)) == NOT_SUPPORTED
+
+
+def _settling(backstepping: float, dmlf: float, twin=None):
+    runs = {}
+    for t in TRAJECTORIES:
+        for inner in ("S", "2S"):
+            kpis = {f"{s}__settling_s": backstepping for s in ("e_x", "e_y", "e_delta")}
+            runs[f"{t}/{inner}-B"] = _result(**kpis)
+            runs[f"{t}/{inner}-D"] = _result(**{f"{s}__settling_s": dmlf for s in ("e_x", "e_y", "e_delta")})
+            if twin is not None:
+                runs[f"twin/{t}/{inner}-B"] = _result(**{f"{s}__settling_s": twin for s in ("e_x", "e_y", "e_delta")})
+    return _table_5(**runs)
+
+
+def test_backstepping_rule():
+    rule = verdicts.BACKSTEPPING_RULE
+    assert _judge(rule, _settling(2.0, 5.0)) == SUPPORTED
+    assert _judge(rule, _settling(5.0, 2.0)) == NOT_SUPPORTED
+    # half a logged sample apart: below the KPI's resolution
+    assert _judge(rule, _settling(2.0, 2.0 + LOG_PERIOD / 2)) == NO_DIFFERENCE
+    # 0.5 s apart, but the twins of the backstepping runs settle 1 s later: below the noise floor
+    assert _judge(rule, _settling(2.0, 2.5, twin=3.0)) == NO_DIFFERENCE
+    # in the world frame the rule reads the world-frame errors (here: slower)
+    world = _settling(2.0, 5.0)
+    for key, result in list(world.items()):
+        if key.endswith("-B"):
+            kpis = {**result.outcome.kpis, **{(f"{s}_world", "settling_s"): 9.0 for s in ("e_x", "e_y")}}
+            world[key] = dataclasses.replace(result, outcome=dataclasses.replace(result.outcome, kpis=kpis))
+    assert _judge(rule, world, verdicts.KpiOptions(frame="world")) == NOT_SUPPORTED
+
+
+def _best(kpi: str, ours: float, rival: float, twin=None):
+    key = ("position__cfi_pct" if kpi == "cfi" else "theta__settling_s")
+    others = 80.0 if kpi == "cfi" else 9.0
+    runs = {f"{t}/{c}": _result(**{key: others}) for t in TRAJECTORIES for c in COMBINATIONS}
+    for t in TRAJECTORIES:
+        runs[f"{t}/2S-B"] = _result(**{key: ours})
+        runs[f"{t}/S-B"] = _result(**{key: rival})
+        if twin is not None:
+            runs[f"twin/{t}/2S-B"] = _result(**{key: twin})
+    return runs
+
+
+def test_cfi_rule():
+    rule = verdicts.CFI_RULE
+    assert _judge(rule, _best("cfi", 99.0, 98.0)) == SUPPORTED
+    assert _judge(rule, _best("cfi", 98.0, 99.0)) == NOT_SUPPORTED            # S-B has the best CFI
+    assert _judge(rule, _best("cfi", 98.01, 98.0, twin=98.06)) == NO_DIFFERENCE  # the twin's spread is 0.05
+    failed = _best("cfi", 99.0, 98.0)
+    failed["hexagon/2S-B"] = _result(failed_at=0.15, position__cfi_pct=99.0)
+    assert _judge(rule, failed) == NOT_SUPPORTED                                 # a failed 2S-B is not the best
+
+
+def test_tilt_rule():
+    rule = verdicts.TILT_RULE
+    assert _judge(rule, _best("tilt", 1.5, 3.0)) == SUPPORTED
+    assert _judge(rule, _best("tilt", 3.0, 1.5)) == NOT_SUPPORTED
+    assert _judge(rule, _best("tilt", 1.5, 1.5 + LOG_PERIOD / 2)) == NO_DIFFERENCE
+    assert _judge(rule, _best("tilt", 1.5, 2.0, twin=2.5)) == NO_DIFFERENCE
+    assert _judge(rule, _best("tilt", None, 3.0)) == NOT_SUPPORTED               # 2S-B never settles
+
+
+def _pair(rule, claimed, other, claimed_twin=None, other_twin=None, nominal=None, other_nominal=None):
+    """Results for every comparison of `rule`: the claimed run, the other, their twins as given, and
+    the nominal runs (default: no error at all, zero RMS)."""
+    runs = {}
+    for a, b, *nominals in rule.pairs:
+        runs[a], runs[b] = claimed, other
+        if claimed_twin is not None:
+            runs[f"twin/{a}"] = claimed_twin
+        if other_twin is not None:
+            runs[f"twin/{b}"] = other_twin
+        for key, result in zip(nominals, (nominal, other_nominal)):
+            runs[key] = result or _result()
+    return runs
+
+
+@pytest.fixture(scope="module")
+def robustness():
+    rules = verdicts.paper_rules(1.0)
+    return [rule for rule in rules if rule.name in ("fig6", "fig7", "fig8")] + \
+        robustness_rules(load_params(), load_scenarios())
+
+
+def test_robustness_rules(robustness):
+    for rule in robustness:
+        assert rule.pairs, rule.name
+        calm, shaky = _result(e_v=0.01, theta=0.001), _result(e_v=0.02, theta=0.002)
+        assert _judge(rule, _pair(rule, calm, shaky)) == SUPPORTED, rule.name
+        assert _judge(rule, _pair(rule, shaky, calm)) == NOT_SUPPORTED, rule.name
+        # lower by 1 %, but the other run's twin is lower by 5 %: below the noise floor
+        near, twin = _result(e_v=0.0099, theta=0.00099), _result(e_v=0.0095, theta=0.00095)
+        assert _judge(rule, _pair(rule, near, calm, other_twin=twin)) == NO_DIFFERENCE, rule.name
+        assert _judge(rule, _pair(rule, _result(failed_at=0.3), calm)) == NOT_SUPPORTED, rule.name
+        assert _judge(rule, _pair(rule, calm, _result(failed_at=0.3))) == SUPPORTED, rule.name
+        # both fail, half a control period apart: within the failure time's resolution
+        assert _judge(rule, _pair(rule, _result(failed_at=0.3 + CONTROL_PERIOD / 2),
+                                  _result(failed_at=0.3))) == NO_DIFFERENCE, rule.name
+        assert _judge(rule, _pair(rule, _result(failed_at=0.5), _result(failed_at=0.3))) == SUPPORTED, rule.name
+        # higher than the other, but no more above its own run without the error than the other is
+        # above its: the error adds less, so the claim holds (a controller chattering more everywhere
+        # is not thereby less robust)
+        assert _judge(rule, _pair(rule, _result(e_v=0.03, theta=0.003), shaky, nominal=_result(e_v=0.025, theta=0.0025),
+                                  other_nominal=calm)) == SUPPORTED, rule.name
+        assert _judge(rule, _pair(rule, calm, _result(e_v=0.011, theta=0.0011), nominal=_result(e_v=0.0),
+                                  other_nominal=_result(e_v=0.0105, theta=0.00105))) == NOT_SUPPORTED, rule.name
+
+
+def test_same_rule():
+    rule = verdicts.SAME_RULE
+    wave = np.sin(np.arange(SAMPLES) * 0.1)
+    same = {f"fig5/case{i}": _result(e_v=wave) for i in range(1, 7)}
+    same["twin/fig5/case1"] = _result(e_v=wave * (1 + 1e-3))
+    status = rule.verdict(_view(same)).status
+    assert status == SUPPORTED and NO_DIFFERENCE in rule.verdict(_view(same)).evidence
+    differ = dict(same, **{"fig5/case4": _result(e_v=wave * 1.2)})       # 20 % apart: not the same
+    assert _judge(rule, differ) == NOT_SUPPORTED
+    assert _judge(rule, dict(same, **{"fig5/case6": _result(e_v=wave, failed_at=0.5)})) == NOT_SUPPORTED
+
+
+def test_printed_rule():
+    assert _judge(verdicts.PRINTED_RULE, {"printed/2-RASMC": _result(failed_at=0.013)}) == NOT_SUPPORTED
+    assert _judge(verdicts.PRINTED_RULE, {"printed/2-RASMC": _result()}) == SUPPORTED
+
+
+#: The test above that feeds each rule results where its claim is false.
+RULE_TESTS = {"pid": "test_pid_rule", "backstepping": "test_backstepping_rule", "cfi": "test_cfi_rule",
+              "tilt": "test_tilt_rule", "fig5": "test_same_rule", "printed": "test_printed_rule",
+              **{name: "test_robustness_rules" for name in ("fig6", "fig7", "fig8", "robust-2rasmc", "robust-case2",
+                                                           "robust-circle", "robust-circle-dmlf")}}
+
+
+def test_every_rule_is_judged_false_somewhere(robustness):
+    """Each rule of the report has a test that feeds it results where its claim is false."""
+    names = {rule.name for rule in verdicts.paper_rules(1.0)} | {rule.name for rule in robustness}
+    assert names == set(RULE_TESTS)
+    assert all(callable(globals()[test]) for test in RULE_TESTS.values())
+    assert {rule.name for rule in robustness} <= {name for name, test in RULE_TESTS.items()
+                                                   if test == "test_robustness_rules"}
+
+
+# --- the campaign --------------------------------------------------------------------------------
+
+def _tiny_runs():
+    params, control, scenarios = load_params(), load_control(), load_scenarios()
+    names = NumpyBackend("derived").code.GAINS
+    runs = [StudyRun(f"derived/inner/{case}", inner_run("control_rasmc_direct", control.vector(names, sliding),
+                                                         params, scenarios, 0.04), "derived")
+            for case, sliding in (("case1", scenarios.cases["case1"]), ("case2", None))]
+    runs.append(StudyRun("derived/circle/2S-B", trajectory_run(scenarios.trajectories["circle"], "control_2s_b",
+                                                               control.vector(names), params, scenarios, 0.04),
+                         "derived"))
+    runs.append(StudyRun("derived/mixed/2S-B", runs[-1].run, "paper-on-derived"))
+    return runs
+
+
+def _follow(study, result):
+    """Reruns named after their parent, one per run (as the study's follow-ups)."""
+    if study.key.startswith("again/"):
+        return []
+    return [dataclasses.replace(study, key=f"again/{study.key}", run=dataclasses.replace(study.run, substeps=2))]
+
+
+def test_campaign_is_the_same_for_one_or_two_workers(tmp_path):
+    """Logs, outcomes and their order do not depend on the number of workers (the report is made
+    from them alone)."""
+    runs = _tiny_runs()
+    one = run_campaign(runs, "numpy", tmp_path, tmp_path, workers=1, progress=None, follow_up=_follow)
+    two = run_campaign(runs, "numpy", tmp_path, tmp_path, workers=2, progress=None, follow_up=_follow)
+    assert list(one) == list(two) == [r.key for r in runs] + [f"again/{r.key}" for r in runs]
+    for key in one:
+        a, b = one[key], two[key]
+        for group in ("time", "state", "reference", "torques", "diagnostics", "controller_state"):
+            assert np.array_equal(getattr(a.log, group), getattr(b.log, group)), (key, group)
+        assert repr(a.outcome.row()) == repr(b.outcome.row()), key   # repr: NaN entries compare equal
+
+
+def test_campaign_refuses_repeated_keys(tmp_path):
+    runs = _tiny_runs()
+    with pytest.raises(ValueError, match="unique"):
+        run_campaign(runs + runs[:1], "numpy", tmp_path, tmp_path, workers=1, progress=None)
+
+
+# --- what the alternatives take as unchanged ------------------------------------------------------
+
+def _same_logs(a, b):
+    return all(np.array_equal(getattr(a, g), getattr(b, g)) for g in ("state", "torques", "controller_state"))
+
+
+def test_runs_that_never_reach_the_limit_are_the_same_without_it():
+    """A run whose torques stay within the limit is the same bit for bit without one (the
+    alternative 'torque limit none' reruns only the runs that reached it)."""
+    backend = NumpyBackend("derived")
+    control, scenarios, params = load_control(), load_scenarios(), load_params()
+    names = backend.code.GAINS
+    run = inner_run("control_rasmc_direct", control.vector(names), params, scenarios, 0.1)
+    limited = simulate(run, backend)
+    assert limited.saturation.episodes == 0
+    free = simulate(dataclasses.replace(run, gains=control.with_actuator(torque_limit=0.0).vector(names)), backend)
+    assert _same_logs(limited, free)
+    # ... and a constant reference gives the same rates by either rule ('reference rates' reruns
+    # only the trajectories)
+    rates = simulate(dataclasses.replace(run, gains=control.with_reference_rates("difference").vector(names)), backend)
+    assert _same_logs(limited, rates)
+
+
+@pytest.mark.parametrize("name", ["circle", "hexagon"])   # a curve with a vectorised table, a path without
+def test_trajectory_reference_pickles_as_the_trajectory_s(name):
+    """The campaign's picklable reference gives the trajectory's values, and its vectorised table
+    where the trajectory has one (what the whole-run backend samples)."""
+    trajectory = load_scenarios().trajectories[name]
+    plain, ours = reference(trajectory), pickle.loads(pickle.dumps(TrajectoryReference(trajectory)))
+    times = np.arange(0.0, 0.5, 1e-3)
+    assert all(np.array_equal(ours(t), plain(t)) for t in times[::50])
+    assert hasattr(ours, "table") == hasattr(plain, "table")
+    if hasattr(plain, "table"):
+        assert np.array_equal(ours.table(times), plain.table(times))

@@ -1,0 +1,206 @@
+"""The choices the paper leaves unstated, each with an alternative, and the reruns that judge it.
+
+An `Alternative` says where the result of each run under it is: a rerun (``alt/<name>/<key>``, a
+run of `probe_runs`, ...), the default run itself where the choice cannot change it (a run that
+never reached the torque limit is the same without one; a run that did not fail is the same under a
+laxer failure criterion; a constant reference has the same rates either way), or nowhere (the rule
+that needs it is *not computed* under that alternative). Only the runs a verdict needs are rerun:
+
+- torque limit none, and the former failure criterion (|theta| > 90 deg only): follow-ups of the
+  runs that reached the limit, or failed (`follow_ups`);
+- reference rates by backward difference: every trajectory run of Table 5 and of the circle's
+  robustness runs;
+- the raw hexagon (corner_radius 0, heading jumps of pi/3): the hexagon's runs;
+- the PID form: the PID runs of `probe_runs.pid_runs`;
+- the control rate: the paper's runs and their twins at the other rate of `probe_runs.SAMPLE_RATES`
+  (`rate_reruns`; not the robustness runs, some of which step from Python);
+- the KPI frame and the settling definition: the same runs, other KPIs (`verdicts.KpiOptions`).
+
+Rules judged under an alternative read the twins rerun under it (the follow-ups and the circle's
+robustness runs), else the default runs' twins, for their noise floors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from twip.derivation.names import controller_function
+from twip.params.settings import PID_FORMS
+from twip.simulation.failure import FailureCriteria
+
+from .paper_runs import COMBINATIONS, TRAJECTORIES, model_key, study_run, trajectory_run
+from .probe_runs import SAMPLE_RATES, pid_key, raw_hexagon
+from .verdicts import DEFAULT_KPIS, KpiOptions
+
+#: The former failure criterion: |theta| beyond 90 degrees, nothing else (but a non-finite state).
+FORMER_FAILURE = FailureCriteria(math.pi / 2, math.inf, math.inf)
+NO_LIMIT, FORMER_FALL, RATES, RAW_HEXAGON = "no torque limit", "fall at 90 deg", "rates by difference", "raw hexagon"
+#: Probes that get no follow-ups (the alternatives judge the claims' runs: the paper's, the robustness
+#: runs and their twins); but a failed sample-rate probe is rerun under the former criterion (the
+#: review measured with it).
+_PROBES = ("pid/", "pid-former/", "rate/")
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """One unstated choice set otherwise.
+
+    Attributes
+    ----------
+    choice : str
+        What is chosen (``"torque limit"``).
+    default, value : str
+        The default setting and this alternative.
+    key_of : callable
+        ``key_of(key, available) -> key or None``: where a run's result is under this alternative
+        (`available` holds the keys of the model's results); None when it was not rerun.
+    options : KpiOptions
+        The KPIs verdicts read.
+    """
+
+    choice: str
+    default: str
+    value: str
+    key_of: Callable[[str, set], str | None]
+    options: KpiOptions = DEFAULT_KPIS
+
+
+def _trajectory(key: str) -> str | None:
+    head = key.split("/", 1)[0]
+    return head if head in TRAJECTORIES else None
+
+
+def _rerun_or_same(prefix: str):
+    """The rerun if there is one, else the run itself (it cannot differ: see the module docstring)."""
+    return lambda key, available: f"{prefix}/{key}" if f"{prefix}/{key}" in available else key
+
+
+def _trajectory_reruns(prefix: str, trajectories: tuple[str, ...], circle_probes: bool = False):
+    """Reruns of the Table 5 runs on `trajectories` (and, with `circle_probes`, of the circle's
+    robustness runs and their twins); the other trajectories', the inner study's and the inner
+    robustness runs are the same (and the circle's, when the circle is not among `trajectories`); the
+    Table 5 runs' twins are the default ones; anything else (the PID and sample-rate probes) is not
+    computed."""
+    def key_of(key, available):
+        if key.startswith(("robust/circle/", "twin/robust/circle/")):
+            if circle_probes:
+                return f"{prefix}/{key}"
+            return None if "circle" in trajectories else key   # the circle's runs: unchanged by another shape
+        trajectory = _trajectory(key)
+        if trajectory in trajectories:
+            return f"{prefix}/{key}"
+        if trajectory is not None or key.startswith(("twin/", "fig", "printed/", "nominal/", "robust/inner/")):
+            return key
+        return None
+    return key_of
+
+
+def alternatives(control, scenarios) -> list[Alternative]:
+    """Every alternative the study judges the rules under (the model variant is the other model)."""
+    n = control.gains["pid"]["n_filter"]
+    configured = control.pid_form + (f", N = {n:g}" if control.pid_form == "filtered" else "")
+    out = []
+    for form in PID_FORMS:
+        if form == control.pid_form:
+            continue
+
+        def pid(key, available, form=form):
+            trajectory, _, combination = key.partition("/")
+            if trajectory in TRAJECTORIES and combination in ("P-D", "P-B"):
+                return pid_key(form, trajectory, combination, control)
+            return key
+        out.append(Alternative("PID form", configured, form, pid))
+    other_rate = other_control_rate(control)
+    if other_rate is not None:
+        prefix = f"alt/{other_rate:g} Hz"
+
+        def rate(key, available):   # the paper's runs and their twins, rerun; not the probes
+            return f"{prefix}/{key}" if f"{prefix}/{key}" in available else None
+        out.append(Alternative("control rate", f"{control.rate_hz:g} Hz", f"{other_rate:g} Hz", rate))
+    limit = f"{control.torque_limit:g} N m per wheel" if control.torque_limit else "none"
+    out.append(Alternative("torque limit", limit, "none", _rerun_or_same(f"alt/{NO_LIMIT}")))
+    out.append(Alternative("failure criterion", "the bumper's fall angle, speed runaway, held saturation",
+                           "|theta| > 90 deg only (the former one)", _rerun_or_same(f"alt/{FORMER_FALL}")))
+    out.append(Alternative("reference rates", control.reference_rates, "difference",
+                           _trajectory_reruns(f"alt/{RATES}", TRAJECTORIES, circle_probes=True)))
+    hexagon = scenarios.trajectories.get("hexagon")
+    if raw_hexagon(scenarios) is not None:
+        out.append(Alternative("hexagon shape", f"corners rounded, radius {hexagon.shape['corner_radius']:g} m",
+                               "raw (heading jumps of pi/3)", _trajectory_reruns(f"alt/{RAW_HEXAGON}", ("hexagon",))))
+    same = lambda key, available: key   # noqa: E731
+    out.append(Alternative("KPI frame", "body frame (33)", "world frame (x_r - x, y_r - y)", same,
+                           KpiOptions(frame="world")))
+    out.append(Alternative("settling time", "last exit from the 2 % band over the run",
+                           "end of the initial transient (band held 1 s)", same,
+                           KpiOptions(settling="initial_settling_s")))
+    return out
+
+
+def other_control_rate(control) -> float | None:
+    """The control rate of `probe_runs.SAMPLE_RATES` other than the configured one [Hz]."""
+    return next((rate for rate in SAMPLE_RATES if rate != control.rate_hz), None)
+
+
+def rate_reruns(studies, names, control) -> list:
+    """`studies` (the paper's runs and their twins) at `other_control_rate`, keyed
+    ``<model>/alt/<rate> Hz/<key>``: only the period changes (no other gain depends on the rate)."""
+    rate = other_control_rate(control)
+    if rate is None:
+        return []
+    out = []
+    for study in studies:
+        model, key = model_key(study)
+        gains = np.array(study.run.gains, dtype=float)
+        gains[names.index("dt")] = 1.0 / rate
+        out.append(study_run(model, f"alt/{rate:g} Hz/{key}", dataclasses.replace(study.run, gains=gains),
+                             study.backend, study.label))
+    return out
+
+
+def alternative_runs(model, names, params, control, scenarios):
+    """The reruns that do not depend on a result: every Table 5 run (and the circle's robustness
+    runs) with the reference rates by the other source, and the hexagon's runs on the raw hexagon."""
+    from .probe_runs import robustness_runs
+
+    out = []
+    rates = control.with_reference_rates("difference" if control.reference_rates == "analytic" else "analytic")
+    for name in TRAJECTORIES:
+        trajectory = scenarios.trajectories[name]
+        for combination in COMBINATIONS:
+            out.append(study_run(model, f"alt/{RATES}/{name}/{combination}", trajectory_run(
+                trajectory, controller_function(combination), rates.vector(names), params, scenarios)))
+    for study in robustness_runs(model, names, params, rates, scenarios):
+        key = model_key(study)[1]
+        if key.startswith(("robust/circle/", "twin/robust/circle/")):
+            out.append(dataclasses.replace(study, key=f"{model}/alt/{RATES}/{key}"))
+    raw = raw_hexagon(scenarios)
+    if raw is not None:
+        for combination in COMBINATIONS:
+            out.append(study_run(model, f"alt/{RAW_HEXAGON}/hexagon/{combination}", trajectory_run(
+                raw, controller_function(combination), control.vector(names), params, scenarios)))
+    return out
+
+
+def follow_ups(study, result, names) -> list:
+    """The reruns a run's result calls for (derived model: the claims' runs and their twins): without
+    the torque limit if it reached it, and under the former failure criterion if it failed (for the
+    sample-rate probes too)."""
+    model, key = model_key(study)
+    probe = key.startswith(_PROBES)
+    if model != "derived" or key.startswith("alt/") or (probe and not key.startswith("rate/")):
+        return []
+    out = []
+    if result.outcome.saturation_episodes > 0 and not probe:
+        gains = np.array(study.run.gains, dtype=float)
+        gains[names.index("torque_limit")] = math.inf
+        out.append(study_run(model, f"alt/{NO_LIMIT}/{key}", dataclasses.replace(study.run, gains=gains),
+                             study.backend, study.label))
+    if result.outcome.failed:
+        out.append(study_run(model, f"alt/{FORMER_FALL}/{key}",
+                             dataclasses.replace(study.run, failure=FORMER_FAILURE), study.backend, study.label))
+    return out

@@ -1,0 +1,259 @@
+"""Runs beyond the paper's own, each probing one of its statements (derived model).
+
+- `pid_runs`: the PID of Table 6 in every form of ``controller.pid_form`` and at other derivative
+  filters N, on the three trajectories with both outer loops, and without its two derivative terms;
+- `sample_rate_runs`: the printed 2-RASMC (its v loop alone, both loops) and the sign-fixed printed
+  form at two control rates, with the torque limit and without;
+- `robustness_runs`: model error the controllers do not know of: the body mass stepping while the
+  vehicle accelerates and turns, the mass wrong from t = 0, l and J_theta wrong, and the paper's
+  printed model as the controllers' model on the derived plant; for the inner loops of Figs. 6-8
+  (2-SMC, 2-RASMC = Table 3 = case 2, case 1) at the inner study's v_d, omega_d, and for S-B against
+  2S-B (and S-D against 2S-D) on the circle. Every robustness run has its twin (`paper_runs.twin`);
+- `former_pid_runs`: the PID runs again as the previous session measured them (no torque limit,
+  rates by difference, the raw hexagon, |theta| > 90 deg the only failure), to say what the new
+  defaults changed.
+
+Durations are this module's constants capped by the scenario file's, so a shortened scenario file
+shortens these runs too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from twip.derivation.names import controller_function
+from twip.params.names import PARAMETER_NAMES
+from twip.params.settings import PID_FORMS
+from twip.simulation.trajectories import hexagon_lap_length
+
+from .paper_runs import inner_run, study_run, trajectory_run, twin, v_loop_only
+
+#: Derivative filters N [1/s] of the filtered PID tried beside the configured one.
+N_SWEEP = (0.1, 0.25, 1.0, 1.5, 2.0, 10.0, 100.0)
+#: Control rates of the sample-rate study [Hz] (each run as long as the inner study's).
+SAMPLE_RATES = (1000.0, 10000.0)
+#: Robustness runs: inner-loop runs and circle runs last at most this long [s].
+ROBUST_INNER_DURATION = 10.0
+ROBUST_CIRCLE_DURATION = 15.0
+#: The early mass step comes at this time [s] (at most a fifth into the run): the vehicle is still
+#: accelerating from rest and turning onto its path.
+EARLY_STEP = 2.0
+#: l and J_theta of the plant are the nominal ones times 1 +- this.
+GEOMETRY_ERROR = 0.3
+#: The forms of the 2-RASMC printed law compared across rates: label -> (rasmc_form, v loop alone).
+RATE_VARIANTS = {"printed v loop only": ("printed", True), "printed": ("printed", False),
+                 "printed_signed": ("printed_signed", False)}
+#: The inner loops of Figs. 6-8 in the robustness runs: label -> (generated function, Table 2 case or None for Table 3).
+INNER_LOOPS = {"2-SMC": ("control_stw_direct", None), "2-RASMC": ("control_rasmc_direct", None),
+               "case1": ("control_rasmc_direct", "case1")}
+#: The combinations compared on the circle: the SMC and the 2-RASMC inner loop with each outer loop.
+CIRCLE_COMBINATIONS = ("S-B", "2S-B", "S-D", "2S-D")
+
+
+
+def pid_key(form: str, trajectory: str, combination: str, control, n_filter: float | None = None) -> str:
+    """The key of a PID run: the paper's own run when form (and N) are the configured ones."""
+    n = control.gains["pid"]["n_filter"]
+    if form == control.pid_form and (form != "filtered" or n_filter in (None, n)):
+        return f"{trajectory}/{combination}"
+    name = form if n_filter is None else f"filtered N={n_filter:g}"
+    return f"pid/{name}/{trajectory}/{combination}"
+
+
+def with_n_filter(control, n_filter: float):
+    return dataclasses.replace(control, gains={**control.gains, "pid": {**control.gains["pid"], "n_filter": n_filter}})
+
+
+def pid_variants(control) -> list[tuple[str, str, float | None]]:
+    """(label, form, N or None) of every PID variant the study runs: each form (the filtered one at
+    the configured N), then the filtered form at each N of `N_SWEEP`."""
+    n = control.gains["pid"]["n_filter"]
+    out = [(form if form != "filtered" else f"filtered, N = {n:g}", form, None) for form in PID_FORMS]
+    return out + [(f"filtered, N = {value:g}", "filtered", value) for value in N_SWEEP if value != n]
+
+
+def _pid_settings(control, form, n_filter):
+    settings = control.with_pid_form(form)
+    return settings if n_filter is None else with_n_filter(settings, n_filter)
+
+
+def _no_kd(control, names):
+    k = control.vector(names)
+    k[[names.index("kd_omega"), names.index("kd_v")]] = 0.0
+    return k
+
+
+def pid_runs(model, names, params, control, scenarios):
+    """Every PID form (and N) not configured, on every trajectory with P-D and P-B, and P-D without
+    its two derivative terms (kd_omega = kd_v = 0) on every trajectory."""
+    out = []
+    for _, form, n_filter in pid_variants(control):
+        settings = _pid_settings(control, form, n_filter)
+        for name, trajectory in scenarios.trajectories.items():
+            for combination in ("P-D", "P-B"):
+                key = pid_key(form, name, combination, control, n_filter)
+                if key.startswith("pid/"):
+                    out.append(study_run(model, key, trajectory_run(
+                        trajectory, controller_function(combination), settings.vector(names), params, scenarios)))
+    for name, trajectory in scenarios.trajectories.items():
+        out.append(study_run(model, f"pid/no kd/{name}/P-D", trajectory_run(
+            trajectory, "control_p_d", _no_kd(control, names), params, scenarios), label="P-D, kd_omega = kd_v = 0"))
+    return out
+
+
+def former_pid_key(label: str, trajectory: str, combination: str) -> str:
+    return f"pid-former/{label}/{trajectory}/{combination}"
+
+
+def raw_hexagon(scenarios):
+    """The scenario file's hexagon with its corners not rounded (corner_radius 0, heading jumps of
+    pi/3), for one lap at the same speed; None when the file has no rounded hexagon."""
+    hexagon = scenarios.trajectories.get("hexagon")
+    if hexagon is None or hexagon.shape.get("corner_radius", 0) <= 0:
+        return None
+    circumradius, corner = hexagon.shape["circumradius"], hexagon.shape["corner_radius"]
+    return dataclasses.replace(hexagon, shape=dict(hexagon.shape, corner_radius=0.0),
+                               duration=hexagon.duration * hexagon_lap_length(circumradius)
+                               / hexagon_lap_length(circumradius, corner))
+
+
+def former_pid_runs(model, names, params, control, scenarios):
+    """The runs of `pid_runs` (and the configured form's) as the previous session measured them: no
+    torque limit, v_d_dot and omega_d_dot by difference, the raw hexagon, and |theta| > 90 deg as the
+    only failure (`alternatives.FORMER_FAILURE`)."""
+    from .alternatives import FORMER_FAILURE
+
+    before = control.with_actuator(torque_limit=0.0).with_reference_rates("difference")
+    trajectories = dict(scenarios.trajectories)
+    if raw_hexagon(scenarios) is not None:
+        trajectories["hexagon"] = raw_hexagon(scenarios)
+    out = []
+
+    def add(key, function, gains, trajectory):
+        run = trajectory_run(trajectory, function, gains, params, scenarios)
+        out.append(study_run(model, key, dataclasses.replace(run, failure=FORMER_FAILURE)))
+
+    for label, form, n_filter in pid_variants(control):
+        gains = _pid_settings(before, form, n_filter).vector(names)
+        for name, trajectory in trajectories.items():
+            for combination in ("P-D", "P-B"):
+                add(former_pid_key(label, name, combination), controller_function(combination), gains, trajectory)
+    for name, trajectory in trajectories.items():
+        add(former_pid_key("no kd", name, "P-D"), "control_p_d", _no_kd(before, names), trajectory)
+    return out
+
+
+def rate_key(variant: str, rate_hz: float, torque_limit: float) -> str:
+    limit = "no limit" if torque_limit == 0 else f"limit {torque_limit:g} N m"
+    return f"rate/{variant}/{rate_hz:g} Hz/{limit}"
+
+
+def sample_rate_runs(model, names, params, control, scenarios):
+    """`RATE_VARIANTS` at each of `SAMPLE_RATES`, with the configured torque limit and without."""
+    duration = scenarios.inner_duration
+    out = []
+    for variant, (form, alone) in RATE_VARIANTS.items():
+        for rate in SAMPLE_RATES:
+            for limit in dict.fromkeys((control.torque_limit, 0.0)):
+                settings = dataclasses.replace(control.with_form(form).with_actuator(torque_limit=limit), rate_hz=rate)
+                gains = settings.vector(names, v_loop_only(control) if alone else None)
+                out.append(study_run(model, rate_key(variant, rate, limit),
+                                     inner_run("control_rasmc_direct", gains, params, scenarios, duration)))
+    return out
+
+
+def _scaled(params, **factors) -> np.ndarray:
+    p = np.array(params.vector(), dtype=float)
+    for name, factor in factors.items():
+        p[PARAMETER_NAMES.index(name)] *= factor
+    return p
+
+
+def _with_mass(params, mass: float) -> np.ndarray:
+    p = np.array(params.vector(), dtype=float)
+    p[PARAMETER_NAMES.index("m")] = mass
+    return p
+
+
+def robustness_scenarios(params, scenarios, duration: float, late_step: bool) -> dict[str, dict]:
+    """Scenario label -> changes of the `Run` (and ``backend`` for the paper model's controllers).
+
+    The early step takes Fig. 8's mass on the inner loops and Fig. 7's on the circle (where Fig. 8's
+    makes every inner loop fall); the late step (circle only) Fig. 8's at the inner study's step time.
+    """
+    masses = scenarios.masses_after_step
+    early = min(EARLY_STEP, duration / 5)
+    out = {}
+    if late_step:
+        out[f"{masses['fig7']:g} kg from {early:g} s"] = dict(mass_step=(early, masses["fig7"]))
+        late = min(scenarios.mass_step_time, 0.7 * duration)
+        out[f"{masses['fig8']:g} kg from {late:g} s"] = dict(mass_step=(late, masses["fig8"]))
+    else:
+        out[f"{masses['fig8']:g} kg from {early:g} s"] = dict(mass_step=(early, masses["fig8"]))
+    for mass in dict.fromkeys((masses["fig7"], masses["fig8"])):
+        out[f"{mass:g} kg from 0 s"] = dict(plant_parameters=_with_mass(params, mass))
+    for sign, word in ((1, "+"), (-1, "-")):
+        factor = 1 + sign * GEOMETRY_ERROR
+        out[f"l, J_theta {word}{GEOMETRY_ERROR * 100:g} %"] = dict(
+            plant_parameters=_scaled(params, l=factor, J_theta=factor))
+    out["paper model in the controller"] = dict(backend="paper-on-derived")
+    return out
+
+
+#: The robustness runs without model error, which every comparison measures against.
+NOMINAL = "nominal"
+
+
+def robustness_runs(model, names, params, control, scenarios):
+    """The inner loops and the circle without model error (`NOMINAL`) and under every scenario of
+    `robustness_scenarios`, with twins of the latter."""
+    out = []
+    duration = min(ROBUST_INNER_DURATION, scenarios.inner_duration)
+    inner = {NOMINAL: {}} | robustness_scenarios(params, scenarios, duration, late_step=False)
+    for label, changes in inner.items():
+        changes = dict(changes)
+        backend = changes.pop("backend", None)
+        for loop, (function, case) in INNER_LOOPS.items():
+            gains = control.vector(names, scenarios.cases[case] if case else None)
+            run = dataclasses.replace(inner_run(function, gains, params, scenarios, duration), **changes)
+            out.append(study_run(model, f"robust/inner/{label}/{loop}", run, backend))
+    circle = scenarios.trajectories["circle"]
+    duration = min(ROBUST_CIRCLE_DURATION, circle.duration)
+    for label, changes in ({NOMINAL: {}} | robustness_scenarios(params, scenarios, duration, late_step=True)).items():
+        changes = dict(changes)
+        backend = changes.pop("backend", None)
+        for combination in CIRCLE_COMBINATIONS:
+            run = dataclasses.replace(trajectory_run(circle, controller_function(combination), control.vector(names),
+                                                     params, scenarios, duration), **changes)
+            out.append(study_run(model, f"robust/circle/{label}/{combination}", run, backend))
+    return out + [twin(study) for study in out if f"/{NOMINAL}/" not in study.key]
+
+
+def robustness_rules(params, scenarios) -> list:
+    """The claims of Figs. 6-8 judged on the robustness runs: 2-RASMC against 2-SMC, case 2 against
+    case 1 (inner loops), and 2S-B against S-B (2S-D against S-D) on the circle (the claim carried to
+    a trajectory). The measured window starts at the mass step (at 0 for a plant wrong from the
+    start); what each scenario adds to it over the same controller's nominal run is compared."""
+    from .verdicts import robustness_rule
+
+    def pairs(group, scenarios_, claimed, other):
+        return {label: (f"robust/{group}/{label}/{claimed}", f"robust/{group}/{label}/{other}",
+                        changes["mass_step"][0] if "mass_step" in changes else 0.0,
+                        f"robust/{group}/{NOMINAL}/{claimed}", f"robust/{group}/{NOMINAL}/{other}")
+                for label, changes in scenarios_.items()}
+
+    inner = robustness_scenarios(params, scenarios, min(ROBUST_INNER_DURATION, scenarios.inner_duration), False)
+    circle = robustness_scenarios(params, scenarios, min(ROBUST_CIRCLE_DURATION,
+                                                         scenarios.trajectories["circle"].duration), True)
+    return [
+        robustness_rule("robust-2rasmc", "2-RASMC is more robust than 2-SMC to model error (Figs. 7, 8; "
+                        "inner loops at v_d, omega_d of 4.1.4)", pairs("inner", inner, "2-RASMC", "2-SMC")),
+        robustness_rule("robust-case2", "Case 2 is more robust than case 1 to model error (Fig. 6)",
+                        pairs("inner", inner, "2-RASMC", "case1")),
+        robustness_rule("robust-circle", "2S-B keeps the circle better than S-B under model error (Figs. 6-8's "
+                        "claim carried to a trajectory)", pairs("circle", circle, "2S-B", "S-B"), position=True),
+        robustness_rule("robust-circle-dmlf", "2S-D keeps the circle better than S-D under model error (the same "
+                        "with the DMLF outer loop)", pairs("circle", circle, "2S-D", "S-D"), position=True),
+    ]
