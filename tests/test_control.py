@@ -28,16 +28,22 @@ def _random_controller_inputs(seed):
     return (state, *random_controller_inputs(seed))
 
 
+#: Laws whose generated code is compared with SymPy's own evaluation (lambdify): every inner law and
+#: outer law appears. (Every law of every model is pinned to its equation in test_law_equations.py;
+#: lambdifying all eleven takes 12 s.)
+LAMBDIFIED = ("p_d", "s_d", "2s_b", "stw_direct", "l_b")
+
+
 @pytest.fixture(scope="module")
 def sympy_laws(models):
     args = (sp.Matrix(STATE), sp.Matrix(REFERENCE), sp.Matrix(CONTROLLER_STATE), sp.Matrix(GAINS),
             sp.Matrix(PARAMETERS))
     return {(model, name): [sp.lambdify(args, models[model][f"control_{name}:{part}"], "numpy", cse=True)
                             for part in ("u", "c_next", "log")]
-            for model in models for name in control_laws.COMBINATIONS}
+            for model in models for name in LAMBDIFIED}
 
 
-@pytest.mark.parametrize("name", list(control_laws.COMBINATIONS))
+@pytest.mark.parametrize("name", LAMBDIFIED)
 @pytest.mark.parametrize("seed", SEEDS)
 def test_generated_controllers_equal_the_sympy_laws(model_name, name, seed, sympy_laws, params):
     state, r, c, k = _random_controller_inputs(seed)
