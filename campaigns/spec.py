@@ -6,7 +6,7 @@ on every trajectory of the file. Every sampled input is a `Spread`. The shipped 
 (``campaigns/examples/*.toml``) document each key in their comments.
 
 Bad entries raise `ParamsError` with the one line of the other settings files,
-``<file>: key '<dotted.key>': <expected>, got <value>``, through `twip.params.settings._Table`.
+``<file>: key '<dotted.key>': <expected>, got <value>``, through `twip.params.settings.SettingsTable`.
 """
 
 from __future__ import annotations
@@ -20,17 +20,15 @@ from twip.params import ParamsError, PhysicalParams, load_params
 from twip.params.loader import read_toml
 from twip.params.names import PARAMETER_NAMES
 from twip.params.settings import (
-    _CONTROL_SECTIONS,
-    _POSITIVE,
-    _SETTING_SECTIONS,
-    _SIGNED,
+    GAIN_SECTIONS,
     LQR_GAIN_KEYS,
     ControlSettings,
     Scenarios,
-    _shown,
-    _Table,
+    SettingsTable,
+    gain_domain,
     load_control,
     load_scenarios,
+    shown_value,
 )
 
 #: How a sampled input is drawn: uniform in [low, high]; normal(mean, sigma); evenly spaced over
@@ -45,7 +43,7 @@ COMBINATIONS = (*TABLE_5, *BASELINES)
 #: Gain sections of control.toml a campaign may override or spread: every key that fills a gain
 #: slot (not the LQR weights: the LQR gains are numbers of the file), and the actuator's torque limit.
 GAIN_KEYS: dict[str, tuple[str, ...]] = {
-    **{section: keys for section, keys in _CONTROL_SECTIONS.items() if section not in _SETTING_SECTIONS},
+    **GAIN_SECTIONS,
     "lqr": LQR_GAIN_KEYS,
     "actuator": ("torque_limit",),
 }
@@ -223,19 +221,19 @@ class Campaign:
         return max(1, min(MAX_DEFAULT_CHUNK, math.ceil(self.runs / (TASKS_PER_WORKER * max(1, workers)))))
 
 
-def _names(table: _Table, name: str, known: tuple[str, ...], what: str) -> tuple[str, ...]:
+def _names(table: SettingsTable, name: str, known: tuple[str, ...], what: str) -> tuple[str, ...]:
     """A non-empty list of names of `known` (a repeated one counts once)."""
     expected = f"a non-empty list of {what} ({', '.join(known)})"
     values = table.get(name, expected)
     if not (isinstance(values, list) and values and all(isinstance(v, str) for v in values)):
-        raise table.error(name, f"expected {expected}, got {_shown(values)}")
+        raise table.error(name, f"expected {expected}, got {shown_value(values)}")
     for value in values:
         if value not in known:
-            raise table.error(name, f"expected {expected}, got {_shown(value)}")
+            raise table.error(name, f"expected {expected}, got {shown_value(value)}")
     return tuple(dict.fromkeys(values))
 
 
-def _spread(table: _Table, name: str, label: str, nominal: float | None, domain: Domain) -> Spread:
+def _spread(table: SettingsTable, name: str, label: str, nominal: float | None, domain: Domain) -> Spread:
     """One input: a number (fixed), ``"nominal"``, or a table of a distribution.
 
     `nominal` is None when it differs between runs (the pose of each trajectory, the plant mass of
@@ -263,14 +261,15 @@ def _spread(table: _Table, name: str, label: str, nominal: float | None, domain:
         else:
             low, high = entry.number("low", minimum=None), entry.number("high", minimum=None)
             if high < low:
-                raise entry.error("high", f"expected a number >= low = {low:g}, got {_shown(entry.values['high'])}")
+                raise entry.error("high", f"expected a number >= low = {low:g}, "
+                                          f"got {shown_value(entry.values['high'])}")
             spread = Spread(distribution, unit, low=low, high=high)
         checked = entry
     elif isinstance(value, (int, float)) and not isinstance(value, bool):
         spread = Spread("fixed", low=table.number(name, minimum=None))
         checked = None
     else:
-        raise table.error(name, f"expected {expected}, got {_shown(value)}")
+        raise table.error(name, f"expected {expected}, got {shown_value(value)}")
     if nominal is None and not (spread.unit == "value" or (spread.unit == "%" and domain == POSITIVE)):
         return spread
     keys = {"uniform": ("low", "high"), "grid": ("low", "high"), "normal": ("mean",)}.get(spread.distribution)
@@ -281,27 +280,28 @@ def _spread(table: _Table, name: str, label: str, nominal: float | None, domain:
             shown = where[0].values[where[1]] if where[1] in where[0].values else value
             would = f"{result:g}" if nominal is not None or spread.unit == "value" else f"{result:g} times its nominal"
             raise where[0].error(where[1], f"expected a number for which {label} is {domain.text()} "
-                                           f"(it would be {would}), got {_shown(shown)}")
+                                           f"(it would be {would}), got {shown_value(shown)}")
     return spread
 
 
 def _gain_domain(section: str, key: str) -> Domain:
     """control.toml's rule for a gain: any sign for the LQR gains, > 0 for a few, >= 0 for the rest."""
-    if section == "lqr" and key in _SIGNED:
+    minimum, strict = gain_domain(key)
+    if minimum is None:
         return ANY
-    return POSITIVE if key in _POSITIVE else NON_NEGATIVE
+    return POSITIVE if strict else NON_NEGATIVE
 
 
 def _nominal_gain(control: ControlSettings, section: str, key: str) -> float:
     return control.torque_limit if section == "actuator" else control.gains[section][key]
 
 
-def _settings_path(settings: _Table | None, key: str, base: Path) -> Path | None:
+def _settings_path(settings: SettingsTable | None, key: str, base: Path) -> Path | None:
     if settings is None or key not in settings.values:
         return None
     value = settings.values[key]
     if not isinstance(value, str) or not value:
-        raise settings.error(key, f"expected a path (relative to the campaign file), got {_shown(value)}")
+        raise settings.error(key, f"expected a path (relative to the campaign file), got {shown_value(value)}")
     path = Path(value)
     return path if path.is_absolute() else base / path
 
@@ -326,7 +326,7 @@ def load_campaign(path: str | Path) -> Campaign:
     """
     path = Path(path)
     _, raw = read_toml(path, "campaign file")
-    top = _Table(path, raw).only(_SECTIONS, unknown="unknown section")
+    top = SettingsTable(path, raw).only(_SECTIONS, unknown="unknown section")
     settings = top.table("settings", _SETTINGS_KEYS) if "settings" in top.values else None
     base = path.parent
     params = load_params(_settings_path(settings, "params", base))
@@ -336,7 +336,7 @@ def load_campaign(path: str | Path) -> Campaign:
     head = top.table("campaign", _CAMPAIGN_KEYS)
     name = head.values.get("name", path.stem)
     if not isinstance(name, str) or not name:
-        raise head.error("name", f"expected a non-empty string, got {_shown(name)}")
+        raise head.error("name", f"expected a non-empty string, got {shown_value(name)}")
     seed = head.integer("seed", minimum=0)
     count = head.integer("count", minimum=1)
     combinations = _names(head, "combinations", COMBINATIONS, "combinations")

@@ -1,7 +1,7 @@
 """Controller gains (``control.toml``) and closed-loop scenarios (``scenarios.toml``), validated.
 
 Each bad entry is a `ParamsError` with one line, ``<file>: key '<dotted.key>': <expected>, got <value>``,
-as for the physical parameters. Every message is built by `_Table`, which carries the file path and
+as for the physical parameters. Every message is built by `SettingsTable`, which carries the file path and
 the dotted key of the table being read.
 
 `ControlSettings.vector` turns the settings into the generated controller's gain input ``k``
@@ -64,8 +64,16 @@ _CONTROL_SECTIONS = {
     "dmlf": ("k_x", "k_y", "k_delta"),
     "lqr": (*LQR_WEIGHT_KEYS, *LQR_GAIN_KEYS),
 }
+#: The sections of control.toml that hold gains (every one but the settings sections), with their keys.
+GAIN_SECTIONS = {section: keys for section, keys in _CONTROL_SECTIONS.items() if section not in _SETTING_SECTIONS}
 _POSITIVE = {"gamma_1", "gamma_2", "r_v", "r_omega"}   # gains that must be > 0; others >= 0 ...
 _SIGNED = set(LQR_GAIN_KEYS)                            # ... but these, of either sign
+
+
+def gain_domain(key: str) -> tuple[float | None, bool]:
+    """(minimum, strict) of a gain key of control.toml, as `SettingsTable.number` takes them: any
+    sign for the LQR gains (minimum None), > 0 for a few, >= 0 for the rest."""
+    return (None if key in _SIGNED else 0.0), key in _POSITIVE
 
 _SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study")
 _SIMULATION_KEYS = ("substeps", "log_period", "initial_theta")
@@ -79,13 +87,14 @@ _INNER_STUDY_KEYS = ("v_d", "omega_d", "duration", "mass_step_time", *_MASS_STEP
 _SHOWN_LENGTH = 60   # longest value text in a message; longer ones are cut
 
 
-def _shown(value) -> str:
+def shown_value(value) -> str:
+    """`value` as an error message shows it: its repr, cut to `_SHOWN_LENGTH` characters."""
     text = repr(value)
     return text if len(text) <= _SHOWN_LENGTH else text[:_SHOWN_LENGTH - 3] + "..."
 
 
 def _typed(value) -> str:
-    return f"{type(value).__name__} {_shown(value)}"
+    return f"{type(value).__name__} {shown_value(value)}"
 
 
 def _is_number(value) -> bool:
@@ -100,7 +109,7 @@ def _as_float(value: int | float) -> float:
         return math.inf
 
 
-class _Table:
+class SettingsTable:
     """One table of a settings file, read with its file path and dotted key at hand.
 
     Every reader raises `ParamsError` with one line naming the file and the full dotted key, so
@@ -119,7 +128,7 @@ class _Table:
     def error(self, name: str, text: str) -> ParamsError:
         return ParamsError(f"{self.path}: key '{self.dotted(name)}': {text}")
 
-    def only(self, names: Iterable[str], unknown: str = "unknown") -> _Table:
+    def only(self, names: Iterable[str], unknown: str = "unknown") -> SettingsTable:
         """Self, once no key is outside `names`."""
         names = tuple(names)
         for name in self.values:
@@ -140,7 +149,7 @@ class _Table:
             raise self.error(name, f"expected a number{bound}, got {_typed(value)}")
         number = _as_float(value)
         if not math.isfinite(number) or (minimum is not None and (number < minimum or (strict and number == minimum))):
-            raise self.error(name, f"expected a finite number{bound}, got {_shown(value)}")
+            raise self.error(name, f"expected a finite number{bound}, got {shown_value(value)}")
         return number
 
     def integer(self, name: str, minimum: int = 1) -> int:
@@ -148,7 +157,7 @@ class _Table:
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.error(name, f"expected an integer >= {minimum}, got {_typed(value)}")
         if value < minimum:
-            raise self.error(name, f"expected an integer >= {minimum}, got {_shown(value)}")
+            raise self.error(name, f"expected an integer >= {minimum}, got {shown_value(value)}")
         return value
 
     def choice(self, name: str, choices: tuple[str, ...]) -> str:
@@ -157,17 +166,17 @@ class _Table:
         if not isinstance(value, str):
             raise self.error(name, f"expected {expected}, got {_typed(value)}")
         if value not in choices:
-            raise self.error(name, f"expected {expected}, got {_shown(value)}")
+            raise self.error(name, f"expected {expected}, got {shown_value(value)}")
         return value
 
-    def table(self, name: str, expected_keys: tuple[str, ...] | None = None, what: str | None = None) -> _Table:
+    def table(self, name: str, expected_keys: tuple[str, ...] | None = None, what: str | None = None) -> SettingsTable:
         """The subtable `name`; with `expected_keys`, one with no other key (each key is checked when read)."""
         if what is None:
             what = "a table" + (f" with {', '.join(expected_keys)}" if expected_keys else "")
         value = self.get(name, what)
         if not isinstance(value, dict):
             raise self.error(name, f"expected {what}, got {_typed(value)}")
-        table = _Table(self.path, value, self.dotted(name))
+        table = SettingsTable(self.path, value, self.dotted(name))
         return table if expected_keys is None else table.only(expected_keys)
 
     def pose(self, name: str) -> tuple[float, float, float]:
@@ -417,7 +426,7 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     """
     path = Path(path) if path is not None else DEFAULT_CONTROL_PATH
     _, raw = read_toml(path, "controller-gain file")
-    top = _Table(path, raw).only(_CONTROL_SECTIONS, unknown="unknown section")
+    top = SettingsTable(path, raw).only(_CONTROL_SECTIONS, unknown="unknown section")
     controller = top.table("controller", _CONTROLLER_KEYS)
     rate = controller.number("rate_hz", strict=True)
     form = controller.choice("rasmc_form", RASMC_FORMS)
@@ -430,8 +439,7 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     for section, keys in _CONTROL_SECTIONS.items():
         if section not in _SETTING_SECTIONS:
             table = top.table(section, keys)
-            gains[section] = {key: table.number(key, minimum=None if key in _SIGNED else 0.0, strict=key in _POSITIVE)
-                              for key in keys}
+            gains[section] = {key: table.number(key, *gain_domain(key)) for key in keys}
     return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup)
 
 
@@ -584,7 +592,7 @@ def largest_corner_radius(circumradius: float) -> float:
     return circumradius * math.sqrt(3.0) / 2.0
 
 
-def _trajectory(trajectories: _Table, name: str) -> Trajectory:
+def _trajectory(trajectories: SettingsTable, name: str) -> Trajectory:
     entry = trajectories.table(name, what="a table with kind, the kind's shape keys, start, duration")
     kind = entry.choice("kind", tuple(TRAJECTORY_KINDS))
     shape_keys = TRAJECTORY_KINDS[kind]
@@ -595,7 +603,7 @@ def _trajectory(trajectories: _Table, name: str) -> Trajectory:
         if not shape["corner_radius"] < largest:
             raise entry.error("corner_radius", f"expected a number < circumradius sqrt(3) / 2 = {largest:g} "
                                                f"(the arcs' tangent points must stay on the edges), "
-                                               f"got {_shown(entry.values['corner_radius'])}")
+                                               f"got {shown_value(entry.values['corner_radius'])}")
     return Trajectory(name, kind, shape, entry.pose("start"), entry.number("duration", strict=True))
 
 
@@ -618,7 +626,7 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     """
     path = Path(path) if path is not None else DEFAULT_SCENARIOS_PATH
     _, raw = read_toml(path, "scenario file")
-    top = _Table(path, raw).only(_SCENARIO_SECTIONS, unknown="unknown section")
+    top = SettingsTable(path, raw).only(_SCENARIO_SECTIONS, unknown="unknown section")
 
     simulation = top.table("simulation", _SIMULATION_KEYS)
     substeps = simulation.integer("substeps", minimum=1)
