@@ -18,7 +18,7 @@ from twip.params.settings import Scenarios, Trajectory, load_control, load_scena
 from .backends import generated_module
 from .closed_loop import Run
 from .failure import FailureCriteria
-from .trajectories import reference
+from .trajectories import TrajectoryReference
 
 
 def simulation_settings(scenarios: Scenarios, params: PhysicalParams) -> dict:
@@ -30,13 +30,23 @@ def simulation_settings(scenarios: Scenarios, params: PhysicalParams) -> dict:
                 motor=(dc.stall_torque, dc.no_load_speed) if scenarios.motor == "dc" else None)
 
 
-def constant_reference(v_d: float, omega_d: float):
+class ConstantReference:
+    """The same reference vector at every instant, picklable (runs can go to worker processes)."""
+
+    def __init__(self, values):
+        self.values = np.array(values, dtype=float)
+
+    def __call__(self, t: float) -> np.ndarray:
+        return self.values
+
+
+def constant_reference(v_d: float, omega_d: float) -> ConstantReference:
     """The reference of the inner-loop study (4.1.4): constant v_r = v_d and omega_r = omega_d at the
     origin, so that the "direct" outer law hands them to the inner loop; its rates are zero."""
     slots = generated_module("derived").REFERENCE
-    r = np.zeros(len(slots))
-    r[slots.index("v_r")], r[slots.index("omega_r")] = v_d, omega_d
-    return lambda t: r
+    values = np.zeros(len(slots))
+    values[slots.index("v_r")], values[slots.index("omega_r")] = v_d, omega_d
+    return ConstantReference(values)
 
 
 def initial_state(scenarios: Scenarios, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -66,7 +76,7 @@ def trajectory_run(trajectory: Trajectory, controller: str, gains: np.ndarray, p
     duration : float, optional
         Default the trajectory's.
     """
-    return Run(controller, reference(trajectory), initial_state(scenarios, trajectory.start),
+    return Run(controller, TrajectoryReference(trajectory), initial_state(scenarios, trajectory.start),
                trajectory.duration if duration is None else duration, gains, np.array(params.vector()),
                **simulation_settings(scenarios, params))
 

@@ -194,3 +194,23 @@ def reference(trajectory):
         return hexagon_reference(trajectory.shape["circumradius"], trajectory.shape["v_r"],
                                  trajectory.shape.get("corner_radius", 0.0))
     return smooth_reference(trajectory.kind, trajectory.shape)
+
+
+class TrajectoryReference:
+    """`reference` of a trajectory, picklable (rebuilt from the trajectory, so that runs can go to
+    worker processes), with its vectorised `table` (the whole-run backend samples it)."""
+
+    def __init__(self, trajectory):
+        self.trajectory = trajectory
+        self._evaluate = reference(trajectory)
+        if hasattr(self._evaluate, "table"):
+            self.table = self._evaluate.table
+
+    def __getstate__(self):
+        return {"trajectory": self.trajectory}
+
+    def __setstate__(self, state):
+        self.__init__(state["trajectory"])
+
+    def __call__(self, t: float) -> np.ndarray:
+        return self._evaluate(t)

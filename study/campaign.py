@@ -1,8 +1,8 @@
 """The study's runs mapped over worker processes, with progress, the same results for any number of workers.
 
 Each run is a pure function of its inputs: a `StudyRun` holds a `Run` (picklable: its reference is
-a `TrajectoryReference` or a `ConstantReference`) and the name of the backend that runs it. A worker
-builds each backend once (the C backend's libraries are compiled by the parent beforehand, so the
+a `TrajectoryReference` or a `ConstantReference` of `twip.simulation`) and the name of the backend
+that runs it. A worker builds each backend once (the C backend's libraries are compiled by the parent beforehand, so the
 workers only load them), simulates (a whole run in one C call, `twip.simulation.whole_run`),
 summarises the log (`twip.simulation.outcome.run_outcome`) and saves it if asked. The results come
 back keyed as the runs were given, whatever the order of completion, so the report does not depend
@@ -20,12 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from twip.simulation import CBackend, NumpyBackend, Run, RunLog, simulate
 from twip.simulation.backends import MixedBackend, generated_module
 from twip.simulation.outcome import Limits, Outcome, run_outcome
-from twip.simulation.trajectories import reference
 from twip.simulation.whole_run import WholeRunBackend
 
 BACKENDS = ("c", "numpy")
@@ -34,44 +31,6 @@ ON = "-on-"
 #: Cost of a step run from Python (`MixedBackend`) against one inside a whole run in C (measured:
 #: about 120 us against 1 us).
 PER_STEP_COST = 100.0
-
-
-class TrajectoryReference:
-    """`twip.simulation.trajectories.reference` of a trajectory, picklable (rebuilt from the trajectory),
-    with its vectorised `table` where the trajectory has one (the whole-run backend samples it)."""
-
-    def __init__(self, trajectory):
-        self.trajectory = trajectory
-        self._evaluate = reference(trajectory)
-        if hasattr(self._evaluate, "table"):
-            self.table = self._evaluate.table
-
-    def __getstate__(self):
-        return {"trajectory": self.trajectory}
-
-    def __setstate__(self, state):
-        self.__init__(state["trajectory"])
-
-    def __call__(self, t: float) -> np.ndarray:
-        return self._evaluate(t)
-
-
-class ConstantReference:
-    """The same reference vector at every instant (the inner-loop study's v_r, omega_r), picklable."""
-
-    def __init__(self, values):
-        self.values = np.array(values, dtype=float)
-
-    def __call__(self, t: float) -> np.ndarray:
-        return self.values
-
-
-def constant_reference(v_d: float, omega_d: float) -> ConstantReference:
-    """As `twip.simulation.scenario.constant_reference`: v_r = v_d, omega_r = omega_d at the origin."""
-    slots = generated_module("derived").REFERENCE
-    values = np.zeros(len(slots))
-    values[slots.index("v_r")], values[slots.index("omega_r")] = v_d, omega_d
-    return ConstantReference(values)
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from twip.derivation.names import TABLE_5, controller_function
 from twip.params import PhysicalParams
 from twip.params.settings import ControlSettings, Scenarios
 from twip.simulation import Run
-from twip.simulation.scenario import initial_state, simulation_settings
+from twip.simulation.scenario import constant_reference, initial_state, simulation_settings, trajectory_run
 
-from .campaign import StudyRun, TrajectoryReference, constant_reference
+from .campaign import StudyRun
 
 TRAJECTORIES = ("circle", "trifolium", "hexagon")
 COMBINATIONS = tuple(TABLE_5)
@@ -41,14 +41,6 @@ def model_key(study: StudyRun) -> tuple[str, str]:
     """(model, key within the model) of a campaign key."""
     model, key = study.key.split("/", 1)
     return model, key
-
-
-def trajectory_run(trajectory, controller: str, gains: np.ndarray, params: PhysicalParams,
-                   scenarios: Scenarios, duration: float | None = None) -> Run:
-    """As `twip.simulation.scenario.trajectory_run`, with a picklable reference."""
-    return Run(controller, TrajectoryReference(trajectory), initial_state(scenarios, trajectory.start),
-               trajectory.duration if duration is None else duration, gains, np.array(params.vector()),
-               **simulation_settings(scenarios, params))
 
 
 def inner_run(controller: str, gains: np.ndarray, params: PhysicalParams, scenarios: Scenarios,

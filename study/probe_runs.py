@@ -26,9 +26,10 @@ import numpy as np
 from twip.derivation.names import controller_function
 from twip.params.names import PARAMETER_NAMES
 from twip.params.settings import PID_FORMS
+from twip.simulation.scenario import trajectory_run
 from twip.simulation.trajectories import hexagon_lap_length
 
-from .paper_runs import inner_run, study_run, trajectory_run, twin, v_loop_only
+from .paper_runs import inner_run, study_run, twin, v_loop_only
 
 #: Derivative filters N [1/s] of the filtered PID tried beside the configured one.
 N_SWEEP = (0.1, 0.25, 1.0, 1.5, 2.0, 10.0, 100.0)

@@ -17,11 +17,12 @@ from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, RunLog, simulate
 from twip.simulation.closed_loop import Saturation
 from twip.simulation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
-from twip.simulation.trajectories import reference
+from twip.simulation.scenario import trajectory_run
+from twip.simulation.trajectories import TrajectoryReference, reference
 from twip.study import verdicts
-from twip.study.campaign import RunResult, StudyRun, TrajectoryReference, run_campaign
+from twip.study.campaign import RunResult, StudyRun, run_campaign
 from twip.study.paper_report import TABLE_7_COLUMNS
-from twip.study.paper_runs import COMBINATIONS, TRAJECTORIES, inner_run, trajectory_run
+from twip.study.paper_runs import COMBINATIONS, TRAJECTORIES, inner_run
 from twip.study.paper_study import run_paper_study
 from twip.study.probe_runs import robustness_rules
 from twip.study.verdicts import NO_DIFFERENCE, NOT_SUPPORTED, SUPPORTED
