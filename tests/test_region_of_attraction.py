@@ -73,7 +73,7 @@ def test_the_batch_is_simulate(inputs, controller, family, motor, build_dir):
     samples = np.array([[0.1, 0.0, 0.0, 0.0, 0.0], [-0.3, 0.8, 0.1, -0.1, 0.2],       # running on
                         [0.7, 15.0, 0.0, 0.0, 0.0], [0.4, -12.0, 0.2, 0.2, 0.4]])    # a fall within 2 ms, ...
     x0 = roa.initial_states(run, samples)
-    batch = roa.simulate_batch(run, x0, whole)
+    batch = roa.simulate_samples(run, x0, whole)
     assert any(batch.failure) and not all(batch.failure)
     dt = inputs.control.dt
     for i, state in enumerate(x0):

@@ -132,7 +132,7 @@ def families(fall_angle: float) -> tuple[Family, ...]:
 
 
 @dataclass
-class BatchOutcome:
+class SampleOutcomes:
     """The end of each run of a batch: final states (n, 8), failure time (NaN when none) and reason."""
 
     final_state: np.ndarray
@@ -141,7 +141,7 @@ class BatchOutcome:
     final_reference: np.ndarray
 
 
-def simulate_batch(run: Run, initial_states: np.ndarray, backend) -> BatchOutcome:
+def simulate_samples(run: Run, initial_states: np.ndarray, backend) -> SampleOutcomes:
     """Simulate `run` from each row of `initial_states` (n, 8), each in one call of the whole-run
     backend (`twip.simulation.whole_run.WholeRunBackend`, about 5 ms per 5 s run); only the ends
     are kept (a one-row log)."""
@@ -153,7 +153,7 @@ def simulate_batch(run: Run, initial_states: np.ndarray, backend) -> BatchOutcom
         failures.append(log.failure)
     dt = float(run.gains[list(backend.code.GAINS).index("dt")])
     end = np.asarray(run.reference(int(round(run.duration / dt)) * dt), dtype=float)
-    return BatchOutcome(np.array(finals).reshape(-1, len(backend.code.STATE)), np.array(failed_at), failures, end)
+    return SampleOutcomes(np.array(finals).reshape(-1, len(backend.code.STATE)), np.array(failed_at), failures, end)
 
 
 def _template(inputs, family: Family, controller: str, durations: dict) -> Run:
@@ -178,7 +178,7 @@ def initial_states(run: Run, samples: np.ndarray, code=None) -> np.ndarray:
     return x0
 
 
-def outcomes(run: Run, batch: BatchOutcome, loop: str, code=None) -> list[str]:
+def outcomes(run: Run, batch: SampleOutcomes, loop: str, code=None) -> list[str]:
     """Per sample: "converged", the failure reason, or "not converged at T s"."""
     code = generated_module("derived") if code is None else code
     names, ref_names = code.STATE, code.REFERENCE
@@ -277,7 +277,7 @@ def _run_controller(inputs, controller: str, parts: list[tuple[Family, np.ndarra
     code = generated_module("derived")
     run = _template(inputs, parts[0][0], controller, durations)
     x0 = np.concatenate([initial_states(run, drawn, code) for _, drawn in parts])
-    labels = outcomes(run, simulate_batch(run, x0, WholeRunBackend("derived", build_dir)), parts[0][0].loop, code)
+    labels = outcomes(run, simulate_samples(run, x0, WholeRunBackend("derived", build_dir)), parts[0][0].loop, code)
     split = np.cumsum([len(drawn) for _, drawn in parts])[:-1]
     return [list(chunk) for chunk in np.split(np.array(labels, dtype=object), split)], time.perf_counter() - began
 
@@ -289,7 +289,7 @@ def sampled_regions(inputs, samples: int = SAMPLES, seed: int = SEED, say: Calla
     controller) -> region.
 
     The families' generators are children of ``SeedSequence(seed)``; the controllers of a family
-    share its samples. Each controller's families run as one batch (`simulate_batch`) for
+    share its samples. Each controller's families run as one batch (`simulate_samples`) for
     `durations` (default `DURATIONS`), the batches on `workers` processes (1: in this one); the
     result does not depend on `workers`.
     """
