@@ -35,6 +35,12 @@ Conventions, written once here because the printed text is not consistent:
   period whose torque was limited: clamping, or conditional integration (Astrom and Hagglund,
   Advanced PID Control, ISA 2006, sec. 3.5). The reference integrals delta_d and x_vd are not
   frozen: they define the errors, not the controller's memory.
+- Adaptation under noise: r_hat_dot = |sigma| / gamma of (27) never decreases, so measurement noise
+  in sigma makes r_hat drift without bound. Two remedies, off when their gain is 0 (the paper's law):
+  a dead zone, r_hat_dot = max(|sigma| - d_0, 0) / gamma (Slotine and Li, Applied Nonlinear Control,
+  Prentice Hall 1991, sec. 8.7), and sigma-modification (leakage), r_hat_dot = |sigma| / gamma -
+  sigma_0 r_hat (Ioannou and Kokotovic 1983; Ioannou and Sun, Robust Adaptive Control, 1996,
+  sec. 8.4.1), which bounds r_hat by max |sigma| / (gamma sigma_0).
 - The outer loop's heading error delta_e = delta_r - delta (33) is wrapped to (-pi, pi].
 """
 
@@ -126,6 +132,12 @@ def time_derivative(expr: sp.Expr, omega_dot: sp.Expr = sp.S.Zero, held=()) -> s
 def _super_twisting(surface, gain):
     """-k |s|^(1/2) sign(s) of (12), (17), (23), (31)."""
     return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
+
+
+def _adaptation_rate(k, sigma, r_hat, gamma):
+    """r_hat_dot of (27) with the dead zone and leakage of the module docstring (both 0: as printed)."""
+    excess = sp.Abs(sigma) - k["r_hat_dead_zone"]
+    return (excess + sp.Abs(excess)) / (2 * gamma) - k["r_hat_leakage"] * r_hat
 
 
 def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
@@ -264,7 +276,7 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
             loops.append((model_based * with_model + (1 - model_based) * printed, sigma))
             integrators |= {v_int: (c[v_int], -dt * k_int * sp.sign(surface)),  # (23)
                             z_aux: (aux, -dt * tau_nom),                          # (25): z_aux_dot = -tau_nom
-                            r_hat: (c[r_hat], dt * sp.Abs(sigma) / gamma)}       # (27)
+                            r_hat: (c[r_hat], dt * _adaptation_rate(k, sigma, c[r_hat], gamma))}  # (27)
         (tau_omega, sigma_1), (tau_v, sigma_2) = loops
 
     demand = [(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2]              # tau_l, tau_r

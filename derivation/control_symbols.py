@@ -60,6 +60,8 @@ GAIN_NAMES = (
     "rates_analytic",                   # 1: v_d_dot, omega_d_dot by the chain rule; 0: backward differences
     "torque_limit",                     # |tau_l|, |tau_r| limit [N m] (inf: none)
     "anti_windup",                      # 1: every integrator frozen while a wheel torque is at the limit
+    "r_hat_dead_zone",                  # 2-RASMC adaptation (27): no growth while |sigma| <= this (0: none)
+    "r_hat_leakage",                    # 2-RASMC adaptation (27): sigma-modification rate [1/s] (0: none)
 )
 GAINS = tuple(sp.Symbol(name, real=True) for name in GAIN_NAMES)
 

@@ -41,6 +41,9 @@ PID_FORMS = ("error_difference", "on_measurement", "filtered", "implicit")
 REFERENCE_RATES = ("analytic", "difference")
 #: Anti-windup of the laws' integrators while a wheel torque is at its limit: frozen, or none.
 ANTI_WINDUP_FORMS = ("conditional", "none")
+#: What keeps the 2-RASMC's r_hat (27) from drifting under noise: nothing (as printed), a dead zone
+#: on |sigma|, or sigma-modification (leakage); see derivation/control_laws.py.
+ADAPTATION_REMEDIES = ("none", "dead_zone", "leakage")
 #: The plant's motor: the commanded torque itself (within the limit), or a voltage-limited DC motor.
 MOTOR_MODELS = ("torque", "dc")
 TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"),
@@ -49,13 +52,15 @@ _NON_NEGATIVE_SHAPE_KEYS = {"corner_radius"}   # shape keys that may be 0; every
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
 _CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form", "reference_rates")
 _ACTUATOR_KEYS = ("torque_limit", "anti_windup")
+_ADAPTATION_KEYS = ("remedy", "dead_zone", "leakage")
 #: The LQR baseline's weights (Q diagonal, R) and the gains twip.verify.lqr designs from them.
 LQR_WEIGHT_KEYS = ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot", "r_v", "q_e_delta", "q_e_omega", "r_omega")
 LQR_GAIN_KEYS = ("k_e_xv", "k_e_v", "k_theta", "k_theta_dot", "k_e_delta", "k_e_omega")
-_SETTING_SECTIONS = ("controller", "actuator")   # sections of settings; every other one holds gains
+_SETTING_SECTIONS = ("controller", "actuator", "adaptation")   # sections of settings; every other one holds gains
 _CONTROL_SECTIONS = {
     "controller": _CONTROLLER_KEYS,
     "actuator": _ACTUATOR_KEYS,
+    "adaptation": _ADAPTATION_KEYS,
     "sliding": SLIDING_KEYS,
     "smc": ("eps_1", "eta_1", "eps_2", "eta_2"),
     "pid": ("kp_omega", "ki_omega", "kd_omega", "kp_v", "ki_v", "kd_v", "kp_theta", "ki_theta", "kd_theta",
@@ -221,6 +226,9 @@ _GAIN_ALIASES = {
     "rates_analytic": GainSource("controller", "reference_rates", lambda form: float(form == "analytic")),
     "torque_limit": GainSource("actuator", "torque_limit", torque_bound),   # 0 (none) -> inf
     "anti_windup": GainSource("actuator", "anti_windup", lambda form: float(form == "conditional")),
+    # The remedy's own value; the other's slot is 0 (`ControlSettings.vector` zeroes the unselected one).
+    "r_hat_dead_zone": GainSource("adaptation", "dead_zone"),
+    "r_hat_leakage": GainSource("adaptation", "leakage"),
     "pid_on_measurement": GainSource("controller", "pid_form", lambda form: float(form == "on_measurement")),
     "pid_filtered": GainSource("controller", "pid_form", lambda form: float(form == "filtered")),
     "pid_implicit": GainSource("controller", "pid_form", lambda form: float(form == "implicit")),
@@ -285,6 +293,12 @@ class ControlSettings:
         built by hand: the shipped file sets a motor's limit.
     anti_windup : str
         One of `ANTI_WINDUP_FORMS`: what the laws' integrators do while a wheel torque is at its limit.
+    adaptation : str
+        One of `ADAPTATION_REMEDIES`: what bounds the 2-RASMC's r_hat under noise.
+    dead_zone : float
+        |sigma| below which r_hat does not grow, for the ``dead_zone`` remedy.
+    leakage : float
+        sigma-modification rate [1/s], for the ``leakage`` remedy.
     """
 
     path: Path
@@ -295,6 +309,9 @@ class ControlSettings:
     reference_rates: str = REFERENCE_RATES[0]
     torque_limit: float = 0.0
     anti_windup: str = ANTI_WINDUP_FORMS[0]
+    adaptation: str = ADAPTATION_REMEDIES[0]
+    dead_zone: float = 0.0
+    leakage: float = 0.0
 
     @property
     def dt(self) -> float:
@@ -365,6 +382,19 @@ class ControlSettings:
             changes["anti_windup"] = anti_windup
         return dataclasses.replace(self, **changes)
 
+    def with_adaptation(self, remedy: str, dead_zone: float | None = None,
+                        leakage: float | None = None) -> ControlSettings:
+        """A copy with another r_hat remedy (one of `ADAPTATION_REMEDIES`), and optionally its values
+        (finite numbers >= 0; None keeps the current one); ValueError otherwise."""
+        _check_choice("adaptation remedy", remedy, ADAPTATION_REMEDIES)
+        changes = {"adaptation": remedy}
+        for name, value in (("dead_zone", dead_zone), ("leakage", leakage)):
+            if value is not None:
+                if not (_is_number(value) and math.isfinite(value) and value >= 0):
+                    raise ValueError(f"{name} {value!r}: expected a finite number >= 0")
+                changes[name] = float(value)
+        return dataclasses.replace(self, **changes)
+
     def vector(self, names: tuple[str, ...], sliding: dict | None = None) -> np.ndarray:
         """The controller's gain input ``k``, one value per slot of `names`, through `GAIN_SOURCES`.
 
@@ -389,6 +419,9 @@ class ControlSettings:
         sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form,
                                    "pid_form": self.pid_form, "reference_rates": self.reference_rates},
                     "actuator": {"torque_limit": self.torque_limit, "anti_windup": self.anti_windup},
+                    "adaptation": {"remedy": self.adaptation,
+                                   "dead_zone": self.dead_zone if self.adaptation == "dead_zone" else 0.0,
+                                   "leakage": self.leakage if self.adaptation == "leakage" else 0.0},
                     **self.gains}
         if sliding is not None:
             if set(sliding) != set(SLIDING_KEYS):
@@ -435,12 +468,16 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     actuator = top.table("actuator", _ACTUATOR_KEYS)
     torque_limit = actuator.number("torque_limit")
     anti_windup = actuator.choice("anti_windup", ANTI_WINDUP_FORMS)
+    adaptation = top.table("adaptation", _ADAPTATION_KEYS)
+    remedy = adaptation.choice("remedy", ADAPTATION_REMEDIES)
+    dead_zone, leakage = adaptation.number("dead_zone"), adaptation.number("leakage")
     gains = {}
     for section, keys in _CONTROL_SECTIONS.items():
         if section not in _SETTING_SECTIONS:
             table = top.table(section, keys)
             gains[section] = {key: table.number(key, *gain_domain(key)) for key in keys}
-    return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup)
+    return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup,
+                           remedy, dead_zone, leakage)
 
 
 @dataclass(frozen=True)

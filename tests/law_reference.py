@@ -280,13 +280,19 @@ def inner_reference(inner: str, point: Point, outer: dict, s: dict, f, g):
             sigmas.append(sigma)
             integrators |= {v_int: (c[v_int], dt * -k_int * np.sign(surface)),   # (23), (31)
                             z_aux: (aux, dt * -tau_nom),                          # (25) corrected
-                            r_hat: (c[r_hat], dt * abs(sigma) / gamma)}          # (27), (31)
+                            r_hat: (c[r_hat], dt * adaptation_rate(k, sigma, c[r_hat], gamma))}  # (27), (31)
         tau_omega, tau_v = taus
     elif inner == "pid":   # Table 6, the form the gains select
         tau_omega, tau_v, updates, integrators = pid_reference(point, outer, s, f, g)
     else:
         raise ValueError(f"inner law {inner!r}: no reference")
     return tau_omega, tau_v, updates, integrators, tuple(sigmas)
+
+
+def adaptation_rate(k, sigma, r_hat, gamma):
+    """r_hat_dot of (27), (31): |sigma| / gamma as printed; less a dead zone d_0 (no growth while
+    |sigma| <= d_0) and a leakage sigma_0 r_hat when their gains are set."""
+    return max(abs(sigma) - k["r_hat_dead_zone"], 0.0) / gamma - k["r_hat_leakage"] * r_hat
 
 
 def pid_reference(point: Point, outer: dict, s: dict, f, g):

@@ -303,6 +303,20 @@ def test_new_gain_slots_by_value():
     assert control.with_actuator(torque_limit=2).anti_windup == "conditional"
 
 
+def test_adaptation_remedy_fills_only_its_own_slot():
+    """The shipped file keeps the paper's r_hat (27); a remedy puts its value in its slot and 0 in the other's."""
+    control = load_control()
+    slots = ("r_hat_dead_zone", "r_hat_leakage")
+    assert (control.adaptation, control.dead_zone, control.leakage) == ("none", 0.05, 0.05)
+    assert list(control.vector(slots)) == [0.0, 0.0]
+    assert list(control.with_adaptation("dead_zone").vector(slots)) == [0.05, 0.0]
+    assert list(control.with_adaptation("leakage", leakage=0.2).vector(slots)) == [0.0, 0.2]
+    with pytest.raises(ValueError, match=re.escape("adaptation remedy 'sigma': expected one of none, dead_zone")):
+        control.with_adaptation("sigma")
+    with pytest.raises(ValueError, match=re.escape("leakage -1: expected a finite number >= 0")):
+        control.with_adaptation("leakage", leakage=-1)
+
+
 GAIN_SOURCES_NEW = ("rasmc_signed", "rasmc_model_based", "rates_analytic", "torque_limit", "anti_windup")
 
 
@@ -334,6 +348,9 @@ def test_copy_helpers_refuse_what_the_file_would(call, expected):
      "key 'actuator.anti_windup': expected one of conditional, none, got 'back_calculation'"),
     ("[actuator]", "[actuator]\nrate_limit = 1.0", "key 'actuator.rate_limit': unknown; expected only torque_limit"),
     ("[actuator]", "[actuator_old]", "key 'actuator_old': unknown section"),
+    ('remedy = "none"', 'remedy = "projection"',
+     "key 'adaptation.remedy': expected one of none, dead_zone, leakage, got 'projection'"),
+    ("leakage = 0.05 ", "leakage = -0.05 ", "key 'adaptation.leakage': expected a finite number >= 0, got -0.05"),
     ('rasmc_form = "model_based"', 'rasmc_form = "signed"',
      "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based, got 'signed'"),
 ])

@@ -3,9 +3,9 @@
  * model: derived; flavour: baked; target: C float32
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 79d6c15d7c568a62d946bc41dd971ac2485a5558a1247d904a144b347712aede
+ * control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
  * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
- * inputs: 8a5e0859305c943a10c7c8f0673712e0bb622a6ae4488ecd6814932d391361c2
+ * inputs: 8b92ec541535279f2a1a651365b5612d35d0558388eaae85f8c012ba57e33528
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_F32_H
@@ -93,7 +93,7 @@ extern "C" {
 #define TWIP_DERIVED_F32_C_D_V 20
 #define TWIP_DERIVED_F32_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_DERIVED_F32_K_LEN 46
+#define TWIP_DERIVED_F32_K_LEN 48
 #define TWIP_DERIVED_F32_K_DT 0
 #define TWIP_DERIVED_F32_K_C_1 1
 #define TWIP_DERIVED_F32_K_C_2 2
@@ -140,6 +140,8 @@ extern "C" {
 #define TWIP_DERIVED_F32_K_RATES_ANALYTIC 43
 #define TWIP_DERIVED_F32_K_TORQUE_LIMIT 44
 #define TWIP_DERIVED_F32_K_ANTI_WINDUP 45
+#define TWIP_DERIVED_F32_K_R_HAT_DEAD_ZONE 46
+#define TWIP_DERIVED_F32_K_R_HAT_LEAKAGE 47
 /* c_next: controller state after this step */
 #define TWIP_DERIVED_F32_C_NEXT_LEN 22
 #define TWIP_DERIVED_F32_C_NEXT_DELTA_D 0
@@ -230,7 +232,7 @@ void twip_derived_f32_dc_motor(const float x[TWIP_DERIVED_F32_NX], const float u
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -242,7 +244,7 @@ void twip_derived_f32_control_p_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -254,7 +256,7 @@ void twip_derived_f32_control_p_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -266,7 +268,7 @@ void twip_derived_f32_control_s_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -278,7 +280,7 @@ void twip_derived_f32_control_s_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -290,7 +292,7 @@ void twip_derived_f32_control_2s_d(const float x[TWIP_DERIVED_F32_NX], const flo
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -302,7 +304,7 @@ void twip_derived_f32_control_2s_b(const float x[TWIP_DERIVED_F32_NX], const flo
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -314,7 +316,7 @@ void twip_derived_f32_control_stw_direct(const float x[TWIP_DERIVED_F32_NX], con
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -326,7 +328,7 @@ void twip_derived_f32_control_rasmc_direct(const float x[TWIP_DERIVED_F32_NX], c
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -338,7 +340,7 @@ void twip_derived_f32_control_l_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
@@ -350,7 +352,7 @@ void twip_derived_f32_control_l_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
  * @param[out] diag diagnostics of this step: v_d ... omega_d_dot

@@ -2,9 +2,9 @@
 # model: paper; flavour: baked; target: NumPy
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
-# control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
+# control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
 # code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
-# inputs: 5c0f6af26ba8b656789a99fa783f66d2b214180c9ebbe41557db55cdfcb48192
+# inputs: 76d32c73b1e9a6f197afc4f8482ee8d38b6a8e38997b917ecb87872be6da30e6
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 
@@ -17,7 +17,7 @@ INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r', 'v_r_dot', 'omega_r_dot')
 CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
-GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'anti_windup')
+GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
 PARAMETER_VALUES = {'g': 9.8, 'M_W': 0.03, 'm': 2.0, 'r': 0.04, 'l': 0.1, 'J_W': 3.17e-05, 'J_theta': 0.003, 'J_delta': 0.002, 'D': 0.17}
@@ -635,8 +635,8 @@ def control_p_d(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -654,7 +654,7 @@ def control_p_d(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -1068,8 +1068,8 @@ def control_p_b(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -1087,7 +1087,7 @@ def control_p_b(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -1623,8 +1623,8 @@ def control_s_d(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -1642,7 +1642,7 @@ def control_s_d(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -1996,8 +1996,8 @@ def control_s_b(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -2015,7 +2015,7 @@ def control_s_b(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -2488,8 +2488,8 @@ def control_2s_d(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -2507,7 +2507,7 @@ def control_2s_d(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -2545,397 +2545,464 @@ def control_2s_d(x, r, c, k):
     w25 = np.sin(w24)
     w26 = w23 * w25
     w24 = np.cos(w24)
-    w11 = np.sin(w11)
-    w27 = w24 * w11
-    w26 = w26 - w27
-    w27 = w22 * w26
-    w28 = k[35]
-    w29 = r[1]
-    w30 = x[1]
-    w29 = w29 - w30
-    w30 = w29 * w23
-    w31 = r[0]
-    w32 = x[0]
-    w31 = w31 - w32
-    w32 = w31 * w11
-    w30 = w30 - w32
-    w32 = w28 * w30
-    w27 = w27 + w32
-    w32 = w21 * w27
-    w20 = w20 + w32
+    w27 = np.sin(w11)
+    w28 = w24 * w27
+    w26 = w26 - w28
+    w28 = w22 * w26
+    w29 = k[35]
+    w30 = r[1]
+    w31 = x[1]
+    w32 = w30 - w31
+    w33 = w32 * w23
+    w34 = r[0]
+    w35 = x[0]
+    w36 = w34 - w35
+    w37 = w36 * w27
+    w38 = w33 - w37
+    w39 = w29 * w38
+    w39 = w28 + w39
+    w40 = w21 * w39
+    w20 = w20 + w40
     w20 = w20 - w15
     w20 = w13 * w20
     w19 = w19 + w20
-    w19 = w19 - w32
+    w19 = w19 - w40
     w15 = np.sign(w19)
     w15 = w6 * w15
-    w33 = w5 - w15
-    w34 = k[5]
-    w17 = w17 - w32
-    w35 = np.abs(w17)
-    w35 = np.sqrt(w35)
-    w34 = w34 * w35
-    w35 = np.sign(w17)
-    w34 = w34 * w35
-    w33 = w33 - w34
-    w1 = w1 * w33
-    w36 = 0.5
-    w37 = w36 * w3
-    w38 = k[4]
-    w39 = 0.04
-    w40 = w38 / w39
-    w41 = 0.04829137500000001
-    w42 = 0.04000000000000001
-    w43 = x[6]
-    w44 = np.cos(w43)
-    w45 = w44 * w44
-    w46 = w42 * w45
-    w41 = w41 - w46
-    w40 = w40 / w41
-    w46 = 0.023000000000000003
-    w47 = 0.008
-    w47 = w47 * w44
-    w46 = w46 + w47
-    w40 = w40 * w46
-    w46 = 25.0
-    w46 = w46 / w41
-    w41 = 0.083985
-    w47 = 0.2
-    w47 = w47 * w44
-    w41 = w41 + w47
-    w46 = w46 * w41
-    w40 = w40 - w46
-    w37 = w37 / w40
-    w46 = c[9]
-    w41 = k[43]
-    w47 = k[34]
-    w48 = w47 * w30
-    w49 = w21 * w26
-    w48 = w48 + w49
-    w48 = w7 * w48
-    w49 = r[5]
-    w50 = w23 * w24
-    w51 = w11 * w25
-    w50 = w50 + w51
-    w51 = w49 * w50
-    w48 = w48 + w51
-    w51 = x[5]
-    w52 = w47 * w51
-    w53 = w23 * w23
-    w53 = w52 * w53
-    w48 = w48 - w53
-    w53 = w11 * w11
+    w41 = w5 - w15
+    w42 = k[5]
+    w17 = w17 - w40
+    w43 = np.abs(w17)
+    w43 = np.sqrt(w43)
+    w42 = w42 * w43
+    w43 = np.sign(w17)
+    w42 = w42 * w43
+    w41 = w41 - w42
+    w1 = w1 * w41
+    w44 = 0.5
+    w45 = w44 * w3
+    w46 = k[4]
+    w47 = 0.04
+    w48 = w46 / w47
+    w49 = 0.04829137500000001
+    w50 = 0.04000000000000001
+    w51 = x[6]
+    w52 = np.cos(w51)
+    w53 = w52 * w52
+    w54 = w50 * w53
+    w49 = w49 - w54
+    w48 = w48 / w49
+    w54 = 0.023000000000000003
+    w55 = 0.008
+    w55 = w55 * w52
+    w54 = w54 + w55
+    w48 = w48 * w54
+    w54 = 25.0
+    w54 = w54 / w49
+    w49 = 0.083985
+    w55 = 0.2
+    w55 = w55 * w52
+    w49 = w49 + w55
+    w54 = w54 * w49
+    w48 = w48 - w54
+    w45 = w45 / w48
+    w54 = c[9]
+    w49 = k[43]
+    w55 = k[34]
+    w56 = w55 * w38
+    w57 = w21 * w26
+    w56 = w56 + w57
+    w56 = w7 * w56
+    w57 = r[5]
+    w58 = w23 * w24
+    w59 = w27 * w25
+    w58 = w58 + w59
+    w59 = w57 * w58
+    w56 = w56 + w59
+    w59 = x[5]
+    w60 = w55 * w59
+    w61 = w23 * w23
+    w61 = w60 * w61
+    w56 = w56 - w61
+    w61 = w27 * w27
+    w60 = w60 * w61
+    w56 = w56 - w60
+    w60 = w8 * w21
+    w60 = w60 * w26
+    w56 = w56 - w60
+    w60 = w55 * w21
+    w61 = w60 * w23
+    w61 = w61 * w24
+    w56 = w56 + w61
+    w60 = w60 * w27
+    w60 = w60 * w25
+    w56 = w56 + w60
+    w56 = w49 * w56
+    w60 = k[0]
+    w61 = w12 / w60
+    w62 = w2 - w49
+    w61 = w61 * w62
+    w36 = w36 * w23
+    w32 = w32 * w27
+    w36 = w36 + w32
+    w32 = w55 * w36
+    w62 = c[2]
+    w62 = w32 - w62
+    w63 = w21 * w58
+    w62 = w62 + w63
+    w62 = w61 * w62
+    w56 = w56 + w62
+    w62 = w46 * w56
+    w62 = w54 + w62
+    w64 = k[3]
+    w65 = x[7]
+    w66 = w64 * w65
+    w62 = w62 - w66
+    w66 = c[11]
+    w67 = k[2]
+    w68 = x[4]
+    w69 = c[1]
+    w69 = w12 * w69
+    w70 = w68 - w69
+    w71 = w68 * w13
+    w70 = w70 - w71
+    w70 = w67 * w70
+    w70 = w59 + w70
+    w70 = w70 - w32
+    w70 = w70 - w63
+    w70 = w46 * w70
+    w70 = w65 + w70
+    w64 = w64 * w51
+    w70 = w70 + w64
+    w72 = c[10]
+    w72 = w12 * w72
+    w73 = w70 + w72
+    w13 = w13 * w70
+    w73 = w73 - w13
+    w74 = np.sign(w73)
+    w74 = w66 * w74
+    w62 = w62 - w74
+    w75 = 8.230530000000002
+    w76 = np.sin(w51)
+    w75 = w75 * w76
+    w77 = w65 * w65
+    w50 = w50 * w77
+    w51 = w51 + w51
+    w51 = np.sin(w51)
+    w50 = w50 * w51
+    w75 = w75 - w50
+    w50 = 0.04199250000000001
+    w78 = w7 * w7
+    w50 = w50 * w78
+    w50 = w50 * w51
+    w75 = w75 + w50
+    w50 = 0.09658275000000002
+    w79 = -0.08000000000000002
+    w79 = w79 * w53
+    w50 = w50 + w79
+    w75 = w75 / w50
+    w62 = w62 - w75
+    w75 = w46 * w67
+    w79 = w59 - w32
+    w79 = w79 - w63
+    w75 = w75 * w79
+    w62 = w62 - w75
+    w50 = w46 / w50
+    w75 = 0.009200000000000002
+    w75 = w75 * w77
+    w75 = w75 * w76
+    w77 = 0.3920000000000001
+    w77 = w77 * w51
+    w75 = w75 - w77
+    w77 = 0.004000000000000001
+    w77 = w77 * w78
+    w77 = w77 * w52
+    w77 = w77 * w51
+    w75 = w75 - w77
+    w50 = w50 * w75
+    w62 = w62 - w50
+    w50 = k[7]
+    w75 = np.abs(w70)
+    w75 = np.sqrt(w75)
+    w50 = w50 * w75
+    w75 = np.sign(w70)
+    w50 = w50 * w75
+    w62 = w62 - w50
+    w45 = w45 * w62
+    w1 = w1 + w45
+    w77 = w44 * w4
+    w52 = k[12]
+    w78 = -1.0
+    w53 = np.sign(w48)
+    w53 = w78 + w53
     w52 = w52 * w53
-    w48 = w48 - w52
-    w52 = w8 * w21
-    w52 = w52 * w26
-    w48 = w48 - w52
-    w52 = w47 * w21
-    w53 = w52 * w23
-    w53 = w53 * w24
-    w48 = w48 + w53
-    w52 = w52 * w11
-    w52 = w52 * w25
-    w48 = w48 + w52
-    w48 = w41 * w48
-    w52 = k[0]
-    w53 = w12 / w52
-    w54 = w2 - w41
-    w53 = w53 * w54
-    w31 = w31 * w23
-    w29 = w29 * w11
-    w31 = w31 + w29
-    w47 = w47 * w31
-    w29 = c[2]
-    w29 = w47 - w29
-    w54 = w21 * w50
-    w29 = w29 + w54
-    w29 = w53 * w29
-    w48 = w48 + w29
-    w29 = w38 * w48
-    w29 = w46 + w29
-    w55 = k[3]
-    w56 = x[7]
-    w57 = w55 * w56
-    w29 = w29 - w57
-    w57 = c[11]
-    w58 = k[2]
-    w59 = x[4]
-    w60 = c[1]
-    w60 = w12 * w60
-    w61 = w59 - w60
-    w59 = w59 * w13
-    w61 = w61 - w59
-    w61 = w58 * w61
-    w61 = w51 + w61
-    w61 = w61 - w47
-    w61 = w61 - w54
-    w61 = w38 * w61
-    w61 = w56 + w61
-    w55 = w55 * w43
-    w61 = w61 + w55
-    w55 = c[10]
-    w12 = w12 * w55
-    w55 = w61 + w12
-    w13 = w13 * w61
-    w55 = w55 - w13
-    w62 = np.sign(w55)
-    w62 = w57 * w62
-    w29 = w29 - w62
-    w63 = 8.230530000000002
-    w64 = np.sin(w43)
-    w63 = w63 * w64
-    w65 = w56 * w56
-    w42 = w42 * w65
-    w43 = w43 + w43
-    w43 = np.sin(w43)
-    w42 = w42 * w43
-    w63 = w63 - w42
-    w42 = 0.04199250000000001
-    w66 = w7 * w7
-    w42 = w42 * w66
-    w42 = w42 * w43
-    w63 = w63 + w42
-    w42 = 0.09658275000000002
-    w67 = -0.08000000000000002
-    w67 = w67 * w45
-    w42 = w42 + w67
-    w63 = w63 / w42
-    w29 = w29 - w63
-    w58 = w38 * w58
-    w51 = w51 - w47
-    w51 = w51 - w54
-    w58 = w58 * w51
-    w29 = w29 - w58
-    w38 = w38 / w42
-    w42 = 0.009200000000000002
-    w42 = w42 * w65
-    w42 = w42 * w64
-    w65 = 0.3920000000000001
-    w65 = w65 * w43
-    w42 = w42 - w65
-    w65 = 0.004000000000000001
-    w65 = w65 * w66
-    w65 = w65 * w44
-    w65 = w65 * w43
-    w42 = w42 - w65
-    w38 = w38 * w42
-    w29 = w29 - w38
-    w38 = k[7]
-    w42 = np.abs(w61)
-    w42 = np.sqrt(w42)
-    w38 = w38 * w42
-    w42 = np.sign(w61)
-    w38 = w38 * w42
-    w29 = w29 - w38
-    w37 = w37 * w29
-    w1 = w1 + w37
-    w36 = w36 * w4
-    w65 = k[12]
-    w44 = -1.0
-    w66 = np.sign(w40)
-    w44 = w44 + w66
-    w65 = w65 * w44
-    w65 = w2 + w65
-    w44 = w36 * w65
-    w62 = w46 - w62
-    w62 = w62 - w38
-    w44 = w44 * w62
-    w1 = w1 + w44
-    w66 = -0.02
-    w66 = w66 * w3
-    w58 = 0.17
-    w66 = w66 / w58
-    w63 = 0.00430658125
-    w67 = 0.020000000000000004
-    w64 = w64 * w64
-    w64 = w67 * w64
-    w63 = w63 + w64
-    w66 = w66 * w63
-    w64 = r[6]
-    w49 = w49 * w27
-    w64 = w64 + w49
-    w49 = w7 * w21
-    w27 = w28 * w31
-    w45 = w22 * w50
-    w27 = w27 + w45
-    w49 = w49 * w27
-    w64 = w64 - w49
+    w52 = w2 + w52
+    w53 = w77 * w52
+    w74 = w54 - w74
+    w74 = w74 - w50
+    w53 = w53 * w74
+    w1 = w1 + w53
+    w80 = -0.02
+    w80 = w80 * w3
+    w81 = 0.17
+    w80 = w80 / w81
+    w82 = 0.00430658125
+    w83 = 0.020000000000000004
+    w76 = w76 * w76
+    w76 = w83 * w76
+    w82 = w82 + w76
+    w80 = w80 * w82
+    w76 = r[6]
+    w57 = w57 * w39
+    w76 = w76 + w57
+    w57 = w7 * w21
+    w39 = w29 * w36
+    w84 = w22 * w58
+    w39 = w39 + w84
+    w57 = w57 * w39
+    w76 = w76 - w57
     w22 = w22 * w8
     w22 = w22 * w21
-    w22 = w22 * w50
-    w64 = w64 + w22
-    w21 = w21 * w21
-    w28 = w28 * w21
-    w23 = w28 * w23
-    w23 = w23 * w25
-    w64 = w64 + w23
-    w28 = w28 * w24
-    w28 = w28 * w11
-    w64 = w64 - w28
-    w41 = w41 * w64
-    w64 = w5 + w41
-    w9 = w9 - w32
-    w10 = w10 * w9
-    w64 = w64 - w10
-    w64 = w64 - w15
-    w64 = w64 - w34
+    w22 = w22 * w58
+    w76 = w76 + w22
+    w22 = w21 * w21
+    w22 = w29 * w22
+    w57 = w22 * w23
+    w57 = w57 * w25
+    w76 = w76 + w57
+    w22 = w22 * w24
+    w22 = w22 * w27
+    w76 = w76 - w22
+    w49 = w49 * w76
+    w76 = w5 + w49
+    w22 = w9 - w40
+    w24 = w10 * w22
+    w76 = w76 - w24
+    w76 = w76 - w15
+    w76 = w76 - w42
     w15 = c[3]
     w15 = w8 - w15
-    w15 = w15 + w32
-    w53 = w53 * w15
-    w64 = w64 + w53
-    w7 = w7 * w56
-    w67 = w67 * w7
-    w67 = w67 / w63
-    w67 = w67 * w43
-    w64 = w64 + w67
-    w66 = w66 * w64
-    w1 = w1 + w66
-    w66 = ((w0 < w1) * 1.0)
-    w67 = np.where(w66 != 0, w0, 0.0)
-    w66 = ((w66 == 0) * 1.0)
-    w43 = -w0
-    w7 = ((w1 < w43) * 1.0)
-    w56 = np.where(w7 != 0, w43, 0.0)
+    w15 = w15 + w40
+    w61 = w61 * w15
+    w76 = w76 + w61
+    w7 = w7 * w65
+    w83 = w83 * w7
+    w83 = w83 / w82
+    w83 = w83 * w51
+    w76 = w76 + w83
+    w80 = w80 * w76
+    w1 = w1 + w80
+    w80 = ((w0 < w1) * 1.0)
+    w83 = np.where(w80 != 0, w0, 0.0)
+    w80 = ((w80 == 0) * 1.0)
+    w51 = -w0
+    w7 = ((w1 < w51) * 1.0)
+    w15 = np.where(w7 != 0, w51, 0.0)
     w7 = ((w7 == 0) * 1.0)
     w7 = np.where(w7 != 0, w1, 0.0)
-    w56 = w56 + w7
-    w66 = np.where(w66 != 0, w56, 0.0)
-    w67 = w67 + w66
-    u_out[0] = w67
-    w36 = w36 * w33
-    w36 = w36 + w37
-    w36 = w36 + w44
-    w44 = 0.02
-    w44 = w44 * w3
-    w44 = w44 / w58
-    w44 = w44 * w63
-    w44 = w44 * w64
-    w36 = w36 + w44
-    w44 = ((w0 < w36) * 1.0)
-    w37 = np.where(w44 != 0, w0, 0.0)
-    w44 = ((w44 == 0) * 1.0)
-    w67 = ((w36 < w43) * 1.0)
-    w43 = np.where(w67 != 0, w43, 0.0)
-    w67 = ((w67 == 0) * 1.0)
-    w67 = np.where(w67 != 0, w36, 0.0)
-    w43 = w43 + w67
-    w44 = np.where(w44 != 0, w43, 0.0)
-    w37 = w37 + w44
-    u_out[1] = w37
-    w14 = w14 + w16
-    w8 = w8 + w32
-    w32 = w52 * w8
-    w14 = w14 + w32
-    c_next_out[0] = w14
-    w47 = w47 + w54
-    w54 = w52 * w47
-    w54 = w54 + w60
-    w54 = w54 + w59
-    c_next_out[1] = w54
-    c_next_out[2] = w47
+    w15 = w15 + w7
+    w80 = np.where(w80 != 0, w15, 0.0)
+    w83 = w83 + w80
+    u_out[0] = w83
+    w77 = w77 * w41
+    w77 = w77 + w45
+    w77 = w77 + w53
+    w53 = 0.02
+    w53 = w53 * w3
+    w53 = w53 / w81
+    w53 = w53 * w82
+    w53 = w53 * w76
+    w77 = w77 + w53
+    w53 = ((w0 < w77) * 1.0)
+    w45 = np.where(w53 != 0, w0, 0.0)
+    w53 = ((w53 == 0) * 1.0)
+    w83 = ((w77 < w51) * 1.0)
+    w51 = np.where(w83 != 0, w51, 0.0)
+    w83 = ((w83 == 0) * 1.0)
+    w83 = np.where(w83 != 0, w77, 0.0)
+    w51 = w51 + w83
+    w53 = np.where(w53 != 0, w51, 0.0)
+    w45 = w45 + w53
+    u_out[1] = w45
+    w45 = w14 + w16
+    w8 = w8 + w40
+    w40 = w60 * w8
+    w45 = w45 + w40
+    c_next_out[0] = w45
+    w32 = w32 + w63
+    w45 = w60 * w32
+    w45 = w45 + w69
+    w45 = w45 + w71
+    c_next_out[1] = w45
+    c_next_out[2] = w32
     c_next_out[3] = w8
-    w54 = c[4]
-    c_next_out[4] = w54
-    w54 = c[5]
-    c_next_out[5] = w54
-    w54 = k[6]
-    w54 = w52 * w54
-    w59 = k[45]
-    w36 = np.abs(w36)
-    w36 = ((w0 < w36) * 1.0)
-    w36 = w2 - w36
+    w45 = c[4]
+    c_next_out[4] = w45
+    w45 = c[5]
+    c_next_out[5] = w45
+    w45 = k[6]
+    w45 = w60 * w45
+    w40 = k[45]
+    w77 = np.abs(w77)
+    w77 = ((w0 < w77) * 1.0)
+    w77 = w2 - w77
     w1 = np.abs(w1)
     w0 = ((w0 < w1) * 1.0)
     w0 = w2 - w0
-    w36 = w36 * w0
-    w36 = w2 - w36
-    w59 = w59 * w36
-    w59 = w2 - w59
-    w54 = w54 * w59
-    w54 = w54 * w35
-    w54 = w5 - w54
-    c_next_out[6] = w54
-    w18 = w18 + w20
-    w20 = w52 * w59
-    w5 = w5 - w34
-    w5 = w20 * w5
+    w77 = w77 * w0
+    w77 = w2 - w77
+    w40 = w40 * w77
+    w40 = w2 - w40
+    w45 = w45 * w40
+    w45 = w45 * w43
+    w45 = w5 - w45
+    c_next_out[6] = w45
+    w20 = w18 + w20
+    w45 = w60 * w40
+    w5 = w5 - w42
+    w5 = w45 * w5
+    w20 = w20 - w5
+    c_next_out[7] = w20
+    w20 = k[9]
+    w20 = w44 / w20
+    w5 = k[46]
+    w18 = w9 + w18
+    w78 = w78 + w12
+    w14 = w14 - w11
+    w14 = w14 + w16
+    w14 = w10 * w14
+    w9 = w9 - w14
+    w37 = w37 - w33
+    w37 = w29 * w37
+    w37 = w28 - w37
+    w37 = w21 * w37
+    w9 = w9 - w37
+    w9 = w78 * w9
+    w18 = w18 + w9
+    w16 = w16 - w11
+    w11 = w11 * w78
+    w16 = w16 - w11
+    w10 = w10 * w16
+    w18 = w18 - w10
+    w31 = w31 - w30
+    w30 = w31 * w23
+    w35 = w35 - w34
+    w34 = w35 * w27
+    w30 = w30 - w34
+    w29 = w29 * w30
+    w28 = w28 - w29
+    w21 = w21 * w28
+    w18 = w18 - w21
+    w18 = np.abs(w18)
+    w18 = w5 - w18
+    w18 = np.abs(w18)
     w18 = w18 - w5
-    c_next_out[7] = w18
-    w18 = k[9]
-    w18 = w52 / w18
-    w18 = w18 * w59
-    w5 = np.abs(w19)
-    w18 = w18 * w5
-    w6 = w6 + w18
+    w21 = np.abs(w19)
+    w18 = w18 + w21
+    w20 = w20 * w18
+    w18 = k[47]
+    w21 = w6 * w18
+    w20 = w20 - w21
+    w20 = w45 * w20
+    w6 = w6 + w20
     c_next_out[8] = w6
     w6 = k[8]
-    w6 = w52 * w6
-    w6 = w6 * w59
-    w6 = w6 * w42
-    w6 = w46 - w6
-    c_next_out[9] = w6
-    w12 = w12 - w13
-    w46 = w46 - w38
-    w20 = w20 * w46
-    w12 = w12 - w20
-    c_next_out[10] = w12
-    w12 = k[10]
-    w52 = w52 / w12
-    w52 = w52 * w59
-    w59 = np.abs(w55)
-    w52 = w52 * w59
-    w57 = w57 + w52
-    c_next_out[11] = w57
-    w57 = c[12]
-    c_next_out[12] = w57
-    w57 = c[13]
-    c_next_out[13] = w57
-    w57 = c[14]
-    c_next_out[14] = w57
-    w57 = c[15]
-    c_next_out[15] = w57
-    w57 = c[16]
-    c_next_out[16] = w57
-    w57 = c[17]
-    c_next_out[17] = w57
-    w57 = c[18]
-    c_next_out[18] = w57
-    w57 = c[19]
-    c_next_out[19] = w57
-    w57 = c[20]
-    c_next_out[20] = w57
+    w60 = w60 * w6
+    w60 = w60 * w40
+    w60 = w60 * w75
+    w60 = w54 - w60
+    c_next_out[9] = w60
+    w13 = w72 - w13
+    w54 = w54 - w50
+    w54 = w45 * w54
+    w13 = w13 - w54
+    c_next_out[10] = w13
+    w13 = k[10]
+    w44 = w44 / w13
+    w65 = w65 + w64
+    w72 = w65 + w72
+    w69 = w69 - w68
+    w71 = w69 + w71
+    w71 = w67 * w71
+    w71 = w71 - w59
+    w35 = w35 * w23
+    w31 = w31 * w27
+    w35 = w35 + w31
+    w55 = w55 * w35
+    w71 = w71 - w55
+    w71 = w71 + w63
+    w71 = w46 * w71
+    w65 = w65 - w71
+    w65 = w78 * w65
+    w72 = w72 + w65
+    w68 = w68 * w78
+    w69 = w69 - w68
+    w67 = w67 * w69
+    w67 = w67 - w59
+    w67 = w67 + w63
+    w67 = w67 - w55
+    w46 = w46 * w67
+    w72 = w72 - w46
+    w72 = np.abs(w72)
+    w72 = w5 - w72
+    w72 = np.abs(w72)
+    w72 = w72 - w5
+    w5 = np.abs(w73)
+    w72 = w72 + w5
+    w44 = w44 * w72
+    w18 = w66 * w18
+    w44 = w44 - w18
+    w45 = w45 * w44
+    w66 = w66 + w45
+    c_next_out[11] = w66
+    w66 = c[12]
+    c_next_out[12] = w66
+    w66 = c[13]
+    c_next_out[13] = w66
+    w66 = c[14]
+    c_next_out[14] = w66
+    w66 = c[15]
+    c_next_out[15] = w66
+    w66 = c[16]
+    c_next_out[16] = w66
+    w66 = c[17]
+    c_next_out[17] = w66
+    w66 = c[18]
+    c_next_out[18] = w66
+    w66 = c[19]
+    c_next_out[19] = w66
+    w66 = c[20]
+    c_next_out[20] = w66
     c_next_out[21] = w2
-    diag_out[0] = w47
+    diag_out[0] = w32
     diag_out[1] = w8
-    diag_out[2] = w31
-    diag_out[3] = w30
-    w26 = np.arctan2(w26, w50)
+    diag_out[2] = w36
+    diag_out[3] = w38
+    w26 = np.arctan2(w26, w58)
     diag_out[4] = w26
-    diag_out[5] = w9
-    diag_out[6] = w51
+    diag_out[5] = w22
+    diag_out[6] = w79
     diag_out[7] = w17
-    diag_out[8] = w61
+    diag_out[8] = w70
     diag_out[9] = w19
-    diag_out[10] = w55
-    w33 = w4 * w33
-    w39 = w39 * w3
-    w39 = w39 / w58
-    w39 = w39 * w63
-    w39 = w39 * w64
-    w33 = w33 + w39
-    diag_out[11] = w33
-    w3 = w3 / w40
-    w3 = w3 * w29
-    w4 = w4 * w65
-    w4 = w4 * w62
+    diag_out[10] = w73
+    w41 = w4 * w41
+    w47 = w47 * w3
+    w47 = w47 / w81
+    w47 = w47 * w82
+    w47 = w47 * w76
+    w41 = w41 + w47
+    diag_out[11] = w41
+    w3 = w3 / w48
+    w3 = w3 * w62
+    w4 = w4 * w52
+    w4 = w4 * w74
     w3 = w3 + w4
     diag_out[12] = w3
-    diag_out[13] = w36
-    diag_out[14] = w48
-    w41 = w41 + w53
-    diag_out[15] = w41
+    diag_out[13] = w77
+    diag_out[14] = w56
+    w49 = w49 + w61
+    diag_out[15] = w49
     return u_out, c_next_out, diag_out
 
 
@@ -2950,8 +3017,8 @@ def control_2s_b(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -2969,7 +3036,7 @@ def control_2s_b(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -3046,498 +3113,605 @@ def control_2s_b(x, r, c, k):
     w45 = x[0]
     w46 = w44 - w45
     w47 = w46 * w28
-    w43 = w43 - w47
-    w47 = w39 * w43
+    w48 = w43 - w47
+    w49 = w39 * w48
     w29 = np.where(w29 != 0, w31, 0.0)
     w31 = np.abs(w30)
     w31 = w31 / w33
     w35 = np.where(w35 != 0, w31, 0.0)
     w29 = w29 + w35
-    w47 = w47 * w29
-    w16 = w16 + w47
+    w49 = w49 * w29
+    w16 = w16 + w49
     w16 = w14 * w16
     w20 = w20 + w16
     w20 = w20 - w36
     w35 = -2.0
     w31 = w35 * w23
     w33 = w31 * w38
-    w33 = w33 * w43
-    w33 = w33 * w29
-    w20 = w20 + w33
-    w48 = np.sign(w20)
-    w48 = w7 * w48
-    w49 = w6 - w48
-    w50 = k[5]
-    w51 = -1.0
-    w52 = w51 + w13
-    w53 = w12 * w52
-    w12 = w12 + w53
+    w50 = w33 * w48
+    w50 = w50 * w29
+    w20 = w20 + w50
+    w51 = np.sign(w20)
+    w51 = w7 * w51
+    w52 = w6 - w51
+    w53 = k[5]
+    w54 = -1.0
+    w55 = w54 + w13
+    w56 = w12 * w55
+    w12 = w12 + w56
     w12 = w12 - w17
     w12 = w11 * w12
-    w53 = w21 - w12
+    w56 = w21 - w12
     w45 = w45 - w44
-    w45 = w45 * w28
+    w44 = w45 * w28
     w41 = w41 - w40
-    w41 = w41 * w24
-    w45 = w45 - w41
-    w45 = w39 * w45
-    w45 = w45 * w29
-    w53 = w53 + w45
-    w41 = np.abs(w53)
-    w41 = np.sqrt(w41)
-    w50 = w50 * w41
+    w40 = w41 * w24
+    w57 = w44 - w40
+    w57 = w39 * w57
+    w57 = w57 * w29
+    w56 = w56 + w57
+    w58 = np.abs(w56)
+    w58 = np.sqrt(w58)
+    w53 = w53 * w58
     w18 = w18 - w36
-    w18 = w18 + w33
-    w41 = np.sign(w18)
-    w50 = w50 * w41
-    w49 = w49 - w50
-    w5 = w5 * w49
-    w40 = 0.5
-    w44 = w40 * w3
-    w54 = k[4]
-    w55 = 0.04
-    w56 = w54 / w55
-    w57 = 0.04829137500000001
-    w58 = 0.04000000000000001
-    w59 = x[6]
-    w60 = np.cos(w59)
-    w61 = w60 * w60
-    w62 = w58 * w61
-    w57 = w57 - w62
-    w56 = w56 / w57
-    w62 = 0.023000000000000003
-    w63 = 0.008
-    w63 = w63 * w60
-    w62 = w62 + w63
-    w56 = w56 * w62
-    w62 = 25.0
-    w62 = w62 / w57
-    w57 = 0.083985
-    w63 = 0.2
-    w63 = w63 * w60
-    w57 = w57 + w63
-    w62 = w62 * w57
-    w56 = w56 - w62
-    w44 = w44 / w56
-    w62 = c[9]
-    w57 = k[43]
-    w63 = k[31]
-    w64 = w63 * w43
-    w65 = w38 * w30
-    w64 = w64 + w65
-    w66 = k[30]
+    w18 = w18 + w50
+    w58 = np.sign(w18)
+    w53 = w53 * w58
+    w52 = w52 - w53
+    w5 = w5 * w52
+    w59 = 0.5
+    w60 = w59 * w3
+    w61 = k[4]
+    w62 = 0.04
+    w63 = w61 / w62
+    w64 = 0.04829137500000001
+    w65 = 0.04000000000000001
+    w66 = x[6]
+    w67 = np.cos(w66)
+    w68 = w67 * w67
+    w69 = w65 * w68
+    w64 = w64 - w69
+    w63 = w63 / w64
+    w69 = 0.023000000000000003
+    w70 = 0.008
+    w70 = w70 * w67
+    w69 = w69 + w70
+    w63 = w63 * w69
+    w69 = 25.0
+    w69 = w69 / w64
+    w64 = 0.083985
+    w70 = 0.2
+    w70 = w70 * w67
+    w64 = w64 + w70
+    w69 = w69 * w64
+    w63 = w63 - w69
+    w60 = w60 / w63
+    w69 = c[9]
+    w64 = k[43]
+    w70 = k[31]
+    w71 = w70 * w48
+    w72 = w38 * w30
+    w71 = w71 + w72
+    w73 = k[30]
     w46 = w46 * w24
     w42 = w42 * w28
     w46 = w46 + w42
-    w42 = w63 * w46
-    w67 = w38 * w27
-    w68 = w42 + w67
-    w69 = w66 * w68
-    w70 = np.tanh(w8)
-    w69 = w69 * w70
-    w69 = w64 + w69
-    w71 = w66 * w8
-    w72 = w71 * w43
-    w72 = w72 * w70
-    w69 = w69 + w72
-    w72 = w70 * w70
-    w73 = w2 - w72
-    w74 = w66 * w73
-    w75 = r[6]
+    w42 = w70 * w46
+    w74 = w38 * w27
+    w75 = w42 + w74
+    w76 = w73 * w75
+    w77 = np.tanh(w8)
+    w76 = w76 * w77
+    w76 = w71 + w76
+    w78 = w73 * w8
+    w79 = w78 * w48
+    w79 = w79 * w77
+    w76 = w76 + w79
+    w79 = w77 * w77
+    w80 = w2 - w79
+    w81 = w73 * w80
+    w82 = r[6]
     w1 = w1 * w22
     w1 = w1 * w29
     w23 = w23 * w38
-    w23 = w23 * w43
-    w23 = w23 * w34
-    w1 = w1 + w23
-    w39 = w39 * w46
-    w39 = w39 * w29
-    w1 = w1 - w39
-    w1 = w8 * w1
-    w75 = w75 + w1
-    w22 = w40 * w22
+    w83 = w23 * w48
+    w83 = w83 * w34
+    w84 = w1 + w83
+    w85 = w39 * w46
+    w85 = w85 * w29
+    w85 = w84 - w85
+    w85 = w8 * w85
+    w85 = w82 + w85
+    w22 = w59 * w22
     w22 = w22 * w29
-    w22 = w22 - w23
+    w22 = w22 - w83
     w22 = w9 * w22
-    w75 = w75 + w22
+    w85 = w85 + w22
     w22 = r[5]
-    w23 = w37 * w22
-    w23 = w23 * w43
-    w23 = w23 * w29
-    w75 = w75 + w23
-    w23 = w38 * w38
-    w31 = w31 * w23
-    w31 = w31 * w26
-    w31 = w31 * w29
-    w31 = w31 * w28
-    w75 = w75 + w31
-    w37 = w37 * w23
-    w37 = w37 * w24
-    w37 = w37 * w29
-    w37 = w37 * w25
-    w75 = w75 + w37
-    w75 = w57 * w75
-    w37 = k[0]
-    w29 = w13 / w37
-    w23 = w2 - w57
-    w29 = w29 * w23
-    w23 = c[3]
-    w23 = w9 - w23
-    w23 = w23 + w36
-    w23 = w23 + w47
-    w23 = w29 * w23
-    w31 = w75 + w23
-    w1 = w74 * w31
-    w39 = w1 * w46
-    w69 = w69 + w39
-    w69 = w8 * w69
-    w39 = w66 * w38
-    w39 = w39 * w27
-    w39 = w39 * w70
-    w65 = w65 + w39
-    w65 = w9 * w65
-    w69 = w69 - w65
-    w65 = w66 * w30
-    w65 = w65 * w70
-    w65 = w27 - w65
-    w22 = w22 * w65
-    w69 = w69 + w22
-    w22 = w66 * w46
-    w22 = w22 * w70
-    w74 = w74 * w64
-    w22 = w22 - w74
-    w73 = w71 * w73
-    w73 = w73 * w46
-    w22 = w22 + w73
-    w35 = w35 * w72
+    w83 = w37 * w22
+    w86 = w83 * w48
+    w86 = w86 * w29
+    w85 = w85 + w86
+    w86 = w38 * w38
+    w87 = w31 * w86
+    w88 = w87 * w26
+    w88 = w88 * w29
+    w88 = w88 * w28
+    w85 = w85 + w88
+    w37 = w37 * w86
+    w86 = w37 * w24
+    w86 = w86 * w29
+    w86 = w86 * w25
+    w85 = w85 + w86
+    w85 = w64 * w85
+    w89 = k[0]
+    w90 = w13 / w89
+    w91 = w2 - w64
+    w91 = w90 * w91
+    w92 = c[3]
+    w93 = w9 - w92
+    w93 = w93 + w36
+    w94 = w93 + w49
+    w94 = w91 * w94
+    w95 = w85 + w94
+    w96 = w81 * w95
+    w97 = w96 * w46
+    w76 = w76 + w97
+    w76 = w8 * w76
+    w97 = w73 * w38
+    w97 = w97 * w27
+    w97 = w97 * w77
+    w97 = w72 + w97
+    w97 = w9 * w97
+    w76 = w76 - w97
+    w97 = w73 * w30
+    w97 = w97 * w77
+    w97 = w27 - w97
+    w97 = w22 * w97
+    w76 = w76 + w97
+    w97 = w73 * w46
+    w97 = w97 * w77
+    w81 = w81 * w71
+    w97 = w97 - w81
+    w80 = w78 * w80
+    w80 = w80 * w46
+    w97 = w97 + w80
+    w35 = w35 * w79
     w32 = w32 + w35
-    w32 = w66 * w32
-    w32 = w32 * w31
-    w32 = w32 * w43
-    w32 = w32 * w70
-    w22 = w22 + w32
-    w22 = w31 * w22
-    w69 = w69 + w22
-    w22 = x[5]
-    w32 = w63 * w24
-    w35 = w66 * w63
-    w72 = w35 * w28
-    w72 = w72 * w70
-    w32 = w32 + w72
-    w72 = w71 * w24
-    w72 = w72 * w70
-    w32 = w32 + w72
-    w72 = w1 * w28
-    w32 = w32 + w72
-    w72 = w22 * w32
-    w72 = w72 * w24
-    w69 = w69 - w72
+    w32 = w73 * w32
+    w32 = w32 * w95
+    w32 = w32 * w48
+    w32 = w32 * w77
+    w97 = w97 + w32
+    w97 = w95 * w97
+    w76 = w76 + w97
+    w97 = x[5]
+    w32 = w70 * w24
+    w35 = w73 * w70
+    w80 = w35 * w28
+    w80 = w80 * w77
+    w32 = w32 + w80
+    w80 = w78 * w24
+    w80 = w80 * w77
+    w32 = w32 + w80
+    w80 = w96 * w28
+    w32 = w32 + w80
+    w80 = w97 * w32
+    w80 = w80 * w24
+    w76 = w76 - w80
     w35 = w35 * w24
-    w35 = w35 * w70
-    w63 = w63 * w28
-    w72 = w35 - w63
-    w24 = w1 * w24
-    w72 = w72 + w24
-    w73 = w71 * w28
-    w73 = w73 * w70
-    w72 = w72 - w73
-    w72 = w22 * w72
-    w72 = w72 * w28
-    w69 = w69 + w72
+    w35 = w35 * w77
+    w80 = w70 * w28
+    w81 = w35 - w80
+    w98 = w96 * w24
+    w81 = w81 + w98
+    w99 = w78 * w28
+    w99 = w99 * w77
+    w81 = w81 - w99
+    w81 = w97 * w81
+    w81 = w81 * w28
+    w76 = w76 + w81
     w32 = w38 * w32
     w32 = w32 * w26
-    w69 = w69 + w32
-    w63 = w63 + w73
-    w63 = w63 - w35
-    w63 = w63 - w24
-    w38 = w38 * w63
+    w76 = w76 + w32
+    w80 = w80 + w99
+    w80 = w80 - w35
+    w80 = w80 - w98
+    w38 = w38 * w80
     w38 = w38 * w25
-    w69 = w69 + w38
-    w57 = w57 * w69
-    w69 = c[2]
-    w69 = w42 - w69
-    w69 = w69 + w67
-    w66 = w66 * w64
-    w66 = w66 * w70
-    w69 = w69 - w66
-    w71 = w71 * w46
-    w71 = w71 * w70
-    w69 = w69 + w71
-    w1 = w1 * w43
-    w69 = w69 - w1
-    w29 = w29 * w69
-    w57 = w57 + w29
-    w29 = w54 * w57
-    w29 = w62 + w29
-    w69 = k[3]
-    w70 = x[7]
-    w64 = w69 * w70
-    w29 = w29 - w64
-    w64 = c[11]
-    w38 = k[2]
-    w25 = x[4]
-    w63 = c[1]
-    w63 = w13 * w63
-    w24 = w25 - w63
-    w25 = w25 * w14
-    w24 = w24 - w25
-    w24 = w38 * w24
-    w24 = w22 + w24
-    w24 = w24 - w42
-    w24 = w24 - w67
-    w24 = w24 + w66
-    w24 = w24 + w1
-    w24 = w24 - w71
-    w24 = w54 * w24
-    w24 = w70 + w24
-    w69 = w69 * w59
-    w24 = w24 + w69
-    w69 = c[10]
-    w13 = w13 * w69
-    w69 = w24 + w13
-    w14 = w14 * w24
-    w69 = w69 - w14
-    w35 = np.sign(w69)
-    w35 = w64 * w35
-    w29 = w29 - w35
-    w73 = 8.230530000000002
-    w32 = np.sin(w59)
-    w73 = w73 * w32
-    w26 = w70 * w70
-    w58 = w58 * w26
-    w59 = w59 + w59
-    w59 = np.sin(w59)
-    w58 = w58 * w59
-    w73 = w73 - w58
-    w58 = 0.04199250000000001
-    w72 = w8 * w8
-    w58 = w58 * w72
-    w58 = w58 * w59
-    w73 = w73 + w58
-    w58 = 0.09658275000000002
-    w28 = -0.08000000000000002
-    w28 = w28 * w61
-    w58 = w58 + w28
-    w73 = w73 / w58
-    w29 = w29 - w73
-    w38 = w54 * w38
-    w22 = w22 - w42
-    w22 = w22 - w67
-    w22 = w22 + w66
-    w22 = w22 + w1
-    w22 = w22 - w71
-    w38 = w38 * w22
-    w29 = w29 - w38
-    w54 = w54 / w58
-    w58 = 0.009200000000000002
-    w58 = w58 * w26
-    w58 = w58 * w32
-    w26 = 0.3920000000000001
-    w26 = w26 * w59
-    w58 = w58 - w26
-    w26 = 0.004000000000000001
-    w26 = w26 * w72
-    w26 = w26 * w60
-    w26 = w26 * w59
-    w58 = w58 - w26
-    w54 = w54 * w58
-    w29 = w29 - w54
-    w54 = k[7]
-    w58 = np.abs(w24)
-    w58 = np.sqrt(w58)
-    w54 = w54 * w58
-    w58 = np.sign(w24)
-    w54 = w54 * w58
-    w29 = w29 - w54
-    w44 = w44 * w29
-    w5 = w5 + w44
-    w40 = w40 * w4
-    w26 = k[12]
-    w60 = np.sign(w56)
-    w51 = w51 + w60
-    w26 = w26 * w51
-    w26 = w2 + w26
-    w51 = w40 * w26
-    w35 = w62 - w35
-    w35 = w35 - w54
-    w51 = w51 * w35
-    w5 = w5 + w51
-    w60 = -0.02
-    w60 = w60 * w3
-    w72 = 0.17
-    w60 = w60 / w72
-    w38 = 0.00430658125
-    w67 = 0.020000000000000004
-    w32 = w32 * w32
-    w32 = w67 * w32
-    w38 = w38 + w32
-    w60 = w60 * w38
-    w75 = w6 + w75
-    w10 = w10 - w36
-    w10 = w10 + w33
-    w11 = w11 * w10
-    w75 = w75 - w11
-    w75 = w75 - w48
-    w75 = w75 - w50
-    w75 = w75 + w23
-    w8 = w8 * w70
-    w67 = w67 * w8
-    w67 = w67 / w38
-    w67 = w67 * w59
-    w75 = w75 + w67
-    w60 = w60 * w75
+    w76 = w76 + w38
+    w76 = w64 * w76
+    w38 = c[2]
+    w38 = w42 - w38
+    w38 = w38 + w74
+    w71 = w73 * w71
+    w71 = w71 * w77
+    w38 = w38 - w71
+    w80 = w78 * w46
+    w80 = w80 * w77
+    w38 = w38 + w80
+    w96 = w96 * w48
+    w38 = w38 - w96
+    w91 = w91 * w38
+    w76 = w76 + w91
+    w91 = w61 * w76
+    w91 = w69 + w91
+    w38 = k[3]
+    w98 = x[7]
+    w35 = w38 * w98
+    w91 = w91 - w35
+    w35 = c[11]
+    w99 = k[2]
+    w32 = x[4]
+    w81 = c[1]
+    w81 = w13 * w81
+    w100 = w32 - w81
+    w101 = w32 * w14
+    w100 = w100 - w101
+    w100 = w99 * w100
+    w100 = w97 + w100
+    w100 = w100 - w42
+    w100 = w100 - w74
+    w100 = w100 + w71
+    w100 = w100 + w96
+    w100 = w100 - w80
+    w100 = w61 * w100
+    w100 = w98 + w100
+    w38 = w38 * w66
+    w100 = w100 + w38
+    w102 = c[10]
+    w13 = w13 * w102
+    w102 = w100 + w13
+    w14 = w14 * w100
+    w102 = w102 - w14
+    w103 = np.sign(w102)
+    w103 = w35 * w103
+    w91 = w91 - w103
+    w104 = 8.230530000000002
+    w105 = np.sin(w66)
+    w104 = w104 * w105
+    w106 = w98 * w98
+    w65 = w65 * w106
+    w66 = w66 + w66
+    w66 = np.sin(w66)
+    w65 = w65 * w66
+    w104 = w104 - w65
+    w65 = 0.04199250000000001
+    w107 = w8 * w8
+    w65 = w65 * w107
+    w65 = w65 * w66
+    w104 = w104 + w65
+    w65 = 0.09658275000000002
+    w108 = -0.08000000000000002
+    w108 = w108 * w68
+    w65 = w65 + w108
+    w104 = w104 / w65
+    w91 = w91 - w104
+    w104 = w61 * w99
+    w42 = w97 - w42
+    w42 = w42 - w74
+    w42 = w42 + w71
+    w42 = w42 + w96
+    w42 = w42 - w80
+    w104 = w104 * w42
+    w91 = w91 - w104
+    w65 = w61 / w65
+    w104 = 0.009200000000000002
+    w104 = w104 * w106
+    w104 = w104 * w105
+    w106 = 0.3920000000000001
+    w106 = w106 * w66
+    w104 = w104 - w106
+    w106 = 0.004000000000000001
+    w106 = w106 * w107
+    w106 = w106 * w67
+    w106 = w106 * w66
+    w104 = w104 - w106
+    w65 = w65 * w104
+    w91 = w91 - w65
+    w65 = k[7]
+    w104 = np.abs(w100)
+    w104 = np.sqrt(w104)
+    w65 = w65 * w104
+    w104 = np.sign(w100)
+    w65 = w65 * w104
+    w91 = w91 - w65
+    w60 = w60 * w91
     w5 = w5 + w60
-    w60 = ((w0 < w5) * 1.0)
-    w67 = np.where(w60 != 0, w0, 0.0)
-    w60 = ((w60 == 0) * 1.0)
-    w59 = -w0
-    w8 = ((w5 < w59) * 1.0)
-    w70 = np.where(w8 != 0, w59, 0.0)
-    w8 = ((w8 == 0) * 1.0)
-    w8 = np.where(w8 != 0, w5, 0.0)
-    w70 = w70 + w8
-    w60 = np.where(w60 != 0, w70, 0.0)
-    w67 = w67 + w60
-    u_out[0] = w67
-    w40 = w40 * w49
-    w40 = w40 + w44
-    w40 = w40 + w51
-    w51 = 0.02
-    w51 = w51 * w3
-    w51 = w51 / w72
-    w51 = w51 * w38
-    w51 = w51 * w75
-    w40 = w40 + w51
-    w51 = ((w0 < w40) * 1.0)
-    w44 = np.where(w51 != 0, w0, 0.0)
-    w51 = ((w51 == 0) * 1.0)
-    w67 = ((w40 < w59) * 1.0)
-    w59 = np.where(w67 != 0, w59, 0.0)
-    w67 = ((w67 == 0) * 1.0)
-    w67 = np.where(w67 != 0, w40, 0.0)
-    w59 = w59 + w67
-    w51 = np.where(w51 != 0, w59, 0.0)
-    w44 = w44 + w51
-    u_out[1] = w44
+    w106 = w59 * w4
+    w67 = k[12]
+    w107 = np.sign(w63)
+    w107 = w54 + w107
+    w67 = w67 * w107
+    w67 = w2 + w67
+    w107 = w106 * w67
+    w103 = w69 - w103
+    w103 = w103 - w65
+    w107 = w107 * w103
+    w5 = w5 + w107
+    w108 = -0.02
+    w108 = w108 * w3
+    w68 = 0.17
+    w108 = w108 / w68
+    w109 = 0.00430658125
+    w110 = 0.020000000000000004
+    w105 = w105 * w105
+    w105 = w110 * w105
+    w109 = w109 + w105
+    w108 = w108 * w109
+    w85 = w6 + w85
+    w10 = w10 - w36
+    w10 = w10 + w50
+    w11 = w11 * w10
+    w85 = w85 - w11
+    w85 = w85 - w51
+    w85 = w85 - w53
+    w85 = w85 + w94
+    w94 = w8 * w98
+    w110 = w110 * w94
+    w110 = w110 / w109
+    w110 = w110 * w66
+    w85 = w85 + w110
+    w108 = w108 * w85
+    w5 = w5 + w108
+    w108 = ((w0 < w5) * 1.0)
+    w110 = np.where(w108 != 0, w0, 0.0)
+    w108 = ((w108 == 0) * 1.0)
+    w66 = -w0
+    w94 = ((w5 < w66) * 1.0)
+    w51 = np.where(w94 != 0, w66, 0.0)
+    w94 = ((w94 == 0) * 1.0)
+    w94 = np.where(w94 != 0, w5, 0.0)
+    w51 = w51 + w94
+    w108 = np.where(w108 != 0, w51, 0.0)
+    w110 = w110 + w108
+    u_out[0] = w110
+    w106 = w106 * w52
+    w106 = w106 + w60
+    w106 = w106 + w107
+    w107 = 0.02
+    w107 = w107 * w3
+    w107 = w107 / w68
+    w107 = w107 * w109
+    w107 = w107 * w85
+    w106 = w106 + w107
+    w107 = ((w0 < w106) * 1.0)
+    w60 = np.where(w107 != 0, w0, 0.0)
+    w107 = ((w107 == 0) * 1.0)
+    w110 = ((w106 < w66) * 1.0)
+    w66 = np.where(w110 != 0, w66, 0.0)
+    w110 = ((w110 == 0) * 1.0)
+    w110 = np.where(w110 != 0, w106, 0.0)
+    w66 = w66 + w110
+    w107 = np.where(w107 != 0, w66, 0.0)
+    w60 = w60 + w107
+    u_out[1] = w60
     w15 = w15 + w17
-    w9 = w9 + w36
-    w9 = w9 + w47
-    w47 = w37 * w9
-    w15 = w15 + w47
+    w17 = w9 + w36
+    w17 = w17 + w49
+    w49 = w89 * w17
+    w15 = w15 + w49
     c_next_out[0] = w15
-    w68 = w68 - w66
-    w68 = w68 + w71
-    w68 = w68 - w1
-    w1 = w37 * w68
-    w1 = w1 + w63
-    w1 = w1 + w25
-    c_next_out[1] = w1
-    c_next_out[2] = w68
-    c_next_out[3] = w9
-    w1 = c[4]
-    c_next_out[4] = w1
-    w1 = c[5]
-    c_next_out[5] = w1
-    w1 = k[6]
-    w1 = w37 * w1
-    w25 = k[45]
-    w40 = np.abs(w40)
-    w40 = ((w0 < w40) * 1.0)
-    w40 = w2 - w40
+    w75 = w75 - w71
+    w75 = w75 + w80
+    w75 = w75 - w96
+    w96 = w89 * w75
+    w96 = w96 + w81
+    w96 = w96 + w101
+    c_next_out[1] = w96
+    c_next_out[2] = w75
+    c_next_out[3] = w17
+    w96 = c[4]
+    c_next_out[4] = w96
+    w96 = c[5]
+    c_next_out[5] = w96
+    w96 = k[6]
+    w96 = w89 * w96
+    w80 = k[45]
+    w106 = np.abs(w106)
+    w106 = ((w0 < w106) * 1.0)
+    w106 = w2 - w106
     w5 = np.abs(w5)
     w0 = ((w0 < w5) * 1.0)
     w0 = w2 - w0
-    w40 = w40 * w0
-    w40 = w2 - w40
-    w25 = w25 * w40
-    w25 = w2 - w25
-    w1 = w1 * w25
-    w1 = w1 * w41
-    w1 = w6 - w1
-    c_next_out[6] = w1
+    w106 = w106 * w0
+    w106 = w2 - w106
+    w80 = w80 * w106
+    w80 = w2 - w80
+    w96 = w96 * w80
+    w96 = w96 * w58
+    w96 = w6 - w96
+    c_next_out[6] = w96
     w16 = w19 + w16
-    w1 = w37 * w25
-    w6 = w6 - w50
-    w6 = w1 * w6
+    w96 = w89 * w80
+    w6 = w6 - w53
+    w6 = w96 * w6
     w16 = w16 - w6
     c_next_out[7] = w16
     w16 = k[9]
-    w16 = w37 / w16
-    w16 = w16 * w25
-    w52 = w52 * w53
-    w21 = w21 + w52
+    w16 = w59 / w16
+    w6 = k[46]
+    w56 = w55 * w56
+    w21 = w21 + w56
     w21 = w21 - w12
     w21 = w21 - w19
-    w21 = w21 + w45
+    w21 = w21 + w57
     w21 = np.abs(w21)
-    w16 = w16 * w21
+    w57 = w6 - w21
+    w57 = np.abs(w57)
+    w57 = w57 - w6
+    w57 = w57 + w21
+    w16 = w16 * w57
+    w57 = k[47]
+    w21 = w7 * w57
+    w16 = w16 - w21
+    w16 = w96 * w16
     w7 = w7 + w16
     c_next_out[8] = w7
     w7 = k[8]
-    w7 = w37 * w7
-    w7 = w7 * w25
-    w7 = w7 * w58
-    w7 = w62 - w7
-    c_next_out[9] = w7
-    w13 = w13 - w14
-    w62 = w62 - w54
-    w1 = w1 * w62
-    w13 = w13 - w1
-    c_next_out[10] = w13
-    w13 = k[10]
-    w37 = w37 / w13
-    w37 = w37 * w25
-    w25 = np.abs(w69)
-    w37 = w37 * w25
-    w64 = w64 + w37
-    c_next_out[11] = w64
-    w64 = c[12]
-    c_next_out[12] = w64
-    w64 = c[13]
-    c_next_out[13] = w64
-    w64 = c[14]
-    c_next_out[14] = w64
-    w64 = c[15]
-    c_next_out[15] = w64
-    w64 = c[16]
-    c_next_out[16] = w64
-    w64 = c[17]
-    c_next_out[17] = w64
-    w64 = c[18]
-    c_next_out[18] = w64
-    w64 = c[19]
-    c_next_out[19] = w64
-    w64 = c[20]
-    c_next_out[20] = w64
+    w89 = w89 * w7
+    w89 = w89 * w80
+    w89 = w89 * w104
+    w89 = w69 - w89
+    c_next_out[9] = w89
+    w14 = w13 - w14
+    w69 = w69 - w65
+    w69 = w96 * w69
+    w14 = w14 - w69
+    c_next_out[10] = w14
+    w14 = k[10]
+    w59 = w59 / w14
+    w98 = w98 + w38
+    w13 = w98 + w13
+    w81 = w81 - w32
+    w101 = w81 + w101
+    w101 = w99 * w101
+    w101 = w101 - w97
+    w45 = w45 * w24
+    w41 = w41 * w28
+    w45 = w45 + w41
+    w41 = w70 * w45
+    w101 = w101 - w41
+    w101 = w101 + w74
+    w47 = w47 - w43
+    w70 = w70 * w47
+    w43 = w72 - w70
+    w43 = w73 * w43
+    w43 = w43 * w77
+    w101 = w101 - w43
+    w78 = w78 * w45
+    w78 = w78 * w77
+    w101 = w101 - w78
+    w79 = w54 + w79
+    w79 = w73 * w79
+    w23 = w23 * w47
+    w23 = w23 * w34
+    w1 = w1 - w23
+    w23 = w33 * w46
+    w23 = w23 * w29
+    w1 = w1 + w23
+    w8 = w8 * w1
+    w1 = w82 + w8
+    w84 = w9 * w84
+    w1 = w1 - w84
+    w31 = w31 * w22
+    w31 = w31 * w47
+    w31 = w31 * w29
+    w1 = w1 + w31
+    w1 = w1 + w88
+    w1 = w1 + w86
+    w1 = w64 * w1
+    w54 = w54 + w64
+    w90 = w90 * w54
+    w33 = w33 * w47
+    w33 = w33 * w29
+    w93 = w93 + w33
+    w93 = w90 * w93
+    w1 = w1 - w93
+    w1 = w79 * w1
+    w1 = w1 * w47
+    w101 = w101 - w1
+    w101 = w61 * w101
+    w98 = w98 - w101
+    w98 = w55 * w98
+    w13 = w13 + w98
+    w32 = w32 * w55
+    w81 = w81 - w32
+    w99 = w99 * w81
+    w99 = w99 - w97
+    w99 = w99 + w74
+    w99 = w99 - w41
+    w70 = w70 - w72
+    w73 = w73 * w70
+    w73 = w73 * w77
+    w99 = w99 + w73
+    w99 = w99 - w78
+    w40 = w40 - w44
+    w79 = w79 * w40
+    w92 = w92 - w9
+    w92 = w92 - w36
+    w39 = w39 * w47
+    w39 = w39 * w29
+    w92 = w92 + w39
+    w90 = w90 * w92
+    w84 = w84 - w82
+    w84 = w84 - w8
+    w83 = w83 * w47
+    w83 = w83 * w29
+    w84 = w84 + w83
+    w87 = w87 * w24
+    w87 = w87 * w29
+    w87 = w87 * w25
+    w84 = w84 + w87
+    w37 = w37 * w26
+    w37 = w37 * w29
+    w37 = w37 * w28
+    w84 = w84 + w37
+    w64 = w64 * w84
+    w90 = w90 - w64
+    w79 = w79 * w90
+    w99 = w99 - w79
+    w61 = w61 * w99
+    w13 = w13 - w61
+    w13 = np.abs(w13)
+    w13 = w6 - w13
+    w13 = np.abs(w13)
+    w13 = w13 - w6
+    w6 = np.abs(w102)
+    w13 = w13 + w6
+    w59 = w59 * w13
+    w57 = w35 * w57
+    w59 = w59 - w57
+    w96 = w96 * w59
+    w35 = w35 + w96
+    c_next_out[11] = w35
+    w35 = c[12]
+    c_next_out[12] = w35
+    w35 = c[13]
+    c_next_out[13] = w35
+    w35 = c[14]
+    c_next_out[14] = w35
+    w35 = c[15]
+    c_next_out[15] = w35
+    w35 = c[16]
+    c_next_out[16] = w35
+    w35 = c[17]
+    c_next_out[17] = w35
+    w35 = c[18]
+    c_next_out[18] = w35
+    w35 = c[19]
+    c_next_out[19] = w35
+    w35 = c[20]
+    c_next_out[20] = w35
     c_next_out[21] = w2
-    diag_out[0] = w68
-    diag_out[1] = w9
+    diag_out[0] = w75
+    diag_out[1] = w17
     diag_out[2] = w46
-    diag_out[3] = w43
+    diag_out[3] = w48
     w30 = np.arctan2(w30, w27)
     diag_out[4] = w30
     diag_out[5] = w10
-    diag_out[6] = w22
+    diag_out[6] = w42
     diag_out[7] = w18
-    diag_out[8] = w24
+    diag_out[8] = w100
     diag_out[9] = w20
-    diag_out[10] = w69
-    w49 = w4 * w49
-    w55 = w55 * w3
-    w55 = w55 / w72
-    w55 = w55 * w38
-    w55 = w55 * w75
-    w49 = w49 + w55
-    diag_out[11] = w49
-    w3 = w3 / w56
-    w3 = w3 * w29
-    w4 = w4 * w26
-    w4 = w4 * w35
+    diag_out[10] = w102
+    w52 = w4 * w52
+    w62 = w62 * w3
+    w62 = w62 / w68
+    w62 = w62 * w109
+    w62 = w62 * w85
+    w52 = w52 + w62
+    diag_out[11] = w52
+    w3 = w3 / w63
+    w3 = w3 * w91
+    w4 = w4 * w67
+    w4 = w4 * w103
     w3 = w3 + w4
     diag_out[12] = w3
-    diag_out[13] = w40
-    diag_out[14] = w57
-    diag_out[15] = w31
+    diag_out[13] = w106
+    diag_out[14] = w76
+    diag_out[15] = w95
     return u_out, c_next_out, diag_out
 
 
@@ -3552,8 +3726,8 @@ def control_stw_direct(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -3571,7 +3745,7 @@ def control_stw_direct(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -3879,8 +4053,8 @@ def control_rasmc_direct(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -3898,7 +4072,7 @@ def control_rasmc_direct(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -3929,341 +4103,387 @@ def control_rasmc_direct(x, r, c, k):
     w18 = w12 * w18
     w19 = w17 + w18
     w20 = w8 - w7
-    w20 = w20 - w15
-    w20 = w13 * w20
-    w19 = w19 + w20
-    w15 = np.sign(w19)
-    w15 = w6 * w15
-    w21 = w5 - w15
-    w22 = k[5]
-    w23 = np.abs(w17)
-    w23 = np.sqrt(w23)
-    w22 = w22 * w23
-    w23 = np.sign(w17)
-    w22 = w22 * w23
-    w21 = w21 - w22
-    w1 = w1 * w21
-    w24 = 0.5
-    w25 = w24 * w3
-    w26 = k[4]
-    w27 = 0.04
-    w28 = w26 / w27
-    w29 = 0.04829137500000001
-    w30 = 0.04000000000000001
-    w31 = x[6]
-    w32 = np.cos(w31)
-    w33 = w32 * w32
-    w34 = w30 * w33
-    w29 = w29 - w34
-    w28 = w28 / w29
-    w34 = 0.023000000000000003
-    w35 = 0.008
-    w35 = w35 * w32
-    w34 = w34 + w35
-    w28 = w28 * w34
-    w34 = 25.0
-    w34 = w34 / w29
-    w29 = 0.083985
-    w35 = 0.2
-    w35 = w35 * w32
-    w29 = w29 + w35
-    w34 = w34 * w29
-    w28 = w28 - w34
-    w25 = w25 / w28
-    w34 = c[9]
-    w29 = k[43]
-    w35 = r[5]
-    w35 = w29 * w35
-    w36 = k[0]
-    w37 = w12 / w36
-    w38 = w2 - w29
-    w37 = w37 * w38
-    w38 = r[3]
-    w39 = c[2]
-    w39 = w38 - w39
-    w39 = w37 * w39
-    w35 = w35 + w39
-    w39 = w26 * w35
-    w39 = w34 + w39
-    w40 = k[3]
-    w41 = x[7]
-    w42 = w40 * w41
-    w39 = w39 - w42
-    w42 = c[11]
-    w43 = x[5]
-    w43 = w43 - w38
-    w44 = k[2]
-    w45 = x[4]
-    w46 = c[1]
-    w46 = w12 * w46
-    w47 = w45 - w46
-    w45 = w45 * w13
-    w47 = w47 - w45
-    w47 = w44 * w47
-    w47 = w43 + w47
-    w47 = w26 * w47
-    w47 = w41 + w47
-    w40 = w40 * w31
-    w47 = w47 + w40
-    w40 = c[10]
-    w12 = w12 * w40
-    w40 = w47 + w12
-    w13 = w13 * w47
-    w40 = w40 - w13
-    w48 = np.sign(w40)
-    w48 = w42 * w48
-    w39 = w39 - w48
-    w49 = 8.230530000000002
-    w50 = np.sin(w31)
-    w49 = w49 * w50
-    w51 = w41 * w41
-    w30 = w30 * w51
-    w31 = w31 + w31
-    w31 = np.sin(w31)
-    w30 = w30 * w31
-    w49 = w49 - w30
-    w30 = 0.04199250000000001
-    w52 = w7 * w7
-    w30 = w30 * w52
-    w30 = w30 * w31
-    w49 = w49 + w30
-    w30 = 0.09658275000000002
-    w53 = -0.08000000000000002
-    w53 = w53 * w33
-    w30 = w30 + w53
-    w49 = w49 / w30
-    w39 = w39 - w49
-    w44 = w26 * w44
-    w44 = w44 * w43
-    w39 = w39 - w44
-    w26 = w26 / w30
-    w30 = 0.009200000000000002
-    w30 = w30 * w51
-    w30 = w30 * w50
-    w51 = 0.3920000000000001
-    w51 = w51 * w31
-    w30 = w30 - w51
-    w51 = 0.004000000000000001
-    w51 = w51 * w52
-    w51 = w51 * w32
-    w51 = w51 * w31
-    w30 = w30 - w51
-    w26 = w26 * w30
-    w39 = w39 - w26
-    w26 = k[7]
-    w30 = np.abs(w47)
-    w30 = np.sqrt(w30)
-    w26 = w26 * w30
-    w30 = np.sign(w47)
-    w26 = w26 * w30
-    w39 = w39 - w26
-    w25 = w25 * w39
-    w1 = w1 + w25
-    w24 = w24 * w4
-    w51 = k[12]
-    w32 = -1.0
-    w52 = np.sign(w28)
-    w32 = w32 + w52
-    w51 = w51 * w32
-    w51 = w2 + w51
-    w32 = w24 * w51
-    w48 = w34 - w48
-    w48 = w48 - w26
-    w32 = w32 * w48
-    w1 = w1 + w32
-    w52 = -0.02
-    w52 = w52 * w3
-    w44 = 0.17
-    w52 = w52 / w44
-    w49 = 0.00430658125
-    w53 = 0.020000000000000004
-    w50 = w50 * w50
-    w50 = w53 * w50
-    w49 = w49 + w50
-    w52 = w52 * w49
-    w50 = r[6]
-    w50 = w50 * w29
-    w29 = w5 + w50
-    w10 = w10 * w9
-    w29 = w29 - w10
-    w29 = w29 - w15
-    w29 = w29 - w22
-    w15 = c[3]
-    w15 = w8 - w15
-    w37 = w37 * w15
-    w29 = w29 + w37
-    w7 = w7 * w41
-    w53 = w53 * w7
-    w53 = w53 / w49
-    w53 = w53 * w31
-    w29 = w29 + w53
-    w52 = w52 * w29
-    w1 = w1 + w52
-    w52 = ((w0 < w1) * 1.0)
-    w53 = np.where(w52 != 0, w0, 0.0)
-    w52 = ((w52 == 0) * 1.0)
-    w31 = -w0
-    w7 = ((w1 < w31) * 1.0)
-    w41 = np.where(w7 != 0, w31, 0.0)
+    w15 = w20 - w15
+    w15 = w13 * w15
+    w19 = w19 + w15
+    w21 = np.sign(w19)
+    w21 = w6 * w21
+    w22 = w5 - w21
+    w23 = k[5]
+    w24 = np.abs(w17)
+    w24 = np.sqrt(w24)
+    w23 = w23 * w24
+    w24 = np.sign(w17)
+    w23 = w23 * w24
+    w22 = w22 - w23
+    w1 = w1 * w22
+    w25 = 0.5
+    w26 = w25 * w3
+    w27 = k[4]
+    w28 = 0.04
+    w29 = w27 / w28
+    w30 = 0.04829137500000001
+    w31 = 0.04000000000000001
+    w32 = x[6]
+    w33 = np.cos(w32)
+    w34 = w33 * w33
+    w35 = w31 * w34
+    w30 = w30 - w35
+    w29 = w29 / w30
+    w35 = 0.023000000000000003
+    w36 = 0.008
+    w36 = w36 * w33
+    w35 = w35 + w36
+    w29 = w29 * w35
+    w35 = 25.0
+    w35 = w35 / w30
+    w30 = 0.083985
+    w36 = 0.2
+    w36 = w36 * w33
+    w30 = w30 + w36
+    w35 = w35 * w30
+    w29 = w29 - w35
+    w26 = w26 / w29
+    w35 = c[9]
+    w30 = k[43]
+    w36 = r[5]
+    w36 = w30 * w36
+    w37 = k[0]
+    w38 = w12 / w37
+    w39 = w2 - w30
+    w38 = w38 * w39
+    w39 = r[3]
+    w40 = c[2]
+    w40 = w39 - w40
+    w40 = w38 * w40
+    w36 = w36 + w40
+    w40 = w27 * w36
+    w40 = w35 + w40
+    w41 = k[3]
+    w42 = x[7]
+    w43 = w41 * w42
+    w40 = w40 - w43
+    w43 = c[11]
+    w44 = x[5]
+    w45 = w44 - w39
+    w46 = k[2]
+    w47 = x[4]
+    w48 = c[1]
+    w48 = w12 * w48
+    w49 = w47 - w48
+    w50 = w47 * w13
+    w49 = w49 - w50
+    w49 = w46 * w49
+    w49 = w45 + w49
+    w49 = w27 * w49
+    w49 = w42 + w49
+    w41 = w41 * w32
+    w49 = w49 + w41
+    w51 = c[10]
+    w51 = w12 * w51
+    w52 = w49 + w51
+    w13 = w13 * w49
+    w52 = w52 - w13
+    w53 = np.sign(w52)
+    w53 = w43 * w53
+    w40 = w40 - w53
+    w54 = 8.230530000000002
+    w55 = np.sin(w32)
+    w54 = w54 * w55
+    w56 = w42 * w42
+    w31 = w31 * w56
+    w32 = w32 + w32
+    w32 = np.sin(w32)
+    w31 = w31 * w32
+    w54 = w54 - w31
+    w31 = 0.04199250000000001
+    w57 = w7 * w7
+    w31 = w31 * w57
+    w31 = w31 * w32
+    w54 = w54 + w31
+    w31 = 0.09658275000000002
+    w58 = -0.08000000000000002
+    w58 = w58 * w34
+    w31 = w31 + w58
+    w54 = w54 / w31
+    w40 = w40 - w54
+    w54 = w27 * w46
+    w54 = w54 * w45
+    w40 = w40 - w54
+    w31 = w27 / w31
+    w54 = 0.009200000000000002
+    w54 = w54 * w56
+    w54 = w54 * w55
+    w56 = 0.3920000000000001
+    w56 = w56 * w32
+    w54 = w54 - w56
+    w56 = 0.004000000000000001
+    w56 = w56 * w57
+    w56 = w56 * w33
+    w56 = w56 * w32
+    w54 = w54 - w56
+    w31 = w31 * w54
+    w40 = w40 - w31
+    w31 = k[7]
+    w54 = np.abs(w49)
+    w54 = np.sqrt(w54)
+    w31 = w31 * w54
+    w54 = np.sign(w49)
+    w31 = w31 * w54
+    w40 = w40 - w31
+    w26 = w26 * w40
+    w1 = w1 + w26
+    w56 = w25 * w4
+    w33 = k[12]
+    w57 = -1.0
+    w58 = np.sign(w29)
+    w58 = w57 + w58
+    w33 = w33 * w58
+    w33 = w2 + w33
+    w58 = w56 * w33
+    w53 = w35 - w53
+    w53 = w53 - w31
+    w58 = w58 * w53
+    w1 = w1 + w58
+    w34 = -0.02
+    w34 = w34 * w3
+    w59 = 0.17
+    w34 = w34 / w59
+    w60 = 0.00430658125
+    w61 = 0.020000000000000004
+    w55 = w55 * w55
+    w55 = w61 * w55
+    w60 = w60 + w55
+    w34 = w34 * w60
+    w55 = r[6]
+    w55 = w55 * w30
+    w30 = w5 + w55
+    w62 = w10 * w9
+    w30 = w30 - w62
+    w30 = w30 - w21
+    w30 = w30 - w23
+    w21 = c[3]
+    w21 = w8 - w21
+    w38 = w38 * w21
+    w30 = w30 + w38
+    w7 = w7 * w42
+    w61 = w61 * w7
+    w61 = w61 / w60
+    w61 = w61 * w32
+    w30 = w30 + w61
+    w34 = w34 * w30
+    w1 = w1 + w34
+    w34 = ((w0 < w1) * 1.0)
+    w61 = np.where(w34 != 0, w0, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w32 = -w0
+    w7 = ((w1 < w32) * 1.0)
+    w21 = np.where(w7 != 0, w32, 0.0)
     w7 = ((w7 == 0) * 1.0)
     w7 = np.where(w7 != 0, w1, 0.0)
-    w41 = w41 + w7
-    w52 = np.where(w52 != 0, w41, 0.0)
-    w53 = w53 + w52
-    u_out[0] = w53
-    w24 = w24 * w21
-    w24 = w24 + w25
-    w24 = w24 + w32
-    w32 = 0.02
-    w32 = w32 * w3
-    w32 = w32 / w44
-    w32 = w32 * w49
-    w32 = w32 * w29
-    w24 = w24 + w32
-    w32 = ((w0 < w24) * 1.0)
-    w25 = np.where(w32 != 0, w0, 0.0)
-    w32 = ((w32 == 0) * 1.0)
-    w53 = ((w24 < w31) * 1.0)
-    w31 = np.where(w53 != 0, w31, 0.0)
-    w53 = ((w53 == 0) * 1.0)
-    w53 = np.where(w53 != 0, w24, 0.0)
-    w31 = w31 + w53
-    w32 = np.where(w32 != 0, w31, 0.0)
-    w25 = w25 + w32
-    u_out[1] = w25
-    w14 = w14 + w16
-    w16 = w36 * w8
-    w14 = w14 + w16
-    c_next_out[0] = w14
-    w14 = w36 * w38
-    w14 = w14 + w46
-    w14 = w14 + w45
-    c_next_out[1] = w14
-    c_next_out[2] = w38
+    w21 = w21 + w7
+    w34 = np.where(w34 != 0, w21, 0.0)
+    w61 = w61 + w34
+    u_out[0] = w61
+    w56 = w56 * w22
+    w56 = w56 + w26
+    w56 = w56 + w58
+    w58 = 0.02
+    w58 = w58 * w3
+    w58 = w58 / w59
+    w58 = w58 * w60
+    w58 = w58 * w30
+    w56 = w56 + w58
+    w58 = ((w0 < w56) * 1.0)
+    w26 = np.where(w58 != 0, w0, 0.0)
+    w58 = ((w58 == 0) * 1.0)
+    w61 = ((w56 < w32) * 1.0)
+    w32 = np.where(w61 != 0, w32, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w61 = np.where(w61 != 0, w56, 0.0)
+    w32 = w32 + w61
+    w58 = np.where(w58 != 0, w32, 0.0)
+    w26 = w26 + w58
+    u_out[1] = w26
+    w26 = w14 + w16
+    w58 = w37 * w8
+    w26 = w26 + w58
+    c_next_out[0] = w26
+    w26 = w37 * w39
+    w26 = w26 + w48
+    w26 = w26 + w50
+    c_next_out[1] = w26
+    c_next_out[2] = w39
     c_next_out[3] = w8
-    w14 = c[4]
-    c_next_out[4] = w14
-    w14 = c[5]
-    c_next_out[5] = w14
-    w14 = k[6]
-    w14 = w36 * w14
-    w45 = k[45]
-    w24 = np.abs(w24)
-    w24 = ((w0 < w24) * 1.0)
-    w24 = w2 - w24
+    w26 = c[4]
+    c_next_out[4] = w26
+    w26 = c[5]
+    c_next_out[5] = w26
+    w26 = k[6]
+    w26 = w37 * w26
+    w58 = k[45]
+    w56 = np.abs(w56)
+    w56 = ((w0 < w56) * 1.0)
+    w56 = w2 - w56
     w1 = np.abs(w1)
     w0 = ((w0 < w1) * 1.0)
     w0 = w2 - w0
-    w24 = w24 * w0
-    w24 = w2 - w24
-    w45 = w45 * w24
-    w45 = w2 - w45
-    w14 = w14 * w45
-    w14 = w14 * w23
-    w14 = w5 - w14
-    c_next_out[6] = w14
-    w18 = w18 + w20
-    w20 = w36 * w45
-    w5 = w5 - w22
-    w5 = w20 * w5
-    w18 = w18 - w5
-    c_next_out[7] = w18
-    w18 = k[9]
-    w18 = w36 / w18
-    w18 = w18 * w45
-    w5 = np.abs(w19)
-    w18 = w18 * w5
-    w6 = w6 + w18
+    w56 = w56 * w0
+    w56 = w2 - w56
+    w58 = w58 * w56
+    w58 = w2 - w58
+    w26 = w26 * w58
+    w26 = w26 * w24
+    w26 = w5 - w26
+    c_next_out[6] = w26
+    w15 = w18 + w15
+    w26 = w37 * w58
+    w5 = w5 - w23
+    w5 = w26 * w5
+    w15 = w15 - w5
+    c_next_out[7] = w15
+    w15 = k[9]
+    w15 = w25 / w15
+    w5 = k[46]
+    w57 = w57 + w12
+    w12 = w11 * w57
+    w12 = w11 + w12
+    w12 = w12 - w16
+    w12 = w10 * w12
+    w12 = w9 + w12
+    w12 = w12 + w18
+    w14 = w14 - w11
+    w14 = w14 + w16
+    w10 = w10 * w14
+    w20 = w20 + w10
+    w20 = w57 * w20
+    w12 = w12 - w20
+    w12 = np.abs(w12)
+    w12 = w5 - w12
+    w12 = np.abs(w12)
+    w12 = w12 - w5
+    w20 = np.abs(w19)
+    w12 = w12 + w20
+    w15 = w15 * w12
+    w12 = k[47]
+    w20 = w6 * w12
+    w15 = w15 - w20
+    w15 = w26 * w15
+    w6 = w6 + w15
     c_next_out[8] = w6
     w6 = k[8]
-    w6 = w36 * w6
-    w6 = w6 * w45
-    w6 = w6 * w30
-    w6 = w34 - w6
-    c_next_out[9] = w6
-    w12 = w12 - w13
-    w34 = w34 - w26
-    w20 = w20 * w34
-    w12 = w12 - w20
-    c_next_out[10] = w12
-    w12 = k[10]
-    w36 = w36 / w12
-    w36 = w36 * w45
-    w45 = np.abs(w40)
-    w36 = w36 * w45
-    w42 = w42 + w36
-    c_next_out[11] = w42
-    w42 = c[12]
-    c_next_out[12] = w42
-    w42 = c[13]
-    c_next_out[13] = w42
-    w42 = c[14]
-    c_next_out[14] = w42
-    w42 = c[15]
-    c_next_out[15] = w42
-    w42 = c[16]
-    c_next_out[16] = w42
-    w42 = c[17]
-    c_next_out[17] = w42
-    w42 = c[18]
-    c_next_out[18] = w42
-    w42 = c[19]
-    c_next_out[19] = w42
-    w42 = c[20]
-    c_next_out[20] = w42
+    w37 = w37 * w6
+    w37 = w37 * w58
+    w37 = w37 * w54
+    w37 = w35 - w37
+    c_next_out[9] = w37
+    w13 = w51 - w13
+    w35 = w35 - w31
+    w35 = w26 * w35
+    w13 = w13 - w35
+    c_next_out[10] = w13
+    w13 = k[10]
+    w25 = w25 / w13
+    w42 = w42 + w41
+    w51 = w42 + w51
+    w44 = w39 - w44
+    w48 = w48 - w47
+    w50 = w48 + w50
+    w50 = w46 * w50
+    w50 = w44 + w50
+    w50 = w27 * w50
+    w42 = w42 - w50
+    w42 = w57 * w42
+    w51 = w51 + w42
+    w47 = w47 * w57
+    w48 = w48 - w47
+    w46 = w46 * w48
+    w44 = w44 + w46
+    w27 = w27 * w44
+    w51 = w51 - w27
+    w51 = np.abs(w51)
+    w51 = w5 - w51
+    w51 = np.abs(w51)
+    w51 = w51 - w5
+    w5 = np.abs(w52)
+    w51 = w51 + w5
+    w25 = w25 * w51
+    w12 = w43 * w12
+    w25 = w25 - w12
+    w26 = w26 * w25
+    w43 = w43 + w26
+    c_next_out[11] = w43
+    w43 = c[12]
+    c_next_out[12] = w43
+    w43 = c[13]
+    c_next_out[13] = w43
+    w43 = c[14]
+    c_next_out[14] = w43
+    w43 = c[15]
+    c_next_out[15] = w43
+    w43 = c[16]
+    c_next_out[16] = w43
+    w43 = c[17]
+    c_next_out[17] = w43
+    w43 = c[18]
+    c_next_out[18] = w43
+    w43 = c[19]
+    c_next_out[19] = w43
+    w43 = c[20]
+    c_next_out[20] = w43
     c_next_out[21] = w2
-    diag_out[0] = w38
+    diag_out[0] = w39
     diag_out[1] = w8
     w8 = r[0]
-    w38 = x[0]
-    w8 = w8 - w38
-    w38 = np.cos(w11)
-    w2 = w8 * w38
-    w42 = r[1]
-    w36 = x[1]
-    w42 = w42 - w36
+    w39 = x[0]
+    w8 = w8 - w39
+    w39 = np.cos(w11)
+    w2 = w8 * w39
+    w43 = r[1]
+    w26 = x[1]
+    w43 = w43 - w26
     w11 = np.sin(w11)
-    w36 = w42 * w11
-    w2 = w2 + w36
+    w26 = w43 * w11
+    w2 = w2 + w26
     diag_out[2] = w2
-    w42 = w42 * w38
+    w43 = w43 * w39
     w8 = w8 * w11
-    w42 = w42 - w8
-    diag_out[3] = w42
-    w42 = r[2]
-    w8 = np.sin(w42)
-    w2 = w38 * w8
-    w42 = np.cos(w42)
-    w36 = w42 * w11
-    w2 = w2 - w36
-    w38 = w38 * w42
+    w43 = w43 - w8
+    diag_out[3] = w43
+    w43 = r[2]
+    w8 = np.sin(w43)
+    w2 = w39 * w8
+    w43 = np.cos(w43)
+    w26 = w43 * w11
+    w2 = w2 - w26
+    w39 = w39 * w43
     w11 = w11 * w8
-    w38 = w38 + w11
-    w2 = np.arctan2(w2, w38)
+    w39 = w39 + w11
+    w2 = np.arctan2(w2, w39)
     diag_out[4] = w2
     diag_out[5] = w9
-    diag_out[6] = w43
+    diag_out[6] = w45
     diag_out[7] = w17
-    diag_out[8] = w47
+    diag_out[8] = w49
     diag_out[9] = w19
-    diag_out[10] = w40
-    w21 = w4 * w21
-    w27 = w27 * w3
-    w27 = w27 / w44
-    w27 = w27 * w49
-    w27 = w27 * w29
-    w21 = w21 + w27
-    diag_out[11] = w21
-    w3 = w3 / w28
-    w3 = w3 * w39
-    w4 = w4 * w51
-    w4 = w4 * w48
+    diag_out[10] = w52
+    w22 = w4 * w22
+    w28 = w28 * w3
+    w28 = w28 / w59
+    w28 = w28 * w60
+    w28 = w28 * w30
+    w22 = w22 + w28
+    diag_out[11] = w22
+    w3 = w3 / w29
+    w3 = w3 * w40
+    w4 = w4 * w33
+    w4 = w4 * w53
     w3 = w3 + w4
     diag_out[12] = w3
-    diag_out[13] = w24
-    diag_out[14] = w35
-    w50 = w50 + w37
-    diag_out[15] = w50
+    diag_out[13] = w56
+    diag_out[14] = w36
+    w55 = w55 + w38
+    diag_out[15] = w55
     return u_out, c_next_out, diag_out
 
 
@@ -4278,8 +4498,8 @@ def control_l_d(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -4297,7 +4517,7 @@ def control_l_d(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -4593,8 +4813,8 @@ def control_l_b(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -4612,7 +4832,7 @@ def control_l_b(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
@@ -5026,8 +5246,8 @@ def control_lqr_direct(x, r, c, k):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (46, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+    k : array_like, shape (48, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
     Returns
     -------
@@ -5045,7 +5265,7 @@ def control_lqr_direct(x, r, c, k):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 46, 'k')
+    _check(k, 48, 'k')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)

@@ -3,9 +3,9 @@
  * model: paper; flavour: param; target: C float32
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 7ccbe4d9652ae5d1c440dbbb81a533ae6d5b6266996bab2548ba2f02ff55d212
+ * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
  * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
- * inputs: fcc092a8c7f37a2908eb3030e1cd84ea42e20d75b142ad60ecc0a398fd6f8903
+ * inputs: 7b6cc0e07d97ea96517bb8d43d89c2296547cfc38e1dcbc912965fc714a55914
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H
@@ -104,7 +104,7 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_C_D_V 20
 #define TWIP_PAPER_PARAM_F32_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_PAPER_PARAM_F32_K_LEN 46
+#define TWIP_PAPER_PARAM_F32_K_LEN 48
 #define TWIP_PAPER_PARAM_F32_K_DT 0
 #define TWIP_PAPER_PARAM_F32_K_C_1 1
 #define TWIP_PAPER_PARAM_F32_K_C_2 2
@@ -151,6 +151,8 @@ extern "C" {
 #define TWIP_PAPER_PARAM_F32_K_RATES_ANALYTIC 43
 #define TWIP_PAPER_PARAM_F32_K_TORQUE_LIMIT 44
 #define TWIP_PAPER_PARAM_F32_K_ANTI_WINDUP 45
+#define TWIP_PAPER_PARAM_F32_K_R_HAT_DEAD_ZONE 46
+#define TWIP_PAPER_PARAM_F32_K_R_HAT_LEAKAGE 47
 /* c_next: controller state after this step */
 #define TWIP_PAPER_PARAM_F32_C_NEXT_LEN 22
 #define TWIP_PAPER_PARAM_F32_C_NEXT_DELTA_D 0
@@ -246,7 +248,7 @@ void twip_paper_param_f32_dc_motor(const float x[TWIP_PAPER_PARAM_F32_NX], const
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -259,7 +261,7 @@ void twip_paper_param_f32_control_p_d(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -272,7 +274,7 @@ void twip_paper_param_f32_control_p_b(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -285,7 +287,7 @@ void twip_paper_param_f32_control_s_d(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -298,7 +300,7 @@ void twip_paper_param_f32_control_s_b(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -311,7 +313,7 @@ void twip_paper_param_f32_control_2s_d(const float x[TWIP_PAPER_PARAM_F32_NX], c
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -324,7 +326,7 @@ void twip_paper_param_f32_control_2s_b(const float x[TWIP_PAPER_PARAM_F32_NX], c
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -337,7 +339,7 @@ void twip_paper_param_f32_control_stw_direct(const float x[TWIP_PAPER_PARAM_F32_
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -350,7 +352,7 @@ void twip_paper_param_f32_control_rasmc_direct(const float x[TWIP_PAPER_PARAM_F3
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -363,7 +365,7 @@ void twip_paper_param_f32_control_l_d(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
@@ -376,7 +378,7 @@ void twip_paper_param_f32_control_l_b(const float x[TWIP_PAPER_PARAM_F32_NX], co
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
