@@ -11,6 +11,8 @@
 #   make firmware    build/firmware/: the Cortex-M4F library, example ELFs, PIL ELFs; size and stack report
 #   make campaign    build/campaigns/: the shipped Monte Carlo campaigns (campaigns/examples/*.toml) on a
 #                    dask LocalCluster of this machine's cores; per campaign runs.parquet and report.md
+#   make experiment  build/experiment/: section 6's indoor experiment in simulation (Fig. 15 per estimator
+#                    set, the paper's figures beside ours with the noise floor, r_hat over 600 s; report.md)
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
 #                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline;
 #                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F;
@@ -41,8 +43,11 @@ SCENARIOS ?= params/scenarios.toml
 DERIVATION_SRC := $(wildcard derivation/*.py) params/names.py
 CODEGEN_SRC := $(wildcard codegen/*.py codegen/templates/*.in)
 MODELS := derived paper
+# The generated controllers (twip.derivation.control_laws.COMBINATIONS; a test keeps them equal).
+CONTROLLERS := control_p_d control_p_b control_s_d control_s_b control_2s_d control_2s_b \
+	control_stw_direct control_rasmc_direct control_l_d control_l_b control_lqr_direct
 
-.PHONY: all generate test lint paper-diff paper campaign bench clean distclean
+.PHONY: all generate test lint paper-diff paper campaign experiment bench clean distclean
 
 all: build/summary.txt
 	@cat build/summary.txt
@@ -70,15 +75,22 @@ baked_files = generated/$(1)/twip_$(1).h generated/$(1)/twip_$(1).c \
 param_files = generated/$(1)/twip_$(1)_param.h generated/$(1)/twip_$(1)_param.c \
 	generated/$(1)/twip_$(1)_param_f32.h generated/$(1)/twip_$(1)_param_f32.c generated/$(1)/param.py
 
+# The firmware's: one file per controller.
+firmware_files = generated/$(1)/firmware/twip_$(1)_fw.h \
+	$(foreach c,$(CONTROLLERS),generated/$(1)/firmware/twip_$(1)_fw_$(c).c)
+
 define model_rules
 $(call baked_files,$(1)) &: build/derivation/$(1)-laws.pickle $(PARAMS) $(CODEGEN_SRC) | $(VENV)
 	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour baked
+$(call firmware_files,$(1)) &: build/derivation/$(1)-laws.pickle $(PARAMS) $(CODEGEN_SRC) | $(VENV)
+	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour firmware
 $(call param_files,$(1)) &: build/derivation/$(1)-laws.pickle $(CODEGEN_SRC) | $(VENV)
 	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour param
 endef
 $(foreach model,$(MODELS),$(eval $(call model_rules,$(model))))
 
-GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param_files,$(model)))
+GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param_files,$(model)) \
+	$(call firmware_files,$(model)))
 
 # Always asks twip: it compares the input digest recorded in every generated file with the current
 # one, so it also repairs files that are newer than their inputs but were made from others.
@@ -120,7 +132,7 @@ bench: | $(VENV)
 	$(PYTHON) bench/campaign.py --out build/bench-campaign.md
 
 # Each stage beyond the host keeps its rules in its own folder.
-include $(wildcard firmware/firmware.mk verify/verify.mk)
+include $(wildcard firmware/firmware.mk verify/verify.mk experiment/experiment.mk)
 
 clean:
 	rm -rf build

@@ -27,9 +27,10 @@ from twip.derivation.symbols import PARAMETERS
 from twip.params import PhysicalParams
 
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
-from .emit_c import emit_c
+from .emit_c import emit_c, emit_firmware
 from .emit_python import emit_python
-from .languages import C_DOUBLE, C_FLOAT32, NUMPY, Language
+from .firmware import firmware_functions, form_slots
+from .languages import C_DOUBLE, C_FLOAT32, C_FLOAT32_FIRMWARE, NUMPY, Language
 from .naming import FLAVOURS, c_prefix, check_flavour
 from .registry import build_functions
 
@@ -37,7 +38,8 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT_DIR = PROJECT_ROOT / "generated"
 
 _FLAVOUR_TEXT = {"baked": "parameter values baked in as constants",
-                 "param": "parameters as a run-time input p"}
+                 "param": "parameters as a run-time input p",
+                 "firmware": "the firmware's laws, parameter values baked in"}
 
 
 @dataclass(frozen=True)
@@ -46,10 +48,15 @@ class Group:
     flavour: str
 
     def c_prefix(self, language: Language) -> str:
-        return c_prefix(self.model, self.flavour, language is C_FLOAT32)
+        return c_prefix(self.model, self.flavour, language.single)
 
     def files(self) -> dict[str, Language]:
         """Paths relative to the output folder, and the language of each."""
+        if self.flavour == "firmware":
+            prefix = self.c_prefix(C_FLOAT32_FIRMWARE)
+            names = [prefix] + [f"{prefix}_control_{name}" for name in COMBINATIONS]
+            return {f"{self.model}/firmware/{name}{'.h' if name == prefix else '.c'}": C_FLOAT32_FIRMWARE
+                    for name in names}
         result = {}
         for language in (C_DOUBLE, C_FLOAT32):
             prefix = self.c_prefix(language)
@@ -59,7 +66,7 @@ class Group:
         return result
 
     def inputs(self, language: Language, params: PhysicalParams) -> Inputs:
-        baked = self.flavour == "baked"
+        baked = self.flavour != "param"
         return Inputs(
             model=self.model, flavour=self.flavour, target=language.name,
             dynamics_sha256=dynamics_hash(self.model), laws_sha256=laws_hash(self.model),
@@ -84,7 +91,7 @@ def stale_files(group: Group, params: PhysicalParams, out_dir: Path) -> list[str
 def render(group: Group, params: PhysicalParams) -> dict[str, str]:
     """Text of every file of `group` (kept for the process: a staleness check after a generation,
     or two checks, render each group once)."""
-    key = (group.model, group.flavour, params.values_sha256 if group.flavour == "baked" else None,
+    key = (group.model, group.flavour, params.values_sha256 if group.flavour != "param" else None,
            dynamics_hash(group.model), laws_hash(group.model))
     if key not in _RENDERED:
         _RENDERED[key] = _render(group, params)
@@ -96,8 +103,13 @@ _RENDERED: dict[tuple, dict[str, str]] = {}
 
 def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
     model = load_model(group.model)
-    baked = group.flavour == "baked"
-    functions = build_functions(model, group.flavour, params.vector() if baked else None)
+    baked = group.flavour != "param"
+    functions = build_functions(model, "param" if not baked else "baked", params.vector() if baked else None)
+    if group.flavour == "firmware":
+        language = C_FLOAT32_FIRMWARE
+        files = emit_firmware(group.c_prefix(language), firmware_functions(functions), language,
+                              c_banner(group.inputs(language, params)), form_slots())
+        return {f"{group.model}/firmware/{name}": text for name, text in files.items()}
     texts = {}
     for rel, language in group.files().items():
         inputs = group.inputs(language, params)

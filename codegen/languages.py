@@ -62,6 +62,8 @@ class Language:
     real: str               # C type of a scalar ("" for Python)
     single: bool = False    # float32: float literals and single-precision libm
     numpy: bool = False
+    firmware: bool = False  # the firmware's helpers (templates/firmware.h.in): <prefix>_sincosf for sin and
+                            # cos of one value in one call, <prefix>_tanhf
 
     def literal(self, value: float) -> str:
         """Shortest decimal that reads back as the constant in this precision.
@@ -111,4 +113,6 @@ class Language:
 
 C_DOUBLE = Language("C double", "double")
 C_FLOAT32 = Language("C float32", "float", single=True)
+#: The firmware's float32 (templates/firmware.h.in defines its helpers).
+C_FLOAT32_FIRMWARE = Language("C float32 firmware", "float", single=True, firmware=True)
 NUMPY = Language("NumPy", "", numpy=True)

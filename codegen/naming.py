@@ -6,9 +6,11 @@ generator, the host build, the simulator and the checks alike.
 
 from __future__ import annotations
 
-#: Flavours of generated code: parameter values baked in as constants (what the MCU gets), or the
-#: parameter vector p as a run-time input (what a simulator stepping the mass needs).
-FLAVOURS: tuple[str, ...] = ("baked", "param")
+#: Flavours of generated code: parameter values baked in as constants (the host's and the study's
+#: code), the parameter vector p as a run-time input (what a simulator stepping the mass needs), and
+#: the firmware's: float32 only, baked, one file per controller, each specialised to the forms a vehicle
+#: runs and without diagnostics (`twip.codegen.firmware`).
+FLAVOURS: tuple[str, ...] = ("baked", "param", "firmware")
 
 
 def check_flavour(flavour: str) -> str:
@@ -19,8 +21,11 @@ def check_flavour(flavour: str) -> str:
 
 
 def c_prefix(model: str, flavour: str, single: bool) -> str:
-    """Prefix of every C symbol and the stem of the C files, e.g. ``twip_derived_param_f32``."""
+    """Prefix of every C symbol and the stem of the C files, e.g. ``twip_derived_param_f32``; the
+    firmware's is ``twip_<model>_fw`` (float32) or ``twip_<model>_fw64`` (its double build)."""
     check_flavour(flavour)
+    if flavour == "firmware":
+        return f"twip_{model}_fw" + ("" if single else "64")
     return f"twip_{model}" + ("_param" if flavour == "param" else "") + ("_f32" if single else "")
 
 
@@ -36,5 +41,8 @@ def parse_c_prefix(stem: str) -> tuple[str, str, bool]:
 
 
 def python_module(model: str, flavour: str) -> str:
-    """Import path of a generated NumPy module, e.g. ``twip.generated.derived.param``."""
-    return f"twip.generated.{model}.{check_flavour(flavour)}"
+    """Import path of a generated NumPy module, e.g. ``twip.generated.derived.param`` (the firmware
+    flavour has none)."""
+    if check_flavour(flavour) == "firmware":
+        raise ValueError("the firmware flavour is C only: no NumPy module")
+    return f"twip.generated.{model}.{flavour}"

@@ -1,8 +1,10 @@
 # The firmware (included by the top-level Makefile; run from the checkout's root).
 #
-#   make firmware   $(FW_BUILD)/: libtwip_<model>_f32.a (runtime + generated float32 laws), per board
-#                   <board>/twip-example.elf (startup, vector table, fixed-rate loop), twip-pil.elf and
-#                   twip-pil-f64.elf (every law, for the processor-in-the-loop harness), the host build
+#   make firmware   $(FW_BUILD)/: libtwip_<model>_fw.a (runtime + the generated firmware laws of
+#                   generated/<model>/firmware/, one object per law), per board
+#                   <board>/twip-example.elf (startup, vector table, fixed-rate loop), twip-pil.elf (every
+#                   firmware law, for the processor-in-the-loop harness) and twip-pil-f64.elf (the host's
+#                   double laws in software double, for a double build on this core), the host build
 #                   of the example (host/twip-example) and of the fuzzer (host/twip-fuzz, ASan+UBSan);
 #                   prints flash/RAM (size) and the worst stack depth of each step (report.txt)
 #   make firmware-qemu   boots the example on QEMU's mps2-an386 and prints its torques
@@ -20,8 +22,7 @@ FW_CONTROLLER ?= control_2s_b
 FW_PERIODS ?= 60
 FW_BUILD ?= build/firmware
 FW_GENERATED ?= generated
-FW_CONTROLLERS := control_p_d control_p_b control_s_d control_s_b control_2s_d control_2s_b \
-	control_stw_direct control_rasmc_direct control_l_d control_l_b control_lqr_direct
+FW_CONTROLLERS := $(CONTROLLERS)
 FW_QEMU ?= qemu-system-arm
 
 include firmware/targets/$(FW_TARGET).mk
@@ -31,16 +32,18 @@ FW_AR := $(TARGET_CROSS)ar
 FW_SIZE := $(TARGET_CROSS)size
 FW_HOST_CC ?= gcc
 FW_MODEL_MACRO := TWIP_$(shell echo '$(FW_MODEL)' | tr a-z A-Z)
-FW_F32 := $(FW_GENERATED)/$(FW_MODEL)/twip_$(FW_MODEL)_f32
+FW_FW := $(FW_GENERATED)/$(FW_MODEL)/firmware/twip_$(FW_MODEL)_fw
+FW_LAW_SOURCES := $(foreach c,$(FW_CONTROLLERS),$(FW_FW)_$(c).c)
+FW_LAW_OBJECTS := $(foreach c,$(FW_CONTROLLERS),$(FW_BUILD)/obj/laws/$(c).o)
 FW_F64 := $(FW_GENERATED)/$(FW_MODEL)/twip_$(FW_MODEL)
-# ISO C (no FMA contraction, as on the host), no errno from libm (sqrtf is one instruction).
+# No errno from libm (sqrtf is one instruction); FMA contraction on the target only (TARGET_FP_FLAGS).
 FW_WARNINGS := -Wall -Wextra -Werror -Wdouble-promotion -Wconversion
-FW_COMMON := -std=c99 -O2 -g $(FW_WARNINGS) -fno-math-errno -Ifirmware/include -I$(FW_GENERATED)/$(FW_MODEL) \
-	-DTWIP_CTRL_MODEL_HEADER='"twip_$(FW_MODEL)_f32.h"' -DTWIP_CTRL_MODEL_MACRO=$(FW_MODEL_MACRO)_F32
-FW_CFLAGS := $(TARGET_CPU_FLAGS) $(FW_COMMON) -ffunction-sections -fdata-sections -fstack-usage
+FW_COMMON := -std=c99 -O2 -g $(FW_WARNINGS) -fno-math-errno -Ifirmware/include -I$(FW_GENERATED)/$(FW_MODEL)/firmware \
+	-DTWIP_CTRL_MODEL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_CTRL_MODEL_MACRO=$(FW_MODEL_MACRO)_FW
+FW_CFLAGS := $(TARGET_CPU_FLAGS) $(TARGET_FP_FLAGS) $(FW_COMMON) -ffunction-sections -fdata-sections -fstack-usage
 FW_LDFLAGS := $(TARGET_CPU_FLAGS) -nostartfiles --specs=nano.specs -Wl,--gc-sections
 FW_LDLIBS := -lm -lc -lgcc
-FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_f32_$(c)) \
+FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \
 	-Wl,--undefined=twip_ctrl_step -Wl,--undefined=twip_ctrl_init
 FW_PIL64_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_$(c))
 FW_SAN := -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -53,14 +56,14 @@ FW_SOURCES_$(1) := firmware/src/startup.c firmware/src/port_weak.c $$(BOARD_SOUR
 endef
 $(foreach board,$(FW_BOARDS),$(eval $(call fw_board_vars,$(board))))
 
-FW_LIB := $(FW_BUILD)/libtwip_$(FW_MODEL)_f32.a
+FW_LIB := $(FW_BUILD)/libtwip_$(FW_MODEL)_fw.a
 FW_PIL := $(FW_BUILD)/twip-pil.elf
 FW_PIL64 := $(FW_BUILD)/twip-pil-f64.elf
 FW_APP_DATA := $(FW_BUILD)/twip_app_data.c
 FW_EXAMPLES := $(foreach board,$(FW_BOARDS),$(FW_BUILD)/$(board)/twip-example.elf)
 FW_HOST_EXAMPLE := $(FW_BUILD)/host/twip-example
 FW_HOST_FUZZ := $(FW_BUILD)/host/twip-fuzz
-FW_HEADERS := $(wildcard firmware/include/*.h) $(FW_F32).h
+FW_HEADERS := $(wildcard firmware/include/*.h) $(FW_FW).h
 FW_PIL_BOARD := mps2-an386
 
 .PHONY: firmware firmware-qemu firmware-flags
@@ -72,21 +75,21 @@ firmware: $(FW_LIB) $(FW_EXAMPLES) $(FW_PIL) $(FW_PIL64) $(FW_HOST_EXAMPLE) $(FW
 $(FW_BUILD)/obj/twip_ctrl.o: firmware/src/twip_ctrl.c $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
-$(FW_BUILD)/obj/twip_$(FW_MODEL)_f32.o: $(FW_F32).c $(FW_F32).h
+$(FW_BUILD)/obj/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
 	@mkdir -p $(@D)
 	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 $(FW_BUILD)/obj/twip_$(FW_MODEL).o: $(FW_F64).c $(FW_F64).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
-$(FW_BUILD)/obj/pil.o: firmware/src/pil.c $(FW_F32).h
+	$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -c $< -o $@
+$(FW_BUILD)/obj/pil.o: firmware/src/pil.c $(FW_FW).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL)_f32.h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO)_F32 -DTWIP_PIL_RUNTIME -c $< -o $@
+	$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO)_FW -DTWIP_PIL_NO_DIAG -DTWIP_PIL_RUNTIME -c $< -o $@
 $(FW_BUILD)/obj/pil-f64.o: firmware/src/pil.c $(FW_F64).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL).h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO) -DTWIP_PIL_REAL=double -c $< -o $@
+	$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL).h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO) -DTWIP_PIL_REAL=double -c $< -o $@
 $(FW_BUILD)/obj/main.o: firmware/app/main.c $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -DTWIP_APP_LAW=twip_$(FW_MODEL)_f32_$(FW_CONTROLLER) -c $< -o $@
+	$(FW_CC) $(FW_CFLAGS) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER) -c $< -o $@
 $(FW_BUILD)/obj/twip_app_data.o: $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
@@ -96,7 +99,7 @@ $(FW_APP_DATA): firmware/app_data.py params/control.toml params/scenarios.toml p
 		$(FW_GENERATED)/$(FW_MODEL)/baked.py $(FW_GENERATED)/$(FW_MODEL)/param.py | $(VENV)
 	$(PYTHON) firmware/app_data.py --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
 
-$(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_BUILD)/obj/twip_$(FW_MODEL)_f32.o
+$(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_LAW_OBJECTS)
 	@rm -f $@
 	$(FW_AR) rcs $@ $^
 
@@ -121,16 +124,16 @@ $(FW_PIL64): $(FW_BUILD)/$(FW_PIL_BOARD)/obj/startup.o $(FW_BUILD)/obj/pil-f64.o
 	$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(FW_PIL_BOARD)) $(FW_PIL64_UNDEFINED) -o $@ $^ $(FW_LDLIBS)
 
 # The same example and controller code on the host (gcc), and the fuzzer under ASan and UBSan.
-$(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/twip_ctrl.c $(FW_F32).c $(FW_APP_DATA) $(FW_HEADERS)
+$(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/twip_ctrl.c $(FW_FW)_$(FW_CONTROLLER).c $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_f32_$(FW_CONTROLLER) -o $@ $(filter %.c,$^) -lm
-$(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_F32).c $(FW_HEADERS)
+	$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER) -o $@ $(filter %.c,$^) -lm
+$(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES) $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_f32_ -o $@ $(filter %.c,$^) -lm
+	$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm
 
 $(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) firmware/elfcheck.py | $(VENV)
 	$(PYTHON) firmware/elfcheck.py report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
-		--steps 'twip_$(FW_MODEL)_f32_control_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_f32_control_.*' \
+		--steps 'twip_$(FW_MODEL)_fw_control_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*' \
 		$(FW_EXAMPLES) $(FW_PIL)
 
 firmware-qemu: $(FW_BUILD)/$(FW_PIL_BOARD)/twip-example.elf

@@ -7,12 +7,15 @@ the instructions each call executes (per translated block, from the Thumb-2 enco
 
 `PilBackend` is a `twip.simulation.backends.Backend`: the plant is the host's double code (another
 backend's ``xdot``), the controller the target's. Each step writes x, r, c, k at the ELF's
-``twip_pil_*`` buffers (``firmware/src/pil.c``), calls the generated step and reads u, c_next and
-diag back. The firmware's laws are the ``baked`` flavour: their nominal model is compiled in, so
-the run's nominal parameters must be the baked values.
+``twip_pil_*`` buffers (``firmware/src/pil.c``), calls the generated step and reads u, c_next and,
+when the ELF's laws have them, diag back. The firmware's laws (generated/<model>/firmware/) have no
+diagnostics: the step then reports them as NaN but ``saturated``, which it reads off the torques
+(the law holds a limited torque at exactly the float32 limit). Their nominal model is compiled in,
+so the run's nominal parameters must be the baked values; their forms are fixed
+(`twip.codegen.firmware.FIRMWARE_FORMS`), so the run's gains must select those.
 
-Build the ELFs with ``make firmware`` (``build/firmware/twip-pil.elf``, float32, and
-``twip-pil-f64.elf``, float64 in software).
+Build the ELFs with ``make firmware`` (``build/firmware/twip-pil.elf``, the firmware's float32 laws,
+and ``twip-pil-f64.elf``, the host's double laws in software double).
 """
 
 from __future__ import annotations
@@ -177,7 +180,7 @@ class PilBackend:
     plant : Backend, optional
         Whose ``xdot`` integrates the plant (default ``NumpyBackend(model)``; the plant is double).
     prefix : str, optional
-        Symbol prefix of the laws (default ``twip_<model>_f32_``; ``twip_<model>_`` for the float64 ELF).
+        Symbol prefix of the laws (default ``twip_<model>_fw_``; ``twip_<model>_`` for the float64 ELF).
     cpu : str
         The emulated core.
 
@@ -194,7 +197,8 @@ class PilBackend:
         plant = plant or NumpyBackend(model)
         self.xdot, self.dc_motor = plant.xdot, plant.dc_motor
         self.target = Target(elf, cpu)
-        self.prefix = f"twip_{model}_f32_" if prefix is None else prefix
+        self.prefix = f"twip_{model}_fw_" if prefix is None else prefix
+        self.diagnostics = "twip_pil_diag" in self.target.symbols
         baked = importlib.import_module(python_module(model, "baked"))
         self._baked = np.array([baked.PARAMETER_VALUES[name] for name in self.code.PARAMETERS])
         size, n = self.target.symbols["twip_pil_x"][1], len(self.code.STATE)
@@ -210,16 +214,34 @@ class PilBackend:
         counts = self.instructions.setdefault(name, [])
         inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_k")
         outputs = (("twip_pil_u", len(code.INPUTS)), ("twip_pil_c_next", len(code.CONTROLLER_STATE)),
-                   ("twip_pil_diag", len(code.DIAGNOSTICS)))
+                   ("twip_pil_diag", len(code.DIAGNOSTICS)))[:3 if self.diagnostics else 2]
         addresses = [target.address(symbol) for symbol in inputs + tuple(o for o, _ in outputs)]
+        forms = () if self.diagnostics else _firmware_forms(code.GAINS)
+        limit_index, saturated_index = code.GAINS.index("torque_limit"), code.DIAGNOSTICS.index("saturated")
 
         def step(x, r, c, k, p):
             if not np.allclose(p, self._baked, rtol=1e-12, atol=0.0):
                 raise ValueError(f"the firmware's laws have the baked model {self._baked.tolist()}; "
                                  f"the run's nominal parameters are {np.asarray(p).tolist()}")
+            for index, name, value in forms:
+                if k[index] != value:
+                    raise ValueError(f"the firmware's laws compute {name} = {value:g}; the run's gains hold "
+                                     f"{k[index]:g} (twip.codegen.firmware.FIRMWARE_FORMS)")
             for symbol, value in zip(inputs, (x, r, c, k)):
                 target.write(symbol, np.asarray(value, dtype=dtype))
             counts.append(target.call(function, *addresses))
-            return tuple(target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs)
+            values = [target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs]
+            if not self.diagnostics:
+                diag = np.full(len(code.DIAGNOSTICS), np.nan)
+                diag[saturated_index] = float(np.any(np.abs(values[0]) >= dtype(k[limit_index])))
+                values.append(diag)
+            return tuple(values)
 
         return step
+
+
+def _firmware_forms(gain_names: tuple[str, ...]) -> tuple[tuple[int, str, float], ...]:
+    """(slot, name, value) of each gain the firmware's laws fix."""
+    from twip.codegen.firmware import FIRMWARE_FORMS  # CasADi, only for the firmware's ELFs
+
+    return tuple((gain_names.index(name), name, value) for name, value in FIRMWARE_FORMS.items())

@@ -40,7 +40,7 @@ def test_report_gives_flash_ram_and_bounded_stack_of_every_law(firmware):
     report = (firmware / "report.txt").read_text()
     assert re.search(r"twip-example.elf: flash \d+ B, RAM \d+ B", report)
     for law in ("p_d", "p_b", "s_d", "s_b", "2s_d", "2s_b", "stw_direct", "rasmc_direct"):
-        line = next(line for line in report.splitlines() if f"twip_derived_f32_control_{law}:" in line)
+        line = next(line for line in report.splitlines() if f"twip_derived_fw_control_{law}:" in line)
         assert re.search(r": \d+ B", line) and re.search(r"(sin|cos|atan2|tanh)f", line), line   # reaches libm
     assert "unbounded" not in report
 
@@ -92,10 +92,11 @@ def canned_inputs(firmware):
 
 
 def replay(library, single, gains, limit, measurements, references, code):
-    """The runtime's rules (guard, law, saturation) around a host build of the baked law."""
+    """The runtime's rules (guard, law, saturation) around a host build of the law: the firmware's
+    float32 law (no diagnostics), or the host's double law."""
     import ctypes
     real, dtype = (ctypes.c_float, np.float32) if single else (ctypes.c_double, np.float64)
-    function = getattr(ctypes.CDLL(str(library)), "twip_derived_f32_control_2s_b" if single else
+    function = getattr(ctypes.CDLL(str(library)), "twip_derived_fw_control_2s_b" if single else
                        "twip_derived_control_2s_b")
     c = np.zeros(len(code.CONTROLLER_STATE), dtype)
     out = []
@@ -105,7 +106,8 @@ def replay(library, single, gains, limit, measurements, references, code):
             continue
         args = [np.asarray(a, dtype) for a in (x, r, c, gains)]
         u, c_next, diag = np.zeros(2, dtype), np.zeros_like(c), np.zeros(len(code.DIAGNOSTICS), dtype)
-        pointers = [a.ctypes.data_as(ctypes.POINTER(real)) for a in (*args, u, c_next, diag)]
+        outputs = (u, c_next) if single else (u, c_next, diag)
+        pointers = [a.ctypes.data_as(ctypes.POINTER(real)) for a in (*args, *outputs)]
         function(*pointers)
         c = c_next
         out.append(np.clip(u, -limit, limit))
@@ -132,7 +134,9 @@ def test_example_boots_on_qemu_and_matches_the_host_build(firmware, tmp_path, ho
     code = generated_module("derived")
     gains, limit, measurements, references = canned_inputs(firmware)
     generated = ROOT / "generated" / "derived"
-    f32 = replay(compile_shared(generated / "twip_derived_f32.c", host_build, True), True, gains, limit,
+    firmware_law = generated / "firmware" / "twip_derived_fw_control_2s_b.c"
+    f32 = replay(compile_shared(firmware_law, host_build, True, include_dirs=(firmware_law.parent,),
+                                depends=(firmware_law.parent / "twip_derived_fw.h",)), True, gains, limit,
                  measurements, references, code)
     f64 = replay(compile_shared(generated / "twip_derived.c", host_build, False), False, gains, limit,
                  measurements, references, code)
@@ -168,7 +172,7 @@ def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
     address = target.address
 
     def init(torque_limit):
-        header = np.array([address("twip_derived_f32_control_2s_b") | 1, address("twip_pil_k")], np.uint32)
+        header = np.array([address("twip_derived_fw_control_2s_b") | 1, address("twip_pil_k")], np.uint32)
         limits = np.array([torque_limit] + [1e4] * 6 + [np.pi / 2] + [1e4], np.float32)
         limits[1 + code.STATE.index("theta")] = np.pi / 2
         target.write("twip_pil_config", np.concatenate([header.view(np.uint8), limits.view(np.uint8)]))
@@ -184,6 +188,12 @@ def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
         return command[:2].copy().view(np.float32), int(command[2])
 
     assert init(0.0) == -1 and init(np.nan) == -1     # the wrong settings
+    assert init(1.0) == 0
+    printed = gains.copy()
+    printed[code.GAINS.index("rasmc_model_based")] = 0.0   # a form the firmware's laws do not compute
+    target.write("twip_pil_k", printed)
+    assert init(1.0) == -1
+    target.write("twip_pil_k", gains)
     assert init(1.0) == 0
     x = np.zeros(8)
     x[code.STATE.index("theta")] = 0.1

@@ -13,7 +13,7 @@ from twip.codegen.generate import Group, _render, all_groups, generate
 from twip.params import load_params
 from twip.verify.staleness import stale_generated_files
 
-BAKED = {rel for g in all_groups() if g.flavour == "baked" for rel in g.files()}
+BAKED = {rel for g in all_groups() if g.flavour in ("baked", "firmware") for rel in g.files()}
 PARAM = {rel for g in all_groups() if g.flavour == "param" for rel in g.files()}
 
 
@@ -61,8 +61,8 @@ def test_changing_m_regenerates_the_baked_files_only(params, tmp_path, generated
     assert all((generated_copy / rel).read_bytes() == before[rel] for rel in PARAM)
     assert all((generated_copy / rel).read_bytes() != before[rel] for rel in BAKED)
     assert sorted(" ".join(line.split("(")[0].split()) for line in lines) == [
-        "regenerated derived/baked", "regenerated paper/baked",
-        "up to date derived/param", "up to date paper/param"]
+        "regenerated derived/baked", "regenerated derived/firmware", "regenerated paper/baked",
+        "regenerated paper/firmware", "up to date derived/param", "up to date paper/param"]
     assert f"'m': {mass!r}" in (generated_copy / "derived" / "baked.py").read_text()
     # and then the staleness test passes again, for the new values
     assert stale_generated_files(heavier, generated_copy) == []
@@ -74,7 +74,7 @@ def test_second_run_writes_nothing_and_touches_current_files(params, generated_c
         os.utime(path, (old, old))
     lines = []
     assert generate(params, generated_copy, report=lines.append) == []
-    assert all(line.startswith("up to date") for line in lines) and len(lines) == 4
+    assert all(line.startswith("up to date") for line in lines) and len(lines) == 6
     for rel in BAKED | PARAM:
         assert (generated_copy / rel).stat().st_mtime > old  # newer than its prerequisites for make
 

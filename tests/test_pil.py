@@ -94,5 +94,15 @@ def test_pil_refuses_a_nominal_model_that_is_not_baked(firmware):
 
 
 def test_pil_names_a_missing_controller(firmware):
-    with pytest.raises(PilError, match="no symbol 'twip_derived_f32_control_none'"):
+    with pytest.raises(PilError, match="no symbol 'twip_derived_fw_control_none'"):
         PilBackend("derived", firmware / "twip-pil.elf").controller("control_none")
+
+
+def test_pil_refuses_gains_of_a_form_the_firmware_does_not_compute(firmware):
+    """The firmware's laws are the model-based 2-RASMC: a run with the printed form is refused."""
+    from twip.params.settings import load_control
+    from twip.simulation.backends import generated_module
+    run = scenario_run("circle", "2S-B", duration=0.002)
+    run.gains = load_control().with_form("printed").vector(generated_module("derived").GAINS)
+    with pytest.raises(ValueError, match="compute rasmc_model_based = 1"):
+        simulate(run, PilBackend("derived", firmware / "twip-pil.elf"))

@@ -40,7 +40,7 @@ def baked_value_mismatches(params: PhysicalParams, out_dir: Path = DEFAULT_OUT_D
     """
     lines = []
     fix = f"`twip generate --params {params.path} --out {out_dir}`"
-    for group in all_groups(flavours=("baked",)):
+    for group in all_groups(flavours=("baked", "firmware")):
         paths = [Path(out_dir) / rel for rel in group.files()]
         differing, unreadable = {}, []
         for path in paths:

@@ -38,7 +38,7 @@ def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT
     """(file, relative error of xdot at SAMPLE_STATE, tolerance) for every generated C file;
     the tolerances are those of `tolerances`."""
     rows = []
-    for group in all_groups():
+    for group in all_groups(flavours=("baked", "param")):   # the firmware's files hold no xdot
         reference = load_plant(params.path, group.model).xdot(SAMPLE_STATE, SAMPLE_TORQUES)
         for rel, language in group.files().items():
             if language is NUMPY or not rel.endswith(".c"):

@@ -19,6 +19,7 @@
 static const twip_ctrl_law_t laws[] = {
   LAW(control_p_d), LAW(control_p_b), LAW(control_s_d), LAW(control_s_b),
   LAW(control_2s_d), LAW(control_2s_b), LAW(control_stw_direct), LAW(control_rasmc_direct),
+  LAW(control_l_d), LAW(control_l_b), LAW(control_lqr_direct),
 };
 #define N_LAWS (sizeof laws / sizeof laws[0])
 
@@ -67,6 +68,11 @@ int main(int argc, char **argv)
   for (long n = 0; n < steps; ++n) {
     if (n % 1000 == 0) { /* a new controller every 1000 steps: fresh state, another law, other gains */
       gains[1 + (next() % (TWIP_CTRL_NK - 1))] = uniform(20.0f);
+      static const int form_slots[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_SLOTS;   /* the forms the laws fix */
+      static const float form_values[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_VALUES;
+      for (int i = 0; i < TWIP_CTRL_NFORMS; ++i) {
+        gains[form_slots[i]] = form_values[i];
+      }
     }
     static twip_ctrl_t controller;
     if (n % 1000 == 0) {
@@ -90,8 +96,8 @@ int main(int argc, char **argv)
       r.r[i] = adversarial ? sample(2.0f) : uniform(2.0f);
     }
     if (raw) {
-      float c_next[TWIP_CTRL_NC], diag[TWIP_CTRL_ND];
-      controller.law(m.x, r.r, controller.c, controller.k, command.tau, c_next, diag);
+      float c_next[TWIP_CTRL_NC];
+      controller.law(m.x, r.r, controller.c, controller.k, command.tau, c_next);
       command.faults = 0u;
     } else {
       twip_ctrl_step(&controller, &m, &r, &command);

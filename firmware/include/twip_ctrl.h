@@ -4,16 +4,18 @@
  *        controller functions (arm_pid_init_f32 / arm_pid_f32): the caller owns the state, no heap,
  *        no hidden globals.
  *
- * The arithmetic is a generated step `twip_<model>_f32_control_<name>` (baked flavour). This wrapper
- * guards its inputs, saturates its torques and says why with fault flags:
+ * The arithmetic is a generated firmware step `twip_<model>_fw_control_<name>` (generated/<model>/
+ * firmware/: one file per law, the forms a vehicle runs, no diagnostics). This wrapper guards its
+ * inputs, saturates its torques and says why with fault flags:
  * - a non-finite or out-of-range measurement, or a non-finite reference, gives zero torque (motors
  *   off) and leaves the controller state as it was;
  * - a non-finite torque or controller state out of the law (never seen; a last line of defence) gives
  *   zero torque and resets the controller state;
- * - otherwise each torque is clamped to +-torque_limit (flag TWIP_CTRL_SATURATED).
+ * - otherwise each torque is clamped to +-torque_limit (flag TWIP_CTRL_SATURATED, also set when the
+ *   law's own limit, gain torque_limit, held the torque).
  *
  * The model is chosen at compile time: TWIP_CTRL_MODEL_HEADER names the generated header
- * ("twip_derived_f32.h") and TWIP_CTRL_MODEL_MACRO its macro prefix (TWIP_DERIVED_F32).
+ * ("twip_derived_fw.h") and TWIP_CTRL_MODEL_MACRO its macro prefix (TWIP_DERIVED_FW).
  */
 #ifndef TWIP_CTRL_H
 #define TWIP_CTRL_H
@@ -21,8 +23,8 @@
 #include <stdint.h>
 
 #ifndef TWIP_CTRL_MODEL_HEADER
-#define TWIP_CTRL_MODEL_HEADER "twip_derived_f32.h"
-#define TWIP_CTRL_MODEL_MACRO TWIP_DERIVED_F32
+#define TWIP_CTRL_MODEL_HEADER "twip_derived_fw.h"
+#define TWIP_CTRL_MODEL_MACRO TWIP_DERIVED_FW
 #endif
 #include TWIP_CTRL_MODEL_HEADER
 
@@ -37,7 +39,9 @@ extern "C" {
 #define TWIP_CTRL_NR TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _R_LEN)      /**< reference length */
 #define TWIP_CTRL_NC TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _C_LEN)      /**< controller state length */
 #define TWIP_CTRL_NK TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _K_LEN)      /**< gain vector length */
-#define TWIP_CTRL_ND TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _DIAG_LEN)   /**< diagnostics length */
+#define TWIP_CTRL_NFORMS TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FORMS_LEN)  /**< gain slots the laws fix */
+#define TWIP_CTRL_FORM_SLOTS TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FORM_SLOTS)   /**< their indices in k */
+#define TWIP_CTRL_FORM_VALUES TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FORM_VALUES) /**< the values they need */
 #define TWIP_CTRL_X_THETA TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _X_THETA) /**< tilt slot of x */
 
 /** Fault and status flags of a step (twip_ctrl_command_t::faults, twip_ctrl_t::faults). */
@@ -45,18 +49,19 @@ extern "C" {
 #define TWIP_CTRL_MEASUREMENT_RANGE     0x02u /**< |x_i| > measurement_limit[i] (e.g. fallen): zero torque */
 #define TWIP_CTRL_REFERENCE_NONFINITE   0x04u /**< a reference is NaN or Inf: zero torque */
 #define TWIP_CTRL_OUTPUT_NONFINITE      0x08u /**< the law gave a non-finite value: zero torque, state reset */
-#define TWIP_CTRL_SATURATED             0x10u /**< a torque was clamped to the limit (status, not a fault) */
+#define TWIP_CTRL_SATURATED             0x10u /**< a torque is at the limit (status, not a fault) */
 #define TWIP_CTRL_FAULTS 0x0Fu                /**< the flags that turn the motors off */
 
-/** A generated control step: (x, r, c, k) -> (u, c_next, diag). */
+/** A generated firmware control step: (x, r, c, k) -> (u, c_next). */
 typedef void (*twip_ctrl_law_t)(const float x[TWIP_CTRL_NX], const float r[TWIP_CTRL_NR],
                                 const float c[TWIP_CTRL_NC], const float k[TWIP_CTRL_NK],
-                                float u[TWIP_CTRL_NU], float c_next[TWIP_CTRL_NC], float diag[TWIP_CTRL_ND]);
+                                float u[TWIP_CTRL_NU], float c_next[TWIP_CTRL_NC]);
 
 /** Settings, read once by twip_ctrl_init. */
 typedef struct {
-  twip_ctrl_law_t law;                    /**< e.g. twip_derived_f32_control_2s_b */
-  const float *gains;                     /**< k, TWIP_CTRL_NK values in the generated slot order */
+  twip_ctrl_law_t law;                    /**< e.g. twip_derived_fw_control_2s_b */
+  const float *gains;                     /**< k, TWIP_CTRL_NK values in the generated slot order, with the
+                                               form slots at the values the laws fix (TWIP_CTRL_FORM_*) */
   float torque_limit;                     /**< |tau_l|, |tau_r| limit [N m], > 0 */
   float measurement_limit[TWIP_CTRL_NX];  /**< |x_i| beyond this is out of range, > 0 (Inf: no limit) */
 } twip_ctrl_config_t;
@@ -66,7 +71,6 @@ typedef struct {
   twip_ctrl_law_t law;                    /**< the generated step */
   float k[TWIP_CTRL_NK];                  /**< gains and control period */
   float c[TWIP_CTRL_NC];                  /**< controller state (integrators, adaptive gains, ...) */
-  float diag[TWIP_CTRL_ND];               /**< diagnostics of the last step that ran the law */
   float torque_limit;                     /**< [N m] */
   float measurement_limit[TWIP_CTRL_NX];  /**< see twip_ctrl_config_t */
   uint32_t faults;                        /**< flags of the last step */
@@ -93,12 +97,14 @@ typedef struct {
  * @brief Set up a controller and reset it.
  * @param[out] S      instance to set up
  * @param[in]  config law, gains and limits (copied; need not outlive the call)
- * @return 0, or -1 (S untouched) for a null pointer, a non-finite gain or a limit that is not > 0
+ * @return 0, or -1 (S untouched) for a null pointer, a non-finite gain, gains selecting a form the
+ *         laws were not generated for (a form slot other than TWIP_CTRL_FORM_VALUES) or a limit that
+ *         is not > 0
  */
 int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config);
 
 /**
- * @brief Zero the controller state, diagnostics and fault flags (the law's state before its first step).
+ * @brief Zero the controller state and fault flags (the law's state before its first step).
  * @param[in,out] S instance
  */
 void twip_ctrl_reset(twip_ctrl_t *S);

@@ -21,6 +21,13 @@ int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config)
       !isfinite(config->torque_limit)) {
     return -1;
   }
+  static const int form_slots[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_SLOTS;
+  static const float form_values[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_VALUES;
+  for (int i = 0; i < TWIP_CTRL_NFORMS; ++i) {
+    if (config->gains[form_slots[i]] != form_values[i]) {
+      return -1;
+    }
+  }
   for (int i = 0; i < TWIP_CTRL_NX; ++i) {
     if (!(config->measurement_limit[i] > 0.0f)) { /* also rejects NaN */
       return -1;
@@ -43,9 +50,6 @@ void twip_ctrl_reset(twip_ctrl_t *S)
   for (int i = 0; i < TWIP_CTRL_NC; ++i) {
     S->c[i] = 0.0f;
   }
-  for (int i = 0; i < TWIP_CTRL_ND; ++i) {
-    S->diag[i] = 0.0f;
-  }
   S->faults = 0u;
   S->fault_count = 0u;
 }
@@ -56,7 +60,6 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
   uint32_t faults = 0u;
   float u[TWIP_CTRL_NU] = {0.0f};
   float c_next[TWIP_CTRL_NC];
-  float diag[TWIP_CTRL_ND];
 
   if (!all_finite(measurement->x, TWIP_CTRL_NX)) {
     faults |= TWIP_CTRL_MEASUREMENT_NONFINITE;
@@ -71,13 +74,10 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
     faults |= TWIP_CTRL_REFERENCE_NONFINITE;
   }
   if (faults == 0u) {
-    S->law(measurement->x, reference->r, S->c, S->k, u, c_next, diag);
+    S->law(measurement->x, reference->r, S->c, S->k, u, c_next);
     if (all_finite(u, TWIP_CTRL_NU) && all_finite(c_next, TWIP_CTRL_NC)) {
       for (int i = 0; i < TWIP_CTRL_NC; ++i) {
         S->c[i] = c_next[i];
-      }
-      for (int i = 0; i < TWIP_CTRL_ND; ++i) {
-        S->diag[i] = diag[i];
       }
     } else {
       faults |= TWIP_CTRL_OUTPUT_NONFINITE;
@@ -88,10 +88,10 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
   }
   for (int i = 0; i < TWIP_CTRL_NU; ++i) {
     float tau = (faults & TWIP_CTRL_FAULTS) ? 0.0f : u[i];
-    if (tau > S->torque_limit) {
+    if (tau >= S->torque_limit) {
       tau = S->torque_limit;
       faults |= TWIP_CTRL_SATURATED;
-    } else if (tau < -S->torque_limit) {
+    } else if (tau <= -S->torque_limit) {
       tau = -S->torque_limit;
       faults |= TWIP_CTRL_SATURATED;
     }

@@ -3,6 +3,10 @@
 # with a double-precision FPU: -mcpu=cortex-m7 -mfpu=fpv5-d16 (then the float64 build runs on the FPU).
 TARGET_CROSS := arm-none-eabi-
 TARGET_CPU_FLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+# a * b + c as one VFMA.F32 (one rounding instead of two): about 80 fewer instructions per 2S-B step.
+# The target's torques then differ from the host's unfused float32 build by float32 rounding, which
+# the processor-in-the-loop tolerance (twice the float32 noise floor) already allows.
+TARGET_FP_FLAGS := -ffp-contract=fast
 
 
 

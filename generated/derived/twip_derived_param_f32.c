@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
- * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
- * inputs: 912c5e2200e12c3ff4d3013a8674414e70f16a5728da4c51a53258127d0c5fe8
+ * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
+ * inputs: 9f79be082eeada18945305953209eb88c8bd187208de8428fc2a7271ecd4f46d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

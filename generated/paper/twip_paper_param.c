@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
- * inputs: e9f9b666198bd489f7932d213d63dd2f57c67cacffc2618b835e73744ece08a7
+ * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
+ * inputs: e7b838ea731d6218304ee3192f9aac05fc16b4204f542be53e6b07f6827f0b03
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 4c8e9143c5bdd6c7eaa46fc52d312c01cd6b6d8e4675a6c18ded471129502ae9
- * inputs: 7b6cc0e07d97ea96517bb8d43d89c2296547cfc38e1dcbc912965fc714a55914
+ * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
+ * inputs: b41efa2c8b3155798114cb5ea633a466c9e1de95c9fd1a19293b0186bcce7c6c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
