@@ -2,9 +2,10 @@
 
 Run after ``make firmware``: ``python bench/firmware.py --out build/bench-firmware.md``. For each
 controller, the instructions per step (min, median, max over a closed loop, counted by
-`twip.simulation.pil`) of the float32 build (the firmware), the float64 build of the same code
-(double in software on this core) and a naive float32 build without common subexpressions (SymPy
-``ccode`` of each output of the same laws); each law's code size and the firmware's flash, RAM and
+`twip.simulation.pil`) and the estimated cycles (`twip.simulation.cycles`) of the float32 build (the
+firmware's laws), of a float64 build of the same laws (generated/<model>/firmware/ in C double,
+soft double on this core) and of a naive float32 build without common subexpressions (SymPy
+``ccode`` of each output of the host's laws); each law's code size and the firmware's flash, RAM and
 stack (``build/firmware/report.txt``). Then 2S-B and S-B on the circle and the hexagon in closed
 loop on PIL, SIL float32 and the double code: the largest differences, the float32 noise floor and
 the KPIs.
@@ -22,14 +23,17 @@ import numpy as np
 import sympy as sp
 from sympy.codegen.ast import float32, real
 
-from twip.codegen.naming import python_module
+from twip.codegen.banner import GENERATOR
+from twip.codegen.firmware import firmware_sources
+from twip.codegen.languages import C_DOUBLE
+from twip.codegen.naming import c_prefix, python_module
 from twip.derivation import load_model
 from twip.derivation.names import BASELINES, TABLE_5, controller_function
 from twip.params import load_params
 from twip.params.settings import load_control
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
 from twip.simulation.backends import generated_module
-from twip.simulation.kpi import cfi_pct
+from twip.simulation.kpi import body_position_errors, cfi_pct
 from twip.simulation.pil import PilBackend, Target
 from twip.simulation.scenario import constant_reference
 
@@ -79,11 +83,40 @@ def naive_source(names) -> str:
     return "\n".join(lines)
 
 
-def build_naive(names, build: Path) -> Path:
-    """The naive laws, linked like twip-pil.elf (make firmware-flags gives the flags)."""
+def firmware_flags() -> dict[str, str]:
+    """The firmware's compiler, flags and libraries (``make firmware-flags``)."""
     printed = subprocess.run(["make", "-s", "-C", str(ROOT), "firmware-flags"], check=True, capture_output=True,
                              text=True).stdout
-    flags = dict(line.split("=", 1) for line in printed.splitlines())
+    return dict(line.split("=", 1) for line in printed.splitlines())
+
+
+def build_double(names, build: Path) -> Path:
+    """The firmware's laws in C double (soft double on this core), linked like twip-pil.elf."""
+    flags = firmware_flags()
+    build.mkdir(parents=True, exist_ok=True)
+    prefix = c_prefix(MODEL, "firmware", single=False)
+    banner = f"/* {GENERATOR}: the firmware's laws in C double, for bench/firmware.py only. */"
+    objects = []
+    for name, text in firmware_sources(MODEL, load_params(), C_DOUBLE, banner).items():
+        (build / name).write_text(text)
+        if name.endswith(".c"):
+            objects.append(build / f"{Path(name).stem}.o")
+            subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{build}", "-c", str(build / name), "-o",
+                            str(objects[-1])], check=True, cwd=ROOT)
+    objects.append(build / "pil.o")
+    subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{build}", f'-DTWIP_PIL_HEADER="{prefix}.h"',
+                    f"-DTWIP_PIL_MACRO={prefix.upper()}", "-DTWIP_PIL_REAL=double", "-DTWIP_PIL_NO_DIAG", "-c",
+                    str(ROOT / flags["PIL_SOURCE"]), "-o", str(objects[-1])], check=True, cwd=ROOT)
+    elf = build / "twip-pil-fw64.elf"
+    undefined = [f"-Wl,--undefined={prefix}_{name}" for name in names]
+    subprocess.run([flags["CC"], *flags["LDFLAGS"].split(), *undefined, "-o", str(elf), str(ROOT / flags["STARTUP"]),
+                    *map(str, objects), *flags["LDLIBS"].split()], check=True, cwd=ROOT)
+    return elf
+
+
+def build_naive(names, build: Path) -> Path:
+    """The naive laws, linked like twip-pil.elf (make firmware-flags gives the flags)."""
+    flags = firmware_flags()
     build.mkdir(parents=True, exist_ok=True)
     source = build / "twip_naive_f32.c"
     source.write_text(naive_source(names))
@@ -91,8 +124,9 @@ def build_naive(names, build: Path) -> Path:
     objects = [build / "naive.o", build / "pil.o"]
     # SymPy prints sign() as (e > 0) - (e < 0), an int: the naive text is not held to -Wconversion
     relaxed = [f for f in cflags if f not in ("-Werror", "-fstack-usage", "-Wconversion")]
-    subprocess.run([cc, *relaxed, "-c", str(source), "-o", str(objects[0])], check=True, cwd=ROOT)
-    subprocess.run([cc, *cflags, f'-DTWIP_PIL_HEADER="twip_{MODEL}_f32.h"',
+    subprocess.run([cc, *relaxed, f"-I{ROOT / 'generated' / MODEL}", "-c", str(source), "-o", str(objects[0])],
+                   check=True, cwd=ROOT)
+    subprocess.run([cc, *cflags, f"-I{ROOT / 'generated' / MODEL}", f'-DTWIP_PIL_HEADER="twip_{MODEL}_f32.h"',
                     f"-DTWIP_PIL_MACRO=TWIP_{MODEL.upper()}_F32", "-c", str(ROOT / flags["PIL_SOURCE"]),
                     "-o", str(objects[1])], check=True, cwd=ROOT)
     elf = build / "twip-naive.elf"
@@ -103,11 +137,12 @@ def build_naive(names, build: Path) -> Path:
 
 
 def counts(elf: Path, prefix: str, name: str, duration: float):
-    backend = PilBackend(MODEL, elf, prefix=prefix)
+    """Instructions per step, (cycles, flash bound) per step, the run's log and its wall time [s]."""
+    backend = PilBackend(MODEL, elf, prefix=prefix, cycles=True)
     start = time.perf_counter()
     log = simulate(controller_run(name, duration), backend)
     seconds = time.perf_counter() - start
-    return np.array(backend.instructions[name]), log, seconds
+    return np.array(backend.instructions[name]), np.array(backend.cycles[name]), log, seconds
 
 
 def code_size(elf: Path, symbol: str) -> int:
@@ -119,7 +154,8 @@ def comparison(build: Path, duration: float, host: Path) -> list[str]:
              "Differences are the largest over the run; the floor is |SIL32 - SIL64| on the same run; "
              "the CI test's tolerance is 2 x floor (+1e-6) per signal.", "",
              "| trajectory | combination | max dtau PIL-SIL32 | floor dtau | max dpos PIL-SIL32 [m] | floor dpos | "
-             "worst ratio to floor | CFI PIL / SIL32 / SIL64 [%] | diverged |", "|---|---|---|---|---|---|---|---|---|"]
+             "worst ratio to the tolerance | CFI PIL / SIL32 / SIL64 [%] | diverged |",
+             "|---|---|---|---|---|---|---|---|---|"]
     pil, sil, f64 = (PilBackend(MODEL, build / "twip-pil.elf"), CBackend(MODEL, host, single=True),
                      NumpyBackend(MODEL))
     for trajectory in ("circle", "hexagon"):
@@ -134,11 +170,12 @@ def comparison(build: Path, duration: float, host: Path) -> list[str]:
             ratios = []
             for group in ("torques", "state"):
                 a, b, c = (getattr(log, group)[:n] for log in logs)
-                ratios.append((np.abs(a - b).max(axis=0) / (np.abs(b - c).max(axis=0) + 1e-12)).max())
+                ratios.append((np.abs(a - b).max(axis=0) / (2 * np.abs(b - c).max(axis=0) + 1e-6)).max())
             cfi = []
-            for log in logs:
-                e = log.column("x_e")[:n], log.column("y_e")[:n]
-                cfi.append(cfi_pct(log.time[:n], *e))
+            for log in logs:   # body-frame errors from the logged state (the firmware's laws log no diagnostics)
+                e = body_position_errors(log.column("x_r"), log.column("y_r"), log.column("x"), log.column("y"),
+                                         log.column("delta"))
+                cfi.append(cfi_pct(log.time[:n], e[0][:n], e[1][:n]))
             lines.append(f"| {trajectory} | {combination} | {d_tau:.2e} | {f_tau:.2e} | {d_pos:.2e} | {f_pos:.2e} | "
                          f"{max(ratios):.2f} | {cfi[0]:.2f} / {cfi[1]:.2f} / {cfi[2]:.2f} | "
                          f"{' / '.join(str(log.failed_at) for log in logs)} |")
@@ -149,27 +186,46 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", type=Path, default=ROOT / "build" / "firmware")
     parser.add_argument("--duration", type=float, default=1.0, help="simulated time of each cost run [s]")
+    parser.add_argument("--target-duration", type=float, default=30.0,
+                        help="simulated time of the 2S-B circle run the 800-instruction target is judged on [s]")
     parser.add_argument("--compare-duration", type=float, default=10.0, help="of each PIL/SIL comparison [s]")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench-firmware.md")
     args = parser.parse_args(argv)
     names = tuple(generated_module(MODEL).CONTROLLERS)
+    firmware, fw_prefix = args.build / "twip-pil.elf", f"{c_prefix(MODEL, 'firmware', True)}_"
+    double = build_double(names, args.build / "fw64")
+    double_prefix = f"{c_prefix(MODEL, 'firmware', False)}_"
     naive = build_naive(names, args.build / "naive")
-    lines = ["# Firmware cost per step (emulated Cortex-M4F, unicorn; instructions, not cycles)", "",
+    lines = ["# Firmware cost per step (emulated Cortex-M4F, unicorn)", "",
              f"Closed loops of {args.duration:g} s at 1 kHz (circle; the direct inner-loop laws at "
-             "v_d = omega_d = 0.5).",
-             "", "| controller | f32 min / median / max | f64 median | f64 / f32 | naive f32 median | naive / f32 | "
-             "code f32 / f64 / naive [B] |", "|---|---|---|---|---|---|---|"]
+             "v_d = omega_d = 0.5). Instructions are counted; cycles are estimated from the Cortex-M4 TRM's "
+             "issue cycles at zero wait states (twip.simulation.cycles: FMA 3, VDIV and VSQRT 14, loads and "
+             "stores 2 or 1 when pipelined, taken branches +2), and bounded for an STM32F405's flash at 5 wait "
+             "states without ART cache hits; at 168 MHz a 1 kHz period is 168,000 cycles.", "",
+             "| controller | f32 instructions min / median / max | f32 cycles median (flash bound) | "
+             "f64 median | f64 / f32 | f64 cycles | naive f32 median | naive / f32 | code f32 / f64 / naive [B] |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name in names:
         print(f"bench firmware: {name}", flush=True)
-        f32, _, _ = counts(args.build / "twip-pil.elf", f"twip_{MODEL}_f32_", name, args.duration)
-        f64, _, _ = counts(args.build / "twip-pil-f64.elf", f"twip_{MODEL}_", name, args.duration)
-        slow, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
-        sizes = (code_size(args.build / "twip-pil.elf", f"twip_{MODEL}_f32_{name}"),
-                 code_size(args.build / "twip-pil-f64.elf", f"twip_{MODEL}_{name}"),
+        f32, c32, _, _ = counts(firmware, fw_prefix, name, args.duration)
+        f64, c64, _, _ = counts(double, double_prefix, name, args.duration)
+        slow, _, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
+        sizes = (code_size(firmware, f"{fw_prefix}{name}"), code_size(double, f"{double_prefix}{name}"),
                  code_size(naive, f"twip_naive_f32_{name}"))
         m32, m64, mn = np.median(f32), np.median(f64), np.median(slow)
-        lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | {m64:.0f} | {m64 / m32:.1f} | {mn:.0f} | "
-                     f"{mn / m32:.1f} | {sizes[0]} / {sizes[1]} / {sizes[2]} |")
+        lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | {np.median(c32[:, 0]):.0f} "
+                     f"({np.median(c32[:, 1]):.0f}) | {m64:.0f} | {m64 / m32:.1f} | {np.median(c64[:, 0]):.0f} | "
+                     f"{mn:.0f} | {mn / m32:.1f} | {sizes[0]} / {sizes[1]} / {sizes[2]} |")
+    print(f"bench firmware: control_2s_b over {args.target_duration:g} s of the circle", flush=True)
+    f32, c32, log, seconds = counts(firmware, fw_prefix, "control_2s_b", args.target_duration)
+    f64, _, _, _ = counts(double, double_prefix, "control_2s_b", args.duration)
+    lines += ["", f"## The target: 2S-B over {args.target_duration:g} s of the circle", "",
+              f"float32: min / median / max {f32.min()} / {np.median(f32):.0f} / {f32.max()} instructions per step "
+              f"(target: median <= 800; {'met' if np.median(f32) <= 800 else 'NOT met'}), "
+              f"{np.median(c32[:, 0]):.0f} cycles estimated ({np.median(c32[:, 0]) / 168e3 * 100:.2f} % of a 1 kHz "
+              f"period at 168 MHz); float64 / float32 = {np.median(f64) / np.median(f32):.1f} (target >= 20); "
+              f"{len(f32)} steps, {'failed: ' + log.failure if log.failed else 'the run did not fail'}, "
+              f"{seconds:.1f} s of emulation."]
     lines += ["", "## Flash, RAM, stack (make firmware)", "", "```", (args.build / "report.txt").read_text().rstrip(),
               "```"]
     print("bench firmware: PIL against SIL", flush=True)

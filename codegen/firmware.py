@@ -16,9 +16,14 @@ from __future__ import annotations
 
 import casadi as ca
 
+from twip.derivation import load_model
 from twip.derivation.control_symbols import GAIN_NAMES
+from twip.params import PhysicalParams
 
-from .registry import BuiltFunction, FunctionSpec
+from .emit_c import emit_firmware
+from .languages import Language
+from .naming import c_prefix
+from .registry import BuiltFunction, FunctionSpec, build_functions
 
 #: The forms the firmware computes: gain slot -> its value.
 FIRMWARE_FORMS = {
@@ -59,3 +64,11 @@ def firmware_function(built: BuiltFunction) -> BuiltFunction:
 def firmware_functions(functions: list[BuiltFunction]) -> list[BuiltFunction]:
     """The firmware law of every control function of `functions`, in their order."""
     return [firmware_function(built) for built in functions if built.spec.name.startswith("control_")]
+
+
+def firmware_sources(model: str, params: PhysicalParams, language: Language, banner: str) -> dict[str, str]:
+    """File name -> text of the firmware's header and per-controller sources for `model` with the
+    values of `params` baked in, in `language` (the firmware's float32; C double for a soft-double
+    build of the same laws, which then call libm's double sin, cos and tanh)."""
+    functions = firmware_functions(build_functions(load_model(model), "baked", params.vector()))
+    return emit_firmware(c_prefix(model, "firmware", language.single), functions, language, banner, form_slots())

@@ -27,9 +27,9 @@ from twip.derivation.symbols import PARAMETERS
 from twip.params import PhysicalParams
 
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
-from .emit_c import emit_c, emit_firmware
+from .emit_c import emit_c
 from .emit_python import emit_python
-from .firmware import firmware_functions, form_slots
+from .firmware import firmware_sources
 from .languages import C_DOUBLE, C_FLOAT32, C_FLOAT32_FIRMWARE, NUMPY, Language
 from .naming import FLAVOURS, c_prefix, check_flavour
 from .registry import build_functions
@@ -102,14 +102,13 @@ _RENDERED: dict[tuple, dict[str, str]] = {}
 
 
 def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
-    model = load_model(group.model)
-    baked = group.flavour != "param"
-    functions = build_functions(model, "param" if not baked else "baked", params.vector() if baked else None)
     if group.flavour == "firmware":
         language = C_FLOAT32_FIRMWARE
-        files = emit_firmware(group.c_prefix(language), firmware_functions(functions), language,
-                              c_banner(group.inputs(language, params)), form_slots())
+        files = firmware_sources(group.model, params, language, c_banner(group.inputs(language, params)))
         return {f"{group.model}/firmware/{name}": text for name, text in files.items()}
+    model = load_model(group.model)
+    baked = group.flavour == "baked"
+    functions = build_functions(model, group.flavour, params.vector() if baked else None)
     texts = {}
     for rel, language in group.files().items():
         inputs = group.inputs(language, params)

@@ -33,6 +33,7 @@ from unicorn import arm_const as arm
 from twip.codegen.naming import python_module
 
 from .backends import Backend, NumpyBackend, generated_module
+from .cycles import CycleCounter, disassemble
 
 #: Default firmware ELFs of ``make firmware``.
 DEFAULT_ELF = Path(__file__).resolve().parent.parent / "build" / "firmware" / "twip-pil.elf"
@@ -66,9 +67,11 @@ class Target:
     elf : Path
     cpu : str
         A unicorn ``UC_CPU_ARM_*`` name, e.g. ``"CORTEX_M4"``.
+    cycles : bool
+        Also estimate the cycles each call takes (`twip.simulation.cycles`; needs objdump).
     """
 
-    def __init__(self, elf: Path, cpu: str = DEFAULT_CPU):
+    def __init__(self, elf: Path, cpu: str = DEFAULT_CPU, cycles: bool = False):
         self.elf = Path(elf)
         self.symbols: dict[str, tuple[int, int]] = {}
         self._uc = uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
@@ -94,6 +97,7 @@ class Target:
                 if symbol.name:
                     self.symbols[symbol.name] = (symbol["st_value"], symbol["st_size"])
         self.instructions = 0
+        self.counter = CycleCounter(disassemble(self.elf)) if cycles else None
         self.result = 0
         self._block_sizes: dict[tuple[int, int], int] = {}
         uc.hook_add(UC_HOOK_BLOCK, self._count)
@@ -120,6 +124,8 @@ class Target:
         if count is None:
             count = self._block_sizes[key] = _thumb_instructions(bytes(uc.mem_read(address, size)))
         self.instructions += count
+        if self.counter is not None:
+            self.counter.block(address, size)
 
     def _run(self, start: int, until: int) -> None:
         try:
@@ -152,7 +158,8 @@ class Target:
 
     def call(self, name: str, *args: int) -> int:
         """Call function `name` with integer (pointer) arguments; returns the instructions it ran
-        (its return value, r0, is then in `result`)."""
+        (its return value, r0, is then in `result`; with a cycle counter, the call's estimated cycles
+        and bytes of code executed are in `last_cycles` and `last_fetched`)."""
         uc = self._uc
         sp = self._stack_top - 4 * max(0, len(args) - 4)
         sp &= ~7
@@ -164,8 +171,12 @@ class Target:
         uc.reg_write(arm.UC_ARM_REG_SP, sp)
         uc.reg_write(arm.UC_ARM_REG_LR, self._stop | 1)
         before = self.instructions
+        counter = self.counter
+        cycles_before, fetched_before = (counter.cycles, counter.fetched) if counter else (0, 0)
         self._run(self.address(name), self._stop)
         self.result = uc.reg_read(arm.UC_ARM_REG_R0)
+        if counter is not None:
+            self.last_cycles, self.last_fetched = counter.cycles - cycles_before, counter.fetched - fetched_before
         return self.instructions - before
 
 
@@ -183,20 +194,24 @@ class PilBackend:
         Symbol prefix of the laws (default ``twip_<model>_fw_``; ``twip_<model>_`` for the float64 ELF).
     cpu : str
         The emulated core.
+    cycles : bool
+        Also estimate cycles per step (`twip.simulation.cycles`).
 
     Attributes
     ----------
     instructions : dict of str to list of int
         Instructions per step of each controller called, in call order.
+    cycles : dict of str to list of (int, int)
+        With `cycles`: estimated cycles at zero wait states and the flash bound of each step.
     """
 
     def __init__(self, model: str, elf: Path = DEFAULT_ELF, plant: Backend | None = None,
-                 prefix: str | None = None, cpu: str = DEFAULT_CPU):
+                 prefix: str | None = None, cpu: str = DEFAULT_CPU, cycles: bool = False):
         self.model = model
         self.code = generated_module(model)
         plant = plant or NumpyBackend(model)
         self.xdot, self.dc_motor = plant.xdot, plant.dc_motor
-        self.target = Target(elf, cpu)
+        self.target = Target(elf, cpu, cycles)
         self.prefix = f"twip_{model}_fw_" if prefix is None else prefix
         self.diagnostics = "twip_pil_diag" in self.target.symbols
         baked = importlib.import_module(python_module(model, "baked"))
@@ -206,12 +221,14 @@ class PilBackend:
         if self.dtype is None:
             raise PilError(f"{elf}: twip_pil_x holds {size} bytes, not {n} floats or doubles")
         self.instructions: dict[str, list[int]] = {}
+        self.cycles: dict[str, list[tuple[int, int]]] = {}
 
     def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
         target, dtype, code = self.target, self.dtype, self.code
         function = self.prefix + name
         target.address(function)
         counts = self.instructions.setdefault(name, [])
+        cycles = self.cycles.setdefault(name, [])
         inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_k")
         outputs = (("twip_pil_u", len(code.INPUTS)), ("twip_pil_c_next", len(code.CONTROLLER_STATE)),
                    ("twip_pil_diag", len(code.DIAGNOSTICS)))[:3 if self.diagnostics else 2]
@@ -230,6 +247,8 @@ class PilBackend:
             for symbol, value in zip(inputs, (x, r, c, k)):
                 target.write(symbol, np.asarray(value, dtype=dtype))
             counts.append(target.call(function, *addresses))
+            if target.counter is not None:
+                cycles.append((target.last_cycles, target.counter.flash_bound(target.last_cycles, target.last_fetched)))
             values = [target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs]
             if not self.diagnostics:
                 diag = np.full(len(code.DIAGNOSTICS), np.nan)

@@ -106,3 +106,15 @@ def test_pil_refuses_gains_of_a_form_the_firmware_does_not_compute(firmware):
     run.gains = load_control().with_form("printed").vector(generated_module("derived").GAINS)
     with pytest.raises(ValueError, match="compute rasmc_model_based = 1"):
         simulate(run, PilBackend("derived", firmware / "twip-pil.elf"))
+
+
+def test_cycle_estimate_of_the_firmware_step(firmware):
+    """Every step costs more cycles than instructions (loads, FMA and divisions take more than one)
+    and fewer than three per instruction on this straight-line code; the flash bound is no lower."""
+    run = scenario_run("circle", "2S-B", duration=0.02)
+    pil = PilBackend("derived", firmware / "twip-pil.elf", cycles=True)
+    simulate(run, pil)
+    counts, cycles = np.array(pil.instructions["control_2s_b"]), np.array(pil.cycles["control_2s_b"])
+    assert len(cycles) == len(counts) == 20
+    assert np.all(cycles[:, 0] > counts) and np.all(cycles[:, 0] < 3 * counts)
+    assert np.all(cycles[:, 1] >= cycles[:, 0])

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
-# code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
-# inputs: d697396582223bd1921201f279d189d4024a2fa5f282f1ed28f5614d4c047c0a
+# code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+# inputs: 88d47cd1e88ced621de0eabbeefbcb9cbf8e658671869c1049692b79aa82d2f7
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

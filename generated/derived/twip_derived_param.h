@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
- * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
- * inputs: 28ff014a7a1e7774fcb632a8a13083c74a527367bbdf62016cc59405234e6ba9
+ * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+ * inputs: ed6d19f81462263e149773333a8cb270d22e433d4bf3a31814c314d7b5284d54
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H

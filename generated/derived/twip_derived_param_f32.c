@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
- * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
- * inputs: 9f79be082eeada18945305953209eb88c8bd187208de8428fc2a7271ecd4f46d
+ * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+ * inputs: ef035d51e694c7dee2379073c138da70102613cdaa8ff9973beb6dea45c2b2e8
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

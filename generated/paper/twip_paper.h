@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
- * inputs: 6cf3502cc3263d768f873eee64fc315a3cea1523fb4f30d9a10cdcad2a32fb9f
+ * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+ * inputs: b35c9e414143357fc6e8853d9b6254d3a79cc6327a156b7d6e590c420b46ae6f
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
- * inputs: e7b838ea731d6218304ee3192f9aac05fc16b4204f542be53e6b07f6827f0b03
+ * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+ * inputs: a538a71a63592c665f916b2f7cc64ff7f7bbf14b335fbaf53bd0dd7b584df7c0
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 277510245801d6b91ba07c40f88d3d74e606c39b7104e93600fecaa76ef27528
- * code generator: sha256 fbe1de20e8152c1cea81d6a4b34bb53475e5f316f5a60c4b3cef0ce24e067466
- * inputs: b9ed885b4c8d7ddd2c39f32d78b2086d07f7d3a6d9b9f917d2d077d5025fc48b
+ * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
+ * inputs: 043d534cd73a19e1c80fd54e9151bc1e3431f5c0ea277466fb87815cc1e7af9d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
