@@ -80,7 +80,8 @@ def gain_domain(key: str) -> tuple[float | None, bool]:
     sign for the LQR gains (minimum None), > 0 for a few, >= 0 for the rest."""
     return (None if key in _SIGNED else 0.0), key in _POSITIVE
 
-_SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study")
+# [sensors] is read by twip.params.sensors.load_sensors, not here.
+_SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study", "sensors")
 _SIMULATION_KEYS = ("substeps", "log_period", "initial_theta")
 _FAILURE_KEYS = ("bumper_height", "bumper_offset", "speed_limit", "saturation_time")
 _LIMITS_KEYS = ("friction_coefficient", "wheel_speed_limit")
