@@ -46,6 +46,8 @@ MODELS := derived paper
 # The generated controllers (twip.derivation.control_laws.COMBINATIONS; a test keeps them equal).
 CONTROLLERS := control_p_d control_p_b control_s_d control_s_b control_2s_d control_2s_b \
 	control_stw_direct control_rasmc_direct control_l_d control_l_b control_lqr_direct
+# The generated estimator steps (twip.derivation.estimators.ESTIMATORS; the same test).
+ESTIMATORS := uwb_printed uwb_closed_form uwb_gauss_newton tilt_complementary tilt_kalman encoder_odometry ekf
 
 .PHONY: all generate test lint paper-diff paper campaign experiment bench clean distclean
 
@@ -75,9 +77,9 @@ baked_files = generated/$(1)/twip_$(1).h generated/$(1)/twip_$(1).c \
 param_files = generated/$(1)/twip_$(1)_param.h generated/$(1)/twip_$(1)_param.c \
 	generated/$(1)/twip_$(1)_param_f32.h generated/$(1)/twip_$(1)_param_f32.c generated/$(1)/param.py
 
-# The firmware's: one file per controller.
+# The firmware's: one file per controller and per estimator.
 firmware_files = generated/$(1)/firmware/twip_$(1)_fw.h \
-	$(foreach c,$(CONTROLLERS),generated/$(1)/firmware/twip_$(1)_fw_$(c).c)
+	$(foreach c,$(CONTROLLERS) $(ESTIMATORS),generated/$(1)/firmware/twip_$(1)_fw_$(c).c)
 
 define model_rules
 $(call baked_files,$(1)) &: build/derivation/$(1)-laws.pickle $(PARAMS) $(CODEGEN_SRC) | $(VENV)

@@ -1,4 +1,4 @@
-"""The firmware's controllers: each control law specialised to the forms a vehicle runs.
+"""The firmware's controllers: each control law specialised to the forms a vehicle runs; and the estimators.
 
 The host's generated code computes every form a gain can select (the printed 2-RASMC beside the
 model-based one, backward-difference rates beside the chain rule, four PID derivatives) and sixteen
@@ -18,6 +18,7 @@ import casadi as ca
 
 from twip.derivation import load_model
 from twip.derivation.control_symbols import GAIN_NAMES
+from twip.derivation.estimators import ESTIMATORS
 from twip.params import PhysicalParams
 
 from .emit_c import emit_firmware
@@ -61,9 +62,20 @@ def firmware_function(built: BuiltFunction) -> BuiltFunction:
     return BuiltFunction(spec, built.inputs, specialised)
 
 
+def firmware_estimator(built: BuiltFunction) -> BuiltFunction:
+    """An estimator step as it is, but with a register for every value (as `firmware_function`)."""
+    function = built.function
+    inputs = function.sx_in()
+    return BuiltFunction(built.spec, built.inputs, ca.Function(
+        function.name(), inputs, function.call(inputs), function.name_in(), function.name_out(),
+        {"cse": True, "live_variables": False}))
+
+
 def firmware_functions(functions: list[BuiltFunction]) -> list[BuiltFunction]:
-    """The firmware law of every control function of `functions`, in their order."""
-    return [firmware_function(built) for built in functions if built.spec.name.startswith("control_")]
+    """The firmware law of every control function of `functions`, then every estimator step, in their
+    order."""
+    return ([firmware_function(built) for built in functions if built.spec.name.startswith("control_")]
+            + [firmware_estimator(built) for built in functions if built.spec.name in ESTIMATORS])
 
 
 def firmware_sources(model: str, params: PhysicalParams, language: Language, banner: str) -> dict[str, str]:

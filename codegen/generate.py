@@ -22,6 +22,7 @@ from twip.derivation.control_symbols import (
     GAIN_NAMES,
     REFERENCE_NAMES,
 )
+from twip.derivation.estimators import ESTIMATORS
 from twip.derivation.names import STATE_NAMES, TORQUE_NAMES, check_model_name
 from twip.derivation.symbols import PARAMETERS
 from twip.params import PhysicalParams
@@ -54,7 +55,8 @@ class Group:
         """Paths relative to the output folder, and the language of each."""
         if self.flavour == "firmware":
             prefix = self.c_prefix(C_FLOAT32_FIRMWARE)
-            names = [prefix] + [f"{prefix}_control_{name}" for name in COMBINATIONS]
+            names = ([prefix] + [f"{prefix}_control_{name}" for name in COMBINATIONS]
+                     + [f"{prefix}_{name}" for name in ESTIMATORS])
             return {f"{self.model}/firmware/{name}{'.h' if name == prefix else '.c'}": C_FLOAT32_FIRMWARE
                     for name in names}
         result = {}

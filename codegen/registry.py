@@ -23,6 +23,7 @@ from twip.derivation.control_symbols import (
     REFERENCE_NAMES,
 )
 from twip.derivation.dc_motor import MOTOR, MOTOR_NAMES
+from twip.derivation.estimators import ESTIMATORS, Estimator
 from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 
@@ -127,6 +128,43 @@ SPECS: tuple[FunctionSpec, ...] = (
 )
 
 
+
+
+def estimator_spec(estimator: Estimator) -> FunctionSpec:
+    """The `FunctionSpec` of an estimator step of twip.derivation.estimators. Its ports are named
+    ``<estimator>_<port>`` (their sizes differ from the controllers' ports of the same short name);
+    its parameters are inputs of their own, so the step is the same in every flavour."""
+    inputs = tuple(Port(f"{estimator.name}_{port.name}", port.slots, f"{estimator.name} input {port.name}",
+                        port.symbols) for port in estimator.inputs)
+    outputs = tuple((Port(f"{estimator.name}_{port.name}_out" if port.name in {p.name for p in estimator.inputs}
+                          else f"{estimator.name}_{port.name}", port.slots, f"{estimator.name} output {port.name}"),
+                     f"estimator:{estimator.name}:{port.name}") for port in estimator.outputs)
+    return FunctionSpec(estimator.name, estimator.summary.split("\n\n")[0].replace("\n", " "), inputs, outputs)
+
+
+def estimator_specs() -> tuple[FunctionSpec, ...]:
+    """Every estimator's `FunctionSpec`, in the order of ``ESTIMATORS``."""
+    return tuple(estimator_spec(build()) for build in ESTIMATORS.values())
+
+
+def _build_estimator(spec: FunctionSpec) -> ca.Function:
+    """The CasADi Function of an estimator spec: inputs mapped, each step defined in turn, outputs."""
+    estimator = ESTIMATORS[spec.name]()
+    symbols = [ca.SX.sym(port.name, port.size) for port in spec.inputs]
+    mapping = {}
+    for port, sx in zip(spec.inputs, symbols):
+        mapping.update(zip(port.symbols, ca.vertsplit(sx)))
+    converter = SympyToCasadi(mapping)
+    context = f"estimator '{spec.name}'"
+    for symbol, expr in estimator.steps:
+        converter.define(symbol, expr, context)
+    outputs = {port.name: port.expr for port in estimator.outputs}
+    values = [converter.matrix(outputs[key.rsplit(":", 1)[1]], f"{context}, output '{port.name}'")
+              for port, key in spec.outputs]
+    return ca.Function(spec.name, symbols, values, [p.name for p in spec.inputs], [p.name for p, _ in spec.outputs],
+                       {"cse": True})
+
+
 @dataclass(frozen=True)
 class BuiltFunction:
     spec: FunctionSpec
@@ -179,4 +217,5 @@ def build_functions(model: Model, flavour: str, parameter_values: list[float] | 
             [port.name for port in inputs], [port.name for port, _ in spec.outputs], {"cse": True},
         )
         built.append(BuiltFunction(spec, inputs, function))
+    built += [BuiltFunction(spec, spec.inputs, _build_estimator(spec)) for spec in estimator_specs()]
     return built

@@ -38,6 +38,16 @@ class SympyToCasadi:
         self._memo: dict[sp.Basic, ca.SX] = dict(mapping)
         self._symbols = set(mapping)
 
+    def define(self, symbol: sp.Symbol, expr: sp.Expr, context: str) -> None:
+        """Map `symbol` to the conversion of `expr` (an intermediate value, e.g. one iteration of an
+        unrolled loop), so that later expressions may use it."""
+        unmapped = expr.free_symbols - self._symbols
+        if unmapped:
+            names = ", ".join(sorted(str(s) for s in unmapped))
+            raise CodegenError(f"{context}: step {symbol}: {names} is missing from the argument sequences")
+        self._memo[symbol] = self._convert(expr)
+        self._symbols.add(symbol)
+
     def matrix(self, expr: sp.MatrixBase, context: str) -> ca.SX:
         """Row-major flattening of `expr` into a dense SX column."""
         unmapped = expr.free_symbols - self._symbols
@@ -58,6 +68,8 @@ class SympyToCasadi:
         if expr.is_Number:
             if not expr.is_finite or not expr.is_real:
                 raise CodegenError(f"non-finite or complex constant {expr}")
+            return ca.SX(float(expr))
+        if isinstance(expr, sp.NumberSymbol):   # pi, E
             return ca.SX(float(expr))
         if isinstance(expr, sp.Add):
             return _fold(lambda a, b: a + b, [self._convert(a) for a in expr.args])

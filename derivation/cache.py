@@ -37,8 +37,10 @@ DYNAMICS_SOURCES = {
     "derived": _COMMON_SOURCES + ("lagrange_dalembert.py", "twip_mechanics.py", "derived_model.py"),
     "paper": _COMMON_SOURCES + ("paper_model.py",),
 }
-#: Modules of the control laws (and of the motor model the laws' stage carries).
-LAW_SOURCES = ("control_symbols.py", "control_laws.py", "angles.py", "saturation.py", "dc_motor.py")
+#: Modules of the control laws (and of the motor model the laws' stage carries, and of the estimators,
+#: which the code generator builds beside the laws).
+LAW_SOURCES = ("control_symbols.py", "control_laws.py", "angles.py", "saturation.py", "dc_motor.py",
+               "estimators.py")
 STAGES = ("dynamics", "laws")
 
 _BUILDERS = {"derived": derived_model.derive, "paper": paper_model.build}

@@ -1,7 +1,7 @@
 # The firmware (included by the top-level Makefile; run from the checkout's root).
 #
-#   make firmware   $(FW_BUILD)/: libtwip_<model>_fw.a (runtime + the generated firmware laws of
-#                   generated/<model>/firmware/, one object per law), per board
+#   make firmware   $(FW_BUILD)/: libtwip_<model>_fw.a (runtime + the generated firmware laws and
+#                   estimators of generated/<model>/firmware/, one object each), per board
 #                   <board>/twip-example.elf (startup, vector table, fixed-rate loop), twip-pil.elf (every
 #                   firmware law, for the processor-in-the-loop harness) and twip-pil-f64.elf (the host's
 #                   double laws in software double, for a double build on this core), the host build
@@ -23,6 +23,7 @@ FW_PERIODS ?= 60
 FW_BUILD ?= build/firmware
 FW_GENERATED ?= generated
 FW_CONTROLLERS := $(CONTROLLERS)
+FW_ESTIMATORS := $(ESTIMATORS)
 FW_QEMU ?= qemu-system-arm
 
 include firmware/targets/$(FW_TARGET).mk
@@ -33,8 +34,8 @@ FW_SIZE := $(TARGET_CROSS)size
 FW_HOST_CC ?= gcc
 FW_MODEL_MACRO := TWIP_$(shell echo '$(FW_MODEL)' | tr a-z A-Z)
 FW_FW := $(FW_GENERATED)/$(FW_MODEL)/firmware/twip_$(FW_MODEL)_fw
-FW_LAW_SOURCES := $(foreach c,$(FW_CONTROLLERS),$(FW_FW)_$(c).c)
-FW_LAW_OBJECTS := $(foreach c,$(FW_CONTROLLERS),$(FW_BUILD)/obj/laws/$(c).o)
+FW_LAW_SOURCES := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),$(FW_FW)_$(c).c)
+FW_LAW_OBJECTS := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),$(FW_BUILD)/obj/laws/$(c).o)
 FW_F64 := $(FW_GENERATED)/$(FW_MODEL)/twip_$(FW_MODEL)
 # No errno from libm (sqrtf is one instruction); FMA contraction on the target only (TARGET_FP_FLAGS).
 FW_WARNINGS := -Wall -Wextra -Werror -Wdouble-promotion -Wconversion
@@ -43,7 +44,7 @@ FW_COMMON := -std=c99 -O2 -g $(FW_WARNINGS) -fno-math-errno -Ifirmware/include -
 FW_CFLAGS := $(TARGET_CPU_FLAGS) $(TARGET_FP_FLAGS) $(FW_COMMON) -ffunction-sections -fdata-sections -fstack-usage
 FW_LDFLAGS := $(TARGET_CPU_FLAGS) -nostartfiles --specs=nano.specs -Wl,--gc-sections
 FW_LDLIBS := -lm -lc -lgcc
-FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \
+FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \
 	-Wl,--undefined=twip_ctrl_step -Wl,--undefined=twip_ctrl_init
 FW_PIL64_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_$(c))
 FW_SAN := -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -133,7 +134,7 @@ $(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES)
 
 $(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) firmware/elfcheck.py | $(VENV)
 	$(PYTHON) firmware/elfcheck.py report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
-		--steps 'twip_$(FW_MODEL)_fw_control_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*' \
+		--steps 'twip_$(FW_MODEL)_fw_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*' \
 		$(FW_EXAMPLES) $(FW_PIL)
 
 firmware-qemu: $(FW_BUILD)/$(FW_PIL_BOARD)/twip-example.elf

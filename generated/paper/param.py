@@ -2,9 +2,9 @@
 # model: paper; flavour: param; target: NumPy
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
-# control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
-# code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
-# inputs: ad88e24fbb230255f70078f84111e5b059bc164f8e54ee80741bc56cf643db34
+# control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
+# code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
+# inputs: fc61558a37b06ab8663e53be896a689568fc5e8d258fb5a662211138f4102303
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 
@@ -5999,3 +5999,1564 @@ def control_lqr_direct(x, r, c, k, p):
     w0 = w0 + w6
     diag_out[15] = w0
     return u_out, c_next_out, diag_out
+
+
+def uwb_printed(uwb_printed_d, uwb_printed_layout):
+    """Eq. (42) as printed: X = (dis1^2 - dis2^2 + X_2^2) / (2 X_2), Y = (dis0^2 - dis1^2 + Y_1^2) / (2 Y_1), in the frame of A0 with A1 = (0, Y_1), A2 = (X_2, Y_1); no height or lever-arm compensation.
+
+    Parameters
+    ----------
+    uwb_printed_d : array_like, shape (3, ...)
+        uwb_printed input d: dis0, dis1, dis2
+    uwb_printed_layout : array_like, shape (2, ...)
+        uwb_printed input layout: X_2, Y_1
+
+    Returns
+    -------
+    uwb_printed_position : ndarray, shape (2, ...)
+        uwb_printed output position
+    """
+    uwb_printed_d = np.asarray(uwb_printed_d, dtype=float)
+    _check(uwb_printed_d, 3, 'uwb_printed_d')
+    uwb_printed_layout = np.asarray(uwb_printed_layout, dtype=float)
+    _check(uwb_printed_layout, 2, 'uwb_printed_layout')
+    _batch = np.broadcast_shapes(uwb_printed_d.shape[1:], uwb_printed_layout.shape[1:])
+    uwb_printed_position_out = np.empty((2,) + _batch)
+    w0 = 0.5
+    w1 = uwb_printed_layout[0]
+    w2 = w0 / w1
+    w1 = w1 * w1
+    w3 = uwb_printed_d[1]
+    w3 = w3 * w3
+    w1 = w1 + w3
+    w4 = uwb_printed_d[2]
+    w4 = w4 * w4
+    w1 = w1 - w4
+    w2 = w2 * w1
+    uwb_printed_position_out[0] = w2
+    w2 = uwb_printed_layout[1]
+    w0 = w0 / w2
+    w2 = w2 * w2
+    w1 = uwb_printed_d[0]
+    w1 = w1 * w1
+    w2 = w2 + w1
+    w2 = w2 - w3
+    w0 = w0 * w2
+    uwb_printed_position_out[1] = w0
+    return uwb_printed_position_out
+
+
+def uwb_closed_form(uwb_closed_form_d, uwb_closed_form_valid, uwb_closed_form_anchors, uwb_closed_form_tag, uwb_closed_form_attitude, uwb_closed_form_previous):
+    """Axle position from the ranges of A0, A1, A2 (any three anchors not on one line): the linear system of differences of squared horizontal ranges h_i^2 = max(dis_i^2 - dz_i^2, 0), dz_i = A_i_z - z_tag, z_tag = r + h_tag cos(theta); the tag's lever arm h_tag sin(theta) along the heading taken off. On the layout of (42) it is (42) with h_i for dis_i; (42) itself is exact only with the three anchors at one height. Without all three ranges valid the previous position is held (fix = 0).
+
+    Parameters
+    ----------
+    uwb_closed_form_d : array_like, shape (3, ...)
+        uwb_closed_form input d: dis0, dis1, dis2
+    uwb_closed_form_valid : array_like, shape (3, ...)
+        uwb_closed_form input valid: valid0, valid1, valid2
+    uwb_closed_form_anchors : array_like, shape (9, ...)
+        uwb_closed_form input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z
+    uwb_closed_form_tag : array_like, shape (2, ...)
+        uwb_closed_form input tag: h_tag, r
+    uwb_closed_form_attitude : array_like, shape (2, ...)
+        uwb_closed_form input attitude: theta_hat, delta_hat
+    uwb_closed_form_previous : array_like, shape (2, ...)
+        uwb_closed_form input previous: x_prev, y_prev
+
+    Returns
+    -------
+    uwb_closed_form_position : ndarray, shape (2, ...)
+        uwb_closed_form output position
+    uwb_closed_form_fix : ndarray, shape (1, ...)
+        uwb_closed_form output fix
+    """
+    uwb_closed_form_d = np.asarray(uwb_closed_form_d, dtype=float)
+    _check(uwb_closed_form_d, 3, 'uwb_closed_form_d')
+    uwb_closed_form_valid = np.asarray(uwb_closed_form_valid, dtype=float)
+    _check(uwb_closed_form_valid, 3, 'uwb_closed_form_valid')
+    uwb_closed_form_anchors = np.asarray(uwb_closed_form_anchors, dtype=float)
+    _check(uwb_closed_form_anchors, 9, 'uwb_closed_form_anchors')
+    uwb_closed_form_tag = np.asarray(uwb_closed_form_tag, dtype=float)
+    _check(uwb_closed_form_tag, 2, 'uwb_closed_form_tag')
+    uwb_closed_form_attitude = np.asarray(uwb_closed_form_attitude, dtype=float)
+    _check(uwb_closed_form_attitude, 2, 'uwb_closed_form_attitude')
+    uwb_closed_form_previous = np.asarray(uwb_closed_form_previous, dtype=float)
+    _check(uwb_closed_form_previous, 2, 'uwb_closed_form_previous')
+    _batch = np.broadcast_shapes(uwb_closed_form_d.shape[1:], uwb_closed_form_valid.shape[1:], uwb_closed_form_anchors.shape[1:], uwb_closed_form_tag.shape[1:], uwb_closed_form_attitude.shape[1:], uwb_closed_form_previous.shape[1:])
+    uwb_closed_form_position_out = np.empty((2,) + _batch)
+    uwb_closed_form_fix_out = np.empty((1,) + _batch)
+    w0 = uwb_closed_form_previous[0]
+    w1 = 1.0
+    w2 = uwb_closed_form_valid[0]
+    w3 = uwb_closed_form_valid[1]
+    w2 = w2 * w3
+    w3 = uwb_closed_form_valid[2]
+    w2 = w2 * w3
+    w1 = w1 - w2
+    w0 = w0 * w1
+    w3 = uwb_closed_form_anchors[0]
+    w4 = 0.5
+    w5 = uwb_closed_form_anchors[3]
+    w5 = w5 - w3
+    w6 = uwb_closed_form_anchors[7]
+    w7 = uwb_closed_form_anchors[1]
+    w6 = w6 - w7
+    w8 = w5 * w6
+    w9 = uwb_closed_form_anchors[4]
+    w9 = w9 - w7
+    w10 = uwb_closed_form_anchors[6]
+    w10 = w10 - w3
+    w11 = w9 * w10
+    w8 = w8 - w11
+    w11 = w4 / w8
+    w12 = w5 * w5
+    w13 = w12 * w6
+    w14 = w9 * w9
+    w15 = w14 * w6
+    w13 = w13 + w15
+    w15 = uwb_closed_form_d[2]
+    w15 = w15 * w15
+    w16 = w4 * w15
+    w17 = uwb_closed_form_anchors[8]
+    w18 = uwb_closed_form_tag[1]
+    w17 = w17 - w18
+    w19 = uwb_closed_form_tag[0]
+    w20 = uwb_closed_form_attitude[0]
+    w21 = np.cos(w20)
+    w21 = w19 * w21
+    w17 = w17 - w21
+    w17 = w17 * w17
+    w15 = w15 - w17
+    w15 = np.abs(w15)
+    w15 = w4 * w15
+    w16 = w16 + w15
+    w15 = -0.5
+    w17 = w15 * w17
+    w16 = w16 + w17
+    w17 = w9 * w16
+    w13 = w13 + w17
+    w17 = uwb_closed_form_d[0]
+    w17 = w17 * w17
+    w22 = w4 * w17
+    w23 = uwb_closed_form_anchors[2]
+    w23 = w23 - w18
+    w23 = w23 - w21
+    w23 = w23 * w23
+    w17 = w17 - w23
+    w17 = np.abs(w17)
+    w17 = w4 * w17
+    w22 = w22 + w17
+    w23 = w15 * w23
+    w22 = w22 + w23
+    w23 = w6 * w22
+    w13 = w13 + w23
+    w23 = w10 * w10
+    w17 = w23 * w9
+    w13 = w13 - w17
+    w17 = w6 * w6
+    w24 = w17 * w9
+    w13 = w13 - w24
+    w9 = w9 * w22
+    w13 = w13 - w9
+    w9 = uwb_closed_form_d[1]
+    w9 = w9 * w9
+    w24 = w4 * w9
+    w25 = uwb_closed_form_anchors[5]
+    w25 = w25 - w18
+    w25 = w25 - w21
+    w25 = w25 * w25
+    w9 = w9 - w25
+    w9 = np.abs(w9)
+    w4 = w4 * w9
+    w24 = w24 + w4
+    w25 = w15 * w25
+    w24 = w24 + w25
+    w6 = w6 * w24
+    w13 = w13 - w6
+    w11 = w11 * w13
+    w3 = w3 + w11
+    w11 = uwb_closed_form_attitude[1]
+    w13 = np.cos(w11)
+    w13 = w19 * w13
+    w20 = np.sin(w20)
+    w13 = w13 * w20
+    w3 = w3 - w13
+    w3 = w2 * w3
+    w0 = w0 + w3
+    uwb_closed_form_position_out[0] = w0
+    w0 = uwb_closed_form_previous[1]
+    w0 = w0 * w1
+    w15 = w15 / w8
+    w12 = w12 * w10
+    w14 = w14 * w10
+    w12 = w12 + w14
+    w16 = w5 * w16
+    w12 = w12 + w16
+    w16 = w10 * w22
+    w12 = w12 + w16
+    w23 = w23 * w5
+    w12 = w12 - w23
+    w17 = w17 * w5
+    w12 = w12 - w17
+    w5 = w5 * w22
+    w12 = w12 - w5
+    w10 = w10 * w24
+    w12 = w12 - w10
+    w15 = w15 * w12
+    w7 = w7 + w15
+    w11 = np.sin(w11)
+    w19 = w19 * w11
+    w19 = w19 * w20
+    w7 = w7 - w19
+    w7 = w2 * w7
+    w0 = w0 + w7
+    uwb_closed_form_position_out[1] = w0
+    uwb_closed_form_fix_out[0] = w2
+    return uwb_closed_form_position_out, uwb_closed_form_fix_out
+
+
+def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newton_anchors, uwb_gauss_newton_tag, uwb_gauss_newton_attitude, uwb_gauss_newton_previous):
+    """Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+
+    Parameters
+    ----------
+    uwb_gauss_newton_d : array_like, shape (4, ...)
+        uwb_gauss_newton input d: dis0, dis1, dis2, dis3
+    uwb_gauss_newton_valid : array_like, shape (4, ...)
+        uwb_gauss_newton input valid: valid0, valid1, valid2, valid3
+    uwb_gauss_newton_anchors : array_like, shape (12, ...)
+        uwb_gauss_newton input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
+    uwb_gauss_newton_tag : array_like, shape (2, ...)
+        uwb_gauss_newton input tag: h_tag, r
+    uwb_gauss_newton_attitude : array_like, shape (2, ...)
+        uwb_gauss_newton input attitude: theta_hat, delta_hat
+    uwb_gauss_newton_previous : array_like, shape (2, ...)
+        uwb_gauss_newton input previous: x_prev, y_prev
+
+    Returns
+    -------
+    uwb_gauss_newton_position : ndarray, shape (2, ...)
+        uwb_gauss_newton output position
+    uwb_gauss_newton_n_valid : ndarray, shape (1, ...)
+        uwb_gauss_newton output n_valid
+    """
+    uwb_gauss_newton_d = np.asarray(uwb_gauss_newton_d, dtype=float)
+    _check(uwb_gauss_newton_d, 4, 'uwb_gauss_newton_d')
+    uwb_gauss_newton_valid = np.asarray(uwb_gauss_newton_valid, dtype=float)
+    _check(uwb_gauss_newton_valid, 4, 'uwb_gauss_newton_valid')
+    uwb_gauss_newton_anchors = np.asarray(uwb_gauss_newton_anchors, dtype=float)
+    _check(uwb_gauss_newton_anchors, 12, 'uwb_gauss_newton_anchors')
+    uwb_gauss_newton_tag = np.asarray(uwb_gauss_newton_tag, dtype=float)
+    _check(uwb_gauss_newton_tag, 2, 'uwb_gauss_newton_tag')
+    uwb_gauss_newton_attitude = np.asarray(uwb_gauss_newton_attitude, dtype=float)
+    _check(uwb_gauss_newton_attitude, 2, 'uwb_gauss_newton_attitude')
+    uwb_gauss_newton_previous = np.asarray(uwb_gauss_newton_previous, dtype=float)
+    _check(uwb_gauss_newton_previous, 2, 'uwb_gauss_newton_previous')
+    _batch = np.broadcast_shapes(uwb_gauss_newton_d.shape[1:], uwb_gauss_newton_valid.shape[1:], uwb_gauss_newton_anchors.shape[1:], uwb_gauss_newton_tag.shape[1:], uwb_gauss_newton_attitude.shape[1:], uwb_gauss_newton_previous.shape[1:])
+    uwb_gauss_newton_position_out = np.empty((2,) + _batch)
+    uwb_gauss_newton_n_valid_out = np.empty((1,) + _batch)
+    w0 = uwb_gauss_newton_previous[0]
+    w1 = uwb_gauss_newton_tag[0]
+    w2 = uwb_gauss_newton_attitude[1]
+    w3 = np.cos(w2)
+    w3 = w1 * w3
+    w4 = uwb_gauss_newton_attitude[0]
+    w5 = np.sin(w4)
+    w3 = w3 * w5
+    w6 = w3 + w0
+    w7 = uwb_gauss_newton_anchors[0]
+    w8 = w6 - w7
+    w9 = uwb_gauss_newton_tag[1]
+    w4 = np.cos(w4)
+    w4 = w1 * w4
+    w9 = w9 + w4
+    w4 = uwb_gauss_newton_anchors[2]
+    w4 = w9 - w4
+    w4 = w4 * w4
+    w10 = w8 * w8
+    w10 = w4 + w10
+    w2 = np.sin(w2)
+    w1 = w1 * w2
+    w1 = w1 * w5
+    w5 = uwb_gauss_newton_previous[1]
+    w2 = w1 + w5
+    w11 = uwb_gauss_newton_anchors[1]
+    w12 = w2 - w11
+    w13 = w12 * w12
+    w10 = w10 + w13
+    w10 = np.sqrt(w10)
+    w8 = w8 / w10
+    w13 = uwb_gauss_newton_valid[0]
+    w14 = w8 * w13
+    w15 = uwb_gauss_newton_d[0]
+    w16 = w15 - w10
+    w14 = w14 * w16
+    w17 = uwb_gauss_newton_anchors[3]
+    w18 = w6 - w17
+    w19 = uwb_gauss_newton_anchors[5]
+    w19 = w9 - w19
+    w19 = w19 * w19
+    w20 = w18 * w18
+    w20 = w19 + w20
+    w21 = uwb_gauss_newton_anchors[4]
+    w22 = w2 - w21
+    w23 = w22 * w22
+    w20 = w20 + w23
+    w20 = np.sqrt(w20)
+    w18 = w18 / w20
+    w23 = uwb_gauss_newton_valid[1]
+    w24 = w18 * w23
+    w25 = uwb_gauss_newton_d[1]
+    w26 = w25 - w20
+    w24 = w24 * w26
+    w14 = w14 + w24
+    w24 = uwb_gauss_newton_anchors[6]
+    w27 = w6 - w24
+    w28 = uwb_gauss_newton_anchors[8]
+    w28 = w9 - w28
+    w28 = w28 * w28
+    w29 = w27 * w27
+    w29 = w28 + w29
+    w30 = uwb_gauss_newton_anchors[7]
+    w31 = w2 - w30
+    w32 = w31 * w31
+    w29 = w29 + w32
+    w29 = np.sqrt(w29)
+    w27 = w27 / w29
+    w32 = uwb_gauss_newton_valid[2]
+    w33 = w27 * w32
+    w34 = uwb_gauss_newton_d[2]
+    w35 = w34 - w29
+    w33 = w33 * w35
+    w14 = w14 + w33
+    w33 = uwb_gauss_newton_anchors[9]
+    w6 = w6 - w33
+    w36 = uwb_gauss_newton_anchors[11]
+    w9 = w9 - w36
+    w9 = w9 * w9
+    w36 = w6 * w6
+    w36 = w9 + w36
+    w37 = uwb_gauss_newton_anchors[10]
+    w2 = w2 - w37
+    w38 = w2 * w2
+    w36 = w36 + w38
+    w36 = np.sqrt(w36)
+    w6 = w6 / w36
+    w38 = uwb_gauss_newton_valid[3]
+    w39 = w6 * w38
+    w40 = uwb_gauss_newton_d[3]
+    w41 = w40 - w36
+    w39 = w39 * w41
+    w14 = w14 + w39
+    w39 = 0.001
+    w12 = w12 / w10
+    w10 = w12 * w12
+    w10 = w13 * w10
+    w10 = w39 + w10
+    w22 = w22 / w20
+    w20 = w22 * w22
+    w20 = w23 * w20
+    w10 = w10 + w20
+    w31 = w31 / w29
+    w29 = w31 * w31
+    w29 = w32 * w29
+    w10 = w10 + w29
+    w2 = w2 / w36
+    w36 = w2 * w2
+    w36 = w38 * w36
+    w10 = w10 + w36
+    w36 = w14 * w10
+    w29 = w8 * w12
+    w29 = w29 * w13
+    w20 = w18 * w22
+    w20 = w20 * w23
+    w29 = w29 + w20
+    w20 = w27 * w31
+    w20 = w20 * w32
+    w29 = w29 + w20
+    w20 = w6 * w2
+    w20 = w20 * w38
+    w29 = w29 + w20
+    w12 = w12 * w13
+    w12 = w12 * w16
+    w22 = w22 * w23
+    w22 = w22 * w26
+    w12 = w12 + w22
+    w31 = w31 * w32
+    w31 = w31 * w35
+    w12 = w12 + w31
+    w2 = w2 * w38
+    w2 = w2 * w41
+    w12 = w12 + w2
+    w2 = w29 * w12
+    w36 = w36 - w2
+    w8 = w8 * w8
+    w8 = w13 * w8
+    w8 = w39 + w8
+    w18 = w18 * w18
+    w18 = w23 * w18
+    w8 = w8 + w18
+    w27 = w27 * w27
+    w27 = w32 * w27
+    w8 = w8 + w27
+    w6 = w6 * w6
+    w6 = w38 * w6
+    w8 = w8 + w6
+    w10 = w8 * w10
+    w6 = w29 * w29
+    w10 = w10 - w6
+    w36 = w36 / w10
+    w0 = w0 + w36
+    w36 = w3 + w0
+    w6 = w36 - w7
+    w27 = w6 * w6
+    w27 = w4 + w27
+    w12 = w12 * w8
+    w29 = w29 * w14
+    w12 = w12 - w29
+    w12 = w12 / w10
+    w5 = w5 + w12
+    w12 = w1 + w5
+    w10 = w12 - w11
+    w29 = w10 * w10
+    w27 = w27 + w29
+    w27 = np.sqrt(w27)
+    w6 = w6 / w27
+    w29 = w6 * w13
+    w14 = w15 - w27
+    w29 = w29 * w14
+    w8 = w36 - w17
+    w18 = w8 * w8
+    w18 = w19 + w18
+    w2 = w12 - w21
+    w41 = w2 * w2
+    w18 = w18 + w41
+    w18 = np.sqrt(w18)
+    w8 = w8 / w18
+    w41 = w8 * w23
+    w31 = w25 - w18
+    w41 = w41 * w31
+    w29 = w29 + w41
+    w41 = w36 - w24
+    w35 = w41 * w41
+    w35 = w28 + w35
+    w22 = w12 - w30
+    w26 = w22 * w22
+    w35 = w35 + w26
+    w35 = np.sqrt(w35)
+    w41 = w41 / w35
+    w26 = w41 * w32
+    w16 = w34 - w35
+    w26 = w26 * w16
+    w29 = w29 + w26
+    w36 = w36 - w33
+    w26 = w36 * w36
+    w26 = w9 + w26
+    w12 = w12 - w37
+    w20 = w12 * w12
+    w26 = w26 + w20
+    w26 = np.sqrt(w26)
+    w36 = w36 / w26
+    w20 = w36 * w38
+    w42 = w40 - w26
+    w20 = w20 * w42
+    w29 = w29 + w20
+    w10 = w10 / w27
+    w27 = w10 * w10
+    w27 = w13 * w27
+    w27 = w39 + w27
+    w2 = w2 / w18
+    w18 = w2 * w2
+    w18 = w23 * w18
+    w27 = w27 + w18
+    w22 = w22 / w35
+    w35 = w22 * w22
+    w35 = w32 * w35
+    w27 = w27 + w35
+    w12 = w12 / w26
+    w26 = w12 * w12
+    w26 = w38 * w26
+    w27 = w27 + w26
+    w26 = w29 * w27
+    w35 = w6 * w10
+    w35 = w35 * w13
+    w18 = w8 * w2
+    w18 = w18 * w23
+    w35 = w35 + w18
+    w18 = w41 * w22
+    w18 = w18 * w32
+    w35 = w35 + w18
+    w18 = w36 * w12
+    w18 = w18 * w38
+    w35 = w35 + w18
+    w10 = w10 * w13
+    w10 = w10 * w14
+    w2 = w2 * w23
+    w2 = w2 * w31
+    w10 = w10 + w2
+    w22 = w22 * w32
+    w22 = w22 * w16
+    w10 = w10 + w22
+    w12 = w12 * w38
+    w12 = w12 * w42
+    w10 = w10 + w12
+    w12 = w35 * w10
+    w26 = w26 - w12
+    w6 = w6 * w6
+    w6 = w13 * w6
+    w6 = w39 + w6
+    w8 = w8 * w8
+    w8 = w23 * w8
+    w6 = w6 + w8
+    w41 = w41 * w41
+    w41 = w32 * w41
+    w6 = w6 + w41
+    w36 = w36 * w36
+    w36 = w38 * w36
+    w6 = w6 + w36
+    w27 = w6 * w27
+    w36 = w35 * w35
+    w27 = w27 - w36
+    w26 = w26 / w27
+    w0 = w0 + w26
+    w3 = w3 + w0
+    w7 = w3 - w7
+    w26 = w7 * w7
+    w4 = w4 + w26
+    w10 = w10 * w6
+    w35 = w35 * w29
+    w10 = w10 - w35
+    w10 = w10 / w27
+    w5 = w5 + w10
+    w1 = w1 + w5
+    w11 = w1 - w11
+    w10 = w11 * w11
+    w4 = w4 + w10
+    w4 = np.sqrt(w4)
+    w7 = w7 / w4
+    w10 = w7 * w13
+    w15 = w15 - w4
+    w10 = w10 * w15
+    w17 = w3 - w17
+    w27 = w17 * w17
+    w19 = w19 + w27
+    w21 = w1 - w21
+    w27 = w21 * w21
+    w19 = w19 + w27
+    w19 = np.sqrt(w19)
+    w17 = w17 / w19
+    w27 = w17 * w23
+    w25 = w25 - w19
+    w27 = w27 * w25
+    w10 = w10 + w27
+    w24 = w3 - w24
+    w27 = w24 * w24
+    w28 = w28 + w27
+    w30 = w1 - w30
+    w27 = w30 * w30
+    w28 = w28 + w27
+    w28 = np.sqrt(w28)
+    w24 = w24 / w28
+    w27 = w24 * w32
+    w34 = w34 - w28
+    w27 = w27 * w34
+    w10 = w10 + w27
+    w3 = w3 - w33
+    w33 = w3 * w3
+    w9 = w9 + w33
+    w1 = w1 - w37
+    w37 = w1 * w1
+    w9 = w9 + w37
+    w9 = np.sqrt(w9)
+    w3 = w3 / w9
+    w37 = w3 * w38
+    w40 = w40 - w9
+    w37 = w37 * w40
+    w10 = w10 + w37
+    w11 = w11 / w4
+    w4 = w11 * w11
+    w4 = w13 * w4
+    w4 = w39 + w4
+    w21 = w21 / w19
+    w19 = w21 * w21
+    w19 = w23 * w19
+    w4 = w4 + w19
+    w30 = w30 / w28
+    w28 = w30 * w30
+    w28 = w32 * w28
+    w4 = w4 + w28
+    w1 = w1 / w9
+    w9 = w1 * w1
+    w9 = w38 * w9
+    w4 = w4 + w9
+    w9 = w10 * w4
+    w28 = w7 * w11
+    w28 = w28 * w13
+    w19 = w17 * w21
+    w19 = w19 * w23
+    w28 = w28 + w19
+    w19 = w24 * w30
+    w19 = w19 * w32
+    w28 = w28 + w19
+    w19 = w3 * w1
+    w19 = w19 * w38
+    w28 = w28 + w19
+    w11 = w11 * w13
+    w11 = w11 * w15
+    w21 = w21 * w23
+    w21 = w21 * w25
+    w11 = w11 + w21
+    w30 = w30 * w32
+    w30 = w30 * w34
+    w11 = w11 + w30
+    w1 = w1 * w38
+    w1 = w1 * w40
+    w11 = w11 + w1
+    w1 = w28 * w11
+    w9 = w9 - w1
+    w7 = w7 * w7
+    w7 = w13 * w7
+    w39 = w39 + w7
+    w17 = w17 * w17
+    w17 = w23 * w17
+    w39 = w39 + w17
+    w24 = w24 * w24
+    w24 = w32 * w24
+    w39 = w39 + w24
+    w3 = w3 * w3
+    w3 = w38 * w3
+    w39 = w39 + w3
+    w4 = w39 * w4
+    w3 = w28 * w28
+    w4 = w4 - w3
+    w9 = w9 / w4
+    w0 = w0 + w9
+    uwb_gauss_newton_position_out[0] = w0
+    w11 = w11 * w39
+    w28 = w28 * w10
+    w11 = w11 - w28
+    w11 = w11 / w4
+    w5 = w5 + w11
+    uwb_gauss_newton_position_out[1] = w5
+    w13 = w13 + w23
+    w13 = w13 + w32
+    w13 = w13 + w38
+    uwb_gauss_newton_n_valid_out[0] = w13
+    return uwb_gauss_newton_position_out, uwb_gauss_newton_n_valid_out
+
+
+def tilt_complementary(tilt_complementary_state, tilt_complementary_imu, tilt_complementary_k):
+    """Complementary filter of Fig. 13: theta_k = a (theta_{k-1} + dt gyro_y) + (1 - a) theta_acc with theta_acc = atan2(-acc_x, acc_z) and a = tau / (tau + dt), tau = 1 / (2 pi f_c) for the crossover f_c; a = 1 while acc_valid = 0.
+
+    Parameters
+    ----------
+    tilt_complementary_state : array_like, shape (1, ...)
+        tilt_complementary input state: theta_prev
+    tilt_complementary_imu : array_like, shape (4, ...)
+        tilt_complementary input imu: gyro_y, acc_x, acc_z, acc_valid
+    tilt_complementary_k : array_like, shape (2, ...)
+        tilt_complementary input k: tau, dt
+
+    Returns
+    -------
+    tilt_complementary_theta : ndarray, shape (1, ...)
+        tilt_complementary output theta
+    tilt_complementary_theta_acc : ndarray, shape (1, ...)
+        tilt_complementary output theta_acc
+    """
+    tilt_complementary_state = np.asarray(tilt_complementary_state, dtype=float)
+    _check(tilt_complementary_state, 1, 'tilt_complementary_state')
+    tilt_complementary_imu = np.asarray(tilt_complementary_imu, dtype=float)
+    _check(tilt_complementary_imu, 4, 'tilt_complementary_imu')
+    tilt_complementary_k = np.asarray(tilt_complementary_k, dtype=float)
+    _check(tilt_complementary_k, 2, 'tilt_complementary_k')
+    _batch = np.broadcast_shapes(tilt_complementary_state.shape[1:], tilt_complementary_imu.shape[1:], tilt_complementary_k.shape[1:])
+    tilt_complementary_theta_out = np.empty((1,) + _batch)
+    tilt_complementary_theta_acc_out = np.empty((1,) + _batch)
+    w0 = tilt_complementary_imu[3]
+    w1 = tilt_complementary_k[0]
+    w2 = w0 * w1
+    w3 = tilt_complementary_k[1]
+    w1 = w3 + w1
+    w2 = w2 / w1
+    w1 = w0 - w2
+    w4 = tilt_complementary_imu[1]
+    w4 = -w4
+    w5 = tilt_complementary_imu[2]
+    w4 = np.arctan2(w4, w5)
+    w1 = w1 * w4
+    w5 = tilt_complementary_state[0]
+    w6 = tilt_complementary_imu[0]
+    w6 = w6 * w3
+    w5 = w5 + w6
+    w6 = 1.0
+    w6 = w6 - w0
+    w6 = w6 + w2
+    w5 = w5 * w6
+    w1 = w1 + w5
+    tilt_complementary_theta_out[0] = w1
+    tilt_complementary_theta_acc_out[0] = w4
+    return tilt_complementary_theta_out, tilt_complementary_theta_acc_out
+
+
+def tilt_kalman(tilt_kalman_state, tilt_kalman_imu, tilt_kalman_k):
+    """Kalman filter for (theta, gyro bias b): predict theta + dt (gyro_y - b), P <- F P F^T + Q dt with F = [[1, -dt], [0, 1]], Q = diag(q_theta, q_bias); update with theta_acc = atan2(-acc_x, acc_z), variance r_acc, unless acc_valid = 0. theta_dot = gyro_y - b.
+
+    Parameters
+    ----------
+    tilt_kalman_state : array_like, shape (5, ...)
+        tilt_kalman input state: theta_prev, bias_prev, P_tt, P_tb, P_bb
+    tilt_kalman_imu : array_like, shape (4, ...)
+        tilt_kalman input imu: gyro_y, acc_x, acc_z, acc_valid
+    tilt_kalman_k : array_like, shape (4, ...)
+        tilt_kalman input k: dt, q_theta, q_bias, r_acc
+
+    Returns
+    -------
+    tilt_kalman_state_out : ndarray, shape (5, ...)
+        tilt_kalman output state
+    tilt_kalman_theta_dot : ndarray, shape (1, ...)
+        tilt_kalman output theta_dot
+    """
+    tilt_kalman_state = np.asarray(tilt_kalman_state, dtype=float)
+    _check(tilt_kalman_state, 5, 'tilt_kalman_state')
+    tilt_kalman_imu = np.asarray(tilt_kalman_imu, dtype=float)
+    _check(tilt_kalman_imu, 4, 'tilt_kalman_imu')
+    tilt_kalman_k = np.asarray(tilt_kalman_k, dtype=float)
+    _check(tilt_kalman_k, 4, 'tilt_kalman_k')
+    _batch = np.broadcast_shapes(tilt_kalman_state.shape[1:], tilt_kalman_imu.shape[1:], tilt_kalman_k.shape[1:])
+    tilt_kalman_state_out_out = np.empty((5,) + _batch)
+    tilt_kalman_theta_dot_out = np.empty((1,) + _batch)
+    w0 = tilt_kalman_state[0]
+    w1 = tilt_kalman_k[0]
+    w2 = tilt_kalman_imu[0]
+    w3 = tilt_kalman_state[1]
+    w2 = w2 - w3
+    w4 = w1 * w2
+    w0 = w0 + w4
+    w4 = tilt_kalman_imu[3]
+    w5 = tilt_kalman_state[2]
+    w6 = tilt_kalman_k[3]
+    w6 = w5 + w6
+    w7 = tilt_kalman_state[4]
+    w8 = w1 * w1
+    w8 = w7 * w8
+    w6 = w6 + w8
+    w9 = tilt_kalman_k[1]
+    w9 = w1 * w9
+    w6 = w6 + w9
+    w10 = -2.0
+    w11 = tilt_kalman_state[3]
+    w10 = w10 * w11
+    w10 = w10 * w1
+    w6 = w6 + w10
+    w12 = w4 / w6
+    w13 = tilt_kalman_imu[1]
+    w13 = -w13
+    w14 = tilt_kalman_imu[2]
+    w13 = np.arctan2(w13, w14)
+    w13 = w13 - w0
+    w14 = w12 * w13
+    w5 = w5 + w8
+    w5 = w5 + w9
+    w5 = w5 + w10
+    w14 = w14 * w5
+    w0 = w0 + w14
+    tilt_kalman_state_out_out[0] = w0
+    w0 = w7 * w1
+    w11 = w11 - w0
+    w12 = w12 * w11
+    w13 = w12 * w13
+    w3 = w3 + w13
+    tilt_kalman_state_out_out[1] = w3
+    w3 = w5 * w5
+    w3 = w4 * w3
+    w3 = w3 / w6
+    w3 = w5 - w3
+    tilt_kalman_state_out_out[2] = w3
+    w12 = w12 * w5
+    w12 = w11 - w12
+    tilt_kalman_state_out_out[3] = w12
+    w12 = tilt_kalman_k[2]
+    w1 = w1 * w12
+    w7 = w7 + w1
+    w11 = w11 * w11
+    w4 = w4 * w11
+    w4 = w4 / w6
+    w7 = w7 - w4
+    tilt_kalman_state_out_out[4] = w7
+    w2 = w2 - w13
+    tilt_kalman_theta_dot_out[0] = w2
+    return tilt_kalman_state_out_out, tilt_kalman_theta_dot_out
+
+
+def encoder_odometry(encoder_odometry_counts, encoder_odometry_origin, encoder_odometry_state, encoder_odometry_tilt, encoder_odometry_k, encoder_odometry_p):
+    """Odometry: the encoders give the wheel angles relative to the body phi = 2 pi counts / cpr, the wheels' absolute angles are phi + theta; x_v = x_v0 + r ((phi_l + phi_r) / 2 + theta - theta_0), delta = delta_0 + r (phi_r - phi_l) / D (from the counts at the start); v_raw = r ((dphi_l + dphi_r) / (2 dt) + theta_dot), omega_raw = r (dphi_r - dphi_l) / (D dt) over the last period, and v, omega their first-order filters of time constant tau_v.
+
+    Parameters
+    ----------
+    encoder_odometry_counts : array_like, shape (4, ...)
+        encoder_odometry input counts: counts_l, counts_r, counts_l_prev, counts_r_prev
+    encoder_odometry_origin : array_like, shape (5, ...)
+        encoder_odometry input origin: counts_l0, counts_r0, theta_0, x_v0, delta_0
+    encoder_odometry_state : array_like, shape (2, ...)
+        encoder_odometry input state: v_prev, omega_prev
+    encoder_odometry_tilt : array_like, shape (2, ...)
+        encoder_odometry input tilt: theta_hat, theta_dot_hat
+    encoder_odometry_k : array_like, shape (3, ...)
+        encoder_odometry input k: cpr, dt, tau_v
+    encoder_odometry_p : array_like, shape (2, ...)
+        encoder_odometry input p: r, D
+
+    Returns
+    -------
+    encoder_odometry_odometry : ndarray, shape (6, ...)
+        encoder_odometry output odometry
+    """
+    encoder_odometry_counts = np.asarray(encoder_odometry_counts, dtype=float)
+    _check(encoder_odometry_counts, 4, 'encoder_odometry_counts')
+    encoder_odometry_origin = np.asarray(encoder_odometry_origin, dtype=float)
+    _check(encoder_odometry_origin, 5, 'encoder_odometry_origin')
+    encoder_odometry_state = np.asarray(encoder_odometry_state, dtype=float)
+    _check(encoder_odometry_state, 2, 'encoder_odometry_state')
+    encoder_odometry_tilt = np.asarray(encoder_odometry_tilt, dtype=float)
+    _check(encoder_odometry_tilt, 2, 'encoder_odometry_tilt')
+    encoder_odometry_k = np.asarray(encoder_odometry_k, dtype=float)
+    _check(encoder_odometry_k, 3, 'encoder_odometry_k')
+    encoder_odometry_p = np.asarray(encoder_odometry_p, dtype=float)
+    _check(encoder_odometry_p, 2, 'encoder_odometry_p')
+    _batch = np.broadcast_shapes(encoder_odometry_counts.shape[1:], encoder_odometry_origin.shape[1:], encoder_odometry_state.shape[1:], encoder_odometry_tilt.shape[1:], encoder_odometry_k.shape[1:], encoder_odometry_p.shape[1:])
+    encoder_odometry_odometry_out = np.empty((6,) + _batch)
+    w0 = encoder_odometry_origin[3]
+    w1 = encoder_odometry_p[0]
+    w2 = encoder_odometry_tilt[0]
+    w3 = encoder_odometry_origin[2]
+    w2 = w2 - w3
+    w3 = 3.141592653589793
+    w4 = encoder_odometry_k[0]
+    w3 = w3 / w4
+    w5 = encoder_odometry_counts[0]
+    w6 = encoder_odometry_origin[0]
+    w6 = w5 - w6
+    w7 = w3 * w6
+    w2 = w2 + w7
+    w7 = encoder_odometry_counts[1]
+    w8 = encoder_odometry_origin[1]
+    w8 = w7 - w8
+    w3 = w3 * w8
+    w2 = w2 + w3
+    w2 = w1 * w2
+    w0 = w0 + w2
+    encoder_odometry_odometry_out[0] = w0
+    w0 = encoder_odometry_origin[4]
+    w2 = encoder_odometry_p[1]
+    w2 = w1 / w2
+    w3 = -6.283185307179586
+    w3 = w3 / w4
+    w6 = w3 * w6
+    w9 = 6.283185307179586
+    w9 = w9 / w4
+    w8 = w9 * w8
+    w6 = w6 + w8
+    w6 = w2 * w6
+    w0 = w0 + w6
+    encoder_odometry_odometry_out[1] = w0
+    w0 = encoder_odometry_state[0]
+    w6 = encoder_odometry_k[1]
+    w8 = encoder_odometry_k[2]
+    w8 = w6 + w8
+    w8 = w6 / w8
+    w4 = encoder_odometry_tilt[1]
+    w10 = 0.5
+    w10 = w10 / w6
+    w11 = encoder_odometry_counts[2]
+    w5 = w5 - w11
+    w11 = w9 * w5
+    w12 = encoder_odometry_counts[3]
+    w7 = w7 - w12
+    w9 = w9 * w7
+    w11 = w11 + w9
+    w10 = w10 * w11
+    w4 = w4 + w10
+    w1 = w1 * w4
+    w4 = w1 - w0
+    w4 = w8 * w4
+    w0 = w0 + w4
+    encoder_odometry_odometry_out[2] = w0
+    w0 = encoder_odometry_state[1]
+    w2 = w2 / w6
+    w3 = w3 * w5
+    w3 = w3 + w9
+    w2 = w2 * w3
+    w3 = w2 - w0
+    w8 = w8 * w3
+    w0 = w0 + w8
+    encoder_odometry_odometry_out[3] = w0
+    encoder_odometry_odometry_out[4] = w1
+    encoder_odometry_odometry_out[5] = w2
+    return encoder_odometry_odometry_out
+
+
+def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, ekf_encoders, ekf_k):
+    """EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+
+    Parameters
+    ----------
+    ekf_state : array_like, shape (14, ...)
+        ekf input state: x_hat, y_hat, delta_hat, v_hat, P00, P01, P02, P03, P11, P12, P13, P22, P23, P33
+    ekf_d : array_like, shape (4, ...)
+        ekf input d: dis0, dis1, dis2, dis3
+    ekf_valid : array_like, shape (4, ...)
+        ekf input valid: valid0, valid1, valid2, valid3
+    ekf_anchors : array_like, shape (12, ...)
+        ekf input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
+    ekf_tag : array_like, shape (2, ...)
+        ekf input tag: h_tag, r
+    ekf_tilt : array_like, shape (1, ...)
+        ekf input tilt: theta_hat
+    ekf_gyro : array_like, shape (3, ...)
+        ekf input gyro: gyro_x, gyro_z, gyro_valid
+    ekf_encoders : array_like, shape (3, ...)
+        ekf input encoders: v_enc, omega_enc, enc_valid
+    ekf_k : array_like, shape (7, ...)
+        ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range
+
+    Returns
+    -------
+    ekf_state_out : ndarray, shape (14, ...)
+        ekf output state
+    ekf_omega : ndarray, shape (1, ...)
+        ekf output omega
+    """
+    ekf_state = np.asarray(ekf_state, dtype=float)
+    _check(ekf_state, 14, 'ekf_state')
+    ekf_d = np.asarray(ekf_d, dtype=float)
+    _check(ekf_d, 4, 'ekf_d')
+    ekf_valid = np.asarray(ekf_valid, dtype=float)
+    _check(ekf_valid, 4, 'ekf_valid')
+    ekf_anchors = np.asarray(ekf_anchors, dtype=float)
+    _check(ekf_anchors, 12, 'ekf_anchors')
+    ekf_tag = np.asarray(ekf_tag, dtype=float)
+    _check(ekf_tag, 2, 'ekf_tag')
+    ekf_tilt = np.asarray(ekf_tilt, dtype=float)
+    _check(ekf_tilt, 1, 'ekf_tilt')
+    ekf_gyro = np.asarray(ekf_gyro, dtype=float)
+    _check(ekf_gyro, 3, 'ekf_gyro')
+    ekf_encoders = np.asarray(ekf_encoders, dtype=float)
+    _check(ekf_encoders, 3, 'ekf_encoders')
+    ekf_k = np.asarray(ekf_k, dtype=float)
+    _check(ekf_k, 7, 'ekf_k')
+    _batch = np.broadcast_shapes(ekf_state.shape[1:], ekf_d.shape[1:], ekf_valid.shape[1:], ekf_anchors.shape[1:], ekf_tag.shape[1:], ekf_tilt.shape[1:], ekf_gyro.shape[1:], ekf_encoders.shape[1:], ekf_k.shape[1:])
+    ekf_state_out_out = np.empty((14,) + _batch)
+    ekf_omega_out = np.empty((1,) + _batch)
+    w0 = ekf_state[0]
+    w1 = ekf_state[2]
+    w2 = 0.5
+    w3 = ekf_encoders[2]
+    w4 = ekf_encoders[1]
+    w4 = w3 * w4
+    w5 = ekf_k[4]
+    w4 = w4 / w5
+    w6 = ekf_gyro[2]
+    w7 = ekf_k[3]
+    w7 = w6 / w7
+    w8 = ekf_gyro[1]
+    w9 = ekf_tilt[0]
+    w10 = np.cos(w9)
+    w8 = w8 * w10
+    w11 = ekf_gyro[0]
+    w9 = np.sin(w9)
+    w11 = w11 * w9
+    w8 = w8 - w11
+    w8 = w7 * w8
+    w4 = w4 + w8
+    w5 = w3 / w5
+    w5 = w5 + w7
+    w7 = 1.0
+    w8 = w7 - w3
+    w6 = w7 - w6
+    w8 = w8 * w6
+    w5 = w5 + w8
+    w4 = w4 / w5
+    w6 = w2 * w4
+    w11 = ekf_k[0]
+    w6 = w6 * w11
+    w6 = w1 + w6
+    w12 = np.cos(w6)
+    w13 = ekf_state[3]
+    w14 = w12 * w13
+    w14 = w14 * w11
+    w0 = w0 + w14
+    w15 = ekf_state[7]
+    w16 = ekf_state[13]
+    w17 = w16 * w12
+    w17 = w17 * w11
+    w17 = w15 + w17
+    w18 = ekf_state[12]
+    w6 = np.sin(w6)
+    w19 = w18 * w6
+    w20 = w19 * w13
+    w20 = w20 * w11
+    w17 = w17 - w20
+    w20 = w3 * w17
+    w21 = ekf_k[2]
+    w21 = w11 * w21
+    w21 = w16 + w21
+    w22 = ekf_k[5]
+    w22 = w21 + w22
+    w23 = w20 / w22
+    w24 = ekf_encoders[0]
+    w24 = w24 - w13
+    w23 = w23 * w24
+    w0 = w0 + w23
+    w23 = ekf_valid[0]
+    w25 = ekf_k[6]
+    w26 = ekf_tag[0]
+    w9 = w26 * w9
+    w27 = w4 * w11
+    w1 = w1 + w27
+    w27 = w3 * w18
+    w28 = w27 / w22
+    w28 = w28 * w24
+    w1 = w1 + w28
+    w28 = np.cos(w1)
+    w28 = w9 * w28
+    w29 = w0 + w28
+    w30 = ekf_anchors[0]
+    w29 = w29 - w30
+    w30 = ekf_tag[1]
+    w26 = w26 * w10
+    w30 = w30 + w26
+    w26 = ekf_anchors[2]
+    w26 = w30 - w26
+    w26 = w26 * w26
+    w10 = w29 * w29
+    w26 = w26 + w10
+    w10 = ekf_state[1]
+    w31 = w6 * w13
+    w31 = w31 * w11
+    w10 = w10 + w31
+    w32 = ekf_state[10]
+    w16 = w16 * w6
+    w16 = w16 * w11
+    w16 = w32 + w16
+    w33 = w18 * w12
+    w34 = w33 * w13
+    w34 = w34 * w11
+    w16 = w16 + w34
+    w34 = w3 * w16
+    w35 = w34 / w22
+    w35 = w35 * w24
+    w10 = w10 + w35
+    w35 = np.sin(w1)
+    w35 = w9 * w35
+    w36 = w10 + w35
+    w37 = ekf_anchors[1]
+    w36 = w36 - w37
+    w37 = w36 * w36
+    w26 = w26 + w37
+    w26 = np.sqrt(w26)
+    w29 = w29 / w26
+    w37 = ekf_state[4]
+    w38 = ekf_k[1]
+    w38 = w11 * w38
+    w37 = w37 + w38
+    w15 = w15 * w12
+    w15 = w15 * w11
+    w37 = w37 + w15
+    w15 = w12 * w11
+    w15 = w15 * w17
+    w37 = w37 + w15
+    w15 = ekf_state[6]
+    w39 = w15 * w6
+    w39 = w39 * w13
+    w39 = w39 * w11
+    w37 = w37 - w39
+    w33 = w33 * w11
+    w15 = w15 + w33
+    w33 = ekf_state[11]
+    w39 = w33 * w6
+    w39 = w39 * w13
+    w39 = w39 * w11
+    w15 = w15 - w39
+    w31 = w31 * w15
+    w37 = w37 - w31
+    w31 = 0.25
+    w7 = w7 - w8
+    w7 = w7 / w5
+    w7 = w7 + w8
+    w31 = w31 * w7
+    w8 = w6 * w6
+    w8 = w31 * w8
+    w5 = w13 * w13
+    w8 = w8 * w5
+    w39 = w11 * w11
+    w40 = w39 * w39
+    w8 = w8 * w40
+    w37 = w37 + w8
+    w8 = w17 * w17
+    w8 = w3 * w8
+    w8 = w8 / w22
+    w37 = w37 - w8
+    w8 = w37 * w29
+    w41 = ekf_state[5]
+    w42 = w32 * w12
+    w42 = w42 * w11
+    w41 = w41 + w42
+    w42 = w6 * w11
+    w43 = w42 * w17
+    w41 = w41 + w43
+    w43 = w14 * w15
+    w41 = w41 + w43
+    w43 = ekf_state[9]
+    w44 = w43 * w6
+    w44 = w44 * w13
+    w44 = w44 * w11
+    w41 = w41 - w44
+    w44 = -0.25
+    w44 = w44 * w12
+    w44 = w44 * w6
+    w44 = w44 * w7
+    w44 = w44 * w5
+    w44 = w44 * w40
+    w41 = w41 + w44
+    w44 = w20 * w16
+    w44 = w44 / w22
+    w41 = w41 - w44
+    w36 = w36 / w26
+    w44 = w41 * w36
+    w8 = w8 + w44
+    w44 = -0.5
+    w44 = w44 * w6
+    w44 = w44 * w13
+    w44 = w44 * w7
+    w45 = w11 * w39
+    w44 = w44 * w45
+    w15 = w15 + w44
+    w44 = w20 * w18
+    w44 = w44 / w22
+    w15 = w15 - w44
+    w28 = w28 * w36
+    w35 = w35 * w29
+    w28 = w28 - w35
+    w35 = w15 * w28
+    w8 = w8 + w35
+    w35 = w29 * w8
+    w35 = w25 + w35
+    w44 = w41 * w29
+    w46 = ekf_state[8]
+    w46 = w46 + w38
+    w32 = w32 * w6
+    w32 = w32 * w11
+    w46 = w46 + w32
+    w42 = w42 * w16
+    w46 = w46 + w42
+    w42 = w43 * w12
+    w42 = w42 * w13
+    w42 = w42 * w11
+    w46 = w46 + w42
+    w19 = w19 * w11
+    w43 = w43 + w19
+    w19 = w33 * w12
+    w19 = w19 * w13
+    w19 = w19 * w11
+    w43 = w43 + w19
+    w14 = w14 * w43
+    w46 = w46 + w14
+    w14 = w12 * w12
+    w31 = w31 * w14
+    w31 = w31 * w5
+    w31 = w31 * w40
+    w46 = w46 + w31
+    w31 = w16 * w16
+    w31 = w3 * w31
+    w31 = w31 / w22
+    w46 = w46 - w31
+    w31 = w46 * w36
+    w44 = w44 + w31
+    w2 = w2 * w12
+    w2 = w2 * w13
+    w2 = w2 * w7
+    w2 = w2 * w45
+    w43 = w43 + w2
+    w2 = w34 * w18
+    w2 = w2 / w22
+    w43 = w43 - w2
+    w2 = w43 * w28
+    w44 = w44 + w2
+    w2 = w36 * w44
+    w35 = w35 + w2
+    w2 = w15 * w29
+    w45 = w43 * w36
+    w2 = w2 + w45
+    w7 = w7 * w39
+    w33 = w33 + w7
+    w7 = w18 * w18
+    w7 = w3 * w7
+    w7 = w7 / w22
+    w33 = w33 - w7
+    w7 = w33 * w28
+    w2 = w2 + w7
+    w7 = w28 * w2
+    w35 = w35 + w7
+    w7 = w23 / w35
+    w39 = ekf_d[0]
+    w39 = w39 - w26
+    w39 = w7 * w39
+    w26 = w39 * w8
+    w0 = w0 + w26
+    w26 = ekf_valid[1]
+    w45 = w39 * w2
+    w1 = w1 + w45
+    w45 = np.cos(w1)
+    w45 = w9 * w45
+    w12 = w0 + w45
+    w31 = ekf_anchors[3]
+    w12 = w12 - w31
+    w31 = ekf_anchors[5]
+    w31 = w30 - w31
+    w31 = w31 * w31
+    w40 = w12 * w12
+    w31 = w31 + w40
+    w40 = w39 * w44
+    w10 = w10 + w40
+    w40 = np.sin(w1)
+    w40 = w9 * w40
+    w5 = w10 + w40
+    w14 = ekf_anchors[4]
+    w5 = w5 - w14
+    w14 = w5 * w5
+    w31 = w31 + w14
+    w31 = np.sqrt(w31)
+    w12 = w12 / w31
+    w14 = w8 * w8
+    w14 = w23 * w14
+    w14 = w14 / w35
+    w37 = w37 - w14
+    w14 = w37 * w12
+    w8 = w7 * w8
+    w19 = w8 * w44
+    w41 = w41 - w19
+    w5 = w5 / w31
+    w19 = w41 * w5
+    w14 = w14 + w19
+    w19 = w8 * w2
+    w15 = w15 - w19
+    w45 = w45 * w5
+    w40 = w40 * w12
+    w45 = w45 - w40
+    w40 = w15 * w45
+    w14 = w14 + w40
+    w40 = w12 * w14
+    w40 = w25 + w40
+    w19 = w41 * w12
+    w11 = w44 * w44
+    w11 = w23 * w11
+    w11 = w11 / w35
+    w46 = w46 - w11
+    w11 = w46 * w5
+    w19 = w19 + w11
+    w44 = w7 * w44
+    w11 = w44 * w2
+    w43 = w43 - w11
+    w11 = w43 * w45
+    w19 = w19 + w11
+    w11 = w5 * w19
+    w40 = w40 + w11
+    w11 = w15 * w12
+    w42 = w43 * w5
+    w11 = w11 + w42
+    w42 = w2 * w2
+    w42 = w23 * w42
+    w42 = w42 / w35
+    w33 = w33 - w42
+    w42 = w33 * w45
+    w11 = w11 + w42
+    w42 = w45 * w11
+    w40 = w40 + w42
+    w42 = w26 / w40
+    w32 = ekf_d[1]
+    w32 = w32 - w31
+    w32 = w42 * w32
+    w31 = w32 * w14
+    w0 = w0 + w31
+    w31 = ekf_valid[2]
+    w6 = w32 * w11
+    w1 = w1 + w6
+    w6 = np.cos(w1)
+    w6 = w9 * w6
+    w38 = w0 + w6
+    w47 = ekf_anchors[6]
+    w38 = w38 - w47
+    w47 = ekf_anchors[8]
+    w47 = w30 - w47
+    w47 = w47 * w47
+    w48 = w38 * w38
+    w47 = w47 + w48
+    w48 = w32 * w19
+    w10 = w10 + w48
+    w48 = np.sin(w1)
+    w48 = w9 * w48
+    w49 = w10 + w48
+    w50 = ekf_anchors[7]
+    w49 = w49 - w50
+    w50 = w49 * w49
+    w47 = w47 + w50
+    w47 = np.sqrt(w47)
+    w38 = w38 / w47
+    w50 = w14 * w14
+    w50 = w26 * w50
+    w50 = w50 / w40
+    w37 = w37 - w50
+    w50 = w37 * w38
+    w14 = w42 * w14
+    w51 = w14 * w19
+    w41 = w41 - w51
+    w49 = w49 / w47
+    w51 = w41 * w49
+    w50 = w50 + w51
+    w51 = w14 * w11
+    w15 = w15 - w51
+    w6 = w6 * w49
+    w48 = w48 * w38
+    w6 = w6 - w48
+    w48 = w15 * w6
+    w50 = w50 + w48
+    w48 = w38 * w50
+    w48 = w25 + w48
+    w51 = w41 * w38
+    w52 = w19 * w19
+    w52 = w26 * w52
+    w52 = w52 / w40
+    w46 = w46 - w52
+    w52 = w46 * w49
+    w51 = w51 + w52
+    w19 = w42 * w19
+    w52 = w19 * w11
+    w43 = w43 - w52
+    w52 = w43 * w6
+    w51 = w51 + w52
+    w52 = w49 * w51
+    w48 = w48 + w52
+    w52 = w15 * w38
+    w53 = w43 * w49
+    w52 = w52 + w53
+    w53 = w11 * w11
+    w53 = w26 * w53
+    w53 = w53 / w40
+    w33 = w33 - w53
+    w53 = w33 * w6
+    w52 = w52 + w53
+    w53 = w6 * w52
+    w48 = w48 + w53
+    w53 = w31 / w48
+    w54 = ekf_d[2]
+    w54 = w54 - w47
+    w54 = w53 * w54
+    w47 = w54 * w50
+    w0 = w0 + w47
+    w47 = ekf_valid[3]
+    w55 = w54 * w52
+    w1 = w1 + w55
+    w55 = np.cos(w1)
+    w55 = w9 * w55
+    w56 = w0 + w55
+    w57 = ekf_anchors[9]
+    w56 = w56 - w57
+    w57 = ekf_anchors[11]
+    w30 = w30 - w57
+    w30 = w30 * w30
+    w57 = w56 * w56
+    w30 = w30 + w57
+    w57 = w54 * w51
+    w10 = w10 + w57
+    w57 = np.sin(w1)
+    w9 = w9 * w57
+    w57 = w10 + w9
+    w58 = ekf_anchors[10]
+    w57 = w57 - w58
+    w58 = w57 * w57
+    w30 = w30 + w58
+    w30 = np.sqrt(w30)
+    w56 = w56 / w30
+    w58 = w50 * w50
+    w58 = w31 * w58
+    w58 = w58 / w48
+    w37 = w37 - w58
+    w58 = w37 * w56
+    w50 = w53 * w50
+    w59 = w50 * w51
+    w41 = w41 - w59
+    w57 = w57 / w30
+    w59 = w41 * w57
+    w58 = w58 + w59
+    w59 = w50 * w52
+    w15 = w15 - w59
+    w55 = w55 * w57
+    w9 = w9 * w56
+    w55 = w55 - w9
+    w9 = w15 * w55
+    w58 = w58 + w9
+    w9 = w56 * w58
+    w25 = w25 + w9
+    w9 = w41 * w56
+    w59 = w51 * w51
+    w59 = w31 * w59
+    w59 = w59 / w48
+    w46 = w46 - w59
+    w59 = w46 * w57
+    w9 = w9 + w59
+    w51 = w53 * w51
+    w59 = w51 * w52
+    w43 = w43 - w59
+    w59 = w43 * w55
+    w9 = w9 + w59
+    w59 = w57 * w9
+    w25 = w25 + w59
+    w59 = w15 * w56
+    w60 = w43 * w57
+    w59 = w59 + w60
+    w60 = w52 * w52
+    w60 = w31 * w60
+    w60 = w60 / w48
+    w33 = w33 - w60
+    w60 = w33 * w55
+    w59 = w59 + w60
+    w60 = w55 * w59
+    w25 = w25 + w60
+    w60 = w47 / w25
+    w61 = ekf_d[3]
+    w61 = w61 - w30
+    w61 = w60 * w61
+    w30 = w61 * w58
+    w0 = w0 + w30
+    ekf_state_out_out[0] = w0
+    w0 = w61 * w9
+    w10 = w10 + w0
+    ekf_state_out_out[1] = w10
+    w10 = w61 * w59
+    w1 = w1 + w10
+    ekf_state_out_out[2] = w1
+    w1 = w3 * w21
+    w1 = w1 / w22
+    w1 = w1 * w24
+    w13 = w13 + w1
+    w20 = w20 * w21
+    w20 = w20 / w22
+    w17 = w17 - w20
+    w29 = w17 * w29
+    w34 = w34 * w21
+    w34 = w34 / w22
+    w16 = w16 - w34
+    w36 = w16 * w36
+    w29 = w29 + w36
+    w27 = w27 * w21
+    w27 = w27 / w22
+    w18 = w18 - w27
+    w28 = w18 * w28
+    w29 = w29 + w28
+    w39 = w39 * w29
+    w13 = w13 + w39
+    w8 = w8 * w29
+    w17 = w17 - w8
+    w12 = w17 * w12
+    w44 = w44 * w29
+    w16 = w16 - w44
+    w5 = w16 * w5
+    w12 = w12 + w5
+    w7 = w7 * w2
+    w7 = w7 * w29
+    w18 = w18 - w7
+    w45 = w18 * w45
+    w12 = w12 + w45
+    w32 = w32 * w12
+    w13 = w13 + w32
+    w14 = w14 * w12
+    w17 = w17 - w14
+    w38 = w17 * w38
+    w19 = w19 * w12
+    w16 = w16 - w19
+    w49 = w16 * w49
+    w38 = w38 + w49
+    w42 = w42 * w11
+    w42 = w42 * w12
+    w18 = w18 - w42
+    w6 = w18 * w6
+    w38 = w38 + w6
+    w54 = w54 * w38
+    w13 = w13 + w54
+    w50 = w50 * w38
+    w17 = w17 - w50
+    w56 = w17 * w56
+    w51 = w51 * w38
+    w16 = w16 - w51
+    w57 = w16 * w57
+    w56 = w56 + w57
+    w53 = w53 * w52
+    w53 = w53 * w38
+    w18 = w18 - w53
+    w55 = w18 * w55
+    w56 = w56 + w55
+    w61 = w61 * w56
+    w13 = w13 + w61
+    ekf_state_out_out[3] = w13
+    w13 = w58 * w58
+    w13 = w47 * w13
+    w13 = w13 / w25
+    w37 = w37 - w13
+    ekf_state_out_out[4] = w37
+    w58 = w60 * w58
+    w37 = w58 * w9
+    w41 = w41 - w37
+    ekf_state_out_out[5] = w41
+    w41 = w58 * w59
+    w15 = w15 - w41
+    ekf_state_out_out[6] = w15
+    w58 = w58 * w56
+    w17 = w17 - w58
+    ekf_state_out_out[7] = w17
+    w17 = w9 * w9
+    w17 = w47 * w17
+    w17 = w17 / w25
+    w46 = w46 - w17
+    ekf_state_out_out[8] = w46
+    w9 = w60 * w9
+    w46 = w9 * w59
+    w43 = w43 - w46
+    ekf_state_out_out[9] = w43
+    w9 = w9 * w56
+    w16 = w16 - w9
+    ekf_state_out_out[10] = w16
+    w16 = w59 * w59
+    w16 = w47 * w16
+    w16 = w16 / w25
+    w33 = w33 - w16
+    ekf_state_out_out[11] = w33
+    w60 = w60 * w59
+    w60 = w60 * w56
+    w18 = w18 - w60
+    ekf_state_out_out[12] = w18
+    w18 = w21 * w21
+    w3 = w3 * w18
+    w3 = w3 / w22
+    w21 = w21 - w3
+    w29 = w29 * w29
+    w23 = w23 * w29
+    w23 = w23 / w35
+    w21 = w21 - w23
+    w12 = w12 * w12
+    w26 = w26 * w12
+    w26 = w26 / w40
+    w21 = w21 - w26
+    w38 = w38 * w38
+    w31 = w31 * w38
+    w31 = w31 / w48
+    w21 = w21 - w31
+    w56 = w56 * w56
+    w47 = w47 * w56
+    w47 = w47 / w25
+    w21 = w21 - w47
+    ekf_state_out_out[13] = w21
+    ekf_omega_out[0] = w4
+    return ekf_state_out_out, ekf_omega_out

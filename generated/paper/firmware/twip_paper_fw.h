@@ -3,9 +3,9 @@
  * model: paper; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
- * inputs: 693ba4e6daa20bf0b6a839eb79facc1ea0cd9e0655e11bad34d807515bb51906
+ * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
+ * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
+ * inputs: 00c5ad4a84757a9af6ff914f77b236898143f26101630ca81861cf1977128abf
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_FW_H
@@ -139,6 +139,277 @@ extern "C" {
 #define TWIP_PAPER_FW_C_NEXT_D_OMEGA 19
 #define TWIP_PAPER_FW_C_NEXT_D_V 20
 #define TWIP_PAPER_FW_C_NEXT_STARTED 21
+/* uwb_printed_d: uwb_printed input d */
+#define TWIP_PAPER_FW_UWB_PRINTED_D_LEN 3
+#define TWIP_PAPER_FW_UWB_PRINTED_D_DIS0 0
+#define TWIP_PAPER_FW_UWB_PRINTED_D_DIS1 1
+#define TWIP_PAPER_FW_UWB_PRINTED_D_DIS2 2
+/* uwb_printed_layout: uwb_printed input layout */
+#define TWIP_PAPER_FW_UWB_PRINTED_LAYOUT_LEN 2
+#define TWIP_PAPER_FW_UWB_PRINTED_LAYOUT_X_2 0
+#define TWIP_PAPER_FW_UWB_PRINTED_LAYOUT_Y_1 1
+/* uwb_printed_position: uwb_printed output position */
+#define TWIP_PAPER_FW_UWB_PRINTED_POSITION_LEN 2
+#define TWIP_PAPER_FW_UWB_PRINTED_POSITION_X 0
+#define TWIP_PAPER_FW_UWB_PRINTED_POSITION_Y 1
+/* uwb_closed_form_d: uwb_closed_form input d */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_D_LEN 3
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_D_DIS0 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_D_DIS1 1
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_D_DIS2 2
+/* uwb_closed_form_valid: uwb_closed_form input valid */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_VALID_LEN 3
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_VALID_VALID0 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_VALID_VALID1 1
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_VALID_VALID2 2
+/* uwb_closed_form_anchors: uwb_closed_form input anchors */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_LEN 9
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A0_X 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A0_Y 1
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A0_Z 2
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A1_X 3
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A1_Y 4
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A1_Z 5
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A2_X 6
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A2_Y 7
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_A2_Z 8
+/* uwb_closed_form_tag: uwb_closed_form input tag */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_TAG_LEN 2
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_TAG_H_TAG 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_TAG_R 1
+/* uwb_closed_form_attitude: uwb_closed_form input attitude */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ATTITUDE_LEN 2
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ATTITUDE_THETA_HAT 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_ATTITUDE_DELTA_HAT 1
+/* uwb_closed_form_previous: uwb_closed_form input previous */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_PREVIOUS_LEN 2
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_PREVIOUS_X_PREV 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_PREVIOUS_Y_PREV 1
+/* uwb_closed_form_position: uwb_closed_form output position */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_POSITION_LEN 2
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_POSITION_X 0
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_POSITION_Y 1
+/* uwb_closed_form_fix: uwb_closed_form output fix */
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_FIX_LEN 1
+#define TWIP_PAPER_FW_UWB_CLOSED_FORM_FIX_FIX 0
+/* uwb_gauss_newton_d: uwb_gauss_newton input d */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_LEN 4
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_DIS0 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_DIS1 1
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_DIS2 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_DIS3 3
+/* uwb_gauss_newton_valid: uwb_gauss_newton input valid */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_LEN 4
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_VALID0 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_VALID1 1
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_VALID2 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_VALID3 3
+/* uwb_gauss_newton_anchors: uwb_gauss_newton input anchors */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_LEN 12
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A0_X 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A0_Y 1
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A0_Z 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A1_X 3
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A1_Y 4
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A1_Z 5
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A2_X 6
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A2_Y 7
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A2_Z 8
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A3_X 9
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A3_Y 10
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_A3_Z 11
+/* uwb_gauss_newton_tag: uwb_gauss_newton input tag */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_TAG_LEN 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_TAG_H_TAG 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_TAG_R 1
+/* uwb_gauss_newton_attitude: uwb_gauss_newton input attitude */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ATTITUDE_LEN 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ATTITUDE_THETA_HAT 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ATTITUDE_DELTA_HAT 1
+/* uwb_gauss_newton_previous: uwb_gauss_newton input previous */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_PREVIOUS_LEN 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_PREVIOUS_X_PREV 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV 1
+/* uwb_gauss_newton_position: uwb_gauss_newton output position */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_POSITION_LEN 2
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_POSITION_X 0
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_POSITION_Y 1
+/* uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid */
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_N_VALID_LEN 1
+#define TWIP_PAPER_FW_UWB_GAUSS_NEWTON_N_VALID_N_VALID 0
+/* tilt_complementary_state: tilt_complementary input state */
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_STATE_LEN 1
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_STATE_THETA_PREV 0
+/* tilt_complementary_imu: tilt_complementary input imu */
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_LEN 4
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_GYRO_Y 0
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_ACC_X 1
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_ACC_Z 2
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_ACC_VALID 3
+/* tilt_complementary_k: tilt_complementary input k */
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_K_LEN 2
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_K_TAU 0
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_K_DT 1
+/* tilt_complementary_theta: tilt_complementary output theta */
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_LEN 1
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_THETA 0
+/* tilt_complementary_theta_acc: tilt_complementary output theta_acc */
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_ACC_LEN 1
+#define TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_ACC_THETA_ACC 0
+/* tilt_kalman_state: tilt_kalman input state */
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_LEN 5
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_THETA_PREV 0
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_BIAS_PREV 1
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_P_TT 2
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_P_TB 3
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_P_BB 4
+/* tilt_kalman_imu: tilt_kalman input imu */
+#define TWIP_PAPER_FW_TILT_KALMAN_IMU_LEN 4
+#define TWIP_PAPER_FW_TILT_KALMAN_IMU_GYRO_Y 0
+#define TWIP_PAPER_FW_TILT_KALMAN_IMU_ACC_X 1
+#define TWIP_PAPER_FW_TILT_KALMAN_IMU_ACC_Z 2
+#define TWIP_PAPER_FW_TILT_KALMAN_IMU_ACC_VALID 3
+/* tilt_kalman_k: tilt_kalman input k */
+#define TWIP_PAPER_FW_TILT_KALMAN_K_LEN 4
+#define TWIP_PAPER_FW_TILT_KALMAN_K_DT 0
+#define TWIP_PAPER_FW_TILT_KALMAN_K_Q_THETA 1
+#define TWIP_PAPER_FW_TILT_KALMAN_K_Q_BIAS 2
+#define TWIP_PAPER_FW_TILT_KALMAN_K_R_ACC 3
+/* tilt_kalman_state_out: tilt_kalman output state */
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_LEN 5
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_THETA 0
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_BIAS 1
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_P_TT 2
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_P_TB 3
+#define TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_P_BB 4
+/* tilt_kalman_theta_dot: tilt_kalman output theta_dot */
+#define TWIP_PAPER_FW_TILT_KALMAN_THETA_DOT_LEN 1
+#define TWIP_PAPER_FW_TILT_KALMAN_THETA_DOT_THETA_DOT 0
+/* encoder_odometry_counts: encoder_odometry input counts */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_LEN 4
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_COUNTS_L 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_COUNTS_R 1
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_COUNTS_L_PREV 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_COUNTS_R_PREV 3
+/* encoder_odometry_origin: encoder_odometry input origin */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_LEN 5
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_COUNTS_L0 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_COUNTS_R0 1
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_THETA_0 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_X_V0 3
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_DELTA_0 4
+/* encoder_odometry_state: encoder_odometry input state */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_STATE_LEN 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_STATE_V_PREV 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_STATE_OMEGA_PREV 1
+/* encoder_odometry_tilt: encoder_odometry input tilt */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_TILT_LEN 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_TILT_THETA_HAT 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_TILT_THETA_DOT_HAT 1
+/* encoder_odometry_k: encoder_odometry input k */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_K_LEN 3
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_K_CPR 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_K_DT 1
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_K_TAU_V 2
+/* encoder_odometry_p: encoder_odometry input p */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_P_LEN 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_P_R 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_P_D 1
+/* encoder_odometry_odometry: encoder_odometry output odometry */
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_LEN 6
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_X_V 0
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_DELTA 1
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_V 2
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_OMEGA 3
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_V_RAW 4
+#define TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_OMEGA_RAW 5
+/* ekf_state: ekf input state */
+#define TWIP_PAPER_FW_EKF_STATE_LEN 14
+#define TWIP_PAPER_FW_EKF_STATE_X_HAT 0
+#define TWIP_PAPER_FW_EKF_STATE_Y_HAT 1
+#define TWIP_PAPER_FW_EKF_STATE_DELTA_HAT 2
+#define TWIP_PAPER_FW_EKF_STATE_V_HAT 3
+#define TWIP_PAPER_FW_EKF_STATE_P00 4
+#define TWIP_PAPER_FW_EKF_STATE_P01 5
+#define TWIP_PAPER_FW_EKF_STATE_P02 6
+#define TWIP_PAPER_FW_EKF_STATE_P03 7
+#define TWIP_PAPER_FW_EKF_STATE_P11 8
+#define TWIP_PAPER_FW_EKF_STATE_P12 9
+#define TWIP_PAPER_FW_EKF_STATE_P13 10
+#define TWIP_PAPER_FW_EKF_STATE_P22 11
+#define TWIP_PAPER_FW_EKF_STATE_P23 12
+#define TWIP_PAPER_FW_EKF_STATE_P33 13
+/* ekf_d: ekf input d */
+#define TWIP_PAPER_FW_EKF_D_LEN 4
+#define TWIP_PAPER_FW_EKF_D_DIS0 0
+#define TWIP_PAPER_FW_EKF_D_DIS1 1
+#define TWIP_PAPER_FW_EKF_D_DIS2 2
+#define TWIP_PAPER_FW_EKF_D_DIS3 3
+/* ekf_valid: ekf input valid */
+#define TWIP_PAPER_FW_EKF_VALID_LEN 4
+#define TWIP_PAPER_FW_EKF_VALID_VALID0 0
+#define TWIP_PAPER_FW_EKF_VALID_VALID1 1
+#define TWIP_PAPER_FW_EKF_VALID_VALID2 2
+#define TWIP_PAPER_FW_EKF_VALID_VALID3 3
+/* ekf_anchors: ekf input anchors */
+#define TWIP_PAPER_FW_EKF_ANCHORS_LEN 12
+#define TWIP_PAPER_FW_EKF_ANCHORS_A0_X 0
+#define TWIP_PAPER_FW_EKF_ANCHORS_A0_Y 1
+#define TWIP_PAPER_FW_EKF_ANCHORS_A0_Z 2
+#define TWIP_PAPER_FW_EKF_ANCHORS_A1_X 3
+#define TWIP_PAPER_FW_EKF_ANCHORS_A1_Y 4
+#define TWIP_PAPER_FW_EKF_ANCHORS_A1_Z 5
+#define TWIP_PAPER_FW_EKF_ANCHORS_A2_X 6
+#define TWIP_PAPER_FW_EKF_ANCHORS_A2_Y 7
+#define TWIP_PAPER_FW_EKF_ANCHORS_A2_Z 8
+#define TWIP_PAPER_FW_EKF_ANCHORS_A3_X 9
+#define TWIP_PAPER_FW_EKF_ANCHORS_A3_Y 10
+#define TWIP_PAPER_FW_EKF_ANCHORS_A3_Z 11
+/* ekf_tag: ekf input tag */
+#define TWIP_PAPER_FW_EKF_TAG_LEN 2
+#define TWIP_PAPER_FW_EKF_TAG_H_TAG 0
+#define TWIP_PAPER_FW_EKF_TAG_R 1
+/* ekf_tilt: ekf input tilt */
+#define TWIP_PAPER_FW_EKF_TILT_LEN 1
+#define TWIP_PAPER_FW_EKF_TILT_THETA_HAT 0
+/* ekf_gyro: ekf input gyro */
+#define TWIP_PAPER_FW_EKF_GYRO_LEN 3
+#define TWIP_PAPER_FW_EKF_GYRO_GYRO_X 0
+#define TWIP_PAPER_FW_EKF_GYRO_GYRO_Z 1
+#define TWIP_PAPER_FW_EKF_GYRO_GYRO_VALID 2
+/* ekf_encoders: ekf input encoders */
+#define TWIP_PAPER_FW_EKF_ENCODERS_LEN 3
+#define TWIP_PAPER_FW_EKF_ENCODERS_V_ENC 0
+#define TWIP_PAPER_FW_EKF_ENCODERS_OMEGA_ENC 1
+#define TWIP_PAPER_FW_EKF_ENCODERS_ENC_VALID 2
+/* ekf_k: ekf input k */
+#define TWIP_PAPER_FW_EKF_K_LEN 7
+#define TWIP_PAPER_FW_EKF_K_DT 0
+#define TWIP_PAPER_FW_EKF_K_Q_XY 1
+#define TWIP_PAPER_FW_EKF_K_Q_V 2
+#define TWIP_PAPER_FW_EKF_K_VAR_GYRO 3
+#define TWIP_PAPER_FW_EKF_K_VAR_ENC_OMEGA 4
+#define TWIP_PAPER_FW_EKF_K_VAR_V 5
+#define TWIP_PAPER_FW_EKF_K_VAR_RANGE 6
+/* ekf_state_out: ekf output state */
+#define TWIP_PAPER_FW_EKF_STATE_OUT_LEN 14
+#define TWIP_PAPER_FW_EKF_STATE_OUT_X 0
+#define TWIP_PAPER_FW_EKF_STATE_OUT_Y 1
+#define TWIP_PAPER_FW_EKF_STATE_OUT_DELTA 2
+#define TWIP_PAPER_FW_EKF_STATE_OUT_V 3
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P00 4
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P01 5
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P02 6
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P03 7
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P11 8
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P12 9
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P13 10
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P22 11
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P23 12
+#define TWIP_PAPER_FW_EKF_STATE_OUT_P33 13
+/* ekf_omega: ekf output omega */
+#define TWIP_PAPER_FW_EKF_OMEGA_LEN 1
+#define TWIP_PAPER_FW_EKF_OMEGA_OMEGA 0
 
 /* Gain slots whose value these laws fix at generation (twip.codegen.firmware.FIRMWARE_FORMS): the
  * laws ignore k there, and twip_ctrl_init refuses gains that hold another value. */
@@ -266,6 +537,88 @@ void twip_paper_fw_control_l_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
  * @param[out] c_next controller state after this step: delta_d ... started
  */
 void twip_paper_fw_control_lqr_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
+
+/**
+ * @brief Eq. (42) as printed: X = (dis1^2 - dis2^2 + X_2^2) / (2 X_2), Y = (dis0^2 - dis1^2 + Y_1^2) / (2 Y_1), in the frame of A0 with A1 = (0, Y_1), A2 = (X_2, Y_1); no height or lever-arm compensation.
+ * @param[in]  uwb_printed_d uwb_printed input d: dis0, dis1, dis2
+ * @param[in]  uwb_printed_layout uwb_printed input layout: X_2, Y_1
+ * @param[out] uwb_printed_position uwb_printed output position: X, Y
+ */
+void twip_paper_fw_uwb_printed(const float uwb_printed_d[TWIP_PAPER_FW_UWB_PRINTED_D_LEN], const float uwb_printed_layout[TWIP_PAPER_FW_UWB_PRINTED_LAYOUT_LEN], float uwb_printed_position[TWIP_PAPER_FW_UWB_PRINTED_POSITION_LEN]);
+
+/**
+ * @brief Axle position from the ranges of A0, A1, A2 (any three anchors not on one line): the linear system of differences of squared horizontal ranges h_i^2 = max(dis_i^2 - dz_i^2, 0), dz_i = A_i_z - z_tag, z_tag = r + h_tag cos(theta); the tag's lever arm h_tag sin(theta) along the heading taken off. On the layout of (42) it is (42) with h_i for dis_i; (42) itself is exact only with the three anchors at one height. Without all three ranges valid the previous position is held (fix = 0).
+ * @param[in]  uwb_closed_form_d uwb_closed_form input d: dis0, dis1, dis2
+ * @param[in]  uwb_closed_form_valid uwb_closed_form input valid: valid0, valid1, valid2
+ * @param[in]  uwb_closed_form_anchors uwb_closed_form input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z
+ * @param[in]  uwb_closed_form_tag uwb_closed_form input tag: h_tag, r
+ * @param[in]  uwb_closed_form_attitude uwb_closed_form input attitude: theta_hat, delta_hat
+ * @param[in]  uwb_closed_form_previous uwb_closed_form input previous: x_prev, y_prev
+ * @param[out] uwb_closed_form_position uwb_closed_form output position: x, y
+ * @param[out] uwb_closed_form_fix uwb_closed_form output fix: fix
+ */
+void twip_paper_fw_uwb_closed_form(const float uwb_closed_form_d[TWIP_PAPER_FW_UWB_CLOSED_FORM_D_LEN], const float uwb_closed_form_valid[TWIP_PAPER_FW_UWB_CLOSED_FORM_VALID_LEN], const float uwb_closed_form_anchors[TWIP_PAPER_FW_UWB_CLOSED_FORM_ANCHORS_LEN], const float uwb_closed_form_tag[TWIP_PAPER_FW_UWB_CLOSED_FORM_TAG_LEN], const float uwb_closed_form_attitude[TWIP_PAPER_FW_UWB_CLOSED_FORM_ATTITUDE_LEN], const float uwb_closed_form_previous[TWIP_PAPER_FW_UWB_CLOSED_FORM_PREVIOUS_LEN], float uwb_closed_form_position[TWIP_PAPER_FW_UWB_CLOSED_FORM_POSITION_LEN], float uwb_closed_form_fix[TWIP_PAPER_FW_UWB_CLOSED_FORM_FIX_LEN]);
+
+/**
+ * @brief Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+ * @param[in]  uwb_gauss_newton_d uwb_gauss_newton input d: dis0, dis1, dis2, dis3
+ * @param[in]  uwb_gauss_newton_valid uwb_gauss_newton input valid: valid0, valid1, valid2, valid3
+ * @param[in]  uwb_gauss_newton_anchors uwb_gauss_newton input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
+ * @param[in]  uwb_gauss_newton_tag uwb_gauss_newton input tag: h_tag, r
+ * @param[in]  uwb_gauss_newton_attitude uwb_gauss_newton input attitude: theta_hat, delta_hat
+ * @param[in]  uwb_gauss_newton_previous uwb_gauss_newton input previous: x_prev, y_prev
+ * @param[out] uwb_gauss_newton_position uwb_gauss_newton output position: x, y
+ * @param[out] uwb_gauss_newton_n_valid uwb_gauss_newton output n_valid: n_valid
+ */
+void twip_paper_fw_uwb_gauss_newton(const float uwb_gauss_newton_d[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_D_LEN], const float uwb_gauss_newton_valid[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_VALID_LEN], const float uwb_gauss_newton_anchors[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ANCHORS_LEN], const float uwb_gauss_newton_tag[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_TAG_LEN], const float uwb_gauss_newton_attitude[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_ATTITUDE_LEN], const float uwb_gauss_newton_previous[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_PREVIOUS_LEN], float uwb_gauss_newton_position[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_POSITION_LEN], float uwb_gauss_newton_n_valid[TWIP_PAPER_FW_UWB_GAUSS_NEWTON_N_VALID_LEN]);
+
+/**
+ * @brief Complementary filter of Fig. 13: theta_k = a (theta_{k-1} + dt gyro_y) + (1 - a) theta_acc with theta_acc = atan2(-acc_x, acc_z) and a = tau / (tau + dt), tau = 1 / (2 pi f_c) for the crossover f_c; a = 1 while acc_valid = 0.
+ * @param[in]  tilt_complementary_state tilt_complementary input state: theta_prev
+ * @param[in]  tilt_complementary_imu tilt_complementary input imu: gyro_y, acc_x, acc_z, acc_valid
+ * @param[in]  tilt_complementary_k tilt_complementary input k: tau, dt
+ * @param[out] tilt_complementary_theta tilt_complementary output theta: theta
+ * @param[out] tilt_complementary_theta_acc tilt_complementary output theta_acc: theta_acc
+ */
+void twip_paper_fw_tilt_complementary(const float tilt_complementary_state[TWIP_PAPER_FW_TILT_COMPLEMENTARY_STATE_LEN], const float tilt_complementary_imu[TWIP_PAPER_FW_TILT_COMPLEMENTARY_IMU_LEN], const float tilt_complementary_k[TWIP_PAPER_FW_TILT_COMPLEMENTARY_K_LEN], float tilt_complementary_theta[TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_LEN], float tilt_complementary_theta_acc[TWIP_PAPER_FW_TILT_COMPLEMENTARY_THETA_ACC_LEN]);
+
+/**
+ * @brief Kalman filter for (theta, gyro bias b): predict theta + dt (gyro_y - b), P <- F P F^T + Q dt with F = [[1, -dt], [0, 1]], Q = diag(q_theta, q_bias); update with theta_acc = atan2(-acc_x, acc_z), variance r_acc, unless acc_valid = 0. theta_dot = gyro_y - b.
+ * @param[in]  tilt_kalman_state tilt_kalman input state: theta_prev, bias_prev, P_tt, P_tb, P_bb
+ * @param[in]  tilt_kalman_imu tilt_kalman input imu: gyro_y, acc_x, acc_z, acc_valid
+ * @param[in]  tilt_kalman_k tilt_kalman input k: dt, q_theta, q_bias, r_acc
+ * @param[out] tilt_kalman_state_out tilt_kalman output state: theta, bias, P_tt, P_tb, P_bb
+ * @param[out] tilt_kalman_theta_dot tilt_kalman output theta_dot: theta_dot
+ */
+void twip_paper_fw_tilt_kalman(const float tilt_kalman_state[TWIP_PAPER_FW_TILT_KALMAN_STATE_LEN], const float tilt_kalman_imu[TWIP_PAPER_FW_TILT_KALMAN_IMU_LEN], const float tilt_kalman_k[TWIP_PAPER_FW_TILT_KALMAN_K_LEN], float tilt_kalman_state_out[TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_LEN], float tilt_kalman_theta_dot[TWIP_PAPER_FW_TILT_KALMAN_THETA_DOT_LEN]);
+
+/**
+ * @brief Odometry: the encoders give the wheel angles relative to the body phi = 2 pi counts / cpr, the wheels' absolute angles are phi + theta; x_v = x_v0 + r ((phi_l + phi_r) / 2 + theta - theta_0), delta = delta_0 + r (phi_r - phi_l) / D (from the counts at the start); v_raw = r ((dphi_l + dphi_r) / (2 dt) + theta_dot), omega_raw = r (dphi_r - dphi_l) / (D dt) over the last period, and v, omega their first-order filters of time constant tau_v.
+ * @param[in]  encoder_odometry_counts encoder_odometry input counts: counts_l, counts_r, counts_l_prev, counts_r_prev
+ * @param[in]  encoder_odometry_origin encoder_odometry input origin: counts_l0, counts_r0, theta_0, x_v0, delta_0
+ * @param[in]  encoder_odometry_state encoder_odometry input state: v_prev, omega_prev
+ * @param[in]  encoder_odometry_tilt encoder_odometry input tilt: theta_hat, theta_dot_hat
+ * @param[in]  encoder_odometry_k encoder_odometry input k: cpr, dt, tau_v
+ * @param[in]  encoder_odometry_p encoder_odometry input p: r, D
+ * @param[out] encoder_odometry_odometry encoder_odometry output odometry: x_v, delta, v, omega, v_raw, omega_raw
+ */
+void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_LEN], const float encoder_odometry_origin[TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_LEN], const float encoder_odometry_state[TWIP_PAPER_FW_ENCODER_ODOMETRY_STATE_LEN], const float encoder_odometry_tilt[TWIP_PAPER_FW_ENCODER_ODOMETRY_TILT_LEN], const float encoder_odometry_k[TWIP_PAPER_FW_ENCODER_ODOMETRY_K_LEN], const float encoder_odometry_p[TWIP_PAPER_FW_ENCODER_ODOMETRY_P_LEN], float encoder_odometry_odometry[TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_LEN]);
+
+/**
+ * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+ * @param[in]  ekf_state ekf input state: x_hat, y_hat, delta_hat, v_hat, P00, P01, P02, P03, P11, P12, P13, P22, P23, P33
+ * @param[in]  ekf_d ekf input d: dis0, dis1, dis2, dis3
+ * @param[in]  ekf_valid ekf input valid: valid0, valid1, valid2, valid3
+ * @param[in]  ekf_anchors ekf input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
+ * @param[in]  ekf_tag ekf input tag: h_tag, r
+ * @param[in]  ekf_tilt ekf input tilt: theta_hat
+ * @param[in]  ekf_gyro ekf input gyro: gyro_x, gyro_z, gyro_valid
+ * @param[in]  ekf_encoders ekf input encoders: v_enc, omega_enc, enc_valid
+ * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range
+ * @param[out] ekf_state_out ekf output state: x ... P33
+ * @param[out] ekf_omega ekf output omega: omega
+ */
+void twip_paper_fw_ekf(const float ekf_state[TWIP_PAPER_FW_EKF_STATE_LEN], const float ekf_d[TWIP_PAPER_FW_EKF_D_LEN], const float ekf_valid[TWIP_PAPER_FW_EKF_VALID_LEN], const float ekf_anchors[TWIP_PAPER_FW_EKF_ANCHORS_LEN], const float ekf_tag[TWIP_PAPER_FW_EKF_TAG_LEN], const float ekf_tilt[TWIP_PAPER_FW_EKF_TILT_LEN], const float ekf_gyro[TWIP_PAPER_FW_EKF_GYRO_LEN], const float ekf_encoders[TWIP_PAPER_FW_EKF_ENCODERS_LEN], const float ekf_k[TWIP_PAPER_FW_EKF_K_LEN], float ekf_state_out[TWIP_PAPER_FW_EKF_STATE_OUT_LEN], float ekf_omega[TWIP_PAPER_FW_EKF_OMEGA_LEN]);
 
 /**
  * @brief sin and cos of one angle from one argument reduction: x = n pi/2 + r with |r| <= pi/4

@@ -3,9 +3,9 @@
  * model: paper; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
- * control laws: sha256 1710ce9fa2b200b4763ad47dfbd08f2d60910038d679e7c406fa2a75e25b98da
- * code generator: sha256 e4ba8fa2bae6f2af0e3fe0eafd5748857dd8475d4e1ddbb2aa6bb78ffe2b0393
- * inputs: 693ba4e6daa20bf0b6a839eb79facc1ea0cd9e0655e11bad34d807515bb51906
+ * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
+ * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
+ * inputs: 00c5ad4a84757a9af6ff914f77b236898143f26101630ca81861cf1977128abf
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
