@@ -89,6 +89,13 @@ def test_report_names_every_differing_term(table_1_params, rows, scaling, consis
     assert "15 differ" in text and "do not edit" in text
 
 
+def test_report_records_the_layout_eq_42_implies(table_1_params, rows, scaling, consistency):
+    """Section 6's UWB position: the layout (42) implies, and the error of its anchors' heights."""
+    text = paper_diff.report(table_1_params, list(rows.values()), scaling, consistency)
+    assert "## Eq. (42): UWB position" in text
+    assert "A0 = (0, 0), A1 = (0, Y_1), A2 = (X_2, Y_1)" in text and "the printed signs agree" in text
+
+
 def test_report_is_deterministic(table_1_params, rows, scaling, consistency):
     results = list(rows.values()), scaling, consistency
     assert paper_diff.report(table_1_params, *results) == paper_diff.report(table_1_params, *results)

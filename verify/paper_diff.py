@@ -29,6 +29,7 @@ from sympy.polys.matrices import DomainMatrix
 
 from twip.atomic import write_text
 from twip.derivation import load_dynamics
+from twip.derivation.estimators import eq42_findings
 from twip.derivation.model import Model
 from twip.derivation.state_space import TORQUE_SPLIT
 from twip.derivation.symbols import PARAMETERS, delta, omega, theta, theta_dot, v
@@ -359,6 +360,7 @@ def report(params: PhysicalParams, rows: list[TermComparison] | None = None,
     for r in rows:
         if not r.agrees:
             lines.append(f"- {r.term}: printed {_code(r.printed)}; derived {_code(readable(r.derived))}")
+    lines += [""] + eq42_findings()   # section 6: the UWB position, proven in derivation/estimators.py
     return "\n".join(lines) + "\n"
 
 
