@@ -27,7 +27,7 @@ theta bounded, and theta_dot is the stuck value.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cache
 from typing import Protocol
@@ -171,6 +171,9 @@ class SensorObserver:
     dt : float
         Control period [s].
     seed : int
+    functions : mapping of str to callable, optional
+        The estimator steps by name, each called like `estimator_function`'s; default those, on the
+        host. `twip.simulation.pil.PilEstimators` runs them on the emulated MCU instead.
 
     Attributes
     ----------
@@ -180,7 +183,8 @@ class SensorObserver:
         A test hook: ``fault(readings) -> readings`` before the estimators see them (a stuck gyro, an Inf).
     """
 
-    def __init__(self, name: str, sensor_settings: SensorSettings, params: PhysicalParams, dt: float, seed: int):
+    def __init__(self, name: str, sensor_settings: SensorSettings, params: PhysicalParams, dt: float, seed: int,
+                 functions: Mapping[str, Callable[..., tuple[np.ndarray, ...]]] | None = None):
         if name not in OBSERVER_NAMES[1:]:
             raise ValueError(f"observer '{name}': expected one of {', '.join(OBSERVER_NAMES[1:])}")
         self.name = name
@@ -189,6 +193,7 @@ class SensorObserver:
         self.dt = float(dt)
         self.sensors = Sensors(sensor_settings, params, seed)
         self.fault: Callable[[SensorReadings], SensorReadings] | None = None
+        self._functions = functions
         self.log = ObserverLog()
         s, p = sensor_settings, params.values
         self._anchors = np.array(s.uwb.anchors, dtype=float).reshape(-1)
@@ -208,8 +213,12 @@ class SensorObserver:
                                 (r * count / (D * self.dt))**2 / 3,
                                 (r * count / self.dt)**2 / 12 + r**2 * gyro_var, s.uwb.range_noise**2])
         for needed in self._needed():
-            estimator_function(needed)
+            self._estimator(needed)
         self.reset(np.zeros(8))
+
+    def _estimator(self, name: str) -> Callable[..., tuple[np.ndarray, ...]]:
+        """The step `name`: from `functions` when given, else the host's."""
+        return estimator_function(name) if self._functions is None else self._functions[name]
 
     def _needed(self) -> tuple[str, ...]:
         position = {"paper": "uwb_closed_form", "least_squares": "uwb_gauss_newton", "kalman": "ekf"}[self.name]
@@ -253,17 +262,17 @@ class SensorObserver:
         imu = (gyro[1], accel[0], accel[2], acc_ok)
 
         if self.name == "kalman":
-            tilt, theta_dot = estimator_function("tilt_kalman")(self._tilt, imu, self._kalman_k)
+            tilt, theta_dot = self._estimator("tilt_kalman")(self._tilt, imu, self._kalman_k)
             self._tilt = tilt
             theta, theta_dot = tilt[0], theta_dot[0]
         else:
-            theta = estimator_function("tilt_complementary")((self._theta,), imu, self._complementary_k)[0][0]
+            theta = self._estimator("tilt_complementary")((self._theta,), imu, self._complementary_k)[0][0]
             theta_dot = gyro[1]
         self._theta = theta
 
         counts = np.asarray(readings.counts, dtype=float)
         counts, _ = _finite_or(counts, self._counts_prev)
-        (odometry,) = estimator_function("encoder_odometry")(
+        (odometry,) = self._estimator("encoder_odometry")(
             (*counts, *self._counts_prev), self._origin, self._speeds, (theta, theta_dot), self._odometry_k,
             self._wheels)
         self._counts_prev = counts
@@ -279,7 +288,7 @@ class SensorObserver:
             valid = np.zeros(4)
         x_hat = np.empty(8)
         if self.name == "kalman":
-            state, omega = estimator_function("ekf")(
+            state, omega = self._estimator("ekf")(
                 self._ekf, ranges, valid, self._anchors, self._tag, (theta,), (gyro[0], gyro[2], gyro_ok[[0, 2]].min()),
                 (v_raw, omega_raw, enc_ok), self._ekf_k)
             self._ekf = state
@@ -288,10 +297,10 @@ class SensorObserver:
         else:
             attitude = (theta, delta_enc)
             if self.name == "paper":
-                position, _ = estimator_function("uwb_closed_form")(ranges[:3], valid[:3], self._anchors[:9],
+                position, _ = self._estimator("uwb_closed_form")(ranges[:3], valid[:3], self._anchors[:9],
                                                                      self._tag, attitude, self._fix)
             else:
-                position, _ = estimator_function("uwb_gauss_newton")(ranges, valid, self._anchors, self._tag,
+                position, _ = self._estimator("uwb_gauss_newton")(ranges, valid, self._anchors, self._tag,
                                                                       attitude, self._fix)
             self._fix = position
             x_hat[[_X, _Y]] = position
@@ -304,7 +313,8 @@ class SensorObserver:
 
 
 def make_observer(name: str, sensor_settings: SensorSettings, params: PhysicalParams, dt: float,
-                  seed: int) -> Observer:
+                  seed: int, functions: Mapping[str, Callable[..., tuple[np.ndarray, ...]]] | None = None
+                  ) -> Observer:
     """An observer by name.
 
     Parameters
@@ -319,6 +329,8 @@ def make_observer(name: str, sensor_settings: SensorSettings, params: PhysicalPa
         Control period [s].
     seed : int
         Seeds the sensors' noise.
+    functions : mapping of str to callable, optional
+        Where the estimator steps run (see `SensorObserver`); default the host.
 
     Returns
     -------
@@ -335,7 +347,7 @@ def make_observer(name: str, sensor_settings: SensorSettings, params: PhysicalPa
         (x0, y0, _), (x1, y1, _), (x2, y2, _) = sensor_settings.uwb.anchors[:3]
         if abs((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)) < 1e-9:
             raise ValueError("observer 'paper': anchors A0, A1, A2 are on one line; the closed form needs a triangle")
-    return SensorObserver(name, sensor_settings, params, dt, seed)
+    return SensorObserver(name, sensor_settings, params, dt, seed, functions)
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ and ``twip-pil-f64.elf``, the host's double laws in software double).
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -264,3 +264,73 @@ def _firmware_forms(gain_names: tuple[str, ...]) -> tuple[tuple[int, str, float]
     from twip.codegen.firmware import FIRMWARE_FORMS  # CasADi, only for the firmware's ELFs
 
     return tuple((gain_names.index(name), name, value) for name, value in FIRMWARE_FORMS.items())
+
+
+class PilEstimators(Mapping):
+    """The estimator steps of twip.derivation.estimators run on the emulated target: a mapping name ->
+    callable like `twip.simulation.estimation.estimator_function`, for
+    ``make_observer(..., functions=PilEstimators(backend.target))``.
+
+    Each call writes the inputs (in the ELF's float type) one after another into ``twip_pil_scratch``,
+    calls ``<prefix><name>`` with pointers to them and to its outputs, and reads the outputs back: the
+    estimators' state (the EKF's covariance, the tilt filter's) round-trips through float32 as it
+    would live on the MCU.
+
+    Parameters
+    ----------
+    target : Target
+        The controller's target (`PilBackend.target`), so controller and estimators share one core.
+    prefix : str
+        Symbol prefix (default the derived model's firmware, ``twip_derived_fw_``).
+
+    Attributes
+    ----------
+    instructions : dict of str to list of int
+        Instructions per call of each step.
+    """
+
+    def __init__(self, target: Target, prefix: str = "twip_derived_fw_"):
+        from twip.derivation.estimators import ESTIMATORS  # SymPy, only for the port sizes
+
+        self.target, self.prefix = target, prefix
+        self._ports = {name: ([len(p.slots) for p in build().inputs], [len(p.slots) for p in build().outputs])
+                       for name, build in ESTIMATORS.items()}
+        size = target.symbols["twip_pil_scratch"][1]
+        self.dtype = np.float32 if size == 4 * 256 else np.float64
+        self.instructions: dict[str, list[int]] = {}
+
+    def __getitem__(self, name: str) -> Callable[..., tuple[np.ndarray, ...]]:
+        if name not in self._ports:
+            raise KeyError(name)
+        inputs, outputs = self._ports[name]
+        target, dtype = self.target, self.dtype
+        function = self.prefix + name
+        target.address(function)
+        base = target.address("twip_pil_scratch")
+        itemsize = np.dtype(dtype).itemsize
+        offsets = np.concatenate([[0], np.cumsum(inputs + outputs)])
+        if offsets[-1] > 256:
+            raise PilError(f"{target.elf}: {name} needs {offsets[-1]} values of scratch, the ELF has 256")
+        counts = self.instructions.setdefault(name, [])
+
+        def step(*values):
+            if len(values) != len(inputs):
+                raise TypeError(f"{name}: {len(inputs)} inputs, got {len(values)}")
+            data = np.zeros(offsets[-1], dtype)
+            for value, start, n in zip(values, offsets, inputs):
+                array = np.asarray(value, dtype=float).reshape(-1)
+                if array.size != n:
+                    raise ValueError(f"{name}: an input of {n} values got {array.size}")
+                data[start:start + n] = array
+            target.write("twip_pil_scratch", data)
+            counts.append(target.call(function, *(base + itemsize * int(o) for o in offsets[:-1])))
+            result = target.read("twip_pil_scratch", dtype, int(offsets[-1])).astype(np.float64)
+            return tuple(result[offsets[len(inputs) + i]:offsets[len(inputs) + i + 1]] for i in range(len(outputs)))
+
+        return step
+
+    def __iter__(self):
+        return iter(self._ports)
+
+    def __len__(self) -> int:
+        return len(self._ports)

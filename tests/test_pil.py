@@ -3,6 +3,8 @@ closes the loop on the host's double plant and matches the host float32 build (S
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,33 @@ def test_cycle_estimate_of_the_firmware_step(firmware):
     assert len(cycles) == len(counts) == 20
     assert np.all(cycles[:, 0] > counts) and np.all(cycles[:, 0] < 3 * counts)
     assert np.all(cycles[:, 1] >= cycles[:, 0])
+
+
+#: The estimators on the target keep their state in float32 (covariances, filter states): against
+#: the host's double steps the estimates differ by float32 rounding accumulated over the run, about
+#: 1e-6 in 0.2 s; 1e-4 (m, rad, m/s) leaves a factor of 100.
+ESTIMATE_ATOL = 1e-4
+
+
+@pytest.mark.parametrize("observer", ["paper", "kalman"])
+def test_estimators_on_the_target_match_the_host(firmware, observer):
+    from twip.params import load_params
+    from twip.params.sensors import load_sensors
+    from twip.simulation.estimation import make_observer
+    from twip.simulation.pil import PilEstimators
+    log = simulate(scenario_run("circle", "2S-B", duration=0.2), NumpyBackend("derived"))
+    on_target = PilEstimators(PilBackend("derived", firmware / "twip-pil.elf").target)
+    sensors, params = load_sensors(), load_params()
+    host, target = (make_observer(observer, sensors, params, 0.01, seed=3, functions=f) for f in (None, on_target))
+    differences, shifted = [], []
+    wider = dataclasses.replace(params, values=params.values | {"r": 0.041})
+    wrong = make_observer(observer, sensors, wider, 0.01, seed=3, functions=on_target)
+    for estimator in (host, target, wrong):
+        estimator.reset(log.state[0])
+    for t, x in zip(log.time, log.state):
+        a, b, c = (o.estimate(float(t), x, np.zeros(8)) for o in (host, target, wrong))
+        differences.append(np.abs(a - b))
+        shifted.append(np.abs(a - c))
+    assert 0 < np.max(differences) <= ESTIMATE_ATOL           # float32 on the target, within the bound
+    assert np.max(shifted) > ESTIMATE_ATOL                    # the wrong input: a 1 mm larger wheel is seen
+    assert min(len(v) for v in on_target.instructions.values()) > 0

@@ -16,6 +16,8 @@ TWIP_PIL_REAL twip_pil_c[TWIP_PIL_LEN(_C_LEN)];
 TWIP_PIL_REAL twip_pil_k[TWIP_PIL_LEN(_K_LEN)];
 TWIP_PIL_REAL twip_pil_u[TWIP_PIL_LEN(_NU)];
 TWIP_PIL_REAL twip_pil_c_next[TWIP_PIL_LEN(_C_NEXT_LEN)];
+/* The estimator steps' arguments, laid out one after another by the harness (PilEstimators). */
+TWIP_PIL_REAL twip_pil_scratch[256];
 #ifndef TWIP_PIL_NO_DIAG /* the firmware's laws have none */
 TWIP_PIL_REAL twip_pil_diag[TWIP_PIL_LEN(_DIAG_LEN)];
 #define TWIP_PIL_DIAG_BUFFER , twip_pil_diag
@@ -42,7 +44,7 @@ twip_ctrl_command_t twip_pil_command;
 int main(void)
 {
   static void *volatile buffers[] = {twip_pil_x, twip_pil_r, twip_pil_c, twip_pil_k, twip_pil_u,
-                                     twip_pil_c_next TWIP_PIL_DIAG_BUFFER TWIP_PIL_RUNTIME_BUFFERS};
+                                     twip_pil_c_next, twip_pil_scratch TWIP_PIL_DIAG_BUFFER TWIP_PIL_RUNTIME_BUFFERS};
   (void)buffers[0];
   for (;;) {
     __asm volatile("bkpt #0");
