@@ -186,6 +186,17 @@ def _campaign(args) -> int:
     return 0
 
 
+def _experiment(args) -> int:
+    from twip.experiment.settings import load_experiment
+
+    settings = load_experiment(args.experiment)  # with the files it names, validated before anything runs
+    from twip.experiment.runner import run_experiment
+
+    path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say)
+    _say(f"wrote {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -276,6 +287,20 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
     p.set_defaults(run=_campaign)
+
+    p = commands.add_parser("experiment", help="section 6's indoor experiment in simulation: Fig. 15, the "
+                            "paper's figures beside ours per estimator set, r_hat under noise; report")
+    p.add_argument("--experiment", metavar="PATH",
+                   help="experiment file (default: the shipped params/experiment.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/experiment", help="output folder (default: %(default)s)")
+    p.add_argument("--short", action="store_true",
+                   help="cap the circle's runs at 5 s and the r_hat runs at 20 s (a quick look; default: the "
+                        "file's durations)")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.set_defaults(run=_experiment)
     return top
 
 

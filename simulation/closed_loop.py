@@ -8,6 +8,11 @@ time, so they can differ from the controller's nominal ones from the start or st
 robustness study). The first failure of `Run.failure` (a fall, a speed runaway, saturation held
 too long, a non-finite state) stops the run and is recorded with its reason and time. The code that
 runs is a `twip.simulation.backends.Backend`'s.
+
+The controller sees the true state, or with `Run.observer` an estimate of it: each period the
+observer gets the true state x and its rate xdot = F(x, u_previous) (u_previous the torques applied
+over the last period, zeros at the start), from which sensor models take what they measure, and
+returns the x_hat the controller is fed. `TrueState` is the observer that passes x through.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -26,6 +32,31 @@ from .failure import FailureCriteria, failure_reason
 
 #: Failure criteria of a run that names none: only a non-finite state or |theta| > pi/2.
 NO_LIMITS = FailureCriteria(math.pi / 2, math.inf, math.inf)
+
+
+class Observer(Protocol):
+    """What the closed loop needs of a state estimator (sensors and the estimators behind them)."""
+
+    def reset(self, x0: np.ndarray) -> None:
+        """Start again from the initial state `x0` (called once, at t = 0)."""
+
+    def estimate(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """The estimate x_hat (8,) the controller gets at time `t`, from the true state `x` and its
+        rate `xdot` (what the sensors see)."""
+
+
+class TrueState:
+    """The observer that passes the true state through: the controller of a run without sensors.
+
+    A run with it is the run without an observer, bit for bit (a baseline of the estimator sets).
+    """
+
+    def reset(self, x0: np.ndarray) -> None:
+        """Nothing to reset."""
+
+    def estimate(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """A copy of `x`."""
+        return np.array(x, dtype=float)
 
 
 @dataclass
@@ -54,6 +85,10 @@ class Run:
     motor : (stall_torque, no_load_speed) or None
         DC gearmotors between controller and wheels (`twip.derivation.dc_motor`); None: the wheels
         get the controller's torques.
+    observer : Observer or None
+        What the controller sees: None, the true state; else the observer's estimate each period
+        (`simulate` then runs the per-step loop, whatever the backend). It is reset at the start of
+        every simulation of the run.
     """
 
     controller: str
@@ -68,6 +103,7 @@ class Run:
     plant_parameters: np.ndarray | None = None
     failure: FailureCriteria = NO_LIMITS
     motor: tuple[float, float] | None = None
+    observer: Observer | None = None
 
 
 @dataclass(frozen=True)
@@ -105,6 +141,7 @@ class RunLog:
     failure: str | None = None
     saturation: Saturation = Saturation()
     final_state: np.ndarray | None = None   # at the end of the run (after its last period or at its failure)
+    estimate: np.ndarray | None = None      # (n, 8) what the controller saw (x_hat); None without an observer
 
     @property
     def failed(self) -> bool:
@@ -118,17 +155,23 @@ class RunLog:
         raise KeyError(f"no logged signal '{name}'")
 
     def save(self, path: Path) -> Path:
-        """NPZ with arrays time, state, reference, torques, diagnostics, controller_state, the
-        column names of each as ``<array>_names``, failed_at (NaN when it did not) and failure
-        (the reason, '' when none)."""
-        arrays = {group: getattr(self, group) for group in
-                  ("time", "state", "reference", "torques", "diagnostics", "controller_state")}
+        """NPZ with arrays time, state, reference, torques, diagnostics, controller_state (and
+        estimate, for a run with an observer), the column names of each as ``<array>_names``,
+        failed_at (NaN when it did not) and failure (the reason, '' when none)."""
+        groups = ("time", "state", "reference", "torques", "diagnostics", "controller_state")
+        arrays = {group: getattr(self, group) for group in groups + ("estimate",)
+                  if getattr(self, group) is not None}
         arrays |= {f"{group}_names": np.array(names) for group, names in self.names.items()}
         arrays["failed_at"] = np.array(np.nan if self.failed_at is None else self.failed_at)
         arrays["failure"] = np.array(self.failure or "")
         with atomic_path(path) as temporary:
             np.savez_compressed(temporary, **arrays)
         return Path(path)
+
+
+def estimate_names(state: tuple[str, ...]) -> tuple[str, ...]:
+    """The column names of `RunLog.estimate`: ``<state>_hat`` (``theta_hat``, ...)."""
+    return tuple(f"{name}_hat" for name in state)
 
 
 def rk4(xdot, x, u, p, h):
@@ -157,9 +200,10 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     Notes
     -----
     A backend with a ``whole_run`` method (`twip.simulation.whole_run.WholeRunBackend`) runs the
-    same loop in one call of its own.
+    same loop in one call of its own, unless the run has an observer (the C loop has none): then the
+    per-step loop below runs on the backend's plant and controllers.
     """
-    if hasattr(backend, "whole_run"):
+    if hasattr(backend, "whole_run") and run.observer is None:
         return backend.whole_run(run)
     code = backend.code
     mass_index = code.PARAMETERS.index("m")
@@ -175,7 +219,12 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     p_plant = np.array(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
                        dtype=float)
     motor = None if run.motor is None else np.array(run.motor, dtype=float)
+    observer = run.observer
+    if observer is not None:
+        observer.reset(np.array(x))
+    applied = np.zeros(len(code.INPUTS))   # the torques of the last period, for the observer's xdot
     rows = {key: [] for key in ("time", "state", "reference", "torques", "diagnostics", "controller_state")}
+    estimates = []
     failed_at = failure = None
     held = longest = 0.0
     periods_at_limit = episodes = steps = 0
@@ -185,7 +234,8 @@ def simulate(run: Run, backend: Backend) -> RunLog:
         if run.mass_step is not None and t >= run.mass_step[0]:
             p_plant[mass_index] = run.mass_step[1]
         r = run.reference(t)
-        u, c, diag = control(x, r, c, run.gains, run.nominal_parameters)
+        seen = x if observer is None else observer.estimate(t, x, backend.xdot(x, applied, p_plant))
+        u, c, diag = control(seen, r, c, run.gains, run.nominal_parameters)
         at_limit = diag[saturated_index] > 0.5
         if motor is not None:
             u, duty = backend.dc_motor(x, u, motor, p_plant)
@@ -200,6 +250,9 @@ def simulate(run: Run, backend: Backend) -> RunLog:
         if n % every == 0:
             for key, value in zip(rows, (t, x, r, u, diag, c)):
                 rows[key].append(np.array(value, dtype=float))
+            if observer is not None:
+                estimates.append(np.array(seen, dtype=float))
+        applied = u
         for _ in range(run.substeps):
             x = rk4(backend.xdot, x, u, p_plant, h)
         failure = failure_reason(run.failure, float(x[theta_index]), float(x[v_index]),
@@ -209,6 +262,10 @@ def simulate(run: Run, backend: Backend) -> RunLog:
             break
     names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
              "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
+    estimate = None
+    if observer is not None:
+        names["estimate"] = estimate_names(code.STATE)
+        estimate = np.array(estimates).reshape(len(estimates), len(code.STATE))
     saturation = Saturation(periods_at_limit / max(1, steps), longest, episodes)
     return RunLog(**{key: np.array(value) for key, value in rows.items()}, names=names,
-                  failed_at=failed_at, failure=failure, saturation=saturation, final_state=x)
+                  failed_at=failed_at, failure=failure, saturation=saturation, final_state=x, estimate=estimate)

@@ -1,0 +1,277 @@
+"""Section 6 in simulation (twip.experiment) and the closed loop's observer hook.
+
+The pipeline runs once per module on a short experiment file (2 s runs, two replicas): the true-state
+set, and one estimator set when `twip.simulation.estimation` is there.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib.util
+import math
+import re
+
+import numpy as np
+import pytest
+
+from twip.cli import main
+from twip.experiment import load_experiment
+from twip.experiment.metrics import PAPER_FIGURES, PaperFigure, settling_within
+from twip.experiment.report import verdict
+from twip.experiment.settings import DEFAULT_EXPERIMENT_PATH
+from twip.params import ParamsError
+from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
+from twip.simulation.closed_loop import TrueState
+
+#: Figures recomputed here from the saved logs differ from the pipeline's only by the order of the
+#: floating-point operations (sums of a few hundred samples).
+RECOMPUTED_RTOL = 1e-12
+#: The estimate column of a biased observer is x + bias, up to the rounding of that one addition.
+BIAS_ATOL = 1e-12
+#: A 5 cm bias in the position the controller sees moves the vehicle by centimetres within 1 s; this is
+#: a floor far below that and far above rounding.
+MOVED_AT_LEAST = 1e-3
+
+ESTIMATION = importlib.util.find_spec("twip.simulation.estimation") is not None
+#: The estimator set the pipeline test runs beside the true state, when the estimators are there.
+NOISY_SET = "paper"
+DURATION = 2.0
+
+
+def _experiment_text(**changes: str) -> str:
+    """The shipped experiment file with absolute paths of the files it names, and `changes` (line
+    start -> the whole new line)."""
+    text = DEFAULT_EXPERIMENT_PATH.read_text()
+    folder = DEFAULT_EXPERIMENT_PATH.parent
+    for name in ("params", "control", "scenarios"):
+        relative = re.search(rf'^{name} = "([^"]+)"', text, re.M)[1]
+        changes.setdefault(name, f'{name} = "{(folder / relative).as_posix()}"')
+    for start, line in changes.items():
+        text, count = re.subn(rf"^{re.escape(start)} = .*$", lambda _, line=line: line, text, count=1, flags=re.M)
+        assert count == 1, start
+    return text
+
+
+@pytest.fixture(scope="module")
+def short_file(tmp_path_factory):
+    sets = ["true", NOISY_SET] if ESTIMATION else ["true"]
+    adaptation_set = NOISY_SET if ESTIMATION else "true"
+    path = tmp_path_factory.mktemp("experiment") / "short.toml"
+    text = _experiment_text(**{
+        "estimators": "estimators = [" + ", ".join(f'"{s}"' for s in sets) + "]",
+        "replicas": "replicas = 2", "duration": f"duration = {DURATION}",   # the circle's (the first duration)
+        "estimator": f'estimator = "{adaptation_set}"', "remedies": 'remedies = ["none", "leakage"]'})
+    path.write_text(text.replace("duration = 600.0", f"duration = {DURATION}"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def pipeline(short_file, tmp_path_factory, host_build):
+    out = tmp_path_factory.mktemp("experiment-out")
+    status = main(["experiment", "--experiment", str(short_file), "--out", str(out), "--build-dir", str(host_build)])
+    assert status == 0
+    return out
+
+
+def _figures(out):
+    with open(out / "figures.csv", newline="") as handle:
+        return {(row["run"], row["source"], row["figure"]): row["value"] for row in csv.DictReader(handle)}
+
+
+def test_the_pipeline_writes_every_output(pipeline):
+    report = (pipeline / "report.md").read_text()
+    sets = ["true", NOISY_SET] if ESTIMATION else ["true"]
+    for name in sets:
+        assert (pipeline / f"fig15_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (pipeline / "runs" / f"{name}-1.npz").is_file()
+        assert f"## Estimator set `{name}`" in report
+    assert (pipeline / "r_hat.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for figure in PAPER_FIGURES:   # the paper's figures, each in the report
+        assert f"{figure.value:g}" in report, figure.key
+    assert "world frame" in report and "## r_hat under sensor noise" in report
+
+
+def test_the_figures_are_those_of_the_logged_run(pipeline):
+    figures = _figures(pipeline)
+    log = np.load(pipeline / "runs" / "true-0.npz")
+    names = {group: list(log[f"{group}_names"]) for group in ("state", "reference")}
+    state, reference = log["state"], log["reference"]
+    e_x = reference[:, names["reference"].index("x_r")] - state[:, names["state"].index("x")]
+    e_y = reference[:, names["reference"].index("y_r")] - state[:, names["state"].index("y")]
+    theta = state[:, names["state"].index("theta")]
+    expected = {"max_e_x": np.abs(e_x).max(), "max_e_y": np.abs(e_y).max(),
+                "rms_e_x": math.sqrt(np.sum(e_x ** 2) / len(e_x)), "rms_e_y": math.sqrt(np.sum(e_y ** 2) / len(e_y)),
+                "within_pct": 100.0 * np.count_nonzero(e_x ** 2 + e_y ** 2 <= 0.1 ** 2) / len(e_x),
+                "max_abs_tilt": np.degrees(np.abs(theta).max())}
+    for key, value in expected.items():
+        assert float(figures[("true-0", "state", key)]) == pytest.approx(value, rel=RECOMPUTED_RTOL), key
+    assert len(e_x) == round(DURATION / 0.01)
+
+
+def test_the_r_hat_runs_are_measured(pipeline):
+    figures = _figures(pipeline)
+    log = np.load(pipeline / "runs" / "r_hat-none.npz")
+    r_hat2 = log["controller_state"][:, list(log["controller_state_names"]).index("r_hat2")]
+    assert float(figures[("r_hat-none", "r_hat", "r_hat2_final")]) == r_hat2[-1]
+    assert np.all(np.diff(r_hat2) >= 0)   # (27) as printed: r_hat never decreases
+    assert ("r_hat-leakage", "r_hat", "r_hat2_rate") in figures
+    assert ("r_hat-none-twin", "r_hat", "r_hat2_final") in figures
+
+
+@pytest.mark.skipif(not ESTIMATION, reason="twip.simulation.estimation is not there yet")
+def test_an_estimator_set_feeds_the_controller_an_estimate(pipeline):
+    log = np.load(pipeline / "runs" / f"{NOISY_SET}-0.npz")
+    assert log["estimate"].shape == log["state"].shape
+    assert not np.array_equal(log["estimate"], log["state"])
+    assert np.all(np.isfinite(log["estimate"]))
+    assert "recorded (estimate)" in (pipeline / "report.md").read_text()
+
+
+# --- the observer hook of the closed loop ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def backend(host_build):
+    return CBackend("derived", host_build)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return scenario_run("circle", "2S-B", duration=0.5)
+
+
+class Biased:
+    """Sees the position `bias` away from where it is."""
+
+    def __init__(self, bias):
+        self.bias = np.asarray(bias, dtype=float)
+
+    def reset(self, x0):
+        pass
+
+    def estimate(self, t, x, xdot):
+        return x + self.bias
+
+
+class Recording(TrueState):
+    """The true state, keeping what the loop handed it."""
+
+    def __init__(self):
+        self.resets, self.calls = [], []
+
+    def reset(self, x0):
+        self.resets.append(np.array(x0))
+
+    def estimate(self, t, x, xdot):
+        self.calls.append((t, np.array(x), np.array(xdot)))
+        return super().estimate(t, x, xdot)
+
+
+def test_the_true_state_observer_changes_nothing(short_run, backend):
+    plain = simulate(short_run, backend)
+    observed = simulate(dataclasses.replace(short_run, observer=TrueState()), backend)
+    for group in ("time", "state", "reference", "torques", "diagnostics", "controller_state", "final_state"):
+        assert np.array_equal(getattr(plain, group), getattr(observed, group)), group
+    assert plain.estimate is None and np.array_equal(observed.estimate, observed.state)
+    assert observed.column("theta_hat") is not None
+
+
+def test_a_biased_estimate_moves_the_vehicle(short_run, backend):
+    bias = np.zeros(8)
+    bias[1] = 0.05   # y seen 5 cm off
+    plain = simulate(short_run, backend)
+    biased = simulate(dataclasses.replace(short_run, observer=Biased(bias)), backend)
+    assert np.max(np.abs(biased.column("y") - plain.column("y"))) > MOVED_AT_LEAST
+    np.testing.assert_allclose(biased.estimate - biased.state, np.broadcast_to(bias, biased.state.shape),
+                               rtol=0, atol=BIAS_ATOL)
+
+
+def test_the_observer_gets_the_state_and_its_rate(short_run):
+    backend = NumpyBackend("derived")
+    observer = Recording()
+    run = dataclasses.replace(short_run, duration=0.005, log_period=0.001, observer=observer)
+    log = simulate(run, backend)
+    assert len(observer.resets) == 1 and np.array_equal(observer.resets[0], run.initial_state)
+    p = run.nominal_parameters
+    previous = np.zeros(2)
+    for n, (t, x, xdot) in enumerate(observer.calls):
+        assert t == log.time[n] and np.array_equal(x, log.state[n])
+        assert np.array_equal(xdot, backend.xdot(x, previous, p))   # zeros at the start, then the last torques
+        previous = log.torques[n]
+
+
+def test_the_whole_run_backend_runs_an_observed_run_step_by_step(short_run, host_build, backend):
+    from twip.simulation.whole_run import WholeRunBackend
+
+    run = dataclasses.replace(short_run, observer=TrueState())
+    whole = simulate(run, WholeRunBackend("derived", host_build))
+    assert whole.estimate is not None
+    assert np.array_equal(whole.state, simulate(run, backend).state)
+
+
+def test_a_log_with_an_estimate_saves_it(short_run, backend, tmp_path):
+    log = simulate(dataclasses.replace(short_run, duration=0.05, observer=TrueState()), backend)
+    saved = np.load(log.save(tmp_path / "run.npz"))
+    assert np.array_equal(saved["estimate"], log.estimate) and saved["estimate_names"][6] == "theta_hat"
+
+
+# --- the experiment file --------------------------------------------------------------------------------
+
+def test_the_shipped_file_has_the_section_6_gains():
+    settings = load_experiment()
+    sliding, backstepping = settings.control.gains["sliding"], settings.control.gains["backstepping"]
+    assert (sliding["c_1"], sliding["c_2"], sliding["c_3"], sliding["alpha"]) == (5.0, 0.4, 4.0, 4.0)
+    assert (sliding["k_1"], sliding["k_2"], sliding["k_3"], sliding["k_4"]) == (5.0, 12.0, 10.0, 15.0)
+    assert sliding["gamma_1"] == sliding["gamma_2"] == pytest.approx(1 / 3, rel=1e-15)
+    assert tuple(backstepping.values()) == (0.8, 0.8, 20.0, 5.0)
+    assert settings.control.torque_limit > 0 and settings.trajectory.duration == 30.0
+    assert settings.adaptation_duration == 600.0
+
+
+@pytest.mark.parametrize(("start", "line", "key"), [
+    ("gamma_1", "gamma_1 = -1.0", "gains.sliding.gamma_1"),
+    ("lambda_1", "lambda_1 = \"fast\"", "gains.backstepping.lambda_1"),
+    ("estimators", 'estimators = ["true", "oracle"]', "experiment.estimators"),
+    ("omega_r", "omega_r = 0.6", "trajectory.omega_r"),
+    ("replicas", "replicas = 1", "experiment.replicas"),
+    ("actuator_limits", "actuator_limits = 1", "experiment.actuator_limits"),
+    ("remedies", 'remedies = ["none", "clamp"]', "adaptation.remedies"),
+    ("c_1", "c_one = 5.0", "gains.sliding.c_one"),
+])
+def test_a_bad_entry_is_named(tmp_path, start, line, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(_experiment_text(**{start: line}))
+    with pytest.raises(ParamsError) as error:
+        load_experiment(path)
+    message = str(error.value)
+    assert "\n" not in message and message.startswith(f"{path}: key '{key}'"), message
+
+
+def test_a_bad_file_stops_the_command(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(_experiment_text(c_2="c_2 = -0.4"))
+    assert main(["experiment", "--experiment", str(path), "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and "gains.sliding.c_2" in error and ">= 0" in error
+    assert not (tmp_path / "out").exists()
+
+
+# --- verdicts and the settling time ---------------------------------------------------------------------
+
+def test_a_verdict_weighs_the_difference_against_the_floor():
+    about = PaperFigure("rms_e_x", "RMS e_x", "m", 0.1, "about")
+    assert verdict(about, 0.105, 0.01) == "no measurable difference"
+    assert verdict(about, 0.2, 0.01).startswith("larger")
+    more = PaperFigure("within_pct", "share", "%", 80.0, "more than")
+    assert (verdict(more, 90, 1), verdict(more, 70, 1), verdict(more, 80.5, 1)) == \
+        ("holds", "does not hold", "within the noise floor")
+    within = PaperFigure("max_abs_tilt", "tilt", "deg", 1.5, "within")
+    assert (verdict(within, 1.0, 0.1), verdict(within, 20.0, 0.1)) == ("holds", "does not hold")
+    assert verdict(about, None, 0.1) == "not settled"
+
+
+def test_settling_within_a_band():
+    time = np.arange(0, 5, 0.01)
+    e = np.where(time < 1.0, 1.0, 0.001)
+    assert settling_within(time, e, 0.0, 0.01) == pytest.approx(1.0)
+    assert settling_within(time, e, 0.0, 1e-4) is None
