@@ -192,7 +192,12 @@ def _experiment(args) -> int:
     settings = load_experiment(args.experiment)  # with the files it names, validated before anything runs
     from twip.experiment.runner import run_experiment
 
-    path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say)
+    elf = None if args.pil_elf is None else Path(args.pil_elf)
+    if elf is not None and not elf.is_file():
+        _say(f"twip experiment: --pil-elf {elf}: no such file (make firmware builds build/firmware/twip-pil.elf)")
+        return 2
+    path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say,
+                          pil_elf=elf, workers=args.workers)
     _say(f"wrote {path}")
     return 0
 
@@ -300,6 +305,11 @@ def parser() -> argparse.ArgumentParser:
                    help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--pil-elf", metavar="ELF",
+                   help="also run each set once with controller and estimators on the emulated Cortex-M4F "
+                        "(make firmware's build/firmware/twip-pil.elf)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="processes to spread the runs over (default: %(default)s)")
     p.set_defaults(run=_experiment)
     return top
 

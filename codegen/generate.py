@@ -33,7 +33,7 @@ from .emit_python import emit_python
 from .firmware import firmware_sources
 from .languages import C_DOUBLE, C_FLOAT32, C_FLOAT32_FIRMWARE, NUMPY, Language
 from .naming import FLAVOURS, c_prefix, check_flavour
-from .registry import build_functions
+from .registry import build_functions, estimator_specs
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT_DIR = PROJECT_ROOT / "generated"
@@ -120,7 +120,10 @@ def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
                          "PARAMETERS": tuple(str(s) for s in PARAMETERS),
                          "REFERENCE": REFERENCE_NAMES, "CONTROLLER_STATE": CONTROLLER_STATE_NAMES,
                          "GAINS": GAIN_NAMES, "DIAGNOSTICS": DIAGNOSTIC_NAMES,
-                         "CONTROLLERS": {f"control_{name}": laws for name, laws in COMBINATIONS.items()}}
+                         "CONTROLLERS": {f"control_{name}": laws for name, laws in COMBINATIONS.items()},
+                         "ESTIMATORS": {spec.name: (tuple(port.size for port in spec.inputs),
+                                                    tuple(port.size for port, _ in spec.outputs))
+                                        for spec in estimator_specs()}}
             if baked:
                 constants["PARAMETER_VALUES"] = dict(zip(constants["PARAMETERS"], params.vector()))
             doc = (f"TWIP model '{group.model}' ({_FLAVOUR_TEXT[group.flavour]}): generated NumPy "

@@ -13,7 +13,7 @@ import math
 from .adaptation import R_HATS, adaptation_figures
 from .metrics import ESTIMATED, OTHER_FIGURES, PAPER_FIGURES, PaperFigure, estimation_errors, tracking_figures
 from .observers import TRUE_STATE
-from .runs import AdaptationRun, SetRuns
+from .runs import AdaptationRun, Replica, SetRuns
 from .settings import ExperimentSettings
 
 
@@ -154,19 +154,47 @@ def _adaptation_section(settings: ExperimentSettings, runs: list[AdaptationRun])
     return lines
 
 
-def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns | str],
-                      adaptation: list[AdaptationRun] | str, backend: str) -> str:
+def _mcu_section(sets: dict[str, SetRuns], on_mcu: dict[str, Replica]) -> list[str]:
+    """Each set's first replica on the emulated MCU beside the same run on the host."""
+    lines = ["## On the emulated MCU (processor in the loop)", "",
+             "Each set's first replica again with the controller and the estimators running on the emulated "
+             "Cortex-M4F in float32 (`twip.simulation.pil`, the firmware's generated laws and estimators), the "
+             "sensors and the plant on the host, the same noise seed. The floor is the host's spread over the "
+             "set's replicas: a difference within it is no measurable difference.", "",
+             "| set | " + " | ".join(_cell(f"{f.label} [{f.unit}] host / MCU") for f in PAPER_FIGURES)
+             + " | max \\|x - x_MCU\\| [m] | wall on the MCU [s] |",
+             "|---|" + "---|" * (len(PAPER_FIGURES) + 2)]
+    for name, replica in on_mcu.items():
+        host = sets[name].replicas[0]
+        ours, theirs = tracking_figures(host.log), tracking_figures(replica.log)
+        floors = [spread(tracking_figures(r.log)[f.key] for r in sets[name].replicas) for f in PAPER_FIGURES]
+        cells = []
+        for figure, floor in zip(PAPER_FIGURES, floors):
+            a, b = ours[figure.key], theirs[figure.key]
+            same = (a is not None and b is not None and floor is not None and abs(a - b) <= floor)
+            cells.append(f"{_number(a)} / {_number(b)}" + (" (=)" if same else ""))
+        n = min(len(host.log.time), len(replica.log.time))
+        gap = float(abs(host.log.state[:n, :2] - replica.log.state[:n, :2]).max()) if n else float("nan")
+        failed = f" (failed: {replica.log.failure} at {replica.log.failed_at:.3g} s)" if replica.log.failed else ""
+        lines.append(f"| {_cell(name + failed)} | " + " | ".join(cells) + f" | {gap:.3g} | {replica.seconds:.1f} |")
+    return lines + ["", "(=): within the noise floor.", ""]
+
+
+def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], adaptation: list[AdaptationRun],
+                      backend: str, on_mcu: dict[str, Replica] | None = None) -> str:
     """The report's Markdown.
 
     Parameters
     ----------
     settings : ExperimentSettings
-    sets : dict of str to SetRuns or str
-        Estimator set -> its runs, or the reason it did not run.
-    adaptation : list of AdaptationRun or str
-        The r_hat runs, or the reason they did not run.
+    sets : dict of str to SetRuns
+        Estimator set -> its runs.
+    adaptation : list of AdaptationRun
+        The r_hat runs.
     backend : str
         The backend's name, for the record.
+    on_mcu : dict of str to Replica, optional
+        Set -> its first replica with controller and estimators on the emulated MCU.
     """
     s = settings
     overrides = ", ".join(f"{key} = {value:.4g}" for section in s.gain_overrides.values()
@@ -198,7 +226,7 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns | st
              "settling' is the tilt once settled.",
              "Verdicts: 'about' figures: no measurable difference when |ours - paper| is within the noise floor; "
              "'more than'/'within' figures: holds or does not hold beyond the floor.", ""]
-    ran = {name: runs for name, runs in sets.items() if not isinstance(runs, str)}
+    ran = sets
     if ran:
         lines += ["## Summary", "",
                   "The paper's figures and each set's (true state; value +- the noise floor, the spread over the "
@@ -214,12 +242,8 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns | st
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines += ["", "A failed run's figures cover it up to its failure (its section says which and when).", ""]
     for name, runs in sets.items():
-        if isinstance(runs, str):
-            lines += [f"## Estimator set `{name}`", "", f"Not run: {runs}", ""]
-        else:
-            lines += _set_section(runs) + [f"![Fig. 15, {name}](fig15_{name}.png)", ""]
-    if isinstance(adaptation, str):
-        lines += ["## r_hat under sensor noise", "", f"Not run: {adaptation}", ""]
-    else:
-        lines += _adaptation_section(settings, adaptation)
+        lines += _set_section(runs) + [f"![Fig. 15, {name}](fig15_{name}.png)", ""]
+    if on_mcu:
+        lines += _mcu_section(sets, on_mcu)
+    lines += _adaptation_section(settings, adaptation)
     return "\n".join(lines)

@@ -64,7 +64,7 @@ def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: st
     x0 = np.array(run.initial_state)
     state = backend.code.STATE
     x0[state.index("v")], x0[state.index("omega")] = settings.initial_v, settings.initial_omega
-    observer = make_observer(estimator, settings.sensors, settings.params, control.dt, seed)
+    observer = make_observer(estimator, settings.sensors, settings.params, control.dt, seed, backend)
     return dataclasses.replace(run, initial_state=x0, observer=observer,
                                substeps=run.substeps if substeps is None else substeps)
 
@@ -91,22 +91,6 @@ class SetRuns:
         return self.replicas[0].log
 
 
-def run_set(settings: ExperimentSettings, backend: Backend, estimator: str, say=lambda line: None) -> SetRuns:
-    """Every replica of one estimator set (see the module docstring)."""
-    seeds = noise_seeds(settings.seed, settings.replicas)
-    base = settings.scenarios.substeps
-    replicas = []
-    for i, seed in enumerate(seeds):
-        substeps = base * (i + 1) if estimator == TRUE_STATE else base
-        run = experiment_run(settings, backend, estimator, seed, substeps=substeps)
-        start = time.perf_counter()
-        log = simulate(run, backend)
-        replicas.append(Replica(log, seed, substeps, time.perf_counter() - start))
-        say(f"experiment: {estimator} run {i + 1}/{len(seeds)}: {run.duration:g} s simulated in "
-            f"{replicas[-1].seconds:.1f} s" + (f", {log.failure} at {log.failed_at:.3g} s" if log.failed else ""))
-    return SetRuns(estimator, replicas)
-
-
 @dataclass
 class AdaptationRun:
     """The long run of one r_hat remedy; `twin` marks the first remedy's rerun with another noise seed
@@ -119,20 +103,66 @@ class AdaptationRun:
     twin: bool = False
 
 
-def run_adaptation(settings: ExperimentSettings, backend: Backend, say=lambda line: None) -> list[AdaptationRun]:
-    """One run of ``settings.adaptation_duration`` per remedy, with ``settings.adaptation_estimator`` and
-    the first noise seed (the same noise for every remedy), then the first remedy's twin with the second."""
+@dataclass(frozen=True)
+class Job:
+    """One closed-loop run of the experiment, which a worker process runs on its own backend.
+
+    Attributes
+    ----------
+    kind : {"set", "adaptation", "pil"}
+        A replica of an estimator set; a long r_hat run; a set's first replica on the emulated MCU.
+    estimator : str
+    seed : int
+    substeps : int or None
+        RK4 steps per period (None: the scenario file's).
+    remedy : str or None
+        The r_hat remedy of an "adaptation" job.
+    twin : bool
+        An "adaptation" job's rerun with another seed.
+    """
+
+    kind: str
+    estimator: str
+    seed: int
+    substeps: int | None = None
+    remedy: str | None = None
+    twin: bool = False
+
+    def label(self) -> str:
+        if self.kind == "adaptation":
+            return f"r_hat, remedy {self.remedy}" + (" (twin, another noise seed)" if self.twin else "")
+        return f"{self.estimator}" + (" on the emulated MCU" if self.kind == "pil" else f", seed {self.seed}")
+
+
+def set_jobs(settings: ExperimentSettings, estimator: str) -> list[Job]:
+    """The replicas of one estimator set (see the module docstring)."""
+    base = settings.scenarios.substeps
+    return [Job("set", estimator, seed, base * (i + 1) if estimator == TRUE_STATE else base)
+            for i, seed in enumerate(noise_seeds(settings.seed, settings.replicas))]
+
+
+def adaptation_jobs(settings: ExperimentSettings) -> list[Job]:
+    """One long run per remedy with the first noise seed (the same noise for every remedy), then the
+    first remedy's twin with the second."""
     first, second = noise_seeds(settings.seed, 2)
-    jobs = [(remedy, first, False) for remedy in settings.remedies] + [(settings.remedies[0], second, True)]
-    runs = []
-    for remedy, seed, twin in jobs:
-        control = settings.control.with_adaptation(remedy)
-        run = experiment_run(settings, backend, settings.adaptation_estimator, seed,
-                             duration=settings.adaptation_duration, control=control)
-        start = time.perf_counter()
-        log = simulate(run, backend)
-        runs.append(AdaptationRun(remedy, seed, log, time.perf_counter() - start, twin))
-        say(f"experiment: r_hat, remedy {remedy}{' (twin, another noise seed)' if twin else ''}: "
-            f"{run.duration:g} s simulated in {runs[-1].seconds:.1f} s"
-            + (f", {log.failure} at {log.failed_at:.3g} s" if log.failed else ""))
-    return runs
+    return ([Job("adaptation", settings.adaptation_estimator, first, remedy=r) for r in settings.remedies]
+            + [Job("adaptation", settings.adaptation_estimator, second, remedy=settings.remedies[0], twin=True)])
+
+
+def pil_jobs(settings: ExperimentSettings) -> list[Job]:
+    """Each set's first replica again, with controller and estimators on the emulated MCU."""
+    return [Job("pil", job.estimator, job.seed, job.substeps) for name in settings.estimators
+            for job in set_jobs(settings, name)[:1]]
+
+
+def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica | AdaptationRun:
+    """Simulate `job` on `backend` (a `PilBackend` for a "pil" job)."""
+    control = settings.control.with_adaptation(job.remedy) if job.kind == "adaptation" else None
+    duration = settings.adaptation_duration if job.kind == "adaptation" else None
+    run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps)
+    start = time.perf_counter()
+    log = simulate(run, backend)
+    seconds = time.perf_counter() - start
+    if job.kind == "adaptation":
+        return AdaptationRun(job.remedy, job.seed, log, seconds, job.twin)
+    return Replica(log, job.seed, run.substeps, seconds)

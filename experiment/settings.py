@@ -8,7 +8,6 @@ files the experiment file names (vehicle, gains, scenarios) are read and validat
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 from twip.derivation.names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
 from twip.params import PhysicalParams, load_params
 from twip.params.loader import ParamsError, read_toml
+from twip.params.sensors import load_sensors
 from twip.params.settings import (
     ADAPTATION_REMEDIES,
     DEFAULT_CONTROL_PATH,
@@ -61,8 +61,7 @@ class ExperimentSettings:
     scenarios : Scenarios
         Simulation settings, failure criteria and motors of the scenario file.
     sensors : twip.params.sensors.SensorSettings or None
-        The scenario file's [sensors] tables, read when an estimator set needs them; None when none does
-        or while `twip.params.sensors` is absent.
+        The scenario file's [sensors] tables, read when an estimator set needs them; None when none does.
     model : str
         One of ``MODEL_NAMES``.
     combination : str
@@ -149,15 +148,9 @@ def _file(table: SettingsTable, name: str) -> Path:
 
 
 def _sensors(path: Path, needed: bool):
-    """The [sensors] tables of the scenario file at `path` (`twip.params.sensors.load_sensors`), when
-    `needed`; None otherwise or while that module is absent."""
-    if not needed:
-        return None
-    try:
-        sensors = importlib.import_module("twip.params.sensors")
-    except ModuleNotFoundError:
-        return None
-    return sensors.load_sensors(path)
+    """The [sensors] tables of the scenario file at `path` (`twip.params.sensors.load_sensors`) when
+    `needed` (a set other than the true state), else None."""
+    return load_sensors(path) if needed else None
 
 
 def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:

@@ -81,7 +81,8 @@ class MixedBackend:
 class _CFunction:
     """A generated C function bound to preallocated buffers of its precision."""
 
-    def __init__(self, function, sizes_in, sizes_out, single=False):
+    def __init__(self, function, sizes_in, sizes_out, single=False, always_tuple=False):
+        self._always_tuple = always_tuple
         dtype, real = (np.float32, ctypes.c_float) if single else (np.float64, ctypes.c_double)
         self._inputs = [np.zeros(n, dtype=dtype) for n in sizes_in]
         self._outputs = [np.zeros(n, dtype=dtype) for n in sizes_out]
@@ -96,7 +97,7 @@ class _CFunction:
             buffer[:] = value
         self._function(*self._pointers)
         copies = tuple(out.astype(np.float64) for out in self._outputs)
-        return copies if len(copies) > 1 else copies[0]
+        return copies if len(copies) > 1 or self._always_tuple else copies[0]
 
 
 class CBackend:
@@ -134,6 +135,14 @@ class CBackend:
         self.xdot = _CFunction(getattr(dll, f"{prefix}_xdot"), (n["x"], n["u"], n["p"]), (n["x"],))
         self.dc_motor = _CFunction(getattr(dll, f"{prefix}_dc_motor"), (n["x"], n["u"], 2, n["p"]),
                                    (n["u"], n["u"]))
+
+    def estimators(self) -> dict[str, Callable[..., tuple[np.ndarray, ...]]]:
+        """The generated estimator steps in this backend's controller precision: name -> callable like
+        `twip.simulation.estimation.estimator_function` (one array per input port in, a tuple out), for
+        ``make_observer(..., functions=backend.estimators())``."""
+        dll, prefix = self._libraries[self._single]
+        return {name: _CFunction(getattr(dll, f"{prefix}_{name}"), sizes_in, sizes_out, self._single, True)
+                for name, (sizes_in, sizes_out) in self.code.ESTIMATORS.items()}
 
     def controller(self, name: str) -> Callable:
         n = self._sizes

@@ -223,6 +223,10 @@ class PilBackend:
         self.instructions: dict[str, list[int]] = {}
         self.cycles: dict[str, list[tuple[int, int]]] = {}
 
+    def estimators(self) -> PilEstimators:
+        """The estimator steps on this backend's target (`PilEstimators`), for an observer's functions."""
+        return PilEstimators(self.target, self.model)
+
     def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
         target, dtype, code = self.target, self.dtype, self.code
         function = self.prefix + name
@@ -280,8 +284,10 @@ class PilEstimators(Mapping):
     ----------
     target : Target
         The controller's target (`PilBackend.target`), so controller and estimators share one core.
-    prefix : str
-        Symbol prefix (default the derived model's firmware, ``twip_derived_fw_``).
+    model : {"derived", "paper"}
+        Whose generated firmware the ELF holds.
+    prefix : str, optional
+        Symbol prefix (default the model's firmware, ``twip_<model>_fw_``).
 
     Attributes
     ----------
@@ -289,12 +295,11 @@ class PilEstimators(Mapping):
         Instructions per call of each step.
     """
 
-    def __init__(self, target: Target, prefix: str = "twip_derived_fw_"):
-        from twip.derivation.estimators import ESTIMATORS  # SymPy, only for the port sizes
-
-        self.target, self.prefix = target, prefix
-        self._ports = {name: ([len(p.slots) for p in build().inputs], [len(p.slots) for p in build().outputs])
-                       for name, build in ESTIMATORS.items()}
+    def __init__(self, target: Target, model: str = "derived", prefix: str | None = None):
+        self.target = target
+        self.prefix = f"twip_{model}_fw_" if prefix is None else prefix
+        self._ports = {name: (list(sizes_in), list(sizes_out))
+                       for name, (sizes_in, sizes_out) in generated_module(model).ESTIMATORS.items()}
         size = target.symbols["twip_pil_scratch"][1]
         self.dtype = np.float32 if size == 4 * 256 else np.float64
         self.instructions: dict[str, list[int]] = {}

@@ -1,14 +1,13 @@
 """Section 6 in simulation (twip.experiment) and the closed loop's observer hook.
 
 The pipeline runs once per module on a short experiment file (2 s runs, two replicas): the true-state
-set, and one estimator set when `twip.simulation.estimation` is there.
+set and one estimator set.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import importlib.util
 import math
 import re
 
@@ -33,8 +32,7 @@ BIAS_ATOL = 1e-12
 #: a floor far below that and far above rounding.
 MOVED_AT_LEAST = 1e-3
 
-ESTIMATION = importlib.util.find_spec("twip.simulation.estimation") is not None
-#: The estimator set the pipeline test runs beside the true state, when the estimators are there.
+#: The estimator set the pipeline test runs beside the true state.
 NOISY_SET = "paper"
 DURATION = 2.0
 
@@ -55,8 +53,8 @@ def _experiment_text(**changes: str) -> str:
 
 @pytest.fixture(scope="module")
 def short_file(tmp_path_factory):
-    sets = ["true", NOISY_SET] if ESTIMATION else ["true"]
-    adaptation_set = NOISY_SET if ESTIMATION else "true"
+    sets = ["true", NOISY_SET]
+    adaptation_set = NOISY_SET
     path = tmp_path_factory.mktemp("experiment") / "short.toml"
     text = _experiment_text(**{
         "estimators": "estimators = [" + ", ".join(f'"{s}"' for s in sets) + "]",
@@ -81,7 +79,7 @@ def _figures(out):
 
 def test_the_pipeline_writes_every_output(pipeline):
     report = (pipeline / "report.md").read_text()
-    sets = ["true", NOISY_SET] if ESTIMATION else ["true"]
+    sets = ["true", NOISY_SET]
     for name in sets:
         assert (pipeline / f"fig15_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (pipeline / "runs" / f"{name}-1.npz").is_file()
@@ -119,7 +117,6 @@ def test_the_r_hat_runs_are_measured(pipeline):
     assert ("r_hat-none-twin", "r_hat", "r_hat2_final") in figures
 
 
-@pytest.mark.skipif(not ESTIMATION, reason="twip.simulation.estimation is not there yet")
 def test_an_estimator_set_feeds_the_controller_an_estimate(pipeline):
     log = np.load(pipeline / "runs" / f"{NOISY_SET}-0.npz")
     assert log["estimate"].shape == log["state"].shape
@@ -275,3 +272,29 @@ def test_settling_within_a_band():
     e = np.where(time < 1.0, 1.0, 0.001)
     assert settling_within(time, e, 0.0, 0.01) == pytest.approx(1.0)
     assert settling_within(time, e, 0.0, 1e-4) is None
+
+
+@pytest.mark.parametrize("fault", ["nan_ranges", "stuck_gyro", "infinite_accel"])
+def test_bad_sensor_input_never_reaches_the_torques(fault, host_build):
+    """A second of the experiment's closed loop with every UWB range NaN, the gyro stuck at its first
+    reading, or the accelerometer infinite from t = 0.2 s: the estimate and the torques stay finite."""
+    from twip.experiment.runs import experiment_run
+    settings = load_experiment()
+    backend = CBackend(settings.model, host_build)
+    run = experiment_run(settings, backend, "kalman", seed=5, duration=1.0)
+    stuck = {}
+
+    def broken(readings):
+        if readings.t < 0.2:
+            stuck.setdefault("gyro", readings.gyro.copy())
+            return readings
+        if fault == "nan_ranges":
+            return dataclasses.replace(readings, ranges=np.full(4, np.nan), uwb_new=True)
+        if fault == "stuck_gyro":
+            return dataclasses.replace(readings, gyro=stuck["gyro"])
+        return dataclasses.replace(readings, accel=np.full(3, np.inf))
+
+    run.observer.fault = broken
+    log = simulate(run, backend)
+    assert np.all(np.isfinite(log.estimate)) and np.all(np.isfinite(log.torques))
+    assert log.failure is None or "non-finite" not in log.failure

@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
-# code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
-# inputs: 96e5f7427505f833b12d8a90b804604d272e334764bb7aa7b0a68473990875a4
+# code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
+# inputs: 8fb5b983793b76dfc238642b85411907258c091a7cfb49c3a6722c3844d542ad
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameter values baked in as constants): generated NumPy functions."""
 
@@ -20,6 +20,7 @@ CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2',
 GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
+ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2), (2, 1)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 3, 7), (14, 1))}
 PARAMETER_VALUES = {'g': 9.8, 'M_W': 0.03, 'm': 2.0, 'r': 0.04, 'l': 0.1, 'J_W': 3.17e-05, 'J_theta': 0.003, 'J_delta': 0.002, 'D': 0.17}
 
 def _check(array, size, name):

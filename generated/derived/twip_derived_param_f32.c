@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
- * inputs: 4b570e466fa3f57857be025f5c4d8fcb0443b119e98ea5d437f20b09ab2aadd3
+ * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
+ * inputs: 0e1f258e5a76c899222fd839fd6dafa41522d3c91f0bb6d446c743ddb5a0bb8e
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

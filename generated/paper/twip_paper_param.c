@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
- * inputs: fd746d9565f2fc21dd64d13cb5f866f095033f7f02110b3951202514ee4036fa
+ * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
+ * inputs: 67f7c5aa1e867c140c2a6d5d5fdcc1f07473f134620997a7f24e1db70499349b
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
- * inputs: 099298cb122b828309e3a6dfad41d56fce978751d2a639db98b612359bf8a3c9
+ * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
+ * inputs: 0d1a8108465f5c10cc868f6e2612434aa622a7dc06302cd991194ae0b1ec1f52
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 18affbf5cf3d11766a16c343f550a8db86b9e8a55d22b040612fddfc2e537331
- * inputs: 00c5ad4a84757a9af6ff914f77b236898143f26101630ca81861cf1977128abf
+ * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
+ * inputs: 329b9c6221a06c43463a9cd406934451758c678408da8c0ddf29965140c03700
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
