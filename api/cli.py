@@ -307,7 +307,7 @@ def parser() -> argparse.ArgumentParser:
                    help="where the C is compiled (default: %(default)s)")
     p.add_argument("--pil-elf", metavar="ELF",
                    help="also run each set once with controller and estimators on the emulated Cortex-M4F "
-                        "(make firmware's build/firmware/twip-pil.elf)")
+                        "(make firmware's build/firmware/twip-pil.elf; default: none)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="processes to spread the runs over (default: %(default)s)")
     p.set_defaults(run=_experiment)

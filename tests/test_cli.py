@@ -57,7 +57,7 @@ def test_another_parameter_file_generates_into_its_own_folder(tmp_path, committe
 
 
 def test_help_gives_every_option_a_default():
-    for command in ("derive", "generate", "check", "paper-diff", "summary", "paper", "verify"):
+    for command in ("derive", "generate", "check", "paper-diff", "summary", "paper", "verify", "experiment"):
         text = _run(command, "--help").stdout
         options = [line.split()[0] for line in text.splitlines() if line.strip().startswith("--")
                    and not line.strip().startswith("--help")]

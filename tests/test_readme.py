@@ -65,7 +65,7 @@ def test_every_make_target_named_exists(readme_checkout):
 def test_every_command_line_option_shown_exists():
     rows = re.findall(r"^\| `twip ([a-z-]+)([^`]*)` \|", README, flags=re.M)
     assert {command for command, _ in rows} == {"derive", "generate", "check", "paper-diff", "summary", "paper",
-                                                "lqr", "verify", "campaign"}
+                                                "lqr", "verify", "campaign", "experiment"}
     for command, options in rows:
         text = subprocess.run([sys.executable, "-m", "twip", command, "--help"], capture_output=True,
                               text=True, check=True).stdout
