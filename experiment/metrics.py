@@ -29,12 +29,12 @@ import numpy as np
 from twip.simulation import RunLog
 from twip.simulation.kpi import (
     SETTLING_BAND,
-    SETTLING_HOLD,
     body_position_errors,
     cfi_pct,
     initial_settling_time,
     peak_abs,
     rms,
+    settling_within,
     world_position_errors,
 )
 
@@ -87,36 +87,6 @@ OTHER_FIGURES = {
     "rms_e_x_body": ("RMS x_e (body frame)", "m"), "rms_e_y_body": ("RMS y_e (body frame)", "m"),
     "cfi": ("CFI (41)", "%"),
 }
-
-
-def settling_within(time: np.ndarray, e: np.ndarray, final: float, band: float,
-                    hold: float = SETTLING_HOLD) -> float | None:
-    """First time after which |e(t) - final| <= band for at least `hold` seconds.
-
-    Parameters
-    ----------
-    time : ndarray
-        Sample times [s], increasing.
-    e : ndarray
-        The signal.
-    final : float
-        Its final value.
-    band : float
-        Half-width of the band, > 0.
-    hold : float, optional
-        [s], default `twip.simulation.kpi.SETTLING_HOLD` (a stay counts from its first sample to its last).
-
-    Returns
-    -------
-    float or None
-        The time of the first sample of the first stay that long; None when there is none.
-    """
-    time, e = np.asarray(time, dtype=float), np.asarray(e, dtype=float)
-    inside = np.abs(e - final) <= band
-    edges = np.diff(np.concatenate(([0], inside.astype(np.int8), [0])))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    long_enough = np.flatnonzero(time[ends] - time[starts] >= hold)
-    return float(time[starts[long_enough[0]]]) if long_enough.size else None
 
 
 def tilt_figures(time: np.ndarray, theta: np.ndarray) -> dict[str, float | None]:

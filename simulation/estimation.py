@@ -30,13 +30,13 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cache
-from typing import Protocol
 
 import numpy as np
 
 from twip.params import PhysicalParams
 from twip.params.sensors import SensorSettings
 
+from .closed_loop import Observer, TrueState
 from .sensors import SensorReadings, Sensors
 
 OBSERVER_NAMES = ("true", "paper", "least_squares", "kalman")
@@ -45,16 +45,6 @@ _X, _Y, _DELTA, _OMEGA, _XV, _V, _THETA, _THETA_DOT = range(8)
 #: state is known, up to what a start pose is measured to.
 _INITIAL_STD = (0.01, 0.01, 0.01, 0.01)
 _INITIAL_THETA_STD = 0.01
-
-
-class Observer(Protocol):
-    """What the closed loop calls each control period."""
-
-    def reset(self, x0: np.ndarray) -> None:
-        """Start the estimators at the (known) initial state."""
-
-    def estimate(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        """The estimate x_hat (8,) at t from the true state x and its derivative xdot."""
 
 
 @cache
@@ -143,8 +133,8 @@ class ObserverLog:
         return out
 
 
-class TrueObserver:
-    """x_hat = x (no sensors)."""
+class TrueObserver(TrueState):
+    """x_hat = x (no sensors), what it saw logged like a `SensorObserver`'s."""
 
     def __init__(self):
         self.log = ObserverLog()
@@ -153,7 +143,7 @@ class TrueObserver:
         self.log = ObserverLog()
 
     def estimate(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
-        x_hat = np.array(x, dtype=float)
+        x_hat = super().estimate(t, x, xdot)
         self.log.append(t, x, x_hat, None)
         return x_hat
 

@@ -113,9 +113,36 @@ def initial_settling_time(time: np.ndarray, e: np.ndarray, hold: float = SETTLIN
     float or None
         The time of the first sample of the first stay that long; None when there is none.
     """
-    time, e = np.asarray(time, dtype=float), np.asarray(e, dtype=float)
+    e = np.asarray(e, dtype=float)
     final = _final_value(e)
-    inside = np.abs(e - final) <= SETTLING_BAND * abs(e[0] - final)
+    return settling_within(time, e, final, SETTLING_BAND * abs(e[0] - final), hold)
+
+
+def settling_within(time: np.ndarray, e: np.ndarray, final: float, band: float,
+                    hold: float = SETTLING_HOLD) -> float | None:
+    """First time after which |e(t) - final| <= band for at least `hold` seconds (a stay counts from
+    its first sample inside to its last).
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times [s], increasing.
+    e : ndarray
+        The signal.
+    final : float
+        Its final value.
+    band : float
+        Half-width of the band.
+    hold : float, optional
+        [s], default `SETTLING_HOLD`.
+
+    Returns
+    -------
+    float or None
+        The time of the first sample of the first stay that long; None when there is none.
+    """
+    time, e = np.asarray(time, dtype=float), np.asarray(e, dtype=float)
+    inside = np.abs(e - final) <= band
     edges = np.diff(np.concatenate(([0], inside.astype(np.int8), [0])))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1   # first, last sample of each stay
     long_enough = np.flatnonzero(time[ends] - time[starts] >= hold)
