@@ -143,7 +143,7 @@ def _adaptation_section(settings: ExperimentSettings, runs: list[AdaptationRun])
         f = figures[run.remedy]
         cells = [f"{_number(f[f'{name}_final'])} | {_number(f[f'{name}_rate'], 3)}" for name, _ in R_HATS]
         failed = f" (failed: {run.log.failure} at {run.log.failed_at:.4g} s)" if run.log.failed else ""
-        lines.append(f"| {run.remedy}{failed} | " + " | ".join(cells)
+        lines.append(f"| {_cell(run.remedy + failed)} | " + " | ".join(cells)
                      + f" | {_number(f['rms_e_x'])} | {_number(f['rms_e_y'])} | {_number(f['within_pct'])} | "
                        f"{run.seconds:.1f} |")
     if floor:
