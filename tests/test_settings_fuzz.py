@@ -19,6 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
+from twip.params.sensors import load_sensors
 from twip.params.settings import DEFAULT_CONTROL_PATH, DEFAULT_SCENARIOS_PATH, load_control, load_scenarios
 
 #: Examples per loader and random fuzz test; with the sweep the whole file takes about 3 s of CPU.
@@ -26,10 +27,15 @@ EXAMPLES = 60
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None)
 
 #: name -> (loader, shipped file, tables whose keys are names the user picks, so one more or less is valid).
+def _scenarios_and_sensors(path):
+    """Both readers of scenarios.toml: the study's (which skips [sensors]) and the sensors'."""
+    return load_scenarios(path), load_sensors(path)
+
+
 LOADERS = {
     "params": (load_params, DEFAULT_PARAMS_PATH, ()),
     "control": (load_control, DEFAULT_CONTROL_PATH, ()),
-    "scenarios": (load_scenarios, DEFAULT_SCENARIOS_PATH, (("trajectory",), ("inner_study", "cases"))),
+    "scenarios": (_scenarios_and_sensors, DEFAULT_SCENARIOS_PATH, (("trajectory",), ("inner_study", "cases"))),
 }
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")

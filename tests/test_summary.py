@@ -25,7 +25,7 @@ def test_summary_fails_for_values_the_baked_code_does_not_hold(params, tmp_path,
     heavier = load_params(write_params(tmp_path / "twip.toml", m=1.5 * params.values["m"]))
     text, agreed = main_job_summary(heavier, host_build, committed_generated)
     assert not agreed
-    assert "STALE: derived/baked, paper/baked" in text
+    assert "STALE: derived/baked, derived/firmware, paper/baked, paper/firmware" in text
     assert text.count("FAIL") == 4  # the baked double and float32 files of both models
     assert f"m = {params.values['m']!r} there, {heavier.values['m']!r} in twip.toml" in text
     assert "run `make generate`" in text
