@@ -103,14 +103,27 @@ def render(group: Group, params: PhysicalParams) -> dict[str, str]:
 _RENDERED: dict[tuple, dict[str, str]] = {}
 
 
+def _built(model: str, flavour: str, params: PhysicalParams):
+    """The CasADi Functions of one model and flavour, built once per process and inputs (the baked
+    flavour's serve the firmware's group too)."""
+    values = tuple(params.vector()) if flavour == "baked" else None
+    key = (model, flavour, values, dynamics_hash(model), laws_hash(model))
+    if key not in _BUILT:
+        _BUILT[key] = build_functions(load_model(model), flavour, list(values) if values else None)
+    return _BUILT[key]
+
+
+_BUILT: dict[tuple, list] = {}
+
+
 def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
     if group.flavour == "firmware":
         language = C_FLOAT32_FIRMWARE
-        files = firmware_sources(group.model, params, language, c_banner(group.inputs(language, params)))
+        files = firmware_sources(group.model, params, language, c_banner(group.inputs(language, params)),
+                                 _built(group.model, "baked", params))
         return {f"{group.model}/firmware/{name}": text for name, text in files.items()}
-    model = load_model(group.model)
     baked = group.flavour == "baked"
-    functions = build_functions(model, group.flavour, params.vector() if baked else None)
+    functions = _built(group.model, group.flavour, params)
     texts = {}
     for rel, language in group.files().items():
         inputs = group.inputs(language, params)

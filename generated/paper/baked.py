@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
 # control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
-# code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
-# inputs: e79fdedbe7e47002ab1712ba4d82fb1728d2fb3a9b9c2ae86ec3dd74c697b57d
+# code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
+# inputs: 5dd32abedfaad29097acefc7131fe56931439f4479a9fd9134208b7a25d5ab11
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
- * inputs: 8754f99a7082ce3e93ebb8f120b5c6661a4d38c83c304cd42fa6e828e194ac83
+ * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
+ * inputs: a2ca90147d56c02050412965325d53e912c9081288fbabd4ec4c3a4e201af0d7
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 6fd2185262a64da31cce8d43e8262d7c48743f246102b30ab0c5b51e69208399
- * inputs: 254d2d0a227630b81422afb21553fe7740fd306e690df9535449fa3916109eaf
+ * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
+ * inputs: 7174da09f5d12bdfa9c0dba664f6a61eed3c9210f7bc6789fdcc5321cd9c2ce5
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
