@@ -82,8 +82,9 @@ def _selects(program: list[ins.Instruction]) -> tuple[dict[int, tuple[int, int, 
     """CasADi's if_else(c, a, b) is if_else_zero(c, a) + if_else_zero(not c, b): four operations,
     which C writes as one ``c != 0 ? a : b`` (NaN in c selects a in both). Returns the add steps so
     written (step -> registers of c, a, b) and the steps they replace. A pattern is rewritten only
-    when its three intermediate values have no other use and c, a, b still hold their values at
-    the add (work registers are reused: a value is a register and its count of writes)."""
+    when its two if_else_zero values have no other use and c, a, b still hold their values at the
+    add (work registers are reused: a value is a register and its count of writes); ``not c`` goes
+    when every one of its uses did."""
     writes: dict[int, int] = {}
     reads: list[tuple[tuple[int, int], ...]] = []
     defined: dict[tuple[int, int], int] = {}
@@ -116,24 +117,24 @@ def _selects(program: list[ins.Instruction]) -> tuple[dict[int, tuple[int, int, 
             if negation is None or reads[negation][0] != reads[first][0]:
                 continue
             c, a, b = reads[first][0], reads[first][1], reads[second][1]
-            if any(writes_before(program, index, r) != version for r, version in (c, a, b)):
+            if any(_writes_before(program, index, r) != version for r, version in (c, a, b)):
                 continue
             selects[index] = (c[0], a[0], b[0])
             replaced |= {first, second}
             negations[negation] = negations.get(negation, 0) + 1
             break
     # a negation goes when every one of its uses went
-    replaced |= {n for n, count in negations.items() if count == uses[reads_target(program, n)]}
+    replaced |= {n for n, count in negations.items() if count == uses[_reads_target(program, n)]}
     return selects, replaced
 
 
-def reads_target(program: list[ins.Instruction], index: int) -> tuple[int, int]:
+def _reads_target(program: list[ins.Instruction], index: int) -> tuple[int, int]:
     """The value (register, count of writes) step `index` defines."""
     register = program[index].target
-    return register, 1 + writes_before(program, index, register)
+    return register, 1 + _writes_before(program, index, register)
 
 
-def writes_before(program: list[ins.Instruction], index: int, register: int) -> int:
+def _writes_before(program: list[ins.Instruction], index: int, register: int) -> int:
     """How many steps before `index` write `register`."""
     return sum(1 for step in program[:index] if step.kind != "output" and step.target == register)
 

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
-# code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
-# inputs: 70bb819c0356b6d75e08267210491feb327809cae4731d7d7f31230d457221e0
+# code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+# inputs: 2bd8f4d5581deb23698dc5a11178d702dfddd4ea0cb74cd98f2e0f2a15c549b4
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: 07e3f0477ca9502d23817402ad4aec3969f65c61b206a9df6fb362ec5a21da76
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: 16f82061ea5d1000dd540d2a6f0880c526aec13845180ba1c7317d65905f2a2a
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

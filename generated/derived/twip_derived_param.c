@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: 23f6f144202de892e9a74571ec69a81a2775c4bad8c05b014ff91d3473c1cc71
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: 642e6af16f7450fe9bf3b0f8f0d3d9fb97eed44e55fd48e356fbb7073c84b518
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: 72d46b4a8cf5270de8d68e1c0cfb735647982a2d46ad80ff5ad0096b40cbc9bb
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: 1db67272ecce5a1e4fce30349601037ae15511832be12e86d1d0a3f8273421b3
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
 # control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
-# code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
-# inputs: 5dd32abedfaad29097acefc7131fe56931439f4479a9fd9134208b7a25d5ab11
+# code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+# inputs: fe033b14ea3216f7e80f70c2d11197d3ae69dbcaa6261d4dbd2cb4ce14af52e4
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
 # control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
-# code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
-# inputs: 63e1b5a854229bd1354266e195114a7fdfae1cc327e5d2abaa469e3819e119fe
+# code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+# inputs: 680e8efbae8b682e3cff2e288be6e82d6538839b0a8be6ad418278b764edb2b9
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 

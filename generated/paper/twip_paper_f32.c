@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: f256e292e4bb8480bba3603c3a5be52db4bacb54cc72da83ac53c368d6bce403
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: dea95f086e10f7c682178ff00ed85f59106724d45013276dbf41f9478b0c5f18
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: 5e2834d75bedfaf5005c829f86c289a2d6550116229824de3e81aaa07a5742f0
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: e2f128aeeecaa40be8edf6871a599e35a9cf9c836651296433c3e576cb33b199
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 03538626c7fd815015af210a1043bbb561849571d324907d8955f72d8cd24466
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: e01b9cf1d69da7e35f001728bab9418caa62e284457479630225c315b6ae8470
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: 85b869c3c16143c6f3e1c4dcd1f829a35e53890ee371cc2724db6ee0cb88d2b0
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

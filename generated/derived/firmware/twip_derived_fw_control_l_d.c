@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
- * code generator: sha256 1fad35056e6b5d49cbe436ffa223bc1a57f6598e4c62ce4e96b79c3d3e7e3488
- * inputs: 7174da09f5d12bdfa9c0dba664f6a61eed3c9210f7bc6789fdcc5321cd9c2ce5
+ * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
+ * inputs: b543ae96bae651171ed8500b64dc50dfd7ee6dbe934b356f52633f4d12d30ffd
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
