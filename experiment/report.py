@@ -180,8 +180,28 @@ def _mcu_section(sets: dict[str, SetRuns], on_mcu: dict[str, Replica]) -> list[s
     return lines + ["", "(=): within the noise floor.", ""]
 
 
+def _uwb_section(uwb: dict[bool, dict[str, dict[str, float]]], n: int) -> list[str]:
+    """The UWB methods' position errors on the same ranges (`twip.simulation.estimation.uwb_error_statistics`)."""
+    names = {"printed": "(42) as printed", "closed_form": "closed form, heights compensated",
+             "gauss_newton": "Gauss-Newton, four ranges"}
+    lines = ["## UWB position: the three methods on the same ranges", "",
+             f"{n} tag positions uniform over the anchors' rectangle (1 m in from its sides), upright, one set of four "
+             "ranges each, every method fed the same ranges (`twip.simulation.estimation.uwb_error_statistics`); "
+             "errors of the axle position [m]. (42) as printed ignores the heights: its bias is the one paper-diff "
+             "derives. Gauss-Newton starts 0.1 m off the truth (a previous fix).", "",
+             "| method | outliers and dropouts | RMS | max | bias x | bias y | std x | std y |",
+             "|---|---|---|---|---|---|---|---|"]
+    for outliers, table in uwb.items():
+        for method, row in table.items():
+            lines.append(f"| {names.get(method, method)} | {'with' if outliers else 'without'} | "
+                         + " | ".join(_number(row[key], 3) for key in ("rms", "max", "bias_x", "bias_y", "std_x",
+                                                                      "std_y")) + " |")
+    return lines + [""]
+
+
 def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], adaptation: list[AdaptationRun],
-                      backend: str, on_mcu: dict[str, Replica] | None = None) -> str:
+                      backend: str, on_mcu: dict[str, Replica] | None = None,
+                      uwb: dict[bool, dict[str, dict[str, float]]] | None = None, uwb_samples: int = 0) -> str:
     """The report's Markdown.
 
     Parameters
@@ -195,6 +215,8 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], ad
         The backend's name, for the record.
     on_mcu : dict of str to Replica, optional
         Set -> its first replica with controller and estimators on the emulated MCU.
+    uwb : dict, optional
+        Without (False) and with (True) outliers: `uwb_error_statistics` of `uwb_samples` positions.
     """
     s = settings
     overrides = ", ".join(f"{key} = {value:.4g}" for section in s.gain_overrides.values()
@@ -243,6 +265,8 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], ad
         lines += ["", "A failed run's figures cover it up to its failure (its section says which and when).", ""]
     for name, runs in sets.items():
         lines += _set_section(runs) + [f"![Fig. 15, {name}](fig15_{name}.png)", ""]
+    if uwb:
+        lines += _uwb_section(uwb, uwb_samples)
     if on_mcu:
         lines += _mcu_section(sets, on_mcu)
     lines += _adaptation_section(settings, adaptation)

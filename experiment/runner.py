@@ -14,6 +14,7 @@ import multiprocessing
 from pathlib import Path
 
 from twip.atomic import write_text
+from twip.simulation.estimation import uwb_error_statistics
 
 from .adaptation import adaptation_figures
 from .figures import fig15, r_hat_figure
@@ -23,6 +24,8 @@ from .report import experiment_report
 from .runs import AdaptationRun, Job, Replica, SetRuns, adaptation_jobs, make_backend, pil_jobs, run_job, set_jobs
 from .settings import ExperimentSettings
 
+#: Tag positions of the UWB methods' comparison (a tenth with ``--short``).
+UWB_SAMPLES = 2000
 #: ``--short``: the circle's runs and the r_hat runs last at most this long [s].
 SHORT_DURATION = 5.0
 SHORT_ADAPTATION_DURATION = 20.0
@@ -147,4 +150,8 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
     r_hat_figure(out_dir / "r_hat.png", {run.remedy: run.log for run in adaptation if not run.twin},
                  f"r_hat under noise, estimator set '{settings.adaptation_estimator}'")
     write_text(out_dir / "figures.csv", _figures_csv(sets, adaptation))
-    return write_text(out_dir / "report.md", experiment_report(settings, sets, adaptation, backend, on_mcu))
+    samples = UWB_SAMPLES // 10 if short else UWB_SAMPLES
+    uwb = ({outliers: uwb_error_statistics(settings.sensors, settings.params, samples, settings.seed, outliers=outliers)
+            for outliers in (False, True)} if settings.sensors is not None else None)
+    return write_text(out_dir / "report.md", experiment_report(settings, sets, adaptation, backend, on_mcu, uwb,
+                                                               samples))

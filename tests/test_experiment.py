@@ -298,3 +298,14 @@ def test_bad_sensor_input_never_reaches_the_torques(fault, host_build):
     log = simulate(run, backend)
     assert np.all(np.isfinite(log.estimate)) and np.all(np.isfinite(log.torques))
     assert log.failure is None or "non-finite" not in log.failure
+
+
+def test_the_report_compares_the_uwb_methods(pipeline):
+    """Section 'UWB position': the three methods, without and with outliers, least squares the best."""
+    report = (pipeline / "report.md").read_text()
+    section = report.split("## UWB position: the three methods on the same ranges")[1].split("\n## ")[0]
+    rows = {tuple(cell.strip() for cell in line.split("|")[1:3]): float(line.split("|")[3])
+            for line in section.splitlines() if line.startswith("| ") and "method" not in line}
+    assert len(rows) == 6
+    for outliers in ("without", "with"):
+        assert rows[("Gauss-Newton, four ranges", outliers)] < rows[("(42) as printed", outliers)]
