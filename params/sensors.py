@@ -27,7 +27,7 @@ _IMU_KEYS = ("sample_rate", "mount_height", "gyro_noise_density", "gyro_bias", "
              "accel_noise_density", "accel_bias")
 _ENCODER_KEYS = ("counts_per_revolution",)
 _FUSION_KEYS = ("crossover_hz", "accel_angle_std", "speed_time_constant", "speed_process_noise",
-                "position_process_noise")
+                "position_process_noise", "heading_std")
 _SECTIONS = {"uwb": _UWB_KEYS, "imu": _IMU_KEYS, "encoders": _ENCODER_KEYS, "fusion": _FUSION_KEYS}
 
 _DEG = math.pi / 180.0
@@ -125,6 +125,8 @@ class FusionSettings:
         The EKF's forward-acceleration white noise [m/s^2/sqrt(Hz)].
     position_process_noise : float
         The EKF's position process noise [m/sqrt(s)].
+    heading_std : float
+        Standard deviation the EKF assumes for the odometry's heading as a measurement [rad] (wheel slip).
     """
 
     crossover_hz: float
@@ -132,6 +134,7 @@ class FusionSettings:
     speed_time_constant: float
     speed_process_noise: float
     position_process_noise: float
+    heading_std: float
 
 
 @dataclass(frozen=True)
@@ -226,6 +229,7 @@ def load_sensors(path: str | Path | None = None) -> SensorSettings:
             speed_time_constant=fusion.number("speed_time_constant"),
             speed_process_noise=fusion.number("speed_process_noise", strict=True),
             position_process_noise=fusion.number("position_process_noise", strict=True),
+            heading_std=fusion.number("heading_std", strict=True),
         ),
     )
 

@@ -198,10 +198,11 @@ class SensorObserver:
                                    fusion.accel_angle_std**2])
         self._odometry_k = np.array([s.encoders.counts_per_revolution, self.dt, fusion.speed_time_constant])
         # EKF: var of the gyro yaw rate, of the encoders' raw omega and v per period (quantisation of two
-        # counts each: (count^2 / 6) per wheel difference), of a range
+        # counts each: (count^2 / 6) per wheel difference), of a range, of the odometry's heading
         self._ekf_k = np.array([self.dt, fusion.position_process_noise**2, fusion.speed_process_noise**2, gyro_var,
                                 (r * count / (D * self.dt))**2 / 3,
-                                (r * count / self.dt)**2 / 12 + r**2 * gyro_var, s.uwb.range_noise**2])
+                                (r * count / self.dt)**2 / 12 + r**2 * gyro_var, s.uwb.range_noise**2,
+                                fusion.heading_std**2])
         for needed in self._needed():
             self._estimator(needed)
         self.reset(np.zeros(8))
@@ -280,7 +281,7 @@ class SensorObserver:
         if self.name == "kalman":
             state, omega = self._estimator("ekf")(
                 self._ekf, ranges, valid, self._anchors, self._tag, (theta,), (gyro[0], gyro[2], gyro_ok[[0, 2]].min()),
-                (v_raw, omega_raw, enc_ok), self._ekf_k)
+                (v_raw, omega_raw, delta_enc, enc_ok), self._ekf_k)
             self._ekf = state
             x_hat[[_X, _Y, _DELTA, _V]] = state[:4]
             x_hat[_OMEGA] = omega[0]

@@ -339,7 +339,7 @@ def test_ekf_exact_on_noiseless_data(params, sensor_settings, anchors, w):
         x0[:3] = (0.5, -0.3, 0.4)
     P = np.diag([1e-4] * 4)
     state = np.array([x0[0], x0[1], x0[2], x0[5], *(P[i, j] for i in range(4) for j in range(i, 4))])
-    k = (DT, 1e-4, 0.04, 1e-6, 0.2, 1e-3, 0.05**2)
+    k = (DT, 1e-4, 0.04, 1e-6, 0.2, 1e-3, 0.05**2, 0.01**2)
     x = x0.copy()
     for i in range(1, 1001):
         t = i * DT
@@ -352,7 +352,7 @@ def test_ekf_exact_on_noiseless_data(params, sensor_settings, anchors, w):
         d = uwb.true_ranges(x) if new else np.zeros(4)
         gyro = body_rates(x)
         state, omega = step(state, d, np.full(4, float(new)), anchors.ravel(), tag, (x[6],), (gyro[0], gyro[2], 1.0),
-                            (x[5], x[3], 1.0), k)
+                            (x[5], x[3], x[2], 1.0), k)   # the odometry's heading: exact here
     np.testing.assert_allclose(state[:4], [x[0], x[1], x[2], x[5]], atol=1e-9)
     assert omega[0] == pytest.approx(x[3], abs=EXACT_FILTER_TOL)
     P = state[4:]

@@ -3,9 +3,9 @@
  * model: derived; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
+ * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
  * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: b543ae96bae651171ed8500b64dc50dfd7ee6dbe934b356f52633f4d12d30ffd
+ * inputs: 89d27d5632e8ca80be7bd16d6327ff786cf2f48e6462d605d3af1aae363255a1
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_FW_H
@@ -378,12 +378,13 @@ extern "C" {
 #define TWIP_DERIVED_FW_EKF_GYRO_GYRO_Z 1
 #define TWIP_DERIVED_FW_EKF_GYRO_GYRO_VALID 2
 /* ekf_encoders: ekf input encoders */
-#define TWIP_DERIVED_FW_EKF_ENCODERS_LEN 3
+#define TWIP_DERIVED_FW_EKF_ENCODERS_LEN 4
 #define TWIP_DERIVED_FW_EKF_ENCODERS_V_ENC 0
 #define TWIP_DERIVED_FW_EKF_ENCODERS_OMEGA_ENC 1
-#define TWIP_DERIVED_FW_EKF_ENCODERS_ENC_VALID 2
+#define TWIP_DERIVED_FW_EKF_ENCODERS_DELTA_ENC 2
+#define TWIP_DERIVED_FW_EKF_ENCODERS_ENC_VALID 3
 /* ekf_k: ekf input k */
-#define TWIP_DERIVED_FW_EKF_K_LEN 7
+#define TWIP_DERIVED_FW_EKF_K_LEN 8
 #define TWIP_DERIVED_FW_EKF_K_DT 0
 #define TWIP_DERIVED_FW_EKF_K_Q_XY 1
 #define TWIP_DERIVED_FW_EKF_K_Q_V 2
@@ -391,6 +392,7 @@ extern "C" {
 #define TWIP_DERIVED_FW_EKF_K_VAR_ENC_OMEGA 4
 #define TWIP_DERIVED_FW_EKF_K_VAR_V 5
 #define TWIP_DERIVED_FW_EKF_K_VAR_RANGE 6
+#define TWIP_DERIVED_FW_EKF_K_VAR_HEADING 7
 /* ekf_state_out: ekf output state */
 #define TWIP_DERIVED_FW_EKF_STATE_OUT_LEN 14
 #define TWIP_DERIVED_FW_EKF_STATE_OUT_X 0
@@ -605,7 +607,7 @@ void twip_derived_fw_tilt_kalman(const float tilt_kalman_state[TWIP_DERIVED_FW_T
 void twip_derived_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_DERIVED_FW_ENCODER_ODOMETRY_COUNTS_LEN], const float encoder_odometry_origin[TWIP_DERIVED_FW_ENCODER_ODOMETRY_ORIGIN_LEN], const float encoder_odometry_state[TWIP_DERIVED_FW_ENCODER_ODOMETRY_STATE_LEN], const float encoder_odometry_tilt[TWIP_DERIVED_FW_ENCODER_ODOMETRY_TILT_LEN], const float encoder_odometry_k[TWIP_DERIVED_FW_ENCODER_ODOMETRY_K_LEN], const float encoder_odometry_p[TWIP_DERIVED_FW_ENCODER_ODOMETRY_P_LEN], float encoder_odometry_odometry[TWIP_DERIVED_FW_ENCODER_ODOMETRY_ODOMETRY_LEN]);
 
 /**
- * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+ * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
  * @param[in]  ekf_state ekf input state: x_hat, y_hat, delta_hat, v_hat, P00, P01, P02, P03, P11, P12, P13, P22, P23, P33
  * @param[in]  ekf_d ekf input d: dis0, dis1, dis2, dis3
  * @param[in]  ekf_valid ekf input valid: valid0, valid1, valid2, valid3
@@ -613,8 +615,8 @@ void twip_derived_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_D
  * @param[in]  ekf_tag ekf input tag: h_tag, r
  * @param[in]  ekf_tilt ekf input tilt: theta_hat
  * @param[in]  ekf_gyro ekf input gyro: gyro_x, gyro_z, gyro_valid
- * @param[in]  ekf_encoders ekf input encoders: v_enc, omega_enc, enc_valid
- * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range
+ * @param[in]  ekf_encoders ekf input encoders: v_enc, omega_enc, delta_enc, enc_valid
+ * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading
  * @param[out] ekf_state_out ekf output state: x ... P33
  * @param[out] ekf_omega ekf output omega: omega
  */

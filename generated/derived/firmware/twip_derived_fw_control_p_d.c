@@ -3,9 +3,9 @@
  * model: derived; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
- * control laws: sha256 af5cfb7d627c0b49b1c3da65a524ea3252df780a76ac4ccd97d89ef5d65ca4c1
+ * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
  * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: b543ae96bae651171ed8500b64dc50dfd7ee6dbe934b356f52633f4d12d30ffd
+ * inputs: 89d27d5632e8ca80be7bd16d6327ff786cf2f48e6462d605d3af1aae363255a1
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
