@@ -9,7 +9,9 @@ torques and the next controller state. The selected forms are the shipped defaul
 ``params/control.toml`` (model-based 2-RASMC, analytic reference rates, filtered PID); their slots in
 ``k`` are ignored by the firmware's laws, and the runtime's init refuses gains that select another
 form (the header lists slot and value of each). Anti-windup, the torque limit and the r_hat remedies
-stay run-time gains: they cost a few instructions.
+stay run-time gains: they cost a few instructions. The C is written in the firmware's language
+(`twip.codegen.emit_c`: sin and cos of one value in one call, the header's tanhf, CasADi's if_else as
+one select), from Functions with a register per value so that those rewrites see whole values.
 """
 
 from __future__ import annotations

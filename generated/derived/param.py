@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
 # control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
-# code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
-# inputs: faa88adea797a99917b2b9e86c68f6d9ba972f2f055cbff7ed1186a0b3c8f7cd
+# code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+# inputs: 632862c4c554e3c55b84338827085914cc279b842fe3e8a941077c7019722079
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: 1305388319cc10dafed0c262d375a61deb20f84ef9d3f7b92489f66de51f2123
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: bba86ad840eeb2fcaf886539975f1b45bab3778d240182780c61d84c8e6750ff
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

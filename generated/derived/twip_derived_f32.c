@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: a9417431e0bbd4791cbb48cbe5ad8131c8a7560c11a5c23d740fdcbb82c16909
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: f0df03b7f10c4b0e51d3ee14a954188a04a5bf3f002939e059d59f040a59fa1d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

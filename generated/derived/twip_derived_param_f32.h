@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: d0e36945395a293923a8a1129532427d5b0d6c94fb5f8db51bb8e186d0101b01
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: 2e323c975fc7f8a9caa3efaf7226178408558dba074fd63d34cdd578fc8756c1
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_F32_H

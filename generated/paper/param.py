@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
 # control laws: sha256 502bda1bc3dafb13cd013dff2c2c2dfaa9047007f8b14b7ff9222a2abd0a3768
-# code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
-# inputs: 33b745f7b5d812202f9c3f74a367f92dae42966ce30c6531003f4d18948a3e13
+# code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+# inputs: 44434866b2b3a17c58e49985a3488d52490de33b147e151b60eb43362db8022e
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 

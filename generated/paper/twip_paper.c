@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 502bda1bc3dafb13cd013dff2c2c2dfaa9047007f8b14b7ff9222a2abd0a3768
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: 696d9f017d5de6501a306f90a211aeea6cb63896b3ebee98b7c30f37d2b68a18
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: e7db8ceda5112d3342883b4e22454403468f6fd7be96d5b0299740867fcfebef
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

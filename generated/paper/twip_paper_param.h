@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 502bda1bc3dafb13cd013dff2c2c2dfaa9047007f8b14b7ff9222a2abd0a3768
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: a213759f840676c34dce8ac70d6b8ffb1128983a82d5a269cf4e64195d1778b6
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: 086313652b8b5c3492c8969834ebc2e857ac10f3ffb2b8f4cc226bce15510255
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 502bda1bc3dafb13cd013dff2c2c2dfaa9047007f8b14b7ff9222a2abd0a3768
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: 113b37467bf49a8a813f6aaf763ceb8b098fad2e0a6746d577ad6fa0c23f3b36
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: 68e2561c23e54b69ef9e5eb734eba32f21c6e5226ff5551641329e4ed21e4965
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H

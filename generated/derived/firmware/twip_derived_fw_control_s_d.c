@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 d21ee0774d5120b2e3ff2f19ebf21ddce906927b4b29c42ac11ba384bb555955
  * control laws: sha256 ae157344b0051fe6c871d97d5ad05c1268e99fff76403534b7c24c2bcecb25eb
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: 89d27d5632e8ca80be7bd16d6327ff786cf2f48e6462d605d3af1aae363255a1
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: e88a4481ef1b41cf5899d7d962f1a650adb1acab96e3ebac73d6186b92995e6d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 7ddec78d76d9fd17da5a6db76ab60132b96c534a1ede80644be464f1b3cfd88b
  * control laws: sha256 502bda1bc3dafb13cd013dff2c2c2dfaa9047007f8b14b7ff9222a2abd0a3768
- * code generator: sha256 159271b724ffdeac44713f414ffae5280e7b2af0add1eeb97c64f24f225c65f0
- * inputs: d5e05120358dafd3c577888629f012078227a7c09aecde8ef77c2cad4fb8bd54
+ * code generator: sha256 664b2867ec0572fe22e923fc9443a31a429dcfd8b4fa6ddb04013a1fa7906e26
+ * inputs: 0afba585848db06c166a6311e0d44aa5e31587314813d0a21dd611ce9445b62a
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
