@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from tests.support import write_params
+from twip.cli import main
 from twip.codegen.generate import Group, _render, all_groups, generate
 from twip.params import load_params
 from twip.verify.staleness import stale_generated_files
@@ -40,15 +41,14 @@ def test_rendering_twice_gives_the_same_bytes(params):
     assert _render(group, params) == _render(group, params)
 
 
-def test_staleness_names_the_stale_file(params, generated_copy):
+def test_staleness_names_the_stale_file(params, generated_copy, capsys):
     edited = generated_copy / "derived" / "twip_derived_f32.c"
     edited.write_text(edited.read_text().replace("sinf(", "sin(", 1))
     (generated_copy / "paper" / "param.py").unlink()
     assert stale_generated_files(params, generated_copy) == ["derived/twip_derived_f32.c", "paper/param.py"]
-    result = subprocess.run([sys.executable, "-m", "twip", "check", "--out", str(generated_copy)],
-                            capture_output=True, text=True)
-    assert result.returncode == 1
-    assert f"stale: {edited}" in result.stderr
+    # the command in this process (its rendering is the one above; the hash-seed test runs it in a new one)
+    assert main(["check", "--out", str(generated_copy)]) == 1
+    assert f"stale: {edited}" in capsys.readouterr().err
 
 
 def test_changing_m_regenerates_the_baked_files_only(params, tmp_path, generated_copy):
