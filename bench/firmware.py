@@ -90,6 +90,21 @@ def firmware_flags() -> dict[str, str]:
     return dict(line.split("=", 1) for line in printed.splitlines())
 
 
+def _link_pil(flags: dict[str, str], build: Path, law_objects: list[Path], include: Path, header: str,
+              macro: str, defines: tuple[str, ...], symbols: list[str], name: str) -> Path:
+    """pil.c for the laws of `header` (macro prefix `macro`), linked with `law_objects` like twip-pil.elf,
+    keeping `symbols`."""
+    pil = build / "pil.o"
+    subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{include}", f'-DTWIP_PIL_HEADER="{header}"',
+                    f"-DTWIP_PIL_MACRO={macro}", *defines, "-c", str(ROOT / flags["PIL_SOURCE"]), "-o", str(pil)],
+                   check=True, cwd=ROOT)
+    elf = build / name
+    undefined = [f"-Wl,--undefined={symbol}" for symbol in symbols]
+    subprocess.run([flags["CC"], *flags["LDFLAGS"].split(), *undefined, "-o", str(elf), str(ROOT / flags["STARTUP"]),
+                    *map(str, law_objects), str(pil), *flags["LDLIBS"].split()], check=True, cwd=ROOT)
+    return elf
+
+
 def build_double(names, build: Path) -> Path:
     """The firmware's laws in C double (soft double on this core), linked like twip-pil.elf."""
     flags = firmware_flags()
@@ -103,15 +118,9 @@ def build_double(names, build: Path) -> Path:
             objects.append(build / f"{Path(name).stem}.o")
             subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{build}", "-c", str(build / name), "-o",
                             str(objects[-1])], check=True, cwd=ROOT)
-    objects.append(build / "pil.o")
-    subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{build}", f'-DTWIP_PIL_HEADER="{prefix}.h"',
-                    f"-DTWIP_PIL_MACRO={prefix.upper()}", "-DTWIP_PIL_REAL=double", "-DTWIP_PIL_NO_DIAG", "-c",
-                    str(ROOT / flags["PIL_SOURCE"]), "-o", str(objects[-1])], check=True, cwd=ROOT)
-    elf = build / "twip-pil-fw64.elf"
-    undefined = [f"-Wl,--undefined={prefix}_{name}" for name in names]
-    subprocess.run([flags["CC"], *flags["LDFLAGS"].split(), *undefined, "-o", str(elf), str(ROOT / flags["STARTUP"]),
-                    *map(str, objects), *flags["LDLIBS"].split()], check=True, cwd=ROOT)
-    return elf
+    return _link_pil(flags, build, objects, build, f"{prefix}.h", prefix.upper(),
+                     ("-DTWIP_PIL_REAL=double", "-DTWIP_PIL_NO_DIAG"), [f"{prefix}_{name}" for name in names],
+                     "twip-pil-fw64.elf")
 
 
 def build_naive(names, build: Path) -> Path:
@@ -120,20 +129,13 @@ def build_naive(names, build: Path) -> Path:
     build.mkdir(parents=True, exist_ok=True)
     source = build / "twip_naive_f32.c"
     source.write_text(naive_source(names))
-    cc, cflags = flags["CC"], flags["CFLAGS"].split()
-    objects = [build / "naive.o", build / "pil.o"]
+    include = ROOT / "generated" / MODEL
     # SymPy prints sign() as (e > 0) - (e < 0), an int: the naive text is not held to -Wconversion
-    relaxed = [f for f in cflags if f not in ("-Werror", "-fstack-usage", "-Wconversion")]
-    subprocess.run([cc, *relaxed, f"-I{ROOT / 'generated' / MODEL}", "-c", str(source), "-o", str(objects[0])],
+    relaxed = [f for f in flags["CFLAGS"].split() if f not in ("-Werror", "-fstack-usage", "-Wconversion")]
+    subprocess.run([flags["CC"], *relaxed, f"-I{include}", "-c", str(source), "-o", str(build / "naive.o")],
                    check=True, cwd=ROOT)
-    subprocess.run([cc, *cflags, f"-I{ROOT / 'generated' / MODEL}", f'-DTWIP_PIL_HEADER="twip_{MODEL}_f32.h"',
-                    f"-DTWIP_PIL_MACRO=TWIP_{MODEL.upper()}_F32", "-c", str(ROOT / flags["PIL_SOURCE"]),
-                    "-o", str(objects[1])], check=True, cwd=ROOT)
-    elf = build / "twip-naive.elf"
-    undefined = [f"-Wl,--undefined=twip_naive_f32_{name}" for name in names]
-    subprocess.run([cc, *flags["LDFLAGS"].split(), *undefined, "-o", str(elf), str(ROOT / flags["STARTUP"]),
-                    *map(str, objects), *flags["LDLIBS"].split()], check=True, cwd=ROOT)
-    return elf
+    return _link_pil(flags, build, [build / "naive.o"], include, f"twip_{MODEL}_f32.h", f"TWIP_{MODEL.upper()}_F32",
+                     (), [f"twip_naive_f32_{name}" for name in names], "twip-naive.elf")
 
 
 def counts(elf: Path, prefix: str, name: str, duration: float):

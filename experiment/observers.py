@@ -1,6 +1,6 @@
 """The estimator sets of the experiment: one `twip.simulation.closed_loop.Observer` per set and seed.
 
-``"true"`` is the controller fed the true state (`twip.simulation.closed_loop.TrueState`), which needs
+``"true"`` is the controller fed the true state (`twip.simulation.estimation.TrueObserver`), which needs
 no sensor model. Every other set is `twip.simulation.estimation.make_observer`'s, configured by the
 [sensors] tables of the scenario file (`twip.params.sensors`), its estimator steps evaluated where the
 backend says: the generated C on the host (`CBackend.estimators`), the emulated MCU
@@ -15,7 +15,7 @@ from twip.params import PhysicalParams
 from twip.params.sensors import SensorSettings
 from twip.simulation import estimation
 from twip.simulation.backends import Backend
-from twip.simulation.closed_loop import Observer, TrueState
+from twip.simulation.closed_loop import Observer
 
 #: The set without sensors.
 TRUE_STATE = "true"
@@ -26,7 +26,7 @@ def noise_seeds(seed: int, count: int) -> tuple[int, ...]:
     return tuple(int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(count))
 
 
-def make_observer(name: str, sensors: SensorSettings, params: PhysicalParams, dt: float, seed: int,
+def make_observer(name: str, sensors: SensorSettings | None, params: PhysicalParams, dt: float, seed: int,
                   backend: Backend | None = None) -> Observer:
     """The observer of estimator set `name` for one run.
 
@@ -34,8 +34,9 @@ def make_observer(name: str, sensors: SensorSettings, params: PhysicalParams, dt
     ----------
     name : str
         ``"true"``, or a set of `twip.simulation.estimation.make_observer`.
-    sensors : twip.params.sensors.SensorSettings
-        The [sensors] tables of the scenario file (`ExperimentSettings.sensors`).
+    sensors : twip.params.sensors.SensorSettings or None
+        The [sensors] tables of the scenario file (`ExperimentSettings.sensors`; None when only the true
+        state runs).
     params : PhysicalParams
         The vehicle the estimators assume.
     dt : float
@@ -49,7 +50,5 @@ def make_observer(name: str, sensors: SensorSettings, params: PhysicalParams, dt
     -------
     Observer
     """
-    if name == TRUE_STATE:
-        return TrueState()
-    functions = backend.estimators() if hasattr(backend, "estimators") else None
+    functions = backend.estimators() if name != TRUE_STATE and hasattr(backend, "estimators") else None
     return estimation.make_observer(name, sensors, params, dt, seed, functions)
