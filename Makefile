@@ -99,7 +99,7 @@ GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param
 generate: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
 	$(TWIP) generate --params $(PARAMS) --out generated
 
-build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py api/*.py simulation/host_build.py) | $(VENV)
+build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py *.py simulation/loop/host_build.py) | $(VENV)
 	$(TWIP) summary --params $(PARAMS) --generated generated --build-dir build/host --out $@
 
 # The derivation runs once before the tests (not once per worker); the tests run on every core, the
@@ -117,7 +117,7 @@ build/paper-diff.md: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pi
 
 paper: build/paper/report.md
 
-build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard simulation/*.py study/*.py study/*.csv) | $(VENV)
+build/paper/report.md: $(GENERATED) $(PARAMS) $(CONTROL) $(SCENARIOS) $(wildcard simulation/*.py simulation/*/*.py simulation/loop/*.c study/*.py study/*.csv) | $(VENV)
 	$(TWIP) paper --params $(PARAMS) --control $(CONTROL) --scenarios $(SCENARIOS) --out build/paper
 
 # Each campaign resumes from its folder's shards: a second `make campaign` runs only the runs whose

@@ -27,7 +27,7 @@ from twip.derivation import load_model
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
-from twip.simulation.whole_run import WholeRunBackend
+from twip.simulation.loop.whole_run import WholeRunBackend
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -2,7 +2,7 @@
 
 Run after ``make firmware``: ``python bench/firmware.py --out build/bench-firmware.md``. For each
 controller, the instructions per step (min, median, max over a closed loop, counted by
-`twip.simulation.pil`) and the estimated cycles (`twip.simulation.cycles`) of the float32 build (the
+`twip.simulation.mcu.pil`) and the estimated cycles (`twip.simulation.mcu.cycles`) of the float32 build (the
 firmware's laws), of a float64 build of the same laws (generated/<model>/firmware/ in C double,
 soft double on this core) and of a naive float32 build without common subexpressions (SymPy
 ``ccode`` of each output of the host's laws); each law's code size and the firmware's flash, RAM and
@@ -24,18 +24,18 @@ import sympy as sp
 from sympy.codegen.ast import float32, real
 
 from twip.codegen.banner import GENERATOR
-from twip.codegen.firmware import firmware_sources
+from twip.codegen.emit_firmware import firmware_sources
+from twip.codegen.flavours import c_prefix, python_module
 from twip.codegen.languages import C_DOUBLE
-from twip.codegen.naming import c_prefix, python_module
 from twip.derivation import load_model
-from twip.derivation.names import BASELINES, TABLE_5, controller_function
 from twip.params import load_params
+from twip.params.names import BASELINES, TABLE_5, controller_function
 from twip.params.settings import load_control
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
-from twip.simulation.backends import generated_module
-from twip.simulation.kpi import body_position_errors, cfi_pct
-from twip.simulation.pil import PilBackend, Target
-from twip.simulation.scenario import constant_reference
+from twip.simulation.evaluation.kpi import body_position_errors, cfi_pct
+from twip.simulation.loop.backends import generated_module
+from twip.simulation.mcu.pil import PilBackend, Target
+from twip.simulation.scenarios.scenario_runs import constant_reference
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = "derived"
@@ -201,7 +201,7 @@ def main(argv=None) -> None:
     lines = ["# Firmware cost per step (emulated Cortex-M4F, unicorn)", "",
              f"Closed loops of {args.duration:g} s at 1 kHz (circle; the direct inner-loop laws at "
              "v_d = omega_d = 0.5). Instructions are counted; cycles are estimated from the Cortex-M4 TRM's "
-             "issue cycles at zero wait states (twip.simulation.cycles: FMA 3, VDIV and VSQRT 14, loads and "
+             "issue cycles at zero wait states (twip.simulation.mcu.cycles: FMA 3, VDIV and VSQRT 14, loads and "
              "stores 2 or 1 when pipelined, taken branches +2), and bounded for an STM32F405's flash at 5 wait "
              "states without ART cache hits; at 168 MHz a 1 kHz period is 168,000 cycles.", "",
              "| controller | f32 instructions min / median / max | f32 cycles median (flash bound) | "

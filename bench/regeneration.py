@@ -24,8 +24,8 @@ import time
 from pathlib import Path
 
 from twip.atomic import write_text
-from twip.codegen.naming import FLAVOURS
-from twip.derivation.names import MODEL_NAMES
+from twip.codegen.flavours import FLAVOURS
+from twip.params.names import MODEL_NAMES
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -18,14 +18,14 @@ Examples
 
 from pathlib import Path
 
+from .campaign_runner import SYNCHRONOUS, CampaignResult, run_campaign
 from .engines import Engine, SimulationEngine, Simulator
-from .runner import SYNCHRONOUS, CampaignResult, run_campaign
 from .spec import Campaign, Spread, load_campaign
 
 #: The shipped example campaigns.
 EXAMPLES_DIR = Path(__file__).resolve().parent / "examples"
 #: Imported at first use: the report's matplotlib and scipy.stats cost a worker process 2 s at each start.
-_LAZY = {"wilson_interval": "report", "write_report": "report"}
+_LAZY = {"wilson_interval": "campaign_report", "write_report": "campaign_report"}
 
 
 def __getattr__(name: str):

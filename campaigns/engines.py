@@ -25,16 +25,15 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from twip.codegen.naming import c_prefix, python_module
-from twip.simulation.backends import GENERATED_DIR, CBackend, NumpyBackend
-from twip.simulation.closed_loop import Run, RunLog, simulate
-from twip.simulation.outcome import run_outcome
-from twip.simulation.whole_run import WholeRunBackend
-
+from ..codegen.flavours import c_prefix, python_module
+from ..simulation.evaluation.outcome import run_outcome
+from ..simulation.loop import backends, closed_loop, failure, host_build, whole_run
+from ..simulation.loop.backends import GENERATED_DIR, CBackend, NumpyBackend
+from ..simulation.loop.closed_loop import Run, RunLog, simulate
+from ..simulation.loop.whole_run import WholeRunBackend
 from .sampling import RunSpec
 
 ENGINE_BACKENDS = ("whole", "c", "numpy")
-_SIMULATION = Path(__file__).resolve().parent.parent / "simulation"
 
 
 class Simulator(NamedTuple):
@@ -119,10 +118,11 @@ class SimulationEngine:
         else:
             prefixes = {c_prefix(model, "param", False), c_prefix(model, "param", self.single)}
             generated = [folder / f"{prefix}{suffix}" for prefix in sorted(prefixes) for suffix in (".c", ".h")]
-            generated.append(_SIMULATION / "host_build.py")
+            generated.append(Path(host_build.__file__))
             if self.backend == "whole":
-                generated += [_SIMULATION / "whole_run.py", _SIMULATION / "c" / "whole_run.c"]
-        return [*generated, _SIMULATION / "closed_loop.py", _SIMULATION / "backends.py", _SIMULATION / "failure.py"]
+                generated += [Path(whole_run.__file__), whole_run.SOURCE]
+        modules = (closed_loop, backends, failure)
+        return [*generated, Path(__file__), *(Path(module.__file__) for module in modules)]
 
 
 #: This process's simulators: (engine, model) -> Simulator, built at the first chunk that needs one.

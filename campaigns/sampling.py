@@ -24,6 +24,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import sys
 import zlib
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -31,16 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
-from twip.derivation.names import STATE_NAMES, controller_function
-from twip.params import ParamsError
-from twip.params.names import PARAMETER_NAMES
-from twip.params.settings import Trajectory
-from twip.simulation.backends import generated_module
-from twip.simulation.closed_loop import Run
-from twip.simulation.outcome import Limits
-from twip.simulation.scenario import simulation_settings
-from twip.simulation.trajectories import reference
-
+from ..params import ParamsError
+from ..params.names import PARAMETER_NAMES, STATE_NAMES, controller_function
+from ..params.settings import Trajectory
+from ..simulation.evaluation import kpi, outcome, traction
+from ..simulation.evaluation.outcome import Limits
+from ..simulation.loop.backends import generated_module
+from ..simulation.loop.closed_loop import Run
+from ..simulation.scenarios import scenario_runs, trajectories
+from ..simulation.scenarios.scenario_runs import simulation_settings
+from ..simulation.scenarios.trajectories import reference
 from .spec import POSITIVE, Campaign, Domain, Spread, _gain_domain
 
 #: Redraws of a normal draw outside its domain before giving up (the file's check that the mean
@@ -48,12 +49,9 @@ from .spec import POSITIVE, Campaign, Domain, Spread, _gain_domain
 MAX_REDRAWS = 200
 #: Hex digits of a run's key (80 bits).
 KEY_DIGITS = 20
-#: Sources besides the engine's whose code a result depends on: the loop's helpers and the summary.
-_SOURCES = ("simulation/outcome.py", "simulation/kpi.py", "simulation/traction.py",
-            "simulation/trajectories.py", "simulation/scenario.py", "campaigns/sampling.py",
-            "campaigns/engines.py")
-_PACKAGES = {"simulation": Path(__file__).resolve().parent.parent / "simulation",
-             "campaigns": Path(__file__).resolve().parent}
+#: Modules besides the engine's (`Engine.sources`) whose code a result depends on: the references,
+#: the run's summary and this sampling.
+_MODULES = (outcome, kpi, traction, trajectories, scenario_runs, sys.modules[__name__])
 
 
 @dataclass(frozen=True)
@@ -79,7 +77,7 @@ class RunSpec:
     gains, nominal_parameters, plant_parameters, initial_state : tuple of float
     mass_step : (time, mass) or None
     settings : dict
-        `twip.simulation.scenario.simulation_settings` (substeps, log period, failure, motor).
+        `twip.simulation.scenarios.scenario_runs.simulation_settings` (substeps, log period, failure, motor).
     limits : Limits
         The outcome's flags.
     model : str
@@ -111,9 +109,9 @@ class RunSpec:
 
 
 def code_version(sources: Iterable[Path]) -> str:
-    """sha256 of the named files' bytes and of `_SOURCES`, each with its name (hex)."""
+    """sha256 of the named files' bytes and of the modules of `_MODULES`, each with its name (hex)."""
     digest = hashlib.sha256()
-    extra = [_PACKAGES[rel.split("/")[0]] / rel.split("/", 1)[1] for rel in _SOURCES]
+    extra = [Path(module.__file__) for module in _MODULES]
     for path in sorted({Path(p).resolve() for p in (*sources, *extra)}):
         digest.update(f"{path.parent.name}/{path.name}\0".encode())
         digest.update(path.read_bytes())

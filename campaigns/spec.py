@@ -15,11 +15,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from twip.derivation.names import BASELINES, STATE_NAMES, TABLE_5
-from twip.params import ParamsError, PhysicalParams, load_params
-from twip.params.loader import read_toml
-from twip.params.names import PARAMETER_NAMES
-from twip.params.settings import (
+from ..params import ParamsError, PhysicalParams, load_params
+from ..params.names import BASELINES, PARAMETER_NAMES, STATE_NAMES, TABLE_5
+from ..params.physical import read_toml
+from ..params.settings import (
     GAIN_SECTIONS,
     LQR_GAIN_KEYS,
     ControlSettings,

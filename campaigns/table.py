@@ -16,7 +16,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from twip.atomic import atomic_path
+from ..atomic import atomic_path
 
 
 def _column_type(values: list) -> pa.DataType:

@@ -1,14 +1,14 @@
 """Code generation: SymPy -> CasADi -> C (double, float32) and NumPy, from one expression graph.
 
 Importing the package is cheap: CasADi and SymPy are imported with the first use of the generator
-(`twip.codegen.naming` holds the file-name conventions without either).
+(`twip.codegen.flavours` holds the file-name conventions without either).
 """
 
 from __future__ import annotations
 
 import importlib
 
-from .naming import FLAVOURS
+from .flavours import FLAVOURS
 
 # `generate` (the function) is imported from `twip.codegen.generate`, the module of the same name.
 _LAZY = {"DEFAULT_OUT_DIR": "generate", "Group": "generate", "all_groups": "generate", "render": "generate",

@@ -209,7 +209,7 @@ def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Languag
     Parameters
     ----------
     form_slots : tuple of (int, float)
-        Gain slots the functions fix, and their values (`twip.codegen.firmware.form_slots`).
+        Gain slots the functions fix, and their values (`twip.codegen.emit_firmware.form_slots`).
     """
     macro = prefix.upper()
     prototypes = "\n\n".join(f"{_doc(prefix, b)}\n{_signature(prefix, b, language)};" for b in functions)

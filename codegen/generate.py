@@ -13,26 +13,25 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from twip.atomic import write_text
-from twip.derivation import MODEL_NAMES, dynamics_hash, laws_hash, load_model
-from twip.derivation.control_laws import COMBINATIONS
-from twip.derivation.control_symbols import (
+from ..atomic import write_text
+from ..derivation import MODEL_NAMES, dynamics_hash, laws_hash, load_model
+from ..derivation.control_laws import COMBINATIONS
+from ..derivation.control_symbols import (
     CONTROLLER_STATE_NAMES,
     DIAGNOSTIC_NAMES,
     GAIN_NAMES,
     REFERENCE_NAMES,
 )
-from twip.derivation.estimators import ESTIMATORS
-from twip.derivation.names import STATE_NAMES, TORQUE_NAMES, check_model_name
-from twip.derivation.symbols import PARAMETERS
-from twip.params import PhysicalParams
-
+from ..derivation.estimators import ESTIMATORS
+from ..derivation.symbols import PARAMETERS
+from ..params import PhysicalParams
+from ..params.names import STATE_NAMES, TORQUE_NAMES, check_model_name
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
 from .emit_c import emit_c
+from .emit_firmware import firmware_sources
 from .emit_python import emit_python
-from .firmware import firmware_sources
+from .flavours import FLAVOURS, c_prefix, check_flavour
 from .languages import C_DOUBLE, C_FLOAT32, C_FLOAT32_FIRMWARE, NUMPY, Language
-from .naming import FLAVOURS, c_prefix, check_flavour
 from .registry import build_functions, estimator_specs
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent

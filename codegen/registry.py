@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from twip.derivation import Model
-from twip.derivation.control_laws import COMBINATIONS
-from twip.derivation.control_symbols import (
+from ..derivation import Model
+from ..derivation.control_laws import COMBINATIONS
+from ..derivation.control_symbols import (
     CONTROLLER_STATE,
     CONTROLLER_STATE_NAMES,
     DIAGNOSTIC_NAMES,
@@ -22,12 +22,11 @@ from twip.derivation.control_symbols import (
     REFERENCE,
     REFERENCE_NAMES,
 )
-from twip.derivation.dc_motor import MOTOR, MOTOR_NAMES
-from twip.derivation.estimators import ESTIMATORS, Estimator
-from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
-from twip.derivation.symbols import PARAMETERS, STATE, TORQUES
-
-from .naming import check_flavour
+from ..derivation.dc_motor import MOTOR, MOTOR_NAMES
+from ..derivation.estimators import ESTIMATORS, Estimator
+from ..derivation.symbols import PARAMETERS, STATE, TORQUES
+from ..params.names import STATE_NAMES, TORQUE_NAMES
+from .flavours import check_flavour
 from .sympy_to_casadi import SympyToCasadi
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import casadi as ca
 import sympy as sp
 
-from twip.derivation.angles import half_cos, half_sin
-from twip.derivation.saturation import saturate, saturated
+from ..derivation.angles import half_cos, half_sin
+from ..derivation.saturation import saturate, saturated
 
 
 class CodegenError(ValueError):

@@ -3,14 +3,14 @@ f and g of eqs. (4)-(6), the plant right-hand side and the control laws, with pa
 symbolic.
 
 Importing the package is cheap: SymPy is imported with the first use of `load_model` and friends
-(`twip.derivation.names` holds the conventions the rest of the pipeline needs without SymPy).
+(`twip.params.names` holds the conventions the rest of the pipeline needs without SymPy).
 """
 
 from __future__ import annotations
 
 import importlib
 
-from .names import MODEL_NAMES
+from ..params.names import MODEL_NAMES
 
 _LAZY = {"Model": "model", "ensure_current": "cache", "load_dynamics": "cache", "load_model": "cache",
          "dynamics_hash": "cache", "laws_hash": "cache"}

@@ -21,12 +21,10 @@ from pathlib import Path
 
 import sympy as sp
 
-from twip.atomic import atomic_path
-from twip.params.names import PARAMETER_NAMES
-
+from ..atomic import atomic_path
+from ..params.names import PARAMETER_NAMES, STATE_NAMES, TORQUE_NAMES, check_model_name
 from . import derived_model, paper_model
 from .model import Model
-from .names import STATE_NAMES, TORQUE_NAMES, check_model_name
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _PROJECT_ROOT = _PACKAGE_DIR.parent

@@ -5,7 +5,7 @@ its output ports (SymPy matrices). The expressions use only arithmetic, sqrt, Ab
 Piecewise and no branching on values: an input that may be missing comes with a 0/1 flag that multiplies
 its correction, and a fixed number of iterations is unrolled. So the host (`sympy.lambdify`) and the
 generated C compute the same thing. A flag of 0 removes an input's effect but not a NaN: the caller
-passes finite numbers (twip.simulation.estimation replaces a non-finite reading by 0 and clears its flag).
+passes finite numbers (twip.simulation.sensing.observers replaces a non-finite reading by 0 and clears its flag).
 
 Geometry (as derivation/twip_mechanics.py): world Z up; the axle midpoint at (x, y, r); the body frame is
 R_z(delta) R_y(theta), its Z axis along the mast, X forward, Y the axle. A point at height h above the
@@ -22,7 +22,7 @@ position to all valid ranges of the four anchors by a fixed number of Gauss-Newt
 previous estimate, with the 3-D range model (heights known), so no horizontal range is formed.
 
 Tilt (Fig. 13). The accelerometer's angle is theta_acc = atan2(-f_x, f_z) of the body-frame specific
-force f (twip.simulation.sensors derives f): f = R_y(theta)^T (a + g e_z) gives
+force f (twip.simulation.sensing.sensor_models derives f): f = R_y(theta)^T (a + g e_z) gives
 theta_acc = theta - atan2(a_1, g + a_3), with a_1, a_3 the IMU's forward and vertical acceleration, so
 it is exact only when the IMU does not accelerate (error about a_1 / g rad). `tilt_complementary` is the
 complementary filter, `tilt_kalman` a 2-state Kalman filter for (theta, gyro bias).

@@ -6,9 +6,7 @@ generation time. The order of `PARAMETERS` is the order of the run-time paramete
 
 import sympy as sp
 
-from twip.params.names import PARAMETER_NAMES
-
-from .names import STATE_NAMES, TORQUE_NAMES  # noqa: F401  (re-exported beside STATE, TORQUES)
+from ..params.names import PARAMETER_NAMES, STATE_NAMES, TORQUE_NAMES  # noqa: F401  (re-exported beside STATE, TORQUES)
 
 PARAMETERS: tuple[sp.Symbol, ...] = tuple(sp.Symbol(name, positive=True) for name in PARAMETER_NAMES)
 g, M_W, m, r, l, J_W, J_theta, J_delta, D = PARAMETERS

@@ -4,9 +4,9 @@
 instead of the true state, the actuator limits on; Fig. 15's panels and the figures section 6 reports
 beside ours, with the noise floor; r_hat of (27)/(31) over a long noisy run under each remedy.
 
-The pieces: `load_experiment` (``params/experiment.toml``), `twip.experiment.runs` (the runs),
+The pieces: `load_experiment` (``params/experiment.toml``), `twip.experiment.experiment_runs` (the runs),
 `twip.experiment.metrics` (the figures and their frame), `twip.experiment.figures` (Fig. 15),
-`twip.experiment.report`, and `run_experiment`, the whole of it.
+`twip.experiment.experiment_report`, and `run_experiment`, the whole of it.
 
 Examples
 --------
@@ -14,14 +14,14 @@ Examples
 >>> run_experiment(load_experiment(), "build/experiment", short=True)   # doctest: +SKIP
 """
 
-from .settings import ExperimentSettings, load_experiment
+from ..params.experiment import ExperimentSettings, load_experiment
 
 
 def __getattr__(name: str):
     """`run_experiment` is imported at first use (it imports matplotlib and the simulator), so that reading
     an experiment file stays quick."""
     if name == "run_experiment":
-        from .runner import run_experiment
+        from .experiment_runner import run_experiment
 
         return run_experiment
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from twip.simulation import RunLog
-from twip.simulation.kpi import rms, world_position_errors
-
+from ..simulation import RunLog
+from ..simulation.evaluation.kpi import rms, world_position_errors
 from .metrics import WITHIN_RADIUS
 
 #: The adaptive gains, (controller state column, loop).

@@ -12,6 +12,6 @@ EXPERIMENT ?= params/experiment.toml
 experiment: build/experiment/report.md
 
 build/experiment/report.md: $(GENERATED) $(EXPERIMENT) $(wildcard params/*.toml) $(FW_PIL) \
-		$(wildcard simulation/*.py experiment/*.py params/*.py) | $(VENV)
+		$(wildcard simulation/*.py simulation/*/*.py experiment/*.py params/*.py) | $(VENV)
 	$(TWIP) experiment --experiment $(EXPERIMENT) --out build/experiment --build-dir build/host \
 		--pil-elf $(FW_PIL) --workers $(shell nproc 2>/dev/null || echo 1)

@@ -15,9 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from twip.atomic import atomic_path  # noqa: E402
-from twip.simulation import RunLog  # noqa: E402
-from twip.simulation.kpi import world_position_errors  # noqa: E402
+from ..atomic import atomic_path  # noqa: E402
+from ..simulation import RunLog  # noqa: E402
+from ..simulation.evaluation.kpi import world_position_errors  # noqa: E402
 
 #: Fig. 15's panels, in order: (letter, title).
 PANELS = (("a", "tilt angle"), ("b", "v tracking"), ("c", "omega tracking"), ("d", "omega tracking error"),

@@ -1,7 +1,7 @@
 """The figures section 6 reports, measured on a run: position errors, share within 0.1 m, tilt range and
 settling time, beside the paper's values (`PAPER_FIGURES`).
 
-Error frame: the world frame, e_x = x_r - x, e_y = y_r - y (`twip.simulation.kpi.world_position_errors`).
+Error frame: the world frame, e_x = x_r - x, e_y = y_r - y (`twip.simulation.evaluation.kpi.world_position_errors`).
 Section 6 speaks of the error "for x-direction" and "for y-direction", and UWB (42) measures the world
 position X, Y; Fig. 15g,h plot those. The body-frame errors x_e, y_e of (33) (Table 7's) are given beside
 them (``*_body`` keys). The share within 0.1 m uses the distance sqrt(e_x^2 + e_y^2), the same in both.
@@ -15,7 +15,7 @@ vehicle did) and of the estimate (what the vehicle's log would show, the paper's
 Tilt settling time: the paper's "about 3.5 s" is read off a noisy trace, so the figure compared with it is
 `settling_within` a band widened to the tilt's noise: the larger of 2 % of |theta(0) - theta_f| and
 `NOISE_BAND_SIGMAS` standard deviations of the tilt over the second half of the run, held 1 s. Table 7's KPI,
-`twip.simulation.kpi.initial_settling_time` (the 2 % band alone), is given beside it: with noisy sensors it
+`twip.simulation.evaluation.kpi.initial_settling_time` (the 2 % band alone), is given beside it: with noisy sensors it
 is rarely reached (a 2 % band of a 1 deg initial tilt is 0.02 deg, inside the jitter noise gives the tilt).
 """
 
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twip.simulation import RunLog
-from twip.simulation.kpi import (
+from ..simulation import RunLog
+from ..simulation.evaluation.kpi import (
     SETTLING_BAND,
     body_position_errors,
     cfi_pct,

@@ -96,9 +96,9 @@ $(FW_BUILD)/obj/twip_app_data.o: $(FW_APP_DATA) $(FW_HEADERS)
 	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 
 # The example's canned measurements: the first periods of a closed loop of the study.
-$(FW_APP_DATA): firmware/app_data.py params/control.toml params/scenarios.toml params/twip.toml \
+$(FW_APP_DATA): simulation/mcu/app_data.py params/control.toml params/scenarios.toml params/twip.toml \
 		$(FW_GENERATED)/$(FW_MODEL)/baked.py $(FW_GENERATED)/$(FW_MODEL)/param.py | $(VENV)
-	$(PYTHON) firmware/app_data.py --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
+	$(PYTHON) -m twip.simulation.mcu.app_data --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
 
 $(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_LAW_OBJECTS)
 	@rm -f $@
@@ -132,8 +132,8 @@ $(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES)
 	@mkdir -p $(@D)
 	$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm
 
-$(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) firmware/elfcheck.py | $(VENV)
-	$(PYTHON) firmware/elfcheck.py report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
+$(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) simulation/mcu/elfcheck.py | $(VENV)
+	$(PYTHON) -m twip.simulation.mcu.elfcheck report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
 		--steps 'twip_$(FW_MODEL)_fw_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*' \
 		$(FW_EXAMPLES) $(FW_PIL)
 

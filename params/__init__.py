@@ -1,6 +1,6 @@
 """Physical parameters of the TWIP vehicle (Table 1 of the paper), read from a TOML file."""
 
-from .loader import (
+from .physical import (
     DEFAULT_PARAMS_PATH,
     PARAMETER_NAMES,
     ParamsError,

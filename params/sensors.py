@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .loader import ParamsError, read_toml
+from .physical import ParamsError, read_toml
 from .settings import DEFAULT_SCENARIOS_PATH, SettingsTable, shown_value
 
 #: Anchors of the UWB system, in the order of the ranges.

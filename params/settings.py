@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .loader import ParamsError, read_toml, toml_key
+from .physical import ParamsError, read_toml, toml_key
 
 DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
 DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
@@ -502,7 +502,7 @@ class FailureSettings:
         Height above the floor of the body's bumper tip when upright [m].
     bumper_offset : float
         Horizontal distance of the bumper tip from the axle when upright [m]; the body falls when the
-        bumper touches the floor (`twip.simulation.failure.fall_angle`).
+        bumper touches the floor (`twip.simulation.loop.failure.fall_angle`).
     speed_limit : float
         |v| beyond it is a speed runaway [m/s].
     saturation_time : float

@@ -13,9 +13,9 @@ Examples
 (10,)
 """
 
-from .backends import Backend, CBackend, NumpyBackend
-from .closed_loop import Run, RunLog, simulate
-from .scenario import scenario_run, trajectory_run
+from .loop.backends import Backend, CBackend, NumpyBackend
+from .loop.closed_loop import Run, RunLog, simulate
+from .scenarios.scenario_runs import scenario_run, trajectory_run
 
 __all__ = ["Backend", "CBackend", "NumpyBackend", "Run", "RunLog", "scenario_run", "simulate",
            "trajectory_run"]

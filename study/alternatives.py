@@ -29,11 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twip.derivation.names import controller_function
-from twip.params.settings import PID_FORMS
-from twip.simulation.failure import FailureCriteria
-from twip.simulation.scenario import trajectory_run
-
+from ..params.names import controller_function
+from ..params.settings import PID_FORMS
+from ..simulation.loop.failure import FailureCriteria
+from ..simulation.scenarios.scenario_runs import trajectory_run
 from .paper_runs import COMBINATIONS, TRAJECTORIES, model_key, study_run
 from .probe_runs import SAMPLE_RATES, pid_key, raw_hexagon
 from .verdicts import DEFAULT_KPIS, KpiOptions

@@ -13,11 +13,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from twip.atomic import atomic_path  # noqa: E402
-from twip.simulation import RunLog  # noqa: E402
-from twip.simulation.outcome import failure_kind  # noqa: E402
-
-from .campaign import Job  # noqa: E402
+from ..atomic import atomic_path  # noqa: E402
+from ..simulation import RunLog  # noqa: E402
+from ..simulation.batch import Job  # noqa: E402
+from ..simulation.evaluation.outcome import failure_kind  # noqa: E402
 
 #: Panels of each figure: (panel title, logged column, y label). "path" draws the x-y plane.
 INNER_PANELS = {

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twip.simulation.backends import generated_module
-
+from ..simulation.loop.backends import generated_module
 from .paper_runs import COMBINATIONS, TRAJECTORIES
 from .probe_runs import RATE_VARIANTS, SAMPLE_RATES, former_pid_key, pid_key, pid_variants, rate_key
 
@@ -162,7 +161,8 @@ def _header(ctx: Context, campaign: str) -> list[str]:
         f"{failure.saturation_time:g} s. Tables give its kind and time ('fall at 0.155 s'). A run is flagged "
         f"(and goes on) when it needs a friction coefficient above {limits.friction_coefficient:g} or a wheel "
         f"speed above {limits.wheel_speed_limit:g} rad/s.",
-        "KPI definitions (twip.simulation.kpi): overshoot past the final value (median of the last 5 % of the run) "
+        "KPI definitions (twip.simulation.evaluation.kpi): overshoot past the final value (median of the last 5 % "
+        "of the run) "
         "in % of the initial deviation from it; settling time the last exit from a band of 2 % of that deviation, "
         "'not settled' if still leaving it in the last 5 %; CFI by (41) with samples every 0.05 s. Table 7 and the "
         "verdicts take e_x, e_y in the body frame of (33), as the paper defines them; the world-frame errors and "

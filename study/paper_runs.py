@@ -17,13 +17,12 @@ import dataclasses
 
 import numpy as np
 
-from twip.derivation.names import TABLE_5, controller_function
-from twip.params import PhysicalParams
-from twip.params.settings import ControlSettings, Scenarios
-from twip.simulation import Run
-from twip.simulation.scenario import constant_reference, initial_state, simulation_settings, trajectory_run
-
-from .campaign import StudyRun
+from ..params import PhysicalParams
+from ..params.names import TABLE_5, controller_function
+from ..params.settings import ControlSettings, Scenarios
+from ..simulation import Run
+from ..simulation.batch import StudyRun
+from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
 
 TRAJECTORIES = ("circle", "trifolium", "hexagon")
 COMBINATIONS = tuple(TABLE_5)
@@ -117,6 +116,6 @@ def twin(study: StudyRun) -> StudyRun:
 
 
 def _gain_index(name: str) -> int:
-    from twip.simulation.backends import generated_module
+    from ..simulation.loop.backends import generated_module
 
     return generated_module("derived").GAINS.index(name)

@@ -2,7 +2,7 @@
 conclusions depend on.
 
 Writes ``<out>/report.md``, ``<out>/table7.csv``, ``<out>/table7.md``, ``<out>/runs.csv`` (one row
-per run: its outcome, `twip.simulation.outcome.Outcome.row`), and per model the figures
+per run: its outcome, `twip.simulation.evaluation.outcome.Outcome.row`), and per model the figures
 (``<out>/<model>/fig*.png``) and the logs of the paper's runs (``<out>/<model>/runs/<key>.npz``).
 
 The runs: the paper's for each model (`paper_runs`) and their twins; for the derived model also the
@@ -18,15 +18,14 @@ import sys
 import time
 from pathlib import Path
 
-from twip.atomic import write_text
-from twip.params import PhysicalParams
-from twip.params.settings import ControlSettings, Scenarios
-from twip.simulation.backends import generated_module
-from twip.simulation.outcome import Limits
-
+from ..atomic import write_text
+from ..params import PhysicalParams
+from ..params.settings import ControlSettings, Scenarios
+from ..simulation.batch import BACKENDS, default_workers, run_campaign
+from ..simulation.evaluation.outcome import Limits
+from ..simulation.loop.backends import generated_module
 from . import paper_report
 from .alternatives import alternative_runs, alternatives, follow_ups, rate_reruns
-from .campaign import BACKENDS, default_workers, run_campaign
 from .paper_figures import figure_jobs
 from .paper_runs import COMBINATIONS, TRAJECTORIES, paper_runs, twin
 from .probe_runs import former_pid_runs, pid_runs, robustness_rules, robustness_runs, sample_rate_runs

@@ -23,12 +23,10 @@ import dataclasses
 
 import numpy as np
 
-from twip.derivation.names import controller_function
-from twip.params.names import PARAMETER_NAMES
-from twip.params.settings import PID_FORMS
-from twip.simulation.scenario import trajectory_run
-from twip.simulation.trajectories import hexagon_lap_length
-
+from ..params.names import PARAMETER_NAMES, controller_function
+from ..params.settings import PID_FORMS
+from ..simulation.scenarios.scenario_runs import trajectory_run
+from ..simulation.scenarios.trajectories import hexagon_lap_length
 from .paper_runs import inner_run, study_run, twin, v_loop_only
 
 #: Derivative filters N [1/s] of the filtered PID tried beside the configured one.

@@ -36,8 +36,7 @@ import numpy as np
 
 from tests.support import TABLE_1
 from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES, REFERENCE_NAMES
-from twip.derivation.names import STATE_NAMES
-from twip.params.names import PARAMETER_NAMES
+from twip.params.names import PARAMETER_NAMES, STATE_NAMES
 
 #: Table 5 and the inner-loop study of 4.1.4: generated function suffix -> (inner law, outer law).
 COMBINATIONS = {"p_d": ("pid", "dmlf"), "p_b": ("pid", "backstepping"), "s_d": ("smc", "dmlf"),

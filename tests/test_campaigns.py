@@ -16,7 +16,7 @@ import pytest
 
 from tests.support import write_params
 from twip.campaigns import SYNCHRONOUS, SimulationEngine, load_campaign, run_campaign, wilson_interval
-from twip.campaigns.report import spearman
+from twip.campaigns.campaign_report import spearman
 from twip.campaigns.sampling import sample_runs
 from twip.campaigns.table import read_rows, same_rows
 from twip.cli import main

@@ -15,7 +15,7 @@ from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS,
 from twip.derivation.symbols import PARAMETERS, STATE
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import CBackend, NumpyBackend, simulate, trajectory_run
-from twip.simulation.trajectories import curve, hexagon_reference, smooth_reference, t
+from twip.simulation.scenarios.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.verify import lyapunov
 
 #: A backward difference over the control period is divided by dt = 1e-3, which multiplies the

@@ -1,11 +1,11 @@
-"""The cycle estimate of twip.simulation.cycles: the TRM's issue cycles per instruction, pipelined
+"""The cycle estimate of twip.simulation.mcu.cycles: the TRM's issue cycles per instruction, pipelined
 loads and stores, taken branches, and on the firmware's ELF."""
 
 from __future__ import annotations
 
 import pytest
 
-from twip.simulation.cycles import BRANCH_REFILL, CycleCounter, Instruction, decode
+from twip.simulation.mcu.cycles import BRANCH_REFILL, CycleCounter, Instruction, decode
 
 
 @pytest.mark.parametrize("mnemonic, operands, cycles", [

@@ -146,7 +146,7 @@ def test_stage_hashes_cover_what_each_stage_reads():
 
 
 def test_symbols_follow_the_conventions():
-    from twip.derivation.names import STATE_NAMES, TORQUE_NAMES
     from twip.derivation.symbols import TORQUES
+    from twip.params.names import STATE_NAMES, TORQUE_NAMES
 
     assert tuple(map(str, STATE)) == STATE_NAMES and tuple(map(str, TORQUES)) == TORQUE_NAMES

@@ -14,9 +14,9 @@ from twip.codegen.generate import DEFAULT_OUT_DIR
 from twip.derivation.estimators import ESTIMATORS
 from twip.params import load_params
 from twip.params.sensors import load_sensors
-from twip.simulation import estimation
-from twip.simulation.host_build import compile_shared
-from twip.simulation.scenario import scenario_run
+from twip.simulation.loop.host_build import compile_shared
+from twip.simulation.scenarios.scenario_runs import scenario_run
+from twip.simulation.sensing import observers as estimation
 
 #: NumPy and C double evaluate the same operations as lambdify in another order: rounding of
 #: doubles through up to three Gauss-Newton iterations and 110 EKF steps (conditioning ~1e4).

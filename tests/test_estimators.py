@@ -1,4 +1,4 @@
-"""The estimators of twip.derivation.estimators and the observers of twip.simulation.estimation.
+"""The estimators of twip.derivation.estimators and the observers of twip.simulation.sensing.observers.
 
 Each estimator is exact on noiseless data where its model holds, within statistical bounds on seeded
 noise, and finite on bad input.
@@ -15,13 +15,13 @@ import sympy as sp
 
 from twip.derivation import estimators as E
 from twip.params.sensors import load_sensors
-from twip.simulation.estimation import (
+from twip.simulation.sensing.observers import (
     OBSERVER_NAMES,
     estimator_function,
     make_observer,
     uwb_error_statistics,
 )
-from twip.simulation.sensors import UwbRanging, body_rates, specific_force
+from twip.simulation.sensing.sensor_models import UwbRanging, body_rates, specific_force
 
 #: Closed forms and converged Gauss-Newton on exact ranges of ~10 m in double precision: rounding of
 #: squares of ~100 m^2 (1e-14 relative) divided by the anchors' ~12 m spacing.

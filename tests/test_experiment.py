@@ -16,12 +16,12 @@ import pytest
 
 from twip.cli import main
 from twip.experiment import load_experiment
+from twip.experiment.experiment_report import verdict
 from twip.experiment.metrics import PAPER_FIGURES, PaperFigure, settling_within
-from twip.experiment.report import verdict
-from twip.experiment.settings import DEFAULT_EXPERIMENT_PATH
 from twip.params import ParamsError
+from twip.params.experiment import DEFAULT_EXPERIMENT_PATH
 from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
-from twip.simulation.closed_loop import TrueState
+from twip.simulation.loop.closed_loop import TrueState
 
 #: Figures recomputed here from the saved logs differ from the pipeline's only by the order of the
 #: floating-point operations (sums of a few hundred samples).
@@ -198,7 +198,7 @@ def test_the_observer_gets_the_state_and_its_rate(short_run):
 
 
 def test_the_whole_run_backend_runs_an_observed_run_step_by_step(short_run, host_build, backend):
-    from twip.simulation.whole_run import WholeRunBackend
+    from twip.simulation.loop.whole_run import WholeRunBackend
 
     run = dataclasses.replace(short_run, observer=TrueState())
     whole = simulate(run, WholeRunBackend("derived", host_build))
@@ -278,7 +278,7 @@ def test_settling_within_a_band():
 def test_bad_sensor_input_never_reaches_the_torques(fault, host_build):
     """A second of the experiment's closed loop with every UWB range NaN, the gyro stuck at its first
     reading, or the accelerometer infinite from t = 0.2 s: the estimate and the torques stay finite."""
-    from twip.experiment.runs import experiment_run
+    from twip.experiment.experiment_runs import experiment_run
     settings = load_experiment()
     backend = CBackend(settings.model, host_build)
     run = experiment_run(settings, backend, "kalman", seed=5, duration=1.0)

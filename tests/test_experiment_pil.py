@@ -10,9 +10,9 @@ import pytest
 
 from tests.firmware_build import build_firmware
 from twip.experiment import load_experiment
-from twip.experiment.runs import Job, run_job
+from twip.experiment.experiment_runs import Job, run_job
 from twip.simulation import CBackend
-from twip.simulation.pil import PilBackend
+from twip.simulation.mcu.pil import PilBackend
 
 pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
 

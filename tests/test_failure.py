@@ -9,7 +9,7 @@ import pytest
 
 from twip.params import load_params
 from twip.params.settings import load_scenarios
-from twip.simulation.failure import FailureCriteria, failure_reason, fall_angle
+from twip.simulation.loop.failure import FailureCriteria, failure_reason, fall_angle
 
 #: The fall angle is closed-form (atan2 + asin); 1e-12 rad leaves room for their rounding only.
 ANGLE_TOL = 1e-12

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from tests.firmware_build import ROOT, build_firmware, make
-from twip.simulation.backends import generated_module
-from twip.simulation.host_build import compile_shared
+from twip.simulation.loop.backends import generated_module
+from twip.simulation.loop.host_build import compile_shared
 
 pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
 
@@ -32,7 +32,7 @@ def firmware(tmp_path_factory):
 
 
 def elfcheck(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(ROOT / "firmware" / "elfcheck.py"), *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "twip.simulation.mcu.elfcheck", *map(str, args)],
                           capture_output=True, text=True)
 
 
@@ -163,8 +163,8 @@ def test_fuzzer_catches_the_bare_law(firmware):
 def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
     """Through twip_ctrl_init and twip_ctrl_step on the emulated core: a finite measurement runs the
     law; a NaN tilt (the wrong input) gives zero torque and the flag; a bad setting is refused."""
-    from twip.simulation.backends import generated_module
-    from twip.simulation.pil import Target
+    from twip.simulation.loop.backends import generated_module
+    from twip.simulation.mcu.pil import Target
     code = generated_module("derived")
     target = Target(firmware / "twip-pil.elf")
     gains = np.float32(canned_inputs(firmware)[0])

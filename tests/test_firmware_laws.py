@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from tests.support import random_controller_inputs
-from twip.codegen.firmware import FIRMWARE_FORMS
+from twip.codegen.emit_firmware import FIRMWARE_FORMS
 from twip.codegen.generate import DEFAULT_OUT_DIR
 from twip.derivation.control_laws import COMBINATIONS
-from twip.simulation.backends import generated_module
-from twip.simulation.host_build import compile_shared
+from twip.simulation.loop.backends import generated_module
+from twip.simulation.loop.host_build import compile_shared
 
 pytestmark = pytest.mark.cc
 

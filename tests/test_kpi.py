@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twip.simulation.kpi import (
+from twip.simulation.evaluation.kpi import (
     SETTLING_HOLD,
     body_position_errors,
     cfi_pct,

@@ -18,7 +18,7 @@ from tests.law_reference import (
     random_operating_point,
     wheel_torques,
 )
-from twip.derivation.names import MODEL_NAMES
+from twip.params.names import MODEL_NAMES
 
 #: The reference's complex-step chain rule against a central difference along the same motion,
 #: step h = 1e-6 s: truncation ~h^2 |d3/dt3| ~ 1e-11, rounding ~1e-16 |v_d| / h ~ 1e-10 relative;

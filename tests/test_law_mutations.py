@@ -30,9 +30,8 @@ from twip.derivation.control_symbols import (
     REFERENCE,
     REFERENCE_NAMES,
 )
-from twip.derivation.names import STATE_NAMES
 from twip.derivation.symbols import PARAMETERS, STATE
-from twip.params.names import PARAMETER_NAMES
+from twip.params.names import PARAMETER_NAMES, STATE_NAMES
 
 SOURCE = Path(control_laws.__file__)
 _NAMES = {"x": STATE_NAMES, "r": REFERENCE_NAMES, "c": CONTROLLER_STATE_NAMES, "k": GAIN_NAMES,

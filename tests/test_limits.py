@@ -12,7 +12,7 @@ from tests.support import random_controller_inputs, random_point
 from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
-from twip.simulation.traction import wheel_speeds
+from twip.simulation.evaluation.traction import wheel_speeds
 
 #: The Pololu 37D datasheet values of params/scenarios.toml: stall torque [N m], no-load speed [rad/s].
 MOTOR = np.array([1.37, 34.56])

@@ -1,4 +1,4 @@
-"""The per-run summary `twip.simulation.outcome`: how a run ended, its limits and KPIs, from the log."""
+"""The per-run summary `twip.simulation.evaluation.outcome`: how a run ended, its limits and KPIs, from the log."""
 
 from __future__ import annotations
 
@@ -7,14 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from twip.derivation.names import STATE_NAMES
 from twip.params import load_params
-from twip.params.names import PARAMETER_NAMES
+from twip.params.names import PARAMETER_NAMES, STATE_NAMES
 from twip.simulation import NumpyBackend, Run, RunLog, scenario_run, simulate
-from twip.simulation.closed_loop import Saturation
-from twip.simulation.kpi import world_position_errors
-from twip.simulation.outcome import Limits, failure_kind, plant_parameters, run_outcome
-from twip.simulation.traction import contact_forces, required_friction, wheel_speeds
+from twip.simulation.evaluation.kpi import world_position_errors
+from twip.simulation.evaluation.outcome import Limits, failure_kind, plant_parameters, run_outcome
+from twip.simulation.evaluation.traction import contact_forces, required_friction, wheel_speeds
+from twip.simulation.loop.closed_loop import Saturation
 
 #: The outcome's friction and speed repeat the traction module's arithmetic on the same rows in
 #: another order (per stretch of constant parameters): a few ulps of the forces, far below 1e-12.
@@ -103,7 +102,7 @@ def test_normal_forces_carry_the_mass_of_each_instant(backend):
     log = _log(time, np.zeros((len(time), 8)))
     outcome = run_outcome(run, log, backend.xdot)
     assert outcome.peak_friction == 0.0 and not outcome.lift_off
-    from twip.simulation import outcome as module
+    from twip.simulation.evaluation import outcome as module
 
     parameters = plant_parameters(run, time)
     forces = module._contact_forces(log, module.state_rates(backend.xdot, log, parameters), parameters)

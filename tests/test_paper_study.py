@@ -15,12 +15,12 @@ from tests.support import short_scenarios
 from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, RunLog, simulate
-from twip.simulation.closed_loop import Saturation
-from twip.simulation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
-from twip.simulation.scenario import trajectory_run
-from twip.simulation.trajectories import TrajectoryReference, reference
+from twip.simulation.batch import RunResult, StudyRun, run_campaign
+from twip.simulation.evaluation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
+from twip.simulation.loop.closed_loop import Saturation
+from twip.simulation.scenarios.scenario_runs import trajectory_run
+from twip.simulation.scenarios.trajectories import TrajectoryReference, reference
 from twip.study import verdicts
-from twip.study.campaign import RunResult, StudyRun, run_campaign
 from twip.study.paper_report import TABLE_7_COLUMNS
 from twip.study.paper_runs import COMBINATIONS, TRAJECTORIES, inner_run
 from twip.study.paper_study import run_paper_study

@@ -1,4 +1,4 @@
-"""Processor in the loop (twip.simulation.pil): the float32 firmware on an emulated Cortex-M4F
+"""Processor in the loop (twip.simulation.mcu.pil): the float32 firmware on an emulated Cortex-M4F
 closes the loop on the host's double plant and matches the host float32 build (SIL)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 
 from tests.firmware_build import build_firmware
 from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
-from twip.simulation.pil import PilBackend, PilError
+from twip.simulation.mcu.pil import PilBackend, PilError
 
 pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
 
@@ -103,7 +103,7 @@ def test_pil_names_a_missing_controller(firmware):
 def test_pil_refuses_gains_of_a_form_the_firmware_does_not_compute(firmware):
     """The firmware's laws are the model-based 2-RASMC: a run with the printed form is refused."""
     from twip.params.settings import load_control
-    from twip.simulation.backends import generated_module
+    from twip.simulation.loop.backends import generated_module
     run = scenario_run("circle", "2S-B", duration=0.002)
     run.gains = load_control().with_form("printed").vector(generated_module("derived").GAINS)
     with pytest.raises(ValueError, match="compute rasmc_model_based = 1"):
@@ -132,8 +132,8 @@ ESTIMATE_ATOL = 1e-4
 def test_estimators_on_the_target_match_the_host(firmware, observer):
     from twip.params import load_params
     from twip.params.sensors import load_sensors
-    from twip.simulation.estimation import make_observer
-    from twip.simulation.pil import PilEstimators
+    from twip.simulation.mcu.pil import PilEstimators
+    from twip.simulation.sensing.observers import make_observer
     log = simulate(scenario_run("circle", "2S-B", duration=0.2), NumpyBackend("derived"))
     on_target = PilEstimators(PilBackend("derived", firmware / "twip-pil.elf").target)
     sensors, params = load_sensors(), load_params()

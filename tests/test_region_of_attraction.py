@@ -15,9 +15,9 @@ from tests.support import control_with
 from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, simulate
-from twip.simulation.whole_run import WholeRunBackend
+from twip.simulation.loop.whole_run import WholeRunBackend
 from twip.verify import region_of_attraction as roa
-from twip.verify.runs import VerifyInputs
+from twip.verify.verify_runs import VerifyInputs
 
 #: Samples per family: enough that some fall inside the certified slice (10 of the 64 of the LQR
 #: here), few enough for a test.

@@ -12,7 +12,7 @@ import sympy as sp
 from twip.params import ParamsError
 from twip.params.sensors import load_sensors
 from twip.params.settings import DEFAULT_SCENARIOS_PATH
-from twip.simulation.sensors import (
+from twip.simulation.sensing.sensor_models import (
     Encoders,
     Imu,
     Sensors,

@@ -23,7 +23,7 @@ from twip.params.settings import (
     load_control,
     load_scenarios,
 )
-from twip.simulation.trajectories import hexagon_lap_length
+from twip.simulation.scenarios.trajectories import hexagon_lap_length
 
 
 def test_shipped_control_file_holds_the_paper_s_tables():

@@ -10,9 +10,9 @@ import pytest
 
 import twip
 from tests.support import SEEDS, random_point
-from twip.derivation.names import STATE_NAMES
 from twip.params import load_params
-from twip.simulation.traction import (
+from twip.params.names import STATE_NAMES
+from twip.simulation.evaluation.traction import (
     ContactForces,
     contact_forces,
     required_friction,

@@ -11,7 +11,7 @@ from twip.params import load_params
 from twip.params.settings import load_control, load_scenarios
 from twip.simulation import NumpyBackend, simulate
 from twip.verify import adaptive, backstepping, super_twisting
-from twip.verify.runs import VerifyInputs, VerifyRun, build_run, run_specs, simulate_all
+from twip.verify.verify_runs import VerifyInputs, VerifyRun, build_run, run_specs, simulate_all
 
 #: Long enough for the surfaces to be reached (0.3 s on the shipped gains) and for the mass step
 #: (at half the run) to be crossed; short enough for the suite (10 runs, ~1 s of CPU on the C).

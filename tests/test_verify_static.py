@@ -13,9 +13,9 @@ import pytest
 from tests.support import control_with
 from twip.params import ParamsError, load_params
 from twip.params.settings import load_control, load_scenarios
-from twip.simulation.backends import generated_module
+from twip.simulation.loop.backends import generated_module
 from twip.verify import backstepping, hierarchical, inner_loop, iosys, super_twisting
-from twip.verify.runs import VerifyInputs
+from twip.verify.verify_runs import VerifyInputs
 
 
 def _inputs(control=None):

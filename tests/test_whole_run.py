@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from twip.derivation.names import TABLE_5
 from twip.params import load_params
+from twip.params.names import TABLE_5
 from twip.params.settings import load_scenarios
 from twip.simulation import CBackend, scenario_run, simulate
-from twip.simulation.whole_run import WholeRunBackend, reference_table
+from twip.simulation.loop.whole_run import WholeRunBackend, reference_table
 
 #: Simulated time of each compared run [s]: long enough for the initial transient, the saturation
 #: and the falls of the study's runs (most happen within 0.2 s), short enough for the suite.
@@ -102,7 +102,7 @@ def test_the_shipped_run_with_its_table_stays_within_the_reference_rounding(back
 
 
 def _compile_in(folder):
-    from twip.simulation.host_build import compile_shared
+    from twip.simulation.loop.host_build import compile_shared
 
     source = folder / "tiny.c"
     return compile_shared(source, folder / "lib", False).exists()

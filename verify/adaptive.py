@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .outcome import Check
+from .check import Check
 
 LOOPS = {"s_1": ("sigma_1", "r_hat1", "gamma_1"), "S": ("sigma_2", "r_hat2", "gamma_2")}
 #: The first periods initialise sigma (sigma(0) = 0 by z_aux(0) = -s(0)); left out.

@@ -21,7 +21,7 @@ import numpy as np
 import sympy as sp
 
 from . import lyapunov
-from .outcome import Check
+from .check import Check
 
 #: The ideal part against (40), both from logged doubles: terms are O(1) (errors below ~2 m,
 #: gains up to 20), rounding ~1e-15; the heading error is wrapped in both. 1e-9 absolute.

@@ -18,9 +18,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import null_space
 
-from twip.simulation.backends import generated_module
-
-from .outcome import Check, fmt
+from ..simulation.loop.backends import generated_module
+from .check import Check, fmt
 
 BLOCK = ("x_v", "v", "theta", "theta_dot")
 #: Tilts over which psi must keep its sign and stay away from zero: 1 rad covers the peak tilt of
@@ -152,7 +151,7 @@ def plot_map(inputs, path, model: str = "derived") -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from twip.atomic import atomic_path
+    from ..atomic import atomic_path
 
     s = inputs.control.gains["sliding"]
     p = inputs.params.vector()

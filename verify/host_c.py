@@ -1,7 +1,7 @@
 """Call compiled generated C from Python through ctypes, checking every call.
 
 Used by the tests and the main job's summary; the simulator has its own fast, unchecked binding
-(`twip.simulation.backends`). Outputs are allocated with a tail of sentinel values that must
+(`twip.simulation.loop.backends`). Outputs are allocated with a tail of sentinel values that must
 survive each call, which catches writes past the end of an output array.
 """
 
@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from twip.codegen import SPECS
-from twip.codegen.naming import parse_c_prefix
-from twip.codegen.registry import PARAMETER_PORT
-from twip.simulation.host_build import compile_shared
+from ..codegen import SPECS
+from ..codegen.flavours import parse_c_prefix
+from ..codegen.registry import PARAMETER_PORT
+from ..simulation.loop.host_build import compile_shared
 
 #: Double-precision libm functions that must not appear in a float32 object.
 DOUBLE_LIBM = frozenset({"sin", "cos", "sincos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",

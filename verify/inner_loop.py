@@ -22,10 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from twip.simulation.backends import generated_module
-from twip.simulation.closed_loop import rk4
-
-from .outcome import Check, fmt
+from ..simulation.loop.backends import generated_module
+from ..simulation.loop.closed_loop import rk4
+from .check import Check, fmt
 
 #: Central-difference step for the map's Jacobian (states of order 1; the map's second derivative
 #: is at most ~1e3 per period, so truncation ~1e-9 and rounding ~1e-16 / 1e-6 = 1e-10).

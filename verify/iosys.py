@@ -15,11 +15,10 @@ import control
 import numpy as np
 from scipy.optimize import fsolve
 
-from twip.derivation.names import MODEL_NAMES
-from twip.simulation.backends import generated_module
-from twip.simulation.closed_loop import rk4
-
-from .outcome import Check, fmt
+from ..params.names import MODEL_NAMES
+from ..simulation.loop.backends import generated_module
+from ..simulation.loop.closed_loop import rk4
+from .check import Check, fmt
 from .tolerances import relative_error
 
 #: control.linearize differentiates by forward differences with step 1e-6: truncation error
@@ -62,7 +61,7 @@ def controller_iosys(model: str, function: str, gains, p) -> control.NonlinearIO
 
 def discrete_plant_iosys(model: str, p, dt: float, substeps: int = 1) -> control.NonlinearIOSystem:
     """The generated plant over one control period of zero-order hold, by `substeps` RK4 steps
-    (`twip.simulation.closed_loop.rk4`, as `simulate` integrates it); all states as outputs."""
+    (`twip.simulation.loop.closed_loop.rk4`, as `simulate` integrates it); all states as outputs."""
     code = generated_module(model)
     p, h = np.array(p, dtype=float), dt / substeps
 

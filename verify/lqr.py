@@ -22,11 +22,10 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from twip.params import PhysicalParams
-from twip.params.settings import LQR_GAIN_KEYS, ControlSettings
-from twip.simulation.backends import generated_module
-
-from .outcome import Check
+from ..params import PhysicalParams
+from ..params.settings import LQR_GAIN_KEYS, ControlSettings
+from ..simulation.loop.backends import generated_module
+from .check import Check
 
 #: States of each subsystem, with the weight and gain keys of ``[lqr]`` that go with them.
 FORWARD = (("x_v", "q_e_xv", "k_e_xv"), ("v", "q_e_v", "k_e_v"), ("theta", "q_theta", "k_theta"),

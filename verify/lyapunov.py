@@ -14,9 +14,9 @@ import math
 
 import sympy as sp
 
-from twip.derivation import control_laws
-from twip.derivation.control_symbols import GAIN_NAMES, GAINS, omega_r, v_r
-from twip.derivation.symbols import omega
+from ..derivation import control_laws
+from ..derivation.control_symbols import GAIN_NAMES, GAINS, omega_r, v_r
+from ..derivation.symbols import omega
 
 x_e, y_e, delta_e = sp.symbols("x_e y_e delta_e", real=True)
 omega_dot = sp.Symbol("omega_dot", real=True)

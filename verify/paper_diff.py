@@ -27,13 +27,13 @@ import numpy as np
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
-from twip.atomic import write_text
-from twip.derivation import load_dynamics
-from twip.derivation.estimators import eq42_findings
-from twip.derivation.model import Model
-from twip.derivation.state_space import TORQUE_SPLIT
-from twip.derivation.symbols import PARAMETERS, delta, omega, theta, theta_dot, v
-from twip.params import PhysicalParams
+from ..atomic import write_text
+from ..derivation import load_dynamics
+from ..derivation.estimators import eq42_findings
+from ..derivation.model import Model
+from ..derivation.state_space import TORQUE_SPLIT
+from ..derivation.symbols import PARAMETERS, delta, omega, theta, theta_dot, v
+from ..params import PhysicalParams
 
 #: The typical state at which differences are sized: upright-ish, moving and turning.
 TYPICAL_STATE = {theta: 0.1, theta_dot: 0.5, omega: 0.5, v: 0.5, delta: 0.0}

@@ -49,16 +49,15 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from twip.atomic import atomic_path
-from twip.params.settings import LQR_GAIN_KEYS
-from twip.simulation import Run, simulate
-from twip.simulation.backends import generated_module
-from twip.simulation.closed_loop import rk4
-from twip.simulation.scenario import constant_reference, simulation_settings, trajectory_run
-from twip.simulation.whole_run import WholeRunBackend
-
+from ..atomic import atomic_path
+from ..params.settings import LQR_GAIN_KEYS
+from ..simulation import Run, simulate
+from ..simulation.loop.backends import generated_module
+from ..simulation.loop.closed_loop import rk4
+from ..simulation.loop.whole_run import WholeRunBackend
+from ..simulation.scenarios.scenario_runs import constant_reference, simulation_settings, trajectory_run
+from .check import Check
 from .inner_loop import JACOBIAN_STEP
-from .outcome import Check
 
 INNER = ("control_rasmc_direct", "control_lqr_direct")
 FULL = ("control_2s_b", "control_l_b")
@@ -143,7 +142,7 @@ class SampleOutcomes:
 
 def simulate_samples(run: Run, initial_states: np.ndarray, backend) -> SampleOutcomes:
     """Simulate `run` from each row of `initial_states` (n, 8), each in one call of the whole-run
-    backend (`twip.simulation.whole_run.WholeRunBackend`, about 5 ms per 5 s run); only the ends
+    backend (`twip.simulation.loop.whole_run.WholeRunBackend`, about 5 ms per 5 s run); only the ends
     are kept (a one-row log)."""
     finals, failed_at, failures = [], [], []
     for state in np.asarray(initial_states, dtype=float):

@@ -11,9 +11,9 @@ import filecmp
 import tempfile
 from pathlib import Path
 
-from twip.codegen.banner import recorded_parameter_values
-from twip.codegen.generate import DEFAULT_OUT_DIR, all_groups, generate
-from twip.params import PhysicalParams
+from ..codegen.banner import recorded_parameter_values
+from ..codegen.generate import DEFAULT_OUT_DIR, all_groups, generate
+from ..params import PhysicalParams
 
 
 def stale_generated_files(params: PhysicalParams, committed: Path = DEFAULT_OUT_DIR) -> list[str]:

@@ -13,12 +13,11 @@ from pathlib import Path
 import control
 import numpy as np
 
-from twip import load_plant
-from twip.codegen.generate import DEFAULT_OUT_DIR, all_groups, stale_files
-from twip.codegen.languages import C_FLOAT32, NUMPY
-from twip.derivation.names import MODEL_NAMES, STATE_NAMES
-from twip.params import PhysicalParams
-
+from ..codegen.generate import DEFAULT_OUT_DIR, all_groups, stale_files
+from ..codegen.languages import C_FLOAT32, NUMPY
+from ..params import PhysicalParams
+from ..params.names import MODEL_NAMES, STATE_NAMES
+from ..simulation.plant import load_plant
 from .host_c import build_and_load
 from .staleness import baked_value_mismatches
 from .tolerances import DOUBLE_RTOL, FLOAT32_RTOL, relative_error

@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
+from .check import Check
 from .lyapunov import super_twisting_lipschitz_bound
-from .outcome import Check
 
 #: Window of the disturbance-rate estimate: 20 control periods (20 ms at 1 kHz).
 RATE_WINDOW_PERIODS = 20

@@ -1,4 +1,4 @@
-/* Buffers of the processor-in-the-loop harness (twip.simulation.pil): it writes a step's inputs at
+/* Buffers of the processor-in-the-loop harness (twip.simulation.mcu.pil): it writes a step's inputs at
  * these symbols, calls the step with their addresses and reads the outputs back. The sizes are the
  * generated header's (TWIP_PIL_HEADER, macro prefix TWIP_PIL_MACRO); TWIP_PIL_REAL is the law's type. */
 #include TWIP_PIL_HEADER

@@ -10,5 +10,5 @@ TARGET_FP_FLAGS := -ffp-contract=fast
 
 
 
-# The core the processor-in-the-loop harness (twip.simulation.pil) emulates.
+# The core the processor-in-the-loop harness (twip.simulation.mcu.pil) emulates.
 TARGET_UNICORN_CPU := CORTEX_M4

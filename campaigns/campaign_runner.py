@@ -1,0 +1,256 @@
+"""A campaign's runs mapped over a dask.distributed cluster, resumable, with progress.
+
+`run_campaign` samples the runs (`twip.campaigns.sampling`), skips those whose key a shard of the
+output folder already holds, cuts the rest into chunks and maps `twip.campaigns.engines.run_chunk`
+over them with ``client.map``: on a `LocalCluster` of this machine's cores (processes of one
+thread each) by default, on the cluster of a scheduler address, or in this process
+(``scheduler="synchronous"``, for debugging and small tests). Each finished chunk is written at
+once as a shard, ``<out>/shards/<chunk hash>.parquet``, by this process (so a remote cluster needs
+no shared file system); an interrupted campaign loses only its running chunks. The table,
+``<out>/runs.parquet``, holds one row per run in the campaign's order, read back from the shards:
+the same for any number of workers and any chunking.
+
+Output folder::
+
+    runs.parquet        one row per run (inputs, outcome, KPIs)
+    shards/*.parquet    the finished chunks (what a rerun resumes from)
+    logs/<run>.npz      each run's full log, only with ``logs=True``
+    report.md, *.png    the report (`twip.campaigns.campaign_report`)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import logging
+import os
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+
+from .engines import ChunkResult, Engine, SimulationEngine, run_chunk, simulator, warm_up
+from .sampling import RunSpec, code_version, sample_runs
+from .spec import Campaign
+from .table import read_rows, to_table, write_parquet
+
+#: The in-process scheduler's name (dask's own name for its in-process scheduler).
+SYNCHRONOUS = "synchronous"
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass
+class CampaignResult:
+    """A finished campaign.
+
+    Attributes
+    ----------
+    table : pyarrow.Table
+        One row per run, in the campaign's order.
+    path : Path
+        ``runs.parquet``.
+    executed, resumed : int
+        Runs simulated now, and runs found finished in the shards.
+    seconds : float
+        Wall time of the whole call.
+    workers : int
+        Workers of the cluster (1 in process).
+    chunks : list of (runs, seconds, worker)
+        Each task of this call: its run count, its wall time inside the worker, and where it ran.
+    engine, version : str
+        The engine's name and the code version (both part of every run's key).
+    mapped_seconds : float
+        Wall time from the first task's submission to the last one's result (0 when nothing ran):
+        without the sampling, the cluster's start and stop, and the table.
+    """
+
+    table: pa.Table
+    path: Path
+    executed: int
+    resumed: int
+    seconds: float
+    workers: int
+    chunks: list[tuple[int, float, str]]
+    engine: str
+    version: str
+    mapped_seconds: float = 0.0
+
+
+class Progress:
+    """A line on `stream` per finished chunk: runs done / total, failed, rate, elapsed, ETA."""
+
+    def __init__(self, name: str, total: int, resumed: int, stream=None):
+        self.name, self.total, self.resumed, self.stream = name, total, resumed, stream
+        self.executed = self.failed = 0
+        self.start = time.perf_counter()
+
+    def say(self, text: str) -> None:
+        if self.stream is not None:
+            print(f"campaign {self.name}: {text}", file=self.stream, flush=True)
+
+    def update(self, rows: list[dict]) -> None:
+        self.executed += len(rows)
+        self.failed += sum(bool(row["failed"]) for row in rows)
+        elapsed = time.perf_counter() - self.start
+        rate = self.executed / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.resumed - self.executed) / rate if rate > 0 else 0.0
+        self.say(f"{self.resumed + self.executed}/{self.total} runs ({self.resumed} resumed, {self.failed} of the "
+                 f"new failed) | {rate:.2f} runs/s, elapsed {elapsed:.0f} s, ETA {left:.0f} s")
+
+
+def chunk_key(specs: list[RunSpec]) -> str:
+    """Hash of a chunk's run keys: its shard's name and its task's key."""
+    return hashlib.sha256("\n".join(spec.key for spec in specs).encode()).hexdigest()[:20]
+
+
+def finished_rows(out_dir: Path, keys: set[str], logs: bool = False) -> dict[str, dict]:
+    """Run key -> row of every run of `keys` in the shards of `out_dir` (with ``logs``, only those
+    whose log is there too)."""
+    done = {}
+    for shard in sorted((Path(out_dir) / "shards").glob("*.parquet")):
+        for row in read_rows(shard):
+            if row.get("run") in keys:
+                done.setdefault(row["run"], row)
+    if logs:
+        done = {key: row for key, row in done.items() if (Path(out_dir) / "logs" / f"{key}.npz").exists()}
+    return done
+
+
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int, progress: Progress) -> Iterator:
+    """A dask.distributed Client: of the scheduler at `scheduler`, or of a new LocalCluster."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        progress.say(f"connecting to the scheduler at {scheduler}")
+        with Client(scheduler) as client:
+            yield client
+        return
+    progress.say(f"starting a LocalCluster of {workers} worker processes (1 thread each)")
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        yield client
+
+
+def _cluster_workers(client) -> int:
+    return max(1, len(client.scheduler_info().get("workers", {})))
+
+
+def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None = None, *, client=None,
+                 scheduler: str | None = None, workers: int | None = None, logs: bool = False,
+                 progress=True) -> CampaignResult:
+    """Run every run of `campaign` not already in `out_dir`; write the table.
+
+    Parameters
+    ----------
+    campaign : Campaign
+        `twip.campaigns.load_campaign`.
+    out_dir : path
+        Output folder (see the module docstring); its shards are resumed from.
+    engine : Engine, optional
+        What runs the runs; default `SimulationEngine` (whole runs in C, compiled in ``build/host``).
+    client : distributed.Client, optional
+        An existing client (its cluster is used as it is; `scheduler` and `workers` are ignored).
+    scheduler : str, optional
+        A scheduler's address (``tcp://host:8786``), or ``"synchronous"``: in this process, no
+        cluster. Default: a new `LocalCluster` of `workers` processes.
+    workers : int, optional
+        Processes of the LocalCluster; default the cores this process may use.
+    logs : bool
+        Also keep each run's full log, ``<out>/logs/<run>.npz``.
+    progress : text stream, True or None
+        Where the progress lines go: the stream, stderr (True, the default) or nowhere (None).
+
+    Returns
+    -------
+    CampaignResult
+    """
+    begin = time.perf_counter()
+    engine = engine if engine is not None else SimulationEngine()
+    out = Path(out_dir)
+    version = code_version(engine.sources(campaign.model))
+    specs = sample_runs(campaign, engine.name, version)
+    done = finished_rows(out, {spec.key for spec in specs}, logs)
+    # Samples with the same inputs (a campaign that spreads nothing) have the same key: run once.
+    todo = list({spec.key: spec for spec in specs if spec.key not in done}.values())
+    resumed = sum(spec.key in done for spec in specs)
+    meter = Progress(campaign.name, resumed + len(todo), resumed, sys.stderr if progress is True else progress)
+    chunks_run: list[tuple[int, float, str]] = []
+    in_process = client is None and scheduler == SYNCHRONOUS
+    mapped = [0.0, 0.0]   # start, end
+    count = 1 if in_process else (workers or default_workers())
+
+    def finish(specs_of_chunk: list[RunSpec], result: ChunkResult) -> None:
+        write_parquet(to_table(result.rows, {"seconds": result.seconds, "worker": result.worker,
+                                             "engine": engine.name, "version": version}),
+                      out / "shards" / f"{chunk_key(specs_of_chunk)}.parquet")
+        for key, log in (result.logs or {}).items():
+            log.save(out / "logs" / f"{key}.npz")
+        chunks_run.append((len(result.rows), result.seconds, result.worker))
+        meter.update(result.rows)
+
+    if not todo:
+        meter.say(f"all {len(specs)} runs are in {out / 'shards'}; nothing to run")
+    else:
+        meter.say(f"{len(specs)} runs ({campaign.count} samples x {len(campaign.combinations)} combinations x "
+                  f"{len(campaign.trajectories)} trajectories), {resumed} finished before; engine {engine.name}")
+        try:
+            if in_process:
+                size = campaign.default_chunk(1)
+                mapped[0] = time.perf_counter()
+                for chunk in _chunks(todo, size):
+                    finish(chunk, run_chunk(engine, chunk, logs))
+                mapped[1] = time.perf_counter()
+            else:
+                if client is None and scheduler is None:
+                    simulator(engine, campaign.model)   # compile here once, before the workers load it
+                with contextlib.ExitStack() as stack:
+                    active = client if client is not None else stack.enter_context(_client(scheduler, count, meter))
+                    count = _cluster_workers(active)
+                    chunks = _chunks(todo, campaign.default_chunk(count))
+                    active.run(warm_up, engine, campaign.model)   # imports and library loads, on every worker
+                    meter.say(f"{len(chunks)} tasks of up to {len(chunks[0])} runs on {count} workers")
+                    mapped[0] = time.perf_counter()
+                    _map(active, engine, chunks, logs, finish)
+                    mapped[1] = time.perf_counter()
+        except KeyboardInterrupt:
+            meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / 'shards'}; "
+                      "run again to resume")
+            raise
+    done = finished_rows(out, {spec.key for spec in specs}, logs)
+    table = to_table([done[spec.key] | {"sample": spec.sample} for spec in specs],
+                     {"campaign": campaign.name, "file": str(campaign.path), "seed": campaign.seed,
+                      "count": campaign.count, "engine": engine.name, "version": version,
+                      "sampled": campaign.sampled()})
+    path = write_parquet(table, out / "runs.parquet")
+    return CampaignResult(table, path, meter.executed, resumed, time.perf_counter() - begin,
+                          count, chunks_run, engine.name, version, mapped[1] - mapped[0])
+
+
+def _chunks(specs: list[RunSpec], size: int) -> list[list[RunSpec]]:
+    return [specs[i:i + size] for i in range(0, len(specs), size)]
+
+
+def _map(client, engine: Engine, chunks: list[list[RunSpec]], logs: bool, finish) -> None:
+    """`run_chunk` over `chunks` with ``client.map``; `finish(chunk, result)` as each completes."""
+    from distributed import as_completed
+
+    keys = [f"twip-campaign-{chunk_key(chunk)}" for chunk in chunks]
+    futures = client.map(run_chunk, [engine] * len(chunks), chunks, [logs] * len(chunks), key=keys)
+    by_key = dict(zip(keys, chunks))
+    try:
+        for future in as_completed(futures):
+            finish(by_key[future.key], future.result())
+            future.release()
+    finally:
+        client.cancel(futures)

@@ -1,0 +1,325 @@
+"""The `twip` console script: everything make does, without make.
+
+Bad input (an invalid parameter or settings file, an unknown model) prints one line on stderr
+naming the file, key and expected value, exits with status 2, and writes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .codegen.flavours import FLAVOURS
+from .params.names import MODEL_NAMES
+
+#: Where `twip generate --params OTHER.toml` writes unless --out says otherwise: generated/ holds
+#: the shipped parameter file's values and is committed.
+OTHER_PARAMS_OUT = Path("build") / "generated"
+#: Where `twip campaign FILE` writes unless --out says otherwise: build/campaigns/<file stem>/.
+CAMPAIGNS_OUT = Path("build") / "campaigns"
+
+
+def _say(line: str):
+    print(line, flush=True)
+
+
+def _derive(args) -> int:
+    from .derivation import cache
+
+    for model in dict.fromkeys(args.model or MODEL_NAMES):
+        stale = [stage for stage, current in cache.current_stages(model).items() if not current]
+        if stale:
+            slow = " (the Lagrangian: about 20 s)" if model == "derived" and "dynamics" in stale else ""
+            _say(f"deriving    {model}: {', '.join(stale)}{slow}")
+        start = time.perf_counter()
+        cache.ensure_current(model)
+        _say(f"{'derived    ' if stale else 'up to date  '}{model} ({time.perf_counter() - start:.1f} s)")
+    return 0
+
+
+def _generate_out(args, params) -> Path:
+    from .codegen.generate import DEFAULT_OUT_DIR
+    from .params import DEFAULT_PARAMS_PATH
+
+    if args.out:
+        return Path(args.out)
+    if params.path.resolve() == DEFAULT_PARAMS_PATH.resolve():
+        return DEFAULT_OUT_DIR
+    out = OTHER_PARAMS_OUT / params.path.stem
+    _say(f"twip: {params.path} is not the shipped parameter file: writing to {out}/ "
+         "(pass --out generated to replace the committed code)")
+    return out
+
+
+def _generate(args) -> int:
+    from .params import load_params
+
+    params = load_params(args.params)  # validate before anything is derived or written
+    out = _generate_out(args, params)
+    from .codegen.generate import generate
+
+    generate(params, out, models=args.model or MODEL_NAMES, flavours=args.flavour or FLAVOURS, report=_say)
+    return 0
+
+
+def _check(args) -> int:
+    from .params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
+    from .codegen.generate import DEFAULT_OUT_DIR
+    from .verify.staleness import baked_value_mismatches, stale_generated_files
+
+    committed = Path(args.out) if args.out else DEFAULT_OUT_DIR
+    for line in baked_value_mismatches(params, committed):
+        print(line, file=sys.stderr)
+    stale = stale_generated_files(params, committed)
+    for rel in stale:
+        print(f"stale: {committed / rel}", file=sys.stderr)
+    if not stale:
+        print(f"{committed}: every generated file is what the current inputs give")
+    return 1 if stale else 0
+
+
+def _paper_diff(args) -> int:
+    from .params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
+    from .verify.paper_diff import write_report
+
+    _say("paper-diff: comparing every printed term with the derivation (symbolic)")
+    path = write_report(params, Path(args.out))
+    _say(f"wrote {path}")
+    return 0
+
+
+def _summary(args) -> int:
+    from .params import load_params
+
+    params = load_params(args.params)  # validate before the slow imports
+    from .atomic import write_text
+    from .codegen.generate import DEFAULT_OUT_DIR
+    from .verify.summary import main_job_summary
+
+    generated = Path(args.generated) if args.generated else DEFAULT_OUT_DIR
+    text, agreed = main_job_summary(params, Path(args.build_dir), generated)
+    if not agreed:
+        print(text, end="", file=sys.stderr)
+        return 1
+    if args.out:
+        write_text(Path(args.out), text)
+    else:
+        print(text, end="")
+    return 0
+
+
+def _paper(args) -> int:
+    from .params import load_params
+    from .params.settings import load_control, load_scenarios
+    from .study.paper_study import run_paper_study
+
+    params, control = load_params(args.params), load_control(args.control)
+    scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
+    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, args.model or MODEL_NAMES)
+    _say(f"wrote {path}")
+    return 0
+
+
+def _verify(args) -> int:
+    from .params import load_params
+    from .params.settings import load_control, load_scenarios
+
+    params, control = load_params(args.params), load_control(args.control)
+    scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
+    if args.duration is not None and not args.duration > 0:
+        from .params import ParamsError
+        raise ParamsError(f"--duration: expected a number > 0, got {args.duration}")
+    from .verify.verify_report import verify
+    from .verify.verify_runs import VerifyInputs
+
+    checks = verify(VerifyInputs(params, control, scenarios), Path(args.out), args.backend,
+                    Path(args.build_dir), args.duration, say=_say)
+    failed = [c for c in checks if not c.passed]
+    for check in failed:
+        print(f"twip verify: FAIL {check.name}: {check.summary}", file=sys.stderr)
+    _say(f"verify: {len(checks) - len(failed)} of {len(checks)} checks pass; wrote {Path(args.out) / 'report.md'}")
+    return 1 if failed else 0
+
+
+def _lqr(args) -> int:
+    from .params import load_params
+    from .params.settings import load_control
+    from .verify.lqr import design, toml_section
+
+    params, control = load_params(args.params), load_control(args.control)
+    gains, eigenvalues = design("derived", params.vector(), control.gains["lqr"], control.dt)
+    radius = max(float(abs(z).max()) for z in eigenvalues.values())
+    print(f"# [lqr] gains for {params.path.name} and the weights of {control.path.name} "
+          f"(discrete LQR at {control.rate_hz:g} Hz; closed-loop spectral radius {radius:.6f})")
+    print(toml_section(gains))
+    return 0
+
+
+def _campaign(args) -> int:
+    from .campaigns.spec import load_campaign
+    from .params import ParamsError
+
+    campaign = load_campaign(args.file)  # validated, with its settings files, before a cluster starts
+    if args.workers is not None and args.workers < 1:
+        raise ParamsError(f"--workers: expected an integer >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler is not None:
+        raise ParamsError(f"--workers: only for the LocalCluster this command starts; the cluster at "
+                          f"--scheduler has its own workers, got --workers {args.workers}")
+    from .campaigns import SimulationEngine, run_campaign, write_report
+
+    out = Path(args.out) if args.out else CAMPAIGNS_OUT / Path(args.file).stem
+    result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)), scheduler=args.scheduler,
+                          workers=args.workers, logs=args.logs)
+    wall = (f"This call: {result.executed} runs in {result.seconds:.1f} s wall on {result.workers} workers, "
+            f"{result.resumed} resumed." if result.executed else
+            f"This call: nothing to run, all {result.resumed} runs resumed ({result.seconds:.1f} s).")
+    report = write_report(campaign, result.table, out, result.engine, result.version, wall)
+    ok = sum(not failed for failed in result.table.column("failed").to_pylist())
+    _say(f"campaign {campaign.name}: {ok} of {result.table.num_rows} runs succeeded; {wall[len('This call: '):]} "
+         f"Wrote {result.path} and {report}")
+    return 0
+
+
+def _experiment(args) -> int:
+    from .params.experiment import load_experiment
+
+    settings = load_experiment(args.experiment)  # with the files it names, validated before anything runs
+    from .experiment.experiment_runner import run_experiment
+
+    elf = None if args.pil_elf is None else Path(args.pil_elf)
+    if elf is not None and not elf.is_file():
+        _say(f"twip experiment: --pil-elf {elf}: no such file (make firmware builds build/firmware/twip-pil.elf)")
+        return 2
+    path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say,
+                          pil_elf=elf, workers=args.workers)
+    _say(f"wrote {path}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
+    commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    models = ", ".join(MODEL_NAMES)
+
+    def with_params(p):
+        p.add_argument("--params", metavar="PATH",
+                       help="parameter file (default: the shipped params/twip.toml)")
+        return p
+
+    def with_models(p):
+        p.add_argument("--model", action="append", choices=MODEL_NAMES,
+                       help=f"model variant; repeat for several, a repeated value counts once (default: {models})")
+        return p
+
+    p = with_models(commands.add_parser("derive", help="run the symbolic derivation unless its cache is current"))
+    p.set_defaults(run=_derive)
+
+    p = with_models(with_params(commands.add_parser(
+        "generate", help="regenerate the stale generated files (C double, C float32, NumPy)")))
+    p.add_argument("--flavour", action="append", choices=FLAVOURS,
+                   help="baked (values compiled in) or param (run-time vector p); repeat for both, a repeated "
+                        f"value counts once (default: {', '.join(FLAVOURS)})")
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default: generated/ for the shipped parameter file, "
+                        f"{OTHER_PARAMS_OUT}/<file stem>/ for any other)")
+    p.set_defaults(run=_generate)
+
+    p = with_params(commands.add_parser("check", help="exit 1 if generated/ differs from a fresh generation"))
+    p.add_argument("--out", metavar="DIR", help="folder to check (default: generated/)")
+    p.set_defaults(run=_check)
+
+    p = with_params(commands.add_parser("paper-diff", help="report where the paper's printed model differs"))
+    p.add_argument("--out", metavar="PATH", default="build/paper-diff.md",
+                   help="report file (default: %(default)s)")
+    p.set_defaults(run=_paper_diff)
+
+    p = with_params(commands.add_parser("summary", help="compile the generated C, compare with Python, summarise"))
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--generated", metavar="DIR", help="folder of generated code (default: generated/)")
+    p.add_argument("--out", metavar="PATH", help="write the summary to this file instead of printing it "
+                   "(a failing summary is printed on stderr and not written; default: print)")
+    p.set_defaults(run=_summary)
+
+    p = with_models(with_params(commands.add_parser(
+        "paper", help="simulate the paper's study; Table 7, figures, report")))
+    p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
+    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/paper", help="output folder (default: %(default)s)")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    p.set_defaults(run=_paper)
+
+    p = with_params(commands.add_parser(
+        "lqr", help="design the LQR baseline's gains for these files; print the [lqr] lines to paste"))
+    p.add_argument("--control", metavar="PATH", help="controller gains and LQR weights (default: the shipped "
+                   "params/control.toml)")
+    p.set_defaults(run=_lqr)
+
+    p = with_params(commands.add_parser(
+        "verify", help="check the paper's stability conditions for these files; report, exit 1 on a FAIL"))
+    p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
+    p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/verify", help="output folder (default: %(default)s)")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--duration", metavar="SECONDS", type=float,
+                   help="cap every run at this many seconds (default: the scenario file's durations)")
+    p.set_defaults(run=_verify)
+
+    p = commands.add_parser("campaign", help="run a Monte Carlo campaign file on dask.distributed; table, report")
+    p.add_argument("file", metavar="FILE", help="campaign file (TOML; see campaigns/examples/)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use the dask.distributed cluster of this scheduler (tcp://host:8786), or 'synchronous' "
+                        "for this process alone (default: a LocalCluster of this machine's cores)")
+    p.add_argument("--workers", metavar="N", type=int,
+                   help="worker processes of the LocalCluster (default: the cores this process may use)")
+    p.add_argument("--out", metavar="DIR", help=f"output folder; its finished runs are not run again "
+                   f"(default: {CAMPAIGNS_OUT}/<file stem>)")
+    p.add_argument("--logs", action="store_true",
+                   help="also keep every run's full log, <out>/logs/<run>.npz (default: the table only)")
+    p.add_argument("--backend", choices=("whole", "c", "numpy"), default="whole",
+                   help="each run in one C call, the per-step loop on the generated C (both need gcc) or on the "
+                        "generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.set_defaults(run=_campaign)
+
+    p = commands.add_parser("experiment", help="section 6's indoor experiment in simulation: Fig. 15, the "
+                            "paper's figures beside ours per estimator set, r_hat under noise; report")
+    p.add_argument("--experiment", metavar="PATH",
+                   help="experiment file (default: the shipped params/experiment.toml)")
+    p.add_argument("--out", metavar="DIR", default="build/experiment", help="output folder (default: %(default)s)")
+    p.add_argument("--short", action="store_true",
+                   help="cap the circle's runs at 5 s and the r_hat runs at 20 s (a quick look; default: the "
+                        "file's durations)")
+    p.add_argument("--backend", choices=("c", "numpy"), default="c",
+                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    p.add_argument("--build-dir", metavar="DIR", default="build/host",
+                   help="where the C is compiled (default: %(default)s)")
+    p.add_argument("--pil-elf", metavar="ELF",
+                   help="also run each set once with controller and estimators on the emulated Cortex-M4F "
+                        "(make firmware's build/firmware/twip-pil.elf; default: none)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="processes to spread the runs over (default: %(default)s)")
+    p.set_defaults(run=_experiment)
+    return top
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    from .params import ParamsError
+
+    try:
+        return args.run(args)
+    except ParamsError as exc:
+        print(f"twip: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,166 @@
+"""`run_experiment`: section 6 in simulation, from the experiment file to ``build/experiment/``.
+
+Writes, each file atomically: ``report.md``; ``fig15_<set>.png`` (Fig. 15's panels (a)-(k)) per estimator
+set; ``r_hat.png``; ``figures.csv`` (one row per run, source and figure); ``runs/<set>-<replica>.npz`` and
+``runs/r_hat-<remedy>[-twin].npz``, the run logs.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import io
+import multiprocessing
+from pathlib import Path
+
+from ..atomic import write_text
+from ..params.experiment import ExperimentSettings
+from ..simulation.sensing.observers import uwb_error_statistics
+from .adaptation import adaptation_figures
+from .estimator_sets import TRUE_STATE
+from .experiment_report import experiment_report
+from .experiment_runs import (
+    AdaptationRun,
+    Job,
+    Replica,
+    SetRuns,
+    adaptation_jobs,
+    make_backend,
+    pil_jobs,
+    run_job,
+    set_jobs,
+)
+from .figures import fig15, r_hat_figure
+from .metrics import estimation_errors, tracking_figures
+
+#: Tag positions of the UWB methods' comparison (a tenth with ``--short``).
+UWB_SAMPLES = 2000
+#: ``--short``: the circle's runs and the r_hat runs last at most this long [s].
+SHORT_DURATION = 5.0
+SHORT_ADAPTATION_DURATION = 20.0
+
+
+def _figures_csv(sets: dict[str, SetRuns], adaptation: list[AdaptationRun]) -> str:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["run", "estimator", "seed", "substeps", "source", "figure", "value"])
+    for name, runs in sets.items():
+        for i, replica in enumerate(runs.replicas):
+            groups = {"state": tracking_figures(replica.log)}
+            if replica.log.estimate is not None:
+                groups |= {"estimate": tracking_figures(replica.log, "estimate"),
+                           "estimate_error": estimation_errors(replica.log)}
+            for source, figures in groups.items():
+                for key, value in figures.items():
+                    writer.writerow([f"{name}-{i}", name, replica.seed, replica.substeps, source, key,
+                                     "" if value is None else repr(value)])
+    for run in adaptation:
+        label = f"r_hat-{run.remedy}" + ("-twin" if run.twin else "")
+        for key, value in adaptation_figures(run.log).items():
+            writer.writerow([label, run.remedy, run.seed, "", "r_hat", key, repr(value)])
+    return buffer.getvalue()
+
+
+_WORKER: dict = {}
+
+
+def _start_worker(settings: ExperimentSettings, backend: str, build_dir: Path, elf: Path | None) -> None:
+    """A worker's backends, built once: the host's, and the emulated MCU's on first use."""
+    _WORKER.clear()
+    _WORKER.update(settings=settings, host=make_backend(backend, settings.model, build_dir), elf=elf, pil=None)
+
+
+def _work(job: Job):
+    if job.kind == "pil":
+        if _WORKER["pil"] is None:
+            from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
+            _WORKER["pil"] = PilBackend(_WORKER["settings"].model, _WORKER["elf"], plant=_WORKER["host"])
+        return job, run_job(_WORKER["settings"], _WORKER["pil"], job)
+    return job, run_job(_WORKER["settings"], _WORKER["host"], job)
+
+
+def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build_dir: Path, elf: Path | None,
+              workers: int, say) -> dict[Job, Replica | AdaptationRun]:
+    """Every job, on `workers` processes (1: in this one), longest first; a progress line each."""
+    order = sorted(jobs, key=lambda job: job.kind != "adaptation")   # the long runs first
+    results = {}
+
+    def done(job, result):
+        results[job] = result
+        failed = f", {result.log.failure} at {result.log.failed_at:.3g} s" if result.log.failed else ""
+        say(f"experiment: {len(results)}/{len(jobs)} {job.label()}: {result.log.time[-1] + 0.01:.4g} s simulated "
+            f"in {result.seconds:.1f} s{failed}")
+
+    if workers <= 1:
+        _start_worker(settings, backend, build_dir, elf)
+        for job in order:
+            done(*_work(job))
+        return results
+    context = multiprocessing.get_context("spawn")   # no fork of a process holding compiled libraries
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
+                                                initargs=(settings, backend, build_dir, elf)) as pool:
+        for future in concurrent.futures.as_completed([pool.submit(_work, job) for job in order]):
+            done(*future.result())
+    return results
+
+
+def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "c",
+                   build_dir: Path = Path("build/host"), short: bool = False, say=lambda line: None,
+                   pil_elf: Path | None = None, workers: int = 1) -> Path:
+    """Run every estimator set and the r_hat runs (and, with `pil_elf`, each set once on the emulated
+    MCU); write the figures, logs and report.
+
+    Parameters
+    ----------
+    settings : ExperimentSettings
+        `twip.experiment.load_experiment`'s.
+    out_dir : Path
+        Output folder (``build/experiment``).
+    backend : {"c", "numpy"}
+        The generated C compiled in `build_dir` (`CBackend`; the estimators its C too), or the generated
+        NumPy code (the estimators SymPy's lambdified steps).
+    build_dir : Path
+        Where the C is compiled.
+    short : bool
+        Cap the runs at `SHORT_DURATION` and `SHORT_ADAPTATION_DURATION` (a quick look).
+    say : callable, optional
+        Progress lines.
+    pil_elf : Path, optional
+        ``make firmware``'s twip-pil.elf: each set's first replica also runs with the controller and the
+        estimators on the emulated Cortex-M4F (`twip.simulation.mcu.pil`), sensors and plant on the host.
+    workers : int
+        Processes the runs are spread over (1: this one).
+
+    Returns
+    -------
+    Path
+        ``report.md``.
+    """
+    out_dir = Path(out_dir)
+    if short:
+        settings = settings.shortened(SHORT_DURATION, SHORT_ADAPTATION_DURATION)
+    set_job_lists = {name: set_jobs(settings, name) for name in settings.estimators}
+    jobs = [job for group in set_job_lists.values() for job in group] + adaptation_jobs(settings)
+    jobs += pil_jobs(settings) if pil_elf is not None else []
+    results = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say)
+    sets = {name: SetRuns(name, [results[job] for job in group]) for name, group in set_job_lists.items()}
+    adaptation = [results[job] for job in adaptation_jobs(settings)]
+    on_mcu = {job.estimator: results[job] for job in jobs if job.kind == "pil"}
+    for name, runs in sets.items():
+        for i, replica in enumerate(runs.replicas):
+            replica.log.save(out_dir / "runs" / f"{name}-{i}.npz")
+        fig15(out_dir / f"fig15_{name}.png", runs.primary,
+              f"Fig. 15 in simulation: {settings.combination} on the circle, estimator set '{name}'",
+              estimate=name != TRUE_STATE)
+    for name, replica in on_mcu.items():
+        replica.log.save(out_dir / "runs" / f"{name}-mcu.npz")
+    for run in adaptation:
+        run.log.save(out_dir / "runs" / (f"r_hat-{run.remedy}" + ("-twin" if run.twin else "") + ".npz"))
+    r_hat_figure(out_dir / "r_hat.png", {run.remedy: run.log for run in adaptation if not run.twin},
+                 f"r_hat under noise, estimator set '{settings.adaptation_estimator}'")
+    write_text(out_dir / "figures.csv", _figures_csv(sets, adaptation))
+    samples = UWB_SAMPLES // 10 if short else UWB_SAMPLES
+    uwb = ({outliers: uwb_error_statistics(settings.sensors, settings.params, samples, settings.seed, outliers=outliers)
+            for outliers in (False, True)} if settings.sensors is not None else None)
+    return write_text(out_dir / "report.md", experiment_report(settings, sets, adaptation, backend, on_mcu, uwb,
+                                                               samples))

@@ -1,0 +1,1 @@
+"""What a run did: key performance indicators, the floor's contact forces, a run's outcome."""

@@ -1,0 +1,1 @@
+"""Runs of the study's scenarios from the settings files, and their reference trajectories."""

@@ -1,0 +1,52 @@
+"""One check of `twip verify`: its name, its verdict and the numbers behind it.
+
+Every check module returns `Check` objects; `twip.verify.verify_report` writes them. A check's `name` is
+what a failing `twip verify` prints, so a user can find its section in the report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Check:
+    """The outcome of one check.
+
+    Attributes
+    ----------
+    name : str
+        Short, stable identifier (``hierarchical-zero-dynamics``), printed on failure.
+    title : str
+        The section title in the report.
+    passed : bool
+    summary : str
+        One line: what was measured against what.
+    lines : list of str
+        Markdown lines of the section body (tables, numbers, what the linearization means).
+    numbers : dict
+        The numbers behind the verdict, for report.json (JSON-serialisable).
+    plots : list of str
+        File names of the section's figures, relative to the report.
+    """
+
+    name: str
+    title: str
+    passed: bool
+    summary: str
+    lines: list[str] = field(default_factory=list)
+    numbers: dict = field(default_factory=dict)
+    plots: list[str] = field(default_factory=list)
+
+    @property
+    def verdict(self) -> str:
+        return "PASS" if self.passed else "FAIL"
+
+
+def fmt(value: float, digits: int = 4) -> str:
+    """A number for a report line: `digits` significant digits, complex as a +- bj."""
+    if isinstance(value, complex):
+        if abs(value.imag) < 1e-12 * max(1.0, abs(value.real)):
+            return f"{value.real:.{digits}g}"
+        return f"{value.real:.{digits}g} {'+' if value.imag >= 0 else '-'} {abs(value.imag):.{digits}g}j"
+    return f"{value:.{digits}g}"

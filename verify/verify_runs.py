@@ -1,0 +1,142 @@
+"""The closed-loop runs the proof checks measure along, built from the three settings files.
+
+The inner-loop runs (section 4.1.4: omega_d, v_d of ``[inner_study]`` given directly, theta(0) of
+``[simulation]``) carry the model errors of the robustness study: the body mass stepping mid-run,
+the plant's mass wrong from t = 0, and the paper's printed model as the controller's nominal model
+on the derived plant. The trajectory runs are 2S-B and 2S-D on the circle and the hexagon. Every
+run is logged at every control period (the checks differentiate the logs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..params import PhysicalParams
+from ..params.names import controller_function
+from ..params.settings import ControlSettings, Scenarios
+from ..simulation import CBackend, NumpyBackend, Run, RunLog, simulate
+from ..simulation.loop.backends import MixedBackend, generated_module
+from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
+
+
+@dataclass(frozen=True)
+class VerifyInputs:
+    """The three settings files a user edits, validated."""
+
+    params: PhysicalParams
+    control: ControlSettings
+    scenarios: Scenarios
+
+    def gains(self, model: str = "derived") -> np.ndarray:
+        return self.control.vector(generated_module(model).GAINS)
+
+    def gain(self, name: str, model: str = "derived") -> float:
+        return float(self.gains(model)[generated_module(model).GAINS.index(name)])
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What one verification run is."""
+
+    name: str                 # e.g. "stw/mass-step"
+    controller: str           # generated function, e.g. "control_stw_direct"
+    nominal_model: str        # the model the controller is derived from ("derived" or "paper")
+    trajectory: str | None    # a trajectory of the scenario file, or None for the inner-loop study
+    plant_mass: str           # "nominal", "step" or "wrong"
+    description: str
+
+
+@dataclass
+class VerifyRun:
+    """A run, its log, and the models and parameters the checks need to interpret it."""
+
+    spec: RunSpec
+    run: Run
+    log: RunLog
+    nominal: np.ndarray            # the controller's parameter vector
+    plant_model: str = "derived"
+
+    def plant_parameters(self, time: np.ndarray) -> np.ndarray:
+        """(n, 9): the plant's parameters at each logged time (the mass step applied)."""
+        p = np.tile(self.run.nominal_parameters, (len(time), 1))
+        if self.run.mass_step is not None:
+            index = generated_module(self.plant_model).PARAMETERS.index("m")
+            p[time >= self.run.mass_step[0], index] = self.run.mass_step[1]
+        return p
+
+
+def backends(kind: str, build_dir: Path | None) -> dict[str, object]:
+    """Backend per nominal model (``derived``, ``paper`` on the derived plant)."""
+    def make(model):
+        return CBackend(model, build_dir) if kind == "c" else NumpyBackend(model)
+    derived = make("derived")
+    return {"derived": derived, "paper": MixedBackend(derived, make("paper"))}
+
+
+INNER_CONTROLLERS = {"stw": "control_stw_direct", "rasmc": "control_rasmc_direct"}
+_MASS_CASES = {
+    "mass-step": ("step", "nominal model; the plant's body mass steps up mid-run"),
+    "mass-wrong": ("wrong", "nominal model 2 kg; the plant's body mass is wrong from t = 0"),
+    "paper-nominal": ("nominal", "the paper's printed model as the controller's nominal model, derived plant"),
+}
+
+
+def run_specs() -> list[RunSpec]:
+    """Every run of the report, in order."""
+    specs = []
+    for loop, function in INNER_CONTROLLERS.items():
+        for case, (mass, text) in _MASS_CASES.items():
+            specs.append(RunSpec(f"{loop}/{case}", function, "paper" if case == "paper-nominal" else "derived",
+                                 None, mass, text))
+    for combination in ("2S-B", "2S-D"):
+        for trajectory in ("circle", "hexagon"):
+            specs.append(RunSpec(f"{combination}/{trajectory}", controller_function(combination), "derived",
+                                 trajectory, "nominal",
+                                 f"{combination} along the {trajectory}, shipped models"))
+    return specs
+
+
+def build_run(spec: RunSpec, inputs: VerifyInputs, duration: float | None = None) -> Run:
+    """The `Run` of `spec`; `duration` caps the settings' duration (a mass step then falls at
+    the smaller of its configured time and half the run)."""
+    scenarios, params = inputs.scenarios, inputs.params
+    gains = inputs.gains(spec.nominal_model)
+    nominal = np.array(params.vector())
+    if spec.trajectory is None:
+        length = scenarios.inner_duration if duration is None else min(duration, scenarios.inner_duration)
+        ref = constant_reference(scenarios.inner_v_d, scenarios.inner_omega_d)
+        x0 = initial_state(scenarios)
+    else:
+        trajectory = scenarios.trajectories[spec.trajectory]
+        length = trajectory.duration if duration is None else min(duration, trajectory.duration)
+        run = trajectory_run(trajectory, spec.controller, gains, params, scenarios, length)
+        return dataclasses.replace(run, log_period=inputs.control.dt)
+    mass_step = None
+    if spec.plant_mass == "step":
+        mass_step = (min(scenarios.mass_step_time, length / 2), scenarios.masses_after_step["fig8"])
+    elif spec.plant_mass == "wrong":
+        mass_step = (0.0, scenarios.masses_after_step["fig7"])
+    settings = simulation_settings(scenarios, params) | {"log_period": inputs.control.dt}
+    return Run(spec.controller, ref, x0, length, gains, nominal, mass_step=mass_step, **settings)
+
+
+def simulate_all(inputs: VerifyInputs, backend: str = "c", build_dir: Path | None = None,
+                 duration: float | None = None, specs: list[RunSpec] | None = None,
+                 report: Callable[[str], None] | None = None) -> dict[str, VerifyRun]:
+    """Simulate every run of `specs` (default `run_specs()`); `report` gets a progress line per run."""
+    by_model = backends(backend, build_dir)
+    runs = {}
+    specs = run_specs() if specs is None else specs
+    for i, spec in enumerate(specs, 1):
+        run = build_run(spec, inputs, duration)
+        log = simulate(run, by_model[spec.nominal_model])
+        runs[spec.name] = VerifyRun(spec, run, log, np.array(run.nominal_parameters))
+        if report:
+            outcome = f"diverged at {log.failed_at:.3f} s" if log.failed else "ran"
+            report(f"verify: run {i}/{len(specs)} {spec.name} ({run.duration:g} s): {outcome}")
+    return runs
