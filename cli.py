@@ -116,7 +116,8 @@ def _summary(args) -> int:
 
 def _paper(args) -> int:
     from .params import load_params
-    from .params.settings import load_control, load_scenarios
+    from .params.control import load_control
+    from .params.scenarios import load_scenarios
     from .study.paper_study import run_paper_study
 
     params, control = load_params(args.params), load_control(args.control)
@@ -128,7 +129,8 @@ def _paper(args) -> int:
 
 def _verify(args) -> int:
     from .params import load_params
-    from .params.settings import load_control, load_scenarios
+    from .params.control import load_control
+    from .params.scenarios import load_scenarios
 
     params, control = load_params(args.params), load_control(args.control)
     scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
@@ -149,7 +151,7 @@ def _verify(args) -> int:
 
 def _lqr(args) -> int:
     from .params import load_params
-    from .params.settings import load_control
+    from .params.control import load_control
     from .verify.lqr import design, toml_section
 
     params, control = load_params(args.params), load_control(args.control)

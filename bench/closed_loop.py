@@ -39,7 +39,7 @@ def baseline(run: Run) -> np.ndarray:
     law_args = (sp.Matrix(STATE), sp.Matrix(REFERENCE), sp.Matrix(CONTROLLER_STATE), sp.Matrix(GAINS),
                 sp.Matrix(PARAMETERS))
     law = sp.lambdify(law_args, [model["control_2s_b:u"], model["control_2s_b:c_next"]], "numpy", cse=True)
-    dt = run.gains[GAIN_NAMES.index("dt")]
+    dt = run.dt
     x, c, p = np.array(run.initial_state), np.zeros(len(CONTROLLER_STATE)), run.nominal_parameters
     for n in range(int(round(run.duration / dt))):
         u, c = (np.ravel(a) for a in law(x, run.reference(n * dt), c, run.gains, p))
@@ -88,7 +88,7 @@ def main(argv=None) -> int:
              f"{1 / run.gains[GAIN_NAMES.index('dt')]:g} Hz; medians of {args.repeats} runs (baseline: 1 run).", "",
              "| simulator | wall [s] | simulated s per wall s | us per control step | speed-up over baseline |",
              "|---|---|---|---|---|"]
-    steps = args.seconds / run.gains[GAIN_NAMES.index("dt")]
+    steps = args.seconds / run.dt
     lines += [f"| {name} | {t:.3f} | {args.seconds / t:.1f} | {1e6 * t / steps:.2f} | {base / t:.1f}x |"
               for name, t in times.items()]
     lines += ["", f"Whole `twip paper` campaign (both models, C backend): {campaign:.1f} s wall, one run."]

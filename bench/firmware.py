@@ -29,8 +29,17 @@ from twip.codegen.flavours import c_prefix, python_module
 from twip.codegen.languages import C_DOUBLE
 from twip.derivation import load_model
 from twip.params import load_params
-from twip.params.names import BASELINES, TABLE_5, controller_function
-from twip.params.settings import load_control
+from twip.params.control import load_control
+from twip.params.names import (
+    BASELINES,
+    CONTROLLER_STATE_NAMES,
+    GAIN_NAMES,
+    REFERENCE_NAMES,
+    STATE_NAMES,
+    TABLE_5,
+    State,
+    controller_function,
+)
 from twip.simulation import CBackend, NumpyBackend, Run, scenario_run, simulate
 from twip.simulation.evaluation.kpi import body_position_errors, cfi_pct
 from twip.simulation.loop.backends import generated_module
@@ -43,10 +52,9 @@ MODEL = "derived"
 
 def direct_run(name: str, duration: float) -> Run:
     """The inner-loop controllers: omega_d, v_d given directly (the README's example)."""
-    code = generated_module(MODEL)
-    x0 = np.zeros(len(code.STATE))
-    x0[code.STATE.index("theta")] = 0.1
-    return Run(name, constant_reference(0.5, 0.5), x0, duration, load_control().vector(code.GAINS),
+    x0 = np.zeros(len(State))
+    x0[State.theta] = 0.1
+    return Run(name, constant_reference(0.5, 0.5), x0, duration, load_control().vector(GAIN_NAMES),
                np.array(load_params().vector()))
 
 
@@ -60,11 +68,11 @@ def controller_run(name: str, duration: float) -> Run:
 def naive_source(names) -> str:
     """float32 C of each controller's outputs u and c_next, one SymPy ``ccode`` expression per
     output, no common subexpressions, the baked parameter values substituted."""
-    model, code = load_model(MODEL), generated_module(MODEL)
+    model = load_model(MODEL)
     baked = importlib.import_module(python_module(MODEL, "baked"))
     slots = {}
-    for array, slot_names in (("x", code.STATE), ("r", code.REFERENCE), ("c", code.CONTROLLER_STATE),
-                              ("k", code.GAINS)):
+    for array, slot_names in (("x", STATE_NAMES), ("r", REFERENCE_NAMES), ("c", CONTROLLER_STATE_NAMES),
+                              ("k", GAIN_NAMES)):
         slots |= {name: sp.Symbol(f"{array}[{i}]") for i, name in enumerate(slot_names)}
     slots |= {name: sp.Float(value) for name, value in baked.PARAMETER_VALUES.items()}
     lines = ["#include <math.h>", f'#include "twip_{MODEL}_f32.h"', ""]

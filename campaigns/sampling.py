@@ -33,11 +33,10 @@ from pathlib import Path
 import numpy as np
 
 from ..params import ParamsError
-from ..params.names import PARAMETER_NAMES, STATE_NAMES, controller_function
-from ..params.settings import Trajectory
+from ..params.names import GAIN_NAMES, PARAMETER_NAMES, STATE_NAMES, Parameter, controller_function
+from ..params.scenarios import Trajectory
 from ..simulation.evaluation import kpi, outcome, traction
 from ..simulation.evaluation.outcome import Limits
-from ..simulation.loop.backends import generated_module
 from ..simulation.loop.closed_loop import Run
 from ..simulation.scenarios import scenario_runs, trajectories
 from ..simulation.scenarios.scenario_runs import simulation_settings
@@ -190,9 +189,9 @@ def sample_runs(campaign: Campaign, engine_name: str, version: str) -> list[RunS
         When a drawn value falls outside its domain (a uniform range that the file's check could not
         see: an offset from a value that differs between samples).
     """
-    gain_names = generated_module(campaign.model).GAINS
+    gain_names = GAIN_NAMES
     nominal = np.array(campaign.params.vector(), dtype=float)
-    mass_index = PARAMETER_NAMES.index("m")
+    mass_index = Parameter.m
     base_settings = simulation_settings(campaign.scenarios, campaign.params)
     limits = Limits.from_scenarios(campaign.scenarios)
     samples = []

@@ -6,7 +6,7 @@ on every trajectory of the file. Every sampled input is a `Spread`. The shipped 
 (``campaigns/examples/*.toml``) document each key in their comments.
 
 Bad entries raise `ParamsError` with the one line of the other settings files,
-``<file>: key '<dotted.key>': <expected>, got <value>``, through `twip.params.settings.SettingsTable`.
+``<file>: key '<dotted.key>': <expected>, got <value>``, through `twip.params.settings_table.SettingsTable`.
 """
 
 from __future__ import annotations
@@ -16,19 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..params import ParamsError, PhysicalParams, load_params
+from ..params.control import GAIN_SECTIONS, LQR_GAIN_KEYS, ControlSettings, gain_domain, load_control
 from ..params.names import BASELINES, PARAMETER_NAMES, STATE_NAMES, TABLE_5
-from ..params.physical import read_toml
-from ..params.settings import (
-    GAIN_SECTIONS,
-    LQR_GAIN_KEYS,
-    ControlSettings,
-    Scenarios,
-    SettingsTable,
-    gain_domain,
-    load_control,
-    load_scenarios,
-    shown_value,
-)
+from ..params.scenarios import Scenarios, load_scenarios
+from ..params.settings_table import SettingsTable, shown_value
+from ..params.toml_files import read_toml
 
 #: How a sampled input is drawn: uniform in [low, high]; normal(mean, sigma); evenly spaced over
 #: [low, high] in sample order (sample i of n at low + i (high - low) / (n - 1)).

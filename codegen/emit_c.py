@@ -10,7 +10,7 @@ from string import Template
 
 from . import instructions as ins
 from .languages import Language
-from .registry import BuiltFunction, Port
+from .registry import BuiltFunction, Port, port_constants, ports_of
 from .template_files import load_template
 
 
@@ -19,26 +19,14 @@ def _macro_name(prefix: str, *parts: str) -> str:
 
 
 def _size_macro(prefix: str, port: Port) -> str:
-    return {"x": _macro_name(prefix, "NX"), "u": _macro_name(prefix, "NU"),
-            "p": _macro_name(prefix, "NP")}.get(port.name, _macro_name(prefix, port.name, "LEN"))
-
-
-def _ports(functions: list[BuiltFunction]) -> list[Port]:
-    seen: dict[str, Port] = {}
-    for built in functions:
-        for port in built.inputs + tuple(p for p, _ in built.spec.outputs):
-            seen.setdefault(port.name, port)
-    return list(seen.values())
+    return _macro_name(prefix, port_constants(port)[0][0])
 
 
 def _macros(prefix: str, functions: list[BuiltFunction]) -> str:
     lines = []
-    for port in _ports(functions):
+    for port in ports_of(functions):
         lines.append(f"/* {port.name}: {port.description} */")
-        lines.append(f"#define {_size_macro(prefix, port)} {port.size}")
-        if all(slot.isidentifier() for slot in port.slots):
-            for index, slot in enumerate(port.slots):
-                lines.append(f"#define {_macro_name(prefix, port.name, slot)} {index}")
+        lines += [f"#define {_macro_name(prefix, name)} {value}" for name, value in port_constants(port)]
     return "\n".join(lines)
 
 
@@ -140,7 +128,7 @@ def _writes_before(program: list[ins.Instruction], index: int, register: int) ->
 
 
 def _body(prefix: str, built: BuiltFunction, language: Language) -> str:
-    program = ins.instructions(built.function)
+    program = built.program
     pairs = _sincos_pairs(program) if language.firmware else [None] * len(program)
     n_pairs = 1 + max((p for p in pairs if p is not None), default=-1)
     selects, replaced = _selects(program) if language.firmware else ({}, set())

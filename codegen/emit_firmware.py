@@ -19,9 +19,9 @@ from __future__ import annotations
 import casadi as ca
 
 from ..derivation import load_model
-from ..derivation.control_symbols import GAIN_NAMES
 from ..derivation.estimators import ESTIMATORS
 from ..params import PhysicalParams
+from ..params.names import GAIN_NAMES
 from .emit_c import emit_firmware
 from .flavours import c_prefix
 from .languages import Language

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 from string import Template
 
-from . import instructions as ins
 from .languages import NUMPY
-from .registry import BuiltFunction
+from .registry import BuiltFunction, port_constants, ports_of
 from .template_files import load_template
 
 
 def _function(built: BuiltFunction) -> str:
-    program = ins.instructions(built.function)
+    program = built.program
     names = [p.name for p in built.inputs]
     outputs = [p for p, _ in built.spec.outputs]
     doc = [f'    """{built.spec.summary}', "", "    Parameters", "    ----------"]
@@ -55,8 +54,13 @@ _CHECK = '''def _check(array, size, name):
 
 
 def emit_python(functions: list[BuiltFunction], banner: str, docstring: str, constants: dict) -> str:
-    """Module text; `constants` become module-level names (slot names, baked values)."""
+    """Module text; `constants` become module-level names (slot names, baked values), followed by
+    the index constants of every port, as the C header's macros without the file's prefix
+    (``x[X_THETA]``, ``k[K_LAMBDA_3]``)."""
     constant_lines = [f"{name} = {value!r}" for name, value in constants.items()]
+    for port in ports_of(functions):
+        constant_lines.append(f"# {port.name}: {port.description}")
+        constant_lines += [f"{name} = {value}" for name, value in port_constants(port)]
     body = "\n\n\n".join([_CHECK] + [_function(b) for b in functions])
     return Template(load_template("model.py.in")).substitute(
         banner=banner, docstring=docstring, constants="\n".join(constant_lines), functions=body)

@@ -15,17 +15,19 @@ from pathlib import Path
 
 from ..atomic import write_text
 from ..derivation import MODEL_NAMES, dynamics_hash, laws_hash, load_model
-from ..derivation.control_laws import COMBINATIONS
-from ..derivation.control_symbols import (
+from ..derivation.estimators import ESTIMATORS
+from ..derivation.symbols import PARAMETERS
+from ..params import PhysicalParams
+from ..params.names import (
+    COMBINATIONS,
     CONTROLLER_STATE_NAMES,
     DIAGNOSTIC_NAMES,
     GAIN_NAMES,
     REFERENCE_NAMES,
+    STATE_NAMES,
+    TORQUE_NAMES,
+    check_model_name,
 )
-from ..derivation.estimators import ESTIMATORS
-from ..derivation.symbols import PARAMETERS
-from ..params import PhysicalParams
-from ..params.names import STATE_NAMES, TORQUE_NAMES, check_model_name
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
 from .emit_c import emit_c
 from .emit_firmware import firmware_sources

@@ -7,26 +7,28 @@ flavour in one pass.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
 
 from ..derivation import Model
-from ..derivation.control_laws import COMBINATIONS
-from ..derivation.control_symbols import (
-    CONTROLLER_STATE,
+from ..derivation.control_symbols import CONTROLLER_STATE, GAINS, REFERENCE
+from ..derivation.dc_motor import MOTOR
+from ..derivation.estimators import ESTIMATORS, Estimator
+from ..derivation.symbols import PARAMETERS, STATE, TORQUES
+from ..params.names import (
+    COMBINATIONS,
     CONTROLLER_STATE_NAMES,
     DIAGNOSTIC_NAMES,
     GAIN_NAMES,
-    GAINS,
-    REFERENCE,
+    MOTOR_NAMES,
     REFERENCE_NAMES,
+    STATE_NAMES,
+    TORQUE_NAMES,
 )
-from ..derivation.dc_motor import MOTOR, MOTOR_NAMES
-from ..derivation.estimators import ESTIMATORS, Estimator
-from ..derivation.symbols import PARAMETERS, STATE, TORQUES
-from ..params.names import STATE_NAMES, TORQUE_NAMES
 from .flavours import check_flavour
+from .instructions import Instruction, instructions
 from .sympy_to_casadi import SympyToCasadi
 
 
@@ -164,11 +166,37 @@ def _build_estimator(spec: FunctionSpec) -> ca.Function:
                        {"cse": True})
 
 
+def port_constants(port: Port) -> list[tuple[str, int]]:
+    """The index constants of a port, as the C header's macros and the generated Python's names spell
+    them (without the file's prefix): its size (``NX``, ``NU``, ``NP`` for x, u, p, else
+    ``<PORT>_LEN``), then one ``<PORT>_<SLOT>`` per slot whose name is an identifier
+    (``K_LAMBDA_3 = 32``)."""
+    size = {"x": "NX", "u": "NU", "p": "NP"}.get(port.name, f"{port.name.upper()}_LEN")
+    constants = [(size, port.size)]
+    if all(slot.isidentifier() for slot in port.slots):
+        constants += [(f"{port.name}_{slot}".upper(), index) for index, slot in enumerate(port.slots)]
+    return constants
+
+
+def ports_of(functions: list[BuiltFunction]) -> list[Port]:
+    """Every port of `functions`, inputs and outputs, each name once, in order of first use."""
+    seen: dict[str, Port] = {}
+    for built in functions:
+        for port in built.inputs + tuple(p for p, _ in built.spec.outputs):
+            seen.setdefault(port.name, port)
+    return list(seen.values())
+
+
 @dataclass(frozen=True)
 class BuiltFunction:
     spec: FunctionSpec
     inputs: tuple[Port, ...]  # including p for the param flavour
     function: ca.Function
+
+    @functools.cached_property
+    def program(self) -> list[Instruction]:
+        """The decoded instruction list, shared by every language's emitter (decoded once)."""
+        return instructions(self.function)
 
 
 def build_functions(model: Model, flavour: str, parameter_values: list[float] | None) -> list[BuiltFunction]:

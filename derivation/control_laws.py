@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..params.names import COMBINATIONS, INNER_LAWS, OUTER_LAWS
 from .angles import resolve_angles, wrap_angle
 from .control_symbols import (
     CONTROLLER_STATE,
@@ -66,20 +67,7 @@ from .control_symbols import (
 from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
 
-INNER_LAWS = ("pid", "smc", "stw", "rasmc", "lqr")
-OUTER_LAWS = ("dmlf", "backstepping", "direct")
-
-#: Generated controllers: function name -> (inner law, outer law). The first six are Table 5
-#: (2-SMC in Table 7 is the 2-RASMC inner loop); then the inner-loop study of 4.1.4, where
-#: omega_d = omega_r and v_d = v_r are given directly; then the LQR baseline (beyond the paper)
-#: with each outer loop.
-COMBINATIONS = {
-    "p_d": ("pid", "dmlf"), "p_b": ("pid", "backstepping"),
-    "s_d": ("smc", "dmlf"), "s_b": ("smc", "backstepping"),
-    "2s_d": ("rasmc", "dmlf"), "2s_b": ("rasmc", "backstepping"),
-    "stw_direct": ("stw", "direct"), "rasmc_direct": ("rasmc", "direct"),
-    "l_d": ("lqr", "dmlf"), "l_b": ("lqr", "backstepping"), "lqr_direct": ("lqr", "direct"),
-}
+#: Generated controllers (`COMBINATIONS`) and their laws are named in `twip.params.names`.
 
 
 def tracking_errors():

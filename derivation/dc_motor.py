@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..params.names import MOTOR_NAMES
 from .saturation import saturate
 from .symbols import D, omega, r, tau_l, tau_r, theta_dot, v
 
-#: The datasheet values of the motor, in the slot order of the generated function's input.
-MOTOR_NAMES = ("stall_torque", "no_load_speed")
+#: The datasheet values of the motor, in the slot order of the generated function's input (`Motor`).
 MOTOR = tuple(sp.Symbol(name, real=True) for name in MOTOR_NAMES)
 stall_torque, no_load_speed = MOTOR
 

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params.control import ControlSettings
 from ..params.experiment import ExperimentSettings
-from ..params.settings import ControlSettings
+from ..params.names import State
 from ..simulation import CBackend, NumpyBackend, Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
@@ -58,11 +59,10 @@ def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: st
     """
     control = settings.control if control is None else control
     scenarios = dataclasses.replace(settings.scenarios, initial_theta=settings.initial_theta)
-    run = trajectory_run(settings.trajectory, settings.controller, control.vector(backend.code.GAINS),
+    run = trajectory_run(settings.trajectory, settings.controller, control.vector(),
                          settings.params, scenarios, duration)
     x0 = np.array(run.initial_state)
-    state = backend.code.STATE
-    x0[state.index("v")], x0[state.index("omega")] = settings.initial_v, settings.initial_omega
+    x0[State.v], x0[State.omega] = settings.initial_v, settings.initial_omega
     observer = make_observer(estimator, settings.sensors, settings.params, control.dt, seed, backend)
     return dataclasses.replace(run, initial_state=x0, observer=observer,
                                substeps=run.substeps if substeps is None else substeps)

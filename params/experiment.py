@@ -1,7 +1,7 @@
 """The experiment file (``params/experiment.toml``): section 6 of the paper as settings, validated.
 
 Each bad entry is a `twip.params.ParamsError` of one line, ``<file>: key '<dotted.key>': <expected>,
-got <value>``, built by `twip.params.settings.SettingsTable` as for the other settings files. The
+got <value>``, built by `twip.params.settings_table.SettingsTable` as for the other settings files. The
 files the experiment file names (vehicle, gains, scenarios) are read and validated with it.
 """
 
@@ -12,23 +12,20 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import PhysicalParams, load_params
-from .names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
-from .physical import ParamsError, read_toml
-from .sensors import load_sensors
-from .settings import (
+from .control import (
     ADAPTATION_REMEDIES,
     DEFAULT_CONTROL_PATH,
     GAIN_SECTIONS,
     ControlSettings,
-    Scenarios,
-    SettingsTable,
-    Trajectory,
     gain_domain,
     load_control,
-    load_scenarios,
-    shown_value,
 )
+from .names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
+from .physical import PhysicalParams, load_params
+from .scenarios import Scenarios, Trajectory, load_scenarios
+from .sensors import load_sensors
+from .settings_table import SettingsTable, shown_value
+from .toml_files import ParamsError, read_toml
 
 #: The shipped experiment file, beside the other settings files of twip.params.
 DEFAULT_EXPERIMENT_PATH = DEFAULT_CONTROL_PATH.with_name("experiment.toml")

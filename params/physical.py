@@ -8,20 +8,14 @@ expected, so that the CLI can print it and exit with status 2 before writing any
 from __future__ import annotations
 
 import hashlib
-import json
 import math
-import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from .names import PARAMETER_NAMES
+from .toml_files import ParamsError, read_toml, toml_key
 
 DEFAULT_PARAMS_PATH = Path(__file__).with_name("twip.toml")
-
-
-class ParamsError(ValueError):
-    """A parameter file is missing, unreadable or holds an invalid entry."""
 
 
 @dataclass(frozen=True)
@@ -53,36 +47,6 @@ class PhysicalParams:
         leave it unchanged."""
         text = "\n".join(f"{name} = {self.values[name]!r}" for name in PARAMETER_NAMES)
         return hashlib.sha256(text.encode()).hexdigest()
-
-
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
-
-
-def toml_key(name: str) -> str:
-    """A key as messages write it: bare when TOML allows, else quoted with escapes, so it stays one line.
-
-    Parameters
-    ----------
-    name : str
-        One key of a TOML table.
-
-    Returns
-    -------
-    str
-    """
-    return name if _BARE_KEY.fullmatch(name) else json.dumps(name)
-
-
-def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
-    """The bytes and the parsed table of a TOML file; a `ParamsError` naming the file otherwise."""
-    try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise ParamsError(f"{path}: cannot read {what}: {exc.strerror}") from None
-    try:
-        return raw, tomllib.loads(raw.decode("utf-8"))
-    except ValueError as exc:   # a decoding or TOML error, or an integer of more digits than Python converts
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
 
 
 def load_params(path: str | Path | None = None) -> PhysicalParams:

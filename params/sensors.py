@@ -15,8 +15,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .physical import ParamsError, read_toml
-from .settings import DEFAULT_SCENARIOS_PATH, SettingsTable, shown_value
+from .scenarios import DEFAULT_SCENARIOS_PATH
+from .settings_table import SettingsTable, shown_value
+from .toml_files import ParamsError, read_toml
 
 #: Anchors of the UWB system, in the order of the ranges.
 ANCHOR_NAMES = ("A0", "A1", "A2", "A3")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from . import CBackend, NumpyBackend, Run, RunLog, simulate
 from .evaluation.outcome import Limits, Outcome, run_outcome
-from .loop.backends import MixedBackend, generated_module
+from .loop.backends import MixedBackend
 from .loop.whole_run import WholeRunBackend
 
 BACKENDS = ("c", "numpy")
@@ -61,12 +61,8 @@ class StudyRun:
     def steps(self) -> float:
         """Plant and controller evaluations the run costs at most (it stops at a failure), weighted by
         the backend's cost per evaluation: the estimate that orders the runs and gives the ETA."""
-        periods = self.run.duration * float(1.0 / _dt(self.run))
+        periods = self.run.duration / self.run.dt
         return periods * (2.0 + 4.0 * self.run.substeps) * (PER_STEP_COST if ON in self.backend else 1.0)
-
-
-def _dt(run: Run) -> float:
-    return float(run.gains[generated_module("derived").GAINS.index("dt")])
 
 
 @dataclass(frozen=True)

@@ -29,16 +29,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params.names import controller_function
-from ..params.settings import PID_FORMS
-from ..simulation.loop.failure import FailureCriteria
+from ..params.control import PID_FORMS
+from ..params.names import Gain, controller_function
+from ..simulation.loop.failure import NO_LIMITS
 from ..simulation.scenarios.scenario_runs import trajectory_run
 from .paper_runs import COMBINATIONS, TRAJECTORIES, model_key, study_run
 from .probe_runs import SAMPLE_RATES, pid_key, raw_hexagon
 from .verdicts import DEFAULT_KPIS, KpiOptions
 
 #: The former failure criterion: |theta| beyond 90 degrees, nothing else (but a non-finite state).
-FORMER_FAILURE = FailureCriteria(math.pi / 2, math.inf, math.inf)
+FORMER_FAILURE = NO_LIMITS
 NO_LIMIT, FORMER_FALL, RATES, RAW_HEXAGON = "no torque limit", "fall at 90 deg", "rates by difference", "raw hexagon"
 #: Probes that get no follow-ups (the alternatives judge the claims' runs: the paper's, the robustness
 #: runs and their twins); but a failed sample-rate probe is rerun under the former criterion (the
@@ -146,7 +146,7 @@ def other_control_rate(control) -> float | None:
     return next((rate for rate in SAMPLE_RATES if rate != control.rate_hz), None)
 
 
-def rate_reruns(studies, names, control) -> list:
+def rate_reruns(studies, control) -> list:
     """`studies` (the paper's runs and their twins) at `other_control_rate`, keyed
     ``<model>/alt/<rate> Hz/<key>``: only the period changes (no other gain depends on the rate)."""
     rate = other_control_rate(control)
@@ -156,13 +156,13 @@ def rate_reruns(studies, names, control) -> list:
     for study in studies:
         model, key = model_key(study)
         gains = np.array(study.run.gains, dtype=float)
-        gains[names.index("dt")] = 1.0 / rate
+        gains[Gain.dt] = 1.0 / rate
         out.append(study_run(model, f"alt/{rate:g} Hz/{key}", dataclasses.replace(study.run, gains=gains),
                              study.backend, study.label))
     return out
 
 
-def alternative_runs(model, names, params, control, scenarios):
+def alternative_runs(model, params, control, scenarios):
     """The reruns that do not depend on a result: every Table 5 run (and the circle's robustness
     runs) with the reference rates by the other source, and the hexagon's runs on the raw hexagon."""
     from .probe_runs import robustness_runs
@@ -173,8 +173,8 @@ def alternative_runs(model, names, params, control, scenarios):
         trajectory = scenarios.trajectories[name]
         for combination in COMBINATIONS:
             out.append(study_run(model, f"alt/{RATES}/{name}/{combination}", trajectory_run(
-                trajectory, controller_function(combination), rates.vector(names), params, scenarios)))
-    for study in robustness_runs(model, names, params, rates, scenarios):
+                trajectory, controller_function(combination), rates.vector(), params, scenarios)))
+    for study in robustness_runs(model, params, rates, scenarios):
         key = model_key(study)[1]
         if key.startswith(("robust/circle/", "twin/robust/circle/")):
             out.append(dataclasses.replace(study, key=f"{model}/alt/{RATES}/{key}"))
@@ -182,11 +182,11 @@ def alternative_runs(model, names, params, control, scenarios):
     if raw is not None:
         for combination in COMBINATIONS:
             out.append(study_run(model, f"alt/{RAW_HEXAGON}/hexagon/{combination}", trajectory_run(
-                raw, controller_function(combination), control.vector(names), params, scenarios)))
+                raw, controller_function(combination), control.vector(), params, scenarios)))
     return out
 
 
-def follow_ups(study, result, names) -> list:
+def follow_ups(study, result) -> list:
     """The reruns a run's result calls for (derived model: the claims' runs and their twins): without
     the torque limit if it reached it, and under the former failure criterion if it failed (for the
     sample-rate probes too)."""
@@ -197,7 +197,7 @@ def follow_ups(study, result, names) -> list:
     out = []
     if result.outcome.saturation_episodes > 0 and not probe:
         gains = np.array(study.run.gains, dtype=float)
-        gains[names.index("torque_limit")] = math.inf
+        gains[Gain.torque_limit] = math.inf
         out.append(study_run(model, f"alt/{NO_LIMIT}/{key}", dataclasses.replace(study.run, gains=gains),
                              study.backend, study.label))
     if result.outcome.failed:

@@ -18,8 +18,9 @@ import dataclasses
 import numpy as np
 
 from ..params import PhysicalParams
-from ..params.names import TABLE_5, controller_function
-from ..params.settings import ControlSettings, Scenarios
+from ..params.control import ControlSettings
+from ..params.names import TABLE_5, Gain, controller_function
+from ..params.scenarios import Scenarios
 from ..simulation import Run
 from ..simulation.batch import StudyRun
 from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
@@ -56,12 +57,12 @@ def v_loop_only(control: ControlSettings) -> dict:
     return dict(control.gains["sliding"], k_1=0.0, k_2=0.0, gamma_1=1e300)
 
 
-def _inner_study(model, names, params, control, scenarios):
+def _inner_study(model, params, control, scenarios):
     step_time, masses = scenarios.mass_step_time, scenarios.masses_after_step
 
     def run(controller, sliding=None, mass=None, form=None):
         settings = control if form is None else control.with_form(form)
-        return inner_run(controller, settings.vector(names, sliding), params, scenarios,
+        return inner_run(controller, settings.vector(sliding=sliding), params, scenarios,
                          mass_step=None if mass is None else (step_time, mass))
 
     cases = scenarios.cases
@@ -85,19 +86,16 @@ def _inner_study(model, names, params, control, scenarios):
     return out
 
 
-def _trajectory_runs(model, names, params, control, scenarios):
-    k = control.vector(names)
+def _trajectory_runs(model, params, control, scenarios):
+    k = control.vector()
     return [study_run(model, f"{name}/{combination}",
                       trajectory_run(trajectory, controller_function(combination), k, params, scenarios))
             for name, trajectory in scenarios.trajectories.items() for combination in TABLE_5]
 
 
-def paper_runs(model: str, names: tuple[str, ...], params: PhysicalParams, control: ControlSettings,
-               scenarios: Scenarios) -> list[StudyRun]:
-    """Every run of the paper's study for one model, each saving its log; `names` are the generated
-    module's GAINS."""
-    runs = _inner_study(model, names, params, control, scenarios) + _trajectory_runs(model, names, params, control,
-                                                                                      scenarios)
+def paper_runs(model: str, params: PhysicalParams, control: ControlSettings, scenarios: Scenarios) -> list[StudyRun]:
+    """Every run of the paper's study for one model, each saving its log."""
+    runs = _inner_study(model, params, control, scenarios) + _trajectory_runs(model, params, control, scenarios)
     return [dataclasses.replace(study, path=f"{model}/runs/{model_key(study)[1]}") for study in runs]
 
 
@@ -116,6 +114,5 @@ def twin(study: StudyRun) -> StudyRun:
 
 
 def _gain_index(name: str) -> int:
-    from ..simulation.loop.backends import generated_module
 
-    return generated_module("derived").GAINS.index(name)
+    return Gain[name]

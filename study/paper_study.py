@@ -20,10 +20,10 @@ from pathlib import Path
 
 from ..atomic import write_text
 from ..params import PhysicalParams
-from ..params.settings import ControlSettings, Scenarios
+from ..params.control import ControlSettings
+from ..params.scenarios import Scenarios
 from ..simulation.batch import BACKENDS, default_workers, run_campaign
 from ..simulation.evaluation.outcome import Limits
-from ..simulation.loop.backends import generated_module
 from . import paper_report
 from .alternatives import alternative_runs, alternatives, follow_ups, rate_reruns
 from .paper_figures import figure_jobs
@@ -49,16 +49,15 @@ def _twinned(key: str) -> bool:
 
 def study_plan(params: PhysicalParams, control: ControlSettings, scenarios: Scenarios, models) -> list:
     """Every run of the study, for `models` (beyond the paper's runs for `PROBED_MODEL` only)."""
-    names = generated_module("derived").GAINS   # every model has the same slots
     runs = []
     for model in models:
-        base = paper_runs(model, names, params, control, scenarios)
+        base = paper_runs(model, params, control, scenarios)
         base += [twin(study) for study in base if _twinned(study.key.split("/", 1)[1])]
         runs += base
         if model == PROBED_MODEL:
             for probe in (pid_runs, former_pid_runs, sample_rate_runs, robustness_runs, alternative_runs):
-                runs += probe(model, names, params, control, scenarios)
-            runs += rate_reruns(base, names, control)
+                runs += probe(model, params, control, scenarios)
+            runs += rate_reruns(base, control)
     return runs
 
 
@@ -118,11 +117,10 @@ def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios:
     workers = default_workers() if workers is None else workers
     start = time.perf_counter()
     runs = study_plan(params, control, scenarios, models)
-    names = generated_module("derived").GAINS
     keys = [study.key for study in runs]
     jobs = [job for model in models for job in figure_jobs(keys, model, out_dir / model)] if figures else []
     results = run_campaign(runs, backend, out_dir / "host", out_dir, Limits.from_scenarios(scenarios), workers,
-                           progress, follow_up=lambda study, result: follow_ups(study, result, names), jobs=jobs)
+                           progress, follow_up=follow_ups, jobs=jobs)
 
     rules = paper_rules(scenarios.mass_step_time)
     verdicts = {model: _judge(rules, results, model) for model in models}

@@ -23,8 +23,9 @@ import dataclasses
 
 import numpy as np
 
-from ..params.names import PARAMETER_NAMES, controller_function
-from ..params.settings import PID_FORMS
+from ..params.control import PID_FORMS
+from ..params.names import PARAMETER_NAMES, Gain, Parameter, controller_function
+from ..simulation.loop.failure import NO_LIMITS
 from ..simulation.scenarios.scenario_runs import trajectory_run
 from ..simulation.scenarios.trajectories import hexagon_lap_length
 from .paper_runs import inner_run, study_run, twin, v_loop_only
@@ -78,13 +79,13 @@ def _pid_settings(control, form, n_filter):
     return settings if n_filter is None else with_n_filter(settings, n_filter)
 
 
-def _no_kd(control, names):
-    k = control.vector(names)
-    k[[names.index("kd_omega"), names.index("kd_v")]] = 0.0
+def _no_kd(control):
+    k = control.vector()
+    k[[Gain.kd_omega, Gain.kd_v]] = 0.0
     return k
 
 
-def pid_runs(model, names, params, control, scenarios):
+def pid_runs(model, params, control, scenarios):
     """Every PID form (and N) not configured, on every trajectory with P-D and P-B, and P-D without
     its two derivative terms (kd_omega = kd_v = 0) on every trajectory."""
     out = []
@@ -95,10 +96,10 @@ def pid_runs(model, names, params, control, scenarios):
                 key = pid_key(form, name, combination, control, n_filter)
                 if key.startswith("pid/"):
                     out.append(study_run(model, key, trajectory_run(
-                        trajectory, controller_function(combination), settings.vector(names), params, scenarios)))
+                        trajectory, controller_function(combination), settings.vector(), params, scenarios)))
     for name, trajectory in scenarios.trajectories.items():
         out.append(study_run(model, f"pid/no kd/{name}/P-D", trajectory_run(
-            trajectory, "control_p_d", _no_kd(control, names), params, scenarios), label="P-D, kd_omega = kd_v = 0"))
+            trajectory, "control_p_d", _no_kd(control), params, scenarios), label="P-D, kd_omega = kd_v = 0"))
     return out
 
 
@@ -118,11 +119,10 @@ def raw_hexagon(scenarios):
                                / hexagon_lap_length(circumradius, corner))
 
 
-def former_pid_runs(model, names, params, control, scenarios):
+def former_pid_runs(model, params, control, scenarios):
     """The runs of `pid_runs` (and the configured form's) as the previous session measured them: no
     torque limit, v_d_dot and omega_d_dot by difference, the raw hexagon, and |theta| > 90 deg as the
-    only failure (`alternatives.FORMER_FAILURE`)."""
-    from .alternatives import FORMER_FAILURE
+    only failure (`NO_LIMITS`)."""
 
     before = control.with_actuator(torque_limit=0.0).with_reference_rates("difference")
     trajectories = dict(scenarios.trajectories)
@@ -132,15 +132,15 @@ def former_pid_runs(model, names, params, control, scenarios):
 
     def add(key, function, gains, trajectory):
         run = trajectory_run(trajectory, function, gains, params, scenarios)
-        out.append(study_run(model, key, dataclasses.replace(run, failure=FORMER_FAILURE)))
+        out.append(study_run(model, key, dataclasses.replace(run, failure=NO_LIMITS)))
 
     for label, form, n_filter in pid_variants(control):
-        gains = _pid_settings(before, form, n_filter).vector(names)
+        gains = _pid_settings(before, form, n_filter).vector()
         for name, trajectory in trajectories.items():
             for combination in ("P-D", "P-B"):
                 add(former_pid_key(label, name, combination), controller_function(combination), gains, trajectory)
     for name, trajectory in trajectories.items():
-        add(former_pid_key("no kd", name, "P-D"), "control_p_d", _no_kd(before, names), trajectory)
+        add(former_pid_key("no kd", name, "P-D"), "control_p_d", _no_kd(before), trajectory)
     return out
 
 
@@ -149,7 +149,7 @@ def rate_key(variant: str, rate_hz: float, torque_limit: float) -> str:
     return f"rate/{variant}/{rate_hz:g} Hz/{limit}"
 
 
-def sample_rate_runs(model, names, params, control, scenarios):
+def sample_rate_runs(model, params, control, scenarios):
     """`RATE_VARIANTS` at each of `SAMPLE_RATES`, with the configured torque limit and without."""
     duration = scenarios.inner_duration
     out = []
@@ -157,7 +157,7 @@ def sample_rate_runs(model, names, params, control, scenarios):
         for rate in SAMPLE_RATES:
             for limit in dict.fromkeys((control.torque_limit, 0.0)):
                 settings = dataclasses.replace(control.with_form(form).with_actuator(torque_limit=limit), rate_hz=rate)
-                gains = settings.vector(names, v_loop_only(control) if alone else None)
+                gains = settings.vector(sliding=v_loop_only(control) if alone else None)
                 out.append(study_run(model, rate_key(variant, rate, limit),
                                      inner_run("control_rasmc_direct", gains, params, scenarios, duration)))
     return out
@@ -172,7 +172,7 @@ def _scaled(params, **factors) -> np.ndarray:
 
 def _with_mass(params, mass: float) -> np.ndarray:
     p = np.array(params.vector(), dtype=float)
-    p[PARAMETER_NAMES.index("m")] = mass
+    p[Parameter.m] = mass
     return p
 
 
@@ -205,7 +205,7 @@ def robustness_scenarios(params, scenarios, duration: float, late_step: bool) ->
 NOMINAL = "nominal"
 
 
-def robustness_runs(model, names, params, control, scenarios):
+def robustness_runs(model, params, control, scenarios):
     """The inner loops and the circle without model error (`NOMINAL`) and under every scenario of
     `robustness_scenarios`, with twins of the latter."""
     out = []
@@ -215,7 +215,7 @@ def robustness_runs(model, names, params, control, scenarios):
         changes = dict(changes)
         backend = changes.pop("backend", None)
         for loop, (function, case) in INNER_LOOPS.items():
-            gains = control.vector(names, scenarios.cases[case] if case else None)
+            gains = control.vector(sliding=scenarios.cases[case] if case else None)
             run = dataclasses.replace(inner_run(function, gains, params, scenarios, duration), **changes)
             out.append(study_run(model, f"robust/inner/{label}/{loop}", run, backend))
     circle = scenarios.trajectories["circle"]
@@ -224,7 +224,7 @@ def robustness_runs(model, names, params, control, scenarios):
         changes = dict(changes)
         backend = changes.pop("backend", None)
         for combination in CIRCLE_COMBINATIONS:
-            run = dataclasses.replace(trajectory_run(circle, controller_function(combination), control.vector(names),
+            run = dataclasses.replace(trajectory_run(circle, controller_function(combination), control.vector(),
                                                      params, scenarios, duration), **changes)
             out.append(study_run(model, f"robust/circle/{label}/{combination}", run, backend))
     return out + [twin(study) for study in out if f"/{NOMINAL}/" not in study.key]

@@ -11,7 +11,8 @@ import numpy as np
 
 from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH
-from twip.params.settings import DEFAULT_SCENARIOS_PATH
+from twip.params.names import Gain
+from twip.params.scenarios import DEFAULT_SCENARIOS_PATH
 from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, relative_error
 
 __all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "CasadiBackend",
@@ -51,11 +52,11 @@ def random_controller_inputs(seed: int):
                         rng.uniform(-0.5, 0.5, 2)])
     c = np.append(rng.uniform(-1, 1, len(CONTROLLER_STATE_NAMES) - 1), 1.0)
     k = rng.uniform(0.1, 2.0, len(GAIN_NAMES))
-    k[GAIN_NAMES.index("dt")] = 1e-3
-    k[GAIN_NAMES.index("rasmc_model_based")] = seed % 2
-    k[GAIN_NAMES.index("rasmc_signed")] = (seed // 2) % 2
-    k[GAIN_NAMES.index("rates_analytic")] = (seed + 1) % 2
-    k[GAIN_NAMES.index("anti_windup")] = (seed // 2 + 1) % 2
+    k[Gain.dt] = 1e-3
+    k[Gain.rasmc_model_based] = seed % 2
+    k[Gain.rasmc_signed] = (seed // 2) % 2
+    k[Gain.rates_analytic] = (seed + 1) % 2
+    k[Gain.anti_windup] = (seed // 2 + 1) % 2
     return r, c, k
 
 
@@ -145,7 +146,7 @@ def control_with(tmp_path: Path, **changes) -> Path:
     unique per file): a str is written as TOML text (``'"printed"'``), a number by its repr."""
     import re
 
-    from twip.params.settings import DEFAULT_CONTROL_PATH
+    from twip.params.control import DEFAULT_CONTROL_PATH
 
     text = DEFAULT_CONTROL_PATH.read_text()
     for key, value in changes.items():

@@ -11,9 +11,11 @@ import sympy as sp
 
 from tests.support import DOUBLE_RTOL, SEEDS, CasadiBackend, random_controller_inputs, random_point, relative_error
 from twip.derivation import Model, control_laws
-from twip.derivation.control_symbols import CONTROLLER_STATE, GAIN_NAMES, GAINS, REFERENCE
+from twip.derivation.control_symbols import CONTROLLER_STATE, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.names import ControllerState, Diagnostic, Gain
+from twip.params.scenarios import load_scenarios
 from twip.simulation import CBackend, NumpyBackend, simulate, trajectory_run
 from twip.simulation.scenarios.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.verify import lyapunov
@@ -60,15 +62,14 @@ def test_first_step_initialises_the_integrators(params):
     state, r, _, k = _random_controller_inputs(0)
     _, c_next, diag = code.controller("control_2s_b")(state, r, np.zeros(len(CONTROLLER_STATE)), k,
                                                      np.array(params.vector()))
-    names = code.code.CONTROLLER_STATE
-    v_d, omega_d = diag[0], diag[1]
-    dt = k[GAIN_NAMES.index("dt")]
-    assert c_next[names.index("delta_d")] == pytest.approx(state[2] + dt * omega_d, rel=1e-12)
-    assert c_next[names.index("x_vd")] == pytest.approx(state[4] + dt * v_d, rel=1e-12)
-    assert c_next[names.index("started")] == 1.0
+    v_d, omega_d = diag[Diagnostic.v_d], diag[Diagnostic.omega_d]
+    dt = k[Gain.dt]
+    assert c_next[ControllerState.delta_d] == pytest.approx(state[2] + dt * omega_d, rel=1e-12)
+    assert c_next[ControllerState.x_vd] == pytest.approx(state[4] + dt * v_d, rel=1e-12)
+    assert c_next[ControllerState.started] == 1.0
     # sigma starts at zero (z_aux(0) = -z(0)), eq. (24)
-    assert diag[code.code.DIAGNOSTICS.index("sigma_1")] == pytest.approx(0.0, abs=1e-12)
-    assert diag[code.code.DIAGNOSTICS.index("sigma_2")] == pytest.approx(0.0, abs=1e-12)
+    assert diag[Diagnostic.sigma_1] == pytest.approx(0.0, abs=1e-12)
+    assert diag[Diagnostic.sigma_2] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_theorem_5_algebra():
@@ -132,7 +133,7 @@ CIRCLE_SECONDS = 20.0
 
 def _circle_run(params):
     scenarios = load_scenarios()
-    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", load_control().vector(GAIN_NAMES),
+    return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", load_control().vector(),
                           params, scenarios, CIRCLE_SECONDS)
 
 
@@ -210,8 +211,8 @@ def _pid_step(form, n_filter=2.0, seed=0):
 
     backend = NumpyBackend("derived")
     control = load_control().with_pid_form(form).with_reference_rates("difference").with_actuator(torque_limit=0.0)
-    k = control.vector(backend.code.GAINS)
-    k[backend.code.GAINS.index("n_filter")] = n_filter
+    k = control.vector()
+    k[Gain.n_filter] = n_filter
     state, r, c, _ = _random_controller_inputs(seed)
     p = np.array(load_params_table_1())
     u, c_next, diag = backend.controller("control_p_d")(state, r, c, k, p)
@@ -254,8 +255,7 @@ def test_filtered_pid_tends_to_the_error_difference_for_a_fast_filter():
     *_, u_filtered, c_filtered, _ = _pid_step("filtered", n_filter=1e12)
     *_, u_difference, _, _ = _pid_step("error_difference")
     assert u_filtered == pytest.approx(u_difference, rel=1e-6)
-    backend = NumpyBackend("derived")
-    assert c_filtered[backend.code.CONTROLLER_STATE.index("d_omega")] != 0.0
+    assert c_filtered[ControllerState.d_omega] != 0.0
 
 
 def test_pid_forms_differ():

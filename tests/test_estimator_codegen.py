@@ -127,7 +127,7 @@ def test_the_makefile_lists_every_controller_and_estimator():
     """Makefile's CONTROLLERS and ESTIMATORS (the firmware's files and objects) are the generated ones."""
     import re
 
-    from twip.derivation.control_laws import COMBINATIONS
+    from twip.params.names import COMBINATIONS
     text = (DEFAULT_OUT_DIR.parent / "Makefile").read_text().replace("\\\n", " ")
     listed = {name: re.search(rf"^{name} := (.*)$", text, re.M).group(1).split()
               for name in ("CONTROLLERS", "ESTIMATORS")}

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from twip.params import load_params
-from twip.params.settings import load_scenarios
+from twip.params.scenarios import load_scenarios
 from twip.simulation.loop.failure import FailureCriteria, failure_reason, fall_angle
 
 #: The fall angle is closed-form (atan2 + asin); 1e-12 rad leaves room for their rounding only.

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from tests.firmware_build import ROOT, build_firmware, make
+from twip.params.names import Gain, State
 from twip.simulation.loop.backends import generated_module
 from twip.simulation.loop.host_build import compile_shared
 
@@ -163,9 +164,7 @@ def test_fuzzer_catches_the_bare_law(firmware):
 def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
     """Through twip_ctrl_init and twip_ctrl_step on the emulated core: a finite measurement runs the
     law; a NaN tilt (the wrong input) gives zero torque and the flag; a bad setting is refused."""
-    from twip.simulation.loop.backends import generated_module
     from twip.simulation.mcu.pil import Target
-    code = generated_module("derived")
     target = Target(firmware / "twip-pil.elf")
     gains = np.float32(canned_inputs(firmware)[0])
     target.write("twip_pil_k", gains)
@@ -174,7 +173,7 @@ def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
     def init(torque_limit):
         header = np.array([address("twip_derived_fw_control_2s_b") | 1, address("twip_pil_k")], np.uint32)
         limits = np.array([torque_limit] + [1e4] * 6 + [np.pi / 2] + [1e4], np.float32)
-        limits[1 + code.STATE.index("theta")] = np.pi / 2
+        limits[1 + State.theta] = np.pi / 2
         target.write("twip_pil_config", np.concatenate([header.view(np.uint8), limits.view(np.uint8)]))
         target.call("twip_ctrl_init", address("twip_pil_ctrl"), address("twip_pil_config"))
         return np.int32(np.uint32(target.result))
@@ -190,15 +189,15 @@ def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
     assert init(0.0) == -1 and init(np.nan) == -1     # the wrong settings
     assert init(1.0) == 0
     printed = gains.copy()
-    printed[code.GAINS.index("rasmc_model_based")] = 0.0   # a form the firmware's laws do not compute
+    printed[Gain.rasmc_model_based] = 0.0   # a form the firmware's laws do not compute
     target.write("twip_pil_k", printed)
     assert init(1.0) == -1
     target.write("twip_pil_k", gains)
     assert init(1.0) == 0
     x = np.zeros(8)
-    x[code.STATE.index("theta")] = 0.1
+    x[State.theta] = 0.1
     tau, faults = step(x)
     assert faults & 0x0F == 0 and np.all(tau != 0) and np.all(np.abs(tau) <= 1.0)
-    x[code.STATE.index("theta")] = np.nan
+    x[State.theta] = np.nan
     tau, faults = step(x)
     assert faults == 0x01 and np.all(tau == 0)

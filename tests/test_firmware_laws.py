@@ -12,7 +12,7 @@ import pytest
 from tests.support import random_controller_inputs
 from twip.codegen.emit_firmware import FIRMWARE_FORMS
 from twip.codegen.generate import DEFAULT_OUT_DIR
-from twip.derivation.control_laws import COMBINATIONS
+from twip.params.names import COMBINATIONS
 from twip.simulation.loop.backends import generated_module
 from twip.simulation.loop.host_build import compile_shared
 

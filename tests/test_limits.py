@@ -10,7 +10,9 @@ import pytest
 
 from tests.support import random_controller_inputs, random_point
 from twip.params import load_params
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.names import Diagnostic, State
+from twip.params.scenarios import load_scenarios
 from twip.simulation import CBackend, NumpyBackend, scenario_run, simulate
 from twip.simulation.evaluation.traction import wheel_speeds
 
@@ -35,8 +37,8 @@ def _state_with_shaft_speeds(code, p, speed_left, speed_right):
     values = dict(zip(code.PARAMETERS, p))
     x = np.zeros(len(code.STATE))
     r, D = values["r"], values["D"]
-    x[code.STATE.index("v")] = r * (speed_left + speed_right) / 2
-    x[code.STATE.index("omega")] = r * (speed_right - speed_left) / D
+    x[State.v] = r * (speed_left + speed_right) / 2
+    x[State.omega] = r * (speed_right - speed_left) / D
     return x
 
 
@@ -97,7 +99,7 @@ def test_saturated_torques_are_at_the_limit_and_freeze_the_integrators(code, p, 
     _, _, (u_free, c_free, _) = _step(code, p, seed, torque_limit=0.0)
     assert np.all(np.abs(u_free) > limit)                       # the demand is beyond the limit
     assert np.abs(u).tolist() == [limit, limit] and np.all(np.sign(u) == np.sign(u_free))
-    assert diag[code.DIAGNOSTICS.index("saturated")] == 1.0
+    assert diag[Diagnostic.saturated] == 1.0
     slots = [code.CONTROLLER_STATE.index(name) for name in INTEGRATORS]
     assert np.all(c_next[slots] == c[slots])
     _, _, (_, c_windup, _) = _step(code, p, seed, torque_limit=limit, anti_windup="none")
@@ -108,7 +110,7 @@ def test_a_nan_demand_stays_nan_through_the_saturation(code, p, tmp_path):
     """fmin/fmax would turn NaN into a limit; the laws' saturation keeps it NaN, in NumPy and in the
     float32 C an MCU runs, so that the runtime's guard sees it and turns the motors off."""
     state, _ = random_point(0)
-    state[code.STATE.index("theta_dot")] = np.nan
+    state[State.theta_dot] = np.nan
     r, c, _ = random_controller_inputs(0)
     k = load_control().vector(code.GAINS)
     assert np.all(np.isnan(code.control_2s_b(state, r, c, k, p)[0]))

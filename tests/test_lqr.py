@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from twip.params import load_params
-from twip.params.settings import LQR_GAIN_KEYS, load_control
+from twip.params.control import LQR_GAIN_KEYS, load_control
 from twip.simulation import CBackend, scenario_run, simulate
 from twip.verify.lqr import design, lqr_check
 

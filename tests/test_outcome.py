@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from twip.params import load_params
-from twip.params.names import PARAMETER_NAMES, STATE_NAMES
+from twip.params.names import PARAMETER_NAMES, Diagnostic, Gain, Parameter, State
 from twip.simulation import NumpyBackend, Run, RunLog, scenario_run, simulate
 from twip.simulation.evaluation.kpi import world_position_errors
 from twip.simulation.evaluation.outcome import Limits, failure_kind, plant_parameters, run_outcome
@@ -49,8 +49,8 @@ def _log(time, state, torques=None, reference=None, failed_at=None, failure=None
     diag = np.zeros((n, len(code.DIAGNOSTICS)))
     x, y, delta = state[:, 0], state[:, 1], state[:, 2]
     x_r, y_r = ref[:, 0], ref[:, 1]
-    diag[:, code.DIAGNOSTICS.index("x_e")] = np.cos(delta) * (x_r - x) + np.sin(delta) * (y_r - y)
-    diag[:, code.DIAGNOSTICS.index("y_e")] = -np.sin(delta) * (x_r - x) + np.cos(delta) * (y_r - y)
+    diag[:, Diagnostic.x_e] = np.cos(delta) * (x_r - x) + np.sin(delta) * (y_r - y)
+    diag[:, Diagnostic.y_e] = -np.sin(delta) * (x_r - x) + np.cos(delta) * (y_r - y)
     names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
              "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
     return RunLog(np.asarray(time, float), state, ref, np.zeros((n, 2)) if torques is None else torques, diag,
@@ -59,7 +59,7 @@ def _log(time, state, torques=None, reference=None, failed_at=None, failure=None
 
 def _run(backend, duration=1.0, **changes):
     gains = np.zeros(len(backend.code.GAINS))
-    gains[backend.code.GAINS.index("dt")] = 1e-3
+    gains[Gain.dt] = 1e-3
     run = Run("control_2s_b", lambda t: np.zeros(7), np.zeros(8), duration, gains, np.array(load_params().vector()))
     for name, value in changes.items():
         setattr(run, name, value)
@@ -87,7 +87,7 @@ def test_plant_parameters_follow_the_mismatch_and_the_mass_step(backend):
     plant = nominal * 1.3
     time = np.array([0.0, 0.5, 1.0, 1.5])
     p = plant_parameters(_run(backend, plant_parameters=plant, mass_step=(1.0, 5.0)), time)
-    m = PARAMETER_NAMES.index("m")
+    m = Parameter.m
     assert np.array_equal(p[:2], np.tile(plant, (2, 1)))
     assert np.all(p[2:, m] == 5.0)
     assert np.array_equal(np.delete(p[2:], m, axis=1), np.delete(np.tile(plant, (2, 1)), m, axis=1))
@@ -150,7 +150,7 @@ def test_kpis_in_both_frames(backend):
     offset, the body-frame ones the offset turned by -pi/2 (33)."""
     time = np.arange(0.0, 6.0, LOG_PERIOD)
     state = np.zeros((len(time), 8))
-    state[:, STATE_NAMES.index("delta")] = math.pi / 2
+    state[:, State.delta] = math.pi / 2
     reference = np.zeros((len(time), 7))
     reference[:, 0] = 0.3 * np.exp(-3.0 * time)    # x_r: an error decaying from 0.3 m at 3 1/s
     outcome = run_outcome(_run(backend, duration=6.0), _log(time, state, reference=reference))

@@ -13,7 +13,9 @@ import pytest
 
 from tests.support import short_scenarios
 from twip.params import load_params
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.names import Diagnostic, State
+from twip.params.scenarios import load_scenarios
 from twip.simulation import NumpyBackend, RunLog, simulate
 from twip.simulation.batch import RunResult, StudyRun, run_campaign
 from twip.simulation.evaluation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
@@ -145,9 +147,9 @@ def _result(e_v=0.0, theta=0.0, failed_at=None, n=SAMPLES, **kpis):
     code = NumpyBackend("derived").code
     time = np.arange(n) * LOG_PERIOD
     state = np.zeros((n, len(code.STATE)))
-    state[:, code.STATE.index("theta")] = theta
+    state[:, State.theta] = theta
     diag = np.zeros((n, len(code.DIAGNOSTICS)))
-    diag[:, code.DIAGNOSTICS.index("e_v")] = e_v
+    diag[:, Diagnostic.e_v] = e_v
     names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
              "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
     failure = None if failed_at is None else "fall: |theta| > 41.8 deg"
@@ -324,12 +326,11 @@ def test_every_rule_is_judged_false_somewhere(robustness):
 
 def _tiny_runs():
     params, control, scenarios = load_params(), load_control(), load_scenarios()
-    names = NumpyBackend("derived").code.GAINS
-    runs = [StudyRun(f"derived/inner/{case}", inner_run("control_rasmc_direct", control.vector(names, sliding),
+    runs = [StudyRun(f"derived/inner/{case}", inner_run("control_rasmc_direct", control.vector(sliding=sliding),
                                                          params, scenarios, 0.04), "derived")
             for case, sliding in (("case1", scenarios.cases["case1"]), ("case2", None))]
     runs.append(StudyRun("derived/circle/2S-B", trajectory_run(scenarios.trajectories["circle"], "control_2s_b",
-                                                               control.vector(names), params, scenarios, 0.04),
+                                                               control.vector(), params, scenarios, 0.04),
                          "derived"))
     runs.append(StudyRun("derived/mixed/2S-B", runs[-1].run, "paper-on-derived"))
     return runs
@@ -373,15 +374,14 @@ def test_runs_that_never_reach_the_limit_are_the_same_without_it():
     alternative 'torque limit none' reruns only the runs that reached it)."""
     backend = NumpyBackend("derived")
     control, scenarios, params = load_control(), load_scenarios(), load_params()
-    names = backend.code.GAINS
-    run = inner_run("control_rasmc_direct", control.vector(names), params, scenarios, 0.1)
+    run = inner_run("control_rasmc_direct", control.vector(), params, scenarios, 0.1)
     limited = simulate(run, backend)
     assert limited.saturation.episodes == 0
-    free = simulate(dataclasses.replace(run, gains=control.with_actuator(torque_limit=0.0).vector(names)), backend)
+    free = simulate(dataclasses.replace(run, gains=control.with_actuator(torque_limit=0.0).vector()), backend)
     assert _same_logs(limited, free)
     # ... and a constant reference gives the same rates by either rule ('reference rates' reruns
     # only the trajectories)
-    rates = simulate(dataclasses.replace(run, gains=control.with_reference_rates("difference").vector(names)), backend)
+    rates = simulate(dataclasses.replace(run, gains=control.with_reference_rates("difference").vector()), backend)
     assert _same_logs(limited, rates)
 
 

@@ -102,7 +102,7 @@ def test_pil_names_a_missing_controller(firmware):
 
 def test_pil_refuses_gains_of_a_form_the_firmware_does_not_compute(firmware):
     """The firmware's laws are the model-based 2-RASMC: a run with the printed form is refused."""
-    from twip.params.settings import load_control
+    from twip.params.control import load_control
     from twip.simulation.loop.backends import generated_module
     run = scenario_run("circle", "2S-B", duration=0.002)
     run.gains = load_control().with_form("printed").vector(generated_module("derived").GAINS)

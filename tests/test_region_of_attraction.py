@@ -13,7 +13,8 @@ import pytest
 
 from tests.support import control_with
 from twip.params import load_params
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.scenarios import load_scenarios
 from twip.simulation import NumpyBackend, simulate
 from twip.simulation.loop.whole_run import WholeRunBackend
 from twip.verify import region_of_attraction as roa

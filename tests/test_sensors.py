@@ -10,8 +10,8 @@ import pytest
 import sympy as sp
 
 from twip.params import ParamsError
+from twip.params.scenarios import DEFAULT_SCENARIOS_PATH
 from twip.params.sensors import load_sensors
-from twip.params.settings import DEFAULT_SCENARIOS_PATH
 from twip.simulation.sensing.sensor_models import (
     Encoders,
     Imu,

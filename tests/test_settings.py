@@ -11,16 +11,12 @@ import pytest
 
 from twip.derivation.control_symbols import GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
-from twip.params.settings import (
-    DEFAULT_CONTROL_PATH,
+from twip.params.control import DEFAULT_CONTROL_PATH, GAIN_SOURCES, SLIDING_KEYS, GainSource, load_control
+from twip.params.scenarios import (
     DEFAULT_SCENARIOS_PATH,
-    GAIN_SOURCES,
-    SLIDING_KEYS,
     FailureSettings,
-    GainSource,
     LimitSettings,
     largest_corner_radius,
-    load_control,
     load_scenarios,
 )
 from twip.simulation.scenarios.trajectories import hexagon_lap_length
@@ -135,7 +131,7 @@ def test_a_case_that_is_not_a_table_says_a_table_was_expected(tmp_path):
 
 def test_controller_settings_do_not_depend_on_the_gain_section_loop(tmp_path, monkeypatch):
     """[controller] is read on its own, so a schema whose loop lacks it cannot leave rate or form unset."""
-    from twip.params import settings
+    from twip.params import control as settings
     without = {name: keys for name, keys in settings._CONTROL_SECTIONS.items() if name != "controller"}
     monkeypatch.setattr(settings, "_CONTROL_SECTIONS", without)
     text = DEFAULT_CONTROL_PATH.read_text()
@@ -235,7 +231,7 @@ def test_a_slot_without_a_source_is_named(name):
 
 
 def test_two_sections_with_one_key_need_an_alias():
-    from twip.params.settings import _gain_sources
+    from twip.params.control import _gain_sources
     sections = {"smc": ("eta_1", "k_1"), "sliding": ("k_1",)}
     with pytest.raises(ValueError, match=r"gain slot 'k_1': a key of both \[smc\] and \[sliding\]"):
         _gain_sources(sections, {})

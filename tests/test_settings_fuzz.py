@@ -19,8 +19,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
+from twip.params.control import DEFAULT_CONTROL_PATH, load_control
+from twip.params.scenarios import DEFAULT_SCENARIOS_PATH, load_scenarios
 from twip.params.sensors import load_sensors
-from twip.params.settings import DEFAULT_CONTROL_PATH, DEFAULT_SCENARIOS_PATH, load_control, load_scenarios
 
 #: Examples per loader and random fuzz test; with the sweep the whole file takes about 3 s of CPU.
 EXAMPLES = 60

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from twip.derivation.control_symbols import REFERENCE_NAMES
-from twip.params.settings import load_scenarios
+from twip.params.scenarios import load_scenarios
 from twip.simulation.scenarios.trajectories import hexagon_lap_length, hexagon_reference, reference, smooth_reference
 
 #: Positions and headings are closed-form (a few trig calls and products); 1e-12 is their rounding

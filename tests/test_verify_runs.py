@@ -8,7 +8,9 @@ import pytest
 from tests.support import CasadiBackend
 from twip.derivation import Model, control_laws
 from twip.params import load_params
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.names import ControllerState, Diagnostic
+from twip.params.scenarios import load_scenarios
 from twip.simulation import NumpyBackend, simulate
 from twip.verify import adaptive, backstepping, super_twisting
 from twip.verify.verify_runs import VerifyInputs, VerifyRun, build_run, run_specs, simulate_all
@@ -58,10 +60,9 @@ def test_a_surface_not_held_within_l_fails(inputs, runs):
     """A run within L whose surface is never held contradicts Theorems 1-2: the check names it."""
     vrun = runs["stw/mass-step"]
     log = vrun.log
-    names = log.names["diagnostics"]
     broken, integrators = log.diagnostics.copy(), log.controller_state.copy()
-    broken[:, names.index("s_1")] = 0.5     # held away from zero, with the integrator at 0: d constant
-    integrators[:, log.names["controller_state"].index("v_1")] = 0.0
+    broken[:, Diagnostic.s_1] = 0.5     # held away from zero, with the integrator at 0: d constant
+    integrators[:, ControllerState.v_1] = 0.0
     log_copy = type(log)(log.time, log.state, log.reference, log.torques, broken, integrators, log.names)
     check = super_twisting.runs_check(inputs, {"stw/mass-step": VerifyRun(vrun.spec, vrun.run, log_copy, vrun.nominal)})
     assert not check.passed and "stw/mass-step s_1" in check.summary

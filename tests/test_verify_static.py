@@ -12,7 +12,8 @@ import pytest
 
 from tests.support import control_with
 from twip.params import ParamsError, load_params
-from twip.params.settings import load_control, load_scenarios
+from twip.params.control import load_control
+from twip.params.scenarios import load_scenarios
 from twip.simulation.loop.backends import generated_module
 from twip.verify import backstepping, hierarchical, inner_loop, iosys, super_twisting
 from twip.verify.verify_runs import VerifyInputs

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from twip.params import load_params
-from twip.params.names import TABLE_5
-from twip.params.settings import load_scenarios
+from twip.params.names import TABLE_5, Gain
+from twip.params.scenarios import load_scenarios
 from twip.simulation import CBackend, scenario_run, simulate
 from twip.simulation.loop.whole_run import WholeRunBackend, reference_table
 
@@ -71,7 +71,7 @@ def test_schedules_limits_and_motors_give_the_per_step_log(backends, case):
         run = dataclasses.replace(run, substeps=3, log_period=0.002)
     else:
         gains = run.gains.copy()
-        gains[per_step.code.GAINS.index("torque_limit")] = 0.05
+        gains[Gain.torque_limit] = 0.05
         run = dataclasses.replace(run, gains=gains)
     per_step_log, whole_log = simulate(run, per_step), whole.whole_run(run)
     _assert_same(per_step_log, whole_log)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import null_space
 
+from ..params.names import State
 from ..simulation.loop.backends import generated_module
 from .check import Check, fmt
 
@@ -36,10 +37,10 @@ ZERO_DYNAMICS_MAX_REAL = -1e-9
 
 def _block(model: str, p, theta: float = 0.0):
     code = generated_module(model)
-    x = np.zeros(len(code.STATE))
-    x[code.STATE.index("theta")] = theta
+    x = np.zeros(len(State))
+    x[State.theta] = theta
     A, B = (np.array(a).reshape(len(x), -1) for a in code.linearization(x, np.zeros(2), np.asarray(p, float)))
-    index = [code.STATE.index(n) for n in BLOCK]
+    index = [State[n] for n in BLOCK]
     b = (B[:, 0] + B[:, 1]) / 2          # d/d tau_v, tau_l = tau_r = tau_v / 2
     return A[np.ix_(index, index)], b[index]
 
@@ -48,8 +49,8 @@ def input_gains(model: str, p, theta) -> tuple[np.ndarray, np.ndarray]:
     """g_2 and g_3 of (5), (6) at tilts `theta` (array), from the generated fg."""
     code = generated_module(model)
     theta = np.atleast_1d(theta)
-    x = np.zeros((len(code.STATE), len(theta)))
-    x[code.STATE.index("theta")] = theta
+    x = np.zeros((len(State), len(theta)))
+    x[State.theta] = theta
     g = np.array([code.fg(x[:, i], np.asarray(p, float))[1] for i in range(len(theta))])
     return g[:, 1], g[:, 2]
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..params.names import CONTROLLER_STATE_NAMES, ControllerState, Gain, Reference, State
 from ..simulation.loop.backends import generated_module
 from ..simulation.loop.closed_loop import rk4
 from .check import Check, fmt
@@ -49,18 +50,18 @@ def discrete_loop_eigenvalues(model: str, function: str, gains, p) -> np.ndarray
     inner = code.CONTROLLERS[function][0]
     k = np.array(gains, dtype=float)
     for name in SWITCHING_GAINS[inner]:
-        k[code.GAINS.index(name)] = 0.0
+        k[Gain[name]] = 0.0
     p = np.array(p, dtype=float)
-    dt = k[code.GAINS.index("dt")]
+    dt = k[Gain.dt]
     step = getattr(code, function)
-    nx, names = len(code.STATE), code.CONTROLLER_STATE
+    nx, names = len(State), CONTROLLER_STATE_NAMES
     kept = [i for i, n in enumerate(names) if n != "started"]
-    r = np.zeros(len(code.REFERENCE))
+    r = np.zeros(len(Reference))
 
     def full_state(z):
         c = np.zeros(len(names))
         c[kept] = z[nx:]
-        c[names.index("started")] = 1.0
+        c[ControllerState.started] = 1.0
         return z[:nx], c
 
     def period(z):

@@ -15,7 +15,16 @@ import control
 import numpy as np
 from scipy.optimize import fsolve
 
-from ..params.names import MODEL_NAMES
+from ..params.names import (
+    CONTROLLER_STATE_NAMES,
+    MODEL_NAMES,
+    REFERENCE_NAMES,
+    STATE_NAMES,
+    TORQUE_NAMES,
+    Gain,
+    State,
+    Torque,
+)
 from ..simulation.loop.backends import generated_module
 from ..simulation.loop.closed_loop import rk4
 from .check import Check, fmt
@@ -36,7 +45,7 @@ def plant_iosys(model: str, p) -> control.NonlinearIOSystem:
     code = generated_module(model)
     p = np.array(p, dtype=float)
     return control.nlsys(lambda t, x, u, params: code.xdot(x, u, params.get("p", p)), None,
-                         inputs=list(code.INPUTS), states=list(code.STATE), outputs=list(code.STATE),
+                         inputs=list(TORQUE_NAMES), states=list(STATE_NAMES), outputs=list(STATE_NAMES),
                          name=f"plant_{model}", params={"p": p})
 
 
@@ -46,7 +55,7 @@ def controller_iosys(model: str, function: str, gains, p) -> control.NonlinearIO
     code = generated_module(model)
     step = getattr(code, function)
     gains, p = np.array(gains, dtype=float), np.array(p, dtype=float)
-    nx = len(code.STATE)
+    nx = len(State)
 
     def update(t, c, inputs, params):
         return step(inputs[:nx], inputs[nx:], c, gains, p)[1]
@@ -54,9 +63,9 @@ def controller_iosys(model: str, function: str, gains, p) -> control.NonlinearIO
     def output(t, c, inputs, params):
         return step(inputs[:nx], inputs[nx:], c, gains, p)[0]
 
-    return control.nlsys(update, output, inputs=list(code.STATE) + list(code.REFERENCE),
-                         states=list(code.CONTROLLER_STATE), outputs=list(code.INPUTS),
-                         dt=float(gains[code.GAINS.index("dt")]), name=f"{model}_{function}")
+    return control.nlsys(update, output, inputs=list(STATE_NAMES) + list(REFERENCE_NAMES),
+                         states=list(CONTROLLER_STATE_NAMES), outputs=list(TORQUE_NAMES),
+                         dt=float(gains[Gain.dt]), name=f"{model}_{function}")
 
 
 def discrete_plant_iosys(model: str, p, dt: float, substeps: int = 1) -> control.NonlinearIOSystem:
@@ -70,18 +79,17 @@ def discrete_plant_iosys(model: str, p, dt: float, substeps: int = 1) -> control
             x = rk4(code.xdot, x, u, p, h)
         return x
 
-    return control.nlsys(update, None, inputs=list(code.INPUTS), states=list(code.STATE), outputs=list(code.STATE),
+    return control.nlsys(update, None, inputs=list(TORQUE_NAMES), states=list(STATE_NAMES), outputs=list(STATE_NAMES),
                          dt=dt, name=f"plant_{model}_discrete")
 
 
 def closed_loop_iosys(model: str, function: str, gains, p, substeps: int = 1) -> control.InterconnectedSystem:
     """Controller and discrete plant joined by python-control: input the reference, output the
     plant's state; its state is the plant's then the controller's (zeros before the first step)."""
-    code = generated_module(model)
     controller = controller_iosys(model, function, gains, p)
     plant = discrete_plant_iosys(model, p, controller.dt, substeps)
-    return control.interconnect([plant, controller], inplist=list(code.REFERENCE), outlist=list(code.STATE),
-                                inputs=list(code.REFERENCE), outputs=list(code.STATE), name=f"closed_loop_{function}")
+    return control.interconnect([plant, controller], inplist=list(REFERENCE_NAMES), outlist=list(STATE_NAMES),
+                                inputs=list(REFERENCE_NAMES), outputs=list(STATE_NAMES), name=f"closed_loop_{function}")
 
 
 def steady_turn(model: str, p, speed: float = CIRCLE_SPEED, turn_rate: float = CIRCLE_TURN_RATE):
@@ -89,12 +97,12 @@ def steady_turn(model: str, p, speed: float = CIRCLE_SPEED, turn_rate: float = C
     centrifugal term), found by solving omega_dot = v_dot = theta_ddot = 0 for (theta, tau_l, tau_r)."""
     code = generated_module(model)
     p = np.array(p, dtype=float)
-    rates = [code.STATE.index(n) for n in ("omega", "v", "theta_dot")]
+    rates = [State[n] for n in ("omega", "v", "theta_dot")]
 
     def state(theta):
-        x = np.zeros(len(code.STATE))
-        x[code.STATE.index("omega")], x[code.STATE.index("v")] = turn_rate, speed
-        x[code.STATE.index("theta")] = theta
+        x = np.zeros(len(State))
+        x[State.omega], x[State.v] = turn_rate, speed
+        x[State.theta] = theta
         return x
 
     solution = fsolve(lambda z: code.xdot(state(z[0]), z[1:], p)[rates], np.zeros(3), xtol=1e-13)
@@ -102,8 +110,7 @@ def steady_turn(model: str, p, speed: float = CIRCLE_SPEED, turn_rate: float = C
 
 
 def operating_points(model: str, p) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    code = generated_module(model)
-    return {"upright rest": (np.zeros(len(code.STATE)), np.zeros(len(code.INPUTS))),
+    return {"upright rest": (np.zeros(len(State)), np.zeros(len(Torque))),
             f"steady turn (v = {CIRCLE_SPEED}, omega = {CIRCLE_TURN_RATE})": steady_turn(model, p)}
 
 
@@ -119,7 +126,7 @@ def linearization_check(p, models=MODEL_NAMES) -> Check:
     numbers, worst = {}, 0.0
     for model in models:
         code = generated_module(model)
-        sub = [code.STATE.index(n) for n in VELOCITY_STATES]
+        sub = [State[n] for n in VELOCITY_STATES]
         for point, (x0, u0) in operating_points(model, p).items():
             numeric = control.linearize(plant_iosys(model, p), x0, u0)
             A, B = (np.array(a).reshape(len(x0), -1) for a in code.linearization(x0, u0, np.asarray(p, float)))
@@ -133,7 +140,7 @@ def linearization_check(p, models=MODEL_NAMES) -> Check:
             lines.append(f"| {model} | {point} | {x0[code.STATE.index('theta')]:.5g} | {error:.1e} | "
                          f"{shown}, 0 (x{zeros}) | {full}/8 | {part}/4 |")
             numbers[f"{model}: {point}"] = {
-                "theta": float(x0[code.STATE.index("theta")]), "u": u0.tolist(), "relative_difference": error,
+                "theta": float(x0[State.theta]), "u": u0.tolist(), "relative_difference": error,
                 "poles": [[float(z.real), float(z.imag)] for z in poles], "ctrb_rank": full, "ctrb_rank_velocity": part}
     lines += ["", f"Tolerance {LINEARIZE_RTOL:g} (norm-wise relative): python-control differentiates by forward "
               "differences (step 1e-6), the generated `linearization` is the exact Jacobian. At rest x, y and "

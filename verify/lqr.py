@@ -23,7 +23,8 @@ import control
 import numpy as np
 
 from ..params import PhysicalParams
-from ..params.settings import LQR_GAIN_KEYS, ControlSettings
+from ..params.control import LQR_GAIN_KEYS, ControlSettings
+from ..params.names import State, Torque
 from ..simulation.loop.backends import generated_module
 from .check import Check
 
@@ -39,11 +40,11 @@ DESIGN_RTOL = 1e-6
 
 def _subsystems(model: str, p):
     code = generated_module(model)
-    A, B = (np.array(a).reshape(len(code.STATE), -1)
-            for a in code.linearization(np.zeros(len(code.STATE)), np.zeros(len(code.INPUTS)), np.asarray(p, float)))
+    A, B = (np.array(a).reshape(len(State), -1)
+            for a in code.linearization(np.zeros(len(State)), np.zeros(len(Torque)), np.asarray(p, float)))
     b_v, b_omega = (B[:, 0] + B[:, 1]) / 2, (B[:, 1] - B[:, 0]) / 2   # tau_l = (tau_v - tau_omega) / 2, ...
-    forward = [code.STATE.index(name) for name, *_ in FORWARD]
-    yaw = [code.STATE.index(name) for name, *_ in YAW]
+    forward = [State[name] for name, *_ in FORWARD]
+    yaw = [State[name] for name, *_ in YAW]
     coupling = max(np.abs(A[np.ix_(forward, yaw)]).max(), np.abs(A[np.ix_(yaw, forward)]).max(),
                    np.abs(b_v[yaw]).max(), np.abs(b_omega[forward]).max())
     if coupling > 1e-12:

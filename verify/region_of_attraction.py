@@ -50,7 +50,8 @@ import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
 from ..atomic import atomic_path
-from ..params.settings import LQR_GAIN_KEYS
+from ..params.control import LQR_GAIN_KEYS
+from ..params.names import ControllerState, Diagnostic, Gain, Reference, State
 from ..simulation import Run, simulate
 from ..simulation.loop.backends import generated_module
 from ..simulation.loop.closed_loop import rk4
@@ -150,45 +151,40 @@ def simulate_samples(run: Run, initial_states: np.ndarray, backend) -> SampleOut
         finals.append(log.final_state)
         failed_at.append(np.nan if log.failed_at is None else log.failed_at)
         failures.append(log.failure)
-    dt = float(run.gains[list(backend.code.GAINS).index("dt")])
+    dt = run.dt
     end = np.asarray(run.reference(int(round(run.duration / dt)) * dt), dtype=float)
-    return SampleOutcomes(np.array(finals).reshape(-1, len(backend.code.STATE)), np.array(failed_at), failures, end)
+    return SampleOutcomes(np.array(finals).reshape(-1, len(State)), np.array(failed_at), failures, end)
 
 
 def _template(inputs, family: Family, controller: str, durations: dict) -> Run:
     scenarios, params = inputs.scenarios, inputs.params
     duration = durations[family.loop]
     if family.loop == "inner":
-        return Run(controller, constant_reference(0.0, 0.0), np.zeros(len(generated_module("derived").STATE)),
+        return Run(controller, constant_reference(0.0, 0.0), np.zeros(len(State)),
                    duration, inputs.gains(),
                    np.array(params.vector()), **simulation_settings(scenarios, params))
     return trajectory_run(scenarios.trajectories[TRAJECTORY], controller, inputs.gains(), params, scenarios, duration)
 
 
-def initial_states(run: Run, samples: np.ndarray, code=None) -> np.ndarray:
+def initial_states(run: Run, samples: np.ndarray) -> np.ndarray:
     """(n, 8): `run`'s initial pose plus the offsets of `samples` (`Box.sample`), tilt and rate
     set, every other state at rest."""
-    code = generated_module("derived") if code is None else code
-    names = code.STATE
     x0 = np.tile(np.asarray(run.initial_state, dtype=float), (len(samples), 1))
-    for column, name in ((2, "x"), (3, "y"), (4, "delta")):
-        x0[:, names.index(name)] += samples[:, column]
-    x0[:, names.index("theta")], x0[:, names.index("theta_dot")] = samples[:, 0], samples[:, 1]
+    for column, slot in ((2, State.x), (3, State.y), (4, State.delta)):
+        x0[:, slot] += samples[:, column]
+    x0[:, State.theta], x0[:, State.theta_dot] = samples[:, 0], samples[:, 1]
     return x0
 
 
-def outcomes(run: Run, batch: SampleOutcomes, loop: str, code=None) -> list[str]:
+def outcomes(run: Run, batch: SampleOutcomes, loop: str) -> list[str]:
     """Per sample: "converged", the failure reason, or "not converged at T s"."""
-    code = generated_module("derived") if code is None else code
-    names, ref_names = code.STATE, code.REFERENCE
     x, r = batch.final_state, batch.final_reference
-    near = ((np.abs(x[:, names.index("theta")]) <= TOLERANCES["theta"])
-            & (np.abs(x[:, names.index("theta_dot")]) <= TOLERANCES["theta_dot"]))
+    near = ((np.abs(x[:, State.theta]) <= TOLERANCES["theta"])
+            & (np.abs(x[:, State.theta_dot]) <= TOLERANCES["theta_dot"]))
     if loop == "inner":
-        near &= np.abs(x[:, names.index("v")] - r[ref_names.index("v_r")]) <= TOLERANCES["e_v"]
+        near &= np.abs(x[:, State.v] - r[Reference.v_r]) <= TOLERANCES["e_v"]
     else:
-        error = np.hypot(x[:, names.index("x")] - r[ref_names.index("x_r")],
-                         x[:, names.index("y")] - r[ref_names.index("y_r")])
+        error = np.hypot(x[:, State.x] - r[Reference.x_r], x[:, State.y] - r[Reference.y_r])
         near &= error <= TOLERANCES["position"]
     return [reason if reason is not None else ("converged" if ok else f"not converged at {run.duration:g} s")
             for reason, ok in zip(batch.failure, near)]
@@ -273,10 +269,9 @@ def _run_controller(inputs, controller: str, parts: list[tuple[Family, np.ndarra
     """One batch: every family of `parts` for `controller`; the labels per family and the seconds.
     (A module-level function, so that a process pool can run it.)"""
     began = time.perf_counter()
-    code = generated_module("derived")
     run = _template(inputs, parts[0][0], controller, durations)
-    x0 = np.concatenate([initial_states(run, drawn, code) for _, drawn in parts])
-    labels = outcomes(run, simulate_samples(run, x0, WholeRunBackend("derived", build_dir)), parts[0][0].loop, code)
+    x0 = np.concatenate([initial_states(run, drawn) for _, drawn in parts])
+    labels = outcomes(run, simulate_samples(run, x0, WholeRunBackend("derived", build_dir)), parts[0][0].loop)
     split = np.cumsum([len(drawn) for _, drawn in parts])[:-1]
     return [list(chunk) for chunk in np.split(np.array(labels, dtype=object), split)], time.perf_counter() - began
 
@@ -405,21 +400,21 @@ def period_map(inputs, controller: str = CERTIFIED, model: str = "derived"):
     code = generated_module(model)
     k, p = inputs.gains(model), np.array(inputs.params.vector(), dtype=float)
     settings = simulation_settings(inputs.scenarios, inputs.params)
-    dt = float(k[code.GAINS.index("dt")])
+    dt = float(k[Gain.dt])
     h, substeps = dt / settings["substeps"], settings["substeps"]
     motor = None if settings["motor"] is None else np.array(settings["motor"], dtype=float)
-    forward = [code.STATE.index(n) for n in FORWARD_STATES]
-    saturated_i = code.DIAGNOSTICS.index("saturated")
+    forward = [State[n] for n in FORWARD_STATES]
+    saturated_i = Diagnostic.saturated
     step = getattr(code, controller)
 
     def F(z):
         z = np.asarray(z, dtype=float)
         m = z.shape[1]
-        x = np.zeros((len(code.STATE), m))
+        x = np.zeros((len(State), m))
         x[forward] = z
-        c = np.zeros((len(code.CONTROLLER_STATE), m))
-        c[code.CONTROLLER_STATE.index("started")] = 1.0   # x_vd = delta_d = 0: e_xv = x_v
-        u, _, diag = (np.asarray(a, dtype=float) for a in step(x, np.zeros((len(code.REFERENCE), m)), c, k, p))
+        c = np.zeros((len(ControllerState), m))
+        c[ControllerState.started] = 1.0   # x_vd = delta_d = 0: e_xv = x_v
+        u, _, diag = (np.asarray(a, dtype=float) for a in step(x, np.zeros((len(Reference), m)), c, k, p))
         at_limit = diag[saturated_i] > 0.5
         if motor is not None:
             u, duty = (np.asarray(a, dtype=float) for a in code.dc_motor(x, u, motor, p))
@@ -460,9 +455,8 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
     torque limit (`_saturated_periods`, over all sampled points) stays within the scenario file's
     saturation_time, so that no failure criterion can end a run from the set.
     """
-    code = generated_module(model)
-    forward = [code.STATE.index(n) for n in FORWARD_STATES]
-    yaw = [code.STATE.index(n) for n in YAW_STATES]
+    forward = [State[n] for n in FORWARD_STATES]
+    yaw = [State[n] for n in YAW_STATES]
     F = period_map(inputs, CERTIFIED, model)
     J = np.empty((4, 4))
     for j in range(4):

@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from ..params import PhysicalParams
-from ..params.names import controller_function
-from ..params.settings import ControlSettings, Scenarios
+from ..params.control import ControlSettings
+from ..params.names import GAIN_NAMES, Gain, controller_function
+from ..params.scenarios import Scenarios
 from ..simulation import CBackend, NumpyBackend, Run, RunLog, simulate
-from ..simulation.loop.backends import MixedBackend, generated_module
+from ..simulation.loop.backends import MixedBackend
 from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
 
 
@@ -33,10 +34,10 @@ class VerifyInputs:
     scenarios: Scenarios
 
     def gains(self, model: str = "derived") -> np.ndarray:
-        return self.control.vector(generated_module(model).GAINS)
+        return self.control.vector(GAIN_NAMES)
 
     def gain(self, name: str, model: str = "derived") -> float:
-        return float(self.gains(model)[generated_module(model).GAINS.index(name)])
+        return float(self.gains(model)[Gain[name]])
 
 
 @dataclass(frozen=True)
@@ -63,11 +64,7 @@ class VerifyRun:
 
     def plant_parameters(self, time: np.ndarray) -> np.ndarray:
         """(n, 9): the plant's parameters at each logged time (the mass step applied)."""
-        p = np.tile(self.run.nominal_parameters, (len(time), 1))
-        if self.run.mass_step is not None:
-            index = generated_module(self.plant_model).PARAMETERS.index("m")
-            p[time >= self.run.mass_step[0], index] = self.run.mass_step[1]
-        return p
+        return self.run.plant_parameters_at(time)
 
 
 def backends(kind: str, build_dir: Path | None) -> dict[str, object]:

@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
- * control laws: sha256 c650ab2dea5786536b54c2e37a10c218ef1b8914c9ee9a36c6c9dcda4e1b9904
- * code generator: sha256 ad8bd73578d3d8de49d9df496b7261e677d7158847469d9b37b5cc04f1066988
- * inputs: be1b2b5eb732337f70c29ec3df1454bd9ee240a5c34beab281e3a030441bb0a2
+ * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
+ * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
+ * inputs: 1381610e30167f1a27a52bee198ade0a2c7eb4007f3999142e55889c7d78acb7
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

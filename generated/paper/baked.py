@@ -2,9 +2,9 @@
 # model: paper; flavour: baked; target: NumPy
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
-# control laws: sha256 54855308146ae3e7a4380b7838aac50fd2031ab097cb56ac35f2999577ec272c
-# code generator: sha256 ad8bd73578d3d8de49d9df496b7261e677d7158847469d9b37b5cc04f1066988
-# inputs: 83e15c2db37000f2c656a75719ad8ef243c77f7ff6a265e28c20fccffc12dd90
+# control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
+# code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
+# inputs: ad45034e2fa2a2df60d386c7bdfb9da9aebdd19e0b6ac07ea16a6899ad62a191
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 
@@ -22,6 +22,448 @@ DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
 ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2), (2, 1)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 8), (14, 1))}
 PARAMETER_VALUES = {'g': 9.8, 'M_W': 0.03, 'm': 2.0, 'r': 0.04, 'l': 0.1, 'J_W': 3.17e-05, 'J_theta': 0.003, 'J_delta': 0.002, 'D': 0.17}
+# x: state
+NX = 8
+X_X = 0
+X_Y = 1
+X_DELTA = 2
+X_OMEGA = 3
+X_X_V = 4
+X_V = 5
+X_THETA = 6
+X_THETA_DOT = 7
+# u: wheel motor torques [N m]
+NU = 2
+U_TAU_L = 0
+U_TAU_R = 1
+# xdot: state derivative
+XDOT_LEN = 8
+# f: drift terms
+F_LEN = 3
+F_F1 = 0
+F_F2 = 1
+F_F3 = 2
+# g: input gains
+G_LEN = 3
+G_G1 = 0
+G_G2 = 1
+G_G3 = 2
+# M_bar: mass matrix, row-major 3x3
+M_BAR_LEN = 9
+# A: dF/dx, row-major 8x8
+A_LEN = 64
+# B: dF/du, row-major 8x2
+B_LEN = 16
+# motor: DC gearmotor datasheet values: stall torque [N m], no-load speed [rad/s]
+MOTOR_LEN = 2
+MOTOR_STALL_TORQUE = 0
+MOTOR_NO_LOAD_SPEED = 1
+# u_motor: wheel torques the motors give [N m]
+U_MOTOR_LEN = 2
+U_MOTOR_TAU_L = 0
+U_MOTOR_TAU_R = 1
+# duty: V / V_s of each motor, in [-1, 1]
+DUTY_LEN = 2
+DUTY_DUTY_L = 0
+DUTY_DUTY_R = 1
+# r: reference pose and velocities
+R_LEN = 7
+R_X_R = 0
+R_Y_R = 1
+R_DELTA_R = 2
+R_V_R = 3
+R_OMEGA_R = 4
+R_V_R_DOT = 5
+R_OMEGA_R_DOT = 6
+# c: controller state (zeros before the first step)
+C_LEN = 22
+C_DELTA_D = 0
+C_X_VD = 1
+C_V_D_PREV = 2
+C_OMEGA_D_PREV = 3
+C_V_1 = 4
+C_V_2 = 5
+C_V_3 = 6
+C_Z_AUX1 = 7
+C_R_HAT1 = 8
+C_V_4 = 9
+C_Z_AUX2 = 10
+C_R_HAT2 = 11
+C_I_OMEGA = 12
+C_I_V = 13
+C_I_THETA = 14
+C_E_OMEGA_PREV = 15
+C_E_V_PREV = 16
+C_OMEGA_PREV = 17
+C_V_PREV = 18
+C_D_OMEGA = 19
+C_D_V = 20
+C_STARTED = 21
+# k: gains and control period (params/control.toml)
+K_LEN = 48
+K_DT = 0
+K_C_1 = 1
+K_C_2 = 2
+K_C_3 = 3
+K_ALPHA_S = 4
+K_K_1 = 5
+K_K_2 = 6
+K_K_3 = 7
+K_K_4 = 8
+K_GAMMA_1 = 9
+K_GAMMA_2 = 10
+K_RASMC_MODEL_BASED = 11
+K_RASMC_SIGNED = 12
+K_EPS_1 = 13
+K_ETA_1 = 14
+K_EPS_2 = 15
+K_ETA_2 = 16
+K_KP_OMEGA = 17
+K_KI_OMEGA = 18
+K_KD_OMEGA = 19
+K_KP_V = 20
+K_KI_V = 21
+K_KD_V = 22
+K_KP_THETA = 23
+K_KI_THETA = 24
+K_KD_THETA = 25
+K_N_FILTER = 26
+K_PID_ON_MEASUREMENT = 27
+K_PID_FILTERED = 28
+K_PID_IMPLICIT = 29
+K_LAMBDA_1 = 30
+K_LAMBDA_2 = 31
+K_LAMBDA_3 = 32
+K_LAMBDA_4 = 33
+K_K_X = 34
+K_K_Y = 35
+K_K_DELTA = 36
+K_LQR_K_E_XV = 37
+K_LQR_K_E_V = 38
+K_LQR_K_THETA = 39
+K_LQR_K_THETA_DOT = 40
+K_LQR_K_E_DELTA = 41
+K_LQR_K_E_OMEGA = 42
+K_RATES_ANALYTIC = 43
+K_TORQUE_LIMIT = 44
+K_ANTI_WINDUP = 45
+K_R_HAT_DEAD_ZONE = 46
+K_R_HAT_LEAKAGE = 47
+# c_next: controller state after this step
+C_NEXT_LEN = 22
+C_NEXT_DELTA_D = 0
+C_NEXT_X_VD = 1
+C_NEXT_V_D_PREV = 2
+C_NEXT_OMEGA_D_PREV = 3
+C_NEXT_V_1 = 4
+C_NEXT_V_2 = 5
+C_NEXT_V_3 = 6
+C_NEXT_Z_AUX1 = 7
+C_NEXT_R_HAT1 = 8
+C_NEXT_V_4 = 9
+C_NEXT_Z_AUX2 = 10
+C_NEXT_R_HAT2 = 11
+C_NEXT_I_OMEGA = 12
+C_NEXT_I_V = 13
+C_NEXT_I_THETA = 14
+C_NEXT_E_OMEGA_PREV = 15
+C_NEXT_E_V_PREV = 16
+C_NEXT_OMEGA_PREV = 17
+C_NEXT_V_PREV = 18
+C_NEXT_D_OMEGA = 19
+C_NEXT_D_V = 20
+C_NEXT_STARTED = 21
+# diag: diagnostics of this step
+DIAG_LEN = 16
+DIAG_V_D = 0
+DIAG_OMEGA_D = 1
+DIAG_X_E = 2
+DIAG_Y_E = 3
+DIAG_DELTA_E = 4
+DIAG_E_OMEGA = 5
+DIAG_E_V = 6
+DIAG_S_1 = 7
+DIAG_S = 8
+DIAG_SIGMA_1 = 9
+DIAG_SIGMA_2 = 10
+DIAG_TAU_OMEGA = 11
+DIAG_TAU_V = 12
+DIAG_SATURATED = 13
+DIAG_V_D_DOT = 14
+DIAG_OMEGA_D_DOT = 15
+# uwb_printed_d: uwb_printed input d
+UWB_PRINTED_D_LEN = 3
+UWB_PRINTED_D_DIS0 = 0
+UWB_PRINTED_D_DIS1 = 1
+UWB_PRINTED_D_DIS2 = 2
+# uwb_printed_layout: uwb_printed input layout
+UWB_PRINTED_LAYOUT_LEN = 2
+UWB_PRINTED_LAYOUT_X_2 = 0
+UWB_PRINTED_LAYOUT_Y_1 = 1
+# uwb_printed_position: uwb_printed output position
+UWB_PRINTED_POSITION_LEN = 2
+UWB_PRINTED_POSITION_X = 0
+UWB_PRINTED_POSITION_Y = 1
+# uwb_closed_form_d: uwb_closed_form input d
+UWB_CLOSED_FORM_D_LEN = 3
+UWB_CLOSED_FORM_D_DIS0 = 0
+UWB_CLOSED_FORM_D_DIS1 = 1
+UWB_CLOSED_FORM_D_DIS2 = 2
+# uwb_closed_form_valid: uwb_closed_form input valid
+UWB_CLOSED_FORM_VALID_LEN = 3
+UWB_CLOSED_FORM_VALID_VALID0 = 0
+UWB_CLOSED_FORM_VALID_VALID1 = 1
+UWB_CLOSED_FORM_VALID_VALID2 = 2
+# uwb_closed_form_anchors: uwb_closed_form input anchors
+UWB_CLOSED_FORM_ANCHORS_LEN = 9
+UWB_CLOSED_FORM_ANCHORS_A0_X = 0
+UWB_CLOSED_FORM_ANCHORS_A0_Y = 1
+UWB_CLOSED_FORM_ANCHORS_A0_Z = 2
+UWB_CLOSED_FORM_ANCHORS_A1_X = 3
+UWB_CLOSED_FORM_ANCHORS_A1_Y = 4
+UWB_CLOSED_FORM_ANCHORS_A1_Z = 5
+UWB_CLOSED_FORM_ANCHORS_A2_X = 6
+UWB_CLOSED_FORM_ANCHORS_A2_Y = 7
+UWB_CLOSED_FORM_ANCHORS_A2_Z = 8
+# uwb_closed_form_tag: uwb_closed_form input tag
+UWB_CLOSED_FORM_TAG_LEN = 2
+UWB_CLOSED_FORM_TAG_H_TAG = 0
+UWB_CLOSED_FORM_TAG_R = 1
+# uwb_closed_form_attitude: uwb_closed_form input attitude
+UWB_CLOSED_FORM_ATTITUDE_LEN = 2
+UWB_CLOSED_FORM_ATTITUDE_THETA_HAT = 0
+UWB_CLOSED_FORM_ATTITUDE_DELTA_HAT = 1
+# uwb_closed_form_previous: uwb_closed_form input previous
+UWB_CLOSED_FORM_PREVIOUS_LEN = 2
+UWB_CLOSED_FORM_PREVIOUS_X_PREV = 0
+UWB_CLOSED_FORM_PREVIOUS_Y_PREV = 1
+# uwb_closed_form_position: uwb_closed_form output position
+UWB_CLOSED_FORM_POSITION_LEN = 2
+UWB_CLOSED_FORM_POSITION_X = 0
+UWB_CLOSED_FORM_POSITION_Y = 1
+# uwb_closed_form_fix: uwb_closed_form output fix
+UWB_CLOSED_FORM_FIX_LEN = 1
+UWB_CLOSED_FORM_FIX_FIX = 0
+# uwb_gauss_newton_d: uwb_gauss_newton input d
+UWB_GAUSS_NEWTON_D_LEN = 4
+UWB_GAUSS_NEWTON_D_DIS0 = 0
+UWB_GAUSS_NEWTON_D_DIS1 = 1
+UWB_GAUSS_NEWTON_D_DIS2 = 2
+UWB_GAUSS_NEWTON_D_DIS3 = 3
+# uwb_gauss_newton_valid: uwb_gauss_newton input valid
+UWB_GAUSS_NEWTON_VALID_LEN = 4
+UWB_GAUSS_NEWTON_VALID_VALID0 = 0
+UWB_GAUSS_NEWTON_VALID_VALID1 = 1
+UWB_GAUSS_NEWTON_VALID_VALID2 = 2
+UWB_GAUSS_NEWTON_VALID_VALID3 = 3
+# uwb_gauss_newton_anchors: uwb_gauss_newton input anchors
+UWB_GAUSS_NEWTON_ANCHORS_LEN = 12
+UWB_GAUSS_NEWTON_ANCHORS_A0_X = 0
+UWB_GAUSS_NEWTON_ANCHORS_A0_Y = 1
+UWB_GAUSS_NEWTON_ANCHORS_A0_Z = 2
+UWB_GAUSS_NEWTON_ANCHORS_A1_X = 3
+UWB_GAUSS_NEWTON_ANCHORS_A1_Y = 4
+UWB_GAUSS_NEWTON_ANCHORS_A1_Z = 5
+UWB_GAUSS_NEWTON_ANCHORS_A2_X = 6
+UWB_GAUSS_NEWTON_ANCHORS_A2_Y = 7
+UWB_GAUSS_NEWTON_ANCHORS_A2_Z = 8
+UWB_GAUSS_NEWTON_ANCHORS_A3_X = 9
+UWB_GAUSS_NEWTON_ANCHORS_A3_Y = 10
+UWB_GAUSS_NEWTON_ANCHORS_A3_Z = 11
+# uwb_gauss_newton_tag: uwb_gauss_newton input tag
+UWB_GAUSS_NEWTON_TAG_LEN = 2
+UWB_GAUSS_NEWTON_TAG_H_TAG = 0
+UWB_GAUSS_NEWTON_TAG_R = 1
+# uwb_gauss_newton_attitude: uwb_gauss_newton input attitude
+UWB_GAUSS_NEWTON_ATTITUDE_LEN = 2
+UWB_GAUSS_NEWTON_ATTITUDE_THETA_HAT = 0
+UWB_GAUSS_NEWTON_ATTITUDE_DELTA_HAT = 1
+# uwb_gauss_newton_previous: uwb_gauss_newton input previous
+UWB_GAUSS_NEWTON_PREVIOUS_LEN = 2
+UWB_GAUSS_NEWTON_PREVIOUS_X_PREV = 0
+UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV = 1
+# uwb_gauss_newton_position: uwb_gauss_newton output position
+UWB_GAUSS_NEWTON_POSITION_LEN = 2
+UWB_GAUSS_NEWTON_POSITION_X = 0
+UWB_GAUSS_NEWTON_POSITION_Y = 1
+# uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid
+UWB_GAUSS_NEWTON_N_VALID_LEN = 1
+UWB_GAUSS_NEWTON_N_VALID_N_VALID = 0
+# tilt_complementary_state: tilt_complementary input state
+TILT_COMPLEMENTARY_STATE_LEN = 1
+TILT_COMPLEMENTARY_STATE_THETA_PREV = 0
+# tilt_complementary_imu: tilt_complementary input imu
+TILT_COMPLEMENTARY_IMU_LEN = 4
+TILT_COMPLEMENTARY_IMU_GYRO_Y = 0
+TILT_COMPLEMENTARY_IMU_ACC_X = 1
+TILT_COMPLEMENTARY_IMU_ACC_Z = 2
+TILT_COMPLEMENTARY_IMU_ACC_VALID = 3
+# tilt_complementary_k: tilt_complementary input k
+TILT_COMPLEMENTARY_K_LEN = 2
+TILT_COMPLEMENTARY_K_TAU = 0
+TILT_COMPLEMENTARY_K_DT = 1
+# tilt_complementary_theta: tilt_complementary output theta
+TILT_COMPLEMENTARY_THETA_LEN = 1
+TILT_COMPLEMENTARY_THETA_THETA = 0
+# tilt_complementary_theta_acc: tilt_complementary output theta_acc
+TILT_COMPLEMENTARY_THETA_ACC_LEN = 1
+TILT_COMPLEMENTARY_THETA_ACC_THETA_ACC = 0
+# tilt_kalman_state: tilt_kalman input state
+TILT_KALMAN_STATE_LEN = 5
+TILT_KALMAN_STATE_THETA_PREV = 0
+TILT_KALMAN_STATE_BIAS_PREV = 1
+TILT_KALMAN_STATE_P_TT = 2
+TILT_KALMAN_STATE_P_TB = 3
+TILT_KALMAN_STATE_P_BB = 4
+# tilt_kalman_imu: tilt_kalman input imu
+TILT_KALMAN_IMU_LEN = 4
+TILT_KALMAN_IMU_GYRO_Y = 0
+TILT_KALMAN_IMU_ACC_X = 1
+TILT_KALMAN_IMU_ACC_Z = 2
+TILT_KALMAN_IMU_ACC_VALID = 3
+# tilt_kalman_k: tilt_kalman input k
+TILT_KALMAN_K_LEN = 4
+TILT_KALMAN_K_DT = 0
+TILT_KALMAN_K_Q_THETA = 1
+TILT_KALMAN_K_Q_BIAS = 2
+TILT_KALMAN_K_R_ACC = 3
+# tilt_kalman_state_out: tilt_kalman output state
+TILT_KALMAN_STATE_OUT_LEN = 5
+TILT_KALMAN_STATE_OUT_THETA = 0
+TILT_KALMAN_STATE_OUT_BIAS = 1
+TILT_KALMAN_STATE_OUT_P_TT = 2
+TILT_KALMAN_STATE_OUT_P_TB = 3
+TILT_KALMAN_STATE_OUT_P_BB = 4
+# tilt_kalman_theta_dot: tilt_kalman output theta_dot
+TILT_KALMAN_THETA_DOT_LEN = 1
+TILT_KALMAN_THETA_DOT_THETA_DOT = 0
+# encoder_odometry_counts: encoder_odometry input counts
+ENCODER_ODOMETRY_COUNTS_LEN = 4
+ENCODER_ODOMETRY_COUNTS_COUNTS_L = 0
+ENCODER_ODOMETRY_COUNTS_COUNTS_R = 1
+ENCODER_ODOMETRY_COUNTS_COUNTS_L_PREV = 2
+ENCODER_ODOMETRY_COUNTS_COUNTS_R_PREV = 3
+# encoder_odometry_origin: encoder_odometry input origin
+ENCODER_ODOMETRY_ORIGIN_LEN = 5
+ENCODER_ODOMETRY_ORIGIN_COUNTS_L0 = 0
+ENCODER_ODOMETRY_ORIGIN_COUNTS_R0 = 1
+ENCODER_ODOMETRY_ORIGIN_THETA_0 = 2
+ENCODER_ODOMETRY_ORIGIN_X_V0 = 3
+ENCODER_ODOMETRY_ORIGIN_DELTA_0 = 4
+# encoder_odometry_state: encoder_odometry input state
+ENCODER_ODOMETRY_STATE_LEN = 2
+ENCODER_ODOMETRY_STATE_V_PREV = 0
+ENCODER_ODOMETRY_STATE_OMEGA_PREV = 1
+# encoder_odometry_tilt: encoder_odometry input tilt
+ENCODER_ODOMETRY_TILT_LEN = 2
+ENCODER_ODOMETRY_TILT_THETA_HAT = 0
+ENCODER_ODOMETRY_TILT_THETA_DOT_HAT = 1
+# encoder_odometry_k: encoder_odometry input k
+ENCODER_ODOMETRY_K_LEN = 3
+ENCODER_ODOMETRY_K_CPR = 0
+ENCODER_ODOMETRY_K_DT = 1
+ENCODER_ODOMETRY_K_TAU_V = 2
+# encoder_odometry_p: encoder_odometry input p
+ENCODER_ODOMETRY_P_LEN = 2
+ENCODER_ODOMETRY_P_R = 0
+ENCODER_ODOMETRY_P_D = 1
+# encoder_odometry_odometry: encoder_odometry output odometry
+ENCODER_ODOMETRY_ODOMETRY_LEN = 6
+ENCODER_ODOMETRY_ODOMETRY_X_V = 0
+ENCODER_ODOMETRY_ODOMETRY_DELTA = 1
+ENCODER_ODOMETRY_ODOMETRY_V = 2
+ENCODER_ODOMETRY_ODOMETRY_OMEGA = 3
+ENCODER_ODOMETRY_ODOMETRY_V_RAW = 4
+ENCODER_ODOMETRY_ODOMETRY_OMEGA_RAW = 5
+# ekf_state: ekf input state
+EKF_STATE_LEN = 14
+EKF_STATE_X_HAT = 0
+EKF_STATE_Y_HAT = 1
+EKF_STATE_DELTA_HAT = 2
+EKF_STATE_V_HAT = 3
+EKF_STATE_P00 = 4
+EKF_STATE_P01 = 5
+EKF_STATE_P02 = 6
+EKF_STATE_P03 = 7
+EKF_STATE_P11 = 8
+EKF_STATE_P12 = 9
+EKF_STATE_P13 = 10
+EKF_STATE_P22 = 11
+EKF_STATE_P23 = 12
+EKF_STATE_P33 = 13
+# ekf_d: ekf input d
+EKF_D_LEN = 4
+EKF_D_DIS0 = 0
+EKF_D_DIS1 = 1
+EKF_D_DIS2 = 2
+EKF_D_DIS3 = 3
+# ekf_valid: ekf input valid
+EKF_VALID_LEN = 4
+EKF_VALID_VALID0 = 0
+EKF_VALID_VALID1 = 1
+EKF_VALID_VALID2 = 2
+EKF_VALID_VALID3 = 3
+# ekf_anchors: ekf input anchors
+EKF_ANCHORS_LEN = 12
+EKF_ANCHORS_A0_X = 0
+EKF_ANCHORS_A0_Y = 1
+EKF_ANCHORS_A0_Z = 2
+EKF_ANCHORS_A1_X = 3
+EKF_ANCHORS_A1_Y = 4
+EKF_ANCHORS_A1_Z = 5
+EKF_ANCHORS_A2_X = 6
+EKF_ANCHORS_A2_Y = 7
+EKF_ANCHORS_A2_Z = 8
+EKF_ANCHORS_A3_X = 9
+EKF_ANCHORS_A3_Y = 10
+EKF_ANCHORS_A3_Z = 11
+# ekf_tag: ekf input tag
+EKF_TAG_LEN = 2
+EKF_TAG_H_TAG = 0
+EKF_TAG_R = 1
+# ekf_tilt: ekf input tilt
+EKF_TILT_LEN = 1
+EKF_TILT_THETA_HAT = 0
+# ekf_gyro: ekf input gyro
+EKF_GYRO_LEN = 3
+EKF_GYRO_GYRO_X = 0
+EKF_GYRO_GYRO_Z = 1
+EKF_GYRO_GYRO_VALID = 2
+# ekf_encoders: ekf input encoders
+EKF_ENCODERS_LEN = 4
+EKF_ENCODERS_V_ENC = 0
+EKF_ENCODERS_OMEGA_ENC = 1
+EKF_ENCODERS_DELTA_ENC = 2
+EKF_ENCODERS_ENC_VALID = 3
+# ekf_k: ekf input k
+EKF_K_LEN = 8
+EKF_K_DT = 0
+EKF_K_Q_XY = 1
+EKF_K_Q_V = 2
+EKF_K_VAR_GYRO = 3
+EKF_K_VAR_ENC_OMEGA = 4
+EKF_K_VAR_V = 5
+EKF_K_VAR_RANGE = 6
+EKF_K_VAR_HEADING = 7
+# ekf_state_out: ekf output state
+EKF_STATE_OUT_LEN = 14
+EKF_STATE_OUT_X = 0
+EKF_STATE_OUT_Y = 1
+EKF_STATE_OUT_DELTA = 2
+EKF_STATE_OUT_V = 3
+EKF_STATE_OUT_P00 = 4
+EKF_STATE_OUT_P01 = 5
+EKF_STATE_OUT_P02 = 6
+EKF_STATE_OUT_P03 = 7
+EKF_STATE_OUT_P11 = 8
+EKF_STATE_OUT_P12 = 9
+EKF_STATE_OUT_P13 = 10
+EKF_STATE_OUT_P22 = 11
+EKF_STATE_OUT_P23 = 12
+EKF_STATE_OUT_P33 = 13
+# ekf_omega: ekf output omega
+EKF_OMEGA_LEN = 1
+EKF_OMEGA_OMEGA = 0
 
 def _check(array, size, name):
     if array.ndim == 0 or array.shape[0] != size:

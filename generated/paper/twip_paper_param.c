@@ -3,9 +3,9 @@
  * model: paper; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
- * control laws: sha256 54855308146ae3e7a4380b7838aac50fd2031ab097cb56ac35f2999577ec272c
- * code generator: sha256 ad8bd73578d3d8de49d9df496b7261e677d7158847469d9b37b5cc04f1066988
- * inputs: b89f8891d85f4a4771aece0e6f52f88fe3fc5ba78bc57c39674e7fc30ff4bea2
+ * control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
+ * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
+ * inputs: bf8c26f107883270b932f0cbbf50715adc9682666ce28ac1e79506e934bd8af2
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

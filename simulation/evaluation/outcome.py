@@ -28,8 +28,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...params.names import PARAMETER_NAMES
-from ..loop.backends import generated_module
 from ..loop.closed_loop import Run, RunLog
 from .kpi import (
     cfi_pct,
@@ -84,7 +82,7 @@ class Limits:
 
     @classmethod
     def from_scenarios(cls, scenarios) -> Limits:
-        """The [limits] of a `twip.params.settings.Scenarios`."""
+        """The [limits] of a `twip.params.scenarios.Scenarios`."""
         return cls(scenarios.limits.friction_coefficient, scenarios.limits.wheel_speed_limit)
 
 
@@ -181,17 +179,8 @@ def failure_kind(reason: str | None) -> str:
 
 
 def plant_parameters(run: Run, time: np.ndarray) -> np.ndarray:
-    """The plant's parameter vector at each of `time` [s]: (n, 9), in `PARAMETER_NAMES` order.
-
-    The plant's own (`Run.plant_parameters`, else the nominal ones), with the body mass of
-    `Run.mass_step` from the first control instant at or after the step, as `simulate` applies it.
-    """
-    base = np.array(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
-                    dtype=float)
-    out = np.tile(base, (len(time), 1))
-    if run.mass_step is not None:
-        out[np.asarray(time) >= run.mass_step[0], PARAMETER_NAMES.index("m")] = run.mass_step[1]
-    return out
+    """The plant's parameter vector at each of `time` [s]: (n, 9) (`Run.plant_parameters_at`)."""
+    return run.plant_parameters_at(np.asarray(time, dtype=float).reshape(-1))
 
 
 def state_rates(xdot: Callable, log: RunLog, parameters: np.ndarray) -> np.ndarray:
@@ -251,4 +240,4 @@ def run_outcome(run: Run, log: RunLog, xdot: Callable | None = None, limits: Lim
                    saturation_fraction=log.saturation.fraction, saturation_longest=log.saturation.longest,
                    saturation_episodes=log.saturation.episodes, peak_friction=peak, peak_friction_time=peak_time,
                    lift_off=lift_off, peak_wheel_speed=speed, limits=limits,
-                   control_period=float(run.gains[generated_module("derived").GAINS.index("dt")]), kpis=_kpis(log))
+                   control_period=run.dt, kpis=_kpis(log))

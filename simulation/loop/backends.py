@@ -20,7 +20,7 @@ from typing import Protocol
 import numpy as np
 
 from ...codegen.flavours import c_prefix, python_module
-from ...params.names import check_model_name
+from ...params.names import ControllerState, Diagnostic, Gain, Parameter, Reference, State, Torque, check_model_name
 from .host_build import compile_shared
 
 #: Where the generated code is: generated/ of this installation.
@@ -126,10 +126,9 @@ class CBackend:
             prefix = c_prefix(model, "param", precision)
             library = compile_shared(Path(generated) / model / f"{prefix}.c", Path(build_dir), single=precision)
             self._libraries[precision] = (ctypes.CDLL(str(library)), prefix)
-        code = self.code
-        self._sizes = n = {"x": len(code.STATE), "u": len(code.INPUTS), "p": len(code.PARAMETERS),
-                           "r": len(code.REFERENCE), "c": len(code.CONTROLLER_STATE), "k": len(code.GAINS),
-                           "d": len(code.DIAGNOSTICS)}
+        self._sizes = n = {"x": len(State), "u": len(Torque), "p": len(Parameter),
+                           "r": len(Reference), "c": len(ControllerState), "k": len(Gain),
+                           "d": len(Diagnostic)}
         dll, prefix = self._libraries[False]
         self.xdot = _CFunction(getattr(dll, f"{prefix}_xdot"), (n["x"], n["u"], n["p"]), (n["x"],))
         self.dc_motor = _CFunction(getattr(dll, f"{prefix}_dc_motor"), (n["x"], n["u"], 2, n["p"]),

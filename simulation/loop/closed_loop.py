@@ -17,7 +17,6 @@ returns the x_hat the controller is fed. `TrueState` is the observer that passes
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,11 +25,21 @@ from typing import Protocol
 import numpy as np
 
 from ...atomic import atomic_path
+from ...params.names import (
+    CONTROLLER_STATE_NAMES,
+    DIAGNOSTIC_NAMES,
+    REFERENCE_NAMES,
+    STATE_NAMES,
+    TORQUE_NAMES,
+    ControllerState,
+    Diagnostic,
+    Gain,
+    Parameter,
+    State,
+    Torque,
+)
 from .backends import Backend
-from .failure import FailureCriteria, failure_reason
-
-#: Failure criteria of a run that names none: only a non-finite state or |theta| > pi/2.
-NO_LIMITS = FailureCriteria(math.pi / 2, math.inf, math.inf)
+from .failure import NO_LIMITS, FailureCriteria, failure_reason
 
 
 class Observer(Protocol):
@@ -103,6 +112,31 @@ class Run:
     failure: FailureCriteria = NO_LIMITS
     motor: tuple[float, float] | None = None
     observer: Observer | None = None
+
+    @property
+    def dt(self) -> float:
+        """The control period [s]: the gains' `Gain.dt`."""
+        return float(self.gains[Gain.dt])
+
+    def plant_parameters_at(self, time) -> np.ndarray:
+        """The plant's parameter vector at `time` [s] (a number: (9,); an array of n times: (n, 9)),
+        in `twip.params.names.Parameter` order.
+
+        The plant's own (`plant_parameters`, else the nominal ones), with the body mass of
+        `mass_step` from the first control instant at or after the step, as `simulate` applies it.
+
+        Examples
+        --------
+        >>> run.plant_parameters_at(np.array([0.0, 20.0]))[:, Parameter.m]   # doctest: +SKIP
+        array([2., 5.])
+        """
+        base = np.array(self.nominal_parameters if self.plant_parameters is None else self.plant_parameters,
+                        dtype=float)
+        times = np.asarray(time, dtype=float)
+        out = np.tile(base, times.shape + (1,))
+        if self.mass_step is not None:
+            out[times >= self.mass_step[0], Parameter.m] = self.mass_step[1]
+        return out
 
 
 @dataclass(frozen=True)
@@ -204,24 +238,22 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     """
     if hasattr(backend, "whole_run") and run.observer is None:
         return backend.whole_run(run)
-    code = backend.code
-    mass_index = code.PARAMETERS.index("m")
-    theta_index, v_index = code.STATE.index("theta"), code.STATE.index("v")
-    saturated_index = code.DIAGNOSTICS.index("saturated")
+    mass_index, saturated_index = int(Parameter.m), int(Diagnostic.saturated)
+    theta_index, v_index = int(State.theta), int(State.v)
     control = backend.controller(run.controller)
-    dt = float(run.gains[code.GAINS.index("dt")])
+    dt = run.dt
     h = dt / run.substeps
     n_steps = int(round(run.duration / dt))
     every = max(1, int(round(run.log_period / dt)))
     x = np.array(run.initial_state, dtype=float)
-    c = np.zeros(len(code.CONTROLLER_STATE))
+    c = np.zeros(len(ControllerState))
     p_plant = np.array(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
                        dtype=float)
     motor = None if run.motor is None else np.array(run.motor, dtype=float)
     observer = run.observer
     if observer is not None:
         observer.reset(np.array(x))
-    applied = np.zeros(len(code.INPUTS))   # the torques of the last period, for the observer's xdot
+    applied = np.zeros(len(Torque))   # the torques of the last period, for the observer's xdot
     rows = {key: [] for key in ("time", "state", "reference", "torques", "diagnostics", "controller_state")}
     estimates = []
     failed_at = failure = None
@@ -259,12 +291,12 @@ def simulate(run: Run, backend: Backend) -> RunLog:
         if failure is not None:
             failed_at = t + dt
             break
-    names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
-             "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
+    names = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
+             "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES}
     estimate = None
     if observer is not None:
-        names["estimate"] = estimate_names(code.STATE)
-        estimate = np.array(estimates).reshape(len(estimates), len(code.STATE))
+        names["estimate"] = estimate_names(STATE_NAMES)
+        estimate = np.array(estimates).reshape(len(estimates), len(State))
     saturation = Saturation(periods_at_limit / max(1, steps), longest, episodes)
     return RunLog(**{key: np.array(value) for key, value in rows.items()}, names=names,
                   failed_at=failed_at, failure=failure, saturation=saturation, final_state=x, estimate=estimate)

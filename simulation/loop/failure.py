@@ -82,7 +82,7 @@ class FailureCriteria:
 
         Parameters
         ----------
-        scenarios : twip.params.settings.Scenarios
+        scenarios : twip.params.scenarios.Scenarios
             Its `failure` settings are used.
         wheel_radius : float
             r [m] (``params/twip.toml``).
@@ -100,6 +100,11 @@ class FailureCriteria:
         return cls(fall_angle(failure.bumper_height, failure.bumper_offset, wheel_radius),
                    failure.speed_limit, failure.saturation_time)
 
+
+
+#: Failure criteria of a run that names none: only a non-finite state or |theta| > pi/2 (the study's
+#: former criterion, too).
+NO_LIMITS = FailureCriteria(math.pi / 2, math.inf, math.inf)
 
 def failure_reason(criteria: FailureCriteria, theta: float, v: float, finite: bool,
                    saturated_for: float) -> str | None:

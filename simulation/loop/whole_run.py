@@ -16,6 +16,20 @@ from pathlib import Path
 
 import numpy as np
 
+from ...params.names import (
+    CONTROLLER_STATE_NAMES,
+    DIAGNOSTIC_NAMES,
+    REFERENCE_NAMES,
+    STATE_NAMES,
+    TORQUE_NAMES,
+    ControllerState,
+    Diagnostic,
+    Gain,
+    Parameter,
+    Reference,
+    State,
+    Torque,
+)
 from .backends import GENERATED_DIR, CBackend, generated_module
 from .closed_loop import Run, RunLog, Saturation
 from .failure import FAILURE_KINDS, failure_text
@@ -87,17 +101,16 @@ class WholeRunBackend:
 
     def whole_run(self, run: Run) -> RunLog:
         """`run` in one C call; the log of the per-step `twip.simulation.simulate`."""
-        code = self.code
-        dt = float(run.gains[code.GAINS.index("dt")])
+        dt = run.dt
         n_steps = int(round(run.duration / dt))
         every = max(1, int(round(run.log_period / dt)))
         times = np.arange(n_steps) * dt
-        table = reference_table(run.reference, times) if n_steps else np.zeros((0, len(code.REFERENCE)))
-        config = _Config(n_steps=n_steps, substeps=run.substeps, log_every=every, nr=len(code.REFERENCE),
-                         nc=len(code.CONTROLLER_STATE), nk=len(code.GAINS), nd=len(code.DIAGNOSTICS), dt=dt,
-                         h=dt / run.substeps, mass_index=code.PARAMETERS.index("m"), mass_step_at=-1,
-                         theta_index=code.STATE.index("theta"), v_index=code.STATE.index("v"),
-                         saturated_index=code.DIAGNOSTICS.index("saturated"),
+        table = reference_table(run.reference, times) if n_steps else np.zeros((0, len(Reference)))
+        config = _Config(n_steps=n_steps, substeps=run.substeps, log_every=every, nr=len(Reference),
+                         nc=len(ControllerState), nk=len(Gain), nd=len(Diagnostic), dt=dt,
+                         h=dt / run.substeps, mass_index=Parameter.m, mass_step_at=-1,
+                         theta_index=State.theta, v_index=State.v,
+                         saturated_index=Diagnostic.saturated,
                          fall_angle=run.failure.fall_angle, speed_limit=run.failure.speed_limit,
                          saturation_time=run.failure.saturation_time, use_motor=run.motor is not None)
         if run.mass_step is not None:
@@ -106,17 +119,17 @@ class WholeRunBackend:
         if run.motor is not None:
             config.motor[:] = [float(v) for v in run.motor]
         rows = -(-n_steps // every)
-        buffers = {"time": np.zeros(rows), "state": np.zeros((rows, len(code.STATE))),
-                   "reference": np.zeros((rows, len(code.REFERENCE))), "torques": np.zeros((rows, len(code.INPUTS))),
-                   "diagnostics": np.zeros((rows, len(code.DIAGNOSTICS))),
-                   "controller_state": np.zeros((rows, len(code.CONTROLLER_STATE)))}
+        buffers = {"time": np.zeros(rows), "state": np.zeros((rows, len(State))),
+                   "reference": np.zeros((rows, len(Reference))), "torques": np.zeros((rows, len(Torque))),
+                   "diagnostics": np.zeros((rows, len(Diagnostic))),
+                   "controller_state": np.zeros((rows, len(ControllerState)))}
         x0 = np.ascontiguousarray(run.initial_state, dtype=float)
         gains = np.ascontiguousarray(run.gains, dtype=float)
         nominal = np.ascontiguousarray(run.nominal_parameters, dtype=float)
         plant = np.ascontiguousarray(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
                                      dtype=float)
         law = ctypes.cast(getattr(self._dll, self._prefix + run.controller), ctypes.c_void_p)
-        final = np.zeros(len(code.STATE))
+        final = np.zeros(len(State))
         result = _Result()
         status = self._run(ctypes.byref(config), None if self.single else law, law if self.single else None,
                            _pointer(x0), _pointer(table), _pointer(gains), _pointer(nominal), _pointer(plant),
@@ -125,8 +138,8 @@ class WholeRunBackend:
             raise ValueError(f"whole_run.c refused the run's sizes (status {status})")
         n = result.logged
         failure = failure_text(run.failure, FAILURE_KINDS[result.failure - 1]) if result.failure else None
-        names = {"state": code.STATE, "reference": code.REFERENCE, "torques": code.INPUTS,
-                 "diagnostics": code.DIAGNOSTICS, "controller_state": code.CONTROLLER_STATE}
+        names = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
+                 "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES}
         saturation = Saturation(result.periods_at_limit / max(1, result.steps), result.longest, result.episodes)
         return RunLog(**{key: value[:n] for key, value in buffers.items()}, names=names,
                       failed_at=None if not result.failure else float(result.failed_at), failure=failure,

@@ -12,16 +12,16 @@ Usage: ``python -m twip.simulation.mcu.app_data --model derived --controller con
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 from pathlib import Path
 
 import numpy as np
 
 from ...atomic import atomic_path
-from ...codegen.flavours import python_module
 from ...params import load_params
-from ...params.settings import load_control, load_scenarios
+from ...params.control import load_control
+from ...params.names import GAIN_NAMES, REFERENCE_NAMES, STATE_NAMES, Gain
+from ...params.scenarios import load_scenarios
 from .. import NumpyBackend, simulate, trajectory_run
 
 #: |x_i| beyond which a measurement is out of range: positions and heading (m, rad) are bounded
@@ -48,12 +48,11 @@ def c_rows(rows) -> str:
 
 
 def app_data(model: str, controller: str, periods: int) -> str:
-    code = importlib.import_module(python_module(model, "baked"))
     control = load_control()
     if not math.isfinite(control.torque_bound):
         raise ValueError(f"{control.path}: key 'actuator.torque_limit': expected a limit > 0 for the firmware, got 0")
-    gains = control.vector(code.GAINS)
-    dt = float(gains[code.GAINS.index("dt")])
+    gains = control.vector(GAIN_NAMES)
+    dt = float(gains[Gain.dt])
     scenarios = load_scenarios()
     run = trajectory_run(scenarios.trajectories["circle"], controller, gains, load_params(), scenarios, periods * dt)
     run.log_period = dt
@@ -63,9 +62,9 @@ def app_data(model: str, controller: str, periods: int) -> str:
     x, r = log.state.astype(object), log.reference.astype(object)
     for period, group, name, value in FAULT_ROWS:
         if period < periods:
-            target, names = (x, code.STATE) if group == "x" else (r, code.REFERENCE)
+            target, names = (x, STATE_NAMES) if group == "x" else (r, REFERENCE_NAMES)
             target[period, names.index(name)] = value
-    limits = [MEASUREMENT_LIMIT[name] for name in code.STATE]
+    limits = [MEASUREMENT_LIMIT[name] for name in STATE_NAMES]
     return "\n".join([
         f"/* Example firmware data: model {model}, {controller}, {periods} periods of the circle at "
         f"{1 / dt:g} Hz.",

@@ -31,6 +31,7 @@ from unicorn import UC_ARCH_ARM, UC_HOOK_BLOCK, UC_MODE_MCLASS, UC_MODE_THUMB, U
 from unicorn import arm_const as arm
 
 from ...codegen.flavours import python_module
+from ...params.names import GAIN_NAMES, PARAMETER_NAMES, ControllerState, Diagnostic, Gain, State, Torque
 from ..loop.backends import Backend, NumpyBackend, generated_module
 from .cycles import CycleCounter, disassemble
 
@@ -214,8 +215,8 @@ class PilBackend:
         self.prefix = f"twip_{model}_fw_" if prefix is None else prefix
         self.diagnostics = "twip_pil_diag" in self.target.symbols
         baked = importlib.import_module(python_module(model, "baked"))
-        self._baked = np.array([baked.PARAMETER_VALUES[name] for name in self.code.PARAMETERS])
-        size, n = self.target.symbols["twip_pil_x"][1], len(self.code.STATE)
+        self._baked = np.array([baked.PARAMETER_VALUES[name] for name in PARAMETER_NAMES])
+        size, n = self.target.symbols["twip_pil_x"][1], len(State)
         self.dtype = {4 * n: np.float32, 8 * n: np.float64}.get(size)
         if self.dtype is None:
             raise PilError(f"{elf}: twip_pil_x holds {size} bytes, not {n} floats or doubles")
@@ -227,17 +228,17 @@ class PilBackend:
         return PilEstimators(self.target, self.model)
 
     def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        target, dtype, code = self.target, self.dtype, self.code
+        target, dtype = self.target, self.dtype
         function = self.prefix + name
         target.address(function)
         counts = self.instructions.setdefault(name, [])
         cycles = self.cycles.setdefault(name, [])
         inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_k")
-        outputs = (("twip_pil_u", len(code.INPUTS)), ("twip_pil_c_next", len(code.CONTROLLER_STATE)),
-                   ("twip_pil_diag", len(code.DIAGNOSTICS)))[:3 if self.diagnostics else 2]
+        outputs = (("twip_pil_u", len(Torque)), ("twip_pil_c_next", len(ControllerState)),
+                   ("twip_pil_diag", len(Diagnostic)))[:3 if self.diagnostics else 2]
         addresses = [target.address(symbol) for symbol in inputs + tuple(o for o, _ in outputs)]
-        forms = () if self.diagnostics else _firmware_forms(code.GAINS)
-        limit_index, saturated_index = code.GAINS.index("torque_limit"), code.DIAGNOSTICS.index("saturated")
+        forms = () if self.diagnostics else _firmware_forms(GAIN_NAMES)
+        limit_index, saturated_index = Gain.torque_limit, Diagnostic.saturated
 
         def step(x, r, c, k, p):
             if not np.allclose(p, self._baked, rtol=1e-12, atol=0.0):
@@ -254,7 +255,7 @@ class PilBackend:
                 cycles.append((target.last_cycles, target.counter.flash_bound(target.last_cycles, target.last_fetched)))
             values = [target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs]
             if not self.diagnostics:
-                diag = np.full(len(code.DIAGNOSTICS), np.nan)
+                diag = np.full(len(Diagnostic), np.nan)
                 diag[saturated_index] = float(np.any(np.abs(values[0]) >= dtype(k[limit_index])))
                 values.append(diag)
             return tuple(values)

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from ...params import PhysicalParams, load_params
-from ...params.names import STATE_NAMES, controller_function
-from ...params.settings import Scenarios, Trajectory, load_control, load_scenarios
-from ..loop.backends import generated_module
+from ...params.control import load_control
+from ...params.names import STATE_NAMES, Reference, State, controller_function
+from ...params.scenarios import Scenarios, Trajectory, load_scenarios
 from ..loop.closed_loop import Run
 from ..loop.failure import FailureCriteria
 from .trajectories import TrajectoryReference
@@ -42,9 +42,8 @@ class ConstantReference:
 def constant_reference(v_d: float, omega_d: float) -> ConstantReference:
     """The reference of the inner-loop study (4.1.4): constant v_r = v_d and omega_r = omega_d at the
     origin, so that the "direct" outer law hands them to the inner loop; its rates are zero."""
-    slots = generated_module("derived").REFERENCE
-    values = np.zeros(len(slots))
-    values[slots.index("v_r")], values[slots.index("omega_r")] = v_d, omega_d
+    values = np.zeros(len(Reference))
+    values[Reference.v_r], values[Reference.omega_r] = v_d, omega_d
     return ConstantReference(values)
 
 
@@ -52,7 +51,7 @@ def initial_state(scenarios: Scenarios, pose=(0.0, 0.0, 0.0)) -> np.ndarray:
     """At rest at `pose` (x, y, delta), tilted by the scenario file's initial theta."""
     x0 = np.zeros(len(STATE_NAMES))
     x0[[STATE_NAMES.index(name) for name in ("x", "y", "delta")]] = pose
-    x0[STATE_NAMES.index("theta")] = scenarios.initial_theta
+    x0[State.theta] = scenarios.initial_theta
     return x0
 
 
@@ -115,6 +114,6 @@ def scenario_run(trajectory: str = "circle", combination: str = "2S-B", duration
     if trajectory not in settings.trajectories:
         raise ValueError(f"trajectory '{trajectory}': expected one of {', '.join(settings.trajectories)} "
                          f"(the trajectories of {settings.path})")
-    gains = load_control(control).vector(generated_module(model).GAINS)
+    gains = load_control(control).vector()
     return trajectory_run(settings.trajectories[trajectory], function, gains, load_params(params),
                           settings, duration)

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import sympy as sp
 
-from ...params.settings import largest_corner_radius
+from ...params.scenarios import largest_corner_radius
 
 t = sp.Symbol("t", real=True)
 
@@ -189,7 +189,7 @@ def hexagon_reference(circumradius: float, speed: float, corner_radius: float = 
 
 
 def reference(trajectory):
-    """Reference function of a `twip.params.settings.Trajectory` (see the module docstring)."""
+    """Reference function of a `twip.params.scenarios.Trajectory` (see the module docstring)."""
     if trajectory.kind == "hexagon":
         return hexagon_reference(trajectory.shape["circumradius"], trajectory.shape["v_r"],
                                  trajectory.shape.get("corner_radius", 0.0))

@@ -3,9 +3,9 @@
  * model: derived; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
- * control laws: sha256 c650ab2dea5786536b54c2e37a10c218ef1b8914c9ee9a36c6c9dcda4e1b9904
- * code generator: sha256 ad8bd73578d3d8de49d9df496b7261e677d7158847469d9b37b5cc04f1066988
- * inputs: e9275585c25a284cd2d2f5cefe630a37494318ca94e9700d6db4db05e1f02639
+ * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
+ * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
+ * inputs: b23fccbf40e2582d6be26a6f67599cc739a16b481f59fb132b217b8fa9206bd5
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -1,0 +1,116 @@
+"""One table of a settings file, read with its path and dotted key at hand: every settings reader's
+one-line errors, ``<file>: key '<dotted.key>': <expected>, got <value>``, are written once, here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from pathlib import Path
+
+from .toml_files import ParamsError, toml_key
+
+_SHOWN_LENGTH = 60   # longest value text in a message; longer ones are cut
+
+
+def shown_value(value) -> str:
+    """`value` as an error message shows it: its repr, cut to `_SHOWN_LENGTH` characters."""
+    text = repr(value)
+    return text if len(text) <= _SHOWN_LENGTH else text[:_SHOWN_LENGTH - 3] + "..."
+
+
+def typed(value) -> str:
+    return f"{type(value).__name__} {shown_value(value)}"
+
+
+def is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def as_float(value: int | float) -> float:
+    """float(value); an integer too large for a float is infinite."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
+class SettingsTable:
+    """One table of a settings file, read with its file path and dotted key at hand.
+
+    Every reader raises `ParamsError` with one line naming the file and the full dotted key, so
+    that each kind of message is written once, here.
+    """
+
+    def __init__(self, path: Path, values: dict, key: str = ""):
+        self.path = path
+        self.values = values
+        self.key = key
+
+    def dotted(self, name: str) -> str:
+        part = toml_key(name)
+        return f"{self.key}.{part}" if self.key else part
+
+    def error(self, name: str, text: str) -> ParamsError:
+        return ParamsError(f"{self.path}: key '{self.dotted(name)}': {text}")
+
+    def only(self, names: Iterable[str], unknown: str = "unknown") -> SettingsTable:
+        """Self, once no key is outside `names`."""
+        names = tuple(names)
+        for name in self.values:
+            if name not in names:
+                raise self.error(name, f"{unknown}; expected only {', '.join(names)}")
+        return self
+
+    def get(self, name: str, expected: str):
+        if name not in self.values:
+            raise self.error(name, f"missing; expected {expected}")
+        return self.values[name]
+
+    def number(self, name: str, minimum: float | None = 0.0, strict: bool = False) -> float:
+        """A finite number >= `minimum` (> when `strict`; any finite one when `minimum` is None)."""
+        bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+        value = self.get(name, f"a number{bound}")
+        if not is_number(value):
+            raise self.error(name, f"expected a number{bound}, got {typed(value)}")
+        number = as_float(value)
+        if not math.isfinite(number) or (minimum is not None and (number < minimum or (strict and number == minimum))):
+            raise self.error(name, f"expected a finite number{bound}, got {shown_value(value)}")
+        return number
+
+    def integer(self, name: str, minimum: int = 1) -> int:
+        value = self.get(name, f"an integer >= {minimum}")
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.error(name, f"expected an integer >= {minimum}, got {typed(value)}")
+        if value < minimum:
+            raise self.error(name, f"expected an integer >= {minimum}, got {shown_value(value)}")
+        return value
+
+    def choice(self, name: str, choices: tuple[str, ...]) -> str:
+        expected = f"one of {', '.join(choices)}"
+        value = self.get(name, expected)
+        if not isinstance(value, str):
+            raise self.error(name, f"expected {expected}, got {typed(value)}")
+        if value not in choices:
+            raise self.error(name, f"expected {expected}, got {shown_value(value)}")
+        return value
+
+    def table(self, name: str, expected_keys: tuple[str, ...] | None = None, what: str | None = None) -> SettingsTable:
+        """The subtable `name`; with `expected_keys`, one with no other key (each key is checked when read)."""
+        if what is None:
+            what = "a table" + (f" with {', '.join(expected_keys)}" if expected_keys else "")
+        value = self.get(name, what)
+        if not isinstance(value, dict):
+            raise self.error(name, f"expected {what}, got {typed(value)}")
+        table = SettingsTable(self.path, value, self.dotted(name))
+        return table if expected_keys is None else table.only(expected_keys)
+
+    def pose(self, name: str) -> tuple[float, float, float]:
+        expected = "[x, y, delta] of finite numbers"
+        value = self.get(name, expected)
+        if not (isinstance(value, list) and len(value) == 3
+                and all(is_number(v) and math.isfinite(as_float(v)) for v in value)):
+            raise self.error(name, f"expected {expected}, got {typed(value)}")
+        return tuple(float(v) for v in value)
+
+
