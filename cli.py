@@ -11,8 +11,9 @@ import sys
 import time
 from pathlib import Path
 
+from . import __version__
 from .codegen.flavours import FLAVOURS
-from .params.names import MODEL_NAMES
+from .params.names import BACKENDS, MODEL_NAMES
 
 #: Where `twip generate --params OTHER.toml` writes unless --out says otherwise: generated/ holds
 #: the shipped parameter file's values and is committed.
@@ -206,6 +207,7 @@ def _experiment(args) -> int:
 
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
+    top.add_argument("--version", action="version", version=f"twip {__version__}")
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
     models = ", ".join(MODEL_NAMES)
 
@@ -219,14 +221,23 @@ def parser() -> argparse.ArgumentParser:
                        help=f"model variant; repeat for several, a repeated value counts once (default: {models})")
         return p
 
+    def with_backend(p):
+        p.add_argument("--backend", choices=BACKENDS, default="c",
+                       help="the generated C with each run in one C call (c; a run with an observer, or with "
+                            "another model's controllers, is stepped from Python), the generated C stepped from "
+                            "Python (c-step), or the generated NumPy code (numpy, no compiler needed) "
+                            "(default: %(default)s)")
+        return p
+
     p = with_models(commands.add_parser("derive", help="run the symbolic derivation unless its cache is current"))
     p.set_defaults(run=_derive)
 
     p = with_models(with_params(commands.add_parser(
         "generate", help="regenerate the stale generated files (C double, C float32, NumPy)")))
     p.add_argument("--flavour", action="append", choices=FLAVOURS,
-                   help="baked (values compiled in) or param (run-time vector p); repeat for both, a repeated "
-                        f"value counts once (default: {', '.join(FLAVOURS)})")
+                   help="baked (values compiled in), param (run-time vector p) or firmware (the MCU's float32 "
+                        "laws, one file per controller); repeat for several, a repeated value counts once "
+                        f"(default: {', '.join(FLAVOURS)})")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default: generated/ for the shipped parameter file, "
                         f"{OTHER_PARAMS_OUT}/<file stem>/ for any other)")
@@ -254,8 +265,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
     p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
     p.add_argument("--out", metavar="DIR", default="build/paper", help="output folder (default: %(default)s)")
-    p.add_argument("--backend", choices=("c", "numpy"), default="c",
-                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    with_backend(p)
     p.set_defaults(run=_paper)
 
     p = with_params(commands.add_parser(
@@ -269,8 +279,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--control", metavar="PATH", help="controller gains (default: the shipped params/control.toml)")
     p.add_argument("--scenarios", metavar="PATH", help="scenarios (default: the shipped params/scenarios.toml)")
     p.add_argument("--out", metavar="DIR", default="build/verify", help="output folder (default: %(default)s)")
-    p.add_argument("--backend", choices=("c", "numpy"), default="c",
-                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    with_backend(p)
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
     p.add_argument("--duration", metavar="SECONDS", type=float,
@@ -288,9 +297,7 @@ def parser() -> argparse.ArgumentParser:
                    f"(default: {CAMPAIGNS_OUT}/<file stem>)")
     p.add_argument("--logs", action="store_true",
                    help="also keep every run's full log, <out>/logs/<run>.npz (default: the table only)")
-    p.add_argument("--backend", choices=("whole", "c", "numpy"), default="whole",
-                   help="each run in one C call, the per-step loop on the generated C (both need gcc) or on the "
-                        "generated NumPy code (default: %(default)s)")
+    with_backend(p)
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
     p.set_defaults(run=_campaign)
@@ -303,8 +310,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--short", action="store_true",
                    help="cap the circle's runs at 5 s and the r_hat runs at 20 s (a quick look; default: the "
                         "file's durations)")
-    p.add_argument("--backend", choices=("c", "numpy"), default="c",
-                   help="run the generated C (needs gcc) or the generated NumPy code (default: %(default)s)")
+    with_backend(p)
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
     p.add_argument("--pil-elf", metavar="ELF",

@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--runs", type=int, default=1000, help="runs of the throughput campaign")
     parser.add_argument("--seconds", type=float, default=30.0, help="simulated time of each run [s]")
     parser.add_argument("--tasks", type=int, default=200, help="one-period tasks of the overhead measurement")
-    parser.add_argument("--backend", choices=("whole", "c", "numpy"), default="whole")
+    parser.add_argument("--backend", choices=("c", "c-step", "numpy"), default="c")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench-campaign.md")
     args = parser.parse_args(argv)
 

@@ -2,8 +2,8 @@
 
 `run_campaign` samples the runs (`twip.campaigns.sampling`), skips those whose key a shard of the
 output folder already holds, cuts the rest into chunks and maps `twip.campaigns.engines.run_chunk`
-over them with ``client.map``: on a `LocalCluster` of this machine's cores (processes of one
-thread each) by default, on the cluster of a scheduler address, or in this process
+over them (`twip.simulation.batch.map_tasks`): on a `LocalCluster` of this machine's cores
+(processes of one thread each) by default, on the cluster of a scheduler address, or in this process
 (``scheduler="synchronous"``, for debugging and small tests). Each finished chunk is written at
 once as a shard, ``<out>/shards/<chunk hash>.parquet``, by this process (so a remote cluster needs
 no shared file system); an interrupted campaign loses only its running chunks. The table,
@@ -23,7 +23,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import logging
-import os
 import sys
 import time
 from collections.abc import Iterator
@@ -32,6 +31,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from ..simulation.batch import default_workers, map_tasks
 from .engines import ChunkResult, Engine, SimulationEngine, run_chunk, simulator, warm_up
 from .sampling import RunSpec, code_version, sample_runs
 from .spec import Campaign
@@ -39,14 +39,6 @@ from .table import read_rows, to_table, write_parquet
 
 #: The in-process scheduler's name (dask's own name for its in-process scheduler).
 SYNCHRONOUS = "synchronous"
-
-
-def default_workers() -> int:
-    """The cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:   # not on Linux
-        return max(1, os.cpu_count() or 1)
 
 
 @dataclass
@@ -206,10 +198,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
                   f"{len(campaign.trajectories)} trajectories), {resumed} finished before; engine {engine.name}")
         try:
             if in_process:
-                size = campaign.default_chunk(1)
+                chunks = _chunks(todo, campaign.default_chunk(1))
+                chunk_of = {chunk_key(chunk): (engine, chunk, logs) for chunk in chunks}
                 mapped[0] = time.perf_counter()
-                for chunk in _chunks(todo, size):
-                    finish(chunk, run_chunk(engine, chunk, logs))
+                map_tasks(_run_chunk, chunk_of, workers=1, on_done=lambda key, task, result: finish(task[1], result))
                 mapped[1] = time.perf_counter()
             else:
                 if client is None and scheduler is None:
@@ -220,8 +212,10 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
                     chunks = _chunks(todo, campaign.default_chunk(count))
                     active.run(warm_up, engine, campaign.model)   # imports and library loads, on every worker
                     meter.say(f"{len(chunks)} tasks of up to {len(chunks[0])} runs on {count} workers")
+                    chunk_of = {chunk_key(chunk): (engine, chunk, logs) for chunk in chunks}
                     mapped[0] = time.perf_counter()
-                    _map(active, engine, chunks, logs, finish)
+                    map_tasks(_run_chunk, chunk_of, client=active, key_prefix="twip-campaign",
+                              on_done=lambda key, task, result: finish(task[1], result))
                     mapped[1] = time.perf_counter()
         except KeyboardInterrupt:
             meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / 'shards'}; "
@@ -241,16 +235,6 @@ def _chunks(specs: list[RunSpec], size: int) -> list[list[RunSpec]]:
     return [specs[i:i + size] for i in range(0, len(specs), size)]
 
 
-def _map(client, engine: Engine, chunks: list[list[RunSpec]], logs: bool, finish) -> None:
-    """`run_chunk` over `chunks` with ``client.map``; `finish(chunk, result)` as each completes."""
-    from distributed import as_completed
-
-    keys = [f"twip-campaign-{chunk_key(chunk)}" for chunk in chunks]
-    futures = client.map(run_chunk, [engine] * len(chunks), chunks, [logs] * len(chunks), key=keys)
-    by_key = dict(zip(keys, chunks))
-    try:
-        for future in as_completed(futures):
-            finish(by_key[future.key], future.result())
-            future.release()
-    finally:
-        client.cancel(futures)
+def _run_chunk(task: tuple) -> ChunkResult:
+    """`run_chunk` of one task, (engine, specs, logs)."""
+    return run_chunk(*task)

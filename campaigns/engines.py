@@ -3,12 +3,12 @@
 An `Engine` is a small picklable value that each worker process turns, once per model, into a
 `Simulator` (``simulate(run) -> RunLog`` and the plant's ``xdot`` for the traction summary); the
 simulators are cached in the worker process, so a chunk of runs pays for no build or library load.
-`SimulationEngine` is today's: `twip.simulation.simulate` on a `CBackend` (the generated C through
-ctypes) or a `NumpyBackend`. A faster engine (a whole run in one C call) is another `Engine`
-handed to `twip.campaigns.run_campaign`; nothing else changes.
+`SimulationEngine` runs `twip.simulation.simulate` on a backend of `twip.simulation.batch.BACKENDS`
+(by default ``"c"``: each run in one C call); another `Engine` handed to
+`twip.campaigns.run_campaign` changes nothing else.
 
 A result row is a pure function of its `RunSpec`: the inputs, then the outcome of
-`twip.simulation.outcome.run_outcome` (`Outcome.row`), the peak wheel torque and ``failed``.
+`twip.simulation.evaluation.outcome.run_outcome` (`Outcome.row`), the peak wheel torque and ``failed``.
 """
 
 from __future__ import annotations
@@ -26,14 +26,12 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from ..codegen.flavours import c_prefix, python_module
+from ..simulation.batch import DEFAULT_BUILD_DIR, check_backend, make_backend
 from ..simulation.evaluation.outcome import run_outcome
 from ..simulation.loop import backends, closed_loop, failure, host_build, whole_run
-from ..simulation.loop.backends import GENERATED_DIR, CBackend, NumpyBackend
+from ..simulation.loop.backends import GENERATED_DIR
 from ..simulation.loop.closed_loop import Run, RunLog, simulate
-from ..simulation.loop.whole_run import WholeRunBackend
 from .sampling import RunSpec
-
-ENGINE_BACKENDS = ("whole", "c", "numpy")
 
 
 class Simulator(NamedTuple):
@@ -79,36 +77,35 @@ class SimulationEngine:
 
     Parameters
     ----------
-    backend : {"whole", "c", "numpy"}
-        `WholeRunBackend` (each run in one C call), `CBackend` (a ctypes call per step; both compiled
-        into `build_dir`, once per content) or `NumpyBackend`.
+    backend : {"c", "c-step", "numpy"}
+        A name of `twip.simulation.batch.BACKENDS`: each run in one C call (`WholeRunBackend`), a
+        ctypes call per step (`CBackend`; both compiled into `build_dir`, once per content), or the
+        generated NumPy code.
     build_dir : Path
         Where the C is compiled; made absolute here, so that worker processes find it.
     single : bool
         The float32 controller (C only).
     """
 
-    backend: str = "whole"
-    build_dir: Path = Path("build") / "host"
+    backend: str = "c"
+    build_dir: Path = DEFAULT_BUILD_DIR
     single: bool = False
 
     def __post_init__(self):
-        if self.backend not in ENGINE_BACKENDS:
-            raise ValueError(f"backend '{self.backend}': expected one of {', '.join(ENGINE_BACKENDS)}")
+        check_backend(self.backend)
         object.__setattr__(self, "build_dir", Path(self.build_dir).resolve())
 
     @property
     def name(self) -> str:
-        return {"whole": "whole-run-c", "c": "per-step-c", "numpy": "per-step-numpy"}[self.backend] + (
+        return {"c": "whole-run-c", "c-step": "per-step-c", "numpy": "per-step-numpy"}[self.backend] + (
             "-f32" if self.single else "")
 
     def build(self, model: str) -> Simulator:
         if self.backend == "numpy":
-            backend = NumpyBackend(model)
+            backend = make_backend("numpy", model)
         else:
-            kind = WholeRunBackend if self.backend == "whole" else CBackend
             with _locked(self.build_dir):
-                backend = kind(model, self.build_dir, single=self.single)
+                backend = make_backend(self.backend, model, self.build_dir, single=self.single)
         return Simulator(lambda run: simulate(run, backend), backend.xdot)
 
     def sources(self, model: str) -> list[Path]:
@@ -119,7 +116,7 @@ class SimulationEngine:
             prefixes = {c_prefix(model, "param", False), c_prefix(model, "param", self.single)}
             generated = [folder / f"{prefix}{suffix}" for prefix in sorted(prefixes) for suffix in (".c", ".h")]
             generated.append(Path(host_build.__file__))
-            if self.backend == "whole":
+            if self.backend == "c":
                 generated += [Path(whole_run.__file__), whole_run.SOURCE]
         modules = (closed_loop, backends, failure)
         return [*generated, Path(__file__), *(Path(module.__file__) for module in modules)]

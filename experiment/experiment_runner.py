@@ -7,14 +7,13 @@ set; ``r_hat.png``; ``figures.csv`` (one row per run, source and figure); ``runs
 
 from __future__ import annotations
 
-import concurrent.futures
 import csv
 import io
-import multiprocessing
 from pathlib import Path
 
 from ..atomic import write_text
 from ..params.experiment import ExperimentSettings
+from ..simulation.batch import cached_backend, make_backend, map_tasks
 from ..simulation.sensing.observers import uwb_error_statistics
 from .adaptation import adaptation_figures
 from .estimator_sets import TRUE_STATE
@@ -25,7 +24,6 @@ from .experiment_runs import (
     Replica,
     SetRuns,
     adaptation_jobs,
-    make_backend,
     pil_jobs,
     run_job,
     set_jobs,
@@ -61,47 +59,41 @@ def _figures_csv(sets: dict[str, SetRuns], adaptation: list[AdaptationRun]) -> s
     return buffer.getvalue()
 
 
-_WORKER: dict = {}
+_PIL: dict = {}
 
 
-def _start_worker(settings: ExperimentSettings, backend: str, build_dir: Path, elf: Path | None) -> None:
-    """A worker's backends, built once: the host's, and the emulated MCU's on first use."""
-    _WORKER.clear()
-    _WORKER.update(settings=settings, host=make_backend(backend, settings.model, build_dir), elf=elf, pil=None)
-
-
-def _work(job: Job):
-    if job.kind == "pil":
-        if _WORKER["pil"] is None:
-            from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
-            _WORKER["pil"] = PilBackend(_WORKER["settings"].model, _WORKER["elf"], plant=_WORKER["host"])
-        return job, run_job(_WORKER["settings"], _WORKER["pil"], job)
-    return job, run_job(_WORKER["settings"], _WORKER["host"], job)
+def _work(task: tuple) -> Replica | AdaptationRun:
+    """One job in a worker: `task` = (settings, job, backend name, build dir, PIL ELF); the host's
+    backend is built once per process (`cached_backend`), the emulated MCU's at its first job."""
+    settings, job, backend, build_dir, elf = task
+    host = cached_backend(backend, settings.model, build_dir)
+    if job.kind != "pil":
+        return run_job(settings, host, job)
+    key = (settings.model, str(elf), id(host))
+    if key not in _PIL:
+        from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
+        _PIL[key] = PilBackend(settings.model, elf, plant=host)
+    return run_job(settings, _PIL[key], job)
 
 
 def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build_dir: Path, elf: Path | None,
               workers: int, say) -> dict[Job, Replica | AdaptationRun]:
     """Every job, on `workers` processes (1: in this one), longest first; a progress line each."""
-    order = sorted(jobs, key=lambda job: job.kind != "adaptation")   # the long runs first
-    results = {}
+    count = {"done": 0}
 
-    def done(job, result):
-        results[job] = result
+    def done(key, task, result):
+        count["done"] += 1
+        job = task[1]
         failed = f", {result.log.failure} at {result.log.failed_at:.3g} s" if result.log.failed else ""
-        say(f"experiment: {len(results)}/{len(jobs)} {job.label()}: {result.log.time[-1] + 0.01:.4g} s simulated "
+        say(f"experiment: {count['done']}/{len(jobs)} {job.label()}: {result.log.time[-1] + 0.01:.4g} s simulated "
             f"in {result.seconds:.1f} s{failed}")
 
-    if workers <= 1:
-        _start_worker(settings, backend, build_dir, elf)
-        for job in order:
-            done(*_work(job))
-        return results
-    context = multiprocessing.get_context("spawn")   # no fork of a process holding compiled libraries
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
-                                                initargs=(settings, backend, build_dir, elf)) as pool:
-        for future in concurrent.futures.as_completed([pool.submit(_work, job) for job in order]):
-            done(*future.result())
-    return results
+    items = {f"{i}: {job.label()}": (settings, job, backend, build_dir, elf) for i, job in enumerate(jobs)}
+    make_backend(backend, settings.model, build_dir)   # compiles the C once, before any worker loads it
+    # The long runs first; spawned workers: unicorn's emulator is not to be forked.
+    results = map_tasks(_work, items, cost=lambda task: float(task[1].kind == "adaptation"), workers=workers,
+                        on_done=done, start_method="spawn", key_prefix="twip-experiment")
+    return {job: result for job, result in zip(jobs, results.values())}
 
 
 def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "c",

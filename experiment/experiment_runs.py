@@ -11,29 +11,16 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..params.control import ControlSettings
 from ..params.experiment import ExperimentSettings
 from ..params.names import State
-from ..simulation import CBackend, NumpyBackend, Run, RunLog, simulate
+from ..simulation import Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
 from .estimator_sets import TRUE_STATE, make_observer, noise_seeds
-
-#: The backends `twip experiment --backend` names.
-BACKENDS = ("c", "numpy")
-
-
-def make_backend(name: str, model: str, build_dir: Path) -> Backend:
-    """``"c"``: `CBackend` (the generated C compiled in `build_dir`); ``"numpy"``: `NumpyBackend`."""
-    if name == "c":
-        return CBackend(model, Path(build_dir))
-    if name == "numpy":
-        return NumpyBackend(model)
-    raise ValueError(f"backend '{name}': expected one of {', '.join(BACKENDS)}")
 
 
 def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: str, seed: int,

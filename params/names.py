@@ -208,6 +208,11 @@ def check_model_name(model: str) -> str:
     return model
 
 
+#: The code a closed loop runs on, for every command's ``--backend`` (`twip.simulation.batch`): the
+#: generated C with each run in one C call ("c"), the generated C stepped from Python ("c-step"), or
+#: the generated NumPy code ("numpy").
+BACKENDS: tuple[str, ...] = ("c", "c-step", "numpy")
+
 INNER_LAWS: tuple[str, ...] = ("pid", "smc", "stw", "rasmc", "lqr")
 OUTER_LAWS: tuple[str, ...] = ("dmlf", "backstepping", "direct")
 

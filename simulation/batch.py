@@ -1,50 +1,307 @@
-"""The study's runs mapped over worker processes, with progress, the same results for any number of workers.
+"""Many simulations at once: a backend by name, and tasks mapped over processes or a dask cluster.
 
-Each run is a pure function of its inputs: a `StudyRun` holds a `Run` (picklable: its reference is
-a `TrajectoryReference` or a `ConstantReference` of `twip.simulation`) and the name of the backend
-that runs it. A worker builds each backend once (the C backend's libraries are compiled by the parent beforehand, so the
-workers only load them), simulates (a whole run in one C call, `twip.simulation.loop.whole_run`),
-summarises the log (`twip.simulation.evaluation.outcome.run_outcome`) and saves it if asked. The results come
-back keyed as the runs were given, whatever the order of completion, so the report does not depend
-on the number of workers. Runs are started longest first, so that no long run is left for the end;
-work on finished runs (the figures, `Job`) is done on the same processes as soon as it can start.
+One vocabulary names the code a closed loop runs on, for every command (`BACKENDS`, in
+`twip.params.names`):
+
+- ``"c"``: the generated C compiled on the host, each run in one C call (`WholeRunBackend`); a run
+  with an observer, or the controllers of one model on the plant of another, steps it from Python;
+- ``"c-step"``: the generated C stepped from Python (`CBackend`): the reference the whole run is
+  tested against;
+- ``"numpy"``: the generated NumPy code stepped from Python (`NumpyBackend`): no compiler needed.
+
+`make_backend` builds one (a model ``"paper-on-derived"`` gives the paper model's controllers on the
+derived plant, `MixedBackend`); `cached_backend` keeps one per process, so a worker builds each
+backend once.
+
+`map_tasks` is the one way to run many things: a function over items, on worker processes of this
+machine (``workers``), on a dask.distributed cluster (``client``), or in this process (``workers=1``).
+Items start costliest first, so that no long one is left for the end; results come back keyed as the
+items were given, whatever the order of completion, so nothing downstream depends on the number of
+workers. A follow-up may add items as results arrive, and jobs (figures) start on the same workers as
+soon as the items they need are done. `run_batch` is `map_tasks` for closed-loop runs (`BatchRun`):
+each simulated, summarised (`run_outcome`) and its log saved if asked, on the backend of one name.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import CBackend, NumpyBackend, Run, RunLog, simulate
+from ..params.names import BACKENDS
 from .evaluation.outcome import Limits, Outcome, run_outcome
-from .loop.backends import MixedBackend
+from .loop.backends import Backend, CBackend, MixedBackend, NumpyBackend
+from .loop.closed_loop import Run, RunLog, simulate
 from .loop.whole_run import WholeRunBackend
 
-BACKENDS = ("c", "numpy")
-#: Separates the controllers' model from the plant's in a backend name: "paper-on-derived".
+#: Where the generated C is compiled unless a command says otherwise.
+DEFAULT_BUILD_DIR = Path("build") / "host"
+#: Separates the controllers' model from the plant's in a model name: ``"paper-on-derived"``.
 ON = "-on-"
-#: Cost of a step run from Python (`MixedBackend`) against one inside a whole run in C (measured:
-#: about 120 us against 1 us).
+#: Cost of a step run from Python against one inside a whole run in C (measured: about 120 us
+#: against 1 us), for ordering the runs and the ETA.
 PER_STEP_COST = 100.0
 
 
+def check_backend(name: str) -> str:
+    """`name` if it is one of `BACKENDS`; ValueError listing them otherwise."""
+    if name not in BACKENDS:
+        raise ValueError(f"backend '{name}': expected one of {', '.join(BACKENDS)}")
+    return name
+
+
+def make_backend(name: str, model: str = "derived", build_dir: Path = DEFAULT_BUILD_DIR,
+                 single: bool = False) -> Backend:
+    """The backend `name` (one of `BACKENDS`) for `model`.
+
+    Parameters
+    ----------
+    name : {"c", "c-step", "numpy"}
+    model : str
+        ``"derived"``, ``"paper"``, or ``"<controllers' model>-on-<plant's model>"``.
+    build_dir : Path
+        Where the C is compiled (once per content).
+    single : bool
+        The float32 controller (C only; the plant stays double).
+
+    Returns
+    -------
+    Backend
+
+    Examples
+    --------
+    >>> backend = make_backend("numpy", "derived")
+    >>> backend.model
+    'derived'
+    """
+    check_backend(name)
+    if ON in model:
+        controllers, plant = model.split(ON)
+        if name == "numpy":
+            return MixedBackend(NumpyBackend(plant), NumpyBackend(controllers))
+        return MixedBackend(CBackend(plant, Path(build_dir)), CBackend(controllers, Path(build_dir), single=single))
+    if name == "numpy":
+        return NumpyBackend(model)
+    kind = WholeRunBackend if name == "c" else CBackend
+    return kind(model, Path(build_dir), single=single)
+
+
+_BACKENDS: dict[tuple, Backend] = {}
+
+
+def cached_backend(name: str, model: str = "derived", build_dir: Path = DEFAULT_BUILD_DIR,
+                   single: bool = False) -> Backend:
+    """`make_backend`'s backend, built once per process and arguments."""
+    key = (name, model, str(Path(build_dir).resolve()), single)
+    if key not in _BACKENDS:
+        _BACKENDS[key] = make_backend(name, model, build_dir, single)
+    return _BACKENDS[key]
+
+
+def default_workers() -> int:
+    """The cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 @dataclass(frozen=True)
-class StudyRun:
-    """One run of a campaign.
+class Job:
+    """Work on finished items done on the same workers (a figure): ``function(make(results))``,
+    started as soon as every item of `needs` has finished."""
+
+    needs: tuple[str, ...]
+    make: Callable[[dict], object]
+    function: Callable[[object], object]
+
+
+class _InProcess:
+    """The executor of ``workers=1``: each call runs at once, in this process."""
+
+    def submit(self, function, *args):
+        future = concurrent.futures.Future()
+        try:
+            future.set_result(function(*args))
+        except BaseException as exc:   # re-raised by future.result(), where a pool's would be
+            future.set_exception(exc)
+        return future
+
+    @staticmethod
+    def wait(futures):
+        return set(futures)
+
+
+class _Processes:
+    def __init__(self, pool: concurrent.futures.ProcessPoolExecutor):
+        self.pool = pool
+
+    def submit(self, function, *args):
+        return self.pool.submit(function, *args)
+
+    @staticmethod
+    def wait(futures):
+        return concurrent.futures.wait(futures, return_when=concurrent.futures.FIRST_COMPLETED)[0]
+
+
+class _Dask:
+    def __init__(self, client, key_prefix: str):
+        self.client, self.prefix, self.count = client, key_prefix, 0
+
+    def submit(self, function, *args):
+        self.count += 1
+        return self.client.submit(function, *args, key=f"{self.prefix}-{self.count}", pure=False)
+
+    @staticmethod
+    def wait(futures):
+        from distributed import wait
+
+        return set(wait(list(futures), return_when="FIRST_COMPLETED").done)
+
+
+def map_tasks(function: Callable, items: dict[str, object], *, cost: Callable[[object], float] | None = None,
+              workers: int | None = None, client=None, on_done: Callable[[str, object, object], None] | None = None,
+              follow_up: Callable[[str, object, object], dict] | None = None, jobs: Iterable[Job] = (),
+              start_method: str = "fork", initializer: Callable | None = None, initargs: tuple = (),
+              key_prefix: str = "twip-task") -> dict[str, object]:
+    """``function(item)`` for every item, on `workers` processes, a dask cluster or this process.
+
+    Parameters
+    ----------
+    function : callable
+        A module-level function of one item (so that a process or a dask worker can run it).
+    items : dict of str to object
+        Key -> item (picklable); keys are unique.
+    cost : callable, optional
+        item -> its relative cost: items start costliest first (default: in the order given).
+    workers : int, optional
+        Worker processes of this machine (default: every core); 1 runs everything in this process.
+    client : distributed.Client, optional
+        Run on this dask cluster instead (`workers` is then ignored).
+    on_done : callable, optional
+        ``on_done(key, item, result)`` in this process as each item finishes (progress, saving).
+    follow_up : callable, optional
+        ``follow_up(key, item, result) -> {key: item}``: items that depend on a result (a rerun of a
+        failed run under another criterion), started as soon as it is known.
+    jobs : iterable of Job
+        Done on the same workers once their items have finished; their results are not kept (an
+        exception is raised here).
+    start_method : {"fork", "spawn", "forkserver"}
+        How the worker processes start.
+    initializer, initargs : optional
+        Run once in each worker process (and here, with ``workers=1``).
+    key_prefix : str
+        Names the tasks on a dask cluster.
+
+    Returns
+    -------
+    dict of str to object
+        Key -> result: `items` in their order, then each follow-up after the item it follows, in the
+        order `follow_up` returned them (the same for any number of workers).
+
+    Raises
+    ------
+    ValueError
+        For repeated keys, a worker count below 1, or jobs that need keys that never ran.
+    """
+    queue = list(items.items())
+    _check_unique([key for key, _ in queue])
+    if cost is not None:
+        queue.sort(key=lambda pair: -cost(pair[1]))
+    workers = default_workers() if workers is None else workers
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers {workers!r}: expected an integer >= 1")
+    results, children, known = {}, {}, set(items)
+    waiting = list(jobs)
+
+    def finished(key, item, result):
+        results[key] = result
+        if on_done is not None:
+            on_done(key, item, result)
+        extra = dict(follow_up(key, item, result)) if follow_up is not None else {}
+        _check_unique(list(extra) + sorted(known & set(extra)))
+        known.update(extra)
+        children[key] = list(extra)
+        for child in extra.items():   # in the queue by cost, after items of the same cost
+            at = len(queue) if cost is None else next(
+                (i for i, (_, other) in enumerate(queue) if cost(other) < cost(child[1])), len(queue))
+            queue.insert(at, child)
+
+    def ready_jobs():
+        ready = [job for job in waiting if all(key in results for key in job.needs)]
+        for job in ready:
+            waiting.remove(job)
+        return ready
+
+    def drain(executor, slots: int):
+        busy, started = {}, []
+        while queue or busy or started:
+            started += ready_jobs()
+            while len(busy) < slots and (started or queue):
+                if started:
+                    job = started.pop(0)
+                    busy[executor.submit(job.function, job.make(results))] = job
+                else:
+                    key, item = queue.pop(0)
+                    busy[executor.submit(function, item)] = (key, item)
+            if not busy:
+                break
+            for future in sorted(executor.wait(busy), key=lambda f: str(_key(busy[f]))):
+                entry = busy.pop(future)
+                if isinstance(entry, Job):
+                    future.result()
+                else:
+                    finished(*entry, future.result())
+
+    if client is not None:
+        drain(_Dask(client, key_prefix), max(1, len(client.scheduler_info().get("workers", {}))) * 2)
+    elif workers == 1:
+        if initializer is not None:
+            initializer(*initargs)
+        drain(_InProcess(), 1)
+    else:
+        context = multiprocessing.get_context(start_method)
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=initializer,
+                                                    initargs=initargs) as pool:
+            drain(_Processes(pool), workers)
+    if waiting:
+        missing = sorted({key for job in waiting for key in job.needs} - set(results))
+        raise ValueError(f"jobs need items that are not in the batch: {', '.join(missing)}")
+    keys = list(items)
+    index = 0
+    while index < len(keys):
+        keys += children.get(keys[index], [])
+        index += 1
+    return {key: results[key] for key in keys}
+
+
+def _key(entry) -> Hashable:
+    return "" if isinstance(entry, Job) else entry[0]
+
+
+def _check_unique(keys: list[str]) -> None:
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"keys must be unique; repeated: {sorted({k for k in keys if keys.count(k) > 1})}")
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One closed-loop run of a batch.
 
     Attributes
     ----------
     key : str
-        Unique in the campaign.
+        Unique in the batch.
     run : Run
-    backend : str
-        A model (``"derived"``, ``"paper"``: its plant and controllers), or
-        ``"<controllers' model>-on-<plant's model>"`` (`MixedBackend`).
+        Picklable (its reference a `TrajectoryReference` or a `ConstantReference`).
+    model : str
+        ``"derived"``, ``"paper"`` (its plant and controllers), or ``"<controllers' model>-on-<plant's
+        model>"``.
     label : str
         Shown in figures.
     path : str
@@ -53,16 +310,17 @@ class StudyRun:
 
     key: str
     run: Run
-    backend: str
+    model: str
     label: str = ""
     path: str = ""
 
     @property
     def steps(self) -> float:
         """Plant and controller evaluations the run costs at most (it stops at a failure), weighted by
-        the backend's cost per evaluation: the estimate that orders the runs and gives the ETA."""
+        the cost of a step run from Python: the estimate that orders the runs and gives the ETA."""
         periods = self.run.duration / self.run.dt
-        return periods * (2.0 + 4.0 * self.run.substeps) * (PER_STEP_COST if ON in self.backend else 1.0)
+        per_step = ON in self.model or self.run.observer is not None
+        return periods * (2.0 + 4.0 * self.run.substeps) * (PER_STEP_COST if per_step else 1.0)
 
 
 @dataclass(frozen=True)
@@ -74,66 +332,46 @@ class RunResult:
     seconds: float
 
 
-def make_backend(name: str, model: str, build_dir: Path):
-    """The `name` backend of `model`: ``"c"`` runs whole runs in C (`WholeRunBackend`), ``"numpy"``
-    the generated NumPy code; for ``a-on-b`` the controllers of a on the plant of b (`MixedBackend`,
-    per step: the whole-run C holds one model's code)."""
-    if name not in BACKENDS:
-        raise ValueError(f"backend '{name}': expected one of {', '.join(BACKENDS)}")
-    if ON in model:
-        controllers, plant = model.split(ON)
-        per_step = (lambda m: CBackend(m, Path(build_dir))) if name == "c" else NumpyBackend
-        return MixedBackend(per_step(plant), per_step(controllers))
-    return WholeRunBackend(model, Path(build_dir)) if name == "c" else NumpyBackend(model)
+@dataclass(frozen=True)
+class _RunTask:
+    """What a worker needs for one `BatchRun`."""
+
+    study: BatchRun
+    backend: str
+    build_dir: Path
+    log_dir: Path
+    limits: Limits
 
 
-# One process's backends, built at its first run of each (a worker's, or the parent's with one worker).
-_WORKER: dict = {"backends": {}}
-
-
-def _init_worker(backend: str, build_dir: Path, log_dir: Path, limits: Limits):
-    _WORKER.update(backend=backend, build_dir=build_dir, log_dir=log_dir, limits=limits, backends={})
-
-
-def _simulate(study: StudyRun) -> tuple[str, RunResult]:
-    backends = _WORKER["backends"]
-    if study.backend not in backends:
-        backends[study.backend] = make_backend(_WORKER["backend"], study.backend, _WORKER["build_dir"])
-    engine = backends[study.backend]
+def simulate_run(task: _RunTask) -> RunResult:
+    """Simulate one run on its process's backend, summarise it, save its log if asked."""
+    backend = cached_backend(task.backend, task.study.model, task.build_dir)
     start = time.perf_counter()
-    log = simulate(study.run, engine)
-    outcome = run_outcome(study.run, log, engine.xdot, _WORKER["limits"])
-    if study.path:
-        log.save(Path(_WORKER["log_dir"]) / f"{study.path}.npz")
-    return study.key, RunResult(log, outcome, time.perf_counter() - start)
-
-
-def default_workers() -> int:
-    """The cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:   # not on Linux
-        return max(1, os.cpu_count() or 1)
+    log = simulate(task.study.run, backend)
+    outcome = run_outcome(task.study.run, log, backend.xdot, task.limits)
+    if task.study.path:
+        log.save(Path(task.log_dir) / f"{task.study.path}.npz")
+    return RunResult(log, outcome, time.perf_counter() - start)
 
 
 class Progress:
     """One line per finished run: count, its outcome, runs per second and the estimated time left.
 
-    The ETA scales the time so far by the estimated cost (`StudyRun.steps`) still to run; runs that
+    The ETA scales the time so far by the estimated cost (`BatchRun.steps`) still to run; runs that
     fail early make it pessimistic.
     """
 
-    def __init__(self, runs: list[StudyRun], stream=sys.stderr, what: str = "runs"):
+    def __init__(self, runs: list[BatchRun], stream=sys.stderr, what: str = "runs"):
         self.total_steps = sum(study.steps for study in runs) or 1.0
         self.total, self.done, self.done_steps = len(runs), 0, 0.0
         self.stream, self.what, self.start = stream, what, time.perf_counter()
 
-    def add(self, runs: list[StudyRun]) -> None:
-        """Runs that became known while the campaign ran."""
+    def add(self, runs: list[BatchRun]) -> None:
+        """Runs that became known while the batch ran."""
         self.total += len(runs)
         self.total_steps += sum(study.steps for study in runs)
 
-    def update(self, study: StudyRun, result: RunResult) -> None:
+    def update(self, study: BatchRun, result: RunResult) -> None:
         self.done += 1
         self.done_steps += study.steps
         if self.stream is None:
@@ -146,120 +384,61 @@ class Progress:
               file=self.stream, flush=True)
 
 
-@dataclass(frozen=True)
-class Job:
-    """Work on finished runs done on the campaign's processes (a figure): ``function(make(results))``,
-    started as soon as every run of `needs` has finished."""
-
-    needs: tuple[str, ...]
-    make: Callable[[dict], object]
-    function: Callable[[object], object]
-
-
-def run_campaign(runs: list[StudyRun], backend: str, build_dir: Path, log_dir: Path, limits: Limits | None = None,
-                 workers: int | None = None, progress=sys.stderr, follow_up=None,
-                 jobs: list[Job] = ()) -> dict[str, RunResult]:
-    """Simulate `runs` on `workers` processes (default: every core); key -> result.
-
-    Runs start longest first; a follow-up joins them in that order; a job starts before any run once
-    its runs have finished, so that the processes stay busy to the end.
+def run_batch(runs: list[BatchRun], backend: str = "c", build_dir: Path = DEFAULT_BUILD_DIR,
+              log_dir: Path = Path("build"), limits: Limits | None = None, workers: int | None = None,
+              client=None, progress=sys.stderr,
+              follow_up: Callable[[BatchRun, RunResult], list[BatchRun]] | None = None,
+              jobs: Iterable[Job] = ()) -> dict[str, RunResult]:
+    """Simulate `runs` on the backend `backend` (`map_tasks`); key -> result.
 
     Parameters
     ----------
-    runs : list of StudyRun
+    runs : list of BatchRun
         Keys must be unique.
-    backend : {"c", "numpy"}
+    backend : {"c", "c-step", "numpy"}
     build_dir : Path
-        Where the C backend's libraries are compiled (once, here, before the workers start).
+        Where the C backends' libraries are compiled (once, here, before the workers start).
     log_dir : Path
-        Logs are saved as ``<log_dir>/<path>.npz`` (those with a `StudyRun.path`).
+        Logs are saved as ``<log_dir>/<path>.npz`` (those with a `BatchRun.path`).
     limits : Limits, optional
         The outcome's flags (default: none).
     workers : int, optional
-        1 runs everything in this process.
+        Processes (default: every core); 1 runs everything in this process.
+    client : distributed.Client, optional
+        Run on this dask cluster instead.
     progress : text stream or None
         Where the progress lines go.
     follow_up : callable, optional
-        ``follow_up(study, result) -> list of StudyRun``: runs that depend on a run's result (a rerun
-        of a failed run under another criterion), started as soon as it is known.
-    jobs : list of Job
-        Done once their runs have finished; their results are not kept (an exception is raised here).
+        ``follow_up(run, result) -> list of BatchRun``: runs that depend on a run's result.
+    jobs : iterable of Job
+        Done once their runs have finished (figures).
 
     Returns
     -------
     dict of str to RunResult
-        In the order of `runs`, then the follow-ups in the order of the runs they follow (and, for
-        one run, as `follow_up` returned them): the same for any number of workers.
+        In the order of `runs`, then the follow-ups after the runs they follow: the same for any
+        number of workers.
     """
-    limits = Limits() if limits is None else limits
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise ValueError(f"workers {workers!r}: expected an integer >= 1")
+    check_backend(backend)
     _check_unique([study.key for study in runs])
-    for name in sorted({part for study in runs for part in study.backend.split(ON)}):
-        make_backend(backend, name, build_dir)   # compiles the C once, before any worker loads it
-    queue = sorted(runs, key=lambda study: -study.steps)
-    meter = Progress(queue, progress)
-    results, children, known = {}, {}, {study.key for study in runs}
-    waiting = list(jobs)
+    limits = Limits() if limits is None else limits
+    build_dir, log_dir = Path(build_dir).resolve(), Path(log_dir)
+    for model in sorted({part for study in runs for part in study.model.split(ON)}):
+        make_backend(backend, model, build_dir)   # compiles the C once, before any worker loads it
+    meter = Progress(runs, progress)
 
-    def finished(study, result):
-        results[study.key] = result
-        meter.update(study, result)
-        extra = list(follow_up(study, result)) if follow_up is not None else []
-        _check_unique([child.key for child in extra] + sorted(known & {child.key for child in extra}))
-        known.update(child.key for child in extra)
-        children[study.key] = [child.key for child in extra]
+    def task(study: BatchRun) -> _RunTask:
+        return _RunTask(study, backend, build_dir, log_dir, limits)
+
+    def done(key, item, result):
+        meter.update(item.study, result)
+
+    def more(key, item, result):
+        extra = list(follow_up(item.study, result)) if follow_up is not None else []
         meter.add(extra)
-        for child in extra:   # in the queue by length, after runs of the same length
-            queue.insert(next((i for i, other in enumerate(queue) if other.steps < child.steps), len(queue)), child)
+        return {study.key: task(study) for study in extra}
 
-    def ready_jobs():
-        ready = [job for job in waiting if all(key in results for key in job.needs)]
-        for job in ready:
-            waiting.remove(job)
-        return ready
-
-    if workers == 1:
-        _init_worker(backend, build_dir, log_dir, limits)
-        while queue:
-            study = queue.pop(0)
-            finished(study, _simulate(study)[1])
-            for job in ready_jobs():
-                job.function(job.make(results))
-    else:
-        with concurrent.futures.ProcessPoolExecutor(workers, initializer=_init_worker,
-                                                    initargs=(backend, build_dir, log_dir, limits)) as pool:
-            busy, started = {}, []
-            while queue or busy or started:
-                started += ready_jobs()
-                while len(busy) < workers and (started or queue):
-                    if started:
-                        job = started.pop(0)
-                        busy[pool.submit(job.function, job.make(results))] = job
-                    else:
-                        study = queue.pop(0)
-                        busy[pool.submit(_simulate, study)] = study
-                if not busy:
-                    break
-                done, _ = concurrent.futures.wait(busy, return_when=concurrent.futures.FIRST_COMPLETED)
-                for future in sorted(done, key=lambda f: str(getattr(busy[f], "key", ""))):
-                    item = busy.pop(future)
-                    if isinstance(item, StudyRun):
-                        finished(item, future.result()[1])
-                    else:
-                        future.result()
-    if waiting:
-        missing = sorted({key for job in waiting for key in job.needs} - set(results))
-        raise ValueError(f"jobs need runs that are not in the campaign: {', '.join(missing)}")
-    keys = [study.key for study in runs]
-    index = 0
-    while index < len(keys):
-        keys += children.get(keys[index], [])
-        index += 1
-    return {key: results[key] for key in keys}
-
-
-def _check_unique(keys: list[str]) -> None:
-    if len(set(keys)) != len(keys):
-        raise ValueError(f"run keys must be unique; repeated: {sorted({k for k in keys if keys.count(k) > 1})}")
+    results = map_tasks(simulate_run, {study.key: task(study) for study in runs}, cost=lambda t: t.study.steps,
+                        workers=workers, client=client, on_done=done, follow_up=more, jobs=jobs,
+                        key_prefix="twip-run")
+    return results

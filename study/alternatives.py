@@ -158,7 +158,7 @@ def rate_reruns(studies, control) -> list:
         gains = np.array(study.run.gains, dtype=float)
         gains[Gain.dt] = 1.0 / rate
         out.append(study_run(model, f"alt/{rate:g} Hz/{key}", dataclasses.replace(study.run, gains=gains),
-                             study.backend, study.label))
+                             study.model, study.label))
     return out
 
 
@@ -199,8 +199,8 @@ def follow_ups(study, result) -> list:
         gains = np.array(study.run.gains, dtype=float)
         gains[Gain.torque_limit] = math.inf
         out.append(study_run(model, f"alt/{NO_LIMIT}/{key}", dataclasses.replace(study.run, gains=gains),
-                             study.backend, study.label))
+                             study.model, study.label))
     if result.outcome.failed:
         out.append(study_run(model, f"alt/{FORMER_FALL}/{key}",
-                             dataclasses.replace(study.run, failure=FORMER_FAILURE), study.backend, study.label))
+                             dataclasses.replace(study.run, failure=FORMER_FAILURE), study.model, study.label))
     return out

@@ -1,6 +1,6 @@
 """Figures 5-8, 10-12 and A2-A3 from the study's logs, in the paper's panel order (headless).
 
-`figure_jobs` lists one model's figures as jobs of the campaign (`campaign.Job`): each starts on a
+`figure_jobs` lists one model's figures as jobs of the batch (`twip.simulation.batch.Job`): each starts on a
 worker as soon as the runs it draws have finished, and `render` draws it there.
 """
 
@@ -84,7 +84,7 @@ def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Pa
 
 
 def figure_jobs(keys, model: str, out_dir: Path) -> list[Job]:
-    """The figures of one model's study as campaign jobs: each needs the runs it draws (campaign keys
+    """The figures of one model's study as batch jobs: each needs the runs it draws (batch keys
     ``<model>/<group>/<name>`` among `keys`) and renders (path, title, {label: log}, panels)."""
     def group(name, keep=lambda label: True):
         prefix = f"{model}/{name}/"

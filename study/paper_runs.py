@@ -8,7 +8,7 @@ not matter (the noise floor of every comparison is the spread between a run and 
 Keys name a run within its model (``fig5/case1``, ``circle/2S-B``, ``twin/fig7/2-SMC``);
 `study_run` prefixes the model (``derived/circle/2S-B``). The logs of the paper's runs are saved at
 ``<model>/runs/<key>.npz`` (the others' outcomes are in the study's runs.csv: saving every log would
-cost a tenth of the campaign).
+cost a tenth of the batch).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ..params.control import ControlSettings
 from ..params.names import TABLE_5, Gain, controller_function
 from ..params.scenarios import Scenarios
 from ..simulation import Run
-from ..simulation.batch import StudyRun
+from ..simulation.batch import BatchRun
 from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
 
 TRAJECTORIES = ("circle", "trifolium", "hexagon")
@@ -30,15 +30,15 @@ COMBINATIONS = tuple(TABLE_5)
 
 
 def study_run(model: str, key: str, run: Run, backend: str | None = None, label: str = "",
-              save: bool = False) -> StudyRun:
-    """A run of `model`'s study: campaign key ``<model>/<key>``; with `save` its log goes to
+              save: bool = False) -> BatchRun:
+    """A run of `model`'s study: batch key ``<model>/<key>``; with `save` its log goes to
     ``<model>/runs/<key>.npz``; `backend` defaults to the model itself (its plant and its controllers)."""
-    return StudyRun(f"{model}/{key}", run, backend or model, label or key.rsplit("/", 1)[-1],
+    return BatchRun(f"{model}/{key}", run, backend or model, label or key.rsplit("/", 1)[-1],
                     f"{model}/runs/{key}" if save else "")
 
 
-def model_key(study: StudyRun) -> tuple[str, str]:
-    """(model, key within the model) of a campaign key."""
+def model_key(study: BatchRun) -> tuple[str, str]:
+    """(model, key within the model) of a batch key."""
     model, key = study.key.split("/", 1)
     return model, key
 
@@ -93,13 +93,13 @@ def _trajectory_runs(model, params, control, scenarios):
             for name, trajectory in scenarios.trajectories.items() for combination in TABLE_5]
 
 
-def paper_runs(model: str, params: PhysicalParams, control: ControlSettings, scenarios: Scenarios) -> list[StudyRun]:
+def paper_runs(model: str, params: PhysicalParams, control: ControlSettings, scenarios: Scenarios) -> list[BatchRun]:
     """Every run of the paper's study for one model, each saving its log."""
     runs = _inner_study(model, params, control, scenarios) + _trajectory_runs(model, params, control, scenarios)
     return [dataclasses.replace(study, path=f"{model}/runs/{model_key(study)[1]}") for study in runs]
 
 
-def twin(study: StudyRun) -> StudyRun:
+def twin(study: BatchRun) -> BatchRun:
     """The run with a change that should not matter, keyed ``<model>/twin/<key>``: a mass step half a
     control period later (the plant takes it at the next control instant, one period later), else
     the plant integrated in twice as many RK4 steps."""
@@ -110,7 +110,7 @@ def twin(study: StudyRun) -> StudyRun:
     else:
         changed = dataclasses.replace(run, substeps=2 * run.substeps)
     model, key = model_key(study)
-    return study_run(model, f"twin/{key}", changed, study.backend, study.label)
+    return study_run(model, f"twin/{key}", changed, study.model, study.label)
 
 
 def _gain_index(name: str) -> int:

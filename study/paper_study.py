@@ -7,7 +7,7 @@ per run: its outcome, `twip.simulation.evaluation.outcome.Outcome.row`), and per
 
 The runs: the paper's for each model (`paper_runs`) and their twins; for the derived model also the
 probes (`probe_runs`: PID forms, control rate, robustness) and the reruns under other settings
-(`alternatives`). The campaign (`campaign.run_campaign`) runs them, and draws the figures, on every
+(`alternatives`). The batch service (`twip.simulation.batch.run_batch`) runs them, and draws the figures, on every
 core; its results, and so every output but the report's line with the wall time, are the same for
 any number of workers.
 """
@@ -22,7 +22,7 @@ from ..atomic import write_text
 from ..params import PhysicalParams
 from ..params.control import ControlSettings
 from ..params.scenarios import Scenarios
-from ..simulation.batch import BACKENDS, default_workers, run_campaign
+from ..simulation.batch import check_backend, default_workers, run_batch
 from ..simulation.evaluation.outcome import Limits
 from . import paper_report
 from .alternatives import alternative_runs, alternatives, follow_ups, rate_reruns
@@ -107,20 +107,19 @@ def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios:
         The model variants, each plant and controllers' model at once.
     progress : text stream or None
     workers : int, optional
-        Processes for the campaign and the figures (default: every core).
+        Processes for the runs and the figures (default: every core).
     figures : bool
-        Draw the figures (drawn as their runs finish, on the campaign's processes).
+        Draw the figures (drawn as their runs finish, on the same processes).
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend '{backend}': expected one of {', '.join(BACKENDS)}")
+    check_backend(backend)
     out_dir = Path(out_dir)
     workers = default_workers() if workers is None else workers
     start = time.perf_counter()
     runs = study_plan(params, control, scenarios, models)
     keys = [study.key for study in runs]
     jobs = [job for model in models for job in figure_jobs(keys, model, out_dir / model)] if figures else []
-    results = run_campaign(runs, backend, out_dir / "host", out_dir, Limits.from_scenarios(scenarios), workers,
-                           progress, follow_up=follow_ups, jobs=jobs)
+    results = run_batch(runs, backend, out_dir / "host", out_dir, Limits.from_scenarios(scenarios), workers=workers,
+                        progress=progress, follow_up=follow_ups, jobs=jobs)
 
     rules = paper_rules(scenarios.mass_step_time)
     verdicts = {model: _judge(rules, results, model) for model in models}
@@ -139,6 +138,6 @@ def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios:
                                    models=tuple(models), results=results, rules=rules + robust_rules,
                                    verdicts=verdicts, robust=robust, dependence=dependence,
                                    combinations=COMBINATIONS)
-    campaign = paper_report.campaign_line(len(results), workers, time.perf_counter() - start)
-    write_text(out_dir / "report.md", paper_report.report(context, rows, campaign))
+    batch = paper_report.batch_line(len(results), workers, time.perf_counter() - start)
+    write_text(out_dir / "report.md", paper_report.report(context, rows, batch))
     return out_dir / "report.md"

@@ -59,7 +59,7 @@ def _write(tmp_path, text: str, name: str = "campaign.toml"):
 @pytest.fixture
 def engine(host_build):
     """The generated C, compiled once per session (`host_build`)."""
-    return SimulationEngine("whole", host_build)
+    return SimulationEngine("c", host_build)
 
 
 @pytest.fixture(scope="module")

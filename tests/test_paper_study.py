@@ -1,5 +1,5 @@
 """The paper study: `make paper` end to end on shortened scenarios, each verdict rule against inputs
-where its claim is false or below the noise floor, and the campaign's independence of its workers."""
+where its claim is false or below the noise floor, and the batch's independence of its workers."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from twip.params.control import load_control
 from twip.params.names import Diagnostic, State
 from twip.params.scenarios import load_scenarios
 from twip.simulation import NumpyBackend, RunLog, simulate
-from twip.simulation.batch import RunResult, StudyRun, run_campaign
+from twip.simulation.batch import BatchRun, RunResult, run_batch
 from twip.simulation.evaluation.outcome import SIGNAL_KPIS, SIGNALS, Outcome
 from twip.simulation.loop.closed_loop import Saturation
 from twip.simulation.scenarios.scenario_runs import trajectory_run
@@ -83,7 +83,7 @@ class TestMakePaper:
                         "## The printed 2-RASMC and the control rate", "## What the paper's conclusions depend on",
                         "## KPIs in both frames", "## Table 7", "## Limits per run"):
             assert heading in text
-        assert re.search(r"^Campaign: \d+ runs on \d+ worker process\(es\), wall time [\d.]+ s\.$", text, re.M)
+        assert re.search(r"^Runs: \d+ on \d+ worker process\(es\), wall time [\d.]+ s\.$", text, re.M)
         verdict_lines = [line for line in text.splitlines() if line.startswith("- **")]
         statuses = {re.match(r"- \*\*(.+?)\*\*", line).group(1) for line in verdict_lines}
         assert statuses <= set(STATUSES)
@@ -114,7 +114,7 @@ class TestMakePaper:
             run_paper_study(load_params(), load_control(), scenarios, out, models=("derived",), progress=None,
                             workers=workers, figures=False)
             outputs.append({name: (out / name).read_text() for name in ("report.md", "runs.csv", "table7.csv")})
-        campaign = re.compile(r"^Campaign: .*$", re.M)
+        campaign = re.compile(r"^Runs: .*$", re.M)
         assert campaign.sub("", outputs[0].pop("report.md")) == campaign.sub("", outputs[1].pop("report.md"))
         assert outputs[0] == outputs[1]
 
@@ -322,17 +322,17 @@ def test_every_rule_is_judged_false_somewhere(robustness):
                                                    if test == "test_robustness_rules"}
 
 
-# --- the campaign --------------------------------------------------------------------------------
+# --- the batch -----------------------------------------------------------------------------------
 
 def _tiny_runs():
     params, control, scenarios = load_params(), load_control(), load_scenarios()
-    runs = [StudyRun(f"derived/inner/{case}", inner_run("control_rasmc_direct", control.vector(sliding=sliding),
+    runs = [BatchRun(f"derived/inner/{case}", inner_run("control_rasmc_direct", control.vector(sliding=sliding),
                                                          params, scenarios, 0.04), "derived")
             for case, sliding in (("case1", scenarios.cases["case1"]), ("case2", None))]
-    runs.append(StudyRun("derived/circle/2S-B", trajectory_run(scenarios.trajectories["circle"], "control_2s_b",
+    runs.append(BatchRun("derived/circle/2S-B", trajectory_run(scenarios.trajectories["circle"], "control_2s_b",
                                                                control.vector(), params, scenarios, 0.04),
                          "derived"))
-    runs.append(StudyRun("derived/mixed/2S-B", runs[-1].run, "paper-on-derived"))
+    runs.append(BatchRun("derived/mixed/2S-B", runs[-1].run, "paper-on-derived"))
     return runs
 
 
@@ -343,12 +343,12 @@ def _follow(study, result):
     return [dataclasses.replace(study, key=f"again/{study.key}", run=dataclasses.replace(study.run, substeps=2))]
 
 
-def test_campaign_is_the_same_for_one_or_two_workers(tmp_path):
+def test_batch_is_the_same_for_one_or_two_workers(tmp_path):
     """Logs, outcomes and their order do not depend on the number of workers (the report is made
     from them alone)."""
     runs = _tiny_runs()
-    one = run_campaign(runs, "numpy", tmp_path, tmp_path, workers=1, progress=None, follow_up=_follow)
-    two = run_campaign(runs, "numpy", tmp_path, tmp_path, workers=2, progress=None, follow_up=_follow)
+    one = run_batch(runs, "numpy", tmp_path, tmp_path, workers=1, progress=None, follow_up=_follow)
+    two = run_batch(runs, "numpy", tmp_path, tmp_path, workers=2, progress=None, follow_up=_follow)
     assert list(one) == list(two) == [r.key for r in runs] + [f"again/{r.key}" for r in runs]
     for key in one:
         a, b = one[key], two[key]
@@ -357,10 +357,10 @@ def test_campaign_is_the_same_for_one_or_two_workers(tmp_path):
         assert repr(a.outcome.row()) == repr(b.outcome.row()), key   # repr: NaN entries compare equal
 
 
-def test_campaign_refuses_repeated_keys(tmp_path):
+def test_batch_refuses_repeated_keys(tmp_path):
     runs = _tiny_runs()
     with pytest.raises(ValueError, match="unique"):
-        run_campaign(runs + runs[:1], "numpy", tmp_path, tmp_path, workers=1, progress=None)
+        run_batch(runs + runs[:1], "numpy", tmp_path, tmp_path, workers=1, progress=None)
 
 
 # --- what the alternatives take as unchanged ------------------------------------------------------
@@ -387,7 +387,7 @@ def test_runs_that_never_reach_the_limit_are_the_same_without_it():
 
 @pytest.mark.parametrize("name", ["circle", "hexagon"])   # a curve with a vectorised table, a path without
 def test_trajectory_reference_pickles_as_the_trajectory_s(name):
-    """The campaign's picklable reference gives the trajectory's values, and its vectorised table
+    """The batch's picklable reference gives the trajectory's values, and its vectorised table
     where the trajectory has one (what the whole-run backend samples)."""
     trajectory = load_scenarios().trajectories[name]
     plain, ours = reference(trajectory), pickle.loads(pickle.dumps(TrajectoryReference(trajectory)))

@@ -39,10 +39,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,9 +51,9 @@ from ..atomic import atomic_path
 from ..params.control import LQR_GAIN_KEYS
 from ..params.names import ControllerState, Diagnostic, Gain, Reference, State
 from ..simulation import Run, simulate
+from ..simulation.batch import cached_backend, map_tasks
 from ..simulation.loop.backends import generated_module
 from ..simulation.loop.closed_loop import rk4
-from ..simulation.loop.whole_run import WholeRunBackend
 from ..simulation.scenarios.scenario_runs import constant_reference, simulation_settings, trajectory_run
 from .check import Check
 from .inner_loop import JACOBIAN_STEP
@@ -264,14 +262,15 @@ class SampledRegion:
         return self.estimates[-1]
 
 
-def _run_controller(inputs, controller: str, parts: list[tuple[Family, np.ndarray]],
-                    durations: dict, build_dir: Path) -> tuple[list[list[str]], float]:
-    """One batch: every family of `parts` for `controller`; the labels per family and the seconds.
-    (A module-level function, so that a process pool can run it.)"""
+def _run_controller(task: tuple) -> tuple[list[list[str]], float]:
+    """One task: every family of `parts` for `controller`, `task` = (inputs, controller, parts,
+    durations, build_dir); the labels per family and the seconds. (A module-level function, so that
+    a worker process can run it.)"""
+    inputs, controller, parts, durations, build_dir = task
     began = time.perf_counter()
     run = _template(inputs, parts[0][0], controller, durations)
     x0 = np.concatenate([initial_states(run, drawn) for _, drawn in parts])
-    labels = outcomes(run, simulate_samples(run, x0, WholeRunBackend("derived", build_dir)), parts[0][0].loop)
+    labels = outcomes(run, simulate_samples(run, x0, cached_backend("c", "derived", build_dir)), parts[0][0].loop)
     split = np.cumsum([len(drawn) for _, drawn in parts])[:-1]
     return [list(chunk) for chunk in np.split(np.array(labels, dtype=object), split)], time.perf_counter() - began
 
@@ -301,7 +300,7 @@ def sampled_regions(inputs, samples: int = SAMPLES, seed: int = SEED, say: Calla
     tasks = {controller: [(f, drawn[f.name]) for f in chosen if controller in f.controllers]
              for controller in FULL + INNER if controller in controllers}   # the longest batches first
     total = sum(samples * len(parts) for parts in tasks.values())
-    start, done, results = time.perf_counter(), 0, {}
+    start, done = time.perf_counter(), 0
 
     def report(controller, labels):
         nonlocal done
@@ -311,17 +310,9 @@ def sampled_regions(inputs, samples: int = SAMPLES, seed: int = SEED, say: Calla
             say(f"verify: region of attraction {done}/{total} samples ({controller}: "
                 f"{sum(chunk.count('converged') for chunk in labels)} converged; {rate:.0f} samples/s)")
 
-    if workers == 1:
-        for controller, parts in tasks.items():
-            results[controller] = _run_controller(inputs, controller, parts, durations, build_dir)
-            report(controller, results[controller][0])
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
-            futures = {pool.submit(_run_controller, inputs, controller, parts, durations, build_dir): controller
-                       for controller, parts in tasks.items()}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                report(futures[future], results[futures[future]][0])
+    results = map_tasks(_run_controller, {controller: (inputs, controller, parts, durations, build_dir)
+                                          for controller, parts in tasks.items()},
+                        workers=workers, on_done=lambda controller, task, result: report(controller, result[0]))
     out = {}
     for family in chosen:
         for controller in (c for c in family.controllers if c in tasks):

@@ -20,8 +20,8 @@ from ..params import PhysicalParams
 from ..params.control import ControlSettings
 from ..params.names import GAIN_NAMES, Gain, controller_function
 from ..params.scenarios import Scenarios
-from ..simulation import CBackend, NumpyBackend, Run, RunLog, simulate
-from ..simulation.loop.backends import MixedBackend
+from ..simulation import Run, RunLog, simulate
+from ..simulation.batch import DEFAULT_BUILD_DIR, make_backend
 from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
 
 
@@ -68,11 +68,11 @@ class VerifyRun:
 
 
 def backends(kind: str, build_dir: Path | None) -> dict[str, object]:
-    """Backend per nominal model (``derived``, ``paper`` on the derived plant)."""
-    def make(model):
-        return CBackend(model, build_dir) if kind == "c" else NumpyBackend(model)
-    derived = make("derived")
-    return {"derived": derived, "paper": MixedBackend(derived, make("paper"))}
+    """Backend per nominal model (``derived``, ``paper`` on the derived plant), of the `BACKENDS` name
+    `kind`."""
+    build_dir = DEFAULT_BUILD_DIR if build_dir is None else build_dir
+    return {"derived": make_backend(kind, "derived", build_dir),
+            "paper": make_backend(kind, "paper-on-derived", build_dir)}
 
 
 INNER_CONTROLLERS = {"stw": "control_stw_direct", "rasmc": "control_rasmc_direct"}

@@ -99,6 +99,11 @@ class WholeRunBackend:
     def controller(self, name: str):
         return self._per_step.controller(name)
 
+    def estimators(self):
+        """The generated estimator steps in C (`CBackend.estimators`), for the runs with an observer
+        that this backend steps from Python."""
+        return self._per_step.estimators()
+
     def whole_run(self, run: Run) -> RunLog:
         """`run` in one C call; the log of the per-step `twip.simulation.simulate`."""
         dt = run.dt
