@@ -16,18 +16,15 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pyarrow as pa
+from scipy.special import stdtr
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow as pa  # noqa: E402
-from scipy.special import stdtr  # noqa: E402
-
-from ..atomic import atomic_path, write_text  # noqa: E402
-from ..simulation.evaluation.outcome import failure_kind  # noqa: E402
-from .spec import Campaign  # noqa: E402
-from .table import columns  # noqa: E402
+from ..atomic import write_text
+from ..figures import save, subplots
+from ..simulation.evaluation.outcome import failure_kind
+from .spec import Campaign
+from .table import columns
 
 #: The normal quantile of a two-sided 95 % interval.
 Z_95 = 1.959963984540054
@@ -118,14 +115,11 @@ def _fmt(value: float, digits: int = 3) -> str:
 
 
 def _save(figure, path: Path) -> Path:
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=110)
-    plt.close(figure)
-    return path
+    return save(figure, path, dpi=110)
 
 
 def _success_figure(rates: list[tuple[str, float, float, float]], path: Path) -> Path:
-    figure, axes = plt.subplots(figsize=(max(4.0, 0.9 * len(rates) + 2), 3.2))
+    figure, axes = subplots(figsize=(max(4.0, 0.9 * len(rates) + 2), 3.2))
     x = np.arange(len(rates))
     rate = np.array([r[1] for r in rates])
     low, high = np.array([r[2] for r in rates]), np.array([r[3] for r in rates])
@@ -141,7 +135,7 @@ def _success_figure(rates: list[tuple[str, float, float, float]], path: Path) ->
 def _kpi_figure(data: dict, labels: list[str], groups: list[np.ndarray], path: Path) -> Path:
     shown = [name for name in KPIS if name in data]
     cols, lines = 4, math.ceil(len(shown) / 4)
-    figure, axes = plt.subplots(lines, cols, figsize=(3.2 * cols, 2.8 * lines), squeeze=False)
+    figure, axes = subplots(lines, cols, figsize=(3.2 * cols, 2.8 * lines), squeeze=False)
     for ax, name in zip(axes.flat, shown):
         values = [v[np.isfinite(v)] for v in (_values(data, name, rows) for rows in groups)]
         ax.boxplot([v if v.size else [np.nan] for v in values], showfliers=True)
@@ -166,7 +160,7 @@ def _bins(x: np.ndarray, group: int, grid: bool) -> np.ndarray:
 
 def _drivers_figure(data: dict, inputs: list[str], grids: list[str], labels: list[str], groups: list[np.ndarray],
                     path: Path) -> Path:
-    figure, axes = plt.subplots(1, len(inputs), figsize=(3.6 * len(inputs), 3.0), squeeze=False)
+    figure, axes = subplots(1, len(inputs), figsize=(3.6 * len(inputs), 3.0), squeeze=False)
     for ax, name in zip(axes.flat, inputs):
         edges = _bins(_values(data, name, np.arange(len(data[name]))), min(len(rows) for rows in groups),
                       name in grids)

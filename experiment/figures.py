@@ -9,15 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..atomic import atomic_path  # noqa: E402
-from ..simulation import RunLog  # noqa: E402
-from ..simulation.evaluation.kpi import world_position_errors  # noqa: E402
+from ..figures import save, subplots
+from ..simulation import RunLog
+from ..simulation.evaluation.kpi import world_position_errors
 
 #: Fig. 15's panels, in order: (letter, title).
 PANELS = (("a", "tilt angle"), ("b", "v tracking"), ("c", "omega tracking"), ("d", "omega tracking error"),
@@ -28,12 +24,7 @@ _ESTIMATE = dict(lw=0.6, alpha=0.6)
 
 
 def _save(figure, path: Path) -> Path:
-    try:
-        with atomic_path(path) as temporary:
-            figure.savefig(temporary, dpi=90)
-    finally:
-        plt.close(figure)
-    return Path(path)
+    return save(figure, path, dpi=90)
 
 
 def _wrap(angle):
@@ -120,7 +111,7 @@ def fig15(path: Path, log: RunLog, title: str, estimate: bool = True) -> Path:
     -------
     Path
     """
-    figure, axes = plt.subplots(4, 3, figsize=(15, 13))
+    figure, axes = subplots(4, 3, figsize=(15, 13))
     for axis, (letter, panel) in zip(axes.flat, PANELS):
         _draw(axis, letter, log, estimate and log.estimate is not None)
         axis.set_title(f"({letter}) {panel}")
@@ -143,7 +134,7 @@ def r_hat_figure(path: Path, runs: dict[str, RunLog], title: str) -> Path:
         Remedy -> its run.
     title : str
     """
-    figure, axes = plt.subplots(1, 3, figsize=(15, 4))
+    figure, axes = subplots(1, 3, figsize=(15, 4))
     for remedy, log in runs.items():
         axes[0].plot(log.time, log.column("r_hat1"), label=remedy)
         axes[1].plot(log.time, log.column("r_hat2"), label=remedy)

@@ -8,15 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..atomic import atomic_path  # noqa: E402
-from ..simulation import RunLog  # noqa: E402
-from ..simulation.batch import Job  # noqa: E402
-from ..simulation.evaluation.outcome import failure_kind  # noqa: E402
+from ..figures import save, subplots
+from ..simulation import RunLog
+from ..simulation.batch import Job
+from ..simulation.evaluation.outcome import failure_kind
 
 #: Panels of each figure: (panel title, logged column, y label). "path" draws the x-y plane.
 INNER_PANELS = {
@@ -42,11 +37,7 @@ TRAJECTORY_FIGURES = {"circle": "fig10", "trifolium": "fig11", "hexagon": "fig12
 
 
 def _save(figure, path: Path):
-    try:
-        with atomic_path(path) as temporary:
-            figure.savefig(temporary, dpi=90)
-    finally:
-        plt.close(figure)
+    save(figure, path, dpi=90)
 
 
 def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Path:
@@ -54,7 +45,7 @@ def panels_figure(path: Path, title: str, runs: dict[str, RunLog], panels) -> Pa
     saying which and when)."""
     columns = 3
     rows = -(-len(panels) // columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(5 * columns, 3.2 * rows), squeeze=False)
+    figure, axes = subplots(rows, columns, figsize=(5 * columns, 3.2 * rows), squeeze=False)
     for axis, (panel, column, ylabel) in zip(axes.flat, panels):
         for label, log in runs.items():
             name = label + (f" ({failure_kind(log.failure)} at {log.failed_at:.3g} s)" if log.failed else "")

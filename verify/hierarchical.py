@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import null_space
 
+from ..figures import save, subplots
 from ..params.names import State
 from ..simulation.loop.backends import generated_module
 from .check import Check, fmt
@@ -148,18 +149,13 @@ def stability_map(model: str, p, alphas, c_2s, c_3s) -> np.ndarray:
 def plot_map(inputs, path, model: str = "derived") -> None:
     """Two slices of the map through the configured point: (alpha, c_3) at its c_2, and (c_2, c_3)
     at its alpha; stable region shaded, psi(0) = 0 drawn, the configured point marked."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..atomic import atomic_path
 
     s = inputs.control.gains["sliding"]
     p = inputs.params.vector()
     alphas, c_2s, c_3s = np.linspace(0.25, 14, 56), np.linspace(0.05, 3, 40), np.linspace(0.1, 12, 48)
     g_2, g_3 = input_gains(model, p, 0.0)
     crossing = float(-g_3[0] / g_2[0])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axes = subplots(1, 2, figsize=(10, 4))
     slices = ((alphas, c_3s, stability_map(model, p, alphas, [s["c_2"]], c_3s)[:, 0, :], "alpha", s["alpha"]),
               (c_2s, c_3s, stability_map(model, p, [s["alpha"]], c_2s, c_3s)[0], "c_2", s["c_2"]))
     for ax, (xs, ys, worst, label, here) in zip(axes, slices):
@@ -174,6 +170,4 @@ def plot_map(inputs, path, model: str = "derived") -> None:
     axes[0].set_title(f"zero dynamics at c_2 = {s['c_2']:g} (green: stable)")
     axes[1].set_title(f"zero dynamics at alpha = {s['alpha']:g} (green: stable)")
     fig.tight_layout()
-    with atomic_path(path) as temporary:
-        fig.savefig(temporary, dpi=110)
-    plt.close(fig)
+    save(fig, path, dpi=110)

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from ..atomic import atomic_path
+from ..figures import save, subplots
 from ..params.control import LQR_GAIN_KEYS
 from ..params.names import ControllerState, Diagnostic, Gain, Reference, State
 from ..simulation import Run, simulate
@@ -545,10 +545,6 @@ def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str
     outcome, the configured theta(0) starred, the near-rest estimate dashed, the certified slice
     drawn (and zoomed); ``region_of_attraction_full.png``: the full loops from the start pose, and
     their position offsets. Returns the file names."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     def finish(ax, title, xlabel="theta(0) [rad]", ylabel="theta_dot(0) [rad/s]"):
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(xlabel)
@@ -561,7 +557,7 @@ def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str
             ax.axvline(sign * region.final.tilt, color="k", linestyle="--", linewidth=0.8)
 
     names = []
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
+    fig, axes = subplots(1, 3, figsize=(15, 4.8))
     for ax, controller in zip(axes, INNER):
         for family in ("wide", "near rest"):
             _scatter(ax, regions[(family, controller)])
@@ -580,12 +576,10 @@ def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str
     ax.plot(theta0, 0.0, "k*", markersize=11, label=f"configured theta(0) = {theta0:g}")
     finish(ax, f"{CERTIFIED}: the certified slice e_xv = v = 0 and the samples near it")
     fig.tight_layout()
-    with atomic_path(out / "region_of_attraction.png") as temporary:
-        fig.savefig(temporary, dpi=100)
-    plt.close(fig)
+    save(fig, out / "region_of_attraction.png", dpi=100)
     names.append("region_of_attraction.png")
 
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig, axes = subplots(2, 2, figsize=(11, 8.5))
     for column, controller in enumerate(FULL):
         ax = axes[0, column]
         _scatter(ax, regions[("start pose", controller)])
@@ -597,9 +591,7 @@ def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str
         finish(ax, f"{controller}: start position offsets (heading +-{HEADING_OFFSET:g} rad, tilt and rate as above)",
                "x offset [m]", "y offset [m]")
     fig.tight_layout()
-    with atomic_path(out / "region_of_attraction_full.png") as temporary:
-        fig.savefig(temporary, dpi=100)
-    plt.close(fig)
+    save(fig, out / "region_of_attraction_full.png", dpi=100)
     names.append("region_of_attraction_full.png")
     return names
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path, write_text
+from ..atomic import write_text
+from ..figures import save, subplots
 from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, region_of_attraction, super_twisting
 from .check import Check
 from .verify_runs import VerifyInputs, simulate_all
@@ -62,12 +63,8 @@ _ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "supe
 
 
 def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = []
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=False)
+    fig, axes = subplots(2, 1, figsize=(9, 6), sharex=False)
     for name, vrun in runs.items():
         if vrun.spec.controller == "control_2s_b":
             a = backstepping.backstepping_along(vrun.log, inputs)
@@ -80,9 +77,7 @@ def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:
         ax.set_xlim(0, 3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    with atomic_path(out / "theorem5_V.png") as temporary:
-        fig.savefig(temporary, dpi=110)
-    plt.close(fig)
+    save(fig, out / "theorem5_V.png", dpi=110)
     names.append("theorem5_V.png")
     return names
 
