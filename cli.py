@@ -206,6 +206,7 @@ def _experiment(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``twip`` command and its subcommands."""
     top = argparse.ArgumentParser(prog="twip", description=__doc__.splitlines()[0])
     top.add_argument("--version", action="version", version=f"twip {__version__}")
     commands = top.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -323,6 +324,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run the command of `argv` (default: the process's arguments); its exit status, 2 for bad input."""
     args = parser().parse_args(argv)
     from .params import ParamsError
 

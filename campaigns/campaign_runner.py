@@ -87,10 +87,12 @@ class Progress:
         self.start = time.perf_counter()
 
     def say(self, text: str) -> None:
+        """One line on the stream, prefixed with the campaign's name (nothing without a stream)."""
         if self.stream is not None:
             print(f"campaign {self.name}: {text}", file=self.stream, flush=True)
 
     def update(self, rows: list[dict]) -> None:
+        """Count a finished chunk's rows and say the runs done, failed, the rate and the ETA."""
         self.executed += len(rows)
         self.failed += sum(bool(row["failed"]) for row in rows)
         elapsed = time.perf_counter() - self.start

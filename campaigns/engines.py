@@ -101,6 +101,7 @@ class SimulationEngine:
             "-f32" if self.single else "")
 
     def build(self, model: str) -> Simulator:
+        """The simulator of `model` on this engine's backend (the C compiled under a lock on `build_dir`)."""
         if self.backend == "numpy":
             backend = make_backend("numpy", model)
         else:
@@ -109,6 +110,7 @@ class SimulationEngine:
         return Simulator(lambda run: simulate(run, backend), backend.xdot)
 
     def sources(self, model: str) -> list[Path]:
+        """The generated code and the loop's modules this engine's results depend on (part of every run's key)."""
         folder = GENERATED_DIR / model
         if self.backend == "numpy":
             generated = [folder / f"{python_module(model, 'param').rsplit('.', 1)[1]}.py"]

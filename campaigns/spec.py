@@ -60,6 +60,7 @@ class Domain:
     strict: bool = False
 
     def holds(self, value: float) -> bool:
+        """Whether `value` is finite and within the domain."""
         if not math.isfinite(value):
             return False
         if self.lower is None:
@@ -67,6 +68,7 @@ class Domain:
         return value > self.lower if self.strict else value >= self.lower
 
     def text(self) -> str:
+        """The domain as an error message says it: ``finite``, ``> 0`` or ``>= 0``."""
         return "finite" if self.lower is None else f"{'>' if self.strict else '>='} {self.lower:g}"
 
 

@@ -47,11 +47,13 @@ class Inputs:
     parameter_values: tuple[tuple[str, float], ...] | None
 
     def parameters_sha256(self) -> str | None:
+        """SHA-256 of the baked-in values' text, or None for the ``param`` flavour."""
         if self.parameter_values is None:
             return None
         return hashlib.sha256(_values_text(self.parameter_values).encode()).hexdigest()
 
     def digest(self) -> str:
+        """The one digest over every input, recorded on the banner's ``inputs:`` line."""
         fields = [GENERATOR, f"sympy {sp.__version__}", f"casadi {ca.__version__}", self.model,
                   self.flavour, self.target, self.dynamics_sha256, self.laws_sha256, self.codegen_sha256,
                   self.parameters_sha256() or "-"]
@@ -67,6 +69,7 @@ def _values_text(values) -> str:
 
 
 def banner_lines(inputs: Inputs) -> list[str]:
+    """The banner's lines for a file made from `inputs` (generator, versions, hashes, "DO NOT EDIT")."""
     if inputs.parameter_values is not None:
         params = _VALUES_PREFIX + _values_text(inputs.parameter_values)
     else:
@@ -84,10 +87,12 @@ def banner_lines(inputs: Inputs) -> list[str]:
 
 
 def c_banner(inputs: Inputs) -> str:
+    """The banner as a C comment."""
     return "/*\n" + "".join(f" * {line}\n" for line in banner_lines(inputs)) + " */"
 
 
 def python_banner(inputs: Inputs) -> str:
+    """The banner as Python comments."""
     return "\n".join(f"# {line}" for line in banner_lines(inputs))
 
 

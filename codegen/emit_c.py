@@ -196,6 +196,14 @@ def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Languag
 
     Parameters
     ----------
+    prefix : str
+        Of every symbol and file (``twip_derived_fw``).
+    functions : list of BuiltFunction
+        The firmware's laws and estimators.
+    language : Language
+        The firmware's float32 (`languages.C_FLOAT32_FIRMWARE`).
+    banner : str
+        The C banner every file starts with.
     form_slots : tuple of (int, float)
         Gain slots the functions fix, and their values (`twip.codegen.emit_firmware.form_slots`).
     """

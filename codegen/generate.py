@@ -50,6 +50,7 @@ class Group:
     flavour: str
 
     def c_prefix(self, language: Language) -> str:
+        """The C prefix of this group's files in `language` (`twip.codegen.flavours.c_prefix`)."""
         return c_prefix(self.model, self.flavour, language.single)
 
     def files(self) -> dict[str, Language]:
@@ -69,6 +70,7 @@ class Group:
         return result
 
     def inputs(self, language: Language, params: PhysicalParams) -> Inputs:
+        """What a file of this group in `language` is made from (its banner's `Inputs`)."""
         baked = self.flavour != "param"
         return Inputs(
             model=self.model, flavour=self.flavour, target=language.name,

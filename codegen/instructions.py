@@ -58,9 +58,11 @@ def instructions(function: ca.Function) -> list[Instruction]:
 
 
 def used_inputs(program: list[Instruction]) -> set[int]:
+    """The indices of the inputs `program` reads."""
     return {ins.args[0] for ins in program if ins.kind == "input"}
 
 
 def n_registers(program: list[Instruction]) -> int:
+    """The number of work registers `program` writes."""
     registers = [ins.target for ins in program if ins.kind not in ("output",)]
     return 1 + max(registers, default=-1)

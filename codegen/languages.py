@@ -78,11 +78,13 @@ class Language:
         return repr(float(value))
 
     def function(self, name: str) -> str:
+        """This language's spelling of libm function `name` (``sinf``, ``np.sin``)."""
         if self.numpy:
             return _NUMPY_NAMES.get(name, f"np.{name}")
         return name + ("f" if self.single else "")
 
     def expression(self, operation: str, registers: tuple[str, ...]) -> str:
+        """The expression of CasADi `operation` on the named `registers` in this language."""
         if operation not in _OPERATIONS:
             raise CodegenError(f"{self.name}: operation '{operation}' is not supported")
         arity, template = _OPERATIONS[operation]

@@ -6,4 +6,5 @@ TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
 
 
 def load_template(name: str) -> str:
+    """The text of template `name` of ``codegen/templates``."""
     return (TEMPLATE_DIR / name).read_text()

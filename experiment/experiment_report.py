@@ -219,6 +219,8 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], ad
         Set -> its first replica with controller and estimators on the emulated MCU.
     uwb : dict, optional
         Without (False) and with (True) outliers: `uwb_error_statistics` of `uwb_samples` positions.
+    uwb_samples : int
+        The number of tag positions behind `uwb`.
     """
     s = settings
     overrides = ", ".join(f"{key} = {value:.4g}" for section in s.gain_overrides.values()

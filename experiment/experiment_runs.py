@@ -115,6 +115,7 @@ class Job:
     twin: bool = False
 
     def label(self) -> str:
+        """The job as its progress line names it."""
         if self.kind == "adaptation":
             return f"r_hat, remedy {self.remedy}" + (" (twin, another noise seed)" if self.twin else "")
         return f"{self.estimator}" + (" on the emulated MCU" if self.kind == "pil" else f", seed {self.seed}")

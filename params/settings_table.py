@@ -20,10 +20,12 @@ def shown_value(value) -> str:
 
 
 def typed(value) -> str:
+    """`value` with its type, as an error message shows it: ``str 'abc'``."""
     return f"{type(value).__name__} {shown_value(value)}"
 
 
 def is_number(value) -> bool:
+    """Whether `value` is an int or a float (a bool is not a number here)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
@@ -48,10 +50,12 @@ class SettingsTable:
         self.key = key
 
     def dotted(self, name: str) -> str:
+        """The full dotted key of `name` in this table, as messages write it."""
         part = toml_key(name)
         return f"{self.key}.{part}" if self.key else part
 
     def error(self, name: str, text: str) -> ParamsError:
+        """The one-line `ParamsError` for key `name`: ``<file>: key '<dotted.key>': <text>``."""
         return ParamsError(f"{self.path}: key '{self.dotted(name)}': {text}")
 
     def only(self, names: Iterable[str], unknown: str = "unknown") -> SettingsTable:
@@ -63,6 +67,7 @@ class SettingsTable:
         return self
 
     def get(self, name: str, expected: str):
+        """The raw value of `name`; a missing key is an error saying what was `expected`."""
         if name not in self.values:
             raise self.error(name, f"missing; expected {expected}")
         return self.values[name]
@@ -79,6 +84,7 @@ class SettingsTable:
         return number
 
     def integer(self, name: str, minimum: int = 1) -> int:
+        """The integer `name`, at least `minimum` (booleans refused)."""
         value = self.get(name, f"an integer >= {minimum}")
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.error(name, f"expected an integer >= {minimum}, got {typed(value)}")
@@ -87,6 +93,7 @@ class SettingsTable:
         return value
 
     def choice(self, name: str, choices: tuple[str, ...]) -> str:
+        """The string `name`, one of `choices`."""
         expected = f"one of {', '.join(choices)}"
         value = self.get(name, expected)
         if not isinstance(value, str):
@@ -106,6 +113,7 @@ class SettingsTable:
         return table if expected_keys is None else table.only(expected_keys)
 
     def pose(self, name: str) -> tuple[float, float, float]:
+        """The pose `name`: [x, y, delta], three finite numbers."""
         expected = "[x, y, delta] of finite numbers"
         value = self.get(name, expected)
         if not (isinstance(value, list) and len(value) == 3

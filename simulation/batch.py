@@ -372,6 +372,7 @@ class Progress:
         self.total_steps += sum(study.steps for study in runs)
 
     def update(self, study: BatchRun, result: RunResult) -> None:
+        """Count a finished run and print its line."""
         self.done += 1
         self.done_steps += study.steps
         if self.stream is None:

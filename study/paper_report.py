@@ -43,6 +43,7 @@ class Context:
     combinations: tuple[str, ...] = COMBINATIONS
 
     def result(self, model: str, key: str):
+        """The result of run `key` of `model`, or None when it did not run."""
         return self.results.get(f"{model}/{key}")
 
 
@@ -86,6 +87,7 @@ def table_7_rows(results, models) -> list[dict[str, str]]:
 
 
 def table_7_csv(rows) -> str:
+    """table7.csv from the rows of `table_7_rows`."""
     stream = io.StringIO()
     writer = csv.DictWriter(stream, fieldnames=TABLE_7_COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -94,6 +96,7 @@ def table_7_csv(rows) -> str:
 
 
 def table_7_markdown(rows) -> str:
+    """Table 7 as markdown, one table per model, ours beside the paper's."""
     lines = []
     for model in dict.fromkeys(r["model"] for r in rows):
         lines += [f"### Table 7, model `{model}`: ours (paper)", "",

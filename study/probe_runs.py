@@ -63,6 +63,7 @@ def pid_key(form: str, trajectory: str, combination: str, control, n_filter: flo
 
 
 def with_n_filter(control, n_filter: float):
+    """A copy of `control` with the PID's derivative filter coefficient N = `n_filter`."""
     return dataclasses.replace(control, gains={**control.gains, "pid": {**control.gains["pid"], "n_filter": n_filter}})
 
 
@@ -104,6 +105,7 @@ def pid_runs(model, params, control, scenarios):
 
 
 def former_pid_key(label: str, trajectory: str, combination: str) -> str:
+    """The key of a PID run as the previous session measured it."""
     return f"pid-former/{label}/{trajectory}/{combination}"
 
 
@@ -145,6 +147,7 @@ def former_pid_runs(model, params, control, scenarios):
 
 
 def rate_key(variant: str, rate_hz: float, torque_limit: float) -> str:
+    """The key of a sample-rate probe run."""
     limit = "no limit" if torque_limit == 0 else f"limit {torque_limit:g} N m"
     return f"rate/{variant}/{rate_hz:g} Hz/{limit}"
 

@@ -94,11 +94,13 @@ class Rule:
     pairs: tuple = ()
 
     def verdict(self, view: Callable, options: KpiOptions = DEFAULT_KPIS) -> Verdict:
+        """The rule judged on the runs `view` gives, as a `Verdict`."""
         status, evidence, details = self.judge(view, options)
         return Verdict(self.claim, status, evidence, tuple(details))
 
 
 def twin_key(key: str) -> str:
+    """The key of a run's twin."""
     return f"twin/{key}"
 
 

@@ -42,6 +42,7 @@ def lyapunov_along(log, surface: str, sliding: dict, dt: float):
 
 
 def adaptive_check(inputs, runs) -> Check:
+    """The ``adaptive-lyapunov`` check over the 2-RASMC runs of `runs`."""
     s, dt = inputs.control.gains["sliding"], inputs.control.dt
     problems = [f"{k} = {s[k]:g} (Theorem 4 needs {k} > 0)" for k in ("k_3", "k_4", "k_1", "k_2") if s[k] <= 0]
     lines = ["| run | loop | r = r_hat(end) | sup \\|a\\| | time with \\|a\\| < r | V_dot <= bound there "

@@ -34,6 +34,7 @@ def _b_gains(inputs):
 
 
 def theorem5_symbolic_check() -> Check:
+    """The ``theorem-5-algebra`` check: (37) makes V_dot of (38) equal (40), symbolically."""
     residual = sp.simplify(lyapunov.backstepping_residual() - lyapunov.backstepping_inner_loop_term())
     ok = residual == 0
     return Check("theorem-5-algebra", "Theorem 5: V_dot of (38) under (37) is (40) (symbolic)", ok,
@@ -44,6 +45,7 @@ def theorem5_symbolic_check() -> Check:
 
 
 def dmlf_symbolic_check() -> Check:
+    """The ``dmlf-algebra`` check: the DMLF law's V_dot, symbolically."""
     V_dot, expected = lyapunov.dmlf_lyapunov_rate()
     residual = sp.simplify(V_dot - expected)
     ok = residual == 0
@@ -87,6 +89,7 @@ def _rise(V):
 
 
 def theorem5_runs_check(inputs, runs) -> Check:
+    """The ``theorem-5-runs`` check: V of (38) along the 2S-B runs of `runs`."""
     lines = ["| run | V(0) | largest rise of V above its running minimum (at t) | max \\|e_v\\| | max \\|e_omega\\| "
              "| max \\|ideal - (40)\\| | time in the V_dot <= 0 region | V_dot > 0 outside it / inside | "
              "max \\|left-out\\| | max \\|omega_dot - omega_d_dot\\| |",
@@ -129,6 +132,7 @@ def theorem5_runs_check(inputs, runs) -> Check:
 
 
 def dmlf_gain_check(inputs) -> Check:
+    """The ``dmlf-gains`` check: k_x, k_y, k_delta > 0."""
     g = inputs.control.gains["dmlf"]
     bad = [f"{k} = {v:g} (needs > 0)" for k, v in g.items() if not v > 0]
     return Check("dmlf-gains", "DMLF: the gains V needs (k_x, k_y, k_delta > 0)", not bad,
@@ -139,6 +143,7 @@ def dmlf_gain_check(inputs) -> Check:
 
 
 def dmlf_runs_check(inputs, runs) -> Check:
+    """The ``dmlf-runs`` check: V of the DMLF law along the 2S-D runs of `runs`."""
     g = inputs.control.gains["dmlf"]
     lines = ["| run | V(0) | largest rise (at t) | max \\|e_v\\| | max \\|ideal - expected\\| |",
              "|---|---|---|---|---|"]

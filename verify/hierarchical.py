@@ -73,6 +73,7 @@ def psi_required_sign(model: str, p, alpha: float, c_2: float) -> float:
 
 
 def zero_dynamics_check(inputs, model: str = "derived") -> Check:
+    """The ``zero-dynamics`` check: the dynamics on S = 0 are stable for these gains."""
     s = inputs.control.gains["sliding"]
     alpha, c_2, c_3 = s["alpha"], s["c_2"], s["c_3"]
     z = zero_dynamics(model, inputs.params.vector(), alpha, c_2, c_3)
@@ -90,6 +91,7 @@ def zero_dynamics_check(inputs, model: str = "derived") -> Check:
 
 
 def psi_check(inputs, model: str = "derived") -> Check:
+    """The ``psi-sign`` check: psi = alpha g_2 + g_3 keeps its sign over the tilt envelope."""
     s = inputs.control.gains["sliding"]
     alpha, c_2 = s["alpha"], s["c_2"]
     p = inputs.params.vector()

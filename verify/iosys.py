@@ -110,6 +110,7 @@ def steady_turn(model: str, p, speed: float = CIRCLE_SPEED, turn_rate: float = C
 
 
 def operating_points(model: str, p) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The operating points the linearization is compared at: upright rest and a steady turn."""
     return {"upright rest": (np.zeros(len(State)), np.zeros(len(Torque))),
             f"steady turn (v = {CIRCLE_SPEED}, omega = {CIRCLE_TURN_RATE})": steady_turn(model, p)}
 

@@ -361,6 +361,7 @@ class Certificate:
     reason: str | None = None
 
     def V(self, z: np.ndarray) -> np.ndarray:
+        """V = z' P z of each row of `z`."""
         z = np.atleast_2d(z)
         return np.einsum("ni,ij,nj->n", z, self.P, z)
 

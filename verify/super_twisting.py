@@ -85,6 +85,7 @@ def reaching(time, s, start: float = 0.0, end: float | None = None) -> float | N
 
 
 def gain_check(inputs) -> Check:
+    """The ``theorem-1-2-gains`` check: each super-twisting loop's k_1 > 2 and the L its k_2 admits."""
     s = inputs.control.gains["sliding"]
     bounds = gain_bounds(s)
     problems = []

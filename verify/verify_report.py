@@ -24,6 +24,7 @@ from .verify_runs import VerifyInputs, simulate_all
 
 
 def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes (hex)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

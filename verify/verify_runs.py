@@ -34,9 +34,11 @@ class VerifyInputs:
     scenarios: Scenarios
 
     def gains(self, model: str = "derived") -> np.ndarray:
+        """The gain vector k of the control file (`model` names the slots; every model has the same)."""
         return self.control.vector(GAIN_NAMES)
 
     def gain(self, name: str, model: str = "derived") -> float:
+        """One gain of `gains` by its slot name."""
         return float(self.gains(model)[Gain[name]])
 
 

@@ -82,9 +82,9 @@ typedef struct {
   float x[TWIP_CTRL_NX]; /**< state estimate */
 } twip_ctrl_measurement_t;
 
-/** Reference: x_r, y_r, delta_r, v_r, omega_r. */
+/** Reference: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot (the slots of TWIP_CTRL_NR). */
 typedef struct {
-  float r[TWIP_CTRL_NR]; /**< reference pose and velocities */
+  float r[TWIP_CTRL_NR]; /**< reference pose, velocities and their rates */
 } twip_ctrl_reference_t;
 
 /** Output of a step. */

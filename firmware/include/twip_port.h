@@ -32,7 +32,7 @@ void twip_port_read_measurement(twip_ctrl_measurement_t *measurement);
 
 /**
  * @brief The reference of this period. Default: standing still at the origin.
- * @param[out] reference x_r, y_r, delta_r, v_r, omega_r
+ * @param[out] reference x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  */
 void twip_port_read_reference(twip_ctrl_reference_t *reference);
 

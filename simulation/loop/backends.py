@@ -60,6 +60,7 @@ class NumpyBackend:
         self.dc_motor = self.code.dc_motor
 
     def controller(self, name: str) -> Callable:
+        """The controller step ``(x, r, c, k, p) -> (u, c_next, diag)`` of generated function `name`."""
         return getattr(self.code, name)
 
 
@@ -74,6 +75,7 @@ class MixedBackend:
         self._controllers = controllers
 
     def controller(self, name: str) -> Callable:
+        """The controller step of generated function `name`, of the controllers' model."""
         return self._controllers.controller(name)
 
 
@@ -143,6 +145,7 @@ class CBackend:
                 for name, (sizes_in, sizes_out) in self.code.ESTIMATORS.items()}
 
     def controller(self, name: str) -> Callable:
+        """The controller step ``(x, r, c, k, p) -> (u, c_next, diag)`` of generated function `name`, in C."""
         n = self._sizes
         dll, prefix = self._libraries[self._single]
         return _CFunction(getattr(dll, f"{prefix}_{name}"), (n["x"], n["r"], n["c"], n["k"], n["p"]),

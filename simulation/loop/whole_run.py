@@ -97,6 +97,7 @@ class WholeRunBackend:
         self.xdot, self.dc_motor = self._per_step.xdot, self._per_step.dc_motor
 
     def controller(self, name: str):
+        """The per-step C controller of generated function `name` (for runs stepped from Python)."""
         return self._per_step.controller(name)
 
     def estimators(self):

@@ -44,10 +44,13 @@ def c_float(value) -> str:
 
 
 def c_rows(rows) -> str:
+    """Rows of numbers as the lines of a C array initialiser."""
     return ",\n".join("  {" + ", ".join(c_float(v) for v in row) + "}" for row in rows)
 
 
 def app_data(model: str, controller: str, periods: int) -> str:
+    """The text of ``twip_app_data.c``: the gains, limits and the first `periods` periods of `controller` on the
+    circle."""
     control = load_control()
     if not math.isfinite(control.torque_bound):
         raise ValueError(f"{control.path}: key 'actuator.torque_limit': expected a limit > 0 for the firmware, got 0")
@@ -86,6 +89,7 @@ def app_data(model: str, controller: str, periods: int) -> str:
 
 
 def main(argv=None) -> None:
+    """The command line: write the example firmware's data file."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="derived")
     parser.add_argument("--controller", default="control_2s_b")

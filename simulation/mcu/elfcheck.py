@@ -143,6 +143,8 @@ def stack_usage(su_dir: Path) -> dict[str, int]:
 
 
 def call_graph(path: Path, objdump: str, su_dir: Path | None, indirect: dict[str, str]) -> dict[str, Function]:
+    """The functions of an ELF with their frames (``-fstack-usage`` where larger) and calls, indirect calls resolved
+    by `indirect`."""
     functions = disassemble(path, objdump)
     for name, size in (stack_usage(su_dir) if su_dir else {}).items():
         if name in functions:
@@ -176,6 +178,7 @@ def worst_depth(functions: dict[str, Function], name: str) -> tuple[int | None, 
 
 
 def size_lines(size: str, elfs: list[Path]) -> list[str]:
+    """Flash and RAM of each ELF, from arm-none-eabi-size."""
     lines = ["flash = text + data, RAM = data + bss (bss holds the 8 KB stack reserved by sections.ld)"]
     for elf in elfs:
         out = subprocess.run([size, str(elf)], check=True, capture_output=True, text=True).stdout.splitlines()
@@ -185,6 +188,7 @@ def size_lines(size: str, elfs: list[Path]) -> list[str]:
 
 
 def stack_lines(elf: Path, objdump: str, su_dir: Path | None, patterns: list[str], indirect: dict[str, str]):
+    """The worst stack depth of each function matching `patterns`, with its deepest call chain."""
     functions = call_graph(elf, objdump, su_dir, indirect)
     lines = [f"worst stack depth in {elf} (own frame + deepest callee chain):"]
     names = sorted(n for n in functions if any(re.fullmatch(p, n) for p in patterns))
@@ -200,6 +204,7 @@ def _indirect(values: list[str]) -> dict[str, str]:
 
 
 def main(argv=None) -> int:
+    """The command line: ``symbols``, ``stack`` or ``report`` of the ELFs given."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     symbols = commands.add_parser("symbols")

@@ -228,6 +228,7 @@ class PilBackend:
         return PilEstimators(self.target, self.model)
 
     def controller(self, name: str) -> Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The step of firmware law `name` on the emulated core, as ``(x, r, c, k, p) -> (u, c_next, diag)``."""
         target, dtype = self.target, self.dtype
         function = self.prefix + name
         target.address(function)

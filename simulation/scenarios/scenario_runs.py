@@ -82,14 +82,16 @@ def trajectory_run(trajectory: Trajectory, controller: str, gains: np.ndarray, p
 def scenario_run(trajectory: str = "circle", combination: str = "2S-B", duration: float | None = None,
                  params: str | Path | None = None, control: str | Path | None = None,
                  scenarios: str | Path | None = None, model: str = "derived") -> Run:
-    """A run of the paper's study: a combination of Table 5 along a trajectory of the scenario file.
+    """A run of the paper's study: a combination of Table 5 (or a baseline) along a trajectory of the
+    scenario file.
 
     Parameters
     ----------
     trajectory : str
         A trajectory of the scenario file: ``"circle"``, ``"trifolium"`` or ``"hexagon"``.
     combination : str
-        A combination of Table 5: ``"P-D"``, ``"P-B"``, ``"S-D"``, ``"S-B"``, ``"2S-D"``, ``"2S-B"``.
+        A combination of Table 5 (``"P-D"``, ``"P-B"``, ``"S-D"``, ``"S-B"``, ``"2S-D"``, ``"2S-B"``) or
+        a baseline (``"L-D"``, ``"L-B"``: the LQR inner loop); `twip.params.names.controller_function`.
     duration : float, optional
         Simulated time [s]; default the trajectory's.
     params, control, scenarios : path, optional

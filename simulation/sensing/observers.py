@@ -115,6 +115,7 @@ class ObserverLog:
     counts: list = field(default_factory=list)
 
     def append(self, t: float, x: np.ndarray, x_hat: np.ndarray, readings: SensorReadings | None) -> None:
+        """Record one period: the time, the true state, the estimate and the sensors' readings."""
         self.t.append(t)
         self.x.append(np.array(x, dtype=float))
         self.x_hat.append(np.array(x_hat, dtype=float))
