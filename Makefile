@@ -51,8 +51,14 @@ ESTIMATORS := uwb_printed uwb_closed_form uwb_gauss_newton tilt_complementary ti
 
 .PHONY: all generate test lint paper-diff paper campaign experiment bench clean distclean
 
-all: build/summary.txt
+all: build/lqr.stamp build/summary.txt
 	@cat build/summary.txt
+
+# The LQR baseline's gains are a derived artefact of the vehicle and the [lqr] weights: rewritten in
+# place in the control file (comments kept) when a parameter or weight change makes them stale.
+build/lqr.stamp: $(PARAMS) $(CONTROL) | $(VENV)
+	$(TWIP) lqr --params $(PARAMS) --control $(CONTROL) --write
+	@mkdir -p $(@D) && touch $@
 
 # PYTHONWARNINGS silences setuptools' notice on every editable install (a UserWarning of the build
 # backend); pip's errors still show.
@@ -99,8 +105,8 @@ GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param
 generate: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
 	$(TWIP) generate --params $(PARAMS) --out generated
 
-build/summary.txt: $(GENERATED) $(PARAMS) $(wildcard verify/*.py *.py simulation/loop/host_build.py) | $(VENV)
-	$(TWIP) summary --params $(PARAMS) --generated generated --build-dir build/host --out $@
+build/summary.txt: $(GENERATED) $(PARAMS) $(CONTROL) $(wildcard verify/*.py *.py simulation/loop/host_build.py) | $(VENV)
+	$(TWIP) summary --params $(PARAMS) --control $(CONTROL) --generated generated --build-dir build/host --out $@
 
 # The derivation runs once before the tests (not once per worker); the tests run on every core, the
 # ones sharing the README's checkout on one worker.

@@ -101,10 +101,12 @@ def _summary(args) -> int:
     params = load_params(args.params)  # validate before the slow imports
     from .atomic import write_text
     from .codegen.generate import DEFAULT_OUT_DIR
+    from .params.control import load_control
     from .verify.summary import main_job_summary
 
     generated = Path(args.generated) if args.generated else DEFAULT_OUT_DIR
-    text, agreed = main_job_summary(params, Path(args.build_dir), generated)
+    control = load_control(args.control) if args.control else None
+    text, agreed = main_job_summary(params, Path(args.build_dir), generated, control)
     if not agreed:
         print(text, end="", file=sys.stderr)
         return 1
@@ -153,9 +155,14 @@ def _verify(args) -> int:
 def _lqr(args) -> int:
     from .params import load_params
     from .params.control import load_control
-    from .verify.lqr import design, toml_section
+    from .verify.lqr import design, toml_section, write_design
 
     params, control = load_params(args.params), load_control(args.control)
+    if args.write:
+        written = write_design(params, control)
+        _say(f"lqr: {'rewrote' if written else 'up to date:'} the [lqr] gains of {control.path} "
+             f"(the design for {params.path.name} and its weights)")
+        return 0
     gains, eigenvalues = design("derived", params.vector(), control.gains["lqr"], control.dt)
     radius = max(float(abs(z).max()) for z in eigenvalues.values())
     print(f"# [lqr] gains for {params.path.name} and the weights of {control.path.name} "
@@ -257,6 +264,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--build-dir", metavar="DIR", default="build/host",
                    help="where the C is compiled (default: %(default)s)")
     p.add_argument("--generated", metavar="DIR", help="folder of generated code (default: generated/)")
+    p.add_argument("--control", metavar="PATH", help="also say whether this control file's [lqr] gains are the "
+                   "design for the parameter file (default: not checked)")
     p.add_argument("--out", metavar="PATH", help="write the summary to this file instead of printing it "
                    "(a failing summary is printed on stderr and not written; default: print)")
     p.set_defaults(run=_summary)
@@ -270,9 +279,12 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_paper)
 
     p = with_params(commands.add_parser(
-        "lqr", help="design the LQR baseline's gains for these files; print the [lqr] lines to paste"))
+        "lqr", help="design the LQR baseline's gains for these files; print the [lqr] lines, or --write them"))
     p.add_argument("--control", metavar="PATH", help="controller gains and LQR weights (default: the shipped "
                    "params/control.toml)")
+    p.add_argument("--write", action="store_true",
+                   help="rewrite the [lqr] gains of the control file in place when they are not the design "
+                        "(comments kept; what make runs after a parameter change) instead of printing them")
     p.set_defaults(run=_lqr)
 
     p = with_params(commands.add_parser(

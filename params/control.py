@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -359,3 +360,45 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
                            remedy, dead_zone, leakage)
 
 
+def with_section_values(text: str, section: str, values: Mapping[str, float]) -> str:
+    """The text of a settings file with the keys of `values` in table ``[section]`` set to them: each
+    key's line is rewritten in place (its trailing comment kept), every other line stays as it was.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    section : str
+        A top-level table (``lqr``).
+    values : mapping of str to float
+        Key -> value (written with ``repr``, which reads back exactly).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        When the table, or a key in it, is not in the text.
+    """
+    lines = text.splitlines(keepends=True)
+    header = re.compile(r"^\s*\[([^\]]+)\]\s*(#.*)?$")
+    inside, found = False, set()
+    for index, line in enumerate(lines):
+        match = header.match(line.rstrip("\n"))
+        if match:
+            inside = match.group(1).strip() == section
+            continue
+        if not inside:
+            continue
+        entry = re.match(r"^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)([^#\n]*?)(\s*#.*)?(\n?)$", line)
+        if entry and entry.group(2) in values:
+            key = entry.group(2)
+            indent, equals, comment, end = entry.group(1), entry.group(3), entry.group(5) or "", entry.group(6)
+            lines[index] = f"{indent}{key}{equals}{float(values[key])!r}{comment}{end}"
+            found.add(key)
+    missing = sorted(set(values) - found)
+    if missing:
+        raise ValueError(f"[{section}]: no line for {', '.join(missing)} to rewrite")
+    return "".join(lines)

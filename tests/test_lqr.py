@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from twip.params import load_params
-from twip.params.control import LQR_GAIN_KEYS, load_control
+from twip.params import DEFAULT_PARAMS_PATH, load_params
+from twip.params.control import DEFAULT_CONTROL_PATH, LQR_GAIN_KEYS, load_control
 from twip.simulation import CBackend, scenario_run, simulate
 from twip.verify.lqr import design, lqr_check
 
@@ -67,10 +67,47 @@ def test_design_is_the_discrete_riccati_solution():
 
 
 def test_twip_lqr_prints_the_shipped_section():
+    """The printed design is the shipped file's gains, within the check's DESIGN_RTOL (another
+    machine's Riccati solver may differ in the last digits, which the file need not follow)."""
+    from twip.verify.lqr import DESIGN_RTOL
+
     out = subprocess.run([sys.executable, "-m", "twip", "lqr"], capture_output=True, text=True, check=True).stdout
+    printed = dict(line.split(" = ") for line in out.splitlines() if not line.startswith("#"))
     gains = load_control().gains["lqr"]
+    assert set(printed) == set(LQR_GAIN_KEYS)
     for key in LQR_GAIN_KEYS:
-        assert f"{key} = {gains[key]!r}" in out
+        assert float(printed[key]) == pytest.approx(gains[key], rel=DESIGN_RTOL)
+
+
+def test_lqr_write_redesigns_a_stale_file_in_place(tmp_path):
+    """After a parameter change the gains are stale (the check fails); `twip lqr --write` rewrites
+    exactly the six gain lines, keeps every comment and other line, and the check passes; a second
+    call writes nothing."""
+    from twip.verify.lqr import lqr_check
+
+    control = tmp_path / "control.toml"
+    control.write_text(DEFAULT_CONTROL_PATH.read_text().replace("[lqr]", "[lqr]   # the baseline's section"))
+    params = tmp_path / "twip.toml"
+    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("m = 2.0", "m = 2.5", 1))
+    assert not lqr_check(load_params(params), load_control(control)).passed
+    before = control.read_text().splitlines()
+    command = [sys.executable, "-m", "twip", "lqr", "--write", "--params", str(params), "--control", str(control)]
+    assert "rewrote" in subprocess.run(command, capture_output=True, text=True, check=True).stdout
+    after = control.read_text().splitlines()
+    changed = [b for b, a in zip(before, after) if b != a]
+    assert len(before) == len(after) and [line.split(" = ")[0] for line in changed] == list(LQR_GAIN_KEYS)
+    assert "[lqr]   # the baseline's section" in after
+    assert lqr_check(load_params(params), load_control(control)).passed
+    assert "up to date" in subprocess.run(command, capture_output=True, text=True, check=True).stdout
+
+
+def test_section_rewrite_refuses_a_missing_key():
+    from twip.params.control import with_section_values
+
+    with pytest.raises(ValueError, match="k_theta"):
+        with_section_values("[lqr]\nk_e_xv = 1.0\n", "lqr", {"k_e_xv": 2.0, "k_theta": 3.0})
+    assert with_section_values("[a]\nk = 1 # c\n[lqr]\nk = 1  # kept\n", "lqr", {"k": 2.5}) == \
+        "[a]\nk = 1 # c\n[lqr]\nk = 2.5  # kept\n"
 
 
 def test_lqr_tracks_the_circle(host_build):

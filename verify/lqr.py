@@ -13,8 +13,9 @@ zero-order hold at the control period (`control.c2d`) and given the discrete LQR
 
 on the same errors as the sliding modes (e_xv = x_v - x_vd, e_delta = delta - delta_d). The gains
 are numbers of the settings file, like every other gain, so that the MCU gets them without
-python-control; `lqr_check` fails when they are not the design of the current vehicle and
-weights (after a parameter change), and `twip lqr` prints the section to paste.
+python-control. They are a derived artefact: `write_design` (``twip lqr --write``, which ``make``
+runs when the parameter or control file changes) rewrites them in place, keeping every comment;
+`lqr_check` fails when they are not the design of the current vehicle and weights.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from ..atomic import write_text
 from ..params import PhysicalParams
-from ..params.control import LQR_GAIN_KEYS, ControlSettings
+from ..params.control import LQR_GAIN_KEYS, ControlSettings, with_section_values
 from ..params.names import State, Torque
 from ..simulation.loop.backends import generated_module
 from .check import Check
@@ -92,8 +94,7 @@ def lqr_check(params: PhysicalParams, control_settings: ControlSettings, model: 
     """The file's LQR gains are the design for this vehicle and these weights, and the discrete
     closed loops they give are stable (every |z| < 1) for both models."""
     lqr = control_settings.gains["lqr"]
-    designed, _ = design(model, params.vector(), lqr, control_settings.dt)
-    gap = max(abs(lqr[k] - v) / max(abs(v), 1e-300) for k, v in designed.items())
+    designed, gap = stale_gains(params, control_settings, model)
     lines = [f"Discrete LQR (`control.c2d` + `control.dlqr`) at dt = {control_settings.dt:g} s about upright rest "
              f"of model `{model}`; weights " + ", ".join(f"{k} = {v:g}" for k, v in lqr.items() if k[0] in "qr") + ".",
              "", "| gain | file | design |", "|---|---|---|"]
@@ -112,10 +113,44 @@ def lqr_check(params: PhysicalParams, control_settings: ControlSettings, model: 
     stale = gap > DESIGN_RTOL
     unstable = [k for k, v in radii.items() if not v < 1.0]
     problems = ([f"the [lqr] gains are not the design for these parameters and weights (relative gap {gap:.2g}); "
-                 "run `twip lqr` and paste its lines"] if stale else []) + [f"{k} unstable" for k in unstable]
+                 "run `twip lqr --write` (or `make`)"] if stale else []) + [f"{k} unstable" for k in unstable]
     if stale:
         lines += ["", "Paste into `[lqr]`:", "", "```toml", toml_section(designed), "```"]
     summary = "; ".join(problems) if problems else (
         f"gains are the design (gap {gap:.1e}); spectral radius up to {max(radii.values()):.4f}")
     return Check("lqr-baseline", "LQR baseline: the gains are the design, the discrete loops stable", not problems,
                  summary, lines, numbers)
+
+
+def stale_gains(params: PhysicalParams, control_settings: ControlSettings, model: str = "derived"
+                ) -> tuple[dict[str, float], float]:
+    """The design for this vehicle and these weights, and its largest relative gap from the file's
+    gains (stale when above `DESIGN_RTOL`)."""
+    lqr = control_settings.gains["lqr"]
+    designed, _ = design(model, params.vector(), lqr, control_settings.dt)
+    return designed, max(abs(lqr[k] - v) / max(abs(v), 1e-300) for k, v in designed.items())
+
+
+def write_design(params: PhysicalParams, control_settings: ControlSettings) -> bool:
+    """Rewrite the ``[lqr]`` gains of the control file with the design, in place (comments and every
+    other line kept), when they are stale; whether the file was written.
+
+    Parameters
+    ----------
+    params : PhysicalParams
+        The vehicle.
+    control_settings : ControlSettings
+        The file to rewrite (`ControlSettings.path`) and its weights.
+
+    Returns
+    -------
+    bool
+        False when the file's gains are within `DESIGN_RTOL` of the design (a last-digit difference
+        of another machine's Riccati solver rewrites nothing).
+    """
+    designed, gap = stale_gains(params, control_settings)
+    if gap <= DESIGN_RTOL:
+        return False
+    path = control_settings.path
+    write_text(path, with_section_values(path.read_text(encoding="utf-8"), "lqr", designed))
+    return True

@@ -16,7 +16,8 @@ import numpy as np
 from ..codegen.generate import DEFAULT_OUT_DIR, all_groups, stale_files
 from ..codegen.languages import C_FLOAT32, NUMPY
 from ..params import PhysicalParams
-from ..params.names import MODEL_NAMES, STATE_NAMES
+from ..params.control import ControlSettings
+from ..params.names import MODEL_NAMES, State
 from ..simulation.plant import load_plant
 from .host_c import build_and_load
 from .staleness import baked_value_mismatches
@@ -30,7 +31,7 @@ UPRIGHT_STATE = np.zeros(8)
 UPRIGHT_TORQUES = np.zeros(2)
 
 #: State slots of the inner loop's subsystems (7)-(9): omega, v, theta, theta_dot.
-VELOCITY_SUBSYSTEM = tuple(STATE_NAMES.index(name) for name in ("omega", "v", "theta", "theta_dot"))
+VELOCITY_SUBSYSTEM = (State.omega, State.v, State.theta, State.theta_dot)
 
 
 def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR):
@@ -63,16 +64,25 @@ def _poles_text(poles: np.ndarray) -> str:
     return ", ".join(parts + ([f"0 (x{zeros})"] if zeros else []))
 
 
-def main_job_summary(params: PhysicalParams, build_dir: Path,
-                     out_dir: Path = DEFAULT_OUT_DIR) -> tuple[str, bool]:
+def main_job_summary(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR,
+                     control_settings: ControlSettings | None = None) -> tuple[str, bool]:
     """The summary `make` prints (one screen), and whether it passed: generated/ is current for
-    these parameter values and every C file agreed with the NumPy code within tolerance."""
+    these parameter values and every C file agreed with the NumPy code within tolerance; with
+    `control_settings`, whether its [lqr] gains are the design for this vehicle (said, not failed:
+    ``make`` rewrites them before the summary)."""
     lines = [f"twip: parameters {params.path} (values sha256 {params.values_sha256[:12]}...)", ""]
     stale = [f"{group.model}/{group.flavour}" for group in all_groups()
              if stale_files(group, params, out_dir)]
     mismatches = baked_value_mismatches(params, out_dir)
     lines.append(f"generated/: {'STALE: ' + ', '.join(stale) if stale else 'current for these inputs'}")
     lines += [f"  {line}" for line in mismatches]
+    if control_settings is not None:
+        from .lqr import DESIGN_RTOL, stale_gains
+
+        _, gap = stale_gains(params, control_settings)
+        lines.append(f"[lqr] gains of {control_settings.path.name}: " + (
+            "the design for these parameters and weights" if gap <= DESIGN_RTOL else
+            f"STALE (relative gap {gap:.2g}): run `twip lqr --write` (make does)"))
     lines += ["", "generated C (host gcc, -Wall -Wextra -Werror) against generated NumPy, xdot at",
               f"x = {SAMPLE_STATE.tolist()}, u = {SAMPLE_TORQUES.tolist()}:"]
     failures = 0

@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
 # control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
-# code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
-# inputs: 18b3424d1222533f7b47c2ad76a811e61724dfd2ea09ee69801397b8b33088e7
+# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+# inputs: f51f7b0f604712784e3fc780c6758b77c4a559b1de362bff02f167e1ec8c97b2
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameter values baked in as constants): generated NumPy functions."""
 

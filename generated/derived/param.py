@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
 # control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
-# code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
-# inputs: 9382d58eca461846e519c7d16f52cd34e84b46822ab0d3c4691743d8ea3ac86e
+# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+# inputs: 4bf58313cab787149adfe78111cef8aecfa5d5d8ed56d4b4a254c4e0b44e61dc
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
  * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: 36b397abb44f95bc4ad08b79acb04c6b356b73d96c81e8ffe0e7350568683b0e
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: c26b0418b46ccda297e3a3f71b6bc2feff940555b8d90c324120045ffdf40530
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
  * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: 1381610e30167f1a27a52bee198ade0a2c7eb4007f3999142e55889c7d78acb7
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: 81af25ea3bb42b00d672c607da5dec1a8327be50da64dbaadda7e2ab622a65c8
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H

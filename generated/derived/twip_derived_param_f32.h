@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
  * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: b654fdef72a8e1b61af80a3a62d4bf58581a6aea5d37424fed61b743d78879e2
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: d3a20aba7fa084e6c88c613e33185a39db53d68a6bb5c54a1f483d342faeab28
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_F32_H

@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
 # control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
-# code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
-# inputs: ad45034e2fa2a2df60d386c7bdfb9da9aebdd19e0b6ac07ea16a6899ad62a191
+# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+# inputs: c8d2cb59d26f27daf239158171146f39483171faf4d9edc708c03213d54ed32b
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 

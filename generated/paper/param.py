@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
 # control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
-# code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
-# inputs: b5ecdf834f5c9f3328ad7db9f07293a1cbbc04a20b4d0170793ffa38b11ff4eb
+# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+# inputs: 7f6bb5bf41d1106a38f4b0f91583b7d6b9ed25d000a3401070d873a9f80e9318
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 

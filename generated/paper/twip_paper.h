@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
  * control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: 69b8333126f3e96b32f63dcbbd28cb1fcf47d45575052d49c47132a6e49e8cbc
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: 58e7b1b2cef530cd8d52ed19b81edb565d41b88822e46a7bf92c6539338645b1
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_H

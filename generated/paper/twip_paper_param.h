@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
  * control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: bf8c26f107883270b932f0cbbf50715adc9682666ce28ac1e79506e934bd8af2
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: d57c539b766e90c2518b6d10f312036523ac40bee8f1c547db1fe56e226f42aa
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

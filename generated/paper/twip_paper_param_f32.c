@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
  * control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: 33afe981047531fbb63f6a0d0d40c2d1da09472118b837fe5a04ea5dc32ebbdd
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: ca024284664a1a658a879970d51a73cab19c9547710171dc81e4ccc7fa20a6f4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

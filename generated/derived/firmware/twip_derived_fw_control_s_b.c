@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2b0345249ccfa50a3891df8e8bb95903b629d4a31f4e39056c5b4f875b56815b
  * control laws: sha256 e9b37fafe41d9f7b5e96f5212754ff2a3c57c9e55d140eb48deed7dba5bb04ee
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: b23fccbf40e2582d6be26a6f67599cc739a16b481f59fb132b217b8fa9206bd5
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: 790ec7224b81da9099d8eff13d3de99b404aef722e14ca86be65b0514a7c5d8c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

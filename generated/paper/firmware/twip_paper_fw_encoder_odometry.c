@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 8cd3662f1a42bb084a1187e40c54cb910512d122e69b6721d24b1588a1dbd350
  * control laws: sha256 75ddaeb37753441e5871445bf639bd4690d372159963e64df85a71184799c97e
- * code generator: sha256 14e856f4b11137336d9a999871192ead435913a9875de881a276568396541efd
- * inputs: b541d5a4ab46e46b38608d3a2979b4c34292d0f9d5aa9495e060801f0c51b730
+ * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
+ * inputs: 97d21252b1414a601b69787463e12e57d05cbc2854c2eb5d14b8c544120b0611
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
