@@ -3,7 +3,8 @@
 #   make             set up .venv if needed, regenerate what is stale, compile the generated C on the
 #                    host, compare it with the generated Python and print the summary
 #   make generate    regenerate the generated files whose inputs changed (checks every group)
-#   make test        the test suite (what CI runs)
+#   make test        the test suite without its end-to-end tier (CI runs both tiers)
+#   make test-slow   the end-to-end tier: the README's commands in a checkout copy, regenerations, builds
 #   make lint        ruff over the hand-written Python
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
@@ -49,7 +50,7 @@ CONTROLLERS := control_p_d control_p_b control_s_d control_s_b control_2s_d cont
 # The generated estimator steps (twip.derivation.estimators.ESTIMATORS; the same test).
 ESTIMATORS := uwb_printed uwb_closed_form uwb_gauss_newton tilt_complementary tilt_kalman encoder_odometry ekf
 
-.PHONY: all generate test lint paper-diff paper campaign experiment bench clean distclean
+.PHONY: all generate test test-slow lint paper-diff paper campaign experiment bench clean distclean
 
 all: build/lqr.stamp build/summary.txt
 	@cat build/summary.txt
@@ -108,10 +109,16 @@ generate: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(V
 build/summary.txt: $(GENERATED) $(PARAMS) $(CONTROL) $(wildcard verify/*.py *.py simulation/loop/host_build.py) | $(VENV)
 	$(TWIP) summary --params $(PARAMS) --control $(CONTROL) --generated generated --build-dir build/host --out $@
 
-# The derivation runs once before the tests (not once per worker); the tests run on every core, the
-# ones sharing the README's checkout on one worker.
+# The derivation runs once before the tests (not once per worker); the tests run on every core.
+# Two tiers: `make test` leaves out the end-to-end runs (marker slow: a make in a checkout copy,
+# the whole study, full regenerations, firmware and CMake builds), `make test-slow` runs just
+# those, and CI runs both (.ci/run).
+TIER ?= not slow
 test: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
-	$(PYTHON) -m pytest -n auto --dist loadgroup
+	$(PYTHON) -m pytest -n auto --dist loadgroup -m "$(TIER)"
+
+test-slow:
+	$(MAKE) --no-print-directory test TIER=slow
 
 lint: | $(VENV)
 	$(PYTHON) -m ruff check .

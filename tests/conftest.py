@@ -85,10 +85,18 @@ def readme_checkout(tmp_path_factory, models, host_build):
     return copy, results
 
 
+#: Fixtures of the end-to-end tier: a checkout copy where the README's commands ran (`make`, `make
+#: paper`, ...), and `twip experiment` on shortened runs. A test that uses one is marked slow.
+SLOW_FIXTURES = ("readme_checkout", "pipeline")
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist (`make test`), keep each module on one worker, so that its module-scoped
     fixtures (lambdified laws, compiled libraries) are built once; modules that share the README's
-    checkout name their group themselves."""
+    checkout name their group themselves. A test using an end-to-end fixture (`SLOW_FIXTURES`) is
+    of the slow tier (`make test-slow`)."""
     for item in items:
         if not item.get_closest_marker("xdist_group"):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+        if set(SLOW_FIXTURES) & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)

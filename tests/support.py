@@ -17,7 +17,7 @@ from twip.verify.tolerances import DERIVATION_RTOL, DOUBLE_RTOL, FLOAT32_RTOL, r
 
 __all__ = ["DERIVATION_RTOL", "DOUBLE_RTOL", "FLOAT32_RTOL", "ROOT", "SEEDS", "TABLE_1", "CasadiBackend",
            "copy_checkout", "random_parameters", "random_controller_inputs", "random_point", "relative_error",
-           "short_scenarios", "user_environment", "write_params"]
+           "run_cli", "short_scenarios", "user_environment", "write_params"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -156,3 +156,21 @@ def control_with(tmp_path: Path, **changes) -> Path:
     path = tmp_path / "control.toml"
     path.write_text(text)
     return path
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    """``twip ARGS`` in this process, as `subprocess.run` reports a command: the exit status and what
+    it printed (an interpreter start and python-control's 5 s import saved per call; the console
+    script itself is tested in its own process by test_cli)."""
+    import contextlib
+    import io
+
+    from twip.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = main(list(args))
+        except SystemExit as exc:   # argparse: usage errors (2), --help and --version (0)
+            status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return subprocess.CompletedProcess(["twip", *args], status, out.getvalue(), err.getvalue())

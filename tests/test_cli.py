@@ -7,12 +7,22 @@ import sys
 
 import pytest
 
-from tests.support import write_params
+from tests.support import run_cli, write_params
 from twip.cli import main
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "twip", *args], capture_output=True, text=True)
+    return run_cli(*args)
+
+
+def test_the_console_script_runs_in_its_own_process():
+    """`python -m twip` (what make calls) reaches the same entry point; every other test here calls
+    it in this process."""
+    result = subprocess.run([sys.executable, "-m", "twip", "--version"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.strip().startswith("twip ")
+    result = subprocess.run([sys.executable, "-m", "twip", "generate", "--model", "nonsense"], capture_output=True,
+                            text=True)
+    assert result.returncode == 2 and "invalid choice: 'nonsense'" in result.stderr
 
 
 @pytest.mark.parametrize("command", ["generate", "paper-diff", "summary"])
@@ -43,6 +53,7 @@ def test_unknown_model_is_a_usage_error():
     assert "invalid choice: 'nonsense'" in result.stderr
 
 
+@pytest.mark.slow   # a full generation into another folder
 def test_another_parameter_file_generates_into_its_own_folder(tmp_path, committed_generated):
     """Without --out, only the shipped parameter file writes generated/; any other goes to
     build/generated/<stem>/ of the working directory, and says so."""

@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 CMAKE = ROOT / "firmware" / "cmake"
 
-pytestmark = [pytest.mark.cc, pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake")]
+pytestmark = [pytest.mark.slow, pytest.mark.cc, pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake")]
 
 
 def _cmake(*args: str) -> subprocess.CompletedProcess:

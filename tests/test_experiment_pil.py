@@ -14,7 +14,7 @@ from twip.experiment.experiment_runs import Job, run_job
 from twip.simulation import CBackend
 from twip.simulation.mcu.pil import PilBackend
 
-pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
+pytestmark = [pytest.mark.slow, pytest.mark.cc, pytest.mark.xdist_group("firmware")]
 
 #: Simulated time [s]: three UWB fixes and 300 controller and estimator steps.
 DURATION = 0.3

@@ -51,6 +51,7 @@ def test_no_double_precision_in_the_firmware(firmware):
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow   # a second firmware build, in double
 def test_a_double_build_is_named(firmware):
     """The wrong input: the float64 laws on this core pull in soft-double helpers and double libm."""
     result = make(firmware, f"{firmware}/twip-pil-f64.elf")

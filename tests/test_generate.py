@@ -18,12 +18,14 @@ BAKED = {rel for g in all_groups() if g.flavour in ("baked", "firmware") for rel
 PARAM = {rel for g in all_groups() if g.flavour == "param" for rel in g.files()}
 
 
+@pytest.mark.slow   # renders every group (the end-to-end tier)
 def test_committed_generated_is_current(params, committed_generated):
     """The CI staleness test: a fresh generation into a temporary folder equals generated/."""
     stale = stale_generated_files(params, committed_generated)
     assert not stale, "stale generated files (run `make generate` and commit): " + ", ".join(stale)
 
 
+@pytest.mark.slow   # a full regeneration in another interpreter
 @pytest.mark.parametrize("hash_seed", ["4242"])
 def test_generation_is_independent_of_hash_seed(hash_seed):
     """Byte-identical output whatever the interpreter's string-hash seed (set and dict order):
@@ -51,6 +53,7 @@ def test_staleness_names_the_stale_file(params, generated_copy, capsys):
     assert f"stale: {edited}" in capsys.readouterr().err
 
 
+@pytest.mark.slow   # regenerates the baked groups
 def test_changing_m_regenerates_the_baked_files_only(params, tmp_path, generated_copy):
     mass = 1.5 * params.values["m"]
     heavier = load_params(write_params(tmp_path / "twip.toml", m=mass))

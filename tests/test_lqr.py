@@ -4,12 +4,11 @@ design, and the generated law in closed loop."""
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from tests.support import run_cli
 from twip.params import DEFAULT_PARAMS_PATH, load_params
 from twip.params.control import DEFAULT_CONTROL_PATH, LQR_GAIN_KEYS, load_control
 from twip.simulation import CBackend, scenario_run, simulate
@@ -71,7 +70,7 @@ def test_twip_lqr_prints_the_shipped_section():
     machine's Riccati solver may differ in the last digits, which the file need not follow)."""
     from twip.verify.lqr import DESIGN_RTOL
 
-    out = subprocess.run([sys.executable, "-m", "twip", "lqr"], capture_output=True, text=True, check=True).stdout
+    out = run_cli("lqr").stdout
     printed = dict(line.split(" = ") for line in out.splitlines() if not line.startswith("#"))
     gains = load_control().gains["lqr"]
     assert set(printed) == set(LQR_GAIN_KEYS)
@@ -91,14 +90,14 @@ def test_lqr_write_redesigns_a_stale_file_in_place(tmp_path):
     params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("m = 2.0", "m = 2.5", 1))
     assert not lqr_check(load_params(params), load_control(control)).passed
     before = control.read_text().splitlines()
-    command = [sys.executable, "-m", "twip", "lqr", "--write", "--params", str(params), "--control", str(control)]
-    assert "rewrote" in subprocess.run(command, capture_output=True, text=True, check=True).stdout
+    command = ["lqr", "--write", "--params", str(params), "--control", str(control)]
+    assert "rewrote" in run_cli(*command).stdout
     after = control.read_text().splitlines()
     changed = [b for b, a in zip(before, after) if b != a]
     assert len(before) == len(after) and [line.split(" = ")[0] for line in changed] == list(LQR_GAIN_KEYS)
     assert "[lqr]   # the baseline's section" in after
     assert lqr_check(load_params(params), load_control(control)).passed
-    assert "up to date" in subprocess.run(command, capture_output=True, text=True, check=True).stdout
+    assert "up to date" in run_cli(*command).stdout
 
 
 def test_section_rewrite_refuses_a_missing_key():

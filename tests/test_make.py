@@ -12,7 +12,7 @@ import pytest
 from tests.support import copy_checkout, user_environment, write_params
 from twip.derivation.cache import default_cache_dir
 
-pytestmark = pytest.mark.cc  # make and the twip CLI; `make` compiles the generated C
+pytestmark = [pytest.mark.slow, pytest.mark.cc]  # make and the twip CLI; `make` compiles the generated C
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ import sys
 import pytest
 
 from tests.readme import README, TEST_COMMAND, blocks, commands
-from tests.support import ROOT, user_environment
+from tests.support import ROOT, run_cli, user_environment
 
 pytestmark = [pytest.mark.cc,  # make, and the C backend of `make paper`
               pytest.mark.xdist_group("readme")]  # one worker builds the README checkout
@@ -67,8 +67,7 @@ def test_every_command_line_option_shown_exists():
     assert {command for command, _ in rows} == {"derive", "generate", "check", "paper-diff", "summary", "paper",
                                                 "lqr", "verify", "campaign", "experiment"}
     for command, options in rows:
-        text = subprocess.run([sys.executable, "-m", "twip", command, "--help"], capture_output=True,
-                              text=True, check=True).stdout
+        text = run_cli(command, "--help").stdout
         for option in re.findall(r"--[a-z-]+", options):
             assert option in text, (command, option)
 

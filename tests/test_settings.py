@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 
 import pytest
 
+from tests.support import run_cli
 from twip.derivation.control_symbols import GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
 from twip.params.control import DEFAULT_CONTROL_PATH, GAIN_SOURCES, SLIDING_KEYS, GainSource, load_control
@@ -85,8 +84,7 @@ def test_bad_control_entries(tmp_path, old, new, expected):
 def test_paper_command_exits_2_on_a_bad_scenario_and_writes_nothing(tmp_path):
     path = _edited(tmp_path, DEFAULT_SCENARIOS_PATH, 'kind = "circle"', 'kind = "ellipse"')
     out = tmp_path / "paper"
-    result = subprocess.run([sys.executable, "-m", "twip", "paper", "--scenarios", str(path), "--out", str(out)],
-                            capture_output=True, text=True)
+    result = run_cli("paper", "--scenarios", str(path), "--out", str(out))
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "trajectory.circle.kind" in result.stderr
     assert not out.exists()

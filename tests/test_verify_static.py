@@ -4,13 +4,11 @@ naming itself, on a wrong input written into a copy of the settings file a user 
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from tests.support import control_with
+from tests.support import control_with, run_cli
 from twip.params import ParamsError, load_params
 from twip.params.control import load_control
 from twip.params.scenarios import load_scenarios
@@ -114,8 +112,7 @@ def test_a_negative_dmlf_gain_is_refused_by_the_file_and_fails_the_check(tmp_pat
 def test_cli_bad_gain_file_exits_2_with_one_line(tmp_path):
     bad = control_with(tmp_path, k_1='"five"')
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "twip", "verify", "--control", str(bad), "--out", str(out)],
-                            capture_output=True, text=True)
+    result = run_cli("verify", "--control", str(bad), "--out", str(out))
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and "sliding.k_1" in result.stderr
     assert not out.exists()
