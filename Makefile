@@ -17,7 +17,8 @@
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
 #                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline;
 #                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F;
-#                    build/bench-campaign.md: campaign runs per wall second on 1 and 2 workers
+#                    build/bench-campaign.md: campaign runs per wall second on 1 and 2 workers;
+#                    build/bench-timings.md: each make target on a fresh clone, and the README's table
 #   make clean       remove build/ (generated/ is committed and stays)
 #
 # Every recipe calls the `twip` CLI, so all of it can be done without make. PYTHON=... uses an
@@ -62,13 +63,18 @@ build/lqr.stamp: $(PARAMS) $(CONTROL) | $(VENV)
 	@mkdir -p $(@D) && touch $@
 
 # PYTHONWARNINGS silences setuptools' notice on every editable install (a UserWarning of the build
-# backend); pip's errors still show.
+# backend); pip's progress shows as one line per package (Collecting ..., Installing ...), and its
+# errors in full.
 $(VENV): pyproject.toml
 	@echo "setting up .venv: twip and its dependencies (sympy, casadi, numpy, scipy, control, matplotlib, pytest)"
 	@start=$$(date +%s); \
 	python3 -m venv .venv && \
 	.venv/bin/python -m pip install --quiet --disable-pip-version-check --upgrade pip && \
-	PYTHONWARNINGS=ignore::UserWarning .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[test]' && \
+	{ PYTHONWARNINGS=ignore::UserWarning .venv/bin/python -m pip install --disable-pip-version-check \
+		--progress-bar off -e '.[test]' 2>&1; echo "pip-status $$?"; } | \
+		awk '/^pip-status/ {status = $$2; next} {all = all $$0 "\n"} \
+		/^(Collecting|Installing|Successfully)/ {print "  " $$0; fflush()} \
+		END {if (status != 0) printf "%s", all; exit status}' && \
 	echo "set up .venv in $$(( $$(date +%s) - start )) s"
 	@touch $@
 
@@ -140,11 +146,18 @@ campaign: $(GENERATED) | $(VENV)
 	$(TWIP) campaign campaigns/examples/mass.toml --out build/campaigns/mass
 
 # `make` by name, not $(MAKE): make runs a recipe line naming $(MAKE) even under `make -n`.
+# Each stage says what it measures as it goes; the last one rewrites the README's timings table.
 bench: | $(VENV)
+	@echo "bench 1/5: regeneration (full derivation and codegen, parameter-only, no-op make)"
 	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
+	@echo "bench 2/5: the closed loop against a solve_ivp baseline, and the whole study"
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
+	@echo "bench 3/5: instructions per step on the emulated Cortex-M4F"
 	make -s firmware && $(PYTHON) bench/firmware.py --out build/bench-firmware.md
+	@echo "bench 4/5: campaign runs per wall second on 1 and 2 workers"
 	$(PYTHON) bench/campaign.py --out build/bench-campaign.md
+	@echo "bench 5/5: what a user waits for, on a fresh clone (the README's timings)"
+	$(PYTHON) bench/timings.py --out build/bench-timings.md --readme README.md
 
 # Each stage beyond the host keeps its rules in its own folder.
 include $(wildcard firmware/firmware.mk verify/verify.mk experiment/experiment.mk)

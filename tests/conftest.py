@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -57,9 +58,15 @@ def committed_generated() -> Path:
 
 @pytest.fixture(scope="session")
 def host_build(tmp_path_factory) -> Path:
-    """One folder of compiled generated C for the session: `compile_shared` reuses a library
-    compiled from the same bytes, so each file is compiled once."""
-    return tmp_path_factory.mktemp("host")
+    """One folder of compiled generated C for the session's workers together: `compile_shared`
+    reuses a library compiled from the same bytes (and one worker compiles it while the other
+    waits), so each file is compiled once per session."""
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent   # the session's folder, above each worker's own
+    folder = shared / "host"
+    folder.mkdir(exist_ok=True)
+    return folder
 
 
 @pytest.fixture

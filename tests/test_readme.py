@@ -79,3 +79,21 @@ def test_the_c_prototype_shown_is_the_generated_one(committed_generated):
     sizes = {f"TWIP_DERIVED_PARAM_{name}": value for name, value in macros.items()}
     declared = re.sub(r"TWIP_DERIVED_PARAM_\w+", lambda m: sizes.get(m.group(0), m.group(0)), " ".join(header.split()))
     assert " ".join(block.split()) in declared
+
+
+def test_the_timings_table_is_the_benchmarks_and_can_be_replaced():
+    """The README's timings come from bench/timings.py: its markers are there, and the script
+    replaces exactly what lies between them (a README without them is refused)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("timings", ROOT / "bench" / "timings.py")
+    timings = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(timings)
+    assert README.count(timings.BEGIN) == 1 and README.count(timings.END) == 1
+    block = timings.table([("`make`", 12.3, 0), ("`make paper`", 61.0, 2)], "header")
+    replaced = timings.replace_table(README, block)
+    assert "| `make` | 12 |" in replaced and "| `make paper` | 61 (failed, exit 2) |" in replaced
+    assert replaced.split(timings.BEGIN)[0] == README.split(timings.BEGIN)[0]
+    assert replaced.split(timings.END)[1] == README.split(timings.END)[1]
+    with pytest.raises(ValueError, match="timings"):
+        timings.replace_table("no markers", block)

@@ -5,6 +5,7 @@ Used by the C backend of the simulator and by the checks of generated code in `t
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
@@ -65,11 +66,16 @@ def compile_shared(source: Path, out_dir: Path, single: bool, defines: tuple[str
     library = out_dir / f"lib{source.stem}-{digest.hexdigest()[:16]}.so"
     if library.exists():
         return library
-    temporary = out_dir / f".{library.name}.{os.getpid()}.tmp"   # processes compiling the same file at once
-    command = [compiler(), *flags, "-shared", "-o", str(temporary), str(source), "-lm"]
-    result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
-    if result.returncode != 0:
-        temporary.unlink(missing_ok=True)
-        raise CompileError(f"{source}: {' '.join(command)}\n{result.stderr}")
-    temporary.replace(library)
+    # One process compiles a library; the others (test workers, a study's processes) wait for it.
+    with open(out_dir / f".{library.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if library.exists():
+            return library
+        temporary = out_dir / f".{library.name}.{os.getpid()}.tmp"
+        command = [compiler(), *flags, "-shared", "-o", str(temporary), str(source), "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
+        if result.returncode != 0:
+            temporary.unlink(missing_ok=True)
+            raise CompileError(f"{source}: {' '.join(command)}\n{result.stderr}")
+        temporary.replace(library)
     return library
