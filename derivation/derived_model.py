@@ -11,6 +11,7 @@ from . import lagrange_dalembert, twip_mechanics
 from .model import Model
 from .state_space import TORQUE_SPLIT, plant_rhs
 from .symbols import CONFIGURATION, TORQUES, delta, l, m, omega, theta, theta_dot, v
+from .trig import TrigField, reduce_trig_matrix, vanishes
 
 # Rates of the wheel-angle coordinates q = [theta_l, theta_r, theta] of eq. (1).
 theta_l_dot, theta_r_dot = sp.symbols("theta_l_dot theta_r_dot", real=True)
@@ -51,9 +52,12 @@ def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
         If tau_omega reaches v or theta, or tau_v reaches omega: the decoupling that eqs. (4)-(6)
         assume would not hold.
     """
-    M_inv = reduced.mass_matrix.inv().applyfunc(sp.simplify)
-    f = (-M_inv * (reduced.velocity_terms + reduced.gravity)).applyfunc(sp.factor).applyfunc(sp.simplify)
-    gains = (M_inv * reduced.input_matrix * TORQUE_SPLIT).applyfunc(sp.simplify)
+    drift = -(reduced.velocity_terms + reduced.gravity)
+    inputs = reduced.input_matrix * TORQUE_SPLIT
+    field = TrigField([*reduced.mass_matrix, *drift, *inputs])
+    M_inv = field.inverse(field.domain_matrix(reduced.mass_matrix))
+    f = field.simplified_matrix(M_inv * field.domain_matrix(drift))
+    gains = field.simplified_matrix(M_inv * field.domain_matrix(inputs))
     for (row, col) in ((0, 1), (1, 0), (2, 0)):
         if gains[row, col] != 0:
             raise ArithmeticError(f"input gain [{row}, {col}] = {gains[row, col]} should vanish")
@@ -96,7 +100,7 @@ def derive() -> Model:
         "G": in_q.gravity,
         "B": in_q.input_matrix,
         # eq. (2): q_dot = H z_dot
-        "H": (_PHI_Q * in_z.velocity_map).applyfunc(sp.simplify),
+        "H": reduce_trig_matrix(_PHI_Q * in_z.velocity_map),
         # the paper's shorthands, read off the derived M_bar
         "alpha": sp.Matrix([sp.factor(M_bar[0, 0] - m * l**2 * sp.sin(theta) ** 2)]),
         "P": sp.Matrix([M_bar[2, 2]]),
@@ -106,6 +110,6 @@ def derive() -> Model:
         "g": g,
         "xdot": plant_rhs(f, g),
     }
-    if sp.simplify(expressions["alpha"][0].subs(upright) - M_bar[0, 0].subs(upright)) != 0:
+    if not vanishes(expressions["alpha"][0].subs(upright) - M_bar[0, 0].subs(upright)):
         raise ArithmeticError("M_bar[0, 0] is not alpha + m l^2 sin^2(theta)")
     return Model("derived", expressions)

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .trig import inverse_trig, reduce_trig_matrix, vanishes
+
 
 @dataclass(frozen=True)
 class ReducedDynamics:
@@ -61,9 +63,9 @@ def velocity_map(A: sp.Matrix, quasi_velocity_rows: sp.Matrix) -> sp.Matrix:
             f"constraints ({A.shape[0]}) and velocity definitions ({quasi_velocity_rows.shape[0]}) "
             f"must add up to the number of coordinates ({A.shape[1]})"
         )
-    inverse = sp.simplify(stacked.inv())
+    inverse = inverse_trig(stacked, factor=False)
     S = inverse[:, A.shape[0]:]
-    if sp.simplify(A * S) != sp.zeros(A.shape[0], S.shape[1]):
+    if not vanishes(A * S):
         raise ArithmeticError("velocity map does not annihilate the constraints")
     return S
 
@@ -93,12 +95,10 @@ def reduce(T, V, q, q_dot, A, quasi_velocity_rows, generalized_forces, inputs, n
     S = velocity_map(A, quasi_velocity_rows)
     on_constraint = dict(zip(q_dot, S * nu))
     S_dot_nu = sum((S.diff(qi) * on_constraint[qd] for qi, qd in zip(q, q_dot)), sp.zeros(*S.shape)) * nu
-    M_bar = (S.T * M * S).applyfunc(sp.trigsimp)
-    c_bar = (S.T * (M.subs(on_constraint) * S_dot_nu + c.subs(on_constraint))).applyfunc(
-        lambda e: sp.trigsimp(sp.expand(e))
-    )
-    G_bar = (S.T * G).applyfunc(sp.trigsimp)
-    B_bar = (S.T * sp.Matrix(generalized_forces).jacobian(sp.Matrix(inputs))).applyfunc(sp.simplify)
+    M_bar = reduce_trig_matrix(S.T * M * S)
+    c_bar = reduce_trig_matrix(S.T * (M.subs(on_constraint) * S_dot_nu + c.subs(on_constraint)), factor=False)
+    G_bar = reduce_trig_matrix(S.T * G)
+    B_bar = reduce_trig_matrix(S.T * sp.Matrix(generalized_forces).jacobian(sp.Matrix(inputs)))
     return ReducedDynamics(M_bar, c_bar, G_bar, B_bar, S)
 
 
@@ -109,8 +109,7 @@ def velocity_matrix(velocity_terms: sp.Matrix, nu) -> sp.Matrix:
     which satisfies V nu = c by Euler's theorem for homogeneous functions of degree two.
     """
     nu = sp.Matrix(nu)
-    V = (velocity_terms.jacobian(nu) / 2).applyfunc(sp.simplify)
-    residual = (V * nu - velocity_terms).applyfunc(lambda e: sp.simplify(sp.expand_trig(e)))
-    if residual != sp.zeros(*velocity_terms.shape):
+    V = reduce_trig_matrix(velocity_terms.jacobian(nu) / 2)
+    if not vanishes(V * nu - velocity_terms):
         raise ArithmeticError("velocity terms are not a quadratic form in nu")
     return V

@@ -39,6 +39,7 @@ from .symbols import (
     x,
     y,
 )
+from .trig import reduce_trig, reduce_trig_matrix, vanishes
 
 #: Rates of the configuration, in the order of `CONFIGURATION`.
 CONFIGURATION_RATES = sp.symbols("x_dot y_dot delta_dot theta_dot_q theta_l_dot theta_r_dot", real=True)
@@ -62,7 +63,7 @@ def _time_derivative(expr):
 
 def _body_angular_velocity(R: sp.Matrix) -> sp.Matrix:
     """Angular velocity in body axes: the vector of the skew matrix R^T R_dot."""
-    W = (R.T * R.applyfunc(_time_derivative)).applyfunc(sp.trigsimp)
+    W = reduce_trig_matrix(R.T * R.applyfunc(_time_derivative), factor=False)
     return sp.Matrix([W[2, 1], W[0, 2], W[1, 0]])
 
 
@@ -91,7 +92,7 @@ def kinetic_energy() -> sp.Expr:
     T = _kinetic_energy(m, body_com, R_body, sp.diag(J_delta, J_theta, J_delta))
     for side in ("left", "right"):
         T += _kinetic_energy(M_W, wheel_centres[side], wheel_rotations[side], sp.diag(0, J_W, 0))
-    return sp.expand(sp.trigsimp(sp.expand(T)))
+    return sp.expand(reduce_trig(T, factor=False))
 
 
 def potential_energy() -> sp.Expr:
@@ -114,10 +115,11 @@ def rolling_constraints() -> sp.Matrix:
         contact_velocity = wheel_centres[side].applyfunc(_time_derivative) + omega_world.cross(
             sp.Matrix([0, 0, -r])
         )
-        rows.append(sp.simplify((forward.T * contact_velocity)[0]))
-        rows.append(sp.simplify((lateral.T * contact_velocity)[0]))
+        rows.append((forward.T * contact_velocity)[0])
+        rows.append((lateral.T * contact_velocity)[0])
     A4 = sp.Matrix(rows).jacobian(sp.Matrix(CONFIGURATION_RATES))
-    if sp.simplify(A4.row(1) - A4.row(3)) != sp.zeros(1, 6):
+    A4 = reduce_trig_matrix(A4)
+    if not vanishes(A4.row(1) - A4.row(3)):
         raise ArithmeticError("lateral no-skid rows of the two wheels should coincide")
     return sp.Matrix.vstack(A4.row(0), A4.row(2), A4.row(1))
 
