@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
+from functools import cache
 
 import sympy as sp
 
@@ -29,18 +30,17 @@ _PHI_Q = sp.Matrix([  # q_dot = [theta_l_dot, theta_r_dot, theta_dot]
 ])
 
 
+@cache
+def _mechanics():
+    """T, V, A and Q of `twip_mechanics`, built once for both reductions (and, built before the
+    fork in `derive`, inherited by the second process)."""
+    return (twip_mechanics.kinetic_energy(), twip_mechanics.potential_energy(),
+            twip_mechanics.rolling_constraints(), twip_mechanics.generalized_forces())
+
+
 def _reduce(Phi, nu):
-    return lagrange_dalembert.reduce(
-        twip_mechanics.kinetic_energy(),
-        twip_mechanics.potential_energy(),
-        CONFIGURATION,
-        twip_mechanics.CONFIGURATION_RATES,
-        twip_mechanics.rolling_constraints(),
-        Phi,
-        twip_mechanics.generalized_forces(),
-        TORQUES,
-        nu,
-    )
+    T, V, A, Q = _mechanics()
+    return lagrange_dalembert.reduce(T, V, CONFIGURATION, twip_mechanics.CONFIGURATION_RATES, A, Phi, Q, TORQUES, nu)
 
 
 def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
@@ -68,23 +68,26 @@ def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
 _NU_Q = (theta_l_dot, theta_r_dot, theta_dot)
 
 
-def _reduce_in_q() -> lagrange_dalembert.ReducedDynamics:
-    """Eq. (1) in q = [theta_l, theta_r, theta]."""
-    return _reduce(_PHI_Q, _NU_Q)
+def _reduce_in_q() -> tuple[lagrange_dalembert.ReducedDynamics, sp.Matrix]:
+    """Eq. (1) in q = [theta_l, theta_r, theta], and its V."""
+    reduced = _reduce(_PHI_Q, _NU_Q)
+    return reduced, lagrange_dalembert.velocity_matrix(reduced.velocity_terms, _NU_Q)
 
 
 def derive() -> Model:
     """Derive every matrix of the `Model` from the Lagrangian; slow (SymPy), so cached by the caller.
 
     The reduction in q (eq. (1), which no generated function uses) runs in a second process while
-    this one reduces in z and derives f and g: two cores halve the wait.
+    this one reduces in z and derives f and g: two cores halve the wait. Both start from the same
+    energies and constraints, built here before the second process forks.
     """
     nu_z = (omega, v, theta_dot)
+    _mechanics()
     with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork")) as pool:
         reduction_in_q = pool.submit(_reduce_in_q)
         in_z = _reduce(_PHI_Z, nu_z)
         f, g = affine_form(in_z)
-        in_q = reduction_in_q.result()
+        in_q, V_q = reduction_in_q.result()
     M_bar = in_z.mass_matrix
     upright = {theta: 0}
     beta = sp.factor(M_bar[1:, 1:].det())
@@ -96,7 +99,7 @@ def derive() -> Model:
         "B_bar": in_z.input_matrix,
         # eq. (1) in q = [theta_l, theta_r, theta]
         "M": in_q.mass_matrix,
-        "V": lagrange_dalembert.velocity_matrix(in_q.velocity_terms, _NU_Q),
+        "V": V_q,
         "G": in_q.gravity,
         "B": in_q.input_matrix,
         # eq. (2): q_dot = H z_dot
