@@ -69,11 +69,30 @@ class half_sin(sp.Function):
                 f"(({printer._print(s)}) < 0 ? -{shown} : {shown}))")
 
 
-def resolve_angles(expr: sp.MatrixBase) -> sp.MatrixBase:
-    """`expr` with every trigonometric function of a `wrap_angle` and every `wrap_angle` itself
-    rewritten as the module docstring says."""
+def _atoms(expr, *types) -> set:
+    """The subexpressions of `expr` (an expression or a matrix) of `types`, as `atoms` gives them
+    but visiting each distinct subexpression once: the laws share their terms, and their trees
+    are far larger than the graphs."""
+    stack = list(expr) if isinstance(expr, sp.MatrixBase) else [expr]
+    seen, found = set(), set()
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        if isinstance(node, types):
+            found.add(node)
+        stack.extend(node.args)
+    return found
+
+
+def resolve_angles(expr):
+    """`expr` (an expression or a matrix) with every trigonometric function of a `wrap_angle`
+    and every `wrap_angle` itself rewritten as the module docstring says."""
+    if not _atoms(expr, wrap_angle):
+        return expr
     mapping = {}
-    for function in expr.atoms(sp.sin, sp.cos):
+    for function in _atoms(expr, sp.sin, sp.cos):
         wrapped = function.args[0].atoms(wrap_angle)
         if not wrapped:
             continue
@@ -87,6 +106,6 @@ def resolve_angles(expr: sp.MatrixBase) -> sp.MatrixBase:
         else:
             mapping[function] = half_sin(s, c) if isinstance(function, sp.sin) else half_cos(s, c)
     resolved = expr.xreplace(mapping)
-    for angle in resolved.atoms(wrap_angle):
+    for angle in _atoms(resolved, wrap_angle):
         mapping[angle] = sp.atan2(*(sp.expand_trig(f(angle.args[0])) for f in (sp.sin, sp.cos)))
     return resolved.xreplace({a: m for a, m in mapping.items() if isinstance(a, wrap_angle)})

@@ -46,6 +46,8 @@ Conventions, written once here because the printed text is not consistent:
 
 from __future__ import annotations
 
+from functools import cache
+
 import sympy as sp
 
 from .angles import resolve_angles, wrap_angle
@@ -185,6 +187,30 @@ def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
     return tau_omega, tau_v, updates, integrators
 
 
+@cache
+def _outer_loop(outer: str) -> tuple:
+    """x_e, y_e, delta_e, v_d, omega_d and the chain rule's omega_d_rate and v_d_rate of the outer
+    law (33)-(37), and the symbol `held` that v_d and v_d_rate take for omega_d_dot; the same for
+    every inner law, so built once per outer law."""
+    k = dict(zip(GAIN_NAMES, GAINS))
+    x_e, y_e, delta_e = tracking_errors()
+    held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
+    if outer == "dmlf":
+        v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
+        omega_d_rate = time_derivative(omega_d)
+    elif outer == "backstepping":
+        omega_d = backstepping_omega_d(k, y_e, delta_e)
+        omega_d_rate = time_derivative(omega_d)
+        v_d = backstepping_v_d(k, x_e, y_e, delta_e, held)
+    else:
+        v_d, omega_d = v_r, omega_r
+        omega_d_rate = omega_r_dot
+    v_d_rate = time_derivative(v_d, omega_dot=held, held=(held,))
+    # The heading's wrap resolved in the outer loop's few terms, once the chain rule is done with
+    # it, rather than in the whole step, whose trees are far larger.
+    return (*(resolve_angles(e) for e in (x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate)), held)
+
+
 def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
     """One controller step for the model with drift f and gains g of (4)-(6).
 
@@ -211,20 +237,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
     # Outer loop (33)-(37).
     analytic = k["rates_analytic"]
-    x_e, y_e, delta_e = tracking_errors()
-    held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
-    if outer == "dmlf":
-        v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
-        omega_d_rate = time_derivative(omega_d)
-    elif outer == "backstepping":
-        omega_d = backstepping_omega_d(k, y_e, delta_e)
-        omega_d_rate = time_derivative(omega_d)
-        v_d = backstepping_v_d(k, x_e, y_e, delta_e, held)
-    else:
-        v_d, omega_d = v_r, omega_r
-        omega_d_rate = omega_r_dot
+    x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate, held = _outer_loop(outer)
     omega_d_dot = analytic * omega_d_rate + (1 - analytic) * rate(omega_d, c["omega_d_prev"])
-    v_d_rate = time_derivative(v_d, omega_dot=held, held=(held,))
     v_d, v_d_rate = v_d.subs(held, omega_d_dot), v_d_rate.subs(held, omega_d_dot)
     v_d_dot = analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"])
 
