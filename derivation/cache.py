@@ -1,7 +1,7 @@
 """The derivation's artefacts on disk, in two stages, each keyed by a hash of what it reads.
 
 1. **dynamics**: M, V, G, B, M_bar, ..., f, g and the plant right-hand side of one model variant,
-   from the Lagrangian (slow: about 18 s of SymPy for the derived model) or the printed equations.
+   from the Lagrangian (about a second of SymPy for the derived model) or the printed equations.
 2. **laws**: every controller of `control_laws.COMBINATIONS`, built from that model's f and g, and
    the DC-motor model of `dc_motor`.
 
@@ -9,7 +9,9 @@ A stage's hash covers the SymPy version, the names its symbols are made from, an
 modules it runs, and the laws' hash covers the dynamics' hash too. Editing a control law thus
 reruns the laws stage only; a parameter file is the input of neither. `load_model` returns the
 stored expressions when both hashes match and derives what is missing or stale otherwise;
-within one process a loaded model is kept in memory.
+within one process a loaded model is kept in memory. The artefacts are pickled by
+`unevaluated.dumps`: loading rebuilds each expression as it was stored, without SymPy evaluating
+its functions again (which took seconds for the laws and could change their form).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from twip.params.names import PARAMETER_NAMES
 from . import derived_model, paper_model
 from .model import Model
 from .names import STATE_NAMES, TORQUE_NAMES, check_model_name
+from .unevaluated import dumps
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _PROJECT_ROOT = _PACKAGE_DIR.parent
@@ -108,7 +111,7 @@ def _read(model: str, stage: str, cache_dir: Path | None) -> dict | None:
 def _write(model: str, stage: str, cache_dir: Path | None, expressions: dict):
     record = {"model": model, "stage": stage, "hash": _stage_hash(model, stage), "expressions": expressions}
     with atomic_path(artefact_path(model, stage, cache_dir)) as temporary:
-        temporary.write_bytes(pickle.dumps(record, protocol=pickle.HIGHEST_PROTOCOL))
+        temporary.write_bytes(dumps(record))
 
 
 def _laws(dynamics: dict) -> dict:

@@ -46,7 +46,7 @@ Conventions, written once here because the printed text is not consistent:
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, partial
 
 import sympy as sp
 
@@ -67,6 +67,7 @@ from .control_symbols import (
 )
 from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
+from .unevaluated import substitute
 
 INNER_LAWS = ("pid", "smc", "stw", "rasmc", "lqr")
 OUTER_LAWS = ("dmlf", "backstepping", "direct")
@@ -134,6 +135,14 @@ def time_derivative(expr: sp.Expr, omega_dot: sp.Expr = sp.S.Zero, held=()) -> s
 def _super_twisting(surface, gain):
     """-k |s|^(1/2) sign(s) of (12), (17), (23), (31)."""
     return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
+
+
+def _on_stand_in(build, value, *args):
+    """build(value, *args), its functions of `value` (|value|, sign(value)) evaluated on a symbol
+    and `value` substituted without evaluating them again: SymPy's evaluation of Abs of the
+    surfaces takes seconds and only picks the sign of their argument (see `unevaluated`)."""
+    stand_in = sp.Dummy("stand_in", real=True)
+    return substitute(build(stand_in, *args), {stand_in: value})
 
 
 def _adaptation_rate(k, sigma, r_hat, gamma):
@@ -267,8 +276,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
         tau_omega = (-phi_1 - k["eps_1"] * sp.sign(s_1) - k["eta_1"] * s_1) / g_1
         tau_v = (-phi_2 - k["eps_2"] * sp.sign(S) - k["eta_2"] * S) / psi
     elif inner == "stw":
-        tau_omega = (-phi_1 + _super_twisting(s_1, k["k_1"]) + c["v_1"]) / g_1       # (12)
-        tau_v = (-phi_2 + _super_twisting(S, k["k_3"]) + c["v_2"]) / psi            # (17)
+        tau_omega = (-phi_1 + _on_stand_in(_super_twisting, s_1, k["k_1"]) + c["v_1"]) / g_1  # (12)
+        tau_v = (-phi_2 + _on_stand_in(_super_twisting, S, k["k_3"]) + c["v_2"]) / psi      # (17)
         integrators = {"v_1": (c["v_1"], -dt * k["k_2"] * sp.sign(s_1)),            # (12)
                        "v_2": (c["v_2"], -dt * k["k_4"] * sp.sign(S))}              # (17)
     elif inner == "lqr":  # the baseline: state feedback about upright rest, K from verify/lqr.py
@@ -282,7 +291,7 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
                 (s_1, -phi_1, k["k_1"], k["k_2"], "z_aux1", "r_hat1", "v_3", k["gamma_1"], g_1),
                 (S, -phi_2, k["k_3"], k["k_4"], "z_aux2", "r_hat2", "v_4", k["gamma_2"], psi)):
             aux = since_start(c[z_aux], -surface)                     # sigma(0) = 0
-            tau_nom = _super_twisting(surface, gain) + c[v_int]       # (23)
+            tau_nom = _on_stand_in(_super_twisting, surface, gain) + c[v_int]  # (23)
             sigma = surface + aux                                      # (24)
             tau_com = -c[r_hat] * sp.sign(sigma)                       # (26)
             printed = (tau_nom + tau_com) * (1 + signed * (sp.sign(nominal) - 1))  # (21), sign fixed if signed
@@ -290,7 +299,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
             loops.append((model_based * with_model + (1 - model_based) * printed, sigma))
             integrators |= {v_int: (c[v_int], -dt * k_int * sp.sign(surface)),  # (23)
                             z_aux: (aux, -dt * tau_nom),                          # (25): z_aux_dot = -tau_nom
-                            r_hat: (c[r_hat], dt * _adaptation_rate(k, sigma, c[r_hat], gamma))}  # (27)
+                            r_hat: (c[r_hat], dt * _on_stand_in(   # (27)
+                                partial(_adaptation_rate, k), sigma, c[r_hat], gamma))}
         (tau_omega, sigma_1), (tau_v, sigma_2) = loops
 
     demand = [(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2]              # tau_l, tau_r
