@@ -129,7 +129,37 @@ def time_derivative(expr: sp.Expr, omega_dot: sp.Expr = sp.S.Zero, held=()) -> s
     unknown = expr.free_symbols - set(rates) - set(GAINS) - set(held)
     if unknown:
         raise ValueError(f"no rate for {', '.join(sorted(map(str, unknown)))} in d/dt of an outer law")
-    return sum((sp.diff(expr, symbol) * rate for symbol, rate in rates.items()), sp.S.Zero)
+    return _chain_rule(expr, rates)
+
+
+def _chain_rule(expr: sp.Expr, rates: dict) -> sp.Expr:
+    """d/dt of `expr`, whose symbols have the rates `rates` (the others are constant), in one pass
+    over its distinct subexpressions (forward mode), where the sum of `sp.diff` by each symbol
+    walks it once per symbol."""
+    done = {}
+
+    def rate_of(node):
+        if node in done:
+            return done[node]
+        if node.is_Symbol:
+            result = rates.get(node, sp.S.Zero)
+        elif not node.free_symbols:
+            result = sp.S.Zero
+        elif node.is_Add:
+            result = sp.Add(*(rate_of(a) for a in node.args))
+        elif node.is_Mul:
+            result = sp.Add(*(sp.Mul(rate_of(a), *node.args[:i], *node.args[i + 1:])
+                              for i, a in enumerate(node.args)))
+        elif node.is_Pow and not node.exp.free_symbols:
+            result = node.exp * node.base ** (node.exp - 1) * rate_of(node.base)
+        elif isinstance(node, sp.Function):
+            result = sp.Add(*(node.fdiff(i) * rate_of(a) for i, a in enumerate(node.args, 1) if rate_of(a) != 0))
+        else:
+            raise ValueError(f"d/dt of {node}: not a sum, product, constant power or function")
+        done[node] = result
+        return result
+
+    return rate_of(expr)
 
 
 def _super_twisting(surface, gain):
