@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .trig import inverse_trig, reduce_trig_matrix, vanishes
+from .trig import TrigField, inverse_trig, vanishes
 
 
 @dataclass(frozen=True)
@@ -43,12 +43,21 @@ def euler_lagrange_terms(T: sp.Expr, V: sp.Expr, q, q_dot):
     M, c, G : sympy.Matrix
         Full mass matrix, velocity-dependent terms and gravity terms.
     """
-    q, q_dot = sp.Matrix(q), sp.Matrix(q_dot)
-    momentum = sp.Matrix([sp.diff(T, qd) for qd in q_dot])
-    M = momentum.jacobian(q_dot)
-    c = momentum.jacobian(q) * q_dot - sp.Matrix([sp.diff(T, qi) for qi in q])
-    G = sp.Matrix([sp.diff(V, qi) for qi in q])
-    return M, c, G
+    q, q_dot = list(q), list(q_dot)
+    # differentiated as polynomials in the rates and the sines and cosines of the angles
+    field = TrigField([T, V, *q_dot])
+    T, V, *rates = field.elements
+    d = field.derivative
+    momentum = [d(T, qd) for qd in q_dot]
+    M = [[d(p, qd) for qd in q_dot] for p in momentum]
+    c = [sum((d(p, qj) * rate for qj, rate in zip(q, rates)), field.domain.zero) - d(T, qi)
+         for p, qi in zip(momentum, q)]
+    G = [d(V, qi) for qi in q]
+
+    def expand(entries):
+        return sp.Matrix([[field.simplified(e, factor=False) for e in row] for row in entries])
+
+    return expand(M), expand([[e] for e in c]), expand([[e] for e in G])
 
 
 def velocity_map(A: sp.Matrix, quasi_velocity_rows: sp.Matrix) -> sp.Matrix:
@@ -95,10 +104,16 @@ def reduce(T, V, q, q_dot, A, quasi_velocity_rows, generalized_forces, inputs, n
     S = velocity_map(A, quasi_velocity_rows)
     on_constraint = dict(zip(q_dot, S * nu))
     S_dot_nu = sum((S.diff(qi) * on_constraint[qd] for qi, qd in zip(q, q_dot)), sp.zeros(*S.shape)) * nu
-    M_bar = reduce_trig_matrix(S.T * M * S)
-    c_bar = reduce_trig_matrix(S.T * (M.subs(on_constraint) * S_dot_nu + c.subs(on_constraint)), factor=False)
-    G_bar = reduce_trig_matrix(S.T * G)
-    B_bar = reduce_trig_matrix(S.T * sp.Matrix(generalized_forces).jacobian(sp.Matrix(inputs)))
+    c_on_constraint = M.subs(on_constraint) * S_dot_nu + c.subs(on_constraint)
+    B_full = sp.Matrix(generalized_forces).jacobian(sp.Matrix(inputs))
+    # the products in one field, each entry reduced modulo sin^2 + cos^2 - 1 (see trig.py)
+    field = TrigField([*S, *M, *c_on_constraint, *G, *B_full])
+    S_, M, c_on_constraint, G, B_full = (field.domain_matrix(m) for m in (S, M, c_on_constraint, G, B_full))
+    S_T = S_.transpose()
+    M_bar = field.simplified_matrix(S_T * M * S_)
+    c_bar = field.simplified_matrix(S_T * c_on_constraint, factor=False)
+    G_bar = field.simplified_matrix(S_T * G)
+    B_bar = field.simplified_matrix(S_T * B_full)
     return ReducedDynamics(M_bar, c_bar, G_bar, B_bar, S)
 
 
@@ -108,8 +123,10 @@ def velocity_matrix(velocity_terms: sp.Matrix, nu) -> sp.Matrix:
     The factorisation of c into V nu is not unique; this takes the symmetric one V = (1/2) dc/dnu,
     which satisfies V nu = c by Euler's theorem for homogeneous functions of degree two.
     """
-    nu = sp.Matrix(nu)
-    V = reduce_trig_matrix(velocity_terms.jacobian(nu) / 2)
-    if not vanishes(V * nu - velocity_terms):
+    nu = list(nu)
+    field = TrigField([*velocity_terms, *nu])
+    c, nu_in_field = field.elements[:len(velocity_terms)], field.elements[len(velocity_terms):]
+    V = [[field.derivative(ci, symbol) / 2 for symbol in nu] for ci in c]
+    if not all(field.vanishes(sum((v * n for v, n in zip(row, nu_in_field)), -ci)) for row, ci in zip(V, c)):
         raise ArithmeticError("velocity terms are not a quadratic form in nu")
-    return V
+    return sp.Matrix([[field.simplified(v) for v in row] for row in V])

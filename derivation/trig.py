@@ -67,6 +67,10 @@ class TrigField:
         self.ring = self.domain.field.ring
         self._circles = [self.ring(c**2 + s**2 - 1) for s, c in pairs]
         self._gens = dict(zip(gens, self.ring.gens))
+        g = self._gens
+        self._derivatives = {x: [(g[x], self.ring.one)] for x in others}
+        for a, (s, c) in zip(angles, pairs):   # d/da = cos(a) d/ds_a - sin(a) d/dc_a
+            self._derivatives[a] = [(g[s], g[c]), (g[c], -g[s])]
         self._factored = {}
         self.elements = [self._element(e) for e in exprs]
 
@@ -152,6 +156,30 @@ class TrigField:
     def simplified(self, element, factor: bool = True) -> sp.Expr:
         """`element` reduced and as a SymPy expression (see `reduce`, `to_expr`)."""
         return self.to_expr(*self.reduce(element), factor=factor)
+
+    def _polynomial_derivative(self, poly, symbol: sp.Symbol):
+        """d `poly` / d `symbol` of a polynomial of the field's ring (see `derivative`)."""
+        return sum((poly.diff(x) * factor for x, factor in self._derivatives.get(symbol, ())), self.ring.zero)
+
+    def derivative(self, element, symbol: sp.Symbol):
+        """d `element` / d `symbol`, for a symbol of the field or an angle of its sines and
+        cosines (the chain rule through s_a and c_a); zero for any other symbol."""
+        numerator, denominator = element.numer, element.denom
+        d = self._polynomial_derivative
+        if denominator.is_ground:
+            return self.domain.field.new(d(numerator, symbol), denominator)
+        return self.domain.field.new(d(numerator, symbol) * denominator - numerator * d(denominator, symbol),
+                                     denominator**2)
+
+    def time_derivative(self, element, rates: dict):
+        """d/dt `element` by the chain rule: `rates` maps each coordinate (a symbol or an angle)
+        to its rate, an element of the field."""
+        if element.denom.is_ground and all(rate.denom.is_ground for rate in rates.values()):
+            # a polynomial: summed in the ring, one division at the end
+            numerator = sum((self._polynomial_derivative(element.numer, q) * rate.numer.quo_ground(rate.denom.LC)
+                             for q, rate in rates.items()), self.ring.zero)
+            return self.domain.field.new(numerator, element.denom)
+        return sum((self.derivative(element, q) * rate for q, rate in rates.items()), self.domain.zero)
 
     def domain_matrix(self, matrix: sp.MatrixBase):
         """`matrix` (of the field's symbols) as a `DomainMatrix` over the field."""
@@ -255,6 +283,16 @@ def vanishes(expr) -> bool:
     exprs = list(expr) if isinstance(expr, sp.MatrixBase) else [expr]
     field = TrigField(exprs)
     return all(field.vanishes(e) for e in field.elements)
+
+
+def time_derivative_trig(matrix: sp.MatrixBase, rates: dict, factor: bool = False) -> sp.Matrix:
+    """d/dt of every entry of `matrix` by the chain rule, `rates` mapping each coordinate to its
+    rate, each entry reduced as by `reduce_trig` (expanded unless `factor`)."""
+    field = TrigField([*matrix, *rates.values()])
+    in_field = {q: field.element(rate) for q, rate in rates.items()}
+    entries = [field.simplified(field.time_derivative(e, in_field), factor=factor)
+               for e in field.elements[:len(matrix)]]
+    return sp.Matrix(matrix.rows, matrix.cols, entries)
 
 
 def inverse_trig(matrix: sp.MatrixBase, factor: bool = True) -> sp.Matrix:

@@ -39,7 +39,7 @@ from .symbols import (
     x,
     y,
 )
-from .trig import reduce_trig, reduce_trig_matrix, vanishes
+from .trig import TrigField, reduce_trig, reduce_trig_matrix, time_derivative_trig, vanishes
 
 #: Rates of the configuration, in the order of `CONFIGURATION`.
 CONFIGURATION_RATES = sp.symbols("x_dot y_dot delta_dot theta_dot_q theta_l_dot theta_r_dot", real=True)
@@ -56,19 +56,23 @@ def _rot_y(angle):
     return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def _time_derivative(expr):
-    """d/dt of an expression in the configuration, by the chain rule."""
-    return sum((sp.diff(expr, qi) * _rate[qi] for qi in CONFIGURATION), sp.S.Zero)
+def _time_derivative(matrix: sp.Matrix) -> sp.Matrix:
+    """d/dt of a matrix of expressions in the configuration, by the chain rule."""
+    return time_derivative_trig(matrix, _rate)
 
 
 def _body_angular_velocity(R: sp.Matrix) -> sp.Matrix:
     """Angular velocity in body axes: the vector of the skew matrix R^T R_dot."""
-    W = reduce_trig_matrix(R.T * R.applyfunc(_time_derivative), factor=False)
+    field = TrigField([*R, *_rate.values()])
+    rates = {q: field.element(rate) for q, rate in _rate.items()}
+    R = field.domain_matrix(R)
+    R_dot = R.applyfunc(lambda e: field.time_derivative(e, rates))
+    W = field.simplified_matrix(R.transpose() * R_dot, factor=False)
     return sp.Matrix([W[2, 1], W[0, 2], W[1, 0]])
 
 
 def _kinetic_energy(mass, position, R, inertia_body):
-    velocity = position.applyfunc(_time_derivative)
+    velocity = _time_derivative(position)
     Omega = _body_angular_velocity(R)
     return sp.Rational(1, 2) * mass * (velocity.T * velocity)[0] + sp.Rational(1, 2) * (
         Omega.T * inertia_body * Omega
@@ -112,7 +116,7 @@ def rolling_constraints() -> sp.Matrix:
     for side in ("left", "right"):
         R = wheel_rotations[side]
         omega_world = R * _body_angular_velocity(R)
-        contact_velocity = wheel_centres[side].applyfunc(_time_derivative) + omega_world.cross(
+        contact_velocity = _time_derivative(wheel_centres[side]) + omega_world.cross(
             sp.Matrix([0, 0, -r])
         )
         rows.append((forward.T * contact_velocity)[0])
