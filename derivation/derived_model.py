@@ -75,7 +75,8 @@ def _reduce_in_q() -> tuple[lagrange_dalembert.ReducedDynamics, sp.Matrix]:
 
 
 def derive() -> Model:
-    """Derive every matrix of the `Model` from the Lagrangian; slow (SymPy), so cached by the caller.
+    """Derive every matrix of the `Model` from the Lagrangian (a second or so of SymPy), cached by
+    the caller.
 
     The reduction in q (eq. (1), which no generated function uses) runs in a second process while
     this one reduces in z and derives f and g: two cores halve the wait. Both start from the same

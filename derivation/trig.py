@@ -16,8 +16,11 @@ its numerator and denominator reduced that way and their common factors cancelle
 and the denominator factored. That replaces `sympy.trigsimp` and `sympy.simplify` where the
 derivation only needs these identities, and is exact: no step but the reduction modulo
 sin**2 + cos**2 - 1 and polynomial arithmetic. `vanishes` decides whether an expression is
-identically zero, the same way. The order of every generator is `sympy.default_sort_key`, so the
-result does not depend on hashing.
+identically zero, the same way. The field also differentiates (`TrigField.derivative`: d/da of
+an angle through its sine and cosine, c_a d/ds_a - s_a d/dc_a), inverts (`inverse_trig`) and
+multiplies matrices (`TrigField.domain_matrix`), which is much cheaper than SymPy's expression
+trees: each step converts its inputs once and its results once. The order of every generator is
+`sympy.default_sort_key`, so the result does not depend on hashing.
 """
 
 from __future__ import annotations
