@@ -46,7 +46,7 @@ Conventions, written once here because the printed text is not consistent:
 
 from __future__ import annotations
 
-from functools import cache, partial
+from functools import partial
 
 import sympy as sp
 
@@ -226,11 +226,10 @@ def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
     return tau_omega, tau_v, updates, integrators
 
 
-@cache
 def _outer_loop(outer: str) -> tuple:
     """x_e, y_e, delta_e, v_d, omega_d and the chain rule's omega_d_rate and v_d_rate of the outer
     law (33)-(37), and the symbol `held` that v_d and v_d_rate take for omega_d_dot; the same for
-    every inner law, so built once per outer law."""
+    every inner law (`control_expressions` builds it once per outer law)."""
     k = dict(zip(GAIN_NAMES, GAINS))
     x_e, y_e, delta_e = tracking_errors()
     held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
@@ -250,8 +249,10 @@ def _outer_loop(outer: str) -> tuple:
     return (*(resolve_angles(e) for e in (x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate)), held)
 
 
-def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
-    """One controller step for the model with drift f and gains g of (4)-(6).
+def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: tuple | None = None
+                ) -> dict[str, sp.Matrix]:
+    """One controller step for the model with drift f and gains g of (4)-(6); `outer_loop`, if
+    given, is ``_outer_loop(outer)`` built before.
 
     Returns
     -------
@@ -276,7 +277,7 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
     # Outer loop (33)-(37).
     analytic = k["rates_analytic"]
-    x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate, held = _outer_loop(outer)
+    x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate, held = outer_loop or _outer_loop(outer)
     omega_d_dot = analytic * omega_d_rate + (1 - analytic) * rate(omega_d, c["omega_d_prev"])
     v_d, v_d_rate = v_d.subs(held, omega_d_dot), v_d_rate.subs(held, omega_d_dot)
     v_d_dot = analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"])
@@ -350,8 +351,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
 def control_expressions(f: sp.Matrix, g: sp.Matrix) -> dict[str, sp.Matrix]:
     """Model expressions ``control_<name>:<part>`` for every combination of `COMBINATIONS`."""
-    out = {}
+    out, outer_loops = {}, {}
     for name, (inner, outer) in COMBINATIONS.items():
-        for part, value in control_law(f, g, inner, outer).items():
+        if outer not in outer_loops:
+            outer_loops[outer] = _outer_loop(outer)
+        for part, value in control_law(f, g, inner, outer, outer_loops[outer]).items():
             out[f"control_{name}:{part}"] = value
     return out

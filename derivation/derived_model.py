@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
-from functools import cache
 
 import sympy as sp
 
@@ -30,16 +29,14 @@ _PHI_Q = sp.Matrix([  # q_dot = [theta_l_dot, theta_r_dot, theta_dot]
 ])
 
 
-@cache
 def _mechanics():
-    """T, V, A and Q of `twip_mechanics`, built once for both reductions (and, built before the
-    fork in `derive`, inherited by the second process)."""
+    """T, V, A and Q of `twip_mechanics`, which both reductions start from."""
     return (twip_mechanics.kinetic_energy(), twip_mechanics.potential_energy(),
             twip_mechanics.rolling_constraints(), twip_mechanics.generalized_forces())
 
 
-def _reduce(Phi, nu):
-    T, V, A, Q = _mechanics()
+def _reduce(mechanics, Phi, nu):
+    T, V, A, Q = mechanics
     return lagrange_dalembert.reduce(T, V, CONFIGURATION, twip_mechanics.CONFIGURATION_RATES, A, Phi, Q, TORQUES, nu)
 
 
@@ -68,9 +65,9 @@ def affine_form(reduced: lagrange_dalembert.ReducedDynamics):
 _NU_Q = (theta_l_dot, theta_r_dot, theta_dot)
 
 
-def _reduce_in_q() -> tuple[lagrange_dalembert.ReducedDynamics, sp.Matrix]:
+def _reduce_in_q(mechanics) -> tuple[lagrange_dalembert.ReducedDynamics, sp.Matrix]:
     """Eq. (1) in q = [theta_l, theta_r, theta], and its V."""
-    reduced = _reduce(_PHI_Q, _NU_Q)
+    reduced = _reduce(mechanics, _PHI_Q, _NU_Q)
     return reduced, lagrange_dalembert.velocity_matrix(reduced.velocity_terms, _NU_Q)
 
 
@@ -80,13 +77,13 @@ def derive() -> Model:
 
     The reduction in q (eq. (1), which no generated function uses) runs in a second process while
     this one reduces in z and derives f and g: two cores halve the wait. Both start from the same
-    energies and constraints, built here before the second process forks.
+    energies and constraints, built once, here.
     """
     nu_z = (omega, v, theta_dot)
-    _mechanics()
+    mechanics = _mechanics()
     with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork")) as pool:
-        reduction_in_q = pool.submit(_reduce_in_q)
-        in_z = _reduce(_PHI_Z, nu_z)
+        reduction_in_q = pool.submit(_reduce_in_q, mechanics)
+        in_z = _reduce(mechanics, _PHI_Z, nu_z)
         f, g = affine_form(in_z)
         in_q, V_q = reduction_in_q.result()
     M_bar = in_z.mass_matrix
