@@ -46,6 +46,8 @@ Conventions, written once here because the printed text is not consistent:
 
 from __future__ import annotations
 
+from functools import partial
+
 import sympy as sp
 
 from ..params.names import COMBINATIONS, INNER_LAWS, OUTER_LAWS
@@ -66,6 +68,7 @@ from .control_symbols import (
 )
 from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
+from .unevaluated import substitute
 
 #: Generated controllers (`COMBINATIONS`) and their laws are named in `twip.params.names`.
 
@@ -114,12 +117,50 @@ def time_derivative(expr: sp.Expr, omega_dot: sp.Expr = sp.S.Zero, held=()) -> s
     unknown = expr.free_symbols - set(rates) - set(GAINS) - set(held)
     if unknown:
         raise ValueError(f"no rate for {', '.join(sorted(map(str, unknown)))} in d/dt of an outer law")
-    return sum((sp.diff(expr, symbol) * rate for symbol, rate in rates.items()), sp.S.Zero)
+    return _chain_rule(expr, rates)
+
+
+def _chain_rule(expr: sp.Expr, rates: dict) -> sp.Expr:
+    """d/dt of `expr`, whose symbols have the rates `rates` (the others are constant), in one pass
+    over its distinct subexpressions (forward mode), where the sum of `sp.diff` by each symbol
+    walks it once per symbol."""
+    done = {}
+
+    def rate_of(node):
+        if node in done:
+            return done[node]
+        if node.is_Symbol:
+            result = rates.get(node, sp.S.Zero)
+        elif not node.free_symbols:
+            result = sp.S.Zero
+        elif node.is_Add:
+            result = sp.Add(*(rate_of(a) for a in node.args))
+        elif node.is_Mul:
+            result = sp.Add(*(sp.Mul(rate_of(a), *node.args[:i], *node.args[i + 1:])
+                              for i, a in enumerate(node.args)))
+        elif node.is_Pow and not node.exp.free_symbols:
+            result = node.exp * node.base ** (node.exp - 1) * rate_of(node.base)
+        elif isinstance(node, sp.Function):
+            result = sp.Add(*(node.fdiff(i) * rate_of(a) for i, a in enumerate(node.args, 1) if rate_of(a) != 0))
+        else:
+            raise ValueError(f"d/dt of {node}: not a sum, product, constant power or function")
+        done[node] = result
+        return result
+
+    return rate_of(expr)
 
 
 def _super_twisting(surface, gain):
     """-k |s|^(1/2) sign(s) of (12), (17), (23), (31)."""
     return -gain * sp.sqrt(sp.Abs(surface)) * sp.sign(surface)
+
+
+def _on_stand_in(build, value, *args):
+    """build(value, *args), its functions of `value` (|value|, sign(value)) evaluated on a symbol
+    and `value` substituted without evaluating them again: SymPy's evaluation of Abs of the
+    surfaces takes seconds and only picks the sign of their argument (see `unevaluated`)."""
+    stand_in = sp.Dummy("stand_in", real=True)
+    return substitute(build(stand_in, *args), {stand_in: value})
 
 
 def _adaptation_rate(k, sigma, r_hat, gamma):
@@ -173,8 +214,33 @@ def _pid(k, c, f, g, e_omega, e_v, omega_d_dot, v_d_dot, rate):
     return tau_omega, tau_v, updates, integrators
 
 
-def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str, sp.Matrix]:
-    """One controller step for the model with drift f and gains g of (4)-(6).
+def _outer_loop(outer: str) -> tuple:
+    """x_e, y_e, delta_e, v_d, omega_d and the chain rule's omega_d_rate and v_d_rate of the outer
+    law (33)-(37), and the symbol `held` that v_d and v_d_rate take for omega_d_dot; the same for
+    every inner law (`control_expressions` builds it once per outer law)."""
+    k = dict(zip(GAIN_NAMES, GAINS))
+    x_e, y_e, delta_e = tracking_errors()
+    held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
+    if outer == "dmlf":
+        v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
+        omega_d_rate = time_derivative(omega_d)
+    elif outer == "backstepping":
+        omega_d = backstepping_omega_d(k, y_e, delta_e)
+        omega_d_rate = time_derivative(omega_d)
+        v_d = backstepping_v_d(k, x_e, y_e, delta_e, held)
+    else:
+        v_d, omega_d = v_r, omega_r
+        omega_d_rate = omega_r_dot
+    v_d_rate = time_derivative(v_d, omega_dot=held, held=(held,))
+    # The heading's wrap resolved in the outer loop's few terms, once the chain rule is done with
+    # it, rather than in the whole step, whose trees are far larger.
+    return (*(resolve_angles(e) for e in (x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate)), held)
+
+
+def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: tuple | None = None
+                ) -> dict[str, sp.Matrix]:
+    """One controller step for the model with drift f and gains g of (4)-(6); `outer_loop`, if
+    given, is ``_outer_loop(outer)`` built before.
 
     Returns
     -------
@@ -199,20 +265,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
     # Outer loop (33)-(37).
     analytic = k["rates_analytic"]
-    x_e, y_e, delta_e = tracking_errors()
-    held = sp.Symbol("omega_dot_held", real=True)   # backstepping's omega_dot input, held over a period
-    if outer == "dmlf":
-        v_d, omega_d = dmlf(k, x_e, y_e, delta_e)
-        omega_d_rate = time_derivative(omega_d)
-    elif outer == "backstepping":
-        omega_d = backstepping_omega_d(k, y_e, delta_e)
-        omega_d_rate = time_derivative(omega_d)
-        v_d = backstepping_v_d(k, x_e, y_e, delta_e, held)
-    else:
-        v_d, omega_d = v_r, omega_r
-        omega_d_rate = omega_r_dot
+    x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate, held = outer_loop or _outer_loop(outer)
     omega_d_dot = analytic * omega_d_rate + (1 - analytic) * rate(omega_d, c["omega_d_prev"])
-    v_d_rate = time_derivative(v_d, omega_dot=held, held=(held,))
     v_d, v_d_rate = v_d.subs(held, omega_d_dot), v_d_rate.subs(held, omega_d_dot)
     v_d_dot = analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"])
 
@@ -241,8 +295,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
         tau_omega = (-phi_1 - k["eps_1"] * sp.sign(s_1) - k["eta_1"] * s_1) / g_1
         tau_v = (-phi_2 - k["eps_2"] * sp.sign(S) - k["eta_2"] * S) / psi
     elif inner == "stw":
-        tau_omega = (-phi_1 + _super_twisting(s_1, k["k_1"]) + c["v_1"]) / g_1       # (12)
-        tau_v = (-phi_2 + _super_twisting(S, k["k_3"]) + c["v_2"]) / psi            # (17)
+        tau_omega = (-phi_1 + _on_stand_in(_super_twisting, s_1, k["k_1"]) + c["v_1"]) / g_1  # (12)
+        tau_v = (-phi_2 + _on_stand_in(_super_twisting, S, k["k_3"]) + c["v_2"]) / psi      # (17)
         integrators = {"v_1": (c["v_1"], -dt * k["k_2"] * sp.sign(s_1)),            # (12)
                        "v_2": (c["v_2"], -dt * k["k_4"] * sp.sign(S))}              # (17)
     elif inner == "lqr":  # the baseline: state feedback about upright rest, K from verify/lqr.py
@@ -256,7 +310,7 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
                 (s_1, -phi_1, k["k_1"], k["k_2"], "z_aux1", "r_hat1", "v_3", k["gamma_1"], g_1),
                 (S, -phi_2, k["k_3"], k["k_4"], "z_aux2", "r_hat2", "v_4", k["gamma_2"], psi)):
             aux = since_start(c[z_aux], -surface)                     # sigma(0) = 0
-            tau_nom = _super_twisting(surface, gain) + c[v_int]       # (23)
+            tau_nom = _on_stand_in(_super_twisting, surface, gain) + c[v_int]  # (23)
             sigma = surface + aux                                      # (24)
             tau_com = -c[r_hat] * sp.sign(sigma)                       # (26)
             printed = (tau_nom + tau_com) * (1 + signed * (sp.sign(nominal) - 1))  # (21), sign fixed if signed
@@ -264,7 +318,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
             loops.append((model_based * with_model + (1 - model_based) * printed, sigma))
             integrators |= {v_int: (c[v_int], -dt * k_int * sp.sign(surface)),  # (23)
                             z_aux: (aux, -dt * tau_nom),                          # (25): z_aux_dot = -tau_nom
-                            r_hat: (c[r_hat], dt * _adaptation_rate(k, sigma, c[r_hat], gamma))}  # (27)
+                            r_hat: (c[r_hat], dt * _on_stand_in(   # (27)
+                                partial(_adaptation_rate, k), sigma, c[r_hat], gamma))}
         (tau_omega, sigma_1), (tau_v, sigma_2) = loops
 
     demand = [(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2]              # tau_l, tau_r
@@ -284,8 +339,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str) -> dict[str,
 
 def control_expressions(f: sp.Matrix, g: sp.Matrix) -> dict[str, sp.Matrix]:
     """Model expressions ``control_<name>:<part>`` for every combination of `COMBINATIONS`."""
-    out = {}
+    out, outer_loops = {}, {}
     for name, (inner, outer) in COMBINATIONS.items():
-        for part, value in control_law(f, g, inner, outer).items():
+        if outer not in outer_loops:
+            outer_loops[outer] = _outer_loop(outer)
+        for part, value in control_law(f, g, inner, outer, outer_loops[outer]).items():
             out[f"control_{name}:{part}"] = value
     return out
