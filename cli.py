@@ -32,8 +32,7 @@ def _derive(args) -> int:
     for model in dict.fromkeys(args.model or MODEL_NAMES):
         stale = [stage for stage, current in cache.current_stages(model).items() if not current]
         if stale:
-            slow = " (the Lagrangian: about 20 s)" if model == "derived" and "dynamics" in stale else ""
-            _say(f"deriving    {model}: {', '.join(stale)}{slow}")
+            _say(f"deriving    {model}: {', '.join(stale)}")
         start = time.perf_counter()
         cache.ensure_current(model)
         _say(f"{'derived    ' if stale else 'up to date  '}{model} ({time.perf_counter() - start:.1f} s)")

@@ -32,8 +32,9 @@ from .unevaluated import dumps
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _PROJECT_ROOT = _PACKAGE_DIR.parent
 
-#: Modules whose code each model's dynamics run, beside the shared ones.
-_COMMON_SOURCES = ("symbols.py", "model.py", "state_space.py")
+#: Modules whose code each model's dynamics run, beside the shared ones (the exact trigonometric
+#: reduction and the unevaluated substitution serve both stages; `cache.py` writes with the latter).
+_COMMON_SOURCES = ("symbols.py", "model.py", "state_space.py", "trig.py", "unevaluated.py")
 DYNAMICS_SOURCES = {
     "derived": _COMMON_SOURCES + ("lagrange_dalembert.py", "twip_mechanics.py", "derived_model.py"),
     "paper": _COMMON_SOURCES + ("paper_model.py",),

@@ -89,3 +89,12 @@ def test_unevaluated_pickles_load_as_stored():
     assert sp.Abs(-(x - y)) != sp.Abs(-(x - y), evaluate=False)   # SymPy would rebuild it otherwise
     loaded = pickle.loads(dumps({"e": sp.Matrix([expr, 2 * x])}))["e"]
     assert loaded == sp.Matrix([expr, 2 * x]) and sp.srepr(loaded[0]) == sp.srepr(expr)
+
+
+def test_every_module_of_the_derivation_is_in_a_stage_hash():
+    """A module the derivation runs but no stage hashes would leave a stale cache current after an
+    edit: every module of derivation/ but the package face and the cache itself is a source."""
+    from twip.derivation import cache
+
+    modules = {path.name for path in cache._PACKAGE_DIR.glob("*.py")} - {"__init__.py", "cache.py"}
+    assert modules == {path.name for path in cache.source_files()}
