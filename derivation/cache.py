@@ -19,12 +19,14 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+import sys
 from pathlib import Path
 
 import sympy as sp
 
 from ..atomic import atomic_path
 from ..params.names import PARAMETER_NAMES, STATE_NAMES, TORQUE_NAMES, check_model_name
+from ..signing import signature_path, signed_bytes, write_signature
 from . import derived_model, paper_model
 from .model import Model
 from .unevaluated import dumps
@@ -47,6 +49,8 @@ STAGES = ("dynamics", "laws")
 
 _BUILDERS = {"derived": derived_model.derive, "paper": paper_model.build}
 _MEMORY: dict[tuple[str, str, str, str], Model] = {}
+#: Cache files refused in this process (said once each).
+_REFUSED: set[str] = set()
 
 
 def _digest(*parts: str, files=()) -> str:
@@ -96,11 +100,24 @@ def _stage_hash(model: str, stage: str) -> str:
 
 
 def _read(model: str, stage: str, cache_dir: Path | None) -> dict | None:
-    """The stored expressions of a stage when its recorded hash is current, else None."""
+    """The stored expressions of a stage when its recorded hash is current, else None.
+
+    A pickle runs code as it loads, so nothing is unpickled that this user's own derivation did not
+    sign (`twip.signing`): a crafted or foreign file is refused with one line on stderr, before any
+    of it runs, and derived again."""
+    path = artefact_path(model, stage, cache_dir)
+    if not path.exists():
+        return None
+    data = signed_bytes(path)
+    if data is None:
+        if str(path) not in _REFUSED:
+            _REFUSED.add(str(path))
+            print(f"twip: {path}: not written by this user's derivation (no signature of ours); refusing it "
+                  "and deriving again", file=sys.stderr, flush=True)
+        return None
     try:
-        with open(artefact_path(model, stage, cache_dir), "rb") as stream:
-            stored = pickle.load(stream)
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+        stored = pickle.loads(data)
+    except Exception:   # our own file, of another SymPy or of code since renamed: stale, derive again
         return None
     if not isinstance(stored, dict) or stored.get("hash") != _stage_hash(model, stage):
         return None
@@ -109,8 +126,11 @@ def _read(model: str, stage: str, cache_dir: Path | None) -> dict | None:
 
 def _write(model: str, stage: str, cache_dir: Path | None, expressions: dict):
     record = {"model": model, "stage": stage, "hash": _stage_hash(model, stage), "expressions": expressions}
-    with atomic_path(artefact_path(model, stage, cache_dir)) as temporary:
+    path = artefact_path(model, stage, cache_dir)
+    signature_path(path).unlink(missing_ok=True)   # the old signature goes first: never one over new bytes
+    with atomic_path(path) as temporary:
         temporary.write_bytes(dumps(record))
+    write_signature(path)
 
 
 def _laws(dynamics: dict) -> dict:

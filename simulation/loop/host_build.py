@@ -10,7 +10,10 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
+
+from ...signing import signature_path, signed_bytes, write_signature
 
 #: Warnings every generated file must compile cleanly under.
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC")
@@ -36,7 +39,9 @@ def compile_shared(source: Path, out_dir: Path, single: bool, defines: tuple[str
 
     The digest covers the source, its header, the files it `depends` on (e.g. generated files it
     includes), the compiler and the flags, so a library in `out_dir` is compiled once per content
-    and reused by every later call (tests, summary, runs).
+    and reused by every later call (tests, summary, runs). A library is reused only when this
+    user's own build signed it (`twip.signing`): its name is predictable, so a library of that name
+    in a folder a user was handed is refused with one line and compiled again, never loaded.
 
     Parameters
     ----------
@@ -64,18 +69,23 @@ def compile_shared(source: Path, out_dir: Path, single: bool, defines: tuple[str
     for path in (source, source.with_suffix(".h"), *map(Path, depends)):
         digest.update(path.read_bytes() if path.exists() else b"")
     library = out_dir / f"lib{source.stem}-{digest.hexdigest()[:16]}.so"
-    if library.exists():
+    if signed_bytes(library) is not None:
         return library
     # One process compiles a library; the others (test workers, a study's processes) wait for it.
     with open(out_dir / f".{library.name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if library.exists():
+        if signed_bytes(library) is not None:
             return library
+        if library.exists():   # a name anyone can predict: refused unless this user's build signed it
+            print(f"twip: {library}: not built by this user's compile (no signature of ours); refusing it and "
+                  "compiling again", file=sys.stderr, flush=True)
         temporary = out_dir / f".{library.name}.{os.getpid()}.tmp"
         command = [compiler(), *flags, "-shared", "-o", str(temporary), str(source), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True, cwd=source.parent)
         if result.returncode != 0:
             temporary.unlink(missing_ok=True)
             raise CompileError(f"{source}: {' '.join(command)}\n{result.stderr}")
+        signature_path(library).unlink(missing_ok=True)
         temporary.replace(library)
+        write_signature(library)
     return library
