@@ -30,11 +30,14 @@ Conventions, written once here because the printed text is not consistent:
   m/s). For the same reason the chain rule takes omega_dot = omega_d_dot where v_d depends on the
   measured omega (its tanh(omega) terms), and holds omega_dot itself constant over the period (the
   second derivative of omega_d is not fed).
-- Actuator limits: each wheel torque is saturated to +-torque_limit. With ``anti_windup`` = 1 every
+- Actuator limits: each wheel torque is saturated to its DC motor's line at the measured shaft speed
+  w, -b w +- T_s (stall torque T_s, slope b = T_s / no-load speed: `motor_limited`), then to
+  +-torque_limit, the drive's limit; and the outer loops' v_d to +-v_d_limit, what the motor can
+  deliver at the ground (with v_d_dot = 0 while held). With ``anti_windup`` = 1 every
   integrator of the laws (super-twisting v_1..v_4, z_aux, r_hat, the PID integrals) is frozen in a
-  period whose torque was limited: clamping, or conditional integration (Astrom and Hagglund,
-  Advanced PID Control, ISA 2006, sec. 3.5). The reference integrals delta_d and x_vd are not
-  frozen: they define the errors, not the controller's memory.
+  period whose torque was limited, by the drive or by the motor's line: clamping, or conditional
+  integration (Astrom and Hagglund, Advanced PID Control, ISA 2006, sec. 3.5). The reference
+  integrals delta_d and x_vd are not frozen: they define the errors, not the controller's memory.
 - Adaptation under noise: r_hat_dot = |sigma| / gamma of (27) never decreases, so measurement noise
   in sigma makes r_hat drift without bound. Two remedies, off when their gain is 0 (the paper's law):
   a dead zone, r_hat_dot = max(|sigma| - d_0, 0) / gamma (Slotine and Li, Applied Nonlinear Control,
@@ -66,11 +69,27 @@ from .control_symbols import (
     x_r,
     y_r,
 )
+from .dc_motor import shaft_speeds
 from .saturation import saturate, saturated
 from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
 from .unevaluated import substitute
 
 #: Generated controllers (`COMBINATIONS`) and their laws are named in `twip.params.names`.
+
+
+def motor_limited(tau, speed, stall, damping, limit):
+    """A wheel's torque demand within its DC motor's reach at shaft speed `speed`, then within the
+    drive's `limit`: (torque, 1 when either bound held it, else 0).
+
+    The motor gives stall (d - speed / no_load_speed) for a duty d in [-1, 1], i.e. the line
+    -damping speed +- stall (`twip.derivation.dc_motor`); clipping the demand to it before the drive
+    does means the plant gets what the law asked for, and the anti-windup sees the motor's limit as
+    it sees the drive's. With no motor (stall inf, damping 0) this is the torque limit alone."""
+    free = -damping * speed                     # the motor's torque at zero duty: back-EMF braking
+    reach = saturate(tau - free, stall)
+    on_line = free + reach
+    torque = saturate(on_line, limit)
+    return torque, 1 - (1 - saturated(tau - free, stall)) * (1 - saturated(on_line, limit))
 
 
 def tracking_errors():
@@ -268,7 +287,10 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: 
     x_e, y_e, delta_e, v_d, omega_d, omega_d_rate, v_d_rate, held = outer_loop or _outer_loop(outer)
     omega_d_dot = analytic * omega_d_rate + (1 - analytic) * rate(omega_d, c["omega_d_prev"])
     v_d, v_d_rate = v_d.subs(held, omega_d_dot), v_d_rate.subs(held, omega_d_dot)
-    v_d_dot = analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"])
+    # v_d within what the motor can deliver (v_d_limit); held there, its rate is 0.
+    v_d_limited = saturated(v_d, k["v_d_limit"])
+    v_d = saturate(v_d, k["v_d_limit"])
+    v_d_dot = (1 - v_d_limited) * (analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"]))
 
     # Inner-loop errors and sliding surfaces.
     delta_d = since_start(c["delta_d"], delta)
@@ -323,16 +345,20 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: 
         (tau_omega, sigma_1), (tau_v, sigma_2) = loops
 
     demand = [(tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2]              # tau_l, tau_r
-    limit = k["torque_limit"]
-    torques = sp.Matrix([saturate(tau, limit) for tau in demand])
-    limited = 1 - (1 - saturated(demand[0], limit)) * (1 - saturated(demand[1], limit))   # either wheel
+    torques, limited = [], sp.Integer(0)
+    for tau, speed in zip(demand, shaft_speeds()):   # each wheel, its shaft speed from the measured state
+        torque, wheel_limited = motor_limited(tau, speed, k["motor_stall_torque"], k["motor_damping"],
+                                              k["torque_limit"])
+        torques.append(torque)
+        limited = 1 - (1 - limited) * (1 - wheel_limited)                       # either wheel
+    torques = sp.Matrix(torques)
     running = 1 - k["anti_windup"] * limited                                     # 0: integrators frozen
     updates |= {name: value + running * increment for name, (value, increment) in integrators.items()}
     c_next = sp.Matrix([updates.get(name, c[name]) for name in CONTROLLER_STATE_NAMES])
     diagnostics = dict(v_d=v_d, omega_d=omega_d, x_e=x_e, y_e=y_e, delta_e=delta_e, e_omega=e_omega,
                        e_v=e_v, s_1=s_1, S=S, sigma_1=sigma_1, sigma_2=sigma_2, tau_omega=tau_omega,
                        tau_v=tau_v, saturated=limited, v_d_dot=v_d_dot,
-                       omega_d_dot=omega_d_dot)
+                       omega_d_dot=omega_d_dot, v_d_limited=v_d_limited)
     log = sp.Matrix([diagnostics[n] for n in DIAGNOSTIC_NAMES])
     return {"u": resolve_angles(torques), "c_next": resolve_angles(c_next), "log": resolve_angles(log)}
 

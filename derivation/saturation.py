@@ -20,6 +20,9 @@ class saturate(sp.Function):
     nargs = 2
     _imp_ = staticmethod(lambda u, limit: np.clip(u, -limit, limit))
 
+    def _eval_is_real(self):   # real for a real u: |saturate(...)| and sign() of it stay real expressions
+        return self.args[0].is_real
+
     def _ccode(self, printer):   # SymPy's own C printer (the naive baseline of bench/firmware.py)
         u, limit = (printer._print(a) for a in self.args)
         return f"(({u}) > ({limit}) ? ({limit}) : (({u}) < -({limit}) ? -({limit}) : ({u})))"
@@ -30,6 +33,9 @@ class saturated(sp.Function):
 
     nargs = 2
     _imp_ = staticmethod(lambda u, limit: (np.abs(u) > limit) * 1.0)
+
+    def _eval_is_real(self):
+        return True
 
     def _ccode(self, printer):
         u, limit = (printer._print(a) for a in self.args)

@@ -43,7 +43,7 @@ ANTI_WINDUP_FORMS = ("conditional", "none")
 ADAPTATION_REMEDIES = ("none", "dead_zone", "leakage")
 SLIDING_KEYS = ("c_1", "c_2", "c_3", "alpha", "k_1", "k_2", "k_3", "k_4", "gamma_1", "gamma_2")
 _CONTROLLER_KEYS = ("rate_hz", "rasmc_form", "pid_form", "reference_rates")
-_ACTUATOR_KEYS = ("torque_limit", "anti_windup")
+_ACTUATOR_KEYS = ("torque_limit", "stall_torque", "no_load_speed", "v_d_limit", "anti_windup")
 _ADAPTATION_KEYS = ("remedy", "dead_zone", "leakage")
 #: The LQR baseline's weights (Q diagonal, R) and the gains twip.verify.lqr designs from them.
 LQR_WEIGHT_KEYS = ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot", "r_v", "q_e_delta", "q_e_omega", "r_omega")
@@ -88,11 +88,20 @@ def torque_bound(torque_limit: float) -> float:
 
 
 class GainSource(NamedTuple):
-    """Where one slot of the gain vector comes from: key `key` of section `section`, through `convert`."""
+    """Where one slot of the gain vector comes from: key `key` of section `section`, through `convert`;
+    or, for a slot that several keys of the section make, `from_section` of the whole section."""
 
     section: str
     key: str
     convert: Callable[[object], float] = float
+    from_section: Callable[[Mapping[str, object]], float] | None = None
+
+
+def motor_damping(actuator: Mapping[str, object]) -> float:
+    """The back-EMF slope of the motor's torque-speed line, stall_torque / no_load_speed [N m s/rad]:
+    the torque the motor loses per rad/s of shaft speed; 0 without a motor (stall_torque 0)."""
+    stall, no_load = float(actuator["stall_torque"]), float(actuator["no_load_speed"])
+    return stall / no_load if stall > 0 and no_load > 0 else 0.0
 
 
 #: Slots whose name or value differs from their key in the file. Every other key of a gain section
@@ -104,6 +113,10 @@ _GAIN_ALIASES = {
     "rasmc_signed": GainSource("controller", "rasmc_form", lambda form: float(form == "printed_signed")),
     "rates_analytic": GainSource("controller", "reference_rates", lambda form: float(form == "analytic")),
     "torque_limit": GainSource("actuator", "torque_limit", torque_bound),   # 0 (none) -> inf
+    # The motor's torque-speed line the laws saturate to: stall torque (0: none -> inf) and its slope.
+    "motor_stall_torque": GainSource("actuator", "stall_torque", torque_bound),
+    "motor_damping": GainSource("actuator", "no_load_speed", from_section=motor_damping),
+    "v_d_limit": GainSource("actuator", "v_d_limit", torque_bound),           # |v_d| [m/s]; 0 (none) -> inf
     "anti_windup": GainSource("actuator", "anti_windup", lambda form: float(form == "conditional")),
     # The remedy's own value; the other's slot is 0 (`ControlSettings.vector` zeroes the unselected one).
     "r_hat_dead_zone": GainSource("adaptation", "dead_zone"),
@@ -178,6 +191,12 @@ class ControlSettings:
         |sigma| below which r_hat does not grow, for the ``dead_zone`` remedy.
     leakage : float
         sigma-modification rate [1/s], for the ``leakage`` remedy.
+    stall_torque, no_load_speed : float
+        The DC gearmotor the laws saturate to: the torque a wheel can get at shaft speed w is within
+        stall_torque (+-1 - w / no_load_speed) [N m, rad/s]; stall_torque 0: none (an ideal torque
+        source within `torque_limit`).
+    v_d_limit : float
+        |v_d| of the outer loops at most this [m/s] (0: none): what the motor can deliver.
     """
 
     path: Path
@@ -191,6 +210,9 @@ class ControlSettings:
     adaptation: str = ADAPTATION_REMEDIES[0]
     dead_zone: float = 0.0
     leakage: float = 0.0
+    stall_torque: float = 0.0
+    no_load_speed: float = 0.0
+    v_d_limit: float = 0.0
 
     @property
     def dt(self) -> float:
@@ -232,8 +254,10 @@ class ControlSettings:
         _check_choice("reference_rates", form, REFERENCE_RATES)
         return dataclasses.replace(self, reference_rates=form)
 
-    def with_actuator(self, torque_limit: float | None = None, anti_windup: str | None = None) -> ControlSettings:
-        """A copy with another torque limit, anti-windup, or both; None keeps the current one.
+    def with_actuator(self, torque_limit: float | None = None, anti_windup: str | None = None,
+                      stall_torque: float | None = None, no_load_speed: float | None = None,
+                      v_d_limit: float | None = None) -> ControlSettings:
+        """A copy with other actuator settings; None keeps the current one.
 
         Parameters
         ----------
@@ -241,6 +265,11 @@ class ControlSettings:
             Per-wheel limit [N m], a finite number >= 0; 0 is none.
         anti_windup : str, optional
             One of `ANTI_WINDUP_FORMS`.
+        stall_torque, no_load_speed : float, optional
+            The motor's line the laws saturate to [N m, rad/s], finite numbers >= 0; stall_torque 0:
+            no motor line.
+        v_d_limit : float, optional
+            |v_d| limit [m/s], a finite number >= 0; 0 is none.
 
         Returns
         -------
@@ -256,6 +285,12 @@ class ControlSettings:
             if not (is_number(torque_limit) and math.isfinite(torque_limit) and torque_limit >= 0):
                 raise ValueError(f"torque_limit {torque_limit!r}: expected a finite number >= 0 (0 = no limit)")
             changes["torque_limit"] = float(torque_limit)
+        for name, value in (("stall_torque", stall_torque), ("no_load_speed", no_load_speed),
+                            ("v_d_limit", v_d_limit)):
+            if value is not None:
+                if not (is_number(value) and math.isfinite(value) and value >= 0):
+                    raise ValueError(f"{name} {value!r}: expected a finite number >= 0 (0 = none)")
+                changes[name] = float(value)
         if anti_windup is not None:
             _check_choice("anti_windup", anti_windup, ANTI_WINDUP_FORMS)
             changes["anti_windup"] = anti_windup
@@ -298,7 +333,9 @@ class ControlSettings:
         """
         sections = {"controller": {"rate_hz": self.rate_hz, "rasmc_form": self.rasmc_form,
                                    "pid_form": self.pid_form, "reference_rates": self.reference_rates},
-                    "actuator": {"torque_limit": self.torque_limit, "anti_windup": self.anti_windup},
+                    "actuator": {"torque_limit": self.torque_limit, "stall_torque": self.stall_torque,
+                                 "no_load_speed": self.no_load_speed, "v_d_limit": self.v_d_limit,
+                                 "anti_windup": self.anti_windup},
                     "adaptation": {"remedy": self.adaptation,
                                    "dead_zone": self.dead_zone if self.adaptation == "dead_zone" else 0.0,
                                    "leakage": self.leakage if self.adaptation == "leakage" else 0.0},
@@ -316,7 +353,8 @@ class ControlSettings:
             section = sections.get(source.section, {})
             if source.key not in section:
                 raise ValueError(f"gain slot '{name}': these settings hold no {source.section}.{source.key}")
-            values.append(source.convert(section[source.key]))
+            value = source.from_section(section) if source.from_section else source.convert(section[source.key])
+            values.append(value)
         return np.array(values, dtype=float)
 
 
@@ -347,6 +385,11 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     reference_rates = controller.choice("reference_rates", REFERENCE_RATES)
     actuator = top.table("actuator", _ACTUATOR_KEYS)
     torque_limit = actuator.number("torque_limit")
+    stall_torque, no_load_speed = actuator.number("stall_torque"), actuator.number("no_load_speed")
+    if stall_torque > 0 and no_load_speed == 0:
+        raise actuator.error("no_load_speed", f"expected a number > 0 with stall_torque {stall_torque:g} "
+                                              "(0 only without a motor line), got 0")
+    v_d_limit = actuator.number("v_d_limit")
     anti_windup = actuator.choice("anti_windup", ANTI_WINDUP_FORMS)
     adaptation = top.table("adaptation", _ADAPTATION_KEYS)
     remedy = adaptation.choice("remedy", ADAPTATION_REMEDIES)
@@ -357,7 +400,7 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
             table = top.table(section, keys)
             gains[section] = {key: table.number(key, *gain_domain(key)) for key in keys}
     return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup,
-                           remedy, dead_zone, leakage)
+                           remedy, dead_zone, leakage, stall_torque, no_load_speed, v_d_limit)
 
 
 def with_section_values(text: str, section: str, values: Mapping[str, float]) -> str:

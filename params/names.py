@@ -154,6 +154,9 @@ class Gain(Slots):
     lqr_k_e_omega = auto()
     rates_analytic = auto()      # 1: v_d_dot, omega_d_dot by the chain rule; 0: backward differences
     torque_limit = auto()        # |tau_l|, |tau_r| limit [N m] (inf: none)
+    motor_stall_torque = auto()  # the DC motor's line: tau within T_s (+-1) - b w at shaft speed w [N m] (inf: none)
+    motor_damping = auto()       # its slope b = T_s / w_0 [N m s/rad] (0: no back-EMF)
+    v_d_limit = auto()           # |v_d| of the outer loops at most this [m/s] (inf: none)
     anti_windup = auto()         # 1: every integrator frozen while a wheel torque is at the limit
     r_hat_dead_zone = auto()     # 2-RASMC adaptation (27): no growth while |sigma| <= this (0: none)
     r_hat_leakage = auto()       # 2-RASMC adaptation (27): sigma-modification rate [1/s] (0: none)
@@ -175,9 +178,10 @@ class Diagnostic(Slots):
     sigma_2 = auto()
     tau_omega = auto()     # the laws' demands, before the wheel torques' saturation
     tau_v = auto()
-    saturated = auto()     # 1 when a wheel torque was limited in this period, else 0
+    saturated = auto()     # 1 when a wheel torque was limited (torque limit or motor line) in this period, else 0
     v_d_dot = auto()       # the rates the laws used
     omega_d_dot = auto()
+    v_d_limited = auto()   # 1 when the outer loop's v_d was held at v_d_limit in this period, else 0
 
 
 class Motor(Slots):

@@ -69,7 +69,8 @@ INTEGRATORS = {"stw": ("v_1", "v_2"), "rasmc": ("v_3", "z_aux1", "r_hat1", "v_4"
 #: The form settings (gains that select a variant) and their value unless a pin sets them.
 FORM_DEFAULTS = {"rasmc_model_based": 0.0, "rasmc_signed": 0.0, "pid_on_measurement": 0.0,
                  "pid_filtered": 0.0, "pid_implicit": 0.0, "rates_analytic": 1.0,
-                 "torque_limit": np.inf, "anti_windup": 0.0}
+                 "torque_limit": np.inf, "anti_windup": 0.0, "motor_stall_torque": np.inf, "motor_damping": 0.0,
+                 "v_d_limit": np.inf}
 RATES = ({"rates_analytic": 1.0}, {"rates_analytic": 0.0})
 PID_FORMS = {"error_difference": {}, "on_measurement": {"pid_on_measurement": 1.0},
              "filtered": {"pid_filtered": 1.0}, "implicit": {"pid_implicit": 1.0}}
@@ -213,13 +214,17 @@ def outer_reference(outer: str, point: Point) -> dict:
     else:   # backward difference over one period, zero at the first step
         omega_d_dot = c["started"] * (omega_d - c["omega_d_prev"]) / k["dt"]
     v_d, _ = outer_law(outer, q, k, omega_d_dot)
-    if k["rates_analytic"] == 1:   # omega's rate is omega_d_dot, omega_dot held (corrected)
+    v_d_limited = float(abs(v_d) > k["v_d_limit"])   # held at the limit: what the motor delivers
+    v_d = float(np.clip(v_d, -k["v_d_limit"], k["v_d_limit"]))
+    if v_d_limited:
+        v_d_dot = 0.0
+    elif k["rates_analytic"] == 1:   # omega's rate is omega_d_dot, omega_dot held (corrected)
         v_d_dot = chain_rule(lambda s: outer_law(outer, s, k, omega_d_dot)[0], q, rates | {"omega": omega_d_dot})
     else:
         v_d_dot = c["started"] * (v_d - c["v_d_prev"]) / k["dt"]
     x_e, y_e, delta_e = tracking_errors(q)
     return dict(v_d=v_d, omega_d=omega_d, x_e=x_e, y_e=y_e, delta_e=delta_e, v_d_dot=v_d_dot,
-                omega_d_dot=omega_d_dot)
+                omega_d_dot=omega_d_dot, v_d_limited=v_d_limited)
 
 
 def super_twisting(s, gain):
@@ -335,6 +340,25 @@ def wheel_torques(tau_omega, tau_v):
     return (tau_v - tau_omega) / 2, (tau_v + tau_omega) / 2
 
 
+def shaft_speeds(x, p):
+    """Each motor's shaft speed relative to the body (left, right): the wheel's rate minus theta_dot."""
+    return ((x["v"] - x["omega"] * p["D"] / 2) / p["r"] - x["theta_dot"],
+            (x["v"] + x["omega"] * p["D"] / 2) / p["r"] - x["theta_dot"])
+
+
+def limited_torques(demand, point: Point):
+    """Each wheel's demand within its motor's line at its shaft speed (-b w +- T_s), then within the
+    drive's +-torque_limit; and whether either bound held either wheel."""
+    k = point.k
+    out, limited = [], False
+    for tau, speed in zip(demand, shaft_speeds(point.x, point.p)):
+        free = -k["motor_damping"] * speed
+        on_line = free + np.clip(tau - free, -k["motor_stall_torque"], k["motor_stall_torque"])
+        out.append(float(np.clip(on_line, -k["torque_limit"], k["torque_limit"])))
+        limited |= abs(tau - free) > k["motor_stall_torque"] or abs(on_line) > k["torque_limit"]
+    return np.array(out), float(limited)
+
+
 def reference_step(combination: str, point: Point, f, g) -> Outputs:
     """One controller step of `combination` by this file's equations."""
     inner, outer_name = COMBINATIONS[combination]
@@ -343,17 +367,17 @@ def reference_step(combination: str, point: Point, f, g) -> Outputs:
     s = surfaces(point, outer, f, g)
     tau_omega, tau_v, updates, integrators, (sigma_1, sigma_2) = inner_reference(inner, point, outer, s, f, g)
     demand = np.array(wheel_torques(tau_omega, tau_v))
-    limit = k["torque_limit"]
-    limited = float(np.any(np.abs(demand) > limit))             # either wheel
+    torques, limited = limited_torques(demand, point)          # either wheel
     running = 0.0 if (k["anti_windup"] == 1 and limited) else 1.0
     c_next = dict(point.c) | updates | {
         "delta_d": s["delta_d"] + dt * outer["omega_d"], "x_vd": s["x_vd"] + dt * outer["v_d"],
         "v_d_prev": outer["v_d"], "omega_d_prev": outer["omega_d"], "started": 1.0}
     c_next |= {name: value + running * increment for name, (value, increment) in integrators.items()}
-    diag = {n: outer[n] for n in ("v_d", "omega_d", "x_e", "y_e", "delta_e", "v_d_dot", "omega_d_dot")} | {
+    diag = {n: outer[n] for n in ("v_d", "omega_d", "x_e", "y_e", "delta_e", "v_d_dot", "omega_d_dot",
+                                  "v_d_limited")} | {
         "e_omega": s["e_omega"], "e_v": s["e_v"], "s_1": s["s_1"], "S": s["S"], "sigma_1": sigma_1,
         "sigma_2": sigma_2, "tau_omega": tau_omega, "tau_v": tau_v, "saturated": limited}
-    return Outputs(np.clip(demand, -limit, limit), c_next, diag)
+    return Outputs(torques, c_next, diag)
 
 
 # --- pins ---------------------------------------------------------------------------------------
@@ -497,6 +521,14 @@ PINS = {pin.name: pin for pin in (
     *(Pin(f"pid {form} (Table 6)", ("p_d", "p_b"), compare(*_LAW), (setting | RATES[0], setting | RATES[1]))
       for form, setting in PID_FORMS.items()),
     Pin("torque mapping", _ALL, check_torque_mapping),
+    Pin("motor line and anti-windup", ("stw_direct", "rasmc_direct", "2s_b", "p_d"),
+        compare("u:tau_l", "u:tau_r", "diag:saturated", "c_next:*"),
+        ({"motor_stall_torque": 0.3, "motor_damping": 0.01, "anti_windup": 1.0},
+         {"motor_stall_torque": 0.05, "motor_damping": 0.002, "torque_limit": 0.5, "anti_windup": 1.0},
+         {"motor_stall_torque": 2.0, "motor_damping": 0.05, "anti_windup": 0.0})),
+    Pin("v_d limit", ("s_b", "2s_d", "p_b"),
+        compare("diag:v_d", "diag:v_d_dot", "diag:v_d_limited", "c_next:x_vd", "c_next:v_d_prev", "u:tau_l"),
+        ({"v_d_limit": 0.3} | RATES[0], {"v_d_limit": 0.3} | RATES[1])),
     Pin("saturation and anti-windup", ("stw_direct", "rasmc_direct", "2s_d", "p_d", "s_b"), check_saturation,
         ({}, RASMC_FORMS["model_based"] | PID_FORMS["filtered"])),
 )}

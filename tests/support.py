@@ -46,7 +46,8 @@ def random_controller_inputs(seed: int):
     """A reference (pose, v_r in 0.1..1 m/s, omega_r up to 1 rad/s, their rates up to 0.5), a
     started controller state (every difference term live), and gains in 0.1..2 with a 1 ms period;
     the 2-RASMC form, the source of the reference rates and the anti-windup alternate with the seed,
-    and the torque limit (0.1..2 N m) binds for some seeds."""
+    the torque limit (0.1..2 N m) binds for some seeds, the motor's line for a third of them and the
+    v_d limit for a quarter."""
     rng = np.random.default_rng(3000 + seed)
     r = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(0.1, 1.0, 1), rng.uniform(-1, 1, 1),
                         rng.uniform(-0.5, 0.5, 2)])
@@ -57,6 +58,11 @@ def random_controller_inputs(seed: int):
     k[Gain.rasmc_signed] = (seed // 2) % 2
     k[Gain.rates_analytic] = (seed + 1) % 2
     k[Gain.anti_windup] = (seed // 2 + 1) % 2
+    # The motor's line binds for a third of the seeds, the v_d limit for a quarter; off otherwise.
+    on_line = seed % 3 == 0
+    k[Gain.motor_stall_torque] = rng.uniform(0.5, 2.0) if on_line else np.inf
+    k[Gain.motor_damping] = rng.uniform(0.005, 0.03) if on_line else 0.0
+    k[Gain.v_d_limit] = rng.uniform(0.3, 1.0) if seed % 4 == 1 else np.inf
     return r, c, k
 
 

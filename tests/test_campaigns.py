@@ -148,7 +148,7 @@ mass = {{ distribution = "uniform", low = 0, high = 50, unit = "%" }}
     assert [run.inputs["p.D"] for run in runs[:4]] == pytest.approx([0.15, 0.15 + 0.05 / 3, 0.15 + 0.1 / 3, 0.2])
     assert all(run.inputs["k.sliding.k_1"] == 6.0 and run.mass_step[0] == 0.1 for run in runs)
     assert all(run.inputs["p.m"] <= run.mass_step[1] <= 1.5 * run.inputs["p.m"] for run in runs)
-    assert all(1.37 * 0.8 <= run.inputs["k.actuator.torque_limit"] <= 1.37 for run in runs)
+    assert all(0.834 * 0.8 <= run.inputs["k.actuator.torque_limit"] <= 0.834 for run in runs)
 
 
 def test_draws_depend_on_seed_sample_and_name_only(tmp_path):

@@ -206,11 +206,13 @@ def test_float32_controller_tracks_the_circle_like_double(params, host_build, nu
 
 def _pid_step(form, n_filter=2.0, seed=0):
     """One started P-D step of the derived model with the shipped gains in `form`, its reference
-    rates by backward differences and no torque limit (the forms' arithmetic is under test)."""
+    rates by backward differences and no torque limit, motor line or v_d limit (the forms'
+    arithmetic is under test)."""
     from twip.simulation import NumpyBackend
 
     backend = NumpyBackend("derived")
-    control = load_control().with_pid_form(form).with_reference_rates("difference").with_actuator(torque_limit=0.0)
+    control = load_control().with_pid_form(form).with_reference_rates("difference").with_actuator(
+        torque_limit=0.0, stall_torque=0.0, v_d_limit=0.0)
     k = control.vector()
     k[Gain.n_filter] = n_filter
     state, r, c, _ = _random_controller_inputs(seed)

@@ -64,19 +64,23 @@ def test_dc_motor_gives_the_datasheet_torque_speed_line(code, p, speeds):
 
 
 def test_a_run_with_dc_motors_stays_on_their_envelope(tmp_path):
-    """2S-B on the circle for 1 s with the motors on: every applied torque lies within the
-    full-voltage envelope T_s (-1 - w / w_0) <= tau <= T_s (1 - w / w_0) at the logged state
-    (1e-12 N m: the motor's arithmetic), and the run differs from the ideal-torque one."""
+    """2S-B on the circle for 1 s, the plant's DC motors on (the shipped default): every applied
+    torque lies within the full-voltage envelope T_s (-1 - w / w_0) <= tau <= T_s (1 - w / w_0) at
+    the logged state (1e-12 N m: the motor's arithmetic). The law saturates to that line itself; a
+    law told of no motor (stall torque 0, no v_d limit) asks for more than the motors give, and the
+    run differs."""
     scenarios = load_scenarios()
     run = scenario_run("circle", "2S-B", duration=1.0)
-    dc = dataclasses.replace(run, motor=(scenarios.dc_motor.stall_torque, scenarios.dc_motor.no_load_speed))
+    assert run.motor == (scenarios.dc_motor.stall_torque, scenarios.dc_motor.no_load_speed)
     backend = CBackend("derived", tmp_path)
-    log, ideal = simulate(dc, backend), simulate(run, backend)
+    log = simulate(run, backend)
     w = wheel_speeds(log.state, run.nominal_parameters)
-    t_s, w_0 = dc.motor
+    t_s, w_0 = run.motor
     assert np.all(log.torques <= t_s * (1 - w / w_0) + 1e-12)
     assert np.all(log.torques >= t_s * (-1 - w / w_0) - 1e-12)
-    assert np.abs(log.torques - ideal.torques[:len(log.torques)]).max() > 1e-3
+    unaware = dataclasses.replace(run, gains=load_control().with_actuator(stall_torque=0.0, v_d_limit=0.0).vector())
+    blind = simulate(unaware, backend)
+    assert np.abs(blind.torques[:len(log.torques)] - log.torques[:len(blind.torques)]).max() > 1e-3
 
 
 def _step(code, p, seed, **actuator):

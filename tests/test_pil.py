@@ -71,6 +71,7 @@ class _Mutated:
 
     def __init__(self, backend):
         self.model, self.code, self.xdot, self._backend = backend.model, backend.code, backend.xdot, backend
+        self.dc_motor = backend.dc_motor
 
     def controller(self, name):
         step = self._backend.controller(name)

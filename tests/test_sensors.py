@@ -52,7 +52,7 @@ def test_shipped_sensors_load_in_si(sensors_settings):
     assert len(s.uwb.anchors) == 4 and all(len(a) == 3 for a in s.uwb.anchors)
     assert s.imu.gyro_noise_density == pytest.approx(0.005 * math.pi / 180)   # deg/s/sqrt(Hz) -> rad/s/sqrt(Hz)
     assert s.imu.accel_noise_density == pytest.approx(400e-6 * 9.80665)        # ug/sqrt(Hz) -> m/s^2/sqrt(Hz)
-    assert s.encoders.counts_per_revolution == 64 * 30
+    assert s.encoders.counts_per_revolution == 64 * 18.75   # the 18.75:1 gearmotor's 64 CPR encoder
 
 
 @pytest.mark.parametrize("old, new, message", [
@@ -66,7 +66,7 @@ def test_shipped_sensors_load_in_si(sensors_settings):
      "key 'sensors.uwb.anchors': expected anchors not all on one line"),
     ("dropout_probability = 0.01", "dropout_probability = 1.0",
      "key 'sensors.uwb.dropout_probability': expected a probability"),
-    ("counts_per_revolution = 1920", "counts_per_revolution = 19.2", "key 'sensors.encoders.counts_per_revolution'"),
+    ("counts_per_revolution = 1200", "counts_per_revolution = 12.5", "key 'sensors.encoders.counts_per_revolution'"),
     ("[sensors.encoders]", "[sensors.encoders]\nextra = 1", "key 'sensors.encoders.extra': unknown"),
 ])
 def test_bad_sensor_settings_give_one_line(tmp_path, old, new, message):

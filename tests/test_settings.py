@@ -262,38 +262,59 @@ def test_shipped_actuator_and_rates():
     control = load_control()
     assert (control.rasmc_form, control.pid_form, control.reference_rates) == \
         ("model_based", "filtered", "analytic")
-    assert (control.torque_limit, control.torque_bound, control.anti_windup) == (1.37, 1.37, "conditional")
+    assert (control.torque_limit, control.torque_bound, control.anti_windup) == (0.834, 0.834, "conditional")
+    assert (control.stall_torque, control.no_load_speed, control.v_d_limit) == (0.834, 55.5, 1.1)
+
+
+def test_the_laws_motor_is_the_plants():
+    """control.toml's motor line (what the laws saturate to) is the motor scenarios.toml simulates,
+    and its stall torque the drive's limit: the shipped controller knows its vehicle's motor."""
+    control, motor = load_control(), load_scenarios().dc_motor
+    assert (control.stall_torque, control.no_load_speed) == (motor.stall_torque, motor.no_load_speed)
+    assert control.torque_limit == motor.stall_torque
+    k = dict(zip(GAIN_NAMES, control.vector()))
+    # the slope of the line, stall / no-load (rel 1e-15: one float division)
+    assert k["motor_damping"] == pytest.approx(0.834 / 55.5, rel=1e-15)
+    assert (k["motor_stall_torque"], k["v_d_limit"]) == (0.834, 1.1)
+    assert dict(zip(GAIN_NAMES, control.with_actuator(stall_torque=0.0, v_d_limit=0.0).vector())).items() >= {
+        "motor_stall_torque": math.inf, "motor_damping": 0.0, "v_d_limit": math.inf}.items()
+
+
+def test_a_motor_line_without_a_no_load_speed_is_one_line(tmp_path):
+    path = _edited(tmp_path, DEFAULT_CONTROL_PATH, "no_load_speed = 55.5", "no_load_speed = 0")
+    message = _raises_one_line(load_control, path)
+    assert "key 'actuator.no_load_speed': expected a number > 0 with stall_torque 0.834" in message
 
 
 def test_shipped_failure_limits_and_plant():
     scenarios = load_scenarios()
     assert scenarios.failure == FailureSettings(bumper_height=0.04, bumper_offset=0.06, speed_limit=3.0,
                                                 saturation_time=1.0)
-    assert scenarios.limits == LimitSettings(friction_coefficient=0.8, wheel_speed_limit=34.56)
-    assert scenarios.motor == "torque"
+    assert scenarios.limits == LimitSettings(friction_coefficient=0.8, wheel_speed_limit=55.5)
+    assert scenarios.motor == "dc"
     motor = scenarios.dc_motor
     assert (motor.supply_voltage, motor.stall_torque, motor.stall_current, motor.no_load_speed) == \
-        (12.0, 1.37, 5.5, 34.56)
-    # the datasheet's 330 rpm, rounded to the file's 4 digits
-    assert motor.no_load_speed == pytest.approx(330 * 2 * math.pi / 60, abs=5e-3)
+        (12.0, 0.834, 5.5, 55.5)
+    # the datasheet's 530 rpm, rounded to the file's 3 digits
+    assert motor.no_load_speed == pytest.approx(530 * 2 * math.pi / 60, abs=5e-2)
     # derived constants, exact ratios of the file's values (rel 1e-15: float division only)
     assert motor.resistance == pytest.approx(12.0 / 5.5, rel=1e-15)
-    assert motor.torque_constant == pytest.approx(1.37 / 5.5, rel=1e-15)
-    assert motor.back_emf_constant == pytest.approx(12.0 / 34.56, rel=1e-15)
+    assert motor.torque_constant == pytest.approx(0.834 / 5.5, rel=1e-15)
+    assert motor.back_emf_constant == pytest.approx(12.0 / 55.5, rel=1e-15)
 
 
 def test_new_gain_slots_by_value():
     control = load_control()
     k = control.vector(GAIN_SOURCES_NEW)
     assert dict(zip(GAIN_SOURCES_NEW, k)) == {"rasmc_signed": 0.0, "rasmc_model_based": 1.0, "rates_analytic": 1.0,
-                                              "torque_limit": 1.37, "anti_windup": 1.0}
+                                              "torque_limit": 0.834, "anti_windup": 1.0}
     signed = control.with_form("printed_signed").with_reference_rates("difference")
     assert list(signed.vector(GAIN_SOURCES_NEW[:3])) == [1.0, 0.0, 0.0]
     assert list(control.with_form("printed").vector(("rasmc_signed", "rasmc_model_based"))) == [0.0, 0.0]
     unlimited = control.with_actuator(torque_limit=0, anti_windup="none")
     assert (unlimited.torque_limit, unlimited.torque_bound) == (0.0, math.inf)
     assert list(unlimited.vector(("torque_limit", "anti_windup"))) == [math.inf, 0.0]
-    assert control.with_actuator(anti_windup="none").torque_limit == 1.37   # None keeps the other
+    assert control.with_actuator(anti_windup="none").torque_limit == 0.834   # None keeps the other
     assert control.with_actuator(torque_limit=2).anti_windup == "conditional"
 
 
@@ -335,9 +356,9 @@ def test_copy_helpers_refuse_what_the_file_would(call, expected):
      "key 'controller.reference_rates': expected one of analytic, difference, got 'numeric'"),
     ('reference_rates = "analytic"\n', "",
      "key 'controller.reference_rates': missing; expected one of analytic, difference"),
-    ("torque_limit = 1.37", "torque_limit = -1.37",
-     "key 'actuator.torque_limit': expected a finite number >= 0, got -1.37"),
-    ("torque_limit = 1.37", 'torque_limit = "1.37"', "key 'actuator.torque_limit': expected a number >= 0, got str"),
+    ("torque_limit = 0.834", "torque_limit = -0.834",
+     "key 'actuator.torque_limit': expected a finite number >= 0, got -0.834"),
+    ("torque_limit = 0.834", 'torque_limit = "0.834"', "key 'actuator.torque_limit': expected a number >= 0, got str"),
     ('anti_windup = "conditional"', 'anti_windup = "back_calculation"',
      "key 'actuator.anti_windup': expected one of conditional, none, got 'back_calculation'"),
     ("[actuator]", "[actuator]\nrate_limit = 1.0", "key 'actuator.rate_limit': unknown; expected only torque_limit"),
@@ -356,7 +377,7 @@ def test_a_missing_actuator_section_is_named(tmp_path):
     text = DEFAULT_CONTROL_PATH.read_text()
     path = tmp_path / "control.toml"
     path.write_text(text[:text.index("[actuator]")] + text[text.index("[sliding]"):])
-    assert "key 'actuator': missing; expected a table with torque_limit, anti_windup" in \
+    assert "key 'actuator': missing; expected a table with torque_limit, stall_torque, no_load_speed" in \
         _raises_one_line(load_control, path)
 
 
@@ -371,12 +392,13 @@ def test_a_missing_actuator_section_is_named(tmp_path):
     ("speed_limit = 3.0 ", "", "key 'failure.speed_limit': missing; expected a number > 0"),
     ("friction_coefficient = 0.8", "friction_coefficient = 0.0",
      "key 'limits.friction_coefficient': expected a finite number > 0, got 0.0"),
-    ("wheel_speed_limit = 34.56", 'wheel_speed_limit = "fast"',
+    ("wheel_speed_limit = 55.5", 'wheel_speed_limit = "fast"',
      "key 'limits.wheel_speed_limit': expected a number > 0, got str 'fast'"),
-    ('motor = "torque"', 'motor = "stepper"', "key 'plant.motor': expected one of torque, dc, got 'stepper'"),
-    ('motor = "torque"', "motor = 1", "key 'plant.motor': expected one of torque, dc, got int 1"),
+    ('motor = "dc"', 'motor = "stepper"', "key 'plant.motor': expected one of torque, dc, got 'stepper'"),
+    ('motor = "dc"', "motor = 1", "key 'plant.motor': expected one of torque, dc, got int 1"),
     ("stall_current = 5.5", "stall_current = 0", "key 'plant.dc_motor.stall_current': expected a finite number > 0"),
-    ("no_load_speed = 34.56", "no_load_rpm = 330.0", "key 'plant.dc_motor.no_load_rpm': unknown; expected only"),
+    ("no_load_speed = 55.5         # output shaft, at supply_voltage", "no_load_rpm = 530.0  #",
+     "key 'plant.dc_motor.no_load_rpm': unknown; expected only"),
     ("[plant.dc_motor]", "[plant.dc]", "key 'plant.dc': unknown; expected only motor, dc_motor"),
     ("[limits]", "[limits]\ntheta_limit = 1.5",
      "key 'limits.theta_limit': unknown; expected only friction_coefficient"),

@@ -38,13 +38,16 @@ def test_every_run_check_passes_on_the_shipped_files(inputs, runs):
 
 
 def test_review_figures_of_theorem_5_on_the_circle(runs, inputs):
-    """V of (38) rises by 0.045 above its running minimum in the first 0.3 s of 2S-B on the circle,
-    with e_v up to 1.6 m/s. (The review's 0.037 within 0.2 s and e_v up to 2 m/s hold for the former
-    defaults, backward-difference rates and no torque limit: measured, see the notes of issue 7.)"""
+    """V of (38) rises by 0.048 above its running minimum in the first 0.3 s of 2S-B on the circle,
+    with e_v up to 1.23 m/s and v_d held at its 1.1 m/s limit for a quarter second. (Without the
+    motor's v_d limit and line it was 0.045 and 1.63 m/s; the review's 0.037 within 0.2 s and e_v up
+    to 2 m/s hold for the defaults before that, backward-difference rates and no torque limit.)"""
     numbers = backstepping.theorem5_runs_check(inputs, runs).numbers["2S-B/circle"]
-    assert numbers["V_rise"] == pytest.approx(0.0447, abs=5e-4)
+    assert numbers["V_rise"] == pytest.approx(0.0482, abs=5e-4)
     assert numbers["V_rise_at"] < 0.3
-    assert numbers["max_abs_e_v"] == pytest.approx(1.63, abs=0.01)
+    assert numbers["max_abs_e_v"] == pytest.approx(1.23, abs=0.01)
+    held_seconds = numbers["share_v_d_held"] * runs["2S-B/circle"].run.duration   # the start-up only: ~0.25 s
+    assert 0.2 < held_seconds < 0.3
 
 
 def test_wrong_mass_from_t0_is_beyond_l_and_not_held(runs, inputs):

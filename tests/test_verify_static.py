@@ -121,12 +121,13 @@ def test_cli_bad_gain_file_exits_2_with_one_line(tmp_path):
 def test_a_closed_loop_built_with_python_control_is_the_simulator():
     """controller_iosys and the RK4 plant joined by control.interconnect, simulated by
     control.input_output_response, give simulate's states bit for bit (the same generated NumPy
-    code and RK4 in the same order) over 0.3 s of 2S-B on the circle."""
+    code and RK4 in the same order) over 0.3 s of 2S-B on the circle (the wheels get the commanded
+    torques here: the python-control plant has no DC motor model)."""
     import control
 
     from twip.simulation import NumpyBackend, scenario_run, simulate
 
-    run = dataclasses.replace(scenario_run("circle", "2S-B", duration=0.3), log_period=1e-3)
+    run = dataclasses.replace(scenario_run("circle", "2S-B", duration=0.3), log_period=1e-3, motor=None)
     system = iosys.closed_loop_iosys("derived", "control_2s_b", run.gains, run.nominal_parameters)
     times = np.arange(300) * 1e-3
     response = control.input_output_response(system, times, np.array([run.reference(t) for t in times]).T,

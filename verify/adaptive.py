@@ -27,8 +27,11 @@ RATE_ATOL = 1e-9
 
 
 def lyapunov_along(log, surface: str, sliding: dict, dt: float):
-    """(time, V, V_dot measured, V_dot bound with the Euler excess, a, r_hat, r) of one loop."""
+    """(time, V, V_dot measured, V_dot bound with the Euler excess, a, r_hat, r, frozen) of one loop;
+    `frozen` marks the periods whose r_hat the anti-windup held (a wheel at the torque limit or the
+    motor's line), where (27) is not the update."""
     sigma_name, r_name, gamma_name = LOOPS[surface]
+    frozen = log.column("saturated")[:-1] > 0.5
     sigma, r_hat = log.column(sigma_name), log.column(r_name)
     gamma = sliding[gamma_name]
     used = np.concatenate([[0.0], r_hat[:-1]])          # r_hat the step at n used
@@ -38,7 +41,7 @@ def lyapunov_along(log, surface: str, sliding: dict, dt: float):
     V_dot = np.diff(V) / dt
     s, sg = sigma[:-1], np.sign(sigma[:-1])
     bound = -np.abs(s) * (r - np.abs(a)) + dt * ((a - used[:-1] * sg) ** 2 + s**2 / gamma) / 2
-    return log.time[:-1], V[:-1], V_dot, bound, a, used[:-1], r
+    return log.time[:-1], V[:-1], V_dot, bound, a, used[:-1], r, frozen
 
 
 def adaptive_check(inputs, runs) -> Check:
@@ -52,8 +55,8 @@ def adaptive_check(inputs, runs) -> Check:
         if not name.startswith("rasmc/"):
             continue
         for surface in LOOPS:
-            t, V, V_dot, bound, a, r_hat, r = lyapunov_along(vrun.log, surface, s, dt)
-            keep = t > EXCLUDED_START
+            t, V, V_dot, bound, a, r_hat, r, frozen = lyapunov_along(vrun.log, surface, s, dt)
+            keep = (t > EXCLUDED_START) & ~frozen
             holds = keep & (np.abs(a) < r)
             excess = V_dot - bound
             worst = float(excess[holds].max()) if holds.any() else float("nan")

@@ -80,7 +80,13 @@ def backstepping_along(log, inputs) -> dict:
     sl = slice(None, -1)
     return {"time": log.time[sl], "V": V[sl], "V_dot": np.diff(V) / dt, "ideal": ideal[sl], "printed": printed[sl],
             "inner": inner[sl], "left_out": left_out[sl], "in_region": margin[sl] >= 0,
-            "rate_gap": (w_dot - w_d_dot)[sl], "e_v": e_v, "e_omega": e_w}
+            "rate_gap": (w_dot - w_d_dot)[sl], "e_v": e_v, "e_omega": e_w, "held": _held(log)[sl]}
+
+
+def _held(log) -> np.ndarray:
+    """The periods whose v_d the outer loop held at v_d_limit (what the motor delivers): there v_d is
+    not (37), by design, and (40) does not apply."""
+    return log.column("v_d_limited") > 0.5
 
 
 def _rise(V):
@@ -100,15 +106,16 @@ def theorem5_runs_check(inputs, runs) -> Check:
             continue
         a = backstepping_along(vrun.log, inputs)
         rise, i = _rise(a["V"])
-        gap = float(np.abs(a["ideal"] - a["printed"]).max())
+        free = ~a["held"]
+        gap = float(np.abs(a["ideal"] - a["printed"])[free].max(initial=0.0))
         positive = a["V_dot"] > 0
         inside = int(np.sum(positive & a["in_region"]))
         outside = int(np.sum(positive & ~a["in_region"]))
         rate_gap = float(np.nanmax(np.abs(a["rate_gap"])))
         if gap > IDENTITY_ATOL:
             problems.append(f"{name}: the logged v_d, omega_d are not (37) (ideal part - (40) up to {gap:.3g})")
-        if np.any(a["ideal"] > IDENTITY_ATOL):
-            problems.append(f"{name}: the ideal part of V_dot is positive (up to {a['ideal'].max():.3g})")
+        if np.any(a["ideal"][free] > IDENTITY_ATOL):
+            problems.append(f"{name}: the ideal part of V_dot is positive (up to {a['ideal'][free].max():.3g})")
         lo = np.nan_to_num(a["left_out"])
         lines.append(f"| {name} | {a['V'][0]:.4g} | {rise:.4g} (t = {a['time'][i]:.3g} s) | "
                      f"{np.abs(a['e_v']).max():.3g} "
@@ -120,10 +127,13 @@ def theorem5_runs_check(inputs, runs) -> Check:
                          "max_abs_e_omega": float(np.abs(a["e_omega"]).max()),
                          "identity_gap": gap, "share_in_region": float(a["in_region"].mean()),
                          "V_dot_positive_outside_region": outside, "V_dot_positive_inside_region": inside,
-                         "max_abs_left_out": float(np.abs(lo).max()), "max_abs_omega_dot_gap": rate_gap}
+                         "max_abs_left_out": float(np.abs(lo).max()), "max_abs_omega_dot_gap": rate_gap,
+                         "share_v_d_held": float(a["held"].mean())}
     lines += ["", "V_dot > 0 inside the region would contradict the decomposition (a finite difference over one "
               "period may show a few such samples at the region's edge); outside it the inner loop's error "
-              "explains the rise. The region is a sufficient one (Young's inequality)."]
+              "explains the rise. The region is a sufficient one (Young's inequality). Periods whose v_d the "
+              "outer loop held at `v_d_limit` are left out of the identity (there v_d is not (37)): "
+              + ", ".join(f"{k} {100 * v['share_v_d_held']:.1f} %" for k, v in numbers.items()) + "."]
     lines += [f"- **{p}**" for p in problems]
     summary = "; ".join(problems) if problems else ", ".join(
         f"{k}: V rises {v['V_rise']:.3g}, max|e_v| {v['max_abs_e_v']:.3g}" for k, v in numbers.items())
@@ -156,7 +166,7 @@ def dmlf_runs_check(inputs, runs) -> Check:
         V = (x_e**2 + y_e**2) / 2 + (1 - np.cos(d_e)) / g["k_y"]
         ideal = x_e * (v_r * np.cos(d_e) - v_d) + y_e * v_r * np.sin(d_e) + np.sin(d_e) * (w_r - w_d) / g["k_y"]
         expected = -g["k_x"] * x_e**2 - v_r * g["k_delta"] / g["k_y"] * np.sin(d_e) ** 2
-        gap = float(np.abs(ideal - expected).max())
+        gap = float(np.abs(ideal - expected)[~_held(vrun.log)].max(initial=0.0))   # v_d held: not the law
         rise, i = _rise(V)
         if gap > IDENTITY_ATOL:
             problems.append(f"{name}: logged v_d, omega_d are not the DMLF law (gap {gap:.3g})")

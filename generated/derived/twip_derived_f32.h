@@ -3,9 +3,9 @@
  * model: derived; flavour: baked; target: C float32
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
- * control laws: sha256 51a470b26cdd84a69d907a7e756fd4bbdf024aa0bed253533099228157ba1ec0
+ * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
  * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: 0ff0ee316f370e92f31afa85589f9c466a860c66468d91a240459d0d46b0c9cb
+ * inputs: 0a547f49c97647dce00a5689cc63d94986f47e0a2cd17c84ec8d8a1fb2118d4d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_F32_H
@@ -93,7 +93,7 @@ extern "C" {
 #define TWIP_DERIVED_F32_C_D_V 20
 #define TWIP_DERIVED_F32_C_STARTED 21
 /* k: gains and control period (params/control.toml) */
-#define TWIP_DERIVED_F32_K_LEN 48
+#define TWIP_DERIVED_F32_K_LEN 51
 #define TWIP_DERIVED_F32_K_DT 0
 #define TWIP_DERIVED_F32_K_C_1 1
 #define TWIP_DERIVED_F32_K_C_2 2
@@ -139,9 +139,12 @@ extern "C" {
 #define TWIP_DERIVED_F32_K_LQR_K_E_OMEGA 42
 #define TWIP_DERIVED_F32_K_RATES_ANALYTIC 43
 #define TWIP_DERIVED_F32_K_TORQUE_LIMIT 44
-#define TWIP_DERIVED_F32_K_ANTI_WINDUP 45
-#define TWIP_DERIVED_F32_K_R_HAT_DEAD_ZONE 46
-#define TWIP_DERIVED_F32_K_R_HAT_LEAKAGE 47
+#define TWIP_DERIVED_F32_K_MOTOR_STALL_TORQUE 45
+#define TWIP_DERIVED_F32_K_MOTOR_DAMPING 46
+#define TWIP_DERIVED_F32_K_V_D_LIMIT 47
+#define TWIP_DERIVED_F32_K_ANTI_WINDUP 48
+#define TWIP_DERIVED_F32_K_R_HAT_DEAD_ZONE 49
+#define TWIP_DERIVED_F32_K_R_HAT_LEAKAGE 50
 /* c_next: controller state after this step */
 #define TWIP_DERIVED_F32_C_NEXT_LEN 22
 #define TWIP_DERIVED_F32_C_NEXT_DELTA_D 0
@@ -167,7 +170,7 @@ extern "C" {
 #define TWIP_DERIVED_F32_C_NEXT_D_V 20
 #define TWIP_DERIVED_F32_C_NEXT_STARTED 21
 /* diag: diagnostics of this step */
-#define TWIP_DERIVED_F32_DIAG_LEN 16
+#define TWIP_DERIVED_F32_DIAG_LEN 17
 #define TWIP_DERIVED_F32_DIAG_V_D 0
 #define TWIP_DERIVED_F32_DIAG_OMEGA_D 1
 #define TWIP_DERIVED_F32_DIAG_X_E 2
@@ -184,6 +187,7 @@ extern "C" {
 #define TWIP_DERIVED_F32_DIAG_SATURATED 13
 #define TWIP_DERIVED_F32_DIAG_V_D_DOT 14
 #define TWIP_DERIVED_F32_DIAG_OMEGA_D_DOT 15
+#define TWIP_DERIVED_F32_DIAG_V_D_LIMITED 16
 /* uwb_printed_d: uwb_printed input d */
 #define TWIP_DERIVED_F32_UWB_PRINTED_D_LEN 3
 #define TWIP_DERIVED_F32_UWB_PRINTED_D_DIS0 0
@@ -505,10 +509,10 @@ void twip_derived_f32_dc_motor(const float x[TWIP_DERIVED_F32_NX], const float u
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_p_d(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -517,10 +521,10 @@ void twip_derived_f32_control_p_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_p_b(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -529,10 +533,10 @@ void twip_derived_f32_control_p_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_s_d(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -541,10 +545,10 @@ void twip_derived_f32_control_s_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_s_b(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -553,10 +557,10 @@ void twip_derived_f32_control_s_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_2s_d(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -565,10 +569,10 @@ void twip_derived_f32_control_2s_d(const float x[TWIP_DERIVED_F32_NX], const flo
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_2s_b(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -577,10 +581,10 @@ void twip_derived_f32_control_2s_b(const float x[TWIP_DERIVED_F32_NX], const flo
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_stw_direct(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -589,10 +593,10 @@ void twip_derived_f32_control_stw_direct(const float x[TWIP_DERIVED_F32_NX], con
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_rasmc_direct(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -601,10 +605,10 @@ void twip_derived_f32_control_rasmc_direct(const float x[TWIP_DERIVED_F32_NX], c
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_l_d(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -613,10 +617,10 @@ void twip_derived_f32_control_l_d(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_l_b(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 
@@ -625,10 +629,10 @@ void twip_derived_f32_control_l_b(const float x[TWIP_DERIVED_F32_NX], const floa
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
  * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
- * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+ * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
  * @param[out] c_next controller state after this step: delta_d ... started
- * @param[out] diag diagnostics of this step: v_d ... omega_d_dot
+ * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_f32_control_lqr_direct(const float x[TWIP_DERIVED_F32_NX], const float r[TWIP_DERIVED_F32_R_LEN], const float c[TWIP_DERIVED_F32_C_LEN], const float k[TWIP_DERIVED_F32_K_LEN], float u[TWIP_DERIVED_F32_NU], float c_next[TWIP_DERIVED_F32_C_NEXT_LEN], float diag[TWIP_DERIVED_F32_DIAG_LEN]);
 

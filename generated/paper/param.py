@@ -2,9 +2,9 @@
 # model: paper; flavour: param; target: NumPy
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
-# control laws: sha256 e6f171d51633f8a817558ce0428afcbc6a8585d394005428030a8b2617feeceb
+# control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
 # code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
-# inputs: 7f70d6893eb0463dd4b75104386128239b3fbdec5eb0d39a17405aa76f1e4af8
+# inputs: 0ccb2bb048fe135dab70c07337c649992e984c897ddccda29e4f427e1a8292b6
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 
@@ -17,8 +17,8 @@ INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r', 'v_r_dot', 'omega_r_dot')
 CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
-GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
-DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot')
+GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'motor_stall_torque', 'motor_damping', 'v_d_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
+DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot', 'v_d_limited')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
 ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2), (2, 1)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 8), (14, 1))}
 # x: state
@@ -110,7 +110,7 @@ C_D_OMEGA = 19
 C_D_V = 20
 C_STARTED = 21
 # k: gains and control period (params/control.toml)
-K_LEN = 48
+K_LEN = 51
 K_DT = 0
 K_C_1 = 1
 K_C_2 = 2
@@ -156,9 +156,12 @@ K_LQR_K_E_DELTA = 41
 K_LQR_K_E_OMEGA = 42
 K_RATES_ANALYTIC = 43
 K_TORQUE_LIMIT = 44
-K_ANTI_WINDUP = 45
-K_R_HAT_DEAD_ZONE = 46
-K_R_HAT_LEAKAGE = 47
+K_MOTOR_STALL_TORQUE = 45
+K_MOTOR_DAMPING = 46
+K_V_D_LIMIT = 47
+K_ANTI_WINDUP = 48
+K_R_HAT_DEAD_ZONE = 49
+K_R_HAT_LEAKAGE = 50
 # c_next: controller state after this step
 C_NEXT_LEN = 22
 C_NEXT_DELTA_D = 0
@@ -184,7 +187,7 @@ C_NEXT_D_OMEGA = 19
 C_NEXT_D_V = 20
 C_NEXT_STARTED = 21
 # diag: diagnostics of this step
-DIAG_LEN = 16
+DIAG_LEN = 17
 DIAG_V_D = 0
 DIAG_OMEGA_D = 1
 DIAG_X_E = 2
@@ -201,6 +204,7 @@ DIAG_TAU_V = 12
 DIAG_SATURATED = 13
 DIAG_V_D_DOT = 14
 DIAG_OMEGA_D_DOT = 15
+DIAG_V_D_LIMITED = 16
 # uwb_printed_d: uwb_printed input d
 UWB_PRINTED_D_LEN = 3
 UWB_PRINTED_D_DIS0 = 0
@@ -1258,8 +1262,8 @@ def control_p_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -1269,7 +1273,7 @@ def control_p_d(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -1279,1859 +1283,390 @@ def control_p_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = 0.5
-    w2 = 1.0
-    w3 = k[29]
-    w4 = w2 - w3
-    w5 = w1 * w4
-    w6 = c[14]
-    w7 = k[24]
-    w7 = w6 * w7
-    w8 = c[13]
-    w9 = k[21]
-    w9 = w8 * w9
-    w7 = w7 + w9
-    w9 = k[25]
-    w10 = x[7]
-    w9 = w9 * w10
-    w7 = w7 + w9
-    w9 = k[22]
-    w11 = k[28]
-    w12 = c[21]
-    w13 = w11 * w12
-    w14 = k[0]
-    w15 = k[26]
-    w16 = w14 * w15
-    w16 = w2 + w16
-    w13 = w13 / w16
-    w17 = c[20]
-    w18 = x[5]
-    w19 = c[16]
-    w19 = w18 - w19
-    w20 = k[34]
-    w21 = r[0]
-    w22 = x[0]
-    w21 = w21 - w22
-    w22 = x[2]
-    w23 = np.cos(w22)
-    w24 = w21 * w23
-    w25 = r[1]
-    w26 = x[1]
-    w25 = w25 - w26
-    w26 = np.sin(w22)
-    w27 = w25 * w26
-    w24 = w24 + w27
-    w27 = w20 * w24
-    w19 = w19 - w27
-    w28 = r[3]
-    w29 = r[2]
-    w30 = np.cos(w29)
-    w31 = w23 * w30
-    w29 = np.sin(w29)
-    w32 = w26 * w29
-    w31 = w31 + w32
-    w32 = w28 * w31
-    w19 = w19 - w32
-    w33 = w15 * w19
-    w17 = w17 + w33
-    w33 = w13 * w17
-    w34 = k[27]
-    w35 = w34 * w12
-    w35 = w35 / w14
-    w36 = c[18]
-    w36 = w18 - w36
-    w36 = w35 * w36
-    w33 = w33 + w36
-    w36 = w12 / w14
-    w11 = w2 - w11
-    w11 = w11 - w34
-    w11 = w36 * w11
-    w19 = w11 * w19
-    w33 = w33 + w19
-    w33 = w9 * w33
-    w33 = w7 + w33
-    w19 = k[23]
-    w34 = x[6]
-    w19 = w19 * w34
-    w33 = w33 + w19
-    w37 = k[20]
-    w38 = w18 - w27
-    w38 = w38 - w32
-    w37 = w37 * w38
-    w33 = w33 + w37
-    w39 = w5 * w33
-    w40 = -0.5
-    w41 = w40 * w4
-    w42 = c[12]
-    w43 = k[18]
-    w43 = w42 * w43
-    w44 = k[19]
-    w45 = c[19]
-    w46 = x[3]
-    w47 = c[15]
-    w47 = w46 - w47
-    w48 = r[4]
-    w47 = w47 - w48
-    w49 = k[36]
-    w50 = w23 * w29
-    w51 = w30 * w26
-    w50 = w50 - w51
-    w51 = w49 * w50
-    w52 = k[35]
-    w53 = w25 * w23
-    w54 = w21 * w26
-    w53 = w53 - w54
-    w54 = w52 * w53
-    w51 = w51 + w54
-    w54 = w28 * w51
-    w47 = w47 - w54
-    w15 = w15 * w47
-    w45 = w45 + w15
-    w13 = w13 * w45
-    w15 = c[17]
-    w15 = w46 - w15
-    w35 = w35 * w15
-    w13 = w13 + w35
-    w11 = w11 * w47
-    w13 = w13 + w11
-    w13 = w44 * w13
-    w13 = w43 + w13
-    w11 = k[17]
-    w47 = w46 - w48
-    w35 = w47 - w54
-    w11 = w11 * w35
-    w13 = w13 + w11
-    w41 = w41 * w13
-    w41 = w39 - w41
-    w1 = w1 * w3
-    w15 = p[3]
-    w55 = w9 / w15
-    w56 = p[6]
-    w57 = p[2]
-    w58 = p[4]
-    w59 = w58 * w58
-    w60 = w57 * w59
-    w61 = w56 + w60
-    w62 = p[1]
-    w62 = w62 + w62
-    w63 = w57 + w62
-    w64 = p[5]
-    w65 = w64 + w64
-    w66 = w15 * w15
-    w65 = w65 / w66
-    w63 = w63 + w65
-    w65 = w61 * w63
-    w67 = w57 * w57
-    w68 = w59 * w67
-    w69 = np.cos(w34)
-    w70 = w69 * w69
-    w68 = w68 * w70
-    w65 = w65 - w68
-    w55 = w55 / w65
-    w65 = w58 * w57
-    w68 = w65 * w15
-    w68 = w68 * w69
-    w68 = w61 + w68
-    w55 = w55 * w68
-    w55 = w2 - w55
-    w68 = w1 / w55
-    w71 = w10 * w10
-    w65 = w65 * w71
-    w56 = w56 + w56
-    w71 = w57 + w57
-    w71 = w71 * w59
-    w56 = w56 + w71
-    w65 = w65 * w56
-    w56 = np.sin(w34)
-    w65 = w65 * w56
-    w71 = p[0]
-    w71 = w71 * w59
-    w71 = w71 * w67
-    w72 = w34 + w34
-    w72 = np.sin(w72)
-    w71 = w71 * w72
-    w65 = w65 - w71
-    w71 = w46 * w46
-    w58 = w58 * w59
-    w71 = w71 * w58
-    w71 = w71 * w67
-    w71 = w71 * w69
-    w71 = w71 * w72
-    w65 = w65 - w71
-    w61 = w61 + w61
-    w61 = w61 * w63
-    w63 = -2.0
-    w63 = w63 * w59
-    w63 = w63 * w67
-    w63 = w63 * w70
-    w61 = w61 + w63
-    w65 = w65 / w61
-    w61 = k[43]
-    w30 = w28 * w30
-    w63 = w18 * w23
-    w30 = w30 - w63
-    w63 = w30 * w23
-    w29 = w28 * w29
-    w70 = w18 * w26
-    w29 = w29 - w70
-    w70 = w29 * w26
-    w63 = w63 + w70
-    w25 = w46 * w25
-    w70 = w25 * w23
-    w63 = w63 + w70
-    w21 = w46 * w21
-    w70 = w21 * w26
-    w63 = w63 - w70
-    w20 = w20 * w63
-    w63 = r[5]
-    w70 = w63 * w31
-    w20 = w20 + w70
-    w70 = w48 - w46
-    w67 = w28 * w70
-    w67 = w67 * w50
-    w20 = w20 - w67
-    w20 = w61 * w20
-    w65 = w65 - w20
-    w67 = w2 - w61
-    w36 = w36 * w67
-    w67 = c[2]
-    w67 = w27 - w67
-    w67 = w67 + w32
-    w67 = w36 * w67
-    w65 = w65 - w67
-    w9 = w9 * w65
-    w7 = w7 + w9
-    w7 = w7 + w19
-    w7 = w7 + w37
-    w68 = w68 * w7
-    w41 = w41 + w68
-    w40 = w40 * w3
-    w37 = p[8]
-    w19 = w44 * w37
-    w19 = w19 / w15
-    w15 = p[7]
-    w37 = w37 * w37
-    w64 = w64 / w66
-    w62 = w62 + w64
-    w37 = w37 * w62
-    w15 = w15 + w37
-    w56 = w56 * w56
-    w60 = w60 * w56
-    w15 = w15 + w60
-    w19 = w19 / w15
-    w19 = w2 + w19
-    w40 = w40 / w19
-    w60 = r[6]
-    w29 = w29 * w23
-    w30 = w30 * w26
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 0.5
+    w11 = 1.0
+    w12 = k[29]
+    w13 = w11 - w12
+    w14 = w10 * w13
+    w15 = c[14]
+    w16 = k[24]
+    w16 = w15 * w16
+    w17 = c[13]
+    w18 = k[21]
+    w18 = w17 * w18
+    w16 = w16 + w18
+    w18 = k[25]
+    w18 = w18 * w9
+    w16 = w16 + w18
+    w18 = k[22]
+    w19 = k[28]
+    w20 = c[21]
+    w21 = w19 * w20
+    w22 = k[0]
+    w23 = k[26]
+    w24 = w22 * w23
+    w24 = w11 + w24
+    w21 = w21 / w24
+    w25 = c[20]
+    w26 = c[16]
+    w26 = w3 - w26
+    w27 = k[47]
+    w28 = k[34]
+    w29 = r[0]
+    w30 = x[0]
     w29 = w29 - w30
-    w21 = w21 * w23
-    w29 = w29 - w21
-    w25 = w25 * w26
-    w29 = w29 - w25
-    w52 = w52 * w29
-    w49 = w49 * w70
-    w49 = w49 * w31
-    w52 = w52 + w49
-    w28 = w28 * w52
-    w60 = w60 + w28
-    w63 = w63 * w51
-    w60 = w60 + w63
-    w61 = w61 * w60
-    w60 = c[3]
-    w60 = w48 - w60
-    w60 = w60 + w54
-    w36 = w36 * w60
-    w61 = w61 + w36
-    w36 = w46 * w10
-    w36 = w36 * w57
-    w36 = w36 * w59
-    w36 = w36 / w15
-    w36 = w36 * w72
-    w36 = w61 + w36
-    w44 = w44 * w36
-    w44 = w44 - w43
-    w44 = w44 - w11
-    w40 = w40 * w44
-    w41 = w41 + w40
-    w40 = ((w0 < w41) * 1.0)
-    w11 = np.where(w40 != 0, w0, 0.0)
+    w30 = x[2]
+    w31 = np.cos(w30)
+    w32 = w29 * w31
+    w33 = r[1]
+    w34 = x[1]
+    w33 = w33 - w34
+    w34 = np.sin(w30)
+    w35 = w33 * w34
+    w32 = w32 + w35
+    w35 = w28 * w32
+    w36 = r[3]
+    w37 = r[2]
+    w38 = np.cos(w37)
+    w39 = w31 * w38
+    w37 = np.sin(w37)
+    w40 = w34 * w37
+    w39 = w39 + w40
+    w40 = w36 * w39
+    w35 = w35 + w40
+    w40 = ((w27 < w35) * 1.0)
+    w41 = np.where(w40 != 0, w27, 0.0)
     w40 = ((w40 == 0) * 1.0)
-    w43 = -w0
-    w36 = ((w41 < w43) * 1.0)
-    w72 = np.where(w36 != 0, w43, 0.0)
-    w36 = ((w36 == 0) * 1.0)
-    w36 = np.where(w36 != 0, w41, 0.0)
-    w72 = w72 + w36
-    w40 = np.where(w40 != 0, w72, 0.0)
-    w11 = w11 + w40
-    u_out[0] = w11
-    w5 = w5 * w13
-    w39 = w39 - w5
-    w1 = w1 / w19
-    w1 = w1 * w44
-    w39 = w39 + w1
-    w39 = w39 + w68
-    w68 = ((w0 < w39) * 1.0)
-    w1 = np.where(w68 != 0, w0, 0.0)
-    w68 = ((w68 == 0) * 1.0)
-    w5 = ((w39 < w43) * 1.0)
-    w43 = np.where(w5 != 0, w43, 0.0)
-    w5 = ((w5 == 0) * 1.0)
-    w5 = np.where(w5 != 0, w39, 0.0)
-    w43 = w43 + w5
-    w68 = np.where(w68 != 0, w43, 0.0)
-    w1 = w1 + w68
-    u_out[1] = w1
-    w1 = w2 - w12
-    w68 = w22 * w1
-    w43 = c[0]
-    w43 = w43 * w12
-    w5 = w68 + w43
-    w48 = w48 + w54
-    w11 = w14 * w48
-    w5 = w5 + w11
-    c_next_out[0] = w5
-    w5 = w27 + w32
-    w11 = w14 * w5
-    w40 = c[1]
-    w40 = w12 * w40
-    w11 = w11 + w40
-    w72 = x[4]
-    w1 = w72 * w1
-    w11 = w11 + w1
-    c_next_out[1] = w11
-    c_next_out[2] = w5
-    c_next_out[3] = w48
-    w11 = c[4]
-    c_next_out[4] = w11
-    w11 = c[5]
-    c_next_out[5] = w11
-    w11 = c[6]
-    c_next_out[6] = w11
-    w11 = c[7]
-    c_next_out[7] = w11
-    w11 = c[8]
-    c_next_out[8] = w11
-    w11 = c[9]
-    c_next_out[9] = w11
-    w11 = c[10]
-    c_next_out[10] = w11
-    w11 = c[11]
-    c_next_out[11] = w11
-    w11 = k[45]
-    w39 = np.abs(w39)
-    w39 = ((w0 < w39) * 1.0)
-    w39 = w2 - w39
-    w41 = np.abs(w41)
-    w0 = ((w0 < w41) * 1.0)
-    w0 = w2 - w0
-    w39 = w39 * w0
-    w39 = w2 - w39
-    w11 = w11 * w39
-    w11 = w2 - w11
-    w0 = w14 * w11
-    w41 = w0 * w35
-    w42 = w42 + w41
-    c_next_out[12] = w42
-    w0 = w0 * w38
-    w8 = w8 + w0
-    c_next_out[13] = w8
-    w14 = w14 * w34
-    w14 = w14 * w11
-    w6 = w6 + w14
-    c_next_out[14] = w6
-    c_next_out[15] = w35
-    c_next_out[16] = w38
-    c_next_out[17] = w46
-    c_next_out[18] = w18
-    w12 = w12 / w16
-    w45 = w12 * w45
-    c_next_out[19] = w45
-    w12 = w12 * w17
-    c_next_out[20] = w12
-    c_next_out[21] = w2
-    diag_out[0] = w5
-    diag_out[1] = w48
-    diag_out[2] = w24
-    diag_out[3] = w53
-    w50 = np.arctan2(w50, w31)
-    diag_out[4] = w50
-    diag_out[5] = w35
-    diag_out[6] = w38
-    w38 = k[1]
-    w22 = w22 - w68
-    w22 = w22 - w43
-    w38 = w38 * w22
-    w47 = w47 + w38
-    w47 = w47 - w54
-    diag_out[7] = w47
-    w47 = k[4]
-    w54 = k[2]
-    w72 = w72 - w40
-    w72 = w72 - w1
-    w54 = w54 * w72
-    w18 = w18 + w54
-    w18 = w18 - w27
-    w18 = w18 - w32
-    w47 = w47 * w18
-    w10 = w10 + w47
-    w47 = k[3]
-    w47 = w47 * w34
-    w10 = w10 + w47
-    diag_out[8] = w10
-    w10 = 0.0
-    diag_out[9] = w10
-    diag_out[10] = w10
-    w19 = w3 / w19
-    w19 = w19 * w44
-    w13 = w4 * w13
-    w19 = w19 - w13
-    diag_out[11] = w19
-    w4 = w4 * w33
-    w3 = w3 / w55
-    w3 = w3 * w7
-    w4 = w4 + w3
-    diag_out[12] = w4
-    diag_out[13] = w39
-    w20 = w20 + w67
-    diag_out[14] = w20
-    diag_out[15] = w61
-    return u_out, c_next_out, diag_out
-
-
-def control_p_b(x, r, c, k, p):
-    """Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
-
-    Parameters
-    ----------
-    x : array_like, shape (8, ...)
-        state: x, y, delta, omega, x_v, v, theta, theta_dot
-    r : array_like, shape (7, ...)
-        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
-    c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
-    p : array_like, shape (9, ...)
-        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
-
-    Returns
-    -------
-    u : ndarray, shape (2, ...)
-        wheel motor torques [N m]
-    c_next : ndarray, shape (22, ...)
-        controller state after this step
-    diag : ndarray, shape (16, ...)
-        diagnostics of this step
-    """
-    x = np.asarray(x, dtype=float)
-    _check(x, 8, 'x')
-    r = np.asarray(r, dtype=float)
-    _check(r, 7, 'r')
-    c = np.asarray(c, dtype=float)
-    _check(c, 22, 'c')
-    k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
-    p = np.asarray(p, dtype=float)
-    _check(p, 9, 'p')
-    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
-    u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
-    w0 = k[44]
-    w1 = 0.5
-    w2 = 1.0
-    w3 = k[29]
-    w4 = w2 - w3
-    w5 = w1 * w4
-    w6 = c[14]
-    w7 = k[24]
-    w7 = w6 * w7
-    w8 = c[13]
-    w9 = k[21]
-    w9 = w8 * w9
-    w7 = w7 + w9
-    w9 = k[25]
-    w10 = x[7]
-    w9 = w9 * w10
-    w7 = w7 + w9
-    w9 = k[22]
-    w11 = k[28]
-    w12 = c[21]
-    w13 = w11 * w12
-    w14 = k[0]
-    w15 = k[26]
-    w16 = w14 * w15
-    w16 = w2 + w16
-    w13 = w13 / w16
-    w17 = c[20]
-    w18 = x[5]
-    w19 = c[16]
-    w19 = w18 - w19
-    w20 = k[31]
-    w21 = r[0]
-    w22 = x[0]
-    w21 = w21 - w22
-    w22 = x[2]
-    w23 = np.cos(w22)
-    w24 = w21 * w23
-    w25 = r[1]
-    w26 = x[1]
-    w25 = w25 - w26
-    w26 = np.sin(w22)
-    w27 = w25 * w26
-    w24 = w24 + w27
-    w27 = w20 * w24
-    w19 = w19 - w27
-    w28 = r[3]
-    w29 = r[2]
-    w30 = np.cos(w29)
-    w31 = w23 * w30
-    w29 = np.sin(w29)
-    w32 = w26 * w29
-    w31 = w31 + w32
-    w32 = w28 * w31
-    w19 = w19 - w32
-    w33 = k[30]
-    w34 = w25 * w23
-    w35 = w21 * w26
-    w34 = w34 - w35
-    w35 = w20 * w34
-    w36 = w23 * w29
-    w37 = w30 * w26
-    w36 = w36 - w37
-    w37 = w28 * w36
-    w35 = w35 + w37
-    w37 = w33 * w35
-    w38 = x[3]
-    w39 = np.tanh(w38)
-    w37 = w37 * w39
-    w19 = w19 + w37
-    w40 = w39 * w39
-    w40 = w2 - w40
-    w41 = w33 * w40
-    w42 = k[43]
-    w43 = r[6]
-    w44 = k[33]
-    w45 = r[4]
-    w46 = w1 * w45
-    w47 = -0.5
-    w48 = w47 * w38
-    w46 = w46 + w48
-    w48 = w44 * w46
-    w49 = 0.0
-    w50 = ((w49 <= w31) * 1.0)
-    w51 = np.abs(w31)
-    w51 = w2 + w51
-    w52 = 2.0
-    w51 = w51 / w52
-    w51 = np.sqrt(w51)
-    w52 = np.where(w50 != 0, w51, 0.0)
-    w53 = ((w50 == 0) * 1.0)
-    w54 = np.abs(w36)
-    w55 = w51 + w51
-    w54 = w54 / w55
-    w54 = np.where(w53 != 0, w54, 0.0)
-    w52 = w52 + w54
-    w48 = w48 * w52
-    w43 = w43 + w48
-    w48 = k[32]
-    w54 = w48 + w48
-    w56 = w54 * w28
-    w29 = w28 * w29
-    w57 = w18 * w26
-    w29 = w29 - w57
-    w57 = w29 * w23
-    w30 = w28 * w30
-    w58 = w18 * w23
-    w30 = w30 - w58
-    w58 = w30 * w26
-    w57 = w57 - w58
-    w21 = w38 * w21
-    w58 = w21 * w23
-    w57 = w57 - w58
-    w25 = w38 * w25
-    w58 = w25 * w26
+    w42 = -w27
+    w43 = ((w35 < w42) * 1.0)
+    w42 = np.where(w43 != 0, w42, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w43 = np.where(w43 != 0, w35, 0.0)
+    w42 = w42 + w43
+    w40 = np.where(w40 != 0, w42, 0.0)
+    w41 = w41 + w40
+    w26 = w26 - w41
+    w40 = w23 * w26
+    w25 = w25 + w40
+    w40 = w21 * w25
+    w42 = k[27]
+    w43 = w42 * w20
+    w43 = w43 / w22
+    w44 = c[18]
+    w44 = w3 - w44
+    w44 = w43 * w44
+    w40 = w40 + w44
+    w44 = w20 / w22
+    w19 = w11 - w19
+    w19 = w19 - w42
+    w19 = w44 * w19
+    w26 = w19 * w26
+    w40 = w40 + w26
+    w40 = w18 * w40
+    w40 = w16 + w40
+    w26 = k[23]
+    w42 = x[6]
+    w26 = w26 * w42
+    w40 = w40 + w26
+    w45 = k[20]
+    w46 = w3 - w41
+    w45 = w45 * w46
+    w40 = w40 + w45
+    w47 = w14 * w40
+    w48 = w6 + w47
+    w49 = w4 * w13
+    w50 = c[12]
+    w51 = k[18]
+    w51 = w50 * w51
+    w52 = k[19]
+    w53 = c[19]
+    w54 = c[15]
+    w54 = w5 - w54
+    w55 = r[4]
+    w54 = w54 - w55
+    w56 = k[36]
+    w57 = w31 * w37
+    w58 = w38 * w34
     w57 = w57 - w58
     w58 = w56 * w57
-    w58 = w58 * w52
-    w43 = w43 + w58
-    w58 = r[5]
-    w54 = w54 * w58
-    w54 = w54 * w34
-    w54 = w54 * w52
-    w43 = w43 + w54
-    w54 = -2.0
-    w48 = w54 * w48
-    w48 = w48 * w28
-    w46 = w48 * w46
-    w46 = w46 * w34
-    w55 = w36 / w55
-    w50 = np.where(w50 != 0, w55, 0.0)
-    w55 = ((w36 < w49) * 1.0)
-    w59 = -w51
-    w59 = np.where(w55 != 0, w59, 0.0)
-    w55 = ((w55 == 0) * 1.0)
-    w55 = np.where(w55 != 0, w51, 0.0)
-    w59 = w59 + w55
-    w53 = np.where(w53 != 0, w59, 0.0)
-    w50 = w50 + w53
-    w46 = w46 * w50
-    w43 = w43 + w46
-    w43 = w42 * w43
-    w46 = w12 / w14
-    w53 = w2 - w42
-    w53 = w46 * w53
-    w59 = c[3]
-    w59 = w45 - w59
-    w44 = w44 * w50
-    w59 = w59 + w44
-    w56 = w56 * w34
-    w56 = w56 * w52
-    w59 = w59 + w56
-    w59 = w53 * w59
-    w43 = w43 + w59
-    w59 = w41 * w43
-    w50 = w59 * w34
-    w19 = w19 + w50
-    w55 = w33 * w38
-    w51 = w55 * w24
-    w51 = w51 * w39
-    w19 = w19 - w51
-    w60 = w15 * w19
-    w17 = w17 + w60
-    w60 = w13 * w17
-    w61 = k[27]
-    w62 = w61 * w12
-    w62 = w62 / w14
-    w63 = c[18]
-    w63 = w18 - w63
-    w63 = w62 * w63
-    w60 = w60 + w63
-    w11 = w2 - w11
-    w11 = w11 - w61
-    w46 = w46 * w11
-    w19 = w46 * w19
-    w60 = w60 + w19
-    w60 = w9 * w60
-    w60 = w7 + w60
-    w19 = k[23]
-    w11 = x[6]
-    w19 = w19 * w11
-    w60 = w60 + w19
-    w61 = k[20]
-    w63 = w18 - w27
-    w63 = w63 - w32
-    w63 = w63 + w37
-    w63 = w63 + w50
-    w63 = w63 - w51
-    w61 = w61 * w63
-    w60 = w60 + w61
-    w64 = w5 * w60
-    w65 = w47 * w4
-    w66 = c[12]
-    w67 = k[18]
-    w67 = w66 * w67
-    w68 = k[19]
-    w69 = c[19]
-    w70 = c[15]
-    w70 = w38 - w70
-    w70 = w70 - w45
-    w70 = w70 - w44
-    w48 = w48 * w34
-    w48 = w48 * w52
-    w70 = w70 + w48
-    w15 = w15 * w70
-    w69 = w69 + w15
-    w13 = w13 * w69
-    w15 = c[17]
-    w15 = w38 - w15
-    w62 = w62 * w15
-    w13 = w13 + w62
-    w46 = w46 * w70
-    w13 = w13 + w46
-    w13 = w68 * w13
-    w13 = w67 + w13
-    w46 = k[17]
-    w70 = w38 - w45
-    w62 = w70 - w44
-    w62 = w62 + w48
-    w46 = w46 * w62
-    w13 = w13 + w46
-    w65 = w65 * w13
-    w65 = w64 - w65
-    w1 = w1 * w3
-    w15 = p[3]
-    w52 = w9 / w15
-    w71 = p[6]
-    w72 = p[2]
-    w73 = p[4]
-    w74 = w73 * w73
-    w75 = w72 * w74
-    w76 = w71 + w75
-    w77 = p[1]
-    w77 = w77 + w77
-    w78 = w72 + w77
-    w79 = p[5]
-    w80 = w79 + w79
-    w81 = w15 * w15
-    w80 = w80 / w81
-    w78 = w78 + w80
-    w80 = w76 * w78
-    w82 = w72 * w72
-    w83 = w74 * w82
-    w84 = np.cos(w11)
-    w85 = w84 * w84
-    w83 = w83 * w85
-    w80 = w80 - w83
-    w52 = w52 / w80
-    w80 = w73 * w72
-    w83 = w80 * w15
-    w83 = w83 * w84
-    w83 = w76 + w83
-    w52 = w52 * w83
-    w52 = w2 - w52
-    w83 = w1 / w52
-    w86 = w10 * w10
-    w80 = w80 * w86
-    w71 = w71 + w71
-    w86 = w72 + w72
-    w86 = w86 * w74
-    w71 = w71 + w86
-    w80 = w80 * w71
-    w71 = np.sin(w11)
-    w80 = w80 * w71
-    w86 = p[0]
-    w86 = w86 * w74
-    w86 = w86 * w82
-    w87 = w11 + w11
-    w87 = np.sin(w87)
-    w86 = w86 * w87
-    w80 = w80 - w86
-    w86 = w38 * w38
-    w73 = w73 * w74
-    w86 = w86 * w73
-    w86 = w86 * w82
-    w86 = w86 * w84
-    w86 = w86 * w87
-    w80 = w80 - w86
-    w76 = w76 + w76
-    w76 = w76 * w78
-    w54 = w54 * w74
-    w54 = w54 * w82
-    w54 = w54 * w85
-    w76 = w76 + w54
-    w80 = w80 / w76
-    w30 = w30 * w23
-    w29 = w29 * w26
-    w30 = w30 + w29
-    w25 = w25 * w23
-    w30 = w30 + w25
-    w21 = w21 * w26
-    w30 = w30 - w21
-    w21 = w20 * w30
-    w26 = w58 * w31
-    w21 = w21 + w26
-    w20 = w20 * w57
-    w58 = w58 * w36
-    w20 = w20 + w58
-    w58 = w45 - w38
-    w28 = w28 * w58
-    w58 = w28 * w31
-    w20 = w20 + w58
-    w20 = w33 * w20
-    w20 = w20 * w39
-    w21 = w21 - w20
-    w28 = w28 * w36
-    w21 = w21 - w28
-    w30 = w55 * w30
-    w30 = w30 * w39
-    w21 = w21 + w30
-    w30 = w33 * w43
-    w30 = w30 * w24
-    w30 = w30 * w39
-    w21 = w21 + w30
-    w41 = w41 * w35
-    w41 = w41 * w43
-    w21 = w21 - w41
-    w59 = w59 * w57
-    w21 = w21 - w59
-    w55 = w55 * w40
-    w55 = w55 * w43
-    w55 = w55 * w24
-    w21 = w21 + w55
-    w33 = w33 + w33
-    w55 = w43 * w43
-    w33 = w33 * w55
-    w33 = w33 * w40
+    w59 = k[35]
+    w60 = w33 * w31
+    w61 = w29 * w34
+    w60 = w60 - w61
+    w61 = w59 * w60
+    w58 = w58 + w61
+    w61 = w36 * w58
+    w54 = w54 - w61
+    w23 = w23 * w54
+    w53 = w53 + w23
+    w21 = w21 * w53
+    w23 = c[17]
+    w23 = w5 - w23
+    w43 = w43 * w23
+    w21 = w21 + w43
+    w19 = w19 * w54
+    w21 = w21 + w19
+    w21 = w52 * w21
+    w21 = w51 + w21
+    w19 = k[17]
+    w54 = w5 - w55
+    w43 = w54 - w61
+    w19 = w19 * w43
+    w21 = w21 + w19
+    w49 = w49 * w21
+    w48 = w48 - w49
+    w49 = w10 * w12
+    w23 = w18 / w8
+    w62 = p[6]
+    w63 = p[2]
+    w64 = p[4]
+    w65 = w64 * w64
+    w66 = w63 * w65
+    w67 = w62 + w66
+    w68 = p[1]
+    w68 = w68 + w68
+    w69 = w63 + w68
+    w70 = p[5]
+    w71 = w70 + w70
+    w72 = w8 * w8
+    w71 = w71 / w72
+    w69 = w69 + w71
+    w71 = w67 * w69
+    w73 = w63 * w63
+    w74 = w65 * w73
+    w75 = np.cos(w42)
+    w76 = w75 * w75
+    w74 = w74 * w76
+    w71 = w71 - w74
+    w23 = w23 / w71
+    w71 = w64 * w63
+    w74 = w71 * w8
+    w74 = w74 * w75
+    w74 = w67 + w74
+    w23 = w23 * w74
+    w23 = w11 - w23
+    w74 = w49 / w23
+    w77 = w9 * w9
+    w71 = w71 * w77
+    w62 = w62 + w62
+    w77 = w63 + w63
+    w77 = w77 * w65
+    w62 = w62 + w77
+    w71 = w71 * w62
+    w62 = np.sin(w42)
+    w71 = w71 * w62
+    w77 = p[0]
+    w77 = w77 * w65
+    w77 = w77 * w73
+    w78 = w42 + w42
+    w78 = np.sin(w78)
+    w77 = w77 * w78
+    w71 = w71 - w77
+    w77 = w5 * w5
+    w64 = w64 * w65
+    w77 = w77 * w64
+    w77 = w77 * w73
+    w77 = w77 * w75
+    w77 = w77 * w78
+    w71 = w71 - w77
+    w67 = w67 + w67
+    w67 = w67 * w69
+    w69 = -2.0
+    w69 = w69 * w65
+    w69 = w69 * w73
+    w69 = w69 * w76
+    w67 = w67 + w69
+    w71 = w71 / w67
+    w35 = np.abs(w35)
+    w27 = ((w27 < w35) * 1.0)
+    w35 = w11 - w27
+    w67 = k[43]
+    w38 = w36 * w38
+    w69 = w3 * w31
+    w38 = w38 - w69
+    w69 = w38 * w31
+    w37 = w36 * w37
+    w76 = w3 * w34
+    w37 = w37 - w76
+    w76 = w37 * w34
+    w69 = w69 + w76
+    w33 = w5 * w33
+    w76 = w33 * w31
+    w69 = w69 + w76
+    w29 = w5 * w29
+    w76 = w29 * w34
+    w69 = w69 - w76
+    w28 = w28 * w69
+    w69 = r[5]
+    w76 = w69 * w39
+    w28 = w28 + w76
+    w76 = w55 - w5
+    w73 = w36 * w76
+    w73 = w73 * w57
+    w28 = w28 - w73
+    w28 = w67 * w28
+    w73 = w11 - w67
+    w44 = w44 * w73
+    w73 = c[2]
+    w73 = w41 - w73
+    w73 = w44 * w73
+    w28 = w28 + w73
+    w35 = w35 * w28
+    w71 = w71 - w35
+    w18 = w18 * w71
+    w16 = w16 + w18
+    w16 = w16 + w26
+    w16 = w16 + w45
+    w74 = w74 * w16
+    w48 = w48 + w74
+    w4 = w4 * w12
+    w45 = w52 * w7
+    w45 = w45 / w8
+    w26 = p[7]
+    w18 = w7 * w7
+    w70 = w70 / w72
+    w68 = w68 + w70
+    w18 = w18 * w68
+    w26 = w26 + w18
+    w62 = w62 * w62
+    w66 = w66 * w62
+    w26 = w26 + w66
+    w45 = w45 / w26
+    w45 = w11 + w45
+    w4 = w4 / w45
+    w66 = r[6]
+    w37 = w37 * w31
+    w38 = w38 * w34
+    w37 = w37 - w38
+    w29 = w29 * w31
+    w37 = w37 - w29
     w33 = w33 * w34
-    w33 = w33 * w39
-    w21 = w21 + w33
-    w42 = w42 * w21
-    w80 = w80 - w42
-    w21 = c[2]
-    w21 = w27 - w21
-    w21 = w21 + w32
-    w21 = w21 - w37
-    w21 = w21 + w51
-    w21 = w21 - w50
-    w53 = w53 * w21
-    w80 = w80 - w53
-    w9 = w9 * w80
-    w7 = w7 + w9
-    w7 = w7 + w19
-    w7 = w7 + w61
-    w83 = w83 * w7
-    w65 = w65 + w83
-    w47 = w47 * w3
-    w61 = p[8]
-    w19 = w68 * w61
-    w19 = w19 / w15
-    w15 = p[7]
-    w61 = w61 * w61
-    w79 = w79 / w81
-    w77 = w77 + w79
-    w61 = w61 * w77
-    w15 = w15 + w61
-    w71 = w71 * w71
-    w75 = w75 * w71
-    w15 = w15 + w75
-    w19 = w19 / w15
-    w19 = w2 + w19
-    w47 = w47 / w19
-    w75 = w38 * w10
-    w75 = w75 * w72
-    w75 = w75 * w74
-    w75 = w75 / w15
-    w75 = w75 * w87
-    w75 = w43 + w75
-    w68 = w68 * w75
-    w68 = w68 - w67
-    w68 = w68 - w46
-    w47 = w47 * w68
-    w65 = w65 + w47
-    w47 = ((w0 < w65) * 1.0)
-    w46 = np.where(w47 != 0, w0, 0.0)
+    w37 = w37 - w33
+    w59 = w59 * w37
+    w56 = w56 * w76
+    w56 = w56 * w39
+    w59 = w59 + w56
+    w36 = w36 * w59
+    w66 = w66 + w36
+    w69 = w69 * w58
+    w66 = w66 + w69
+    w67 = w67 * w66
+    w66 = c[3]
+    w66 = w55 - w66
+    w66 = w66 + w61
+    w44 = w44 * w66
+    w67 = w67 + w44
+    w44 = w5 * w9
+    w44 = w44 * w63
+    w44 = w44 * w65
+    w44 = w44 / w26
+    w44 = w44 * w78
+    w44 = w67 + w44
+    w52 = w52 * w44
+    w52 = w52 - w51
+    w52 = w52 - w19
+    w4 = w4 * w52
+    w48 = w48 + w4
+    w4 = ((w1 < w48) * 1.0)
+    w19 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w51 = -w1
+    w44 = ((w48 < w51) * 1.0)
+    w78 = np.where(w44 != 0, w51, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w44 = np.where(w44 != 0, w48, 0.0)
+    w78 = w78 + w44
+    w4 = np.where(w4 != 0, w78, 0.0)
+    w19 = w19 + w4
+    w19 = w19 - w6
+    w6 = ((w0 < w19) * 1.0)
+    w4 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w78 = -w0
+    w44 = ((w19 < w78) * 1.0)
+    w26 = np.where(w44 != 0, w78, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w44 = np.where(w44 != 0, w19, 0.0)
+    w26 = w26 + w44
+    w6 = np.where(w6 != 0, w26, 0.0)
+    w4 = w4 + w6
+    u_out[0] = w4
+    w10 = w10 * w5
+    w10 = w10 * w7
+    w10 = w3 + w10
+    w10 = w10 / w8
+    w10 = w10 - w9
+    w2 = w2 * w10
+    w14 = w14 * w21
+    w14 = w2 - w14
+    w14 = w14 + w47
+    w49 = w49 / w45
+    w49 = w49 * w52
+    w14 = w14 + w49
+    w14 = w14 + w74
+    w74 = ((w1 < w14) * 1.0)
+    w49 = np.where(w74 != 0, w1, 0.0)
+    w74 = ((w74 == 0) * 1.0)
+    w47 = ((w14 < w51) * 1.0)
+    w51 = np.where(w47 != 0, w51, 0.0)
     w47 = ((w47 == 0) * 1.0)
-    w67 = -w0
-    w75 = ((w65 < w67) * 1.0)
-    w87 = np.where(w75 != 0, w67, 0.0)
-    w75 = ((w75 == 0) * 1.0)
-    w75 = np.where(w75 != 0, w65, 0.0)
-    w87 = w87 + w75
-    w47 = np.where(w47 != 0, w87, 0.0)
-    w46 = w46 + w47
-    u_out[0] = w46
-    w5 = w5 * w13
-    w64 = w64 - w5
-    w1 = w1 / w19
-    w1 = w1 * w68
-    w64 = w64 + w1
-    w64 = w64 + w83
-    w83 = ((w0 < w64) * 1.0)
-    w1 = np.where(w83 != 0, w0, 0.0)
-    w83 = ((w83 == 0) * 1.0)
-    w5 = ((w64 < w67) * 1.0)
-    w67 = np.where(w5 != 0, w67, 0.0)
-    w5 = ((w5 == 0) * 1.0)
-    w5 = np.where(w5 != 0, w64, 0.0)
-    w67 = w67 + w5
-    w83 = np.where(w83 != 0, w67, 0.0)
-    w1 = w1 + w83
-    u_out[1] = w1
-    w1 = w2 - w12
-    w83 = w22 * w1
-    w67 = c[0]
-    w67 = w67 * w12
-    w5 = w83 + w67
-    w45 = w45 + w44
-    w45 = w45 + w56
-    w56 = w14 * w45
-    w5 = w5 + w56
-    c_next_out[0] = w5
-    w5 = w27 + w32
-    w5 = w5 - w37
-    w5 = w5 + w51
-    w5 = w5 - w50
-    w56 = w14 * w5
-    w46 = c[1]
-    w46 = w12 * w46
-    w56 = w56 + w46
-    w47 = x[4]
-    w1 = w47 * w1
-    w56 = w56 + w1
-    c_next_out[1] = w56
-    c_next_out[2] = w5
-    c_next_out[3] = w45
-    w56 = c[4]
-    c_next_out[4] = w56
-    w56 = c[5]
-    c_next_out[5] = w56
-    w56 = c[6]
-    c_next_out[6] = w56
-    w56 = c[7]
-    c_next_out[7] = w56
-    w56 = c[8]
-    c_next_out[8] = w56
-    w56 = c[9]
-    c_next_out[9] = w56
-    w56 = c[10]
-    c_next_out[10] = w56
-    w56 = c[11]
-    c_next_out[11] = w56
-    w56 = k[45]
-    w64 = np.abs(w64)
-    w64 = ((w0 < w64) * 1.0)
-    w64 = w2 - w64
-    w65 = np.abs(w65)
-    w0 = ((w0 < w65) * 1.0)
-    w0 = w2 - w0
-    w64 = w64 * w0
-    w64 = w2 - w64
-    w56 = w56 * w64
-    w56 = w2 - w56
-    w0 = w14 * w56
-    w65 = w0 * w62
-    w66 = w66 + w65
-    c_next_out[12] = w66
-    w0 = w0 * w63
-    w8 = w8 + w0
-    c_next_out[13] = w8
-    w14 = w14 * w11
-    w14 = w14 * w56
-    w6 = w6 + w14
-    c_next_out[14] = w6
-    c_next_out[15] = w62
-    c_next_out[16] = w63
-    c_next_out[17] = w38
-    c_next_out[18] = w18
-    w12 = w12 / w16
-    w69 = w12 * w69
-    c_next_out[19] = w69
-    w12 = w12 * w17
-    c_next_out[20] = w12
-    c_next_out[21] = w2
-    diag_out[0] = w5
-    diag_out[1] = w45
-    diag_out[2] = w24
-    diag_out[3] = w34
-    w36 = np.arctan2(w36, w31)
-    diag_out[4] = w36
-    diag_out[5] = w62
-    diag_out[6] = w63
-    w63 = k[1]
-    w22 = w22 - w83
-    w22 = w22 - w67
-    w63 = w63 * w22
-    w70 = w70 + w63
-    w70 = w70 - w44
-    w70 = w70 + w48
-    diag_out[7] = w70
-    w70 = k[4]
-    w48 = k[2]
-    w47 = w47 - w46
-    w47 = w47 - w1
-    w48 = w48 * w47
-    w18 = w18 + w48
-    w18 = w18 - w27
-    w18 = w18 - w32
-    w18 = w18 + w37
-    w18 = w18 + w50
-    w18 = w18 - w51
-    w70 = w70 * w18
-    w10 = w10 + w70
-    w70 = k[3]
-    w70 = w70 * w11
-    w10 = w10 + w70
-    diag_out[8] = w10
-    diag_out[9] = w49
-    diag_out[10] = w49
-    w19 = w3 / w19
-    w19 = w19 * w68
-    w13 = w4 * w13
-    w19 = w19 - w13
-    diag_out[11] = w19
-    w4 = w4 * w60
-    w3 = w3 / w52
-    w3 = w3 * w7
-    w4 = w4 + w3
-    diag_out[12] = w4
-    diag_out[13] = w64
-    w42 = w42 + w53
-    diag_out[14] = w42
-    diag_out[15] = w43
-    return u_out, c_next_out, diag_out
-
-
-def control_s_d(x, r, c, k, p):
-    """Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
-
-    Parameters
-    ----------
-    x : array_like, shape (8, ...)
-        state: x, y, delta, omega, x_v, v, theta, theta_dot
-    r : array_like, shape (7, ...)
-        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
-    c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
-    p : array_like, shape (9, ...)
-        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
-
-    Returns
-    -------
-    u : ndarray, shape (2, ...)
-        wheel motor torques [N m]
-    c_next : ndarray, shape (22, ...)
-        controller state after this step
-    diag : ndarray, shape (16, ...)
-        diagnostics of this step
-    """
-    x = np.asarray(x, dtype=float)
-    _check(x, 8, 'x')
-    r = np.asarray(r, dtype=float)
-    _check(r, 7, 'r')
-    c = np.asarray(c, dtype=float)
-    _check(c, 22, 'c')
-    k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
-    p = np.asarray(p, dtype=float)
-    _check(p, 9, 'p')
-    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
-    u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
-    w0 = k[44]
-    w1 = 0.5
-    w2 = k[4]
-    w3 = p[3]
-    w4 = w2 / w3
-    w5 = p[6]
-    w6 = p[2]
-    w7 = p[4]
-    w8 = w7 * w7
-    w9 = w6 * w8
-    w10 = w5 + w9
-    w11 = p[1]
-    w12 = w11 + w11
-    w13 = w6 + w12
-    w14 = p[5]
-    w15 = w14 + w14
-    w16 = w3 * w3
-    w15 = w15 / w16
-    w13 = w13 + w15
-    w15 = w10 * w13
-    w17 = w6 * w6
-    w18 = w8 * w17
-    w19 = x[6]
-    w20 = np.cos(w19)
-    w21 = w20 * w20
-    w18 = w18 * w21
-    w15 = w15 - w18
-    w4 = w4 / w15
-    w18 = w7 * w6
-    w22 = w18 * w3
-    w22 = w22 * w20
-    w22 = w10 + w22
-    w4 = w4 * w22
-    w22 = 1.0 / w3
-    w22 = w22 / w15
-    w15 = w3 * w13
-    w23 = w18 * w20
-    w15 = w15 + w23
-    w22 = w22 * w15
-    w4 = w4 - w22
-    w22 = w1 / w4
-    w15 = k[43]
-    w23 = k[34]
-    w24 = r[3]
-    w25 = r[2]
-    w26 = np.cos(w25)
-    w27 = w24 * w26
-    w28 = x[5]
-    w29 = x[2]
-    w30 = np.cos(w29)
-    w31 = w28 * w30
-    w27 = w27 - w31
-    w31 = w27 * w30
-    w25 = np.sin(w25)
-    w32 = w24 * w25
-    w33 = np.sin(w29)
-    w34 = w28 * w33
-    w32 = w32 - w34
-    w34 = w32 * w33
-    w31 = w31 + w34
-    w34 = x[3]
-    w35 = r[1]
-    w36 = x[1]
-    w35 = w35 - w36
-    w36 = w34 * w35
-    w37 = w36 * w30
-    w31 = w31 + w37
-    w37 = r[0]
-    w38 = x[0]
-    w37 = w37 - w38
-    w38 = w34 * w37
-    w39 = w38 * w33
-    w31 = w31 - w39
-    w31 = w23 * w31
-    w39 = r[5]
-    w40 = w30 * w26
-    w41 = w33 * w25
-    w40 = w40 + w41
-    w41 = w39 * w40
-    w31 = w31 + w41
-    w41 = r[4]
-    w42 = w41 - w34
-    w43 = w24 * w42
-    w25 = w30 * w25
-    w26 = w26 * w33
-    w25 = w25 - w26
-    w43 = w43 * w25
-    w31 = w31 - w43
-    w31 = w15 * w31
-    w43 = c[21]
-    w26 = k[0]
-    w44 = w43 / w26
-    w45 = 1.0
-    w46 = w45 - w15
-    w44 = w44 * w46
-    w46 = w37 * w30
-    w47 = w35 * w33
-    w46 = w46 + w47
-    w23 = w23 * w46
-    w47 = c[2]
-    w47 = w23 - w47
-    w48 = w24 * w40
-    w47 = w47 + w48
-    w47 = w44 * w47
-    w31 = w31 + w47
-    w47 = w2 * w31
-    w49 = k[3]
-    w50 = x[7]
-    w51 = w49 * w50
-    w47 = w47 - w51
-    w51 = k[15]
-    w52 = k[2]
-    w53 = x[4]
-    w54 = c[1]
-    w54 = w43 * w54
-    w55 = w53 - w54
-    w56 = w45 - w43
-    w53 = w53 * w56
-    w55 = w55 - w53
-    w55 = w52 * w55
-    w55 = w28 + w55
-    w55 = w55 - w23
-    w55 = w55 - w48
-    w55 = w2 * w55
-    w55 = w50 + w55
-    w49 = w49 * w19
-    w55 = w55 + w49
-    w49 = np.sign(w55)
-    w51 = w51 * w49
-    w47 = w47 - w51
-    w51 = k[16]
-    w51 = w51 * w55
-    w47 = w47 - w51
-    w51 = p[0]
-    w49 = w51 * w7
-    w49 = w49 * w6
-    w57 = w6 + w6
-    w58 = 4.0
-    w11 = w58 * w11
-    w11 = w57 + w11
-    w58 = w58 * w14
-    w58 = w58 / w16
-    w11 = w11 + w58
-    w49 = w49 * w11
-    w11 = np.sin(w19)
-    w49 = w49 * w11
-    w58 = w50 * w50
-    w59 = w58 * w8
-    w59 = w59 * w17
-    w19 = w19 + w19
-    w19 = np.sin(w19)
-    w59 = w59 * w19
-    w49 = w49 - w59
-    w59 = w34 * w34
-    w60 = w6 * w59
-    w60 = w60 * w8
-    w60 = w60 * w13
-    w60 = w60 * w19
-    w49 = w49 + w60
-    w10 = w10 + w10
-    w10 = w10 * w13
-    w13 = -2.0
-    w13 = w13 * w8
-    w13 = w13 * w17
-    w13 = w13 * w21
-    w10 = w10 + w13
-    w49 = w49 / w10
-    w47 = w47 - w49
-    w52 = w2 * w52
-    w28 = w28 - w23
-    w28 = w28 - w48
-    w52 = w52 * w28
-    w47 = w47 - w52
-    w2 = w2 / w10
-    w18 = w18 * w58
-    w5 = w5 + w5
-    w57 = w57 * w8
-    w5 = w5 + w57
-    w18 = w18 * w5
-    w18 = w18 * w11
-    w51 = w51 * w8
-    w51 = w51 * w17
-    w51 = w51 * w19
-    w18 = w18 - w51
-    w7 = w7 * w8
-    w59 = w59 * w7
-    w59 = w59 * w17
-    w59 = w59 * w20
-    w59 = w59 * w19
-    w18 = w18 - w59
-    w2 = w2 * w18
-    w47 = w47 - w2
-    w22 = w22 * w47
-    w2 = -0.5
-    w2 = w2 * w3
-    w18 = p[8]
-    w2 = w2 / w18
-    w59 = p[7]
-    w20 = w18 * w18
-    w14 = w14 / w16
-    w12 = w12 + w14
-    w20 = w20 * w12
-    w59 = w59 + w20
-    w11 = w11 * w11
-    w9 = w9 * w11
-    w59 = w59 + w9
-    w2 = w2 * w59
-    w9 = r[6]
-    w11 = k[35]
-    w32 = w32 * w30
-    w27 = w27 * w33
-    w32 = w32 - w27
-    w38 = w38 * w30
-    w32 = w32 - w38
-    w36 = w36 * w33
-    w32 = w32 - w36
-    w32 = w11 * w32
-    w36 = k[36]
-    w42 = w36 * w42
-    w42 = w42 * w40
-    w32 = w32 + w42
-    w32 = w24 * w32
-    w9 = w9 + w32
-    w36 = w36 * w25
-    w35 = w35 * w30
-    w37 = w37 * w33
-    w35 = w35 - w37
-    w11 = w11 * w35
-    w36 = w36 + w11
-    w39 = w39 * w36
-    w9 = w9 + w39
-    w15 = w15 * w9
-    w9 = k[1]
-    w39 = w34 - w41
-    w24 = w24 * w36
-    w36 = w39 - w24
-    w11 = w9 * w36
-    w11 = w15 - w11
-    w37 = k[13]
-    w56 = w29 * w56
-    w29 = w29 - w56
-    w33 = c[0]
-    w33 = w33 * w43
-    w29 = w29 - w33
-    w9 = w9 * w29
-    w39 = w39 + w9
-    w39 = w39 - w24
-    w9 = np.sign(w39)
-    w37 = w37 * w9
-    w11 = w11 - w37
-    w37 = k[14]
-    w37 = w37 * w39
-    w11 = w11 - w37
-    w37 = c[3]
-    w37 = w41 - w37
-    w37 = w37 + w24
-    w44 = w44 * w37
-    w11 = w11 + w44
-    w34 = w34 * w50
-    w34 = w34 * w6
-    w34 = w34 * w8
-    w34 = w34 / w59
-    w34 = w34 * w19
-    w11 = w11 + w34
-    w2 = w2 * w11
-    w2 = w22 + w2
-    w34 = ((w0 < w2) * 1.0)
-    w19 = np.where(w34 != 0, w0, 0.0)
-    w34 = ((w34 == 0) * 1.0)
-    w8 = -w0
-    w6 = ((w2 < w8) * 1.0)
-    w50 = np.where(w6 != 0, w8, 0.0)
-    w6 = ((w6 == 0) * 1.0)
-    w6 = np.where(w6 != 0, w2, 0.0)
-    w50 = w50 + w6
-    w34 = np.where(w34 != 0, w50, 0.0)
-    w19 = w19 + w34
-    u_out[0] = w19
-    w1 = w1 * w3
-    w1 = w1 / w18
-    w1 = w1 * w59
-    w1 = w1 * w11
-    w22 = w22 + w1
-    w1 = ((w0 < w22) * 1.0)
-    w19 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w34 = ((w22 < w8) * 1.0)
-    w8 = np.where(w34 != 0, w8, 0.0)
-    w34 = ((w34 == 0) * 1.0)
-    w34 = np.where(w34 != 0, w22, 0.0)
-    w8 = w8 + w34
-    w1 = np.where(w1 != 0, w8, 0.0)
-    w19 = w19 + w1
-    u_out[1] = w19
-    w56 = w56 + w33
-    w41 = w41 + w24
-    w24 = w26 * w41
-    w56 = w56 + w24
-    c_next_out[0] = w56
-    w23 = w23 + w48
-    w26 = w26 * w23
-    w26 = w26 + w54
-    w26 = w26 + w53
-    c_next_out[1] = w26
-    c_next_out[2] = w23
-    c_next_out[3] = w41
-    w26 = c[4]
-    c_next_out[4] = w26
-    w26 = c[5]
-    c_next_out[5] = w26
-    w26 = c[6]
-    c_next_out[6] = w26
-    w26 = c[7]
-    c_next_out[7] = w26
-    w26 = c[8]
-    c_next_out[8] = w26
-    w26 = c[9]
-    c_next_out[9] = w26
-    w26 = c[10]
-    c_next_out[10] = w26
-    w26 = c[11]
-    c_next_out[11] = w26
-    w26 = c[12]
-    c_next_out[12] = w26
-    w26 = c[13]
-    c_next_out[13] = w26
-    w26 = c[14]
-    c_next_out[14] = w26
-    w26 = c[15]
-    c_next_out[15] = w26
-    w26 = c[16]
-    c_next_out[16] = w26
-    w26 = c[17]
-    c_next_out[17] = w26
-    w26 = c[18]
-    c_next_out[18] = w26
-    w26 = c[19]
-    c_next_out[19] = w26
-    w26 = c[20]
-    c_next_out[20] = w26
-    c_next_out[21] = w45
-    diag_out[0] = w23
-    diag_out[1] = w41
-    diag_out[2] = w46
-    diag_out[3] = w35
-    w25 = np.arctan2(w25, w40)
-    diag_out[4] = w25
-    diag_out[5] = w36
-    diag_out[6] = w28
-    diag_out[7] = w39
-    diag_out[8] = w55
-    w55 = 0.0
-    diag_out[9] = w55
-    diag_out[10] = w55
-    w3 = w3 / w18
-    w3 = w3 * w59
-    w3 = w3 * w11
-    diag_out[11] = w3
-    w47 = w47 / w4
-    diag_out[12] = w47
-    w22 = np.abs(w22)
-    w22 = ((w0 < w22) * 1.0)
-    w22 = w45 - w22
-    w2 = np.abs(w2)
-    w0 = ((w0 < w2) * 1.0)
-    w0 = w45 - w0
-    w22 = w22 * w0
-    w45 = w45 - w22
-    diag_out[13] = w45
-    diag_out[14] = w31
-    w15 = w15 + w44
-    diag_out[15] = w15
-    return u_out, c_next_out, diag_out
-
-
-def control_s_b(x, r, c, k, p):
-    """Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
-
-    Parameters
-    ----------
-    x : array_like, shape (8, ...)
-        state: x, y, delta, omega, x_v, v, theta, theta_dot
-    r : array_like, shape (7, ...)
-        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
-    c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
-    p : array_like, shape (9, ...)
-        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
-
-    Returns
-    -------
-    u : ndarray, shape (2, ...)
-        wheel motor torques [N m]
-    c_next : ndarray, shape (22, ...)
-        controller state after this step
-    diag : ndarray, shape (16, ...)
-        diagnostics of this step
-    """
-    x = np.asarray(x, dtype=float)
-    _check(x, 8, 'x')
-    r = np.asarray(r, dtype=float)
-    _check(r, 7, 'r')
-    c = np.asarray(c, dtype=float)
-    _check(c, 22, 'c')
-    k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
-    p = np.asarray(p, dtype=float)
-    _check(p, 9, 'p')
-    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
-    u_out = np.empty((2,) + _batch)
-    c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
-    w0 = k[44]
-    w1 = 0.5
-    w2 = k[4]
-    w3 = p[3]
-    w4 = w2 / w3
-    w5 = p[6]
-    w6 = p[2]
-    w7 = p[4]
-    w8 = w7 * w7
-    w9 = w6 * w8
-    w10 = w5 + w9
-    w11 = p[1]
-    w12 = w11 + w11
-    w13 = w6 + w12
-    w14 = p[5]
-    w15 = w14 + w14
-    w16 = w3 * w3
-    w15 = w15 / w16
-    w13 = w13 + w15
-    w15 = w10 * w13
-    w17 = w6 * w6
-    w18 = w8 * w17
-    w19 = x[6]
-    w20 = np.cos(w19)
-    w21 = w20 * w20
-    w18 = w18 * w21
-    w15 = w15 - w18
-    w4 = w4 / w15
-    w18 = w7 * w6
-    w22 = w18 * w3
-    w22 = w22 * w20
-    w22 = w10 + w22
-    w4 = w4 * w22
-    w22 = 1.0 / w3
-    w22 = w22 / w15
-    w15 = w3 * w13
-    w23 = w18 * w20
-    w15 = w15 + w23
-    w22 = w22 * w15
-    w4 = w4 - w22
-    w22 = w1 / w4
-    w15 = k[43]
-    w23 = k[31]
-    w24 = r[3]
-    w25 = r[2]
-    w26 = np.cos(w25)
-    w27 = w24 * w26
-    w28 = x[5]
-    w29 = x[2]
-    w30 = np.cos(w29)
-    w31 = w28 * w30
-    w27 = w27 - w31
-    w31 = w27 * w30
-    w25 = np.sin(w25)
-    w32 = w24 * w25
-    w33 = np.sin(w29)
-    w34 = w28 * w33
-    w32 = w32 - w34
-    w34 = w32 * w33
-    w31 = w31 + w34
-    w34 = x[3]
-    w35 = r[1]
-    w36 = x[1]
-    w35 = w35 - w36
-    w36 = w34 * w35
-    w37 = w36 * w30
-    w31 = w31 + w37
-    w37 = r[0]
-    w38 = x[0]
-    w37 = w37 - w38
-    w38 = w34 * w37
-    w39 = w38 * w33
-    w31 = w31 - w39
-    w39 = w23 * w31
-    w40 = r[5]
-    w41 = w30 * w26
-    w42 = w33 * w25
-    w41 = w41 + w42
-    w42 = w40 * w41
-    w39 = w39 + w42
-    w42 = k[30]
-    w32 = w32 * w30
-    w27 = w27 * w33
-    w32 = w32 - w27
-    w38 = w38 * w30
-    w32 = w32 - w38
-    w36 = w36 * w33
-    w32 = w32 - w36
-    w36 = w23 * w32
-    w25 = w30 * w25
-    w26 = w26 * w33
-    w25 = w25 - w26
-    w26 = w40 * w25
-    w36 = w36 + w26
-    w26 = r[4]
-    w38 = w26 - w34
-    w38 = w24 * w38
-    w27 = w38 * w41
-    w36 = w36 + w27
-    w36 = w42 * w36
-    w27 = np.tanh(w34)
-    w36 = w36 * w27
-    w39 = w39 - w36
-    w38 = w38 * w25
-    w39 = w39 - w38
-    w38 = w42 * w34
-    w31 = w38 * w31
-    w31 = w31 * w27
-    w39 = w39 + w31
-    w31 = r[6]
-    w36 = k[33]
-    w43 = w1 * w26
-    w44 = -0.5
-    w45 = w44 * w34
-    w43 = w43 + w45
-    w45 = w36 * w43
-    w46 = 0.0
-    w47 = ((w46 <= w41) * 1.0)
-    w48 = 1.0
-    w49 = np.abs(w41)
-    w49 = w48 + w49
-    w50 = 2.0
-    w49 = w49 / w50
-    w49 = np.sqrt(w49)
-    w50 = np.where(w47 != 0, w49, 0.0)
-    w51 = ((w47 == 0) * 1.0)
-    w52 = np.abs(w25)
-    w53 = w49 + w49
-    w52 = w52 / w53
-    w52 = np.where(w51 != 0, w52, 0.0)
-    w50 = w50 + w52
-    w45 = w45 * w50
-    w31 = w31 + w45
-    w45 = k[32]
-    w52 = w45 + w45
-    w54 = w52 * w24
-    w55 = w54 * w32
-    w55 = w55 * w50
-    w31 = w31 + w55
-    w52 = w52 * w40
-    w40 = w35 * w30
-    w55 = w37 * w33
-    w40 = w40 - w55
-    w52 = w52 * w40
-    w52 = w52 * w50
-    w31 = w31 + w52
-    w52 = -2.0
-    w45 = w52 * w45
-    w45 = w45 * w24
-    w43 = w45 * w43
-    w43 = w43 * w40
-    w53 = w25 / w53
-    w47 = np.where(w47 != 0, w53, 0.0)
-    w53 = ((w25 < w46) * 1.0)
-    w55 = -w49
-    w55 = np.where(w53 != 0, w55, 0.0)
-    w53 = ((w53 == 0) * 1.0)
-    w53 = np.where(w53 != 0, w49, 0.0)
-    w55 = w55 + w53
-    w51 = np.where(w51 != 0, w55, 0.0)
-    w47 = w47 + w51
-    w43 = w43 * w47
-    w31 = w31 + w43
-    w31 = w15 * w31
-    w43 = c[21]
-    w51 = k[0]
-    w55 = w43 / w51
-    w53 = w48 - w15
-    w55 = w55 * w53
-    w53 = c[3]
-    w53 = w26 - w53
-    w36 = w36 * w47
-    w53 = w53 + w36
-    w54 = w54 * w40
-    w54 = w54 * w50
-    w53 = w53 + w54
-    w53 = w55 * w53
-    w47 = w31 + w53
-    w49 = w42 * w47
-    w37 = w37 * w30
-    w35 = w35 * w33
-    w37 = w37 + w35
-    w49 = w49 * w37
-    w49 = w49 * w27
-    w39 = w39 + w49
-    w49 = w27 * w27
-    w49 = w48 - w49
-    w35 = w42 * w49
-    w33 = w23 * w40
-    w30 = w24 * w25
-    w33 = w33 + w30
-    w30 = w35 * w33
-    w30 = w30 * w47
-    w39 = w39 - w30
-    w35 = w35 * w47
-    w32 = w35 * w32
-    w39 = w39 - w32
-    w32 = w38 * w49
-    w32 = w32 * w47
-    w32 = w32 * w37
-    w39 = w39 + w32
-    w32 = w42 + w42
-    w30 = w47 * w47
-    w32 = w32 * w30
-    w32 = w32 * w49
-    w32 = w32 * w40
-    w32 = w32 * w27
-    w39 = w39 + w32
-    w15 = w15 * w39
-    w23 = w23 * w37
-    w39 = c[2]
-    w39 = w23 - w39
-    w24 = w24 * w41
-    w39 = w39 + w24
-    w42 = w42 * w33
-    w42 = w42 * w27
-    w39 = w39 - w42
-    w38 = w38 * w37
-    w38 = w38 * w27
-    w39 = w39 + w38
-    w35 = w35 * w40
-    w39 = w39 - w35
-    w55 = w55 * w39
-    w15 = w15 + w55
-    w55 = w2 * w15
-    w39 = k[3]
-    w27 = x[7]
-    w33 = w39 * w27
-    w55 = w55 - w33
-    w33 = k[15]
-    w32 = k[2]
-    w49 = x[4]
-    w30 = c[1]
-    w30 = w43 * w30
-    w56 = w49 - w30
-    w57 = w48 - w43
-    w49 = w49 * w57
-    w56 = w56 - w49
-    w56 = w32 * w56
-    w56 = w28 + w56
-    w56 = w56 - w23
-    w56 = w56 - w24
-    w56 = w56 + w42
-    w56 = w56 + w35
-    w56 = w56 - w38
-    w56 = w2 * w56
-    w56 = w27 + w56
-    w39 = w39 * w19
-    w56 = w56 + w39
-    w39 = np.sign(w56)
-    w33 = w33 * w39
-    w55 = w55 - w33
-    w33 = k[16]
-    w33 = w33 * w56
-    w55 = w55 - w33
-    w33 = p[0]
-    w39 = w33 * w7
-    w39 = w39 * w6
-    w58 = w6 + w6
-    w59 = 4.0
-    w11 = w59 * w11
-    w11 = w58 + w11
-    w59 = w59 * w14
-    w59 = w59 / w16
-    w11 = w11 + w59
-    w39 = w39 * w11
-    w11 = np.sin(w19)
-    w39 = w39 * w11
-    w59 = w27 * w27
-    w60 = w59 * w8
-    w60 = w60 * w17
-    w19 = w19 + w19
-    w19 = np.sin(w19)
-    w60 = w60 * w19
-    w39 = w39 - w60
-    w60 = w34 * w34
-    w61 = w6 * w60
-    w61 = w61 * w8
-    w61 = w61 * w13
-    w61 = w61 * w19
-    w39 = w39 + w61
-    w10 = w10 + w10
-    w10 = w10 * w13
-    w52 = w52 * w8
-    w52 = w52 * w17
-    w52 = w52 * w21
-    w10 = w10 + w52
-    w39 = w39 / w10
-    w55 = w55 - w39
-    w32 = w2 * w32
-    w28 = w28 - w23
-    w28 = w28 - w24
-    w28 = w28 + w42
-    w28 = w28 + w35
-    w28 = w28 - w38
-    w32 = w32 * w28
-    w55 = w55 - w32
-    w2 = w2 / w10
-    w18 = w18 * w59
-    w5 = w5 + w5
-    w58 = w58 * w8
-    w5 = w5 + w58
-    w18 = w18 * w5
-    w18 = w18 * w11
-    w33 = w33 * w8
-    w33 = w33 * w17
-    w33 = w33 * w19
-    w18 = w18 - w33
-    w7 = w7 * w8
-    w60 = w60 * w7
-    w60 = w60 * w17
-    w60 = w60 * w20
-    w60 = w60 * w19
-    w18 = w18 - w60
-    w2 = w2 * w18
-    w55 = w55 - w2
-    w22 = w22 * w55
-    w44 = w44 * w3
-    w2 = p[8]
-    w44 = w44 / w2
-    w18 = p[7]
-    w60 = w2 * w2
-    w14 = w14 / w16
-    w12 = w12 + w14
-    w60 = w60 * w12
-    w18 = w18 + w60
-    w11 = w11 * w11
-    w9 = w9 * w11
-    w18 = w18 + w9
-    w44 = w44 * w18
-    w9 = k[1]
-    w11 = w34 - w26
-    w60 = w11 - w36
-    w45 = w45 * w40
-    w45 = w45 * w50
-    w60 = w60 + w45
-    w50 = w9 * w60
-    w31 = w31 - w50
-    w50 = k[13]
-    w57 = w29 * w57
-    w29 = w29 - w57
-    w12 = c[0]
-    w12 = w12 * w43
-    w29 = w29 - w12
-    w9 = w9 * w29
-    w11 = w11 + w9
-    w11 = w11 - w36
-    w11 = w11 + w45
-    w45 = np.sign(w11)
-    w50 = w50 * w45
-    w31 = w31 - w50
-    w50 = k[14]
-    w50 = w50 * w11
-    w31 = w31 - w50
-    w31 = w31 + w53
-    w34 = w34 * w27
-    w34 = w34 * w6
-    w34 = w34 * w8
-    w34 = w34 / w18
-    w34 = w34 * w19
-    w31 = w31 + w34
-    w44 = w44 * w31
-    w44 = w22 + w44
-    w34 = ((w0 < w44) * 1.0)
-    w19 = np.where(w34 != 0, w0, 0.0)
-    w34 = ((w34 == 0) * 1.0)
-    w8 = -w0
-    w6 = ((w44 < w8) * 1.0)
-    w27 = np.where(w6 != 0, w8, 0.0)
-    w6 = ((w6 == 0) * 1.0)
-    w6 = np.where(w6 != 0, w44, 0.0)
-    w27 = w27 + w6
-    w34 = np.where(w34 != 0, w27, 0.0)
-    w19 = w19 + w34
-    u_out[0] = w19
-    w1 = w1 * w3
-    w1 = w1 / w2
-    w1 = w1 * w18
-    w1 = w1 * w31
-    w22 = w22 + w1
-    w1 = ((w0 < w22) * 1.0)
-    w19 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w34 = ((w22 < w8) * 1.0)
-    w8 = np.where(w34 != 0, w8, 0.0)
-    w34 = ((w34 == 0) * 1.0)
-    w34 = np.where(w34 != 0, w22, 0.0)
-    w8 = w8 + w34
-    w1 = np.where(w1 != 0, w8, 0.0)
-    w19 = w19 + w1
-    u_out[1] = w19
-    w57 = w57 + w12
-    w26 = w26 + w36
-    w26 = w26 + w54
-    w54 = w51 * w26
-    w57 = w57 + w54
-    c_next_out[0] = w57
-    w23 = w23 + w24
-    w23 = w23 - w42
-    w23 = w23 + w38
-    w23 = w23 - w35
-    w51 = w51 * w23
-    w51 = w51 + w30
-    w51 = w51 + w49
+    w47 = np.where(w47 != 0, w14, 0.0)
+    w51 = w51 + w47
+    w74 = np.where(w74 != 0, w51, 0.0)
+    w49 = w49 + w74
+    w49 = w49 - w2
+    w2 = ((w0 < w49) * 1.0)
+    w74 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w51 = ((w49 < w78) * 1.0)
+    w78 = np.where(w51 != 0, w78, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w49, 0.0)
+    w78 = w78 + w51
+    w2 = np.where(w2 != 0, w78, 0.0)
+    w74 = w74 + w2
+    u_out[1] = w74
+    w74 = w11 - w20
+    w2 = w30 * w74
+    w78 = c[0]
+    w78 = w78 * w20
+    w51 = w2 + w78
+    w55 = w55 + w61
+    w47 = w22 * w55
+    w51 = w51 + w47
+    c_next_out[0] = w51
+    w51 = w22 * w41
+    w47 = c[1]
+    w47 = w20 * w47
+    w51 = w51 + w47
+    w10 = x[4]
+    w74 = w10 * w74
+    w51 = w51 + w74
     c_next_out[1] = w51
-    c_next_out[2] = w23
-    c_next_out[3] = w26
+    c_next_out[2] = w41
+    c_next_out[3] = w55
     w51 = c[4]
     c_next_out[4] = w51
     w51 = c[5]
@@ -3148,54 +1683,1738 @@ def control_s_b(x, r, c, k, p):
     c_next_out[10] = w51
     w51 = c[11]
     c_next_out[11] = w51
-    w51 = c[12]
-    c_next_out[12] = w51
-    w51 = c[13]
-    c_next_out[13] = w51
-    w51 = c[14]
-    c_next_out[14] = w51
-    w51 = c[15]
-    c_next_out[15] = w51
-    w51 = c[16]
-    c_next_out[16] = w51
-    w51 = c[17]
-    c_next_out[17] = w51
-    w51 = c[18]
-    c_next_out[18] = w51
-    w51 = c[19]
-    c_next_out[19] = w51
-    w51 = c[20]
-    c_next_out[20] = w51
-    c_next_out[21] = w48
-    diag_out[0] = w23
-    diag_out[1] = w26
-    diag_out[2] = w37
-    diag_out[3] = w40
-    w25 = np.arctan2(w25, w41)
-    diag_out[4] = w25
-    diag_out[5] = w60
-    diag_out[6] = w28
-    diag_out[7] = w11
-    diag_out[8] = w56
-    diag_out[9] = w46
-    diag_out[10] = w46
-    w3 = w3 / w2
-    w3 = w3 * w18
-    w3 = w3 * w31
-    diag_out[11] = w3
-    w55 = w55 / w4
-    diag_out[12] = w55
-    w22 = np.abs(w22)
-    w22 = ((w0 < w22) * 1.0)
-    w22 = w48 - w22
-    w44 = np.abs(w44)
-    w0 = ((w0 < w44) * 1.0)
-    w0 = w48 - w0
-    w22 = w22 * w0
-    w48 = w48 - w22
-    diag_out[13] = w48
-    diag_out[14] = w15
+    w51 = k[48]
+    w49 = np.abs(w49)
+    w49 = ((w0 < w49) * 1.0)
+    w49 = w11 - w49
+    w19 = np.abs(w19)
+    w0 = ((w0 < w19) * 1.0)
+    w0 = w11 - w0
+    w49 = w49 * w0
+    w14 = np.abs(w14)
+    w14 = ((w1 < w14) * 1.0)
+    w14 = w11 - w14
+    w49 = w49 * w14
+    w48 = np.abs(w48)
+    w1 = ((w1 < w48) * 1.0)
+    w1 = w11 - w1
+    w49 = w49 * w1
+    w49 = w11 - w49
+    w51 = w51 * w49
+    w51 = w11 - w51
+    w1 = w22 * w51
+    w48 = w1 * w43
+    w50 = w50 + w48
+    c_next_out[12] = w50
+    w1 = w1 * w46
+    w17 = w17 + w1
+    c_next_out[13] = w17
+    w22 = w22 * w42
+    w22 = w22 * w51
+    w15 = w15 + w22
+    c_next_out[14] = w15
+    c_next_out[15] = w43
+    c_next_out[16] = w46
+    c_next_out[17] = w5
+    c_next_out[18] = w3
+    w20 = w20 / w24
+    w53 = w20 * w53
+    c_next_out[19] = w53
+    w20 = w20 * w25
+    c_next_out[20] = w20
+    c_next_out[21] = w11
+    diag_out[0] = w41
+    diag_out[1] = w55
+    diag_out[2] = w32
+    diag_out[3] = w60
+    w57 = np.arctan2(w57, w39)
+    diag_out[4] = w57
+    diag_out[5] = w43
+    diag_out[6] = w46
+    w43 = k[1]
+    w30 = w30 - w2
+    w30 = w30 - w78
+    w43 = w43 * w30
+    w54 = w54 + w43
+    w54 = w54 - w61
+    diag_out[7] = w54
+    w54 = k[4]
+    w61 = k[2]
+    w10 = w10 - w47
+    w10 = w10 - w74
+    w61 = w61 * w10
+    w46 = w46 + w61
+    w54 = w54 * w46
+    w9 = w9 + w54
+    w54 = k[3]
+    w54 = w54 * w42
+    w9 = w9 + w54
+    diag_out[8] = w9
+    w9 = 0.0
+    diag_out[9] = w9
+    diag_out[10] = w9
+    w45 = w12 / w45
+    w45 = w45 * w52
+    w21 = w13 * w21
+    w45 = w45 - w21
+    diag_out[11] = w45
+    w13 = w13 * w40
+    w12 = w12 / w23
+    w12 = w12 * w16
+    w13 = w13 + w12
+    diag_out[12] = w13
+    diag_out[13] = w49
+    diag_out[14] = w35
+    diag_out[15] = w67
+    diag_out[16] = w27
+    return u_out, c_next_out, diag_out
+
+
+def control_p_b(x, r, c, k, p):
+    """Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (17, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 51, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((17,) + _batch)
+    w0 = k[44]
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w8 = w6 * w7
+    w8 = w3 + w8
+    w9 = p[3]
+    w8 = w8 / w9
+    w10 = x[7]
+    w8 = w8 - w10
+    w8 = w2 * w8
+    w11 = 0.5
+    w12 = 1.0
+    w13 = k[29]
+    w14 = w12 - w13
+    w15 = w11 * w14
+    w16 = c[14]
+    w17 = k[24]
+    w17 = w16 * w17
+    w18 = c[13]
+    w19 = k[21]
+    w19 = w18 * w19
+    w17 = w17 + w19
+    w19 = k[25]
+    w19 = w19 * w10
+    w17 = w17 + w19
+    w19 = k[22]
+    w20 = k[28]
+    w21 = c[21]
+    w22 = w20 * w21
+    w23 = k[0]
+    w24 = k[26]
+    w25 = w23 * w24
+    w25 = w12 + w25
+    w22 = w22 / w25
+    w26 = c[20]
+    w27 = c[16]
+    w27 = w3 - w27
+    w28 = k[47]
+    w29 = k[31]
+    w30 = r[0]
+    w31 = x[0]
+    w30 = w30 - w31
+    w31 = x[2]
+    w32 = np.cos(w31)
+    w33 = w30 * w32
+    w34 = r[1]
+    w35 = x[1]
+    w34 = w34 - w35
+    w35 = np.sin(w31)
+    w36 = w34 * w35
+    w33 = w33 + w36
+    w36 = w29 * w33
+    w37 = r[3]
+    w38 = r[2]
+    w39 = np.cos(w38)
+    w40 = w32 * w39
+    w38 = np.sin(w38)
+    w41 = w35 * w38
+    w40 = w40 + w41
+    w41 = w37 * w40
+    w36 = w36 + w41
+    w41 = k[30]
+    w42 = w34 * w32
+    w43 = w30 * w35
+    w42 = w42 - w43
+    w43 = w29 * w42
+    w44 = w32 * w38
+    w45 = w39 * w35
+    w44 = w44 - w45
+    w45 = w37 * w44
+    w43 = w43 + w45
+    w45 = w41 * w43
+    w46 = np.tanh(w5)
+    w45 = w45 * w46
+    w36 = w36 - w45
+    w45 = w41 * w5
+    w47 = w45 * w33
+    w47 = w47 * w46
+    w36 = w36 + w47
+    w47 = w46 * w46
+    w47 = w12 - w47
+    w48 = w41 * w47
+    w49 = k[43]
+    w50 = r[6]
+    w51 = k[33]
+    w52 = r[4]
+    w53 = w11 * w52
+    w53 = w53 + w6
+    w6 = w51 * w53
+    w54 = 0.0
+    w55 = ((w54 <= w40) * 1.0)
+    w56 = np.abs(w40)
+    w56 = w12 + w56
+    w57 = 2.0
+    w56 = w56 / w57
+    w56 = np.sqrt(w56)
+    w57 = np.where(w55 != 0, w56, 0.0)
+    w58 = ((w55 == 0) * 1.0)
+    w59 = np.abs(w44)
+    w60 = w56 + w56
+    w59 = w59 / w60
+    w59 = np.where(w58 != 0, w59, 0.0)
+    w57 = w57 + w59
+    w6 = w6 * w57
+    w50 = w50 + w6
+    w6 = k[32]
+    w59 = w6 + w6
+    w61 = w59 * w37
+    w38 = w37 * w38
+    w62 = w3 * w35
+    w38 = w38 - w62
+    w62 = w38 * w32
+    w39 = w37 * w39
+    w63 = w3 * w32
+    w39 = w39 - w63
+    w63 = w39 * w35
+    w62 = w62 - w63
+    w30 = w5 * w30
+    w63 = w30 * w32
+    w62 = w62 - w63
+    w34 = w5 * w34
+    w63 = w34 * w35
+    w62 = w62 - w63
+    w63 = w61 * w62
+    w63 = w63 * w57
+    w50 = w50 + w63
+    w63 = r[5]
+    w59 = w59 * w63
+    w59 = w59 * w42
+    w59 = w59 * w57
+    w50 = w50 + w59
+    w59 = -2.0
+    w6 = w59 * w6
+    w6 = w6 * w37
+    w53 = w6 * w53
+    w53 = w53 * w42
+    w60 = w44 / w60
+    w55 = np.where(w55 != 0, w60, 0.0)
+    w60 = ((w44 < w54) * 1.0)
+    w64 = -w56
+    w64 = np.where(w60 != 0, w64, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w60 = np.where(w60 != 0, w56, 0.0)
+    w64 = w64 + w60
+    w58 = np.where(w58 != 0, w64, 0.0)
+    w55 = w55 + w58
+    w53 = w53 * w55
+    w50 = w50 + w53
+    w50 = w49 * w50
+    w53 = w21 / w23
+    w58 = w12 - w49
+    w58 = w53 * w58
+    w64 = c[3]
+    w64 = w52 - w64
+    w51 = w51 * w55
+    w64 = w64 + w51
+    w61 = w61 * w42
+    w61 = w61 * w57
+    w64 = w64 + w61
+    w64 = w58 * w64
+    w50 = w50 + w64
+    w64 = w48 * w50
+    w55 = w64 * w42
+    w36 = w36 - w55
+    w55 = ((w28 < w36) * 1.0)
+    w60 = np.where(w55 != 0, w28, 0.0)
+    w55 = ((w55 == 0) * 1.0)
+    w56 = -w28
+    w65 = ((w36 < w56) * 1.0)
+    w56 = np.where(w65 != 0, w56, 0.0)
+    w65 = ((w65 == 0) * 1.0)
+    w65 = np.where(w65 != 0, w36, 0.0)
+    w56 = w56 + w65
+    w55 = np.where(w55 != 0, w56, 0.0)
+    w60 = w60 + w55
+    w27 = w27 - w60
+    w55 = w24 * w27
+    w26 = w26 + w55
+    w55 = w22 * w26
+    w56 = k[27]
+    w65 = w56 * w21
+    w65 = w65 / w23
+    w66 = c[18]
+    w66 = w3 - w66
+    w66 = w65 * w66
+    w55 = w55 + w66
+    w20 = w12 - w20
+    w20 = w20 - w56
+    w53 = w53 * w20
+    w27 = w53 * w27
+    w55 = w55 + w27
+    w55 = w19 * w55
+    w55 = w17 + w55
+    w27 = k[23]
+    w20 = x[6]
+    w27 = w27 * w20
+    w55 = w55 + w27
+    w56 = k[20]
+    w66 = w3 - w60
+    w56 = w56 * w66
+    w55 = w55 + w56
+    w67 = w15 * w55
+    w68 = w8 + w67
+    w69 = w4 * w14
+    w70 = c[12]
+    w71 = k[18]
+    w71 = w70 * w71
+    w72 = k[19]
+    w73 = c[19]
+    w74 = c[15]
+    w74 = w5 - w74
+    w74 = w74 - w52
+    w74 = w74 - w51
+    w6 = w6 * w42
+    w6 = w6 * w57
+    w74 = w74 + w6
+    w24 = w24 * w74
+    w73 = w73 + w24
+    w22 = w22 * w73
+    w24 = c[17]
+    w24 = w5 - w24
+    w65 = w65 * w24
+    w22 = w22 + w65
+    w53 = w53 * w74
+    w22 = w22 + w53
+    w22 = w72 * w22
+    w22 = w71 + w22
+    w53 = k[17]
+    w74 = w5 - w52
+    w65 = w74 - w51
+    w65 = w65 + w6
+    w53 = w53 * w65
+    w22 = w22 + w53
+    w69 = w69 * w22
+    w68 = w68 - w69
+    w69 = w11 * w13
+    w24 = w19 / w9
+    w57 = p[6]
+    w75 = p[2]
+    w76 = p[4]
+    w77 = w76 * w76
+    w78 = w75 * w77
+    w79 = w57 + w78
+    w80 = p[1]
+    w80 = w80 + w80
+    w81 = w75 + w80
+    w82 = p[5]
+    w83 = w82 + w82
+    w84 = w9 * w9
+    w83 = w83 / w84
+    w81 = w81 + w83
+    w83 = w79 * w81
+    w85 = w75 * w75
+    w86 = w77 * w85
+    w87 = np.cos(w20)
+    w88 = w87 * w87
+    w86 = w86 * w88
+    w83 = w83 - w86
+    w24 = w24 / w83
+    w83 = w76 * w75
+    w86 = w83 * w9
+    w86 = w86 * w87
+    w86 = w79 + w86
+    w24 = w24 * w86
+    w24 = w12 - w24
+    w86 = w69 / w24
+    w89 = w10 * w10
+    w83 = w83 * w89
+    w57 = w57 + w57
+    w89 = w75 + w75
+    w89 = w89 * w77
+    w57 = w57 + w89
+    w83 = w83 * w57
+    w57 = np.sin(w20)
+    w83 = w83 * w57
+    w89 = p[0]
+    w89 = w89 * w77
+    w89 = w89 * w85
+    w90 = w20 + w20
+    w90 = np.sin(w90)
+    w89 = w89 * w90
+    w83 = w83 - w89
+    w89 = w5 * w5
+    w76 = w76 * w77
+    w89 = w89 * w76
+    w89 = w89 * w85
+    w89 = w89 * w87
+    w89 = w89 * w90
+    w83 = w83 - w89
+    w79 = w79 + w79
+    w79 = w79 * w81
+    w59 = w59 * w77
+    w59 = w59 * w85
+    w59 = w59 * w88
+    w79 = w79 + w59
+    w83 = w83 / w79
+    w36 = np.abs(w36)
+    w28 = ((w28 < w36) * 1.0)
+    w36 = w12 - w28
+    w39 = w39 * w32
+    w38 = w38 * w35
+    w39 = w39 + w38
+    w34 = w34 * w32
+    w39 = w39 + w34
+    w30 = w30 * w35
+    w39 = w39 - w30
+    w30 = w29 * w39
+    w35 = w63 * w40
+    w30 = w30 + w35
+    w29 = w29 * w62
+    w63 = w63 * w44
+    w29 = w29 + w63
+    w63 = w52 - w5
+    w37 = w37 * w63
+    w63 = w37 * w40
+    w29 = w29 + w63
+    w29 = w41 * w29
+    w29 = w29 * w46
+    w30 = w30 - w29
+    w37 = w37 * w44
+    w30 = w30 - w37
+    w39 = w45 * w39
+    w39 = w39 * w46
+    w30 = w30 + w39
+    w39 = w41 * w50
+    w39 = w39 * w33
+    w39 = w39 * w46
+    w30 = w30 + w39
+    w48 = w48 * w43
+    w48 = w48 * w50
+    w30 = w30 - w48
+    w64 = w64 * w62
+    w30 = w30 - w64
+    w45 = w45 * w47
+    w45 = w45 * w50
+    w45 = w45 * w33
+    w30 = w30 + w45
+    w41 = w41 + w41
+    w45 = w50 * w50
+    w41 = w41 * w45
+    w41 = w41 * w47
+    w41 = w41 * w42
+    w41 = w41 * w46
+    w30 = w30 + w41
+    w49 = w49 * w30
+    w30 = c[2]
+    w30 = w60 - w30
+    w58 = w58 * w30
+    w49 = w49 + w58
+    w36 = w36 * w49
+    w83 = w83 - w36
+    w19 = w19 * w83
+    w17 = w17 + w19
+    w17 = w17 + w27
+    w17 = w17 + w56
+    w86 = w86 * w17
+    w68 = w68 + w86
+    w4 = w4 * w13
+    w56 = w72 * w7
+    w56 = w56 / w9
+    w27 = p[7]
+    w19 = w7 * w7
+    w82 = w82 / w84
+    w80 = w80 + w82
+    w19 = w19 * w80
+    w27 = w27 + w19
+    w57 = w57 * w57
+    w78 = w78 * w57
+    w27 = w27 + w78
+    w56 = w56 / w27
+    w56 = w12 + w56
+    w4 = w4 / w56
+    w78 = w5 * w10
+    w78 = w78 * w75
+    w78 = w78 * w77
+    w78 = w78 / w27
+    w78 = w78 * w90
+    w78 = w50 + w78
+    w72 = w72 * w78
+    w72 = w72 - w71
+    w72 = w72 - w53
+    w4 = w4 * w72
+    w68 = w68 + w4
+    w4 = ((w1 < w68) * 1.0)
+    w53 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w71 = -w1
+    w78 = ((w68 < w71) * 1.0)
+    w90 = np.where(w78 != 0, w71, 0.0)
+    w78 = ((w78 == 0) * 1.0)
+    w78 = np.where(w78 != 0, w68, 0.0)
+    w90 = w90 + w78
+    w4 = np.where(w4 != 0, w90, 0.0)
+    w53 = w53 + w4
+    w53 = w53 - w8
+    w8 = ((w0 < w53) * 1.0)
+    w4 = np.where(w8 != 0, w0, 0.0)
+    w8 = ((w8 == 0) * 1.0)
+    w90 = -w0
+    w78 = ((w53 < w90) * 1.0)
+    w27 = np.where(w78 != 0, w90, 0.0)
+    w78 = ((w78 == 0) * 1.0)
+    w78 = np.where(w78 != 0, w53, 0.0)
+    w27 = w27 + w78
+    w8 = np.where(w8 != 0, w27, 0.0)
+    w4 = w4 + w8
+    u_out[0] = w4
+    w11 = w11 * w5
+    w11 = w11 * w7
+    w11 = w3 + w11
+    w11 = w11 / w9
+    w11 = w11 - w10
+    w2 = w2 * w11
+    w15 = w15 * w22
+    w15 = w2 - w15
+    w15 = w15 + w67
+    w69 = w69 / w56
+    w69 = w69 * w72
+    w15 = w15 + w69
+    w15 = w15 + w86
+    w86 = ((w1 < w15) * 1.0)
+    w69 = np.where(w86 != 0, w1, 0.0)
+    w86 = ((w86 == 0) * 1.0)
+    w67 = ((w15 < w71) * 1.0)
+    w71 = np.where(w67 != 0, w71, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w67 = np.where(w67 != 0, w15, 0.0)
+    w71 = w71 + w67
+    w86 = np.where(w86 != 0, w71, 0.0)
+    w69 = w69 + w86
+    w69 = w69 - w2
+    w2 = ((w0 < w69) * 1.0)
+    w86 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w71 = ((w69 < w90) * 1.0)
+    w90 = np.where(w71 != 0, w90, 0.0)
+    w71 = ((w71 == 0) * 1.0)
+    w71 = np.where(w71 != 0, w69, 0.0)
+    w90 = w90 + w71
+    w2 = np.where(w2 != 0, w90, 0.0)
+    w86 = w86 + w2
+    u_out[1] = w86
+    w86 = w12 - w21
+    w2 = w31 * w86
+    w90 = c[0]
+    w90 = w90 * w21
+    w71 = w2 + w90
+    w52 = w52 + w51
+    w52 = w52 + w61
+    w61 = w23 * w52
+    w71 = w71 + w61
+    c_next_out[0] = w71
+    w71 = w23 * w60
+    w61 = c[1]
+    w61 = w21 * w61
+    w71 = w71 + w61
+    w67 = x[4]
+    w86 = w67 * w86
+    w71 = w71 + w86
+    c_next_out[1] = w71
+    c_next_out[2] = w60
+    c_next_out[3] = w52
+    w71 = c[4]
+    c_next_out[4] = w71
+    w71 = c[5]
+    c_next_out[5] = w71
+    w71 = c[6]
+    c_next_out[6] = w71
+    w71 = c[7]
+    c_next_out[7] = w71
+    w71 = c[8]
+    c_next_out[8] = w71
+    w71 = c[9]
+    c_next_out[9] = w71
+    w71 = c[10]
+    c_next_out[10] = w71
+    w71 = c[11]
+    c_next_out[11] = w71
+    w71 = k[48]
+    w69 = np.abs(w69)
+    w69 = ((w0 < w69) * 1.0)
+    w69 = w12 - w69
+    w53 = np.abs(w53)
+    w0 = ((w0 < w53) * 1.0)
+    w0 = w12 - w0
+    w69 = w69 * w0
+    w15 = np.abs(w15)
+    w15 = ((w1 < w15) * 1.0)
+    w15 = w12 - w15
+    w69 = w69 * w15
+    w68 = np.abs(w68)
+    w1 = ((w1 < w68) * 1.0)
+    w1 = w12 - w1
+    w69 = w69 * w1
+    w69 = w12 - w69
+    w71 = w71 * w69
+    w71 = w12 - w71
+    w1 = w23 * w71
+    w68 = w1 * w65
+    w70 = w70 + w68
+    c_next_out[12] = w70
+    w1 = w1 * w66
+    w18 = w18 + w1
+    c_next_out[13] = w18
+    w23 = w23 * w20
+    w23 = w23 * w71
+    w16 = w16 + w23
+    c_next_out[14] = w16
+    c_next_out[15] = w65
+    c_next_out[16] = w66
+    c_next_out[17] = w5
+    c_next_out[18] = w3
+    w21 = w21 / w25
+    w73 = w21 * w73
+    c_next_out[19] = w73
+    w21 = w21 * w26
+    c_next_out[20] = w21
+    c_next_out[21] = w12
+    diag_out[0] = w60
+    diag_out[1] = w52
+    diag_out[2] = w33
+    diag_out[3] = w42
+    w44 = np.arctan2(w44, w40)
+    diag_out[4] = w44
+    diag_out[5] = w65
+    diag_out[6] = w66
+    w65 = k[1]
+    w31 = w31 - w2
+    w31 = w31 - w90
+    w65 = w65 * w31
+    w74 = w74 + w65
+    w74 = w74 - w51
+    w74 = w74 + w6
+    diag_out[7] = w74
+    w74 = k[4]
+    w6 = k[2]
+    w67 = w67 - w61
+    w67 = w67 - w86
+    w6 = w6 * w67
+    w66 = w66 + w6
+    w74 = w74 * w66
+    w10 = w10 + w74
+    w74 = k[3]
+    w74 = w74 * w20
+    w10 = w10 + w74
+    diag_out[8] = w10
+    diag_out[9] = w54
+    diag_out[10] = w54
+    w56 = w13 / w56
+    w56 = w56 * w72
+    w22 = w14 * w22
+    w56 = w56 - w22
+    diag_out[11] = w56
+    w14 = w14 * w55
+    w13 = w13 / w24
+    w13 = w13 * w17
+    w14 = w14 + w13
+    diag_out[12] = w14
+    diag_out[13] = w69
+    diag_out[14] = w36
+    diag_out[15] = w50
+    diag_out[16] = w28
+    return u_out, c_next_out, diag_out
+
+
+def control_s_d(x, r, c, k, p):
+    """Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (17, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 51, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((17,) + _batch)
+    w0 = k[44]
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 0.5
+    w11 = k[4]
+    w12 = w11 / w8
+    w13 = p[6]
+    w14 = p[2]
+    w15 = p[4]
+    w16 = w15 * w15
+    w17 = w14 * w16
+    w18 = w13 + w17
+    w19 = p[1]
+    w20 = w19 + w19
+    w21 = w14 + w20
+    w22 = p[5]
+    w23 = w22 + w22
+    w24 = w8 * w8
+    w23 = w23 / w24
+    w21 = w21 + w23
+    w23 = w18 * w21
+    w25 = w14 * w14
+    w26 = w16 * w25
+    w27 = x[6]
+    w28 = np.cos(w27)
+    w29 = w28 * w28
+    w26 = w26 * w29
+    w23 = w23 - w26
+    w12 = w12 / w23
+    w26 = w15 * w14
+    w30 = w26 * w8
+    w30 = w30 * w28
+    w30 = w18 + w30
+    w12 = w12 * w30
+    w30 = 1.0 / w8
+    w30 = w30 / w23
+    w23 = w8 * w21
+    w31 = w26 * w28
+    w23 = w23 + w31
+    w30 = w30 * w23
+    w12 = w12 - w30
+    w30 = w10 / w12
+    w23 = 1.0
+    w31 = k[47]
+    w32 = k[34]
+    w33 = r[0]
+    w34 = x[0]
+    w33 = w33 - w34
+    w34 = x[2]
+    w35 = np.cos(w34)
+    w36 = w33 * w35
+    w37 = r[1]
+    w38 = x[1]
+    w37 = w37 - w38
+    w38 = np.sin(w34)
+    w39 = w37 * w38
+    w36 = w36 + w39
+    w39 = w32 * w36
+    w40 = r[3]
+    w41 = r[2]
+    w42 = np.cos(w41)
+    w43 = w35 * w42
+    w41 = np.sin(w41)
+    w44 = w38 * w41
+    w43 = w43 + w44
+    w44 = w40 * w43
+    w39 = w39 + w44
+    w44 = np.abs(w39)
+    w44 = ((w31 < w44) * 1.0)
+    w45 = w23 - w44
+    w46 = w11 * w45
+    w47 = k[43]
+    w48 = w40 * w42
+    w49 = w3 * w35
+    w48 = w48 - w49
+    w49 = w48 * w35
+    w50 = w40 * w41
+    w51 = w3 * w38
+    w50 = w50 - w51
+    w51 = w50 * w38
+    w49 = w49 + w51
+    w51 = w5 * w37
+    w52 = w51 * w35
+    w49 = w49 + w52
+    w52 = w5 * w33
+    w53 = w52 * w38
+    w49 = w49 - w53
+    w32 = w32 * w49
+    w49 = r[5]
+    w53 = w49 * w43
+    w32 = w32 + w53
+    w53 = r[4]
+    w54 = w53 - w5
+    w55 = w40 * w54
+    w41 = w35 * w41
+    w42 = w42 * w38
+    w41 = w41 - w42
+    w55 = w55 * w41
+    w32 = w32 - w55
+    w32 = w47 * w32
+    w55 = c[21]
+    w42 = k[0]
+    w56 = w55 / w42
+    w57 = w23 - w47
+    w56 = w56 * w57
+    w57 = ((w31 < w39) * 1.0)
+    w58 = np.where(w57 != 0, w31, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w31 = -w31
+    w59 = ((w39 < w31) * 1.0)
+    w31 = np.where(w59 != 0, w31, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w59 = np.where(w59 != 0, w39, 0.0)
+    w31 = w31 + w59
+    w57 = np.where(w57 != 0, w31, 0.0)
+    w58 = w58 + w57
+    w57 = c[2]
+    w57 = w58 - w57
+    w57 = w56 * w57
+    w32 = w32 + w57
+    w46 = w46 * w32
+    w57 = k[3]
+    w31 = w57 * w9
+    w59 = k[15]
+    w39 = w3 - w58
+    w60 = k[2]
+    w61 = x[4]
+    w62 = c[1]
+    w62 = w55 * w62
+    w63 = w61 - w62
+    w64 = w23 - w55
+    w61 = w61 * w64
+    w63 = w63 - w61
+    w63 = w60 * w63
+    w63 = w39 + w63
+    w63 = w11 * w63
+    w63 = w9 + w63
+    w57 = w57 * w27
+    w63 = w63 + w57
+    w57 = np.sign(w63)
+    w59 = w59 * w57
+    w31 = w31 + w59
+    w59 = k[16]
+    w59 = w59 * w63
+    w31 = w31 + w59
+    w59 = p[0]
+    w57 = w59 * w15
+    w57 = w57 * w14
+    w65 = w14 + w14
+    w66 = 4.0
+    w19 = w66 * w19
+    w19 = w65 + w19
+    w66 = w66 * w22
+    w66 = w66 / w24
+    w19 = w19 + w66
+    w57 = w57 * w19
+    w19 = np.sin(w27)
+    w57 = w57 * w19
+    w66 = w9 * w9
+    w67 = w66 * w16
+    w67 = w67 * w25
+    w27 = w27 + w27
+    w27 = np.sin(w27)
+    w67 = w67 * w27
+    w57 = w57 - w67
+    w67 = w5 * w5
+    w68 = w14 * w67
+    w68 = w68 * w16
+    w68 = w68 * w21
+    w68 = w68 * w27
+    w57 = w57 + w68
+    w18 = w18 + w18
+    w18 = w18 * w21
+    w21 = -2.0
+    w21 = w21 * w16
+    w21 = w21 * w25
+    w21 = w21 * w29
+    w18 = w18 + w21
+    w57 = w57 / w18
+    w31 = w31 + w57
+    w46 = w46 - w31
+    w60 = w11 * w60
+    w60 = w60 * w39
+    w46 = w46 - w60
+    w11 = w11 / w18
+    w26 = w26 * w66
+    w13 = w13 + w13
+    w65 = w65 * w16
+    w13 = w13 + w65
+    w26 = w26 * w13
+    w26 = w26 * w19
+    w59 = w59 * w16
+    w59 = w59 * w25
+    w59 = w59 * w27
+    w26 = w26 - w59
+    w15 = w15 * w16
+    w67 = w67 * w15
+    w67 = w67 * w25
+    w67 = w67 * w28
+    w67 = w67 * w27
+    w26 = w26 - w67
+    w11 = w11 * w26
+    w46 = w46 - w11
+    w30 = w30 * w46
+    w11 = w6 + w30
+    w4 = w4 * w8
+    w4 = w4 / w7
+    w26 = p[7]
+    w67 = w7 * w7
+    w22 = w22 / w24
+    w20 = w20 + w22
+    w67 = w67 * w20
+    w26 = w26 + w67
+    w19 = w19 * w19
+    w17 = w17 * w19
+    w26 = w26 + w17
+    w4 = w4 * w26
+    w17 = r[6]
+    w19 = k[35]
+    w50 = w50 * w35
+    w48 = w48 * w38
+    w50 = w50 - w48
+    w52 = w52 * w35
+    w50 = w50 - w52
+    w51 = w51 * w38
+    w50 = w50 - w51
+    w50 = w19 * w50
+    w51 = k[36]
+    w54 = w51 * w54
+    w54 = w54 * w43
+    w50 = w50 + w54
+    w50 = w40 * w50
+    w17 = w17 + w50
+    w51 = w51 * w41
+    w37 = w37 * w35
+    w33 = w33 * w38
+    w37 = w37 - w33
+    w19 = w19 * w37
+    w51 = w51 + w19
+    w49 = w49 * w51
+    w17 = w17 + w49
+    w47 = w47 * w17
+    w17 = k[1]
+    w49 = w5 - w53
+    w40 = w40 * w51
+    w51 = w49 - w40
+    w19 = w17 * w51
+    w19 = w47 - w19
+    w33 = k[13]
+    w64 = w34 * w64
+    w34 = w34 - w64
+    w38 = c[0]
+    w38 = w38 * w55
+    w34 = w34 - w38
+    w17 = w17 * w34
+    w49 = w49 + w17
+    w49 = w49 - w40
+    w17 = np.sign(w49)
+    w33 = w33 * w17
+    w19 = w19 - w33
+    w33 = k[14]
+    w33 = w33 * w49
+    w19 = w19 - w33
+    w33 = c[3]
+    w33 = w53 - w33
+    w33 = w33 + w40
+    w56 = w56 * w33
+    w19 = w19 + w56
+    w33 = w5 * w9
+    w33 = w33 * w14
+    w33 = w33 * w16
+    w33 = w33 / w26
+    w33 = w33 * w27
+    w19 = w19 + w33
+    w4 = w4 * w19
+    w11 = w11 + w4
+    w4 = ((w1 < w11) * 1.0)
+    w33 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w27 = -w1
+    w16 = ((w11 < w27) * 1.0)
+    w14 = np.where(w16 != 0, w27, 0.0)
+    w16 = ((w16 == 0) * 1.0)
+    w16 = np.where(w16 != 0, w11, 0.0)
+    w14 = w14 + w16
+    w4 = np.where(w4 != 0, w14, 0.0)
+    w33 = w33 + w4
+    w33 = w33 - w6
+    w6 = ((w0 < w33) * 1.0)
+    w4 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w14 = -w0
+    w16 = ((w33 < w14) * 1.0)
+    w17 = np.where(w16 != 0, w14, 0.0)
+    w16 = ((w16 == 0) * 1.0)
+    w16 = np.where(w16 != 0, w33, 0.0)
+    w17 = w17 + w16
+    w6 = np.where(w6 != 0, w17, 0.0)
+    w4 = w4 + w6
+    u_out[0] = w4
+    w5 = w10 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w8
+    w3 = w3 - w9
+    w2 = w2 * w3
+    w30 = w2 + w30
+    w10 = w10 * w8
+    w10 = w10 / w7
+    w10 = w10 * w26
+    w10 = w10 * w19
+    w30 = w30 + w10
+    w10 = ((w1 < w30) * 1.0)
+    w3 = np.where(w10 != 0, w1, 0.0)
+    w10 = ((w10 == 0) * 1.0)
+    w9 = ((w30 < w27) * 1.0)
+    w27 = np.where(w9 != 0, w27, 0.0)
+    w9 = ((w9 == 0) * 1.0)
+    w9 = np.where(w9 != 0, w30, 0.0)
+    w27 = w27 + w9
+    w10 = np.where(w10 != 0, w27, 0.0)
+    w3 = w3 + w10
+    w3 = w3 - w2
+    w2 = ((w0 < w3) * 1.0)
+    w10 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w27 = ((w3 < w14) * 1.0)
+    w14 = np.where(w27 != 0, w14, 0.0)
+    w27 = ((w27 == 0) * 1.0)
+    w27 = np.where(w27 != 0, w3, 0.0)
+    w14 = w14 + w27
+    w2 = np.where(w2 != 0, w14, 0.0)
+    w10 = w10 + w2
+    u_out[1] = w10
+    w64 = w64 + w38
+    w53 = w53 + w40
+    w40 = w42 * w53
+    w64 = w64 + w40
+    c_next_out[0] = w64
+    w42 = w42 * w58
+    w42 = w42 + w62
+    w42 = w42 + w61
+    c_next_out[1] = w42
+    c_next_out[2] = w58
+    c_next_out[3] = w53
+    w42 = c[4]
+    c_next_out[4] = w42
+    w42 = c[5]
+    c_next_out[5] = w42
+    w42 = c[6]
+    c_next_out[6] = w42
+    w42 = c[7]
+    c_next_out[7] = w42
+    w42 = c[8]
+    c_next_out[8] = w42
+    w42 = c[9]
+    c_next_out[9] = w42
+    w42 = c[10]
+    c_next_out[10] = w42
+    w42 = c[11]
+    c_next_out[11] = w42
+    w42 = c[12]
+    c_next_out[12] = w42
+    w42 = c[13]
+    c_next_out[13] = w42
+    w42 = c[14]
+    c_next_out[14] = w42
+    w42 = c[15]
+    c_next_out[15] = w42
+    w42 = c[16]
+    c_next_out[16] = w42
+    w42 = c[17]
+    c_next_out[17] = w42
+    w42 = c[18]
+    c_next_out[18] = w42
+    w42 = c[19]
+    c_next_out[19] = w42
+    w42 = c[20]
+    c_next_out[20] = w42
+    c_next_out[21] = w23
+    diag_out[0] = w58
+    diag_out[1] = w53
+    diag_out[2] = w36
+    diag_out[3] = w37
+    w41 = np.arctan2(w41, w43)
+    diag_out[4] = w41
+    diag_out[5] = w51
+    diag_out[6] = w39
+    diag_out[7] = w49
+    diag_out[8] = w63
+    w63 = 0.0
+    diag_out[9] = w63
+    diag_out[10] = w63
+    w8 = w8 / w7
+    w8 = w8 * w26
+    w8 = w8 * w19
+    diag_out[11] = w8
+    w46 = w46 / w12
+    diag_out[12] = w46
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w23 - w3
+    w33 = np.abs(w33)
+    w0 = ((w0 < w33) * 1.0)
+    w0 = w23 - w0
+    w3 = w3 * w0
+    w30 = np.abs(w30)
+    w30 = ((w1 < w30) * 1.0)
+    w30 = w23 - w30
+    w3 = w3 * w30
+    w11 = np.abs(w11)
+    w1 = ((w1 < w11) * 1.0)
+    w1 = w23 - w1
+    w3 = w3 * w1
+    w23 = w23 - w3
+    diag_out[13] = w23
+    w45 = w45 * w32
+    diag_out[14] = w45
+    w47 = w47 + w56
     diag_out[15] = w47
+    diag_out[16] = w44
+    return u_out, c_next_out, diag_out
+
+
+def control_s_b(x, r, c, k, p):
+    """Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
+
+    Parameters
+    ----------
+    x : array_like, shape (8, ...)
+        state: x, y, delta, omega, x_v, v, theta, theta_dot
+    r : array_like, shape (7, ...)
+        reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
+    c : array_like, shape (22, ...)
+        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    p : array_like, shape (9, ...)
+        physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
+
+    Returns
+    -------
+    u : ndarray, shape (2, ...)
+        wheel motor torques [N m]
+    c_next : ndarray, shape (22, ...)
+        controller state after this step
+    diag : ndarray, shape (17, ...)
+        diagnostics of this step
+    """
+    x = np.asarray(x, dtype=float)
+    _check(x, 8, 'x')
+    r = np.asarray(r, dtype=float)
+    _check(r, 7, 'r')
+    c = np.asarray(c, dtype=float)
+    _check(c, 22, 'c')
+    k = np.asarray(k, dtype=float)
+    _check(k, 51, 'k')
+    p = np.asarray(p, dtype=float)
+    _check(p, 9, 'p')
+    _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
+    u_out = np.empty((2,) + _batch)
+    c_next_out = np.empty((22,) + _batch)
+    diag_out = np.empty((17,) + _batch)
+    w0 = k[44]
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w8 = w6 * w7
+    w8 = w3 + w8
+    w9 = p[3]
+    w8 = w8 / w9
+    w10 = x[7]
+    w8 = w8 - w10
+    w8 = w2 * w8
+    w11 = 0.5
+    w12 = k[4]
+    w13 = w12 / w9
+    w14 = p[6]
+    w15 = p[2]
+    w16 = p[4]
+    w17 = w16 * w16
+    w18 = w15 * w17
+    w19 = w14 + w18
+    w20 = p[1]
+    w21 = w20 + w20
+    w22 = w15 + w21
+    w23 = p[5]
+    w24 = w23 + w23
+    w25 = w9 * w9
+    w24 = w24 / w25
+    w22 = w22 + w24
+    w24 = w19 * w22
+    w26 = w15 * w15
+    w27 = w17 * w26
+    w28 = x[6]
+    w29 = np.cos(w28)
+    w30 = w29 * w29
+    w27 = w27 * w30
+    w24 = w24 - w27
+    w13 = w13 / w24
+    w27 = w16 * w15
+    w31 = w27 * w9
+    w31 = w31 * w29
+    w31 = w19 + w31
+    w13 = w13 * w31
+    w31 = 1.0 / w9
+    w31 = w31 / w24
+    w24 = w9 * w22
+    w32 = w27 * w29
+    w24 = w24 + w32
+    w31 = w31 * w24
+    w13 = w13 - w31
+    w31 = w11 / w13
+    w24 = 1.0
+    w32 = k[47]
+    w33 = k[31]
+    w34 = r[0]
+    w35 = x[0]
+    w34 = w34 - w35
+    w35 = x[2]
+    w36 = np.cos(w35)
+    w37 = w34 * w36
+    w38 = r[1]
+    w39 = x[1]
+    w38 = w38 - w39
+    w39 = np.sin(w35)
+    w40 = w38 * w39
+    w37 = w37 + w40
+    w40 = w33 * w37
+    w41 = r[3]
+    w42 = r[2]
+    w43 = np.cos(w42)
+    w44 = w36 * w43
+    w42 = np.sin(w42)
+    w45 = w39 * w42
+    w44 = w44 + w45
+    w45 = w41 * w44
+    w40 = w40 + w45
+    w45 = k[30]
+    w46 = w38 * w36
+    w47 = w34 * w39
+    w46 = w46 - w47
+    w47 = w33 * w46
+    w48 = w36 * w42
+    w49 = w43 * w39
+    w48 = w48 - w49
+    w49 = w41 * w48
+    w47 = w47 + w49
+    w49 = w45 * w47
+    w50 = np.tanh(w5)
+    w49 = w49 * w50
+    w40 = w40 - w49
+    w49 = w45 * w5
+    w51 = w49 * w37
+    w51 = w51 * w50
+    w40 = w40 + w51
+    w51 = w50 * w50
+    w51 = w24 - w51
+    w52 = w45 * w51
+    w53 = k[43]
+    w54 = r[6]
+    w55 = k[33]
+    w56 = r[4]
+    w57 = w11 * w56
+    w57 = w57 + w6
+    w6 = w55 * w57
+    w58 = 0.0
+    w59 = ((w58 <= w44) * 1.0)
+    w60 = np.abs(w44)
+    w60 = w24 + w60
+    w61 = 2.0
+    w60 = w60 / w61
+    w60 = np.sqrt(w60)
+    w61 = np.where(w59 != 0, w60, 0.0)
+    w62 = ((w59 == 0) * 1.0)
+    w63 = np.abs(w48)
+    w64 = w60 + w60
+    w63 = w63 / w64
+    w63 = np.where(w62 != 0, w63, 0.0)
+    w61 = w61 + w63
+    w6 = w6 * w61
+    w54 = w54 + w6
+    w6 = k[32]
+    w63 = w6 + w6
+    w65 = w63 * w41
+    w42 = w41 * w42
+    w66 = w3 * w39
+    w42 = w42 - w66
+    w66 = w42 * w36
+    w43 = w41 * w43
+    w67 = w3 * w36
+    w43 = w43 - w67
+    w67 = w43 * w39
+    w66 = w66 - w67
+    w34 = w5 * w34
+    w67 = w34 * w36
+    w66 = w66 - w67
+    w38 = w5 * w38
+    w67 = w38 * w39
+    w66 = w66 - w67
+    w67 = w65 * w66
+    w67 = w67 * w61
+    w54 = w54 + w67
+    w67 = r[5]
+    w63 = w63 * w67
+    w63 = w63 * w46
+    w63 = w63 * w61
+    w54 = w54 + w63
+    w63 = -2.0
+    w6 = w63 * w6
+    w6 = w6 * w41
+    w57 = w6 * w57
+    w57 = w57 * w46
+    w64 = w48 / w64
+    w59 = np.where(w59 != 0, w64, 0.0)
+    w64 = ((w48 < w58) * 1.0)
+    w68 = -w60
+    w68 = np.where(w64 != 0, w68, 0.0)
+    w64 = ((w64 == 0) * 1.0)
+    w64 = np.where(w64 != 0, w60, 0.0)
+    w68 = w68 + w64
+    w62 = np.where(w62 != 0, w68, 0.0)
+    w59 = w59 + w62
+    w57 = w57 * w59
+    w54 = w54 + w57
+    w54 = w53 * w54
+    w57 = c[21]
+    w62 = k[0]
+    w68 = w57 / w62
+    w64 = w24 - w53
+    w68 = w68 * w64
+    w64 = c[3]
+    w64 = w56 - w64
+    w55 = w55 * w59
+    w64 = w64 + w55
+    w65 = w65 * w46
+    w65 = w65 * w61
+    w64 = w64 + w65
+    w64 = w68 * w64
+    w59 = w54 + w64
+    w60 = w52 * w59
+    w69 = w60 * w46
+    w40 = w40 - w69
+    w69 = np.abs(w40)
+    w69 = ((w32 < w69) * 1.0)
+    w70 = w24 - w69
+    w71 = w12 * w70
+    w43 = w43 * w36
+    w42 = w42 * w39
+    w43 = w43 + w42
+    w38 = w38 * w36
+    w43 = w43 + w38
+    w34 = w34 * w39
+    w43 = w43 - w34
+    w34 = w33 * w43
+    w39 = w67 * w44
+    w34 = w34 + w39
+    w33 = w33 * w66
+    w67 = w67 * w48
+    w33 = w33 + w67
+    w67 = w56 - w5
+    w41 = w41 * w67
+    w67 = w41 * w44
+    w33 = w33 + w67
+    w33 = w45 * w33
+    w33 = w33 * w50
+    w34 = w34 - w33
+    w41 = w41 * w48
+    w34 = w34 - w41
+    w43 = w49 * w43
+    w43 = w43 * w50
+    w34 = w34 + w43
+    w43 = w45 * w59
+    w43 = w43 * w37
+    w43 = w43 * w50
+    w34 = w34 + w43
+    w52 = w52 * w47
+    w52 = w52 * w59
+    w34 = w34 - w52
+    w60 = w60 * w66
+    w34 = w34 - w60
+    w49 = w49 * w51
+    w49 = w49 * w59
+    w49 = w49 * w37
+    w34 = w34 + w49
+    w45 = w45 + w45
+    w49 = w59 * w59
+    w45 = w45 * w49
+    w45 = w45 * w51
+    w45 = w45 * w46
+    w45 = w45 * w50
+    w34 = w34 + w45
+    w53 = w53 * w34
+    w34 = ((w32 < w40) * 1.0)
+    w45 = np.where(w34 != 0, w32, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w32 = -w32
+    w50 = ((w40 < w32) * 1.0)
+    w32 = np.where(w50 != 0, w32, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w40, 0.0)
+    w32 = w32 + w50
+    w34 = np.where(w34 != 0, w32, 0.0)
+    w45 = w45 + w34
+    w34 = c[2]
+    w34 = w45 - w34
+    w68 = w68 * w34
+    w53 = w53 + w68
+    w71 = w71 * w53
+    w68 = k[3]
+    w34 = w68 * w10
+    w32 = k[15]
+    w50 = w3 - w45
+    w40 = k[2]
+    w51 = x[4]
+    w49 = c[1]
+    w49 = w57 * w49
+    w60 = w51 - w49
+    w66 = w24 - w57
+    w51 = w51 * w66
+    w60 = w60 - w51
+    w60 = w40 * w60
+    w60 = w50 + w60
+    w60 = w12 * w60
+    w60 = w10 + w60
+    w68 = w68 * w28
+    w60 = w60 + w68
+    w68 = np.sign(w60)
+    w32 = w32 * w68
+    w34 = w34 + w32
+    w32 = k[16]
+    w32 = w32 * w60
+    w34 = w34 + w32
+    w32 = p[0]
+    w68 = w32 * w16
+    w68 = w68 * w15
+    w52 = w15 + w15
+    w47 = 4.0
+    w20 = w47 * w20
+    w20 = w52 + w20
+    w47 = w47 * w23
+    w47 = w47 / w25
+    w20 = w20 + w47
+    w68 = w68 * w20
+    w20 = np.sin(w28)
+    w68 = w68 * w20
+    w47 = w10 * w10
+    w43 = w47 * w17
+    w43 = w43 * w26
+    w28 = w28 + w28
+    w28 = np.sin(w28)
+    w43 = w43 * w28
+    w68 = w68 - w43
+    w43 = w5 * w5
+    w41 = w15 * w43
+    w41 = w41 * w17
+    w41 = w41 * w22
+    w41 = w41 * w28
+    w68 = w68 + w41
+    w19 = w19 + w19
+    w19 = w19 * w22
+    w63 = w63 * w17
+    w63 = w63 * w26
+    w63 = w63 * w30
+    w19 = w19 + w63
+    w68 = w68 / w19
+    w34 = w34 + w68
+    w71 = w71 - w34
+    w40 = w12 * w40
+    w40 = w40 * w50
+    w71 = w71 - w40
+    w12 = w12 / w19
+    w27 = w27 * w47
+    w14 = w14 + w14
+    w52 = w52 * w17
+    w14 = w14 + w52
+    w27 = w27 * w14
+    w27 = w27 * w20
+    w32 = w32 * w17
+    w32 = w32 * w26
+    w32 = w32 * w28
+    w27 = w27 - w32
+    w16 = w16 * w17
+    w43 = w43 * w16
+    w43 = w43 * w26
+    w43 = w43 * w29
+    w43 = w43 * w28
+    w27 = w27 - w43
+    w12 = w12 * w27
+    w71 = w71 - w12
+    w31 = w31 * w71
+    w12 = w8 + w31
+    w4 = w4 * w9
+    w4 = w4 / w7
+    w27 = p[7]
+    w43 = w7 * w7
+    w23 = w23 / w25
+    w21 = w21 + w23
+    w43 = w43 * w21
+    w27 = w27 + w43
+    w20 = w20 * w20
+    w18 = w18 * w20
+    w27 = w27 + w18
+    w4 = w4 * w27
+    w18 = k[1]
+    w20 = w5 - w56
+    w43 = w20 - w55
+    w6 = w6 * w46
+    w6 = w6 * w61
+    w43 = w43 + w6
+    w61 = w18 * w43
+    w54 = w54 - w61
+    w61 = k[13]
+    w66 = w35 * w66
+    w35 = w35 - w66
+    w21 = c[0]
+    w21 = w21 * w57
+    w35 = w35 - w21
+    w18 = w18 * w35
+    w20 = w20 + w18
+    w20 = w20 - w55
+    w20 = w20 + w6
+    w6 = np.sign(w20)
+    w61 = w61 * w6
+    w54 = w54 - w61
+    w61 = k[14]
+    w61 = w61 * w20
+    w54 = w54 - w61
+    w54 = w54 + w64
+    w64 = w5 * w10
+    w64 = w64 * w15
+    w64 = w64 * w17
+    w64 = w64 / w27
+    w64 = w64 * w28
+    w54 = w54 + w64
+    w4 = w4 * w54
+    w12 = w12 + w4
+    w4 = ((w1 < w12) * 1.0)
+    w64 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w28 = -w1
+    w17 = ((w12 < w28) * 1.0)
+    w15 = np.where(w17 != 0, w28, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w12, 0.0)
+    w15 = w15 + w17
+    w4 = np.where(w4 != 0, w15, 0.0)
+    w64 = w64 + w4
+    w64 = w64 - w8
+    w8 = ((w0 < w64) * 1.0)
+    w4 = np.where(w8 != 0, w0, 0.0)
+    w8 = ((w8 == 0) * 1.0)
+    w15 = -w0
+    w17 = ((w64 < w15) * 1.0)
+    w61 = np.where(w17 != 0, w15, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w64, 0.0)
+    w61 = w61 + w17
+    w8 = np.where(w8 != 0, w61, 0.0)
+    w4 = w4 + w8
+    u_out[0] = w4
+    w5 = w11 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w9
+    w3 = w3 - w10
+    w2 = w2 * w3
+    w31 = w2 + w31
+    w11 = w11 * w9
+    w11 = w11 / w7
+    w11 = w11 * w27
+    w11 = w11 * w54
+    w31 = w31 + w11
+    w11 = ((w1 < w31) * 1.0)
+    w3 = np.where(w11 != 0, w1, 0.0)
+    w11 = ((w11 == 0) * 1.0)
+    w10 = ((w31 < w28) * 1.0)
+    w28 = np.where(w10 != 0, w28, 0.0)
+    w10 = ((w10 == 0) * 1.0)
+    w10 = np.where(w10 != 0, w31, 0.0)
+    w28 = w28 + w10
+    w11 = np.where(w11 != 0, w28, 0.0)
+    w3 = w3 + w11
+    w3 = w3 - w2
+    w2 = ((w0 < w3) * 1.0)
+    w11 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w28 = ((w3 < w15) * 1.0)
+    w15 = np.where(w28 != 0, w15, 0.0)
+    w28 = ((w28 == 0) * 1.0)
+    w28 = np.where(w28 != 0, w3, 0.0)
+    w15 = w15 + w28
+    w2 = np.where(w2 != 0, w15, 0.0)
+    w11 = w11 + w2
+    u_out[1] = w11
+    w66 = w66 + w21
+    w56 = w56 + w55
+    w56 = w56 + w65
+    w65 = w62 * w56
+    w66 = w66 + w65
+    c_next_out[0] = w66
+    w62 = w62 * w45
+    w62 = w62 + w49
+    w62 = w62 + w51
+    c_next_out[1] = w62
+    c_next_out[2] = w45
+    c_next_out[3] = w56
+    w62 = c[4]
+    c_next_out[4] = w62
+    w62 = c[5]
+    c_next_out[5] = w62
+    w62 = c[6]
+    c_next_out[6] = w62
+    w62 = c[7]
+    c_next_out[7] = w62
+    w62 = c[8]
+    c_next_out[8] = w62
+    w62 = c[9]
+    c_next_out[9] = w62
+    w62 = c[10]
+    c_next_out[10] = w62
+    w62 = c[11]
+    c_next_out[11] = w62
+    w62 = c[12]
+    c_next_out[12] = w62
+    w62 = c[13]
+    c_next_out[13] = w62
+    w62 = c[14]
+    c_next_out[14] = w62
+    w62 = c[15]
+    c_next_out[15] = w62
+    w62 = c[16]
+    c_next_out[16] = w62
+    w62 = c[17]
+    c_next_out[17] = w62
+    w62 = c[18]
+    c_next_out[18] = w62
+    w62 = c[19]
+    c_next_out[19] = w62
+    w62 = c[20]
+    c_next_out[20] = w62
+    c_next_out[21] = w24
+    diag_out[0] = w45
+    diag_out[1] = w56
+    diag_out[2] = w37
+    diag_out[3] = w46
+    w48 = np.arctan2(w48, w44)
+    diag_out[4] = w48
+    diag_out[5] = w43
+    diag_out[6] = w50
+    diag_out[7] = w20
+    diag_out[8] = w60
+    diag_out[9] = w58
+    diag_out[10] = w58
+    w9 = w9 / w7
+    w9 = w9 * w27
+    w9 = w9 * w54
+    diag_out[11] = w9
+    w71 = w71 / w13
+    diag_out[12] = w71
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w24 - w3
+    w64 = np.abs(w64)
+    w0 = ((w0 < w64) * 1.0)
+    w0 = w24 - w0
+    w3 = w3 * w0
+    w31 = np.abs(w31)
+    w31 = ((w1 < w31) * 1.0)
+    w31 = w24 - w31
+    w3 = w3 * w31
+    w12 = np.abs(w12)
+    w1 = ((w1 < w12) * 1.0)
+    w1 = w24 - w1
+    w3 = w3 * w1
+    w24 = w24 - w3
+    diag_out[13] = w24
+    w70 = w70 * w53
+    diag_out[14] = w70
+    diag_out[15] = w59
+    diag_out[16] = w69
     return u_out, c_next_out, diag_out
 
 
@@ -3210,8 +3429,8 @@ def control_2s_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -3221,7 +3440,7 @@ def control_2s_d(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -3231,482 +3450,543 @@ def control_2s_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = -0.5
-    w2 = 1.0
-    w3 = k[11]
-    w4 = w2 - w3
-    w5 = w1 * w4
-    w6 = c[6]
-    w7 = c[8]
-    w8 = x[3]
-    w9 = r[4]
-    w10 = w8 - w9
-    w11 = k[1]
-    w12 = x[2]
-    w13 = c[21]
-    w14 = w2 - w13
-    w15 = w12 * w14
-    w16 = w12 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w16 = w11 * w16
-    w18 = w10 + w16
-    w19 = c[7]
-    w19 = w13 * w19
-    w20 = w18 + w19
-    w21 = w9 - w8
-    w22 = r[3]
-    w23 = k[36]
-    w24 = np.cos(w12)
-    w25 = r[2]
-    w26 = np.sin(w25)
-    w27 = w24 * w26
-    w25 = np.cos(w25)
-    w12 = np.sin(w12)
-    w28 = w25 * w12
-    w27 = w27 - w28
-    w28 = w23 * w27
-    w29 = k[35]
-    w30 = r[1]
-    w31 = x[1]
-    w30 = w30 - w31
-    w31 = w30 * w24
-    w32 = r[0]
-    w33 = x[0]
-    w32 = w32 - w33
-    w33 = w32 * w12
-    w31 = w31 - w33
-    w33 = w29 * w31
-    w28 = w28 + w33
-    w33 = w22 * w28
-    w34 = w21 + w33
-    w34 = w34 - w16
-    w34 = w14 * w34
-    w20 = w20 + w34
-    w20 = w20 - w33
-    w16 = np.sign(w20)
-    w16 = w7 * w16
-    w35 = w6 - w16
-    w36 = k[5]
-    w18 = w18 - w33
-    w37 = np.abs(w18)
-    w37 = np.sqrt(w37)
-    w36 = w36 * w37
-    w37 = np.sign(w18)
-    w36 = w36 * w37
-    w35 = w35 - w36
-    w5 = w5 * w35
-    w38 = 0.5
-    w39 = w38 * w3
-    w40 = k[4]
-    w41 = p[3]
-    w42 = w40 / w41
-    w43 = p[6]
-    w44 = p[2]
-    w45 = p[4]
-    w46 = w45 * w45
-    w47 = w44 * w46
-    w48 = w43 + w47
-    w49 = p[1]
-    w50 = w49 + w49
-    w51 = w44 + w50
-    w52 = p[5]
-    w53 = w52 + w52
-    w54 = w41 * w41
-    w53 = w53 / w54
-    w51 = w51 + w53
-    w53 = w48 * w51
-    w55 = w44 * w44
-    w56 = w46 * w55
-    w57 = x[6]
-    w58 = np.cos(w57)
-    w59 = w58 * w58
-    w56 = w56 * w59
-    w53 = w53 - w56
-    w42 = w42 / w53
-    w56 = w45 * w44
-    w60 = w56 * w41
-    w60 = w60 * w58
-    w60 = w48 + w60
-    w42 = w42 * w60
-    w60 = 1.0 / w41
-    w60 = w60 / w53
-    w53 = w41 * w51
-    w61 = w56 * w58
-    w53 = w53 + w61
-    w60 = w60 * w53
-    w42 = w42 - w60
-    w60 = w39 / w42
-    w53 = c[9]
-    w61 = k[43]
-    w62 = k[34]
-    w63 = w22 * w25
-    w64 = x[5]
-    w65 = w64 * w24
-    w63 = w63 - w65
-    w65 = w63 * w24
-    w66 = w22 * w26
-    w67 = w64 * w12
-    w66 = w66 - w67
-    w67 = w66 * w12
-    w65 = w65 + w67
-    w67 = w8 * w30
-    w68 = w67 * w24
-    w65 = w65 + w68
-    w68 = w8 * w32
-    w69 = w68 * w12
-    w65 = w65 - w69
-    w65 = w62 * w65
-    w69 = r[5]
-    w25 = w24 * w25
-    w26 = w12 * w26
-    w25 = w25 + w26
-    w26 = w69 * w25
-    w65 = w65 + w26
-    w26 = w22 * w21
-    w26 = w26 * w27
-    w65 = w65 - w26
-    w65 = w61 * w65
-    w26 = k[0]
-    w70 = w13 / w26
-    w71 = w2 - w61
-    w70 = w70 * w71
-    w32 = w32 * w24
-    w30 = w30 * w12
-    w32 = w32 + w30
-    w62 = w62 * w32
-    w30 = c[2]
-    w30 = w62 - w30
-    w71 = w22 * w25
-    w30 = w30 + w71
-    w30 = w70 * w30
-    w65 = w65 + w30
-    w30 = w40 * w65
-    w30 = w53 + w30
-    w72 = k[3]
-    w73 = x[7]
-    w74 = w72 * w73
-    w30 = w30 - w74
-    w74 = c[11]
-    w75 = k[2]
-    w76 = x[4]
-    w77 = c[1]
-    w77 = w13 * w77
-    w78 = w76 - w77
-    w76 = w76 * w14
-    w78 = w78 - w76
-    w78 = w75 * w78
-    w78 = w64 + w78
-    w78 = w78 - w62
-    w78 = w78 - w71
-    w78 = w40 * w78
-    w78 = w73 + w78
-    w72 = w72 * w57
-    w78 = w78 + w72
-    w72 = c[10]
-    w13 = w13 * w72
-    w72 = w78 + w13
-    w14 = w14 * w78
-    w72 = w72 - w14
-    w79 = np.sign(w72)
-    w79 = w74 * w79
-    w30 = w30 - w79
-    w80 = p[0]
-    w81 = w80 * w45
-    w81 = w81 * w44
-    w82 = w44 + w44
-    w83 = 4.0
-    w49 = w83 * w49
-    w49 = w82 + w49
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 1.0
+    w11 = k[11]
+    w12 = w10 - w11
+    w13 = w4 * w12
+    w14 = c[6]
+    w15 = c[8]
+    w16 = r[4]
+    w17 = w5 - w16
+    w18 = k[1]
+    w19 = x[2]
+    w20 = c[21]
+    w21 = w10 - w20
+    w22 = w19 * w21
+    w23 = w19 - w22
+    w24 = c[0]
+    w24 = w24 * w20
+    w23 = w23 - w24
+    w23 = w18 * w23
+    w25 = w17 + w23
+    w26 = c[7]
+    w26 = w20 * w26
+    w27 = w25 + w26
+    w28 = w16 - w5
+    w29 = r[3]
+    w30 = k[36]
+    w31 = np.cos(w19)
+    w32 = r[2]
+    w33 = np.sin(w32)
+    w34 = w31 * w33
+    w32 = np.cos(w32)
+    w19 = np.sin(w19)
+    w35 = w32 * w19
+    w34 = w34 - w35
+    w35 = w30 * w34
+    w36 = k[35]
+    w37 = r[1]
+    w38 = x[1]
+    w37 = w37 - w38
+    w38 = w37 * w31
+    w39 = r[0]
+    w40 = x[0]
+    w39 = w39 - w40
+    w40 = w39 * w19
+    w38 = w38 - w40
+    w40 = w36 * w38
+    w35 = w35 + w40
+    w40 = w29 * w35
+    w41 = w28 + w40
+    w41 = w41 - w23
+    w41 = w21 * w41
+    w27 = w27 + w41
+    w27 = w27 - w40
+    w23 = np.sign(w27)
+    w23 = w15 * w23
+    w42 = w14 - w23
+    w43 = k[5]
+    w25 = w25 - w40
+    w44 = np.abs(w25)
+    w44 = np.sqrt(w44)
+    w43 = w43 * w44
+    w44 = np.sign(w25)
+    w43 = w43 * w44
+    w42 = w42 - w43
+    w13 = w13 * w42
+    w13 = w6 + w13
+    w45 = 0.5
+    w46 = w45 * w11
+    w47 = k[4]
+    w48 = w47 / w8
+    w49 = p[6]
+    w50 = p[2]
+    w51 = p[4]
+    w52 = w51 * w51
+    w53 = w50 * w52
+    w54 = w49 + w53
+    w55 = p[1]
+    w56 = w55 + w55
+    w57 = w50 + w56
+    w58 = p[5]
+    w59 = w58 + w58
+    w60 = w8 * w8
+    w59 = w59 / w60
+    w57 = w57 + w59
+    w59 = w54 * w57
+    w61 = w50 * w50
+    w62 = w52 * w61
+    w63 = x[6]
+    w64 = np.cos(w63)
+    w65 = w64 * w64
+    w62 = w62 * w65
+    w59 = w59 - w62
+    w48 = w48 / w59
+    w62 = w51 * w50
+    w66 = w62 * w8
+    w66 = w66 * w64
+    w66 = w54 + w66
+    w48 = w48 * w66
+    w66 = 1.0 / w8
+    w66 = w66 / w59
+    w59 = w8 * w57
+    w67 = w62 * w64
+    w59 = w59 + w67
+    w66 = w66 * w59
+    w48 = w48 - w66
+    w66 = w46 / w48
+    w59 = c[9]
+    w67 = k[3]
+    w68 = w67 * w9
+    w68 = w59 - w68
+    w69 = c[11]
+    w70 = k[47]
+    w71 = k[34]
+    w72 = w39 * w31
+    w73 = w37 * w19
+    w72 = w72 + w73
+    w73 = w71 * w72
+    w74 = w31 * w32
+    w75 = w19 * w33
+    w74 = w74 + w75
+    w75 = w29 * w74
+    w73 = w73 + w75
+    w75 = ((w70 < w73) * 1.0)
+    w76 = np.where(w75 != 0, w70, 0.0)
+    w75 = ((w75 == 0) * 1.0)
+    w77 = -w70
+    w78 = ((w73 < w77) * 1.0)
+    w77 = np.where(w78 != 0, w77, 0.0)
+    w78 = ((w78 == 0) * 1.0)
+    w78 = np.where(w78 != 0, w73, 0.0)
+    w77 = w77 + w78
+    w75 = np.where(w75 != 0, w77, 0.0)
+    w76 = w76 + w75
+    w75 = w3 - w76
+    w77 = k[2]
+    w78 = x[4]
+    w79 = c[1]
+    w79 = w20 * w79
+    w80 = w78 - w79
+    w78 = w78 * w21
+    w80 = w80 - w78
+    w80 = w77 * w80
+    w80 = w75 + w80
+    w80 = w47 * w80
+    w80 = w9 + w80
+    w67 = w67 * w63
+    w80 = w80 + w67
+    w67 = c[10]
+    w67 = w20 * w67
+    w81 = w80 + w67
+    w21 = w21 * w80
+    w81 = w81 - w21
+    w82 = np.sign(w81)
+    w82 = w69 * w82
+    w68 = w68 - w82
+    w83 = p[0]
+    w84 = w83 * w51
+    w84 = w84 * w50
+    w85 = w50 + w50
+    w86 = 4.0
+    w55 = w86 * w55
+    w55 = w85 + w55
+    w86 = w86 * w58
+    w86 = w86 / w60
+    w55 = w55 + w86
+    w84 = w84 * w55
+    w55 = np.sin(w63)
+    w84 = w84 * w55
+    w86 = w9 * w9
+    w87 = w86 * w52
+    w87 = w87 * w61
+    w63 = w63 + w63
+    w63 = np.sin(w63)
+    w87 = w87 * w63
+    w84 = w84 - w87
+    w87 = w5 * w5
+    w88 = w50 * w87
+    w88 = w88 * w52
+    w88 = w88 * w57
+    w88 = w88 * w63
+    w84 = w84 + w88
+    w54 = w54 + w54
+    w54 = w54 * w57
+    w57 = -2.0
+    w57 = w57 * w52
+    w57 = w57 * w61
+    w57 = w57 * w65
+    w54 = w54 + w57
+    w84 = w84 / w54
+    w68 = w68 - w84
+    w73 = np.abs(w73)
+    w70 = ((w70 < w73) * 1.0)
+    w73 = w10 - w70
+    w84 = w47 * w73
+    w57 = k[43]
+    w32 = w29 * w32
+    w65 = w3 * w31
+    w32 = w32 - w65
+    w65 = w32 * w31
+    w33 = w29 * w33
+    w88 = w3 * w19
+    w33 = w33 - w88
+    w88 = w33 * w19
+    w65 = w65 + w88
+    w37 = w5 * w37
+    w88 = w37 * w31
+    w65 = w65 + w88
+    w39 = w5 * w39
+    w88 = w39 * w19
+    w65 = w65 - w88
+    w71 = w71 * w65
+    w65 = r[5]
+    w88 = w65 * w74
+    w71 = w71 + w88
+    w88 = w29 * w28
+    w88 = w88 * w34
+    w71 = w71 - w88
+    w71 = w57 * w71
+    w88 = k[0]
+    w20 = w20 / w88
+    w89 = w10 - w57
+    w20 = w20 * w89
+    w89 = c[2]
+    w89 = w76 - w89
+    w89 = w20 * w89
+    w71 = w71 + w89
+    w84 = w84 * w71
+    w68 = w68 + w84
+    w77 = w47 * w77
+    w77 = w77 * w75
+    w68 = w68 - w77
+    w47 = w47 / w54
+    w62 = w62 * w86
+    w49 = w49 + w49
+    w85 = w85 * w52
+    w49 = w49 + w85
+    w62 = w62 * w49
+    w62 = w62 * w55
     w83 = w83 * w52
-    w83 = w83 / w54
-    w49 = w49 + w83
-    w81 = w81 * w49
-    w49 = np.sin(w57)
-    w81 = w81 * w49
-    w83 = w73 * w73
-    w84 = w83 * w46
-    w84 = w84 * w55
-    w57 = w57 + w57
-    w57 = np.sin(w57)
-    w84 = w84 * w57
-    w81 = w81 - w84
-    w84 = w8 * w8
-    w85 = w44 * w84
-    w85 = w85 * w46
-    w85 = w85 * w51
-    w85 = w85 * w57
-    w81 = w81 + w85
-    w48 = w48 + w48
-    w48 = w48 * w51
-    w51 = -2.0
-    w51 = w51 * w46
-    w51 = w51 * w55
-    w51 = w51 * w59
-    w48 = w48 + w51
-    w81 = w81 / w48
-    w30 = w30 - w81
-    w75 = w40 * w75
-    w64 = w64 - w62
-    w64 = w64 - w71
-    w75 = w75 * w64
-    w30 = w30 - w75
-    w40 = w40 / w48
-    w56 = w56 * w83
-    w43 = w43 + w43
-    w82 = w82 * w46
-    w43 = w43 + w82
-    w56 = w56 * w43
-    w56 = w56 * w49
-    w80 = w80 * w46
-    w80 = w80 * w55
-    w80 = w80 * w57
-    w56 = w56 - w80
-    w45 = w45 * w46
-    w84 = w84 * w45
-    w84 = w84 * w55
-    w84 = w84 * w58
-    w84 = w84 * w57
-    w56 = w56 - w84
-    w40 = w40 * w56
-    w30 = w30 - w40
-    w40 = k[7]
-    w56 = np.abs(w78)
-    w56 = np.sqrt(w56)
-    w40 = w40 * w56
-    w56 = np.sign(w78)
-    w40 = w40 * w56
-    w30 = w30 - w40
-    w60 = w60 * w30
-    w5 = w5 + w60
-    w84 = w38 * w4
-    w58 = k[12]
-    w55 = -1.0
-    w45 = np.sign(w42)
-    w55 = w55 + w45
-    w58 = w58 * w55
-    w58 = w2 + w58
-    w55 = w84 * w58
-    w79 = w53 - w79
-    w79 = w79 - w40
-    w55 = w55 * w79
-    w5 = w5 + w55
-    w1 = w1 * w3
-    w1 = w1 * w41
-    w45 = p[8]
-    w1 = w1 / w45
-    w80 = p[7]
-    w43 = w45 * w45
-    w52 = w52 / w54
+    w83 = w83 * w61
+    w83 = w83 * w63
+    w62 = w62 - w83
+    w51 = w51 * w52
+    w87 = w87 * w51
+    w87 = w87 * w61
+    w87 = w87 * w64
+    w87 = w87 * w63
+    w62 = w62 - w87
+    w47 = w47 * w62
+    w68 = w68 - w47
+    w47 = k[7]
+    w62 = np.abs(w80)
+    w62 = np.sqrt(w62)
+    w47 = w47 * w62
+    w62 = np.sign(w80)
+    w47 = w47 * w62
+    w68 = w68 - w47
+    w66 = w66 * w68
+    w13 = w13 + w66
+    w87 = w45 * w12
+    w64 = k[12]
+    w61 = -1.0
+    w51 = np.sign(w48)
+    w61 = w61 + w51
+    w64 = w64 * w61
+    w64 = w10 + w64
+    w61 = w87 * w64
+    w82 = w59 - w82
+    w82 = w82 - w47
+    w61 = w61 * w82
+    w13 = w13 + w61
+    w4 = w4 * w11
+    w4 = w4 * w8
+    w4 = w4 / w7
+    w51 = p[7]
+    w83 = w7 * w7
+    w58 = w58 / w60
+    w56 = w56 + w58
+    w83 = w83 * w56
+    w51 = w51 + w83
+    w55 = w55 * w55
+    w53 = w53 * w55
+    w51 = w51 + w53
+    w4 = w4 * w51
+    w53 = r[6]
+    w33 = w33 * w31
+    w32 = w32 * w19
+    w33 = w33 - w32
+    w39 = w39 * w31
+    w33 = w33 - w39
+    w37 = w37 * w19
+    w33 = w33 - w37
+    w36 = w36 * w33
+    w30 = w30 * w28
+    w30 = w30 * w74
+    w36 = w36 + w30
+    w29 = w29 * w36
+    w53 = w53 + w29
+    w65 = w65 * w35
+    w53 = w53 + w65
+    w57 = w57 * w53
+    w53 = w14 + w57
+    w17 = w17 - w40
+    w18 = w18 * w17
+    w53 = w53 - w18
+    w53 = w53 - w23
+    w53 = w53 - w43
+    w23 = c[3]
+    w23 = w16 - w23
+    w23 = w23 + w40
+    w20 = w20 * w23
+    w53 = w53 + w20
+    w23 = w5 * w9
+    w23 = w23 * w50
+    w23 = w23 * w52
+    w23 = w23 / w51
+    w23 = w23 * w63
+    w53 = w53 + w23
+    w4 = w4 * w53
+    w13 = w13 + w4
+    w4 = ((w1 < w13) * 1.0)
+    w23 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w63 = -w1
+    w52 = ((w13 < w63) * 1.0)
+    w50 = np.where(w52 != 0, w63, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w52 = np.where(w52 != 0, w13, 0.0)
     w50 = w50 + w52
-    w43 = w43 * w50
-    w80 = w80 + w43
-    w49 = w49 * w49
-    w47 = w47 * w49
-    w80 = w80 + w47
-    w1 = w1 * w80
-    w47 = r[6]
-    w66 = w66 * w24
-    w63 = w63 * w12
-    w66 = w66 - w63
-    w68 = w68 * w24
-    w66 = w66 - w68
-    w67 = w67 * w12
-    w66 = w66 - w67
-    w29 = w29 * w66
-    w23 = w23 * w21
-    w23 = w23 * w25
-    w29 = w29 + w23
-    w22 = w22 * w29
-    w47 = w47 + w22
-    w69 = w69 * w28
-    w47 = w47 + w69
-    w61 = w61 * w47
-    w47 = w6 + w61
-    w10 = w10 - w33
-    w11 = w11 * w10
-    w47 = w47 - w11
-    w47 = w47 - w16
-    w47 = w47 - w36
-    w16 = c[3]
-    w16 = w9 - w16
-    w16 = w16 + w33
-    w70 = w70 * w16
-    w47 = w47 + w70
-    w8 = w8 * w73
-    w8 = w8 * w44
-    w8 = w8 * w46
-    w8 = w8 / w80
-    w8 = w8 * w57
-    w47 = w47 + w8
-    w1 = w1 * w47
-    w5 = w5 + w1
-    w1 = ((w0 < w5) * 1.0)
-    w8 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w57 = -w0
-    w46 = ((w5 < w57) * 1.0)
-    w44 = np.where(w46 != 0, w57, 0.0)
+    w4 = np.where(w4 != 0, w50, 0.0)
+    w23 = w23 + w4
+    w23 = w23 - w6
+    w6 = ((w0 < w23) * 1.0)
+    w4 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w50 = -w0
+    w52 = ((w23 < w50) * 1.0)
+    w18 = np.where(w52 != 0, w50, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w52 = np.where(w52 != 0, w23, 0.0)
+    w18 = w18 + w52
+    w6 = np.where(w6 != 0, w18, 0.0)
+    w4 = w4 + w6
+    u_out[0] = w4
+    w5 = w45 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w8
+    w3 = w3 - w9
+    w2 = w2 * w3
+    w87 = w87 * w42
+    w87 = w2 + w87
+    w87 = w87 + w66
+    w87 = w87 + w61
+    w46 = w46 * w8
+    w46 = w46 / w7
+    w46 = w46 * w51
+    w46 = w46 * w53
+    w87 = w87 + w46
+    w46 = ((w1 < w87) * 1.0)
+    w61 = np.where(w46 != 0, w1, 0.0)
     w46 = ((w46 == 0) * 1.0)
-    w46 = np.where(w46 != 0, w5, 0.0)
-    w44 = w44 + w46
-    w1 = np.where(w1 != 0, w44, 0.0)
-    w8 = w8 + w1
-    u_out[0] = w8
-    w84 = w84 * w35
-    w84 = w84 + w60
-    w84 = w84 + w55
-    w39 = w39 * w41
-    w39 = w39 / w45
-    w39 = w39 * w80
-    w39 = w39 * w47
-    w84 = w84 + w39
-    w39 = ((w0 < w84) * 1.0)
-    w55 = np.where(w39 != 0, w0, 0.0)
-    w39 = ((w39 == 0) * 1.0)
-    w60 = ((w84 < w57) * 1.0)
-    w57 = np.where(w60 != 0, w57, 0.0)
-    w60 = ((w60 == 0) * 1.0)
-    w60 = np.where(w60 != 0, w84, 0.0)
-    w57 = w57 + w60
-    w39 = np.where(w39 != 0, w57, 0.0)
-    w55 = w55 + w39
-    u_out[1] = w55
-    w15 = w15 + w17
-    w9 = w9 + w33
-    w33 = w26 * w9
-    w15 = w15 + w33
-    c_next_out[0] = w15
-    w62 = w62 + w71
-    w71 = w26 * w62
-    w71 = w71 + w77
-    w71 = w71 + w76
-    c_next_out[1] = w71
-    c_next_out[2] = w62
-    c_next_out[3] = w9
-    w71 = c[4]
-    c_next_out[4] = w71
-    w71 = c[5]
-    c_next_out[5] = w71
-    w71 = k[6]
-    w71 = w26 * w71
-    w76 = k[45]
-    w84 = np.abs(w84)
-    w84 = ((w0 < w84) * 1.0)
-    w84 = w2 - w84
-    w5 = np.abs(w5)
-    w0 = ((w0 < w5) * 1.0)
-    w0 = w2 - w0
-    w84 = w84 * w0
-    w84 = w2 - w84
-    w76 = w76 * w84
-    w76 = w2 - w76
-    w71 = w71 * w76
-    w71 = w71 * w37
-    w71 = w6 - w71
-    c_next_out[6] = w71
-    w19 = w19 + w34
-    w34 = w26 * w76
-    w6 = w6 - w36
-    w6 = w34 * w6
-    w19 = w19 - w6
-    c_next_out[7] = w19
-    w19 = k[9]
-    w19 = w38 / w19
-    w6 = k[46]
-    w36 = np.abs(w20)
-    w71 = w6 - w36
-    w71 = np.abs(w71)
-    w71 = w71 - w6
-    w71 = w71 + w36
-    w19 = w19 * w71
-    w71 = k[47]
-    w36 = w7 * w71
-    w19 = w19 - w36
-    w19 = w34 * w19
-    w7 = w7 + w19
-    c_next_out[8] = w7
-    w7 = k[8]
-    w26 = w26 * w7
-    w26 = w26 * w76
-    w26 = w26 * w56
-    w26 = w53 - w26
-    c_next_out[9] = w26
-    w13 = w13 - w14
-    w53 = w53 - w40
-    w53 = w34 * w53
-    w13 = w13 - w53
-    c_next_out[10] = w13
-    w13 = k[10]
-    w38 = w38 / w13
-    w13 = np.abs(w72)
-    w53 = w6 - w13
-    w53 = np.abs(w53)
-    w53 = w53 - w6
-    w53 = w53 + w13
-    w38 = w38 * w53
-    w71 = w74 * w71
-    w38 = w38 - w71
-    w34 = w34 * w38
-    w74 = w74 + w34
-    c_next_out[11] = w74
-    w74 = c[12]
-    c_next_out[12] = w74
-    w74 = c[13]
-    c_next_out[13] = w74
-    w74 = c[14]
-    c_next_out[14] = w74
-    w74 = c[15]
-    c_next_out[15] = w74
-    w74 = c[16]
-    c_next_out[16] = w74
-    w74 = c[17]
-    c_next_out[17] = w74
-    w74 = c[18]
-    c_next_out[18] = w74
-    w74 = c[19]
-    c_next_out[19] = w74
-    w74 = c[20]
-    c_next_out[20] = w74
-    c_next_out[21] = w2
-    diag_out[0] = w62
-    diag_out[1] = w9
-    diag_out[2] = w32
-    diag_out[3] = w31
-    w27 = np.arctan2(w27, w25)
-    diag_out[4] = w27
-    diag_out[5] = w10
-    diag_out[6] = w64
-    diag_out[7] = w18
-    diag_out[8] = w78
-    diag_out[9] = w20
-    diag_out[10] = w72
-    w35 = w4 * w35
-    w41 = w3 * w41
-    w41 = w41 / w45
-    w41 = w41 * w80
-    w41 = w41 * w47
-    w35 = w35 + w41
-    diag_out[11] = w35
-    w3 = w3 / w42
-    w3 = w3 * w30
-    w4 = w4 * w58
-    w4 = w4 * w79
-    w3 = w3 + w4
-    diag_out[12] = w3
-    diag_out[13] = w84
-    diag_out[14] = w65
-    w61 = w61 + w70
-    diag_out[15] = w61
+    w66 = ((w87 < w63) * 1.0)
+    w63 = np.where(w66 != 0, w63, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w66 = np.where(w66 != 0, w87, 0.0)
+    w63 = w63 + w66
+    w46 = np.where(w46 != 0, w63, 0.0)
+    w61 = w61 + w46
+    w61 = w61 - w2
+    w2 = ((w0 < w61) * 1.0)
+    w46 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w63 = ((w61 < w50) * 1.0)
+    w50 = np.where(w63 != 0, w50, 0.0)
+    w63 = ((w63 == 0) * 1.0)
+    w63 = np.where(w63 != 0, w61, 0.0)
+    w50 = w50 + w63
+    w2 = np.where(w2 != 0, w50, 0.0)
+    w46 = w46 + w2
+    u_out[1] = w46
+    w22 = w22 + w24
+    w16 = w16 + w40
+    w40 = w88 * w16
+    w22 = w22 + w40
+    c_next_out[0] = w22
+    w22 = w88 * w76
+    w22 = w22 + w79
+    w22 = w22 + w78
+    c_next_out[1] = w22
+    c_next_out[2] = w76
+    c_next_out[3] = w16
+    w22 = c[4]
+    c_next_out[4] = w22
+    w22 = c[5]
+    c_next_out[5] = w22
+    w22 = k[6]
+    w22 = w88 * w22
+    w78 = k[48]
+    w61 = np.abs(w61)
+    w61 = ((w0 < w61) * 1.0)
+    w61 = w10 - w61
+    w23 = np.abs(w23)
+    w0 = ((w0 < w23) * 1.0)
+    w0 = w10 - w0
+    w61 = w61 * w0
+    w87 = np.abs(w87)
+    w87 = ((w1 < w87) * 1.0)
+    w87 = w10 - w87
+    w61 = w61 * w87
+    w13 = np.abs(w13)
+    w1 = ((w1 < w13) * 1.0)
+    w1 = w10 - w1
+    w61 = w61 * w1
+    w61 = w10 - w61
+    w78 = w78 * w61
+    w78 = w10 - w78
+    w22 = w22 * w78
+    w22 = w22 * w44
+    w22 = w14 - w22
+    c_next_out[6] = w22
+    w26 = w26 + w41
+    w41 = w88 * w78
+    w14 = w14 - w43
+    w14 = w41 * w14
+    w26 = w26 - w14
+    c_next_out[7] = w26
+    w26 = k[9]
+    w26 = w45 / w26
+    w14 = k[49]
+    w43 = np.abs(w27)
+    w22 = w14 - w43
+    w22 = np.abs(w22)
+    w22 = w22 - w14
+    w22 = w22 + w43
+    w26 = w26 * w22
+    w22 = k[50]
+    w43 = w15 * w22
+    w26 = w26 - w43
+    w26 = w41 * w26
+    w15 = w15 + w26
+    c_next_out[8] = w15
+    w15 = k[8]
+    w88 = w88 * w15
+    w88 = w88 * w78
+    w88 = w88 * w62
+    w88 = w59 - w88
+    c_next_out[9] = w88
+    w67 = w67 - w21
+    w59 = w59 - w47
+    w59 = w41 * w59
+    w67 = w67 - w59
+    c_next_out[10] = w67
+    w67 = k[10]
+    w45 = w45 / w67
+    w67 = np.abs(w81)
+    w59 = w14 - w67
+    w59 = np.abs(w59)
+    w59 = w59 - w14
+    w59 = w59 + w67
+    w45 = w45 * w59
+    w22 = w69 * w22
+    w45 = w45 - w22
+    w41 = w41 * w45
+    w69 = w69 + w41
+    c_next_out[11] = w69
+    w69 = c[12]
+    c_next_out[12] = w69
+    w69 = c[13]
+    c_next_out[13] = w69
+    w69 = c[14]
+    c_next_out[14] = w69
+    w69 = c[15]
+    c_next_out[15] = w69
+    w69 = c[16]
+    c_next_out[16] = w69
+    w69 = c[17]
+    c_next_out[17] = w69
+    w69 = c[18]
+    c_next_out[18] = w69
+    w69 = c[19]
+    c_next_out[19] = w69
+    w69 = c[20]
+    c_next_out[20] = w69
+    c_next_out[21] = w10
+    diag_out[0] = w76
+    diag_out[1] = w16
+    diag_out[2] = w72
+    diag_out[3] = w38
+    w34 = np.arctan2(w34, w74)
+    diag_out[4] = w34
+    diag_out[5] = w17
+    diag_out[6] = w75
+    diag_out[7] = w25
+    diag_out[8] = w80
+    diag_out[9] = w27
+    diag_out[10] = w81
+    w42 = w12 * w42
+    w8 = w11 * w8
+    w8 = w8 / w7
+    w8 = w8 * w51
+    w8 = w8 * w53
+    w42 = w42 + w8
+    diag_out[11] = w42
+    w11 = w11 / w48
+    w11 = w11 * w68
+    w12 = w12 * w64
+    w12 = w12 * w82
+    w11 = w11 + w12
+    diag_out[12] = w11
+    diag_out[13] = w61
+    w73 = w73 * w71
+    diag_out[14] = w73
+    w57 = w57 + w20
+    diag_out[15] = w57
+    diag_out[16] = w70
     return u_out, c_next_out, diag_out
 
 
@@ -3721,8 +4001,8 @@ def control_2s_b(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -3732,7 +4012,7 @@ def control_2s_b(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -3742,584 +4022,635 @@ def control_2s_b(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = -0.5
-    w2 = 1.0
-    w3 = k[11]
-    w4 = w2 - w3
-    w5 = w1 * w4
-    w6 = c[6]
-    w7 = c[8]
-    w8 = x[3]
-    w9 = r[4]
-    w10 = w8 - w9
-    w11 = k[1]
-    w12 = x[2]
-    w13 = c[21]
-    w14 = w2 - w13
-    w15 = w12 * w14
-    w16 = w12 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w16 = w11 * w16
-    w18 = w10 + w16
-    w19 = c[7]
-    w19 = w13 * w19
-    w20 = w18 + w19
-    w21 = w9 - w8
-    w22 = k[33]
-    w23 = 0.0
-    w24 = np.cos(w12)
-    w25 = r[2]
-    w26 = np.cos(w25)
-    w27 = w24 * w26
-    w12 = np.sin(w12)
-    w25 = np.sin(w25)
-    w28 = w12 * w25
-    w27 = w27 + w28
-    w28 = ((w23 <= w27) * 1.0)
-    w29 = w24 * w25
-    w30 = w26 * w12
-    w29 = w29 - w30
-    w30 = np.abs(w27)
-    w30 = w2 + w30
-    w31 = 2.0
-    w30 = w30 / w31
-    w30 = np.sqrt(w30)
-    w31 = w30 + w30
-    w32 = w29 / w31
-    w32 = np.where(w28 != 0, w32, 0.0)
-    w33 = ((w28 == 0) * 1.0)
-    w23 = ((w29 < w23) * 1.0)
-    w34 = -w30
-    w34 = np.where(w23 != 0, w34, 0.0)
-    w23 = ((w23 == 0) * 1.0)
-    w23 = np.where(w23 != 0, w30, 0.0)
-    w34 = w34 + w23
-    w34 = np.where(w33 != 0, w34, 0.0)
-    w32 = w32 + w34
-    w34 = w22 * w32
-    w23 = w21 + w34
-    w23 = w23 - w16
-    w16 = k[32]
-    w35 = w16 + w16
-    w36 = r[3]
-    w37 = w35 * w36
-    w38 = r[1]
-    w39 = x[1]
-    w38 = w38 - w39
-    w39 = w38 * w24
-    w40 = r[0]
-    w41 = x[0]
-    w40 = w40 - w41
-    w41 = w40 * w12
-    w39 = w39 - w41
-    w41 = w37 * w39
-    w28 = np.where(w28 != 0, w30, 0.0)
-    w30 = np.abs(w29)
-    w30 = w30 / w31
-    w33 = np.where(w33 != 0, w30, 0.0)
-    w28 = w28 + w33
-    w41 = w41 * w28
-    w23 = w23 + w41
-    w23 = w14 * w23
-    w20 = w20 + w23
-    w20 = w20 - w34
-    w33 = -2.0
-    w16 = w33 * w16
-    w16 = w16 * w36
-    w30 = w16 * w39
-    w30 = w30 * w28
-    w20 = w20 + w30
-    w31 = np.sign(w20)
-    w31 = w7 * w31
-    w42 = w6 - w31
-    w43 = k[5]
-    w18 = w18 - w34
-    w18 = w18 + w30
-    w44 = np.abs(w18)
-    w44 = np.sqrt(w44)
-    w43 = w43 * w44
-    w44 = np.sign(w18)
-    w43 = w43 * w44
-    w42 = w42 - w43
-    w5 = w5 * w42
-    w45 = 0.5
-    w46 = w45 * w3
-    w47 = k[4]
-    w48 = p[3]
-    w49 = w47 / w48
-    w50 = p[6]
-    w51 = p[2]
-    w52 = p[4]
-    w53 = w52 * w52
-    w54 = w51 * w53
-    w55 = w50 + w54
-    w56 = p[1]
-    w57 = w56 + w56
-    w58 = w51 + w57
-    w59 = p[5]
-    w60 = w59 + w59
-    w61 = w48 * w48
-    w60 = w60 / w61
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w8 = w6 * w7
+    w8 = w3 + w8
+    w9 = p[3]
+    w8 = w8 / w9
+    w10 = x[7]
+    w8 = w8 - w10
+    w8 = w2 * w8
+    w11 = 1.0
+    w12 = k[11]
+    w13 = w11 - w12
+    w14 = w4 * w13
+    w15 = c[6]
+    w16 = c[8]
+    w17 = r[4]
+    w18 = w5 - w17
+    w19 = k[1]
+    w20 = x[2]
+    w21 = c[21]
+    w22 = w11 - w21
+    w23 = w20 * w22
+    w24 = w20 - w23
+    w25 = c[0]
+    w25 = w25 * w21
+    w24 = w24 - w25
+    w24 = w19 * w24
+    w26 = w18 + w24
+    w27 = c[7]
+    w27 = w21 * w27
+    w28 = w26 + w27
+    w29 = w17 - w5
+    w30 = k[33]
+    w31 = 0.0
+    w32 = np.cos(w20)
+    w33 = r[2]
+    w34 = np.cos(w33)
+    w35 = w32 * w34
+    w20 = np.sin(w20)
+    w33 = np.sin(w33)
+    w36 = w20 * w33
+    w35 = w35 + w36
+    w36 = ((w31 <= w35) * 1.0)
+    w37 = w32 * w33
+    w38 = w34 * w20
+    w37 = w37 - w38
+    w38 = np.abs(w35)
+    w38 = w11 + w38
+    w39 = 2.0
+    w38 = w38 / w39
+    w38 = np.sqrt(w38)
+    w39 = w38 + w38
+    w40 = w37 / w39
+    w40 = np.where(w36 != 0, w40, 0.0)
+    w41 = ((w36 == 0) * 1.0)
+    w31 = ((w37 < w31) * 1.0)
+    w42 = -w38
+    w42 = np.where(w31 != 0, w42, 0.0)
+    w31 = ((w31 == 0) * 1.0)
+    w31 = np.where(w31 != 0, w38, 0.0)
+    w42 = w42 + w31
+    w42 = np.where(w41 != 0, w42, 0.0)
+    w40 = w40 + w42
+    w42 = w30 * w40
+    w31 = w29 + w42
+    w31 = w31 - w24
+    w24 = k[32]
+    w43 = w24 + w24
+    w44 = r[3]
+    w45 = w43 * w44
+    w46 = r[1]
+    w47 = x[1]
+    w46 = w46 - w47
+    w47 = w46 * w32
+    w48 = r[0]
+    w49 = x[0]
+    w48 = w48 - w49
+    w49 = w48 * w20
+    w47 = w47 - w49
+    w49 = w45 * w47
+    w36 = np.where(w36 != 0, w38, 0.0)
+    w38 = np.abs(w37)
+    w38 = w38 / w39
+    w41 = np.where(w41 != 0, w38, 0.0)
+    w36 = w36 + w41
+    w49 = w49 * w36
+    w31 = w31 + w49
+    w31 = w22 * w31
+    w28 = w28 + w31
+    w28 = w28 - w42
+    w41 = -2.0
+    w24 = w41 * w24
+    w24 = w24 * w44
+    w38 = w24 * w47
+    w38 = w38 * w36
+    w28 = w28 + w38
+    w39 = np.sign(w28)
+    w39 = w16 * w39
+    w50 = w15 - w39
+    w51 = k[5]
+    w26 = w26 - w42
+    w26 = w26 + w38
+    w52 = np.abs(w26)
+    w52 = np.sqrt(w52)
+    w51 = w51 * w52
+    w52 = np.sign(w26)
+    w51 = w51 * w52
+    w50 = w50 - w51
+    w14 = w14 * w50
+    w14 = w8 + w14
+    w53 = 0.5
+    w54 = w53 * w12
+    w55 = k[4]
+    w56 = w55 / w9
+    w57 = p[6]
+    w58 = p[2]
+    w59 = p[4]
+    w60 = w59 * w59
+    w61 = w58 * w60
+    w62 = w57 + w61
+    w63 = p[1]
+    w64 = w63 + w63
+    w65 = w58 + w64
+    w66 = p[5]
+    w67 = w66 + w66
+    w68 = w9 * w9
+    w67 = w67 / w68
+    w65 = w65 + w67
+    w67 = w62 * w65
+    w69 = w58 * w58
+    w70 = w60 * w69
+    w71 = x[6]
+    w72 = np.cos(w71)
+    w73 = w72 * w72
+    w70 = w70 * w73
+    w67 = w67 - w70
+    w56 = w56 / w67
+    w70 = w59 * w58
+    w74 = w70 * w9
+    w74 = w74 * w72
+    w74 = w62 + w74
+    w56 = w56 * w74
+    w74 = 1.0 / w9
+    w74 = w74 / w67
+    w67 = w9 * w65
+    w75 = w70 * w72
+    w67 = w67 + w75
+    w74 = w74 * w67
+    w56 = w56 - w74
+    w74 = w54 / w56
+    w67 = c[9]
+    w75 = k[3]
+    w76 = w75 * w10
+    w76 = w67 - w76
+    w77 = c[11]
+    w78 = k[47]
+    w79 = k[31]
+    w80 = w48 * w32
+    w81 = w46 * w20
+    w80 = w80 + w81
+    w81 = w79 * w80
+    w82 = w44 * w35
+    w81 = w81 + w82
+    w82 = k[30]
+    w83 = w79 * w47
+    w84 = w44 * w37
+    w83 = w83 + w84
+    w84 = w82 * w83
+    w85 = np.tanh(w5)
+    w84 = w84 * w85
+    w81 = w81 - w84
+    w84 = w82 * w5
+    w86 = w84 * w80
+    w86 = w86 * w85
+    w81 = w81 + w86
+    w86 = w85 * w85
+    w86 = w11 - w86
+    w87 = w82 * w86
+    w88 = k[43]
+    w89 = r[6]
+    w90 = w53 * w17
+    w90 = w90 + w6
+    w30 = w30 * w90
+    w30 = w30 * w36
+    w89 = w89 + w30
+    w33 = w44 * w33
+    w30 = w3 * w20
+    w33 = w33 - w30
+    w30 = w33 * w32
+    w34 = w44 * w34
+    w6 = w3 * w32
+    w34 = w34 - w6
+    w6 = w34 * w20
+    w30 = w30 - w6
+    w48 = w5 * w48
+    w6 = w48 * w32
+    w30 = w30 - w6
+    w46 = w5 * w46
+    w6 = w46 * w20
+    w30 = w30 - w6
+    w45 = w45 * w30
+    w45 = w45 * w36
+    w89 = w89 + w45
+    w45 = r[5]
+    w43 = w43 * w45
+    w43 = w43 * w47
+    w43 = w43 * w36
+    w89 = w89 + w43
+    w24 = w24 * w90
+    w24 = w24 * w47
+    w24 = w24 * w40
+    w89 = w89 + w24
+    w89 = w88 * w89
+    w24 = k[0]
+    w40 = w21 / w24
+    w90 = w11 - w88
+    w40 = w40 * w90
+    w90 = c[3]
+    w90 = w17 - w90
+    w90 = w90 + w42
+    w90 = w90 + w49
+    w90 = w40 * w90
+    w43 = w89 + w90
+    w36 = w87 * w43
+    w6 = w36 * w47
+    w81 = w81 - w6
+    w6 = ((w78 < w81) * 1.0)
+    w91 = np.where(w6 != 0, w78, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w92 = -w78
+    w93 = ((w81 < w92) * 1.0)
+    w92 = np.where(w93 != 0, w92, 0.0)
+    w93 = ((w93 == 0) * 1.0)
+    w93 = np.where(w93 != 0, w81, 0.0)
+    w92 = w92 + w93
+    w6 = np.where(w6 != 0, w92, 0.0)
+    w91 = w91 + w6
+    w6 = w3 - w91
+    w92 = k[2]
+    w93 = x[4]
+    w94 = c[1]
+    w94 = w21 * w94
+    w95 = w93 - w94
+    w93 = w93 * w22
+    w95 = w95 - w93
+    w95 = w92 * w95
+    w95 = w6 + w95
+    w95 = w55 * w95
+    w95 = w10 + w95
+    w75 = w75 * w71
+    w95 = w95 + w75
+    w75 = c[10]
+    w21 = w21 * w75
+    w75 = w95 + w21
+    w22 = w22 * w95
+    w75 = w75 - w22
+    w96 = np.sign(w75)
+    w96 = w77 * w96
+    w76 = w76 - w96
+    w97 = p[0]
+    w98 = w97 * w59
+    w98 = w98 * w58
+    w99 = w58 + w58
+    w100 = 4.0
+    w63 = w100 * w63
+    w63 = w99 + w63
+    w100 = w100 * w66
+    w100 = w100 / w68
+    w63 = w63 + w100
+    w98 = w98 * w63
+    w63 = np.sin(w71)
+    w98 = w98 * w63
+    w100 = w10 * w10
+    w101 = w100 * w60
+    w101 = w101 * w69
+    w71 = w71 + w71
+    w71 = np.sin(w71)
+    w101 = w101 * w71
+    w98 = w98 - w101
+    w101 = w5 * w5
+    w102 = w58 * w101
+    w102 = w102 * w60
+    w102 = w102 * w65
+    w102 = w102 * w71
+    w98 = w98 + w102
+    w62 = w62 + w62
+    w62 = w62 * w65
+    w41 = w41 * w60
+    w41 = w41 * w69
+    w41 = w41 * w73
+    w62 = w62 + w41
+    w98 = w98 / w62
+    w76 = w76 - w98
+    w81 = np.abs(w81)
+    w78 = ((w78 < w81) * 1.0)
+    w81 = w11 - w78
+    w98 = w55 * w81
+    w34 = w34 * w32
+    w33 = w33 * w20
+    w34 = w34 + w33
+    w46 = w46 * w32
+    w34 = w34 + w46
+    w48 = w48 * w20
+    w34 = w34 - w48
+    w48 = w79 * w34
+    w20 = w45 * w35
+    w48 = w48 + w20
+    w79 = w79 * w30
+    w45 = w45 * w37
+    w79 = w79 + w45
+    w44 = w44 * w29
+    w29 = w44 * w35
+    w79 = w79 + w29
+    w79 = w82 * w79
+    w79 = w79 * w85
+    w48 = w48 - w79
+    w44 = w44 * w37
+    w48 = w48 - w44
+    w34 = w84 * w34
+    w34 = w34 * w85
+    w48 = w48 + w34
+    w34 = w82 * w43
+    w34 = w34 * w80
+    w34 = w34 * w85
+    w48 = w48 + w34
+    w87 = w87 * w83
+    w87 = w87 * w43
+    w48 = w48 - w87
+    w36 = w36 * w30
+    w48 = w48 - w36
+    w84 = w84 * w86
+    w84 = w84 * w43
+    w84 = w84 * w80
+    w48 = w48 + w84
+    w82 = w82 + w82
+    w84 = w43 * w43
+    w82 = w82 * w84
+    w82 = w82 * w86
+    w82 = w82 * w47
+    w82 = w82 * w85
+    w48 = w48 + w82
+    w88 = w88 * w48
+    w48 = c[2]
+    w48 = w91 - w48
+    w40 = w40 * w48
+    w88 = w88 + w40
+    w98 = w98 * w88
+    w76 = w76 + w98
+    w92 = w55 * w92
+    w92 = w92 * w6
+    w76 = w76 - w92
+    w55 = w55 / w62
+    w70 = w70 * w100
+    w57 = w57 + w57
+    w99 = w99 * w60
+    w57 = w57 + w99
+    w70 = w70 * w57
+    w70 = w70 * w63
+    w97 = w97 * w60
+    w97 = w97 * w69
+    w97 = w97 * w71
+    w70 = w70 - w97
+    w59 = w59 * w60
+    w101 = w101 * w59
+    w101 = w101 * w69
+    w101 = w101 * w72
+    w101 = w101 * w71
+    w70 = w70 - w101
+    w55 = w55 * w70
+    w76 = w76 - w55
+    w55 = k[7]
+    w70 = np.abs(w95)
+    w70 = np.sqrt(w70)
+    w55 = w55 * w70
+    w70 = np.sign(w95)
+    w55 = w55 * w70
+    w76 = w76 - w55
+    w74 = w74 * w76
+    w14 = w14 + w74
+    w101 = w53 * w13
+    w72 = k[12]
+    w69 = -1.0
+    w59 = np.sign(w56)
+    w69 = w69 + w59
+    w72 = w72 * w69
+    w72 = w11 + w72
+    w69 = w101 * w72
+    w96 = w67 - w96
+    w96 = w96 - w55
+    w69 = w69 * w96
+    w14 = w14 + w69
+    w4 = w4 * w12
+    w4 = w4 * w9
+    w4 = w4 / w7
+    w59 = p[7]
+    w97 = w7 * w7
+    w66 = w66 / w68
+    w64 = w64 + w66
+    w97 = w97 * w64
+    w59 = w59 + w97
+    w63 = w63 * w63
+    w61 = w61 * w63
+    w59 = w59 + w61
+    w4 = w4 * w59
+    w89 = w15 + w89
+    w18 = w18 - w42
+    w18 = w18 + w38
+    w19 = w19 * w18
+    w89 = w89 - w19
+    w89 = w89 - w39
+    w89 = w89 - w51
+    w89 = w89 + w90
+    w90 = w5 * w10
+    w90 = w90 * w58
+    w90 = w90 * w60
+    w90 = w90 / w59
+    w90 = w90 * w71
+    w89 = w89 + w90
+    w4 = w4 * w89
+    w14 = w14 + w4
+    w4 = ((w1 < w14) * 1.0)
+    w90 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w71 = -w1
+    w60 = ((w14 < w71) * 1.0)
+    w58 = np.where(w60 != 0, w71, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w60 = np.where(w60 != 0, w14, 0.0)
     w58 = w58 + w60
-    w60 = w55 * w58
-    w62 = w51 * w51
-    w63 = w53 * w62
-    w64 = x[6]
-    w65 = np.cos(w64)
-    w66 = w65 * w65
-    w63 = w63 * w66
-    w60 = w60 - w63
-    w49 = w49 / w60
-    w63 = w52 * w51
-    w67 = w63 * w48
-    w67 = w67 * w65
-    w67 = w55 + w67
-    w49 = w49 * w67
-    w67 = 1.0 / w48
-    w67 = w67 / w60
-    w60 = w48 * w58
-    w68 = w63 * w65
-    w60 = w60 + w68
-    w67 = w67 * w60
-    w49 = w49 - w67
-    w67 = w46 / w49
-    w60 = c[9]
-    w68 = k[43]
-    w69 = k[31]
-    w26 = w36 * w26
-    w70 = x[5]
-    w71 = w70 * w24
-    w26 = w26 - w71
-    w71 = w26 * w24
-    w25 = w36 * w25
-    w72 = w70 * w12
-    w25 = w25 - w72
-    w72 = w25 * w12
-    w71 = w71 + w72
-    w72 = w8 * w38
-    w73 = w72 * w24
-    w71 = w71 + w73
-    w73 = w8 * w40
-    w74 = w73 * w12
-    w71 = w71 - w74
-    w74 = w69 * w71
-    w75 = r[5]
-    w76 = w75 * w27
-    w74 = w74 + w76
-    w76 = k[30]
-    w25 = w25 * w24
-    w26 = w26 * w12
-    w25 = w25 - w26
-    w73 = w73 * w24
-    w25 = w25 - w73
-    w72 = w72 * w12
-    w25 = w25 - w72
-    w72 = w69 * w25
-    w73 = w75 * w29
-    w72 = w72 + w73
-    w21 = w36 * w21
-    w73 = w21 * w27
-    w72 = w72 + w73
-    w72 = w76 * w72
-    w73 = np.tanh(w8)
-    w72 = w72 * w73
-    w74 = w74 - w72
-    w21 = w21 * w29
-    w74 = w74 - w21
-    w21 = w76 * w8
-    w71 = w21 * w71
-    w71 = w71 * w73
-    w74 = w74 + w71
-    w71 = r[6]
-    w72 = w45 * w9
-    w26 = w1 * w8
-    w72 = w72 + w26
-    w22 = w22 * w72
-    w22 = w22 * w28
-    w71 = w71 + w22
-    w37 = w37 * w25
-    w37 = w37 * w28
-    w71 = w71 + w37
-    w35 = w35 * w75
-    w35 = w35 * w39
-    w35 = w35 * w28
-    w71 = w71 + w35
-    w16 = w16 * w72
-    w16 = w16 * w39
-    w16 = w16 * w32
-    w71 = w71 + w16
-    w71 = w68 * w71
-    w16 = k[0]
-    w32 = w13 / w16
-    w72 = w2 - w68
-    w32 = w32 * w72
-    w72 = c[3]
-    w72 = w9 - w72
-    w72 = w72 + w34
-    w72 = w72 + w41
-    w72 = w32 * w72
-    w35 = w71 + w72
-    w28 = w76 * w35
-    w40 = w40 * w24
-    w38 = w38 * w12
-    w40 = w40 + w38
-    w28 = w28 * w40
-    w28 = w28 * w73
-    w74 = w74 + w28
-    w28 = w73 * w73
-    w28 = w2 - w28
-    w38 = w76 * w28
-    w12 = w69 * w39
-    w24 = w36 * w29
-    w12 = w12 + w24
-    w24 = w38 * w12
-    w24 = w24 * w35
-    w74 = w74 - w24
-    w38 = w38 * w35
-    w25 = w38 * w25
-    w74 = w74 - w25
-    w25 = w21 * w28
-    w25 = w25 * w35
-    w25 = w25 * w40
-    w74 = w74 + w25
-    w25 = w76 + w76
-    w24 = w35 * w35
-    w25 = w25 * w24
-    w25 = w25 * w28
-    w25 = w25 * w39
-    w25 = w25 * w73
-    w74 = w74 + w25
-    w68 = w68 * w74
-    w69 = w69 * w40
-    w74 = c[2]
-    w74 = w69 - w74
-    w36 = w36 * w27
-    w74 = w74 + w36
-    w76 = w76 * w12
-    w76 = w76 * w73
-    w74 = w74 - w76
-    w21 = w21 * w40
-    w21 = w21 * w73
-    w74 = w74 + w21
-    w38 = w38 * w39
-    w74 = w74 - w38
-    w32 = w32 * w74
-    w68 = w68 + w32
-    w32 = w47 * w68
-    w32 = w60 + w32
-    w74 = k[3]
-    w73 = x[7]
-    w12 = w74 * w73
-    w32 = w32 - w12
-    w12 = c[11]
-    w25 = k[2]
-    w28 = x[4]
-    w24 = c[1]
-    w24 = w13 * w24
-    w75 = w28 - w24
-    w28 = w28 * w14
-    w75 = w75 - w28
-    w75 = w25 * w75
-    w75 = w70 + w75
-    w75 = w75 - w69
-    w75 = w75 - w36
-    w75 = w75 + w76
-    w75 = w75 + w38
-    w75 = w75 - w21
-    w75 = w47 * w75
-    w75 = w73 + w75
-    w74 = w74 * w64
-    w75 = w75 + w74
-    w74 = c[10]
-    w13 = w13 * w74
-    w74 = w75 + w13
-    w14 = w14 * w75
-    w74 = w74 - w14
-    w37 = np.sign(w74)
-    w37 = w12 * w37
-    w32 = w32 - w37
-    w22 = p[0]
-    w26 = w22 * w52
-    w26 = w26 * w51
-    w77 = w51 + w51
-    w78 = 4.0
-    w56 = w78 * w56
-    w56 = w77 + w56
-    w78 = w78 * w59
-    w78 = w78 / w61
-    w56 = w56 + w78
-    w26 = w26 * w56
-    w56 = np.sin(w64)
-    w26 = w26 * w56
-    w78 = w73 * w73
-    w79 = w78 * w53
-    w79 = w79 * w62
-    w64 = w64 + w64
-    w64 = np.sin(w64)
-    w79 = w79 * w64
-    w26 = w26 - w79
-    w79 = w8 * w8
-    w80 = w51 * w79
-    w80 = w80 * w53
-    w80 = w80 * w58
-    w80 = w80 * w64
-    w26 = w26 + w80
-    w55 = w55 + w55
-    w55 = w55 * w58
-    w33 = w33 * w53
-    w33 = w33 * w62
-    w33 = w33 * w66
-    w55 = w55 + w33
-    w26 = w26 / w55
-    w32 = w32 - w26
-    w25 = w47 * w25
-    w70 = w70 - w69
-    w70 = w70 - w36
-    w70 = w70 + w76
-    w70 = w70 + w38
-    w70 = w70 - w21
-    w25 = w25 * w70
-    w32 = w32 - w25
-    w47 = w47 / w55
-    w63 = w63 * w78
-    w50 = w50 + w50
-    w77 = w77 * w53
-    w50 = w50 + w77
-    w63 = w63 * w50
-    w63 = w63 * w56
-    w22 = w22 * w53
-    w22 = w22 * w62
-    w22 = w22 * w64
-    w63 = w63 - w22
-    w52 = w52 * w53
-    w79 = w79 * w52
-    w79 = w79 * w62
-    w79 = w79 * w65
-    w79 = w79 * w64
-    w63 = w63 - w79
-    w47 = w47 * w63
-    w32 = w32 - w47
-    w47 = k[7]
-    w63 = np.abs(w75)
-    w63 = np.sqrt(w63)
-    w47 = w47 * w63
-    w63 = np.sign(w75)
-    w47 = w47 * w63
-    w32 = w32 - w47
-    w67 = w67 * w32
-    w5 = w5 + w67
-    w79 = w45 * w4
-    w65 = k[12]
-    w62 = -1.0
-    w52 = np.sign(w49)
-    w62 = w62 + w52
-    w65 = w65 * w62
-    w65 = w2 + w65
-    w62 = w79 * w65
-    w37 = w60 - w37
-    w37 = w37 - w47
-    w62 = w62 * w37
-    w5 = w5 + w62
-    w1 = w1 * w3
-    w1 = w1 * w48
-    w52 = p[8]
-    w1 = w1 / w52
-    w22 = p[7]
-    w50 = w52 * w52
-    w59 = w59 / w61
-    w57 = w57 + w59
-    w50 = w50 * w57
-    w22 = w22 + w50
-    w56 = w56 * w56
-    w54 = w54 * w56
-    w22 = w22 + w54
-    w1 = w1 * w22
-    w71 = w6 + w71
-    w10 = w10 - w34
-    w10 = w10 + w30
-    w11 = w11 * w10
-    w71 = w71 - w11
-    w71 = w71 - w31
-    w71 = w71 - w43
-    w71 = w71 + w72
-    w8 = w8 * w73
-    w8 = w8 * w51
-    w8 = w8 * w53
-    w8 = w8 / w22
-    w8 = w8 * w64
-    w71 = w71 + w8
-    w1 = w1 * w71
-    w5 = w5 + w1
-    w1 = ((w0 < w5) * 1.0)
-    w8 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w64 = -w0
-    w53 = ((w5 < w64) * 1.0)
-    w51 = np.where(w53 != 0, w64, 0.0)
-    w53 = ((w53 == 0) * 1.0)
-    w53 = np.where(w53 != 0, w5, 0.0)
-    w51 = w51 + w53
-    w1 = np.where(w1 != 0, w51, 0.0)
-    w8 = w8 + w1
-    u_out[0] = w8
-    w79 = w79 * w42
-    w79 = w79 + w67
-    w79 = w79 + w62
-    w46 = w46 * w48
-    w46 = w46 / w52
-    w46 = w46 * w22
-    w46 = w46 * w71
-    w79 = w79 + w46
-    w46 = ((w0 < w79) * 1.0)
-    w62 = np.where(w46 != 0, w0, 0.0)
-    w46 = ((w46 == 0) * 1.0)
-    w67 = ((w79 < w64) * 1.0)
-    w64 = np.where(w67 != 0, w64, 0.0)
-    w67 = ((w67 == 0) * 1.0)
-    w67 = np.where(w67 != 0, w79, 0.0)
-    w64 = w64 + w67
-    w46 = np.where(w46 != 0, w64, 0.0)
-    w62 = w62 + w46
-    u_out[1] = w62
-    w15 = w15 + w17
-    w9 = w9 + w34
-    w9 = w9 + w41
-    w41 = w16 * w9
-    w15 = w15 + w41
-    c_next_out[0] = w15
-    w69 = w69 + w36
-    w69 = w69 - w76
-    w69 = w69 + w21
-    w69 = w69 - w38
-    w38 = w16 * w69
-    w38 = w38 + w24
-    w38 = w38 + w28
-    c_next_out[1] = w38
-    c_next_out[2] = w69
-    c_next_out[3] = w9
-    w38 = c[4]
-    c_next_out[4] = w38
-    w38 = c[5]
-    c_next_out[5] = w38
-    w38 = k[6]
-    w38 = w16 * w38
-    w28 = k[45]
-    w79 = np.abs(w79)
-    w79 = ((w0 < w79) * 1.0)
-    w79 = w2 - w79
-    w5 = np.abs(w5)
-    w0 = ((w0 < w5) * 1.0)
-    w0 = w2 - w0
-    w79 = w79 * w0
-    w79 = w2 - w79
-    w28 = w28 * w79
-    w28 = w2 - w28
-    w38 = w38 * w28
-    w38 = w38 * w44
-    w38 = w6 - w38
-    c_next_out[6] = w38
-    w19 = w19 + w23
-    w23 = w16 * w28
-    w6 = w6 - w43
-    w6 = w23 * w6
-    w19 = w19 - w6
-    c_next_out[7] = w19
-    w19 = k[9]
-    w19 = w45 / w19
-    w6 = k[46]
-    w43 = np.abs(w20)
-    w38 = w6 - w43
-    w38 = np.abs(w38)
-    w38 = w38 - w6
-    w38 = w38 + w43
-    w19 = w19 * w38
-    w38 = k[47]
-    w43 = w7 * w38
-    w19 = w19 - w43
-    w19 = w23 * w19
-    w7 = w7 + w19
-    c_next_out[8] = w7
-    w7 = k[8]
-    w16 = w16 * w7
-    w16 = w16 * w28
-    w16 = w16 * w63
-    w16 = w60 - w16
-    c_next_out[9] = w16
-    w13 = w13 - w14
-    w60 = w60 - w47
-    w60 = w23 * w60
-    w13 = w13 - w60
-    c_next_out[10] = w13
-    w13 = k[10]
-    w45 = w45 / w13
-    w13 = np.abs(w74)
-    w60 = w6 - w13
-    w60 = np.abs(w60)
-    w60 = w60 - w6
-    w60 = w60 + w13
-    w45 = w45 * w60
-    w38 = w12 * w38
-    w45 = w45 - w38
-    w23 = w23 * w45
-    w12 = w12 + w23
-    c_next_out[11] = w12
-    w12 = c[12]
-    c_next_out[12] = w12
-    w12 = c[13]
-    c_next_out[13] = w12
-    w12 = c[14]
-    c_next_out[14] = w12
-    w12 = c[15]
-    c_next_out[15] = w12
-    w12 = c[16]
-    c_next_out[16] = w12
-    w12 = c[17]
-    c_next_out[17] = w12
-    w12 = c[18]
-    c_next_out[18] = w12
-    w12 = c[19]
-    c_next_out[19] = w12
-    w12 = c[20]
-    c_next_out[20] = w12
-    c_next_out[21] = w2
-    diag_out[0] = w69
-    diag_out[1] = w9
-    diag_out[2] = w40
-    diag_out[3] = w39
-    w29 = np.arctan2(w29, w27)
-    diag_out[4] = w29
-    diag_out[5] = w10
-    diag_out[6] = w70
-    diag_out[7] = w18
-    diag_out[8] = w75
-    diag_out[9] = w20
-    diag_out[10] = w74
-    w42 = w4 * w42
-    w48 = w3 * w48
-    w48 = w48 / w52
-    w48 = w48 * w22
-    w48 = w48 * w71
-    w42 = w42 + w48
-    diag_out[11] = w42
-    w3 = w3 / w49
-    w3 = w3 * w32
-    w4 = w4 * w65
-    w4 = w4 * w37
-    w3 = w3 + w4
-    diag_out[12] = w3
-    diag_out[13] = w79
-    diag_out[14] = w68
-    diag_out[15] = w35
+    w4 = np.where(w4 != 0, w58, 0.0)
+    w90 = w90 + w4
+    w90 = w90 - w8
+    w8 = ((w0 < w90) * 1.0)
+    w4 = np.where(w8 != 0, w0, 0.0)
+    w8 = ((w8 == 0) * 1.0)
+    w58 = -w0
+    w60 = ((w90 < w58) * 1.0)
+    w39 = np.where(w60 != 0, w58, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w60 = np.where(w60 != 0, w90, 0.0)
+    w39 = w39 + w60
+    w8 = np.where(w8 != 0, w39, 0.0)
+    w4 = w4 + w8
+    u_out[0] = w4
+    w5 = w53 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w9
+    w3 = w3 - w10
+    w2 = w2 * w3
+    w101 = w101 * w50
+    w101 = w2 + w101
+    w101 = w101 + w74
+    w101 = w101 + w69
+    w54 = w54 * w9
+    w54 = w54 / w7
+    w54 = w54 * w59
+    w54 = w54 * w89
+    w101 = w101 + w54
+    w54 = ((w1 < w101) * 1.0)
+    w69 = np.where(w54 != 0, w1, 0.0)
+    w54 = ((w54 == 0) * 1.0)
+    w74 = ((w101 < w71) * 1.0)
+    w71 = np.where(w74 != 0, w71, 0.0)
+    w74 = ((w74 == 0) * 1.0)
+    w74 = np.where(w74 != 0, w101, 0.0)
+    w71 = w71 + w74
+    w54 = np.where(w54 != 0, w71, 0.0)
+    w69 = w69 + w54
+    w69 = w69 - w2
+    w2 = ((w0 < w69) * 1.0)
+    w54 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w71 = ((w69 < w58) * 1.0)
+    w58 = np.where(w71 != 0, w58, 0.0)
+    w71 = ((w71 == 0) * 1.0)
+    w71 = np.where(w71 != 0, w69, 0.0)
+    w58 = w58 + w71
+    w2 = np.where(w2 != 0, w58, 0.0)
+    w54 = w54 + w2
+    u_out[1] = w54
+    w23 = w23 + w25
+    w17 = w17 + w42
+    w17 = w17 + w49
+    w49 = w24 * w17
+    w23 = w23 + w49
+    c_next_out[0] = w23
+    w23 = w24 * w91
+    w23 = w23 + w94
+    w23 = w23 + w93
+    c_next_out[1] = w23
+    c_next_out[2] = w91
+    c_next_out[3] = w17
+    w23 = c[4]
+    c_next_out[4] = w23
+    w23 = c[5]
+    c_next_out[5] = w23
+    w23 = k[6]
+    w23 = w24 * w23
+    w93 = k[48]
+    w69 = np.abs(w69)
+    w69 = ((w0 < w69) * 1.0)
+    w69 = w11 - w69
+    w90 = np.abs(w90)
+    w0 = ((w0 < w90) * 1.0)
+    w0 = w11 - w0
+    w69 = w69 * w0
+    w101 = np.abs(w101)
+    w101 = ((w1 < w101) * 1.0)
+    w101 = w11 - w101
+    w69 = w69 * w101
+    w14 = np.abs(w14)
+    w1 = ((w1 < w14) * 1.0)
+    w1 = w11 - w1
+    w69 = w69 * w1
+    w69 = w11 - w69
+    w93 = w93 * w69
+    w93 = w11 - w93
+    w23 = w23 * w93
+    w23 = w23 * w52
+    w23 = w15 - w23
+    c_next_out[6] = w23
+    w27 = w27 + w31
+    w31 = w24 * w93
+    w15 = w15 - w51
+    w15 = w31 * w15
+    w27 = w27 - w15
+    c_next_out[7] = w27
+    w27 = k[9]
+    w27 = w53 / w27
+    w15 = k[49]
+    w51 = np.abs(w28)
+    w23 = w15 - w51
+    w23 = np.abs(w23)
+    w23 = w23 - w15
+    w23 = w23 + w51
+    w27 = w27 * w23
+    w23 = k[50]
+    w51 = w16 * w23
+    w27 = w27 - w51
+    w27 = w31 * w27
+    w16 = w16 + w27
+    c_next_out[8] = w16
+    w16 = k[8]
+    w24 = w24 * w16
+    w24 = w24 * w93
+    w24 = w24 * w70
+    w24 = w67 - w24
+    c_next_out[9] = w24
+    w21 = w21 - w22
+    w67 = w67 - w55
+    w67 = w31 * w67
+    w21 = w21 - w67
+    c_next_out[10] = w21
+    w21 = k[10]
+    w53 = w53 / w21
+    w21 = np.abs(w75)
+    w67 = w15 - w21
+    w67 = np.abs(w67)
+    w67 = w67 - w15
+    w67 = w67 + w21
+    w53 = w53 * w67
+    w23 = w77 * w23
+    w53 = w53 - w23
+    w31 = w31 * w53
+    w77 = w77 + w31
+    c_next_out[11] = w77
+    w77 = c[12]
+    c_next_out[12] = w77
+    w77 = c[13]
+    c_next_out[13] = w77
+    w77 = c[14]
+    c_next_out[14] = w77
+    w77 = c[15]
+    c_next_out[15] = w77
+    w77 = c[16]
+    c_next_out[16] = w77
+    w77 = c[17]
+    c_next_out[17] = w77
+    w77 = c[18]
+    c_next_out[18] = w77
+    w77 = c[19]
+    c_next_out[19] = w77
+    w77 = c[20]
+    c_next_out[20] = w77
+    c_next_out[21] = w11
+    diag_out[0] = w91
+    diag_out[1] = w17
+    diag_out[2] = w80
+    diag_out[3] = w47
+    w37 = np.arctan2(w37, w35)
+    diag_out[4] = w37
+    diag_out[5] = w18
+    diag_out[6] = w6
+    diag_out[7] = w26
+    diag_out[8] = w95
+    diag_out[9] = w28
+    diag_out[10] = w75
+    w50 = w13 * w50
+    w9 = w12 * w9
+    w9 = w9 / w7
+    w9 = w9 * w59
+    w9 = w9 * w89
+    w50 = w50 + w9
+    diag_out[11] = w50
+    w12 = w12 / w56
+    w12 = w12 * w76
+    w13 = w13 * w72
+    w13 = w13 * w96
+    w12 = w12 + w13
+    diag_out[12] = w12
+    diag_out[13] = w69
+    w81 = w81 * w88
+    diag_out[14] = w81
+    diag_out[15] = w43
+    diag_out[16] = w78
     return u_out, c_next_out, diag_out
 
 
@@ -4334,8 +4665,8 @@ def control_stw_direct(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -4345,7 +4676,7 @@ def control_stw_direct(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -4355,345 +4686,410 @@ def control_stw_direct(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = 0.5
-    w2 = k[4]
-    w3 = p[3]
-    w4 = w2 / w3
-    w5 = p[6]
-    w6 = p[2]
-    w7 = p[4]
-    w8 = w7 * w7
-    w9 = w6 * w8
-    w10 = w5 + w9
-    w11 = p[1]
-    w12 = w11 + w11
-    w13 = w6 + w12
-    w14 = p[5]
-    w15 = w14 + w14
-    w16 = w3 * w3
-    w15 = w15 / w16
-    w13 = w13 + w15
-    w15 = w10 * w13
-    w17 = w6 * w6
-    w18 = w8 * w17
-    w19 = x[6]
-    w20 = np.cos(w19)
-    w21 = w20 * w20
-    w18 = w18 * w21
-    w15 = w15 - w18
-    w4 = w4 / w15
-    w18 = w7 * w6
-    w22 = w18 * w3
-    w22 = w22 * w20
-    w22 = w10 + w22
-    w4 = w4 * w22
-    w22 = 1.0 / w3
-    w22 = w22 / w15
-    w15 = w3 * w13
-    w23 = w18 * w20
-    w15 = w15 + w23
-    w22 = w22 * w15
-    w4 = w4 - w22
-    w22 = w1 / w4
-    w15 = c[5]
-    w23 = k[43]
-    w24 = r[5]
-    w24 = w23 * w24
-    w25 = c[21]
-    w26 = k[0]
-    w27 = w25 / w26
-    w28 = 1.0
-    w29 = w28 - w23
-    w27 = w27 * w29
-    w29 = r[3]
-    w30 = c[2]
-    w30 = w29 - w30
-    w30 = w27 * w30
-    w24 = w24 + w30
-    w30 = w2 * w24
-    w30 = w15 + w30
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 0.5
+    w11 = k[4]
+    w12 = w11 / w8
+    w13 = p[6]
+    w14 = p[2]
+    w15 = p[4]
+    w16 = w15 * w15
+    w17 = w14 * w16
+    w18 = w13 + w17
+    w19 = p[1]
+    w20 = w19 + w19
+    w21 = w14 + w20
+    w22 = p[5]
+    w23 = w22 + w22
+    w24 = w8 * w8
+    w23 = w23 / w24
+    w21 = w21 + w23
+    w23 = w18 * w21
+    w25 = w14 * w14
+    w26 = w16 * w25
+    w27 = x[6]
+    w28 = np.cos(w27)
+    w29 = w28 * w28
+    w26 = w26 * w29
+    w23 = w23 - w26
+    w12 = w12 / w23
+    w26 = w15 * w14
+    w30 = w26 * w8
+    w30 = w30 * w28
+    w30 = w18 + w30
+    w12 = w12 * w30
+    w30 = 1.0 / w8
+    w30 = w30 / w23
+    w23 = w8 * w21
+    w31 = w26 * w28
+    w23 = w23 + w31
+    w30 = w30 * w23
+    w12 = w12 - w30
+    w30 = w10 / w12
+    w23 = c[5]
     w31 = k[3]
-    w32 = x[7]
-    w33 = w31 * w32
-    w30 = w30 - w33
+    w32 = w31 * w9
+    w32 = w23 - w32
     w33 = p[0]
-    w34 = w33 * w7
-    w34 = w34 * w6
-    w35 = w6 + w6
+    w34 = w33 * w15
+    w34 = w34 * w14
+    w35 = w14 + w14
     w36 = 4.0
-    w11 = w36 * w11
-    w11 = w35 + w11
-    w36 = w36 * w14
-    w36 = w36 / w16
-    w11 = w11 + w36
-    w34 = w34 * w11
-    w11 = np.sin(w19)
-    w34 = w34 * w11
-    w36 = w32 * w32
-    w37 = w36 * w8
-    w37 = w37 * w17
-    w38 = w19 + w19
+    w19 = w36 * w19
+    w19 = w35 + w19
+    w36 = w36 * w22
+    w36 = w36 / w24
+    w19 = w19 + w36
+    w34 = w34 * w19
+    w19 = np.sin(w27)
+    w34 = w34 * w19
+    w36 = w9 * w9
+    w37 = w36 * w16
+    w37 = w37 * w25
+    w38 = w27 + w27
     w38 = np.sin(w38)
     w37 = w37 * w38
     w34 = w34 - w37
-    w37 = x[3]
-    w39 = w37 * w37
-    w40 = w6 * w39
-    w40 = w40 * w8
-    w40 = w40 * w13
-    w40 = w40 * w38
-    w34 = w34 + w40
-    w10 = w10 + w10
-    w10 = w10 * w13
-    w13 = -2.0
-    w13 = w13 * w8
-    w13 = w13 * w17
-    w13 = w13 * w21
-    w10 = w10 + w13
-    w34 = w34 / w10
-    w30 = w30 - w34
-    w34 = k[2]
-    w13 = w2 * w34
-    w21 = x[5]
-    w21 = w21 - w29
-    w13 = w13 * w21
-    w30 = w30 - w13
-    w10 = w2 / w10
-    w18 = w18 * w36
-    w5 = w5 + w5
-    w35 = w35 * w8
-    w5 = w5 + w35
-    w18 = w18 * w5
-    w18 = w18 * w11
-    w33 = w33 * w8
-    w33 = w33 * w17
-    w33 = w33 * w38
-    w18 = w18 - w33
-    w7 = w7 * w8
-    w39 = w39 * w7
-    w39 = w39 * w17
-    w39 = w39 * w20
+    w37 = w5 * w5
+    w39 = w14 * w37
+    w39 = w39 * w16
+    w39 = w39 * w21
     w39 = w39 * w38
-    w18 = w18 - w39
-    w10 = w10 * w18
-    w30 = w30 - w10
-    w10 = k[7]
-    w18 = x[4]
-    w39 = c[1]
-    w39 = w25 * w39
-    w20 = w18 - w39
-    w17 = w28 - w25
-    w18 = w18 * w17
-    w20 = w20 - w18
-    w34 = w34 * w20
-    w34 = w21 + w34
-    w2 = w2 * w34
-    w2 = w32 + w2
-    w31 = w31 * w19
-    w2 = w2 + w31
-    w31 = np.abs(w2)
-    w31 = np.sqrt(w31)
-    w10 = w10 * w31
-    w31 = np.sign(w2)
-    w10 = w10 * w31
-    w30 = w30 - w10
-    w22 = w22 * w30
-    w10 = -0.5
-    w10 = w10 * w3
-    w19 = p[8]
-    w10 = w10 / w19
-    w34 = p[7]
-    w20 = w19 * w19
-    w14 = w14 / w16
-    w12 = w12 + w14
-    w20 = w20 * w12
-    w34 = w34 + w20
-    w11 = w11 * w11
-    w9 = w9 * w11
-    w34 = w34 + w9
-    w10 = w10 * w34
-    w9 = c[4]
-    w11 = r[6]
-    w11 = w11 * w23
-    w23 = w9 + w11
-    w20 = k[1]
-    w12 = r[4]
-    w14 = w37 - w12
-    w16 = w20 * w14
-    w23 = w23 - w16
-    w16 = k[5]
-    w7 = x[2]
-    w17 = w7 * w17
-    w33 = w7 - w17
-    w5 = c[0]
-    w5 = w5 * w25
-    w33 = w33 - w5
-    w20 = w20 * w33
-    w20 = w14 + w20
-    w33 = np.abs(w20)
-    w33 = np.sqrt(w33)
-    w16 = w16 * w33
-    w33 = np.sign(w20)
-    w16 = w16 * w33
-    w23 = w23 - w16
-    w16 = c[3]
-    w16 = w12 - w16
-    w27 = w27 * w16
-    w23 = w23 + w27
-    w37 = w37 * w32
-    w37 = w37 * w6
-    w37 = w37 * w8
-    w37 = w37 / w34
+    w34 = w34 + w39
+    w18 = w18 + w18
+    w18 = w18 * w21
+    w21 = -2.0
+    w21 = w21 * w16
+    w21 = w21 * w25
+    w21 = w21 * w29
+    w18 = w18 + w21
+    w34 = w34 / w18
+    w32 = w32 - w34
+    w34 = 1.0
+    w21 = k[47]
+    w29 = r[3]
+    w39 = np.abs(w29)
+    w39 = ((w21 < w39) * 1.0)
+    w40 = w34 - w39
+    w41 = w11 * w40
+    w42 = k[43]
+    w43 = r[5]
+    w43 = w42 * w43
+    w44 = c[21]
+    w45 = k[0]
+    w46 = w44 / w45
+    w47 = w34 - w42
+    w46 = w46 * w47
+    w47 = ((w21 < w29) * 1.0)
+    w48 = np.where(w47 != 0, w21, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w21 = -w21
+    w49 = ((w29 < w21) * 1.0)
+    w21 = np.where(w49 != 0, w21, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w29, 0.0)
+    w21 = w21 + w49
+    w47 = np.where(w47 != 0, w21, 0.0)
+    w48 = w48 + w47
+    w47 = c[2]
+    w47 = w48 - w47
+    w47 = w46 * w47
+    w43 = w43 + w47
+    w41 = w41 * w43
+    w32 = w32 + w41
+    w41 = k[2]
+    w47 = w11 * w41
+    w21 = w3 - w48
+    w47 = w47 * w21
+    w32 = w32 - w47
+    w18 = w11 / w18
+    w26 = w26 * w36
+    w13 = w13 + w13
+    w35 = w35 * w16
+    w13 = w13 + w35
+    w26 = w26 * w13
+    w26 = w26 * w19
+    w33 = w33 * w16
+    w33 = w33 * w25
+    w33 = w33 * w38
+    w26 = w26 - w33
+    w15 = w15 * w16
+    w37 = w37 * w15
+    w37 = w37 * w25
+    w37 = w37 * w28
     w37 = w37 * w38
-    w23 = w23 + w37
-    w10 = w10 * w23
-    w10 = w22 + w10
-    w37 = ((w0 < w10) * 1.0)
-    w38 = np.where(w37 != 0, w0, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w8 = -w0
-    w6 = ((w10 < w8) * 1.0)
-    w32 = np.where(w6 != 0, w8, 0.0)
-    w6 = ((w6 == 0) * 1.0)
-    w6 = np.where(w6 != 0, w10, 0.0)
-    w32 = w32 + w6
-    w37 = np.where(w37 != 0, w32, 0.0)
-    w38 = w38 + w37
-    u_out[0] = w38
-    w1 = w1 * w3
-    w1 = w1 / w19
-    w1 = w1 * w34
-    w1 = w1 * w23
-    w22 = w22 + w1
-    w1 = ((w0 < w22) * 1.0)
-    w38 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w37 = ((w22 < w8) * 1.0)
-    w8 = np.where(w37 != 0, w8, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w37 = np.where(w37 != 0, w22, 0.0)
-    w8 = w8 + w37
-    w1 = np.where(w1 != 0, w8, 0.0)
-    w38 = w38 + w1
-    u_out[1] = w38
-    w17 = w17 + w5
-    w5 = w26 * w12
-    w17 = w17 + w5
-    c_next_out[0] = w17
-    w17 = w26 * w29
-    w17 = w17 + w39
-    w17 = w17 + w18
-    c_next_out[1] = w17
-    c_next_out[2] = w29
-    c_next_out[3] = w12
-    w17 = k[6]
-    w17 = w26 * w17
-    w18 = k[45]
-    w22 = np.abs(w22)
-    w22 = ((w0 < w22) * 1.0)
-    w22 = w28 - w22
-    w10 = np.abs(w10)
-    w0 = ((w0 < w10) * 1.0)
-    w0 = w28 - w0
-    w22 = w22 * w0
-    w22 = w28 - w22
-    w18 = w18 * w22
-    w18 = w28 - w18
-    w17 = w17 * w18
-    w17 = w17 * w33
-    w9 = w9 - w17
-    c_next_out[4] = w9
-    w9 = k[8]
-    w26 = w26 * w9
-    w26 = w26 * w18
-    w26 = w26 * w31
-    w15 = w15 - w26
-    c_next_out[5] = w15
-    w15 = c[6]
-    c_next_out[6] = w15
-    w15 = c[7]
-    c_next_out[7] = w15
-    w15 = c[8]
-    c_next_out[8] = w15
-    w15 = c[9]
-    c_next_out[9] = w15
-    w15 = c[10]
-    c_next_out[10] = w15
-    w15 = c[11]
-    c_next_out[11] = w15
-    w15 = c[12]
-    c_next_out[12] = w15
-    w15 = c[13]
-    c_next_out[13] = w15
-    w15 = c[14]
-    c_next_out[14] = w15
-    w15 = c[15]
-    c_next_out[15] = w15
-    w15 = c[16]
-    c_next_out[16] = w15
-    w15 = c[17]
-    c_next_out[17] = w15
-    w15 = c[18]
-    c_next_out[18] = w15
-    w15 = c[19]
-    c_next_out[19] = w15
-    w15 = c[20]
-    c_next_out[20] = w15
-    c_next_out[21] = w28
-    diag_out[0] = w29
-    diag_out[1] = w12
-    w12 = r[0]
-    w29 = x[0]
-    w12 = w12 - w29
-    w29 = np.cos(w7)
-    w28 = w12 * w29
-    w15 = r[1]
-    w26 = x[1]
-    w15 = w15 - w26
-    w7 = np.sin(w7)
-    w26 = w15 * w7
-    w28 = w28 + w26
-    diag_out[2] = w28
-    w15 = w15 * w29
-    w12 = w12 * w7
-    w15 = w15 - w12
-    diag_out[3] = w15
-    w15 = r[2]
-    w12 = np.sin(w15)
-    w28 = w29 * w12
-    w15 = np.cos(w15)
-    w26 = w15 * w7
+    w26 = w26 - w37
+    w18 = w18 * w26
+    w32 = w32 - w18
+    w18 = k[7]
+    w26 = x[4]
+    w37 = c[1]
+    w37 = w44 * w37
+    w28 = w26 - w37
+    w25 = w34 - w44
+    w26 = w26 * w25
     w28 = w28 - w26
-    w29 = w29 * w15
-    w7 = w7 * w12
-    w29 = w29 + w7
-    w28 = np.arctan2(w28, w29)
-    diag_out[4] = w28
-    diag_out[5] = w14
+    w41 = w41 * w28
+    w41 = w21 + w41
+    w11 = w11 * w41
+    w11 = w9 + w11
+    w31 = w31 * w27
+    w11 = w11 + w31
+    w31 = np.abs(w11)
+    w31 = np.sqrt(w31)
+    w18 = w18 * w31
+    w31 = np.sign(w11)
+    w18 = w18 * w31
+    w32 = w32 - w18
+    w30 = w30 * w32
+    w18 = w6 + w30
+    w4 = w4 * w8
+    w4 = w4 / w7
+    w27 = p[7]
+    w41 = w7 * w7
+    w22 = w22 / w24
+    w20 = w20 + w22
+    w41 = w41 * w20
+    w27 = w27 + w41
+    w19 = w19 * w19
+    w17 = w17 * w19
+    w27 = w27 + w17
+    w4 = w4 * w27
+    w17 = c[4]
+    w19 = r[6]
+    w19 = w19 * w42
+    w42 = w17 + w19
+    w41 = k[1]
+    w20 = r[4]
+    w22 = w5 - w20
+    w24 = w41 * w22
+    w42 = w42 - w24
+    w24 = k[5]
+    w28 = x[2]
+    w25 = w28 * w25
+    w15 = w28 - w25
+    w33 = c[0]
+    w33 = w33 * w44
+    w15 = w15 - w33
+    w41 = w41 * w15
+    w41 = w22 + w41
+    w15 = np.abs(w41)
+    w15 = np.sqrt(w15)
+    w24 = w24 * w15
+    w15 = np.sign(w41)
+    w24 = w24 * w15
+    w42 = w42 - w24
+    w24 = c[3]
+    w24 = w20 - w24
+    w46 = w46 * w24
+    w42 = w42 + w46
+    w24 = w5 * w9
+    w24 = w24 * w14
+    w24 = w24 * w16
+    w24 = w24 / w27
+    w24 = w24 * w38
+    w42 = w42 + w24
+    w4 = w4 * w42
+    w18 = w18 + w4
+    w4 = ((w1 < w18) * 1.0)
+    w24 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w38 = -w1
+    w16 = ((w18 < w38) * 1.0)
+    w14 = np.where(w16 != 0, w38, 0.0)
+    w16 = ((w16 == 0) * 1.0)
+    w16 = np.where(w16 != 0, w18, 0.0)
+    w14 = w14 + w16
+    w4 = np.where(w4 != 0, w14, 0.0)
+    w24 = w24 + w4
+    w24 = w24 - w6
+    w6 = ((w0 < w24) * 1.0)
+    w4 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w14 = -w0
+    w16 = ((w24 < w14) * 1.0)
+    w44 = np.where(w16 != 0, w14, 0.0)
+    w16 = ((w16 == 0) * 1.0)
+    w16 = np.where(w16 != 0, w24, 0.0)
+    w44 = w44 + w16
+    w6 = np.where(w6 != 0, w44, 0.0)
+    w4 = w4 + w6
+    u_out[0] = w4
+    w5 = w10 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w8
+    w3 = w3 - w9
+    w2 = w2 * w3
+    w30 = w2 + w30
+    w10 = w10 * w8
+    w10 = w10 / w7
+    w10 = w10 * w27
+    w10 = w10 * w42
+    w30 = w30 + w10
+    w10 = ((w1 < w30) * 1.0)
+    w3 = np.where(w10 != 0, w1, 0.0)
+    w10 = ((w10 == 0) * 1.0)
+    w9 = ((w30 < w38) * 1.0)
+    w38 = np.where(w9 != 0, w38, 0.0)
+    w9 = ((w9 == 0) * 1.0)
+    w9 = np.where(w9 != 0, w30, 0.0)
+    w38 = w38 + w9
+    w10 = np.where(w10 != 0, w38, 0.0)
+    w3 = w3 + w10
+    w3 = w3 - w2
+    w2 = ((w0 < w3) * 1.0)
+    w10 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w38 = ((w3 < w14) * 1.0)
+    w14 = np.where(w38 != 0, w14, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w3, 0.0)
+    w14 = w14 + w38
+    w2 = np.where(w2 != 0, w14, 0.0)
+    w10 = w10 + w2
+    u_out[1] = w10
+    w25 = w25 + w33
+    w33 = w45 * w20
+    w25 = w25 + w33
+    c_next_out[0] = w25
+    w25 = w45 * w48
+    w25 = w25 + w37
+    w25 = w25 + w26
+    c_next_out[1] = w25
+    c_next_out[2] = w48
+    c_next_out[3] = w20
+    w25 = k[6]
+    w25 = w45 * w25
+    w26 = k[48]
+    w3 = np.abs(w3)
+    w3 = ((w0 < w3) * 1.0)
+    w3 = w34 - w3
+    w24 = np.abs(w24)
+    w0 = ((w0 < w24) * 1.0)
+    w0 = w34 - w0
+    w3 = w3 * w0
+    w30 = np.abs(w30)
+    w30 = ((w1 < w30) * 1.0)
+    w30 = w34 - w30
+    w3 = w3 * w30
+    w18 = np.abs(w18)
+    w1 = ((w1 < w18) * 1.0)
+    w1 = w34 - w1
+    w3 = w3 * w1
+    w3 = w34 - w3
+    w26 = w26 * w3
+    w26 = w34 - w26
+    w25 = w25 * w26
+    w25 = w25 * w15
+    w17 = w17 - w25
+    c_next_out[4] = w17
+    w17 = k[8]
+    w45 = w45 * w17
+    w45 = w45 * w26
+    w45 = w45 * w31
+    w23 = w23 - w45
+    c_next_out[5] = w23
+    w23 = c[6]
+    c_next_out[6] = w23
+    w23 = c[7]
+    c_next_out[7] = w23
+    w23 = c[8]
+    c_next_out[8] = w23
+    w23 = c[9]
+    c_next_out[9] = w23
+    w23 = c[10]
+    c_next_out[10] = w23
+    w23 = c[11]
+    c_next_out[11] = w23
+    w23 = c[12]
+    c_next_out[12] = w23
+    w23 = c[13]
+    c_next_out[13] = w23
+    w23 = c[14]
+    c_next_out[14] = w23
+    w23 = c[15]
+    c_next_out[15] = w23
+    w23 = c[16]
+    c_next_out[16] = w23
+    w23 = c[17]
+    c_next_out[17] = w23
+    w23 = c[18]
+    c_next_out[18] = w23
+    w23 = c[19]
+    c_next_out[19] = w23
+    w23 = c[20]
+    c_next_out[20] = w23
+    c_next_out[21] = w34
+    diag_out[0] = w48
+    diag_out[1] = w20
+    w20 = r[0]
+    w48 = x[0]
+    w20 = w20 - w48
+    w48 = np.cos(w28)
+    w34 = w20 * w48
+    w23 = r[1]
+    w45 = x[1]
+    w23 = w23 - w45
+    w28 = np.sin(w28)
+    w45 = w23 * w28
+    w34 = w34 + w45
+    diag_out[2] = w34
+    w23 = w23 * w48
+    w20 = w20 * w28
+    w23 = w23 - w20
+    diag_out[3] = w23
+    w23 = r[2]
+    w20 = np.sin(w23)
+    w34 = w48 * w20
+    w23 = np.cos(w23)
+    w45 = w23 * w28
+    w34 = w34 - w45
+    w48 = w48 * w23
+    w28 = w28 * w20
+    w48 = w48 + w28
+    w34 = np.arctan2(w34, w48)
+    diag_out[4] = w34
+    diag_out[5] = w22
     diag_out[6] = w21
-    diag_out[7] = w20
-    diag_out[8] = w2
-    w2 = 0.0
-    diag_out[9] = w2
-    diag_out[10] = w2
-    w3 = w3 / w19
-    w3 = w3 * w34
-    w3 = w3 * w23
-    diag_out[11] = w3
-    w30 = w30 / w4
-    diag_out[12] = w30
-    diag_out[13] = w22
-    diag_out[14] = w24
-    w11 = w11 + w27
-    diag_out[15] = w11
+    diag_out[7] = w41
+    diag_out[8] = w11
+    w11 = 0.0
+    diag_out[9] = w11
+    diag_out[10] = w11
+    w8 = w8 / w7
+    w8 = w8 * w27
+    w8 = w8 * w42
+    diag_out[11] = w8
+    w32 = w32 / w12
+    diag_out[12] = w32
+    diag_out[13] = w3
+    w40 = w40 * w43
+    diag_out[14] = w40
+    w19 = w19 + w46
+    diag_out[15] = w19
+    diag_out[16] = w39
     return u_out, c_next_out, diag_out
 
 
@@ -4708,8 +5104,8 @@ def control_rasmc_direct(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -4719,7 +5115,7 @@ def control_rasmc_direct(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -4729,354 +5125,417 @@ def control_rasmc_direct(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = -0.5
-    w2 = 1.0
-    w3 = k[11]
-    w4 = w2 - w3
-    w5 = w1 * w4
-    w6 = c[6]
-    w7 = c[8]
-    w8 = x[3]
-    w9 = r[4]
-    w10 = w8 - w9
-    w11 = k[1]
-    w12 = x[2]
-    w13 = c[21]
-    w14 = w2 - w13
-    w15 = w12 * w14
-    w16 = w12 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w16 = w11 * w16
-    w18 = w10 + w16
-    w19 = c[7]
-    w19 = w13 * w19
-    w20 = w18 + w19
-    w21 = w9 - w8
-    w21 = w21 - w16
-    w21 = w14 * w21
-    w20 = w20 + w21
-    w16 = np.sign(w20)
-    w16 = w7 * w16
-    w22 = w6 - w16
-    w23 = k[5]
-    w24 = np.abs(w18)
-    w24 = np.sqrt(w24)
-    w23 = w23 * w24
-    w24 = np.sign(w18)
-    w23 = w23 * w24
-    w22 = w22 - w23
-    w5 = w5 * w22
-    w25 = 0.5
-    w26 = w25 * w3
-    w27 = k[4]
-    w28 = p[3]
-    w29 = w27 / w28
-    w30 = p[6]
-    w31 = p[2]
-    w32 = p[4]
-    w33 = w32 * w32
-    w34 = w31 * w33
-    w35 = w30 + w34
-    w36 = p[1]
-    w37 = w36 + w36
-    w38 = w31 + w37
-    w39 = p[5]
-    w40 = w39 + w39
-    w41 = w28 * w28
-    w40 = w40 / w41
-    w38 = w38 + w40
-    w40 = w35 * w38
-    w42 = w31 * w31
-    w43 = w33 * w42
-    w44 = x[6]
-    w45 = np.cos(w44)
-    w46 = w45 * w45
-    w43 = w43 * w46
-    w40 = w40 - w43
-    w29 = w29 / w40
-    w43 = w32 * w31
-    w47 = w43 * w28
-    w47 = w47 * w45
-    w47 = w35 + w47
-    w29 = w29 * w47
-    w47 = 1.0 / w28
-    w47 = w47 / w40
-    w40 = w28 * w38
-    w48 = w43 * w45
-    w40 = w40 + w48
-    w47 = w47 * w40
-    w29 = w29 - w47
-    w47 = w26 / w29
-    w40 = c[9]
-    w48 = k[43]
-    w49 = r[5]
-    w49 = w48 * w49
-    w50 = k[0]
-    w51 = w13 / w50
-    w52 = w2 - w48
-    w51 = w51 * w52
-    w52 = r[3]
-    w53 = c[2]
-    w53 = w52 - w53
-    w53 = w51 * w53
-    w49 = w49 + w53
-    w53 = w27 * w49
-    w53 = w40 + w53
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 1.0
+    w11 = k[11]
+    w12 = w10 - w11
+    w13 = w4 * w12
+    w14 = c[6]
+    w15 = c[8]
+    w16 = r[4]
+    w17 = w5 - w16
+    w18 = k[1]
+    w19 = x[2]
+    w20 = c[21]
+    w21 = w10 - w20
+    w22 = w19 * w21
+    w23 = w19 - w22
+    w24 = c[0]
+    w24 = w24 * w20
+    w23 = w23 - w24
+    w23 = w18 * w23
+    w25 = w17 + w23
+    w26 = c[7]
+    w26 = w20 * w26
+    w27 = w25 + w26
+    w28 = w16 - w5
+    w28 = w28 - w23
+    w28 = w21 * w28
+    w27 = w27 + w28
+    w23 = np.sign(w27)
+    w23 = w15 * w23
+    w29 = w14 - w23
+    w30 = k[5]
+    w31 = np.abs(w25)
+    w31 = np.sqrt(w31)
+    w30 = w30 * w31
+    w31 = np.sign(w25)
+    w30 = w30 * w31
+    w29 = w29 - w30
+    w13 = w13 * w29
+    w13 = w6 + w13
+    w32 = 0.5
+    w33 = w32 * w11
+    w34 = k[4]
+    w35 = w34 / w8
+    w36 = p[6]
+    w37 = p[2]
+    w38 = p[4]
+    w39 = w38 * w38
+    w40 = w37 * w39
+    w41 = w36 + w40
+    w42 = p[1]
+    w43 = w42 + w42
+    w44 = w37 + w43
+    w45 = p[5]
+    w46 = w45 + w45
+    w47 = w8 * w8
+    w46 = w46 / w47
+    w44 = w44 + w46
+    w46 = w41 * w44
+    w48 = w37 * w37
+    w49 = w39 * w48
+    w50 = x[6]
+    w51 = np.cos(w50)
+    w52 = w51 * w51
+    w49 = w49 * w52
+    w46 = w46 - w49
+    w35 = w35 / w46
+    w49 = w38 * w37
+    w53 = w49 * w8
+    w53 = w53 * w51
+    w53 = w41 + w53
+    w35 = w35 * w53
+    w53 = 1.0 / w8
+    w53 = w53 / w46
+    w46 = w8 * w44
+    w54 = w49 * w51
+    w46 = w46 + w54
+    w53 = w53 * w46
+    w35 = w35 - w53
+    w53 = w33 / w35
+    w46 = c[9]
     w54 = k[3]
-    w55 = x[7]
-    w56 = w54 * w55
-    w53 = w53 - w56
+    w55 = w54 * w9
+    w55 = w46 - w55
     w56 = c[11]
-    w57 = x[5]
-    w57 = w57 - w52
-    w58 = k[2]
-    w59 = x[4]
-    w60 = c[1]
-    w60 = w13 * w60
-    w61 = w59 - w60
-    w59 = w59 * w14
-    w61 = w61 - w59
-    w61 = w58 * w61
-    w61 = w57 + w61
-    w61 = w27 * w61
-    w61 = w55 + w61
-    w54 = w54 * w44
-    w61 = w61 + w54
+    w57 = k[47]
+    w58 = r[3]
+    w59 = ((w57 < w58) * 1.0)
+    w60 = np.where(w59 != 0, w57, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w61 = -w57
+    w62 = ((w58 < w61) * 1.0)
+    w61 = np.where(w62 != 0, w61, 0.0)
+    w62 = ((w62 == 0) * 1.0)
+    w62 = np.where(w62 != 0, w58, 0.0)
+    w61 = w61 + w62
+    w59 = np.where(w59 != 0, w61, 0.0)
+    w60 = w60 + w59
+    w59 = w3 - w60
+    w61 = k[2]
+    w62 = x[4]
+    w63 = c[1]
+    w63 = w20 * w63
+    w64 = w62 - w63
+    w62 = w62 * w21
+    w64 = w64 - w62
+    w64 = w61 * w64
+    w64 = w59 + w64
+    w64 = w34 * w64
+    w64 = w9 + w64
+    w54 = w54 * w50
+    w64 = w64 + w54
     w54 = c[10]
-    w13 = w13 * w54
-    w54 = w61 + w13
-    w14 = w14 * w61
-    w54 = w54 - w14
-    w62 = np.sign(w54)
-    w62 = w56 * w62
-    w53 = w53 - w62
-    w63 = p[0]
-    w64 = w63 * w32
-    w64 = w64 * w31
-    w65 = w31 + w31
-    w66 = 4.0
-    w36 = w66 * w36
-    w36 = w65 + w36
-    w66 = w66 * w39
-    w66 = w66 / w41
-    w36 = w36 + w66
-    w64 = w64 * w36
-    w36 = np.sin(w44)
-    w64 = w64 * w36
-    w66 = w55 * w55
-    w67 = w66 * w33
-    w67 = w67 * w42
-    w44 = w44 + w44
-    w44 = np.sin(w44)
-    w67 = w67 * w44
-    w64 = w64 - w67
-    w67 = w8 * w8
-    w68 = w31 * w67
-    w68 = w68 * w33
-    w68 = w68 * w38
-    w68 = w68 * w44
-    w64 = w64 + w68
-    w35 = w35 + w35
-    w35 = w35 * w38
-    w38 = -2.0
-    w38 = w38 * w33
-    w38 = w38 * w42
-    w38 = w38 * w46
-    w35 = w35 + w38
-    w64 = w64 / w35
-    w53 = w53 - w64
-    w58 = w27 * w58
-    w58 = w58 * w57
-    w53 = w53 - w58
-    w27 = w27 / w35
-    w43 = w43 * w66
-    w30 = w30 + w30
-    w65 = w65 * w33
-    w30 = w30 + w65
-    w43 = w43 * w30
-    w43 = w43 * w36
-    w63 = w63 * w33
-    w63 = w63 * w42
-    w63 = w63 * w44
-    w43 = w43 - w63
-    w32 = w32 * w33
-    w67 = w67 * w32
-    w67 = w67 * w42
-    w67 = w67 * w45
-    w67 = w67 * w44
-    w43 = w43 - w67
-    w27 = w27 * w43
-    w53 = w53 - w27
-    w27 = k[7]
-    w43 = np.abs(w61)
-    w43 = np.sqrt(w43)
-    w27 = w27 * w43
-    w43 = np.sign(w61)
-    w27 = w27 * w43
-    w53 = w53 - w27
-    w47 = w47 * w53
-    w5 = w5 + w47
-    w67 = w25 * w4
-    w45 = k[12]
-    w42 = -1.0
-    w32 = np.sign(w29)
-    w42 = w42 + w32
-    w45 = w45 * w42
-    w45 = w2 + w45
-    w42 = w67 * w45
-    w62 = w40 - w62
-    w62 = w62 - w27
-    w42 = w42 * w62
-    w5 = w5 + w42
-    w1 = w1 * w3
-    w1 = w1 * w28
-    w32 = p[8]
-    w1 = w1 / w32
-    w63 = p[7]
-    w30 = w32 * w32
-    w39 = w39 / w41
+    w54 = w20 * w54
+    w65 = w64 + w54
+    w21 = w21 * w64
+    w65 = w65 - w21
+    w66 = np.sign(w65)
+    w66 = w56 * w66
+    w55 = w55 - w66
+    w67 = p[0]
+    w68 = w67 * w38
+    w68 = w68 * w37
+    w69 = w37 + w37
+    w70 = 4.0
+    w42 = w70 * w42
+    w42 = w69 + w42
+    w70 = w70 * w45
+    w70 = w70 / w47
+    w42 = w42 + w70
+    w68 = w68 * w42
+    w42 = np.sin(w50)
+    w68 = w68 * w42
+    w70 = w9 * w9
+    w71 = w70 * w39
+    w71 = w71 * w48
+    w50 = w50 + w50
+    w50 = np.sin(w50)
+    w71 = w71 * w50
+    w68 = w68 - w71
+    w71 = w5 * w5
+    w72 = w37 * w71
+    w72 = w72 * w39
+    w72 = w72 * w44
+    w72 = w72 * w50
+    w68 = w68 + w72
+    w41 = w41 + w41
+    w41 = w41 * w44
+    w44 = -2.0
+    w44 = w44 * w39
+    w44 = w44 * w48
+    w44 = w44 * w52
+    w41 = w41 + w44
+    w68 = w68 / w41
+    w55 = w55 - w68
+    w58 = np.abs(w58)
+    w57 = ((w57 < w58) * 1.0)
+    w58 = w10 - w57
+    w68 = w34 * w58
+    w44 = k[43]
+    w52 = r[5]
+    w52 = w44 * w52
+    w72 = k[0]
+    w20 = w20 / w72
+    w73 = w10 - w44
+    w20 = w20 * w73
+    w73 = c[2]
+    w73 = w60 - w73
+    w73 = w20 * w73
+    w52 = w52 + w73
+    w68 = w68 * w52
+    w55 = w55 + w68
+    w61 = w34 * w61
+    w61 = w61 * w59
+    w55 = w55 - w61
+    w34 = w34 / w41
+    w49 = w49 * w70
+    w36 = w36 + w36
+    w69 = w69 * w39
+    w36 = w36 + w69
+    w49 = w49 * w36
+    w49 = w49 * w42
+    w67 = w67 * w39
+    w67 = w67 * w48
+    w67 = w67 * w50
+    w49 = w49 - w67
+    w38 = w38 * w39
+    w71 = w71 * w38
+    w71 = w71 * w48
+    w71 = w71 * w51
+    w71 = w71 * w50
+    w49 = w49 - w71
+    w34 = w34 * w49
+    w55 = w55 - w34
+    w34 = k[7]
+    w49 = np.abs(w64)
+    w49 = np.sqrt(w49)
+    w34 = w34 * w49
+    w49 = np.sign(w64)
+    w34 = w34 * w49
+    w55 = w55 - w34
+    w53 = w53 * w55
+    w13 = w13 + w53
+    w71 = w32 * w12
+    w51 = k[12]
+    w48 = -1.0
+    w38 = np.sign(w35)
+    w48 = w48 + w38
+    w51 = w51 * w48
+    w51 = w10 + w51
+    w48 = w71 * w51
+    w66 = w46 - w66
+    w66 = w66 - w34
+    w48 = w48 * w66
+    w13 = w13 + w48
+    w4 = w4 * w11
+    w4 = w4 * w8
+    w4 = w4 / w7
+    w38 = p[7]
+    w67 = w7 * w7
+    w45 = w45 / w47
+    w43 = w43 + w45
+    w67 = w67 * w43
+    w38 = w38 + w67
+    w42 = w42 * w42
+    w40 = w40 * w42
+    w38 = w38 + w40
+    w4 = w4 * w38
+    w40 = r[6]
+    w40 = w40 * w44
+    w44 = w14 + w40
+    w18 = w18 * w17
+    w44 = w44 - w18
+    w44 = w44 - w23
+    w44 = w44 - w30
+    w23 = c[3]
+    w23 = w16 - w23
+    w20 = w20 * w23
+    w44 = w44 + w20
+    w23 = w5 * w9
+    w23 = w23 * w37
+    w23 = w23 * w39
+    w23 = w23 / w38
+    w23 = w23 * w50
+    w44 = w44 + w23
+    w4 = w4 * w44
+    w13 = w13 + w4
+    w4 = ((w1 < w13) * 1.0)
+    w23 = np.where(w4 != 0, w1, 0.0)
+    w4 = ((w4 == 0) * 1.0)
+    w50 = -w1
+    w39 = ((w13 < w50) * 1.0)
+    w37 = np.where(w39 != 0, w50, 0.0)
+    w39 = ((w39 == 0) * 1.0)
+    w39 = np.where(w39 != 0, w13, 0.0)
     w37 = w37 + w39
-    w30 = w30 * w37
-    w63 = w63 + w30
-    w36 = w36 * w36
-    w34 = w34 * w36
-    w63 = w63 + w34
-    w1 = w1 * w63
-    w34 = r[6]
-    w34 = w34 * w48
-    w48 = w6 + w34
-    w11 = w11 * w10
-    w48 = w48 - w11
-    w48 = w48 - w16
-    w48 = w48 - w23
-    w16 = c[3]
-    w16 = w9 - w16
-    w51 = w51 * w16
-    w48 = w48 + w51
-    w8 = w8 * w55
-    w8 = w8 * w31
-    w8 = w8 * w33
-    w8 = w8 / w63
-    w8 = w8 * w44
-    w48 = w48 + w8
-    w1 = w1 * w48
-    w5 = w5 + w1
-    w1 = ((w0 < w5) * 1.0)
-    w8 = np.where(w1 != 0, w0, 0.0)
-    w1 = ((w1 == 0) * 1.0)
-    w44 = -w0
-    w33 = ((w5 < w44) * 1.0)
-    w31 = np.where(w33 != 0, w44, 0.0)
+    w4 = np.where(w4 != 0, w37, 0.0)
+    w23 = w23 + w4
+    w23 = w23 - w6
+    w6 = ((w0 < w23) * 1.0)
+    w4 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w37 = -w0
+    w39 = ((w23 < w37) * 1.0)
+    w18 = np.where(w39 != 0, w37, 0.0)
+    w39 = ((w39 == 0) * 1.0)
+    w39 = np.where(w39 != 0, w23, 0.0)
+    w18 = w18 + w39
+    w6 = np.where(w6 != 0, w18, 0.0)
+    w4 = w4 + w6
+    u_out[0] = w4
+    w5 = w32 * w5
+    w5 = w5 * w7
+    w3 = w3 + w5
+    w3 = w3 / w8
+    w3 = w3 - w9
+    w2 = w2 * w3
+    w71 = w71 * w29
+    w71 = w2 + w71
+    w71 = w71 + w53
+    w71 = w71 + w48
+    w33 = w33 * w8
+    w33 = w33 / w7
+    w33 = w33 * w38
+    w33 = w33 * w44
+    w71 = w71 + w33
+    w33 = ((w1 < w71) * 1.0)
+    w48 = np.where(w33 != 0, w1, 0.0)
     w33 = ((w33 == 0) * 1.0)
-    w33 = np.where(w33 != 0, w5, 0.0)
-    w31 = w31 + w33
-    w1 = np.where(w1 != 0, w31, 0.0)
-    w8 = w8 + w1
-    u_out[0] = w8
-    w67 = w67 * w22
-    w67 = w67 + w47
-    w67 = w67 + w42
-    w26 = w26 * w28
-    w26 = w26 / w32
-    w26 = w26 * w63
-    w26 = w26 * w48
-    w67 = w67 + w26
-    w26 = ((w0 < w67) * 1.0)
-    w42 = np.where(w26 != 0, w0, 0.0)
-    w26 = ((w26 == 0) * 1.0)
-    w47 = ((w67 < w44) * 1.0)
-    w44 = np.where(w47 != 0, w44, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w47 = np.where(w47 != 0, w67, 0.0)
-    w44 = w44 + w47
-    w26 = np.where(w26 != 0, w44, 0.0)
-    w42 = w42 + w26
-    u_out[1] = w42
-    w15 = w15 + w17
-    w17 = w50 * w9
-    w15 = w15 + w17
-    c_next_out[0] = w15
-    w15 = w50 * w52
-    w15 = w15 + w60
-    w15 = w15 + w59
-    c_next_out[1] = w15
-    c_next_out[2] = w52
-    c_next_out[3] = w9
-    w15 = c[4]
-    c_next_out[4] = w15
-    w15 = c[5]
-    c_next_out[5] = w15
-    w15 = k[6]
-    w15 = w50 * w15
-    w59 = k[45]
-    w67 = np.abs(w67)
-    w67 = ((w0 < w67) * 1.0)
-    w67 = w2 - w67
-    w5 = np.abs(w5)
-    w0 = ((w0 < w5) * 1.0)
-    w0 = w2 - w0
-    w67 = w67 * w0
-    w67 = w2 - w67
-    w59 = w59 * w67
-    w59 = w2 - w59
-    w15 = w15 * w59
-    w15 = w15 * w24
-    w15 = w6 - w15
-    c_next_out[6] = w15
-    w19 = w19 + w21
-    w21 = w50 * w59
-    w6 = w6 - w23
-    w6 = w21 * w6
-    w19 = w19 - w6
-    c_next_out[7] = w19
-    w19 = k[9]
-    w19 = w25 / w19
-    w6 = k[46]
-    w23 = np.abs(w20)
-    w15 = w6 - w23
-    w15 = np.abs(w15)
-    w15 = w15 - w6
-    w15 = w15 + w23
-    w19 = w19 * w15
-    w15 = k[47]
-    w23 = w7 * w15
-    w19 = w19 - w23
-    w19 = w21 * w19
-    w7 = w7 + w19
-    c_next_out[8] = w7
-    w7 = k[8]
-    w50 = w50 * w7
-    w50 = w50 * w59
-    w50 = w50 * w43
-    w50 = w40 - w50
-    c_next_out[9] = w50
-    w13 = w13 - w14
-    w40 = w40 - w27
-    w40 = w21 * w40
-    w13 = w13 - w40
-    c_next_out[10] = w13
-    w13 = k[10]
-    w25 = w25 / w13
-    w13 = np.abs(w54)
-    w40 = w6 - w13
-    w40 = np.abs(w40)
-    w40 = w40 - w6
-    w40 = w40 + w13
-    w25 = w25 * w40
-    w15 = w56 * w15
-    w25 = w25 - w15
-    w21 = w21 * w25
-    w56 = w56 + w21
+    w53 = ((w71 < w50) * 1.0)
+    w50 = np.where(w53 != 0, w50, 0.0)
+    w53 = ((w53 == 0) * 1.0)
+    w53 = np.where(w53 != 0, w71, 0.0)
+    w50 = w50 + w53
+    w33 = np.where(w33 != 0, w50, 0.0)
+    w48 = w48 + w33
+    w48 = w48 - w2
+    w2 = ((w0 < w48) * 1.0)
+    w33 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w50 = ((w48 < w37) * 1.0)
+    w37 = np.where(w50 != 0, w37, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w48, 0.0)
+    w37 = w37 + w50
+    w2 = np.where(w2 != 0, w37, 0.0)
+    w33 = w33 + w2
+    u_out[1] = w33
+    w22 = w22 + w24
+    w24 = w72 * w16
+    w22 = w22 + w24
+    c_next_out[0] = w22
+    w22 = w72 * w60
+    w22 = w22 + w63
+    w22 = w22 + w62
+    c_next_out[1] = w22
+    c_next_out[2] = w60
+    c_next_out[3] = w16
+    w22 = c[4]
+    c_next_out[4] = w22
+    w22 = c[5]
+    c_next_out[5] = w22
+    w22 = k[6]
+    w22 = w72 * w22
+    w62 = k[48]
+    w48 = np.abs(w48)
+    w48 = ((w0 < w48) * 1.0)
+    w48 = w10 - w48
+    w23 = np.abs(w23)
+    w0 = ((w0 < w23) * 1.0)
+    w0 = w10 - w0
+    w48 = w48 * w0
+    w71 = np.abs(w71)
+    w71 = ((w1 < w71) * 1.0)
+    w71 = w10 - w71
+    w48 = w48 * w71
+    w13 = np.abs(w13)
+    w1 = ((w1 < w13) * 1.0)
+    w1 = w10 - w1
+    w48 = w48 * w1
+    w48 = w10 - w48
+    w62 = w62 * w48
+    w62 = w10 - w62
+    w22 = w22 * w62
+    w22 = w22 * w31
+    w22 = w14 - w22
+    c_next_out[6] = w22
+    w26 = w26 + w28
+    w28 = w72 * w62
+    w14 = w14 - w30
+    w14 = w28 * w14
+    w26 = w26 - w14
+    c_next_out[7] = w26
+    w26 = k[9]
+    w26 = w32 / w26
+    w14 = k[49]
+    w30 = np.abs(w27)
+    w22 = w14 - w30
+    w22 = np.abs(w22)
+    w22 = w22 - w14
+    w22 = w22 + w30
+    w26 = w26 * w22
+    w22 = k[50]
+    w30 = w15 * w22
+    w26 = w26 - w30
+    w26 = w28 * w26
+    w15 = w15 + w26
+    c_next_out[8] = w15
+    w15 = k[8]
+    w72 = w72 * w15
+    w72 = w72 * w62
+    w72 = w72 * w49
+    w72 = w46 - w72
+    c_next_out[9] = w72
+    w54 = w54 - w21
+    w46 = w46 - w34
+    w46 = w28 * w46
+    w54 = w54 - w46
+    c_next_out[10] = w54
+    w54 = k[10]
+    w32 = w32 / w54
+    w54 = np.abs(w65)
+    w46 = w14 - w54
+    w46 = np.abs(w46)
+    w46 = w46 - w14
+    w46 = w46 + w54
+    w32 = w32 * w46
+    w22 = w56 * w22
+    w32 = w32 - w22
+    w28 = w28 * w32
+    w56 = w56 + w28
     c_next_out[11] = w56
     w56 = c[12]
     c_next_out[12] = w56
@@ -5096,59 +5555,61 @@ def control_rasmc_direct(x, r, c, k, p):
     c_next_out[19] = w56
     w56 = c[20]
     c_next_out[20] = w56
-    c_next_out[21] = w2
-    diag_out[0] = w52
-    diag_out[1] = w9
-    w9 = r[0]
-    w52 = x[0]
-    w9 = w9 - w52
-    w52 = np.cos(w12)
-    w2 = w9 * w52
+    c_next_out[21] = w10
+    diag_out[0] = w60
+    diag_out[1] = w16
+    w16 = r[0]
+    w60 = x[0]
+    w16 = w16 - w60
+    w60 = np.cos(w19)
+    w10 = w16 * w60
     w56 = r[1]
-    w21 = x[1]
-    w56 = w56 - w21
-    w12 = np.sin(w12)
-    w21 = w56 * w12
-    w2 = w2 + w21
-    diag_out[2] = w2
-    w56 = w56 * w52
-    w9 = w9 * w12
-    w56 = w56 - w9
+    w28 = x[1]
+    w56 = w56 - w28
+    w19 = np.sin(w19)
+    w28 = w56 * w19
+    w10 = w10 + w28
+    diag_out[2] = w10
+    w56 = w56 * w60
+    w16 = w16 * w19
+    w56 = w56 - w16
     diag_out[3] = w56
     w56 = r[2]
-    w9 = np.sin(w56)
-    w2 = w52 * w9
+    w16 = np.sin(w56)
+    w10 = w60 * w16
     w56 = np.cos(w56)
-    w21 = w56 * w12
-    w2 = w2 - w21
-    w52 = w52 * w56
-    w12 = w12 * w9
-    w52 = w52 + w12
-    w2 = np.arctan2(w2, w52)
-    diag_out[4] = w2
-    diag_out[5] = w10
-    diag_out[6] = w57
-    diag_out[7] = w18
-    diag_out[8] = w61
-    diag_out[9] = w20
-    diag_out[10] = w54
-    w22 = w4 * w22
-    w28 = w3 * w28
-    w28 = w28 / w32
-    w28 = w28 * w63
-    w28 = w28 * w48
-    w22 = w22 + w28
-    diag_out[11] = w22
-    w3 = w3 / w29
-    w3 = w3 * w53
-    w4 = w4 * w45
-    w4 = w4 * w62
-    w3 = w3 + w4
-    diag_out[12] = w3
-    diag_out[13] = w67
-    diag_out[14] = w49
-    w34 = w34 + w51
-    diag_out[15] = w34
+    w28 = w56 * w19
+    w10 = w10 - w28
+    w60 = w60 * w56
+    w19 = w19 * w16
+    w60 = w60 + w19
+    w10 = np.arctan2(w10, w60)
+    diag_out[4] = w10
+    diag_out[5] = w17
+    diag_out[6] = w59
+    diag_out[7] = w25
+    diag_out[8] = w64
+    diag_out[9] = w27
+    diag_out[10] = w65
+    w29 = w12 * w29
+    w8 = w11 * w8
+    w8 = w8 / w7
+    w8 = w8 * w38
+    w8 = w8 * w44
+    w29 = w29 + w8
+    diag_out[11] = w29
+    w11 = w11 / w35
+    w11 = w11 * w55
+    w12 = w12 * w51
+    w12 = w12 * w66
+    w11 = w11 + w12
+    diag_out[12] = w11
+    diag_out[13] = w48
+    w58 = w58 * w52
+    diag_out[14] = w58
+    w40 = w40 + w20
+    diag_out[15] = w40
+    diag_out[16] = w57
     return u_out, c_next_out, diag_out
 
 
@@ -5163,8 +5624,8 @@ def control_l_d(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -5174,7 +5635,7 @@ def control_l_d(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -5184,284 +5645,346 @@ def control_l_d(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = 0.5
-    w2 = k[41]
-    w3 = w1 * w2
-    w4 = x[2]
-    w5 = 1.0
-    w6 = c[21]
-    w7 = w5 - w6
-    w8 = w4 * w7
-    w9 = w4 - w8
-    w10 = c[0]
-    w10 = w10 * w6
-    w9 = w9 - w10
-    w3 = w3 * w9
-    w11 = k[42]
-    w1 = w1 * w11
-    w12 = x[3]
-    w13 = r[4]
-    w14 = w12 - w13
-    w15 = r[3]
-    w16 = k[36]
-    w17 = np.cos(w4)
-    w18 = r[2]
-    w19 = np.sin(w18)
-    w20 = w17 * w19
-    w18 = np.cos(w18)
-    w4 = np.sin(w4)
-    w21 = w18 * w4
-    w20 = w20 - w21
-    w21 = w16 * w20
-    w22 = k[35]
-    w23 = r[1]
-    w24 = x[1]
-    w23 = w23 - w24
-    w24 = w23 * w17
-    w25 = r[0]
-    w26 = x[0]
-    w25 = w25 - w26
-    w26 = w25 * w4
-    w24 = w24 - w26
-    w26 = w22 * w24
-    w21 = w21 + w26
-    w26 = w15 * w21
-    w27 = w14 - w26
-    w1 = w1 * w27
-    w3 = w3 + w1
-    w1 = -0.5
-    w28 = k[38]
-    w29 = w1 * w28
-    w30 = x[5]
-    w31 = k[34]
-    w32 = w25 * w17
-    w33 = w23 * w4
-    w32 = w32 + w33
-    w33 = w31 * w32
-    w34 = w30 - w33
-    w35 = w17 * w18
-    w36 = w4 * w19
-    w35 = w35 + w36
-    w36 = w15 * w35
-    w34 = w34 - w36
-    w29 = w29 * w34
-    w3 = w3 + w29
-    w37 = k[37]
-    w38 = w1 * w37
-    w39 = x[4]
-    w40 = c[1]
-    w40 = w6 * w40
-    w41 = w39 - w40
-    w39 = w39 * w7
-    w41 = w41 - w39
-    w38 = w38 * w41
-    w3 = w3 + w38
-    w7 = k[39]
-    w42 = w1 * w7
-    w43 = x[6]
-    w42 = w42 * w43
-    w3 = w3 + w42
-    w44 = k[40]
-    w45 = w1 * w44
-    w46 = x[7]
-    w45 = w45 * w46
-    w3 = w3 + w45
-    w47 = ((w0 < w3) * 1.0)
-    w48 = np.where(w47 != 0, w0, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w49 = -w0
-    w50 = ((w3 < w49) * 1.0)
-    w51 = np.where(w50 != 0, w49, 0.0)
-    w50 = ((w50 == 0) * 1.0)
-    w50 = np.where(w50 != 0, w3, 0.0)
-    w51 = w51 + w50
-    w47 = np.where(w47 != 0, w51, 0.0)
-    w48 = w48 + w47
-    u_out[0] = w48
-    w48 = w1 * w2
-    w48 = w48 * w9
-    w1 = w1 * w11
-    w1 = w1 * w27
-    w48 = w48 + w1
-    w48 = w48 + w29
-    w48 = w48 + w38
-    w48 = w48 + w42
-    w48 = w48 + w45
-    w45 = ((w0 < w48) * 1.0)
-    w42 = np.where(w45 != 0, w0, 0.0)
-    w45 = ((w45 == 0) * 1.0)
-    w38 = ((w48 < w49) * 1.0)
-    w49 = np.where(w38 != 0, w49, 0.0)
-    w38 = ((w38 == 0) * 1.0)
-    w38 = np.where(w38 != 0, w48, 0.0)
-    w49 = w49 + w38
-    w45 = np.where(w45 != 0, w49, 0.0)
-    w42 = w42 + w45
-    u_out[1] = w42
-    w8 = w8 + w10
-    w10 = k[0]
-    w42 = w13 + w26
-    w45 = w10 * w42
-    w8 = w8 + w45
-    c_next_out[0] = w8
-    w8 = w33 + w36
-    w45 = w10 * w8
-    w45 = w45 + w40
-    w45 = w45 + w39
-    c_next_out[1] = w45
-    c_next_out[2] = w8
-    c_next_out[3] = w42
-    w45 = c[4]
-    c_next_out[4] = w45
-    w45 = c[5]
-    c_next_out[5] = w45
-    w45 = c[6]
-    c_next_out[6] = w45
-    w45 = c[7]
-    c_next_out[7] = w45
-    w45 = c[8]
-    c_next_out[8] = w45
-    w45 = c[9]
-    c_next_out[9] = w45
-    w45 = c[10]
-    c_next_out[10] = w45
-    w45 = c[11]
-    c_next_out[11] = w45
-    w45 = c[12]
-    c_next_out[12] = w45
-    w45 = c[13]
-    c_next_out[13] = w45
-    w45 = c[14]
-    c_next_out[14] = w45
-    w45 = c[15]
-    c_next_out[15] = w45
-    w45 = c[16]
-    c_next_out[16] = w45
-    w45 = c[17]
-    c_next_out[17] = w45
-    w45 = c[18]
-    c_next_out[18] = w45
-    w45 = c[19]
-    c_next_out[19] = w45
-    w45 = c[20]
-    c_next_out[20] = w45
-    c_next_out[21] = w5
-    diag_out[0] = w8
-    diag_out[1] = w42
-    diag_out[2] = w32
-    diag_out[3] = w24
-    w24 = np.arctan2(w20, w35)
-    diag_out[4] = w24
-    diag_out[5] = w27
-    diag_out[6] = w34
-    w24 = k[1]
-    w24 = w24 * w9
-    w14 = w14 + w24
-    w14 = w14 - w26
-    diag_out[7] = w14
-    w14 = k[4]
-    w24 = k[2]
-    w24 = w24 * w41
-    w24 = w30 + w24
-    w24 = w24 - w33
-    w24 = w24 - w36
-    w14 = w14 * w24
-    w14 = w46 + w14
-    w24 = k[3]
-    w24 = w24 * w43
-    w14 = w14 + w24
-    diag_out[8] = w14
-    w14 = 0.0
-    diag_out[9] = w14
-    diag_out[10] = w14
-    w2 = w2 * w9
-    w11 = w11 * w27
-    w2 = w2 + w11
-    w2 = -w2
-    diag_out[11] = w2
-    w28 = w28 * w34
-    w37 = w37 * w41
-    w28 = w28 + w37
-    w7 = w7 * w43
-    w28 = w28 + w7
-    w44 = w44 * w46
-    w28 = w28 + w44
-    w28 = -w28
-    diag_out[12] = w28
-    w3 = np.abs(w3)
-    w3 = ((w0 < w3) * 1.0)
-    w3 = w5 - w3
-    w48 = np.abs(w48)
-    w0 = ((w0 < w48) * 1.0)
-    w0 = w5 - w0
-    w3 = w3 * w0
-    w3 = w5 - w3
-    diag_out[13] = w3
-    w3 = k[43]
-    w18 = w15 * w18
-    w0 = w30 * w17
-    w18 = w18 - w0
-    w0 = w18 * w17
-    w19 = w15 * w19
-    w30 = w30 * w4
-    w19 = w19 - w30
-    w30 = w19 * w4
-    w0 = w0 + w30
-    w23 = w12 * w23
-    w30 = w23 * w17
-    w0 = w0 + w30
-    w25 = w12 * w25
-    w30 = w25 * w4
-    w0 = w0 - w30
-    w31 = w31 * w0
-    w0 = r[5]
-    w30 = w0 * w35
-    w31 = w31 + w30
-    w12 = w13 - w12
-    w30 = w15 * w12
-    w30 = w30 * w20
-    w31 = w31 - w30
-    w31 = w3 * w31
-    w6 = w6 / w10
-    w5 = w5 - w3
-    w6 = w6 * w5
-    w5 = c[2]
-    w33 = w33 - w5
-    w33 = w33 + w36
-    w33 = w6 * w33
-    w31 = w31 + w33
-    diag_out[14] = w31
-    w31 = r[6]
-    w19 = w19 * w17
-    w18 = w18 * w4
-    w19 = w19 - w18
-    w25 = w25 * w17
-    w19 = w19 - w25
-    w23 = w23 * w4
-    w19 = w19 - w23
-    w22 = w22 * w19
-    w16 = w16 * w12
-    w16 = w16 * w35
-    w22 = w22 + w16
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 0.5
+    w11 = k[41]
+    w12 = w10 * w11
+    w13 = x[2]
+    w14 = 1.0
+    w15 = c[21]
+    w16 = w14 - w15
+    w17 = w13 * w16
+    w18 = w13 - w17
+    w19 = c[0]
+    w19 = w19 * w15
+    w18 = w18 - w19
+    w12 = w12 * w18
+    w12 = w6 + w12
+    w20 = k[42]
+    w21 = w10 * w20
+    w22 = r[4]
+    w23 = w5 - w22
+    w24 = r[3]
+    w25 = k[36]
+    w26 = np.cos(w13)
+    w27 = r[2]
+    w28 = np.sin(w27)
+    w29 = w26 * w28
+    w27 = np.cos(w27)
+    w13 = np.sin(w13)
+    w30 = w27 * w13
+    w29 = w29 - w30
+    w30 = w25 * w29
+    w31 = k[35]
+    w32 = r[1]
+    w33 = x[1]
+    w32 = w32 - w33
+    w33 = w32 * w26
+    w34 = r[0]
+    w35 = x[0]
+    w34 = w34 - w35
+    w35 = w34 * w13
+    w33 = w33 - w35
+    w35 = w31 * w33
+    w30 = w30 + w35
+    w35 = w24 * w30
+    w36 = w23 - w35
+    w21 = w21 * w36
+    w12 = w12 + w21
+    w21 = k[38]
+    w37 = w4 * w21
+    w38 = k[47]
+    w39 = k[34]
+    w40 = w34 * w26
+    w41 = w32 * w13
+    w40 = w40 + w41
+    w41 = w39 * w40
+    w42 = w26 * w27
+    w43 = w13 * w28
+    w42 = w42 + w43
+    w43 = w24 * w42
+    w41 = w41 + w43
+    w43 = ((w38 < w41) * 1.0)
+    w44 = np.where(w43 != 0, w38, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w45 = -w38
+    w46 = ((w41 < w45) * 1.0)
+    w45 = np.where(w46 != 0, w45, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w46 = np.where(w46 != 0, w41, 0.0)
+    w45 = w45 + w46
+    w43 = np.where(w43 != 0, w45, 0.0)
+    w44 = w44 + w43
+    w43 = w3 - w44
+    w37 = w37 * w43
+    w12 = w12 + w37
+    w45 = k[37]
+    w46 = w4 * w45
+    w47 = x[4]
+    w48 = c[1]
+    w48 = w15 * w48
+    w49 = w47 - w48
+    w47 = w47 * w16
+    w49 = w49 - w47
+    w46 = w46 * w49
+    w12 = w12 + w46
+    w16 = k[39]
+    w50 = w4 * w16
+    w51 = x[6]
+    w50 = w50 * w51
+    w12 = w12 + w50
+    w52 = k[40]
+    w53 = w4 * w52
+    w53 = w53 * w9
+    w12 = w12 + w53
+    w54 = ((w1 < w12) * 1.0)
+    w55 = np.where(w54 != 0, w1, 0.0)
+    w54 = ((w54 == 0) * 1.0)
+    w56 = -w1
+    w57 = ((w12 < w56) * 1.0)
+    w58 = np.where(w57 != 0, w56, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w57 = np.where(w57 != 0, w12, 0.0)
+    w58 = w58 + w57
+    w54 = np.where(w54 != 0, w58, 0.0)
+    w55 = w55 + w54
+    w55 = w55 - w6
+    w6 = ((w0 < w55) * 1.0)
+    w54 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w58 = -w0
+    w57 = ((w55 < w58) * 1.0)
+    w59 = np.where(w57 != 0, w58, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w57 = np.where(w57 != 0, w55, 0.0)
+    w59 = w59 + w57
+    w6 = np.where(w6 != 0, w59, 0.0)
+    w54 = w54 + w6
+    u_out[0] = w54
+    w10 = w10 * w5
+    w10 = w10 * w7
+    w10 = w3 + w10
+    w10 = w10 / w8
+    w10 = w10 - w9
+    w2 = w2 * w10
+    w10 = w4 * w11
+    w10 = w10 * w18
+    w10 = w2 + w10
+    w4 = w4 * w20
+    w4 = w4 * w36
+    w10 = w10 + w4
+    w10 = w10 + w37
+    w10 = w10 + w46
+    w10 = w10 + w50
+    w10 = w10 + w53
+    w53 = ((w1 < w10) * 1.0)
+    w50 = np.where(w53 != 0, w1, 0.0)
+    w53 = ((w53 == 0) * 1.0)
+    w46 = ((w10 < w56) * 1.0)
+    w56 = np.where(w46 != 0, w56, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w46 = np.where(w46 != 0, w10, 0.0)
+    w56 = w56 + w46
+    w53 = np.where(w53 != 0, w56, 0.0)
+    w50 = w50 + w53
+    w50 = w50 - w2
+    w2 = ((w0 < w50) * 1.0)
+    w53 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w56 = ((w50 < w58) * 1.0)
+    w58 = np.where(w56 != 0, w58, 0.0)
+    w56 = ((w56 == 0) * 1.0)
+    w56 = np.where(w56 != 0, w50, 0.0)
+    w58 = w58 + w56
+    w2 = np.where(w2 != 0, w58, 0.0)
+    w53 = w53 + w2
+    u_out[1] = w53
+    w17 = w17 + w19
+    w19 = k[0]
+    w53 = w22 + w35
+    w2 = w19 * w53
+    w17 = w17 + w2
+    c_next_out[0] = w17
+    w17 = w19 * w44
+    w17 = w17 + w48
+    w17 = w17 + w47
+    c_next_out[1] = w17
+    c_next_out[2] = w44
+    c_next_out[3] = w53
+    w17 = c[4]
+    c_next_out[4] = w17
+    w17 = c[5]
+    c_next_out[5] = w17
+    w17 = c[6]
+    c_next_out[6] = w17
+    w17 = c[7]
+    c_next_out[7] = w17
+    w17 = c[8]
+    c_next_out[8] = w17
+    w17 = c[9]
+    c_next_out[9] = w17
+    w17 = c[10]
+    c_next_out[10] = w17
+    w17 = c[11]
+    c_next_out[11] = w17
+    w17 = c[12]
+    c_next_out[12] = w17
+    w17 = c[13]
+    c_next_out[13] = w17
+    w17 = c[14]
+    c_next_out[14] = w17
+    w17 = c[15]
+    c_next_out[15] = w17
+    w17 = c[16]
+    c_next_out[16] = w17
+    w17 = c[17]
+    c_next_out[17] = w17
+    w17 = c[18]
+    c_next_out[18] = w17
+    w17 = c[19]
+    c_next_out[19] = w17
+    w17 = c[20]
+    c_next_out[20] = w17
+    c_next_out[21] = w14
+    diag_out[0] = w44
+    diag_out[1] = w53
+    diag_out[2] = w40
+    diag_out[3] = w33
+    w33 = np.arctan2(w29, w42)
+    diag_out[4] = w33
+    diag_out[5] = w36
+    diag_out[6] = w43
+    w33 = k[1]
+    w33 = w33 * w18
+    w23 = w23 + w33
+    w23 = w23 - w35
+    diag_out[7] = w23
+    w23 = k[4]
+    w33 = k[2]
+    w33 = w33 * w49
+    w33 = w43 + w33
+    w23 = w23 * w33
+    w23 = w9 + w23
+    w33 = k[3]
+    w33 = w33 * w51
+    w23 = w23 + w33
+    diag_out[8] = w23
+    w23 = 0.0
+    diag_out[9] = w23
+    diag_out[10] = w23
+    w11 = w11 * w18
+    w20 = w20 * w36
+    w11 = w11 + w20
+    w11 = -w11
+    diag_out[11] = w11
+    w21 = w21 * w43
+    w45 = w45 * w49
+    w21 = w21 + w45
+    w16 = w16 * w51
+    w21 = w21 + w16
+    w52 = w52 * w9
+    w21 = w21 + w52
+    w21 = -w21
+    diag_out[12] = w21
+    w50 = np.abs(w50)
+    w50 = ((w0 < w50) * 1.0)
+    w50 = w14 - w50
+    w55 = np.abs(w55)
+    w0 = ((w0 < w55) * 1.0)
+    w0 = w14 - w0
+    w50 = w50 * w0
+    w10 = np.abs(w10)
+    w10 = ((w1 < w10) * 1.0)
+    w10 = w14 - w10
+    w50 = w50 * w10
+    w12 = np.abs(w12)
+    w1 = ((w1 < w12) * 1.0)
+    w1 = w14 - w1
+    w50 = w50 * w1
+    w50 = w14 - w50
+    diag_out[13] = w50
+    w41 = np.abs(w41)
+    w38 = ((w38 < w41) * 1.0)
+    w41 = w14 - w38
+    w50 = k[43]
+    w27 = w24 * w27
+    w1 = w3 * w26
+    w27 = w27 - w1
+    w1 = w27 * w26
+    w28 = w24 * w28
+    w3 = w3 * w13
+    w28 = w28 - w3
+    w3 = w28 * w13
+    w1 = w1 + w3
+    w32 = w5 * w32
+    w3 = w32 * w26
+    w1 = w1 + w3
+    w34 = w5 * w34
+    w3 = w34 * w13
+    w1 = w1 - w3
+    w39 = w39 * w1
+    w1 = r[5]
+    w3 = w1 * w42
+    w39 = w39 + w3
+    w5 = w22 - w5
+    w3 = w24 * w5
+    w3 = w3 * w29
+    w39 = w39 - w3
+    w39 = w50 * w39
+    w15 = w15 / w19
+    w14 = w14 - w50
+    w15 = w15 * w14
+    w14 = c[2]
+    w44 = w44 - w14
+    w44 = w15 * w44
+    w39 = w39 + w44
+    w41 = w41 * w39
+    diag_out[14] = w41
+    w41 = r[6]
+    w28 = w28 * w26
+    w27 = w27 * w13
+    w28 = w28 - w27
+    w34 = w34 * w26
+    w28 = w28 - w34
+    w32 = w32 * w13
+    w28 = w28 - w32
+    w31 = w31 * w28
+    w25 = w25 * w5
+    w25 = w25 * w42
+    w31 = w31 + w25
+    w24 = w24 * w31
+    w41 = w41 + w24
+    w1 = w1 * w30
+    w41 = w41 + w1
+    w50 = w50 * w41
+    w41 = c[3]
+    w22 = w22 - w41
+    w22 = w22 + w35
     w15 = w15 * w22
-    w31 = w31 + w15
-    w0 = w0 * w21
-    w31 = w31 + w0
-    w3 = w3 * w31
-    w31 = c[3]
-    w13 = w13 - w31
-    w13 = w13 + w26
-    w6 = w6 * w13
-    w3 = w3 + w6
-    diag_out[15] = w3
+    w50 = w50 + w15
+    diag_out[15] = w50
+    diag_out[16] = w38
     return u_out, c_next_out, diag_out
 
 
@@ -5476,8 +5999,8 @@ def control_l_b(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -5487,7 +6010,7 @@ def control_l_b(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -5497,384 +6020,436 @@ def control_l_b(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = 0.5
-    w2 = k[41]
-    w3 = w1 * w2
-    w4 = x[2]
-    w5 = 1.0
-    w6 = c[21]
-    w7 = w5 - w6
-    w8 = w4 * w7
-    w9 = w4 - w8
-    w10 = c[0]
-    w10 = w10 * w6
-    w9 = w9 - w10
-    w3 = w3 * w9
-    w11 = k[42]
-    w12 = w1 * w11
-    w13 = x[3]
-    w14 = r[4]
-    w15 = w13 - w14
-    w16 = k[33]
-    w17 = 0.0
-    w18 = np.cos(w4)
-    w19 = r[2]
-    w20 = np.cos(w19)
-    w21 = w18 * w20
-    w4 = np.sin(w4)
-    w19 = np.sin(w19)
-    w22 = w4 * w19
-    w21 = w21 + w22
-    w22 = ((w17 <= w21) * 1.0)
-    w23 = w18 * w19
-    w24 = w20 * w4
-    w23 = w23 - w24
-    w24 = np.abs(w21)
-    w24 = w5 + w24
-    w25 = 2.0
-    w24 = w24 / w25
-    w24 = np.sqrt(w24)
-    w25 = w24 + w24
-    w26 = w23 / w25
-    w26 = np.where(w22 != 0, w26, 0.0)
-    w27 = ((w22 == 0) * 1.0)
-    w28 = ((w23 < w17) * 1.0)
-    w29 = -w24
-    w29 = np.where(w28 != 0, w29, 0.0)
-    w28 = ((w28 == 0) * 1.0)
-    w28 = np.where(w28 != 0, w24, 0.0)
-    w29 = w29 + w28
-    w29 = np.where(w27 != 0, w29, 0.0)
-    w26 = w26 + w29
-    w29 = w16 * w26
-    w28 = w15 - w29
-    w30 = -2.0
-    w31 = k[32]
-    w30 = w30 * w31
-    w32 = r[3]
-    w30 = w30 * w32
-    w33 = r[1]
-    w34 = x[1]
-    w33 = w33 - w34
-    w34 = w33 * w18
-    w35 = r[0]
-    w36 = x[0]
-    w35 = w35 - w36
-    w36 = w35 * w4
-    w34 = w34 - w36
-    w36 = w30 * w34
-    w22 = np.where(w22 != 0, w24, 0.0)
-    w24 = np.abs(w23)
-    w24 = w24 / w25
-    w27 = np.where(w27 != 0, w24, 0.0)
-    w22 = w22 + w27
-    w36 = w36 * w22
-    w28 = w28 + w36
-    w12 = w12 * w28
-    w3 = w3 + w12
-    w12 = -0.5
-    w27 = k[38]
-    w24 = w12 * w27
-    w25 = x[5]
-    w37 = k[31]
-    w38 = w35 * w18
-    w39 = w33 * w4
-    w38 = w38 + w39
-    w39 = w37 * w38
-    w40 = w25 - w39
-    w41 = w32 * w21
-    w40 = w40 - w41
-    w42 = k[30]
-    w43 = w37 * w34
-    w44 = w32 * w23
-    w43 = w43 + w44
-    w44 = w42 * w43
-    w45 = np.tanh(w13)
-    w44 = w44 * w45
-    w40 = w40 + w44
-    w46 = w45 * w45
-    w46 = w5 - w46
-    w47 = w42 * w46
-    w48 = k[43]
-    w49 = r[6]
-    w1 = w1 * w14
-    w50 = w12 * w13
-    w1 = w1 + w50
-    w16 = w16 * w1
-    w16 = w16 * w22
-    w49 = w49 + w16
-    w31 = w31 + w31
-    w16 = w31 * w32
-    w19 = w32 * w19
-    w50 = w25 * w4
-    w19 = w19 - w50
-    w50 = w19 * w18
-    w20 = w32 * w20
-    w51 = w25 * w18
-    w20 = w20 - w51
-    w51 = w20 * w4
-    w50 = w50 - w51
-    w35 = w13 * w35
-    w51 = w35 * w18
-    w50 = w50 - w51
-    w33 = w13 * w33
-    w51 = w33 * w4
-    w50 = w50 - w51
-    w51 = w16 * w50
-    w51 = w51 * w22
-    w49 = w49 + w51
-    w51 = r[5]
-    w31 = w31 * w51
-    w31 = w31 * w34
-    w31 = w31 * w22
-    w49 = w49 + w31
-    w30 = w30 * w1
-    w30 = w30 * w34
-    w30 = w30 * w26
-    w49 = w49 + w30
-    w49 = w48 * w49
-    w30 = k[0]
-    w26 = w6 / w30
-    w1 = w5 - w48
-    w26 = w26 * w1
-    w1 = c[3]
-    w1 = w14 - w1
-    w1 = w1 + w29
-    w16 = w16 * w34
-    w16 = w16 * w22
-    w1 = w1 + w16
-    w1 = w26 * w1
-    w49 = w49 + w1
-    w1 = w47 * w49
-    w22 = w1 * w34
-    w40 = w40 + w22
-    w31 = w42 * w13
-    w52 = w31 * w38
-    w52 = w52 * w45
-    w40 = w40 - w52
-    w24 = w24 * w40
-    w3 = w3 + w24
-    w53 = k[37]
-    w54 = w12 * w53
-    w55 = x[4]
-    w56 = c[1]
-    w6 = w6 * w56
-    w56 = w55 - w6
-    w55 = w55 * w7
-    w56 = w56 - w55
-    w54 = w54 * w56
-    w3 = w3 + w54
-    w7 = k[39]
-    w57 = w12 * w7
-    w58 = x[6]
-    w57 = w57 * w58
-    w3 = w3 + w57
-    w59 = k[40]
-    w60 = w12 * w59
-    w61 = x[7]
-    w60 = w60 * w61
-    w3 = w3 + w60
-    w62 = ((w0 < w3) * 1.0)
-    w63 = np.where(w62 != 0, w0, 0.0)
-    w62 = ((w62 == 0) * 1.0)
-    w64 = -w0
-    w65 = ((w3 < w64) * 1.0)
-    w66 = np.where(w65 != 0, w64, 0.0)
-    w65 = ((w65 == 0) * 1.0)
-    w65 = np.where(w65 != 0, w3, 0.0)
-    w66 = w66 + w65
-    w62 = np.where(w62 != 0, w66, 0.0)
-    w63 = w63 + w62
-    u_out[0] = w63
-    w63 = w12 * w2
-    w63 = w63 * w9
-    w12 = w12 * w11
-    w12 = w12 * w28
-    w63 = w63 + w12
-    w63 = w63 + w24
-    w63 = w63 + w54
-    w63 = w63 + w57
-    w63 = w63 + w60
-    w60 = ((w0 < w63) * 1.0)
-    w57 = np.where(w60 != 0, w0, 0.0)
-    w60 = ((w60 == 0) * 1.0)
-    w54 = ((w63 < w64) * 1.0)
-    w64 = np.where(w54 != 0, w64, 0.0)
-    w54 = ((w54 == 0) * 1.0)
-    w54 = np.where(w54 != 0, w63, 0.0)
-    w64 = w64 + w54
-    w60 = np.where(w60 != 0, w64, 0.0)
-    w57 = w57 + w60
-    u_out[1] = w57
-    w8 = w8 + w10
-    w10 = w14 + w29
-    w10 = w10 + w16
-    w16 = w30 * w10
-    w8 = w8 + w16
-    c_next_out[0] = w8
-    w8 = w39 + w41
-    w8 = w8 - w44
-    w8 = w8 + w52
-    w8 = w8 - w22
-    w30 = w30 * w8
-    w30 = w30 + w6
-    w30 = w30 + w55
-    c_next_out[1] = w30
-    c_next_out[2] = w8
-    c_next_out[3] = w10
-    w30 = c[4]
-    c_next_out[4] = w30
-    w30 = c[5]
-    c_next_out[5] = w30
-    w30 = c[6]
-    c_next_out[6] = w30
-    w30 = c[7]
-    c_next_out[7] = w30
-    w30 = c[8]
-    c_next_out[8] = w30
-    w30 = c[9]
-    c_next_out[9] = w30
-    w30 = c[10]
-    c_next_out[10] = w30
-    w30 = c[11]
-    c_next_out[11] = w30
-    w30 = c[12]
-    c_next_out[12] = w30
-    w30 = c[13]
-    c_next_out[13] = w30
-    w30 = c[14]
-    c_next_out[14] = w30
-    w30 = c[15]
-    c_next_out[15] = w30
-    w30 = c[16]
-    c_next_out[16] = w30
-    w30 = c[17]
-    c_next_out[17] = w30
-    w30 = c[18]
-    c_next_out[18] = w30
-    w30 = c[19]
-    c_next_out[19] = w30
-    w30 = c[20]
-    c_next_out[20] = w30
-    c_next_out[21] = w5
-    diag_out[0] = w8
-    diag_out[1] = w10
-    diag_out[2] = w38
-    diag_out[3] = w34
-    w10 = np.arctan2(w23, w21)
-    diag_out[4] = w10
-    diag_out[5] = w28
-    diag_out[6] = w40
-    w10 = k[1]
-    w10 = w10 * w9
-    w15 = w15 + w10
-    w15 = w15 - w29
-    w15 = w15 + w36
-    diag_out[7] = w15
-    w15 = k[4]
-    w36 = k[2]
-    w36 = w36 * w56
-    w25 = w25 + w36
-    w25 = w25 - w39
-    w25 = w25 - w41
-    w25 = w25 + w44
-    w25 = w25 + w22
-    w25 = w25 - w52
-    w15 = w15 * w25
-    w15 = w61 + w15
-    w25 = k[3]
-    w25 = w25 * w58
-    w15 = w15 + w25
-    diag_out[8] = w15
-    diag_out[9] = w17
-    diag_out[10] = w17
-    w2 = w2 * w9
-    w11 = w11 * w28
-    w2 = w2 + w11
-    w2 = -w2
-    diag_out[11] = w2
-    w27 = w27 * w40
-    w53 = w53 * w56
-    w27 = w27 + w53
-    w7 = w7 * w58
-    w27 = w27 + w7
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w8 = w6 * w7
+    w8 = w3 + w8
+    w9 = p[3]
+    w8 = w8 / w9
+    w10 = x[7]
+    w8 = w8 - w10
+    w8 = w2 * w8
+    w11 = 0.5
+    w12 = k[41]
+    w13 = w11 * w12
+    w14 = x[2]
+    w15 = 1.0
+    w16 = c[21]
+    w17 = w15 - w16
+    w18 = w14 * w17
+    w19 = w14 - w18
+    w20 = c[0]
+    w20 = w20 * w16
+    w19 = w19 - w20
+    w13 = w13 * w19
+    w13 = w8 + w13
+    w21 = k[42]
+    w22 = w11 * w21
+    w23 = r[4]
+    w24 = w5 - w23
+    w25 = k[33]
+    w26 = 0.0
+    w27 = np.cos(w14)
+    w28 = r[2]
+    w29 = np.cos(w28)
+    w30 = w27 * w29
+    w14 = np.sin(w14)
+    w28 = np.sin(w28)
+    w31 = w14 * w28
+    w30 = w30 + w31
+    w31 = ((w26 <= w30) * 1.0)
+    w32 = w27 * w28
+    w33 = w29 * w14
+    w32 = w32 - w33
+    w33 = np.abs(w30)
+    w33 = w15 + w33
+    w34 = 2.0
+    w33 = w33 / w34
+    w33 = np.sqrt(w33)
+    w34 = w33 + w33
+    w35 = w32 / w34
+    w35 = np.where(w31 != 0, w35, 0.0)
+    w36 = ((w31 == 0) * 1.0)
+    w37 = ((w32 < w26) * 1.0)
+    w38 = -w33
+    w38 = np.where(w37 != 0, w38, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w37 = np.where(w37 != 0, w33, 0.0)
+    w38 = w38 + w37
+    w38 = np.where(w36 != 0, w38, 0.0)
+    w35 = w35 + w38
+    w38 = w25 * w35
+    w37 = w24 - w38
+    w39 = -2.0
+    w40 = k[32]
+    w39 = w39 * w40
+    w41 = r[3]
+    w39 = w39 * w41
+    w42 = r[1]
+    w43 = x[1]
+    w42 = w42 - w43
+    w43 = w42 * w27
+    w44 = r[0]
+    w45 = x[0]
+    w44 = w44 - w45
+    w45 = w44 * w14
+    w43 = w43 - w45
+    w45 = w39 * w43
+    w31 = np.where(w31 != 0, w33, 0.0)
+    w33 = np.abs(w32)
+    w33 = w33 / w34
+    w36 = np.where(w36 != 0, w33, 0.0)
+    w31 = w31 + w36
+    w45 = w45 * w31
+    w37 = w37 + w45
+    w22 = w22 * w37
+    w13 = w13 + w22
+    w22 = k[38]
+    w36 = w4 * w22
+    w33 = k[47]
+    w34 = k[31]
+    w46 = w44 * w27
+    w47 = w42 * w14
+    w46 = w46 + w47
+    w47 = w34 * w46
+    w48 = w41 * w30
+    w47 = w47 + w48
+    w48 = k[30]
+    w49 = w34 * w43
+    w50 = w41 * w32
+    w49 = w49 + w50
+    w50 = w48 * w49
+    w51 = np.tanh(w5)
+    w50 = w50 * w51
+    w47 = w47 - w50
+    w50 = w48 * w5
+    w52 = w50 * w46
+    w52 = w52 * w51
+    w47 = w47 + w52
+    w52 = w51 * w51
+    w52 = w15 - w52
+    w53 = w48 * w52
+    w54 = k[43]
+    w55 = r[6]
+    w56 = w11 * w23
+    w56 = w56 + w6
+    w25 = w25 * w56
+    w25 = w25 * w31
+    w55 = w55 + w25
+    w40 = w40 + w40
+    w25 = w40 * w41
+    w28 = w41 * w28
+    w6 = w3 * w14
+    w28 = w28 - w6
+    w6 = w28 * w27
+    w29 = w41 * w29
+    w57 = w3 * w27
+    w29 = w29 - w57
+    w57 = w29 * w14
+    w6 = w6 - w57
+    w44 = w5 * w44
+    w57 = w44 * w27
+    w6 = w6 - w57
+    w42 = w5 * w42
+    w57 = w42 * w14
+    w6 = w6 - w57
+    w57 = w25 * w6
+    w57 = w57 * w31
+    w55 = w55 + w57
+    w57 = r[5]
+    w40 = w40 * w57
+    w40 = w40 * w43
+    w40 = w40 * w31
+    w55 = w55 + w40
+    w39 = w39 * w56
+    w39 = w39 * w43
+    w39 = w39 * w35
+    w55 = w55 + w39
+    w55 = w54 * w55
+    w39 = k[0]
+    w35 = w16 / w39
+    w56 = w15 - w54
+    w35 = w35 * w56
+    w56 = c[3]
+    w56 = w23 - w56
+    w56 = w56 + w38
+    w25 = w25 * w43
+    w25 = w25 * w31
+    w56 = w56 + w25
+    w56 = w35 * w56
+    w55 = w55 + w56
+    w56 = w53 * w55
+    w31 = w56 * w43
+    w47 = w47 - w31
+    w31 = ((w33 < w47) * 1.0)
+    w40 = np.where(w31 != 0, w33, 0.0)
+    w31 = ((w31 == 0) * 1.0)
+    w58 = -w33
+    w59 = ((w47 < w58) * 1.0)
+    w58 = np.where(w59 != 0, w58, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w59 = np.where(w59 != 0, w47, 0.0)
+    w58 = w58 + w59
+    w31 = np.where(w31 != 0, w58, 0.0)
+    w40 = w40 + w31
+    w31 = w3 - w40
+    w36 = w36 * w31
+    w13 = w13 + w36
+    w58 = k[37]
+    w59 = w4 * w58
+    w60 = x[4]
+    w61 = c[1]
+    w16 = w16 * w61
+    w61 = w60 - w16
+    w60 = w60 * w17
+    w61 = w61 - w60
     w59 = w59 * w61
-    w27 = w27 + w59
-    w27 = -w27
-    diag_out[12] = w27
+    w13 = w13 + w59
+    w17 = k[39]
+    w62 = w4 * w17
+    w63 = x[6]
+    w62 = w62 * w63
+    w13 = w13 + w62
+    w64 = k[40]
+    w65 = w4 * w64
+    w65 = w65 * w10
+    w13 = w13 + w65
+    w66 = ((w1 < w13) * 1.0)
+    w67 = np.where(w66 != 0, w1, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w68 = -w1
+    w69 = ((w13 < w68) * 1.0)
+    w70 = np.where(w69 != 0, w68, 0.0)
+    w69 = ((w69 == 0) * 1.0)
+    w69 = np.where(w69 != 0, w13, 0.0)
+    w70 = w70 + w69
+    w66 = np.where(w66 != 0, w70, 0.0)
+    w67 = w67 + w66
+    w67 = w67 - w8
+    w8 = ((w0 < w67) * 1.0)
+    w66 = np.where(w8 != 0, w0, 0.0)
+    w8 = ((w8 == 0) * 1.0)
+    w70 = -w0
+    w69 = ((w67 < w70) * 1.0)
+    w71 = np.where(w69 != 0, w70, 0.0)
+    w69 = ((w69 == 0) * 1.0)
+    w69 = np.where(w69 != 0, w67, 0.0)
+    w71 = w71 + w69
+    w8 = np.where(w8 != 0, w71, 0.0)
+    w66 = w66 + w8
+    u_out[0] = w66
+    w11 = w11 * w5
+    w11 = w11 * w7
+    w3 = w3 + w11
+    w3 = w3 / w9
+    w3 = w3 - w10
+    w2 = w2 * w3
+    w3 = w4 * w12
+    w3 = w3 * w19
+    w3 = w2 + w3
+    w4 = w4 * w21
+    w4 = w4 * w37
+    w3 = w3 + w4
+    w3 = w3 + w36
+    w3 = w3 + w59
+    w3 = w3 + w62
+    w3 = w3 + w65
+    w65 = ((w1 < w3) * 1.0)
+    w62 = np.where(w65 != 0, w1, 0.0)
+    w65 = ((w65 == 0) * 1.0)
+    w59 = ((w3 < w68) * 1.0)
+    w68 = np.where(w59 != 0, w68, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w59 = np.where(w59 != 0, w3, 0.0)
+    w68 = w68 + w59
+    w65 = np.where(w65 != 0, w68, 0.0)
+    w62 = w62 + w65
+    w62 = w62 - w2
+    w2 = ((w0 < w62) * 1.0)
+    w65 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w68 = ((w62 < w70) * 1.0)
+    w70 = np.where(w68 != 0, w70, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w62, 0.0)
+    w70 = w70 + w68
+    w2 = np.where(w2 != 0, w70, 0.0)
+    w65 = w65 + w2
+    u_out[1] = w65
+    w18 = w18 + w20
+    w20 = w23 + w38
+    w20 = w20 + w25
+    w25 = w39 * w20
+    w18 = w18 + w25
+    c_next_out[0] = w18
+    w39 = w39 * w40
+    w39 = w39 + w16
+    w39 = w39 + w60
+    c_next_out[1] = w39
+    c_next_out[2] = w40
+    c_next_out[3] = w20
+    w39 = c[4]
+    c_next_out[4] = w39
+    w39 = c[5]
+    c_next_out[5] = w39
+    w39 = c[6]
+    c_next_out[6] = w39
+    w39 = c[7]
+    c_next_out[7] = w39
+    w39 = c[8]
+    c_next_out[8] = w39
+    w39 = c[9]
+    c_next_out[9] = w39
+    w39 = c[10]
+    c_next_out[10] = w39
+    w39 = c[11]
+    c_next_out[11] = w39
+    w39 = c[12]
+    c_next_out[12] = w39
+    w39 = c[13]
+    c_next_out[13] = w39
+    w39 = c[14]
+    c_next_out[14] = w39
+    w39 = c[15]
+    c_next_out[15] = w39
+    w39 = c[16]
+    c_next_out[16] = w39
+    w39 = c[17]
+    c_next_out[17] = w39
+    w39 = c[18]
+    c_next_out[18] = w39
+    w39 = c[19]
+    c_next_out[19] = w39
+    w39 = c[20]
+    c_next_out[20] = w39
+    c_next_out[21] = w15
+    diag_out[0] = w40
+    diag_out[1] = w20
+    diag_out[2] = w46
+    diag_out[3] = w43
+    w20 = np.arctan2(w32, w30)
+    diag_out[4] = w20
+    diag_out[5] = w37
+    diag_out[6] = w31
+    w20 = k[1]
+    w20 = w20 * w19
+    w24 = w24 + w20
+    w24 = w24 - w38
+    w24 = w24 + w45
+    diag_out[7] = w24
+    w24 = k[4]
+    w45 = k[2]
+    w45 = w45 * w61
+    w45 = w31 + w45
+    w24 = w24 * w45
+    w24 = w10 + w24
+    w45 = k[3]
+    w45 = w45 * w63
+    w24 = w24 + w45
+    diag_out[8] = w24
+    diag_out[9] = w26
+    diag_out[10] = w26
+    w12 = w12 * w19
+    w21 = w21 * w37
+    w12 = w12 + w21
+    w12 = -w12
+    diag_out[11] = w12
+    w22 = w22 * w31
+    w58 = w58 * w61
+    w22 = w22 + w58
+    w17 = w17 * w63
+    w22 = w22 + w17
+    w64 = w64 * w10
+    w22 = w22 + w64
+    w22 = -w22
+    diag_out[12] = w22
+    w62 = np.abs(w62)
+    w62 = ((w0 < w62) * 1.0)
+    w62 = w15 - w62
+    w67 = np.abs(w67)
+    w0 = ((w0 < w67) * 1.0)
+    w0 = w15 - w0
+    w62 = w62 * w0
     w3 = np.abs(w3)
-    w3 = ((w0 < w3) * 1.0)
-    w3 = w5 - w3
-    w63 = np.abs(w63)
-    w0 = ((w0 < w63) * 1.0)
-    w0 = w5 - w0
-    w3 = w3 * w0
-    w5 = w5 - w3
-    diag_out[13] = w5
-    w20 = w20 * w18
-    w19 = w19 * w4
-    w20 = w20 + w19
-    w33 = w33 * w18
-    w20 = w20 + w33
-    w35 = w35 * w4
-    w20 = w20 - w35
-    w35 = w37 * w20
-    w4 = w51 * w21
-    w35 = w35 + w4
-    w37 = w37 * w50
-    w51 = w51 * w23
-    w37 = w37 + w51
-    w14 = w14 - w13
-    w32 = w32 * w14
-    w21 = w32 * w21
-    w37 = w37 + w21
-    w37 = w42 * w37
-    w37 = w37 * w45
-    w35 = w35 - w37
-    w32 = w32 * w23
-    w35 = w35 - w32
-    w20 = w31 * w20
-    w20 = w20 * w45
-    w35 = w35 + w20
-    w20 = w42 * w49
-    w20 = w20 * w38
-    w20 = w20 * w45
-    w35 = w35 + w20
-    w47 = w47 * w43
-    w47 = w47 * w49
-    w35 = w35 - w47
-    w1 = w1 * w50
-    w35 = w35 - w1
-    w31 = w31 * w46
-    w31 = w31 * w49
-    w31 = w31 * w38
-    w35 = w35 + w31
-    w42 = w42 + w42
-    w31 = w49 * w49
-    w42 = w42 * w31
-    w42 = w42 * w46
-    w42 = w42 * w34
-    w42 = w42 * w45
-    w35 = w35 + w42
-    w48 = w48 * w35
-    w35 = c[2]
-    w39 = w39 - w35
-    w39 = w39 + w41
-    w39 = w39 - w44
-    w39 = w39 + w52
-    w39 = w39 - w22
-    w26 = w26 * w39
-    w48 = w48 + w26
-    diag_out[14] = w48
-    diag_out[15] = w49
+    w3 = ((w1 < w3) * 1.0)
+    w3 = w15 - w3
+    w62 = w62 * w3
+    w13 = np.abs(w13)
+    w1 = ((w1 < w13) * 1.0)
+    w1 = w15 - w1
+    w62 = w62 * w1
+    w62 = w15 - w62
+    diag_out[13] = w62
+    w47 = np.abs(w47)
+    w33 = ((w33 < w47) * 1.0)
+    w15 = w15 - w33
+    w29 = w29 * w27
+    w28 = w28 * w14
+    w29 = w29 + w28
+    w42 = w42 * w27
+    w29 = w29 + w42
+    w44 = w44 * w14
+    w29 = w29 - w44
+    w44 = w34 * w29
+    w14 = w57 * w30
+    w44 = w44 + w14
+    w34 = w34 * w6
+    w57 = w57 * w32
+    w34 = w34 + w57
+    w23 = w23 - w5
+    w41 = w41 * w23
+    w30 = w41 * w30
+    w34 = w34 + w30
+    w34 = w48 * w34
+    w34 = w34 * w51
+    w44 = w44 - w34
+    w41 = w41 * w32
+    w44 = w44 - w41
+    w29 = w50 * w29
+    w29 = w29 * w51
+    w44 = w44 + w29
+    w29 = w48 * w55
+    w29 = w29 * w46
+    w29 = w29 * w51
+    w44 = w44 + w29
+    w53 = w53 * w49
+    w53 = w53 * w55
+    w44 = w44 - w53
+    w56 = w56 * w6
+    w44 = w44 - w56
+    w50 = w50 * w52
+    w50 = w50 * w55
+    w50 = w50 * w46
+    w44 = w44 + w50
+    w48 = w48 + w48
+    w50 = w55 * w55
+    w48 = w48 * w50
+    w48 = w48 * w52
+    w48 = w48 * w43
+    w48 = w48 * w51
+    w44 = w44 + w48
+    w54 = w54 * w44
+    w44 = c[2]
+    w40 = w40 - w44
+    w35 = w35 * w40
+    w54 = w54 + w35
+    w15 = w15 * w54
+    diag_out[14] = w15
+    diag_out[15] = w55
+    diag_out[16] = w33
     return u_out, c_next_out, diag_out
 
 
@@ -5889,8 +6464,8 @@ def control_lqr_direct(x, r, c, k, p):
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
         controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
-    k : array_like, shape (48, ...)
-        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
+    k : array_like, shape (51, ...)
+        gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
         physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
 
@@ -5900,7 +6475,7 @@ def control_lqr_direct(x, r, c, k, p):
         wheel motor torques [N m]
     c_next : ndarray, shape (22, ...)
         controller state after this step
-    diag : ndarray, shape (16, ...)
+    diag : ndarray, shape (17, ...)
         diagnostics of this step
     """
     x = np.asarray(x, dtype=float)
@@ -5910,229 +6485,295 @@ def control_lqr_direct(x, r, c, k, p):
     c = np.asarray(c, dtype=float)
     _check(c, 22, 'c')
     k = np.asarray(k, dtype=float)
-    _check(k, 48, 'k')
+    _check(k, 51, 'k')
     p = np.asarray(p, dtype=float)
     _check(p, 9, 'p')
     _batch = np.broadcast_shapes(x.shape[1:], r.shape[1:], c.shape[1:], k.shape[1:], p.shape[1:])
     u_out = np.empty((2,) + _batch)
     c_next_out = np.empty((22,) + _batch)
-    diag_out = np.empty((16,) + _batch)
+    diag_out = np.empty((17,) + _batch)
     w0 = k[44]
-    w1 = 0.5
-    w2 = k[41]
-    w3 = w1 * w2
-    w4 = x[2]
-    w5 = 1.0
-    w6 = c[21]
-    w7 = w5 - w6
-    w8 = w4 * w7
-    w9 = w4 - w8
-    w10 = c[0]
-    w10 = w10 * w6
-    w9 = w9 - w10
-    w3 = w3 * w9
-    w11 = k[42]
-    w1 = w1 * w11
-    w12 = x[3]
-    w13 = r[4]
-    w12 = w12 - w13
-    w1 = w1 * w12
-    w3 = w3 + w1
-    w1 = -0.5
-    w14 = k[38]
-    w15 = w1 * w14
-    w16 = x[5]
-    w17 = r[3]
-    w16 = w16 - w17
-    w15 = w15 * w16
-    w3 = w3 + w15
-    w18 = k[37]
-    w19 = w1 * w18
-    w20 = x[4]
-    w21 = c[1]
-    w21 = w6 * w21
-    w22 = w20 - w21
-    w20 = w20 * w7
-    w22 = w22 - w20
-    w19 = w19 * w22
-    w3 = w3 + w19
-    w7 = k[39]
-    w23 = w1 * w7
-    w24 = x[6]
-    w23 = w23 * w24
-    w3 = w3 + w23
-    w25 = k[40]
-    w26 = w1 * w25
-    w27 = x[7]
-    w26 = w26 * w27
-    w3 = w3 + w26
-    w28 = ((w0 < w3) * 1.0)
-    w29 = np.where(w28 != 0, w0, 0.0)
-    w28 = ((w28 == 0) * 1.0)
-    w30 = -w0
-    w31 = ((w3 < w30) * 1.0)
-    w32 = np.where(w31 != 0, w30, 0.0)
-    w31 = ((w31 == 0) * 1.0)
-    w31 = np.where(w31 != 0, w3, 0.0)
+    w1 = k[45]
+    w2 = k[46]
+    w3 = x[5]
+    w4 = -0.5
+    w5 = x[3]
+    w6 = w4 * w5
+    w7 = p[8]
+    w6 = w6 * w7
+    w6 = w3 + w6
+    w8 = p[3]
+    w6 = w6 / w8
+    w9 = x[7]
+    w6 = w6 - w9
+    w6 = w2 * w6
+    w10 = 0.5
+    w11 = k[41]
+    w12 = w10 * w11
+    w13 = x[2]
+    w14 = 1.0
+    w15 = c[21]
+    w16 = w14 - w15
+    w17 = w13 * w16
+    w18 = w13 - w17
+    w19 = c[0]
+    w19 = w19 * w15
+    w18 = w18 - w19
+    w12 = w12 * w18
+    w12 = w6 + w12
+    w20 = k[42]
+    w21 = w10 * w20
+    w22 = r[4]
+    w23 = w5 - w22
+    w21 = w21 * w23
+    w12 = w12 + w21
+    w21 = k[38]
+    w24 = w4 * w21
+    w25 = k[47]
+    w26 = r[3]
+    w27 = ((w25 < w26) * 1.0)
+    w28 = np.where(w27 != 0, w25, 0.0)
+    w27 = ((w27 == 0) * 1.0)
+    w29 = -w25
+    w30 = ((w26 < w29) * 1.0)
+    w29 = np.where(w30 != 0, w29, 0.0)
+    w30 = ((w30 == 0) * 1.0)
+    w30 = np.where(w30 != 0, w26, 0.0)
+    w29 = w29 + w30
+    w27 = np.where(w27 != 0, w29, 0.0)
+    w28 = w28 + w27
+    w27 = w3 - w28
+    w24 = w24 * w27
+    w12 = w12 + w24
+    w29 = k[37]
+    w30 = w4 * w29
+    w31 = x[4]
+    w32 = c[1]
+    w32 = w15 * w32
+    w33 = w31 - w32
+    w31 = w31 * w16
+    w33 = w33 - w31
+    w30 = w30 * w33
+    w12 = w12 + w30
+    w16 = k[39]
+    w34 = w4 * w16
+    w35 = x[6]
+    w34 = w34 * w35
+    w12 = w12 + w34
+    w36 = k[40]
+    w37 = w4 * w36
+    w37 = w37 * w9
+    w12 = w12 + w37
+    w38 = ((w1 < w12) * 1.0)
+    w39 = np.where(w38 != 0, w1, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w40 = -w1
+    w41 = ((w12 < w40) * 1.0)
+    w42 = np.where(w41 != 0, w40, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w41 = np.where(w41 != 0, w12, 0.0)
+    w42 = w42 + w41
+    w38 = np.where(w38 != 0, w42, 0.0)
+    w39 = w39 + w38
+    w39 = w39 - w6
+    w6 = ((w0 < w39) * 1.0)
+    w38 = np.where(w6 != 0, w0, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w42 = -w0
+    w41 = ((w39 < w42) * 1.0)
+    w43 = np.where(w41 != 0, w42, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w41 = np.where(w41 != 0, w39, 0.0)
+    w43 = w43 + w41
+    w6 = np.where(w6 != 0, w43, 0.0)
+    w38 = w38 + w6
+    u_out[0] = w38
+    w10 = w10 * w5
+    w10 = w10 * w7
+    w3 = w3 + w10
+    w3 = w3 / w8
+    w3 = w3 - w9
+    w2 = w2 * w3
+    w3 = w4 * w11
+    w3 = w3 * w18
+    w3 = w2 + w3
+    w4 = w4 * w20
+    w4 = w4 * w23
+    w3 = w3 + w4
+    w3 = w3 + w24
+    w3 = w3 + w30
+    w3 = w3 + w34
+    w3 = w3 + w37
+    w37 = ((w1 < w3) * 1.0)
+    w34 = np.where(w37 != 0, w1, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w30 = ((w3 < w40) * 1.0)
+    w40 = np.where(w30 != 0, w40, 0.0)
+    w30 = ((w30 == 0) * 1.0)
+    w30 = np.where(w30 != 0, w3, 0.0)
+    w40 = w40 + w30
+    w37 = np.where(w37 != 0, w40, 0.0)
+    w34 = w34 + w37
+    w34 = w34 - w2
+    w2 = ((w0 < w34) * 1.0)
+    w37 = np.where(w2 != 0, w0, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w40 = ((w34 < w42) * 1.0)
+    w42 = np.where(w40 != 0, w42, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w40 = np.where(w40 != 0, w34, 0.0)
+    w42 = w42 + w40
+    w2 = np.where(w2 != 0, w42, 0.0)
+    w37 = w37 + w2
+    u_out[1] = w37
+    w17 = w17 + w19
+    w19 = k[0]
+    w37 = w19 * w22
+    w17 = w17 + w37
+    c_next_out[0] = w17
+    w17 = w19 * w28
+    w17 = w17 + w32
+    w17 = w17 + w31
+    c_next_out[1] = w17
+    c_next_out[2] = w28
+    c_next_out[3] = w22
+    w17 = c[4]
+    c_next_out[4] = w17
+    w17 = c[5]
+    c_next_out[5] = w17
+    w17 = c[6]
+    c_next_out[6] = w17
+    w17 = c[7]
+    c_next_out[7] = w17
+    w17 = c[8]
+    c_next_out[8] = w17
+    w17 = c[9]
+    c_next_out[9] = w17
+    w17 = c[10]
+    c_next_out[10] = w17
+    w17 = c[11]
+    c_next_out[11] = w17
+    w17 = c[12]
+    c_next_out[12] = w17
+    w17 = c[13]
+    c_next_out[13] = w17
+    w17 = c[14]
+    c_next_out[14] = w17
+    w17 = c[15]
+    c_next_out[15] = w17
+    w17 = c[16]
+    c_next_out[16] = w17
+    w17 = c[17]
+    c_next_out[17] = w17
+    w17 = c[18]
+    c_next_out[18] = w17
+    w17 = c[19]
+    c_next_out[19] = w17
+    w17 = c[20]
+    c_next_out[20] = w17
+    c_next_out[21] = w14
+    diag_out[0] = w28
+    diag_out[1] = w22
+    w17 = r[0]
+    w31 = x[0]
+    w17 = w17 - w31
+    w31 = np.cos(w13)
+    w32 = w17 * w31
+    w37 = r[1]
+    w2 = x[1]
+    w37 = w37 - w2
+    w13 = np.sin(w13)
+    w2 = w37 * w13
+    w32 = w32 + w2
+    diag_out[2] = w32
+    w37 = w37 * w31
+    w17 = w17 * w13
+    w37 = w37 - w17
+    diag_out[3] = w37
+    w37 = r[2]
+    w17 = np.sin(w37)
+    w32 = w31 * w17
+    w37 = np.cos(w37)
+    w2 = w37 * w13
+    w32 = w32 - w2
+    w31 = w31 * w37
+    w13 = w13 * w17
+    w31 = w31 + w13
+    w32 = np.arctan2(w32, w31)
+    diag_out[4] = w32
+    diag_out[5] = w23
+    diag_out[6] = w27
+    w32 = k[1]
+    w32 = w32 * w18
+    w32 = w23 + w32
+    diag_out[7] = w32
+    w32 = k[4]
+    w31 = k[2]
+    w31 = w31 * w33
+    w31 = w27 + w31
+    w32 = w32 * w31
+    w32 = w9 + w32
+    w31 = k[3]
+    w31 = w31 * w35
     w32 = w32 + w31
-    w28 = np.where(w28 != 0, w32, 0.0)
-    w29 = w29 + w28
-    u_out[0] = w29
-    w29 = w1 * w2
-    w29 = w29 * w9
-    w1 = w1 * w11
-    w1 = w1 * w12
-    w29 = w29 + w1
-    w29 = w29 + w15
-    w29 = w29 + w19
-    w29 = w29 + w23
-    w29 = w29 + w26
-    w26 = ((w0 < w29) * 1.0)
-    w23 = np.where(w26 != 0, w0, 0.0)
-    w26 = ((w26 == 0) * 1.0)
-    w19 = ((w29 < w30) * 1.0)
-    w30 = np.where(w19 != 0, w30, 0.0)
-    w19 = ((w19 == 0) * 1.0)
-    w19 = np.where(w19 != 0, w29, 0.0)
-    w30 = w30 + w19
-    w26 = np.where(w26 != 0, w30, 0.0)
-    w23 = w23 + w26
-    u_out[1] = w23
-    w8 = w8 + w10
-    w10 = k[0]
-    w23 = w10 * w13
-    w8 = w8 + w23
-    c_next_out[0] = w8
-    w8 = w10 * w17
-    w8 = w8 + w21
-    w8 = w8 + w20
-    c_next_out[1] = w8
-    c_next_out[2] = w17
-    c_next_out[3] = w13
-    w8 = c[4]
-    c_next_out[4] = w8
-    w8 = c[5]
-    c_next_out[5] = w8
-    w8 = c[6]
-    c_next_out[6] = w8
-    w8 = c[7]
-    c_next_out[7] = w8
-    w8 = c[8]
-    c_next_out[8] = w8
-    w8 = c[9]
-    c_next_out[9] = w8
-    w8 = c[10]
-    c_next_out[10] = w8
-    w8 = c[11]
-    c_next_out[11] = w8
-    w8 = c[12]
-    c_next_out[12] = w8
-    w8 = c[13]
-    c_next_out[13] = w8
-    w8 = c[14]
-    c_next_out[14] = w8
-    w8 = c[15]
-    c_next_out[15] = w8
-    w8 = c[16]
-    c_next_out[16] = w8
-    w8 = c[17]
-    c_next_out[17] = w8
-    w8 = c[18]
-    c_next_out[18] = w8
-    w8 = c[19]
-    c_next_out[19] = w8
-    w8 = c[20]
-    c_next_out[20] = w8
-    c_next_out[21] = w5
-    diag_out[0] = w17
-    diag_out[1] = w13
-    w8 = r[0]
-    w20 = x[0]
-    w8 = w8 - w20
-    w20 = np.cos(w4)
-    w21 = w8 * w20
-    w23 = r[1]
-    w26 = x[1]
-    w23 = w23 - w26
-    w4 = np.sin(w4)
-    w26 = w23 * w4
-    w21 = w21 + w26
-    diag_out[2] = w21
-    w23 = w23 * w20
-    w8 = w8 * w4
-    w23 = w23 - w8
-    diag_out[3] = w23
-    w23 = r[2]
-    w8 = np.sin(w23)
-    w21 = w20 * w8
-    w23 = np.cos(w23)
-    w26 = w23 * w4
-    w21 = w21 - w26
+    diag_out[8] = w32
+    w32 = 0.0
+    diag_out[9] = w32
+    diag_out[10] = w32
+    w11 = w11 * w18
     w20 = w20 * w23
-    w4 = w4 * w8
-    w20 = w20 + w4
-    w21 = np.arctan2(w21, w20)
-    diag_out[4] = w21
-    diag_out[5] = w12
-    diag_out[6] = w16
-    w21 = k[1]
-    w21 = w21 * w9
-    w21 = w12 + w21
-    diag_out[7] = w21
-    w21 = k[4]
-    w20 = k[2]
-    w20 = w20 * w22
-    w20 = w16 + w20
-    w21 = w21 * w20
-    w21 = w27 + w21
-    w20 = k[3]
-    w20 = w20 * w24
-    w21 = w21 + w20
-    diag_out[8] = w21
-    w21 = 0.0
-    diag_out[9] = w21
-    diag_out[10] = w21
-    w2 = w2 * w9
-    w11 = w11 * w12
-    w2 = w2 + w11
-    w2 = -w2
-    diag_out[11] = w2
-    w14 = w14 * w16
-    w18 = w18 * w22
-    w14 = w14 + w18
-    w7 = w7 * w24
-    w14 = w14 + w7
-    w25 = w25 * w27
-    w14 = w14 + w25
-    w14 = -w14
-    diag_out[12] = w14
+    w11 = w11 + w20
+    w11 = -w11
+    diag_out[11] = w11
+    w21 = w21 * w27
+    w29 = w29 * w33
+    w21 = w21 + w29
+    w16 = w16 * w35
+    w21 = w21 + w16
+    w36 = w36 * w9
+    w21 = w21 + w36
+    w21 = -w21
+    diag_out[12] = w21
+    w34 = np.abs(w34)
+    w34 = ((w0 < w34) * 1.0)
+    w34 = w14 - w34
+    w39 = np.abs(w39)
+    w0 = ((w0 < w39) * 1.0)
+    w0 = w14 - w0
+    w34 = w34 * w0
     w3 = np.abs(w3)
-    w3 = ((w0 < w3) * 1.0)
-    w3 = w5 - w3
-    w29 = np.abs(w29)
-    w0 = ((w0 < w29) * 1.0)
-    w0 = w5 - w0
-    w3 = w3 * w0
-    w3 = w5 - w3
-    diag_out[13] = w3
-    w3 = k[43]
-    w0 = r[5]
-    w0 = w3 * w0
-    w6 = w6 / w10
-    w5 = w5 - w3
-    w6 = w6 * w5
-    w5 = c[2]
-    w17 = w17 - w5
-    w17 = w6 * w17
-    w0 = w0 + w17
-    diag_out[14] = w0
-    w0 = r[6]
-    w0 = w0 * w3
-    w3 = c[3]
-    w13 = w13 - w3
-    w6 = w6 * w13
-    w0 = w0 + w6
-    diag_out[15] = w0
+    w3 = ((w1 < w3) * 1.0)
+    w3 = w14 - w3
+    w34 = w34 * w3
+    w12 = np.abs(w12)
+    w1 = ((w1 < w12) * 1.0)
+    w1 = w14 - w1
+    w34 = w34 * w1
+    w34 = w14 - w34
+    diag_out[13] = w34
+    w26 = np.abs(w26)
+    w25 = ((w25 < w26) * 1.0)
+    w26 = w14 - w25
+    w34 = k[43]
+    w1 = r[5]
+    w1 = w34 * w1
+    w15 = w15 / w19
+    w14 = w14 - w34
+    w15 = w15 * w14
+    w14 = c[2]
+    w28 = w28 - w14
+    w28 = w15 * w28
+    w1 = w1 + w28
+    w26 = w26 * w1
+    diag_out[14] = w26
+    w26 = r[6]
+    w26 = w26 * w34
+    w34 = c[3]
+    w22 = w22 - w34
+    w15 = w15 * w22
+    w26 = w26 + w15
+    diag_out[15] = w26
+    diag_out[16] = w25
     return u_out, c_next_out, diag_out
 
 

@@ -3,9 +3,9 @@
  * model: paper; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 e6f171d51633f8a817558ce0428afcbc6a8585d394005428030a8b2617feeceb
+ * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
  * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: 3501540b0355d01bf7b0bd68d8ebbca83868c7c5460af8f59a2429201b401a90
+ * inputs: 74a22ad84c2ddaecbc7eab3957a3dd0e29c8d6d5aeb334c9ad9440ad35a6db2a
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
