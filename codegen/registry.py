@@ -143,14 +143,23 @@ def estimator_spec(estimator: Estimator) -> FunctionSpec:
     return FunctionSpec(estimator.name, estimator.summary.split("\n\n")[0].replace("\n", " "), inputs, outputs)
 
 
+@functools.cache
+def _estimator(name: str) -> Estimator:
+    """The estimator `name` of twip.derivation.estimators, derived once per process (SymPy: ~2 s for all)."""
+    return ESTIMATORS[name]()
+
+
+@functools.cache
 def estimator_specs() -> tuple[FunctionSpec, ...]:
     """Every estimator's `FunctionSpec`, in the order of ``ESTIMATORS``."""
-    return tuple(estimator_spec(build()) for build in ESTIMATORS.values())
+    return tuple(estimator_spec(_estimator(name)) for name in ESTIMATORS)
 
 
+@functools.cache
 def _build_estimator(spec: FunctionSpec) -> ca.Function:
-    """The CasADi Function of an estimator spec: inputs mapped, each step defined in turn, outputs."""
-    estimator = ESTIMATORS[spec.name]()
+    """The CasADi Function of an estimator spec: inputs mapped, each step defined in turn, outputs
+    (the same in every flavour and model: built once per process)."""
+    estimator = _estimator(spec.name)
     symbols = [ca.SX.sym(port.name, port.size) for port in spec.inputs]
     mapping = {}
     for port, sx in zip(spec.inputs, symbols):
@@ -187,6 +196,42 @@ def ports_of(functions: list[BuiltFunction]) -> list[Port]:
     return list(seen.values())
 
 
+#: Each model's SymPy -> SX conversion, shared by its flavours (model object id -> (model, result)).
+_CONVERTED: dict[int, tuple] = {}
+
+
+def _converted(model: Model) -> tuple[dict, list[list]]:
+    """The input symbols and, per spec of `SPECS`, its outputs converted to SX with the parameters as
+    the symbol ``p`` (the ``param`` flavour's; the baked one substitutes values into them): one
+    conversion per model and process, whatever the flavours built from it."""
+    if id(model) in _CONVERTED and _CONVERTED[id(model)][0] is model:
+        return _CONVERTED[id(model)][1]
+    ports = {port.name: port for spec in SPECS for port in spec.inputs} | {"p": PARAMETER_PORT}
+    symbols = {name: ca.SX.sym(name, port.size) for name, port in ports.items()}
+    mapping = {}
+    for name, port in ports.items():
+        mapping.update(zip(port.symbols, ca.vertsplit(symbols[name])))
+    converter = SympyToCasadi(mapping)
+    converted = []
+    for spec in SPECS:
+        values = []
+        for port, key in spec.outputs:
+            context = f"model '{model.name}', function '{spec.name}', output '{port.name}'"
+            if key.startswith("jacobian:"):
+                of, wrt = key.removeprefix("jacobian:").split("/")
+                of_sx = converter.matrix(model[of], context)
+                jac = ca.jacobian(of_sx, symbols[wrt])
+                value = ca.densify(ca.reshape(jac.T, -1, 1))  # row-major
+            else:
+                value = converter.matrix(model[key], context)
+            if value.numel() != port.size:
+                raise ValueError(f"{context}: {value.numel()} entries, port declares {port.size}")
+            values.append(value)
+        converted.append(values)
+    _CONVERTED[id(model)] = (model, (symbols, converted))
+    return symbols, converted
+
+
 @dataclass(frozen=True)
 class BuiltFunction:
     spec: FunctionSpec
@@ -214,30 +259,12 @@ def build_functions(model: Model, flavour: str, parameter_values: list[float] | 
     check_flavour(flavour)
     if (flavour == "baked") != (parameter_values is not None):
         raise ValueError("parameter values are required for the baked flavour and only for it")
-    ports = {port.name: port for spec in SPECS for port in spec.inputs} | {"p": PARAMETER_PORT}
-    symbols = {name: ca.SX.sym(name, port.size) for name, port in ports.items()}
-    mapping = {}
-    for name, port in ports.items():
-        mapping.update(zip(port.symbols, ca.vertsplit(symbols[name])))
+    symbols, converted = _converted(model)
     p = symbols["p"]
-    converter = SympyToCasadi(mapping)
     built = []
-    for spec in SPECS:
-        outputs = []
-        for port, key in spec.outputs:
-            context = f"model '{model.name}', function '{spec.name}', output '{port.name}'"
-            if key.startswith("jacobian:"):
-                of, wrt = key.removeprefix("jacobian:").split("/")
-                of_sx = converter.matrix(model[of], context)
-                jac = ca.jacobian(of_sx, symbols[wrt])
-                value = ca.densify(ca.reshape(jac.T, -1, 1))  # row-major
-            else:
-                value = converter.matrix(model[key], context)
-            if value.numel() != port.size:
-                raise ValueError(f"{context}: {value.numel()} entries, port declares {port.size}")
-            if flavour == "baked":
-                value = ca.substitute(value, p, ca.DM(parameter_values))
-            outputs.append(value)
+    for spec, values in zip(SPECS, converted):
+        outputs = [ca.substitute(value, p, ca.DM(parameter_values)) if flavour == "baked" else value
+                   for value in values]
         inputs = spec.inputs + ((PARAMETER_PORT,) if flavour == "param" else ())
         function = ca.Function(
             spec.name, [symbols[port.name] for port in inputs], outputs,

@@ -17,6 +17,7 @@ from twip.params.control import load_control
 from twip.params.names import ControllerState, Diagnostic, Gain
 from twip.params.scenarios import load_scenarios
 from twip.simulation import CBackend, NumpyBackend, simulate, trajectory_run
+from twip.simulation.loop.whole_run import WholeRunBackend
 from twip.simulation.scenarios.trajectories import curve, hexagon_reference, smooth_reference, t
 from twip.verify import lyapunov
 
@@ -40,8 +41,10 @@ LAMBDIFIED = ("p_d", "s_d", "2s_b", "stw_direct", "l_b")
 def sympy_laws(models):
     args = (sp.Matrix(STATE), sp.Matrix(REFERENCE), sp.Matrix(CONTROLLER_STATE), sp.Matrix(GAINS),
             sp.Matrix(PARAMETERS))
-    return {(model, name): [sp.lambdify(args, models[model][f"control_{name}:{part}"], "numpy", cse=True)
-                            for part in ("u", "c_next", "log")]
+    # one lambdify per law, its three parts together: their common subexpressions found once
+    parts = ("u", "c_next", "log")
+    return {(model, name): sp.lambdify(args, [models[model][f"control_{name}:{part}"] for part in parts],
+                                       "numpy", cse=True)
             for model in models for name in LAMBDIFIED}
 
 
@@ -51,8 +54,9 @@ def test_generated_controllers_equal_the_sympy_laws(model_name, name, seed, symp
     state, r, c, k = _random_controller_inputs(seed)
     p = np.array(params.vector())
     generated = NumpyBackend(model_name).controller(f"control_{name}")(state, r, c, k, p)
-    for part, ours, exact in zip(("u", "c_next", "log"), generated, sympy_laws[(model_name, name)]):
-        assert relative_error(ours, np.ravel(exact(state, r, c, k, p))) <= CONTROLLER_RTOL, part
+    exact = sympy_laws[(model_name, name)](state, r, c, k, p)
+    for part, ours, value in zip(("u", "c_next", "log"), generated, exact):
+        assert relative_error(ours, np.ravel(value)) <= CONTROLLER_RTOL, part
 
 
 def test_first_step_initialises_the_integrators(params):
@@ -129,12 +133,15 @@ def test_hexagon_reference():
 PEAK_TILT_BOUND = 1.0
 FINAL_POSITION_ERROR_BOUND = 1e-3
 CIRCLE_SECONDS = 20.0
+#: The per-step comparisons (NumPy against C): long enough for the sliding modes' sign() to switch
+#: thousands of times, short enough to step from Python in the fast tier.
+STEPPED_SECONDS = 3.0
 
 
-def _circle_run(params):
+def _circle_run(params, seconds=CIRCLE_SECONDS):
     scenarios = load_scenarios()
     return trajectory_run(scenarios.trajectories["circle"], "control_2s_b", load_control().vector(),
-                          params, scenarios, CIRCLE_SECONDS)
+                          params, scenarios, seconds)
 
 
 def tracks_the_circle(log) -> tuple[bool, str]:
@@ -149,12 +156,21 @@ def tracks_the_circle(log) -> tuple[bool, str]:
 
 
 @pytest.fixture(scope="module")
+def circle_log(params, host_build):
+    """20 s of 2S-B on the circle as a whole run in C (the per-step loop's log, bit for bit:
+    tests/test_whole_run.py)."""
+    return simulate(_circle_run(params), WholeRunBackend("derived", host_build))
+
+
+@pytest.fixture(scope="module")
 def numpy_circle_log(params):
-    return simulate(_circle_run(params), NumpyBackend("derived"))
+    """The first seconds of the same run on the generated NumPy code, stepped from Python."""
+    return simulate(_circle_run(params, STEPPED_SECONDS), NumpyBackend("derived"))
 
 
-def test_2s_b_tracks_the_circle(numpy_circle_log):
-    ok, why = tracks_the_circle(numpy_circle_log)
+@pytest.mark.cc
+def test_2s_b_tracks_the_circle(circle_log):
+    ok, why = tracks_the_circle(circle_log)
     assert ok, why
 
 
@@ -174,11 +190,14 @@ def test_a_broken_law_fails_the_same_check(models, params, monkeypatch):
 
 
 @pytest.mark.cc
-def test_c_and_numpy_backends_give_the_same_run(params, host_build, numpy_circle_log):
-    """Both evaluate the same instruction list in IEEE double; over 20 s of closed loop with
-    sign() switching, trajectories stay within 1e-9 (seen: bit-identical)."""
-    c_log = simulate(_circle_run(params), CBackend("derived", host_build))
+def test_c_and_numpy_backends_give_the_same_run(params, host_build, numpy_circle_log, circle_log):
+    """Both evaluate the same instruction list in IEEE double; over 3 s of closed loop with
+    sign() switching, trajectories stay within 1e-9 (seen: bit-identical), and the whole run's
+    first 3 s are the same."""
+    c_log = simulate(_circle_run(params, STEPPED_SECONDS), CBackend("derived", host_build))
     assert relative_error(c_log.state, numpy_circle_log.state) <= 1e-9
+    n = len(numpy_circle_log.time)
+    assert relative_error(circle_log.state[:n], numpy_circle_log.state) <= 1e-9
 
 
 def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
@@ -191,15 +210,15 @@ def test_log_round_trips_through_npz(numpy_circle_log, tmp_path):
 
 
 @pytest.mark.cc
-def test_float32_controller_tracks_the_circle_like_double(params, host_build, numpy_circle_log):
+def test_float32_controller_tracks_the_circle_like_double(params, host_build, circle_log):
     """The MCU's float32 controller code in the loop (plant in double): it passes the same
     acceptance check, and its tilt stays within 1e-3 rad of the double run. (float32 rounding of
     the 1 ms backward differences, ~6e-8 / 1e-3 relative, perturbs the sliding-mode switching;
     seen: 5e-5 rad.)"""
-    log = simulate(_circle_run(params), CBackend("derived", host_build, single=True))
+    log = simulate(_circle_run(params), WholeRunBackend("derived", host_build, single=True))
     ok, why = tracks_the_circle(log)
     assert ok, why
-    assert np.abs(log.column("theta") - numpy_circle_log.column("theta")).max() < 1e-3
+    assert np.abs(log.column("theta") - circle_log.column("theta")).max() < 1e-3
 
 
 # --- PID forms ----------------------------------------------------------------------------------
