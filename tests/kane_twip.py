@@ -79,5 +79,5 @@ def kane_model() -> KaneModel:
     rates = [u.diff() for u in (u_omega, u_v, u_theta)]
     mass = -equations.jacobian(rates)
     remainder = equations.subs({rate: 0 for rate in rates})
-    return KaneModel(mass.applyfunc(sp.simplify), remainder.applyfunc(sp.simplify),
+    return KaneModel(mass, remainder,   # as derived: the tests compare them by an exact zero test
                      (u_omega, u_v, u_theta), (delta, theta), (tau_l, tau_r))

@@ -24,6 +24,7 @@ from twip.derivation.symbols import (
     theta_dot,
     v,
 )
+from twip.derivation.trig import vanishes
 
 
 @pytest.fixture(scope="module")
@@ -46,15 +47,16 @@ def _plain(kane, expr):
 
 
 def test_mass_matrix_equals_kane_symbolically(kane, derived):
-    residual = (_plain(kane, kane.mass_matrix) - derived["M_bar"]).applyfunc(sp.simplify)
-    assert residual == sp.zeros(3, 3)
+    """Exact: the difference reduces to 0 modulo sin^2 + cos^2 - 1 (`twip.derivation.trig.vanishes`,
+    polynomial arithmetic; its own tests feed it identities and non-identities)."""
+    assert vanishes(_plain(kane, kane.mass_matrix) - derived["M_bar"])
+    assert not vanishes(_plain(kane, kane.mass_matrix) - sp.Rational(1001, 1000) * derived["M_bar"])   # it can fail
 
 
 def test_forcing_equals_kane_symbolically(kane, derived):
     z = sp.Matrix([omega, v, theta_dot])
     ours = derived["B_bar"] * sp.Matrix([tau_l, tau_r]) - derived["G_bar"] - derived["V_bar"] * z
-    residual = (_plain(kane, kane.remainder) - ours).applyfunc(lambda e: sp.simplify(sp.expand_trig(e)))
-    assert residual == sp.zeros(3, 1)
+    assert vanishes(_plain(kane, kane.remainder) - ours)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -74,27 +76,25 @@ def test_accelerations_equal_kane_numerically(kane, lambdified, params, seed):
 def test_velocity_map_is_paper_eq_2(derived):
     # q_dot = [theta_l_dot, theta_r_dot, theta_dot] = H [omega, v, theta_dot]  (2)
     H = sp.Matrix([[-D / (2 * r), 1 / r, 0], [D / (2 * r), 1 / r, 0], [0, 0, 1]])
-    assert (derived["H"] - H).applyfunc(sp.simplify) == sp.zeros(3, 3)
+    assert vanishes(derived["H"] - H)
 
 
 def test_models_in_q_and_z_are_the_same_dynamics(derived):
     """With q_dot = H z_dot and H constant: M_bar = H^T M H, B_bar = H^T B, G_bar = H^T G, and
     the velocity terms map the same way (eq. 1 -> eq. 3)."""
     H = derived["H"]
-    assert (H.T * derived["M"] * H - derived["M_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 3)
-    assert (H.T * derived["B"] - derived["B_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 2)
-    assert (H.T * derived["G"] - derived["G_bar"]).applyfunc(sp.simplify) == sp.zeros(3, 1)
+    assert vanishes(H.T * derived["M"] * H - derived["M_bar"])
+    assert vanishes(H.T * derived["B"] - derived["B_bar"])
+    assert vanishes(H.T * derived["G"] - derived["G_bar"])
     theta_l_dot, theta_r_dot = sp.symbols("theta_l_dot theta_r_dot", real=True)
     q_dot = H * sp.Matrix([omega, v, theta_dot])
     in_q = (derived["V"] * sp.Matrix([theta_l_dot, theta_r_dot, theta_dot])).subs(
         {theta_l_dot: q_dot[0], theta_r_dot: q_dot[1]})
-    residual = (H.T * in_q - derived["V_bar"] * sp.Matrix([omega, v, theta_dot])).applyfunc(sp.simplify)
-    assert residual == sp.zeros(3, 1)
+    assert vanishes(H.T * in_q - derived["V_bar"] * sp.Matrix([omega, v, theta_dot]))
 
 
 def test_beta_is_the_determinant_of_the_balance_block(derived):
-    assert sp.simplify(derived["beta"][0] - (derived["P"][0] * derived["Q"][0]
-                       - (derived["M_bar"][1, 2]) ** 2)) == 0
+    assert vanishes(derived["beta"][0] - (derived["P"][0] * derived["Q"][0] - (derived["M_bar"][1, 2]) ** 2))
 
 
 def test_affine_form_refuses_coupled_inputs():

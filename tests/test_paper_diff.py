@@ -7,6 +7,7 @@ import pytest
 import sympy as sp
 
 from twip.derivation.symbols import J_W, M_W, D, l, m, omega, r, theta, v
+from twip.derivation.trig import vanishes
 from twip.verify import paper_diff
 
 #: The printed terms that differ from the derivation (see build/paper-diff.md for the sizes).
@@ -59,8 +60,8 @@ def test_f2_f3_miss_the_centrifugal_terms_of_the_rolling_constraint(rows, models
     derived = models["derived"]
     P, beta = derived["P"][0], derived["beta"][0]
     s, c = sp.sin(theta), sp.cos(theta)
-    assert sp.simplify(rows["f2"].difference + P * m * l * s * omega**2 / beta) == 0
-    assert sp.simplify(rows["f3"].difference - m**2 * l**2 * s * c * omega**2 / beta) == 0
+    assert vanishes(rows["f2"].difference + P * m * l * s * omega**2 / beta)
+    assert vanishes(rows["f3"].difference - m**2 * l**2 * s * c * omega**2 / beta)
 
 
 def test_f1_misses_the_coupling_of_speed_and_tilt(rows):
