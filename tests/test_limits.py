@@ -63,7 +63,7 @@ def test_dc_motor_gives_the_datasheet_torque_speed_line(code, p, speeds):
     assert no_load == pytest.approx([0.0, 0.0], abs=1e-12)                           # nothing forward at w_0
 
 
-def test_a_run_with_dc_motors_stays_on_their_envelope(tmp_path):
+def test_a_run_with_dc_motors_stays_on_their_envelope(host_build):
     """2S-B on the circle for 1 s, the plant's DC motors on (the shipped default): every applied
     torque lies within the full-voltage envelope T_s (-1 - w / w_0) <= tau <= T_s (1 - w / w_0) at
     the logged state (1e-12 N m: the motor's arithmetic). The law saturates to that line itself; a
@@ -72,7 +72,7 @@ def test_a_run_with_dc_motors_stays_on_their_envelope(tmp_path):
     scenarios = load_scenarios()
     run = scenario_run("circle", "2S-B", duration=1.0)
     assert run.motor == (scenarios.dc_motor.stall_torque, scenarios.dc_motor.no_load_speed)
-    backend = CBackend("derived", tmp_path)
+    backend = CBackend("derived", host_build)
     log = simulate(run, backend)
     w = wheel_speeds(log.state, run.nominal_parameters)
     t_s, w_0 = run.motor
@@ -110,7 +110,7 @@ def test_saturated_torques_are_at_the_limit_and_freeze_the_integrators(code, p, 
     assert np.all(c_windup[slots] == c_free[slots]) and np.any(c_windup[slots] != c[slots])
 
 
-def test_a_nan_demand_stays_nan_through_the_saturation(code, p, tmp_path):
+def test_a_nan_demand_stays_nan_through_the_saturation(code, p, host_build):
     """fmin/fmax would turn NaN into a limit; the laws' saturation keeps it NaN, in NumPy and in the
     float32 C an MCU runs, so that the runtime's guard sees it and turns the motors off."""
     state, _ = random_point(0)
@@ -118,14 +118,14 @@ def test_a_nan_demand_stays_nan_through_the_saturation(code, p, tmp_path):
     r, c, _ = random_controller_inputs(0)
     k = load_control().vector(code.GAINS)
     assert np.all(np.isnan(code.control_2s_b(state, r, c, k, p)[0]))
-    single = CBackend("derived", tmp_path, single=True).controller("control_2s_b")
+    single = CBackend("derived", host_build, single=True).controller("control_2s_b")
     assert np.all(np.isnan(single(state, r, c, k, p)[0]))
 
 
 @pytest.fixture(scope="module")
-def dmlf_runs(tmp_path_factory):
+def dmlf_runs(host_build):
     """2S-D on the circle for 3 s, logged every period, with analytic and differenced rates."""
-    backend = CBackend("derived", tmp_path_factory.mktemp("host"))
+    backend = CBackend("derived", host_build)
     out = {}
     for form in ("analytic", "difference"):
         run = scenario_run("circle", "2S-D", duration=3.0)
