@@ -182,10 +182,15 @@ def _campaign(args) -> int:
         raise ParamsError(f"--workers: only for the LocalCluster this command starts; the cluster at "
                           f"--scheduler has its own workers, got --workers {args.workers}")
     from .campaigns import SimulationEngine, run_campaign, write_report
+    from .campaigns.errors import CampaignError
 
     out = Path(args.out) if args.out else CAMPAIGNS_OUT / Path(args.file).stem
-    result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)), scheduler=args.scheduler,
-                          workers=args.workers, logs=args.logs)
+    try:
+        result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)),
+                              scheduler=args.scheduler, workers=args.workers, logs=args.logs)
+    except CampaignError as exc:
+        print(f"twip: error: campaign {campaign.name}: {exc}", file=sys.stderr)
+        return 1
     wall = (f"This call: {result.executed} runs in {result.seconds:.1f} s wall on {result.workers} workers, "
             f"{result.resumed} resumed." if result.executed else
             f"This call: nothing to run, all {result.resumed} runs resumed ({result.seconds:.1f} s).")

@@ -4,8 +4,10 @@
 `run_campaign` samples its runs deterministically, maps them in chunks over a cluster (a
 `LocalCluster` by default) and writes one row per run as Parquet, resuming from what an earlier
 call finished; `write_report` gives success rates with Wilson intervals, KPI distributions and
-the inputs that drive failure. An `Engine` says what runs the runs (`SimulationEngine`: the
-whole run in one C call by default, or the per-step simulator on the generated C or NumPy).
+the inputs that drive failure. A campaign that cannot finish (its folder is another's, the cluster
+is unreachable or lost its workers, a result failed its checks) raises `CampaignError`. An
+`Engine` says what runs the runs (`SimulationEngine`: the whole run in one C call by default, or
+the per-step simulator on the generated C or NumPy).
 
 Examples
 --------
@@ -20,6 +22,7 @@ from pathlib import Path
 
 from .campaign_runner import SYNCHRONOUS, CampaignResult, run_campaign
 from .engines import Engine, SimulationEngine, Simulator
+from .errors import CampaignError
 from .spec import Campaign, Spread, load_campaign
 
 #: The shipped example campaigns.
@@ -35,5 +38,5 @@ def __getattr__(name: str):
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
-__all__ = ["EXAMPLES_DIR", "SYNCHRONOUS", "Campaign", "CampaignResult", "Engine", "SimulationEngine", "Simulator",
-           "Spread", "load_campaign", "run_campaign", "wilson_interval", "write_report"]
+__all__ = ["EXAMPLES_DIR", "SYNCHRONOUS", "Campaign", "CampaignError", "CampaignResult", "Engine", "SimulationEngine",
+           "Simulator", "Spread", "load_campaign", "run_campaign", "wilson_interval", "write_report"]

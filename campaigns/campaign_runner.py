@@ -4,24 +4,26 @@
 output folder already holds, cuts the rest into chunks and maps `twip.campaigns.engines.run_chunk`
 over them (`twip.simulation.batch.map_tasks`): on a `LocalCluster` of this machine's cores
 (processes of one thread each) by default, on the cluster of a scheduler address, or in this process
-(``scheduler="synchronous"``, for debugging and small tests). Each finished chunk is written at
-once as a shard, ``<out>/shards/<chunk hash>.parquet``, by this process (so a remote cluster needs
-no shared file system); an interrupted campaign loses only its running chunks. The table,
+(``scheduler="synchronous"``, for debugging and small tests). Each finished chunk is checked
+(`twip.campaigns.rows`) and written at once as a shard with its sha256, by this process (so a
+remote cluster needs no shared file system); an interrupted campaign loses only its running
+chunks, and a rerun uses only the shards that are intact (`twip.campaigns.shards`). The table,
 ``<out>/runs.parquet``, holds one row per run in the campaign's order, read back from the shards:
 the same for any number of workers and any chunking.
 
 Output folder::
 
-    runs.parquet        one row per run (inputs, outcome, KPIs)
-    shards/*.parquet    the finished chunks (what a rerun resumes from)
-    logs/<run>.npz      each run's full log, only with ``logs=True``
-    report.md, *.png    the report (`twip.campaigns.campaign_report`)
+    runs.parquet                    one row per run (inputs, outcome, KPIs)
+    shards/<chunk>.parquet          the finished chunks (what a rerun resumes from)
+    shards/<chunk>.parquet.sha256   each one's checksum, recorded when it was written
+    shards/rejected/                shards that failed their checks (kept to look at; not read)
+    logs/<run>.npz                  each run's full log, only with ``logs=True``
+    report.md, *.png                the report (`twip.campaigns.campaign_report`)
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import logging
 import sys
 import time
@@ -33,9 +35,12 @@ import pyarrow as pa
 
 from ..simulation.batch import default_workers, map_tasks
 from .engines import ChunkResult, Engine, SimulationEngine, run_chunk, simulator, warm_up
+from .errors import CampaignError
+from .rows import RowError, check_result
 from .sampling import RunSpec, code_version, sample_runs
+from .shards import SHARDS, chunk_key, finished_rows, write_shard
 from .spec import Campaign
-from .table import read_rows, to_table, write_parquet
+from .table import to_table, write_parquet
 
 #: The in-process scheduler's name (dask's own name for its in-process scheduler).
 SYNCHRONOUS = "synchronous"
@@ -102,24 +107,6 @@ class Progress:
                  f"new failed) | {rate:.2f} runs/s, elapsed {elapsed:.0f} s, ETA {left:.0f} s")
 
 
-def chunk_key(specs: list[RunSpec]) -> str:
-    """Hash of a chunk's run keys: its shard's name and its task's key."""
-    return hashlib.sha256("\n".join(spec.key for spec in specs).encode()).hexdigest()[:20]
-
-
-def finished_rows(out_dir: Path, keys: set[str], logs: bool = False) -> dict[str, dict]:
-    """Run key -> row of every run of `keys` in the shards of `out_dir` (with ``logs``, only those
-    whose log is there too)."""
-    done = {}
-    for shard in sorted((Path(out_dir) / "shards").glob("*.parquet")):
-        for row in read_rows(shard):
-            if row.get("run") in keys:
-                done.setdefault(row["run"], row)
-    if logs:
-        done = {key: row for key, row in done.items() if (Path(out_dir) / "logs" / f"{key}.npz").exists()}
-    return done
-
-
 @contextlib.contextmanager
 def _client(scheduler: str | None, workers: int, progress: Progress) -> Iterator:
     """A dask.distributed Client: of the scheduler at `scheduler`, or of a new LocalCluster."""
@@ -145,6 +132,9 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
                  progress=True) -> CampaignResult:
     """Run every run of `campaign` not already in `out_dir`; write the table.
 
+    The folder's shards are checked before they are resumed from (`twip.campaigns.shards`) and
+    every chunk's result before it is written (`twip.campaigns.rows`).
+
     Parameters
     ----------
     campaign : Campaign
@@ -168,42 +158,61 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
     Returns
     -------
     CampaignResult
+
+    Raises
+    ------
+    CampaignError
+        When a chunk's result fails its checks (the finished chunks are kept; ``runs.parquet`` is not
+        written).
     """
     begin = time.perf_counter()
+    in_process = client is None and scheduler == SYNCHRONOUS
     engine = engine if engine is not None else SimulationEngine()
     out = Path(out_dir)
     version = code_version(engine.sources(campaign.model))
     specs = sample_runs(campaign, engine.name, version)
-    done = finished_rows(out, {spec.key for spec in specs}, logs)
+    meter = Progress(campaign.name, 0, 0, sys.stderr if progress is True else progress)
+    done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
     # Samples with the same inputs (a campaign that spreads nothing) have the same key: run once.
     todo = list({spec.key: spec for spec in specs if spec.key not in done}.values())
     resumed = sum(spec.key in done for spec in specs)
-    meter = Progress(campaign.name, resumed + len(todo), resumed, sys.stderr if progress is True else progress)
+    meter.total, meter.resumed = resumed + len(todo), resumed
     chunks_run: list[tuple[int, float, str]] = []
-    in_process = client is None and scheduler == SYNCHRONOUS
+    rejected: list[str] = []
     mapped = [0.0, 0.0]   # start, end
     count = 1 if in_process else (workers or default_workers())
 
     def finish(specs_of_chunk: list[RunSpec], result: ChunkResult) -> None:
-        write_parquet(to_table(result.rows, {"seconds": result.seconds, "worker": result.worker,
-                                             "engine": engine.name, "version": version}),
-                      out / "shards" / f"{chunk_key(specs_of_chunk)}.parquet")
+        try:
+            check_result(result, specs_of_chunk, logs)
+        except RowError as exc:
+            where = getattr(result, "worker", "?")
+            rejected.append(f"{exc} (from worker {where if isinstance(where, str) else '?'})")
+            meter.say(f"chunk {chunk_key(spec.key for spec in specs_of_chunk)} of {len(specs_of_chunk)} runs "
+                      f"rejected, not written: {rejected[-1]}")
+            return
+        write_shard(to_table(result.rows, {"seconds": result.seconds, "worker": result.worker,
+                                           "engine": engine.name, "version": version}),
+                    out / SHARDS / f"{chunk_key(spec.key for spec in specs_of_chunk)}.parquet")
         for key, log in (result.logs or {}).items():
             log.save(out / "logs" / f"{key}.npz")
         chunks_run.append((len(result.rows), result.seconds, result.worker))
         meter.update(result.rows)
 
+    def on_done(key, task, result):
+        finish(task[1], result)
+
     if not todo:
-        meter.say(f"all {len(specs)} runs are in {out / 'shards'}; nothing to run")
+        meter.say(f"all {len(specs)} runs are in {out / SHARDS}; nothing to run")
     else:
         meter.say(f"{len(specs)} runs ({campaign.count} samples x {len(campaign.combinations)} combinations x "
                   f"{len(campaign.trajectories)} trajectories), {resumed} finished before; engine {engine.name}")
         try:
             if in_process:
                 chunks = _chunks(todo, campaign.default_chunk(1))
-                chunk_of = {chunk_key(chunk): (engine, chunk, logs) for chunk in chunks}
+                chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
                 mapped[0] = time.perf_counter()
-                map_tasks(_run_chunk, chunk_of, workers=1, on_done=lambda key, task, result: finish(task[1], result))
+                map_tasks(_run_chunk, chunk_of, workers=1, on_done=on_done)
                 mapped[1] = time.perf_counter()
             else:
                 if client is None and scheduler is None:
@@ -214,16 +223,25 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
                     chunks = _chunks(todo, campaign.default_chunk(count))
                     active.run(warm_up, engine, campaign.model)   # imports and library loads, on every worker
                     meter.say(f"{len(chunks)} tasks of up to {len(chunks[0])} runs on {count} workers")
-                    chunk_of = {chunk_key(chunk): (engine, chunk, logs) for chunk in chunks}
+                    chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
                     mapped[0] = time.perf_counter()
-                    map_tasks(_run_chunk, chunk_of, client=active, key_prefix="twip-campaign",
-                              on_done=lambda key, task, result: finish(task[1], result))
+                    map_tasks(_run_chunk, chunk_of, client=active, key_prefix="twip-campaign", on_done=on_done)
                     mapped[1] = time.perf_counter()
         except KeyboardInterrupt:
-            meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / 'shards'}; "
+            meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / SHARDS}; "
                       "run again to resume")
             raise
-    done = finished_rows(out, {spec.key for spec in specs}, logs)
+    if rejected:
+        many = len(rejected) > 1
+        raise CampaignError(f"{len(rejected)} chunk{'s' if many else ''} came back with results that fail their "
+                            f"checks{', the first' if many else ''}: {rejected[0]}; "
+                            f"{'they were' if many else 'it was'} not written (nor runs.parquet): run again to "
+                            "redo them")
+    done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
+    missing = sorted({spec.key for spec in specs} - set(done))
+    if missing:   # a shard rejected as it was read back (the disk changed it): its runs are not in the table
+        raise CampaignError(f"{len(missing)} runs are not in intact shards after the campaign (the first: "
+                            f"{missing[0]}); runs.parquet is not written: run again to redo them")
     table = to_table([done[spec.key] | {"sample": spec.sample} for spec in specs],
                      {"campaign": campaign.name, "file": str(campaign.path), "seed": campaign.seed,
                       "count": campaign.count, "engine": engine.name, "version": version,
