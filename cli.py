@@ -20,6 +20,10 @@ from .params.names import BACKENDS, MODEL_NAMES
 OTHER_PARAMS_OUT = Path("build") / "generated"
 #: Where `twip campaign FILE` writes unless --out says otherwise: build/campaigns/<file stem>/.
 CAMPAIGNS_OUT = Path("build") / "campaigns"
+#: `twip campaign`'s defaults for --connect-timeout and --no-workers-timeout [s]
+#: (`twip.campaigns.cluster`'s, repeated here so that the parser does not import dask).
+DEFAULT_CONNECT_TIMEOUT = 10.0
+DEFAULT_NO_WORKERS_TIMEOUT = 60.0
 
 
 def _say(line: str):
@@ -181,19 +185,37 @@ def _campaign(args) -> int:
     if args.workers is not None and args.scheduler is not None:
         raise ParamsError(f"--workers: only for the LocalCluster this command starts; the cluster at "
                           f"--scheduler has its own workers, got --workers {args.workers}")
-    from .campaigns import SimulationEngine, run_campaign, write_report
+    from .campaigns import SYNCHRONOUS
+    from .campaigns.cluster import check_timeout, security_for, tls_security
+
+    tls = {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert, "--tls-key": args.tls_key}
+    if any(tls.values()) and not all(tls.values()):
+        raise ParamsError(f"{', '.join(tls)}: expected all three (the cluster's CA, this client's certificate and "
+                          f"its key), got only {', '.join(option for option, path in tls.items() if path)}")
+    if any(tls.values()) and args.scheduler in (None, SYNCHRONOUS):
+        raise ParamsError(f"{', '.join(tls)}: only with a --scheduler tls://HOST:PORT (the LocalCluster "
+                          "listens on 127.0.0.1 and --scheduler synchronous on nothing)")
+    check_timeout("--connect-timeout", args.connect_timeout)
+    check_timeout("--no-workers-timeout", args.no_workers_timeout)
+    security = None
+    if args.scheduler not in (None, SYNCHRONOUS):
+        security = security_for(args.scheduler, tls_security(*tls.values()) if all(tls.values()) else None)
+    from .campaigns import SimulationEngine, run_campaign
     from .campaigns.errors import CampaignError
 
     out = Path(args.out) if args.out else CAMPAIGNS_OUT / Path(args.file).stem
     try:
         result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)),
-                              scheduler=args.scheduler, workers=args.workers, logs=args.logs)
+                              scheduler=args.scheduler, workers=args.workers, logs=args.logs, security=security,
+                              connect_timeout=args.connect_timeout, no_workers_timeout=args.no_workers_timeout)
     except CampaignError as exc:
         print(f"twip: error: campaign {campaign.name}: {exc}", file=sys.stderr)
         return 1
     wall = (f"This call: {result.executed} runs in {result.seconds:.1f} s wall on {result.workers} workers, "
             f"{result.resumed} resumed." if result.executed else
             f"This call: nothing to run, all {result.resumed} runs resumed ({result.seconds:.1f} s).")
+    from .campaigns import write_report  # matplotlib and scipy.stats: imported once there is a table
+
     report = write_report(campaign, result.table, out, result.engine, result.version, wall)
     ok = sum(not failed for failed in result.table.column("failed").to_pylist())
     _say(f"campaign {campaign.name}: {ok} of {result.table.num_rows} runs succeeded; {wall[len('This call: '):]} "
@@ -307,8 +329,19 @@ def parser() -> argparse.ArgumentParser:
     p = commands.add_parser("campaign", help="run a Monte Carlo campaign file on dask.distributed; table, report")
     p.add_argument("file", metavar="FILE", help="campaign file (TOML; see campaigns/examples/)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="use the dask.distributed cluster of this scheduler (tcp://host:8786), or 'synchronous' "
-                        "for this process alone (default: a LocalCluster of this machine's cores)")
+                   help="use the dask.distributed cluster of this scheduler: tls://host:8786 with the --tls options "
+                        "(mutual TLS: across machines), tcp://host:8786 (no authentication: localhost or a trusted "
+                        "network only), or 'synchronous' for this process alone (default: a LocalCluster of this "
+                        "machine's cores)")
+    p.add_argument("--tls-ca-file", metavar="PEM", help="the cluster's CA certificate (with --tls-cert and --tls-key; "
+                   "default for a tls:// scheduler: dask's configuration, distributed.comm.tls.*)")
+    p.add_argument("--tls-cert", metavar="PEM", help="this client's certificate, signed by that CA")
+    p.add_argument("--tls-key", metavar="PEM", help="this client's private key")
+    p.add_argument("--connect-timeout", metavar="SECONDS", type=float, default=DEFAULT_CONNECT_TIMEOUT,
+                   help="give up on a scheduler that does not answer within this time (default: %(default)g)")
+    p.add_argument("--no-workers-timeout", metavar="SECONDS", type=float, default=DEFAULT_NO_WORKERS_TIMEOUT,
+                   help="stop when no worker has been connected to the cluster for this long (every worker died, "
+                        "or none was started; default: %(default)g)")
     p.add_argument("--workers", metavar="N", type=int,
                    help="worker processes of the LocalCluster (default: the cores this process may use)")
     p.add_argument("--out", metavar="DIR", help=f"output folder; its finished runs are not run again "

@@ -9,7 +9,8 @@ over them (`twip.simulation.batch.map_tasks`): on a `LocalCluster` of this machi
 remote cluster needs no shared file system); an interrupted campaign loses only its running
 chunks, and a rerun uses only the shards that are intact (`twip.campaigns.shards`). The table,
 ``<out>/runs.parquet``, holds one row per run in the campaign's order, read back from the shards:
-the same for any number of workers and any chunking.
+the same for any number of workers and any chunking. A cluster's address, TLS credentials and
+timeouts are `twip.campaigns.cluster`'s.
 
 Output folder::
 
@@ -33,7 +34,16 @@ from pathlib import Path
 
 import pyarrow as pa
 
+from ..params import ParamsError
 from ..simulation.batch import default_workers, map_tasks
+from .cluster import (
+    DEFAULT_CONNECT_TIMEOUT,
+    DEFAULT_NO_WORKERS_TIMEOUT,
+    WatchedClient,
+    check_timeout,
+    connect,
+    security_for,
+)
 from .engines import ChunkResult, Engine, SimulationEngine, run_chunk, simulator, warm_up
 from .errors import CampaignError
 from .rows import RowError, check_result
@@ -108,13 +118,13 @@ class Progress:
 
 
 @contextlib.contextmanager
-def _client(scheduler: str | None, workers: int, progress: Progress) -> Iterator:
+def _client(scheduler: str | None, security, connect_timeout: float, workers: int, progress: Progress) -> Iterator:
     """A dask.distributed Client: of the scheduler at `scheduler`, or of a new LocalCluster."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        progress.say(f"connecting to the scheduler at {scheduler}")
-        with Client(scheduler) as client:
+        progress.say(f"connecting to the scheduler at {scheduler}{' (mutual TLS)' if security else ''}")
+        with connect(scheduler, security, connect_timeout) as client:
             yield client
         return
     progress.say(f"starting a LocalCluster of {workers} worker processes (1 thread each)")
@@ -129,7 +139,8 @@ def _cluster_workers(client) -> int:
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None = None, *, client=None,
                  scheduler: str | None = None, workers: int | None = None, logs: bool = False,
-                 progress=True) -> CampaignResult:
+                 progress=True, security=None, connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
+                 no_workers_timeout: float = DEFAULT_NO_WORKERS_TIMEOUT) -> CampaignResult:
     """Run every run of `campaign` not already in `out_dir`; write the table.
 
     The folder's shards are checked before they are resumed from (`twip.campaigns.shards`) and
@@ -144,16 +155,24 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
     engine : Engine, optional
         What runs the runs; default `SimulationEngine` (whole runs in C, compiled in ``build/host``).
     client : distributed.Client, optional
-        An existing client (its cluster is used as it is; `scheduler` and `workers` are ignored).
+        An existing client (its cluster is used as it is; `scheduler`, `workers`, `security` and
+        `connect_timeout` are ignored).
     scheduler : str, optional
-        A scheduler's address (``tcp://host:8786``), or ``"synchronous"``: in this process, no
-        cluster. Default: a new `LocalCluster` of `workers` processes.
+        A scheduler's address (``tcp://host:8786`` or ``tls://host:8786``), or ``"synchronous"``: in
+        this process, no cluster. Default: a new `LocalCluster` of `workers` processes.
     workers : int, optional
         Processes of the LocalCluster; default the cores this process may use.
     logs : bool
         Also keep each run's full log, ``<out>/logs/<run>.npz``.
     progress : text stream, True or None
         Where the progress lines go: the stream, stderr (True, the default) or nowhere (None).
+    security : distributed.Security, optional
+        Credentials for a tls:// scheduler (`twip.campaigns.cluster.tls_security`); default those of
+        dask's configuration.
+    connect_timeout : float
+        Seconds to wait for the scheduler.
+    no_workers_timeout : float
+        Seconds to wait while no worker is connected to the cluster before stopping.
 
     Returns
     -------
@@ -161,12 +180,21 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
 
     Raises
     ------
+    ParamsError
+        For a bad scheduler address, credentials or timeout (before anything is written).
     CampaignError
-        When a chunk's result fails its checks (the finished chunks are kept; ``runs.parquet`` is not
-        written).
+        When the scheduler is unreachable or refuses us, no worker
+        is connected for `no_workers_timeout` seconds, a task kills its workers, or a chunk's result
+        fails its checks (the finished chunks are kept; ``runs.parquet`` is not written).
     """
     begin = time.perf_counter()
     in_process = client is None and scheduler == SYNCHRONOUS
+    if client is None and scheduler not in (None, SYNCHRONOUS):
+        security = security_for(scheduler, security)
+    elif security is not None and client is None:
+        raise ParamsError("the TLS options are for a tls:// --scheduler (the LocalCluster listens on 127.0.0.1)")
+    check_timeout("--connect-timeout", connect_timeout)
+    check_timeout("--no-workers-timeout", no_workers_timeout)
     engine = engine if engine is not None else SimulationEngine()
     out = Path(out_dir)
     version = code_version(engine.sources(campaign.model))
@@ -217,16 +245,9 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
             else:
                 if client is None and scheduler is None:
                     simulator(engine, campaign.model)   # compile here once, before the workers load it
-                with contextlib.ExitStack() as stack:
-                    active = client if client is not None else stack.enter_context(_client(scheduler, count, meter))
-                    count = _cluster_workers(active)
-                    chunks = _chunks(todo, campaign.default_chunk(count))
-                    active.run(warm_up, engine, campaign.model)   # imports and library loads, on every worker
-                    meter.say(f"{len(chunks)} tasks of up to {len(chunks[0])} runs on {count} workers")
-                    chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
-                    mapped[0] = time.perf_counter()
-                    map_tasks(_run_chunk, chunk_of, client=active, key_prefix="twip-campaign", on_done=on_done)
-                    mapped[1] = time.perf_counter()
+                count = _map_on_cluster(campaign, engine, todo, logs, on_done, meter, mapped, client=client,
+                                        scheduler=scheduler, security=security, workers=count,
+                                        connect_timeout=connect_timeout, no_workers_timeout=no_workers_timeout)
         except KeyboardInterrupt:
             meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / SHARDS}; "
                       "run again to resume")
@@ -249,6 +270,38 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
     path = write_parquet(table, out / "runs.parquet")
     return CampaignResult(table, path, meter.executed, resumed, time.perf_counter() - begin,
                           count, chunks_run, engine.name, version, mapped[1] - mapped[0])
+
+
+def _map_on_cluster(campaign: Campaign, engine: Engine, todo: list[RunSpec], logs: bool, on_done, meter: Progress,
+                    mapped: list[float], *, client, scheduler: str | None, security, workers: int,
+                    connect_timeout: float, no_workers_timeout: float) -> int:
+    """Map `todo`'s chunks over a dask cluster (`client`'s, or one `_client` connects to or starts);
+    its worker count. A cluster without workers, a task that kills its workers, or a lost scheduler
+    is a `CampaignError`."""
+    from concurrent.futures import CancelledError
+
+    from distributed import KilledWorker
+
+    with contextlib.ExitStack() as stack:
+        real = client if client is not None else stack.enter_context(
+            _client(scheduler, security, connect_timeout, workers, meter))
+        active = stack.enter_context(WatchedClient(real, no_workers_timeout, meter.say))
+        try:
+            count = _cluster_workers(active)
+            chunks = _chunks(todo, campaign.default_chunk(count))
+            active.run(warm_up, engine, campaign.model)   # imports and library loads, on every worker
+            meter.say(f"{len(chunks)} tasks of up to {len(chunks[0])} runs on {count} workers")
+            chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
+            mapped[0] = time.perf_counter()
+            map_tasks(_run_chunk, chunk_of, client=active, key_prefix="twip-campaign", on_done=on_done)
+            mapped[1] = time.perf_counter()
+        except CancelledError as exc:
+            raise CampaignError(active.reason or f"the cluster cancelled the campaign's tasks ({exc}: was the "
+                                "scheduler stopped?); the finished chunks are kept, run again to resume") from None
+        except KilledWorker as exc:
+            raise CampaignError(f"a task ended every worker that ran it ({exc}); the finished chunks are "
+                                "kept") from None
+    return count
 
 
 def _chunks(specs: list[RunSpec], size: int) -> list[list[RunSpec]]:
