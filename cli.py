@@ -344,8 +344,8 @@ def parser() -> argparse.ArgumentParser:
                         "or none was started; default: %(default)g)")
     p.add_argument("--workers", metavar="N", type=int,
                    help="worker processes of the LocalCluster (default: the cores this process may use)")
-    p.add_argument("--out", metavar="DIR", help=f"output folder; its finished runs are not run again "
-                   f"(default: {CAMPAIGNS_OUT}/<file stem>)")
+    p.add_argument("--out", metavar="DIR", help=f"output folder; its finished runs are not run again, and one "
+                   f"campaign at a time runs in it (default: {CAMPAIGNS_OUT}/<file stem>)")
     p.add_argument("--logs", action="store_true",
                    help="also keep every run's full log, <out>/logs/<run>.npz (default: the table only)")
     with_backend(p)

@@ -9,8 +9,9 @@ over them (`twip.simulation.batch.map_tasks`): on a `LocalCluster` of this machi
 remote cluster needs no shared file system); an interrupted campaign loses only its running
 chunks, and a rerun uses only the shards that are intact (`twip.campaigns.shards`). The table,
 ``<out>/runs.parquet``, holds one row per run in the campaign's order, read back from the shards:
-the same for any number of workers and any chunking. A cluster's address, TLS credentials and
-timeouts are `twip.campaigns.cluster`'s.
+the same for any number of workers and any chunking. One campaign at a time runs in a folder
+(`twip.campaigns.folder_lock`); a cluster's address, TLS credentials and timeouts are
+`twip.campaigns.cluster`'s.
 
 Output folder::
 
@@ -20,6 +21,7 @@ Output folder::
     shards/rejected/                shards that failed their checks (kept to look at; not read)
     logs/<run>.npz                  each run's full log, only with ``logs=True``
     report.md, *.png                the report (`twip.campaigns.campaign_report`)
+    .campaign.lock                  who runs a campaign here now (`twip.campaigns.folder_lock`)
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from .cluster import (
 )
 from .engines import ChunkResult, Engine, SimulationEngine, run_chunk, simulator, warm_up
 from .errors import CampaignError
+from .folder_lock import folder_lock
 from .rows import RowError, check_result
 from .sampling import RunSpec, code_version, sample_runs
 from .shards import SHARDS, chunk_key, finished_rows, write_shard
@@ -143,8 +146,9 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
                  no_workers_timeout: float = DEFAULT_NO_WORKERS_TIMEOUT) -> CampaignResult:
     """Run every run of `campaign` not already in `out_dir`; write the table.
 
-    The folder's shards are checked before they are resumed from (`twip.campaigns.shards`) and
-    every chunk's result before it is written (`twip.campaigns.rows`).
+    The folder is locked for the call (`twip.campaigns.folder_lock`); its shards are checked before
+    they are resumed from (`twip.campaigns.shards`) and every chunk's result before it is written
+    (`twip.campaigns.rows`).
 
     Parameters
     ----------
@@ -183,7 +187,7 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
     ParamsError
         For a bad scheduler address, credentials or timeout (before anything is written).
     CampaignError
-        When the scheduler is unreachable or refuses us, no worker
+        When another campaign holds the folder, the scheduler is unreachable or refuses us, no worker
         is connected for `no_workers_timeout` seconds, a task kills its workers, or a chunk's result
         fails its checks (the finished chunks are kept; ``runs.parquet`` is not written).
     """
@@ -200,74 +204,75 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, engine: Engine | None 
     version = code_version(engine.sources(campaign.model))
     specs = sample_runs(campaign, engine.name, version)
     meter = Progress(campaign.name, 0, 0, sys.stderr if progress is True else progress)
-    done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
-    # Samples with the same inputs (a campaign that spreads nothing) have the same key: run once.
-    todo = list({spec.key: spec for spec in specs if spec.key not in done}.values())
-    resumed = sum(spec.key in done for spec in specs)
-    meter.total, meter.resumed = resumed + len(todo), resumed
-    chunks_run: list[tuple[int, float, str]] = []
-    rejected: list[str] = []
-    mapped = [0.0, 0.0]   # start, end
-    count = 1 if in_process else (workers or default_workers())
+    with folder_lock(out, f"campaign {campaign.name!r} of {campaign.path}"):
+        done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
+        # Samples with the same inputs (a campaign that spreads nothing) have the same key: run once.
+        todo = list({spec.key: spec for spec in specs if spec.key not in done}.values())
+        resumed = sum(spec.key in done for spec in specs)
+        meter.total, meter.resumed = resumed + len(todo), resumed
+        chunks_run: list[tuple[int, float, str]] = []
+        rejected: list[str] = []
+        mapped = [0.0, 0.0]   # start, end
+        count = 1 if in_process else (workers or default_workers())
 
-    def finish(specs_of_chunk: list[RunSpec], result: ChunkResult) -> None:
-        try:
-            check_result(result, specs_of_chunk, logs)
-        except RowError as exc:
-            where = getattr(result, "worker", "?")
-            rejected.append(f"{exc} (from worker {where if isinstance(where, str) else '?'})")
-            meter.say(f"chunk {chunk_key(spec.key for spec in specs_of_chunk)} of {len(specs_of_chunk)} runs "
-                      f"rejected, not written: {rejected[-1]}")
-            return
-        write_shard(to_table(result.rows, {"seconds": result.seconds, "worker": result.worker,
-                                           "engine": engine.name, "version": version}),
-                    out / SHARDS / f"{chunk_key(spec.key for spec in specs_of_chunk)}.parquet")
-        for key, log in (result.logs or {}).items():
-            log.save(out / "logs" / f"{key}.npz")
-        chunks_run.append((len(result.rows), result.seconds, result.worker))
-        meter.update(result.rows)
+        def finish(specs_of_chunk: list[RunSpec], result: ChunkResult) -> None:
+            try:
+                check_result(result, specs_of_chunk, logs)
+            except RowError as exc:
+                where = getattr(result, "worker", "?")
+                rejected.append(f"{exc} (from worker {where if isinstance(where, str) else '?'})")
+                meter.say(f"chunk {chunk_key(spec.key for spec in specs_of_chunk)} of {len(specs_of_chunk)} runs "
+                          f"rejected, not written: {rejected[-1]}")
+                return
+            write_shard(to_table(result.rows, {"seconds": result.seconds, "worker": result.worker,
+                                               "engine": engine.name, "version": version}),
+                        out / SHARDS / f"{chunk_key(spec.key for spec in specs_of_chunk)}.parquet")
+            for key, log in (result.logs or {}).items():
+                log.save(out / "logs" / f"{key}.npz")
+            chunks_run.append((len(result.rows), result.seconds, result.worker))
+            meter.update(result.rows)
 
-    def on_done(key, task, result):
-        finish(task[1], result)
+        def on_done(key, task, result):
+            finish(task[1], result)
 
-    if not todo:
-        meter.say(f"all {len(specs)} runs are in {out / SHARDS}; nothing to run")
-    else:
-        meter.say(f"{len(specs)} runs ({campaign.count} samples x {len(campaign.combinations)} combinations x "
-                  f"{len(campaign.trajectories)} trajectories), {resumed} finished before; engine {engine.name}")
-        try:
-            if in_process:
-                chunks = _chunks(todo, campaign.default_chunk(1))
-                chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
-                mapped[0] = time.perf_counter()
-                map_tasks(_run_chunk, chunk_of, workers=1, on_done=on_done)
-                mapped[1] = time.perf_counter()
-            else:
-                if client is None and scheduler is None:
-                    simulator(engine, campaign.model)   # compile here once, before the workers load it
-                count = _map_on_cluster(campaign, engine, todo, logs, on_done, meter, mapped, client=client,
-                                        scheduler=scheduler, security=security, workers=count,
-                                        connect_timeout=connect_timeout, no_workers_timeout=no_workers_timeout)
-        except KeyboardInterrupt:
-            meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / SHARDS}; "
-                      "run again to resume")
-            raise
-    if rejected:
-        many = len(rejected) > 1
-        raise CampaignError(f"{len(rejected)} chunk{'s' if many else ''} came back with results that fail their "
-                            f"checks{', the first' if many else ''}: {rejected[0]}; "
-                            f"{'they were' if many else 'it was'} not written (nor runs.parquet): run again to "
-                            "redo them")
-    done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
-    missing = sorted({spec.key for spec in specs} - set(done))
-    if missing:   # a shard rejected as it was read back (the disk changed it): its runs are not in the table
-        raise CampaignError(f"{len(missing)} runs are not in intact shards after the campaign (the first: "
-                            f"{missing[0]}); runs.parquet is not written: run again to redo them")
-    table = to_table([done[spec.key] | {"sample": spec.sample} for spec in specs],
-                     {"campaign": campaign.name, "file": str(campaign.path), "seed": campaign.seed,
-                      "count": campaign.count, "engine": engine.name, "version": version,
-                      "sampled": campaign.sampled()})
-    path = write_parquet(table, out / "runs.parquet")
+        if not todo:
+            meter.say(f"all {len(specs)} runs are in {out / SHARDS}; nothing to run")
+        else:
+            meter.say(f"{len(specs)} runs ({campaign.count} samples x {len(campaign.combinations)} combinations x "
+                      f"{len(campaign.trajectories)} trajectories), {resumed} finished before; engine {engine.name}")
+            try:
+                if in_process:
+                    chunks = _chunks(todo, campaign.default_chunk(1))
+                    chunk_of = {chunk_key(spec.key for spec in chunk): (engine, chunk, logs) for chunk in chunks}
+                    mapped[0] = time.perf_counter()
+                    map_tasks(_run_chunk, chunk_of, workers=1, on_done=on_done)
+                    mapped[1] = time.perf_counter()
+                else:
+                    if client is None and scheduler is None:
+                        simulator(engine, campaign.model)   # compile here once, before the workers load it
+                    count = _map_on_cluster(campaign, engine, todo, logs, on_done, meter, mapped, client=client,
+                                            scheduler=scheduler, security=security, workers=count,
+                                            connect_timeout=connect_timeout, no_workers_timeout=no_workers_timeout)
+            except KeyboardInterrupt:
+                meter.say(f"interrupted: {meter.resumed + meter.executed} runs are kept in {out / SHARDS}; "
+                          "run again to resume")
+                raise
+        if rejected:
+            many = len(rejected) > 1
+            raise CampaignError(f"{len(rejected)} chunk{'s' if many else ''} came back with results that fail their "
+                                f"checks{', the first' if many else ''}: {rejected[0]}; "
+                                f"{'they were' if many else 'it was'} not written (nor runs.parquet): run again to "
+                                "redo them")
+        done = finished_rows(out, {spec.key for spec in specs}, logs, meter.say)
+        missing = sorted({spec.key for spec in specs} - set(done))
+        if missing:   # a shard rejected as it was read back (the disk changed it): its runs are not in the table
+            raise CampaignError(f"{len(missing)} runs are not in intact shards after the campaign (the first: "
+                                f"{missing[0]}); runs.parquet is not written: run again to redo them")
+        table = to_table([done[spec.key] | {"sample": spec.sample} for spec in specs],
+                         {"campaign": campaign.name, "file": str(campaign.path), "seed": campaign.seed,
+                          "count": campaign.count, "engine": engine.name, "version": version,
+                          "sampled": campaign.sampled()})
+        path = write_parquet(table, out / "runs.parquet")
     return CampaignResult(table, path, meter.executed, resumed, time.perf_counter() - begin,
                           count, chunks_run, engine.name, version, mapped[1] - mapped[0])
 

@@ -61,9 +61,10 @@ class Engine(Protocol):
 
 @contextmanager
 def _locked(folder: Path):
-    """An exclusive lock on `folder`'s ``.campaign.lock`` (workers of one machine compile once)."""
+    """An exclusive lock on `folder`'s ``.build.lock`` (workers of one machine compile once; not the
+    output folder's ``.campaign.lock``, which a campaign whose output folder is the build folder holds)."""
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".campaign.lock", "w") as handle:
+    with open(folder / ".build.lock", "w") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield
