@@ -131,8 +131,8 @@ def _client(scheduler: str | None, security, connect_timeout: float, workers: in
             yield client
         return
     progress.say(f"starting a LocalCluster of {workers} worker processes (1 thread each)")
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 
