@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import stat
 import tomllib
 from pathlib import Path
 
@@ -11,6 +13,11 @@ from pathlib import Path
 class ParamsError(ValueError):
     """A parameter file is missing, unreadable or holds an invalid entry."""
 
+
+#: The largest settings file read [bytes]. The shipped ones are 1-10 kB and a campaign file of every
+#: spread and combination is a few kB more; 1 MiB leaves a hundredfold margin while a file
+#: read by mistake (a log, an image, a disk image) is refused before it is read.
+MAX_FILE_BYTES = 1 << 20
 
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
@@ -30,13 +37,78 @@ def toml_key(name: str) -> str:
     return name if _BARE_KEY.fullmatch(name) else json.dumps(name)
 
 
-def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
-    """The bytes and the parsed table of a TOML file; a `ParamsError` naming the file otherwise."""
+def _file_kind(mode: int) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def read_bytes(path: Path, what: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of the regular file `path` of at most `limit` bytes; a one-line `ParamsError` otherwise.
+
+    The file is checked with ``os.stat`` before it is opened, so a FIFO (which would block until a
+    writer comes), a device (``/dev/zero`` reads without end) or a directory is refused without a
+    read; at most ``limit + 1`` bytes are read, so a file that grows meanwhile is refused too.
+
+    Parameters
+    ----------
+    path : Path
+    what : str
+        What the file is, for the message ("parameter file").
+    limit : int
+        The largest size accepted [bytes].
+
+    Returns
+    -------
+    bytes
+    """
     try:
-        raw = Path(path).read_bytes()
+        info = os.stat(path)
     except OSError as exc:
         raise ParamsError(f"{path}: cannot read {what}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise ParamsError(f"{path}: cannot read {what}: {_file_kind(info.st_mode)}, expected a regular file")
+    if info.st_size > limit:
+        raise ParamsError(f"{path}: cannot read {what}: {info.st_size} bytes, expected at most {limit} "
+                          f"(settings files are a few kB)")
+    try:
+        with open(path, "rb") as file:
+            raw = file.read(limit + 1)
+    except OSError as exc:
+        raise ParamsError(f"{path}: cannot read {what}: {exc.strerror}") from None
+    if len(raw) > limit:
+        raise ParamsError(f"{path}: cannot read {what}: more than {limit} bytes, expected at most {limit} "
+                          f"(settings files are a few kB)")
+    return raw
+
+
+def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
+    """The bytes and the parsed table of a TOML file; a `ParamsError` naming the file otherwise.
+
+    Parameters
+    ----------
+    path : Path
+    what : str
+        What the file is, for the message ("parameter file").
+
+    Returns
+    -------
+    raw : bytes
+    table : dict
+    """
+    raw = read_bytes(Path(path), what)
     try:
         return raw, tomllib.loads(raw.decode("utf-8"))
     except ValueError as exc:   # a decoding or TOML error, or an integer of more digits than Python converts
-        raise ParamsError(f"{path}: not valid TOML: {exc}") from None
+        raise ParamsError(f"{path}: not valid TOML: {_one_line(str(exc))}") from None
+    except RecursionError:      # arrays or inline tables nested deeper than the parser's recursion
+        raise ParamsError(f"{path}: not valid TOML: arrays or inline tables nested too deep for the parser "
+                          f"(settings nest a few levels)") from None
+
+
+def _one_line(text: str) -> str:
+    """`text` on one line, cut to 200 characters (a decoding error quotes the bytes it met)."""
+    text = " ".join(text.split())
+    return text if len(text) <= 200 else text[:197] + "..."
