@@ -3,9 +3,9 @@
 from .physical import (
     DEFAULT_PARAMS_PATH,
     PARAMETER_NAMES,
-    ParamsError,
     PhysicalParams,
     load_params,
 )
+from .toml_files import ParamsError
 
 __all__ = ["DEFAULT_PARAMS_PATH", "PARAMETER_NAMES", "ParamsError", "PhysicalParams", "load_params"]

@@ -22,8 +22,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import ranges
 from .names import GAIN_NAMES
-from .settings_table import SettingsTable, is_number
+from .settings_table import Range, SettingsTable, is_number
 from .toml_files import read_toml
 
 DEFAULT_CONTROL_PATH = Path(__file__).with_name("control.toml")
@@ -69,8 +70,31 @@ _SIGNED = set(LQR_GAIN_KEYS)                            # ... but these, of eith
 
 def gain_domain(key: str) -> tuple[float | None, bool]:
     """(minimum, strict) of a gain key of control.toml, as `SettingsTable.number` takes them: any
-    sign for the LQR gains (minimum None), > 0 for a few, >= 0 for the rest."""
+    sign for the LQR gains (minimum None), > 0 for a few, >= 0 for the rest (`gain_range` adds the
+    upper ends)."""
     return (None if key in _SIGNED else 0.0), key in POSITIVE_GAINS
+
+
+def gain_range(key: str) -> Range:
+    """The range of a gain key of control.toml (`twip.params.ranges`): the LQR weights by Bryson's
+    rule, the LQR gains of either sign, gamma_1 and gamma_2 > 0, every other gain in [0, 1e6].
+
+    Parameters
+    ----------
+    key : str
+        A key of a gain section (``k_1``, ``q_theta``).
+
+    Returns
+    -------
+    Range
+    """
+    if key in ("r_v", "r_omega"):
+        return ranges.LQR_INPUT_WEIGHT
+    if key in LQR_WEIGHT_KEYS:
+        return ranges.LQR_WEIGHT
+    if key in _SIGNED:
+        return ranges.SIGNED_GAIN
+    return ranges.POSITIVE_GAIN if key in POSITIVE_GAINS else ranges.GAIN
 
 def torque_bound(torque_limit: float) -> float:
     """The per-wheel bound |tau_i| <= bound of a ``torque_limit`` setting: the value, or inf for 0 (none).
@@ -341,21 +365,21 @@ def load_control(path: str | Path | None = None) -> ControlSettings:
     _, raw = read_toml(path, "controller-gain file")
     top = SettingsTable(path, raw).only(_CONTROL_SECTIONS, unknown="unknown section")
     controller = top.table("controller", _CONTROLLER_KEYS)
-    rate = controller.number("rate_hz", strict=True)
+    rate = controller.within("rate_hz", ranges.RATE)
     form = controller.choice("rasmc_form", RASMC_FORMS)
     pid_form = controller.choice("pid_form", PID_FORMS)
     reference_rates = controller.choice("reference_rates", REFERENCE_RATES)
     actuator = top.table("actuator", _ACTUATOR_KEYS)
-    torque_limit = actuator.number("torque_limit")
+    torque_limit = actuator.within("torque_limit", ranges.TORQUE_LIMIT)
     anti_windup = actuator.choice("anti_windup", ANTI_WINDUP_FORMS)
     adaptation = top.table("adaptation", _ADAPTATION_KEYS)
     remedy = adaptation.choice("remedy", ADAPTATION_REMEDIES)
-    dead_zone, leakage = adaptation.number("dead_zone"), adaptation.number("leakage")
+    dead_zone, leakage = adaptation.within("dead_zone", ranges.DEAD_ZONE), adaptation.within("leakage", ranges.LEAKAGE)
     gains = {}
     for section, keys in _CONTROL_SECTIONS.items():
         if section not in _SETTING_SECTIONS:
             table = top.table(section, keys)
-            gains[section] = {key: table.number(key, *gain_domain(key)) for key in keys}
+            gains[section] = {key: table.within(key, gain_range(key)) for key in keys}
     return ControlSettings(path, rate, form, gains, pid_form, reference_rates, torque_limit, anti_windup,
                            remedy, dead_zone, leakage)
 

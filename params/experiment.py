@@ -12,18 +12,18 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import ranges
 from .control import (
     ADAPTATION_REMEDIES,
     DEFAULT_CONTROL_PATH,
     GAIN_SECTIONS,
     ControlSettings,
-    gain_domain,
+    gain_range,
     load_control,
 )
 from .names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
 from .physical import PhysicalParams, load_params
 from .scenarios import Scenarios, Trajectory, load_scenarios
-from .sensors import load_sensors
 from .settings_table import SettingsTable, shown_value
 from .toml_files import ParamsError, read_toml
 
@@ -144,19 +144,13 @@ def _file(table: SettingsTable, name: str) -> Path:
     return (table.path.parent / value).resolve()
 
 
-def _sensors(path: Path, needed: bool):
-    """The [sensors] tables of the scenario file at `path` (`twip.params.sensors.load_sensors`) when
-    `needed` (a set other than the true state), else None."""
-    return load_sensors(path) if needed else None
-
-
 def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:
     """{section: {key: value}} of the [gains.<section>] tables: sections and keys of control.toml's gains."""
     gains.only(GAIN_SECTIONS, unknown="unknown gain section")
     overrides = {}
     for section in gains.values:
         table = gains.table(section, what=f"a table of {section} gains").only(GAIN_SECTIONS[section])
-        overrides[section] = {key: table.number(key, *gain_domain(key)) for key in table.values}
+        overrides[section] = {key: table.within(key, gain_range(key)) for key in table.values}
     return overrides
 
 
@@ -188,34 +182,34 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     combination = experiment.choice("combination", COMBINATIONS)
     actuator_limits = _boolean(experiment, "actuator_limits")
     estimators = _choices(experiment, "estimators", ESTIMATOR_SETS)
-    seed = experiment.integer("seed", minimum=0)
-    replicas = experiment.integer("replicas", minimum=2)
+    seed = experiment.integer("seed", minimum=0, maximum=ranges.MAX_SEED, why="64 bits")
+    replicas = experiment.integer("replicas", minimum=2, maximum=ranges.MAX_REPLICAS,
+                                  why="a spread's size to a few percent")
 
     circle = top.table("trajectory", _TRAJECTORY_KEYS)
-    radius, v_r = circle.number("radius", strict=True), circle.number("v_r", strict=True)
-    omega_r = circle.number("omega_r", strict=True)
+    radius, v_r = circle.within("radius", ranges.LENGTH), circle.within("v_r", ranges.SPEED)
+    omega_r = circle.within("omega_r", ranges.ANGULAR_RATE)
     if not math.isclose(omega_r, v_r / radius, rel_tol=OMEGA_R_RTOL):
         raise circle.error("omega_r", f"expected v_r / radius = {v_r / radius:g} (the circle's), got "
                                       f"{shown_value(omega_r)}")
-    duration = circle.number("duration", strict=True)
-    trajectory = Trajectory("circle", "circle", {"radius": radius, "v_r": v_r}, circle.pose("start"), duration)
-    initial_v = circle.number("initial_v", minimum=None)
-    initial_omega = circle.number("initial_omega", minimum=None)
-    initial_theta = circle.number("initial_theta", minimum=None)
-    if abs(initial_theta) >= math.pi / 2:
-        raise circle.error("initial_theta", f"expected a tilt within (-pi/2, pi/2), got {shown_value(initial_theta)}")
+    duration = circle.within("duration", ranges.DURATION)
+    trajectory = Trajectory("circle", "circle", {"radius": radius, "v_r": v_r},
+                            circle.pose("start", ranges.POSITION, ranges.HEADING), duration)
+    initial_v = circle.within("initial_v", ranges.SIGNED_SPEED)
+    initial_omega = circle.within("initial_omega", ranges.SIGNED_YAW_RATE)
+    initial_theta = circle.within("initial_theta", ranges.TILT, "a tilt")
 
     overrides = _gain_overrides(top.table("gains", what="a table of [gains.<section>] tables"))
     adaptation = top.table("adaptation", _ADAPTATION_KEYS)
-    adaptation_duration = adaptation.number("duration", strict=True)
+    adaptation_duration = adaptation.within("duration", ranges.DURATION)
     adaptation_estimator = adaptation.choice("estimator", ESTIMATOR_SETS)
     remedies = _choices(adaptation, "remedies", ADAPTATION_REMEDIES)
 
     params = load_params(files["params"])
     control = load_control(files["control"])
-    scenarios = load_scenarios(files["scenarios"])
+    scenarios = load_scenarios(files["scenarios"])   # with its [sensors] tables, whether or not a set needs them
     needed = any(name != "true" for name in (*estimators, adaptation_estimator))
-    sensors = _sensors(files["scenarios"], needed)
+    sensors = scenarios.sensors if needed else None
     gains = {section: {**values, **overrides.get(section, {})} for section, values in control.gains.items()}
     control = dataclasses.replace(control, gains=gains)
     if not actuator_limits:

@@ -1,19 +1,21 @@
 """Load and validate a parameter file.
 
-A parameter file is TOML with exactly the keys of `PARAMETER_NAMES`, each a positive finite number.
-Anything else is a `ParamsError` whose one-line message names the file, the key and what was
-expected, so that the CLI can print it and exit with status 2 before writing anything.
+A parameter file is TOML with exactly the keys of `PARAMETER_NAMES`, each a positive finite number
+within its physical range (`twip.params.ranges.PARAMETERS`: a toy to a car). Anything else is a
+`ParamsError` whose one-line message names the file, the key and what was expected (the range, cut
+values), so that the CLI can print it and exit with status 2 before writing anything.
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from .names import PARAMETER_NAMES
-from .toml_files import ParamsError, read_toml, toml_key
+from .ranges import PARAMETERS
+from .settings_table import SettingsTable
+from .toml_files import read_toml
 
 DEFAULT_PARAMS_PATH = Path(__file__).with_name("twip.toml")
 
@@ -65,29 +67,10 @@ def load_params(path: str | Path | None = None) -> PhysicalParams:
     ------
     ParamsError
         On a missing file, a TOML syntax error, an unknown or missing key, a value that is not a
-        number, or one that is not finite and positive.
+        number, or one outside its range (`twip.params.ranges.PARAMETERS`).
     """
     path = Path(path) if path is not None else DEFAULT_PARAMS_PATH
     raw, table = read_toml(path, "parameter file")
-
-    expected = ", ".join(PARAMETER_NAMES)
-    for key in table:
-        if key not in PARAMETER_NAMES:
-            raise ParamsError(f"{path}: key '{toml_key(key)}': unknown parameter; expected only {expected}")
-    values: dict[str, float] = {}
-    for key in PARAMETER_NAMES:
-        if key not in table:
-            raise ParamsError(f"{path}: key '{key}': missing; expected a positive number")
-        value = table[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParamsError(
-                f"{path}: key '{key}': expected a positive number, got {type(value).__name__} {value!r}"
-            )
-        try:
-            number = float(value)
-        except OverflowError:   # an integer beyond the float range
-            number = math.inf
-        if not math.isfinite(number) or number <= 0:
-            raise ParamsError(f"{path}: key '{key}': expected a positive finite number, got {value!r}")
-        values[key] = number
+    entries = SettingsTable(path, table).only(PARAMETER_NAMES, unknown="unknown parameter")
+    values = {key: entries.within(key, PARAMETERS[key], "a positive finite number") for key in PARAMETER_NAMES}
     return PhysicalParams(values=values, path=path, sha256=hashlib.sha256(raw).hexdigest())

@@ -3,8 +3,11 @@
 Beside the trajectories and studies, what counts as a failed run ([failure], `FailureSettings`),
 the limits a run is flagged for exceeding ([limits], `LimitSettings`) and the motor model of the
 plant ([plant], `DcMotorSettings`). Each bad entry is one line naming the file and the dotted key
-(`twip.params.settings_table.SettingsTable`). The ``[sensors]`` tables are read by
-`twip.params.sensors`.
+(`twip.params.settings_table.SettingsTable`); every number has its physical range
+(`twip.params.ranges`); what joins this file's values with a control file's (a run's control
+periods, its log) is checked by the commands (`twip.params.run_bounds`). The ``[sensors]`` tables
+are validated with the rest of the file, by `twip.params.sensors` (`Scenarios.sensors`), so that
+every command reading the file refuses a bad sensor value, whether or not it simulates the sensors.
 """
 
 from __future__ import annotations
@@ -13,18 +16,19 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .control import POSITIVE_GAINS, SLIDING_KEYS
+from . import ranges
+from .control import SLIDING_KEYS, gain_range
+from .sensors import DEFAULT_SCENARIOS_PATH, SensorSettings, sensor_settings
 from .settings_table import SettingsTable, shown_value
 from .toml_files import read_toml
-
-DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
 
 #: The plant's motor: the commanded torque itself (within the limit), or a voltage-limited DC motor.
 MOTOR_MODELS = ("torque", "dc")
 TRAJECTORY_KINDS = {"circle": ("radius", "v_r"), "trifolium": ("rho", "w"),
                     "hexagon": ("circumradius", "v_r", "corner_radius")}
-_NON_NEGATIVE_SHAPE_KEYS = {"corner_radius"}   # shape keys that may be 0; every other one is > 0
-# [sensors] is read by twip.params.sensors.load_sensors, not here.
+#: The range of each shape key (`twip.params.ranges`): sizes and speeds > 0; a corner radius may be 0.
+_SHAPE_RANGES = {"radius": ranges.LENGTH, "rho": ranges.LENGTH, "circumradius": ranges.LENGTH,
+                 "corner_radius": ranges.CORNER, "v_r": ranges.SPEED, "w": ranges.ANGULAR_RATE}
 _SCENARIO_SECTIONS = ("simulation", "failure", "limits", "plant", "trajectory", "inner_study", "sensors")
 _SIMULATION_KEYS = ("substeps", "log_period", "initial_theta")
 _FAILURE_KEYS = ("bumper_height", "bumper_offset", "speed_limit", "saturation_time")
@@ -142,6 +146,8 @@ class Scenarios:
         [trajectory.<name>].
     inner_v_d, inner_omega_d, inner_duration, mass_step_time, masses_after_step, cases
         [inner_study]; `masses_after_step` maps a figure (``fig6``...) to the body mass after the step.
+    sensors : twip.params.sensors.SensorSettings or None
+        [sensors], validated with the rest of the file (None only for settings built by hand).
     """
 
     path: Path
@@ -159,6 +165,7 @@ class Scenarios:
     mass_step_time: float
     masses_after_step: dict[str, float]   # figure -> body mass after the step
     cases: dict[str, dict[str, float]]
+    sensors: SensorSettings | None = None   # [sensors]; None only for settings built by hand
 
 
 def largest_corner_radius(circumradius: float) -> float:
@@ -187,14 +194,15 @@ def _trajectory(trajectories: SettingsTable, name: str) -> Trajectory:
     kind = entry.choice("kind", tuple(TRAJECTORY_KINDS))
     shape_keys = TRAJECTORY_KINDS[kind]
     entry.only(("kind", *shape_keys, "start", "duration"))
-    shape = {key: entry.number(key, strict=key not in _NON_NEGATIVE_SHAPE_KEYS) for key in shape_keys}
+    shape = {key: entry.within(key, _SHAPE_RANGES[key]) for key in shape_keys}
     if kind == "hexagon":
         largest = largest_corner_radius(shape["circumradius"])
         if not shape["corner_radius"] < largest:
             raise entry.error("corner_radius", f"expected a number < circumradius sqrt(3) / 2 = {largest:g} "
                                                f"(the arcs' tangent points must stay on the edges), "
                                                f"got {shown_value(entry.values['corner_radius'])}")
-    return Trajectory(name, kind, shape, entry.pose("start"), entry.number("duration", strict=True))
+    start = entry.pose("start", ranges.POSITION, ranges.HEADING)
+    return Trajectory(name, kind, shape, start, entry.within("duration", ranges.DURATION))
 
 
 def load_scenarios(path: str | Path | None = None) -> Scenarios:
@@ -219,24 +227,25 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     top = SettingsTable(path, raw).only(_SCENARIO_SECTIONS, unknown="unknown section")
 
     simulation = top.table("simulation", _SIMULATION_KEYS)
-    substeps = simulation.integer("substeps", minimum=1)
-    log_period = simulation.number("log_period", strict=True)
-    initial_theta = simulation.number("initial_theta", minimum=None)
+    substeps = simulation.integer("substeps", minimum=1, maximum=ranges.MAX_SUBSTEPS,
+                                  why="1 ms RK4 steps at a 1 Hz control rate")
+    log_period = simulation.within("log_period", ranges.LOG_PERIOD)
+    initial_theta = simulation.within("initial_theta", ranges.TILT)
 
     table = top.table("failure", _FAILURE_KEYS)
     failure = FailureSettings(
-        bumper_height=table.number("bumper_height", strict=True),
-        bumper_offset=table.number("bumper_offset", strict=True),
-        speed_limit=table.number("speed_limit", strict=True),
-        saturation_time=table.number("saturation_time"),
+        bumper_height=table.within("bumper_height", ranges.BUMPER),
+        bumper_offset=table.within("bumper_offset", ranges.BUMPER),
+        speed_limit=table.within("speed_limit", ranges.SPEED),
+        saturation_time=table.within("saturation_time", ranges.TIME),
     )
     table = top.table("limits", _LIMITS_KEYS)
-    limits = LimitSettings(friction_coefficient=table.number("friction_coefficient", strict=True),
-                           wheel_speed_limit=table.number("wheel_speed_limit", strict=True))
+    limits = LimitSettings(friction_coefficient=table.within("friction_coefficient", ranges.FRICTION),
+                           wheel_speed_limit=table.within("wheel_speed_limit", ranges.WHEEL_SPEED))
     plant = top.table("plant", _PLANT_KEYS)
     motor = plant.choice("motor", MOTOR_MODELS)
     table = plant.table("dc_motor", _DC_MOTOR_KEYS)
-    dc_motor = DcMotorSettings(**{key: table.number(key, strict=True) for key in _DC_MOTOR_KEYS})
+    dc_motor = DcMotorSettings(**{key: table.within(key, ranges.DC_MOTOR[key]) for key in _DC_MOTOR_KEYS})
 
     table = top.table("trajectory", what="tables trajectory.<name>")
     if not table.values:
@@ -244,20 +253,21 @@ def load_scenarios(path: str | Path | None = None) -> Scenarios:
     trajectories = {name: _trajectory(table, name) for name in table.values}
 
     inner = top.table("inner_study", _INNER_STUDY_KEYS)
-    v_d = inner.number("v_d", minimum=None)
-    omega_d = inner.number("omega_d", minimum=None)
-    duration = inner.number("duration", strict=True)
-    mass_step_time = inner.number("mass_step_time")
-    masses = {key.removeprefix("mass_after_step_"): inner.number(key, strict=True) for key in _MASS_STEP_KEYS}
+    v_d = inner.within("v_d", ranges.SIGNED_SPEED)
+    omega_d = inner.within("omega_d", ranges.SIGNED_YAW_RATE)
+    duration = inner.within("duration", ranges.DURATION)
+    mass_step_time = inner.within("mass_step_time", ranges.TIME)
+    masses = {key.removeprefix("mass_after_step_"): inner.within(key, ranges.BODY_MASS) for key in _MASS_STEP_KEYS}
     table = inner.table("cases", what="tables inner_study.cases.<case>")
     cases = {}
     for case in table.values:
         sliding = table.table(case, SLIDING_KEYS)
-        cases[case] = {key: sliding.number(key, strict=key in POSITIVE_GAINS) for key in SLIDING_KEYS}
+        cases[case] = {key: sliding.within(key, gain_range(key)) for key in SLIDING_KEYS}
+    sensors = sensor_settings(top)
 
     return Scenarios(
         path=path, substeps=substeps, log_period=log_period, initial_theta=initial_theta,
         failure=failure, limits=limits, motor=motor, dc_motor=dc_motor, trajectories=trajectories,
         inner_v_d=v_d, inner_omega_d=omega_d, inner_duration=duration,
-        mass_step_time=mass_step_time, masses_after_step=masses, cases=cases,
+        mass_step_time=mass_step_time, masses_after_step=masses, cases=cases, sensors=sensors,
     )

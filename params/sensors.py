@@ -15,9 +15,13 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .scenarios import DEFAULT_SCENARIOS_PATH
-from .settings_table import SettingsTable, shown_value
+from . import ranges
+from .settings_table import SettingsTable, as_float, shown_value
 from .toml_files import ParamsError, read_toml
+
+#: The shipped scenario file, whose [sensors] tables these are (`twip.params.scenarios` reads the rest,
+#: and these with it).
+DEFAULT_SCENARIOS_PATH = Path(__file__).with_name("scenarios.toml")
 
 #: Anchors of the UWB system, in the order of the ranges.
 ANCHOR_NAMES = ("A0", "A1", "A2", "A3")
@@ -159,18 +163,18 @@ class SensorSettings:
 
 
 def _probability(table: SettingsTable, name: str) -> float:
-    value = table.number(name)
-    if value >= 1.0:
-        raise table.error(name, f"expected a probability in [0, 1), got {shown_value(table.values[name])}")
-    return value
+    return table.within(name, ranges.PROBABILITY, "a probability")
 
 
 def _anchors(table: SettingsTable) -> tuple[tuple[float, float, float], ...]:
-    expected = f"{len(ANCHOR_NAMES)} anchors [[x, y, z], ...] of finite numbers [m]"
+    bounds = ranges.POSITION
+    expected = (f"{len(ANCHOR_NAMES)} anchors [[x, y, z], ...] of finite numbers [m], each "
+                f"{bounds.text('')[1:]}")
     value = table.get("anchors", expected)
     if not (isinstance(value, list) and len(value) == len(ANCHOR_NAMES) and all(
             isinstance(row, list) and len(row) == 3
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v)) for v in row)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(as_float(v))
+                    and bounds.holds(as_float(v)) for v in row)
             for row in value)):
         raise table.error("anchors", f"expected {expected}, got {type(value).__name__} {shown_value(value)}")
     anchors = tuple(tuple(float(v) for v in row) for row in value)
@@ -182,13 +186,67 @@ def _anchors(table: SettingsTable) -> tuple[tuple[float, float, float], ...]:
     return anchors
 
 
+def sensor_settings(top: SettingsTable) -> SensorSettings:
+    """The ``[sensors]`` tables of a scenario file's top-level table `top`, validated.
+
+    Parameters
+    ----------
+    top : SettingsTable
+        The whole file (`twip.params.scenarios.load_scenarios` passes its own).
+
+    Returns
+    -------
+    SensorSettings
+
+    Raises
+    ------
+    ParamsError
+        One line naming the file and the dotted key, on any missing, unknown or invalid entry.
+    """
+    sensors = top.table("sensors", tuple(_SECTIONS))
+    uwb, imu, encoders, fusion = (sensors.table(name, keys) for name, keys in _SECTIONS.items())
+    return SensorSettings(
+        path=top.path,
+        uwb=UwbSettings(
+            anchors=_anchors(uwb),
+            tag_height=uwb.within("tag_height", ranges.TAG_HEIGHT),
+            rate_hz=uwb.within("rate_hz", ranges.UWB_RATE),
+            range_noise=uwb.within("range_noise", ranges.RANGE_NOISE),
+            outlier_probability=_probability(uwb, "outlier_probability"),
+            outlier_bias=uwb.within("outlier_bias", ranges.OUTLIER_BIAS),
+            dropout_probability=_probability(uwb, "dropout_probability"),
+        ),
+        imu=ImuSettings(
+            sample_rate=imu.within("sample_rate", ranges.IMU_RATE),
+            mount_height=imu.within("mount_height", ranges.MOUNT_HEIGHT),
+            gyro_noise_density=imu.within("gyro_noise_density", ranges.GYRO_NOISE) * _DEG,
+            gyro_bias=imu.within("gyro_bias", ranges.GYRO_BIAS) * _DEG,
+            gyro_bias_random_walk=imu.within("gyro_bias_random_walk", ranges.GYRO_WALK) * _DEG,
+            accel_noise_density=imu.within("accel_noise_density", ranges.ACCEL_NOISE) * 1e-6 * _STANDARD_GRAVITY,
+            accel_bias=imu.within("accel_bias", ranges.ACCEL_BIAS) * 1e-3 * _STANDARD_GRAVITY,
+        ),
+        encoders=EncoderSettings(counts_per_revolution=encoders.integer(
+            "counts_per_revolution", minimum=1, maximum=ranges.MAX_COUNTS_PER_REVOLUTION,
+            why="a 16-bit encoder behind a 1000:1 gearbox")),
+        fusion=FusionSettings(
+            crossover_hz=fusion.within("crossover_hz", ranges.CROSSOVER),
+            accel_angle_std=fusion.within("accel_angle_std", ranges.ANGLE_STD),
+            speed_time_constant=fusion.within("speed_time_constant", ranges.TIME_CONSTANT),
+            speed_process_noise=fusion.within("speed_process_noise", ranges.PROCESS_NOISE),
+            position_process_noise=fusion.within("position_process_noise", ranges.PROCESS_NOISE),
+            heading_std=fusion.within("heading_std", ranges.ANGLE_STD),
+        ),
+    )
+
+
 def load_sensors(path: str | Path | None = None) -> SensorSettings:
-    """Read and validate the ``[sensors]`` tables of a scenario file.
+    """Read and validate the ``[sensors]`` tables of a scenario file (`sensor_settings`).
 
     Parameters
     ----------
     path : str or Path, optional
-        TOML file; default the shipped ``params/scenarios.toml``. Its other sections are not read here.
+        TOML file; default the shipped ``params/scenarios.toml``. Its other sections are not read here
+        (`twip.params.scenarios.load_scenarios` reads the whole file, these tables with it).
 
     Returns
     -------
@@ -201,39 +259,8 @@ def load_sensors(path: str | Path | None = None) -> SensorSettings:
     """
     path = Path(path) if path is not None else DEFAULT_SCENARIOS_PATH
     _, raw = read_toml(path, "scenario file")
-    sensors = SettingsTable(path, raw).table("sensors", tuple(_SECTIONS))
-    uwb, imu, encoders, fusion = (sensors.table(name, keys) for name, keys in _SECTIONS.items())
-    return SensorSettings(
-        path=path,
-        uwb=UwbSettings(
-            anchors=_anchors(uwb),
-            tag_height=uwb.number("tag_height"),
-            rate_hz=uwb.number("rate_hz", strict=True),
-            range_noise=uwb.number("range_noise"),
-            outlier_probability=_probability(uwb, "outlier_probability"),
-            outlier_bias=uwb.number("outlier_bias"),
-            dropout_probability=_probability(uwb, "dropout_probability"),
-        ),
-        imu=ImuSettings(
-            sample_rate=imu.number("sample_rate", strict=True),
-            mount_height=imu.number("mount_height", minimum=None),
-            gyro_noise_density=imu.number("gyro_noise_density") * _DEG,
-            gyro_bias=imu.number("gyro_bias") * _DEG,
-            gyro_bias_random_walk=imu.number("gyro_bias_random_walk") * _DEG,
-            accel_noise_density=imu.number("accel_noise_density") * 1e-6 * _STANDARD_GRAVITY,
-            accel_bias=imu.number("accel_bias") * 1e-3 * _STANDARD_GRAVITY,
-        ),
-        encoders=EncoderSettings(counts_per_revolution=encoders.integer("counts_per_revolution", minimum=1)),
-        fusion=FusionSettings(
-            crossover_hz=fusion.number("crossover_hz", strict=True),
-            accel_angle_std=fusion.number("accel_angle_std", strict=True),
-            speed_time_constant=fusion.number("speed_time_constant"),
-            speed_process_noise=fusion.number("speed_process_noise", strict=True),
-            position_process_noise=fusion.number("position_process_noise", strict=True),
-            heading_std=fusion.number("heading_std", strict=True),
-        ),
-    )
+    return sensor_settings(SettingsTable(path, raw))
 
 
 __all__ = ["ANCHOR_NAMES", "EncoderSettings", "FusionSettings", "ImuSettings", "ParamsError", "SensorSettings",
-           "UwbSettings", "load_sensors"]
+           "UwbSettings", "load_sensors", "sensor_settings"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 from .toml_files import ParamsError, toml_key
@@ -17,6 +18,13 @@ def shown_value(value) -> str:
     """`value` as an error message shows it: its repr, cut to `_SHOWN_LENGTH` characters."""
     text = repr(value)
     return text if len(text) <= _SHOWN_LENGTH else text[:_SHOWN_LENGTH - 3] + "..."
+
+
+def number_text(number: float) -> str:
+    """A number as messages write it: ``%g``, with ``1e6`` and ``1e-5`` rather than ``1e+06`` and ``1e-05``."""
+    text = f"{number:g}"
+    mantissa, e, exponent = text.partition("e")
+    return f"{mantissa}e{int(exponent)}" if e else text
 
 
 def typed(value) -> str:
@@ -35,6 +43,44 @@ def as_float(value: int | float) -> float:
         return float(value)
     except OverflowError:
         return math.inf
+
+
+@dataclass(frozen=True)
+class Range:
+    """The values a setting may take: an interval of finite numbers, its unit, and in a few words why.
+
+    Attributes
+    ----------
+    low, high : float
+        The ends, both finite.
+    unit : str
+        The unit as messages write it ("kg", "Hz"); "" for none.
+    why : str
+        What the ends are, in a few words ("a toy to a car"); "" for none.
+    low_open : bool
+        The low end itself excluded (a value must be > low).
+    high_open : bool
+        The high end itself excluded (a value must be < high).
+    """
+
+    low: float
+    high: float
+    unit: str = ""
+    why: str = ""
+    low_open: bool = False
+    high_open: bool = False
+
+    def holds(self, value: float) -> bool:
+        """Whether the finite number `value` is in the range."""
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def text(self, noun: str = "a number") -> str:
+        """The range as messages write it: ``a number in [0.001, 1000] kg (a toy to a car)``."""
+        ends = (f"{'(' if self.low_open else '['}{number_text(self.low)}, {number_text(self.high)}"
+                f"{')' if self.high_open else ']'}")
+        return f"{noun} in {ends}" + (f" {self.unit}" if self.unit else "") + (f" ({self.why})" if self.why else "")
 
 
 class SettingsTable:
@@ -83,13 +129,28 @@ class SettingsTable:
             raise self.error(name, f"expected a finite number{bound}, got {shown_value(value)}")
         return number
 
-    def integer(self, name: str, minimum: int = 1) -> int:
-        """The integer `name`, at least `minimum` (booleans refused)."""
-        value = self.get(name, f"an integer >= {minimum}")
+    def within(self, name: str, bounds: Range, noun: str = "a number") -> float:
+        """A finite number in `bounds`; the message names the range (and its unit and reason), as
+        `noun` in it (``a number in [1, 100000] Hz``)."""
+        expected = bounds.text(noun)
+        value = self.get(name, expected)
+        if not is_number(value):
+            raise self.error(name, f"expected {expected}, got {typed(value)}")
+        number = as_float(value)
+        if not (math.isfinite(number) and bounds.holds(number)):
+            raise self.error(name, f"expected {expected}, got {shown_value(value)}")
+        return number
+
+    def integer(self, name: str, minimum: int = 1, maximum: int | None = None, why: str = "") -> int:
+        """The integer `name`, at least `minimum` and at most `maximum` when given (booleans refused);
+        `why` says in a few words what the maximum is, for the message."""
+        expected = (f"an integer >= {minimum}" if maximum is None else f"an integer in [{minimum}, {maximum}]"
+                    + (f" ({why})" if why else ""))
+        value = self.get(name, expected)
         if not isinstance(value, int) or isinstance(value, bool):
-            raise self.error(name, f"expected an integer >= {minimum}, got {typed(value)}")
-        if value < minimum:
-            raise self.error(name, f"expected an integer >= {minimum}, got {shown_value(value)}")
+            raise self.error(name, f"expected {expected}, got {typed(value)}")
+        if value < minimum or (maximum is not None and value > maximum):
+            raise self.error(name, f"expected {expected}, got {shown_value(value)}")
         return value
 
     def choice(self, name: str, choices: tuple[str, ...]) -> str:
@@ -112,13 +173,21 @@ class SettingsTable:
         table = SettingsTable(self.path, value, self.dotted(name))
         return table if expected_keys is None else table.only(expected_keys)
 
-    def pose(self, name: str) -> tuple[float, float, float]:
-        """The pose `name`: [x, y, delta], three finite numbers."""
-        expected = "[x, y, delta] of finite numbers"
+    def pose(self, name: str, position: Range | None = None, heading: Range | None = None
+             ) -> tuple[float, float, float]:
+        """The pose `name`: [x, y, delta], three finite numbers; x and y in `position` and delta in
+        `heading` when given."""
+        expected = "[x, y, delta] of finite numbers" + (
+            "" if position is None else f", x and y {position.text('')[1:]}") + (
+            "" if heading is None else f", delta {heading.text('')[1:]}")
         value = self.get(name, expected)
         if not (isinstance(value, list) and len(value) == 3
                 and all(is_number(v) and math.isfinite(as_float(v)) for v in value)):
             raise self.error(name, f"expected {expected}, got {typed(value)}")
-        return tuple(float(v) for v in value)
+        x, y, delta = (as_float(v) for v in value)
+        if not ((position is None or (position.holds(x) and position.holds(y)))
+                and (heading is None or heading.holds(delta))):
+            raise self.error(name, f"expected {expected}, got {shown_value(value)}")
+        return x, y, delta
 
 

@@ -93,3 +93,21 @@ def test_toml_nested_past_the_parser_is_one_line(tmp_path, reader, opening, clos
     path = tmp_path / shipped.name
     path.write_text(f"deep = {opening * 3000}1{closing * 3000}\n" + shipped.read_text())
     assert "nested too deep for the parser" in _one_line(load, path)
+
+
+@pytest.mark.parametrize("reader, key", [("params", "m = 2.0"), ("control", "rate_hz = 1000.0"),
+                                         ("scenarios", "substeps = 1 "), ("sensors", "tag_height = 0.15"),
+                                         ("experiment", "replicas = 3")])
+def test_a_huge_value_is_cut_in_the_message(tmp_path, reader, key):
+    """A 100 kB string as a number's value (a 50 MB one is over the size limit): the message shows its
+    first characters."""
+    load, shipped = READERS[reader]
+    path = tmp_path / shipped.name
+    text = shipped.read_text()
+    assert key in text
+    name = key.split("=")[0].strip()
+    huge = "x" * 100_000
+    path.write_text(text.replace(key, f'{name} = "{huge}" ', 1))
+    message = _one_line(load, path)
+    assert f"key '{name}'" in message or f".{name}'" in message
+    assert "xxx..." in message

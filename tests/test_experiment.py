@@ -249,7 +249,7 @@ def test_a_bad_file_stops_the_command(tmp_path, capsys):
     path.write_text(_experiment_text(c_2="c_2 = -0.4"))
     assert main(["experiment", "--experiment", str(path), "--out", str(tmp_path / "out")]) == 2
     error = capsys.readouterr().err
-    assert error.count("\n") == 1 and "gains.sliding.c_2" in error and ">= 0" in error
+    assert error.count("\n") == 1 and "gains.sliding.c_2" in error and "in [0, 1e6]" in error
     assert not (tmp_path / "out").exists()
 
 

@@ -23,12 +23,12 @@ def test_values_come_in_the_order_of_the_parameter_vector(table_1_params):
 @pytest.mark.parametrize("changes, key, expected", [
     ({"mu": 0.5}, "mu", "unknown parameter"),
     ({"m": None}, "m", "missing"),
-    ({"m": '"two"'}, "m", "expected a positive number, got str"),
-    ({"m": "true"}, "m", "expected a positive number, got bool"),
-    ({"r": "nan"}, "r", "expected a positive finite number"),
-    ({"l": "inf"}, "l", "expected a positive finite number"),
-    ({"J_W": "0"}, "J_W", "expected a positive finite number, got 0"),
-    ({"D": "-0.17"}, "D", "expected a positive finite number, got -0.17"),
+    ({"m": '"two"'}, "m", "expected a positive finite number in [0.001, 1000] kg (a toy to a car), got str"),
+    ({"m": "true"}, "m", "expected a positive finite number in [0.001, 1000] kg (a toy to a car), got bool"),
+    ({"r": "nan"}, "r", "expected a positive finite number in [0.001, 2] m"),
+    ({"l": "inf"}, "l", "expected a positive finite number in [0.0001, 10] m"),
+    ({"J_W": "0"}, "J_W", "expected a positive finite number in [1e-12, 1000] kg m^2"),
+    ({"D": "-0.17"}, "D", "expected a positive finite number in [0.001, 10] m (a toy to a 10 m carrier), got -0.17"),
 ])
 def test_invalid_entry_names_file_and_key(tmp_path, changes, key, expected):
     path = tmp_path / "bad.toml"

@@ -56,8 +56,8 @@ def test_shipped_sensors_load_in_si(sensors_settings):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("range_noise = 0.05 ", "", "key 'sensors.uwb.range_noise': missing; expected a number >= 0"),
-    ("range_noise = 0.05 ", "range_noise = -0.05 ", "key 'sensors.uwb.range_noise': expected a finite number >= 0"),
+    ("range_noise = 0.05 ", "", "key 'sensors.uwb.range_noise': missing; expected a number in [0, 100] m"),
+    ("range_noise = 0.05 ", "range_noise = -0.05 ", "key 'sensors.uwb.range_noise': expected a number in [0, 100] m"),
     ("gyro_noise_density = 0.005", "gyro_noise_density = -1.0", "key 'sensors.imu.gyro_noise_density': expected"),
     ("[6.0, -6.0, 2.0]]", "[6.0, -6.0]]", "key 'sensors.uwb.anchors': expected 4 anchors [[x, y, z], ...]"),
     ("[[-6.0, -6.0, 2.0], ", "[", "key 'sensors.uwb.anchors': expected 4 anchors"),

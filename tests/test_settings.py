@@ -52,10 +52,14 @@ def _edited(tmp_path, source, old, new):
 @pytest.mark.parametrize("old, new, expected", [
     ('kind = "hexagon"', 'kind = "octagon"',
      "key 'trajectory.hexagon.kind': expected one of circle, trifolium, hexagon"),
-    ("radius = 1.0", 'radius = "one"', "key 'trajectory.circle.radius': expected a number > 0, got str"),
-    ("substeps = 1 ", "substeps = 0 ", "key 'simulation.substeps': expected an integer >= 1, got 0"),
-    ("duration = 30.0", "duration = -30.0", "key 'trajectory.circle.duration': expected a finite number > 0"),
-    ("log_period = 0.01", "log_period = nan", "key 'simulation.log_period': expected a finite number > 0"),
+    ("radius = 1.0", 'radius = "one"', "key 'trajectory.circle.radius': expected a number in (0, 10000] m (up to a 10 "
+     "km test track), got str"),
+    ("substeps = 1 ", "substeps = 0 ", "key 'simulation.substeps': expected an integer in [1, 1000] (1 ms RK4 steps at "
+     "a 1 Hz control rate), got 0"),
+    ("duration = 30.0", "duration = -30.0", "key 'trajectory.circle.duration': expected a number in (0, 86400] s (up "
+     "to a day)"),
+    ("log_period = 0.01", "log_period = nan", "key 'simulation.log_period': expected a number in [1e-5, 86400] s (the "
+     "fastest control period to a day)"),
     ("start = [1.3, -0.3, 2.0943951023931953]", "start = [1.3, -0.3]",
      "key 'trajectory.circle.start': expected [x, y, delta]"),
 ])
@@ -70,8 +74,9 @@ def test_bad_scenario_entries(tmp_path, old, new, expected):
 @pytest.mark.parametrize("old, new, expected", [
     ('rasmc_form = "model_based"', 'rasmc_form = "adaptive"',
      "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based"),
-    ("gamma_1 = 0.125", "gamma_1 = 0.0", "key 'sliding.gamma_1': expected a finite number > 0, got 0.0"),
-    ("k_x = 1.0", "k_x = -1.0", "key 'dmlf.k_x': expected a finite number >= 0"),
+    ("gamma_1 = 0.125", "gamma_1 = 0.0", "key 'sliding.gamma_1': expected a number in (0, 1e6] (a 1 um error to 1 N "
+     "m), got 0.0"),
+    ("k_x = 1.0", "k_x = -1.0", "key 'dmlf.k_x': expected a number in [0, 1e6] (a 1 um error to 1 N m)"),
     ("lambda_4 = 5.0\n", "", "key 'backstepping.lambda_4': missing"),
 ])
 def test_bad_control_entries(tmp_path, old, new, expected):
@@ -118,7 +123,8 @@ def test_cases_that_is_not_a_table_is_named(tmp_path):
 
 def test_missing_shape_key_is_named_by_its_full_dotted_key(tmp_path):
     message = _raises_one_line(load_scenarios, _edited(tmp_path, DEFAULT_SCENARIOS_PATH, "radius = 1.0\n", ""))
-    assert f"{tmp_path / 'scenarios.toml'}: key 'trajectory.circle.radius': missing; expected a number > 0" == message
+    assert message == (f"{tmp_path / 'scenarios.toml'}: key 'trajectory.circle.radius': missing; expected a number "
+                       "in (0, 10000] m (up to a 10 km test track)")
 
 
 def test_a_case_that_is_not_a_table_says_a_table_was_expected(tmp_path):
@@ -143,16 +149,21 @@ def test_controller_settings_do_not_depend_on_the_gain_section_loop(tmp_path, mo
     ("[trajectory.circle]", "[trajectory]\nline = 5\n[trajectory.circle]",
      "key 'trajectory.line': expected a table with kind, the kind's shape keys, start, duration, got int 5"),
     ("start = [1.3, -0.3, 2.0943951023931953]", 'start = [1.3, "a", 2.0]',
-     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, got list [1.3, 'a', 2.0]"),
+     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, x and y in [-1e6, 1e6] m (within 1000 "
+      "km), delta in [-1000, 1000] rad (within 160 turns), got list [1.3, 'a', 2.0]"),
     ("start = [1.3, -0.3, 2.0943951023931953]", "start = [1.3, nan, 2.0]",
      "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers"),
     ("start = [1.3, -0.3, 2.0943951023931953]", "start = 1.3",
-     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, got float 1.3"),
+     "key 'trajectory.circle.start': expected [x, y, delta] of finite numbers, x and y in [-1e6, 1e6] m (within 1000 "
+      "km), delta in [-1000, 1000] rad (within 160 turns), got float 1.3"),
     ('kind = "circle"', "kind = 3",
      "key 'trajectory.circle.kind': expected one of circle, trifolium, hexagon, got int 3"),
-    ("substeps = 1 ", "substeps = 1.0 ", "key 'simulation.substeps': expected an integer >= 1, got float 1.0"),
-    ("substeps = 1 ", "substeps = true ", "key 'simulation.substeps': expected an integer >= 1, got bool True"),
-    ("v_d = 0.5", "v_d = [0.5]", "key 'inner_study.v_d': expected a number, got list [0.5]"),
+    ("substeps = 1 ", "substeps = 1.0 ", "key 'simulation.substeps': expected an integer in [1, 1000] (1 ms RK4 steps "
+     "at a 1 Hz control rate), got float 1.0"),
+    ("substeps = 1 ", "substeps = true ", "key 'simulation.substeps': expected an integer in [1, 1000] (1 ms RK4 steps "
+     "at a 1 Hz control rate), got bool True"),
+    ("v_d = 0.5", "v_d = [0.5]", "key 'inner_study.v_d': expected a number in [-100, 100] m/s (up to 360 km/h), got "
+     "list [0.5]"),
     ("[inner_study]", '[inner_study]\n"odd\\nkey" = 1', "key 'inner_study.\"odd\\nkey\"': unknown; expected only v_d"),
     ("[trajectory.circle]", "[extra]\n[trajectory.circle]", "key 'extra': unknown section; expected only simulation"),
 ])
@@ -162,7 +173,8 @@ def test_every_bad_scenario_value_is_one_line_naming_its_key(tmp_path, old, new,
 
 
 @pytest.mark.parametrize("old, new, expected", [
-    ("rate_hz = 1000.0", "rate_hz = 1" + "0" * 400, "key 'controller.rate_hz': expected a finite number > 0, got 1000"),
+    ("rate_hz = 1000.0", "rate_hz = 1" + "0" * 400, "key 'controller.rate_hz': expected a number in [1, 100000] Hz (a "
+     "1 Hz loop to a 100 kHz one), got 1000"),
     ('rasmc_form = "model_based"', "rasmc_form = 1",
      "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based, got int 1"),
     ("[smc]", "[smc]\nk_1 = 1.0", "key 'smc.k_1': unknown; expected only eps_1, eta_1, eps_2, eta_2"),
@@ -239,7 +251,7 @@ def test_two_sections_with_one_key_need_an_alias():
 
 @pytest.mark.parametrize("line, expected", [
     ('"odd\\nkey" = 1', "key '\"odd\\nkey\"': unknown parameter"),
-    ("m = 1" + "0" * 400, "key 'm': expected a positive finite number, got 1000"),
+    ("m = 1" + "0" * 400, "key 'm': expected a positive finite number in [0.001, 1000] kg (a toy to a car), got 1000"),
 ])
 def test_the_parameter_file_gives_one_line_too(tmp_path, line, expected):
     path = tmp_path / "twip.toml"
@@ -336,15 +348,18 @@ def test_copy_helpers_refuse_what_the_file_would(call, expected):
     ('reference_rates = "analytic"\n', "",
      "key 'controller.reference_rates': missing; expected one of analytic, difference"),
     ("torque_limit = 1.37", "torque_limit = -1.37",
-     "key 'actuator.torque_limit': expected a finite number >= 0, got -1.37"),
-    ("torque_limit = 1.37", 'torque_limit = "1.37"', "key 'actuator.torque_limit': expected a number >= 0, got str"),
+     "key 'actuator.torque_limit': expected a number in [0, 10000] N m (0 is none; up to a car's wheel torque), got "
+      "-1.37"),
+    ("torque_limit = 1.37", 'torque_limit = "1.37"', "key 'actuator.torque_limit': expected a number in [0, 10000] N m "
+     "(0 is none; up to a car's wheel torque), got str"),
     ('anti_windup = "conditional"', 'anti_windup = "back_calculation"',
      "key 'actuator.anti_windup': expected one of conditional, none, got 'back_calculation'"),
     ("[actuator]", "[actuator]\nrate_limit = 1.0", "key 'actuator.rate_limit': unknown; expected only torque_limit"),
     ("[actuator]", "[actuator_old]", "key 'actuator_old': unknown section"),
     ('remedy = "none"', 'remedy = "projection"',
      "key 'adaptation.remedy': expected one of none, dead_zone, leakage, got 'projection'"),
-    ("leakage = 0.05 ", "leakage = -0.05 ", "key 'adaptation.leakage': expected a finite number >= 0, got -0.05"),
+    ("leakage = 0.05 ", "leakage = -0.05 ", "key 'adaptation.leakage': expected a number in [0, 1000] 1/s (0 to a 1 ms "
+     "time constant), got -0.05"),
     ('rasmc_form = "model_based"', 'rasmc_form = "signed"',
      "key 'controller.rasmc_form': expected one of printed, printed_signed, model_based, got 'signed'"),
 ])
@@ -362,20 +377,25 @@ def test_a_missing_actuator_section_is_named(tmp_path):
 
 @pytest.mark.parametrize("old, new, expected", [
     ("bumper_height = 0.04", "bumper_height = 0.0",
-     "key 'failure.bumper_height': expected a finite number > 0, got 0.0"),
-    ("bumper_offset = 0.06", "bumper_offset = -0.1", "key 'failure.bumper_offset': expected a finite number > 0"),
-    ("speed_limit = 3.0", "speed_limit = inf", "key 'failure.speed_limit': expected a finite number > 0, got inf"),
-    ("saturation_time = 1.0", "saturation_time = -1.0", "key 'failure.saturation_time': expected a finite number >= 0"),
+     "key 'failure.bumper_height': expected a number in (0, 10] m (up to the 10 m mast), got 0.0"),
+    ("bumper_offset = 0.06", "bumper_offset = -0.1", "key 'failure.bumper_offset': expected a number in (0, 10] m (up "
+     "to the 10 m mast)"),
+    ("speed_limit = 3.0", "speed_limit = inf", "key 'failure.speed_limit': expected a number in (0, 100] m/s (up to "
+     "360 km/h), got inf"),
+    ("saturation_time = 1.0", "saturation_time = -1.0", "key 'failure.saturation_time': expected a number in [0, "
+     "86400] s (up to a day)"),
     ("saturation_time = 1.0", 'saturation_time = "1 s"',
-     "key 'failure.saturation_time': expected a number >= 0, got str"),
-    ("speed_limit = 3.0 ", "", "key 'failure.speed_limit': missing; expected a number > 0"),
+     "key 'failure.saturation_time': expected a number in [0, 86400] s (up to a day), got str"),
+    ("speed_limit = 3.0 ", "", "key 'failure.speed_limit': missing; expected a number in (0, 100] m/s (up to 360 "
+     "km/h)"),
     ("friction_coefficient = 0.8", "friction_coefficient = 0.0",
-     "key 'limits.friction_coefficient': expected a finite number > 0, got 0.0"),
+     "key 'limits.friction_coefficient': expected a number in (0, 10] (rubber on concrete is about 1), got 0.0"),
     ("wheel_speed_limit = 34.56", 'wheel_speed_limit = "fast"',
-     "key 'limits.wheel_speed_limit': expected a number > 0, got str 'fast'"),
+     "key 'limits.wheel_speed_limit': expected a number in (0, 100000] rad/s (up to a million rpm), got str 'fast'"),
     ('motor = "torque"', 'motor = "stepper"', "key 'plant.motor': expected one of torque, dc, got 'stepper'"),
     ('motor = "torque"', "motor = 1", "key 'plant.motor': expected one of torque, dc, got int 1"),
-    ("stall_current = 5.5", "stall_current = 0", "key 'plant.dc_motor.stall_current': expected a finite number > 0"),
+    ("stall_current = 5.5", "stall_current = 0", "key 'plant.dc_motor.stall_current': expected a number in (0, 10000] "
+     "A (a toy motor to a traction drive)"),
     ("no_load_speed = 34.56", "no_load_rpm = 330.0", "key 'plant.dc_motor.no_load_rpm': unknown; expected only"),
     ("[plant.dc_motor]", "[plant.dc]", "key 'plant.dc': unknown; expected only motor, dc_motor"),
     ("[limits]", "[limits]\ntheta_limit = 1.5",
@@ -383,11 +403,12 @@ def test_a_missing_actuator_section_is_named(tmp_path):
     ("substeps = 1 ", "torque_limit = 0.0\nsubsteps = 1 ",
      "key 'simulation.torque_limit': unknown; expected only substeps, log_period, initial_theta"),
     ("corner_radius = 0.5", "corner_radius = -0.5",
-     "key 'trajectory.hexagon.corner_radius': expected a finite number >= 0, got -0.5"),
+     "key 'trajectory.hexagon.corner_radius': expected a number in [0, 10000] m (up to a 10 km test track), got -0.5"),
     ("corner_radius = 0.5", "corner_radius = 3.5",
      "key 'trajectory.hexagon.corner_radius': expected a number < circumradius sqrt(3) / 2 = 3.4641 "
      "(the arcs' tangent points must stay on the edges), got 3.5"),
-    ("corner_radius = 0.5\n", "", "key 'trajectory.hexagon.corner_radius': missing; expected a number >= 0"),
+    ("corner_radius = 0.5\n", "", "key 'trajectory.hexagon.corner_radius': missing; expected a number in [0, 10000] m "
+     "(up to a 10 km test track)"),
     ("radius = 1.0\n", "radius = 1.0\ncorner_radius = 0.1\n", "key 'trajectory.circle.corner_radius': unknown"),
 ])
 def test_bad_failure_limit_plant_and_hexagon_entries(tmp_path, old, new, expected):
