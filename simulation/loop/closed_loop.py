@@ -38,6 +38,7 @@ from ...params.names import (
     State,
     Torque,
 )
+from ...params.run_bounds import RunSize, run_size, size_problem
 from .backends import Backend
 from .failure import NO_LIMITS, FailureCriteria, failure_reason
 
@@ -216,6 +217,19 @@ def rk4(xdot, x, u, p, h):
     return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
+def check_size(run: Run) -> RunSize:
+    """The size of `run` (`twip.params.run_bounds.run_size`); ValueError when it is shorter than one
+    control period or beyond a bound of `twip.params.run_bounds` (a settings file's values are
+    refused before, in one line; this is the simulator's own guard, for runs built in code)."""
+    size = run_size(run.duration, run.dt, run.substeps, run.log_period)
+    problem = size_problem(size)
+    if problem is not None:
+        raise ValueError(f"run of {run.controller} for {run.duration:g} s at dt = {run.dt:g} s, {run.substeps} "
+                         f"RK4 steps a period, logged every {run.log_period:g} s: expected {problem[0]}, "
+                         f"got {problem[1]}")
+    return size
+
+
 def simulate(run: Run, backend: Backend) -> RunLog:
     """Simulate `run` with the plant and controller of `backend`.
 
@@ -230,12 +244,19 @@ def simulate(run: Run, backend: Backend) -> RunLog:
     RunLog
         One row per `Run.log_period`; the run stops at its first failure.
 
+    Raises
+    ------
+    ValueError
+        When the run is shorter than one control period or beyond the bounds of
+        `twip.params.run_bounds` (`check_size`).
+
     Notes
     -----
     A backend with a ``whole_run`` method (`twip.simulation.loop.whole_run.WholeRunBackend`) runs the
     same loop in one call of its own, unless the run has an observer (the C loop has none): then the
     per-step loop below runs on the backend's plant and controllers.
     """
+    check_size(run)
     if hasattr(backend, "whole_run") and run.observer is None:
         return backend.whole_run(run)
     mass_index, saturated_index = int(Parameter.m), int(Diagnostic.saturated)
