@@ -7,6 +7,7 @@ naming the file, key and expected value, exits with status 2, and writes nothing
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -117,33 +118,124 @@ def _summary(args) -> int:
     return 0
 
 
+def _require_trajectories(scenarios, names: tuple[str, ...], what: str) -> None:
+    """A one-line `ParamsError` unless the scenario file has a trajectory of each of `names`."""
+    from .params.settings_table import SettingsTable
+
+    if not set(names) <= set(scenarios.trajectories):
+        table = SettingsTable(scenarios.path, {"trajectory": None})
+        raise table.error("trajectory", f"expected tables trajectory.{', trajectory.'.join(names)} ({what} runs "
+                                        f"each), got {', '.join(scenarios.trajectories)}")
+
+
+def _scenario_keys(scenarios) -> dict:
+    """The keys of the scenario file that messages about a command's runs name (`check_plan`): the
+    longest run's duration for a run's control periods, [simulation] substeps for RK4 steps and
+    log_period for logged rows."""
+    from .params.settings_table import SettingsTable
+
+    simulation = SettingsTable(scenarios.path, {"substeps": scenarios.substeps, "log_period": scenarios.log_period},
+                               "simulation")
+    durations = {f"trajectory.{name}": t.duration for name, t in scenarios.trajectories.items()}
+    durations["inner_study"] = scenarios.inner_duration
+    longest = max(durations, key=durations.get)
+    return {"periods": (SettingsTable(scenarios.path, {"duration": durations[longest]}, longest), "duration"),
+            "rk4_steps": (simulation, "substeps"), "rows": (simulation, "log_period")}
+
+
+def _paper_plan(params, control, scenarios, models) -> None:
+    """A one-line `ParamsError` unless every run of the paper's study (`study_plan`, and the two
+    reruns each run of the derived model may call for) and all of them together are within
+    `twip.params.run_bounds`."""
+    from .params.run_bounds import check_plan, check_scenario_runs, run_size
+    from .study.paper_runs import TRAJECTORIES
+    from .study.paper_study import study_plan
+
+    _require_trajectories(scenarios, TRAJECTORIES, "the paper's study")
+    check_scenario_runs(scenarios, control)
+    runs = []
+    for study in study_plan(params, control, scenarios, models):
+        run = study.run
+        size = (study.key, run_size(run.duration, run.dt, run.substeps, run.log_period))
+        runs += [size] * (3 if study.key.startswith("derived/") and "/alt/" not in study.key else 1)
+    check_plan(runs, _scenario_keys(scenarios), "the paper's study")
+
+
 def _paper(args) -> int:
     from .params import load_params
     from .params.control import load_control
     from .params.scenarios import load_scenarios
-    from .study.paper_study import run_paper_study
 
     params, control = load_params(args.params), load_control(args.control)
     scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
-    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, args.model or MODEL_NAMES)
+    models = args.model or MODEL_NAMES
+    _paper_plan(params, control, scenarios, models)
+    from .study.paper_study import run_paper_study
+
+    path = run_paper_study(params, control, scenarios, Path(args.out), args.backend, models)
     _say(f"wrote {path}")
     return 0
 
 
+def _verify_plan(inputs, duration: float | None) -> None:
+    """A one-line `ParamsError` unless every run of `twip verify` (its runs logged every control
+    period, capped at `duration`; the region of attraction's samples) and all of them together are
+    within `twip.params.run_bounds`."""
+    from .params import ParamsError
+    from .params.run_bounds import check_plan, check_scenario_runs, run_size
+    from .params.settings_table import SettingsTable
+    from .verify import adaptive, super_twisting
+    from .verify import region_of_attraction as roa
+    from .verify.verify_runs import build_run, run_specs
+
+    specs = run_specs()
+    used = tuple(dict.fromkeys([s.trajectory for s in specs if s.trajectory is not None] + [roa.TRAJECTORY]))
+    _require_trajectories(inputs.scenarios, used, "twip verify")
+    check_scenario_runs(inputs.scenarios, inputs.control)
+    check_scenario_runs(inputs.scenarios, inputs.control, inputs.control.dt, duration,
+                        "(twip verify logs every control period; --duration caps its runs)")
+    # The checks leave out the start of each run and a window about its mass step (at half a short
+    # run): a run shorter than four such stretches leaves a check nothing to look at.
+    dt = inputs.control.dt
+    shortest = 4 * (max(super_twisting.EXCLUDED_AFTER_EVENT, adaptive.EXCLUDED_START)
+                    + super_twisting.RATE_WINDOW_PERIODS * dt)
+    why = (f"at least {shortest:g} s, four times the {super_twisting.EXCLUDED_AFTER_EVENT:g} s and "
+           f"{super_twisting.RATE_WINDOW_PERIODS} control periods each check of twip verify leaves out")
+    if duration is not None and duration < shortest:
+        raise ParamsError(f"--duration: expected {why}, got {duration:g}")
+    lengths = {f"trajectory.{name}": inputs.scenarios.trajectories[name].duration for name in used}
+    lengths["inner_study"] = inputs.scenarios.inner_duration
+    for key, length in lengths.items():
+        if length < shortest:
+            raise SettingsTable(inputs.scenarios.path, {"duration": length}, key).error(
+                "duration", f"expected {why}, got {length:g}")
+    runs = [(spec.name, run_size(r.duration, r.dt, r.substeps, r.log_period))
+            for spec, r in ((spec, build_run(spec, inputs, duration)) for spec in specs)]
+    substeps = inputs.scenarios.substeps
+    for family in roa.families(1.0):
+        length = roa.DURATIONS[family.loop]
+        runs += [(f"region of attraction/{family.name}", run_size(length, dt, substeps, length))] * (
+            roa.SAMPLES * len(family.controllers))
+    check_plan(runs, _scenario_keys(inputs.scenarios), "twip verify")
+
+
 def _verify(args) -> int:
-    from .params import load_params
+    from .params import ParamsError, load_params
     from .params.control import load_control
     from .params.scenarios import load_scenarios
 
     params, control = load_params(args.params), load_control(args.control)
     scenarios = load_scenarios(args.scenarios)  # all inputs validated before anything runs
-    if args.duration is not None and not args.duration > 0:
-        from .params import ParamsError
-        raise ParamsError(f"--duration: expected a number > 0, got {args.duration}")
-    from .verify.verify_report import verify
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= control.dt):
+        raise ParamsError(f"--duration: expected a finite number of seconds >= the control period {control.dt:g} s "
+                          f"(controller.rate_hz of {control.path.name}), got {args.duration:g}")
     from .verify.verify_runs import VerifyInputs
 
-    checks = verify(VerifyInputs(params, control, scenarios), Path(args.out), args.backend,
+    inputs = VerifyInputs(params, control, scenarios)
+    _verify_plan(inputs, args.duration)
+    from .verify.verify_report import verify
+
+    checks = verify(inputs, Path(args.out), args.backend,
                     Path(args.build_dir), args.duration, say=_say)
     failed = [c for c in checks if not c.passed]
     for check in failed:

@@ -1,8 +1,10 @@
 """The experiment file (``params/experiment.toml``): section 6 of the paper as settings, validated.
 
 Each bad entry is a `twip.params.ParamsError` of one line, ``<file>: key '<dotted.key>': <expected>,
-got <value>``, built by `twip.params.settings_table.SettingsTable` as for the other settings files. The
-files the experiment file names (vehicle, gains, scenarios) are read and validated with it.
+got <value>``, built by `twip.params.settings_table.SettingsTable` as for the other settings files;
+every number has its physical range (`twip.params.ranges`). The files the experiment file names
+(vehicle, gains, scenarios) are read and validated with it, and the experiment's runs together are
+bounded (`twip.params.run_bounds`): each run's periods, RK4 steps and log, and all of them at once.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from .control import (
 )
 from .names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
 from .physical import PhysicalParams, load_params
+from .run_bounds import RunSize, check_log_period, check_plan, check_run, run_size
 from .scenarios import Scenarios, Trajectory, load_scenarios
 from .settings_table import SettingsTable, shown_value
 from .toml_files import ParamsError, read_toml
@@ -154,6 +157,32 @@ def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:
     return overrides
 
 
+def _check_runs(top: SettingsTable, circle: SettingsTable, adaptation: SettingsTable, control: ControlSettings,
+                scenarios: Scenarios, estimators: tuple[str, ...], replicas: int, remedies: int, duration: float,
+                long: float) -> None:
+    """A one-line `ParamsError` unless every run of the experiment, and all of them together, are
+    within `twip.params.run_bounds`: each estimator set's replicas (the true state's with 1 to
+    `replicas` times the scenario file's RK4 steps per period), each set's first replica again on
+    the emulated MCU (``--pil-elf``), and one r_hat run per remedy and its twin, of `duration` and
+    `long` [s]."""
+    rate, base, log_period = control.rate_hz, scenarios.substeps, scenarios.log_period
+    rate_from = f"controller.rate_hz = {rate:g} of {control.path.name}"
+    most = base * (replicas if "true" in estimators else 1)
+    check_run(circle, "duration", duration, rate, most, log_period, rate_from)
+    check_run(adaptation, "duration", long, rate, base, log_period, rate_from)
+    check_log_period(SettingsTable(scenarios.path, {"log_period": log_period}, "simulation"), "log_period",
+                     log_period, rate, min(duration, long), rate_from,
+                     f"{top.path.name}'s durations")
+    dt = 1.0 / rate
+    runs: list[tuple[str, RunSize]] = []
+    for estimator in estimators:
+        steps = [base * (i + 1) if estimator == "true" else base for i in range(replicas)]
+        runs += [(estimator, run_size(duration, dt, n, log_period)) for n in steps + steps[:1]]   # and the MCU's
+    runs += [("r_hat", run_size(long, dt, base, log_period))] * (remedies + 1)
+    replicas_key = (top.table("experiment"), "replicas")
+    check_plan(runs, dict.fromkeys(("periods", "rk4_steps", "rows"), replicas_key), "the experiment")
+
+
 def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     """Read and validate an experiment file, and the settings files it names (with the scenario file's
     [sensors] tables when an estimator set needs them).
@@ -210,6 +239,8 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     scenarios = load_scenarios(files["scenarios"])   # with its [sensors] tables, whether or not a set needs them
     needed = any(name != "true" for name in (*estimators, adaptation_estimator))
     sensors = scenarios.sensors if needed else None
+    _check_runs(top, circle, adaptation, control, scenarios, estimators, replicas, len(remedies), duration,
+                adaptation_duration)
     gains = {section: {**values, **overrides.get(section, {})} for section, values in control.gains.items()}
     control = dataclasses.replace(control, gains=gains)
     if not actuator_limits:

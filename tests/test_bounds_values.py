@@ -1,18 +1,25 @@
 """Bounded work for every value a settings file admits: an absurd value is refused in one line that
-names its range."""
+names its range, and values that are each physical but together make a run (or a command's runs)
+too long or its log too large are refused in one line naming the key that sets the size. Sizes are
+counted (control periods, RK4 steps, logged rows), never timed."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import numpy as np
 import pytest
 
-from tests.support import run_cli
+from tests.support import run_cli, short_scenarios
 from twip.params import DEFAULT_PARAMS_PATH, ParamsError, load_params
-from twip.params.control import DEFAULT_CONTROL_PATH
+from twip.params.control import DEFAULT_CONTROL_PATH, load_control
 from twip.params.experiment import DEFAULT_EXPERIMENT_PATH
 from twip.params.ranges import PARAMETERS
-from twip.params.scenarios import DEFAULT_SCENARIOS_PATH
+from twip.params.run_bounds import MAX_LOG_ROWS, MAX_PERIODS, MAX_RK4_STEPS, run_size
+from twip.params.scenarios import DEFAULT_SCENARIOS_PATH, load_scenarios
+from twip.simulation import NumpyBackend, scenario_run, simulate
+from twip.simulation.loop.whole_run import WholeRunBackend
 
 PARAMS, CONTROL, SCENARIOS, EXPERIMENT = DEFAULT_PARAMS_PATH, DEFAULT_CONTROL_PATH, DEFAULT_SCENARIOS_PATH, \
     DEFAULT_EXPERIMENT_PATH
@@ -95,3 +102,84 @@ def test_every_physical_parameter_has_a_range_with_its_reason(tmp_path, name):
             load_params(path)
         assert str(caught.value) == (f"{path}: key '{name}': expected {bounds.text('a positive finite number')}, "
                                      f"got {value!r}")
+
+
+# --- physical values whose product is not: the size of one run, and of a command's runs --------------------
+
+#: (file, line, replacement, command, key, expected). Each value is within its own range.
+TOO_LARGE_TOGETHER = [
+    # a day of the circle logged every 10 ms: 8.64e6 rows of 448 B
+    (SCENARIOS, "duration = 30.0", "duration = 86400.0", "paper", "trajectory.circle.duration",
+     f"at most {MAX_LOG_ROWS:.0e}".replace("e+0", "e") + " logged rows in a run"),
+    # twip verify logs every control period: 30 s at 100 kHz is 3e6 rows
+    (CONTROL, "rate_hz = 1000.0", "rate_hz = 100000.0", "verify", "trajectory.circle.duration",
+     "logged rows in a run"),
+    # 1000 RK4 steps a period: the study's twins (twice the steps) at its 10 kHz probe rate
+    (SCENARIOS, "substeps = 1 ", "substeps = 1000 ", "paper", "simulation.substeps", "RK4 steps in a run"),
+    # a log row every period over the study's ~1100 runs: 3.5e7 rows, 16 GB
+    (SCENARIOS, "log_period = 0.01 ", "log_period = 0.001 ", "paper", "simulation.log_period",
+     "logged rows over the"),
+    # a log period longer than the shortest run
+    (SCENARIOS, "log_period = 0.01 ", "log_period = 100.0 ", "paper", "simulation.log_period",
+     "a number in [0.001, 20] s"),
+    # a 1 Hz loop logged every 10 ms: the log period is below the control period
+    (CONTROL, "rate_hz = 1000.0", "rate_hz = 1.0", "verify", "simulation.log_period", "a number in [1, 20] s"),
+    # the true state's replicas run with up to `replicas` times the RK4 steps: 100 x 1000 steps a period
+    (EXPERIMENT, "replicas = 3", "replicas = 100", "experiment", "trajectory.duration", "RK4 steps in a run"),
+]
+
+
+@pytest.mark.parametrize("source, old, new, command, key, expected", TOO_LARGE_TOGETHER,
+                         ids=[f"{row[3]}-{row[2].strip()}" for row in TOO_LARGE_TOGETHER])
+def test_physical_values_too_large_together_are_one_line(tmp_path, source, old, new, command, key, expected):
+    out = tmp_path / "out"
+    if source == EXPERIMENT:   # with 1000 RK4 steps a period in its scenario file
+        scenarios = _edited(tmp_path, SCENARIOS, "substeps = 1 ", "substeps = 1000 ", "scenarios_1000.toml")
+        path = _experiment(tmp_path, old, new)
+        path.write_text(path.read_text().replace(f'"{SCENARIOS.as_posix()}"', f'"{scenarios.as_posix()}"', 1))
+        result, blamed = run_cli(command, "--experiment", str(path), "--out", str(out)), path
+    elif source == CONTROL:
+        path = _edited(tmp_path, source, old, new)
+        result, blamed = run_cli(command, "--control", str(path), "--out", str(out)), SCENARIOS
+    else:
+        path = _edited(tmp_path, source, old, new)
+        result, blamed = run_cli(command, "--scenarios", str(path), "--out", str(out)), path
+    _refused(result, blamed, key, expected, out)
+
+
+def test_a_run_shorter_than_one_control_period_is_refused(tmp_path):
+    """It gave an empty log and no message."""
+    path = _edited(tmp_path, short_scenarios(tmp_path / "short.toml"), "duration = 0.6", "duration = 0.0004",
+                   "tiny.toml")
+    out = tmp_path / "out"
+    result = run_cli("paper", "--scenarios", str(path), "--out", str(out))
+    _refused(result, path, "inner_study.duration", "at least one control period, 0.001 s", out)
+
+
+@pytest.mark.parametrize("duration, expected", [(0.0004, "at least one control period"),
+                                                (1e300, "at most 1e8 control periods")])
+@pytest.mark.parametrize("kind", ["whole run", "per step"])
+def test_the_simulator_refuses_a_run_it_cannot_do(host_build, kind, duration, expected):
+    """Its own guard, for runs built in code: a ValueError saying why, before any step (no empty log;
+    no reference table of 1e302 rows, no loop of 1e303 steps)."""
+    run = dataclasses.replace(scenario_run("circle", "2S-B"), duration=duration)
+    backend = WholeRunBackend("derived", host_build) if kind == "whole run" else NumpyBackend("derived")
+    with pytest.raises(ValueError, match=expected):
+        (backend.whole_run if kind == "whole run" else lambda r: simulate(r, backend))(run)
+
+
+def test_the_shipped_files_are_well_within_every_bound():
+    """The sizes the bounds are stated against: the shipped study's longest run is 6.3e4 periods."""
+    control, scenarios = load_control(), load_scenarios()
+    for trajectory in scenarios.trajectories.values():
+        size = run_size(trajectory.duration, control.dt, scenarios.substeps, scenarios.log_period)
+        assert size.periods <= MAX_PERIODS / 1000 and size.rk4_steps <= MAX_RK4_STEPS / 1000
+        assert size.rows <= MAX_LOG_ROWS / 100
+
+
+def test_a_value_refused_by_a_reader_is_refused_by_every_reader(tmp_path):
+    """The range is the file's: load_scenarios refuses what the commands refuse."""
+    path = _edited(tmp_path, SCENARIOS, "substeps = 1 ", "substeps = 1001 ")
+    with pytest.raises(ParamsError, match=r"simulation\.substeps': expected an integer in \[1, 1000\]"):
+        load_scenarios(path)
+    assert np.isfinite(load_control().dt)
