@@ -247,15 +247,16 @@ def _verify(args) -> int:
 def _lqr(args) -> int:
     from .params import load_params
     from .params.control import load_control
-    from .verify.lqr import design, toml_section, write_design
 
-    params, control = load_params(args.params), load_control(args.control)
+    params, control = load_params(args.params), load_control(args.control)  # validate before python-control loads
+    from .verify.lqr import design_for, toml_section, write_design
+
     if args.write:
         written = write_design(params, control)
         _say(f"lqr: {'rewrote' if written else 'up to date:'} the [lqr] gains of {control.path} "
              f"(the design for {params.path.name} and its weights)")
         return 0
-    gains, eigenvalues = design("derived", params.vector(), control.gains["lqr"], control.dt)
+    gains, eigenvalues = design_for(params, control)
     radius = max(float(abs(z).max()) for z in eigenvalues.values())
     print(f"# [lqr] gains for {params.path.name} and the weights of {control.path.name} "
           f"(discrete LQR at {control.rate_hz:g} Hz; closed-loop spectral radius {radius:.6f})")

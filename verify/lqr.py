@@ -24,7 +24,7 @@ import control
 import numpy as np
 
 from ..atomic import write_text
-from ..params import PhysicalParams
+from ..params import ParamsError, PhysicalParams
 from ..params.control import LQR_GAIN_KEYS, ControlSettings, with_section_values
 from ..params.names import State, Torque
 from ..simulation.loop.backends import generated_module
@@ -38,6 +38,12 @@ YAW = (("delta", "q_e_delta", "k_e_delta"), ("omega", "q_e_omega", "k_e_omega"))
 #: solver (relative accuracy ~1e-12) and the file prints 17 digits; 1e-6 relative flags any
 #: parameter or weight change that matters and nothing else.
 DESIGN_RTOL = 1e-6
+
+
+class DesignError(ParamsError):
+    """No discrete LQR design for these parameters, weights and control period (the Riccati
+    equation has no stabilizing solution, or its gains are not finite): one line, as a settings
+    file's error, since only the files' values can cause it."""
 
 
 def _subsystems(model: str, p):
@@ -74,15 +80,52 @@ def design(model: str, p, weights: dict[str, float], dt: float) -> tuple[dict[st
         ``k_e_xv``, ..., ``k_e_omega`` (the keys of ``[lqr]``).
     eigenvalues : dict
         "forward", "yaw" -> eigenvalues of the discrete closed loop A_d - B_d K.
+
+    Raises
+    ------
+    DesignError
+        When a subsystem has no stabilizing discrete LQR (the Riccati solver fails, or its gains are
+        not finite): at a 1 Hz rate with 100 m/s^2 gravity, say.
     """
     gains, eigenvalues = {}, {}
     for (A, B, states, r_key), label in zip(_subsystems(model, p), ("forward", "yaw")):
-        discrete = control.c2d(control.ss(A, B, np.eye(len(A)), 0), dt, method="zoh")
         Q = np.diag([weights[q] for _, q, _ in states])
-        K, _, closed = control.dlqr(discrete.A, discrete.B, Q, [[weights[r_key]]])
+        try:
+            with np.errstate(all="ignore"):
+                discrete = control.c2d(control.ss(A, B, np.eye(len(A)), 0), dt, method="zoh")
+                K, _, closed = control.dlqr(discrete.A, discrete.B, Q, [[weights[r_key]]])
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise DesignError(f"no discrete LQR of the {label} subsystem at dt = {dt:g} s: "
+                              f"{' '.join(str(exc).split())[:160]}") from None
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(closed))):
+            raise DesignError(f"no discrete LQR of the {label} subsystem at dt = {dt:g} s: its gains are not finite")
         gains |= {k: float(value) for (_, _, k), value in zip(states, np.ravel(K))}
         eigenvalues[label] = np.asarray(closed)
     return gains, eigenvalues
+
+
+def design_for(params: PhysicalParams, control_settings: ControlSettings, model: str = "derived"
+               ) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """`design` for the vehicle of `params` and the weights and rate of `control_settings`; a
+    one-line `DesignError` naming both files when there is none.
+
+    Parameters
+    ----------
+    params : PhysicalParams
+    control_settings : ControlSettings
+    model : {"derived", "paper"}
+
+    Returns
+    -------
+    gains, eigenvalues
+        As `design`'s.
+    """
+    try:
+        return design(model, params.vector(), control_settings.gains["lqr"], control_settings.dt)
+    except DesignError as exc:
+        raise DesignError(f"{control_settings.path}: key 'lqr': expected weights for which the vehicle of "
+                          f"{params.path} at controller.rate_hz = {control_settings.rate_hz:g} has a stabilizing "
+                          f"discrete LQR, got {exc}") from None
 
 
 def toml_section(gains: dict[str, float]) -> str:
@@ -94,7 +137,11 @@ def lqr_check(params: PhysicalParams, control_settings: ControlSettings, model: 
     """The file's LQR gains are the design for this vehicle and these weights, and the discrete
     closed loops they give are stable (every |z| < 1) for both models."""
     lqr = control_settings.gains["lqr"]
-    designed, gap = stale_gains(params, control_settings, model)
+    try:
+        designed, gap = stale_gains(params, control_settings, model)
+    except DesignError as exc:
+        return Check("lqr-baseline", "LQR baseline: the gains are the design, the discrete loops stable", False,
+                     str(exc), [str(exc)], {})
     lines = [f"Discrete LQR (`control.c2d` + `control.dlqr`) at dt = {control_settings.dt:g} s about upright rest "
              f"of model `{model}`; weights " + ", ".join(f"{k} = {v:g}" for k, v in lqr.items() if k[0] in "qr") + ".",
              "", "| gain | file | design |", "|---|---|---|"]
@@ -127,7 +174,7 @@ def stale_gains(params: PhysicalParams, control_settings: ControlSettings, model
     """The design for this vehicle and these weights, and its largest relative gap from the file's
     gains (stale when above `DESIGN_RTOL`)."""
     lqr = control_settings.gains["lqr"]
-    designed, _ = design(model, params.vector(), lqr, control_settings.dt)
+    designed, _ = design_for(params, control_settings, model)
     return designed, max(abs(lqr[k] - v) / max(abs(v), 1e-300) for k, v in designed.items())
 
 
