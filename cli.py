@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -21,6 +22,46 @@ from .params.names import BACKENDS, MODEL_NAMES
 OTHER_PARAMS_OUT = Path("build") / "generated"
 #: Where `twip campaign FILE` writes unless --out says otherwise: build/campaigns/<file stem>/.
 CAMPAIGNS_OUT = Path("build") / "campaigns"
+
+
+#: Worker processes a command may start per core this process may use: each imports NumPy, SciPy and the
+#: generated code (about 100 MB), and more than a few per core only share the same cores.
+MAX_WORKERS_PER_CORE = 4
+#: Output options of each command (the campaign's are its own): option, destination, a folder or a file.
+OUTPUTS = {
+    "generate": (("--out", "out", "folder"),),
+    "paper-diff": (("--out", "out", "file"),),
+    "summary": (("--out", "out", "file"), ("--build-dir", "build_dir", "folder")),
+    "paper": (("--out", "out", "folder"),),
+    "verify": (("--out", "out", "folder"), ("--build-dir", "build_dir", "folder")),
+    "experiment": (("--out", "out", "folder"), ("--build-dir", "build_dir", "folder")),
+}
+
+
+def _cores() -> int:
+    """The cores this process may use."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def _check_output(option: str, value: str, kind: str) -> None:
+    """A one-line `ParamsError` unless `value` can be written as a `kind` ("folder" or "file"): an
+    existing one of that kind, or a path whose first existing ancestor is a writable folder."""
+    from .params import ParamsError
+
+    path = Path(value)
+    if path.exists():
+        if (kind == "folder") != path.is_dir():
+            what = "a folder" if path.is_dir() else "a file"
+            raise ParamsError(f"{option} {value}: expected a {kind} to write, got {what}")
+        parent = path if kind == "folder" else path.parent
+    else:
+        parent = path.parent
+        while not parent.exists() and parent != parent.parent:
+            parent = parent.parent
+    if not parent.is_dir():
+        raise ParamsError(f"{option} {value}: cannot write there, {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParamsError(f"{option} {value}: cannot write there, {parent} is not writable")
 
 
 def _say(line: str):
@@ -290,15 +331,19 @@ def _campaign(args) -> int:
 
 
 def _experiment(args) -> int:
+    from .params import ParamsError
     from .params.experiment import load_experiment
 
     settings = load_experiment(args.experiment)  # with the files it names, validated before anything runs
-    from .experiment.experiment_runner import run_experiment
-
+    most = MAX_WORKERS_PER_CORE * _cores()
+    if not 1 <= args.workers <= most:
+        raise ParamsError(f"--workers: expected an integer in [1, {most}] ({MAX_WORKERS_PER_CORE} per core of "
+                          f"this machine), got {args.workers}")
     elf = None if args.pil_elf is None else Path(args.pil_elf)
     if elf is not None and not elf.is_file():
-        _say(f"twip experiment: --pil-elf {elf}: no such file (make firmware builds build/firmware/twip-pil.elf)")
-        return 2
+        raise ParamsError(f"--pil-elf {elf}: no such file (make firmware builds build/firmware/twip-pil.elf)")
+    from .experiment.experiment_runner import run_experiment
+
     path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say,
                           pil_elf=elf, workers=args.workers)
     _say(f"wrote {path}")
@@ -434,6 +479,9 @@ def main(argv=None) -> int:
     from .params import ParamsError
 
     try:
+        for option, dest, kind in OUTPUTS.get(args.command, ()):
+            if getattr(args, dest, None) is not None:
+                _check_output(option, getattr(args, dest), kind)
         return args.run(args)
     except ParamsError as exc:
         print(f"twip: error: {exc}", file=sys.stderr)
