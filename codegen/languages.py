@@ -54,6 +54,9 @@ _NUMPY_NAMES = {"fabs": "np.abs", "pow": "np.power", "asin": "np.arcsin", "acos"
                 "atan": "np.arctan", "atan2": "np.arctan2", "fmin": "np.fmin", "fmax": "np.fmax"}
 
 
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 @dataclass(frozen=True)
 class Language:
     """Spelling of one target: C double, C float32 or NumPy."""
@@ -72,7 +75,11 @@ class Language:
         rounded constant (no decimal -> double -> float double rounding).
         """
         if not math.isfinite(value):
-            raise CodegenError(f"{self.name}: non-finite constant {value!r}")
+            raise CodegenError(f"{self.name}: non-finite constant {value!r} (a product of the parameter file's "
+                               f"values beyond the double range: params/ranges.py bounds each value so that none is)")
+        if self.single and abs(value) > _FLOAT32_MAX:
+            raise CodegenError(f"{self.name}: constant {value!r} beyond the float32 range (+-{_FLOAT32_MAX:.4g}; a "
+                               f"product of the parameter file's values)")
         if self.single:
             return str(np.float32(value)) + "f"
         return repr(float(value))

@@ -183,3 +183,36 @@ def test_a_value_refused_by_a_reader_is_refused_by_every_reader(tmp_path):
     with pytest.raises(ParamsError, match=r"simulation\.substeps': expected an integer in \[1, 1000\]"):
         load_scenarios(path)
     assert np.isfinite(load_control().dt)
+
+
+# --- the generated code's constants, at the ends of the parameter ranges ---------------------------------
+
+def test_a_constant_beyond_the_target_s_range_is_refused_by_name():
+    """m = 1e308 gave "non-finite constant inf"; a float32 constant beyond 3.4e38 was written as ``inff``."""
+    from twip.codegen.languages import C_DOUBLE, C_FLOAT32
+    from twip.codegen.sympy_to_casadi import CodegenError
+
+    assert C_FLOAT32.literal(3e38) == "3e+38f" and C_DOUBLE.literal(1e40) == "1e+40"
+    with pytest.raises(CodegenError, match="beyond the float32 range"):
+        C_FLOAT32.literal(1e40)
+    with pytest.raises(CodegenError, match="non-finite constant inf .a product of the parameter file's values"):
+        C_DOUBLE.literal(math.inf)
+
+
+@pytest.mark.slow   # two generations of the baked flavour
+@pytest.mark.parametrize("end", ["low", "high"])
+def test_the_baked_constants_at_the_ends_of_the_ranges_are_float32_numbers(tmp_path, end):
+    """Every parameter at the same end of its range: the baked code's constants are finite and within
+    float32's normal range (measured: 1.2e-21 to 8.8e8)."""
+    import re
+
+    from twip.codegen.generate import generate
+
+    path = tmp_path / "twip.toml"
+    path.write_text("".join(f"{name} = {getattr(PARAMETERS[name], end)!r}\n" for name in PARAMETERS))
+    generate(load_params(path), tmp_path / "generated", models=("derived",), flavours=("baked",), report=lambda _: None)
+    body = re.sub(r"/\*.*?\*/", "", (tmp_path / "generated/derived/twip_derived_f32.c").read_text(), flags=re.S)
+    literals = [float(text.rstrip("f")) for text in
+                re.findall(r"(?<![\w.])(\d+\.\d*(?:e[-+]?\d+)?f|\d+e[-+]?\d+f)(?![\w.])", body)]
+    assert literals and "inff" not in body
+    assert all(value == 0 or 1e-30 < abs(value) < 1e30 for value in literals)
