@@ -1,8 +1,10 @@
 """The experiment file (``params/experiment.toml``): section 6 of the paper as settings, validated.
 
 Each bad entry is a `twip.params.ParamsError` of one line, ``<file>: key '<dotted.key>': <expected>,
-got <value>``, built by `twip.params.settings_table.SettingsTable` as for the other settings files. The
-files the experiment file names (vehicle, gains, scenarios) are read and validated with it.
+got <value>``, built by `twip.params.settings_table.SettingsTable` as for the other settings files;
+every number has its physical range (`twip.params.ranges`). The files the experiment file names
+(vehicle, gains, scenarios) are read and validated with it, and the experiment's runs together are
+bounded (`twip.params.run_bounds`): each run's periods, RK4 steps and log, and all of them at once.
 """
 
 from __future__ import annotations
@@ -12,18 +14,19 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import ranges
 from .control import (
     ADAPTATION_REMEDIES,
     DEFAULT_CONTROL_PATH,
     GAIN_SECTIONS,
     ControlSettings,
-    gain_domain,
+    gain_range,
     load_control,
 )
 from .names import BASELINES, MODEL_NAMES, TABLE_5, controller_function
 from .physical import PhysicalParams, load_params
+from .run_bounds import RunSize, check_log_period, check_plan, check_run, run_size
 from .scenarios import Scenarios, Trajectory, load_scenarios
-from .sensors import load_sensors
 from .settings_table import SettingsTable, shown_value
 from .toml_files import ParamsError, read_toml
 
@@ -144,20 +147,40 @@ def _file(table: SettingsTable, name: str) -> Path:
     return (table.path.parent / value).resolve()
 
 
-def _sensors(path: Path, needed: bool):
-    """The [sensors] tables of the scenario file at `path` (`twip.params.sensors.load_sensors`) when
-    `needed` (a set other than the true state), else None."""
-    return load_sensors(path) if needed else None
-
-
 def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:
     """{section: {key: value}} of the [gains.<section>] tables: sections and keys of control.toml's gains."""
     gains.only(GAIN_SECTIONS, unknown="unknown gain section")
     overrides = {}
     for section in gains.values:
         table = gains.table(section, what=f"a table of {section} gains").only(GAIN_SECTIONS[section])
-        overrides[section] = {key: table.number(key, *gain_domain(key)) for key in table.values}
+        overrides[section] = {key: table.within(key, gain_range(key)) for key in table.values}
     return overrides
+
+
+def _check_runs(top: SettingsTable, circle: SettingsTable, adaptation: SettingsTable, control: ControlSettings,
+                scenarios: Scenarios, estimators: tuple[str, ...], replicas: int, remedies: int, duration: float,
+                long: float) -> None:
+    """A one-line `ParamsError` unless every run of the experiment, and all of them together, are
+    within `twip.params.run_bounds`: each estimator set's replicas (the true state's with 1 to
+    `replicas` times the scenario file's RK4 steps per period), each set's first replica again on
+    the emulated MCU (``--pil-elf``), and one r_hat run per remedy and its twin, of `duration` and
+    `long` [s]."""
+    rate, base, log_period = control.rate_hz, scenarios.substeps, scenarios.log_period
+    rate_from = f"controller.rate_hz = {rate:g} of {control.path.name}"
+    most = base * (replicas if "true" in estimators else 1)
+    check_run(circle, "duration", duration, rate, most, log_period, rate_from)
+    check_run(adaptation, "duration", long, rate, base, log_period, rate_from)
+    check_log_period(SettingsTable(scenarios.path, {"log_period": log_period}, "simulation"), "log_period",
+                     log_period, rate, min(duration, long), rate_from,
+                     f"{top.path.name}'s durations")
+    dt = 1.0 / rate
+    runs: list[tuple[str, RunSize]] = []
+    for estimator in estimators:
+        steps = [base * (i + 1) if estimator == "true" else base for i in range(replicas)]
+        runs += [(estimator, run_size(duration, dt, n, log_period)) for n in steps + steps[:1]]   # and the MCU's
+    runs += [("r_hat", run_size(long, dt, base, log_period))] * (remedies + 1)
+    replicas_key = (top.table("experiment"), "replicas")
+    check_plan(runs, dict.fromkeys(("periods", "rk4_steps", "rows"), replicas_key), "the experiment")
 
 
 def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
@@ -188,34 +211,36 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     combination = experiment.choice("combination", COMBINATIONS)
     actuator_limits = _boolean(experiment, "actuator_limits")
     estimators = _choices(experiment, "estimators", ESTIMATOR_SETS)
-    seed = experiment.integer("seed", minimum=0)
-    replicas = experiment.integer("replicas", minimum=2)
+    seed = experiment.integer("seed", minimum=0, maximum=ranges.MAX_SEED, why="64 bits")
+    replicas = experiment.integer("replicas", minimum=2, maximum=ranges.MAX_REPLICAS,
+                                  why="a spread's size to a few percent")
 
     circle = top.table("trajectory", _TRAJECTORY_KEYS)
-    radius, v_r = circle.number("radius", strict=True), circle.number("v_r", strict=True)
-    omega_r = circle.number("omega_r", strict=True)
+    radius, v_r = circle.within("radius", ranges.LENGTH), circle.within("v_r", ranges.SPEED)
+    omega_r = circle.within("omega_r", ranges.ANGULAR_RATE)
     if not math.isclose(omega_r, v_r / radius, rel_tol=OMEGA_R_RTOL):
         raise circle.error("omega_r", f"expected v_r / radius = {v_r / radius:g} (the circle's), got "
                                       f"{shown_value(omega_r)}")
-    duration = circle.number("duration", strict=True)
-    trajectory = Trajectory("circle", "circle", {"radius": radius, "v_r": v_r}, circle.pose("start"), duration)
-    initial_v = circle.number("initial_v", minimum=None)
-    initial_omega = circle.number("initial_omega", minimum=None)
-    initial_theta = circle.number("initial_theta", minimum=None)
-    if abs(initial_theta) >= math.pi / 2:
-        raise circle.error("initial_theta", f"expected a tilt within (-pi/2, pi/2), got {shown_value(initial_theta)}")
+    duration = circle.within("duration", ranges.DURATION)
+    trajectory = Trajectory("circle", "circle", {"radius": radius, "v_r": v_r},
+                            circle.pose("start", ranges.POSITION, ranges.HEADING), duration)
+    initial_v = circle.within("initial_v", ranges.SIGNED_SPEED)
+    initial_omega = circle.within("initial_omega", ranges.SIGNED_YAW_RATE)
+    initial_theta = circle.within("initial_theta", ranges.TILT, "a tilt")
 
     overrides = _gain_overrides(top.table("gains", what="a table of [gains.<section>] tables"))
     adaptation = top.table("adaptation", _ADAPTATION_KEYS)
-    adaptation_duration = adaptation.number("duration", strict=True)
+    adaptation_duration = adaptation.within("duration", ranges.DURATION)
     adaptation_estimator = adaptation.choice("estimator", ESTIMATOR_SETS)
     remedies = _choices(adaptation, "remedies", ADAPTATION_REMEDIES)
 
     params = load_params(files["params"])
     control = load_control(files["control"])
-    scenarios = load_scenarios(files["scenarios"])
+    scenarios = load_scenarios(files["scenarios"])   # with its [sensors] tables, whether or not a set needs them
     needed = any(name != "true" for name in (*estimators, adaptation_estimator))
-    sensors = _sensors(files["scenarios"], needed)
+    sensors = scenarios.sensors if needed else None
+    _check_runs(top, circle, adaptation, control, scenarios, estimators, replicas, len(remedies), duration,
+                adaptation_duration)
     gains = {section: {**values, **overrides.get(section, {})} for section, values in control.gains.items()}
     control = dataclasses.replace(control, gains=gains)
     if not actuator_limits:
