@@ -71,9 +71,15 @@ class TestMakePaper:
         assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
         # a failed run shows its failure's kind and time in every entry, never a bare "diverged"
         assert not any(r["ours"] == "diverged" for r in rows)
-        failed = [r["ours"] for r in rows if " at " in r["ours"]]
-        assert failed and all(re.fullmatch(r"(fall|speed runaway|saturation held|non-finite state) at [\d.e-]+ s", v)
-                              for v in failed)
+        failure = r"(fall|speed runaway|saturation held|non-finite state) at [\d.e-]+ s"
+        assert all(re.fullmatch(failure, r["ours"]) for r in rows if " at " in r["ours"])
+        # on the shortened scenarios every Table 7 run stays up on the DC motor; the printed 2-RASMC
+        # falls, and runs.csv renders its failure the same way
+        with open(study / "runs.csv", newline="") as stream:
+            status = {r["key"]: r["status"] for r in csv.DictReader(stream)}
+        failed = [v for v in status.values() if v != "ok"]
+        assert "derived/printed/2-RASMC" in status and status["derived/printed/2-RASMC"] != "ok"
+        assert all(re.fullmatch(failure, v) for v in failed)
         assert {r["signal"] for r in rows} == {"theta", "e_x", "e_y", "e_delta", "position"}
 
     def test_report_sections_and_verdicts(self, study):
@@ -92,10 +98,10 @@ class TestMakePaper:
 
     def test_report_isolates_why_the_printed_2_rasmc_fails(self, study):
         """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 fails
-        on its own (with Table 1 and Table 3: psi = -482, a speed runaway within 13 ms)."""
+        on its own (with Table 1 and Table 3: psi = -482; on the DC motor it falls within 70 ms)."""
         text = (study / "report.md").read_text()
         assert re.search(r"psi = alpha g2 \+ g3 = [\d.]+ x [\d.]+ \+ \(-[\d.]+\) = -\d+ at upright", text)
-        assert re.search(r"With tau_omega held at 0 the v loop alone: speed runaway at 0\.0\d+ s", text)
+        assert re.search(r"With tau_omega held at 0 the v loop alone: fall at 0\.0\d+ s", text)
 
     def test_same_outputs_for_one_or_two_workers(self, study, host_build, tmp_path):
         """The study's outputs but the report's campaign line (runs, workers, wall time) are the
