@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
 # control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
-# code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
-# inputs: e719c3c57da146f69034ffe8be287202b5fd78b8ac015bfa4a01f0dac2ace61f
+# code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+# inputs: 7d9c69054c9f5526fc213c342b1239db2900db1a17c1fcf3e568dc1c5fbd2831
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: 14226da2e90a2b8602646151cf29bc8cda4419e3cfaaeea3be241f2908a0421f
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: cab9059d9b667fc5fef0b26354c0b7b2bcd698b2a8d22e2ce32a4fe7ba9c5bad
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

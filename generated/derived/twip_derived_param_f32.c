@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: 7453947908637b0dd9311cf5423beae7444157a5a9f4696d3bc037788d33f4ab
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: 14ccb7d13df54206098b85f4433daa8c7709d6e1d9fba5d32c6dd1e31294f820
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
-# code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
-# inputs: 501324254fae32e04182e2d7bfecc641c6373e1ffe67ec0bb3305c2fc33d5468
+# code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+# inputs: de42ae207a9c11d3a8324877d1606024da18382262b853167a3057ddd473c4fb
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: bb3190f7dd10769fccb7f9052015ce714a9c4faa8235b5961359aa7d4ff40108
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: 24bd0d928613e7ee1b2686e8e7851ccc2821dab88fe3e3a06b9b559e7d31b015
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: 714370db5315423cabaf1cdd4a10517279ec0ce23fe5424188244fe0cddc0810
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: bbd7102b8d6fd1960f1b83e1c0a23eb6d4288a86b43875ed0a523a16ec7d9f8a
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: 331c26f008028fb9b33f9086ff4f4e8f02855957e8898c54fd5608acb2d42679
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: fe3b31258f1755f91502010417ae29afda8b5b566470a2520235488d9b1ca3c7
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

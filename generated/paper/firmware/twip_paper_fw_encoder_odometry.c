@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4fe6f9047f419bb1b99edd7b23ed9da0534ec9f29327cfe96e755a4a27427fc4
- * inputs: 151d554af9bcdfa01a9699f3a0cd26ed98f63cf36e6317ff83e43da25c41a361
+ * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
+ * inputs: d1a27fdfae651561b558f5fee826f0a3ca1f64bb8e16565affe339436d85e01c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
