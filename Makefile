@@ -101,11 +101,13 @@ $(call firmware_files,$(1)) &: build/derivation/$(1)-laws.pickle $(PARAMS) $(COD
 	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour firmware
 $(call param_files,$(1)) &: build/derivation/$(1)-laws.pickle $(CODEGEN_SRC) | $(VENV)
 	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour param
+generated/$(1)/interval.py: build/derivation/$(1)-laws.pickle $(CODEGEN_SRC) | $(VENV)
+	$(TWIP) generate --params $(PARAMS) --out generated --model $(1) --flavour interval
 endef
 $(foreach model,$(MODELS),$(eval $(call model_rules,$(model))))
 
 GENERATED := $(foreach model,$(MODELS),$(call baked_files,$(model)) $(call param_files,$(model)) \
-	$(call firmware_files,$(model)))
+	$(call firmware_files,$(model)) generated/$(model)/interval.py)
 
 # Always asks twip: it compares the input digest recorded in every generated file with the current
 # one, so it also repairs files that are newer than their inputs but were made from others.

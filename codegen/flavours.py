@@ -9,8 +9,10 @@ from __future__ import annotations
 #: Flavours of generated code: parameter values baked in as constants (the host's and the study's
 #: code), the parameter vector p as a run-time input (what a simulator stepping the mass needs), and
 #: the firmware's: float32 only, baked, one file per controller, each specialised to the forms a vehicle
-#: runs and without diagnostics (`twip.codegen.emit_firmware`).
-FLAVOURS: tuple[str, ...] = ("baked", "param", "firmware")
+#: runs and without diagnostics (`twip.codegen.emit_firmware`); and the interval flavour: the param
+#: flavour's instruction lists in interval arithmetic with outward rounding, NumPy only
+#: (`twip.codegen.emit_interval`), for enclosures over boxes.
+FLAVOURS: tuple[str, ...] = ("baked", "param", "firmware", "interval")
 
 
 def check_flavour(flavour: str) -> str:
@@ -24,6 +26,8 @@ def c_prefix(model: str, flavour: str, single: bool) -> str:
     """Prefix of every C symbol and the stem of the C files, e.g. ``twip_derived_param_f32``; the
     firmware's is ``twip_<model>_fw`` (float32) or ``twip_<model>_fw64`` (its double build)."""
     check_flavour(flavour)
+    if flavour == "interval":
+        raise ValueError("the interval flavour is NumPy only: no C prefix")
     if flavour == "firmware":
         return f"twip_{model}_fw" + ("" if single else "64")
     return f"twip_{model}" + ("_param" if flavour == "param" else "") + ("_f32" if single else "")

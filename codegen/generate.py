@@ -31,6 +31,7 @@ from ..params.names import (
 from .banner import Inputs, c_banner, codegen_hash, python_banner, recorded_digest
 from .emit_c import emit_c
 from .emit_firmware import firmware_sources
+from .emit_interval import INTERVAL, emit_interval
 from .emit_python import emit_python
 from .flavours import FLAVOURS, c_prefix, check_flavour
 from .languages import C_DOUBLE, C_FLOAT32, C_FLOAT32_FIRMWARE, NUMPY, Language
@@ -41,7 +42,8 @@ DEFAULT_OUT_DIR = PROJECT_ROOT / "generated"
 
 _FLAVOUR_TEXT = {"baked": "parameter values baked in as constants",
                  "param": "parameters as a run-time input p",
-                 "firmware": "the firmware's laws, parameter values baked in"}
+                 "firmware": "the firmware's laws, parameter values baked in",
+                 "interval": "interval enclosures over boxes, parameters as a run-time input p"}
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,8 @@ class Group:
 
     def files(self) -> dict[str, Language]:
         """Paths relative to the output folder, and the language of each."""
+        if self.flavour == "interval":
+            return {f"{self.model}/interval.py": INTERVAL}
         if self.flavour == "firmware":
             prefix = self.c_prefix(C_FLOAT32_FIRMWARE)
             names = ([prefix] + [f"{prefix}_control_{name}" for name in COMBINATIONS]
@@ -71,7 +75,7 @@ class Group:
 
     def inputs(self, language: Language, params: PhysicalParams) -> Inputs:
         """What a file of this group in `language` is made from (its banner's `Inputs`)."""
-        baked = self.flavour != "param"
+        baked = self.flavour in ("baked", "firmware")
         return Inputs(
             model=self.model, flavour=self.flavour, target=language.name,
             dynamics_sha256=dynamics_hash(self.model), laws_sha256=laws_hash(self.model),
@@ -96,7 +100,7 @@ def stale_files(group: Group, params: PhysicalParams, out_dir: Path) -> list[str
 def render(group: Group, params: PhysicalParams) -> dict[str, str]:
     """Text of every file of `group` (kept for the process: a staleness check after a generation,
     or two checks, render each group once)."""
-    key = (group.model, group.flavour, params.values_sha256 if group.flavour != "param" else None,
+    key = (group.model, group.flavour, params.values_sha256 if group.flavour in ("baked", "firmware") else None,
            dynamics_hash(group.model), laws_hash(group.model))
     if key not in _RENDERED:
         _RENDERED[key] = _render(group, params)
@@ -126,11 +130,11 @@ def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
                                  _built(group.model, "baked", params))
         return {f"{group.model}/firmware/{name}": text for name, text in files.items()}
     baked = group.flavour == "baked"
-    functions = _built(group.model, group.flavour, params)
+    functions = _built(group.model, "param" if group.flavour == "interval" else group.flavour, params)
     texts = {}
     for rel, language in group.files().items():
         inputs = group.inputs(language, params)
-        if language is NUMPY:
+        if language is NUMPY or language is INTERVAL:
             constants = {"MODEL": group.model, "FLAVOUR": group.flavour,
                          "STATE": STATE_NAMES, "INPUTS": TORQUE_NAMES,
                          "PARAMETERS": tuple(str(s) for s in PARAMETERS),
@@ -144,7 +148,8 @@ def _render(group: Group, params: PhysicalParams) -> dict[str, str]:
                 constants["PARAMETER_VALUES"] = dict(zip(constants["PARAMETERS"], params.vector()))
             doc = (f"TWIP model '{group.model}' ({_FLAVOUR_TEXT[group.flavour]}): generated NumPy "
                    "functions.")
-            texts[rel] = emit_python(functions, python_banner(inputs), doc, constants)
+            emit = emit_interval if language is INTERVAL else emit_python
+            texts[rel] = emit(functions, python_banner(inputs), doc, constants)
         else:
             header, source = emit_c(group.c_prefix(language), functions, language, c_banner(inputs))
             texts[rel] = header if rel.endswith(".h") else source
