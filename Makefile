@@ -9,6 +9,7 @@
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
 #   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
 #   make verify      build/verify/: the paper's stability conditions checked (report.md, report.json)
+#   make proofs      certificates/: the SOS region of attraction and Theorems 1-2's box, remade when stale
 #   make firmware    build/firmware/: the Cortex-M4F library, example ELFs, PIL ELFs; size and stack report
 #   make campaign    build/campaigns/: the shipped Monte Carlo campaigns (campaigns/examples/*.toml) on a
 #                    dask LocalCluster of this machine's cores; per campaign runs.parquet and report.md
@@ -150,19 +151,21 @@ campaign: $(GENERATED) | $(VENV)
 # `make` by name, not $(MAKE): make runs a recipe line naming $(MAKE) even under `make -n`.
 # Each stage says what it measures as it goes; the last one rewrites the README's timings table.
 bench: | $(VENV)
-	@echo "bench 1/5: regeneration (full derivation and codegen, parameter-only, no-op make)"
+	@echo "bench 1/6: regeneration (full derivation and codegen, parameter-only, no-op make)"
 	$(PYTHON) bench/regeneration.py --make make --python "$(abspath $(PYTHON))" --out build/bench.md
-	@echo "bench 2/5: the closed loop against a solve_ivp baseline, and the whole study"
+	@echo "bench 2/6: the closed loop against a solve_ivp baseline, and the whole study"
 	$(PYTHON) bench/closed_loop.py --out build/bench-closed-loop.md
-	@echo "bench 3/5: instructions per step on the emulated Cortex-M4F"
+	@echo "bench 3/6: instructions per step on the emulated Cortex-M4F"
 	make -s firmware && $(PYTHON) bench/firmware.py --out build/bench-firmware.md
-	@echo "bench 4/5: campaign runs per wall second on 1 and 2 workers"
+	@echo "bench 4/6: campaign runs per wall second on 1 and 2 workers"
 	$(PYTHON) bench/campaign.py --out build/bench-campaign.md
-	@echo "bench 5/5: what a user waits for, on a fresh clone (the README's timings)"
+	@echo "bench 5/6: the proofs: the SOS solve against its re-check, and Theorems 1-2's branch and bound"
+	$(PYTHON) bench/proofs.py --out build/bench-proofs.md
+	@echo "bench 6/6: what a user waits for, on a fresh clone (the README's timings)"
 	$(PYTHON) bench/timings.py --out build/bench-timings.md --readme README.md
 
 # Each stage beyond the host keeps its rules in its own folder.
-include $(wildcard firmware/firmware.mk verify/verify.mk experiment/experiment.mk)
+include $(wildcard firmware/firmware.mk verify/verify.mk verify/proofs.mk experiment/experiment.mk)
 
 clean:
 	rm -rf build

@@ -20,6 +20,7 @@ from ..atomic import write_text
 from ..figures import save, subplots
 from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, region_of_attraction, super_twisting
 from .check import Check
+from .proofs.report import proofs_checks
 from .verify_runs import VerifyInputs, simulate_all
 
 
@@ -60,7 +61,7 @@ def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
 _ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "super-twisting-gains",
           "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov",
           "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
-          "region-of-attraction")
+          "region-of-attraction", "proofs-lqr-region", "proofs-theorems-1-2")
 
 
 def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:
@@ -129,6 +130,8 @@ def verify(inputs: VerifyInputs, out: Path, backend: str = "c", build_dir: Path 
     say(f"verify: region of attraction ({roa_samples} samples per family and controller)")
     checks.append(region_of_attraction.region_check(inputs, out, roa_samples, say=say,
                                                     build_dir=Path(build_dir or region_of_attraction.BUILD_DIR)))
+    say("verify: proofs (the shipped certificates re-checked, no solver)")
+    checks += proofs_checks(inputs, checks[-1].numbers.get("certificate", {}).get("c"))
     by_name = {c.name: c for c in checks}
     checks = [by_name[n] for n in _ORDER if n in by_name]
     hierarchical.plot_map(inputs, out / "hierarchical_map.png")

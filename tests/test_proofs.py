@@ -1,0 +1,125 @@
+"""The proofs' re-checks on the shipped certificates (certificates/): the SOS certificate's cells hold
+and a corrupted one fails (a changed Gram entry, a raised level, a changed P, other parameters or
+gains); the Theorems 1-2 result is for these inputs and its counterexample holds. The fast tier checks
+a few cells; the whole certificate is checked in `make verify` and in test_proofs_slow.py."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from fractions import Fraction
+
+import pytest
+
+from twip.verify.proofs import check, report
+from twip.verify.proofs.lyapunov import verify_inputs
+from twip.verify.proofs.model import current_inputs
+
+pytestmark = pytest.mark.skipif(not report.LQR_REGION.exists(), reason="no shipped certificate")
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return check.load(report.LQR_REGION)
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    return current_inputs()
+
+
+def _lin_cell(data) -> int:
+    return next(i for i, c in enumerate(data["cells"]) if c["piece"] == "lin" and Fraction(c["interval"][0]) > 0)
+
+
+def test_a_shipped_cell_holds(shipped, inputs):
+    r = check.check(copy.deepcopy(shipped), inputs=inputs, only=[_lin_cell(shipped)])
+    assert r.ok and r.partial, r.problems
+    assert r.level > 400 and "partial" in r.summary()
+
+
+def test_a_changed_gram_entry_fails(shipped, inputs):
+    bad = copy.deepcopy(shipped)
+    i = _lin_cell(bad)
+    M = bad["cells"][i]["grams"]["sigma0"][0]
+    M[0][0] = str(Fraction(M[0][0]) * (1 + Fraction(1, 10**6)))
+    r = check.check(bad, inputs=inputs, only=[i])
+    assert not r.ok and any("identity" in p for p in r.problems)
+
+
+def test_an_understated_error_bound_fails(shipped, inputs):
+    bad = copy.deepcopy(shipped)
+    i = _lin_cell(bad)
+    term = max(bad["cells"][i]["setup"]["approx"]["terms"], key=lambda t: Fraction(t["eps"]))
+    term["eps"] = str(Fraction(term["eps"]) / 2)
+    r = check.check(bad, inputs=inputs, only=[i])
+    assert not r.ok and any("rigorous bound" in p for p in r.problems)
+
+
+def test_a_raised_level_fails(shipped, inputs):
+    bad = copy.deepcopy(shipped)
+    bad["level"] = str(Fraction(bad["level"]) + 1)
+    r = check.check(bad, inputs=inputs, only=[])
+    assert not r.ok and any("level" in p for p in r.problems)
+    assert any("make proofs" in p for p in r.problems)
+
+
+def test_a_changed_P_fails(shipped, inputs):
+    bad = copy.deepcopy(shipped)
+    bad["P"][2][2] = str(Fraction(bad["P"][2][2]) * (1 + Fraction(1, 10**4)))
+    r = check.check(bad, inputs=inputs, only=[])
+    assert not r.ok
+
+
+def test_other_parameters_make_it_stale(shipped, inputs):
+    heavy = dataclasses.replace(inputs, params={**inputs.params, "m": Fraction(3)})
+    r = check.check(copy.deepcopy(shipped), inputs=heavy)
+    assert not r.ok and r.stale and any("params.m" in p for p in r.problems)
+    assert any("make proofs" in p for p in r.problems)
+
+
+def test_other_gains_make_it_stale(shipped, inputs):
+    other = dataclasses.replace(inputs, gains={**inputs.gains, "k_theta": inputs.gains["k_theta"] * Fraction(11, 10)})
+    r = check.check(copy.deepcopy(shipped), inputs=other)
+    assert not r.ok and any("k_theta" in p for p in r.problems)
+
+
+def test_another_torque_limit_makes_it_stale(shipped, inputs):
+    other = dataclasses.replace(inputs, torque_limit=Fraction(1))
+    assert not check.check(copy.deepcopy(shipped), inputs=other).ok
+
+
+def test_edited_recorded_inputs_fail(shipped, inputs):
+    bad = copy.deepcopy(shipped)
+    bad["inputs"]["params"]["m"] = "3"
+    assert not check.check(bad, inputs=inputs, only=[]).ok
+
+
+def test_theorems12_counterexamples_hold_and_a_moved_one_fails():
+    from twip.verify.proofs.theorems12 import recheck
+    if not report.THEOREMS12.exists():
+        pytest.skip("no shipped Theorems 1-2 result")
+    data = json.loads(report.THEOREMS12.read_text())
+    refuted = [k for k, v in data["loops"].items() if v["verdict"] == "REFUTED"]
+    if not refuted:
+        pytest.skip("no counterexample shipped")
+    quick = copy.deepcopy(data)
+    quick["largest_mass_error"] = {k: 0.0 for k in quick["largest_mass_error"]}   # the B&B is the slow tier's
+    problems, _ = recheck(verify_inputs(), quick)
+    assert not problems
+    moved = copy.deepcopy(quick)
+    ce = moved["loops"][refuted[0]]["counterexample"]
+    ce["point"] = {k: 0.0 for k in ce["point"]}      # at rest the rate is 0
+    problems, _ = recheck(verify_inputs(), moved)
+    assert problems
+
+
+def test_theorems12_other_gains_are_stale():
+    from twip.verify.proofs.theorems12 import recheck
+    if not report.THEOREMS12.exists():
+        pytest.skip("no shipped Theorems 1-2 result")
+    data = json.loads(report.THEOREMS12.read_text())
+    data["inputs"]["sliding"]["k_2"] = 99.0
+    problems, _ = recheck(verify_inputs(), data)
+    assert problems and "stale" in problems[0]
