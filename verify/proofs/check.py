@@ -199,6 +199,11 @@ def check(source, inputs: Inputs | None = None, exact: bool = False, say=None, o
         elif not _covers(ivs, lo_ok, hi_ok):
             fail(f"the {piece} cells do not cover theta in [-theta_max, theta_max]")
     act = {"T_s": current.stall_torque, "L": current.torque_limit, "b": current.damping, "r": r}
+    for i, cell in enumerate(cells):     # every cell, even in a partial check: its level and its V
+        if Fraction(cell["c"]) < level:
+            fail(f"cell {i}: its level {cell['c']} is below the certificate's {level}")
+        if [[Fraction(x) for x in row] for row in cell["setup"]["P"]] != P:
+            fail(f"cell {i}: its P is not the certificate's")
     caches = {}
     for i, cell in enumerate(cells):
         if only is not None and i not in only:

@@ -16,14 +16,15 @@ import numpy as np
 
 
 class Seeded:
-    """An input box whose slots `seeds` (indices) are the variables of the gradient: slot seeds[k]
-    has gradient e_k, the others 0."""
+    """An input box with gradients: slot seeds[k] has gradient e_k and the others 0 (`seeds`), or
+    every slot the gradient enclosure `grad` = (lo, hi) of shape (size, n, ...) (`grad`)."""
 
-    def __init__(self, lo, hi, seeds, n: int | None = None, offset: int = 0):
+    def __init__(self, lo, hi, seeds=(), n: int | None = None, offset: int = 0, grad=None):
         self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         self.seeds = list(seeds)
         self.n = len(self.seeds) if n is None else n
         self.offset = offset
+        self.grad = grad
 
 
 class Gradients:
@@ -35,6 +36,9 @@ class Gradients:
 
     # -- ports --------------------------------------------------------------------------------------
     def port(self, value, size, name):
+        if isinstance(value, Seeded) and value.grad is not None:
+            slots = self.iv.port((value.lo, value.hi), size, name)
+            return [(v, (value.grad[0][i], value.grad[1][i])) for i, v in enumerate(slots)]
         if isinstance(value, Seeded):
             slots = self.iv.port((value.lo, value.hi), size, name)
             out = []
