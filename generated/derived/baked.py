@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
 # control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
-# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
-# inputs: ea791d8406a2a0cc86fda54a435f50262c052559017d2da55fd91e40da7d36ea
+# code generator: sha256 cc8ba6ca13e592c3d7abf7809265b2c440d44cddd89e2e1b18892c5d71c074da
+# inputs: 5524be2ee9661583c2e7072888755e5bef56d03ac6fadc52898d6ec97085f9b2
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameter values baked in as constants): generated NumPy functions."""
 

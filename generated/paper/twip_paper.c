@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: ad1d876fa27adfe09b2a955ab1a511c4e3ce2e47b8990a75f951592678ac0e1e
+ * code generator: sha256 cc8ba6ca13e592c3d7abf7809265b2c440d44cddd89e2e1b18892c5d71c074da
+ * inputs: 96a46e3ff37f26a3d96f42fa5ed02daa1089928bcf0670eb0362de58904cd061
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: 4160fcc31bb3ab1a3899e3057a0bb1e83774ad30236518d75ee5c61fce7f02a1
+ * code generator: sha256 cc8ba6ca13e592c3d7abf7809265b2c440d44cddd89e2e1b18892c5d71c074da
+ * inputs: 15b0d18ec1a6283c73da7751ac3e5b1259816cd566e248235d06c597236fecb3
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_F32_H

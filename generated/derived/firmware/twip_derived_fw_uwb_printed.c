@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: c8c52a1b0a27b8894deec7971e0f1dbc77216043d9bf0fb9a3f424686503d846
+ * code generator: sha256 cc8ba6ca13e592c3d7abf7809265b2c440d44cddd89e2e1b18892c5d71c074da
+ * inputs: 1467577ac500dc0ee6ad12271e0fdb2f211edb0e49724e2deacbc9a9cde1b292
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: 74a22ad84c2ddaecbc7eab3957a3dd0e29c8d6d5aeb334c9ad9440ad35a6db2a
+ * code generator: sha256 cc8ba6ca13e592c3d7abf7809265b2c440d44cddd89e2e1b18892c5d71c074da
+ * inputs: fc4d24078319bce46c69f38461001b1039bb004bef681262a114a7f099c6f66a
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_FW_H
