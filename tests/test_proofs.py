@@ -123,3 +123,35 @@ def test_theorems12_other_gains_are_stale():
     data["inputs"]["sliding"]["k_2"] = 99.0
     problems, _ = recheck(verify_inputs(), data)
     assert problems and "stale" in problems[0]
+
+
+@pytest.fixture(scope="module")
+def P(shipped):
+    import numpy as np
+    return np.array([[float(Fraction(x)) for x in row] for row in shipped["P"]])
+
+
+def test_the_branch_and_bound_proves_a_small_level(P):
+    from twip.verify.proofs import bnb
+    r = bnb.certify(verify_inputs(), P, 0.05, 0.01, max_boxes=20_000)
+    assert r["proven"] and r["ball_ok"] and r["open_boxes"] == 0
+
+
+def test_the_branch_and_bound_refuses_a_V_that_does_not_decrease(P):
+    import numpy as np
+
+    from twip.verify.proofs import bnb
+    wrong = np.diag(np.diag(P))       # not a Lyapunov function of the loop: V rises somewhere near rest
+    r = bnb.certify(verify_inputs(), wrong, 0.05, 0.01, max_boxes=5_000)
+    assert not r["proven"]
+
+
+def test_a_stale_branch_and_bound_certificate_fails(monkeypatch, tmp_path):
+    if not report.BNB_REGION.exists():
+        pytest.skip("no shipped branch-and-bound certificate")
+    data = json.loads(report.BNB_REGION.read_text())
+    data["inputs_sha256"] = "0" * 64
+    path = tmp_path / "bnb.json"
+    path.write_text(json.dumps(data))
+    c = report.bnb_check(verify_inputs(), path)
+    assert not c.passed and "make proofs" in c.summary

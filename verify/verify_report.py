@@ -61,7 +61,8 @@ def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
 _ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "super-twisting-gains",
           "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov",
           "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
-          "region-of-attraction", "proofs-lqr-region", "proofs-theorems-1-2")
+          "region-of-attraction", "proofs-lqr-region", "proofs-lqr-region-bnb",
+          "proofs-theorems-1-2")
 
 
 def _plot_runs(runs, out: Path, inputs: VerifyInputs) -> list[str]:

@@ -21,7 +21,7 @@ def certify(say=print) -> int:
     import numpy as np
 
     from . import certify as sos_certify
-    from . import falsify, lyapunov, theorems12
+    from . import bnb, falsify, lyapunov, theorems12
     began = time.perf_counter()
     say("proofs: SOS certificate of the LQR inner loop's region of attraction")
     data, rep = sos_certify.certificate(sos_certify.Config(), say=say)
@@ -39,7 +39,14 @@ def certify(say=print) -> int:
     say("proofs: Theorems 1-2 over the operating box (interval branch and bound)")
     result = theorems12.theorems12(lyapunov.verify_inputs(), say=say)
     write_text(report.THEOREMS12, json.dumps(result, indent=1, default=float) + "\n")
-    say(f"proofs: wrote {report.THEOREMS12}; {time.perf_counter() - began:.0f} s in all")
+    say(f"proofs: wrote {report.THEOREMS12}")
+    say(f"proofs: the branch-and-bound certificate at c = {bnb.LEVEL:g} (the simulator's map)")
+    inputs = lyapunov.verify_inputs()
+    box = bnb.certify(inputs, P, bnb.LEVEL, bnb.R_IN, say=say)
+    box |= {"inputs_sha256": data["inputs_sha256"], "P": data["P"]}
+    write_text(report.BNB_REGION, json.dumps(box, indent=1, default=float) + "\n")
+    say(f"proofs: wrote {report.BNB_REGION} ({'PROVEN' if box['proven'] else 'not proven'}); "
+        f"{time.perf_counter() - began:.0f} s in all")
     return 0
 
 
@@ -54,6 +61,7 @@ def check(say=print) -> int:
 
 
 def main(argv=None) -> int:
+    """The command line: ``certify [--if-stale]`` or ``check``; the exit status."""
     parser = argparse.ArgumentParser(prog="python -m twip.verify.proofs", description=__doc__)
     parser.add_argument("command", choices=("certify", "check"))
     parser.add_argument("--if-stale", action="store_true",
@@ -71,11 +79,13 @@ def stale() -> bool:
     from .check import load
     from .lyapunov import verify_inputs
     from .model import current_inputs
-    if not (report.LQR_REGION.exists() and report.THEOREMS12.exists()):
+    if not (report.LQR_REGION.exists() and report.THEOREMS12.exists() and report.BNB_REGION.exists()):
         return True
     inputs = verify_inputs()
-    if load(report.LQR_REGION).get("inputs_sha256") != current_inputs(inputs.params, inputs.control,
-                                                                         inputs.scenarios).sha256():
+    digest = current_inputs(inputs.params, inputs.control, inputs.scenarios).sha256()
+    if load(report.LQR_REGION).get("inputs_sha256") != digest:
+        return True
+    if json.loads(report.BNB_REGION.read_text()).get("inputs_sha256") != digest:
         return True
     return json.loads(report.THEOREMS12.read_text()).get("inputs") != theorems12.inputs_record(inputs)
 

@@ -33,10 +33,12 @@ from fractions import Fraction
 
 import numpy as np
 
-from ...params.names import ControllerState, Reference, State
+from ...params.names import ControllerState, State
 from .gradients import Gradients, Seeded
 
 FORWARD = ("x_v", "v", "theta", "theta_dot")
+#: The level of the shipped certificate and the ball about rest (V <= R_IN) proven by the norm bound.
+LEVEL, R_IN = 10.0, 0.01
 #: Boxes per batch, boxes at most, and the initial grid's half-width count per axis.
 BATCH, MAX_BOXES, GRID = 2048, 400_000, 2
 
@@ -61,7 +63,8 @@ class PeriodMap:
         # y: the coordinates that make P and the decrease's Q + K'RK both diagonal (T'PT ~ I), so that
         # the second-order term of D is nearly diagonal and negative (its Gershgorin bound <= 0)
         from scipy.linalg import eigh
-        Q = np.diag([lqr[q] for q in ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot")]) + lqr["r_v"] * np.outer(self.K, self.K)
+        Q = np.diag([lqr[q] for q in ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot")])
+        Q = Q + lqr["r_v"] * np.outer(self.K, self.K)
         self.T = eigh(Q, self.P)[1]
         control = inputs.control
         self.b = control.stall_torque / control.no_load_speed
@@ -152,9 +155,11 @@ class PeriodMap:
         iv, h = self.iv, self.h
 
         def f(state):
+            """F."""
             return self.I.xdot(Seeded(*state[0], grad=state[1]), Seeded(*u[0], grad=u[1]), p, rt=rt)
 
         def axpy(a, k, state):   # state + a k, values and gradients
+            """Axpy."""
             return (iv.add(state[0], iv.mul(iv.const(a), k[0])), iv.add(state[1], iv.mul(iv.const(a), k[1])))
         k1 = f(x)
         k2 = f(axpy(0.5 * h, k1, x))
@@ -181,9 +186,11 @@ def decrease_bound(F: PeriodMap, ylo, yhi):
     Tc = [[iv.const(F.T[i, j]) for j in range(4)] for i in range(4)]
 
     def vec(a, i):
+        """Vec."""
         return a[0][i], a[1][i]
 
     def apply_P(a):               # P a, a an interval vector (4, n)
+        """Apply p."""
         out = []
         for i in range(4):
             acc = iv.const(0.0)
@@ -193,6 +200,7 @@ def decrease_bound(F: PeriodMap, ylo, yhi):
         return out
 
     def dot(a, b):                # a' b, lists of intervals
+        """Dot."""
         acc = iv.const(0.0)
         for x, y in zip(a, b):
             acc = iv.add(acc, iv.mul(x, y))

@@ -69,6 +69,7 @@ class Config:
                                                   "st": Fraction(23, 100), "sw": Fraction(17), "sn": Fraction(60)})
 
     def to_json(self):
+        """This object as JSON-able data (exact values as strings)."""
         d = asdict(self)
         return {k: ({kk: str(vv) for kk, vv in v.items()} if isinstance(v, dict) else
                     str(v) if isinstance(v, Fraction) else v) for k, v in d.items()}
@@ -154,6 +155,7 @@ def search(cells_: list, config: Config, say=print):
     log = []
 
     def all_feasible(c):
+        """All feasible."""
         for i in list(order):
             cell = cells_[i]
             if cell.best_c >= c:

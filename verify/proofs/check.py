@@ -66,6 +66,7 @@ class Result:
     partial: bool = False
 
     def summary(self) -> str:
+        """One line: the verdict and its numbers."""
         if self.ok and self.partial:
             return f"the checked cells hold (a partial check of {self.cells} cells: not a proof of the level)"
         if self.ok:
@@ -135,11 +136,13 @@ def check(source, inputs: Inputs | None = None, exact: bool = False, say=None, o
     res = Result(False)
 
     def fail(msg):
+        """Fail."""
         res.problems.append(msg)
         if say:
             say("  FAIL " + msg)
 
     def done():
+        """Done."""
         res.seconds = time.perf_counter() - began
         return res
 

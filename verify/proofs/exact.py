@@ -12,6 +12,7 @@ import flint
 
 
 def to_fmpq(x) -> flint.fmpq:
+    """`x` as a python-flint rational."""
     x = Fraction(x)
     return flint.fmpq(x.numerator, x.denominator)
 

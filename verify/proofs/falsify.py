@@ -38,10 +38,12 @@ def exact_map(fm, substeps: int = 16):
     h = float(inputs.dt)
 
     def rhs(y, u):
+        """Rhs."""
         av, at = f(y[2], y[3], u)
         return np.array([y[1], av, y[3], at])
 
     def F(z):
+        """F."""
         y = np.array(z, dtype=float)
         u = law_float(y.T, inputs.K, actuator)[2]
         dt = h / substeps
@@ -76,6 +78,7 @@ def crossing_level(F, P, d, lo, hi, iters: int = 40) -> float:
     d = d.reshape(4, 1)
 
     def bad(c):
+        """Bad."""
         z = d * math.sqrt(c)
         z1 = np.asarray(F(z), dtype=float).reshape(4, -1)
         return not ((z.T @ P @ z).item() - (z1.T @ P @ z1).item() > 0)
@@ -102,6 +105,7 @@ def search(F, P, n_dirs: int = 100000, levels=None, starts: int = 8, seed: int =
     log = {"rays": n_dirs, "ray_min": float(first[order[0]])}
 
     def to_dir(x):
+        """To dir."""
         v = np.linalg.solve(L.T, x / np.linalg.norm(x))
         return v
 
@@ -112,6 +116,7 @@ def search(F, P, n_dirs: int = 100000, levels=None, starts: int = 8, seed: int =
         lo0, hi0 = float(before[k]) - 20, float(first[k]) + 20
 
         def obj(x, lo0=lo0, hi0=hi0):
+            """Obj."""
             c = crossing_level(F, P, to_dir(x), lo0, hi0, iters=30)
             return c if np.isfinite(c) else hi0 + 100
         r = minimize(obj, x0, method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-4, "maxiter": 400})

@@ -56,11 +56,13 @@ class Term:
     eps: Fraction
 
     def to_json(self):
+        """This object as JSON-able data (exact values as strings)."""
         return {"comp": self.comp, "a": self.a, "b": self.b, "coeffs": [str(c) for c in self.coeffs],
                 "q": self.q, "eps": str(self.eps)}
 
     @classmethod
     def from_json(cls, d):
+        """The object of `to_json`'s data."""
         return cls(d["comp"], d["a"], d["b"], [Fraction(c) for c in d["coeffs"]], d["q"], Fraction(d["eps"]))
 
 
@@ -75,10 +77,12 @@ class ErrorMonomial:
     k: int
 
     def to_json(self):
+        """This object as JSON-able data (exact values as strings)."""
         return [self.comp, str(self.coef), self.i, self.j, self.k]
 
     @classmethod
     def from_json(cls, d):
+        """The object of `to_json`'s data."""
         return cls(d[0], Fraction(d[1]), d[2], d[3], d[4])
 
 
@@ -98,10 +102,12 @@ class FlowApprox:
 
     @property
     def lo_hi(self):
+        """The cell's theta interval."""
         return self.interval if self.interval is not None else (-self.theta_A, self.theta_A)
 
     @property
     def symmetric(self) -> bool:
+        """Whether the cell is symmetric about theta = 0."""
         lo, hi = self.lo_hi
         return lo == -hi
 
@@ -111,6 +117,7 @@ class FlowApprox:
         return out + list(self.tail)
 
     def to_json(self):
+        """This object as JSON-able data (exact values as strings)."""
         return {"K": self.K, "theta_A": str(self.theta_A), "omega_A": str(self.omega_A),
                 "D": [str(c) for c in self.D], "u_fixed": None if self.u_fixed is None else str(self.u_fixed),
                 "interval": [str(x) for x in self.lo_hi],
@@ -120,6 +127,7 @@ class FlowApprox:
 
     @classmethod
     def from_json(cls, d):
+        """The object of `to_json`'s data."""
         return cls(d["K"], Fraction(d["theta_A"]), Fraction(d["omega_A"]), [Fraction(c) for c in d["D"]],
                    None if d["u_fixed"] is None else Fraction(d["u_fixed"]),
                    tuple(Fraction(x) for x in d["interval"]),

@@ -36,6 +36,7 @@ class Gradients:
 
     # -- ports --------------------------------------------------------------------------------------
     def port(self, value, size, name):
+        """An input port's slots as runtime values."""
         if isinstance(value, Seeded) and value.grad is not None:
             slots = self.iv.port((value.lo, value.hi), size, name)
             return [(v, (value.grad[0][i], value.grad[1][i])) for i, v in enumerate(slots)]
@@ -100,83 +101,106 @@ class Gradients:
 
     # -- the operations ----------------------------------------------------------------------------
     def const(self, value):
+        """The const operation on (value, gradient) pairs."""
         return self.iv.const(value), None
 
     def assign(self, a):
+        """The assign operation on (value, gradient) pairs."""
         return a
 
     def add(self, a, b):
+        """The add operation on (value, gradient) pairs."""
         return self.iv.add(a[0], b[0]), self._plus(a[1], b[1])
 
     def sub(self, a, b):
+        """The sub operation on (value, gradient) pairs."""
         gb = None if b[1] is None else self.iv.neg(b[1])
         return self.iv.sub(a[0], b[0]), self._plus(a[1], gb)
 
     def neg(self, a):
+        """The neg operation on (value, gradient) pairs."""
         return self.iv.neg(a[0]), None if a[1] is None else self.iv.neg(a[1])
 
     def twice(self, a):
+        """The twice operation on (value, gradient) pairs."""
         return self.iv.twice(a[0]), None if a[1] is None else self.iv.twice(a[1])
 
     def mul(self, a, b):
+        """The mul operation on (value, gradient) pairs."""
         return self.iv.mul(a[0], b[0]), self._plus(self._scale(a[1], b[0]), self._scale(b[1], a[0]))
 
     def div(self, a, b):
+        """The div operation on (value, gradient) pairs."""
         v = self.iv.div(a[0], b[0])
         num = self._plus(a[1], None if b[1] is None else self.iv.neg(self._scale(b[1], v)))
         inv = self.iv.div(self.iv.const(1.0), b[0])
         return v, self._scale(num, inv)
 
     def inv(self, a):
+        """The inv operation on (value, gradient) pairs."""
         return self.div(self.const(1.0), a)
 
     def sq(self, a):
+        """The sq operation on (value, gradient) pairs."""
         return self.iv.sq(a[0]), self._scale(a[1], self.iv.twice(a[0]))
 
     def sqrt(self, a):
+        """The sqrt operation on (value, gradient) pairs."""
         v = self.iv.sqrt(a[0])
         return v, self._scale(a[1], self.iv.div(self.iv.const(0.5), v))
 
     def sin(self, a):
+        """The sin operation on (value, gradient) pairs."""
         return self._unary(a, self.iv.sin(a[0]), self.iv.cos(a[0]))
 
     def cos(self, a):
+        """The cos operation on (value, gradient) pairs."""
         return self._unary(a, self.iv.cos(a[0]), self.iv.neg(self.iv.sin(a[0])))
 
     def tan(self, a):
+        """The tan operation on (value, gradient) pairs."""
         v = self.iv.tan(a[0])
         return self._unary(a, v, self.iv.add(self.iv.const(1.0), self.iv.sq(v)))
 
     def tanh(self, a):
+        """The tanh operation on (value, gradient) pairs."""
         v = self.iv.tanh(a[0])
         return self._unary(a, v, self.iv.sub(self.iv.const(1.0), self.iv.sq(v)))
 
     def exp(self, a):
+        """The exp operation on (value, gradient) pairs."""
         v = self.iv.exp(a[0])
         return self._unary(a, v, v)
 
     def log(self, a):
+        """The log operation on (value, gradient) pairs."""
         return self._unary(a, self.iv.log(a[0]), self.iv.div(self.iv.const(1.0), a[0]))
 
     def atan(self, a):
+        """The atan operation on (value, gradient) pairs."""
         d = self.iv.div(self.iv.const(1.0), self.iv.add(self.iv.const(1.0), self.iv.sq(a[0])))
         return self._unary(a, self.iv.atan(a[0]), d)
 
     def sinh(self, a):
+        """The sinh operation on (value, gradient) pairs."""
         return self._unary(a, self.iv.sinh(a[0]), self.iv.cosh(a[0]))
 
     def cosh(self, a):
+        """The cosh operation on (value, gradient) pairs."""
         return self._unary(a, self.iv.cosh(a[0]), self.iv.sinh(a[0]))
 
     def asin(self, a):
+        """The asin operation on (value, gradient) pairs."""
         d = self.iv.div(self.iv.const(1.0), self.iv.sqrt(self.iv.sub(self.iv.const(1.0), self.iv.sq(a[0]))))
         return self._unary(a, self.iv.asin(a[0]), d)
 
     def acos(self, a):
+        """The acos operation on (value, gradient) pairs."""
         d = self.iv.div(self.iv.const(-1.0), self.iv.sqrt(self.iv.sub(self.iv.const(1.0), self.iv.sq(a[0]))))
         return self._unary(a, self.iv.acos(a[0]), d)
 
     def atan2(self, y, x):
+        """The atan2 operation on (value, gradient) pairs."""
         r2 = self.iv.add(self.iv.sq(x[0]), self.iv.sq(y[0]))
         gy = self._scale(y[1], self.iv.div(x[0], r2))
         gx = self._scale(x[1], self.iv.neg(self.iv.div(y[0], r2)))
@@ -185,6 +209,7 @@ class Gradients:
         return v, self._invalid_where(self._plus(gy, gx), cut, v[0])
 
     def pow(self, a, b):
+        """The pow operation on (value, gradient) pairs."""
         k = np.ravel(b[0][0])
         if b[1] is None and np.all(b[0][0] == b[0][1]) and k.size and np.all(k == k[0]) \
                 and float(k[0]).is_integer():
@@ -199,6 +224,7 @@ class Gradients:
     constpow = pow
 
     def fabs(self, a):
+        """The fabs operation on (value, gradient) pairs."""
         lo, hi = a[0]
         v = self.iv.fabs(a[0])
         if a[1] is None:
@@ -221,12 +247,15 @@ class Gradients:
                    np.where(pick_a, za[1], np.where(pick_b, zb[1], both[1])))
 
     def fmin(self, a, b):
+        """The fmin operation on (value, gradient) pairs."""
         return self._minmax(a, b, self.iv.fmin(a[0], b[0]), lambda p, q: p[1] <= q[0])
 
     def fmax(self, a, b):
+        """The fmax operation on (value, gradient) pairs."""
         return self._minmax(a, b, self.iv.fmax(a[0], b[0]), lambda p, q: p[0] >= q[1])
 
     def sign(self, a):
+        """The sign operation on (value, gradient) pairs."""
         v = self.iv.sign(a[0])
         undecided = (a[0][0] <= 0) & (a[0][1] >= 0)
         return v, self._invalid_where(None, undecided, v[0])
@@ -236,15 +265,19 @@ class Gradients:
         return v, self._invalid_where(None, undecided, v[0])
 
     def lt(self, a, b):
+        """The lt operation on (value, gradient) pairs."""
         return self._comparison(self.iv.lt(a[0], b[0]))
 
     def le(self, a, b):
+        """The le operation on (value, gradient) pairs."""
         return self._comparison(self.iv.le(a[0], b[0]))
 
     def not_(self, a):
+        """The not_ operation on (value, gradient) pairs."""
         return self._comparison(self.iv.not_(a[0]))
 
     def if_else_zero(self, c, b):
+        """The if_else_zero operation on (value, gradient) pairs."""
         v = self.iv.if_else_zero(c[0], b[0])
         true = (c[0][0] > 0) | (c[0][1] < 0)
         false = (c[0][0] == 0) & (c[0][1] == 0)

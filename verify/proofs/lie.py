@@ -49,10 +49,12 @@ class Lie:
         self.a_th = fm.a_th
 
     def d_theta(self, F):
+        """D theta."""
         out = C * F.derivative(0) - S * F.derivative(1) - Q * Q * self.dden_dtheta * F.derivative(2)
         return reduce(out)
 
     def L(self, F):
+        """L."""
         return reduce(W * self.d_theta(F) + self.a_th * F.derivative(3))
 
     def series(self, F, order: int) -> list:
@@ -85,6 +87,7 @@ def increments(fm: ForwardModel, K: int):
         fact.append(fact[-1] * k)
 
     def coef(k):
+        """Coef."""
         x = h ** k / fact[k]
         return flint.fmpq(x.numerator, x.denominator)
 

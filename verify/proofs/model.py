@@ -106,10 +106,13 @@ class Inputs:
 
     @property
     def K(self) -> list[Fraction]:
+        """The LQR gains (k_e_xv, k_e_v, k_theta, k_theta_dot)."""
         return [self.gains[k] for k in LQR_KEYS]
 
     def to_json(self) -> dict:
+        """This object as JSON-able data (exact values as strings)."""
         def text(d):
+            """Text."""
             return {k: (str(v) if isinstance(v, Fraction) else v) for k, v in d.items()}
         return {"params": text(self.params), "gains": text(self.gains), "weights": text(self.weights),
                 "torque_limit": str(self.torque_limit), "stall_torque": str(self.stall_torque),
@@ -118,7 +121,9 @@ class Inputs:
 
     @classmethod
     def from_json(cls, data: dict) -> Inputs:
+        """The object of `to_json`'s data."""
         def frac(d):
+            """Frac."""
             return {k: (v if k == "kind" else Fraction(v)) for k, v in d.items()}
         return cls(frac(data["params"]), frac(data["gains"]), frac(data["weights"]),
                    Fraction(data["torque_limit"]), Fraction(data["stall_torque"]), Fraction(data["no_load_speed"]),
@@ -224,10 +229,12 @@ class ForwardModel:
 
     @property
     def a_th(self):
+        """theta_ddot = q N_th."""
         return RING.gens()[2] * self.N_th
 
     @property
     def a_v(self):
+        """v_dot = q N_v."""
         return RING.gens()[2] * self.N_v
 
     def den_coeffs(self) -> list[Fraction]:
@@ -243,12 +250,14 @@ class ForwardModel:
         dd = [float(x) for x in self.den_coeffs()]
 
         def ev(terms, s, c, w, u):
+            """Ev."""
             out = 0.0
             for (i, j, _k, a, b), coef in terms:
                 out = out + coef * s**i * c**j * w**a * u**b
             return out
 
         def f(theta, w, u):
+            """F."""
             s, c = np.sin(theta), np.cos(theta)
             den = sum(d * s**k for k, d in enumerate(dd))
             return ev(nv, s, c, w, u) / den, ev(nth, s, c, w, u) / den

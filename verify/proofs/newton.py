@@ -30,6 +30,7 @@ class Hull:
             self._facets = None
 
     def contains(self, point) -> bool:
+        """Whether the lattice point lies in the hull."""
         key = tuple(int(e) for e in point)
         if key in self._cache:
             return self._cache[key]

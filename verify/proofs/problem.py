@@ -54,11 +54,13 @@ U_FREE = ("lin", "line")
 
 
 def fq(x) -> flint.fmpq:
+    """`x` as a python-flint rational."""
     x = Fraction(x)
     return flint.fmpq(x.numerator, x.denominator)
 
 
 def ring(piece: str):
+    """The polynomial ring of a piece's variables."""
     return flint.fmpq_mpoly_ctx.get(VARS[piece], "lex")
 
 
@@ -81,6 +83,7 @@ class Setup:
     actuator: dict | None = None  # T_s, L, b, r: the motor line, the drive's limit, its slope, the wheel radius
 
     def to_json(self):
+        """This object as JSON-able data (exact values as strings)."""
         return {"piece": self.piece, "P": [[str(x) for x in row] for row in self.P], "K": [str(k) for k in self.K],
                 "u0": str(self.u0), "h": str(self.h), "scales": {k: str(v) for k, v in self.scales.items()},
                 "approx": self.approx.to_json(), "eps_d": str(self.eps_d),
@@ -92,6 +95,7 @@ class Setup:
 
     @classmethod
     def from_json(cls, d):
+        """The object of `to_json`'s data."""
         return cls(d["piece"], [[Fraction(x) for x in row] for row in d["P"]], [Fraction(k) for k in d["K"]],
                    Fraction(d["u0"]), Fraction(d["h"]), {k: Fraction(v) for k, v in d["scales"].items()},
                    FlowApprox.from_json(d["approx"]), Fraction(d["eps_d"]),

@@ -22,6 +22,7 @@ PROJECT_ROOT = Path(__file__).resolve().parents[2]
 CERTIFICATE_DIR = PROJECT_ROOT / "certificates"
 LQR_REGION = CERTIFICATE_DIR / "lqr_region.json.gz"
 THEOREMS12 = CERTIFICATE_DIR / "theorems12.json"
+BNB_REGION = CERTIFICATE_DIR / "bnb_region.json"
 
 SLIDING_MODES = (
     "The sliding-mode inner loops (2S-B, 2-RASMC) get no SOS certificate: sign(s) and |s|^(1/2) are not "
@@ -101,6 +102,38 @@ def theorems12_check(inputs, path: Path = THEOREMS12) -> Check:
                  data | {"recheck_seconds": seconds})
 
 
+def bnb_check(inputs, path: Path = BNB_REGION) -> Check:
+    """``proofs-lqr-region-bnb``: the second certificate, its branch and bound run again (it is its
+    own check: interval enclosures, no solver) at the stored level for the current inputs."""
+    from fractions import Fraction
+
+    import numpy as np
+
+    from . import bnb
+    from .model import current_inputs
+    title = "Proofs: the LQR set by branch and bound on the simulator's map (a second certificate)"
+    if not Path(path).exists():
+        return Check("proofs-lqr-region-bnb", title, False, f"FAIL: no certificate at {path}; make it with make proofs")
+    data = json.loads(Path(path).read_text())
+    if data.get("inputs_sha256") != current_inputs(inputs.params, inputs.control, inputs.scenarios).sha256():
+        return Check("proofs-lqr-region-bnb", title, False,
+                     "FAIL: stale: made for other inputs; regenerate with make proofs")
+    P = np.array([[float(Fraction(x)) for x in row] for row in data["P"]])
+    again = bnb.certify(inputs, P, data["level"], data["r_in"])
+    ok = bool(again["proven"])
+    lines = [f"D(z) = V(F(z)) - V(z) < 0 on {{V <= {data['level']:g}}}, F the map the simulator iterates (the generated "
+             "controller, its torques held, RK4 of the generated plant), V the same V as above: "
+             f"{again['proven_boxes']} boxes of the annulus {data['r_in']:g} <= V <= {data['level']:g} proven by mean-value "
+             f"forms on the interval flavour ({again['boxes']} visited), and the ball V <= {data['r_in']:g}: {again['ball']}. "
+             f"Run again here in {again['seconds']:.0f} s. Independent of the SOS certificate (the CasADi instruction lists, "
+             "not the SymPy polynomials; boxes, not SOS), at a lower level: the saturated part of the set needs far "
+             "more boxes. Not covered: the exact flow (this is the RK4 map), float32, sensors."]
+    summary = (f"PROVEN c = {data['level']:g} by {again['proven_boxes']} boxes; re-run in {again['seconds']:.0f} s" if ok
+               else f"FAIL: the branch and bound does not close at c = {data['level']:g} "
+                    f"({again['open_boxes']} boxes open); regenerate with make proofs")
+    return Check("proofs-lqr-region-bnb", title, ok, summary, lines, again)
+
+
 def proofs_checks(inputs, sampled_c: float | None = None) -> list[Check]:
     """Every check of the ``proofs`` section."""
-    return [lqr_region_check(inputs, sampled_c=sampled_c), theorems12_check(inputs)]
+    return [lqr_region_check(inputs, sampled_c=sampled_c), bnb_check(inputs), theorems12_check(inputs)]

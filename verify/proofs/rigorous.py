@@ -26,6 +26,7 @@ PREC = 128
 
 
 def arb_of(x) -> arb:
+    """Arb of."""
     x = Fraction(x)
     return arb(flint.fmpq(x.numerator, x.denominator))
 
@@ -39,6 +40,7 @@ class PolyTheta:
         self._deriv = {}
 
     def derivative(self, j: int = 1) -> PolyTheta:
+        """The j-th derivative."""
         if j not in self._deriv:
             c = self.coeffs
             for _ in range(j):
@@ -47,6 +49,7 @@ class PolyTheta:
         return self._deriv[j]
 
     def at(self, t):
+        """The value at t (exact or a ball)."""
         if isinstance(t, arb):
             out = arb(0)
             for k in reversed(range(len(self._q))):
@@ -58,6 +61,7 @@ class PolyTheta:
         return out
 
     def floats(self, t):
+        """Values at float points (exploration only)."""
         import numpy as np
         out = np.zeros_like(np.asarray(t, dtype=float))
         for k in reversed(range(len(self.coeffs))):
@@ -78,6 +82,7 @@ class CoefFun:
         self.den = PolyTheta(lie.fm.den_coeffs())   # den as a polynomial in s
 
     def derivative_poly(self, j: int):
+        """The j-th theta-derivative as a ring element."""
         while len(self._derivs) <= j:
             self._derivs.append(self.lie.d_theta(self._derivs[-1]))
         return self._derivs[j]
@@ -90,6 +95,7 @@ class CoefFun:
         return self._terms_cache[j]
 
     def scq(self, t: arb):
+        """(sin t, cos t, 1/den(sin t)) as balls."""
         s, c = t.sin(), t.cos()
         return s, c, 1 / self.den.at(s)
 
@@ -107,6 +113,7 @@ class CoefFun:
             out = []
             for k, (A, B) in sorted(groups.items()):
                 def poly(d):
+                    """Poly."""
                     if not d:
                         return None
                     return flint.arb_poly([arb(d.get(i, 0)) for i in range(max(d) + 1)])
@@ -133,6 +140,7 @@ class CoefFun:
         return out
 
     def floats(self, j: int, t):
+        """Values at float points (exploration only)."""
         import numpy as np
         t = np.asarray(t, dtype=float)
         s, c = np.sin(t), np.cos(t)
@@ -147,6 +155,7 @@ def _ev(terms, s, c, q):
     ps, pc, pq = {0: arb(1)}, {0: arb(1)}, {0: arb(1)}
 
     def pw(cache, x, n):
+        """Pw."""
         if n not in cache:
             cache[n] = x ** n
         return cache[n]
@@ -164,11 +173,13 @@ class Weighted:
         self._Dd = {}
 
     def Dd(self, l):
+        """The l-th derivative of D."""
         if l not in self._Dd:
             self._Dd[l] = self.D.derivative(l)
         return self._Dd[l]
 
     def eval_many(self, js, t: arb) -> list:
+        """The derivatives js at the ball t, enclosed."""
         scq = self.F.scq(t)
         Fv = {}
         out = []
@@ -185,13 +196,16 @@ class Weighted:
         return out
 
     def eval_arb(self, j: int, t: arb) -> arb:
+        """The j-th derivative at the ball t, enclosed."""
         return self.eval_many([j], t)[0]
 
     def at_zero(self, j: int) -> Fraction:
+        """The j-th derivative at 0, exactly."""
         return sum((comb(j, l) * self.Dd(l).coeffs[0] * self.F.at_zero(j - l) for l in range(j + 1)),
                    Fraction(0))
 
     def floats(self, j: int, t):
+        """Values at float points (exploration only)."""
         return sum(comb(j, l) * self.Dd(l).floats(t) * self.F.floats(j - l, t) for l in range(j + 1))
 
 
@@ -223,6 +237,7 @@ def sup_ratio(fun, p: PolyTheta, q: int, T, n: int = 64, symmetric: bool = False
         pd = {}
 
         def e(js, t):
+            """E."""
             vals = fun.eval_many(js, t)
             for j in js:
                 if j not in pd:
@@ -230,6 +245,7 @@ def sup_ratio(fun, p: PolyTheta, q: int, T, n: int = 64, symmetric: bool = False
             return [v - pd[j].at(t) for j, v in zip(js, vals)]
 
         def taylor(j0, lo, hi):   # enclosure of e^(j0) on [lo, hi] by a Taylor form of order 3
+            """Taylor."""
             m = (Fraction(lo) + Fraction(hi)) / 2
             r = (Fraction(hi) - Fraction(lo)) / 2
             M, R = arb_of(m), arb_of(r)

@@ -80,6 +80,7 @@ def bases(pol: Polys, rich=None) -> dict:
     symmetric = s.piece == "lin" and s.approx.symmetric
 
     def divided(var):
+        """Divided."""
         out = set() if origin else {ZERO}
         for m in b0:
             if free(m) and m[var] >= 1:
@@ -107,6 +108,7 @@ class SDP:
     grams: dict = field(default_factory=dict)
 
     def solve(self, c: float, solver: str = "CLARABEL", verbose=False):
+        """Solve the SDP at level `c`; status, margin t, seconds."""
         self.c.value = c
         began = time.perf_counter()
         try:
@@ -117,6 +119,7 @@ class SDP:
         return {"status": self.problem.status, "t": float(t), "seconds": time.perf_counter() - began}
 
     def values(self) -> dict:
+        """The Gram matrices of the last solve (floats)."""
         return {name: [np.array(Q.value) for Q in blocks] for name, blocks in self.grams.items()}
 
 
@@ -138,6 +141,7 @@ def _coeff_map(index, basis, g_terms, n_rows):
 
 
 def build_sdp(pol: Polys, margin_cap: float = 1.0) -> SDP:
+    """Build sdp."""
     import cvxpy as cp
     B = bases(pol)
     target = pol.target
@@ -184,6 +188,7 @@ def build_sdp(pol: Polys, margin_cap: float = 1.0) -> SDP:
 
 
 def feasible(sdp: SDP, c: float, t_min: float = 1e-9):
+    """Feasible."""
     r = sdp.solve(c)
     ok = r["status"] in ("optimal", "optimal_inaccurate") and r["t"] > t_min
     return ok, r

@@ -78,6 +78,7 @@ def _rates(I, x_lo, x_hi, u_lo, u_hi, p_plant, p_nom, alpha):
     dm = (np.nextafter(dm[0], -np.inf), np.nextafter(dm[1], np.inf))
 
     def row_rate(row):
+        """Row rate."""
         total = iv.const(0.0)
         for j in range(8):
             k = row * 8 + j
@@ -165,6 +166,7 @@ def theorems12(inputs, mass_range=MASS_RANGE, max_boxes: int = MAX_BOXES, budget
     box = operating_box(inputs.control.torque_bound)
 
     def plant(lo_m, hi_m):
+        """Plant."""
         lo, hi = p_nom.copy(), p_nom.copy()
         lo[m], hi[m] = lo_m, hi_m
         return lo, hi
