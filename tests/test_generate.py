@@ -77,7 +77,7 @@ def test_second_run_writes_nothing_and_touches_current_files(params, generated_c
         os.utime(path, (old, old))
     lines = []
     assert generate(params, generated_copy, report=lines.append) == []
-    assert all(line.startswith("up to date") for line in lines) and len(lines) == 6
+    assert all(line.startswith("up to date") for line in lines) and len(lines) == len(all_groups())
     for rel in BAKED | PARAM:
         assert (generated_copy / rel).stat().st_mtime > old  # newer than its prerequisites for make
 
