@@ -1,6 +1,7 @@
-"""make bench, stage 5: the time of each proof. The shipped SOS certificate's re-check (no solver) and
-Theorems 1-2's re-check; a small SOS certificate solved and re-checked in this run (the ratio of the
-two); the interval flavour against the NumPy flavour on the same 10,000 states (the ratio)."""
+"""make bench, stage 5: the time of each proof. The shipped SOS certificate's re-check (no solver) against
+its recorded solve; a small SOS certificate solved and re-checked in this run (the ratio of the two);
+Theorems 1-2's re-check; the branch-and-bound certificate run again; the interval flavour against the
+NumPy flavour on the same 10,000 states (the ratio)."""
 
 from __future__ import annotations
 
@@ -47,6 +48,10 @@ def main(argv=None) -> int:
     problems, _ = recheck(verify_inputs(), json.loads(report.THEOREMS12.read_text()))
     rows.append(("Theorems 1-2: re-check (counterexamples, the proven mass error's branch and bound)",
                  time.perf_counter() - t0, "ok" if not problems else "; ".join(problems)))
+    t0 = time.perf_counter()
+    again = report.bnb_check(verify_inputs())
+    rows.append(("branch-and-bound certificate of the LQR set, run again (its own check)", time.perf_counter() - t0,
+                 again.summary))
     rng = np.random.default_rng(0)
     x = rng.uniform(-0.2, 0.2, (8, 10000))
     u = rng.uniform(-0.8, 0.8, (2, 10000))

@@ -9,7 +9,7 @@
 .PHONY: proofs
 
 PROOFS_SRC := $(wildcard verify/proofs/*.py)
-CERTIFICATES := certificates/lqr_region.json.gz certificates/theorems12.json
+CERTIFICATES := certificates/lqr_region.json.gz certificates/theorems12.json certificates/bnb_region.json
 
 proofs: $(CERTIFICATES)
 
