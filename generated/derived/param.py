@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
 # control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
-# code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
-# inputs: 7d9c69054c9f5526fc213c342b1239db2900db1a17c1fcf3e568dc1c5fbd2831
+# code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+# inputs: 4cdf6b66d9faaf9098bcd3ab12d792009194a3f3d00d0b7c327d412f707e4311
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
- * inputs: ff1f19eebc2b5d00e48826ff10e839eee078a979aacda00565aa4883249aa358
+ * code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+ * inputs: a6cd90926a02474cc2e97d4b6e78a96c44179ab008a3a6b66c386645f8570914
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_F32_H

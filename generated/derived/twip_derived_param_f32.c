@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
- * inputs: 14ccb7d13df54206098b85f4433daa8c7709d6e1d9fba5d32c6dd1e31294f820
+ * code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+ * inputs: 120f3ca12e076ed312f26c3a11b2f614356481a4c802d755152d9978eb746449
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -3,8 +3,8 @@
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
-# code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
-# inputs: 10325dd7ae63faac72b72a097c85392fce586a14c67754aceb269ff546c03d85
+# code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+# inputs: e17a5bc9c13c72350b399c23baa4cdeaa9b080d4b5e1df74dd081ad83739768c
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 

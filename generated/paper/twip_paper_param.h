@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
- * inputs: 24bd0d928613e7ee1b2686e8e7851ccc2821dab88fe3e3a06b9b559e7d31b015
+ * code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+ * inputs: 733f65db370c40c916c97c9819651d44a2ad9a875742e8074be1c86fc5497529
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 2bd1cfd71cb8bedd91bd4603ae95402dbb439b1d85418e48e723608262432dcf
- * inputs: bbd7102b8d6fd1960f1b83e1c0a23eb6d4288a86b43875ed0a523a16ec7d9f8a
+ * code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
+ * inputs: e12e9b8be83e06ad73e9e2f7471216de6b53ab38ceaa061829a55d44ea1dcc15
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
