@@ -65,7 +65,8 @@ def test_changing_m_regenerates_the_baked_files_only(params, tmp_path, generated
     assert all((generated_copy / rel).read_bytes() != before[rel] for rel in BAKED)
     assert sorted(" ".join(line.split("(")[0].split()) for line in lines) == [
         "regenerated derived/baked", "regenerated derived/firmware", "regenerated paper/baked",
-        "regenerated paper/firmware", "up to date derived/param", "up to date paper/param"]
+        "regenerated paper/firmware", "up to date derived/interval", "up to date derived/param",
+        "up to date paper/interval", "up to date paper/param"]
     assert f"'m': {mass!r}" in (generated_copy / "derived" / "baked.py").read_text()
     # and then the staleness test passes again, for the new values
     assert stale_generated_files(heavier, generated_copy) == []
