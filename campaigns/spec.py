@@ -15,9 +15,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..params import ParamsError, PhysicalParams, load_params
+from ..params import ParamsError, PhysicalParams, load_params, ranges
 from ..params.control import GAIN_SECTIONS, LQR_GAIN_KEYS, ControlSettings, gain_domain, load_control
 from ..params.names import BASELINES, PARAMETER_NAMES, STATE_NAMES, TABLE_5
+from ..params.run_bounds import check_run, count_text
 from ..params.scenarios import Scenarios, load_scenarios
 from ..params.settings_table import SettingsTable, shown_value
 from ..params.toml_files import read_toml
@@ -42,6 +43,9 @@ GAIN_KEYS: dict[str, tuple[str, ...]] = {
 #: `MAX_DEFAULT_CHUNK` runs each (a task costs the scheduler and the client about 10 ms).
 TASKS_PER_WORKER = 10
 MAX_DEFAULT_CHUNK = 50
+#: Runs of one campaign (count x combinations x trajectories): 1e6, a result table of about 1 GB (one
+#: row of some 120 numbers a run) and about 3 days of 1 s runs on one core.
+MAX_RUNS = 1_000_000
 
 _SECTIONS = ("campaign", "settings", "parameters", "initial", "gains", "mass_step")
 _CAMPAIGN_KEYS = ("name", "seed", "count", "combinations", "trajectories", "duration", "model", "chunk")
@@ -335,7 +339,18 @@ def load_campaign(path: str | Path) -> Campaign:
     combinations = _names(head, "combinations", COMBINATIONS, "combinations")
     trajectories = _names(head, "trajectories", tuple(scenarios.trajectories),
                           f"trajectories of {scenarios.path}")
-    duration = head.number("duration", strict=True) if "duration" in head.values else None
+    runs = count * len(combinations) * len(trajectories)
+    if runs > MAX_RUNS:
+        raise head.error("count", f"expected at most {count_text(MAX_RUNS)} runs in all (count x "
+                                  f"{len(combinations)} combinations x {len(trajectories)} trajectories), got "
+                                  f"{shown_value(count)} ({count_text(runs)} runs)")
+    duration = head.within("duration", ranges.DURATION) if "duration" in head.values else None
+    rate_from = f"controller.rate_hz = {control.rate_hz:g} of {control.path.name}"
+    for name in trajectories:
+        run_duration = scenarios.trajectories[name].duration if duration is None else duration
+        check_run(head if duration is not None else SettingsTable(scenarios.path, {"duration": run_duration},
+                                                                  f"trajectory.{name}"),
+                  "duration", run_duration, control.rate_hz, scenarios.substeps, scenarios.log_period, rate_from)
     model = head.choice("model", ("derived", "paper")) if "model" in head.values else "derived"
     chunk = head.integer("chunk", minimum=1) if "chunk" in head.values else None
 

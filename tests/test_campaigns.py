@@ -81,6 +81,14 @@ def client():
      "parameters.m.distribution", "expected one of uniform, normal, grid, got 'gauss'"),
     ('[campaign]\nseed = 1\ncount = -5\ncombinations = ["2S-B"]\ntrajectories = ["circle"]\n',
      "campaign.count", "expected an integer >= 1, got -5"),
+    # the trial's count 1e12 (memory without bound) and a duration beyond a day or a log's rows
+    ('[campaign]\nseed = 1\ncount = 1000000000000\ncombinations = ["2S-B"]\ntrajectories = ["circle"]\n',
+     "campaign.count", "expected at most 1e6 runs in all (count x 1 combinations x 1 trajectories), got "
+     "1000000000000 (1e12 runs)"),
+    ('[campaign]\nseed = 1\ncount = 2\ncombinations = ["2S-B"]\ntrajectories = ["circle"]\nduration = 1e300\n',
+     "campaign.duration", "expected a number in (0, 86400] s (up to a day), got 1e+300"),
+    ('[campaign]\nseed = 1\ncount = 2\ncombinations = ["2S-B"]\ntrajectories = ["circle"]\nduration = 50000.0\n',
+     "campaign.duration", "expected at most 1e6 logged rows in a run"),
     ('[campaign]\nseed = 1\ncount = 2\ncombinations = ["2S-B", "3S-X"]\ntrajectories = ["circle"]\n',
      "campaign.combinations", "(P-D, P-B, S-D, S-B, 2S-D, 2S-B, L-D, L-B), got '3S-X'"),
     ('[campaign]\nseed = 1\ncount = 2\ncombinations = ["2S-B"]\ntrajectories = ["ellipse"]\n',
