@@ -346,10 +346,10 @@ def load_campaign(path: str | Path) -> Campaign:
                                   f"{shown_value(count)} ({count_text(runs)} runs)")
     duration = head.within("duration", ranges.DURATION) if "duration" in head.values else None
     rate_from = f"controller.rate_hz = {control.rate_hz:g} of {control.path.name}"
-    for name in trajectories:
-        run_duration = scenarios.trajectories[name].duration if duration is None else duration
+    for trajectory in trajectories:
+        run_duration = scenarios.trajectories[trajectory].duration if duration is None else duration
         check_run(head if duration is not None else SettingsTable(scenarios.path, {"duration": run_duration},
-                                                                  f"trajectory.{name}"),
+                                                                  f"trajectory.{trajectory}"),
                   "duration", run_duration, control.rate_hz, scenarios.substeps, scenarios.log_period, rate_from)
     model = head.choice("model", ("derived", "paper")) if "model" in head.values else "derived"
     chunk = head.integer("chunk", minimum=1) if "chunk" in head.values else None
