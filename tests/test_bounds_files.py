@@ -55,8 +55,18 @@ def test_a_fifo_is_refused_without_being_opened(tmp_path, reader):
     try:
         assert "a FIFO, expected a regular file" in _one_line(load, fifo)
     finally:
-        os.close(os.open(fifo, os.O_RDONLY | os.O_NONBLOCK))   # lets the writer go, if no reader did
-        writer.join()
+        # lets the writer go, if no reader did: a read end held open (and drained) until the writer
+        # is done, since the writer may not have reached its open() yet
+        end = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+        try:
+            while writer.is_alive():
+                writer.join(0.05)
+                try:
+                    os.read(end, 1 << 16)
+                except BlockingIOError:
+                    pass
+        finally:
+            os.close(end)
 
 
 @pytest.mark.parametrize("reader", list(READERS))
