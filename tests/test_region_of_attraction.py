@@ -1,6 +1,7 @@
 """The region of attraction of `twip verify` (verify/region_of_attraction.py): the samples' runs
-(whole runs in C) end as `simulate`'s per-step loop ends them, the certified set of the LQR inner
-loop is not empty and lies inside the sampled converging set, wrong settings fail the check
+(whole runs in C) end as `simulate`'s per-step loop ends them, the sampled Lyapunov estimate of the
+LQR inner loop (no counterexample found by a random and a local search) is not empty and lies inside
+the sampled converging set, a counterexample the local search finds lowers it, wrong settings fail the check
 naming the controller, and one seed gives one result. Short runs and few samples, so that the
 module takes a few seconds; `make verify` runs the real counts."""
 
@@ -20,10 +21,10 @@ from twip.simulation.loop.whole_run import WholeRunBackend
 from twip.verify import region_of_attraction as roa
 from twip.verify.verify_runs import VerifyInputs
 
-#: Samples per family: enough that some fall inside the certified slice (10 of the 64 of the LQR
+#: Samples per family: enough that some fall inside the Lyapunov estimate's slice (10 of the 64 of the LQR
 #: here), few enough for a test.
 SAMPLES = 32
-#: Inner-loop runs of the containment test [s]: the samples of this seed inside the certified slice
+#: Inner-loop runs of the containment test [s]: the samples of this seed inside the estimate's slice
 #: are within `roa.TOLERANCES` by 1.5 s (the slowest near-rest sample, at 0.7 rad, needs 2.5 s, so
 #: the sampled tilt estimate is lower than the report's, still above the configured 0.1 rad).
 SECONDS = 1.5
@@ -88,13 +89,16 @@ def test_the_batch_is_simulate(inputs, controller, family, motor, build_dir):
             assert (batch.failure[i], batch.failed_at[i]) == (log.failure, pytest.approx(log.failed_at, abs=dt / 2))
 
 
-def test_shipped_files_pass_and_the_certified_set_lies_inside_the_sampled_one(shipped):
+def test_shipped_files_pass_and_the_lyapunov_estimate_lies_inside_the_sampled_one(shipped):
     cert = shipped.numbers["certificate"]
     assert shipped.passed, shipped.summary
     assert cert["c"] > 0 and cert["reason"] is None
     assert cert["tilt_at_rest"] > load_scenarios().initial_theta
     assert cert["validation_failures"] == 0 and cert["saturated_periods_bound"] * load_control().dt <= 1.0
-    assert cert["samples_inside"] >= 5, "too few samples in the certified slice for the test to mean anything"
+    assert cert["samples_inside"] >= 5, "too few samples in the estimate's slice for the test to mean anything"
+    # at this coarse density the local search finds points near the rays' level where V rises (V ~ 450-480
+    # of 482) and lowers c below them: what the random search alone would have missed
+    assert cert["local_points"] > 0 and cert["c"] < cert["caps"]["V decrease"]
     assert cert["samples_inside_not_converged"] == 0
     near = shipped.numbers["families"]["near rest"][roa.CERTIFIED]["estimates"][-1]
     assert cert["tilt_at_rest"] <= near["tilt"]
@@ -106,18 +110,18 @@ def test_an_initial_tilt_far_outside_fails(inputs, shipped, check):
     result = check(bad)
     assert not result.passed
     assert "control_lqr_direct: theta(0) = 1.2 outside the sampled converging set" in result.summary
-    assert "outside the certified set" in result.summary
+    assert "outside the sampled Lyapunov estimate" in result.summary
     assert result.numbers["certificate"]["c"] == shipped.numbers["certificate"]["c"]   # the set did not change
 
 
 def test_a_flipped_balance_gain_fails(tmp_path, inputs, check):
     """k_theta of [lqr] with its sign flipped: the tilt is fed back the wrong way, the linearized loop
-    is unstable (no certificate) and every sampled run falls."""
+    is unstable (no Lyapunov estimate) and every sampled run falls."""
     k_theta = inputs.control.gains["lqr"]["k_theta"]
     bad = VerifyInputs(inputs.params, load_control(control_with(tmp_path, k_theta=-k_theta)), inputs.scenarios)
     result = check(bad, durations={"inner": 0.5})
     assert not result.passed
-    assert "control_lqr_direct: no certified set (the linearized period map is unstable" in result.summary
+    assert "control_lqr_direct: no Lyapunov estimate (the linearized period map is unstable" in result.summary
     assert "control_lqr_direct: theta(0) = 0.1 outside the sampled converging set" in result.summary
     assert result.numbers["families"]["near rest"][roa.CERTIFIED]["outcomes"].get("converged", 0) == 0
 
@@ -157,3 +161,24 @@ def test_bad_arguments_are_refused(inputs):
         roa.sampled_regions(inputs, 0)
     with pytest.raises(ValueError, match="unknown controllers"):
         roa.sampled_regions(inputs, 4, controllers=("control_p_d",))
+
+
+def test_the_local_search_lowers_the_level_below_a_counterexample():
+    """A period map under which V rises at one point inside the set (a pocket the rays can miss): the
+    local search, started next to it, climbs into it and lowers c below its V; with no pocket, c
+    stays."""
+    P, L = np.eye(4), np.eye(4)
+    pocket = np.array([0.0, 0.0, 0.5, 0.0])
+
+    def evaluate(z):   # V falls by 10 % everywhere but within 0.1 of the pocket, where it rises
+        v = np.einsum("im,im->m", z, z)
+        near = np.linalg.norm(z - pocket[:, None], axis=0) < 0.1
+        return v, np.where(near, -0.01 * v, 0.1 * v), np.zeros(len(v), bool), 0.0
+
+    rng = np.random.default_rng(3)
+    start = pocket[:, None] + np.array([[0.0, 0.0, 0.13, 0.0]]).T   # 0.13 from the pocket, outside it
+    V, drop, _, _ = evaluate(start)
+    c, evaluated, failures = roa._local_search(evaluate, P, L, start, V, drop, 1.0, rng)
+    assert failures > 0 and c < 1.0 and evaluated > 0
+    flat = lambda z: (np.einsum("im,im->m", z, z), 0.1 * np.einsum("im,im->m", z, z), None, 0.0)  # noqa: E731
+    assert roa._local_search(flat, P, L, start, V, 0.1 * V, 1.0, rng)[0] == 1.0

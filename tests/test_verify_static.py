@@ -60,6 +60,25 @@ def test_discrete_inner_loop_passes_the_shipped_laws_and_flags_the_printed_pid(s
     assert printed.numbers["control_p_d"]["spectral_radius"] == pytest.approx(0.3 * g_1, rel=0.01)
 
 
+def test_the_discrete_loops_ultimate_sets(shipped, host_build):
+    """The conclusion inner-loop-discrete tests for every loop, the sliding modes included (whose
+    eigenvalues say only a necessary condition): back within the ultimate bound from theta(0) at
+    rest. It passes on the shipped files and fails on a drive too weak to balance (0.01 N m per wheel:
+    the loops fall)."""
+    from twip.simulation.batch import make_backend
+
+    backend = make_backend("c", "derived", host_build)
+    check = inner_loop.inner_loop_check(shipped, backend=backend)
+    assert check.passed, check.summary
+    assert check.numbers["control_2s_b"]["switching_left_out"]
+    assert not check.numbers["control_l_b"]["switching_left_out"]
+    assert check.numbers["control_2s_b"]["ultimate"]["theta"] < inner_loop.ULTIMATE_BOUNDS["theta"]
+    weak = VerifyInputs(load_params(), load_control().with_actuator(torque_limit=0.01), load_scenarios())
+    fallen = inner_loop.inner_loop_check(weak, loops=("control_2s_b", "control_lqr_direct"), backend=backend)
+    assert not fallen.passed
+    assert "control_2s_b fails at" in fallen.summary and "control_lqr_direct fails at" in fallen.summary
+
+
 def test_shipped_surfaces_review_figures(shipped):
     """The review's figures: zero dynamics -3.18 +- 6.01j and -0.42 (it said 6.02j: 6.0146),
     psi(0) ~ -482 changing sign at alpha ~ 9.16."""

@@ -8,6 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+#: What a check can detect, as the report names it.
+KINDS = {"conclusion": "conclusion (fails on a run or a model that contradicts it)",
+         "hypothesis": "hypothesis (a theorem's conditions on the gains and the model)",
+         "implementation": "implementation check (the code against its equations)",
+         "finding": "finding (informative)"}
+
 
 @dataclass
 class Check:
@@ -28,6 +34,11 @@ class Check:
         The numbers behind the verdict, for report.json (JSON-serialisable).
     plots : list of str
         File names of the section's figures, relative to the report.
+    kind : {"conclusion", "hypothesis", "implementation", "finding"}
+        What it can detect (`KINDS`): a theorem's or a design's conclusion contradicted by a run or
+        a linearization; a theorem's hypothesis (gain conditions, signs) not met; the code against
+        its own equations (an implementation check); or a finding that fails only if it cannot be
+        made (the paper-diff).
     """
 
     name: str
@@ -37,6 +48,11 @@ class Check:
     lines: list[str] = field(default_factory=list)
     numbers: dict = field(default_factory=dict)
     plots: list[str] = field(default_factory=list)
+    kind: str = "conclusion"
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"check {self.name}: kind '{self.kind}', expected one of {', '.join(KINDS)}")
 
     @property
     def verdict(self) -> str:

@@ -87,7 +87,8 @@ def zero_dynamics_check(inputs, model: str = "derived") -> Check:
              "modes, sampled at the control period."]
     return Check("hierarchical-zero-dynamics", "Hierarchical surface: zero dynamics on S = 0", passed,
                  f"eigenvalues {shown}", lines,
-                 {"alpha": alpha, "c_2": c_2, "c_3": c_3, "eigenvalues": [[float(w.real), float(w.imag)] for w in z]})
+                 {"alpha": alpha, "c_2": c_2, "c_3": c_3, "eigenvalues": [[float(w.real), float(w.imag)] for w in z]},
+                 kind="hypothesis")
 
 
 def psi_check(inputs, model: str = "derived") -> Check:
@@ -135,7 +136,7 @@ def psi_check(inputs, model: str = "derived") -> Check:
     summary = (f"psi in [{psi.min():.4g}, {psi.max():.4g}] over |theta| <= {PSI_THETA_ENVELOPE:g}, sign needed "
                f"{need:+.0f}; sign change at alpha = {crossing_alpha:.4g}") if not problems else "; ".join(problems)
     return Check("hierarchical-psi", "Hierarchical surface: the sign of psi = alpha g_2 + g_3 (assumption (20))",
-                 not problems, summary, lines, numbers)
+                 not problems, summary, lines, numbers, kind="hypothesis")
 
 
 def stability_map(model: str, p, alphas, c_2s, c_3s) -> np.ndarray:

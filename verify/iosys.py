@@ -152,4 +152,4 @@ def linearization_check(p, models=MODEL_NAMES) -> Check:
     summary = (f"largest difference {worst:.1e} (<= {LINEARIZE_RTOL:g}); (omega, v, theta, theta_dot) "
                f"{'controllable' if velocity_ok else 'NOT controllable'} at every point")
     return Check("linearization", "Linearization with python-control (plant as a NonlinearIOSystem)",
-                 passed, summary, lines, numbers | {"worst_relative_difference": worst})
+                 passed, summary, lines, numbers | {"worst_relative_difference": worst}, kind="implementation")

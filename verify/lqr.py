@@ -119,7 +119,7 @@ def lqr_check(params: PhysicalParams, control_settings: ControlSettings, model: 
     summary = "; ".join(problems) if problems else (
         f"gains are the design (gap {gap:.1e}); spectral radius up to {max(radii.values()):.4f}")
     return Check("lqr-baseline", "LQR baseline: the gains are the design, the discrete loops stable", not problems,
-                 summary, lines, numbers)
+                 summary, lines, numbers, kind="implementation")
 
 
 def stale_gains(params: PhysicalParams, control_settings: ControlSettings, model: str = "derived"

@@ -1,6 +1,7 @@
 """Region of attraction (beyond the paper): the initial tilts and tilt rates each controller
-recovers from with the actuator limits on, sampled; and a certified inner estimate for the LQR
-inner loop from its linearization.
+recovers from with the actuator limits on, sampled; and a sampled Lyapunov estimate for the LQR
+inner loop from its linearization (a level set in which no counterexample was found by a random and a
+local search: evidence, not a proof, until a proof lands).
 
 **Sampled.** Seeded uniform samples of the initial state (`Box`), each simulated with the
 settings of the scenario file (torque limit and anti-windup of the gains, failure criteria,
@@ -15,7 +16,8 @@ interval, each at n = N/4, N/2 and N (the first n samples of the same seeded seq
 shows how the estimate's uncertainty shrinks with the count. Each sample is one call of the
 whole-run backend (the loop of `twip.simulation.simulate` in C, about 5 ms per 5 s run).
 
-**Certified.** V = z' P z on the forward subsystem z = (e_xv, v, theta, theta_dot) of the LQR
+**Sampled Lyapunov estimate** (the code's `certificate`; the word is kept for the proof to come).
+V = z' P z on the forward subsystem z = (e_xv, v, theta, theta_dot) of the LQR
 inner loop, P from the discrete Lyapunov equation J' P J - P = -(Q + K' R K) of J, the Jacobian
 at upright rest of one control period of the generated controller and RK4 plant (the map the
 simulation iterates; Q, R the weights of ``[lqr]``, K its gains). The level c is the largest
@@ -25,9 +27,12 @@ its torque saturation, so the set may reach beyond |tau| <= torque_limit; a boun
 run from the set can spend at the limit (V falls by a sampled least amount in each of them) keeps
 it within the saturation_time, so that no failure criterion can end such a run. The points are
 `CERTIFICATE_DIRECTIONS` rays uniform in the P-metric times `CERTIFICATE_RADII` radii, then
-`CERTIFICATE_VALIDATION` fresh points uniform in the set's volume. This is evidence, not a
-proof: a pocket of increase between samples can be missed; zero failures among the validation
-points bounds its volume fraction by -ln(0.05) / n ~ 3 / n at 95 % confidence. The yaw states
+`CERTIFICATE_VALIDATION` fresh points uniform in the set's volume (the random search), then a local
+search from the `LOCAL_SEARCH_POINTS` points where V fell least (relative to V), each moved
+`LOCAL_SEARCH_STEPS` times to the neighbour, of `LOCAL_SEARCH_CANDIDATES` random ones in the set,
+where V falls least; a point found where V does not fall lowers the level below it. This is
+evidence, not a proof: a pocket of increase between samples can be missed; zero failures among the
+validation points bounds its volume fraction by -ln(0.05) / n ~ 3 / n at 95 % confidence. The yaw states
 are at rest (delta = omega = 0, which the dynamics keep there, checked), as in every sample. No
 certificate is given for 2S-B or the 2-RASMC inner loop: sign(s) and |s|^(1/2) have no
 derivative on the surface s = 0 where upright rest lies, so there is no linearization whose
@@ -87,6 +92,9 @@ NEAR_REST_RATE, WIDE_RATE = 1.0, 20.0
 POSITION_OFFSET, HEADING_OFFSET = 0.3, 0.5
 #: Certificate sampling: rays x radii, then validation points uniform in the level set.
 CERTIFICATE_DIRECTIONS, CERTIFICATE_RADII, CERTIFICATE_VALIDATION = 2000, 50, 20000
+#: The local search: starting points, moves, and candidates per move (a move's step starts at a
+#: tenth of the set's size in the P-metric and halves when no candidate is worse).
+LOCAL_SEARCH_POINTS, LOCAL_SEARCH_STEPS, LOCAL_SEARCH_CANDIDATES = 200, 25, 8
 #: Two-sided 95 % normal quantile (Wilson interval); -ln(0.05) for the zero-failure volume bound.
 WILSON_Z, ZERO_FAILURE_FACTOR = 1.959963984540054, -math.log(0.05)
 FORWARD_STATES = ("x_v", "v", "theta", "theta_dot")
@@ -325,7 +333,8 @@ def sampled_regions(inputs, samples: int = SAMPLES, seed: int = SEED, say: Calla
 
 @dataclass
 class Certificate:
-    """The certified level set {z' P z <= c} of the LQR inner loop (c = 0: none, `reason` says why).
+    """The sampled Lyapunov estimate {z' P z <= c} of the LQR inner loop (c = 0: none, `reason` says
+    why): V fell over one period at every point of a random and a local search in it.
 
     Attributes
     ----------
@@ -344,6 +353,8 @@ class Certificate:
         Of the period map's Jacobian J at rest.
     points, validation, validation_failures : int
         Sampled points (rays x radii), validation points, and those where V did not decrease.
+    local_points, local_failures : int
+        Points the local search evaluated, and those where V did not decrease (each lowered c).
     yaw_drift : float
         Largest |delta|, |omega| after a period from the yaw at rest (0: the plane is invariant).
     """
@@ -359,6 +370,8 @@ class Certificate:
     validation_failures: int
     yaw_drift: float
     reason: str | None = None
+    local_points: int = 0
+    local_failures: int = 0
 
     def V(self, z: np.ndarray) -> np.ndarray:
         """V = z' P z of each row of `z`."""
@@ -438,7 +451,7 @@ def _saturated_periods(V, drop, at_limit, levels_sq, unsaturated):
 
 def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIONS, radii: int = CERTIFICATE_RADII,
                 validation: int = CERTIFICATE_VALIDATION, model: str = "derived") -> Certificate:
-    """The certified level set of the LQR inner loop (module docstring).
+    """The sampled Lyapunov estimate of the LQR inner loop (module docstring).
 
     The rays give the level up to which V decreases at every sampled point (the last radial level
     before one where it does not), capped by the fall angle and the speed limit. The validation
@@ -489,7 +502,8 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
 
     levels = math.sqrt(min(caps.values())) * np.arange(1, radii + 1) / radii
     shell = on_shell(directions)
-    V, drop, at_limit, drift = evaluate(np.concatenate([shell * rho for rho in levels], axis=1))
+    points = np.concatenate([shell * rho for rho in levels], axis=1)
+    V, drop, at_limit, drift = evaluate(points)
     decreasing = (drop > 0).reshape(radii, directions).all(axis=1)
     first_bad = int(np.argmin(decreasing)) if not decreasing.all() else radii
     caps["V decrease"] = levels[first_bad - 1] ** 2 if 0 < first_bad < radii else (math.inf if first_bad else 0.0)
@@ -505,6 +519,10 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
             c = float(V_fresh[bad].min()) * (1 - 1e-9)
         V, drop, at_limit = (np.concatenate(pair) for pair in
                              ((V, V_fresh), (drop, drop_fresh), (at_limit, limit_fresh)))
+        points = np.concatenate([points, fresh], axis=1)
+    local_points = local_failures = 0
+    if c > 0:
+        c, local_points, local_failures = _local_search(evaluate, P, L, points, V, drop, c, rng)
     sampled = (drop > 0) & (V <= c)
     if math.isfinite(limit) and (at_limit & sampled).any():
         unsaturated = min(unsaturated, float(V[at_limit & sampled].min()))
@@ -518,7 +536,45 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
         inside = int(np.sum(V_fresh <= c))
     reason = None if c > 0 else "V does not decrease at the smallest sampled level"
     return Certificate(P, c, caps, float(unsaturated), bound, radius, directions * radii, inside, failures, drift,
-                       reason)
+                       reason, local_points, local_failures)
+
+
+def _local_search(evaluate, P, L, points, V, drop, c, rng):
+    """(c, points evaluated, counterexamples): hill-climb the relative drop (V - V(F(z))) / V down from
+    the `LOCAL_SEARCH_POINTS` sampled points of {V <= c} where it is least, keeping every candidate in
+    the set; a candidate where V does not fall lowers c below its V (module docstring)."""
+    inside = np.flatnonzero((V <= c) & np.isfinite(drop) & (V > 0))
+    if not len(inside):
+        return c, 0, 0
+    rel = drop[inside] / V[inside]
+    start = inside[np.argsort(rel)[:LOCAL_SEARCH_POINTS]]
+    count = len(start)
+    z = points[:, start]
+    best = rel[np.argsort(rel)[:LOCAL_SEARCH_POINTS]]
+    step = np.full(count, 0.1 * math.sqrt(c))
+    evaluated, failures, worst_v = 0, 0, []
+    for _ in range(LOCAL_SEARCH_STEPS):
+        trial = np.repeat(z, LOCAL_SEARCH_CANDIDATES, axis=1)
+        w = rng.standard_normal((count * LOCAL_SEARCH_CANDIDATES, 4))
+        trial = trial + np.linalg.solve(L.T, w.T) * np.repeat(step, LOCAL_SEARCH_CANDIDATES)
+        vt = _quadratic(P, trial)
+        trial = np.where(vt > c, trial * np.sqrt(c / np.maximum(vt, 1e-300)), trial)   # back onto the set
+        v1, d1, _, _ = evaluate(trial)
+        evaluated += trial.shape[1]
+        bad = ~(d1 > 0)
+        if bad.any():
+            failures += int(bad.sum())
+            worst_v.append(float(v1[bad].min()))
+        score = np.where(np.isfinite(d1), d1 / np.maximum(v1, 1e-300), -np.inf).reshape(count, -1)
+        pick = np.argmin(score, axis=1)
+        better = score[np.arange(count), pick] < best
+        chosen = trial.reshape(4, count, -1)[:, np.arange(count), pick]
+        z = np.where(better, chosen, z)
+        best = np.where(better, score[np.arange(count), pick], best)
+        step = np.where(better, step, step / 2)
+    if worst_v:
+        c = min(c, min(worst_v) * (1 - 1e-9))
+    return c, evaluated, failures
 
 
 _COLOURS = {"converged": "#2e7d32", "fall": "#c62828", "speed": "#ef6c00", "saturation": "#6a1b9a",
@@ -538,12 +594,12 @@ def _ellipse(ax, cert: Certificate) -> None:
     angle = np.linspace(0, 2 * np.pi, 200)
     L = np.linalg.cholesky(cert.P[2:, 2:] / cert.c)
     ring = np.linalg.solve(L.T, np.vstack([np.cos(angle), np.sin(angle)]))
-    ax.plot(ring[0], ring[1], color="#1565c0", linewidth=1.5, label=f"certified: V <= {cert.c:.4g}")
+    ax.plot(ring[0], ring[1], color="#1565c0", linewidth=1.5, label=f"Lyapunov estimate (sampled): V <= {cert.c:.4g}")
 
 
 def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str]:
     """``region_of_attraction.png``: (theta(0), theta_dot(0)) of the inner loops' samples by
-    outcome, the configured theta(0) starred, the near-rest estimate dashed, the certified slice
+    outcome, the configured theta(0) starred, the near-rest estimate dashed, the sampled Lyapunov estimate's slice
     drawn (and zoomed); ``region_of_attraction_full.png``: the full loops from the start pose, and
     their position offsets. Returns the file names."""
     def finish(ax, title, xlabel="theta(0) [rad]", ylabel="theta_dot(0) [rad/s]"):
@@ -575,7 +631,7 @@ def plot(regions: dict, cert: Certificate, theta0: float, out: Path) -> list[str
         reach = math.sqrt(cert.c * np.linalg.inv(cert.P[2:, 2:])[1, 1])
         ax.set_ylim(-1.6 * reach, 1.6 * reach)
     ax.plot(theta0, 0.0, "k*", markersize=11, label=f"configured theta(0) = {theta0:g}")
-    finish(ax, f"{CERTIFIED}: the certified slice e_xv = v = 0 and the samples near it")
+    finish(ax, f"{CERTIFIED}: the Lyapunov estimate's slice e_xv = v = 0 and the samples near it")
     fig.tight_layout()
     save(fig, out / "region_of_attraction.png", dpi=100)
     names.append("region_of_attraction.png")
@@ -602,8 +658,8 @@ def region_check(inputs, out: Path | None = None, samples: int = SAMPLES, seed: 
                  controllers: tuple[str, ...] = INNER + FULL, durations: dict | None = None,
                  build_dir: Path = BUILD_DIR) -> Check:
     """The configured theta(0) of ``[simulation]`` inside the sampled converging set of every
-    controller (the families with `Family.gate`) and inside the certified set of the LQR inner
-    loop, and the certified set contradicted by no sample. Writes the plots (`plot`) to `out`.
+    controller (the families with `Family.gate`) and inside the sampled Lyapunov estimate of the LQR inner
+    loop, and that estimate contradicted by no sample. Writes the plots (`plot`) to `out`.
 
     Parameters
     ----------
@@ -664,18 +720,20 @@ def region_check(inputs, out: Path | None = None, samples: int = SAMPLES, seed: 
         contradicted = sum(int(np.sum(i & np.array([lab != "converged" for lab in r.labels])))
                            for i, r in zip(inside, mine))
         if cert.reason:
-            problems.append(f"{CERTIFIED}: no certified set ({cert.reason})")
+            problems.append(f"{CERTIFIED}: no Lyapunov estimate ({cert.reason})")
         elif not cert.contains(theta0, 0.0)[0]:
-            problems.append(f"{CERTIFIED}: theta(0) = {theta0:g} outside the certified set (theta(0) <= "
+            problems.append(f"{CERTIFIED}: theta(0) = {theta0:g} outside the sampled Lyapunov estimate (theta(0) <= "
                             f"{cert.tilt_at_rest():.3g} at rest)")
         if contradicted:
-            problems.append(f"{CERTIFIED}: {contradicted} samples inside the certified set did not converge")
+            problems.append(f"{CERTIFIED}: {contradicted} samples inside the sampled Lyapunov estimate did not "
+                            "converge")
         numbers["certificate"] = {
             "c": cert.c, "caps": cert.caps, "tilt_at_rest": cert.tilt_at_rest(),
             "tilt_in_slice": cert.tilt_in_slice(), "tilt_anywhere": cert.tilt_anywhere(),
             "unsaturated_level": cert.unsaturated, "saturated_periods_bound": cert.saturated_periods,
             "spectral_radius": cert.spectral_radius, "points": cert.points, "validation": cert.validation,
             "validation_failures": cert.validation_failures, "yaw_drift": cert.yaw_drift,
+            "local_points": cert.local_points, "local_failures": cert.local_failures,
             "samples_inside": in_set, "samples_inside_not_converged": contradicted, "P": cert.P.tolist(),
             "reason": cert.reason}
     lines = _report_lines(inputs, regions, cert, seed, density, durations, in_set, contradicted)
@@ -685,9 +743,10 @@ def region_check(inputs, out: Path | None = None, samples: int = SAMPLES, seed: 
     summary = "; ".join(problems) if problems else (
         f"theta(0) = {theta0:g} inside every sampled set (all samples converged below |theta(0)| = "
         + ", ".join(f"{r.final.tilt:.3g} {r.controller}" for r in gated) + ")"
-        + (f" and the certified set of {CERTIFIED} (theta(0) <= {cert.tilt_at_rest():.3g} at rest)"
+        + (f" and the sampled Lyapunov estimate of {CERTIFIED} (theta(0) <= {cert.tilt_at_rest():.3g} at rest)"
            if cert is not None else ""))
-    return Check("region-of-attraction", "Region of attraction (beyond the paper): sampled, and certified for the LQR",
+    return Check("region-of-attraction",
+                 "Region of attraction (beyond the paper): sampled, and a sampled Lyapunov estimate for the LQR",
                  not problems, summary, lines, numbers, plots)
 
 
@@ -726,12 +785,13 @@ def _report_lines(inputs, regions, cert: Certificate | None, seed, density, dura
     if cert is None:
         return lines
     if cert.reason:
-        return lines + [f"**No certified set for {CERTIFIED}**: {cert.reason}."]
+        return lines + [f"**No Lyapunov estimate for {CERTIFIED}**: {cert.reason}."]
     directions, radii, validation = density
     near = regions.get(("near rest", CERTIFIED))
     caps = ", ".join(f"{k} {v:.4g}" for k, v in cert.caps.items())
     return lines + [
-        f"Certified inner estimate for {CERTIFIED}: V = z' P z, z = (e_xv, v, theta, theta_dot), P of "
+        f"Sampled Lyapunov estimate for {CERTIFIED} (no counterexample found by a random and a local search; "
+        f"not a proof): V = z' P z, z = (e_xv, v, theta, theta_dot), P of "
         "J' P J - P = -(Q + K' R K) with J the Jacobian at rest of one control period of the generated "
         f"controller and RK4 plant (spectral radius {cert.spectral_radius:.6f}), Q, R, K of `[lqr]`. "
         f"**c = {cert.c:.4g}** (the smallest of: {caps}): theta(0) up to **{cert.tilt_at_rest():.4g} rad** at rest, "
@@ -741,17 +801,20 @@ def _report_lines(inputs, regions, cert: Certificate | None, seed, density, dura
         f"uniform in the P-metric x {radii} radii) up to c, and at {validation - cert.validation_failures} of "
         f"{validation} fresh points uniform in the set ({cert.validation} of them inside the final set): with 95 % "
         f"confidence the points where V does not fall fill at most {ZERO_FAILURE_FACTOR / max(cert.validation, 1):.2g} "
-        "of its volume. Sampling, not a proof: a smaller pocket can be missed. Below V = "
+        f"of its volume. The local search then moved the {LOCAL_SEARCH_POINTS} points where V fell least towards "
+        f"less decrease ({cert.local_points} points evaluated): {cert.local_failures} where V did not fall"
+        + (" (c lowered below them)" if cert.local_failures else "") + ". Sampling, not a proof: a smaller pocket "
+        "can be missed. Below V = "
         f"{cert.unsaturated:.4g} no torque is at its limit; above it the saturated law is what was sampled, and a "
         f"run from the set is at the limit for at most {cert.saturated_periods:.0f} periods "
         f"({cert.saturated_periods * inputs.control.dt:.3g} s, within the saturation_time), so no failure "
         f"criterion can end it. The yaw states stay at rest (largest drift {cert.yaw_drift:.1g}). Not covered: "
         "yaw offsets, parameter mismatch, the float32 controller, controller states other than at rest.", "",
-        f"Against the samples: {in_set} samples of {CERTIFIED} lie in the certified slice and {contradicted} of them "
-        "did not converge (the certified set must lie inside the sampled one)"
-        + (f"; at rest it certifies theta(0) up to {cert.tilt_at_rest():.3g} rad where every near-rest sample "
+        f"Against the samples: {in_set} samples of {CERTIFIED} lie in the estimate's slice and {contradicted} of them "
+        "did not converge (the estimate must lie inside the sampled set)"
+        + (f"; at rest it covers theta(0) up to {cert.tilt_at_rest():.3g} rad where every near-rest sample "
            f"converged up to {near.final.tilt:.3g} rad." if near is not None else "."), "",
-        "No certificate for 2S-B or the 2-RASMC inner loop: their sign(s) and |s|^(1/2) terms have no derivative on "
-        "the surface s = 0 where upright rest lies, so there is no linearization there (nor a quadratic V from one); "
-        "the paper's own V of Theorems 1-5 are not quadratic, and r_hat is a growing state. They have the sampled "
-        "estimate only."]
+        "No Lyapunov estimate for 2S-B or the 2-RASMC inner loop: their sign(s) and |s|^(1/2) terms have no "
+        "derivative on the surface s = 0 where upright rest lies, so there is no linearization there (nor a "
+        "quadratic V from one); the paper's own V of Theorems 1-5 are not quadratic, and r_hat is a growing "
+        "state. They have the sampled estimate only."]

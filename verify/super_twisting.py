@@ -2,14 +2,19 @@
 simulated runs against the bound L that the gains admit; reaching time of each surface.
 
 Along a run of the 2-SMC inner loop (``control_stw_direct``) each surface obeys
-s_dot = -k_a |s|^(1/2) sign(s) + v + d with v the integrator of (12)/(17) and d the lumped
-disturbance: whatever the nominal model's equivalent control leaves (model error, the mass step,
-zero-order hold). From the log, at every control period, d_n = (s_{n+1} - s_n) / dt - u_n with
-u_n = -k_a |s_n|^(1/2) sign(s_n) + v_n (v_n the integrator the step used). Its rate is taken
-over `RATE_WINDOW`: the period-to-period switching of the discrete law adds a rate the continuous
-theorem does not have; the window averages it and keeps changes slower than 1 / RATE_WINDOW.
-The theorems are sufficient conditions: a surface may be held beyond L. The check fails when the
-gains violate the inequality, or when a run within L does not reach and hold its surface.
+s_dot = -k_a |s|^(1/2) sign(s) + v + d, with d the lumped disturbance: what the plant does that the
+controller's nominal model does not predict (model error, the mass step, zero-order hold). d is
+measured independently of the law (`twip.verify.surface_dynamics`): the surface's rate from the log
+minus the rate the nominal model gives for the torques the wheels got, so a law whose switching
+terms are not (12)/(17) shows as a surface that is not held, not as a larger d. Its rate is taken
+over `RATE_WINDOW_PERIODS`: the period-to-period switching of the discrete law adds a rate the
+continuous theorem does not have; the window averages it and keeps changes slower than the window.
+
+The theorems' hypothesis is |d_dot| <= L and the torque applied (no limit holding it); their
+conclusion, the surface reached in finite time and held. The check fails when the gains violate the
+inequality (`gain_check`), when a run within the hypothesis throughout does not reach and hold its
+surface, and when a run falls: a run of the vehicle as specified always, a model-error probe unless
+it left the hypothesis first (the report says when and how).
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ import numpy as np
 
 from .check import Check
 from .lyapunov import super_twisting_lipschitz_bound
+from .surface_dynamics import surface_uncertainties
+from .verify_runs import fall_finding
 
 #: Window of the disturbance-rate estimate: 20 control periods (20 ms at 1 kHz).
 RATE_WINDOW_PERIODS = 20
@@ -41,35 +48,58 @@ def gain_bounds(sliding: dict) -> dict[str, float]:
             for surface, (a, b, *_) in LOOPS.items()}
 
 
-def lumped_disturbance(log, surface: str, sliding: dict, dt: float, with_compensation: bool = False):
-    """(time, d) of one loop from a log with one row per control period."""
-    gain, _, v_stw, v_rasmc, sigma, r_hat = LOOPS[surface]
-    s = log.column(surface)
-    v = log.column(v_rasmc if with_compensation else v_stw)
-    used = np.concatenate([[0.0], v[:-1]])
-    u = -sliding[gain] * np.sqrt(np.abs(s)) * np.sign(s) + used
-    if with_compensation:   # 2-RASMC: s_dot = tau_nom + tau_com + d, tau_com = -r_hat sgn(sigma)
-        r = np.concatenate([[0.0], log.column(r_hat)[:-1]])
-        u = u - r * np.sign(log.column(sigma))
-    return log.time[:-1], np.diff(s) / dt - u[:-1]
+def lumped_disturbance(vrun, surface: str, sliding: dict, dt: float):
+    """(time, d, limited) of one loop of a verification run: `surface_dynamics.surface_uncertainties`
+    with the run's nominal model."""
+    model = vrun.spec.nominal_model
+    found = surface_uncertainties(vrun.log, sliding, dt, vrun.nominal, model)[surface]
+    return found.time, found.a, found.limited
+
+
+def windowed_rate(time, d, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(t, |d_dot|): the rate of d's mean over `RATE_WINDOW_PERIODS`, against the window's centre."""
+    w = RATE_WINDOW_PERIODS
+    if len(d) < 3 * w:
+        return np.zeros(0), np.zeros(0)
+    mean = np.convolve(d, np.ones(w) / w, mode="valid")
+    rate = np.abs(mean[w:] - mean[:-w]) / (w * dt)
+    return time[w: w + len(rate)], rate
+
+
+def _kept(t, events, dt):
+    keep = t > EXCLUDED_AFTER_EVENT
+    for event in events:
+        keep &= np.abs(t - event) > EXCLUDED_AFTER_EVENT + RATE_WINDOW_PERIODS * dt
+    return keep
 
 
 def disturbance_rate(time, d, dt: float, events=()) -> tuple[float, float | None]:
     """(largest windowed |d_dot|, its time), leaving out `EXCLUDED_AFTER_EVENT` after t = 0 and
     after each event."""
-    w = RATE_WINDOW_PERIODS
-    if len(d) < 3 * w:
+    t, rate = windowed_rate(time, d, dt)
+    if not len(t):
         return float("nan"), None
-    mean = np.convolve(d, np.ones(w) / w, mode="valid")
-    rate = (mean[w:] - mean[:-w]) / (w * dt)
-    t = time[w // 2 + w // 2: w // 2 + w // 2 + len(rate)]
-    keep = t > EXCLUDED_AFTER_EVENT
-    for event in events:
-        keep &= np.abs(t - event) > EXCLUDED_AFTER_EVENT + w * dt
+    keep = _kept(t, events, dt)
     if not keep.any():
         return float("nan"), None
-    i = int(np.argmax(np.where(keep, np.abs(rate), -1)))
-    return float(abs(rate[i])), float(t[i])
+    i = int(np.argmax(np.where(keep, rate, -1)))
+    return float(rate[i]), float(t[i])
+
+
+def left_hypothesis(time, d, limited, dt: float, bound: float, events=()) -> tuple[float | None, str]:
+    """(first time the run leaves the theorems' hypothesis, how): the windowed |d_dot| above `bound`
+    or a wheel torque held by a limit; (None, "") when it never does."""
+    t, rate = windowed_rate(time, d, dt)
+    candidates = []
+    if len(t) and not math.isnan(bound):
+        above = _kept(t, events, dt) & (rate > bound)
+        if above.any():
+            i = int(np.argmax(above))
+            candidates.append((float(t[i]), f"|d_dot| {rate[i]:.3g} > L = {bound:.3g}"))
+    if np.any(limited):
+        i = int(np.argmax(limited))
+        candidates.append((float(time[i]), "a wheel torque held by its limit"))
+    return min(candidates) if candidates else (None, "")
 
 
 def reaching(time, s, start: float = 0.0, end: float | None = None) -> float | None:
@@ -102,48 +132,63 @@ def gain_check(inputs) -> Check:
     lines += [f"- **{p}**" for p in problems]
     summary = "; ".join(problems) if problems else ", ".join(f"L({k}) = {v:.4g}" for k, v in bounds.items())
     return Check("super-twisting-gains", "Theorems 1-2: the gain inequality", not problems, summary, lines,
-                 {k: (None if math.isnan(v) else v) for k, v in bounds.items()})
+                 {k: (None if math.isnan(v) else v) for k, v in bounds.items()}, kind="hypothesis")
 
 
 def runs_check(inputs, runs) -> Check:
-    """The 2-SMC runs (``stw/*``): windowed disturbance rate against L, and reaching times."""
+    """The ``super-twisting-runs`` check over the 2-SMC runs (``stw/*``): the windowed disturbance
+    rate against L, reaching times, and falls (module docstring)."""
     s, dt = inputs.control.gains["sliding"], inputs.control.dt
     bounds = gain_bounds(s)
     lines = ["| run | loop | max \\|d\\| | max \\|d_dot\\| (20 ms window) at t | L | within L | reached at "
-             "| after the step |", "|---|---|---|---|---|---|---|---|"]
-    numbers, contradictions = {}, []
+             "| after the step | left the hypothesis at |", "|---|---|---|---|---|---|---|---|---|"]
+    numbers, contradictions, notes = {}, [], []
     for name, vrun in runs.items():
         if not name.startswith("stw/"):
             continue
         log = vrun.log
         step = vrun.run.mass_step[0] if vrun.run.mass_step and vrun.run.mass_step[0] > 0 else None
+        events = () if step is None else (step,)
+        left = []
         for surface in LOOPS:
-            t, d = lumped_disturbance(log, surface, s, dt)
+            t, d, limited = lumped_disturbance(vrun, surface, s, dt)
             keep = t > EXCLUDED_AFTER_EVENT
-            rate, at = disturbance_rate(t, d, dt, () if step is None else (step,))
+            rate, at = disturbance_rate(t, d, dt, events)
             within = bool(rate <= bounds[surface]) if not math.isnan(bounds[surface]) else False
+            left_at, why = left_hypothesis(t, d, limited, dt, bounds[surface], events)
+            left.append((left_at, f"{surface}: {why}") if left_at is not None else (None, ""))
             reached = reaching(log.time, log.column(surface), 0.0, step)
             again = reaching(log.time, log.column(surface), step) if step is not None else None
             held = reached is not None and (step is None or again is not None) and not log.failed
-            if within and not held:
-                contradictions.append(f"{name} {surface}")
+            if left_at is None and not held and not log.failed:
+                contradictions.append(f"{name} {surface}: within the hypothesis throughout, surface not held")
             at_text = "" if at is None else f" at {at:.3g} s"
             first = f"{reached:.3g} s" if reached is not None else "**never**"
             after = f"{again - step:.3g} s" if again is not None else ("-" if step is None else "**never**")
-            lines.append(f"| {name} | {surface} | {np.abs(d[keep]).max():.3g} | {rate:.3g}{at_text} | "
-                         f"{bounds[surface]:.3g} | {'yes' if within else 'no'} | {first} | {after} |")
-            numbers[f"{name}: {surface}"] = {"max_abs_d": float(np.abs(d[keep]).max()), "max_rate": rate,
+            peak = float(np.abs(d[keep]).max()) if keep.any() else float("nan")
+            lines.append(f"| {name} | {surface} | {peak:.3g} | {rate:.3g}{at_text} | "
+                         f"{bounds[surface]:.3g} | {'yes' if within else 'no'} | {first} | {after} | "
+                         f"{'-' if left_at is None else f'{left_at:.3g} s ({why})'} |")
+            numbers[f"{name}: {surface}"] = {"max_abs_d": peak, "max_rate": rate,
                                             "rate_at": at, "L": bounds[surface], "within_L": within,
-                                            "reached_at": reached, "reached_after_step": again}
-    lines += ["", f"d from the log at every period; its rate over {RATE_WINDOW_PERIODS} periods, "
+                                            "reached_at": reached, "reached_after_step": again,
+                                            "left_hypothesis_at": left_at, "failed_at": log.failed_at}
+        first_left = min((entry for entry in left if entry[0] is not None), default=(None, ""))
+        problem, note = fall_finding(vrun, *first_left)
+        contradictions += [problem] if problem else []
+        notes += [note] if note else []
+    lines += ["", f"d is measured against the nominal model (`twip.verify.surface_dynamics`), not against the "
+              f"law's own equations; its rate over {RATE_WINDOW_PERIODS} periods, "
               f"{EXCLUDED_AFTER_EVENT:g} s after t = 0 and around a mass step left out. "
               f"Held: |s| < {HELD_BAND:g} from then on. "
               "The paper gives no bound on the reaching time; the measured times are the finding. A run "
-              "beyond L is outside the theorem (the conditions are sufficient); a run within L whose surface "
-              "is not held contradicts it and fails the check."]
+              "beyond L, or with a torque held by a limit, has left the theorem's hypothesis (the conditions "
+              "are sufficient); a run within it throughout whose surface is not held contradicts it, and a "
+              "fall fails the check unless a probe left the hypothesis before it."]
+    lines += [f"- {n}" for n in notes] + [f"- **{c}**" for c in contradictions]
     beyond = [k for k, v in numbers.items() if not v["within_L"]]
-    summary = (f"{len(numbers) - len(beyond)} of {len(numbers)} loop-runs within L; beyond L: "
-               f"{', '.join(beyond) or 'none'}") if not contradictions else \
-        f"within L but surface not held: {', '.join(contradictions)}"
+    summary = "; ".join(contradictions) if contradictions else (
+        f"{len(numbers) - len(beyond)} of {len(numbers)} loop-runs within L; beyond L: {', '.join(beyond) or 'none'}"
+        + (f"; {'; '.join(notes)}" if notes else ""))
     return Check("super-twisting-runs", "Theorems 1-2 along runs: disturbance rate and reaching time",
-                 not contradictions, summary, lines, numbers)
+                 not contradictions, summary, lines, numbers, kind="conclusion")

@@ -1,10 +1,12 @@
 """`twip verify`: every check, one report (build/verify/report.md, report.json, plots).
 
 The checks, in report order: the model (paper-diff), the linearization with python-control, the
-LQR baseline's design, the discrete inner loop, Theorems 1-2, the hierarchical surface, Theorems
-3-4, Theorem 5, DMLF, and the region of attraction (beyond the paper). The report's head gives the
-sha256 of the parameter, gain and scenario files (and the parameter values' hash, what generated
-code depends on).
+LQR baseline's design, the motors' envelope, the discrete inner loop, Theorems 1-2, the
+hierarchical surface, Theorems 3-4, Theorem 5, DMLF, and the region of attraction (beyond the
+paper). Each check says what it can detect (`twip.verify.check.KINDS`): a conclusion a run or a
+model can contradict, a theorem's hypothesis, or an implementation check (the code against its own
+equations). The report's head gives the sha256 of the parameter, gain and scenario files (and the
+parameter values' hash, what generated code depends on).
 """
 
 from __future__ import annotations
@@ -18,8 +20,19 @@ import numpy as np
 
 from ..atomic import write_text
 from ..figures import save, subplots
-from . import adaptive, backstepping, hierarchical, inner_loop, iosys, lqr, region_of_attraction, super_twisting
-from .check import Check
+from ..simulation.batch import make_backend
+from . import (
+    adaptive,
+    backstepping,
+    hierarchical,
+    inner_loop,
+    iosys,
+    lqr,
+    motor_envelope,
+    region_of_attraction,
+    super_twisting,
+)
+from .check import KINDS, Check
 from .verify_runs import VerifyInputs, simulate_all
 
 
@@ -39,13 +52,12 @@ def model_check(inputs: VerifyInputs) -> Check:
                  f"{len(rows) - len(differing)} of {len(rows)} printed terms agree; differ: {', '.join(differing)}",
                  ["The full term-by-term report (`twip paper-diff`) follows, one heading level down.", ""]
                  + ["#" + line if line.startswith("#") else line for line in report(inputs.params, rows).splitlines()],
-                 {"terms": len(rows), "differing": differing})
+                 {"terms": len(rows), "differing": differing}, kind="finding")
 
 
 def static_checks(inputs: VerifyInputs) -> list[Check]:
     """Every check that needs no simulation (a second or two)."""
     return [iosys.linearization_check(inputs.params.vector()), lqr.lqr_check(inputs.params, inputs.control),
-            inner_loop.inner_loop_check(inputs),
             super_twisting.gain_check(inputs), hierarchical.zero_dynamics_check(inputs),
             hierarchical.psi_check(inputs), backstepping.theorem5_symbolic_check(),
             backstepping.dmlf_gain_check(inputs), backstepping.dmlf_symbolic_check()]
@@ -53,13 +65,14 @@ def static_checks(inputs: VerifyInputs) -> list[Check]:
 
 def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
     """Every check along the runs of `simulate_all`."""
-    return [super_twisting.runs_check(inputs, runs), adaptive.adaptive_check(inputs, runs),
+    return [motor_envelope.envelope_check(inputs, runs), super_twisting.runs_check(inputs, runs),
+            adaptive.adaptive_check(inputs, runs), adaptive.implementation_check(inputs, runs),
             backstepping.theorem5_runs_check(inputs, runs), backstepping.dmlf_runs_check(inputs, runs)]
 
 
-_ORDER = ("model", "linearization", "lqr-baseline", "inner-loop-discrete", "super-twisting-gains",
-          "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "adaptive-lyapunov",
-          "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
+_ORDER = ("model", "linearization", "lqr-baseline", "motor-envelope", "inner-loop-discrete", "super-twisting-gains",
+          "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "theorem-3-4-runs",
+          "adaptive-implementation", "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
           "region-of-attraction")
 
 
@@ -94,10 +107,14 @@ def _markdown(inputs: VerifyInputs, checks: list[Check]) -> str:
              f"- scenarios `{inputs.scenarios.path}`: sha256 `{file_sha256(inputs.scenarios.path)}`", "",
              f"**{len(checks) - len(failed)} of {len(checks)} checks pass**"
              + (f"; FAIL: {', '.join(failed)}" if failed else "") + ".", "",
-             "| check | verdict | summary |", "|---|---|---|"]
-    lines += [f"| [{c.name}](#{c.name}) | {c.verdict} | {c.summary} |" for c in checks]
+             "What a check can detect: " + "; ".join(f"*{k}*: {v}" for k, v in KINDS.items()) + ". A PASS of the "
+             "run checks says the vehicle as specified stayed up in every run under its motor and limits; a "
+             "model-error probe that fell is named, with when it left the theorem's hypothesis.", "",
+             "| check | kind | verdict | summary |", "|---|---|---|---|"]
+    lines += [f"| [{c.name}](#{c.name}) | {c.kind} | {c.verdict} | {c.summary} |" for c in checks]
     for c in checks:
-        lines += ["", f"## {c.title} <a id=\"{c.name}\"></a>", "", f"**{c.verdict}** (`{c.name}`): {c.summary}", ""]
+        lines += ["", f"## {c.title} <a id=\"{c.name}\"></a>", "",
+                  f"**{c.verdict}** (`{c.name}`, {KINDS[c.kind]}): {c.summary}", ""]
         lines += c.lines + [f"\n![{plot}]({plot})" for plot in c.plots]
     return "\n".join(lines) + "\n"
 
@@ -126,6 +143,9 @@ def verify(inputs: VerifyInputs, out: Path, backend: str = "c", build_dir: Path 
     runs = simulate_all(inputs, backend, build_dir, duration, report=say)
     say("verify: checks along the runs")
     checks += run_checks(inputs, runs)
+    say("verify: the discrete inner loops (linearized, and their ultimate sets)")
+    checks.append(inner_loop.inner_loop_check(
+        inputs, backend=make_backend(backend, "derived", Path(build_dir or region_of_attraction.BUILD_DIR))))
     say(f"verify: region of attraction ({roa_samples} samples per family and controller)")
     checks.append(region_of_attraction.region_check(inputs, out, roa_samples, say=say,
                                                     build_dir=Path(build_dir or region_of_attraction.BUILD_DIR)))
@@ -141,6 +161,6 @@ def verify(inputs: VerifyInputs, out: Path, backend: str = "c", build_dir: Path 
                           "scenarios": str(inputs.scenarios.path),
                           "scenarios_sha256": file_sha256(inputs.scenarios.path)},
                "checks": [{"name": c.name, "title": c.title, "verdict": c.verdict, "summary": c.summary,
-                           "numbers": _jsonable(c.numbers)} for c in checks]}
+                           "kind": c.kind, "numbers": _jsonable(c.numbers)} for c in checks]}
     write_text(out / "report.json", json.dumps(payload, indent=1) + "\n")
     return checks

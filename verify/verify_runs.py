@@ -1,10 +1,16 @@
 """The closed-loop runs the proof checks measure along, built from the three settings files.
 
 The inner-loop runs (section 4.1.4: omega_d, v_d of ``[inner_study]`` given directly, theta(0) of
-``[simulation]``) carry the model errors of the robustness study: the body mass stepping mid-run,
-the plant's mass wrong from t = 0, and the paper's printed model as the controller's nominal model
-on the derived plant. The trajectory runs are 2S-B and 2S-D on the circle and the hexagon. Every
-run is logged at every control period (the checks differentiate the logs).
+``[simulation]``) on the vehicle as specified, and as *probes* with the model errors of the
+robustness study: the body mass stepping mid-run, the plant's mass wrong from t = 0, and the paper's
+printed model as the controller's nominal model on the derived plant. The trajectory runs are 2S-B
+and 2S-D on the circle and the hexagon. Every run is logged at every control period (the checks
+differentiate the logs).
+
+A run of the vehicle as specified (`RunSpec.probe` false) that falls fails every check that reads
+it: a PASS says the vehicle stays up under its motor and limits. A probe puts another vehicle on the
+motors (a heavier body, a wrong model); its fall fails a check unless that check measured the run
+leaving the theorem's hypothesis before it fell, and then the check says so (`fall_finding`).
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ class RunSpec:
     trajectory: str | None    # a trajectory of the scenario file, or None for the inner-loop study
     plant_mass: str           # "nominal", "step" or "wrong"
     description: str
+    probe: bool = False       # a model-error probe, not the vehicle as specified
 
 
 @dataclass
@@ -79,6 +86,7 @@ def backends(kind: str, build_dir: Path | None) -> dict[str, object]:
 
 INNER_CONTROLLERS = {"stw": "control_stw_direct", "rasmc": "control_rasmc_direct"}
 _MASS_CASES = {
+    "nominal": ("nominal", "the vehicle as specified: nominal model and plant"),
     "mass-step": ("step", "nominal model; the plant's body mass steps up mid-run"),
     "mass-wrong": ("wrong", "nominal model 2 kg; the plant's body mass is wrong from t = 0"),
     "paper-nominal": ("nominal", "the paper's printed model as the controller's nominal model, derived plant"),
@@ -91,7 +99,7 @@ def run_specs() -> list[RunSpec]:
     for loop, function in INNER_CONTROLLERS.items():
         for case, (mass, text) in _MASS_CASES.items():
             specs.append(RunSpec(f"{loop}/{case}", function, "paper" if case == "paper-nominal" else "derived",
-                                 None, mass, text))
+                                 None, mass, text, probe=case != "nominal"))
     for combination in ("2S-B", "2S-D"):
         for trajectory in ("circle", "hexagon"):
             specs.append(RunSpec(f"{combination}/{trajectory}", controller_function(combination), "derived",
@@ -136,6 +144,32 @@ def simulate_all(inputs: VerifyInputs, backend: str = "c", build_dir: Path | Non
         log = simulate(run, by_model[spec.nominal_model])
         runs[spec.name] = VerifyRun(spec, run, log, np.array(run.nominal_parameters))
         if report:
-            outcome = f"diverged at {log.failed_at:.3f} s" if log.failed else "ran"
-            report(f"verify: run {i}/{len(specs)} {spec.name} ({run.duration:g} s): {outcome}")
+            report(f"verify: run {i}/{len(specs)} {spec.name} ({run.duration:g} s): {run_line(spec, log)}")
     return runs
+
+
+def run_line(spec: RunSpec, log: RunLog) -> str:
+    """How a run ended, for the progress line: a fall of the vehicle as specified is a failure; a
+    probe's fall is what its checks judge (they say whether the run had left the hypothesis)."""
+    if not log.failed:
+        return "stayed up"
+    if spec.probe:
+        return (f"fell at {log.failed_at:.3f} s ({log.failure}): a model-error probe; whether the fall is "
+                "expected (the run left the theorem's hypothesis first) is in the checks that read it")
+    return f"FELL at {log.failed_at:.3f} s ({log.failure}): the vehicle as specified does not stay up"
+
+
+def fall_finding(vrun: VerifyRun, left_at: float | None, why: str = "") -> tuple[str | None, str | None]:
+    """(problem, note) of a run's fall for a check: (None, None) when it stayed up; a note when it is
+    a probe that left the check's hypothesis at `left_at` (<= its fall; `why` says how), else a
+    problem (the vehicle as specified fell, or the hypothesis held up to the fall)."""
+    log = vrun.log
+    if not log.failed:
+        return None, None
+    name = vrun.spec.name
+    if vrun.spec.probe and left_at is not None and left_at <= log.failed_at:
+        return None, (f"{name} fell at {log.failed_at:.3g} s after leaving the hypothesis at {left_at:.3g} s"
+                      + (f" ({why})" if why else "") + ": expected, no contradiction")
+    if vrun.spec.probe:
+        return f"{name} fell at {log.failed_at:.3g} s within the hypothesis: contradicts the theorem", None
+    return f"{name} fell at {log.failed_at:.3g} s: the vehicle as specified does not stay up", None
