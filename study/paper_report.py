@@ -11,14 +11,28 @@ from __future__ import annotations
 import csv
 import io
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..simulation.loop.backends import generated_module
+from .alternatives import NO_LIMIT
+from .motor_sizing import POLOLU_37D_RATIOS, demand, envelope, required_motor
 from .paper_runs import COMBINATIONS, TRAJECTORIES
-from .probe_runs import RATE_VARIANTS, SAMPLE_RATES, former_pid_key, pid_key, pid_variants, rate_key
+from .probe_runs import (
+    NO_KD,
+    PID_PROCEDURE,
+    RATE_VARIANTS,
+    SAMPLE_RATES,
+    former_pid_key,
+    pid_candidates,
+    pid_key,
+    pid_variants,
+    rate_key,
+    tuned_pid,
+)
+from .verdicts import FELL, MARGINS, STATUSES
 
 PAPER_TABLE_7 = Path(__file__).with_name("table7_paper.csv")
 TABLE_7_COLUMNS = ("trajectory", "combination", "signal", "kpi", "paper", "ours", "model")
@@ -41,6 +55,7 @@ class Context:
     robust: dict          # rule name -> Verdict (derived model)
     dependence: list      # (Alternative, rule name -> Verdict or None)
     combinations: tuple[str, ...] = COMBINATIONS
+    final: dict = field(default_factory=dict)   # rule name -> Verdict as stated (undetermined where it flips)
 
     def result(self, model: str, key: str):
         """The result of run `key` of `model`, or None when it did not run."""
@@ -51,7 +66,7 @@ def paper_table_7() -> dict[tuple[str, str, str, str], str]:
     """(trajectory, combination, signal, kpi) -> the paper's value as printed ('' where none)."""
     with open(PAPER_TABLE_7, newline="") as stream:
         rows = list(csv.DictReader(stream))
-    return {(row["trajectory"], combination, row["signal"], row["kpi"]): row[combination]
+    return {(row["trajectory"], combination, row["signal"], row["kpi"]): row.get(combination, "")
             for row in rows for combination in COMBINATIONS}
 
 
@@ -174,7 +189,15 @@ def _header(ctx: Context, batch: str) -> list[str]:
         "step half a control period later, else the plant integrated in twice as many RK4 steps); a difference "
         "within the spread between runs and twins (and within a KPI's resolution: one logged sample, one "
         "control period) is 'no measurable difference'. A floor near 0 says the runs are reproducible to that "
-        "level, not that a difference above it matters: the effect sizes say that.",
+        "level (numerics), not that a difference above it matters.",
+        "Practical margins: beside the floor every comparison has a margin stated in physical units, "
+        + ", ".join(f"{name} {margin.text()}" for name, margin in MARGINS.items())
+        + "; a difference above the floor but within the margin is 'no practical difference'. 'Supported' needs "
+        "an effect beyond both. Every verdict states its effect, floor and margin. Statuses: "
+        + ", ".join(STATUSES) + f". A failed run is '{FELL}' in every comparison: two runs that both fell are "
+        "'both fail', not ranked by their failure times. A verdict that flips under a gain the paper does not "
+        "print (DMLF, SMC), a model option (actuator, model variant, PID form, rates, hexagon shape, control "
+        "rate) or an unstated KPI definition is 'undetermined', and says under which.",
     ]
     return ["# The paper's study, reproduced", ""] + [line for paragraph in paragraphs for line in (paragraph, "")]
 
@@ -220,13 +243,14 @@ def _verdict_sections(ctx: Context) -> list[str]:
     lines = ["## Which of the paper's conclusions our runs support", ""]
     for model in ctx.models:
         lines += [f"### model `{model}` (plant and controllers)", ""]
-        for verdict in ctx.verdicts[model].values():
-            lines += _verdict_lines(verdict)
+        for name, verdict in ctx.verdicts[model].items():
+            stated = ctx.final.get(name, verdict) if model == "derived" else verdict
+            lines += _verdict_lines(stated)
         lines += ["", "Why runs fail:", ""] + [f"- {note}" for note in _psi_notes(ctx, model)] + [""]
     if ctx.robust:
-        lines += ["### Robustness to model error (model `derived`, section 'Robustness runs')", ""]
-        for verdict in ctx.robust.values():
-            lines += _verdict_lines(verdict)
+        lines += ["### Robustness to model error and the fair baselines (model `derived`)", ""]
+        for name, verdict in ctx.robust.items():
+            lines += _verdict_lines(ctx.final.get(name, verdict))
         lines.append("")
     return lines
 
@@ -271,11 +295,11 @@ def _pid_section(ctx: Context) -> list[str]:
 
     def now(label, form, n_filter, t, c):
         if form is None:
-            return f"pid/no kd/{t}/{c}" if c == "P-D" else "(none)"
+            return f"pid/{NO_KD}/{t}/{c}"
         return pid_key(form, t, c, control, n_filter)
 
     def before(label, form, n_filter, t, c):
-        return former_pid_key(label, t, c)
+        return former_pid_key(label, t, c) if form is not None or c == "P-D" else "(none)"
 
     table_now, outcomes_now = _pid_table(ctx, now, variants_kd)
     table_before, outcomes_before = _pid_table(ctx, before, variants_kd)
@@ -293,20 +317,53 @@ def _pid_section(ctx: Context) -> list[str]:
         f"Each form of `controller.pid_form` with the Table 6 gains, and the filtered form at other N, under the "
         f"default limits (torque limit {control.torque_limit:g} N m, anti-windup {control.anti_windup}, reference "
         f"rates {control.reference_rates}, the fall criterion); 'no kd' is the same PID without its two derivative "
-        f"terms (kd_omega = kd_v = 0, P-D only). 'reproduces' lists the paper's PID statements the row agrees with: "
+        f"terms (kd_omega = kd_v = 0: the derivative on theta only). 'reproduces' lists the paper's PID "
+        f"statements the row agrees with: "
         f"{statements}.", "", *table_now, "",
         "The same runs as the previous session measured them (no torque limit, reference rates by difference, the "
         "raw hexagon, |theta| > 90 deg the only failure):", "", *table_before, "",
         "What the new defaults changed (before -> now): " + ("; ".join(changed) or "nothing") + ".", "",
         f"The default is `{control.pid_form}`" + (f" with N = {n:g} 1/s" if control.pid_form == "filtered" else "")
-        + ": a fair baseline is the PID a practitioner would run, and nobody differentiates a velocity error "
-        "unfiltered when the plant's velocity answers the torque within one period: the derivative term then "
-        "closes a loop of gain kd g per period (the error-difference and on-measurement forms), or, solved "
-        "exactly, turns the loop around (the implicit form: 1 - kd_v g2 < 0). The filtered form is the Simulink "
-        "PID block's (N s / (s + N)); N is the one choice the paper leaves open, so it is the largest N at which "
-        "the printed gains keep the vehicle on the circle and the trifolium with both outer loops: the most "
-        "derivative action Table 6 admits. Variants that do: " + (", ".join(tracks) or "none") + ".", "",
+        + ": nobody differentiates a velocity error unfiltered when the plant's velocity answers the torque "
+        "within one period: the derivative term then closes a loop of gain kd g per period (the "
+        "error-difference and on-measurement forms), or, solved exactly, turns the loop around (the implicit "
+        "form: 1 - kd_v g2 < 0). The filtered form is the Simulink PID block's (N s / (s + N)); N is the one "
+        "choice the paper leaves open, and the paper's P-D, P-B (Table 7) run at the largest N that keeps the "
+        "vehicle on the circle and the trifolium with both outer loops: the most derivative action Table 6 "
+        "admits. Variants that do: " + (", ".join(tracks) or "none") + ". Above 0.5 rad/s such a derivative "
+        "is an extra proportional gain with a 2 s washout, which costs CFI: as a *baseline* the PID is tuned "
+        "for performance instead, below.", "", *_pid_baseline_lines(ctx),
     ]
+
+
+def _pid_baseline_lines(ctx: Context) -> list[str]:
+    """The PID baseline of `probe_runs.tuned_pid`: each candidate's CFI per run, and the pick."""
+    control = ctx.control
+
+    def view(key):
+        return ctx.results[f"derived/{key}"]
+
+    try:
+        label, _, table = tuned_pid(view, control)
+    except KeyError:
+        return []
+    runs = [(t, c) for t in TRAJECTORIES for c in ("P-D", "P-B")]
+    lines = [f"The PID baseline (beyond the paper). Procedure: {PID_PROCEDURE}. CFI (41) [%] of each candidate "
+             f"({FELL} for a run that fell):", "",
+             "| candidate | " + " | ".join(f"{t} {c}" for t, c in runs) + " | worst | stays up |",
+             "|---|" + "---|" * (len(runs) + 2)]
+    worst = {name: (up, value) for name, up, value in table}
+    for name, key_of in pid_candidates(control).items():
+        cells = []
+        for t, c in runs:
+            outcome = view(key_of(t, c)).outcome
+            cells.append(FELL if outcome.failed else f"{outcome.kpi('position', 'cfi_pct'):.4g}")
+        up, value = worst[name]
+        mark = " **(the baseline)**" if name == label else ""
+        lines.append(f"| {name}{mark} | " + " | ".join(cells) + f" | {value:.4g} | {'yes' if up else 'no'} |")
+    lines += ["", f"The baseline: **{label or 'none'}**; the verdict 'pid-baseline' judges 2S-B against it; the "
+              "configured filtered PID and kd = 0 stand beside it in the table.", ""]
+    return lines
 
 
 # --- sample rate -----------------------------------------------------------------------------
@@ -400,9 +457,11 @@ def _dependence_section(ctx: Context) -> list[str]:
              "did not fail the same under a laxer criterion, a constant reference has the same rates either way). "
              "'not computed': a run the rule needs was not rerun under it. Noise floors come from the twins rerun "
              "under it where they were (the follow-ups, the circle's robustness runs), else from the default "
-             "runs' twins. 'other numbers': the same verdict on other evidence (listed below).",
-             "", "| choice | default | alternative | verdicts that flip | same verdict, other numbers | "
-             "same | not computed |", "|---|---|---|---|---|---|---|"]
+             "runs' twins. 'other numbers': the same verdict on other evidence. 'determining': a choice the "
+             "paper leaves open or a model option, under which a flip makes the verdict 'undetermined' (the "
+             "former failure criterion is not: it reproduces a previous session's measurement).",
+             "", "| choice | default | alternative | determining | verdicts that flip | same verdict, other numbers | "
+             "same | not computed |", "|---|---|---|---|---|---|---|---|"]
     changed_evidence = []
     for alternative, verdicts in ctx.dependence:
         flips, others, same, missing = [], [], 0, 0
@@ -414,11 +473,11 @@ def _dependence_section(ctx: Context) -> list[str]:
                 changed_evidence.append((alternative, verdict))
             elif verdict.evidence != base[name].evidence:
                 others.append(_short(name, ctx))
-                changed_evidence.append((alternative, verdict))
             else:
                 same += 1
         lines.append(f"| {alternative.choice} | {alternative.default} | {alternative.value} | "
-                     f"{'; '.join(flips) or 'none'} | {'; '.join(others) or 'none'} | {same} | {missing} |")
+                     f"{'yes' if alternative.determining else 'no'} | "
+                     f"{'; '.join(flips) or 'none'} | {len(others)} | {same} | {missing} |")
     if "paper" in ctx.verdicts and "derived" in ctx.verdicts:
         derived, paper = ctx.verdicts["derived"], ctx.verdicts["paper"]
         flips = [f"{_short(name, ctx)}: {v.status} -> **{paper[name].status}**" for name, v in derived.items()
@@ -426,16 +485,92 @@ def _dependence_section(ctx: Context) -> list[str]:
         others = [_short(name, ctx) for name, v in derived.items()
                   if paper[name].status == v.status and paper[name].evidence != v.evidence]
         lines.append(f"| model variant | `derived` | `paper` (the printed model as plant and controllers' model) | "
-                     f"{'; '.join(flips) or 'none'} | {'; '.join(others) or 'none'} | "
+                     f"yes | {'; '.join(flips) or 'none'} | {len(others)} | "
                      f"{len(derived) - len(flips) - len(others)} | 0 |")
     lines += ["", "The KPI definition of the overshoot (past the final value, or the peak excursion on the side "
               "of the start) enters no verdict; both are in 'KPIs in both frames'. The verdicts under each "
-              "alternative where they flip or rest on other numbers:", ""]
+              "alternative where they flip:", ""]
     for alternative, verdict in changed_evidence:
         lines.append(f"- {alternative.choice} = {alternative.value}: **{verdict.status}**: {verdict.claim}. "
                      f"{verdict.evidence}.")
     lines.append("")
     return lines
+
+
+# --- the motor each combination needs --------------------------------------------------------
+
+#: The shipped gearmotor's ratio in its family (`motor_sizing.POLOLU_37D_RATIOS`).
+SHIPPED_RATIO = 18.75
+
+
+def motor_rows(ctx: Context) -> list[dict]:
+    """Per combination and trajectory (model `derived`): the demand of the run with an ideal actuator
+    (the follow-up of a run that reached a limit; else the run itself, whose demand no limit changed)
+    and the motor it needs (`motor_sizing.required_motor`), with the margin on the shipped motor."""
+    dc = ctx.scenarios.dc_motor
+    stall, no_load = float(dc.stall_torque), float(dc.no_load_speed)
+    p = np.array(ctx.params.vector())
+    rows = []
+    for c in COMBINATIONS:
+        for t in TRAJECTORIES:
+            shipped = ctx.result("derived", f"{t}/{c}")
+            if shipped is None:
+                continue
+            ideal = ctx.result("derived", f"alt/{NO_LIMIT}/{t}/{c}")
+            source = ideal or shipped
+            time, speeds, torques = demand(source.log, p)
+            need = required_motor(speeds, torques, (no_load,), (SHIPPED_RATIO, stall, no_load))
+            margin = envelope(time, speeds, torques, stall, no_load, ctx.control.torque_limit or math.inf)
+            rows.append(dict(combination=c, trajectory=t, shipped=shipped.outcome.status,
+                             source="ideal-actuator rerun" if ideal is not None else "the run (no limit reached)",
+                             ideal=source.outcome.status, need=need, margin=margin))
+    return rows
+
+
+def _motor_section(ctx: Context) -> list[str]:
+    if "derived" not in ctx.models:
+        return []
+    dc = ctx.scenarios.dc_motor
+    rows = motor_rows(ctx)
+    lines = ["## The motor each combination needs (model `derived`)", "",
+             f"The plant's motor: a DC gearmotor, {dc.stall_torque:g} N m stall, {dc.no_load_speed:g} rad/s no-load "
+             f"(`{ctx.scenarios.path.name}` [plant.dc_motor], the Pololu 37D 12 V {SHIPPED_RATIO:g}:1). Each row is "
+             "the "
+             "controller's own demand: the law's torque per wheel before any limit at the shaft speed (sampled at "
+             "the log period), from a run with an ideal actuator when the shipped run reached a limit. A motor "
+             "covers it when its line T_s (1 - |w| / w_0) is above every motoring demand (and T_s (1 + |w| / w_0) "
+             "above every braking one): it needs a no-load speed w_0 above the peak motoring speed, and then the "
+             "stall torque given; the least-power line minimises T_s w_0. The 37D ratios are the family of the "
+             f"shipped motor scaled (stall torque x N / {SHIPPED_RATIO:g}, no-load speed x {SHIPPED_RATIO:g} / N, the "
+             "gearbox efficiency taken as equal): the ratios whose line covers the demand.", "",
+             "| combination | trajectory | on the shipped motor | demand from | peak \\|w\\| [rad/s] | "
+             "peak \\|tau\\| [N m] | margin on the shipped line [N m] | needs w_0 > [rad/s] | T_s at "
+             f"{dc.no_load_speed:g} rad/s [N m] | least-power line w_0, T_s | 37D ratios that cover it |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        need, margin = row["need"], row["margin"]
+        ratios = ", ".join(f"{n:g}" for n in need.ratios) or "**none**"
+        source = row["source"] + (f" ({row['ideal']})" if row["ideal"] != "ok" else "")
+        lines.append(f"| {row['combination']} | {row['trajectory']} | {row['shipped']} | {source} | "
+                     f"{need.peak_speed:.3g} | {need.peak_torque:.3g} | {margin.margin:+.3g} | "
+                     f"{need.least_no_load_speed:.3g} | {need.stall_at[float(dc.no_load_speed)]:.3g} | "
+                     f"{need.least_power[0]:.3g}, {need.least_power[1]:.3g} | {ratios} |")
+    lines.append("")
+    for c in COMBINATIONS:
+        mine = [row for row in rows if row["combination"] == c]
+        if not mine:
+            continue
+        common = set(POLOLU_37D_RATIOS)
+        for row in mine:
+            common &= set(row["need"].ratios)
+        speed = max(row["need"].least_no_load_speed for row in mine)
+        torque = max(row["need"].stall_at[float(dc.no_load_speed)] for row in mine)
+        cannot = [f"{n:g}" for n in POLOLU_37D_RATIOS if n not in common]
+        lines.append(f"- {c}: on every trajectory it needs a no-load speed above {speed:.3g} rad/s and, at "
+                     f"{dc.no_load_speed:g} rad/s, a stall torque of {torque:.3g} N m; of the 37D ratios it runs on "
+                     + (", ".join(f"{n:g}" for n in sorted(common)) or "none") + " and **cannot run on "
+                     + (", ".join(cannot) or "none") + "** (its demand exceeds their line).")
+    return lines + [""]
 
 
 # --- KPIs in both frames ---------------------------------------------------------------------
@@ -454,7 +589,7 @@ def _kpi_section(ctx: Context) -> list[str]:
              "excursion on the side of theta(0) [%]; settling over the whole run and of the initial transient "
              "(the band held 1 s) [s]; the position errors e_x, e_y in the body frame of (33) (Table 7's) and "
              "in the world frame (x_r - x, y_r - y): peak |e| and RMS [m], settling whole / initial [s]. "
-             "n.s.: not settled. A failed run's values are of its logged part.", "",
+             f"n.s.: not settled. A failed run is '{FELL}' in every column.", "",
              "| run | outcome | theta overshoot / excursion | theta settling | e_x body peak / RMS | e_x body settling "
              "| e_x world peak / RMS | e_x world settling | e_y body peak / RMS | e_y body settling "
              "| e_y world peak / RMS | e_y world settling |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -464,6 +599,9 @@ def _kpi_section(ctx: Context) -> list[str]:
             if result is None:
                 continue
             o = result.outcome
+            if o.failed:
+                lines.append(f"| {t} {c} | {o.status} | " + " | ".join([FELL] * 10) + " |")
+                continue
             cells = [_pair(o.kpi("theta", "overshoot_pct"), o.kpi("theta", "peak_excursion_pct")),
                      _pair(o.kpi("theta", "settling_s"), o.kpi("theta", "initial_settling_s"))]
             for signal in ("e_x", "e_x_world", "e_y", "e_y_world"):
@@ -504,6 +642,9 @@ def _limits_section(ctx: Context) -> list[str]:
 def report(ctx: Context, rows, batch: str) -> str:
     """The whole report.md."""
     lines = _header(ctx, batch) + _verdict_sections(ctx) + _pid_section(ctx) + _rate_section(ctx)
-    lines += _dependence_section(ctx) + _kpi_section(ctx) + ["## Table 7", "", table_7_markdown(rows)]
+    lines += _motor_section(ctx) + _dependence_section(ctx) + _kpi_section(ctx)
+    lines += ["## Table 7", "", "The paper's six combinations and the LQR baseline's two (L-D, L-B; the paper has "
+              "none: '–'). A run that fell shows its failure's kind and time in every entry: not comparable.", "",
+              table_7_markdown(rows)]
     lines += _limits_section(ctx)
     return "\n".join(lines) + "\n"

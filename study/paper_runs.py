@@ -2,8 +2,9 @@
 
 `paper_runs` lists the runs of one model variant that the paper describes: the inner-loop study
 (Table 2 cases, Figs. 5-8, and the printed 2-RASMC) and the six combinations of Table 5 on the three
-trajectories (Figs. 10-12, A2-A3). `twin` gives a run's twin, the same run with a change that should
-not matter (the noise floor of every comparison is the spread between a run and its twin).
+trajectories (Figs. 10-12, A2-A3), with the LQR baseline's two (L-D, L-B) beside them in Table 7.
+`twin` gives a run's twin, the same run with a change that should not matter (the noise floor of
+every comparison is the spread between a run and its twin).
 
 Keys name a run within its model (``fig5/case1``, ``circle/2S-B``, ``twin/fig7/2-SMC``);
 `study_run` prefixes the model (``derived/circle/2S-B``). The logs of the paper's runs are saved at
@@ -19,14 +20,16 @@ import numpy as np
 
 from ..params import PhysicalParams
 from ..params.control import ControlSettings
-from ..params.names import TABLE_5, Gain, controller_function
+from ..params.names import BASELINES, TABLE_5, Gain, controller_function
 from ..params.scenarios import Scenarios
 from ..simulation import Run
 from ..simulation.batch import BatchRun
 from ..simulation.scenarios.scenario_runs import constant_reference, initial_state, simulation_settings, trajectory_run
 
 TRAJECTORIES = ("circle", "trifolium", "hexagon")
-COMBINATIONS = tuple(TABLE_5)
+#: The paper's combinations (Table 5), and with them the LQR baseline's (beyond the paper).
+PAPER_COMBINATIONS = tuple(TABLE_5)
+COMBINATIONS = PAPER_COMBINATIONS + tuple(BASELINES)
 
 
 def study_run(model: str, key: str, run: Run, backend: str | None = None, label: str = "",
@@ -90,7 +93,7 @@ def _trajectory_runs(model, params, control, scenarios):
     k = control.vector()
     return [study_run(model, f"{name}/{combination}",
                       trajectory_run(trajectory, controller_function(combination), k, params, scenarios))
-            for name, trajectory in scenarios.trajectories.items() for combination in TABLE_5]
+            for name, trajectory in scenarios.trajectories.items() for combination in COMBINATIONS]
 
 
 def paper_runs(model: str, params: PhysicalParams, control: ControlSettings, scenarios: Scenarios) -> list[BatchRun]:

@@ -25,11 +25,19 @@ from ..params.scenarios import Scenarios
 from ..simulation.batch import check_backend, default_workers, run_batch
 from ..simulation.evaluation.outcome import Limits
 from . import paper_report
-from .alternatives import alternative_runs, alternatives, follow_ups, rate_reruns
+from .alternatives import alternative_runs, alternatives, follow_ups, gain_reruns, rate_reruns
 from .paper_figures import figure_jobs
 from .paper_runs import COMBINATIONS, TRAJECTORIES, paper_runs, twin
-from .probe_runs import former_pid_runs, pid_runs, robustness_rules, robustness_runs, sample_rate_runs
-from .verdicts import paper_rules
+from .probe_runs import (
+    former_pid_runs,
+    pid_baseline_rule,
+    pid_runs,
+    robustness_rules,
+    robustness_runs,
+    sample_rate_runs,
+    steady_step_note,
+)
+from .verdicts import NOT_COMPUTED, paper_rules, undetermined
 
 #: The model whose study goes beyond the paper (PID forms, sample rate, robustness, alternatives).
 PROBED_MODEL = "derived"
@@ -57,7 +65,7 @@ def study_plan(params: PhysicalParams, control: ControlSettings, scenarios: Scen
         if model == PROBED_MODEL:
             for probe in (pid_runs, former_pid_runs, sample_rate_runs, robustness_runs, alternative_runs):
                 runs += probe(model, params, control, scenarios)
-            runs += rate_reruns(base, control)
+            runs += rate_reruns(base, control) + gain_reruns(base)
     return runs
 
 
@@ -92,6 +100,27 @@ def _judge(rules, results, model, alternative=None):
     return out
 
 
+def final_verdicts(verdicts: dict, robust: dict, dependence: list) -> dict:
+    """The derived model's verdicts (and the robustness ones) as the report states them: each
+    `undetermined` where it flips under a determining alternative (`Alternative.determining`: an
+    unstated gain or a model option) or under the other model variant; rule name -> Verdict."""
+    base = {**verdicts.get(PROBED_MODEL, {}), **robust}
+    flips = {name: [] for name in base}
+    for alternative, judged in dependence:
+        if not alternative.determining:
+            continue
+        for name, verdict in judged.items():
+            if verdict is not None and verdict.status not in (NOT_COMPUTED, base[name].status):
+                flips[name].append((f"{alternative.choice} = {alternative.value}", verdict.status))
+    for model, judged in verdicts.items():
+        if model == PROBED_MODEL:
+            continue
+        for name, verdict in judged.items():
+            if name in base and verdict.status != base[name].status:
+                flips[name].append((f"model variant `{model}`", verdict.status))
+    return {name: undetermined(verdict, flips[name]) for name, verdict in base.items()}
+
+
 def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios: Scenarios, out_dir: Path,
                     backend: str = "c", models=("derived", "paper"), progress=sys.stderr,
                     workers: int | None = None, figures: bool = True) -> Path:
@@ -121,15 +150,16 @@ def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios:
     results = run_batch(runs, backend, out_dir / "host", out_dir, Limits.from_scenarios(scenarios), workers=workers,
                         progress=progress, follow_up=follow_ups, jobs=jobs)
 
-    rules = paper_rules(scenarios.mass_step_time)
+    rules = paper_rules(scenarios.mass_step_time, steady_step_note(params, scenarios.mass_step_time))
     verdicts = {model: _judge(rules, results, model) for model in models}
     probed = PROBED_MODEL in models
-    robust_rules = robustness_rules(params, scenarios) if probed else []
+    robust_rules = robustness_rules(params, scenarios) + [pid_baseline_rule(control)] if probed else []
     robust = _judge(robust_rules, results, PROBED_MODEL) if probed else {}
     dependence = []
     if probed:
         for alternative in alternatives(control, scenarios):
             dependence.append((alternative, _judge(rules + robust_rules, results, PROBED_MODEL, alternative)))
+    final = final_verdicts(verdicts, robust, dependence)
     rows = paper_report.table_7_rows(results, models)
     write_text(out_dir / "table7.csv", paper_report.table_7_csv(rows))
     write_text(out_dir / "table7.md", paper_report.table_7_markdown(rows))
@@ -137,7 +167,7 @@ def run_paper_study(params: PhysicalParams, control: ControlSettings, scenarios:
     context = paper_report.Context(params=params, control=control, scenarios=scenarios, backend=backend,
                                    models=tuple(models), results=results, rules=rules + robust_rules,
                                    verdicts=verdicts, robust=robust, dependence=dependence,
-                                   combinations=COMBINATIONS)
+                                   combinations=COMBINATIONS, final=final)
     batch = paper_report.batch_line(len(results), workers, time.perf_counter() - start)
     write_text(out_dir / "report.md", paper_report.report(context, rows, batch))
     return out_dir / "report.md"

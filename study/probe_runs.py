@@ -1,14 +1,18 @@
 """Runs beyond the paper's own, each probing one of its statements (derived model).
 
 - `pid_runs`: the PID of Table 6 in every form of ``controller.pid_form`` and at other derivative
-  filters N, on the three trajectories with both outer loops, and without its two derivative terms;
+  filters N, on the three trajectories with both outer loops, and without its two velocity
+  derivative terms (kd_omega = kd_v = 0: the derivative on theta only); `tuned_pid` picks the PID
+  baseline among them by a stated procedure (`PID_PROCEDURE`) and `pid_baseline_rule` judges 2S-B
+  against it;
 - `sample_rate_runs`: the printed 2-RASMC (its v loop alone, both loops) and the sign-fixed printed
   form at two control rates, with the torque limit and without;
 - `robustness_runs`: model error the controllers do not know of: the body mass stepping while the
   vehicle accelerates and turns, the mass wrong from t = 0, l and J_theta wrong, and the paper's
   printed model as the controllers' model on the derived plant; for the inner loops of Figs. 6-8
-  (2-SMC, 2-RASMC = Table 3 = case 2, case 1) at the inner study's v_d, omega_d, and for S-B against
-  2S-B (and S-D against 2S-D) on the circle. Every robustness run has its twin (`paper_runs.twin`);
+  (2-SMC, 2-RASMC = Table 3 = case 2, case 1) and the LQR inner loop at the inner study's v_d,
+  omega_d, and for S-B, 2S-B, L-B (and S-D, 2S-D) on the circle. Every robustness run has its
+  twin (`paper_runs.twin`);
 - `former_pid_runs`: the PID runs again as the previous session measured them (no torque limit,
   rates by difference, the raw hexagon, |theta| > 90 deg the only failure), to say what the new
   defaults changed.
@@ -24,7 +28,7 @@ import dataclasses
 import numpy as np
 
 from ..params.control import PID_FORMS
-from ..params.names import PARAMETER_NAMES, Gain, Parameter, controller_function
+from ..params.names import PARAMETER_NAMES, Gain, Parameter, State, controller_function
 from ..simulation.loop.failure import NO_LIMITS
 from ..simulation.scenarios.scenario_runs import trajectory_run
 from ..simulation.scenarios.trajectories import hexagon_lap_length
@@ -47,9 +51,16 @@ RATE_VARIANTS = {"printed v loop only": ("printed", True), "printed": ("printed"
                  "printed_signed": ("printed_signed", False)}
 #: The inner loops of Figs. 6-8 in the robustness runs: label -> (generated function, Table 2 case or None for Table 3).
 INNER_LOOPS = {"2-SMC": ("control_stw_direct", None), "2-RASMC": ("control_rasmc_direct", None),
-               "case1": ("control_rasmc_direct", "case1")}
-#: The combinations compared on the circle: the SMC and the 2-RASMC inner loop with each outer loop.
-CIRCLE_COMBINATIONS = ("S-B", "2S-B", "S-D", "2S-D")
+               "case1": ("control_rasmc_direct", "case1"), "LQR": ("control_lqr_direct", None)}
+#: The combinations compared on the circle: the SMC and the 2-RASMC inner loop with each outer loop, and L-B.
+CIRCLE_COMBINATIONS = ("S-B", "2S-B", "S-D", "2S-D", "L-B")
+#: How the PID baseline is chosen (`tuned_pid`), as the report states it.
+PID_PROCEDURE = ("the candidates are the filtered derivative N s / (s + N) at every N of the sweep and the configured "
+                 "one, and kd_omega = kd_v = 0 (the derivative on theta only: Table 6's kd_theta theta_dot kept); "
+                 "the baseline is the candidate whose worst CFI over the three trajectories with both outer loops "
+                 "is largest, among those that stay up on all six runs")
+#: The label of the PID without its velocity derivatives.
+NO_KD = "no kd"
 
 
 
@@ -99,9 +110,60 @@ def pid_runs(model, params, control, scenarios):
                     out.append(study_run(model, key, trajectory_run(
                         trajectory, controller_function(combination), settings.vector(), params, scenarios)))
     for name, trajectory in scenarios.trajectories.items():
-        out.append(study_run(model, f"pid/no kd/{name}/P-D", trajectory_run(
-            trajectory, "control_p_d", _no_kd(control), params, scenarios), label="P-D, kd_omega = kd_v = 0"))
+        for combination in ("P-D", "P-B"):
+            out.append(study_run(model, f"pid/{NO_KD}/{name}/{combination}", trajectory_run(
+                trajectory, controller_function(combination), _no_kd(control), params, scenarios),
+                label=f"{combination}, kd_omega = kd_v = 0"))
     return out
+
+
+def pid_candidates(control) -> dict[str, object]:
+    """label -> key_of(trajectory, combination) of every candidate of `PID_PROCEDURE`."""
+    out = {}
+    for label, form, n_filter in pid_variants(control):
+        if form == "filtered":
+            out[label] = lambda t, c, form=form, n_filter=n_filter: pid_key(form, t, c, control, n_filter)
+    out[NO_KD] = lambda t, c: f"pid/{NO_KD}/{t}/{c}"
+    return out
+
+
+def tuned_pid(view, control) -> tuple[str | None, object, list[tuple[str, bool, float]]]:
+    """(label, key_of, table) of the PID baseline by `PID_PROCEDURE`; table rows (label, stays up on
+    all six runs, worst CFI); (None, None, table) when no candidate stays up."""
+    table = []
+    for label, key_of in pid_candidates(control).items():
+        results = [view(key_of(t, c)) for t in ("circle", "trifolium", "hexagon") for c in ("P-D", "P-B")]
+        up = not any(r.outcome.failed for r in results)
+        worst = min(float(r.outcome.kpi("position", "cfi_pct")) if not r.outcome.failed else -np.inf for r in results)
+        table.append((label, up, worst))
+    standing = [row for row in table if row[1]]
+    if not standing:
+        return None, None, table
+    best = max(standing, key=lambda row: row[2])[0]
+    return best, pid_candidates(control)[best], table
+
+
+def pid_baseline_rule(control):
+    """"2S-B has a better CFI than the PID baseline tuned by `PID_PROCEDURE`" (beyond the paper)."""
+    from .verdicts import NOT_SUPPORTED, Rule, _best_cfi, _status_all
+
+    keys = tuple(dict.fromkeys([key_of(t, c) for key_of in pid_candidates(control).values()
+                                for t in ("circle", "trifolium", "hexagon") for c in ("P-D", "P-B")]
+                               + [f"{t}/2S-B" for t in ("circle", "trifolium", "hexagon")]))
+
+    def judge(view, options):
+        label, key_of, table = tuned_pid(view, control)
+        shown = "; ".join(f"{name}: {'worst CFI ' + format(worst, '.3g') if up else 'falls'}"
+                          for name, up, worst in table)
+        if label is None:
+            return NOT_SUPPORTED, f"no PID candidate stays up ({shown})", ()
+        sides, whys, details = _best_cfi(view, ("P-D", "P-B"), key_of=key_of)
+        return (_status_all(sides, whys), f"the PID baseline is '{label}' ({PID_PROCEDURE}; candidates: {shown}). "
+                + "; ".join(details), ())
+
+    return Rule("pid-baseline", "2S-B has a better CFI than a PID baseline tuned for performance on all three "
+                "trajectories (beyond the paper: Table 6's PID with its derivative handicapped is no fair rival)",
+                keys, judge)
 
 
 def former_pid_key(label: str, trajectory: str, combination: str) -> str:
@@ -252,6 +314,10 @@ def robustness_rules(params, scenarios) -> list:
     return [
         robustness_rule("robust-2rasmc", "2-RASMC is more robust than 2-SMC to model error (Figs. 7, 8; "
                         "inner loops at v_d, omega_d of 4.1.4)", pairs("inner", inner, "2-RASMC", "2-SMC")),
+        robustness_rule("robust-2rasmc-lqr", "2-RASMC is more robust than the LQR inner loop to model error (beyond "
+                        "the paper: the claim against a fair baseline)", pairs("inner", inner, "2-RASMC", "LQR")),
+        robustness_rule("robust-circle-lqr", "2S-B keeps the circle better than L-B under model error (beyond the "
+                        "paper)", pairs("circle", circle, "2S-B", "L-B"), position=True),
         robustness_rule("robust-case2", "Case 2 is more robust than case 1 to model error (Fig. 6)",
                         pairs("inner", inner, "2-RASMC", "case1")),
         robustness_rule("robust-circle", "2S-B keeps the circle better than S-B under model error (Figs. 6-8's "
@@ -259,3 +325,33 @@ def robustness_rules(params, scenarios) -> list:
         robustness_rule("robust-circle-dmlf", "2S-D keeps the circle better than S-D under model error (the same "
                         "with the DMLF outer loop)", pairs("circle", circle, "2S-D", "S-D"), position=True),
     ]
+
+
+def steady_step_note(params, step_time: float):
+    """A function of a view: why Figs. 6-8's mass step is untestable as specified. It reads the state
+    of Fig. 7's 2-RASMC run just before the step and gives the model's f and g there for the nominal
+    body mass and each mass after a step (`twip.simulation.loop.backends.generated_module`)."""
+    from ..simulation.loop.backends import generated_module
+
+    def note(view):
+        try:
+            result = view("fig7/2-RASMC")
+        except KeyError:
+            return ""
+        log = result.log
+        if result.outcome.failed or not len(log.time) or log.time[-1] < step_time:
+            return ""
+        row = max(0, int(np.searchsorted(log.time, step_time)) - 1)
+        x = log.state[row]
+        code = generated_module("derived")
+        parts = []
+        for mass in dict.fromkeys((float(params.values["m"]), 3.0, 5.0)):
+            f, g = code.fg(x, _with_mass(params, mass))
+            parts.append(f"m = {mass:g} kg: |f| = {float(np.abs(f).max()):.2g}, g = "
+                         + ", ".join(f"{v:.4g}" for v in g))
+        return (f"Figs. 6-8 step the mass at {step_time:g} s, on a steady state (|theta| {abs(x[State.theta]):.1g} "
+                f"rad, e_v {log.column('e_v')[row]:.1g} m/s): there " + "; ".join(parts)
+                + ". Only g changes, so the RMS values compared after the step are the laws' chattering: "
+                "untestable as specified; robustness is judged on steps during manoeuvres and a wrong mass from "
+                "t = 0 (section 'Robustness to model error')")
+    return note

@@ -1,5 +1,6 @@
 """The paper study: `make paper` end to end on shortened scenarios, each verdict rule against inputs
-where its claim is false or below the noise floor, and the batch's independence of its workers."""
+where its claim is false, below the noise floor or within the practical margin, a verdict that flips
+under an unstated gain made undetermined, and the batch's independence of its workers."""
 
 from __future__ import annotations
 
@@ -23,17 +24,27 @@ from twip.simulation.loop.closed_loop import Saturation
 from twip.simulation.scenarios.scenario_runs import trajectory_run
 from twip.simulation.scenarios.trajectories import TrajectoryReference, reference
 from twip.study import verdicts
+from twip.study.alternatives import Alternative
 from twip.study.paper_report import TABLE_7_COLUMNS
 from twip.study.paper_runs import COMBINATIONS, TRAJECTORIES, inner_run
-from twip.study.paper_study import run_paper_study
-from twip.study.probe_runs import robustness_rules
-from twip.study.verdicts import NO_DIFFERENCE, NOT_SUPPORTED, SUPPORTED
+from twip.study.paper_study import final_verdicts, run_paper_study
+from twip.study.probe_runs import pid_baseline_rule, robustness_rules
+from twip.study.verdicts import (
+    BOTH_FAIL,
+    NO_DIFFERENCE,
+    NO_PRACTICAL,
+    NOT_SUPPORTED,
+    STATUSES,
+    SUPPORTED,
+    TRADE_OFF,
+    UNDETERMINED,
+    UNTESTABLE,
+)
 
 #: Sample period of the synthetic logs [s]: the resolution of a settling time in the rules.
 LOG_PERIOD = 0.01
 #: Control period of the synthetic outcomes [s]: the resolution of a failure time.
 CONTROL_PERIOD = 1e-3
-STATUSES = (SUPPORTED, NOT_SUPPORTED, NO_DIFFERENCE)
 #: Samples of the synthetic logs: 12 s, past the latest window start of the robustness rules (10 s).
 SAMPLES = 1200
 
@@ -65,10 +76,11 @@ class TestMakePaper:
             reader = csv.DictReader(stream)
             assert tuple(reader.fieldnames) == TABLE_7_COLUMNS
             rows = list(reader)
-        assert len(rows) == 2 * 3 * 6 * 9
+        assert len(rows) == 2 * 3 * 8 * 9   # the paper's six combinations and L-D, L-B
         cell = {(r["model"], r["trajectory"], r["combination"], r["signal"], r["kpi"]): r for r in rows}
         assert cell[("derived", "circle", "2S-B", "theta", "settling_s")]["paper"] == "1.55"
         assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
+        assert cell[("derived", "circle", "L-B", "theta", "settling_s")]["paper"] == ""   # the paper has no LQR
         # a failed run shows its failure's kind and time in every entry, never a bare "diverged"
         assert not any(r["ours"] == "diverged" for r in rows)
         failed = [r["ours"] for r in rows if " at " in r["ours"]]
@@ -80,7 +92,8 @@ class TestMakePaper:
         text = (study / "report.md").read_text()
         for heading in ("## Which of the paper's conclusions our runs support", "### model `derived`",
                         "### model `paper`", "## The PID of Table 6 in four forms",
-                        "## The printed 2-RASMC and the control rate", "## What the paper's conclusions depend on",
+                        "## The printed 2-RASMC and the control rate", "## The motor each combination needs",
+                        "## What the paper's conclusions depend on",
                         "## KPIs in both frames", "## Table 7", "## Limits per run"):
             assert heading in text
         assert re.search(r"^Runs: \d+ on \d+ worker process\(es\), wall time [\d.]+ s\.$", text, re.M)
@@ -88,7 +101,8 @@ class TestMakePaper:
         statuses = {re.match(r"- \*\*(.+?)\*\*", line).group(1) for line in verdict_lines}
         assert statuses <= set(STATUSES)
         assert len([line for line in verdict_lines if "(4.1.3)" in line]) == 2   # one per model
-        assert "diverged" not in text
+        assert "diverged" not in text and "Practical margins:" in text
+        assert "The PID baseline (beyond the paper). Procedure:" in text
 
     def test_report_isolates_why_the_printed_2_rasmc_fails(self, study):
         """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 fails
@@ -201,6 +215,8 @@ def test_backstepping_rule():
     assert _judge(rule, _settling(5.0, 2.0)) == NOT_SUPPORTED
     # half a logged sample apart: below the KPI's resolution
     assert _judge(rule, _settling(2.0, 2.0 + LOG_PERIOD / 2)) == NO_DIFFERENCE
+    # 50 ms apart: five logged samples beyond the floor, but within the 0.1 s practical margin
+    assert _judge(rule, _settling(2.0, 2.05)) == NO_PRACTICAL
     # 0.5 s apart, but the twins of the backstepping runs settle 1 s later: below the noise floor
     assert _judge(rule, _settling(2.0, 2.5, twin=3.0)) == NO_DIFFERENCE
     # in the world frame the rule reads the world-frame errors (here: slower)
@@ -226,21 +242,36 @@ def _best(kpi: str, ours: float, rival: float, twin=None):
 
 def test_cfi_rule():
     rule = verdicts.CFI_RULE
-    assert _judge(rule, _best("cfi", 99.0, 98.0)) == SUPPORTED
-    assert _judge(rule, _best("cfi", 98.0, 99.0)) == NOT_SUPPORTED            # S-B has the best CFI
+    assert _judge(rule, _best("cfi", 99.0, 97.0)) == SUPPORTED
+    assert _judge(rule, _best("cfi", 97.0, 99.0)) == NOT_SUPPORTED            # S-B has the best CFI
     assert _judge(rule, _best("cfi", 98.01, 98.0, twin=98.06)) == NO_DIFFERENCE  # the twin's spread is 0.05
-    failed = _best("cfi", 99.0, 98.0)
+    # 0.5 apart, far above a floor of 0 (CFI floors are ~1e-9: numerics), within the 1-point margin
+    assert _judge(rule, _best("cfi", 98.5, 98.0)) == NO_PRACTICAL
+    failed = _best("cfi", 99.0, 97.0)
     failed["hexagon/2S-B"] = _result(failed_at=0.15, position__cfi_pct=99.0)
     assert _judge(rule, failed) == NOT_SUPPORTED                                 # a failed 2S-B is not the best
+    # the LQR baseline's rule reads L-B and L-D only
+    lqr = _best("cfi", 99.0, 97.0)
+    lqr.update({f"{t}/L-B": _result(position__cfi_pct=99.5) for t in TRAJECTORIES})
+    assert _judge(verdicts.LQR_CFI_RULE, lqr) == NO_PRACTICAL
+    lqr.update({f"{t}/L-B": _result(position__cfi_pct=100.5) for t in TRAJECTORIES})
+    assert _judge(verdicts.LQR_CFI_RULE, lqr) == NOT_SUPPORTED
 
 
 def test_tilt_rule():
+    """Settling paired with the peak: a rival that settles sooner but peaks higher is a trade-off, not
+    a win (P-B settles the circle's tilt in 3.08 s against 2S-B's 3.28 s, at 38 deg against 23 deg)."""
     rule = verdicts.TILT_RULE
     assert _judge(rule, _best("tilt", 1.5, 3.0)) == SUPPORTED
     assert _judge(rule, _best("tilt", 3.0, 1.5)) == NOT_SUPPORTED
     assert _judge(rule, _best("tilt", 1.5, 1.5 + LOG_PERIOD / 2)) == NO_DIFFERENCE
     assert _judge(rule, _best("tilt", 1.5, 2.0, twin=2.5)) == NO_DIFFERENCE
     assert _judge(rule, _best("tilt", None, 3.0)) == NOT_SUPPORTED               # 2S-B never settles
+    trade = _best("tilt", 3.28, 9.0)
+    trade.update({f"{t}/P-B": _result(theta__settling_s=3.08, theta__peak_abs=0.66) for t in TRAJECTORIES})
+    trade.update({f"{t}/2S-B": _result(theta__settling_s=3.28, theta__peak_abs=0.40) for t in TRAJECTORIES})
+    verdict = rule.verdict(_view(trade))
+    assert verdict.status == NOT_SUPPORTED and TRADE_OFF in verdict.evidence and "P-B better" not in verdict.evidence
 
 
 def _pair(rule, claimed, other, claimed_twin=None, other_twin=None, nominal=None, other_nominal=None):
@@ -276,10 +307,17 @@ def test_robustness_rules(robustness):
         assert _judge(rule, _pair(rule, near, calm, other_twin=twin)) == NO_DIFFERENCE, rule.name
         assert _judge(rule, _pair(rule, _result(failed_at=0.3), calm)) == NOT_SUPPORTED, rule.name
         assert _judge(rule, _pair(rule, calm, _result(failed_at=0.3))) == SUPPORTED, rule.name
-        # both fail, half a control period apart: within the failure time's resolution
+        # both fail: not comparable, not a ranking by the failure times (80 ms apart or half a period)
         assert _judge(rule, _pair(rule, _result(failed_at=0.3 + CONTROL_PERIOD / 2),
-                                  _result(failed_at=0.3))) == NO_DIFFERENCE, rule.name
-        assert _judge(rule, _pair(rule, _result(failed_at=0.5), _result(failed_at=0.3))) == SUPPORTED, rule.name
+                                  _result(failed_at=0.3))) == BOTH_FAIL, rule.name
+        assert _judge(rule, _pair(rule, _result(failed_at=0.38), _result(failed_at=0.3))) == BOTH_FAIL, rule.name
+        # the error adds nothing to either run (1e-5 m/s to e_v against a 1 mm/s margin): untestable
+        quiet = _result(e_v=1.6e-4, theta=1e-5)
+        assert _judge(rule, _pair(rule, quiet, _result(e_v=1.7e-4, theta=1.1e-5), nominal=quiet,
+                                  other_nominal=_result(e_v=1.6e-4, theta=1e-5))) == UNTESTABLE, rule.name
+        # better by 0.5 mm/s in e_v and 0.05 deg in theta: above a floor of 0, within the margins
+        assert _judge(rule, _pair(rule, _result(e_v=0.0100, theta=0.0010),
+                                  _result(e_v=0.0105, theta=0.0019))) == NO_PRACTICAL, rule.name
         # higher than the other, but no more above its own run without the error than the other is
         # above its: the error adds less, so the claim holds (a controller chattering more everywhere
         # is not thereby less robust)
@@ -306,16 +344,63 @@ def test_printed_rule():
     assert _judge(verdicts.PRINTED_RULE, {"printed/2-RASMC": _result()}) == SUPPORTED
 
 
+def _pid_candidates_runs(cfi_no_kd=97.5, cfi_filtered=90.3):
+    """The PID candidates' runs: every filtered N with CFI `cfi_filtered`, kd = 0 with `cfi_no_kd`, and
+    2S-B with 96.8 on every trajectory."""
+    from twip.study.probe_runs import pid_candidates
+
+    runs = {}
+    for label, key_of in pid_candidates(load_control()).items():
+        for t in TRAJECTORIES:
+            for c in ("P-D", "P-B"):
+                runs[key_of(t, c)] = _result(position__cfi_pct=cfi_no_kd if label == "no kd" else cfi_filtered)
+    runs.update({f"{t}/2S-B": _result(position__cfi_pct=96.8) for t in TRAJECTORIES})
+    return runs
+
+
+def test_pid_baseline_rule():
+    """The PID baseline is the candidate of the stated procedure (here kd = 0, CFI 97.5 against 90.3 of
+    the filtered derivative): 2S-B at 96.8 is within the 1-point margin of it (no practical difference),
+    where it beat Table 6's handicapped PID, and beaten by a baseline at 98.5."""
+    rule = pid_baseline_rule(load_control())
+    verdict = rule.verdict(_view(_pid_candidates_runs()))
+    assert verdict.status == NO_PRACTICAL and "the PID baseline is 'no kd'" in verdict.evidence
+    assert _judge(rule, _pid_candidates_runs(cfi_no_kd=98.5)) == NOT_SUPPORTED
+    assert _judge(rule, _pid_candidates_runs(cfi_no_kd=80.0)) == SUPPORTED   # the filtered one, at 90.3
+    falling = _pid_candidates_runs()
+    falling["pid/no kd/hexagon/P-B"] = _result(failed_at=0.2)   # kd = 0 falls: not a candidate
+    assert "the PID baseline is 'filtered, N = 0.5'" in rule.verdict(_view(falling)).evidence
+
+
+def test_a_verdict_that_flips_under_an_unstated_gain_is_undetermined():
+    """Supported with the shipped DMLF gains and not supported under k_x = 0.5: undetermined, naming the
+    setting; a flip under a choice that is not determining (the former failure criterion) leaves it."""
+    base = verdicts.Verdict("claim", SUPPORTED, "evidence")
+    flipped = verdicts.Verdict("claim", NOT_SUPPORTED, "other evidence")
+    gain = Alternative("DMLF gains (not printed)", "k_x 1", "k_x 0.5", lambda key, available: key)
+    former = Alternative("failure criterion", "bumper", "90 deg", lambda key, available: key, determining=False)
+    final = final_verdicts({"derived": {"rule": base}}, {}, [(gain, {"rule": flipped})])
+    assert final["rule"].status == UNDETERMINED and "k_x 0.5: not supported" in final["rule"].evidence
+    assert final_verdicts({"derived": {"rule": base}}, {}, [(former, {"rule": flipped})])["rule"] == base
+    both = final_verdicts({"derived": {"rule": base}, "paper": {"rule": flipped}}, {}, [])
+    assert both["rule"].status == UNDETERMINED and "model variant `paper`" in both["rule"].evidence
+    assert set(STATUSES) >= {SUPPORTED, NOT_SUPPORTED, NO_DIFFERENCE, NO_PRACTICAL, BOTH_FAIL, UNTESTABLE,
+                             UNDETERMINED}
+
+
 #: The test above that feeds each rule results where its claim is false.
 RULE_TESTS = {"pid": "test_pid_rule", "backstepping": "test_backstepping_rule", "cfi": "test_cfi_rule",
               "tilt": "test_tilt_rule", "fig5": "test_same_rule", "printed": "test_printed_rule",
+              "lqr-cfi": "test_cfi_rule", "lqr-tilt": "test_tilt_rule", "pid-baseline": "test_pid_baseline_rule",
               **{name: "test_robustness_rules" for name in ("fig6", "fig7", "fig8", "robust-2rasmc", "robust-case2",
-                                                           "robust-circle", "robust-circle-dmlf")}}
+                                                           "robust-circle", "robust-circle-dmlf",
+                                                           "robust-2rasmc-lqr", "robust-circle-lqr")}}
 
 
 def test_every_rule_is_judged_false_somewhere(robustness):
     """Each rule of the report has a test that feeds it results where its claim is false."""
-    names = {rule.name for rule in verdicts.paper_rules(1.0)} | {rule.name for rule in robustness}
+    names = ({rule.name for rule in verdicts.paper_rules(1.0)} | {rule.name for rule in robustness}
+             | {pid_baseline_rule(load_control()).name})
     assert names == set(RULE_TESTS)
     assert all(callable(globals()[test]) for test in RULE_TESTS.values())
     assert {rule.name for rule in robustness} <= {name for name, test in RULE_TESTS.items()
