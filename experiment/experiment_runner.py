@@ -14,6 +14,7 @@ from pathlib import Path
 from ..atomic import write_text
 from ..params.experiment import ExperimentSettings
 from ..simulation.batch import cached_backend, make_backend, map_tasks
+from ..simulation.scenarios.trajectories import reference as trajectory_reference
 from ..simulation.sensing.observers import uwb_error_statistics
 from .adaptation import adaptation_figures
 from .estimator_sets import TRUE_STATE
@@ -24,12 +25,14 @@ from .experiment_runs import (
     Replica,
     SetRuns,
     adaptation_jobs,
+    latency_jobs,
     pil_jobs,
     run_job,
+    sensitivity_jobs,
     set_jobs,
 )
 from .figures import fig15, r_hat_figure
-from .metrics import estimation_errors, tracking_figures
+from .metrics import estimation_errors, recorded_figures, tracking_figures
 
 #: Tag positions of the UWB methods' comparison (a tenth with ``--short``).
 UWB_SAMPLES = 2000
@@ -38,7 +41,15 @@ SHORT_DURATION = 5.0
 SHORT_ADAPTATION_DURATION = 20.0
 
 
-def _figures_csv(sets: dict[str, SetRuns], adaptation: list[AdaptationRun]) -> str:
+def _r_hat_label(settings: ExperimentSettings, run: AdaptationRun) -> str:
+    """``r_hat-<remedy>`` for the noisy set's runs (``-twin`` for its twin), ``r_hat-<set>-<remedy>`` for
+    the others' (the true state's)."""
+    middle = "" if run.estimator in ("", settings.adaptation_estimator) else f"{run.estimator}-"
+    return f"r_hat-{middle}{run.remedy}" + ("-twin" if run.twin else "")
+
+
+def _figures_csv(settings: ExperimentSettings, sets: dict[str, SetRuns], adaptation: list[AdaptationRun],
+                 reference) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["run", "estimator", "seed", "substeps", "source", "figure", "value"])
@@ -48,12 +59,14 @@ def _figures_csv(sets: dict[str, SetRuns], adaptation: list[AdaptationRun]) -> s
             if replica.log.estimate is not None:
                 groups |= {"estimate": tracking_figures(replica.log, "estimate"),
                            "estimate_error": estimation_errors(replica.log)}
+            if len(replica.fixes):
+                groups["uwb_recorded"] = recorded_figures(replica.fixes, reference)
             for source, figures in groups.items():
                 for key, value in figures.items():
                     writer.writerow([f"{name}-{i}", name, replica.seed, replica.substeps, source, key,
                                      "" if value is None else repr(value)])
     for run in adaptation:
-        label = f"r_hat-{run.remedy}" + ("-twin" if run.twin else "")
+        label = _r_hat_label(settings, run)
         for key, value in adaptation_figures(run.log).items():
             writer.writerow([label, run.remedy, run.seed, "", "r_hat", key, repr(value)])
     return buffer.getvalue()
@@ -133,11 +146,15 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
         settings = settings.shortened(SHORT_DURATION, SHORT_ADAPTATION_DURATION)
     set_job_lists = {name: set_jobs(settings, name) for name in settings.estimators}
     jobs = [job for group in set_job_lists.values() for job in group] + adaptation_jobs(settings)
+    jobs += sensitivity_jobs(settings) + latency_jobs(settings)
     jobs += pil_jobs(settings) if pil_elf is not None else []
     results = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say)
     sets = {name: SetRuns(name, [results[job] for job in group]) for name, group in set_job_lists.items()}
     adaptation = [results[job] for job in adaptation_jobs(settings)]
     on_mcu = {job.estimator: results[job] for job in jobs if job.kind == "pil"}
+    sensitivity = {label: [results[job] for job in sensitivity_jobs(settings) if job.variant == label]
+                   for label in dict.fromkeys(job.variant for job in sensitivity_jobs(settings))}
+    latency = {(job.variant, job.delay): results[job] for job in latency_jobs(settings)}
     for name, runs in sets.items():
         for i, replica in enumerate(runs.replicas):
             replica.log.save(out_dir / "runs" / f"{name}-{i}.npz")
@@ -147,12 +164,14 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
     for name, replica in on_mcu.items():
         replica.log.save(out_dir / "runs" / f"{name}-mcu.npz")
     for run in adaptation:
-        run.log.save(out_dir / "runs" / (f"r_hat-{run.remedy}" + ("-twin" if run.twin else "") + ".npz"))
-    r_hat_figure(out_dir / "r_hat.png", {run.remedy: run.log for run in adaptation if not run.twin},
+        run.log.save(out_dir / "runs" / f"{_r_hat_label(settings, run)}.npz")
+    r_hat_figure(out_dir / "r_hat.png", {run.remedy: run.log for run in adaptation
+                                         if not run.twin and run.estimator == settings.adaptation_estimator},
                  f"r_hat under noise, estimator set '{settings.adaptation_estimator}'")
-    write_text(out_dir / "figures.csv", _figures_csv(sets, adaptation))
+    reference = trajectory_reference(settings.trajectory)
+    write_text(out_dir / "figures.csv", _figures_csv(settings, sets, adaptation, reference))
     samples = UWB_SAMPLES // 10 if short else UWB_SAMPLES
     uwb = ({outliers: uwb_error_statistics(settings.sensors, settings.params, samples, settings.seed, outliers=outliers)
             for outliers in (False, True)} if settings.sensors is not None else None)
     return write_text(out_dir / "report.md", experiment_report(settings, sets, adaptation, backend, on_mcu, uwb,
-                                                               samples))
+                                                               samples, sensitivity, latency))

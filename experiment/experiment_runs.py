@@ -1,9 +1,20 @@
 """The experiment's closed-loop runs: the section 6 circle with 2S-B, the controller fed by an estimator set.
 
 Each run is `twip.simulation.simulate` of one `twip.simulation.Run` with an observer: the per-step
-loop, on the generated C (`CBackend`, compiled on the host) or the generated NumPy code. A set runs
-`replicas` times: with the noise seeds of `noise_seeds`, or for the true state (no noise) with 1 and
-2 RK4 steps per period, so that the spread of every figure over a set's runs is its noise floor.
+loop, on the generated C (`CBackend`, compiled on the host) or the generated NumPy code; the true state
+without latency runs without one (the same run, in one C call). A set runs `replicas` times: with the
+noise seeds of `noise_seeds`, or for the true state (no noise) with 1 and 2 RK4 steps per period, so
+that the spread of every figure over a set's runs is its noise floor. Beside the sets:
+
+- what the ``paper`` set's fall depends on (`SENSITIVITY`): the same set with less UWB noise, none,
+  and none at a faster ranging rate, without NLOS outliers or dropouts, each seed, for
+  `SENSITIVITY_DURATION`;
+- latency (`LATENCY_STUDY`): combinations on the true state with the torques one and five control
+  periods late, logged every period, for `LATENCY_DURATION`;
+- r_hat over the long run per remedy, with the noisy estimator set and on the true state.
+
+A replica keeps the UWB fixes its sensors gave (`metrics.recorded_fixes`), what the paper's vehicle
+recorded.
 """
 
 from __future__ import annotations
@@ -16,16 +27,31 @@ import numpy as np
 
 from ..params.control import ControlSettings
 from ..params.experiment import ExperimentSettings
-from ..params.names import State
+from ..params.names import State, controller_function
 from ..simulation import Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
 from .estimator_sets import TRUE_STATE, make_observer, noise_seeds
+from .metrics import recorded_fixes
+
+#: What the ``paper`` set's fall depends on: label -> (range noise [m], NLOS outliers and dropouts kept,
+#: ranging rate [Hz]). Less noise, then none, at the paper's 10 Hz; then none at 100 Hz, where each fix
+#: is held for 10 ms instead of 100 ms.
+SENSITIVITY = {"range noise 2 cm, no NLOS or dropouts": (0.02, False, 10.0),
+               "no range noise, NLOS or dropouts": (0.0, False, 10.0),
+               "no range noise, NLOS or dropouts, fixes at 100 Hz": (0.0, False, 100.0)}
+#: Those runs last at most this long [s]: the raw set falls within 3 s.
+SENSITIVITY_DURATION = 10.0
+#: The latency study: combinations on the true state, each with these computation delays [control periods].
+LATENCY_STUDY = (("2S-B", "L-B", "P-D"), (0, 1, 5))
+#: Those runs last at most this long [s].
+LATENCY_DURATION = 10.0
 
 
 def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: str, seed: int,
                    duration: float | None = None, control: ControlSettings | None = None,
-                   substeps: int | None = None) -> Run:
+                   substeps: int | None = None, sensors=None, latency: tuple | None = None,
+                   combination: str | None = None) -> Run:
     """One run of the experiment: the circle from the file's start pose and rates, with a fresh observer.
 
     Parameters
@@ -43,26 +69,38 @@ def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: st
         Default ``settings.control`` (the r_hat runs pass one with another remedy).
     substeps : int, optional
         RK4 steps per control period; default the scenario file's.
+    sensors : twip.params.sensors.SensorSettings, optional
+        Default ``settings.sensors`` (the sensitivity runs pass others).
+    latency : (float, float, int), optional
+        UWB, IMU latency [s] and computation delay [periods]; default the file's ``[latency]``.
+    combination : str, optional
+        Default the file's.
     """
     control = settings.control if control is None else control
+    latency = (settings.latency_uwb, settings.latency_imu, settings.latency_computation) if latency is None else latency
     scenarios = dataclasses.replace(settings.scenarios, initial_theta=settings.initial_theta)
-    run = trajectory_run(settings.trajectory, settings.controller, control.vector(),
-                         settings.params, scenarios, duration)
+    controller = settings.controller if combination is None else controller_function(combination)
+    run = trajectory_run(settings.trajectory, controller, control.vector(), settings.params, scenarios, duration)
     x0 = np.array(run.initial_state)
     x0[State.v], x0[State.omega] = settings.initial_v, settings.initial_omega
-    observer = make_observer(estimator, settings.sensors, settings.params, control.dt, seed, backend)
+    observer = None
+    if estimator != TRUE_STATE or any(latency):
+        observer = make_observer(estimator, settings.sensors if sensors is None else sensors, settings.params,
+                                 control.dt, seed, backend, latency)
     return dataclasses.replace(run, initial_state=x0, observer=observer,
                                substeps=run.substeps if substeps is None else substeps)
 
 
 @dataclass
 class Replica:
-    """One run of an estimator set: its log, noise seed, RK4 steps per period and wall time [s]."""
+    """One run of an estimator set: its log, noise seed, RK4 steps per period, wall time [s], and the
+    UWB fixes its sensors gave ((n, 3): t, x, y; empty for the true state)."""
 
     log: RunLog
     seed: int
     substeps: int
     seconds: float
+    fixes: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
 
 
 @dataclass
@@ -80,13 +118,15 @@ class SetRuns:
 @dataclass
 class AdaptationRun:
     """The long run of one r_hat remedy; `twin` marks the first remedy's rerun with another noise seed
-    (the noise floor of the remedies' differences)."""
+    (the noise floor of the remedies' differences); `estimator` the set it ran with (the true state:
+    no noise at all)."""
 
     remedy: str
     seed: int
     log: RunLog
     seconds: float
     twin: bool = False
+    estimator: str = ""
 
 
 @dataclass(frozen=True)
@@ -95,8 +135,9 @@ class Job:
 
     Attributes
     ----------
-    kind : {"set", "adaptation", "pil"}
-        A replica of an estimator set; a long r_hat run; a set's first replica on the emulated MCU.
+    kind : {"set", "adaptation", "pil", "sensitivity", "latency"}
+        A replica of an estimator set; a long r_hat run; a set's first replica on the emulated MCU; a
+        run of `SENSITIVITY`; a run of `LATENCY_STUDY`.
     estimator : str
     seed : int
     substeps : int or None
@@ -105,6 +146,10 @@ class Job:
         The r_hat remedy of an "adaptation" job.
     twin : bool
         An "adaptation" job's rerun with another seed.
+    variant : str or None
+        A "sensitivity" job's `SENSITIVITY` label; a "latency" job's combination.
+    delay : int
+        A "latency" job's computation delay [control periods].
     """
 
     kind: str
@@ -113,11 +158,18 @@ class Job:
     substeps: int | None = None
     remedy: str | None = None
     twin: bool = False
+    variant: str | None = None
+    delay: int = 0
 
     def label(self) -> str:
         """The job as its progress line names it."""
         if self.kind == "adaptation":
-            return f"r_hat, remedy {self.remedy}" + (" (twin, another noise seed)" if self.twin else "")
+            return (f"r_hat, remedy {self.remedy}, set {self.estimator}"
+                    + (" (twin, another noise seed)" if self.twin else ""))
+        if self.kind == "sensitivity":
+            return f"{self.estimator}, {self.variant}, seed {self.seed}"
+        if self.kind == "latency":
+            return f"{self.variant} on the true state, torques {self.delay} period(s) late"
         return f"{self.estimator}" + (" on the emulated MCU" if self.kind == "pil" else f", seed {self.seed}")
 
 
@@ -130,10 +182,28 @@ def set_jobs(settings: ExperimentSettings, estimator: str) -> list[Job]:
 
 def adaptation_jobs(settings: ExperimentSettings) -> list[Job]:
     """One long run per remedy with the first noise seed (the same noise for every remedy), then the
-    first remedy's twin with the second."""
+    first remedy's twin with the second; then each remedy on the true state (no noise)."""
     first, second = noise_seeds(settings.seed, 2)
-    return ([Job("adaptation", settings.adaptation_estimator, first, remedy=r) for r in settings.remedies]
-            + [Job("adaptation", settings.adaptation_estimator, second, remedy=settings.remedies[0], twin=True)])
+    noisy = settings.adaptation_estimator
+    jobs = ([Job("adaptation", noisy, first, remedy=r) for r in settings.remedies]
+            + [Job("adaptation", noisy, second, remedy=settings.remedies[0], twin=True)])
+    if noisy != TRUE_STATE:
+        jobs += [Job("adaptation", TRUE_STATE, 0, remedy=r) for r in settings.remedies]
+    return jobs
+
+
+def sensitivity_jobs(settings: ExperimentSettings) -> list[Job]:
+    """The ``paper`` set under each of `SENSITIVITY`, every replica's seed (none without the set)."""
+    if "paper" not in settings.estimators or settings.sensors is None:
+        return []
+    return [Job("sensitivity", "paper", job.seed, job.substeps, variant=label)
+            for label in SENSITIVITY for job in set_jobs(settings, "paper")]
+
+
+def latency_jobs(settings: ExperimentSettings) -> list[Job]:
+    """Every combination of `LATENCY_STUDY` at each computation delay, on the true state."""
+    combinations, delays = LATENCY_STUDY
+    return [Job("latency", TRUE_STATE, 0, variant=c, delay=d) for c in combinations for d in delays]
 
 
 def pil_jobs(settings: ExperimentSettings) -> list[Job]:
@@ -142,14 +212,37 @@ def pil_jobs(settings: ExperimentSettings) -> list[Job]:
             for job in set_jobs(settings, name)[:1]]
 
 
+def _sensitivity_sensors(settings: ExperimentSettings, label: str):
+    noise, outliers, rate = SENSITIVITY[label]
+    uwb = dataclasses.replace(settings.sensors.uwb, range_noise=noise, rate_hz=rate)
+    if not outliers:
+        uwb = dataclasses.replace(uwb, outlier_probability=0.0, dropout_probability=0.0)
+    return dataclasses.replace(settings.sensors, uwb=uwb)
+
+
 def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica | AdaptationRun:
     """Simulate `job` on `backend` (a `PilBackend` for a "pil" job)."""
     control = settings.control.with_adaptation(job.remedy) if job.kind == "adaptation" else None
-    duration = settings.adaptation_duration if job.kind == "adaptation" else None
-    run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps)
+    duration, sensors, latency, combination = None, None, None, None
+    if job.kind == "adaptation":
+        duration = settings.adaptation_duration
+        if job.estimator == TRUE_STATE:
+            latency = (0.0, 0.0, 0)
+    elif job.kind == "sensitivity":
+        duration = min(SENSITIVITY_DURATION, settings.trajectory.duration)
+        sensors = _sensitivity_sensors(settings, job.variant)
+    elif job.kind == "latency":
+        duration = min(LATENCY_DURATION, settings.trajectory.duration)
+        latency, combination = (0.0, 0.0, job.delay), job.variant
+    run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps, sensors,
+                         latency, combination)
+    if job.kind == "latency":
+        run = dataclasses.replace(run, log_period=run.dt)
     start = time.perf_counter()
     log = simulate(run, backend)
     seconds = time.perf_counter() - start
     if job.kind == "adaptation":
-        return AdaptationRun(job.remedy, job.seed, log, seconds, job.twin)
-    return Replica(log, job.seed, run.substeps, seconds)
+        return AdaptationRun(job.remedy, job.seed, log, seconds, job.twin, job.estimator)
+    fixes = (recorded_fixes(run.observer, sensors or settings.sensors, settings.params)
+             if run.observer is not None and settings.sensors is not None else np.zeros((0, 3)))
+    return Replica(log, job.seed, run.substeps, seconds, fixes)

@@ -161,3 +161,60 @@ def estimation_errors(log: RunLog) -> dict[str, float]:
     errors["position_peak"] = float(np.max(np.hypot(log.column("x_hat") - log.column("x"),
                                                     log.column("y_hat") - log.column("y"))))
     return errors
+
+
+def recorded_fixes(observer, sensors, params) -> np.ndarray:
+    """(n, 3): t, x, y of every UWB fix an observer's sensors gave in a run: the closed form of eq. (42)'s
+    layout (heights compensated, `uwb_closed_form`: the ``paper`` set's position) of each new set of
+    ranges as the estimators got them, with the tilt and heading the observer estimated then; a set
+    without all three of A0-A2 gives no fix. Empty for an observer without sensors."""
+    from ..simulation.sensing.observers import estimator_function, sanitized_ranges
+
+    log = getattr(observer, "log", None)
+    if log is None or not log.ranges:
+        return np.zeros((0, 3))
+    rows = log.arrays()
+    anchors = np.array(sensors.uwb.anchors, dtype=float).reshape(-1)[:9]
+    tag = (sensors.uwb.tag_height, params.values["r"])
+    closed_form = estimator_function("uwb_closed_form")
+    out, previous = [], rows["x_hat"][0][[0, 1]]
+    for t, ranges, x_hat in zip(rows["t"], rows["ranges"], rows["x_hat"]):
+        if not np.any(np.isfinite(ranges)):
+            continue
+        clean, valid = sanitized_ranges(np.asarray(ranges, dtype=float))
+        if not np.all(valid[:3] > 0):
+            continue
+        position, _ = closed_form(clean[:3], valid[:3], anchors, tag, (x_hat[6], x_hat[2]), previous)
+        previous = position
+        out.append((t, *position))
+    return np.array(out).reshape(-1, 3)
+
+
+def recorded_figures(fixes: np.ndarray, reference) -> dict[str, float | None]:
+    """The position figures of `PAPER_FIGURES` of the recorded fixes (`recorded_fixes`) against the
+    reference at their times: what a log of the tag's positions shows, the paper's kind of number."""
+    keys = ("max_e_x", "max_e_y", "rms_e_x", "rms_e_y", "within_pct")
+    if not len(fixes):
+        return dict.fromkeys(keys)
+    r = np.array([reference(t) for t in fixes[:, 0]])
+    e_x, e_y = r[:, 0] - fixes[:, 1], r[:, 1] - fixes[:, 2]
+    return {"max_e_x": peak_abs(e_x), "max_e_y": peak_abs(e_y), "rms_e_x": rms(e_x), "rms_e_y": rms(e_y),
+            "within_pct": 100.0 * float(np.mean(np.hypot(e_x, e_y) <= WITHIN_RADIUS))}
+
+
+def torque_chatter(log: RunLog, window: float = 0.02) -> float:
+    """RMS of the wheel torques less their centred moving average over `window` [s] (an odd number of
+    samples), over the run's second half [N m]: the part of the torque that switches faster than the
+    vehicle moves."""
+    torques = np.asarray(log.torques, dtype=float)
+    if len(torques) < 4:
+        return float("nan")
+    period = float(log.time[1] - log.time[0])
+    n = 2 * max(1, int(round(window / period))) // 2 + 1   # odd: a centred average, exact on a ramp
+    half = torques[len(torques) // 2:]
+    if len(half) <= n:
+        return float("nan")
+    kernel = np.ones(n) / n
+    smooth = np.stack([np.convolve(half[:, i], kernel, mode="same") for i in range(half.shape[1])], axis=1)
+    inner = slice(n, len(half) - n) if len(half) > 2 * n else slice(None)
+    return float(np.sqrt(np.mean((half - smooth)[inner] ** 2)))

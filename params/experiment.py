@@ -29,18 +29,20 @@ from .toml_files import ParamsError, read_toml
 
 #: The shipped experiment file, beside the other settings files of twip.params.
 DEFAULT_EXPERIMENT_PATH = DEFAULT_CONTROL_PATH.with_name("experiment.toml")
-#: The estimator sets `twip.simulation.sensing.observers.make_observer` knows ("true": no sensors).
-ESTIMATOR_SETS = ("true", "paper", "least_squares", "kalman")
+#: The estimator sets `twip.simulation.sensing.observers.make_observer` knows ("true": no sensors), and
+#: `paper_smoothed` (`twip.experiment.estimator_sets`: the paper's set with its fixes blended with odometry).
+ESTIMATOR_SETS = ("true", "paper", "least_squares", "kalman", "paper_smoothed")
 #: The combinations of Table 5 and the baselines (section 6 ran 2S-B only; the others are accepted).
 COMBINATIONS = tuple(TABLE_5 | BASELINES)
 #: How far omega_r may be from v_r / radius, relative (the file states both; they must agree).
 OMEGA_R_RTOL = 1e-9
 
-_SECTIONS = ("experiment", "trajectory", "gains", "adaptation")
+_SECTIONS = ("experiment", "trajectory", "gains", "adaptation", "latency")
 _EXPERIMENT_KEYS = ("params", "control", "scenarios", "model", "combination", "actuator_limits", "estimators",
                     "seed", "replicas")
 _TRAJECTORY_KEYS = ("radius", "v_r", "omega_r", "duration", "start", "initial_v", "initial_omega", "initial_theta")
 _ADAPTATION_KEYS = ("duration", "estimator", "remedies")
+_LATENCY_KEYS = ("uwb", "imu", "computation")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,10 @@ class ExperimentSettings:
         Its estimator set.
     remedies : tuple of str
         Its r_hat remedies, each one of ``ADAPTATION_REMEDIES``.
+    latency_uwb, latency_imu : float
+        How much later than measured the UWB ranges and the IMU samples reach the estimators [s].
+    latency_computation : int
+        Control periods between the measurement and the torques it gives (0: the same period).
     """
 
     path: Path
@@ -106,6 +112,9 @@ class ExperimentSettings:
     adaptation_duration: float
     adaptation_estimator: str
     remedies: tuple[str, ...]
+    latency_uwb: float = 0.0
+    latency_imu: float = 0.0
+    latency_computation: int = 0
 
     @property
     def controller(self) -> str:
@@ -210,6 +219,8 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     adaptation_duration = adaptation.number("duration", strict=True)
     adaptation_estimator = adaptation.choice("estimator", ESTIMATOR_SETS)
     remedies = _choices(adaptation, "remedies", ADAPTATION_REMEDIES)
+    latency = top.table("latency", _LATENCY_KEYS)
+    delays = (latency.number("uwb"), latency.number("imu"), latency.integer("computation", minimum=0))
 
     params = load_params(files["params"])
     control = load_control(files["control"])
@@ -223,7 +234,7 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     return ExperimentSettings(path, params, control, scenarios, sensors, model, combination,
                               actuator_limits, estimators, seed, replicas, trajectory, omega_r, initial_v,
                               initial_omega, initial_theta,
-                              overrides, adaptation_duration, adaptation_estimator, remedies)
+                              overrides, adaptation_duration, adaptation_estimator, remedies, *delays)
 
 
 __all__ = ["DEFAULT_EXPERIMENT_PATH", "ESTIMATOR_SETS", "ExperimentSettings", "ParamsError", "load_experiment"]

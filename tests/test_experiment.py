@@ -122,7 +122,17 @@ def test_an_estimator_set_feeds_the_controller_an_estimate(pipeline):
     assert log["estimate"].shape == log["state"].shape
     assert not np.array_equal(log["estimate"], log["state"])
     assert np.all(np.isfinite(log["estimate"]))
-    assert "recorded (estimate)" in (pipeline / "report.md").read_text()
+    report = (pipeline / "report.md").read_text()
+    assert "## Like with like: the paper's recorded errors beside ours" in report
+    # the set's row of the like-with-like table, with how many of its runs fell when some did
+    assert re.search(rf"^\| {NOISY_SET}( \(\d of \d runs fell: not comparable\))? \| UWB-recorded \|", report, re.M)
+    assert "not like with like" in report
+    assert "## The paper's set: what its fall depends on" in report and "range noise 2 cm" in report
+    assert "## Latency: the torques late by whole control periods" in report
+    assert "Each remedy once more on the true state" in report
+    figures = _figures(pipeline)
+    assert (f"{NOISY_SET}-0", "uwb_recorded", "rms_e_x") in figures
+    assert ("r_hat-true-none", "r_hat", "r_hat2_final") in figures
 
 
 # --- the observer hook of the closed loop ---------------------------------------------------------------
@@ -234,6 +244,8 @@ def test_the_shipped_file_has_the_section_6_gains():
     ("actuator_limits", "actuator_limits = 1", "experiment.actuator_limits"),
     ("remedies", 'remedies = ["none", "clamp"]', "adaptation.remedies"),
     ("c_1", "c_one = 5.0", "gains.sliding.c_one"),
+    ("computation", "computation = -1", "latency.computation"),
+    ("uwb", "uwb = -0.1", "latency.uwb"),
 ])
 def test_a_bad_entry_is_named(tmp_path, start, line, key):
     path = tmp_path / "bad.toml"
@@ -258,7 +270,8 @@ def test_a_bad_file_stops_the_command(tmp_path, capsys):
 def test_a_verdict_weighs_the_difference_against_the_floor():
     about = PaperFigure("rms_e_x", "RMS e_x", "m", 0.1, "about")
     assert verdict(about, 0.105, 0.01) == "no measurable difference"
-    assert verdict(about, 0.2, 0.01).startswith("larger")
+    assert verdict(about, 0.2, 0.01) == "larger by 0.1 m"   # the difference, not a ratio
+    assert verdict(about, 0.115, 0.01, margin=0.02) == "no practical difference"
     more = PaperFigure("within_pct", "share", "%", 80.0, "more than")
     assert (verdict(more, 90, 1), verdict(more, 70, 1), verdict(more, 80.5, 1)) == \
         ("holds", "does not hold", "within the noise floor")
@@ -309,3 +322,153 @@ def test_the_report_compares_the_uwb_methods(pipeline):
     assert len(rows) == 6
     for outliers in ("without", "with"):
         assert rows[("Gauss-Newton, four ranges", outliers)] < rows[("(42) as printed", outliers)]
+
+
+# --- the smoothed set, latency, the recorded fixes -----------------------------------------------------
+
+class _Fixed:
+    """An inner observer whose estimate is `x_hat` whatever it is fed."""
+
+    def __init__(self, x_hat):
+        self.x_hat, self.log, self.fault = np.asarray(x_hat, dtype=float), None, None
+
+    def reset(self, x0):
+        pass
+
+    def estimate(self, t, x, xdot):
+        return self.x_hat.copy()
+
+
+def test_the_smoothed_position_blends_dead_reckoning_and_fixes():
+    """Standing still (v = 0) with the fix 1 m off the start: the position approaches it as
+    (1 - 2 pi f_c dt)^n, the first-order blend of the module docstring (exact to rounding, 1e-12);
+    moving at v = 0.5 m/s along delta = 0 with the fix following the truth, it stays on the truth."""
+    from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, SmoothedPosition
+
+    dt, fix = 1e-3, np.zeros(8)
+    fix[0] = 1.0
+    smoothed = SmoothedPosition(_Fixed(fix), dt)
+    smoothed.reset(np.zeros(8))
+    for _ in range(3000):
+        x_hat = smoothed.estimate(0.0, np.zeros(8), np.zeros(8))
+    assert x_hat[0] == pytest.approx(1 - (1 - 2 * math.pi * POSITION_CROSSOVER_HZ * dt) ** 3000, abs=1e-12)
+    assert x_hat[1] == 0.0 and smoothed.log is None and smoothed.fault is None
+
+    class Moving(_Fixed):
+        def estimate(self, t, x, xdot):
+            out = np.zeros(8)
+            out[0], out[5] = 0.5 * t, 0.5
+            return out
+
+    moving = SmoothedPosition(Moving(np.zeros(8)), dt)
+    moving.reset(np.zeros(8))
+    for n in range(2000):
+        x_hat = moving.estimate(n * dt, np.zeros(8), np.zeros(8))
+    assert x_hat[0] == pytest.approx(0.5 * 1999 * dt, abs=1e-12)   # the dead reckoning matches the fix
+
+
+def test_a_computation_delay_feeds_the_estimate_of_periods_ago(host_build):
+    """The true state with the torques one period late: the controller sees the initial state first,
+    then at each period the state of the period before (exact)."""
+    from twip.experiment.experiment_runs import experiment_run
+
+    settings = load_experiment()
+    backend = CBackend(settings.model, host_build)
+    run = experiment_run(settings, backend, "true", seed=0, duration=0.05, latency=(0.0, 0.0, 1))
+    log = simulate(dataclasses.replace(run, log_period=run.dt), backend)
+    assert np.array_equal(log.estimate[0], log.state[0])
+    assert np.array_equal(log.estimate[1:], log.state[:-1])
+    plain = experiment_run(settings, backend, "true", seed=0, duration=0.05)
+    assert plain.observer is None   # the true state without latency: the run in one C call
+
+
+def test_delayed_readings_hand_on_the_measurement_of_periods_ago():
+    """UWB two periods and IMU one period late: each reading's ranges are those of two calls before
+    (none before there were any), its gyro the one of the call before, its counts its own."""
+    from twip.experiment.estimator_sets import DelayedReadings
+    from twip.simulation.sensing.sensor_models import SensorReadings
+
+    delay = DelayedReadings(uwb=2, imu=1)
+    outs = [delay(SensorReadings(float(n), np.full(4, float(n)), True, np.full(3, float(n)), np.zeros(3), True,
+                                 np.array([n, n]))) for n in range(5)]
+    assert np.all(np.isnan(outs[0].ranges)) and not outs[1].uwb_new
+    assert [o.ranges[0] for o in outs[2:]] == [0.0, 1.0, 2.0]
+    assert [o.gyro[0] for o in outs] == [0.0, 0.0, 1.0, 2.0, 3.0]
+    assert [o.counts[0] for o in outs] == [0, 1, 2, 3, 4]
+
+
+def test_recorded_fixes_are_the_closed_form_of_the_ranges():
+    """Noise-free ranges of a tag standing at (1, 2), upright and heading along x: every recorded fix is
+    (1, 2) to the closed form's rounding (1e-9), and its figures against a reference at (1.1, 2) are a
+    10 cm error in x, none in y."""
+    from twip.experiment.metrics import recorded_figures, recorded_fixes
+    from twip.params import load_params
+    from twip.params.sensors import load_sensors
+    from twip.simulation.sensing.observers import ObserverLog
+    from twip.simulation.sensing.sensor_models import SensorReadings, UwbRanging
+
+    sensors, params = load_sensors(), load_params()
+    x = np.zeros(8)
+    x[0], x[1] = 1.0, 2.0
+    ranges = UwbRanging(sensors.uwb, params.values["r"], np.random.default_rng(0)).true_ranges(x)
+
+    class Observer:
+        log = ObserverLog()
+
+    for n in range(30):
+        got = ranges if n % 10 == 0 else np.full(4, np.nan)
+        Observer.log.append(n * 0.01, x, x, SensorReadings(n * 0.01, got, n % 10 == 0, np.zeros(3), np.zeros(3), True))
+    fixes = recorded_fixes(Observer(), sensors, params)
+    assert fixes.shape == (3, 3) and np.allclose(fixes[:, 1:], [1.0, 2.0], rtol=0, atol=1e-9)
+    figures = recorded_figures(fixes, lambda t: np.array([1.1, 2.0, 0, 0, 0, 0, 0]))
+    assert figures["rms_e_x"] == pytest.approx(0.1, abs=1e-9) and figures["rms_e_y"] == pytest.approx(0.0, abs=1e-9)
+    assert figures["within_pct"] == 100.0
+
+
+def test_torque_chatter_is_the_fast_part_of_the_torque():
+    """A slow ramp plus a +-0.01 N m period-to-period square wave: the chatter is the square wave less
+    its 21-sample average, 0.01 (1 - 1/21) N m; the ramp alone has none (exact to rounding: 1e-9)."""
+    from twip.experiment.metrics import torque_chatter
+    from twip.simulation.loop.closed_loop import RunLog
+
+    time = np.arange(0, 2, 1e-3)
+    square = 0.01 * np.where(np.arange(len(time)) % 2 == 0, 1.0, -1.0)
+    ramp = 0.1 * time
+
+    def log(torque):
+        return RunLog(time, np.zeros((len(time), 8)), np.zeros((len(time), 7)), np.stack([torque, torque], 1),
+                      np.zeros((len(time), 1)), np.zeros((len(time), 1)))
+
+    assert torque_chatter(log(ramp + square)) == pytest.approx(0.01 * (1 - 1 / 21), abs=1e-9)
+    assert torque_chatter(log(ramp)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_r_hat_grows_without_any_noise(host_build):
+    """2S-B on the true state (no sensors, the run in one C call): r_hat2 of (27) as printed still grows
+    (the discrete sliding keeps |sigma| ~ dt r_hat away from zero), and the leakage remedy bounds it."""
+    from twip.experiment.experiment_runs import Job, run_job
+    from twip.simulation.batch import make_backend
+
+    settings = load_experiment()
+    backend = make_backend("c", settings.model, host_build)
+    settings = dataclasses.replace(settings, adaptation_duration=3.0)
+    grown = run_job(settings, backend, Job("adaptation", "true", 0, remedy="none"))
+    r_hat2 = grown.log.column("r_hat2")
+    assert grown.log.estimate is None and r_hat2[-1] > r_hat2[len(r_hat2) // 2] > 0
+    leaked = run_job(settings, backend, Job("adaptation", "true", 0, remedy="leakage"))
+    assert leaked.log.column("r_hat2")[-1] < r_hat2[-1]
+
+
+def test_what_the_paper_sets_fall_depends_on():
+    """The hold when noise-free fixes fall at the paper's rate on every seed and on none at 100 Hz (the
+    experiment's runs); the noise when noise-free fixes stay up; neither alone otherwise."""
+    from twip.experiment.experiment_report import NOISE_FREE, NOISE_FREE_FAST, fall_depends_on
+
+    hold = fall_depends_on({"paper": [True] * 3, NOISE_FREE: [True] * 3, NOISE_FREE_FAST: [False] * 3}, 0.05)
+    assert hold.startswith("The fall does not depend on the fixes' noise") and "up to 5 cm" in hold
+    noise = fall_depends_on({"paper": [True] * 3, NOISE_FREE: [False] * 3, NOISE_FREE_FAST: [False] * 3}, 0.05)
+    assert noise.startswith("The fall depends on the fixes' noise")
+    mixed = fall_depends_on({NOISE_FREE: [True, False, True], NOISE_FREE_FAST: [False] * 3}, 0.05)
+    assert mixed.startswith("Neither") and "2 of 3" in mixed
+    # noise-free fixes that also fall at 100 Hz: not the hold
+    assert fall_depends_on({NOISE_FREE: [True] * 3, NOISE_FREE_FAST: [True] * 3}, 0.05).startswith("Neither")
