@@ -19,6 +19,9 @@ import pytest
 from tests.readme import README, TEST_COMMAND, blocks, commands
 from tests.support import ROOT, run_cli, user_environment
 
+#: What a failed run's `log.failure` starts with (`twip.simulation.evaluation.outcome.failure_kind`).
+FAILURE_KINDS = r"fall:|speed runaway|saturation held|non-finite"
+
 pytestmark = [pytest.mark.cc,  # make, and the C backend of `make paper`
               pytest.mark.xdist_group("readme")]  # one worker builds the README checkout
 
@@ -46,9 +49,11 @@ def test_the_test_command_is_what_ci_runs():
 @pytest.mark.parametrize("index", range(len(blocks("python"))))
 def test_python_block_runs(readme_checkout, index):
     copy, _ = readme_checkout
-    result = subprocess.run([sys.executable, "-c", blocks("python")[index]], cwd=copy, capture_output=True,
-                            text=True)
+    block = blocks("python")[index]
+    result = subprocess.run([sys.executable, "-c", block], cwd=copy, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+    if 'or "stayed up"' in block:   # an example that says whether its run failed: every one stays up
+        assert "stayed up" in result.stdout and not re.search(FAILURE_KINDS, result.stdout), result.stdout
 
 
 def test_every_make_target_named_exists(readme_checkout):
