@@ -81,11 +81,11 @@ class TestMakePaper:
         assert cell[("derived", "circle", "2S-B", "theta", "settling_s")]["paper"] == "1.55"
         assert cell[("paper", "trifolium", "P-D", "position", "cfi_pct")]["paper"] == ""
         assert cell[("derived", "circle", "L-B", "theta", "settling_s")]["paper"] == ""   # the paper has no LQR
-        # a failed run shows its failure's kind and time in every entry, never a bare "diverged"
+        # on the vehicle's DC motors no run of these shortened scenarios (0.5 s) fails: every entry is a KPI
+        # (a failed run's entries: test_table_7_names_a_failure_in_every_entry)
         assert not any(r["ours"] == "diverged" for r in rows)
-        failed = [r["ours"] for r in rows if " at " in r["ours"]]
-        assert failed and all(re.fullmatch(r"(fall|speed runaway|saturation held|non-finite state) at [\d.e-]+ s", v)
-                              for v in failed)
+        assert all(re.fullmatch(r"-?\d+\.\d\d|not_settled|", r["ours"]) for r in rows)
+        assert sum(re.fullmatch(r"-?\d+\.\d\d", r["ours"]) is not None for r in rows) > len(rows) // 2
         assert {r["signal"] for r in rows} == {"theta", "e_x", "e_y", "e_delta", "position"}
 
     def test_report_sections_and_verdicts(self, study):
@@ -106,10 +106,14 @@ class TestMakePaper:
 
     def test_report_isolates_why_the_printed_2_rasmc_fails(self, study):
         """The printed law's v loop has a negative input gain psi; the run with tau_omega = 0 fails
-        on its own (with Table 1 and Table 3: psi = -482, a speed runaway within 13 ms)."""
+        on its own (with Table 1 and Table 3: psi = -482). On the vehicle's DC motors it falls, and as
+        fast as both loops: within the 70 ms the README gives (0.069 s, both models)."""
         text = (study / "report.md").read_text()
         assert re.search(r"psi = alpha g2 \+ g3 = [\d.]+ x [\d.]+ \+ \(-[\d.]+\) = -\d+ at upright", text)
-        assert re.search(r"With tau_omega held at 0 the v loop alone: speed runaway at 0\.0\d+ s", text)
+        found = re.findall(r"With tau_omega held at 0 the v loop alone: fall at (0\.0\d+) s \(fall: [^)]*\); both "
+                           r"loops: fall at (0\.0\d+) s", text)
+        assert len(found) == 2   # one per model
+        assert all(float(alone) < 0.07 and float(both) < 0.07 for alone, both in found)
 
     def test_same_outputs_for_one_or_two_workers(self, study, host_build, tmp_path):
         """The study's outputs but the report's campaign line (runs, workers, wall time) are the
@@ -187,6 +191,19 @@ def _table_5(**by_run):
 
 def _judge(rule, results, options=verdicts.DEFAULT_KPIS):
     return rule.verdict(_view(results), options).status
+
+
+def test_table_7_names_a_failure_in_every_entry():
+    """A failed run's nine Table 7 entries are its failure's kind and time, never a bare "diverged";
+    every other run's are numbers."""
+    from twip.study.paper_report import table_7_rows
+
+    rows = table_7_rows({f"derived/{key}": result for key, result in
+                         _table_5(**{"hexagon/2S-B": _result(failed_at=0.155)}).items()}, ("derived",))
+    failed = [r["ours"] for r in rows if (r["trajectory"], r["combination"]) == ("hexagon", "2S-B")]
+    assert failed == ["fall at 0.155 s"] * 9
+    assert all(re.fullmatch(r"-?\d+\.\d\d", r["ours"]) for r in rows
+               if (r["trajectory"], r["combination"]) != ("hexagon", "2S-B"))
 
 
 def test_pid_rule():
