@@ -565,12 +565,17 @@ def _motor_section(ctx: Context) -> list[str]:
             common &= set(row["need"].ratios)
         speed = max(row["need"].least_no_load_speed for row in mine)
         torque = max(row["need"].stall_at[float(dc.no_load_speed)] for row in mine)
-        cannot = [f"{n:g}" for n in POLOLU_37D_RATIOS if n not in common]
-        lines.append(f"- {c}: on every trajectory it needs a no-load speed above {speed:.3g} rad/s and, at "
-                     f"{dc.no_load_speed:g} rad/s, a stall torque of {torque:.3g} N m; of the 37D ratios it runs on "
-                     + (", ".join(f"{n:g}" for n in sorted(common)) or "none") + " and **cannot run on "
-                     + (", ".join(cannot) or "none") + "** (its demand exceeds their line).")
-    return lines + [""]
+        beyond = [f"{n:g}" for n in POLOLU_37D_RATIOS if n not in common]
+        shipped = "; ".join(f"{row['trajectory']} {row['shipped']}" for row in mine)
+        lines.append(f"- {c}: never to saturate on any trajectory it needs a no-load speed above {speed:.3g} rad/s "
+                     f"and, at {dc.no_load_speed:g} rad/s, a stall torque of {torque:.3g} N m; the 37D ratios whose "
+                     "line covers its demand: " + (", ".join(f"{n:g}" for n in sorted(common)) or "**none**")
+                     + "; on " + (", ".join(beyond) or "none") + " it saturates (whether it stays up there takes a run "
+                     f"on that motor: `twip verify`'s motor-envelope check). On the shipped motor: {shipped}.")
+    return lines + ["", "A combination that saturates on the shipped motor and stays up needs the limits its "
+                    "anti-windup handles; one whose demand exceeds a motor's line and falls cannot run on it "
+                    "(the paper's 2S-B on the 30:1 of the same family falls within 0.9 s on the circle: "
+                    "`tests/test_verify_runs.py`).", ""]
 
 
 # --- KPIs in both frames ---------------------------------------------------------------------

@@ -351,7 +351,8 @@ def steady_step_note(params, step_time: float):
                          + ", ".join(f"{v:.4g}" for v in g))
         return (f"Figs. 6-8 step the mass at {step_time:g} s, on a steady state (|theta| {abs(x[State.theta]):.1g} "
                 f"rad, e_v {log.column('e_v')[row]:.1g} m/s): there " + "; ".join(parts)
-                + ". Only g changes, so the RMS values compared after the step are the laws' chattering: "
+                + ". f stays near zero and g changes by a few %, so the RMS values compared after the step are "
+                "the laws' chattering: "
                 "untestable as specified; robustness is judged on steps during manoeuvres and a wrong mass from "
                 "t = 0 (section 'Robustness to model error')")
     return note
