@@ -361,8 +361,10 @@ def _noiseless_growth(quiet: list[AdaptationRun]) -> str:
         column = log.column(name)
         parts.append(f"{name} {_number(column[half])} at {log.time[half]:.4g} s, {_number(column[-1])} at the end")
         grew &= bool(column[-1] > column[half])
-    return (("As printed r_hat grows with no noise at all (" if grew else "As printed r_hat does not grow on every "
-             "loop with no noise (") + "; ".join(parts) + "): the discrete loop keeps |sigma| off zero.")
+    if grew:
+        return ("As printed r_hat grows with no noise at all (" + "; ".join(parts)
+                + "): the discrete loop keeps |sigma| off zero.")
+    return "As printed r_hat does not grow on every loop with no noise (" + "; ".join(parts) + ")."
 
 
 def _first_seconds(log, seconds: float):

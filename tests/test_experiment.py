@@ -472,3 +472,39 @@ def test_what_the_paper_sets_fall_depends_on():
     assert mixed.startswith("Neither") and "2 of 3" in mixed
     # noise-free fixes that also fall at 100 Hz: not the hold
     assert fall_depends_on({NOISE_FREE: [True] * 3, NOISE_FREE_FAST: [True] * 3}, 0.05).startswith("Neither")
+
+
+def test_a_latency_is_whole_control_periods_and_needs_sensors():
+    """2 ms at 1 kHz is two periods; 1.5 ms is refused, naming the period; a sensor latency on the true
+    state (no sensors to delay) is refused; no latency leaves the observer as it was."""
+    from twip.experiment.estimator_sets import DelayedEstimate, periods_of, with_latency
+
+    assert periods_of(2e-3, 1e-3) == 2 and periods_of(0.0, 1e-3) == 0
+    with pytest.raises(ValueError, match="whole number of control periods of 0.001 s"):
+        periods_of(1.5e-3, 1e-3)
+    with pytest.raises(ValueError, match="needs an estimator set with sensors"):
+        with_latency(TrueState(), 1e-3, uwb=0.1)
+    plain = TrueState()
+    assert with_latency(plain, 1e-3) is plain
+    assert isinstance(with_latency(plain, 1e-3, computation=1), DelayedEstimate)
+
+
+def test_the_report_says_whether_r_hat_grew_without_noise():
+    """The sentence reads the `none` remedy's r_hat1 and r_hat2: grown when both end above their value
+    at half the run, else not on every loop."""
+    from twip.experiment.experiment_report import _noiseless_growth
+    from twip.experiment.experiment_runs import AdaptationRun
+    from twip.simulation.loop.closed_loop import RunLog
+
+    def run(r_hat2_grows):
+        time = np.arange(0.0, 1.0, 0.01)
+        c = np.zeros((len(time), 2))
+        c[:, 0] = time                                 # r_hat1 grows
+        c[:, 1] = time if r_hat2_grows else np.minimum(time, 0.3)
+        log = RunLog(time, np.zeros((len(time), 8)), np.zeros((len(time), 7)), np.zeros((len(time), 2)),
+                     np.zeros((len(time), 1)), c, {"controller_state": ("r_hat1", "r_hat2")})
+        return AdaptationRun("none", 0, log, 0.0, estimator="true")
+
+    assert _noiseless_growth([run(True)]).startswith("As printed r_hat grows with no noise at all")
+    stopped = _noiseless_growth([run(False)])
+    assert stopped.startswith("As printed r_hat does not grow on every loop") and "off zero" not in stopped
