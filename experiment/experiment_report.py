@@ -19,10 +19,18 @@ import math
 import numpy as np
 
 from ..params.experiment import ExperimentSettings
+from ..params.names import State
 from ..simulation.scenarios.trajectories import reference as trajectory_reference
 from .adaptation import R_HATS, adaptation_figures
 from .estimator_sets import TRUE_STATE
-from .experiment_runs import LATENCY_DURATION, SENSITIVITY_DURATION, AdaptationRun, Replica, SetRuns
+from .experiment_runs import (
+    LATENCY_DURATION,
+    SENSITIVITY,
+    SENSITIVITY_DURATION,
+    AdaptationRun,
+    Replica,
+    SetRuns,
+)
 from .metrics import (
     ESTIMATED,
     OTHER_FIGURES,
@@ -230,9 +238,43 @@ def fall_depends_on(fell: dict[str, list[bool]], lag: float) -> str:
             f"on {sum(slow)} of {len(slow)} seeds.")
 
 
+#: The `SENSITIVITY` row of the smoothed set without any UWB error (`smoothed_fall_depends_on`).
+SMOOTHED_CLEAN = "smoothed, no range noise, NLOS or dropouts"
+#: The estimate's errors before a fall leave out its last 0.2 s: there the tilt passes 40 deg within a few
+#: periods, and the estimate's error is the fall's, not what led to it.
+BEFORE_FALL = 0.2
+
+
+def errors_before_fall(log) -> tuple[float, float]:
+    """(peak |theta_hat - theta| [deg], peak position estimate error [m]) of a run with an estimate, up to
+    `BEFORE_FALL` before its fall (the whole run when it stayed up); NaN without an estimate or rows."""
+    if log.estimate is None:
+        return math.nan, math.nan
+    rows = log.time <= (log.failed_at - BEFORE_FALL if log.failed else math.inf)
+    if not rows.any():
+        return math.nan, math.nan
+    error = log.estimate[rows] - log.state[rows]
+    return (float(np.degrees(np.abs(error[:, State.theta]).max())),
+            float(np.hypot(error[:, State.x], error[:, State.y]).max()))
+
+
+def smoothed_fall_depends_on(fell: dict[str, list[bool]]) -> str:
+    """What ``paper_smoothed``'s fall depends on, from whether each run fell (``"paper_smoothed"`` as
+    configured and the `SENSITIVITY` labels): "" when it stays up on every seed."""
+    configured, clean = fell.get("paper_smoothed"), fell.get(SMOOTHED_CLEAN)
+    if not configured or not any(configured):
+        return ""
+    text = f"`paper_smoothed` falls on {sum(configured)} of {len(configured)} seeds"
+    if clean and not any(clean):
+        return text + (": without any UWB error it stays up on every seed, so its fall comes from the fixes' errors "
+                       "that pass the blend; the tilt-estimate column gives how far the tilt estimate was off before "
+                       "each fall.")
+    return text + ", and not only through the fixes' errors: it falls without any UWB error too."
+
+
 def _sensitivity_section(settings: ExperimentSettings, sets: dict[str, SetRuns], sensitivity: dict,
                          reference) -> list[str]:
-    """What the `paper` set's fall depends on: the raw set beside `SENSITIVITY` and the smoothed set."""
+    """What the `paper` and `paper_smoothed` sets' falls depend on: each beside its `SENSITIVITY` runs."""
     if not sensitivity:
         return []
     rate, noise = settings.sensors.uwb.rate_hz, settings.sensors.uwb.range_noise
@@ -240,12 +282,15 @@ def _sensitivity_section(settings: ExperimentSettings, sets: dict[str, SetRuns],
              f"The `paper` set feeds the outer loop each raw fix (range noise {noise * 100:g} cm, NLOS outliers and "
              f"dropouts as configured), held until the next at {rate:g} Hz; lambda_3 = 20 of (37) "
              "turns the position error into heading rate. Beside it the same set without NLOS or dropouts with less "
-             "noise, none, and none at 100 Hz (each seed, "
-             f"{SENSITIVITY_DURATION:g} s at most), and `paper_smoothed`, the same sensors as configured with each fix "
-             "blended into the encoders' dead reckoning at a 0.05 Hz crossover: the smoothing its authors or their tag "
-             "most likely did (the paper says 'cm-level' and runs no Kalman filter).", "",
-             "| set | seeds | outcome per seed | UWB-recorded RMS e_x, e_y [m] | true RMS e_x, e_y [m] |",
-             "|---|---|---|---|---|"]
+             "noise, none, and none at 100 Hz; `paper_smoothed`, the same sensors with each fix blended into the "
+             "encoders' dead reckoning at a 0.05 Hz crossover (the smoothing its authors or their tag most likely "
+             "did: the paper says 'cm-level' and runs no Kalman filter), as configured, without NLOS or dropouts "
+             f"and without any UWB error (each seed, {min(SENSITIVITY_DURATION, settings.trajectory.duration):g} s "
+             "at most: a fall after that does not show). The estimate's errors are "
+             f"peaks up to {BEFORE_FALL:g} s before a fall.", "",
+             "| set | seeds | outcome per seed | UWB-recorded RMS e_x, e_y [m] | true RMS e_x, e_y [m] | "
+             "peak tilt estimate error [deg] | peak position estimate error [m] |",
+             "|---|---|---|---|---|---|---|"]
 
     def row(label, replicas):
         outcomes = ", ".join("stays up" if not r.log.failed else f"falls at {r.log.failed_at:.3g} s" for r in replicas)
@@ -253,21 +298,22 @@ def _sensitivity_section(settings: ExperimentSettings, sets: dict[str, SetRuns],
         truth = [tracking_figures(r.log) for r in replicas]
         rec = (f"{_range(f['rms_e_x'] for f in recorded)}, {_range(f['rms_e_y'] for f in recorded)}" if recorded
                else "n/a")
+        errors = [errors_before_fall(r.log) for r in replicas]
         return (f"| {label} | {len(replicas)} | {outcomes} | {rec} | {_range(f['rms_e_x'] for f in truth)}, "
-                f"{_range(f['rms_e_y'] for f in truth)} |")
+                f"{_range(f['rms_e_y'] for f in truth)} | {_range(e[0] for e in errors)} | "
+                f"{_range(e[1] for e in errors)} |")
 
     fell = {label: [r.log.failed for r in replicas] for label, replicas in sensitivity.items()}
-    if "paper" in sets:
-        lines.append(row("paper (as configured)", sets["paper"].replicas))
-    for label, replicas in sensitivity.items():
-        lines.append(row(f"paper, {label}", replicas))
-    smoothed = ""
-    if "paper_smoothed" in sets:
-        replicas = sets["paper_smoothed"].replicas
-        lines.append(row("paper_smoothed", replicas))
-        up = sum(not r.log.failed for r in replicas)
-        smoothed = f" `paper_smoothed` stays up on {up} of {len(replicas)} seeds."
-    lines += ["", fall_depends_on(fell, settings.trajectory.shape["v_r"] / rate) + smoothed, ""]
+    for name in ("paper", "paper_smoothed"):
+        if name in sets:
+            lines.append(row(f"{name} (as configured)", sets[name].replicas))
+            fell[name] = [r.log.failed for r in sets[name].replicas]
+        for label, replicas in sensitivity.items():
+            if SENSITIVITY.get(label, ("paper",))[0] == name:
+                lines.append(row(f"{name}, {label.removeprefix('smoothed, ')}", replicas))
+    smoothed = smoothed_fall_depends_on(fell)
+    lines += ["", fall_depends_on(fell, settings.trajectory.shape["v_r"] / rate) + (" " + smoothed if smoothed else ""),
+              ""]
     return lines
 
 

@@ -6,9 +6,9 @@ without latency runs without one (the same run, in one C call). A set runs `repl
 noise seeds of `noise_seeds`, or for the true state (no noise) with 1 and 2 RK4 steps per period, so
 that the spread of every figure over a set's runs is its noise floor. Beside the sets:
 
-- what the ``paper`` set's fall depends on (`SENSITIVITY`): the same set with less UWB noise, none,
-  and none at a faster ranging rate, without NLOS outliers or dropouts, each seed, for
-  `SENSITIVITY_DURATION`;
+- what the ``paper`` and ``paper_smoothed`` sets' falls depend on (`SENSITIVITY`): the paper's set
+  with less UWB noise, none, and none at a faster ranging rate, the smoothed one without NLOS and
+  without any UWB error, each seed, for `SENSITIVITY_DURATION`;
 - latency (`LATENCY_STUDY`): combinations on the true state with the torques one and five control
   periods late, logged every period, for `LATENCY_DURATION`;
 - r_hat over the long run per remedy, with the noisy estimator set and on the true state.
@@ -34,12 +34,15 @@ from ..simulation.scenarios.scenario_runs import trajectory_run
 from .estimator_sets import TRUE_STATE, make_observer, noise_seeds
 from .metrics import recorded_fixes
 
-#: What the ``paper`` set's fall depends on: label -> (range noise [m], NLOS outliers and dropouts kept,
-#: ranging rate [Hz]). Less noise, then none, at the paper's 10 Hz; then none at 100 Hz, where each fix
-#: is held for 10 ms instead of 100 ms.
-SENSITIVITY = {"range noise 2 cm, no NLOS or dropouts": (0.02, False, 10.0),
-               "no range noise, NLOS or dropouts": (0.0, False, 10.0),
-               "no range noise, NLOS or dropouts, fixes at 100 Hz": (0.0, False, 100.0)}
+#: What the ``paper`` and ``paper_smoothed`` sets' falls depend on: label -> (set, range noise [m] or None
+#: for the configured, NLOS outliers and dropouts kept, ranging rate [Hz] or None for the configured).
+#: The paper's set with less noise, then none, at the configured rate; then none at 100 Hz, where each fix is
+#: held for 10 ms instead of 100 ms; the smoothed set without NLOS, then without any UWB error.
+SENSITIVITY = {"range noise 2 cm, no NLOS or dropouts": ("paper", 0.02, False, None),
+               "no range noise, NLOS or dropouts": ("paper", 0.0, False, None),
+               "no range noise, NLOS or dropouts, fixes at 100 Hz": ("paper", 0.0, False, 100.0),
+               "smoothed, no NLOS or dropouts": ("paper_smoothed", None, False, None),
+               "smoothed, no range noise, NLOS or dropouts": ("paper_smoothed", 0.0, False, None)}
 #: Those runs last at most this long [s]: the raw set falls within 3 s.
 SENSITIVITY_DURATION = 10.0
 #: The latency study: combinations on the true state, each with these computation delays [control periods].
@@ -193,11 +196,11 @@ def adaptation_jobs(settings: ExperimentSettings) -> list[Job]:
 
 
 def sensitivity_jobs(settings: ExperimentSettings) -> list[Job]:
-    """The ``paper`` set under each of `SENSITIVITY`, every replica's seed (none without the set)."""
+    """Each run of `SENSITIVITY`, with every replica's seed (none without the ``paper`` set)."""
     if "paper" not in settings.estimators or settings.sensors is None:
         return []
-    return [Job("sensitivity", "paper", job.seed, job.substeps, variant=label)
-            for label in SENSITIVITY for job in set_jobs(settings, "paper")]
+    return [Job("sensitivity", estimator, job.seed, job.substeps, variant=label)
+            for label, (estimator, *_) in SENSITIVITY.items() for job in set_jobs(settings, estimator)]
 
 
 def latency_jobs(settings: ExperimentSettings) -> list[Job]:
@@ -213,8 +216,10 @@ def pil_jobs(settings: ExperimentSettings) -> list[Job]:
 
 
 def _sensitivity_sensors(settings: ExperimentSettings, label: str):
-    noise, outliers, rate = SENSITIVITY[label]
-    uwb = dataclasses.replace(settings.sensors.uwb, range_noise=noise, rate_hz=rate)
+    _, noise, outliers, rate = SENSITIVITY[label]
+    uwb = settings.sensors.uwb
+    uwb = dataclasses.replace(uwb, range_noise=uwb.range_noise if noise is None else noise,
+                              rate_hz=uwb.rate_hz if rate is None else rate)
     if not outliers:
         uwb = dataclasses.replace(uwb, outlier_probability=0.0, dropout_probability=0.0)
     return dataclasses.replace(settings.sensors, uwb=uwb)

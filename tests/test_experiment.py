@@ -508,3 +508,38 @@ def test_the_report_says_whether_r_hat_grew_without_noise():
     assert _noiseless_growth([run(True)]).startswith("As printed r_hat grows with no noise at all")
     stopped = _noiseless_growth([run(False)])
     assert stopped.startswith("As printed r_hat does not grow on every loop") and "off zero" not in stopped
+
+
+def test_what_the_smoothed_sets_fall_depends_on():
+    """Nothing when it stays up; the fixes' errors when it falls as configured and stays up on every seed
+    without any UWB error; not only those when it falls without them too."""
+    from twip.experiment.experiment_report import SMOOTHED_CLEAN, smoothed_fall_depends_on
+
+    assert smoothed_fall_depends_on({"paper_smoothed": [False] * 3, SMOOTHED_CLEAN: [False] * 3}) == ""
+    errors = smoothed_fall_depends_on({"paper_smoothed": [False, True, False], SMOOTHED_CLEAN: [False] * 3})
+    assert errors.startswith("`paper_smoothed` falls on 1 of 3 seeds: without any UWB error it stays up")
+    other = smoothed_fall_depends_on({"paper_smoothed": [False, True, False], SMOOTHED_CLEAN: [False, True, False]})
+    assert "not only through the fixes' errors" in other
+
+
+def test_the_estimate_errors_leave_out_the_fall():
+    """A tilt estimate 2 deg off until 0.85 s and 30 deg off after, in a run that falls at 1 s: the peak
+    before the fall is 2 deg (the last `BEFORE_FALL` = 0.2 s left out); the same run staying up: 30 deg.
+    The position error is a constant 3-4-5 triangle: 0.05 m (exact to rounding, 1e-12)."""
+    from twip.experiment.experiment_report import errors_before_fall
+    from twip.simulation.loop.closed_loop import RunLog
+
+    time = np.arange(0.0, 1.0, 0.01)
+    state = np.zeros((len(time), 8))
+    estimate = state.copy()
+    estimate[:, 0], estimate[:, 1] = 0.03, 0.04
+    estimate[:, 6] = np.radians(np.where(time < 0.85, 2.0, 30.0))
+
+    def log(failed_at):
+        return RunLog(time, state, np.zeros((len(time), 7)), np.zeros((len(time), 2)), np.zeros((len(time), 1)),
+                      np.zeros((len(time), 1)), failed_at=failed_at,
+                      failure=None if failed_at is None else "fall: |theta| > 41.8 deg", estimate=estimate)
+
+    tilt, position = errors_before_fall(log(1.0))
+    assert tilt == pytest.approx(2.0, abs=1e-12) and position == pytest.approx(0.05, abs=1e-12)
+    assert errors_before_fall(log(None))[0] == pytest.approx(30.0, abs=1e-12)
