@@ -228,7 +228,7 @@ def fall_depends_on(fell: dict[str, list[bool]], lag: float) -> str:
     if not slow:
         return "Without the noise-free runs the report cannot say what the fall depends on."
     if all(slow) and fast and not any(fast):
-        return ("The fall does not depend on the fixes' noise: noise-free fixes at the paper's rate fall on every "
+        return ("The fall does not need the fixes' noise: noise-free fixes at the paper's rate fall on every "
                 "seed, at 100 Hz on none. It comes from holding each fix until the next (the position the outer loop "
                 f"sees lags the vehicle by up to {lag * 100:.2g} cm, a sawtooth that lambda_3 = 20 turns into heading "
                 "rate); a position dead-reckoned between fixes removes it.")

@@ -465,7 +465,7 @@ def test_what_the_paper_sets_fall_depends_on():
     from twip.experiment.experiment_report import NOISE_FREE, NOISE_FREE_FAST, fall_depends_on
 
     hold = fall_depends_on({"paper": [True] * 3, NOISE_FREE: [True] * 3, NOISE_FREE_FAST: [False] * 3}, 0.05)
-    assert hold.startswith("The fall does not depend on the fixes' noise") and "up to 5 cm" in hold
+    assert hold.startswith("The fall does not need the fixes' noise") and "up to 5 cm" in hold
     noise = fall_depends_on({"paper": [True] * 3, NOISE_FREE: [False] * 3, NOISE_FREE_FAST: [False] * 3}, 0.05)
     assert noise.startswith("The fall depends on the fixes' noise")
     mixed = fall_depends_on({NOISE_FREE: [True, False, True], NOISE_FREE_FAST: [False] * 3}, 0.05)
