@@ -87,7 +87,8 @@ def theorems12_check(inputs, path: Path = THEOREMS12) -> Check:
     from .theorems12 import recheck
     title = "Proofs: Theorems 1-2's hypothesis over a box (interval branch and bound)"
     if not Path(path).exists():
-        return Check("proofs-theorems-1-2", title, False, f"FAIL: no result at {path}; make it with make proofs")
+        return Check("proofs-theorems-1-2", title, False, f"FAIL: no result at {path}; make it with make proofs",
+                     kind="hypothesis")
     began = time.perf_counter()
     data = json.loads(Path(path).read_text())
     problems, lines = recheck(inputs, data)
@@ -99,7 +100,7 @@ def theorems12_check(inputs, path: Path = THEOREMS12) -> Check:
                + ", ".join(f"{v:.3g} kg ({k})" for k, v in data["largest_mass_error"].items())
                + f"; re-checked in {seconds:.1f} s")
     return Check("proofs-theorems-1-2", title, not problems, summary, lines + ["", SLIDING_MODES],
-                 data | {"recheck_seconds": seconds})
+                 data | {"recheck_seconds": seconds}, kind="hypothesis")
 
 
 def bnb_check(inputs, path: Path = BNB_REGION) -> Check:
