@@ -228,8 +228,8 @@ def _verify_plan(inputs, duration: float | None) -> None:
     from .params import ParamsError
     from .params.run_bounds import check_plan, check_scenario_runs, run_size
     from .params.settings_table import SettingsTable
-    from .verify import adaptive, super_twisting
     from .verify import region_of_attraction as roa
+    from .verify import super_twisting
     from .verify.verify_runs import build_run, run_specs
 
     specs = run_specs()
@@ -241,8 +241,7 @@ def _verify_plan(inputs, duration: float | None) -> None:
     # The checks leave out the start of each run and a window about its mass step (at half a short
     # run): a run shorter than four such stretches leaves a check nothing to look at.
     dt = inputs.control.dt
-    shortest = 4 * (max(super_twisting.EXCLUDED_AFTER_EVENT, adaptive.EXCLUDED_START)
-                    + super_twisting.RATE_WINDOW_PERIODS * dt)
+    shortest = 4 * (super_twisting.EXCLUDED_AFTER_EVENT + super_twisting.RATE_WINDOW_PERIODS * dt)
     why = (f"at least {shortest:g} s, four times the {super_twisting.EXCLUDED_AFTER_EVENT:g} s and "
            f"{super_twisting.RATE_WINDOW_PERIODS} control periods each check of twip verify leaves out")
     if duration is not None and duration < shortest:

@@ -20,8 +20,8 @@ def certify(say=print) -> int:
     import cvxpy
     import numpy as np
 
-    from . import certify as sos_certify
     from . import bnb, falsify, lyapunov, theorems12
+    from . import certify as sos_certify
     began = time.perf_counter()
     say("proofs: SOS certificate of the LQR inner loop's region of attraction")
     data, rep = sos_certify.certificate(sos_certify.Config(), say=say)

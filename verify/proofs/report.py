@@ -122,16 +122,18 @@ def bnb_check(inputs, path: Path = BNB_REGION) -> Check:
     P = np.array([[float(Fraction(x)) for x in row] for row in data["P"]])
     again = bnb.certify(inputs, P, data["level"], data["r_in"])
     ok = bool(again["proven"])
-    lines = [f"D(z) = V(F(z)) - V(z) < 0 on {{V <= {data['level']:g}}}, F the map the simulator iterates (the generated "
-             "controller, its torques held, RK4 of the generated plant), V the same V as above: "
-             f"{again['proven_boxes']} boxes of the annulus {data['r_in']:g} <= V <= {data['level']:g} proven by mean-value "
-             f"forms on the interval flavour ({again['boxes']} visited), and the ball V <= {data['r_in']:g}: {again['ball']}. "
-             f"Run again here in {again['seconds']:.0f} s. Independent of the SOS certificate (the CasADi instruction lists, "
-             "not the SymPy polynomials; boxes, not SOS), at a lower level: the saturated part of the set needs far "
-             "more boxes. Not covered: the exact flow (this is the RK4 map), float32, sensors."]
-    summary = (f"PROVEN c = {data['level']:g} by {again['proven_boxes']} boxes; re-run in {again['seconds']:.0f} s" if ok
-               else f"FAIL: the branch and bound does not close at c = {data['level']:g} "
-                    f"({again['open_boxes']} boxes open); regenerate with make proofs")
+    level, r_in = data["level"], data["r_in"]
+    lines = [f"D(z) = V(F(z)) - V(z) < 0 on {{V <= {level:g}}}, F the map the simulator iterates (the "
+             "generated controller, its torques held, RK4 of the generated plant), V the same V as above: "
+             f"{again['proven_boxes']} boxes of the annulus {r_in:g} <= V <= {level:g} proven by mean-value "
+             f"forms on the interval flavour ({again['boxes']} visited), and the ball V <= {r_in:g}: "
+             f"{again['ball']}. Run again here in {again['seconds']:.0f} s. Independent of the SOS certificate "
+             "(the CasADi instruction lists, not the SymPy polynomials; boxes, not SOS), at a lower level: the "
+             "saturated part of the set needs far more boxes. Not covered: the exact flow (this is the RK4 map), "
+             "float32, sensors."]
+    summary = (f"PROVEN c = {level:g} by {again['proven_boxes']} boxes; re-run in {again['seconds']:.0f} s"
+               if ok else f"FAIL: the branch and bound does not close at c = {level:g} "
+                          f"({again['open_boxes']} boxes open); regenerate with make proofs")
     return Check("proofs-lqr-region-bnb", title, ok, summary, lines, again)
 
 
