@@ -8,8 +8,10 @@ substituted as constants before CasADi eliminates the common subexpressions, and
 torques and the next controller state. The selected forms are the shipped defaults of
 ``params/control.toml`` (model-based 2-RASMC, analytic reference rates, filtered PID); their slots in
 ``k`` are ignored by the firmware's laws, and the runtime's init refuses gains that select another
-form (the header lists slot and value of each). Anti-windup, the torque limit and the r_hat remedies
-stay run-time gains: they cost a few instructions. The C is written in the firmware's language
+form (the header lists slot and value of each). The anti-windup is one of those forms: a vehicle never
+runs without it (with it off, a stuck measurement wound r_hat up to 1.3e11 in 2,000 s and held the torque
+at its limit afterwards), so init refuses anti_windup = 0. The torque limit and the r_hat remedies stay
+run-time gains: they cost a few instructions. The C is written in the firmware's language
 (`twip.codegen.emit_c`: sin and cos of one value in one call, the header's tanhf, CasADi's if_else as
 one select), from Functions with a register per value so that those rewrites see whole values.
 """
@@ -32,6 +34,7 @@ FIRMWARE_FORMS = {
     "rasmc_model_based": 1.0, "rasmc_signed": 0.0,                         # model-based 2-RASMC
     "rates_analytic": 1.0,                                                 # chain-rule v_d_dot, omega_d_dot
     "pid_on_measurement": 0.0, "pid_filtered": 1.0, "pid_implicit": 0.0,   # filtered PID derivative
+    "anti_windup": 1.0,                                                    # integrators frozen at a limit
 }
 #: Outputs of a firmware law (no diagnostics).
 FIRMWARE_OUTPUTS = ("u", "c_next")

@@ -12,6 +12,19 @@ Conventions, written once here because the printed text is not consistent:
   delta_d = integral of omega_d, so that e_delta_dot = e_omega as (11) uses. (The text defines
   e_delta = delta_r - delta; that sign would flip c_1 e_omega in (11).) Likewise e_xv = x_v - x_vd
   with x_vd = integral of v_d, and e_xv_dot = e_v where (14) and phi_2 print e_v_dot.
+  The controller state holds the errors themselves, integrated directly: e_delta_next = e_delta +
+  dt e_omega, e_xv_next = e_xv + dt e_v, both 0 at the first step (delta_d(0) = delta, x_vd(0) =
+  x_v), rather than delta_d and x_vd, two positions that grow without bound (after an hour at
+  0.5 m/s, 1800 m and rad) and whose difference with the measured delta, x_v float32 cannot keep: an
+  increment of 5e-4 per period on an accumulator beyond 256 is rounded to 16 or 17 ulps of 3e-5, a
+  rate error of up to 3 %. So the laws read delta and delta_r only through their sine and cosine
+  (the caller may wrap both) and x_v not at all. With a measured rate that disagrees with the
+  measured position (an estimator's gyro bias), e_delta is the integral of the measured e_omega; the
+  outer loop's pose feedback takes the resulting heading offset out, as it does any rate bias.
+- Every integrator of the laws is bounded: after its update each is clipped to +-`INTEGRATOR_LIMITS`
+  (a stated limit per slot, several times the largest value of any run of the study that stays up),
+  so that a stuck or wrong measurement cannot wind a state up without bound (a run with a stuck
+  measurement took r_hat to 1.3e11 in 2,000 s with the anti-windup off).
 - S = alpha s_2 + s_3 (15) gives S_dot = ... + alpha (f_2 + g_2 tau_v - v_d_dot); (16) prints
   -v_d_dot without the factor alpha. Here it has it.
 - (12) prints tau_omega = (-phi_1 - k_1 |s_1|^(1/2) sign(s_1) + v_1_dot) / g_1 with the derivative of
@@ -36,8 +49,8 @@ Conventions, written once here because the printed text is not consistent:
   deliver at the ground (with v_d_dot = 0 while held). With ``anti_windup`` = 1 every
   integrator of the laws (super-twisting v_1..v_4, z_aux, r_hat, the PID integrals) is frozen in a
   period whose torque was limited, by the drive or by the motor's line: clamping, or conditional
-  integration (Astrom and Hagglund, Advanced PID Control, ISA 2006, sec. 3.5). The reference
-  integrals delta_d and x_vd are not frozen: they define the errors, not the controller's memory.
+  integration (Astrom and Hagglund, Advanced PID Control, ISA 2006, sec. 3.5). The error
+  integrals e_delta and e_xv are not frozen: they define the errors, not the controller's memory.
 - Adaptation under noise: r_hat_dot = |sigma| / gamma of (27) never decreases, so measurement noise
   in sigma makes r_hat drift without bound. Two remedies, off when their gain is 0 (the paper's law):
   a dead zone, r_hat_dot = max(|sigma| - d_0, 0) / gamma (Slotine and Li, Applied Nonlinear Control,
@@ -71,10 +84,26 @@ from .control_symbols import (
 )
 from .dc_motor import shaft_speeds
 from .saturation import saturate, saturated
-from .symbols import delta, omega, theta, theta_dot, v, x, x_v, y
+from .symbols import delta, omega, theta, theta_dot, v, x, y
 from .unevaluated import substitute
 
 #: Generated controllers (`COMBINATIONS`) and their laws are named in `twip.params.names`.
+
+#: The bound of each integrator of the laws: |c_next[slot]| <= limit after every update (module
+#: docstring). The largest magnitudes over the 24 runs of the study (8 combinations on the circle, the
+#: trifolium and the hexagon, double, measured before these bounds): e_delta 1.36 rad and e_xv
+#: 0.62 m (P-B on the hexagon and the trifolium, start-up), v_1..v_4 8.8, z_aux 10.5, r_hat 15.3
+#: (2S-B on the hexagon), the PID's i_omega 1.26 rad, i_v 1.17 m, i_theta 0.15 rad s; each limit is
+#: 2.3 to 60 times that, a round value in the slot's own unit. The firmware's header lists them
+#: (``<PREFIX>_C_LIMITS``) and its runtime flags a state held at one.
+INTEGRATOR_LIMITS = {
+    "e_delta": sp.pi,                            # [rad]: half a turn of heading error
+    "e_xv": sp.Integer(2),                       # [m]
+    "v_1": sp.Integer(100), "v_2": sp.Integer(100), "v_3": sp.Integer(100), "v_4": sp.Integer(100),
+    "z_aux1": sp.Integer(100), "z_aux2": sp.Integer(100),   # units of their surfaces
+    "r_hat1": sp.Integer(100), "r_hat2": sp.Integer(100),   # units of their surfaces' rates
+    "i_omega": sp.Integer(10), "i_v": sp.Integer(10), "i_theta": sp.Integer(10),
+}
 
 
 def motor_limited(tau, speed, stall, damping, limit):
@@ -292,11 +321,9 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: 
     v_d = saturate(v_d, k["v_d_limit"])
     v_d_dot = (1 - v_d_limited) * (analytic * v_d_rate + (1 - analytic) * rate(v_d, c["v_d_prev"]))
 
-    # Inner-loop errors and sliding surfaces.
-    delta_d = since_start(c["delta_d"], delta)
-    x_vd = since_start(c["x_vd"], x_v)
-    e_delta, e_omega = delta - delta_d, omega - omega_d
-    e_xv, e_v = x_v - x_vd, v - v_d
+    # Inner-loop errors and sliding surfaces; e_delta, e_xv integrated (module docstring).
+    e_delta, e_omega = started * c["e_delta"], omega - omega_d
+    e_xv, e_v = started * c["e_xv"], v - v_d
     s_1 = k["c_1"] * e_delta + e_omega                               # (10)
     s_2 = k["c_2"] * e_xv + e_v                                      # (13)
     s_3 = k["c_3"] * theta + theta_dot                               # (13)
@@ -306,7 +333,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: 
              + k["alpha_s"] * f_2 + f_3 - k["alpha_s"] * v_d_dot)
     psi = k["alpha_s"] * g_2 + g_3                                   # (16)
 
-    updates = {"delta_d": delta_d + dt * omega_d, "x_vd": x_vd + dt * v_d, "v_d_prev": v_d,
+    updates = {"e_delta": saturate(e_delta + dt * e_omega, INTEGRATOR_LIMITS["e_delta"]),
+               "e_xv": saturate(e_xv + dt * e_v, INTEGRATOR_LIMITS["e_xv"]), "v_d_prev": v_d,
                "omega_d_prev": omega_d, "started": sp.Integer(1)}
     integrators = {}   # name -> (value, increment over this period); frozen by the anti-windup
     sigma_1 = sigma_2 = sp.Integer(0)
@@ -353,7 +381,8 @@ def control_law(f: sp.Matrix, g: sp.Matrix, inner: str, outer: str, outer_loop: 
         limited = 1 - (1 - limited) * (1 - wheel_limited)                       # either wheel
     torques = sp.Matrix(torques)
     running = 1 - k["anti_windup"] * limited                                     # 0: integrators frozen
-    updates |= {name: value + running * increment for name, (value, increment) in integrators.items()}
+    updates |= {name: saturate(value + running * increment, INTEGRATOR_LIMITS[name])
+                for name, (value, increment) in integrators.items()}
     c_next = sp.Matrix([updates.get(name, c[name]) for name in CONTROLLER_STATE_NAMES])
     diagnostics = dict(v_d=v_d, omega_d=omega_d, x_e=x_e, y_e=y_e, delta_e=delta_e, e_omega=e_omega,
                        e_v=e_v, s_1=s_1, S=S, sigma_1=sigma_1, sigma_2=sigma_2, tau_omega=tau_omega,

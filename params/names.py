@@ -82,8 +82,8 @@ class Reference(Slots):
 class ControllerState(Slots):
     """The controller's state c, passed in and out of each step (explicit Euler at the period dt)."""
 
-    delta_d = auto()        # integral of omega_d: heading the inner loop tracks, e_delta = delta - delta_d (10)
-    x_vd = auto()           # integral of v_d: e_xv = x_v - x_vd (13)
+    e_delta = auto()        # heading error delta - delta_d (10), delta_d the integral of omega_d: integral of e_omega
+    e_xv = auto()           # e_xv = x_v - x_vd (13), x_vd the integral of v_d: integral of e_v
     v_d_prev = auto()       # v_d of the previous period, for v_d_dot by backward difference
     omega_d_prev = auto()   # omega_d of the previous period, for omega_d_dot
     v_1 = auto()            # super-twisting integral term of tau_omega (12)

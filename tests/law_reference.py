@@ -13,7 +13,10 @@ The documented corrections to the printed equations that this file takes as the 
 
 - e_omega = omega - omega_d, e_delta = delta - delta_d with delta_d the integral of omega_d, so that
   e_delta_dot = e_omega as (11) uses (the text prints e_delta = delta_r - delta); likewise
-  e_xv = x_v - x_vd, and phi_2 has c_2 e_v where (14), (16) print c_2 e_v_dot.
+  e_xv = x_v - x_vd, and phi_2 has c_2 e_v where (14), (16) print c_2 e_v_dot. The controller state
+  holds e_delta and e_xv themselves, 0 at the first step and integrated by explicit Euler of
+  e_delta_dot = e_omega, e_xv_dot = e_v (not two growing positions: float32 cannot keep them).
+- Every integrator is clipped to +-its limit of `INTEGRATOR_LIMITS` after its update.
 - (16): S_dot has alpha (f_2 + g_2 tau_v - v_d_dot): the printed -v_d_dot lacks the factor alpha.
 - (24)/(25): z_aux_dot = -tau_nom (printed: -tau_com); sigma starts at 0; r_hat starts at 0.
 - (37): backstepping's omega_dot is omega_d_dot (the ideal inner loop of Theorem 5's proof), and
@@ -62,9 +65,15 @@ RECOVERED_RTOL = 1e-9
 COMPLEX_STEP = 1e-30
 
 #: Integrators of each inner law (frozen by the anti-windup): (12), (17); (23), (25), (27), (31);
-#: the PID's three integrals. The reference integrals delta_d, x_vd are not integrators of a law.
+#: the PID's three integrals. The error integrals e_delta, e_xv define the errors: never frozen.
 INTEGRATORS = {"stw": ("v_1", "v_2"), "rasmc": ("v_3", "z_aux1", "r_hat1", "v_4", "z_aux2", "r_hat2"),
                "pid": ("i_omega", "i_v", "i_theta"), "smc": ()}
+
+#: The stated bound of each integrator (derivation/control_laws.py states them with their reasons);
+#: typed again here so that a changed or dropped bound disagrees with this file.
+INTEGRATOR_LIMITS = {"e_delta": np.pi, "e_xv": 2.0, "v_1": 100.0, "v_2": 100.0, "v_3": 100.0, "v_4": 100.0,
+                     "z_aux1": 100.0, "z_aux2": 100.0, "r_hat1": 100.0, "r_hat2": 100.0,
+                     "i_omega": 10.0, "i_v": 10.0, "i_theta": 10.0}
 
 #: The form settings (gains that select a variant) and their value unless a pin sets them.
 FORM_DEFAULTS = {"rasmc_model_based": 0.0, "rasmc_signed": 0.0, "pid_on_measurement": 0.0,
@@ -236,10 +245,9 @@ def surfaces(point: Point, outer: dict, f, g) -> dict:
     """Errors and surfaces (10), (13), (15) and phi_1 (11), phi_2 and psi (16)."""
     x, c, k = point.x, point.c, point.k
     first = c["started"] == 0
-    delta_d = x["delta"] if first else c["delta_d"]   # integral of omega_d, from the measured heading
-    x_vd = x["x_v"] if first else c["x_vd"]
-    e_delta, e_omega = x["delta"] - delta_d, x["omega"] - outer["omega_d"]   # corrected sign of e_delta
-    e_xv, e_v = x["x_v"] - x_vd, x["v"] - outer["v_d"]
+    # delta - delta_d and x_v - x_vd, held as themselves: 0 at the first step (delta_d(0) = delta)
+    e_delta, e_omega = (0.0 if first else c["e_delta"]), x["omega"] - outer["omega_d"]   # corrected sign
+    e_xv, e_v = (0.0 if first else c["e_xv"]), x["v"] - outer["v_d"]
     s_1 = k["c_1"] * e_delta + e_omega                                          # (10)
     s_2 = k["c_2"] * e_xv + e_v                                                 # (13)
     s_3 = k["c_3"] * x["theta"] + x["theta_dot"]                                # (13)
@@ -248,7 +256,7 @@ def surfaces(point: Point, outer: dict, f, g) -> dict:
     phi_2 = (k["alpha_s"] * k["c_2"] * e_v + k["c_3"] * x["theta_dot"]          # (16), corrected:
              + k["alpha_s"] * f[1] + f[2] - k["alpha_s"] * outer["v_d_dot"])    # c_2 e_v, alpha v_d_dot
     psi = k["alpha_s"] * g[1] + g[2]                                            # (16)
-    return dict(delta_d=delta_d, x_vd=x_vd, e_delta=e_delta, e_omega=e_omega, e_xv=e_xv, e_v=e_v, s_1=s_1,
+    return dict(e_delta=e_delta, e_omega=e_omega, e_xv=e_xv, e_v=e_v, s_1=s_1,
                 S=S, phi_1=phi_1, phi_2=phi_2, psi=psi)
 
 
@@ -369,10 +377,11 @@ def reference_step(combination: str, point: Point, f, g) -> Outputs:
     demand = np.array(wheel_torques(tau_omega, tau_v))
     torques, limited = limited_torques(demand, point)          # either wheel
     running = 0.0 if (k["anti_windup"] == 1 and limited) else 1.0
-    c_next = dict(point.c) | updates | {
-        "delta_d": s["delta_d"] + dt * outer["omega_d"], "x_vd": s["x_vd"] + dt * outer["v_d"],
-        "v_d_prev": outer["v_d"], "omega_d_prev": outer["omega_d"], "started": 1.0}
-    c_next |= {name: value + running * increment for name, (value, increment) in integrators.items()}
+    integrators |= {"e_delta": (s["e_delta"], dt * s["e_omega"]), "e_xv": (s["e_xv"], dt * s["e_v"])}
+    c_next = dict(point.c) | updates | {"v_d_prev": outer["v_d"], "omega_d_prev": outer["omega_d"], "started": 1.0}
+    c_next |= {name: float(np.clip(value + (1.0 if name in ("e_delta", "e_xv") else running) * increment,
+                                   -INTEGRATOR_LIMITS[name], INTEGRATOR_LIMITS[name]))
+               for name, (value, increment) in integrators.items()}
     diag = {n: outer[n] for n in ("v_d", "omega_d", "x_e", "y_e", "delta_e", "v_d_dot", "omega_d_dot",
                                   "v_d_limited")} | {
         "e_omega": s["e_omega"], "e_v": s["e_v"], "s_1": s["s_1"], "S": s["S"], "sigma_1": sigma_1,
@@ -492,6 +501,22 @@ def check_saturation(law, model, combination, point):
     return failures
 
 
+def check_bounds(law, model, combination, point):
+    """Every integrator's bound: with each bounded slot of the controller state beyond its limit
+    (1.5 times it, of either sign) the next state is clipped to +-limit (compared with
+    `reference_step`, which clips to `INTEGRATOR_LIMITS`); and well inside them nothing is clipped."""
+    failures = []
+    rng = np.random.default_rng(abs(hash(combination)) % 1000)
+    for scale in (1.5, -1.5, 0.5):
+        beyond = point.changed(c={name: scale * limit * rng.uniform(0.9, 1.0)
+                                  for name, limit in INTEGRATOR_LIMITS.items()})
+        got, expected = law(beyond), reference_step(combination, beyond, *fg(model, beyond))
+        failures += [m for n in CONTROLLER_STATE_NAMES
+                     for m in mismatch(f"c at {scale:g} of the limits", f"c_next:{n}", got.c_next[n],
+                                       expected.c_next[n], LAW_RTOL)]
+    return failures
+
+
 _OUTER = ("diag:x_e", "diag:y_e", "diag:delta_e", "diag:v_d", "diag:omega_d")
 _LAW = ("diag:tau_omega", "diag:tau_v", "diag:sigma_1", "diag:sigma_2", "c_next:*")
 _ALL = tuple(COMBINATIONS)
@@ -507,7 +532,7 @@ PINS = {pin.name: pin for pin in (
     Pin("difference rates", ("s_d", "s_b", "stw_direct"), compare("diag:v_d_dot", "diag:omega_d_dot"),
         (RATES[1],)),
     Pin("surfaces (10) (13) (15)", ("s_d", "s_b", "stw_direct"),
-        compare("diag:e_omega", "diag:e_v", "diag:s_1", "diag:S", "c_next:delta_d", "c_next:x_vd"), RATES),
+        compare("diag:e_omega", "diag:e_v", "diag:s_1", "diag:S", "c_next:e_delta", "c_next:e_xv"), RATES),
     Pin("first step", ("s_b", "stw_direct", "rasmc_direct", "p_d"), compare("u:tau_l", "u:tau_r", *_LAW, *_OUTER),
         ({"rates_analytic": 0.0, "pid_filtered": 1.0}, {"rates_analytic": 1.0, "rasmc_model_based": 1.0}),
         first_step=True),
@@ -527,8 +552,10 @@ PINS = {pin.name: pin for pin in (
          {"motor_stall_torque": 0.05, "motor_damping": 0.002, "torque_limit": 0.5, "anti_windup": 1.0},
          {"motor_stall_torque": 2.0, "motor_damping": 0.05, "anti_windup": 0.0})),
     Pin("v_d limit", ("s_b", "2s_d", "p_b"),
-        compare("diag:v_d", "diag:v_d_dot", "diag:v_d_limited", "c_next:x_vd", "c_next:v_d_prev", "u:tau_l"),
+        compare("diag:v_d", "diag:v_d_dot", "diag:v_d_limited", "c_next:e_xv", "c_next:v_d_prev", "u:tau_l"),
         ({"v_d_limit": 0.3} | RATES[0], {"v_d_limit": 0.3} | RATES[1])),
+    Pin("integrator bounds", ("stw_direct", "rasmc_direct", "p_d", "s_b"), check_bounds,
+        ({}, {"anti_windup": 1.0, "torque_limit": 0.05})),
     Pin("saturation and anti-windup", ("stw_direct", "rasmc_direct", "2s_d", "p_d", "s_b"), check_saturation,
         ({}, RASMC_FORMS["model_based"] | PID_FORMS["filtered"])),
 )}

@@ -64,8 +64,9 @@ def test_first_step_initialises_the_integrators(params):
                                                      np.array(params.vector()))
     v_d, omega_d = diag[Diagnostic.v_d], diag[Diagnostic.omega_d]
     dt = k[Gain.dt]
-    assert c_next[ControllerState.delta_d] == pytest.approx(state[2] + dt * omega_d, rel=1e-12)
-    assert c_next[ControllerState.x_vd] == pytest.approx(state[4] + dt * v_d, rel=1e-12)
+    # e_delta = delta - delta_d and e_xv = x_v - x_vd start at 0 (delta_d(0) = delta, x_vd(0) = x_v)
+    assert c_next[ControllerState.e_delta] == pytest.approx(dt * (state[3] - omega_d), rel=1e-12, abs=1e-15)
+    assert c_next[ControllerState.e_xv] == pytest.approx(dt * (state[5] - v_d), rel=1e-12, abs=1e-15)
     assert c_next[ControllerState.started] == 1.0
     # sigma starts at zero (z_aux(0) = -z(0)), eq. (24)
     assert diag[Diagnostic.sigma_1] == pytest.approx(0.0, abs=1e-12)

@@ -405,7 +405,8 @@ def period_map(inputs, controller: str = CERTIFIED, model: str = "derived"):
         x = np.zeros((len(State), m))
         x[forward] = z
         c = np.zeros((len(ControllerState), m))
-        c[ControllerState.started] = 1.0   # x_vd = delta_d = 0: e_xv = x_v
+        c[ControllerState.started] = 1.0   # x_vd = delta_d = 0: e_xv = x_v, e_delta = delta
+        c[ControllerState.e_xv], c[ControllerState.e_delta] = x[State.x_v], x[State.delta]
         u, _, diag = (np.asarray(a, dtype=float) for a in step(x, np.zeros((len(Reference), m)), c, k, p))
         at_limit = diag[saturated_i] > 0.5
         if motor is not None:
