@@ -127,30 +127,198 @@ def _writes_before(program: list[ins.Instruction], index: int, register: int) ->
     return sum(1 for step in program[:index] if step.kind != "output" and step.target == register)
 
 
-def _body(prefix: str, built: BuiltFunction, language: Language) -> str:
+#: What a step of a firmware law depends on: constants only, the gains (and constants), or the
+#: measured state, the reference or the controller state.
+_CONST, _GAIN, _STATE = 0, 1, 2
+
+
+def gain_hoisting(built: BuiltFunction, gains_input: int, language: Language) -> tuple[list[int], dict[int, int]]:
+    """Which steps of a firmware law depend on the gains alone, and which of those the state-dependent
+    part reads (so that ``<law>_gains`` computes them once, when the gains are set, and the step loads
+    them from its ``g``).
+
+    Returns
+    -------
+    categories : list of int
+        Per step: `_CONST`, `_GAIN` or `_STATE` (an output is `_STATE`: it belongs to the step).
+    hoisted : dict of int to int
+        Step index -> its slot in ``g``, for every `_GAIN` step whose value a `_STATE` step reads (a
+        select's reads are its condition and branches, as `_selects` writes it).
+    """
     program = built.program
-    pairs = _sincos_pairs(program) if language.firmware else [None] * len(program)
-    n_pairs = 1 + max((p for p in pairs if p is not None), default=-1)
     selects, replaced = _selects(program) if language.firmware else ({}, set())
+    writes: dict[int, int] = {}
+    category_of: dict[tuple[int, int], int] = {}
+    categories: list[int] = []
+    reads: list[tuple[tuple[int, int], ...]] = []
+    for index, step in enumerate(program):
+        if step.kind == "input":
+            values, category = (), (_GAIN if step.args[0] == gains_input else _STATE)
+        elif step.kind == "const":
+            values, category = (), _CONST
+        else:
+            registers = selects[index] if index in selects else step.args
+            values = tuple((r, writes.get(r, 0)) for r in registers)
+            category = max((category_of[v] for v in values), default=_CONST)
+            if step.kind == "output":
+                category = _STATE
+        categories.append(category)
+        reads.append(values)
+        if step.kind != "output":
+            writes[step.target] = writes.get(step.target, 0) + 1
+            category_of[(step.target, writes[step.target])] = category
+    definer: dict[tuple[int, int], int] = {}
+    writes = {}
+    for index, step in enumerate(program):
+        if step.kind != "output":
+            writes[step.target] = writes.get(step.target, 0) + 1
+            definer[(step.target, writes[step.target])] = index
+    hoisted: dict[int, int] = {}
+    for index, values in enumerate(reads):
+        if categories[index] != _STATE or index in replaced:
+            continue
+        for value in values:
+            source = definer[value]
+            if categories[source] == _GAIN and source not in hoisted:
+                hoisted[source] = len(hoisted)
+    return categories, dict(sorted(hoisted.items()))
+
+
+def _inline_conditions(program: list[ins.Instruction], selects: dict[int, tuple[int, int, int]],
+                       replaced: set[int], allowed=lambda producer: True
+                       ) -> tuple[dict[int, tuple[str, tuple[int, ...]]], set[int]]:
+    """For each select (`_selects`, which replace the steps `replaced`) whose condition is a comparison
+    (lt, le; `allowed` of its step) of registers that still hold their values at the select: that
+    comparison, so that the select branches on it instead of testing its 0/1 value (a comparison, its
+    0.0/1.0, then a second comparison with 0; GCC had already folded most: 8 instructions of 2S-B).
+
+    Returns
+    -------
+    conditions : dict
+        Select step -> (the comparison as C, the registers the select then reads).
+    dead : set of int
+        Comparison steps whose every use is such a select (not emitted).
+    """
+    writes: dict[int, int] = {}
+    versions: list[dict[int, int]] = []
+    definer: dict[tuple[int, int], int] = {}
+    uses: dict[int, int] = {}
+    for index, step in enumerate(program):
+        versions.append(dict(writes))
+        registers = () if step.kind in ("input", "const") else (selects[index] if index in selects else step.args)
+        for r in registers if index not in replaced else ():
+            source = definer.get((r, writes.get(r, 0)))
+            if source is not None:
+                uses[source] = uses.get(source, 0) + 1
+        if step.kind != "output":
+            writes[step.target] = writes.get(step.target, 0) + 1
+            definer[(step.target, writes[step.target])] = index
+    conditions, inlined = {}, {}
+    for index, (c, a, b) in selects.items():
+        producer = definer.get((c, versions[index].get(c, 0)))
+        if producer is None or program[producer].kind not in ("lt", "le") or not allowed(producer):
+            continue
+        left, right = program[producer].args
+        if any(versions[index].get(r, 0) != versions[producer].get(r, 0) for r in (left, right)):
+            continue
+        relation = "<" if program[producer].kind == "lt" else "<="
+        conditions[index] = (f"w{left} {relation} w{right}", (left, right, a, b))
+        inlined[producer] = inlined.get(producer, 0) + 1
+    return conditions, {p for p, n in inlined.items() if n == uses.get(p, 0)}
+
+
+def _needed(program, categories, hoisted, selects, replaced, part, conditions=None) -> set[int]:
+    """The steps a part of a split law (`_body`) must emit: backwards from its roots (the outputs of
+    the step, the hoisted values of the gains part) through the values each step reads; in the step
+    a hoisted value is a load from g and reads nothing."""
+    if part == "all":
+        return set(range(len(program)))
+    writes: dict[int, int] = {}
+    reads, definer = [], {}
+    conditions = conditions or {}
+    for index, step in enumerate(program):
+        if step.kind in ("input", "const"):
+            registers = ()
+        elif index in conditions:
+            registers = conditions[index][1]
+        else:
+            registers = selects[index] if index in selects else step.args
+        reads.append([(r, writes.get(r, 0)) for r in registers])
+        if step.kind != "output":
+            writes[step.target] = writes.get(step.target, 0) + 1
+            definer[(step.target, writes[step.target])] = index
+    if part == "step":
+        wanted = [i for i, step in enumerate(program) if step.kind == "output"]
+    else:
+        wanted = list(hoisted)
+    needed: set[int] = set()
+    while wanted:
+        index = wanted.pop()
+        if index in needed or index in replaced:
+            continue
+        needed.add(index)
+        if part == "step" and index in hoisted:
+            continue
+        if part == "step" and categories[index] == _GAIN:
+            raise AssertionError("a value of the gains alone that is not hoisted")   # gain_hoisting's invariant
+        wanted += [definer[value] for value in reads[index]]
+    return needed
+
+
+def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "all",
+          hoisting: tuple[list[int], dict[int, int]] | None = None) -> str:
+    """The statements of `built`: all of it (``part`` "all"), or with `hoisting` (`gain_hoisting`) the
+    state-dependent ``"step"`` (which loads the hoisted values from ``g``) or the ``"gains"`` part
+    (which computes them from ``k`` and stores them in ``g``)."""
+    program = built.program
+    categories, hoisted = hoisting if hoisting is not None else ([_STATE] * len(program), {})
+
+    pairs = _sincos_pairs(program) if language.firmware else [None] * len(program)
+    selects, replaced = _selects(program) if language.firmware else ({}, set())
+    conditions, dead = _inline_conditions(program, selects, replaced, lambda producer: part != "step"
+                                          or categories[producer] == _STATE)
+    needed = _needed(program, categories, hoisted, selects, replaced, part, conditions)
+    if part == "all":
+        needed -= dead
+    replaced = replaced | dead
+
+    def emitted(index):
+        return part == "all" or index in needed
     registers = sorted({step.target for index, step in enumerate(program)
-                        if step.kind != "output" and index not in replaced})
+                        if step.kind != "output" and index not in replaced and emitted(index)})
     lines = []
     if registers:
         lines.append(f"  {language.real} " + ", ".join(f"w{i}" for i in registers) + ";")
-    if n_pairs:
-        lines.append(f"  {language.real} " + ", ".join(f"s{i}, c{i}" for i in range(n_pairs)) + ";")
+    used_pairs = sorted({p for index, p in enumerate(pairs) if p is not None and emitted(index)
+                         and not (part == "step" and index in hoisted)})
+    if used_pairs:
+        lines.append(f"  {language.real} " + ", ".join(f"s{i}, c{i}" for i in used_pairs) + ";")
     computed: set[int] = set()
-    used = ins.used_inputs(program)
-    for index, port in enumerate(built.inputs):
-        if index not in used:
-            lines.append(f"  (void){port.name};")
+    if part == "all":
+        used = ins.used_inputs(program)
+        unused = [port.name for index, port in enumerate(built.inputs) if index not in used]
+    elif part == "step":
+        used = {step.args[0] for index, step in enumerate(program) if step.kind == "input" and emitted(index)
+                and index not in hoisted}
+        unused = [port.name for index, port in enumerate(built.inputs) if index not in used and port.name != "k"]
+        if not hoisted:
+            unused.append("g")
+    else:
+        unused = [] if any(step.kind == "input" and emitted(i) for i, step in enumerate(program)) else ["k"]
+        if not hoisted:
+            unused.append("g")
+    lines += [f"  (void){name};" for name in unused]
     outputs = [p for p, _ in built.spec.outputs]
     for index, (step, pair) in enumerate(zip(program, pairs)):
-        if index in replaced:
+        if index in replaced or not emitted(index):
+            continue
+        if part == "step" and index in hoisted:
+            lines.append(f"  w{step.target} = g[{hoisted[index]}];")
             continue
         if index in selects:
             c, a, b = selects[index]
-            lines.append(f"  w{step.target} = (w{c} != {language.literal(0.0)} ? w{a} : w{b});")
+            condition = conditions[index][0] if index in conditions else f"w{c} != {language.literal(0.0)}"
+            lines.append(f"  w{step.target} = ({condition} ? w{a} : w{b});")
         elif pair is not None:
             if pair not in computed:
                 computed.add(pair)
@@ -167,6 +335,8 @@ def _body(prefix: str, built: BuiltFunction, language: Language) -> str:
         else:
             expr = language.expression(step.kind, tuple(f"w{a}" for a in step.args))
             lines.append(f"  w{step.target} = {expr};")
+        if part == "gains" and index in hoisted:
+            lines.append(f"  g[{hoisted[index]}] = w{step.target};")
     return "\n".join(lines)
 
 
@@ -188,11 +358,40 @@ def emit_c(prefix: str, functions: list[BuiltFunction], language: Language, bann
     return header, source
 
 
+def _law_parts(prefix: str, built: BuiltFunction, language: Language) -> tuple[str, str, str, int]:
+    """Prototype text (with docs), definitions and the g length of a control law's two parts (`gain_hoisting`)."""
+    names = [port.name for port in built.inputs]
+    hoisting = gain_hoisting(built, names.index("k"), language)
+    n_g = max(1, len(hoisting[1]))
+    name, real = f"{prefix}_{built.spec.name}", language.real
+    size = {port.name: _size_macro(prefix, port) for port in built.inputs}
+    size |= {port.name: _size_macro(prefix, port) for port, _ in built.spec.outputs}
+    g_macro = _macro_name(prefix, built.spec.name, "G_LEN")
+    gains = f"void {name}_gains(const {real} k[{size['k']}], {real} g[{g_macro}])"
+    step_args = [f"const {real} {n}[{size[n]}]" if n != "k" else f"const {real} g[{g_macro}]" for n in names]
+    step_args += [f"{real} {port.name}[{size[port.name]}]" for port, _ in built.spec.outputs]
+    step = f"void {name}_step({', '.join(step_args)})"
+    docs = (f"#define {g_macro} {n_g} /**< values of the gains alone that {name}_step reads */\n\n"
+            f"/**\n * @brief {built.spec.name}, part 1: every value of the gains alone that the step reads, once "
+            f"per change of the gains (twip_ctrl_init).\n * @param[in]  k gains\n * @param[out] g the values, "
+            f"for {name}_step\n */\n{gains};\n\n"
+            f"/**\n * @brief {built.spec.name}, part 2: the step with the gains' values of {name}_gains;\n"
+            f" *        {name}_gains then {name}_step is {name}.\n */\n{step};\n\n"
+            f"/** Both parts, for twip_ctrl_config_t::law. */\nextern const {prefix}_law_t {name}_law;")
+    body = (f"{gains}\n{{\n{_body(prefix, built, language, 'gains', hoisting)}\n}}\n\n"
+            f"{step}\n{{\n{_body(prefix, built, language, 'step', hoisting)}\n}}\n\n"
+            f"const {prefix}_law_t {name}_law = {{{name}_gains, {name}_step, {g_macro}}};")
+    return docs, body, g_macro, n_g
+
+
 def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Language, banner: str,
-                  form_slots: tuple[tuple[int, float], ...]) -> dict[str, str]:
+                  form_slots: tuple[tuple[int, float], ...], state_limits: tuple[float, ...]) -> dict[str, str]:
     """The firmware's files: ``<prefix>.h`` (sizes, the fixed form slots, every prototype and the
     sincosf the laws call) and one ``<prefix>_<function>.c`` per function, so that a build links
-    what it uses.
+    what it uses. A control law comes whole (``<prefix>_control_<name>(x, r, c, k, u, c_next)``, the
+    reference its tests call) and in two parts (`gain_hoisting`): ``_gains(k, g)``, what depends on
+    the gains alone, and ``_step(x, r, c, g, u, c_next)``, the rest; ``<prefix>_control_<name>_law``
+    holds both for the runtime.
 
     Parameters
     ----------
@@ -206,16 +405,23 @@ def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Languag
         The C banner every file starts with.
     form_slots : tuple of (int, float)
         Gain slots the functions fix, and their values (`twip.codegen.emit_firmware.form_slots`).
+    state_limits : tuple of float
+        The bound of each controller-state slot (inf: none; `twip.derivation.control_laws.INTEGRATOR_LIMITS`).
     """
     macro = prefix.upper()
-    prototypes = "\n\n".join(f"{_doc(prefix, b)}\n{_signature(prefix, b, language)};" for b in functions)
+    limits = ", ".join("INFINITY" if value == float("inf") else language.literal(value) for value in state_limits)
+    laws = {b.spec.name: _law_parts(prefix, b, language) for b in functions if b.spec.name.startswith("control_")}
+    prototypes = "\n\n".join(f"{_doc(prefix, b)}\n{_signature(prefix, b, language)};"
+                               + (f"\n\n{laws[b.spec.name][0]}" if b.spec.name in laws else "") for b in functions)
+    g_max = max((n for *_, n in laws.values()), default=1)
     files = {f"{prefix}.h": Template(load_template("firmware.h.in")).substitute(
         banner=banner, guard=_macro_name(prefix, "H"), macros=_macros(prefix, functions), macro=macro,
         n_forms=len(form_slots), slots=", ".join(str(slot) for slot, _ in form_slots),
         values=", ".join(language.literal(value) for _, value in form_slots), prototypes=prototypes,
-        prefix=prefix)}
+        prefix=prefix, real=language.real, g_max=g_max, limits=limits)}
     for b in functions:
+        extra = f"\n\n{laws[b.spec.name][1]}" if b.spec.name in laws else ""
         files[f"{prefix}_{b.spec.name}.c"] = Template(load_template("model.c.in")).substitute(
             banner=banner, header=f"{prefix}.h",
-            functions=f"{_signature(prefix, b, language)}\n{{\n{_body(prefix, b, language)}\n}}")
+            functions=f"{_signature(prefix, b, language)}\n{{\n{_body(prefix, b, language)}\n}}{extra}")
     return files

@@ -21,9 +21,10 @@ from __future__ import annotations
 import casadi as ca
 
 from ..derivation import load_model
+from ..derivation.control_laws import INTEGRATOR_LIMITS
 from ..derivation.estimators import ESTIMATORS
 from ..params import PhysicalParams
-from ..params.names import GAIN_NAMES
+from ..params.names import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from .emit_c import emit_firmware
 from .flavours import c_prefix
 from .languages import Language
@@ -43,6 +44,11 @@ FIRMWARE_OUTPUTS = ("u", "c_next")
 def form_slots() -> tuple[tuple[int, float], ...]:
     """(index in the gain vector, value) of every slot `FIRMWARE_FORMS` fixes."""
     return tuple((GAIN_NAMES.index(name), value) for name, value in FIRMWARE_FORMS.items())
+
+
+def state_limits() -> tuple[float, ...]:
+    """The bound of each controller-state slot, in slot order (inf where the laws set none)."""
+    return tuple(float(INTEGRATOR_LIMITS.get(name, float("inf"))) for name in CONTROLLER_STATE_NAMES)
 
 
 def firmware_function(built: BuiltFunction) -> BuiltFunction:
@@ -91,4 +97,4 @@ def firmware_sources(model: str, params: PhysicalParams, language: Language, ban
     if functions is None:
         functions = build_functions(load_model(model), "baked", params.vector())
     return emit_firmware(c_prefix(model, "firmware", language.single), firmware_functions(functions), language,
-                         banner, form_slots())
+                         banner, form_slots(), state_limits())

@@ -10,6 +10,9 @@
 #   make firmware-qemu   boots the example on QEMU's mps2-an386 and prints its torques
 #   make firmware-flags  the compiler, flags and libraries, for scripts that build on top (bench/)
 #
+# make firmware prints the short table of report.txt (elfcheck summary), not the compiler's command
+# lines; V=1 prints those too.
+#
 # FW_TARGET names the core's settings file (firmware/targets/), FW_BOARDS the board files
 # (firmware/boards/<board>/board.mk). FW_GENERATED is the folder of generated code: the default is
 # generated/ and its rules in the Makefile; the tests pass an absolute path, which make does not
@@ -25,6 +28,7 @@ FW_GENERATED ?= generated
 FW_CONTROLLERS := $(CONTROLLERS)
 FW_ESTIMATORS := $(ESTIMATORS)
 FW_QEMU ?= qemu-system-arm
+Q := $(if $(filter 1,$(V)),,@)
 
 include firmware/targets/$(FW_TARGET).mk
 
@@ -45,6 +49,7 @@ FW_CFLAGS := $(TARGET_CPU_FLAGS) $(TARGET_FP_FLAGS) $(FW_COMMON) -ffunction-sect
 FW_LDFLAGS := $(TARGET_CPU_FLAGS) -nostartfiles --specs=nano.specs -Wl,--gc-sections
 FW_LDLIBS := -lm -lc -lgcc
 FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \
+	$(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)_law) \
 	-Wl,--undefined=twip_ctrl_step -Wl,--undefined=twip_ctrl_init
 FW_PIL64_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_$(c))
 FW_SAN := -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -70,71 +75,73 @@ FW_PIL_BOARD := mps2-an386
 .PHONY: firmware firmware-qemu firmware-flags
 
 firmware: $(FW_LIB) $(FW_EXAMPLES) $(FW_PIL) $(FW_PIL64) $(FW_HOST_EXAMPLE) $(FW_HOST_FUZZ) $(FW_BUILD)/report.txt
-	@cat $(FW_BUILD)/report.txt
+	@$(PYTHON) -m twip.simulation.mcu.elfcheck summary $(FW_BUILD)/report.txt
+	@echo "(the whole report: $(FW_BUILD)/report.txt)"
 
 # Objects of the target, one folder per board for the board-specific ones.
 $(FW_BUILD)/obj/twip_ctrl.o: firmware/src/twip_ctrl.c $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 $(FW_BUILD)/obj/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 $(FW_BUILD)/obj/twip_$(FW_MODEL).o: $(FW_F64).c $(FW_F64).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -c $< -o $@
 $(FW_BUILD)/obj/pil.o: firmware/src/pil.c $(FW_FW).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO)_FW -DTWIP_PIL_NO_DIAG -DTWIP_PIL_RUNTIME -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO)_FW -DTWIP_PIL_NO_DIAG -DTWIP_PIL_RUNTIME -c $< -o $@
 $(FW_BUILD)/obj/pil-f64.o: firmware/src/pil.c $(FW_F64).h
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL).h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO) -DTWIP_PIL_REAL=double -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL).h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO) -DTWIP_PIL_REAL=double -c $< -o $@
 $(FW_BUILD)/obj/main.o: firmware/app/main.c $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER) -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER)_law -c $< -o $@
 $(FW_BUILD)/obj/twip_app_data.o: $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_CC) $(FW_CFLAGS) -c $< -o $@
+	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 
 # The example's canned measurements: the first periods of a closed loop of the study.
 $(FW_APP_DATA): simulation/mcu/app_data.py params/control.toml params/scenarios.toml params/twip.toml \
 		$(FW_GENERATED)/$(FW_MODEL)/baked.py $(FW_GENERATED)/$(FW_MODEL)/param.py | $(VENV)
-	$(PYTHON) -m twip.simulation.mcu.app_data --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
+	$(Q)$(PYTHON) -m twip.simulation.mcu.app_data --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
 
 $(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_LAW_OBJECTS)
 	@rm -f $@
-	$(FW_AR) rcs $@ $^
+	$(Q)$(FW_AR) rcs $@ $^
 
 define fw_board_object
 $(FW_BUILD)/$(1)/obj/$(basename $(notdir $(2))).o: $(2) $(FW_HEADERS) firmware/boards/$(1)/board.mk
 	@mkdir -p $$(@D)
-	$(FW_CC) $(FW_CFLAGS) $(FW_DEFS_$(1)) -c $$< -o $$@
+	$(Q)$(FW_CC) $(FW_CFLAGS) $(FW_DEFS_$(1)) -c $$< -o $$@
 endef
 $(foreach board,$(FW_BOARDS),$(foreach s,$(FW_SOURCES_$(board)),$(eval $(call fw_board_object,$(board),$(s)))))
 
 define fw_board_rules
 $(FW_BUILD)/$(1)/twip-example.elf: $(foreach s,$(FW_SOURCES_$(1)),$(FW_BUILD)/$(1)/obj/$(basename $(notdir $(s))).o) \
 		$(FW_BUILD)/obj/main.o $(FW_BUILD)/obj/twip_app_data.o $(FW_LIB) $(FW_LDSCRIPT_$(1)) firmware/boards/sections.ld
-	$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(1)) -Wl,-Map,$$(@:.elf=.map) -o $$@ $$(filter %.o %.a,$$^) $(FW_LDLIBS)
+	$(Q)$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(1)) -Wl,-Map,$$(@:.elf=.map) -o $$@ $$(filter %.o %.a,$$^) $(FW_LDLIBS)
 endef
 $(foreach board,$(FW_BOARDS),$(eval $(call fw_board_rules,$(board))))
 
 # Every law (kept by --undefined) and the runtime, for the harness; float64: soft double on this core.
 $(FW_PIL): $(FW_BUILD)/$(FW_PIL_BOARD)/obj/startup.o $(FW_BUILD)/obj/pil.o $(FW_LIB)
-	$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(FW_PIL_BOARD)) $(FW_PIL_UNDEFINED) -Wl,-Map,$(@:.elf=.map) -o $@ $^ $(FW_LDLIBS)
+	$(Q)$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(FW_PIL_BOARD)) $(FW_PIL_UNDEFINED) -Wl,-Map,$(@:.elf=.map) -o $@ $^ $(FW_LDLIBS)
 $(FW_PIL64): $(FW_BUILD)/$(FW_PIL_BOARD)/obj/startup.o $(FW_BUILD)/obj/pil-f64.o $(FW_BUILD)/obj/twip_$(FW_MODEL).o
-	$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(FW_PIL_BOARD)) $(FW_PIL64_UNDEFINED) -o $@ $^ $(FW_LDLIBS)
+	$(Q)$(FW_CC) $(FW_LDFLAGS) -T $(FW_LDSCRIPT_$(FW_PIL_BOARD)) $(FW_PIL64_UNDEFINED) -o $@ $^ $(FW_LDLIBS)
 
 # The same example and controller code on the host (gcc), and the fuzzer under ASan and UBSan.
 $(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/twip_ctrl.c $(FW_FW)_$(FW_CONTROLLER).c $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER) -o $@ $(filter %.c,$^) -lm
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER)_law -o $@ $(filter %.c,$^) -lm
 $(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES) $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm
 
 $(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) simulation/mcu/elfcheck.py | $(VENV)
-	$(PYTHON) -m twip.simulation.mcu.elfcheck report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
-		--steps 'twip_$(FW_MODEL)_fw_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*' \
+	$(Q)$(PYTHON) -m twip.simulation.mcu.elfcheck report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
+		--steps 'twip_$(FW_MODEL)_fw_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*_step' \
+		--indirect 'twip_ctrl_init=twip_$(FW_MODEL)_fw_control_.*_gains' \
 		$(FW_EXAMPLES) $(FW_PIL)
 
 firmware-qemu: $(FW_BUILD)/$(FW_PIL_BOARD)/twip-example.elf

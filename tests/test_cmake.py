@@ -49,6 +49,25 @@ def test_cross_build_is_for_the_cortex_m4f(tmp_path):
     assert " T twip_derived_fw_ekf" in symbols
 
 
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_the_example_cross_builds_and_links(tmp_path):
+    """The user's project with the toolchain file: it links (newlib's system-call stubs, nosys.specs;
+    before, _kill, _sbrk, _write, ... were undefined) into an ARM executable using the library."""
+    toolchain = f"-DCMAKE_TOOLCHAIN_FILE={CMAKE / 'cortex-m4f.cmake'}"
+    _cmake("-S", str(CMAKE), "-B", str(tmp_path / "build"), toolchain)
+    _cmake("--build", str(tmp_path / "build"), "-j2")
+    _cmake("--install", str(tmp_path / "build"), "--prefix", str(tmp_path / "prefix"))
+    _cmake("-S", str(CMAKE / "example"), "-B", str(tmp_path / "example"), toolchain,
+           f"-DCMAKE_PREFIX_PATH={tmp_path / 'prefix'}")
+    _cmake("--build", str(tmp_path / "example"))
+    elf = tmp_path / "example" / "twip_cmake_example"
+    header = subprocess.run(["arm-none-eabi-readelf", "-h", str(elf)], capture_output=True, text=True,
+                            check=True).stdout
+    assert "Machine:" in header and "ARM" in header and "EXEC" in header
+    symbols = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    assert " T twip_ctrl_step" in symbols and " T twip_derived_fw_control_2s_b_step" in symbols
+
+
 def test_a_missing_generated_folder_is_named(tmp_path):
     """The wrong input: a model without generated firmware code stops the configuration, naming it."""
     result = subprocess.run(["cmake", "-S", str(CMAKE), "-B", str(tmp_path), "-DTWIP_MODEL=nonexistent"],

@@ -73,7 +73,7 @@ def test_a_double_promotion_breaks_the_build(firmware, tmp_path):
 
 def read_torques(text: str) -> tuple[np.ndarray, np.ndarray]:
     """(torques (n, 2) float32, faults (n,)) from the example's lines 'period tau_l tau_r faults' (hex)."""
-    rows = [line.split() for line in text.splitlines() if re.fullmatch(r"[0-9a-f]{8}( [0-9a-f]{8}){3}", line)]
+    rows = [line.split()[:4] for line in text.splitlines() if re.match(r"[0-9a-f]{8}( [0-9a-f]{8}){3}( |$)", line)]
     words = np.array([[int(word, 16) for word in row] for row in rows], dtype=np.uint32)
     assert (words[:, 0] == np.arange(len(words))).all()
     return words[:, 1:3].copy().view(np.float32), words[:, 3]
@@ -162,43 +162,93 @@ def test_fuzzer_catches_the_bare_law(firmware):
     assert result.returncode == 1 and "nan" in result.stderr
 
 
-def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
-    """Through twip_ctrl_init and twip_ctrl_step on the emulated core: a finite measurement runs the
-    law; a NaN tilt (the wrong input) gives zero torque and the flag; a bad setting is refused."""
+def _runtime(firmware):
+    """init(torque_limit, gains, saturation_periods) -> status and step(x) -> (tau, faults) through
+    twip_ctrl_init and twip_ctrl_step of the PIL ELF (the config struct written field by field)."""
     from twip.simulation.mcu.pil import Target
     target = Target(firmware / "twip-pil.elf")
-    gains = np.float32(canned_inputs(firmware)[0])
-    target.write("twip_pil_k", gains)
     address = target.address
 
-    def init(torque_limit):
-        header = np.array([address("twip_derived_fw_control_2s_b") | 1, address("twip_pil_k")], np.uint32)
-        limits = np.array([torque_limit] + [1e4] * 6 + [np.pi / 2] + [1e4], np.float32)
+    def init(torque_limit, gains, saturation_periods=0):
+        target.write("twip_pil_k", np.float32(gains))
+        header = np.array([address("twip_derived_fw_control_2s_b_law"), address("twip_pil_k")], np.uint32)
+        limits = np.array([torque_limit] + [1e4] * 8, np.float32)
         limits[1 + State.theta] = np.pi / 2
-        target.write("twip_pil_config", np.concatenate([header.view(np.uint8), limits.view(np.uint8)]))
+        tail = np.array([saturation_periods], np.uint32)
+        target.write("twip_pil_config", np.concatenate([header.view(np.uint8), limits.view(np.uint8),
+                                                        tail.view(np.uint8)]))
         target.call("twip_ctrl_init", address("twip_pil_ctrl"), address("twip_pil_config"))
-        return np.int32(np.uint32(target.result))
+        return int(np.int32(np.uint32(target.result)))
 
-    def step(x):
+    def step(x, r=(1.0, 0.0, 1.5, 0.5, 0.5, 0.0, 0.0)):
         target.write("twip_pil_measurement", np.float32(x))
-        target.write("twip_pil_reference", np.float32([1.0, 0.0, 1.5, 0.5, 0.5, 0.0, 0.0]))
+        target.write("twip_pil_reference", np.float32(r))
         target.call("twip_ctrl_step", *(address(f"twip_pil_{n}") for n in ("ctrl", "measurement", "reference",
                                                                            "command")))
         command = target.read("twip_pil_command", np.uint32, 3)
         return command[:2].copy().view(np.float32), int(command[2])
 
-    assert init(0.0) == -1 and init(np.nan) == -1     # the wrong settings
-    assert init(1.0) == 0
-    printed = gains.copy()
-    printed[Gain.rasmc_model_based] = 0.0   # a form the firmware's laws do not compute
-    target.write("twip_pil_k", printed)
-    assert init(1.0) == -1
-    target.write("twip_pil_k", gains)
-    assert init(1.0) == 0
+    return init, step
+
+
+#: twip_ctrl_status_t (firmware/include/twip_ctrl.h).
+STATUS = {"ok": 0, "null": -1, "gain_nonfinite": -2, "form": -3, "torque_limit": -4, "measurement_limit": -5}
+
+
+def test_init_says_which_check_refused_the_gains(firmware):
+    init, _ = _runtime(firmware)
+    gains = np.float32(canned_inputs(firmware)[0])
+    assert init(1.0, gains) == STATUS["ok"]
+    assert init(0.0, gains) == STATUS["torque_limit"] and init(np.nan, gains) == STATUS["torque_limit"]
+    for slot, value, status in ((Gain.rasmc_model_based, 0.0, "form"),   # a form the firmware does not compute
+                                (Gain.anti_windup, 0.0, "form"),         # the anti-windup off: refused
+                                (Gain.k_1, np.nan, "gain_nonfinite")):
+        wrong = gains.copy()
+        wrong[slot] = value
+        assert init(1.0, wrong) == STATUS[status], slot.name
+
+
+def test_nan_measurement_sets_the_fault_flag_on_the_target(firmware):
+    """Through twip_ctrl_init and twip_ctrl_step on the emulated core: a finite measurement runs the
+    law; a NaN tilt (the wrong input) gives zero torque and the flag."""
+    init, step = _runtime(firmware)
+    assert init(1.0, canned_inputs(firmware)[0]) == 0
     x = np.zeros(8)
     x[State.theta] = 0.1
     tau, faults = step(x)
-    assert faults & 0x0F == 0 and np.all(tau != 0) and np.all(np.abs(tau) <= 1.0)
+    assert faults & 0x2F == 0 and np.all(tau != 0) and np.all(np.abs(tau) <= 1.0)
     x[State.theta] = np.nan
     tau, faults = step(x)
     assert faults == 0x01 and np.all(tau == 0)
+
+
+def test_a_torque_held_at_its_limit_is_a_fault_and_the_state_recovers(firmware):
+    """A stuck tilt of 0.5 rad holds both torques at a small limit: after saturation_periods periods the
+    runtime raises TWIP_CTRL_SATURATION_HELD (zero torque, state reset); a good measurement afterwards
+    runs the law again. An integrator held at its bound is flagged TWIP_CTRL_STATE_AT_BOUND."""
+    init, step = _runtime(firmware)
+    assert init(0.05, canned_inputs(firmware)[0], saturation_periods=20) == 0
+    stuck = np.zeros(8)
+    stuck[State.theta] = 0.5
+    flags = [step(stuck)[1] for _ in range(25)]
+    assert all(f & 0x10 for f in flags[:20]) and not any(f & 0x20 for f in flags[:20])
+    assert flags[20] & 0x20 and not flags[21] & 0x20        # held: a fault once, then counted afresh
+    upright = np.zeros(8)
+    tau, faults = step(upright)
+    assert faults & 0x2F == 0 and np.all(np.isfinite(tau))
+    # 30 m behind the reference with a stuck (zero) speed: v_d is held at v_d_limit, e_xv integrates
+    # e_v = -1.1 m/s and reaches its bound of 2 m within 2 s
+    assert init(1.0, canned_inputs(firmware)[0]) == 0
+    flags = [step(upright, r=(30.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0))[1] for _ in range(2000)]
+    assert not any(f & 0x40 for f in flags[:1000]) and all(f & 0x40 for f in flags[-100:])
+
+
+def test_example_prints_torques_in_decimal_with_fault_names(firmware):
+    host = subprocess.run([str(firmware / "host" / "twip-example")], capture_output=True, text=True, check=True)
+    lines = [line for line in host.stdout.splitlines() if re.match(r"[0-9a-f]{8} ", line)]
+    tau, faults = read_torques(host.stdout)
+    for line, (left, right), flags in zip(lines, tau, faults):
+        words = line.split()
+        assert float(words[4]) == pytest.approx(left, abs=5e-7) and float(words[5]) == pytest.approx(right, abs=5e-7)
+        assert (words[6] == "none") == (flags == 0)
+    assert "measurement-nonfinite" in host.stdout and "measurement-range" in host.stdout

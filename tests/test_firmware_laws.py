@@ -5,6 +5,7 @@ sin/cos pairs, the tanh and the one-select if_else change the rounding, not the 
 from __future__ import annotations
 
 import ctypes
+import re
 
 import numpy as np
 import pytest
@@ -87,3 +88,26 @@ def test_another_form_is_not_the_firmware_law(libraries):
         inputs = _inputs(code, seed, printed)
         differs += not np.allclose(law(*inputs)[0], reference(*inputs)[0], rtol=RTOL, atol=ATOL)
     assert differs > len(SEEDS) // 2
+
+
+@pytest.mark.parametrize("name", list(COMBINATIONS))
+def test_the_law_in_two_parts_is_the_whole_law(libraries, name):
+    """<law>_gains (k -> g, at init) then <law>_step ((x, r, c, g) -> (u, c_next)) is the whole law,
+    bit for bit: the same operations on the same values, only evaluated at another time. The gains
+    part is evaluated once per gain vector, then the step at many states."""
+    _, firmware = libraries
+    code = generated_module("derived")
+    sizes = (len(code.INPUTS), len(code.CONTROLLER_STATE))
+    library = firmware[name]
+    whole = _law(library, f"twip_derived_fw_control_{name}", sizes)
+    header = (FIRMWARE / "twip_derived_fw.h").read_text()
+    n_g = int(re.search(rf"TWIP_DERIVED_FW_CONTROL_{name.upper()}_G_LEN (\d+)", header).group(1))
+    gains = _law(library, f"twip_derived_fw_control_{name}_gains", (n_g,))
+    step = _law(library, f"twip_derived_fw_control_{name}_step", sizes)
+    for seed in SEEDS[:10]:
+        x, r, c, k = _inputs(code, seed)
+        (g,) = gains(k)
+        for state_seed in range(4):
+            x = np.random.default_rng(100 * seed + state_seed).uniform(-1, 1, len(x)) * [3, 3, np.pi, 2, 3, 1.5, 0.5, 2]
+            for expected, got in zip(whole(x, r, c, k), step(x, r, c, g)):
+                np.testing.assert_array_equal(got, expected, err_msg=f"{name}, seed {seed}")

@@ -16,3 +16,7 @@ endif()
 set(CMAKE_C_COMPILER "${TARGET_CROSS}gcc")
 set(CMAKE_AR "${TARGET_CROSS}ar")
 set(CMAKE_C_FLAGS_INIT "${TARGET_CPU_FLAGS} ${TARGET_FP_FLAGS}")
+# An executable (a user's project, firmware/cmake/example/) links newlib's stubs of the system calls
+# (_sbrk, _write, _kill, ...: nosys.specs) and newlib-nano; a board with its own syscalls (a UART for
+# _write) links those instead, ahead of these.
+set(CMAKE_EXE_LINKER_FLAGS_INIT "--specs=nano.specs --specs=nosys.specs")

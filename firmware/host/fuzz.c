@@ -16,10 +16,10 @@
 #define PASTE(a, b) PASTE_(a, b)
 #define LAW(name) PASTE(TWIP_FUZZ_PREFIX, name)
 
-static const twip_ctrl_law_t laws[] = {
-  LAW(control_p_d), LAW(control_p_b), LAW(control_s_d), LAW(control_s_b),
-  LAW(control_2s_d), LAW(control_2s_b), LAW(control_stw_direct), LAW(control_rasmc_direct),
-  LAW(control_l_d), LAW(control_l_b), LAW(control_lqr_direct),
+static const twip_ctrl_law_t *const laws[] = {
+  &LAW(control_p_d_law), &LAW(control_p_b_law), &LAW(control_s_d_law), &LAW(control_s_b_law),
+  &LAW(control_2s_d_law), &LAW(control_2s_b_law), &LAW(control_stw_direct_law), &LAW(control_rasmc_direct_law),
+  &LAW(control_l_d_law), &LAW(control_l_b_law), &LAW(control_lqr_direct_law),
 };
 #define N_LAWS (sizeof laws / sizeof laws[0])
 
@@ -76,7 +76,7 @@ int main(int argc, char **argv)
     }
     static twip_ctrl_t controller;
     if (n % 1000 == 0) {
-      twip_ctrl_config_t config = {laws[(unsigned long)(n / 1000) % N_LAWS], gains, 1.0f, {0.0f}};
+      twip_ctrl_config_t config = {laws[(unsigned long)(n / 1000) % N_LAWS], gains, 1.0f, {0.0f}, 1000u};
       for (int i = 0; i < TWIP_CTRL_NX; ++i) {
         config.measurement_limit[i] = (n / 1000) % 2 ? INFINITY : (i == TWIP_CTRL_X_THETA ? 1.5707964f : 1e4f);
       }
@@ -97,7 +97,7 @@ int main(int argc, char **argv)
     }
     if (raw) {
       float c_next[TWIP_CTRL_NC];
-      controller.law(m.x, r.r, controller.c, controller.k, command.tau, c_next);
+      controller.law->step(m.x, r.r, controller.c, controller.g, command.tau, c_next);
       command.faults = 0u;
     } else {
       twip_ctrl_step(&controller, &m, &r, &command);

@@ -4,15 +4,19 @@
  *        controller functions (arm_pid_init_f32 / arm_pid_f32): the caller owns the state, no heap,
  *        no hidden globals.
  *
- * The arithmetic is a generated firmware step `twip_<model>_fw_control_<name>` (generated/<model>/
- * firmware/: one file per law, the forms a vehicle runs, no diagnostics). This wrapper guards its
- * inputs, saturates its torques and says why with fault flags:
+ * The arithmetic is a generated firmware law `twip_<model>_fw_control_<name>_law` (generated/<model>/
+ * firmware/: one file per law, the forms a vehicle runs, no diagnostics) in two parts: `gains`, every
+ * value of the gains alone, which init evaluates once into S->g; and `step`, the rest, every period.
+ * This wrapper guards its inputs, saturates its torques and says why with fault flags:
  * - a non-finite or out-of-range measurement, or a non-finite reference, gives zero torque (motors
  *   off) and leaves the controller state as it was;
  * - a non-finite torque or controller state out of the law (never seen; a last line of defence) gives
  *   zero torque and resets the controller state;
+ * - a torque held at its limit for more than saturation_periods periods in a row (the law's state
+ *   wound up, or the vehicle lost): zero torque for that period and the controller state reset;
  * - otherwise each torque is clamped to +-torque_limit (flag TWIP_CTRL_SATURATED, also set when the
- *   law's own limit, gain torque_limit, held the torque).
+ *   law's own limit, gain torque_limit, held the torque); TWIP_CTRL_STATE_AT_BOUND says that an
+ *   integrator of the law is at its stated bound (TWIP_CTRL_C_LIMITS).
  *
  * The model is chosen at compile time: TWIP_CTRL_MODEL_HEADER names the generated header
  * ("twip_derived_fw.h") and TWIP_CTRL_MODEL_MACRO its macro prefix (TWIP_DERIVED_FW).
@@ -43,36 +47,57 @@ extern "C" {
 #define TWIP_CTRL_FORM_SLOTS TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FORM_SLOTS)   /**< their indices in k */
 #define TWIP_CTRL_FORM_VALUES TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FORM_VALUES) /**< the values they need */
 #define TWIP_CTRL_X_THETA TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _X_THETA) /**< tilt slot of x */
+#define TWIP_CTRL_NG TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _G_MAX)       /**< longest g of the laws */
+#define TWIP_CTRL_C_LIMITS TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _C_LIMITS) /**< |c_i| bound of the laws */
 
 /** Fault and status flags of a step (twip_ctrl_command_t::faults, twip_ctrl_t::faults). */
 #define TWIP_CTRL_MEASUREMENT_NONFINITE 0x01u /**< a measurement is NaN or Inf: zero torque */
 #define TWIP_CTRL_MEASUREMENT_RANGE     0x02u /**< |x_i| > measurement_limit[i] (e.g. fallen): zero torque */
 #define TWIP_CTRL_REFERENCE_NONFINITE   0x04u /**< a reference is NaN or Inf: zero torque */
 #define TWIP_CTRL_OUTPUT_NONFINITE      0x08u /**< the law gave a non-finite value: zero torque, state reset */
+#define TWIP_CTRL_SATURATION_HELD       0x20u /**< a torque at its limit beyond saturation_periods: zero
+                                                   torque, state reset */
+#define TWIP_CTRL_FAULTS 0x2Fu                /**< the flags that turn the motors off */
 #define TWIP_CTRL_SATURATED             0x10u /**< a torque is at the limit (status, not a fault) */
-#define TWIP_CTRL_FAULTS 0x0Fu                /**< the flags that turn the motors off */
+#define TWIP_CTRL_STATE_AT_BOUND        0x40u /**< an integrator of the law at its bound (status) */
 
-/** A generated firmware control step: (x, r, c, k) -> (u, c_next). */
-typedef void (*twip_ctrl_law_t)(const float x[TWIP_CTRL_NX], const float r[TWIP_CTRL_NR],
-                                const float c[TWIP_CTRL_NC], const float k[TWIP_CTRL_NK],
-                                float u[TWIP_CTRL_NU], float c_next[TWIP_CTRL_NC]);
+/** What twip_ctrl_init says of its settings, CMSIS style (arm_status): 0 or the check that refused them. */
+typedef enum {
+  TWIP_CTRL_OK = 0,                       /**< set up */
+  TWIP_CTRL_ERROR_NULL = -1,              /**< a null pointer: S, config, its law or gains */
+  TWIP_CTRL_ERROR_GAIN_NONFINITE = -2,    /**< a gain is NaN or Inf */
+  TWIP_CTRL_ERROR_FORM = -3,              /**< a form slot other than TWIP_CTRL_FORM_VALUES (e.g. the
+                                               anti-windup off, or the printed 2-RASMC) */
+  TWIP_CTRL_ERROR_TORQUE_LIMIT = -4,      /**< torque_limit not finite and > 0 */
+  TWIP_CTRL_ERROR_MEASUREMENT_LIMIT = -5, /**< a measurement_limit not > 0 */
+  TWIP_CTRL_ERROR_LAW = -6                /**< the law's gains part needs more than TWIP_CTRL_NG values or
+                                               gave a non-finite one */
+} twip_ctrl_status_t;
+
+/** A generated firmware law in its two parts: gains (k -> g) and step ((x, r, c, g) -> (u, c_next)). */
+typedef TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _LAW_T) twip_ctrl_law_t;
 
 /** Settings, read once by twip_ctrl_init. */
 typedef struct {
-  twip_ctrl_law_t law;                    /**< e.g. twip_derived_fw_control_2s_b */
+  const twip_ctrl_law_t *law;             /**< e.g. &twip_derived_fw_control_2s_b_law */
   const float *gains;                     /**< k, TWIP_CTRL_NK values in the generated slot order, with the
                                                form slots at the values the laws fix (TWIP_CTRL_FORM_*) */
   float torque_limit;                     /**< |tau_l|, |tau_r| limit [N m], > 0 */
   float measurement_limit[TWIP_CTRL_NX];  /**< |x_i| beyond this is out of range, > 0 (Inf: no limit) */
+  uint32_t saturation_periods;            /**< a torque at its limit for more periods in a row than this is
+                                               TWIP_CTRL_SATURATION_HELD (0: never) */
 } twip_ctrl_config_t;
 
 /** Controller instance: owned by the caller, set up by twip_ctrl_init. */
 typedef struct {
-  twip_ctrl_law_t law;                    /**< the generated step */
+  const twip_ctrl_law_t *law;             /**< the generated law */
   float k[TWIP_CTRL_NK];                  /**< gains and control period */
+  float g[TWIP_CTRL_NG];                  /**< the law's values of the gains alone (its gains part) */
   float c[TWIP_CTRL_NC];                  /**< controller state (integrators, adaptive gains, ...) */
   float torque_limit;                     /**< [N m] */
   float measurement_limit[TWIP_CTRL_NX];  /**< see twip_ctrl_config_t */
+  uint32_t saturation_periods;            /**< see twip_ctrl_config_t */
+  uint32_t saturated_for;                 /**< periods in a row with a torque at its limit */
   uint32_t faults;                        /**< flags of the last step */
   uint32_t fault_count;                   /**< steps that turned the motors off since reset */
 } twip_ctrl_t;
@@ -97,11 +122,10 @@ typedef struct {
  * @brief Set up a controller and reset it.
  * @param[out] S      instance to set up
  * @param[in]  config law, gains and limits (copied; need not outlive the call)
- * @return 0, or -1 (S untouched) for a null pointer, a non-finite gain, gains selecting a form the
- *         laws were not generated for (a form slot other than TWIP_CTRL_FORM_VALUES) or a limit that
- *         is not > 0
+ * @return TWIP_CTRL_OK, or the check that refused the settings (twip_ctrl_status_t; S untouched but
+ *         for its g when the law's gains part gave a non-finite value)
  */
-int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config);
+twip_ctrl_status_t twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config);
 
 /**
  * @brief Zero the controller state and fault flags (the law's state before its first step).

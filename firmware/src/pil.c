@@ -25,6 +25,13 @@ TWIP_PIL_REAL twip_pil_diag[TWIP_PIL_LEN(_DIAG_LEN)];
 #define TWIP_PIL_DIAG_BUFFER
 #endif
 
+#ifdef TWIP_PIL_NO_DIAG /* the firmware's laws: in two parts, the gains part's values in here */
+TWIP_PIL_REAL twip_pil_g[TWIP_PIL_LEN(_G_MAX)];
+#define TWIP_PIL_G_BUFFER , twip_pil_g
+#else
+#define TWIP_PIL_G_BUFFER
+#endif
+
 #ifdef TWIP_PIL_RUNTIME
 /* The runtime's arguments, for calls of twip_ctrl_init and twip_ctrl_step. */
 #include "twip_ctrl.h"
@@ -44,7 +51,8 @@ twip_ctrl_command_t twip_pil_command;
 int main(void)
 {
   static void *volatile buffers[] = {twip_pil_x, twip_pil_r, twip_pil_c, twip_pil_k, twip_pil_u,
-                                     twip_pil_c_next, twip_pil_scratch TWIP_PIL_DIAG_BUFFER TWIP_PIL_RUNTIME_BUFFERS};
+                                     twip_pil_c_next, twip_pil_scratch TWIP_PIL_DIAG_BUFFER TWIP_PIL_G_BUFFER
+                                     TWIP_PIL_RUNTIME_BUFFERS};
   (void)buffers[0];
   for (;;) {
     __asm volatile("bkpt #0");

@@ -12,26 +12,36 @@ static int all_finite(const float *v, int n)
   return ok;
 }
 
-int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config)
+twip_ctrl_status_t twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config)
 {
-  if (S == 0 || config == 0 || config->law == 0 || config->gains == 0) {
-    return -1;
+  if (S == 0 || config == 0 || config->law == 0 || config->gains == 0 || config->law->gains == 0 ||
+      config->law->step == 0) {
+    return TWIP_CTRL_ERROR_NULL;
   }
-  if (!all_finite(config->gains, TWIP_CTRL_NK) || !(config->torque_limit > 0.0f) ||
-      !isfinite(config->torque_limit)) {
-    return -1;
+  if (!all_finite(config->gains, TWIP_CTRL_NK)) {
+    return TWIP_CTRL_ERROR_GAIN_NONFINITE;
   }
   static const int form_slots[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_SLOTS;
   static const float form_values[TWIP_CTRL_NFORMS] = TWIP_CTRL_FORM_VALUES;
   for (int i = 0; i < TWIP_CTRL_NFORMS; ++i) {
     if (config->gains[form_slots[i]] != form_values[i]) {
-      return -1;
+      return TWIP_CTRL_ERROR_FORM;
     }
+  }
+  if (!(config->torque_limit > 0.0f) || !isfinite(config->torque_limit)) {
+    return TWIP_CTRL_ERROR_TORQUE_LIMIT;
   }
   for (int i = 0; i < TWIP_CTRL_NX; ++i) {
     if (!(config->measurement_limit[i] > 0.0f)) { /* also rejects NaN */
-      return -1;
+      return TWIP_CTRL_ERROR_MEASUREMENT_LIMIT;
     }
+  }
+  if (config->law->n_g < 1 || config->law->n_g > TWIP_CTRL_NG) {
+    return TWIP_CTRL_ERROR_LAW;
+  }
+  config->law->gains(config->gains, S->g);
+  if (!all_finite(S->g, (int)config->law->n_g)) {
+    return TWIP_CTRL_ERROR_LAW;
   }
   S->law = config->law;
   for (int i = 0; i < TWIP_CTRL_NK; ++i) {
@@ -41,8 +51,9 @@ int twip_ctrl_init(twip_ctrl_t *S, const twip_ctrl_config_t *config)
   for (int i = 0; i < TWIP_CTRL_NX; ++i) {
     S->measurement_limit[i] = config->measurement_limit[i];
   }
+  S->saturation_periods = config->saturation_periods;
   twip_ctrl_reset(S);
-  return 0;
+  return TWIP_CTRL_OK;
 }
 
 void twip_ctrl_reset(twip_ctrl_t *S)
@@ -50,6 +61,7 @@ void twip_ctrl_reset(twip_ctrl_t *S)
   for (int i = 0; i < TWIP_CTRL_NC; ++i) {
     S->c[i] = 0.0f;
   }
+  S->saturated_for = 0u;
   S->faults = 0u;
   S->fault_count = 0u;
 }
@@ -57,6 +69,7 @@ void twip_ctrl_reset(twip_ctrl_t *S)
 void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
                     const twip_ctrl_reference_t *reference, twip_ctrl_command_t *command)
 {
+  static const float c_limits[TWIP_CTRL_NC] = TWIP_CTRL_C_LIMITS;
   uint32_t faults = 0u;
   float u[TWIP_CTRL_NU] = {0.0f};
   float c_next[TWIP_CTRL_NC];
@@ -74,16 +87,31 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
     faults |= TWIP_CTRL_REFERENCE_NONFINITE;
   }
   if (faults == 0u) {
-    S->law(measurement->x, reference->r, S->c, S->k, u, c_next);
+    S->law->step(measurement->x, reference->r, S->c, S->g, u, c_next);
     if (all_finite(u, TWIP_CTRL_NU) && all_finite(c_next, TWIP_CTRL_NC)) {
       for (int i = 0; i < TWIP_CTRL_NC; ++i) {
         S->c[i] = c_next[i];
+        if (fabsf(c_next[i]) >= c_limits[i]) {
+          faults |= TWIP_CTRL_STATE_AT_BOUND;
+        }
       }
     } else {
       faults |= TWIP_CTRL_OUTPUT_NONFINITE;
       for (int i = 0; i < TWIP_CTRL_NC; ++i) {
         S->c[i] = 0.0f;
       }
+    }
+  }
+  int at_limit = 0;
+  for (int i = 0; i < TWIP_CTRL_NU; ++i) {
+    at_limit |= (faults & TWIP_CTRL_FAULTS) == 0u && !(fabsf(u[i]) < S->torque_limit);
+  }
+  S->saturated_for = at_limit ? S->saturated_for + 1u : 0u;
+  if (S->saturation_periods > 0u && S->saturated_for > S->saturation_periods) {
+    faults |= TWIP_CTRL_SATURATION_HELD;
+    S->saturated_for = 0u;
+    for (int i = 0; i < TWIP_CTRL_NC; ++i) {
+      S->c[i] = 0.0f;
     }
   }
   for (int i = 0; i < TWIP_CTRL_NU; ++i) {

@@ -199,16 +199,45 @@ def stack_lines(elf: Path, objdump: str, su_dir: Path | None, patterns: list[str
     return lines
 
 
+def summary(report: str) -> str:
+    """The short table ``make firmware`` prints from a report (`main`'s ``report``): flash and RAM of
+    each ELF, whether any holds double precision, and the worst stack depth of each function of the
+    last ELF (the PIL ELF: every law's step and every estimator), three to a line."""
+    sizes = re.findall(r"^  (\S+): flash (\d+) B, RAM (\d+) B", report, re.M)
+    doubles = [line for line in report.splitlines() if line.startswith("double-precision") and
+               not line.endswith(": none")]
+    blocks = report.split("worst stack depth in ")
+    last = blocks[-1] if len(blocks) > 1 else ""
+    stacks = re.findall(r"^  (\S+): (\d+ B|unbounded)", last, re.M)
+    names = {name for name, _ in stacks}
+    # what runs every period: a law's step (not its gains part, run at init, nor its descriptor, data),
+    # and not the whole law when its two parts are there
+    stacks = [(name, depth) for name, depth in stacks if not name.endswith(("_law", "_gains"))
+              and f"{name}_step" not in names]
+    prefix = "twip_derived_fw_" if all(n.startswith("twip_derived_fw_") for n, _ in stacks if "fw_" in n) else ""
+    width = max((len(name.removeprefix(prefix)) for name, _ in stacks), default=0)
+    lines = [f"{'ELF':<44} {'flash':>8} {'RAM':>8}"]
+    lines += [f"{elf:<44} {flash:>6} B {ram:>6} B" for elf, flash, ram in sizes]
+    lines.append("double precision: " + ("; ".join(doubles) if doubles else "none"))
+    if stacks:
+        lines.append(f"worst stack depth (own frame + callees) in {last.split(' ', 1)[0]}:")
+        cells = [f"  {name.removeprefix(prefix):<{width}} {depth:>9}" for name, depth in stacks]
+        lines += ["".join(cells[i:i + 3]) for i in range(0, len(cells), 3)]
+    return "\n".join(lines) + "\n"
+
+
 def _indirect(values: list[str]) -> dict[str, str]:
     return dict(value.split("=", 1) for value in values)
 
 
 def main(argv=None) -> int:
-    """The command line: ``symbols``, ``stack`` or ``report`` of the ELFs given."""
+    """The command line: ``symbols``, ``stack`` or ``report`` of the ELFs given, or ``summary`` of a report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     symbols = commands.add_parser("symbols")
     symbols.add_argument("elf", nargs="+", type=Path)
+    short = commands.add_parser("summary", help="the short table of a report")
+    short.add_argument("report", type=Path)
     for name in ("stack", "report"):
         command = commands.add_parser(name)
         command.add_argument("elf", nargs="+", type=Path)
@@ -221,6 +250,9 @@ def main(argv=None) -> int:
             command.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
 
+    if args.command == "summary":
+        sys.stdout.write(summary(args.report.read_text()))
+        return 0
     if args.command == "symbols":
         status = 0
         for elf in args.elf:

@@ -196,23 +196,30 @@ class PilBackend:
         The emulated core.
     cycles : bool
         Also estimate cycles per step (`twip.simulation.mcu.cycles`).
+    parts : bool
+        Run a law that comes in two parts (the firmware's) as the runtime does: its gains part when
+        the gains change, its step every period; False: the whole law every period (the reference).
 
     Attributes
     ----------
     instructions : dict of str to list of int
-        Instructions per step of each controller called, in call order.
+        Instructions per step of each controller called, in call order (for a law in two parts, its
+        step: the gains part runs once per change of the gains, counted in `gains_instructions`).
+    gains_instructions : dict of str to list of int
+        Instructions of each call of a law's gains part.
     cycles : dict of str to list of (int, int)
         With `cycles`: estimated cycles at zero wait states and the flash bound of each step.
     """
 
     def __init__(self, model: str, elf: Path = DEFAULT_ELF, plant: Backend | None = None,
-                 prefix: str | None = None, cpu: str = DEFAULT_CPU, cycles: bool = False):
+                 prefix: str | None = None, cpu: str = DEFAULT_CPU, cycles: bool = False, parts: bool = True):
         self.model = model
         self.code = generated_module(model)
         plant = plant or NumpyBackend(model)
         self.xdot, self.dc_motor = plant.xdot, plant.dc_motor
         self.target = Target(elf, cpu, cycles)
         self.prefix = f"twip_{model}_fw_" if prefix is None else prefix
+        self.parts = parts
         self.diagnostics = "twip_pil_diag" in self.target.symbols
         baked = importlib.import_module(python_module(model, "baked"))
         self._baked = np.array([baked.PARAMETER_VALUES[name] for name in PARAMETER_NAMES])
@@ -221,6 +228,7 @@ class PilBackend:
         if self.dtype is None:
             raise PilError(f"{elf}: twip_pil_x holds {size} bytes, not {n} floats or doubles")
         self.instructions: dict[str, list[int]] = {}
+        self.gains_instructions: dict[str, list[int]] = {}
         self.cycles: dict[str, list[tuple[int, int]]] = {}
 
     def estimators(self) -> PilEstimators:
@@ -234,12 +242,27 @@ class PilBackend:
         target.address(function)
         counts = self.instructions.setdefault(name, [])
         cycles = self.cycles.setdefault(name, [])
-        inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_k")
+        # A law in two parts (the firmware's, twip.codegen.emit_c.gain_hoisting): its gains part runs
+        # when k changes, as twip_ctrl_init does, and only the step is counted.
+        split = self.parts and f"{function}_step" in target.symbols and "twip_pil_g" in target.symbols
+        inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_g" if split else "twip_pil_k")
         outputs = (("twip_pil_u", len(Torque)), ("twip_pil_c_next", len(ControllerState)),
                    ("twip_pil_diag", len(Diagnostic)))[:3 if self.diagnostics else 2]
         addresses = [target.address(symbol) for symbol in inputs + tuple(o for o, _ in outputs)]
         forms = () if self.diagnostics else _firmware_forms(GAIN_NAMES)
         limit_index, saturated_index = Gain.torque_limit, Diagnostic.saturated
+        called = f"{function}_step" if split else function
+        gains_of: list[bytes] = []
+        gains_counts = self.gains_instructions.setdefault(name, [])
+
+        def set_gains(k):
+            data = np.asarray(k, dtype=dtype).tobytes()
+            if gains_of and gains_of[0] == data:
+                return
+            gains_of[:] = [data]
+            target.write("twip_pil_k", np.asarray(k, dtype=dtype))
+            gains_counts.append(target.call(f"{function}_gains", target.address("twip_pil_k"),
+                                            target.address("twip_pil_g")))
 
         def step(x, r, c, k, p):
             if not np.allclose(p, self._baked, rtol=1e-12, atol=0.0):
@@ -249,9 +272,11 @@ class PilBackend:
                 if k[index] != value:
                     raise ValueError(f"the firmware's laws compute {name} = {value:g}; the run's gains hold "
                                      f"{k[index]:g} (twip.codegen.emit_firmware.FIRMWARE_FORMS)")
-            for symbol, value in zip(inputs, (x, r, c, k)):
+            if split:
+                set_gains(k)
+            for symbol, value in zip(inputs[:3] if split else inputs, (x, r, c, k)):
                 target.write(symbol, np.asarray(value, dtype=dtype))
-            counts.append(target.call(function, *addresses))
+            counts.append(target.call(called, *addresses))
             if target.counter is not None:
                 cycles.append((target.last_cycles, target.counter.flash_bound(target.last_cycles, target.last_fetched)))
             values = [target.read(symbol, dtype, n).astype(np.float64) for symbol, n in outputs]

@@ -18,13 +18,14 @@ int main(void)
   for (int i = 0; i < TWIP_CTRL_NFORMS; ++i) {
     gains[form_slots[i]] = form_values[i];
   }
-  twip_ctrl_config_t config = {twip_derived_fw_control_2s_b, gains, 1.0f, {0.0f}};
+  twip_ctrl_config_t config = {&twip_derived_fw_control_2s_b_law, gains, 1.0f, {0.0f}, 0u};
   for (int i = 0; i < TWIP_CTRL_NX; ++i) {
     config.measurement_limit[i] = i == TWIP_CTRL_X_THETA ? 1.5707964f : 1e4f;
   }
   static twip_ctrl_t controller;
-  if (twip_ctrl_init(&controller, &config) != 0) {
-    printf("init refused\n");
+  const twip_ctrl_status_t status = twip_ctrl_init(&controller, &config);
+  if (status != TWIP_CTRL_OK) {
+    printf("init refused: status %d\n", (int)status);
     return 1;
   }
   twip_ctrl_reference_t reference = {{1.0f, 0.0f, 1.5707964f, 0.5f, 0.5f, 0.0f, 0.0f}};
