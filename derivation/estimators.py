@@ -1,8 +1,8 @@
 """The state estimators of section 6 (Fig. 13, eq. (42)) and beyond, as SymPy expressions: one discrete step each.
 
 Every estimator is an `Estimator`: a name, a summary, its input ports (SymPy symbols with slot names) and
-its output ports (SymPy matrices). The expressions use only arithmetic, sqrt, Abs, sin, cos and atan2, no
-Piecewise and no branching on values: an input that may be missing comes with a 0/1 flag that multiplies
+its output ports (SymPy matrices). The expressions use only arithmetic, sqrt, Abs, sign (the gates'
+0/1 of a test), sin, cos and atan2, no Piecewise and no branching on values: an input that may be missing comes with a 0/1 flag that multiplies
 its correction, and a fixed number of iterations is unrolled. So the host (`sympy.lambdify`) and the
 generated C compute the same thing. A flag of 0 removes an input's effect but not a NaN: the caller
 passes finite numbers (twip.simulation.sensing.observers replaces a non-finite reading by 0 and clears its flag).
@@ -32,6 +32,24 @@ absolute, as in eq. (1)); rolling gives v = r (theta_l_dot + theta_r_dot) / 2, o
 r (theta_r_dot - theta_l_dot) / D, so v needs theta_dot (the gyro) and omega does not.
 
 `ekf` is an extended Kalman filter for (x, y, delta, v) with P (4 x 4, symmetric, 10 slots) in its state.
+
+Outlier gating (a non-line-of-sight range is longer by tenths of a metre, 2 % of them): a chi-square test
+on each range's normalised innovation squared, NIS = nu^2 / S with nu the innovation and S its variance,
+against the gate `nis_gate` (the 1-degree-of-freedom chi-square quantile: 6.63 for 99 %), the validation
+gate of Bar-Shalom, Li and Kirubarajan, Estimation with Applications to Tracking and Navigation (Wiley
+2001), sec. 5.4 (NIS) and Bar-Shalom and Fortmann, Tracking and Data Association (1988), sec. 2.3 (the
+gate). The EKF applies it to each range update, S = H P H^T + var_range. Gauss-Newton has no prediction
+of its own: it tests the residuals of its fit over all valid ranges (S = var_range) and, as the largest
+normalised residual test of least-squares state estimation does (Abur and Exposito, Power System State
+Estimation, Marcel Dekker 2004, ch. 5), rejects one range at most: the one left out by the most
+consistent three (of the four fits that each leave one range out, the one with the smallest sum of
+squared residuals), when its deleted residual against their fit is positive (NLOS makes a range longer,
+never shorter) and fails the test; then it fits again without it. (In the fit of all four a long range's
+error spreads into the others' residuals: a 1.4 m one made a good range's residual the largest, and
+the largest deleted residual alone picked a good range when the three with the long one fit badly.) Only
+when all four ranges are valid, so that three remain (with two the fit has no redundancy and a wrong
+rejection costs metres). A rejected
+range is left out as a dropout is; `nis_gate` = inf gates nothing (the filters as they were).
 """
 
 from __future__ import annotations
@@ -51,6 +69,9 @@ GAUSS_NEWTON_ITERATIONS = 3
 #: cosines, order 1): it keeps the 2 x 2 solve finite with fewer than two valid ranges and costs a
 #: contraction of 1e-3 per step at the solution, which is a fixed point of the damped step too.
 GAUSS_NEWTON_DAMPING = sp.Rational(1, 1000)
+#: Gauss-Newton steps of the second fit of `uwb_gauss_newton`, without the ranges the first fit's
+#: residuals rejected; from the first fit's solution, two reach it as three do from the previous fix.
+GAUSS_NEWTON_REFIT_ITERATIONS = 2
 #: Yaw-rate variance [rad^2/s^2] the EKF assumes when neither the gyro nor the encoders gave a rate.
 YAW_RATE_HOLD_VARIANCE = sp.Integer(1)
 
@@ -151,6 +172,11 @@ class _Steps:
 
     def matrix(self, name: str, values) -> sp.Matrix:
         return sp.Matrix([self.define(f"{name}_{i}", value) for i, value in enumerate(values)])
+
+
+def _at_least(value: sp.Expr) -> sp.Expr:
+    """1 when value > 0, 0 when value < 0 (1/2 at 0), without Piecewise: (1 + sign(value)) / 2."""
+    return (1 + sp.sign(value)) / 2
 
 
 def _max0(value: sp.Expr) -> sp.Expr:
@@ -344,30 +370,62 @@ def uwb_gauss_newton() -> Estimator:
     steps = _Steps()
     dx, dy, z_tag = (steps.define(name, e) for name, e in zip(("tag_dx", "tag_dy", "tag_z"),
                                                                 tag_offset(theta_hat, delta_hat)))
-    x, y = x_prev, y_prev
     mu = GAUSS_NEWTON_DAMPING
-    for k in range(1, GAUSS_NEWTON_ITERATIONS + 1):
-        n_xx = n_xy = n_yy = g_x = g_y = sp.S.Zero
-        for i in range(4):
-            predicted, ux, uy = _range_model(steps, str(k), x, y, i, dx, dy, z_tag)
-            w, e = RANGE_VALID[i], RANGES[i] - predicted
-            n_xx, n_xy, n_yy = n_xx + w * ux**2, n_xy + w * ux * uy, n_yy + w * uy**2
-            g_x, g_y = g_x + w * ux * e, g_y + w * uy * e
-        n_xx, n_yy = n_xx + mu, n_yy + mu
-        det = n_xx * n_yy - n_xy**2
-        x, y = (steps.define(f"x_{k}", x + (n_yy * g_x - n_xy * g_y) / det),
-                steps.define(f"y_{k}", y + (n_xx * g_y - n_xy * g_x) / det))
-    n_valid = sum(RANGE_VALID, sp.S.Zero)
+
+    def fit(x, y, weights, label, count):
+        for k in (f"{label}{n}" for n in range(1, count + 1)):
+            n_xx = n_xy = n_yy = g_x = g_y = sp.S.Zero
+            for i in range(4):
+                predicted, ux, uy = _range_model(steps, str(k), x, y, i, dx, dy, z_tag)
+                w, e = weights[i], RANGES[i] - predicted
+                n_xx, n_xy, n_yy = n_xx + w * ux**2, n_xy + w * ux * uy, n_yy + w * uy**2
+                g_x, g_y = g_x + w * ux * e, g_y + w * uy * e
+            n_xx, n_yy = n_xx + mu, n_yy + mu
+            det = n_xx * n_yy - n_xy**2
+            x, y = (steps.define(f"x_{k}", x + (n_yy * g_x - n_xy * g_y) / det),
+                    steps.define(f"y_{k}", y + (n_xx * g_y - n_xy * g_x) / det))
+        return x, y
+
+    x, y = fit(x_prev, y_prev, RANGE_VALID, "", GAUSS_NEWTON_ITERATIONS)
+    # the most consistent three (the smallest sum of squared residuals of the four fits that each leave
+    # one range out), and the chi-square test of the range they leave out against their fit (module
+    # docstring); then the fit again without the range it rejects
+    residuals, sums = [], []
+    for i in range(4):
+        others = [RANGE_VALID[j] if j != i else sp.S.Zero for j in range(4)]
+        x_i, y_i = fit(x, y, others, f"loo{i}_", GAUSS_NEWTON_REFIT_ITERATIONS)
+        errors = []
+        for j in range(4):
+            predicted, _, _ = _range_model(steps, f"loo{i}_check", x_i, y_i, j, dx, dy, z_tag)
+            errors.append(RANGE_VALID[j] * (RANGES[j] - predicted))
+        residuals.append(steps.define(f"residual{i}", errors[i]))
+        sums.append(steps.define(f"squares{i}", sum((e**2 for j, e in enumerate(errors) if j != i), sp.S.Zero)))
+    # only with all four valid: three left keep one degree of freedom (two alone fix no point well)
+    four = _at_least(sum(RANGE_VALID, sp.S.Zero) - sp.Rational(7, 2))
+    rejected = []
+    for i, e in enumerate(residuals):
+        most_consistent = sp.Mul(*(_at_least(other - sums[i]) for j, other in enumerate(sums) if j != i))
+        rejected.append(steps.define(f"rejected{i}", four * RANGE_VALID[i] * _at_least(e)
+                                     * _at_least(e**2 / var_range - nis_gate) * most_consistent))
+    accepted = [RANGE_VALID[i] - rejected[i] for i in range(4)]
+    x, y = fit(x, y, accepted, "refit", GAUSS_NEWTON_REFIT_ITERATIONS)
+    rejected = sp.Matrix(rejected)
+    n_valid = sum(accepted, sp.S.Zero)
     return Estimator(
         "uwb_gauss_newton",
         f"Axle position by {GAUSS_NEWTON_ITERATIONS} Gauss-Newton steps (Levenberg damping {GAUSS_NEWTON_DAMPING}) "
         "from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model "
-        "(tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A "
-        "range with valid_i = 0 is left out; with none valid the previous position is held.",
+        "(tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known); then the "
+        "chi-square test of each residual, (dis_i - |A_i - tag|)^2 / var_range against nis_gate, and "
+        f"{GAUSS_NEWTON_REFIT_ITERATIONS} more steps without the rejected ranges. A range with valid_i = 0 is left "
+        "out; with none valid the previous position is held. Outputs the position, the ranges used and the "
+        "ranges the test rejected (1 each).",
         (_port("d", RANGES), _port("valid", RANGE_VALID), _port("anchors", ANCHORS),
-         _port("tag", (h_tag, r)), _port("attitude", (theta_hat, delta_hat)), _port("previous", (x_prev, y_prev))),
+         _port("tag", (h_tag, r)), _port("attitude", (theta_hat, delta_hat)), _port("previous", (x_prev, y_prev)),
+         _port("gate", (var_range, nis_gate))),
         (OutputPort("position", sp.Matrix([x, y]), ("x", "y")), OutputPort("n_valid", sp.Matrix([n_valid]),
-                                                                              ("n_valid",))),
+                                                                              ("n_valid",)),
+         OutputPort("rejected", rejected, tuple(f"rejected{i}" for i in range(4)))),
         tuple(steps.items),
     ).check()
 
@@ -483,6 +541,7 @@ EKF_COVARIANCE = _symbols(" ".join(EKF_COVARIANCE_NAMES))
 v_enc, omega_enc, delta_enc, enc_valid = _symbols("v_enc omega_enc delta_enc enc_valid")
 var_gyro, var_enc_omega, var_v, var_range, var_heading = sp.symbols(
     "var_gyro var_enc_omega var_v var_range var_heading", positive=True)
+nis_gate = sp.Symbol("nis_gate", positive=True)   # chi-square gate of the ranges' NIS (inf: none)
 q_xy, q_v = sp.symbols("q_xy q_v", positive=True)
 
 
@@ -498,6 +557,14 @@ def _scalar_update(state: sp.Matrix, P: sp.Matrix, H: sp.Matrix, innovation, var
     PH = P * H.T
     S = (H * PH)[0, 0] + variance
     return state + flag * PH * (innovation / S), P - flag * (PH * PH.T) / S
+
+
+def _gate(steps: _Steps, name: str, P: sp.Matrix, H: sp.Matrix, innovation, variance, flag) -> sp.Symbol:
+    """`flag` times the chi-square test of the update's NIS = innovation^2 / (H P H^T + variance) against
+    `nis_gate` (1: accepted; the module docstring), as a step."""
+    S = steps.define(f"{name}_S", (H * P * H.T)[0, 0] + variance)
+    nis = steps.define(f"{name}_nis", innovation**2 / S)
+    return steps.define(f"{name}_accepted", flag * (1 + sp.sign(nis_gate - nis)) / 2)
 
 
 def _stage(steps: _Steps, name: str, state: sp.Matrix, P: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
@@ -546,12 +613,15 @@ def ekf() -> Estimator:
                                                     enc_valid))
     lever = steps.define("lever", h_tag * sp.sin(theta_hat))
     z_tag = steps.define("tag_z", r + h_tag * sp.cos(theta_hat))
+    rejected = []
     for i in range(4):
         dx, dy = (steps.define(f"tag_d{axis}{i}", lever * fn(s[2])) for axis, fn in (("x", sp.cos), ("y", sp.sin)))
         predicted, ux, uy = _range_model(steps, "ekf", s[0], s[1], i, dx, dy, z_tag)
         H = sp.Matrix([[ux, uy, -ux * dy + uy * dx, 0]])   # d(range)/d(x, y, delta, v)
-        s, P = _stage(steps, f"range{i}", *_scalar_update(s, P, H, RANGES[i] - predicted, var_range,
-                                                           RANGE_VALID[i]))
+        innovation = steps.define(f"range{i}_innovation", RANGES[i] - predicted)
+        accepted = _gate(steps, f"range{i}", P, H, innovation, var_range, RANGE_VALID[i])
+        rejected.append(RANGE_VALID[i] - accepted)
+        s, P = _stage(steps, f"range{i}", *_scalar_update(s, P, H, innovation, var_range, accepted))
     out = sp.Matrix([*s, *(P[i, j] for i, j in _P_INDEX)])
     return Estimator(
         "ekf",
@@ -559,13 +629,16 @@ def ekf() -> Estimator:
         "mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate "
         "gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; "
         "update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar "
-        "update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.",
+        "update with the 3-D range model of `uwb_gauss_newton`, each behind the chi-square test of its NIS against "
+        "nis_gate (a rejected range is left out). Outputs the next state, the fused omega and the ranges the test "
+        "rejected (1 each).",
         (_port("state", (*EKF_STATE, *EKF_COVARIANCE)), _port("d", RANGES), _port("valid", RANGE_VALID),
          _port("anchors", ANCHORS), _port("tag", (h_tag, r)), _port("tilt", (theta_hat,)),
          _port("gyro", (gyro_x, gyro_z, gyro_valid)), _port("encoders", (v_enc, omega_enc, delta_enc, enc_valid)),
-         _port("k", (dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading))),
+         _port("k", (dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading, nis_gate))),
         (OutputPort("state", out, (*EKF_STATE_NAMES, *EKF_COVARIANCE_NAMES)),
-         OutputPort("omega", sp.Matrix([omega]), ("omega",))),
+         OutputPort("omega", sp.Matrix([omega]), ("omega",)),
+         OutputPort("rejected", sp.Matrix(rejected), tuple(f"rejected{i}" for i in range(4)))),
         tuple(steps.items),
     ).check()
 

@@ -117,7 +117,7 @@ def test_a_wrong_estimator_breaks_the_agreement(calls):
     observer computes (the tolerance can fail)."""
     baked = importlib.import_module("twip.generated.derived.baked")
     inputs, expected = calls["ekf"][-1]
-    state, _ = baked.ekf(*inputs)
+    state, _, _ = baked.ekf(*inputs)
     wrong = np.array(state, dtype=float).reshape(-1)
     wrong[4] *= 1.01
     assert not np.allclose(wrong, expected[0], rtol=DOUBLE_RTOL, atol=DOUBLE_ATOL)

@@ -16,7 +16,9 @@ import sympy as sp
 from twip.derivation import estimators as E
 from twip.params.sensors import load_sensors
 from twip.simulation.sensing.observers import (
+    NIS_GATE_99,
     OBSERVER_NAMES,
+    SensorObserver,
     estimator_function,
     make_observer,
     uwb_error_statistics,
@@ -70,7 +72,8 @@ def test_estimators_are_generable(name):
     Max, Min): what SympyToCasadi converts and float32 C keeps."""
     estimator = E.ESTIMATORS[name]()
     assert estimator.check() is estimator
-    allowed = (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number, sp.sin, sp.cos, sp.atan2, sp.Abs, sp.NumberSymbol)
+    allowed = (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number, sp.sin, sp.cos, sp.atan2, sp.Abs, sp.sign,
+                   sp.NumberSymbol)
     exprs = [e for _, e in estimator.steps] + [e for port in estimator.outputs for e in port.expr]
     for expr in exprs:
         for node in sp.preorder_traversal(expr):
@@ -177,11 +180,12 @@ def test_closed_form_and_gauss_newton_exact(params, sensor_settings, anchors, th
         np.testing.assert_allclose(closed, x[:2], atol=EXACT_POSITION_TOL)
         assert fix[0] == 1
         start = x[:2] + (0.3, -0.2)
-        fitted, n = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag, (theta, x[2]), start)
+        fitted, n, _ = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag, (theta, x[2]), start,
+                                                               NO_GATE)
         np.testing.assert_allclose(fitted, x[:2], atol=EXACT_POSITION_TOL)
         # three ranges suffice: a dropped one (garbage value, flag 0) is left out
-        fitted, n = estimator_function("uwb_gauss_newton")(np.r_[d[:3], 0.0], (1, 1, 1, 0), anchors.ravel(), tag,
-                                                            (theta, x[2]), start)
+        fitted, n, _ = estimator_function("uwb_gauss_newton")(np.r_[d[:3], 0.0], (1, 1, 1, 0), anchors.ravel(), tag,
+                                                               (theta, x[2]), start, NO_GATE)
         np.testing.assert_allclose(fitted, x[:2], atol=EXACT_POSITION_TOL)
         assert n[0] == 3
 
@@ -193,8 +197,8 @@ def test_uwb_holds_without_ranges(params, sensor_settings, anchors):
                                                          (0.0, 0.0), previous)
     np.testing.assert_array_equal(closed, previous)
     assert fix[0] == 0
-    fitted, _ = estimator_function("uwb_gauss_newton")(np.zeros(4), np.zeros(4), anchors.ravel(), tag, (0.0, 0.0),
-                                                        previous)
+    fitted, _, _ = estimator_function("uwb_gauss_newton")(np.zeros(4), np.zeros(4), anchors.ravel(), tag, (0.0, 0.0),
+                                                           previous, GATE)
     np.testing.assert_array_equal(fitted, previous)
 
 
@@ -216,8 +220,8 @@ def test_gauss_newton_meets_the_cramer_rao_bound(params, sensor_settings, anchor
         for _ in range(N_CRLB):
             uwb._rate.next = 0.0
             d = uwb.measure(0.0, x)[0]
-            fitted, _ = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag, (0.0, 0.0),
-                                                                position)
+            fitted, _, _ = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag, (0.0, 0.0),
+                                                                   position, NO_GATE)
             errors.append(fitted - position)
         std = np.std(errors, axis=0, ddof=1)
         assert np.all(std < CRLB_FACTOR * bound) and np.all(std > bound / CRLB_FACTOR), (std, bound)
@@ -339,7 +343,7 @@ def test_ekf_exact_on_noiseless_data(params, sensor_settings, anchors, w):
         x0[:3] = (0.5, -0.3, 0.4)
     P = np.diag([1e-4] * 4)
     state = np.array([x0[0], x0[1], x0[2], x0[5], *(P[i, j] for i in range(4) for j in range(i, 4))])
-    k = (DT, 1e-4, 0.04, 1e-6, 0.2, 1e-3, 0.05**2, 0.01**2)
+    k = (DT, 1e-4, 0.04, 1e-6, 0.2, 1e-3, 0.05**2, 0.01**2, NIS_GATE_99)
     x = x0.copy()
     for i in range(1, 1001):
         t = i * DT
@@ -351,12 +355,91 @@ def test_ekf_exact_on_noiseless_data(params, sensor_settings, anchors, w):
         new = i % 100 == 0
         d = uwb.true_ranges(x) if new else np.zeros(4)
         gyro = body_rates(x)
-        state, omega = step(state, d, np.full(4, float(new)), anchors.ravel(), tag, (x[6],), (gyro[0], gyro[2], 1.0),
+        state, omega, _ = step(state, d, np.full(4, float(new)), anchors.ravel(), tag, (x[6],), (gyro[0], gyro[2], 1.0),
                             (x[5], x[3], x[2], 1.0), k)   # the odometry's heading: exact here
     np.testing.assert_allclose(state[:4], [x[0], x[1], x[2], x[5]], atol=1e-9)
     assert omega[0] == pytest.approx(x[3], abs=EXACT_FILTER_TOL)
     P = state[4:]
     assert np.all(np.isfinite(P)) and min(P[0], P[4], P[7], P[9]) > 0
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Outlier gating (the chi-square test of the ranges' NIS)
+
+#: The gate of the tests: the loop's; and none (inf), the filters as they were.
+GATE, NO_GATE = (0.05**2, NIS_GATE_99), (0.05**2, np.inf)
+
+
+def _nlos_ranges(uwb, x, bias, outlier=1):
+    uwb._rate.next = 0.0
+    d = uwb.true_ranges(x) + 0.05 * uwb.rng.standard_normal(4)
+    d[outlier] += bias
+    return d
+
+
+def test_gauss_newton_rejects_a_non_line_of_sight_range(params, sensor_settings, anchors):
+    """A range 0.5 m long (NLOS, ten standard deviations): the gate rejects it and the fit of the other
+    three lands within noise; without the gate the fit is pulled by decimetres."""
+    s = dataclasses.replace(sensor_settings.uwb, outlier_probability=0.0, dropout_probability=0.0)
+    uwb = UwbRanging(s, params.values["r"], np.random.default_rng(3))
+    tag = _tag(params, sensor_settings)
+    gated_errors, plain_errors, rejected_other, rejected_nlos = [], [], 0, 0
+    for position in ((0.0, 0.0), (3.5, -2.0), (-2.0, 4.0)):
+        x = np.zeros(8)
+        x[:2] = position
+        for _ in range(20):
+            d = _nlos_ranges(uwb, x, 0.5)
+            gated, n, rejected = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag,
+                                                                         (0.0, 0.0), position, GATE)
+            plain, _, none = estimator_function("uwb_gauss_newton")(d, np.ones(4), anchors.ravel(), tag,
+                                                                     (0.0, 0.0), position, NO_GATE)
+            assert n[0] == 4 - rejected.sum() and rejected.sum() <= 1 and not none.any()
+            rejected_other += rejected.sum() - rejected[1]
+            rejected_nlos += rejected[1]
+            gated_errors.append(np.hypot(*(gated - position)))
+            plain_errors.append(np.hypot(*(plain - position)))
+    assert np.median(gated_errors) < 0.08 < np.median(plain_errors)
+    # of 60: the geometry hides a long range now and then (measured 50; the three without it can fit the
+    # long one as well as those with it, with one degree of freedom left), and a good one goes instead
+    assert rejected_nlos >= 48 and rejected_nlos + rejected_other <= 60
+
+
+def test_ekf_gate_rejects_a_long_range_and_passes_good_ones(params, sensor_settings, anchors):
+    """The EKF at rest on its position (P small): a range 0.5 m long is rejected and the state does not
+    move; the same range within noise is used."""
+    step = estimator_function("ekf")
+    tag = _tag(params, sensor_settings)
+    uwb = UwbRanging(sensor_settings.uwb, params.values["r"], np.random.default_rng(0))
+    x = np.zeros(8)
+    x[:3] = (0.5, -0.3, 0.4)
+    P = np.diag([1e-4] * 4)
+    state = np.array([x[0], x[1], x[2], 0.0, *(P[i, j] for i in range(4) for j in range(i, 4))])
+    k = (DT, 1e-4, 0.04, 1e-6, 0.2, 1e-3, 0.05**2, 0.01**2, NIS_GATE_99)
+    d = uwb.true_ranges(x)
+    for bias, expected in ((0.5, 1.0), (0.02, 0.0)):
+        ranges = d.copy()
+        ranges[2] += bias
+        out, _, rejected = step(state, ranges, (0, 0, 1, 0), anchors.ravel(), tag, (0.0,), (0.0, 0.0, 1.0),
+                                (0.0, 0.0, x[2], 1.0), k)
+        assert rejected[2] == expected and rejected.sum() == expected
+        moved = np.hypot(*(out[:2] - state[:2]))
+        assert (moved < 1e-6) if expected else (moved > 1e-4)
+
+
+@pytest.mark.slow
+def test_least_squares_observer_is_better_with_the_gate(sensor_settings, params):
+    """With 5 % NLOS ranges of +0.5 m on average (the settings': 2 %, +0.3 m), 4 s of the circle: the 95th
+    percentile of the least-squares observer's position error with the gate is well below that without
+    (measured 0.18 m against 0.46 m; the issue: every NLOS range passed straight through)."""
+    uwb = dataclasses.replace(sensor_settings.uwb, outlier_probability=0.05, outlier_bias=0.5)
+    settings = dataclasses.replace(sensor_settings, uwb=uwb)
+    errors = {}
+    for gate in (NIS_GATE_99, np.inf):
+        observer = SensorObserver("least_squares", settings, params, DT, seed=9)
+        observer._gate = np.array([0.05**2, gate])
+        log = _run(observer, steps=4000)
+        errors[gate] = float(np.percentile(np.hypot(*log["error"][:, :2].T), 95))
+    assert errors[NIS_GATE_99] < 0.6 * errors[np.inf], errors
 
 
 # ---------------------------------------------------------------------------------------------------------

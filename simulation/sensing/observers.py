@@ -39,6 +39,10 @@ from ..loop.closed_loop import Observer, TrueState
 from .sensor_models import SensorReadings, Sensors
 
 OBSERVER_NAMES = ("true", "paper", "least_squares", "kalman")
+#: The ranges' chi-square gate (twip.derivation.estimators, "Outlier gating"): the 99 % quantile of
+#: chi-square with one degree of freedom, so a good range is rejected once in a hundred and a
+#: non-line-of-sight range 2.6 standard deviations of its innovation long or more always.
+NIS_GATE_99 = 6.635
 _X, _Y, _DELTA, _OMEGA, _XV, _V, _THETA, _THETA_DOT = range(8)
 #: Initial standard deviations of the EKF's (x, y, delta, v) and the tilt filter's theta: the initial
 #: state is known, up to what a start pose is measured to.
@@ -202,7 +206,9 @@ class SensorObserver:
         self._ekf_k = np.array([self.dt, fusion.position_process_noise**2, fusion.speed_process_noise**2, gyro_var,
                                 (r * count / (D * self.dt))**2 / 3,
                                 (r * count / self.dt)**2 / 12 + r**2 * gyro_var, s.uwb.range_noise**2,
-                                fusion.heading_std**2])
+                                fusion.heading_std**2, NIS_GATE_99])
+        self._gate = np.array([s.uwb.range_noise**2, NIS_GATE_99])   # Gauss-Newton's residual test
+        self.rejected = 0   # ranges the chi-square gate left out since the reset
         for needed in self._needed():
             self._estimator(needed)
         self.reset(np.zeros(8))
@@ -221,6 +227,7 @@ class SensorObserver:
         x0 = np.array(x0, dtype=float)
         self.sensors.reset()
         self.log = ObserverLog()
+        self.rejected = 0
         self._x_hat = x0.copy()
         self._gyro = np.zeros(3)
         self._theta = x0[_THETA]
@@ -279,9 +286,10 @@ class SensorObserver:
             valid = np.zeros(4)
         x_hat = np.empty(8)
         if self.name == "kalman":
-            state, omega = self._estimator("ekf")(
+            state, omega, rejected = self._estimator("ekf")(
                 self._ekf, ranges, valid, self._anchors, self._tag, (theta,), (gyro[0], gyro[2], gyro_ok[[0, 2]].min()),
                 (v_raw, omega_raw, delta_enc, enc_ok), self._ekf_k)
+            self.rejected += int(round(float(np.sum(rejected))))
             self._ekf = state
             x_hat[[_X, _Y, _DELTA, _V]] = state[:4]
             x_hat[_OMEGA] = omega[0]
@@ -291,8 +299,9 @@ class SensorObserver:
                 position, _ = self._estimator("uwb_closed_form")(ranges[:3], valid[:3], self._anchors[:9],
                                                                      self._tag, attitude, self._fix)
             else:
-                position, _ = self._estimator("uwb_gauss_newton")(ranges, valid, self._anchors, self._tag,
-                                                                      attitude, self._fix)
+                position, _, rejected = self._estimator("uwb_gauss_newton")(ranges, valid, self._anchors, self._tag,
+                                                                            attitude, self._fix, self._gate)
+                self.rejected += int(round(float(np.sum(rejected))))
             self._fix = position
             x_hat[[_X, _Y]] = position
             x_hat[_DELTA], x_hat[_V], x_hat[_OMEGA] = delta_enc, v_enc, omega_enc
@@ -400,7 +409,8 @@ def uwb_error_statistics(sensor_settings: SensorSettings, params: PhysicalParams
                                                            truth)
         errors["closed_form"].append(closed - truth)
         start = truth + 0.1 * rng.standard_normal(2)
-        fitted, _ = estimator_function("uwb_gauss_newton")(ranges, valid, flat, tag, (0.0, x[_DELTA]), start)
+        fitted, _, _ = estimator_function("uwb_gauss_newton")(ranges, valid, flat, tag, (0.0, x[_DELTA]), start,
+                                                               (uwb.range_noise**2, NIS_GATE_99))
         errors["gauss_newton"].append(fitted - truth)
     out = {}
     for method, rows in errors.items():
