@@ -1,11 +1,13 @@
 """The state estimators of section 6 (Fig. 13, eq. (42)) and beyond, as SymPy expressions: one discrete step each.
 
-Every estimator is an `Estimator`: a name, a summary, its input ports (SymPy symbols with slot names) and
-its output ports (SymPy matrices). The expressions use only arithmetic, sqrt, Abs, sign (the gates'
-0/1 of a test), sin, cos and atan2, no Piecewise and no branching on values: an input that may be missing comes with a 0/1 flag that multiplies
-its correction, and a fixed number of iterations is unrolled. So the host (`sympy.lambdify`) and the
-generated C compute the same thing. A flag of 0 removes an input's effect but not a NaN: the caller
-passes finite numbers (twip.simulation.sensing.observers replaces a non-finite reading by 0 and clears its flag).
+Every estimator is an `Estimator`: a name, a summary, its input ports (SymPy symbols with slot names)
+and its output ports (SymPy matrices). The expressions use only arithmetic, sqrt, Abs, sign (the gates'
+0/1 of a test), sin, cos and atan2, no Piecewise and no branching on values: an input that may be
+missing comes with a 0/1 flag that multiplies its correction, and a fixed number of iterations is
+unrolled. So the host (`sympy.lambdify`) and the generated C compute the same thing. A flag of 0
+removes an input's effect but not a NaN: the caller passes finite numbers (the loop,
+firmware/src/twip_loop.c, and twip.simulation.sensing.observers replace a non-finite reading by 0
+and clear its flag).
 
 Geometry (as derivation/twip_mechanics.py): world Z up; the axle midpoint at (x, y, r); the body frame is
 R_z(delta) R_y(theta), its Z axis along the mast, X forward, Y the axle. A point at height h above the

@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C double
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
- * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: d4821c4b65de824ab4765c44d3113e86a14b7285fcaeac3af1a2ca5db7b7622d
+ * control laws: sha256 3ecab16a588f93dd734dc09e8fb5efb29557098e595078825a6d29d092efba42
+ * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+ * inputs: 293df5324a677cc60b761789ca4a490cba06ffbf044b98e9df61664bca20474e
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_H
@@ -81,8 +81,8 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_R_OMEGA_R_DOT 6
 /* c: controller state (zeros before the first step) */
 #define TWIP_DERIVED_PARAM_C_LEN 22
-#define TWIP_DERIVED_PARAM_C_DELTA_D 0
-#define TWIP_DERIVED_PARAM_C_X_VD 1
+#define TWIP_DERIVED_PARAM_C_E_DELTA 0
+#define TWIP_DERIVED_PARAM_C_E_XV 1
 #define TWIP_DERIVED_PARAM_C_V_D_PREV 2
 #define TWIP_DERIVED_PARAM_C_OMEGA_D_PREV 3
 #define TWIP_DERIVED_PARAM_C_V_1 4
@@ -158,8 +158,8 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_K_R_HAT_LEAKAGE 50
 /* c_next: controller state after this step */
 #define TWIP_DERIVED_PARAM_C_NEXT_LEN 22
-#define TWIP_DERIVED_PARAM_C_NEXT_DELTA_D 0
-#define TWIP_DERIVED_PARAM_C_NEXT_X_VD 1
+#define TWIP_DERIVED_PARAM_C_NEXT_E_DELTA 0
+#define TWIP_DERIVED_PARAM_C_NEXT_E_XV 1
 #define TWIP_DERIVED_PARAM_C_NEXT_V_D_PREV 2
 #define TWIP_DERIVED_PARAM_C_NEXT_OMEGA_D_PREV 3
 #define TWIP_DERIVED_PARAM_C_NEXT_V_1 4
@@ -290,6 +290,10 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_PREVIOUS_LEN 2
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_PREVIOUS_X_PREV 0
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV 1
+/* uwb_gauss_newton_gate: uwb_gauss_newton input gate */
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_GATE_LEN 2
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_GATE_VAR_RANGE 0
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_GATE_NIS_GATE 1
 /* uwb_gauss_newton_position: uwb_gauss_newton output position */
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_POSITION_LEN 2
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_POSITION_X 0
@@ -297,6 +301,12 @@ extern "C" {
 /* uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid */
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_N_VALID_LEN 1
 #define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_N_VALID_N_VALID 0
+/* uwb_gauss_newton_rejected: uwb_gauss_newton output rejected */
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_LEN 4
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_REJECTED0 0
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_REJECTED1 1
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_REJECTED2 2
+#define TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_REJECTED3 3
 /* tilt_complementary_state: tilt_complementary input state */
 #define TWIP_DERIVED_PARAM_TILT_COMPLEMENTARY_STATE_LEN 1
 #define TWIP_DERIVED_PARAM_TILT_COMPLEMENTARY_STATE_THETA_PREV 0
@@ -444,7 +454,7 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_EKF_ENCODERS_DELTA_ENC 2
 #define TWIP_DERIVED_PARAM_EKF_ENCODERS_ENC_VALID 3
 /* ekf_k: ekf input k */
-#define TWIP_DERIVED_PARAM_EKF_K_LEN 8
+#define TWIP_DERIVED_PARAM_EKF_K_LEN 9
 #define TWIP_DERIVED_PARAM_EKF_K_DT 0
 #define TWIP_DERIVED_PARAM_EKF_K_Q_XY 1
 #define TWIP_DERIVED_PARAM_EKF_K_Q_V 2
@@ -453,6 +463,7 @@ extern "C" {
 #define TWIP_DERIVED_PARAM_EKF_K_VAR_V 5
 #define TWIP_DERIVED_PARAM_EKF_K_VAR_RANGE 6
 #define TWIP_DERIVED_PARAM_EKF_K_VAR_HEADING 7
+#define TWIP_DERIVED_PARAM_EKF_K_NIS_GATE 8
 /* ekf_state_out: ekf output state */
 #define TWIP_DERIVED_PARAM_EKF_STATE_OUT_LEN 14
 #define TWIP_DERIVED_PARAM_EKF_STATE_OUT_X 0
@@ -472,6 +483,12 @@ extern "C" {
 /* ekf_omega: ekf output omega */
 #define TWIP_DERIVED_PARAM_EKF_OMEGA_LEN 1
 #define TWIP_DERIVED_PARAM_EKF_OMEGA_OMEGA 0
+/* ekf_rejected: ekf output rejected */
+#define TWIP_DERIVED_PARAM_EKF_REJECTED_LEN 4
+#define TWIP_DERIVED_PARAM_EKF_REJECTED_REJECTED0 0
+#define TWIP_DERIVED_PARAM_EKF_REJECTED_REJECTED1 1
+#define TWIP_DERIVED_PARAM_EKF_REJECTED_REJECTED2 2
+#define TWIP_DERIVED_PARAM_EKF_REJECTED_REJECTED3 3
 
 /**
  * @brief Plant right-hand side xdot = F(x, u): kinematics (32) and dynamics (4)-(6).
@@ -524,11 +541,11 @@ void twip_derived_param_dc_motor(const double x[TWIP_DERIVED_PARAM_NX], const do
  * @brief Controller step, inner loop pid, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_p_d(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -537,11 +554,11 @@ void twip_derived_param_control_p_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_p_b(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -550,11 +567,11 @@ void twip_derived_param_control_p_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_s_d(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -563,11 +580,11 @@ void twip_derived_param_control_s_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_s_b(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -576,11 +593,11 @@ void twip_derived_param_control_s_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop rasmc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_2s_d(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -589,11 +606,11 @@ void twip_derived_param_control_2s_d(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @brief Controller step, inner loop rasmc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_2s_b(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -602,11 +619,11 @@ void twip_derived_param_control_2s_b(const double x[TWIP_DERIVED_PARAM_NX], cons
  * @brief Controller step, inner loop stw, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_stw_direct(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -615,11 +632,11 @@ void twip_derived_param_control_stw_direct(const double x[TWIP_DERIVED_PARAM_NX]
  * @brief Controller step, inner loop rasmc, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_rasmc_direct(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -628,11 +645,11 @@ void twip_derived_param_control_rasmc_direct(const double x[TWIP_DERIVED_PARAM_N
  * @brief Controller step, inner loop lqr, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_l_d(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -641,11 +658,11 @@ void twip_derived_param_control_l_d(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop lqr, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_l_b(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -654,11 +671,11 @@ void twip_derived_param_control_l_b(const double x[TWIP_DERIVED_PARAM_NX], const
  * @brief Controller step, inner loop lqr, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[in]  p physical parameters (Table 1), SI units: g, M_W, m, r, l, J_W, J_theta, J_delta, D
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_derived_param_control_lqr_direct(const double x[TWIP_DERIVED_PARAM_NX], const double r[TWIP_DERIVED_PARAM_R_LEN], const double c[TWIP_DERIVED_PARAM_C_LEN], const double k[TWIP_DERIVED_PARAM_K_LEN], const double p[TWIP_DERIVED_PARAM_NP], double u[TWIP_DERIVED_PARAM_NU], double c_next[TWIP_DERIVED_PARAM_C_NEXT_LEN], double diag[TWIP_DERIVED_PARAM_DIAG_LEN]);
@@ -685,17 +702,19 @@ void twip_derived_param_uwb_printed(const double uwb_printed_d[TWIP_DERIVED_PARA
 void twip_derived_param_uwb_closed_form(const double uwb_closed_form_d[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_D_LEN], const double uwb_closed_form_valid[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_VALID_LEN], const double uwb_closed_form_anchors[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_ANCHORS_LEN], const double uwb_closed_form_tag[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_TAG_LEN], const double uwb_closed_form_attitude[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_ATTITUDE_LEN], const double uwb_closed_form_previous[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_PREVIOUS_LEN], double uwb_closed_form_position[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_POSITION_LEN], double uwb_closed_form_fix[TWIP_DERIVED_PARAM_UWB_CLOSED_FORM_FIX_LEN]);
 
 /**
- * @brief Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+ * @brief Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known); then the chi-square test of each residual, (dis_i - |A_i - tag|)^2 / var_range against nis_gate, and 2 more steps without the rejected ranges. A range with valid_i = 0 is left out; with none valid the previous position is held. Outputs the position, the ranges used and the ranges the test rejected (1 each).
  * @param[in]  uwb_gauss_newton_d uwb_gauss_newton input d: dis0, dis1, dis2, dis3
  * @param[in]  uwb_gauss_newton_valid uwb_gauss_newton input valid: valid0, valid1, valid2, valid3
  * @param[in]  uwb_gauss_newton_anchors uwb_gauss_newton input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
  * @param[in]  uwb_gauss_newton_tag uwb_gauss_newton input tag: h_tag, r
  * @param[in]  uwb_gauss_newton_attitude uwb_gauss_newton input attitude: theta_hat, delta_hat
  * @param[in]  uwb_gauss_newton_previous uwb_gauss_newton input previous: x_prev, y_prev
+ * @param[in]  uwb_gauss_newton_gate uwb_gauss_newton input gate: var_range, nis_gate
  * @param[out] uwb_gauss_newton_position uwb_gauss_newton output position: x, y
  * @param[out] uwb_gauss_newton_n_valid uwb_gauss_newton output n_valid: n_valid
+ * @param[out] uwb_gauss_newton_rejected uwb_gauss_newton output rejected: rejected0, rejected1, rejected2, rejected3
  */
-void twip_derived_param_uwb_gauss_newton(const double uwb_gauss_newton_d[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_D_LEN], const double uwb_gauss_newton_valid[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_VALID_LEN], const double uwb_gauss_newton_anchors[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_ANCHORS_LEN], const double uwb_gauss_newton_tag[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_TAG_LEN], const double uwb_gauss_newton_attitude[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_ATTITUDE_LEN], const double uwb_gauss_newton_previous[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_PREVIOUS_LEN], double uwb_gauss_newton_position[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_POSITION_LEN], double uwb_gauss_newton_n_valid[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_N_VALID_LEN]);
+void twip_derived_param_uwb_gauss_newton(const double uwb_gauss_newton_d[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_D_LEN], const double uwb_gauss_newton_valid[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_VALID_LEN], const double uwb_gauss_newton_anchors[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_ANCHORS_LEN], const double uwb_gauss_newton_tag[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_TAG_LEN], const double uwb_gauss_newton_attitude[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_ATTITUDE_LEN], const double uwb_gauss_newton_previous[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_PREVIOUS_LEN], const double uwb_gauss_newton_gate[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_GATE_LEN], double uwb_gauss_newton_position[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_POSITION_LEN], double uwb_gauss_newton_n_valid[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_N_VALID_LEN], double uwb_gauss_newton_rejected[TWIP_DERIVED_PARAM_UWB_GAUSS_NEWTON_REJECTED_LEN]);
 
 /**
  * @brief Complementary filter of Fig. 13: theta_k = a (theta_{k-1} + dt gyro_y) + (1 - a) theta_acc with theta_acc = atan2(-acc_x, acc_z) and a = tau / (tau + dt), tau = 1 / (2 pi f_c) for the crossover f_c; a = 1 while acc_valid = 0.
@@ -730,7 +749,7 @@ void twip_derived_param_tilt_kalman(const double tilt_kalman_state[TWIP_DERIVED_
 void twip_derived_param_encoder_odometry(const double encoder_odometry_counts[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_COUNTS_LEN], const double encoder_odometry_origin[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_ORIGIN_LEN], const double encoder_odometry_state[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_STATE_LEN], const double encoder_odometry_tilt[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_TILT_LEN], const double encoder_odometry_k[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_K_LEN], const double encoder_odometry_p[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_P_LEN], double encoder_odometry_odometry[TWIP_DERIVED_PARAM_ENCODER_ODOMETRY_ODOMETRY_LEN]);
 
 /**
- * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+ * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`, each behind the chi-square test of its NIS against nis_gate (a rejected range is left out). Outputs the next state, the fused omega and the ranges the test rejected (1 each).
  * @param[in]  ekf_state ekf input state: x_hat, y_hat, delta_hat, v_hat, P00, P01, P02, P03, P11, P12, P13, P22, P23, P33
  * @param[in]  ekf_d ekf input d: dis0, dis1, dis2, dis3
  * @param[in]  ekf_valid ekf input valid: valid0, valid1, valid2, valid3
@@ -739,11 +758,12 @@ void twip_derived_param_encoder_odometry(const double encoder_odometry_counts[TW
  * @param[in]  ekf_tilt ekf input tilt: theta_hat
  * @param[in]  ekf_gyro ekf input gyro: gyro_x, gyro_z, gyro_valid
  * @param[in]  ekf_encoders ekf input encoders: v_enc, omega_enc, delta_enc, enc_valid
- * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading
+ * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading, nis_gate
  * @param[out] ekf_state_out ekf output state: x ... P33
  * @param[out] ekf_omega ekf output omega: omega
+ * @param[out] ekf_rejected ekf output rejected: rejected0, rejected1, rejected2, rejected3
  */
-void twip_derived_param_ekf(const double ekf_state[TWIP_DERIVED_PARAM_EKF_STATE_LEN], const double ekf_d[TWIP_DERIVED_PARAM_EKF_D_LEN], const double ekf_valid[TWIP_DERIVED_PARAM_EKF_VALID_LEN], const double ekf_anchors[TWIP_DERIVED_PARAM_EKF_ANCHORS_LEN], const double ekf_tag[TWIP_DERIVED_PARAM_EKF_TAG_LEN], const double ekf_tilt[TWIP_DERIVED_PARAM_EKF_TILT_LEN], const double ekf_gyro[TWIP_DERIVED_PARAM_EKF_GYRO_LEN], const double ekf_encoders[TWIP_DERIVED_PARAM_EKF_ENCODERS_LEN], const double ekf_k[TWIP_DERIVED_PARAM_EKF_K_LEN], double ekf_state_out[TWIP_DERIVED_PARAM_EKF_STATE_OUT_LEN], double ekf_omega[TWIP_DERIVED_PARAM_EKF_OMEGA_LEN]);
+void twip_derived_param_ekf(const double ekf_state[TWIP_DERIVED_PARAM_EKF_STATE_LEN], const double ekf_d[TWIP_DERIVED_PARAM_EKF_D_LEN], const double ekf_valid[TWIP_DERIVED_PARAM_EKF_VALID_LEN], const double ekf_anchors[TWIP_DERIVED_PARAM_EKF_ANCHORS_LEN], const double ekf_tag[TWIP_DERIVED_PARAM_EKF_TAG_LEN], const double ekf_tilt[TWIP_DERIVED_PARAM_EKF_TILT_LEN], const double ekf_gyro[TWIP_DERIVED_PARAM_EKF_GYRO_LEN], const double ekf_encoders[TWIP_DERIVED_PARAM_EKF_ENCODERS_LEN], const double ekf_k[TWIP_DERIVED_PARAM_EKF_K_LEN], double ekf_state_out[TWIP_DERIVED_PARAM_EKF_STATE_OUT_LEN], double ekf_omega[TWIP_DERIVED_PARAM_EKF_OMEGA_LEN], double ekf_rejected[TWIP_DERIVED_PARAM_EKF_REJECTED_LEN]);
 
 #ifdef __cplusplus
 } /* extern "C" */

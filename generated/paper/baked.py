@@ -2,9 +2,9 @@
 # model: paper; flavour: baked; target: NumPy
 # parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
-# control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
-# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
-# inputs: 48a5d274217eb780ac3555610d084a04fdefd21eb894a5dda48f0d76e42023de
+# control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
+# code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+# inputs: a0e77cbd665278e2e9e373c652cb7418d5919575581d1252ca5c0906bfc883a5
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameter values baked in as constants): generated NumPy functions."""
 
@@ -16,11 +16,11 @@ STATE = ('x', 'y', 'delta', 'omega', 'x_v', 'v', 'theta', 'theta_dot')
 INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r', 'v_r_dot', 'omega_r_dot')
-CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
+CONTROLLER_STATE = ('e_delta', 'e_xv', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
 GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'motor_stall_torque', 'motor_damping', 'v_d_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot', 'v_d_limited')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
-ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2), (2, 1)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 8), (14, 1))}
+ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2, 2), (2, 1, 4)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 9), (14, 1, 4))}
 PARAMETER_VALUES = {'g': 9.8, 'M_W': 0.03, 'm': 2.0, 'r': 0.04, 'l': 0.1, 'J_W': 3.17e-05, 'J_theta': 0.003, 'J_delta': 0.002, 'D': 0.17}
 # x: state
 NX = 8
@@ -77,8 +77,8 @@ R_V_R_DOT = 5
 R_OMEGA_R_DOT = 6
 # c: controller state (zeros before the first step)
 C_LEN = 22
-C_DELTA_D = 0
-C_X_VD = 1
+C_E_DELTA = 0
+C_E_XV = 1
 C_V_D_PREV = 2
 C_OMEGA_D_PREV = 3
 C_V_1 = 4
@@ -154,8 +154,8 @@ K_R_HAT_DEAD_ZONE = 49
 K_R_HAT_LEAKAGE = 50
 # c_next: controller state after this step
 C_NEXT_LEN = 22
-C_NEXT_DELTA_D = 0
-C_NEXT_X_VD = 1
+C_NEXT_E_DELTA = 0
+C_NEXT_E_XV = 1
 C_NEXT_V_D_PREV = 2
 C_NEXT_OMEGA_D_PREV = 3
 C_NEXT_V_1 = 4
@@ -286,6 +286,10 @@ UWB_GAUSS_NEWTON_ATTITUDE_DELTA_HAT = 1
 UWB_GAUSS_NEWTON_PREVIOUS_LEN = 2
 UWB_GAUSS_NEWTON_PREVIOUS_X_PREV = 0
 UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV = 1
+# uwb_gauss_newton_gate: uwb_gauss_newton input gate
+UWB_GAUSS_NEWTON_GATE_LEN = 2
+UWB_GAUSS_NEWTON_GATE_VAR_RANGE = 0
+UWB_GAUSS_NEWTON_GATE_NIS_GATE = 1
 # uwb_gauss_newton_position: uwb_gauss_newton output position
 UWB_GAUSS_NEWTON_POSITION_LEN = 2
 UWB_GAUSS_NEWTON_POSITION_X = 0
@@ -293,6 +297,12 @@ UWB_GAUSS_NEWTON_POSITION_Y = 1
 # uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid
 UWB_GAUSS_NEWTON_N_VALID_LEN = 1
 UWB_GAUSS_NEWTON_N_VALID_N_VALID = 0
+# uwb_gauss_newton_rejected: uwb_gauss_newton output rejected
+UWB_GAUSS_NEWTON_REJECTED_LEN = 4
+UWB_GAUSS_NEWTON_REJECTED_REJECTED0 = 0
+UWB_GAUSS_NEWTON_REJECTED_REJECTED1 = 1
+UWB_GAUSS_NEWTON_REJECTED_REJECTED2 = 2
+UWB_GAUSS_NEWTON_REJECTED_REJECTED3 = 3
 # tilt_complementary_state: tilt_complementary input state
 TILT_COMPLEMENTARY_STATE_LEN = 1
 TILT_COMPLEMENTARY_STATE_THETA_PREV = 0
@@ -440,7 +450,7 @@ EKF_ENCODERS_OMEGA_ENC = 1
 EKF_ENCODERS_DELTA_ENC = 2
 EKF_ENCODERS_ENC_VALID = 3
 # ekf_k: ekf input k
-EKF_K_LEN = 8
+EKF_K_LEN = 9
 EKF_K_DT = 0
 EKF_K_Q_XY = 1
 EKF_K_Q_V = 2
@@ -449,6 +459,7 @@ EKF_K_VAR_ENC_OMEGA = 4
 EKF_K_VAR_V = 5
 EKF_K_VAR_RANGE = 6
 EKF_K_VAR_HEADING = 7
+EKF_K_NIS_GATE = 8
 # ekf_state_out: ekf output state
 EKF_STATE_OUT_LEN = 14
 EKF_STATE_OUT_X = 0
@@ -468,6 +479,12 @@ EKF_STATE_OUT_P33 = 13
 # ekf_omega: ekf output omega
 EKF_OMEGA_LEN = 1
 EKF_OMEGA_OMEGA = 0
+# ekf_rejected: ekf output rejected
+EKF_REJECTED_LEN = 4
+EKF_REJECTED_REJECTED0 = 0
+EKF_REJECTED_REJECTED1 = 1
+EKF_REJECTED_REJECTED2 = 2
+EKF_REJECTED_REJECTED3 = 3
 
 def _check(array, size, name):
     if array.ndim == 0 or array.shape[0] != size:
@@ -1081,7 +1098,7 @@ def control_p_d(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -1157,319 +1174,338 @@ def control_p_d(x, r, c, k):
     w31 = r[1]
     w32 = x[1]
     w31 = w31 - w32
-    w32 = np.sin(w28)
-    w33 = w31 * w32
-    w30 = w30 + w33
-    w33 = w26 * w30
-    w34 = r[3]
-    w35 = r[2]
-    w36 = np.cos(w35)
-    w37 = w29 * w36
-    w35 = np.sin(w35)
-    w38 = w32 * w35
-    w37 = w37 + w38
-    w38 = w34 * w37
-    w33 = w33 + w38
-    w38 = ((w25 < w33) * 1.0)
-    w39 = np.where(w38 != 0, w25, 0.0)
-    w38 = ((w38 == 0) * 1.0)
-    w40 = -w25
-    w41 = ((w33 < w40) * 1.0)
-    w40 = np.where(w41 != 0, w40, 0.0)
-    w41 = ((w41 == 0) * 1.0)
-    w41 = np.where(w41 != 0, w33, 0.0)
-    w40 = w40 + w41
-    w38 = np.where(w38 != 0, w40, 0.0)
-    w39 = w39 + w38
-    w24 = w24 - w39
-    w38 = w21 * w24
-    w23 = w23 + w38
-    w38 = w19 * w23
-    w40 = k[27]
-    w41 = w40 * w18
-    w41 = w41 / w20
-    w42 = c[18]
-    w42 = w3 - w42
-    w42 = w41 * w42
-    w38 = w38 + w42
-    w42 = w18 / w20
+    w28 = np.sin(w28)
+    w32 = w31 * w28
+    w30 = w30 + w32
+    w32 = w26 * w30
+    w33 = r[3]
+    w34 = r[2]
+    w35 = np.cos(w34)
+    w36 = w29 * w35
+    w34 = np.sin(w34)
+    w37 = w28 * w34
+    w36 = w36 + w37
+    w37 = w33 * w36
+    w32 = w32 + w37
+    w37 = ((w25 < w32) * 1.0)
+    w38 = np.where(w37 != 0, w25, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w39 = -w25
+    w40 = ((w32 < w39) * 1.0)
+    w39 = np.where(w40 != 0, w39, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w40 = np.where(w40 != 0, w32, 0.0)
+    w39 = w39 + w40
+    w37 = np.where(w37 != 0, w39, 0.0)
+    w38 = w38 + w37
+    w24 = w24 - w38
+    w37 = w21 * w24
+    w23 = w23 + w37
+    w37 = w19 * w23
+    w39 = k[27]
+    w40 = w39 * w18
+    w40 = w40 / w20
+    w41 = c[18]
+    w41 = w3 - w41
+    w41 = w40 * w41
+    w37 = w37 + w41
+    w41 = w18 / w20
     w17 = w9 - w17
-    w17 = w17 - w40
-    w17 = w42 * w17
+    w17 = w17 - w39
+    w17 = w41 * w17
     w24 = w17 * w24
-    w38 = w38 + w24
-    w38 = w16 * w38
-    w38 = w14 + w38
+    w37 = w37 + w24
+    w37 = w16 * w37
+    w37 = w14 + w37
     w24 = k[23]
-    w40 = x[6]
-    w24 = w24 * w40
-    w38 = w38 + w24
-    w43 = k[20]
-    w44 = w3 - w39
-    w43 = w43 * w44
-    w38 = w38 + w43
-    w45 = w12 * w38
-    w46 = w4 + w45
-    w47 = -0.5
-    w48 = w47 * w11
-    w49 = c[12]
-    w50 = k[18]
-    w50 = w49 * w50
-    w51 = k[19]
-    w52 = c[19]
-    w53 = c[15]
-    w53 = w5 - w53
-    w54 = r[4]
-    w53 = w53 - w54
-    w55 = k[36]
-    w56 = w29 * w35
-    w57 = w36 * w32
-    w56 = w56 - w57
-    w57 = w55 * w56
-    w58 = k[35]
-    w59 = w31 * w29
-    w60 = w27 * w32
-    w59 = w59 - w60
-    w60 = w58 * w59
-    w57 = w57 + w60
-    w60 = w34 * w57
-    w53 = w53 - w60
-    w21 = w21 * w53
-    w52 = w52 + w21
-    w19 = w19 * w52
+    w39 = x[6]
+    w24 = w24 * w39
+    w37 = w37 + w24
+    w42 = k[20]
+    w43 = w3 - w38
+    w42 = w42 * w43
+    w37 = w37 + w42
+    w44 = w12 * w37
+    w45 = w4 + w44
+    w46 = -0.5
+    w47 = w46 * w11
+    w48 = c[12]
+    w49 = k[18]
+    w49 = w48 * w49
+    w50 = k[19]
+    w51 = c[19]
+    w52 = c[15]
+    w52 = w5 - w52
+    w53 = r[4]
+    w52 = w52 - w53
+    w54 = k[36]
+    w55 = w29 * w34
+    w56 = w35 * w28
+    w55 = w55 - w56
+    w56 = w54 * w55
+    w57 = k[35]
+    w58 = w31 * w29
+    w59 = w27 * w28
+    w58 = w58 - w59
+    w59 = w57 * w58
+    w56 = w56 + w59
+    w59 = w33 * w56
+    w52 = w52 - w59
+    w21 = w21 * w52
+    w51 = w51 + w21
+    w19 = w19 * w51
     w21 = c[17]
     w21 = w5 - w21
-    w41 = w41 * w21
-    w19 = w19 + w41
-    w17 = w17 * w53
+    w40 = w40 * w21
+    w19 = w19 + w40
+    w17 = w17 * w52
     w19 = w19 + w17
-    w19 = w51 * w19
-    w19 = w50 + w19
+    w19 = w50 * w19
+    w19 = w49 + w19
     w17 = k[17]
-    w53 = w5 - w54
-    w41 = w53 - w60
-    w17 = w17 * w41
+    w52 = w5 - w53
+    w52 = w52 - w59
+    w17 = w17 * w52
     w19 = w19 + w17
-    w48 = w48 * w19
-    w46 = w46 - w48
+    w47 = w47 * w19
+    w45 = w45 - w47
     w8 = w8 * w10
-    w48 = w16 / w6
-    w21 = 0.04829137500000001
-    w61 = 0.04000000000000001
-    w62 = np.cos(w40)
-    w63 = w62 * w62
-    w61 = w61 * w63
-    w21 = w21 - w61
-    w48 = w48 / w21
-    w21 = 0.023000000000000003
-    w61 = 0.008
-    w61 = w61 * w62
-    w21 = w21 + w61
-    w48 = w48 * w21
-    w48 = w9 - w48
-    w21 = w8 / w48
-    w61 = 0.009200000000000002
-    w64 = w7 * w7
-    w61 = w61 * w64
-    w64 = np.sin(w40)
-    w61 = w61 * w64
-    w65 = 0.3920000000000001
-    w66 = w40 + w40
-    w66 = np.sin(w66)
-    w65 = w65 * w66
-    w61 = w61 - w65
-    w65 = 0.004000000000000001
-    w67 = w5 * w5
-    w65 = w65 * w67
-    w65 = w65 * w62
-    w65 = w65 * w66
-    w61 = w61 - w65
-    w65 = 0.09658275000000002
-    w62 = -0.08000000000000002
-    w62 = w62 * w63
-    w65 = w65 + w62
-    w61 = w61 / w65
-    w33 = np.abs(w33)
-    w25 = ((w25 < w33) * 1.0)
-    w33 = w9 - w25
-    w65 = k[43]
-    w36 = w34 * w36
-    w62 = w3 * w29
-    w36 = w36 - w62
-    w62 = w36 * w29
-    w35 = w34 * w35
-    w63 = w3 * w32
-    w35 = w35 - w63
-    w63 = w35 * w32
-    w62 = w62 + w63
+    w47 = w16 / w6
+    w40 = 0.04829137500000001
+    w21 = 0.04000000000000001
+    w60 = np.cos(w39)
+    w61 = w60 * w60
+    w21 = w21 * w61
+    w40 = w40 - w21
+    w47 = w47 / w40
+    w40 = 0.023000000000000003
+    w21 = 0.008
+    w21 = w21 * w60
+    w40 = w40 + w21
+    w47 = w47 * w40
+    w47 = w9 - w47
+    w40 = w8 / w47
+    w21 = 0.009200000000000002
+    w62 = w7 * w7
+    w21 = w21 * w62
+    w62 = np.sin(w39)
+    w21 = w21 * w62
+    w63 = 0.3920000000000001
+    w64 = w39 + w39
+    w64 = np.sin(w64)
+    w63 = w63 * w64
+    w21 = w21 - w63
+    w63 = 0.004000000000000001
+    w65 = w5 * w5
+    w63 = w63 * w65
+    w63 = w63 * w60
+    w63 = w63 * w64
+    w21 = w21 - w63
+    w63 = 0.09658275000000002
+    w60 = -0.08000000000000002
+    w60 = w60 * w61
+    w63 = w63 + w60
+    w21 = w21 / w63
+    w32 = np.abs(w32)
+    w25 = ((w25 < w32) * 1.0)
+    w32 = w9 - w25
+    w63 = k[43]
+    w35 = w33 * w35
+    w60 = w3 * w29
+    w35 = w35 - w60
+    w60 = w35 * w29
+    w34 = w33 * w34
+    w61 = w3 * w28
+    w34 = w34 - w61
+    w61 = w34 * w28
+    w60 = w60 + w61
     w31 = w5 * w31
-    w63 = w31 * w29
-    w62 = w62 + w63
+    w61 = w31 * w29
+    w60 = w60 + w61
     w27 = w5 * w27
-    w63 = w27 * w32
-    w62 = w62 - w63
-    w26 = w26 * w62
-    w62 = r[5]
-    w63 = w62 * w37
-    w26 = w26 + w63
-    w63 = w54 - w5
-    w67 = w34 * w63
-    w67 = w67 * w56
-    w26 = w26 - w67
-    w26 = w65 * w26
-    w67 = w9 - w65
-    w42 = w42 * w67
-    w67 = c[2]
-    w67 = w39 - w67
-    w67 = w42 * w67
-    w26 = w26 + w67
-    w33 = w33 * w26
-    w61 = w61 - w33
-    w16 = w16 * w61
+    w61 = w27 * w28
+    w60 = w60 - w61
+    w26 = w26 * w60
+    w60 = r[5]
+    w61 = w60 * w36
+    w26 = w26 + w61
+    w61 = w53 - w5
+    w65 = w33 * w61
+    w65 = w65 * w55
+    w26 = w26 - w65
+    w26 = w63 * w26
+    w65 = w9 - w63
+    w41 = w41 * w65
+    w65 = c[2]
+    w65 = w38 - w65
+    w65 = w41 * w65
+    w26 = w26 + w65
+    w32 = w32 * w26
+    w21 = w21 - w32
+    w16 = w16 * w21
     w14 = w14 + w16
     w14 = w14 + w24
-    w14 = w14 + w43
-    w21 = w21 * w14
-    w46 = w46 + w21
-    w47 = w47 * w10
-    w43 = 0.17
-    w43 = w43 * w51
-    w43 = w43 / w6
+    w14 = w14 + w42
+    w40 = w40 * w14
+    w45 = w45 + w40
+    w46 = w46 * w10
+    w42 = 0.17
+    w42 = w42 * w50
+    w42 = w42 / w6
     w24 = 0.00430658125
     w16 = 0.020000000000000004
-    w64 = w64 * w64
-    w64 = w16 * w64
-    w24 = w24 + w64
-    w43 = w43 / w24
-    w43 = w9 + w43
-    w47 = w47 / w43
-    w64 = r[6]
-    w35 = w35 * w29
-    w36 = w36 * w32
-    w35 = w35 - w36
+    w62 = w62 * w62
+    w62 = w16 * w62
+    w24 = w24 + w62
+    w42 = w42 / w24
+    w42 = w9 + w42
+    w46 = w46 / w42
+    w62 = r[6]
+    w34 = w34 * w29
+    w35 = w35 * w28
+    w34 = w34 - w35
     w27 = w27 * w29
-    w35 = w35 - w27
-    w31 = w31 * w32
-    w35 = w35 - w31
-    w58 = w58 * w35
-    w55 = w55 * w63
-    w55 = w55 * w37
-    w58 = w58 + w55
-    w34 = w34 * w58
-    w64 = w64 + w34
-    w62 = w62 * w57
-    w64 = w64 + w62
-    w65 = w65 * w64
-    w64 = c[3]
-    w64 = w54 - w64
-    w64 = w64 + w60
-    w42 = w42 * w64
-    w65 = w65 + w42
-    w42 = w5 * w7
-    w16 = w16 * w42
+    w34 = w34 - w27
+    w31 = w31 * w28
+    w34 = w34 - w31
+    w57 = w57 * w34
+    w54 = w54 * w61
+    w54 = w54 * w36
+    w57 = w57 + w54
+    w33 = w33 * w57
+    w62 = w62 + w33
+    w60 = w60 * w56
+    w62 = w62 + w60
+    w63 = w63 * w62
+    w62 = c[3]
+    w62 = w53 - w62
+    w62 = w62 + w59
+    w41 = w41 * w62
+    w63 = w63 + w41
+    w41 = w5 * w7
+    w16 = w16 * w41
     w16 = w16 / w24
-    w16 = w16 * w66
-    w16 = w65 + w16
-    w51 = w51 * w16
-    w51 = w51 - w50
-    w51 = w51 - w17
-    w47 = w47 * w51
-    w46 = w46 + w47
-    w47 = ((w1 < w46) * 1.0)
-    w17 = np.where(w47 != 0, w1, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w50 = -w1
-    w16 = ((w46 < w50) * 1.0)
-    w66 = np.where(w16 != 0, w50, 0.0)
+    w16 = w16 * w64
+    w16 = w63 + w16
+    w50 = w50 * w16
+    w50 = w50 - w49
+    w50 = w50 - w17
+    w46 = w46 * w50
+    w45 = w45 + w46
+    w46 = ((w1 < w45) * 1.0)
+    w17 = np.where(w46 != 0, w1, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w49 = -w1
+    w16 = ((w45 < w49) * 1.0)
+    w64 = np.where(w16 != 0, w49, 0.0)
     w16 = ((w16 == 0) * 1.0)
-    w16 = np.where(w16 != 0, w46, 0.0)
-    w66 = w66 + w16
-    w47 = np.where(w47 != 0, w66, 0.0)
-    w17 = w17 + w47
+    w16 = np.where(w16 != 0, w45, 0.0)
+    w64 = w64 + w16
+    w46 = np.where(w46 != 0, w64, 0.0)
+    w17 = w17 + w46
     w17 = w17 - w4
     w4 = ((w0 < w17) * 1.0)
-    w47 = np.where(w4 != 0, w0, 0.0)
+    w46 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w66 = -w0
-    w16 = ((w17 < w66) * 1.0)
-    w24 = np.where(w16 != 0, w66, 0.0)
+    w64 = -w0
+    w16 = ((w17 < w64) * 1.0)
+    w24 = np.where(w16 != 0, w64, 0.0)
     w16 = ((w16 == 0) * 1.0)
     w16 = np.where(w16 != 0, w17, 0.0)
     w24 = w24 + w16
     w4 = np.where(w4 != 0, w24, 0.0)
-    w47 = w47 + w4
-    u_out[0] = w47
-    w47 = 0.085
-    w47 = w47 * w5
-    w47 = w3 + w47
-    w47 = w47 / w6
-    w47 = w47 - w7
-    w2 = w2 * w47
+    w46 = w46 + w4
+    u_out[0] = w46
+    w46 = 0.085
+    w46 = w46 * w5
+    w46 = w3 + w46
+    w46 = w46 / w6
+    w46 = w46 - w7
+    w2 = w2 * w46
     w12 = w12 * w19
     w12 = w2 - w12
-    w12 = w12 + w45
-    w8 = w8 / w43
-    w8 = w8 * w51
+    w12 = w12 + w44
+    w8 = w8 / w42
+    w8 = w8 * w50
     w12 = w12 + w8
-    w12 = w12 + w21
-    w21 = ((w1 < w12) * 1.0)
-    w8 = np.where(w21 != 0, w1, 0.0)
-    w21 = ((w21 == 0) * 1.0)
-    w45 = ((w12 < w50) * 1.0)
-    w50 = np.where(w45 != 0, w50, 0.0)
-    w45 = ((w45 == 0) * 1.0)
-    w45 = np.where(w45 != 0, w12, 0.0)
-    w50 = w50 + w45
-    w21 = np.where(w21 != 0, w50, 0.0)
-    w8 = w8 + w21
+    w12 = w12 + w40
+    w40 = ((w1 < w12) * 1.0)
+    w8 = np.where(w40 != 0, w1, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w44 = ((w12 < w49) * 1.0)
+    w49 = np.where(w44 != 0, w49, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w44 = np.where(w44 != 0, w12, 0.0)
+    w49 = w49 + w44
+    w40 = np.where(w40 != 0, w49, 0.0)
+    w8 = w8 + w40
     w8 = w8 - w2
     w2 = ((w0 < w8) * 1.0)
-    w21 = np.where(w2 != 0, w0, 0.0)
+    w40 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w50 = ((w8 < w66) * 1.0)
-    w66 = np.where(w50 != 0, w66, 0.0)
-    w50 = ((w50 == 0) * 1.0)
-    w50 = np.where(w50 != 0, w8, 0.0)
-    w66 = w66 + w50
-    w2 = np.where(w2 != 0, w66, 0.0)
-    w21 = w21 + w2
-    u_out[1] = w21
-    w21 = w9 - w18
-    w2 = w28 * w21
-    w66 = c[0]
-    w66 = w66 * w18
-    w50 = w2 + w66
-    w54 = w54 + w60
-    w45 = w20 * w54
-    w50 = w50 + w45
-    c_next_out[0] = w50
-    w50 = w20 * w39
-    w45 = c[1]
-    w45 = w18 * w45
-    w50 = w50 + w45
-    w47 = x[4]
-    w21 = w47 * w21
-    w50 = w50 + w21
-    c_next_out[1] = w50
-    c_next_out[2] = w39
-    c_next_out[3] = w54
-    w50 = c[4]
-    c_next_out[4] = w50
-    w50 = c[5]
-    c_next_out[5] = w50
-    w50 = c[6]
-    c_next_out[6] = w50
-    w50 = c[7]
-    c_next_out[7] = w50
-    w50 = c[8]
-    c_next_out[8] = w50
-    w50 = c[9]
-    c_next_out[9] = w50
-    w50 = c[10]
-    c_next_out[10] = w50
-    w50 = c[11]
-    c_next_out[11] = w50
-    w50 = k[48]
+    w49 = ((w8 < w64) * 1.0)
+    w64 = np.where(w49 != 0, w64, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w8, 0.0)
+    w64 = w64 + w49
+    w2 = np.where(w2 != 0, w64, 0.0)
+    w40 = w40 + w2
+    u_out[1] = w40
+    w40 = 3.141592653589793
+    w2 = w20 * w52
+    w64 = c[0]
+    w49 = w64 * w18
+    w2 = w2 + w49
+    w49 = ((w40 < w2) * 1.0)
+    w40 = np.where(w49 != 0, w40, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w44 = -3.141592653589793
+    w46 = ((w2 < w44) * 1.0)
+    w44 = np.where(w46 != 0, w44, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w46 = np.where(w46 != 0, w2, 0.0)
+    w44 = w44 + w46
+    w49 = np.where(w49 != 0, w44, 0.0)
+    w40 = w40 + w49
+    c_next_out[0] = w40
+    w40 = 2.0
+    w49 = w20 * w43
+    w44 = c[1]
+    w46 = w44 * w18
+    w49 = w49 + w46
+    w46 = ((w40 < w49) * 1.0)
+    w40 = np.where(w46 != 0, w40, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w2 = -2.0
+    w6 = ((w49 < w2) * 1.0)
+    w2 = np.where(w6 != 0, w2, 0.0)
+    w6 = ((w6 == 0) * 1.0)
+    w6 = np.where(w6 != 0, w49, 0.0)
+    w2 = w2 + w6
+    w46 = np.where(w46 != 0, w2, 0.0)
+    w40 = w40 + w46
+    c_next_out[1] = w40
+    c_next_out[2] = w38
+    w53 = w53 + w59
+    c_next_out[3] = w53
+    w59 = c[4]
+    c_next_out[4] = w59
+    w59 = c[5]
+    c_next_out[5] = w59
+    w59 = c[6]
+    c_next_out[6] = w59
+    w59 = c[7]
+    c_next_out[7] = w59
+    w59 = c[8]
+    c_next_out[8] = w59
+    w59 = c[9]
+    c_next_out[9] = w59
+    w59 = c[10]
+    c_next_out[10] = w59
+    w59 = c[11]
+    c_next_out[11] = w59
+    w59 = 10.0
+    w40 = k[48]
     w8 = np.abs(w8)
     w8 = ((w0 < w8) * 1.0)
     w8 = w9 - w8
@@ -1481,77 +1517,105 @@ def control_p_d(x, r, c, k):
     w12 = ((w1 < w12) * 1.0)
     w12 = w9 - w12
     w8 = w8 * w12
-    w46 = np.abs(w46)
-    w1 = ((w1 < w46) * 1.0)
+    w45 = np.abs(w45)
+    w1 = ((w1 < w45) * 1.0)
     w1 = w9 - w1
     w8 = w8 * w1
     w8 = w9 - w8
-    w50 = w50 * w8
-    w50 = w9 - w50
-    w1 = w20 * w50
-    w46 = w1 * w41
-    w49 = w49 + w46
-    c_next_out[12] = w49
-    w1 = w1 * w44
+    w40 = w40 * w8
+    w40 = w9 - w40
+    w1 = w20 * w40
+    w45 = w1 * w52
+    w48 = w48 + w45
+    w45 = ((w59 < w48) * 1.0)
+    w12 = np.where(w45 != 0, w59, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w0 = -10.0
+    w17 = ((w48 < w0) * 1.0)
+    w46 = np.where(w17 != 0, w0, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w48, 0.0)
+    w46 = w46 + w17
+    w45 = np.where(w45 != 0, w46, 0.0)
+    w12 = w12 + w45
+    c_next_out[12] = w12
+    w1 = w1 * w43
     w15 = w15 + w1
-    c_next_out[13] = w15
+    w1 = ((w59 < w15) * 1.0)
+    w12 = np.where(w1 != 0, w59, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w45 = ((w15 < w0) * 1.0)
+    w46 = np.where(w45 != 0, w0, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w45 = np.where(w45 != 0, w15, 0.0)
+    w46 = w46 + w45
+    w1 = np.where(w1 != 0, w46, 0.0)
+    w12 = w12 + w1
+    c_next_out[13] = w12
+    w20 = w20 * w39
     w20 = w20 * w40
-    w20 = w20 * w50
     w13 = w13 + w20
-    c_next_out[14] = w13
-    c_next_out[15] = w41
-    c_next_out[16] = w44
+    w20 = ((w59 < w13) * 1.0)
+    w59 = np.where(w20 != 0, w59, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w40 = ((w13 < w0) * 1.0)
+    w0 = np.where(w40 != 0, w0, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w40 = np.where(w40 != 0, w13, 0.0)
+    w0 = w0 + w40
+    w20 = np.where(w20 != 0, w0, 0.0)
+    w59 = w59 + w20
+    c_next_out[14] = w59
+    c_next_out[15] = w52
+    c_next_out[16] = w43
     c_next_out[17] = w5
     c_next_out[18] = w3
-    w18 = w18 / w22
-    w52 = w18 * w52
-    c_next_out[19] = w52
-    w18 = w18 * w23
-    c_next_out[20] = w18
+    w22 = w18 / w22
+    w51 = w22 * w51
+    c_next_out[19] = w51
+    w22 = w22 * w23
+    c_next_out[20] = w22
     c_next_out[21] = w9
-    diag_out[0] = w39
-    diag_out[1] = w54
+    diag_out[0] = w38
+    diag_out[1] = w53
     diag_out[2] = w30
-    diag_out[3] = w59
-    w56 = np.arctan2(w56, w37)
-    diag_out[4] = w56
-    diag_out[5] = w41
-    diag_out[6] = w44
-    w41 = k[1]
-    w28 = w28 - w2
-    w28 = w28 - w66
-    w41 = w41 * w28
-    w53 = w53 + w41
-    w53 = w53 - w60
-    diag_out[7] = w53
-    w53 = k[4]
-    w60 = k[2]
-    w47 = w47 - w45
-    w47 = w47 - w21
-    w60 = w60 * w47
-    w44 = w44 + w60
-    w53 = w53 * w44
-    w7 = w7 + w53
-    w53 = k[3]
-    w53 = w53 * w40
-    w7 = w7 + w53
+    diag_out[3] = w58
+    w55 = np.arctan2(w55, w36)
+    diag_out[4] = w55
+    diag_out[5] = w52
+    diag_out[6] = w43
+    w55 = k[1]
+    w55 = w55 * w64
+    w55 = w55 * w18
+    w52 = w52 + w55
+    diag_out[7] = w52
+    w52 = k[4]
+    w55 = k[2]
+    w55 = w55 * w44
+    w55 = w55 * w18
+    w43 = w43 + w55
+    w52 = w52 * w43
+    w7 = w7 + w52
+    w52 = k[3]
+    w52 = w52 * w39
+    w7 = w7 + w52
     diag_out[8] = w7
     w7 = 0.0
     diag_out[9] = w7
     diag_out[10] = w7
-    w43 = w10 / w43
-    w43 = w43 * w51
+    w42 = w10 / w42
+    w42 = w42 * w50
     w19 = w11 * w19
-    w43 = w43 - w19
-    diag_out[11] = w43
-    w11 = w11 * w38
-    w10 = w10 / w48
+    w42 = w42 - w19
+    diag_out[11] = w42
+    w11 = w11 * w37
+    w10 = w10 / w47
     w10 = w10 * w14
     w11 = w11 + w10
     diag_out[12] = w11
     diag_out[13] = w8
-    diag_out[14] = w33
-    diag_out[15] = w65
+    diag_out[14] = w32
+    diag_out[15] = w63
     diag_out[16] = w25
     return u_out, c_next_out, diag_out
 
@@ -1566,7 +1630,7 @@ def control_p_b(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -1642,493 +1706,538 @@ def control_p_b(x, r, c, k):
     w31 = r[1]
     w32 = x[1]
     w31 = w31 - w32
-    w32 = np.sin(w28)
-    w33 = w31 * w32
-    w30 = w30 + w33
-    w33 = w26 * w30
-    w34 = r[3]
-    w35 = r[2]
-    w36 = np.cos(w35)
-    w37 = w29 * w36
-    w35 = np.sin(w35)
-    w38 = w32 * w35
-    w37 = w37 + w38
-    w38 = w34 * w37
-    w33 = w33 + w38
-    w38 = k[30]
-    w39 = w31 * w29
-    w40 = w27 * w32
-    w39 = w39 - w40
-    w40 = w26 * w39
-    w41 = w29 * w35
-    w42 = w36 * w32
-    w41 = w41 - w42
-    w42 = w34 * w41
-    w40 = w40 + w42
-    w42 = w38 * w40
-    w43 = np.tanh(w5)
-    w42 = w42 * w43
-    w33 = w33 - w42
-    w42 = w38 * w5
-    w44 = w42 * w30
-    w44 = w44 * w43
-    w33 = w33 + w44
-    w44 = w43 * w43
-    w44 = w9 - w44
-    w45 = w38 * w44
-    w46 = k[43]
-    w47 = r[6]
-    w48 = k[33]
-    w49 = r[4]
-    w50 = w8 * w49
-    w51 = -0.5
-    w52 = w51 * w5
-    w50 = w50 + w52
-    w52 = w48 * w50
-    w53 = 0.0
-    w54 = ((w53 <= w37) * 1.0)
-    w55 = np.abs(w37)
-    w55 = w9 + w55
-    w56 = 2.0
-    w55 = w55 / w56
-    w55 = np.sqrt(w55)
-    w56 = np.where(w54 != 0, w55, 0.0)
-    w57 = ((w54 == 0) * 1.0)
-    w58 = np.abs(w41)
-    w59 = w55 + w55
+    w28 = np.sin(w28)
+    w32 = w31 * w28
+    w30 = w30 + w32
+    w32 = w26 * w30
+    w33 = r[3]
+    w34 = r[2]
+    w35 = np.cos(w34)
+    w36 = w29 * w35
+    w34 = np.sin(w34)
+    w37 = w28 * w34
+    w36 = w36 + w37
+    w37 = w33 * w36
+    w32 = w32 + w37
+    w37 = k[30]
+    w38 = w31 * w29
+    w39 = w27 * w28
+    w38 = w38 - w39
+    w39 = w26 * w38
+    w40 = w29 * w34
+    w41 = w35 * w28
+    w40 = w40 - w41
+    w41 = w33 * w40
+    w39 = w39 + w41
+    w41 = w37 * w39
+    w42 = np.tanh(w5)
+    w41 = w41 * w42
+    w32 = w32 - w41
+    w41 = w37 * w5
+    w43 = w41 * w30
+    w43 = w43 * w42
+    w32 = w32 + w43
+    w43 = w42 * w42
+    w43 = w9 - w43
+    w44 = w37 * w43
+    w45 = k[43]
+    w46 = r[6]
+    w47 = k[33]
+    w48 = r[4]
+    w49 = w8 * w48
+    w50 = -0.5
+    w51 = w50 * w5
+    w49 = w49 + w51
+    w51 = w47 * w49
+    w52 = 0.0
+    w53 = ((w52 <= w36) * 1.0)
+    w54 = np.abs(w36)
+    w54 = w9 + w54
+    w55 = 2.0
+    w54 = w54 / w55
+    w54 = np.sqrt(w54)
+    w56 = np.where(w53 != 0, w54, 0.0)
+    w57 = ((w53 == 0) * 1.0)
+    w58 = np.abs(w40)
+    w59 = w54 + w54
     w58 = w58 / w59
     w58 = np.where(w57 != 0, w58, 0.0)
     w56 = w56 + w58
-    w52 = w52 * w56
-    w47 = w47 + w52
-    w52 = k[32]
-    w58 = w52 + w52
-    w60 = w58 * w34
-    w35 = w34 * w35
-    w61 = w3 * w32
-    w35 = w35 - w61
-    w61 = w35 * w29
-    w36 = w34 * w36
+    w51 = w51 * w56
+    w46 = w46 + w51
+    w51 = k[32]
+    w58 = w51 + w51
+    w60 = w58 * w33
+    w34 = w33 * w34
+    w61 = w3 * w28
+    w34 = w34 - w61
+    w61 = w34 * w29
+    w35 = w33 * w35
     w62 = w3 * w29
-    w36 = w36 - w62
-    w62 = w36 * w32
+    w35 = w35 - w62
+    w62 = w35 * w28
     w61 = w61 - w62
     w27 = w5 * w27
     w62 = w27 * w29
     w61 = w61 - w62
     w31 = w5 * w31
-    w62 = w31 * w32
+    w62 = w31 * w28
     w61 = w61 - w62
     w62 = w60 * w61
     w62 = w62 * w56
-    w47 = w47 + w62
+    w46 = w46 + w62
     w62 = r[5]
     w58 = w58 * w62
-    w58 = w58 * w39
+    w58 = w58 * w38
     w58 = w58 * w56
-    w47 = w47 + w58
+    w46 = w46 + w58
     w58 = -2.0
-    w58 = w58 * w52
-    w58 = w58 * w34
-    w50 = w58 * w50
-    w50 = w50 * w39
-    w59 = w41 / w59
-    w54 = np.where(w54 != 0, w59, 0.0)
-    w59 = ((w41 < w53) * 1.0)
-    w52 = -w55
-    w52 = np.where(w59 != 0, w52, 0.0)
+    w51 = w58 * w51
+    w51 = w51 * w33
+    w49 = w51 * w49
+    w49 = w49 * w38
+    w59 = w40 / w59
+    w53 = np.where(w53 != 0, w59, 0.0)
+    w59 = ((w40 < w52) * 1.0)
+    w63 = -w54
+    w63 = np.where(w59 != 0, w63, 0.0)
     w59 = ((w59 == 0) * 1.0)
-    w59 = np.where(w59 != 0, w55, 0.0)
-    w52 = w52 + w59
-    w57 = np.where(w57 != 0, w52, 0.0)
-    w54 = w54 + w57
-    w50 = w50 * w54
-    w47 = w47 + w50
-    w47 = w46 * w47
-    w50 = w18 / w20
-    w57 = w9 - w46
-    w57 = w50 * w57
-    w52 = c[3]
-    w52 = w49 - w52
-    w48 = w48 * w54
-    w52 = w52 + w48
-    w60 = w60 * w39
+    w59 = np.where(w59 != 0, w54, 0.0)
+    w63 = w63 + w59
+    w57 = np.where(w57 != 0, w63, 0.0)
+    w53 = w53 + w57
+    w49 = w49 * w53
+    w46 = w46 + w49
+    w46 = w45 * w46
+    w49 = w18 / w20
+    w57 = w9 - w45
+    w57 = w49 * w57
+    w63 = c[3]
+    w63 = w48 - w63
+    w47 = w47 * w53
+    w63 = w63 + w47
+    w60 = w60 * w38
     w60 = w60 * w56
-    w52 = w52 + w60
-    w52 = w57 * w52
-    w47 = w47 + w52
-    w52 = w45 * w47
-    w54 = w52 * w39
-    w33 = w33 - w54
-    w54 = ((w25 < w33) * 1.0)
-    w59 = np.where(w54 != 0, w25, 0.0)
-    w54 = ((w54 == 0) * 1.0)
-    w55 = -w25
-    w63 = ((w33 < w55) * 1.0)
-    w55 = np.where(w63 != 0, w55, 0.0)
-    w63 = ((w63 == 0) * 1.0)
-    w63 = np.where(w63 != 0, w33, 0.0)
-    w55 = w55 + w63
-    w54 = np.where(w54 != 0, w55, 0.0)
-    w59 = w59 + w54
-    w24 = w24 - w59
-    w54 = w21 * w24
-    w23 = w23 + w54
-    w54 = w19 * w23
-    w55 = k[27]
-    w63 = w55 * w18
-    w63 = w63 / w20
-    w64 = c[18]
-    w64 = w3 - w64
-    w64 = w63 * w64
+    w63 = w63 + w60
+    w63 = w57 * w63
+    w46 = w46 + w63
+    w63 = w44 * w46
+    w53 = w63 * w38
+    w32 = w32 - w53
+    w53 = ((w25 < w32) * 1.0)
+    w59 = np.where(w53 != 0, w25, 0.0)
+    w53 = ((w53 == 0) * 1.0)
+    w54 = -w25
+    w64 = ((w32 < w54) * 1.0)
+    w54 = np.where(w64 != 0, w54, 0.0)
+    w64 = ((w64 == 0) * 1.0)
+    w64 = np.where(w64 != 0, w32, 0.0)
     w54 = w54 + w64
+    w53 = np.where(w53 != 0, w54, 0.0)
+    w59 = w59 + w53
+    w24 = w24 - w59
+    w53 = w21 * w24
+    w23 = w23 + w53
+    w53 = w19 * w23
+    w54 = k[27]
+    w64 = w54 * w18
+    w64 = w64 / w20
+    w65 = c[18]
+    w65 = w3 - w65
+    w65 = w64 * w65
+    w53 = w53 + w65
     w17 = w9 - w17
-    w17 = w17 - w55
-    w50 = w50 * w17
-    w24 = w50 * w24
-    w54 = w54 + w24
-    w54 = w16 * w54
-    w54 = w14 + w54
+    w17 = w17 - w54
+    w49 = w49 * w17
+    w24 = w49 * w24
+    w53 = w53 + w24
+    w53 = w16 * w53
+    w53 = w14 + w53
     w24 = k[23]
     w17 = x[6]
     w24 = w24 * w17
-    w54 = w54 + w24
-    w55 = k[20]
-    w64 = w3 - w59
-    w55 = w55 * w64
-    w54 = w54 + w55
-    w65 = w12 * w54
-    w66 = w4 + w65
-    w67 = w51 * w11
-    w68 = c[12]
-    w69 = k[18]
-    w69 = w68 * w69
-    w70 = k[19]
-    w71 = c[19]
-    w72 = c[15]
-    w72 = w5 - w72
-    w72 = w72 - w49
-    w72 = w72 - w48
-    w58 = w58 * w39
-    w58 = w58 * w56
-    w72 = w72 + w58
-    w21 = w21 * w72
-    w71 = w71 + w21
-    w19 = w19 * w71
+    w53 = w53 + w24
+    w54 = k[20]
+    w65 = w3 - w59
+    w54 = w54 * w65
+    w53 = w53 + w54
+    w66 = w12 * w53
+    w67 = w4 + w66
+    w68 = w50 * w11
+    w69 = c[12]
+    w70 = k[18]
+    w70 = w69 * w70
+    w71 = k[19]
+    w72 = c[19]
+    w73 = c[15]
+    w73 = w5 - w73
+    w73 = w73 - w48
+    w73 = w73 - w47
+    w51 = w51 * w38
+    w51 = w51 * w56
+    w73 = w73 + w51
+    w21 = w21 * w73
+    w72 = w72 + w21
+    w19 = w19 * w72
     w21 = c[17]
     w21 = w5 - w21
-    w63 = w63 * w21
-    w19 = w19 + w63
-    w50 = w50 * w72
-    w19 = w19 + w50
-    w19 = w70 * w19
-    w19 = w69 + w19
-    w50 = k[17]
-    w72 = w5 - w49
-    w63 = w72 - w48
-    w63 = w63 + w58
-    w50 = w50 * w63
-    w19 = w19 + w50
-    w67 = w67 * w19
-    w66 = w66 - w67
+    w64 = w64 * w21
+    w19 = w19 + w64
+    w49 = w49 * w73
+    w19 = w19 + w49
+    w19 = w71 * w19
+    w19 = w70 + w19
+    w49 = k[17]
+    w73 = w5 - w48
+    w73 = w73 - w47
+    w64 = w73 + w51
+    w49 = w49 * w64
+    w19 = w19 + w49
+    w68 = w68 * w19
+    w67 = w67 - w68
     w8 = w8 * w10
-    w67 = w16 / w6
+    w68 = w16 / w6
     w21 = 0.04829137500000001
     w56 = 0.04000000000000001
-    w73 = np.cos(w17)
-    w74 = w73 * w73
-    w56 = w56 * w74
+    w74 = np.cos(w17)
+    w75 = w74 * w74
+    w56 = w56 * w75
     w21 = w21 - w56
-    w67 = w67 / w21
+    w68 = w68 / w21
     w21 = 0.023000000000000003
     w56 = 0.008
-    w56 = w56 * w73
+    w56 = w56 * w74
     w21 = w21 + w56
-    w67 = w67 * w21
-    w67 = w9 - w67
-    w21 = w8 / w67
+    w68 = w68 * w21
+    w68 = w9 - w68
+    w21 = w8 / w68
     w56 = 0.009200000000000002
-    w75 = w7 * w7
-    w56 = w56 * w75
-    w75 = np.sin(w17)
-    w56 = w56 * w75
-    w76 = 0.3920000000000001
-    w77 = w17 + w17
-    w77 = np.sin(w77)
-    w76 = w76 * w77
-    w56 = w56 - w76
-    w76 = 0.004000000000000001
-    w78 = w5 * w5
-    w76 = w76 * w78
-    w76 = w76 * w73
-    w76 = w76 * w77
-    w56 = w56 - w76
-    w76 = 0.09658275000000002
-    w73 = -0.08000000000000002
-    w73 = w73 * w74
-    w76 = w76 + w73
-    w56 = w56 / w76
-    w33 = np.abs(w33)
-    w25 = ((w25 < w33) * 1.0)
-    w33 = w9 - w25
-    w36 = w36 * w29
-    w35 = w35 * w32
-    w36 = w36 + w35
+    w76 = w7 * w7
+    w56 = w56 * w76
+    w76 = np.sin(w17)
+    w56 = w56 * w76
+    w77 = 0.3920000000000001
+    w78 = w17 + w17
+    w78 = np.sin(w78)
+    w77 = w77 * w78
+    w56 = w56 - w77
+    w77 = 0.004000000000000001
+    w79 = w5 * w5
+    w77 = w77 * w79
+    w77 = w77 * w74
+    w77 = w77 * w78
+    w56 = w56 - w77
+    w77 = 0.09658275000000002
+    w74 = -0.08000000000000002
+    w74 = w74 * w75
+    w77 = w77 + w74
+    w56 = w56 / w77
+    w32 = np.abs(w32)
+    w25 = ((w25 < w32) * 1.0)
+    w32 = w9 - w25
+    w35 = w35 * w29
+    w34 = w34 * w28
+    w35 = w35 + w34
     w31 = w31 * w29
-    w36 = w36 + w31
-    w27 = w27 * w32
-    w36 = w36 - w27
-    w27 = w26 * w36
-    w32 = w62 * w37
-    w27 = w27 + w32
+    w35 = w35 + w31
+    w27 = w27 * w28
+    w35 = w35 - w27
+    w27 = w26 * w35
+    w28 = w62 * w36
+    w27 = w27 + w28
     w26 = w26 * w61
-    w62 = w62 * w41
+    w62 = w62 * w40
     w26 = w26 + w62
-    w62 = w49 - w5
-    w34 = w34 * w62
-    w62 = w34 * w37
+    w62 = w48 - w5
+    w33 = w33 * w62
+    w62 = w33 * w36
     w26 = w26 + w62
-    w26 = w38 * w26
-    w26 = w26 * w43
+    w26 = w37 * w26
+    w26 = w26 * w42
     w27 = w27 - w26
-    w34 = w34 * w41
-    w27 = w27 - w34
-    w36 = w42 * w36
-    w36 = w36 * w43
-    w27 = w27 + w36
-    w36 = w38 * w47
-    w36 = w36 * w30
-    w36 = w36 * w43
-    w27 = w27 + w36
-    w45 = w45 * w40
-    w45 = w45 * w47
-    w27 = w27 - w45
-    w52 = w52 * w61
-    w27 = w27 - w52
-    w42 = w42 * w44
-    w42 = w42 * w47
-    w42 = w42 * w30
-    w27 = w27 + w42
-    w38 = w38 + w38
-    w42 = w47 * w47
-    w38 = w38 * w42
-    w38 = w38 * w44
-    w38 = w38 * w39
-    w38 = w38 * w43
-    w27 = w27 + w38
-    w46 = w46 * w27
+    w33 = w33 * w40
+    w27 = w27 - w33
+    w35 = w41 * w35
+    w35 = w35 * w42
+    w27 = w27 + w35
+    w35 = w37 * w46
+    w35 = w35 * w30
+    w35 = w35 * w42
+    w27 = w27 + w35
+    w44 = w44 * w39
+    w44 = w44 * w46
+    w27 = w27 - w44
+    w63 = w63 * w61
+    w27 = w27 - w63
+    w41 = w41 * w43
+    w41 = w41 * w46
+    w41 = w41 * w30
+    w27 = w27 + w41
+    w37 = w37 + w37
+    w41 = w46 * w46
+    w37 = w37 * w41
+    w37 = w37 * w43
+    w37 = w37 * w38
+    w37 = w37 * w42
+    w27 = w27 + w37
+    w45 = w45 * w27
     w27 = c[2]
     w27 = w59 - w27
     w57 = w57 * w27
-    w46 = w46 + w57
-    w33 = w33 * w46
-    w56 = w56 - w33
+    w45 = w45 + w57
+    w32 = w32 * w45
+    w56 = w56 - w32
     w16 = w16 * w56
     w14 = w14 + w16
     w14 = w14 + w24
-    w14 = w14 + w55
+    w14 = w14 + w54
     w21 = w21 * w14
-    w66 = w66 + w21
-    w51 = w51 * w10
-    w55 = 0.17
-    w55 = w55 * w70
-    w55 = w55 / w6
+    w67 = w67 + w21
+    w50 = w50 * w10
+    w54 = 0.17
+    w54 = w54 * w71
+    w54 = w54 / w6
     w24 = 0.00430658125
     w16 = 0.020000000000000004
-    w75 = w75 * w75
-    w75 = w16 * w75
-    w24 = w24 + w75
-    w55 = w55 / w24
-    w55 = w9 + w55
-    w51 = w51 / w55
-    w75 = w5 * w7
-    w16 = w16 * w75
+    w76 = w76 * w76
+    w76 = w16 * w76
+    w24 = w24 + w76
+    w54 = w54 / w24
+    w54 = w9 + w54
+    w50 = w50 / w54
+    w76 = w5 * w7
+    w16 = w16 * w76
     w16 = w16 / w24
-    w16 = w16 * w77
-    w16 = w47 + w16
-    w70 = w70 * w16
-    w70 = w70 - w69
-    w70 = w70 - w50
-    w51 = w51 * w70
-    w66 = w66 + w51
-    w51 = ((w1 < w66) * 1.0)
-    w50 = np.where(w51 != 0, w1, 0.0)
-    w51 = ((w51 == 0) * 1.0)
-    w69 = -w1
-    w16 = ((w66 < w69) * 1.0)
-    w77 = np.where(w16 != 0, w69, 0.0)
+    w16 = w16 * w78
+    w16 = w46 + w16
+    w71 = w71 * w16
+    w71 = w71 - w70
+    w71 = w71 - w49
+    w50 = w50 * w71
+    w67 = w67 + w50
+    w50 = ((w1 < w67) * 1.0)
+    w49 = np.where(w50 != 0, w1, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w70 = -w1
+    w16 = ((w67 < w70) * 1.0)
+    w78 = np.where(w16 != 0, w70, 0.0)
     w16 = ((w16 == 0) * 1.0)
-    w16 = np.where(w16 != 0, w66, 0.0)
-    w77 = w77 + w16
-    w51 = np.where(w51 != 0, w77, 0.0)
-    w50 = w50 + w51
-    w50 = w50 - w4
-    w4 = ((w0 < w50) * 1.0)
-    w51 = np.where(w4 != 0, w0, 0.0)
+    w16 = np.where(w16 != 0, w67, 0.0)
+    w78 = w78 + w16
+    w50 = np.where(w50 != 0, w78, 0.0)
+    w49 = w49 + w50
+    w49 = w49 - w4
+    w4 = ((w0 < w49) * 1.0)
+    w50 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w77 = -w0
-    w16 = ((w50 < w77) * 1.0)
-    w24 = np.where(w16 != 0, w77, 0.0)
+    w78 = -w0
+    w16 = ((w49 < w78) * 1.0)
+    w24 = np.where(w16 != 0, w78, 0.0)
     w16 = ((w16 == 0) * 1.0)
-    w16 = np.where(w16 != 0, w50, 0.0)
+    w16 = np.where(w16 != 0, w49, 0.0)
     w24 = w24 + w16
     w4 = np.where(w4 != 0, w24, 0.0)
-    w51 = w51 + w4
-    u_out[0] = w51
-    w51 = 0.085
-    w51 = w51 * w5
-    w51 = w3 + w51
-    w51 = w51 / w6
-    w51 = w51 - w7
-    w2 = w2 * w51
+    w50 = w50 + w4
+    u_out[0] = w50
+    w50 = 0.085
+    w50 = w50 * w5
+    w50 = w3 + w50
+    w50 = w50 / w6
+    w50 = w50 - w7
+    w2 = w2 * w50
     w12 = w12 * w19
     w12 = w2 - w12
-    w12 = w12 + w65
-    w8 = w8 / w55
-    w8 = w8 * w70
+    w12 = w12 + w66
+    w8 = w8 / w54
+    w8 = w8 * w71
     w12 = w12 + w8
     w12 = w12 + w21
     w21 = ((w1 < w12) * 1.0)
     w8 = np.where(w21 != 0, w1, 0.0)
     w21 = ((w21 == 0) * 1.0)
-    w65 = ((w12 < w69) * 1.0)
-    w69 = np.where(w65 != 0, w69, 0.0)
-    w65 = ((w65 == 0) * 1.0)
-    w65 = np.where(w65 != 0, w12, 0.0)
-    w69 = w69 + w65
-    w21 = np.where(w21 != 0, w69, 0.0)
+    w66 = ((w12 < w70) * 1.0)
+    w70 = np.where(w66 != 0, w70, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w66 = np.where(w66 != 0, w12, 0.0)
+    w70 = w70 + w66
+    w21 = np.where(w21 != 0, w70, 0.0)
     w8 = w8 + w21
     w8 = w8 - w2
     w2 = ((w0 < w8) * 1.0)
     w21 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w69 = ((w8 < w77) * 1.0)
-    w77 = np.where(w69 != 0, w77, 0.0)
-    w69 = ((w69 == 0) * 1.0)
-    w69 = np.where(w69 != 0, w8, 0.0)
-    w77 = w77 + w69
-    w2 = np.where(w2 != 0, w77, 0.0)
+    w70 = ((w8 < w78) * 1.0)
+    w78 = np.where(w70 != 0, w78, 0.0)
+    w70 = ((w70 == 0) * 1.0)
+    w70 = np.where(w70 != 0, w8, 0.0)
+    w78 = w78 + w70
+    w2 = np.where(w2 != 0, w78, 0.0)
     w21 = w21 + w2
     u_out[1] = w21
-    w21 = w9 - w18
-    w2 = w28 * w21
-    w77 = c[0]
-    w77 = w77 * w18
-    w69 = w2 + w77
-    w49 = w49 + w48
-    w49 = w49 + w60
-    w60 = w20 * w49
-    w69 = w69 + w60
-    c_next_out[0] = w69
-    w69 = w20 * w59
-    w60 = c[1]
-    w60 = w18 * w60
-    w69 = w69 + w60
-    w65 = x[4]
-    w21 = w65 * w21
-    w69 = w69 + w21
-    c_next_out[1] = w69
+    w21 = 3.141592653589793
+    w2 = w20 * w64
+    w78 = c[0]
+    w70 = w78 * w18
+    w2 = w2 + w70
+    w70 = ((w21 < w2) * 1.0)
+    w21 = np.where(w70 != 0, w21, 0.0)
+    w70 = ((w70 == 0) * 1.0)
+    w66 = -3.141592653589793
+    w50 = ((w2 < w66) * 1.0)
+    w66 = np.where(w50 != 0, w66, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w2, 0.0)
+    w66 = w66 + w50
+    w70 = np.where(w70 != 0, w66, 0.0)
+    w21 = w21 + w70
+    c_next_out[0] = w21
+    w21 = w20 * w65
+    w70 = c[1]
+    w66 = w70 * w18
+    w21 = w21 + w66
+    w66 = ((w55 < w21) * 1.0)
+    w55 = np.where(w66 != 0, w55, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w50 = ((w21 < w58) * 1.0)
+    w58 = np.where(w50 != 0, w58, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w21, 0.0)
+    w58 = w58 + w50
+    w66 = np.where(w66 != 0, w58, 0.0)
+    w55 = w55 + w66
+    c_next_out[1] = w55
     c_next_out[2] = w59
-    c_next_out[3] = w49
-    w69 = c[4]
-    c_next_out[4] = w69
-    w69 = c[5]
-    c_next_out[5] = w69
-    w69 = c[6]
-    c_next_out[6] = w69
-    w69 = c[7]
-    c_next_out[7] = w69
-    w69 = c[8]
-    c_next_out[8] = w69
-    w69 = c[9]
-    c_next_out[9] = w69
-    w69 = c[10]
-    c_next_out[10] = w69
-    w69 = c[11]
-    c_next_out[11] = w69
-    w69 = k[48]
+    w48 = w48 + w47
+    w48 = w48 + w60
+    c_next_out[3] = w48
+    w60 = c[4]
+    c_next_out[4] = w60
+    w60 = c[5]
+    c_next_out[5] = w60
+    w60 = c[6]
+    c_next_out[6] = w60
+    w60 = c[7]
+    c_next_out[7] = w60
+    w60 = c[8]
+    c_next_out[8] = w60
+    w60 = c[9]
+    c_next_out[9] = w60
+    w60 = c[10]
+    c_next_out[10] = w60
+    w60 = c[11]
+    c_next_out[11] = w60
+    w60 = 10.0
+    w47 = k[48]
     w8 = np.abs(w8)
     w8 = ((w0 < w8) * 1.0)
     w8 = w9 - w8
-    w50 = np.abs(w50)
-    w0 = ((w0 < w50) * 1.0)
+    w49 = np.abs(w49)
+    w0 = ((w0 < w49) * 1.0)
     w0 = w9 - w0
     w8 = w8 * w0
     w12 = np.abs(w12)
     w12 = ((w1 < w12) * 1.0)
     w12 = w9 - w12
     w8 = w8 * w12
-    w66 = np.abs(w66)
-    w1 = ((w1 < w66) * 1.0)
+    w67 = np.abs(w67)
+    w1 = ((w1 < w67) * 1.0)
     w1 = w9 - w1
     w8 = w8 * w1
     w8 = w9 - w8
-    w69 = w69 * w8
-    w69 = w9 - w69
-    w1 = w20 * w69
-    w66 = w1 * w63
-    w68 = w68 + w66
-    c_next_out[12] = w68
-    w1 = w1 * w64
+    w47 = w47 * w8
+    w47 = w9 - w47
+    w1 = w20 * w47
+    w67 = w1 * w64
+    w69 = w69 + w67
+    w67 = ((w60 < w69) * 1.0)
+    w12 = np.where(w67 != 0, w60, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w0 = -10.0
+    w49 = ((w69 < w0) * 1.0)
+    w55 = np.where(w49 != 0, w0, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w69, 0.0)
+    w55 = w55 + w49
+    w67 = np.where(w67 != 0, w55, 0.0)
+    w12 = w12 + w67
+    c_next_out[12] = w12
+    w1 = w1 * w65
     w15 = w15 + w1
-    c_next_out[13] = w15
+    w1 = ((w60 < w15) * 1.0)
+    w12 = np.where(w1 != 0, w60, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w67 = ((w15 < w0) * 1.0)
+    w55 = np.where(w67 != 0, w0, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w67 = np.where(w67 != 0, w15, 0.0)
+    w55 = w55 + w67
+    w1 = np.where(w1 != 0, w55, 0.0)
+    w12 = w12 + w1
+    c_next_out[13] = w12
     w20 = w20 * w17
-    w20 = w20 * w69
+    w20 = w20 * w47
     w13 = w13 + w20
-    c_next_out[14] = w13
-    c_next_out[15] = w63
-    c_next_out[16] = w64
+    w20 = ((w60 < w13) * 1.0)
+    w60 = np.where(w20 != 0, w60, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w47 = ((w13 < w0) * 1.0)
+    w0 = np.where(w47 != 0, w0, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w47 = np.where(w47 != 0, w13, 0.0)
+    w0 = w0 + w47
+    w20 = np.where(w20 != 0, w0, 0.0)
+    w60 = w60 + w20
+    c_next_out[14] = w60
+    c_next_out[15] = w64
+    c_next_out[16] = w65
     c_next_out[17] = w5
     c_next_out[18] = w3
-    w18 = w18 / w22
-    w71 = w18 * w71
-    c_next_out[19] = w71
-    w18 = w18 * w23
-    c_next_out[20] = w18
+    w22 = w18 / w22
+    w72 = w22 * w72
+    c_next_out[19] = w72
+    w22 = w22 * w23
+    c_next_out[20] = w22
     c_next_out[21] = w9
     diag_out[0] = w59
-    diag_out[1] = w49
+    diag_out[1] = w48
     diag_out[2] = w30
-    diag_out[3] = w39
-    w41 = np.arctan2(w41, w37)
-    diag_out[4] = w41
-    diag_out[5] = w63
-    diag_out[6] = w64
-    w63 = k[1]
-    w28 = w28 - w2
-    w28 = w28 - w77
-    w63 = w63 * w28
-    w72 = w72 + w63
-    w72 = w72 - w48
-    w72 = w72 + w58
-    diag_out[7] = w72
-    w72 = k[4]
-    w58 = k[2]
-    w65 = w65 - w60
-    w65 = w65 - w21
-    w58 = w58 * w65
-    w64 = w64 + w58
-    w72 = w72 * w64
-    w7 = w7 + w72
-    w72 = k[3]
-    w72 = w72 * w17
-    w7 = w7 + w72
+    diag_out[3] = w38
+    w40 = np.arctan2(w40, w36)
+    diag_out[4] = w40
+    diag_out[5] = w64
+    diag_out[6] = w65
+    w64 = k[1]
+    w64 = w64 * w78
+    w64 = w64 * w18
+    w73 = w73 + w64
+    w73 = w73 + w51
+    diag_out[7] = w73
+    w73 = k[4]
+    w51 = k[2]
+    w51 = w51 * w70
+    w51 = w51 * w18
+    w65 = w65 + w51
+    w73 = w73 * w65
+    w7 = w7 + w73
+    w73 = k[3]
+    w73 = w73 * w17
+    w7 = w7 + w73
     diag_out[8] = w7
-    diag_out[9] = w53
-    diag_out[10] = w53
-    w55 = w10 / w55
-    w55 = w55 * w70
+    diag_out[9] = w52
+    diag_out[10] = w52
+    w54 = w10 / w54
+    w54 = w54 * w71
     w19 = w11 * w19
-    w55 = w55 - w19
-    diag_out[11] = w55
-    w11 = w11 * w54
-    w10 = w10 / w67
+    w54 = w54 - w19
+    diag_out[11] = w54
+    w11 = w11 * w53
+    w10 = w10 / w68
     w10 = w10 * w14
     w11 = w11 + w10
     diag_out[12] = w11
     diag_out[13] = w8
-    diag_out[14] = w33
-    diag_out[15] = w47
+    diag_out[14] = w32
+    diag_out[15] = w46
     diag_out[16] = w25
     return u_out, c_next_out, diag_out
 
@@ -2143,7 +2252,7 @@ def control_s_d(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -2218,224 +2327,215 @@ def control_s_d(x, r, c, k):
     w22 = r[1]
     w23 = x[1]
     w22 = w22 - w23
-    w23 = np.sin(w19)
-    w24 = w22 * w23
-    w21 = w21 + w24
-    w24 = w17 * w21
-    w25 = r[3]
-    w26 = r[2]
-    w27 = np.cos(w26)
-    w28 = w20 * w27
-    w26 = np.sin(w26)
-    w29 = w23 * w26
-    w28 = w28 + w29
-    w29 = w25 * w28
-    w24 = w24 + w29
-    w29 = np.abs(w24)
-    w29 = ((w11 < w29) * 1.0)
-    w30 = w16 - w29
-    w31 = w9 * w30
-    w32 = k[43]
-    w33 = w25 * w27
-    w34 = w3 * w20
-    w33 = w33 - w34
-    w34 = w33 * w20
-    w35 = w25 * w26
-    w36 = w3 * w23
-    w35 = w35 - w36
-    w36 = w35 * w23
-    w34 = w34 + w36
-    w36 = w5 * w22
-    w37 = w36 * w20
-    w34 = w34 + w37
-    w37 = w5 * w18
-    w38 = w37 * w23
-    w34 = w34 - w38
-    w17 = w17 * w34
-    w34 = r[5]
-    w38 = w34 * w28
-    w17 = w17 + w38
-    w38 = r[4]
-    w39 = w38 - w5
-    w40 = w25 * w39
-    w26 = w20 * w26
-    w27 = w27 * w23
-    w26 = w26 - w27
-    w40 = w40 * w26
-    w17 = w17 - w40
-    w17 = w32 * w17
-    w40 = c[21]
-    w27 = k[0]
-    w41 = w40 / w27
-    w42 = w16 - w32
-    w41 = w41 * w42
-    w42 = ((w11 < w24) * 1.0)
-    w43 = np.where(w42 != 0, w11, 0.0)
-    w42 = ((w42 == 0) * 1.0)
+    w19 = np.sin(w19)
+    w23 = w22 * w19
+    w21 = w21 + w23
+    w23 = w17 * w21
+    w24 = r[3]
+    w25 = r[2]
+    w26 = np.cos(w25)
+    w27 = w20 * w26
+    w25 = np.sin(w25)
+    w28 = w19 * w25
+    w27 = w27 + w28
+    w28 = w24 * w27
+    w23 = w23 + w28
+    w28 = np.abs(w23)
+    w28 = ((w11 < w28) * 1.0)
+    w29 = w16 - w28
+    w30 = w9 * w29
+    w31 = k[43]
+    w32 = w24 * w26
+    w33 = w3 * w20
+    w32 = w32 - w33
+    w33 = w32 * w20
+    w34 = w24 * w25
+    w35 = w3 * w19
+    w34 = w34 - w35
+    w35 = w34 * w19
+    w33 = w33 + w35
+    w35 = w5 * w22
+    w36 = w35 * w20
+    w33 = w33 + w36
+    w36 = w5 * w18
+    w37 = w36 * w19
+    w33 = w33 - w37
+    w17 = w17 * w33
+    w33 = r[5]
+    w37 = w33 * w27
+    w17 = w17 + w37
+    w37 = r[4]
+    w38 = w37 - w5
+    w39 = w24 * w38
+    w25 = w20 * w25
+    w26 = w26 * w19
+    w25 = w25 - w26
+    w39 = w39 * w25
+    w17 = w17 - w39
+    w17 = w31 * w17
+    w39 = c[21]
+    w26 = k[0]
+    w40 = w39 / w26
+    w41 = w16 - w31
+    w40 = w40 * w41
+    w41 = ((w11 < w23) * 1.0)
+    w42 = np.where(w41 != 0, w11, 0.0)
+    w41 = ((w41 == 0) * 1.0)
     w11 = -w11
-    w44 = ((w24 < w11) * 1.0)
-    w11 = np.where(w44 != 0, w11, 0.0)
-    w44 = ((w44 == 0) * 1.0)
-    w44 = np.where(w44 != 0, w24, 0.0)
-    w11 = w11 + w44
-    w42 = np.where(w42 != 0, w11, 0.0)
-    w43 = w43 + w42
-    w42 = c[2]
-    w42 = w43 - w42
-    w42 = w41 * w42
-    w17 = w17 + w42
-    w31 = w31 * w17
-    w42 = k[3]
-    w11 = w42 * w7
-    w44 = k[15]
-    w24 = w3 - w43
-    w45 = k[2]
-    w46 = x[4]
-    w47 = c[1]
-    w47 = w40 * w47
-    w48 = w46 - w47
-    w49 = w16 - w40
-    w46 = w46 * w49
-    w48 = w48 - w46
-    w48 = w45 * w48
-    w48 = w24 + w48
-    w48 = w9 * w48
-    w48 = w7 + w48
-    w42 = w42 * w13
-    w48 = w48 + w42
-    w42 = np.sign(w48)
-    w44 = w44 * w42
-    w11 = w11 + w44
-    w44 = k[16]
-    w44 = w44 * w48
-    w11 = w11 + w44
-    w44 = 8.230530000000002
-    w42 = np.sin(w13)
-    w44 = w44 * w42
-    w50 = w7 * w7
-    w12 = w12 * w50
+    w43 = ((w23 < w11) * 1.0)
+    w11 = np.where(w43 != 0, w11, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w43 = np.where(w43 != 0, w23, 0.0)
+    w11 = w11 + w43
+    w41 = np.where(w41 != 0, w11, 0.0)
+    w42 = w42 + w41
+    w41 = c[2]
+    w41 = w42 - w41
+    w41 = w40 * w41
+    w17 = w17 + w41
+    w30 = w30 * w17
+    w41 = k[3]
+    w11 = w41 * w7
+    w43 = k[15]
+    w23 = w3 - w42
+    w44 = k[2]
+    w45 = c[1]
+    w46 = w44 * w45
+    w46 = w46 * w39
+    w46 = w23 + w46
+    w46 = w9 * w46
+    w46 = w7 + w46
+    w41 = w41 * w13
+    w46 = w46 + w41
+    w41 = np.sign(w46)
+    w43 = w43 * w41
+    w11 = w11 + w43
+    w43 = k[16]
+    w43 = w43 * w46
+    w11 = w11 + w43
+    w43 = 8.230530000000002
+    w41 = np.sin(w13)
+    w43 = w43 * w41
+    w47 = w7 * w7
+    w12 = w12 * w47
     w13 = w13 + w13
     w13 = np.sin(w13)
     w12 = w12 * w13
-    w44 = w44 - w12
+    w43 = w43 - w12
     w12 = 0.04199250000000001
-    w51 = w5 * w5
-    w12 = w12 * w51
+    w48 = w5 * w5
+    w12 = w12 * w48
     w12 = w12 * w13
-    w44 = w44 + w12
+    w43 = w43 + w12
     w12 = 0.09658275000000002
-    w52 = -0.08000000000000002
-    w52 = w52 * w15
-    w12 = w12 + w52
-    w44 = w44 / w12
-    w11 = w11 + w44
-    w31 = w31 - w11
-    w45 = w9 * w45
-    w45 = w45 * w24
-    w31 = w31 - w45
+    w49 = -0.08000000000000002
+    w49 = w49 * w15
+    w12 = w12 + w49
+    w43 = w43 / w12
+    w11 = w11 + w43
+    w30 = w30 - w11
+    w44 = w9 * w44
+    w44 = w44 * w23
+    w30 = w30 - w44
     w9 = w9 / w12
     w12 = 0.009200000000000002
-    w12 = w12 * w50
-    w12 = w12 * w42
-    w50 = 0.3920000000000001
-    w50 = w50 * w13
-    w12 = w12 - w50
-    w50 = 0.004000000000000001
-    w50 = w50 * w51
-    w50 = w50 * w14
-    w50 = w50 * w13
-    w12 = w12 - w50
+    w12 = w12 * w47
+    w12 = w12 * w41
+    w47 = 0.3920000000000001
+    w47 = w47 * w13
+    w12 = w12 - w47
+    w47 = 0.004000000000000001
+    w47 = w47 * w48
+    w47 = w47 * w14
+    w47 = w47 * w13
+    w12 = w12 - w47
     w9 = w9 * w12
-    w31 = w31 - w9
-    w8 = w8 * w31
+    w30 = w30 - w9
+    w8 = w8 * w30
     w9 = w4 + w8
     w12 = -0.11764705882352941
-    w50 = 0.00430658125
+    w47 = 0.00430658125
     w14 = 0.020000000000000004
-    w42 = w42 * w42
-    w42 = w14 * w42
-    w50 = w50 + w42
-    w12 = w12 * w50
-    w42 = r[6]
-    w51 = k[35]
-    w35 = w35 * w20
-    w33 = w33 * w23
-    w35 = w35 - w33
-    w37 = w37 * w20
-    w35 = w35 - w37
-    w36 = w36 * w23
-    w35 = w35 - w36
-    w35 = w51 * w35
-    w36 = k[36]
-    w39 = w36 * w39
-    w39 = w39 * w28
-    w35 = w35 + w39
-    w35 = w25 * w35
-    w42 = w42 + w35
-    w36 = w36 * w26
+    w41 = w41 * w41
+    w41 = w14 * w41
+    w47 = w47 + w41
+    w12 = w12 * w47
+    w41 = r[6]
+    w48 = k[35]
+    w34 = w34 * w20
+    w32 = w32 * w19
+    w34 = w34 - w32
+    w36 = w36 * w20
+    w34 = w34 - w36
+    w35 = w35 * w19
+    w34 = w34 - w35
+    w34 = w48 * w34
+    w35 = k[36]
+    w38 = w35 * w38
+    w38 = w38 * w27
+    w34 = w34 + w38
+    w34 = w24 * w34
+    w41 = w41 + w34
+    w35 = w35 * w25
     w22 = w22 * w20
-    w18 = w18 * w23
+    w18 = w18 * w19
     w22 = w22 - w18
-    w51 = w51 * w22
-    w36 = w36 + w51
-    w34 = w34 * w36
-    w42 = w42 + w34
-    w32 = w32 * w42
-    w42 = k[1]
-    w34 = w5 - w38
-    w25 = w25 * w36
-    w36 = w34 - w25
-    w51 = w42 * w36
-    w51 = w32 - w51
-    w18 = k[13]
-    w49 = w19 * w49
-    w19 = w19 - w49
-    w23 = c[0]
-    w23 = w23 * w40
-    w19 = w19 - w23
-    w42 = w42 * w19
-    w34 = w34 + w42
-    w34 = w34 - w25
-    w42 = np.sign(w34)
-    w18 = w18 * w42
-    w51 = w51 - w18
-    w18 = k[14]
-    w18 = w18 * w34
-    w51 = w51 - w18
-    w18 = c[3]
-    w18 = w38 - w18
-    w18 = w18 + w25
+    w48 = w48 * w22
+    w35 = w35 + w48
+    w33 = w33 * w35
+    w41 = w41 + w33
+    w31 = w31 * w41
+    w41 = k[1]
+    w33 = w5 - w37
+    w24 = w24 * w35
+    w33 = w33 - w24
+    w35 = w41 * w33
+    w35 = w31 - w35
+    w48 = k[13]
+    w18 = c[0]
     w41 = w41 * w18
-    w51 = w51 + w41
-    w18 = w5 * w7
-    w14 = w14 * w18
-    w14 = w14 / w50
+    w41 = w41 * w39
+    w41 = w33 + w41
+    w19 = np.sign(w41)
+    w48 = w48 * w19
+    w35 = w35 - w48
+    w48 = k[14]
+    w48 = w48 * w41
+    w35 = w35 - w48
+    w48 = c[3]
+    w48 = w37 - w48
+    w48 = w48 + w24
+    w40 = w40 * w48
+    w35 = w35 + w40
+    w48 = w5 * w7
+    w14 = w14 * w48
+    w14 = w14 / w47
     w14 = w14 * w13
-    w51 = w51 + w14
-    w12 = w12 * w51
+    w35 = w35 + w14
+    w12 = w12 * w35
     w9 = w9 + w12
     w12 = ((w1 < w9) * 1.0)
     w14 = np.where(w12 != 0, w1, 0.0)
     w12 = ((w12 == 0) * 1.0)
     w13 = -w1
-    w18 = ((w9 < w13) * 1.0)
-    w42 = np.where(w18 != 0, w13, 0.0)
-    w18 = ((w18 == 0) * 1.0)
-    w18 = np.where(w18 != 0, w9, 0.0)
-    w42 = w42 + w18
-    w12 = np.where(w12 != 0, w42, 0.0)
+    w48 = ((w9 < w13) * 1.0)
+    w19 = np.where(w48 != 0, w13, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w9, 0.0)
+    w19 = w19 + w48
+    w12 = np.where(w12 != 0, w19, 0.0)
     w14 = w14 + w12
     w14 = w14 - w4
     w4 = ((w0 < w14) * 1.0)
     w12 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w42 = -w0
-    w18 = ((w14 < w42) * 1.0)
-    w19 = np.where(w18 != 0, w42, 0.0)
-    w18 = ((w18 == 0) * 1.0)
-    w18 = np.where(w18 != 0, w14, 0.0)
-    w19 = w19 + w18
-    w4 = np.where(w4 != 0, w19, 0.0)
+    w19 = -w0
+    w48 = ((w14 < w19) * 1.0)
+    w20 = np.where(w48 != 0, w19, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w14, 0.0)
+    w20 = w20 + w48
+    w4 = np.where(w4 != 0, w20, 0.0)
     w12 = w12 + w4
     u_out[0] = w12
     w12 = 0.085
@@ -2446,8 +2546,8 @@ def control_s_d(x, r, c, k):
     w2 = w2 * w3
     w8 = w2 + w8
     w3 = 0.11764705882352941
-    w3 = w3 * w50
-    w3 = w3 * w51
+    w3 = w3 * w47
+    w3 = w3 * w35
     w8 = w8 + w3
     w3 = ((w1 < w8) * 1.0)
     w7 = np.where(w3 != 0, w1, 0.0)
@@ -2463,79 +2563,103 @@ def control_s_d(x, r, c, k):
     w2 = ((w0 < w7) * 1.0)
     w3 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w13 = ((w7 < w42) * 1.0)
-    w42 = np.where(w13 != 0, w42, 0.0)
+    w13 = ((w7 < w19) * 1.0)
+    w19 = np.where(w13 != 0, w19, 0.0)
     w13 = ((w13 == 0) * 1.0)
     w13 = np.where(w13 != 0, w7, 0.0)
-    w42 = w42 + w13
-    w2 = np.where(w2 != 0, w42, 0.0)
+    w19 = w19 + w13
+    w2 = np.where(w2 != 0, w19, 0.0)
     w3 = w3 + w2
     u_out[1] = w3
-    w49 = w49 + w23
-    w38 = w38 + w25
-    w25 = w27 * w38
-    w49 = w49 + w25
-    c_next_out[0] = w49
-    w27 = w27 * w43
-    w27 = w27 + w47
-    w27 = w27 + w46
-    c_next_out[1] = w27
-    c_next_out[2] = w43
-    c_next_out[3] = w38
-    w27 = c[4]
-    c_next_out[4] = w27
-    w27 = c[5]
-    c_next_out[5] = w27
-    w27 = c[6]
-    c_next_out[6] = w27
-    w27 = c[7]
-    c_next_out[7] = w27
-    w27 = c[8]
-    c_next_out[8] = w27
-    w27 = c[9]
-    c_next_out[9] = w27
-    w27 = c[10]
-    c_next_out[10] = w27
-    w27 = c[11]
-    c_next_out[11] = w27
-    w27 = c[12]
-    c_next_out[12] = w27
-    w27 = c[13]
-    c_next_out[13] = w27
-    w27 = c[14]
-    c_next_out[14] = w27
-    w27 = c[15]
-    c_next_out[15] = w27
-    w27 = c[16]
-    c_next_out[16] = w27
-    w27 = c[17]
-    c_next_out[17] = w27
-    w27 = c[18]
-    c_next_out[18] = w27
-    w27 = c[19]
-    c_next_out[19] = w27
-    w27 = c[20]
-    c_next_out[20] = w27
+    w3 = 3.141592653589793
+    w2 = w26 * w33
+    w18 = w18 * w39
+    w2 = w2 + w18
+    w18 = ((w3 < w2) * 1.0)
+    w3 = np.where(w18 != 0, w3, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w19 = -3.141592653589793
+    w13 = ((w2 < w19) * 1.0)
+    w19 = np.where(w13 != 0, w19, 0.0)
+    w13 = ((w13 == 0) * 1.0)
+    w13 = np.where(w13 != 0, w2, 0.0)
+    w19 = w19 + w13
+    w18 = np.where(w18 != 0, w19, 0.0)
+    w3 = w3 + w18
+    c_next_out[0] = w3
+    w3 = 2.0
+    w26 = w26 * w23
+    w45 = w45 * w39
+    w26 = w26 + w45
+    w45 = ((w3 < w26) * 1.0)
+    w3 = np.where(w45 != 0, w3, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w39 = -2.0
+    w18 = ((w26 < w39) * 1.0)
+    w39 = np.where(w18 != 0, w39, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w18 = np.where(w18 != 0, w26, 0.0)
+    w39 = w39 + w18
+    w45 = np.where(w45 != 0, w39, 0.0)
+    w3 = w3 + w45
+    c_next_out[1] = w3
+    c_next_out[2] = w42
+    w37 = w37 + w24
+    c_next_out[3] = w37
+    w24 = c[4]
+    c_next_out[4] = w24
+    w24 = c[5]
+    c_next_out[5] = w24
+    w24 = c[6]
+    c_next_out[6] = w24
+    w24 = c[7]
+    c_next_out[7] = w24
+    w24 = c[8]
+    c_next_out[8] = w24
+    w24 = c[9]
+    c_next_out[9] = w24
+    w24 = c[10]
+    c_next_out[10] = w24
+    w24 = c[11]
+    c_next_out[11] = w24
+    w24 = c[12]
+    c_next_out[12] = w24
+    w24 = c[13]
+    c_next_out[13] = w24
+    w24 = c[14]
+    c_next_out[14] = w24
+    w24 = c[15]
+    c_next_out[15] = w24
+    w24 = c[16]
+    c_next_out[16] = w24
+    w24 = c[17]
+    c_next_out[17] = w24
+    w24 = c[18]
+    c_next_out[18] = w24
+    w24 = c[19]
+    c_next_out[19] = w24
+    w24 = c[20]
+    c_next_out[20] = w24
     c_next_out[21] = w16
-    diag_out[0] = w43
-    diag_out[1] = w38
+    diag_out[0] = w42
+    diag_out[1] = w37
     diag_out[2] = w21
     diag_out[3] = w22
-    w26 = np.arctan2(w26, w28)
-    diag_out[4] = w26
-    diag_out[5] = w36
-    diag_out[6] = w24
-    diag_out[7] = w34
-    diag_out[8] = w48
-    w48 = 0.0
-    diag_out[9] = w48
-    diag_out[10] = w48
-    w48 = 0.23529411764705882
-    w48 = w48 * w50
-    w48 = w48 * w51
-    diag_out[11] = w48
-    w31 = w31 / w10
-    diag_out[12] = w31
+    w25 = np.arctan2(w25, w27)
+    diag_out[4] = w25
+    diag_out[5] = w33
+    diag_out[6] = w23
+    diag_out[7] = w41
+    diag_out[8] = w46
+    w46 = 0.0
+    diag_out[9] = w46
+    diag_out[10] = w46
+    w46 = 0.23529411764705882
+    w46 = w46 * w47
+    w46 = w46 * w35
+    diag_out[11] = w46
+    w30 = w30 / w10
+    diag_out[12] = w30
     w7 = np.abs(w7)
     w7 = ((w0 < w7) * 1.0)
     w7 = w16 - w7
@@ -2553,11 +2677,11 @@ def control_s_d(x, r, c, k):
     w7 = w7 * w1
     w16 = w16 - w7
     diag_out[13] = w16
-    w30 = w30 * w17
-    diag_out[14] = w30
-    w32 = w32 + w41
-    diag_out[15] = w32
-    diag_out[16] = w29
+    w29 = w29 * w17
+    diag_out[14] = w29
+    w31 = w31 + w40
+    diag_out[15] = w31
+    diag_out[16] = w28
     return u_out, c_next_out, diag_out
 
 
@@ -2571,7 +2695,7 @@ def control_s_b(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -2646,317 +2770,308 @@ def control_s_b(x, r, c, k):
     w23 = r[1]
     w24 = x[1]
     w23 = w23 - w24
-    w24 = np.sin(w20)
-    w25 = w23 * w24
-    w22 = w22 + w25
-    w25 = w18 * w22
-    w26 = r[3]
-    w27 = r[2]
-    w28 = np.cos(w27)
-    w29 = w21 * w28
-    w27 = np.sin(w27)
-    w30 = w24 * w27
-    w29 = w29 + w30
-    w30 = w26 * w29
-    w25 = w25 + w30
-    w30 = k[30]
-    w31 = w23 * w21
-    w32 = w19 * w24
-    w31 = w31 - w32
-    w32 = w18 * w31
-    w33 = w21 * w27
-    w34 = w28 * w24
-    w33 = w33 - w34
-    w34 = w26 * w33
-    w32 = w32 + w34
-    w34 = w30 * w32
-    w35 = np.tanh(w5)
-    w34 = w34 * w35
-    w25 = w25 - w34
-    w34 = w30 * w5
-    w36 = w34 * w22
-    w36 = w36 * w35
-    w25 = w25 + w36
-    w36 = w35 * w35
-    w36 = w11 - w36
-    w37 = w30 * w36
-    w38 = k[43]
-    w39 = r[6]
-    w40 = k[33]
-    w41 = r[4]
-    w8 = w8 * w41
-    w42 = -0.5
-    w42 = w42 * w5
-    w8 = w8 + w42
-    w42 = w40 * w8
-    w43 = 0.0
-    w44 = ((w43 <= w29) * 1.0)
-    w45 = np.abs(w29)
-    w45 = w11 + w45
-    w46 = 2.0
-    w45 = w45 / w46
-    w45 = np.sqrt(w45)
-    w46 = np.where(w44 != 0, w45, 0.0)
-    w47 = ((w44 == 0) * 1.0)
-    w48 = np.abs(w33)
-    w49 = w45 + w45
+    w20 = np.sin(w20)
+    w24 = w23 * w20
+    w22 = w22 + w24
+    w24 = w18 * w22
+    w25 = r[3]
+    w26 = r[2]
+    w27 = np.cos(w26)
+    w28 = w21 * w27
+    w26 = np.sin(w26)
+    w29 = w20 * w26
+    w28 = w28 + w29
+    w29 = w25 * w28
+    w24 = w24 + w29
+    w29 = k[30]
+    w30 = w23 * w21
+    w31 = w19 * w20
+    w30 = w30 - w31
+    w31 = w18 * w30
+    w32 = w21 * w26
+    w33 = w27 * w20
+    w32 = w32 - w33
+    w33 = w25 * w32
+    w31 = w31 + w33
+    w33 = w29 * w31
+    w34 = np.tanh(w5)
+    w33 = w33 * w34
+    w24 = w24 - w33
+    w33 = w29 * w5
+    w35 = w33 * w22
+    w35 = w35 * w34
+    w24 = w24 + w35
+    w35 = w34 * w34
+    w35 = w11 - w35
+    w36 = w29 * w35
+    w37 = k[43]
+    w38 = r[6]
+    w39 = k[33]
+    w40 = r[4]
+    w8 = w8 * w40
+    w41 = -0.5
+    w41 = w41 * w5
+    w8 = w8 + w41
+    w41 = w39 * w8
+    w42 = 0.0
+    w43 = ((w42 <= w28) * 1.0)
+    w44 = np.abs(w28)
+    w44 = w11 + w44
+    w45 = 2.0
+    w44 = w44 / w45
+    w44 = np.sqrt(w44)
+    w46 = np.where(w43 != 0, w44, 0.0)
+    w47 = ((w43 == 0) * 1.0)
+    w48 = np.abs(w32)
+    w49 = w44 + w44
     w48 = w48 / w49
     w48 = np.where(w47 != 0, w48, 0.0)
     w46 = w46 + w48
-    w42 = w42 * w46
-    w39 = w39 + w42
-    w42 = k[32]
-    w48 = w42 + w42
-    w50 = w48 * w26
-    w27 = w26 * w27
-    w51 = w3 * w24
-    w27 = w27 - w51
-    w51 = w27 * w21
-    w28 = w26 * w28
+    w41 = w41 * w46
+    w38 = w38 + w41
+    w41 = k[32]
+    w48 = w41 + w41
+    w50 = w48 * w25
+    w26 = w25 * w26
+    w51 = w3 * w20
+    w26 = w26 - w51
+    w51 = w26 * w21
+    w27 = w25 * w27
     w52 = w3 * w21
-    w28 = w28 - w52
-    w52 = w28 * w24
+    w27 = w27 - w52
+    w52 = w27 * w20
     w51 = w51 - w52
     w19 = w5 * w19
     w52 = w19 * w21
     w51 = w51 - w52
     w23 = w5 * w23
-    w52 = w23 * w24
+    w52 = w23 * w20
     w51 = w51 - w52
     w52 = w50 * w51
     w52 = w52 * w46
-    w39 = w39 + w52
+    w38 = w38 + w52
     w52 = r[5]
     w48 = w48 * w52
-    w48 = w48 * w31
+    w48 = w48 * w30
     w48 = w48 * w46
-    w39 = w39 + w48
+    w38 = w38 + w48
     w48 = -2.0
-    w48 = w48 * w42
-    w48 = w48 * w26
-    w8 = w48 * w8
-    w8 = w8 * w31
-    w49 = w33 / w49
-    w44 = np.where(w44 != 0, w49, 0.0)
-    w49 = ((w33 < w43) * 1.0)
-    w42 = -w45
-    w42 = np.where(w49 != 0, w42, 0.0)
+    w41 = w48 * w41
+    w41 = w41 * w25
+    w8 = w41 * w8
+    w8 = w8 * w30
+    w49 = w32 / w49
+    w43 = np.where(w43 != 0, w49, 0.0)
+    w49 = ((w32 < w42) * 1.0)
+    w53 = -w44
+    w53 = np.where(w49 != 0, w53, 0.0)
     w49 = ((w49 == 0) * 1.0)
-    w49 = np.where(w49 != 0, w45, 0.0)
-    w42 = w42 + w49
-    w47 = np.where(w47 != 0, w42, 0.0)
-    w44 = w44 + w47
-    w8 = w8 * w44
-    w39 = w39 + w8
-    w39 = w38 * w39
+    w49 = np.where(w49 != 0, w44, 0.0)
+    w53 = w53 + w49
+    w47 = np.where(w47 != 0, w53, 0.0)
+    w43 = w43 + w47
+    w8 = w8 * w43
+    w38 = w38 + w8
+    w38 = w37 * w38
     w8 = c[21]
     w47 = k[0]
-    w42 = w8 / w47
-    w49 = w11 - w38
-    w42 = w42 * w49
+    w53 = w8 / w47
+    w49 = w11 - w37
+    w53 = w53 * w49
     w49 = c[3]
-    w49 = w41 - w49
-    w40 = w40 * w44
-    w49 = w49 + w40
-    w50 = w50 * w31
+    w49 = w40 - w49
+    w39 = w39 * w43
+    w49 = w49 + w39
+    w50 = w50 * w30
     w50 = w50 * w46
     w49 = w49 + w50
-    w49 = w42 * w49
-    w44 = w39 + w49
-    w45 = w37 * w44
-    w53 = w45 * w31
-    w25 = w25 - w53
-    w53 = np.abs(w25)
-    w53 = ((w17 < w53) * 1.0)
-    w54 = w11 - w53
-    w55 = w9 * w54
-    w28 = w28 * w21
-    w27 = w27 * w24
-    w28 = w28 + w27
+    w49 = w53 * w49
+    w43 = w38 + w49
+    w44 = w36 * w43
+    w54 = w44 * w30
+    w24 = w24 - w54
+    w54 = np.abs(w24)
+    w54 = ((w17 < w54) * 1.0)
+    w55 = w11 - w54
+    w56 = w9 * w55
+    w27 = w27 * w21
+    w26 = w26 * w20
+    w27 = w27 + w26
     w23 = w23 * w21
-    w28 = w28 + w23
-    w19 = w19 * w24
-    w28 = w28 - w19
-    w19 = w18 * w28
-    w24 = w52 * w29
-    w19 = w19 + w24
+    w27 = w27 + w23
+    w19 = w19 * w20
+    w27 = w27 - w19
+    w19 = w18 * w27
+    w20 = w52 * w28
+    w19 = w19 + w20
     w18 = w18 * w51
-    w52 = w52 * w33
+    w52 = w52 * w32
     w18 = w18 + w52
-    w52 = w41 - w5
-    w26 = w26 * w52
-    w52 = w26 * w29
+    w52 = w40 - w5
+    w25 = w25 * w52
+    w52 = w25 * w28
     w18 = w18 + w52
-    w18 = w30 * w18
-    w18 = w18 * w35
+    w18 = w29 * w18
+    w18 = w18 * w34
     w19 = w19 - w18
-    w26 = w26 * w33
-    w19 = w19 - w26
-    w28 = w34 * w28
-    w28 = w28 * w35
-    w19 = w19 + w28
-    w28 = w30 * w44
-    w28 = w28 * w22
-    w28 = w28 * w35
-    w19 = w19 + w28
-    w37 = w37 * w32
-    w37 = w37 * w44
-    w19 = w19 - w37
-    w45 = w45 * w51
-    w19 = w19 - w45
-    w34 = w34 * w36
-    w34 = w34 * w44
-    w34 = w34 * w22
-    w19 = w19 + w34
-    w30 = w30 + w30
-    w34 = w44 * w44
-    w30 = w30 * w34
-    w30 = w30 * w36
-    w30 = w30 * w31
-    w30 = w30 * w35
-    w19 = w19 + w30
-    w38 = w38 * w19
-    w19 = ((w17 < w25) * 1.0)
-    w30 = np.where(w19 != 0, w17, 0.0)
+    w25 = w25 * w32
+    w19 = w19 - w25
+    w27 = w33 * w27
+    w27 = w27 * w34
+    w19 = w19 + w27
+    w27 = w29 * w43
+    w27 = w27 * w22
+    w27 = w27 * w34
+    w19 = w19 + w27
+    w36 = w36 * w31
+    w36 = w36 * w43
+    w19 = w19 - w36
+    w44 = w44 * w51
+    w19 = w19 - w44
+    w33 = w33 * w35
+    w33 = w33 * w43
+    w33 = w33 * w22
+    w19 = w19 + w33
+    w29 = w29 + w29
+    w33 = w43 * w43
+    w29 = w29 * w33
+    w29 = w29 * w35
+    w29 = w29 * w30
+    w29 = w29 * w34
+    w19 = w19 + w29
+    w37 = w37 * w19
+    w19 = ((w17 < w24) * 1.0)
+    w29 = np.where(w19 != 0, w17, 0.0)
     w19 = ((w19 == 0) * 1.0)
     w17 = -w17
-    w35 = ((w25 < w17) * 1.0)
-    w17 = np.where(w35 != 0, w17, 0.0)
-    w35 = ((w35 == 0) * 1.0)
-    w35 = np.where(w35 != 0, w25, 0.0)
-    w17 = w17 + w35
+    w34 = ((w24 < w17) * 1.0)
+    w17 = np.where(w34 != 0, w17, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w34 = np.where(w34 != 0, w24, 0.0)
+    w17 = w17 + w34
     w19 = np.where(w19 != 0, w17, 0.0)
-    w30 = w30 + w19
+    w29 = w29 + w19
     w19 = c[2]
-    w19 = w30 - w19
-    w42 = w42 * w19
-    w38 = w38 + w42
-    w55 = w55 * w38
-    w42 = k[3]
-    w19 = w42 * w7
+    w19 = w29 - w19
+    w53 = w53 * w19
+    w37 = w37 + w53
+    w56 = w56 * w37
+    w53 = k[3]
+    w19 = w53 * w7
     w17 = k[15]
-    w35 = w3 - w30
-    w25 = k[2]
-    w36 = x[4]
-    w34 = c[1]
-    w34 = w8 * w34
-    w45 = w36 - w34
-    w51 = w11 - w8
-    w36 = w36 * w51
-    w45 = w45 - w36
-    w45 = w25 * w45
-    w45 = w35 + w45
-    w45 = w9 * w45
-    w45 = w7 + w45
-    w42 = w42 * w13
-    w45 = w45 + w42
-    w42 = np.sign(w45)
-    w17 = w17 * w42
+    w34 = w3 - w29
+    w24 = k[2]
+    w35 = c[1]
+    w33 = w24 * w35
+    w33 = w33 * w8
+    w33 = w34 + w33
+    w33 = w9 * w33
+    w33 = w7 + w33
+    w53 = w53 * w13
+    w33 = w33 + w53
+    w53 = np.sign(w33)
+    w17 = w17 * w53
     w19 = w19 + w17
     w17 = k[16]
-    w17 = w17 * w45
+    w17 = w17 * w33
     w19 = w19 + w17
     w17 = 8.230530000000002
-    w42 = np.sin(w13)
-    w17 = w17 * w42
-    w37 = w7 * w7
-    w12 = w12 * w37
+    w53 = np.sin(w13)
+    w17 = w17 * w53
+    w44 = w7 * w7
+    w12 = w12 * w44
     w13 = w13 + w13
     w13 = np.sin(w13)
     w12 = w12 * w13
     w17 = w17 - w12
     w12 = 0.04199250000000001
-    w32 = w5 * w5
-    w12 = w12 * w32
+    w51 = w5 * w5
+    w12 = w12 * w51
     w12 = w12 * w13
     w17 = w17 + w12
     w12 = 0.09658275000000002
-    w28 = -0.08000000000000002
-    w28 = w28 * w15
-    w12 = w12 + w28
+    w36 = -0.08000000000000002
+    w36 = w36 * w15
+    w12 = w12 + w36
     w17 = w17 / w12
     w19 = w19 + w17
-    w55 = w55 - w19
-    w25 = w9 * w25
-    w25 = w25 * w35
-    w55 = w55 - w25
+    w56 = w56 - w19
+    w24 = w9 * w24
+    w24 = w24 * w34
+    w56 = w56 - w24
     w9 = w9 / w12
     w12 = 0.009200000000000002
-    w12 = w12 * w37
-    w12 = w12 * w42
-    w37 = 0.3920000000000001
-    w37 = w37 * w13
-    w12 = w12 - w37
-    w37 = 0.004000000000000001
-    w37 = w37 * w32
-    w37 = w37 * w14
-    w37 = w37 * w13
-    w12 = w12 - w37
+    w12 = w12 * w44
+    w12 = w12 * w53
+    w44 = 0.3920000000000001
+    w44 = w44 * w13
+    w12 = w12 - w44
+    w44 = 0.004000000000000001
+    w44 = w44 * w51
+    w44 = w44 * w14
+    w44 = w44 * w13
+    w12 = w12 - w44
     w9 = w9 * w12
-    w55 = w55 - w9
-    w16 = w16 * w55
+    w56 = w56 - w9
+    w16 = w16 * w56
     w9 = w4 + w16
     w12 = -0.11764705882352941
-    w37 = 0.00430658125
+    w44 = 0.00430658125
     w14 = 0.020000000000000004
-    w42 = w42 * w42
-    w42 = w14 * w42
-    w37 = w37 + w42
-    w12 = w12 * w37
-    w42 = k[1]
-    w32 = w5 - w41
-    w25 = w32 - w40
-    w48 = w48 * w31
-    w48 = w48 * w46
-    w25 = w25 + w48
-    w46 = w42 * w25
-    w39 = w39 - w46
-    w46 = k[13]
-    w51 = w20 * w51
-    w20 = w20 - w51
+    w53 = w53 * w53
+    w53 = w14 * w53
+    w44 = w44 + w53
+    w12 = w12 * w44
+    w53 = k[1]
+    w51 = w5 - w40
+    w51 = w51 - w39
+    w41 = w41 * w30
+    w41 = w41 * w46
+    w46 = w51 + w41
+    w24 = w53 * w46
+    w38 = w38 - w24
+    w24 = k[13]
     w19 = c[0]
-    w19 = w19 * w8
-    w20 = w20 - w19
-    w42 = w42 * w20
-    w32 = w32 + w42
-    w32 = w32 - w40
-    w32 = w32 + w48
-    w48 = np.sign(w32)
-    w46 = w46 * w48
-    w39 = w39 - w46
-    w46 = k[14]
-    w46 = w46 * w32
-    w39 = w39 - w46
-    w39 = w39 + w49
+    w53 = w53 * w19
+    w53 = w53 * w8
+    w51 = w51 + w53
+    w51 = w51 + w41
+    w41 = np.sign(w51)
+    w24 = w24 * w41
+    w38 = w38 - w24
+    w24 = k[14]
+    w24 = w24 * w51
+    w38 = w38 - w24
+    w38 = w38 + w49
     w49 = w5 * w7
     w14 = w14 * w49
-    w14 = w14 / w37
+    w14 = w14 / w44
     w14 = w14 * w13
-    w39 = w39 + w14
-    w12 = w12 * w39
+    w38 = w38 + w14
+    w12 = w12 * w38
     w9 = w9 + w12
     w12 = ((w1 < w9) * 1.0)
     w14 = np.where(w12 != 0, w1, 0.0)
     w12 = ((w12 == 0) * 1.0)
     w13 = -w1
     w49 = ((w9 < w13) * 1.0)
-    w46 = np.where(w49 != 0, w13, 0.0)
+    w24 = np.where(w49 != 0, w13, 0.0)
     w49 = ((w49 == 0) * 1.0)
     w49 = np.where(w49 != 0, w9, 0.0)
-    w46 = w46 + w49
-    w12 = np.where(w12 != 0, w46, 0.0)
+    w24 = w24 + w49
+    w12 = np.where(w12 != 0, w24, 0.0)
     w14 = w14 + w12
     w14 = w14 - w4
     w4 = ((w0 < w14) * 1.0)
     w12 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w46 = -w0
-    w49 = ((w14 < w46) * 1.0)
-    w48 = np.where(w49 != 0, w46, 0.0)
+    w24 = -w0
+    w49 = ((w14 < w24) * 1.0)
+    w41 = np.where(w49 != 0, w24, 0.0)
     w49 = ((w49 == 0) * 1.0)
     w49 = np.where(w49 != 0, w14, 0.0)
-    w48 = w48 + w49
-    w4 = np.where(w4 != 0, w48, 0.0)
+    w41 = w41 + w49
+    w4 = np.where(w4 != 0, w41, 0.0)
     w12 = w12 + w4
     u_out[0] = w12
     w12 = 0.085
@@ -2967,8 +3082,8 @@ def control_s_b(x, r, c, k):
     w2 = w2 * w3
     w16 = w2 + w16
     w3 = 0.11764705882352941
-    w3 = w3 * w37
-    w3 = w3 * w39
+    w3 = w3 * w44
+    w3 = w3 * w38
     w16 = w16 + w3
     w3 = ((w1 < w16) * 1.0)
     w7 = np.where(w3 != 0, w1, 0.0)
@@ -2984,79 +3099,101 @@ def control_s_b(x, r, c, k):
     w2 = ((w0 < w7) * 1.0)
     w3 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w13 = ((w7 < w46) * 1.0)
-    w46 = np.where(w13 != 0, w46, 0.0)
+    w13 = ((w7 < w24) * 1.0)
+    w24 = np.where(w13 != 0, w24, 0.0)
     w13 = ((w13 == 0) * 1.0)
     w13 = np.where(w13 != 0, w7, 0.0)
-    w46 = w46 + w13
-    w2 = np.where(w2 != 0, w46, 0.0)
+    w24 = w24 + w13
+    w2 = np.where(w2 != 0, w24, 0.0)
     w3 = w3 + w2
     u_out[1] = w3
-    w51 = w51 + w19
-    w41 = w41 + w40
-    w41 = w41 + w50
-    w50 = w47 * w41
-    w51 = w51 + w50
-    c_next_out[0] = w51
-    w47 = w47 * w30
-    w47 = w47 + w34
-    w47 = w47 + w36
-    c_next_out[1] = w47
-    c_next_out[2] = w30
-    c_next_out[3] = w41
-    w47 = c[4]
-    c_next_out[4] = w47
-    w47 = c[5]
-    c_next_out[5] = w47
-    w47 = c[6]
-    c_next_out[6] = w47
-    w47 = c[7]
-    c_next_out[7] = w47
-    w47 = c[8]
-    c_next_out[8] = w47
-    w47 = c[9]
-    c_next_out[9] = w47
-    w47 = c[10]
-    c_next_out[10] = w47
-    w47 = c[11]
-    c_next_out[11] = w47
-    w47 = c[12]
-    c_next_out[12] = w47
-    w47 = c[13]
-    c_next_out[13] = w47
-    w47 = c[14]
-    c_next_out[14] = w47
-    w47 = c[15]
-    c_next_out[15] = w47
-    w47 = c[16]
-    c_next_out[16] = w47
-    w47 = c[17]
-    c_next_out[17] = w47
-    w47 = c[18]
-    c_next_out[18] = w47
-    w47 = c[19]
-    c_next_out[19] = w47
-    w47 = c[20]
-    c_next_out[20] = w47
+    w3 = 3.141592653589793
+    w2 = w47 * w46
+    w19 = w19 * w8
+    w2 = w2 + w19
+    w19 = ((w3 < w2) * 1.0)
+    w3 = np.where(w19 != 0, w3, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w24 = -3.141592653589793
+    w13 = ((w2 < w24) * 1.0)
+    w24 = np.where(w13 != 0, w24, 0.0)
+    w13 = ((w13 == 0) * 1.0)
+    w13 = np.where(w13 != 0, w2, 0.0)
+    w24 = w24 + w13
+    w19 = np.where(w19 != 0, w24, 0.0)
+    w3 = w3 + w19
+    c_next_out[0] = w3
+    w47 = w47 * w34
+    w35 = w35 * w8
+    w47 = w47 + w35
+    w35 = ((w45 < w47) * 1.0)
+    w45 = np.where(w35 != 0, w45, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w8 = ((w47 < w48) * 1.0)
+    w48 = np.where(w8 != 0, w48, 0.0)
+    w8 = ((w8 == 0) * 1.0)
+    w8 = np.where(w8 != 0, w47, 0.0)
+    w48 = w48 + w8
+    w35 = np.where(w35 != 0, w48, 0.0)
+    w45 = w45 + w35
+    c_next_out[1] = w45
+    c_next_out[2] = w29
+    w40 = w40 + w39
+    w40 = w40 + w50
+    c_next_out[3] = w40
+    w50 = c[4]
+    c_next_out[4] = w50
+    w50 = c[5]
+    c_next_out[5] = w50
+    w50 = c[6]
+    c_next_out[6] = w50
+    w50 = c[7]
+    c_next_out[7] = w50
+    w50 = c[8]
+    c_next_out[8] = w50
+    w50 = c[9]
+    c_next_out[9] = w50
+    w50 = c[10]
+    c_next_out[10] = w50
+    w50 = c[11]
+    c_next_out[11] = w50
+    w50 = c[12]
+    c_next_out[12] = w50
+    w50 = c[13]
+    c_next_out[13] = w50
+    w50 = c[14]
+    c_next_out[14] = w50
+    w50 = c[15]
+    c_next_out[15] = w50
+    w50 = c[16]
+    c_next_out[16] = w50
+    w50 = c[17]
+    c_next_out[17] = w50
+    w50 = c[18]
+    c_next_out[18] = w50
+    w50 = c[19]
+    c_next_out[19] = w50
+    w50 = c[20]
+    c_next_out[20] = w50
     c_next_out[21] = w11
-    diag_out[0] = w30
-    diag_out[1] = w41
+    diag_out[0] = w29
+    diag_out[1] = w40
     diag_out[2] = w22
-    diag_out[3] = w31
-    w33 = np.arctan2(w33, w29)
-    diag_out[4] = w33
-    diag_out[5] = w25
-    diag_out[6] = w35
-    diag_out[7] = w32
-    diag_out[8] = w45
-    diag_out[9] = w43
-    diag_out[10] = w43
-    w43 = 0.23529411764705882
-    w43 = w43 * w37
-    w43 = w43 * w39
-    diag_out[11] = w43
-    w55 = w55 / w10
-    diag_out[12] = w55
+    diag_out[3] = w30
+    w32 = np.arctan2(w32, w28)
+    diag_out[4] = w32
+    diag_out[5] = w46
+    diag_out[6] = w34
+    diag_out[7] = w51
+    diag_out[8] = w33
+    diag_out[9] = w42
+    diag_out[10] = w42
+    w42 = 0.23529411764705882
+    w42 = w42 * w44
+    w42 = w42 * w38
+    diag_out[11] = w42
+    w56 = w56 / w10
+    diag_out[12] = w56
     w7 = np.abs(w7)
     w7 = ((w0 < w7) * 1.0)
     w7 = w11 - w7
@@ -3074,10 +3211,10 @@ def control_s_b(x, r, c, k):
     w7 = w7 * w1
     w11 = w11 - w7
     diag_out[13] = w11
-    w54 = w54 * w38
-    diag_out[14] = w54
-    diag_out[15] = w44
-    diag_out[16] = w53
+    w55 = w55 * w37
+    diag_out[14] = w55
+    diag_out[15] = w43
+    diag_out[16] = w54
     return u_out, c_next_out, diag_out
 
 
@@ -3091,7 +3228,7 @@ def control_2s_d(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -3138,476 +3275,555 @@ def control_2s_d(x, r, c, k):
     w13 = c[8]
     w14 = r[4]
     w15 = w5 - w14
-    w16 = k[1]
-    w17 = x[2]
-    w18 = c[21]
-    w19 = w9 - w18
-    w20 = w17 * w19
-    w21 = w17 - w20
-    w22 = c[0]
-    w22 = w22 * w18
-    w21 = w21 - w22
-    w21 = w16 * w21
-    w23 = w15 + w21
-    w24 = c[7]
-    w24 = w18 * w24
-    w25 = w23 + w24
-    w26 = w14 - w5
-    w27 = r[3]
-    w28 = k[36]
-    w29 = np.cos(w17)
-    w30 = r[2]
-    w31 = np.sin(w30)
-    w32 = w29 * w31
-    w30 = np.cos(w30)
-    w17 = np.sin(w17)
-    w33 = w30 * w17
+    w16 = c[21]
+    w17 = c[7]
+    w17 = w16 * w17
+    w18 = w15 + w17
+    w19 = w9 - w16
+    w20 = w14 - w5
+    w21 = r[3]
+    w22 = k[36]
+    w23 = x[2]
+    w24 = np.cos(w23)
+    w25 = r[2]
+    w26 = np.sin(w25)
+    w27 = w24 * w26
+    w25 = np.cos(w25)
+    w23 = np.sin(w23)
+    w28 = w25 * w23
+    w27 = w27 - w28
+    w28 = w22 * w27
+    w29 = k[35]
+    w30 = r[1]
+    w31 = x[1]
+    w30 = w30 - w31
+    w31 = w30 * w24
+    w32 = r[0]
+    w33 = x[0]
     w32 = w32 - w33
-    w33 = w28 * w32
-    w34 = k[35]
-    w35 = r[1]
-    w36 = x[1]
-    w35 = w35 - w36
-    w36 = w35 * w29
-    w37 = r[0]
-    w38 = x[0]
-    w37 = w37 - w38
-    w38 = w37 * w17
-    w36 = w36 - w38
-    w38 = w34 * w36
-    w33 = w33 + w38
-    w38 = w27 * w33
-    w39 = w26 + w38
-    w39 = w39 - w21
-    w39 = w19 * w39
-    w25 = w25 + w39
-    w25 = w25 - w38
-    w21 = np.sign(w25)
-    w21 = w13 * w21
-    w40 = w12 - w21
-    w41 = k[5]
-    w23 = w23 - w38
-    w42 = np.abs(w23)
-    w42 = np.sqrt(w42)
-    w41 = w41 * w42
-    w42 = np.sign(w23)
-    w41 = w41 * w42
-    w40 = w40 - w41
-    w8 = w8 * w40
+    w33 = w32 * w23
+    w31 = w31 - w33
+    w33 = w29 * w31
+    w28 = w28 + w33
+    w33 = w21 * w28
+    w34 = w20 + w33
+    w35 = k[1]
+    w36 = c[0]
+    w37 = w35 * w36
+    w37 = w37 * w16
+    w34 = w34 - w37
+    w34 = w19 * w34
+    w18 = w18 + w34
+    w18 = w18 - w33
+    w18 = w18 + w37
+    w38 = np.sign(w18)
+    w38 = w13 * w38
+    w39 = w12 - w38
+    w40 = k[5]
+    w15 = w15 - w33
+    w37 = w15 + w37
+    w41 = np.abs(w37)
+    w41 = np.sqrt(w41)
+    w40 = w40 * w41
+    w41 = np.sign(w37)
+    w40 = w40 * w41
+    w39 = w39 - w40
+    w8 = w8 * w39
     w8 = w4 + w8
-    w43 = 0.5
-    w44 = w43 * w10
-    w45 = k[4]
-    w46 = w45 / w6
-    w47 = 0.04829137500000001
-    w48 = 0.04000000000000001
-    w49 = x[6]
-    w50 = np.cos(w49)
-    w51 = w50 * w50
-    w52 = w48 * w51
-    w47 = w47 - w52
-    w46 = w46 / w47
-    w52 = 0.023000000000000003
-    w53 = 0.008
-    w53 = w53 * w50
-    w52 = w52 + w53
-    w46 = w46 * w52
-    w52 = 25.0
-    w52 = w52 / w47
-    w47 = 0.083985
-    w53 = 0.2
-    w53 = w53 * w50
-    w47 = w47 + w53
-    w52 = w52 * w47
-    w46 = w46 - w52
-    w44 = w44 / w46
-    w52 = c[9]
-    w47 = k[3]
-    w53 = w47 * w7
-    w53 = w52 - w53
-    w54 = c[11]
-    w55 = k[47]
-    w56 = k[34]
-    w57 = w37 * w29
-    w58 = w35 * w17
-    w57 = w57 + w58
-    w58 = w56 * w57
-    w59 = w29 * w30
-    w60 = w17 * w31
-    w59 = w59 + w60
-    w60 = w27 * w59
-    w58 = w58 + w60
-    w60 = ((w55 < w58) * 1.0)
-    w61 = np.where(w60 != 0, w55, 0.0)
-    w60 = ((w60 == 0) * 1.0)
-    w62 = -w55
-    w63 = ((w58 < w62) * 1.0)
-    w62 = np.where(w63 != 0, w62, 0.0)
-    w63 = ((w63 == 0) * 1.0)
-    w63 = np.where(w63 != 0, w58, 0.0)
-    w62 = w62 + w63
-    w60 = np.where(w60 != 0, w62, 0.0)
-    w61 = w61 + w60
-    w60 = w3 - w61
-    w62 = k[2]
-    w63 = x[4]
-    w64 = c[1]
-    w64 = w18 * w64
-    w65 = w63 - w64
-    w63 = w63 * w19
-    w65 = w65 - w63
-    w65 = w62 * w65
-    w65 = w60 + w65
-    w65 = w45 * w65
-    w65 = w7 + w65
-    w47 = w47 * w49
-    w65 = w65 + w47
-    w47 = c[10]
-    w47 = w18 * w47
-    w66 = w65 + w47
-    w19 = w19 * w65
-    w66 = w66 - w19
-    w67 = np.sign(w66)
-    w67 = w54 * w67
-    w53 = w53 - w67
-    w68 = 8.230530000000002
-    w69 = np.sin(w49)
-    w68 = w68 * w69
-    w70 = w7 * w7
-    w48 = w48 * w70
-    w49 = w49 + w49
-    w49 = np.sin(w49)
-    w48 = w48 * w49
-    w68 = w68 - w48
-    w48 = 0.04199250000000001
-    w71 = w5 * w5
-    w48 = w48 * w71
-    w48 = w48 * w49
-    w68 = w68 + w48
-    w48 = 0.09658275000000002
-    w72 = -0.08000000000000002
-    w72 = w72 * w51
-    w48 = w48 + w72
-    w68 = w68 / w48
-    w53 = w53 - w68
-    w58 = np.abs(w58)
-    w55 = ((w55 < w58) * 1.0)
-    w58 = w9 - w55
-    w68 = w45 * w58
-    w72 = k[43]
-    w30 = w27 * w30
-    w51 = w3 * w29
-    w30 = w30 - w51
-    w51 = w30 * w29
-    w31 = w27 * w31
-    w73 = w3 * w17
-    w31 = w31 - w73
-    w73 = w31 * w17
-    w51 = w51 + w73
-    w35 = w5 * w35
-    w73 = w35 * w29
-    w51 = w51 + w73
-    w37 = w5 * w37
-    w73 = w37 * w17
-    w51 = w51 - w73
-    w56 = w56 * w51
-    w51 = r[5]
-    w73 = w51 * w59
-    w56 = w56 + w73
-    w73 = w27 * w26
-    w73 = w73 * w32
-    w56 = w56 - w73
-    w56 = w72 * w56
-    w73 = k[0]
-    w18 = w18 / w73
-    w74 = w9 - w72
-    w18 = w18 * w74
-    w74 = c[2]
-    w74 = w61 - w74
-    w74 = w18 * w74
-    w56 = w56 + w74
-    w68 = w68 * w56
-    w53 = w53 + w68
-    w62 = w45 * w62
-    w62 = w62 * w60
-    w53 = w53 - w62
-    w45 = w45 / w48
-    w48 = 0.009200000000000002
-    w48 = w48 * w70
-    w48 = w48 * w69
-    w70 = 0.3920000000000001
-    w70 = w70 * w49
-    w48 = w48 - w70
-    w70 = 0.004000000000000001
-    w70 = w70 * w71
-    w70 = w70 * w50
-    w70 = w70 * w49
-    w48 = w48 - w70
-    w45 = w45 * w48
-    w53 = w53 - w45
-    w45 = k[7]
-    w48 = np.abs(w65)
-    w48 = np.sqrt(w48)
-    w45 = w45 * w48
-    w48 = np.sign(w65)
-    w45 = w45 * w48
-    w53 = w53 - w45
-    w44 = w44 * w53
-    w8 = w8 + w44
-    w70 = w43 * w11
-    w50 = k[12]
-    w71 = -1.0
-    w62 = np.sign(w46)
-    w71 = w71 + w62
-    w50 = w50 * w71
-    w50 = w9 + w50
-    w71 = w70 * w50
-    w67 = w52 - w67
-    w67 = w67 - w45
-    w71 = w71 * w67
-    w8 = w8 + w71
-    w62 = -0.02
-    w62 = w62 * w10
-    w68 = 0.17
-    w62 = w62 / w68
-    w74 = 0.00430658125
-    w75 = 0.020000000000000004
-    w69 = w69 * w69
-    w69 = w75 * w69
-    w74 = w74 + w69
-    w62 = w62 * w74
-    w69 = r[6]
-    w31 = w31 * w29
-    w30 = w30 * w17
-    w31 = w31 - w30
-    w37 = w37 * w29
-    w31 = w31 - w37
-    w35 = w35 * w17
-    w31 = w31 - w35
-    w34 = w34 * w31
-    w28 = w28 * w26
-    w28 = w28 * w59
-    w34 = w34 + w28
-    w27 = w27 * w34
-    w69 = w69 + w27
-    w51 = w51 * w33
-    w69 = w69 + w51
-    w72 = w72 * w69
-    w69 = w12 + w72
-    w15 = w15 - w38
-    w16 = w16 * w15
-    w69 = w69 - w16
-    w69 = w69 - w21
-    w69 = w69 - w41
-    w21 = c[3]
-    w21 = w14 - w21
-    w21 = w21 + w38
-    w18 = w18 * w21
-    w69 = w69 + w18
-    w21 = w5 * w7
-    w75 = w75 * w21
-    w75 = w75 / w74
-    w75 = w75 * w49
-    w69 = w69 + w75
-    w62 = w62 * w69
-    w8 = w8 + w62
-    w62 = ((w1 < w8) * 1.0)
-    w75 = np.where(w62 != 0, w1, 0.0)
+    w42 = 0.5
+    w43 = w42 * w10
+    w44 = k[4]
+    w45 = w44 / w6
+    w46 = 0.04829137500000001
+    w47 = 0.04000000000000001
+    w48 = x[6]
+    w49 = np.cos(w48)
+    w50 = w49 * w49
+    w51 = w47 * w50
+    w46 = w46 - w51
+    w45 = w45 / w46
+    w51 = 0.023000000000000003
+    w52 = 0.008
+    w52 = w52 * w49
+    w51 = w51 + w52
+    w45 = w45 * w51
+    w51 = 25.0
+    w51 = w51 / w46
+    w46 = 0.083985
+    w52 = 0.2
+    w52 = w52 * w49
+    w46 = w46 + w52
+    w51 = w51 * w46
+    w45 = w45 - w51
+    w43 = w43 / w45
+    w51 = c[9]
+    w46 = k[3]
+    w52 = w46 * w7
+    w52 = w51 - w52
+    w53 = c[11]
+    w54 = k[47]
+    w55 = k[34]
+    w56 = w32 * w24
+    w57 = w30 * w23
+    w56 = w56 + w57
+    w57 = w55 * w56
+    w58 = w24 * w25
+    w59 = w23 * w26
+    w58 = w58 + w59
+    w59 = w21 * w58
+    w57 = w57 + w59
+    w59 = ((w54 < w57) * 1.0)
+    w60 = np.where(w59 != 0, w54, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w61 = -w54
+    w62 = ((w57 < w61) * 1.0)
+    w61 = np.where(w62 != 0, w61, 0.0)
     w62 = ((w62 == 0) * 1.0)
-    w49 = -w1
-    w21 = ((w8 < w49) * 1.0)
-    w16 = np.where(w21 != 0, w49, 0.0)
-    w21 = ((w21 == 0) * 1.0)
-    w21 = np.where(w21 != 0, w8, 0.0)
-    w16 = w16 + w21
-    w62 = np.where(w62 != 0, w16, 0.0)
-    w75 = w75 + w62
-    w75 = w75 - w4
-    w4 = ((w0 < w75) * 1.0)
-    w62 = np.where(w4 != 0, w0, 0.0)
+    w62 = np.where(w62 != 0, w57, 0.0)
+    w61 = w61 + w62
+    w59 = np.where(w59 != 0, w61, 0.0)
+    w60 = w60 + w59
+    w59 = w3 - w60
+    w61 = k[2]
+    w62 = c[1]
+    w63 = w61 * w62
+    w63 = w63 * w16
+    w63 = w59 + w63
+    w63 = w44 * w63
+    w63 = w7 + w63
+    w46 = w46 * w48
+    w63 = w63 + w46
+    w46 = c[10]
+    w46 = w16 * w46
+    w64 = w63 + w46
+    w19 = w19 * w63
+    w64 = w64 - w19
+    w65 = np.sign(w64)
+    w65 = w53 * w65
+    w52 = w52 - w65
+    w66 = 8.230530000000002
+    w67 = np.sin(w48)
+    w66 = w66 * w67
+    w68 = w7 * w7
+    w47 = w47 * w68
+    w48 = w48 + w48
+    w48 = np.sin(w48)
+    w47 = w47 * w48
+    w66 = w66 - w47
+    w47 = 0.04199250000000001
+    w69 = w5 * w5
+    w47 = w47 * w69
+    w47 = w47 * w48
+    w66 = w66 + w47
+    w47 = 0.09658275000000002
+    w70 = -0.08000000000000002
+    w70 = w70 * w50
+    w47 = w47 + w70
+    w66 = w66 / w47
+    w52 = w52 - w66
+    w57 = np.abs(w57)
+    w54 = ((w54 < w57) * 1.0)
+    w57 = w9 - w54
+    w66 = w44 * w57
+    w70 = k[43]
+    w25 = w21 * w25
+    w50 = w3 * w24
+    w25 = w25 - w50
+    w50 = w25 * w24
+    w26 = w21 * w26
+    w71 = w3 * w23
+    w26 = w26 - w71
+    w71 = w26 * w23
+    w50 = w50 + w71
+    w30 = w5 * w30
+    w71 = w30 * w24
+    w50 = w50 + w71
+    w32 = w5 * w32
+    w71 = w32 * w23
+    w50 = w50 - w71
+    w55 = w55 * w50
+    w50 = r[5]
+    w71 = w50 * w58
+    w55 = w55 + w71
+    w71 = w21 * w20
+    w71 = w71 * w27
+    w55 = w55 - w71
+    w55 = w70 * w55
+    w71 = k[0]
+    w72 = w16 / w71
+    w73 = w9 - w70
+    w72 = w72 * w73
+    w73 = c[2]
+    w73 = w60 - w73
+    w73 = w72 * w73
+    w55 = w55 + w73
+    w66 = w66 * w55
+    w52 = w52 + w66
+    w61 = w44 * w61
+    w61 = w61 * w59
+    w52 = w52 - w61
+    w44 = w44 / w47
+    w47 = 0.009200000000000002
+    w47 = w47 * w68
+    w47 = w47 * w67
+    w68 = 0.3920000000000001
+    w68 = w68 * w48
+    w47 = w47 - w68
+    w68 = 0.004000000000000001
+    w68 = w68 * w69
+    w68 = w68 * w49
+    w68 = w68 * w48
+    w47 = w47 - w68
+    w44 = w44 * w47
+    w52 = w52 - w44
+    w44 = k[7]
+    w47 = np.abs(w63)
+    w47 = np.sqrt(w47)
+    w44 = w44 * w47
+    w47 = np.sign(w63)
+    w44 = w44 * w47
+    w52 = w52 - w44
+    w43 = w43 * w52
+    w8 = w8 + w43
+    w68 = w42 * w11
+    w49 = k[12]
+    w69 = -1.0
+    w61 = np.sign(w45)
+    w69 = w69 + w61
+    w49 = w49 * w69
+    w49 = w9 + w49
+    w69 = w68 * w49
+    w65 = w51 - w65
+    w65 = w65 - w44
+    w69 = w69 * w65
+    w8 = w8 + w69
+    w61 = -0.02
+    w61 = w61 * w10
+    w66 = 0.17
+    w61 = w61 / w66
+    w73 = 0.00430658125
+    w74 = 0.020000000000000004
+    w67 = w67 * w67
+    w67 = w74 * w67
+    w73 = w73 + w67
+    w61 = w61 * w73
+    w67 = r[6]
+    w26 = w26 * w24
+    w25 = w25 * w23
+    w26 = w26 - w25
+    w32 = w32 * w24
+    w26 = w26 - w32
+    w30 = w30 * w23
+    w26 = w26 - w30
+    w29 = w29 * w26
+    w22 = w22 * w20
+    w22 = w22 * w58
+    w29 = w29 + w22
+    w21 = w21 * w29
+    w67 = w67 + w21
+    w50 = w50 * w28
+    w67 = w67 + w50
+    w70 = w70 * w67
+    w67 = w12 + w70
+    w35 = w35 * w15
+    w67 = w67 - w35
+    w67 = w67 - w38
+    w67 = w67 - w40
+    w38 = c[3]
+    w38 = w14 - w38
+    w38 = w38 + w33
+    w72 = w72 * w38
+    w67 = w67 + w72
+    w38 = w5 * w7
+    w74 = w74 * w38
+    w74 = w74 / w73
+    w74 = w74 * w48
+    w67 = w67 + w74
+    w61 = w61 * w67
+    w8 = w8 + w61
+    w61 = ((w1 < w8) * 1.0)
+    w74 = np.where(w61 != 0, w1, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w48 = -w1
+    w38 = ((w8 < w48) * 1.0)
+    w35 = np.where(w38 != 0, w48, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w8, 0.0)
+    w35 = w35 + w38
+    w61 = np.where(w61 != 0, w35, 0.0)
+    w74 = w74 + w61
+    w74 = w74 - w4
+    w4 = ((w0 < w74) * 1.0)
+    w61 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w16 = -w0
-    w21 = ((w75 < w16) * 1.0)
-    w51 = np.where(w21 != 0, w16, 0.0)
-    w21 = ((w21 == 0) * 1.0)
-    w21 = np.where(w21 != 0, w75, 0.0)
-    w51 = w51 + w21
-    w4 = np.where(w4 != 0, w51, 0.0)
-    w62 = w62 + w4
-    u_out[0] = w62
-    w62 = 0.085
-    w62 = w62 * w5
-    w3 = w3 + w62
+    w35 = -w0
+    w38 = ((w74 < w35) * 1.0)
+    w50 = np.where(w38 != 0, w35, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w74, 0.0)
+    w50 = w50 + w38
+    w4 = np.where(w4 != 0, w50, 0.0)
+    w61 = w61 + w4
+    u_out[0] = w61
+    w61 = 0.085
+    w61 = w61 * w5
+    w3 = w3 + w61
     w3 = w3 / w6
     w3 = w3 - w7
     w2 = w2 * w3
-    w70 = w70 * w40
-    w70 = w2 + w70
-    w70 = w70 + w44
-    w70 = w70 + w71
-    w71 = 0.02
-    w71 = w71 * w10
-    w71 = w71 / w68
-    w71 = w71 * w74
-    w71 = w71 * w69
-    w70 = w70 + w71
-    w71 = ((w1 < w70) * 1.0)
-    w44 = np.where(w71 != 0, w1, 0.0)
-    w71 = ((w71 == 0) * 1.0)
-    w3 = ((w70 < w49) * 1.0)
-    w49 = np.where(w3 != 0, w49, 0.0)
+    w68 = w68 * w39
+    w68 = w2 + w68
+    w68 = w68 + w43
+    w68 = w68 + w69
+    w69 = 0.02
+    w69 = w69 * w10
+    w69 = w69 / w66
+    w69 = w69 * w73
+    w69 = w69 * w67
+    w68 = w68 + w69
+    w69 = ((w1 < w68) * 1.0)
+    w43 = np.where(w69 != 0, w1, 0.0)
+    w69 = ((w69 == 0) * 1.0)
+    w3 = ((w68 < w48) * 1.0)
+    w48 = np.where(w3 != 0, w48, 0.0)
     w3 = ((w3 == 0) * 1.0)
-    w3 = np.where(w3 != 0, w70, 0.0)
-    w49 = w49 + w3
-    w71 = np.where(w71 != 0, w49, 0.0)
-    w44 = w44 + w71
-    w44 = w44 - w2
-    w2 = ((w0 < w44) * 1.0)
-    w71 = np.where(w2 != 0, w0, 0.0)
+    w3 = np.where(w3 != 0, w68, 0.0)
+    w48 = w48 + w3
+    w69 = np.where(w69 != 0, w48, 0.0)
+    w43 = w43 + w69
+    w43 = w43 - w2
+    w2 = ((w0 < w43) * 1.0)
+    w69 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w49 = ((w44 < w16) * 1.0)
-    w16 = np.where(w49 != 0, w16, 0.0)
-    w49 = ((w49 == 0) * 1.0)
-    w49 = np.where(w49 != 0, w44, 0.0)
-    w16 = w16 + w49
-    w2 = np.where(w2 != 0, w16, 0.0)
-    w71 = w71 + w2
-    u_out[1] = w71
-    w20 = w20 + w22
-    w14 = w14 + w38
-    w38 = w73 * w14
-    w20 = w20 + w38
-    c_next_out[0] = w20
-    w20 = w73 * w61
-    w20 = w20 + w64
-    w20 = w20 + w63
-    c_next_out[1] = w20
-    c_next_out[2] = w61
+    w48 = ((w43 < w35) * 1.0)
+    w35 = np.where(w48 != 0, w35, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w43, 0.0)
+    w35 = w35 + w48
+    w2 = np.where(w2 != 0, w35, 0.0)
+    w69 = w69 + w2
+    u_out[1] = w69
+    w69 = 3.141592653589793
+    w2 = w71 * w15
+    w36 = w36 * w16
+    w2 = w2 + w36
+    w36 = ((w69 < w2) * 1.0)
+    w69 = np.where(w36 != 0, w69, 0.0)
+    w36 = ((w36 == 0) * 1.0)
+    w35 = -3.141592653589793
+    w48 = ((w2 < w35) * 1.0)
+    w35 = np.where(w48 != 0, w35, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w2, 0.0)
+    w35 = w35 + w48
+    w36 = np.where(w36 != 0, w35, 0.0)
+    w69 = w69 + w36
+    c_next_out[0] = w69
+    w69 = 2.0
+    w36 = w71 * w59
+    w62 = w62 * w16
+    w36 = w36 + w62
+    w62 = ((w69 < w36) * 1.0)
+    w69 = np.where(w62 != 0, w69, 0.0)
+    w62 = ((w62 == 0) * 1.0)
+    w16 = -2.0
+    w35 = ((w36 < w16) * 1.0)
+    w16 = np.where(w35 != 0, w16, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w36, 0.0)
+    w16 = w16 + w35
+    w62 = np.where(w62 != 0, w16, 0.0)
+    w69 = w69 + w62
+    c_next_out[1] = w69
+    c_next_out[2] = w60
+    w14 = w14 + w33
     c_next_out[3] = w14
-    w20 = c[4]
-    c_next_out[4] = w20
-    w20 = c[5]
-    c_next_out[5] = w20
-    w20 = k[6]
-    w20 = w73 * w20
-    w63 = k[48]
-    w44 = np.abs(w44)
-    w44 = ((w0 < w44) * 1.0)
-    w44 = w9 - w44
-    w75 = np.abs(w75)
-    w0 = ((w0 < w75) * 1.0)
+    w33 = c[4]
+    c_next_out[4] = w33
+    w33 = c[5]
+    c_next_out[5] = w33
+    w33 = 100.0
+    w69 = k[6]
+    w69 = w71 * w69
+    w62 = k[48]
+    w43 = np.abs(w43)
+    w43 = ((w0 < w43) * 1.0)
+    w43 = w9 - w43
+    w74 = np.abs(w74)
+    w0 = ((w0 < w74) * 1.0)
     w0 = w9 - w0
-    w44 = w44 * w0
-    w70 = np.abs(w70)
-    w70 = ((w1 < w70) * 1.0)
-    w70 = w9 - w70
-    w44 = w44 * w70
+    w43 = w43 * w0
+    w68 = np.abs(w68)
+    w68 = ((w1 < w68) * 1.0)
+    w68 = w9 - w68
+    w43 = w43 * w68
     w8 = np.abs(w8)
     w1 = ((w1 < w8) * 1.0)
     w1 = w9 - w1
-    w44 = w44 * w1
-    w44 = w9 - w44
-    w63 = w63 * w44
-    w63 = w9 - w63
-    w20 = w20 * w63
-    w20 = w20 * w42
-    w20 = w12 - w20
-    c_next_out[6] = w20
-    w24 = w24 + w39
-    w39 = w73 * w63
-    w12 = w12 - w41
-    w12 = w39 * w12
-    w24 = w24 - w12
-    c_next_out[7] = w24
-    w24 = k[9]
-    w24 = w43 / w24
+    w43 = w43 * w1
+    w43 = w9 - w43
+    w62 = w62 * w43
+    w62 = w9 - w62
+    w69 = w69 * w62
+    w69 = w69 * w41
+    w69 = w12 - w69
+    w41 = ((w33 < w69) * 1.0)
+    w1 = np.where(w41 != 0, w33, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w8 = -100.0
+    w68 = ((w69 < w8) * 1.0)
+    w0 = np.where(w68 != 0, w8, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w69, 0.0)
+    w0 = w0 + w68
+    w41 = np.where(w41 != 0, w0, 0.0)
+    w1 = w1 + w41
+    c_next_out[6] = w1
+    w17 = w17 + w34
+    w34 = w71 * w62
+    w12 = w12 - w40
+    w12 = w34 * w12
+    w17 = w17 - w12
+    w12 = ((w33 < w17) * 1.0)
+    w40 = np.where(w12 != 0, w33, 0.0)
+    w12 = ((w12 == 0) * 1.0)
+    w1 = ((w17 < w8) * 1.0)
+    w41 = np.where(w1 != 0, w8, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w17, 0.0)
+    w41 = w41 + w1
+    w12 = np.where(w12 != 0, w41, 0.0)
+    w40 = w40 + w12
+    c_next_out[7] = w40
+    w40 = k[9]
+    w40 = w42 / w40
     w12 = k[49]
-    w41 = np.abs(w25)
-    w20 = w12 - w41
-    w20 = np.abs(w20)
-    w20 = w20 - w12
-    w20 = w20 + w41
-    w24 = w24 * w20
-    w20 = k[50]
-    w41 = w13 * w20
-    w24 = w24 - w41
-    w24 = w39 * w24
-    w13 = w13 + w24
-    c_next_out[8] = w13
-    w13 = k[8]
-    w73 = w73 * w13
-    w73 = w73 * w63
-    w73 = w73 * w48
-    w73 = w52 - w73
-    c_next_out[9] = w73
-    w47 = w47 - w19
-    w52 = w52 - w45
-    w52 = w39 * w52
-    w47 = w47 - w52
-    c_next_out[10] = w47
-    w47 = k[10]
-    w43 = w43 / w47
-    w47 = np.abs(w66)
-    w52 = w12 - w47
-    w52 = np.abs(w52)
-    w52 = w52 - w12
-    w52 = w52 + w47
-    w43 = w43 * w52
-    w20 = w54 * w20
-    w43 = w43 - w20
-    w39 = w39 * w43
-    w54 = w54 + w39
-    c_next_out[11] = w54
-    w54 = c[12]
-    c_next_out[12] = w54
-    w54 = c[13]
-    c_next_out[13] = w54
-    w54 = c[14]
-    c_next_out[14] = w54
-    w54 = c[15]
-    c_next_out[15] = w54
-    w54 = c[16]
-    c_next_out[16] = w54
-    w54 = c[17]
-    c_next_out[17] = w54
-    w54 = c[18]
-    c_next_out[18] = w54
-    w54 = c[19]
-    c_next_out[19] = w54
-    w54 = c[20]
-    c_next_out[20] = w54
+    w41 = np.abs(w18)
+    w1 = w12 - w41
+    w1 = np.abs(w1)
+    w1 = w1 - w12
+    w1 = w1 + w41
+    w40 = w40 * w1
+    w1 = k[50]
+    w41 = w13 * w1
+    w40 = w40 - w41
+    w40 = w34 * w40
+    w13 = w13 + w40
+    w40 = ((w33 < w13) * 1.0)
+    w41 = np.where(w40 != 0, w33, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w17 = ((w13 < w8) * 1.0)
+    w0 = np.where(w17 != 0, w8, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w13, 0.0)
+    w0 = w0 + w17
+    w40 = np.where(w40 != 0, w0, 0.0)
+    w41 = w41 + w40
+    c_next_out[8] = w41
+    w41 = k[8]
+    w71 = w71 * w41
+    w71 = w71 * w62
+    w71 = w71 * w47
+    w71 = w51 - w71
+    w47 = ((w33 < w71) * 1.0)
+    w62 = np.where(w47 != 0, w33, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w41 = ((w71 < w8) * 1.0)
+    w40 = np.where(w41 != 0, w8, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w41 = np.where(w41 != 0, w71, 0.0)
+    w40 = w40 + w41
+    w47 = np.where(w47 != 0, w40, 0.0)
+    w62 = w62 + w47
+    c_next_out[9] = w62
+    w46 = w46 - w19
+    w51 = w51 - w44
+    w51 = w34 * w51
+    w46 = w46 - w51
+    w51 = ((w33 < w46) * 1.0)
+    w44 = np.where(w51 != 0, w33, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w19 = ((w46 < w8) * 1.0)
+    w62 = np.where(w19 != 0, w8, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w46, 0.0)
+    w62 = w62 + w19
+    w51 = np.where(w51 != 0, w62, 0.0)
+    w44 = w44 + w51
+    c_next_out[10] = w44
+    w44 = k[10]
+    w42 = w42 / w44
+    w44 = np.abs(w64)
+    w51 = w12 - w44
+    w51 = np.abs(w51)
+    w51 = w51 - w12
+    w51 = w51 + w44
+    w42 = w42 * w51
+    w1 = w53 * w1
+    w42 = w42 - w1
+    w34 = w34 * w42
+    w53 = w53 + w34
+    w34 = ((w33 < w53) * 1.0)
+    w33 = np.where(w34 != 0, w33, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w42 = ((w53 < w8) * 1.0)
+    w8 = np.where(w42 != 0, w8, 0.0)
+    w42 = ((w42 == 0) * 1.0)
+    w42 = np.where(w42 != 0, w53, 0.0)
+    w8 = w8 + w42
+    w34 = np.where(w34 != 0, w8, 0.0)
+    w33 = w33 + w34
+    c_next_out[11] = w33
+    w33 = c[12]
+    c_next_out[12] = w33
+    w33 = c[13]
+    c_next_out[13] = w33
+    w33 = c[14]
+    c_next_out[14] = w33
+    w33 = c[15]
+    c_next_out[15] = w33
+    w33 = c[16]
+    c_next_out[16] = w33
+    w33 = c[17]
+    c_next_out[17] = w33
+    w33 = c[18]
+    c_next_out[18] = w33
+    w33 = c[19]
+    c_next_out[19] = w33
+    w33 = c[20]
+    c_next_out[20] = w33
     c_next_out[21] = w9
-    diag_out[0] = w61
+    diag_out[0] = w60
     diag_out[1] = w14
-    diag_out[2] = w57
-    diag_out[3] = w36
-    w32 = np.arctan2(w32, w59)
-    diag_out[4] = w32
+    diag_out[2] = w56
+    diag_out[3] = w31
+    w27 = np.arctan2(w27, w58)
+    diag_out[4] = w27
     diag_out[5] = w15
-    diag_out[6] = w60
-    diag_out[7] = w23
-    diag_out[8] = w65
-    diag_out[9] = w25
-    diag_out[10] = w66
-    w40 = w11 * w40
+    diag_out[6] = w59
+    diag_out[7] = w37
+    diag_out[8] = w63
+    diag_out[9] = w18
+    diag_out[10] = w64
+    w39 = w11 * w39
     w6 = w6 * w10
-    w6 = w6 / w68
-    w6 = w6 * w74
-    w6 = w6 * w69
-    w40 = w40 + w6
-    diag_out[11] = w40
-    w10 = w10 / w46
-    w10 = w10 * w53
-    w11 = w11 * w50
-    w11 = w11 * w67
+    w6 = w6 / w66
+    w6 = w6 * w73
+    w6 = w6 * w67
+    w39 = w39 + w6
+    diag_out[11] = w39
+    w10 = w10 / w45
+    w10 = w10 * w52
+    w11 = w11 * w49
+    w11 = w11 * w65
     w10 = w10 + w11
     diag_out[12] = w10
-    diag_out[13] = w44
-    w58 = w58 * w56
-    diag_out[14] = w58
-    w72 = w72 + w18
-    diag_out[15] = w72
-    diag_out[16] = w55
+    diag_out[13] = w43
+    w57 = w57 * w55
+    diag_out[14] = w57
+    w70 = w70 + w72
+    diag_out[15] = w70
+    diag_out[16] = w54
     return u_out, c_next_out, diag_out
 
 
@@ -3621,7 +3837,7 @@ def control_2s_b(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -3668,570 +3884,647 @@ def control_2s_b(x, r, c, k):
     w14 = c[8]
     w15 = r[4]
     w16 = w5 - w15
-    w17 = k[1]
-    w18 = x[2]
-    w19 = c[21]
-    w20 = w9 - w19
-    w21 = w18 * w20
-    w22 = w18 - w21
-    w23 = c[0]
-    w23 = w23 * w19
-    w22 = w22 - w23
-    w22 = w17 * w22
-    w24 = w16 + w22
-    w25 = c[7]
-    w25 = w19 * w25
-    w26 = w24 + w25
-    w27 = w15 - w5
-    w28 = k[33]
-    w29 = 0.0
-    w30 = np.cos(w18)
-    w31 = r[2]
-    w32 = np.cos(w31)
-    w33 = w30 * w32
-    w18 = np.sin(w18)
-    w31 = np.sin(w31)
-    w34 = w18 * w31
-    w33 = w33 + w34
-    w34 = ((w29 <= w33) * 1.0)
-    w35 = w30 * w31
-    w36 = w32 * w18
-    w35 = w35 - w36
-    w36 = np.abs(w33)
-    w36 = w9 + w36
-    w37 = 2.0
-    w36 = w36 / w37
-    w36 = np.sqrt(w36)
-    w37 = w36 + w36
-    w38 = w35 / w37
-    w38 = np.where(w34 != 0, w38, 0.0)
-    w39 = ((w34 == 0) * 1.0)
-    w29 = ((w35 < w29) * 1.0)
-    w40 = -w36
-    w40 = np.where(w29 != 0, w40, 0.0)
-    w29 = ((w29 == 0) * 1.0)
-    w29 = np.where(w29 != 0, w36, 0.0)
-    w40 = w40 + w29
-    w40 = np.where(w39 != 0, w40, 0.0)
-    w38 = w38 + w40
-    w40 = w28 * w38
-    w29 = w27 + w40
-    w29 = w29 - w22
-    w22 = k[32]
-    w41 = w22 + w22
+    w17 = c[21]
+    w18 = c[7]
+    w18 = w17 * w18
+    w19 = w16 + w18
+    w20 = w9 - w17
+    w21 = w15 - w5
+    w22 = k[33]
+    w23 = 0.0
+    w24 = x[2]
+    w25 = np.cos(w24)
+    w26 = r[2]
+    w27 = np.cos(w26)
+    w28 = w25 * w27
+    w24 = np.sin(w24)
+    w26 = np.sin(w26)
+    w29 = w24 * w26
+    w28 = w28 + w29
+    w29 = ((w23 <= w28) * 1.0)
+    w30 = w25 * w26
+    w31 = w27 * w24
+    w30 = w30 - w31
+    w31 = np.abs(w28)
+    w31 = w9 + w31
+    w32 = 2.0
+    w31 = w31 / w32
+    w31 = np.sqrt(w31)
+    w33 = w31 + w31
+    w34 = w30 / w33
+    w34 = np.where(w29 != 0, w34, 0.0)
+    w35 = ((w29 == 0) * 1.0)
+    w23 = ((w30 < w23) * 1.0)
+    w36 = -w31
+    w36 = np.where(w23 != 0, w36, 0.0)
+    w23 = ((w23 == 0) * 1.0)
+    w23 = np.where(w23 != 0, w31, 0.0)
+    w36 = w36 + w23
+    w36 = np.where(w35 != 0, w36, 0.0)
+    w34 = w34 + w36
+    w36 = w22 * w34
+    w23 = w21 + w36
+    w37 = k[1]
+    w38 = c[0]
+    w39 = w37 * w38
+    w39 = w39 * w17
+    w23 = w23 - w39
+    w40 = k[32]
+    w41 = w40 + w40
     w42 = r[3]
     w43 = w41 * w42
     w44 = r[1]
     w45 = x[1]
     w44 = w44 - w45
-    w45 = w44 * w30
+    w45 = w44 * w25
     w46 = r[0]
     w47 = x[0]
     w46 = w46 - w47
-    w47 = w46 * w18
+    w47 = w46 * w24
     w45 = w45 - w47
     w47 = w43 * w45
-    w34 = np.where(w34 != 0, w36, 0.0)
-    w36 = np.abs(w35)
-    w36 = w36 / w37
-    w39 = np.where(w39 != 0, w36, 0.0)
-    w34 = w34 + w39
-    w47 = w47 * w34
-    w29 = w29 + w47
-    w29 = w20 * w29
-    w26 = w26 + w29
-    w26 = w26 - w40
-    w39 = -2.0
-    w39 = w39 * w22
-    w39 = w39 * w42
-    w22 = w39 * w45
-    w22 = w22 * w34
-    w26 = w26 + w22
-    w36 = np.sign(w26)
-    w36 = w14 * w36
-    w37 = w13 - w36
-    w48 = k[5]
-    w24 = w24 - w40
-    w24 = w24 + w22
-    w49 = np.abs(w24)
-    w49 = np.sqrt(w49)
-    w48 = w48 * w49
-    w49 = np.sign(w24)
-    w48 = w48 * w49
-    w37 = w37 - w48
-    w12 = w12 * w37
+    w29 = np.where(w29 != 0, w31, 0.0)
+    w31 = np.abs(w30)
+    w31 = w31 / w33
+    w35 = np.where(w35 != 0, w31, 0.0)
+    w29 = w29 + w35
+    w47 = w47 * w29
+    w23 = w23 + w47
+    w23 = w20 * w23
+    w19 = w19 + w23
+    w19 = w19 - w36
+    w19 = w19 + w39
+    w35 = -2.0
+    w40 = w35 * w40
+    w40 = w40 * w42
+    w31 = w40 * w45
+    w31 = w31 * w29
+    w19 = w19 + w31
+    w33 = np.sign(w19)
+    w33 = w14 * w33
+    w48 = w13 - w33
+    w49 = k[5]
+    w16 = w16 - w36
+    w39 = w16 + w39
+    w39 = w39 + w31
+    w50 = np.abs(w39)
+    w50 = np.sqrt(w50)
+    w49 = w49 * w50
+    w50 = np.sign(w39)
+    w49 = w49 * w50
+    w48 = w48 - w49
+    w12 = w12 * w48
     w12 = w4 + w12
-    w50 = 0.5
-    w51 = w50 * w10
-    w52 = k[4]
-    w53 = w52 / w6
-    w54 = 0.04829137500000001
-    w55 = 0.04000000000000001
-    w56 = x[6]
-    w57 = np.cos(w56)
-    w58 = w57 * w57
-    w59 = w55 * w58
-    w54 = w54 - w59
-    w53 = w53 / w54
-    w59 = 0.023000000000000003
-    w60 = 0.008
-    w60 = w60 * w57
-    w59 = w59 + w60
-    w53 = w53 * w59
-    w59 = 25.0
-    w59 = w59 / w54
-    w54 = 0.083985
-    w60 = 0.2
-    w60 = w60 * w57
-    w54 = w54 + w60
-    w59 = w59 * w54
-    w53 = w53 - w59
-    w51 = w51 / w53
-    w59 = c[9]
-    w54 = k[3]
-    w60 = w54 * w7
-    w60 = w59 - w60
-    w61 = c[11]
-    w62 = k[47]
-    w63 = k[31]
-    w64 = w46 * w30
-    w65 = w44 * w18
-    w64 = w64 + w65
-    w65 = w63 * w64
-    w66 = w42 * w33
+    w51 = 0.5
+    w52 = w51 * w10
+    w53 = k[4]
+    w54 = w53 / w6
+    w55 = 0.04829137500000001
+    w56 = 0.04000000000000001
+    w57 = x[6]
+    w58 = np.cos(w57)
+    w59 = w58 * w58
+    w60 = w56 * w59
+    w55 = w55 - w60
+    w54 = w54 / w55
+    w60 = 0.023000000000000003
+    w61 = 0.008
+    w61 = w61 * w58
+    w60 = w60 + w61
+    w54 = w54 * w60
+    w60 = 25.0
+    w60 = w60 / w55
+    w55 = 0.083985
+    w61 = 0.2
+    w61 = w61 * w58
+    w55 = w55 + w61
+    w60 = w60 * w55
+    w54 = w54 - w60
+    w52 = w52 / w54
+    w60 = c[9]
+    w55 = k[3]
+    w61 = w55 * w7
+    w61 = w60 - w61
+    w62 = c[11]
+    w63 = k[47]
+    w64 = k[31]
+    w65 = w46 * w25
+    w66 = w44 * w24
     w65 = w65 + w66
-    w66 = k[30]
-    w67 = w63 * w45
-    w68 = w42 * w35
-    w67 = w67 + w68
-    w68 = w66 * w67
-    w69 = np.tanh(w5)
-    w68 = w68 * w69
-    w65 = w65 - w68
-    w68 = w66 * w5
-    w70 = w68 * w64
-    w70 = w70 * w69
-    w65 = w65 + w70
-    w70 = w69 * w69
-    w70 = w9 - w70
-    w71 = w66 * w70
-    w72 = k[43]
-    w73 = r[6]
-    w74 = w50 * w15
+    w66 = w64 * w65
+    w67 = w42 * w28
+    w66 = w66 + w67
+    w67 = k[30]
+    w68 = w64 * w45
+    w69 = w42 * w30
+    w68 = w68 + w69
+    w69 = w67 * w68
+    w70 = np.tanh(w5)
+    w69 = w69 * w70
+    w66 = w66 - w69
+    w69 = w67 * w5
+    w71 = w69 * w65
+    w71 = w71 * w70
+    w66 = w66 + w71
+    w71 = w70 * w70
+    w71 = w9 - w71
+    w72 = w67 * w71
+    w73 = k[43]
+    w74 = r[6]
+    w75 = w51 * w15
     w8 = w8 * w5
-    w74 = w74 + w8
-    w28 = w28 * w74
-    w28 = w28 * w34
-    w73 = w73 + w28
-    w31 = w42 * w31
-    w28 = w3 * w18
-    w31 = w31 - w28
-    w28 = w31 * w30
-    w32 = w42 * w32
-    w8 = w3 * w30
-    w32 = w32 - w8
-    w8 = w32 * w18
-    w28 = w28 - w8
+    w75 = w75 + w8
+    w22 = w22 * w75
+    w22 = w22 * w29
+    w74 = w74 + w22
+    w26 = w42 * w26
+    w22 = w3 * w24
+    w26 = w26 - w22
+    w22 = w26 * w25
+    w27 = w42 * w27
+    w8 = w3 * w25
+    w27 = w27 - w8
+    w8 = w27 * w24
+    w22 = w22 - w8
     w46 = w5 * w46
-    w8 = w46 * w30
-    w28 = w28 - w8
+    w8 = w46 * w25
+    w22 = w22 - w8
     w44 = w5 * w44
-    w8 = w44 * w18
-    w28 = w28 - w8
-    w43 = w43 * w28
-    w43 = w43 * w34
-    w73 = w73 + w43
+    w8 = w44 * w24
+    w22 = w22 - w8
+    w43 = w43 * w22
+    w43 = w43 * w29
+    w74 = w74 + w43
     w43 = r[5]
     w41 = w41 * w43
     w41 = w41 * w45
-    w41 = w41 * w34
-    w73 = w73 + w41
-    w39 = w39 * w74
-    w39 = w39 * w45
-    w39 = w39 * w38
-    w73 = w73 + w39
-    w73 = w72 * w73
-    w39 = k[0]
-    w38 = w19 / w39
-    w74 = w9 - w72
-    w38 = w38 * w74
-    w74 = c[3]
-    w74 = w15 - w74
+    w41 = w41 * w29
+    w74 = w74 + w41
+    w40 = w40 * w75
+    w40 = w40 * w45
+    w40 = w40 * w34
     w74 = w74 + w40
-    w74 = w74 + w47
-    w74 = w38 * w74
-    w41 = w73 + w74
-    w34 = w71 * w41
-    w8 = w34 * w45
-    w65 = w65 - w8
-    w8 = ((w62 < w65) * 1.0)
-    w75 = np.where(w8 != 0, w62, 0.0)
+    w74 = w73 * w74
+    w40 = k[0]
+    w34 = w17 / w40
+    w75 = w9 - w73
+    w34 = w34 * w75
+    w75 = c[3]
+    w75 = w15 - w75
+    w75 = w75 + w36
+    w75 = w75 + w47
+    w75 = w34 * w75
+    w41 = w74 + w75
+    w29 = w72 * w41
+    w8 = w29 * w45
+    w66 = w66 - w8
+    w8 = ((w63 < w66) * 1.0)
+    w76 = np.where(w8 != 0, w63, 0.0)
     w8 = ((w8 == 0) * 1.0)
-    w76 = -w62
-    w77 = ((w65 < w76) * 1.0)
-    w76 = np.where(w77 != 0, w76, 0.0)
-    w77 = ((w77 == 0) * 1.0)
-    w77 = np.where(w77 != 0, w65, 0.0)
-    w76 = w76 + w77
-    w8 = np.where(w8 != 0, w76, 0.0)
-    w75 = w75 + w8
-    w8 = w3 - w75
-    w76 = k[2]
-    w77 = x[4]
+    w77 = -w63
+    w78 = ((w66 < w77) * 1.0)
+    w77 = np.where(w78 != 0, w77, 0.0)
+    w78 = ((w78 == 0) * 1.0)
+    w78 = np.where(w78 != 0, w66, 0.0)
+    w77 = w77 + w78
+    w8 = np.where(w8 != 0, w77, 0.0)
+    w76 = w76 + w8
+    w8 = w3 - w76
+    w77 = k[2]
     w78 = c[1]
-    w78 = w19 * w78
-    w79 = w77 - w78
-    w77 = w77 * w20
-    w79 = w79 - w77
-    w79 = w76 * w79
+    w79 = w77 * w78
+    w79 = w79 * w17
     w79 = w8 + w79
-    w79 = w52 * w79
+    w79 = w53 * w79
     w79 = w7 + w79
-    w54 = w54 * w56
-    w79 = w79 + w54
-    w54 = c[10]
-    w19 = w19 * w54
-    w54 = w79 + w19
+    w55 = w55 * w57
+    w79 = w79 + w55
+    w55 = c[10]
+    w55 = w17 * w55
+    w80 = w79 + w55
     w20 = w20 * w79
-    w54 = w54 - w20
-    w80 = np.sign(w54)
-    w80 = w61 * w80
-    w60 = w60 - w80
-    w81 = 8.230530000000002
-    w82 = np.sin(w56)
-    w81 = w81 * w82
-    w83 = w7 * w7
-    w55 = w55 * w83
-    w56 = w56 + w56
-    w56 = np.sin(w56)
-    w55 = w55 * w56
-    w81 = w81 - w55
-    w55 = 0.04199250000000001
-    w84 = w5 * w5
-    w55 = w55 * w84
-    w55 = w55 * w56
-    w81 = w81 + w55
-    w55 = 0.09658275000000002
-    w85 = -0.08000000000000002
-    w85 = w85 * w58
-    w55 = w55 + w85
-    w81 = w81 / w55
-    w60 = w60 - w81
-    w65 = np.abs(w65)
-    w62 = ((w62 < w65) * 1.0)
-    w65 = w9 - w62
-    w81 = w52 * w65
-    w32 = w32 * w30
-    w31 = w31 * w18
-    w32 = w32 + w31
-    w44 = w44 * w30
-    w32 = w32 + w44
-    w46 = w46 * w18
-    w32 = w32 - w46
-    w46 = w63 * w32
-    w18 = w43 * w33
-    w46 = w46 + w18
-    w63 = w63 * w28
-    w43 = w43 * w35
-    w63 = w63 + w43
-    w42 = w42 * w27
-    w27 = w42 * w33
-    w63 = w63 + w27
-    w63 = w66 * w63
-    w63 = w63 * w69
-    w46 = w46 - w63
-    w42 = w42 * w35
+    w80 = w80 - w20
+    w81 = np.sign(w80)
+    w81 = w62 * w81
+    w61 = w61 - w81
+    w82 = 8.230530000000002
+    w83 = np.sin(w57)
+    w82 = w82 * w83
+    w84 = w7 * w7
+    w56 = w56 * w84
+    w57 = w57 + w57
+    w57 = np.sin(w57)
+    w56 = w56 * w57
+    w82 = w82 - w56
+    w56 = 0.04199250000000001
+    w85 = w5 * w5
+    w56 = w56 * w85
+    w56 = w56 * w57
+    w82 = w82 + w56
+    w56 = 0.09658275000000002
+    w86 = -0.08000000000000002
+    w86 = w86 * w59
+    w56 = w56 + w86
+    w82 = w82 / w56
+    w61 = w61 - w82
+    w66 = np.abs(w66)
+    w63 = ((w63 < w66) * 1.0)
+    w66 = w9 - w63
+    w82 = w53 * w66
+    w27 = w27 * w25
+    w26 = w26 * w24
+    w27 = w27 + w26
+    w44 = w44 * w25
+    w27 = w27 + w44
+    w46 = w46 * w24
+    w27 = w27 - w46
+    w46 = w64 * w27
+    w24 = w43 * w28
+    w46 = w46 + w24
+    w64 = w64 * w22
+    w43 = w43 * w30
+    w64 = w64 + w43
+    w42 = w42 * w21
+    w21 = w42 * w28
+    w64 = w64 + w21
+    w64 = w67 * w64
+    w64 = w64 * w70
+    w46 = w46 - w64
+    w42 = w42 * w30
     w46 = w46 - w42
-    w32 = w68 * w32
-    w32 = w32 * w69
-    w46 = w46 + w32
-    w32 = w66 * w41
-    w32 = w32 * w64
-    w32 = w32 * w69
-    w46 = w46 + w32
-    w71 = w71 * w67
-    w71 = w71 * w41
-    w46 = w46 - w71
-    w34 = w34 * w28
-    w46 = w46 - w34
-    w68 = w68 * w70
-    w68 = w68 * w41
-    w68 = w68 * w64
-    w46 = w46 + w68
-    w66 = w66 + w66
-    w68 = w41 * w41
-    w66 = w66 * w68
-    w66 = w66 * w70
-    w66 = w66 * w45
-    w66 = w66 * w69
-    w46 = w46 + w66
-    w72 = w72 * w46
+    w27 = w69 * w27
+    w27 = w27 * w70
+    w46 = w46 + w27
+    w27 = w67 * w41
+    w27 = w27 * w65
+    w27 = w27 * w70
+    w46 = w46 + w27
+    w72 = w72 * w68
+    w72 = w72 * w41
+    w46 = w46 - w72
+    w29 = w29 * w22
+    w46 = w46 - w29
+    w69 = w69 * w71
+    w69 = w69 * w41
+    w69 = w69 * w65
+    w46 = w46 + w69
+    w67 = w67 + w67
+    w69 = w41 * w41
+    w67 = w67 * w69
+    w67 = w67 * w71
+    w67 = w67 * w45
+    w67 = w67 * w70
+    w46 = w46 + w67
+    w73 = w73 * w46
     w46 = c[2]
-    w46 = w75 - w46
-    w38 = w38 * w46
-    w72 = w72 + w38
-    w81 = w81 * w72
-    w60 = w60 + w81
-    w76 = w52 * w76
-    w76 = w76 * w8
-    w60 = w60 - w76
-    w52 = w52 / w55
-    w55 = 0.009200000000000002
-    w55 = w55 * w83
-    w55 = w55 * w82
-    w83 = 0.3920000000000001
-    w83 = w83 * w56
-    w55 = w55 - w83
-    w83 = 0.004000000000000001
-    w83 = w83 * w84
-    w83 = w83 * w57
-    w83 = w83 * w56
-    w55 = w55 - w83
-    w52 = w52 * w55
-    w60 = w60 - w52
-    w52 = k[7]
-    w55 = np.abs(w79)
-    w55 = np.sqrt(w55)
-    w52 = w52 * w55
-    w55 = np.sign(w79)
-    w52 = w52 * w55
-    w60 = w60 - w52
-    w51 = w51 * w60
-    w12 = w12 + w51
-    w83 = w50 * w11
-    w57 = k[12]
-    w84 = -1.0
-    w76 = np.sign(w53)
-    w84 = w84 + w76
-    w57 = w57 * w84
-    w57 = w9 + w57
-    w84 = w83 * w57
-    w80 = w59 - w80
-    w80 = w80 - w52
-    w84 = w84 * w80
-    w12 = w12 + w84
-    w76 = -0.02
-    w76 = w76 * w10
-    w81 = 0.17
-    w76 = w76 / w81
-    w38 = 0.00430658125
+    w46 = w76 - w46
+    w34 = w34 * w46
+    w73 = w73 + w34
+    w82 = w82 * w73
+    w61 = w61 + w82
+    w77 = w53 * w77
+    w77 = w77 * w8
+    w61 = w61 - w77
+    w53 = w53 / w56
+    w56 = 0.009200000000000002
+    w56 = w56 * w84
+    w56 = w56 * w83
+    w84 = 0.3920000000000001
+    w84 = w84 * w57
+    w56 = w56 - w84
+    w84 = 0.004000000000000001
+    w84 = w84 * w85
+    w84 = w84 * w58
+    w84 = w84 * w57
+    w56 = w56 - w84
+    w53 = w53 * w56
+    w61 = w61 - w53
+    w53 = k[7]
+    w56 = np.abs(w79)
+    w56 = np.sqrt(w56)
+    w53 = w53 * w56
+    w56 = np.sign(w79)
+    w53 = w53 * w56
+    w61 = w61 - w53
+    w52 = w52 * w61
+    w12 = w12 + w52
+    w84 = w51 * w11
+    w58 = k[12]
+    w85 = -1.0
+    w77 = np.sign(w54)
+    w85 = w85 + w77
+    w58 = w58 * w85
+    w58 = w9 + w58
+    w85 = w84 * w58
+    w81 = w60 - w81
+    w81 = w81 - w53
+    w85 = w85 * w81
+    w12 = w12 + w85
+    w77 = -0.02
+    w77 = w77 * w10
+    w82 = 0.17
+    w77 = w77 / w82
+    w34 = 0.00430658125
     w46 = 0.020000000000000004
-    w82 = w82 * w82
-    w82 = w46 * w82
-    w38 = w38 + w82
-    w76 = w76 * w38
-    w73 = w13 + w73
-    w16 = w16 - w40
-    w16 = w16 + w22
-    w17 = w17 * w16
-    w73 = w73 - w17
-    w73 = w73 - w36
-    w73 = w73 - w48
-    w73 = w73 + w74
-    w74 = w5 * w7
-    w46 = w46 * w74
-    w46 = w46 / w38
-    w46 = w46 * w56
-    w73 = w73 + w46
-    w76 = w76 * w73
-    w12 = w12 + w76
-    w76 = ((w1 < w12) * 1.0)
-    w46 = np.where(w76 != 0, w1, 0.0)
-    w76 = ((w76 == 0) * 1.0)
-    w56 = -w1
-    w74 = ((w12 < w56) * 1.0)
-    w36 = np.where(w74 != 0, w56, 0.0)
-    w74 = ((w74 == 0) * 1.0)
-    w74 = np.where(w74 != 0, w12, 0.0)
-    w36 = w36 + w74
-    w76 = np.where(w76 != 0, w36, 0.0)
-    w46 = w46 + w76
+    w83 = w83 * w83
+    w83 = w46 * w83
+    w34 = w34 + w83
+    w77 = w77 * w34
+    w74 = w13 + w74
+    w16 = w16 + w31
+    w37 = w37 * w16
+    w74 = w74 - w37
+    w74 = w74 - w33
+    w74 = w74 - w49
+    w74 = w74 + w75
+    w75 = w5 * w7
+    w46 = w46 * w75
+    w46 = w46 / w34
+    w46 = w46 * w57
+    w74 = w74 + w46
+    w77 = w77 * w74
+    w12 = w12 + w77
+    w77 = ((w1 < w12) * 1.0)
+    w46 = np.where(w77 != 0, w1, 0.0)
+    w77 = ((w77 == 0) * 1.0)
+    w57 = -w1
+    w75 = ((w12 < w57) * 1.0)
+    w33 = np.where(w75 != 0, w57, 0.0)
+    w75 = ((w75 == 0) * 1.0)
+    w75 = np.where(w75 != 0, w12, 0.0)
+    w33 = w33 + w75
+    w77 = np.where(w77 != 0, w33, 0.0)
+    w46 = w46 + w77
     w46 = w46 - w4
     w4 = ((w0 < w46) * 1.0)
-    w76 = np.where(w4 != 0, w0, 0.0)
+    w77 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w36 = -w0
-    w74 = ((w46 < w36) * 1.0)
-    w17 = np.where(w74 != 0, w36, 0.0)
-    w74 = ((w74 == 0) * 1.0)
-    w74 = np.where(w74 != 0, w46, 0.0)
-    w17 = w17 + w74
-    w4 = np.where(w4 != 0, w17, 0.0)
-    w76 = w76 + w4
-    u_out[0] = w76
-    w76 = 0.085
-    w76 = w76 * w5
-    w3 = w3 + w76
+    w33 = -w0
+    w75 = ((w46 < w33) * 1.0)
+    w37 = np.where(w75 != 0, w33, 0.0)
+    w75 = ((w75 == 0) * 1.0)
+    w75 = np.where(w75 != 0, w46, 0.0)
+    w37 = w37 + w75
+    w4 = np.where(w4 != 0, w37, 0.0)
+    w77 = w77 + w4
+    u_out[0] = w77
+    w77 = 0.085
+    w77 = w77 * w5
+    w3 = w3 + w77
     w3 = w3 / w6
     w3 = w3 - w7
     w2 = w2 * w3
-    w83 = w83 * w37
-    w83 = w2 + w83
-    w83 = w83 + w51
-    w83 = w83 + w84
-    w84 = 0.02
-    w84 = w84 * w10
-    w84 = w84 / w81
-    w84 = w84 * w38
-    w84 = w84 * w73
-    w83 = w83 + w84
-    w84 = ((w1 < w83) * 1.0)
-    w51 = np.where(w84 != 0, w1, 0.0)
-    w84 = ((w84 == 0) * 1.0)
-    w3 = ((w83 < w56) * 1.0)
-    w56 = np.where(w3 != 0, w56, 0.0)
+    w84 = w84 * w48
+    w84 = w2 + w84
+    w84 = w84 + w52
+    w84 = w84 + w85
+    w85 = 0.02
+    w85 = w85 * w10
+    w85 = w85 / w82
+    w85 = w85 * w34
+    w85 = w85 * w74
+    w84 = w84 + w85
+    w85 = ((w1 < w84) * 1.0)
+    w52 = np.where(w85 != 0, w1, 0.0)
+    w85 = ((w85 == 0) * 1.0)
+    w3 = ((w84 < w57) * 1.0)
+    w57 = np.where(w3 != 0, w57, 0.0)
     w3 = ((w3 == 0) * 1.0)
-    w3 = np.where(w3 != 0, w83, 0.0)
-    w56 = w56 + w3
-    w84 = np.where(w84 != 0, w56, 0.0)
-    w51 = w51 + w84
-    w51 = w51 - w2
-    w2 = ((w0 < w51) * 1.0)
-    w84 = np.where(w2 != 0, w0, 0.0)
+    w3 = np.where(w3 != 0, w84, 0.0)
+    w57 = w57 + w3
+    w85 = np.where(w85 != 0, w57, 0.0)
+    w52 = w52 + w85
+    w52 = w52 - w2
+    w2 = ((w0 < w52) * 1.0)
+    w85 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w56 = ((w51 < w36) * 1.0)
-    w36 = np.where(w56 != 0, w36, 0.0)
-    w56 = ((w56 == 0) * 1.0)
-    w56 = np.where(w56 != 0, w51, 0.0)
-    w36 = w36 + w56
-    w2 = np.where(w2 != 0, w36, 0.0)
-    w84 = w84 + w2
-    u_out[1] = w84
-    w21 = w21 + w23
-    w15 = w15 + w40
+    w57 = ((w52 < w33) * 1.0)
+    w33 = np.where(w57 != 0, w33, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w57 = np.where(w57 != 0, w52, 0.0)
+    w33 = w33 + w57
+    w2 = np.where(w2 != 0, w33, 0.0)
+    w85 = w85 + w2
+    u_out[1] = w85
+    w85 = 3.141592653589793
+    w2 = w40 * w16
+    w38 = w38 * w17
+    w2 = w2 + w38
+    w38 = ((w85 < w2) * 1.0)
+    w85 = np.where(w38 != 0, w85, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w33 = -3.141592653589793
+    w57 = ((w2 < w33) * 1.0)
+    w33 = np.where(w57 != 0, w33, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w57 = np.where(w57 != 0, w2, 0.0)
+    w33 = w33 + w57
+    w38 = np.where(w38 != 0, w33, 0.0)
+    w85 = w85 + w38
+    c_next_out[0] = w85
+    w85 = w40 * w8
+    w78 = w78 * w17
+    w85 = w85 + w78
+    w78 = ((w32 < w85) * 1.0)
+    w32 = np.where(w78 != 0, w32, 0.0)
+    w78 = ((w78 == 0) * 1.0)
+    w17 = ((w85 < w35) * 1.0)
+    w35 = np.where(w17 != 0, w35, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w85, 0.0)
+    w35 = w35 + w17
+    w78 = np.where(w78 != 0, w35, 0.0)
+    w32 = w32 + w78
+    c_next_out[1] = w32
+    c_next_out[2] = w76
+    w15 = w15 + w36
     w15 = w15 + w47
-    w47 = w39 * w15
-    w21 = w21 + w47
-    c_next_out[0] = w21
-    w21 = w39 * w75
-    w21 = w21 + w78
-    w21 = w21 + w77
-    c_next_out[1] = w21
-    c_next_out[2] = w75
     c_next_out[3] = w15
-    w21 = c[4]
-    c_next_out[4] = w21
-    w21 = c[5]
-    c_next_out[5] = w21
-    w21 = k[6]
-    w21 = w39 * w21
-    w77 = k[48]
-    w51 = np.abs(w51)
-    w51 = ((w0 < w51) * 1.0)
-    w51 = w9 - w51
+    w47 = c[4]
+    c_next_out[4] = w47
+    w47 = c[5]
+    c_next_out[5] = w47
+    w47 = 100.0
+    w36 = k[6]
+    w36 = w40 * w36
+    w32 = k[48]
+    w52 = np.abs(w52)
+    w52 = ((w0 < w52) * 1.0)
+    w52 = w9 - w52
     w46 = np.abs(w46)
     w0 = ((w0 < w46) * 1.0)
     w0 = w9 - w0
-    w51 = w51 * w0
-    w83 = np.abs(w83)
-    w83 = ((w1 < w83) * 1.0)
-    w83 = w9 - w83
-    w51 = w51 * w83
+    w52 = w52 * w0
+    w84 = np.abs(w84)
+    w84 = ((w1 < w84) * 1.0)
+    w84 = w9 - w84
+    w52 = w52 * w84
     w12 = np.abs(w12)
     w1 = ((w1 < w12) * 1.0)
     w1 = w9 - w1
-    w51 = w51 * w1
-    w51 = w9 - w51
-    w77 = w77 * w51
-    w77 = w9 - w77
-    w21 = w21 * w77
-    w21 = w21 * w49
-    w21 = w13 - w21
-    c_next_out[6] = w21
-    w25 = w25 + w29
-    w29 = w39 * w77
-    w13 = w13 - w48
-    w13 = w29 * w13
-    w25 = w25 - w13
-    c_next_out[7] = w25
-    w25 = k[9]
-    w25 = w50 / w25
+    w52 = w52 * w1
+    w52 = w9 - w52
+    w32 = w32 * w52
+    w32 = w9 - w32
+    w36 = w36 * w32
+    w36 = w36 * w50
+    w36 = w13 - w36
+    w50 = ((w47 < w36) * 1.0)
+    w1 = np.where(w50 != 0, w47, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w12 = -100.0
+    w84 = ((w36 < w12) * 1.0)
+    w0 = np.where(w84 != 0, w12, 0.0)
+    w84 = ((w84 == 0) * 1.0)
+    w84 = np.where(w84 != 0, w36, 0.0)
+    w0 = w0 + w84
+    w50 = np.where(w50 != 0, w0, 0.0)
+    w1 = w1 + w50
+    c_next_out[6] = w1
+    w18 = w18 + w23
+    w23 = w40 * w32
+    w13 = w13 - w49
+    w13 = w23 * w13
+    w18 = w18 - w13
+    w13 = ((w47 < w18) * 1.0)
+    w49 = np.where(w13 != 0, w47, 0.0)
+    w13 = ((w13 == 0) * 1.0)
+    w1 = ((w18 < w12) * 1.0)
+    w50 = np.where(w1 != 0, w12, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w18, 0.0)
+    w50 = w50 + w1
+    w13 = np.where(w13 != 0, w50, 0.0)
+    w49 = w49 + w13
+    c_next_out[7] = w49
+    w49 = k[9]
+    w49 = w51 / w49
     w13 = k[49]
-    w48 = np.abs(w26)
-    w21 = w13 - w48
-    w21 = np.abs(w21)
-    w21 = w21 - w13
-    w21 = w21 + w48
-    w25 = w25 * w21
-    w21 = k[50]
-    w48 = w14 * w21
-    w25 = w25 - w48
-    w25 = w29 * w25
-    w14 = w14 + w25
-    c_next_out[8] = w14
-    w14 = k[8]
-    w39 = w39 * w14
-    w39 = w39 * w77
-    w39 = w39 * w55
-    w39 = w59 - w39
-    c_next_out[9] = w39
-    w19 = w19 - w20
-    w59 = w59 - w52
-    w59 = w29 * w59
-    w19 = w19 - w59
-    c_next_out[10] = w19
-    w19 = k[10]
-    w50 = w50 / w19
-    w19 = np.abs(w54)
-    w59 = w13 - w19
-    w59 = np.abs(w59)
-    w59 = w59 - w13
-    w59 = w59 + w19
-    w50 = w50 * w59
-    w21 = w61 * w21
-    w50 = w50 - w21
-    w29 = w29 * w50
-    w61 = w61 + w29
-    c_next_out[11] = w61
-    w61 = c[12]
-    c_next_out[12] = w61
-    w61 = c[13]
-    c_next_out[13] = w61
-    w61 = c[14]
-    c_next_out[14] = w61
-    w61 = c[15]
-    c_next_out[15] = w61
-    w61 = c[16]
-    c_next_out[16] = w61
-    w61 = c[17]
-    c_next_out[17] = w61
-    w61 = c[18]
-    c_next_out[18] = w61
-    w61 = c[19]
-    c_next_out[19] = w61
-    w61 = c[20]
-    c_next_out[20] = w61
+    w50 = np.abs(w19)
+    w1 = w13 - w50
+    w1 = np.abs(w1)
+    w1 = w1 - w13
+    w1 = w1 + w50
+    w49 = w49 * w1
+    w1 = k[50]
+    w50 = w14 * w1
+    w49 = w49 - w50
+    w49 = w23 * w49
+    w14 = w14 + w49
+    w49 = ((w47 < w14) * 1.0)
+    w50 = np.where(w49 != 0, w47, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w18 = ((w14 < w12) * 1.0)
+    w0 = np.where(w18 != 0, w12, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w18 = np.where(w18 != 0, w14, 0.0)
+    w0 = w0 + w18
+    w49 = np.where(w49 != 0, w0, 0.0)
+    w50 = w50 + w49
+    c_next_out[8] = w50
+    w50 = k[8]
+    w40 = w40 * w50
+    w40 = w40 * w32
+    w40 = w40 * w56
+    w40 = w60 - w40
+    w56 = ((w47 < w40) * 1.0)
+    w32 = np.where(w56 != 0, w47, 0.0)
+    w56 = ((w56 == 0) * 1.0)
+    w50 = ((w40 < w12) * 1.0)
+    w49 = np.where(w50 != 0, w12, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w40, 0.0)
+    w49 = w49 + w50
+    w56 = np.where(w56 != 0, w49, 0.0)
+    w32 = w32 + w56
+    c_next_out[9] = w32
+    w55 = w55 - w20
+    w60 = w60 - w53
+    w60 = w23 * w60
+    w55 = w55 - w60
+    w60 = ((w47 < w55) * 1.0)
+    w53 = np.where(w60 != 0, w47, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w20 = ((w55 < w12) * 1.0)
+    w32 = np.where(w20 != 0, w12, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w20 = np.where(w20 != 0, w55, 0.0)
+    w32 = w32 + w20
+    w60 = np.where(w60 != 0, w32, 0.0)
+    w53 = w53 + w60
+    c_next_out[10] = w53
+    w53 = k[10]
+    w51 = w51 / w53
+    w53 = np.abs(w80)
+    w60 = w13 - w53
+    w60 = np.abs(w60)
+    w60 = w60 - w13
+    w60 = w60 + w53
+    w51 = w51 * w60
+    w1 = w62 * w1
+    w51 = w51 - w1
+    w23 = w23 * w51
+    w62 = w62 + w23
+    w23 = ((w47 < w62) * 1.0)
+    w47 = np.where(w23 != 0, w47, 0.0)
+    w23 = ((w23 == 0) * 1.0)
+    w51 = ((w62 < w12) * 1.0)
+    w12 = np.where(w51 != 0, w12, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w62, 0.0)
+    w12 = w12 + w51
+    w23 = np.where(w23 != 0, w12, 0.0)
+    w47 = w47 + w23
+    c_next_out[11] = w47
+    w47 = c[12]
+    c_next_out[12] = w47
+    w47 = c[13]
+    c_next_out[13] = w47
+    w47 = c[14]
+    c_next_out[14] = w47
+    w47 = c[15]
+    c_next_out[15] = w47
+    w47 = c[16]
+    c_next_out[16] = w47
+    w47 = c[17]
+    c_next_out[17] = w47
+    w47 = c[18]
+    c_next_out[18] = w47
+    w47 = c[19]
+    c_next_out[19] = w47
+    w47 = c[20]
+    c_next_out[20] = w47
     c_next_out[21] = w9
-    diag_out[0] = w75
+    diag_out[0] = w76
     diag_out[1] = w15
-    diag_out[2] = w64
+    diag_out[2] = w65
     diag_out[3] = w45
-    w35 = np.arctan2(w35, w33)
-    diag_out[4] = w35
+    w30 = np.arctan2(w30, w28)
+    diag_out[4] = w30
     diag_out[5] = w16
     diag_out[6] = w8
-    diag_out[7] = w24
+    diag_out[7] = w39
     diag_out[8] = w79
-    diag_out[9] = w26
-    diag_out[10] = w54
-    w37 = w11 * w37
+    diag_out[9] = w19
+    diag_out[10] = w80
+    w48 = w11 * w48
     w6 = w6 * w10
-    w6 = w6 / w81
-    w6 = w6 * w38
-    w6 = w6 * w73
-    w37 = w37 + w6
-    diag_out[11] = w37
-    w10 = w10 / w53
-    w10 = w10 * w60
-    w11 = w11 * w57
-    w11 = w11 * w80
+    w6 = w6 / w82
+    w6 = w6 * w34
+    w6 = w6 * w74
+    w48 = w48 + w6
+    diag_out[11] = w48
+    w10 = w10 / w54
+    w10 = w10 * w61
+    w11 = w11 * w58
+    w11 = w11 * w81
     w10 = w10 + w11
     diag_out[12] = w10
-    diag_out[13] = w51
-    w65 = w65 * w72
-    diag_out[14] = w65
+    diag_out[13] = w52
+    w66 = w66 * w73
+    diag_out[14] = w66
     diag_out[15] = w41
-    diag_out[16] = w62
+    diag_out[16] = w63
     return u_out, c_next_out, diag_out
 
 
@@ -4245,7 +4538,7 @@ def control_stw_direct(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -4384,14 +4677,9 @@ def control_stw_direct(x, r, c, k):
     w12 = w12 * w32
     w17 = w17 - w12
     w12 = k[7]
-    w32 = x[4]
-    w20 = c[1]
-    w20 = w29 * w20
-    w14 = w32 - w20
-    w22 = w18 - w29
-    w32 = w32 * w22
-    w14 = w14 - w32
-    w26 = w26 * w14
+    w32 = c[1]
+    w26 = w26 * w32
+    w26 = w26 * w29
     w26 = w23 + w26
     w9 = w9 * w26
     w9 = w7 + w9
@@ -4407,68 +4695,64 @@ def control_stw_direct(x, r, c, k):
     w12 = w4 + w8
     w13 = -0.11764705882352941
     w26 = 0.00430658125
-    w14 = 0.020000000000000004
+    w20 = 0.020000000000000004
     w19 = w19 * w19
-    w19 = w14 * w19
+    w19 = w20 * w19
     w26 = w26 + w19
     w13 = w13 * w26
     w19 = c[4]
-    w34 = r[6]
-    w34 = w34 * w27
-    w27 = w19 + w34
-    w15 = k[1]
-    w35 = r[4]
-    w36 = w5 - w35
-    w37 = w15 * w36
-    w27 = w27 - w37
-    w37 = k[5]
-    w38 = x[2]
-    w22 = w38 * w22
-    w39 = w38 - w22
-    w40 = c[0]
-    w40 = w40 * w29
-    w39 = w39 - w40
-    w15 = w15 * w39
-    w15 = w36 + w15
-    w39 = np.abs(w15)
-    w39 = np.sqrt(w39)
-    w37 = w37 * w39
-    w39 = np.sign(w15)
-    w37 = w37 * w39
-    w27 = w27 - w37
-    w37 = c[3]
-    w37 = w35 - w37
-    w31 = w31 * w37
+    w14 = r[6]
+    w14 = w14 * w27
+    w27 = w19 + w14
+    w22 = k[1]
+    w34 = r[4]
+    w15 = w5 - w34
+    w35 = w22 * w15
+    w27 = w27 - w35
+    w35 = k[5]
+    w36 = c[0]
+    w22 = w22 * w36
+    w22 = w22 * w29
+    w22 = w15 + w22
+    w37 = np.abs(w22)
+    w37 = np.sqrt(w37)
+    w35 = w35 * w37
+    w37 = np.sign(w22)
+    w35 = w35 * w37
+    w27 = w27 - w35
+    w35 = c[3]
+    w35 = w34 - w35
+    w31 = w31 * w35
     w27 = w27 + w31
-    w37 = w5 * w7
-    w14 = w14 * w37
-    w14 = w14 / w26
-    w14 = w14 * w21
-    w27 = w27 + w14
+    w35 = w5 * w7
+    w20 = w20 * w35
+    w20 = w20 / w26
+    w20 = w20 * w21
+    w27 = w27 + w20
     w13 = w13 * w27
     w12 = w12 + w13
     w13 = ((w1 < w12) * 1.0)
-    w14 = np.where(w13 != 0, w1, 0.0)
+    w20 = np.where(w13 != 0, w1, 0.0)
     w13 = ((w13 == 0) * 1.0)
     w21 = -w1
-    w37 = ((w12 < w21) * 1.0)
-    w29 = np.where(w37 != 0, w21, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w37 = np.where(w37 != 0, w12, 0.0)
-    w29 = w29 + w37
-    w13 = np.where(w13 != 0, w29, 0.0)
-    w14 = w14 + w13
-    w14 = w14 - w4
-    w4 = ((w0 < w14) * 1.0)
+    w35 = ((w12 < w21) * 1.0)
+    w38 = np.where(w35 != 0, w21, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w12, 0.0)
+    w38 = w38 + w35
+    w13 = np.where(w13 != 0, w38, 0.0)
+    w20 = w20 + w13
+    w20 = w20 - w4
+    w4 = ((w0 < w20) * 1.0)
     w13 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w29 = -w0
-    w37 = ((w14 < w29) * 1.0)
-    w41 = np.where(w37 != 0, w29, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w37 = np.where(w37 != 0, w14, 0.0)
-    w41 = w41 + w37
-    w4 = np.where(w4 != 0, w41, 0.0)
+    w38 = -w0
+    w35 = ((w20 < w38) * 1.0)
+    w39 = np.where(w35 != 0, w38, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w20, 0.0)
+    w39 = w39 + w35
+    w4 = np.where(w4 != 0, w39, 0.0)
     w13 = w13 + w4
     u_out[0] = w13
     w13 = 0.085
@@ -4496,32 +4780,57 @@ def control_stw_direct(x, r, c, k):
     w2 = ((w0 < w7) * 1.0)
     w3 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w21 = ((w7 < w29) * 1.0)
-    w29 = np.where(w21 != 0, w29, 0.0)
+    w21 = ((w7 < w38) * 1.0)
+    w38 = np.where(w21 != 0, w38, 0.0)
     w21 = ((w21 == 0) * 1.0)
     w21 = np.where(w21 != 0, w7, 0.0)
-    w29 = w29 + w21
-    w2 = np.where(w2 != 0, w29, 0.0)
+    w38 = w38 + w21
+    w2 = np.where(w2 != 0, w38, 0.0)
     w3 = w3 + w2
     u_out[1] = w3
-    w22 = w22 + w40
-    w40 = w30 * w35
-    w22 = w22 + w40
-    c_next_out[0] = w22
-    w22 = w30 * w33
-    w22 = w22 + w20
-    w22 = w22 + w32
-    c_next_out[1] = w22
+    w3 = 3.141592653589793
+    w2 = w30 * w15
+    w36 = w36 * w29
+    w2 = w2 + w36
+    w36 = ((w3 < w2) * 1.0)
+    w3 = np.where(w36 != 0, w3, 0.0)
+    w36 = ((w36 == 0) * 1.0)
+    w38 = -3.141592653589793
+    w21 = ((w2 < w38) * 1.0)
+    w38 = np.where(w21 != 0, w38, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w2, 0.0)
+    w38 = w38 + w21
+    w36 = np.where(w36 != 0, w38, 0.0)
+    w3 = w3 + w36
+    c_next_out[0] = w3
+    w3 = 2.0
+    w36 = w30 * w23
+    w32 = w32 * w29
+    w36 = w36 + w32
+    w32 = ((w3 < w36) * 1.0)
+    w3 = np.where(w32 != 0, w3, 0.0)
+    w32 = ((w32 == 0) * 1.0)
+    w29 = -2.0
+    w38 = ((w36 < w29) * 1.0)
+    w29 = np.where(w38 != 0, w29, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w36, 0.0)
+    w29 = w29 + w38
+    w32 = np.where(w32 != 0, w29, 0.0)
+    w3 = w3 + w32
+    c_next_out[1] = w3
     c_next_out[2] = w33
-    c_next_out[3] = w35
-    w22 = k[6]
-    w22 = w30 * w22
-    w32 = k[48]
+    c_next_out[3] = w34
+    w3 = 100.0
+    w32 = k[6]
+    w32 = w30 * w32
+    w29 = k[48]
     w7 = np.abs(w7)
     w7 = ((w0 < w7) * 1.0)
     w7 = w18 - w7
-    w14 = np.abs(w14)
-    w0 = ((w0 < w14) * 1.0)
+    w20 = np.abs(w20)
+    w0 = ((w0 < w20) * 1.0)
     w0 = w18 - w0
     w7 = w7 * w0
     w8 = np.abs(w8)
@@ -4533,81 +4842,103 @@ def control_stw_direct(x, r, c, k):
     w1 = w18 - w1
     w7 = w7 * w1
     w7 = w18 - w7
-    w32 = w32 * w7
-    w32 = w18 - w32
-    w22 = w22 * w32
-    w22 = w22 * w39
-    w19 = w19 - w22
-    c_next_out[4] = w19
-    w19 = k[8]
-    w30 = w30 * w19
-    w30 = w30 * w32
+    w29 = w29 * w7
+    w29 = w18 - w29
+    w32 = w32 * w29
+    w32 = w32 * w37
+    w19 = w19 - w32
+    w32 = ((w3 < w19) * 1.0)
+    w37 = np.where(w32 != 0, w3, 0.0)
+    w32 = ((w32 == 0) * 1.0)
+    w1 = -100.0
+    w12 = ((w19 < w1) * 1.0)
+    w8 = np.where(w12 != 0, w1, 0.0)
+    w12 = ((w12 == 0) * 1.0)
+    w12 = np.where(w12 != 0, w19, 0.0)
+    w8 = w8 + w12
+    w32 = np.where(w32 != 0, w8, 0.0)
+    w37 = w37 + w32
+    c_next_out[4] = w37
+    w37 = k[8]
+    w30 = w30 * w37
+    w30 = w30 * w29
     w30 = w30 * w11
     w16 = w16 - w30
-    c_next_out[5] = w16
-    w16 = c[6]
-    c_next_out[6] = w16
-    w16 = c[7]
-    c_next_out[7] = w16
-    w16 = c[8]
-    c_next_out[8] = w16
-    w16 = c[9]
-    c_next_out[9] = w16
-    w16 = c[10]
-    c_next_out[10] = w16
-    w16 = c[11]
-    c_next_out[11] = w16
-    w16 = c[12]
-    c_next_out[12] = w16
-    w16 = c[13]
-    c_next_out[13] = w16
-    w16 = c[14]
-    c_next_out[14] = w16
-    w16 = c[15]
-    c_next_out[15] = w16
-    w16 = c[16]
-    c_next_out[16] = w16
-    w16 = c[17]
-    c_next_out[17] = w16
-    w16 = c[18]
-    c_next_out[18] = w16
-    w16 = c[19]
-    c_next_out[19] = w16
-    w16 = c[20]
-    c_next_out[20] = w16
+    w30 = ((w3 < w16) * 1.0)
+    w3 = np.where(w30 != 0, w3, 0.0)
+    w30 = ((w30 == 0) * 1.0)
+    w11 = ((w16 < w1) * 1.0)
+    w1 = np.where(w11 != 0, w1, 0.0)
+    w11 = ((w11 == 0) * 1.0)
+    w11 = np.where(w11 != 0, w16, 0.0)
+    w1 = w1 + w11
+    w30 = np.where(w30 != 0, w1, 0.0)
+    w3 = w3 + w30
+    c_next_out[5] = w3
+    w3 = c[6]
+    c_next_out[6] = w3
+    w3 = c[7]
+    c_next_out[7] = w3
+    w3 = c[8]
+    c_next_out[8] = w3
+    w3 = c[9]
+    c_next_out[9] = w3
+    w3 = c[10]
+    c_next_out[10] = w3
+    w3 = c[11]
+    c_next_out[11] = w3
+    w3 = c[12]
+    c_next_out[12] = w3
+    w3 = c[13]
+    c_next_out[13] = w3
+    w3 = c[14]
+    c_next_out[14] = w3
+    w3 = c[15]
+    c_next_out[15] = w3
+    w3 = c[16]
+    c_next_out[16] = w3
+    w3 = c[17]
+    c_next_out[17] = w3
+    w3 = c[18]
+    c_next_out[18] = w3
+    w3 = c[19]
+    c_next_out[19] = w3
+    w3 = c[20]
+    c_next_out[20] = w3
     c_next_out[21] = w18
     diag_out[0] = w33
-    diag_out[1] = w35
-    w35 = r[0]
+    diag_out[1] = w34
+    w34 = r[0]
     w33 = x[0]
-    w35 = w35 - w33
-    w33 = np.cos(w38)
-    w18 = w35 * w33
-    w16 = r[1]
-    w30 = x[1]
-    w16 = w16 - w30
-    w38 = np.sin(w38)
-    w30 = w16 * w38
-    w18 = w18 + w30
-    diag_out[2] = w18
-    w16 = w16 * w33
-    w35 = w35 * w38
-    w16 = w16 - w35
-    diag_out[3] = w16
-    w16 = r[2]
-    w35 = np.sin(w16)
-    w18 = w33 * w35
-    w16 = np.cos(w16)
-    w30 = w16 * w38
-    w18 = w18 - w30
-    w33 = w33 * w16
-    w38 = w38 * w35
-    w33 = w33 + w38
-    w18 = np.arctan2(w18, w33)
-    diag_out[4] = w18
-    diag_out[5] = w36
+    w34 = w34 - w33
+    w33 = x[2]
+    w18 = np.cos(w33)
+    w3 = w34 * w18
+    w30 = r[1]
+    w1 = x[1]
+    w30 = w30 - w1
+    w33 = np.sin(w33)
+    w1 = w30 * w33
+    w3 = w3 + w1
+    diag_out[2] = w3
+    w30 = w30 * w18
+    w34 = w34 * w33
+    w30 = w30 - w34
+    diag_out[3] = w30
+    w30 = r[2]
+    w34 = np.sin(w30)
+    w3 = w18 * w34
+    w30 = np.cos(w30)
+    w1 = w30 * w33
+    w3 = w3 - w1
+    w18 = w18 * w30
+    w33 = w33 * w34
+    w18 = w18 + w33
+    w3 = np.arctan2(w3, w18)
+    diag_out[4] = w3
+    diag_out[5] = w15
     diag_out[6] = w23
-    diag_out[7] = w15
+    diag_out[7] = w22
     diag_out[8] = w9
     w9 = 0.0
     diag_out[9] = w9
@@ -4621,8 +4952,8 @@ def control_stw_direct(x, r, c, k):
     diag_out[13] = w7
     w25 = w25 * w28
     diag_out[14] = w25
-    w34 = w34 + w31
-    diag_out[15] = w34
+    w14 = w14 + w31
+    diag_out[15] = w14
     diag_out[16] = w24
     return u_out, c_next_out, diag_out
 
@@ -4637,7 +4968,7 @@ def control_rasmc_direct(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -4684,424 +5015,504 @@ def control_rasmc_direct(x, r, c, k):
     w13 = c[8]
     w14 = r[4]
     w15 = w5 - w14
-    w16 = k[1]
-    w17 = x[2]
-    w18 = c[21]
-    w19 = w9 - w18
-    w20 = w17 * w19
-    w21 = w17 - w20
+    w16 = c[21]
+    w17 = c[7]
+    w17 = w16 * w17
+    w18 = w15 + w17
+    w19 = w9 - w16
+    w20 = w14 - w5
+    w21 = k[1]
     w22 = c[0]
-    w22 = w22 * w18
-    w21 = w21 - w22
-    w21 = w16 * w21
-    w23 = w15 + w21
-    w24 = c[7]
-    w24 = w18 * w24
-    w25 = w23 + w24
-    w26 = w14 - w5
-    w26 = w26 - w21
-    w26 = w19 * w26
-    w25 = w25 + w26
-    w21 = np.sign(w25)
-    w21 = w13 * w21
-    w27 = w12 - w21
-    w28 = k[5]
-    w29 = np.abs(w23)
-    w29 = np.sqrt(w29)
-    w28 = w28 * w29
-    w29 = np.sign(w23)
-    w28 = w28 * w29
-    w27 = w27 - w28
-    w8 = w8 * w27
+    w23 = w21 * w22
+    w23 = w23 * w16
+    w20 = w20 - w23
+    w20 = w19 * w20
+    w18 = w18 + w20
+    w18 = w18 + w23
+    w24 = np.sign(w18)
+    w24 = w13 * w24
+    w25 = w12 - w24
+    w26 = k[5]
+    w23 = w15 + w23
+    w27 = np.abs(w23)
+    w27 = np.sqrt(w27)
+    w26 = w26 * w27
+    w27 = np.sign(w23)
+    w26 = w26 * w27
+    w25 = w25 - w26
+    w8 = w8 * w25
     w8 = w4 + w8
-    w30 = 0.5
-    w31 = w30 * w10
-    w32 = k[4]
-    w33 = w32 / w6
-    w34 = 0.04829137500000001
-    w35 = 0.04000000000000001
-    w36 = x[6]
-    w37 = np.cos(w36)
-    w38 = w37 * w37
-    w39 = w35 * w38
-    w34 = w34 - w39
-    w33 = w33 / w34
-    w39 = 0.023000000000000003
-    w40 = 0.008
-    w40 = w40 * w37
-    w39 = w39 + w40
-    w33 = w33 * w39
-    w39 = 25.0
-    w39 = w39 / w34
-    w34 = 0.083985
-    w40 = 0.2
-    w40 = w40 * w37
-    w34 = w34 + w40
-    w39 = w39 * w34
-    w33 = w33 - w39
-    w31 = w31 / w33
-    w39 = c[9]
-    w34 = k[3]
-    w40 = w34 * w7
-    w40 = w39 - w40
-    w41 = c[11]
-    w42 = k[47]
-    w43 = r[3]
-    w44 = ((w42 < w43) * 1.0)
-    w45 = np.where(w44 != 0, w42, 0.0)
+    w28 = 0.5
+    w29 = w28 * w10
+    w30 = k[4]
+    w31 = w30 / w6
+    w32 = 0.04829137500000001
+    w33 = 0.04000000000000001
+    w34 = x[6]
+    w35 = np.cos(w34)
+    w36 = w35 * w35
+    w37 = w33 * w36
+    w32 = w32 - w37
+    w31 = w31 / w32
+    w37 = 0.023000000000000003
+    w38 = 0.008
+    w38 = w38 * w35
+    w37 = w37 + w38
+    w31 = w31 * w37
+    w37 = 25.0
+    w37 = w37 / w32
+    w32 = 0.083985
+    w38 = 0.2
+    w38 = w38 * w35
+    w32 = w32 + w38
+    w37 = w37 * w32
+    w31 = w31 - w37
+    w29 = w29 / w31
+    w37 = c[9]
+    w32 = k[3]
+    w38 = w32 * w7
+    w38 = w37 - w38
+    w39 = c[11]
+    w40 = k[47]
+    w41 = r[3]
+    w42 = ((w40 < w41) * 1.0)
+    w43 = np.where(w42 != 0, w40, 0.0)
+    w42 = ((w42 == 0) * 1.0)
+    w44 = -w40
+    w45 = ((w41 < w44) * 1.0)
+    w44 = np.where(w45 != 0, w44, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w45 = np.where(w45 != 0, w41, 0.0)
+    w44 = w44 + w45
+    w42 = np.where(w42 != 0, w44, 0.0)
+    w43 = w43 + w42
+    w42 = w3 - w43
+    w44 = k[2]
+    w45 = c[1]
+    w46 = w44 * w45
+    w46 = w46 * w16
+    w46 = w42 + w46
+    w46 = w30 * w46
+    w46 = w7 + w46
+    w32 = w32 * w34
+    w46 = w46 + w32
+    w32 = c[10]
+    w32 = w16 * w32
+    w47 = w46 + w32
+    w19 = w19 * w46
+    w47 = w47 - w19
+    w48 = np.sign(w47)
+    w48 = w39 * w48
+    w38 = w38 - w48
+    w49 = 8.230530000000002
+    w50 = np.sin(w34)
+    w49 = w49 * w50
+    w51 = w7 * w7
+    w33 = w33 * w51
+    w34 = w34 + w34
+    w34 = np.sin(w34)
+    w33 = w33 * w34
+    w49 = w49 - w33
+    w33 = 0.04199250000000001
+    w52 = w5 * w5
+    w33 = w33 * w52
+    w33 = w33 * w34
+    w49 = w49 + w33
+    w33 = 0.09658275000000002
+    w53 = -0.08000000000000002
+    w53 = w53 * w36
+    w33 = w33 + w53
+    w49 = w49 / w33
+    w38 = w38 - w49
+    w41 = np.abs(w41)
+    w40 = ((w40 < w41) * 1.0)
+    w41 = w9 - w40
+    w49 = w30 * w41
+    w53 = k[43]
+    w36 = r[5]
+    w36 = w53 * w36
+    w54 = k[0]
+    w55 = w16 / w54
+    w56 = w9 - w53
+    w55 = w55 * w56
+    w56 = c[2]
+    w56 = w43 - w56
+    w56 = w55 * w56
+    w36 = w36 + w56
+    w49 = w49 * w36
+    w38 = w38 + w49
+    w44 = w30 * w44
+    w44 = w44 * w42
+    w38 = w38 - w44
+    w30 = w30 / w33
+    w33 = 0.009200000000000002
+    w33 = w33 * w51
+    w33 = w33 * w50
+    w51 = 0.3920000000000001
+    w51 = w51 * w34
+    w33 = w33 - w51
+    w51 = 0.004000000000000001
+    w51 = w51 * w52
+    w51 = w51 * w35
+    w51 = w51 * w34
+    w33 = w33 - w51
+    w30 = w30 * w33
+    w38 = w38 - w30
+    w30 = k[7]
+    w33 = np.abs(w46)
+    w33 = np.sqrt(w33)
+    w30 = w30 * w33
+    w33 = np.sign(w46)
+    w30 = w30 * w33
+    w38 = w38 - w30
+    w29 = w29 * w38
+    w8 = w8 + w29
+    w51 = w28 * w11
+    w35 = k[12]
+    w52 = -1.0
+    w44 = np.sign(w31)
+    w52 = w52 + w44
+    w35 = w35 * w52
+    w35 = w9 + w35
+    w52 = w51 * w35
+    w48 = w37 - w48
+    w48 = w48 - w30
+    w52 = w52 * w48
+    w8 = w8 + w52
+    w44 = -0.02
+    w44 = w44 * w10
+    w49 = 0.17
+    w44 = w44 / w49
+    w56 = 0.00430658125
+    w57 = 0.020000000000000004
+    w50 = w50 * w50
+    w50 = w57 * w50
+    w56 = w56 + w50
+    w44 = w44 * w56
+    w50 = r[6]
+    w50 = w50 * w53
+    w53 = w12 + w50
+    w21 = w21 * w15
+    w53 = w53 - w21
+    w53 = w53 - w24
+    w53 = w53 - w26
+    w24 = c[3]
+    w24 = w14 - w24
+    w55 = w55 * w24
+    w53 = w53 + w55
+    w24 = w5 * w7
+    w57 = w57 * w24
+    w57 = w57 / w56
+    w57 = w57 * w34
+    w53 = w53 + w57
+    w44 = w44 * w53
+    w8 = w8 + w44
+    w44 = ((w1 < w8) * 1.0)
+    w57 = np.where(w44 != 0, w1, 0.0)
     w44 = ((w44 == 0) * 1.0)
-    w46 = -w42
-    w47 = ((w43 < w46) * 1.0)
-    w46 = np.where(w47 != 0, w46, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w47 = np.where(w47 != 0, w43, 0.0)
-    w46 = w46 + w47
-    w44 = np.where(w44 != 0, w46, 0.0)
-    w45 = w45 + w44
-    w44 = w3 - w45
-    w46 = k[2]
-    w47 = x[4]
-    w48 = c[1]
-    w48 = w18 * w48
-    w49 = w47 - w48
-    w47 = w47 * w19
-    w49 = w49 - w47
-    w49 = w46 * w49
-    w49 = w44 + w49
-    w49 = w32 * w49
-    w49 = w7 + w49
-    w34 = w34 * w36
-    w49 = w49 + w34
-    w34 = c[10]
-    w34 = w18 * w34
-    w50 = w49 + w34
-    w19 = w19 * w49
-    w50 = w50 - w19
-    w51 = np.sign(w50)
-    w51 = w41 * w51
-    w40 = w40 - w51
-    w52 = 8.230530000000002
-    w53 = np.sin(w36)
-    w52 = w52 * w53
-    w54 = w7 * w7
-    w35 = w35 * w54
-    w36 = w36 + w36
-    w36 = np.sin(w36)
-    w35 = w35 * w36
-    w52 = w52 - w35
-    w35 = 0.04199250000000001
-    w55 = w5 * w5
-    w35 = w35 * w55
-    w35 = w35 * w36
-    w52 = w52 + w35
-    w35 = 0.09658275000000002
-    w56 = -0.08000000000000002
-    w56 = w56 * w38
-    w35 = w35 + w56
-    w52 = w52 / w35
-    w40 = w40 - w52
-    w43 = np.abs(w43)
-    w42 = ((w42 < w43) * 1.0)
-    w43 = w9 - w42
-    w52 = w32 * w43
-    w56 = k[43]
-    w38 = r[5]
-    w38 = w56 * w38
-    w57 = k[0]
-    w18 = w18 / w57
-    w58 = w9 - w56
-    w18 = w18 * w58
-    w58 = c[2]
-    w58 = w45 - w58
-    w58 = w18 * w58
-    w38 = w38 + w58
-    w52 = w52 * w38
-    w40 = w40 + w52
-    w46 = w32 * w46
-    w46 = w46 * w44
-    w40 = w40 - w46
-    w32 = w32 / w35
-    w35 = 0.009200000000000002
-    w35 = w35 * w54
-    w35 = w35 * w53
-    w54 = 0.3920000000000001
-    w54 = w54 * w36
-    w35 = w35 - w54
-    w54 = 0.004000000000000001
-    w54 = w54 * w55
-    w54 = w54 * w37
-    w54 = w54 * w36
-    w35 = w35 - w54
-    w32 = w32 * w35
-    w40 = w40 - w32
-    w32 = k[7]
-    w35 = np.abs(w49)
-    w35 = np.sqrt(w35)
-    w32 = w32 * w35
-    w35 = np.sign(w49)
-    w32 = w32 * w35
-    w40 = w40 - w32
-    w31 = w31 * w40
-    w8 = w8 + w31
-    w54 = w30 * w11
-    w37 = k[12]
-    w55 = -1.0
-    w46 = np.sign(w33)
-    w55 = w55 + w46
-    w37 = w37 * w55
-    w37 = w9 + w37
-    w55 = w54 * w37
-    w51 = w39 - w51
-    w51 = w51 - w32
-    w55 = w55 * w51
-    w8 = w8 + w55
-    w46 = -0.02
-    w46 = w46 * w10
-    w52 = 0.17
-    w46 = w46 / w52
-    w58 = 0.00430658125
-    w59 = 0.020000000000000004
-    w53 = w53 * w53
-    w53 = w59 * w53
-    w58 = w58 + w53
-    w46 = w46 * w58
-    w53 = r[6]
-    w53 = w53 * w56
-    w56 = w12 + w53
-    w16 = w16 * w15
-    w56 = w56 - w16
-    w56 = w56 - w21
-    w56 = w56 - w28
-    w21 = c[3]
-    w21 = w14 - w21
-    w18 = w18 * w21
-    w56 = w56 + w18
-    w21 = w5 * w7
-    w59 = w59 * w21
-    w59 = w59 / w58
-    w59 = w59 * w36
-    w56 = w56 + w59
-    w46 = w46 * w56
-    w8 = w8 + w46
-    w46 = ((w1 < w8) * 1.0)
-    w59 = np.where(w46 != 0, w1, 0.0)
-    w46 = ((w46 == 0) * 1.0)
-    w36 = -w1
-    w21 = ((w8 < w36) * 1.0)
-    w16 = np.where(w21 != 0, w36, 0.0)
-    w21 = ((w21 == 0) * 1.0)
-    w21 = np.where(w21 != 0, w8, 0.0)
-    w16 = w16 + w21
-    w46 = np.where(w46 != 0, w16, 0.0)
-    w59 = w59 + w46
-    w59 = w59 - w4
-    w4 = ((w0 < w59) * 1.0)
-    w46 = np.where(w4 != 0, w0, 0.0)
+    w34 = -w1
+    w24 = ((w8 < w34) * 1.0)
+    w21 = np.where(w24 != 0, w34, 0.0)
+    w24 = ((w24 == 0) * 1.0)
+    w24 = np.where(w24 != 0, w8, 0.0)
+    w21 = w21 + w24
+    w44 = np.where(w44 != 0, w21, 0.0)
+    w57 = w57 + w44
+    w57 = w57 - w4
+    w4 = ((w0 < w57) * 1.0)
+    w44 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w16 = -w0
-    w21 = ((w59 < w16) * 1.0)
-    w60 = np.where(w21 != 0, w16, 0.0)
-    w21 = ((w21 == 0) * 1.0)
-    w21 = np.where(w21 != 0, w59, 0.0)
-    w60 = w60 + w21
-    w4 = np.where(w4 != 0, w60, 0.0)
-    w46 = w46 + w4
-    u_out[0] = w46
-    w46 = 0.085
-    w46 = w46 * w5
-    w3 = w3 + w46
+    w21 = -w0
+    w24 = ((w57 < w21) * 1.0)
+    w58 = np.where(w24 != 0, w21, 0.0)
+    w24 = ((w24 == 0) * 1.0)
+    w24 = np.where(w24 != 0, w57, 0.0)
+    w58 = w58 + w24
+    w4 = np.where(w4 != 0, w58, 0.0)
+    w44 = w44 + w4
+    u_out[0] = w44
+    w44 = 0.085
+    w44 = w44 * w5
+    w3 = w3 + w44
     w3 = w3 / w6
     w3 = w3 - w7
     w2 = w2 * w3
-    w54 = w54 * w27
-    w54 = w2 + w54
-    w54 = w54 + w31
-    w54 = w54 + w55
-    w55 = 0.02
-    w55 = w55 * w10
-    w55 = w55 / w52
-    w55 = w55 * w58
-    w55 = w55 * w56
-    w54 = w54 + w55
-    w55 = ((w1 < w54) * 1.0)
-    w31 = np.where(w55 != 0, w1, 0.0)
-    w55 = ((w55 == 0) * 1.0)
-    w3 = ((w54 < w36) * 1.0)
-    w36 = np.where(w3 != 0, w36, 0.0)
+    w51 = w51 * w25
+    w51 = w2 + w51
+    w51 = w51 + w29
+    w51 = w51 + w52
+    w52 = 0.02
+    w52 = w52 * w10
+    w52 = w52 / w49
+    w52 = w52 * w56
+    w52 = w52 * w53
+    w51 = w51 + w52
+    w52 = ((w1 < w51) * 1.0)
+    w29 = np.where(w52 != 0, w1, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w3 = ((w51 < w34) * 1.0)
+    w34 = np.where(w3 != 0, w34, 0.0)
     w3 = ((w3 == 0) * 1.0)
-    w3 = np.where(w3 != 0, w54, 0.0)
-    w36 = w36 + w3
-    w55 = np.where(w55 != 0, w36, 0.0)
-    w31 = w31 + w55
-    w31 = w31 - w2
-    w2 = ((w0 < w31) * 1.0)
-    w55 = np.where(w2 != 0, w0, 0.0)
+    w3 = np.where(w3 != 0, w51, 0.0)
+    w34 = w34 + w3
+    w52 = np.where(w52 != 0, w34, 0.0)
+    w29 = w29 + w52
+    w29 = w29 - w2
+    w2 = ((w0 < w29) * 1.0)
+    w52 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w36 = ((w31 < w16) * 1.0)
-    w16 = np.where(w36 != 0, w16, 0.0)
-    w36 = ((w36 == 0) * 1.0)
-    w36 = np.where(w36 != 0, w31, 0.0)
-    w16 = w16 + w36
-    w2 = np.where(w2 != 0, w16, 0.0)
-    w55 = w55 + w2
-    u_out[1] = w55
-    w20 = w20 + w22
-    w22 = w57 * w14
-    w20 = w20 + w22
-    c_next_out[0] = w20
-    w20 = w57 * w45
-    w20 = w20 + w48
-    w20 = w20 + w47
-    c_next_out[1] = w20
-    c_next_out[2] = w45
+    w34 = ((w29 < w21) * 1.0)
+    w21 = np.where(w34 != 0, w21, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w34 = np.where(w34 != 0, w29, 0.0)
+    w21 = w21 + w34
+    w2 = np.where(w2 != 0, w21, 0.0)
+    w52 = w52 + w2
+    u_out[1] = w52
+    w52 = 3.141592653589793
+    w2 = w54 * w15
+    w22 = w22 * w16
+    w2 = w2 + w22
+    w22 = ((w52 < w2) * 1.0)
+    w52 = np.where(w22 != 0, w52, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w21 = -3.141592653589793
+    w34 = ((w2 < w21) * 1.0)
+    w21 = np.where(w34 != 0, w21, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w34 = np.where(w34 != 0, w2, 0.0)
+    w21 = w21 + w34
+    w22 = np.where(w22 != 0, w21, 0.0)
+    w52 = w52 + w22
+    c_next_out[0] = w52
+    w52 = 2.0
+    w22 = w54 * w42
+    w45 = w45 * w16
+    w22 = w22 + w45
+    w45 = ((w52 < w22) * 1.0)
+    w52 = np.where(w45 != 0, w52, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w16 = -2.0
+    w21 = ((w22 < w16) * 1.0)
+    w16 = np.where(w21 != 0, w16, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w22, 0.0)
+    w16 = w16 + w21
+    w45 = np.where(w45 != 0, w16, 0.0)
+    w52 = w52 + w45
+    c_next_out[1] = w52
+    c_next_out[2] = w43
     c_next_out[3] = w14
-    w20 = c[4]
-    c_next_out[4] = w20
-    w20 = c[5]
-    c_next_out[5] = w20
-    w20 = k[6]
-    w20 = w57 * w20
-    w47 = k[48]
-    w31 = np.abs(w31)
-    w31 = ((w0 < w31) * 1.0)
-    w31 = w9 - w31
-    w59 = np.abs(w59)
-    w0 = ((w0 < w59) * 1.0)
+    w52 = c[4]
+    c_next_out[4] = w52
+    w52 = c[5]
+    c_next_out[5] = w52
+    w52 = 100.0
+    w45 = k[6]
+    w45 = w54 * w45
+    w16 = k[48]
+    w29 = np.abs(w29)
+    w29 = ((w0 < w29) * 1.0)
+    w29 = w9 - w29
+    w57 = np.abs(w57)
+    w0 = ((w0 < w57) * 1.0)
     w0 = w9 - w0
-    w31 = w31 * w0
-    w54 = np.abs(w54)
-    w54 = ((w1 < w54) * 1.0)
-    w54 = w9 - w54
-    w31 = w31 * w54
+    w29 = w29 * w0
+    w51 = np.abs(w51)
+    w51 = ((w1 < w51) * 1.0)
+    w51 = w9 - w51
+    w29 = w29 * w51
     w8 = np.abs(w8)
     w1 = ((w1 < w8) * 1.0)
     w1 = w9 - w1
-    w31 = w31 * w1
-    w31 = w9 - w31
-    w47 = w47 * w31
-    w47 = w9 - w47
-    w20 = w20 * w47
-    w20 = w20 * w29
-    w20 = w12 - w20
-    c_next_out[6] = w20
-    w24 = w24 + w26
-    w26 = w57 * w47
-    w12 = w12 - w28
-    w12 = w26 * w12
-    w24 = w24 - w12
-    c_next_out[7] = w24
-    w24 = k[9]
-    w24 = w30 / w24
+    w29 = w29 * w1
+    w29 = w9 - w29
+    w16 = w16 * w29
+    w16 = w9 - w16
+    w45 = w45 * w16
+    w45 = w45 * w27
+    w45 = w12 - w45
+    w27 = ((w52 < w45) * 1.0)
+    w1 = np.where(w27 != 0, w52, 0.0)
+    w27 = ((w27 == 0) * 1.0)
+    w8 = -100.0
+    w51 = ((w45 < w8) * 1.0)
+    w0 = np.where(w51 != 0, w8, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w45, 0.0)
+    w0 = w0 + w51
+    w27 = np.where(w27 != 0, w0, 0.0)
+    w1 = w1 + w27
+    c_next_out[6] = w1
+    w17 = w17 + w20
+    w20 = w54 * w16
+    w12 = w12 - w26
+    w12 = w20 * w12
+    w17 = w17 - w12
+    w12 = ((w52 < w17) * 1.0)
+    w26 = np.where(w12 != 0, w52, 0.0)
+    w12 = ((w12 == 0) * 1.0)
+    w1 = ((w17 < w8) * 1.0)
+    w27 = np.where(w1 != 0, w8, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w17, 0.0)
+    w27 = w27 + w1
+    w12 = np.where(w12 != 0, w27, 0.0)
+    w26 = w26 + w12
+    c_next_out[7] = w26
+    w26 = k[9]
+    w26 = w28 / w26
     w12 = k[49]
-    w28 = np.abs(w25)
-    w20 = w12 - w28
-    w20 = np.abs(w20)
-    w20 = w20 - w12
-    w20 = w20 + w28
-    w24 = w24 * w20
-    w20 = k[50]
-    w28 = w13 * w20
-    w24 = w24 - w28
-    w24 = w26 * w24
-    w13 = w13 + w24
-    c_next_out[8] = w13
-    w13 = k[8]
-    w57 = w57 * w13
-    w57 = w57 * w47
-    w57 = w57 * w35
-    w57 = w39 - w57
-    c_next_out[9] = w57
-    w34 = w34 - w19
-    w39 = w39 - w32
-    w39 = w26 * w39
-    w34 = w34 - w39
-    c_next_out[10] = w34
-    w34 = k[10]
-    w30 = w30 / w34
-    w34 = np.abs(w50)
-    w39 = w12 - w34
-    w39 = np.abs(w39)
-    w39 = w39 - w12
-    w39 = w39 + w34
-    w30 = w30 * w39
-    w20 = w41 * w20
-    w30 = w30 - w20
-    w26 = w26 * w30
-    w41 = w41 + w26
-    c_next_out[11] = w41
-    w41 = c[12]
-    c_next_out[12] = w41
-    w41 = c[13]
-    c_next_out[13] = w41
-    w41 = c[14]
-    c_next_out[14] = w41
-    w41 = c[15]
-    c_next_out[15] = w41
-    w41 = c[16]
-    c_next_out[16] = w41
-    w41 = c[17]
-    c_next_out[17] = w41
-    w41 = c[18]
-    c_next_out[18] = w41
-    w41 = c[19]
-    c_next_out[19] = w41
-    w41 = c[20]
-    c_next_out[20] = w41
+    w27 = np.abs(w18)
+    w1 = w12 - w27
+    w1 = np.abs(w1)
+    w1 = w1 - w12
+    w1 = w1 + w27
+    w26 = w26 * w1
+    w1 = k[50]
+    w27 = w13 * w1
+    w26 = w26 - w27
+    w26 = w20 * w26
+    w13 = w13 + w26
+    w26 = ((w52 < w13) * 1.0)
+    w27 = np.where(w26 != 0, w52, 0.0)
+    w26 = ((w26 == 0) * 1.0)
+    w17 = ((w13 < w8) * 1.0)
+    w0 = np.where(w17 != 0, w8, 0.0)
+    w17 = ((w17 == 0) * 1.0)
+    w17 = np.where(w17 != 0, w13, 0.0)
+    w0 = w0 + w17
+    w26 = np.where(w26 != 0, w0, 0.0)
+    w27 = w27 + w26
+    c_next_out[8] = w27
+    w27 = k[8]
+    w54 = w54 * w27
+    w54 = w54 * w16
+    w54 = w54 * w33
+    w54 = w37 - w54
+    w33 = ((w52 < w54) * 1.0)
+    w16 = np.where(w33 != 0, w52, 0.0)
+    w33 = ((w33 == 0) * 1.0)
+    w27 = ((w54 < w8) * 1.0)
+    w26 = np.where(w27 != 0, w8, 0.0)
+    w27 = ((w27 == 0) * 1.0)
+    w27 = np.where(w27 != 0, w54, 0.0)
+    w26 = w26 + w27
+    w33 = np.where(w33 != 0, w26, 0.0)
+    w16 = w16 + w33
+    c_next_out[9] = w16
+    w32 = w32 - w19
+    w37 = w37 - w30
+    w37 = w20 * w37
+    w32 = w32 - w37
+    w37 = ((w52 < w32) * 1.0)
+    w30 = np.where(w37 != 0, w52, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w19 = ((w32 < w8) * 1.0)
+    w16 = np.where(w19 != 0, w8, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w32, 0.0)
+    w16 = w16 + w19
+    w37 = np.where(w37 != 0, w16, 0.0)
+    w30 = w30 + w37
+    c_next_out[10] = w30
+    w30 = k[10]
+    w28 = w28 / w30
+    w30 = np.abs(w47)
+    w37 = w12 - w30
+    w37 = np.abs(w37)
+    w37 = w37 - w12
+    w37 = w37 + w30
+    w28 = w28 * w37
+    w1 = w39 * w1
+    w28 = w28 - w1
+    w20 = w20 * w28
+    w39 = w39 + w20
+    w20 = ((w52 < w39) * 1.0)
+    w52 = np.where(w20 != 0, w52, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w28 = ((w39 < w8) * 1.0)
+    w8 = np.where(w28 != 0, w8, 0.0)
+    w28 = ((w28 == 0) * 1.0)
+    w28 = np.where(w28 != 0, w39, 0.0)
+    w8 = w8 + w28
+    w20 = np.where(w20 != 0, w8, 0.0)
+    w52 = w52 + w20
+    c_next_out[11] = w52
+    w52 = c[12]
+    c_next_out[12] = w52
+    w52 = c[13]
+    c_next_out[13] = w52
+    w52 = c[14]
+    c_next_out[14] = w52
+    w52 = c[15]
+    c_next_out[15] = w52
+    w52 = c[16]
+    c_next_out[16] = w52
+    w52 = c[17]
+    c_next_out[17] = w52
+    w52 = c[18]
+    c_next_out[18] = w52
+    w52 = c[19]
+    c_next_out[19] = w52
+    w52 = c[20]
+    c_next_out[20] = w52
     c_next_out[21] = w9
-    diag_out[0] = w45
+    diag_out[0] = w43
     diag_out[1] = w14
     w14 = r[0]
-    w45 = x[0]
-    w14 = w14 - w45
-    w45 = np.cos(w17)
-    w9 = w14 * w45
-    w41 = r[1]
-    w26 = x[1]
-    w41 = w41 - w26
-    w17 = np.sin(w17)
-    w26 = w41 * w17
-    w9 = w9 + w26
-    diag_out[2] = w9
-    w41 = w41 * w45
-    w14 = w14 * w17
-    w41 = w41 - w14
-    diag_out[3] = w41
-    w41 = r[2]
-    w14 = np.sin(w41)
-    w9 = w45 * w14
-    w41 = np.cos(w41)
-    w26 = w41 * w17
-    w9 = w9 - w26
-    w45 = w45 * w41
-    w17 = w17 * w14
-    w45 = w45 + w17
-    w9 = np.arctan2(w9, w45)
-    diag_out[4] = w9
+    w43 = x[0]
+    w14 = w14 - w43
+    w43 = x[2]
+    w9 = np.cos(w43)
+    w52 = w14 * w9
+    w20 = r[1]
+    w8 = x[1]
+    w20 = w20 - w8
+    w43 = np.sin(w43)
+    w8 = w20 * w43
+    w52 = w52 + w8
+    diag_out[2] = w52
+    w20 = w20 * w9
+    w14 = w14 * w43
+    w20 = w20 - w14
+    diag_out[3] = w20
+    w20 = r[2]
+    w14 = np.sin(w20)
+    w52 = w9 * w14
+    w20 = np.cos(w20)
+    w8 = w20 * w43
+    w52 = w52 - w8
+    w9 = w9 * w20
+    w43 = w43 * w14
+    w9 = w9 + w43
+    w52 = np.arctan2(w52, w9)
+    diag_out[4] = w52
     diag_out[5] = w15
-    diag_out[6] = w44
+    diag_out[6] = w42
     diag_out[7] = w23
-    diag_out[8] = w49
-    diag_out[9] = w25
-    diag_out[10] = w50
-    w27 = w11 * w27
+    diag_out[8] = w46
+    diag_out[9] = w18
+    diag_out[10] = w47
+    w25 = w11 * w25
     w6 = w6 * w10
-    w6 = w6 / w52
-    w6 = w6 * w58
+    w6 = w6 / w49
     w6 = w6 * w56
-    w27 = w27 + w6
-    diag_out[11] = w27
-    w10 = w10 / w33
-    w10 = w10 * w40
-    w11 = w11 * w37
-    w11 = w11 * w51
+    w6 = w6 * w53
+    w25 = w25 + w6
+    diag_out[11] = w25
+    w10 = w10 / w31
+    w10 = w10 * w38
+    w11 = w11 * w35
+    w11 = w11 * w48
     w10 = w10 + w11
     diag_out[12] = w10
-    diag_out[13] = w31
-    w43 = w43 * w38
-    diag_out[14] = w43
-    w53 = w53 + w18
-    diag_out[15] = w53
-    diag_out[16] = w42
+    diag_out[13] = w29
+    w41 = w41 * w36
+    diag_out[14] = w41
+    w50 = w50 + w55
+    diag_out[15] = w50
+    diag_out[16] = w40
     return u_out, c_next_out, diag_out
 
 
@@ -5115,7 +5526,7 @@ def control_l_d(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -5154,324 +5565,344 @@ def control_l_d(x, r, c, k):
     w4 = w4 - w7
     w4 = w2 * w4
     w8 = 0.5
-    w9 = k[41]
+    w9 = k[42]
     w10 = w8 * w9
-    w11 = x[2]
-    w12 = 1.0
-    w13 = c[21]
-    w14 = w12 - w13
-    w15 = w11 * w14
-    w16 = w11 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w10 = w10 * w16
+    w11 = r[4]
+    w12 = w5 - w11
+    w13 = r[3]
+    w14 = k[36]
+    w15 = x[2]
+    w16 = np.cos(w15)
+    w17 = r[2]
+    w18 = np.sin(w17)
+    w19 = w16 * w18
+    w17 = np.cos(w17)
+    w15 = np.sin(w15)
+    w20 = w17 * w15
+    w19 = w19 - w20
+    w20 = w14 * w19
+    w21 = k[35]
+    w22 = r[1]
+    w23 = x[1]
+    w22 = w22 - w23
+    w23 = w22 * w16
+    w24 = r[0]
+    w25 = x[0]
+    w24 = w24 - w25
+    w25 = w24 * w15
+    w23 = w23 - w25
+    w25 = w21 * w23
+    w20 = w20 + w25
+    w25 = w13 * w20
+    w12 = w12 - w25
+    w10 = w10 * w12
     w10 = w4 + w10
-    w18 = k[42]
-    w8 = w8 * w18
-    w19 = r[4]
-    w20 = w5 - w19
-    w21 = r[3]
-    w22 = k[36]
-    w23 = np.cos(w11)
-    w24 = r[2]
-    w25 = np.sin(w24)
-    w26 = w23 * w25
-    w24 = np.cos(w24)
-    w11 = np.sin(w11)
-    w27 = w24 * w11
-    w26 = w26 - w27
-    w27 = w22 * w26
-    w28 = k[35]
-    w29 = r[1]
-    w30 = x[1]
-    w29 = w29 - w30
-    w30 = w29 * w23
-    w31 = r[0]
-    w32 = x[0]
-    w31 = w31 - w32
-    w32 = w31 * w11
-    w30 = w30 - w32
-    w32 = w28 * w30
-    w27 = w27 + w32
-    w32 = w21 * w27
-    w33 = w20 - w32
-    w8 = w8 * w33
+    w26 = -0.5
+    w27 = k[38]
+    w28 = w26 * w27
+    w29 = k[47]
+    w30 = k[34]
+    w31 = w24 * w16
+    w32 = w22 * w15
+    w31 = w31 + w32
+    w32 = w30 * w31
+    w33 = w16 * w17
+    w34 = w15 * w18
+    w33 = w33 + w34
+    w34 = w13 * w33
+    w32 = w32 + w34
+    w34 = ((w29 < w32) * 1.0)
+    w35 = np.where(w34 != 0, w29, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w36 = -w29
+    w37 = ((w32 < w36) * 1.0)
+    w36 = np.where(w37 != 0, w36, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w37 = np.where(w37 != 0, w32, 0.0)
+    w36 = w36 + w37
+    w34 = np.where(w34 != 0, w36, 0.0)
+    w35 = w35 + w34
+    w34 = w3 - w35
+    w28 = w28 * w34
+    w10 = w10 + w28
+    w36 = k[39]
+    w37 = w26 * w36
+    w38 = x[6]
+    w37 = w37 * w38
+    w10 = w10 + w37
+    w39 = k[40]
+    w40 = w26 * w39
+    w40 = w40 * w7
+    w10 = w10 + w40
+    w41 = c[0]
+    w8 = w8 * w41
+    w42 = k[41]
+    w8 = w8 * w42
+    w43 = c[21]
+    w8 = w8 * w43
     w10 = w10 + w8
-    w8 = -0.5
-    w34 = k[38]
-    w35 = w8 * w34
-    w36 = k[47]
-    w37 = k[34]
-    w38 = w31 * w23
-    w39 = w29 * w11
-    w38 = w38 + w39
-    w39 = w37 * w38
-    w40 = w23 * w24
-    w41 = w11 * w25
-    w40 = w40 + w41
-    w41 = w21 * w40
-    w39 = w39 + w41
-    w41 = ((w36 < w39) * 1.0)
-    w42 = np.where(w41 != 0, w36, 0.0)
-    w41 = ((w41 == 0) * 1.0)
-    w43 = -w36
-    w44 = ((w39 < w43) * 1.0)
-    w43 = np.where(w44 != 0, w43, 0.0)
-    w44 = ((w44 == 0) * 1.0)
-    w44 = np.where(w44 != 0, w39, 0.0)
-    w43 = w43 + w44
-    w41 = np.where(w41 != 0, w43, 0.0)
-    w42 = w42 + w41
-    w41 = w3 - w42
-    w35 = w35 * w41
-    w10 = w10 + w35
-    w43 = k[37]
-    w44 = w8 * w43
-    w45 = x[4]
-    w46 = c[1]
-    w46 = w13 * w46
-    w47 = w45 - w46
-    w45 = w45 * w14
-    w47 = w47 - w45
-    w44 = w44 * w47
+    w8 = c[1]
+    w44 = w26 * w8
+    w45 = k[37]
+    w44 = w44 * w45
+    w44 = w44 * w43
     w10 = w10 + w44
-    w14 = k[39]
-    w48 = w8 * w14
-    w49 = x[6]
-    w48 = w48 * w49
-    w10 = w10 + w48
-    w50 = k[40]
-    w51 = w8 * w50
-    w51 = w51 * w7
-    w10 = w10 + w51
-    w52 = ((w1 < w10) * 1.0)
-    w53 = np.where(w52 != 0, w1, 0.0)
-    w52 = ((w52 == 0) * 1.0)
-    w54 = -w1
-    w55 = ((w10 < w54) * 1.0)
-    w56 = np.where(w55 != 0, w54, 0.0)
-    w55 = ((w55 == 0) * 1.0)
-    w55 = np.where(w55 != 0, w10, 0.0)
-    w56 = w56 + w55
-    w52 = np.where(w52 != 0, w56, 0.0)
-    w53 = w53 + w52
-    w53 = w53 - w4
-    w4 = ((w0 < w53) * 1.0)
-    w52 = np.where(w4 != 0, w0, 0.0)
+    w46 = ((w1 < w10) * 1.0)
+    w47 = np.where(w46 != 0, w1, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w48 = -w1
+    w49 = ((w10 < w48) * 1.0)
+    w50 = np.where(w49 != 0, w48, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w10, 0.0)
+    w50 = w50 + w49
+    w46 = np.where(w46 != 0, w50, 0.0)
+    w47 = w47 + w46
+    w47 = w47 - w4
+    w4 = ((w0 < w47) * 1.0)
+    w46 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w56 = -w0
-    w55 = ((w53 < w56) * 1.0)
-    w57 = np.where(w55 != 0, w56, 0.0)
-    w55 = ((w55 == 0) * 1.0)
-    w55 = np.where(w55 != 0, w53, 0.0)
-    w57 = w57 + w55
-    w4 = np.where(w4 != 0, w57, 0.0)
-    w52 = w52 + w4
-    u_out[0] = w52
-    w52 = 0.085
-    w52 = w52 * w5
-    w52 = w3 + w52
-    w52 = w52 / w6
-    w52 = w52 - w7
-    w2 = w2 * w52
-    w52 = w8 * w9
-    w52 = w52 * w16
-    w52 = w2 + w52
-    w8 = w8 * w18
-    w8 = w8 * w33
-    w52 = w52 + w8
-    w52 = w52 + w35
-    w52 = w52 + w44
-    w52 = w52 + w48
-    w52 = w52 + w51
-    w51 = ((w1 < w52) * 1.0)
-    w48 = np.where(w51 != 0, w1, 0.0)
-    w51 = ((w51 == 0) * 1.0)
-    w44 = ((w52 < w54) * 1.0)
-    w54 = np.where(w44 != 0, w54, 0.0)
+    w50 = -w0
+    w49 = ((w47 < w50) * 1.0)
+    w51 = np.where(w49 != 0, w50, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w47, 0.0)
+    w51 = w51 + w49
+    w4 = np.where(w4 != 0, w51, 0.0)
+    w46 = w46 + w4
+    u_out[0] = w46
+    w46 = 0.085
+    w46 = w46 * w5
+    w46 = w3 + w46
+    w46 = w46 / w6
+    w46 = w46 - w7
+    w2 = w2 * w46
+    w46 = w26 * w9
+    w46 = w46 * w12
+    w46 = w2 + w46
+    w46 = w46 + w28
+    w46 = w46 + w37
+    w46 = w46 + w40
+    w26 = w26 * w41
+    w26 = w26 * w42
+    w26 = w26 * w43
+    w46 = w46 + w26
+    w46 = w46 + w44
+    w44 = ((w1 < w46) * 1.0)
+    w26 = np.where(w44 != 0, w1, 0.0)
     w44 = ((w44 == 0) * 1.0)
-    w44 = np.where(w44 != 0, w52, 0.0)
-    w54 = w54 + w44
-    w51 = np.where(w51 != 0, w54, 0.0)
-    w48 = w48 + w51
-    w48 = w48 - w2
-    w2 = ((w0 < w48) * 1.0)
-    w51 = np.where(w2 != 0, w0, 0.0)
+    w40 = ((w46 < w48) * 1.0)
+    w48 = np.where(w40 != 0, w48, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w40 = np.where(w40 != 0, w46, 0.0)
+    w48 = w48 + w40
+    w44 = np.where(w44 != 0, w48, 0.0)
+    w26 = w26 + w44
+    w26 = w26 - w2
+    w2 = ((w0 < w26) * 1.0)
+    w44 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w54 = ((w48 < w56) * 1.0)
-    w56 = np.where(w54 != 0, w56, 0.0)
-    w54 = ((w54 == 0) * 1.0)
-    w54 = np.where(w54 != 0, w48, 0.0)
-    w56 = w56 + w54
-    w2 = np.where(w2 != 0, w56, 0.0)
-    w51 = w51 + w2
-    u_out[1] = w51
-    w15 = w15 + w17
-    w17 = k[0]
-    w51 = w19 + w32
-    w2 = w17 * w51
-    w15 = w15 + w2
-    c_next_out[0] = w15
-    w15 = w17 * w42
-    w15 = w15 + w46
-    w15 = w15 + w45
-    c_next_out[1] = w15
-    c_next_out[2] = w42
-    c_next_out[3] = w51
-    w15 = c[4]
-    c_next_out[4] = w15
-    w15 = c[5]
-    c_next_out[5] = w15
-    w15 = c[6]
-    c_next_out[6] = w15
-    w15 = c[7]
-    c_next_out[7] = w15
-    w15 = c[8]
-    c_next_out[8] = w15
-    w15 = c[9]
-    c_next_out[9] = w15
-    w15 = c[10]
-    c_next_out[10] = w15
-    w15 = c[11]
-    c_next_out[11] = w15
-    w15 = c[12]
-    c_next_out[12] = w15
-    w15 = c[13]
-    c_next_out[13] = w15
-    w15 = c[14]
-    c_next_out[14] = w15
-    w15 = c[15]
-    c_next_out[15] = w15
-    w15 = c[16]
-    c_next_out[16] = w15
-    w15 = c[17]
-    c_next_out[17] = w15
-    w15 = c[18]
-    c_next_out[18] = w15
-    w15 = c[19]
-    c_next_out[19] = w15
-    w15 = c[20]
-    c_next_out[20] = w15
-    c_next_out[21] = w12
-    diag_out[0] = w42
-    diag_out[1] = w51
-    diag_out[2] = w38
-    diag_out[3] = w30
-    w30 = np.arctan2(w26, w40)
-    diag_out[4] = w30
-    diag_out[5] = w33
-    diag_out[6] = w41
-    w30 = k[1]
-    w30 = w30 * w16
-    w20 = w20 + w30
-    w20 = w20 - w32
-    diag_out[7] = w20
-    w20 = k[4]
-    w30 = k[2]
-    w30 = w30 * w47
-    w30 = w41 + w30
-    w20 = w20 * w30
-    w20 = w7 + w20
-    w30 = k[3]
-    w30 = w30 * w49
-    w20 = w20 + w30
-    diag_out[8] = w20
-    w20 = 0.0
-    diag_out[9] = w20
-    diag_out[10] = w20
-    w9 = w9 * w16
-    w18 = w18 * w33
-    w9 = w9 + w18
+    w48 = ((w26 < w50) * 1.0)
+    w50 = np.where(w48 != 0, w50, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w26, 0.0)
+    w50 = w50 + w48
+    w2 = np.where(w2 != 0, w50, 0.0)
+    w44 = w44 + w2
+    u_out[1] = w44
+    w44 = 3.141592653589793
+    w2 = k[0]
+    w50 = w2 * w12
+    w48 = w41 * w43
+    w50 = w50 + w48
+    w48 = ((w44 < w50) * 1.0)
+    w44 = np.where(w48 != 0, w44, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w40 = -3.141592653589793
+    w37 = ((w50 < w40) * 1.0)
+    w40 = np.where(w37 != 0, w40, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w37 = np.where(w37 != 0, w50, 0.0)
+    w40 = w40 + w37
+    w48 = np.where(w48 != 0, w40, 0.0)
+    w44 = w44 + w48
+    c_next_out[0] = w44
+    w44 = 2.0
+    w48 = w2 * w34
+    w40 = w8 * w43
+    w48 = w48 + w40
+    w40 = ((w44 < w48) * 1.0)
+    w44 = np.where(w40 != 0, w44, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w37 = -2.0
+    w50 = ((w48 < w37) * 1.0)
+    w37 = np.where(w50 != 0, w37, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w48, 0.0)
+    w37 = w37 + w50
+    w40 = np.where(w40 != 0, w37, 0.0)
+    w44 = w44 + w40
+    c_next_out[1] = w44
+    c_next_out[2] = w35
+    w44 = w11 + w25
+    c_next_out[3] = w44
+    w40 = c[4]
+    c_next_out[4] = w40
+    w40 = c[5]
+    c_next_out[5] = w40
+    w40 = c[6]
+    c_next_out[6] = w40
+    w40 = c[7]
+    c_next_out[7] = w40
+    w40 = c[8]
+    c_next_out[8] = w40
+    w40 = c[9]
+    c_next_out[9] = w40
+    w40 = c[10]
+    c_next_out[10] = w40
+    w40 = c[11]
+    c_next_out[11] = w40
+    w40 = c[12]
+    c_next_out[12] = w40
+    w40 = c[13]
+    c_next_out[13] = w40
+    w40 = c[14]
+    c_next_out[14] = w40
+    w40 = c[15]
+    c_next_out[15] = w40
+    w40 = c[16]
+    c_next_out[16] = w40
+    w40 = c[17]
+    c_next_out[17] = w40
+    w40 = c[18]
+    c_next_out[18] = w40
+    w40 = c[19]
+    c_next_out[19] = w40
+    w40 = c[20]
+    c_next_out[20] = w40
+    w40 = 1.0
+    c_next_out[21] = w40
+    diag_out[0] = w35
+    diag_out[1] = w44
+    diag_out[2] = w31
+    diag_out[3] = w23
+    w23 = np.arctan2(w19, w33)
+    diag_out[4] = w23
+    diag_out[5] = w12
+    diag_out[6] = w34
+    w23 = k[1]
+    w23 = w23 * w41
+    w23 = w23 * w43
+    w23 = w12 + w23
+    diag_out[7] = w23
+    w23 = k[4]
+    w31 = k[2]
+    w31 = w31 * w8
+    w31 = w31 * w43
+    w31 = w34 + w31
+    w23 = w23 * w31
+    w23 = w7 + w23
+    w31 = k[3]
+    w31 = w31 * w38
+    w23 = w23 + w31
+    diag_out[8] = w23
+    w23 = 0.0
+    diag_out[9] = w23
+    diag_out[10] = w23
+    w9 = w9 * w12
+    w41 = w41 * w42
+    w41 = w41 * w43
+    w9 = w9 + w41
     w9 = -w9
     diag_out[11] = w9
-    w34 = w34 * w41
-    w43 = w43 * w47
-    w34 = w34 + w43
-    w14 = w14 * w49
-    w34 = w34 + w14
-    w50 = w50 * w7
-    w34 = w34 + w50
-    w34 = -w34
-    diag_out[12] = w34
-    w48 = np.abs(w48)
-    w48 = ((w0 < w48) * 1.0)
-    w48 = w12 - w48
-    w53 = np.abs(w53)
-    w0 = ((w0 < w53) * 1.0)
-    w0 = w12 - w0
-    w48 = w48 * w0
-    w52 = np.abs(w52)
-    w52 = ((w1 < w52) * 1.0)
-    w52 = w12 - w52
-    w48 = w48 * w52
+    w27 = w27 * w34
+    w36 = w36 * w38
+    w27 = w27 + w36
+    w39 = w39 * w7
+    w27 = w27 + w39
+    w8 = w8 * w45
+    w8 = w8 * w43
+    w27 = w27 + w8
+    w27 = -w27
+    diag_out[12] = w27
+    w26 = np.abs(w26)
+    w26 = ((w0 < w26) * 1.0)
+    w26 = w40 - w26
+    w47 = np.abs(w47)
+    w0 = ((w0 < w47) * 1.0)
+    w0 = w40 - w0
+    w26 = w26 * w0
+    w46 = np.abs(w46)
+    w46 = ((w1 < w46) * 1.0)
+    w46 = w40 - w46
+    w26 = w26 * w46
     w10 = np.abs(w10)
     w1 = ((w1 < w10) * 1.0)
-    w1 = w12 - w1
-    w48 = w48 * w1
-    w48 = w12 - w48
-    diag_out[13] = w48
-    w39 = np.abs(w39)
-    w36 = ((w36 < w39) * 1.0)
-    w39 = w12 - w36
-    w48 = k[43]
-    w24 = w21 * w24
-    w1 = w3 * w23
-    w24 = w24 - w1
-    w1 = w24 * w23
-    w25 = w21 * w25
-    w3 = w3 * w11
-    w25 = w25 - w3
-    w3 = w25 * w11
+    w1 = w40 - w1
+    w26 = w26 * w1
+    w26 = w40 - w26
+    diag_out[13] = w26
+    w32 = np.abs(w32)
+    w29 = ((w29 < w32) * 1.0)
+    w32 = w40 - w29
+    w26 = k[43]
+    w17 = w13 * w17
+    w1 = w3 * w16
+    w17 = w17 - w1
+    w1 = w17 * w16
+    w18 = w13 * w18
+    w3 = w3 * w15
+    w18 = w18 - w3
+    w3 = w18 * w15
     w1 = w1 + w3
-    w29 = w5 * w29
-    w3 = w29 * w23
+    w22 = w5 * w22
+    w3 = w22 * w16
     w1 = w1 + w3
-    w31 = w5 * w31
-    w3 = w31 * w11
+    w24 = w5 * w24
+    w3 = w24 * w15
     w1 = w1 - w3
-    w37 = w37 * w1
+    w30 = w30 * w1
     w1 = r[5]
-    w3 = w1 * w40
-    w37 = w37 + w3
-    w5 = w19 - w5
-    w3 = w21 * w5
-    w3 = w3 * w26
-    w37 = w37 - w3
-    w37 = w48 * w37
-    w13 = w13 / w17
-    w12 = w12 - w48
-    w13 = w13 * w12
-    w12 = c[2]
-    w42 = w42 - w12
-    w42 = w13 * w42
-    w37 = w37 + w42
-    w39 = w39 * w37
-    diag_out[14] = w39
-    w39 = r[6]
-    w25 = w25 * w23
-    w24 = w24 * w11
-    w25 = w25 - w24
-    w31 = w31 * w23
-    w25 = w25 - w31
-    w29 = w29 * w11
-    w25 = w25 - w29
-    w28 = w28 * w25
-    w22 = w22 * w5
-    w22 = w22 * w40
-    w28 = w28 + w22
-    w21 = w21 * w28
-    w39 = w39 + w21
-    w1 = w1 * w27
-    w39 = w39 + w1
-    w48 = w48 * w39
-    w39 = c[3]
-    w19 = w19 - w39
-    w19 = w19 + w32
-    w13 = w13 * w19
-    w48 = w48 + w13
-    diag_out[15] = w48
-    diag_out[16] = w36
+    w3 = w1 * w33
+    w30 = w30 + w3
+    w5 = w11 - w5
+    w3 = w13 * w5
+    w3 = w3 * w19
+    w30 = w30 - w3
+    w30 = w26 * w30
+    w43 = w43 / w2
+    w40 = w40 - w26
+    w43 = w43 * w40
+    w40 = c[2]
+    w35 = w35 - w40
+    w35 = w43 * w35
+    w30 = w30 + w35
+    w32 = w32 * w30
+    diag_out[14] = w32
+    w32 = r[6]
+    w18 = w18 * w16
+    w17 = w17 * w15
+    w18 = w18 - w17
+    w24 = w24 * w16
+    w18 = w18 - w24
+    w22 = w22 * w15
+    w18 = w18 - w22
+    w21 = w21 * w18
+    w14 = w14 * w5
+    w14 = w14 * w33
+    w21 = w21 + w14
+    w13 = w13 * w21
+    w32 = w32 + w13
+    w1 = w1 * w20
+    w32 = w32 + w1
+    w26 = w26 * w32
+    w32 = c[3]
+    w11 = w11 - w32
+    w11 = w11 + w25
+    w43 = w43 * w11
+    w26 = w26 + w43
+    diag_out[15] = w26
+    diag_out[16] = w29
     return u_out, c_next_out, diag_out
 
 
@@ -5485,7 +5916,7 @@ def control_l_b(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -5524,415 +5955,433 @@ def control_l_b(x, r, c, k):
     w4 = w4 - w7
     w4 = w2 * w4
     w8 = 0.5
-    w9 = k[41]
+    w9 = k[42]
     w10 = w8 * w9
-    w11 = x[2]
-    w12 = 1.0
-    w13 = c[21]
-    w14 = w12 - w13
-    w15 = w11 * w14
-    w16 = w11 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w10 = w10 * w16
-    w10 = w4 + w10
-    w18 = k[42]
-    w19 = w8 * w18
-    w20 = r[4]
-    w21 = w5 - w20
-    w22 = k[33]
-    w23 = 0.0
-    w24 = np.cos(w11)
-    w25 = r[2]
-    w26 = np.cos(w25)
-    w27 = w24 * w26
-    w11 = np.sin(w11)
-    w25 = np.sin(w25)
-    w28 = w11 * w25
-    w27 = w27 + w28
-    w28 = ((w23 <= w27) * 1.0)
-    w29 = w24 * w25
-    w30 = w26 * w11
-    w29 = w29 - w30
-    w30 = np.abs(w27)
-    w30 = w12 + w30
-    w31 = 2.0
-    w30 = w30 / w31
-    w30 = np.sqrt(w30)
-    w31 = w30 + w30
-    w32 = w29 / w31
-    w32 = np.where(w28 != 0, w32, 0.0)
-    w33 = ((w28 == 0) * 1.0)
-    w34 = ((w29 < w23) * 1.0)
-    w35 = -w30
-    w35 = np.where(w34 != 0, w35, 0.0)
-    w34 = ((w34 == 0) * 1.0)
-    w34 = np.where(w34 != 0, w30, 0.0)
-    w35 = w35 + w34
-    w35 = np.where(w33 != 0, w35, 0.0)
-    w32 = w32 + w35
-    w35 = w22 * w32
-    w34 = w21 - w35
-    w36 = -2.0
-    w37 = k[32]
-    w36 = w36 * w37
-    w38 = r[3]
-    w36 = w36 * w38
-    w39 = r[1]
-    w40 = x[1]
-    w39 = w39 - w40
-    w40 = w39 * w24
-    w41 = r[0]
-    w42 = x[0]
-    w41 = w41 - w42
-    w42 = w41 * w11
-    w40 = w40 - w42
-    w42 = w36 * w40
-    w28 = np.where(w28 != 0, w30, 0.0)
-    w30 = np.abs(w29)
-    w30 = w30 / w31
-    w33 = np.where(w33 != 0, w30, 0.0)
-    w28 = w28 + w33
-    w42 = w42 * w28
-    w34 = w34 + w42
-    w19 = w19 * w34
-    w10 = w10 + w19
-    w19 = -0.5
-    w33 = k[38]
-    w30 = w19 * w33
-    w31 = k[47]
-    w43 = k[31]
-    w44 = w41 * w24
-    w45 = w39 * w11
-    w44 = w44 + w45
-    w45 = w43 * w44
-    w46 = w38 * w27
-    w45 = w45 + w46
-    w46 = k[30]
-    w47 = w43 * w40
-    w48 = w38 * w29
-    w47 = w47 + w48
-    w48 = w46 * w47
-    w49 = np.tanh(w5)
-    w48 = w48 * w49
-    w45 = w45 - w48
-    w48 = w46 * w5
-    w50 = w48 * w44
-    w50 = w50 * w49
-    w45 = w45 + w50
-    w50 = w49 * w49
-    w50 = w12 - w50
-    w51 = w46 * w50
-    w52 = k[43]
-    w53 = r[6]
-    w8 = w8 * w20
-    w54 = w19 * w5
-    w8 = w8 + w54
-    w22 = w22 * w8
-    w22 = w22 * w28
-    w53 = w53 + w22
-    w37 = w37 + w37
-    w22 = w37 * w38
-    w25 = w38 * w25
-    w54 = w3 * w11
-    w25 = w25 - w54
-    w54 = w25 * w24
-    w26 = w38 * w26
-    w55 = w3 * w24
-    w26 = w26 - w55
-    w55 = w26 * w11
-    w54 = w54 - w55
-    w41 = w5 * w41
-    w55 = w41 * w24
-    w54 = w54 - w55
-    w39 = w5 * w39
-    w55 = w39 * w11
-    w54 = w54 - w55
-    w55 = w22 * w54
-    w55 = w55 * w28
-    w53 = w53 + w55
-    w55 = r[5]
-    w37 = w37 * w55
-    w37 = w37 * w40
-    w37 = w37 * w28
-    w53 = w53 + w37
-    w36 = w36 * w8
-    w36 = w36 * w40
-    w36 = w36 * w32
-    w53 = w53 + w36
-    w53 = w52 * w53
-    w36 = k[0]
-    w32 = w13 / w36
-    w8 = w12 - w52
-    w32 = w32 * w8
-    w8 = c[3]
-    w8 = w20 - w8
-    w8 = w8 + w35
-    w22 = w22 * w40
-    w22 = w22 * w28
-    w8 = w8 + w22
-    w8 = w32 * w8
-    w53 = w53 + w8
-    w8 = w51 * w53
-    w28 = w8 * w40
-    w45 = w45 - w28
-    w28 = ((w31 < w45) * 1.0)
-    w37 = np.where(w28 != 0, w31, 0.0)
+    w11 = r[4]
+    w12 = w5 - w11
+    w13 = k[33]
+    w14 = 0.0
+    w15 = x[2]
+    w16 = np.cos(w15)
+    w17 = r[2]
+    w18 = np.cos(w17)
+    w19 = w16 * w18
+    w15 = np.sin(w15)
+    w17 = np.sin(w17)
+    w20 = w15 * w17
+    w19 = w19 + w20
+    w20 = ((w14 <= w19) * 1.0)
+    w21 = w16 * w17
+    w22 = w18 * w15
+    w21 = w21 - w22
+    w22 = 1.0
+    w23 = np.abs(w19)
+    w23 = w22 + w23
+    w24 = 2.0
+    w23 = w23 / w24
+    w23 = np.sqrt(w23)
+    w25 = w23 + w23
+    w26 = w21 / w25
+    w26 = np.where(w20 != 0, w26, 0.0)
+    w27 = ((w20 == 0) * 1.0)
+    w28 = ((w21 < w14) * 1.0)
+    w29 = -w23
+    w29 = np.where(w28 != 0, w29, 0.0)
     w28 = ((w28 == 0) * 1.0)
-    w56 = -w31
-    w57 = ((w45 < w56) * 1.0)
-    w56 = np.where(w57 != 0, w56, 0.0)
-    w57 = ((w57 == 0) * 1.0)
-    w57 = np.where(w57 != 0, w45, 0.0)
-    w56 = w56 + w57
-    w28 = np.where(w28 != 0, w56, 0.0)
-    w37 = w37 + w28
-    w28 = w3 - w37
-    w30 = w30 * w28
-    w10 = w10 + w30
-    w56 = k[37]
-    w57 = w19 * w56
-    w58 = x[4]
-    w59 = c[1]
-    w13 = w13 * w59
-    w59 = w58 - w13
-    w58 = w58 * w14
-    w59 = w59 - w58
-    w57 = w57 * w59
-    w10 = w10 + w57
-    w14 = k[39]
-    w60 = w19 * w14
-    w61 = x[6]
-    w60 = w60 * w61
-    w10 = w10 + w60
-    w62 = k[40]
-    w63 = w19 * w62
-    w63 = w63 * w7
-    w10 = w10 + w63
-    w64 = ((w1 < w10) * 1.0)
-    w65 = np.where(w64 != 0, w1, 0.0)
-    w64 = ((w64 == 0) * 1.0)
-    w66 = -w1
-    w67 = ((w10 < w66) * 1.0)
-    w68 = np.where(w67 != 0, w66, 0.0)
-    w67 = ((w67 == 0) * 1.0)
-    w67 = np.where(w67 != 0, w10, 0.0)
-    w68 = w68 + w67
-    w64 = np.where(w64 != 0, w68, 0.0)
-    w65 = w65 + w64
-    w65 = w65 - w4
-    w4 = ((w0 < w65) * 1.0)
-    w64 = np.where(w4 != 0, w0, 0.0)
+    w28 = np.where(w28 != 0, w23, 0.0)
+    w29 = w29 + w28
+    w29 = np.where(w27 != 0, w29, 0.0)
+    w26 = w26 + w29
+    w29 = w13 * w26
+    w12 = w12 - w29
+    w28 = -2.0
+    w30 = k[32]
+    w31 = w28 * w30
+    w32 = r[3]
+    w31 = w31 * w32
+    w33 = r[1]
+    w34 = x[1]
+    w33 = w33 - w34
+    w34 = w33 * w16
+    w35 = r[0]
+    w36 = x[0]
+    w35 = w35 - w36
+    w36 = w35 * w15
+    w34 = w34 - w36
+    w36 = w31 * w34
+    w20 = np.where(w20 != 0, w23, 0.0)
+    w23 = np.abs(w21)
+    w23 = w23 / w25
+    w27 = np.where(w27 != 0, w23, 0.0)
+    w20 = w20 + w27
+    w36 = w36 * w20
+    w27 = w12 + w36
+    w10 = w10 * w27
+    w10 = w4 + w10
+    w23 = -0.5
+    w25 = k[38]
+    w37 = w23 * w25
+    w38 = k[47]
+    w39 = k[31]
+    w40 = w35 * w16
+    w41 = w33 * w15
+    w40 = w40 + w41
+    w41 = w39 * w40
+    w42 = w32 * w19
+    w41 = w41 + w42
+    w42 = k[30]
+    w43 = w39 * w34
+    w44 = w32 * w21
+    w43 = w43 + w44
+    w44 = w42 * w43
+    w45 = np.tanh(w5)
+    w44 = w44 * w45
+    w41 = w41 - w44
+    w44 = w42 * w5
+    w46 = w44 * w40
+    w46 = w46 * w45
+    w41 = w41 + w46
+    w46 = w45 * w45
+    w46 = w22 - w46
+    w47 = w42 * w46
+    w48 = k[43]
+    w49 = r[6]
+    w50 = w8 * w11
+    w51 = w23 * w5
+    w50 = w50 + w51
+    w13 = w13 * w50
+    w13 = w13 * w20
+    w49 = w49 + w13
+    w30 = w30 + w30
+    w13 = w30 * w32
+    w17 = w32 * w17
+    w51 = w3 * w15
+    w17 = w17 - w51
+    w51 = w17 * w16
+    w18 = w32 * w18
+    w52 = w3 * w16
+    w18 = w18 - w52
+    w52 = w18 * w15
+    w51 = w51 - w52
+    w35 = w5 * w35
+    w52 = w35 * w16
+    w51 = w51 - w52
+    w33 = w5 * w33
+    w52 = w33 * w15
+    w51 = w51 - w52
+    w52 = w13 * w51
+    w52 = w52 * w20
+    w49 = w49 + w52
+    w52 = r[5]
+    w30 = w30 * w52
+    w30 = w30 * w34
+    w30 = w30 * w20
+    w49 = w49 + w30
+    w31 = w31 * w50
+    w31 = w31 * w34
+    w31 = w31 * w26
+    w49 = w49 + w31
+    w49 = w48 * w49
+    w31 = c[21]
+    w26 = k[0]
+    w50 = w31 / w26
+    w30 = w22 - w48
+    w50 = w50 * w30
+    w30 = c[3]
+    w30 = w11 - w30
+    w30 = w30 + w29
+    w13 = w13 * w34
+    w13 = w13 * w20
+    w30 = w30 + w13
+    w30 = w50 * w30
+    w49 = w49 + w30
+    w30 = w47 * w49
+    w20 = w30 * w34
+    w41 = w41 - w20
+    w20 = ((w38 < w41) * 1.0)
+    w53 = np.where(w20 != 0, w38, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w54 = -w38
+    w55 = ((w41 < w54) * 1.0)
+    w54 = np.where(w55 != 0, w54, 0.0)
+    w55 = ((w55 == 0) * 1.0)
+    w55 = np.where(w55 != 0, w41, 0.0)
+    w54 = w54 + w55
+    w20 = np.where(w20 != 0, w54, 0.0)
+    w53 = w53 + w20
+    w20 = w3 - w53
+    w37 = w37 * w20
+    w10 = w10 + w37
+    w54 = k[39]
+    w55 = w23 * w54
+    w56 = x[6]
+    w55 = w55 * w56
+    w10 = w10 + w55
+    w57 = k[40]
+    w58 = w23 * w57
+    w58 = w58 * w7
+    w10 = w10 + w58
+    w59 = c[0]
+    w8 = w8 * w59
+    w60 = k[41]
+    w8 = w8 * w60
+    w8 = w8 * w31
+    w10 = w10 + w8
+    w8 = c[1]
+    w61 = w23 * w8
+    w62 = k[37]
+    w61 = w61 * w62
+    w61 = w61 * w31
+    w10 = w10 + w61
+    w63 = ((w1 < w10) * 1.0)
+    w64 = np.where(w63 != 0, w1, 0.0)
+    w63 = ((w63 == 0) * 1.0)
+    w65 = -w1
+    w66 = ((w10 < w65) * 1.0)
+    w67 = np.where(w66 != 0, w65, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w66 = np.where(w66 != 0, w10, 0.0)
+    w67 = w67 + w66
+    w63 = np.where(w63 != 0, w67, 0.0)
+    w64 = w64 + w63
+    w64 = w64 - w4
+    w4 = ((w0 < w64) * 1.0)
+    w63 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w68 = -w0
-    w67 = ((w65 < w68) * 1.0)
-    w69 = np.where(w67 != 0, w68, 0.0)
-    w67 = ((w67 == 0) * 1.0)
-    w67 = np.where(w67 != 0, w65, 0.0)
-    w69 = w69 + w67
-    w4 = np.where(w4 != 0, w69, 0.0)
-    w64 = w64 + w4
-    u_out[0] = w64
-    w64 = 0.085
-    w64 = w64 * w5
-    w3 = w3 + w64
+    w67 = -w0
+    w66 = ((w64 < w67) * 1.0)
+    w68 = np.where(w66 != 0, w67, 0.0)
+    w66 = ((w66 == 0) * 1.0)
+    w66 = np.where(w66 != 0, w64, 0.0)
+    w68 = w68 + w66
+    w4 = np.where(w4 != 0, w68, 0.0)
+    w63 = w63 + w4
+    u_out[0] = w63
+    w63 = 0.085
+    w63 = w63 * w5
+    w3 = w3 + w63
     w3 = w3 / w6
     w3 = w3 - w7
     w2 = w2 * w3
-    w3 = w19 * w9
-    w3 = w3 * w16
+    w3 = w23 * w9
+    w3 = w3 * w27
     w3 = w2 + w3
-    w19 = w19 * w18
-    w19 = w19 * w34
-    w3 = w3 + w19
-    w3 = w3 + w30
-    w3 = w3 + w57
-    w3 = w3 + w60
-    w3 = w3 + w63
-    w63 = ((w1 < w3) * 1.0)
-    w60 = np.where(w63 != 0, w1, 0.0)
-    w63 = ((w63 == 0) * 1.0)
-    w57 = ((w3 < w66) * 1.0)
-    w66 = np.where(w57 != 0, w66, 0.0)
-    w57 = ((w57 == 0) * 1.0)
-    w57 = np.where(w57 != 0, w3, 0.0)
-    w66 = w66 + w57
-    w63 = np.where(w63 != 0, w66, 0.0)
-    w60 = w60 + w63
-    w60 = w60 - w2
-    w2 = ((w0 < w60) * 1.0)
-    w63 = np.where(w2 != 0, w0, 0.0)
+    w3 = w3 + w37
+    w3 = w3 + w55
+    w3 = w3 + w58
+    w23 = w23 * w59
+    w23 = w23 * w60
+    w23 = w23 * w31
+    w3 = w3 + w23
+    w3 = w3 + w61
+    w61 = ((w1 < w3) * 1.0)
+    w23 = np.where(w61 != 0, w1, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w58 = ((w3 < w65) * 1.0)
+    w65 = np.where(w58 != 0, w65, 0.0)
+    w58 = ((w58 == 0) * 1.0)
+    w58 = np.where(w58 != 0, w3, 0.0)
+    w65 = w65 + w58
+    w61 = np.where(w61 != 0, w65, 0.0)
+    w23 = w23 + w61
+    w23 = w23 - w2
+    w2 = ((w0 < w23) * 1.0)
+    w61 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w66 = ((w60 < w68) * 1.0)
-    w68 = np.where(w66 != 0, w68, 0.0)
-    w66 = ((w66 == 0) * 1.0)
-    w66 = np.where(w66 != 0, w60, 0.0)
-    w68 = w68 + w66
-    w2 = np.where(w2 != 0, w68, 0.0)
-    w63 = w63 + w2
-    u_out[1] = w63
-    w15 = w15 + w17
-    w17 = w20 + w35
-    w17 = w17 + w22
-    w22 = w36 * w17
-    w15 = w15 + w22
-    c_next_out[0] = w15
-    w36 = w36 * w37
-    w36 = w36 + w13
-    w36 = w36 + w58
-    c_next_out[1] = w36
-    c_next_out[2] = w37
-    c_next_out[3] = w17
-    w36 = c[4]
-    c_next_out[4] = w36
-    w36 = c[5]
-    c_next_out[5] = w36
-    w36 = c[6]
-    c_next_out[6] = w36
-    w36 = c[7]
-    c_next_out[7] = w36
-    w36 = c[8]
-    c_next_out[8] = w36
-    w36 = c[9]
-    c_next_out[9] = w36
-    w36 = c[10]
-    c_next_out[10] = w36
-    w36 = c[11]
-    c_next_out[11] = w36
-    w36 = c[12]
-    c_next_out[12] = w36
-    w36 = c[13]
-    c_next_out[13] = w36
-    w36 = c[14]
-    c_next_out[14] = w36
-    w36 = c[15]
-    c_next_out[15] = w36
-    w36 = c[16]
-    c_next_out[16] = w36
-    w36 = c[17]
-    c_next_out[17] = w36
-    w36 = c[18]
-    c_next_out[18] = w36
-    w36 = c[19]
-    c_next_out[19] = w36
-    w36 = c[20]
-    c_next_out[20] = w36
-    c_next_out[21] = w12
-    diag_out[0] = w37
-    diag_out[1] = w17
-    diag_out[2] = w44
-    diag_out[3] = w40
-    w17 = np.arctan2(w29, w27)
-    diag_out[4] = w17
-    diag_out[5] = w34
-    diag_out[6] = w28
-    w17 = k[1]
-    w17 = w17 * w16
-    w21 = w21 + w17
-    w21 = w21 - w35
-    w21 = w21 + w42
-    diag_out[7] = w21
-    w21 = k[4]
-    w42 = k[2]
-    w42 = w42 * w59
-    w42 = w28 + w42
-    w21 = w21 * w42
-    w21 = w7 + w21
-    w42 = k[3]
-    w42 = w42 * w61
-    w21 = w21 + w42
-    diag_out[8] = w21
-    diag_out[9] = w23
-    diag_out[10] = w23
-    w9 = w9 * w16
-    w18 = w18 * w34
-    w9 = w9 + w18
+    w65 = ((w23 < w67) * 1.0)
+    w67 = np.where(w65 != 0, w67, 0.0)
+    w65 = ((w65 == 0) * 1.0)
+    w65 = np.where(w65 != 0, w23, 0.0)
+    w67 = w67 + w65
+    w2 = np.where(w2 != 0, w67, 0.0)
+    w61 = w61 + w2
+    u_out[1] = w61
+    w61 = 3.141592653589793
+    w2 = w26 * w27
+    w67 = w59 * w31
+    w2 = w2 + w67
+    w67 = ((w61 < w2) * 1.0)
+    w61 = np.where(w67 != 0, w61, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w65 = -3.141592653589793
+    w58 = ((w2 < w65) * 1.0)
+    w65 = np.where(w58 != 0, w65, 0.0)
+    w58 = ((w58 == 0) * 1.0)
+    w58 = np.where(w58 != 0, w2, 0.0)
+    w65 = w65 + w58
+    w67 = np.where(w67 != 0, w65, 0.0)
+    w61 = w61 + w67
+    c_next_out[0] = w61
+    w26 = w26 * w20
+    w61 = w8 * w31
+    w26 = w26 + w61
+    w61 = ((w24 < w26) * 1.0)
+    w24 = np.where(w61 != 0, w24, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w67 = ((w26 < w28) * 1.0)
+    w28 = np.where(w67 != 0, w28, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w67 = np.where(w67 != 0, w26, 0.0)
+    w28 = w28 + w67
+    w61 = np.where(w61 != 0, w28, 0.0)
+    w24 = w24 + w61
+    c_next_out[1] = w24
+    c_next_out[2] = w53
+    w29 = w11 + w29
+    w29 = w29 + w13
+    c_next_out[3] = w29
+    w13 = c[4]
+    c_next_out[4] = w13
+    w13 = c[5]
+    c_next_out[5] = w13
+    w13 = c[6]
+    c_next_out[6] = w13
+    w13 = c[7]
+    c_next_out[7] = w13
+    w13 = c[8]
+    c_next_out[8] = w13
+    w13 = c[9]
+    c_next_out[9] = w13
+    w13 = c[10]
+    c_next_out[10] = w13
+    w13 = c[11]
+    c_next_out[11] = w13
+    w13 = c[12]
+    c_next_out[12] = w13
+    w13 = c[13]
+    c_next_out[13] = w13
+    w13 = c[14]
+    c_next_out[14] = w13
+    w13 = c[15]
+    c_next_out[15] = w13
+    w13 = c[16]
+    c_next_out[16] = w13
+    w13 = c[17]
+    c_next_out[17] = w13
+    w13 = c[18]
+    c_next_out[18] = w13
+    w13 = c[19]
+    c_next_out[19] = w13
+    w13 = c[20]
+    c_next_out[20] = w13
+    c_next_out[21] = w22
+    diag_out[0] = w53
+    diag_out[1] = w29
+    diag_out[2] = w40
+    diag_out[3] = w34
+    w29 = np.arctan2(w21, w19)
+    diag_out[4] = w29
+    diag_out[5] = w27
+    diag_out[6] = w20
+    w29 = k[1]
+    w29 = w29 * w59
+    w29 = w29 * w31
+    w12 = w12 + w29
+    w12 = w12 + w36
+    diag_out[7] = w12
+    w12 = k[4]
+    w36 = k[2]
+    w36 = w36 * w8
+    w36 = w36 * w31
+    w36 = w20 + w36
+    w12 = w12 * w36
+    w12 = w7 + w12
+    w36 = k[3]
+    w36 = w36 * w56
+    w12 = w12 + w36
+    diag_out[8] = w12
+    diag_out[9] = w14
+    diag_out[10] = w14
+    w9 = w9 * w27
+    w59 = w59 * w60
+    w59 = w59 * w31
+    w9 = w9 + w59
     w9 = -w9
     diag_out[11] = w9
-    w33 = w33 * w28
-    w56 = w56 * w59
-    w33 = w33 + w56
-    w14 = w14 * w61
-    w33 = w33 + w14
-    w62 = w62 * w7
-    w33 = w33 + w62
-    w33 = -w33
-    diag_out[12] = w33
-    w60 = np.abs(w60)
-    w60 = ((w0 < w60) * 1.0)
-    w60 = w12 - w60
-    w65 = np.abs(w65)
-    w0 = ((w0 < w65) * 1.0)
-    w0 = w12 - w0
-    w60 = w60 * w0
+    w25 = w25 * w20
+    w54 = w54 * w56
+    w25 = w25 + w54
+    w57 = w57 * w7
+    w25 = w25 + w57
+    w8 = w8 * w62
+    w8 = w8 * w31
+    w25 = w25 + w8
+    w25 = -w25
+    diag_out[12] = w25
+    w23 = np.abs(w23)
+    w23 = ((w0 < w23) * 1.0)
+    w23 = w22 - w23
+    w64 = np.abs(w64)
+    w0 = ((w0 < w64) * 1.0)
+    w0 = w22 - w0
+    w23 = w23 * w0
     w3 = np.abs(w3)
     w3 = ((w1 < w3) * 1.0)
-    w3 = w12 - w3
-    w60 = w60 * w3
+    w3 = w22 - w3
+    w23 = w23 * w3
     w10 = np.abs(w10)
     w1 = ((w1 < w10) * 1.0)
-    w1 = w12 - w1
-    w60 = w60 * w1
-    w60 = w12 - w60
-    diag_out[13] = w60
-    w45 = np.abs(w45)
-    w31 = ((w31 < w45) * 1.0)
-    w12 = w12 - w31
-    w26 = w26 * w24
-    w25 = w25 * w11
-    w26 = w26 + w25
-    w39 = w39 * w24
-    w26 = w26 + w39
-    w41 = w41 * w11
-    w26 = w26 - w41
-    w41 = w43 * w26
-    w11 = w55 * w27
-    w41 = w41 + w11
-    w43 = w43 * w54
-    w55 = w55 * w29
-    w43 = w43 + w55
-    w20 = w20 - w5
-    w38 = w38 * w20
-    w27 = w38 * w27
-    w43 = w43 + w27
-    w43 = w46 * w43
-    w43 = w43 * w49
-    w41 = w41 - w43
-    w38 = w38 * w29
-    w41 = w41 - w38
-    w26 = w48 * w26
-    w26 = w26 * w49
-    w41 = w41 + w26
-    w26 = w46 * w53
-    w26 = w26 * w44
-    w26 = w26 * w49
-    w41 = w41 + w26
-    w51 = w51 * w47
-    w51 = w51 * w53
-    w41 = w41 - w51
-    w8 = w8 * w54
-    w41 = w41 - w8
-    w48 = w48 * w50
-    w48 = w48 * w53
-    w48 = w48 * w44
-    w41 = w41 + w48
-    w46 = w46 + w46
-    w48 = w53 * w53
-    w46 = w46 * w48
-    w46 = w46 * w50
-    w46 = w46 * w40
-    w46 = w46 * w49
-    w41 = w41 + w46
-    w52 = w52 * w41
-    w41 = c[2]
-    w37 = w37 - w41
-    w32 = w32 * w37
-    w52 = w52 + w32
-    w12 = w12 * w52
-    diag_out[14] = w12
-    diag_out[15] = w53
-    diag_out[16] = w31
+    w1 = w22 - w1
+    w23 = w23 * w1
+    w23 = w22 - w23
+    diag_out[13] = w23
+    w41 = np.abs(w41)
+    w38 = ((w38 < w41) * 1.0)
+    w22 = w22 - w38
+    w18 = w18 * w16
+    w17 = w17 * w15
+    w18 = w18 + w17
+    w33 = w33 * w16
+    w18 = w18 + w33
+    w35 = w35 * w15
+    w18 = w18 - w35
+    w35 = w39 * w18
+    w15 = w52 * w19
+    w35 = w35 + w15
+    w39 = w39 * w51
+    w52 = w52 * w21
+    w39 = w39 + w52
+    w11 = w11 - w5
+    w32 = w32 * w11
+    w19 = w32 * w19
+    w39 = w39 + w19
+    w39 = w42 * w39
+    w39 = w39 * w45
+    w35 = w35 - w39
+    w32 = w32 * w21
+    w35 = w35 - w32
+    w18 = w44 * w18
+    w18 = w18 * w45
+    w35 = w35 + w18
+    w18 = w42 * w49
+    w18 = w18 * w40
+    w18 = w18 * w45
+    w35 = w35 + w18
+    w47 = w47 * w43
+    w47 = w47 * w49
+    w35 = w35 - w47
+    w30 = w30 * w51
+    w35 = w35 - w30
+    w44 = w44 * w46
+    w44 = w44 * w49
+    w44 = w44 * w40
+    w35 = w35 + w44
+    w42 = w42 + w42
+    w44 = w49 * w49
+    w42 = w42 * w44
+    w42 = w42 * w46
+    w42 = w42 * w34
+    w42 = w42 * w45
+    w35 = w35 + w42
+    w48 = w48 * w35
+    w35 = c[2]
+    w53 = w53 - w35
+    w50 = w50 * w53
+    w48 = w48 + w50
+    w22 = w22 * w48
+    diag_out[14] = w22
+    diag_out[15] = w49
+    diag_out[16] = w38
     return u_out, c_next_out, diag_out
 
 
@@ -5946,7 +6395,7 @@ def control_lqr_direct(x, r, c, k):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
 
@@ -5985,273 +6434,294 @@ def control_lqr_direct(x, r, c, k):
     w4 = w4 - w7
     w4 = w2 * w4
     w8 = 0.5
-    w9 = k[41]
+    w9 = k[42]
     w10 = w8 * w9
-    w11 = x[2]
-    w12 = 1.0
-    w13 = c[21]
-    w14 = w12 - w13
-    w15 = w11 * w14
-    w16 = w11 - w15
-    w17 = c[0]
-    w17 = w17 * w13
-    w16 = w16 - w17
-    w10 = w10 * w16
+    w11 = r[4]
+    w12 = w5 - w11
+    w10 = w10 * w12
     w10 = w4 + w10
-    w18 = k[42]
-    w8 = w8 * w18
-    w19 = r[4]
-    w20 = w5 - w19
-    w8 = w8 * w20
+    w13 = -0.5
+    w14 = k[38]
+    w15 = w13 * w14
+    w16 = k[47]
+    w17 = r[3]
+    w18 = ((w16 < w17) * 1.0)
+    w19 = np.where(w18 != 0, w16, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w20 = -w16
+    w21 = ((w17 < w20) * 1.0)
+    w20 = np.where(w21 != 0, w20, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w17, 0.0)
+    w20 = w20 + w21
+    w18 = np.where(w18 != 0, w20, 0.0)
+    w19 = w19 + w18
+    w18 = w3 - w19
+    w15 = w15 * w18
+    w10 = w10 + w15
+    w20 = k[39]
+    w21 = w13 * w20
+    w22 = x[6]
+    w21 = w21 * w22
+    w10 = w10 + w21
+    w23 = k[40]
+    w24 = w13 * w23
+    w24 = w24 * w7
+    w10 = w10 + w24
+    w25 = c[0]
+    w8 = w8 * w25
+    w26 = k[41]
+    w8 = w8 * w26
+    w27 = c[21]
+    w8 = w8 * w27
     w10 = w10 + w8
-    w8 = -0.5
-    w21 = k[38]
-    w22 = w8 * w21
-    w23 = k[47]
-    w24 = r[3]
-    w25 = ((w23 < w24) * 1.0)
-    w26 = np.where(w25 != 0, w23, 0.0)
-    w25 = ((w25 == 0) * 1.0)
-    w27 = -w23
-    w28 = ((w24 < w27) * 1.0)
-    w27 = np.where(w28 != 0, w27, 0.0)
-    w28 = ((w28 == 0) * 1.0)
-    w28 = np.where(w28 != 0, w24, 0.0)
-    w27 = w27 + w28
-    w25 = np.where(w25 != 0, w27, 0.0)
-    w26 = w26 + w25
-    w25 = w3 - w26
-    w22 = w22 * w25
-    w10 = w10 + w22
-    w27 = k[37]
-    w28 = w8 * w27
-    w29 = x[4]
-    w30 = c[1]
-    w30 = w13 * w30
-    w31 = w29 - w30
-    w29 = w29 * w14
-    w31 = w31 - w29
-    w28 = w28 * w31
+    w8 = c[1]
+    w28 = w13 * w8
+    w29 = k[37]
+    w28 = w28 * w29
+    w28 = w28 * w27
     w10 = w10 + w28
-    w14 = k[39]
-    w32 = w8 * w14
-    w33 = x[6]
-    w32 = w32 * w33
-    w10 = w10 + w32
-    w34 = k[40]
-    w35 = w8 * w34
-    w35 = w35 * w7
-    w10 = w10 + w35
-    w36 = ((w1 < w10) * 1.0)
-    w37 = np.where(w36 != 0, w1, 0.0)
-    w36 = ((w36 == 0) * 1.0)
-    w38 = -w1
-    w39 = ((w10 < w38) * 1.0)
-    w40 = np.where(w39 != 0, w38, 0.0)
-    w39 = ((w39 == 0) * 1.0)
-    w39 = np.where(w39 != 0, w10, 0.0)
-    w40 = w40 + w39
-    w36 = np.where(w36 != 0, w40, 0.0)
-    w37 = w37 + w36
-    w37 = w37 - w4
-    w4 = ((w0 < w37) * 1.0)
-    w36 = np.where(w4 != 0, w0, 0.0)
+    w30 = ((w1 < w10) * 1.0)
+    w31 = np.where(w30 != 0, w1, 0.0)
+    w30 = ((w30 == 0) * 1.0)
+    w32 = -w1
+    w33 = ((w10 < w32) * 1.0)
+    w34 = np.where(w33 != 0, w32, 0.0)
+    w33 = ((w33 == 0) * 1.0)
+    w33 = np.where(w33 != 0, w10, 0.0)
+    w34 = w34 + w33
+    w30 = np.where(w30 != 0, w34, 0.0)
+    w31 = w31 + w30
+    w31 = w31 - w4
+    w4 = ((w0 < w31) * 1.0)
+    w30 = np.where(w4 != 0, w0, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w40 = -w0
-    w39 = ((w37 < w40) * 1.0)
-    w41 = np.where(w39 != 0, w40, 0.0)
-    w39 = ((w39 == 0) * 1.0)
-    w39 = np.where(w39 != 0, w37, 0.0)
-    w41 = w41 + w39
-    w4 = np.where(w4 != 0, w41, 0.0)
-    w36 = w36 + w4
-    u_out[0] = w36
-    w36 = 0.085
-    w36 = w36 * w5
-    w3 = w3 + w36
+    w34 = -w0
+    w33 = ((w31 < w34) * 1.0)
+    w35 = np.where(w33 != 0, w34, 0.0)
+    w33 = ((w33 == 0) * 1.0)
+    w33 = np.where(w33 != 0, w31, 0.0)
+    w35 = w35 + w33
+    w4 = np.where(w4 != 0, w35, 0.0)
+    w30 = w30 + w4
+    u_out[0] = w30
+    w30 = 0.085
+    w30 = w30 * w5
+    w3 = w3 + w30
     w3 = w3 / w6
     w3 = w3 - w7
     w2 = w2 * w3
-    w3 = w8 * w9
-    w3 = w3 * w16
+    w3 = w13 * w9
+    w3 = w3 * w12
     w3 = w2 + w3
-    w8 = w8 * w18
-    w8 = w8 * w20
-    w3 = w3 + w8
-    w3 = w3 + w22
+    w3 = w3 + w15
+    w3 = w3 + w21
+    w3 = w3 + w24
+    w13 = w13 * w25
+    w13 = w13 * w26
+    w13 = w13 * w27
+    w3 = w3 + w13
     w3 = w3 + w28
-    w3 = w3 + w32
-    w3 = w3 + w35
-    w35 = ((w1 < w3) * 1.0)
-    w32 = np.where(w35 != 0, w1, 0.0)
-    w35 = ((w35 == 0) * 1.0)
-    w28 = ((w3 < w38) * 1.0)
-    w38 = np.where(w28 != 0, w38, 0.0)
+    w28 = ((w1 < w3) * 1.0)
+    w13 = np.where(w28 != 0, w1, 0.0)
     w28 = ((w28 == 0) * 1.0)
-    w28 = np.where(w28 != 0, w3, 0.0)
-    w38 = w38 + w28
-    w35 = np.where(w35 != 0, w38, 0.0)
-    w32 = w32 + w35
-    w32 = w32 - w2
-    w2 = ((w0 < w32) * 1.0)
-    w35 = np.where(w2 != 0, w0, 0.0)
+    w24 = ((w3 < w32) * 1.0)
+    w32 = np.where(w24 != 0, w32, 0.0)
+    w24 = ((w24 == 0) * 1.0)
+    w24 = np.where(w24 != 0, w3, 0.0)
+    w32 = w32 + w24
+    w28 = np.where(w28 != 0, w32, 0.0)
+    w13 = w13 + w28
+    w13 = w13 - w2
+    w2 = ((w0 < w13) * 1.0)
+    w28 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w38 = ((w32 < w40) * 1.0)
-    w40 = np.where(w38 != 0, w40, 0.0)
-    w38 = ((w38 == 0) * 1.0)
-    w38 = np.where(w38 != 0, w32, 0.0)
-    w40 = w40 + w38
-    w2 = np.where(w2 != 0, w40, 0.0)
-    w35 = w35 + w2
-    u_out[1] = w35
-    w15 = w15 + w17
-    w17 = k[0]
-    w35 = w17 * w19
-    w15 = w15 + w35
-    c_next_out[0] = w15
-    w15 = w17 * w26
-    w15 = w15 + w30
-    w15 = w15 + w29
-    c_next_out[1] = w15
-    c_next_out[2] = w26
-    c_next_out[3] = w19
-    w15 = c[4]
-    c_next_out[4] = w15
-    w15 = c[5]
-    c_next_out[5] = w15
-    w15 = c[6]
-    c_next_out[6] = w15
-    w15 = c[7]
-    c_next_out[7] = w15
-    w15 = c[8]
-    c_next_out[8] = w15
-    w15 = c[9]
-    c_next_out[9] = w15
-    w15 = c[10]
-    c_next_out[10] = w15
-    w15 = c[11]
-    c_next_out[11] = w15
-    w15 = c[12]
-    c_next_out[12] = w15
-    w15 = c[13]
-    c_next_out[13] = w15
-    w15 = c[14]
-    c_next_out[14] = w15
-    w15 = c[15]
-    c_next_out[15] = w15
-    w15 = c[16]
-    c_next_out[16] = w15
-    w15 = c[17]
-    c_next_out[17] = w15
-    w15 = c[18]
-    c_next_out[18] = w15
-    w15 = c[19]
-    c_next_out[19] = w15
-    w15 = c[20]
-    c_next_out[20] = w15
-    c_next_out[21] = w12
-    diag_out[0] = w26
-    diag_out[1] = w19
-    w15 = r[0]
-    w29 = x[0]
-    w15 = w15 - w29
-    w29 = np.cos(w11)
-    w30 = w15 * w29
-    w35 = r[1]
-    w2 = x[1]
-    w35 = w35 - w2
-    w11 = np.sin(w11)
-    w2 = w35 * w11
-    w30 = w30 + w2
-    diag_out[2] = w30
-    w35 = w35 * w29
-    w15 = w15 * w11
-    w35 = w35 - w15
-    diag_out[3] = w35
-    w35 = r[2]
-    w15 = np.sin(w35)
-    w30 = w29 * w15
-    w35 = np.cos(w35)
-    w2 = w35 * w11
-    w30 = w30 - w2
-    w29 = w29 * w35
-    w11 = w11 * w15
-    w29 = w29 + w11
-    w30 = np.arctan2(w30, w29)
-    diag_out[4] = w30
-    diag_out[5] = w20
-    diag_out[6] = w25
-    w30 = k[1]
-    w30 = w30 * w16
-    w30 = w20 + w30
-    diag_out[7] = w30
-    w30 = k[4]
-    w29 = k[2]
-    w29 = w29 * w31
-    w29 = w25 + w29
-    w30 = w30 * w29
-    w30 = w7 + w30
-    w29 = k[3]
-    w29 = w29 * w33
-    w30 = w30 + w29
-    diag_out[8] = w30
-    w30 = 0.0
-    diag_out[9] = w30
-    diag_out[10] = w30
-    w9 = w9 * w16
-    w18 = w18 * w20
-    w9 = w9 + w18
+    w32 = ((w13 < w34) * 1.0)
+    w34 = np.where(w32 != 0, w34, 0.0)
+    w32 = ((w32 == 0) * 1.0)
+    w32 = np.where(w32 != 0, w13, 0.0)
+    w34 = w34 + w32
+    w2 = np.where(w2 != 0, w34, 0.0)
+    w28 = w28 + w2
+    u_out[1] = w28
+    w28 = 3.141592653589793
+    w2 = k[0]
+    w34 = w2 * w12
+    w32 = w25 * w27
+    w34 = w34 + w32
+    w32 = ((w28 < w34) * 1.0)
+    w28 = np.where(w32 != 0, w28, 0.0)
+    w32 = ((w32 == 0) * 1.0)
+    w24 = -3.141592653589793
+    w21 = ((w34 < w24) * 1.0)
+    w24 = np.where(w21 != 0, w24, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w34, 0.0)
+    w24 = w24 + w21
+    w32 = np.where(w32 != 0, w24, 0.0)
+    w28 = w28 + w32
+    c_next_out[0] = w28
+    w28 = 2.0
+    w32 = w2 * w18
+    w24 = w8 * w27
+    w32 = w32 + w24
+    w24 = ((w28 < w32) * 1.0)
+    w28 = np.where(w24 != 0, w28, 0.0)
+    w24 = ((w24 == 0) * 1.0)
+    w21 = -2.0
+    w34 = ((w32 < w21) * 1.0)
+    w21 = np.where(w34 != 0, w21, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w34 = np.where(w34 != 0, w32, 0.0)
+    w21 = w21 + w34
+    w24 = np.where(w24 != 0, w21, 0.0)
+    w28 = w28 + w24
+    c_next_out[1] = w28
+    c_next_out[2] = w19
+    c_next_out[3] = w11
+    w28 = c[4]
+    c_next_out[4] = w28
+    w28 = c[5]
+    c_next_out[5] = w28
+    w28 = c[6]
+    c_next_out[6] = w28
+    w28 = c[7]
+    c_next_out[7] = w28
+    w28 = c[8]
+    c_next_out[8] = w28
+    w28 = c[9]
+    c_next_out[9] = w28
+    w28 = c[10]
+    c_next_out[10] = w28
+    w28 = c[11]
+    c_next_out[11] = w28
+    w28 = c[12]
+    c_next_out[12] = w28
+    w28 = c[13]
+    c_next_out[13] = w28
+    w28 = c[14]
+    c_next_out[14] = w28
+    w28 = c[15]
+    c_next_out[15] = w28
+    w28 = c[16]
+    c_next_out[16] = w28
+    w28 = c[17]
+    c_next_out[17] = w28
+    w28 = c[18]
+    c_next_out[18] = w28
+    w28 = c[19]
+    c_next_out[19] = w28
+    w28 = c[20]
+    c_next_out[20] = w28
+    w28 = 1.0
+    c_next_out[21] = w28
+    diag_out[0] = w19
+    diag_out[1] = w11
+    w24 = r[0]
+    w21 = x[0]
+    w24 = w24 - w21
+    w21 = x[2]
+    w34 = np.cos(w21)
+    w32 = w24 * w34
+    w15 = r[1]
+    w6 = x[1]
+    w15 = w15 - w6
+    w21 = np.sin(w21)
+    w6 = w15 * w21
+    w32 = w32 + w6
+    diag_out[2] = w32
+    w15 = w15 * w34
+    w24 = w24 * w21
+    w15 = w15 - w24
+    diag_out[3] = w15
+    w15 = r[2]
+    w24 = np.sin(w15)
+    w32 = w34 * w24
+    w15 = np.cos(w15)
+    w6 = w15 * w21
+    w32 = w32 - w6
+    w34 = w34 * w15
+    w21 = w21 * w24
+    w34 = w34 + w21
+    w32 = np.arctan2(w32, w34)
+    diag_out[4] = w32
+    diag_out[5] = w12
+    diag_out[6] = w18
+    w32 = k[1]
+    w32 = w32 * w25
+    w32 = w32 * w27
+    w32 = w12 + w32
+    diag_out[7] = w32
+    w32 = k[4]
+    w34 = k[2]
+    w34 = w34 * w8
+    w34 = w34 * w27
+    w34 = w18 + w34
+    w32 = w32 * w34
+    w32 = w7 + w32
+    w34 = k[3]
+    w34 = w34 * w22
+    w32 = w32 + w34
+    diag_out[8] = w32
+    w32 = 0.0
+    diag_out[9] = w32
+    diag_out[10] = w32
+    w9 = w9 * w12
+    w25 = w25 * w26
+    w25 = w25 * w27
+    w9 = w9 + w25
     w9 = -w9
     diag_out[11] = w9
-    w21 = w21 * w25
-    w27 = w27 * w31
-    w21 = w21 + w27
-    w14 = w14 * w33
-    w21 = w21 + w14
-    w34 = w34 * w7
-    w21 = w21 + w34
-    w21 = -w21
-    diag_out[12] = w21
-    w32 = np.abs(w32)
-    w32 = ((w0 < w32) * 1.0)
-    w32 = w12 - w32
-    w37 = np.abs(w37)
-    w0 = ((w0 < w37) * 1.0)
-    w0 = w12 - w0
-    w32 = w32 * w0
+    w14 = w14 * w18
+    w20 = w20 * w22
+    w14 = w14 + w20
+    w23 = w23 * w7
+    w14 = w14 + w23
+    w8 = w8 * w29
+    w8 = w8 * w27
+    w14 = w14 + w8
+    w14 = -w14
+    diag_out[12] = w14
+    w13 = np.abs(w13)
+    w13 = ((w0 < w13) * 1.0)
+    w13 = w28 - w13
+    w31 = np.abs(w31)
+    w0 = ((w0 < w31) * 1.0)
+    w0 = w28 - w0
+    w13 = w13 * w0
     w3 = np.abs(w3)
     w3 = ((w1 < w3) * 1.0)
-    w3 = w12 - w3
-    w32 = w32 * w3
+    w3 = w28 - w3
+    w13 = w13 * w3
     w10 = np.abs(w10)
     w1 = ((w1 < w10) * 1.0)
-    w1 = w12 - w1
-    w32 = w32 * w1
-    w32 = w12 - w32
-    diag_out[13] = w32
-    w24 = np.abs(w24)
-    w23 = ((w23 < w24) * 1.0)
-    w24 = w12 - w23
-    w32 = k[43]
+    w1 = w28 - w1
+    w13 = w13 * w1
+    w13 = w28 - w13
+    diag_out[13] = w13
+    w17 = np.abs(w17)
+    w16 = ((w16 < w17) * 1.0)
+    w17 = w28 - w16
+    w13 = k[43]
     w1 = r[5]
-    w1 = w32 * w1
-    w13 = w13 / w17
-    w12 = w12 - w32
-    w13 = w13 * w12
-    w12 = c[2]
-    w26 = w26 - w12
-    w26 = w13 * w26
-    w1 = w1 + w26
-    w24 = w24 * w1
-    diag_out[14] = w24
-    w24 = r[6]
-    w24 = w24 * w32
-    w32 = c[3]
-    w19 = w19 - w32
-    w13 = w13 * w19
-    w24 = w24 + w13
-    diag_out[15] = w24
-    diag_out[16] = w23
+    w1 = w13 * w1
+    w27 = w27 / w2
+    w28 = w28 - w13
+    w27 = w27 * w28
+    w28 = c[2]
+    w19 = w19 - w28
+    w19 = w27 * w19
+    w1 = w1 + w19
+    w17 = w17 * w1
+    diag_out[14] = w17
+    w17 = r[6]
+    w17 = w17 * w13
+    w13 = c[3]
+    w11 = w11 - w13
+    w27 = w27 * w11
+    w17 = w17 + w27
+    diag_out[15] = w17
+    diag_out[16] = w16
     return u_out, c_next_out, diag_out
 
 
@@ -6470,8 +6940,8 @@ def uwb_closed_form(uwb_closed_form_d, uwb_closed_form_valid, uwb_closed_form_an
     return uwb_closed_form_position_out, uwb_closed_form_fix_out
 
 
-def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newton_anchors, uwb_gauss_newton_tag, uwb_gauss_newton_attitude, uwb_gauss_newton_previous):
-    """Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newton_anchors, uwb_gauss_newton_tag, uwb_gauss_newton_attitude, uwb_gauss_newton_previous, uwb_gauss_newton_gate):
+    """Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known); then the chi-square test of each residual, (dis_i - |A_i - tag|)^2 / var_range against nis_gate, and 2 more steps without the rejected ranges. A range with valid_i = 0 is left out; with none valid the previous position is held. Outputs the position, the ranges used and the ranges the test rejected (1 each).
 
     Parameters
     ----------
@@ -6487,6 +6957,8 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
         uwb_gauss_newton input attitude: theta_hat, delta_hat
     uwb_gauss_newton_previous : array_like, shape (2, ...)
         uwb_gauss_newton input previous: x_prev, y_prev
+    uwb_gauss_newton_gate : array_like, shape (2, ...)
+        uwb_gauss_newton input gate: var_range, nis_gate
 
     Returns
     -------
@@ -6494,6 +6966,8 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
         uwb_gauss_newton output position
     uwb_gauss_newton_n_valid : ndarray, shape (1, ...)
         uwb_gauss_newton output n_valid
+    uwb_gauss_newton_rejected : ndarray, shape (4, ...)
+        uwb_gauss_newton output rejected
     """
     uwb_gauss_newton_d = np.asarray(uwb_gauss_newton_d, dtype=float)
     _check(uwb_gauss_newton_d, 4, 'uwb_gauss_newton_d')
@@ -6507,9 +6981,12 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     _check(uwb_gauss_newton_attitude, 2, 'uwb_gauss_newton_attitude')
     uwb_gauss_newton_previous = np.asarray(uwb_gauss_newton_previous, dtype=float)
     _check(uwb_gauss_newton_previous, 2, 'uwb_gauss_newton_previous')
-    _batch = np.broadcast_shapes(uwb_gauss_newton_d.shape[1:], uwb_gauss_newton_valid.shape[1:], uwb_gauss_newton_anchors.shape[1:], uwb_gauss_newton_tag.shape[1:], uwb_gauss_newton_attitude.shape[1:], uwb_gauss_newton_previous.shape[1:])
+    uwb_gauss_newton_gate = np.asarray(uwb_gauss_newton_gate, dtype=float)
+    _check(uwb_gauss_newton_gate, 2, 'uwb_gauss_newton_gate')
+    _batch = np.broadcast_shapes(uwb_gauss_newton_d.shape[1:], uwb_gauss_newton_valid.shape[1:], uwb_gauss_newton_anchors.shape[1:], uwb_gauss_newton_tag.shape[1:], uwb_gauss_newton_attitude.shape[1:], uwb_gauss_newton_previous.shape[1:], uwb_gauss_newton_gate.shape[1:])
     uwb_gauss_newton_position_out = np.empty((2,) + _batch)
     uwb_gauss_newton_n_valid_out = np.empty((1,) + _batch)
+    uwb_gauss_newton_rejected_out = np.empty((4,) + _batch)
     w0 = uwb_gauss_newton_previous[0]
     w1 = uwb_gauss_newton_tag[0]
     w2 = uwb_gauss_newton_attitude[1]
@@ -6774,48 +7251,1038 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w27 = w27 - w36
     w26 = w26 / w27
     w0 = w0 + w26
-    w3 = w3 + w0
-    w7 = w3 - w7
-    w26 = w7 * w7
-    w4 = w4 + w26
+    w26 = w3 + w0
+    w36 = w26 - w7
+    w41 = w36 * w36
+    w41 = w4 + w41
     w10 = w10 * w6
     w35 = w35 * w29
     w10 = w10 - w35
     w10 = w10 / w27
     w5 = w5 + w10
+    w10 = w1 + w5
+    w27 = w10 - w11
+    w35 = w27 * w27
+    w41 = w41 + w35
+    w41 = np.sqrt(w41)
+    w36 = w36 / w41
+    w35 = w36 * w13
+    w29 = w15 - w41
+    w35 = w35 * w29
+    w6 = w26 - w17
+    w8 = w6 * w6
+    w8 = w19 + w8
+    w12 = w10 - w21
+    w42 = w12 * w12
+    w8 = w8 + w42
+    w8 = np.sqrt(w8)
+    w6 = w6 / w8
+    w42 = w6 * w23
+    w22 = w25 - w8
+    w42 = w42 * w22
+    w35 = w35 + w42
+    w42 = w26 - w24
+    w16 = w42 * w42
+    w16 = w28 + w16
+    w2 = w10 - w30
+    w31 = w2 * w2
+    w16 = w16 + w31
+    w16 = np.sqrt(w16)
+    w42 = w42 / w16
+    w31 = w42 * w32
+    w14 = w34 - w16
+    w31 = w31 * w14
+    w35 = w35 + w31
+    w26 = w26 - w33
+    w31 = w26 * w26
+    w31 = w9 + w31
+    w10 = w10 - w37
+    w18 = w10 * w10
+    w31 = w31 + w18
+    w31 = np.sqrt(w31)
+    w26 = w26 / w31
+    w18 = w26 * w38
+    w20 = w40 - w31
+    w18 = w18 * w20
+    w35 = w35 + w18
+    w27 = w27 / w41
+    w41 = w27 * w27
+    w41 = w13 * w41
+    w41 = w39 + w41
+    w12 = w12 / w8
+    w8 = w12 * w12
+    w8 = w23 * w8
+    w41 = w41 + w8
+    w2 = w2 / w16
+    w16 = w2 * w2
+    w16 = w32 * w16
+    w41 = w41 + w16
+    w10 = w10 / w31
+    w31 = w10 * w10
+    w31 = w38 * w31
+    w41 = w41 + w31
+    w31 = w35 * w41
+    w16 = w36 * w27
+    w16 = w16 * w13
+    w8 = w6 * w12
+    w8 = w8 * w23
+    w16 = w16 + w8
+    w8 = w42 * w2
+    w8 = w8 * w32
+    w16 = w16 + w8
+    w8 = w26 * w10
+    w8 = w8 * w38
+    w16 = w16 + w8
+    w27 = w27 * w13
+    w27 = w27 * w29
+    w12 = w12 * w23
+    w12 = w12 * w22
+    w27 = w27 + w12
+    w2 = w2 * w32
+    w2 = w2 * w14
+    w27 = w27 + w2
+    w10 = w10 * w38
+    w10 = w10 * w20
+    w27 = w27 + w10
+    w10 = w16 * w27
+    w31 = w31 - w10
+    w36 = w36 * w36
+    w36 = w13 * w36
+    w36 = w39 + w36
+    w6 = w6 * w6
+    w6 = w23 * w6
+    w36 = w36 + w6
+    w42 = w42 * w42
+    w42 = w32 * w42
+    w36 = w36 + w42
+    w26 = w26 * w26
+    w26 = w38 * w26
+    w36 = w36 + w26
+    w41 = w36 * w41
+    w26 = w16 * w16
+    w41 = w41 - w26
+    w31 = w31 / w41
+    w0 = w0 + w31
+    w31 = w3 + w0
+    w26 = w31 - w7
+    w42 = w26 * w26
+    w42 = w4 + w42
+    w27 = w27 * w36
+    w16 = w16 * w35
+    w27 = w27 - w16
+    w27 = w27 / w41
+    w5 = w5 + w27
+    w27 = w1 + w5
+    w41 = w27 - w11
+    w16 = w41 * w41
+    w42 = w42 + w16
+    w42 = np.sqrt(w42)
+    w26 = w26 / w42
+    w16 = w15 - w42
+    w35 = w26 * w16
+    w36 = 0.5
+    w6 = w31 - w17
+    w10 = w6 * w6
+    w10 = w19 + w10
+    w20 = w27 - w21
+    w2 = w20 * w20
+    w10 = w10 + w2
+    w10 = np.sqrt(w10)
+    w6 = w6 / w10
+    w2 = w6 * w23
+    w14 = w25 - w10
+    w2 = w2 * w14
+    w12 = w31 - w24
+    w22 = w12 * w12
+    w22 = w28 + w22
+    w29 = w27 - w30
+    w8 = w29 * w29
+    w22 = w22 + w8
+    w22 = np.sqrt(w22)
+    w12 = w12 / w22
+    w8 = w12 * w32
+    w18 = w34 - w22
+    w8 = w8 * w18
+    w43 = w2 + w8
+    w31 = w31 - w33
+    w44 = w31 * w31
+    w44 = w9 + w44
+    w27 = w27 - w37
+    w45 = w27 * w27
+    w44 = w44 + w45
+    w44 = np.sqrt(w44)
+    w31 = w31 / w44
+    w45 = w31 * w38
+    w46 = w40 - w44
+    w45 = w45 * w46
+    w43 = w43 + w45
+    w20 = w20 / w10
+    w10 = w20 * w20
+    w47 = w23 * w10
+    w48 = w39 + w47
+    w29 = w29 / w22
+    w22 = w29 * w29
+    w49 = w32 * w22
+    w48 = w48 + w49
+    w27 = w27 / w44
+    w44 = w27 * w27
+    w50 = w38 * w44
+    w48 = w48 + w50
+    w51 = w43 * w48
+    w52 = w6 * w20
+    w53 = w52 * w23
+    w54 = w12 * w29
+    w55 = w54 * w32
+    w56 = w53 + w55
+    w57 = w31 * w27
+    w58 = w57 * w38
+    w56 = w56 + w58
+    w59 = w20 * w23
+    w59 = w59 * w14
+    w60 = w29 * w32
+    w60 = w60 * w18
+    w61 = w59 + w60
+    w62 = w27 * w38
+    w62 = w62 * w46
+    w61 = w61 + w62
+    w63 = w56 * w61
+    w51 = w51 - w63
+    w63 = w6 * w6
+    w64 = w23 * w63
+    w65 = w39 + w64
+    w66 = w12 * w12
+    w67 = w32 * w66
+    w65 = w65 + w67
+    w68 = w31 * w31
+    w69 = w38 * w68
+    w65 = w65 + w69
+    w48 = w65 * w48
+    w70 = w56 * w56
+    w48 = w48 - w70
+    w51 = w51 / w48
+    w51 = w0 + w51
+    w70 = w3 + w51
+    w71 = w70 - w17
+    w72 = w71 * w71
+    w72 = w19 + w72
+    w61 = w61 * w65
+    w56 = w56 * w43
+    w61 = w61 - w56
+    w61 = w61 / w48
+    w61 = w5 + w61
+    w48 = w1 + w61
+    w56 = w48 - w21
+    w43 = w56 * w56
+    w72 = w72 + w43
+    w72 = np.sqrt(w72)
+    w71 = w71 / w72
+    w43 = w71 * w23
+    w65 = w25 - w72
+    w43 = w43 * w65
+    w73 = w70 - w24
+    w74 = w73 * w73
+    w74 = w28 + w74
+    w75 = w48 - w30
+    w76 = w75 * w75
+    w74 = w74 + w76
+    w74 = np.sqrt(w74)
+    w73 = w73 / w74
+    w76 = w73 * w32
+    w77 = w34 - w74
+    w76 = w76 * w77
+    w43 = w43 + w76
+    w70 = w70 - w33
+    w76 = w70 * w70
+    w76 = w9 + w76
+    w48 = w48 - w37
+    w78 = w48 * w48
+    w76 = w76 + w78
+    w76 = np.sqrt(w76)
+    w70 = w70 / w76
+    w78 = w70 * w38
+    w79 = w40 - w76
+    w78 = w78 * w79
+    w43 = w43 + w78
+    w56 = w56 / w72
+    w72 = w56 * w56
+    w72 = w23 * w72
+    w72 = w39 + w72
+    w75 = w75 / w74
+    w74 = w75 * w75
+    w74 = w32 * w74
+    w72 = w72 + w74
+    w48 = w48 / w76
+    w76 = w48 * w48
+    w76 = w38 * w76
+    w72 = w72 + w76
+    w76 = w43 * w72
+    w74 = w71 * w56
+    w74 = w74 * w23
+    w78 = w73 * w75
+    w78 = w78 * w32
+    w74 = w74 + w78
+    w78 = w70 * w48
+    w78 = w78 * w38
+    w74 = w74 + w78
+    w56 = w56 * w23
+    w56 = w56 * w65
+    w75 = w75 * w32
+    w75 = w75 * w77
+    w56 = w56 + w75
+    w48 = w48 * w38
+    w48 = w48 * w79
+    w56 = w56 + w48
+    w48 = w74 * w56
+    w76 = w76 - w48
+    w71 = w71 * w71
+    w71 = w23 * w71
+    w71 = w39 + w71
+    w73 = w73 * w73
+    w73 = w32 * w73
+    w71 = w71 + w73
+    w70 = w70 * w70
+    w70 = w38 * w70
+    w71 = w71 + w70
+    w72 = w71 * w72
+    w70 = w74 * w74
+    w72 = w72 - w70
+    w76 = w76 / w72
+    w51 = w51 + w76
+    w51 = w3 + w51
+    w76 = w51 - w7
+    w76 = w76 * w76
+    w76 = w4 + w76
+    w56 = w56 * w71
+    w74 = w74 * w43
+    w56 = w56 - w74
+    w56 = w56 / w72
+    w61 = w61 + w56
+    w61 = w1 + w61
+    w56 = w61 - w11
+    w56 = w56 * w56
+    w76 = w76 + w56
+    w76 = np.sqrt(w76)
+    w76 = w15 - w76
+    w76 = w13 * w76
+    w56 = np.sign(w76)
+    w56 = w36 * w56
+    w56 = w36 + w56
+    w56 = w13 * w56
+    w72 = w13 * w13
+    w74 = w26 * w13
+    w74 = w74 * w16
+    w43 = w74 + w8
+    w43 = w43 + w45
+    w41 = w41 / w42
+    w42 = w41 * w41
+    w71 = w13 * w42
+    w71 = w39 + w71
+    w70 = w71 + w49
+    w70 = w70 + w50
+    w73 = w43 * w70
+    w48 = w26 * w41
+    w79 = w48 * w13
+    w75 = w79 + w55
+    w75 = w75 + w58
+    w77 = w41 * w13
+    w77 = w77 * w16
+    w65 = w77 + w60
+    w65 = w65 + w62
+    w78 = w75 * w65
+    w73 = w73 - w78
+    w26 = w26 * w26
+    w78 = w13 * w26
+    w78 = w39 + w78
+    w80 = w78 + w67
+    w80 = w80 + w69
+    w70 = w80 * w70
+    w81 = w75 * w75
+    w70 = w70 - w81
+    w73 = w73 / w70
+    w73 = w0 + w73
+    w81 = w3 + w73
+    w82 = w81 - w7
+    w83 = w82 * w82
+    w83 = w4 + w83
+    w65 = w65 * w80
+    w75 = w75 * w43
+    w65 = w65 - w75
+    w65 = w65 / w70
+    w65 = w5 + w65
+    w70 = w1 + w65
+    w75 = w70 - w11
+    w43 = w75 * w75
+    w83 = w83 + w43
+    w83 = np.sqrt(w83)
+    w82 = w82 / w83
+    w43 = w82 * w13
+    w80 = w15 - w83
+    w43 = w43 * w80
+    w84 = w81 - w24
+    w85 = w84 * w84
+    w85 = w28 + w85
+    w86 = w70 - w30
+    w87 = w86 * w86
+    w85 = w85 + w87
+    w85 = np.sqrt(w85)
+    w84 = w84 / w85
+    w87 = w84 * w32
+    w88 = w34 - w85
+    w87 = w87 * w88
+    w43 = w43 + w87
+    w81 = w81 - w33
+    w87 = w81 * w81
+    w87 = w9 + w87
+    w70 = w70 - w37
+    w89 = w70 * w70
+    w87 = w87 + w89
+    w87 = np.sqrt(w87)
+    w81 = w81 / w87
+    w89 = w81 * w38
+    w90 = w40 - w87
+    w89 = w89 * w90
+    w43 = w43 + w89
+    w75 = w75 / w83
+    w83 = w75 * w75
+    w83 = w13 * w83
+    w83 = w39 + w83
+    w86 = w86 / w85
+    w85 = w86 * w86
+    w85 = w32 * w85
+    w83 = w83 + w85
+    w70 = w70 / w87
+    w87 = w70 * w70
+    w87 = w38 * w87
+    w83 = w83 + w87
+    w87 = w43 * w83
+    w85 = w82 * w75
+    w85 = w85 * w13
+    w89 = w84 * w86
+    w89 = w89 * w32
+    w85 = w85 + w89
+    w89 = w81 * w70
+    w89 = w89 * w38
+    w85 = w85 + w89
+    w75 = w75 * w13
+    w75 = w75 * w80
+    w86 = w86 * w32
+    w86 = w86 * w88
+    w75 = w75 + w86
+    w70 = w70 * w38
+    w70 = w70 * w90
+    w75 = w75 + w70
+    w70 = w85 * w75
+    w87 = w87 - w70
+    w82 = w82 * w82
+    w82 = w13 * w82
+    w82 = w39 + w82
+    w84 = w84 * w84
+    w84 = w32 * w84
+    w82 = w82 + w84
+    w81 = w81 * w81
+    w81 = w38 * w81
+    w82 = w82 + w81
+    w83 = w82 * w83
+    w81 = w85 * w85
+    w83 = w83 - w81
+    w87 = w87 / w83
+    w73 = w73 + w87
+    w73 = w3 + w73
+    w87 = w73 - w7
+    w87 = w87 * w87
+    w87 = w4 + w87
+    w75 = w75 * w82
+    w85 = w85 * w43
+    w75 = w75 - w85
+    w75 = w75 / w83
+    w65 = w65 + w75
+    w65 = w1 + w65
+    w75 = w65 - w11
+    w75 = w75 * w75
+    w87 = w87 + w75
+    w87 = np.sqrt(w87)
+    w87 = w15 - w87
+    w87 = w87 * w87
+    w87 = w72 * w87
+    w75 = w32 * w32
+    w83 = w73 - w24
+    w83 = w83 * w83
+    w83 = w28 + w83
+    w85 = w65 - w30
+    w85 = w85 * w85
+    w83 = w83 + w85
+    w83 = np.sqrt(w83)
+    w83 = w34 - w83
+    w83 = w83 * w83
+    w83 = w75 * w83
+    w87 = w87 + w83
+    w83 = w38 * w38
+    w85 = w73 - w33
+    w85 = w85 * w85
+    w85 = w9 + w85
+    w43 = w65 - w37
+    w43 = w43 * w43
+    w85 = w85 + w43
+    w85 = np.sqrt(w85)
+    w85 = w40 - w85
+    w85 = w85 * w85
+    w85 = w83 * w85
+    w87 = w87 + w85
+    w85 = w23 * w23
+    w43 = w51 - w17
+    w43 = w43 * w43
+    w43 = w19 + w43
+    w82 = w61 - w21
+    w82 = w82 * w82
+    w43 = w43 + w82
+    w43 = np.sqrt(w43)
+    w43 = w25 - w43
+    w43 = w43 * w43
+    w43 = w85 * w43
+    w82 = w51 - w24
+    w82 = w82 * w82
+    w82 = w28 + w82
+    w81 = w61 - w30
+    w81 = w81 * w81
+    w82 = w82 + w81
+    w82 = np.sqrt(w82)
+    w82 = w34 - w82
+    w82 = w82 * w82
+    w82 = w75 * w82
+    w43 = w43 + w82
+    w51 = w51 - w33
+    w51 = w51 * w51
+    w51 = w9 + w51
+    w61 = w61 - w37
+    w61 = w61 * w61
+    w51 = w51 + w61
+    w51 = np.sqrt(w51)
+    w51 = w40 - w51
+    w51 = w51 * w51
+    w51 = w83 * w51
+    w43 = w43 + w51
+    w51 = w87 - w43
+    w51 = np.sign(w51)
+    w51 = w36 * w51
+    w51 = w36 + w51
+    w56 = w56 * w51
+    w74 = w74 + w2
+    w45 = w74 + w45
+    w71 = w71 + w47
+    w50 = w71 + w50
+    w47 = w45 * w50
+    w79 = w79 + w53
+    w58 = w79 + w58
+    w77 = w77 + w59
+    w62 = w77 + w62
+    w59 = w58 * w62
+    w47 = w47 - w59
+    w78 = w78 + w64
+    w69 = w78 + w69
+    w50 = w69 * w50
+    w64 = w58 * w58
+    w50 = w50 - w64
+    w47 = w47 / w50
+    w47 = w0 + w47
+    w64 = w3 + w47
+    w59 = w64 - w7
+    w53 = w59 * w59
+    w53 = w4 + w53
+    w62 = w62 * w69
+    w58 = w58 * w45
+    w62 = w62 - w58
+    w62 = w62 / w50
+    w62 = w5 + w62
+    w50 = w1 + w62
+    w58 = w50 - w11
+    w45 = w58 * w58
+    w53 = w53 + w45
+    w53 = np.sqrt(w53)
+    w59 = w59 / w53
+    w45 = w59 * w13
+    w69 = w15 - w53
+    w45 = w45 * w69
+    w2 = w64 - w17
+    w51 = w2 * w2
+    w51 = w19 + w51
+    w61 = w50 - w21
+    w82 = w61 * w61
+    w51 = w51 + w82
+    w51 = np.sqrt(w51)
+    w2 = w2 / w51
+    w82 = w2 * w23
+    w81 = w25 - w51
+    w82 = w82 * w81
+    w45 = w45 + w82
+    w64 = w64 - w33
+    w82 = w64 * w64
+    w82 = w9 + w82
+    w50 = w50 - w37
+    w84 = w50 * w50
+    w82 = w82 + w84
+    w82 = np.sqrt(w82)
+    w64 = w64 / w82
+    w84 = w64 * w38
+    w70 = w40 - w82
+    w84 = w84 * w70
+    w45 = w45 + w84
+    w58 = w58 / w53
+    w53 = w58 * w58
+    w53 = w13 * w53
+    w53 = w39 + w53
+    w61 = w61 / w51
+    w51 = w61 * w61
+    w51 = w23 * w51
+    w53 = w53 + w51
+    w50 = w50 / w82
+    w82 = w50 * w50
+    w82 = w38 * w82
+    w53 = w53 + w82
+    w82 = w45 * w53
+    w51 = w59 * w58
+    w51 = w51 * w13
+    w84 = w2 * w61
+    w84 = w84 * w23
+    w51 = w51 + w84
+    w84 = w64 * w50
+    w84 = w84 * w38
+    w51 = w51 + w84
+    w58 = w58 * w13
+    w58 = w58 * w69
+    w61 = w61 * w23
+    w61 = w61 * w81
+    w58 = w58 + w61
+    w50 = w50 * w38
+    w50 = w50 * w70
+    w58 = w58 + w50
+    w50 = w51 * w58
+    w82 = w82 - w50
+    w59 = w59 * w59
+    w59 = w13 * w59
+    w59 = w39 + w59
+    w2 = w2 * w2
+    w2 = w23 * w2
+    w59 = w59 + w2
+    w64 = w64 * w64
+    w64 = w38 * w64
+    w59 = w59 + w64
+    w53 = w59 * w53
+    w64 = w51 * w51
+    w53 = w53 - w64
+    w82 = w82 / w53
+    w47 = w47 + w82
+    w47 = w3 + w47
+    w82 = w47 - w7
+    w82 = w82 * w82
+    w82 = w4 + w82
+    w58 = w58 * w59
+    w51 = w51 * w45
+    w58 = w58 - w51
+    w58 = w58 / w53
+    w62 = w62 + w58
+    w62 = w1 + w62
+    w58 = w62 - w11
+    w58 = w58 * w58
+    w82 = w82 + w58
+    w82 = np.sqrt(w82)
+    w82 = w15 - w82
+    w82 = w82 * w82
+    w82 = w72 * w82
+    w58 = w47 - w17
+    w58 = w58 * w58
+    w58 = w19 + w58
+    w53 = w62 - w21
+    w53 = w53 * w53
+    w58 = w58 + w53
+    w58 = np.sqrt(w58)
+    w58 = w25 - w58
+    w58 = w58 * w58
+    w58 = w85 * w58
+    w82 = w82 + w58
+    w58 = w47 - w33
+    w58 = w58 * w58
+    w58 = w9 + w58
+    w53 = w62 - w37
+    w53 = w53 * w53
+    w58 = w58 + w53
+    w58 = np.sqrt(w58)
+    w58 = w40 - w58
+    w58 = w58 * w58
+    w83 = w83 * w58
+    w82 = w82 + w83
+    w83 = w82 - w43
+    w83 = np.sign(w83)
+    w83 = w36 * w83
+    w83 = w36 + w83
+    w56 = w56 * w83
+    w74 = w74 + w8
+    w71 = w71 + w49
+    w49 = w74 * w71
+    w79 = w79 + w55
+    w77 = w77 + w60
+    w60 = w79 * w77
+    w49 = w49 - w60
+    w78 = w78 + w67
+    w71 = w78 * w71
+    w67 = w79 * w79
+    w71 = w71 - w67
+    w49 = w49 / w71
+    w49 = w0 + w49
+    w67 = w3 + w49
+    w60 = w67 - w7
+    w55 = w60 * w60
+    w55 = w4 + w55
+    w77 = w77 * w78
+    w79 = w79 * w74
+    w77 = w77 - w79
+    w77 = w77 / w71
+    w77 = w5 + w77
+    w71 = w1 + w77
+    w79 = w71 - w11
+    w74 = w79 * w79
+    w55 = w55 + w74
+    w55 = np.sqrt(w55)
+    w60 = w60 / w55
+    w74 = w60 * w13
+    w78 = w15 - w55
+    w74 = w74 * w78
+    w8 = w67 - w17
+    w83 = w8 * w8
+    w83 = w19 + w83
+    w58 = w71 - w21
+    w53 = w58 * w58
+    w83 = w83 + w53
+    w83 = np.sqrt(w83)
+    w8 = w8 / w83
+    w53 = w8 * w23
+    w51 = w25 - w83
+    w53 = w53 * w51
+    w74 = w74 + w53
+    w67 = w67 - w24
+    w53 = w67 * w67
+    w53 = w28 + w53
+    w71 = w71 - w30
+    w45 = w71 * w71
+    w53 = w53 + w45
+    w53 = np.sqrt(w53)
+    w67 = w67 / w53
+    w45 = w67 * w32
+    w59 = w34 - w53
+    w45 = w45 * w59
+    w74 = w74 + w45
+    w79 = w79 / w55
+    w55 = w79 * w79
+    w55 = w13 * w55
+    w55 = w39 + w55
+    w58 = w58 / w83
+    w83 = w58 * w58
+    w83 = w23 * w83
+    w55 = w55 + w83
+    w71 = w71 / w53
+    w53 = w71 * w71
+    w53 = w32 * w53
+    w55 = w55 + w53
+    w53 = w74 * w55
+    w83 = w60 * w79
+    w83 = w83 * w13
+    w45 = w8 * w58
+    w45 = w45 * w23
+    w83 = w83 + w45
+    w45 = w67 * w71
+    w45 = w45 * w32
+    w83 = w83 + w45
+    w79 = w79 * w13
+    w79 = w79 * w78
+    w58 = w58 * w23
+    w58 = w58 * w51
+    w79 = w79 + w58
+    w71 = w71 * w32
+    w71 = w71 * w59
+    w79 = w79 + w71
+    w71 = w83 * w79
+    w53 = w53 - w71
+    w60 = w60 * w60
+    w60 = w13 * w60
+    w60 = w39 + w60
+    w8 = w8 * w8
+    w8 = w23 * w8
+    w60 = w60 + w8
+    w67 = w67 * w67
+    w67 = w32 * w67
+    w60 = w60 + w67
+    w55 = w60 * w55
+    w67 = w83 * w83
+    w55 = w55 - w67
+    w53 = w53 / w55
+    w49 = w49 + w53
+    w49 = w3 + w49
+    w53 = w49 - w7
+    w53 = w53 * w53
+    w53 = w4 + w53
+    w79 = w79 * w60
+    w83 = w83 * w74
+    w79 = w79 - w83
+    w79 = w79 / w55
+    w77 = w77 + w79
+    w77 = w1 + w77
+    w79 = w77 - w11
+    w79 = w79 * w79
+    w53 = w53 + w79
+    w53 = np.sqrt(w53)
+    w53 = w15 - w53
+    w53 = w53 * w53
+    w72 = w72 * w53
+    w53 = w49 - w17
+    w53 = w53 * w53
+    w53 = w19 + w53
+    w79 = w77 - w21
+    w79 = w79 * w79
+    w53 = w53 + w79
+    w53 = np.sqrt(w53)
+    w53 = w25 - w53
+    w53 = w53 * w53
+    w85 = w85 * w53
+    w72 = w72 + w85
+    w85 = w49 - w24
+    w85 = w85 * w85
+    w85 = w28 + w85
+    w53 = w77 - w30
+    w53 = w53 * w53
+    w85 = w85 + w53
+    w85 = np.sqrt(w85)
+    w85 = w34 - w85
+    w85 = w85 * w85
+    w75 = w75 * w85
+    w72 = w72 + w75
+    w75 = w72 - w43
+    w75 = np.sign(w75)
+    w75 = w36 * w75
+    w75 = w36 + w75
+    w56 = w56 * w75
+    w76 = w76 * w76
+    w75 = uwb_gauss_newton_gate[0]
+    w76 = w76 / w75
+    w85 = uwb_gauss_newton_gate[1]
+    w76 = w76 - w85
+    w76 = np.sign(w76)
+    w76 = w36 * w76
+    w76 = w36 + w76
+    w56 = w56 * w76
+    w76 = -3.5
+    w76 = w76 + w13
+    w76 = w76 + w23
+    w76 = w76 + w32
+    w76 = w76 + w38
+    w76 = np.sign(w76)
+    w76 = w36 * w76
+    w76 = w36 + w76
+    w56 = w56 * w76
+    w53 = w13 - w56
+    w35 = w35 * w53
+    w6 = w6 * w14
+    w73 = w73 - w17
+    w73 = w73 * w73
+    w73 = w19 + w73
+    w65 = w65 - w21
+    w65 = w65 * w65
+    w73 = w73 + w65
+    w73 = np.sqrt(w73)
+    w73 = w25 - w73
+    w73 = w23 * w73
+    w65 = np.sign(w73)
+    w65 = w36 * w65
+    w65 = w36 + w65
+    w65 = w23 * w65
+    w79 = w43 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w79 = w82 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w79 = w72 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w73 = w73 * w73
+    w73 = w73 / w75
+    w73 = w73 - w85
+    w73 = np.sign(w73)
+    w73 = w36 * w73
+    w73 = w36 + w73
+    w65 = w65 * w73
+    w65 = w65 * w76
+    w73 = w23 - w65
+    w6 = w6 * w73
+    w35 = w35 + w6
+    w12 = w12 * w18
+    w47 = w47 - w24
+    w47 = w47 * w47
+    w47 = w28 + w47
+    w62 = w62 - w30
+    w62 = w62 * w62
+    w47 = w47 + w62
+    w47 = np.sqrt(w47)
+    w47 = w34 - w47
+    w47 = w32 * w47
+    w62 = np.sign(w47)
+    w62 = w36 * w62
+    w62 = w36 + w62
+    w62 = w32 * w62
+    w6 = w43 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w6 = w87 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w6 = w72 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w47 = w47 * w47
+    w47 = w47 / w75
+    w47 = w47 - w85
+    w47 = np.sign(w47)
+    w47 = w36 * w47
+    w47 = w36 + w47
+    w62 = w62 * w47
+    w62 = w62 * w76
+    w47 = w32 - w62
+    w12 = w12 * w47
+    w35 = w35 + w12
+    w31 = w31 * w46
+    w49 = w49 - w33
+    w49 = w49 * w49
+    w49 = w9 + w49
+    w77 = w77 - w37
+    w77 = w77 * w77
+    w49 = w49 + w77
+    w49 = np.sqrt(w49)
+    w49 = w40 - w49
+    w49 = w38 * w49
+    w77 = np.sign(w49)
+    w77 = w36 * w77
+    w77 = w36 + w77
+    w77 = w38 * w77
+    w43 = w43 - w72
+    w43 = np.sign(w43)
+    w43 = w36 * w43
+    w43 = w36 + w43
+    w77 = w77 * w43
+    w87 = w87 - w72
+    w87 = np.sign(w87)
+    w87 = w36 * w87
+    w87 = w36 + w87
+    w77 = w77 * w87
+    w82 = w82 - w72
+    w82 = np.sign(w82)
+    w82 = w36 * w82
+    w82 = w36 + w82
+    w77 = w77 * w82
+    w49 = w49 * w49
+    w49 = w49 / w75
+    w49 = w49 - w85
+    w49 = np.sign(w49)
+    w49 = w36 * w49
+    w36 = w36 + w49
+    w77 = w77 * w36
+    w77 = w77 * w76
+    w76 = w38 - w77
+    w31 = w31 * w76
+    w35 = w35 + w31
+    w42 = w42 * w53
+    w42 = w39 + w42
+    w10 = w10 * w73
+    w42 = w42 + w10
+    w22 = w22 * w47
+    w42 = w42 + w22
+    w44 = w44 * w76
+    w42 = w42 + w44
+    w44 = w35 * w42
+    w48 = w48 * w53
+    w52 = w52 * w73
+    w48 = w48 + w52
+    w54 = w54 * w47
+    w48 = w48 + w54
+    w57 = w57 * w76
+    w48 = w48 + w57
+    w41 = w41 * w16
+    w41 = w41 * w53
+    w20 = w20 * w14
+    w20 = w20 * w73
+    w41 = w41 + w20
+    w29 = w29 * w18
+    w29 = w29 * w47
+    w41 = w41 + w29
+    w27 = w27 * w46
+    w27 = w27 * w76
+    w41 = w41 + w27
+    w27 = w48 * w41
+    w44 = w44 - w27
+    w26 = w26 * w53
+    w26 = w39 + w26
+    w63 = w63 * w73
+    w26 = w26 + w63
+    w66 = w66 * w47
+    w26 = w26 + w66
+    w68 = w68 * w76
+    w26 = w26 + w68
+    w42 = w26 * w42
+    w68 = w48 * w48
+    w42 = w42 - w68
+    w44 = w44 / w42
+    w0 = w0 + w44
+    w3 = w3 + w0
+    w7 = w3 - w7
+    w44 = w7 * w7
+    w4 = w4 + w44
+    w41 = w41 * w26
+    w48 = w48 * w35
+    w41 = w41 - w48
+    w41 = w41 / w42
+    w5 = w5 + w41
     w1 = w1 + w5
     w11 = w1 - w11
-    w10 = w11 * w11
-    w4 = w4 + w10
+    w41 = w11 * w11
+    w4 = w4 + w41
     w4 = np.sqrt(w4)
     w7 = w7 / w4
-    w10 = w7 * w13
     w15 = w15 - w4
-    w10 = w10 * w15
+    w41 = w7 * w15
+    w41 = w41 * w53
     w17 = w3 - w17
-    w27 = w17 * w17
-    w19 = w19 + w27
+    w42 = w17 * w17
+    w19 = w19 + w42
     w21 = w1 - w21
-    w27 = w21 * w21
-    w19 = w19 + w27
+    w42 = w21 * w21
+    w19 = w19 + w42
     w19 = np.sqrt(w19)
     w17 = w17 / w19
-    w27 = w17 * w23
     w25 = w25 - w19
-    w27 = w27 * w25
-    w10 = w10 + w27
+    w42 = w17 * w25
+    w42 = w42 * w73
+    w41 = w41 + w42
     w24 = w3 - w24
-    w27 = w24 * w24
-    w28 = w28 + w27
+    w42 = w24 * w24
+    w28 = w28 + w42
     w30 = w1 - w30
-    w27 = w30 * w30
-    w28 = w28 + w27
+    w42 = w30 * w30
+    w28 = w28 + w42
     w28 = np.sqrt(w28)
     w24 = w24 / w28
-    w27 = w24 * w32
     w34 = w34 - w28
-    w27 = w27 * w34
-    w10 = w10 + w27
+    w42 = w24 * w34
+    w42 = w42 * w47
+    w41 = w41 + w42
     w3 = w3 - w33
     w33 = w3 * w3
     w9 = w9 + w33
@@ -6824,62 +8291,62 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w9 = w9 + w37
     w9 = np.sqrt(w9)
     w3 = w3 / w9
-    w37 = w3 * w38
     w40 = w40 - w9
-    w37 = w37 * w40
-    w10 = w10 + w37
+    w37 = w3 * w40
+    w37 = w37 * w76
+    w41 = w41 + w37
     w11 = w11 / w4
     w4 = w11 * w11
-    w4 = w13 * w4
+    w4 = w4 * w53
     w4 = w39 + w4
     w21 = w21 / w19
     w19 = w21 * w21
-    w19 = w23 * w19
+    w19 = w19 * w73
     w4 = w4 + w19
     w30 = w30 / w28
     w28 = w30 * w30
-    w28 = w32 * w28
+    w28 = w28 * w47
     w4 = w4 + w28
     w1 = w1 / w9
     w9 = w1 * w1
-    w9 = w38 * w9
+    w9 = w9 * w76
     w4 = w4 + w9
-    w9 = w10 * w4
+    w9 = w41 * w4
     w28 = w7 * w11
-    w28 = w28 * w13
+    w28 = w28 * w53
     w19 = w17 * w21
-    w19 = w19 * w23
+    w19 = w19 * w73
     w28 = w28 + w19
     w19 = w24 * w30
-    w19 = w19 * w32
+    w19 = w19 * w47
     w28 = w28 + w19
     w19 = w3 * w1
-    w19 = w19 * w38
+    w19 = w19 * w76
     w28 = w28 + w19
-    w11 = w11 * w13
     w11 = w11 * w15
-    w21 = w21 * w23
+    w11 = w11 * w53
     w21 = w21 * w25
+    w21 = w21 * w73
     w11 = w11 + w21
-    w30 = w30 * w32
     w30 = w30 * w34
+    w30 = w30 * w47
     w11 = w11 + w30
-    w1 = w1 * w38
     w1 = w1 * w40
+    w1 = w1 * w76
     w11 = w11 + w1
     w1 = w28 * w11
     w9 = w9 - w1
     w7 = w7 * w7
-    w7 = w13 * w7
+    w7 = w7 * w53
     w39 = w39 + w7
     w17 = w17 * w17
-    w17 = w23 * w17
+    w17 = w17 * w73
     w39 = w39 + w17
     w24 = w24 * w24
-    w24 = w32 * w24
+    w24 = w24 * w47
     w39 = w39 + w24
     w3 = w3 * w3
-    w3 = w38 * w3
+    w3 = w3 * w76
     w39 = w39 + w3
     w4 = w39 * w4
     w3 = w28 * w28
@@ -6888,7 +8355,7 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w0 = w0 + w9
     uwb_gauss_newton_position_out[0] = w0
     w11 = w11 * w39
-    w28 = w28 * w10
+    w28 = w28 * w41
     w11 = w11 - w28
     w11 = w11 / w4
     w5 = w5 + w11
@@ -6896,8 +8363,16 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w13 = w13 + w23
     w13 = w13 + w32
     w13 = w13 + w38
+    w13 = w13 - w56
+    w13 = w13 - w65
+    w13 = w13 - w62
+    w13 = w13 - w77
     uwb_gauss_newton_n_valid_out[0] = w13
-    return uwb_gauss_newton_position_out, uwb_gauss_newton_n_valid_out
+    uwb_gauss_newton_rejected_out[0] = w56
+    uwb_gauss_newton_rejected_out[1] = w65
+    uwb_gauss_newton_rejected_out[2] = w62
+    uwb_gauss_newton_rejected_out[3] = w77
+    return uwb_gauss_newton_position_out, uwb_gauss_newton_n_valid_out, uwb_gauss_newton_rejected_out
 
 
 def tilt_complementary(tilt_complementary_state, tilt_complementary_imu, tilt_complementary_k):
@@ -7153,7 +8628,7 @@ def encoder_odometry(encoder_odometry_counts, encoder_odometry_origin, encoder_o
 
 
 def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, ekf_encoders, ekf_k):
-    """EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+    """EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`, each behind the chi-square test of its NIS against nis_gate (a rejected range is left out). Outputs the next state, the fused omega and the ranges the test rejected (1 each).
 
     Parameters
     ----------
@@ -7173,8 +8648,8 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
         ekf input gyro: gyro_x, gyro_z, gyro_valid
     ekf_encoders : array_like, shape (4, ...)
         ekf input encoders: v_enc, omega_enc, delta_enc, enc_valid
-    ekf_k : array_like, shape (8, ...)
-        ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading
+    ekf_k : array_like, shape (9, ...)
+        ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading, nis_gate
 
     Returns
     -------
@@ -7182,6 +8657,8 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
         ekf output state
     ekf_omega : ndarray, shape (1, ...)
         ekf output omega
+    ekf_rejected : ndarray, shape (4, ...)
+        ekf output rejected
     """
     ekf_state = np.asarray(ekf_state, dtype=float)
     _check(ekf_state, 14, 'ekf_state')
@@ -7200,10 +8677,11 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
     ekf_encoders = np.asarray(ekf_encoders, dtype=float)
     _check(ekf_encoders, 4, 'ekf_encoders')
     ekf_k = np.asarray(ekf_k, dtype=float)
-    _check(ekf_k, 8, 'ekf_k')
+    _check(ekf_k, 9, 'ekf_k')
     _batch = np.broadcast_shapes(ekf_state.shape[1:], ekf_d.shape[1:], ekf_valid.shape[1:], ekf_anchors.shape[1:], ekf_tag.shape[1:], ekf_tilt.shape[1:], ekf_gyro.shape[1:], ekf_encoders.shape[1:], ekf_k.shape[1:])
     ekf_state_out_out = np.empty((14,) + _batch)
     ekf_omega_out = np.empty((1,) + _batch)
+    ekf_rejected_out = np.empty((4,) + _batch)
     w0 = ekf_state[0]
     w1 = ekf_state[2]
     w2 = 0.5
@@ -7276,595 +8754,636 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
     w28 = -0.5
     w28 = w28 * w6
     w28 = w28 * w13
-    w7 = w7 - w8
-    w7 = w7 / w5
-    w7 = w7 + w8
-    w28 = w28 * w7
+    w29 = w7 - w8
+    w29 = w29 / w5
+    w29 = w29 + w8
+    w28 = w28 * w29
     w8 = w11 * w11
     w5 = w11 * w8
     w28 = w28 * w5
     w28 = w26 + w28
-    w29 = w20 * w18
-    w29 = w29 / w22
-    w28 = w28 - w29
-    w29 = w3 * w28
-    w30 = w7 * w8
-    w30 = w27 + w30
-    w31 = w18 * w18
-    w31 = w3 * w31
-    w31 = w31 / w22
-    w30 = w30 - w31
-    w31 = ekf_k[7]
-    w31 = w30 + w31
-    w32 = w29 / w31
-    w33 = ekf_encoders[2]
-    w34 = w4 * w11
-    w1 = w1 + w34
-    w34 = w3 * w18
-    w35 = w34 / w22
-    w35 = w35 * w24
+    w30 = w20 * w18
+    w30 = w30 / w22
+    w28 = w28 - w30
+    w30 = w3 * w28
+    w31 = w29 * w8
+    w31 = w27 + w31
+    w32 = w18 * w18
+    w32 = w3 * w32
+    w32 = w32 / w22
+    w31 = w31 - w32
+    w32 = ekf_k[7]
+    w32 = w31 + w32
+    w33 = w30 / w32
+    w34 = ekf_encoders[2]
+    w35 = w4 * w11
     w1 = w1 + w35
-    w33 = w33 - w1
-    w32 = w32 * w33
-    w0 = w0 + w32
-    w32 = ekf_valid[0]
-    w35 = ekf_k[6]
-    w36 = ekf_tag[0]
-    w9 = w36 * w9
-    w37 = w3 * w30
-    w38 = w37 / w31
-    w38 = w38 * w33
-    w1 = w1 + w38
-    w38 = np.cos(w1)
-    w38 = w9 * w38
-    w39 = w0 + w38
-    w40 = ekf_anchors[0]
-    w39 = w39 - w40
-    w40 = ekf_tag[1]
-    w36 = w36 * w10
-    w40 = w40 + w36
-    w36 = ekf_anchors[2]
-    w36 = w40 - w36
-    w36 = w36 * w36
-    w10 = w39 * w39
-    w36 = w36 + w10
-    w10 = ekf_state[1]
-    w41 = w6 * w13
-    w41 = w41 * w11
-    w10 = w10 + w41
-    w42 = ekf_state[10]
+    w35 = w3 * w18
+    w36 = w35 / w22
+    w36 = w36 * w24
+    w1 = w1 + w36
+    w34 = w34 - w1
+    w33 = w33 * w34
+    w0 = w0 + w33
+    w33 = ekf_valid[0]
+    w36 = w2 * w33
+    w37 = ekf_k[8]
+    w38 = ekf_d[0]
+    w39 = ekf_tag[1]
+    w40 = ekf_tag[0]
+    w10 = w40 * w10
+    w39 = w39 + w10
+    w10 = ekf_anchors[2]
+    w10 = w39 - w10
+    w10 = w10 * w10
+    w40 = w40 * w9
+    w9 = w3 * w31
+    w41 = w9 / w32
+    w41 = w41 * w34
+    w1 = w1 + w41
+    w41 = np.cos(w1)
+    w41 = w40 * w41
+    w42 = w0 + w41
+    w43 = ekf_anchors[0]
+    w42 = w42 - w43
+    w43 = w42 * w42
+    w10 = w10 + w43
+    w43 = ekf_state[1]
+    w44 = w6 * w13
+    w44 = w44 * w11
+    w43 = w43 + w44
+    w45 = ekf_state[10]
     w16 = w16 * w6
     w16 = w16 * w11
-    w16 = w42 + w16
+    w16 = w45 + w16
     w25 = w25 * w13
     w25 = w25 * w11
     w16 = w16 + w25
     w25 = w3 * w16
-    w43 = w25 / w22
-    w43 = w43 * w24
-    w10 = w10 + w43
-    w43 = ekf_state[9]
+    w46 = w25 / w22
+    w46 = w46 * w24
+    w43 = w43 + w46
+    w46 = ekf_state[9]
     w19 = w19 * w11
-    w19 = w43 + w19
+    w19 = w46 + w19
     w27 = w27 * w12
     w27 = w27 * w13
     w27 = w27 * w11
     w19 = w19 + w27
-    w2 = w2 * w12
-    w2 = w2 * w13
-    w2 = w2 * w7
-    w2 = w2 * w5
-    w2 = w19 + w2
+    w27 = w2 * w12
+    w27 = w27 * w13
+    w27 = w27 * w29
+    w27 = w27 * w5
+    w27 = w19 + w27
     w5 = w25 * w18
     w5 = w5 / w22
-    w2 = w2 - w5
-    w5 = w3 * w2
-    w27 = w5 / w31
-    w27 = w27 * w33
-    w10 = w10 + w27
-    w27 = np.sin(w1)
-    w27 = w9 * w27
-    w44 = w10 + w27
-    w45 = ekf_anchors[1]
-    w44 = w44 - w45
-    w45 = w44 * w44
-    w36 = w36 + w45
-    w36 = np.sqrt(w36)
-    w39 = w39 / w36
-    w45 = ekf_state[4]
-    w46 = ekf_k[1]
-    w46 = w11 * w46
-    w45 = w45 + w46
+    w27 = w27 - w5
+    w5 = w3 * w27
+    w47 = w5 / w32
+    w47 = w47 * w34
+    w43 = w43 + w47
+    w47 = np.sin(w1)
+    w47 = w40 * w47
+    w48 = w43 + w47
+    w49 = ekf_anchors[1]
+    w48 = w48 - w49
+    w49 = w48 * w48
+    w10 = w10 + w49
+    w10 = np.sqrt(w10)
+    w38 = w38 - w10
+    w49 = w38 * w38
+    w50 = ekf_k[6]
+    w42 = w42 / w10
+    w51 = ekf_state[4]
+    w52 = ekf_k[1]
+    w52 = w11 * w52
+    w51 = w51 + w52
     w15 = w15 * w12
     w15 = w15 * w11
-    w45 = w45 + w15
+    w51 = w51 + w15
     w15 = w12 * w11
     w15 = w15 * w17
-    w45 = w45 + w15
+    w51 = w51 + w15
     w23 = w23 * w6
     w23 = w23 * w13
     w23 = w23 * w11
-    w45 = w45 - w23
-    w41 = w41 * w26
-    w45 = w45 - w41
-    w41 = 0.25
-    w41 = w41 * w7
+    w51 = w51 - w23
+    w44 = w44 * w26
+    w51 = w51 - w44
+    w44 = 0.25
+    w44 = w44 * w29
     w23 = w6 * w6
-    w23 = w41 * w23
+    w23 = w44 * w23
     w15 = w13 * w13
     w23 = w23 * w15
     w8 = w8 * w8
     w23 = w23 * w8
-    w45 = w45 + w23
+    w51 = w51 + w23
     w23 = w17 * w17
     w23 = w3 * w23
     w23 = w23 / w22
-    w45 = w45 - w23
+    w51 = w51 - w23
     w23 = w28 * w28
     w23 = w3 * w23
-    w23 = w23 / w31
-    w45 = w45 - w23
-    w23 = w45 * w39
-    w47 = ekf_state[5]
-    w48 = w42 * w12
-    w48 = w48 * w11
-    w47 = w47 + w48
-    w48 = w6 * w11
-    w49 = w48 * w17
-    w47 = w47 + w49
+    w23 = w23 / w32
+    w51 = w51 - w23
+    w23 = w51 * w42
+    w53 = ekf_state[5]
+    w54 = w45 * w12
+    w54 = w54 * w11
+    w53 = w53 + w54
+    w54 = w6 * w11
+    w55 = w54 * w17
+    w53 = w53 + w55
     w26 = w14 * w26
-    w47 = w47 + w26
-    w26 = w43 * w6
+    w53 = w53 + w26
+    w26 = w46 * w6
     w26 = w26 * w13
     w26 = w26 * w11
-    w47 = w47 - w26
+    w53 = w53 - w26
     w26 = -0.25
     w26 = w26 * w12
     w26 = w26 * w6
-    w26 = w26 * w7
+    w26 = w26 * w29
     w26 = w26 * w15
     w26 = w26 * w8
-    w47 = w47 + w26
+    w53 = w53 + w26
     w26 = w20 * w16
     w26 = w26 / w22
-    w47 = w47 - w26
-    w26 = w29 * w2
-    w26 = w26 / w31
-    w47 = w47 - w26
-    w44 = w44 / w36
-    w26 = w47 * w44
-    w23 = w23 + w26
-    w26 = w29 * w30
-    w26 = w26 / w31
-    w28 = w28 - w26
-    w38 = w38 * w44
-    w27 = w27 * w39
-    w38 = w38 - w27
-    w27 = w28 * w38
-    w23 = w23 + w27
-    w27 = w39 * w23
-    w27 = w35 + w27
-    w26 = w47 * w39
-    w7 = ekf_state[8]
-    w7 = w7 + w46
-    w42 = w42 * w6
-    w42 = w42 * w11
-    w7 = w7 + w42
-    w48 = w48 * w16
-    w7 = w7 + w48
-    w43 = w43 * w12
-    w43 = w43 * w13
-    w43 = w43 * w11
-    w7 = w7 + w43
+    w53 = w53 - w26
+    w26 = w30 * w27
+    w26 = w26 / w32
+    w53 = w53 - w26
+    w48 = w48 / w10
+    w10 = w53 * w48
+    w23 = w23 + w10
+    w10 = w30 * w31
+    w10 = w10 / w32
+    w28 = w28 - w10
+    w41 = w41 * w48
+    w47 = w47 * w42
+    w41 = w41 - w47
+    w47 = w28 * w41
+    w23 = w23 + w47
+    w47 = w42 * w23
+    w47 = w50 + w47
+    w10 = w53 * w42
+    w26 = ekf_state[8]
+    w26 = w26 + w52
+    w45 = w45 * w6
+    w45 = w45 * w11
+    w26 = w26 + w45
+    w54 = w54 * w16
+    w26 = w26 + w54
+    w46 = w46 * w12
+    w46 = w46 * w13
+    w46 = w46 * w11
+    w26 = w26 + w46
     w14 = w14 * w19
-    w7 = w7 + w14
+    w26 = w26 + w14
     w12 = w12 * w12
-    w41 = w41 * w12
-    w41 = w41 * w15
-    w41 = w41 * w8
-    w7 = w7 + w41
-    w41 = w16 * w16
-    w41 = w3 * w41
-    w41 = w41 / w22
-    w7 = w7 - w41
-    w41 = w2 * w2
-    w41 = w3 * w41
-    w41 = w41 / w31
-    w7 = w7 - w41
-    w41 = w7 * w44
-    w26 = w26 + w41
-    w41 = w5 * w30
-    w41 = w41 / w31
-    w2 = w2 - w41
-    w41 = w2 * w38
-    w26 = w26 + w41
-    w41 = w44 * w26
-    w27 = w27 + w41
-    w41 = w28 * w39
-    w8 = w2 * w44
-    w41 = w41 + w8
-    w8 = w30 * w30
+    w44 = w44 * w12
+    w44 = w44 * w15
+    w44 = w44 * w8
+    w26 = w26 + w44
+    w44 = w16 * w16
+    w44 = w3 * w44
+    w44 = w44 / w22
+    w26 = w26 - w44
+    w44 = w27 * w27
+    w44 = w3 * w44
+    w44 = w44 / w32
+    w26 = w26 - w44
+    w44 = w26 * w48
+    w10 = w10 + w44
+    w44 = w5 * w31
+    w44 = w44 / w32
+    w27 = w27 - w44
+    w44 = w27 * w41
+    w10 = w10 + w44
+    w44 = w48 * w10
+    w47 = w47 + w44
+    w44 = w28 * w42
+    w8 = w27 * w48
+    w44 = w44 + w8
+    w8 = w31 * w31
     w8 = w3 * w8
-    w8 = w8 / w31
-    w30 = w30 - w8
-    w8 = w30 * w38
-    w41 = w41 + w8
-    w8 = w38 * w41
-    w27 = w27 + w8
-    w8 = w32 / w27
-    w15 = ekf_d[0]
-    w15 = w15 - w36
-    w15 = w8 * w15
-    w36 = w15 * w23
-    w0 = w0 + w36
-    w36 = ekf_valid[1]
-    w12 = w15 * w41
-    w1 = w1 + w12
-    w12 = np.cos(w1)
-    w12 = w9 * w12
-    w14 = w0 + w12
-    w19 = ekf_anchors[3]
-    w14 = w14 - w19
-    w19 = ekf_anchors[5]
-    w19 = w40 - w19
-    w19 = w19 * w19
-    w43 = w14 * w14
-    w19 = w19 + w43
-    w43 = w15 * w26
-    w10 = w10 + w43
-    w43 = np.sin(w1)
-    w43 = w9 * w43
-    w11 = w10 + w43
-    w48 = ekf_anchors[4]
-    w11 = w11 - w48
-    w48 = w11 * w11
-    w19 = w19 + w48
-    w19 = np.sqrt(w19)
-    w14 = w14 / w19
-    w48 = w23 * w23
-    w48 = w32 * w48
-    w48 = w48 / w27
-    w45 = w45 - w48
-    w48 = w45 * w14
-    w23 = w8 * w23
-    w42 = w23 * w26
-    w47 = w47 - w42
-    w11 = w11 / w19
-    w42 = w47 * w11
-    w48 = w48 + w42
-    w42 = w23 * w41
-    w28 = w28 - w42
-    w12 = w12 * w11
-    w43 = w43 * w14
-    w12 = w12 - w43
-    w43 = w28 * w12
-    w48 = w48 + w43
-    w43 = w14 * w48
-    w43 = w35 + w43
-    w42 = w47 * w14
-    w6 = w26 * w26
-    w6 = w32 * w6
-    w6 = w6 / w27
-    w7 = w7 - w6
-    w6 = w7 * w11
-    w42 = w42 + w6
-    w26 = w8 * w26
-    w6 = w26 * w41
-    w2 = w2 - w6
-    w6 = w2 * w12
-    w42 = w42 + w6
-    w6 = w11 * w42
-    w43 = w43 + w6
-    w6 = w28 * w14
-    w46 = w2 * w11
-    w6 = w6 + w46
-    w46 = w41 * w41
-    w46 = w32 * w46
-    w46 = w46 / w27
-    w30 = w30 - w46
-    w46 = w30 * w12
-    w6 = w6 + w46
-    w46 = w12 * w6
+    w8 = w8 / w32
+    w31 = w31 - w8
+    w8 = w31 * w41
+    w44 = w44 + w8
+    w8 = w41 * w44
+    w47 = w47 + w8
+    w49 = w49 / w47
+    w49 = w37 - w49
+    w49 = np.sign(w49)
+    w49 = w7 + w49
+    w36 = w36 * w49
+    w38 = w36 * w38
+    w38 = w38 / w47
+    w49 = w38 * w23
+    w0 = w0 + w49
+    w49 = ekf_valid[1]
+    w8 = w2 * w49
+    w15 = ekf_d[1]
+    w12 = ekf_anchors[5]
+    w12 = w39 - w12
+    w12 = w12 * w12
+    w14 = w38 * w44
+    w1 = w1 + w14
+    w14 = np.cos(w1)
+    w14 = w40 * w14
+    w19 = w0 + w14
+    w46 = ekf_anchors[3]
+    w19 = w19 - w46
+    w46 = w19 * w19
+    w12 = w12 + w46
+    w46 = w38 * w10
     w43 = w43 + w46
-    w46 = w36 / w43
-    w49 = ekf_d[1]
-    w49 = w49 - w19
-    w49 = w46 * w49
-    w19 = w49 * w48
-    w0 = w0 + w19
-    w19 = ekf_valid[2]
-    w50 = w49 * w6
-    w1 = w1 + w50
-    w50 = np.cos(w1)
-    w50 = w9 * w50
-    w51 = w0 + w50
-    w52 = ekf_anchors[6]
-    w51 = w51 - w52
-    w52 = ekf_anchors[8]
-    w52 = w40 - w52
-    w52 = w52 * w52
-    w53 = w51 * w51
-    w52 = w52 + w53
-    w53 = w49 * w42
-    w10 = w10 + w53
-    w53 = np.sin(w1)
-    w53 = w9 * w53
-    w54 = w10 + w53
-    w55 = ekf_anchors[7]
-    w54 = w54 - w55
-    w55 = w54 * w54
-    w52 = w52 + w55
-    w52 = np.sqrt(w52)
-    w51 = w51 / w52
-    w55 = w48 * w48
-    w55 = w36 * w55
-    w55 = w55 / w43
-    w45 = w45 - w55
-    w55 = w45 * w51
-    w48 = w46 * w48
-    w56 = w48 * w42
-    w47 = w47 - w56
-    w54 = w54 / w52
-    w56 = w47 * w54
-    w55 = w55 + w56
-    w56 = w48 * w6
+    w46 = np.sin(w1)
+    w46 = w40 * w46
+    w11 = w43 + w46
+    w54 = ekf_anchors[4]
+    w11 = w11 - w54
+    w54 = w11 * w11
+    w12 = w12 + w54
+    w12 = np.sqrt(w12)
+    w15 = w15 - w12
+    w54 = w15 * w15
+    w19 = w19 / w12
+    w45 = w23 * w23
+    w45 = w36 * w45
+    w45 = w45 / w47
+    w51 = w51 - w45
+    w45 = w51 * w19
+    w6 = w36 / w47
+    w23 = w6 * w23
+    w52 = w23 * w10
+    w53 = w53 - w52
+    w11 = w11 / w12
+    w12 = w53 * w11
+    w45 = w45 + w12
+    w12 = w23 * w44
+    w28 = w28 - w12
+    w14 = w14 * w11
+    w46 = w46 * w19
+    w14 = w14 - w46
+    w46 = w28 * w14
+    w45 = w45 + w46
+    w46 = w19 * w45
+    w46 = w50 + w46
+    w12 = w53 * w19
+    w52 = w10 * w10
+    w52 = w36 * w52
+    w52 = w52 / w47
+    w26 = w26 - w52
+    w52 = w26 * w11
+    w12 = w12 + w52
+    w10 = w6 * w10
+    w52 = w10 * w44
+    w27 = w27 - w52
+    w52 = w27 * w14
+    w12 = w12 + w52
+    w52 = w11 * w12
+    w46 = w46 + w52
+    w52 = w28 * w19
+    w29 = w27 * w11
+    w52 = w52 + w29
+    w29 = w44 * w44
+    w29 = w36 * w29
+    w29 = w29 / w47
+    w31 = w31 - w29
+    w29 = w31 * w14
+    w52 = w52 + w29
+    w29 = w14 * w52
+    w46 = w46 + w29
+    w54 = w54 / w46
+    w54 = w37 - w54
+    w54 = np.sign(w54)
+    w54 = w7 + w54
+    w8 = w8 * w54
+    w15 = w8 * w15
+    w15 = w15 / w46
+    w54 = w15 * w45
+    w0 = w0 + w54
+    w54 = ekf_valid[2]
+    w29 = w2 * w54
+    w55 = ekf_d[2]
+    w56 = ekf_anchors[8]
+    w56 = w39 - w56
+    w56 = w56 * w56
+    w57 = w15 * w52
+    w1 = w1 + w57
+    w57 = np.cos(w1)
+    w57 = w40 * w57
+    w58 = w0 + w57
+    w59 = ekf_anchors[6]
+    w58 = w58 - w59
+    w59 = w58 * w58
+    w56 = w56 + w59
+    w59 = w15 * w12
+    w43 = w43 + w59
+    w59 = np.sin(w1)
+    w59 = w40 * w59
+    w60 = w43 + w59
+    w61 = ekf_anchors[7]
+    w60 = w60 - w61
+    w61 = w60 * w60
+    w56 = w56 + w61
+    w56 = np.sqrt(w56)
+    w55 = w55 - w56
+    w61 = w55 * w55
+    w58 = w58 / w56
+    w62 = w45 * w45
+    w62 = w8 * w62
+    w62 = w62 / w46
+    w51 = w51 - w62
+    w62 = w51 * w58
+    w63 = w8 / w46
+    w45 = w63 * w45
+    w64 = w45 * w12
+    w53 = w53 - w64
+    w60 = w60 / w56
+    w56 = w53 * w60
+    w62 = w62 + w56
+    w56 = w45 * w52
     w28 = w28 - w56
-    w50 = w50 * w54
-    w53 = w53 * w51
-    w50 = w50 - w53
-    w53 = w28 * w50
-    w55 = w55 + w53
-    w53 = w51 * w55
-    w53 = w35 + w53
-    w56 = w47 * w51
-    w57 = w42 * w42
-    w57 = w36 * w57
-    w57 = w57 / w43
-    w7 = w7 - w57
-    w57 = w7 * w54
-    w56 = w56 + w57
-    w42 = w46 * w42
-    w57 = w42 * w6
-    w2 = w2 - w57
-    w57 = w2 * w50
-    w56 = w56 + w57
-    w57 = w54 * w56
-    w53 = w53 + w57
-    w57 = w28 * w51
-    w58 = w2 * w54
-    w57 = w57 + w58
-    w58 = w6 * w6
-    w58 = w36 * w58
-    w58 = w58 / w43
-    w30 = w30 - w58
-    w58 = w30 * w50
-    w57 = w57 + w58
-    w58 = w50 * w57
-    w53 = w53 + w58
-    w58 = w19 / w53
-    w59 = ekf_d[2]
-    w59 = w59 - w52
-    w59 = w58 * w59
-    w52 = w59 * w55
-    w0 = w0 + w52
-    w52 = ekf_valid[3]
-    w60 = w59 * w57
-    w1 = w1 + w60
-    w60 = np.cos(w1)
-    w60 = w9 * w60
-    w61 = w0 + w60
-    w62 = ekf_anchors[9]
-    w61 = w61 - w62
-    w62 = ekf_anchors[11]
-    w40 = w40 - w62
-    w40 = w40 * w40
-    w62 = w61 * w61
-    w40 = w40 + w62
-    w62 = w59 * w56
-    w10 = w10 + w62
-    w62 = np.sin(w1)
-    w9 = w9 * w62
-    w62 = w10 + w9
-    w63 = ekf_anchors[10]
-    w62 = w62 - w63
-    w63 = w62 * w62
-    w40 = w40 + w63
-    w40 = np.sqrt(w40)
-    w61 = w61 / w40
-    w63 = w55 * w55
-    w63 = w19 * w63
-    w63 = w63 / w53
-    w45 = w45 - w63
-    w63 = w45 * w61
-    w55 = w58 * w55
-    w64 = w55 * w56
-    w47 = w47 - w64
-    w62 = w62 / w40
-    w64 = w47 * w62
-    w63 = w63 + w64
-    w64 = w55 * w57
-    w28 = w28 - w64
-    w60 = w60 * w62
-    w9 = w9 * w61
-    w60 = w60 - w9
-    w9 = w28 * w60
-    w63 = w63 + w9
-    w9 = w61 * w63
-    w35 = w35 + w9
-    w9 = w47 * w61
-    w64 = w56 * w56
-    w64 = w19 * w64
-    w64 = w64 / w53
-    w7 = w7 - w64
-    w64 = w7 * w62
-    w9 = w9 + w64
-    w56 = w58 * w56
-    w64 = w56 * w57
-    w2 = w2 - w64
-    w64 = w2 * w60
-    w9 = w9 + w64
-    w64 = w62 * w9
-    w35 = w35 + w64
-    w64 = w28 * w61
-    w65 = w2 * w62
+    w57 = w57 * w60
+    w59 = w59 * w58
+    w57 = w57 - w59
+    w59 = w28 * w57
+    w62 = w62 + w59
+    w59 = w58 * w62
+    w59 = w50 + w59
+    w56 = w53 * w58
+    w64 = w12 * w12
+    w64 = w8 * w64
+    w64 = w64 / w46
+    w26 = w26 - w64
+    w64 = w26 * w60
+    w56 = w56 + w64
+    w12 = w63 * w12
+    w64 = w12 * w52
+    w27 = w27 - w64
+    w64 = w27 * w57
+    w56 = w56 + w64
+    w64 = w60 * w56
+    w59 = w59 + w64
+    w64 = w28 * w58
+    w65 = w27 * w60
     w64 = w64 + w65
-    w65 = w57 * w57
-    w65 = w19 * w65
-    w65 = w65 / w53
-    w30 = w30 - w65
-    w65 = w30 * w60
+    w65 = w52 * w52
+    w65 = w8 * w65
+    w65 = w65 / w46
+    w31 = w31 - w65
+    w65 = w31 * w57
     w64 = w64 + w65
-    w65 = w60 * w64
-    w35 = w35 + w65
-    w65 = w52 / w35
-    w66 = ekf_d[3]
+    w65 = w57 * w64
+    w59 = w59 + w65
+    w61 = w61 / w59
+    w61 = w37 - w61
+    w61 = np.sign(w61)
+    w61 = w7 + w61
+    w29 = w29 * w61
+    w55 = w29 * w55
+    w55 = w55 / w59
+    w61 = w55 * w62
+    w0 = w0 + w61
+    w61 = ekf_valid[3]
+    w2 = w2 * w61
+    w65 = ekf_d[3]
+    w66 = ekf_anchors[11]
+    w39 = w39 - w66
+    w39 = w39 * w39
+    w66 = w55 * w64
+    w1 = w1 + w66
+    w66 = np.cos(w1)
+    w66 = w40 * w66
+    w67 = w0 + w66
+    w68 = ekf_anchors[9]
+    w67 = w67 - w68
+    w68 = w67 * w67
+    w39 = w39 + w68
+    w68 = w55 * w56
+    w43 = w43 + w68
+    w68 = np.sin(w1)
+    w40 = w40 * w68
+    w68 = w43 + w40
+    w69 = ekf_anchors[10]
+    w68 = w68 - w69
+    w69 = w68 * w68
+    w39 = w39 + w69
+    w39 = np.sqrt(w39)
+    w65 = w65 - w39
+    w69 = w65 * w65
+    w67 = w67 / w39
+    w70 = w62 * w62
+    w70 = w29 * w70
+    w70 = w70 / w59
+    w51 = w51 - w70
+    w70 = w51 * w67
+    w71 = w29 / w59
+    w62 = w71 * w62
+    w72 = w62 * w56
+    w53 = w53 - w72
+    w68 = w68 / w39
+    w39 = w53 * w68
+    w70 = w70 + w39
+    w39 = w62 * w64
+    w28 = w28 - w39
+    w66 = w66 * w68
+    w40 = w40 * w67
     w66 = w66 - w40
-    w66 = w65 * w66
-    w40 = w66 * w63
-    w0 = w0 + w40
+    w40 = w28 * w66
+    w70 = w70 + w40
+    w40 = w67 * w70
+    w50 = w50 + w40
+    w40 = w53 * w67
+    w39 = w56 * w56
+    w39 = w29 * w39
+    w39 = w39 / w59
+    w26 = w26 - w39
+    w39 = w26 * w68
+    w40 = w40 + w39
+    w56 = w71 * w56
+    w39 = w56 * w64
+    w27 = w27 - w39
+    w39 = w27 * w66
+    w40 = w40 + w39
+    w39 = w68 * w40
+    w50 = w50 + w39
+    w39 = w28 * w67
+    w72 = w27 * w68
+    w39 = w39 + w72
+    w72 = w64 * w64
+    w72 = w29 * w72
+    w72 = w72 / w59
+    w31 = w31 - w72
+    w72 = w31 * w66
+    w39 = w39 + w72
+    w72 = w66 * w39
+    w50 = w50 + w72
+    w69 = w69 / w50
+    w37 = w37 - w69
+    w37 = np.sign(w37)
+    w7 = w7 + w37
+    w2 = w2 * w7
+    w65 = w2 * w65
+    w65 = w65 / w50
+    w7 = w65 * w70
+    w0 = w0 + w7
     ekf_state_out_out[0] = w0
-    w0 = w66 * w9
-    w10 = w10 + w0
-    ekf_state_out_out[1] = w10
-    w10 = w66 * w64
-    w1 = w1 + w10
+    w0 = w65 * w40
+    w43 = w43 + w0
+    ekf_state_out_out[1] = w43
+    w43 = w65 * w39
+    w1 = w1 + w43
     ekf_state_out_out[2] = w1
     w1 = w3 * w21
     w1 = w1 / w22
     w1 = w1 * w24
     w13 = w13 + w1
-    w34 = w34 * w21
-    w34 = w34 / w22
-    w18 = w18 - w34
-    w34 = w3 * w18
-    w34 = w34 / w31
-    w34 = w34 * w33
-    w13 = w13 + w34
+    w35 = w35 * w21
+    w35 = w35 / w22
+    w18 = w18 - w35
+    w35 = w3 * w18
+    w35 = w35 / w32
+    w35 = w35 * w34
+    w13 = w13 + w35
     w20 = w20 * w21
     w20 = w20 / w22
     w17 = w17 - w20
-    w29 = w29 * w18
-    w29 = w29 / w31
-    w17 = w17 - w29
-    w39 = w17 * w39
+    w30 = w30 * w18
+    w30 = w30 / w32
+    w17 = w17 - w30
+    w42 = w17 * w42
     w25 = w25 * w21
     w25 = w25 / w22
     w16 = w16 - w25
     w5 = w5 * w18
-    w5 = w5 / w31
+    w5 = w5 / w32
     w16 = w16 - w5
-    w44 = w16 * w44
-    w39 = w39 + w44
-    w37 = w37 * w18
-    w37 = w37 / w31
-    w37 = w18 - w37
-    w38 = w37 * w38
-    w39 = w39 + w38
-    w15 = w15 * w39
-    w13 = w13 + w15
-    w23 = w23 * w39
+    w48 = w16 * w48
+    w42 = w42 + w48
+    w9 = w9 * w18
+    w9 = w9 / w32
+    w9 = w18 - w9
+    w41 = w9 * w41
+    w42 = w42 + w41
+    w38 = w38 * w42
+    w13 = w13 + w38
+    w23 = w23 * w42
     w17 = w17 - w23
-    w14 = w17 * w14
-    w26 = w26 * w39
-    w16 = w16 - w26
+    w19 = w17 * w19
+    w10 = w10 * w42
+    w16 = w16 - w10
     w11 = w16 * w11
-    w14 = w14 + w11
-    w8 = w8 * w41
-    w8 = w8 * w39
-    w37 = w37 - w8
-    w12 = w37 * w12
-    w14 = w14 + w12
-    w49 = w49 * w14
-    w13 = w13 + w49
-    w48 = w48 * w14
-    w17 = w17 - w48
-    w51 = w17 * w51
-    w42 = w42 * w14
-    w16 = w16 - w42
-    w54 = w16 * w54
-    w51 = w51 + w54
-    w46 = w46 * w6
-    w46 = w46 * w14
-    w37 = w37 - w46
-    w50 = w37 * w50
-    w51 = w51 + w50
-    w59 = w59 * w51
-    w13 = w13 + w59
-    w55 = w55 * w51
-    w17 = w17 - w55
-    w61 = w17 * w61
-    w56 = w56 * w51
+    w19 = w19 + w11
+    w6 = w6 * w44
+    w6 = w6 * w42
+    w9 = w9 - w6
+    w14 = w9 * w14
+    w19 = w19 + w14
+    w15 = w15 * w19
+    w13 = w13 + w15
+    w45 = w45 * w19
+    w17 = w17 - w45
+    w58 = w17 * w58
+    w12 = w12 * w19
+    w16 = w16 - w12
+    w60 = w16 * w60
+    w58 = w58 + w60
+    w63 = w63 * w52
+    w63 = w63 * w19
+    w9 = w9 - w63
+    w57 = w9 * w57
+    w58 = w58 + w57
+    w55 = w55 * w58
+    w13 = w13 + w55
+    w62 = w62 * w58
+    w17 = w17 - w62
+    w67 = w17 * w67
+    w56 = w56 * w58
     w16 = w16 - w56
-    w62 = w16 * w62
-    w61 = w61 + w62
-    w58 = w58 * w57
-    w58 = w58 * w51
-    w37 = w37 - w58
-    w60 = w37 * w60
-    w61 = w61 + w60
-    w66 = w66 * w61
-    w13 = w13 + w66
+    w68 = w16 * w68
+    w67 = w67 + w68
+    w71 = w71 * w64
+    w71 = w71 * w58
+    w9 = w9 - w71
+    w66 = w9 * w66
+    w67 = w67 + w66
+    w65 = w65 * w67
+    w13 = w13 + w65
     ekf_state_out_out[3] = w13
-    w13 = w63 * w63
-    w13 = w52 * w13
-    w13 = w13 / w35
-    w45 = w45 - w13
-    ekf_state_out_out[4] = w45
-    w63 = w65 * w63
-    w45 = w63 * w9
-    w47 = w47 - w45
-    ekf_state_out_out[5] = w47
-    w47 = w63 * w64
-    w28 = w28 - w47
+    w13 = w70 * w70
+    w13 = w2 * w13
+    w13 = w13 / w50
+    w51 = w51 - w13
+    ekf_state_out_out[4] = w51
+    w51 = w2 / w50
+    w70 = w51 * w70
+    w13 = w70 * w40
+    w53 = w53 - w13
+    ekf_state_out_out[5] = w53
+    w53 = w70 * w39
+    w28 = w28 - w53
     ekf_state_out_out[6] = w28
-    w63 = w63 * w61
-    w17 = w17 - w63
+    w70 = w70 * w67
+    w17 = w17 - w70
     ekf_state_out_out[7] = w17
-    w17 = w9 * w9
-    w17 = w52 * w17
-    w17 = w17 / w35
-    w7 = w7 - w17
-    ekf_state_out_out[8] = w7
-    w9 = w65 * w9
-    w7 = w9 * w64
-    w2 = w2 - w7
-    ekf_state_out_out[9] = w2
-    w9 = w9 * w61
-    w16 = w16 - w9
+    w17 = w40 * w40
+    w17 = w2 * w17
+    w17 = w17 / w50
+    w26 = w26 - w17
+    ekf_state_out_out[8] = w26
+    w40 = w51 * w40
+    w26 = w40 * w39
+    w27 = w27 - w26
+    ekf_state_out_out[9] = w27
+    w40 = w40 * w67
+    w16 = w16 - w40
     ekf_state_out_out[10] = w16
-    w16 = w64 * w64
-    w16 = w52 * w16
-    w16 = w16 / w35
-    w30 = w30 - w16
-    ekf_state_out_out[11] = w30
-    w65 = w65 * w64
-    w65 = w65 * w61
-    w37 = w37 - w65
-    ekf_state_out_out[12] = w37
-    w37 = w21 * w21
-    w37 = w3 * w37
-    w37 = w37 / w22
-    w21 = w21 - w37
+    w16 = w39 * w39
+    w16 = w2 * w16
+    w16 = w16 / w50
+    w31 = w31 - w16
+    ekf_state_out_out[11] = w31
+    w51 = w51 * w39
+    w51 = w51 * w67
+    w9 = w9 - w51
+    ekf_state_out_out[12] = w9
+    w9 = w21 * w21
+    w9 = w3 * w9
+    w9 = w9 / w22
+    w21 = w21 - w9
     w18 = w18 * w18
     w3 = w3 * w18
-    w3 = w3 / w31
+    w3 = w3 / w32
     w21 = w21 - w3
-    w39 = w39 * w39
-    w32 = w32 * w39
-    w32 = w32 / w27
-    w21 = w21 - w32
-    w14 = w14 * w14
-    w36 = w36 * w14
-    w36 = w36 / w43
-    w21 = w21 - w36
-    w51 = w51 * w51
-    w19 = w19 * w51
-    w19 = w19 / w53
+    w42 = w42 * w42
+    w42 = w36 * w42
+    w42 = w42 / w47
+    w21 = w21 - w42
+    w19 = w19 * w19
+    w19 = w8 * w19
+    w19 = w19 / w46
     w21 = w21 - w19
-    w61 = w61 * w61
-    w52 = w52 * w61
-    w52 = w52 / w35
-    w21 = w21 - w52
+    w58 = w58 * w58
+    w58 = w29 * w58
+    w58 = w58 / w59
+    w21 = w21 - w58
+    w67 = w67 * w67
+    w67 = w2 * w67
+    w67 = w67 / w50
+    w21 = w21 - w67
     ekf_state_out_out[13] = w21
     ekf_omega_out[0] = w4
-    return ekf_state_out_out, ekf_omega_out
+    w33 = w33 - w36
+    ekf_rejected_out[0] = w33
+    w49 = w49 - w8
+    ekf_rejected_out[1] = w49
+    w54 = w54 - w29
+    ekf_rejected_out[2] = w54
+    w61 = w61 - w2
+    ekf_rejected_out[3] = w61
+    return ekf_state_out_out, ekf_omega_out, ekf_rejected_out

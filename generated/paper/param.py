@@ -2,9 +2,9 @@
 # model: paper; flavour: param; target: NumPy
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
-# control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
-# code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
-# inputs: 0ccb2bb048fe135dab70c07337c649992e984c897ddccda29e4f427e1a8292b6
+# control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
+# code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+# inputs: dbd80c85c612b874d34928ae67f61c7fa4cdee082d723dc677f060d2dafe4c3d
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 
@@ -16,11 +16,11 @@ STATE = ('x', 'y', 'delta', 'omega', 'x_v', 'v', 'theta', 'theta_dot')
 INPUTS = ('tau_l', 'tau_r')
 PARAMETERS = ('g', 'M_W', 'm', 'r', 'l', 'J_W', 'J_theta', 'J_delta', 'D')
 REFERENCE = ('x_r', 'y_r', 'delta_r', 'v_r', 'omega_r', 'v_r_dot', 'omega_r_dot')
-CONTROLLER_STATE = ('delta_d', 'x_vd', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
+CONTROLLER_STATE = ('e_delta', 'e_xv', 'v_d_prev', 'omega_d_prev', 'v_1', 'v_2', 'v_3', 'z_aux1', 'r_hat1', 'v_4', 'z_aux2', 'r_hat2', 'i_omega', 'i_v', 'i_theta', 'e_omega_prev', 'e_v_prev', 'omega_prev', 'v_prev', 'd_omega', 'd_v', 'started')
 GAINS = ('dt', 'c_1', 'c_2', 'c_3', 'alpha_s', 'k_1', 'k_2', 'k_3', 'k_4', 'gamma_1', 'gamma_2', 'rasmc_model_based', 'rasmc_signed', 'eps_1', 'eta_1', 'eps_2', 'eta_2', 'kp_omega', 'ki_omega', 'kd_omega', 'kp_v', 'ki_v', 'kd_v', 'kp_theta', 'ki_theta', 'kd_theta', 'n_filter', 'pid_on_measurement', 'pid_filtered', 'pid_implicit', 'lambda_1', 'lambda_2', 'lambda_3', 'lambda_4', 'k_x', 'k_y', 'k_delta', 'lqr_k_e_xv', 'lqr_k_e_v', 'lqr_k_theta', 'lqr_k_theta_dot', 'lqr_k_e_delta', 'lqr_k_e_omega', 'rates_analytic', 'torque_limit', 'motor_stall_torque', 'motor_damping', 'v_d_limit', 'anti_windup', 'r_hat_dead_zone', 'r_hat_leakage')
 DIAGNOSTICS = ('v_d', 'omega_d', 'x_e', 'y_e', 'delta_e', 'e_omega', 'e_v', 's_1', 'S', 'sigma_1', 'sigma_2', 'tau_omega', 'tau_v', 'saturated', 'v_d_dot', 'omega_d_dot', 'v_d_limited')
 CONTROLLERS = {'control_p_d': ('pid', 'dmlf'), 'control_p_b': ('pid', 'backstepping'), 'control_s_d': ('smc', 'dmlf'), 'control_s_b': ('smc', 'backstepping'), 'control_2s_d': ('rasmc', 'dmlf'), 'control_2s_b': ('rasmc', 'backstepping'), 'control_stw_direct': ('stw', 'direct'), 'control_rasmc_direct': ('rasmc', 'direct'), 'control_l_d': ('lqr', 'dmlf'), 'control_l_b': ('lqr', 'backstepping'), 'control_lqr_direct': ('lqr', 'direct')}
-ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2), (2, 1)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 8), (14, 1))}
+ESTIMATORS = {'uwb_printed': ((3, 2), (2,)), 'uwb_closed_form': ((3, 3, 9, 2, 2, 2), (2, 1)), 'uwb_gauss_newton': ((4, 4, 12, 2, 2, 2, 2), (2, 1, 4)), 'tilt_complementary': ((1, 4, 2), (1, 1)), 'tilt_kalman': ((5, 4, 4), (5, 1)), 'encoder_odometry': ((4, 5, 2, 2, 3, 2), (6,)), 'ekf': ((14, 4, 4, 12, 2, 1, 3, 4, 9), (14, 1, 4))}
 # x: state
 NX = 8
 X_X = 0
@@ -87,8 +87,8 @@ R_V_R_DOT = 5
 R_OMEGA_R_DOT = 6
 # c: controller state (zeros before the first step)
 C_LEN = 22
-C_DELTA_D = 0
-C_X_VD = 1
+C_E_DELTA = 0
+C_E_XV = 1
 C_V_D_PREV = 2
 C_OMEGA_D_PREV = 3
 C_V_1 = 4
@@ -164,8 +164,8 @@ K_R_HAT_DEAD_ZONE = 49
 K_R_HAT_LEAKAGE = 50
 # c_next: controller state after this step
 C_NEXT_LEN = 22
-C_NEXT_DELTA_D = 0
-C_NEXT_X_VD = 1
+C_NEXT_E_DELTA = 0
+C_NEXT_E_XV = 1
 C_NEXT_V_D_PREV = 2
 C_NEXT_OMEGA_D_PREV = 3
 C_NEXT_V_1 = 4
@@ -296,6 +296,10 @@ UWB_GAUSS_NEWTON_ATTITUDE_DELTA_HAT = 1
 UWB_GAUSS_NEWTON_PREVIOUS_LEN = 2
 UWB_GAUSS_NEWTON_PREVIOUS_X_PREV = 0
 UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV = 1
+# uwb_gauss_newton_gate: uwb_gauss_newton input gate
+UWB_GAUSS_NEWTON_GATE_LEN = 2
+UWB_GAUSS_NEWTON_GATE_VAR_RANGE = 0
+UWB_GAUSS_NEWTON_GATE_NIS_GATE = 1
 # uwb_gauss_newton_position: uwb_gauss_newton output position
 UWB_GAUSS_NEWTON_POSITION_LEN = 2
 UWB_GAUSS_NEWTON_POSITION_X = 0
@@ -303,6 +307,12 @@ UWB_GAUSS_NEWTON_POSITION_Y = 1
 # uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid
 UWB_GAUSS_NEWTON_N_VALID_LEN = 1
 UWB_GAUSS_NEWTON_N_VALID_N_VALID = 0
+# uwb_gauss_newton_rejected: uwb_gauss_newton output rejected
+UWB_GAUSS_NEWTON_REJECTED_LEN = 4
+UWB_GAUSS_NEWTON_REJECTED_REJECTED0 = 0
+UWB_GAUSS_NEWTON_REJECTED_REJECTED1 = 1
+UWB_GAUSS_NEWTON_REJECTED_REJECTED2 = 2
+UWB_GAUSS_NEWTON_REJECTED_REJECTED3 = 3
 # tilt_complementary_state: tilt_complementary input state
 TILT_COMPLEMENTARY_STATE_LEN = 1
 TILT_COMPLEMENTARY_STATE_THETA_PREV = 0
@@ -450,7 +460,7 @@ EKF_ENCODERS_OMEGA_ENC = 1
 EKF_ENCODERS_DELTA_ENC = 2
 EKF_ENCODERS_ENC_VALID = 3
 # ekf_k: ekf input k
-EKF_K_LEN = 8
+EKF_K_LEN = 9
 EKF_K_DT = 0
 EKF_K_Q_XY = 1
 EKF_K_Q_V = 2
@@ -459,6 +469,7 @@ EKF_K_VAR_ENC_OMEGA = 4
 EKF_K_VAR_V = 5
 EKF_K_VAR_RANGE = 6
 EKF_K_VAR_HEADING = 7
+EKF_K_NIS_GATE = 8
 # ekf_state_out: ekf output state
 EKF_STATE_OUT_LEN = 14
 EKF_STATE_OUT_X = 0
@@ -478,6 +489,12 @@ EKF_STATE_OUT_P33 = 13
 # ekf_omega: ekf output omega
 EKF_OMEGA_LEN = 1
 EKF_OMEGA_OMEGA = 0
+# ekf_rejected: ekf output rejected
+EKF_REJECTED_LEN = 4
+EKF_REJECTED_REJECTED0 = 0
+EKF_REJECTED_REJECTED1 = 1
+EKF_REJECTED_REJECTED2 = 2
+EKF_REJECTED_REJECTED3 = 3
 
 def _check(array, size, name):
     if array.ndim == 0 or array.shape[0] != size:
@@ -1261,7 +1278,7 @@ def control_p_d(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -1343,273 +1360,273 @@ def control_p_d(x, r, c, k, p):
     w33 = r[1]
     w34 = x[1]
     w33 = w33 - w34
-    w34 = np.sin(w30)
-    w35 = w33 * w34
-    w32 = w32 + w35
-    w35 = w28 * w32
-    w36 = r[3]
-    w37 = r[2]
-    w38 = np.cos(w37)
-    w39 = w31 * w38
-    w37 = np.sin(w37)
-    w40 = w34 * w37
-    w39 = w39 + w40
-    w40 = w36 * w39
-    w35 = w35 + w40
-    w40 = ((w27 < w35) * 1.0)
-    w41 = np.where(w40 != 0, w27, 0.0)
-    w40 = ((w40 == 0) * 1.0)
-    w42 = -w27
-    w43 = ((w35 < w42) * 1.0)
-    w42 = np.where(w43 != 0, w42, 0.0)
-    w43 = ((w43 == 0) * 1.0)
-    w43 = np.where(w43 != 0, w35, 0.0)
-    w42 = w42 + w43
-    w40 = np.where(w40 != 0, w42, 0.0)
-    w41 = w41 + w40
-    w26 = w26 - w41
-    w40 = w23 * w26
-    w25 = w25 + w40
-    w40 = w21 * w25
-    w42 = k[27]
-    w43 = w42 * w20
-    w43 = w43 / w22
-    w44 = c[18]
-    w44 = w3 - w44
-    w44 = w43 * w44
-    w40 = w40 + w44
-    w44 = w20 / w22
+    w30 = np.sin(w30)
+    w34 = w33 * w30
+    w32 = w32 + w34
+    w34 = w28 * w32
+    w35 = r[3]
+    w36 = r[2]
+    w37 = np.cos(w36)
+    w38 = w31 * w37
+    w36 = np.sin(w36)
+    w39 = w30 * w36
+    w38 = w38 + w39
+    w39 = w35 * w38
+    w34 = w34 + w39
+    w39 = ((w27 < w34) * 1.0)
+    w40 = np.where(w39 != 0, w27, 0.0)
+    w39 = ((w39 == 0) * 1.0)
+    w41 = -w27
+    w42 = ((w34 < w41) * 1.0)
+    w41 = np.where(w42 != 0, w41, 0.0)
+    w42 = ((w42 == 0) * 1.0)
+    w42 = np.where(w42 != 0, w34, 0.0)
+    w41 = w41 + w42
+    w39 = np.where(w39 != 0, w41, 0.0)
+    w40 = w40 + w39
+    w26 = w26 - w40
+    w39 = w23 * w26
+    w25 = w25 + w39
+    w39 = w21 * w25
+    w41 = k[27]
+    w42 = w41 * w20
+    w42 = w42 / w22
+    w43 = c[18]
+    w43 = w3 - w43
+    w43 = w42 * w43
+    w39 = w39 + w43
+    w43 = w20 / w22
     w19 = w11 - w19
-    w19 = w19 - w42
-    w19 = w44 * w19
+    w19 = w19 - w41
+    w19 = w43 * w19
     w26 = w19 * w26
-    w40 = w40 + w26
-    w40 = w18 * w40
-    w40 = w16 + w40
+    w39 = w39 + w26
+    w39 = w18 * w39
+    w39 = w16 + w39
     w26 = k[23]
-    w42 = x[6]
-    w26 = w26 * w42
-    w40 = w40 + w26
-    w45 = k[20]
-    w46 = w3 - w41
-    w45 = w45 * w46
-    w40 = w40 + w45
-    w47 = w14 * w40
-    w48 = w6 + w47
-    w49 = w4 * w13
-    w50 = c[12]
-    w51 = k[18]
-    w51 = w50 * w51
-    w52 = k[19]
-    w53 = c[19]
-    w54 = c[15]
-    w54 = w5 - w54
-    w55 = r[4]
-    w54 = w54 - w55
-    w56 = k[36]
-    w57 = w31 * w37
-    w58 = w38 * w34
-    w57 = w57 - w58
-    w58 = w56 * w57
-    w59 = k[35]
-    w60 = w33 * w31
-    w61 = w29 * w34
-    w60 = w60 - w61
-    w61 = w59 * w60
-    w58 = w58 + w61
-    w61 = w36 * w58
-    w54 = w54 - w61
-    w23 = w23 * w54
-    w53 = w53 + w23
-    w21 = w21 * w53
+    w41 = x[6]
+    w26 = w26 * w41
+    w39 = w39 + w26
+    w44 = k[20]
+    w45 = w3 - w40
+    w44 = w44 * w45
+    w39 = w39 + w44
+    w46 = w14 * w39
+    w47 = w6 + w46
+    w48 = w4 * w13
+    w49 = c[12]
+    w50 = k[18]
+    w50 = w49 * w50
+    w51 = k[19]
+    w52 = c[19]
+    w53 = c[15]
+    w53 = w5 - w53
+    w54 = r[4]
+    w53 = w53 - w54
+    w55 = k[36]
+    w56 = w31 * w36
+    w57 = w37 * w30
+    w56 = w56 - w57
+    w57 = w55 * w56
+    w58 = k[35]
+    w59 = w33 * w31
+    w60 = w29 * w30
+    w59 = w59 - w60
+    w60 = w58 * w59
+    w57 = w57 + w60
+    w60 = w35 * w57
+    w53 = w53 - w60
+    w23 = w23 * w53
+    w52 = w52 + w23
+    w21 = w21 * w52
     w23 = c[17]
     w23 = w5 - w23
-    w43 = w43 * w23
-    w21 = w21 + w43
-    w19 = w19 * w54
+    w42 = w42 * w23
+    w21 = w21 + w42
+    w19 = w19 * w53
     w21 = w21 + w19
-    w21 = w52 * w21
-    w21 = w51 + w21
+    w21 = w51 * w21
+    w21 = w50 + w21
     w19 = k[17]
-    w54 = w5 - w55
-    w43 = w54 - w61
-    w19 = w19 * w43
+    w53 = w5 - w54
+    w53 = w53 - w60
+    w19 = w19 * w53
     w21 = w21 + w19
-    w49 = w49 * w21
-    w48 = w48 - w49
-    w49 = w10 * w12
-    w23 = w18 / w8
-    w62 = p[6]
-    w63 = p[2]
-    w64 = p[4]
-    w65 = w64 * w64
-    w66 = w63 * w65
-    w67 = w62 + w66
-    w68 = p[1]
-    w68 = w68 + w68
-    w69 = w63 + w68
-    w70 = p[5]
-    w71 = w70 + w70
-    w72 = w8 * w8
-    w71 = w71 / w72
-    w69 = w69 + w71
-    w71 = w67 * w69
-    w73 = w63 * w63
-    w74 = w65 * w73
-    w75 = np.cos(w42)
-    w76 = w75 * w75
-    w74 = w74 * w76
-    w71 = w71 - w74
-    w23 = w23 / w71
-    w71 = w64 * w63
-    w74 = w71 * w8
-    w74 = w74 * w75
-    w74 = w67 + w74
-    w23 = w23 * w74
-    w23 = w11 - w23
-    w74 = w49 / w23
-    w77 = w9 * w9
-    w71 = w71 * w77
-    w62 = w62 + w62
-    w77 = w63 + w63
-    w77 = w77 * w65
-    w62 = w62 + w77
-    w71 = w71 * w62
-    w62 = np.sin(w42)
-    w71 = w71 * w62
-    w77 = p[0]
-    w77 = w77 * w65
-    w77 = w77 * w73
-    w78 = w42 + w42
-    w78 = np.sin(w78)
-    w77 = w77 * w78
-    w71 = w71 - w77
-    w77 = w5 * w5
-    w64 = w64 * w65
-    w77 = w77 * w64
-    w77 = w77 * w73
-    w77 = w77 * w75
-    w77 = w77 * w78
-    w71 = w71 - w77
-    w67 = w67 + w67
-    w67 = w67 * w69
-    w69 = -2.0
-    w69 = w69 * w65
-    w69 = w69 * w73
-    w69 = w69 * w76
+    w48 = w48 * w21
+    w47 = w47 - w48
+    w48 = w10 * w12
+    w42 = w18 / w8
+    w23 = p[6]
+    w61 = p[2]
+    w62 = p[4]
+    w63 = w62 * w62
+    w64 = w61 * w63
+    w65 = w23 + w64
+    w66 = p[1]
+    w66 = w66 + w66
+    w67 = w61 + w66
+    w68 = p[5]
+    w69 = w68 + w68
+    w70 = w8 * w8
+    w69 = w69 / w70
     w67 = w67 + w69
-    w71 = w71 / w67
-    w35 = np.abs(w35)
-    w27 = ((w27 < w35) * 1.0)
-    w35 = w11 - w27
-    w67 = k[43]
-    w38 = w36 * w38
-    w69 = w3 * w31
-    w38 = w38 - w69
-    w69 = w38 * w31
-    w37 = w36 * w37
-    w76 = w3 * w34
-    w37 = w37 - w76
-    w76 = w37 * w34
-    w69 = w69 + w76
+    w69 = w65 * w67
+    w71 = w61 * w61
+    w72 = w63 * w71
+    w73 = np.cos(w41)
+    w74 = w73 * w73
+    w72 = w72 * w74
+    w69 = w69 - w72
+    w42 = w42 / w69
+    w69 = w62 * w61
+    w72 = w69 * w8
+    w72 = w72 * w73
+    w72 = w65 + w72
+    w42 = w42 * w72
+    w42 = w11 - w42
+    w72 = w48 / w42
+    w75 = w9 * w9
+    w69 = w69 * w75
+    w23 = w23 + w23
+    w75 = w61 + w61
+    w75 = w75 * w63
+    w23 = w23 + w75
+    w69 = w69 * w23
+    w23 = np.sin(w41)
+    w69 = w69 * w23
+    w75 = p[0]
+    w75 = w75 * w63
+    w75 = w75 * w71
+    w76 = w41 + w41
+    w76 = np.sin(w76)
+    w75 = w75 * w76
+    w69 = w69 - w75
+    w75 = w5 * w5
+    w62 = w62 * w63
+    w75 = w75 * w62
+    w75 = w75 * w71
+    w75 = w75 * w73
+    w75 = w75 * w76
+    w69 = w69 - w75
+    w65 = w65 + w65
+    w65 = w65 * w67
+    w67 = -2.0
+    w75 = w67 * w63
+    w75 = w75 * w71
+    w75 = w75 * w74
+    w65 = w65 + w75
+    w69 = w69 / w65
+    w34 = np.abs(w34)
+    w27 = ((w27 < w34) * 1.0)
+    w34 = w11 - w27
+    w65 = k[43]
+    w37 = w35 * w37
+    w75 = w3 * w31
+    w37 = w37 - w75
+    w75 = w37 * w31
+    w36 = w35 * w36
+    w74 = w3 * w30
+    w36 = w36 - w74
+    w74 = w36 * w30
+    w75 = w75 + w74
     w33 = w5 * w33
-    w76 = w33 * w31
-    w69 = w69 + w76
+    w74 = w33 * w31
+    w75 = w75 + w74
     w29 = w5 * w29
-    w76 = w29 * w34
-    w69 = w69 - w76
-    w28 = w28 * w69
-    w69 = r[5]
-    w76 = w69 * w39
-    w28 = w28 + w76
-    w76 = w55 - w5
-    w73 = w36 * w76
-    w73 = w73 * w57
-    w28 = w28 - w73
-    w28 = w67 * w28
-    w73 = w11 - w67
-    w44 = w44 * w73
-    w73 = c[2]
-    w73 = w41 - w73
-    w73 = w44 * w73
-    w28 = w28 + w73
-    w35 = w35 * w28
-    w71 = w71 - w35
-    w18 = w18 * w71
+    w74 = w29 * w30
+    w75 = w75 - w74
+    w28 = w28 * w75
+    w75 = r[5]
+    w74 = w75 * w38
+    w28 = w28 + w74
+    w74 = w54 - w5
+    w71 = w35 * w74
+    w71 = w71 * w56
+    w28 = w28 - w71
+    w28 = w65 * w28
+    w71 = w11 - w65
+    w43 = w43 * w71
+    w71 = c[2]
+    w71 = w40 - w71
+    w71 = w43 * w71
+    w28 = w28 + w71
+    w34 = w34 * w28
+    w69 = w69 - w34
+    w18 = w18 * w69
     w16 = w16 + w18
     w16 = w16 + w26
-    w16 = w16 + w45
-    w74 = w74 * w16
-    w48 = w48 + w74
+    w16 = w16 + w44
+    w72 = w72 * w16
+    w47 = w47 + w72
     w4 = w4 * w12
-    w45 = w52 * w7
-    w45 = w45 / w8
+    w44 = w51 * w7
+    w44 = w44 / w8
     w26 = p[7]
     w18 = w7 * w7
-    w70 = w70 / w72
-    w68 = w68 + w70
-    w18 = w18 * w68
+    w68 = w68 / w70
+    w66 = w66 + w68
+    w18 = w18 * w66
     w26 = w26 + w18
-    w62 = w62 * w62
-    w66 = w66 * w62
-    w26 = w26 + w66
-    w45 = w45 / w26
-    w45 = w11 + w45
-    w4 = w4 / w45
-    w66 = r[6]
-    w37 = w37 * w31
-    w38 = w38 * w34
-    w37 = w37 - w38
-    w29 = w29 * w31
-    w37 = w37 - w29
-    w33 = w33 * w34
-    w37 = w37 - w33
-    w59 = w59 * w37
-    w56 = w56 * w76
-    w56 = w56 * w39
-    w59 = w59 + w56
-    w36 = w36 * w59
-    w66 = w66 + w36
-    w69 = w69 * w58
-    w66 = w66 + w69
-    w67 = w67 * w66
-    w66 = c[3]
-    w66 = w55 - w66
-    w66 = w66 + w61
-    w44 = w44 * w66
-    w67 = w67 + w44
-    w44 = w5 * w9
-    w44 = w44 * w63
-    w44 = w44 * w65
+    w23 = w23 * w23
+    w64 = w64 * w23
+    w26 = w26 + w64
     w44 = w44 / w26
-    w44 = w44 * w78
-    w44 = w67 + w44
-    w52 = w52 * w44
-    w52 = w52 - w51
-    w52 = w52 - w19
-    w4 = w4 * w52
-    w48 = w48 + w4
-    w4 = ((w1 < w48) * 1.0)
+    w44 = w11 + w44
+    w4 = w4 / w44
+    w64 = r[6]
+    w36 = w36 * w31
+    w37 = w37 * w30
+    w36 = w36 - w37
+    w29 = w29 * w31
+    w36 = w36 - w29
+    w33 = w33 * w30
+    w36 = w36 - w33
+    w58 = w58 * w36
+    w55 = w55 * w74
+    w55 = w55 * w38
+    w58 = w58 + w55
+    w35 = w35 * w58
+    w64 = w64 + w35
+    w75 = w75 * w57
+    w64 = w64 + w75
+    w65 = w65 * w64
+    w64 = c[3]
+    w64 = w54 - w64
+    w64 = w64 + w60
+    w43 = w43 * w64
+    w65 = w65 + w43
+    w43 = w5 * w9
+    w43 = w43 * w61
+    w43 = w43 * w63
+    w43 = w43 / w26
+    w43 = w43 * w76
+    w43 = w65 + w43
+    w51 = w51 * w43
+    w51 = w51 - w50
+    w51 = w51 - w19
+    w4 = w4 * w51
+    w47 = w47 + w4
+    w4 = ((w1 < w47) * 1.0)
     w19 = np.where(w4 != 0, w1, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w51 = -w1
-    w44 = ((w48 < w51) * 1.0)
-    w78 = np.where(w44 != 0, w51, 0.0)
-    w44 = ((w44 == 0) * 1.0)
-    w44 = np.where(w44 != 0, w48, 0.0)
-    w78 = w78 + w44
-    w4 = np.where(w4 != 0, w78, 0.0)
+    w50 = -w1
+    w43 = ((w47 < w50) * 1.0)
+    w76 = np.where(w43 != 0, w50, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w43 = np.where(w43 != 0, w47, 0.0)
+    w76 = w76 + w43
+    w4 = np.where(w4 != 0, w76, 0.0)
     w19 = w19 + w4
     w19 = w19 - w6
     w6 = ((w0 < w19) * 1.0)
     w4 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
-    w78 = -w0
-    w44 = ((w19 < w78) * 1.0)
-    w26 = np.where(w44 != 0, w78, 0.0)
-    w44 = ((w44 == 0) * 1.0)
-    w44 = np.where(w44 != 0, w19, 0.0)
-    w26 = w26 + w44
+    w76 = -w0
+    w43 = ((w19 < w76) * 1.0)
+    w26 = np.where(w43 != 0, w76, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w43 = np.where(w43 != 0, w19, 0.0)
+    w26 = w26 + w43
     w6 = np.where(w6 != 0, w26, 0.0)
     w4 = w4 + w6
     u_out[0] = w4
@@ -1621,151 +1638,197 @@ def control_p_d(x, r, c, k, p):
     w2 = w2 * w10
     w14 = w14 * w21
     w14 = w2 - w14
-    w14 = w14 + w47
-    w49 = w49 / w45
-    w49 = w49 * w52
-    w14 = w14 + w49
-    w14 = w14 + w74
-    w74 = ((w1 < w14) * 1.0)
-    w49 = np.where(w74 != 0, w1, 0.0)
-    w74 = ((w74 == 0) * 1.0)
-    w47 = ((w14 < w51) * 1.0)
-    w51 = np.where(w47 != 0, w51, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w47 = np.where(w47 != 0, w14, 0.0)
-    w51 = w51 + w47
-    w74 = np.where(w74 != 0, w51, 0.0)
-    w49 = w49 + w74
-    w49 = w49 - w2
-    w2 = ((w0 < w49) * 1.0)
-    w74 = np.where(w2 != 0, w0, 0.0)
+    w14 = w14 + w46
+    w48 = w48 / w44
+    w48 = w48 * w51
+    w14 = w14 + w48
+    w14 = w14 + w72
+    w72 = ((w1 < w14) * 1.0)
+    w48 = np.where(w72 != 0, w1, 0.0)
+    w72 = ((w72 == 0) * 1.0)
+    w46 = ((w14 < w50) * 1.0)
+    w50 = np.where(w46 != 0, w50, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w46 = np.where(w46 != 0, w14, 0.0)
+    w50 = w50 + w46
+    w72 = np.where(w72 != 0, w50, 0.0)
+    w48 = w48 + w72
+    w48 = w48 - w2
+    w2 = ((w0 < w48) * 1.0)
+    w72 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w51 = ((w49 < w78) * 1.0)
-    w78 = np.where(w51 != 0, w78, 0.0)
-    w51 = ((w51 == 0) * 1.0)
-    w51 = np.where(w51 != 0, w49, 0.0)
-    w78 = w78 + w51
-    w2 = np.where(w2 != 0, w78, 0.0)
-    w74 = w74 + w2
-    u_out[1] = w74
-    w74 = w11 - w20
-    w2 = w30 * w74
-    w78 = c[0]
-    w78 = w78 * w20
-    w51 = w2 + w78
-    w55 = w55 + w61
-    w47 = w22 * w55
-    w51 = w51 + w47
-    c_next_out[0] = w51
-    w51 = w22 * w41
-    w47 = c[1]
-    w47 = w20 * w47
-    w51 = w51 + w47
-    w10 = x[4]
-    w74 = w10 * w74
-    w51 = w51 + w74
-    c_next_out[1] = w51
-    c_next_out[2] = w41
-    c_next_out[3] = w55
-    w51 = c[4]
-    c_next_out[4] = w51
-    w51 = c[5]
-    c_next_out[5] = w51
-    w51 = c[6]
-    c_next_out[6] = w51
-    w51 = c[7]
-    c_next_out[7] = w51
-    w51 = c[8]
-    c_next_out[8] = w51
-    w51 = c[9]
-    c_next_out[9] = w51
-    w51 = c[10]
-    c_next_out[10] = w51
-    w51 = c[11]
-    c_next_out[11] = w51
-    w51 = k[48]
-    w49 = np.abs(w49)
-    w49 = ((w0 < w49) * 1.0)
-    w49 = w11 - w49
+    w50 = ((w48 < w76) * 1.0)
+    w76 = np.where(w50 != 0, w76, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w48, 0.0)
+    w76 = w76 + w50
+    w2 = np.where(w2 != 0, w76, 0.0)
+    w72 = w72 + w2
+    u_out[1] = w72
+    w72 = 3.141592653589793
+    w2 = w22 * w53
+    w76 = c[0]
+    w50 = w76 * w20
+    w2 = w2 + w50
+    w50 = ((w72 < w2) * 1.0)
+    w72 = np.where(w50 != 0, w72, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w46 = -3.141592653589793
+    w10 = ((w2 < w46) * 1.0)
+    w46 = np.where(w10 != 0, w46, 0.0)
+    w10 = ((w10 == 0) * 1.0)
+    w10 = np.where(w10 != 0, w2, 0.0)
+    w46 = w46 + w10
+    w50 = np.where(w50 != 0, w46, 0.0)
+    w72 = w72 + w50
+    c_next_out[0] = w72
+    w72 = 2.0
+    w50 = w22 * w45
+    w46 = c[1]
+    w10 = w46 * w20
+    w50 = w50 + w10
+    w10 = ((w72 < w50) * 1.0)
+    w72 = np.where(w10 != 0, w72, 0.0)
+    w10 = ((w10 == 0) * 1.0)
+    w2 = ((w50 < w67) * 1.0)
+    w67 = np.where(w2 != 0, w67, 0.0)
+    w2 = ((w2 == 0) * 1.0)
+    w2 = np.where(w2 != 0, w50, 0.0)
+    w67 = w67 + w2
+    w10 = np.where(w10 != 0, w67, 0.0)
+    w72 = w72 + w10
+    c_next_out[1] = w72
+    c_next_out[2] = w40
+    w54 = w54 + w60
+    c_next_out[3] = w54
+    w60 = c[4]
+    c_next_out[4] = w60
+    w60 = c[5]
+    c_next_out[5] = w60
+    w60 = c[6]
+    c_next_out[6] = w60
+    w60 = c[7]
+    c_next_out[7] = w60
+    w60 = c[8]
+    c_next_out[8] = w60
+    w60 = c[9]
+    c_next_out[9] = w60
+    w60 = c[10]
+    c_next_out[10] = w60
+    w60 = c[11]
+    c_next_out[11] = w60
+    w60 = 10.0
+    w72 = k[48]
+    w48 = np.abs(w48)
+    w48 = ((w0 < w48) * 1.0)
+    w48 = w11 - w48
     w19 = np.abs(w19)
     w0 = ((w0 < w19) * 1.0)
     w0 = w11 - w0
-    w49 = w49 * w0
+    w48 = w48 * w0
     w14 = np.abs(w14)
     w14 = ((w1 < w14) * 1.0)
     w14 = w11 - w14
-    w49 = w49 * w14
-    w48 = np.abs(w48)
-    w1 = ((w1 < w48) * 1.0)
+    w48 = w48 * w14
+    w47 = np.abs(w47)
+    w1 = ((w1 < w47) * 1.0)
     w1 = w11 - w1
-    w49 = w49 * w1
-    w49 = w11 - w49
-    w51 = w51 * w49
-    w51 = w11 - w51
-    w1 = w22 * w51
-    w48 = w1 * w43
-    w50 = w50 + w48
-    c_next_out[12] = w50
-    w1 = w1 * w46
+    w48 = w48 * w1
+    w48 = w11 - w48
+    w72 = w72 * w48
+    w72 = w11 - w72
+    w1 = w22 * w72
+    w47 = w1 * w53
+    w49 = w49 + w47
+    w47 = ((w60 < w49) * 1.0)
+    w14 = np.where(w47 != 0, w60, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w0 = -10.0
+    w19 = ((w49 < w0) * 1.0)
+    w10 = np.where(w19 != 0, w0, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w49, 0.0)
+    w10 = w10 + w19
+    w47 = np.where(w47 != 0, w10, 0.0)
+    w14 = w14 + w47
+    c_next_out[12] = w14
+    w1 = w1 * w45
     w17 = w17 + w1
-    c_next_out[13] = w17
-    w22 = w22 * w42
-    w22 = w22 * w51
+    w1 = ((w60 < w17) * 1.0)
+    w14 = np.where(w1 != 0, w60, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w47 = ((w17 < w0) * 1.0)
+    w10 = np.where(w47 != 0, w0, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w47 = np.where(w47 != 0, w17, 0.0)
+    w10 = w10 + w47
+    w1 = np.where(w1 != 0, w10, 0.0)
+    w14 = w14 + w1
+    c_next_out[13] = w14
+    w22 = w22 * w41
+    w22 = w22 * w72
     w15 = w15 + w22
-    c_next_out[14] = w15
-    c_next_out[15] = w43
-    c_next_out[16] = w46
+    w22 = ((w60 < w15) * 1.0)
+    w60 = np.where(w22 != 0, w60, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w72 = ((w15 < w0) * 1.0)
+    w0 = np.where(w72 != 0, w0, 0.0)
+    w72 = ((w72 == 0) * 1.0)
+    w72 = np.where(w72 != 0, w15, 0.0)
+    w0 = w0 + w72
+    w22 = np.where(w22 != 0, w0, 0.0)
+    w60 = w60 + w22
+    c_next_out[14] = w60
+    c_next_out[15] = w53
+    c_next_out[16] = w45
     c_next_out[17] = w5
     c_next_out[18] = w3
-    w20 = w20 / w24
-    w53 = w20 * w53
-    c_next_out[19] = w53
-    w20 = w20 * w25
-    c_next_out[20] = w20
+    w24 = w20 / w24
+    w52 = w24 * w52
+    c_next_out[19] = w52
+    w24 = w24 * w25
+    c_next_out[20] = w24
     c_next_out[21] = w11
-    diag_out[0] = w41
-    diag_out[1] = w55
+    diag_out[0] = w40
+    diag_out[1] = w54
     diag_out[2] = w32
-    diag_out[3] = w60
-    w57 = np.arctan2(w57, w39)
-    diag_out[4] = w57
-    diag_out[5] = w43
-    diag_out[6] = w46
-    w43 = k[1]
-    w30 = w30 - w2
-    w30 = w30 - w78
-    w43 = w43 * w30
-    w54 = w54 + w43
-    w54 = w54 - w61
-    diag_out[7] = w54
-    w54 = k[4]
-    w61 = k[2]
-    w10 = w10 - w47
-    w10 = w10 - w74
-    w61 = w61 * w10
-    w46 = w46 + w61
-    w54 = w54 * w46
-    w9 = w9 + w54
-    w54 = k[3]
-    w54 = w54 * w42
-    w9 = w9 + w54
+    diag_out[3] = w59
+    w56 = np.arctan2(w56, w38)
+    diag_out[4] = w56
+    diag_out[5] = w53
+    diag_out[6] = w45
+    w56 = k[1]
+    w56 = w56 * w76
+    w56 = w56 * w20
+    w53 = w53 + w56
+    diag_out[7] = w53
+    w53 = k[4]
+    w56 = k[2]
+    w56 = w56 * w46
+    w56 = w56 * w20
+    w45 = w45 + w56
+    w53 = w53 * w45
+    w9 = w9 + w53
+    w53 = k[3]
+    w53 = w53 * w41
+    w9 = w9 + w53
     diag_out[8] = w9
     w9 = 0.0
     diag_out[9] = w9
     diag_out[10] = w9
-    w45 = w12 / w45
-    w45 = w45 * w52
+    w44 = w12 / w44
+    w44 = w44 * w51
     w21 = w13 * w21
-    w45 = w45 - w21
-    diag_out[11] = w45
-    w13 = w13 * w40
-    w12 = w12 / w23
+    w44 = w44 - w21
+    diag_out[11] = w44
+    w13 = w13 * w39
+    w12 = w12 / w42
     w12 = w12 * w16
     w13 = w13 + w12
     diag_out[12] = w13
-    diag_out[13] = w49
-    diag_out[14] = w35
-    diag_out[15] = w67
+    diag_out[13] = w48
+    diag_out[14] = w34
+    diag_out[15] = w65
     diag_out[16] = w27
     return u_out, c_next_out, diag_out
 
@@ -1780,7 +1843,7 @@ def control_p_b(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -1862,160 +1925,160 @@ def control_p_b(x, r, c, k, p):
     w34 = r[1]
     w35 = x[1]
     w34 = w34 - w35
-    w35 = np.sin(w31)
-    w36 = w34 * w35
-    w33 = w33 + w36
-    w36 = w29 * w33
-    w37 = r[3]
-    w38 = r[2]
-    w39 = np.cos(w38)
-    w40 = w32 * w39
-    w38 = np.sin(w38)
-    w41 = w35 * w38
-    w40 = w40 + w41
-    w41 = w37 * w40
-    w36 = w36 + w41
-    w41 = k[30]
-    w42 = w34 * w32
-    w43 = w30 * w35
-    w42 = w42 - w43
-    w43 = w29 * w42
-    w44 = w32 * w38
-    w45 = w39 * w35
-    w44 = w44 - w45
-    w45 = w37 * w44
-    w43 = w43 + w45
-    w45 = w41 * w43
-    w46 = np.tanh(w5)
-    w45 = w45 * w46
-    w36 = w36 - w45
-    w45 = w41 * w5
-    w47 = w45 * w33
-    w47 = w47 * w46
-    w36 = w36 + w47
-    w47 = w46 * w46
-    w47 = w12 - w47
-    w48 = w41 * w47
-    w49 = k[43]
-    w50 = r[6]
-    w51 = k[33]
-    w52 = r[4]
-    w53 = w11 * w52
-    w53 = w53 + w6
-    w6 = w51 * w53
-    w54 = 0.0
-    w55 = ((w54 <= w40) * 1.0)
-    w56 = np.abs(w40)
-    w56 = w12 + w56
-    w57 = 2.0
-    w56 = w56 / w57
-    w56 = np.sqrt(w56)
-    w57 = np.where(w55 != 0, w56, 0.0)
-    w58 = ((w55 == 0) * 1.0)
-    w59 = np.abs(w44)
-    w60 = w56 + w56
+    w31 = np.sin(w31)
+    w35 = w34 * w31
+    w33 = w33 + w35
+    w35 = w29 * w33
+    w36 = r[3]
+    w37 = r[2]
+    w38 = np.cos(w37)
+    w39 = w32 * w38
+    w37 = np.sin(w37)
+    w40 = w31 * w37
+    w39 = w39 + w40
+    w40 = w36 * w39
+    w35 = w35 + w40
+    w40 = k[30]
+    w41 = w34 * w32
+    w42 = w30 * w31
+    w41 = w41 - w42
+    w42 = w29 * w41
+    w43 = w32 * w37
+    w44 = w38 * w31
+    w43 = w43 - w44
+    w44 = w36 * w43
+    w42 = w42 + w44
+    w44 = w40 * w42
+    w45 = np.tanh(w5)
+    w44 = w44 * w45
+    w35 = w35 - w44
+    w44 = w40 * w5
+    w46 = w44 * w33
+    w46 = w46 * w45
+    w35 = w35 + w46
+    w46 = w45 * w45
+    w46 = w12 - w46
+    w47 = w40 * w46
+    w48 = k[43]
+    w49 = r[6]
+    w50 = k[33]
+    w51 = r[4]
+    w52 = w11 * w51
+    w52 = w52 + w6
+    w6 = w50 * w52
+    w53 = 0.0
+    w54 = ((w53 <= w39) * 1.0)
+    w55 = np.abs(w39)
+    w55 = w12 + w55
+    w56 = 2.0
+    w55 = w55 / w56
+    w55 = np.sqrt(w55)
+    w57 = np.where(w54 != 0, w55, 0.0)
+    w58 = ((w54 == 0) * 1.0)
+    w59 = np.abs(w43)
+    w60 = w55 + w55
     w59 = w59 / w60
     w59 = np.where(w58 != 0, w59, 0.0)
     w57 = w57 + w59
     w6 = w6 * w57
-    w50 = w50 + w6
+    w49 = w49 + w6
     w6 = k[32]
     w59 = w6 + w6
-    w61 = w59 * w37
-    w38 = w37 * w38
-    w62 = w3 * w35
-    w38 = w38 - w62
-    w62 = w38 * w32
-    w39 = w37 * w39
+    w61 = w59 * w36
+    w37 = w36 * w37
+    w62 = w3 * w31
+    w37 = w37 - w62
+    w62 = w37 * w32
+    w38 = w36 * w38
     w63 = w3 * w32
-    w39 = w39 - w63
-    w63 = w39 * w35
+    w38 = w38 - w63
+    w63 = w38 * w31
     w62 = w62 - w63
     w30 = w5 * w30
     w63 = w30 * w32
     w62 = w62 - w63
     w34 = w5 * w34
-    w63 = w34 * w35
+    w63 = w34 * w31
     w62 = w62 - w63
     w63 = w61 * w62
     w63 = w63 * w57
-    w50 = w50 + w63
+    w49 = w49 + w63
     w63 = r[5]
     w59 = w59 * w63
-    w59 = w59 * w42
+    w59 = w59 * w41
     w59 = w59 * w57
-    w50 = w50 + w59
+    w49 = w49 + w59
     w59 = -2.0
     w6 = w59 * w6
-    w6 = w6 * w37
-    w53 = w6 * w53
-    w53 = w53 * w42
-    w60 = w44 / w60
-    w55 = np.where(w55 != 0, w60, 0.0)
-    w60 = ((w44 < w54) * 1.0)
-    w64 = -w56
+    w6 = w6 * w36
+    w52 = w6 * w52
+    w52 = w52 * w41
+    w60 = w43 / w60
+    w54 = np.where(w54 != 0, w60, 0.0)
+    w60 = ((w43 < w53) * 1.0)
+    w64 = -w55
     w64 = np.where(w60 != 0, w64, 0.0)
     w60 = ((w60 == 0) * 1.0)
-    w60 = np.where(w60 != 0, w56, 0.0)
+    w60 = np.where(w60 != 0, w55, 0.0)
     w64 = w64 + w60
     w58 = np.where(w58 != 0, w64, 0.0)
-    w55 = w55 + w58
-    w53 = w53 * w55
-    w50 = w50 + w53
-    w50 = w49 * w50
-    w53 = w21 / w23
-    w58 = w12 - w49
-    w58 = w53 * w58
+    w54 = w54 + w58
+    w52 = w52 * w54
+    w49 = w49 + w52
+    w49 = w48 * w49
+    w52 = w21 / w23
+    w58 = w12 - w48
+    w58 = w52 * w58
     w64 = c[3]
-    w64 = w52 - w64
-    w51 = w51 * w55
-    w64 = w64 + w51
-    w61 = w61 * w42
+    w64 = w51 - w64
+    w50 = w50 * w54
+    w64 = w64 + w50
+    w61 = w61 * w41
     w61 = w61 * w57
     w64 = w64 + w61
     w64 = w58 * w64
-    w50 = w50 + w64
-    w64 = w48 * w50
-    w55 = w64 * w42
-    w36 = w36 - w55
-    w55 = ((w28 < w36) * 1.0)
-    w60 = np.where(w55 != 0, w28, 0.0)
-    w55 = ((w55 == 0) * 1.0)
-    w56 = -w28
-    w65 = ((w36 < w56) * 1.0)
-    w56 = np.where(w65 != 0, w56, 0.0)
+    w49 = w49 + w64
+    w64 = w47 * w49
+    w54 = w64 * w41
+    w35 = w35 - w54
+    w54 = ((w28 < w35) * 1.0)
+    w60 = np.where(w54 != 0, w28, 0.0)
+    w54 = ((w54 == 0) * 1.0)
+    w55 = -w28
+    w65 = ((w35 < w55) * 1.0)
+    w55 = np.where(w65 != 0, w55, 0.0)
     w65 = ((w65 == 0) * 1.0)
-    w65 = np.where(w65 != 0, w36, 0.0)
-    w56 = w56 + w65
-    w55 = np.where(w55 != 0, w56, 0.0)
-    w60 = w60 + w55
+    w65 = np.where(w65 != 0, w35, 0.0)
+    w55 = w55 + w65
+    w54 = np.where(w54 != 0, w55, 0.0)
+    w60 = w60 + w54
     w27 = w27 - w60
-    w55 = w24 * w27
-    w26 = w26 + w55
-    w55 = w22 * w26
-    w56 = k[27]
-    w65 = w56 * w21
+    w54 = w24 * w27
+    w26 = w26 + w54
+    w54 = w22 * w26
+    w55 = k[27]
+    w65 = w55 * w21
     w65 = w65 / w23
     w66 = c[18]
     w66 = w3 - w66
     w66 = w65 * w66
-    w55 = w55 + w66
+    w54 = w54 + w66
     w20 = w12 - w20
-    w20 = w20 - w56
-    w53 = w53 * w20
-    w27 = w53 * w27
-    w55 = w55 + w27
-    w55 = w19 * w55
-    w55 = w17 + w55
+    w20 = w20 - w55
+    w52 = w52 * w20
+    w27 = w52 * w27
+    w54 = w54 + w27
+    w54 = w19 * w54
+    w54 = w17 + w54
     w27 = k[23]
     w20 = x[6]
     w27 = w27 * w20
-    w55 = w55 + w27
-    w56 = k[20]
+    w54 = w54 + w27
+    w55 = k[20]
     w66 = w3 - w60
-    w56 = w56 * w66
-    w55 = w55 + w56
-    w67 = w15 * w55
+    w55 = w55 * w66
+    w54 = w54 + w55
+    w67 = w15 * w54
     w68 = w8 + w67
     w69 = w4 * w14
     w70 = c[12]
@@ -2025,9 +2088,9 @@ def control_p_b(x, r, c, k, p):
     w73 = c[19]
     w74 = c[15]
     w74 = w5 - w74
-    w74 = w74 - w52
     w74 = w74 - w51
-    w6 = w6 * w42
+    w74 = w74 - w50
+    w6 = w6 * w41
     w6 = w6 * w57
     w74 = w74 + w6
     w24 = w24 * w74
@@ -2037,16 +2100,16 @@ def control_p_b(x, r, c, k, p):
     w24 = w5 - w24
     w65 = w65 * w24
     w22 = w22 + w65
-    w53 = w53 * w74
-    w22 = w22 + w53
+    w52 = w52 * w74
+    w22 = w22 + w52
     w22 = w72 * w22
     w22 = w71 + w22
-    w53 = k[17]
-    w74 = w5 - w52
-    w65 = w74 - w51
-    w65 = w65 + w6
-    w53 = w53 * w65
-    w22 = w22 + w53
+    w52 = k[17]
+    w74 = w5 - w51
+    w74 = w74 - w50
+    w65 = w74 + w6
+    w52 = w52 * w65
+    w22 = w22 + w52
     w69 = w69 * w22
     w68 = w68 - w69
     w69 = w11 * w13
@@ -2105,75 +2168,75 @@ def control_p_b(x, r, c, k, p):
     w83 = w83 - w89
     w79 = w79 + w79
     w79 = w79 * w81
-    w59 = w59 * w77
-    w59 = w59 * w85
-    w59 = w59 * w88
-    w79 = w79 + w59
+    w81 = w59 * w77
+    w81 = w81 * w85
+    w81 = w81 * w88
+    w79 = w79 + w81
     w83 = w83 / w79
-    w36 = np.abs(w36)
-    w28 = ((w28 < w36) * 1.0)
-    w36 = w12 - w28
-    w39 = w39 * w32
-    w38 = w38 * w35
-    w39 = w39 + w38
+    w35 = np.abs(w35)
+    w28 = ((w28 < w35) * 1.0)
+    w35 = w12 - w28
+    w38 = w38 * w32
+    w37 = w37 * w31
+    w38 = w38 + w37
     w34 = w34 * w32
-    w39 = w39 + w34
-    w30 = w30 * w35
-    w39 = w39 - w30
-    w30 = w29 * w39
-    w35 = w63 * w40
-    w30 = w30 + w35
+    w38 = w38 + w34
+    w30 = w30 * w31
+    w38 = w38 - w30
+    w30 = w29 * w38
+    w31 = w63 * w39
+    w30 = w30 + w31
     w29 = w29 * w62
-    w63 = w63 * w44
+    w63 = w63 * w43
     w29 = w29 + w63
-    w63 = w52 - w5
-    w37 = w37 * w63
-    w63 = w37 * w40
+    w63 = w51 - w5
+    w36 = w36 * w63
+    w63 = w36 * w39
     w29 = w29 + w63
-    w29 = w41 * w29
-    w29 = w29 * w46
+    w29 = w40 * w29
+    w29 = w29 * w45
     w30 = w30 - w29
-    w37 = w37 * w44
-    w30 = w30 - w37
-    w39 = w45 * w39
-    w39 = w39 * w46
-    w30 = w30 + w39
-    w39 = w41 * w50
-    w39 = w39 * w33
-    w39 = w39 * w46
-    w30 = w30 + w39
-    w48 = w48 * w43
-    w48 = w48 * w50
-    w30 = w30 - w48
+    w36 = w36 * w43
+    w30 = w30 - w36
+    w38 = w44 * w38
+    w38 = w38 * w45
+    w30 = w30 + w38
+    w38 = w40 * w49
+    w38 = w38 * w33
+    w38 = w38 * w45
+    w30 = w30 + w38
+    w47 = w47 * w42
+    w47 = w47 * w49
+    w30 = w30 - w47
     w64 = w64 * w62
     w30 = w30 - w64
-    w45 = w45 * w47
-    w45 = w45 * w50
-    w45 = w45 * w33
-    w30 = w30 + w45
-    w41 = w41 + w41
-    w45 = w50 * w50
-    w41 = w41 * w45
-    w41 = w41 * w47
-    w41 = w41 * w42
-    w41 = w41 * w46
-    w30 = w30 + w41
-    w49 = w49 * w30
+    w44 = w44 * w46
+    w44 = w44 * w49
+    w44 = w44 * w33
+    w30 = w30 + w44
+    w40 = w40 + w40
+    w44 = w49 * w49
+    w40 = w40 * w44
+    w40 = w40 * w46
+    w40 = w40 * w41
+    w40 = w40 * w45
+    w30 = w30 + w40
+    w48 = w48 * w30
     w30 = c[2]
     w30 = w60 - w30
     w58 = w58 * w30
-    w49 = w49 + w58
-    w36 = w36 * w49
-    w83 = w83 - w36
+    w48 = w48 + w58
+    w35 = w35 * w48
+    w83 = w83 - w35
     w19 = w19 * w83
     w17 = w17 + w19
     w17 = w17 + w27
-    w17 = w17 + w56
+    w17 = w17 + w55
     w86 = w86 * w17
     w68 = w68 + w86
     w4 = w4 * w13
-    w56 = w72 * w7
-    w56 = w56 / w9
+    w55 = w72 * w7
+    w55 = w55 / w9
     w27 = p[7]
     w19 = w7 * w7
     w82 = w82 / w84
@@ -2183,22 +2246,22 @@ def control_p_b(x, r, c, k, p):
     w57 = w57 * w57
     w78 = w78 * w57
     w27 = w27 + w78
-    w56 = w56 / w27
-    w56 = w12 + w56
-    w4 = w4 / w56
+    w55 = w55 / w27
+    w55 = w12 + w55
+    w4 = w4 / w55
     w78 = w5 * w10
     w78 = w78 * w75
     w78 = w78 * w77
     w78 = w78 / w27
     w78 = w78 * w90
-    w78 = w50 + w78
+    w78 = w49 + w78
     w72 = w72 * w78
     w72 = w72 - w71
-    w72 = w72 - w53
+    w72 = w72 - w52
     w4 = w4 * w72
     w68 = w68 + w4
     w4 = ((w1 < w68) * 1.0)
-    w53 = np.where(w4 != 0, w1, 0.0)
+    w52 = np.where(w4 != 0, w1, 0.0)
     w4 = ((w4 == 0) * 1.0)
     w71 = -w1
     w78 = ((w68 < w71) * 1.0)
@@ -2207,16 +2270,16 @@ def control_p_b(x, r, c, k, p):
     w78 = np.where(w78 != 0, w68, 0.0)
     w90 = w90 + w78
     w4 = np.where(w4 != 0, w90, 0.0)
-    w53 = w53 + w4
-    w53 = w53 - w8
-    w8 = ((w0 < w53) * 1.0)
+    w52 = w52 + w4
+    w52 = w52 - w8
+    w8 = ((w0 < w52) * 1.0)
     w4 = np.where(w8 != 0, w0, 0.0)
     w8 = ((w8 == 0) * 1.0)
     w90 = -w0
-    w78 = ((w53 < w90) * 1.0)
+    w78 = ((w52 < w90) * 1.0)
     w27 = np.where(w78 != 0, w90, 0.0)
     w78 = ((w78 == 0) * 1.0)
-    w78 = np.where(w78 != 0, w53, 0.0)
+    w78 = np.where(w78 != 0, w52, 0.0)
     w27 = w27 + w78
     w8 = np.where(w8 != 0, w27, 0.0)
     w4 = w4 + w8
@@ -2230,7 +2293,7 @@ def control_p_b(x, r, c, k, p):
     w15 = w15 * w22
     w15 = w2 - w15
     w15 = w15 + w67
-    w69 = w69 / w56
+    w69 = w69 / w55
     w69 = w69 * w72
     w15 = w15 + w69
     w15 = w15 + w86
@@ -2256,48 +2319,65 @@ def control_p_b(x, r, c, k, p):
     w2 = np.where(w2 != 0, w90, 0.0)
     w86 = w86 + w2
     u_out[1] = w86
-    w86 = w12 - w21
-    w2 = w31 * w86
+    w86 = 3.141592653589793
+    w2 = w23 * w65
     w90 = c[0]
-    w90 = w90 * w21
-    w71 = w2 + w90
-    w52 = w52 + w51
-    w52 = w52 + w61
-    w61 = w23 * w52
-    w71 = w71 + w61
-    c_next_out[0] = w71
-    w71 = w23 * w60
-    w61 = c[1]
-    w61 = w21 * w61
-    w71 = w71 + w61
-    w67 = x[4]
-    w86 = w67 * w86
-    w71 = w71 + w86
-    c_next_out[1] = w71
+    w71 = w90 * w21
+    w2 = w2 + w71
+    w71 = ((w86 < w2) * 1.0)
+    w86 = np.where(w71 != 0, w86, 0.0)
+    w71 = ((w71 == 0) * 1.0)
+    w67 = -3.141592653589793
+    w11 = ((w2 < w67) * 1.0)
+    w67 = np.where(w11 != 0, w67, 0.0)
+    w11 = ((w11 == 0) * 1.0)
+    w11 = np.where(w11 != 0, w2, 0.0)
+    w67 = w67 + w11
+    w71 = np.where(w71 != 0, w67, 0.0)
+    w86 = w86 + w71
+    c_next_out[0] = w86
+    w86 = w23 * w66
+    w71 = c[1]
+    w67 = w71 * w21
+    w86 = w86 + w67
+    w67 = ((w56 < w86) * 1.0)
+    w56 = np.where(w67 != 0, w56, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w11 = ((w86 < w59) * 1.0)
+    w59 = np.where(w11 != 0, w59, 0.0)
+    w11 = ((w11 == 0) * 1.0)
+    w11 = np.where(w11 != 0, w86, 0.0)
+    w59 = w59 + w11
+    w67 = np.where(w67 != 0, w59, 0.0)
+    w56 = w56 + w67
+    c_next_out[1] = w56
     c_next_out[2] = w60
-    c_next_out[3] = w52
-    w71 = c[4]
-    c_next_out[4] = w71
-    w71 = c[5]
-    c_next_out[5] = w71
-    w71 = c[6]
-    c_next_out[6] = w71
-    w71 = c[7]
-    c_next_out[7] = w71
-    w71 = c[8]
-    c_next_out[8] = w71
-    w71 = c[9]
-    c_next_out[9] = w71
-    w71 = c[10]
-    c_next_out[10] = w71
-    w71 = c[11]
-    c_next_out[11] = w71
-    w71 = k[48]
+    w51 = w51 + w50
+    w51 = w51 + w61
+    c_next_out[3] = w51
+    w61 = c[4]
+    c_next_out[4] = w61
+    w61 = c[5]
+    c_next_out[5] = w61
+    w61 = c[6]
+    c_next_out[6] = w61
+    w61 = c[7]
+    c_next_out[7] = w61
+    w61 = c[8]
+    c_next_out[8] = w61
+    w61 = c[9]
+    c_next_out[9] = w61
+    w61 = c[10]
+    c_next_out[10] = w61
+    w61 = c[11]
+    c_next_out[11] = w61
+    w61 = 10.0
+    w50 = k[48]
     w69 = np.abs(w69)
     w69 = ((w0 < w69) * 1.0)
     w69 = w12 - w69
-    w53 = np.abs(w53)
-    w0 = ((w0 < w53) * 1.0)
+    w52 = np.abs(w52)
+    w0 = ((w0 < w52) * 1.0)
     w0 = w12 - w0
     w69 = w69 * w0
     w15 = np.abs(w15)
@@ -2309,50 +2389,78 @@ def control_p_b(x, r, c, k, p):
     w1 = w12 - w1
     w69 = w69 * w1
     w69 = w12 - w69
-    w71 = w71 * w69
-    w71 = w12 - w71
-    w1 = w23 * w71
+    w50 = w50 * w69
+    w50 = w12 - w50
+    w1 = w23 * w50
     w68 = w1 * w65
     w70 = w70 + w68
-    c_next_out[12] = w70
+    w68 = ((w61 < w70) * 1.0)
+    w15 = np.where(w68 != 0, w61, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w0 = -10.0
+    w52 = ((w70 < w0) * 1.0)
+    w56 = np.where(w52 != 0, w0, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w52 = np.where(w52 != 0, w70, 0.0)
+    w56 = w56 + w52
+    w68 = np.where(w68 != 0, w56, 0.0)
+    w15 = w15 + w68
+    c_next_out[12] = w15
     w1 = w1 * w66
     w18 = w18 + w1
-    c_next_out[13] = w18
+    w1 = ((w61 < w18) * 1.0)
+    w15 = np.where(w1 != 0, w61, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w68 = ((w18 < w0) * 1.0)
+    w56 = np.where(w68 != 0, w0, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w18, 0.0)
+    w56 = w56 + w68
+    w1 = np.where(w1 != 0, w56, 0.0)
+    w15 = w15 + w1
+    c_next_out[13] = w15
     w23 = w23 * w20
-    w23 = w23 * w71
+    w23 = w23 * w50
     w16 = w16 + w23
-    c_next_out[14] = w16
+    w23 = ((w61 < w16) * 1.0)
+    w61 = np.where(w23 != 0, w61, 0.0)
+    w23 = ((w23 == 0) * 1.0)
+    w50 = ((w16 < w0) * 1.0)
+    w0 = np.where(w50 != 0, w0, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w16, 0.0)
+    w0 = w0 + w50
+    w23 = np.where(w23 != 0, w0, 0.0)
+    w61 = w61 + w23
+    c_next_out[14] = w61
     c_next_out[15] = w65
     c_next_out[16] = w66
     c_next_out[17] = w5
     c_next_out[18] = w3
-    w21 = w21 / w25
-    w73 = w21 * w73
+    w25 = w21 / w25
+    w73 = w25 * w73
     c_next_out[19] = w73
-    w21 = w21 * w26
-    c_next_out[20] = w21
+    w25 = w25 * w26
+    c_next_out[20] = w25
     c_next_out[21] = w12
     diag_out[0] = w60
-    diag_out[1] = w52
+    diag_out[1] = w51
     diag_out[2] = w33
-    diag_out[3] = w42
-    w44 = np.arctan2(w44, w40)
-    diag_out[4] = w44
+    diag_out[3] = w41
+    w43 = np.arctan2(w43, w39)
+    diag_out[4] = w43
     diag_out[5] = w65
     diag_out[6] = w66
     w65 = k[1]
-    w31 = w31 - w2
-    w31 = w31 - w90
-    w65 = w65 * w31
+    w65 = w65 * w90
+    w65 = w65 * w21
     w74 = w74 + w65
-    w74 = w74 - w51
     w74 = w74 + w6
     diag_out[7] = w74
     w74 = k[4]
     w6 = k[2]
-    w67 = w67 - w61
-    w67 = w67 - w86
-    w6 = w6 * w67
+    w6 = w6 * w71
+    w6 = w6 * w21
     w66 = w66 + w6
     w74 = w74 * w66
     w10 = w10 + w74
@@ -2360,21 +2468,21 @@ def control_p_b(x, r, c, k, p):
     w74 = w74 * w20
     w10 = w10 + w74
     diag_out[8] = w10
-    diag_out[9] = w54
-    diag_out[10] = w54
-    w56 = w13 / w56
-    w56 = w56 * w72
+    diag_out[9] = w53
+    diag_out[10] = w53
+    w55 = w13 / w55
+    w55 = w55 * w72
     w22 = w14 * w22
-    w56 = w56 - w22
-    diag_out[11] = w56
-    w14 = w14 * w55
+    w55 = w55 - w22
+    diag_out[11] = w55
+    w14 = w14 * w54
     w13 = w13 / w24
     w13 = w13 * w17
     w14 = w14 + w13
     diag_out[12] = w14
     diag_out[13] = w69
-    diag_out[14] = w36
-    diag_out[15] = w50
+    diag_out[14] = w35
+    diag_out[15] = w49
     diag_out[16] = w28
     return u_out, c_next_out, diag_out
 
@@ -2389,7 +2497,7 @@ def control_s_d(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -2484,230 +2592,221 @@ def control_s_d(x, r, c, k, p):
     w37 = r[1]
     w38 = x[1]
     w37 = w37 - w38
-    w38 = np.sin(w34)
-    w39 = w37 * w38
-    w36 = w36 + w39
-    w39 = w32 * w36
-    w40 = r[3]
-    w41 = r[2]
-    w42 = np.cos(w41)
-    w43 = w35 * w42
-    w41 = np.sin(w41)
-    w44 = w38 * w41
-    w43 = w43 + w44
-    w44 = w40 * w43
-    w39 = w39 + w44
-    w44 = np.abs(w39)
-    w44 = ((w31 < w44) * 1.0)
-    w45 = w23 - w44
-    w46 = w11 * w45
-    w47 = k[43]
-    w48 = w40 * w42
-    w49 = w3 * w35
-    w48 = w48 - w49
-    w49 = w48 * w35
-    w50 = w40 * w41
-    w51 = w3 * w38
-    w50 = w50 - w51
-    w51 = w50 * w38
-    w49 = w49 + w51
-    w51 = w5 * w37
-    w52 = w51 * w35
-    w49 = w49 + w52
-    w52 = w5 * w33
-    w53 = w52 * w38
-    w49 = w49 - w53
-    w32 = w32 * w49
-    w49 = r[5]
-    w53 = w49 * w43
-    w32 = w32 + w53
-    w53 = r[4]
-    w54 = w53 - w5
-    w55 = w40 * w54
-    w41 = w35 * w41
-    w42 = w42 * w38
-    w41 = w41 - w42
-    w55 = w55 * w41
-    w32 = w32 - w55
-    w32 = w47 * w32
-    w55 = c[21]
-    w42 = k[0]
-    w56 = w55 / w42
-    w57 = w23 - w47
-    w56 = w56 * w57
-    w57 = ((w31 < w39) * 1.0)
-    w58 = np.where(w57 != 0, w31, 0.0)
-    w57 = ((w57 == 0) * 1.0)
+    w34 = np.sin(w34)
+    w38 = w37 * w34
+    w36 = w36 + w38
+    w38 = w32 * w36
+    w39 = r[3]
+    w40 = r[2]
+    w41 = np.cos(w40)
+    w42 = w35 * w41
+    w40 = np.sin(w40)
+    w43 = w34 * w40
+    w42 = w42 + w43
+    w43 = w39 * w42
+    w38 = w38 + w43
+    w43 = np.abs(w38)
+    w43 = ((w31 < w43) * 1.0)
+    w44 = w23 - w43
+    w45 = w11 * w44
+    w46 = k[43]
+    w47 = w39 * w41
+    w48 = w3 * w35
+    w47 = w47 - w48
+    w48 = w47 * w35
+    w49 = w39 * w40
+    w50 = w3 * w34
+    w49 = w49 - w50
+    w50 = w49 * w34
+    w48 = w48 + w50
+    w50 = w5 * w37
+    w51 = w50 * w35
+    w48 = w48 + w51
+    w51 = w5 * w33
+    w52 = w51 * w34
+    w48 = w48 - w52
+    w32 = w32 * w48
+    w48 = r[5]
+    w52 = w48 * w42
+    w32 = w32 + w52
+    w52 = r[4]
+    w53 = w52 - w5
+    w54 = w39 * w53
+    w40 = w35 * w40
+    w41 = w41 * w34
+    w40 = w40 - w41
+    w54 = w54 * w40
+    w32 = w32 - w54
+    w32 = w46 * w32
+    w54 = c[21]
+    w41 = k[0]
+    w55 = w54 / w41
+    w56 = w23 - w46
+    w55 = w55 * w56
+    w56 = ((w31 < w38) * 1.0)
+    w57 = np.where(w56 != 0, w31, 0.0)
+    w56 = ((w56 == 0) * 1.0)
     w31 = -w31
-    w59 = ((w39 < w31) * 1.0)
-    w31 = np.where(w59 != 0, w31, 0.0)
-    w59 = ((w59 == 0) * 1.0)
-    w59 = np.where(w59 != 0, w39, 0.0)
-    w31 = w31 + w59
-    w57 = np.where(w57 != 0, w31, 0.0)
-    w58 = w58 + w57
-    w57 = c[2]
-    w57 = w58 - w57
-    w57 = w56 * w57
-    w32 = w32 + w57
-    w46 = w46 * w32
-    w57 = k[3]
-    w31 = w57 * w9
-    w59 = k[15]
-    w39 = w3 - w58
-    w60 = k[2]
-    w61 = x[4]
-    w62 = c[1]
-    w62 = w55 * w62
-    w63 = w61 - w62
-    w64 = w23 - w55
-    w61 = w61 * w64
-    w63 = w63 - w61
-    w63 = w60 * w63
-    w63 = w39 + w63
-    w63 = w11 * w63
-    w63 = w9 + w63
-    w57 = w57 * w27
-    w63 = w63 + w57
-    w57 = np.sign(w63)
-    w59 = w59 * w57
-    w31 = w31 + w59
-    w59 = k[16]
-    w59 = w59 * w63
-    w31 = w31 + w59
-    w59 = p[0]
-    w57 = w59 * w15
-    w57 = w57 * w14
-    w65 = w14 + w14
-    w66 = 4.0
-    w19 = w66 * w19
-    w19 = w65 + w19
-    w66 = w66 * w22
-    w66 = w66 / w24
-    w19 = w19 + w66
-    w57 = w57 * w19
+    w58 = ((w38 < w31) * 1.0)
+    w31 = np.where(w58 != 0, w31, 0.0)
+    w58 = ((w58 == 0) * 1.0)
+    w58 = np.where(w58 != 0, w38, 0.0)
+    w31 = w31 + w58
+    w56 = np.where(w56 != 0, w31, 0.0)
+    w57 = w57 + w56
+    w56 = c[2]
+    w56 = w57 - w56
+    w56 = w55 * w56
+    w32 = w32 + w56
+    w45 = w45 * w32
+    w56 = k[3]
+    w31 = w56 * w9
+    w58 = k[15]
+    w38 = w3 - w57
+    w59 = k[2]
+    w60 = c[1]
+    w61 = w59 * w60
+    w61 = w61 * w54
+    w61 = w38 + w61
+    w61 = w11 * w61
+    w61 = w9 + w61
+    w56 = w56 * w27
+    w61 = w61 + w56
+    w56 = np.sign(w61)
+    w58 = w58 * w56
+    w31 = w31 + w58
+    w58 = k[16]
+    w58 = w58 * w61
+    w31 = w31 + w58
+    w58 = p[0]
+    w56 = w58 * w15
+    w56 = w56 * w14
+    w62 = w14 + w14
+    w63 = 4.0
+    w19 = w63 * w19
+    w19 = w62 + w19
+    w63 = w63 * w22
+    w63 = w63 / w24
+    w19 = w19 + w63
+    w56 = w56 * w19
     w19 = np.sin(w27)
-    w57 = w57 * w19
-    w66 = w9 * w9
-    w67 = w66 * w16
-    w67 = w67 * w25
+    w56 = w56 * w19
+    w63 = w9 * w9
+    w64 = w63 * w16
+    w64 = w64 * w25
     w27 = w27 + w27
     w27 = np.sin(w27)
-    w67 = w67 * w27
-    w57 = w57 - w67
-    w67 = w5 * w5
-    w68 = w14 * w67
-    w68 = w68 * w16
-    w68 = w68 * w21
-    w68 = w68 * w27
-    w57 = w57 + w68
+    w64 = w64 * w27
+    w56 = w56 - w64
+    w64 = w5 * w5
+    w65 = w14 * w64
+    w65 = w65 * w16
+    w65 = w65 * w21
+    w65 = w65 * w27
+    w56 = w56 + w65
     w18 = w18 + w18
     w18 = w18 * w21
     w21 = -2.0
-    w21 = w21 * w16
-    w21 = w21 * w25
-    w21 = w21 * w29
-    w18 = w18 + w21
-    w57 = w57 / w18
-    w31 = w31 + w57
-    w46 = w46 - w31
-    w60 = w11 * w60
-    w60 = w60 * w39
-    w46 = w46 - w60
+    w65 = w21 * w16
+    w65 = w65 * w25
+    w65 = w65 * w29
+    w18 = w18 + w65
+    w56 = w56 / w18
+    w31 = w31 + w56
+    w45 = w45 - w31
+    w59 = w11 * w59
+    w59 = w59 * w38
+    w45 = w45 - w59
     w11 = w11 / w18
-    w26 = w26 * w66
+    w26 = w26 * w63
     w13 = w13 + w13
-    w65 = w65 * w16
-    w13 = w13 + w65
+    w62 = w62 * w16
+    w13 = w13 + w62
     w26 = w26 * w13
     w26 = w26 * w19
-    w59 = w59 * w16
-    w59 = w59 * w25
-    w59 = w59 * w27
-    w26 = w26 - w59
+    w58 = w58 * w16
+    w58 = w58 * w25
+    w58 = w58 * w27
+    w26 = w26 - w58
     w15 = w15 * w16
-    w67 = w67 * w15
-    w67 = w67 * w25
-    w67 = w67 * w28
-    w67 = w67 * w27
-    w26 = w26 - w67
+    w64 = w64 * w15
+    w64 = w64 * w25
+    w64 = w64 * w28
+    w64 = w64 * w27
+    w26 = w26 - w64
     w11 = w11 * w26
-    w46 = w46 - w11
-    w30 = w30 * w46
+    w45 = w45 - w11
+    w30 = w30 * w45
     w11 = w6 + w30
     w4 = w4 * w8
     w4 = w4 / w7
     w26 = p[7]
-    w67 = w7 * w7
+    w64 = w7 * w7
     w22 = w22 / w24
     w20 = w20 + w22
-    w67 = w67 * w20
-    w26 = w26 + w67
+    w64 = w64 * w20
+    w26 = w26 + w64
     w19 = w19 * w19
     w17 = w17 * w19
     w26 = w26 + w17
     w4 = w4 * w26
     w17 = r[6]
     w19 = k[35]
-    w50 = w50 * w35
-    w48 = w48 * w38
-    w50 = w50 - w48
-    w52 = w52 * w35
-    w50 = w50 - w52
-    w51 = w51 * w38
-    w50 = w50 - w51
-    w50 = w19 * w50
-    w51 = k[36]
-    w54 = w51 * w54
-    w54 = w54 * w43
-    w50 = w50 + w54
-    w50 = w40 * w50
-    w17 = w17 + w50
-    w51 = w51 * w41
+    w49 = w49 * w35
+    w47 = w47 * w34
+    w49 = w49 - w47
+    w51 = w51 * w35
+    w49 = w49 - w51
+    w50 = w50 * w34
+    w49 = w49 - w50
+    w49 = w19 * w49
+    w50 = k[36]
+    w53 = w50 * w53
+    w53 = w53 * w42
+    w49 = w49 + w53
+    w49 = w39 * w49
+    w17 = w17 + w49
+    w50 = w50 * w40
     w37 = w37 * w35
-    w33 = w33 * w38
+    w33 = w33 * w34
     w37 = w37 - w33
     w19 = w19 * w37
-    w51 = w51 + w19
-    w49 = w49 * w51
-    w17 = w17 + w49
-    w47 = w47 * w17
+    w50 = w50 + w19
+    w48 = w48 * w50
+    w17 = w17 + w48
+    w46 = w46 * w17
     w17 = k[1]
-    w49 = w5 - w53
-    w40 = w40 * w51
-    w51 = w49 - w40
-    w19 = w17 * w51
-    w19 = w47 - w19
-    w33 = k[13]
-    w64 = w34 * w64
-    w34 = w34 - w64
-    w38 = c[0]
-    w38 = w38 * w55
-    w34 = w34 - w38
-    w17 = w17 * w34
-    w49 = w49 + w17
-    w49 = w49 - w40
-    w17 = np.sign(w49)
-    w33 = w33 * w17
-    w19 = w19 - w33
-    w33 = k[14]
-    w33 = w33 * w49
-    w19 = w19 - w33
-    w33 = c[3]
-    w33 = w53 - w33
-    w33 = w33 + w40
-    w56 = w56 * w33
-    w19 = w19 + w56
-    w33 = w5 * w9
-    w33 = w33 * w14
-    w33 = w33 * w16
-    w33 = w33 / w26
-    w33 = w33 * w27
-    w19 = w19 + w33
-    w4 = w4 * w19
+    w48 = w5 - w52
+    w39 = w39 * w50
+    w48 = w48 - w39
+    w50 = w17 * w48
+    w50 = w46 - w50
+    w19 = k[13]
+    w33 = c[0]
+    w17 = w17 * w33
+    w17 = w17 * w54
+    w17 = w48 + w17
+    w34 = np.sign(w17)
+    w19 = w19 * w34
+    w50 = w50 - w19
+    w19 = k[14]
+    w19 = w19 * w17
+    w50 = w50 - w19
+    w19 = c[3]
+    w19 = w52 - w19
+    w19 = w19 + w39
+    w55 = w55 * w19
+    w50 = w50 + w55
+    w19 = w5 * w9
+    w19 = w19 * w14
+    w19 = w19 * w16
+    w19 = w19 / w26
+    w19 = w19 * w27
+    w50 = w50 + w19
+    w4 = w4 * w50
     w11 = w11 + w4
     w4 = ((w1 < w11) * 1.0)
-    w33 = np.where(w4 != 0, w1, 0.0)
+    w19 = np.where(w4 != 0, w1, 0.0)
     w4 = ((w4 == 0) * 1.0)
     w27 = -w1
     w16 = ((w11 < w27) * 1.0)
@@ -2716,18 +2815,18 @@ def control_s_d(x, r, c, k, p):
     w16 = np.where(w16 != 0, w11, 0.0)
     w14 = w14 + w16
     w4 = np.where(w4 != 0, w14, 0.0)
-    w33 = w33 + w4
-    w33 = w33 - w6
-    w6 = ((w0 < w33) * 1.0)
+    w19 = w19 + w4
+    w19 = w19 - w6
+    w6 = ((w0 < w19) * 1.0)
     w4 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
     w14 = -w0
-    w16 = ((w33 < w14) * 1.0)
-    w17 = np.where(w16 != 0, w14, 0.0)
+    w16 = ((w19 < w14) * 1.0)
+    w34 = np.where(w16 != 0, w14, 0.0)
     w16 = ((w16 == 0) * 1.0)
-    w16 = np.where(w16 != 0, w33, 0.0)
-    w17 = w17 + w16
-    w6 = np.where(w6 != 0, w17, 0.0)
+    w16 = np.where(w16 != 0, w19, 0.0)
+    w34 = w34 + w16
+    w6 = np.where(w6 != 0, w34, 0.0)
     w4 = w4 + w6
     u_out[0] = w4
     w5 = w10 * w5
@@ -2740,7 +2839,7 @@ def control_s_d(x, r, c, k, p):
     w10 = w10 * w8
     w10 = w10 / w7
     w10 = w10 * w26
-    w10 = w10 * w19
+    w10 = w10 * w50
     w30 = w30 + w10
     w10 = ((w1 < w30) * 1.0)
     w3 = np.where(w10 != 0, w1, 0.0)
@@ -2764,76 +2863,99 @@ def control_s_d(x, r, c, k, p):
     w2 = np.where(w2 != 0, w14, 0.0)
     w10 = w10 + w2
     u_out[1] = w10
-    w64 = w64 + w38
-    w53 = w53 + w40
-    w40 = w42 * w53
-    w64 = w64 + w40
-    c_next_out[0] = w64
-    w42 = w42 * w58
-    w42 = w42 + w62
-    w42 = w42 + w61
-    c_next_out[1] = w42
-    c_next_out[2] = w58
-    c_next_out[3] = w53
-    w42 = c[4]
-    c_next_out[4] = w42
-    w42 = c[5]
-    c_next_out[5] = w42
-    w42 = c[6]
-    c_next_out[6] = w42
-    w42 = c[7]
-    c_next_out[7] = w42
-    w42 = c[8]
-    c_next_out[8] = w42
-    w42 = c[9]
-    c_next_out[9] = w42
-    w42 = c[10]
-    c_next_out[10] = w42
-    w42 = c[11]
-    c_next_out[11] = w42
-    w42 = c[12]
-    c_next_out[12] = w42
-    w42 = c[13]
-    c_next_out[13] = w42
-    w42 = c[14]
-    c_next_out[14] = w42
-    w42 = c[15]
-    c_next_out[15] = w42
-    w42 = c[16]
-    c_next_out[16] = w42
-    w42 = c[17]
-    c_next_out[17] = w42
-    w42 = c[18]
-    c_next_out[18] = w42
-    w42 = c[19]
-    c_next_out[19] = w42
-    w42 = c[20]
-    c_next_out[20] = w42
+    w10 = 3.141592653589793
+    w2 = w41 * w48
+    w33 = w33 * w54
+    w2 = w2 + w33
+    w33 = ((w10 < w2) * 1.0)
+    w10 = np.where(w33 != 0, w10, 0.0)
+    w33 = ((w33 == 0) * 1.0)
+    w14 = -3.141592653589793
+    w27 = ((w2 < w14) * 1.0)
+    w14 = np.where(w27 != 0, w14, 0.0)
+    w27 = ((w27 == 0) * 1.0)
+    w27 = np.where(w27 != 0, w2, 0.0)
+    w14 = w14 + w27
+    w33 = np.where(w33 != 0, w14, 0.0)
+    w10 = w10 + w33
+    c_next_out[0] = w10
+    w10 = 2.0
+    w41 = w41 * w38
+    w60 = w60 * w54
+    w41 = w41 + w60
+    w60 = ((w10 < w41) * 1.0)
+    w10 = np.where(w60 != 0, w10, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w54 = ((w41 < w21) * 1.0)
+    w21 = np.where(w54 != 0, w21, 0.0)
+    w54 = ((w54 == 0) * 1.0)
+    w54 = np.where(w54 != 0, w41, 0.0)
+    w21 = w21 + w54
+    w60 = np.where(w60 != 0, w21, 0.0)
+    w10 = w10 + w60
+    c_next_out[1] = w10
+    c_next_out[2] = w57
+    w52 = w52 + w39
+    c_next_out[3] = w52
+    w39 = c[4]
+    c_next_out[4] = w39
+    w39 = c[5]
+    c_next_out[5] = w39
+    w39 = c[6]
+    c_next_out[6] = w39
+    w39 = c[7]
+    c_next_out[7] = w39
+    w39 = c[8]
+    c_next_out[8] = w39
+    w39 = c[9]
+    c_next_out[9] = w39
+    w39 = c[10]
+    c_next_out[10] = w39
+    w39 = c[11]
+    c_next_out[11] = w39
+    w39 = c[12]
+    c_next_out[12] = w39
+    w39 = c[13]
+    c_next_out[13] = w39
+    w39 = c[14]
+    c_next_out[14] = w39
+    w39 = c[15]
+    c_next_out[15] = w39
+    w39 = c[16]
+    c_next_out[16] = w39
+    w39 = c[17]
+    c_next_out[17] = w39
+    w39 = c[18]
+    c_next_out[18] = w39
+    w39 = c[19]
+    c_next_out[19] = w39
+    w39 = c[20]
+    c_next_out[20] = w39
     c_next_out[21] = w23
-    diag_out[0] = w58
-    diag_out[1] = w53
+    diag_out[0] = w57
+    diag_out[1] = w52
     diag_out[2] = w36
     diag_out[3] = w37
-    w41 = np.arctan2(w41, w43)
-    diag_out[4] = w41
-    diag_out[5] = w51
-    diag_out[6] = w39
-    diag_out[7] = w49
-    diag_out[8] = w63
-    w63 = 0.0
-    diag_out[9] = w63
-    diag_out[10] = w63
+    w40 = np.arctan2(w40, w42)
+    diag_out[4] = w40
+    diag_out[5] = w48
+    diag_out[6] = w38
+    diag_out[7] = w17
+    diag_out[8] = w61
+    w61 = 0.0
+    diag_out[9] = w61
+    diag_out[10] = w61
     w8 = w8 / w7
     w8 = w8 * w26
-    w8 = w8 * w19
+    w8 = w8 * w50
     diag_out[11] = w8
-    w46 = w46 / w12
-    diag_out[12] = w46
+    w45 = w45 / w12
+    diag_out[12] = w45
     w3 = np.abs(w3)
     w3 = ((w0 < w3) * 1.0)
     w3 = w23 - w3
-    w33 = np.abs(w33)
-    w0 = ((w0 < w33) * 1.0)
+    w19 = np.abs(w19)
+    w0 = ((w0 < w19) * 1.0)
     w0 = w23 - w0
     w3 = w3 * w0
     w30 = np.abs(w30)
@@ -2846,11 +2968,11 @@ def control_s_d(x, r, c, k, p):
     w3 = w3 * w1
     w23 = w23 - w3
     diag_out[13] = w23
-    w45 = w45 * w32
-    diag_out[14] = w45
-    w47 = w47 + w56
-    diag_out[15] = w47
-    diag_out[16] = w44
+    w44 = w44 * w32
+    diag_out[14] = w44
+    w46 = w46 + w55
+    diag_out[15] = w46
+    diag_out[16] = w43
     return u_out, c_next_out, diag_out
 
 
@@ -2864,7 +2986,7 @@ def control_s_b(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -2959,257 +3081,252 @@ def control_s_b(x, r, c, k, p):
     w38 = r[1]
     w39 = x[1]
     w38 = w38 - w39
-    w39 = np.sin(w35)
-    w40 = w38 * w39
-    w37 = w37 + w40
-    w40 = w33 * w37
-    w41 = r[3]
-    w42 = r[2]
-    w43 = np.cos(w42)
-    w44 = w36 * w43
-    w42 = np.sin(w42)
-    w45 = w39 * w42
-    w44 = w44 + w45
-    w45 = w41 * w44
-    w40 = w40 + w45
-    w45 = k[30]
-    w46 = w38 * w36
-    w47 = w34 * w39
-    w46 = w46 - w47
-    w47 = w33 * w46
-    w48 = w36 * w42
-    w49 = w43 * w39
-    w48 = w48 - w49
-    w49 = w41 * w48
-    w47 = w47 + w49
-    w49 = w45 * w47
-    w50 = np.tanh(w5)
-    w49 = w49 * w50
-    w40 = w40 - w49
-    w49 = w45 * w5
-    w51 = w49 * w37
-    w51 = w51 * w50
-    w40 = w40 + w51
-    w51 = w50 * w50
-    w51 = w24 - w51
-    w52 = w45 * w51
-    w53 = k[43]
-    w54 = r[6]
-    w55 = k[33]
-    w56 = r[4]
-    w57 = w11 * w56
-    w57 = w57 + w6
-    w6 = w55 * w57
-    w58 = 0.0
-    w59 = ((w58 <= w44) * 1.0)
-    w60 = np.abs(w44)
-    w60 = w24 + w60
-    w61 = 2.0
-    w60 = w60 / w61
-    w60 = np.sqrt(w60)
-    w61 = np.where(w59 != 0, w60, 0.0)
-    w62 = ((w59 == 0) * 1.0)
-    w63 = np.abs(w48)
-    w64 = w60 + w60
+    w35 = np.sin(w35)
+    w39 = w38 * w35
+    w37 = w37 + w39
+    w39 = w33 * w37
+    w40 = r[3]
+    w41 = r[2]
+    w42 = np.cos(w41)
+    w43 = w36 * w42
+    w41 = np.sin(w41)
+    w44 = w35 * w41
+    w43 = w43 + w44
+    w44 = w40 * w43
+    w39 = w39 + w44
+    w44 = k[30]
+    w45 = w38 * w36
+    w46 = w34 * w35
+    w45 = w45 - w46
+    w46 = w33 * w45
+    w47 = w36 * w41
+    w48 = w42 * w35
+    w47 = w47 - w48
+    w48 = w40 * w47
+    w46 = w46 + w48
+    w48 = w44 * w46
+    w49 = np.tanh(w5)
+    w48 = w48 * w49
+    w39 = w39 - w48
+    w48 = w44 * w5
+    w50 = w48 * w37
+    w50 = w50 * w49
+    w39 = w39 + w50
+    w50 = w49 * w49
+    w50 = w24 - w50
+    w51 = w44 * w50
+    w52 = k[43]
+    w53 = r[6]
+    w54 = k[33]
+    w55 = r[4]
+    w56 = w11 * w55
+    w56 = w56 + w6
+    w6 = w54 * w56
+    w57 = 0.0
+    w58 = ((w57 <= w43) * 1.0)
+    w59 = np.abs(w43)
+    w59 = w24 + w59
+    w60 = 2.0
+    w59 = w59 / w60
+    w59 = np.sqrt(w59)
+    w61 = np.where(w58 != 0, w59, 0.0)
+    w62 = ((w58 == 0) * 1.0)
+    w63 = np.abs(w47)
+    w64 = w59 + w59
     w63 = w63 / w64
     w63 = np.where(w62 != 0, w63, 0.0)
     w61 = w61 + w63
     w6 = w6 * w61
-    w54 = w54 + w6
+    w53 = w53 + w6
     w6 = k[32]
     w63 = w6 + w6
-    w65 = w63 * w41
-    w42 = w41 * w42
-    w66 = w3 * w39
-    w42 = w42 - w66
-    w66 = w42 * w36
-    w43 = w41 * w43
+    w65 = w63 * w40
+    w41 = w40 * w41
+    w66 = w3 * w35
+    w41 = w41 - w66
+    w66 = w41 * w36
+    w42 = w40 * w42
     w67 = w3 * w36
-    w43 = w43 - w67
-    w67 = w43 * w39
+    w42 = w42 - w67
+    w67 = w42 * w35
     w66 = w66 - w67
     w34 = w5 * w34
     w67 = w34 * w36
     w66 = w66 - w67
     w38 = w5 * w38
-    w67 = w38 * w39
+    w67 = w38 * w35
     w66 = w66 - w67
     w67 = w65 * w66
     w67 = w67 * w61
-    w54 = w54 + w67
+    w53 = w53 + w67
     w67 = r[5]
     w63 = w63 * w67
-    w63 = w63 * w46
+    w63 = w63 * w45
     w63 = w63 * w61
-    w54 = w54 + w63
+    w53 = w53 + w63
     w63 = -2.0
     w6 = w63 * w6
-    w6 = w6 * w41
-    w57 = w6 * w57
-    w57 = w57 * w46
-    w64 = w48 / w64
-    w59 = np.where(w59 != 0, w64, 0.0)
-    w64 = ((w48 < w58) * 1.0)
-    w68 = -w60
+    w6 = w6 * w40
+    w56 = w6 * w56
+    w56 = w56 * w45
+    w64 = w47 / w64
+    w58 = np.where(w58 != 0, w64, 0.0)
+    w64 = ((w47 < w57) * 1.0)
+    w68 = -w59
     w68 = np.where(w64 != 0, w68, 0.0)
     w64 = ((w64 == 0) * 1.0)
-    w64 = np.where(w64 != 0, w60, 0.0)
+    w64 = np.where(w64 != 0, w59, 0.0)
     w68 = w68 + w64
     w62 = np.where(w62 != 0, w68, 0.0)
-    w59 = w59 + w62
-    w57 = w57 * w59
-    w54 = w54 + w57
-    w54 = w53 * w54
-    w57 = c[21]
+    w58 = w58 + w62
+    w56 = w56 * w58
+    w53 = w53 + w56
+    w53 = w52 * w53
+    w56 = c[21]
     w62 = k[0]
-    w68 = w57 / w62
-    w64 = w24 - w53
+    w68 = w56 / w62
+    w64 = w24 - w52
     w68 = w68 * w64
     w64 = c[3]
-    w64 = w56 - w64
-    w55 = w55 * w59
-    w64 = w64 + w55
-    w65 = w65 * w46
+    w64 = w55 - w64
+    w54 = w54 * w58
+    w64 = w64 + w54
+    w65 = w65 * w45
     w65 = w65 * w61
     w64 = w64 + w65
     w64 = w68 * w64
-    w59 = w54 + w64
-    w60 = w52 * w59
-    w69 = w60 * w46
-    w40 = w40 - w69
-    w69 = np.abs(w40)
+    w58 = w53 + w64
+    w59 = w51 * w58
+    w69 = w59 * w45
+    w39 = w39 - w69
+    w69 = np.abs(w39)
     w69 = ((w32 < w69) * 1.0)
     w70 = w24 - w69
     w71 = w12 * w70
-    w43 = w43 * w36
-    w42 = w42 * w39
-    w43 = w43 + w42
+    w42 = w42 * w36
+    w41 = w41 * w35
+    w42 = w42 + w41
     w38 = w38 * w36
-    w43 = w43 + w38
-    w34 = w34 * w39
-    w43 = w43 - w34
-    w34 = w33 * w43
-    w39 = w67 * w44
-    w34 = w34 + w39
+    w42 = w42 + w38
+    w34 = w34 * w35
+    w42 = w42 - w34
+    w34 = w33 * w42
+    w35 = w67 * w43
+    w34 = w34 + w35
     w33 = w33 * w66
-    w67 = w67 * w48
+    w67 = w67 * w47
     w33 = w33 + w67
-    w67 = w56 - w5
-    w41 = w41 * w67
-    w67 = w41 * w44
+    w67 = w55 - w5
+    w40 = w40 * w67
+    w67 = w40 * w43
     w33 = w33 + w67
-    w33 = w45 * w33
-    w33 = w33 * w50
+    w33 = w44 * w33
+    w33 = w33 * w49
     w34 = w34 - w33
-    w41 = w41 * w48
-    w34 = w34 - w41
-    w43 = w49 * w43
-    w43 = w43 * w50
-    w34 = w34 + w43
-    w43 = w45 * w59
-    w43 = w43 * w37
-    w43 = w43 * w50
-    w34 = w34 + w43
-    w52 = w52 * w47
-    w52 = w52 * w59
-    w34 = w34 - w52
-    w60 = w60 * w66
-    w34 = w34 - w60
-    w49 = w49 * w51
-    w49 = w49 * w59
-    w49 = w49 * w37
-    w34 = w34 + w49
-    w45 = w45 + w45
-    w49 = w59 * w59
-    w45 = w45 * w49
-    w45 = w45 * w51
-    w45 = w45 * w46
-    w45 = w45 * w50
-    w34 = w34 + w45
-    w53 = w53 * w34
-    w34 = ((w32 < w40) * 1.0)
-    w45 = np.where(w34 != 0, w32, 0.0)
+    w40 = w40 * w47
+    w34 = w34 - w40
+    w42 = w48 * w42
+    w42 = w42 * w49
+    w34 = w34 + w42
+    w42 = w44 * w58
+    w42 = w42 * w37
+    w42 = w42 * w49
+    w34 = w34 + w42
+    w51 = w51 * w46
+    w51 = w51 * w58
+    w34 = w34 - w51
+    w59 = w59 * w66
+    w34 = w34 - w59
+    w48 = w48 * w50
+    w48 = w48 * w58
+    w48 = w48 * w37
+    w34 = w34 + w48
+    w44 = w44 + w44
+    w48 = w58 * w58
+    w44 = w44 * w48
+    w44 = w44 * w50
+    w44 = w44 * w45
+    w44 = w44 * w49
+    w34 = w34 + w44
+    w52 = w52 * w34
+    w34 = ((w32 < w39) * 1.0)
+    w44 = np.where(w34 != 0, w32, 0.0)
     w34 = ((w34 == 0) * 1.0)
     w32 = -w32
-    w50 = ((w40 < w32) * 1.0)
-    w32 = np.where(w50 != 0, w32, 0.0)
-    w50 = ((w50 == 0) * 1.0)
-    w50 = np.where(w50 != 0, w40, 0.0)
-    w32 = w32 + w50
+    w49 = ((w39 < w32) * 1.0)
+    w32 = np.where(w49 != 0, w32, 0.0)
+    w49 = ((w49 == 0) * 1.0)
+    w49 = np.where(w49 != 0, w39, 0.0)
+    w32 = w32 + w49
     w34 = np.where(w34 != 0, w32, 0.0)
-    w45 = w45 + w34
+    w44 = w44 + w34
     w34 = c[2]
-    w34 = w45 - w34
+    w34 = w44 - w34
     w68 = w68 * w34
-    w53 = w53 + w68
-    w71 = w71 * w53
+    w52 = w52 + w68
+    w71 = w71 * w52
     w68 = k[3]
     w34 = w68 * w10
     w32 = k[15]
-    w50 = w3 - w45
-    w40 = k[2]
-    w51 = x[4]
-    w49 = c[1]
-    w49 = w57 * w49
-    w60 = w51 - w49
-    w66 = w24 - w57
-    w51 = w51 * w66
-    w60 = w60 - w51
-    w60 = w40 * w60
-    w60 = w50 + w60
-    w60 = w12 * w60
-    w60 = w10 + w60
+    w49 = w3 - w44
+    w39 = k[2]
+    w50 = c[1]
+    w48 = w39 * w50
+    w48 = w48 * w56
+    w48 = w49 + w48
+    w48 = w12 * w48
+    w48 = w10 + w48
     w68 = w68 * w28
-    w60 = w60 + w68
-    w68 = np.sign(w60)
+    w48 = w48 + w68
+    w68 = np.sign(w48)
     w32 = w32 * w68
     w34 = w34 + w32
     w32 = k[16]
-    w32 = w32 * w60
+    w32 = w32 * w48
     w34 = w34 + w32
     w32 = p[0]
     w68 = w32 * w16
     w68 = w68 * w15
-    w52 = w15 + w15
-    w47 = 4.0
-    w20 = w47 * w20
-    w20 = w52 + w20
-    w47 = w47 * w23
-    w47 = w47 / w25
-    w20 = w20 + w47
+    w59 = w15 + w15
+    w66 = 4.0
+    w20 = w66 * w20
+    w20 = w59 + w20
+    w66 = w66 * w23
+    w66 = w66 / w25
+    w20 = w20 + w66
     w68 = w68 * w20
     w20 = np.sin(w28)
     w68 = w68 * w20
-    w47 = w10 * w10
-    w43 = w47 * w17
-    w43 = w43 * w26
+    w66 = w10 * w10
+    w51 = w66 * w17
+    w51 = w51 * w26
     w28 = w28 + w28
     w28 = np.sin(w28)
-    w43 = w43 * w28
-    w68 = w68 - w43
-    w43 = w5 * w5
-    w41 = w15 * w43
-    w41 = w41 * w17
-    w41 = w41 * w22
-    w41 = w41 * w28
-    w68 = w68 + w41
+    w51 = w51 * w28
+    w68 = w68 - w51
+    w51 = w5 * w5
+    w46 = w15 * w51
+    w46 = w46 * w17
+    w46 = w46 * w22
+    w46 = w46 * w28
+    w68 = w68 + w46
     w19 = w19 + w19
     w19 = w19 * w22
-    w63 = w63 * w17
-    w63 = w63 * w26
-    w63 = w63 * w30
-    w19 = w19 + w63
+    w22 = w63 * w17
+    w22 = w22 * w26
+    w22 = w22 * w30
+    w19 = w19 + w22
     w68 = w68 / w19
     w34 = w34 + w68
     w71 = w71 - w34
-    w40 = w12 * w40
-    w40 = w40 * w50
-    w71 = w71 - w40
+    w39 = w12 * w39
+    w39 = w39 * w49
+    w71 = w71 - w39
     w12 = w12 / w19
-    w27 = w27 * w47
+    w27 = w27 * w66
     w14 = w14 + w14
-    w52 = w52 * w17
-    w14 = w14 + w52
+    w59 = w59 * w17
+    w14 = w14 + w59
     w27 = w27 * w14
     w27 = w27 * w20
     w32 = w32 * w17
@@ -3217,11 +3334,11 @@ def control_s_b(x, r, c, k, p):
     w32 = w32 * w28
     w27 = w27 - w32
     w16 = w16 * w17
-    w43 = w43 * w16
-    w43 = w43 * w26
-    w43 = w43 * w29
-    w43 = w43 * w28
-    w27 = w27 - w43
+    w51 = w51 * w16
+    w51 = w51 * w26
+    w51 = w51 * w29
+    w51 = w51 * w28
+    w27 = w27 - w51
     w12 = w12 * w27
     w71 = w71 - w12
     w31 = w31 * w71
@@ -3229,47 +3346,43 @@ def control_s_b(x, r, c, k, p):
     w4 = w4 * w9
     w4 = w4 / w7
     w27 = p[7]
-    w43 = w7 * w7
+    w51 = w7 * w7
     w23 = w23 / w25
     w21 = w21 + w23
-    w43 = w43 * w21
-    w27 = w27 + w43
+    w51 = w51 * w21
+    w27 = w27 + w51
     w20 = w20 * w20
     w18 = w18 * w20
     w27 = w27 + w18
     w4 = w4 * w27
     w18 = k[1]
-    w20 = w5 - w56
-    w43 = w20 - w55
-    w6 = w6 * w46
+    w20 = w5 - w55
+    w20 = w20 - w54
+    w6 = w6 * w45
     w6 = w6 * w61
-    w43 = w43 + w6
-    w61 = w18 * w43
-    w54 = w54 - w61
-    w61 = k[13]
-    w66 = w35 * w66
-    w35 = w35 - w66
+    w61 = w20 + w6
+    w51 = w18 * w61
+    w53 = w53 - w51
+    w51 = k[13]
     w21 = c[0]
-    w21 = w21 * w57
-    w35 = w35 - w21
-    w18 = w18 * w35
+    w18 = w18 * w21
+    w18 = w18 * w56
     w20 = w20 + w18
-    w20 = w20 - w55
     w20 = w20 + w6
     w6 = np.sign(w20)
-    w61 = w61 * w6
-    w54 = w54 - w61
-    w61 = k[14]
-    w61 = w61 * w20
-    w54 = w54 - w61
-    w54 = w54 + w64
+    w51 = w51 * w6
+    w53 = w53 - w51
+    w51 = k[14]
+    w51 = w51 * w20
+    w53 = w53 - w51
+    w53 = w53 + w64
     w64 = w5 * w10
     w64 = w64 * w15
     w64 = w64 * w17
     w64 = w64 / w27
     w64 = w64 * w28
-    w54 = w54 + w64
-    w4 = w4 * w54
+    w53 = w53 + w64
+    w4 = w4 * w53
     w12 = w12 + w4
     w4 = ((w1 < w12) * 1.0)
     w64 = np.where(w4 != 0, w1, 0.0)
@@ -3288,11 +3401,11 @@ def control_s_b(x, r, c, k, p):
     w8 = ((w8 == 0) * 1.0)
     w15 = -w0
     w17 = ((w64 < w15) * 1.0)
-    w61 = np.where(w17 != 0, w15, 0.0)
+    w51 = np.where(w17 != 0, w15, 0.0)
     w17 = ((w17 == 0) * 1.0)
     w17 = np.where(w17 != 0, w64, 0.0)
-    w61 = w61 + w17
-    w8 = np.where(w8 != 0, w61, 0.0)
+    w51 = w51 + w17
+    w8 = np.where(w8 != 0, w51, 0.0)
     w4 = w4 + w8
     u_out[0] = w4
     w5 = w11 * w5
@@ -3305,7 +3418,7 @@ def control_s_b(x, r, c, k, p):
     w11 = w11 * w9
     w11 = w11 / w7
     w11 = w11 * w27
-    w11 = w11 * w54
+    w11 = w11 * w53
     w31 = w31 + w11
     w11 = ((w1 < w31) * 1.0)
     w3 = np.where(w11 != 0, w1, 0.0)
@@ -3329,68 +3442,90 @@ def control_s_b(x, r, c, k, p):
     w2 = np.where(w2 != 0, w15, 0.0)
     w11 = w11 + w2
     u_out[1] = w11
-    w66 = w66 + w21
-    w56 = w56 + w55
-    w56 = w56 + w65
-    w65 = w62 * w56
-    w66 = w66 + w65
-    c_next_out[0] = w66
-    w62 = w62 * w45
-    w62 = w62 + w49
-    w62 = w62 + w51
-    c_next_out[1] = w62
-    c_next_out[2] = w45
-    c_next_out[3] = w56
-    w62 = c[4]
-    c_next_out[4] = w62
-    w62 = c[5]
-    c_next_out[5] = w62
-    w62 = c[6]
-    c_next_out[6] = w62
-    w62 = c[7]
-    c_next_out[7] = w62
-    w62 = c[8]
-    c_next_out[8] = w62
-    w62 = c[9]
-    c_next_out[9] = w62
-    w62 = c[10]
-    c_next_out[10] = w62
-    w62 = c[11]
-    c_next_out[11] = w62
-    w62 = c[12]
-    c_next_out[12] = w62
-    w62 = c[13]
-    c_next_out[13] = w62
-    w62 = c[14]
-    c_next_out[14] = w62
-    w62 = c[15]
-    c_next_out[15] = w62
-    w62 = c[16]
-    c_next_out[16] = w62
-    w62 = c[17]
-    c_next_out[17] = w62
-    w62 = c[18]
-    c_next_out[18] = w62
-    w62 = c[19]
-    c_next_out[19] = w62
-    w62 = c[20]
-    c_next_out[20] = w62
+    w11 = 3.141592653589793
+    w2 = w62 * w61
+    w21 = w21 * w56
+    w2 = w2 + w21
+    w21 = ((w11 < w2) * 1.0)
+    w11 = np.where(w21 != 0, w11, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w15 = -3.141592653589793
+    w28 = ((w2 < w15) * 1.0)
+    w15 = np.where(w28 != 0, w15, 0.0)
+    w28 = ((w28 == 0) * 1.0)
+    w28 = np.where(w28 != 0, w2, 0.0)
+    w15 = w15 + w28
+    w21 = np.where(w21 != 0, w15, 0.0)
+    w11 = w11 + w21
+    c_next_out[0] = w11
+    w62 = w62 * w49
+    w50 = w50 * w56
+    w62 = w62 + w50
+    w50 = ((w60 < w62) * 1.0)
+    w60 = np.where(w50 != 0, w60, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w56 = ((w62 < w63) * 1.0)
+    w63 = np.where(w56 != 0, w63, 0.0)
+    w56 = ((w56 == 0) * 1.0)
+    w56 = np.where(w56 != 0, w62, 0.0)
+    w63 = w63 + w56
+    w50 = np.where(w50 != 0, w63, 0.0)
+    w60 = w60 + w50
+    c_next_out[1] = w60
+    c_next_out[2] = w44
+    w55 = w55 + w54
+    w55 = w55 + w65
+    c_next_out[3] = w55
+    w65 = c[4]
+    c_next_out[4] = w65
+    w65 = c[5]
+    c_next_out[5] = w65
+    w65 = c[6]
+    c_next_out[6] = w65
+    w65 = c[7]
+    c_next_out[7] = w65
+    w65 = c[8]
+    c_next_out[8] = w65
+    w65 = c[9]
+    c_next_out[9] = w65
+    w65 = c[10]
+    c_next_out[10] = w65
+    w65 = c[11]
+    c_next_out[11] = w65
+    w65 = c[12]
+    c_next_out[12] = w65
+    w65 = c[13]
+    c_next_out[13] = w65
+    w65 = c[14]
+    c_next_out[14] = w65
+    w65 = c[15]
+    c_next_out[15] = w65
+    w65 = c[16]
+    c_next_out[16] = w65
+    w65 = c[17]
+    c_next_out[17] = w65
+    w65 = c[18]
+    c_next_out[18] = w65
+    w65 = c[19]
+    c_next_out[19] = w65
+    w65 = c[20]
+    c_next_out[20] = w65
     c_next_out[21] = w24
-    diag_out[0] = w45
-    diag_out[1] = w56
+    diag_out[0] = w44
+    diag_out[1] = w55
     diag_out[2] = w37
-    diag_out[3] = w46
-    w48 = np.arctan2(w48, w44)
-    diag_out[4] = w48
-    diag_out[5] = w43
-    diag_out[6] = w50
+    diag_out[3] = w45
+    w47 = np.arctan2(w47, w43)
+    diag_out[4] = w47
+    diag_out[5] = w61
+    diag_out[6] = w49
     diag_out[7] = w20
-    diag_out[8] = w60
-    diag_out[9] = w58
-    diag_out[10] = w58
+    diag_out[8] = w48
+    diag_out[9] = w57
+    diag_out[10] = w57
     w9 = w9 / w7
     w9 = w9 * w27
-    w9 = w9 * w54
+    w9 = w9 * w53
     diag_out[11] = w9
     w71 = w71 / w13
     diag_out[12] = w71
@@ -3411,9 +3546,9 @@ def control_s_b(x, r, c, k, p):
     w3 = w3 * w1
     w24 = w24 - w3
     diag_out[13] = w24
-    w70 = w70 * w53
+    w70 = w70 * w52
     diag_out[14] = w70
-    diag_out[15] = w59
+    diag_out[15] = w58
     diag_out[16] = w69
     return u_out, c_next_out, diag_out
 
@@ -3428,7 +3563,7 @@ def control_2s_d(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -3480,513 +3615,591 @@ def control_2s_d(x, r, c, k, p):
     w15 = c[8]
     w16 = r[4]
     w17 = w5 - w16
-    w18 = k[1]
-    w19 = x[2]
-    w20 = c[21]
-    w21 = w10 - w20
-    w22 = w19 * w21
-    w23 = w19 - w22
-    w24 = c[0]
-    w24 = w24 * w20
-    w23 = w23 - w24
-    w23 = w18 * w23
-    w25 = w17 + w23
-    w26 = c[7]
-    w26 = w20 * w26
-    w27 = w25 + w26
-    w28 = w16 - w5
-    w29 = r[3]
-    w30 = k[36]
-    w31 = np.cos(w19)
-    w32 = r[2]
-    w33 = np.sin(w32)
-    w34 = w31 * w33
-    w32 = np.cos(w32)
-    w19 = np.sin(w19)
-    w35 = w32 * w19
+    w18 = c[21]
+    w19 = c[7]
+    w19 = w18 * w19
+    w20 = w17 + w19
+    w21 = w10 - w18
+    w22 = w16 - w5
+    w23 = r[3]
+    w24 = k[36]
+    w25 = x[2]
+    w26 = np.cos(w25)
+    w27 = r[2]
+    w28 = np.sin(w27)
+    w29 = w26 * w28
+    w27 = np.cos(w27)
+    w25 = np.sin(w25)
+    w30 = w27 * w25
+    w29 = w29 - w30
+    w30 = w24 * w29
+    w31 = k[35]
+    w32 = r[1]
+    w33 = x[1]
+    w32 = w32 - w33
+    w33 = w32 * w26
+    w34 = r[0]
+    w35 = x[0]
     w34 = w34 - w35
-    w35 = w30 * w34
-    w36 = k[35]
-    w37 = r[1]
-    w38 = x[1]
-    w37 = w37 - w38
-    w38 = w37 * w31
-    w39 = r[0]
-    w40 = x[0]
-    w39 = w39 - w40
-    w40 = w39 * w19
-    w38 = w38 - w40
-    w40 = w36 * w38
-    w35 = w35 + w40
-    w40 = w29 * w35
-    w41 = w28 + w40
-    w41 = w41 - w23
-    w41 = w21 * w41
-    w27 = w27 + w41
-    w27 = w27 - w40
-    w23 = np.sign(w27)
-    w23 = w15 * w23
-    w42 = w14 - w23
-    w43 = k[5]
-    w25 = w25 - w40
-    w44 = np.abs(w25)
-    w44 = np.sqrt(w44)
-    w43 = w43 * w44
-    w44 = np.sign(w25)
-    w43 = w43 * w44
-    w42 = w42 - w43
-    w13 = w13 * w42
+    w35 = w34 * w25
+    w33 = w33 - w35
+    w35 = w31 * w33
+    w30 = w30 + w35
+    w35 = w23 * w30
+    w36 = w22 + w35
+    w37 = k[1]
+    w38 = c[0]
+    w39 = w37 * w38
+    w39 = w39 * w18
+    w36 = w36 - w39
+    w36 = w21 * w36
+    w20 = w20 + w36
+    w20 = w20 - w35
+    w20 = w20 + w39
+    w40 = np.sign(w20)
+    w40 = w15 * w40
+    w41 = w14 - w40
+    w42 = k[5]
+    w17 = w17 - w35
+    w39 = w17 + w39
+    w43 = np.abs(w39)
+    w43 = np.sqrt(w43)
+    w42 = w42 * w43
+    w43 = np.sign(w39)
+    w42 = w42 * w43
+    w41 = w41 - w42
+    w13 = w13 * w41
     w13 = w6 + w13
-    w45 = 0.5
-    w46 = w45 * w11
-    w47 = k[4]
-    w48 = w47 / w8
-    w49 = p[6]
-    w50 = p[2]
-    w51 = p[4]
-    w52 = w51 * w51
-    w53 = w50 * w52
-    w54 = w49 + w53
-    w55 = p[1]
-    w56 = w55 + w55
-    w57 = w50 + w56
-    w58 = p[5]
-    w59 = w58 + w58
-    w60 = w8 * w8
-    w59 = w59 / w60
-    w57 = w57 + w59
-    w59 = w54 * w57
-    w61 = w50 * w50
-    w62 = w52 * w61
-    w63 = x[6]
-    w64 = np.cos(w63)
-    w65 = w64 * w64
-    w62 = w62 * w65
-    w59 = w59 - w62
-    w48 = w48 / w59
-    w62 = w51 * w50
-    w66 = w62 * w8
-    w66 = w66 * w64
-    w66 = w54 + w66
-    w48 = w48 * w66
-    w66 = 1.0 / w8
-    w66 = w66 / w59
-    w59 = w8 * w57
-    w67 = w62 * w64
-    w59 = w59 + w67
-    w66 = w66 * w59
-    w48 = w48 - w66
-    w66 = w46 / w48
-    w59 = c[9]
-    w67 = k[3]
-    w68 = w67 * w9
-    w68 = w59 - w68
-    w69 = c[11]
-    w70 = k[47]
-    w71 = k[34]
-    w72 = w39 * w31
-    w73 = w37 * w19
-    w72 = w72 + w73
-    w73 = w71 * w72
-    w74 = w31 * w32
-    w75 = w19 * w33
-    w74 = w74 + w75
-    w75 = w29 * w74
-    w73 = w73 + w75
-    w75 = ((w70 < w73) * 1.0)
-    w76 = np.where(w75 != 0, w70, 0.0)
-    w75 = ((w75 == 0) * 1.0)
-    w77 = -w70
-    w78 = ((w73 < w77) * 1.0)
-    w77 = np.where(w78 != 0, w77, 0.0)
-    w78 = ((w78 == 0) * 1.0)
-    w78 = np.where(w78 != 0, w73, 0.0)
-    w77 = w77 + w78
-    w75 = np.where(w75 != 0, w77, 0.0)
-    w76 = w76 + w75
-    w75 = w3 - w76
-    w77 = k[2]
-    w78 = x[4]
-    w79 = c[1]
-    w79 = w20 * w79
-    w80 = w78 - w79
-    w78 = w78 * w21
-    w80 = w80 - w78
-    w80 = w77 * w80
-    w80 = w75 + w80
-    w80 = w47 * w80
-    w80 = w9 + w80
-    w67 = w67 * w63
-    w80 = w80 + w67
-    w67 = c[10]
-    w67 = w20 * w67
-    w81 = w80 + w67
-    w21 = w21 * w80
-    w81 = w81 - w21
-    w82 = np.sign(w81)
-    w82 = w69 * w82
-    w68 = w68 - w82
-    w83 = p[0]
-    w84 = w83 * w51
-    w84 = w84 * w50
-    w85 = w50 + w50
-    w86 = 4.0
-    w55 = w86 * w55
-    w55 = w85 + w55
-    w86 = w86 * w58
-    w86 = w86 / w60
-    w55 = w55 + w86
-    w84 = w84 * w55
-    w55 = np.sin(w63)
-    w84 = w84 * w55
-    w86 = w9 * w9
-    w87 = w86 * w52
-    w87 = w87 * w61
-    w63 = w63 + w63
-    w63 = np.sin(w63)
-    w87 = w87 * w63
-    w84 = w84 - w87
-    w87 = w5 * w5
-    w88 = w50 * w87
-    w88 = w88 * w52
-    w88 = w88 * w57
-    w88 = w88 * w63
-    w84 = w84 + w88
-    w54 = w54 + w54
-    w54 = w54 * w57
-    w57 = -2.0
-    w57 = w57 * w52
-    w57 = w57 * w61
-    w57 = w57 * w65
-    w54 = w54 + w57
-    w84 = w84 / w54
-    w68 = w68 - w84
-    w73 = np.abs(w73)
-    w70 = ((w70 < w73) * 1.0)
-    w73 = w10 - w70
-    w84 = w47 * w73
-    w57 = k[43]
-    w32 = w29 * w32
-    w65 = w3 * w31
-    w32 = w32 - w65
-    w65 = w32 * w31
-    w33 = w29 * w33
-    w88 = w3 * w19
-    w33 = w33 - w88
-    w88 = w33 * w19
-    w65 = w65 + w88
-    w37 = w5 * w37
-    w88 = w37 * w31
-    w65 = w65 + w88
-    w39 = w5 * w39
-    w88 = w39 * w19
-    w65 = w65 - w88
-    w71 = w71 * w65
-    w65 = r[5]
-    w88 = w65 * w74
-    w71 = w71 + w88
-    w88 = w29 * w28
-    w88 = w88 * w34
-    w71 = w71 - w88
-    w71 = w57 * w71
-    w88 = k[0]
-    w20 = w20 / w88
-    w89 = w10 - w57
-    w20 = w20 * w89
+    w44 = 0.5
+    w45 = w44 * w11
+    w46 = k[4]
+    w47 = w46 / w8
+    w48 = p[6]
+    w49 = p[2]
+    w50 = p[4]
+    w51 = w50 * w50
+    w52 = w49 * w51
+    w53 = w48 + w52
+    w54 = p[1]
+    w55 = w54 + w54
+    w56 = w49 + w55
+    w57 = p[5]
+    w58 = w57 + w57
+    w59 = w8 * w8
+    w58 = w58 / w59
+    w56 = w56 + w58
+    w58 = w53 * w56
+    w60 = w49 * w49
+    w61 = w51 * w60
+    w62 = x[6]
+    w63 = np.cos(w62)
+    w64 = w63 * w63
+    w61 = w61 * w64
+    w58 = w58 - w61
+    w47 = w47 / w58
+    w61 = w50 * w49
+    w65 = w61 * w8
+    w65 = w65 * w63
+    w65 = w53 + w65
+    w47 = w47 * w65
+    w65 = 1.0 / w8
+    w65 = w65 / w58
+    w58 = w8 * w56
+    w66 = w61 * w63
+    w58 = w58 + w66
+    w65 = w65 * w58
+    w47 = w47 - w65
+    w65 = w45 / w47
+    w58 = c[9]
+    w66 = k[3]
+    w67 = w66 * w9
+    w67 = w58 - w67
+    w68 = c[11]
+    w69 = k[47]
+    w70 = k[34]
+    w71 = w34 * w26
+    w72 = w32 * w25
+    w71 = w71 + w72
+    w72 = w70 * w71
+    w73 = w26 * w27
+    w74 = w25 * w28
+    w73 = w73 + w74
+    w74 = w23 * w73
+    w72 = w72 + w74
+    w74 = ((w69 < w72) * 1.0)
+    w75 = np.where(w74 != 0, w69, 0.0)
+    w74 = ((w74 == 0) * 1.0)
+    w76 = -w69
+    w77 = ((w72 < w76) * 1.0)
+    w76 = np.where(w77 != 0, w76, 0.0)
+    w77 = ((w77 == 0) * 1.0)
+    w77 = np.where(w77 != 0, w72, 0.0)
+    w76 = w76 + w77
+    w74 = np.where(w74 != 0, w76, 0.0)
+    w75 = w75 + w74
+    w74 = w3 - w75
+    w76 = k[2]
+    w77 = c[1]
+    w78 = w76 * w77
+    w78 = w78 * w18
+    w78 = w74 + w78
+    w78 = w46 * w78
+    w78 = w9 + w78
+    w66 = w66 * w62
+    w78 = w78 + w66
+    w66 = c[10]
+    w66 = w18 * w66
+    w79 = w78 + w66
+    w21 = w21 * w78
+    w79 = w79 - w21
+    w80 = np.sign(w79)
+    w80 = w68 * w80
+    w67 = w67 - w80
+    w81 = p[0]
+    w82 = w81 * w50
+    w82 = w82 * w49
+    w83 = w49 + w49
+    w84 = 4.0
+    w54 = w84 * w54
+    w54 = w83 + w54
+    w84 = w84 * w57
+    w84 = w84 / w59
+    w54 = w54 + w84
+    w82 = w82 * w54
+    w54 = np.sin(w62)
+    w82 = w82 * w54
+    w84 = w9 * w9
+    w85 = w84 * w51
+    w85 = w85 * w60
+    w62 = w62 + w62
+    w62 = np.sin(w62)
+    w85 = w85 * w62
+    w82 = w82 - w85
+    w85 = w5 * w5
+    w86 = w49 * w85
+    w86 = w86 * w51
+    w86 = w86 * w56
+    w86 = w86 * w62
+    w82 = w82 + w86
+    w53 = w53 + w53
+    w53 = w53 * w56
+    w56 = -2.0
+    w86 = w56 * w51
+    w86 = w86 * w60
+    w86 = w86 * w64
+    w53 = w53 + w86
+    w82 = w82 / w53
+    w67 = w67 - w82
+    w72 = np.abs(w72)
+    w69 = ((w69 < w72) * 1.0)
+    w72 = w10 - w69
+    w82 = w46 * w72
+    w86 = k[43]
+    w27 = w23 * w27
+    w64 = w3 * w26
+    w27 = w27 - w64
+    w64 = w27 * w26
+    w28 = w23 * w28
+    w87 = w3 * w25
+    w28 = w28 - w87
+    w87 = w28 * w25
+    w64 = w64 + w87
+    w32 = w5 * w32
+    w87 = w32 * w26
+    w64 = w64 + w87
+    w34 = w5 * w34
+    w87 = w34 * w25
+    w64 = w64 - w87
+    w70 = w70 * w64
+    w64 = r[5]
+    w87 = w64 * w73
+    w70 = w70 + w87
+    w87 = w23 * w22
+    w87 = w87 * w29
+    w70 = w70 - w87
+    w70 = w86 * w70
+    w87 = k[0]
+    w88 = w18 / w87
+    w89 = w10 - w86
+    w88 = w88 * w89
     w89 = c[2]
-    w89 = w76 - w89
-    w89 = w20 * w89
-    w71 = w71 + w89
-    w84 = w84 * w71
-    w68 = w68 + w84
-    w77 = w47 * w77
-    w77 = w77 * w75
-    w68 = w68 - w77
-    w47 = w47 / w54
-    w62 = w62 * w86
-    w49 = w49 + w49
-    w85 = w85 * w52
-    w49 = w49 + w85
-    w62 = w62 * w49
-    w62 = w62 * w55
-    w83 = w83 * w52
-    w83 = w83 * w61
-    w83 = w83 * w63
-    w62 = w62 - w83
-    w51 = w51 * w52
-    w87 = w87 * w51
-    w87 = w87 * w61
-    w87 = w87 * w64
-    w87 = w87 * w63
-    w62 = w62 - w87
-    w47 = w47 * w62
-    w68 = w68 - w47
-    w47 = k[7]
-    w62 = np.abs(w80)
-    w62 = np.sqrt(w62)
-    w47 = w47 * w62
-    w62 = np.sign(w80)
-    w47 = w47 * w62
-    w68 = w68 - w47
-    w66 = w66 * w68
-    w13 = w13 + w66
-    w87 = w45 * w12
-    w64 = k[12]
-    w61 = -1.0
-    w51 = np.sign(w48)
-    w61 = w61 + w51
-    w64 = w64 * w61
-    w64 = w10 + w64
-    w61 = w87 * w64
-    w82 = w59 - w82
-    w82 = w82 - w47
-    w61 = w61 * w82
-    w13 = w13 + w61
+    w89 = w75 - w89
+    w89 = w88 * w89
+    w70 = w70 + w89
+    w82 = w82 * w70
+    w67 = w67 + w82
+    w76 = w46 * w76
+    w76 = w76 * w74
+    w67 = w67 - w76
+    w46 = w46 / w53
+    w61 = w61 * w84
+    w48 = w48 + w48
+    w83 = w83 * w51
+    w48 = w48 + w83
+    w61 = w61 * w48
+    w61 = w61 * w54
+    w81 = w81 * w51
+    w81 = w81 * w60
+    w81 = w81 * w62
+    w61 = w61 - w81
+    w50 = w50 * w51
+    w85 = w85 * w50
+    w85 = w85 * w60
+    w85 = w85 * w63
+    w85 = w85 * w62
+    w61 = w61 - w85
+    w46 = w46 * w61
+    w67 = w67 - w46
+    w46 = k[7]
+    w61 = np.abs(w78)
+    w61 = np.sqrt(w61)
+    w46 = w46 * w61
+    w61 = np.sign(w78)
+    w46 = w46 * w61
+    w67 = w67 - w46
+    w65 = w65 * w67
+    w13 = w13 + w65
+    w85 = w44 * w12
+    w63 = k[12]
+    w60 = -1.0
+    w50 = np.sign(w47)
+    w60 = w60 + w50
+    w63 = w63 * w60
+    w63 = w10 + w63
+    w60 = w85 * w63
+    w80 = w58 - w80
+    w80 = w80 - w46
+    w60 = w60 * w80
+    w13 = w13 + w60
     w4 = w4 * w11
     w4 = w4 * w8
     w4 = w4 / w7
-    w51 = p[7]
-    w83 = w7 * w7
-    w58 = w58 / w60
-    w56 = w56 + w58
-    w83 = w83 * w56
-    w51 = w51 + w83
-    w55 = w55 * w55
-    w53 = w53 * w55
-    w51 = w51 + w53
-    w4 = w4 * w51
-    w53 = r[6]
-    w33 = w33 * w31
-    w32 = w32 * w19
-    w33 = w33 - w32
-    w39 = w39 * w31
-    w33 = w33 - w39
-    w37 = w37 * w19
-    w33 = w33 - w37
-    w36 = w36 * w33
-    w30 = w30 * w28
-    w30 = w30 * w74
-    w36 = w36 + w30
-    w29 = w29 * w36
-    w53 = w53 + w29
-    w65 = w65 * w35
-    w53 = w53 + w65
-    w57 = w57 * w53
-    w53 = w14 + w57
-    w17 = w17 - w40
-    w18 = w18 * w17
-    w53 = w53 - w18
-    w53 = w53 - w23
-    w53 = w53 - w43
-    w23 = c[3]
-    w23 = w16 - w23
-    w23 = w23 + w40
-    w20 = w20 * w23
-    w53 = w53 + w20
-    w23 = w5 * w9
-    w23 = w23 * w50
-    w23 = w23 * w52
-    w23 = w23 / w51
-    w23 = w23 * w63
-    w53 = w53 + w23
-    w4 = w4 * w53
+    w50 = p[7]
+    w81 = w7 * w7
+    w57 = w57 / w59
+    w55 = w55 + w57
+    w81 = w81 * w55
+    w50 = w50 + w81
+    w54 = w54 * w54
+    w52 = w52 * w54
+    w50 = w50 + w52
+    w4 = w4 * w50
+    w52 = r[6]
+    w28 = w28 * w26
+    w27 = w27 * w25
+    w28 = w28 - w27
+    w34 = w34 * w26
+    w28 = w28 - w34
+    w32 = w32 * w25
+    w28 = w28 - w32
+    w31 = w31 * w28
+    w24 = w24 * w22
+    w24 = w24 * w73
+    w31 = w31 + w24
+    w23 = w23 * w31
+    w52 = w52 + w23
+    w64 = w64 * w30
+    w52 = w52 + w64
+    w86 = w86 * w52
+    w52 = w14 + w86
+    w37 = w37 * w17
+    w52 = w52 - w37
+    w52 = w52 - w40
+    w52 = w52 - w42
+    w40 = c[3]
+    w40 = w16 - w40
+    w40 = w40 + w35
+    w88 = w88 * w40
+    w52 = w52 + w88
+    w40 = w5 * w9
+    w40 = w40 * w49
+    w40 = w40 * w51
+    w40 = w40 / w50
+    w40 = w40 * w62
+    w52 = w52 + w40
+    w4 = w4 * w52
     w13 = w13 + w4
     w4 = ((w1 < w13) * 1.0)
-    w23 = np.where(w4 != 0, w1, 0.0)
+    w40 = np.where(w4 != 0, w1, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w63 = -w1
-    w52 = ((w13 < w63) * 1.0)
-    w50 = np.where(w52 != 0, w63, 0.0)
-    w52 = ((w52 == 0) * 1.0)
-    w52 = np.where(w52 != 0, w13, 0.0)
-    w50 = w50 + w52
-    w4 = np.where(w4 != 0, w50, 0.0)
-    w23 = w23 + w4
-    w23 = w23 - w6
-    w6 = ((w0 < w23) * 1.0)
+    w62 = -w1
+    w51 = ((w13 < w62) * 1.0)
+    w49 = np.where(w51 != 0, w62, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w13, 0.0)
+    w49 = w49 + w51
+    w4 = np.where(w4 != 0, w49, 0.0)
+    w40 = w40 + w4
+    w40 = w40 - w6
+    w6 = ((w0 < w40) * 1.0)
     w4 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
-    w50 = -w0
-    w52 = ((w23 < w50) * 1.0)
-    w18 = np.where(w52 != 0, w50, 0.0)
-    w52 = ((w52 == 0) * 1.0)
-    w52 = np.where(w52 != 0, w23, 0.0)
-    w18 = w18 + w52
-    w6 = np.where(w6 != 0, w18, 0.0)
+    w49 = -w0
+    w51 = ((w40 < w49) * 1.0)
+    w37 = np.where(w51 != 0, w49, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w40, 0.0)
+    w37 = w37 + w51
+    w6 = np.where(w6 != 0, w37, 0.0)
     w4 = w4 + w6
     u_out[0] = w4
-    w5 = w45 * w5
+    w5 = w44 * w5
     w5 = w5 * w7
     w3 = w3 + w5
     w3 = w3 / w8
     w3 = w3 - w9
     w2 = w2 * w3
-    w87 = w87 * w42
-    w87 = w2 + w87
-    w87 = w87 + w66
-    w87 = w87 + w61
-    w46 = w46 * w8
-    w46 = w46 / w7
-    w46 = w46 * w51
-    w46 = w46 * w53
-    w87 = w87 + w46
-    w46 = ((w1 < w87) * 1.0)
-    w61 = np.where(w46 != 0, w1, 0.0)
-    w46 = ((w46 == 0) * 1.0)
-    w66 = ((w87 < w63) * 1.0)
-    w63 = np.where(w66 != 0, w63, 0.0)
-    w66 = ((w66 == 0) * 1.0)
-    w66 = np.where(w66 != 0, w87, 0.0)
-    w63 = w63 + w66
-    w46 = np.where(w46 != 0, w63, 0.0)
-    w61 = w61 + w46
-    w61 = w61 - w2
-    w2 = ((w0 < w61) * 1.0)
-    w46 = np.where(w2 != 0, w0, 0.0)
+    w85 = w85 * w41
+    w85 = w2 + w85
+    w85 = w85 + w65
+    w85 = w85 + w60
+    w45 = w45 * w8
+    w45 = w45 / w7
+    w45 = w45 * w50
+    w45 = w45 * w52
+    w85 = w85 + w45
+    w45 = ((w1 < w85) * 1.0)
+    w60 = np.where(w45 != 0, w1, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w65 = ((w85 < w62) * 1.0)
+    w62 = np.where(w65 != 0, w62, 0.0)
+    w65 = ((w65 == 0) * 1.0)
+    w65 = np.where(w65 != 0, w85, 0.0)
+    w62 = w62 + w65
+    w45 = np.where(w45 != 0, w62, 0.0)
+    w60 = w60 + w45
+    w60 = w60 - w2
+    w2 = ((w0 < w60) * 1.0)
+    w45 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w63 = ((w61 < w50) * 1.0)
-    w50 = np.where(w63 != 0, w50, 0.0)
-    w63 = ((w63 == 0) * 1.0)
-    w63 = np.where(w63 != 0, w61, 0.0)
-    w50 = w50 + w63
-    w2 = np.where(w2 != 0, w50, 0.0)
-    w46 = w46 + w2
-    u_out[1] = w46
-    w22 = w22 + w24
-    w16 = w16 + w40
-    w40 = w88 * w16
-    w22 = w22 + w40
-    c_next_out[0] = w22
-    w22 = w88 * w76
-    w22 = w22 + w79
-    w22 = w22 + w78
-    c_next_out[1] = w22
-    c_next_out[2] = w76
+    w62 = ((w60 < w49) * 1.0)
+    w49 = np.where(w62 != 0, w49, 0.0)
+    w62 = ((w62 == 0) * 1.0)
+    w62 = np.where(w62 != 0, w60, 0.0)
+    w49 = w49 + w62
+    w2 = np.where(w2 != 0, w49, 0.0)
+    w45 = w45 + w2
+    u_out[1] = w45
+    w45 = 3.141592653589793
+    w2 = w87 * w17
+    w38 = w38 * w18
+    w2 = w2 + w38
+    w38 = ((w45 < w2) * 1.0)
+    w45 = np.where(w38 != 0, w45, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w49 = -3.141592653589793
+    w62 = ((w2 < w49) * 1.0)
+    w49 = np.where(w62 != 0, w49, 0.0)
+    w62 = ((w62 == 0) * 1.0)
+    w62 = np.where(w62 != 0, w2, 0.0)
+    w49 = w49 + w62
+    w38 = np.where(w38 != 0, w49, 0.0)
+    w45 = w45 + w38
+    c_next_out[0] = w45
+    w45 = 2.0
+    w38 = w87 * w74
+    w77 = w77 * w18
+    w38 = w38 + w77
+    w77 = ((w45 < w38) * 1.0)
+    w45 = np.where(w77 != 0, w45, 0.0)
+    w77 = ((w77 == 0) * 1.0)
+    w18 = ((w38 < w56) * 1.0)
+    w56 = np.where(w18 != 0, w56, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w18 = np.where(w18 != 0, w38, 0.0)
+    w56 = w56 + w18
+    w77 = np.where(w77 != 0, w56, 0.0)
+    w45 = w45 + w77
+    c_next_out[1] = w45
+    c_next_out[2] = w75
+    w16 = w16 + w35
     c_next_out[3] = w16
-    w22 = c[4]
-    c_next_out[4] = w22
-    w22 = c[5]
-    c_next_out[5] = w22
-    w22 = k[6]
-    w22 = w88 * w22
-    w78 = k[48]
-    w61 = np.abs(w61)
-    w61 = ((w0 < w61) * 1.0)
-    w61 = w10 - w61
-    w23 = np.abs(w23)
-    w0 = ((w0 < w23) * 1.0)
+    w35 = c[4]
+    c_next_out[4] = w35
+    w35 = c[5]
+    c_next_out[5] = w35
+    w35 = 100.0
+    w45 = k[6]
+    w45 = w87 * w45
+    w77 = k[48]
+    w60 = np.abs(w60)
+    w60 = ((w0 < w60) * 1.0)
+    w60 = w10 - w60
+    w40 = np.abs(w40)
+    w0 = ((w0 < w40) * 1.0)
     w0 = w10 - w0
-    w61 = w61 * w0
-    w87 = np.abs(w87)
-    w87 = ((w1 < w87) * 1.0)
-    w87 = w10 - w87
-    w61 = w61 * w87
+    w60 = w60 * w0
+    w85 = np.abs(w85)
+    w85 = ((w1 < w85) * 1.0)
+    w85 = w10 - w85
+    w60 = w60 * w85
     w13 = np.abs(w13)
     w1 = ((w1 < w13) * 1.0)
     w1 = w10 - w1
-    w61 = w61 * w1
-    w61 = w10 - w61
-    w78 = w78 * w61
-    w78 = w10 - w78
-    w22 = w22 * w78
-    w22 = w22 * w44
-    w22 = w14 - w22
-    c_next_out[6] = w22
-    w26 = w26 + w41
-    w41 = w88 * w78
-    w14 = w14 - w43
-    w14 = w41 * w14
-    w26 = w26 - w14
-    c_next_out[7] = w26
-    w26 = k[9]
-    w26 = w45 / w26
+    w60 = w60 * w1
+    w60 = w10 - w60
+    w77 = w77 * w60
+    w77 = w10 - w77
+    w45 = w45 * w77
+    w45 = w45 * w43
+    w45 = w14 - w45
+    w43 = ((w35 < w45) * 1.0)
+    w1 = np.where(w43 != 0, w35, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w13 = -100.0
+    w85 = ((w45 < w13) * 1.0)
+    w0 = np.where(w85 != 0, w13, 0.0)
+    w85 = ((w85 == 0) * 1.0)
+    w85 = np.where(w85 != 0, w45, 0.0)
+    w0 = w0 + w85
+    w43 = np.where(w43 != 0, w0, 0.0)
+    w1 = w1 + w43
+    c_next_out[6] = w1
+    w19 = w19 + w36
+    w36 = w87 * w77
+    w14 = w14 - w42
+    w14 = w36 * w14
+    w19 = w19 - w14
+    w14 = ((w35 < w19) * 1.0)
+    w42 = np.where(w14 != 0, w35, 0.0)
+    w14 = ((w14 == 0) * 1.0)
+    w1 = ((w19 < w13) * 1.0)
+    w43 = np.where(w1 != 0, w13, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w19, 0.0)
+    w43 = w43 + w1
+    w14 = np.where(w14 != 0, w43, 0.0)
+    w42 = w42 + w14
+    c_next_out[7] = w42
+    w42 = k[9]
+    w42 = w44 / w42
     w14 = k[49]
-    w43 = np.abs(w27)
-    w22 = w14 - w43
-    w22 = np.abs(w22)
-    w22 = w22 - w14
-    w22 = w22 + w43
-    w26 = w26 * w22
-    w22 = k[50]
-    w43 = w15 * w22
-    w26 = w26 - w43
-    w26 = w41 * w26
-    w15 = w15 + w26
-    c_next_out[8] = w15
-    w15 = k[8]
-    w88 = w88 * w15
-    w88 = w88 * w78
-    w88 = w88 * w62
-    w88 = w59 - w88
-    c_next_out[9] = w88
-    w67 = w67 - w21
-    w59 = w59 - w47
-    w59 = w41 * w59
-    w67 = w67 - w59
-    c_next_out[10] = w67
-    w67 = k[10]
-    w45 = w45 / w67
-    w67 = np.abs(w81)
-    w59 = w14 - w67
-    w59 = np.abs(w59)
-    w59 = w59 - w14
-    w59 = w59 + w67
-    w45 = w45 * w59
-    w22 = w69 * w22
-    w45 = w45 - w22
-    w41 = w41 * w45
-    w69 = w69 + w41
-    c_next_out[11] = w69
-    w69 = c[12]
-    c_next_out[12] = w69
-    w69 = c[13]
-    c_next_out[13] = w69
-    w69 = c[14]
-    c_next_out[14] = w69
-    w69 = c[15]
-    c_next_out[15] = w69
-    w69 = c[16]
-    c_next_out[16] = w69
-    w69 = c[17]
-    c_next_out[17] = w69
-    w69 = c[18]
-    c_next_out[18] = w69
-    w69 = c[19]
-    c_next_out[19] = w69
-    w69 = c[20]
-    c_next_out[20] = w69
+    w43 = np.abs(w20)
+    w1 = w14 - w43
+    w1 = np.abs(w1)
+    w1 = w1 - w14
+    w1 = w1 + w43
+    w42 = w42 * w1
+    w1 = k[50]
+    w43 = w15 * w1
+    w42 = w42 - w43
+    w42 = w36 * w42
+    w15 = w15 + w42
+    w42 = ((w35 < w15) * 1.0)
+    w43 = np.where(w42 != 0, w35, 0.0)
+    w42 = ((w42 == 0) * 1.0)
+    w19 = ((w15 < w13) * 1.0)
+    w0 = np.where(w19 != 0, w13, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w15, 0.0)
+    w0 = w0 + w19
+    w42 = np.where(w42 != 0, w0, 0.0)
+    w43 = w43 + w42
+    c_next_out[8] = w43
+    w43 = k[8]
+    w87 = w87 * w43
+    w87 = w87 * w77
+    w87 = w87 * w61
+    w87 = w58 - w87
+    w61 = ((w35 < w87) * 1.0)
+    w77 = np.where(w61 != 0, w35, 0.0)
+    w61 = ((w61 == 0) * 1.0)
+    w43 = ((w87 < w13) * 1.0)
+    w42 = np.where(w43 != 0, w13, 0.0)
+    w43 = ((w43 == 0) * 1.0)
+    w43 = np.where(w43 != 0, w87, 0.0)
+    w42 = w42 + w43
+    w61 = np.where(w61 != 0, w42, 0.0)
+    w77 = w77 + w61
+    c_next_out[9] = w77
+    w66 = w66 - w21
+    w58 = w58 - w46
+    w58 = w36 * w58
+    w66 = w66 - w58
+    w58 = ((w35 < w66) * 1.0)
+    w46 = np.where(w58 != 0, w35, 0.0)
+    w58 = ((w58 == 0) * 1.0)
+    w21 = ((w66 < w13) * 1.0)
+    w77 = np.where(w21 != 0, w13, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w66, 0.0)
+    w77 = w77 + w21
+    w58 = np.where(w58 != 0, w77, 0.0)
+    w46 = w46 + w58
+    c_next_out[10] = w46
+    w46 = k[10]
+    w44 = w44 / w46
+    w46 = np.abs(w79)
+    w58 = w14 - w46
+    w58 = np.abs(w58)
+    w58 = w58 - w14
+    w58 = w58 + w46
+    w44 = w44 * w58
+    w1 = w68 * w1
+    w44 = w44 - w1
+    w36 = w36 * w44
+    w68 = w68 + w36
+    w36 = ((w35 < w68) * 1.0)
+    w35 = np.where(w36 != 0, w35, 0.0)
+    w36 = ((w36 == 0) * 1.0)
+    w44 = ((w68 < w13) * 1.0)
+    w13 = np.where(w44 != 0, w13, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w44 = np.where(w44 != 0, w68, 0.0)
+    w13 = w13 + w44
+    w36 = np.where(w36 != 0, w13, 0.0)
+    w35 = w35 + w36
+    c_next_out[11] = w35
+    w35 = c[12]
+    c_next_out[12] = w35
+    w35 = c[13]
+    c_next_out[13] = w35
+    w35 = c[14]
+    c_next_out[14] = w35
+    w35 = c[15]
+    c_next_out[15] = w35
+    w35 = c[16]
+    c_next_out[16] = w35
+    w35 = c[17]
+    c_next_out[17] = w35
+    w35 = c[18]
+    c_next_out[18] = w35
+    w35 = c[19]
+    c_next_out[19] = w35
+    w35 = c[20]
+    c_next_out[20] = w35
     c_next_out[21] = w10
-    diag_out[0] = w76
+    diag_out[0] = w75
     diag_out[1] = w16
-    diag_out[2] = w72
-    diag_out[3] = w38
-    w34 = np.arctan2(w34, w74)
-    diag_out[4] = w34
+    diag_out[2] = w71
+    diag_out[3] = w33
+    w29 = np.arctan2(w29, w73)
+    diag_out[4] = w29
     diag_out[5] = w17
-    diag_out[6] = w75
-    diag_out[7] = w25
-    diag_out[8] = w80
-    diag_out[9] = w27
-    diag_out[10] = w81
-    w42 = w12 * w42
+    diag_out[6] = w74
+    diag_out[7] = w39
+    diag_out[8] = w78
+    diag_out[9] = w20
+    diag_out[10] = w79
+    w41 = w12 * w41
     w8 = w11 * w8
     w8 = w8 / w7
-    w8 = w8 * w51
-    w8 = w8 * w53
-    w42 = w42 + w8
-    diag_out[11] = w42
-    w11 = w11 / w48
-    w11 = w11 * w68
-    w12 = w12 * w64
-    w12 = w12 * w82
+    w8 = w8 * w50
+    w8 = w8 * w52
+    w41 = w41 + w8
+    diag_out[11] = w41
+    w11 = w11 / w47
+    w11 = w11 * w67
+    w12 = w12 * w63
+    w12 = w12 * w80
     w11 = w11 + w12
     diag_out[12] = w11
-    diag_out[13] = w61
-    w73 = w73 * w71
-    diag_out[14] = w73
-    w57 = w57 + w20
-    diag_out[15] = w57
-    diag_out[16] = w70
+    diag_out[13] = w60
+    w72 = w72 * w70
+    diag_out[14] = w72
+    w86 = w86 + w88
+    diag_out[15] = w86
+    diag_out[16] = w69
     return u_out, c_next_out, diag_out
 
 
@@ -4000,7 +4213,7 @@ def control_2s_b(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -4052,95 +4265,93 @@ def control_2s_b(x, r, c, k, p):
     w16 = c[8]
     w17 = r[4]
     w18 = w5 - w17
-    w19 = k[1]
-    w20 = x[2]
-    w21 = c[21]
-    w22 = w11 - w21
-    w23 = w20 * w22
-    w24 = w20 - w23
-    w25 = c[0]
-    w25 = w25 * w21
-    w24 = w24 - w25
-    w24 = w19 * w24
-    w26 = w18 + w24
-    w27 = c[7]
-    w27 = w21 * w27
-    w28 = w26 + w27
-    w29 = w17 - w5
-    w30 = k[33]
-    w31 = 0.0
-    w32 = np.cos(w20)
-    w33 = r[2]
-    w34 = np.cos(w33)
-    w35 = w32 * w34
-    w20 = np.sin(w20)
-    w33 = np.sin(w33)
-    w36 = w20 * w33
-    w35 = w35 + w36
-    w36 = ((w31 <= w35) * 1.0)
-    w37 = w32 * w33
-    w38 = w34 * w20
-    w37 = w37 - w38
-    w38 = np.abs(w35)
-    w38 = w11 + w38
-    w39 = 2.0
-    w38 = w38 / w39
-    w38 = np.sqrt(w38)
-    w39 = w38 + w38
-    w40 = w37 / w39
-    w40 = np.where(w36 != 0, w40, 0.0)
-    w41 = ((w36 == 0) * 1.0)
-    w31 = ((w37 < w31) * 1.0)
-    w42 = -w38
-    w42 = np.where(w31 != 0, w42, 0.0)
-    w31 = ((w31 == 0) * 1.0)
-    w31 = np.where(w31 != 0, w38, 0.0)
-    w42 = w42 + w31
-    w42 = np.where(w41 != 0, w42, 0.0)
-    w40 = w40 + w42
-    w42 = w30 * w40
-    w31 = w29 + w42
-    w31 = w31 - w24
-    w24 = k[32]
-    w43 = w24 + w24
+    w19 = c[21]
+    w20 = c[7]
+    w20 = w19 * w20
+    w21 = w18 + w20
+    w22 = w11 - w19
+    w23 = w17 - w5
+    w24 = k[33]
+    w25 = 0.0
+    w26 = x[2]
+    w27 = np.cos(w26)
+    w28 = r[2]
+    w29 = np.cos(w28)
+    w30 = w27 * w29
+    w26 = np.sin(w26)
+    w28 = np.sin(w28)
+    w31 = w26 * w28
+    w30 = w30 + w31
+    w31 = ((w25 <= w30) * 1.0)
+    w32 = w27 * w28
+    w33 = w29 * w26
+    w32 = w32 - w33
+    w33 = np.abs(w30)
+    w33 = w11 + w33
+    w34 = 2.0
+    w33 = w33 / w34
+    w33 = np.sqrt(w33)
+    w35 = w33 + w33
+    w36 = w32 / w35
+    w36 = np.where(w31 != 0, w36, 0.0)
+    w37 = ((w31 == 0) * 1.0)
+    w25 = ((w32 < w25) * 1.0)
+    w38 = -w33
+    w38 = np.where(w25 != 0, w38, 0.0)
+    w25 = ((w25 == 0) * 1.0)
+    w25 = np.where(w25 != 0, w33, 0.0)
+    w38 = w38 + w25
+    w38 = np.where(w37 != 0, w38, 0.0)
+    w36 = w36 + w38
+    w38 = w24 * w36
+    w25 = w23 + w38
+    w39 = k[1]
+    w40 = c[0]
+    w41 = w39 * w40
+    w41 = w41 * w19
+    w25 = w25 - w41
+    w42 = k[32]
+    w43 = w42 + w42
     w44 = r[3]
     w45 = w43 * w44
     w46 = r[1]
     w47 = x[1]
     w46 = w46 - w47
-    w47 = w46 * w32
+    w47 = w46 * w27
     w48 = r[0]
     w49 = x[0]
     w48 = w48 - w49
-    w49 = w48 * w20
+    w49 = w48 * w26
     w47 = w47 - w49
     w49 = w45 * w47
-    w36 = np.where(w36 != 0, w38, 0.0)
-    w38 = np.abs(w37)
-    w38 = w38 / w39
-    w41 = np.where(w41 != 0, w38, 0.0)
-    w36 = w36 + w41
-    w49 = w49 * w36
-    w31 = w31 + w49
-    w31 = w22 * w31
-    w28 = w28 + w31
-    w28 = w28 - w42
-    w41 = -2.0
-    w24 = w41 * w24
-    w24 = w24 * w44
-    w38 = w24 * w47
-    w38 = w38 * w36
-    w28 = w28 + w38
-    w39 = np.sign(w28)
-    w39 = w16 * w39
-    w50 = w15 - w39
+    w31 = np.where(w31 != 0, w33, 0.0)
+    w33 = np.abs(w32)
+    w33 = w33 / w35
+    w37 = np.where(w37 != 0, w33, 0.0)
+    w31 = w31 + w37
+    w49 = w49 * w31
+    w25 = w25 + w49
+    w25 = w22 * w25
+    w21 = w21 + w25
+    w21 = w21 - w38
+    w21 = w21 + w41
+    w37 = -2.0
+    w42 = w37 * w42
+    w42 = w42 * w44
+    w33 = w42 * w47
+    w33 = w33 * w31
+    w21 = w21 + w33
+    w35 = np.sign(w21)
+    w35 = w16 * w35
+    w50 = w15 - w35
     w51 = k[5]
-    w26 = w26 - w42
-    w26 = w26 + w38
-    w52 = np.abs(w26)
+    w18 = w18 - w38
+    w41 = w18 + w41
+    w41 = w41 + w33
+    w52 = np.abs(w41)
     w52 = np.sqrt(w52)
     w51 = w51 * w52
-    w52 = np.sign(w26)
+    w52 = np.sign(w41)
     w51 = w51 * w52
     w50 = w50 - w51
     w14 = w14 * w50
@@ -4192,15 +4403,15 @@ def control_2s_b(x, r, c, k, p):
     w77 = c[11]
     w78 = k[47]
     w79 = k[31]
-    w80 = w48 * w32
-    w81 = w46 * w20
+    w80 = w48 * w27
+    w81 = w46 * w26
     w80 = w80 + w81
     w81 = w79 * w80
-    w82 = w44 * w35
+    w82 = w44 * w30
     w81 = w81 + w82
     w82 = k[30]
     w83 = w79 * w47
-    w84 = w44 * w37
+    w84 = w44 * w32
     w83 = w83 + w84
     w84 = w82 * w83
     w85 = np.tanh(w5)
@@ -4217,49 +4428,49 @@ def control_2s_b(x, r, c, k, p):
     w89 = r[6]
     w90 = w53 * w17
     w90 = w90 + w6
-    w30 = w30 * w90
-    w30 = w30 * w36
-    w89 = w89 + w30
-    w33 = w44 * w33
-    w30 = w3 * w20
-    w33 = w33 - w30
-    w30 = w33 * w32
-    w34 = w44 * w34
-    w6 = w3 * w32
-    w34 = w34 - w6
-    w6 = w34 * w20
-    w30 = w30 - w6
+    w24 = w24 * w90
+    w24 = w24 * w31
+    w89 = w89 + w24
+    w28 = w44 * w28
+    w24 = w3 * w26
+    w28 = w28 - w24
+    w24 = w28 * w27
+    w29 = w44 * w29
+    w6 = w3 * w27
+    w29 = w29 - w6
+    w6 = w29 * w26
+    w24 = w24 - w6
     w48 = w5 * w48
-    w6 = w48 * w32
-    w30 = w30 - w6
+    w6 = w48 * w27
+    w24 = w24 - w6
     w46 = w5 * w46
-    w6 = w46 * w20
-    w30 = w30 - w6
-    w45 = w45 * w30
-    w45 = w45 * w36
+    w6 = w46 * w26
+    w24 = w24 - w6
+    w45 = w45 * w24
+    w45 = w45 * w31
     w89 = w89 + w45
     w45 = r[5]
     w43 = w43 * w45
     w43 = w43 * w47
-    w43 = w43 * w36
+    w43 = w43 * w31
     w89 = w89 + w43
-    w24 = w24 * w90
-    w24 = w24 * w47
-    w24 = w24 * w40
-    w89 = w89 + w24
+    w42 = w42 * w90
+    w42 = w42 * w47
+    w42 = w42 * w36
+    w89 = w89 + w42
     w89 = w88 * w89
-    w24 = k[0]
-    w40 = w21 / w24
+    w42 = k[0]
+    w36 = w19 / w42
     w90 = w11 - w88
-    w40 = w40 * w90
+    w36 = w36 * w90
     w90 = c[3]
     w90 = w17 - w90
-    w90 = w90 + w42
+    w90 = w90 + w38
     w90 = w90 + w49
-    w90 = w40 * w90
+    w90 = w36 * w90
     w43 = w89 + w90
-    w36 = w87 * w43
-    w6 = w36 * w47
+    w31 = w87 * w43
+    w6 = w31 * w47
     w81 = w81 - w6
     w6 = ((w78 < w81) * 1.0)
     w91 = np.where(w6 != 0, w78, 0.0)
@@ -4274,24 +4485,20 @@ def control_2s_b(x, r, c, k, p):
     w91 = w91 + w6
     w6 = w3 - w91
     w92 = k[2]
-    w93 = x[4]
-    w94 = c[1]
-    w94 = w21 * w94
-    w95 = w93 - w94
-    w93 = w93 * w22
-    w95 = w95 - w93
-    w95 = w92 * w95
-    w95 = w6 + w95
-    w95 = w55 * w95
-    w95 = w10 + w95
+    w93 = c[1]
+    w94 = w92 * w93
+    w94 = w94 * w19
+    w94 = w6 + w94
+    w94 = w55 * w94
+    w94 = w10 + w94
     w75 = w75 * w71
-    w95 = w95 + w75
+    w94 = w94 + w75
     w75 = c[10]
-    w21 = w21 * w75
-    w75 = w95 + w21
-    w22 = w22 * w95
-    w75 = w75 - w22
-    w96 = np.sign(w75)
+    w75 = w19 * w75
+    w95 = w94 + w75
+    w22 = w22 * w94
+    w95 = w95 - w22
+    w96 = np.sign(w95)
     w96 = w77 * w96
     w76 = w76 - w96
     w97 = p[0]
@@ -4322,49 +4529,49 @@ def control_2s_b(x, r, c, k, p):
     w98 = w98 + w102
     w62 = w62 + w62
     w62 = w62 * w65
-    w41 = w41 * w60
-    w41 = w41 * w69
-    w41 = w41 * w73
-    w62 = w62 + w41
+    w65 = w37 * w60
+    w65 = w65 * w69
+    w65 = w65 * w73
+    w62 = w62 + w65
     w98 = w98 / w62
     w76 = w76 - w98
     w81 = np.abs(w81)
     w78 = ((w78 < w81) * 1.0)
     w81 = w11 - w78
     w98 = w55 * w81
-    w34 = w34 * w32
-    w33 = w33 * w20
-    w34 = w34 + w33
-    w46 = w46 * w32
-    w34 = w34 + w46
-    w48 = w48 * w20
-    w34 = w34 - w48
-    w48 = w79 * w34
-    w20 = w45 * w35
-    w48 = w48 + w20
-    w79 = w79 * w30
-    w45 = w45 * w37
+    w29 = w29 * w27
+    w28 = w28 * w26
+    w29 = w29 + w28
+    w46 = w46 * w27
+    w29 = w29 + w46
+    w48 = w48 * w26
+    w29 = w29 - w48
+    w48 = w79 * w29
+    w26 = w45 * w30
+    w48 = w48 + w26
+    w79 = w79 * w24
+    w45 = w45 * w32
     w79 = w79 + w45
-    w44 = w44 * w29
-    w29 = w44 * w35
-    w79 = w79 + w29
+    w44 = w44 * w23
+    w23 = w44 * w30
+    w79 = w79 + w23
     w79 = w82 * w79
     w79 = w79 * w85
     w48 = w48 - w79
-    w44 = w44 * w37
+    w44 = w44 * w32
     w48 = w48 - w44
-    w34 = w84 * w34
-    w34 = w34 * w85
-    w48 = w48 + w34
-    w34 = w82 * w43
-    w34 = w34 * w80
-    w34 = w34 * w85
-    w48 = w48 + w34
+    w29 = w84 * w29
+    w29 = w29 * w85
+    w48 = w48 + w29
+    w29 = w82 * w43
+    w29 = w29 * w80
+    w29 = w29 * w85
+    w48 = w48 + w29
     w87 = w87 * w83
     w87 = w87 * w43
     w48 = w48 - w87
-    w36 = w36 * w30
-    w48 = w48 - w36
+    w31 = w31 * w24
+    w48 = w48 - w31
     w84 = w84 * w86
     w84 = w84 * w43
     w84 = w84 * w80
@@ -4379,8 +4586,8 @@ def control_2s_b(x, r, c, k, p):
     w88 = w88 * w48
     w48 = c[2]
     w48 = w91 - w48
-    w40 = w40 * w48
-    w88 = w88 + w40
+    w36 = w36 * w48
+    w88 = w88 + w36
     w98 = w98 * w88
     w76 = w76 + w98
     w92 = w55 * w92
@@ -4406,10 +4613,10 @@ def control_2s_b(x, r, c, k, p):
     w55 = w55 * w70
     w76 = w76 - w55
     w55 = k[7]
-    w70 = np.abs(w95)
+    w70 = np.abs(w94)
     w70 = np.sqrt(w70)
     w55 = w55 * w70
-    w70 = np.sign(w95)
+    w70 = np.sign(w94)
     w55 = w55 * w70
     w76 = w76 - w55
     w74 = w74 * w76
@@ -4440,11 +4647,10 @@ def control_2s_b(x, r, c, k, p):
     w59 = w59 + w61
     w4 = w4 * w59
     w89 = w15 + w89
-    w18 = w18 - w42
-    w18 = w18 + w38
-    w19 = w19 * w18
-    w89 = w89 - w19
+    w18 = w18 + w33
+    w39 = w39 * w18
     w89 = w89 - w39
+    w89 = w89 - w35
     w89 = w89 - w51
     w89 = w89 + w90
     w90 = w5 * w10
@@ -4472,11 +4678,11 @@ def control_2s_b(x, r, c, k, p):
     w8 = ((w8 == 0) * 1.0)
     w58 = -w0
     w60 = ((w90 < w58) * 1.0)
-    w39 = np.where(w60 != 0, w58, 0.0)
+    w35 = np.where(w60 != 0, w58, 0.0)
     w60 = ((w60 == 0) * 1.0)
     w60 = np.where(w60 != 0, w90, 0.0)
-    w39 = w39 + w60
-    w8 = np.where(w8 != 0, w39, 0.0)
+    w35 = w35 + w60
+    w8 = np.where(w8 != 0, w35, 0.0)
     w4 = w4 + w8
     u_out[0] = w4
     w5 = w53 * w5
@@ -4516,25 +4722,48 @@ def control_2s_b(x, r, c, k, p):
     w2 = np.where(w2 != 0, w58, 0.0)
     w54 = w54 + w2
     u_out[1] = w54
-    w23 = w23 + w25
-    w17 = w17 + w42
-    w17 = w17 + w49
-    w49 = w24 * w17
-    w23 = w23 + w49
-    c_next_out[0] = w23
-    w23 = w24 * w91
-    w23 = w23 + w94
-    w23 = w23 + w93
-    c_next_out[1] = w23
+    w54 = 3.141592653589793
+    w2 = w42 * w18
+    w40 = w40 * w19
+    w2 = w2 + w40
+    w40 = ((w54 < w2) * 1.0)
+    w54 = np.where(w40 != 0, w54, 0.0)
+    w40 = ((w40 == 0) * 1.0)
+    w58 = -3.141592653589793
+    w71 = ((w2 < w58) * 1.0)
+    w58 = np.where(w71 != 0, w58, 0.0)
+    w71 = ((w71 == 0) * 1.0)
+    w71 = np.where(w71 != 0, w2, 0.0)
+    w58 = w58 + w71
+    w40 = np.where(w40 != 0, w58, 0.0)
+    w54 = w54 + w40
+    c_next_out[0] = w54
+    w54 = w42 * w6
+    w93 = w93 * w19
+    w54 = w54 + w93
+    w93 = ((w34 < w54) * 1.0)
+    w34 = np.where(w93 != 0, w34, 0.0)
+    w93 = ((w93 == 0) * 1.0)
+    w19 = ((w54 < w37) * 1.0)
+    w37 = np.where(w19 != 0, w37, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w54, 0.0)
+    w37 = w37 + w19
+    w93 = np.where(w93 != 0, w37, 0.0)
+    w34 = w34 + w93
+    c_next_out[1] = w34
     c_next_out[2] = w91
+    w17 = w17 + w38
+    w17 = w17 + w49
     c_next_out[3] = w17
-    w23 = c[4]
-    c_next_out[4] = w23
-    w23 = c[5]
-    c_next_out[5] = w23
-    w23 = k[6]
-    w23 = w24 * w23
-    w93 = k[48]
+    w49 = c[4]
+    c_next_out[4] = w49
+    w49 = c[5]
+    c_next_out[5] = w49
+    w49 = 100.0
+    w38 = k[6]
+    w38 = w42 * w38
+    w34 = k[48]
     w69 = np.abs(w69)
     w69 = ((w0 < w69) * 1.0)
     w69 = w11 - w69
@@ -4551,88 +4780,149 @@ def control_2s_b(x, r, c, k, p):
     w1 = w11 - w1
     w69 = w69 * w1
     w69 = w11 - w69
-    w93 = w93 * w69
-    w93 = w11 - w93
-    w23 = w23 * w93
-    w23 = w23 * w52
-    w23 = w15 - w23
-    c_next_out[6] = w23
-    w27 = w27 + w31
-    w31 = w24 * w93
+    w34 = w34 * w69
+    w34 = w11 - w34
+    w38 = w38 * w34
+    w38 = w38 * w52
+    w38 = w15 - w38
+    w52 = ((w49 < w38) * 1.0)
+    w1 = np.where(w52 != 0, w49, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w14 = -100.0
+    w101 = ((w38 < w14) * 1.0)
+    w0 = np.where(w101 != 0, w14, 0.0)
+    w101 = ((w101 == 0) * 1.0)
+    w101 = np.where(w101 != 0, w38, 0.0)
+    w0 = w0 + w101
+    w52 = np.where(w52 != 0, w0, 0.0)
+    w1 = w1 + w52
+    c_next_out[6] = w1
+    w20 = w20 + w25
+    w25 = w42 * w34
     w15 = w15 - w51
-    w15 = w31 * w15
-    w27 = w27 - w15
-    c_next_out[7] = w27
-    w27 = k[9]
-    w27 = w53 / w27
+    w15 = w25 * w15
+    w20 = w20 - w15
+    w15 = ((w49 < w20) * 1.0)
+    w51 = np.where(w15 != 0, w49, 0.0)
+    w15 = ((w15 == 0) * 1.0)
+    w1 = ((w20 < w14) * 1.0)
+    w52 = np.where(w1 != 0, w14, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w20, 0.0)
+    w52 = w52 + w1
+    w15 = np.where(w15 != 0, w52, 0.0)
+    w51 = w51 + w15
+    c_next_out[7] = w51
+    w51 = k[9]
+    w51 = w53 / w51
     w15 = k[49]
-    w51 = np.abs(w28)
-    w23 = w15 - w51
-    w23 = np.abs(w23)
-    w23 = w23 - w15
-    w23 = w23 + w51
-    w27 = w27 * w23
-    w23 = k[50]
-    w51 = w16 * w23
-    w27 = w27 - w51
-    w27 = w31 * w27
-    w16 = w16 + w27
-    c_next_out[8] = w16
-    w16 = k[8]
-    w24 = w24 * w16
-    w24 = w24 * w93
-    w24 = w24 * w70
-    w24 = w67 - w24
-    c_next_out[9] = w24
-    w21 = w21 - w22
+    w52 = np.abs(w21)
+    w1 = w15 - w52
+    w1 = np.abs(w1)
+    w1 = w1 - w15
+    w1 = w1 + w52
+    w51 = w51 * w1
+    w1 = k[50]
+    w52 = w16 * w1
+    w51 = w51 - w52
+    w51 = w25 * w51
+    w16 = w16 + w51
+    w51 = ((w49 < w16) * 1.0)
+    w52 = np.where(w51 != 0, w49, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w20 = ((w16 < w14) * 1.0)
+    w0 = np.where(w20 != 0, w14, 0.0)
+    w20 = ((w20 == 0) * 1.0)
+    w20 = np.where(w20 != 0, w16, 0.0)
+    w0 = w0 + w20
+    w51 = np.where(w51 != 0, w0, 0.0)
+    w52 = w52 + w51
+    c_next_out[8] = w52
+    w52 = k[8]
+    w42 = w42 * w52
+    w42 = w42 * w34
+    w42 = w42 * w70
+    w42 = w67 - w42
+    w70 = ((w49 < w42) * 1.0)
+    w34 = np.where(w70 != 0, w49, 0.0)
+    w70 = ((w70 == 0) * 1.0)
+    w52 = ((w42 < w14) * 1.0)
+    w51 = np.where(w52 != 0, w14, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w52 = np.where(w52 != 0, w42, 0.0)
+    w51 = w51 + w52
+    w70 = np.where(w70 != 0, w51, 0.0)
+    w34 = w34 + w70
+    c_next_out[9] = w34
+    w75 = w75 - w22
     w67 = w67 - w55
-    w67 = w31 * w67
-    w21 = w21 - w67
-    c_next_out[10] = w21
-    w21 = k[10]
-    w53 = w53 / w21
-    w21 = np.abs(w75)
-    w67 = w15 - w21
+    w67 = w25 * w67
+    w75 = w75 - w67
+    w67 = ((w49 < w75) * 1.0)
+    w55 = np.where(w67 != 0, w49, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w22 = ((w75 < w14) * 1.0)
+    w34 = np.where(w22 != 0, w14, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w22 = np.where(w22 != 0, w75, 0.0)
+    w34 = w34 + w22
+    w67 = np.where(w67 != 0, w34, 0.0)
+    w55 = w55 + w67
+    c_next_out[10] = w55
+    w55 = k[10]
+    w53 = w53 / w55
+    w55 = np.abs(w95)
+    w67 = w15 - w55
     w67 = np.abs(w67)
     w67 = w67 - w15
-    w67 = w67 + w21
+    w67 = w67 + w55
     w53 = w53 * w67
-    w23 = w77 * w23
-    w53 = w53 - w23
-    w31 = w31 * w53
-    w77 = w77 + w31
-    c_next_out[11] = w77
-    w77 = c[12]
-    c_next_out[12] = w77
-    w77 = c[13]
-    c_next_out[13] = w77
-    w77 = c[14]
-    c_next_out[14] = w77
-    w77 = c[15]
-    c_next_out[15] = w77
-    w77 = c[16]
-    c_next_out[16] = w77
-    w77 = c[17]
-    c_next_out[17] = w77
-    w77 = c[18]
-    c_next_out[18] = w77
-    w77 = c[19]
-    c_next_out[19] = w77
-    w77 = c[20]
-    c_next_out[20] = w77
+    w1 = w77 * w1
+    w53 = w53 - w1
+    w25 = w25 * w53
+    w77 = w77 + w25
+    w25 = ((w49 < w77) * 1.0)
+    w49 = np.where(w25 != 0, w49, 0.0)
+    w25 = ((w25 == 0) * 1.0)
+    w53 = ((w77 < w14) * 1.0)
+    w14 = np.where(w53 != 0, w14, 0.0)
+    w53 = ((w53 == 0) * 1.0)
+    w53 = np.where(w53 != 0, w77, 0.0)
+    w14 = w14 + w53
+    w25 = np.where(w25 != 0, w14, 0.0)
+    w49 = w49 + w25
+    c_next_out[11] = w49
+    w49 = c[12]
+    c_next_out[12] = w49
+    w49 = c[13]
+    c_next_out[13] = w49
+    w49 = c[14]
+    c_next_out[14] = w49
+    w49 = c[15]
+    c_next_out[15] = w49
+    w49 = c[16]
+    c_next_out[16] = w49
+    w49 = c[17]
+    c_next_out[17] = w49
+    w49 = c[18]
+    c_next_out[18] = w49
+    w49 = c[19]
+    c_next_out[19] = w49
+    w49 = c[20]
+    c_next_out[20] = w49
     c_next_out[21] = w11
     diag_out[0] = w91
     diag_out[1] = w17
     diag_out[2] = w80
     diag_out[3] = w47
-    w37 = np.arctan2(w37, w35)
-    diag_out[4] = w37
+    w32 = np.arctan2(w32, w30)
+    diag_out[4] = w32
     diag_out[5] = w18
     diag_out[6] = w6
-    diag_out[7] = w26
-    diag_out[8] = w95
-    diag_out[9] = w28
-    diag_out[10] = w75
+    diag_out[7] = w41
+    diag_out[8] = w94
+    diag_out[9] = w21
+    diag_out[10] = w95
     w50 = w13 * w50
     w9 = w12 * w9
     w9 = w9 / w7
@@ -4664,7 +4954,7 @@ def control_stw_direct(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -4780,49 +5070,49 @@ def control_stw_direct(x, r, c, k, p):
     w18 = w18 + w18
     w18 = w18 * w21
     w21 = -2.0
-    w21 = w21 * w16
-    w21 = w21 * w25
-    w21 = w21 * w29
-    w18 = w18 + w21
+    w39 = w21 * w16
+    w39 = w39 * w25
+    w39 = w39 * w29
+    w18 = w18 + w39
     w34 = w34 / w18
     w32 = w32 - w34
     w34 = 1.0
-    w21 = k[47]
+    w39 = k[47]
     w29 = r[3]
-    w39 = np.abs(w29)
-    w39 = ((w21 < w39) * 1.0)
-    w40 = w34 - w39
-    w41 = w11 * w40
-    w42 = k[43]
-    w43 = r[5]
-    w43 = w42 * w43
-    w44 = c[21]
-    w45 = k[0]
-    w46 = w44 / w45
-    w47 = w34 - w42
-    w46 = w46 * w47
-    w47 = ((w21 < w29) * 1.0)
-    w48 = np.where(w47 != 0, w21, 0.0)
-    w47 = ((w47 == 0) * 1.0)
-    w21 = -w21
-    w49 = ((w29 < w21) * 1.0)
-    w21 = np.where(w49 != 0, w21, 0.0)
-    w49 = ((w49 == 0) * 1.0)
-    w49 = np.where(w49 != 0, w29, 0.0)
-    w21 = w21 + w49
-    w47 = np.where(w47 != 0, w21, 0.0)
-    w48 = w48 + w47
-    w47 = c[2]
-    w47 = w48 - w47
-    w47 = w46 * w47
-    w43 = w43 + w47
-    w41 = w41 * w43
-    w32 = w32 + w41
-    w41 = k[2]
-    w47 = w11 * w41
-    w21 = w3 - w48
-    w47 = w47 * w21
-    w32 = w32 - w47
+    w40 = np.abs(w29)
+    w40 = ((w39 < w40) * 1.0)
+    w41 = w34 - w40
+    w42 = w11 * w41
+    w43 = k[43]
+    w44 = r[5]
+    w44 = w43 * w44
+    w45 = c[21]
+    w46 = k[0]
+    w47 = w45 / w46
+    w48 = w34 - w43
+    w47 = w47 * w48
+    w48 = ((w39 < w29) * 1.0)
+    w49 = np.where(w48 != 0, w39, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w39 = -w39
+    w50 = ((w29 < w39) * 1.0)
+    w39 = np.where(w50 != 0, w39, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w29, 0.0)
+    w39 = w39 + w50
+    w48 = np.where(w48 != 0, w39, 0.0)
+    w49 = w49 + w48
+    w48 = c[2]
+    w48 = w49 - w48
+    w48 = w47 * w48
+    w44 = w44 + w48
+    w42 = w42 * w44
+    w32 = w32 + w42
+    w42 = k[2]
+    w48 = w11 * w42
+    w39 = w3 - w49
+    w48 = w48 * w39
+    w32 = w32 - w48
     w18 = w11 / w18
     w26 = w26 * w36
     w13 = w13 + w13
@@ -4843,16 +5133,11 @@ def control_stw_direct(x, r, c, k, p):
     w18 = w18 * w26
     w32 = w32 - w18
     w18 = k[7]
-    w26 = x[4]
-    w37 = c[1]
-    w37 = w44 * w37
-    w28 = w26 - w37
-    w25 = w34 - w44
-    w26 = w26 * w25
-    w28 = w28 - w26
-    w41 = w41 * w28
-    w41 = w21 + w41
-    w11 = w11 * w41
+    w26 = c[1]
+    w42 = w42 * w26
+    w42 = w42 * w45
+    w42 = w39 + w42
+    w11 = w11 * w42
     w11 = w9 + w11
     w31 = w31 * w27
     w11 = w11 + w31
@@ -4867,50 +5152,46 @@ def control_stw_direct(x, r, c, k, p):
     w4 = w4 * w8
     w4 = w4 / w7
     w27 = p[7]
-    w41 = w7 * w7
+    w42 = w7 * w7
     w22 = w22 / w24
     w20 = w20 + w22
-    w41 = w41 * w20
-    w27 = w27 + w41
+    w42 = w42 * w20
+    w27 = w27 + w42
     w19 = w19 * w19
     w17 = w17 * w19
     w27 = w27 + w17
     w4 = w4 * w27
     w17 = c[4]
     w19 = r[6]
-    w19 = w19 * w42
-    w42 = w17 + w19
-    w41 = k[1]
+    w19 = w19 * w43
+    w43 = w17 + w19
+    w42 = k[1]
     w20 = r[4]
     w22 = w5 - w20
-    w24 = w41 * w22
-    w42 = w42 - w24
+    w24 = w42 * w22
+    w43 = w43 - w24
     w24 = k[5]
-    w28 = x[2]
-    w25 = w28 * w25
-    w15 = w28 - w25
-    w33 = c[0]
-    w33 = w33 * w44
-    w15 = w15 - w33
-    w41 = w41 * w15
-    w41 = w22 + w41
-    w15 = np.abs(w41)
-    w15 = np.sqrt(w15)
-    w24 = w24 * w15
-    w15 = np.sign(w41)
-    w24 = w24 * w15
-    w42 = w42 - w24
+    w37 = c[0]
+    w42 = w42 * w37
+    w42 = w42 * w45
+    w42 = w22 + w42
+    w28 = np.abs(w42)
+    w28 = np.sqrt(w28)
+    w24 = w24 * w28
+    w28 = np.sign(w42)
+    w24 = w24 * w28
+    w43 = w43 - w24
     w24 = c[3]
     w24 = w20 - w24
-    w46 = w46 * w24
-    w42 = w42 + w46
+    w47 = w47 * w24
+    w43 = w43 + w47
     w24 = w5 * w9
     w24 = w24 * w14
     w24 = w24 * w16
     w24 = w24 / w27
     w24 = w24 * w38
-    w42 = w42 + w24
-    w4 = w4 * w42
+    w43 = w43 + w24
+    w4 = w4 * w43
     w18 = w18 + w4
     w4 = ((w1 < w18) * 1.0)
     w24 = np.where(w4 != 0, w1, 0.0)
@@ -4929,11 +5210,11 @@ def control_stw_direct(x, r, c, k, p):
     w6 = ((w6 == 0) * 1.0)
     w14 = -w0
     w16 = ((w24 < w14) * 1.0)
-    w44 = np.where(w16 != 0, w14, 0.0)
+    w25 = np.where(w16 != 0, w14, 0.0)
     w16 = ((w16 == 0) * 1.0)
     w16 = np.where(w16 != 0, w24, 0.0)
-    w44 = w44 + w16
-    w6 = np.where(w6 != 0, w44, 0.0)
+    w25 = w25 + w16
+    w6 = np.where(w6 != 0, w25, 0.0)
     w4 = w4 + w6
     u_out[0] = w4
     w5 = w10 * w5
@@ -4946,7 +5227,7 @@ def control_stw_direct(x, r, c, k, p):
     w10 = w10 * w8
     w10 = w10 / w7
     w10 = w10 * w27
-    w10 = w10 * w42
+    w10 = w10 * w43
     w30 = w30 + w10
     w10 = ((w1 < w30) * 1.0)
     w3 = np.where(w10 != 0, w1, 0.0)
@@ -4970,19 +5251,43 @@ def control_stw_direct(x, r, c, k, p):
     w2 = np.where(w2 != 0, w14, 0.0)
     w10 = w10 + w2
     u_out[1] = w10
-    w25 = w25 + w33
-    w33 = w45 * w20
-    w25 = w25 + w33
-    c_next_out[0] = w25
-    w25 = w45 * w48
-    w25 = w25 + w37
-    w25 = w25 + w26
-    c_next_out[1] = w25
-    c_next_out[2] = w48
+    w10 = 3.141592653589793
+    w2 = w46 * w22
+    w37 = w37 * w45
+    w2 = w2 + w37
+    w37 = ((w10 < w2) * 1.0)
+    w10 = np.where(w37 != 0, w10, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w14 = -3.141592653589793
+    w38 = ((w2 < w14) * 1.0)
+    w14 = np.where(w38 != 0, w14, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w2, 0.0)
+    w14 = w14 + w38
+    w37 = np.where(w37 != 0, w14, 0.0)
+    w10 = w10 + w37
+    c_next_out[0] = w10
+    w10 = 2.0
+    w37 = w46 * w39
+    w26 = w26 * w45
+    w37 = w37 + w26
+    w26 = ((w10 < w37) * 1.0)
+    w10 = np.where(w26 != 0, w10, 0.0)
+    w26 = ((w26 == 0) * 1.0)
+    w45 = ((w37 < w21) * 1.0)
+    w21 = np.where(w45 != 0, w21, 0.0)
+    w45 = ((w45 == 0) * 1.0)
+    w45 = np.where(w45 != 0, w37, 0.0)
+    w21 = w21 + w45
+    w26 = np.where(w26 != 0, w21, 0.0)
+    w10 = w10 + w26
+    c_next_out[1] = w10
+    c_next_out[2] = w49
     c_next_out[3] = w20
-    w25 = k[6]
-    w25 = w45 * w25
-    w26 = k[48]
+    w10 = 100.0
+    w26 = k[6]
+    w26 = w46 * w26
+    w21 = k[48]
     w3 = np.abs(w3)
     w3 = ((w0 < w3) * 1.0)
     w3 = w34 - w3
@@ -4999,97 +5304,119 @@ def control_stw_direct(x, r, c, k, p):
     w1 = w34 - w1
     w3 = w3 * w1
     w3 = w34 - w3
-    w26 = w26 * w3
-    w26 = w34 - w26
-    w25 = w25 * w26
-    w25 = w25 * w15
-    w17 = w17 - w25
-    c_next_out[4] = w17
-    w17 = k[8]
-    w45 = w45 * w17
-    w45 = w45 * w26
-    w45 = w45 * w31
-    w23 = w23 - w45
-    c_next_out[5] = w23
-    w23 = c[6]
-    c_next_out[6] = w23
-    w23 = c[7]
-    c_next_out[7] = w23
-    w23 = c[8]
-    c_next_out[8] = w23
-    w23 = c[9]
-    c_next_out[9] = w23
-    w23 = c[10]
-    c_next_out[10] = w23
-    w23 = c[11]
-    c_next_out[11] = w23
-    w23 = c[12]
-    c_next_out[12] = w23
-    w23 = c[13]
-    c_next_out[13] = w23
-    w23 = c[14]
-    c_next_out[14] = w23
-    w23 = c[15]
-    c_next_out[15] = w23
-    w23 = c[16]
-    c_next_out[16] = w23
-    w23 = c[17]
-    c_next_out[17] = w23
-    w23 = c[18]
-    c_next_out[18] = w23
-    w23 = c[19]
-    c_next_out[19] = w23
-    w23 = c[20]
-    c_next_out[20] = w23
+    w21 = w21 * w3
+    w21 = w34 - w21
+    w26 = w26 * w21
+    w26 = w26 * w28
+    w17 = w17 - w26
+    w26 = ((w10 < w17) * 1.0)
+    w28 = np.where(w26 != 0, w10, 0.0)
+    w26 = ((w26 == 0) * 1.0)
+    w1 = -100.0
+    w18 = ((w17 < w1) * 1.0)
+    w30 = np.where(w18 != 0, w1, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w18 = np.where(w18 != 0, w17, 0.0)
+    w30 = w30 + w18
+    w26 = np.where(w26 != 0, w30, 0.0)
+    w28 = w28 + w26
+    c_next_out[4] = w28
+    w28 = k[8]
+    w46 = w46 * w28
+    w46 = w46 * w21
+    w46 = w46 * w31
+    w23 = w23 - w46
+    w46 = ((w10 < w23) * 1.0)
+    w10 = np.where(w46 != 0, w10, 0.0)
+    w46 = ((w46 == 0) * 1.0)
+    w31 = ((w23 < w1) * 1.0)
+    w1 = np.where(w31 != 0, w1, 0.0)
+    w31 = ((w31 == 0) * 1.0)
+    w31 = np.where(w31 != 0, w23, 0.0)
+    w1 = w1 + w31
+    w46 = np.where(w46 != 0, w1, 0.0)
+    w10 = w10 + w46
+    c_next_out[5] = w10
+    w10 = c[6]
+    c_next_out[6] = w10
+    w10 = c[7]
+    c_next_out[7] = w10
+    w10 = c[8]
+    c_next_out[8] = w10
+    w10 = c[9]
+    c_next_out[9] = w10
+    w10 = c[10]
+    c_next_out[10] = w10
+    w10 = c[11]
+    c_next_out[11] = w10
+    w10 = c[12]
+    c_next_out[12] = w10
+    w10 = c[13]
+    c_next_out[13] = w10
+    w10 = c[14]
+    c_next_out[14] = w10
+    w10 = c[15]
+    c_next_out[15] = w10
+    w10 = c[16]
+    c_next_out[16] = w10
+    w10 = c[17]
+    c_next_out[17] = w10
+    w10 = c[18]
+    c_next_out[18] = w10
+    w10 = c[19]
+    c_next_out[19] = w10
+    w10 = c[20]
+    c_next_out[20] = w10
     c_next_out[21] = w34
-    diag_out[0] = w48
+    diag_out[0] = w49
     diag_out[1] = w20
     w20 = r[0]
-    w48 = x[0]
-    w20 = w20 - w48
-    w48 = np.cos(w28)
-    w34 = w20 * w48
-    w23 = r[1]
-    w45 = x[1]
-    w23 = w23 - w45
-    w28 = np.sin(w28)
-    w45 = w23 * w28
-    w34 = w34 + w45
-    diag_out[2] = w34
-    w23 = w23 * w48
-    w20 = w20 * w28
-    w23 = w23 - w20
-    diag_out[3] = w23
-    w23 = r[2]
-    w20 = np.sin(w23)
-    w34 = w48 * w20
-    w23 = np.cos(w23)
-    w45 = w23 * w28
-    w34 = w34 - w45
-    w48 = w48 * w23
-    w28 = w28 * w20
-    w48 = w48 + w28
-    w34 = np.arctan2(w34, w48)
-    diag_out[4] = w34
+    w49 = x[0]
+    w20 = w20 - w49
+    w49 = x[2]
+    w34 = np.cos(w49)
+    w10 = w20 * w34
+    w46 = r[1]
+    w1 = x[1]
+    w46 = w46 - w1
+    w49 = np.sin(w49)
+    w1 = w46 * w49
+    w10 = w10 + w1
+    diag_out[2] = w10
+    w46 = w46 * w34
+    w20 = w20 * w49
+    w46 = w46 - w20
+    diag_out[3] = w46
+    w46 = r[2]
+    w20 = np.sin(w46)
+    w10 = w34 * w20
+    w46 = np.cos(w46)
+    w1 = w46 * w49
+    w10 = w10 - w1
+    w34 = w34 * w46
+    w49 = w49 * w20
+    w34 = w34 + w49
+    w10 = np.arctan2(w10, w34)
+    diag_out[4] = w10
     diag_out[5] = w22
-    diag_out[6] = w21
-    diag_out[7] = w41
+    diag_out[6] = w39
+    diag_out[7] = w42
     diag_out[8] = w11
     w11 = 0.0
     diag_out[9] = w11
     diag_out[10] = w11
     w8 = w8 / w7
     w8 = w8 * w27
-    w8 = w8 * w42
+    w8 = w8 * w43
     diag_out[11] = w8
     w32 = w32 / w12
     diag_out[12] = w32
     diag_out[13] = w3
-    w40 = w40 * w43
-    diag_out[14] = w40
-    w19 = w19 + w46
+    w41 = w41 * w44
+    diag_out[14] = w41
+    w19 = w19 + w47
     diag_out[15] = w19
-    diag_out[16] = w39
+    diag_out[16] = w40
     return u_out, c_next_out, diag_out
 
 
@@ -5103,7 +5430,7 @@ def control_rasmc_direct(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -5155,461 +5482,540 @@ def control_rasmc_direct(x, r, c, k, p):
     w15 = c[8]
     w16 = r[4]
     w17 = w5 - w16
-    w18 = k[1]
-    w19 = x[2]
-    w20 = c[21]
-    w21 = w10 - w20
-    w22 = w19 * w21
-    w23 = w19 - w22
+    w18 = c[21]
+    w19 = c[7]
+    w19 = w18 * w19
+    w20 = w17 + w19
+    w21 = w10 - w18
+    w22 = w16 - w5
+    w23 = k[1]
     w24 = c[0]
-    w24 = w24 * w20
-    w23 = w23 - w24
-    w23 = w18 * w23
-    w25 = w17 + w23
-    w26 = c[7]
-    w26 = w20 * w26
-    w27 = w25 + w26
-    w28 = w16 - w5
-    w28 = w28 - w23
-    w28 = w21 * w28
-    w27 = w27 + w28
-    w23 = np.sign(w27)
-    w23 = w15 * w23
-    w29 = w14 - w23
-    w30 = k[5]
-    w31 = np.abs(w25)
-    w31 = np.sqrt(w31)
-    w30 = w30 * w31
-    w31 = np.sign(w25)
-    w30 = w30 * w31
-    w29 = w29 - w30
-    w13 = w13 * w29
+    w25 = w23 * w24
+    w25 = w25 * w18
+    w22 = w22 - w25
+    w22 = w21 * w22
+    w20 = w20 + w22
+    w20 = w20 + w25
+    w26 = np.sign(w20)
+    w26 = w15 * w26
+    w27 = w14 - w26
+    w28 = k[5]
+    w25 = w17 + w25
+    w29 = np.abs(w25)
+    w29 = np.sqrt(w29)
+    w28 = w28 * w29
+    w29 = np.sign(w25)
+    w28 = w28 * w29
+    w27 = w27 - w28
+    w13 = w13 * w27
     w13 = w6 + w13
-    w32 = 0.5
-    w33 = w32 * w11
-    w34 = k[4]
-    w35 = w34 / w8
-    w36 = p[6]
-    w37 = p[2]
-    w38 = p[4]
-    w39 = w38 * w38
-    w40 = w37 * w39
-    w41 = w36 + w40
-    w42 = p[1]
-    w43 = w42 + w42
-    w44 = w37 + w43
-    w45 = p[5]
-    w46 = w45 + w45
-    w47 = w8 * w8
-    w46 = w46 / w47
-    w44 = w44 + w46
-    w46 = w41 * w44
-    w48 = w37 * w37
-    w49 = w39 * w48
-    w50 = x[6]
-    w51 = np.cos(w50)
-    w52 = w51 * w51
-    w49 = w49 * w52
-    w46 = w46 - w49
-    w35 = w35 / w46
-    w49 = w38 * w37
-    w53 = w49 * w8
-    w53 = w53 * w51
-    w53 = w41 + w53
-    w35 = w35 * w53
-    w53 = 1.0 / w8
-    w53 = w53 / w46
-    w46 = w8 * w44
-    w54 = w49 * w51
-    w46 = w46 + w54
-    w53 = w53 * w46
-    w35 = w35 - w53
-    w53 = w33 / w35
-    w46 = c[9]
-    w54 = k[3]
-    w55 = w54 * w9
-    w55 = w46 - w55
-    w56 = c[11]
-    w57 = k[47]
-    w58 = r[3]
-    w59 = ((w57 < w58) * 1.0)
-    w60 = np.where(w59 != 0, w57, 0.0)
-    w59 = ((w59 == 0) * 1.0)
-    w61 = -w57
-    w62 = ((w58 < w61) * 1.0)
-    w61 = np.where(w62 != 0, w61, 0.0)
-    w62 = ((w62 == 0) * 1.0)
-    w62 = np.where(w62 != 0, w58, 0.0)
-    w61 = w61 + w62
-    w59 = np.where(w59 != 0, w61, 0.0)
-    w60 = w60 + w59
-    w59 = w3 - w60
-    w61 = k[2]
-    w62 = x[4]
-    w63 = c[1]
-    w63 = w20 * w63
-    w64 = w62 - w63
-    w62 = w62 * w21
-    w64 = w64 - w62
-    w64 = w61 * w64
-    w64 = w59 + w64
-    w64 = w34 * w64
-    w64 = w9 + w64
-    w54 = w54 * w50
-    w64 = w64 + w54
-    w54 = c[10]
-    w54 = w20 * w54
-    w65 = w64 + w54
-    w21 = w21 * w64
-    w65 = w65 - w21
-    w66 = np.sign(w65)
-    w66 = w56 * w66
-    w55 = w55 - w66
-    w67 = p[0]
-    w68 = w67 * w38
-    w68 = w68 * w37
-    w69 = w37 + w37
-    w70 = 4.0
-    w42 = w70 * w42
-    w42 = w69 + w42
-    w70 = w70 * w45
-    w70 = w70 / w47
-    w42 = w42 + w70
-    w68 = w68 * w42
-    w42 = np.sin(w50)
-    w68 = w68 * w42
-    w70 = w9 * w9
-    w71 = w70 * w39
-    w71 = w71 * w48
-    w50 = w50 + w50
-    w50 = np.sin(w50)
-    w71 = w71 * w50
-    w68 = w68 - w71
-    w71 = w5 * w5
-    w72 = w37 * w71
-    w72 = w72 * w39
-    w72 = w72 * w44
-    w72 = w72 * w50
-    w68 = w68 + w72
-    w41 = w41 + w41
-    w41 = w41 * w44
-    w44 = -2.0
-    w44 = w44 * w39
-    w44 = w44 * w48
-    w44 = w44 * w52
-    w41 = w41 + w44
-    w68 = w68 / w41
-    w55 = w55 - w68
-    w58 = np.abs(w58)
-    w57 = ((w57 < w58) * 1.0)
-    w58 = w10 - w57
-    w68 = w34 * w58
-    w44 = k[43]
-    w52 = r[5]
-    w52 = w44 * w52
-    w72 = k[0]
-    w20 = w20 / w72
-    w73 = w10 - w44
-    w20 = w20 * w73
-    w73 = c[2]
-    w73 = w60 - w73
-    w73 = w20 * w73
-    w52 = w52 + w73
-    w68 = w68 * w52
-    w55 = w55 + w68
-    w61 = w34 * w61
-    w61 = w61 * w59
-    w55 = w55 - w61
-    w34 = w34 / w41
-    w49 = w49 * w70
-    w36 = w36 + w36
-    w69 = w69 * w39
-    w36 = w36 + w69
-    w49 = w49 * w36
-    w49 = w49 * w42
-    w67 = w67 * w39
-    w67 = w67 * w48
-    w67 = w67 * w50
-    w49 = w49 - w67
-    w38 = w38 * w39
-    w71 = w71 * w38
-    w71 = w71 * w48
-    w71 = w71 * w51
-    w71 = w71 * w50
-    w49 = w49 - w71
-    w34 = w34 * w49
-    w55 = w55 - w34
-    w34 = k[7]
-    w49 = np.abs(w64)
-    w49 = np.sqrt(w49)
-    w34 = w34 * w49
-    w49 = np.sign(w64)
-    w34 = w34 * w49
-    w55 = w55 - w34
-    w53 = w53 * w55
-    w13 = w13 + w53
-    w71 = w32 * w12
-    w51 = k[12]
-    w48 = -1.0
-    w38 = np.sign(w35)
-    w48 = w48 + w38
-    w51 = w51 * w48
-    w51 = w10 + w51
-    w48 = w71 * w51
-    w66 = w46 - w66
-    w66 = w66 - w34
-    w48 = w48 * w66
-    w13 = w13 + w48
+    w30 = 0.5
+    w31 = w30 * w11
+    w32 = k[4]
+    w33 = w32 / w8
+    w34 = p[6]
+    w35 = p[2]
+    w36 = p[4]
+    w37 = w36 * w36
+    w38 = w35 * w37
+    w39 = w34 + w38
+    w40 = p[1]
+    w41 = w40 + w40
+    w42 = w35 + w41
+    w43 = p[5]
+    w44 = w43 + w43
+    w45 = w8 * w8
+    w44 = w44 / w45
+    w42 = w42 + w44
+    w44 = w39 * w42
+    w46 = w35 * w35
+    w47 = w37 * w46
+    w48 = x[6]
+    w49 = np.cos(w48)
+    w50 = w49 * w49
+    w47 = w47 * w50
+    w44 = w44 - w47
+    w33 = w33 / w44
+    w47 = w36 * w35
+    w51 = w47 * w8
+    w51 = w51 * w49
+    w51 = w39 + w51
+    w33 = w33 * w51
+    w51 = 1.0 / w8
+    w51 = w51 / w44
+    w44 = w8 * w42
+    w52 = w47 * w49
+    w44 = w44 + w52
+    w51 = w51 * w44
+    w33 = w33 - w51
+    w51 = w31 / w33
+    w44 = c[9]
+    w52 = k[3]
+    w53 = w52 * w9
+    w53 = w44 - w53
+    w54 = c[11]
+    w55 = k[47]
+    w56 = r[3]
+    w57 = ((w55 < w56) * 1.0)
+    w58 = np.where(w57 != 0, w55, 0.0)
+    w57 = ((w57 == 0) * 1.0)
+    w59 = -w55
+    w60 = ((w56 < w59) * 1.0)
+    w59 = np.where(w60 != 0, w59, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w60 = np.where(w60 != 0, w56, 0.0)
+    w59 = w59 + w60
+    w57 = np.where(w57 != 0, w59, 0.0)
+    w58 = w58 + w57
+    w57 = w3 - w58
+    w59 = k[2]
+    w60 = c[1]
+    w61 = w59 * w60
+    w61 = w61 * w18
+    w61 = w57 + w61
+    w61 = w32 * w61
+    w61 = w9 + w61
+    w52 = w52 * w48
+    w61 = w61 + w52
+    w52 = c[10]
+    w52 = w18 * w52
+    w62 = w61 + w52
+    w21 = w21 * w61
+    w62 = w62 - w21
+    w63 = np.sign(w62)
+    w63 = w54 * w63
+    w53 = w53 - w63
+    w64 = p[0]
+    w65 = w64 * w36
+    w65 = w65 * w35
+    w66 = w35 + w35
+    w67 = 4.0
+    w40 = w67 * w40
+    w40 = w66 + w40
+    w67 = w67 * w43
+    w67 = w67 / w45
+    w40 = w40 + w67
+    w65 = w65 * w40
+    w40 = np.sin(w48)
+    w65 = w65 * w40
+    w67 = w9 * w9
+    w68 = w67 * w37
+    w68 = w68 * w46
+    w48 = w48 + w48
+    w48 = np.sin(w48)
+    w68 = w68 * w48
+    w65 = w65 - w68
+    w68 = w5 * w5
+    w69 = w35 * w68
+    w69 = w69 * w37
+    w69 = w69 * w42
+    w69 = w69 * w48
+    w65 = w65 + w69
+    w39 = w39 + w39
+    w39 = w39 * w42
+    w42 = -2.0
+    w69 = w42 * w37
+    w69 = w69 * w46
+    w69 = w69 * w50
+    w39 = w39 + w69
+    w65 = w65 / w39
+    w53 = w53 - w65
+    w56 = np.abs(w56)
+    w55 = ((w55 < w56) * 1.0)
+    w56 = w10 - w55
+    w65 = w32 * w56
+    w69 = k[43]
+    w50 = r[5]
+    w50 = w69 * w50
+    w70 = k[0]
+    w71 = w18 / w70
+    w72 = w10 - w69
+    w71 = w71 * w72
+    w72 = c[2]
+    w72 = w58 - w72
+    w72 = w71 * w72
+    w50 = w50 + w72
+    w65 = w65 * w50
+    w53 = w53 + w65
+    w59 = w32 * w59
+    w59 = w59 * w57
+    w53 = w53 - w59
+    w32 = w32 / w39
+    w47 = w47 * w67
+    w34 = w34 + w34
+    w66 = w66 * w37
+    w34 = w34 + w66
+    w47 = w47 * w34
+    w47 = w47 * w40
+    w64 = w64 * w37
+    w64 = w64 * w46
+    w64 = w64 * w48
+    w47 = w47 - w64
+    w36 = w36 * w37
+    w68 = w68 * w36
+    w68 = w68 * w46
+    w68 = w68 * w49
+    w68 = w68 * w48
+    w47 = w47 - w68
+    w32 = w32 * w47
+    w53 = w53 - w32
+    w32 = k[7]
+    w47 = np.abs(w61)
+    w47 = np.sqrt(w47)
+    w32 = w32 * w47
+    w47 = np.sign(w61)
+    w32 = w32 * w47
+    w53 = w53 - w32
+    w51 = w51 * w53
+    w13 = w13 + w51
+    w68 = w30 * w12
+    w49 = k[12]
+    w46 = -1.0
+    w36 = np.sign(w33)
+    w46 = w46 + w36
+    w49 = w49 * w46
+    w49 = w10 + w49
+    w46 = w68 * w49
+    w63 = w44 - w63
+    w63 = w63 - w32
+    w46 = w46 * w63
+    w13 = w13 + w46
     w4 = w4 * w11
     w4 = w4 * w8
     w4 = w4 / w7
-    w38 = p[7]
-    w67 = w7 * w7
-    w45 = w45 / w47
-    w43 = w43 + w45
-    w67 = w67 * w43
-    w38 = w38 + w67
-    w42 = w42 * w42
-    w40 = w40 * w42
-    w38 = w38 + w40
-    w4 = w4 * w38
-    w40 = r[6]
-    w40 = w40 * w44
-    w44 = w14 + w40
-    w18 = w18 * w17
-    w44 = w44 - w18
-    w44 = w44 - w23
-    w44 = w44 - w30
-    w23 = c[3]
-    w23 = w16 - w23
-    w20 = w20 * w23
-    w44 = w44 + w20
-    w23 = w5 * w9
-    w23 = w23 * w37
-    w23 = w23 * w39
-    w23 = w23 / w38
-    w23 = w23 * w50
-    w44 = w44 + w23
-    w4 = w4 * w44
+    w36 = p[7]
+    w64 = w7 * w7
+    w43 = w43 / w45
+    w41 = w41 + w43
+    w64 = w64 * w41
+    w36 = w36 + w64
+    w40 = w40 * w40
+    w38 = w38 * w40
+    w36 = w36 + w38
+    w4 = w4 * w36
+    w38 = r[6]
+    w38 = w38 * w69
+    w69 = w14 + w38
+    w23 = w23 * w17
+    w69 = w69 - w23
+    w69 = w69 - w26
+    w69 = w69 - w28
+    w26 = c[3]
+    w26 = w16 - w26
+    w71 = w71 * w26
+    w69 = w69 + w71
+    w26 = w5 * w9
+    w26 = w26 * w35
+    w26 = w26 * w37
+    w26 = w26 / w36
+    w26 = w26 * w48
+    w69 = w69 + w26
+    w4 = w4 * w69
     w13 = w13 + w4
     w4 = ((w1 < w13) * 1.0)
-    w23 = np.where(w4 != 0, w1, 0.0)
+    w26 = np.where(w4 != 0, w1, 0.0)
     w4 = ((w4 == 0) * 1.0)
-    w50 = -w1
-    w39 = ((w13 < w50) * 1.0)
-    w37 = np.where(w39 != 0, w50, 0.0)
-    w39 = ((w39 == 0) * 1.0)
-    w39 = np.where(w39 != 0, w13, 0.0)
-    w37 = w37 + w39
-    w4 = np.where(w4 != 0, w37, 0.0)
-    w23 = w23 + w4
-    w23 = w23 - w6
-    w6 = ((w0 < w23) * 1.0)
+    w48 = -w1
+    w37 = ((w13 < w48) * 1.0)
+    w35 = np.where(w37 != 0, w48, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w37 = np.where(w37 != 0, w13, 0.0)
+    w35 = w35 + w37
+    w4 = np.where(w4 != 0, w35, 0.0)
+    w26 = w26 + w4
+    w26 = w26 - w6
+    w6 = ((w0 < w26) * 1.0)
     w4 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
-    w37 = -w0
-    w39 = ((w23 < w37) * 1.0)
-    w18 = np.where(w39 != 0, w37, 0.0)
-    w39 = ((w39 == 0) * 1.0)
-    w39 = np.where(w39 != 0, w23, 0.0)
-    w18 = w18 + w39
-    w6 = np.where(w6 != 0, w18, 0.0)
+    w35 = -w0
+    w37 = ((w26 < w35) * 1.0)
+    w23 = np.where(w37 != 0, w35, 0.0)
+    w37 = ((w37 == 0) * 1.0)
+    w37 = np.where(w37 != 0, w26, 0.0)
+    w23 = w23 + w37
+    w6 = np.where(w6 != 0, w23, 0.0)
     w4 = w4 + w6
     u_out[0] = w4
-    w5 = w32 * w5
+    w5 = w30 * w5
     w5 = w5 * w7
     w3 = w3 + w5
     w3 = w3 / w8
     w3 = w3 - w9
     w2 = w2 * w3
-    w71 = w71 * w29
-    w71 = w2 + w71
-    w71 = w71 + w53
-    w71 = w71 + w48
-    w33 = w33 * w8
-    w33 = w33 / w7
-    w33 = w33 * w38
-    w33 = w33 * w44
-    w71 = w71 + w33
-    w33 = ((w1 < w71) * 1.0)
-    w48 = np.where(w33 != 0, w1, 0.0)
-    w33 = ((w33 == 0) * 1.0)
-    w53 = ((w71 < w50) * 1.0)
-    w50 = np.where(w53 != 0, w50, 0.0)
-    w53 = ((w53 == 0) * 1.0)
-    w53 = np.where(w53 != 0, w71, 0.0)
-    w50 = w50 + w53
-    w33 = np.where(w33 != 0, w50, 0.0)
-    w48 = w48 + w33
-    w48 = w48 - w2
-    w2 = ((w0 < w48) * 1.0)
-    w33 = np.where(w2 != 0, w0, 0.0)
+    w68 = w68 * w27
+    w68 = w2 + w68
+    w68 = w68 + w51
+    w68 = w68 + w46
+    w31 = w31 * w8
+    w31 = w31 / w7
+    w31 = w31 * w36
+    w31 = w31 * w69
+    w68 = w68 + w31
+    w31 = ((w1 < w68) * 1.0)
+    w46 = np.where(w31 != 0, w1, 0.0)
+    w31 = ((w31 == 0) * 1.0)
+    w51 = ((w68 < w48) * 1.0)
+    w48 = np.where(w51 != 0, w48, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w68, 0.0)
+    w48 = w48 + w51
+    w31 = np.where(w31 != 0, w48, 0.0)
+    w46 = w46 + w31
+    w46 = w46 - w2
+    w2 = ((w0 < w46) * 1.0)
+    w31 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w50 = ((w48 < w37) * 1.0)
-    w37 = np.where(w50 != 0, w37, 0.0)
-    w50 = ((w50 == 0) * 1.0)
-    w50 = np.where(w50 != 0, w48, 0.0)
-    w37 = w37 + w50
-    w2 = np.where(w2 != 0, w37, 0.0)
-    w33 = w33 + w2
-    u_out[1] = w33
-    w22 = w22 + w24
-    w24 = w72 * w16
-    w22 = w22 + w24
-    c_next_out[0] = w22
-    w22 = w72 * w60
-    w22 = w22 + w63
-    w22 = w22 + w62
-    c_next_out[1] = w22
-    c_next_out[2] = w60
+    w48 = ((w46 < w35) * 1.0)
+    w35 = np.where(w48 != 0, w35, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w46, 0.0)
+    w35 = w35 + w48
+    w2 = np.where(w2 != 0, w35, 0.0)
+    w31 = w31 + w2
+    u_out[1] = w31
+    w31 = 3.141592653589793
+    w2 = w70 * w17
+    w24 = w24 * w18
+    w2 = w2 + w24
+    w24 = ((w31 < w2) * 1.0)
+    w31 = np.where(w24 != 0, w31, 0.0)
+    w24 = ((w24 == 0) * 1.0)
+    w35 = -3.141592653589793
+    w48 = ((w2 < w35) * 1.0)
+    w35 = np.where(w48 != 0, w35, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w48 = np.where(w48 != 0, w2, 0.0)
+    w35 = w35 + w48
+    w24 = np.where(w24 != 0, w35, 0.0)
+    w31 = w31 + w24
+    c_next_out[0] = w31
+    w31 = 2.0
+    w24 = w70 * w57
+    w60 = w60 * w18
+    w24 = w24 + w60
+    w60 = ((w31 < w24) * 1.0)
+    w31 = np.where(w60 != 0, w31, 0.0)
+    w60 = ((w60 == 0) * 1.0)
+    w18 = ((w24 < w42) * 1.0)
+    w42 = np.where(w18 != 0, w42, 0.0)
+    w18 = ((w18 == 0) * 1.0)
+    w18 = np.where(w18 != 0, w24, 0.0)
+    w42 = w42 + w18
+    w60 = np.where(w60 != 0, w42, 0.0)
+    w31 = w31 + w60
+    c_next_out[1] = w31
+    c_next_out[2] = w58
     c_next_out[3] = w16
-    w22 = c[4]
-    c_next_out[4] = w22
-    w22 = c[5]
-    c_next_out[5] = w22
-    w22 = k[6]
-    w22 = w72 * w22
-    w62 = k[48]
-    w48 = np.abs(w48)
-    w48 = ((w0 < w48) * 1.0)
-    w48 = w10 - w48
-    w23 = np.abs(w23)
-    w0 = ((w0 < w23) * 1.0)
+    w31 = c[4]
+    c_next_out[4] = w31
+    w31 = c[5]
+    c_next_out[5] = w31
+    w31 = 100.0
+    w60 = k[6]
+    w60 = w70 * w60
+    w42 = k[48]
+    w46 = np.abs(w46)
+    w46 = ((w0 < w46) * 1.0)
+    w46 = w10 - w46
+    w26 = np.abs(w26)
+    w0 = ((w0 < w26) * 1.0)
     w0 = w10 - w0
-    w48 = w48 * w0
-    w71 = np.abs(w71)
-    w71 = ((w1 < w71) * 1.0)
-    w71 = w10 - w71
-    w48 = w48 * w71
+    w46 = w46 * w0
+    w68 = np.abs(w68)
+    w68 = ((w1 < w68) * 1.0)
+    w68 = w10 - w68
+    w46 = w46 * w68
     w13 = np.abs(w13)
     w1 = ((w1 < w13) * 1.0)
     w1 = w10 - w1
-    w48 = w48 * w1
-    w48 = w10 - w48
-    w62 = w62 * w48
-    w62 = w10 - w62
-    w22 = w22 * w62
-    w22 = w22 * w31
-    w22 = w14 - w22
-    c_next_out[6] = w22
-    w26 = w26 + w28
-    w28 = w72 * w62
-    w14 = w14 - w30
-    w14 = w28 * w14
-    w26 = w26 - w14
-    c_next_out[7] = w26
-    w26 = k[9]
-    w26 = w32 / w26
+    w46 = w46 * w1
+    w46 = w10 - w46
+    w42 = w42 * w46
+    w42 = w10 - w42
+    w60 = w60 * w42
+    w60 = w60 * w29
+    w60 = w14 - w60
+    w29 = ((w31 < w60) * 1.0)
+    w1 = np.where(w29 != 0, w31, 0.0)
+    w29 = ((w29 == 0) * 1.0)
+    w13 = -100.0
+    w68 = ((w60 < w13) * 1.0)
+    w0 = np.where(w68 != 0, w13, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w60, 0.0)
+    w0 = w0 + w68
+    w29 = np.where(w29 != 0, w0, 0.0)
+    w1 = w1 + w29
+    c_next_out[6] = w1
+    w19 = w19 + w22
+    w22 = w70 * w42
+    w14 = w14 - w28
+    w14 = w22 * w14
+    w19 = w19 - w14
+    w14 = ((w31 < w19) * 1.0)
+    w28 = np.where(w14 != 0, w31, 0.0)
+    w14 = ((w14 == 0) * 1.0)
+    w1 = ((w19 < w13) * 1.0)
+    w29 = np.where(w1 != 0, w13, 0.0)
+    w1 = ((w1 == 0) * 1.0)
+    w1 = np.where(w1 != 0, w19, 0.0)
+    w29 = w29 + w1
+    w14 = np.where(w14 != 0, w29, 0.0)
+    w28 = w28 + w14
+    c_next_out[7] = w28
+    w28 = k[9]
+    w28 = w30 / w28
     w14 = k[49]
-    w30 = np.abs(w27)
-    w22 = w14 - w30
-    w22 = np.abs(w22)
-    w22 = w22 - w14
-    w22 = w22 + w30
-    w26 = w26 * w22
-    w22 = k[50]
-    w30 = w15 * w22
-    w26 = w26 - w30
-    w26 = w28 * w26
-    w15 = w15 + w26
-    c_next_out[8] = w15
-    w15 = k[8]
-    w72 = w72 * w15
-    w72 = w72 * w62
-    w72 = w72 * w49
-    w72 = w46 - w72
-    c_next_out[9] = w72
-    w54 = w54 - w21
-    w46 = w46 - w34
-    w46 = w28 * w46
-    w54 = w54 - w46
-    c_next_out[10] = w54
-    w54 = k[10]
-    w32 = w32 / w54
-    w54 = np.abs(w65)
-    w46 = w14 - w54
-    w46 = np.abs(w46)
-    w46 = w46 - w14
-    w46 = w46 + w54
-    w32 = w32 * w46
-    w22 = w56 * w22
-    w32 = w32 - w22
-    w28 = w28 * w32
-    w56 = w56 + w28
-    c_next_out[11] = w56
-    w56 = c[12]
-    c_next_out[12] = w56
-    w56 = c[13]
-    c_next_out[13] = w56
-    w56 = c[14]
-    c_next_out[14] = w56
-    w56 = c[15]
-    c_next_out[15] = w56
-    w56 = c[16]
-    c_next_out[16] = w56
-    w56 = c[17]
-    c_next_out[17] = w56
-    w56 = c[18]
-    c_next_out[18] = w56
-    w56 = c[19]
-    c_next_out[19] = w56
-    w56 = c[20]
-    c_next_out[20] = w56
+    w29 = np.abs(w20)
+    w1 = w14 - w29
+    w1 = np.abs(w1)
+    w1 = w1 - w14
+    w1 = w1 + w29
+    w28 = w28 * w1
+    w1 = k[50]
+    w29 = w15 * w1
+    w28 = w28 - w29
+    w28 = w22 * w28
+    w15 = w15 + w28
+    w28 = ((w31 < w15) * 1.0)
+    w29 = np.where(w28 != 0, w31, 0.0)
+    w28 = ((w28 == 0) * 1.0)
+    w19 = ((w15 < w13) * 1.0)
+    w0 = np.where(w19 != 0, w13, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w19 = np.where(w19 != 0, w15, 0.0)
+    w0 = w0 + w19
+    w28 = np.where(w28 != 0, w0, 0.0)
+    w29 = w29 + w28
+    c_next_out[8] = w29
+    w29 = k[8]
+    w70 = w70 * w29
+    w70 = w70 * w42
+    w70 = w70 * w47
+    w70 = w44 - w70
+    w47 = ((w31 < w70) * 1.0)
+    w42 = np.where(w47 != 0, w31, 0.0)
+    w47 = ((w47 == 0) * 1.0)
+    w29 = ((w70 < w13) * 1.0)
+    w28 = np.where(w29 != 0, w13, 0.0)
+    w29 = ((w29 == 0) * 1.0)
+    w29 = np.where(w29 != 0, w70, 0.0)
+    w28 = w28 + w29
+    w47 = np.where(w47 != 0, w28, 0.0)
+    w42 = w42 + w47
+    c_next_out[9] = w42
+    w52 = w52 - w21
+    w44 = w44 - w32
+    w44 = w22 * w44
+    w52 = w52 - w44
+    w44 = ((w31 < w52) * 1.0)
+    w32 = np.where(w44 != 0, w31, 0.0)
+    w44 = ((w44 == 0) * 1.0)
+    w21 = ((w52 < w13) * 1.0)
+    w42 = np.where(w21 != 0, w13, 0.0)
+    w21 = ((w21 == 0) * 1.0)
+    w21 = np.where(w21 != 0, w52, 0.0)
+    w42 = w42 + w21
+    w44 = np.where(w44 != 0, w42, 0.0)
+    w32 = w32 + w44
+    c_next_out[10] = w32
+    w32 = k[10]
+    w30 = w30 / w32
+    w32 = np.abs(w62)
+    w44 = w14 - w32
+    w44 = np.abs(w44)
+    w44 = w44 - w14
+    w44 = w44 + w32
+    w30 = w30 * w44
+    w1 = w54 * w1
+    w30 = w30 - w1
+    w22 = w22 * w30
+    w54 = w54 + w22
+    w22 = ((w31 < w54) * 1.0)
+    w31 = np.where(w22 != 0, w31, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w30 = ((w54 < w13) * 1.0)
+    w13 = np.where(w30 != 0, w13, 0.0)
+    w30 = ((w30 == 0) * 1.0)
+    w30 = np.where(w30 != 0, w54, 0.0)
+    w13 = w13 + w30
+    w22 = np.where(w22 != 0, w13, 0.0)
+    w31 = w31 + w22
+    c_next_out[11] = w31
+    w31 = c[12]
+    c_next_out[12] = w31
+    w31 = c[13]
+    c_next_out[13] = w31
+    w31 = c[14]
+    c_next_out[14] = w31
+    w31 = c[15]
+    c_next_out[15] = w31
+    w31 = c[16]
+    c_next_out[16] = w31
+    w31 = c[17]
+    c_next_out[17] = w31
+    w31 = c[18]
+    c_next_out[18] = w31
+    w31 = c[19]
+    c_next_out[19] = w31
+    w31 = c[20]
+    c_next_out[20] = w31
     c_next_out[21] = w10
-    diag_out[0] = w60
+    diag_out[0] = w58
     diag_out[1] = w16
     w16 = r[0]
-    w60 = x[0]
-    w16 = w16 - w60
-    w60 = np.cos(w19)
-    w10 = w16 * w60
-    w56 = r[1]
-    w28 = x[1]
-    w56 = w56 - w28
-    w19 = np.sin(w19)
-    w28 = w56 * w19
-    w10 = w10 + w28
-    diag_out[2] = w10
-    w56 = w56 * w60
-    w16 = w16 * w19
-    w56 = w56 - w16
-    diag_out[3] = w56
-    w56 = r[2]
-    w16 = np.sin(w56)
-    w10 = w60 * w16
-    w56 = np.cos(w56)
-    w28 = w56 * w19
-    w10 = w10 - w28
-    w60 = w60 * w56
-    w19 = w19 * w16
-    w60 = w60 + w19
-    w10 = np.arctan2(w10, w60)
-    diag_out[4] = w10
+    w58 = x[0]
+    w16 = w16 - w58
+    w58 = x[2]
+    w10 = np.cos(w58)
+    w31 = w16 * w10
+    w22 = r[1]
+    w13 = x[1]
+    w22 = w22 - w13
+    w58 = np.sin(w58)
+    w13 = w22 * w58
+    w31 = w31 + w13
+    diag_out[2] = w31
+    w22 = w22 * w10
+    w16 = w16 * w58
+    w22 = w22 - w16
+    diag_out[3] = w22
+    w22 = r[2]
+    w16 = np.sin(w22)
+    w31 = w10 * w16
+    w22 = np.cos(w22)
+    w13 = w22 * w58
+    w31 = w31 - w13
+    w10 = w10 * w22
+    w58 = w58 * w16
+    w10 = w10 + w58
+    w31 = np.arctan2(w31, w10)
+    diag_out[4] = w31
     diag_out[5] = w17
-    diag_out[6] = w59
+    diag_out[6] = w57
     diag_out[7] = w25
-    diag_out[8] = w64
-    diag_out[9] = w27
-    diag_out[10] = w65
-    w29 = w12 * w29
+    diag_out[8] = w61
+    diag_out[9] = w20
+    diag_out[10] = w62
+    w27 = w12 * w27
     w8 = w11 * w8
     w8 = w8 / w7
-    w8 = w8 * w38
-    w8 = w8 * w44
-    w29 = w29 + w8
-    diag_out[11] = w29
-    w11 = w11 / w35
-    w11 = w11 * w55
-    w12 = w12 * w51
-    w12 = w12 * w66
+    w8 = w8 * w36
+    w8 = w8 * w69
+    w27 = w27 + w8
+    diag_out[11] = w27
+    w11 = w11 / w33
+    w11 = w11 * w53
+    w12 = w12 * w49
+    w12 = w12 * w63
     w11 = w11 + w12
     diag_out[12] = w11
-    diag_out[13] = w48
-    w58 = w58 * w52
-    diag_out[14] = w58
-    w40 = w40 + w20
-    diag_out[15] = w40
-    diag_out[16] = w57
+    diag_out[13] = w46
+    w56 = w56 * w50
+    diag_out[14] = w56
+    w38 = w38 + w71
+    diag_out[15] = w38
+    diag_out[16] = w55
     return u_out, c_next_out, diag_out
 
 
@@ -5623,7 +6029,7 @@ def control_l_d(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -5668,120 +6074,111 @@ def control_l_d(x, r, c, k, p):
     w6 = w6 - w9
     w6 = w2 * w6
     w10 = 0.5
-    w11 = k[41]
+    w11 = k[42]
     w12 = w10 * w11
-    w13 = x[2]
-    w14 = 1.0
-    w15 = c[21]
-    w16 = w14 - w15
-    w17 = w13 * w16
-    w18 = w13 - w17
-    w19 = c[0]
-    w19 = w19 * w15
-    w18 = w18 - w19
-    w12 = w12 * w18
+    w13 = r[4]
+    w14 = w5 - w13
+    w15 = r[3]
+    w16 = k[36]
+    w17 = x[2]
+    w18 = np.cos(w17)
+    w19 = r[2]
+    w20 = np.sin(w19)
+    w21 = w18 * w20
+    w19 = np.cos(w19)
+    w17 = np.sin(w17)
+    w22 = w19 * w17
+    w21 = w21 - w22
+    w22 = w16 * w21
+    w23 = k[35]
+    w24 = r[1]
+    w25 = x[1]
+    w24 = w24 - w25
+    w25 = w24 * w18
+    w26 = r[0]
+    w27 = x[0]
+    w26 = w26 - w27
+    w27 = w26 * w17
+    w25 = w25 - w27
+    w27 = w23 * w25
+    w22 = w22 + w27
+    w27 = w15 * w22
+    w14 = w14 - w27
+    w12 = w12 * w14
     w12 = w6 + w12
-    w20 = k[42]
-    w21 = w10 * w20
-    w22 = r[4]
-    w23 = w5 - w22
-    w24 = r[3]
-    w25 = k[36]
-    w26 = np.cos(w13)
-    w27 = r[2]
-    w28 = np.sin(w27)
-    w29 = w26 * w28
-    w27 = np.cos(w27)
-    w13 = np.sin(w13)
-    w30 = w27 * w13
-    w29 = w29 - w30
-    w30 = w25 * w29
-    w31 = k[35]
-    w32 = r[1]
-    w33 = x[1]
-    w32 = w32 - w33
-    w33 = w32 * w26
-    w34 = r[0]
-    w35 = x[0]
-    w34 = w34 - w35
-    w35 = w34 * w13
-    w33 = w33 - w35
-    w35 = w31 * w33
-    w30 = w30 + w35
-    w35 = w24 * w30
-    w36 = w23 - w35
-    w21 = w21 * w36
-    w12 = w12 + w21
-    w21 = k[38]
-    w37 = w4 * w21
-    w38 = k[47]
-    w39 = k[34]
-    w40 = w34 * w26
-    w41 = w32 * w13
-    w40 = w40 + w41
-    w41 = w39 * w40
-    w42 = w26 * w27
-    w43 = w13 * w28
-    w42 = w42 + w43
-    w43 = w24 * w42
-    w41 = w41 + w43
-    w43 = ((w38 < w41) * 1.0)
-    w44 = np.where(w43 != 0, w38, 0.0)
-    w43 = ((w43 == 0) * 1.0)
-    w45 = -w38
-    w46 = ((w41 < w45) * 1.0)
-    w45 = np.where(w46 != 0, w45, 0.0)
-    w46 = ((w46 == 0) * 1.0)
-    w46 = np.where(w46 != 0, w41, 0.0)
-    w45 = w45 + w46
-    w43 = np.where(w43 != 0, w45, 0.0)
-    w44 = w44 + w43
-    w43 = w3 - w44
-    w37 = w37 * w43
-    w12 = w12 + w37
-    w45 = k[37]
-    w46 = w4 * w45
-    w47 = x[4]
-    w48 = c[1]
-    w48 = w15 * w48
-    w49 = w47 - w48
-    w47 = w47 * w16
-    w49 = w49 - w47
-    w46 = w46 * w49
+    w28 = k[38]
+    w29 = w4 * w28
+    w30 = k[47]
+    w31 = k[34]
+    w32 = w26 * w18
+    w33 = w24 * w17
+    w32 = w32 + w33
+    w33 = w31 * w32
+    w34 = w18 * w19
+    w35 = w17 * w20
+    w34 = w34 + w35
+    w35 = w15 * w34
+    w33 = w33 + w35
+    w35 = ((w30 < w33) * 1.0)
+    w36 = np.where(w35 != 0, w30, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w37 = -w30
+    w38 = ((w33 < w37) * 1.0)
+    w37 = np.where(w38 != 0, w37, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w33, 0.0)
+    w37 = w37 + w38
+    w35 = np.where(w35 != 0, w37, 0.0)
+    w36 = w36 + w35
+    w35 = w3 - w36
+    w29 = w29 * w35
+    w12 = w12 + w29
+    w37 = k[39]
+    w38 = w4 * w37
+    w39 = x[6]
+    w38 = w38 * w39
+    w12 = w12 + w38
+    w40 = k[40]
+    w41 = w4 * w40
+    w41 = w41 * w9
+    w12 = w12 + w41
+    w42 = c[0]
+    w43 = w10 * w42
+    w44 = k[41]
+    w43 = w43 * w44
+    w45 = c[21]
+    w43 = w43 * w45
+    w12 = w12 + w43
+    w43 = c[1]
+    w46 = w4 * w43
+    w47 = k[37]
+    w46 = w46 * w47
+    w46 = w46 * w45
     w12 = w12 + w46
-    w16 = k[39]
-    w50 = w4 * w16
-    w51 = x[6]
-    w50 = w50 * w51
-    w12 = w12 + w50
-    w52 = k[40]
-    w53 = w4 * w52
-    w53 = w53 * w9
-    w12 = w12 + w53
-    w54 = ((w1 < w12) * 1.0)
-    w55 = np.where(w54 != 0, w1, 0.0)
-    w54 = ((w54 == 0) * 1.0)
-    w56 = -w1
-    w57 = ((w12 < w56) * 1.0)
-    w58 = np.where(w57 != 0, w56, 0.0)
-    w57 = ((w57 == 0) * 1.0)
-    w57 = np.where(w57 != 0, w12, 0.0)
-    w58 = w58 + w57
-    w54 = np.where(w54 != 0, w58, 0.0)
-    w55 = w55 + w54
-    w55 = w55 - w6
-    w6 = ((w0 < w55) * 1.0)
-    w54 = np.where(w6 != 0, w0, 0.0)
+    w48 = ((w1 < w12) * 1.0)
+    w49 = np.where(w48 != 0, w1, 0.0)
+    w48 = ((w48 == 0) * 1.0)
+    w50 = -w1
+    w51 = ((w12 < w50) * 1.0)
+    w52 = np.where(w51 != 0, w50, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w12, 0.0)
+    w52 = w52 + w51
+    w48 = np.where(w48 != 0, w52, 0.0)
+    w49 = w49 + w48
+    w49 = w49 - w6
+    w6 = ((w0 < w49) * 1.0)
+    w48 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
-    w58 = -w0
-    w57 = ((w55 < w58) * 1.0)
-    w59 = np.where(w57 != 0, w58, 0.0)
-    w57 = ((w57 == 0) * 1.0)
-    w57 = np.where(w57 != 0, w55, 0.0)
-    w59 = w59 + w57
-    w6 = np.where(w6 != 0, w59, 0.0)
-    w54 = w54 + w6
-    u_out[0] = w54
+    w52 = -w0
+    w51 = ((w49 < w52) * 1.0)
+    w53 = np.where(w51 != 0, w52, 0.0)
+    w51 = ((w51 == 0) * 1.0)
+    w51 = np.where(w51 != 0, w49, 0.0)
+    w53 = w53 + w51
+    w6 = np.where(w6 != 0, w53, 0.0)
+    w48 = w48 + w6
+    u_out[0] = w48
     w10 = w10 * w5
     w10 = w10 * w7
     w10 = w3 + w10
@@ -5789,202 +6186,231 @@ def control_l_d(x, r, c, k, p):
     w10 = w10 - w9
     w2 = w2 * w10
     w10 = w4 * w11
-    w10 = w10 * w18
+    w10 = w10 * w14
     w10 = w2 + w10
-    w4 = w4 * w20
-    w4 = w4 * w36
+    w10 = w10 + w29
+    w10 = w10 + w38
+    w10 = w10 + w41
+    w4 = w4 * w42
+    w4 = w4 * w44
+    w4 = w4 * w45
     w10 = w10 + w4
-    w10 = w10 + w37
     w10 = w10 + w46
-    w10 = w10 + w50
-    w10 = w10 + w53
-    w53 = ((w1 < w10) * 1.0)
-    w50 = np.where(w53 != 0, w1, 0.0)
-    w53 = ((w53 == 0) * 1.0)
-    w46 = ((w10 < w56) * 1.0)
-    w56 = np.where(w46 != 0, w56, 0.0)
+    w46 = ((w1 < w10) * 1.0)
+    w4 = np.where(w46 != 0, w1, 0.0)
     w46 = ((w46 == 0) * 1.0)
-    w46 = np.where(w46 != 0, w10, 0.0)
-    w56 = w56 + w46
-    w53 = np.where(w53 != 0, w56, 0.0)
-    w50 = w50 + w53
-    w50 = w50 - w2
-    w2 = ((w0 < w50) * 1.0)
-    w53 = np.where(w2 != 0, w0, 0.0)
+    w41 = ((w10 < w50) * 1.0)
+    w50 = np.where(w41 != 0, w50, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w41 = np.where(w41 != 0, w10, 0.0)
+    w50 = w50 + w41
+    w46 = np.where(w46 != 0, w50, 0.0)
+    w4 = w4 + w46
+    w4 = w4 - w2
+    w2 = ((w0 < w4) * 1.0)
+    w46 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w56 = ((w50 < w58) * 1.0)
-    w58 = np.where(w56 != 0, w58, 0.0)
-    w56 = ((w56 == 0) * 1.0)
-    w56 = np.where(w56 != 0, w50, 0.0)
-    w58 = w58 + w56
-    w2 = np.where(w2 != 0, w58, 0.0)
-    w53 = w53 + w2
-    u_out[1] = w53
-    w17 = w17 + w19
-    w19 = k[0]
-    w53 = w22 + w35
-    w2 = w19 * w53
-    w17 = w17 + w2
-    c_next_out[0] = w17
-    w17 = w19 * w44
-    w17 = w17 + w48
-    w17 = w17 + w47
-    c_next_out[1] = w17
-    c_next_out[2] = w44
-    c_next_out[3] = w53
-    w17 = c[4]
-    c_next_out[4] = w17
-    w17 = c[5]
-    c_next_out[5] = w17
-    w17 = c[6]
-    c_next_out[6] = w17
-    w17 = c[7]
-    c_next_out[7] = w17
-    w17 = c[8]
-    c_next_out[8] = w17
-    w17 = c[9]
-    c_next_out[9] = w17
-    w17 = c[10]
-    c_next_out[10] = w17
-    w17 = c[11]
-    c_next_out[11] = w17
-    w17 = c[12]
-    c_next_out[12] = w17
-    w17 = c[13]
-    c_next_out[13] = w17
-    w17 = c[14]
-    c_next_out[14] = w17
-    w17 = c[15]
-    c_next_out[15] = w17
-    w17 = c[16]
-    c_next_out[16] = w17
-    w17 = c[17]
-    c_next_out[17] = w17
-    w17 = c[18]
-    c_next_out[18] = w17
-    w17 = c[19]
-    c_next_out[19] = w17
-    w17 = c[20]
-    c_next_out[20] = w17
-    c_next_out[21] = w14
-    diag_out[0] = w44
-    diag_out[1] = w53
-    diag_out[2] = w40
-    diag_out[3] = w33
-    w33 = np.arctan2(w29, w42)
-    diag_out[4] = w33
-    diag_out[5] = w36
-    diag_out[6] = w43
-    w33 = k[1]
-    w33 = w33 * w18
-    w23 = w23 + w33
-    w23 = w23 - w35
-    diag_out[7] = w23
-    w23 = k[4]
-    w33 = k[2]
-    w33 = w33 * w49
-    w33 = w43 + w33
-    w23 = w23 * w33
-    w23 = w9 + w23
-    w33 = k[3]
-    w33 = w33 * w51
-    w23 = w23 + w33
-    diag_out[8] = w23
-    w23 = 0.0
-    diag_out[9] = w23
-    diag_out[10] = w23
-    w11 = w11 * w18
-    w20 = w20 * w36
-    w11 = w11 + w20
+    w50 = ((w4 < w52) * 1.0)
+    w52 = np.where(w50 != 0, w52, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w50 = np.where(w50 != 0, w4, 0.0)
+    w52 = w52 + w50
+    w2 = np.where(w2 != 0, w52, 0.0)
+    w46 = w46 + w2
+    u_out[1] = w46
+    w46 = 3.141592653589793
+    w2 = k[0]
+    w52 = w2 * w14
+    w50 = w42 * w45
+    w52 = w52 + w50
+    w50 = ((w46 < w52) * 1.0)
+    w46 = np.where(w50 != 0, w46, 0.0)
+    w50 = ((w50 == 0) * 1.0)
+    w41 = -3.141592653589793
+    w38 = ((w52 < w41) * 1.0)
+    w41 = np.where(w38 != 0, w41, 0.0)
+    w38 = ((w38 == 0) * 1.0)
+    w38 = np.where(w38 != 0, w52, 0.0)
+    w41 = w41 + w38
+    w50 = np.where(w50 != 0, w41, 0.0)
+    w46 = w46 + w50
+    c_next_out[0] = w46
+    w46 = 2.0
+    w50 = w2 * w35
+    w41 = w43 * w45
+    w50 = w50 + w41
+    w41 = ((w46 < w50) * 1.0)
+    w46 = np.where(w41 != 0, w46, 0.0)
+    w41 = ((w41 == 0) * 1.0)
+    w38 = -2.0
+    w52 = ((w50 < w38) * 1.0)
+    w38 = np.where(w52 != 0, w38, 0.0)
+    w52 = ((w52 == 0) * 1.0)
+    w52 = np.where(w52 != 0, w50, 0.0)
+    w38 = w38 + w52
+    w41 = np.where(w41 != 0, w38, 0.0)
+    w46 = w46 + w41
+    c_next_out[1] = w46
+    c_next_out[2] = w36
+    w46 = w13 + w27
+    c_next_out[3] = w46
+    w41 = c[4]
+    c_next_out[4] = w41
+    w41 = c[5]
+    c_next_out[5] = w41
+    w41 = c[6]
+    c_next_out[6] = w41
+    w41 = c[7]
+    c_next_out[7] = w41
+    w41 = c[8]
+    c_next_out[8] = w41
+    w41 = c[9]
+    c_next_out[9] = w41
+    w41 = c[10]
+    c_next_out[10] = w41
+    w41 = c[11]
+    c_next_out[11] = w41
+    w41 = c[12]
+    c_next_out[12] = w41
+    w41 = c[13]
+    c_next_out[13] = w41
+    w41 = c[14]
+    c_next_out[14] = w41
+    w41 = c[15]
+    c_next_out[15] = w41
+    w41 = c[16]
+    c_next_out[16] = w41
+    w41 = c[17]
+    c_next_out[17] = w41
+    w41 = c[18]
+    c_next_out[18] = w41
+    w41 = c[19]
+    c_next_out[19] = w41
+    w41 = c[20]
+    c_next_out[20] = w41
+    w41 = 1.0
+    c_next_out[21] = w41
+    diag_out[0] = w36
+    diag_out[1] = w46
+    diag_out[2] = w32
+    diag_out[3] = w25
+    w25 = np.arctan2(w21, w34)
+    diag_out[4] = w25
+    diag_out[5] = w14
+    diag_out[6] = w35
+    w25 = k[1]
+    w25 = w25 * w42
+    w25 = w25 * w45
+    w25 = w14 + w25
+    diag_out[7] = w25
+    w25 = k[4]
+    w32 = k[2]
+    w32 = w32 * w43
+    w32 = w32 * w45
+    w32 = w35 + w32
+    w25 = w25 * w32
+    w25 = w9 + w25
+    w32 = k[3]
+    w32 = w32 * w39
+    w25 = w25 + w32
+    diag_out[8] = w25
+    w25 = 0.0
+    diag_out[9] = w25
+    diag_out[10] = w25
+    w11 = w11 * w14
+    w42 = w42 * w44
+    w42 = w42 * w45
+    w11 = w11 + w42
     w11 = -w11
     diag_out[11] = w11
-    w21 = w21 * w43
-    w45 = w45 * w49
-    w21 = w21 + w45
-    w16 = w16 * w51
-    w21 = w21 + w16
-    w52 = w52 * w9
-    w21 = w21 + w52
-    w21 = -w21
-    diag_out[12] = w21
-    w50 = np.abs(w50)
-    w50 = ((w0 < w50) * 1.0)
-    w50 = w14 - w50
-    w55 = np.abs(w55)
-    w0 = ((w0 < w55) * 1.0)
-    w0 = w14 - w0
-    w50 = w50 * w0
+    w28 = w28 * w35
+    w37 = w37 * w39
+    w28 = w28 + w37
+    w40 = w40 * w9
+    w28 = w28 + w40
+    w43 = w43 * w47
+    w43 = w43 * w45
+    w28 = w28 + w43
+    w28 = -w28
+    diag_out[12] = w28
+    w4 = np.abs(w4)
+    w4 = ((w0 < w4) * 1.0)
+    w4 = w41 - w4
+    w49 = np.abs(w49)
+    w0 = ((w0 < w49) * 1.0)
+    w0 = w41 - w0
+    w4 = w4 * w0
     w10 = np.abs(w10)
     w10 = ((w1 < w10) * 1.0)
-    w10 = w14 - w10
-    w50 = w50 * w10
+    w10 = w41 - w10
+    w4 = w4 * w10
     w12 = np.abs(w12)
     w1 = ((w1 < w12) * 1.0)
-    w1 = w14 - w1
-    w50 = w50 * w1
-    w50 = w14 - w50
-    diag_out[13] = w50
-    w41 = np.abs(w41)
-    w38 = ((w38 < w41) * 1.0)
-    w41 = w14 - w38
-    w50 = k[43]
-    w27 = w24 * w27
-    w1 = w3 * w26
-    w27 = w27 - w1
-    w1 = w27 * w26
-    w28 = w24 * w28
-    w3 = w3 * w13
-    w28 = w28 - w3
-    w3 = w28 * w13
+    w1 = w41 - w1
+    w4 = w4 * w1
+    w4 = w41 - w4
+    diag_out[13] = w4
+    w33 = np.abs(w33)
+    w30 = ((w30 < w33) * 1.0)
+    w33 = w41 - w30
+    w4 = k[43]
+    w19 = w15 * w19
+    w1 = w3 * w18
+    w19 = w19 - w1
+    w1 = w19 * w18
+    w20 = w15 * w20
+    w3 = w3 * w17
+    w20 = w20 - w3
+    w3 = w20 * w17
     w1 = w1 + w3
-    w32 = w5 * w32
-    w3 = w32 * w26
+    w24 = w5 * w24
+    w3 = w24 * w18
     w1 = w1 + w3
-    w34 = w5 * w34
-    w3 = w34 * w13
+    w26 = w5 * w26
+    w3 = w26 * w17
     w1 = w1 - w3
-    w39 = w39 * w1
+    w31 = w31 * w1
     w1 = r[5]
-    w3 = w1 * w42
-    w39 = w39 + w3
-    w5 = w22 - w5
-    w3 = w24 * w5
-    w3 = w3 * w29
-    w39 = w39 - w3
-    w39 = w50 * w39
-    w15 = w15 / w19
-    w14 = w14 - w50
-    w15 = w15 * w14
-    w14 = c[2]
-    w44 = w44 - w14
-    w44 = w15 * w44
-    w39 = w39 + w44
-    w41 = w41 * w39
-    diag_out[14] = w41
-    w41 = r[6]
-    w28 = w28 * w26
-    w27 = w27 * w13
-    w28 = w28 - w27
-    w34 = w34 * w26
-    w28 = w28 - w34
-    w32 = w32 * w13
-    w28 = w28 - w32
-    w31 = w31 * w28
-    w25 = w25 * w5
-    w25 = w25 * w42
-    w31 = w31 + w25
-    w24 = w24 * w31
-    w41 = w41 + w24
-    w1 = w1 * w30
-    w41 = w41 + w1
-    w50 = w50 * w41
-    w41 = c[3]
-    w22 = w22 - w41
-    w22 = w22 + w35
-    w15 = w15 * w22
-    w50 = w50 + w15
-    diag_out[15] = w50
-    diag_out[16] = w38
+    w3 = w1 * w34
+    w31 = w31 + w3
+    w5 = w13 - w5
+    w3 = w15 * w5
+    w3 = w3 * w21
+    w31 = w31 - w3
+    w31 = w4 * w31
+    w45 = w45 / w2
+    w41 = w41 - w4
+    w45 = w45 * w41
+    w41 = c[2]
+    w36 = w36 - w41
+    w36 = w45 * w36
+    w31 = w31 + w36
+    w33 = w33 * w31
+    diag_out[14] = w33
+    w33 = r[6]
+    w20 = w20 * w18
+    w19 = w19 * w17
+    w20 = w20 - w19
+    w26 = w26 * w18
+    w20 = w20 - w26
+    w24 = w24 * w17
+    w20 = w20 - w24
+    w23 = w23 * w20
+    w16 = w16 * w5
+    w16 = w16 * w34
+    w23 = w23 + w16
+    w15 = w15 * w23
+    w33 = w33 + w15
+    w1 = w1 * w22
+    w33 = w33 + w1
+    w4 = w4 * w33
+    w33 = c[3]
+    w13 = w13 - w33
+    w13 = w13 + w27
+    w45 = w45 * w13
+    w4 = w4 + w45
+    diag_out[15] = w4
+    diag_out[16] = w30
     return u_out, c_next_out, diag_out
 
 
@@ -5998,7 +6424,7 @@ def control_l_b(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -6043,214 +6469,206 @@ def control_l_b(x, r, c, k, p):
     w8 = w8 - w10
     w8 = w2 * w8
     w11 = 0.5
-    w12 = k[41]
+    w12 = k[42]
     w13 = w11 * w12
-    w14 = x[2]
-    w15 = 1.0
-    w16 = c[21]
-    w17 = w15 - w16
-    w18 = w14 * w17
-    w19 = w14 - w18
-    w20 = c[0]
-    w20 = w20 * w16
-    w19 = w19 - w20
-    w13 = w13 * w19
-    w13 = w8 + w13
-    w21 = k[42]
-    w22 = w11 * w21
-    w23 = r[4]
-    w24 = w5 - w23
-    w25 = k[33]
-    w26 = 0.0
-    w27 = np.cos(w14)
-    w28 = r[2]
-    w29 = np.cos(w28)
-    w30 = w27 * w29
-    w14 = np.sin(w14)
-    w28 = np.sin(w28)
-    w31 = w14 * w28
-    w30 = w30 + w31
-    w31 = ((w26 <= w30) * 1.0)
-    w32 = w27 * w28
-    w33 = w29 * w14
-    w32 = w32 - w33
-    w33 = np.abs(w30)
-    w33 = w15 + w33
-    w34 = 2.0
-    w33 = w33 / w34
-    w33 = np.sqrt(w33)
-    w34 = w33 + w33
-    w35 = w32 / w34
-    w35 = np.where(w31 != 0, w35, 0.0)
-    w36 = ((w31 == 0) * 1.0)
-    w37 = ((w32 < w26) * 1.0)
-    w38 = -w33
-    w38 = np.where(w37 != 0, w38, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w37 = np.where(w37 != 0, w33, 0.0)
-    w38 = w38 + w37
-    w38 = np.where(w36 != 0, w38, 0.0)
-    w35 = w35 + w38
-    w38 = w25 * w35
-    w37 = w24 - w38
-    w39 = -2.0
-    w40 = k[32]
-    w39 = w39 * w40
-    w41 = r[3]
-    w39 = w39 * w41
-    w42 = r[1]
-    w43 = x[1]
-    w42 = w42 - w43
-    w43 = w42 * w27
-    w44 = r[0]
-    w45 = x[0]
-    w44 = w44 - w45
-    w45 = w44 * w14
-    w43 = w43 - w45
-    w45 = w39 * w43
-    w31 = np.where(w31 != 0, w33, 0.0)
-    w33 = np.abs(w32)
-    w33 = w33 / w34
-    w36 = np.where(w36 != 0, w33, 0.0)
-    w31 = w31 + w36
-    w45 = w45 * w31
-    w37 = w37 + w45
-    w22 = w22 * w37
-    w13 = w13 + w22
-    w22 = k[38]
-    w36 = w4 * w22
-    w33 = k[47]
-    w34 = k[31]
-    w46 = w44 * w27
-    w47 = w42 * w14
-    w46 = w46 + w47
-    w47 = w34 * w46
-    w48 = w41 * w30
-    w47 = w47 + w48
-    w48 = k[30]
-    w49 = w34 * w43
-    w50 = w41 * w32
-    w49 = w49 + w50
-    w50 = w48 * w49
-    w51 = np.tanh(w5)
-    w50 = w50 * w51
-    w47 = w47 - w50
-    w50 = w48 * w5
-    w52 = w50 * w46
-    w52 = w52 * w51
-    w47 = w47 + w52
-    w52 = w51 * w51
-    w52 = w15 - w52
-    w53 = w48 * w52
-    w54 = k[43]
-    w55 = r[6]
-    w56 = w11 * w23
-    w56 = w56 + w6
-    w25 = w25 * w56
-    w25 = w25 * w31
-    w55 = w55 + w25
-    w40 = w40 + w40
-    w25 = w40 * w41
-    w28 = w41 * w28
-    w6 = w3 * w14
-    w28 = w28 - w6
-    w6 = w28 * w27
-    w29 = w41 * w29
-    w57 = w3 * w27
-    w29 = w29 - w57
-    w57 = w29 * w14
-    w6 = w6 - w57
-    w44 = w5 * w44
-    w57 = w44 * w27
-    w6 = w6 - w57
-    w42 = w5 * w42
-    w57 = w42 * w14
-    w6 = w6 - w57
-    w57 = w25 * w6
-    w57 = w57 * w31
-    w55 = w55 + w57
-    w57 = r[5]
-    w40 = w40 * w57
-    w40 = w40 * w43
-    w40 = w40 * w31
-    w55 = w55 + w40
-    w39 = w39 * w56
-    w39 = w39 * w43
-    w39 = w39 * w35
-    w55 = w55 + w39
-    w55 = w54 * w55
-    w39 = k[0]
-    w35 = w16 / w39
-    w56 = w15 - w54
-    w35 = w35 * w56
-    w56 = c[3]
-    w56 = w23 - w56
-    w56 = w56 + w38
-    w25 = w25 * w43
-    w25 = w25 * w31
-    w56 = w56 + w25
-    w56 = w35 * w56
-    w55 = w55 + w56
-    w56 = w53 * w55
-    w31 = w56 * w43
-    w47 = w47 - w31
-    w31 = ((w33 < w47) * 1.0)
-    w40 = np.where(w31 != 0, w33, 0.0)
+    w14 = r[4]
+    w15 = w5 - w14
+    w16 = k[33]
+    w17 = 0.0
+    w18 = x[2]
+    w19 = np.cos(w18)
+    w20 = r[2]
+    w21 = np.cos(w20)
+    w22 = w19 * w21
+    w18 = np.sin(w18)
+    w20 = np.sin(w20)
+    w23 = w18 * w20
+    w22 = w22 + w23
+    w23 = ((w17 <= w22) * 1.0)
+    w24 = w19 * w20
+    w25 = w21 * w18
+    w24 = w24 - w25
+    w25 = 1.0
+    w26 = np.abs(w22)
+    w26 = w25 + w26
+    w27 = 2.0
+    w26 = w26 / w27
+    w26 = np.sqrt(w26)
+    w28 = w26 + w26
+    w29 = w24 / w28
+    w29 = np.where(w23 != 0, w29, 0.0)
+    w30 = ((w23 == 0) * 1.0)
+    w31 = ((w24 < w17) * 1.0)
+    w32 = -w26
+    w32 = np.where(w31 != 0, w32, 0.0)
     w31 = ((w31 == 0) * 1.0)
-    w58 = -w33
-    w59 = ((w47 < w58) * 1.0)
-    w58 = np.where(w59 != 0, w58, 0.0)
-    w59 = ((w59 == 0) * 1.0)
-    w59 = np.where(w59 != 0, w47, 0.0)
-    w58 = w58 + w59
-    w31 = np.where(w31 != 0, w58, 0.0)
-    w40 = w40 + w31
-    w31 = w3 - w40
-    w36 = w36 * w31
-    w13 = w13 + w36
-    w58 = k[37]
+    w31 = np.where(w31 != 0, w26, 0.0)
+    w32 = w32 + w31
+    w32 = np.where(w30 != 0, w32, 0.0)
+    w29 = w29 + w32
+    w32 = w16 * w29
+    w15 = w15 - w32
+    w31 = -2.0
+    w33 = k[32]
+    w34 = w31 * w33
+    w35 = r[3]
+    w34 = w34 * w35
+    w36 = r[1]
+    w37 = x[1]
+    w36 = w36 - w37
+    w37 = w36 * w19
+    w38 = r[0]
+    w39 = x[0]
+    w38 = w38 - w39
+    w39 = w38 * w18
+    w37 = w37 - w39
+    w39 = w34 * w37
+    w23 = np.where(w23 != 0, w26, 0.0)
+    w26 = np.abs(w24)
+    w26 = w26 / w28
+    w30 = np.where(w30 != 0, w26, 0.0)
+    w23 = w23 + w30
+    w39 = w39 * w23
+    w30 = w15 + w39
+    w13 = w13 * w30
+    w13 = w8 + w13
+    w26 = k[38]
+    w28 = w4 * w26
+    w40 = k[47]
+    w41 = k[31]
+    w42 = w38 * w19
+    w43 = w36 * w18
+    w42 = w42 + w43
+    w43 = w41 * w42
+    w44 = w35 * w22
+    w43 = w43 + w44
+    w44 = k[30]
+    w45 = w41 * w37
+    w46 = w35 * w24
+    w45 = w45 + w46
+    w46 = w44 * w45
+    w47 = np.tanh(w5)
+    w46 = w46 * w47
+    w43 = w43 - w46
+    w46 = w44 * w5
+    w48 = w46 * w42
+    w48 = w48 * w47
+    w43 = w43 + w48
+    w48 = w47 * w47
+    w48 = w25 - w48
+    w49 = w44 * w48
+    w50 = k[43]
+    w51 = r[6]
+    w52 = w11 * w14
+    w52 = w52 + w6
+    w16 = w16 * w52
+    w16 = w16 * w23
+    w51 = w51 + w16
+    w33 = w33 + w33
+    w16 = w33 * w35
+    w20 = w35 * w20
+    w6 = w3 * w18
+    w20 = w20 - w6
+    w6 = w20 * w19
+    w21 = w35 * w21
+    w53 = w3 * w19
+    w21 = w21 - w53
+    w53 = w21 * w18
+    w6 = w6 - w53
+    w38 = w5 * w38
+    w53 = w38 * w19
+    w6 = w6 - w53
+    w36 = w5 * w36
+    w53 = w36 * w18
+    w6 = w6 - w53
+    w53 = w16 * w6
+    w53 = w53 * w23
+    w51 = w51 + w53
+    w53 = r[5]
+    w33 = w33 * w53
+    w33 = w33 * w37
+    w33 = w33 * w23
+    w51 = w51 + w33
+    w34 = w34 * w52
+    w34 = w34 * w37
+    w34 = w34 * w29
+    w51 = w51 + w34
+    w51 = w50 * w51
+    w34 = c[21]
+    w29 = k[0]
+    w52 = w34 / w29
+    w33 = w25 - w50
+    w52 = w52 * w33
+    w33 = c[3]
+    w33 = w14 - w33
+    w33 = w33 + w32
+    w16 = w16 * w37
+    w16 = w16 * w23
+    w33 = w33 + w16
+    w33 = w52 * w33
+    w51 = w51 + w33
+    w33 = w49 * w51
+    w23 = w33 * w37
+    w43 = w43 - w23
+    w23 = ((w40 < w43) * 1.0)
+    w54 = np.where(w23 != 0, w40, 0.0)
+    w23 = ((w23 == 0) * 1.0)
+    w55 = -w40
+    w56 = ((w43 < w55) * 1.0)
+    w55 = np.where(w56 != 0, w55, 0.0)
+    w56 = ((w56 == 0) * 1.0)
+    w56 = np.where(w56 != 0, w43, 0.0)
+    w55 = w55 + w56
+    w23 = np.where(w23 != 0, w55, 0.0)
+    w54 = w54 + w23
+    w23 = w3 - w54
+    w28 = w28 * w23
+    w13 = w13 + w28
+    w55 = k[39]
+    w56 = w4 * w55
+    w57 = x[6]
+    w56 = w56 * w57
+    w13 = w13 + w56
+    w58 = k[40]
     w59 = w4 * w58
-    w60 = x[4]
-    w61 = c[1]
-    w16 = w16 * w61
-    w61 = w60 - w16
-    w60 = w60 * w17
-    w61 = w61 - w60
-    w59 = w59 * w61
+    w59 = w59 * w10
     w13 = w13 + w59
-    w17 = k[39]
-    w62 = w4 * w17
-    w63 = x[6]
-    w62 = w62 * w63
-    w13 = w13 + w62
-    w64 = k[40]
-    w65 = w4 * w64
-    w65 = w65 * w10
-    w13 = w13 + w65
-    w66 = ((w1 < w13) * 1.0)
-    w67 = np.where(w66 != 0, w1, 0.0)
-    w66 = ((w66 == 0) * 1.0)
-    w68 = -w1
-    w69 = ((w13 < w68) * 1.0)
-    w70 = np.where(w69 != 0, w68, 0.0)
-    w69 = ((w69 == 0) * 1.0)
-    w69 = np.where(w69 != 0, w13, 0.0)
-    w70 = w70 + w69
-    w66 = np.where(w66 != 0, w70, 0.0)
-    w67 = w67 + w66
-    w67 = w67 - w8
-    w8 = ((w0 < w67) * 1.0)
-    w66 = np.where(w8 != 0, w0, 0.0)
+    w60 = c[0]
+    w61 = w11 * w60
+    w62 = k[41]
+    w61 = w61 * w62
+    w61 = w61 * w34
+    w13 = w13 + w61
+    w61 = c[1]
+    w63 = w4 * w61
+    w64 = k[37]
+    w63 = w63 * w64
+    w63 = w63 * w34
+    w13 = w13 + w63
+    w65 = ((w1 < w13) * 1.0)
+    w66 = np.where(w65 != 0, w1, 0.0)
+    w65 = ((w65 == 0) * 1.0)
+    w67 = -w1
+    w68 = ((w13 < w67) * 1.0)
+    w69 = np.where(w68 != 0, w67, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w13, 0.0)
+    w69 = w69 + w68
+    w65 = np.where(w65 != 0, w69, 0.0)
+    w66 = w66 + w65
+    w66 = w66 - w8
+    w8 = ((w0 < w66) * 1.0)
+    w65 = np.where(w8 != 0, w0, 0.0)
     w8 = ((w8 == 0) * 1.0)
-    w70 = -w0
-    w69 = ((w67 < w70) * 1.0)
-    w71 = np.where(w69 != 0, w70, 0.0)
-    w69 = ((w69 == 0) * 1.0)
-    w69 = np.where(w69 != 0, w67, 0.0)
-    w71 = w71 + w69
-    w8 = np.where(w8 != 0, w71, 0.0)
-    w66 = w66 + w8
-    u_out[0] = w66
+    w69 = -w0
+    w68 = ((w66 < w69) * 1.0)
+    w70 = np.where(w68 != 0, w69, 0.0)
+    w68 = ((w68 == 0) * 1.0)
+    w68 = np.where(w68 != 0, w66, 0.0)
+    w70 = w70 + w68
+    w8 = np.where(w8 != 0, w70, 0.0)
+    w65 = w65 + w8
+    u_out[0] = w65
     w11 = w11 * w5
     w11 = w11 * w7
     w3 = w3 + w11
@@ -6258,198 +6676,224 @@ def control_l_b(x, r, c, k, p):
     w3 = w3 - w10
     w2 = w2 * w3
     w3 = w4 * w12
-    w3 = w3 * w19
+    w3 = w3 * w30
     w3 = w2 + w3
-    w4 = w4 * w21
-    w4 = w4 * w37
-    w3 = w3 + w4
-    w3 = w3 + w36
+    w3 = w3 + w28
+    w3 = w3 + w56
     w3 = w3 + w59
-    w3 = w3 + w62
-    w3 = w3 + w65
-    w65 = ((w1 < w3) * 1.0)
-    w62 = np.where(w65 != 0, w1, 0.0)
-    w65 = ((w65 == 0) * 1.0)
-    w59 = ((w3 < w68) * 1.0)
-    w68 = np.where(w59 != 0, w68, 0.0)
+    w4 = w4 * w60
+    w4 = w4 * w62
+    w4 = w4 * w34
+    w3 = w3 + w4
+    w3 = w3 + w63
+    w63 = ((w1 < w3) * 1.0)
+    w4 = np.where(w63 != 0, w1, 0.0)
+    w63 = ((w63 == 0) * 1.0)
+    w59 = ((w3 < w67) * 1.0)
+    w67 = np.where(w59 != 0, w67, 0.0)
     w59 = ((w59 == 0) * 1.0)
     w59 = np.where(w59 != 0, w3, 0.0)
-    w68 = w68 + w59
-    w65 = np.where(w65 != 0, w68, 0.0)
-    w62 = w62 + w65
-    w62 = w62 - w2
-    w2 = ((w0 < w62) * 1.0)
-    w65 = np.where(w2 != 0, w0, 0.0)
+    w67 = w67 + w59
+    w63 = np.where(w63 != 0, w67, 0.0)
+    w4 = w4 + w63
+    w4 = w4 - w2
+    w2 = ((w0 < w4) * 1.0)
+    w63 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w68 = ((w62 < w70) * 1.0)
-    w70 = np.where(w68 != 0, w70, 0.0)
-    w68 = ((w68 == 0) * 1.0)
-    w68 = np.where(w68 != 0, w62, 0.0)
-    w70 = w70 + w68
-    w2 = np.where(w2 != 0, w70, 0.0)
-    w65 = w65 + w2
-    u_out[1] = w65
-    w18 = w18 + w20
-    w20 = w23 + w38
-    w20 = w20 + w25
-    w25 = w39 * w20
-    w18 = w18 + w25
-    c_next_out[0] = w18
-    w39 = w39 * w40
-    w39 = w39 + w16
-    w39 = w39 + w60
-    c_next_out[1] = w39
-    c_next_out[2] = w40
-    c_next_out[3] = w20
-    w39 = c[4]
-    c_next_out[4] = w39
-    w39 = c[5]
-    c_next_out[5] = w39
-    w39 = c[6]
-    c_next_out[6] = w39
-    w39 = c[7]
-    c_next_out[7] = w39
-    w39 = c[8]
-    c_next_out[8] = w39
-    w39 = c[9]
-    c_next_out[9] = w39
-    w39 = c[10]
-    c_next_out[10] = w39
-    w39 = c[11]
-    c_next_out[11] = w39
-    w39 = c[12]
-    c_next_out[12] = w39
-    w39 = c[13]
-    c_next_out[13] = w39
-    w39 = c[14]
-    c_next_out[14] = w39
-    w39 = c[15]
-    c_next_out[15] = w39
-    w39 = c[16]
-    c_next_out[16] = w39
-    w39 = c[17]
-    c_next_out[17] = w39
-    w39 = c[18]
-    c_next_out[18] = w39
-    w39 = c[19]
-    c_next_out[19] = w39
-    w39 = c[20]
-    c_next_out[20] = w39
-    c_next_out[21] = w15
-    diag_out[0] = w40
-    diag_out[1] = w20
-    diag_out[2] = w46
-    diag_out[3] = w43
-    w20 = np.arctan2(w32, w30)
-    diag_out[4] = w20
-    diag_out[5] = w37
-    diag_out[6] = w31
-    w20 = k[1]
-    w20 = w20 * w19
-    w24 = w24 + w20
-    w24 = w24 - w38
-    w24 = w24 + w45
-    diag_out[7] = w24
-    w24 = k[4]
-    w45 = k[2]
-    w45 = w45 * w61
-    w45 = w31 + w45
-    w24 = w24 * w45
-    w24 = w10 + w24
-    w45 = k[3]
-    w45 = w45 * w63
-    w24 = w24 + w45
-    diag_out[8] = w24
-    diag_out[9] = w26
-    diag_out[10] = w26
-    w12 = w12 * w19
-    w21 = w21 * w37
-    w12 = w12 + w21
+    w67 = ((w4 < w69) * 1.0)
+    w69 = np.where(w67 != 0, w69, 0.0)
+    w67 = ((w67 == 0) * 1.0)
+    w67 = np.where(w67 != 0, w4, 0.0)
+    w69 = w69 + w67
+    w2 = np.where(w2 != 0, w69, 0.0)
+    w63 = w63 + w2
+    u_out[1] = w63
+    w63 = 3.141592653589793
+    w2 = w29 * w30
+    w69 = w60 * w34
+    w2 = w2 + w69
+    w69 = ((w63 < w2) * 1.0)
+    w63 = np.where(w69 != 0, w63, 0.0)
+    w69 = ((w69 == 0) * 1.0)
+    w67 = -3.141592653589793
+    w59 = ((w2 < w67) * 1.0)
+    w67 = np.where(w59 != 0, w67, 0.0)
+    w59 = ((w59 == 0) * 1.0)
+    w59 = np.where(w59 != 0, w2, 0.0)
+    w67 = w67 + w59
+    w69 = np.where(w69 != 0, w67, 0.0)
+    w63 = w63 + w69
+    c_next_out[0] = w63
+    w29 = w29 * w23
+    w63 = w61 * w34
+    w29 = w29 + w63
+    w63 = ((w27 < w29) * 1.0)
+    w27 = np.where(w63 != 0, w27, 0.0)
+    w63 = ((w63 == 0) * 1.0)
+    w69 = ((w29 < w31) * 1.0)
+    w31 = np.where(w69 != 0, w31, 0.0)
+    w69 = ((w69 == 0) * 1.0)
+    w69 = np.where(w69 != 0, w29, 0.0)
+    w31 = w31 + w69
+    w63 = np.where(w63 != 0, w31, 0.0)
+    w27 = w27 + w63
+    c_next_out[1] = w27
+    c_next_out[2] = w54
+    w32 = w14 + w32
+    w32 = w32 + w16
+    c_next_out[3] = w32
+    w16 = c[4]
+    c_next_out[4] = w16
+    w16 = c[5]
+    c_next_out[5] = w16
+    w16 = c[6]
+    c_next_out[6] = w16
+    w16 = c[7]
+    c_next_out[7] = w16
+    w16 = c[8]
+    c_next_out[8] = w16
+    w16 = c[9]
+    c_next_out[9] = w16
+    w16 = c[10]
+    c_next_out[10] = w16
+    w16 = c[11]
+    c_next_out[11] = w16
+    w16 = c[12]
+    c_next_out[12] = w16
+    w16 = c[13]
+    c_next_out[13] = w16
+    w16 = c[14]
+    c_next_out[14] = w16
+    w16 = c[15]
+    c_next_out[15] = w16
+    w16 = c[16]
+    c_next_out[16] = w16
+    w16 = c[17]
+    c_next_out[17] = w16
+    w16 = c[18]
+    c_next_out[18] = w16
+    w16 = c[19]
+    c_next_out[19] = w16
+    w16 = c[20]
+    c_next_out[20] = w16
+    c_next_out[21] = w25
+    diag_out[0] = w54
+    diag_out[1] = w32
+    diag_out[2] = w42
+    diag_out[3] = w37
+    w32 = np.arctan2(w24, w22)
+    diag_out[4] = w32
+    diag_out[5] = w30
+    diag_out[6] = w23
+    w32 = k[1]
+    w32 = w32 * w60
+    w32 = w32 * w34
+    w15 = w15 + w32
+    w15 = w15 + w39
+    diag_out[7] = w15
+    w15 = k[4]
+    w39 = k[2]
+    w39 = w39 * w61
+    w39 = w39 * w34
+    w39 = w23 + w39
+    w15 = w15 * w39
+    w15 = w10 + w15
+    w39 = k[3]
+    w39 = w39 * w57
+    w15 = w15 + w39
+    diag_out[8] = w15
+    diag_out[9] = w17
+    diag_out[10] = w17
+    w12 = w12 * w30
+    w60 = w60 * w62
+    w60 = w60 * w34
+    w12 = w12 + w60
     w12 = -w12
     diag_out[11] = w12
-    w22 = w22 * w31
-    w58 = w58 * w61
-    w22 = w22 + w58
-    w17 = w17 * w63
-    w22 = w22 + w17
-    w64 = w64 * w10
-    w22 = w22 + w64
-    w22 = -w22
-    diag_out[12] = w22
-    w62 = np.abs(w62)
-    w62 = ((w0 < w62) * 1.0)
-    w62 = w15 - w62
-    w67 = np.abs(w67)
-    w0 = ((w0 < w67) * 1.0)
-    w0 = w15 - w0
-    w62 = w62 * w0
+    w26 = w26 * w23
+    w55 = w55 * w57
+    w26 = w26 + w55
+    w58 = w58 * w10
+    w26 = w26 + w58
+    w61 = w61 * w64
+    w61 = w61 * w34
+    w26 = w26 + w61
+    w26 = -w26
+    diag_out[12] = w26
+    w4 = np.abs(w4)
+    w4 = ((w0 < w4) * 1.0)
+    w4 = w25 - w4
+    w66 = np.abs(w66)
+    w0 = ((w0 < w66) * 1.0)
+    w0 = w25 - w0
+    w4 = w4 * w0
     w3 = np.abs(w3)
     w3 = ((w1 < w3) * 1.0)
-    w3 = w15 - w3
-    w62 = w62 * w3
+    w3 = w25 - w3
+    w4 = w4 * w3
     w13 = np.abs(w13)
     w1 = ((w1 < w13) * 1.0)
-    w1 = w15 - w1
-    w62 = w62 * w1
-    w62 = w15 - w62
-    diag_out[13] = w62
-    w47 = np.abs(w47)
-    w33 = ((w33 < w47) * 1.0)
-    w15 = w15 - w33
-    w29 = w29 * w27
-    w28 = w28 * w14
-    w29 = w29 + w28
-    w42 = w42 * w27
-    w29 = w29 + w42
-    w44 = w44 * w14
-    w29 = w29 - w44
-    w44 = w34 * w29
-    w14 = w57 * w30
-    w44 = w44 + w14
-    w34 = w34 * w6
-    w57 = w57 * w32
-    w34 = w34 + w57
-    w23 = w23 - w5
-    w41 = w41 * w23
-    w30 = w41 * w30
-    w34 = w34 + w30
-    w34 = w48 * w34
-    w34 = w34 * w51
-    w44 = w44 - w34
-    w41 = w41 * w32
-    w44 = w44 - w41
-    w29 = w50 * w29
-    w29 = w29 * w51
-    w44 = w44 + w29
-    w29 = w48 * w55
-    w29 = w29 * w46
-    w29 = w29 * w51
-    w44 = w44 + w29
-    w53 = w53 * w49
-    w53 = w53 * w55
-    w44 = w44 - w53
-    w56 = w56 * w6
-    w44 = w44 - w56
-    w50 = w50 * w52
-    w50 = w50 * w55
-    w50 = w50 * w46
-    w44 = w44 + w50
-    w48 = w48 + w48
-    w50 = w55 * w55
-    w48 = w48 * w50
-    w48 = w48 * w52
-    w48 = w48 * w43
-    w48 = w48 * w51
-    w44 = w44 + w48
-    w54 = w54 * w44
-    w44 = c[2]
-    w40 = w40 - w44
-    w35 = w35 * w40
-    w54 = w54 + w35
-    w15 = w15 * w54
-    diag_out[14] = w15
-    diag_out[15] = w55
-    diag_out[16] = w33
+    w1 = w25 - w1
+    w4 = w4 * w1
+    w4 = w25 - w4
+    diag_out[13] = w4
+    w43 = np.abs(w43)
+    w40 = ((w40 < w43) * 1.0)
+    w25 = w25 - w40
+    w21 = w21 * w19
+    w20 = w20 * w18
+    w21 = w21 + w20
+    w36 = w36 * w19
+    w21 = w21 + w36
+    w38 = w38 * w18
+    w21 = w21 - w38
+    w38 = w41 * w21
+    w18 = w53 * w22
+    w38 = w38 + w18
+    w41 = w41 * w6
+    w53 = w53 * w24
+    w41 = w41 + w53
+    w14 = w14 - w5
+    w35 = w35 * w14
+    w22 = w35 * w22
+    w41 = w41 + w22
+    w41 = w44 * w41
+    w41 = w41 * w47
+    w38 = w38 - w41
+    w35 = w35 * w24
+    w38 = w38 - w35
+    w21 = w46 * w21
+    w21 = w21 * w47
+    w38 = w38 + w21
+    w21 = w44 * w51
+    w21 = w21 * w42
+    w21 = w21 * w47
+    w38 = w38 + w21
+    w49 = w49 * w45
+    w49 = w49 * w51
+    w38 = w38 - w49
+    w33 = w33 * w6
+    w38 = w38 - w33
+    w46 = w46 * w48
+    w46 = w46 * w51
+    w46 = w46 * w42
+    w38 = w38 + w46
+    w44 = w44 + w44
+    w46 = w51 * w51
+    w44 = w44 * w46
+    w44 = w44 * w48
+    w44 = w44 * w37
+    w44 = w44 * w47
+    w38 = w38 + w44
+    w50 = w50 * w38
+    w38 = c[2]
+    w54 = w54 - w38
+    w52 = w52 * w54
+    w50 = w50 + w52
+    w25 = w25 * w50
+    diag_out[14] = w25
+    diag_out[15] = w51
+    diag_out[16] = w40
     return u_out, c_next_out, diag_out
 
 
@@ -6463,7 +6907,7 @@ def control_lqr_direct(x, r, c, k, p):
     r : array_like, shape (7, ...)
         reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
     c : array_like, shape (22, ...)
-        controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+        controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
     k : array_like, shape (51, ...)
         gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
     p : array_like, shape (9, ...)
@@ -6508,86 +6952,76 @@ def control_lqr_direct(x, r, c, k, p):
     w6 = w6 - w9
     w6 = w2 * w6
     w10 = 0.5
-    w11 = k[41]
+    w11 = k[42]
     w12 = w10 * w11
-    w13 = x[2]
-    w14 = 1.0
-    w15 = c[21]
-    w16 = w14 - w15
-    w17 = w13 * w16
-    w18 = w13 - w17
-    w19 = c[0]
-    w19 = w19 * w15
-    w18 = w18 - w19
-    w12 = w12 * w18
+    w13 = r[4]
+    w14 = w5 - w13
+    w12 = w12 * w14
     w12 = w6 + w12
-    w20 = k[42]
-    w21 = w10 * w20
-    w22 = r[4]
-    w23 = w5 - w22
-    w21 = w21 * w23
-    w12 = w12 + w21
-    w21 = k[38]
-    w24 = w4 * w21
-    w25 = k[47]
-    w26 = r[3]
-    w27 = ((w25 < w26) * 1.0)
-    w28 = np.where(w27 != 0, w25, 0.0)
-    w27 = ((w27 == 0) * 1.0)
-    w29 = -w25
-    w30 = ((w26 < w29) * 1.0)
-    w29 = np.where(w30 != 0, w29, 0.0)
-    w30 = ((w30 == 0) * 1.0)
-    w30 = np.where(w30 != 0, w26, 0.0)
-    w29 = w29 + w30
-    w27 = np.where(w27 != 0, w29, 0.0)
-    w28 = w28 + w27
-    w27 = w3 - w28
-    w24 = w24 * w27
-    w12 = w12 + w24
-    w29 = k[37]
-    w30 = w4 * w29
-    w31 = x[4]
-    w32 = c[1]
-    w32 = w15 * w32
-    w33 = w31 - w32
-    w31 = w31 * w16
-    w33 = w33 - w31
-    w30 = w30 * w33
+    w15 = k[38]
+    w16 = w4 * w15
+    w17 = k[47]
+    w18 = r[3]
+    w19 = ((w17 < w18) * 1.0)
+    w20 = np.where(w19 != 0, w17, 0.0)
+    w19 = ((w19 == 0) * 1.0)
+    w21 = -w17
+    w22 = ((w18 < w21) * 1.0)
+    w21 = np.where(w22 != 0, w21, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w22 = np.where(w22 != 0, w18, 0.0)
+    w21 = w21 + w22
+    w19 = np.where(w19 != 0, w21, 0.0)
+    w20 = w20 + w19
+    w19 = w3 - w20
+    w16 = w16 * w19
+    w12 = w12 + w16
+    w21 = k[39]
+    w22 = w4 * w21
+    w23 = x[6]
+    w22 = w22 * w23
+    w12 = w12 + w22
+    w24 = k[40]
+    w25 = w4 * w24
+    w25 = w25 * w9
+    w12 = w12 + w25
+    w26 = c[0]
+    w27 = w10 * w26
+    w28 = k[41]
+    w27 = w27 * w28
+    w29 = c[21]
+    w27 = w27 * w29
+    w12 = w12 + w27
+    w27 = c[1]
+    w30 = w4 * w27
+    w31 = k[37]
+    w30 = w30 * w31
+    w30 = w30 * w29
     w12 = w12 + w30
-    w16 = k[39]
-    w34 = w4 * w16
-    w35 = x[6]
-    w34 = w34 * w35
-    w12 = w12 + w34
-    w36 = k[40]
-    w37 = w4 * w36
-    w37 = w37 * w9
-    w12 = w12 + w37
-    w38 = ((w1 < w12) * 1.0)
-    w39 = np.where(w38 != 0, w1, 0.0)
-    w38 = ((w38 == 0) * 1.0)
-    w40 = -w1
-    w41 = ((w12 < w40) * 1.0)
-    w42 = np.where(w41 != 0, w40, 0.0)
-    w41 = ((w41 == 0) * 1.0)
-    w41 = np.where(w41 != 0, w12, 0.0)
-    w42 = w42 + w41
-    w38 = np.where(w38 != 0, w42, 0.0)
-    w39 = w39 + w38
-    w39 = w39 - w6
-    w6 = ((w0 < w39) * 1.0)
-    w38 = np.where(w6 != 0, w0, 0.0)
+    w32 = ((w1 < w12) * 1.0)
+    w33 = np.where(w32 != 0, w1, 0.0)
+    w32 = ((w32 == 0) * 1.0)
+    w34 = -w1
+    w35 = ((w12 < w34) * 1.0)
+    w36 = np.where(w35 != 0, w34, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w12, 0.0)
+    w36 = w36 + w35
+    w32 = np.where(w32 != 0, w36, 0.0)
+    w33 = w33 + w32
+    w33 = w33 - w6
+    w6 = ((w0 < w33) * 1.0)
+    w32 = np.where(w6 != 0, w0, 0.0)
     w6 = ((w6 == 0) * 1.0)
-    w42 = -w0
-    w41 = ((w39 < w42) * 1.0)
-    w43 = np.where(w41 != 0, w42, 0.0)
-    w41 = ((w41 == 0) * 1.0)
-    w41 = np.where(w41 != 0, w39, 0.0)
-    w43 = w43 + w41
-    w6 = np.where(w6 != 0, w43, 0.0)
-    w38 = w38 + w6
-    u_out[0] = w38
+    w36 = -w0
+    w35 = ((w33 < w36) * 1.0)
+    w37 = np.where(w35 != 0, w36, 0.0)
+    w35 = ((w35 == 0) * 1.0)
+    w35 = np.where(w35 != 0, w33, 0.0)
+    w37 = w37 + w35
+    w6 = np.where(w6 != 0, w37, 0.0)
+    w32 = w32 + w6
+    u_out[0] = w32
     w10 = w10 * w5
     w10 = w10 * w7
     w3 = w3 + w10
@@ -6595,185 +7029,216 @@ def control_lqr_direct(x, r, c, k, p):
     w3 = w3 - w9
     w2 = w2 * w3
     w3 = w4 * w11
-    w3 = w3 * w18
+    w3 = w3 * w14
     w3 = w2 + w3
-    w4 = w4 * w20
-    w4 = w4 * w23
+    w3 = w3 + w16
+    w3 = w3 + w22
+    w3 = w3 + w25
+    w4 = w4 * w26
+    w4 = w4 * w28
+    w4 = w4 * w29
     w3 = w3 + w4
-    w3 = w3 + w24
     w3 = w3 + w30
-    w3 = w3 + w34
-    w3 = w3 + w37
-    w37 = ((w1 < w3) * 1.0)
-    w34 = np.where(w37 != 0, w1, 0.0)
-    w37 = ((w37 == 0) * 1.0)
-    w30 = ((w3 < w40) * 1.0)
-    w40 = np.where(w30 != 0, w40, 0.0)
+    w30 = ((w1 < w3) * 1.0)
+    w4 = np.where(w30 != 0, w1, 0.0)
     w30 = ((w30 == 0) * 1.0)
-    w30 = np.where(w30 != 0, w3, 0.0)
-    w40 = w40 + w30
-    w37 = np.where(w37 != 0, w40, 0.0)
-    w34 = w34 + w37
-    w34 = w34 - w2
-    w2 = ((w0 < w34) * 1.0)
-    w37 = np.where(w2 != 0, w0, 0.0)
+    w25 = ((w3 < w34) * 1.0)
+    w34 = np.where(w25 != 0, w34, 0.0)
+    w25 = ((w25 == 0) * 1.0)
+    w25 = np.where(w25 != 0, w3, 0.0)
+    w34 = w34 + w25
+    w30 = np.where(w30 != 0, w34, 0.0)
+    w4 = w4 + w30
+    w4 = w4 - w2
+    w2 = ((w0 < w4) * 1.0)
+    w30 = np.where(w2 != 0, w0, 0.0)
     w2 = ((w2 == 0) * 1.0)
-    w40 = ((w34 < w42) * 1.0)
-    w42 = np.where(w40 != 0, w42, 0.0)
-    w40 = ((w40 == 0) * 1.0)
-    w40 = np.where(w40 != 0, w34, 0.0)
-    w42 = w42 + w40
-    w2 = np.where(w2 != 0, w42, 0.0)
-    w37 = w37 + w2
-    u_out[1] = w37
-    w17 = w17 + w19
-    w19 = k[0]
-    w37 = w19 * w22
-    w17 = w17 + w37
-    c_next_out[0] = w17
-    w17 = w19 * w28
-    w17 = w17 + w32
-    w17 = w17 + w31
-    c_next_out[1] = w17
-    c_next_out[2] = w28
-    c_next_out[3] = w22
-    w17 = c[4]
-    c_next_out[4] = w17
-    w17 = c[5]
-    c_next_out[5] = w17
-    w17 = c[6]
-    c_next_out[6] = w17
-    w17 = c[7]
-    c_next_out[7] = w17
-    w17 = c[8]
-    c_next_out[8] = w17
-    w17 = c[9]
-    c_next_out[9] = w17
-    w17 = c[10]
-    c_next_out[10] = w17
-    w17 = c[11]
-    c_next_out[11] = w17
-    w17 = c[12]
-    c_next_out[12] = w17
-    w17 = c[13]
-    c_next_out[13] = w17
-    w17 = c[14]
-    c_next_out[14] = w17
-    w17 = c[15]
-    c_next_out[15] = w17
-    w17 = c[16]
-    c_next_out[16] = w17
-    w17 = c[17]
-    c_next_out[17] = w17
-    w17 = c[18]
-    c_next_out[18] = w17
-    w17 = c[19]
-    c_next_out[19] = w17
-    w17 = c[20]
-    c_next_out[20] = w17
-    c_next_out[21] = w14
-    diag_out[0] = w28
-    diag_out[1] = w22
-    w17 = r[0]
-    w31 = x[0]
-    w17 = w17 - w31
-    w31 = np.cos(w13)
-    w32 = w17 * w31
-    w37 = r[1]
-    w2 = x[1]
-    w37 = w37 - w2
-    w13 = np.sin(w13)
-    w2 = w37 * w13
-    w32 = w32 + w2
-    diag_out[2] = w32
-    w37 = w37 * w31
-    w17 = w17 * w13
-    w37 = w37 - w17
-    diag_out[3] = w37
-    w37 = r[2]
-    w17 = np.sin(w37)
-    w32 = w31 * w17
-    w37 = np.cos(w37)
-    w2 = w37 * w13
-    w32 = w32 - w2
-    w31 = w31 * w37
-    w13 = w13 * w17
-    w31 = w31 + w13
-    w32 = np.arctan2(w32, w31)
-    diag_out[4] = w32
-    diag_out[5] = w23
-    diag_out[6] = w27
-    w32 = k[1]
-    w32 = w32 * w18
-    w32 = w23 + w32
-    diag_out[7] = w32
-    w32 = k[4]
-    w31 = k[2]
-    w31 = w31 * w33
-    w31 = w27 + w31
-    w32 = w32 * w31
-    w32 = w9 + w32
-    w31 = k[3]
-    w31 = w31 * w35
-    w32 = w32 + w31
-    diag_out[8] = w32
-    w32 = 0.0
-    diag_out[9] = w32
-    diag_out[10] = w32
-    w11 = w11 * w18
-    w20 = w20 * w23
-    w11 = w11 + w20
+    w34 = ((w4 < w36) * 1.0)
+    w36 = np.where(w34 != 0, w36, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w34 = np.where(w34 != 0, w4, 0.0)
+    w36 = w36 + w34
+    w2 = np.where(w2 != 0, w36, 0.0)
+    w30 = w30 + w2
+    u_out[1] = w30
+    w30 = 3.141592653589793
+    w2 = k[0]
+    w36 = w2 * w14
+    w34 = w26 * w29
+    w36 = w36 + w34
+    w34 = ((w30 < w36) * 1.0)
+    w30 = np.where(w34 != 0, w30, 0.0)
+    w34 = ((w34 == 0) * 1.0)
+    w25 = -3.141592653589793
+    w22 = ((w36 < w25) * 1.0)
+    w25 = np.where(w22 != 0, w25, 0.0)
+    w22 = ((w22 == 0) * 1.0)
+    w22 = np.where(w22 != 0, w36, 0.0)
+    w25 = w25 + w22
+    w34 = np.where(w34 != 0, w25, 0.0)
+    w30 = w30 + w34
+    c_next_out[0] = w30
+    w30 = 2.0
+    w34 = w2 * w19
+    w25 = w27 * w29
+    w34 = w34 + w25
+    w25 = ((w30 < w34) * 1.0)
+    w30 = np.where(w25 != 0, w30, 0.0)
+    w25 = ((w25 == 0) * 1.0)
+    w22 = -2.0
+    w36 = ((w34 < w22) * 1.0)
+    w22 = np.where(w36 != 0, w22, 0.0)
+    w36 = ((w36 == 0) * 1.0)
+    w36 = np.where(w36 != 0, w34, 0.0)
+    w22 = w22 + w36
+    w25 = np.where(w25 != 0, w22, 0.0)
+    w30 = w30 + w25
+    c_next_out[1] = w30
+    c_next_out[2] = w20
+    c_next_out[3] = w13
+    w30 = c[4]
+    c_next_out[4] = w30
+    w30 = c[5]
+    c_next_out[5] = w30
+    w30 = c[6]
+    c_next_out[6] = w30
+    w30 = c[7]
+    c_next_out[7] = w30
+    w30 = c[8]
+    c_next_out[8] = w30
+    w30 = c[9]
+    c_next_out[9] = w30
+    w30 = c[10]
+    c_next_out[10] = w30
+    w30 = c[11]
+    c_next_out[11] = w30
+    w30 = c[12]
+    c_next_out[12] = w30
+    w30 = c[13]
+    c_next_out[13] = w30
+    w30 = c[14]
+    c_next_out[14] = w30
+    w30 = c[15]
+    c_next_out[15] = w30
+    w30 = c[16]
+    c_next_out[16] = w30
+    w30 = c[17]
+    c_next_out[17] = w30
+    w30 = c[18]
+    c_next_out[18] = w30
+    w30 = c[19]
+    c_next_out[19] = w30
+    w30 = c[20]
+    c_next_out[20] = w30
+    w30 = 1.0
+    c_next_out[21] = w30
+    diag_out[0] = w20
+    diag_out[1] = w13
+    w25 = r[0]
+    w22 = x[0]
+    w25 = w25 - w22
+    w22 = x[2]
+    w36 = np.cos(w22)
+    w34 = w25 * w36
+    w16 = r[1]
+    w8 = x[1]
+    w16 = w16 - w8
+    w22 = np.sin(w22)
+    w8 = w16 * w22
+    w34 = w34 + w8
+    diag_out[2] = w34
+    w16 = w16 * w36
+    w25 = w25 * w22
+    w16 = w16 - w25
+    diag_out[3] = w16
+    w16 = r[2]
+    w25 = np.sin(w16)
+    w34 = w36 * w25
+    w16 = np.cos(w16)
+    w8 = w16 * w22
+    w34 = w34 - w8
+    w36 = w36 * w16
+    w22 = w22 * w25
+    w36 = w36 + w22
+    w34 = np.arctan2(w34, w36)
+    diag_out[4] = w34
+    diag_out[5] = w14
+    diag_out[6] = w19
+    w34 = k[1]
+    w34 = w34 * w26
+    w34 = w34 * w29
+    w34 = w14 + w34
+    diag_out[7] = w34
+    w34 = k[4]
+    w36 = k[2]
+    w36 = w36 * w27
+    w36 = w36 * w29
+    w36 = w19 + w36
+    w34 = w34 * w36
+    w34 = w9 + w34
+    w36 = k[3]
+    w36 = w36 * w23
+    w34 = w34 + w36
+    diag_out[8] = w34
+    w34 = 0.0
+    diag_out[9] = w34
+    diag_out[10] = w34
+    w11 = w11 * w14
+    w26 = w26 * w28
+    w26 = w26 * w29
+    w11 = w11 + w26
     w11 = -w11
     diag_out[11] = w11
-    w21 = w21 * w27
-    w29 = w29 * w33
-    w21 = w21 + w29
-    w16 = w16 * w35
-    w21 = w21 + w16
-    w36 = w36 * w9
-    w21 = w21 + w36
-    w21 = -w21
-    diag_out[12] = w21
-    w34 = np.abs(w34)
-    w34 = ((w0 < w34) * 1.0)
-    w34 = w14 - w34
-    w39 = np.abs(w39)
-    w0 = ((w0 < w39) * 1.0)
-    w0 = w14 - w0
-    w34 = w34 * w0
+    w15 = w15 * w19
+    w21 = w21 * w23
+    w15 = w15 + w21
+    w24 = w24 * w9
+    w15 = w15 + w24
+    w27 = w27 * w31
+    w27 = w27 * w29
+    w15 = w15 + w27
+    w15 = -w15
+    diag_out[12] = w15
+    w4 = np.abs(w4)
+    w4 = ((w0 < w4) * 1.0)
+    w4 = w30 - w4
+    w33 = np.abs(w33)
+    w0 = ((w0 < w33) * 1.0)
+    w0 = w30 - w0
+    w4 = w4 * w0
     w3 = np.abs(w3)
     w3 = ((w1 < w3) * 1.0)
-    w3 = w14 - w3
-    w34 = w34 * w3
+    w3 = w30 - w3
+    w4 = w4 * w3
     w12 = np.abs(w12)
     w1 = ((w1 < w12) * 1.0)
-    w1 = w14 - w1
-    w34 = w34 * w1
-    w34 = w14 - w34
-    diag_out[13] = w34
-    w26 = np.abs(w26)
-    w25 = ((w25 < w26) * 1.0)
-    w26 = w14 - w25
-    w34 = k[43]
+    w1 = w30 - w1
+    w4 = w4 * w1
+    w4 = w30 - w4
+    diag_out[13] = w4
+    w18 = np.abs(w18)
+    w17 = ((w17 < w18) * 1.0)
+    w18 = w30 - w17
+    w4 = k[43]
     w1 = r[5]
-    w1 = w34 * w1
-    w15 = w15 / w19
-    w14 = w14 - w34
-    w15 = w15 * w14
-    w14 = c[2]
-    w28 = w28 - w14
-    w28 = w15 * w28
-    w1 = w1 + w28
-    w26 = w26 * w1
-    diag_out[14] = w26
-    w26 = r[6]
-    w26 = w26 * w34
-    w34 = c[3]
-    w22 = w22 - w34
-    w15 = w15 * w22
-    w26 = w26 + w15
-    diag_out[15] = w26
-    diag_out[16] = w25
+    w1 = w4 * w1
+    w29 = w29 / w2
+    w30 = w30 - w4
+    w29 = w29 * w30
+    w30 = c[2]
+    w20 = w20 - w30
+    w20 = w29 * w20
+    w1 = w1 + w20
+    w18 = w18 * w1
+    diag_out[14] = w18
+    w18 = r[6]
+    w18 = w18 * w4
+    w4 = c[3]
+    w13 = w13 - w4
+    w29 = w29 * w13
+    w18 = w18 + w29
+    diag_out[15] = w18
+    diag_out[16] = w17
     return u_out, c_next_out, diag_out
 
 
@@ -6992,8 +7457,8 @@ def uwb_closed_form(uwb_closed_form_d, uwb_closed_form_valid, uwb_closed_form_an
     return uwb_closed_form_position_out, uwb_closed_form_fix_out
 
 
-def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newton_anchors, uwb_gauss_newton_tag, uwb_gauss_newton_attitude, uwb_gauss_newton_previous):
-    """Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newton_anchors, uwb_gauss_newton_tag, uwb_gauss_newton_attitude, uwb_gauss_newton_previous, uwb_gauss_newton_gate):
+    """Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known); then the chi-square test of each residual, (dis_i - |A_i - tag|)^2 / var_range against nis_gate, and 2 more steps without the rejected ranges. A range with valid_i = 0 is left out; with none valid the previous position is held. Outputs the position, the ranges used and the ranges the test rejected (1 each).
 
     Parameters
     ----------
@@ -7009,6 +7474,8 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
         uwb_gauss_newton input attitude: theta_hat, delta_hat
     uwb_gauss_newton_previous : array_like, shape (2, ...)
         uwb_gauss_newton input previous: x_prev, y_prev
+    uwb_gauss_newton_gate : array_like, shape (2, ...)
+        uwb_gauss_newton input gate: var_range, nis_gate
 
     Returns
     -------
@@ -7016,6 +7483,8 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
         uwb_gauss_newton output position
     uwb_gauss_newton_n_valid : ndarray, shape (1, ...)
         uwb_gauss_newton output n_valid
+    uwb_gauss_newton_rejected : ndarray, shape (4, ...)
+        uwb_gauss_newton output rejected
     """
     uwb_gauss_newton_d = np.asarray(uwb_gauss_newton_d, dtype=float)
     _check(uwb_gauss_newton_d, 4, 'uwb_gauss_newton_d')
@@ -7029,9 +7498,12 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     _check(uwb_gauss_newton_attitude, 2, 'uwb_gauss_newton_attitude')
     uwb_gauss_newton_previous = np.asarray(uwb_gauss_newton_previous, dtype=float)
     _check(uwb_gauss_newton_previous, 2, 'uwb_gauss_newton_previous')
-    _batch = np.broadcast_shapes(uwb_gauss_newton_d.shape[1:], uwb_gauss_newton_valid.shape[1:], uwb_gauss_newton_anchors.shape[1:], uwb_gauss_newton_tag.shape[1:], uwb_gauss_newton_attitude.shape[1:], uwb_gauss_newton_previous.shape[1:])
+    uwb_gauss_newton_gate = np.asarray(uwb_gauss_newton_gate, dtype=float)
+    _check(uwb_gauss_newton_gate, 2, 'uwb_gauss_newton_gate')
+    _batch = np.broadcast_shapes(uwb_gauss_newton_d.shape[1:], uwb_gauss_newton_valid.shape[1:], uwb_gauss_newton_anchors.shape[1:], uwb_gauss_newton_tag.shape[1:], uwb_gauss_newton_attitude.shape[1:], uwb_gauss_newton_previous.shape[1:], uwb_gauss_newton_gate.shape[1:])
     uwb_gauss_newton_position_out = np.empty((2,) + _batch)
     uwb_gauss_newton_n_valid_out = np.empty((1,) + _batch)
+    uwb_gauss_newton_rejected_out = np.empty((4,) + _batch)
     w0 = uwb_gauss_newton_previous[0]
     w1 = uwb_gauss_newton_tag[0]
     w2 = uwb_gauss_newton_attitude[1]
@@ -7296,48 +7768,1038 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w27 = w27 - w36
     w26 = w26 / w27
     w0 = w0 + w26
-    w3 = w3 + w0
-    w7 = w3 - w7
-    w26 = w7 * w7
-    w4 = w4 + w26
+    w26 = w3 + w0
+    w36 = w26 - w7
+    w41 = w36 * w36
+    w41 = w4 + w41
     w10 = w10 * w6
     w35 = w35 * w29
     w10 = w10 - w35
     w10 = w10 / w27
     w5 = w5 + w10
+    w10 = w1 + w5
+    w27 = w10 - w11
+    w35 = w27 * w27
+    w41 = w41 + w35
+    w41 = np.sqrt(w41)
+    w36 = w36 / w41
+    w35 = w36 * w13
+    w29 = w15 - w41
+    w35 = w35 * w29
+    w6 = w26 - w17
+    w8 = w6 * w6
+    w8 = w19 + w8
+    w12 = w10 - w21
+    w42 = w12 * w12
+    w8 = w8 + w42
+    w8 = np.sqrt(w8)
+    w6 = w6 / w8
+    w42 = w6 * w23
+    w22 = w25 - w8
+    w42 = w42 * w22
+    w35 = w35 + w42
+    w42 = w26 - w24
+    w16 = w42 * w42
+    w16 = w28 + w16
+    w2 = w10 - w30
+    w31 = w2 * w2
+    w16 = w16 + w31
+    w16 = np.sqrt(w16)
+    w42 = w42 / w16
+    w31 = w42 * w32
+    w14 = w34 - w16
+    w31 = w31 * w14
+    w35 = w35 + w31
+    w26 = w26 - w33
+    w31 = w26 * w26
+    w31 = w9 + w31
+    w10 = w10 - w37
+    w18 = w10 * w10
+    w31 = w31 + w18
+    w31 = np.sqrt(w31)
+    w26 = w26 / w31
+    w18 = w26 * w38
+    w20 = w40 - w31
+    w18 = w18 * w20
+    w35 = w35 + w18
+    w27 = w27 / w41
+    w41 = w27 * w27
+    w41 = w13 * w41
+    w41 = w39 + w41
+    w12 = w12 / w8
+    w8 = w12 * w12
+    w8 = w23 * w8
+    w41 = w41 + w8
+    w2 = w2 / w16
+    w16 = w2 * w2
+    w16 = w32 * w16
+    w41 = w41 + w16
+    w10 = w10 / w31
+    w31 = w10 * w10
+    w31 = w38 * w31
+    w41 = w41 + w31
+    w31 = w35 * w41
+    w16 = w36 * w27
+    w16 = w16 * w13
+    w8 = w6 * w12
+    w8 = w8 * w23
+    w16 = w16 + w8
+    w8 = w42 * w2
+    w8 = w8 * w32
+    w16 = w16 + w8
+    w8 = w26 * w10
+    w8 = w8 * w38
+    w16 = w16 + w8
+    w27 = w27 * w13
+    w27 = w27 * w29
+    w12 = w12 * w23
+    w12 = w12 * w22
+    w27 = w27 + w12
+    w2 = w2 * w32
+    w2 = w2 * w14
+    w27 = w27 + w2
+    w10 = w10 * w38
+    w10 = w10 * w20
+    w27 = w27 + w10
+    w10 = w16 * w27
+    w31 = w31 - w10
+    w36 = w36 * w36
+    w36 = w13 * w36
+    w36 = w39 + w36
+    w6 = w6 * w6
+    w6 = w23 * w6
+    w36 = w36 + w6
+    w42 = w42 * w42
+    w42 = w32 * w42
+    w36 = w36 + w42
+    w26 = w26 * w26
+    w26 = w38 * w26
+    w36 = w36 + w26
+    w41 = w36 * w41
+    w26 = w16 * w16
+    w41 = w41 - w26
+    w31 = w31 / w41
+    w0 = w0 + w31
+    w31 = w3 + w0
+    w26 = w31 - w7
+    w42 = w26 * w26
+    w42 = w4 + w42
+    w27 = w27 * w36
+    w16 = w16 * w35
+    w27 = w27 - w16
+    w27 = w27 / w41
+    w5 = w5 + w27
+    w27 = w1 + w5
+    w41 = w27 - w11
+    w16 = w41 * w41
+    w42 = w42 + w16
+    w42 = np.sqrt(w42)
+    w26 = w26 / w42
+    w16 = w15 - w42
+    w35 = w26 * w16
+    w36 = 0.5
+    w6 = w31 - w17
+    w10 = w6 * w6
+    w10 = w19 + w10
+    w20 = w27 - w21
+    w2 = w20 * w20
+    w10 = w10 + w2
+    w10 = np.sqrt(w10)
+    w6 = w6 / w10
+    w2 = w6 * w23
+    w14 = w25 - w10
+    w2 = w2 * w14
+    w12 = w31 - w24
+    w22 = w12 * w12
+    w22 = w28 + w22
+    w29 = w27 - w30
+    w8 = w29 * w29
+    w22 = w22 + w8
+    w22 = np.sqrt(w22)
+    w12 = w12 / w22
+    w8 = w12 * w32
+    w18 = w34 - w22
+    w8 = w8 * w18
+    w43 = w2 + w8
+    w31 = w31 - w33
+    w44 = w31 * w31
+    w44 = w9 + w44
+    w27 = w27 - w37
+    w45 = w27 * w27
+    w44 = w44 + w45
+    w44 = np.sqrt(w44)
+    w31 = w31 / w44
+    w45 = w31 * w38
+    w46 = w40 - w44
+    w45 = w45 * w46
+    w43 = w43 + w45
+    w20 = w20 / w10
+    w10 = w20 * w20
+    w47 = w23 * w10
+    w48 = w39 + w47
+    w29 = w29 / w22
+    w22 = w29 * w29
+    w49 = w32 * w22
+    w48 = w48 + w49
+    w27 = w27 / w44
+    w44 = w27 * w27
+    w50 = w38 * w44
+    w48 = w48 + w50
+    w51 = w43 * w48
+    w52 = w6 * w20
+    w53 = w52 * w23
+    w54 = w12 * w29
+    w55 = w54 * w32
+    w56 = w53 + w55
+    w57 = w31 * w27
+    w58 = w57 * w38
+    w56 = w56 + w58
+    w59 = w20 * w23
+    w59 = w59 * w14
+    w60 = w29 * w32
+    w60 = w60 * w18
+    w61 = w59 + w60
+    w62 = w27 * w38
+    w62 = w62 * w46
+    w61 = w61 + w62
+    w63 = w56 * w61
+    w51 = w51 - w63
+    w63 = w6 * w6
+    w64 = w23 * w63
+    w65 = w39 + w64
+    w66 = w12 * w12
+    w67 = w32 * w66
+    w65 = w65 + w67
+    w68 = w31 * w31
+    w69 = w38 * w68
+    w65 = w65 + w69
+    w48 = w65 * w48
+    w70 = w56 * w56
+    w48 = w48 - w70
+    w51 = w51 / w48
+    w51 = w0 + w51
+    w70 = w3 + w51
+    w71 = w70 - w17
+    w72 = w71 * w71
+    w72 = w19 + w72
+    w61 = w61 * w65
+    w56 = w56 * w43
+    w61 = w61 - w56
+    w61 = w61 / w48
+    w61 = w5 + w61
+    w48 = w1 + w61
+    w56 = w48 - w21
+    w43 = w56 * w56
+    w72 = w72 + w43
+    w72 = np.sqrt(w72)
+    w71 = w71 / w72
+    w43 = w71 * w23
+    w65 = w25 - w72
+    w43 = w43 * w65
+    w73 = w70 - w24
+    w74 = w73 * w73
+    w74 = w28 + w74
+    w75 = w48 - w30
+    w76 = w75 * w75
+    w74 = w74 + w76
+    w74 = np.sqrt(w74)
+    w73 = w73 / w74
+    w76 = w73 * w32
+    w77 = w34 - w74
+    w76 = w76 * w77
+    w43 = w43 + w76
+    w70 = w70 - w33
+    w76 = w70 * w70
+    w76 = w9 + w76
+    w48 = w48 - w37
+    w78 = w48 * w48
+    w76 = w76 + w78
+    w76 = np.sqrt(w76)
+    w70 = w70 / w76
+    w78 = w70 * w38
+    w79 = w40 - w76
+    w78 = w78 * w79
+    w43 = w43 + w78
+    w56 = w56 / w72
+    w72 = w56 * w56
+    w72 = w23 * w72
+    w72 = w39 + w72
+    w75 = w75 / w74
+    w74 = w75 * w75
+    w74 = w32 * w74
+    w72 = w72 + w74
+    w48 = w48 / w76
+    w76 = w48 * w48
+    w76 = w38 * w76
+    w72 = w72 + w76
+    w76 = w43 * w72
+    w74 = w71 * w56
+    w74 = w74 * w23
+    w78 = w73 * w75
+    w78 = w78 * w32
+    w74 = w74 + w78
+    w78 = w70 * w48
+    w78 = w78 * w38
+    w74 = w74 + w78
+    w56 = w56 * w23
+    w56 = w56 * w65
+    w75 = w75 * w32
+    w75 = w75 * w77
+    w56 = w56 + w75
+    w48 = w48 * w38
+    w48 = w48 * w79
+    w56 = w56 + w48
+    w48 = w74 * w56
+    w76 = w76 - w48
+    w71 = w71 * w71
+    w71 = w23 * w71
+    w71 = w39 + w71
+    w73 = w73 * w73
+    w73 = w32 * w73
+    w71 = w71 + w73
+    w70 = w70 * w70
+    w70 = w38 * w70
+    w71 = w71 + w70
+    w72 = w71 * w72
+    w70 = w74 * w74
+    w72 = w72 - w70
+    w76 = w76 / w72
+    w51 = w51 + w76
+    w51 = w3 + w51
+    w76 = w51 - w7
+    w76 = w76 * w76
+    w76 = w4 + w76
+    w56 = w56 * w71
+    w74 = w74 * w43
+    w56 = w56 - w74
+    w56 = w56 / w72
+    w61 = w61 + w56
+    w61 = w1 + w61
+    w56 = w61 - w11
+    w56 = w56 * w56
+    w76 = w76 + w56
+    w76 = np.sqrt(w76)
+    w76 = w15 - w76
+    w76 = w13 * w76
+    w56 = np.sign(w76)
+    w56 = w36 * w56
+    w56 = w36 + w56
+    w56 = w13 * w56
+    w72 = w13 * w13
+    w74 = w26 * w13
+    w74 = w74 * w16
+    w43 = w74 + w8
+    w43 = w43 + w45
+    w41 = w41 / w42
+    w42 = w41 * w41
+    w71 = w13 * w42
+    w71 = w39 + w71
+    w70 = w71 + w49
+    w70 = w70 + w50
+    w73 = w43 * w70
+    w48 = w26 * w41
+    w79 = w48 * w13
+    w75 = w79 + w55
+    w75 = w75 + w58
+    w77 = w41 * w13
+    w77 = w77 * w16
+    w65 = w77 + w60
+    w65 = w65 + w62
+    w78 = w75 * w65
+    w73 = w73 - w78
+    w26 = w26 * w26
+    w78 = w13 * w26
+    w78 = w39 + w78
+    w80 = w78 + w67
+    w80 = w80 + w69
+    w70 = w80 * w70
+    w81 = w75 * w75
+    w70 = w70 - w81
+    w73 = w73 / w70
+    w73 = w0 + w73
+    w81 = w3 + w73
+    w82 = w81 - w7
+    w83 = w82 * w82
+    w83 = w4 + w83
+    w65 = w65 * w80
+    w75 = w75 * w43
+    w65 = w65 - w75
+    w65 = w65 / w70
+    w65 = w5 + w65
+    w70 = w1 + w65
+    w75 = w70 - w11
+    w43 = w75 * w75
+    w83 = w83 + w43
+    w83 = np.sqrt(w83)
+    w82 = w82 / w83
+    w43 = w82 * w13
+    w80 = w15 - w83
+    w43 = w43 * w80
+    w84 = w81 - w24
+    w85 = w84 * w84
+    w85 = w28 + w85
+    w86 = w70 - w30
+    w87 = w86 * w86
+    w85 = w85 + w87
+    w85 = np.sqrt(w85)
+    w84 = w84 / w85
+    w87 = w84 * w32
+    w88 = w34 - w85
+    w87 = w87 * w88
+    w43 = w43 + w87
+    w81 = w81 - w33
+    w87 = w81 * w81
+    w87 = w9 + w87
+    w70 = w70 - w37
+    w89 = w70 * w70
+    w87 = w87 + w89
+    w87 = np.sqrt(w87)
+    w81 = w81 / w87
+    w89 = w81 * w38
+    w90 = w40 - w87
+    w89 = w89 * w90
+    w43 = w43 + w89
+    w75 = w75 / w83
+    w83 = w75 * w75
+    w83 = w13 * w83
+    w83 = w39 + w83
+    w86 = w86 / w85
+    w85 = w86 * w86
+    w85 = w32 * w85
+    w83 = w83 + w85
+    w70 = w70 / w87
+    w87 = w70 * w70
+    w87 = w38 * w87
+    w83 = w83 + w87
+    w87 = w43 * w83
+    w85 = w82 * w75
+    w85 = w85 * w13
+    w89 = w84 * w86
+    w89 = w89 * w32
+    w85 = w85 + w89
+    w89 = w81 * w70
+    w89 = w89 * w38
+    w85 = w85 + w89
+    w75 = w75 * w13
+    w75 = w75 * w80
+    w86 = w86 * w32
+    w86 = w86 * w88
+    w75 = w75 + w86
+    w70 = w70 * w38
+    w70 = w70 * w90
+    w75 = w75 + w70
+    w70 = w85 * w75
+    w87 = w87 - w70
+    w82 = w82 * w82
+    w82 = w13 * w82
+    w82 = w39 + w82
+    w84 = w84 * w84
+    w84 = w32 * w84
+    w82 = w82 + w84
+    w81 = w81 * w81
+    w81 = w38 * w81
+    w82 = w82 + w81
+    w83 = w82 * w83
+    w81 = w85 * w85
+    w83 = w83 - w81
+    w87 = w87 / w83
+    w73 = w73 + w87
+    w73 = w3 + w73
+    w87 = w73 - w7
+    w87 = w87 * w87
+    w87 = w4 + w87
+    w75 = w75 * w82
+    w85 = w85 * w43
+    w75 = w75 - w85
+    w75 = w75 / w83
+    w65 = w65 + w75
+    w65 = w1 + w65
+    w75 = w65 - w11
+    w75 = w75 * w75
+    w87 = w87 + w75
+    w87 = np.sqrt(w87)
+    w87 = w15 - w87
+    w87 = w87 * w87
+    w87 = w72 * w87
+    w75 = w32 * w32
+    w83 = w73 - w24
+    w83 = w83 * w83
+    w83 = w28 + w83
+    w85 = w65 - w30
+    w85 = w85 * w85
+    w83 = w83 + w85
+    w83 = np.sqrt(w83)
+    w83 = w34 - w83
+    w83 = w83 * w83
+    w83 = w75 * w83
+    w87 = w87 + w83
+    w83 = w38 * w38
+    w85 = w73 - w33
+    w85 = w85 * w85
+    w85 = w9 + w85
+    w43 = w65 - w37
+    w43 = w43 * w43
+    w85 = w85 + w43
+    w85 = np.sqrt(w85)
+    w85 = w40 - w85
+    w85 = w85 * w85
+    w85 = w83 * w85
+    w87 = w87 + w85
+    w85 = w23 * w23
+    w43 = w51 - w17
+    w43 = w43 * w43
+    w43 = w19 + w43
+    w82 = w61 - w21
+    w82 = w82 * w82
+    w43 = w43 + w82
+    w43 = np.sqrt(w43)
+    w43 = w25 - w43
+    w43 = w43 * w43
+    w43 = w85 * w43
+    w82 = w51 - w24
+    w82 = w82 * w82
+    w82 = w28 + w82
+    w81 = w61 - w30
+    w81 = w81 * w81
+    w82 = w82 + w81
+    w82 = np.sqrt(w82)
+    w82 = w34 - w82
+    w82 = w82 * w82
+    w82 = w75 * w82
+    w43 = w43 + w82
+    w51 = w51 - w33
+    w51 = w51 * w51
+    w51 = w9 + w51
+    w61 = w61 - w37
+    w61 = w61 * w61
+    w51 = w51 + w61
+    w51 = np.sqrt(w51)
+    w51 = w40 - w51
+    w51 = w51 * w51
+    w51 = w83 * w51
+    w43 = w43 + w51
+    w51 = w87 - w43
+    w51 = np.sign(w51)
+    w51 = w36 * w51
+    w51 = w36 + w51
+    w56 = w56 * w51
+    w74 = w74 + w2
+    w45 = w74 + w45
+    w71 = w71 + w47
+    w50 = w71 + w50
+    w47 = w45 * w50
+    w79 = w79 + w53
+    w58 = w79 + w58
+    w77 = w77 + w59
+    w62 = w77 + w62
+    w59 = w58 * w62
+    w47 = w47 - w59
+    w78 = w78 + w64
+    w69 = w78 + w69
+    w50 = w69 * w50
+    w64 = w58 * w58
+    w50 = w50 - w64
+    w47 = w47 / w50
+    w47 = w0 + w47
+    w64 = w3 + w47
+    w59 = w64 - w7
+    w53 = w59 * w59
+    w53 = w4 + w53
+    w62 = w62 * w69
+    w58 = w58 * w45
+    w62 = w62 - w58
+    w62 = w62 / w50
+    w62 = w5 + w62
+    w50 = w1 + w62
+    w58 = w50 - w11
+    w45 = w58 * w58
+    w53 = w53 + w45
+    w53 = np.sqrt(w53)
+    w59 = w59 / w53
+    w45 = w59 * w13
+    w69 = w15 - w53
+    w45 = w45 * w69
+    w2 = w64 - w17
+    w51 = w2 * w2
+    w51 = w19 + w51
+    w61 = w50 - w21
+    w82 = w61 * w61
+    w51 = w51 + w82
+    w51 = np.sqrt(w51)
+    w2 = w2 / w51
+    w82 = w2 * w23
+    w81 = w25 - w51
+    w82 = w82 * w81
+    w45 = w45 + w82
+    w64 = w64 - w33
+    w82 = w64 * w64
+    w82 = w9 + w82
+    w50 = w50 - w37
+    w84 = w50 * w50
+    w82 = w82 + w84
+    w82 = np.sqrt(w82)
+    w64 = w64 / w82
+    w84 = w64 * w38
+    w70 = w40 - w82
+    w84 = w84 * w70
+    w45 = w45 + w84
+    w58 = w58 / w53
+    w53 = w58 * w58
+    w53 = w13 * w53
+    w53 = w39 + w53
+    w61 = w61 / w51
+    w51 = w61 * w61
+    w51 = w23 * w51
+    w53 = w53 + w51
+    w50 = w50 / w82
+    w82 = w50 * w50
+    w82 = w38 * w82
+    w53 = w53 + w82
+    w82 = w45 * w53
+    w51 = w59 * w58
+    w51 = w51 * w13
+    w84 = w2 * w61
+    w84 = w84 * w23
+    w51 = w51 + w84
+    w84 = w64 * w50
+    w84 = w84 * w38
+    w51 = w51 + w84
+    w58 = w58 * w13
+    w58 = w58 * w69
+    w61 = w61 * w23
+    w61 = w61 * w81
+    w58 = w58 + w61
+    w50 = w50 * w38
+    w50 = w50 * w70
+    w58 = w58 + w50
+    w50 = w51 * w58
+    w82 = w82 - w50
+    w59 = w59 * w59
+    w59 = w13 * w59
+    w59 = w39 + w59
+    w2 = w2 * w2
+    w2 = w23 * w2
+    w59 = w59 + w2
+    w64 = w64 * w64
+    w64 = w38 * w64
+    w59 = w59 + w64
+    w53 = w59 * w53
+    w64 = w51 * w51
+    w53 = w53 - w64
+    w82 = w82 / w53
+    w47 = w47 + w82
+    w47 = w3 + w47
+    w82 = w47 - w7
+    w82 = w82 * w82
+    w82 = w4 + w82
+    w58 = w58 * w59
+    w51 = w51 * w45
+    w58 = w58 - w51
+    w58 = w58 / w53
+    w62 = w62 + w58
+    w62 = w1 + w62
+    w58 = w62 - w11
+    w58 = w58 * w58
+    w82 = w82 + w58
+    w82 = np.sqrt(w82)
+    w82 = w15 - w82
+    w82 = w82 * w82
+    w82 = w72 * w82
+    w58 = w47 - w17
+    w58 = w58 * w58
+    w58 = w19 + w58
+    w53 = w62 - w21
+    w53 = w53 * w53
+    w58 = w58 + w53
+    w58 = np.sqrt(w58)
+    w58 = w25 - w58
+    w58 = w58 * w58
+    w58 = w85 * w58
+    w82 = w82 + w58
+    w58 = w47 - w33
+    w58 = w58 * w58
+    w58 = w9 + w58
+    w53 = w62 - w37
+    w53 = w53 * w53
+    w58 = w58 + w53
+    w58 = np.sqrt(w58)
+    w58 = w40 - w58
+    w58 = w58 * w58
+    w83 = w83 * w58
+    w82 = w82 + w83
+    w83 = w82 - w43
+    w83 = np.sign(w83)
+    w83 = w36 * w83
+    w83 = w36 + w83
+    w56 = w56 * w83
+    w74 = w74 + w8
+    w71 = w71 + w49
+    w49 = w74 * w71
+    w79 = w79 + w55
+    w77 = w77 + w60
+    w60 = w79 * w77
+    w49 = w49 - w60
+    w78 = w78 + w67
+    w71 = w78 * w71
+    w67 = w79 * w79
+    w71 = w71 - w67
+    w49 = w49 / w71
+    w49 = w0 + w49
+    w67 = w3 + w49
+    w60 = w67 - w7
+    w55 = w60 * w60
+    w55 = w4 + w55
+    w77 = w77 * w78
+    w79 = w79 * w74
+    w77 = w77 - w79
+    w77 = w77 / w71
+    w77 = w5 + w77
+    w71 = w1 + w77
+    w79 = w71 - w11
+    w74 = w79 * w79
+    w55 = w55 + w74
+    w55 = np.sqrt(w55)
+    w60 = w60 / w55
+    w74 = w60 * w13
+    w78 = w15 - w55
+    w74 = w74 * w78
+    w8 = w67 - w17
+    w83 = w8 * w8
+    w83 = w19 + w83
+    w58 = w71 - w21
+    w53 = w58 * w58
+    w83 = w83 + w53
+    w83 = np.sqrt(w83)
+    w8 = w8 / w83
+    w53 = w8 * w23
+    w51 = w25 - w83
+    w53 = w53 * w51
+    w74 = w74 + w53
+    w67 = w67 - w24
+    w53 = w67 * w67
+    w53 = w28 + w53
+    w71 = w71 - w30
+    w45 = w71 * w71
+    w53 = w53 + w45
+    w53 = np.sqrt(w53)
+    w67 = w67 / w53
+    w45 = w67 * w32
+    w59 = w34 - w53
+    w45 = w45 * w59
+    w74 = w74 + w45
+    w79 = w79 / w55
+    w55 = w79 * w79
+    w55 = w13 * w55
+    w55 = w39 + w55
+    w58 = w58 / w83
+    w83 = w58 * w58
+    w83 = w23 * w83
+    w55 = w55 + w83
+    w71 = w71 / w53
+    w53 = w71 * w71
+    w53 = w32 * w53
+    w55 = w55 + w53
+    w53 = w74 * w55
+    w83 = w60 * w79
+    w83 = w83 * w13
+    w45 = w8 * w58
+    w45 = w45 * w23
+    w83 = w83 + w45
+    w45 = w67 * w71
+    w45 = w45 * w32
+    w83 = w83 + w45
+    w79 = w79 * w13
+    w79 = w79 * w78
+    w58 = w58 * w23
+    w58 = w58 * w51
+    w79 = w79 + w58
+    w71 = w71 * w32
+    w71 = w71 * w59
+    w79 = w79 + w71
+    w71 = w83 * w79
+    w53 = w53 - w71
+    w60 = w60 * w60
+    w60 = w13 * w60
+    w60 = w39 + w60
+    w8 = w8 * w8
+    w8 = w23 * w8
+    w60 = w60 + w8
+    w67 = w67 * w67
+    w67 = w32 * w67
+    w60 = w60 + w67
+    w55 = w60 * w55
+    w67 = w83 * w83
+    w55 = w55 - w67
+    w53 = w53 / w55
+    w49 = w49 + w53
+    w49 = w3 + w49
+    w53 = w49 - w7
+    w53 = w53 * w53
+    w53 = w4 + w53
+    w79 = w79 * w60
+    w83 = w83 * w74
+    w79 = w79 - w83
+    w79 = w79 / w55
+    w77 = w77 + w79
+    w77 = w1 + w77
+    w79 = w77 - w11
+    w79 = w79 * w79
+    w53 = w53 + w79
+    w53 = np.sqrt(w53)
+    w53 = w15 - w53
+    w53 = w53 * w53
+    w72 = w72 * w53
+    w53 = w49 - w17
+    w53 = w53 * w53
+    w53 = w19 + w53
+    w79 = w77 - w21
+    w79 = w79 * w79
+    w53 = w53 + w79
+    w53 = np.sqrt(w53)
+    w53 = w25 - w53
+    w53 = w53 * w53
+    w85 = w85 * w53
+    w72 = w72 + w85
+    w85 = w49 - w24
+    w85 = w85 * w85
+    w85 = w28 + w85
+    w53 = w77 - w30
+    w53 = w53 * w53
+    w85 = w85 + w53
+    w85 = np.sqrt(w85)
+    w85 = w34 - w85
+    w85 = w85 * w85
+    w75 = w75 * w85
+    w72 = w72 + w75
+    w75 = w72 - w43
+    w75 = np.sign(w75)
+    w75 = w36 * w75
+    w75 = w36 + w75
+    w56 = w56 * w75
+    w76 = w76 * w76
+    w75 = uwb_gauss_newton_gate[0]
+    w76 = w76 / w75
+    w85 = uwb_gauss_newton_gate[1]
+    w76 = w76 - w85
+    w76 = np.sign(w76)
+    w76 = w36 * w76
+    w76 = w36 + w76
+    w56 = w56 * w76
+    w76 = -3.5
+    w76 = w76 + w13
+    w76 = w76 + w23
+    w76 = w76 + w32
+    w76 = w76 + w38
+    w76 = np.sign(w76)
+    w76 = w36 * w76
+    w76 = w36 + w76
+    w56 = w56 * w76
+    w53 = w13 - w56
+    w35 = w35 * w53
+    w6 = w6 * w14
+    w73 = w73 - w17
+    w73 = w73 * w73
+    w73 = w19 + w73
+    w65 = w65 - w21
+    w65 = w65 * w65
+    w73 = w73 + w65
+    w73 = np.sqrt(w73)
+    w73 = w25 - w73
+    w73 = w23 * w73
+    w65 = np.sign(w73)
+    w65 = w36 * w65
+    w65 = w36 + w65
+    w65 = w23 * w65
+    w79 = w43 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w79 = w82 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w79 = w72 - w87
+    w79 = np.sign(w79)
+    w79 = w36 * w79
+    w79 = w36 + w79
+    w65 = w65 * w79
+    w73 = w73 * w73
+    w73 = w73 / w75
+    w73 = w73 - w85
+    w73 = np.sign(w73)
+    w73 = w36 * w73
+    w73 = w36 + w73
+    w65 = w65 * w73
+    w65 = w65 * w76
+    w73 = w23 - w65
+    w6 = w6 * w73
+    w35 = w35 + w6
+    w12 = w12 * w18
+    w47 = w47 - w24
+    w47 = w47 * w47
+    w47 = w28 + w47
+    w62 = w62 - w30
+    w62 = w62 * w62
+    w47 = w47 + w62
+    w47 = np.sqrt(w47)
+    w47 = w34 - w47
+    w47 = w32 * w47
+    w62 = np.sign(w47)
+    w62 = w36 * w62
+    w62 = w36 + w62
+    w62 = w32 * w62
+    w6 = w43 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w6 = w87 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w6 = w72 - w82
+    w6 = np.sign(w6)
+    w6 = w36 * w6
+    w6 = w36 + w6
+    w62 = w62 * w6
+    w47 = w47 * w47
+    w47 = w47 / w75
+    w47 = w47 - w85
+    w47 = np.sign(w47)
+    w47 = w36 * w47
+    w47 = w36 + w47
+    w62 = w62 * w47
+    w62 = w62 * w76
+    w47 = w32 - w62
+    w12 = w12 * w47
+    w35 = w35 + w12
+    w31 = w31 * w46
+    w49 = w49 - w33
+    w49 = w49 * w49
+    w49 = w9 + w49
+    w77 = w77 - w37
+    w77 = w77 * w77
+    w49 = w49 + w77
+    w49 = np.sqrt(w49)
+    w49 = w40 - w49
+    w49 = w38 * w49
+    w77 = np.sign(w49)
+    w77 = w36 * w77
+    w77 = w36 + w77
+    w77 = w38 * w77
+    w43 = w43 - w72
+    w43 = np.sign(w43)
+    w43 = w36 * w43
+    w43 = w36 + w43
+    w77 = w77 * w43
+    w87 = w87 - w72
+    w87 = np.sign(w87)
+    w87 = w36 * w87
+    w87 = w36 + w87
+    w77 = w77 * w87
+    w82 = w82 - w72
+    w82 = np.sign(w82)
+    w82 = w36 * w82
+    w82 = w36 + w82
+    w77 = w77 * w82
+    w49 = w49 * w49
+    w49 = w49 / w75
+    w49 = w49 - w85
+    w49 = np.sign(w49)
+    w49 = w36 * w49
+    w36 = w36 + w49
+    w77 = w77 * w36
+    w77 = w77 * w76
+    w76 = w38 - w77
+    w31 = w31 * w76
+    w35 = w35 + w31
+    w42 = w42 * w53
+    w42 = w39 + w42
+    w10 = w10 * w73
+    w42 = w42 + w10
+    w22 = w22 * w47
+    w42 = w42 + w22
+    w44 = w44 * w76
+    w42 = w42 + w44
+    w44 = w35 * w42
+    w48 = w48 * w53
+    w52 = w52 * w73
+    w48 = w48 + w52
+    w54 = w54 * w47
+    w48 = w48 + w54
+    w57 = w57 * w76
+    w48 = w48 + w57
+    w41 = w41 * w16
+    w41 = w41 * w53
+    w20 = w20 * w14
+    w20 = w20 * w73
+    w41 = w41 + w20
+    w29 = w29 * w18
+    w29 = w29 * w47
+    w41 = w41 + w29
+    w27 = w27 * w46
+    w27 = w27 * w76
+    w41 = w41 + w27
+    w27 = w48 * w41
+    w44 = w44 - w27
+    w26 = w26 * w53
+    w26 = w39 + w26
+    w63 = w63 * w73
+    w26 = w26 + w63
+    w66 = w66 * w47
+    w26 = w26 + w66
+    w68 = w68 * w76
+    w26 = w26 + w68
+    w42 = w26 * w42
+    w68 = w48 * w48
+    w42 = w42 - w68
+    w44 = w44 / w42
+    w0 = w0 + w44
+    w3 = w3 + w0
+    w7 = w3 - w7
+    w44 = w7 * w7
+    w4 = w4 + w44
+    w41 = w41 * w26
+    w48 = w48 * w35
+    w41 = w41 - w48
+    w41 = w41 / w42
+    w5 = w5 + w41
     w1 = w1 + w5
     w11 = w1 - w11
-    w10 = w11 * w11
-    w4 = w4 + w10
+    w41 = w11 * w11
+    w4 = w4 + w41
     w4 = np.sqrt(w4)
     w7 = w7 / w4
-    w10 = w7 * w13
     w15 = w15 - w4
-    w10 = w10 * w15
+    w41 = w7 * w15
+    w41 = w41 * w53
     w17 = w3 - w17
-    w27 = w17 * w17
-    w19 = w19 + w27
+    w42 = w17 * w17
+    w19 = w19 + w42
     w21 = w1 - w21
-    w27 = w21 * w21
-    w19 = w19 + w27
+    w42 = w21 * w21
+    w19 = w19 + w42
     w19 = np.sqrt(w19)
     w17 = w17 / w19
-    w27 = w17 * w23
     w25 = w25 - w19
-    w27 = w27 * w25
-    w10 = w10 + w27
+    w42 = w17 * w25
+    w42 = w42 * w73
+    w41 = w41 + w42
     w24 = w3 - w24
-    w27 = w24 * w24
-    w28 = w28 + w27
+    w42 = w24 * w24
+    w28 = w28 + w42
     w30 = w1 - w30
-    w27 = w30 * w30
-    w28 = w28 + w27
+    w42 = w30 * w30
+    w28 = w28 + w42
     w28 = np.sqrt(w28)
     w24 = w24 / w28
-    w27 = w24 * w32
     w34 = w34 - w28
-    w27 = w27 * w34
-    w10 = w10 + w27
+    w42 = w24 * w34
+    w42 = w42 * w47
+    w41 = w41 + w42
     w3 = w3 - w33
     w33 = w3 * w3
     w9 = w9 + w33
@@ -7346,62 +8808,62 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w9 = w9 + w37
     w9 = np.sqrt(w9)
     w3 = w3 / w9
-    w37 = w3 * w38
     w40 = w40 - w9
-    w37 = w37 * w40
-    w10 = w10 + w37
+    w37 = w3 * w40
+    w37 = w37 * w76
+    w41 = w41 + w37
     w11 = w11 / w4
     w4 = w11 * w11
-    w4 = w13 * w4
+    w4 = w4 * w53
     w4 = w39 + w4
     w21 = w21 / w19
     w19 = w21 * w21
-    w19 = w23 * w19
+    w19 = w19 * w73
     w4 = w4 + w19
     w30 = w30 / w28
     w28 = w30 * w30
-    w28 = w32 * w28
+    w28 = w28 * w47
     w4 = w4 + w28
     w1 = w1 / w9
     w9 = w1 * w1
-    w9 = w38 * w9
+    w9 = w9 * w76
     w4 = w4 + w9
-    w9 = w10 * w4
+    w9 = w41 * w4
     w28 = w7 * w11
-    w28 = w28 * w13
+    w28 = w28 * w53
     w19 = w17 * w21
-    w19 = w19 * w23
+    w19 = w19 * w73
     w28 = w28 + w19
     w19 = w24 * w30
-    w19 = w19 * w32
+    w19 = w19 * w47
     w28 = w28 + w19
     w19 = w3 * w1
-    w19 = w19 * w38
+    w19 = w19 * w76
     w28 = w28 + w19
-    w11 = w11 * w13
     w11 = w11 * w15
-    w21 = w21 * w23
+    w11 = w11 * w53
     w21 = w21 * w25
+    w21 = w21 * w73
     w11 = w11 + w21
-    w30 = w30 * w32
     w30 = w30 * w34
+    w30 = w30 * w47
     w11 = w11 + w30
-    w1 = w1 * w38
     w1 = w1 * w40
+    w1 = w1 * w76
     w11 = w11 + w1
     w1 = w28 * w11
     w9 = w9 - w1
     w7 = w7 * w7
-    w7 = w13 * w7
+    w7 = w7 * w53
     w39 = w39 + w7
     w17 = w17 * w17
-    w17 = w23 * w17
+    w17 = w17 * w73
     w39 = w39 + w17
     w24 = w24 * w24
-    w24 = w32 * w24
+    w24 = w24 * w47
     w39 = w39 + w24
     w3 = w3 * w3
-    w3 = w38 * w3
+    w3 = w3 * w76
     w39 = w39 + w3
     w4 = w39 * w4
     w3 = w28 * w28
@@ -7410,7 +8872,7 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w0 = w0 + w9
     uwb_gauss_newton_position_out[0] = w0
     w11 = w11 * w39
-    w28 = w28 * w10
+    w28 = w28 * w41
     w11 = w11 - w28
     w11 = w11 / w4
     w5 = w5 + w11
@@ -7418,8 +8880,16 @@ def uwb_gauss_newton(uwb_gauss_newton_d, uwb_gauss_newton_valid, uwb_gauss_newto
     w13 = w13 + w23
     w13 = w13 + w32
     w13 = w13 + w38
+    w13 = w13 - w56
+    w13 = w13 - w65
+    w13 = w13 - w62
+    w13 = w13 - w77
     uwb_gauss_newton_n_valid_out[0] = w13
-    return uwb_gauss_newton_position_out, uwb_gauss_newton_n_valid_out
+    uwb_gauss_newton_rejected_out[0] = w56
+    uwb_gauss_newton_rejected_out[1] = w65
+    uwb_gauss_newton_rejected_out[2] = w62
+    uwb_gauss_newton_rejected_out[3] = w77
+    return uwb_gauss_newton_position_out, uwb_gauss_newton_n_valid_out, uwb_gauss_newton_rejected_out
 
 
 def tilt_complementary(tilt_complementary_state, tilt_complementary_imu, tilt_complementary_k):
@@ -7675,7 +9145,7 @@ def encoder_odometry(encoder_odometry_counts, encoder_odometry_origin, encoder_o
 
 
 def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, ekf_encoders, ekf_k):
-    """EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+    """EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`, each behind the chi-square test of its NIS against nis_gate (a rejected range is left out). Outputs the next state, the fused omega and the ranges the test rejected (1 each).
 
     Parameters
     ----------
@@ -7695,8 +9165,8 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
         ekf input gyro: gyro_x, gyro_z, gyro_valid
     ekf_encoders : array_like, shape (4, ...)
         ekf input encoders: v_enc, omega_enc, delta_enc, enc_valid
-    ekf_k : array_like, shape (8, ...)
-        ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading
+    ekf_k : array_like, shape (9, ...)
+        ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading, nis_gate
 
     Returns
     -------
@@ -7704,6 +9174,8 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
         ekf output state
     ekf_omega : ndarray, shape (1, ...)
         ekf output omega
+    ekf_rejected : ndarray, shape (4, ...)
+        ekf output rejected
     """
     ekf_state = np.asarray(ekf_state, dtype=float)
     _check(ekf_state, 14, 'ekf_state')
@@ -7722,10 +9194,11 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
     ekf_encoders = np.asarray(ekf_encoders, dtype=float)
     _check(ekf_encoders, 4, 'ekf_encoders')
     ekf_k = np.asarray(ekf_k, dtype=float)
-    _check(ekf_k, 8, 'ekf_k')
+    _check(ekf_k, 9, 'ekf_k')
     _batch = np.broadcast_shapes(ekf_state.shape[1:], ekf_d.shape[1:], ekf_valid.shape[1:], ekf_anchors.shape[1:], ekf_tag.shape[1:], ekf_tilt.shape[1:], ekf_gyro.shape[1:], ekf_encoders.shape[1:], ekf_k.shape[1:])
     ekf_state_out_out = np.empty((14,) + _batch)
     ekf_omega_out = np.empty((1,) + _batch)
+    ekf_rejected_out = np.empty((4,) + _batch)
     w0 = ekf_state[0]
     w1 = ekf_state[2]
     w2 = 0.5
@@ -7798,595 +9271,636 @@ def ekf(ekf_state, ekf_d, ekf_valid, ekf_anchors, ekf_tag, ekf_tilt, ekf_gyro, e
     w28 = -0.5
     w28 = w28 * w6
     w28 = w28 * w13
-    w7 = w7 - w8
-    w7 = w7 / w5
-    w7 = w7 + w8
-    w28 = w28 * w7
+    w29 = w7 - w8
+    w29 = w29 / w5
+    w29 = w29 + w8
+    w28 = w28 * w29
     w8 = w11 * w11
     w5 = w11 * w8
     w28 = w28 * w5
     w28 = w26 + w28
-    w29 = w20 * w18
-    w29 = w29 / w22
-    w28 = w28 - w29
-    w29 = w3 * w28
-    w30 = w7 * w8
-    w30 = w27 + w30
-    w31 = w18 * w18
-    w31 = w3 * w31
-    w31 = w31 / w22
-    w30 = w30 - w31
-    w31 = ekf_k[7]
-    w31 = w30 + w31
-    w32 = w29 / w31
-    w33 = ekf_encoders[2]
-    w34 = w4 * w11
-    w1 = w1 + w34
-    w34 = w3 * w18
-    w35 = w34 / w22
-    w35 = w35 * w24
+    w30 = w20 * w18
+    w30 = w30 / w22
+    w28 = w28 - w30
+    w30 = w3 * w28
+    w31 = w29 * w8
+    w31 = w27 + w31
+    w32 = w18 * w18
+    w32 = w3 * w32
+    w32 = w32 / w22
+    w31 = w31 - w32
+    w32 = ekf_k[7]
+    w32 = w31 + w32
+    w33 = w30 / w32
+    w34 = ekf_encoders[2]
+    w35 = w4 * w11
     w1 = w1 + w35
-    w33 = w33 - w1
-    w32 = w32 * w33
-    w0 = w0 + w32
-    w32 = ekf_valid[0]
-    w35 = ekf_k[6]
-    w36 = ekf_tag[0]
-    w9 = w36 * w9
-    w37 = w3 * w30
-    w38 = w37 / w31
-    w38 = w38 * w33
-    w1 = w1 + w38
-    w38 = np.cos(w1)
-    w38 = w9 * w38
-    w39 = w0 + w38
-    w40 = ekf_anchors[0]
-    w39 = w39 - w40
-    w40 = ekf_tag[1]
-    w36 = w36 * w10
-    w40 = w40 + w36
-    w36 = ekf_anchors[2]
-    w36 = w40 - w36
-    w36 = w36 * w36
-    w10 = w39 * w39
-    w36 = w36 + w10
-    w10 = ekf_state[1]
-    w41 = w6 * w13
-    w41 = w41 * w11
-    w10 = w10 + w41
-    w42 = ekf_state[10]
+    w35 = w3 * w18
+    w36 = w35 / w22
+    w36 = w36 * w24
+    w1 = w1 + w36
+    w34 = w34 - w1
+    w33 = w33 * w34
+    w0 = w0 + w33
+    w33 = ekf_valid[0]
+    w36 = w2 * w33
+    w37 = ekf_k[8]
+    w38 = ekf_d[0]
+    w39 = ekf_tag[1]
+    w40 = ekf_tag[0]
+    w10 = w40 * w10
+    w39 = w39 + w10
+    w10 = ekf_anchors[2]
+    w10 = w39 - w10
+    w10 = w10 * w10
+    w40 = w40 * w9
+    w9 = w3 * w31
+    w41 = w9 / w32
+    w41 = w41 * w34
+    w1 = w1 + w41
+    w41 = np.cos(w1)
+    w41 = w40 * w41
+    w42 = w0 + w41
+    w43 = ekf_anchors[0]
+    w42 = w42 - w43
+    w43 = w42 * w42
+    w10 = w10 + w43
+    w43 = ekf_state[1]
+    w44 = w6 * w13
+    w44 = w44 * w11
+    w43 = w43 + w44
+    w45 = ekf_state[10]
     w16 = w16 * w6
     w16 = w16 * w11
-    w16 = w42 + w16
+    w16 = w45 + w16
     w25 = w25 * w13
     w25 = w25 * w11
     w16 = w16 + w25
     w25 = w3 * w16
-    w43 = w25 / w22
-    w43 = w43 * w24
-    w10 = w10 + w43
-    w43 = ekf_state[9]
+    w46 = w25 / w22
+    w46 = w46 * w24
+    w43 = w43 + w46
+    w46 = ekf_state[9]
     w19 = w19 * w11
-    w19 = w43 + w19
+    w19 = w46 + w19
     w27 = w27 * w12
     w27 = w27 * w13
     w27 = w27 * w11
     w19 = w19 + w27
-    w2 = w2 * w12
-    w2 = w2 * w13
-    w2 = w2 * w7
-    w2 = w2 * w5
-    w2 = w19 + w2
+    w27 = w2 * w12
+    w27 = w27 * w13
+    w27 = w27 * w29
+    w27 = w27 * w5
+    w27 = w19 + w27
     w5 = w25 * w18
     w5 = w5 / w22
-    w2 = w2 - w5
-    w5 = w3 * w2
-    w27 = w5 / w31
-    w27 = w27 * w33
-    w10 = w10 + w27
-    w27 = np.sin(w1)
-    w27 = w9 * w27
-    w44 = w10 + w27
-    w45 = ekf_anchors[1]
-    w44 = w44 - w45
-    w45 = w44 * w44
-    w36 = w36 + w45
-    w36 = np.sqrt(w36)
-    w39 = w39 / w36
-    w45 = ekf_state[4]
-    w46 = ekf_k[1]
-    w46 = w11 * w46
-    w45 = w45 + w46
+    w27 = w27 - w5
+    w5 = w3 * w27
+    w47 = w5 / w32
+    w47 = w47 * w34
+    w43 = w43 + w47
+    w47 = np.sin(w1)
+    w47 = w40 * w47
+    w48 = w43 + w47
+    w49 = ekf_anchors[1]
+    w48 = w48 - w49
+    w49 = w48 * w48
+    w10 = w10 + w49
+    w10 = np.sqrt(w10)
+    w38 = w38 - w10
+    w49 = w38 * w38
+    w50 = ekf_k[6]
+    w42 = w42 / w10
+    w51 = ekf_state[4]
+    w52 = ekf_k[1]
+    w52 = w11 * w52
+    w51 = w51 + w52
     w15 = w15 * w12
     w15 = w15 * w11
-    w45 = w45 + w15
+    w51 = w51 + w15
     w15 = w12 * w11
     w15 = w15 * w17
-    w45 = w45 + w15
+    w51 = w51 + w15
     w23 = w23 * w6
     w23 = w23 * w13
     w23 = w23 * w11
-    w45 = w45 - w23
-    w41 = w41 * w26
-    w45 = w45 - w41
-    w41 = 0.25
-    w41 = w41 * w7
+    w51 = w51 - w23
+    w44 = w44 * w26
+    w51 = w51 - w44
+    w44 = 0.25
+    w44 = w44 * w29
     w23 = w6 * w6
-    w23 = w41 * w23
+    w23 = w44 * w23
     w15 = w13 * w13
     w23 = w23 * w15
     w8 = w8 * w8
     w23 = w23 * w8
-    w45 = w45 + w23
+    w51 = w51 + w23
     w23 = w17 * w17
     w23 = w3 * w23
     w23 = w23 / w22
-    w45 = w45 - w23
+    w51 = w51 - w23
     w23 = w28 * w28
     w23 = w3 * w23
-    w23 = w23 / w31
-    w45 = w45 - w23
-    w23 = w45 * w39
-    w47 = ekf_state[5]
-    w48 = w42 * w12
-    w48 = w48 * w11
-    w47 = w47 + w48
-    w48 = w6 * w11
-    w49 = w48 * w17
-    w47 = w47 + w49
+    w23 = w23 / w32
+    w51 = w51 - w23
+    w23 = w51 * w42
+    w53 = ekf_state[5]
+    w54 = w45 * w12
+    w54 = w54 * w11
+    w53 = w53 + w54
+    w54 = w6 * w11
+    w55 = w54 * w17
+    w53 = w53 + w55
     w26 = w14 * w26
-    w47 = w47 + w26
-    w26 = w43 * w6
+    w53 = w53 + w26
+    w26 = w46 * w6
     w26 = w26 * w13
     w26 = w26 * w11
-    w47 = w47 - w26
+    w53 = w53 - w26
     w26 = -0.25
     w26 = w26 * w12
     w26 = w26 * w6
-    w26 = w26 * w7
+    w26 = w26 * w29
     w26 = w26 * w15
     w26 = w26 * w8
-    w47 = w47 + w26
+    w53 = w53 + w26
     w26 = w20 * w16
     w26 = w26 / w22
-    w47 = w47 - w26
-    w26 = w29 * w2
-    w26 = w26 / w31
-    w47 = w47 - w26
-    w44 = w44 / w36
-    w26 = w47 * w44
-    w23 = w23 + w26
-    w26 = w29 * w30
-    w26 = w26 / w31
-    w28 = w28 - w26
-    w38 = w38 * w44
-    w27 = w27 * w39
-    w38 = w38 - w27
-    w27 = w28 * w38
-    w23 = w23 + w27
-    w27 = w39 * w23
-    w27 = w35 + w27
-    w26 = w47 * w39
-    w7 = ekf_state[8]
-    w7 = w7 + w46
-    w42 = w42 * w6
-    w42 = w42 * w11
-    w7 = w7 + w42
-    w48 = w48 * w16
-    w7 = w7 + w48
-    w43 = w43 * w12
-    w43 = w43 * w13
-    w43 = w43 * w11
-    w7 = w7 + w43
+    w53 = w53 - w26
+    w26 = w30 * w27
+    w26 = w26 / w32
+    w53 = w53 - w26
+    w48 = w48 / w10
+    w10 = w53 * w48
+    w23 = w23 + w10
+    w10 = w30 * w31
+    w10 = w10 / w32
+    w28 = w28 - w10
+    w41 = w41 * w48
+    w47 = w47 * w42
+    w41 = w41 - w47
+    w47 = w28 * w41
+    w23 = w23 + w47
+    w47 = w42 * w23
+    w47 = w50 + w47
+    w10 = w53 * w42
+    w26 = ekf_state[8]
+    w26 = w26 + w52
+    w45 = w45 * w6
+    w45 = w45 * w11
+    w26 = w26 + w45
+    w54 = w54 * w16
+    w26 = w26 + w54
+    w46 = w46 * w12
+    w46 = w46 * w13
+    w46 = w46 * w11
+    w26 = w26 + w46
     w14 = w14 * w19
-    w7 = w7 + w14
+    w26 = w26 + w14
     w12 = w12 * w12
-    w41 = w41 * w12
-    w41 = w41 * w15
-    w41 = w41 * w8
-    w7 = w7 + w41
-    w41 = w16 * w16
-    w41 = w3 * w41
-    w41 = w41 / w22
-    w7 = w7 - w41
-    w41 = w2 * w2
-    w41 = w3 * w41
-    w41 = w41 / w31
-    w7 = w7 - w41
-    w41 = w7 * w44
-    w26 = w26 + w41
-    w41 = w5 * w30
-    w41 = w41 / w31
-    w2 = w2 - w41
-    w41 = w2 * w38
-    w26 = w26 + w41
-    w41 = w44 * w26
-    w27 = w27 + w41
-    w41 = w28 * w39
-    w8 = w2 * w44
-    w41 = w41 + w8
-    w8 = w30 * w30
+    w44 = w44 * w12
+    w44 = w44 * w15
+    w44 = w44 * w8
+    w26 = w26 + w44
+    w44 = w16 * w16
+    w44 = w3 * w44
+    w44 = w44 / w22
+    w26 = w26 - w44
+    w44 = w27 * w27
+    w44 = w3 * w44
+    w44 = w44 / w32
+    w26 = w26 - w44
+    w44 = w26 * w48
+    w10 = w10 + w44
+    w44 = w5 * w31
+    w44 = w44 / w32
+    w27 = w27 - w44
+    w44 = w27 * w41
+    w10 = w10 + w44
+    w44 = w48 * w10
+    w47 = w47 + w44
+    w44 = w28 * w42
+    w8 = w27 * w48
+    w44 = w44 + w8
+    w8 = w31 * w31
     w8 = w3 * w8
-    w8 = w8 / w31
-    w30 = w30 - w8
-    w8 = w30 * w38
-    w41 = w41 + w8
-    w8 = w38 * w41
-    w27 = w27 + w8
-    w8 = w32 / w27
-    w15 = ekf_d[0]
-    w15 = w15 - w36
-    w15 = w8 * w15
-    w36 = w15 * w23
-    w0 = w0 + w36
-    w36 = ekf_valid[1]
-    w12 = w15 * w41
-    w1 = w1 + w12
-    w12 = np.cos(w1)
-    w12 = w9 * w12
-    w14 = w0 + w12
-    w19 = ekf_anchors[3]
-    w14 = w14 - w19
-    w19 = ekf_anchors[5]
-    w19 = w40 - w19
-    w19 = w19 * w19
-    w43 = w14 * w14
-    w19 = w19 + w43
-    w43 = w15 * w26
-    w10 = w10 + w43
-    w43 = np.sin(w1)
-    w43 = w9 * w43
-    w11 = w10 + w43
-    w48 = ekf_anchors[4]
-    w11 = w11 - w48
-    w48 = w11 * w11
-    w19 = w19 + w48
-    w19 = np.sqrt(w19)
-    w14 = w14 / w19
-    w48 = w23 * w23
-    w48 = w32 * w48
-    w48 = w48 / w27
-    w45 = w45 - w48
-    w48 = w45 * w14
-    w23 = w8 * w23
-    w42 = w23 * w26
-    w47 = w47 - w42
-    w11 = w11 / w19
-    w42 = w47 * w11
-    w48 = w48 + w42
-    w42 = w23 * w41
-    w28 = w28 - w42
-    w12 = w12 * w11
-    w43 = w43 * w14
-    w12 = w12 - w43
-    w43 = w28 * w12
-    w48 = w48 + w43
-    w43 = w14 * w48
-    w43 = w35 + w43
-    w42 = w47 * w14
-    w6 = w26 * w26
-    w6 = w32 * w6
-    w6 = w6 / w27
-    w7 = w7 - w6
-    w6 = w7 * w11
-    w42 = w42 + w6
-    w26 = w8 * w26
-    w6 = w26 * w41
-    w2 = w2 - w6
-    w6 = w2 * w12
-    w42 = w42 + w6
-    w6 = w11 * w42
-    w43 = w43 + w6
-    w6 = w28 * w14
-    w46 = w2 * w11
-    w6 = w6 + w46
-    w46 = w41 * w41
-    w46 = w32 * w46
-    w46 = w46 / w27
-    w30 = w30 - w46
-    w46 = w30 * w12
-    w6 = w6 + w46
-    w46 = w12 * w6
+    w8 = w8 / w32
+    w31 = w31 - w8
+    w8 = w31 * w41
+    w44 = w44 + w8
+    w8 = w41 * w44
+    w47 = w47 + w8
+    w49 = w49 / w47
+    w49 = w37 - w49
+    w49 = np.sign(w49)
+    w49 = w7 + w49
+    w36 = w36 * w49
+    w38 = w36 * w38
+    w38 = w38 / w47
+    w49 = w38 * w23
+    w0 = w0 + w49
+    w49 = ekf_valid[1]
+    w8 = w2 * w49
+    w15 = ekf_d[1]
+    w12 = ekf_anchors[5]
+    w12 = w39 - w12
+    w12 = w12 * w12
+    w14 = w38 * w44
+    w1 = w1 + w14
+    w14 = np.cos(w1)
+    w14 = w40 * w14
+    w19 = w0 + w14
+    w46 = ekf_anchors[3]
+    w19 = w19 - w46
+    w46 = w19 * w19
+    w12 = w12 + w46
+    w46 = w38 * w10
     w43 = w43 + w46
-    w46 = w36 / w43
-    w49 = ekf_d[1]
-    w49 = w49 - w19
-    w49 = w46 * w49
-    w19 = w49 * w48
-    w0 = w0 + w19
-    w19 = ekf_valid[2]
-    w50 = w49 * w6
-    w1 = w1 + w50
-    w50 = np.cos(w1)
-    w50 = w9 * w50
-    w51 = w0 + w50
-    w52 = ekf_anchors[6]
-    w51 = w51 - w52
-    w52 = ekf_anchors[8]
-    w52 = w40 - w52
-    w52 = w52 * w52
-    w53 = w51 * w51
-    w52 = w52 + w53
-    w53 = w49 * w42
-    w10 = w10 + w53
-    w53 = np.sin(w1)
-    w53 = w9 * w53
-    w54 = w10 + w53
-    w55 = ekf_anchors[7]
-    w54 = w54 - w55
-    w55 = w54 * w54
-    w52 = w52 + w55
-    w52 = np.sqrt(w52)
-    w51 = w51 / w52
-    w55 = w48 * w48
-    w55 = w36 * w55
-    w55 = w55 / w43
-    w45 = w45 - w55
-    w55 = w45 * w51
-    w48 = w46 * w48
-    w56 = w48 * w42
-    w47 = w47 - w56
-    w54 = w54 / w52
-    w56 = w47 * w54
-    w55 = w55 + w56
-    w56 = w48 * w6
+    w46 = np.sin(w1)
+    w46 = w40 * w46
+    w11 = w43 + w46
+    w54 = ekf_anchors[4]
+    w11 = w11 - w54
+    w54 = w11 * w11
+    w12 = w12 + w54
+    w12 = np.sqrt(w12)
+    w15 = w15 - w12
+    w54 = w15 * w15
+    w19 = w19 / w12
+    w45 = w23 * w23
+    w45 = w36 * w45
+    w45 = w45 / w47
+    w51 = w51 - w45
+    w45 = w51 * w19
+    w6 = w36 / w47
+    w23 = w6 * w23
+    w52 = w23 * w10
+    w53 = w53 - w52
+    w11 = w11 / w12
+    w12 = w53 * w11
+    w45 = w45 + w12
+    w12 = w23 * w44
+    w28 = w28 - w12
+    w14 = w14 * w11
+    w46 = w46 * w19
+    w14 = w14 - w46
+    w46 = w28 * w14
+    w45 = w45 + w46
+    w46 = w19 * w45
+    w46 = w50 + w46
+    w12 = w53 * w19
+    w52 = w10 * w10
+    w52 = w36 * w52
+    w52 = w52 / w47
+    w26 = w26 - w52
+    w52 = w26 * w11
+    w12 = w12 + w52
+    w10 = w6 * w10
+    w52 = w10 * w44
+    w27 = w27 - w52
+    w52 = w27 * w14
+    w12 = w12 + w52
+    w52 = w11 * w12
+    w46 = w46 + w52
+    w52 = w28 * w19
+    w29 = w27 * w11
+    w52 = w52 + w29
+    w29 = w44 * w44
+    w29 = w36 * w29
+    w29 = w29 / w47
+    w31 = w31 - w29
+    w29 = w31 * w14
+    w52 = w52 + w29
+    w29 = w14 * w52
+    w46 = w46 + w29
+    w54 = w54 / w46
+    w54 = w37 - w54
+    w54 = np.sign(w54)
+    w54 = w7 + w54
+    w8 = w8 * w54
+    w15 = w8 * w15
+    w15 = w15 / w46
+    w54 = w15 * w45
+    w0 = w0 + w54
+    w54 = ekf_valid[2]
+    w29 = w2 * w54
+    w55 = ekf_d[2]
+    w56 = ekf_anchors[8]
+    w56 = w39 - w56
+    w56 = w56 * w56
+    w57 = w15 * w52
+    w1 = w1 + w57
+    w57 = np.cos(w1)
+    w57 = w40 * w57
+    w58 = w0 + w57
+    w59 = ekf_anchors[6]
+    w58 = w58 - w59
+    w59 = w58 * w58
+    w56 = w56 + w59
+    w59 = w15 * w12
+    w43 = w43 + w59
+    w59 = np.sin(w1)
+    w59 = w40 * w59
+    w60 = w43 + w59
+    w61 = ekf_anchors[7]
+    w60 = w60 - w61
+    w61 = w60 * w60
+    w56 = w56 + w61
+    w56 = np.sqrt(w56)
+    w55 = w55 - w56
+    w61 = w55 * w55
+    w58 = w58 / w56
+    w62 = w45 * w45
+    w62 = w8 * w62
+    w62 = w62 / w46
+    w51 = w51 - w62
+    w62 = w51 * w58
+    w63 = w8 / w46
+    w45 = w63 * w45
+    w64 = w45 * w12
+    w53 = w53 - w64
+    w60 = w60 / w56
+    w56 = w53 * w60
+    w62 = w62 + w56
+    w56 = w45 * w52
     w28 = w28 - w56
-    w50 = w50 * w54
-    w53 = w53 * w51
-    w50 = w50 - w53
-    w53 = w28 * w50
-    w55 = w55 + w53
-    w53 = w51 * w55
-    w53 = w35 + w53
-    w56 = w47 * w51
-    w57 = w42 * w42
-    w57 = w36 * w57
-    w57 = w57 / w43
-    w7 = w7 - w57
-    w57 = w7 * w54
-    w56 = w56 + w57
-    w42 = w46 * w42
-    w57 = w42 * w6
-    w2 = w2 - w57
-    w57 = w2 * w50
-    w56 = w56 + w57
-    w57 = w54 * w56
-    w53 = w53 + w57
-    w57 = w28 * w51
-    w58 = w2 * w54
-    w57 = w57 + w58
-    w58 = w6 * w6
-    w58 = w36 * w58
-    w58 = w58 / w43
-    w30 = w30 - w58
-    w58 = w30 * w50
-    w57 = w57 + w58
-    w58 = w50 * w57
-    w53 = w53 + w58
-    w58 = w19 / w53
-    w59 = ekf_d[2]
-    w59 = w59 - w52
-    w59 = w58 * w59
-    w52 = w59 * w55
-    w0 = w0 + w52
-    w52 = ekf_valid[3]
-    w60 = w59 * w57
-    w1 = w1 + w60
-    w60 = np.cos(w1)
-    w60 = w9 * w60
-    w61 = w0 + w60
-    w62 = ekf_anchors[9]
-    w61 = w61 - w62
-    w62 = ekf_anchors[11]
-    w40 = w40 - w62
-    w40 = w40 * w40
-    w62 = w61 * w61
-    w40 = w40 + w62
-    w62 = w59 * w56
-    w10 = w10 + w62
-    w62 = np.sin(w1)
-    w9 = w9 * w62
-    w62 = w10 + w9
-    w63 = ekf_anchors[10]
-    w62 = w62 - w63
-    w63 = w62 * w62
-    w40 = w40 + w63
-    w40 = np.sqrt(w40)
-    w61 = w61 / w40
-    w63 = w55 * w55
-    w63 = w19 * w63
-    w63 = w63 / w53
-    w45 = w45 - w63
-    w63 = w45 * w61
-    w55 = w58 * w55
-    w64 = w55 * w56
-    w47 = w47 - w64
-    w62 = w62 / w40
-    w64 = w47 * w62
-    w63 = w63 + w64
-    w64 = w55 * w57
-    w28 = w28 - w64
-    w60 = w60 * w62
-    w9 = w9 * w61
-    w60 = w60 - w9
-    w9 = w28 * w60
-    w63 = w63 + w9
-    w9 = w61 * w63
-    w35 = w35 + w9
-    w9 = w47 * w61
-    w64 = w56 * w56
-    w64 = w19 * w64
-    w64 = w64 / w53
-    w7 = w7 - w64
-    w64 = w7 * w62
-    w9 = w9 + w64
-    w56 = w58 * w56
-    w64 = w56 * w57
-    w2 = w2 - w64
-    w64 = w2 * w60
-    w9 = w9 + w64
-    w64 = w62 * w9
-    w35 = w35 + w64
-    w64 = w28 * w61
-    w65 = w2 * w62
+    w57 = w57 * w60
+    w59 = w59 * w58
+    w57 = w57 - w59
+    w59 = w28 * w57
+    w62 = w62 + w59
+    w59 = w58 * w62
+    w59 = w50 + w59
+    w56 = w53 * w58
+    w64 = w12 * w12
+    w64 = w8 * w64
+    w64 = w64 / w46
+    w26 = w26 - w64
+    w64 = w26 * w60
+    w56 = w56 + w64
+    w12 = w63 * w12
+    w64 = w12 * w52
+    w27 = w27 - w64
+    w64 = w27 * w57
+    w56 = w56 + w64
+    w64 = w60 * w56
+    w59 = w59 + w64
+    w64 = w28 * w58
+    w65 = w27 * w60
     w64 = w64 + w65
-    w65 = w57 * w57
-    w65 = w19 * w65
-    w65 = w65 / w53
-    w30 = w30 - w65
-    w65 = w30 * w60
+    w65 = w52 * w52
+    w65 = w8 * w65
+    w65 = w65 / w46
+    w31 = w31 - w65
+    w65 = w31 * w57
     w64 = w64 + w65
-    w65 = w60 * w64
-    w35 = w35 + w65
-    w65 = w52 / w35
-    w66 = ekf_d[3]
+    w65 = w57 * w64
+    w59 = w59 + w65
+    w61 = w61 / w59
+    w61 = w37 - w61
+    w61 = np.sign(w61)
+    w61 = w7 + w61
+    w29 = w29 * w61
+    w55 = w29 * w55
+    w55 = w55 / w59
+    w61 = w55 * w62
+    w0 = w0 + w61
+    w61 = ekf_valid[3]
+    w2 = w2 * w61
+    w65 = ekf_d[3]
+    w66 = ekf_anchors[11]
+    w39 = w39 - w66
+    w39 = w39 * w39
+    w66 = w55 * w64
+    w1 = w1 + w66
+    w66 = np.cos(w1)
+    w66 = w40 * w66
+    w67 = w0 + w66
+    w68 = ekf_anchors[9]
+    w67 = w67 - w68
+    w68 = w67 * w67
+    w39 = w39 + w68
+    w68 = w55 * w56
+    w43 = w43 + w68
+    w68 = np.sin(w1)
+    w40 = w40 * w68
+    w68 = w43 + w40
+    w69 = ekf_anchors[10]
+    w68 = w68 - w69
+    w69 = w68 * w68
+    w39 = w39 + w69
+    w39 = np.sqrt(w39)
+    w65 = w65 - w39
+    w69 = w65 * w65
+    w67 = w67 / w39
+    w70 = w62 * w62
+    w70 = w29 * w70
+    w70 = w70 / w59
+    w51 = w51 - w70
+    w70 = w51 * w67
+    w71 = w29 / w59
+    w62 = w71 * w62
+    w72 = w62 * w56
+    w53 = w53 - w72
+    w68 = w68 / w39
+    w39 = w53 * w68
+    w70 = w70 + w39
+    w39 = w62 * w64
+    w28 = w28 - w39
+    w66 = w66 * w68
+    w40 = w40 * w67
     w66 = w66 - w40
-    w66 = w65 * w66
-    w40 = w66 * w63
-    w0 = w0 + w40
+    w40 = w28 * w66
+    w70 = w70 + w40
+    w40 = w67 * w70
+    w50 = w50 + w40
+    w40 = w53 * w67
+    w39 = w56 * w56
+    w39 = w29 * w39
+    w39 = w39 / w59
+    w26 = w26 - w39
+    w39 = w26 * w68
+    w40 = w40 + w39
+    w56 = w71 * w56
+    w39 = w56 * w64
+    w27 = w27 - w39
+    w39 = w27 * w66
+    w40 = w40 + w39
+    w39 = w68 * w40
+    w50 = w50 + w39
+    w39 = w28 * w67
+    w72 = w27 * w68
+    w39 = w39 + w72
+    w72 = w64 * w64
+    w72 = w29 * w72
+    w72 = w72 / w59
+    w31 = w31 - w72
+    w72 = w31 * w66
+    w39 = w39 + w72
+    w72 = w66 * w39
+    w50 = w50 + w72
+    w69 = w69 / w50
+    w37 = w37 - w69
+    w37 = np.sign(w37)
+    w7 = w7 + w37
+    w2 = w2 * w7
+    w65 = w2 * w65
+    w65 = w65 / w50
+    w7 = w65 * w70
+    w0 = w0 + w7
     ekf_state_out_out[0] = w0
-    w0 = w66 * w9
-    w10 = w10 + w0
-    ekf_state_out_out[1] = w10
-    w10 = w66 * w64
-    w1 = w1 + w10
+    w0 = w65 * w40
+    w43 = w43 + w0
+    ekf_state_out_out[1] = w43
+    w43 = w65 * w39
+    w1 = w1 + w43
     ekf_state_out_out[2] = w1
     w1 = w3 * w21
     w1 = w1 / w22
     w1 = w1 * w24
     w13 = w13 + w1
-    w34 = w34 * w21
-    w34 = w34 / w22
-    w18 = w18 - w34
-    w34 = w3 * w18
-    w34 = w34 / w31
-    w34 = w34 * w33
-    w13 = w13 + w34
+    w35 = w35 * w21
+    w35 = w35 / w22
+    w18 = w18 - w35
+    w35 = w3 * w18
+    w35 = w35 / w32
+    w35 = w35 * w34
+    w13 = w13 + w35
     w20 = w20 * w21
     w20 = w20 / w22
     w17 = w17 - w20
-    w29 = w29 * w18
-    w29 = w29 / w31
-    w17 = w17 - w29
-    w39 = w17 * w39
+    w30 = w30 * w18
+    w30 = w30 / w32
+    w17 = w17 - w30
+    w42 = w17 * w42
     w25 = w25 * w21
     w25 = w25 / w22
     w16 = w16 - w25
     w5 = w5 * w18
-    w5 = w5 / w31
+    w5 = w5 / w32
     w16 = w16 - w5
-    w44 = w16 * w44
-    w39 = w39 + w44
-    w37 = w37 * w18
-    w37 = w37 / w31
-    w37 = w18 - w37
-    w38 = w37 * w38
-    w39 = w39 + w38
-    w15 = w15 * w39
-    w13 = w13 + w15
-    w23 = w23 * w39
+    w48 = w16 * w48
+    w42 = w42 + w48
+    w9 = w9 * w18
+    w9 = w9 / w32
+    w9 = w18 - w9
+    w41 = w9 * w41
+    w42 = w42 + w41
+    w38 = w38 * w42
+    w13 = w13 + w38
+    w23 = w23 * w42
     w17 = w17 - w23
-    w14 = w17 * w14
-    w26 = w26 * w39
-    w16 = w16 - w26
+    w19 = w17 * w19
+    w10 = w10 * w42
+    w16 = w16 - w10
     w11 = w16 * w11
-    w14 = w14 + w11
-    w8 = w8 * w41
-    w8 = w8 * w39
-    w37 = w37 - w8
-    w12 = w37 * w12
-    w14 = w14 + w12
-    w49 = w49 * w14
-    w13 = w13 + w49
-    w48 = w48 * w14
-    w17 = w17 - w48
-    w51 = w17 * w51
-    w42 = w42 * w14
-    w16 = w16 - w42
-    w54 = w16 * w54
-    w51 = w51 + w54
-    w46 = w46 * w6
-    w46 = w46 * w14
-    w37 = w37 - w46
-    w50 = w37 * w50
-    w51 = w51 + w50
-    w59 = w59 * w51
-    w13 = w13 + w59
-    w55 = w55 * w51
-    w17 = w17 - w55
-    w61 = w17 * w61
-    w56 = w56 * w51
+    w19 = w19 + w11
+    w6 = w6 * w44
+    w6 = w6 * w42
+    w9 = w9 - w6
+    w14 = w9 * w14
+    w19 = w19 + w14
+    w15 = w15 * w19
+    w13 = w13 + w15
+    w45 = w45 * w19
+    w17 = w17 - w45
+    w58 = w17 * w58
+    w12 = w12 * w19
+    w16 = w16 - w12
+    w60 = w16 * w60
+    w58 = w58 + w60
+    w63 = w63 * w52
+    w63 = w63 * w19
+    w9 = w9 - w63
+    w57 = w9 * w57
+    w58 = w58 + w57
+    w55 = w55 * w58
+    w13 = w13 + w55
+    w62 = w62 * w58
+    w17 = w17 - w62
+    w67 = w17 * w67
+    w56 = w56 * w58
     w16 = w16 - w56
-    w62 = w16 * w62
-    w61 = w61 + w62
-    w58 = w58 * w57
-    w58 = w58 * w51
-    w37 = w37 - w58
-    w60 = w37 * w60
-    w61 = w61 + w60
-    w66 = w66 * w61
-    w13 = w13 + w66
+    w68 = w16 * w68
+    w67 = w67 + w68
+    w71 = w71 * w64
+    w71 = w71 * w58
+    w9 = w9 - w71
+    w66 = w9 * w66
+    w67 = w67 + w66
+    w65 = w65 * w67
+    w13 = w13 + w65
     ekf_state_out_out[3] = w13
-    w13 = w63 * w63
-    w13 = w52 * w13
-    w13 = w13 / w35
-    w45 = w45 - w13
-    ekf_state_out_out[4] = w45
-    w63 = w65 * w63
-    w45 = w63 * w9
-    w47 = w47 - w45
-    ekf_state_out_out[5] = w47
-    w47 = w63 * w64
-    w28 = w28 - w47
+    w13 = w70 * w70
+    w13 = w2 * w13
+    w13 = w13 / w50
+    w51 = w51 - w13
+    ekf_state_out_out[4] = w51
+    w51 = w2 / w50
+    w70 = w51 * w70
+    w13 = w70 * w40
+    w53 = w53 - w13
+    ekf_state_out_out[5] = w53
+    w53 = w70 * w39
+    w28 = w28 - w53
     ekf_state_out_out[6] = w28
-    w63 = w63 * w61
-    w17 = w17 - w63
+    w70 = w70 * w67
+    w17 = w17 - w70
     ekf_state_out_out[7] = w17
-    w17 = w9 * w9
-    w17 = w52 * w17
-    w17 = w17 / w35
-    w7 = w7 - w17
-    ekf_state_out_out[8] = w7
-    w9 = w65 * w9
-    w7 = w9 * w64
-    w2 = w2 - w7
-    ekf_state_out_out[9] = w2
-    w9 = w9 * w61
-    w16 = w16 - w9
+    w17 = w40 * w40
+    w17 = w2 * w17
+    w17 = w17 / w50
+    w26 = w26 - w17
+    ekf_state_out_out[8] = w26
+    w40 = w51 * w40
+    w26 = w40 * w39
+    w27 = w27 - w26
+    ekf_state_out_out[9] = w27
+    w40 = w40 * w67
+    w16 = w16 - w40
     ekf_state_out_out[10] = w16
-    w16 = w64 * w64
-    w16 = w52 * w16
-    w16 = w16 / w35
-    w30 = w30 - w16
-    ekf_state_out_out[11] = w30
-    w65 = w65 * w64
-    w65 = w65 * w61
-    w37 = w37 - w65
-    ekf_state_out_out[12] = w37
-    w37 = w21 * w21
-    w37 = w3 * w37
-    w37 = w37 / w22
-    w21 = w21 - w37
+    w16 = w39 * w39
+    w16 = w2 * w16
+    w16 = w16 / w50
+    w31 = w31 - w16
+    ekf_state_out_out[11] = w31
+    w51 = w51 * w39
+    w51 = w51 * w67
+    w9 = w9 - w51
+    ekf_state_out_out[12] = w9
+    w9 = w21 * w21
+    w9 = w3 * w9
+    w9 = w9 / w22
+    w21 = w21 - w9
     w18 = w18 * w18
     w3 = w3 * w18
-    w3 = w3 / w31
+    w3 = w3 / w32
     w21 = w21 - w3
-    w39 = w39 * w39
-    w32 = w32 * w39
-    w32 = w32 / w27
-    w21 = w21 - w32
-    w14 = w14 * w14
-    w36 = w36 * w14
-    w36 = w36 / w43
-    w21 = w21 - w36
-    w51 = w51 * w51
-    w19 = w19 * w51
-    w19 = w19 / w53
+    w42 = w42 * w42
+    w42 = w36 * w42
+    w42 = w42 / w47
+    w21 = w21 - w42
+    w19 = w19 * w19
+    w19 = w8 * w19
+    w19 = w19 / w46
     w21 = w21 - w19
-    w61 = w61 * w61
-    w52 = w52 * w61
-    w52 = w52 / w35
-    w21 = w21 - w52
+    w58 = w58 * w58
+    w58 = w29 * w58
+    w58 = w58 / w59
+    w21 = w21 - w58
+    w67 = w67 * w67
+    w67 = w2 * w67
+    w67 = w67 / w50
+    w21 = w21 - w67
     ekf_state_out_out[13] = w21
     ekf_omega_out[0] = w4
-    return ekf_state_out_out, ekf_omega_out
+    w33 = w33 - w36
+    ekf_rejected_out[0] = w33
+    w49 = w49 - w8
+    ekf_rejected_out[1] = w49
+    w54 = w54 - w29
+    ekf_rejected_out[2] = w54
+    w61 = w61 - w2
+    ekf_rejected_out[3] = w61
+    return ekf_state_out_out, ekf_omega_out, ekf_rejected_out

@@ -3,9 +3,9 @@
  * model: paper; flavour: baked; target: C double
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: ad1d876fa27adfe09b2a955ab1a511c4e3ce2e47b8990a75f951592678ac0e1e
+ * control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
+ * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+ * inputs: cb6dec4836ff0da393654bb327e89e95953021ac5f25eb6bb2dffcf177090be2
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_H
@@ -70,8 +70,8 @@ extern "C" {
 #define TWIP_PAPER_R_OMEGA_R_DOT 6
 /* c: controller state (zeros before the first step) */
 #define TWIP_PAPER_C_LEN 22
-#define TWIP_PAPER_C_DELTA_D 0
-#define TWIP_PAPER_C_X_VD 1
+#define TWIP_PAPER_C_E_DELTA 0
+#define TWIP_PAPER_C_E_XV 1
 #define TWIP_PAPER_C_V_D_PREV 2
 #define TWIP_PAPER_C_OMEGA_D_PREV 3
 #define TWIP_PAPER_C_V_1 4
@@ -147,8 +147,8 @@ extern "C" {
 #define TWIP_PAPER_K_R_HAT_LEAKAGE 50
 /* c_next: controller state after this step */
 #define TWIP_PAPER_C_NEXT_LEN 22
-#define TWIP_PAPER_C_NEXT_DELTA_D 0
-#define TWIP_PAPER_C_NEXT_X_VD 1
+#define TWIP_PAPER_C_NEXT_E_DELTA 0
+#define TWIP_PAPER_C_NEXT_E_XV 1
 #define TWIP_PAPER_C_NEXT_V_D_PREV 2
 #define TWIP_PAPER_C_NEXT_OMEGA_D_PREV 3
 #define TWIP_PAPER_C_NEXT_V_1 4
@@ -279,6 +279,10 @@ extern "C" {
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_PREVIOUS_LEN 2
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_PREVIOUS_X_PREV 0
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_PREVIOUS_Y_PREV 1
+/* uwb_gauss_newton_gate: uwb_gauss_newton input gate */
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_GATE_LEN 2
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_GATE_VAR_RANGE 0
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_GATE_NIS_GATE 1
 /* uwb_gauss_newton_position: uwb_gauss_newton output position */
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_POSITION_LEN 2
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_POSITION_X 0
@@ -286,6 +290,12 @@ extern "C" {
 /* uwb_gauss_newton_n_valid: uwb_gauss_newton output n_valid */
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_N_VALID_LEN 1
 #define TWIP_PAPER_UWB_GAUSS_NEWTON_N_VALID_N_VALID 0
+/* uwb_gauss_newton_rejected: uwb_gauss_newton output rejected */
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_LEN 4
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_REJECTED0 0
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_REJECTED1 1
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_REJECTED2 2
+#define TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_REJECTED3 3
 /* tilt_complementary_state: tilt_complementary input state */
 #define TWIP_PAPER_TILT_COMPLEMENTARY_STATE_LEN 1
 #define TWIP_PAPER_TILT_COMPLEMENTARY_STATE_THETA_PREV 0
@@ -433,7 +443,7 @@ extern "C" {
 #define TWIP_PAPER_EKF_ENCODERS_DELTA_ENC 2
 #define TWIP_PAPER_EKF_ENCODERS_ENC_VALID 3
 /* ekf_k: ekf input k */
-#define TWIP_PAPER_EKF_K_LEN 8
+#define TWIP_PAPER_EKF_K_LEN 9
 #define TWIP_PAPER_EKF_K_DT 0
 #define TWIP_PAPER_EKF_K_Q_XY 1
 #define TWIP_PAPER_EKF_K_Q_V 2
@@ -442,6 +452,7 @@ extern "C" {
 #define TWIP_PAPER_EKF_K_VAR_V 5
 #define TWIP_PAPER_EKF_K_VAR_RANGE 6
 #define TWIP_PAPER_EKF_K_VAR_HEADING 7
+#define TWIP_PAPER_EKF_K_NIS_GATE 8
 /* ekf_state_out: ekf output state */
 #define TWIP_PAPER_EKF_STATE_OUT_LEN 14
 #define TWIP_PAPER_EKF_STATE_OUT_X 0
@@ -461,6 +472,12 @@ extern "C" {
 /* ekf_omega: ekf output omega */
 #define TWIP_PAPER_EKF_OMEGA_LEN 1
 #define TWIP_PAPER_EKF_OMEGA_OMEGA 0
+/* ekf_rejected: ekf output rejected */
+#define TWIP_PAPER_EKF_REJECTED_LEN 4
+#define TWIP_PAPER_EKF_REJECTED_REJECTED0 0
+#define TWIP_PAPER_EKF_REJECTED_REJECTED1 1
+#define TWIP_PAPER_EKF_REJECTED_REJECTED2 2
+#define TWIP_PAPER_EKF_REJECTED_REJECTED3 3
 
 /**
  * @brief Plant right-hand side xdot = F(x, u): kinematics (32) and dynamics (4)-(6).
@@ -508,10 +525,10 @@ void twip_paper_dc_motor(const double x[TWIP_PAPER_NX], const double u[TWIP_PAPE
  * @brief Controller step, inner loop pid, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_p_d(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -520,10 +537,10 @@ void twip_paper_control_p_d(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop pid, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_p_b(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -532,10 +549,10 @@ void twip_paper_control_p_b(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop smc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_s_d(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -544,10 +561,10 @@ void twip_paper_control_s_d(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop smc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_s_b(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -556,10 +573,10 @@ void twip_paper_control_s_b(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop rasmc, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_2s_d(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -568,10 +585,10 @@ void twip_paper_control_2s_d(const double x[TWIP_PAPER_NX], const double r[TWIP_
  * @brief Controller step, inner loop rasmc, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_2s_b(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -580,10 +597,10 @@ void twip_paper_control_2s_b(const double x[TWIP_PAPER_NX], const double r[TWIP_
  * @brief Controller step, inner loop stw, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_stw_direct(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -592,10 +609,10 @@ void twip_paper_control_stw_direct(const double x[TWIP_PAPER_NX], const double r
  * @brief Controller step, inner loop rasmc, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_rasmc_direct(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -604,10 +621,10 @@ void twip_paper_control_rasmc_direct(const double x[TWIP_PAPER_NX], const double
  * @brief Controller step, inner loop lqr, outer loop dmlf (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_l_d(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -616,10 +633,10 @@ void twip_paper_control_l_d(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop lqr, outer loop backstepping (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_l_b(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -628,10 +645,10 @@ void twip_paper_control_l_b(const double x[TWIP_PAPER_NX], const double r[TWIP_P
  * @brief Controller step, inner loop lqr, outer loop direct (7)-(37): torques, next controller state, diagnostics.
  * @param[in]  x state: x, y, delta, omega, x_v, v, theta, theta_dot
  * @param[in]  r reference pose and velocities: x_r, y_r, delta_r, v_r, omega_r, v_r_dot, omega_r_dot
- * @param[in]  c controller state (zeros before the first step): delta_d, x_vd, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
+ * @param[in]  c controller state (zeros before the first step): e_delta, e_xv, v_d_prev, omega_d_prev, v_1, v_2, v_3, z_aux1, r_hat1, v_4, z_aux2, r_hat2, i_omega, i_v, i_theta, e_omega_prev, e_v_prev, omega_prev, v_prev, d_omega, d_v, started
  * @param[in]  k gains and control period (params/control.toml): dt, c_1, c_2, c_3, alpha_s, k_1, k_2, k_3, k_4, gamma_1, gamma_2, rasmc_model_based, rasmc_signed, eps_1, eta_1, eps_2, eta_2, kp_omega, ki_omega, kd_omega, kp_v, ki_v, kd_v, kp_theta, ki_theta, kd_theta, n_filter, pid_on_measurement, pid_filtered, pid_implicit, lambda_1, lambda_2, lambda_3, lambda_4, k_x, k_y, k_delta, lqr_k_e_xv, lqr_k_e_v, lqr_k_theta, lqr_k_theta_dot, lqr_k_e_delta, lqr_k_e_omega, rates_analytic, torque_limit, motor_stall_torque, motor_damping, v_d_limit, anti_windup, r_hat_dead_zone, r_hat_leakage
  * @param[out] u wheel motor torques [N m]: tau_l, tau_r
- * @param[out] c_next controller state after this step: delta_d ... started
+ * @param[out] c_next controller state after this step: e_delta ... started
  * @param[out] diag diagnostics of this step: v_d ... v_d_limited
  */
 void twip_paper_control_lqr_direct(const double x[TWIP_PAPER_NX], const double r[TWIP_PAPER_R_LEN], const double c[TWIP_PAPER_C_LEN], const double k[TWIP_PAPER_K_LEN], double u[TWIP_PAPER_NU], double c_next[TWIP_PAPER_C_NEXT_LEN], double diag[TWIP_PAPER_DIAG_LEN]);
@@ -658,17 +675,19 @@ void twip_paper_uwb_printed(const double uwb_printed_d[TWIP_PAPER_UWB_PRINTED_D_
 void twip_paper_uwb_closed_form(const double uwb_closed_form_d[TWIP_PAPER_UWB_CLOSED_FORM_D_LEN], const double uwb_closed_form_valid[TWIP_PAPER_UWB_CLOSED_FORM_VALID_LEN], const double uwb_closed_form_anchors[TWIP_PAPER_UWB_CLOSED_FORM_ANCHORS_LEN], const double uwb_closed_form_tag[TWIP_PAPER_UWB_CLOSED_FORM_TAG_LEN], const double uwb_closed_form_attitude[TWIP_PAPER_UWB_CLOSED_FORM_ATTITUDE_LEN], const double uwb_closed_form_previous[TWIP_PAPER_UWB_CLOSED_FORM_PREVIOUS_LEN], double uwb_closed_form_position[TWIP_PAPER_UWB_CLOSED_FORM_POSITION_LEN], double uwb_closed_form_fix[TWIP_PAPER_UWB_CLOSED_FORM_FIX_LEN]);
 
 /**
- * @brief Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known). A range with valid_i = 0 is left out; with none valid the previous position is held.
+ * @brief Axle position by 3 Gauss-Newton steps (Levenberg damping 1/1000) from the previous estimate, minimising sum valid_i (dis_i - |A_i - tag|)^2 with the 3-D range model (tag at the axle plus the mast h_tag tilted by theta along the heading, anchor heights known); then the chi-square test of each residual, (dis_i - |A_i - tag|)^2 / var_range against nis_gate, and 2 more steps without the rejected ranges. A range with valid_i = 0 is left out; with none valid the previous position is held. Outputs the position, the ranges used and the ranges the test rejected (1 each).
  * @param[in]  uwb_gauss_newton_d uwb_gauss_newton input d: dis0, dis1, dis2, dis3
  * @param[in]  uwb_gauss_newton_valid uwb_gauss_newton input valid: valid0, valid1, valid2, valid3
  * @param[in]  uwb_gauss_newton_anchors uwb_gauss_newton input anchors: A0_x, A0_y, A0_z, A1_x, A1_y, A1_z, A2_x, A2_y, A2_z, A3_x, A3_y, A3_z
  * @param[in]  uwb_gauss_newton_tag uwb_gauss_newton input tag: h_tag, r
  * @param[in]  uwb_gauss_newton_attitude uwb_gauss_newton input attitude: theta_hat, delta_hat
  * @param[in]  uwb_gauss_newton_previous uwb_gauss_newton input previous: x_prev, y_prev
+ * @param[in]  uwb_gauss_newton_gate uwb_gauss_newton input gate: var_range, nis_gate
  * @param[out] uwb_gauss_newton_position uwb_gauss_newton output position: x, y
  * @param[out] uwb_gauss_newton_n_valid uwb_gauss_newton output n_valid: n_valid
+ * @param[out] uwb_gauss_newton_rejected uwb_gauss_newton output rejected: rejected0, rejected1, rejected2, rejected3
  */
-void twip_paper_uwb_gauss_newton(const double uwb_gauss_newton_d[TWIP_PAPER_UWB_GAUSS_NEWTON_D_LEN], const double uwb_gauss_newton_valid[TWIP_PAPER_UWB_GAUSS_NEWTON_VALID_LEN], const double uwb_gauss_newton_anchors[TWIP_PAPER_UWB_GAUSS_NEWTON_ANCHORS_LEN], const double uwb_gauss_newton_tag[TWIP_PAPER_UWB_GAUSS_NEWTON_TAG_LEN], const double uwb_gauss_newton_attitude[TWIP_PAPER_UWB_GAUSS_NEWTON_ATTITUDE_LEN], const double uwb_gauss_newton_previous[TWIP_PAPER_UWB_GAUSS_NEWTON_PREVIOUS_LEN], double uwb_gauss_newton_position[TWIP_PAPER_UWB_GAUSS_NEWTON_POSITION_LEN], double uwb_gauss_newton_n_valid[TWIP_PAPER_UWB_GAUSS_NEWTON_N_VALID_LEN]);
+void twip_paper_uwb_gauss_newton(const double uwb_gauss_newton_d[TWIP_PAPER_UWB_GAUSS_NEWTON_D_LEN], const double uwb_gauss_newton_valid[TWIP_PAPER_UWB_GAUSS_NEWTON_VALID_LEN], const double uwb_gauss_newton_anchors[TWIP_PAPER_UWB_GAUSS_NEWTON_ANCHORS_LEN], const double uwb_gauss_newton_tag[TWIP_PAPER_UWB_GAUSS_NEWTON_TAG_LEN], const double uwb_gauss_newton_attitude[TWIP_PAPER_UWB_GAUSS_NEWTON_ATTITUDE_LEN], const double uwb_gauss_newton_previous[TWIP_PAPER_UWB_GAUSS_NEWTON_PREVIOUS_LEN], const double uwb_gauss_newton_gate[TWIP_PAPER_UWB_GAUSS_NEWTON_GATE_LEN], double uwb_gauss_newton_position[TWIP_PAPER_UWB_GAUSS_NEWTON_POSITION_LEN], double uwb_gauss_newton_n_valid[TWIP_PAPER_UWB_GAUSS_NEWTON_N_VALID_LEN], double uwb_gauss_newton_rejected[TWIP_PAPER_UWB_GAUSS_NEWTON_REJECTED_LEN]);
 
 /**
  * @brief Complementary filter of Fig. 13: theta_k = a (theta_{k-1} + dt gyro_y) + (1 - a) theta_acc with theta_acc = atan2(-acc_x, acc_z) and a = tau / (tau + dt), tau = 1 / (2 pi f_c) for the crossover f_c; a = 1 while acc_valid = 0.
@@ -703,7 +722,7 @@ void twip_paper_tilt_kalman(const double tilt_kalman_state[TWIP_PAPER_TILT_KALMA
 void twip_paper_encoder_odometry(const double encoder_odometry_counts[TWIP_PAPER_ENCODER_ODOMETRY_COUNTS_LEN], const double encoder_odometry_origin[TWIP_PAPER_ENCODER_ODOMETRY_ORIGIN_LEN], const double encoder_odometry_state[TWIP_PAPER_ENCODER_ODOMETRY_STATE_LEN], const double encoder_odometry_tilt[TWIP_PAPER_ENCODER_ODOMETRY_TILT_LEN], const double encoder_odometry_k[TWIP_PAPER_ENCODER_ODOMETRY_K_LEN], const double encoder_odometry_p[TWIP_PAPER_ENCODER_ODOMETRY_P_LEN], double encoder_odometry_odometry[TWIP_PAPER_ENCODER_ODOMETRY_ODOMETRY_LEN]);
 
 /**
- * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`. Outputs the next state and the fused omega.
+ * @brief EKF for (x, y, delta, v) with P (upper triangle) in its state: predict by the kinematics (32) at the mid-period heading with omega the inverse-variance mean of the tilt-corrected gyro yaw rate gyro_z cos(theta) - gyro_x sin(theta) and the encoders' omega (each with its flag), v a random walk; update with the encoders' v and odometry heading (enc_valid) and then each range (valid_i) as a scalar update with the 3-D range model of `uwb_gauss_newton`, each behind the chi-square test of its NIS against nis_gate (a rejected range is left out). Outputs the next state, the fused omega and the ranges the test rejected (1 each).
  * @param[in]  ekf_state ekf input state: x_hat, y_hat, delta_hat, v_hat, P00, P01, P02, P03, P11, P12, P13, P22, P23, P33
  * @param[in]  ekf_d ekf input d: dis0, dis1, dis2, dis3
  * @param[in]  ekf_valid ekf input valid: valid0, valid1, valid2, valid3
@@ -712,11 +731,12 @@ void twip_paper_encoder_odometry(const double encoder_odometry_counts[TWIP_PAPER
  * @param[in]  ekf_tilt ekf input tilt: theta_hat
  * @param[in]  ekf_gyro ekf input gyro: gyro_x, gyro_z, gyro_valid
  * @param[in]  ekf_encoders ekf input encoders: v_enc, omega_enc, delta_enc, enc_valid
- * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading
+ * @param[in]  ekf_k ekf input k: dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading, nis_gate
  * @param[out] ekf_state_out ekf output state: x ... P33
  * @param[out] ekf_omega ekf output omega: omega
+ * @param[out] ekf_rejected ekf output rejected: rejected0, rejected1, rejected2, rejected3
  */
-void twip_paper_ekf(const double ekf_state[TWIP_PAPER_EKF_STATE_LEN], const double ekf_d[TWIP_PAPER_EKF_D_LEN], const double ekf_valid[TWIP_PAPER_EKF_VALID_LEN], const double ekf_anchors[TWIP_PAPER_EKF_ANCHORS_LEN], const double ekf_tag[TWIP_PAPER_EKF_TAG_LEN], const double ekf_tilt[TWIP_PAPER_EKF_TILT_LEN], const double ekf_gyro[TWIP_PAPER_EKF_GYRO_LEN], const double ekf_encoders[TWIP_PAPER_EKF_ENCODERS_LEN], const double ekf_k[TWIP_PAPER_EKF_K_LEN], double ekf_state_out[TWIP_PAPER_EKF_STATE_OUT_LEN], double ekf_omega[TWIP_PAPER_EKF_OMEGA_LEN]);
+void twip_paper_ekf(const double ekf_state[TWIP_PAPER_EKF_STATE_LEN], const double ekf_d[TWIP_PAPER_EKF_D_LEN], const double ekf_valid[TWIP_PAPER_EKF_VALID_LEN], const double ekf_anchors[TWIP_PAPER_EKF_ANCHORS_LEN], const double ekf_tag[TWIP_PAPER_EKF_TAG_LEN], const double ekf_tilt[TWIP_PAPER_EKF_TILT_LEN], const double ekf_gyro[TWIP_PAPER_EKF_GYRO_LEN], const double ekf_encoders[TWIP_PAPER_EKF_ENCODERS_LEN], const double ekf_k[TWIP_PAPER_EKF_K_LEN], double ekf_state_out[TWIP_PAPER_EKF_STATE_OUT_LEN], double ekf_omega[TWIP_PAPER_EKF_OMEGA_LEN], double ekf_rejected[TWIP_PAPER_EKF_REJECTED_LEN]);
 
 #ifdef __cplusplus
 } /* extern "C" */

@@ -3,9 +3,9 @@
  * model: derived; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
- * control laws: sha256 af60ecf6a23c8d8f7d8981a5e0cd8ce3978e245da21c8c5c16b07131b7c3d9fc
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: c8c52a1b0a27b8894deec7971e0f1dbc77216043d9bf0fb9a3f424686503d846
+ * control laws: sha256 3ecab16a588f93dd734dc09e8fb5efb29557098e595078825a6d29d092efba42
+ * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+ * inputs: c123e05b36ef4ad567a84e69caf9ac00c68af21e3d4dd9af695db7ffe11a565b
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

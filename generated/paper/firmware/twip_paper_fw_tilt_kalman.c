@@ -3,9 +3,9 @@
  * model: paper; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4822794632e3a433048ac5abcedd730aea03b52aca229bd27783f8d66e357907
- * inputs: 74a22ad84c2ddaecbc7eab3957a3dd0e29c8d6d5aeb334c9ad9440ad35a6db2a
+ * control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
+ * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
+ * inputs: 04cefc36e00b7d76b735e4c1205f750bca2a7b9a9b359b110f463b956ae92918
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
