@@ -46,8 +46,8 @@ NIS_GATE_99 = 6.635
 _X, _Y, _DELTA, _OMEGA, _XV, _V, _THETA, _THETA_DOT = range(8)
 #: Initial standard deviations of the EKF's (x, y, delta, v) and the tilt filter's theta: the initial
 #: state is known, up to what a start pose is measured to.
-_INITIAL_STD = (0.01, 0.01, 0.01, 0.01)
-_INITIAL_THETA_STD = 0.01
+INITIAL_STD = (0.01, 0.01, 0.01, 0.01)
+INITIAL_THETA_STD = 0.01
 
 
 @cache
@@ -81,6 +81,43 @@ def estimator_function(name: str) -> Callable[..., tuple[np.ndarray, ...]]:
     evaluate.__doc__ = estimator.summary
     evaluate.estimator = estimator
     return evaluate
+
+
+def estimator_gains(sensor_settings: SensorSettings, params: PhysicalParams, dt: float) -> dict[str, np.ndarray]:
+    """The settings each estimator step takes (its ``k`` port and Gauss-Newton's gate), from the sensors'
+    and the fusion's settings: the observers' and the loop's (twip.simulation.loop.loop_run).
+
+    Parameters
+    ----------
+    sensor_settings : SensorSettings
+    params : PhysicalParams
+        The vehicle's r and D.
+    dt : float
+        Control period [s].
+
+    Returns
+    -------
+    dict
+        ``complementary`` (tau, dt), ``kalman`` (dt, q_theta, q_bias, r_acc), ``odometry`` (cpr, dt,
+        tau_v), ``ekf`` (dt, q_xy, q_v, var_gyro, var_enc_omega, var_v, var_range, var_heading,
+        nis_gate) and ``gate`` (var_range, nis_gate).
+    """
+    s, p = sensor_settings, params.values
+    imu, fusion = s.imu, s.fusion
+    gyro_var = imu.gyro_noise_density**2 * imu.sample_rate / 2 + imu.gyro_bias**2
+    count = 2 * math.pi / s.encoders.counts_per_revolution
+    r, D = p["r"], p["D"]
+    return {
+        "complementary": np.array([1 / (2 * math.pi * fusion.crossover_hz), dt]),
+        "kalman": np.array([dt, imu.gyro_noise_density**2, imu.gyro_bias_random_walk**2, fusion.accel_angle_std**2]),
+        "odometry": np.array([s.encoders.counts_per_revolution, dt, fusion.speed_time_constant]),
+        # EKF: var of the gyro yaw rate, of the encoders' raw omega and v per period (quantisation of two
+        # counts each: (count^2 / 6) per wheel difference), of a range, of the odometry's heading
+        "ekf": np.array([dt, fusion.position_process_noise**2, fusion.speed_process_noise**2, gyro_var,
+                         (r * count / (D * dt))**2 / 3, (r * count / dt)**2 / 12 + r**2 * gyro_var,
+                         s.uwb.range_noise**2, fusion.heading_std**2, NIS_GATE_99]),
+        "gate": np.array([s.uwb.range_noise**2, NIS_GATE_99]),   # Gauss-Newton's residual test
+    }
 
 
 def _finite_or(value: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,21 +230,9 @@ class SensorObserver:
         self._anchors = np.array(s.uwb.anchors, dtype=float).reshape(-1)
         self._tag = np.array([s.uwb.tag_height, p["r"]])
         self._wheels = np.array([p["r"], p["D"]])
-        imu, fusion = s.imu, s.fusion
-        gyro_var = imu.gyro_noise_density**2 * imu.sample_rate / 2 + imu.gyro_bias**2
-        count = 2 * math.pi / s.encoders.counts_per_revolution
-        r, D = p["r"], p["D"]
-        self._complementary_k = np.array([1 / (2 * math.pi * fusion.crossover_hz), self.dt])
-        self._kalman_k = np.array([self.dt, imu.gyro_noise_density**2, imu.gyro_bias_random_walk**2,
-                                   fusion.accel_angle_std**2])
-        self._odometry_k = np.array([s.encoders.counts_per_revolution, self.dt, fusion.speed_time_constant])
-        # EKF: var of the gyro yaw rate, of the encoders' raw omega and v per period (quantisation of two
-        # counts each: (count^2 / 6) per wheel difference), of a range, of the odometry's heading
-        self._ekf_k = np.array([self.dt, fusion.position_process_noise**2, fusion.speed_process_noise**2, gyro_var,
-                                (r * count / (D * self.dt))**2 / 3,
-                                (r * count / self.dt)**2 / 12 + r**2 * gyro_var, s.uwb.range_noise**2,
-                                fusion.heading_std**2, NIS_GATE_99])
-        self._gate = np.array([s.uwb.range_noise**2, NIS_GATE_99])   # Gauss-Newton's residual test
+        gains = estimator_gains(sensor_settings, params, self.dt)
+        self._complementary_k, self._kalman_k = gains["complementary"], gains["kalman"]
+        self._odometry_k, self._ekf_k, self._gate = gains["odometry"], gains["ekf"], gains["gate"]
         self.rejected = 0   # ranges the chi-square gate left out since the reset
         for needed in self._needed():
             self._estimator(needed)
@@ -231,14 +256,14 @@ class SensorObserver:
         self._x_hat = x0.copy()
         self._gyro = np.zeros(3)
         self._theta = x0[_THETA]
-        self._tilt = np.array([x0[_THETA], 0.0, _INITIAL_THETA_STD**2, 0.0, self.settings.imu.gyro_bias**2])
+        self._tilt = np.array([x0[_THETA], 0.0, INITIAL_THETA_STD**2, 0.0, self.settings.imu.gyro_bias**2])
         counts = self.sensors.encoders.measure(x0).astype(float)
         self._origin = np.array([counts[0], counts[1], x0[_THETA], x0[_XV], x0[_DELTA]])
         self._counts_prev = counts
         self._speeds = np.array([x0[_V], x0[_OMEGA]])
         self._started = False   # the first period has no count difference: its speeds are x0's
         self._fix = x0[[_X, _Y]].copy()
-        P = np.diag(np.square(_INITIAL_STD))
+        P = np.diag(np.square(INITIAL_STD))
         self._ekf = np.array([x0[_X], x0[_Y], x0[_DELTA], x0[_V], *(P[i, j] for i in range(4) for j in range(i, 4))])
 
     def estimate(self, t: float, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
