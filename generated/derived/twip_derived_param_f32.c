@@ -3,9 +3,9 @@
  * model: derived; flavour: param; target: C float32
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
- * control laws: sha256 3ecab16a588f93dd734dc09e8fb5efb29557098e595078825a6d29d092efba42
- * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
- * inputs: 0b324af4ba3e894e5d0d17c6b378fc6e6b8d85af4b8f5f317e440a4760aaab18
+ * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
+ * code generator: sha256 c012aaed9d6b8e7ac8298c802e340b1e24977980f98df890a1bd100f50cf96ac
+ * inputs: 7181c2f76614daf1686a8d1698d49b9cd90443c53f3cebbd9cbffa8283dcf6d2
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

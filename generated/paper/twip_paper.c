@@ -3,9 +3,9 @@
  * model: paper; flavour: baked; target: C double
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
- * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
- * inputs: cb6dec4836ff0da393654bb327e89e95953021ac5f25eb6bb2dffcf177090be2
+ * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
+ * code generator: sha256 c012aaed9d6b8e7ac8298c802e340b1e24977980f98df890a1bd100f50cf96ac
+ * inputs: 6044dd98f53f45f94bfe194fd14a3d5f0f42396d8d57cb54180960fb5c3d5791
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -3,9 +3,9 @@
  * model: paper; flavour: param; target: C float32
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 1c183d946da31ef1ffc19dcdbba12836edc94d71e97700e736d87265f1bf9ddd
- * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
- * inputs: 4a342543c142100a14cb3fbbc9f2ae983aff7e718330653f027469a54eede2e7
+ * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
+ * code generator: sha256 c012aaed9d6b8e7ac8298c802e340b1e24977980f98df890a1bd100f50cf96ac
+ * inputs: 2189da130815b869ab50fc572949ac42c098ffec58458315615687d9d1bc5dc9
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

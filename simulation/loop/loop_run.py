@@ -92,7 +92,7 @@ class LoopSettings:
             raise ValueError(f"controller '{run.controller}': not a generated law")
         dt, p = run.dt, params.values
         gains = np.array(run.gains, dtype=float)
-        from ...codegen.emit_firmware import FIRMWARE_FORMS   # the forms the firmware's laws fix
+        from ...codegen.emit_firmware import FIRMWARE_FORMS  # the forms the firmware's laws fix
         for name, value in FIRMWARE_FORMS.items():
             if gains[Gain[name]] != value:
                 raise ValueError(f"the firmware's laws compute {name} = {value:g}; the run's gains hold "
@@ -235,8 +235,8 @@ class LoopRunner:
                 failed_at, failure = t + dt, failure_text(run.failure, FAILURE_KINDS[kind - 1])
                 break
         arrays = {key: np.array(value) for key, value in rows.items()}
-        return LoopLog.of(arrays, failed_at, failure, Saturation(periods_at_limit / max(1, steps), longest, episodes), x,
-                          loop.rejected)
+        saturation = Saturation(periods_at_limit / max(1, steps), longest, episodes)
+        return LoopLog.of(arrays, failed_at, failure, saturation, x, loop.rejected)
 
     def whole_run(self, run: Run, estimator: str, sensor_settings: SensorSettings, params: PhysicalParams,
                   seed: int, settings: LoopSettings | None = None) -> LoopLog:

@@ -3,9 +3,9 @@
  * model: derived; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
- * control laws: sha256 3ecab16a588f93dd734dc09e8fb5efb29557098e595078825a6d29d092efba42
- * code generator: sha256 1d51aead1ecbae073300d877b1b889cbe103f82af6ab83926306e68075e74bb6
- * inputs: c123e05b36ef4ad567a84e69caf9ac00c68af21e3d4dd9af695db7ffe11a565b
+ * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
+ * code generator: sha256 c012aaed9d6b8e7ac8298c802e340b1e24977980f98df890a1bd100f50cf96ac
+ * inputs: 93787c62a1dfe339dbd1ff6bf413af9b2fea0eda55a081a391ccb0508785821b
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
