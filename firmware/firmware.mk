@@ -5,7 +5,8 @@
 #                   <board>/twip-example.elf (startup, vector table, fixed-rate loop), twip-pil.elf (every
 #                   firmware law, for the processor-in-the-loop harness) and twip-pil-f64.elf (the host's
 #                   double laws in software double, for a double build on this core), the host build
-#                   of the example (host/twip-example) and of the fuzzer (host/twip-fuzz, ASan+UBSan);
+#                   of the example (host/twip-example) and of the fuzzers (host/twip-fuzz of the
+#                   controller, host/twip-fuzz-loop of twip_loop_step, both ASan+UBSan);
 #                   prints flash/RAM (size) and the worst stack depth of each step (report.txt)
 #   make firmware-qemu   boots the example on QEMU's mps2-an386 and prints its torques
 #   make firmware-flags  the compiler, flags and libraries, for scripts that build on top (bench/)
@@ -50,7 +51,8 @@ FW_LDFLAGS := $(TARGET_CPU_FLAGS) -nostartfiles --specs=nano.specs -Wl,--gc-sect
 FW_LDLIBS := -lm -lc -lgcc
 FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \
 	$(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)_law) \
-	-Wl,--undefined=twip_ctrl_step -Wl,--undefined=twip_ctrl_init
+	-Wl,--undefined=twip_ctrl_step -Wl,--undefined=twip_ctrl_init -Wl,--undefined=twip_loop_step \
+	-Wl,--undefined=twip_loop_init_flat
 FW_PIL64_UNDEFINED := $(foreach c,$(FW_CONTROLLERS),-Wl,--undefined=twip_$(FW_MODEL)_$(c))
 FW_SAN := -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer
 
@@ -69,17 +71,28 @@ FW_APP_DATA := $(FW_BUILD)/twip_app_data.c
 FW_EXAMPLES := $(foreach board,$(FW_BOARDS),$(FW_BUILD)/$(board)/twip-example.elf)
 FW_HOST_EXAMPLE := $(FW_BUILD)/host/twip-example
 FW_HOST_FUZZ := $(FW_BUILD)/host/twip-fuzz
+FW_HOST_FUZZ_LOOP := $(FW_BUILD)/host/twip-fuzz-loop
 FW_HEADERS := $(wildcard firmware/include/*.h) $(FW_FW).h
+# the loop's fuzz (ASan and UBSan): bench/firmware.py runs its 10^6 frames, the tests fewer
+# the loop the fuzz runs: a test passes a mutated copy (and its own FW_BUILD) to see the fuzz fail
+FW_FUZZ_LOOP_SOURCE ?= firmware/src/twip_loop.c
 FW_PIL_BOARD := mps2-an386
 
 .PHONY: firmware firmware-qemu firmware-flags
 
-firmware: $(FW_LIB) $(FW_EXAMPLES) $(FW_PIL) $(FW_PIL64) $(FW_HOST_EXAMPLE) $(FW_HOST_FUZZ) $(FW_BUILD)/report.txt
+firmware: $(FW_LIB) $(FW_EXAMPLES) $(FW_PIL) $(FW_PIL64) $(FW_HOST_EXAMPLE) $(FW_HOST_FUZZ) $(FW_HOST_FUZZ_LOOP) \
+		$(FW_BUILD)/report.txt
 	@$(PYTHON) -m twip.simulation.mcu.elfcheck summary $(FW_BUILD)/report.txt
 	@echo "(the whole report: $(FW_BUILD)/report.txt)"
 
 # Objects of the target, one folder per board for the board-specific ones.
 $(FW_BUILD)/obj/twip_ctrl.o: firmware/src/twip_ctrl.c $(FW_HEADERS)
+	@mkdir -p $(@D)
+	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
+$(FW_BUILD)/obj/twip_loop.o: firmware/src/twip_loop.c $(FW_HEADERS)
+	@mkdir -p $(@D)
+	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
+$(FW_BUILD)/obj/twip_loop_flat.o: firmware/src/twip_loop_flat.c $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
 $(FW_BUILD)/obj/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
@@ -106,7 +119,7 @@ $(FW_APP_DATA): simulation/mcu/app_data.py params/control.toml params/scenarios.
 		$(FW_GENERATED)/$(FW_MODEL)/baked.py $(FW_GENERATED)/$(FW_MODEL)/param.py | $(VENV)
 	$(Q)$(PYTHON) -m twip.simulation.mcu.app_data --model $(FW_MODEL) --controller $(FW_CONTROLLER) --periods $(FW_PERIODS) --out $@
 
-$(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_LAW_OBJECTS)
+$(FW_LIB): $(FW_BUILD)/obj/twip_ctrl.o $(FW_BUILD)/obj/twip_loop.o $(FW_BUILD)/obj/twip_loop_flat.o $(FW_LAW_OBJECTS)
 	@rm -f $@
 	$(Q)$(FW_AR) rcs $@ $^
 
@@ -134,6 +147,10 @@ $(FW_PIL64): $(FW_BUILD)/$(FW_PIL_BOARD)/obj/startup.o $(FW_BUILD)/obj/pil-f64.o
 $(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/twip_ctrl.c $(FW_FW)_$(FW_CONTROLLER).c $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(Q)$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER)_law -o $@ $(filter %.c,$^) -lm
+$(FW_HOST_FUZZ_LOOP): firmware/host/fuzz_loop.c firmware/src/twip_ctrl.c $(FW_FUZZ_LOOP_SOURCE) $(FW_LAW_SOURCES) \
+		$(FW_HEADERS)
+	@mkdir -p $(@D)
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -o $@ $(filter %.c,$^) -lm
 $(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES) $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm

@@ -12,7 +12,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 #: What the tests need of ``make firmware`` (not the STM32 example, nor the float64 ELF).
-TARGETS = ("mps2-an386/twip-example.elf", "twip-pil.elf", "host/twip-example", "host/twip-fuzz", "report.txt")
+TARGETS = ("mps2-an386/twip-example.elf", "twip-pil.elf", "host/twip-example", "host/twip-fuzz", "host/twip-fuzz-loop",
+           "report.txt")
 TOOLS = ("arm-none-eabi-gcc", "qemu-system-arm")
 
 

@@ -162,6 +162,64 @@ def test_fuzzer_catches_the_bare_law(firmware):
     assert result.returncode == 1 and "nan" in result.stderr
 
 
+#: Frames of the loop's fuzz in the fast tier: 24 blocks of 10^4 (every law with every estimator set
+#: once, each with its bad bursts and a recovery), about 1.5 s under the sanitizers. The issue's 10^6
+#: run in bench/firmware.py.
+LOOP_FUZZ_FRAMES = 240_000
+LOOP_FUZZ_SUMMARY = re.compile(r"(\d+) frames, (\d+) flagged, (\d+) bad duties, (\d+) bad frames unflagged, "
+                               r"(\d+) of (\d+) recoveries failed")
+
+
+def loop_fuzz(binary, frames=LOOP_FUZZ_FRAMES):
+    """(return code, stderr, the summary's counts by name) of a run of twip-fuzz-loop."""
+    result = subprocess.run([str(binary), str(frames)], capture_output=True, text=True)
+    names = ("frames", "flagged", "bad_duties", "unflagged", "not_recovered", "recoveries")
+    found = LOOP_FUZZ_SUMMARY.search(result.stdout)
+    assert found, result.stdout + result.stderr
+    return result.returncode, result.stderr, dict(zip(names, map(int, found.groups())))
+
+
+def test_fuzzed_loop_gives_bounded_duties_flags_bad_frames_and_recovers(firmware):
+    code, stderr, counts = loop_fuzz(firmware / "host" / "twip-fuzz-loop")
+    assert code == 0 and stderr == "", stderr
+    assert counts["frames"] == LOOP_FUZZ_FRAMES and counts["flagged"] > LOOP_FUZZ_FRAMES // 100
+    assert counts["recoveries"] >= 24   # one at least per law and estimator set
+
+
+#: Mutations of firmware/src/twip_loop.c the loop's fuzz must catch: (original, replacement) pairs,
+#: each original found exactly once, and the count of the summary that must become non-zero.
+LOOP_MUTATIONS = {
+    # the gyro's hold, the estimate's hold and the duty's guard gone: a NaN gyro reaches the motors
+    "nan_duty": ([("    if (ok) {\n", "    if (1) {\n"), ("if (!isfinite(x_hat[i])) {", "if (0) {"),
+                  ("if ((command.faults & TWIP_CTRL_FAULTS) || !isfinite(duty))", "if (0)")], "bad_duties"),
+    # the duty's clamp gone: tau / T_s + w / w_0 beyond +-1
+    "unclamped": ([("duty = duty > 1.0f ? 1.0f : (duty < -1.0f ? -1.0f : duty);", "")], "bad_duties"),
+    # a bad range left out without its flag
+    "range_unflagged": ([("faults |= TWIP_LOOP_RANGE_BAD;", ";")], "unflagged"),
+}
+
+
+@pytest.mark.parametrize("mutation", [pytest.param("nan_duty"),
+                                      pytest.param("unclamped", marks=pytest.mark.slow),   # a build each
+                                      pytest.param("range_unflagged", marks=pytest.mark.slow)])
+def test_loop_fuzz_catches_a_mutated_loop(firmware, tmp_path, mutation):
+    """The wrong input: the fuzz of a loop with a guard or a flag taken out fails, naming what it saw."""
+    source = (ROOT / "firmware" / "src" / "twip_loop.c").read_text()
+    replacements, count = LOOP_MUTATIONS[mutation]
+    for original, replacement in replacements:
+        assert source.count(original) == 1, original
+        source = source.replace(original, replacement)
+    mutated = tmp_path / "twip_loop.c"
+    mutated.write_text(source)
+    build = tmp_path / "build"
+    result = make(build, f"{build}/host/twip-fuzz-loop", FW_BUILD=str(build), FW_FUZZ_LOOP_SOURCE=str(mutated))
+    assert result.returncode == 0, result.stderr
+    code, stderr, counts = loop_fuzz(build / "host" / "twip-fuzz-loop", 50_000)
+    assert code == 1 and counts[count] > 0, (counts, stderr)
+    if mutation == "nan_duty":
+        assert "nan" in stderr
+
+
 def _runtime(firmware):
     """init(torque_limit, gains, saturation_periods) -> status and step(x) -> (tau, faults) through
     twip_ctrl_init and twip_ctrl_step of the PIL ELF (the config struct written field by field)."""

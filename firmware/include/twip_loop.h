@@ -137,6 +137,10 @@ void twip_loop_reset(twip_loop_t *S);
 void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_ctrl_reference_t *reference,
                     twip_loop_output_t *out);
 
+/** twip_loop_init from flat arrays (firmware/src/twip_loop_flat.c: the layout). */
+twip_ctrl_status_t twip_loop_init_flat(twip_loop_t *S, const twip_ctrl_law_t *law, const float *reals,
+                                       const int32_t *integers);
+
 #ifdef __cplusplus
 }
 #endif

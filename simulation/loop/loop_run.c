@@ -40,6 +40,7 @@
 #include TWIP_RUN_FILE(_fw_ekf.c)
 #include "twip_ctrl.c"
 #include "twip_loop.c"
+#include "twip_loop_flat.c"
 
 #define PLANT(name) TWIP_RUN_CAT(TWIP_RUN_CAT(twip_, TWIP_RUN_MODEL), TWIP_RUN_CAT(_param_, name))
 #define FW(name) TWIP_RUN_CAT(TWIP_RUN_CAT(twip_, TWIP_RUN_MODEL), TWIP_RUN_CAT(_fw_, name))
@@ -61,47 +62,12 @@ int twip_loop_host_size(void)
   return (int)sizeof(twip_loop_t);
 }
 
-/* The settings of twip_loop_config_t from flat arrays (twip.simulation.loop.loop_run.LoopSettings
- * writes them in this order): `reals` = gains (TWIP_CTRL_NK), torque_limit, measurement_limit (NX), x0
- * (NX), anchors (12), tag (2), wheels (2), complementary_k (2), kalman_k (4), odometry_k (3), ekf_k (9),
- * gate (2), tilt_p0 (3), ekf_p0 (4), range_max, gyro_range, accel_range, stall_torque, no_load_speed;
- * `integers` = law index, estimators, saturation_periods, counter_bits, stuck_samples,
- * max_counts_per_period. Returns twip_loop_init's status (or -17 for a law index out of range). */
+/* twip_loop_init_flat (firmware/src/twip_loop_flat.c) with the law of index integers[0]; -17 for an index
+ * out of range. */
 int twip_loop_host_init(twip_loop_t *S, const float *reals, const int32_t *integers)
 {
   if (integers[0] < 0 || integers[0] >= N_LAWS) return -17;
-  twip_loop_config_t c;
-  memset(&c, 0, sizeof c);
-  const float *v = reals;
-  c.controller.law = laws[integers[0]];
-  c.controller.gains = v;
-  v += TWIP_CTRL_NK;
-  c.controller.torque_limit = *v++;
-  for (int i = 0; i < NX; ++i) c.controller.measurement_limit[i] = *v++;
-  c.controller.saturation_periods = (uint32_t)integers[2];
-  c.estimators = (twip_loop_estimators_t)integers[1];
-#define TAKE(field, n) for (int i = 0; i < (n); ++i) c.field[i] = *v++
-  TAKE(x0, NX);
-  TAKE(anchors, 12);
-  TAKE(tag, 2);
-  TAKE(wheels, 2);
-  TAKE(complementary_k, 2);
-  TAKE(kalman_k, 4);
-  TAKE(odometry_k, 3);
-  TAKE(ekf_k, 9);
-  TAKE(gate, 2);
-  TAKE(tilt_p0, 3);
-  TAKE(ekf_p0, 4);
-#undef TAKE
-  c.range_max = *v++;
-  c.gyro_range = *v++;
-  c.accel_range = *v++;
-  c.stall_torque = *v++;
-  c.no_load_speed = *v++;
-  c.counter_bits = (uint32_t)integers[3];
-  c.stuck_samples = (uint32_t)integers[4];
-  c.max_counts_per_period = (uint32_t)integers[5];
-  return (int)twip_loop_init(S, &c);
+  return (int)twip_loop_init_flat(S, laws[integers[0]], reals, integers);
 }
 
 /* Ranges the gate left out since the reset. */

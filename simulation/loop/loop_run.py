@@ -176,7 +176,7 @@ class LoopRunner:
         macro = f"TWIP_{model.upper()}_FW"
         depends = (*sorted(firmware.glob("*.[ch]")), folder / f"twip_{model}_param.c", folder / f"twip_{model}_param.h",
                    *sorted((FIRMWARE / "include").glob("*.h")), FIRMWARE / "src" / "twip_ctrl.c",
-                   FIRMWARE / "src" / "twip_loop.c")
+                   FIRMWARE / "src" / "twip_loop.c", FIRMWARE / "src" / "twip_loop_flat.c")
         library = compile_shared(SOURCE, Path(build_dir), False, defines=(
             f"TWIP_RUN_MODEL={model}", f'TWIP_CTRL_MODEL_HEADER="twip_{model}_fw.h"', f"TWIP_CTRL_MODEL_MACRO={macro}"),
             include_dirs=(folder, firmware, FIRMWARE / "include", FIRMWARE / "src"), depends=depends)
