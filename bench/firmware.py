@@ -8,7 +8,9 @@ soft double on this core) and of a naive float32 build without common subexpress
 ``ccode`` of each output of the host's laws); each law's code size and the firmware's flash, RAM and
 stack (``build/firmware/report.txt``). Then 2S-B and S-B on the circle and the hexagon in closed
 loop on PIL, SIL float32 and the double code: the largest differences, the float32 noise floor and
-the KPIs.
+the KPIs. Last the vehicle's loop (twip_loop_step): its fuzz of 10^6 frames under ASan and UBSan, and
+its cycles per 1 kHz period and CPU load on an STM32F405 at 168 MHz for each estimator set
+(``--loop-only``: that section alone).
 """
 
 from __future__ import annotations
@@ -192,6 +194,50 @@ def comparison(build: Path, duration: float, host: Path) -> list[str]:
     return lines
 
 
+#: The STM32F405 the load is stated for: 168 MHz, a 1 kHz period (twip.simulation.mcu.cycles).
+CLOCK_HZ, RATE_HZ = 168e6, 1000.0
+#: The issue's fuzz of the loop: 10^6 frames (tests/test_firmware.py runs 2.4e5).
+LOOP_FUZZ_FRAMES = 1_000_000
+
+
+def loop_lines(build: Path, duration: float, host: Path, fuzz_frames: int) -> list[str]:
+    """The vehicle's loop (twip_loop_step, firmware/src/twip_loop.c): its fuzz on the host, and its cost
+    per period on the emulated M4F for each estimator set, 2S-B on the circle, sensors and plant here."""
+    from twip.params.sensors import load_sensors
+    from twip.simulation.loop.loop_run import ESTIMATOR_SETS, LoopRunner, LoopSettings
+    from twip.simulation.mcu.pil import PilLoop
+
+    start = time.perf_counter()
+    fuzz = subprocess.run([str(build / "host" / "twip-fuzz-loop"), str(fuzz_frames)], capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    lines = ["", "## The loop from a sensor frame to duties (twip_loop_step)", "",
+             f"Fuzz (host, ASan + UBSan): `{fuzz.stdout.strip()}` in {seconds:.1f} s, exit {fuzz.returncode}"
+             f"{' (FAILED: ' + fuzz.stderr.strip().splitlines()[0] + ')' if fuzz.returncode else ''}.", "",
+             f"On the emulated Cortex-M4F, 2S-B on the circle for {duration:g} s (seed 3), per 1 kHz period: "
+             "cycles at zero wait states and the flash bound of an STM32F405 at five wait states without ART "
+             f"cache hits (twip.simulation.mcu.cycles); the load is the flash bound over the "
+             f"{CLOCK_HZ / RATE_HZ:,.0f} cycles of a period at {CLOCK_HZ / 1e6:g} MHz.", "",
+             "| estimators | instructions min / median / max | cycles median / max | flash bound median / max | "
+             "load median / worst [%] | max dduty PIL - host |", "|---|---|---|---|---|---|"]
+    run = scenario_run("circle", "2S-B", duration=duration)
+    sensors, params = load_sensors(), load_params()
+    runner = LoopRunner(MODEL, host)
+    for estimators in ESTIMATOR_SETS:
+        print(f"bench firmware: the loop with {estimators} on PIL", flush=True)
+        settings = LoopSettings.of_run(run, estimators, sensors, params)
+        loop = PilLoop(Target(build / "twip-pil.elf", cycles=True), settings)
+        on_target = runner.per_step(run, estimators, sensors, params, 3, settings, loop=loop)
+        on_host = runner.per_step(run, estimators, sensors, params, 3, settings)
+        n = min(len(on_target.duty), len(on_host.duty))
+        instructions, cycles = np.array(loop.instructions), np.array(loop.cycles)
+        load = cycles[:, 1] / (CLOCK_HZ / RATE_HZ) * 100
+        lines.append(f"| {estimators} | {instructions.min()} / {np.median(instructions):.0f} / {instructions.max()} | "
+                     f"{np.median(cycles[:, 0]):.0f} / {cycles[:, 0].max()} | {np.median(cycles[:, 1]):.0f} / "
+                     f"{cycles[:, 1].max()} | {np.median(load):.2f} / {load.max():.2f} | "
+                     f"{np.abs(on_target.duty[:n] - on_host.duty[:n]).max():.2e} |")
+    return lines
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", type=Path, default=ROOT / "build" / "firmware")
@@ -199,8 +245,20 @@ def main(argv=None) -> None:
     parser.add_argument("--target-duration", type=float, default=30.0,
                         help="simulated time of the 2S-B circle run the 800-instruction target is judged on [s]")
     parser.add_argument("--compare-duration", type=float, default=10.0, help="of each PIL/SIL comparison [s]")
+    parser.add_argument("--loop-duration", type=float, default=5.0,
+                        help="simulated time of each run of the loop on PIL [s]")
+    parser.add_argument("--fuzz-frames", type=int, default=LOOP_FUZZ_FRAMES, help="frames of the loop's fuzz")
+    parser.add_argument("--loop-only", action="store_true", help="only the loop's section (fuzz, cost per period)")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "bench-firmware.md")
     args = parser.parse_args(argv)
+    if args.loop_only:
+        lines = ["# The firmware's loop (emulated Cortex-M4F, unicorn)"]
+        lines += loop_lines(args.build, args.loop_duration, ROOT / "build" / "host", args.fuzz_frames)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text("\n".join(lines) + "\n")
+        print("\n".join(lines[1:]))
+        print(f"wrote {args.out}")
+        return
     names = tuple(generated_module(MODEL).CONTROLLERS)
     firmware, fw_prefix = args.build / "twip-pil.elf", f"{c_prefix(MODEL, 'firmware', True)}_"
     double = build_double(names, args.build / "fw64")
@@ -240,6 +298,7 @@ def main(argv=None) -> None:
               "```"]
     print("bench firmware: PIL against SIL", flush=True)
     lines += comparison(args.build, args.compare_duration, ROOT / "build" / "host")
+    lines += loop_lines(args.build, args.loop_duration, ROOT / "build" / "host", args.fuzz_frames)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")

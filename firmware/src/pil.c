@@ -40,8 +40,27 @@ twip_ctrl_t twip_pil_ctrl;
 twip_ctrl_measurement_t twip_pil_measurement;
 twip_ctrl_reference_t twip_pil_reference;
 twip_ctrl_command_t twip_pil_command;
+/* The loop's (twip_loop_step): its state, settings as flat arrays (twip_loop_init_flat), a frame and
+ * the output; the laws by index, in the order of twip.params.names.COMBINATIONS. */
+#include "twip_loop.h"
+#define TWIP_PIL_LAW(name) &TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FN)(name)
+const twip_ctrl_law_t *const twip_pil_laws[] = {
+  TWIP_PIL_LAW(control_p_d_law), TWIP_PIL_LAW(control_p_b_law), TWIP_PIL_LAW(control_s_d_law),
+  TWIP_PIL_LAW(control_s_b_law), TWIP_PIL_LAW(control_2s_d_law), TWIP_PIL_LAW(control_2s_b_law),
+  TWIP_PIL_LAW(control_stw_direct_law), TWIP_PIL_LAW(control_rasmc_direct_law), TWIP_PIL_LAW(control_l_d_law),
+  TWIP_PIL_LAW(control_l_b_law), TWIP_PIL_LAW(control_lqr_direct_law),
+};
+twip_loop_t twip_pil_loop;
+float twip_pil_loop_reals[256];
+int32_t twip_pil_loop_integers[8];
+twip_loop_frame_t twip_pil_frame;
+twip_loop_output_t twip_pil_loop_output;
+float *const twip_pil_loop_c = twip_pil_loop.controller.c; /* where the loop's controller state is */
+uint32_t *const twip_pil_loop_rejected = &twip_pil_loop.rejected; /* and its count of gated ranges */
 #define TWIP_PIL_RUNTIME_BUFFERS , &twip_pil_config, &twip_pil_ctrl, &twip_pil_measurement, &twip_pil_reference, \
-                                 &twip_pil_command
+                                 &twip_pil_command, &twip_pil_loop, twip_pil_loop_reals, twip_pil_loop_integers, \
+                                 &twip_pil_frame, &twip_pil_loop_output, (void *)twip_pil_laws, \
+                                 (void *)&twip_pil_loop_c, (void *)&twip_pil_loop_rejected
 #else
 #define TWIP_PIL_RUNTIME_BUFFERS
 #endif

@@ -193,10 +193,12 @@ class LoopRunner:
         return HostLoop(self._dll, self._size, settings)
 
     def per_step(self, run: Run, estimator: str, sensor_settings: SensorSettings, params: PhysicalParams,
-                 seed: int, settings: LoopSettings | None = None) -> LoopLog:
-        """`run` with the loop of `estimator` and the sensors of `seed`, stepped from Python: the reference."""
+                 seed: int, settings: LoopSettings | None = None, loop=None) -> LoopLog:
+        """`run` with the loop of `estimator` and the sensors of `seed`, stepped from Python: the reference.
+        `loop`, set up with the same settings, runs in place of the host's (e.g. a
+        `twip.simulation.mcu.pil.PilLoop`: the loop on the emulated MCU, sensors and plant here)."""
         settings = settings or LoopSettings.of_run(run, estimator, sensor_settings, params)
-        loop = self.loop(settings)
+        loop = self.loop(settings) if loop is None else loop
         sensors = Sensors(sensor_settings, params, seed)
         dt, n_steps, every, h = run.dt, int(round(run.duration / run.dt)), _every(run), run.dt / run.substeps
         x = np.array(run.initial_state, dtype=float)

@@ -156,6 +156,15 @@ class Target:
         itemsize = np.dtype(dtype).itemsize
         return np.frombuffer(bytes(self._uc.mem_read(address, (count or size // itemsize) * itemsize)), dtype)
 
+    def read_at(self, address: int, dtype, count: int) -> np.ndarray:
+        """`count` values of `dtype` at `address`."""
+        itemsize = np.dtype(dtype).itemsize
+        return np.frombuffer(bytes(self._uc.mem_read(address, count * itemsize)), dtype)
+
+    def pointer(self, name: str) -> int:
+        """The address a pointer at symbol `name` holds."""
+        return int(self.read(name, np.uint32, 1)[0])
+
     def call(self, name: str, *args: int) -> int:
         """Call function `name` with integer (pointer) arguments; returns the instructions it ran
         (its return value, r0, is then in `result`; with a cycle counter, the call's estimated cycles
@@ -287,6 +296,89 @@ class PilBackend:
             return tuple(values)
 
         return step
+
+
+class PilLoop:
+    """The vehicle's loop, ``twip_loop_step`` of firmware/src/twip_loop.c, on the emulated target: the
+    same C and the same flat settings as `twip.simulation.loop.loop_run.HostLoop`, so either runs
+    `LoopRunner.per_step` (``loop=``).
+
+    `twip_loop_init_flat` runs once on the target on the settings written at ``twip_pil_loop_reals``
+    and ``twip_pil_loop_integers`` (the law from ``twip_pil_laws`` by its index); each step writes the
+    frame at ``twip_pil_frame`` and the reference at ``twip_pil_reference``, calls ``twip_loop_step``
+    and reads ``twip_pil_loop_output`` and the controller's state back (firmware/src/pil.c).
+
+    Parameters
+    ----------
+    target : Target
+        A ``twip-pil.elf`` (the firmware's float32 build), with ``cycles=True`` for `cycles`.
+    settings : twip.simulation.loop.loop_run.LoopSettings
+
+    Attributes
+    ----------
+    instructions : list of int
+        Instructions of each step.
+    cycles : list of (int, int)
+        With a cycle counter: each step's estimated cycles at zero wait states and the flash bound.
+    """
+
+    #: Words of twip_loop_frame_t and twip_loop_output_t (firmware/include/twip_loop.h).
+    FRAME_WORDS, OUTPUT_WORDS = 14, 2 * len(Torque) + len(State) + 1
+
+    def __init__(self, target: Target, settings):
+        self.target = target
+        address = target.address
+        target.write("twip_pil_loop_reals", np.asarray(settings.reals, np.float32))
+        target.write("twip_pil_loop_integers", np.asarray(settings.integers, np.int32))
+        laws = target.read("twip_pil_laws", np.uint32)
+        index = int(settings.integers[0])
+        if not 0 <= index < len(laws):
+            raise ValueError(f"law index {index}: the ELF has {len(laws)} laws")
+        self._loop = address("twip_pil_loop")
+        target.call("twip_loop_init_flat", self._loop, int(laws[index]), address("twip_pil_loop_reals"),
+                    address("twip_pil_loop_integers"))
+        status = int(np.uint32(target.result).view(np.int32))
+        if status != 0:
+            raise ValueError(f"twip_loop_init refused the settings: status {status} (twip_ctrl_status_t)")
+        self._c, self._rejected = target.pointer("twip_pil_loop_c"), target.pointer("twip_pil_loop_rejected")
+        self._arguments = (self._loop, address("twip_pil_frame"), address("twip_pil_reference"),
+                           address("twip_pil_loop_output"))
+        self.instructions: list[int] = []
+        self.cycles: list[tuple[int, int]] = []
+
+    @property
+    def rejected(self) -> int:
+        """Ranges the gate left out since the reset (twip_loop_t::rejected)."""
+        return int(self.target.read_at(self._rejected, np.uint32, 1)[0])
+
+    def step(self, readings, reference) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """One period of `twip_loop_step` on a `SensorReadings` and a reference (7,): (duty, tau, x_hat,
+        c, faults) as `HostLoop.step`."""
+        counts = np.asarray(np.asarray(readings.counts, np.int64) & 0xFFFFFFFF, np.uint32)
+        return self.step_frame(readings.ranges, readings.uwb_new, readings.gyro, readings.accel, readings.imu_new,
+                               counts, reference)
+
+    def step_frame(self, ranges, uwb_new, gyro, accel, imu_new, counts, reference):
+        """One period on a frame's fields."""
+        target = self.target
+        frame = np.zeros(self.FRAME_WORDS, np.uint32)
+        floats = frame.view(np.float32)
+        floats[0:4] = np.asarray(ranges, np.float32)
+        frame[4] = int(bool(uwb_new))
+        floats[5:8], floats[8:11] = np.asarray(gyro, np.float32), np.asarray(accel, np.float32)
+        frame[11] = int(bool(imu_new))
+        frame[12:14] = np.asarray(counts, np.uint32)
+        target.write("twip_pil_frame", frame)
+        target.write("twip_pil_reference", np.asarray(reference, np.float32))
+        self.instructions.append(target.call("twip_loop_step", *self._arguments))
+        if target.counter is not None:
+            self.cycles.append((target.last_cycles, target.counter.flash_bound(target.last_cycles,
+                                                                               target.last_fetched)))
+        out = target.read("twip_pil_loop_output", np.uint32, self.OUTPUT_WORDS)
+        values = out[:-1].view(np.float32).astype(float)
+        nu = len(Torque)
+        c = target.read_at(self._c, np.float32, len(ControllerState)).astype(float)
+        return values[:nu], values[nu:2 * nu], values[2 * nu:], c, int(out[-1])
 
 
 def _firmware_forms(gain_names: tuple[str, ...]) -> tuple[tuple[int, str, float], ...]:
