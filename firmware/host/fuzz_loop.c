@@ -63,6 +63,8 @@ static void settings(twip_loop_config_t *c, float *gains, int law, int estimator
   for (int i = 0; i < TWIP_CTRL_NFORMS; ++i) {
     gains[form_slots[i]] = form_values[i];
   }
+  gains[TWIP_LOOP_K_STALL_TORQUE] = 0.834f; /* the loop's motor (stall_torque, no_load_speed below) */
+  gains[TWIP_LOOP_K_DAMPING] = 0.834f / 55.5f;
   c->controller.law = laws[law];
   c->controller.gains = gains;
   c->controller.torque_limit = 0.834f;

@@ -11,7 +11,11 @@
  * firmware steps of twip.derivation.estimators, with the chi-square gate of the ranges), the controller
  * (twip_ctrl_step: its guards, torque limit and faults) and the motors' torque-to-duty map
  * duty = tau / T_s + w / w_0 at the estimated shaft speed w, within +-1 (the map the laws' motor line
- * and the plant's DC motor use, twip.derivation.dc_motor). A fault of the controller gives duty 0. The
+ * and the plant's DC motor use, twip.derivation.dc_motor). The law's own motor line is the loop's (init
+ * checks it), so its anti-windup freezes the integrators on the duty limit as on the drive's torque
+ * limit; a duty at +-1 is flagged TWIP_CTRL_SATURATED and, held beyond saturation_periods, is the fault
+ * TWIP_CTRL_SATURATION_HELD (duties 0, the controller reset), as a torque held at torque_limit is.
+ * A fault of the controller gives duty 0. The
  * heading is wrapped to (-pi, pi] before the controller sees it, as is the reference's; the EKF's
  * heading is kept wrapped.
  */
@@ -27,6 +31,8 @@ extern "C" {
 #endif
 
 #define TWIP_LOOP_FN(name) TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _FN)(name) /**< a generated function */
+#define TWIP_LOOP_K_STALL_TORQUE TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _K_MOTOR_STALL_TORQUE) /**< T_s slot of k */
+#define TWIP_LOOP_K_DAMPING TWIP_CTRL_PASTE(TWIP_CTRL_MODEL_MACRO, _K_MOTOR_DAMPING) /**< b = T_s / w_0 slot of k */
 
 /** The estimator sets (twip.simulation.sensing.observers.OBSERVER_NAMES but "true"). */
 typedef enum {
@@ -100,6 +106,7 @@ typedef struct {
   uint32_t started;                     /**< 0 before the first step */
   float x_hat[TWIP_CTRL_NX];            /**< the last estimate */
   uint32_t rejected;                    /**< ranges the gate left out since the reset */
+  uint32_t duty_limited_for;            /**< periods in a row with a duty at +-1 */
 } twip_loop_t;
 
 /** Output of a step. */
@@ -114,12 +121,18 @@ typedef struct {
  * @brief Set up the loop and reset it at config->x0.
  * @param[out] S      instance
  * @param[in]  config settings (copied)
- * @return the controller's status (twip_ctrl_init), or TWIP_LOOP_ERROR_SETTINGS for the loop's own
+ * @return the controller's status (twip_ctrl_init), TWIP_LOOP_ERROR_SETTINGS for the loop's own, or
+ *         TWIP_LOOP_ERROR_MOTOR when the law's motor is not the loop's
  */
 twip_ctrl_status_t twip_loop_init(twip_loop_t *S, const twip_loop_config_t *config);
 
 /** twip_loop_init's status for a setting of the loop itself (estimator set, widths, motor, not finite). */
 #define TWIP_LOOP_ERROR_SETTINGS ((twip_ctrl_status_t)-16)
+/** twip_loop_init's status when the law's motor (gains motor_stall_torque, motor_damping) is not the loop's
+ * (stall_torque, stall_torque / no_load_speed, within 1e-6 relative: float32 rounding of the quotient).
+ * The law's anti-windup freezes its integrators while a torque is on the motor's line, which is the duty
+ * limit only with the loop's motor. */
+#define TWIP_LOOP_ERROR_MOTOR ((twip_ctrl_status_t)-17)
 
 /**
  * @brief Back to the initial state x0: estimators, controller, counters (read from the first frame).

@@ -47,6 +47,13 @@ twip_ctrl_status_t twip_loop_init(twip_loop_t *S, const twip_loop_config_t *conf
   if (status != TWIP_CTRL_OK) {
     return status;
   }
+  /* The law limits each torque to its motor's line -b w +- T_s, the torques a duty within +-1 gives, and
+   * freezes its integrators there as at the torque limit: with the loop's motor that is the duty limit. */
+  const float *k = c->controller.gains, damping = c->stall_torque / c->no_load_speed;
+  if (!(fabsf(k[TWIP_LOOP_K_STALL_TORQUE] - c->stall_torque) <= 1e-6f * c->stall_torque) ||
+      !(fabsf(k[TWIP_LOOP_K_DAMPING] - damping) <= 1e-6f * damping)) {
+    return TWIP_LOOP_ERROR_MOTOR;
+  }
   S->config = *c;
   twip_loop_reset(S);
   return TWIP_CTRL_OK;
@@ -93,6 +100,7 @@ void twip_loop_reset(twip_loop_t *S)
   }
   S->started = 0u;
   S->rejected = 0u;
+  S->duty_limited_for = 0u;
 }
 
 /* The counter's step since the last read, sign-extended from counter_bits (the timer wraps there). */
@@ -274,8 +282,12 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
   twip_ctrl_step(&S->controller, &measurement, &r, &command);
   faults |= command.faults;
 
-  /* torque to duty at the estimated shaft speeds (left -, right +), within +-1; a fault: 0 */
+  /* torque to duty at the estimated shaft speeds (left -, right +), within +-1; a fault: 0. A duty at its
+   * limit is a torque at the motor's: flagged, and held beyond saturation_periods a fault, as the runtime
+   * treats the torque limit. */
   const float r_wheel = c->wheels[0], half_track = 0.5f * c->wheels[1];
+  float duties[TWIP_CTRL_NU];
+  int limited = 0;
   for (int i = 0; i < TWIP_CTRL_NU; ++i) {
     const float wheel = (x_hat[5] + (i == 0 ? -half_track : half_track) * x_hat[3]) / r_wheel - x_hat[7];
     float duty = command.tau[i] / c->stall_torque + wheel / c->no_load_speed;
@@ -283,7 +295,22 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
     if ((command.faults & TWIP_CTRL_FAULTS) || !isfinite(duty)) {
       duty = 0.0f;
     }
-    out->duty[i] = duty;
+    limited |= !(fabsf(duty) < 1.0f);
+    duties[i] = duty;
+  }
+  S->duty_limited_for = limited ? S->duty_limited_for + 1u : 0u;
+  faults |= limited ? TWIP_CTRL_SATURATED : 0u;
+  const uint32_t held = c->controller.saturation_periods;
+  if (held > 0u && S->duty_limited_for > held) {
+    faults |= TWIP_CTRL_SATURATION_HELD;
+    S->duty_limited_for = 0u;
+    for (int i = 0; i < TWIP_CTRL_NC; ++i) { /* the state reset, as twip_ctrl_step resets it */
+      S->controller.c[i] = 0.0f;
+    }
+    duties[0] = duties[1] = 0.0f;
+  }
+  for (int i = 0; i < TWIP_CTRL_NU; ++i) {
+    out->duty[i] = duties[i];
     out->tau[i] = command.tau[i];
   }
   for (int i = 0; i < TWIP_CTRL_NX; ++i) {

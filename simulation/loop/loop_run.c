@@ -62,11 +62,11 @@ int twip_loop_host_size(void)
   return (int)sizeof(twip_loop_t);
 }
 
-/* twip_loop_init_flat (firmware/src/twip_loop_flat.c) with the law of index integers[0]; -17 for an index
+/* twip_loop_init_flat (firmware/src/twip_loop_flat.c) with the law of index integers[0]; -18 for an index
  * out of range. */
 int twip_loop_host_init(twip_loop_t *S, const float *reals, const int32_t *integers)
 {
-  if (integers[0] < 0 || integers[0] >= N_LAWS) return -17;
+  if (integers[0] < 0 || integers[0] >= N_LAWS) return -18;
   return (int)twip_loop_init_flat(S, laws[integers[0]], reals, integers);
 }
 
