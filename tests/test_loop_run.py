@@ -80,3 +80,20 @@ def test_a_duty_held_at_its_limit_is_a_fault(runner):
     assert np.all(np.abs(log.duty[first - held:first]).max(axis=1) >= 1.0)   # held for `held` periods before
     np.testing.assert_array_equal(log.duty[first], 0.0)
     np.testing.assert_array_equal(log.log.controller_state[first], 0.0)
+
+
+@pytest.mark.parametrize("estimators", ["paper", "least_squares", "kalman"])
+def test_whole_run_is_the_per_step_run_bit_for_bit(runner, estimators):
+    """One C call of the whole run (the sensor models in C on the Python models' draws) against the
+    per-step reference (the Python sensor models, one C call of the loop a period): the same numbers,
+    exactly, up to the fall the circle's start with sensors comes to."""
+    run = dataclasses.replace(scenario_run("circle", "2S-B", duration=0.5), log_period=0.001)
+    sensors, params = load_sensors(), load_params()
+    per_step = runner.per_step(run, estimators, sensors, params, 3)
+    whole = runner.whole_run(run, estimators, sensors, params, 3)
+    for group in ("time", "state", "torques", "estimate", "controller_state"):
+        np.testing.assert_array_equal(getattr(whole.log, group), getattr(per_step.log, group), err_msg=group)
+    np.testing.assert_array_equal(whole.duty, per_step.duty)
+    np.testing.assert_array_equal(whole.faults, per_step.faults)
+    assert (whole.log.failure, whole.log.failed_at, whole.rejected) == (per_step.log.failure,
+                                                                         per_step.log.failed_at, per_step.rejected)
