@@ -16,7 +16,8 @@
 #                    set, the paper's figures beside ours with the noise floor, r_hat over 600 s; report.md)
 #   make bench       build/bench.md: full, parameter-only and no-op regeneration;
 #                    build/bench-closed-loop.md: closed-loop speed against a solve_ivp baseline;
-#                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F;
+#                    build/bench-firmware.md: instructions per step on the emulated Cortex-M4F, the loop's
+#                    10^6-frame fuzz and its cycles per 1 kHz period and load on an STM32F405;
 #                    build/bench-campaign.md: campaign runs per wall second on 1 and 2 workers;
 #                    build/bench-timings.md: each make target on a fresh clone, and the README's table
 #   make clean       remove build/ (generated/ is committed and stays)

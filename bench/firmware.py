@@ -85,7 +85,8 @@ def naive_source(names) -> str:
                      "float *u, float *c_next, float *diag)\n{\n  (void)diag;")
         for output in ("u", "c_next"):
             matrix = model[f"{name}:{output}"]
-            substitution = {s: slots[s.name] for s in matrix.free_symbols}
+            # pi (the heading integrator's bound) as a float literal: -std=c99 has no M_PI
+            substitution = {s: slots[s.name] for s in matrix.free_symbols} | {sp.pi: sp.Float(sp.pi, 9)}
             for i, expression in enumerate(matrix):
                 text = sp.ccode(expression.xreplace(substitution), standard="C99", type_aliases={real: float32})
                 lines.append(f"  {output}[{i}] = {text};")
@@ -148,9 +149,10 @@ def build_naive(names, build: Path) -> Path:
                      (), [f"twip_naive_f32_{name}" for name in names], "twip-naive.elf")
 
 
-def counts(elf: Path, prefix: str, name: str, duration: float):
-    """Instructions per step, (cycles, flash bound) per step, the run's log and its wall time [s]."""
-    backend = PilBackend(MODEL, elf, prefix=prefix, cycles=True)
+def counts(elf: Path, prefix: str, name: str, duration: float, parts: bool = True):
+    """Instructions per step, (cycles, flash bound) per step, the run's log and its wall time [s]; `parts`
+    False: the whole law every period (its gains part too), as before the laws came in two parts."""
+    backend = PilBackend(MODEL, elf, prefix=prefix, cycles=True, parts=parts)
     start = time.perf_counter()
     log = simulate(controller_run(name, duration), backend)
     seconds = time.perf_counter() - start
@@ -194,6 +196,8 @@ def comparison(build: Path, duration: float, host: Path) -> list[str]:
     return lines
 
 
+#: Instructions per 2S-B step, median on the circle (issue 18 section 3).
+STEP_TARGET = 600
 #: The STM32F405 the load is stated for: 168 MHz, a 1 kHz period (twip.simulation.mcu.cycles).
 CLOCK_HZ, RATE_HZ = 168e6, 1000.0
 #: The issue's fuzz of the loop: 10^6 frames (tests/test_firmware.py runs 2.4e5).
@@ -243,7 +247,7 @@ def main(argv=None) -> None:
     parser.add_argument("--build", type=Path, default=ROOT / "build" / "firmware")
     parser.add_argument("--duration", type=float, default=1.0, help="simulated time of each cost run [s]")
     parser.add_argument("--target-duration", type=float, default=30.0,
-                        help="simulated time of the 2S-B circle run the 800-instruction target is judged on [s]")
+                        help="simulated time of the 2S-B circle run the 600-instruction target is judged on [s]")
     parser.add_argument("--compare-duration", type=float, default=10.0, help="of each PIL/SIL comparison [s]")
     parser.add_argument("--loop-duration", type=float, default=5.0,
                         help="simulated time of each run of the loop on PIL [s]")
@@ -270,18 +274,28 @@ def main(argv=None) -> None:
              "issue cycles at zero wait states (twip.simulation.mcu.cycles: FMA 3, VDIV and VSQRT 14, loads and "
              "stores 2 or 1 when pipelined, taken branches +2), and bounded for an STM32F405's flash at 5 wait "
              "states without ART cache hits; at 168 MHz a 1 kHz period is 168,000 cycles.", "",
-             "| controller | f32 instructions min / median / max | f32 cycles median (flash bound) | "
-             "f64 median | f64 / f32 | f64 cycles | naive f32 median | naive / f32 | code f32 / f64 / naive [B] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "The f32 step is the state's part of a law in two parts (the gains' part runs once, when the gains "
+             "are set: its instructions beside); 'whole' runs both every period, as one law did before the split.",
+             "",
+             "| controller | f32 instructions min / median / max | f32 gains part | f32 whole median | "
+             "f32 cycles median (flash bound) | f64 median | f64 / f32 | f64 cycles | naive f32 median | naive / f32 | "
+             "code f32 / f64 / naive [B] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in names:
         print(f"bench firmware: {name}", flush=True)
         f32, c32, _, _ = counts(firmware, fw_prefix, name, args.duration)
+        whole, _, _, _ = counts(firmware, fw_prefix, name, args.duration, parts=False)
+        gains_part = PilBackend(MODEL, firmware, prefix=fw_prefix)
+        simulate(controller_run(name, 0.002), gains_part)
+        gains_counts = gains_part.gains_instructions.get(name, [])
+        gains = gains_counts[0] if gains_counts else "-"
         f64, c64, _, _ = counts(double, double_prefix, name, args.duration)
         slow, _, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
         sizes = (code_size(firmware, f"{fw_prefix}{name}"), code_size(double, f"{double_prefix}{name}"),
                  code_size(naive, f"twip_naive_f32_{name}"))
         m32, m64, mn = np.median(f32), np.median(f64), np.median(slow)
-        lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | {np.median(c32[:, 0]):.0f} "
+        lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | "
+                     f"{gains} | {np.median(whole):.0f} | {np.median(c32[:, 0]):.0f} "
                      f"({np.median(c32[:, 1]):.0f}) | {m64:.0f} | {m64 / m32:.1f} | {np.median(c64[:, 0]):.0f} | "
                      f"{mn:.0f} | {mn / m32:.1f} | {sizes[0]} / {sizes[1]} / {sizes[2]} |")
     print(f"bench firmware: control_2s_b over {args.target_duration:g} s of the circle", flush=True)
@@ -289,7 +303,7 @@ def main(argv=None) -> None:
     f64, _, _, _ = counts(double, double_prefix, "control_2s_b", args.duration)
     lines += ["", f"## The target: 2S-B over {args.target_duration:g} s of the circle", "",
               f"float32: min / median / max {f32.min()} / {np.median(f32):.0f} / {f32.max()} instructions per step "
-              f"(target: median <= 800; {'met' if np.median(f32) <= 800 else 'NOT met'}), "
+              f"(target, issue 18: median <= {STEP_TARGET}; {'met' if np.median(f32) <= STEP_TARGET else 'NOT met'}), "
               f"{np.median(c32[:, 0]):.0f} cycles estimated ({np.median(c32[:, 0]) / 168e3 * 100:.2f} % of a 1 kHz "
               f"period at 168 MHz); float64 / float32 = {np.median(f64) / np.median(f32):.1f} (target >= 20); "
               f"{len(f32)} steps, {'failed: ' + log.failure if log.failed else 'the run did not fail'}, "
