@@ -206,9 +206,10 @@ LOOP_FUZZ_FRAMES = 1_000_000
 
 def loop_lines(build: Path, duration: float, host: Path, fuzz_frames: int) -> list[str]:
     """The vehicle's loop (twip_loop_step, firmware/src/twip_loop.c): its fuzz on the host, and its cost
-    per period on the emulated M4F for each estimator set, 2S-B on the circle, sensors and plant here."""
-    from twip.params.sensors import load_sensors
-    from twip.simulation.loop.loop_run import ESTIMATOR_SETS, LoopRunner, LoopSettings
+    per period on the emulated M4F for each estimator set on the experiment's run (its circle, start and
+    sensors), sensors and plant here."""
+    from twip.params.experiment import load_experiment
+    from twip.simulation.loop.loop_run import ESTIMATOR_SETS, LoopRunner, LoopSettings, experiment_loop_run
     from twip.simulation.mcu.pil import PilLoop
 
     start = time.perf_counter()
@@ -217,17 +218,20 @@ def loop_lines(build: Path, duration: float, host: Path, fuzz_frames: int) -> li
     lines = ["", "## The loop from a sensor frame to duties (twip_loop_step)", "",
              f"Fuzz (host, ASan + UBSan): `{fuzz.stdout.strip()}` in {seconds:.1f} s, exit {fuzz.returncode}"
              f"{' (FAILED: ' + fuzz.stderr.strip().splitlines()[0] + ')' if fuzz.returncode else ''}.", "",
-             f"On the emulated Cortex-M4F, 2S-B on the circle for {duration:g} s (seed 3), per 1 kHz period: "
+             f"On the emulated Cortex-M4F, the experiment's run (params/experiment.toml) for up to {duration:g} s "
+             "(seed 3), per 1 kHz period: "
              "cycles at zero wait states and the flash bound of an STM32F405 at five wait states without ART "
              f"cache hits (twip.simulation.mcu.cycles); the load is the flash bound over the "
              f"{CLOCK_HZ / RATE_HZ:,.0f} cycles of a period at {CLOCK_HZ / 1e6:g} MHz.", "",
-             "| estimators | instructions min / median / max | cycles median / max | flash bound median / max | "
-             "load median / worst [%] | max dduty PIL - host |", "|---|---|---|---|---|---|"]
-    run = scenario_run("circle", "2S-B", duration=duration)
-    sensors, params = load_sensors(), load_params()
+             "| estimators | periods (failure) | instructions min / median / max | cycles median / max | "
+             "flash bound median / max | load median / worst [%] | max dduty PIL - host |",
+             "|---|---|---|---|---|---|---|"]
+    experiment = load_experiment()
+    sensors, params = experiment.sensors, experiment.params
     runner = LoopRunner(MODEL, host)
     for estimators in ESTIMATOR_SETS:
         print(f"bench firmware: the loop with {estimators} on PIL", flush=True)
+        run = experiment_loop_run(experiment, estimators, 3, duration=duration)
         settings = LoopSettings.of_run(run, estimators, sensors, params)
         loop = PilLoop(Target(build / "twip-pil.elf", cycles=True), settings)
         on_target = runner.per_step(run, estimators, sensors, params, 3, settings, loop=loop)
@@ -235,7 +239,10 @@ def loop_lines(build: Path, duration: float, host: Path, fuzz_frames: int) -> li
         n = min(len(on_target.duty), len(on_host.duty))
         instructions, cycles = np.array(loop.instructions), np.array(loop.cycles)
         load = cycles[:, 1] / (CLOCK_HZ / RATE_HZ) * 100
-        lines.append(f"| {estimators} | {instructions.min()} / {np.median(instructions):.0f} / {instructions.max()} | "
+        text = str(on_target.log.failure).replace("|", "\\|")   # a table cell
+        failure = f" (at {on_target.log.failed_at:.3f} s: {text})" if on_target.log.failed else ""
+        lines.append(f"| {estimators} | {len(instructions)}{failure} | "
+                     f"{instructions.min()} / {np.median(instructions):.0f} / {instructions.max()} | "
                      f"{np.median(cycles[:, 0]):.0f} / {cycles[:, 0].max()} | {np.median(cycles[:, 1]):.0f} / "
                      f"{cycles[:, 1].max()} | {np.median(load):.2f} / {load.max():.2f} | "
                      f"{np.abs(on_target.duty[:n] - on_host.duty[:n]).max():.2e} |")
