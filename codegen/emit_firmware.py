@@ -8,8 +8,10 @@ substituted as constants before CasADi eliminates the common subexpressions, and
 torques and the next controller state. The selected forms are the shipped defaults of
 ``params/control.toml`` (model-based 2-RASMC, analytic reference rates, filtered PID); their slots in
 ``k`` are ignored by the firmware's laws, and the runtime's init refuses gains that select another
-form (the header lists slot and value of each). Anti-windup, the torque limit and the r_hat remedies
-stay run-time gains: they cost a few instructions. The C is written in the firmware's language
+form (the header lists slot and value of each). The anti-windup is one of those forms: a vehicle never
+runs without it (with it off, a stuck measurement wound r_hat up to 1.3e11 in 2,000 s and held the torque
+at its limit afterwards), so init refuses anti_windup = 0. The torque limit and the r_hat remedies stay
+run-time gains: they cost a few instructions. The C is written in the firmware's language
 (`twip.codegen.emit_c`: sin and cos of one value in one call, the header's tanhf, CasADi's if_else as
 one select), from Functions with a register per value so that those rewrites see whole values.
 """
@@ -19,9 +21,10 @@ from __future__ import annotations
 import casadi as ca
 
 from ..derivation import load_model
+from ..derivation.control_laws import INTEGRATOR_LIMITS
 from ..derivation.estimators import ESTIMATORS
 from ..params import PhysicalParams
-from ..params.names import GAIN_NAMES
+from ..params.names import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from .emit_c import emit_firmware
 from .flavours import c_prefix
 from .languages import Language
@@ -32,6 +35,7 @@ FIRMWARE_FORMS = {
     "rasmc_model_based": 1.0, "rasmc_signed": 0.0,                         # model-based 2-RASMC
     "rates_analytic": 1.0,                                                 # chain-rule v_d_dot, omega_d_dot
     "pid_on_measurement": 0.0, "pid_filtered": 1.0, "pid_implicit": 0.0,   # filtered PID derivative
+    "anti_windup": 1.0,                                                    # integrators frozen at a limit
 }
 #: Outputs of a firmware law (no diagnostics).
 FIRMWARE_OUTPUTS = ("u", "c_next")
@@ -40,6 +44,11 @@ FIRMWARE_OUTPUTS = ("u", "c_next")
 def form_slots() -> tuple[tuple[int, float], ...]:
     """(index in the gain vector, value) of every slot `FIRMWARE_FORMS` fixes."""
     return tuple((GAIN_NAMES.index(name), value) for name, value in FIRMWARE_FORMS.items())
+
+
+def state_limits() -> tuple[float, ...]:
+    """The bound of each controller-state slot, in slot order (inf where the laws set none)."""
+    return tuple(float(INTEGRATOR_LIMITS.get(name, float("inf"))) for name in CONTROLLER_STATE_NAMES)
 
 
 def firmware_function(built: BuiltFunction) -> BuiltFunction:
@@ -88,4 +97,4 @@ def firmware_sources(model: str, params: PhysicalParams, language: Language, ban
     if functions is None:
         functions = build_functions(load_model(model), "baked", params.vector())
     return emit_firmware(c_prefix(model, "firmware", language.single), firmware_functions(functions), language,
-                         banner, form_slots())
+                         banner, form_slots(), state_limits())

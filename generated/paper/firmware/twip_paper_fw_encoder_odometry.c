@@ -3,9 +3,9 @@
  * model: paper; flavour: firmware; target: C float32 firmware
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
- * control laws: sha256 c9a4c6879311628dd10972a4127ae5d553c0a2cc74c52dcec336c05f0f3748a6
- * code generator: sha256 4c48e326f0c1629b7fe4ec4b31c4c9592dc4b0b27ffe85b700cb3734c7750cdf
- * inputs: 0ee4ae2147f765d6af381d737f602403922b6a897cdd412693781028da7def08
+ * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
+ * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
+ * inputs: d539326c074a171dd1ed4b41d704f8cc6abc99833c2b297db53cf9d5ee74cbad
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
