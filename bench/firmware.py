@@ -67,9 +67,16 @@ def controller_run(name: str, duration: float) -> Run:
     return scenario_run("circle", combination, duration=duration)
 
 
-def naive_source(names) -> str:
+#: A naive law's C text beyond this many characters is not compiled: without common subexpressions
+#: the laws with motor lines and bounded integrators print to tens of MB (2S-B: about 75 MB), which
+#: gcc compiles in hours and 10 GB; the table gives the text's size instead.
+NAIVE_MAX_CHARS = 2_000_000
+
+
+def naive_source(names) -> tuple[str, dict[str, int]]:
     """float32 C of each controller's outputs u and c_next, one SymPy ``ccode`` expression per
-    output, no common subexpressions, the baked parameter values substituted."""
+    output, no common subexpressions, the baked parameter values substituted; and each law's text
+    size in characters. Laws beyond `NAIVE_MAX_CHARS` are left out of the text."""
     model = load_model(MODEL)
     baked = importlib.import_module(python_module(MODEL, "baked"))
     slots = {}
@@ -77,21 +84,25 @@ def naive_source(names) -> str:
                               ("k", GAIN_NAMES)):
         slots |= {name: sp.Symbol(f"{array}[{i}]") for i, name in enumerate(slot_names)}
     slots |= {name: sp.Float(value) for name, value in baked.PARAMETER_VALUES.items()}
-    lines = ["#include <math.h>", f'#include "twip_{MODEL}_f32.h"', ""]
+    lines, sizes = ["#include <math.h>", f'#include "twip_{MODEL}_f32.h"', ""], {}
     for name in names:
-        lines.append(f"void twip_naive_f32_{name}(const float *x, const float *r, const float *c, const float *k, "
-                     "float *u, float *c_next, float *diag);")
-        lines.append(f"void twip_naive_f32_{name}(const float *x, const float *r, const float *c, const float *k, "
-                     "float *u, float *c_next, float *diag)\n{\n  (void)diag;")
+        law = []
         for output in ("u", "c_next"):
             matrix = model[f"{name}:{output}"]
             # pi (the heading integrator's bound) as a float literal: -std=c99 has no M_PI
             substitution = {s: slots[s.name] for s in matrix.free_symbols} | {sp.pi: sp.Float(sp.pi, 9)}
             for i, expression in enumerate(matrix):
                 text = sp.ccode(expression.xreplace(substitution), standard="C99", type_aliases={real: float32})
-                lines.append(f"  {output}[{i}] = {text};")
-        lines.append("}\n")
-    return "\n".join(lines)
+                law.append(f"  {output}[{i}] = {text};")
+        sizes[name] = sum(len(line) for line in law)
+        if sizes[name] > NAIVE_MAX_CHARS:
+            continue
+        lines.append(f"void twip_naive_f32_{name}(const float *x, const float *r, const float *c, const float *k, "
+                     "float *u, float *c_next, float *diag);")
+        lines.append(f"void twip_naive_f32_{name}(const float *x, const float *r, const float *c, const float *k, "
+                     "float *u, float *c_next, float *diag)\n{\n  (void)diag;")
+        lines += law + ["}\n"]
+    return "\n".join(lines), sizes
 
 
 def firmware_flags() -> dict[str, str]:
@@ -134,19 +145,22 @@ def build_double(names, build: Path) -> Path:
                      "twip-pil-fw64.elf")
 
 
-def build_naive(names, build: Path) -> Path:
-    """The naive laws, linked like twip-pil.elf (make firmware-flags gives the flags)."""
+def build_naive(names, build: Path) -> tuple[Path, dict[str, int]]:
+    """The naive laws, linked like twip-pil.elf (make firmware-flags gives the flags), and each law's
+    text size (`naive_source`: the laws beyond `NAIVE_MAX_CHARS` are not in the ELF)."""
     flags = firmware_flags()
     build.mkdir(parents=True, exist_ok=True)
     source = build / "twip_naive_f32.c"
-    source.write_text(naive_source(names))
+    text, sizes = naive_source(names)
+    source.write_text(text)
+    names = [name for name in names if sizes[name] <= NAIVE_MAX_CHARS]
     include = ROOT / "generated" / MODEL
     # SymPy prints sign() as (e > 0) - (e < 0), an int: the naive text is not held to -Wconversion
     relaxed = [f for f in flags["CFLAGS"].split() if f not in ("-Werror", "-fstack-usage", "-Wconversion")]
     subprocess.run([flags["CC"], *relaxed, f"-I{include}", "-c", str(source), "-o", str(build / "naive.o")],
                    check=True, cwd=ROOT)
     return _link_pil(flags, build, [build / "naive.o"], include, f"twip_{MODEL}_f32.h", f"TWIP_{MODEL.upper()}_F32",
-                     (), [f"twip_naive_f32_{name}" for name in names], "twip-naive.elf")
+                     (), [f"twip_naive_f32_{name}" for name in names], "twip-naive.elf"), sizes
 
 
 def counts(elf: Path, prefix: str, name: str, duration: float, parts: bool = True):
@@ -274,7 +288,7 @@ def main(argv=None) -> None:
     firmware, fw_prefix = args.build / "twip-pil.elf", f"{c_prefix(MODEL, 'firmware', True)}_"
     double = build_double(names, args.build / "fw64")
     double_prefix = f"{c_prefix(MODEL, 'firmware', False)}_"
-    naive = build_naive(names, args.build / "naive")
+    naive, naive_chars = build_naive(names, args.build / "naive")
     lines = ["# Firmware cost per step (emulated Cortex-M4F, unicorn)", "",
              f"Closed loops of {args.duration:g} s at 1 kHz (circle; the direct inner-loop laws at "
              "v_d = omega_d = 0.5). Instructions are counted; cycles are estimated from the Cortex-M4 TRM's "
@@ -297,14 +311,18 @@ def main(argv=None) -> None:
         gains_counts = gains_part.gains_instructions.get(name, [])
         gains = gains_counts[0] if gains_counts else "-"
         f64, c64, _, _ = counts(double, double_prefix, name, args.duration)
-        slow, _, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
-        sizes = (code_size(firmware, f"{fw_prefix}{name}"), code_size(double, f"{double_prefix}{name}"),
-                 code_size(naive, f"twip_naive_f32_{name}"))
-        m32, m64, mn = np.median(f32), np.median(f64), np.median(slow)
+        m32, m64 = np.median(f32), np.median(f64)
+        if naive_chars[name] <= NAIVE_MAX_CHARS:
+            slow, _, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
+            mn = np.median(slow)
+            naive_cells = f"{mn:.0f} | {mn / m32:.1f}", code_size(naive, f"twip_naive_f32_{name}")
+        else:
+            naive_cells = f"not built: {naive_chars[name] / 1e6:.0f} MB of C | -", "-"
+        sizes = (code_size(firmware, f"{fw_prefix}{name}"), code_size(double, f"{double_prefix}{name}"))
         lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | "
                      f"{gains} | {np.median(whole):.0f} | {np.median(c32[:, 0]):.0f} "
                      f"({np.median(c32[:, 1]):.0f}) | {m64:.0f} | {m64 / m32:.1f} | {np.median(c64[:, 0]):.0f} | "
-                     f"{mn:.0f} | {mn / m32:.1f} | {sizes[0]} / {sizes[1]} / {sizes[2]} |")
+                     f"{naive_cells[0]} | {sizes[0]} / {sizes[1]} / {naive_cells[1]} |")
     print(f"bench firmware: control_2s_b over {args.target_duration:g} s of the circle", flush=True)
     f32, c32, log, seconds = counts(firmware, fw_prefix, "control_2s_b", args.target_duration)
     f64, _, _, _ = counts(double, double_prefix, "control_2s_b", args.duration)

@@ -155,3 +155,34 @@ def test_a_stale_branch_and_bound_certificate_fails(monkeypatch, tmp_path):
     path.write_text(json.dumps(data))
     c = report.bnb_check(verify_inputs(), path)
     assert not c.passed and "make proofs" in c.summary
+
+
+def test_the_branch_and_bound_map_is_the_simulators_step(P):
+    """F of the branch and bound is one period of the closed loop as the simulator runs it: the
+    law's torques and its own update of the position integrator e_xv (not the plant's x_v, which the
+    law no longer reads), then RK4. Tolerance: the interval enclosure of a float point is a few ulps
+    wide; 1e-12 relative to the states' size (about 0.1) is far above that and far below any model
+    difference (the Euler against the exact integral of v differs by dt^2/2 a ~ 1e-7 m)."""
+    import numpy as np
+
+    from twip.params.names import ControllerState, Reference, State
+    from twip.simulation.loop.backends import generated_module
+    from twip.simulation.loop.closed_loop import rk4
+    from twip.verify.proofs import bnb
+
+    inputs = verify_inputs()
+    F = bnb.PeriodMap(inputs, P)
+    code = generated_module("derived")
+    z = np.random.default_rng(5).uniform(-0.02, 0.02, (4, 6))
+    x = np.zeros((len(State), 6))
+    x[F.forward] = z
+    c = np.zeros((len(ControllerState), 6))
+    c[ControllerState.started], c[ControllerState.e_xv] = 1.0, z[0]
+    u, c_next, _ = (np.asarray(a, dtype=float) for a in code.control_lqr_direct(
+        x, np.zeros((len(Reference), 6)), c, F.k[:, None].repeat(6, 1), F.p[:, None].repeat(6, 1)))
+    for _ in range(F.substeps):
+        x = np.asarray(rk4(code.xdot, x, u, F.p[:, None].repeat(6, 1), F.h), dtype=float)
+    expected = np.vstack([c_next[ControllerState.e_xv], x[F.forward][1:]])
+    lo, hi = F.centre(z)
+    assert np.all(lo <= expected + 1e-12) and np.all(expected - 1e-12 <= hi)
+    assert not np.allclose(expected[0], x[State.x_v], rtol=0, atol=1e-12)   # the two integrals differ

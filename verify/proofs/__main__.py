@@ -55,7 +55,8 @@ def check(say=print) -> int:
     from .lyapunov import verify_inputs
     failed = 0
     for c in report.proofs_checks(verify_inputs()):
-        say(f"{c.name}: {'re-checked' if c.passed else 'FAIL'}: {c.summary}")
+        say(f"{c.name}: {c.summary}" if c.summary.startswith("FAIL") else
+            f"{c.name}: {'re-checked' if c.passed else 'FAIL'}: {c.summary}")
         failed += not c.passed
     return 1 if failed else 0
 

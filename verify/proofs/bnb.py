@@ -4,10 +4,12 @@ D(z) = V(F(z)) - V(z) with the generated interval flavour.
 F is the map the simulator iterates over one control period (`twip.verify.region_of_attraction.
 period_map`): the generated ``control_lqr_direct`` at rest, its torques held, `substeps` RK4 steps of
 the generated ``xdot`` (the RK4 formula of `twip.simulation.loop.closed_loop.rk4`, exact real
-arithmetic on its double coefficients). The plant's DC motor gives the command wherever
-|b nu| <= T_s + L (`model.actuator_lemma`): every box checks that. V = z' P z, the P of the sampled
-certificate. The claim: D(z) < 0 on {r_in <= V <= c}, and on {V <= r_in} too, so {V <= c} is
-invariant and every run from it converges to rest.
+arithmetic on its double coefficients). The position error e_xv is the law's own integrator (its
+controller-state slot, updated by the law: e_xv + dt e_v, bounded at +-2 m), not the plant's x_v: the
+law reads it from its state and F's first component is the law's update of it. The plant's DC motor
+gives the command wherever |b nu| <= T_s + L (`model.actuator_lemma`): every box checks that.
+V = z' P z, the P of the sampled certificate. The claim: D(z) < 0 on {r_in <= V <= c}, and on
+{V <= r_in} too, so {V <= c} is invariant and every run from it converges to rest.
 
 - The annulus is covered by boxes in y = T^-1 z (T' P T ~ I, so V ~ |y|^2). On a box with centre y_c
   (z_c = T y_c) the mean-value form bounds D from above:
@@ -89,10 +91,21 @@ class PeriodMap:
         xlo[self.forward], xhi[self.forward] = zlo, zhi
         return xlo, xhi
 
-    def _ports(self, n):
+    def _ports(self, n, e_xv=None, grad=None):
+        """The law's reference (rest), controller state (started; e_xv, the integrator the law reads
+        its position error from: the points or the interval (lo, hi) `e_xv`, with the gradient rows
+        `grad` (4, n) when given), gains and parameters."""
         r = np.zeros((7, n))
         c = np.zeros((22, n))
         c[ControllerState.started] = 1.0
+        if e_xv is not None and grad is None:
+            c[ControllerState.e_xv] = e_xv
+        elif grad is not None:
+            lo, hi = c.copy(), c.copy()
+            lo[ControllerState.e_xv], hi[ControllerState.e_xv] = e_xv
+            cg = np.zeros((22,) + grad.shape)
+            cg[ControllerState.e_xv] = grad
+            c = Seeded(lo, hi, grad=(cg, cg.copy()))
         return r, c, np.repeat(self.k[:, None], n, 1), np.repeat(self.p[:, None], n, 1)
 
     def _piece_hull(self, n):
@@ -116,11 +129,13 @@ class PeriodMap:
         """Enclosure (lo, hi) (4, n) of F at the points z (4, n)."""
         n = z.shape[1]
         x = self._state(z, z)
-        u = self.I.control_lqr_direct(x, *self._ports(n))[0]
+        u, c_next = self.I.control_lqr_direct(x, *self._ports(n, e_xv=z[0]))[:2]
         p = np.repeat(self.p[:, None], n, 1)
         for _ in range(self.substeps):
             x = self._rk4_plain(x, u, p)
-        return x[0][self.forward], x[1][self.forward]
+        lo, hi = x[0][self.forward], x[1][self.forward]
+        lo[0], hi[0] = c_next[0][ControllerState.e_xv], c_next[1][ControllerState.e_xv]   # the law's e_xv
+        return lo, hi
 
     def _rk4_plain(self, x, u, p):
         iv, h = self.iv, self.h
@@ -139,7 +154,8 @@ class PeriodMap:
         grad = np.zeros((8, 4, n))
         grad[self.forward] = np.repeat(self.T[:, :, None], n, 2)
         rt = Gradients(self.iv, 4)
-        (u_v, u_g), _, _ = self.I.control_lqr_direct(Seeded(*x, grad=(grad, grad.copy())), *self._ports(n), rt=rt)
+        ports = self._ports(n, e_xv=(zlo[0], zhi[0]), grad=np.repeat(self.T[0][:, None], n, 1))
+        (u_v, u_g), (c_v, c_g), _ = self.I.control_lqr_direct(Seeded(*x, grad=(grad, grad.copy())), *ports, rt=rt)
         bad = ~(np.isfinite(u_g[0]) & np.isfinite(u_g[1])).all(axis=(0, 1))
         if bad.any():
             hull = self._piece_hull(n)
@@ -148,8 +164,11 @@ class PeriodMap:
         xv, xg = x, (grad, grad.copy())
         for _ in range(self.substeps):
             xv, xg = self._rk4_grad(rt, (xv, xg), (u_v, u_g), p)
-        f = self.forward
-        return (xv[0][f], xv[1][f]), (xg[0][f], xg[1][f]), self.on_line(zlo, zhi)
+        f, e = self.forward, ControllerState.e_xv
+        values, grads = (xv[0][f], xv[1][f]), (xg[0][f], xg[1][f])
+        for bound in (0, 1):   # the first component: the law's e_xv, not the plant's x_v
+            values[bound][0], grads[bound][0] = c_v[bound][e], c_g[bound][e]
+        return values, grads, self.on_line(zlo, zhi)
 
     def _rk4_grad(self, rt, x, u, p):
         iv, h = self.iv, self.h

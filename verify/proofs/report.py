@@ -69,7 +69,10 @@ def lqr_region_check(inputs, path: Path = LQR_REGION, sampled_c: float | None = 
               "line (the plant's DC motor gives the command: checked), the zero-order hold over the exact flow, "
               "the fall angle and the speed limit. Not covered: the behaviour between samples (only the sampled "
               "states are shown to converge; the tube between them is bounded in the proof), float32, sensors and "
-              "observers, parameter mismatch, yaw offsets, the saturation_time failure criterion."]
+              "observers, parameter mismatch, yaw offsets, the saturation_time failure criterion, and the law's "
+              "position integrator: the law sums e_xv + dt e_v each period where this map integrates v exactly "
+              "(x_v), a difference of dt^2/2 |v_dot| a period (the branch-and-bound certificate below uses the "
+              "law's own update)."]
     lines += [f"- {p}" for p in result.problems]
     numbers = {"level": result.level, "tilt_at_rest": result.tilt_at_rest, "cells": result.cells,
                "check_seconds": result.seconds, "problems": result.problems, "made": made, "sampled": sampled_c}
