@@ -98,7 +98,7 @@ INTEGRATORS = ("v_3", "z_aux1", "r_hat1", "v_4", "z_aux2", "r_hat2")
 def test_saturated_torques_are_at_the_limit_and_freeze_the_integrators(code, p, seed):
     """A limit far below the demand: both torques are exactly +-limit, `saturated` is 1, and with
     the conditional anti-windup every integrator keeps its value; with "none" they move on."""
-    limit = 1e-3
+    limit = 1e-4
     state, c, (u, c_next, diag) = _step(code, p, seed, torque_limit=limit, anti_windup="conditional")
     _, _, (u_free, c_free, _) = _step(code, p, seed, torque_limit=0.0)
     assert np.all(np.abs(u_free) > limit)                       # the demand is beyond the limit

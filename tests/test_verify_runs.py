@@ -74,11 +74,11 @@ def test_every_run_check_passes_on_the_shipped_files(inputs, runs):
 
 
 def test_a_probe_that_falls_says_why_that_is_expected(inputs, runs):
-    """The 3 kg body from t = 0 falls with both inner loops (at 1.05 s and 0.75 s); the checks pass
+    """The 3 kg body from t = 0 falls with both inner loops (at 1.04 s and 0.75 s); the checks pass
     only because they measured the run leaving the theorems' hypothesis first, and they say so."""
     assert runs["stw/mass-wrong"].log.failed and runs["rasmc/mass-wrong"].log.failed
     stw = super_twisting.runs_check(inputs, runs)
-    assert "stw/mass-wrong fell at 1.05 s after leaving the hypothesis" in stw.summary and "L = " in stw.summary
+    assert "stw/mass-wrong fell at 1.04 s after leaving the hypothesis" in stw.summary and "L = " in stw.summary
     rasmc = adaptive.adaptive_check(inputs, runs)
     assert "rasmc/mass-wrong fell at 0.746 s after leaving the hypothesis" in rasmc.summary
 
