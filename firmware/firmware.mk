@@ -147,13 +147,22 @@ $(FW_PIL64): $(FW_BUILD)/$(FW_PIL_BOARD)/obj/startup.o $(FW_BUILD)/obj/pil-f64.o
 $(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/twip_ctrl.c $(FW_FW)_$(FW_CONTROLLER).c $(FW_APP_DATA) $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(Q)$(FW_HOST_CC) $(FW_COMMON) -DTWIP_APP_LAW=twip_$(FW_MODEL)_fw_$(FW_CONTROLLER)_law -o $@ $(filter %.c,$^) -lm
-$(FW_HOST_FUZZ_LOOP): firmware/host/fuzz_loop.c firmware/src/twip_ctrl.c $(FW_FUZZ_LOOP_SOURCE) $(FW_LAW_SOURCES) \
-		$(FW_HEADERS)
+# The sanitized objects are compiled once for both fuzzers (a law's ASan build is the slow part), and
+# a mutated loop (FW_FUZZ_LOOP_SOURCE, the fuzz's own tests) recompiles only itself.
+FW_SAN_OBJ := $(FW_BUILD)/host/obj-san
+FW_SAN_OBJECTS := $(FW_SAN_OBJ)/twip_ctrl.o $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),$(FW_SAN_OBJ)/laws/$(c).o)
+$(FW_SAN_OBJ)/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
 	@mkdir -p $(@D)
-	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -o $@ $(filter %.c,$^) -lm
-$(FW_HOST_FUZZ): firmware/host/fuzz.c firmware/src/twip_ctrl.c $(FW_LAW_SOURCES) $(FW_HEADERS)
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -c $< -o $@
+$(FW_SAN_OBJ)/twip_ctrl.o: firmware/src/twip_ctrl.c $(FW_HEADERS)
 	@mkdir -p $(@D)
-	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c,$^) -lm
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -c $< -o $@
+$(FW_HOST_FUZZ_LOOP): firmware/host/fuzz_loop.c $(FW_FUZZ_LOOP_SOURCE) $(FW_SAN_OBJECTS) $(FW_HEADERS)
+	@mkdir -p $(@D)
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -o $@ $(filter %.c %.o,$^) -lm
+$(FW_HOST_FUZZ): firmware/host/fuzz.c $(FW_SAN_OBJECTS) $(FW_HEADERS)
+	@mkdir -p $(@D)
+	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -DTWIP_FUZZ_PREFIX=twip_$(FW_MODEL)_fw_ -o $@ $(filter %.c %.o,$^) -lm
 
 $(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) simulation/mcu/elfcheck.py | $(VENV)
 	$(Q)$(PYTHON) -m twip.simulation.mcu.elfcheck report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \

@@ -3,6 +3,7 @@ tests/test_firmware.py and tests/test_pil.py, which share one xdist group and so
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -26,7 +27,10 @@ def make(build: Path, *targets: str, **variables: str) -> subprocess.CompletedPr
     absolute path, so make takes the generated files as they are (no regeneration)."""
     assignments = {"PYTHON": sys.executable, "FW_BUILD": str(build), "FW_GENERATED": str(ROOT / "generated")}
     assignments |= variables
-    command = ["make", "-s", "-C", str(ROOT), *targets, *(f"{k}={v}" for k, v in assignments.items())]
+    # -j: the firmware group's worker holds the suite's longest path, so its build takes the other
+    # cores too (make keeps the outputs the same whatever the job count)
+    command = ["make", "-s", f"-j{os.cpu_count() or 1}", "-C", str(ROOT), *targets,
+               *(f"{k}={v}" for k, v in assignments.items())]
     return subprocess.run(command, capture_output=True, text=True)
 
 

@@ -5,6 +5,7 @@ runtime survives a fuzzer under ASan and UBSan."""
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 
@@ -199,9 +200,7 @@ LOOP_MUTATIONS = {
 }
 
 
-@pytest.mark.parametrize("mutation", [pytest.param("nan_duty"),
-                                      pytest.param("unclamped", marks=pytest.mark.slow),   # a build each
-                                      pytest.param("range_unflagged", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("mutation", list(LOOP_MUTATIONS))
 def test_loop_fuzz_catches_a_mutated_loop(firmware, tmp_path, mutation):
     """The wrong input: the fuzz of a loop with a guard or a flag taken out fails, naming what it saw."""
     source = (ROOT / "firmware" / "src" / "twip_loop.c").read_text()
@@ -212,6 +211,8 @@ def test_loop_fuzz_catches_a_mutated_loop(firmware, tmp_path, mutation):
     mutated = tmp_path / "twip_loop.c"
     mutated.write_text(source)
     build = tmp_path / "build"
+    # the session's sanitized law objects, their times kept: make recompiles only the mutated loop
+    shutil.copytree(firmware / "host" / "obj-san", build / "host" / "obj-san")
     result = make(build, f"{build}/host/twip-fuzz-loop", FW_BUILD=str(build), FW_FUZZ_LOOP_SOURCE=str(mutated))
     assert result.returncode == 0, result.stderr
     code, stderr, counts = loop_fuzz(build / "host" / "twip-fuzz-loop", 50_000)

@@ -5,6 +5,7 @@ double arithmetic; refusal of what cannot be generated."""
 from __future__ import annotations
 
 import importlib
+import os
 import re
 
 import casadi as ca
@@ -44,12 +45,16 @@ def _variant_id(variant):
 
 @pytest.fixture(scope="module")
 def libraries(host_build, committed_generated):
-    build = host_build
-    out = {}
-    for model, flavour, language in VARIANTS:
-        prefix = Group(model, flavour).c_prefix(language)
-        out[(model, flavour, language.name)] = build_and_load(committed_generated / model / f"{prefix}.c", build)
-    return out
+    """Every variant compiled and loaded; the compilers run side by side (each gcc is a process of
+    its own; `compile_shared` locks each library's file)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    sources = {(model, flavour, language.name):
+               committed_generated / model / f"{Group(model, flavour).c_prefix(language)}.c"
+               for model, flavour, language in VARIANTS}
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        loaded = {key: pool.submit(build_and_load, source, host_build) for key, source in sources.items()}
+    return {key: future.result() for key, future in loaded.items()}
 
 
 @pytest.fixture(scope="module")
