@@ -61,7 +61,8 @@ def _draw(axis, letter: str, log: RunLog, estimated: bool):
         axis.set_ylabel("[rad/s]")
     elif letter == "e":
         axis.plot(t, log.column("delta"), label="delta")
-        axis.plot(t, log.column("delta_d"), "--", label="delta_d (integral of omega_d)")
+        # the law integrates e_delta = delta - delta_d itself (float32 over hours), so delta_d is delta - e_delta
+        axis.plot(t, log.column("delta") - log.column("e_delta"), "--", label="delta_d (integral of omega_d)")
         axis.plot(t, _heading_reference(log), ":", label="delta_r")
         axis.set_ylabel("[rad]")
     elif letter == "f":
