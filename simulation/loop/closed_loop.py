@@ -160,6 +160,11 @@ class Saturation:
     episodes: int = 0
 
 
+#: The names of a log's columns, per array of `RunLog` (`RunLog.column` looks a signal up in them).
+LOG_NAMES = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
+             "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES}
+
+
 @dataclass
 class RunLog:
     """Logged time series (one row per log period) and the outcome of a run."""
@@ -312,8 +317,7 @@ def simulate(run: Run, backend: Backend) -> RunLog:
         if failure is not None:
             failed_at = t + dt
             break
-    names = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
-             "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES}
+    names = dict(LOG_NAMES)
     estimate = None
     if observer is not None:
         names["estimate"] = estimate_names(STATE_NAMES)

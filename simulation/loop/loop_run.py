@@ -28,11 +28,7 @@ import numpy as np
 from ...params import PhysicalParams
 from ...params.names import (
     COMBINATIONS,
-    CONTROLLER_STATE_NAMES,
-    DIAGNOSTIC_NAMES,
-    REFERENCE_NAMES,
     STATE_NAMES,
-    TORQUE_NAMES,
     ControllerState,
     Diagnostic,
     Gain,
@@ -44,7 +40,7 @@ from ...params.sensors import SensorSettings
 from ..sensing.observers import INITIAL_STD, INITIAL_THETA_STD, estimator_gains
 from ..sensing.sensor_models import Sensors
 from .backends import GENERATED_DIR, CBackend
-from .closed_loop import Run, RunLog, Saturation, estimate_names, rk4
+from .closed_loop import LOG_NAMES, Run, RunLog, Saturation, estimate_names, rk4
 from .failure import FAILURE_KINDS, failure_text
 from .host_build import compile_shared
 from .whole_run import reference_table
@@ -368,9 +364,7 @@ class LoopLog:
         n = len(arrays["time"])
         diagnostics = np.full((n, len(Diagnostic)), np.nan)
         diagnostics[:, Diagnostic.saturated] = (arrays["faults"] & 0x10) > 0 if n else 0.0
-        names = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
-                 "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES,
-                 "estimate": estimate_names(STATE_NAMES)}
+        names = LOG_NAMES | {"estimate": estimate_names(STATE_NAMES)}
         shape = {"state": len(State), "reference": len(Reference), "torques": 2, "estimate": len(State),
                  "controller_state": len(ControllerState), "duty": 2}
         arrays = {key: (value.reshape(n, shape[key]) if key in shape else value) for key, value in arrays.items()}

@@ -20,11 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from ...params.names import (
-    CONTROLLER_STATE_NAMES,
-    DIAGNOSTIC_NAMES,
-    REFERENCE_NAMES,
-    STATE_NAMES,
-    TORQUE_NAMES,
     ControllerState,
     Diagnostic,
     Gain,
@@ -34,7 +29,7 @@ from ...params.names import (
     Torque,
 )
 from .backends import GENERATED_DIR, CBackend, generated_module
-from .closed_loop import Run, RunLog, Saturation, check_size
+from .closed_loop import LOG_NAMES, Run, RunLog, Saturation, check_size
 from .failure import FAILURE_KINDS, failure_text
 from .host_build import compile_shared
 
@@ -199,8 +194,7 @@ class WholeRunBackend:
         self._dll.twip_run_state_x(state, _pointer(final))
         n = result.logged
         failure = failure_text(run.failure, FAILURE_KINDS[result.failure - 1]) if result.failure else None
-        names = {"state": STATE_NAMES, "reference": REFERENCE_NAMES, "torques": TORQUE_NAMES,
-                 "diagnostics": DIAGNOSTIC_NAMES, "controller_state": CONTROLLER_STATE_NAMES}
+        names = dict(LOG_NAMES)
         saturation = Saturation(result.periods_at_limit / max(1, result.steps), result.longest, result.episodes)
         return RunLog(**{key: value[:n] for key, value in buffers.items()}, names=names,
                       failed_at=None if not result.failure else float(result.failed_at), failure=failure,
