@@ -336,6 +336,15 @@ def _campaign(args) -> int:
     from .campaigns.errors import CampaignError
 
     out = Path(args.out) if args.out else CAMPAIGNS_OUT / Path(args.file).stem
+    if security is not None or args.scheduler not in (None, SYNCHRONOUS):
+        # an unreachable or foreign scheduler is bad input: one line before the campaign says anything
+        from .campaigns.cluster import connect
+        try:
+            with connect(args.scheduler, security, args.connect_timeout):
+                pass
+        except CampaignError as exc:
+            print(f"twip: error: --scheduler: {exc}", file=sys.stderr)
+            return 2
     try:
         result = run_campaign(campaign, out, SimulationEngine(args.backend, Path(args.build_dir)),
                               scheduler=args.scheduler, workers=args.workers, logs=args.logs, security=security,

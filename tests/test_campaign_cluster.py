@@ -140,10 +140,10 @@ def test_a_scheduler_that_does_not_answer_is_one_line_within_the_connect_timeout
         result = run_cli("campaign", str(campaign_file), "--out", str(tmp_path / "out"),
                          "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1")
     assert time.monotonic() - start < 1 + SLACK
-    errors = [line for line in result.stderr.splitlines() if "error" in line]
-    assert result.returncode == 1 and errors == [result.stderr.splitlines()[-1]]
-    assert errors[0].startswith(f"twip: error: campaign campaign: could not connect to the scheduler at "
-                                f"tcp://127.0.0.1:{port} within 1 s")
+    # bad input: one line and exit 2 before the campaign says anything or makes its folder
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and not (tmp_path / "out").exists()
+    assert result.stderr.startswith(f"twip: error: --scheduler: could not connect to the scheduler at "
+                                    f"tcp://127.0.0.1:{port} within 1 s")
 
 
 @pytest.mark.cc
@@ -173,8 +173,8 @@ def test_a_tls_cluster_runs_the_campaign_and_refuses_who_has_no_certificate_of_i
             result = run_cli("campaign", str(campaign_file), "--out", str(tmp_path / "rogue"), *options,
                              "--connect-timeout", "2")
             assert time.monotonic() - start < 2 + SLACK, who
-            assert result.returncode == 1 and result.stderr.splitlines()[-1].startswith(
-                f"twip: error: campaign campaign: could not connect to the scheduler at {options[1]}"), (who, result)
+            assert result.returncode == 2 and result.stderr.count("\n") == 1 and result.stderr.startswith(
+                f"twip: error: --scheduler: could not connect to the scheduler at {options[1]}"), (who, result)
 
         host, port = address.removeprefix("tls://").rsplit(":", 1)
         context = ssl.create_default_context(cafile=str(certificates / "ca.pem"))
