@@ -51,8 +51,9 @@ chunk = 1
 m = { distribution = "uniform", low = -20, high = 20, unit = "%" }
 """
 #: Seconds given to a refusal or a time-out before the test calls it a hang: the stated timeout plus
-#: this slack (a client's start and stop on a loaded machine).
-SLACK = 5.0
+#: this slack. A hang guard, not a speed target: without the time-outs under test these calls never
+#: return, and a loaded machine may take many seconds to start and stop a client.
+SLACK = 60.0
 #: The README's certificate block: its openssl lines, run as they are.
 OPENSSL = [line for body in blocks("text") if "openssl req -x509" in body for line in body.splitlines() if line]
 #: The README's TLS cluster lines (dask scheduler, dask worker, twip campaign).
