@@ -100,8 +100,10 @@ def main(argv=None) -> int:
         params.write_text(params.read_text().replace(*EDIT, 1))
         for label, command in EDIT_LOOP:
             rows.append((label, *timed(command, clone, env, say)))
+    left_out = [command for _, command in COMMANDS if args.only is not None and command not in args.only]
     header = (f"Measured by `make bench` (`bench/timings.py`) on {os.cpu_count()} CPUs, in a fresh clone of "
-              "HEAD, in this order.")
+              "HEAD, in this order." + (f" Not timed in this run (`--only`): {', '.join(left_out)}."
+                                        if left_out else ""))
     block = table(rows, header)
     write_text(args.out, block + "\n")
     if args.readme:
