@@ -1,12 +1,14 @@
 """One campaign at a time in an output folder: a second `twip campaign` is refused with one line naming the
 holder (pid, host, start time), and a holder killed with SIGKILL leaves no lock behind (the kernel drops it).
 
-The holder is a real ``twip campaign`` in its own process, kept inside its campaign by a scheduler that
-never answers (a socket that listens and never accepts).
+The holder is a real ``twip campaign`` in its own process, kept inside its campaign by a scheduler
+without workers (a dask scheduler in this process: the campaign connects, takes the lock and waits for
+a worker).
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import socket
@@ -14,6 +16,7 @@ import subprocess
 import sys
 import time
 
+import distributed
 import pytest
 
 from tests.support import run_cli, user_environment
@@ -50,12 +53,12 @@ def test_a_second_campaign_on_a_folder_is_refused_naming_the_holder_until_it_is_
     path = tmp_path / "campaign.toml"
     path.write_text(CAMPAIGN)
     out = tmp_path / "out"
-    silent = socket.create_server(("127.0.0.1", 0))   # accepts no connection: the campaign waits inside its lock
-    silent.listen(8)
-    port = silent.getsockname()[1]
+    # no worker: the campaign connects, takes the lock and waits inside it for a worker
+    empty = distributed.LocalCluster(n_workers=0, processes=False, protocol="tcp://", host="127.0.0.1",
+                                     dashboard_address=None, silence_logs=logging.ERROR)
     first = subprocess.Popen(
         [sys.executable, "-m", "twip", "campaign", str(path), "--out", str(out), "--build-dir", str(host_build),
-         "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "120"],
+         "--scheduler", empty.scheduler_address, "--no-workers-timeout", "120"],
         cwd=tmp_path, env=user_environment(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = _holder_line(out, first, time.monotonic() + HOLDER_START)
@@ -69,7 +72,7 @@ def test_a_second_campaign_on_a_folder_is_refused_naming_the_holder_until_it_is_
     finally:
         os.kill(first.pid, signal.SIGKILL)
         first.wait()
-        silent.close()
+        empty.close()
     after = run_campaign(load_campaign(path), out, SimulationEngine("c", host_build), scheduler=SYNCHRONOUS,
                          progress=None)   # the killed holder's lock is gone (its line is still in the file)
     assert after.table.num_rows == 2 and (out / LOCK_NAME).read_text().startswith(f"pid {os.getpid()} ")
