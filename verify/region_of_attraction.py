@@ -450,6 +450,18 @@ def _saturated_periods(V, drop, at_limit, levels_sq, unsaturated):
     return np.cumsum(per_band)
 
 
+def period_jacobian(F) -> np.ndarray:
+    """dF/dz (4, 4) of a `period_map` F at rest, by central differences of JACOBIAN_STEP."""
+    forward = [State[n] for n in FORWARD_STATES]
+    J = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros((4, 2))
+        e[j] = JACOBIAN_STEP, -JACOBIAN_STEP
+        out = F(e)[0][forward]
+        J[:, j] = (out[:, 0] - out[:, 1]) / (2 * JACOBIAN_STEP)
+    return J
+
+
 def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIONS, radii: int = CERTIFICATE_RADII,
                 validation: int = CERTIFICATE_VALIDATION, model: str = "derived") -> Certificate:
     """The sampled Lyapunov estimate of the LQR inner loop (module docstring).
@@ -464,12 +476,7 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
     forward = [State[n] for n in FORWARD_STATES]
     yaw = [State[n] for n in YAW_STATES]
     F = period_map(inputs, CERTIFIED, model)
-    J = np.empty((4, 4))
-    for j in range(4):
-        e = np.zeros((4, 2))
-        e[j] = JACOBIAN_STEP, -JACOBIAN_STEP
-        out = F(e)[0][forward]
-        J[:, j] = (out[:, 0] - out[:, 1]) / (2 * JACOBIAN_STEP)
+    J = period_jacobian(F)
     radius = float(np.abs(np.linalg.eigvals(J)).max())
     lqr = inputs.control.gains["lqr"]
     K = np.array([[lqr[key] for key in LQR_GAIN_KEYS[:4]]])

@@ -24,18 +24,9 @@ def sampled_P(inputs=None) -> np.ndarray:
     from scipy.linalg import solve_discrete_lyapunov
 
     from ...params.control import LQR_GAIN_KEYS
-    from ...params.names import State
     from .. import region_of_attraction as roa
-    from ..inner_loop import JACOBIAN_STEP
     inputs = inputs or verify_inputs()
-    forward = [State[n] for n in roa.FORWARD_STATES]
-    F = roa.period_map(inputs, roa.CERTIFIED)
-    J = np.empty((4, 4))
-    for j in range(4):
-        e = np.zeros((4, 2))
-        e[j] = JACOBIAN_STEP, -JACOBIAN_STEP
-        out = F(e)[0][forward]
-        J[:, j] = (out[:, 0] - out[:, 1]) / (2 * JACOBIAN_STEP)
+    J = roa.period_jacobian(roa.period_map(inputs, roa.CERTIFIED))
     lqr = inputs.control.gains["lqr"]
     K = np.array([[lqr[key] for key in LQR_GAIN_KEYS[:4]]])
     Q = np.diag([lqr[q] for q in ("q_e_xv", "q_e_v", "q_theta", "q_theta_dot")]) + lqr["r_v"] * K.T @ K
