@@ -283,7 +283,10 @@ def _verify(args) -> int:
     failed = [c for c in checks if not c.passed]
     for check in failed:
         print(f"twip verify: FAIL {check.name}: {check.summary}", file=sys.stderr)
-    _say(f"verify: {len(checks) - len(failed)} of {len(checks)} checks pass; wrote {Path(args.out) / 'report.md'}")
+    other = [f"{c.name} {c.verdict}" for c in checks if c.passed and not c.holds]
+    _say(f"verify: {len(checks) - len(failed) - len(other)} of {len(checks)} checks pass"
+         + (f" ({len(other)} re-checked and not a pass: {'; '.join(other)})" if other else "")
+         + f"; wrote {Path(args.out) / 'report.md'}")
     return 1 if failed else 0
 
 

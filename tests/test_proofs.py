@@ -115,6 +115,31 @@ def test_theorems12_counterexamples_hold_and_a_moved_one_fails():
     assert problems
 
 
+def test_a_refutation_that_re_checks_reads_refuted_not_pass(tmp_path):
+    """The check passes (its stored result re-checks) but its verdict is the result's word, and the
+    report does not count it among the checks that pass; a moved counterexample is a FAIL."""
+    from twip.verify.check import Check
+    from twip.verify.verify_report import _markdown
+    if not report.THEOREMS12.exists():
+        pytest.skip("no shipped Theorems 1-2 result")
+    data = json.loads(report.THEOREMS12.read_text())
+    if "REFUTED" not in {v["verdict"] for v in data["loops"].values()}:
+        pytest.skip("no counterexample shipped")
+    data["largest_mass_error"] = {k: 0.0 for k in data["largest_mass_error"]}   # the B&B is the slow tier's
+    stored = tmp_path / "theorems12.json"
+    stored.write_text(json.dumps(data))
+    refuted = report.theorems12_check(verify_inputs(), stored)
+    assert refuted.passed and not refuted.holds and refuted.verdict == "REFUTED, re-checked"
+    holds = Check("model", "a check that holds", True, "fine")
+    text = _markdown(verify_inputs(), [holds, refuted])
+    assert "**1 of 2 checks pass**; re-checked, and not a pass: proofs-theorems-1-2 (REFUTED, re-checked)" in text
+    assert "| hypothesis | REFUTED, re-checked |" in text
+    loop = next(k for k, v in data["loops"].items() if v["verdict"] == "REFUTED")
+    data["loops"][loop]["counterexample"]["point"] = {k: 0.0 for k in data["loops"][loop]["counterexample"]["point"]}
+    stored.write_text(json.dumps(data))
+    assert report.theorems12_check(verify_inputs(), stored).verdict == "FAIL"
+
+
 def test_theorems12_other_gains_are_stale():
     from twip.verify.proofs.theorems12 import recheck
     if not report.THEOREMS12.exists():

@@ -39,6 +39,10 @@ class Check:
         a linearization; a theorem's hypothesis (gain conditions, signs) not met; the code against
         its own equations (an implementation check); or a finding that fails only if it cannot be
         made (the paper-diff).
+    outcome : str, optional
+        The verdict word of a check that passes by re-checking a stored result which says something
+        other than "holds" (a hypothesis REFUTED or UNDECIDED by a branch and bound): `verdict` shows
+        it instead of PASS, so that a refutation never reads as a pass. Unset, a pass is PASS.
     """
 
     name: str
@@ -49,6 +53,7 @@ class Check:
     numbers: dict = field(default_factory=dict)
     plots: list[str] = field(default_factory=list)
     kind: str = "conclusion"
+    outcome: str | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -56,7 +61,14 @@ class Check:
 
     @property
     def verdict(self) -> str:
-        return "PASS" if self.passed else "FAIL"
+        if not self.passed:
+            return "FAIL"
+        return self.outcome or "PASS"
+
+    @property
+    def holds(self) -> bool:
+        """Passed, and with no other word than PASS (not a re-checked refutation)."""
+        return self.passed and self.outcome is None
 
 
 def fmt(value: float, digits: int = 4) -> str:

@@ -102,8 +102,10 @@ def theorems12_check(inputs, path: Path = THEOREMS12) -> Check:
                + f" over the box for plant masses {data['mass_range']} kg; proven for mass errors up to "
                + ", ".join(f"{v:.3g} kg ({k})" for k, v in data["largest_mass_error"].items())
                + f"; re-checked in {seconds:.1f} s")
+    found = set(verdicts.values())
+    word = "REFUTED" if "REFUTED" in found else "UNDECIDED" if "UNDECIDED" in found else "PROVEN"
     return Check("proofs-theorems-1-2", title, not problems, summary, lines + ["", SLIDING_MODES],
-                 data | {"recheck_seconds": seconds}, kind="hypothesis")
+                 data | {"recheck_seconds": seconds}, kind="hypothesis", outcome=f"{word}, re-checked")
 
 
 def bnb_check(inputs, path: Path = BNB_REGION) -> Check:
