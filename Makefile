@@ -124,8 +124,12 @@ build/summary.txt: $(GENERATED) $(PARAMS) $(CONTROL) $(wildcard verify/*.py *.py
 # the whole study, full regenerations, firmware and CMake builds), `make test-slow` runs just
 # those, and CI runs both (.ci/run).
 TIER ?= not slow
+# PYTHONDONTWRITEBYTECODE is emptied (unset, for Python) for the tests: with it, every worker, and
+# every process a test starts (the CLI, a campaign's workers), compiled the checkout's modules and
+# re-wrote the tests' assertions again, about 6 s of CPU each; the .pyc files go to the ignored
+# __pycache__ folders.
 test: $(foreach model,$(MODELS),build/derivation/$(model)-laws.pickle) | $(VENV)
-	$(PYTHON) -m pytest -n auto --dist loadgroup -m "$(TIER)"
+	PYTHONDONTWRITEBYTECODE= $(PYTHON) -m pytest -n auto --dist loadgroup -m "$(TIER)"
 
 test-slow:
 	$(MAKE) --no-print-directory test TIER=slow

@@ -93,8 +93,17 @@ def readme_checkout(tmp_path_factory, models, host_build):
 
 
 #: Fixtures of the end-to-end tier: a checkout copy where the README's commands ran (`make`, `make
-#: paper`, ...), and `twip experiment` on shortened runs. A test that uses one is marked slow.
-SLOW_FIXTURES = ("readme_checkout", "pipeline")
+#: paper`, ...), `twip experiment` on shortened runs, and the firmware built by make (the Arm and
+#: sanitized host builds, tests/firmware_build.py). A test that uses one is marked slow.
+SLOW_FIXTURES = ("readme_checkout", "pipeline", "firmware")
+
+
+def pytest_configure(config):
+    """One BLAS thread per process. `make test` already runs a worker per core, and OpenBLAS's own
+    threads on top of them spin on the same cores. Set in the controller before it starts the
+    workers, which inherit the environment before they load NumPy."""
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
 
 
 def pytest_collection_modifyitems(config, items):
