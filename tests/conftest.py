@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 from tests.readme import TEST_COMMAND, commands
-from tests.support import TABLE_1, copy_checkout, short_scenarios, user_environment, write_params
+from tests.support import TABLE_1, copy_checkout, numpy_function, short_scenarios, user_environment, write_params
 from twip.codegen.generate import DEFAULT_OUT_DIR
 from twip.derivation import load_model
 from twip.derivation.cache import default_cache_dir
@@ -45,8 +45,7 @@ def models():
 def lambdified(models):
     """SymPy lambdify of each model's xdot, f, g and M_bar: f(state, torques, p)."""
     def make(expr):
-        return sp.lambdify((sp.Matrix(STATE), sp.Matrix(TORQUES), sp.Matrix(PARAMETERS)),
-                           expr, modules="numpy", cse=False)
+        return numpy_function((sp.Matrix(STATE), sp.Matrix(TORQUES), sp.Matrix(PARAMETERS)), expr, cse=False)
     return {name: {key: make(model[key]) for key in ("xdot", "f", "g", "M_bar")}
             for name, model in models.items()}
 

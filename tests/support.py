@@ -8,6 +8,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import sympy as sp
 
 from twip.derivation.control_symbols import CONTROLLER_STATE_NAMES, GAIN_NAMES
 from twip.params import DEFAULT_PARAMS_PATH
@@ -180,3 +181,25 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
         except SystemExit as exc:   # argparse: usage errors (2), --help and --version (0)
             status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return subprocess.CompletedProcess(["twip", *args], status, out.getvalue(), err.getvalue())
+
+
+def _implemented_functions() -> dict:
+    """The derivation's own functions (`saturate`, `wrap_angle`, ...) by name: their NumPy `_imp_`."""
+    found, stack = {}, list(sp.Function.__subclasses__())
+    while stack:
+        cls = stack.pop()
+        stack += cls.__subclasses__()
+        if cls.__module__.startswith(("twip.derivation", "derivation")) and hasattr(cls, "_imp_"):
+            found[cls.__name__] = cls._imp_
+    return found
+
+
+def numpy_function(args, expr, cse: bool = True):
+    """SymPy's own evaluation of `expr` (`sympy.lambdify` to NumPy), the reference that generated
+    code is compared with. The derivation's own functions (`saturate`, ...) are given their NumPy
+    implementations by name, rather than found by lambdify's walk, which visits each shared node of
+    the laws' DAG once per path. With `cse`, common subexpressions are found once, in SymPy's order
+    of discovery rather than its canonical order. Together 11 s -> 2 s for test_control's ten laws,
+    2.1 s -> 0.6 s for the Jacobians of test_generated_code; the function computed is the same."""
+    return sp.lambdify(args, expr, [_implemented_functions(), "numpy"], use_imps=False,
+                       cse=(lambda exprs: sp.cse(exprs, order="none")) if cse else False)

@@ -9,7 +9,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tests.support import DOUBLE_RTOL, SEEDS, CasadiBackend, random_controller_inputs, random_point, relative_error
+from tests.support import (
+    DOUBLE_RTOL,
+    SEEDS,
+    CasadiBackend,
+    numpy_function,
+    random_controller_inputs,
+    random_point,
+    relative_error,
+)
 from twip.derivation import Model, control_laws
 from twip.derivation.control_symbols import CONTROLLER_STATE, GAINS, REFERENCE
 from twip.derivation.symbols import PARAMETERS, STATE
@@ -33,7 +41,7 @@ def _random_controller_inputs(seed):
 
 #: Laws whose generated code is compared with SymPy's own evaluation (lambdify): every inner law and
 #: outer law appears. (Every law of every model is pinned to its equation in test_law_equations.py;
-#: lambdifying all eleven takes 12 s.)
+#: the five of both models take 2 s.)
 LAMBDIFIED = ("p_d", "s_d", "2s_b", "stw_direct", "l_b")
 
 
@@ -43,8 +51,7 @@ def sympy_laws(models):
             sp.Matrix(PARAMETERS))
     # one lambdify per law, its three parts together: their common subexpressions found once
     parts = ("u", "c_next", "log")
-    return {(model, name): sp.lambdify(args, [models[model][f"control_{name}:{part}"] for part in parts],
-                                       "numpy", cse=True)
+    return {(model, name): numpy_function(args, [models[model][f"control_{name}:{part}"] for part in parts])
             for model in models for name in LAMBDIFIED}
 
 

@@ -19,6 +19,7 @@ from tests.support import (
     DOUBLE_RTOL,
     FLOAT32_RTOL,
     SEEDS,
+    numpy_function,
     random_controller_inputs,
     random_parameters,
     random_point,
@@ -125,8 +126,8 @@ def exact_jacobians(models):
     out = {}
     for name, model in models.items():
         args = (sp.Matrix(STATE), sp.Matrix(TORQUES), sp.Matrix(PARAMETERS))
-        out[name] = (sp.lambdify(args, model["xdot"].jacobian(sp.Matrix(STATE)), "numpy"),
-                     sp.lambdify(args, model["xdot"].jacobian(sp.Matrix(TORQUES)), "numpy"))
+        out[name] = (numpy_function(args, model["xdot"].jacobian(sp.Matrix(STATE)), cse=False),
+                     numpy_function(args, model["xdot"].jacobian(sp.Matrix(TORQUES)), cse=False))
     return out
 
 
