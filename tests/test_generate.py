@@ -43,6 +43,7 @@ def test_rendering_twice_gives_the_same_bytes(params):
     assert _render(group, params) == _render(group, params)
 
 
+@pytest.mark.slow   # a full regeneration: the failing case of test_committed_generated_is_current
 def test_staleness_names_the_stale_file(params, generated_copy, capsys):
     edited = generated_copy / "derived" / "twip_derived_f32.c"
     edited.write_text(edited.read_text().replace("sinf(", "sin(", 1))
