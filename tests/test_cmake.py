@@ -28,6 +28,7 @@ def test_installed_package_links_into_a_users_project(tmp_path):
     _cmake("--install", str(tmp_path / "build"), "--prefix", str(tmp_path / "prefix"))
     assert (tmp_path / "prefix" / "lib" / "cmake" / "twip" / "twipConfig.cmake").exists()
     assert (tmp_path / "prefix" / "include" / "twip" / "twip_derived_fw.h").exists()
+    assert (tmp_path / "prefix" / "include" / "twip" / "twip_loop.h").exists()
     _cmake("-S", str(CMAKE / "example"), "-B", str(tmp_path / "example"), f"-DCMAKE_PREFIX_PATH={tmp_path / 'prefix'}")
     _cmake("--build", str(tmp_path / "example"))
     run = subprocess.run([str(tmp_path / "example" / "twip_cmake_example")], capture_output=True, text=True, check=True)
@@ -47,6 +48,7 @@ def test_cross_build_is_for_the_cortex_m4f(tmp_path):
     symbols = subprocess.run(["arm-none-eabi-nm", str(library)], capture_output=True, text=True, check=True).stdout
     assert " T twip_ctrl_step" in symbols and " T twip_derived_fw_control_2s_b" in symbols
     assert " T twip_derived_fw_ekf" in symbols
+    assert " T twip_loop_step" in symbols and " T twip_loop_init" in symbols   # the whole loop, frame to duties
 
 
 @pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")

@@ -1,7 +1,7 @@
 # The firmware library as a CMake package, for users who build with CMake (make firmware is the
-# project's own build). It compiles the controller runtime (firmware/src/twip_ctrl.c) and every
-# generated firmware law and estimator of generated/<model>/firmware/, and installs the library, its
-# headers and a package file:
+# project's own build). It compiles the controller runtime (firmware/src/twip_ctrl.c), the loop
+# (firmware/src/twip_loop.c) and every generated firmware law and estimator of
+# generated/<model>/firmware/, and installs the library, its headers and a package file:
 #
 #   cmake -S firmware/cmake -B build/cmake [-DTWIP_MODEL=paper] \
 #         [-DCMAKE_TOOLCHAIN_FILE=firmware/cmake/cortex-m4f.cmake]
@@ -21,7 +21,10 @@ if(NOT TWIP_LAWS)
   message(FATAL_ERROR "no generated firmware code in ${TWIP_FIRMWARE_DIR}: run `twip generate`")
 endif()
 
-add_library(twip_fw STATIC "${TWIP_ROOT}/firmware/src/twip_ctrl.c" ${TWIP_LAWS})
+# The controller runtime and the loop from a sensor frame to motor duties (twip_loop_step, with its
+# flat-array configuration for PIL and ctypes), as make firmware builds them.
+add_library(twip_fw STATIC "${TWIP_ROOT}/firmware/src/twip_ctrl.c" "${TWIP_ROOT}/firmware/src/twip_loop.c"
+            "${TWIP_ROOT}/firmware/src/twip_loop_flat.c" ${TWIP_LAWS})
 add_library(twip::fw ALIAS twip_fw)
 set_target_properties(twip_fw PROPERTIES OUTPUT_NAME "twip_${TWIP_MODEL}_fw" C_STANDARD 99 C_STANDARD_REQUIRED ON
                       C_EXTENSIONS OFF EXPORT_NAME fw)
@@ -35,6 +38,7 @@ target_compile_options(twip_fw PRIVATE -O2 -Wall -Wextra -Werror -Wdouble-promot
 target_link_libraries(twip_fw PUBLIC m)
 
 install(TARGETS twip_fw EXPORT twipTargets ARCHIVE DESTINATION lib)
-install(FILES "${TWIP_ROOT}/firmware/include/twip_ctrl.h" "${TWIP_ROOT}/firmware/include/twip_port.h"
+install(FILES "${TWIP_ROOT}/firmware/include/twip_ctrl.h" "${TWIP_ROOT}/firmware/include/twip_loop.h"
+              "${TWIP_ROOT}/firmware/include/twip_port.h"
               "${TWIP_FIRMWARE_DIR}/twip_${TWIP_MODEL}_fw.h" DESTINATION include/twip)
 install(EXPORT twipTargets NAMESPACE twip:: FILE twipConfig.cmake DESTINATION lib/cmake/twip)
