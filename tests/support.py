@@ -184,14 +184,12 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def _implemented_functions() -> dict:
-    """The derivation's own functions (`saturate`, `wrap_angle`, ...) by name: their NumPy `_imp_`."""
-    found, stack = {}, list(sp.Function.__subclasses__())
-    while stack:
-        cls = stack.pop()
-        stack += cls.__subclasses__()
-        if cls.__module__.startswith(("twip.derivation", "derivation")) and hasattr(cls, "_imp_"):
-            found[cls.__name__] = cls._imp_
-    return found
+    """The derivation's own functions by name: their NumPy `_imp_` (a law with a new one gives a
+    NameError in lambdify's function, naming it)."""
+    from twip.derivation.angles import half_cos, half_sin, wrap_angle
+    from twip.derivation.saturation import saturate, saturated
+
+    return {f.__name__: f._imp_ for f in (saturate, saturated, wrap_angle, half_cos, half_sin)}
 
 
 def numpy_function(args, expr, cse: bool = True):
