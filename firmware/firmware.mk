@@ -166,7 +166,7 @@ $(FW_HOST_FUZZ): firmware/host/fuzz.c $(FW_SAN_OBJECTS) $(FW_HEADERS)
 
 $(FW_BUILD)/report.txt: $(FW_EXAMPLES) $(FW_PIL) simulation/mcu/elfcheck.py | $(VENV)
 	$(Q)$(PYTHON) -m twip.simulation.mcu.elfcheck report --size $(FW_SIZE) --su-dir $(FW_BUILD) --out $@ \
-		--steps 'twip_$(FW_MODEL)_fw_.*' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*_step' \
+		--steps 'twip_$(FW_MODEL)_fw_.*' --steps 'twip_loop_(step|init)$$' --indirect 'twip_ctrl_step=twip_$(FW_MODEL)_fw_control_.*_step' \
 		--indirect 'twip_ctrl_init=twip_$(FW_MODEL)_fw_control_.*_gains' \
 		$(FW_EXAMPLES) $(FW_PIL)
 

@@ -16,6 +16,7 @@ from tests.firmware_build import ROOT, build_firmware, make
 from twip.params.names import Gain, State
 from twip.simulation.loop.backends import generated_module
 from twip.simulation.loop.host_build import compile_shared
+from twip.simulation.mcu.elfcheck import summary
 
 pytestmark = [pytest.mark.cc, pytest.mark.xdist_group("firmware")]
 
@@ -44,7 +45,11 @@ def test_report_gives_flash_ram_and_bounded_stack_of_every_law(firmware):
     for law in ("p_d", "p_b", "s_d", "s_b", "2s_d", "2s_b", "stw_direct", "rasmc_direct"):
         line = next(line for line in report.splitlines() if f"twip_derived_fw_control_{law}:" in line)
         assert re.search(r": \d+ B", line) and re.search(r"(sin|cos|atan2|tanh)f", line), line   # reaches libm
+    # the whole loop too, through the controller it calls (twip_ctrl_step's laws resolved)
+    line = next(line for line in report.splitlines() if line.startswith("  twip_loop_step:"))
+    assert re.search(r": \d+ B", line) and "twip_ctrl_step" in line and "_step" in line.split("twip_ctrl_step")[1]
     assert "unbounded" not in report
+    assert "twip_loop_step" in summary(report)   # and in the short table make firmware prints
 
 
 def test_no_double_precision_in_the_firmware(firmware):
