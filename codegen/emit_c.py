@@ -11,6 +11,7 @@ from string import Template
 from . import instructions as ins
 from .languages import Language
 from .registry import BuiltFunction, Port, port_constants, ports_of
+from .schedule import depth_first
 from .template_files import load_template
 
 
@@ -265,6 +266,39 @@ def _needed(program, categories, hoisted, selects, replaced, part, conditions=No
     return needed
 
 
+def _depth_first_order(program: list[ins.Instruction], statements: list[int], pairs: list[int | None], selects,
+                       conditions, loaded: dict[int, int], stored: dict[int, int]) -> list[int]:
+    """The firmware's order of `statements` (steps of `program` that `_body` emits): `depth_first` over
+    the values each reads as written (a select its condition's operands and branches, a value `loaded`
+    from g nothing), from the outputs' stores and the values `stored` in g."""
+    definer: dict[int, int] = {}
+    for index, step in enumerate(program):
+        if step.kind != "output":
+            if step.target in definer:
+                raise ValueError(f"step {index} writes w{step.target} again: the firmware's order needs a register "
+                                 "per value (a Function with live_variables False)")
+            definer[step.target] = index
+    operands = {}
+    first_of_pair: dict[int, int] = {}
+    for index in statements:
+        step = program[index]
+        pair = pairs[index]
+        if pair is not None and index not in loaded:
+            if pair in first_of_pair:   # the other of a sin/cos pair reads the pair's one call
+                operands[index] = [first_of_pair[pair]]
+                continue
+            first_of_pair[pair] = index
+        if index in loaded or step.kind in ("input", "const"):
+            registers = ()
+        elif index in conditions:
+            registers = conditions[index][1]
+        else:
+            registers = selects.get(index, step.args)
+        operands[index] = [definer[r] for r in registers]
+    roots = [i for i in statements if program[i].kind == "output" or i in stored]
+    return depth_first(operands, roots)
+
+
 def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "all",
           hoisting: tuple[list[int], dict[int, int]] | None = None) -> str:
     """The statements of `built`: all of it (``part`` "all"), or with `hoisting` (`gain_hoisting`) the
@@ -309,7 +343,13 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
             unused.append("g")
     lines += [f"  (void){name};" for name in unused]
     outputs = [p for p, _ in built.spec.outputs]
-    for index, (step, pair) in enumerate(zip(program, pairs)):
+    order = range(len(program))
+    if language.firmware:
+        order = _depth_first_order(program, [i for i in order if i not in replaced and emitted(i)], pairs,
+                                   selects, conditions, hoisted if part == "step" else {},
+                                   hoisted if part == "gains" else {})
+    for index in order:
+        step, pair = program[index], pairs[index]
         if index in replaced or not emitted(index):
             continue
         if part == "step" and index in hoisted:

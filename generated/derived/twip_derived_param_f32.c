@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: 24cd0e656cefc8aad2ac2988b85920bc637c717743e5be14d93943d00c1328f8
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: de0b97a0c47a37319c05ee6ac4a6e21607c7a2e5db98b34da61d32344191ad56
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
-# code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
-# inputs: 470a4eb26909aa8144a91015338e0d12430460618e2c6ff45735356b6fd541f4
+# code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+# inputs: 761a98f987fc7b7d69513717cfa038a385a7159221edba8b11e5964a40b2b696
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

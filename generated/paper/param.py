@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
-# code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
-# inputs: 37be5c5c47ee4eb6ff7e3e5f62c0733486f59f561b36847645dea4bc6aa77c5d
+# code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+# inputs: 17c4219291acbe2b9fa2b732553c0f6df09ebf1a536c8c10416a83b1f9ef3fd0
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: 6d2e4fb56394b8d2748cc4a36e48b16dd981279076b42f72c4488d42b4b8147c
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 84b2266ecf5f120aaa9d9d6725e5e488bdfe51ff20dc61ad0324836db565b832
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: df69868bbb22902bb44b06751f45776333f56ee28fabc333b6f58de2e9c82e1b
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -21,20 +21,20 @@ void twip_derived_fw_tilt_complementary(const float tilt_complementary_state[TWI
   w3 = tilt_complementary_k[1];
   w4 = w3 + w1;
   w5 = w2 / w4;
+  w16 = 1.0f;
+  w17 = w16 - w0;
+  w18 = w17 + w5;
+  w13 = tilt_complementary_imu[0];
+  w14 = w13 * w3;
+  w12 = tilt_complementary_state[0];
+  w15 = w12 + w14;
+  w19 = w15 * w18;
   w6 = w0 - w5;
   w7 = tilt_complementary_imu[1];
   w8 = -w7;
   w9 = tilt_complementary_imu[2];
   w10 = atan2f(w8, w9);
   w11 = w6 * w10;
-  w12 = tilt_complementary_state[0];
-  w13 = tilt_complementary_imu[0];
-  w14 = w13 * w3;
-  w15 = w12 + w14;
-  w16 = 1.0f;
-  w17 = w16 - w0;
-  w18 = w17 + w5;
-  w19 = w15 * w18;
   w20 = w11 + w19;
   tilt_complementary_theta[0] = w20;
   tilt_complementary_theta_acc[0] = w10;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: df69868bbb22902bb44b06751f45776333f56ee28fabc333b6f58de2e9c82e1b
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -15,20 +15,13 @@
 void twip_derived_fw_tilt_kalman(const float tilt_kalman_state[TWIP_DERIVED_FW_TILT_KALMAN_STATE_LEN], const float tilt_kalman_imu[TWIP_DERIVED_FW_TILT_KALMAN_IMU_LEN], const float tilt_kalman_k[TWIP_DERIVED_FW_TILT_KALMAN_K_LEN], float tilt_kalman_state_out[TWIP_DERIVED_FW_TILT_KALMAN_STATE_OUT_LEN], float tilt_kalman_theta_dot[TWIP_DERIVED_FW_TILT_KALMAN_THETA_DOT_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53;
-  w0 = tilt_kalman_state[0];
   w1 = tilt_kalman_k[0];
-  w2 = tilt_kalman_imu[0];
-  w3 = tilt_kalman_state[1];
-  w4 = w2 - w3;
-  w5 = w1 * w4;
-  w6 = w0 + w5;
-  w7 = tilt_kalman_imu[3];
+  w12 = w1 * w1;
+  w11 = tilt_kalman_state[4];
+  w13 = w11 * w12;
   w8 = tilt_kalman_state[2];
   w9 = tilt_kalman_k[3];
   w10 = w8 + w9;
-  w11 = tilt_kalman_state[4];
-  w12 = w1 * w1;
-  w13 = w11 * w12;
   w14 = w10 + w13;
   w15 = tilt_kalman_k[1];
   w16 = w1 * w15;
@@ -38,7 +31,14 @@ void twip_derived_fw_tilt_kalman(const float tilt_kalman_state[TWIP_DERIVED_FW_T
   w20 = w18 * w19;
   w21 = w20 * w1;
   w22 = w17 + w21;
+  w7 = tilt_kalman_imu[3];
   w23 = w7 / w22;
+  w2 = tilt_kalman_imu[0];
+  w3 = tilt_kalman_state[1];
+  w4 = w2 - w3;
+  w5 = w1 * w4;
+  w0 = tilt_kalman_state[0];
+  w6 = w0 + w5;
   w24 = tilt_kalman_imu[1];
   w25 = -w24;
   w26 = tilt_kalman_imu[2];
@@ -65,12 +65,12 @@ void twip_derived_fw_tilt_kalman(const float tilt_kalman_state[TWIP_DERIVED_FW_T
   w44 = w37 * w32;
   w45 = w36 - w44;
   tilt_kalman_state_out[3] = w45;
-  w46 = tilt_kalman_k[2];
-  w47 = w1 * w46;
-  w48 = w11 + w47;
   w49 = w36 * w36;
   w50 = w7 * w49;
   w51 = w50 / w22;
+  w46 = tilt_kalman_k[2];
+  w47 = w1 * w46;
+  w48 = w11 + w47;
   w52 = w48 - w51;
   tilt_kalman_state_out[4] = w52;
   w53 = w4 - w38;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: df69868bbb22902bb44b06751f45776333f56ee28fabc333b6f58de2e9c82e1b
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -15,9 +15,7 @@
 void twip_derived_fw_uwb_printed(const float uwb_printed_d[TWIP_DERIVED_FW_UWB_PRINTED_D_LEN], const float uwb_printed_layout[TWIP_DERIVED_FW_UWB_PRINTED_LAYOUT_LEN], float uwb_printed_position[TWIP_DERIVED_FW_UWB_PRINTED_POSITION_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18;
-  w0 = 0.5f;
   w1 = uwb_printed_layout[0];
-  w2 = w0 / w1;
   w3 = w1 * w1;
   w4 = uwb_printed_d[1];
   w5 = w4 * w4;
@@ -25,15 +23,17 @@ void twip_derived_fw_uwb_printed(const float uwb_printed_d[TWIP_DERIVED_FW_UWB_P
   w7 = uwb_printed_d[2];
   w8 = w7 * w7;
   w9 = w6 - w8;
+  w0 = 0.5f;
+  w2 = w0 / w1;
   w10 = w2 * w9;
   uwb_printed_position[0] = w10;
   w11 = uwb_printed_layout[1];
-  w12 = w0 / w11;
   w13 = w11 * w11;
   w14 = uwb_printed_d[0];
   w15 = w14 * w14;
   w16 = w13 + w15;
   w17 = w16 - w5;
+  w12 = w0 / w11;
   w18 = w12 * w17;
   uwb_printed_position[1] = w18;
 }

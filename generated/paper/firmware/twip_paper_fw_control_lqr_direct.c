@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: d539326c074a171dd1ed4b41d704f8cc6abc99833c2b297db53cf9d5ee74cbad
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -15,18 +15,16 @@
 void twip_paper_fw_control_lqr_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w28, w33, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w64, w69, w71, w72, w76, w81, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w108, w110, w111, w119, w121, w122, w123, w124, w125, w126, w130, w135, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
-  w0 = k[44];
-  w1 = k[45];
-  w2 = k[46];
-  w3 = x[5];
   w4 = -0.085f;
   w5 = x[3];
   w6 = w4 * w5;
+  w3 = x[5];
   w7 = w3 + w6;
   w8 = 0.04f;
   w9 = w7 / w8;
   w10 = x[7];
   w11 = w9 - w10;
+  w2 = k[46];
   w12 = w2 * w11;
   w13 = 0.5f;
   w14 = k[42];
@@ -35,15 +33,15 @@ void twip_paper_fw_control_lqr_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w17 = w5 - w16;
   w18 = w15 * w17;
   w19 = w12 + w18;
-  w20 = -0.5f;
-  w21 = k[38];
-  w22 = w20 * w21;
   w23 = k[47];
-  w24 = r[3];
   w28 = -w23;
+  w24 = r[3];
   w33 = (w24 < w28 ? w28 : w24);
   w35 = (w23 < w24 ? w23 : w33);
   w36 = w3 - w35;
+  w20 = -0.5f;
+  w21 = k[38];
+  w22 = w20 * w21;
   w37 = w22 * w36;
   w38 = w19 + w37;
   w39 = k[39];
@@ -68,10 +66,12 @@ void twip_paper_fw_control_lqr_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w58 = w56 * w57;
   w59 = w58 * w52;
   w60 = w54 + w59;
+  w1 = k[45];
   w64 = -w1;
   w69 = (w60 < w64 ? w64 : w60);
   w71 = (w1 < w60 ? w1 : w69);
   w72 = w71 - w12;
+  w0 = k[44];
   w76 = -w0;
   w81 = (w72 < w76 ? w76 : w72);
   w83 = (w0 < w72 ? w0 : w81);
@@ -99,21 +99,21 @@ void twip_paper_fw_control_lqr_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w119 = (w111 < w76 ? w76 : w111);
   w121 = (w0 < w111 ? w0 : w119);
   u[1] = w121;
-  w122 = 3.1415927f;
   w123 = k[0];
   w124 = w123 * w17;
   w125 = w48 * w52;
   w126 = w124 + w125;
   w130 = -3.1415927f;
   w135 = (w126 < w130 ? w130 : w126);
+  w122 = 3.1415927f;
   w137 = (w122 < w126 ? w122 : w135);
   c_next[0] = w137;
-  w138 = 2.0f;
   w139 = w123 * w36;
   w140 = w55 * w52;
   w141 = w139 + w140;
   w145 = -2.0f;
   w150 = (w141 < w145 ? w145 : w141);
+  w138 = 2.0f;
   w152 = (w138 < w141 ? w138 : w150);
   c_next[1] = w152;
   c_next[2] = w35;
@@ -200,33 +200,29 @@ void twip_paper_fw_control_lqr_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_LQR_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w22, w23, w24, w28, w33, w35, w36, w37, w38, w40, w41, w42, w43, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w64, w69, w71, w72, w76, w81, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w108, w110, w111, w119, w121, w122, w123, w124, w125, w126, w130, w135, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
-  w0 = g[11];
-  w1 = g[9];
-  w2 = g[0];
-  w3 = x[5];
   w4 = -0.085f;
   w5 = x[3];
   w6 = w4 * w5;
+  w3 = x[5];
   w7 = w3 + w6;
   w8 = 0.04f;
   w9 = w7 / w8;
   w10 = x[7];
   w11 = w9 - w10;
+  w2 = g[0];
   w12 = w2 * w11;
-  w13 = 0.5f;
-  w15 = g[1];
   w16 = r[4];
   w17 = w5 - w16;
+  w15 = g[1];
   w18 = w15 * w17;
   w19 = w12 + w18;
-  w20 = -0.5f;
-  w22 = g[4];
-  w23 = g[2];
   w24 = r[3];
   w28 = g[3];
   w33 = (w24 < w28 ? w28 : w24);
+  w23 = g[2];
   w35 = (w23 < w24 ? w23 : w33);
   w36 = w3 - w35;
+  w22 = g[4];
   w37 = w22 * w36;
   w38 = w19 + w37;
   w40 = g[5];
@@ -236,6 +232,7 @@ void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w45 = g[6];
   w46 = w45 * w10;
   w47 = w43 + w46;
+  w13 = 0.5f;
   w48 = c[0];
   w49 = w13 * w48;
   w50 = g[7];
@@ -243,6 +240,7 @@ void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w52 = c[21];
   w53 = w51 * w52;
   w54 = w47 + w53;
+  w20 = -0.5f;
   w55 = c[1];
   w56 = w20 * w55;
   w57 = g[8];
@@ -251,10 +249,12 @@ void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w60 = w54 + w59;
   w64 = g[10];
   w69 = (w60 < w64 ? w64 : w60);
+  w1 = g[9];
   w71 = (w1 < w60 ? w1 : w69);
   w72 = w71 - w12;
   w76 = g[12];
   w81 = (w72 < w76 ? w76 : w72);
+  w0 = g[11];
   w83 = (w0 < w72 ? w0 : w81);
   u[0] = w83;
   w84 = 0.085f;
@@ -280,21 +280,21 @@ void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w119 = (w111 < w76 ? w76 : w111);
   w121 = (w0 < w111 ? w0 : w119);
   u[1] = w121;
-  w122 = 3.1415927f;
   w123 = g[14];
   w124 = w123 * w17;
   w125 = w48 * w52;
   w126 = w124 + w125;
   w130 = -3.1415927f;
   w135 = (w126 < w130 ? w130 : w126);
+  w122 = 3.1415927f;
   w137 = (w122 < w126 ? w122 : w135);
   c_next[0] = w137;
-  w138 = 2.0f;
   w139 = w123 * w36;
   w140 = w55 * w52;
   w141 = w139 + w140;
   w145 = -2.0f;
   w150 = (w141 < w145 ? w145 : w141);
+  w138 = 2.0f;
   w152 = (w138 < w141 ? w138 : w150);
   c_next[1] = w152;
   c_next[2] = w35;

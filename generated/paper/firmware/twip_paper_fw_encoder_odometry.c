@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: d539326c074a171dd1ed4b41d704f8cc6abc99833c2b297db53cf9d5ee74cbad
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -15,11 +15,6 @@
 void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAPER_FW_ENCODER_ODOMETRY_COUNTS_LEN], const float encoder_odometry_origin[TWIP_PAPER_FW_ENCODER_ODOMETRY_ORIGIN_LEN], const float encoder_odometry_state[TWIP_PAPER_FW_ENCODER_ODOMETRY_STATE_LEN], const float encoder_odometry_tilt[TWIP_PAPER_FW_ENCODER_ODOMETRY_TILT_LEN], const float encoder_odometry_k[TWIP_PAPER_FW_ENCODER_ODOMETRY_K_LEN], const float encoder_odometry_p[TWIP_PAPER_FW_ENCODER_ODOMETRY_P_LEN], float encoder_odometry_odometry[TWIP_PAPER_FW_ENCODER_ODOMETRY_ODOMETRY_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60;
-  w0 = encoder_odometry_origin[3];
-  w1 = encoder_odometry_p[0];
-  w2 = encoder_odometry_tilt[0];
-  w3 = encoder_odometry_origin[2];
-  w4 = w2 - w3;
   w5 = 3.1415927f;
   w6 = encoder_odometry_k[0];
   w7 = w5 / w6;
@@ -27,18 +22,20 @@ void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAP
   w9 = encoder_odometry_origin[0];
   w10 = w8 - w9;
   w11 = w7 * w10;
+  w2 = encoder_odometry_tilt[0];
+  w3 = encoder_odometry_origin[2];
+  w4 = w2 - w3;
   w12 = w4 + w11;
   w13 = encoder_odometry_counts[1];
   w14 = encoder_odometry_origin[1];
   w15 = w13 - w14;
   w16 = w7 * w15;
   w17 = w12 + w16;
+  w1 = encoder_odometry_p[0];
   w18 = w1 * w17;
+  w0 = encoder_odometry_origin[3];
   w19 = w0 + w18;
   encoder_odometry_odometry[0] = w19;
-  w20 = encoder_odometry_origin[4];
-  w21 = encoder_odometry_p[1];
-  w22 = w1 / w21;
   w23 = -6.2831855f;
   w24 = w23 / w6;
   w25 = w24 * w10;
@@ -46,17 +43,12 @@ void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAP
   w27 = w26 / w6;
   w28 = w27 * w15;
   w29 = w25 + w28;
+  w21 = encoder_odometry_p[1];
+  w22 = w1 / w21;
   w30 = w22 * w29;
+  w20 = encoder_odometry_origin[4];
   w31 = w20 + w30;
   encoder_odometry_odometry[1] = w31;
-  w32 = encoder_odometry_state[0];
-  w33 = encoder_odometry_k[1];
-  w34 = encoder_odometry_k[2];
-  w35 = w33 + w34;
-  w36 = w33 / w35;
-  w37 = encoder_odometry_tilt[1];
-  w38 = 0.5f;
-  w39 = w38 / w33;
   w40 = encoder_odometry_counts[2];
   w41 = w8 - w40;
   w42 = w27 * w41;
@@ -64,18 +56,26 @@ void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAP
   w44 = w13 - w43;
   w45 = w27 * w44;
   w46 = w42 + w45;
+  w33 = encoder_odometry_k[1];
+  w38 = 0.5f;
+  w39 = w38 / w33;
   w47 = w39 * w46;
+  w37 = encoder_odometry_tilt[1];
   w48 = w37 + w47;
   w49 = w1 * w48;
+  w32 = encoder_odometry_state[0];
   w50 = w49 - w32;
+  w34 = encoder_odometry_k[2];
+  w35 = w33 + w34;
+  w36 = w33 / w35;
   w51 = w36 * w50;
   w52 = w32 + w51;
   encoder_odometry_odometry[2] = w52;
-  w53 = encoder_odometry_state[1];
-  w54 = w22 / w33;
   w55 = w24 * w41;
   w56 = w55 + w45;
+  w54 = w22 / w33;
   w57 = w54 * w56;
+  w53 = encoder_odometry_state[1];
   w58 = w57 - w53;
   w59 = w36 * w58;
   w60 = w53 + w59;

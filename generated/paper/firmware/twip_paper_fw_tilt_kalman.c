@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: d539326c074a171dd1ed4b41d704f8cc6abc99833c2b297db53cf9d5ee74cbad
+ * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
+ * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -15,20 +15,13 @@
 void twip_paper_fw_tilt_kalman(const float tilt_kalman_state[TWIP_PAPER_FW_TILT_KALMAN_STATE_LEN], const float tilt_kalman_imu[TWIP_PAPER_FW_TILT_KALMAN_IMU_LEN], const float tilt_kalman_k[TWIP_PAPER_FW_TILT_KALMAN_K_LEN], float tilt_kalman_state_out[TWIP_PAPER_FW_TILT_KALMAN_STATE_OUT_LEN], float tilt_kalman_theta_dot[TWIP_PAPER_FW_TILT_KALMAN_THETA_DOT_LEN])
 {
   float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53;
-  w0 = tilt_kalman_state[0];
   w1 = tilt_kalman_k[0];
-  w2 = tilt_kalman_imu[0];
-  w3 = tilt_kalman_state[1];
-  w4 = w2 - w3;
-  w5 = w1 * w4;
-  w6 = w0 + w5;
-  w7 = tilt_kalman_imu[3];
+  w12 = w1 * w1;
+  w11 = tilt_kalman_state[4];
+  w13 = w11 * w12;
   w8 = tilt_kalman_state[2];
   w9 = tilt_kalman_k[3];
   w10 = w8 + w9;
-  w11 = tilt_kalman_state[4];
-  w12 = w1 * w1;
-  w13 = w11 * w12;
   w14 = w10 + w13;
   w15 = tilt_kalman_k[1];
   w16 = w1 * w15;
@@ -38,7 +31,14 @@ void twip_paper_fw_tilt_kalman(const float tilt_kalman_state[TWIP_PAPER_FW_TILT_
   w20 = w18 * w19;
   w21 = w20 * w1;
   w22 = w17 + w21;
+  w7 = tilt_kalman_imu[3];
   w23 = w7 / w22;
+  w2 = tilt_kalman_imu[0];
+  w3 = tilt_kalman_state[1];
+  w4 = w2 - w3;
+  w5 = w1 * w4;
+  w0 = tilt_kalman_state[0];
+  w6 = w0 + w5;
   w24 = tilt_kalman_imu[1];
   w25 = -w24;
   w26 = tilt_kalman_imu[2];
@@ -65,12 +65,12 @@ void twip_paper_fw_tilt_kalman(const float tilt_kalman_state[TWIP_PAPER_FW_TILT_
   w44 = w37 * w32;
   w45 = w36 - w44;
   tilt_kalman_state_out[3] = w45;
-  w46 = tilt_kalman_k[2];
-  w47 = w1 * w46;
-  w48 = w11 + w47;
   w49 = w36 * w36;
   w50 = w7 * w49;
   w51 = w50 / w22;
+  w46 = tilt_kalman_k[2];
+  w47 = w1 * w46;
+  w48 = w11 + w47;
   w52 = w48 - w51;
   tilt_kalman_state_out[4] = w52;
   w53 = w4 - w38;
