@@ -228,12 +228,52 @@ def _inline_conditions(program: list[ins.Instruction], selects: dict[int, tuple[
     return conditions, {p for p, n in inlined.items() if n == uses.get(p, 0)}
 
 
+def _clamps(program: list[ins.Instruction], selects: dict[int, tuple[int, int, int]], replaced: set[int],
+            conditions: dict[int, tuple[str, tuple[int, ...]]], language: Language
+            ) -> dict[int, tuple[int, int | None, int, int]]:
+    """The laws' bounds: a select ``hi < x ? hi : a`` whose ``a`` is a select ``x < lo ? lo : x`` that
+    nothing else reads (both with inlined conditions, `_inline_conditions`), which the firmware writes
+    as one call of the header's clampf (or clamp_symf when lo is -hi: a negation of hi's register, or
+    constants of opposite float32 values), with the same value for every input.
+
+    Returns
+    -------
+    dict
+        Outer select step -> (x, lo or None when symmetric, hi, the inner select step it replaces).
+    """
+    definer: dict[int, int] = {}
+    reads: dict[int, int] = {}
+    for index, step in enumerate(program):
+        if index not in replaced and step.kind not in ("input", "const"):
+            for register in set(conditions[index][1] if index in conditions else selects.get(index, step.args)):
+                reads[register] = reads.get(register, 0) + 1
+        if step.kind != "output":
+            definer[step.target] = index
+
+    clamps = {}
+    for index, (condition, registers) in conditions.items():
+        hi, x, a, inner = registers
+        if not (condition == f"w{hi} < w{x}" and a == hi):
+            continue
+        if inner not in definer or definer[inner] not in conditions or reads.get(inner) != 1:
+            continue
+        inner_step = definer[inner]
+        x2, lo, lo2, x3 = conditions[inner_step][1]
+        if not (conditions[inner_step][0] == f"w{x2} < w{lo}" and x2 == x and lo2 == lo and x3 == x):
+            continue
+        lo_step, hi_step = program[definer[lo]], program[definer[hi]]
+        symmetric = ((lo_step.kind == "neg" and lo_step.args[0] == hi)
+                     or (lo_step.kind == hi_step.kind == "const"
+                         and language.literal(lo_step.constant) == language.literal(-hi_step.constant)))
+        clamps[index] = (x, None if symmetric else lo, hi, inner_step)
+    return clamps
+
+
 def _needed(program, categories, hoisted, selects, replaced, part, conditions=None) -> set[int]:
-    """The steps a part of a split law (`_body`) must emit: backwards from its roots (the outputs of
-    the step, the hoisted values of the gains part) through the values each step reads; in the step
-    a hoisted value is a load from g and reads nothing."""
-    if part == "all":
-        return set(range(len(program)))
+    """The steps a part of a law (`_body`) must emit: backwards from its roots (the outputs of the whole
+    law and of the step, the hoisted values of the gains part) through the values each step reads as
+    written (so a bound's negation that clamp_symf no longer reads goes); in the step a hoisted value
+    is a load from g and reads nothing."""
     writes: dict[int, int] = {}
     reads, definer = [], {}
     conditions = conditions or {}
@@ -248,7 +288,7 @@ def _needed(program, categories, hoisted, selects, replaced, part, conditions=No
         if step.kind != "output":
             writes[step.target] = writes.get(step.target, 0) + 1
             definer[(step.target, writes[step.target])] = index
-    if part == "step":
+    if part in ("all", "step"):
         wanted = [i for i, step in enumerate(program) if step.kind == "output"]
     else:
         wanted = list(hoisted)
@@ -311,13 +351,18 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
     selects, replaced = _selects(program) if language.firmware else ({}, set())
     conditions, dead = _inline_conditions(program, selects, replaced, lambda producer: part != "step"
                                           or categories[producer] == _STATE)
+    clamps = _clamps(program, selects, replaced, conditions, language) if language.firmware else {}
+    for index, (_, _, _, inner) in clamps.items():
+        conditions[index] = (None, clamps[index][:3] if clamps[index][1] is not None else
+                             (clamps[index][0], clamps[index][2]))
+        dead.add(inner)
     needed = _needed(program, categories, hoisted, selects, replaced, part, conditions)
     if part == "all":
         needed -= dead
     replaced = replaced | dead
 
     def emitted(index):
-        return part == "all" or index in needed
+        return index in needed
     registers = sorted({step.target for index, step in enumerate(program)
                         if step.kind != "output" and index not in replaced and emitted(index)})
     lines = []
@@ -355,7 +400,13 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
         if part == "step" and index in hoisted:
             lines.append(f"  w{step.target} = g[{hoisted[index]}];")
             continue
-        if index in selects:
+        if index in clamps:
+            x, lo, hi, _ = clamps[index]
+            if lo is None:
+                lines.append(f"  w{step.target} = {prefix}_clamp_symf(w{x}, w{hi});")
+            else:
+                lines.append(f"  w{step.target} = {prefix}_clampf(w{x}, w{lo}, w{hi});")
+        elif index in selects:
             c, a, b = selects[index]
             condition = conditions[index][0] if index in conditions else f"w{c} != {language.literal(0.0)}"
             lines.append(f"  w{step.target} = ({condition} ? w{a} : w{b});")

@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
 # control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
-# code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
-# inputs: 722ef7f84ba47a314f7ec4f33558003f9a144394428fc114e0a9272c3a542f5d
+# code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+# inputs: 52a25decb5dac3f8d9afa8aaaea0b40d83816b898f0a81f30749c0e0e9761f4a
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: de0b97a0c47a37319c05ee6ac4a6e21607c7a2e5db98b34da61d32344191ad56
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: 3c65e875cbba04608049b23b6e983c2306bc614ca9eb772c2f0411c2a171ae13
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

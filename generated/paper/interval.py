@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
-# code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
-# inputs: 761a98f987fc7b7d69513717cfa038a385a7159221edba8b11e5964a40b2b696
+# code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+# inputs: 1161ebc9e1519eaacf909e342b7ca88b7c703f1f300a67e9d340c8d296a60677
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

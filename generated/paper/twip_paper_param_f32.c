@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 75503cd9ac3918dfa76d35bb66514c7b0444b0a003b4ab0493b71bc32f45b807
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: 1ff02e79e7d5cc71c630abff0dac1eaa7e5c09168e2f76143662d9b2e48d5841
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

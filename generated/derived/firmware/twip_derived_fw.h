@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_FW_H
@@ -859,31 +859,47 @@ void twip_derived_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_D
 void twip_derived_fw_ekf(const float ekf_state[TWIP_DERIVED_FW_EKF_STATE_LEN], const float ekf_d[TWIP_DERIVED_FW_EKF_D_LEN], const float ekf_valid[TWIP_DERIVED_FW_EKF_VALID_LEN], const float ekf_anchors[TWIP_DERIVED_FW_EKF_ANCHORS_LEN], const float ekf_tag[TWIP_DERIVED_FW_EKF_TAG_LEN], const float ekf_tilt[TWIP_DERIVED_FW_EKF_TILT_LEN], const float ekf_gyro[TWIP_DERIVED_FW_EKF_GYRO_LEN], const float ekf_encoders[TWIP_DERIVED_FW_EKF_ENCODERS_LEN], const float ekf_k[TWIP_DERIVED_FW_EKF_K_LEN], float ekf_state_out[TWIP_DERIVED_FW_EKF_STATE_OUT_LEN], float ekf_omega[TWIP_DERIVED_FW_EKF_OMEGA_LEN], float ekf_rejected[TWIP_DERIVED_FW_EKF_REJECTED_LEN]);
 
 /**
+ * @brief Cephes' minimax polynomials of sinf and cosf on [-pi/4, pi/4] (S. L. Moshier, Cephes Math
+ *        Library 2.2, single precision: about 1 ulp).
+ * @param[in]  r reduced angle, |r| <= pi/4 [rad]
+ * @param[out] s sin(r)
+ * @param[out] c cos(r)
+ */
+static inline void twip_derived_fw_sincosf_kernel(float r, float *s, float *c)
+{
+  const float z = r * r;
+  *s = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
+  *c = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
+}
+
+/**
  * @brief sin and cos of one angle from one argument reduction: x = n pi/2 + r with |r| <= pi/4
  *        (n rounded to nearest by adding and subtracting 1.5 2^23; Cody-Waite, pi/2 in three parts
- *        whose products with n are exact for |x| <= 8192), the
- *        minimax polynomials of Cephes' sinf and cosf on [-pi/4, pi/4] (S. L. Moshier, Cephes Math
- *        Library 2.2, single precision: about 1 ulp), and the quadrant of n. Beyond 8192 rad, and
- *        for NaN and Inf, libm's sinf and cosf.
+ *        whose products with n are exact for |x| <= 8192), the polynomials of
+ *        twip_derived_fw_sincosf_kernel, and the quadrant of n. Beyond 8192 rad, and for NaN and Inf,
+ *        libm's sinf and cosf. For |x| <= 0.78125 (a tilt, always) n is 0 and r is x exactly
+ *        (|x 2/pi| < 0.5 rounds to 0; x - 0 C is x), so that case skips the reduction: the same bits.
  * @param[in]  x angle [rad]
  * @param[out] s sin(x)
  * @param[out] c cos(x)
  */
 static inline void twip_derived_fw_sincosf(float x, float *s, float *c)
 {
-  if (!(fabsf(x) <= 8192.0f)) {
-    *s = sinf(x);
-    *c = cosf(x);
-    return;
+  float r = x;
+  uint32_t quadrant = 0u;
+  if (!(fabsf(x) <= 0.78125f)) {
+    if (!(fabsf(x) <= 8192.0f)) {
+      *s = sinf(x);
+      *c = cosf(x);
+      return;
+    }
+    const float q = (x * 0.636619772f + 12582912.0f) - 12582912.0f;   /* nearest integer: 1.5 2^23 */
+    r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
+    quadrant = (uint32_t)(int32_t)q & 3u;
   }
-  const float q = (x * 0.636619772f + 12582912.0f) - 12582912.0f;   /* nearest integer: 1.5 2^23 */
-  const int32_t n = (int32_t)q;
-  const float r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
-  const float z = r * r;
-  const float sin_r = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
-  const float cos_r = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z
-                      - 0.5f * z + 1.0f;
-  switch ((uint32_t)n & 3u) {
+  float sin_r, cos_r;
+  twip_derived_fw_sincosf_kernel(r, &sin_r, &cos_r);
+  switch (quadrant) {
   case 0u: *s = sin_r; *c = cos_r; break;
   case 1u: *s = cos_r; *c = -sin_r; break;
   case 2u: *s = -sin_r; *c = -cos_r; break;
@@ -911,6 +927,41 @@ static inline float twip_derived_fw_tanhf(float x)
   }
   const float t = 1.0f - 2.0f / (expf(2.0f * z) + 1.0f);
   return x < 0.0f ? -t : t;
+}
+
+/**
+ * @brief The law's bound of a value: (hi < x ? hi : (x < lo ? lo : x)), the two selects the laws'
+ *        saturations print as, with the test a bounded value passes first: inside [lo, hi] it costs
+ *        two comparisons and no moves (on the Cortex-M4F's FPv4 there is no VMINNM/VMAXNM). The
+ *        same value for every x, lo and hi, NaN and lo > hi included (those take the selects).
+ * @param[in] x  value
+ * @param[in] lo lower bound
+ * @param[in] hi upper bound
+ * @return x bounded
+ */
+static inline float twip_derived_fw_clampf(float x, float lo, float hi)
+{
+  if (x >= lo && x <= hi) {
+    return x;
+  }
+  const float a = x < lo ? lo : x;
+  return hi < x ? hi : a;
+}
+
+/**
+ * @brief twip_derived_fw_clampf(x, -h, h) for a bound the law writes as h and its negation: inside
+ *        [-h, h] one comparison of |x|. The same value for every x and h, NaN and h < 0 included.
+ * @param[in] x value
+ * @param[in] h bound
+ * @return x bounded
+ */
+static inline float twip_derived_fw_clamp_symf(float x, float h)
+{
+  if (fabsf(x) <= h) {
+    return x;
+  }
+  const float a = x < -h ? -h : x;
+  return h < x ? h : a;
 }
 
 #ifdef __cplusplus

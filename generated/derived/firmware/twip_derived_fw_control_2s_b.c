@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w98, w99, w100, w101, w102, w105, w106, w107, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w146, w150, w152, w153, w154, w155, w156, w157, w161, w166, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w348, w353, w355, w356, w360, w365, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w386, w388, w389, w397, w399, w400, w401, w402, w403, w404, w408, w413, w415, w416, w417, w418, w426, w428, w429, w430, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w455, w459, w464, w466, w467, w468, w469, w470, w471, w479, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w492, w493, w494, w495, w503, w505, w506, w507, w508, w509, w510, w518, w520, w521, w522, w523, w524, w532, w534, w535, w536, w537, w538, w539, w540, w541, w542, w543, w544, w545, w546, w554, w556, w557, w558, w559, w560, w561, w562, w563, w564, w565;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w98, w99, w100, w101, w102, w105, w106, w107, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w146, w150, w152, w153, w154, w155, w156, w157, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w355, w356, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w388, w389, w399, w400, w401, w402, w403, w404, w415, w416, w417, w418, w428, w429, w430, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w455, w466, w467, w468, w469, w470, w471, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w492, w493, w494, w495, w505, w506, w507, w508, w509, w510, w520, w521, w522, w523, w524, w534, w535, w536, w537, w538, w539, w540, w541, w542, w543, w544, w545, w546, w556, w557, w558, w559, w560, w561, w562, w563, w564, w565;
   float s0, c0, s1, c1, s2, c2;
   w47 = x[2];
   twip_derived_fw_sincosf(w47, &s1, &c1);
@@ -178,9 +178,7 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w14 = k[4];
   w192 = w14 * w191;
   w238 = w192 * w237;
-  w161 = -w42;
-  w166 = (w157 < w161 ? w161 : w157);
-  w168 = (w42 < w157 ? w42 : w166);
+  w168 = twip_derived_fw_clamp_symf(w157, w42);
   w169 = w3 - w168;
   w170 = k[2];
   w171 = c[1];
@@ -345,14 +343,10 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w343 = w293 * w342;
   w344 = w289 + w343;
   w1 = k[45];
-  w348 = -w1;
-  w353 = (w344 < w348 ? w348 : w344);
-  w355 = (w1 < w344 ? w1 : w353);
+  w355 = twip_derived_fw_clamp_symf(w344, w1);
   w356 = w355 - w12;
   w0 = k[44];
-  w360 = -w0;
-  w365 = (w356 < w360 ? w360 : w356);
-  w367 = (w0 < w356 ? w0 : w365);
+  w367 = twip_derived_fw_clamp_symf(w356, w0);
   u[0] = w367;
   w368 = 0.085f;
   w369 = w368 * w5;
@@ -365,26 +359,21 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w376 = w375 * w292;
   w377 = w376 * w342;
   w378 = w374 + w377;
-  w386 = (w378 < w348 ? w348 : w378);
-  w388 = (w1 < w378 ? w1 : w386);
+  w388 = twip_derived_fw_clamp_symf(w378, w1);
   w389 = w388 - w373;
-  w397 = (w389 < w360 ? w360 : w389);
-  w399 = (w0 < w389 ? w0 : w397);
+  w399 = twip_derived_fw_clamp_symf(w389, w0);
   u[1] = w399;
   w401 = k[0];
   w402 = w401 * w302;
   w403 = w310 * w173;
   w404 = w402 + w403;
-  w408 = -3.1415927f;
-  w413 = (w404 < w408 ? w408 : w404);
   w400 = 3.1415927f;
-  w415 = (w400 < w404 ? w400 : w413);
+  w415 = twip_derived_fw_clamp_symf(w404, w400);
   c_next[0] = w415;
   w416 = w401 * w169;
   w417 = w171 * w173;
   w418 = w416 + w417;
-  w426 = (w418 < w138 ? w138 : w418);
-  w428 = (w100 < w418 ? w100 : w426);
+  w428 = twip_derived_fw_clamp_symf(w418, w100);
   c_next[1] = w428;
   c_next[2] = w168;
   w429 = w90 + w298;
@@ -416,18 +405,15 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w453 = w435 * w452;
   w454 = w453 * w331;
   w455 = w294 - w454;
-  w459 = -100.0f;
-  w464 = (w455 < w459 ? w459 : w455);
   w433 = 100.0f;
-  w466 = (w433 < w455 ? w433 : w464);
+  w466 = twip_derived_fw_clamp_symf(w455, w433);
   c_next[6] = w466;
   w468 = w401 * w452;
   w469 = w294 - w332;
   w470 = w468 * w469;
   w467 = w307 + w317;
   w471 = w467 - w470;
-  w479 = (w471 < w459 ? w459 : w471);
-  w481 = (w433 < w471 ? w433 : w479);
+  w481 = twip_derived_fw_clamp_symf(w471, w433);
   c_next[7] = w481;
   w485 = fabsf(w321);
   w484 = k[49];
@@ -443,23 +429,20 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w493 = w490 - w492;
   w494 = w468 * w493;
   w495 = w305 + w494;
-  w503 = (w495 < w459 ? w459 : w495);
-  w505 = (w433 < w495 ? w433 : w503);
+  w505 = twip_derived_fw_clamp_symf(w495, w433);
   c_next[8] = w505;
   w506 = k[8];
   w507 = w401 * w506;
   w508 = w507 * w452;
   w509 = w508 * w247;
   w510 = w37 - w509;
-  w518 = (w510 < w459 ? w459 : w510);
-  w520 = (w433 < w510 ? w433 : w518);
+  w520 = twip_derived_fw_clamp_symf(w510, w433);
   c_next[9] = w520;
   w522 = w37 - w248;
   w523 = w468 * w522;
   w521 = w181 - w184;
   w524 = w521 - w523;
-  w532 = (w524 < w459 ? w459 : w524);
-  w534 = (w433 < w524 ? w433 : w532);
+  w534 = twip_derived_fw_clamp_symf(w524, w433);
   c_next[10] = w534;
   w537 = fabsf(w185);
   w538 = w484 - w537;
@@ -473,8 +456,7 @@ void twip_derived_fw_control_2s_b(const float x[TWIP_DERIVED_FW_NX], const float
   w544 = w542 - w543;
   w545 = w468 * w544;
   w546 = w41 + w545;
-  w554 = (w546 < w459 ? w459 : w546);
-  w556 = (w433 < w546 ? w433 : w554);
+  w556 = twip_derived_fw_clamp_symf(w546, w433);
   c_next[11] = w556;
   w557 = c[12];
   c_next[12] = w557;
@@ -571,7 +553,7 @@ void twip_derived_fw_control_2s_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], fl
 
 void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_2S_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w98, w99, w100, w101, w102, w105, w106, w107, w109, w110, w111, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w146, w150, w152, w153, w154, w155, w156, w157, w161, w166, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w348, w353, w355, w356, w360, w365, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w386, w388, w389, w397, w399, w400, w401, w402, w403, w404, w408, w413, w415, w416, w417, w418, w426, w428, w429, w430, w431, w432, w433, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w455, w459, w464, w466, w467, w468, w469, w470, w471, w479, w481, w483, w484, w485, w486, w487, w488, w489, w490, w491, w492, w493, w494, w495, w503, w505, w507, w508, w509, w510, w518, w520, w521, w522, w523, w524, w532, w534, w536, w537, w538, w539, w540, w541, w542, w543, w544, w545, w546, w554, w556, w557, w558, w559, w560, w561, w562, w563, w564, w565;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w98, w99, w100, w101, w102, w105, w106, w107, w109, w110, w111, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w139, w140, w141, w142, w143, w146, w150, w152, w153, w154, w155, w156, w157, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w355, w356, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w388, w389, w399, w400, w401, w402, w403, w404, w415, w416, w417, w418, w428, w429, w430, w431, w432, w433, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w455, w466, w467, w468, w469, w470, w471, w481, w483, w484, w485, w486, w487, w488, w489, w490, w491, w492, w493, w494, w495, w505, w507, w508, w509, w510, w520, w521, w522, w523, w524, w534, w536, w537, w538, w539, w540, w541, w542, w543, w544, w545, w546, w556, w557, w558, w559, w560, w561, w562, w563, w564, w565;
   float s0, c0, s1, c1, s2, c2;
   w47 = x[2];
   twip_derived_fw_sincosf(w47, &s1, &c1);
@@ -733,9 +715,7 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w14 = g[11];
   w192 = w14 * w191;
   w238 = w192 * w237;
-  w161 = g[9];
-  w166 = (w157 < w161 ? w161 : w157);
-  w168 = (w42 < w157 ? w42 : w166);
+  w168 = twip_derived_fw_clamp_symf(w157, w42);
   w169 = w3 - w168;
   w170 = g[10];
   w171 = c[1];
@@ -899,15 +879,11 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w293 = w290 * w292;
   w343 = w293 * w342;
   w344 = w289 + w343;
-  w348 = g[19];
-  w353 = (w344 < w348 ? w348 : w344);
   w1 = g[18];
-  w355 = (w1 < w344 ? w1 : w353);
+  w355 = twip_derived_fw_clamp_symf(w344, w1);
   w356 = w355 - w12;
-  w360 = g[21];
-  w365 = (w356 < w360 ? w360 : w356);
   w0 = g[20];
-  w367 = (w0 < w356 ? w0 : w365);
+  w367 = twip_derived_fw_clamp_symf(w356, w0);
   u[0] = w367;
   w368 = 0.085f;
   w369 = w368 * w5;
@@ -920,27 +896,21 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w376 = w375 * w292;
   w377 = w376 * w342;
   w378 = w374 + w377;
-  w386 = (w378 < w348 ? w348 : w378);
-  w388 = (w1 < w378 ? w1 : w386);
+  w388 = twip_derived_fw_clamp_symf(w378, w1);
   w389 = w388 - w373;
-  w397 = (w389 < w360 ? w360 : w389);
-  w399 = (w0 < w389 ? w0 : w397);
+  w399 = twip_derived_fw_clamp_symf(w389, w0);
   u[1] = w399;
   w401 = g[22];
   w402 = w401 * w302;
   w403 = w310 * w173;
   w404 = w402 + w403;
-  w408 = -3.1415927f;
-  w413 = (w404 < w408 ? w408 : w404);
   w400 = 3.1415927f;
-  w415 = (w400 < w404 ? w400 : w413);
+  w415 = twip_derived_fw_clamp_symf(w404, w400);
   c_next[0] = w415;
   w416 = w401 * w169;
   w417 = w171 * w173;
   w418 = w416 + w417;
-  w138 = -2.0f;
-  w426 = (w418 < w138 ? w138 : w418);
-  w428 = (w100 < w418 ? w100 : w426);
+  w428 = twip_derived_fw_clamp_symf(w418, w100);
   c_next[1] = w428;
   c_next[2] = w168;
   w429 = w90 + w298;
@@ -971,18 +941,15 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w453 = w435 * w452;
   w454 = w453 * w331;
   w455 = w294 - w454;
-  w459 = -100.0f;
-  w464 = (w455 < w459 ? w459 : w455);
   w433 = 100.0f;
-  w466 = (w433 < w455 ? w433 : w464);
+  w466 = twip_derived_fw_clamp_symf(w455, w433);
   c_next[6] = w466;
   w468 = w401 * w452;
   w469 = w294 - w332;
   w470 = w468 * w469;
   w467 = w307 + w317;
   w471 = w467 - w470;
-  w479 = (w471 < w459 ? w459 : w471);
-  w481 = (w433 < w471 ? w433 : w479);
+  w481 = twip_derived_fw_clamp_symf(w471, w433);
   c_next[7] = w481;
   w485 = fabsf(w321);
   w484 = g[24];
@@ -997,22 +964,19 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w493 = w490 - w492;
   w494 = w468 * w493;
   w495 = w305 + w494;
-  w503 = (w495 < w459 ? w459 : w495);
-  w505 = (w433 < w495 ? w433 : w503);
+  w505 = twip_derived_fw_clamp_symf(w495, w433);
   c_next[8] = w505;
   w507 = g[27];
   w508 = w507 * w452;
   w509 = w508 * w247;
   w510 = w37 - w509;
-  w518 = (w510 < w459 ? w459 : w510);
-  w520 = (w433 < w510 ? w433 : w518);
+  w520 = twip_derived_fw_clamp_symf(w510, w433);
   c_next[9] = w520;
   w522 = w37 - w248;
   w523 = w468 * w522;
   w521 = w181 - w184;
   w524 = w521 - w523;
-  w532 = (w524 < w459 ? w459 : w524);
-  w534 = (w433 < w524 ? w433 : w532);
+  w534 = twip_derived_fw_clamp_symf(w524, w433);
   c_next[10] = w534;
   w537 = fabsf(w185);
   w538 = w484 - w537;
@@ -1025,8 +989,7 @@ void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const 
   w544 = w542 - w543;
   w545 = w468 * w544;
   w546 = w41 + w545;
-  w554 = (w546 < w459 ? w459 : w546);
-  w556 = (w433 < w546 ? w433 : w554);
+  w556 = twip_derived_fw_clamp_symf(w546, w433);
   c_next[11] = w556;
   w557 = c[12];
   c_next[12] = w557;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_lqr_direct(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w28, w33, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w64, w69, w71, w72, w76, w81, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w108, w110, w111, w119, w121, w122, w123, w124, w125, w126, w130, w135, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w71, w72, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w110, w111, w121, w122, w123, w124, w125, w126, w137, w138, w139, w140, w141, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
   w4 = -0.085f;
   w5 = x[3];
   w6 = w4 * w5;
@@ -34,10 +34,8 @@ void twip_derived_fw_control_lqr_direct(const float x[TWIP_DERIVED_FW_NX], const
   w18 = w15 * w17;
   w19 = w12 + w18;
   w23 = k[47];
-  w28 = -w23;
   w24 = r[3];
-  w33 = (w24 < w28 ? w28 : w24);
-  w35 = (w23 < w24 ? w23 : w33);
+  w35 = twip_derived_fw_clamp_symf(w24, w23);
   w36 = w3 - w35;
   w20 = -0.5f;
   w21 = k[38];
@@ -67,14 +65,10 @@ void twip_derived_fw_control_lqr_direct(const float x[TWIP_DERIVED_FW_NX], const
   w59 = w58 * w52;
   w60 = w54 + w59;
   w1 = k[45];
-  w64 = -w1;
-  w69 = (w60 < w64 ? w64 : w60);
-  w71 = (w1 < w60 ? w1 : w69);
+  w71 = twip_derived_fw_clamp_symf(w60, w1);
   w72 = w71 - w12;
   w0 = k[44];
-  w76 = -w0;
-  w81 = (w72 < w76 ? w76 : w72);
-  w83 = (w0 < w72 ? w0 : w81);
+  w83 = twip_derived_fw_clamp_symf(w72, w0);
   u[0] = w83;
   w84 = 0.085f;
   w85 = w84 * w5;
@@ -93,28 +87,22 @@ void twip_derived_fw_control_lqr_direct(const float x[TWIP_DERIVED_FW_NX], const
   w98 = w97 * w52;
   w99 = w95 + w98;
   w100 = w99 + w59;
-  w108 = (w100 < w64 ? w64 : w100);
-  w110 = (w1 < w100 ? w1 : w108);
+  w110 = twip_derived_fw_clamp_symf(w100, w1);
   w111 = w110 - w89;
-  w119 = (w111 < w76 ? w76 : w111);
-  w121 = (w0 < w111 ? w0 : w119);
+  w121 = twip_derived_fw_clamp_symf(w111, w0);
   u[1] = w121;
   w123 = k[0];
   w124 = w123 * w17;
   w125 = w48 * w52;
   w126 = w124 + w125;
-  w130 = -3.1415927f;
-  w135 = (w126 < w130 ? w130 : w126);
   w122 = 3.1415927f;
-  w137 = (w122 < w126 ? w122 : w135);
+  w137 = twip_derived_fw_clamp_symf(w126, w122);
   c_next[0] = w137;
   w139 = w123 * w36;
   w140 = w55 * w52;
   w141 = w139 + w140;
-  w145 = -2.0f;
-  w150 = (w141 < w145 ? w145 : w141);
   w138 = 2.0f;
-  w152 = (w138 < w141 ? w138 : w150);
+  w152 = twip_derived_fw_clamp_symf(w141, w138);
   c_next[1] = w152;
   c_next[2] = w35;
   c_next[3] = w16;
@@ -199,7 +187,7 @@ void twip_derived_fw_control_lqr_direct_gains(const float k[TWIP_DERIVED_FW_K_LE
 
 void twip_derived_fw_control_lqr_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_LQR_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w22, w23, w24, w28, w33, w35, w36, w37, w38, w40, w41, w42, w43, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w64, w69, w71, w72, w76, w81, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w108, w110, w111, w119, w121, w122, w123, w124, w125, w126, w130, w135, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w22, w23, w24, w35, w36, w37, w38, w40, w41, w42, w43, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w71, w72, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w110, w111, w121, w122, w123, w124, w125, w126, w137, w138, w139, w140, w141, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
   w4 = -0.085f;
   w5 = x[3];
   w6 = w4 * w5;
@@ -216,11 +204,9 @@ void twip_derived_fw_control_lqr_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w15 = g[1];
   w18 = w15 * w17;
   w19 = w12 + w18;
-  w24 = r[3];
-  w28 = g[3];
-  w33 = (w24 < w28 ? w28 : w24);
   w23 = g[2];
-  w35 = (w23 < w24 ? w23 : w33);
+  w24 = r[3];
+  w35 = twip_derived_fw_clamp_symf(w24, w23);
   w36 = w3 - w35;
   w22 = g[4];
   w37 = w22 * w36;
@@ -247,15 +233,11 @@ void twip_derived_fw_control_lqr_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w58 = w56 * w57;
   w59 = w58 * w52;
   w60 = w54 + w59;
-  w64 = g[10];
-  w69 = (w60 < w64 ? w64 : w60);
   w1 = g[9];
-  w71 = (w1 < w60 ? w1 : w69);
+  w71 = twip_derived_fw_clamp_symf(w60, w1);
   w72 = w71 - w12;
-  w76 = g[12];
-  w81 = (w72 < w76 ? w76 : w72);
   w0 = g[11];
-  w83 = (w0 < w72 ? w0 : w81);
+  w83 = twip_derived_fw_clamp_symf(w72, w0);
   u[0] = w83;
   w84 = 0.085f;
   w85 = w84 * w5;
@@ -274,28 +256,22 @@ void twip_derived_fw_control_lqr_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w98 = w97 * w52;
   w99 = w95 + w98;
   w100 = w99 + w59;
-  w108 = (w100 < w64 ? w64 : w100);
-  w110 = (w1 < w100 ? w1 : w108);
+  w110 = twip_derived_fw_clamp_symf(w100, w1);
   w111 = w110 - w89;
-  w119 = (w111 < w76 ? w76 : w111);
-  w121 = (w0 < w111 ? w0 : w119);
+  w121 = twip_derived_fw_clamp_symf(w111, w0);
   u[1] = w121;
   w123 = g[14];
   w124 = w123 * w17;
   w125 = w48 * w52;
   w126 = w124 + w125;
-  w130 = -3.1415927f;
-  w135 = (w126 < w130 ? w130 : w126);
   w122 = 3.1415927f;
-  w137 = (w122 < w126 ? w122 : w135);
+  w137 = twip_derived_fw_clamp_symf(w126, w122);
   c_next[0] = w137;
   w139 = w123 * w36;
   w140 = w55 * w52;
   w141 = w139 + w140;
-  w145 = -2.0f;
-  w150 = (w141 < w145 ? w145 : w141);
   w138 = 2.0f;
-  w152 = (w138 < w141 ? w138 : w150);
+  w152 = twip_derived_fw_clamp_symf(w141, w138);
   c_next[1] = w152;
   c_next[2] = w35;
   c_next[3] = w16;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w153, w158, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w206, w211, w213, w214, w218, w223, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w242, w244, w245, w253, w255, w256, w257, w258, w259, w260, w264, w269, w271, w272, w273, w274, w275, w283, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w322, w327, w329, w330, w331, w339, w341, w342, w343, w344, w352, w354;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
   float s0, c0, s1, c1;
   w40 = x[2];
   twip_derived_fw_sincosf(w40, &s0, &c0);
@@ -127,9 +127,7 @@ void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float 
   w76 = w72 + w75;
   w149 = w76 - w148;
   w35 = k[47];
-  w153 = -w35;
-  w158 = (w149 < w153 ? w153 : w149);
-  w160 = (w35 < w149 ? w35 : w158);
+  w160 = twip_derived_fw_clamp_symf(w149, w35);
   w33 = c[16];
   w34 = w3 - w33;
   w161 = w34 - w160;
@@ -202,14 +200,10 @@ void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float 
   w201 = w84 * w200;
   w202 = w176 - w201;
   w1 = k[45];
-  w206 = -w1;
-  w211 = (w202 < w206 ? w206 : w202);
-  w213 = (w1 < w202 ? w1 : w211);
+  w213 = twip_derived_fw_clamp_symf(w202, w1);
   w214 = w213 - w12;
   w0 = k[44];
-  w218 = -w0;
-  w223 = (w214 < w218 ? w218 : w214);
-  w225 = (w0 < w214 ? w0 : w223);
+  w225 = twip_derived_fw_clamp_symf(w214, w0);
   u[0] = w225;
   w232 = w13 * w200;
   w226 = 0.085f;
@@ -220,27 +214,22 @@ void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float 
   w231 = w2 * w230;
   w233 = w231 - w232;
   w234 = w233 + w175;
-  w242 = (w234 < w206 ? w206 : w234);
-  w244 = (w1 < w234 ? w1 : w242);
+  w244 = twip_derived_fw_clamp_symf(w234, w1);
   w245 = w244 - w231;
-  w253 = (w245 < w218 ? w218 : w245);
-  w255 = (w0 < w245 ? w0 : w253);
+  w255 = twip_derived_fw_clamp_symf(w245, w0);
   u[1] = w255;
   w257 = w27 * w198;
   w258 = c[0];
   w259 = w258 * w25;
   w260 = w257 + w259;
-  w264 = -3.1415927f;
-  w269 = (w260 < w264 ? w264 : w260);
   w256 = 3.1415927f;
-  w271 = (w256 < w260 ? w256 : w269);
+  w271 = twip_derived_fw_clamp_symf(w260, w256);
   c_next[0] = w271;
   w272 = w27 * w172;
   w273 = c[1];
   w274 = w273 * w25;
   w275 = w272 + w274;
-  w283 = (w275 < w130 ? w130 : w275);
-  w285 = (w92 < w275 ? w92 : w283);
+  w285 = twip_derived_fw_clamp_symf(w275, w92);
   c_next[1] = w285;
   c_next[2] = w160;
   w286 = w82 + w185;
@@ -284,21 +273,17 @@ void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float 
   w316 = w27 * w315;
   w317 = w316 * w198;
   w318 = w177 + w317;
-  w322 = -10.0f;
-  w327 = (w318 < w322 ? w322 : w318);
   w298 = 10.0f;
-  w329 = (w298 < w318 ? w298 : w327);
+  w329 = twip_derived_fw_clamp_symf(w318, w298);
   c_next[12] = w329;
   w330 = w316 * w172;
   w331 = w17 + w330;
-  w339 = (w331 < w322 ? w322 : w331);
-  w341 = (w298 < w331 ? w298 : w339);
+  w341 = twip_derived_fw_clamp_symf(w331, w298);
   c_next[13] = w341;
   w342 = w27 * w168;
   w343 = w342 * w315;
   w344 = w14 + w343;
-  w352 = (w344 < w322 ? w322 : w344);
-  w354 = (w298 < w344 ? w298 : w352);
+  w354 = twip_derived_fw_clamp_symf(w344, w298);
   c_next[14] = w354;
   c_next[15] = w198;
   c_next[16] = w172;
@@ -368,7 +353,7 @@ void twip_derived_fw_control_p_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_P_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w153, w158, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w206, w211, w213, w214, w218, w223, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w242, w244, w245, w253, w255, w256, w257, w258, w259, w260, w264, w269, w271, w272, w273, w274, w275, w283, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w322, w327, w329, w330, w331, w339, w341, w342, w343, w344, w352, w354;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
   float s0, c0, s1, c1;
   w40 = x[2];
   twip_derived_fw_sincosf(w40, &s0, &c0);
@@ -478,10 +463,8 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   w75 = w74 * w70;
   w76 = w72 + w75;
   w149 = w76 - w148;
-  w153 = g[11];
-  w158 = (w149 < w153 ? w153 : w149);
   w35 = g[10];
-  w160 = (w35 < w149 ? w35 : w158);
+  w160 = twip_derived_fw_clamp_symf(w149, w35);
   w33 = c[16];
   w34 = w3 - w33;
   w161 = w34 - w160;
@@ -551,15 +534,11 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   w200 = w194 + w199;
   w201 = w84 * w200;
   w202 = w176 - w201;
-  w206 = g[20];
-  w211 = (w202 < w206 ? w206 : w202);
   w1 = g[19];
-  w213 = (w1 < w202 ? w1 : w211);
+  w213 = twip_derived_fw_clamp_symf(w202, w1);
   w214 = w213 - w12;
-  w218 = g[22];
-  w223 = (w214 < w218 ? w218 : w214);
   w0 = g[21];
-  w225 = (w0 < w214 ? w0 : w223);
+  w225 = twip_derived_fw_clamp_symf(w214, w0);
   u[0] = w225;
   w232 = w13 * w200;
   w226 = 0.085f;
@@ -570,29 +549,23 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   w231 = w2 * w230;
   w233 = w231 - w232;
   w234 = w233 + w175;
-  w242 = (w234 < w206 ? w206 : w234);
-  w244 = (w1 < w234 ? w1 : w242);
+  w244 = twip_derived_fw_clamp_symf(w234, w1);
   w245 = w244 - w231;
-  w253 = (w245 < w218 ? w218 : w245);
-  w255 = (w0 < w245 ? w0 : w253);
+  w255 = twip_derived_fw_clamp_symf(w245, w0);
   u[1] = w255;
   w27 = g[23];
   w257 = w27 * w198;
   w258 = c[0];
   w259 = w258 * w25;
   w260 = w257 + w259;
-  w264 = -3.1415927f;
-  w269 = (w260 < w264 ? w264 : w260);
   w256 = 3.1415927f;
-  w271 = (w256 < w260 ? w256 : w269);
+  w271 = twip_derived_fw_clamp_symf(w260, w256);
   c_next[0] = w271;
   w272 = w27 * w172;
   w273 = c[1];
   w274 = w273 * w25;
   w275 = w272 + w274;
-  w130 = -2.0f;
-  w283 = (w275 < w130 ? w130 : w275);
-  w285 = (w92 < w275 ? w92 : w283);
+  w285 = twip_derived_fw_clamp_symf(w275, w92);
   c_next[1] = w285;
   c_next[2] = w160;
   w286 = w82 + w185;
@@ -636,21 +609,17 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   w316 = w27 * w315;
   w317 = w316 * w198;
   w318 = w177 + w317;
-  w322 = -10.0f;
-  w327 = (w318 < w322 ? w322 : w318);
   w298 = 10.0f;
-  w329 = (w298 < w318 ? w298 : w327);
+  w329 = twip_derived_fw_clamp_symf(w318, w298);
   c_next[12] = w329;
   w330 = w316 * w172;
   w331 = w17 + w330;
-  w339 = (w331 < w322 ? w322 : w331);
-  w341 = (w298 < w331 ? w298 : w339);
+  w341 = twip_derived_fw_clamp_symf(w331, w298);
   c_next[13] = w341;
   w342 = w27 * w168;
   w343 = w342 * w315;
   w344 = w14 + w343;
-  w352 = (w344 < w322 ? w322 : w344);
-  w354 = (w298 < w344 ? w298 : w352);
+  w354 = twip_derived_fw_clamp_symf(w344, w298);
   c_next[14] = w354;
   c_next[15] = w198;
   c_next[16] = w172;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,13 +14,11 @@
 
 void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w47, w52, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w182, w187, w189, w190, w194, w199, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w220, w222, w223, w231, w233, w234, w235, w236, w237, w238, w242, w247, w249, w250, w251, w252, w253, w257, w262, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w293, w298, w300, w301, w302, w303, w304, w305, w313, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w337, w339, w340, w341, w342, w343, w344, w352, w354, w355, w356, w357, w358, w366, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w388, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w340, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
   float s0, c0;
   w42 = k[47];
-  w47 = -w42;
   w43 = r[3];
-  w52 = (w43 < w47 ? w47 : w43);
-  w54 = (w42 < w43 ? w42 : w52);
+  w54 = twip_derived_fw_clamp_symf(w43, w42);
   w3 = x[5];
   w55 = w3 - w54;
   w56 = k[2];
@@ -187,14 +185,10 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w177 = w136 * w176;
   w178 = w132 + w177;
   w1 = k[45];
-  w182 = -w1;
-  w187 = (w178 < w182 ? w182 : w178);
-  w189 = (w1 < w178 ? w1 : w187);
+  w189 = twip_derived_fw_clamp_symf(w178, w1);
   w190 = w189 - w12;
   w0 = k[44];
-  w194 = -w0;
-  w199 = (w190 < w194 ? w194 : w190);
-  w201 = (w0 < w190 ? w0 : w199);
+  w201 = twip_derived_fw_clamp_symf(w190, w0);
   u[0] = w201;
   w202 = 0.085f;
   w203 = w202 * w5;
@@ -207,28 +201,22 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w210 = w209 * w135;
   w211 = w210 * w176;
   w212 = w208 + w211;
-  w220 = (w212 < w182 ? w182 : w212);
-  w222 = (w1 < w212 ? w1 : w220);
+  w222 = twip_derived_fw_clamp_symf(w212, w1);
   w223 = w222 - w207;
-  w231 = (w223 < w194 ? w194 : w223);
-  w233 = (w0 < w223 ? w0 : w231);
+  w233 = twip_derived_fw_clamp_symf(w223, w0);
   u[1] = w233;
   w235 = k[0];
   w236 = w235 * w142;
   w237 = w150 * w59;
   w238 = w236 + w237;
-  w242 = -3.1415927f;
-  w247 = (w238 < w242 ? w242 : w238);
   w234 = 3.1415927f;
-  w249 = (w234 < w238 ? w234 : w247);
+  w249 = twip_derived_fw_clamp_symf(w238, w234);
   c_next[0] = w249;
   w251 = w235 * w55;
   w252 = w57 * w59;
   w253 = w251 + w252;
-  w257 = -2.0f;
-  w262 = (w253 < w257 ? w257 : w253);
   w250 = 2.0f;
-  w264 = (w250 < w253 ? w250 : w262);
+  w264 = twip_derived_fw_clamp_symf(w253, w250);
   c_next[1] = w264;
   c_next[2] = w54;
   c_next[3] = w141;
@@ -258,18 +246,15 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w287 = w269 * w286;
   w288 = w287 * w165;
   w289 = w137 - w288;
-  w293 = -100.0f;
-  w298 = (w289 < w293 ? w293 : w289);
   w267 = 100.0f;
-  w300 = (w267 < w289 ? w267 : w298);
+  w300 = twip_derived_fw_clamp_symf(w289, w267);
   c_next[6] = w300;
   w302 = w235 * w286;
   w303 = w137 - w166;
   w304 = w302 * w303;
   w301 = w147 + w154;
   w305 = w301 - w304;
-  w313 = (w305 < w293 ? w293 : w305);
-  w315 = (w267 < w305 ? w267 : w313);
+  w315 = twip_derived_fw_clamp_symf(w305, w267);
   c_next[7] = w315;
   w319 = fabsf(w156);
   w318 = k[49];
@@ -285,23 +270,20 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w327 = w324 - w326;
   w328 = w302 * w327;
   w329 = w145 + w328;
-  w337 = (w329 < w293 ? w293 : w329);
-  w339 = (w267 < w329 ? w267 : w337);
+  w339 = twip_derived_fw_clamp_symf(w329, w267);
   c_next[8] = w339;
   w340 = k[8];
   w341 = w235 * w340;
   w342 = w341 * w286;
   w343 = w342 * w90;
   w344 = w37 - w343;
-  w352 = (w344 < w293 ? w293 : w344);
-  w354 = (w267 < w344 ? w267 : w352);
+  w354 = twip_derived_fw_clamp_symf(w344, w267);
   c_next[9] = w354;
   w356 = w37 - w91;
   w357 = w302 * w356;
   w355 = w67 - w71;
   w358 = w355 - w357;
-  w366 = (w358 < w293 ? w293 : w358);
-  w368 = (w267 < w358 ? w267 : w366);
+  w368 = twip_derived_fw_clamp_symf(w358, w267);
   c_next[10] = w368;
   w371 = fabsf(w72);
   w372 = w318 - w371;
@@ -315,8 +297,7 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w378 = w376 - w377;
   w379 = w302 * w378;
   w380 = w41 + w379;
-  w388 = (w380 < w293 ? w293 : w380);
-  w390 = (w267 < w380 ? w267 : w388);
+  w390 = twip_derived_fw_clamp_symf(w380, w267);
   c_next[11] = w390;
   w391 = c[12];
   c_next[12] = w391;
@@ -399,13 +380,11 @@ void twip_derived_fw_control_rasmc_direct_gains(const float k[TWIP_DERIVED_FW_K_
 
 void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w47, w52, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w182, w187, w189, w190, w194, w199, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w220, w222, w223, w231, w233, w234, w235, w236, w237, w238, w242, w247, w249, w250, w251, w252, w253, w257, w262, w264, w265, w266, w267, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w293, w298, w300, w301, w302, w303, w304, w305, w313, w315, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w337, w339, w341, w342, w343, w344, w352, w354, w355, w356, w357, w358, w366, w368, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w388, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w265, w266, w267, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
   float s0, c0;
-  w43 = r[3];
-  w47 = g[4];
-  w52 = (w43 < w47 ? w47 : w43);
   w42 = g[3];
-  w54 = (w42 < w43 ? w42 : w52);
+  w43 = r[3];
+  w54 = twip_derived_fw_clamp_symf(w43, w42);
   w3 = x[5];
   w55 = w3 - w54;
   w56 = g[5];
@@ -571,15 +550,11 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w136 = w133 * w135;
   w177 = w136 * w176;
   w178 = w132 + w177;
-  w182 = g[13];
-  w187 = (w178 < w182 ? w182 : w178);
   w1 = g[12];
-  w189 = (w1 < w178 ? w1 : w187);
+  w189 = twip_derived_fw_clamp_symf(w178, w1);
   w190 = w189 - w12;
-  w194 = g[15];
-  w199 = (w190 < w194 ? w194 : w190);
   w0 = g[14];
-  w201 = (w0 < w190 ? w0 : w199);
+  w201 = twip_derived_fw_clamp_symf(w190, w0);
   u[0] = w201;
   w202 = 0.085f;
   w203 = w202 * w5;
@@ -592,28 +567,22 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w210 = w209 * w135;
   w211 = w210 * w176;
   w212 = w208 + w211;
-  w220 = (w212 < w182 ? w182 : w212);
-  w222 = (w1 < w212 ? w1 : w220);
+  w222 = twip_derived_fw_clamp_symf(w212, w1);
   w223 = w222 - w207;
-  w231 = (w223 < w194 ? w194 : w223);
-  w233 = (w0 < w223 ? w0 : w231);
+  w233 = twip_derived_fw_clamp_symf(w223, w0);
   u[1] = w233;
   w235 = g[16];
   w236 = w235 * w142;
   w237 = w150 * w59;
   w238 = w236 + w237;
-  w242 = -3.1415927f;
-  w247 = (w238 < w242 ? w242 : w238);
   w234 = 3.1415927f;
-  w249 = (w234 < w238 ? w234 : w247);
+  w249 = twip_derived_fw_clamp_symf(w238, w234);
   c_next[0] = w249;
   w251 = w235 * w55;
   w252 = w57 * w59;
   w253 = w251 + w252;
-  w257 = -2.0f;
-  w262 = (w253 < w257 ? w257 : w253);
   w250 = 2.0f;
-  w264 = (w250 < w253 ? w250 : w262);
+  w264 = twip_derived_fw_clamp_symf(w253, w250);
   c_next[1] = w264;
   c_next[2] = w54;
   c_next[3] = w141;
@@ -642,18 +611,15 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w287 = w269 * w286;
   w288 = w287 * w165;
   w289 = w137 - w288;
-  w293 = -100.0f;
-  w298 = (w289 < w293 ? w293 : w289);
   w267 = 100.0f;
-  w300 = (w267 < w289 ? w267 : w298);
+  w300 = twip_derived_fw_clamp_symf(w289, w267);
   c_next[6] = w300;
   w302 = w235 * w286;
   w303 = w137 - w166;
   w304 = w302 * w303;
   w301 = w147 + w154;
   w305 = w301 - w304;
-  w313 = (w305 < w293 ? w293 : w305);
-  w315 = (w267 < w305 ? w267 : w313);
+  w315 = twip_derived_fw_clamp_symf(w305, w267);
   c_next[7] = w315;
   w319 = fabsf(w156);
   w318 = g[18];
@@ -668,22 +634,19 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w327 = w324 - w326;
   w328 = w302 * w327;
   w329 = w145 + w328;
-  w337 = (w329 < w293 ? w293 : w329);
-  w339 = (w267 < w329 ? w267 : w337);
+  w339 = twip_derived_fw_clamp_symf(w329, w267);
   c_next[8] = w339;
   w341 = g[21];
   w342 = w341 * w286;
   w343 = w342 * w90;
   w344 = w37 - w343;
-  w352 = (w344 < w293 ? w293 : w344);
-  w354 = (w267 < w344 ? w267 : w352);
+  w354 = twip_derived_fw_clamp_symf(w344, w267);
   c_next[9] = w354;
   w356 = w37 - w91;
   w357 = w302 * w356;
   w355 = w67 - w71;
   w358 = w355 - w357;
-  w366 = (w358 < w293 ? w293 : w358);
-  w368 = (w267 < w358 ? w267 : w366);
+  w368 = twip_derived_fw_clamp_symf(w358, w267);
   c_next[10] = w368;
   w371 = fabsf(w72);
   w372 = w318 - w371;
@@ -696,8 +659,7 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w378 = w376 - w377;
   w379 = w302 * w378;
   w380 = w41 + w379;
-  w388 = (w380 < w293 ? w293 : w380);
-  w390 = (w267 < w380 ? w267 : w388);
+  w390 = twip_derived_fw_clamp_symf(w380, w267);
   c_next[11] = w390;
   w391 = c[12];
   c_next[12] = w391;

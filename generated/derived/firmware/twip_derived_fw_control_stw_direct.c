@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 00fddf01b279b2bce3046e6775847a653418d16b352a18a05b5cdac33c8c9387
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,13 +14,11 @@
 
 void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w56, w61, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w160, w165, w167, w168, w172, w177, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w198, w200, w201, w209, w211, w212, w213, w214, w215, w216, w220, w225, w227, w228, w229, w230, w231, w235, w240, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w269, w274, w276, w277, w278, w279, w280, w281, w289, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w276, w277, w278, w279, w280, w281, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
   float s0, c0;
   w42 = k[47];
-  w56 = -w42;
   w43 = r[3];
-  w61 = (w43 < w56 ? w56 : w43);
-  w63 = (w42 < w43 ? w42 : w61);
+  w63 = twip_derived_fw_clamp_symf(w43, w42);
   w3 = x[5];
   w64 = w3 - w63;
   w51 = k[2];
@@ -165,14 +163,10 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   w155 = w126 * w154;
   w156 = w122 + w155;
   w1 = k[45];
-  w160 = -w1;
-  w165 = (w156 < w160 ? w160 : w156);
-  w167 = (w1 < w156 ? w1 : w165);
+  w167 = twip_derived_fw_clamp_symf(w156, w1);
   w168 = w167 - w12;
   w0 = k[44];
-  w172 = -w0;
-  w177 = (w168 < w172 ? w172 : w168);
-  w179 = (w0 < w168 ? w0 : w177);
+  w179 = twip_derived_fw_clamp_symf(w168, w0);
   u[0] = w179;
   w180 = 0.085f;
   w181 = w180 * w5;
@@ -185,28 +179,22 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   w188 = w187 * w125;
   w189 = w188 * w154;
   w190 = w186 + w189;
-  w198 = (w190 < w160 ? w160 : w190);
-  w200 = (w1 < w190 ? w1 : w198);
+  w200 = twip_derived_fw_clamp_symf(w190, w1);
   w201 = w200 - w185;
-  w209 = (w201 < w172 ? w172 : w201);
-  w211 = (w0 < w201 ? w0 : w209);
+  w211 = twip_derived_fw_clamp_symf(w201, w0);
   u[1] = w211;
   w213 = k[0];
   w214 = w213 * w132;
   w215 = w136 * w70;
   w216 = w214 + w215;
-  w220 = -3.1415927f;
-  w225 = (w216 < w220 ? w220 : w216);
   w212 = 3.1415927f;
-  w227 = (w212 < w216 ? w212 : w225);
+  w227 = twip_derived_fw_clamp_symf(w216, w212);
   c_next[0] = w227;
   w229 = w213 * w64;
   w230 = w68 * w70;
   w231 = w229 + w230;
-  w235 = -2.0f;
-  w240 = (w231 < w235 ? w235 : w231);
   w228 = 2.0f;
-  w242 = (w228 < w231 ? w228 : w240);
+  w242 = twip_derived_fw_clamp_symf(w231, w228);
   c_next[1] = w242;
   c_next[2] = w63;
   c_next[3] = w131;
@@ -232,18 +220,15 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   w263 = w245 * w262;
   w264 = w263 * w143;
   w265 = w127 - w264;
-  w269 = -100.0f;
-  w274 = (w265 < w269 ? w269 : w265);
   w243 = 100.0f;
-  w276 = (w243 < w265 ? w243 : w274);
+  w276 = twip_derived_fw_clamp_symf(w265, w243);
   c_next[4] = w276;
   w277 = k[8];
   w278 = w213 * w277;
   w279 = w278 * w262;
   w280 = w279 * w80;
   w281 = w37 - w280;
-  w289 = (w281 < w269 ? w269 : w281);
-  w291 = (w243 < w281 ? w243 : w289);
+  w291 = twip_derived_fw_clamp_symf(w281, w243);
   c_next[5] = w291;
   w292 = c[6];
   c_next[6] = w292;
@@ -327,13 +312,11 @@ void twip_derived_fw_control_stw_direct_gains(const float k[TWIP_DERIVED_FW_K_LE
 
 void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w56, w61, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w160, w165, w167, w168, w172, w177, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w198, w200, w201, w209, w211, w212, w213, w214, w215, w216, w220, w225, w227, w228, w229, w230, w231, w235, w240, w242, w243, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w269, w274, w276, w278, w279, w280, w281, w289, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w276, w278, w279, w280, w281, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
   float s0, c0;
-  w43 = r[3];
-  w56 = g[5];
-  w61 = (w43 < w56 ? w56 : w43);
   w42 = g[3];
-  w63 = (w42 < w43 ? w42 : w61);
+  w43 = r[3];
+  w63 = twip_derived_fw_clamp_symf(w43, w42);
   w3 = x[5];
   w64 = w3 - w63;
   w51 = g[7];
@@ -477,15 +460,11 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w126 = w123 * w125;
   w155 = w126 * w154;
   w156 = w122 + w155;
-  w160 = g[13];
-  w165 = (w156 < w160 ? w160 : w156);
   w1 = g[12];
-  w167 = (w1 < w156 ? w1 : w165);
+  w167 = twip_derived_fw_clamp_symf(w156, w1);
   w168 = w167 - w12;
-  w172 = g[15];
-  w177 = (w168 < w172 ? w172 : w168);
   w0 = g[14];
-  w179 = (w0 < w168 ? w0 : w177);
+  w179 = twip_derived_fw_clamp_symf(w168, w0);
   u[0] = w179;
   w180 = 0.085f;
   w181 = w180 * w5;
@@ -498,28 +477,22 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w188 = w187 * w125;
   w189 = w188 * w154;
   w190 = w186 + w189;
-  w198 = (w190 < w160 ? w160 : w190);
-  w200 = (w1 < w190 ? w1 : w198);
+  w200 = twip_derived_fw_clamp_symf(w190, w1);
   w201 = w200 - w185;
-  w209 = (w201 < w172 ? w172 : w201);
-  w211 = (w0 < w201 ? w0 : w209);
+  w211 = twip_derived_fw_clamp_symf(w201, w0);
   u[1] = w211;
   w213 = g[16];
   w214 = w213 * w132;
   w215 = w136 * w70;
   w216 = w214 + w215;
-  w220 = -3.1415927f;
-  w225 = (w216 < w220 ? w220 : w216);
   w212 = 3.1415927f;
-  w227 = (w212 < w216 ? w212 : w225);
+  w227 = twip_derived_fw_clamp_symf(w216, w212);
   c_next[0] = w227;
   w229 = w213 * w64;
   w230 = w68 * w70;
   w231 = w229 + w230;
-  w235 = -2.0f;
-  w240 = (w231 < w235 ? w235 : w231);
   w228 = 2.0f;
-  w242 = (w228 < w231 ? w228 : w240);
+  w242 = twip_derived_fw_clamp_symf(w231, w228);
   c_next[1] = w242;
   c_next[2] = w63;
   c_next[3] = w131;
@@ -544,17 +517,14 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w263 = w245 * w262;
   w264 = w263 * w143;
   w265 = w127 - w264;
-  w269 = -100.0f;
-  w274 = (w265 < w269 ? w269 : w265);
   w243 = 100.0f;
-  w276 = (w243 < w265 ? w243 : w274);
+  w276 = twip_derived_fw_clamp_symf(w265, w243);
   c_next[4] = w276;
   w278 = g[18];
   w279 = w278 * w262;
   w280 = w279 * w80;
   w281 = w37 - w280;
-  w289 = (w281 < w269 ? w269 : w281);
-  w291 = (w243 < w281 ? w243 : w289);
+  w291 = twip_derived_fw_clamp_symf(w281, w243);
   c_next[5] = w291;
   w292 = c[6];
   c_next[6] = w292;

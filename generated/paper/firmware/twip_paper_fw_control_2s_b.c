@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w106, w107, w108, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w147, w151, w153, w154, w155, w156, w157, w158, w162, w167, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w344, w349, w351, w352, w356, w361, w363, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w382, w384, w385, w393, w395, w396, w397, w398, w399, w400, w404, w409, w411, w412, w413, w414, w422, w424, w425, w426, w427, w428, w429, w430, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w455, w460, w462, w463, w464, w465, w466, w467, w475, w477, w478, w479, w480, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w499, w501, w502, w503, w504, w505, w506, w514, w516, w517, w518, w519, w520, w528, w530, w531, w532, w533, w534, w535, w536, w537, w538, w539, w540, w541, w542, w550, w552, w553, w554, w555, w556, w557, w558, w559, w560, w561;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w106, w107, w108, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w147, w151, w153, w154, w155, w156, w157, w158, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w351, w352, w363, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w384, w385, w395, w396, w397, w398, w399, w400, w411, w412, w413, w414, w424, w425, w426, w427, w428, w429, w430, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w462, w463, w464, w465, w466, w467, w477, w478, w479, w480, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w501, w502, w503, w504, w505, w506, w516, w517, w518, w519, w520, w530, w531, w532, w533, w534, w535, w536, w537, w538, w539, w540, w541, w542, w552, w553, w554, w555, w556, w557, w558, w559, w560, w561;
   float s0, c0, s1, c1, s2, c2;
   w48 = x[2];
   twip_paper_fw_sincosf(w48, &s1, &c1);
@@ -178,9 +178,7 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w14 = k[4];
   w213 = w14 * w212;
   w259 = w213 * w258;
-  w162 = -w43;
-  w167 = (w158 < w162 ? w162 : w158);
-  w169 = (w43 < w158 ? w43 : w167);
+  w169 = twip_paper_fw_clamp_symf(w158, w43);
   w170 = w3 - w169;
   w171 = k[2];
   w172 = c[1];
@@ -341,14 +339,10 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w339 = w293 * w338;
   w340 = w286 + w339;
   w1 = k[45];
-  w344 = -w1;
-  w349 = (w340 < w344 ? w344 : w340);
-  w351 = (w1 < w340 ? w1 : w349);
+  w351 = twip_paper_fw_clamp_symf(w340, w1);
   w352 = w351 - w12;
   w0 = k[44];
-  w356 = -w0;
-  w361 = (w352 < w356 ? w356 : w352);
-  w363 = (w0 < w352 ? w0 : w361);
+  w363 = twip_paper_fw_clamp_symf(w352, w0);
   u[0] = w363;
   w364 = 0.085f;
   w365 = w364 * w5;
@@ -361,26 +355,21 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w372 = w371 * w292;
   w373 = w372 * w338;
   w374 = w370 + w373;
-  w382 = (w374 < w344 ? w344 : w374);
-  w384 = (w1 < w374 ? w1 : w382);
+  w384 = twip_paper_fw_clamp_symf(w374, w1);
   w385 = w384 - w369;
-  w393 = (w385 < w356 ? w356 : w385);
-  w395 = (w0 < w385 ? w0 : w393);
+  w395 = twip_paper_fw_clamp_symf(w385, w0);
   u[1] = w395;
   w397 = k[0];
   w398 = w397 * w302;
   w399 = w310 * w174;
   w400 = w398 + w399;
-  w404 = -3.1415927f;
-  w409 = (w400 < w404 ? w404 : w400);
   w396 = 3.1415927f;
-  w411 = (w396 < w400 ? w396 : w409);
+  w411 = twip_paper_fw_clamp_symf(w400, w396);
   c_next[0] = w411;
   w412 = w397 * w170;
   w413 = w172 * w174;
   w414 = w412 + w413;
-  w422 = (w414 < w139 ? w139 : w414);
-  w424 = (w101 < w414 ? w101 : w422);
+  w424 = twip_paper_fw_clamp_symf(w414, w101);
   c_next[1] = w424;
   c_next[2] = w169;
   w425 = w91 + w298;
@@ -412,18 +401,15 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w449 = w431 * w448;
   w450 = w449 * w331;
   w451 = w294 - w450;
-  w455 = -100.0f;
-  w460 = (w451 < w455 ? w455 : w451);
   w429 = 100.0f;
-  w462 = (w429 < w451 ? w429 : w460);
+  w462 = twip_paper_fw_clamp_symf(w451, w429);
   c_next[6] = w462;
   w464 = w397 * w448;
   w465 = w294 - w332;
   w466 = w464 * w465;
   w463 = w307 + w317;
   w467 = w463 - w466;
-  w475 = (w467 < w455 ? w455 : w467);
-  w477 = (w429 < w467 ? w429 : w475);
+  w477 = twip_paper_fw_clamp_symf(w467, w429);
   c_next[7] = w477;
   w481 = fabsf(w321);
   w480 = k[49];
@@ -439,23 +425,20 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w489 = w486 - w488;
   w490 = w464 * w489;
   w491 = w305 + w490;
-  w499 = (w491 < w455 ? w455 : w491);
-  w501 = (w429 < w491 ? w429 : w499);
+  w501 = twip_paper_fw_clamp_symf(w491, w429);
   c_next[8] = w501;
   w502 = k[8];
   w503 = w397 * w502;
   w504 = w503 * w448;
   w505 = w504 * w282;
   w506 = w38 - w505;
-  w514 = (w506 < w455 ? w455 : w506);
-  w516 = (w429 < w506 ? w429 : w514);
+  w516 = twip_paper_fw_clamp_symf(w506, w429);
   c_next[9] = w516;
   w518 = w38 - w283;
   w519 = w464 * w518;
   w517 = w182 - w185;
   w520 = w517 - w519;
-  w528 = (w520 < w455 ? w455 : w520);
-  w530 = (w429 < w520 ? w429 : w528);
+  w530 = twip_paper_fw_clamp_symf(w520, w429);
   c_next[10] = w530;
   w533 = fabsf(w186);
   w534 = w480 - w533;
@@ -469,8 +452,7 @@ void twip_paper_fw_control_2s_b(const float x[TWIP_PAPER_FW_NX], const float r[T
   w540 = w538 - w539;
   w541 = w464 * w540;
   w542 = w42 + w541;
-  w550 = (w542 < w455 ? w455 : w542);
-  w552 = (w429 < w542 ? w429 : w550);
+  w552 = twip_paper_fw_clamp_symf(w542, w429);
   c_next[11] = w552;
   w553 = c[12];
   c_next[12] = w553;
@@ -564,7 +546,7 @@ void twip_paper_fw_control_2s_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float 
 
 void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_2S_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w106, w107, w108, w110, w111, w112, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w147, w151, w153, w154, w155, w156, w157, w158, w162, w167, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w344, w349, w351, w352, w356, w361, w363, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w382, w384, w385, w393, w395, w396, w397, w398, w399, w400, w404, w409, w411, w412, w413, w414, w422, w424, w425, w426, w427, w428, w429, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w455, w460, w462, w463, w464, w465, w466, w467, w475, w477, w479, w480, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w499, w501, w503, w504, w505, w506, w514, w516, w517, w518, w519, w520, w528, w530, w532, w533, w534, w535, w536, w537, w538, w539, w540, w541, w542, w550, w552, w553, w554, w555, w556, w557, w558, w559, w560, w561;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w106, w107, w108, w110, w111, w112, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w140, w141, w142, w143, w144, w147, w151, w153, w154, w155, w156, w157, w158, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w330, w331, w332, w333, w334, w335, w336, w337, w338, w339, w340, w351, w352, w363, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w384, w385, w395, w396, w397, w398, w399, w400, w411, w412, w413, w414, w424, w425, w426, w427, w428, w429, w431, w432, w433, w434, w435, w436, w437, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w462, w463, w464, w465, w466, w467, w477, w479, w480, w481, w482, w483, w484, w485, w486, w487, w488, w489, w490, w491, w501, w503, w504, w505, w506, w516, w517, w518, w519, w520, w530, w532, w533, w534, w535, w536, w537, w538, w539, w540, w541, w542, w552, w553, w554, w555, w556, w557, w558, w559, w560, w561;
   float s0, c0, s1, c1, s2, c2;
   w48 = x[2];
   twip_paper_fw_sincosf(w48, &s1, &c1);
@@ -726,9 +708,7 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w14 = g[11];
   w213 = w14 * w212;
   w259 = w213 * w258;
-  w162 = g[9];
-  w167 = (w158 < w162 ? w162 : w158);
-  w169 = (w43 < w158 ? w43 : w167);
+  w169 = twip_paper_fw_clamp_symf(w158, w43);
   w170 = w3 - w169;
   w171 = g[10];
   w172 = c[1];
@@ -888,15 +868,11 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w293 = w287 * w292;
   w339 = w293 * w338;
   w340 = w286 + w339;
-  w344 = g[18];
-  w349 = (w340 < w344 ? w344 : w340);
   w1 = g[17];
-  w351 = (w1 < w340 ? w1 : w349);
+  w351 = twip_paper_fw_clamp_symf(w340, w1);
   w352 = w351 - w12;
-  w356 = g[20];
-  w361 = (w352 < w356 ? w356 : w352);
   w0 = g[19];
-  w363 = (w0 < w352 ? w0 : w361);
+  w363 = twip_paper_fw_clamp_symf(w352, w0);
   u[0] = w363;
   w364 = 0.085f;
   w365 = w364 * w5;
@@ -909,27 +885,21 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w372 = w371 * w292;
   w373 = w372 * w338;
   w374 = w370 + w373;
-  w382 = (w374 < w344 ? w344 : w374);
-  w384 = (w1 < w374 ? w1 : w382);
+  w384 = twip_paper_fw_clamp_symf(w374, w1);
   w385 = w384 - w369;
-  w393 = (w385 < w356 ? w356 : w385);
-  w395 = (w0 < w385 ? w0 : w393);
+  w395 = twip_paper_fw_clamp_symf(w385, w0);
   u[1] = w395;
   w397 = g[21];
   w398 = w397 * w302;
   w399 = w310 * w174;
   w400 = w398 + w399;
-  w404 = -3.1415927f;
-  w409 = (w400 < w404 ? w404 : w400);
   w396 = 3.1415927f;
-  w411 = (w396 < w400 ? w396 : w409);
+  w411 = twip_paper_fw_clamp_symf(w400, w396);
   c_next[0] = w411;
   w412 = w397 * w170;
   w413 = w172 * w174;
   w414 = w412 + w413;
-  w139 = -2.0f;
-  w422 = (w414 < w139 ? w139 : w414);
-  w424 = (w101 < w414 ? w101 : w422);
+  w424 = twip_paper_fw_clamp_symf(w414, w101);
   c_next[1] = w424;
   c_next[2] = w169;
   w425 = w91 + w298;
@@ -960,18 +930,15 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w449 = w431 * w448;
   w450 = w449 * w331;
   w451 = w294 - w450;
-  w455 = -100.0f;
-  w460 = (w451 < w455 ? w455 : w451);
   w429 = 100.0f;
-  w462 = (w429 < w451 ? w429 : w460);
+  w462 = twip_paper_fw_clamp_symf(w451, w429);
   c_next[6] = w462;
   w464 = w397 * w448;
   w465 = w294 - w332;
   w466 = w464 * w465;
   w463 = w307 + w317;
   w467 = w463 - w466;
-  w475 = (w467 < w455 ? w455 : w467);
-  w477 = (w429 < w467 ? w429 : w475);
+  w477 = twip_paper_fw_clamp_symf(w467, w429);
   c_next[7] = w477;
   w481 = fabsf(w321);
   w480 = g[23];
@@ -986,22 +953,19 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w489 = w486 - w488;
   w490 = w464 * w489;
   w491 = w305 + w490;
-  w499 = (w491 < w455 ? w455 : w491);
-  w501 = (w429 < w491 ? w429 : w499);
+  w501 = twip_paper_fw_clamp_symf(w491, w429);
   c_next[8] = w501;
   w503 = g[26];
   w504 = w503 * w448;
   w505 = w504 * w282;
   w506 = w38 - w505;
-  w514 = (w506 < w455 ? w455 : w506);
-  w516 = (w429 < w506 ? w429 : w514);
+  w516 = twip_paper_fw_clamp_symf(w506, w429);
   c_next[9] = w516;
   w518 = w38 - w283;
   w519 = w464 * w518;
   w517 = w182 - w185;
   w520 = w517 - w519;
-  w528 = (w520 < w455 ? w455 : w520);
-  w530 = (w429 < w520 ? w429 : w528);
+  w530 = twip_paper_fw_clamp_symf(w520, w429);
   c_next[10] = w530;
   w533 = fabsf(w186);
   w534 = w480 - w533;
@@ -1014,8 +978,7 @@ void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const floa
   w540 = w538 - w539;
   w541 = w464 * w540;
   w542 = w42 + w541;
-  w550 = (w542 < w455 ? w455 : w542);
-  w552 = (w429 < w542 ? w429 : w550);
+  w552 = twip_paper_fw_clamp_symf(w542, w429);
   c_next[11] = w552;
   w553 = c[12];
   c_next[12] = w553;

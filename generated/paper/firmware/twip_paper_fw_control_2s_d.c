@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w70, w75, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w251, w256, w258, w259, w263, w268, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w289, w291, w292, w300, w302, w303, w304, w305, w306, w307, w311, w316, w318, w319, w320, w321, w322, w326, w331, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w363, w368, w370, w371, w372, w373, w374, w375, w383, w385, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w407, w409, w410, w411, w412, w413, w414, w422, w424, w425, w426, w427, w428, w436, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w458, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w410, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
   float s0, c0, s1, c1, s2, c2;
   w51 = r[1];
   w52 = x[1];
@@ -42,9 +42,7 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w65 = w58 * w64;
   w66 = w57 + w65;
   w43 = k[47];
-  w70 = -w43;
-  w75 = (w66 < w70 ? w70 : w66);
-  w77 = (w43 < w66 ? w43 : w75);
+  w77 = twip_paper_fw_clamp_symf(w66, w43);
   w3 = x[5];
   w78 = w3 - w77;
   w79 = k[2];
@@ -258,14 +256,10 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w246 = w184 * w245;
   w247 = w177 + w246;
   w1 = k[45];
-  w251 = -w1;
-  w256 = (w247 < w251 ? w251 : w247);
-  w258 = (w1 < w247 ? w1 : w256);
+  w258 = twip_paper_fw_clamp_symf(w247, w1);
   w259 = w258 - w12;
   w0 = k[44];
-  w263 = -w0;
-  w268 = (w259 < w263 ? w263 : w259);
-  w270 = (w0 < w259 ? w0 : w268);
+  w270 = twip_paper_fw_clamp_symf(w259, w0);
   u[0] = w270;
   w271 = 0.085f;
   w272 = w271 * w5;
@@ -278,28 +272,22 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w279 = w278 * w183;
   w280 = w279 * w245;
   w281 = w277 + w280;
-  w289 = (w281 < w251 ? w251 : w281);
-  w291 = (w1 < w281 ? w1 : w289);
+  w291 = twip_paper_fw_clamp_symf(w281, w1);
   w292 = w291 - w276;
-  w300 = (w292 < w263 ? w263 : w292);
-  w302 = (w0 < w292 ? w0 : w300);
+  w302 = twip_paper_fw_clamp_symf(w292, w0);
   u[1] = w302;
   w304 = k[0];
   w305 = w304 * w214;
   w306 = w222 * w82;
   w307 = w305 + w306;
-  w311 = -3.1415927f;
-  w316 = (w307 < w311 ? w311 : w307);
   w303 = 3.1415927f;
-  w318 = (w303 < w307 ? w303 : w316);
+  w318 = twip_paper_fw_clamp_symf(w307, w303);
   c_next[0] = w318;
   w320 = w304 * w78;
   w321 = w80 * w82;
   w322 = w320 + w321;
-  w326 = -2.0f;
-  w331 = (w322 < w326 ? w326 : w322);
   w319 = 2.0f;
-  w333 = (w319 < w322 ? w319 : w331);
+  w333 = twip_paper_fw_clamp_symf(w322, w319);
   c_next[1] = w333;
   c_next[2] = w77;
   w334 = w142 + w213;
@@ -330,18 +318,15 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w357 = w339 * w356;
   w358 = w357 * w238;
   w359 = w185 - w358;
-  w363 = -100.0f;
-  w368 = (w359 < w363 ? w363 : w359);
   w337 = 100.0f;
-  w370 = (w337 < w359 ? w337 : w368);
+  w370 = twip_paper_fw_clamp_symf(w359, w337);
   c_next[6] = w370;
   w372 = w304 * w356;
   w373 = w185 - w239;
   w374 = w372 * w373;
   w371 = w219 + w226;
   w375 = w371 - w374;
-  w383 = (w375 < w363 ? w363 : w375);
-  w385 = (w337 < w375 ? w337 : w383);
+  w385 = twip_paper_fw_clamp_symf(w375, w337);
   c_next[7] = w385;
   w389 = fabsf(w229);
   w388 = k[49];
@@ -357,23 +342,20 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w397 = w394 - w396;
   w398 = w372 * w397;
   w399 = w217 + w398;
-  w407 = (w399 < w363 ? w363 : w399);
-  w409 = (w337 < w399 ? w337 : w407);
+  w409 = twip_paper_fw_clamp_symf(w399, w337);
   c_next[8] = w409;
   w410 = k[8];
   w411 = w304 * w410;
   w412 = w411 * w356;
   w413 = w412 * w173;
   w414 = w38 - w413;
-  w422 = (w414 < w363 ? w363 : w414);
-  w424 = (w337 < w414 ? w337 : w422);
+  w424 = twip_paper_fw_clamp_symf(w414, w337);
   c_next[9] = w424;
   w426 = w38 - w174;
   w427 = w372 * w426;
   w425 = w90 - w94;
   w428 = w425 - w427;
-  w436 = (w428 < w363 ? w363 : w428);
-  w438 = (w337 < w428 ? w337 : w436);
+  w438 = twip_paper_fw_clamp_symf(w428, w337);
   c_next[10] = w438;
   w441 = fabsf(w95);
   w442 = w388 - w441;
@@ -387,8 +369,7 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w448 = w446 - w447;
   w449 = w372 * w448;
   w450 = w42 + w449;
-  w458 = (w450 < w363 ? w363 : w450);
-  w460 = (w337 < w450 ? w337 : w458);
+  w460 = twip_paper_fw_clamp_symf(w450, w337);
   c_next[11] = w460;
   w461 = c[12];
   c_next[12] = w461;
@@ -474,7 +455,7 @@ void twip_paper_fw_control_2s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float 
 
 void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_2S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w70, w75, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w251, w256, w258, w259, w263, w268, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w289, w291, w292, w300, w302, w303, w304, w305, w306, w307, w311, w316, w318, w319, w320, w321, w322, w326, w331, w333, w334, w335, w336, w337, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w363, w368, w370, w371, w372, w373, w374, w375, w383, w385, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w407, w409, w411, w412, w413, w414, w422, w424, w425, w426, w427, w428, w436, w438, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w458, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w335, w336, w337, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
   float s0, c0, s1, c1, s2, c2;
   w51 = r[1];
   w52 = x[1];
@@ -501,10 +482,8 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w58 = r[3];
   w65 = w58 * w64;
   w66 = w57 + w65;
-  w70 = g[5];
-  w75 = (w66 < w70 ? w70 : w66);
   w43 = g[4];
-  w77 = (w43 < w66 ? w43 : w75);
+  w77 = twip_paper_fw_clamp_symf(w66, w43);
   w3 = x[5];
   w78 = w3 - w77;
   w79 = g[6];
@@ -717,15 +696,11 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w184 = w178 * w183;
   w246 = w184 * w245;
   w247 = w177 + w246;
-  w251 = g[15];
-  w256 = (w247 < w251 ? w251 : w247);
   w1 = g[14];
-  w258 = (w1 < w247 ? w1 : w256);
+  w258 = twip_paper_fw_clamp_symf(w247, w1);
   w259 = w258 - w12;
-  w263 = g[17];
-  w268 = (w259 < w263 ? w263 : w259);
   w0 = g[16];
-  w270 = (w0 < w259 ? w0 : w268);
+  w270 = twip_paper_fw_clamp_symf(w259, w0);
   u[0] = w270;
   w271 = 0.085f;
   w272 = w271 * w5;
@@ -738,28 +713,22 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w279 = w278 * w183;
   w280 = w279 * w245;
   w281 = w277 + w280;
-  w289 = (w281 < w251 ? w251 : w281);
-  w291 = (w1 < w281 ? w1 : w289);
+  w291 = twip_paper_fw_clamp_symf(w281, w1);
   w292 = w291 - w276;
-  w300 = (w292 < w263 ? w263 : w292);
-  w302 = (w0 < w292 ? w0 : w300);
+  w302 = twip_paper_fw_clamp_symf(w292, w0);
   u[1] = w302;
   w304 = g[18];
   w305 = w304 * w214;
   w306 = w222 * w82;
   w307 = w305 + w306;
-  w311 = -3.1415927f;
-  w316 = (w307 < w311 ? w311 : w307);
   w303 = 3.1415927f;
-  w318 = (w303 < w307 ? w303 : w316);
+  w318 = twip_paper_fw_clamp_symf(w307, w303);
   c_next[0] = w318;
   w320 = w304 * w78;
   w321 = w80 * w82;
   w322 = w320 + w321;
-  w326 = -2.0f;
-  w331 = (w322 < w326 ? w326 : w322);
   w319 = 2.0f;
-  w333 = (w319 < w322 ? w319 : w331);
+  w333 = twip_paper_fw_clamp_symf(w322, w319);
   c_next[1] = w333;
   c_next[2] = w77;
   w334 = w142 + w213;
@@ -789,18 +758,15 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w357 = w339 * w356;
   w358 = w357 * w238;
   w359 = w185 - w358;
-  w363 = -100.0f;
-  w368 = (w359 < w363 ? w363 : w359);
   w337 = 100.0f;
-  w370 = (w337 < w359 ? w337 : w368);
+  w370 = twip_paper_fw_clamp_symf(w359, w337);
   c_next[6] = w370;
   w372 = w304 * w356;
   w373 = w185 - w239;
   w374 = w372 * w373;
   w371 = w219 + w226;
   w375 = w371 - w374;
-  w383 = (w375 < w363 ? w363 : w375);
-  w385 = (w337 < w375 ? w337 : w383);
+  w385 = twip_paper_fw_clamp_symf(w375, w337);
   c_next[7] = w385;
   w389 = fabsf(w229);
   w388 = g[20];
@@ -815,22 +781,19 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w397 = w394 - w396;
   w398 = w372 * w397;
   w399 = w217 + w398;
-  w407 = (w399 < w363 ? w363 : w399);
-  w409 = (w337 < w399 ? w337 : w407);
+  w409 = twip_paper_fw_clamp_symf(w399, w337);
   c_next[8] = w409;
   w411 = g[23];
   w412 = w411 * w356;
   w413 = w412 * w173;
   w414 = w38 - w413;
-  w422 = (w414 < w363 ? w363 : w414);
-  w424 = (w337 < w414 ? w337 : w422);
+  w424 = twip_paper_fw_clamp_symf(w414, w337);
   c_next[9] = w424;
   w426 = w38 - w174;
   w427 = w372 * w426;
   w425 = w90 - w94;
   w428 = w425 - w427;
-  w436 = (w428 < w363 ? w363 : w428);
-  w438 = (w337 < w428 ? w337 : w436);
+  w438 = twip_paper_fw_clamp_symf(w428, w337);
   c_next[10] = w438;
   w441 = fabsf(w95);
   w442 = w388 - w441;
@@ -843,8 +806,7 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w448 = w446 - w447;
   w449 = w372 * w448;
   w450 = w42 + w449;
-  w458 = (w450 < w363 ? w363 : w450);
-  w460 = (w337 < w450 ? w337 : w458);
+  w460 = twip_paper_fw_clamp_symf(w450, w337);
   c_next[11] = w460;
   w461 = c[12];
   c_next[12] = w461;

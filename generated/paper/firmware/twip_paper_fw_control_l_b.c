@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_l_b(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w181, w186, w188, w189, w193, w198, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w225, w227, w228, w236, w238, w239, w240, w241, w242, w243, w247, w252, w254, w255, w256, w257, w265, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w188, w189, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w227, w228, w238, w239, w240, w241, w242, w243, w254, w255, w256, w257, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288;
   float s0, c0, s1, c1;
   w20 = x[2];
   twip_paper_fw_sincosf(w20, &s0, &c0);
@@ -127,9 +127,7 @@ void twip_paper_fw_control_l_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w99 = w95 + w98;
   w141 = w99 - w140;
   w80 = k[47];
-  w145 = -w80;
-  w150 = (w141 < w145 ? w145 : w141);
-  w152 = (w80 < w141 ? w80 : w150);
+  w152 = twip_paper_fw_clamp_symf(w141, w80);
   w153 = w3 - w152;
   w78 = k[38];
   w79 = w77 * w78;
@@ -177,14 +175,10 @@ void twip_paper_fw_control_l_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w176 = w175 * w169;
   w177 = w171 + w176;
   w1 = k[45];
-  w181 = -w1;
-  w186 = (w177 < w181 ? w181 : w177);
-  w188 = (w1 < w177 ? w1 : w186);
+  w188 = twip_paper_fw_clamp_symf(w177, w1);
   w189 = w188 - w12;
   w0 = k[44];
-  w193 = -w0;
-  w198 = (w189 < w193 ? w193 : w189);
-  w200 = (w0 < w189 ? w0 : w198);
+  w200 = twip_paper_fw_clamp_symf(w189, w0);
   u[0] = w200;
   w207 = w77 * w14;
   w208 = w207 * w74;
@@ -203,26 +197,21 @@ void twip_paper_fw_control_l_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w215 = w214 * w169;
   w216 = w212 + w215;
   w217 = w216 + w176;
-  w225 = (w217 < w181 ? w181 : w217);
-  w227 = (w1 < w217 ? w1 : w225);
+  w227 = twip_paper_fw_clamp_symf(w217, w1);
   w228 = w227 - w206;
-  w236 = (w228 < w193 ? w193 : w228);
-  w238 = (w0 < w228 ? w0 : w236);
+  w238 = twip_paper_fw_clamp_symf(w228, w0);
   u[1] = w238;
   w240 = k[0];
   w241 = w240 * w74;
   w242 = w165 * w169;
   w243 = w241 + w242;
-  w247 = -3.1415927f;
-  w252 = (w243 < w247 ? w247 : w243);
   w239 = 3.1415927f;
-  w254 = (w239 < w243 ? w239 : w252);
+  w254 = twip_paper_fw_clamp_symf(w243, w239);
   c_next[0] = w254;
   w255 = w240 * w153;
   w256 = w172 * w169;
   w257 = w255 + w256;
-  w265 = (w257 < w53 ? w53 : w257);
-  w267 = (w36 < w257 ? w36 : w265);
+  w267 = twip_paper_fw_clamp_symf(w257, w36);
   c_next[1] = w267;
   c_next[2] = w152;
   w268 = w16 + w51;
@@ -322,7 +311,7 @@ void twip_paper_fw_control_l_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_L_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w53, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w145, w150, w152, w153, w154, w155, w157, w158, w159, w160, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w181, w186, w188, w189, w193, w198, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w225, w227, w228, w236, w238, w239, w240, w241, w242, w243, w247, w252, w254, w255, w256, w257, w265, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w152, w153, w154, w155, w157, w158, w159, w160, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w188, w189, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w227, w228, w238, w239, w240, w241, w242, w243, w254, w255, w256, w257, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288;
   float s0, c0, s1, c1;
   w20 = x[2];
   twip_paper_fw_sincosf(w20, &s0, &c0);
@@ -432,10 +421,8 @@ void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w98 = w97 * w93;
   w99 = w95 + w98;
   w141 = w99 - w140;
-  w145 = g[8];
-  w150 = (w141 < w145 ? w145 : w141);
   w80 = g[7];
-  w152 = (w80 < w141 ? w80 : w150);
+  w152 = twip_paper_fw_clamp_symf(w141, w80);
   w153 = w3 - w152;
   w79 = g[9];
   w154 = w79 * w153;
@@ -478,15 +465,11 @@ void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w175 = w173 * w174;
   w176 = w175 * w169;
   w177 = w171 + w176;
-  w181 = g[15];
-  w186 = (w177 < w181 ? w181 : w177);
   w1 = g[14];
-  w188 = (w1 < w177 ? w1 : w186);
+  w188 = twip_paper_fw_clamp_symf(w177, w1);
   w189 = w188 - w12;
-  w193 = g[17];
-  w198 = (w189 < w193 ? w193 : w189);
   w0 = g[16];
-  w200 = (w0 < w189 ? w0 : w198);
+  w200 = twip_paper_fw_clamp_symf(w189, w0);
   u[0] = w200;
   w207 = g[18];
   w208 = w207 * w74;
@@ -505,27 +488,21 @@ void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w215 = w214 * w169;
   w216 = w212 + w215;
   w217 = w216 + w176;
-  w225 = (w217 < w181 ? w181 : w217);
-  w227 = (w1 < w217 ? w1 : w225);
+  w227 = twip_paper_fw_clamp_symf(w217, w1);
   w228 = w227 - w206;
-  w236 = (w228 < w193 ? w193 : w228);
-  w238 = (w0 < w228 ? w0 : w236);
+  w238 = twip_paper_fw_clamp_symf(w228, w0);
   u[1] = w238;
   w240 = g[19];
   w241 = w240 * w74;
   w242 = w165 * w169;
   w243 = w241 + w242;
-  w247 = -3.1415927f;
-  w252 = (w243 < w247 ? w247 : w243);
   w239 = 3.1415927f;
-  w254 = (w239 < w243 ? w239 : w252);
+  w254 = twip_paper_fw_clamp_symf(w243, w239);
   c_next[0] = w254;
   w255 = w240 * w153;
   w256 = w172 * w169;
   w257 = w255 + w256;
-  w53 = -2.0f;
-  w265 = (w257 < w53 ? w53 : w257);
-  w267 = (w36 < w257 ? w36 : w265);
+  w267 = twip_paper_fw_clamp_symf(w257, w36);
   c_next[1] = w267;
   c_next[2] = w152;
   w268 = w16 + w51;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w62, w67, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w124, w129, w131, w132, w136, w141, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w160, w162, w163, w171, w173, w174, w175, w176, w177, w178, w182, w187, w189, w190, w191, w192, w193, w194, w198, w203, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w239, w244, w246, w247, w248, w256, w258, w259, w260, w261, w269, w271;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
   float s0, c0, s1, c1;
   w43 = r[1];
   w44 = x[1];
@@ -42,9 +42,7 @@ void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w57 = w50 * w56;
   w58 = w49 + w57;
   w35 = k[47];
-  w62 = -w35;
-  w67 = (w58 < w62 ? w62 : w58);
-  w69 = (w35 < w58 ? w35 : w67);
+  w69 = twip_paper_fw_clamp_symf(w58, w35);
   w3 = x[5];
   w33 = c[16];
   w34 = w3 - w33;
@@ -130,14 +128,10 @@ void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w119 = w86 * w118;
   w120 = w85 - w119;
   w1 = k[45];
-  w124 = -w1;
-  w129 = (w120 < w124 ? w124 : w120);
-  w131 = (w1 < w120 ? w1 : w129);
+  w131 = twip_paper_fw_clamp_symf(w120, w1);
   w132 = w131 - w12;
   w0 = k[44];
-  w136 = -w0;
-  w141 = (w132 < w136 ? w136 : w132);
-  w143 = (w0 < w132 ? w0 : w141);
+  w143 = twip_paper_fw_clamp_symf(w132, w0);
   u[0] = w143;
   w150 = w13 * w118;
   w144 = 0.085f;
@@ -148,29 +142,23 @@ void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w149 = w2 * w148;
   w151 = w149 - w150;
   w152 = w151 + w84;
-  w160 = (w152 < w124 ? w124 : w152);
-  w162 = (w1 < w152 ? w1 : w160);
+  w162 = twip_paper_fw_clamp_symf(w152, w1);
   w163 = w162 - w149;
-  w171 = (w163 < w136 ? w136 : w163);
-  w173 = (w0 < w163 ? w0 : w171);
+  w173 = twip_paper_fw_clamp_symf(w163, w0);
   u[1] = w173;
   w175 = w27 * w116;
   w176 = c[0];
   w177 = w176 * w25;
   w178 = w175 + w177;
-  w182 = -3.1415927f;
-  w187 = (w178 < w182 ? w182 : w178);
   w174 = 3.1415927f;
-  w189 = (w174 < w178 ? w174 : w187);
+  w189 = twip_paper_fw_clamp_symf(w178, w174);
   c_next[0] = w189;
   w191 = w27 * w81;
   w192 = c[1];
   w193 = w192 * w25;
   w194 = w191 + w193;
-  w198 = -2.0f;
-  w203 = (w194 < w198 ? w198 : w194);
   w190 = 2.0f;
-  w205 = (w190 < w194 ? w190 : w203);
+  w205 = twip_paper_fw_clamp_symf(w194, w190);
   c_next[1] = w205;
   c_next[2] = w69;
   w206 = w94 + w107;
@@ -211,21 +199,17 @@ void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w233 = w27 * w232;
   w234 = w233 * w116;
   w235 = w87 + w234;
-  w239 = -10.0f;
-  w244 = (w235 < w239 ? w239 : w235);
   w215 = 10.0f;
-  w246 = (w215 < w235 ? w215 : w244);
+  w246 = twip_paper_fw_clamp_symf(w235, w215);
   c_next[12] = w246;
   w247 = w233 * w81;
   w248 = w17 + w247;
-  w256 = (w248 < w239 ? w239 : w248);
-  w258 = (w215 < w248 ? w215 : w256);
+  w258 = twip_paper_fw_clamp_symf(w248, w215);
   c_next[13] = w258;
   w259 = w27 * w77;
   w260 = w259 * w232;
   w261 = w14 + w260;
-  w269 = (w261 < w239 ? w239 : w261);
-  w271 = (w215 < w261 ? w215 : w269);
+  w271 = twip_paper_fw_clamp_symf(w261, w215);
   c_next[14] = w271;
   c_next[15] = w116;
   c_next[16] = w81;
@@ -289,7 +273,7 @@ void twip_paper_fw_control_p_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_P_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w62, w67, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w124, w129, w131, w132, w136, w141, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w160, w162, w163, w171, w173, w174, w175, w176, w177, w178, w182, w187, w189, w190, w191, w192, w193, w194, w198, w203, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w239, w244, w246, w247, w248, w256, w258, w259, w260, w261, w269, w271;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
   float s0, c0, s1, c1;
   w43 = r[1];
   w44 = x[1];
@@ -316,10 +300,8 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w50 = r[3];
   w57 = w50 * w56;
   w58 = w49 + w57;
-  w62 = g[7];
-  w67 = (w58 < w62 ? w62 : w58);
   w35 = g[6];
-  w69 = (w35 < w58 ? w35 : w67);
+  w69 = twip_paper_fw_clamp_symf(w58, w35);
   w3 = x[5];
   w33 = c[16];
   w34 = w3 - w33;
@@ -401,15 +383,11 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w86 = -0.5f;
   w119 = w86 * w118;
   w120 = w85 - w119;
-  w124 = g[18];
-  w129 = (w120 < w124 ? w124 : w120);
   w1 = g[17];
-  w131 = (w1 < w120 ? w1 : w129);
+  w131 = twip_paper_fw_clamp_symf(w120, w1);
   w132 = w131 - w12;
-  w136 = g[20];
-  w141 = (w132 < w136 ? w136 : w132);
   w0 = g[19];
-  w143 = (w0 < w132 ? w0 : w141);
+  w143 = twip_paper_fw_clamp_symf(w132, w0);
   u[0] = w143;
   w150 = w13 * w118;
   w144 = 0.085f;
@@ -420,30 +398,24 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w149 = w2 * w148;
   w151 = w149 - w150;
   w152 = w151 + w84;
-  w160 = (w152 < w124 ? w124 : w152);
-  w162 = (w1 < w152 ? w1 : w160);
+  w162 = twip_paper_fw_clamp_symf(w152, w1);
   w163 = w162 - w149;
-  w171 = (w163 < w136 ? w136 : w163);
-  w173 = (w0 < w163 ? w0 : w171);
+  w173 = twip_paper_fw_clamp_symf(w163, w0);
   u[1] = w173;
   w27 = g[21];
   w175 = w27 * w116;
   w176 = c[0];
   w177 = w176 * w25;
   w178 = w175 + w177;
-  w182 = -3.1415927f;
-  w187 = (w178 < w182 ? w182 : w178);
   w174 = 3.1415927f;
-  w189 = (w174 < w178 ? w174 : w187);
+  w189 = twip_paper_fw_clamp_symf(w178, w174);
   c_next[0] = w189;
   w191 = w27 * w81;
   w192 = c[1];
   w193 = w192 * w25;
   w194 = w191 + w193;
-  w198 = -2.0f;
-  w203 = (w194 < w198 ? w198 : w194);
   w190 = 2.0f;
-  w205 = (w190 < w194 ? w190 : w203);
+  w205 = twip_paper_fw_clamp_symf(w194, w190);
   c_next[1] = w205;
   c_next[2] = w69;
   w206 = w94 + w107;
@@ -485,21 +457,17 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w233 = w27 * w232;
   w234 = w233 * w116;
   w235 = w87 + w234;
-  w239 = -10.0f;
-  w244 = (w235 < w239 ? w239 : w235);
   w215 = 10.0f;
-  w246 = (w215 < w235 ? w215 : w244);
+  w246 = twip_paper_fw_clamp_symf(w235, w215);
   c_next[12] = w246;
   w247 = w233 * w81;
   w248 = w17 + w247;
-  w256 = (w248 < w239 ? w239 : w248);
-  w258 = (w215 < w248 ? w215 : w256);
+  w258 = twip_paper_fw_clamp_symf(w248, w215);
   c_next[13] = w258;
   w259 = w27 * w77;
   w260 = w259 * w232;
   w261 = w14 + w260;
-  w269 = (w261 < w239 ? w239 : w261);
-  w271 = (w215 < w261 ? w215 : w269);
+  w271 = twip_paper_fw_clamp_symf(w261, w215);
   c_next[14] = w271;
   c_next[15] = w116;
   c_next[16] = w81;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,13 +14,11 @@
 
 void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w48, w53, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w178, w183, w185, w186, w190, w195, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w216, w218, w219, w227, w229, w230, w231, w232, w233, w234, w238, w243, w245, w246, w247, w248, w249, w253, w258, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w289, w294, w296, w297, w298, w299, w300, w301, w309, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w333, w335, w336, w337, w338, w339, w340, w348, w350, w351, w352, w353, w354, w362, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w384, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w336, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
   float s0, c0;
   w43 = k[47];
-  w48 = -w43;
   w44 = r[3];
-  w53 = (w44 < w48 ? w48 : w44);
-  w55 = (w43 < w44 ? w43 : w53);
+  w55 = twip_paper_fw_clamp_symf(w44, w43);
   w3 = x[5];
   w56 = w3 - w55;
   w57 = k[2];
@@ -183,14 +181,10 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w173 = w136 * w172;
   w174 = w129 + w173;
   w1 = k[45];
-  w178 = -w1;
-  w183 = (w174 < w178 ? w178 : w174);
-  w185 = (w1 < w174 ? w1 : w183);
+  w185 = twip_paper_fw_clamp_symf(w174, w1);
   w186 = w185 - w12;
   w0 = k[44];
-  w190 = -w0;
-  w195 = (w186 < w190 ? w190 : w186);
-  w197 = (w0 < w186 ? w0 : w195);
+  w197 = twip_paper_fw_clamp_symf(w186, w0);
   u[0] = w197;
   w198 = 0.085f;
   w199 = w198 * w5;
@@ -203,28 +197,22 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w206 = w205 * w135;
   w207 = w206 * w172;
   w208 = w204 + w207;
-  w216 = (w208 < w178 ? w178 : w208);
-  w218 = (w1 < w208 ? w1 : w216);
+  w218 = twip_paper_fw_clamp_symf(w208, w1);
   w219 = w218 - w203;
-  w227 = (w219 < w190 ? w190 : w219);
-  w229 = (w0 < w219 ? w0 : w227);
+  w229 = twip_paper_fw_clamp_symf(w219, w0);
   u[1] = w229;
   w231 = k[0];
   w232 = w231 * w142;
   w233 = w150 * w60;
   w234 = w232 + w233;
-  w238 = -3.1415927f;
-  w243 = (w234 < w238 ? w238 : w234);
   w230 = 3.1415927f;
-  w245 = (w230 < w234 ? w230 : w243);
+  w245 = twip_paper_fw_clamp_symf(w234, w230);
   c_next[0] = w245;
   w247 = w231 * w56;
   w248 = w58 * w60;
   w249 = w247 + w248;
-  w253 = -2.0f;
-  w258 = (w249 < w253 ? w253 : w249);
   w246 = 2.0f;
-  w260 = (w246 < w249 ? w246 : w258);
+  w260 = twip_paper_fw_clamp_symf(w249, w246);
   c_next[1] = w260;
   c_next[2] = w55;
   c_next[3] = w141;
@@ -254,18 +242,15 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w283 = w265 * w282;
   w284 = w283 * w165;
   w285 = w137 - w284;
-  w289 = -100.0f;
-  w294 = (w285 < w289 ? w289 : w285);
   w263 = 100.0f;
-  w296 = (w263 < w285 ? w263 : w294);
+  w296 = twip_paper_fw_clamp_symf(w285, w263);
   c_next[6] = w296;
   w298 = w231 * w282;
   w299 = w137 - w166;
   w300 = w298 * w299;
   w297 = w147 + w154;
   w301 = w297 - w300;
-  w309 = (w301 < w289 ? w289 : w301);
-  w311 = (w263 < w301 ? w263 : w309);
+  w311 = twip_paper_fw_clamp_symf(w301, w263);
   c_next[7] = w311;
   w315 = fabsf(w156);
   w314 = k[49];
@@ -281,23 +266,20 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w323 = w320 - w322;
   w324 = w298 * w323;
   w325 = w145 + w324;
-  w333 = (w325 < w289 ? w289 : w325);
-  w335 = (w263 < w325 ? w263 : w333);
+  w335 = twip_paper_fw_clamp_symf(w325, w263);
   c_next[8] = w335;
   w336 = k[8];
   w337 = w231 * w336;
   w338 = w337 * w282;
   w339 = w338 * w125;
   w340 = w38 - w339;
-  w348 = (w340 < w289 ? w289 : w340);
-  w350 = (w263 < w340 ? w263 : w348);
+  w350 = twip_paper_fw_clamp_symf(w340, w263);
   c_next[9] = w350;
   w352 = w38 - w126;
   w353 = w298 * w352;
   w351 = w68 - w72;
   w354 = w351 - w353;
-  w362 = (w354 < w289 ? w289 : w354);
-  w364 = (w263 < w354 ? w263 : w362);
+  w364 = twip_paper_fw_clamp_symf(w354, w263);
   c_next[10] = w364;
   w367 = fabsf(w73);
   w368 = w314 - w367;
@@ -311,8 +293,7 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w374 = w372 - w373;
   w375 = w298 * w374;
   w376 = w42 + w375;
-  w384 = (w376 < w289 ? w289 : w376);
-  w386 = (w263 < w376 ? w263 : w384);
+  w386 = twip_paper_fw_clamp_symf(w376, w263);
   c_next[11] = w386;
   w387 = c[12];
   c_next[12] = w387;
@@ -392,13 +373,11 @@ void twip_paper_fw_control_rasmc_direct_gains(const float k[TWIP_PAPER_FW_K_LEN]
 
 void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w48, w53, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w178, w183, w185, w186, w190, w195, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w216, w218, w219, w227, w229, w230, w231, w232, w233, w234, w238, w243, w245, w246, w247, w248, w249, w253, w258, w260, w261, w262, w263, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w289, w294, w296, w297, w298, w299, w300, w301, w309, w311, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w333, w335, w337, w338, w339, w340, w348, w350, w351, w352, w353, w354, w362, w364, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w384, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w261, w262, w263, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
   float s0, c0;
-  w44 = r[3];
-  w48 = g[4];
-  w53 = (w44 < w48 ? w48 : w44);
   w43 = g[3];
-  w55 = (w43 < w44 ? w43 : w53);
+  w44 = r[3];
+  w55 = twip_paper_fw_clamp_symf(w44, w43);
   w3 = x[5];
   w56 = w3 - w55;
   w57 = g[5];
@@ -560,15 +539,11 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w136 = w130 * w135;
   w173 = w136 * w172;
   w174 = w129 + w173;
-  w178 = g[12];
-  w183 = (w174 < w178 ? w178 : w174);
   w1 = g[11];
-  w185 = (w1 < w174 ? w1 : w183);
+  w185 = twip_paper_fw_clamp_symf(w174, w1);
   w186 = w185 - w12;
-  w190 = g[14];
-  w195 = (w186 < w190 ? w190 : w186);
   w0 = g[13];
-  w197 = (w0 < w186 ? w0 : w195);
+  w197 = twip_paper_fw_clamp_symf(w186, w0);
   u[0] = w197;
   w198 = 0.085f;
   w199 = w198 * w5;
@@ -581,28 +556,22 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w206 = w205 * w135;
   w207 = w206 * w172;
   w208 = w204 + w207;
-  w216 = (w208 < w178 ? w178 : w208);
-  w218 = (w1 < w208 ? w1 : w216);
+  w218 = twip_paper_fw_clamp_symf(w208, w1);
   w219 = w218 - w203;
-  w227 = (w219 < w190 ? w190 : w219);
-  w229 = (w0 < w219 ? w0 : w227);
+  w229 = twip_paper_fw_clamp_symf(w219, w0);
   u[1] = w229;
   w231 = g[15];
   w232 = w231 * w142;
   w233 = w150 * w60;
   w234 = w232 + w233;
-  w238 = -3.1415927f;
-  w243 = (w234 < w238 ? w238 : w234);
   w230 = 3.1415927f;
-  w245 = (w230 < w234 ? w230 : w243);
+  w245 = twip_paper_fw_clamp_symf(w234, w230);
   c_next[0] = w245;
   w247 = w231 * w56;
   w248 = w58 * w60;
   w249 = w247 + w248;
-  w253 = -2.0f;
-  w258 = (w249 < w253 ? w253 : w249);
   w246 = 2.0f;
-  w260 = (w246 < w249 ? w246 : w258);
+  w260 = twip_paper_fw_clamp_symf(w249, w246);
   c_next[1] = w260;
   c_next[2] = w55;
   c_next[3] = w141;
@@ -631,18 +600,15 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w283 = w265 * w282;
   w284 = w283 * w165;
   w285 = w137 - w284;
-  w289 = -100.0f;
-  w294 = (w285 < w289 ? w289 : w285);
   w263 = 100.0f;
-  w296 = (w263 < w285 ? w263 : w294);
+  w296 = twip_paper_fw_clamp_symf(w285, w263);
   c_next[6] = w296;
   w298 = w231 * w282;
   w299 = w137 - w166;
   w300 = w298 * w299;
   w297 = w147 + w154;
   w301 = w297 - w300;
-  w309 = (w301 < w289 ? w289 : w301);
-  w311 = (w263 < w301 ? w263 : w309);
+  w311 = twip_paper_fw_clamp_symf(w301, w263);
   c_next[7] = w311;
   w315 = fabsf(w156);
   w314 = g[17];
@@ -657,22 +623,19 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w323 = w320 - w322;
   w324 = w298 * w323;
   w325 = w145 + w324;
-  w333 = (w325 < w289 ? w289 : w325);
-  w335 = (w263 < w325 ? w263 : w333);
+  w335 = twip_paper_fw_clamp_symf(w325, w263);
   c_next[8] = w335;
   w337 = g[20];
   w338 = w337 * w282;
   w339 = w338 * w125;
   w340 = w38 - w339;
-  w348 = (w340 < w289 ? w289 : w340);
-  w350 = (w263 < w340 ? w263 : w348);
+  w350 = twip_paper_fw_clamp_symf(w340, w263);
   c_next[9] = w350;
   w352 = w38 - w126;
   w353 = w298 * w352;
   w351 = w68 - w72;
   w354 = w351 - w353;
-  w362 = (w354 < w289 ? w289 : w354);
-  w364 = (w263 < w354 ? w263 : w362);
+  w364 = twip_paper_fw_clamp_symf(w354, w263);
   c_next[10] = w364;
   w367 = fabsf(w73);
   w368 = w314 - w367;
@@ -685,8 +648,7 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w374 = w372 - w373;
   w375 = w298 * w374;
   w376 = w42 + w375;
-  w384 = (w376 < w289 ? w289 : w376);
-  w386 = (w263 < w376 ? w263 : w384);
+  w386 = twip_paper_fw_clamp_symf(w376, w263);
   c_next[11] = w386;
   w387 = c[12];
   c_next[12] = w387;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_s_b(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w94, w95, w96, w97, w98, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w142, w146, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w210, w215, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w313, w318, w320, w321, w325, w330, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w351, w353, w354, w362, w364, w365, w366, w367, w368, w369, w373, w378, w380, w381, w382, w383, w391, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w404, w405, w406, w407, w408, w409, w410, w411, w412, w413, w414;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w94, w95, w96, w97, w98, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w142, w146, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w320, w321, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w353, w354, w364, w365, w366, w367, w368, w369, w380, w381, w382, w383, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w404, w405, w406, w407, w408, w409, w410, w411, w412, w413, w414;
   float s0, c0, s1, c1, s2, c2;
   w44 = x[2];
   twip_paper_fw_sincosf(w44, &s1, &c1);
@@ -178,9 +178,7 @@ void twip_paper_fw_control_s_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w14 = k[4];
   w157 = w14 * w156;
   w203 = w157 * w202;
-  w210 = -w39;
-  w215 = (w153 < w210 ? w210 : w153);
-  w217 = (w39 < w153 ? w39 : w215);
+  w217 = twip_paper_fw_clamp_symf(w153, w39);
   w218 = w3 - w217;
   w219 = k[2];
   w220 = c[1];
@@ -310,14 +308,10 @@ void twip_paper_fw_control_s_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w308 = w281 * w307;
   w309 = w274 + w308;
   w1 = k[45];
-  w313 = -w1;
-  w318 = (w309 < w313 ? w313 : w309);
-  w320 = (w1 < w309 ? w1 : w318);
+  w320 = twip_paper_fw_clamp_symf(w309, w1);
   w321 = w320 - w12;
   w0 = k[44];
-  w325 = -w0;
-  w330 = (w321 < w325 ? w325 : w321);
-  w332 = (w0 < w321 ? w0 : w330);
+  w332 = twip_paper_fw_clamp_symf(w321, w0);
   u[0] = w332;
   w333 = 0.085f;
   w334 = w333 * w5;
@@ -330,26 +324,21 @@ void twip_paper_fw_control_s_b(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w341 = w340 * w280;
   w342 = w341 * w307;
   w343 = w339 + w342;
-  w351 = (w343 < w313 ? w313 : w343);
-  w353 = (w1 < w343 ? w1 : w351);
+  w353 = twip_paper_fw_clamp_symf(w343, w1);
   w354 = w353 - w338;
-  w362 = (w354 < w325 ? w325 : w354);
-  w364 = (w0 < w354 ? w0 : w362);
+  w364 = twip_paper_fw_clamp_symf(w354, w0);
   u[1] = w364;
   w366 = k[0];
   w367 = w366 * w288;
   w368 = w292 * w222;
   w369 = w367 + w368;
-  w373 = -3.1415927f;
-  w378 = (w369 < w373 ? w373 : w369);
   w365 = 3.1415927f;
-  w380 = (w365 < w369 ? w365 : w378);
+  w380 = twip_paper_fw_clamp_symf(w369, w365);
   c_next[0] = w380;
   w381 = w366 * w218;
   w382 = w220 * w222;
   w383 = w381 + w382;
-  w391 = (w383 < w134 ? w134 : w383);
-  w393 = (w96 < w383 ? w96 : w391);
+  w393 = twip_paper_fw_clamp_symf(w383, w96);
   c_next[1] = w393;
   c_next[2] = w217;
   w394 = w86 + w284;
@@ -452,7 +441,7 @@ void twip_paper_fw_control_s_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_s_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_S_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w94, w95, w96, w97, w98, w101, w102, w103, w105, w106, w107, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w142, w146, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w210, w215, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w313, w318, w320, w321, w325, w330, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w351, w353, w354, w362, w364, w365, w366, w367, w368, w369, w373, w378, w380, w381, w382, w383, w391, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w404, w405, w406, w407, w408, w409, w410, w411, w412, w413, w414;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w94, w95, w96, w97, w98, w101, w102, w103, w105, w106, w107, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w135, w136, w137, w138, w139, w142, w146, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w320, w321, w332, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w353, w354, w364, w365, w366, w367, w368, w369, w380, w381, w382, w383, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w404, w405, w406, w407, w408, w409, w410, w411, w412, w413, w414;
   float s0, c0, s1, c1, s2, c2;
   w44 = x[2];
   twip_paper_fw_sincosf(w44, &s1, &c1);
@@ -614,9 +603,7 @@ void twip_paper_fw_control_s_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w14 = g[8];
   w157 = w14 * w156;
   w203 = w157 * w202;
-  w210 = g[11];
-  w215 = (w153 < w210 ? w210 : w153);
-  w217 = (w39 < w153 ? w39 : w215);
+  w217 = twip_paper_fw_clamp_symf(w153, w39);
   w218 = w3 - w217;
   w219 = g[12];
   w220 = c[1];
@@ -745,15 +732,11 @@ void twip_paper_fw_control_s_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w281 = w275 * w280;
   w308 = w281 * w307;
   w309 = w274 + w308;
-  w313 = g[20];
-  w318 = (w309 < w313 ? w313 : w309);
   w1 = g[19];
-  w320 = (w1 < w309 ? w1 : w318);
+  w320 = twip_paper_fw_clamp_symf(w309, w1);
   w321 = w320 - w12;
-  w325 = g[22];
-  w330 = (w321 < w325 ? w325 : w321);
   w0 = g[21];
-  w332 = (w0 < w321 ? w0 : w330);
+  w332 = twip_paper_fw_clamp_symf(w321, w0);
   u[0] = w332;
   w333 = 0.085f;
   w334 = w333 * w5;
@@ -766,27 +749,21 @@ void twip_paper_fw_control_s_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w341 = w340 * w280;
   w342 = w341 * w307;
   w343 = w339 + w342;
-  w351 = (w343 < w313 ? w313 : w343);
-  w353 = (w1 < w343 ? w1 : w351);
+  w353 = twip_paper_fw_clamp_symf(w343, w1);
   w354 = w353 - w338;
-  w362 = (w354 < w325 ? w325 : w354);
-  w364 = (w0 < w354 ? w0 : w362);
+  w364 = twip_paper_fw_clamp_symf(w354, w0);
   u[1] = w364;
   w366 = g[23];
   w367 = w366 * w288;
   w368 = w292 * w222;
   w369 = w367 + w368;
-  w373 = -3.1415927f;
-  w378 = (w369 < w373 ? w373 : w369);
   w365 = 3.1415927f;
-  w380 = (w365 < w369 ? w365 : w378);
+  w380 = twip_paper_fw_clamp_symf(w369, w365);
   c_next[0] = w380;
   w381 = w366 * w218;
   w382 = w220 * w222;
   w383 = w381 + w382;
-  w134 = -2.0f;
-  w391 = (w383 < w134 ? w134 : w383);
-  w393 = (w96 < w383 ? w96 : w391);
+  w393 = twip_paper_fw_clamp_symf(w383, w96);
   c_next[1] = w393;
   c_next[2] = w217;
   w394 = w86 + w284;

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w101, w106, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w224, w229, w231, w232, w236, w241, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w262, w264, w265, w273, w275, w276, w277, w278, w279, w280, w284, w289, w291, w292, w293, w294, w295, w299, w304, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
   float s0, c0, s1, c1, s2, c2;
   w47 = r[1];
   w48 = x[1];
@@ -42,9 +42,7 @@ void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w61 = w54 * w60;
   w62 = w53 + w61;
   w39 = k[47];
-  w101 = -w39;
-  w106 = (w62 < w101 ? w101 : w62);
-  w108 = (w39 < w62 ? w39 : w106);
+  w108 = twip_paper_fw_clamp_symf(w62, w39);
   w3 = x[5];
   w109 = w3 - w108;
   w110 = k[2];
@@ -231,14 +229,10 @@ void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w219 = w172 * w218;
   w220 = w165 + w219;
   w1 = k[45];
-  w224 = -w1;
-  w229 = (w220 < w224 ? w224 : w220);
-  w231 = (w1 < w220 ? w1 : w229);
+  w231 = twip_paper_fw_clamp_symf(w220, w1);
   w232 = w231 - w12;
   w0 = k[44];
-  w236 = -w0;
-  w241 = (w232 < w236 ? w236 : w232);
-  w243 = (w0 < w232 ? w0 : w241);
+  w243 = twip_paper_fw_clamp_symf(w232, w0);
   u[0] = w243;
   w244 = 0.085f;
   w245 = w244 * w5;
@@ -251,28 +245,22 @@ void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w252 = w251 * w171;
   w253 = w252 * w218;
   w254 = w250 + w253;
-  w262 = (w254 < w224 ? w224 : w254);
-  w264 = (w1 < w254 ? w1 : w262);
+  w264 = twip_paper_fw_clamp_symf(w254, w1);
   w265 = w264 - w249;
-  w273 = (w265 < w236 ? w236 : w265);
-  w275 = (w0 < w265 ? w0 : w273);
+  w275 = twip_paper_fw_clamp_symf(w265, w0);
   u[1] = w275;
   w277 = k[0];
   w278 = w277 * w200;
   w279 = w204 * w113;
   w280 = w278 + w279;
-  w284 = -3.1415927f;
-  w289 = (w280 < w284 ? w284 : w280);
   w276 = 3.1415927f;
-  w291 = (w276 < w280 ? w276 : w289);
+  w291 = twip_paper_fw_clamp_symf(w280, w276);
   c_next[0] = w291;
   w293 = w277 * w109;
   w294 = w111 * w113;
   w295 = w293 + w294;
-  w299 = -2.0f;
-  w304 = (w295 < w299 ? w299 : w295);
   w292 = 2.0f;
-  w306 = (w292 < w295 ? w292 : w304);
+  w306 = twip_paper_fw_clamp_symf(w295, w292);
   c_next[1] = w306;
   c_next[2] = w108;
   w307 = w86 + w199;
@@ -364,7 +352,7 @@ void twip_paper_fw_control_s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w101, w106, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w224, w229, w231, w232, w236, w241, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w262, w264, w265, w273, w275, w276, w277, w278, w279, w280, w284, w289, w291, w292, w293, w294, w295, w299, w304, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
   float s0, c0, s1, c1, s2, c2;
   w47 = r[1];
   w48 = x[1];
@@ -391,10 +379,8 @@ void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w54 = r[3];
   w61 = w54 * w60;
   w62 = w53 + w61;
-  w101 = g[6];
-  w106 = (w62 < w101 ? w101 : w62);
   w39 = g[3];
-  w108 = (w39 < w62 ? w39 : w106);
+  w108 = twip_paper_fw_clamp_symf(w62, w39);
   w3 = x[5];
   w109 = w3 - w108;
   w110 = g[7];
@@ -580,15 +566,11 @@ void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w172 = w166 * w171;
   w219 = w172 * w218;
   w220 = w165 + w219;
-  w224 = g[17];
-  w229 = (w220 < w224 ? w224 : w220);
   w1 = g[16];
-  w231 = (w1 < w220 ? w1 : w229);
+  w231 = twip_paper_fw_clamp_symf(w220, w1);
   w232 = w231 - w12;
-  w236 = g[19];
-  w241 = (w232 < w236 ? w236 : w232);
   w0 = g[18];
-  w243 = (w0 < w232 ? w0 : w241);
+  w243 = twip_paper_fw_clamp_symf(w232, w0);
   u[0] = w243;
   w244 = 0.085f;
   w245 = w244 * w5;
@@ -601,28 +583,22 @@ void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w252 = w251 * w171;
   w253 = w252 * w218;
   w254 = w250 + w253;
-  w262 = (w254 < w224 ? w224 : w254);
-  w264 = (w1 < w254 ? w1 : w262);
+  w264 = twip_paper_fw_clamp_symf(w254, w1);
   w265 = w264 - w249;
-  w273 = (w265 < w236 ? w236 : w265);
-  w275 = (w0 < w265 ? w0 : w273);
+  w275 = twip_paper_fw_clamp_symf(w265, w0);
   u[1] = w275;
   w277 = g[20];
   w278 = w277 * w200;
   w279 = w204 * w113;
   w280 = w278 + w279;
-  w284 = -3.1415927f;
-  w289 = (w280 < w284 ? w284 : w280);
   w276 = 3.1415927f;
-  w291 = (w276 < w280 ? w276 : w289);
+  w291 = twip_paper_fw_clamp_symf(w280, w276);
   c_next[0] = w291;
   w293 = w277 * w109;
   w294 = w111 * w113;
   w295 = w293 + w294;
-  w299 = -2.0f;
-  w304 = (w295 < w299 ? w299 : w295);
   w292 = 2.0f;
-  w306 = (w292 < w295 ? w292 : w304);
+  w306 = twip_paper_fw_clamp_symf(w295, w292);
   c_next[1] = w306;
   c_next[2] = w108;
   w307 = w86 + w199;

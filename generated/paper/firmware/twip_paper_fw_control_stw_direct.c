@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 cd18d3d79d76ac918d4149b477dea1d6927c73e7de1d7057ff6183a00db06dab
- * inputs: 5968574e0e6da3790c3c04fd0d716ae4f18a0a4277de346af2e10cf0ad0d5298
+ * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
+ * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w77, w82, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w156, w161, w163, w164, w168, w173, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w194, w196, w197, w205, w207, w208, w209, w210, w211, w212, w216, w221, w223, w224, w225, w226, w227, w231, w236, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w265, w270, w272, w273, w274, w275, w276, w277, w285, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w272, w273, w274, w275, w276, w277, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
   float s0, c0;
   w10 = x[7];
   w45 = w10 * w10;
@@ -58,9 +58,7 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w69 = r[5];
   w70 = w68 * w69;
   w71 = w61 + w70;
-  w77 = -w63;
-  w82 = (w64 < w77 ? w77 : w64);
-  w84 = (w63 < w64 ? w63 : w82);
+  w84 = twip_paper_fw_clamp_symf(w64, w63);
   w3 = x[5];
   w85 = w3 - w84;
   w72 = k[2];
@@ -161,14 +159,10 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w151 = w126 * w150;
   w152 = w119 + w151;
   w1 = k[45];
-  w156 = -w1;
-  w161 = (w152 < w156 ? w156 : w152);
-  w163 = (w1 < w152 ? w1 : w161);
+  w163 = twip_paper_fw_clamp_symf(w152, w1);
   w164 = w163 - w12;
   w0 = k[44];
-  w168 = -w0;
-  w173 = (w164 < w168 ? w168 : w164);
-  w175 = (w0 < w164 ? w0 : w173);
+  w175 = twip_paper_fw_clamp_symf(w164, w0);
   u[0] = w175;
   w176 = 0.085f;
   w177 = w176 * w5;
@@ -181,28 +175,22 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w184 = w183 * w125;
   w185 = w184 * w150;
   w186 = w182 + w185;
-  w194 = (w186 < w156 ? w156 : w186);
-  w196 = (w1 < w186 ? w1 : w194);
+  w196 = twip_paper_fw_clamp_symf(w186, w1);
   w197 = w196 - w181;
-  w205 = (w197 < w168 ? w168 : w197);
-  w207 = (w0 < w197 ? w0 : w205);
+  w207 = twip_paper_fw_clamp_symf(w197, w0);
   u[1] = w207;
   w209 = k[0];
   w210 = w209 * w132;
   w211 = w136 * w105;
   w212 = w210 + w211;
-  w216 = -3.1415927f;
-  w221 = (w212 < w216 ? w216 : w212);
   w208 = 3.1415927f;
-  w223 = (w208 < w212 ? w208 : w221);
+  w223 = twip_paper_fw_clamp_symf(w212, w208);
   c_next[0] = w223;
   w225 = w209 * w85;
   w226 = w103 * w105;
   w227 = w225 + w226;
-  w231 = -2.0f;
-  w236 = (w227 < w231 ? w231 : w227);
   w224 = 2.0f;
-  w238 = (w224 < w227 ? w224 : w236);
+  w238 = twip_paper_fw_clamp_symf(w227, w224);
   c_next[1] = w238;
   c_next[2] = w84;
   c_next[3] = w131;
@@ -228,18 +216,15 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w259 = w241 * w258;
   w260 = w259 * w143;
   w261 = w127 - w260;
-  w265 = -100.0f;
-  w270 = (w261 < w265 ? w265 : w261);
   w239 = 100.0f;
-  w272 = (w239 < w261 ? w239 : w270);
+  w272 = twip_paper_fw_clamp_symf(w261, w239);
   c_next[4] = w272;
   w273 = k[8];
   w274 = w209 * w273;
   w275 = w274 * w258;
   w276 = w275 * w115;
   w277 = w38 - w276;
-  w285 = (w277 < w265 ? w265 : w277);
-  w287 = (w239 < w277 ? w239 : w285);
+  w287 = twip_paper_fw_clamp_symf(w277, w239);
   c_next[5] = w287;
   w288 = c[6];
   c_next[6] = w288;
@@ -320,7 +305,7 @@ void twip_paper_fw_control_stw_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 
 void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w77, w82, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w156, w161, w163, w164, w168, w173, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w194, w196, w197, w205, w207, w208, w209, w210, w211, w212, w216, w221, w223, w224, w225, w226, w227, w231, w236, w238, w239, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w265, w270, w272, w274, w275, w276, w277, w285, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w272, w274, w275, w276, w277, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
   float s0, c0;
   w10 = x[7];
   w45 = w10 * w10;
@@ -364,9 +349,7 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w69 = r[5];
   w70 = w68 * w69;
   w71 = w61 + w70;
-  w77 = g[5];
-  w82 = (w64 < w77 ? w77 : w64);
-  w84 = (w63 < w64 ? w63 : w82);
+  w84 = twip_paper_fw_clamp_symf(w64, w63);
   w3 = x[5];
   w85 = w3 - w84;
   w73 = g[6];
@@ -466,15 +449,11 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w126 = w120 * w125;
   w151 = w126 * w150;
   w152 = w119 + w151;
-  w156 = g[12];
-  w161 = (w152 < w156 ? w156 : w152);
   w1 = g[11];
-  w163 = (w1 < w152 ? w1 : w161);
+  w163 = twip_paper_fw_clamp_symf(w152, w1);
   w164 = w163 - w12;
-  w168 = g[14];
-  w173 = (w164 < w168 ? w168 : w164);
   w0 = g[13];
-  w175 = (w0 < w164 ? w0 : w173);
+  w175 = twip_paper_fw_clamp_symf(w164, w0);
   u[0] = w175;
   w176 = 0.085f;
   w177 = w176 * w5;
@@ -487,28 +466,22 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w184 = w183 * w125;
   w185 = w184 * w150;
   w186 = w182 + w185;
-  w194 = (w186 < w156 ? w156 : w186);
-  w196 = (w1 < w186 ? w1 : w194);
+  w196 = twip_paper_fw_clamp_symf(w186, w1);
   w197 = w196 - w181;
-  w205 = (w197 < w168 ? w168 : w197);
-  w207 = (w0 < w197 ? w0 : w205);
+  w207 = twip_paper_fw_clamp_symf(w197, w0);
   u[1] = w207;
   w209 = g[15];
   w210 = w209 * w132;
   w211 = w136 * w105;
   w212 = w210 + w211;
-  w216 = -3.1415927f;
-  w221 = (w212 < w216 ? w216 : w212);
   w208 = 3.1415927f;
-  w223 = (w208 < w212 ? w208 : w221);
+  w223 = twip_paper_fw_clamp_symf(w212, w208);
   c_next[0] = w223;
   w225 = w209 * w85;
   w226 = w103 * w105;
   w227 = w225 + w226;
-  w231 = -2.0f;
-  w236 = (w227 < w231 ? w231 : w227);
   w224 = 2.0f;
-  w238 = (w224 < w227 ? w224 : w236);
+  w238 = twip_paper_fw_clamp_symf(w227, w224);
   c_next[1] = w238;
   c_next[2] = w84;
   c_next[3] = w131;
@@ -533,17 +506,14 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w259 = w241 * w258;
   w260 = w259 * w143;
   w261 = w127 - w260;
-  w265 = -100.0f;
-  w270 = (w261 < w265 ? w265 : w261);
   w239 = 100.0f;
-  w272 = (w239 < w261 ? w239 : w270);
+  w272 = twip_paper_fw_clamp_symf(w261, w239);
   c_next[4] = w272;
   w274 = g[17];
   w275 = w274 * w258;
   w276 = w275 * w115;
   w277 = w38 - w276;
-  w285 = (w277 < w265 ? w265 : w277);
-  w287 = (w239 < w277 ? w239 : w285);
+  w287 = twip_paper_fw_clamp_symf(w277, w239);
   c_next[5] = w287;
   w288 = c[6];
   c_next[6] = w288;
