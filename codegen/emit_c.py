@@ -306,8 +306,114 @@ def _needed(program, categories, hoisted, selects, replaced, part, conditions=No
     return needed
 
 
+def _booleans(program: list[ins.Instruction], selects: dict[int, tuple[int, int, int]], replaced: set[int],
+              conditions: dict[int, tuple[str, tuple[int, ...]]], language: Language
+              ) -> dict[int, tuple[str, tuple[int, ...], set[int]]]:
+    """The laws' 0/1 values as C conditions: a comparison (lt, le), 1 - b and b * b' of such values b, b'
+    (the anti-windup's product of 1 - |torque| > limit over four limits, and 1 - (1 - that)). Each is
+    exact on {0, 1} (a NaN compares false, as before), so a value that only one such value reads goes
+    into its reader's condition (``!``, ``&&``) instead of a float multiply or subtract; the others are
+    written ``(condition ? 1.0f : 0.0f)``.
+
+    Returns
+    -------
+    dict
+        Step written -> (its condition, the registers the condition reads, the steps it took in).
+    """
+    definer: dict[int, int] = {}
+    uses: dict[int, int] = {}
+    for index, step in enumerate(program):
+        if index not in replaced and step.kind not in ("input", "const"):
+            for register in conditions[index][1] if index in conditions else selects.get(index, step.args):
+                uses[register] = uses.get(register, 0) + 1
+        if step.kind != "output":
+            definer[step.target] = index
+    one = language.literal(1.0)
+    flags: dict[int, tuple[str, tuple[int, ...]]] = {}   # register -> (condition, registers it reads)
+    reader: dict[int, int] = {}
+    for index, step in enumerate(program):
+        if index in replaced or index in conditions or index in selects:
+            continue
+        if step.kind in ("lt", "le"):
+            a, b = step.args
+            flags[step.target] = (f"w{a} {'<' if step.kind == 'lt' else '<='} w{b}", (a, b))
+        elif step.kind == "sub" and step.args[1] in flags:
+            first = program[definer[step.args[0]]]
+            if first.kind == "const" and language.literal(first.constant) == one:
+                flags[step.target] = ("!({})", (step.args[1],))
+        elif step.kind == "mul" and step.args[0] in flags and step.args[1] in flags and step.args[0] != step.args[1]:
+            flags[step.target] = ("({}) && ({})", step.args)
+        else:
+            continue
+        for register in flags[step.target][1] if step.kind not in ("lt", "le") else ():
+            reader[register] = step.target
+
+    def inlined(register):   # a 0/1 value read once, by another 0/1 value
+        return register in flags and uses.get(register) == 1 and register in reader
+
+    def expand(register) -> tuple[str, tuple[int, ...], set[int]]:
+        text, operands = flags[register]
+        index = definer[register]
+        if program[index].kind in ("lt", "le"):
+            return text, operands, set()
+        parts, registers, taken = [], (), set()
+        for operand in operands:
+            if inlined(operand):
+                sub_text, sub_registers, sub_taken = expand(operand)
+                parts.append(sub_text)
+                registers += sub_registers
+                taken |= sub_taken | {definer[operand]}
+            else:
+                parts.append(f"w{operand} != {language.literal(0.0)}")
+                registers += (operand,)
+        return text.format(*parts), registers, taken
+
+    result = {}
+    for register in flags:
+        if not inlined(register) and program[definer[register]].kind not in ("lt", "le"):
+            result[definer[register]] = expand(register)
+    return result
+
+
+def _in_place(built: BuiltFunction) -> tuple[dict[int, int], dict[int, list[int]]]:
+    """What a step that may update its controller state in place (c_next the same array as c, as
+    twip_ctrl_step calls it) must respect: the outputs ``c_next[j] = c[j]`` (slots of other laws' states,
+    which the step then leaves alone), and for every other output of c_next[j] the reads of c[j] that
+    must come before it.
+
+    Returns
+    -------
+    unchanged : dict of int to int
+        Output step -> j, for each ``c_next[j] = c[j]``.
+    earlier : dict of int to list of int
+        Output step of c_next[j] -> the steps that read c[j].
+    """
+    program = built.program
+    names = [port.name for port in built.inputs]
+    outputs = [port.name for port, _ in built.spec.outputs]
+    if "c" not in names or "c_next" not in outputs:
+        return {}, {}
+    c, c_next = names.index("c"), outputs.index("c_next")
+    reads: dict[int, list[int]] = {}
+    element_of: dict[int, int] = {}
+    for index, step in enumerate(program):
+        if step.kind == "input" and step.args[0] == c:
+            reads.setdefault(step.args[1], []).append(index)
+            element_of[step.target] = step.args[1]
+    unchanged, earlier = {}, {}
+    for index, step in enumerate(program):
+        if step.kind == "output" and step.target[0] == c_next:
+            j = step.target[1]
+            if element_of.get(step.args[0]) == j:
+                unchanged[index] = j
+            else:
+                earlier[index] = reads.get(j, [])
+    return unchanged, earlier
+
+
 def _depth_first_order(program: list[ins.Instruction], statements: list[int], pairs: list[int | None], selects,
-                       conditions, loaded: dict[int, int], stored: dict[int, int]) -> list[int]:
+                       conditions, loaded: dict[int, int], stored: dict[int, int],
+                       earlier: dict[int, list[int]] | None = None) -> list[int]:
     """The firmware's order of `statements` (steps of `program` that `_body` emits): `depth_first` over
     the values each reads as written (a select its condition's operands and branches, a value `loaded`
     from g nothing), from the outputs' stores and the values `stored` in g."""
@@ -335,6 +441,10 @@ def _depth_first_order(program: list[ins.Instruction], statements: list[int], pa
         else:
             registers = selects.get(index, step.args)
         operands[index] = [definer[r] for r in registers]
+    emitted = set(statements)
+    for index, steps in (earlier or {}).items():   # an in-place store after every read of its slot
+        if index in emitted:
+            operands[index] = operands[index] + [i for i in steps if i in emitted]
     roots = [i for i in statements if program[i].kind == "output" or i in stored]
     return depth_first(operands, roots)
 
@@ -356,7 +466,12 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
         conditions[index] = (None, clamps[index][:3] if clamps[index][1] is not None else
                              (clamps[index][0], clamps[index][2]))
         dead.add(inner)
-    needed = _needed(program, categories, hoisted, selects, replaced, part, conditions)
+    booleans = _booleans(program, selects, replaced | dead, conditions, language) if language.firmware else {}
+    for index, (text, registers, inlined) in booleans.items():
+        conditions[index] = (text, registers)
+        dead |= inlined
+    unchanged, earlier = _in_place(built) if language.firmware and part == "step" else ({}, {})
+    needed = _needed(program, categories, hoisted, selects, replaced | set(unchanged), part, conditions)
     if part == "all":
         needed -= dead
     replaced = replaced | dead
@@ -392,7 +507,7 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
     if language.firmware:
         order = _depth_first_order(program, [i for i in order if i not in replaced and emitted(i)], pairs,
                                    selects, conditions, hoisted if part == "step" else {},
-                                   hoisted if part == "gains" else {})
+                                   hoisted if part == "gains" else {}, earlier)
     for index in order:
         step, pair = program[index], pairs[index]
         if index in replaced or not emitted(index):
@@ -406,6 +521,9 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
                 lines.append(f"  w{step.target} = {prefix}_clamp_symf(w{x}, w{hi});")
             else:
                 lines.append(f"  w{step.target} = {prefix}_clampf(w{x}, w{lo}, w{hi});")
+        elif index in booleans:
+            text = booleans[index][0]
+            lines.append(f"  w{step.target} = ({text} ? {language.literal(1.0)} : {language.literal(0.0)});")
         elif index in selects:
             c, a, b = selects[index]
             condition = conditions[index][0] if index in conditions else f"w{c} != {language.literal(0.0)}"
@@ -428,6 +546,10 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
             lines.append(f"  w{step.target} = {expr};")
         if part == "gains" and index in hoisted:
             lines.append(f"  g[{hoisted[index]}] = w{step.target};")
+    if unchanged:   # in place (twip_ctrl_step) these slots are already c's
+        lines.append("  if (c_next != c) {")
+        lines += [f"    c_next[{j}] = c[{j}];" for j in unchanged.values()]
+        lines.append("  }")
     return "\n".join(lines)
 
 
@@ -467,7 +589,9 @@ def _law_parts(prefix: str, built: BuiltFunction, language: Language) -> tuple[s
             f"per change of the gains (twip_ctrl_init).\n * @param[in]  k gains\n * @param[out] g the values, "
             f"for {name}_step\n */\n{gains};\n\n"
             f"/**\n * @brief {built.spec.name}, part 2: the step with the gains' values of {name}_gains;\n"
-            f" *        {name}_gains then {name}_step is {name}.\n */\n{step};\n\n"
+            f" *        {name}_gains then {name}_step is {name}. c_next may be c (twip_ctrl_step updates its state\n"
+            f" *        in place): every slot is read before it is written, and the slots the law leaves as\n"
+            f" *        they are (other laws' states) are written only when c_next is another array.\n */\n{step};\n\n"
             f"/** Both parts, for twip_ctrl_config_t::law. */\nextern const {prefix}_law_t {name}_law;")
     body = (f"{gains}\n{{\n{_body(prefix, built, language, 'gains', hoisting)}\n}}\n\n"
             f"{step}\n{{\n{_body(prefix, built, language, 'step', hoisting)}\n}}\n\n"

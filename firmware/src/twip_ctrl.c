@@ -72,7 +72,6 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
   static const float c_limits[TWIP_CTRL_NC] = TWIP_CTRL_C_LIMITS;
   uint32_t faults = 0u;
   float u[TWIP_CTRL_NU] = {0.0f};
-  float c_next[TWIP_CTRL_NC];
 
   if (!all_finite(measurement->x, TWIP_CTRL_NX)) {
     faults |= TWIP_CTRL_MEASUREMENT_NONFINITE;
@@ -87,11 +86,11 @@ void twip_ctrl_step(twip_ctrl_t *S, const twip_ctrl_measurement_t *measurement,
     faults |= TWIP_CTRL_REFERENCE_NONFINITE;
   }
   if (faults == 0u) {
-    S->law->step(measurement->x, reference->r, S->c, S->g, u, c_next);
-    if (all_finite(u, TWIP_CTRL_NU) && all_finite(c_next, TWIP_CTRL_NC)) {
+    /* in place: the step reads each slot before it writes it and leaves other laws' slots alone */
+    S->law->step(measurement->x, reference->r, S->c, S->g, u, S->c);
+    if (all_finite(u, TWIP_CTRL_NU) && all_finite(S->c, TWIP_CTRL_NC)) {
       for (int i = 0; i < TWIP_CTRL_NC; ++i) {
-        S->c[i] = c_next[i];
-        if (fabsf(c_next[i]) >= c_limits[i]) {
+        if (fabsf(S->c[i]) >= c_limits[i]) {
           faults |= TWIP_CTRL_STATE_AT_BOUND;
         }
       }

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: 3c65e875cbba04608049b23b6e983c2306bc614ca9eb772c2f0411c2a171ae13
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 7443a0b4b0e56d3c8869ed8d1fe9ad5e2928fb61825e0b0a9ec31bc09155c78d
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: 8ea043671f1a8d329701f0ca30d14fd6bd778e86d513b3a6e8775f9d81571b94
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: ff1dd0467d3e91589407bbdaab8fa1dc9121eca9141ec05fa1257e3f580e4585
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

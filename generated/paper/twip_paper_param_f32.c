@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: 1ff02e79e7d5cc71c630abff0dac1eaa7e5c09168e2f76143662d9b2e48d5841
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 69c6d885212c08def66cdac80ad8a7b689a5f00cfd5670a5422b24d27bc4b9a7
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -207,7 +207,8 @@ class PilBackend:
         Also estimate cycles per step (`twip.simulation.mcu.cycles`).
     parts : bool
         Run a law that comes in two parts (the firmware's) as the runtime does: its gains part when
-        the gains change, its step every period; False: the whole law every period (the reference).
+        the gains change, its step every period with the controller state updated in place (c_next is
+        c); False: the whole law every period (the reference).
 
     Attributes
     ----------
@@ -255,7 +256,9 @@ class PilBackend:
         # when k changes, as twip_ctrl_init does, and only the step is counted.
         split = self.parts and f"{function}_step" in target.symbols and "twip_pil_g" in target.symbols
         inputs = ("twip_pil_x", "twip_pil_r", "twip_pil_c", "twip_pil_g" if split else "twip_pil_k")
-        outputs = (("twip_pil_u", len(Torque)), ("twip_pil_c_next", len(ControllerState)),
+        # ... and with its state updated in place, as twip_ctrl_step calls it (c_next is c: the step then
+        # leaves the slots of other laws' states alone)
+        outputs = (("twip_pil_u", len(Torque)), ("twip_pil_c" if split else "twip_pil_c_next", len(ControllerState)),
                    ("twip_pil_diag", len(Diagnostic)))[:3 if self.diagnostics else 2]
         addresses = [target.address(symbol) for symbol in inputs + tuple(o for o, _ in outputs)]
         forms = () if self.diagnostics else _firmware_forms(GAIN_NAMES)

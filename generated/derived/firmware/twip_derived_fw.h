@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_FW_H
@@ -476,7 +476,9 @@ void twip_derived_fw_control_p_d_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_p_d, part 2: the step with the gains' values of twip_derived_fw_control_p_d_gains;
- *        twip_derived_fw_control_p_d_gains then twip_derived_fw_control_p_d_step is twip_derived_fw_control_p_d.
+ *        twip_derived_fw_control_p_d_gains then twip_derived_fw_control_p_d_step is twip_derived_fw_control_p_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_p_d_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_P_D_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -505,7 +507,9 @@ void twip_derived_fw_control_p_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_p_b, part 2: the step with the gains' values of twip_derived_fw_control_p_b_gains;
- *        twip_derived_fw_control_p_b_gains then twip_derived_fw_control_p_b_step is twip_derived_fw_control_p_b.
+ *        twip_derived_fw_control_p_b_gains then twip_derived_fw_control_p_b_step is twip_derived_fw_control_p_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_P_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -534,7 +538,9 @@ void twip_derived_fw_control_s_d_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_s_d, part 2: the step with the gains' values of twip_derived_fw_control_s_d_gains;
- *        twip_derived_fw_control_s_d_gains then twip_derived_fw_control_s_d_step is twip_derived_fw_control_s_d.
+ *        twip_derived_fw_control_s_d_gains then twip_derived_fw_control_s_d_step is twip_derived_fw_control_s_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_s_d_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_S_D_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -563,7 +569,9 @@ void twip_derived_fw_control_s_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_s_b, part 2: the step with the gains' values of twip_derived_fw_control_s_b_gains;
- *        twip_derived_fw_control_s_b_gains then twip_derived_fw_control_s_b_step is twip_derived_fw_control_s_b.
+ *        twip_derived_fw_control_s_b_gains then twip_derived_fw_control_s_b_step is twip_derived_fw_control_s_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_s_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_S_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -592,7 +600,9 @@ void twip_derived_fw_control_2s_d_gains(const float k[TWIP_DERIVED_FW_K_LEN], fl
 
 /**
  * @brief control_2s_d, part 2: the step with the gains' values of twip_derived_fw_control_2s_d_gains;
- *        twip_derived_fw_control_2s_d_gains then twip_derived_fw_control_2s_d_step is twip_derived_fw_control_2s_d.
+ *        twip_derived_fw_control_2s_d_gains then twip_derived_fw_control_2s_d_step is twip_derived_fw_control_2s_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_2S_D_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -621,7 +631,9 @@ void twip_derived_fw_control_2s_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], fl
 
 /**
  * @brief control_2s_b, part 2: the step with the gains' values of twip_derived_fw_control_2s_b_gains;
- *        twip_derived_fw_control_2s_b_gains then twip_derived_fw_control_2s_b_step is twip_derived_fw_control_2s_b.
+ *        twip_derived_fw_control_2s_b_gains then twip_derived_fw_control_2s_b_step is twip_derived_fw_control_2s_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_2s_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_2S_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -650,7 +662,9 @@ void twip_derived_fw_control_stw_direct_gains(const float k[TWIP_DERIVED_FW_K_LE
 
 /**
  * @brief control_stw_direct, part 2: the step with the gains' values of twip_derived_fw_control_stw_direct_gains;
- *        twip_derived_fw_control_stw_direct_gains then twip_derived_fw_control_stw_direct_step is twip_derived_fw_control_stw_direct.
+ *        twip_derived_fw_control_stw_direct_gains then twip_derived_fw_control_stw_direct_step is twip_derived_fw_control_stw_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -679,7 +693,9 @@ void twip_derived_fw_control_rasmc_direct_gains(const float k[TWIP_DERIVED_FW_K_
 
 /**
  * @brief control_rasmc_direct, part 2: the step with the gains' values of twip_derived_fw_control_rasmc_direct_gains;
- *        twip_derived_fw_control_rasmc_direct_gains then twip_derived_fw_control_rasmc_direct_step is twip_derived_fw_control_rasmc_direct.
+ *        twip_derived_fw_control_rasmc_direct_gains then twip_derived_fw_control_rasmc_direct_step is twip_derived_fw_control_rasmc_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -708,7 +724,9 @@ void twip_derived_fw_control_l_d_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_l_d, part 2: the step with the gains' values of twip_derived_fw_control_l_d_gains;
- *        twip_derived_fw_control_l_d_gains then twip_derived_fw_control_l_d_step is twip_derived_fw_control_l_d.
+ *        twip_derived_fw_control_l_d_gains then twip_derived_fw_control_l_d_step is twip_derived_fw_control_l_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_l_d_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_L_D_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -737,7 +755,9 @@ void twip_derived_fw_control_l_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 /**
  * @brief control_l_b, part 2: the step with the gains' values of twip_derived_fw_control_l_b_gains;
- *        twip_derived_fw_control_l_b_gains then twip_derived_fw_control_l_b_step is twip_derived_fw_control_l_b.
+ *        twip_derived_fw_control_l_b_gains then twip_derived_fw_control_l_b_step is twip_derived_fw_control_l_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_l_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_L_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 
@@ -766,7 +786,9 @@ void twip_derived_fw_control_lqr_direct_gains(const float k[TWIP_DERIVED_FW_K_LE
 
 /**
  * @brief control_lqr_direct, part 2: the step with the gains' values of twip_derived_fw_control_lqr_direct_gains;
- *        twip_derived_fw_control_lqr_direct_gains then twip_derived_fw_control_lqr_direct_step is twip_derived_fw_control_lqr_direct.
+ *        twip_derived_fw_control_lqr_direct_gains then twip_derived_fw_control_lqr_direct_step is twip_derived_fw_control_lqr_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_derived_fw_control_lqr_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_LQR_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN]);
 

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_2s_d(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w262, w263, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w295, w296, w306, w307, w308, w309, w310, w311, w322, w323, w324, w325, w326, w337, w338, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w360, w361, w362, w363, w374, w375, w376, w377, w378, w379, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w413, w414, w415, w416, w417, w418, w428, w429, w430, w431, w432, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w464, w465, w466, w467, w468, w469, w470, w471, w472, w473;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w262, w263, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w295, w296, w306, w307, w308, w309, w310, w311, w322, w323, w324, w325, w326, w337, w338, w339, w340, w341, w342, w343, w344, w347, w351, w355, w360, w361, w362, w363, w374, w375, w376, w377, w378, w379, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w413, w414, w415, w416, w417, w418, w428, w429, w430, w431, w432, w442, w443, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w464, w465, w466, w467, w468, w469, w470, w471, w472, w473;
   float s0, c0, s1, c1, s2, c2;
   w58 = r[2];
   twip_derived_fw_sincosf(w58, &s2, &c2);
@@ -72,9 +72,7 @@ void twip_derived_fw_control_2s_d(const float x[TWIP_DERIVED_FW_NX], const float
   w65 = w56 + w64;
   w98 = fabsf(w65);
   w42 = k[47];
-  w99 = (w42 < w98 ? 1.0f : 0.0f);
-  w91 = 1.0f;
-  w100 = w91 - w99;
+  w100 = (!(w42 < w98) ? 1.0f : 0.0f);
   w14 = k[4];
   w101 = w14 * w100;
   w129 = w101 * w128;
@@ -96,6 +94,7 @@ void twip_derived_fw_control_2s_d(const float x[TWIP_DERIVED_FW_NX], const float
   w88 = c[10];
   w89 = w81 * w88;
   w90 = w87 + w89;
+  w91 = 1.0f;
   w92 = w91 - w81;
   w93 = w92 * w87;
   w94 = w90 - w93;
@@ -301,22 +300,10 @@ void twip_derived_fw_control_2s_d(const float x[TWIP_DERIVED_FW_NX], const float
   w340 = c[5];
   c_next[5] = w340;
   w344 = fabsf(w296);
-  w345 = (w0 < w344 ? 1.0f : 0.0f);
-  w346 = w91 - w345;
   w347 = fabsf(w263);
-  w348 = (w0 < w347 ? 1.0f : 0.0f);
-  w349 = w91 - w348;
-  w350 = w346 * w349;
   w351 = fabsf(w285);
-  w352 = (w1 < w351 ? 1.0f : 0.0f);
-  w353 = w91 - w352;
-  w354 = w350 * w353;
   w355 = fabsf(w251);
-  w356 = (w1 < w355 ? 1.0f : 0.0f);
-  w357 = w91 - w356;
-  w358 = w354 * w357;
-  w359 = w91 - w358;
-  w360 = w91 - w359;
+  w360 = (!(!((((!(w0 < w344)) && (!(w0 < w347))) && (!(w1 < w351))) && (!(w1 < w355)))) ? 1.0f : 0.0f);
   w342 = k[6];
   w343 = w308 * w342;
   w361 = w343 * w360;
@@ -462,7 +449,7 @@ void twip_derived_fw_control_2s_d_gains(const float k[TWIP_DERIVED_FW_K_LEN], fl
 
 void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_2S_D_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w262, w263, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w295, w296, w306, w307, w308, w309, w310, w311, w322, w323, w324, w325, w326, w337, w338, w339, w340, w341, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w360, w361, w362, w363, w374, w375, w376, w377, w378, w379, w389, w391, w392, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w413, w415, w416, w417, w418, w428, w429, w430, w431, w432, w442, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w464, w465, w466, w467, w468, w469, w470, w471, w472, w473;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w262, w263, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w295, w296, w306, w307, w308, w309, w310, w311, w322, w323, w324, w325, w326, w337, w338, w341, w343, w344, w347, w351, w355, w360, w361, w362, w363, w374, w375, w376, w377, w378, w379, w389, w391, w392, w393, w394, w395, w396, w397, w398, w399, w400, w401, w402, w403, w413, w415, w416, w417, w418, w428, w429, w430, w431, w432, w442, w444, w445, w446, w447, w448, w449, w450, w451, w452, w453, w454, w464;
   float s0, c0, s1, c1, s2, c2;
   w58 = r[2];
   twip_derived_fw_sincosf(w58, &s2, &c2);
@@ -520,9 +507,7 @@ void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const 
   w65 = w56 + w64;
   w98 = fabsf(w65);
   w42 = g[4];
-  w99 = (w42 < w98 ? 1.0f : 0.0f);
-  w91 = 1.0f;
-  w100 = w91 - w99;
+  w100 = (!(w42 < w98) ? 1.0f : 0.0f);
   w14 = g[7];
   w101 = w14 * w100;
   w129 = w101 * w128;
@@ -544,6 +529,7 @@ void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const 
   w88 = c[10];
   w89 = w81 * w88;
   w90 = w87 + w89;
+  w91 = 1.0f;
   w92 = w91 - w81;
   w93 = w92 * w87;
   w94 = w90 - w93;
@@ -744,27 +730,11 @@ void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const 
   c_next[2] = w76;
   w338 = w121 + w213;
   c_next[3] = w338;
-  w339 = c[4];
-  c_next[4] = w339;
-  w340 = c[5];
-  c_next[5] = w340;
   w344 = fabsf(w296);
-  w345 = (w0 < w344 ? 1.0f : 0.0f);
-  w346 = w91 - w345;
   w347 = fabsf(w263);
-  w348 = (w0 < w347 ? 1.0f : 0.0f);
-  w349 = w91 - w348;
-  w350 = w346 * w349;
   w351 = fabsf(w285);
-  w352 = (w1 < w351 ? 1.0f : 0.0f);
-  w353 = w91 - w352;
-  w354 = w350 * w353;
   w355 = fabsf(w251);
-  w356 = (w1 < w355 ? 1.0f : 0.0f);
-  w357 = w91 - w356;
-  w358 = w354 * w357;
-  w359 = w91 - w358;
-  w360 = w91 - w359;
+  w360 = (!(!((((!(w0 < w344)) && (!(w0 < w347))) && (!(w1 < w351))) && (!(w1 < w355)))) ? 1.0f : 0.0f);
   w343 = g[20];
   w361 = w343 * w360;
   w362 = w361 * w238;
@@ -819,25 +789,20 @@ void twip_derived_fw_control_2s_d_step(const float x[TWIP_DERIVED_FW_NX], const 
   w454 = w41 + w453;
   w464 = twip_derived_fw_clamp_symf(w454, w341);
   c_next[11] = w464;
-  w465 = c[12];
-  c_next[12] = w465;
-  w466 = c[13];
-  c_next[13] = w466;
-  w467 = c[14];
-  c_next[14] = w467;
-  w468 = c[15];
-  c_next[15] = w468;
-  w469 = c[16];
-  c_next[16] = w469;
-  w470 = c[17];
-  c_next[17] = w470;
-  w471 = c[18];
-  c_next[18] = w471;
-  w472 = c[19];
-  c_next[19] = w472;
-  w473 = c[20];
-  c_next[20] = w473;
   c_next[21] = w91;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_derived_fw_law_t twip_derived_fw_control_2s_d_law = {twip_derived_fw_control_2s_d_gains, twip_derived_fw_control_2s_d_step, TWIP_DERIVED_FW_CONTROL_2S_D_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w302, w306, w310, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
   float s0, c0, s1, c1;
   w40 = x[2];
   twip_derived_fw_sincosf(w40, &s0, &c0);
@@ -254,22 +254,10 @@ void twip_derived_fw_control_p_b(const float x[TWIP_DERIVED_FW_NX], const float 
   w297 = c[11];
   c_next[11] = w297;
   w299 = fabsf(w245);
-  w300 = (w0 < w299 ? 1.0f : 0.0f);
-  w301 = w26 - w300;
   w302 = fabsf(w214);
-  w303 = (w0 < w302 ? 1.0f : 0.0f);
-  w304 = w26 - w303;
-  w305 = w301 * w304;
   w306 = fabsf(w234);
-  w307 = (w1 < w306 ? 1.0f : 0.0f);
-  w308 = w26 - w307;
-  w309 = w305 * w308;
   w310 = fabsf(w202);
-  w311 = (w1 < w310 ? 1.0f : 0.0f);
-  w312 = w26 - w311;
-  w313 = w309 * w312;
-  w314 = w26 - w313;
-  w315 = w26 - w314;
+  w315 = (!(!((((!(w0 < w299)) && (!(w0 < w302))) && (!(w1 < w306))) && (!(w1 < w310)))) ? 1.0f : 0.0f);
   w316 = w27 * w315;
   w317 = w316 * w198;
   w318 = w177 + w317;
@@ -353,7 +341,7 @@ void twip_derived_fw_control_p_b_gains(const float k[TWIP_DERIVED_FW_K_LEN], flo
 
 void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_P_B_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w90, w91, w92, w93, w94, w97, w98, w99, w101, w102, w103, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w131, w132, w133, w134, w135, w138, w142, w144, w145, w146, w147, w148, w149, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w213, w214, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w244, w245, w255, w256, w257, w258, w259, w260, w271, w272, w273, w274, w275, w285, w286, w287, w288, w289, w298, w299, w302, w306, w310, w315, w316, w317, w318, w329, w330, w331, w341, w342, w343, w344, w354;
   float s0, c0, s1, c1;
   w40 = x[2];
   twip_derived_fw_sincosf(w40, &s0, &c0);
@@ -573,39 +561,11 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   w288 = w287 * w101;
   w289 = w286 + w288;
   c_next[3] = w289;
-  w290 = c[4];
-  c_next[4] = w290;
-  w291 = c[5];
-  c_next[5] = w291;
-  w292 = c[6];
-  c_next[6] = w292;
-  w293 = c[7];
-  c_next[7] = w293;
-  w294 = c[8];
-  c_next[8] = w294;
-  w295 = c[9];
-  c_next[9] = w295;
-  w296 = c[10];
-  c_next[10] = w296;
-  w297 = c[11];
-  c_next[11] = w297;
   w299 = fabsf(w245);
-  w300 = (w0 < w299 ? 1.0f : 0.0f);
-  w301 = w26 - w300;
   w302 = fabsf(w214);
-  w303 = (w0 < w302 ? 1.0f : 0.0f);
-  w304 = w26 - w303;
-  w305 = w301 * w304;
   w306 = fabsf(w234);
-  w307 = (w1 < w306 ? 1.0f : 0.0f);
-  w308 = w26 - w307;
-  w309 = w305 * w308;
   w310 = fabsf(w202);
-  w311 = (w1 < w310 ? 1.0f : 0.0f);
-  w312 = w26 - w311;
-  w313 = w309 * w312;
-  w314 = w26 - w313;
-  w315 = w26 - w314;
+  w315 = (!(!((((!(w0 < w299)) && (!(w0 < w302))) && (!(w1 < w306))) && (!(w1 < w310)))) ? 1.0f : 0.0f);
   w316 = w27 * w315;
   w317 = w316 * w198;
   w318 = w177 + w317;
@@ -628,6 +588,16 @@ void twip_derived_fw_control_p_b_step(const float x[TWIP_DERIVED_FW_NX], const f
   c_next[19] = w192;
   c_next[20] = w164;
   c_next[21] = w26;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+  }
 }
 
 const twip_derived_fw_law_t twip_derived_fw_control_p_b_law = {twip_derived_fw_control_p_b_gains, twip_derived_fw_control_p_b_step, TWIP_DERIVED_FW_CONTROL_P_B_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w340, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w265, w266, w267, w268, w269, w270, w273, w277, w281, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w340, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w369, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
   float s0, c0;
   w42 = k[47];
   w43 = r[3];
@@ -50,8 +50,7 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w40 = w37 - w39;
   w75 = w40 - w74;
   w76 = fabsf(w43);
-  w77 = (w42 < w76 ? 1.0f : 0.0f);
-  w78 = w69 - w77;
+  w78 = (!(w42 < w76) ? 1.0f : 0.0f);
   w79 = w14 * w78;
   w80 = r[5];
   w81 = w79 * w80;
@@ -225,22 +224,10 @@ void twip_derived_fw_control_rasmc_direct(const float x[TWIP_DERIVED_FW_NX], con
   w266 = c[5];
   c_next[5] = w266;
   w270 = fabsf(w223);
-  w271 = (w0 < w270 ? 1.0f : 0.0f);
-  w272 = w69 - w271;
   w273 = fabsf(w190);
-  w274 = (w0 < w273 ? 1.0f : 0.0f);
-  w275 = w69 - w274;
-  w276 = w272 * w275;
   w277 = fabsf(w212);
-  w278 = (w1 < w277 ? 1.0f : 0.0f);
-  w279 = w69 - w278;
-  w280 = w276 * w279;
   w281 = fabsf(w178);
-  w282 = (w1 < w281 ? 1.0f : 0.0f);
-  w283 = w69 - w282;
-  w284 = w280 * w283;
-  w285 = w69 - w284;
-  w286 = w69 - w285;
+  w286 = (!(!((((!(w0 < w270)) && (!(w0 < w273))) && (!(w1 < w277))) && (!(w1 < w281)))) ? 1.0f : 0.0f);
   w268 = k[6];
   w269 = w235 * w268;
   w287 = w269 * w286;
@@ -380,7 +367,7 @@ void twip_derived_fw_control_rasmc_direct_gains(const float k[TWIP_DERIVED_FW_K_
 
 void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w265, w266, w267, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w189, w190, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w222, w223, w233, w234, w235, w236, w237, w238, w249, w250, w251, w252, w253, w264, w267, w269, w270, w273, w277, w281, w286, w287, w288, w289, w300, w301, w302, w303, w304, w305, w315, w317, w318, w319, w320, w321, w322, w323, w324, w325, w326, w327, w328, w329, w339, w341, w342, w343, w344, w354, w355, w356, w357, w358, w368, w370, w371, w372, w373, w374, w375, w376, w377, w378, w379, w380, w390;
   float s0, c0;
   w42 = g[3];
   w43 = r[3];
@@ -416,8 +403,7 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w40 = w37 - w39;
   w75 = w40 - w74;
   w76 = fabsf(w43);
-  w77 = (w42 < w76 ? 1.0f : 0.0f);
-  w78 = w69 - w77;
+  w78 = (!(w42 < w76) ? 1.0f : 0.0f);
   w79 = w14 * w78;
   w80 = r[5];
   w81 = w79 * w80;
@@ -586,27 +572,11 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   c_next[1] = w264;
   c_next[2] = w54;
   c_next[3] = w141;
-  w265 = c[4];
-  c_next[4] = w265;
-  w266 = c[5];
-  c_next[5] = w266;
   w270 = fabsf(w223);
-  w271 = (w0 < w270 ? 1.0f : 0.0f);
-  w272 = w69 - w271;
   w273 = fabsf(w190);
-  w274 = (w0 < w273 ? 1.0f : 0.0f);
-  w275 = w69 - w274;
-  w276 = w272 * w275;
   w277 = fabsf(w212);
-  w278 = (w1 < w277 ? 1.0f : 0.0f);
-  w279 = w69 - w278;
-  w280 = w276 * w279;
   w281 = fabsf(w178);
-  w282 = (w1 < w281 ? 1.0f : 0.0f);
-  w283 = w69 - w282;
-  w284 = w280 * w283;
-  w285 = w69 - w284;
-  w286 = w69 - w285;
+  w286 = (!(!((((!(w0 < w270)) && (!(w0 < w273))) && (!(w1 < w277))) && (!(w1 < w281)))) ? 1.0f : 0.0f);
   w269 = g[17];
   w287 = w269 * w286;
   w288 = w287 * w165;
@@ -661,25 +631,20 @@ void twip_derived_fw_control_rasmc_direct_step(const float x[TWIP_DERIVED_FW_NX]
   w380 = w41 + w379;
   w390 = twip_derived_fw_clamp_symf(w380, w267);
   c_next[11] = w390;
-  w391 = c[12];
-  c_next[12] = w391;
-  w392 = c[13];
-  c_next[13] = w392;
-  w393 = c[14];
-  c_next[14] = w393;
-  w394 = c[15];
-  c_next[15] = w394;
-  w395 = c[16];
-  c_next[16] = w395;
-  w396 = c[17];
-  c_next[17] = w396;
-  w397 = c[18];
-  c_next[18] = w397;
-  w398 = c[19];
-  c_next[19] = w398;
-  w399 = c[20];
-  c_next[20] = w399;
   c_next[21] = w69;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_derived_fw_law_t twip_derived_fw_control_rasmc_direct_law = {twip_derived_fw_control_rasmc_direct_gains, twip_derived_fw_control_rasmc_direct_step, TWIP_DERIVED_FW_CONTROL_RASMC_DIRECT_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float k[TWIP_DERIVED_FW_K_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w276, w277, w278, w279, w280, w281, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w244, w245, w246, w249, w253, w257, w262, w263, w264, w265, w276, w277, w278, w279, w280, w281, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
   float s0, c0;
   w42 = k[47];
   w43 = r[3];
@@ -42,9 +42,7 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   w80 = (w76 < 0.0f ? -1.0f : (w76 > 0.0f ? 1.0f : w76));
   w81 = w79 * w80;
   w44 = fabsf(w43);
-  w45 = (w42 < w44 ? 1.0f : 0.0f);
-  w41 = 1.0f;
-  w46 = w41 - w45;
+  w46 = (!(w42 < w44) ? 1.0f : 0.0f);
   w47 = w14 * w46;
   w48 = r[5];
   w49 = w47 * w48;
@@ -199,22 +197,10 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   c_next[2] = w63;
   c_next[3] = w131;
   w246 = fabsf(w201);
-  w247 = (w0 < w246 ? 1.0f : 0.0f);
-  w248 = w41 - w247;
   w249 = fabsf(w168);
-  w250 = (w0 < w249 ? 1.0f : 0.0f);
-  w251 = w41 - w250;
-  w252 = w248 * w251;
   w253 = fabsf(w190);
-  w254 = (w1 < w253 ? 1.0f : 0.0f);
-  w255 = w41 - w254;
-  w256 = w252 * w255;
   w257 = fabsf(w156);
-  w258 = (w1 < w257 ? 1.0f : 0.0f);
-  w259 = w41 - w258;
-  w260 = w256 * w259;
-  w261 = w41 - w260;
-  w262 = w41 - w261;
+  w262 = (!(!((((!(w0 < w246)) && (!(w0 < w249))) && (!(w1 < w253))) && (!(w1 < w257)))) ? 1.0f : 0.0f);
   w244 = k[6];
   w245 = w213 * w244;
   w263 = w245 * w262;
@@ -260,6 +246,7 @@ void twip_derived_fw_control_stw_direct(const float x[TWIP_DERIVED_FW_NX], const
   c_next[19] = w305;
   w306 = c[20];
   c_next[20] = w306;
+  w41 = 1.0f;
   c_next[21] = w41;
 }
 
@@ -312,7 +299,7 @@ void twip_derived_fw_control_stw_direct_gains(const float k[TWIP_DERIVED_FW_K_LE
 
 void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], const float r[TWIP_DERIVED_FW_R_LEN], const float c[TWIP_DERIVED_FW_C_LEN], const float g[TWIP_DERIVED_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_DERIVED_FW_NU], float c_next[TWIP_DERIVED_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w262, w263, w264, w265, w276, w278, w279, w280, w281, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302, w303, w304, w305, w306;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w46, w47, w48, w49, w50, w51, w52, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w167, w168, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w200, w201, w211, w212, w213, w214, w215, w216, w227, w228, w229, w230, w231, w242, w243, w245, w246, w249, w253, w257, w262, w263, w264, w265, w276, w278, w279, w280, w281, w291;
   float s0, c0;
   w42 = g[3];
   w43 = r[3];
@@ -340,9 +327,7 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w80 = (w76 < 0.0f ? -1.0f : (w76 > 0.0f ? 1.0f : w76));
   w81 = w79 * w80;
   w44 = fabsf(w43);
-  w45 = (w42 < w44 ? 1.0f : 0.0f);
-  w41 = 1.0f;
-  w46 = w41 - w45;
+  w46 = (!(w42 < w44) ? 1.0f : 0.0f);
   w47 = w14 * w46;
   w48 = r[5];
   w49 = w47 * w48;
@@ -497,22 +482,10 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   c_next[2] = w63;
   c_next[3] = w131;
   w246 = fabsf(w201);
-  w247 = (w0 < w246 ? 1.0f : 0.0f);
-  w248 = w41 - w247;
   w249 = fabsf(w168);
-  w250 = (w0 < w249 ? 1.0f : 0.0f);
-  w251 = w41 - w250;
-  w252 = w248 * w251;
   w253 = fabsf(w190);
-  w254 = (w1 < w253 ? 1.0f : 0.0f);
-  w255 = w41 - w254;
-  w256 = w252 * w255;
   w257 = fabsf(w156);
-  w258 = (w1 < w257 ? 1.0f : 0.0f);
-  w259 = w41 - w258;
-  w260 = w256 * w259;
-  w261 = w41 - w260;
-  w262 = w41 - w261;
+  w262 = (!(!((((!(w0 < w246)) && (!(w0 < w249))) && (!(w1 < w253))) && (!(w1 < w257)))) ? 1.0f : 0.0f);
   w245 = g[17];
   w263 = w245 * w262;
   w264 = w263 * w143;
@@ -526,37 +499,25 @@ void twip_derived_fw_control_stw_direct_step(const float x[TWIP_DERIVED_FW_NX], 
   w281 = w37 - w280;
   w291 = twip_derived_fw_clamp_symf(w281, w243);
   c_next[5] = w291;
-  w292 = c[6];
-  c_next[6] = w292;
-  w293 = c[7];
-  c_next[7] = w293;
-  w294 = c[8];
-  c_next[8] = w294;
-  w295 = c[9];
-  c_next[9] = w295;
-  w296 = c[10];
-  c_next[10] = w296;
-  w297 = c[11];
-  c_next[11] = w297;
-  w298 = c[12];
-  c_next[12] = w298;
-  w299 = c[13];
-  c_next[13] = w299;
-  w300 = c[14];
-  c_next[14] = w300;
-  w301 = c[15];
-  c_next[15] = w301;
-  w302 = c[16];
-  c_next[16] = w302;
-  w303 = c[17];
-  c_next[17] = w303;
-  w304 = c[18];
-  c_next[18] = w304;
-  w305 = c[19];
-  c_next[19] = w305;
-  w306 = c[20];
-  c_next[20] = w306;
+  w41 = 1.0f;
   c_next[21] = w41;
+  if (c_next != c) {
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_derived_fw_law_t twip_derived_fw_control_stw_direct_law = {twip_derived_fw_control_stw_direct_gains, twip_derived_fw_control_stw_direct_step, TWIP_DERIVED_FW_CONTROL_STW_DIRECT_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: a47564e22236cd59fd69c20a450b6f771b4fa6b482acb7bbac92c7ab0efc96eb
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w335, w336, w337, w338, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w410, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w335, w336, w337, w338, w339, w340, w343, w347, w351, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w410, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w439, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
   float s0, c0, s1, c1, s2, c2;
   w51 = r[1];
   w52 = x[1];
@@ -126,8 +126,7 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w148 = w144 * w147;
   w149 = w141 - w148;
   w119 = fabsf(w66);
-  w120 = (w43 < w119 ? 1.0f : 0.0f);
-  w121 = w92 - w120;
+  w121 = (!(w43 < w119) ? 1.0f : 0.0f);
   w122 = w14 * w121;
   w150 = w122 * w149;
   w151 = w118 + w150;
@@ -297,22 +296,10 @@ void twip_paper_fw_control_2s_d(const float x[TWIP_PAPER_FW_NX], const float r[T
   w336 = c[5];
   c_next[5] = w336;
   w340 = fabsf(w292);
-  w341 = (w0 < w340 ? 1.0f : 0.0f);
-  w342 = w92 - w341;
   w343 = fabsf(w259);
-  w344 = (w0 < w343 ? 1.0f : 0.0f);
-  w345 = w92 - w344;
-  w346 = w342 * w345;
   w347 = fabsf(w281);
-  w348 = (w1 < w347 ? 1.0f : 0.0f);
-  w349 = w92 - w348;
-  w350 = w346 * w349;
   w351 = fabsf(w247);
-  w352 = (w1 < w351 ? 1.0f : 0.0f);
-  w353 = w92 - w352;
-  w354 = w350 * w353;
-  w355 = w92 - w354;
-  w356 = w92 - w355;
+  w356 = (!(!((((!(w0 < w340)) && (!(w0 < w343))) && (!(w1 < w347))) && (!(w1 < w351)))) ? 1.0f : 0.0f);
   w338 = k[6];
   w339 = w304 * w338;
   w357 = w339 * w356;
@@ -455,7 +442,7 @@ void twip_paper_fw_control_2s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float 
 
 void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_2S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w335, w336, w337, w339, w340, w341, w342, w343, w344, w345, w346, w347, w348, w349, w350, w351, w352, w353, w354, w355, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460, w461, w462, w463, w464, w465, w466, w467, w468, w469;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w236, w237, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w258, w259, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w291, w292, w302, w303, w304, w305, w306, w307, w318, w319, w320, w321, w322, w333, w334, w337, w339, w340, w343, w347, w351, w356, w357, w358, w359, w370, w371, w372, w373, w374, w375, w385, w387, w388, w389, w390, w391, w392, w393, w394, w395, w396, w397, w398, w399, w409, w411, w412, w413, w414, w424, w425, w426, w427, w428, w438, w440, w441, w442, w443, w444, w445, w446, w447, w448, w449, w450, w460;
   float s0, c0, s1, c1, s2, c2;
   w51 = r[1];
   w52 = x[1];
@@ -567,8 +554,7 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w148 = w144 * w147;
   w149 = w141 - w148;
   w119 = fabsf(w66);
-  w120 = (w43 < w119 ? 1.0f : 0.0f);
-  w121 = w92 - w120;
+  w121 = (!(w43 < w119) ? 1.0f : 0.0f);
   w122 = w14 * w121;
   w150 = w122 * w149;
   w151 = w118 + w150;
@@ -733,27 +719,11 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   c_next[2] = w77;
   w334 = w142 + w213;
   c_next[3] = w334;
-  w335 = c[4];
-  c_next[4] = w335;
-  w336 = c[5];
-  c_next[5] = w336;
   w340 = fabsf(w292);
-  w341 = (w0 < w340 ? 1.0f : 0.0f);
-  w342 = w92 - w341;
   w343 = fabsf(w259);
-  w344 = (w0 < w343 ? 1.0f : 0.0f);
-  w345 = w92 - w344;
-  w346 = w342 * w345;
   w347 = fabsf(w281);
-  w348 = (w1 < w347 ? 1.0f : 0.0f);
-  w349 = w92 - w348;
-  w350 = w346 * w349;
   w351 = fabsf(w247);
-  w352 = (w1 < w351 ? 1.0f : 0.0f);
-  w353 = w92 - w352;
-  w354 = w350 * w353;
-  w355 = w92 - w354;
-  w356 = w92 - w355;
+  w356 = (!(!((((!(w0 < w340)) && (!(w0 < w343))) && (!(w1 < w347))) && (!(w1 < w351)))) ? 1.0f : 0.0f);
   w339 = g[19];
   w357 = w339 * w356;
   w358 = w357 * w238;
@@ -808,25 +778,20 @@ void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const floa
   w450 = w42 + w449;
   w460 = twip_paper_fw_clamp_symf(w450, w337);
   c_next[11] = w460;
-  w461 = c[12];
-  c_next[12] = w461;
-  w462 = c[13];
-  c_next[13] = w462;
-  w463 = c[14];
-  c_next[14] = w463;
-  w464 = c[15];
-  c_next[15] = w464;
-  w465 = c[16];
-  c_next[16] = w465;
-  w466 = c[17];
-  c_next[17] = w466;
-  w467 = c[18];
-  c_next[18] = w467;
-  w468 = c[19];
-  c_next[19] = w468;
-  w469 = c[20];
-  c_next[20] = w469;
   c_next[21] = w92;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_2s_d_law = {twip_paper_fw_control_2s_d_gains, twip_paper_fw_control_2s_d_step, TWIP_PAPER_FW_CONTROL_2S_D_G_LEN};

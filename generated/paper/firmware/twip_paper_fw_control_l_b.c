@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -311,7 +311,7 @@ void twip_paper_fw_control_l_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_L_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w152, w153, w154, w155, w157, w158, w159, w160, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w188, w189, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w227, w228, w238, w239, w240, w241, w242, w243, w254, w255, w256, w257, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w286, w287, w288;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w44, w48, w50, w51, w52, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w69, w70, w72, w73, w74, w75, w76, w77, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w152, w153, w154, w155, w157, w158, w159, w160, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w188, w189, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w227, w228, w238, w239, w240, w241, w242, w243, w254, w255, w256, w257, w267, w268, w269, w270, w271;
   float s0, c0, s1, c1;
   w20 = x[2];
   twip_paper_fw_sincosf(w20, &s0, &c0);
@@ -510,41 +510,26 @@ void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float
   w270 = w269 * w72;
   w271 = w268 + w270;
   c_next[3] = w271;
-  w272 = c[4];
-  c_next[4] = w272;
-  w273 = c[5];
-  c_next[5] = w273;
-  w274 = c[6];
-  c_next[6] = w274;
-  w275 = c[7];
-  c_next[7] = w275;
-  w276 = c[8];
-  c_next[8] = w276;
-  w277 = c[9];
-  c_next[9] = w277;
-  w278 = c[10];
-  c_next[10] = w278;
-  w279 = c[11];
-  c_next[11] = w279;
-  w280 = c[12];
-  c_next[12] = w280;
-  w281 = c[13];
-  c_next[13] = w281;
-  w282 = c[14];
-  c_next[14] = w282;
-  w283 = c[15];
-  c_next[15] = w283;
-  w284 = c[16];
-  c_next[16] = w284;
-  w285 = c[17];
-  c_next[17] = w285;
-  w286 = c[18];
-  c_next[18] = w286;
-  w287 = c[19];
-  c_next[19] = w287;
-  w288 = c[20];
-  c_next[20] = w288;
   c_next[21] = w33;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_l_b_law = {twip_paper_fw_control_l_b_gains, twip_paper_fw_control_l_b_step, TWIP_PAPER_FW_CONTROL_L_B_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -187,7 +187,7 @@ void twip_paper_fw_control_lqr_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 
 void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_LQR_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w22, w23, w24, w35, w36, w37, w38, w40, w41, w42, w43, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w71, w72, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w110, w111, w121, w122, w123, w124, w125, w126, w137, w138, w139, w140, w141, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w15, w16, w17, w18, w19, w20, w22, w23, w24, w35, w36, w37, w38, w40, w41, w42, w43, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w71, w72, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w110, w111, w121, w122, w123, w124, w125, w126, w137, w138, w139, w140, w141, w152, w170;
   w4 = -0.085f;
   w5 = x[3];
   w6 = w4 * w5;
@@ -275,42 +275,27 @@ void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   c_next[1] = w152;
   c_next[2] = w35;
   c_next[3] = w16;
-  w153 = c[4];
-  c_next[4] = w153;
-  w154 = c[5];
-  c_next[5] = w154;
-  w155 = c[6];
-  c_next[6] = w155;
-  w156 = c[7];
-  c_next[7] = w156;
-  w157 = c[8];
-  c_next[8] = w157;
-  w158 = c[9];
-  c_next[9] = w158;
-  w159 = c[10];
-  c_next[10] = w159;
-  w160 = c[11];
-  c_next[11] = w160;
-  w161 = c[12];
-  c_next[12] = w161;
-  w162 = c[13];
-  c_next[13] = w162;
-  w163 = c[14];
-  c_next[14] = w163;
-  w164 = c[15];
-  c_next[15] = w164;
-  w165 = c[16];
-  c_next[16] = w165;
-  w166 = c[17];
-  c_next[17] = w166;
-  w167 = c[18];
-  c_next[18] = w167;
-  w168 = c[19];
-  c_next[19] = w168;
-  w169 = c[20];
-  c_next[20] = w169;
   w170 = 1.0f;
   c_next[21] = w170;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_lqr_direct_law = {twip_paper_fw_control_lqr_direct_gains, twip_paper_fw_control_lqr_direct_step, TWIP_PAPER_FW_CONTROL_LQR_DIRECT_G_LEN};

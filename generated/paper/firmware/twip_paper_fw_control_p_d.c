@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w219, w223, w227, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
   float s0, c0, s1, c1;
   w43 = r[1];
   w44 = x[1];
@@ -180,22 +180,10 @@ void twip_paper_fw_control_p_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w214 = c[11];
   c_next[11] = w214;
   w216 = fabsf(w163);
-  w217 = (w0 < w216 ? 1.0f : 0.0f);
-  w218 = w26 - w217;
   w219 = fabsf(w132);
-  w220 = (w0 < w219 ? 1.0f : 0.0f);
-  w221 = w26 - w220;
-  w222 = w218 * w221;
   w223 = fabsf(w152);
-  w224 = (w1 < w223 ? 1.0f : 0.0f);
-  w225 = w26 - w224;
-  w226 = w222 * w225;
   w227 = fabsf(w120);
-  w228 = (w1 < w227 ? 1.0f : 0.0f);
-  w229 = w26 - w228;
-  w230 = w226 * w229;
-  w231 = w26 - w230;
-  w232 = w26 - w231;
+  w232 = (!(!((((!(w0 < w216)) && (!(w0 < w219))) && (!(w1 < w223))) && (!(w1 < w227)))) ? 1.0f : 0.0f);
   w233 = w27 * w232;
   w234 = w233 * w116;
   w235 = w87 + w234;
@@ -273,7 +261,7 @@ void twip_paper_fw_control_p_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_P_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w221, w222, w223, w224, w225, w226, w227, w228, w229, w230, w231, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w131, w132, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w162, w163, w173, w174, w175, w176, w177, w178, w189, w190, w191, w192, w193, w194, w205, w206, w215, w216, w219, w223, w227, w232, w233, w234, w235, w246, w247, w248, w258, w259, w260, w261, w271;
   float s0, c0, s1, c1;
   w43 = r[1];
   w44 = x[1];
@@ -420,40 +408,11 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   c_next[2] = w69;
   w206 = w94 + w107;
   c_next[3] = w206;
-  w207 = c[4];
-  c_next[4] = w207;
-  w208 = c[5];
-  c_next[5] = w208;
-  w209 = c[6];
-  c_next[6] = w209;
-  w210 = c[7];
-  c_next[7] = w210;
-  w211 = c[8];
-  c_next[8] = w211;
-  w212 = c[9];
-  c_next[9] = w212;
-  w213 = c[10];
-  c_next[10] = w213;
-  w214 = c[11];
-  c_next[11] = w214;
   w216 = fabsf(w163);
-  w217 = (w0 < w216 ? 1.0f : 0.0f);
-  w26 = 1.0f;
-  w218 = w26 - w217;
   w219 = fabsf(w132);
-  w220 = (w0 < w219 ? 1.0f : 0.0f);
-  w221 = w26 - w220;
-  w222 = w218 * w221;
   w223 = fabsf(w152);
-  w224 = (w1 < w223 ? 1.0f : 0.0f);
-  w225 = w26 - w224;
-  w226 = w222 * w225;
   w227 = fabsf(w120);
-  w228 = (w1 < w227 ? 1.0f : 0.0f);
-  w229 = w26 - w228;
-  w230 = w226 * w229;
-  w231 = w26 - w230;
-  w232 = w26 - w231;
+  w232 = (!(!((((!(w0 < w216)) && (!(w0 < w219))) && (!(w1 < w223))) && (!(w1 < w227)))) ? 1.0f : 0.0f);
   w233 = w27 * w232;
   w234 = w233 * w116;
   w235 = w87 + w234;
@@ -475,7 +434,18 @@ void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float
   c_next[18] = w3;
   c_next[19] = w111;
   c_next[20] = w73;
+  w26 = 1.0f;
   c_next[21] = w26;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_p_d_law = {twip_paper_fw_control_p_d_gains, twip_paper_fw_control_p_d_step, TWIP_PAPER_FW_CONTROL_P_D_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w261, w262, w263, w264, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w336, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w261, w262, w263, w264, w265, w266, w269, w273, w277, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w336, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w365, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
   float s0, c0;
   w43 = k[47];
   w44 = r[3];
@@ -75,8 +75,7 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w95 = w90 / w94;
   w96 = w76 - w95;
   w97 = fabsf(w44);
-  w98 = (w43 < w97 ? 1.0f : 0.0f);
-  w99 = w70 - w98;
+  w99 = (!(w43 < w97) ? 1.0f : 0.0f);
   w100 = w14 * w99;
   w101 = r[5];
   w102 = w100 * w101;
@@ -221,22 +220,10 @@ void twip_paper_fw_control_rasmc_direct(const float x[TWIP_PAPER_FW_NX], const f
   w262 = c[5];
   c_next[5] = w262;
   w266 = fabsf(w219);
-  w267 = (w0 < w266 ? 1.0f : 0.0f);
-  w268 = w70 - w267;
   w269 = fabsf(w186);
-  w270 = (w0 < w269 ? 1.0f : 0.0f);
-  w271 = w70 - w270;
-  w272 = w268 * w271;
   w273 = fabsf(w208);
-  w274 = (w1 < w273 ? 1.0f : 0.0f);
-  w275 = w70 - w274;
-  w276 = w272 * w275;
   w277 = fabsf(w174);
-  w278 = (w1 < w277 ? 1.0f : 0.0f);
-  w279 = w70 - w278;
-  w280 = w276 * w279;
-  w281 = w70 - w280;
-  w282 = w70 - w281;
+  w282 = (!(!((((!(w0 < w266)) && (!(w0 < w269))) && (!(w1 < w273))) && (!(w1 < w277)))) ? 1.0f : 0.0f);
   w264 = k[6];
   w265 = w231 * w264;
   w283 = w265 * w282;
@@ -373,7 +360,7 @@ void twip_paper_fw_control_rasmc_direct_gains(const float k[TWIP_PAPER_FW_K_LEN]
 
 void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w261, w262, w263, w265, w266, w267, w268, w269, w270, w271, w272, w273, w274, w275, w276, w277, w278, w279, w280, w281, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386, w387, w388, w389, w390, w391, w392, w393, w394, w395;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w185, w186, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w218, w219, w229, w230, w231, w232, w233, w234, w245, w246, w247, w248, w249, w260, w263, w265, w266, w269, w273, w277, w282, w283, w284, w285, w296, w297, w298, w299, w300, w301, w311, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324, w325, w335, w337, w338, w339, w340, w350, w351, w352, w353, w354, w364, w366, w367, w368, w369, w370, w371, w372, w373, w374, w375, w376, w386;
   float s0, c0;
   w43 = g[3];
   w44 = r[3];
@@ -434,8 +421,7 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w95 = w90 / w94;
   w96 = w76 - w95;
   w97 = fabsf(w44);
-  w98 = (w43 < w97 ? 1.0f : 0.0f);
-  w99 = w70 - w98;
+  w99 = (!(w43 < w97) ? 1.0f : 0.0f);
   w100 = w14 * w99;
   w101 = r[5];
   w102 = w100 * w101;
@@ -575,27 +561,11 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   c_next[1] = w260;
   c_next[2] = w55;
   c_next[3] = w141;
-  w261 = c[4];
-  c_next[4] = w261;
-  w262 = c[5];
-  c_next[5] = w262;
   w266 = fabsf(w219);
-  w267 = (w0 < w266 ? 1.0f : 0.0f);
-  w268 = w70 - w267;
   w269 = fabsf(w186);
-  w270 = (w0 < w269 ? 1.0f : 0.0f);
-  w271 = w70 - w270;
-  w272 = w268 * w271;
   w273 = fabsf(w208);
-  w274 = (w1 < w273 ? 1.0f : 0.0f);
-  w275 = w70 - w274;
-  w276 = w272 * w275;
   w277 = fabsf(w174);
-  w278 = (w1 < w277 ? 1.0f : 0.0f);
-  w279 = w70 - w278;
-  w280 = w276 * w279;
-  w281 = w70 - w280;
-  w282 = w70 - w281;
+  w282 = (!(!((((!(w0 < w266)) && (!(w0 < w269))) && (!(w1 < w273))) && (!(w1 < w277)))) ? 1.0f : 0.0f);
   w265 = g[16];
   w283 = w265 * w282;
   w284 = w283 * w165;
@@ -650,25 +620,20 @@ void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], co
   w376 = w42 + w375;
   w386 = twip_paper_fw_clamp_symf(w376, w263);
   c_next[11] = w386;
-  w387 = c[12];
-  c_next[12] = w387;
-  w388 = c[13];
-  c_next[13] = w388;
-  w389 = c[14];
-  c_next[14] = w389;
-  w390 = c[15];
-  c_next[15] = w390;
-  w391 = c[16];
-  c_next[16] = w391;
-  w392 = c[17];
-  c_next[17] = w392;
-  w393 = c[18];
-  c_next[18] = w393;
-  w394 = c[19];
-  c_next[19] = w394;
-  w395 = c[20];
-  c_next[20] = w395;
   c_next[21] = w70;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_rasmc_direct_law = {twip_paper_fw_control_rasmc_direct_gains, twip_paper_fw_control_rasmc_direct_step, TWIP_PAPER_FW_CONTROL_RASMC_DIRECT_G_LEN};

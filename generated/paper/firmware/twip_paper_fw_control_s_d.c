@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
   float s0, c0, s1, c1, s2, c2;
   w47 = r[1];
   w48 = x[1];
@@ -120,9 +120,7 @@ void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   w92 = w88 * w91;
   w93 = w85 - w92;
   w63 = fabsf(w62);
-  w64 = (w39 < w63 ? 1.0f : 0.0f);
-  w38 = 1.0f;
-  w65 = w38 - w64;
+  w65 = (!(w39 < w63) ? 1.0f : 0.0f);
   w66 = w14 * w65;
   w94 = w66 * w93;
   w146 = w94 - w145;
@@ -299,6 +297,7 @@ void twip_paper_fw_control_s_d(const float x[TWIP_PAPER_FW_NX], const float r[TW
   c_next[19] = w323;
   w324 = c[20];
   c_next[20] = w324;
+  w38 = 1.0f;
   c_next[21] = w38;
 }
 
@@ -352,7 +351,7 @@ void twip_paper_fw_control_s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307, w308, w309, w310, w311, w312, w313, w314, w315, w316, w317, w318, w319, w320, w321, w322, w323, w324;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w65, w66, w67, w68, w69, w70, w71, w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w153, w154, w155, w156, w157, w158, w159, w160, w161, w162, w163, w164, w165, w166, w167, w168, w169, w170, w171, w172, w173, w174, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w187, w188, w189, w190, w191, w192, w193, w194, w195, w196, w197, w198, w199, w200, w201, w202, w203, w204, w205, w206, w207, w208, w209, w210, w211, w212, w213, w214, w215, w216, w217, w218, w219, w220, w231, w232, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w264, w265, w275, w276, w277, w278, w279, w280, w291, w292, w293, w294, w295, w306, w307;
   float s0, c0, s1, c1, s2, c2;
   w47 = r[1];
   w48 = x[1];
@@ -458,9 +457,7 @@ void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float
   w92 = w88 * w91;
   w93 = w85 - w92;
   w63 = fabsf(w62);
-  w64 = (w39 < w63 ? 1.0f : 0.0f);
-  w38 = 1.0f;
-  w65 = w38 - w64;
+  w65 = (!(w39 < w63) ? 1.0f : 0.0f);
   w66 = w14 * w65;
   w94 = w66 * w93;
   w146 = w94 - w145;
@@ -603,41 +600,27 @@ void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float
   c_next[2] = w108;
   w307 = w86 + w199;
   c_next[3] = w307;
-  w308 = c[4];
-  c_next[4] = w308;
-  w309 = c[5];
-  c_next[5] = w309;
-  w310 = c[6];
-  c_next[6] = w310;
-  w311 = c[7];
-  c_next[7] = w311;
-  w312 = c[8];
-  c_next[8] = w312;
-  w313 = c[9];
-  c_next[9] = w313;
-  w314 = c[10];
-  c_next[10] = w314;
-  w315 = c[11];
-  c_next[11] = w315;
-  w316 = c[12];
-  c_next[12] = w316;
-  w317 = c[13];
-  c_next[13] = w317;
-  w318 = c[14];
-  c_next[14] = w318;
-  w319 = c[15];
-  c_next[15] = w319;
-  w320 = c[16];
-  c_next[16] = w320;
-  w321 = c[17];
-  c_next[17] = w321;
-  w322 = c[18];
-  c_next[18] = w322;
-  w323 = c[19];
-  c_next[19] = w323;
-  w324 = c[20];
-  c_next[20] = w324;
+  w38 = 1.0f;
   c_next[21] = w38;
+  if (c_next != c) {
+    c_next[4] = c[4];
+    c_next[5] = c[5];
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_s_d_law = {twip_paper_fw_control_s_d_gains, twip_paper_fw_control_s_d_step, TWIP_PAPER_FW_CONTROL_S_D_G_LEN};

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6c21045bcc3a6527c3f5793f61790b1d24aa4d954b05acc8d3593b627df6473f
- * inputs: ce0050970dac368d22255b1e053cb9239abe2ab2c3fb4945f309e657398b8b84
+ * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
+ * inputs: 43ac09b934c5db4aac842f6a708a5077222ae812cd35c87bcd09e2fcf31ba3b4
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
@@ -14,7 +14,7 @@
 
 void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float k[TWIP_PAPER_FW_K_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w240, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w272, w273, w274, w275, w276, w277, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w240, w241, w242, w245, w249, w253, w258, w259, w260, w261, w272, w273, w274, w275, w276, w277, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
   float s0, c0;
   w10 = x[7];
   w45 = w10 * w10;
@@ -50,9 +50,7 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   w64 = r[3];
   w65 = fabsf(w64);
   w63 = k[47];
-  w66 = (w63 < w65 ? 1.0f : 0.0f);
-  w62 = 1.0f;
-  w67 = w62 - w66;
+  w67 = (!(w63 < w65) ? 1.0f : 0.0f);
   w14 = k[4];
   w68 = w14 * w67;
   w69 = r[5];
@@ -195,22 +193,10 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   c_next[2] = w84;
   c_next[3] = w131;
   w242 = fabsf(w197);
-  w243 = (w0 < w242 ? 1.0f : 0.0f);
-  w244 = w62 - w243;
   w245 = fabsf(w164);
-  w246 = (w0 < w245 ? 1.0f : 0.0f);
-  w247 = w62 - w246;
-  w248 = w244 * w247;
   w249 = fabsf(w186);
-  w250 = (w1 < w249 ? 1.0f : 0.0f);
-  w251 = w62 - w250;
-  w252 = w248 * w251;
   w253 = fabsf(w152);
-  w254 = (w1 < w253 ? 1.0f : 0.0f);
-  w255 = w62 - w254;
-  w256 = w252 * w255;
-  w257 = w62 - w256;
-  w258 = w62 - w257;
+  w258 = (!(!((((!(w0 < w242)) && (!(w0 < w245))) && (!(w1 < w249))) && (!(w1 < w253)))) ? 1.0f : 0.0f);
   w240 = k[6];
   w241 = w209 * w240;
   w259 = w241 * w258;
@@ -256,6 +242,7 @@ void twip_paper_fw_control_stw_direct(const float x[TWIP_PAPER_FW_NX], const flo
   c_next[19] = w301;
   w302 = c[20];
   c_next[20] = w302;
+  w62 = 1.0f;
   c_next[21] = w62;
 }
 
@@ -305,7 +292,7 @@ void twip_paper_fw_control_stw_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 
 void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN])
 {
-  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w241, w242, w243, w244, w245, w246, w247, w248, w249, w250, w251, w252, w253, w254, w255, w256, w257, w258, w259, w260, w261, w272, w274, w275, w276, w277, w287, w288, w289, w290, w291, w292, w293, w294, w295, w296, w297, w298, w299, w300, w301, w302;
+  float w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60, w61, w62, w63, w64, w65, w67, w68, w69, w70, w71, w72, w73, w84, w85, w86, w87, w88, w89, w90, w91, w92, w93, w94, w95, w96, w97, w98, w99, w100, w101, w102, w103, w104, w105, w106, w107, w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119, w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131, w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143, w144, w145, w146, w147, w148, w149, w150, w151, w152, w163, w164, w175, w176, w177, w178, w179, w180, w181, w182, w183, w184, w185, w186, w196, w197, w207, w208, w209, w210, w211, w212, w223, w224, w225, w226, w227, w238, w239, w241, w242, w245, w249, w253, w258, w259, w260, w261, w272, w274, w275, w276, w277, w287;
   float s0, c0;
   w10 = x[7];
   w45 = w10 * w10;
@@ -341,9 +328,7 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w64 = r[3];
   w65 = fabsf(w64);
   w63 = g[3];
-  w66 = (w63 < w65 ? 1.0f : 0.0f);
-  w62 = 1.0f;
-  w67 = w62 - w66;
+  w67 = (!(w63 < w65) ? 1.0f : 0.0f);
   w14 = g[4];
   w68 = w14 * w67;
   w69 = r[5];
@@ -486,22 +471,10 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   c_next[2] = w84;
   c_next[3] = w131;
   w242 = fabsf(w197);
-  w243 = (w0 < w242 ? 1.0f : 0.0f);
-  w244 = w62 - w243;
   w245 = fabsf(w164);
-  w246 = (w0 < w245 ? 1.0f : 0.0f);
-  w247 = w62 - w246;
-  w248 = w244 * w247;
   w249 = fabsf(w186);
-  w250 = (w1 < w249 ? 1.0f : 0.0f);
-  w251 = w62 - w250;
-  w252 = w248 * w251;
   w253 = fabsf(w152);
-  w254 = (w1 < w253 ? 1.0f : 0.0f);
-  w255 = w62 - w254;
-  w256 = w252 * w255;
-  w257 = w62 - w256;
-  w258 = w62 - w257;
+  w258 = (!(!((((!(w0 < w242)) && (!(w0 < w245))) && (!(w1 < w249))) && (!(w1 < w253)))) ? 1.0f : 0.0f);
   w241 = g[16];
   w259 = w241 * w258;
   w260 = w259 * w143;
@@ -515,37 +488,25 @@ void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], cons
   w277 = w38 - w276;
   w287 = twip_paper_fw_clamp_symf(w277, w239);
   c_next[5] = w287;
-  w288 = c[6];
-  c_next[6] = w288;
-  w289 = c[7];
-  c_next[7] = w289;
-  w290 = c[8];
-  c_next[8] = w290;
-  w291 = c[9];
-  c_next[9] = w291;
-  w292 = c[10];
-  c_next[10] = w292;
-  w293 = c[11];
-  c_next[11] = w293;
-  w294 = c[12];
-  c_next[12] = w294;
-  w295 = c[13];
-  c_next[13] = w295;
-  w296 = c[14];
-  c_next[14] = w296;
-  w297 = c[15];
-  c_next[15] = w297;
-  w298 = c[16];
-  c_next[16] = w298;
-  w299 = c[17];
-  c_next[17] = w299;
-  w300 = c[18];
-  c_next[18] = w300;
-  w301 = c[19];
-  c_next[19] = w301;
-  w302 = c[20];
-  c_next[20] = w302;
+  w62 = 1.0f;
   c_next[21] = w62;
+  if (c_next != c) {
+    c_next[6] = c[6];
+    c_next[7] = c[7];
+    c_next[8] = c[8];
+    c_next[9] = c[9];
+    c_next[10] = c[10];
+    c_next[11] = c[11];
+    c_next[12] = c[12];
+    c_next[13] = c[13];
+    c_next[14] = c[14];
+    c_next[15] = c[15];
+    c_next[16] = c[16];
+    c_next[17] = c[17];
+    c_next[18] = c[18];
+    c_next[19] = c[19];
+    c_next[20] = c[20];
+  }
 }
 
 const twip_paper_fw_law_t twip_paper_fw_control_stw_direct_law = {twip_paper_fw_control_stw_direct_gains, twip_paper_fw_control_stw_direct_step, TWIP_PAPER_FW_CONTROL_STW_DIRECT_G_LEN};
