@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
-# code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
-# inputs: 793bbf9d52824994dab19270aaa590cb42e7d1106b789789cc36d5556b386352
+# code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
+# inputs: 81458930a27704d35bb793c27d7f87b9bc7e6911d1c085a4ecf0afb0c84ff256
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

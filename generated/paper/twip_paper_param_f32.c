@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
- * inputs: 69c6d885212c08def66cdac80ad8a7b689a5f00cfd5670a5422b24d27bc4b9a7
+ * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
+ * inputs: ec6e56183a2aca419d05e2221490e0343d3be1407d7f08178b2b586a9b4639d9
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

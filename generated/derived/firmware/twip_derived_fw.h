@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 81384d8ffd7ff4cb552688aa930a028a3190324c0963f65fb4d09de59bb1a350
- * inputs: f5b8e2dbf293088ec2c9187c30b96a278695f6f831d4bd2768cfa700d8711118
+ * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
+ * inputs: 8e2723811dcb0cc09eee2e2a9ce7c02330d6e4f8591cda19e4259bf47da1585e
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_FW_H
@@ -880,6 +880,13 @@ void twip_derived_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_D
  */
 void twip_derived_fw_ekf(const float ekf_state[TWIP_DERIVED_FW_EKF_STATE_LEN], const float ekf_d[TWIP_DERIVED_FW_EKF_D_LEN], const float ekf_valid[TWIP_DERIVED_FW_EKF_VALID_LEN], const float ekf_anchors[TWIP_DERIVED_FW_EKF_ANCHORS_LEN], const float ekf_tag[TWIP_DERIVED_FW_EKF_TAG_LEN], const float ekf_tilt[TWIP_DERIVED_FW_EKF_TILT_LEN], const float ekf_gyro[TWIP_DERIVED_FW_EKF_GYRO_LEN], const float ekf_encoders[TWIP_DERIVED_FW_EKF_ENCODERS_LEN], const float ekf_k[TWIP_DERIVED_FW_EKF_K_LEN], float ekf_state_out[TWIP_DERIVED_FW_EKF_STATE_OUT_LEN], float ekf_omega[TWIP_DERIVED_FW_EKF_OMEGA_LEN], float ekf_rejected[TWIP_DERIVED_FW_EKF_REJECTED_LEN]);
 
+/** The helpers below are inlined at every call (GCC's size heuristics would not at three sincosf). */
+#if defined(__GNUC__)
+#define TWIP_DERIVED_FW_ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define TWIP_DERIVED_FW_ALWAYS_INLINE static inline
+#endif
+
 /**
  * @brief Cephes' minimax polynomials of sinf and cosf on [-pi/4, pi/4] (S. L. Moshier, Cephes Math
  *        Library 2.2, single precision: about 1 ulp).
@@ -887,7 +894,7 @@ void twip_derived_fw_ekf(const float ekf_state[TWIP_DERIVED_FW_EKF_STATE_LEN], c
  * @param[out] s sin(r)
  * @param[out] c cos(r)
  */
-static inline void twip_derived_fw_sincosf_kernel(float r, float *s, float *c)
+TWIP_DERIVED_FW_ALWAYS_INLINE void twip_derived_fw_sincosf_kernel(float r, float *s, float *c)
 {
   const float z = r * r;
   *s = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
@@ -900,28 +907,29 @@ static inline void twip_derived_fw_sincosf_kernel(float r, float *s, float *c)
  *        whose products with n are exact for |x| <= 8192), the polynomials of
  *        twip_derived_fw_sincosf_kernel, and the quadrant of n. Beyond 8192 rad, and for NaN and Inf,
  *        libm's sinf and cosf. For |x| <= 0.78125 (a tilt, always) n is 0 and r is x exactly
- *        (|x 2/pi| < 0.5 rounds to 0; x - 0 C is x), so that case skips the reduction: the same bits.
+ *        (|x 2/pi| < 0.5 rounds to 0; x - 0 C is x), so that case goes straight to the polynomials:
+ *        the same bits without the reduction and the quadrant's branches. Always inlined (GCC
+ *        would not inline it at three calls of 2S-B, which then passed s and c through memory).
  * @param[in]  x angle [rad]
  * @param[out] s sin(x)
  * @param[out] c cos(x)
  */
-static inline void twip_derived_fw_sincosf(float x, float *s, float *c)
+TWIP_DERIVED_FW_ALWAYS_INLINE void twip_derived_fw_sincosf(float x, float *s, float *c)
 {
-  float r = x;
-  uint32_t quadrant = 0u;
-  if (!(fabsf(x) <= 0.78125f)) {
-    if (!(fabsf(x) <= 8192.0f)) {
-      *s = sinf(x);
-      *c = cosf(x);
-      return;
-    }
-    const float q = (x * 0.636619772f + 12582912.0f) - 12582912.0f;   /* nearest integer: 1.5 2^23 */
-    r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
-    quadrant = (uint32_t)(int32_t)q & 3u;
+  if (fabsf(x) <= 0.78125f) {
+    twip_derived_fw_sincosf_kernel(x, s, c);
+    return;
   }
+  if (!(fabsf(x) <= 8192.0f)) {
+    *s = sinf(x);
+    *c = cosf(x);
+    return;
+  }
+  const float q = (x * 0.636619772f + 12582912.0f) - 12582912.0f;   /* nearest integer: 1.5 2^23 */
+  const float r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
   float sin_r, cos_r;
   twip_derived_fw_sincosf_kernel(r, &sin_r, &cos_r);
-  switch (quadrant) {
+  switch ((uint32_t)(int32_t)q & 3u) {
   case 0u: *s = sin_r; *c = cos_r; break;
   case 1u: *s = cos_r; *c = -sin_r; break;
   case 2u: *s = -sin_r; *c = -cos_r; break;
