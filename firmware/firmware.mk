@@ -46,7 +46,7 @@ FW_F64 := $(FW_GENERATED)/$(FW_MODEL)/twip_$(FW_MODEL)
 FW_WARNINGS := -Wall -Wextra -Werror -Wdouble-promotion -Wconversion
 FW_COMMON := -std=c99 -O2 -g $(FW_WARNINGS) -fno-math-errno -Ifirmware/include -I$(FW_GENERATED)/$(FW_MODEL)/firmware \
 	-DTWIP_CTRL_MODEL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_CTRL_MODEL_MACRO=$(FW_MODEL_MACRO)_FW
-FW_CFLAGS := $(TARGET_CPU_FLAGS) $(TARGET_FP_FLAGS) $(FW_COMMON) -ffunction-sections -fdata-sections -fstack-usage
+FW_CFLAGS := $(TARGET_CPU_FLAGS) $(TARGET_FP_FLAGS) $(TARGET_OPT_FLAGS) $(FW_COMMON) -ffunction-sections -fdata-sections -fstack-usage
 FW_LDFLAGS := $(TARGET_CPU_FLAGS) -nostartfiles --specs=nano.specs -Wl,--gc-sections
 FW_LDLIBS := -lm -lc -lgcc
 FW_PIL_UNDEFINED := $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),-Wl,--undefined=twip_$(FW_MODEL)_fw_$(c)) \

@@ -1,5 +1,5 @@
 # CMake toolchain file for the Cortex-M4F: the compiler and core flags come from
-# firmware/targets/cortex-m4f.mk (TARGET_CROSS, TARGET_CPU_FLAGS, TARGET_FP_FLAGS), the target's
+# firmware/targets/cortex-m4f.mk (TARGET_CROSS, TARGET_CPU_FLAGS, TARGET_FP_FLAGS, TARGET_OPT_FLAGS), the target's
 # one settings file, so make and CMake build for the same core.
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)
@@ -15,7 +15,7 @@ if(NOT TARGET_CROSS OR NOT TARGET_CPU_FLAGS)
 endif()
 set(CMAKE_C_COMPILER "${TARGET_CROSS}gcc")
 set(CMAKE_AR "${TARGET_CROSS}ar")
-set(CMAKE_C_FLAGS_INIT "${TARGET_CPU_FLAGS} ${TARGET_FP_FLAGS}")
+set(CMAKE_C_FLAGS_INIT "${TARGET_CPU_FLAGS} ${TARGET_FP_FLAGS} ${TARGET_OPT_FLAGS}")
 # An executable (a user's project, firmware/cmake/example/) links newlib's stubs of the system calls
 # (_sbrk, _write, _kill, ...: nosys.specs) and newlib-nano; a board with its own syscalls (a UART for
 # _write) links those instead, ahead of these.

@@ -7,6 +7,10 @@ TARGET_CPU_FLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 # The target's torques then differ from the host's unfused float32 build by float32 rounding, which
 # the processor-in-the-loop tolerance (twice the float32 noise floor) already allows.
 TARGET_FP_FLAGS := -ffp-contract=fast
+# Register renaming after allocation (GCC's -frename-registers: not on at -O2 for ARM): the second
+# scheduling pass then finds fewer false dependencies; measured 2 to 4 instructions and 1 to 3 % of
+# the cycles less per law step (L-B: one instruction more, fewer cycles; bench/firmware.py).
+TARGET_OPT_FLAGS := -frename-registers
 
 
 
