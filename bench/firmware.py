@@ -4,13 +4,14 @@ Run after ``make firmware``: ``python bench/firmware.py --out build/bench-firmwa
 controller, the instructions per step (min, median, max over a closed loop, counted by
 `twip.simulation.mcu.pil`) and the estimated cycles (`twip.simulation.mcu.cycles`) of the float32 build (the
 firmware's laws), of a float64 build of the same laws (generated/<model>/firmware/ in C double,
-soft double on this core) and of a naive float32 build without common subexpressions (SymPy
-``ccode`` of each output of the host's laws); each law's code size and the firmware's flash, RAM and
-stack (``build/firmware/report.txt``). Then 2S-B and S-B on the circle and the hexagon in closed
-loop on PIL, SIL float32 and the double code: the largest differences, the float32 noise floor and
-the KPIs. Last the vehicle's loop (twip_loop_step): its fuzz of 10^6 frames under ASan and UBSan, and
-its cycles per 1 kHz period and CPU load on an STM32F405 at 168 MHz for each estimator set
-(``--loop-only``: that section alone).
+soft double on this core), of the same float32 laws with their statements in CasADi's order (the
+firmware's are depth first, `twip.codegen.schedule`) and of a naive float32 build without common
+subexpressions (SymPy ``ccode`` of each output of the host's laws); each law's code size and the
+firmware's flash, RAM and stack (``build/firmware/report.txt``). Then 2S-B and S-B on the circle and
+the hexagon in closed loop on PIL, SIL float32 and the double code: the largest differences, the
+float32 noise floor and the KPIs. Last the vehicle's loop (twip_loop_step): its fuzz of 10^6 frames
+under ASan and UBSan, and its cycles per 1 kHz period and CPU load on an STM32F405 at 168 MHz for
+each estimator set (``--loop-only``: that section alone).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from sympy.codegen.ast import float32, real
 from twip.codegen.banner import GENERATOR
 from twip.codegen.emit_firmware import firmware_sources
 from twip.codegen.flavours import c_prefix, python_module
-from twip.codegen.languages import C_DOUBLE
+from twip.codegen.languages import C_DOUBLE, C_FLOAT32_FIRMWARE
 from twip.derivation import load_model
 from twip.params import load_params
 from twip.params.control import load_control
@@ -143,6 +144,25 @@ def build_double(names, build: Path) -> Path:
     return _link_pil(flags, build, objects, build, f"{prefix}.h", prefix.upper(),
                      ("-DTWIP_PIL_REAL=double", "-DTWIP_PIL_NO_DIAG"), [f"{prefix}_{name}" for name in names],
                      "twip-pil-fw64.elf")
+
+
+def build_casadi_order(names, build: Path) -> Path:
+    """The firmware's float32 laws with their statements in CasADi's order (the firmware's are depth
+    first, twip.codegen.schedule), compiled and linked like twip-pil.elf: the baseline of the order."""
+    flags = firmware_flags()
+    build.mkdir(parents=True, exist_ok=True)
+    prefix = c_prefix(MODEL, "firmware", single=True)
+    banner = f"/* {GENERATOR}: the firmware's laws in CasADi's order, for bench/firmware.py only. */"
+    objects = []
+    for name, text in firmware_sources(MODEL, load_params(), C_FLOAT32_FIRMWARE, banner, depth_first=False).items():
+        (build / name).write_text(text)
+        if name.endswith(".c") and "_control_" in name:
+            objects.append(build / f"{Path(name).stem}.o")
+            subprocess.run([flags["CC"], *flags["CFLAGS"].split(), f"-I{build}", "-c", str(build / name), "-o",
+                            str(objects[-1])], check=True, cwd=ROOT)
+    return _link_pil(flags, build, objects, build, f"{prefix}.h", prefix.upper(), ("-DTWIP_PIL_NO_DIAG",),
+                     [f"{prefix}_{name}{part}" for name in names for part in ("", "_gains", "_step")],
+                     "twip-pil-casadi-order.elf")
 
 
 def build_naive(names, build: Path) -> tuple[Path, dict[str, int]]:
@@ -289,6 +309,7 @@ def main(argv=None) -> None:
     double = build_double(names, args.build / "fw64")
     double_prefix = f"{c_prefix(MODEL, 'firmware', False)}_"
     naive, naive_chars = build_naive(names, args.build / "naive")
+    casadi_order = build_casadi_order(names, args.build / "casadi-order")
     lines = ["# Firmware cost per step (emulated Cortex-M4F, unicorn)", "",
              f"Closed loops of {args.duration:g} s at 1 kHz (circle; the direct inner-loop laws at "
              "v_d = omega_d = 0.5). Instructions are counted; cycles are estimated from the Cortex-M4 TRM's "
@@ -296,12 +317,14 @@ def main(argv=None) -> None:
              "stores 2 or 1 when pipelined, taken branches +2), and bounded for an STM32F405's flash at 5 wait "
              "states without ART cache hits; at 168 MHz a 1 kHz period is 168,000 cycles.", "",
              "The f32 step is the state's part of a law in two parts (the gains' part runs once, when the gains "
-             "are set: its instructions beside); 'whole' runs both every period, as one law did before the split.",
+             "are set: its instructions beside), called in place as twip_ctrl_step calls it; 'whole' runs both "
+             "every period, as one law did before the split. 'CasADi order' is the same f32 step with its "
+             "statements in CasADi's order instead of depth first (twip.codegen.schedule), built in this run.",
              "",
              "| controller | f32 instructions min / median / max | f32 gains part | f32 whole median | "
-             "f32 cycles median (flash bound) | f64 median | f64 / f32 | f64 cycles | naive f32 median | naive / f32 | "
-             "code f32 / f64 / naive [B] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "f32 cycles median (flash bound) | CasADi order median (cycles) | CasADi order / f32 | "
+             "f64 median | f64 / f32 | f64 cycles | naive f32 median | naive / f32 | code f32 / f64 / naive [B] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name in names:
         print(f"bench firmware: {name}", flush=True)
         f32, c32, _, _ = counts(firmware, fw_prefix, name, args.duration)
@@ -311,6 +334,7 @@ def main(argv=None) -> None:
         gains_counts = gains_part.gains_instructions.get(name, [])
         gains = gains_counts[0] if gains_counts else "-"
         f64, c64, _, _ = counts(double, double_prefix, name, args.duration)
+        ordered, c_ordered, _, _ = counts(casadi_order, fw_prefix, name, args.duration)
         m32, m64 = np.median(f32), np.median(f64)
         if naive_chars[name] <= NAIVE_MAX_CHARS:
             slow, _, _, _ = counts(naive, "twip_naive_f32_", name, args.duration)
@@ -321,7 +345,8 @@ def main(argv=None) -> None:
         sizes = (code_size(firmware, f"{fw_prefix}{name}"), code_size(double, f"{double_prefix}{name}"))
         lines.append(f"| {name} | {f32.min()} / {m32:.0f} / {f32.max()} | "
                      f"{gains} | {np.median(whole):.0f} | {np.median(c32[:, 0]):.0f} "
-                     f"({np.median(c32[:, 1]):.0f}) | {m64:.0f} | {m64 / m32:.1f} | {np.median(c64[:, 0]):.0f} | "
+                     f"({np.median(c32[:, 1]):.0f}) | {np.median(ordered):.0f} ({np.median(c_ordered[:, 0]):.0f}) | "
+                     f"{np.median(ordered) / m32:.2f} | {m64:.0f} | {m64 / m32:.1f} | {np.median(c64[:, 0]):.0f} | "
                      f"{naive_cells[0]} | {sizes[0]} / {sizes[1]} / {naive_cells[1]} |")
     print(f"bench firmware: control_2s_b over {args.target_duration:g} s of the circle", flush=True)
     f32, c32, log, seconds = counts(firmware, fw_prefix, "control_2s_b", args.target_duration)

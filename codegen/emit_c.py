@@ -450,10 +450,12 @@ def _depth_first_order(program: list[ins.Instruction], statements: list[int], pa
 
 
 def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "all",
-          hoisting: tuple[list[int], dict[int, int]] | None = None) -> str:
+          hoisting: tuple[list[int], dict[int, int]] | None = None, depth_first: bool = True) -> str:
     """The statements of `built`: all of it (``part`` "all"), or with `hoisting` (`gain_hoisting`) the
     state-dependent ``"step"`` (which loads the hoisted values from ``g``) or the ``"gains"`` part
-    (which computes them from ``k`` and stores them in ``g``)."""
+    (which computes them from ``k`` and stores them in ``g``). The firmware's statements come in
+    `twip.codegen.schedule.depth_first` order unless `depth_first` is False (CasADi's: bench/firmware.py
+    measures the two)."""
     program = built.program
     categories, hoisted = hoisting if hoisting is not None else ([_STATE] * len(program), {})
 
@@ -504,10 +506,13 @@ def _body(prefix: str, built: BuiltFunction, language: Language, part: str = "al
     lines += [f"  (void){name};" for name in unused]
     outputs = [p for p, _ in built.spec.outputs]
     order = range(len(program))
-    if language.firmware:
+    if language.firmware and depth_first:
         order = _depth_first_order(program, [i for i in order if i not in replaced and emitted(i)], pairs,
                                    selects, conditions, hoisted if part == "step" else {},
                                    hoisted if part == "gains" else {}, earlier)
+    elif earlier:   # CasADi's order, with c's reads first so that the step may still run in place
+        first = {i for steps in earlier.values() for i in steps}
+        order = sorted(order, key=lambda i: i not in first)
     for index in order:
         step, pair = program[index], pairs[index]
         if index in replaced or not emitted(index):
@@ -571,7 +576,8 @@ def emit_c(prefix: str, functions: list[BuiltFunction], language: Language, bann
     return header, source
 
 
-def _law_parts(prefix: str, built: BuiltFunction, language: Language) -> tuple[str, str, str, int]:
+def _law_parts(prefix: str, built: BuiltFunction, language: Language, depth_first: bool = True
+               ) -> tuple[str, str, str, int]:
     """Prototype text (with docs), definitions and the g length of a control law's two parts (`gain_hoisting`)."""
     names = [port.name for port in built.inputs]
     hoisting = gain_hoisting(built, names.index("k"), language)
@@ -593,14 +599,15 @@ def _law_parts(prefix: str, built: BuiltFunction, language: Language) -> tuple[s
             f" *        in place): every slot is read before it is written, and the slots the law leaves as\n"
             f" *        they are (other laws' states) are written only when c_next is another array.\n */\n{step};\n\n"
             f"/** Both parts, for twip_ctrl_config_t::law. */\nextern const {prefix}_law_t {name}_law;")
-    body = (f"{gains}\n{{\n{_body(prefix, built, language, 'gains', hoisting)}\n}}\n\n"
-            f"{step}\n{{\n{_body(prefix, built, language, 'step', hoisting)}\n}}\n\n"
+    body = (f"{gains}\n{{\n{_body(prefix, built, language, 'gains', hoisting, depth_first)}\n}}\n\n"
+            f"{step}\n{{\n{_body(prefix, built, language, 'step', hoisting, depth_first)}\n}}\n\n"
             f"const {prefix}_law_t {name}_law = {{{name}_gains, {name}_step, {g_macro}}};")
     return docs, body, g_macro, n_g
 
 
 def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Language, banner: str,
-                  form_slots: tuple[tuple[int, float], ...], state_limits: tuple[float, ...]) -> dict[str, str]:
+                  form_slots: tuple[tuple[int, float], ...], state_limits: tuple[float, ...],
+                  depth_first: bool = True) -> dict[str, str]:
     """The firmware's files: ``<prefix>.h`` (sizes, the fixed form slots, every prototype and the
     sincosf the laws call) and one ``<prefix>_<function>.c`` per function, so that a build links
     what it uses. A control law comes whole (``<prefix>_control_<name>(x, r, c, k, u, c_next)``, the
@@ -622,10 +629,14 @@ def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Languag
         Gain slots the functions fix, and their values (`twip.codegen.emit_firmware.form_slots`).
     state_limits : tuple of float
         The bound of each controller-state slot (inf: none; `twip.derivation.control_laws.INTEGRATOR_LIMITS`).
+    depth_first : bool
+        Statements in `twip.codegen.schedule.depth_first` order (the default; False: CasADi's order, the
+        baseline bench/firmware.py measures it against).
     """
     macro = prefix.upper()
     limits = ", ".join("INFINITY" if value == float("inf") else language.literal(value) for value in state_limits)
-    laws = {b.spec.name: _law_parts(prefix, b, language) for b in functions if b.spec.name.startswith("control_")}
+    laws = {b.spec.name: _law_parts(prefix, b, language, depth_first) for b in functions
+            if b.spec.name.startswith("control_")}
     prototypes = "\n\n".join(f"{_doc(prefix, b)}\n{_signature(prefix, b, language)};"
                                + (f"\n\n{laws[b.spec.name][0]}" if b.spec.name in laws else "") for b in functions)
     g_max = max((n for *_, n in laws.values()), default=1)
@@ -636,7 +647,7 @@ def emit_firmware(prefix: str, functions: list[BuiltFunction], language: Languag
         prefix=prefix, real=language.real, g_max=g_max, limits=limits)}
     for b in functions:
         extra = f"\n\n{laws[b.spec.name][1]}" if b.spec.name in laws else ""
+        whole = _body(prefix, b, language, depth_first=depth_first)
         files[f"{prefix}_{b.spec.name}.c"] = Template(load_template("model.c.in")).substitute(
-            banner=banner, header=f"{prefix}.h",
-            functions=f"{_signature(prefix, b, language)}\n{{\n{_body(prefix, b, language)}\n}}{extra}")
+            banner=banner, header=f"{prefix}.h", functions=f"{_signature(prefix, b, language)}\n{{\n{whole}\n}}{extra}")
     return files

@@ -89,12 +89,13 @@ def firmware_functions(functions: list[BuiltFunction]) -> list[BuiltFunction]:
 
 
 def firmware_sources(model: str, params: PhysicalParams, language: Language, banner: str,
-                     functions: list[BuiltFunction] | None = None) -> dict[str, str]:
+                     functions: list[BuiltFunction] | None = None, depth_first: bool = True) -> dict[str, str]:
     """File name -> text of the firmware's header and per-controller sources for `model` with the
     values of `params` baked in, in `language` (the firmware's float32; C double for a soft-double
     build of the same laws, which then call libm's double sin, cos and tanh). `functions` are the
-    baked flavour's built functions when the caller has them already."""
+    baked flavour's built functions when the caller has them already; `depth_first` False keeps CasADi's
+    order of the statements (`twip.codegen.emit_c.emit_firmware`)."""
     if functions is None:
         functions = build_functions(load_model(model), "baked", params.vector())
     return emit_firmware(c_prefix(model, "firmware", language.single), firmware_functions(functions), language,
-                         banner, form_slots(), state_limits())
+                         banner, form_slots(), state_limits(), depth_first)

@@ -111,3 +111,57 @@ def test_the_law_in_two_parts_is_the_whole_law(libraries, name):
             x = np.random.default_rng(100 * seed + state_seed).uniform(-1, 1, len(x)) * [3, 3, np.pi, 2, 3, 1.5, 0.5, 2]
             for expected, got in zip(whole(x, r, c, k), step(x, r, c, g)):
                 np.testing.assert_array_equal(got, expected, err_msg=f"{name}, seed {seed}")
+
+
+@pytest.mark.parametrize("name", list(COMBINATIONS))
+def test_the_step_in_place_is_the_step(libraries, name):
+    """twip_ctrl_step passes its state as both c and c_next: the step then gives the same torques and
+    next state, bit for bit, as into another array (it reads every slot before writing it, and the
+    slots of other laws' states, which it writes only into another array, keep their values)."""
+    _, firmware = libraries
+    code = generated_module("derived")
+    sizes = (len(code.INPUTS), len(code.CONTROLLER_STATE))
+    library = firmware[name]
+    header = (FIRMWARE / "twip_derived_fw.h").read_text()
+    n_g = int(re.search(rf"TWIP_DERIVED_FW_CONTROL_{name.upper()}_G_LEN (\d+)", header).group(1))
+    gains = _law(library, f"twip_derived_fw_control_{name}_gains", (n_g,))
+    step = _law(library, f"twip_derived_fw_control_{name}_step", sizes)
+    function = getattr(library, f"twip_derived_fw_control_{name}_step")
+    pointer = ctypes.POINTER(ctypes.c_float)
+    for seed in SEEDS[:10]:
+        x, r, c, k = _inputs(code, seed)
+        (g,) = gains(k)
+        u_apart, c_apart = step(x, r, c, g)
+        args = [np.ascontiguousarray(a, np.float32) for a in (x, r, c, g)]
+        u = np.zeros(sizes[0], np.float32)
+        function(*(a.ctypes.data_as(pointer) for a in (*args, u, args[2])))
+        np.testing.assert_array_equal(u, u_apart, err_msg=f"{name}, seed {seed}")
+        np.testing.assert_array_equal(args[2], c_apart, err_msg=f"{name}, seed {seed}")
+
+
+@pytest.mark.slow   # generates the firmware's laws in CasADi's order (several seconds) and compiles one
+def test_the_depth_first_order_changes_no_bit(libraries, tmp_path, host_build):
+    """The firmware's statements in depth-first order (twip.codegen.schedule) against CasADi's order, both
+    compiled on the host without FMA contraction: the same operations on the same operands give the
+    same bits (on the target, -ffp-contract=fast fuses other products: float32 rounding, which the PIL
+    tolerance covers)."""
+    from twip.codegen.emit_firmware import firmware_sources
+    from twip.codegen.languages import C_FLOAT32_FIRMWARE
+    from twip.params import load_params
+    sources = firmware_sources("derived", load_params(), C_FLOAT32_FIRMWARE, "/* CasADi's order, for a test */",
+                               depth_first=False)
+    for file_name, text in sources.items():
+        (tmp_path / file_name).write_text(text)
+    name = "2s_b"
+    assert (tmp_path / f"twip_derived_fw_control_{name}.c").read_text() != (
+        FIRMWARE / f"twip_derived_fw_control_{name}.c").read_text().split("*/", 1)[1]   # another order
+    casadi = ctypes.CDLL(str(compile_shared(tmp_path / f"twip_derived_fw_control_{name}.c", host_build, True,
+                                            include_dirs=(tmp_path,), depends=(tmp_path / "twip_derived_fw.h",))))
+    code = generated_module("derived")
+    sizes = (len(code.INPUTS), len(code.CONTROLLER_STATE))
+    for symbol in (f"twip_derived_fw_control_{name}",):
+        ours, theirs = _law(libraries[1][name], symbol, sizes), _law(casadi, symbol, sizes)
+        for seed in SEEDS:
+            inputs = _inputs(code, seed)
+            for a, b in zip(ours(*inputs), theirs(*inputs)):
+                np.testing.assert_array_equal(a, b, err_msg=f"{name}, seed {seed}")

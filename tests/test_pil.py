@@ -123,6 +123,22 @@ def test_cycle_estimate_of_the_firmware_step(firmware):
     assert np.all(cycles[:, 1] >= cycles[:, 0])
 
 
+#: Issue 18's target for the 2S-B step: at most 600 instructions, median over the circle. The count is
+#: deterministic (an emulator), so the bound is exact; a lap of the circle (30 s, as in bench/firmware.py),
+#: because the count follows the heading's quadrant in sincosf: over 0.3 s of the start it is 607.
+STEP_TARGET, TARGET_DURATION = 600, 30.0
+
+
+@pytest.mark.slow   # 30,000 steps on the emulator: about a minute
+def test_the_2s_b_step_meets_its_instruction_target_on_the_circle(firmware):
+    run = scenario_run("circle", "2S-B", duration=TARGET_DURATION)
+    pil = PilBackend("derived", firmware / "twip-pil.elf")
+    log = simulate(run, pil)
+    counts = np.array(pil.instructions["control_2s_b"])
+    assert not log.failed and len(counts) == round(TARGET_DURATION * 1000)
+    assert np.median(counts) <= STEP_TARGET, f"median {np.median(counts):.0f} instructions per step"
+
+
 #: The estimators on the target keep their state in float32 (covariances, filter states): against
 #: the host's double steps the estimates differ by float32 rounding accumulated over the run, about
 #: 1e-6 in 0.2 s; 1e-4 (m, rad, m/s) leaves a factor of 100.

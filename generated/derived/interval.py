@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
 # control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
-# code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
-# inputs: a8bcd7f235ca1ddea1db9d5e88c56f532645f80e7d947e547a004c5b75410652
+# code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+# inputs: 8e66f897804081546c12c3af7503f9a634dbcb85cfa072d48449608adb67373f
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'derived' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
- * inputs: d7671aedcc1d15ebc8a531d234798f49774437307e86d3c18c8f51d87d739677
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 8395e824690bd9c3ab210d4db412007009c84b15a447d574dea59b926fab8b77
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

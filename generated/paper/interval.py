@@ -3,8 +3,8 @@
 # parameters: run-time input p (no parameter value is an input of this file)
 # dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
 # control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
-# code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
-# inputs: 81458930a27704d35bb793c27d7f87b9bc7e6911d1c085a4ecf0afb0c84ff256
+# code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+# inputs: 806edf4999bd60642438d4ba8ce97cd517786749b4bf21b2f3bb9baba49aa078
 # Regenerate with `twip generate` (`make generate`); edits here are overwritten.
 """TWIP model 'paper' (interval enclosures over boxes, parameters as a run-time input p): generated NumPy functions."""
 

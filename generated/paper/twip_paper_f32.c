@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
- * inputs: 4b17acb12e5a9b03180c2471b2b287639be0ba393fa1b01675a24aabc6fa1733
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 097041b1dd85578782bd63a85e8c07d97903c69bb43cf0b57bd16fb8d5e69186
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
- * inputs: 638bcdd78a4bb3b219e4ea7c0192ff3c6cd5ba1408b0428389e17c4a81ea111d
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 548e5dce56a9b0f4df521dbf5c406f8b836876fa1a626391dd15b85651fc426c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_PARAM_H

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6f9df4f3a965ca006717e7db647cb52b537654425b9e7261be39773eaa6b07e7
- * inputs: 82d9cc31712b615a1b70c6b425b9f637a09d40623abe682f690c2f45431dbbc8
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 28ead9fe6861802690a8a4d98036391e02d3b936fb33ad49c7afbcb25788a617
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>
