@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 9a65326bd02733f4ae7474ac40d7457acb4c62ee690836bb691a6ccfb5a53346
  * control laws: sha256 a07fca7f2f4d2ae28f3c39cb9c81089e5a718bbd55a4363255dacb50667adaff
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: 24cd0e656cefc8aad2ac2988b85920bc637c717743e5be14d93943d00c1328f8
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 3f15bfeab17110489128351f7610cbfca3d46ce23e1963c19c91aaf60a452489
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_DERIVED_PARAM_F32_H

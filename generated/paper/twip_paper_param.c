@@ -4,8 +4,8 @@
  * parameters: run-time input p (no parameter value is an input of this file)
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: 6d2e4fb56394b8d2748cc4a36e48b16dd981279076b42f72c4488d42b4b8147c
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 548e5dce56a9b0f4df521dbf5c406f8b836876fa1a626391dd15b85651fc426c
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #include <math.h>

@@ -4,8 +4,8 @@
  * parameter values (baked in): g = 9.8, M_W = 0.03, m = 2.0, r = 0.04, l = 0.1, J_W = 3.17e-05, J_theta = 0.003, J_delta = 0.002, D = 0.17
  * dynamics derivation: sha256 2e2d3076f2c033e9dc6536aeb4c505759d9db17af5c1776b329195361925cf54
  * control laws: sha256 dfbd5cd82b7656fd5621c9e84aea4b87c4bba56ea7aefd57093a12f2a472afb8
- * code generator: sha256 6020d3bbb31c0aa98197b2f0c7551030c73bedd66393aecfe43cebcbb5a9864f
- * inputs: d539326c074a171dd1ed4b41d704f8cc6abc99833c2b297db53cf9d5ee74cbad
+ * code generator: sha256 a0c6e5efd4b98f55e257909f42154c61e8c917057c02f2a0f8494ca2112fbea4
+ * inputs: 28ead9fe6861802690a8a4d98036391e02d3b936fb33ad49c7afbcb25788a617
  * Regenerate with `twip generate` (`make generate`); edits here are overwritten.
  */
 #ifndef TWIP_PAPER_FW_H
@@ -476,7 +476,9 @@ void twip_paper_fw_control_p_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_p_d, part 2: the step with the gains' values of twip_paper_fw_control_p_d_gains;
- *        twip_paper_fw_control_p_d_gains then twip_paper_fw_control_p_d_step is twip_paper_fw_control_p_d.
+ *        twip_paper_fw_control_p_d_gains then twip_paper_fw_control_p_d_step is twip_paper_fw_control_p_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_p_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_P_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -505,7 +507,9 @@ void twip_paper_fw_control_p_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_p_b, part 2: the step with the gains' values of twip_paper_fw_control_p_b_gains;
- *        twip_paper_fw_control_p_b_gains then twip_paper_fw_control_p_b_step is twip_paper_fw_control_p_b.
+ *        twip_paper_fw_control_p_b_gains then twip_paper_fw_control_p_b_step is twip_paper_fw_control_p_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_p_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_P_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -534,7 +538,9 @@ void twip_paper_fw_control_s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_s_d, part 2: the step with the gains' values of twip_paper_fw_control_s_d_gains;
- *        twip_paper_fw_control_s_d_gains then twip_paper_fw_control_s_d_step is twip_paper_fw_control_s_d.
+ *        twip_paper_fw_control_s_d_gains then twip_paper_fw_control_s_d_step is twip_paper_fw_control_s_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -563,7 +569,9 @@ void twip_paper_fw_control_s_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_s_b, part 2: the step with the gains' values of twip_paper_fw_control_s_b_gains;
- *        twip_paper_fw_control_s_b_gains then twip_paper_fw_control_s_b_step is twip_paper_fw_control_s_b.
+ *        twip_paper_fw_control_s_b_gains then twip_paper_fw_control_s_b_step is twip_paper_fw_control_s_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_s_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_S_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -592,7 +600,9 @@ void twip_paper_fw_control_2s_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float 
 
 /**
  * @brief control_2s_d, part 2: the step with the gains' values of twip_paper_fw_control_2s_d_gains;
- *        twip_paper_fw_control_2s_d_gains then twip_paper_fw_control_2s_d_step is twip_paper_fw_control_2s_d.
+ *        twip_paper_fw_control_2s_d_gains then twip_paper_fw_control_2s_d_step is twip_paper_fw_control_2s_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_2s_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_2S_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -621,7 +631,9 @@ void twip_paper_fw_control_2s_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float 
 
 /**
  * @brief control_2s_b, part 2: the step with the gains' values of twip_paper_fw_control_2s_b_gains;
- *        twip_paper_fw_control_2s_b_gains then twip_paper_fw_control_2s_b_step is twip_paper_fw_control_2s_b.
+ *        twip_paper_fw_control_2s_b_gains then twip_paper_fw_control_2s_b_step is twip_paper_fw_control_2s_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_2s_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_2S_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -650,7 +662,9 @@ void twip_paper_fw_control_stw_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 
 /**
  * @brief control_stw_direct, part 2: the step with the gains' values of twip_paper_fw_control_stw_direct_gains;
- *        twip_paper_fw_control_stw_direct_gains then twip_paper_fw_control_stw_direct_step is twip_paper_fw_control_stw_direct.
+ *        twip_paper_fw_control_stw_direct_gains then twip_paper_fw_control_stw_direct_step is twip_paper_fw_control_stw_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_stw_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_STW_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -679,7 +693,9 @@ void twip_paper_fw_control_rasmc_direct_gains(const float k[TWIP_PAPER_FW_K_LEN]
 
 /**
  * @brief control_rasmc_direct, part 2: the step with the gains' values of twip_paper_fw_control_rasmc_direct_gains;
- *        twip_paper_fw_control_rasmc_direct_gains then twip_paper_fw_control_rasmc_direct_step is twip_paper_fw_control_rasmc_direct.
+ *        twip_paper_fw_control_rasmc_direct_gains then twip_paper_fw_control_rasmc_direct_step is twip_paper_fw_control_rasmc_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_rasmc_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_RASMC_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -708,7 +724,9 @@ void twip_paper_fw_control_l_d_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_l_d, part 2: the step with the gains' values of twip_paper_fw_control_l_d_gains;
- *        twip_paper_fw_control_l_d_gains then twip_paper_fw_control_l_d_step is twip_paper_fw_control_l_d.
+ *        twip_paper_fw_control_l_d_gains then twip_paper_fw_control_l_d_step is twip_paper_fw_control_l_d. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_l_d_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_L_D_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -737,7 +755,9 @@ void twip_paper_fw_control_l_b_gains(const float k[TWIP_PAPER_FW_K_LEN], float g
 
 /**
  * @brief control_l_b, part 2: the step with the gains' values of twip_paper_fw_control_l_b_gains;
- *        twip_paper_fw_control_l_b_gains then twip_paper_fw_control_l_b_step is twip_paper_fw_control_l_b.
+ *        twip_paper_fw_control_l_b_gains then twip_paper_fw_control_l_b_step is twip_paper_fw_control_l_b. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_l_b_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_L_B_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -766,7 +786,9 @@ void twip_paper_fw_control_lqr_direct_gains(const float k[TWIP_PAPER_FW_K_LEN], 
 
 /**
  * @brief control_lqr_direct, part 2: the step with the gains' values of twip_paper_fw_control_lqr_direct_gains;
- *        twip_paper_fw_control_lqr_direct_gains then twip_paper_fw_control_lqr_direct_step is twip_paper_fw_control_lqr_direct.
+ *        twip_paper_fw_control_lqr_direct_gains then twip_paper_fw_control_lqr_direct_step is twip_paper_fw_control_lqr_direct. c_next may be c (twip_ctrl_step updates its state
+ *        in place): every slot is read before it is written, and the slots the law leaves as
+ *        they are (other laws' states) are written only when c_next is another array.
  */
 void twip_paper_fw_control_lqr_direct_step(const float x[TWIP_PAPER_FW_NX], const float r[TWIP_PAPER_FW_R_LEN], const float c[TWIP_PAPER_FW_C_LEN], const float g[TWIP_PAPER_FW_CONTROL_LQR_DIRECT_G_LEN], float u[TWIP_PAPER_FW_NU], float c_next[TWIP_PAPER_FW_C_NEXT_LEN]);
 
@@ -858,32 +880,56 @@ void twip_paper_fw_encoder_odometry(const float encoder_odometry_counts[TWIP_PAP
  */
 void twip_paper_fw_ekf(const float ekf_state[TWIP_PAPER_FW_EKF_STATE_LEN], const float ekf_d[TWIP_PAPER_FW_EKF_D_LEN], const float ekf_valid[TWIP_PAPER_FW_EKF_VALID_LEN], const float ekf_anchors[TWIP_PAPER_FW_EKF_ANCHORS_LEN], const float ekf_tag[TWIP_PAPER_FW_EKF_TAG_LEN], const float ekf_tilt[TWIP_PAPER_FW_EKF_TILT_LEN], const float ekf_gyro[TWIP_PAPER_FW_EKF_GYRO_LEN], const float ekf_encoders[TWIP_PAPER_FW_EKF_ENCODERS_LEN], const float ekf_k[TWIP_PAPER_FW_EKF_K_LEN], float ekf_state_out[TWIP_PAPER_FW_EKF_STATE_OUT_LEN], float ekf_omega[TWIP_PAPER_FW_EKF_OMEGA_LEN], float ekf_rejected[TWIP_PAPER_FW_EKF_REJECTED_LEN]);
 
+/** The helpers below are inlined at every call (GCC's size heuristics would not at three sincosf). */
+#if defined(__GNUC__)
+#define TWIP_PAPER_FW_ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define TWIP_PAPER_FW_ALWAYS_INLINE static inline
+#endif
+
+/**
+ * @brief Cephes' minimax polynomials of sinf and cosf on [-pi/4, pi/4] (S. L. Moshier, Cephes Math
+ *        Library 2.2, single precision: about 1 ulp).
+ * @param[in]  r reduced angle, |r| <= pi/4 [rad]
+ * @param[out] s sin(r)
+ * @param[out] c cos(r)
+ */
+TWIP_PAPER_FW_ALWAYS_INLINE void twip_paper_fw_sincosf_kernel(float r, float *s, float *c)
+{
+  const float z = r * r;
+  *s = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
+  *c = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
+}
+
 /**
  * @brief sin and cos of one angle from one argument reduction: x = n pi/2 + r with |r| <= pi/4
  *        (n rounded to nearest by adding and subtracting 1.5 2^23; Cody-Waite, pi/2 in three parts
- *        whose products with n are exact for |x| <= 8192), the
- *        minimax polynomials of Cephes' sinf and cosf on [-pi/4, pi/4] (S. L. Moshier, Cephes Math
- *        Library 2.2, single precision: about 1 ulp), and the quadrant of n. Beyond 8192 rad, and
- *        for NaN and Inf, libm's sinf and cosf.
+ *        whose products with n are exact for |x| <= 8192), the polynomials of
+ *        twip_paper_fw_sincosf_kernel, and the quadrant of n. Beyond 8192 rad, and for NaN and Inf,
+ *        libm's sinf and cosf. For |x| <= 0.78125 (a tilt, always) n is 0 and r is x exactly
+ *        (|x 2/pi| < 0.5 rounds to 0; x - 0 C is x), so that case goes straight to the polynomials:
+ *        the same bits without the reduction and the quadrant's branches. Always inlined (GCC
+ *        would not inline it at three calls of 2S-B, which then passed s and c through memory).
  * @param[in]  x angle [rad]
  * @param[out] s sin(x)
  * @param[out] c cos(x)
  */
-static inline void twip_paper_fw_sincosf(float x, float *s, float *c)
+TWIP_PAPER_FW_ALWAYS_INLINE void twip_paper_fw_sincosf(float x, float *s, float *c)
 {
+  if (fabsf(x) <= 0.78125f) {
+    twip_paper_fw_sincosf_kernel(x, s, c);
+    return;
+  }
   if (!(fabsf(x) <= 8192.0f)) {
     *s = sinf(x);
     *c = cosf(x);
     return;
   }
   const float q = (x * 0.636619772f + 12582912.0f) - 12582912.0f;   /* nearest integer: 1.5 2^23 */
-  const int32_t n = (int32_t)q;
   const float r = ((x - q * 1.5703125f) - q * 4.837512969970703125e-4f) - q * 7.54978995489188216e-8f;
-  const float z = r * r;
-  const float sin_r = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
-  const float cos_r = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z
-                      - 0.5f * z + 1.0f;
-  switch ((uint32_t)n & 3u) {
+  float sin_r, cos_r;
+  twip_paper_fw_sincosf_kernel(r, &sin_r, &cos_r);
+  switch ((uint32_t)(int32_t)q & 3u) {
   case 0u: *s = sin_r; *c = cos_r; break;
   case 1u: *s = cos_r; *c = -sin_r; break;
   case 2u: *s = -sin_r; *c = -cos_r; break;
@@ -911,6 +957,41 @@ static inline float twip_paper_fw_tanhf(float x)
   }
   const float t = 1.0f - 2.0f / (expf(2.0f * z) + 1.0f);
   return x < 0.0f ? -t : t;
+}
+
+/**
+ * @brief The law's bound of a value: (hi < x ? hi : (x < lo ? lo : x)), the two selects the laws'
+ *        saturations print as, with the test a bounded value passes first: inside [lo, hi] it costs
+ *        two comparisons and no moves (on the Cortex-M4F's FPv4 there is no VMINNM/VMAXNM). The
+ *        same value for every x, lo and hi, NaN and lo > hi included (those take the selects).
+ * @param[in] x  value
+ * @param[in] lo lower bound
+ * @param[in] hi upper bound
+ * @return x bounded
+ */
+static inline float twip_paper_fw_clampf(float x, float lo, float hi)
+{
+  if (x >= lo && x <= hi) {
+    return x;
+  }
+  const float a = x < lo ? lo : x;
+  return hi < x ? hi : a;
+}
+
+/**
+ * @brief twip_paper_fw_clampf(x, -h, h) for a bound the law writes as h and its negation: inside
+ *        [-h, h] one comparison of |x|. The same value for every x and h, NaN and h < 0 included.
+ * @param[in] x value
+ * @param[in] h bound
+ * @return x bounded
+ */
+static inline float twip_paper_fw_clamp_symf(float x, float h)
+{
+  if (fabsf(x) <= h) {
+    return x;
+  }
+  const float a = x < -h ? -h : x;
+  return h < x ? h : a;
 }
 
 #ifdef __cplusplus
