@@ -72,7 +72,10 @@ FW_EXAMPLES := $(foreach board,$(FW_BOARDS),$(FW_BUILD)/$(board)/twip-example.el
 FW_HOST_EXAMPLE := $(FW_BUILD)/host/twip-example
 FW_HOST_FUZZ := $(FW_BUILD)/host/twip-fuzz
 FW_HOST_FUZZ_LOOP := $(FW_BUILD)/host/twip-fuzz-loop
-FW_HEADERS := $(wildcard firmware/include/*.h) $(FW_FW).h
+# Every object depends on the files that set its flags too: an edit of the target's flags (say
+# -O2 -> -Os, or TARGET_OPT_FLAGS) rebuilds it, where before the old objects stayed.
+FW_FLAG_FILES := firmware/firmware.mk firmware/targets/$(FW_TARGET).mk
+FW_HEADERS := $(wildcard firmware/include/*.h) $(FW_FW).h $(FW_FLAG_FILES)
 # the loop's fuzz (ASan and UBSan): bench/firmware.py runs its 10^6 frames, the tests fewer
 # the loop the fuzz runs: a test passes a mutated copy (and its own FW_BUILD) to see the fuzz fail
 FW_FUZZ_LOOP_SOURCE ?= firmware/src/twip_loop.c
@@ -95,16 +98,16 @@ $(FW_BUILD)/obj/twip_loop.o: firmware/src/twip_loop.c $(FW_HEADERS)
 $(FW_BUILD)/obj/twip_loop_flat.o: firmware/src/twip_loop_flat.c $(FW_HEADERS)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
-$(FW_BUILD)/obj/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
+$(FW_BUILD)/obj/laws/%.o: $(FW_FW)_%.c $(FW_FW).h $(FW_FLAG_FILES)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -c $< -o $@
-$(FW_BUILD)/obj/twip_$(FW_MODEL).o: $(FW_F64).c $(FW_F64).h
+$(FW_BUILD)/obj/twip_$(FW_MODEL).o: $(FW_F64).c $(FW_F64).h $(FW_FLAG_FILES)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -c $< -o $@
-$(FW_BUILD)/obj/pil.o: firmware/src/pil.c $(FW_FW).h
+$(FW_BUILD)/obj/pil.o: firmware/src/pil.c $(FW_FW).h $(FW_FLAG_FILES)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL)_fw.h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO)_FW -DTWIP_PIL_NO_DIAG -DTWIP_PIL_RUNTIME -c $< -o $@
-$(FW_BUILD)/obj/pil-f64.o: firmware/src/pil.c $(FW_F64).h
+$(FW_BUILD)/obj/pil-f64.o: firmware/src/pil.c $(FW_F64).h $(FW_FLAG_FILES)
 	@mkdir -p $(@D)
 	$(Q)$(FW_CC) $(FW_CFLAGS) -I$(FW_GENERATED)/$(FW_MODEL) -DTWIP_PIL_HEADER='"twip_$(FW_MODEL).h"' -DTWIP_PIL_MACRO=$(FW_MODEL_MACRO) -DTWIP_PIL_REAL=double -c $< -o $@
 $(FW_BUILD)/obj/main.o: firmware/app/main.c $(FW_HEADERS)
@@ -151,7 +154,7 @@ $(FW_HOST_EXAMPLE): firmware/app/main.c firmware/host/port_host.c firmware/src/t
 # a mutated loop (FW_FUZZ_LOOP_SOURCE, the fuzz's own tests) recompiles only itself.
 FW_SAN_OBJ := $(FW_BUILD)/host/obj-san
 FW_SAN_OBJECTS := $(FW_SAN_OBJ)/twip_ctrl.o $(foreach c,$(FW_CONTROLLERS) $(FW_ESTIMATORS),$(FW_SAN_OBJ)/laws/$(c).o)
-$(FW_SAN_OBJ)/laws/%.o: $(FW_FW)_%.c $(FW_FW).h
+$(FW_SAN_OBJ)/laws/%.o: $(FW_FW)_%.c $(FW_FW).h $(FW_FLAG_FILES)
 	@mkdir -p $(@D)
 	$(Q)$(FW_HOST_CC) $(FW_COMMON) -O1 $(FW_SAN) -c $< -o $@
 $(FW_SAN_OBJ)/twip_ctrl.o: firmware/src/twip_ctrl.c $(FW_HEADERS)

@@ -45,11 +45,19 @@ def test_report_gives_flash_ram_and_bounded_stack_of_every_law(firmware):
     for law in ("p_d", "p_b", "s_d", "s_b", "2s_d", "2s_b", "stw_direct", "rasmc_direct"):
         line = next(line for line in report.splitlines() if f"twip_derived_fw_control_{law}:" in line)
         assert re.search(r": \d+ B", line) and re.search(r"(sin|cos|atan2|tanh)f", line), line   # reaches libm
-    # the whole loop too, through the controller it calls (twip_ctrl_step's laws resolved)
-    line = next(line for line in report.splitlines() if line.startswith("  twip_loop_step:"))
-    assert re.search(r": \d+ B", line) and "twip_ctrl_step" in line and "_step" in line.split("twip_ctrl_step")[1]
+    # the whole loop too, bounded, and at least as deep as the controller it calls (its laws resolved)
+    depth = {name: int(b) for name, b in re.findall(r"^  (twip_loop_step|twip_ctrl_step): (\d+) B", report, re.M)}
+    assert depth["twip_loop_step"] > depth["twip_ctrl_step"] > 0, depth
     assert "unbounded" not in report
     assert "twip_loop_step" in summary(report)   # and in the short table make firmware prints
+
+
+def test_an_edit_of_the_targets_flags_rebuilds_the_objects(firmware):
+    """make -q: the session's build is up to date, and with the target's settings file (its flags)
+    taken as edited (-W), the library and the PIL ELF are not: their objects compile again."""
+    for target in ("libtwip_derived_fw.a", "twip-pil.elf"):
+        assert make(firmware, "-q", str(firmware / target)).returncode == 0, target
+        assert make(firmware, "-q", "-W", "firmware/targets/cortex-m4f.mk", str(firmware / target)).returncode == 1
 
 
 def test_no_double_precision_in_the_firmware(firmware):
