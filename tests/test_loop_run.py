@@ -52,17 +52,48 @@ def test_init_refuses_a_law_whose_motor_is_not_the_loops(runner):
         runner.loop(settings)
 
 
+class Recording:
+    """A `HostLoop` that keeps each step's torques and estimate."""
+
+    def __init__(self, loop):
+        self.loop, self.tau, self.x_hat = loop, [], []
+
+    @property
+    def rejected(self) -> int:
+        return self.loop.rejected
+
+    def step(self, readings, reference):
+        out = self.loop.step(readings, reference)
+        self.tau.append(out[1])
+        self.x_hat.append(out[2])
+        return out
+
+
 def test_integrators_freeze_on_the_duty_limit(runner):
-    log = runner.per_step(weak_motor_run(), "kalman", load_sensors(), load_params(), 3)
+    """The law freezes its integrators on its motor line, -b w_hat +- T_s at the shaft speeds w_hat of its
+    estimate; the drive's duty reaches +-1 on that line at the shaft speeds the encoders count (the loop's
+    duty map, twip_loop.c), so the two are the same periods but where those speeds differ."""
+    run = weak_motor_run()
+    settings = LoopSettings.of_run(run, "kalman", load_sensors(), load_params())
+    loop = Recording(runner.loop(settings))
+    log = runner.per_step(run, "kalman", load_sensors(), load_params(), 3, settings, loop=loop)
+    p = load_params().values
+    tau, x_hat = np.array(loop.tau), np.array(loop.x_hat)
+    half = p["D"] / 2 * x_hat[:, State.omega]
+    v = x_hat[:, State.v]
+    w_hat = np.stack([v - half, v + half], axis=1) / p["r"] - x_hat[:, [State.theta_dot]]
+    stall, damping = WEAK_MOTOR[0], WEAK_MOTOR[0] / WEAK_MOTOR[1]
+    # on the line to float32 rounding of the law's clamp (a few ulps of T_s)
+    on_line = np.any(np.abs(tau + damping * w_hat) >= stall * (1 - 1e-5), axis=1)
     at_limit = np.abs(log.duty).max(axis=1) >= 1.0
     torques = np.abs(log.log.torques).max(axis=1)
     assert at_limit.sum() >= 10 and np.all(torques[at_limit] < 0.834)   # the duty, not the drive, limits
     assert np.all(log.faults[at_limit] & SATURATED)
+    assert (at_limit & on_line).sum() >= 0.8 * at_limit.sum()   # measured 57 of 62
     c = log.log.controller_state[:, [CONTROLLER_STATE_NAMES.index(name) for name in FROZEN]]
     moved = np.any(c[1:] != c[:-1], axis=1)
-    limited = at_limit[1:]
-    assert not moved[limited].any()                   # frozen in every period at the duty limit
-    assert moved[~limited].mean() > 0.9               # and integrating otherwise: the check can fail
+    assert not moved[on_line[1:]].any()                 # frozen in every period on the line
+    assert moved[~(on_line | at_limit)[1:]].mean() > 0.9   # and integrating otherwise: the check can fail
 
 
 def test_a_duty_held_at_its_limit_is_a_fault(runner):
@@ -70,7 +101,7 @@ def test_a_duty_held_at_its_limit_is_a_fault(runner):
     controller's state reset."""
     run = weak_motor_run()
     settings = LoopSettings.of_run(run, "kalman", load_sensors(), load_params())
-    held = 20
+    held = 10   # the weak motor's duty stays at +-1 for up to 20 periods in a row (the encoders' counts jitter)
     integers = settings.integers.copy()
     integers[2] = held
     log = runner.per_step(run, "kalman", load_sensors(), load_params(), 3, LoopSettings(settings.reals, integers))

@@ -10,10 +10,12 @@
  * jump beyond what a wheel can turn in a period held), then the selected estimators (the generated
  * firmware steps of twip.derivation.estimators, with the chi-square gate of the ranges), the controller
  * (twip_ctrl_step: its guards, torque limit and faults) and the motors' torque-to-duty map
- * duty = tau / T_s + w / w_0 at the estimated shaft speed w, within +-1 (the map the laws' motor line
- * and the plant's DC motor use, twip.derivation.dc_motor). The law's own motor line is the loop's (init
- * checks it), so its anti-windup freezes the integrators on the duty limit as on the drive's torque
- * limit; a duty at +-1 is flagged TWIP_CTRL_SATURATED and, held beyond saturation_periods, is the fault
+ * duty = tau / T_s + w / w_0 at the shaft speed w the encoders counted over the period (on the first
+ * frame and after a counter jump, the estimate's), within +-1 (the map the laws' motor line and the
+ * plant's DC motor use, twip.derivation.dc_motor). The law's own motor line is the loop's (init checks
+ * it), so its anti-windup freezes the integrators on the duty limit as on the drive's torque limit, up to
+ * the difference of the encoders' speed and its estimate's (the law sees the estimate);
+ * a duty at +-1 is flagged TWIP_CTRL_SATURATED and, held beyond saturation_periods, is the fault
  * TWIP_CTRL_SATURATION_HELD (duties 0, the controller reset), as a torque held at torque_limit is.
  * A fault of the controller gives duty 0. The
  * heading is wrapped to (-pi, pi] before the controller sees it, as is the reference's; the EKF's

@@ -177,9 +177,11 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
 
   /* encoders: unwrapped steps; a jump holds the counter */
   int encoder_ok = 1;
+  int32_t steps[2];
   for (int i = 0; i < 2; ++i) {
     const int32_t step = S->started ? counter_step(frame->counts[i], S->raw_prev[i], c->counter_bits) : 0;
     S->raw_prev[i] = frame->counts[i];
+    steps[i] = step;
     if ((uint32_t)(step < 0 ? -step : step) > c->max_counts_per_period) {
       faults |= TWIP_LOOP_ENCODER_JUMP;
       encoder_ok = 0;
@@ -282,14 +284,21 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
   twip_ctrl_step(&S->controller, &measurement, &r, &command);
   faults |= command.faults;
 
-  /* torque to duty at the estimated shaft speeds (left -, right +), within +-1; a fault: 0. A duty at its
-   * limit is a torque at the motor's: flagged, and held beyond saturation_periods a fault, as the runtime
-   * treats the torque limit. */
+  /* torque to duty at the shaft speeds (left, right), within +-1; a fault: 0. A duty at its limit is a
+   * torque at the motor's: flagged, and held beyond saturation_periods a fault, as the runtime treats the
+   * torque limit. The back-EMF is the shaft's speed relative to the body, which is what the encoders on
+   * the shafts count: this period's steps, 2 pi / (cpr dt) each, half a period old. Not the speed
+   * rebuilt from the estimate, (v -+ omega D / 2) / r - theta_dot: its v is filtered (tau_v, the EKF),
+   * about 10 ms late, and that late back-EMF term tips the circle over (tests/test_loop_fall.py). On
+   * the first frame and after a counter jump there are no steps: the estimate's speeds then. */
   const float r_wheel = c->wheels[0], half_track = 0.5f * c->wheels[1];
+  const float per_step = 2.0f * LOOP_PI / (c->odometry_k[0] * c->odometry_k[1]);
   float duties[TWIP_CTRL_NU];
   int limited = 0;
   for (int i = 0; i < TWIP_CTRL_NU; ++i) {
-    const float wheel = (x_hat[5] + (i == 0 ? -half_track : half_track) * x_hat[3]) / r_wheel - x_hat[7];
+    const float wheel = enc_ok > 0.5f ? (float)steps[i] * per_step
+                                      : (x_hat[5] + (i == 0 ? -half_track : half_track) * x_hat[3]) / r_wheel -
+                                            x_hat[7];
     float duty = command.tau[i] / c->stall_torque + wheel / c->no_load_speed;
     duty = duty > 1.0f ? 1.0f : (duty < -1.0f ? -1.0f : duty);
     if ((command.faults & TWIP_CTRL_FAULTS) || !isfinite(duty)) {

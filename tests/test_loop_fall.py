@@ -1,0 +1,131 @@
+"""The vehicle's loop (firmware/src/twip_loop.c) stays up where the Python observers do (issue 18).
+
+The loop's runs with sensors fell on the experiment's circle where the Python observers' runs stayed up
+(kalman: 13 of 21 seeds up for 30 s, first falls at 2.1-4.0 s). Its estimators were not the cause: fed
+the same readings they give the Python observer's estimate to float32 rounding
+(`test_the_loops_tilt_is_the_python_observers_on_the_same_readings`). The first divergence was the
+torque-to-duty map: its back-EMF term used the shaft speed rebuilt from the estimate,
+(v_hat -+ omega_hat D / 2) / r - theta_dot_hat, whose v_hat is filtered and about 10 ms late, where the
+Python runs' drive gives the commanded torque at the true shaft speed. A late back-EMF term is a torque
+error -b tau_lag w_dot, b tau_lag = 0.015 N m s * 0.01 s, five times the wheel's J_W: enough to tip the
+circle over. The loop now takes the shaft speed the encoders on the shafts count each period.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twip.experiment.estimator_sets import noise_seeds
+from twip.params.experiment import load_experiment
+from twip.params.names import State
+from twip.simulation.loop.loop_run import LoopRunner, LoopSettings, experiment_loop_run
+
+pytestmark = [pytest.mark.cc]
+
+#: The circle's runs last this long [s]: the old loop fell at 2.71 s on the experiment's first seed and at
+#: 4.00 s on seed 3 (the seed `make bench` runs), the Python kalman observer stays up on both for 30 s.
+DURATION = 8.0
+#: |theta_hat - theta| [rad] of a run that stays up: the Python kalman observer's run reaches 0.021 rad on
+#: the experiment's first seed over 30 s (the accelerometer's angle is off by the body's forward
+#: acceleration over g), the fixed loop 0.019 rad; the old loop's was 0.14 rad as it fell. 0.03 rad is
+#: the Python observer's with half again of margin.
+TILT_ERROR = 0.03
+#: |theta_hat C - theta_hat Python| [rad] on the same readings: the C runs the estimators in float32,
+#: the Python observer in double; measured up to 6e-7 rad over 2 s (float32's 6e-8 relative rounding,
+#: accumulated through the filters' states over 2000 periods). 1e-5 rad leaves 15 times that, and is four
+#: orders below the 0.09 rad the old loop's tilt was seen off by.
+SAME_READINGS_TILT = 1e-5
+#: twip_ctrl.h's flags that zero the duty.
+CONTROLLER_FAULTS = 0x0F
+#: twip_loop.h's cleaning of the IMU (a saturated, stuck or non-finite gyro held, a bad accelerometer sample
+#: skipped), which the Python observer does not do: the paper set's gyro saturates (250 deg/s) as it falls.
+IMU_CLEANING = 0x0400 | 0x0800 | 0x1000 | 0x2000
+
+
+@pytest.fixture(scope="module")
+def runner(host_build):
+    return LoopRunner("derived", host_build)
+
+
+@pytest.fixture(scope="module")
+def experiment():
+    return load_experiment()
+
+
+def circle_seeds(experiment):
+    return (noise_seeds(experiment.seed, 1)[0], 3)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_the_kalman_set_stays_up_on_the_circle(runner, experiment, which):
+    seed = circle_seeds(experiment)[which]
+    run = experiment_loop_run(experiment, "kalman", seed, duration=DURATION)
+    log = runner.whole_run(run, "kalman", experiment.sensors, experiment.params, seed).log
+    assert not log.failed, f"seed {seed}: {log.failure} at {log.failed_at} s"
+    assert np.abs(log.estimate[:, State.theta] - log.state[:, State.theta]).max() <= TILT_ERROR
+
+
+class DutyAtTheEstimatesSpeed:
+    """The wrong input: the loop with its old duty map, tau / T_s + w_hat / w_0 at the shaft speed rebuilt
+    from its estimate, around a `HostLoop`."""
+
+    def __init__(self, loop, motor, r: float, D: float):
+        self.loop, self.motor, self.r, self.D = loop, motor, r, D
+
+    @property
+    def rejected(self) -> int:
+        return self.loop.rejected
+
+    def step(self, readings, reference):
+        duty, tau, x_hat, c, faults = self.loop.step(readings, reference)
+        if not faults & CONTROLLER_FAULTS:
+            half = self.D / 2 * x_hat[State.omega]
+            w_hat = np.array([x_hat[State.v] - half, x_hat[State.v] + half]) / self.r - x_hat[State.theta_dot]
+            duty = np.clip(tau / self.motor[0] + w_hat / self.motor[1], -1.0, 1.0)
+        return duty, tau, x_hat, c, faults
+
+
+@pytest.mark.slow
+def test_the_duty_map_at_the_estimates_speed_falls(runner, experiment):
+    """The check above can fail: the old duty map falls on the first seed (at 2.71 s)."""
+    seed = circle_seeds(experiment)[0]
+    run = experiment_loop_run(experiment, "kalman", seed, duration=DURATION)
+    settings = LoopSettings.of_run(run, "kalman", experiment.sensors, experiment.params)
+    p = experiment.params.values
+    mutated = DutyAtTheEstimatesSpeed(runner.loop(settings), run.motor, p["r"], p["D"])
+    log = runner.per_step(run, "kalman", experiment.sensors, experiment.params, seed, settings, loop=mutated).log
+    assert log.failed and log.failure.startswith("fall")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("estimators", ["paper", "kalman"])
+def test_the_loops_tilt_is_the_python_observers_on_the_same_readings(runner, experiment, estimators):
+    """Along the loop's own run, a `SensorObserver` (SymPy's lambdified steps, double) is handed the
+    readings the loop gets: their tilts agree to float32 rounding up to the loop's first cleaning of the
+    IMU, so the estimators were not why the loop fell."""
+    from twip.simulation.sensing.observers import SensorObserver
+
+    seed = circle_seeds(experiment)[0]
+    run = experiment_loop_run(experiment, estimators, seed, duration=2.0)
+    settings = LoopSettings.of_run(run, estimators, experiment.sensors, experiment.params)
+    observer = SensorObserver(estimators, experiment.sensors, experiment.params, run.dt, seed)
+    observer.reset(np.array(run.initial_state, dtype=float))
+    loop = runner.loop(settings)
+    differences, periods = [], []
+
+    class Beside:
+        rejected = property(lambda self: loop.rejected)
+
+        def step(self, readings, reference):
+            out = loop.step(readings, reference)
+            theta = observer.update(readings)[State.theta]
+            if not out[4] & IMU_CLEANING and len(differences) == len(periods):
+                differences.append(out[2][State.theta] - theta)
+            periods.append(out[4])
+            return out
+
+    log = runner.per_step(run, estimators, experiment.sensors, experiment.params, seed, settings, loop=Beside())
+    assert len(periods) == round(run.duration / run.dt) or log.log.failed
+    assert len(differences) >= 1000   # a second of the circle at least before any cleaning
+    assert np.abs(differences).max() <= SAME_READINGS_TILT
