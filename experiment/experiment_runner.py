@@ -20,6 +20,7 @@ from .adaptation import adaptation_figures
 from .estimator_sets import TRUE_STATE
 from .experiment_report import experiment_report
 from .experiment_runs import (
+    LOOP_SETS,
     AdaptationRun,
     Job,
     Replica,
@@ -73,15 +74,27 @@ def _figures_csv(settings: ExperimentSettings, sets: dict[str, SetRuns], adaptat
 
 
 _PIL: dict = {}
+_LOOPS: dict = {}
+
+
+def _loop_runner(model: str, build_dir: Path):
+    """The vehicle's loop of `model` on the host, compiled once per process."""
+    key = (model, str(build_dir))
+    if key not in _LOOPS:
+        from ..simulation.loop.loop_run import LoopRunner
+        _LOOPS[key] = LoopRunner(model, Path(build_dir))
+    return _LOOPS[key]
 
 
 def _work(task: tuple) -> Replica | AdaptationRun:
-    """One job in a worker: `task` = (settings, job, backend name, build dir, PIL ELF); the host's
-    backend is built once per process (`cached_backend`), the emulated MCU's at its first job."""
-    settings, job, backend, build_dir, elf = task
+    """One job in a worker: `task` = (settings, job, backend name, build dir, PIL ELF, python_observers);
+    the host's backend and loop are built once per process (`cached_backend`), the emulated MCU's at its
+    first job."""
+    settings, job, backend, build_dir, elf, python_observers = task
     host = cached_backend(backend, settings.model, build_dir)
     if job.kind != "pil":
-        return run_job(settings, host, job)
+        runner = None if python_observers or backend != "c" else _loop_runner(settings.model, build_dir)
+        return run_job(settings, host, job, runner)
     key = (settings.model, str(elf), id(host))
     if key not in _PIL:
         from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
@@ -90,7 +103,7 @@ def _work(task: tuple) -> Replica | AdaptationRun:
 
 
 def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build_dir: Path, elf: Path | None,
-              workers: int, say) -> dict[Job, Replica | AdaptationRun]:
+              workers: int, say, python_observers: bool = False) -> dict[Job, Replica | AdaptationRun]:
     """Every job, on `workers` processes (1: in this one), longest first; a progress line each."""
     count = {"done": 0}
 
@@ -101,17 +114,27 @@ def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build
         say(f"experiment: {count['done']}/{len(jobs)} {job.label()}: {result.log.time[-1] + 0.01:.4g} s simulated "
             f"in {result.seconds:.1f} s{failed}")
 
-    items = {f"{i}: {job.label()}": (settings, job, backend, build_dir, elf) for i, job in enumerate(jobs)}
+    items = {f"{i}: {job.label()}": (settings, job, backend, build_dir, elf, python_observers)
+             for i, job in enumerate(jobs)}
     make_backend(backend, settings.model, build_dir)   # compiles the C once, before any worker loads it
+    if backend == "c" and not python_observers:
+        _loop_runner(settings.model, build_dir)
+    def cost(task) -> float:   # the emulated MCU's runs, then the Python-stepped ones (r_hat's first)
+        job = task[1]
+        if job.kind == "pil":
+            return 3.0
+        stepped = job.estimator != TRUE_STATE and (python_observers or job.estimator not in LOOP_SETS)
+        return (2.0 if job.kind == "adaptation" else 1.0) if stepped else float(job.kind == "adaptation") / 2
+
     # The long runs first; spawned workers: unicorn's emulator is not to be forked.
-    results = map_tasks(_work, items, cost=lambda task: float(task[1].kind == "adaptation"), workers=workers,
+    results = map_tasks(_work, items, cost=cost, workers=workers,
                         on_done=done, start_method="spawn", key_prefix="twip-experiment")
     return {job: result for job, result in zip(jobs, results.values())}
 
 
 def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "c",
                    build_dir: Path = Path("build/host"), short: bool = False, say=lambda line: None,
-                   pil_elf: Path | None = None, workers: int = 1) -> Path:
+                   pil_elf: Path | None = None, workers: int = 1, python_observers: bool = False) -> Path:
     """Run every estimator set and the r_hat runs (and, with `pil_elf`, each set once on the emulated
     MCU); write the figures, logs and report.
 
@@ -121,9 +144,10 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
         `twip.experiment.load_experiment`'s.
     out_dir : Path
         Output folder (``build/experiment``).
-    backend : {"c", "numpy"}
-        The generated C compiled in `build_dir` (`CBackend`; the estimators its C too), or the generated
-        NumPy code (the estimators SymPy's lambdified steps).
+    backend : {"c", "c-step", "numpy"}
+        The generated C compiled in `build_dir` (`CBackend`; the estimators its C too; with "c" the sets of
+        `experiment_runs.LOOP_SETS` run the vehicle's loop in one C call), or the generated NumPy code (the
+        estimators SymPy's lambdified steps).
     build_dir : Path
         Where the C is compiled.
     short : bool
@@ -135,6 +159,10 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
         estimators on the emulated Cortex-M4F (`twip.simulation.mcu.pil`), sensors and plant on the host.
     workers : int
         Processes the runs are spread over (1: this one).
+    python_observers : bool
+        Step the sets the vehicle's loop runs (`experiment_runs.LOOP_SETS`) with the Python observers as
+        well, the reference the loop was checked against (minutes for the r_hat runs), instead of the
+        loop in one C call.
 
     Returns
     -------
@@ -148,7 +176,7 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
     jobs = [job for group in set_job_lists.values() for job in group] + adaptation_jobs(settings)
     jobs += sensitivity_jobs(settings) + latency_jobs(settings)
     jobs += pil_jobs(settings) if pil_elf is not None else []
-    results = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say)
+    results = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say, python_observers)
     sets = {name: SetRuns(name, [results[job] for job in group]) for name, group in set_job_lists.items()}
     adaptation = [results[job] for job in adaptation_jobs(settings)]
     on_mcu = {job.estimator: results[job] for job in jobs if job.kind == "pil"}

@@ -15,6 +15,14 @@ that the spread of every figure over a set's runs is its noise floor. Beside the
 
 A replica keeps the UWB fixes its sensors gave (`metrics.recorded_fixes`), what the paper's vehicle
 recorded.
+
+Where the vehicle's loop runs a set (`LOOP_SETS`: every set with sensors, without a latency), a run of it
+is that loop in one C call (`twip.simulation.loop.loop_run.LoopRunner.whole_run`: the firmware's C from the
+sensor frame to the duties, the sensor models and the plant in C, on the Python sensor models' own noise
+draws), given a `LoopRunner`; without one (``--backend c-step``, ``numpy``), with a latency or on the
+emulated MCU, the Python observers step it (`twip.simulation.sensing.observers`, the reference the
+loop was checked against: tests/test_loop_fall.py). Either way a replica is the same set, seed and run; the
+loop's duty map takes the shaft speed from the encoders, the Python runs' drive the true one.
 """
 
 from __future__ import annotations
@@ -31,8 +39,12 @@ from ..params.names import State, controller_function
 from ..simulation import Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
-from .estimator_sets import TRUE_STATE, make_observer, noise_seeds
-from .metrics import recorded_fixes
+from .estimator_sets import PAPER_SMOOTHED, POSITION_CROSSOVER_HZ, TRUE_STATE, make_observer, noise_seeds
+from .metrics import fixes_of_ranges, recorded_fixes
+
+#: The sets the vehicle's loop runs (twip.simulation.loop.loop_run.ESTIMATOR_SETS, and ``paper_smoothed``: the
+#: paper's with the loop's position blend at `POSITION_CROSSOVER_HZ`).
+LOOP_SETS = ("paper", PAPER_SMOOTHED, "least_squares", "kalman")
 
 #: What the ``paper`` and ``paper_smoothed`` sets' falls depend on: label -> (set, range noise [m] or None
 #: for the configured, NLOS outliers and dropouts kept, ranging rate [Hz] or None for the configured).
@@ -225,8 +237,9 @@ def _sensitivity_sensors(settings: ExperimentSettings, label: str):
     return dataclasses.replace(settings.sensors, uwb=uwb)
 
 
-def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica | AdaptationRun:
-    """Simulate `job` on `backend` (a `PilBackend` for a "pil" job)."""
+def run_job(settings: ExperimentSettings, backend: Backend, job: Job, loop_runner=None) -> Replica | AdaptationRun:
+    """Simulate `job` on `backend` (a `PilBackend` for a "pil" job), or, for a set of `LOOP_SETS` without
+    a latency, in one C call of `loop_runner` (a `twip.simulation.loop.loop_run.LoopRunner`) when given."""
     control = settings.control.with_adaptation(job.remedy) if job.kind == "adaptation" else None
     duration, sensors, latency, combination = None, None, None, None
     if job.kind == "adaptation":
@@ -239,15 +252,39 @@ def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica
     elif job.kind == "latency":
         duration = min(LATENCY_DURATION, settings.trajectory.duration)
         latency, combination = (0.0, 0.0, job.delay), job.variant
+    if (loop_runner is not None and job.kind in ("set", "adaptation", "sensitivity") and job.estimator in LOOP_SETS
+            and not any((settings.latency_uwb, settings.latency_imu, settings.latency_computation))):
+        return _loop_job(settings, loop_runner, job, duration, control, sensors or settings.sensors)
     run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps, sensors,
                          latency, combination)
     if job.kind == "latency":
         run = dataclasses.replace(run, log_period=run.dt)
     start = time.perf_counter()
-    log = simulate(run, backend)
+    if job.kind == "latency" and hasattr(backend, "whole_run"):   # the true state, torques late: one C call
+        log = backend.whole_run(dataclasses.replace(run, observer=None), job.delay)
+    else:
+        log = simulate(run, backend)
     seconds = time.perf_counter() - start
     if job.kind == "adaptation":
         return AdaptationRun(job.remedy, job.seed, log, seconds, job.twin, job.estimator)
     fixes = (recorded_fixes(run.observer, sensors or settings.sensors, settings.params)
              if run.observer is not None and settings.sensors is not None else np.zeros((0, 3)))
     return Replica(log, job.seed, run.substeps, seconds, fixes)
+
+
+def _loop_job(settings: ExperimentSettings, runner, job: Job, duration, control, sensors) -> Replica | AdaptationRun:
+    """`job` with the vehicle's loop in one C call; its recorded fixes from the range updates the loop got."""
+    from ..simulation.loop.loop_run import LoopSettings, experiment_loop_run
+
+    base = "paper" if job.estimator == PAPER_SMOOTHED else job.estimator
+    crossover = POSITION_CROSSOVER_HZ if job.estimator == PAPER_SMOOTHED else 0.0
+    run = experiment_loop_run(settings, base, job.seed, duration, control, job.substeps)
+    loop = LoopSettings.of_run(run, base, sensors, settings.params, position_crossover=crossover)
+    start = time.perf_counter()
+    out = runner.whole_run(run, base, sensors, settings.params, job.seed, loop)
+    seconds = time.perf_counter() - start
+    if job.kind == "adaptation":
+        return AdaptationRun(job.remedy, job.seed, out.log, seconds, job.twin, job.estimator)
+    fixes = (fixes_of_ranges(out.uwb, out.log.estimate[0][[State.x, State.y]], sensors, settings.params)
+             if len(out.log.time) else np.zeros((0, 3)))
+    return Replica(out.log, job.seed, run.substeps, seconds, fixes)

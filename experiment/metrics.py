@@ -168,23 +168,30 @@ def recorded_fixes(observer, sensors, params) -> np.ndarray:
     layout (heights compensated, `uwb_closed_form`: the ``paper`` set's position) of each new set of
     ranges as the estimators got them, with the tilt and heading the observer estimated then; a set
     without all three of A0-A2 gives no fix. Empty for an observer without sensors."""
-    from ..simulation.sensing.observers import estimator_function, sanitized_ranges
-
     log = getattr(observer, "log", None)
     if log is None or not log.ranges:
         return np.zeros((0, 3))
     rows = log.arrays()
+    new = np.any(np.isfinite(rows["ranges"]), axis=1)
+    x_hat = rows["x_hat"]
+    return fixes_of_ranges(np.column_stack([rows["t"], rows["ranges"], x_hat[:, 6], x_hat[:, 2]])[new],
+                           x_hat[0][[0, 1]], sensors, params)
+
+
+def fixes_of_ranges(updates: np.ndarray, start: np.ndarray, sensors, params) -> np.ndarray:
+    """`recorded_fixes` of a run's range updates ((n, 7): t, the four ranges, the estimated tilt and
+    heading then; `twip.simulation.loop.loop_run.LoopLog.uwb`), the closed form starting from `start`."""
+    from ..simulation.sensing.observers import estimator_function, sanitized_ranges
+
     anchors = np.array(sensors.uwb.anchors, dtype=float).reshape(-1)[:9]
     tag = (sensors.uwb.tag_height, params.values["r"])
     closed_form = estimator_function("uwb_closed_form")
-    out, previous = [], rows["x_hat"][0][[0, 1]]
-    for t, ranges, x_hat in zip(rows["t"], rows["ranges"], rows["x_hat"]):
-        if not np.any(np.isfinite(ranges)):
-            continue
+    out, previous = [], np.asarray(start, dtype=float)
+    for t, *ranges, theta_hat, delta_hat in np.asarray(updates, dtype=float):
         clean, valid = sanitized_ranges(np.asarray(ranges, dtype=float))
         if not np.all(valid[:3] > 0):
             continue
-        position, _ = closed_form(clean[:3], valid[:3], anchors, tag, (x_hat[6], x_hat[2]), previous)
+        position, _ = closed_form(clean[:3], valid[:3], anchors, tag, (theta_hat, delta_hat), previous)
         previous = position
         out.append((t, *position))
     return np.array(out).reshape(-1, 3)

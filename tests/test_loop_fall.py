@@ -36,6 +36,10 @@ TILT_ERROR = 0.03
 #: accumulated through the filters' states over 2000 periods). 1e-5 rad leaves 15 times that, and is four
 #: orders below the 0.09 rad the old loop's tilt was seen off by.
 SAME_READINGS_TILT = 1e-5
+#: |(x, y) C - Python| [m] of ``paper_smoothed`` on the same readings: float32's rounding of positions of
+#: about 1 m is 6e-8 m a period, the blend keeps some 3 s of it (its time constant): measured 2.5e-6 m over 2 s;
+#: 1e-4 m leaves margin and is far below the fixes' 5 cm noise.
+SAME_READINGS_POSITION = 1e-4
 #: twip_ctrl.h's flags that zero the duty.
 CONTROLLER_FAULTS = 0x0F
 #: twip_loop.h's cleaning of the IMU (a saturated, stuck or non-finite gyro held, a bad accelerometer sample
@@ -98,18 +102,36 @@ def test_the_duty_map_at_the_estimates_speed_falls(runner, experiment):
     assert log.failed and log.failure.startswith("fall")
 
 
+class Fed:
+    """A `SensorObserver` for `SmoothedPosition` that estimates from the readings it is handed."""
+
+    def __init__(self, observer):
+        self.observer, self.readings = observer, None
+
+    def reset(self, x0):
+        self.observer.reset(x0)
+
+    def estimate(self, t, x, xdot):
+        return self.observer.update(self.readings)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("estimators", ["paper", "kalman"])
-def test_the_loops_tilt_is_the_python_observers_on_the_same_readings(runner, experiment, estimators):
-    """Along the loop's own run, a `SensorObserver` (SymPy's lambdified steps, double) is handed the
-    readings the loop gets: their tilts agree to float32 rounding up to the loop's first cleaning of the
-    IMU, so the estimators were not why the loop fell."""
+@pytest.mark.parametrize("estimators", ["paper", "paper_smoothed", "kalman"])
+def test_the_loops_estimate_is_the_python_observers_on_the_same_readings(runner, experiment, estimators):
+    """Along the loop's own run, a `SensorObserver` (SymPy's lambdified steps, double; ``paper_smoothed``:
+    in `SmoothedPosition`) is handed the readings the loop gets: their tilts (and the smoothed positions)
+    agree to float32 rounding up to the loop's first cleaning of the IMU, so the estimators were not why the
+    loop fell."""
+    from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, SmoothedPosition
     from twip.simulation.sensing.observers import SensorObserver
 
     seed = circle_seeds(experiment)[0]
-    run = experiment_loop_run(experiment, estimators, seed, duration=2.0)
-    settings = LoopSettings.of_run(run, estimators, experiment.sensors, experiment.params)
-    observer = SensorObserver(estimators, experiment.sensors, experiment.params, run.dt, seed)
+    base = "paper" if estimators == "paper_smoothed" else estimators
+    crossover = POSITION_CROSSOVER_HZ if estimators == "paper_smoothed" else 0.0
+    run = experiment_loop_run(experiment, base, seed, duration=2.0)
+    settings = LoopSettings.of_run(run, base, experiment.sensors, experiment.params, position_crossover=crossover)
+    fed = Fed(SensorObserver(base, experiment.sensors, experiment.params, run.dt, seed))
+    observer = SmoothedPosition(fed, run.dt) if crossover else fed
     observer.reset(np.array(run.initial_state, dtype=float))
     loop = runner.loop(settings)
     differences, periods = [], []
@@ -119,13 +141,17 @@ def test_the_loops_tilt_is_the_python_observers_on_the_same_readings(runner, exp
 
         def step(self, readings, reference):
             out = loop.step(readings, reference)
-            theta = observer.update(readings)[State.theta]
+            fed.readings = readings
+            x_hat = observer.estimate(0.0, None, None)
             if not out[4] & IMU_CLEANING and len(differences) == len(periods):
-                differences.append(out[2][State.theta] - theta)
+                differences.append((out[2] - x_hat)[[State.theta, State.x, State.y]])
             periods.append(out[4])
             return out
 
-    log = runner.per_step(run, estimators, experiment.sensors, experiment.params, seed, settings, loop=Beside())
+    log = runner.per_step(run, base, experiment.sensors, experiment.params, seed, settings, loop=Beside())
     assert len(periods) == round(run.duration / run.dt) or log.log.failed
     assert len(differences) >= 1000   # a second of the circle at least before any cleaning
-    assert np.abs(differences).max() <= SAME_READINGS_TILT
+    differences = np.abs(differences)
+    assert differences[:, 0].max() <= SAME_READINGS_TILT
+    if crossover:
+        assert differences[:, 1:].max() <= SAME_READINGS_POSITION

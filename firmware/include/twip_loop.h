@@ -87,6 +87,9 @@ typedef struct {
   uint32_t max_counts_per_period;       /**< a counter step beyond this is a jump */
   float stall_torque;                   /**< the motors' T_s [N m], > 0 */
   float no_load_speed;                  /**< their w_0 [rad/s], > 0 */
+  float position_blend;                 /**< paper, least_squares: (x, y) the encoders' dead reckoning pulled
+                                             towards each fix by this share a period (2 pi f_c dt, in [0, 1]);
+                                             0: the fix as it is */
 } twip_loop_config_t;
 
 /** The loop's state: owned by the caller, set up by twip_loop_init. */
@@ -97,6 +100,7 @@ typedef struct {
   float tilt[5];                        /**< the tilt Kalman filter's theta, bias, P */
   float ekf[14];                        /**< the EKF's x, y, delta, v and P */
   float fix[2];                         /**< the last UWB position [m] */
+  float blended[2];                     /**< the dead reckoning blended with the fixes (position_blend) [m] */
   float speeds[2];                      /**< the encoders' filtered v, omega */
   float origin[5];                      /**< the odometry's counts_l0, counts_r0 (0), theta_0, x_v0, delta_0 */
   int32_t counts[2];                    /**< counts since the reset, unwrapped */

@@ -36,7 +36,7 @@ twip_ctrl_status_t twip_loop_init(twip_loop_t *S, const twip_loop_config_t *conf
                      finite_all(c->wheels, 2) && finite_all(c->complementary_k, 2) && finite_all(c->kalman_k, 4) &&
                      finite_all(c->odometry_k, 3) && finite_all(c->ekf_k, 8) && !isnan(c->ekf_k[8]) &&
                      isfinite(c->gate[0]) && !isnan(c->gate[1]) && finite_all(c->tilt_p0, 3) &&
-                     finite_all(c->ekf_p0, 4);
+                     finite_all(c->ekf_p0, 4) && c->position_blend >= 0.0f && c->position_blend <= 1.0f;
   if (!finite || c->estimators < TWIP_LOOP_PAPER || c->estimators > TWIP_LOOP_KALMAN || c->counter_bits < 8u ||
       c->counter_bits > 32u || !(c->stall_torque > 0.0f) || !isfinite(c->stall_torque) ||
       !(c->no_load_speed > 0.0f) || !isfinite(c->no_load_speed) || !(c->range_max > 0.0f) ||
@@ -79,8 +79,8 @@ void twip_loop_reset(twip_loop_t *S)
       S->ekf[n++] = i == j ? c->ekf_p0[i] : 0.0f;
     }
   }
-  S->fix[0] = x0[0];
-  S->fix[1] = x0[1];
+  S->fix[0] = S->blended[0] = x0[0];
+  S->fix[1] = S->blended[1] = x0[1];
   S->speeds[0] = x0[5];
   S->speeds[1] = x0[3];
   S->origin[0] = S->origin[1] = 0.0f;
@@ -251,6 +251,14 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
     }
     x_hat[0] = S->fix[0];
     x_hat[1] = S->fix[1];
+    if (c->position_blend > 0.0f) { /* dead reckoning on the last estimate's v and delta (32), pulled to the fix */
+      const float ds = c->complementary_k[1] * S->x_hat[5];
+      const float px = S->blended[0] + ds * cosf(S->x_hat[2]), py = S->blended[1] + ds * sinf(S->x_hat[2]);
+      S->blended[0] = px + c->position_blend * (S->fix[0] - px);
+      S->blended[1] = py + c->position_blend * (S->fix[1] - py);
+      x_hat[0] = S->blended[0];
+      x_hat[1] = S->blended[1];
+    }
     x_hat[2] = wrap_pi(delta_enc);
     x_hat[5] = S->speeds[0];
     x_hat[3] = S->speeds[1];

@@ -12,7 +12,8 @@
  * @param[in]  reals    gains (TWIP_CTRL_NK), torque_limit, measurement_limit (NX), x0 (NX), anchors (12),
  *                      tag (2), wheels (2), complementary_k (2), kalman_k (4), odometry_k (3), ekf_k (9),
  *                      gate (2), tilt_p0 (3), ekf_p0 (4), range_max, gyro_range, accel_range, stall_torque,
- *                      no_load_speed; the gains must outlive the call only (init copies them)
+ *                      no_load_speed, position_blend; the gains must outlive the call only (init copies
+ *                      them)
  * @param[in]  integers [1] estimators, [2] saturation_periods, [3] counter_bits, [4] stuck_samples,
  *                      [5] max_counts_per_period ([0] is the caller's: which law)
  * @return twip_loop_init's status
@@ -53,6 +54,7 @@ twip_ctrl_status_t twip_loop_init_flat(twip_loop_t *S, const twip_ctrl_law_t *la
   c.accel_range = *v++;
   c.stall_torque = *v++;
   c.no_load_speed = *v++;
+  c.position_blend = *v++;
   c.counter_bits = (uint32_t)integers[3];
   c.stuck_samples = (uint32_t)integers[4];
   c.max_counts_per_period = (uint32_t)integers[5];

@@ -121,7 +121,7 @@ typedef struct {
 } twip_loop_run_config_t;
 
 typedef struct {
-  int failure, steps, logged, periods_at_limit, episodes;
+  int failure, steps, logged, periods_at_limit, episodes, uwb_logged;
   double failed_at, longest;
 } twip_loop_run_result_t;
 
@@ -158,11 +158,14 @@ void twip_loop_motor_torques(const double *cfg_motor, const double x[NX], const 
 /* The whole run: S set up by twip_loop_host_init; r_table n_steps rows of TWIP_CTRL_NR; uwb_noise n_uwb
  * rows of 16 (normal 4, uniform 4, exponential 4 (scaled), uniform 4), imu_noise 6 + 9 n_imu normals
  * (gyro and accel bias, then per sample gyro 3, accel 3, walk 3); logs of ceil(n_steps / log_every)
- * rows: time, x (NX), r (NR), u (NU, the motors' torques), duty (NU), x_hat (NX), c (NC), faults. */
+ * rows: time, x (NX), r (NR), u (NU, the motors' torques), duty (NU), x_hat (NX), c (NC), faults; log_uwb
+ * n_uwb rows of 7, one per range update: t, the four ranges as the loop got them, and the tilt and heading
+ * it estimated in that period (what the vehicle records: experiment.metrics.recorded_fixes). */
 int twip_loop_whole_run(const twip_loop_run_config_t *cfg, twip_loop_t *S, const double *x0, const double *r_table,
                         const double *p_plant, const double *uwb_noise, const double *imu_noise, double *log_time,
                         double *log_x, double *log_r, double *log_u, double *log_duty, double *log_x_hat,
-                        double *log_c, uint32_t *log_faults, double *x_final, twip_loop_run_result_t *result)
+                        double *log_c, uint32_t *log_faults, double *log_uwb, double *x_final,
+                        twip_loop_run_result_t *result)
 {
   double x[NX], applied[NU] = {0.0, 0.0}, xdot[NX];
   double uwb_next = 0.0, imu_next = 0.0, held = 0.0;
@@ -175,6 +178,7 @@ int twip_loop_whole_run(const twip_loop_run_config_t *cfg, twip_loop_t *S, const
     accel_bias[i] = imu_noise[3 + i];
   }
   result->failure = result->steps = result->logged = result->periods_at_limit = result->episodes = 0;
+  result->uwb_logged = 0;
   result->failed_at = NAN;
   result->longest = 0.0;
   twip_loop_reset(S);
@@ -240,6 +244,13 @@ int twip_loop_whole_run(const twip_loop_run_config_t *cfg, twip_loop_t *S, const
     for (int i = 0; i < TWIP_CTRL_NR; ++i) reference[i] = (float)r[i];
     twip_loop_host_step(S, ranges, (uint32_t)uwb_new, gyro, accel, (uint32_t)imu_new, counts, reference, out, c32,
                         &faults);
+    if (uwb_new) {
+      double *row = log_uwb + (size_t)result->uwb_logged++ * 7u;
+      row[0] = t;
+      for (int i = 0; i < 4; ++i) row[1 + i] = ranges[i];
+      row[5] = out[2 * NU + 6];
+      row[6] = out[2 * NU + 2];
+    }
     double duty[NU], u[NU];
     for (int i = 0; i < NU; ++i) duty[i] = out[i];
     twip_loop_motor_torques(cfg->motor, x, p_plant, duty, u);

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -77,8 +77,11 @@ class LoopSettings:
 
     @classmethod
     def of_run(cls, run: Run, estimator: str, sensor_settings: SensorSettings, params: PhysicalParams,
-               measurement_limit: np.ndarray | None = None) -> LoopSettings:
-        """The loop of `run` (its controller, gains, motor and initial state) with `estimator`'s set."""
+               measurement_limit: np.ndarray | None = None, position_crossover: float = 0.0) -> LoopSettings:
+        """The loop of `run` (its controller, gains, motor and initial state) with `estimator`'s set; with
+        `position_crossover` [Hz] > 0 (``paper``, ``least_squares``) its (x, y) the encoders' dead reckoning
+        blended with the fixes at that first-order crossover (twip.experiment.estimator_sets.SmoothedPosition's
+        blend, in the loop)."""
         if estimator not in ESTIMATOR_SETS:
             raise ValueError(f"estimator set '{estimator}': the loop runs one of {', '.join(ESTIMATOR_SETS)}")
         if run.motor is None:
@@ -104,7 +107,7 @@ class LoopSettings:
             np.array(sensor_settings.uwb.anchors, dtype=float).reshape(-1), [sensor_settings.uwb.tag_height, p["r"]],
             [p["r"], p["D"]], k["complementary"], k["kalman"], k["odometry"], k["ekf"], k["gate"],
             [INITIAL_THETA_STD**2, 0.0, sensor_settings.imu.gyro_bias**2], np.square(INITIAL_STD),
-            [RANGE_MAX, GYRO_RANGE, ACCEL_RANGE, run.motor[0], run.motor[1]]])
+            [RANGE_MAX, GYRO_RANGE, ACCEL_RANGE, run.motor[0], run.motor[1], 2 * math.pi * position_crossover * dt]])
         integers = [list(COMBINATIONS).index(suffix), ESTIMATOR_SETS[estimator], SATURATION_PERIODS, COUNTER_BITS,
                     STUCK_SAMPLES, _max_counts(sensor_settings, run.motor[1], dt)]
         return cls(np.ascontiguousarray(reals, np.float32), np.ascontiguousarray(integers, np.int32))
@@ -120,7 +123,8 @@ class _RunConfig(ctypes.Structure):
 
 
 class _Result(ctypes.Structure):
-    _fields_ = [(name, ctypes.c_int) for name in ("failure", "steps", "logged", "periods_at_limit", "episodes")] + [
+    _fields_ = [(name, ctypes.c_int) for name in ("failure", "steps", "logged", "periods_at_limit", "episodes",
+                                                  "uwb_logged")] + [
         ("failed_at", ctypes.c_double), ("longest", ctypes.c_double)]
 
 
@@ -268,6 +272,7 @@ class LoopRunner:
                 "duty": np.zeros((rows, len(Torque))), "estimate": np.zeros((rows, len(State))),
                 "controller_state": np.zeros((rows, len(ControllerState)))}
         faults = np.zeros(rows, np.uint32)
+        uwb_log = np.zeros((n_uwb, 7))
         x0 = np.ascontiguousarray(run.initial_state, dtype=float)
         plant = np.ascontiguousarray(run.nominal_parameters if run.plant_parameters is None else run.plant_parameters,
                                      dtype=float)
@@ -275,15 +280,18 @@ class LoopRunner:
         status = self._dll.twip_loop_whole_run(
             ctypes.byref(config), loop.state, _double(x0), _double(table), _double(plant), _double(uwb_noise),
             _double(imu_noise), *(_double(logs[key]) for key in logs),
-            faults.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)), _double(final), ctypes.byref(result))
+            faults.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)), _double(uwb_log), _double(final),
+            ctypes.byref(result))
         if status != 0:
             raise ValueError(f"loop_run.c: the run ran out of drawn noise (status {status})")
         n = result.logged
         arrays = {key: value[:n] for key, value in logs.items()} | {"faults": faults[:n]}
         failure = failure_text(run.failure, FAILURE_KINDS[result.failure - 1]) if result.failure else None
         saturation = Saturation(result.periods_at_limit / max(1, result.steps), result.longest, result.episodes)
-        return LoopLog.of(arrays, None if not result.failure else float(result.failed_at), failure, saturation, final,
-                          loop.rejected)
+        out = LoopLog.of(arrays, None if not result.failure else float(result.failed_at), failure, saturation, final,
+                         loop.rejected)
+        out.uwb = uwb_log[:result.uwb_logged]
+        return out
 
 
 def _every(run: Run) -> int:
@@ -352,12 +360,15 @@ class HostLoop:
 @dataclass
 class LoopLog:
     """A loop run's log: a `RunLog` (diagnostics NaN: the firmware's laws have none, but ``saturated``),
-    the duties, the fault flags of each logged period and the ranges the gate rejected."""
+    the duties, the fault flags of each logged period and the ranges the gate rejected; `whole_run`'s also
+    each range update (`uwb`, (n, 7): t, the four ranges as the loop got them (NaN: dropped), the tilt and
+    heading it estimated then), what the vehicle records (`twip.experiment.metrics.recorded_fixes`)."""
 
     log: RunLog
     duty: np.ndarray
     faults: np.ndarray
     rejected: int
+    uwb: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
 
     @classmethod
     def of(cls, arrays: dict, failed_at, failure, saturation: Saturation, final: np.ndarray, rejected: int) -> LoopLog:

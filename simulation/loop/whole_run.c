@@ -24,6 +24,7 @@
 #define NU 2
 #define NP 9
 #define MAX_SLOTS 64
+#define MAX_DELAY 16 /* control periods of computation delay */
 
 /* A generated controller step of either precision: (x, r, c, k, p) -> (u, c_next, diag). */
 typedef void (*law64_t)(const double *, const double *, const double *, const double *, const double *,
@@ -43,6 +44,7 @@ typedef struct {
   double fall_angle, speed_limit, saturation_time;
   int use_motor;
   double motor[2];                       /* stall torque [N m], no-load speed [rad/s] */
+  int delay;                             /* the law sees the state of this many periods ago (x0 before), 0..MAX_DELAY */
 } twip_run_config_t;
 
 /* Outcome: 0 none, 1 non-finite state, 2 fall, 3 speed runaway, 4 saturation held. */
@@ -57,6 +59,7 @@ typedef struct {
  * and the log, whatever the run's length. The caller holds it as twip_run_state_size() bytes. */
 typedef struct {
   double x[NX], p_plant[NP], c[MAX_SLOTS], held;
+  double x0[NX], past[MAX_DELAY + 1][NX]; /* the states of the last delay + 1 periods, by period modulo */
   float c32[MAX_SLOTS];
   long long next;                        /* the next period to run */
 } twip_run_state_t;
@@ -94,8 +97,10 @@ int twip_run_begin(const twip_run_config_t *cfg, const double *x0, const double 
                    twip_run_result_t *result)
 {
   if (cfg->nr > MAX_SLOTS || cfg->nc > MAX_SLOTS || cfg->nk > MAX_SLOTS || cfg->nd > MAX_SLOTS) return -1;
-  if (cfg->n_steps < 0 || cfg->log_every < 1 || cfg->substeps < 1) return -1;
-  for (int i = 0; i < NX; ++i) state->x[i] = x0[i];
+  if (cfg->n_steps < 0 || cfg->log_every < 1 || cfg->substeps < 1 || cfg->delay < 0 || cfg->delay > MAX_DELAY) {
+    return -1;
+  }
+  for (int i = 0; i < NX; ++i) state->x[i] = state->x0[i] = x0[i];
   for (int i = 0; i < NP; ++i) state->p_plant[i] = p_plant0[i];
   for (int i = 0; i < MAX_SLOTS; ++i) {
     state->c[i] = 0.0;
@@ -134,11 +139,17 @@ int twip_run_chunk(const twip_run_config_t *cfg, twip_run_state_t *state, long l
     result->steps++;
     state->next = n + 1;
     if (cfg->mass_step_at >= 0 && n >= cfg->mass_step_at) p_plant[cfg->mass_index] = cfg->mass_after;
+    /* the state the law sees: this period's, or with a computation delay that of delay periods ago */
+    const double *seen = x;
+    if (cfg->delay > 0) {
+      for (int i = 0; i < NX; ++i) state->past[n % (MAX_DELAY + 1)][i] = x[i];
+      seen = n < cfg->delay ? state->x0 : state->past[(n - cfg->delay) % (MAX_DELAY + 1)];
+    }
     if (law64) {
-      law64(x, r, c, k, p_nominal, u, c_next, diag);
+      law64(seen, r, c, k, p_nominal, u, c_next, diag);
       for (int i = 0; i < cfg->nc; ++i) c[i] = c_next[i];
     } else {
-      for (int i = 0; i < NX; ++i) x32[i] = (float)x[i];
+      for (int i = 0; i < NX; ++i) x32[i] = (float)seen[i];
       for (int i = 0; i < cfg->nr; ++i) r32[i] = (float)r[i];
       law32(x32, r32, c32, k32, p32, u32, c32_next, diag32);
       for (int i = 0; i < cfg->nc; ++i) c[i] = c32[i] = c32_next[i];

@@ -39,6 +39,8 @@ SOURCE = Path(__file__).resolve().with_name("whole_run.c")
 #: sin and cos see the same alignment in every chunk. Each call costs about 20 us against 60 ms of
 #: periods.
 CHUNK_PERIODS = 1 << 16
+#: The longest computation delay `WholeRunBackend.whole_run` takes [control periods] (whole_run.c's).
+MAX_DELAY = 16
 # Failure codes of whole_run.c (1, 2, ...) are in the order of `failure.FAILURE_KINDS`.
 
 
@@ -49,7 +51,7 @@ class _Config(ctypes.Structure):
         ("mass_step_at", ctypes.c_longlong), ("mass_after", ctypes.c_double), ("theta_index", ctypes.c_int),
         ("v_index", ctypes.c_int), ("saturated_index", ctypes.c_int), ("fall_angle", ctypes.c_double),
         ("speed_limit", ctypes.c_double), ("saturation_time", ctypes.c_double), ("use_motor", ctypes.c_int),
-        ("motor", ctypes.c_double * 2)]
+        ("motor", ctypes.c_double * 2), ("delay", ctypes.c_int)]
 
 
 class _Result(ctypes.Structure):
@@ -140,8 +142,11 @@ class WholeRunBackend:
         that this backend steps from Python."""
         return self._per_step.estimators()
 
-    def whole_run(self, run: Run) -> RunLog:
+    def whole_run(self, run: Run, delay: int = 0) -> RunLog:
         """`run` in C, `CHUNK_PERIODS` periods a call; the log of the per-step `twip.simulation.simulate`.
+        With `delay` > 0 (at most `MAX_DELAY`) the controller sees the state of that many periods ago (the
+        initial state before): the run of an observer `twip.experiment.estimator_sets.DelayedEstimate` of
+        the true state, torques `delay` periods late.
 
         Raises
         ------
@@ -159,7 +164,8 @@ class WholeRunBackend:
                          theta_index=State.theta, v_index=State.v,
                          saturated_index=Diagnostic.saturated,
                          fall_angle=run.failure.fall_angle, speed_limit=run.failure.speed_limit,
-                         saturation_time=run.failure.saturation_time, use_motor=run.motor is not None)
+                         saturation_time=run.failure.saturation_time, use_motor=run.motor is not None,
+                         delay=int(delay))
         if run.mass_step is not None:
             config.mass_step_at = first_period_at(float(run.mass_step[0]), dt, n_steps)
             config.mass_after = float(run.mass_step[1])
@@ -179,7 +185,7 @@ class WholeRunBackend:
         state = ctypes.create_string_buffer(self._state_bytes)
         result = _Result()
         if self._begin(ctypes.byref(config), _pointer(x0), _pointer(plant), state, ctypes.byref(result)) != 0:
-            raise ValueError("whole_run.c refused the run's sizes")
+            raise ValueError(f"whole_run.c refused the run's sizes or its delay ({delay}: 0 to {MAX_DELAY})")
         for begin in range(0, n_steps, CHUNK_PERIODS):
             end = min(n_steps, begin + CHUNK_PERIODS)
             table = reference_table(run.reference, np.arange(begin, end) * dt)
