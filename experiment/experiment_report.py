@@ -25,6 +25,7 @@ from .adaptation import R_HATS, adaptation_figures
 from .estimator_sets import TRUE_STATE
 from .experiment_runs import (
     LATENCY_DURATION,
+    PIL_DURATION,
     SENSITIVITY,
     SENSITIVITY_DURATION,
     AdaptationRun,
@@ -424,20 +425,24 @@ def _first_seconds(log, seconds: float):
                                estimate=None if log.estimate is None else log.estimate[rows])
 
 
-def _mcu_section(sets: dict[str, SetRuns], on_mcu: dict[str, Replica]) -> list[str]:
-    """Each set's first replica on the emulated MCU beside the same run on the host."""
+def _mcu_section(sets: dict[str, SetRuns], on_mcu: dict[str, Replica], seconds: float) -> list[str]:
+    """Each set's first replica on the emulated MCU beside the same run on the host, over the first
+    `seconds`."""
     lines = ["## On the emulated MCU (processor in the loop)", "",
-             "Each set's first replica again with the controller and the estimators running on the emulated "
-             "Cortex-M4F in float32 (`twip.simulation.mcu.pil`, the firmware's generated laws and estimators), the "
-             "sensors and the plant on the host, the same noise seed. The floor is the host's spread over the "
+             f"Each set's first replica again for its first {seconds:g} s with the controller and the estimators "
+             "running on the emulated Cortex-M4F in float32 (`twip.simulation.mcu.pil`: the vehicle's loop "
+             "`twip_loop_step` for the sets with sensors, the firmware's law for the true state), the "
+             "sensors and the plant on the host, the same noise seed, beside the host's first "
+             f"{seconds:g} s. The floor is the host's spread over the "
              "set's replicas: a difference within it is no measurable difference.", "",
              "| set | " + " | ".join(_cell(f"{f.label} [{f.unit}] host / MCU") for f in PAPER_FIGURES)
              + " | max \\|x - x_MCU\\| [m] | wall on the MCU [s] |",
              "|---|" + "---|" * (len(PAPER_FIGURES) + 2)]
     for name, replica in on_mcu.items():
         host = sets[name].replicas[0]
-        ours, theirs = tracking_figures(host.log), tracking_figures(replica.log)
-        floors = [spread(tracking_figures(r.log)[f.key] for r in sets[name].replicas) for f in PAPER_FIGURES]
+        first = [_first_seconds(r.log, seconds - 1e-9) for r in sets[name].replicas]
+        ours, theirs = tracking_figures(first[0]), tracking_figures(replica.log)
+        floors = [spread(tracking_figures(log)[f.key] for log in first) for f in PAPER_FIGURES]
         cells = []
         for figure, floor in zip(PAPER_FIGURES, floors):
             a, b = ours[figure.key], theirs[figure.key]
@@ -553,6 +558,6 @@ def experiment_report(settings: ExperimentSettings, sets: dict[str, SetRuns], ad
     if uwb:
         lines += _uwb_section(uwb, uwb_samples)
     if on_mcu:
-        lines += _mcu_section(sets, on_mcu)
+        lines += _mcu_section(sets, on_mcu, min(PIL_DURATION, settings.trajectory.duration))
     lines += _adaptation_section(settings, adaptation)
     return "\n".join(lines)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..atomic import write_text
 from ..params.experiment import ExperimentSettings
+from ..simulation.batch import Job as BatchJob
 from ..simulation.batch import cached_backend, make_backend, map_tasks
 from ..simulation.scenarios.trajectories import reference as trajectory_reference
 from ..simulation.sensing.observers import uwb_error_statistics
@@ -99,27 +100,53 @@ def _work(task: tuple) -> Replica | AdaptationRun:
     if key not in _PIL:
         from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
         _PIL[key] = PilBackend(settings.model, elf, plant=host)
-    return run_job(settings, _PIL[key], job)
+    runner = None if python_observers or backend != "c" else _loop_runner(settings.model, build_dir)
+    return run_job(settings, _PIL[key], job, runner)
+
+
+def _task_work(task):
+    """A worker's task: a job (`_work`), the UWB methods' statistics (``("uwb", ...)``) or, after its runs,
+    a figure or a log to write (``("write", function, arguments)``)."""
+    if task[0] == "uwb":
+        _, sensors, params, samples, seed, outliers = task
+        return uwb_error_statistics(sensors, params, samples, seed, outliers=outliers)
+    if task[0] == "write":
+        _, function, arguments = task
+        return function(*arguments)
+    return _work(task)
+
+
+def _save_log(log, path: Path) -> Path:
+    return log.save(path)
 
 
 def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build_dir: Path, elf: Path | None,
-              workers: int, say, python_observers: bool = False) -> dict[Job, Replica | AdaptationRun]:
-    """Every job, on `workers` processes (1: in this one), longest first; a progress line each."""
+              workers: int, say, python_observers: bool = False, extra: dict | None = None,
+              after=None) -> tuple[dict[Job, Replica | AdaptationRun], dict]:
+    """Every job, on `workers` processes (1: in this one), longest first; a progress line each. `extra`:
+    more tasks by key (`_task_work`'s), whose results come back as the second dict; `after(keys)`, with
+    the jobs' task keys, the `twip.simulation.batch.Job`s to run once their runs are in (figures, logs)."""
     count = {"done": 0}
 
     def done(key, task, result):
+        if task[0] in ("uwb", "write"):
+            return
         count["done"] += 1
         job = task[1]
         failed = f", {result.log.failure} at {result.log.failed_at:.3g} s" if result.log.failed else ""
         say(f"experiment: {count['done']}/{len(jobs)} {job.label()}: {result.log.time[-1] + 0.01:.4g} s simulated "
             f"in {result.seconds:.1f} s{failed}")
 
-    items = {f"{i}: {job.label()}": (settings, job, backend, build_dir, elf, python_observers)
-             for i, job in enumerate(jobs)}
+    keys = {job: f"{i}: {job.label()}" for i, job in enumerate(jobs)}
+    items = {keys[job]: (settings, job, backend, build_dir, elf, python_observers) for job in jobs}
+    items |= extra or {}
     make_backend(backend, settings.model, build_dir)   # compiles the C once, before any worker loads it
     if backend == "c" and not python_observers:
         _loop_runner(settings.model, build_dir)
+
     def cost(task) -> float:   # the emulated MCU's runs, then the Python-stepped ones (r_hat's first)
+        if task[0] == "uwb":
+            return 1.5
         job = task[1]
         if job.kind == "pil":
             return 3.0
@@ -127,9 +154,9 @@ def _run_jobs(settings: ExperimentSettings, jobs: list[Job], backend: str, build
         return (2.0 if job.kind == "adaptation" else 1.0) if stepped else float(job.kind == "adaptation") / 2
 
     # The long runs first; spawned workers: unicorn's emulator is not to be forked.
-    results = map_tasks(_work, items, cost=cost, workers=workers,
-                        on_done=done, start_method="spawn", key_prefix="twip-experiment")
-    return {job: result for job, result in zip(jobs, results.values())}
+    results = map_tasks(_task_work, items, cost=cost, workers=workers, on_done=done, start_method="spawn",
+                        key_prefix="twip-experiment", jobs=after(keys) if after is not None else ())
+    return {job: results[keys[job]] for job in jobs}, {key: results[key] for key in extra or {}}
 
 
 def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "c",
@@ -176,30 +203,48 @@ def run_experiment(settings: ExperimentSettings, out_dir: Path, backend: str = "
     jobs = [job for group in set_job_lists.values() for job in group] + adaptation_jobs(settings)
     jobs += sensitivity_jobs(settings) + latency_jobs(settings)
     jobs += pil_jobs(settings) if pil_elf is not None else []
-    results = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say, python_observers)
+    samples = UWB_SAMPLES // 10 if short else UWB_SAMPLES
+    extra = ({f"uwb {outliers}": ("uwb", settings.sensors, settings.params, samples, settings.seed, outliers)
+              for outliers in (False, True)} if settings.sensors is not None else {})
+    runs_dir = out_dir / "runs"
+
+    def after(keys: dict[Job, str]) -> list[BatchJob]:
+        """The logs and figures, each written on a worker as soon as its runs are in."""
+        def write(needs, make):
+            return BatchJob(tuple(needs), lambda results: ("write", *make(results)), _task_work)
+
+        out = []
+        for name, group in set_job_lists.items():
+            for i, job in enumerate(group):
+                out.append(write([keys[job]], lambda results, k=keys[job], path=runs_dir / f"{name}-{i}.npz":
+                                 (_save_log, (results[k].log, path))))
+            title = f"Fig. 15 in simulation: {settings.combination} on the circle, estimator set '{name}'"
+            out.append(write([keys[group[0]]], lambda results, k=keys[group[0]], name=name, title=title:
+                             (fig15, (out_dir / f"fig15_{name}.png", results[k].log, title, name != TRUE_STATE))))
+        for job in jobs:
+            if job.kind == "pil":
+                out.append(write([keys[job]], lambda results, k=keys[job], path=runs_dir / f"{job.estimator}-mcu.npz":
+                                 (_save_log, (results[k].log, path))))
+            elif job.kind == "adaptation":
+                out.append(write([keys[job]], lambda results, k=keys[job]: (_save_log, (
+                    results[k].log, runs_dir / f"{_r_hat_label(settings, results[k])}.npz"))))
+        noisy = [job for job in adaptation_jobs(settings)
+                 if not job.twin and job.estimator == settings.adaptation_estimator]
+        out.append(write([keys[job] for job in noisy], lambda results: (r_hat_figure, (
+            out_dir / "r_hat.png", {job.remedy: results[keys[job]].log for job in noisy},
+            f"r_hat under noise, estimator set '{settings.adaptation_estimator}'"))))
+        return out
+
+    results, more = _run_jobs(settings, jobs, backend, Path(build_dir), pil_elf, workers, say, python_observers,
+                              extra, after)
     sets = {name: SetRuns(name, [results[job] for job in group]) for name, group in set_job_lists.items()}
     adaptation = [results[job] for job in adaptation_jobs(settings)]
     on_mcu = {job.estimator: results[job] for job in jobs if job.kind == "pil"}
     sensitivity = {label: [results[job] for job in sensitivity_jobs(settings) if job.variant == label]
                    for label in dict.fromkeys(job.variant for job in sensitivity_jobs(settings))}
     latency = {(job.variant, job.delay): results[job] for job in latency_jobs(settings)}
-    for name, runs in sets.items():
-        for i, replica in enumerate(runs.replicas):
-            replica.log.save(out_dir / "runs" / f"{name}-{i}.npz")
-        fig15(out_dir / f"fig15_{name}.png", runs.primary,
-              f"Fig. 15 in simulation: {settings.combination} on the circle, estimator set '{name}'",
-              estimate=name != TRUE_STATE)
-    for name, replica in on_mcu.items():
-        replica.log.save(out_dir / "runs" / f"{name}-mcu.npz")
-    for run in adaptation:
-        run.log.save(out_dir / "runs" / f"{_r_hat_label(settings, run)}.npz")
-    r_hat_figure(out_dir / "r_hat.png", {run.remedy: run.log for run in adaptation
-                                         if not run.twin and run.estimator == settings.adaptation_estimator},
-                 f"r_hat under noise, estimator set '{settings.adaptation_estimator}'")
     reference = trajectory_reference(settings.trajectory)
     write_text(out_dir / "figures.csv", _figures_csv(settings, sets, adaptation, reference))
-    samples = UWB_SAMPLES // 10 if short else UWB_SAMPLES
-    uwb = ({outliers: uwb_error_statistics(settings.sensors, settings.params, samples, settings.seed, outliers=outliers)
-            for outliers in (False, True)} if settings.sensors is not None else None)
+    uwb = {outliers: more[f"uwb {outliers}"] for outliers in (False, True)} if extra else None
     return write_text(out_dir / "report.md", experiment_report(settings, sets, adaptation, backend, on_mcu, uwb,
                                                                samples, sensitivity, latency))

@@ -61,6 +61,11 @@ SENSITIVITY_DURATION = 10.0
 LATENCY_STUDY = (("2S-B", "L-B", "P-D"), (0, 1, 5))
 #: Those runs last at most this long [s].
 LATENCY_DURATION = 10.0
+#: The emulated MCU's runs (each set's first replica again) last at most this long [s]: the emulator steps
+#: the loop at about 2.3 s of wall time per simulated second, so the circle's 30 s would take 70 s a set;
+#: the report compares them with the host's first as many seconds. 2.5 s holds the paper sets' falls
+#: (1.1-2.0 s) and 25 UWB fixes.
+PIL_DURATION = 2.5
 
 
 def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: str, seed: int,
@@ -252,9 +257,12 @@ def run_job(settings: ExperimentSettings, backend: Backend, job: Job, loop_runne
     elif job.kind == "latency":
         duration = min(LATENCY_DURATION, settings.trajectory.duration)
         latency, combination = (0.0, 0.0, job.delay), job.variant
-    if (loop_runner is not None and job.kind in ("set", "adaptation", "sensitivity") and job.estimator in LOOP_SETS
+    elif job.kind == "pil":
+        duration = min(PIL_DURATION, settings.trajectory.duration)
+    if (loop_runner is not None and job.kind != "latency" and job.estimator in LOOP_SETS
             and not any((settings.latency_uwb, settings.latency_imu, settings.latency_computation))):
-        return _loop_job(settings, loop_runner, job, duration, control, sensors or settings.sensors)
+        target = backend.target if job.kind == "pil" else None
+        return _loop_job(settings, loop_runner, job, duration, control, sensors or settings.sensors, target)
     run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps, sensors,
                          latency, combination)
     if job.kind == "latency":
@@ -272,8 +280,11 @@ def run_job(settings: ExperimentSettings, backend: Backend, job: Job, loop_runne
     return Replica(log, job.seed, run.substeps, seconds, fixes)
 
 
-def _loop_job(settings: ExperimentSettings, runner, job: Job, duration, control, sensors) -> Replica | AdaptationRun:
-    """`job` with the vehicle's loop in one C call; its recorded fixes from the range updates the loop got."""
+def _loop_job(settings: ExperimentSettings, runner, job: Job, duration, control, sensors,
+              target=None) -> Replica | AdaptationRun:
+    """`job` with the vehicle's loop in one C call, its recorded fixes from the range updates the loop got;
+    with `target` (a "pil" job: `twip.simulation.mcu.pil.Target`) the loop on the emulated MCU, stepped
+    (`LoopRunner.per_step` with a `PilLoop`), no fixes kept."""
     from ..simulation.loop.loop_run import LoopSettings, experiment_loop_run
 
     base = "paper" if job.estimator == PAPER_SMOOTHED else job.estimator
@@ -281,6 +292,10 @@ def _loop_job(settings: ExperimentSettings, runner, job: Job, duration, control,
     run = experiment_loop_run(settings, base, job.seed, duration, control, job.substeps)
     loop = LoopSettings.of_run(run, base, sensors, settings.params, position_crossover=crossover)
     start = time.perf_counter()
+    if target is not None:
+        from ..simulation.mcu.pil import PilLoop  # unicorn, only for the MCU's runs
+        out = runner.per_step(run, base, sensors, settings.params, job.seed, loop, loop=PilLoop(target, loop))
+        return Replica(out.log, job.seed, run.substeps, time.perf_counter() - start)
     out = runner.whole_run(run, base, sensors, settings.params, job.seed, loop)
     seconds = time.perf_counter() - start
     if job.kind == "adaptation":

@@ -17,6 +17,7 @@ returns the x_hat the controller is fed. `TrueState` is the observer that passes
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -203,8 +204,11 @@ class RunLog:
         arrays |= {f"{group}_names": np.array(names) for group, names in self.names.items()}
         arrays["failed_at"] = np.array(np.nan if self.failed_at is None else self.failed_at)
         arrays["failure"] = np.array(self.failure or "")
-        with atomic_path(path) as temporary:
-            np.savez_compressed(temporary, **arrays)
+        with atomic_path(path) as temporary, zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED,
+                                                             compresslevel=1) as archive:
+            for name, value in arrays.items():   # np.savez_compressed's layout at zlib's fastest level
+                with archive.open(f"{name}.npy", "w", force_zip64=True) as stream:
+                    np.lib.format.write_array(stream, np.asanyarray(value), allow_pickle=False)
         return Path(path)
 
 
