@@ -40,7 +40,8 @@ twip_ctrl_status_t twip_loop_init(twip_loop_t *S, const twip_loop_config_t *conf
   if (!finite || c->estimators < TWIP_LOOP_PAPER || c->estimators > TWIP_LOOP_KALMAN || c->counter_bits < 8u ||
       c->counter_bits > 32u || !(c->stall_torque > 0.0f) || !isfinite(c->stall_torque) ||
       !(c->no_load_speed > 0.0f) || !isfinite(c->no_load_speed) || !(c->range_max > 0.0f) ||
-      !(c->gyro_range > 0.0f) || !(c->accel_range > 0.0f) || !(c->wheels[0] > 0.0f) || !(c->wheels[1] > 0.0f)) {
+      !(c->gyro_range > 0.0f) || !(c->accel_range > 0.0f) || !(c->wheels[0] > 0.0f) || !(c->wheels[1] > 0.0f) ||
+      !(c->odometry_k[0] > 0.0f) || !(c->odometry_k[1] > 0.0f)) { /* cpr, dt: the duty map divides by them */
     return TWIP_LOOP_ERROR_SETTINGS;
   }
   const twip_ctrl_status_t status = twip_ctrl_init(&S->controller, &c->controller);
