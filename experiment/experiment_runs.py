@@ -15,6 +15,14 @@ that the spread of every figure over a set's runs is its noise floor. Beside the
 
 A replica keeps the UWB fixes its sensors gave (`metrics.recorded_fixes`), what the paper's vehicle
 recorded.
+
+Where the vehicle's loop runs a set (`LOOP_SETS`: every set with sensors, without a latency), a run of it
+is that loop in one C call (`twip.simulation.loop.loop_run.LoopRunner.whole_run`: the firmware's C from the
+sensor frame to the duties, the sensor models and the plant in C, on the Python sensor models' own noise
+draws), given a `LoopRunner`; without one (``--backend c-step``, ``numpy``), with a latency or on the
+emulated MCU, the Python observers step it (`twip.simulation.sensing.observers`, the reference the
+loop was checked against: tests/test_loop_fall.py). Either way a replica is the same set, seed and run; the
+loop's duty map takes the shaft speed from the encoders, the Python runs' drive the true one.
 """
 
 from __future__ import annotations
@@ -31,8 +39,12 @@ from ..params.names import State, controller_function
 from ..simulation import Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
-from .estimator_sets import TRUE_STATE, make_observer, noise_seeds
-from .metrics import recorded_fixes
+from .estimator_sets import PAPER_SMOOTHED, POSITION_CROSSOVER_HZ, TRUE_STATE, make_observer, noise_seeds
+from .metrics import fixes_of_ranges, recorded_fixes
+
+#: The sets the vehicle's loop runs (twip.simulation.loop.loop_run.ESTIMATOR_SETS, and ``paper_smoothed``: the
+#: paper's with the loop's position blend at `POSITION_CROSSOVER_HZ`).
+LOOP_SETS = ("paper", PAPER_SMOOTHED, "least_squares", "kalman")
 
 #: What the ``paper`` and ``paper_smoothed`` sets' falls depend on: label -> (set, range noise [m] or None
 #: for the configured, NLOS outliers and dropouts kept, ranging rate [Hz] or None for the configured).
@@ -49,6 +61,11 @@ SENSITIVITY_DURATION = 10.0
 LATENCY_STUDY = (("2S-B", "L-B", "P-D"), (0, 1, 5))
 #: Those runs last at most this long [s].
 LATENCY_DURATION = 10.0
+#: The emulated MCU's runs (each set's first replica again) last at most this long [s]: the emulator steps
+#: the loop at about 2.3 s of wall time per simulated second, so the circle's 30 s would take 70 s a set;
+#: the report compares them with the host's first as many seconds. 2.5 s holds the paper sets' falls
+#: (1.1-2.0 s) and 25 UWB fixes.
+PIL_DURATION = 2.5
 
 
 def experiment_run(settings: ExperimentSettings, backend: Backend, estimator: str, seed: int,
@@ -225,8 +242,9 @@ def _sensitivity_sensors(settings: ExperimentSettings, label: str):
     return dataclasses.replace(settings.sensors, uwb=uwb)
 
 
-def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica | AdaptationRun:
-    """Simulate `job` on `backend` (a `PilBackend` for a "pil" job)."""
+def run_job(settings: ExperimentSettings, backend: Backend, job: Job, loop_runner=None) -> Replica | AdaptationRun:
+    """Simulate `job` on `backend` (a `PilBackend` for a "pil" job), or, for a set of `LOOP_SETS` without
+    a latency, in one C call of `loop_runner` (a `twip.simulation.loop.loop_run.LoopRunner`) when given."""
     control = settings.control.with_adaptation(job.remedy) if job.kind == "adaptation" else None
     duration, sensors, latency, combination = None, None, None, None
     if job.kind == "adaptation":
@@ -239,15 +257,49 @@ def run_job(settings: ExperimentSettings, backend: Backend, job: Job) -> Replica
     elif job.kind == "latency":
         duration = min(LATENCY_DURATION, settings.trajectory.duration)
         latency, combination = (0.0, 0.0, job.delay), job.variant
+    elif job.kind == "pil":
+        duration = min(PIL_DURATION, settings.trajectory.duration)
+    if (loop_runner is not None and job.kind != "latency" and job.estimator in LOOP_SETS
+            and not any((settings.latency_uwb, settings.latency_imu, settings.latency_computation))):
+        target = backend.target if job.kind == "pil" else None
+        return _loop_job(settings, loop_runner, job, duration, control, sensors or settings.sensors, target)
     run = experiment_run(settings, backend, job.estimator, job.seed, duration, control, job.substeps, sensors,
                          latency, combination)
     if job.kind == "latency":
         run = dataclasses.replace(run, log_period=run.dt)
     start = time.perf_counter()
-    log = simulate(run, backend)
+    if job.kind == "latency" and hasattr(backend, "whole_run"):   # the true state, torques late: one C call
+        log = backend.whole_run(dataclasses.replace(run, observer=None), job.delay)
+    else:
+        log = simulate(run, backend)
     seconds = time.perf_counter() - start
     if job.kind == "adaptation":
         return AdaptationRun(job.remedy, job.seed, log, seconds, job.twin, job.estimator)
     fixes = (recorded_fixes(run.observer, sensors or settings.sensors, settings.params)
              if run.observer is not None and settings.sensors is not None else np.zeros((0, 3)))
     return Replica(log, job.seed, run.substeps, seconds, fixes)
+
+
+def _loop_job(settings: ExperimentSettings, runner, job: Job, duration, control, sensors,
+              target=None) -> Replica | AdaptationRun:
+    """`job` with the vehicle's loop in one C call, its recorded fixes from the range updates the loop got;
+    with `target` (a "pil" job: `twip.simulation.mcu.pil.Target`) the loop on the emulated MCU, stepped
+    (`LoopRunner.per_step` with a `PilLoop`), no fixes kept."""
+    from ..simulation.loop.loop_run import LoopSettings, experiment_loop_run
+
+    base = "paper" if job.estimator == PAPER_SMOOTHED else job.estimator
+    crossover = POSITION_CROSSOVER_HZ if job.estimator == PAPER_SMOOTHED else 0.0
+    run = experiment_loop_run(settings, base, job.seed, duration, control, job.substeps)
+    loop = LoopSettings.of_run(run, base, sensors, settings.params, position_crossover=crossover)
+    start = time.perf_counter()
+    if target is not None:
+        from ..simulation.mcu.pil import PilLoop  # unicorn, only for the MCU's runs
+        out = runner.per_step(run, base, sensors, settings.params, job.seed, loop, loop=PilLoop(target, loop))
+        return Replica(out.log, job.seed, run.substeps, time.perf_counter() - start)
+    out = runner.whole_run(run, base, sensors, settings.params, job.seed, loop)
+    seconds = time.perf_counter() - start
+    if job.kind == "adaptation":
+        return AdaptationRun(job.remedy, job.seed, out.log, seconds, job.twin, job.estimator)
+    fixes = (fixes_of_ranges(out.uwb, out.log.estimate[0][[State.x, State.y]], sensors, settings.params)
+             if len(out.log.time) else np.zeros((0, 3)))
+    return Replica(out.log, job.seed, run.substeps, seconds, fixes)

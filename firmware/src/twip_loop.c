@@ -36,11 +36,12 @@ twip_ctrl_status_t twip_loop_init(twip_loop_t *S, const twip_loop_config_t *conf
                      finite_all(c->wheels, 2) && finite_all(c->complementary_k, 2) && finite_all(c->kalman_k, 4) &&
                      finite_all(c->odometry_k, 3) && finite_all(c->ekf_k, 8) && !isnan(c->ekf_k[8]) &&
                      isfinite(c->gate[0]) && !isnan(c->gate[1]) && finite_all(c->tilt_p0, 3) &&
-                     finite_all(c->ekf_p0, 4);
+                     finite_all(c->ekf_p0, 4) && c->position_blend >= 0.0f && c->position_blend <= 1.0f;
   if (!finite || c->estimators < TWIP_LOOP_PAPER || c->estimators > TWIP_LOOP_KALMAN || c->counter_bits < 8u ||
       c->counter_bits > 32u || !(c->stall_torque > 0.0f) || !isfinite(c->stall_torque) ||
       !(c->no_load_speed > 0.0f) || !isfinite(c->no_load_speed) || !(c->range_max > 0.0f) ||
-      !(c->gyro_range > 0.0f) || !(c->accel_range > 0.0f) || !(c->wheels[0] > 0.0f) || !(c->wheels[1] > 0.0f)) {
+      !(c->gyro_range > 0.0f) || !(c->accel_range > 0.0f) || !(c->wheels[0] > 0.0f) || !(c->wheels[1] > 0.0f) ||
+      !(c->odometry_k[0] > 0.0f) || !(c->odometry_k[1] > 0.0f)) { /* cpr, dt: the duty map divides by them */
     return TWIP_LOOP_ERROR_SETTINGS;
   }
   const twip_ctrl_status_t status = twip_ctrl_init(&S->controller, &c->controller);
@@ -79,8 +80,8 @@ void twip_loop_reset(twip_loop_t *S)
       S->ekf[n++] = i == j ? c->ekf_p0[i] : 0.0f;
     }
   }
-  S->fix[0] = x0[0];
-  S->fix[1] = x0[1];
+  S->fix[0] = S->blended[0] = x0[0];
+  S->fix[1] = S->blended[1] = x0[1];
   S->speeds[0] = x0[5];
   S->speeds[1] = x0[3];
   S->origin[0] = S->origin[1] = 0.0f;
@@ -177,9 +178,11 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
 
   /* encoders: unwrapped steps; a jump holds the counter */
   int encoder_ok = 1;
+  int32_t steps[2];
   for (int i = 0; i < 2; ++i) {
     const int32_t step = S->started ? counter_step(frame->counts[i], S->raw_prev[i], c->counter_bits) : 0;
     S->raw_prev[i] = frame->counts[i];
+    steps[i] = step;
     if ((uint32_t)(step < 0 ? -step : step) > c->max_counts_per_period) {
       faults |= TWIP_LOOP_ENCODER_JUMP;
       encoder_ok = 0;
@@ -249,6 +252,14 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
     }
     x_hat[0] = S->fix[0];
     x_hat[1] = S->fix[1];
+    if (c->position_blend > 0.0f) { /* dead reckoning on the last estimate's v and delta (32), pulled to the fix */
+      const float ds = c->complementary_k[1] * S->x_hat[5];
+      const float px = S->blended[0] + ds * cosf(S->x_hat[2]), py = S->blended[1] + ds * sinf(S->x_hat[2]);
+      S->blended[0] = px + c->position_blend * (S->fix[0] - px);
+      S->blended[1] = py + c->position_blend * (S->fix[1] - py);
+      x_hat[0] = S->blended[0];
+      x_hat[1] = S->blended[1];
+    }
     x_hat[2] = wrap_pi(delta_enc);
     x_hat[5] = S->speeds[0];
     x_hat[3] = S->speeds[1];
@@ -282,14 +293,21 @@ void twip_loop_step(twip_loop_t *S, const twip_loop_frame_t *frame, const twip_c
   twip_ctrl_step(&S->controller, &measurement, &r, &command);
   faults |= command.faults;
 
-  /* torque to duty at the estimated shaft speeds (left -, right +), within +-1; a fault: 0. A duty at its
-   * limit is a torque at the motor's: flagged, and held beyond saturation_periods a fault, as the runtime
-   * treats the torque limit. */
+  /* torque to duty at the shaft speeds (left, right), within +-1; a fault: 0. A duty at its limit is a
+   * torque at the motor's: flagged, and held beyond saturation_periods a fault, as the runtime treats the
+   * torque limit. The back-EMF is the shaft's speed relative to the body, which is what the encoders on
+   * the shafts count: this period's steps, 2 pi / (cpr dt) each, half a period old. Not the speed
+   * rebuilt from the estimate, (v -+ omega D / 2) / r - theta_dot: its v is filtered (tau_v, the EKF),
+   * about 10 ms late, and that late back-EMF term tips the circle over (tests/test_loop_fall.py). On
+   * the first frame and after a counter jump there are no steps: the estimate's speeds then. */
   const float r_wheel = c->wheels[0], half_track = 0.5f * c->wheels[1];
+  const float per_step = 2.0f * LOOP_PI / (c->odometry_k[0] * c->odometry_k[1]);
   float duties[TWIP_CTRL_NU];
   int limited = 0;
   for (int i = 0; i < TWIP_CTRL_NU; ++i) {
-    const float wheel = (x_hat[5] + (i == 0 ? -half_track : half_track) * x_hat[3]) / r_wheel - x_hat[7];
+    const float wheel = enc_ok > 0.5f ? (float)steps[i] * per_step
+                                      : (x_hat[5] + (i == 0 ? -half_track : half_track) * x_hat[3]) / r_wheel -
+                                            x_hat[7];
     float duty = command.tau[i] / c->stall_torque + wheel / c->no_load_speed;
     duty = duty > 1.0f ? 1.0f : (duty < -1.0f ? -1.0f : duty);
     if ((command.faults & TWIP_CTRL_FAULTS) || !isfinite(duty)) {
