@@ -37,6 +37,16 @@ def _heading_reference(log: RunLog) -> np.ndarray:
     return delta_r + 2 * np.pi * np.round((delta[0] - delta_r[0]) / (2 * np.pi))
 
 
+def _desired(axis, t, values, *style, label):
+    """A curve of the outer law's v_d or omega_d; a run of the vehicle's loop in C does not log them
+    (the firmware laws output no diagnostics), and the panel says so rather than stay blank."""
+    if np.isnan(values).all():
+        axis.text(0.5, 0.5, f"{label}: not logged by the firmware loop\n(the per-step reference, --backend c-step, "
+                  "logs it)", transform=axis.transAxes, ha="center", va="center", fontsize=8)
+        return
+    axis.plot(t, values, *style, label=label)
+
+
 def _draw(axis, letter: str, log: RunLog, estimated: bool):
     t = log.time
     hat = (lambda name: log.column(f"{name}_hat")) if estimated else None
@@ -50,14 +60,14 @@ def _draw(axis, letter: str, log: RunLog, estimated: bool):
         axis.set_ylabel("[deg]")
     elif letter == "b":
         axis.plot(t, log.column("v"), label="v")
-        axis.plot(t, log.column("v_d"), "--", label="v_d")
+        _desired(axis, t, log.column("v_d"), "--", label="v_d")
         axis.set_ylabel("[m/s]")
     elif letter == "c":
         axis.plot(t, log.column("omega"), label="omega")
-        axis.plot(t, log.column("omega_d"), "--", label="omega_d")
+        _desired(axis, t, log.column("omega_d"), "--", label="omega_d")
         axis.set_ylabel("[rad/s]")
     elif letter == "d":
-        axis.plot(t, log.column("omega") - log.column("omega_d"), label="omega - omega_d")
+        _desired(axis, t, log.column("omega") - log.column("omega_d"), label="omega - omega_d")
         axis.set_ylabel("[rad/s]")
     elif letter == "e":
         axis.plot(t, log.column("delta"), label="delta")
