@@ -56,15 +56,13 @@ def committed_generated() -> Path:
 
 
 @pytest.fixture(scope="session")
-def host_build(tmp_path_factory) -> Path:
-    """One folder of compiled generated C for the session's workers together: `compile_shared`
-    reuses a library compiled from the same bytes (and one worker compiles it while the other
-    waits), so each file is compiled once per session."""
-    shared = tmp_path_factory.getbasetemp()
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        shared = shared.parent   # the session's folder, above each worker's own
-    folder = shared / "host"
-    folder.mkdir(exist_ok=True)
+def host_build() -> Path:
+    """The checkout's build/host, where `make` and twip's commands compile the generated C: a
+    library is named by the digest of its sources, flags and compiler, and reused only when this
+    user's build signed it (`compile_shared`), so what `make`, an earlier session or the other
+    worker compiled is not compiled again (one worker compiles while the other waits)."""
+    folder = DEFAULT_OUT_DIR.parent / "build" / "host"
+    folder.mkdir(parents=True, exist_ok=True)
     return folder
 
 
