@@ -127,7 +127,8 @@ def fig15(path: Path, log: RunLog, title: str, estimate: bool = True) -> Path:
         _draw(axis, letter, log, estimate and log.estimate is not None)
         axis.set_title(f"({letter}) {panel}")
         axis.grid(True, alpha=0.3)
-        axis.legend(fontsize=7)
+        if axis.get_legend_handles_labels()[0]:   # (d) of a C-loop run holds only its words
+            axis.legend(fontsize=7)
     axes.flat[-1].axis("off")
     figure.suptitle(title)
     figure.subplots_adjust(left=0.06, right=0.98, bottom=0.04, top=0.94, wspace=0.25, hspace=0.4)
