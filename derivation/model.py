@@ -40,5 +40,10 @@ class Model:
                     f"model '{self.name}': '{key}' has shape {self.expressions[key].shape}, expected {shape}"
                 )
 
+    def __repr__(self) -> str:
+        # Not the dataclass's: printing every expression takes minutes (in a REPL, or in a failing
+        # test's traceback, which shows its arguments).
+        return f"Model({self.name!r}, {len(self.expressions)} expressions)"
+
     def __getitem__(self, key: str) -> sp.Matrix:
         return self.expressions[key]
