@@ -93,14 +93,13 @@ def _work(task: tuple) -> Replica | AdaptationRun:
     first job."""
     settings, job, backend, build_dir, elf, python_observers = task
     host = cached_backend(backend, settings.model, build_dir)
+    runner = None if python_observers or backend != "c" else _loop_runner(settings.model, build_dir)
     if job.kind != "pil":
-        runner = None if python_observers or backend != "c" else _loop_runner(settings.model, build_dir)
         return run_job(settings, host, job, runner)
     key = (settings.model, str(elf), id(host))
     if key not in _PIL:
         from ..simulation.mcu.pil import PilBackend  # unicorn, only for the MCU's runs
         _PIL[key] = PilBackend(settings.model, elf, plant=host)
-    runner = None if python_observers or backend != "c" else _loop_runner(settings.model, build_dir)
     return run_job(settings, _PIL[key], job, runner)
 
 
