@@ -81,13 +81,16 @@ def test_twip_lqr_prints_the_shipped_section():
 def test_lqr_write_redesigns_a_stale_file_in_place(tmp_path):
     """After a parameter change the gains are stale (the check fails); `twip lqr --write` rewrites
     exactly the six gain lines, keeps every comment and other line, and the check passes; a second
-    call writes nothing."""
+    call writes nothing. The body's mass does not enter the yaw subsystem at the upright (its
+    inertia there is J_delta plus the wheels'), so J_delta changes too: with m alone the yaw gains
+    differed only in their last bits, on some machines not at all."""
     from twip.verify.lqr import lqr_check
 
     control = tmp_path / "control.toml"
     control.write_text(DEFAULT_CONTROL_PATH.read_text().replace("[lqr]", "[lqr]   # the baseline's section"))
     params = tmp_path / "twip.toml"
-    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("m = 2.0", "m = 2.5", 1))
+    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("m = 2.0", "m = 2.5", 1)
+                      .replace("J_delta = 0.002", "J_delta = 0.0025", 1))
     assert not lqr_check(load_params(params), load_control(control)).passed
     before = control.read_text().splitlines()
     command = ["lqr", "--write", "--params", str(params), "--control", str(control)]
