@@ -3,9 +3,12 @@ timings table is this script's output, never typed by hand.
 
 Each command runs in a fresh ``git clone`` of the checkout's HEAD, in the order a user would run
 them, starting with the clone's own venv (``make .venv/.installed``: pip's cache makes it faster
-than on a new machine, and the row says so). Then the parameter edit a user makes most: the body mass m 2.0 -> 2.5 in
-``params/twip.toml``, and the loop to verified firmware: ``make`` (the derivation is current; the baked
-code and the LQR gains are redone), ``make verify`` and ``make firmware``.
+than on a new machine, and the row says so). First ``make test`` as CI runs it, on the fresh clone
+(the derivation and every compile included); then the clone is made fresh again but for its venv
+(``git clean -xdf -e .venv``), and the user's commands follow from ``make``. Then the parameter edit
+a user makes most: the body mass m 2.0 -> 2.5 in ``params/twip.toml``, and the loop to verified
+firmware: ``make`` (the derivation is current; the baked code and the LQR gains are redone),
+``make verify`` and ``make firmware``.
 
 Writes ``--out`` (markdown) and, with ``--readme``, replaces the table between the README's markers
 ``<!-- timings: bench/timings.py -->`` and ``<!-- /timings -->``.
@@ -28,9 +31,13 @@ ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- timings: bench/timings.py -->", "<!-- /timings -->"
 
 #: (label, shell command), in the order a user runs them on a fresh clone.
+#: The suite as CI runs it, on a fresh clone; then the clone is fresh again but for its venv.
+SUITE = ("`make test` (the suite as CI runs it on a fresh clone: derivation from an empty cache, every "
+         "compile)", "make test")
+RESET = "git clean -xdfq -e .venv"
 COMMANDS = (
     ("`make` (derivation from an empty cache, generation check, host C, summary)", "make"),
-    ("`make test` (the suite; the derivation is current)", "make test"),
+    ("`make test` (the suite after `make`)", "make test"),
     ("`make paper`", "make paper"),
     ("`make verify`", "make verify"),
     ("`make firmware`", "make firmware"),
@@ -93,6 +100,9 @@ def main(argv=None) -> int:
         env = {key: value for key, value in os.environ.items() if key not in ("TWIP_CACHE_DIR", "PYTHON")}
         rows.append(("`make .venv/.installed` (the venv and its packages, from pip's cache)",
                      *timed("make .venv/.installed", clone, env, say)))
+        if args.only is None or SUITE[1] in args.only:
+            rows.append((SUITE[0], *timed(SUITE[1], clone, env, say)))
+            subprocess.run(["bash", "-c", RESET], cwd=clone, check=True)
         for label, command in COMMANDS:
             if args.only is None or command in args.only:
                 rows.append((label, *timed(command, clone, env, say)))
