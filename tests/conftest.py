@@ -66,6 +66,20 @@ def host_build() -> Path:
     return folder
 
 
+@pytest.fixture(scope="session")
+def loop_runner(host_build):
+    """The vehicle's loop (firmware/src/twip_loop.c) on the host, derived model, in build/host."""
+    from twip.simulation.loop.loop_run import LoopRunner
+    return LoopRunner("derived", host_build)
+
+
+@pytest.fixture(scope="session")
+def experiment_settings():
+    """params/experiment.toml as shipped."""
+    from twip.params.experiment import load_experiment
+    return load_experiment()
+
+
 @pytest.fixture
 def generated_copy(tmp_path) -> Path:
     """A writable copy of the committed generated/ folder."""

@@ -15,27 +15,16 @@ import numpy as np
 import pytest
 
 from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, DelayedEstimate, noise_seeds
-from twip.params.experiment import load_experiment
 from twip.params.names import State
 from twip.simulation import scenario_run, simulate
 from twip.simulation.loop.backends import CBackend
 from twip.simulation.loop.closed_loop import TrueState
-from twip.simulation.loop.loop_run import LoopRunner, LoopSettings, experiment_loop_run
+from twip.simulation.loop.loop_run import LoopSettings, experiment_loop_run
 from twip.simulation.loop.whole_run import WholeRunBackend
 
 pytestmark = [pytest.mark.cc]
 
 GROUPS = ("time", "state", "reference", "torques", "controller_state")
-
-
-@pytest.fixture(scope="module")
-def runner(host_build):
-    return LoopRunner("derived", host_build)
-
-
-@pytest.fixture(scope="module")
-def experiment():
-    return load_experiment()
 
 
 class Recording:
@@ -59,17 +48,19 @@ class Recording:
 
 
 @pytest.mark.parametrize("estimators", ["paper_smoothed", "kalman"])
-def test_an_experiment_run_in_one_c_call_is_its_per_step_run(runner, experiment, estimators):
+def test_an_experiment_run_in_one_c_call_is_its_per_step_run(loop_runner, experiment_settings, estimators):
     """The loop's whole run against its per-step reference on the experiment's circle (1.5 s: past the
     first fixes, before the paper sets fall), and its range log against the ranges the loop was handed."""
-    seed = noise_seeds(experiment.seed, 1)[0]
+    seed = noise_seeds(experiment_settings.seed, 1)[0]
     base = "paper" if estimators == "paper_smoothed" else estimators
-    run = dataclasses.replace(experiment_loop_run(experiment, base, seed, duration=1.5), log_period=0.001)
+    run = dataclasses.replace(experiment_loop_run(experiment_settings, base, seed, duration=1.5), log_period=0.001)
     crossover = POSITION_CROSSOVER_HZ if estimators == "paper_smoothed" else 0.0
-    settings = LoopSettings.of_run(run, base, experiment.sensors, experiment.params, position_crossover=crossover)
-    recording = Recording(runner.loop(settings), run.dt)
-    per_step = runner.per_step(run, base, experiment.sensors, experiment.params, seed, settings, loop=recording)
-    whole = runner.whole_run(run, base, experiment.sensors, experiment.params, seed, settings)
+    settings = LoopSettings.of_run(run, base, experiment_settings.sensors,
+                                   experiment_settings.params, position_crossover=crossover)
+    recording = Recording(loop_runner.loop(settings), run.dt)
+    per_step = loop_runner.per_step(run, base, experiment_settings.sensors,
+                                    experiment_settings.params, seed, settings, loop=recording)
+    whole = loop_runner.whole_run(run, base, experiment_settings.sensors, experiment_settings.params, seed, settings)
     for group in GROUPS + ("estimate",):
         np.testing.assert_array_equal(getattr(whole.log, group), getattr(per_step.log, group), err_msg=group)
     np.testing.assert_array_equal(whole.duty, per_step.duty)
@@ -77,12 +68,12 @@ def test_an_experiment_run_in_one_c_call_is_its_per_step_run(runner, experiment,
     np.testing.assert_array_equal(whole.uwb, np.array(recording.updates))
 
 
-def test_the_blend_moves_the_position(runner, experiment):
+def test_the_blend_moves_the_position(loop_runner, experiment_settings):
     """The check above can fail: ``paper_smoothed``'s blend changes the estimate the law sees."""
-    seed = noise_seeds(experiment.seed, 1)[0]
-    run = experiment_loop_run(experiment, "paper", seed, duration=1.0)
-    logs = [runner.whole_run(run, "paper", experiment.sensors, experiment.params, seed,
-                             LoopSettings.of_run(run, "paper", experiment.sensors, experiment.params,
+    seed = noise_seeds(experiment_settings.seed, 1)[0]
+    run = experiment_loop_run(experiment_settings, "paper", seed, duration=1.0)
+    logs = [loop_runner.whole_run(run, "paper", experiment_settings.sensors, experiment_settings.params, seed,
+                             LoopSettings.of_run(run, "paper", experiment_settings.sensors, experiment_settings.params,
                                                  position_crossover=crossover)).log
             for crossover in (0.0, POSITION_CROSSOVER_HZ)]
     moved = np.abs(logs[0].estimate[:, [State.x, State.y]] - logs[1].estimate[:, [State.x, State.y]]).max()

@@ -17,9 +17,8 @@ import numpy as np
 import pytest
 
 from twip.experiment.estimator_sets import noise_seeds
-from twip.params.experiment import load_experiment
 from twip.params.names import State
-from twip.simulation.loop.loop_run import LoopRunner, LoopSettings, experiment_loop_run
+from twip.simulation.loop.loop_run import LoopSettings, experiment_loop_run
 
 pytestmark = [pytest.mark.cc]
 
@@ -47,25 +46,15 @@ CONTROLLER_FAULTS = 0x0F
 IMU_CLEANING = 0x0400 | 0x0800 | 0x1000 | 0x2000
 
 
-@pytest.fixture(scope="module")
-def runner(host_build):
-    return LoopRunner("derived", host_build)
-
-
-@pytest.fixture(scope="module")
-def experiment():
-    return load_experiment()
-
-
-def circle_seeds(experiment):
-    return (noise_seeds(experiment.seed, 1)[0], 3)
+def circle_seeds(experiment_settings):
+    return (noise_seeds(experiment_settings.seed, 1)[0], 3)
 
 
 @pytest.mark.parametrize("which", [0, 1])
-def test_the_kalman_set_stays_up_on_the_circle(runner, experiment, which):
-    seed = circle_seeds(experiment)[which]
-    run = experiment_loop_run(experiment, "kalman", seed, duration=DURATION)
-    log = runner.whole_run(run, "kalman", experiment.sensors, experiment.params, seed).log
+def test_the_kalman_set_stays_up_on_the_circle(loop_runner, experiment_settings, which):
+    seed = circle_seeds(experiment_settings)[which]
+    run = experiment_loop_run(experiment_settings, "kalman", seed, duration=DURATION)
+    log = loop_runner.whole_run(run, "kalman", experiment_settings.sensors, experiment_settings.params, seed).log
     assert not log.failed, f"seed {seed}: {log.failure} at {log.failed_at} s"
     assert np.abs(log.estimate[:, State.theta] - log.state[:, State.theta]).max() <= TILT_ERROR
 
@@ -91,14 +80,15 @@ class DutyAtTheEstimatesSpeed:
 
 
 @pytest.mark.slow
-def test_the_duty_map_at_the_estimates_speed_falls(runner, experiment):
+def test_the_duty_map_at_the_estimates_speed_falls(loop_runner, experiment_settings):
     """The check above can fail: the old duty map falls on the first seed (at 2.71 s)."""
-    seed = circle_seeds(experiment)[0]
-    run = experiment_loop_run(experiment, "kalman", seed, duration=DURATION)
-    settings = LoopSettings.of_run(run, "kalman", experiment.sensors, experiment.params)
-    p = experiment.params.values
-    mutated = DutyAtTheEstimatesSpeed(runner.loop(settings), run.motor, p["r"], p["D"])
-    log = runner.per_step(run, "kalman", experiment.sensors, experiment.params, seed, settings, loop=mutated).log
+    seed = circle_seeds(experiment_settings)[0]
+    run = experiment_loop_run(experiment_settings, "kalman", seed, duration=DURATION)
+    settings = LoopSettings.of_run(run, "kalman", experiment_settings.sensors, experiment_settings.params)
+    p = experiment_settings.params.values
+    mutated = DutyAtTheEstimatesSpeed(loop_runner.loop(settings), run.motor, p["r"], p["D"])
+    log = loop_runner.per_step(run, "kalman", experiment_settings.sensors,
+                               experiment_settings.params, seed, settings, loop=mutated).log
     assert log.failed and log.failure.startswith("fall")
 
 
@@ -117,7 +107,7 @@ class Fed:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("estimators", ["paper", "paper_smoothed", "kalman"])
-def test_the_loops_estimate_is_the_python_observers_on_the_same_readings(runner, experiment, estimators):
+def test_the_loops_estimate_is_the_python_observers_on_the_same_readings(loop_runner, experiment_settings, estimators):
     """Along the loop's own run, a `SensorObserver` (SymPy's lambdified steps, double; ``paper_smoothed``:
     in `SmoothedPosition`) is handed the readings the loop gets: their tilts (and the smoothed positions)
     agree to float32 rounding up to the loop's first cleaning of the IMU, so the estimators were not why the
@@ -125,15 +115,16 @@ def test_the_loops_estimate_is_the_python_observers_on_the_same_readings(runner,
     from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, SmoothedPosition
     from twip.simulation.sensing.observers import SensorObserver
 
-    seed = circle_seeds(experiment)[0]
+    seed = circle_seeds(experiment_settings)[0]
     base = "paper" if estimators == "paper_smoothed" else estimators
     crossover = POSITION_CROSSOVER_HZ if estimators == "paper_smoothed" else 0.0
-    run = experiment_loop_run(experiment, base, seed, duration=2.0)
-    settings = LoopSettings.of_run(run, base, experiment.sensors, experiment.params, position_crossover=crossover)
-    fed = Fed(SensorObserver(base, experiment.sensors, experiment.params, run.dt, seed))
+    run = experiment_loop_run(experiment_settings, base, seed, duration=2.0)
+    settings = LoopSettings.of_run(run, base, experiment_settings.sensors,
+                                   experiment_settings.params, position_crossover=crossover)
+    fed = Fed(SensorObserver(base, experiment_settings.sensors, experiment_settings.params, run.dt, seed))
     observer = SmoothedPosition(fed, run.dt) if crossover else fed
     observer.reset(np.array(run.initial_state, dtype=float))
-    loop = runner.loop(settings)
+    loop = loop_runner.loop(settings)
     differences, periods = [], []
 
     class Beside:
@@ -148,7 +139,8 @@ def test_the_loops_estimate_is_the_python_observers_on_the_same_readings(runner,
             periods.append(out[4])
             return out
 
-    log = runner.per_step(run, base, experiment.sensors, experiment.params, seed, settings, loop=Beside())
+    log = loop_runner.per_step(run, base, experiment_settings.sensors,
+                               experiment_settings.params, seed, settings, loop=Beside())
     assert len(periods) == round(run.duration / run.dt) or log.log.failed
     assert len(differences) >= 1000   # a second of the circle at least before any cleaning
     differences = np.abs(differences)

@@ -12,7 +12,7 @@ from twip.params import load_params
 from twip.params.names import CONTROLLER_STATE_NAMES, Gain, State
 from twip.params.sensors import load_sensors
 from twip.simulation import scenario_run
-from twip.simulation.loop.loop_run import LoopRunner, LoopSettings
+from twip.simulation.loop.loop_run import LoopSettings
 
 pytestmark = [pytest.mark.cc]
 
@@ -27,11 +27,6 @@ FROZEN = ("v_3", "v_4", "z_aux1", "z_aux2", "r_hat1", "r_hat2")
 SATURATED, SATURATION_HELD = 0x10, 0x20
 
 
-@pytest.fixture(scope="module")
-def runner(host_build):
-    return LoopRunner("derived", host_build)
-
-
 def weak_motor_run(motor=WEAK_MOTOR, law_motor=WEAK_MOTOR):
     """2S-B on the circle from upright, logged every period, the loop's motor `motor` and the law's
     gains' motor `law_motor`."""
@@ -43,13 +38,13 @@ def weak_motor_run(motor=WEAK_MOTOR, law_motor=WEAK_MOTOR):
     return dataclasses.replace(run, initial_state=x0, log_period=run.dt, gains=gains, motor=motor)
 
 
-def test_init_refuses_a_law_whose_motor_is_not_the_loops(runner):
+def test_init_refuses_a_law_whose_motor_is_not_the_loops(loop_runner):
     """The wrong input: with the law's motor line at the shipped motor and the loop's duty map at a
     weaker one, the duty would clip torques the law thinks free, and its integrators would wind up."""
     run = weak_motor_run(law_motor=(0.834, 55.5))
     settings = LoopSettings.of_run(run, "kalman", load_sensors(), load_params())
     with pytest.raises(ValueError, match="status -17"):
-        runner.loop(settings)
+        loop_runner.loop(settings)
 
 
 class Recording:
@@ -69,14 +64,14 @@ class Recording:
         return out
 
 
-def test_integrators_freeze_on_the_duty_limit(runner):
+def test_integrators_freeze_on_the_duty_limit(loop_runner):
     """The law freezes its integrators on its motor line, -b w_hat +- T_s at the shaft speeds w_hat of its
     estimate; the drive's duty reaches +-1 on that line at the shaft speeds the encoders count (the loop's
     duty map, twip_loop.c), so the two are the same periods but where those speeds differ."""
     run = weak_motor_run()
     settings = LoopSettings.of_run(run, "kalman", load_sensors(), load_params())
-    loop = Recording(runner.loop(settings))
-    log = runner.per_step(run, "kalman", load_sensors(), load_params(), 3, settings, loop=loop)
+    loop = Recording(loop_runner.loop(settings))
+    log = loop_runner.per_step(run, "kalman", load_sensors(), load_params(), 3, settings, loop=loop)
     p = load_params().values
     tau, x_hat = np.array(loop.tau), np.array(loop.x_hat)
     half = p["D"] / 2 * x_hat[:, State.omega]
@@ -96,7 +91,7 @@ def test_integrators_freeze_on_the_duty_limit(runner):
     assert moved[~(on_line | at_limit)[1:]].mean() > 0.9   # and integrating otherwise: the check can fail
 
 
-def test_a_duty_held_at_its_limit_is_a_fault(runner):
+def test_a_duty_held_at_its_limit_is_a_fault(loop_runner):
     """As a torque held at torque_limit is (twip_ctrl_step): beyond saturation_periods, duties 0 and the
     controller's state reset."""
     run = weak_motor_run()
@@ -104,7 +99,7 @@ def test_a_duty_held_at_its_limit_is_a_fault(runner):
     held = 10   # the weak motor's duty stays at +-1 for up to 20 periods in a row (the encoders' counts jitter)
     integers = settings.integers.copy()
     integers[2] = held
-    log = runner.per_step(run, "kalman", load_sensors(), load_params(), 3, LoopSettings(settings.reals, integers))
+    log = loop_runner.per_step(run, "kalman", load_sensors(), load_params(), 3, LoopSettings(settings.reals, integers))
     faulted = np.flatnonzero(log.faults & SATURATION_HELD)
     assert faulted.size > 0
     first = faulted[0]
@@ -114,14 +109,14 @@ def test_a_duty_held_at_its_limit_is_a_fault(runner):
 
 
 @pytest.mark.parametrize("estimators", ["paper", "least_squares", "kalman"])
-def test_whole_run_is_the_per_step_run_bit_for_bit(runner, estimators):
+def test_whole_run_is_the_per_step_run_bit_for_bit(loop_runner, estimators):
     """One C call of the whole run (the sensor models in C on the Python models' draws) against the
     per-step reference (the Python sensor models, one C call of the loop a period): the same numbers,
     exactly, up to the fall the circle's start with sensors comes to."""
     run = dataclasses.replace(scenario_run("circle", "2S-B", duration=0.5), log_period=0.001)
     sensors, params = load_sensors(), load_params()
-    per_step = runner.per_step(run, estimators, sensors, params, 3)
-    whole = runner.whole_run(run, estimators, sensors, params, 3)
+    per_step = loop_runner.per_step(run, estimators, sensors, params, 3)
+    whole = loop_runner.whole_run(run, estimators, sensors, params, 3)
     for group in ("time", "state", "torques", "estimate", "controller_state"):
         np.testing.assert_array_equal(getattr(whole.log, group), getattr(per_step.log, group), err_msg=group)
     np.testing.assert_array_equal(whole.duty, per_step.duty)

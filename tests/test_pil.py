@@ -174,7 +174,7 @@ CYCLES_PER_PERIOD = 168_000
 
 
 @pytest.mark.parametrize("estimators", ["paper", "least_squares", "kalman"])
-def test_the_loop_on_the_target_gives_the_host_loops_duties(firmware, runs, host_build, estimators):
+def test_the_loop_on_the_target_gives_the_host_loops_duties(firmware, runs, loop_runner, estimators):
     """twip_loop_step on the emulated M4F (PilLoop) against the same C on the host (HostLoop), on the
     same sensors, closing the loop on the same plant: the two float32 roundings agree within the PIL
     tolerance above. Its floor is the controller's torque floor |SIL32 - SIL64| of the `runs` fixture
@@ -182,16 +182,15 @@ def test_the_loop_on_the_target_gives_the_host_loops_duties(firmware, runs, host
     the estimates within ESTIMATE_ATOL; the faults alike."""
     from twip.params import load_params
     from twip.params.sensors import load_sensors
-    from twip.simulation.loop.loop_run import LoopRunner, LoopSettings
+    from twip.simulation.loop.loop_run import LoopSettings
     from twip.simulation.mcu.pil import PilLoop, Target
     logs, _, run = runs
     floor = np.abs(logs["sil"].torques - logs["f64"].torques).max()
     sensors, params = load_sensors(), load_params()
-    runner = LoopRunner("derived", host_build)
     settings = LoopSettings.of_run(run, estimators, sensors, params)
-    host = runner.per_step(run, estimators, sensors, params, 3, settings)
+    host = loop_runner.per_step(run, estimators, sensors, params, 3, settings)
     loop = PilLoop(Target(firmware / "twip-pil.elf", cycles=True), settings)
-    pil = runner.per_step(run, estimators, sensors, params, 3, settings, loop=loop)
+    pil = loop_runner.per_step(run, estimators, sensors, params, 3, settings, loop=loop)
     assert not host.log.failed and not pil.log.failed and len(pil.duty) == len(host.duty) > 0
     tolerance = NOISE_FLOOR_MULTIPLE * floor + ABSOLUTE_FLOOR
     assert np.abs(pil.log.torques - host.log.torques).max() <= tolerance
@@ -207,21 +206,20 @@ def test_the_loop_on_the_target_gives_the_host_loops_duties(firmware, runs, host
     assert cycles[:, 1].max() < 0.1 * CYCLES_PER_PERIOD
 
 
-def test_the_loop_comparison_sees_a_wrong_loop(firmware, runs, host_build):
+def test_the_loop_comparison_sees_a_wrong_loop(firmware, runs, loop_runner):
     """The wrong input: the loop on the target with a 1 mm larger wheel radius (its odometry and duty
     map) gives duties beyond the tolerance."""
     from twip.params import load_params
     from twip.params.sensors import load_sensors
-    from twip.simulation.loop.loop_run import LoopRunner, LoopSettings
+    from twip.simulation.loop.loop_run import LoopSettings
     from twip.simulation.mcu.pil import PilLoop, Target
     logs, _, run = runs
     floor = np.abs(logs["sil"].torques - logs["f64"].torques).max()
     sensors, params = load_sensors(), load_params()
-    runner = LoopRunner("derived", host_build)
     settings = LoopSettings.of_run(run, "kalman", sensors, params)
     wider = dataclasses.replace(params, values=params.values | {"r": 0.041})
     wrong = LoopSettings.of_run(run, "kalman", sensors, wider)
-    host = runner.per_step(run, "kalman", sensors, params, 3, settings)
-    pil = runner.per_step(run, "kalman", sensors, params, 3, settings,
-                          loop=PilLoop(Target(firmware / "twip-pil.elf"), wrong))
+    host = loop_runner.per_step(run, "kalman", sensors, params, 3, settings)
+    pil = loop_runner.per_step(run, "kalman", sensors, params, 3, settings,
+                               loop=PilLoop(Target(firmware / "twip-pil.elf"), wrong))
     assert np.abs(pil.duty - host.duty).max() > NOISE_FLOOR_MULTIPLE * floor / run.motor[0] + ABSOLUTE_FLOOR
