@@ -104,8 +104,35 @@ def read_toml(path: Path, what: str) -> tuple[bytes, dict]:
     except ValueError as exc:   # a decoding or TOML error, or an integer of more digits than Python converts
         raise ParamsError(f"{path}: not valid TOML: {_one_line(str(exc))}") from None
     except RecursionError:      # arrays or inline tables nested deeper than the parser's recursion
-        raise ParamsError(f"{path}: not valid TOML: arrays or inline tables nested too deep for the parser "
-                          f"(settings nest a few levels)") from None
+        line, key = _deepest_value(raw.decode("utf-8", errors="replace"))
+        raise ParamsError(f"{path}: line {line}, key {key}: not valid TOML: arrays or inline tables nested too deep "
+                          "for the parser, expected a few levels") from None
+
+
+def _deepest_value(text: str) -> tuple[int, str]:
+    """The line and the key of the most deeply nested value of a TOML `text` (for a file tomllib
+    cannot parse): brackets and braces are counted outside strings and comments, and the key is the
+    last ``name =`` at the depth of a table."""
+    depth, deepest, found = 0, 0, (1, "?")
+    key, quote = "?", None
+    for number, line in enumerate(text.splitlines(), start=1):
+        for i, char in enumerate(line):
+            if quote:
+                if char == quote and line[i - 1] != "\\":
+                    quote = None
+            elif char in "\"'":
+                quote = char
+            elif char == "#":
+                break
+            elif char in "[{":
+                depth += 1
+                if depth > deepest:
+                    deepest, found = depth, (number, key)
+            elif char in "]}":
+                depth -= 1
+            elif char == "=" and depth == 0:
+                key = line[:i].strip() or "?"
+    return found
 
 
 def _one_line(text: str) -> str:

@@ -101,8 +101,9 @@ def test_toml_nested_past_the_parser_is_one_line(tmp_path, reader, opening, clos
     """3000 levels: tomllib's recursion ends in RecursionError."""
     load, shipped = READERS[reader]
     path = tmp_path / shipped.name
-    path.write_text(f"deep = {opening * 3000}1{closing * 3000}\n" + shipped.read_text())
-    assert "nested too deep for the parser" in _one_line(load, path)
+    path.write_text(shipped.read_text() + f"\ndeep = {opening * 3000}1{closing * 3000}\n")
+    line = len(shipped.read_text().splitlines()) + 2
+    assert f"line {line}, key deep: not valid TOML: arrays or inline tables nested too deep" in _one_line(load, path)
 
 
 @pytest.mark.parametrize("reader, key", [("params", "m = 2.0"), ("control", "rate_hz = 1000.0"),
