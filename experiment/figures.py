@@ -37,16 +37,6 @@ def _heading_reference(log: RunLog) -> np.ndarray:
     return delta_r + 2 * np.pi * np.round((delta[0] - delta_r[0]) / (2 * np.pi))
 
 
-def _desired(axis, t, values, *style, label):
-    """A curve of the outer law's v_d or omega_d; a run of the vehicle's loop in C does not log them
-    (the firmware laws output no diagnostics), and the panel says so rather than stay blank."""
-    if np.isnan(values).all():
-        axis.text(0.5, 0.5, f"{label}: not logged by the firmware loop\n(the per-step reference, --backend c-step, "
-                  "logs it)", transform=axis.transAxes, ha="center", va="center", fontsize=8)
-        return
-    axis.plot(t, values, *style, label=label)
-
-
 def _draw(axis, letter: str, log: RunLog, estimated: bool):
     t = log.time
     hat = (lambda name: log.column(f"{name}_hat")) if estimated else None
@@ -60,14 +50,14 @@ def _draw(axis, letter: str, log: RunLog, estimated: bool):
         axis.set_ylabel("[deg]")
     elif letter == "b":
         axis.plot(t, log.column("v"), label="v")
-        _desired(axis, t, log.column("v_d"), "--", label="v_d")
+        axis.plot(t, log.column("v_d"), "--", label="v_d")
         axis.set_ylabel("[m/s]")
     elif letter == "c":
         axis.plot(t, log.column("omega"), label="omega")
-        _desired(axis, t, log.column("omega_d"), "--", label="omega_d")
+        axis.plot(t, log.column("omega_d"), "--", label="omega_d")
         axis.set_ylabel("[rad/s]")
     elif letter == "d":
-        _desired(axis, t, log.column("omega") - log.column("omega_d"), label="omega - omega_d")
+        axis.plot(t, log.column("omega") - log.column("omega_d"), label="omega - omega_d")
         axis.set_ylabel("[rad/s]")
     elif letter == "e":
         axis.plot(t, log.column("delta"), label="delta")
@@ -127,8 +117,7 @@ def fig15(path: Path, log: RunLog, title: str, estimate: bool = True) -> Path:
         _draw(axis, letter, log, estimate and log.estimate is not None)
         axis.set_title(f"({letter}) {panel}")
         axis.grid(True, alpha=0.3)
-        if axis.get_legend_handles_labels()[0]:   # (d) of a C-loop run holds only its words
-            axis.legend(fontsize=7)
+        axis.legend(fontsize=7)
     axes.flat[-1].axis("off")
     figure.suptitle(title)
     figure.subplots_adjust(left=0.06, right=0.98, bottom=0.04, top=0.94, wspace=0.25, hspace=0.4)

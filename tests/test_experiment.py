@@ -543,17 +543,3 @@ def test_the_estimate_errors_leave_out_the_fall():
     tilt, position = errors_before_fall(log(1.0))
     assert tilt == pytest.approx(2.0, abs=1e-12) and position == pytest.approx(0.05, abs=1e-12)
     assert errors_before_fall(log(None))[0] == pytest.approx(30.0, abs=1e-12)
-
-
-def test_a_desired_speed_the_loop_does_not_log_is_said_not_drawn():
-    """Fig. 15 (b)-(d): v_d of a run of the C loop is NaN (the firmware laws log no diagnostics);
-    the panel says so in words, and a logged v_d is a curve."""
-    from twip.experiment.figures import _desired
-    from twip.figures import subplots
-
-    t = np.linspace(0.0, 1.0, 5)
-    _, (unlogged, logged) = subplots(1, 2)
-    _desired(unlogged, t, np.full(5, np.nan), "--", label="v_d")
-    _desired(logged, t, 0.1 * t, "--", label="v_d")
-    assert not unlogged.lines and "v_d: not logged by the firmware loop" in unlogged.texts[0].get_text()
-    assert len(logged.lines) == 1 and not logged.texts

@@ -39,6 +39,11 @@ SAME_READINGS_TILT = 1e-5
 #: about 1 m is 6e-8 m a period, the blend keeps some 3 s of it (its time constant): measured 2.5e-6 m over 2 s;
 #: 1e-4 m leaves margin and is far below the fixes' 5 cm noise.
 SAME_READINGS_POSITION = 1e-4
+#: Mean |v - v_d| [m/s] and |omega - omega_d| [rad/s] after the first second of a run that stays up, v_d
+#: and omega_d from the loop's log (`KEPT_IN_STATE`): measured 0.016-0.025 m/s and 0.030-0.033 rad/s on
+#: the two seeds, against the circle's 0.5 m/s and 0.5 rad/s; 0.05 leaves half again, and a v_d taken
+#: from another slot, or none, is off by the whole 0.5.
+TRACKING_ERROR = 0.05
 #: twip_ctrl.h's flags that zero the duty.
 CONTROLLER_FAULTS = 0x0F
 #: twip_loop.h's cleaning of the IMU (a saturated, stuck or non-finite gyro held, a bad accelerometer sample
@@ -57,6 +62,10 @@ def test_the_kalman_set_stays_up_on_the_circle(loop_runner, experiment_settings,
     log = loop_runner.whole_run(run, "kalman", experiment_settings.sensors, experiment_settings.params, seed).log
     assert not log.failed, f"seed {seed}: {log.failure} at {log.failed_at} s"
     assert np.abs(log.estimate[:, State.theta] - log.state[:, State.theta]).max() <= TILT_ERROR
+    # the outer law's v_d and omega_d are in the log though the firmware's laws output no diagnostics
+    after = log.time > 1.0
+    assert np.abs(log.column("v") - log.column("v_d"))[after].mean() <= TRACKING_ERROR
+    assert np.abs(log.column("omega") - log.column("omega_d"))[after].mean() <= TRACKING_ERROR
 
 
 class DutyAtTheEstimatesSpeed:

@@ -7,12 +7,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from twip.params import load_params
-from twip.params.names import CONTROLLER_STATE_NAMES, Gain, State
+from twip.params.names import COMBINATIONS, CONTROLLER_STATE_NAMES, ControllerState, Diagnostic, Gain, State
 from twip.params.sensors import load_sensors
 from twip.simulation import scenario_run
-from twip.simulation.loop.loop_run import LoopSettings
+from twip.simulation.loop.loop_run import KEPT_IN_STATE, LoopSettings
 
 pytestmark = [pytest.mark.cc]
 
@@ -123,3 +124,26 @@ def test_whole_run_is_the_per_step_run_bit_for_bit(loop_runner, estimators):
     np.testing.assert_array_equal(whole.faults, per_step.faults)
     assert (whole.log.failure, whole.log.failed_at, whole.rejected) == (per_step.log.failure,
                                                                          per_step.log.failed_at, per_step.rejected)
+
+
+def laws_not_keeping_v_d_and_omega_d(model) -> list[tuple[str, str]]:
+    """(law, diagnostic) pairs of `model`'s laws whose next state does not hold the step's v_d or omega_d
+    in the slot `KEPT_IN_STATE` reads it from (structurally: the same expression)."""
+    return [(name, Diagnostic.names()[diagnostic])
+            for name in COMBINATIONS for diagnostic, slot in KEPT_IN_STATE.items()
+            if model[f"control_{name}:c_next"][slot] - model[f"control_{name}:log"][diagnostic] != 0]
+
+
+def test_every_law_keeps_its_v_d_and_omega_d_in_its_state(models):
+    """A loop run's log takes v_d and omega_d from the controller's next state (the firmware's laws output
+    no diagnostics): every law of both models keeps them there; the wrong input, a 2S-B whose v_d_prev
+    is v_d + dt a, is found."""
+    from twip.derivation.model import Model
+
+    for model in models.values():
+        assert laws_not_keeping_v_d_and_omega_d(model) == []
+    model = models["derived"]
+    c_next = model["control_2s_b:c_next"].copy()
+    c_next[ControllerState.v_d_prev] += sp.Symbol("dt") * sp.Symbol("a")
+    mutated = Model("derived", model.expressions | {"control_2s_b:c_next": c_next})
+    assert laws_not_keeping_v_d_and_omega_d(mutated) == [("2s_b", "v_d")]

@@ -357,12 +357,19 @@ class HostLoop:
         return out[:2], out[2:4], out[4:], self._c.astype(float), int(self._faults.value)
 
 
+#: Diagnostics a loop run's log has though the firmware's laws output none: every law keeps this
+#: period's v_d and omega_d in its next state, for the next period's backward differences
+#: (``v_d_prev``, ``omega_d_prev``: `twip.derivation.control_laws.control_law`).
+KEPT_IN_STATE = {Diagnostic.v_d: ControllerState.v_d_prev, Diagnostic.omega_d: ControllerState.omega_d_prev}
+
+
 @dataclass
 class LoopLog:
-    """A loop run's log: a `RunLog` (diagnostics NaN: the firmware's laws have none, but ``saturated``),
-    the duties, the fault flags of each logged period and the ranges the gate rejected; `whole_run`'s also
-    each range update (`uwb`, (n, 7): t, the four ranges as the loop got them (NaN: dropped), the tilt and
-    heading it estimated then), what the vehicle records (`twip.experiment.metrics.recorded_fixes`)."""
+    """A loop run's log: a `RunLog` (diagnostics NaN: the firmware's laws have none, but ``saturated``
+    from the fault flags and v_d and omega_d from the controller's state, `KEPT_IN_STATE`), the duties,
+    the fault flags of each logged period and the ranges the gate rejected; `whole_run`'s also each range
+    update (`uwb`, (n, 7): t, the four ranges as the loop got them (NaN: dropped), the tilt and heading it
+    estimated then), what the vehicle records (`twip.experiment.metrics.recorded_fixes`)."""
 
     log: RunLog
     duty: np.ndarray
@@ -373,12 +380,14 @@ class LoopLog:
     @classmethod
     def of(cls, arrays: dict, failed_at, failure, saturation: Saturation, final: np.ndarray, rejected: int) -> LoopLog:
         n = len(arrays["time"])
-        diagnostics = np.full((n, len(Diagnostic)), np.nan)
-        diagnostics[:, Diagnostic.saturated] = (arrays["faults"] & 0x10) > 0 if n else 0.0
         names = LOG_NAMES | {"estimate": estimate_names(STATE_NAMES)}
         shape = {"state": len(State), "reference": len(Reference), "torques": 2, "estimate": len(State),
                  "controller_state": len(ControllerState), "duty": 2}
         arrays = {key: (value.reshape(n, shape[key]) if key in shape else value) for key, value in arrays.items()}
+        diagnostics = np.full((n, len(Diagnostic)), np.nan)
+        diagnostics[:, Diagnostic.saturated] = (arrays["faults"] & 0x10) > 0 if n else 0.0
+        for diagnostic, slot in KEPT_IN_STATE.items():
+            diagnostics[:, diagnostic] = arrays["controller_state"][:, slot]
         log = RunLog(time=arrays["time"], state=arrays["state"], reference=arrays["reference"],
                      torques=arrays["torques"], diagnostics=diagnostics, controller_state=arrays["controller_state"],
                      names=names, failed_at=failed_at, failure=failure, saturation=saturation, final_state=final,
