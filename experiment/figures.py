@@ -1,7 +1,9 @@
 """Fig. 15 of section 6 from an experiment run, panels (a)-(k) in the paper's order, and the r_hat figure.
 
 Every panel draws the true state (what the vehicle did); where the controller saw an estimate, the
-estimate is drawn beside it (thin): the tilt, the errors and the path. The errors are world-frame
+estimate is drawn beside it (thin): the tilt, the speeds, the errors and the path. The estimate is what
+the vehicle itself records, so it is the curve to hold against the paper's measured one; v_d and
+omega_d are the law's, computed from it. The errors are world-frame
 (e_x = x_r - x, e_y = y_r - y; `twip.experiment.metrics`). Headless (Agg), written atomically.
 """
 
@@ -50,14 +52,20 @@ def _draw(axis, letter: str, log: RunLog, estimated: bool):
         axis.set_ylabel("[deg]")
     elif letter == "b":
         axis.plot(t, log.column("v"), label="v")
+        if estimated:
+            axis.plot(t, hat("v"), label="v_hat", **_ESTIMATE)
         axis.plot(t, log.column("v_d"), "--", label="v_d")
         axis.set_ylabel("[m/s]")
     elif letter == "c":
         axis.plot(t, log.column("omega"), label="omega")
+        if estimated:
+            axis.plot(t, hat("omega"), label="omega_hat", **_ESTIMATE)
         axis.plot(t, log.column("omega_d"), "--", label="omega_d")
         axis.set_ylabel("[rad/s]")
     elif letter == "d":
         axis.plot(t, log.column("omega") - log.column("omega_d"), label="omega - omega_d")
+        if estimated:
+            axis.plot(t, hat("omega") - log.column("omega_d"), label="with the estimate", **_ESTIMATE)
         axis.set_ylabel("[rad/s]")
     elif letter == "e":
         axis.plot(t, log.column("delta"), label="delta")
@@ -67,6 +75,8 @@ def _draw(axis, letter: str, log: RunLog, estimated: bool):
         axis.set_ylabel("[rad]")
     elif letter == "f":
         axis.plot(t, _wrap(log.column("delta_r") - log.column("delta")), label="delta_r - delta")
+        if estimated:
+            axis.plot(t, _wrap(log.column("delta_r") - hat("delta")), label="with the estimate", **_ESTIMATE)
         axis.set_ylabel("[rad]")
     elif letter in "gh":
         error, index = (e_x, 0) if letter == "g" else (e_y, 1)

@@ -543,3 +543,34 @@ def test_the_estimate_errors_leave_out_the_fall():
     tilt, position = errors_before_fall(log(1.0))
     assert tilt == pytest.approx(2.0, abs=1e-12) and position == pytest.approx(0.05, abs=1e-12)
     assert errors_before_fall(log(None))[0] == pytest.approx(30.0, abs=1e-12)
+
+
+def test_fig15_draws_the_recorded_speeds_beside_the_true_ones():
+    """Fig. 15 (b), (c), (d) and (f) of a run with an estimate: beside the truth, the estimate the
+    vehicle records (what the paper's measured curves are), against the law's v_d and omega_d; a run on
+    the true state draws no estimate. The estimate is offset, so its curve is not the truth's."""
+    from twip.experiment.figures import _draw
+    from twip.figures import subplots
+    from twip.params.names import ControllerState, Diagnostic, State
+    from twip.simulation.loop.closed_loop import LOG_NAMES, RunLog, estimate_names
+
+    time = np.arange(0.0, 1.0, 0.01)
+    state = np.zeros((len(time), len(State)))
+    state[:, State.v] = state[:, State.omega] = 0.5
+    estimate = state + 0.01
+    diagnostics = np.zeros((len(time), len(Diagnostic)))
+    diagnostics[:, Diagnostic.v_d] = diagnostics[:, Diagnostic.omega_d] = 0.5
+    log = RunLog(time, state, np.zeros((len(time), 7)), np.zeros((len(time), 2)), diagnostics,
+                 np.zeros((len(time), len(ControllerState))), estimate=estimate,
+                 names=LOG_NAMES | {"estimate": estimate_names(State.names())})
+    expected = {"b": ["v", "v_hat", "v_d"], "c": ["omega", "omega_hat", "omega_d"],
+                "d": ["omega - omega_d", "with the estimate"], "f": ["delta_r - delta", "with the estimate"]}
+    _, axes = subplots(2, len(expected))
+    for (letter, labels), with_estimate, without in zip(expected.items(), axes[0], axes[1]):
+        _draw(with_estimate, letter, log, True)
+        _draw(without, letter, log, False)
+        assert [line.get_label() for line in with_estimate.lines] == labels
+        assert [line.get_label() for line in without.lines] == [label for label in labels
+                                                                 if "hat" not in label and "estimate" not in label]
+    recorded = axes[0][2].lines[1].get_ydata()
+    np.testing.assert_allclose(recorded, 0.01, atol=1e-12)   # omega_hat - omega_d, not omega - omega_d
