@@ -30,6 +30,7 @@ from . import (
     lqr,
     motor_envelope,
     region_of_attraction,
+    sensor_runs,
     super_twisting,
 )
 from .check import KINDS, Check
@@ -71,10 +72,10 @@ def run_checks(inputs: VerifyInputs, runs) -> list[Check]:
             backstepping.theorem5_runs_check(inputs, runs), backstepping.dmlf_runs_check(inputs, runs)]
 
 
-_ORDER = ("model", "linearization", "lqr-baseline", "motor-envelope", "inner-loop-discrete", "super-twisting-gains",
-          "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi", "theorem-3-4-runs",
-          "adaptive-implementation", "theorem-5-algebra", "theorem-5-runs", "dmlf-gains", "dmlf-algebra", "dmlf-runs",
-          "region-of-attraction", "proofs-lqr-region", "proofs-lqr-region-bnb",
+_ORDER = ("model", "linearization", "lqr-baseline", "motor-envelope", "sensor-runs", "inner-loop-discrete",
+          "super-twisting-gains", "super-twisting-runs", "hierarchical-zero-dynamics", "hierarchical-psi",
+          "theorem-3-4-runs", "adaptive-implementation", "theorem-5-algebra", "theorem-5-runs", "dmlf-gains",
+          "dmlf-algebra", "dmlf-runs", "region-of-attraction", "proofs-lqr-region", "proofs-lqr-region-bnb",
           "proofs-theorems-1-2")
 
 
@@ -112,8 +113,9 @@ def _markdown(inputs: VerifyInputs, checks: list[Check]) -> str:
              + (f"; FAIL: {', '.join(failed)}" if failed else "")
              + (f"; re-checked, and not a pass: {', '.join(other)}" if other else "") + ".", "",
              "What a check can detect: " + "; ".join(f"*{k}*: {v}" for k, v in KINDS.items()) + ". A PASS of the "
-             "run checks says the vehicle as specified stayed up in every run under its motor and limits; a "
-             "model-error probe that fell is named, with when it left the theorem's hypothesis.", "",
+             "run checks says the vehicle as specified stayed up in every run under its motor and limits, and "
+             "`sensor-runs` the same with its own sensors and estimators; a model-error probe that fell is "
+             "named, with when it left the theorem's hypothesis.", "",
              "| check | kind | verdict | summary |", "|---|---|---|---|"]
     lines += [f"| [{c.name}](#{c.name}) | {c.kind} | {c.verdict} | {c.summary} |" for c in checks]
     for c in checks:
@@ -147,6 +149,9 @@ def verify(inputs: VerifyInputs, out: Path, backend: str = "c", build_dir: Path 
     runs = simulate_all(inputs, backend, build_dir, duration, report=say)
     say("verify: checks along the runs")
     checks += run_checks(inputs, runs)
+    say(f"verify: the vehicle's runs with its sensors ({sensor_runs.ESTIMATORS}, {len(sensor_runs.SEEDS)} seeds, "
+        "the vehicle's loop in C)")
+    checks.append(sensor_runs.sensor_runs_check(inputs, runs, build_dir))
     say("verify: the discrete inner loops (linearized, and their ultimate sets)")
     checks.append(inner_loop.inner_loop_check(
         inputs, backend=make_backend(backend, "derived", Path(build_dir or region_of_attraction.BUILD_DIR))))

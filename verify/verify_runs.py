@@ -8,9 +8,10 @@ and 2S-D on the circle and the hexagon. Every run is logged at every control per
 differentiate the logs).
 
 A run of the vehicle as specified (`RunSpec.probe` false) that falls fails every check that reads
-it: a PASS says the vehicle stays up under its motor and limits. A probe puts another vehicle on the
-motors (a heavier body, a wrong model); its fall fails a check unless that check measured the run
-leaving the theorem's hypothesis before it fell, and then the check says so (`fall_finding`).
+it: a PASS says the vehicle stays up under its motor and limits (`twip.verify.sensor_runs` runs the
+same runs through its sensors). A probe puts another vehicle on the motors (a heavier body, a wrong
+model); its fall fails a check unless that check measured the run leaving the theorem's hypothesis
+before it fell, and then the check says so (`fall_finding`).
 """
 
 from __future__ import annotations
