@@ -39,6 +39,7 @@ OUTPUTS = {
     "paper": (("--out", "out", "folder"),),
     "verify": (("--out", "out", "folder"), ("--build-dir", "build_dir", "folder")),
     "experiment": (("--out", "out", "folder"), ("--build-dir", "build_dir", "folder")),
+    "campaign": (("--out", "out", "folder"), ("--build-dir", "build_dir", "folder")),
 }
 
 
@@ -66,6 +67,15 @@ def _check_output(option: str, value: str, kind: str) -> None:
         raise ParamsError(f"{option} {value}: cannot write there, {parent} is not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ParamsError(f"{option} {value}: cannot write there, {parent} is not writable")
+
+
+def _check_input_folder(option: str, path: Path, what: str) -> None:
+    """A one-line `ParamsError` unless `path` is an existing folder (of `what`)."""
+    from .params import ParamsError
+
+    if not Path(path).is_dir():
+        found = "a file" if Path(path).exists() else "nothing there"
+        raise ParamsError(f"{option} {path}: expected a folder of {what}, got {found}")
 
 
 def _say(line: str):
@@ -118,6 +128,7 @@ def _check(args) -> int:
     from .verify.staleness import baked_value_mismatches, stale_generated_files
 
     committed = Path(args.out) if args.out else DEFAULT_OUT_DIR
+    _check_input_folder("--out", committed, "generated code to check")
     for line in baked_value_mismatches(params, committed):
         print(line, file=sys.stderr)
     stale = stale_generated_files(params, committed)
@@ -151,6 +162,7 @@ def _summary(args) -> int:
 
     generated = Path(args.generated) if args.generated else DEFAULT_OUT_DIR
     control = load_control(args.control) if args.control else None
+    _check_input_folder("--generated", generated, "the generated code (twip generate writes it)")
     text, agreed = main_job_summary(params, Path(args.build_dir), generated, control)
     if not agreed:
         print(text, end="", file=sys.stderr)
@@ -379,6 +391,12 @@ def _experiment(args) -> int:
     elf = None if args.pil_elf is None else Path(args.pil_elf)
     if elf is not None and not elf.is_file():
         raise ParamsError(f"--pil-elf {elf}: no such file (make firmware builds build/firmware/twip-pil.elf)")
+    if elf is not None:
+        from .simulation.mcu.pil import loop_elf_problem
+
+        problem = loop_elf_problem(elf)
+        if problem:
+            raise ParamsError(f"--pil-elf {elf}: {problem}; expected build/firmware/twip-pil.elf (make firmware)")
     from .experiment.experiment_runner import run_experiment
 
     path = run_experiment(settings, Path(args.out), args.backend, Path(args.build_dir), args.short, say=_say,

@@ -6,11 +6,14 @@ from __future__ import annotations
 
 import pytest
 
-from tests.support import run_cli
+from tests.support import ROOT, run_cli
 from twip.params import DEFAULT_PARAMS_PATH
 from twip.params.control import DEFAULT_CONTROL_PATH
 from twip.params.experiment import DEFAULT_EXPERIMENT_PATH
 from twip.params.scenarios import DEFAULT_SCENARIOS_PATH
+
+#: A shipped campaign, for the options checked before it runs.
+MASS_CAMPAIGN = ROOT / "campaigns" / "examples" / "mass.toml"
 
 
 def _one_line(result, *expected):
@@ -38,9 +41,18 @@ def _edited(tmp_path, source, old, new):
     (("verify", "--out", "/dev/null/deeper/still"), "/dev/null is not a folder"),
     (("experiment", "--build-dir", "/dev/null/host"), "/dev/null is not a folder"),
     (("paper-diff", "--out", "/"), "--out /: expected a file to write, got a folder"),
+    (("campaign", str(MASS_CAMPAIGN), "--out", "/dev/null"), "--out /dev/null: expected a folder to write, got a file"),
+    (("campaign", str(MASS_CAMPAIGN), "--out", "/dev/null/sub"), "cannot write there, /dev/null is not a folder"),
+    (("campaign", str(MASS_CAMPAIGN), "--build-dir", "/dev/null"), "--build-dir /dev/null: expected a folder to write"),
+    (("summary", "--generated", "/dev/null"), "--generated /dev/null: expected a folder of the generated code"),
+    (("summary", "--generated", "/nonexistent-twip"),
+     "--generated /nonexistent-twip: expected a folder of the generated code (twip generate writes it), got nothing"),
+    (("check", "--out", "/dev/null"), "--out /dev/null: expected a folder of generated code to check, got a file"),
 ])
 def test_an_output_that_cannot_be_written_is_one_line(args, expected):
-    """paper-diff --out /dev/null/x.md was a FileExistsError traceback, after the symbolic comparison."""
+    """paper-diff --out /dev/null/x.md was a FileExistsError traceback, after the symbolic comparison;
+    campaign --out FILE a FileExistsError that left a lock behind; summary --generated MISSING a
+    FileNotFoundError; check --out FILE a stale line for each of its 64 files."""
     _one_line(run_cli(*args), expected)
 
 
@@ -60,6 +72,35 @@ def test_a_missing_pil_elf_is_one_line_on_stderr(tmp_path):
     elf = tmp_path / "absent.elf"
     _one_line(run_cli("experiment", "--pil-elf", str(elf), "--out", str(tmp_path / "out")),
               f"--pil-elf {elf}: no such file")
+
+
+@pytest.mark.cc
+def test_a_pil_elf_that_is_not_the_pil_image_is_one_line(tmp_path):
+    """A file that is no ELF, and an ELF without the PIL harness (here a host program; the example
+    firmware is another): an ELFError and a KeyError traceback, after the settings were read."""
+    import subprocess
+
+    text = tmp_path / "notes.txt"
+    text.write_text("not an image\n")
+    _one_line(run_cli("experiment", "--pil-elf", str(text), "--out", str(tmp_path / "out")),
+              f"--pil-elf {text}: not an ELF image")
+    source, program = tmp_path / "main.c", tmp_path / "main.elf"
+    source.write_text("int main(void) { return 0; }\n")
+    subprocess.run(["gcc", "-o", str(program), str(source)], check=True)
+    _one_line(run_cli("experiment", "--pil-elf", str(program), "--out", str(tmp_path / "out")),
+              f"--pil-elf {program}: not the PIL image: it lacks twip_pil_loop, twip_pil_loop_reals, "
+              "twip_pil_loop_integers and 8 more; expected build/firmware/twip-pil.elf")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.cc
+def test_a_summary_of_a_generated_folder_with_a_file_missing_fails_naming_it(generated_copy, host_build):
+    """A missing generated C file was compiled anyway: a CompileError traceback from gcc."""
+    (generated_copy / "derived" / "twip_derived_param.c").unlink()
+    result = run_cli("summary", "--generated", str(generated_copy), "--build-dir", str(host_build))
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr[-2000:]
+    assert "FAIL derived/twip_derived_param.c           missing (it or its header)" in result.stderr
+    assert "generated/: STALE: derived/param" in result.stderr
 
 
 #: [sensors] values twip experiment refused and twip paper and twip verify (and make paper) took.

@@ -36,17 +36,22 @@ VELOCITY_SUBSYSTEM = (State.omega, State.v, State.theta, State.theta_dot)
 
 def c_agreement(params: PhysicalParams, build_dir: Path, out_dir: Path = DEFAULT_OUT_DIR):
     """(file, relative error of xdot at SAMPLE_STATE, tolerance) for every generated C file;
-    the tolerances are those of `tolerances`."""
+    the tolerances are those of `tolerances`. A file that is missing (or whose header is) is not
+    compiled: its error is None."""
     rows = []
     for group in all_groups(flavours=("baked", "param")):   # the firmware's files hold no xdot
         reference = load_plant(params.path, group.model).xdot(SAMPLE_STATE, SAMPLE_TORQUES)
         for rel, language in group.files().items():
             if language is NUMPY or not rel.endswith(".c"):
                 continue
-            library = build_and_load(out_dir / rel, build_dir)
+            tolerance = FLOAT32_RTOL if language is C_FLOAT32 else DOUBLE_RTOL
+            source = out_dir / rel
+            if not (source.is_file() and source.with_suffix(".h").is_file()):
+                rows.append((rel, None, tolerance))
+                continue
+            library = build_and_load(source, build_dir)
             extra = (params.vector(),) if library.with_params else ()
             (value,) = library.call("xdot", SAMPLE_STATE, SAMPLE_TORQUES, *extra)
-            tolerance = FLOAT32_RTOL if language is C_FLOAT32 else DOUBLE_RTOL
             rows.append((rel, relative_error(value, reference), tolerance))
     return rows
 
@@ -87,9 +92,10 @@ def main_job_summary(params: PhysicalParams, build_dir: Path, out_dir: Path = DE
               f"x = {SAMPLE_STATE.tolist()}, u = {SAMPLE_TORQUES.tolist()}:"]
     failures = 0
     for rel, error, tolerance in c_agreement(params, build_dir, out_dir):
-        ok = error <= tolerance
+        ok = error is not None and error <= tolerance
         failures += not ok
-        lines.append(f"  {'ok  ' if ok else 'FAIL'} {rel:38s} relative error {error:.1e} (<= {tolerance:.0e})")
+        measured = "missing (it or its header)" if error is None else f"relative error {error:.1e} (<= {tolerance:.0e})"
+        lines.append(f"  {'ok  ' if ok else 'FAIL'} {rel:38s} {measured}")
     lines += ["", "upright equilibrium (x = 0, u = 0), poles of the linearization (python-control):"]
     for model in MODEL_NAMES:
         system = upright_linearization(params, model)

@@ -59,6 +59,30 @@ def _thumb_instructions(code: bytes) -> int:
     return count
 
 
+#: What `PilLoop` reads, writes and calls in the ELF (firmware/src/pil.c).
+LOOP_SYMBOLS = ("main", "twip_pil_loop", "twip_pil_loop_reals", "twip_pil_loop_integers", "twip_pil_laws",
+                "twip_loop_init_flat", "twip_loop_step", "twip_pil_frame", "twip_pil_reference",
+                "twip_pil_loop_output", "twip_pil_loop_c", "twip_pil_loop_rejected")
+
+
+def loop_elf_problem(elf: Path) -> str | None:
+    """Why `elf` cannot run `PilLoop` (not an ELF, no symbol table, a symbol of `LOOP_SYMBOLS` missing:
+    another firmware's image), or None."""
+    from elftools.common.exceptions import ELFError
+
+    try:
+        with open(elf, "rb") as stream:
+            table = ELFFile(stream).get_section_by_name(".symtab")
+            names = {symbol.name for symbol in table.iter_symbols()} if table is not None else set()
+    except (OSError, ELFError) as exc:
+        return f"not an ELF image ({exc})"
+    if table is None:
+        return "an ELF without a symbol table"
+    missing = [name for name in LOOP_SYMBOLS if name not in names]
+    more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+    return f"not the PIL image: it lacks {', '.join(missing[:3])}{more}" if missing else None
+
+
 class Target:
     """An ELF on an emulated Cortex-M, booted to ``main``.
 
