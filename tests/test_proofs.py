@@ -134,6 +134,9 @@ def test_a_refutation_that_re_checks_reads_refuted_not_pass(tmp_path):
     text = _markdown(verify_inputs(), [holds, refuted])
     assert "**1 of 2 checks pass**; re-checked, and not a pass: proofs-theorems-1-2 (REFUTED, re-checked)" in text
     assert "| hypothesis | REFUTED, re-checked |" in text
+    # an undecided loop's bound is over the sub-boxes proven: never a bare "sup |d_dot| <= 0"
+    if "UNDECIDED" in {v["verdict"] for v in data["loops"].values()}:
+        assert "UNDECIDED after" in text and "on the sub-boxes proven, the rest neither proven nor refuted" in text
     loop = next(k for k, v in data["loops"].items() if v["verdict"] == "REFUTED")
     data["loops"][loop]["counterexample"]["point"] = {k: 0.0 for k in data["loops"][loop]["counterexample"]["point"]}
     stored.write_text(json.dumps(data))

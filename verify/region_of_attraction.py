@@ -342,8 +342,9 @@ class Certificate:
         Of z = (e_xv, v, theta, theta_dot).
     c : float
     caps : dict
-        The level each limit allows ("fall angle", "speed limit", "V decrease", "saturation held");
-        c is the smallest.
+        The level each limit allows ("fall angle", "speed limit", "V decrease", and where they lowered
+        it "fresh samples", "local search" (a counterexample's V) and "saturation held"); c is the
+        smallest.
     unsaturated : float
         Below this level no wheel torque is at its limit (the linear law acts).
     saturated_periods : float
@@ -524,13 +525,15 @@ def certificate(inputs, seed: int = SEED, directions: int = CERTIFICATE_DIRECTIO
         bad = ~(drop_fresh > 0)
         failures = int(bad.sum())
         if failures:
-            c = float(V_fresh[bad].min()) * (1 - 1e-9)
+            caps["fresh samples"] = c = float(V_fresh[bad].min()) * (1 - 1e-9)
         V, drop, at_limit = (np.concatenate(pair) for pair in
                              ((V, V_fresh), (drop, drop_fresh), (at_limit, limit_fresh)))
         points = np.concatenate([points, fresh], axis=1)
     local_points = local_failures = 0
     if c > 0:
         c, local_points, local_failures = _local_search(evaluate, P, L, points, V, drop, c, rng)
+        if local_failures:
+            caps["local search"] = c
     sampled = (drop > 0) & (V <= c)
     if math.isfinite(limit) and (at_limit & sampled).any():
         unsaturated = min(unsaturated, float(V[at_limit & sampled].min()))

@@ -228,8 +228,11 @@ def recheck(inputs, data: dict) -> tuple[list[str], list[str]]:
             text = (f"REFUTED: |d_dot| >= {least:.4g} > L at theta = {ce['point']['theta']:.3g}, theta_dot = "
                     f"{ce['point']['theta_dot']:.3g}, v = {ce['point']['v']:.3g}, omega = {ce['point']['omega']:.3g}, "
                     f"tau = ({ce['point']['tau_l']:.3g}, {ce['point']['tau_r']:.3g}), m = {ce['mass']:g} kg")
-        else:
-            text = f"{v['verdict']}: sup |d_dot| <= {v['bound']:.4g} ({v['boxes']} boxes)"
+        elif v["verdict"] == "PROVEN":
+            text = f"PROVEN: sup |d_dot| <= {v['bound']:.4g} <= L ({v['boxes']} boxes)"
+        else:   # the bound is over the sub-boxes it proved; the rest is open
+            text = (f"{v['verdict']} after {v['boxes']} boxes: sup |d_dot| <= {v['bound']:.4g} on the sub-boxes "
+                    "proven, the rest neither proven nor refuted")
         delta = data["largest_mass_error"][loop]
         if delta > 0:
             box = operating_box(inputs.control.torque_bound)
