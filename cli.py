@@ -434,10 +434,12 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_derive)
 
     p = with_models(with_params(commands.add_parser(
-        "generate", help="regenerate the stale generated files (C double, C float32, NumPy)")))
+        "generate", help="regenerate the stale generated files (C double, C float32, NumPy; the firmware's C; "
+                         "the interval NumPy)")))
     p.add_argument("--flavour", action="append", choices=FLAVOURS,
-                   help="baked (values compiled in), param (run-time vector p) or firmware (the MCU's float32 "
-                        "laws, one file per controller); repeat for several, a repeated value counts once "
+                   help="baked (values compiled in), param (run-time vector p), firmware (the MCU's float32 "
+                        "laws, one file per controller) or interval (the param flavour in interval arithmetic, "
+                        "NumPy, for the proofs); repeat for several, a repeated value counts once "
                         f"(default: {', '.join(FLAVOURS)})")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default: generated/ for the shipped parameter file, "

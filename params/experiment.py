@@ -153,7 +153,11 @@ def _file(table: SettingsTable, name: str) -> Path:
     value = table.get(name, "a file path (relative to this file)")
     if not isinstance(value, str) or not value:
         raise table.error(name, f"expected a file path (relative to this file), got {shown_value(value)}")
-    return (table.path.parent / value).resolve()
+    path = (table.path.parent / value).resolve()
+    if not path.is_file():
+        raise table.error(name, f"expected a file path (relative to this file), got {shown_value(value)}: "
+                                f"no file {path}")
+    return path
 
 
 def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:

@@ -246,6 +246,7 @@ def test_the_shipped_file_has_the_section_6_gains():
     ("c_1", "c_one = 5.0", "gains.sliding.c_one"),
     ("computation", "computation = -1", "latency.computation"),
     ("uwb", "uwb = -0.1", "latency.uwb"),
+    ("params", 'params = "nope.toml"', "experiment.params"),   # was the parameter file's own message
 ])
 def test_a_bad_entry_is_named(tmp_path, start, line, key):
     path = tmp_path / "bad.toml"
