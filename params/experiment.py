@@ -153,11 +153,7 @@ def _file(table: SettingsTable, name: str) -> Path:
     value = table.get(name, "a file path (relative to this file)")
     if not isinstance(value, str) or not value:
         raise table.error(name, f"expected a file path (relative to this file), got {shown_value(value)}")
-    path = (table.path.parent / value).resolve()
-    if not path.is_file():
-        raise table.error(name, f"expected a file path (relative to this file), got {shown_value(value)}: "
-                                f"no file {path}")
-    return path
+    return (table.path.parent / value).resolve()
 
 
 def _gain_overrides(gains: SettingsTable) -> dict[str, dict[str, float]]:
@@ -249,6 +245,10 @@ def load_experiment(path: str | Path | None = None) -> ExperimentSettings:
     latency = top.table("latency", _LATENCY_KEYS)
     delays = (latency.number("uwb"), latency.number("imu"), latency.integer("computation", minimum=0))
 
+    for name, named in files.items():   # after every key of this file: its own errors come first
+        if not named.is_file():
+            raise experiment.error(name, f"expected a file path (relative to this file), got "
+                                         f"{shown_value(experiment.values[name])}: no file {named}")
     params = load_params(files["params"])
     control = load_control(files["control"])
     scenarios = load_scenarios(files["scenarios"])   # with its [sensors] tables, whether or not a set needs them
