@@ -22,7 +22,8 @@ pytestmark = [pytest.mark.cc]
 #: the circle's whole 30 s (measured on the three seeds), so 2 s separates the two by far.
 SECONDS = 2.0
 #: A tilt Kalman filter whose accelerometer angle covers the body accelerations of the start (a few
-#: m/s^2 over g): the tilt estimate no longer follows the accelerometer as the body lunges.
+#: m/s^2 over g): the tilt estimate no longer follows the accelerometer as the body lunges. The check's
+#: own what-if (ACCEL_TRUST_FACTOR = 10 times the shipped 0.05 rad).
 TRUSTING_LESS = 0.5
 
 
@@ -49,8 +50,12 @@ def test_the_vehicle_falls_with_its_sensors_where_the_true_state_stays_up(circle
     assert "on the true state it stays up" in check.summary
     rows = check.numbers["runs"]["2S-D/circle"]
     assert all(row["failed_at"] < 1.0 for row in rows)
-    # the evidence: the tilt estimate is off by more than 5 deg before the fall
+    # the evidence: the tilt estimate is off by more than 5 deg before the fall ...
     assert all(row["tilt_error"] > 0.09 for row in rows)
+    # ... and the what-if beside the verdict, the filter trusting the accelerometer less, stays up
+    assert check.numbers["trusting_less"]["accel_angle_std"] == pytest.approx(TRUSTING_LESS, rel=1e-12)
+    assert all(row["failed_at"] is None for row in check.numbers["trusting_less"]["runs"]["2S-D/circle"])
+    assert f"| 2S-D/circle | {len(SEEDS)} of {len(SEEDS)} | - |" in "\n".join(check.lines)
 
 
 def test_the_same_run_passes_with_a_tilt_filter_that_trusts_the_accelerometer_less(circle, host_build):

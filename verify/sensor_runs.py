@@ -17,6 +17,7 @@ from one whose estimate lost the tilt.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -34,14 +35,19 @@ ESTIMATORS = "kalman"
 #: The sensors' noise draws: three seeds from one root (``numpy.random.SeedSequence(2026).spawn``), so
 #: that a fall is not one unlucky draw.
 SEEDS = tuple(int(child.generate_state(1)[0]) for child in np.random.SeedSequence(2026).spawn(3))
+#: The what-if beside the verdict: the tilt Kalman filter's accelerometer angle std (``accel_angle_std``
+#: of [sensors.fusion], an assumed value) this many times larger, so that a fall caused by the filter
+#: following the accelerometer through the body's lunge is told from one the motor or the law causes.
+ACCEL_TRUST_FACTOR = 10.0
 #: The duty-limit flag of a logged period (twip_ctrl.h TWIP_CTRL_SATURATED).
 DUTY_LIMITED = 0x10
 
 
-def sensor_run(runner: LoopRunner, vrun, inputs, seed: int) -> dict:
-    """One run of `vrun` (a `VerifyRun`) through the vehicle's loop with the sensors of `seed`: how it
-    ended and the numbers of its row."""
-    loop = runner.whole_run(vrun.run, ESTIMATORS, inputs.scenarios.sensors, inputs.params, seed)
+def sensor_run(runner: LoopRunner, vrun, inputs, seed: int, sensors=None) -> dict:
+    """One run of `vrun` (a `VerifyRun`) through the vehicle's loop with the sensors of `seed` (the
+    settings `sensors`, default the scenario file's): how it ended and the numbers of its row."""
+    sensors = inputs.scenarios.sensors if sensors is None else sensors
+    loop = runner.whole_run(vrun.run, ESTIMATORS, sensors, inputs.params, seed)
     log = loop.log
     theta = log.state[:, State.theta]
     error = np.abs(log.estimate[:, State.theta] - theta)
@@ -77,11 +83,41 @@ def sensor_runs_check(inputs, runs, build_dir: Path | None = None) -> Check:
             falls.append(f"{name} fell on {len(fell)} of {len(rows)} seeds (first at {min(fell):.3g} s"
                          + (", on the true state it stays up)" if not vrun.log.failed else ")"))
     total = sum(len(rows) for rows in numbers.values())
+    what_if = {}
     if falls:
-        summary = f"with its sensors ({ESTIMATORS}): " + "; ".join(falls)
+        what_if_lines, what_if = _trusting_less(runner, vehicle, inputs, numbers)
+        lines += ["", *what_if_lines]
+    if falls:
+        up = sum(all(row["failed_at"] is None for row in rows) for rows in what_if["runs"].values())
+        summary = (f"with its sensors ({ESTIMATORS}): " + "; ".join(falls) + f". What-if, accel_angle_std "
+                   f"{what_if['accel_angle_std']:g} rad: {up} of {len(what_if['runs'])} of these stay up on every seed")
     elif not total:
         summary = "no run of the vehicle as specified to judge (only probes)"
     else:
         summary = f"every run of the vehicle stayed up with its sensors ({ESTIMATORS}, {total} runs)"
     return Check("sensor-runs", "The vehicle's runs with its own sensors", total > 0 and not falls, summary, lines,
-                 {"estimators": ESTIMATORS, "runs": numbers}, kind="conclusion")
+                 {"estimators": ESTIMATORS, "runs": numbers, "trusting_less": what_if}, kind="conclusion")
+
+
+def _trusting_less(runner: LoopRunner, vehicle: dict, inputs, numbers: dict) -> tuple[list[str], dict]:
+    """The lines and the numbers of the what-if (`ACCEL_TRUST_FACTOR`) for the runs of `numbers` that
+    fell. Not part of the verdict: the vehicle is the one specified."""
+    fusion = inputs.scenarios.sensors.fusion
+    std = fusion.accel_angle_std * ACCEL_TRUST_FACTOR
+    sensors = dataclasses.replace(inputs.scenarios.sensors, fusion=dataclasses.replace(fusion, accel_angle_std=std))
+    lines = [f"What-if, not the verdict: the same runs with the tilt filter's `accel_angle_std` {ACCEL_TRUST_FACTOR:g} "
+             f"times the file's ({fusion.accel_angle_std:g} -> {std:g} rad), so that it follows the accelerometer "
+             "less as the body lunges:", "", "| run | stayed up (of the seeds) | falls at [s] | largest \\|theta_hat "
+             "- theta\\| [deg] | duty first at its limit |", "|---|---|---|---|---|"]
+    what_if = {}
+    for name, rows in numbers.items():
+        if all(row["failed_at"] is None for row in rows):
+            continue
+        again = [sensor_run(runner, vehicle[name], inputs, row["seed"], sensors) for row in rows]
+        what_if[name] = again
+        falls = ", ".join(f"{row['failed_at']:.3g}" for row in again if row["failed_at"] is not None) or "-"
+        limits = [row["duty_limit_at"] for row in again if row["duty_limit_at"] is not None]
+        lines.append(f"| {name} | {sum(row['failed_at'] is None for row in again)} of {len(again)} | {falls} | "
+                     f"{math.degrees(max(row['tilt_error'] for row in again)):.3g} | "
+                     f"{f'{min(limits):.3g} s' if limits else '-'} |")
+    return lines, {"accel_angle_std": std, "runs": what_if}
