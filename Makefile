@@ -7,8 +7,8 @@
 #   make test-slow   the end-to-end tier: the README's commands in a checkout copy, regenerations, builds
 #   make lint        ruff over the hand-written Python
 #   make paper-diff  build/paper-diff.md: the paper's printed model against the derivation
-#   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-12, report.md)
-#   make verify      build/verify/: the paper's stability conditions checked (report.md, report.json)
+#   make paper       build/paper/: the paper's study simulated (Table 7, Figs. 5-8 and 10-12, report.md)
+#   make verify      build/verify/: the stability conditions checked, the vehicle run with its sensors (report.md)
 #   make proofs      certificates/: the SOS region of attraction and Theorems 1-2's box, remade when stale
 #   make firmware    build/firmware/: the Cortex-M4F library, example ELFs, PIL ELFs; size and stack report
 #   make campaign    build/campaigns/: the shipped Monte Carlo campaigns (campaigns/examples/*.toml) on a

@@ -1,4 +1,5 @@
-# The verification report: the paper's stability conditions checked for these files (twip verify).
+# The verification report: the paper's stability conditions checked for these files, and the vehicle run
+# through its own sensors (twip verify).
 #   make verify   build/verify/: report.md, report.json, plots; fails naming each failing check
 
 .PHONY: verify
