@@ -358,13 +358,14 @@ class Progress:
     """One line per finished run: count, its outcome, runs per second and the estimated time left.
 
     The ETA scales the time so far by the estimated cost (`BatchRun.steps`) still to run; runs that
-    fail early make it pessimistic.
+    fail early make it pessimistic. With `growing`, runs may still become known (follow-ups of a
+    result): the total then reads "N+" and the ETA ">= T", a lower bound.
     """
 
-    def __init__(self, runs: list[BatchRun], stream=sys.stderr, what: str = "runs"):
+    def __init__(self, runs: list[BatchRun], stream=sys.stderr, what: str = "runs", growing: bool = False):
         self.total_steps = sum(study.steps for study in runs) or 1.0
         self.total, self.done, self.done_steps = len(runs), 0, 0.0
-        self.stream, self.what, self.start = stream, what, time.perf_counter()
+        self.stream, self.what, self.start, self.growing = stream, what, time.perf_counter(), growing
 
     def add(self, runs: list[BatchRun]) -> None:
         """Runs that became known while the batch ran."""
@@ -380,8 +381,9 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         rate = self.done / elapsed if elapsed > 0 else 0.0
         left = elapsed * (self.total_steps - self.done_steps) / self.done_steps if self.done_steps else 0.0
-        print(f"[{self.done:3d}/{self.total} {self.what}] {study.key:46s} {result.outcome.status:26s} "
-              f"{result.seconds:5.1f} s | {rate:4.1f} runs/s, elapsed {elapsed:4.0f} s, ETA {left:4.0f} s",
+        more, bound = ("+", ">= ") if self.growing else ("", "")
+        print(f"[{self.done:3d}/{self.total}{more} {self.what}] {study.key:46s} {result.outcome.status:26s} "
+              f"{result.seconds:5.1f} s | {rate:4.1f} runs/s, elapsed {elapsed:4.0f} s, ETA {bound}{left:4.0f} s",
               file=self.stream, flush=True)
 
 
@@ -426,7 +428,7 @@ def run_batch(runs: list[BatchRun], backend: str = "c", build_dir: Path = DEFAUL
     build_dir, log_dir = Path(build_dir).resolve(), Path(log_dir)
     for model in sorted({part for study in runs for part in study.model.split(ON)}):
         make_backend(backend, model, build_dir)   # compiles the C once, before any worker loads it
-    meter = Progress(runs, progress)
+    meter = Progress(runs, progress, growing=follow_up is not None)
 
     def task(study: BatchRun) -> _RunTask:
         return _RunTask(study, backend, build_dir, log_dir, limits)

@@ -466,6 +466,20 @@ def test_batch_is_the_same_for_one_or_two_workers(tmp_path):
         assert repr(a.outcome.row()) == repr(b.outcome.row()), key   # repr: NaN entries compare equal
 
 
+def test_the_progress_says_its_total_can_grow(tmp_path):
+    """With follow-ups the total is not known at the start (`make paper`'s went 783 -> 872): the lines
+    say "N+" and "ETA >=", a lower bound; without them the total is exact."""
+    import io
+
+    runs = _tiny_runs()[:2]
+    for follow_up, more, bound in ((_follow, "+", "ETA >= "), (None, "", "ETA ")):
+        stream = io.StringIO()
+        run_batch(runs, "numpy", tmp_path, tmp_path, workers=1, progress=stream, follow_up=follow_up)
+        lines = stream.getvalue().splitlines()
+        assert lines[0].startswith(f"[  1/{len(runs)}{more} runs]") and bound in lines[0], lines[0]
+        assert ("ETA >= " in lines[0]) == bool(more)
+
+
 def test_batch_refuses_repeated_keys(tmp_path):
     runs = _tiny_runs()
     with pytest.raises(ValueError, match="unique"):
