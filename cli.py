@@ -297,6 +297,7 @@ def _verify(args) -> int:
         print(f"twip verify: FAIL {check.name}: {check.summary}", file=sys.stderr)
     other = [f"{c.name} {c.verdict}" for c in checks if c.passed and not c.holds]
     _say(f"verify: {len(checks) - len(failed) - len(other)} of {len(checks)} checks pass"
+         + (f" on runs capped at --duration {args.duration:g} s" if args.duration is not None else "")
          + (f" ({len(other)} re-checked and not a pass: {'; '.join(other)})" if other else "")
          + f"; wrote {Path(args.out) / 'report.md'}")
     return 1 if failed else 0

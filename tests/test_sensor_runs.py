@@ -61,7 +61,9 @@ def test_the_vehicle_falls_with_its_sensors_where_the_true_state_stays_up(circle
 def test_the_same_run_passes_with_a_tilt_filter_that_trusts_the_accelerometer_less(circle, host_build):
     check = sensor_runs_check(_inputs(TRUSTING_LESS), circle, host_build)
     assert check.passed, check.summary
-    assert check.summary == f"every run of the vehicle stayed up with its sensors (kalman, {len(SEEDS)} runs)"
+    # the runs' length is in the verdict: a run capped by --duration before its fall is not a pass unsaid
+    assert check.summary == (f"every run of the vehicle stayed up with its sensors (kalman, {len(SEEDS)} runs of "
+                             f"{SECONDS:g} s)")
     assert all(row["failed_at"] is None for row in check.numbers["runs"]["2S-D/circle"])
 
 

@@ -207,3 +207,14 @@ def test_a_flipped_sign_in_v_d_fails_theorem_5(models, inputs, monkeypatch):
     log = simulate(run, backend)
     check = backstepping.theorem5_runs_check(inputs, {spec.name: VerifyRun(spec, run, log, run.nominal_parameters)})
     assert not check.passed and "not (37)" in check.summary
+
+
+def test_a_report_of_capped_runs_says_so(inputs):
+    """`--duration` caps every run: a run that falls after the cap reads as up, so the report's head says
+    that its PASSes hold for that long."""
+    from twip.verify.check import Check
+    from twip.verify.verify_report import _markdown
+
+    holds = [Check("model", "a check that holds", True, "fine")]
+    assert "**The runs are capped at --duration 1.5 s**" in _markdown(inputs, holds, 1.5)
+    assert "capped" not in _markdown(inputs, holds)

@@ -94,7 +94,9 @@ def sensor_runs_check(inputs, runs, build_dir: Path | None = None) -> Check:
     elif not total:
         summary = "no run of the vehicle as specified to judge (only probes)"
     else:
-        summary = f"every run of the vehicle stayed up with its sensors ({ESTIMATORS}, {total} runs)"
+        lengths = sorted({vrun.run.duration for vrun in vehicle.values()})
+        span = f"{lengths[0]:.3g} s" if len(lengths) == 1 else f"{lengths[0]:.3g}-{lengths[-1]:.3g} s"
+        summary = f"every run of the vehicle stayed up with its sensors ({ESTIMATORS}, {total} runs of {span})"
     return Check("sensor-runs", "The vehicle's runs with its own sensors", total > 0 and not falls, summary, lines,
                  {"estimators": ESTIMATORS, "runs": numbers, "trusting_less": what_if}, kind="conclusion")
 
