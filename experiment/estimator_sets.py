@@ -44,11 +44,6 @@ PAPER_SMOOTHED = "paper_smoothed"
 POSITION_CROSSOVER_HZ = 0.05
 
 
-def noise_seeds(seed: int, count: int) -> tuple[int, ...]:
-    """`count` independent integer seeds from the root `seed` (``numpy.random.SeedSequence(seed).spawn``)."""
-    return tuple(int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(count))
-
-
 class SmoothedPosition:
     """An observer whose (x, y) is the dead reckoning of `inner`'s v and delta, blended with its fixes.
 

@@ -39,7 +39,8 @@ from ..params.names import State, controller_function
 from ..simulation import Run, RunLog, simulate
 from ..simulation.loop.backends import Backend
 from ..simulation.scenarios.scenario_runs import trajectory_run
-from .estimator_sets import PAPER_SMOOTHED, POSITION_CROSSOVER_HZ, TRUE_STATE, make_observer, noise_seeds
+from ..simulation.sensing.sensor_models import noise_seeds
+from .estimator_sets import PAPER_SMOOTHED, POSITION_CROSSOVER_HZ, TRUE_STATE, make_observer
 from .metrics import fixes_of_ranges, recorded_fixes
 
 #: The sets the vehicle's loop runs (twip.simulation.loop.loop_run.ESTIMATOR_SETS, and ``paper_smoothed``: the

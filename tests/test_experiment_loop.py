@@ -14,13 +14,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, DelayedEstimate, noise_seeds
+from twip.experiment.estimator_sets import POSITION_CROSSOVER_HZ, DelayedEstimate
 from twip.params.names import State
 from twip.simulation import scenario_run, simulate
 from twip.simulation.loop.backends import CBackend
 from twip.simulation.loop.closed_loop import TrueState
 from twip.simulation.loop.loop_run import LoopSettings, experiment_loop_run
 from twip.simulation.loop.whole_run import WholeRunBackend
+from twip.simulation.sensing.sensor_models import noise_seeds
 
 pytestmark = [pytest.mark.cc]
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from twip.experiment.estimator_sets import noise_seeds
 from twip.params.names import State
 from twip.simulation.loop.loop_run import LoopSettings, experiment_loop_run
+from twip.simulation.sensing.sensor_models import noise_seeds
 
 pytestmark = [pytest.mark.cc]
 

@@ -26,32 +26,30 @@ import numpy as np
 from ..params.names import State
 from ..simulation.batch import DEFAULT_BUILD_DIR
 from ..simulation.loop.loop_run import LoopRunner
+from ..simulation.sensing.sensor_models import noise_seeds
 from .check import Check
 
 #: The vehicle's estimator set (`twip.simulation.loop.loop_run`): the firmware's tilt Kalman filter and
 #: EKF of UWB and encoders, the set that stays up in `twip experiment`, where the paper's own sets
 #: (complementary filter and raw fixes, least squares) fall on the circle already.
 ESTIMATORS = "kalman"
-#: The sensors' noise draws: three seeds from one root (``numpy.random.SeedSequence(2026).spawn``), so
-#: that a fall is not one unlucky draw.
-SEEDS = tuple(int(child.generate_state(1)[0]) for child in np.random.SeedSequence(2026).spawn(3))
+#: The sensors' noise draws: three seeds from one root (`noise_seeds`, as the experiment's), so that a
+#: fall is not one unlucky draw.
+SEEDS = noise_seeds(2026, 3)
 #: The what-if beside the verdict: the tilt Kalman filter's accelerometer angle std (``accel_angle_std``
 #: of [sensors.fusion], an assumed value) this many times larger, so that a fall caused by the filter
 #: following the accelerometer through the body's lunge is told from one the motor or the law causes.
 ACCEL_TRUST_FACTOR = 10.0
-#: The duty-limit flag of a logged period (twip_ctrl.h TWIP_CTRL_SATURATED).
-DUTY_LIMITED = 0x10
 
 
 def sensor_run(runner: LoopRunner, vrun, inputs, seed: int, sensors=None) -> dict:
     """One run of `vrun` (a `VerifyRun`) through the vehicle's loop with the sensors of `seed` (the
     settings `sensors`, default the scenario file's): how it ended and the numbers of its row."""
     sensors = inputs.scenarios.sensors if sensors is None else sensors
-    loop = runner.whole_run(vrun.run, ESTIMATORS, sensors, inputs.params, seed)
-    log = loop.log
+    log = runner.whole_run(vrun.run, ESTIMATORS, sensors, inputs.params, seed).log
     theta = log.state[:, State.theta]
     error = np.abs(log.estimate[:, State.theta] - theta)
-    limited = np.flatnonzero(loop.faults & DUTY_LIMITED)
+    limited = np.flatnonzero(log.column("saturated") > 0)   # the fault flags' TWIP_CTRL_SATURATED
     return {"seed": seed, "failed_at": log.failed_at, "failure": log.failure,
             "peak_theta": float(np.abs(theta).max()) if len(theta) else 0.0,
             "tilt_error": float(error.max()) if len(error) else 0.0,

@@ -38,6 +38,12 @@ import numpy as np
 from ...params import PhysicalParams
 from ...params.sensors import EncoderSettings, ImuSettings, SensorSettings, UwbSettings
 
+
+def noise_seeds(seed: int, count: int) -> tuple[int, ...]:
+    """`count` independent integer seeds from the root `seed` (``numpy.random.SeedSequence(seed).spawn``):
+    one per run of a set, each the seed of its sensors' draws."""
+    return tuple(int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(count))
+
 _X, _Y, _DELTA, _OMEGA, _XV, _V, _THETA, _THETA_DOT = range(8)
 #: Slack on update times [s]: a sample is due when t >= its time - this, against float sums of dt.
 _TIME_SLACK = 1e-9
