@@ -10,9 +10,10 @@ falls. With it, a PASS of `twip verify` says the vehicle stays up under its moto
 sensors.
 
 Per run and seed it reports how the run ended, the peak |theta|, the largest tilt-estimate error
-|theta_hat - theta| up to the end, the first period the duty reached its limit, and how the same
-run ended on the true state: what a user needs to tell a controller that cannot make the manoeuvre
-from one whose estimate lost the tilt.
+|theta_hat - theta| up to the end, the first period a wheel was held at a limit (the duty at +-1,
+the motor's line or the torque limit: TWIP_CTRL_SATURATED), and how the same run ended on the true
+state: what a user needs to tell a controller that cannot make the manoeuvre from one whose
+estimate lost the tilt.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def sensor_runs_check(inputs, runs, build_dir: Path | None = None) -> Check:
              f"and the estimator set `{ESTIMATORS}`, as the vehicle's loop in C (float32 estimators and law, the "
              f"duty map, the DC motor), on {len(SEEDS)} noise seeds; beside it the same run on the true state.", "",
              "| run | true state | seed | with the sensors | peak \\|theta\\| [deg] | largest \\|theta_hat - theta\\| "
-             "[deg] | duty first at its limit |", "|---|---|---|---|---|---|---|"]
+             "[deg] | first at a limit (duty, motor line, torque) |", "|---|---|---|---|---|---|---|"]
     numbers, falls = {}, []
     for name, vrun in vehicle.items():
         true_state = "stayed up" if not vrun.log.failed else f"fell at {vrun.log.failed_at:.3g} s"
@@ -108,7 +109,7 @@ def _trusting_less(runner: LoopRunner, vehicle: dict, inputs, numbers: dict) -> 
     lines = [f"What-if, not the verdict: the same runs with the tilt filter's `accel_angle_std` {ACCEL_TRUST_FACTOR:g} "
              f"times the file's ({fusion.accel_angle_std:g} -> {std:g} rad), so that it follows the accelerometer "
              "less as the body lunges:", "", "| run | stayed up (of the seeds) | falls at [s] | largest \\|theta_hat "
-             "- theta\\| [deg] | duty first at its limit |", "|---|---|---|---|---|"]
+             "- theta\\| [deg] | first at a limit (duty, motor line, torque) |", "|---|---|---|---|---|"]
     what_if = {}
     for name, rows in numbers.items():
         if all(row["failed_at"] is None for row in rows):
